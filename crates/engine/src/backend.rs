@@ -1,0 +1,78 @@
+//! The interface every backend implements, and the protocols are written against.
+//!
+//! A backend owns the state on its device. The protocols ask it to advance `k` steps under a drive, to
+//! minimise, to change the contact law or the drive, and to report observables at sample points only;
+//! nothing else crosses the interface between samples.
+
+use crate::contact::ContactParameters;
+use crate::drive::Drive;
+use crate::error::EngineError;
+use crate::fire::{FireOptions, FireReport};
+use crate::observables::Observables;
+use crate::state::SystemState;
+use crate::vec3::{Real, Vec3};
+
+/// What a backend says about itself, for cost records.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BackendInfo {
+    /// `cpu` or `gpu`.
+    pub name: String,
+    /// Device description (processor, adapter).
+    pub device: String,
+    /// `f64`, or the mixed mode's name.
+    pub precision: String,
+    pub threads: usize,
+}
+
+/// Per-particle force and torque at the last evaluation (for tests and backend parity).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ForceSnapshot {
+    pub forces: Vec<Vec3>,
+    pub torques: Vec<Vec3>,
+}
+
+/// Counters that show what the backend did (cost records, tests).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WorkCounters {
+    pub steps: u64,
+    pub neighbour_builds: u64,
+    pub table_grows: u32,
+}
+
+pub trait Backend {
+    fn info(&self) -> BackendInfo;
+    fn particle_count(&self) -> usize;
+
+    fn law(&self) -> ContactParameters;
+    /// Switch the contact law, keeping positions, velocities and contacts. Springs start from zero when
+    /// the new law has them and the old one had not; they are dropped when the new law has none.
+    fn set_law(&mut self, law: ContactParameters) -> Result<(), EngineError>;
+
+    fn drive(&self) -> Drive;
+    fn set_drive(&mut self, drive: Drive);
+
+    fn time_step(&self) -> Real;
+    /// Fix the time step; refused above the stability limit.
+    fn set_time_step(&mut self, dt: Real) -> Result<(), EngineError>;
+    /// Go back to the default step of the current law.
+    fn use_default_time_step(&mut self);
+    fn stability_limit(&self) -> Real;
+
+    /// Advance `steps` velocity-Verlet steps under the current drive and law.
+    fn advance(&mut self, steps: u64) -> Result<(), EngineError>;
+    /// Shift every centre affinely by `d_gamma * y` along x and add `d_gamma` to the strain (quasistatic steps).
+    fn apply_affine_strain(&mut self, d_gamma: Real);
+    /// FIRE 2.0 with the elastic law; ends with zero velocities and forces of the current law.
+    fn minimise(&mut self, options: &FireOptions) -> FireReport;
+
+    /// Observables of the current state.
+    fn observe(&self) -> Observables;
+    /// Start the energy budget, `delta_0` and `Y(0)` here.
+    fn mark_reference(&mut self);
+
+    fn export_state(&self) -> SystemState;
+    fn import_state(&mut self, state: &SystemState) -> Result<(), EngineError>;
+
+    fn forces(&self) -> ForceSnapshot;
+    fn counters(&self) -> WorkCounters;
+}

@@ -1,0 +1,149 @@
+//! The periodic box with Lees-Edwards boundaries: the one place where separations are computed.
+//!
+//! x is the flow direction, y the gradient, z the vorticity. Under a shear strain `gamma` the images
+//! of the box across a y face are displaced along x by the offset `Delta = (gamma Ly) mod Lx`.
+//! Every separation in the engine goes through [`LeesEdwardsBox::minimum_image`], and every position
+//! update through [`LeesEdwardsBox::wrap`].
+
+use crate::error::EngineError;
+use crate::particle::Shape;
+use crate::vec3::{Real, Vec3};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LeesEdwardsBox {
+    /// Edge lengths `Lx, Ly, Lz`.
+    pub lengths: Vec3,
+    /// Accumulated shear strain `gamma` (not wrapped: it is the physical strain).
+    pub strain: Real,
+}
+
+/// Result of wrapping a position into the primary box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Wrapped {
+    pub position: Vec3,
+    /// Number of times the position crossed the y faces (+1 for leaving through the top).
+    pub y_images: i64,
+}
+
+impl LeesEdwardsBox {
+    pub fn cubic(edge: Real) -> Self {
+        LeesEdwardsBox { lengths: Vec3::new(edge, edge, edge), strain: 0.0 }
+    }
+
+    pub fn volume(&self) -> Real {
+        self.lengths.x * self.lengths.y * self.lengths.z
+    }
+
+    /// `Delta = (gamma Ly) mod Lx`, in `[0, Lx)`.
+    #[inline]
+    pub fn lees_edwards_offset(&self) -> Real {
+        (self.strain * self.lengths.y).rem_euclid(self.lengths.x)
+    }
+
+    /// Minimum image of `D = A - B`: first across y (shifting x by the offset), then x and z.
+    #[inline]
+    pub fn minimum_image(&self, mut d: Vec3) -> Vec3 {
+        self.minimum_image_with_offset(&mut d, self.lees_edwards_offset());
+        d
+    }
+
+    /// The same with the offset computed once by the caller (hot loops).
+    #[inline]
+    pub fn minimum_image_with_offset(&self, d: &mut Vec3, offset: Real) {
+        let l = self.lengths;
+        let k = (d.y / l.y).round();
+        d.y -= k * l.y;
+        d.x -= k * offset;
+        d.x -= (d.x / l.x).round() * l.x;
+        d.z -= (d.z / l.z).round() * l.z;
+    }
+
+    /// Bring a position into `[0, L)` in each direction; crossing a y face shifts x by `-+Delta`.
+    #[inline]
+    pub fn wrap(&self, p: Vec3) -> Wrapped {
+        let l = self.lengths;
+        let ky = (p.y / l.y).floor();
+        let mut q = p;
+        q.y -= ky * l.y;
+        q.x -= ky * self.lees_edwards_offset();
+        q.x -= (q.x / l.x).floor() * l.x;
+        q.z -= (q.z / l.z).floor() * l.z;
+        // floor can leave exactly L after rounding of a tiny negative number
+        if q.x >= l.x {
+            q.x -= l.x;
+        }
+        if q.y >= l.y {
+            q.y -= l.y;
+        }
+        if q.z >= l.z {
+            q.z -= l.z;
+        }
+        Wrapped { position: q, y_images: ky as i64 }
+    }
+}
+
+/// Check that the box can hold these rods: every edge at least three rod lengths (MODEL.md), and at
+/// least `2 (l_max + d_max + skin)` so that the minimum image of two centres is the image that the
+/// contact and the neighbour list see (this second bound matters only for short rods, `alpha < ~3`).
+pub fn check_box(bx: &LeesEdwardsBox, shapes: &[Shape], skin: Real) -> Result<(), EngineError> {
+    let l_max = shapes.iter().map(|s| s.length).fold(0.0, Real::max);
+    let d_max = shapes.iter().map(|s| s.diameter).fold(0.0, Real::max);
+    let by_length = 3.0 * l_max;
+    let by_image = 2.0 * (l_max + d_max + skin);
+    let (required, reason) = if by_length >= by_image {
+        (by_length, "three rod lengths")
+    } else {
+        (by_image, "twice the reach of a pair, 2 (l + d + skin), for unambiguous minimum images")
+    };
+    let edge = bx.lengths.x.min(bx.lengths.y).min(bx.lengths.z);
+    if edge < required {
+        let particles_needed = (shapes.len() as Real * (required / edge).powi(3)).ceil() as usize;
+        return Err(EngineError::BoxTooSmall { edge, required, reason, particles_needed });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimum_image_without_strain_is_componentwise() {
+        let b = LeesEdwardsBox::cubic(10.0);
+        let d = b.minimum_image(Vec3::new(9.0, -6.0, 4.0));
+        assert_eq!(d, Vec3::new(-1.0, 4.0, 4.0));
+    }
+
+    #[test]
+    fn crossing_the_y_face_shifts_x_by_the_offset() {
+        let mut b = LeesEdwardsBox::cubic(10.0);
+        b.strain = 0.25; // Delta = 2.5
+        // A near the top, B near the bottom: B's image above the box sits at x + 2.5.
+        let a = Vec3::new(5.0, 9.5, 5.0);
+        let bpos = Vec3::new(3.0, 0.5, 5.0);
+        let d = b.minimum_image(a - bpos);
+        assert!((d.y - (-1.0)).abs() < 1e-12);
+        assert!((d.x - (2.0 - 2.5)).abs() < 1e-12);
+        // wrapping a point that leaves through the top moves it by -Delta along x
+        let w = b.wrap(Vec3::new(5.0, 10.5, 5.0));
+        assert_eq!(w.y_images, 1);
+        assert!((w.position.x - 2.5).abs() < 1e-12 && (w.position.y - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn wrapping_preserves_every_minimum_image_separation() {
+        let mut b = LeesEdwardsBox { lengths: Vec3::new(7.0, 9.0, 8.0), strain: 3.37 };
+        let pts = [Vec3::new(1.0, 8.7, 2.0), Vec3::new(6.5, 0.2, 7.9), Vec3::new(-3.0, 20.0, -1.0)];
+        for _ in 0..3 {
+            for p in pts {
+                for q in pts {
+                    let d0 = b.minimum_image(p - q);
+                    let d1 = b.minimum_image(b.wrap(p).position - b.wrap(q).position);
+                    assert!((d0 - d1).max_abs() < 1e-9, "{d0:?} {d1:?}");
+                }
+            }
+            b.strain += 11.9; // offsets wrapping many times
+        }
+    }
+}

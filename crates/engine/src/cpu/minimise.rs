@@ -1,0 +1,132 @@
+//! FIRE 2.0 on translations and rotations with the elastic law (see `crate::fire`).
+
+use super::{rotate_axis, CpuBackend};
+use crate::contact::{ContactParameters, Elastic};
+use crate::fire::{FireAction, FireControl, FireOptions, FireReport};
+use crate::time_step::stability_limit;
+use crate::vec3::{Real, Vec3};
+use rayon::prelude::*;
+
+impl CpuBackend {
+    pub(super) fn fire(&mut self, o: &FireOptions) -> FireReport {
+        let dt_unit = stability_limit(&ContactParameters::elastic(), &self.shapes());
+        let mut control = FireControl::new(o, dt_unit);
+        for r in &mut self.rods {
+            r.velocity = Vec3::ZERO;
+            r.angular_momentum = Vec3::ZERO;
+        }
+        self.evaluate_forces::<Elastic, false>(0.0);
+        let mut report = FireReport::default();
+        let mut iteration = 0u64;
+        loop {
+            let (max_force, max_torque) = self.residuals();
+            let energy = self.totals.elastic_energy;
+            if o.trace_every > 0 && iteration % o.trace_every == 0 {
+                report.energy_trace.push((iteration, energy));
+            }
+            if max_force < o.force_tolerance && max_torque < o.force_tolerance {
+                report.converged = true;
+                break;
+            }
+            if iteration >= o.max_iterations {
+                report.stop_reason = Some(format!("reached {} iterations", o.max_iterations));
+                break;
+            }
+            if !(max_force.is_finite() && max_torque.is_finite()) {
+                report.stop_reason = Some("non-finite force".into());
+                break;
+            }
+            iteration += 1;
+            let power = self.fire_power();
+            match control.on_power(power) {
+                FireAction::Stop => {
+                    report.stop_reason = Some(format!("more than {} consecutive uphill steps", o.n_negative_max));
+                    break;
+                }
+                FireAction::Backtrack => self.fire_backtrack(control.dt),
+                FireAction::Continue { .. } => {}
+            }
+            self.fire_euler_step(control.dt, control.alpha);
+            self.rebuild_if_needed();
+            self.evaluate_forces::<Elastic, false>(0.0);
+        }
+        let (max_force, max_torque) = self.residuals();
+        report.iterations = iteration;
+        report.energy = self.totals.elastic_energy;
+        report.max_force = max_force;
+        report.max_torque_over_half_length = max_torque;
+        if report.energy_trace.last().map(|e| e.0) != Some(iteration) {
+            report.energy_trace.push((iteration, report.energy));
+        }
+        for r in &mut self.rods {
+            r.velocity = Vec3::ZERO;
+            r.angular_momentum = Vec3::ZERO;
+        }
+        self.refresh_forces();
+        report
+    }
+
+    /// `max |F_i|` and `max |tau_i| / (l_i/2)` (torques of rods with no length are zero).
+    pub(super) fn residuals(&self) -> (Real, Real) {
+        let mut mf: Real = 0.0;
+        let mut mt: Real = 0.0;
+        for ((f, t), p) in self.force.iter().zip(&self.torque).zip(&self.props) {
+            mf = mf.max(f.norm());
+            if p.half_length > 0.0 {
+                mt = mt.max(t.norm() / p.half_length);
+            }
+        }
+        (mf, mt)
+    }
+
+    fn fire_power(&self) -> Real {
+        let mut p = 0.0;
+        for ((r, pr), (f, t)) in self.rods.iter().zip(&self.props).zip(self.force.iter().zip(&self.torque)) {
+            p += f.dot(r.velocity) + t.dot(pr.inertia.angular_velocity(r.angular_momentum, r.axis));
+        }
+        p
+    }
+
+    fn fire_backtrack(&mut self, dt: Real) {
+        let bx = self.bx;
+        for (r, p) in self.rods.iter_mut().zip(&self.props) {
+            let back = r.velocity * (-0.5 * dt);
+            r.drift += back;
+            let w = bx.wrap(r.position + back);
+            r.position = w.position;
+            r.y_images += w.y_images;
+            rotate_axis(r, p, -0.5 * dt);
+            r.velocity = Vec3::ZERO;
+            r.angular_momentum = Vec3::ZERO;
+        }
+    }
+
+    /// Semi-implicit Euler with FIRE mixing, translational and rotational parts mixed separately.
+    fn fire_euler_step(&mut self, dt: Real, alpha: Real) {
+        let (mut v2, mut f2, mut l2, mut t2) = (0.0, 0.0, 0.0, 0.0);
+        for ((r, p), (f, t)) in self.rods.iter_mut().zip(&self.props).zip(self.force.iter().zip(&self.torque)) {
+            r.velocity += *f * (dt / p.shape.mass);
+            r.angular_momentum += *t * dt;
+            v2 += r.velocity.norm2();
+            f2 += f.norm2();
+            l2 += r.angular_momentum.norm2();
+            t2 += t.norm2();
+        }
+        let mix_v = if f2 > 0.0 { alpha * (v2 / f2).sqrt() } else { 0.0 };
+        let mix_l = if t2 > 0.0 { alpha * (l2 / t2).sqrt() } else { 0.0 };
+        let bx = self.bx;
+        let (rods, props, force, torque) = (&mut self.rods, &self.props, &self.force, &self.torque);
+        self.pool.install(|| {
+            rods.par_iter_mut().zip(props.par_iter()).zip(force.par_iter().zip(torque.par_iter())).for_each(|((r, p), (f, t))| {
+                r.velocity = r.velocity * (1.0 - alpha) + *f * mix_v;
+                r.angular_momentum = r.angular_momentum * (1.0 - alpha) + *t * mix_l;
+                let step = r.velocity * dt;
+                r.drift += step;
+                let w = bx.wrap(r.position + step);
+                r.position = w.position;
+                r.y_images += w.y_images;
+                rotate_axis(r, p, dt);
+            })
+        });
+    }
+}

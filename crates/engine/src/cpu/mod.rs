@@ -1,0 +1,537 @@
+//! The double-precision CPU reference backend (rayon-parallel, deterministic).
+//!
+//! Every floating-point sum has a fixed order whatever the number of threads: each pair `(i, j)`, `i < j`,
+//! is evaluated once into its slot of the neighbour table; each particle then gathers its force as the sum
+//! over its own row followed by the sum over the slots where it is the partner (both in ascending order),
+//! skipping pairs that are not in contact. Totals are sums over particles in index order. The results
+//! therefore do not depend on the thread count, nor on which non-touching pairs the list happens to hold
+//! (so the rebuild schedule and a restart from a checkpoint change nothing).
+//!
+//! Equations of motion: `m du/dt = sum F` for the peculiar velocity, with no SLLOD term; the centres move
+//! as `dR = u dt + (gamma(t+dt) - gamma(t)) y x`, and contacts see the streaming term `gammadot D_y x`.
+//! (The SLLOD term `-m gammadot u_y x` is of order `gammadot u` and negligible at the strain rates this
+//! code is for; leaving it out keeps the energy budget to the contact stress alone.)
+//!
+//! Velocity Verlet: half kick (`u`, `L`), drift (centres; axes rotated about `w` by `|w| dt`, renormalised),
+//! neighbour check, forces (dashpots and spring increments with these half-step velocities), half kick.
+
+/// Run `$body` with the type `$L` bound to the compile-time law of `$kind`.
+macro_rules! dispatch_law {
+    ($kind:expr, $L:ident => $body:expr) => {
+        match $kind {
+            LawKind::Elastic => {
+                type $L = Elastic;
+                $body
+            }
+            LawKind::ViscousTangential => {
+                type $L = ViscousTangential;
+                $body
+            }
+            LawKind::CappedSpring => {
+                type $L = CappedSpring;
+                $body
+            }
+            LawKind::UncappedSpring => {
+                type $L = UncappedSpring;
+                $body
+            }
+        }
+    };
+}
+
+mod forces;
+mod minimise;
+mod observe;
+mod state_io;
+
+use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
+use crate::boundary::{check_box, LeesEdwardsBox};
+use crate::contact::{CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential};
+use crate::drive::Drive;
+use crate::error::EngineError;
+use crate::fire::{FireOptions, FireReport};
+use crate::history::ContactHistory;
+use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment};
+use crate::observables::Observables;
+use crate::particle::{Inertia, Shape};
+use crate::state::{Configuration, EnergyAccumulators, SystemState, TimeStepChoice};
+use crate::time_step::{default_time_step, stability_limit};
+use crate::vec3::{Real, Vec3};
+use rayon::prelude::*;
+
+/// Options of the CPU backend.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CpuOptions {
+    /// Worker threads; 0 takes rayon's default (all cores).
+    pub threads: usize,
+    /// Neighbour-list skin, in diameters of the small rods.
+    pub skin: Real,
+    /// Rebuild the neighbour list at every step (tests; the results are the same either way).
+    pub rebuild_every_step: bool,
+}
+
+impl Default for CpuOptions {
+    fn default() -> Self {
+        CpuOptions { threads: 0, skin: 0.3, rebuild_every_step: false }
+    }
+}
+
+/// Fixed properties of one rod.
+#[derive(Clone, Copy, Debug)]
+struct RodProps {
+    shape: Shape,
+    half_length: Real,
+    inertia: Inertia,
+}
+
+/// Dynamic state of one rod.
+#[derive(Clone, Copy, Debug)]
+struct RodState {
+    position: Vec3,
+    axis: Vec3,
+    velocity: Vec3,
+    angular_momentum: Vec3,
+    y_images: i64,
+    /// Peculiar displacement since the last neighbour build.
+    drift: Vec3,
+    axis_at_build: Vec3,
+}
+
+/// Per-row partial sums of one force evaluation, added over particles in index order.
+#[derive(Clone, Copy, Debug, Default)]
+struct RowSums {
+    virial_xy: Real,
+    viscous_power: Real,
+    coulomb_loss: Real,
+    elastic_energy: Real,
+    max_overlap_ratio: Real,
+}
+
+pub struct CpuBackend {
+    pool: rayon::ThreadPool,
+    options: CpuOptions,
+    props: Vec<RodProps>,
+    rods: Vec<RodState>,
+    force: Vec<Vec3>,
+    torque: Vec<Vec3>,
+    /// Angular velocities for the pair pass (only filled for damped laws).
+    omega: Vec<Vec3>,
+    bx: LeesEdwardsBox,
+    law: ContactParameters,
+    kind: LawKind,
+    drive: Drive,
+    time_step: TimeStepChoice,
+    dt: Real,
+    time: Real,
+    step: u64,
+    list: NeighbourList,
+    history: ContactHistory,
+    results: Vec<PairResult>,
+    row_sums: Vec<RowSums>,
+    /// Totals of the last force evaluation.
+    totals: RowSums,
+    strain_at_build: Real,
+    /// Bound on `|D_y|` of a listed pair, for the strain part of the rebuild rule.
+    listed_reach: Real,
+    energy: EnergyAccumulators,
+    reference_y: Vec<Real>,
+    counters: WorkCounters,
+}
+
+impl CpuBackend {
+    /// A backend holding `configuration` at rest under `law`.
+    pub fn new(configuration: Configuration, law: ContactParameters, options: CpuOptions) -> Result<Self, EngineError> {
+        let n = configuration.len();
+        if configuration.positions.len() != n || configuration.axes.len() != n {
+            return Err(EngineError::InvalidInput(format!(
+                "{} shapes but {} positions and {} axes",
+                n,
+                configuration.positions.len(),
+                configuration.axes.len()
+            )));
+        }
+        let zeros = vec![Vec3::ZERO; n];
+        let state = SystemState {
+            configuration,
+            velocities: zeros.clone(),
+            angular_momenta: zeros,
+            y_images: vec![0; n],
+            time: 0.0,
+            step: 0,
+            law,
+            drive: Drive::Rest,
+            time_step: TimeStepChoice::Default,
+            skin: options.skin,
+            contacts: Vec::new(),
+            has_springs: law.kind().map(LawKind::has_spring).unwrap_or(false),
+            has_reference: false,
+            energy: EnergyAccumulators::default(),
+            reference_y: Vec::new(),
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(options.threads)
+            .build()
+            .map_err(|e| EngineError::InvalidInput(format!("cannot start {} threads: {e}", options.threads)))?;
+        let mut backend = CpuBackend {
+            pool,
+            options,
+            props: Vec::new(),
+            rods: Vec::new(),
+            force: Vec::new(),
+            torque: Vec::new(),
+            omega: Vec::new(),
+            bx: state.configuration.bx,
+            law,
+            kind: LawKind::Elastic,
+            drive: Drive::Rest,
+            time_step: TimeStepChoice::Default,
+            dt: 0.0,
+            time: 0.0,
+            step: 0,
+            list: NeighbourList::default(),
+            history: ContactHistory::default(),
+            results: Vec::new(),
+            row_sums: Vec::new(),
+            totals: RowSums::default(),
+            strain_at_build: 0.0,
+            listed_reach: 0.0,
+            energy: EnergyAccumulators::default(),
+            reference_y: Vec::new(),
+            counters: WorkCounters::default(),
+        };
+        backend.import_state(&state)?;
+        Ok(backend)
+    }
+
+    /// Threads the backend's pool runs.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// The neighbour table (tests, benchmarks).
+    pub fn neighbour_list(&self) -> &NeighbourList {
+        &self.list
+    }
+
+    /// The contact history (tests: a frictionless scene allocates none).
+    pub fn history(&self) -> &ContactHistory {
+        &self.history
+    }
+
+    /// Rebuild the neighbour list now (benchmarks).
+    pub fn rebuild_neighbour_list(&mut self) {
+        self.rebuild();
+    }
+
+    fn shapes(&self) -> Vec<Shape> {
+        self.props.iter().map(|p| p.shape).collect()
+    }
+
+    fn segments(&self) -> Vec<Segment> {
+        self.rods
+            .iter()
+            .zip(&self.props)
+            .map(|(r, p)| Segment { centre: r.position, axis: r.axis, half_length: p.half_length, diameter: p.shape.diameter })
+            .collect()
+    }
+
+    fn rebuild(&mut self) {
+        let segments = self.segments();
+        let old = std::mem::take(&mut self.list);
+        let mut new = NeighbourList { capacity: old.capacity, grow_count: old.grow_count, ..Default::default() };
+        self.pool.install(|| new.build(&self.bx, &segments, self.options.skin));
+        self.history.carry(&old, &new);
+        self.list = new;
+        let slots = self.list.slots();
+        self.results.clear();
+        self.results.resize(slots, PairResult::default());
+        self.row_sums.resize(self.rods.len(), RowSums::default());
+        for r in &mut self.rods {
+            r.drift = Vec3::ZERO;
+            r.axis_at_build = r.axis;
+        }
+        self.strain_at_build = self.bx.strain;
+        self.listed_reach = max_listed_centre_distance(&segments, self.options.skin);
+        self.counters.neighbour_builds += 1;
+        self.counters.table_grows = self.list.grow_count;
+    }
+
+    /// Rebuild when some listed pair may have come closer than `skin` beyond the list's cut-off:
+    /// `2 max_i (|drift_i| + (l_i/2)|n_i - n_i(build)|) + |dgamma| (reach + skin) >= skin`.
+    fn rebuild_if_needed(&mut self) {
+        let moved = if self.options.rebuild_every_step {
+            Real::INFINITY
+        } else {
+            let rods = &self.rods;
+            let props = &self.props;
+            self.pool.install(|| {
+                rods.par_iter()
+                    .zip(props.par_iter())
+                    .map(|(r, p)| r.drift.norm() + p.half_length * (r.axis - r.axis_at_build).norm())
+                    .reduce(|| 0.0, Real::max)
+            })
+        };
+        let skin = self.options.skin;
+        let strained = (self.bx.strain - self.strain_at_build).abs() * (self.listed_reach + skin);
+        if 2.0 * moved + strained >= skin {
+            self.rebuild();
+        }
+    }
+
+    fn update_time_step(&mut self) {
+        self.dt = match self.time_step {
+            TimeStepChoice::Default => default_time_step(&self.law, &self.shapes()),
+            TimeStepChoice::Fixed(dt) => dt,
+        };
+    }
+
+    fn check_time_step(&self, dt: Real, law: &ContactParameters) -> Result<(), EngineError> {
+        let shapes = self.shapes();
+        let limit = stability_limit(law, &shapes);
+        if !(dt > 0.0 && dt.is_finite()) || dt > limit {
+            return Err(EngineError::TimeStepAboveLimit { requested: dt, limit, default: default_time_step(law, &shapes) });
+        }
+        Ok(())
+    }
+
+    /// Evaluate the current law at the current state without stretching the springs (after a law switch,
+    /// a minimisation or an affine step).
+    fn refresh_forces(&mut self) {
+        let shear = !self.drive.is_rest();
+        dispatch_law!(self.kind, L => if shear { self.evaluate_forces::<L, true>(0.0) } else { self.evaluate_forces::<L, false>(0.0) });
+    }
+
+    fn run_steps<L: ContactLaw, const SHEAR: bool>(&mut self, steps: u64) -> Result<(), EngineError> {
+        for _ in 0..steps {
+            self.verlet_step::<L, SHEAR>();
+            if self.totals.max_overlap_ratio > 1.0 || !self.totals.virial_xy.is_finite() {
+                return Err(self.diagnose_instability());
+            }
+        }
+        if let Some(i) = self.rods.iter().position(|r| !(r.position.is_finite() && r.velocity.is_finite() && r.angular_momentum.is_finite())) {
+            return Err(EngineError::Unstable {
+                step: self.step,
+                particle: i,
+                what: "non-finite position or velocity".into(),
+                cause: self.likely_cause(),
+            });
+        }
+        Ok(())
+    }
+
+    fn likely_cause(&self) -> String {
+        let limit = stability_limit(&self.law, &self.shapes());
+        format!(
+            "time step {:.4e} is {:.3} of the stability limit {:.4e}; if that is small, the strain rate {:.3e} or the initial overlaps are too large",
+            self.dt,
+            self.dt / limit,
+            limit,
+            self.drive.rate_at(self.time)
+        )
+    }
+
+    fn diagnose_instability(&self) -> EngineError {
+        let (particle, ratio) = self
+            .row_sums
+            .iter()
+            .enumerate()
+            .fold((0, 0.0), |(bi, bv), (i, s)| if s.max_overlap_ratio > bv || s.max_overlap_ratio.is_nan() { (i, s.max_overlap_ratio) } else { (bi, bv) });
+        EngineError::Unstable {
+            step: self.step,
+            particle,
+            what: format!("overlap {ratio:.3} of the contact diameter (backbones crossing) or a non-finite stress"),
+            cause: self.likely_cause(),
+        }
+    }
+
+    fn verlet_step<L: ContactLaw, const SHEAR: bool>(&mut self) {
+        let dt = self.dt;
+        let half = 0.5 * dt;
+        let g0 = self.bx.strain;
+        let g1 = if SHEAR { self.drive.strain_after(g0, self.time, dt) } else { g0 };
+        let dg = g1 - g0;
+        let new_box = LeesEdwardsBox { strain: g1, ..self.bx };
+        {
+            let (rods, props, force, torque) = (&mut self.rods, &self.props, &self.force, &self.torque);
+            self.pool.install(|| {
+                rods.par_iter_mut().zip(props.par_iter()).zip(force.par_iter().zip(torque.par_iter())).for_each(|((r, p), (f, t))| {
+                    r.velocity += *f * (half / p.shape.mass);
+                    r.angular_momentum += *t * half;
+                    let mut x = r.position + r.velocity * dt;
+                    if SHEAR {
+                        x.x += dg * r.position.y;
+                    }
+                    r.drift += r.velocity * dt;
+                    rotate_axis(r, p, dt);
+                    let w = new_box.wrap(x);
+                    r.position = w.position;
+                    r.y_images += w.y_images;
+                });
+            });
+        }
+        self.bx = new_box;
+        self.time += dt;
+        self.step += 1;
+        self.counters.steps += 1;
+        self.rebuild_if_needed();
+        let virial_before = self.totals.virial_xy;
+        self.evaluate_forces::<L, SHEAR>(dt);
+        {
+            let (rods, props, force, torque) = (&mut self.rods, &self.props, &self.force, &self.torque);
+            self.pool.install(|| {
+                rods.par_iter_mut().zip(props.par_iter()).zip(force.par_iter().zip(torque.par_iter())).for_each(|((r, p), (f, t))| {
+                    r.velocity += *f * (half / p.shape.mass);
+                    r.angular_momentum += *t * half;
+                });
+            });
+        }
+        // V sigma = -sum F^x D^y; trapezoid in strain
+        self.energy.work -= 0.5 * (virial_before + self.totals.virial_xy) * dg;
+        self.energy.viscous_dissipation += self.totals.viscous_power * dt;
+        self.energy.coulomb_dissipation += self.totals.coulomb_loss;
+    }
+}
+
+/// Turn the axis about the angular velocity `w = L_par/I_par + L_perp/I_perp` by `|w| dt`. The part of `w`
+/// along the axis does not move it, so `L.n` and the rotational energy of a free rod are kept exactly.
+#[inline]
+fn rotate_axis(r: &mut RodState, p: &RodProps, dt: Real) {
+    let w = p.inertia.angular_velocity(r.angular_momentum, r.axis);
+    let wn = w.norm();
+    if wn > 0.0 {
+        r.axis = r.axis.rotated(w / wn, wn * dt).normalized();
+    }
+}
+
+
+impl Backend for CpuBackend {
+    fn info(&self) -> BackendInfo {
+        BackendInfo {
+            name: "cpu".into(),
+            device: cpu_model(),
+            precision: "f64".into(),
+            threads: self.threads(),
+        }
+    }
+
+    fn particle_count(&self) -> usize {
+        self.rods.len()
+    }
+
+    fn law(&self) -> ContactParameters {
+        self.law
+    }
+
+    fn set_law(&mut self, law: ContactParameters) -> Result<(), EngineError> {
+        let kind = law.kind().map_err(EngineError::InvalidLaw)?;
+        if let TimeStepChoice::Fixed(dt) = self.time_step {
+            self.check_time_step(dt, &law)?;
+        }
+        self.law = law;
+        self.kind = kind;
+        self.history.set_springs(kind.has_spring(), self.list.slots());
+        self.update_time_step();
+        self.refresh_forces();
+        Ok(())
+    }
+
+    fn drive(&self) -> Drive {
+        self.drive
+    }
+
+    fn set_drive(&mut self, drive: Drive) {
+        self.drive = drive;
+    }
+
+    fn time_step(&self) -> Real {
+        self.dt
+    }
+
+    fn set_time_step(&mut self, dt: Real) -> Result<(), EngineError> {
+        self.check_time_step(dt, &self.law)?;
+        self.time_step = TimeStepChoice::Fixed(dt);
+        self.update_time_step();
+        Ok(())
+    }
+
+    fn use_default_time_step(&mut self) {
+        self.time_step = TimeStepChoice::Default;
+        self.update_time_step();
+    }
+
+    fn stability_limit(&self) -> Real {
+        stability_limit(&self.law, &self.shapes())
+    }
+
+    fn advance(&mut self, steps: u64) -> Result<(), EngineError> {
+        let shear = !self.drive.is_rest();
+        dispatch_law!(self.kind, L => if shear { self.run_steps::<L, true>(steps) } else { self.run_steps::<L, false>(steps) })
+    }
+
+    fn apply_affine_strain(&mut self, d_gamma: Real) {
+        let new_box = LeesEdwardsBox { strain: self.bx.strain + d_gamma, ..self.bx };
+        for r in &mut self.rods {
+            let mut x = r.position;
+            x.x += d_gamma * r.position.y;
+            let w = new_box.wrap(x);
+            r.position = w.position;
+            r.y_images += w.y_images;
+        }
+        self.bx = new_box;
+        self.rebuild_if_needed();
+        let virial_before = self.totals.virial_xy;
+        self.refresh_forces();
+        self.energy.work -= 0.5 * (virial_before + self.totals.virial_xy) * d_gamma;
+    }
+
+    fn minimise(&mut self, options: &FireOptions) -> FireReport {
+        self.fire(options)
+    }
+
+    fn observe(&self) -> Observables {
+        self.observables()
+    }
+
+    fn mark_reference(&mut self) {
+        self.set_reference();
+    }
+
+    fn export_state(&self) -> SystemState {
+        self.state()
+    }
+
+    fn import_state(&mut self, state: &SystemState) -> Result<(), EngineError> {
+        self.load_state(state)
+    }
+
+    fn forces(&self) -> ForceSnapshot {
+        ForceSnapshot { forces: self.force.clone(), torques: self.torque.clone() }
+    }
+
+    fn counters(&self) -> WorkCounters {
+        self.counters
+    }
+}
+
+/// The processor's name from /proc/cpuinfo where there is one.
+pub fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|m| m.trim().to_string()))
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string())
+}
+
+pub(crate) fn check_configuration(c: &Configuration, skin: Real) -> Result<(), EngineError> {
+    check_box(&c.bx, &c.shapes, skin)?;
+    for (i, (p, n)) in c.positions.iter().zip(&c.axes).enumerate() {
+        if !p.is_finite() || !n.is_finite() || n.norm2() == 0.0 {
+            return Err(EngineError::InvalidInput(format!("particle {i}: position {p:?} or axis {n:?} is not usable")));
+        }
+    }
+    for (i, s) in c.shapes.iter().enumerate() {
+        if !(s.diameter > 0.0 && s.length >= 0.0 && s.mass > 0.0) {
+            return Err(EngineError::InvalidInput(format!("particle {i}: shape {s:?} needs d > 0, l >= 0, m > 0")));
+        }
+    }
+    Ok(())
+}

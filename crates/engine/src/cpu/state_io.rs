@@ -1,0 +1,186 @@
+//! Export and import of the complete state (checkpoints).
+//!
+//! Import rebuilds the neighbour table from the positions, puts the springs and reference overlaps back
+//! into their slots, and restores the last force evaluation of every contact from the saved forces and the
+//! (deterministic) contact geometry, so that the next half kick and the work integral continue exactly.
+
+use super::{check_configuration, CpuBackend, RodProps, RodState};
+use crate::contact::{contact_geometry, Body, PairResult};
+use crate::error::EngineError;
+use crate::history::ContactHistory;
+use crate::state::{Configuration, ContactEntry, SystemState};
+use crate::vec3::{Real, Vec3};
+
+impl CpuBackend {
+    pub(super) fn state(&self) -> SystemState {
+        let cap = self.list.capacity;
+        let mut contacts = Vec::new();
+        for i in 0..self.rods.len() {
+            for (k, &j) in self.list.row(i).iter().enumerate() {
+                let slot = i * cap + k;
+                let r = &self.results[slot];
+                let spring = self.history.springs.get(slot).copied().unwrap_or(Vec3::ZERO);
+                let reference_overlap = self.history.reference_overlap.get(slot).copied().unwrap_or(Real::NAN);
+                if r.in_contact || spring != Vec3::ZERO || !reference_overlap.is_nan() {
+                    contacts.push(ContactEntry {
+                        i: i as u32,
+                        j,
+                        spring,
+                        reference_overlap,
+                        force: r.force,
+                        tangential_force: r.tangential_force,
+                        sliding: r.sliding,
+                        in_contact: r.in_contact,
+                    });
+                }
+            }
+        }
+        SystemState {
+            configuration: Configuration {
+                bx: self.bx,
+                shapes: self.shapes(),
+                positions: self.rods.iter().map(|r| r.position).collect(),
+                axes: self.rods.iter().map(|r| r.axis).collect(),
+            },
+            velocities: self.rods.iter().map(|r| r.velocity).collect(),
+            angular_momenta: self.rods.iter().map(|r| r.angular_momentum).collect(),
+            y_images: self.rods.iter().map(|r| r.y_images).collect(),
+            time: self.time,
+            step: self.step,
+            law: self.law,
+            drive: self.drive,
+            time_step: self.time_step,
+            skin: self.options.skin,
+            contacts,
+            has_springs: self.history.has_springs(),
+            has_reference: self.history.has_reference(),
+            energy: self.energy,
+            reference_y: self.reference_y.clone(),
+        }
+    }
+
+    pub(super) fn load_state(&mut self, s: &SystemState) -> Result<(), EngineError> {
+        let c = &s.configuration;
+        let n = c.len();
+        for (what, len) in [("velocities", s.velocities.len()), ("angular momenta", s.angular_momenta.len()), ("y images", s.y_images.len())] {
+            if len != n {
+                return Err(EngineError::StateMismatch(format!("{n} particles but {len} {what}")));
+            }
+        }
+        if !s.reference_y.is_empty() && s.reference_y.len() != n {
+            return Err(EngineError::StateMismatch(format!("{n} particles but {} reference heights", s.reference_y.len())));
+        }
+        if !(s.skin > 0.0 && s.skin.is_finite()) {
+            return Err(EngineError::InvalidInput(format!("skin {} must be positive", s.skin)));
+        }
+        check_configuration(c, s.skin)?;
+        let kind = s.law.kind().map_err(EngineError::InvalidLaw)?;
+        self.options.skin = s.skin;
+        self.props = c
+            .shapes
+            .iter()
+            .map(|&shape| RodProps { shape, half_length: 0.5 * shape.length, inertia: shape.inertia() })
+            .collect();
+        self.rods = (0..n)
+            .map(|i| {
+                let axis = c.axes[i].normalized();
+                RodState {
+                    position: c.bx.wrap(c.positions[i]).position,
+                    axis,
+                    velocity: s.velocities[i],
+                    angular_momentum: s.angular_momenta[i],
+                    y_images: s.y_images[i],
+                    drift: Vec3::ZERO,
+                    axis_at_build: axis,
+                }
+            })
+            .collect();
+        self.bx = c.bx;
+        self.time = s.time;
+        self.step = s.step;
+        self.law = s.law;
+        self.kind = kind;
+        self.drive = s.drive;
+        self.time_step = s.time_step;
+        self.energy = s.energy;
+        self.reference_y = s.reference_y.clone();
+        if let crate::state::TimeStepChoice::Fixed(dt) = s.time_step {
+            self.check_time_step(dt, &s.law)?;
+        }
+        self.update_time_step();
+        self.history = ContactHistory::default();
+        self.rebuild();
+
+        // history and the last force of every saved contact into the new slots
+        let cap = self.list.capacity;
+        let slots = self.list.slots();
+        self.history.set_springs(s.has_springs && kind.has_spring(), slots);
+        if s.has_reference {
+            self.history.reference_overlap = vec![Real::NAN; slots];
+        }
+        self.results.iter_mut().for_each(|r| *r = PairResult::default());
+        let bx = self.bx;
+        let offset = bx.lees_edwards_offset();
+        for e in &s.contacts {
+            let (i, j) = (e.i as usize, e.j as usize);
+            if i >= n || j >= n || i >= j {
+                return Err(EngineError::StateMismatch(format!("contact ({i}, {j}) is not a pair of this system in canonical order")));
+            }
+            let k = self.list.row(i).binary_search(&e.j).map_err(|_| {
+                EngineError::StateMismatch(format!("saved contact ({i}, {j}) is farther apart than the neighbour cut-off"))
+            })?;
+            let slot = i * cap + k;
+            if self.history.has_springs() {
+                self.history.springs[slot] = e.spring;
+            }
+            if self.history.has_reference() {
+                self.history.reference_overlap[slot] = e.reference_overlap;
+            }
+            let body = |q: usize| Body {
+                position: self.rods[q].position,
+                axis: self.rods[q].axis,
+                half_length: self.props[q].half_length,
+                diameter: self.props[q].shape.diameter,
+                velocity: Vec3::ZERO,
+                angular_velocity: Vec3::ZERO,
+            };
+            if let (true, Some(g)) = (e.in_contact, contact_geometry(&bx, offset, &body(i), &body(j))) {
+                {
+                    self.results[slot] = PairResult {
+                        force: e.force,
+                        tangential_force: e.tangential_force,
+                        torque_i: g.lever_i.cross(e.force),
+                        torque_j: -g.lever_j.cross(e.force),
+                        separation: g.separation,
+                        overlap: g.overlap,
+                        viscous_power: 0.0,
+                        coulomb_loss: 0.0,
+                        in_contact: true,
+                        is_end: g.is_end,
+                        sliding: e.sliding,
+                    };
+                }
+            }
+        }
+        // row sums as the pair pass forms them, then the gather
+        for i in 0..n {
+            let mut sums = super::RowSums::default();
+            for (k, &j) in self.list.row(i).iter().enumerate() {
+                let r = &self.results[i * cap + k];
+                if r.in_contact {
+                    sums.virial_xy += r.force.x * r.separation.y;
+                    sums.elastic_energy += 0.5 * self.law.k_n * r.overlap * r.overlap;
+                    let d_ij = 0.5 * (self.props[i].shape.diameter + self.props[j as usize].shape.diameter);
+                    sums.max_overlap_ratio = sums.max_overlap_ratio.max(r.overlap / d_ij);
+                }
+            }
+            self.row_sums[i] = sums;
+        }
+        self.gather();
+        if s.contacts.is_empty() {
+            // a fresh configuration: evaluate the law
+            self.refresh_forces();
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,132 @@
+//! FIRE 2.0 (Guenole et al., Comput. Mater. Sci. 175, 109584, 2020): the scalar control shared by
+//! every backend, and the options and report of a minimisation.
+//!
+//! The dynamics is semi-implicit Euler on translations (`u`, force `F`) and rotations (angular momentum
+//! `L`, torque `tau`); the power is `P = sum F.u + tau.w`. Mixing is done separately for the translational
+//! and the rotational parts (`u <- (1 - a) u + a |u| F/|F|`, the same for `L` with `tau`, norms over all
+//! particles), so that the two kinds of coordinate need no common unit. On `P <= 0` the configuration is
+//! moved back by half a step and the velocities are zeroed. Convergence: the largest force and the largest
+//! torque over half length both fall under the tolerance.
+
+use crate::vec3::Real;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FireOptions {
+    /// Tolerance on `max |F_i|` and `max |tau_i| / (l_i/2)`, in `k_n d`.
+    pub force_tolerance: Real,
+    pub max_iterations: u64,
+    /// Initial step, as a fraction of the elastic law's stability limit.
+    pub dt_start: Real,
+    pub dt_max: Real,
+    pub dt_min: Real,
+    pub n_delay: u32,
+    pub f_inc: Real,
+    pub f_dec: Real,
+    pub alpha_start: Real,
+    pub f_alpha: Real,
+    /// Give up after this many consecutive uphill steps.
+    pub n_negative_max: u32,
+    /// Record the energy every this many iterations in the report.
+    pub trace_every: u64,
+}
+
+impl Default for FireOptions {
+    fn default() -> Self {
+        FireOptions {
+            force_tolerance: 1e-10,
+            max_iterations: 1_000_000,
+            dt_start: 0.1,
+            dt_max: 0.5,
+            dt_min: 0.002,
+            n_delay: 20,
+            f_inc: 1.1,
+            f_dec: 0.5,
+            alpha_start: 0.25,
+            f_alpha: 0.99,
+            n_negative_max: 2000,
+            trace_every: 100,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FireReport {
+    pub converged: bool,
+    pub iterations: u64,
+    /// Elastic energy at the end, `sum 1/2 k_n delta^2`.
+    pub energy: Real,
+    pub max_force: Real,
+    pub max_torque_over_half_length: Real,
+    /// `(iteration, energy)` every `trace_every` iterations, and at the end.
+    pub energy_trace: Vec<(u64, Real)>,
+    /// Why it stopped when it did not converge.
+    pub stop_reason: Option<String>,
+}
+
+/// What the control asks the backend to do before the next Euler step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FireAction {
+    /// Continue; mix with this `alpha`.
+    Continue { alpha: Real },
+    /// Move back by `-0.5 dt v` (with the new `dt`), zero the velocities, then continue.
+    Backtrack,
+    /// Too many uphill steps: stop.
+    Stop,
+}
+
+/// The scalar state of FIRE 2.0. `dt` is in absolute time units.
+#[derive(Clone, Copy, Debug)]
+pub struct FireControl {
+    pub dt: Real,
+    pub alpha: Real,
+    dt_max: Real,
+    dt_min: Real,
+    n_positive: u32,
+    n_negative: u32,
+    iteration: u64,
+    o: FireOptions,
+}
+
+impl FireControl {
+    /// `dt_unit` is the elastic law's stability limit; the options' steps are fractions of it.
+    pub fn new(o: &FireOptions, dt_unit: Real) -> Self {
+        FireControl {
+            dt: o.dt_start * dt_unit,
+            alpha: o.alpha_start,
+            dt_max: o.dt_max * dt_unit,
+            dt_min: o.dt_min * dt_unit,
+            n_positive: 0,
+            n_negative: 0,
+            iteration: 0,
+            o: *o,
+        }
+    }
+
+    /// Update the control from the power `P` of the current velocities.
+    pub fn on_power(&mut self, power: Real) -> FireAction {
+        let i = self.iteration;
+        self.iteration += 1;
+        if power > 0.0 {
+            self.n_positive += 1;
+            self.n_negative = 0;
+            if self.n_positive > self.o.n_delay {
+                self.dt = (self.dt * self.o.f_inc).min(self.dt_max);
+                self.alpha *= self.o.f_alpha;
+            }
+            FireAction::Continue { alpha: self.alpha }
+        } else {
+            self.n_positive = 0;
+            self.n_negative += 1;
+            if self.n_negative > self.o.n_negative_max {
+                return FireAction::Stop;
+            }
+            // initial delay: no step decrease during the first n_delay iterations
+            if i >= self.o.n_delay as u64 && self.dt * self.o.f_dec >= self.dt_min {
+                self.dt *= self.o.f_dec;
+                self.alpha = self.o.alpha_start;
+            }
+            FireAction::Backtrack
+        }
+    }
+}

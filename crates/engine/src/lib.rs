@@ -1,0 +1,83 @@
+//! # rodpack-engine
+//!
+//! The simulation state of a packing of frictional spherocylinders and the operations on it: contact
+//! geometry, the Cundall-Strack contact law, neighbour lists, velocity-Verlet dynamics under Lees-Edwards
+//! shear, and FIRE minimisation. It knows nothing of files, campaigns or YAML; `rodpack-protocols`
+//! composes its operations into prepare/ramp/oscillate/quasistatic runs.
+//!
+//! The physics is `MODEL.md` (in `shared/`), implemented here once:
+//!
+//! | concept | home |
+//! |---|---|
+//! | 3-vectors, the precision (`Real = f64`) | [`vec3`] |
+//! | rod shape, volume, inertia of a spherocylinder | [`particle`] |
+//! | periodic box, Lees-Edwards offset, minimum image, wrapping | [`boundary`] |
+//! | closest points of two backbones (parallel, crossing, end/side) | [`geometry`] |
+//! | one pair: lever arms, Cundall-Strack law in four compile-time variants | [`contact`] |
+//! | Verlet list by sub-segment cells, O(N) for long rods | [`neighbour`] |
+//! | tangential springs carried across rebuilds | [`history`] |
+//! | stability limit and default time step | [`time_step`] |
+//! | the imposed strain (rest, steady, oscillatory) | [`drive`] |
+//! | FIRE 2.0 control | [`fire`] |
+//! | stress, contact statistics, energy budget | [`observables`] |
+//! | random initial configurations (bidisperse, isotropic) | [`packing`] |
+//! | checkpointable state | [`state`] |
+//! | the interface of every backend | [`backend`] |
+//! | the double-precision reference backend | [`cpu`] |
+//!
+//! ```
+//! use rodpack_engine::prelude::*;
+//!
+//! // two crossed rods of aspect ratio 4, slightly overlapping, in a box of 20
+//! let shape = Shape::with_aspect_ratio(1.0, 4.0);
+//! let configuration = Configuration {
+//!     bx: LeesEdwardsBox::cubic(20.0),
+//!     shapes: vec![shape, shape],
+//!     positions: vec![Vec3::new(10.0, 10.0, 10.0), Vec3::new(10.0, 10.0, 10.95)],
+//!     axes: vec![Vec3::X, Vec3::Y],
+//! };
+//! let mut engine = CpuBackend::new(configuration, ContactParameters::standard(0.5), CpuOptions::default()).unwrap();
+//! let before = engine.observe();
+//! assert_eq!(before.contacts, 1);
+//! engine.set_drive(Drive::Steady { rate: 1e-3 });
+//! engine.advance(100).unwrap();
+//! assert!(engine.observe().energies.kinetic() > 0.0);
+//! ```
+//!
+//! Units: lengths in the small diameter `d = 1`, mass `m = 1`, time `sqrt(m/k_n)`, stress `k_n/d`.
+//!
+//! What the engine does not do: choose protocols, sample schedules or files; it reports observables when
+//! asked and keeps integrals (work, dissipation) between samples.
+
+pub mod backend;
+pub mod boundary;
+pub mod contact;
+pub mod cpu;
+pub mod drive;
+pub mod error;
+pub mod fire;
+pub mod geometry;
+pub mod history;
+pub mod neighbour;
+pub mod observables;
+pub mod packing;
+pub mod particle;
+pub mod state;
+pub mod time_step;
+pub mod vec3;
+
+/// The names most users need.
+pub mod prelude {
+    pub use crate::backend::{Backend, BackendInfo, ForceSnapshot};
+    pub use crate::boundary::LeesEdwardsBox;
+    pub use crate::contact::{ContactParameters, LawKind};
+    pub use crate::cpu::{CpuBackend, CpuOptions};
+    pub use crate::drive::Drive;
+    pub use crate::error::EngineError;
+    pub use crate::fire::{FireOptions, FireReport};
+    pub use crate::observables::{Energies, Observables};
+    pub use crate::packing::random_configuration;
+    pub use crate::particle::Shape;
+    pub use crate::state::{Configuration, SystemState};
+    pub use crate::vec3::{Real, Vec3};
+}

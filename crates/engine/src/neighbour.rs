@@ -1,0 +1,325 @@
+//! Verlet neighbour list of rod pairs, built in O(N) by binning sub-segments of each rod.
+//!
+//! A pair `(i, j)` is listed when the distance of the backbones is below `d_ij + skin`. Long rods
+//! would make cells sized by whole rods hold most of the box, so each rod is cut into sub-segments no
+//! longer than about `d_max + skin`; their centres are binned in cells of edge
+//! `rc = d_max + skin + 2 h_sub` (any two backbones closer than `d_ij + skin` have two sub-segment centres
+//! closer than `rc`). The candidate partners found through the 27 neighbour cells (the cells across a
+//! y face are found through the Lees-Edwards offset) are then checked on the exact backbone distance.
+//!
+//! The list is a fixed-capacity table: row `i` holds the partners `j > i` in ascending order in slots
+//! `i * capacity ..`. The contact history lives in the same slots (see `crate::history`). A row that
+//! would not fit grows the capacity for every row and the build is redone: nothing is truncated.
+//! A reverse index lists, for every particle, the slots where it is the partner, in ascending order of
+//! the row, so that gathering forces is a fixed-order sum.
+
+use crate::boundary::LeesEdwardsBox;
+use crate::geometry::closest_points_segment_segment;
+use crate::vec3::{Real, Vec3};
+use rayon::prelude::*;
+
+/// One particle's shape and pose, as the list needs it.
+#[derive(Clone, Copy, Debug)]
+pub struct Segment {
+    pub centre: Vec3,
+    pub axis: Vec3,
+    pub half_length: Real,
+    pub diameter: Real,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct NeighbourList {
+    /// Slots per row.
+    pub capacity: usize,
+    /// Number of partners in each row.
+    pub count: Vec<u32>,
+    /// `partner[i * capacity + k]`: the k-th partner of i (ascending, all `> i`); `u32::MAX` in unused slots.
+    pub partner: Vec<u32>,
+    /// Reverse index: for particle j, `reverse_slots[reverse_offsets[j]..reverse_offsets[j + 1]]` are the
+    /// slots whose partner is j, in ascending order.
+    pub reverse_offsets: Vec<u32>,
+    pub reverse_slots: Vec<u32>,
+    /// Number of times the capacity was grown (overflow detected and handled).
+    pub grow_count: u32,
+}
+
+/// Cell grid and sub-segment sizes for a build.
+#[derive(Clone, Copy, Debug)]
+struct Grid {
+    cells: [usize; 3],
+    width: [Real; 3],
+    cutoff: Real,
+}
+
+impl NeighbourList {
+    pub fn slots(&self) -> usize {
+        self.count.len() * self.capacity
+    }
+
+    pub fn pair_count(&self) -> usize {
+        self.count.iter().map(|&c| c as usize).sum()
+    }
+
+    /// The partners of row i.
+    pub fn row(&self, i: usize) -> &[u32] {
+        &self.partner[i * self.capacity..i * self.capacity + self.count[i] as usize]
+    }
+
+    /// Rebuild from the current configuration. `skin` is the extra backbone distance listed beyond contact.
+    pub fn build(&mut self, bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) {
+        let rows = candidate_rows(bx, rods, skin);
+        let needed = rows.iter().map(Vec::len).max().unwrap_or(0).max(1);
+        if needed > self.capacity {
+            if self.capacity > 0 {
+                self.grow_count += 1;
+                tracing::debug!(old = self.capacity, needed, "neighbour table overflow: growing capacity");
+            }
+            // headroom so that small rearrangements do not grow the table again
+            self.capacity = needed + needed / 4 + 2;
+        }
+        let cap = self.capacity;
+        let n = rods.len();
+        self.count.clear();
+        self.count.extend(rows.iter().map(|r| r.len() as u32));
+        self.partner.clear();
+        self.partner.resize(n * cap, u32::MAX);
+        for (i, r) in rows.iter().enumerate() {
+            self.partner[i * cap..i * cap + r.len()].copy_from_slice(r);
+        }
+        // reverse index by counting sort over rows in ascending order
+        let mut offsets = vec![0u32; n + 1];
+        for r in &rows {
+            for &j in r {
+                offsets[j as usize + 1] += 1;
+            }
+        }
+        for k in 0..n {
+            offsets[k + 1] += offsets[k];
+        }
+        let mut fill = offsets.clone();
+        let mut slots = vec![0u32; offsets[n] as usize];
+        for (i, r) in rows.iter().enumerate() {
+            for (k, &j) in r.iter().enumerate() {
+                let at = &mut fill[j as usize];
+                slots[*at as usize] = (i * cap + k) as u32;
+                *at += 1;
+            }
+        }
+        self.reverse_offsets = offsets;
+        self.reverse_slots = slots;
+    }
+}
+
+/// Largest pair centre distance along y that a listed pair can have: the bound the rebuild rule needs
+/// for the affine part of the relative motion.
+pub fn max_listed_centre_distance(rods: &[Segment], skin: Real) -> Real {
+    let (h, d) = rods.iter().fold((0.0 as Real, 0.0 as Real), |(h, d), r| (h.max(r.half_length), d.max(r.diameter)));
+    2.0 * h + d + skin
+}
+
+fn grid(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> (Grid, Real) {
+    let d_max = rods.iter().map(|r| r.diameter).fold(0.0, Real::max);
+    // sub-segments of length at most d_max + skin
+    let target = d_max + skin;
+    let h_sub_max = rods
+        .iter()
+        .map(|r| r.half_length / (2.0 * r.half_length / target).ceil().max(1.0))
+        .fold(0.0, Real::max);
+    let cutoff = d_max + skin + 2.0 * h_sub_max;
+    let l = [bx.lengths.x, bx.lengths.y, bx.lengths.z];
+    let mut cells = [1usize; 3];
+    let mut width = l;
+    for a in 0..3 {
+        let c = (l[a] / cutoff).floor() as usize;
+        // fewer than three cells would make neighbour cells repeat: search the whole direction instead
+        if c >= 3 {
+            cells[a] = c.min(1 << 10);
+            width[a] = l[a] / cells[a] as Real;
+        }
+    }
+    (Grid { cells, width, cutoff }, target)
+}
+
+/// Sub-segment centres of rod i: `m` pieces of equal length.
+fn sub_segments(r: &Segment, target: Real) -> impl Iterator<Item = Vec3> + '_ {
+    let m = (2.0 * r.half_length / target).ceil().max(1.0) as usize;
+    (0..m).map(move |k| r.centre + r.axis * (r.half_length * (2.0 * (k as Real + 0.5) / m as Real - 1.0)))
+}
+
+fn cell_coord(p: Real, width: Real, cells: usize) -> usize {
+    ((p / width).floor().max(0.0) as usize).min(cells - 1)
+}
+
+/// For every rod, its partners of higher index within `d_ij + skin`, ascending.
+fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<u32>> {
+    let (g, target) = grid(bx, rods, skin);
+    let [nx, ny, nz] = g.cells;
+    let ncell = nx * ny * nz;
+    let cell_of = |p: Vec3| {
+        let w = bx.wrap(p).position;
+        let cx = cell_coord(w.x, g.width[0], nx);
+        let cy = cell_coord(w.y, g.width[1], ny);
+        let cz = cell_coord(w.z, g.width[2], nz);
+        ((cz * ny + cy) * nx + cx, w)
+    };
+    // bin sub-segment centres: counting sort by cell, stable in particle order
+    let mut entries: Vec<(usize, u32, Vec3)> = Vec::new();
+    for (i, r) in rods.iter().enumerate() {
+        for c in sub_segments(r, target) {
+            let (cell, w) = cell_of(c);
+            entries.push((cell, i as u32, w));
+        }
+    }
+    let mut start = vec![0usize; ncell + 1];
+    for e in &entries {
+        start[e.0 + 1] += 1;
+    }
+    for k in 0..ncell {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut binned = vec![(0u32, Vec3::ZERO); entries.len()];
+    for e in &entries {
+        binned[fill[e.0]] = (e.1, e.2);
+        fill[e.0] += 1;
+    }
+    let offset = bx.lees_edwards_offset();
+    let rc2 = g.cutoff * g.cutoff;
+
+    (0..rods.len())
+        .into_par_iter()
+        .map(|i| {
+            let ri = &rods[i];
+            let mut cand: Vec<u32> = Vec::new();
+            for c in sub_segments(ri, target) {
+                let (_, w) = cell_of(c);
+                let cy = cell_coord(w.y, g.width[1], ny) as isize;
+                let cz = cell_coord(w.z, g.width[2], nz) as isize;
+                let span = |n: usize| if n >= 3 { -1isize..=1 } else { 0..=0 };
+                for dz in span(nz) {
+                    let z = (cz + dz).rem_euclid(nz as isize) as usize;
+                    for dy in span(ny) {
+                        let yy = cy + dy;
+                        // rows across a y face hold images displaced by +-Delta along x
+                        let k_img = if yy < 0 { -1.0 } else if yy >= ny as isize { 1.0 } else { 0.0 };
+                        let y = yy.rem_euclid(ny as isize) as usize;
+                        // at most three cells, distinct since nx >= 3 and the width is at least the cut-off
+                        let (lo, hi) = if nx >= 3 {
+                            let xq = w.x - k_img * offset;
+                            let lo = ((xq - g.cutoff) / g.width[0]).floor() as isize;
+                            (lo, ((xq + g.cutoff) / g.width[0]).floor() as isize)
+                        } else {
+                            (0, 0)
+                        };
+                        for x in (lo..=hi).map(|x| x.rem_euclid(nx as isize) as usize) {
+                            let cell = (z * ny + y) * nx + x;
+                            for &(j, cj) in &binned[start[cell]..start[cell + 1]] {
+                                if (j as usize) <= i {
+                                    continue;
+                                }
+                                let mut d = w - cj;
+                                bx.minimum_image_with_offset(&mut d, offset);
+                                if d.norm2() < rc2 {
+                                    cand.push(j);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            cand.sort_unstable();
+            cand.dedup();
+            cand.retain(|&j| {
+                let rj = &rods[j as usize];
+                let d = bx.minimum_image(ri.centre - rj.centre);
+                let cp = closest_points_segment_segment(d, ri.axis, ri.half_length, rj.axis, rj.half_length);
+                cp.distance < 0.5 * (ri.diameter + rj.diameter) + skin
+            });
+            cand
+        })
+        .collect()
+}
+
+/// Pairs within `d_ij + skin` by checking every pair: the O(N^2) oracle for tests and small systems.
+pub fn brute_force_pairs(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<(u32, u32)> {
+    let mut out = Vec::new();
+    for i in 0..rods.len() {
+        for j in i + 1..rods.len() {
+            let (ri, rj) = (&rods[i], &rods[j]);
+            let d = bx.minimum_image(ri.centre - rj.centre);
+            let cp = closest_points_segment_segment(d, ri.axis, ri.half_length, rj.axis, rj.half_length);
+            if cp.distance < 0.5 * (ri.diameter + rj.diameter) + skin {
+                out.push((i as u32, j as u32));
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn random_rods(n: usize, edge: Real, alpha: Real, seed: u64) -> Vec<Segment> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|k| {
+                let d = if k % 2 == 0 { 1.0 } else { 1.4 };
+                let z: Real = rng.gen_range(-1.0..1.0);
+                let ph: Real = rng.gen_range(0.0..std::f64::consts::TAU);
+                let s = (1.0 - z * z).sqrt();
+                Segment {
+                    centre: Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge)),
+                    axis: Vec3::new(s * ph.cos(), s * ph.sin(), z),
+                    half_length: 0.5 * alpha * d,
+                    diameter: d,
+                }
+            })
+            .collect()
+    }
+
+    fn listed_pairs(nl: &NeighbourList) -> Vec<(u32, u32)> {
+        (0..nl.count.len()).flat_map(|i| nl.row(i).iter().map(move |&j| (i as u32, j))).collect()
+    }
+
+    #[test]
+    fn cell_build_finds_exactly_the_brute_force_pairs_under_lees_edwards() {
+        for (alpha, edge, strain) in [(4.0, 20.0, 0.0), (10.0, 45.0, 0.37), (10.0, 45.0, 7.81), (1.0, 9.0, 0.5)] {
+            let rods = random_rods(300, edge, alpha, 7);
+            let bx = LeesEdwardsBox { lengths: Vec3::new(edge, edge, edge), strain };
+            let mut nl = NeighbourList::default();
+            nl.build(&bx, &rods, 0.3);
+            assert_eq!(listed_pairs(&nl), brute_force_pairs(&bx, &rods, 0.3), "alpha {alpha} strain {strain}");
+        }
+    }
+
+    #[test]
+    fn reverse_index_lists_every_slot_once_in_order() {
+        let rods = random_rods(200, 15.0, 3.0, 3);
+        let bx = LeesEdwardsBox { lengths: Vec3::new(15.0, 15.0, 15.0), strain: 0.2 };
+        let mut nl = NeighbourList::default();
+        nl.build(&bx, &rods, 0.4);
+        let mut seen = 0;
+        for j in 0..rods.len() {
+            let s = &nl.reverse_slots[nl.reverse_offsets[j] as usize..nl.reverse_offsets[j + 1] as usize];
+            assert!(s.windows(2).all(|w| w[0] < w[1]));
+            for &slot in s {
+                assert_eq!(nl.partner[slot as usize], j as u32);
+            }
+            seen += s.len();
+        }
+        assert_eq!(seen, nl.pair_count());
+    }
+
+    #[test]
+    fn overflowing_rows_grow_the_table_instead_of_truncating() {
+        let rods = random_rods(200, 12.0, 3.0, 5);
+        let bx = LeesEdwardsBox::cubic(12.0);
+        let mut nl = NeighbourList { capacity: 1, ..Default::default() };
+        nl.build(&bx, &rods, 0.4);
+        assert!(nl.grow_count == 1 && nl.capacity > 1);
+        assert_eq!(listed_pairs(&nl), brute_force_pairs(&bx, &rods, 0.4));
+    }
+}

@@ -1,0 +1,86 @@
+//! What a backend reports at a sample point (MODEL.md, "Stress and observables").
+//!
+//! Stresses are in `k_n / d`, energies in `k_n d^2`. `P_ab = (1/V) sum_contacts F^a D^b` with `F` the force
+//! on i and `D = R_i - R_j`; `shear_stress = -P_xy` of the contact part (positive when the packing resists
+//! a positive strain). The kinetic part `(1/V) sum m u^a u^b` is reported separately and does not enter
+//! `shear_stress` or the work: the equations of motion carry no SLLOD term (see `crate::cpu`).
+
+use crate::vec3::{Real, Vec3};
+use serde::{Deserialize, Serialize};
+
+pub type Tensor = [[Real; 3]; 3];
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Energies {
+    /// `E_n = sum 1/2 k_n delta^2`.
+    pub normal: Real,
+    /// `E_t = sum 1/2 k_t |xi|^2`.
+    pub tangential: Real,
+    /// `sum 1/2 m u^2` (peculiar velocities).
+    pub kinetic_translational: Real,
+    /// `sum 1/2 L.w`.
+    pub kinetic_rotational: Real,
+    /// Work of the imposed strain since the reference point, `V int sigma dgamma`.
+    pub work: Real,
+    /// `int sum (c_n v_n^2 + c_t v_t^2) dt` since the reference point.
+    pub viscous_dissipation: Real,
+    /// Spring energy removed by the Coulomb cap since the reference point.
+    pub coulomb_dissipation: Real,
+    /// `W - dE_pot - dE_kin - D_visc - D_coulomb` since the reference point.
+    pub balance_residual: Real,
+}
+
+impl Energies {
+    pub fn potential(&self) -> Real {
+        self.normal + self.tangential
+    }
+    pub fn kinetic(&self) -> Real {
+        self.kinetic_translational + self.kinetic_rotational
+    }
+    /// The balance residual relative to the work (`NaN` when no work was done).
+    pub fn relative_balance_residual(&self) -> Real {
+        self.balance_residual / self.work.abs()
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Observables {
+    pub step: u64,
+    pub time: Real,
+    pub strain: Real,
+    pub strain_rate: Real,
+    /// Contact (virial) part of the pressure tensor.
+    pub contact_stress: Tensor,
+    /// Kinetic part of the pressure tensor.
+    pub kinetic_stress: Tensor,
+    /// `tr(P_contact)/3`.
+    pub pressure: Real,
+    /// `-P_xy` of the contact part.
+    pub shear_stress: Real,
+    /// `shear_stress` from the normal and the tangential parts of the contact forces.
+    pub shear_stress_normal: Real,
+    pub shear_stress_tangential: Real,
+    /// `shear_stress` from side contacts and from end contacts.
+    pub shear_stress_side: Real,
+    pub shear_stress_end: Real,
+    pub contacts: usize,
+    /// `z = 2 N_c / N`.
+    pub contact_number: Real,
+    pub end_contact_fraction: Real,
+    pub sliding_contacts: usize,
+    /// `<xi.xi>` over contacts.
+    pub spring_mean_square: Real,
+    /// `<delta^2>` over contacts.
+    pub overlap_mean_square: Real,
+    /// `<(delta - delta_0)^2>` over the contacts present at the reference point that still exist.
+    pub reference_overlap_change_mean_square: Real,
+    /// How many of the reference contacts still exist.
+    pub reference_contacts_remaining: usize,
+    /// `(1/N) sum (Y_i - Y_i(0))^2` from unwrapped coordinates, since the reference point.
+    pub nonaffine_y_mean_square: Real,
+    /// Largest `delta / d_ij`.
+    pub max_overlap_ratio: Real,
+    /// `sum m u` (should stay zero).
+    pub momentum: Vec3,
+    pub energies: Energies,
+}

@@ -1,0 +1,39 @@
+//! The time step: its stability limit from the stiffest two-body mode, and the default.
+//!
+//! A contact couples two rods through springs (`k_n`, `k_t`) and dashpots (`c_n`, `c_t`) acting at a
+//! point of their surfaces. The largest inverse effective mass a contact force can see on one rod is
+//! `1/m + a^2/I_par + ((l/2)^2 + a^2)/I_perp` ([`Shape::max_inverse_mass`]); for a pair it is at most twice
+//! the largest over the species present (the smallest rods included). With `kappa` that pair value,
+//! `k = max(k_n, k_t)` and `c = max(c_n, c_t)`, the damped oscillator `x'' = -k kappa x - c kappa x'`
+//! integrated by velocity Verlet (dashpots on the half-step velocity) is stable for
+//!
+//! `dt < dt_limit = 2 / (sqrt(k kappa + (c kappa / 2)^2) + c kappa / 2)`,
+//!
+//! which is `2/omega` undamped and `2/(c kappa)` for a pure dashpot. The default step is
+//! `dt_limit / 16`: 50 steps per period of the stiffest undamped mode.
+
+use crate::contact::ContactParameters;
+use crate::particle::Shape;
+use crate::vec3::Real;
+
+/// Default step as a fraction of the stability limit.
+pub const DEFAULT_FRACTION_OF_LIMIT: Real = 1.0 / 16.0;
+
+/// Stability limit of velocity Verlet for this law and these shapes.
+pub fn stability_limit(law: &ContactParameters, shapes: &[Shape]) -> Real {
+    let kappa = 2.0 * shapes.iter().map(Shape::max_inverse_mass).fold(0.0, Real::max);
+    let k = law.k_n.max(law.k_t);
+    let c = law.c_n.max(law.c_t);
+    let half_damping = 0.5 * c * kappa;
+    let denom = (k * kappa + half_damping * half_damping).sqrt() + half_damping;
+    if denom > 0.0 {
+        2.0 / denom
+    } else {
+        Real::INFINITY
+    }
+}
+
+/// The default time step, `stability_limit / 16`.
+pub fn default_time_step(law: &ContactParameters, shapes: &[Shape]) -> Real {
+    stability_limit(law, shapes) * DEFAULT_FRACTION_OF_LIMIT
+}
