@@ -119,7 +119,7 @@ mod tests {
     fn crossing_the_y_face_shifts_x_by_the_offset() {
         let mut b = LeesEdwardsBox::cubic(10.0);
         b.strain = 0.25; // Delta = 2.5
-        // A near the top, B near the bottom: B's image above the box sits at x + 2.5.
+                         // A near the top, B near the bottom: B's image above the box sits at x + 2.5.
         let a = Vec3::new(5.0, 9.5, 5.0);
         let bpos = Vec3::new(3.0, 0.5, 5.0);
         let d = b.minimum_image(a - bpos);

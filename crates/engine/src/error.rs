@@ -5,7 +5,9 @@ use thiserror::Error;
 
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum EngineError {
-    #[error("time step {requested} is above the stability limit {limit:.6} of this contact law and these rods (default step {default:.6})")]
+    #[error(
+        "time step {requested} is above the stability limit {limit:.6} of this contact law and these rods (default step {default:.6})"
+    )]
     TimeStepAboveLimit { requested: Real, limit: Real, default: Real },
 
     #[error("box edge {edge:.3} is smaller than {required:.3} ({reason}); at this volume fraction at least {particles_needed} particles are needed")]

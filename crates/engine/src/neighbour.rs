@@ -121,10 +121,7 @@ fn grid(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> (Grid, Real) {
     let d_max = rods.iter().map(|r| r.diameter).fold(0.0, Real::max);
     // sub-segments of length at most d_max + skin
     let target = d_max + skin;
-    let h_sub_max = rods
-        .iter()
-        .map(|r| r.half_length / (2.0 * r.half_length / target).ceil().max(1.0))
-        .fold(0.0, Real::max);
+    let h_sub_max = rods.iter().map(|r| r.half_length / (2.0 * r.half_length / target).ceil().max(1.0)).fold(0.0, Real::max);
     let cutoff = d_max + skin + 2.0 * h_sub_max;
     let l = [bx.lengths.x, bx.lengths.y, bx.lengths.z];
     let mut cells = [1usize; 3];
@@ -201,7 +198,13 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
                     for dy in span(ny) {
                         let yy = cy + dy;
                         // rows across a y face hold images displaced by +-Delta along x
-                        let k_img = if yy < 0 { -1.0 } else if yy >= ny as isize { 1.0 } else { 0.0 };
+                        let k_img = if yy < 0 {
+                            -1.0
+                        } else if yy >= ny as isize {
+                            1.0
+                        } else {
+                            0.0
+                        };
                         let y = yy.rem_euclid(ny as isize) as usize;
                         // at most three cells, distinct since nx >= 3 and the width is at least the cut-off
                         let (lo, hi) = if nx >= 3 {

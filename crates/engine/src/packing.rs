@@ -31,9 +31,7 @@ pub fn random_configuration(n: usize, alpha: Real, phi: Real, seed: u64, skin: R
     let edge = (volume / phi).cbrt();
     let bx = LeesEdwardsBox::cubic(edge);
     check_box(&bx, &shapes, skin)?;
-    let positions = (0..n)
-        .map(|_| Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge)))
-        .collect();
+    let positions = (0..n).map(|_| Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge))).collect();
     let axes = (0..n).map(|_| random_unit_vector(&mut rng)).collect();
     Ok(Configuration { bx, shapes, positions, axes })
 }

@@ -49,8 +49,7 @@ impl Shape {
         let m_caps = self.mass * v_caps / v;
         Inertia {
             parallel: m_cyl * a * a / 2.0 + m_caps * 2.0 * a * a / 5.0,
-            perpendicular: m_cyl * (l * l / 12.0 + a * a / 4.0)
-                + m_caps * (2.0 * a * a / 5.0 + l * l / 4.0 + 3.0 * l * a / 8.0),
+            perpendicular: m_cyl * (l * l / 12.0 + a * a / 4.0) + m_caps * (2.0 * a * a / 5.0 + l * l / 4.0 + 3.0 * l * a / 8.0),
         }
     }
 

@@ -308,7 +308,9 @@ impl CpuBackend {
                 return Err(self.diagnose_instability());
             }
         }
-        if let Some(i) = self.rods.iter().position(|r| !(r.position.is_finite() && r.velocity.is_finite() && r.angular_momentum.is_finite())) {
+        if let Some(i) =
+            self.rods.iter().position(|r| !(r.position.is_finite() && r.velocity.is_finite() && r.angular_momentum.is_finite()))
+        {
             return Err(EngineError::Unstable {
                 step: self.step,
                 particle: i,
@@ -331,11 +333,13 @@ impl CpuBackend {
     }
 
     fn diagnose_instability(&self) -> EngineError {
-        let (particle, ratio) = self
-            .row_sums
-            .iter()
-            .enumerate()
-            .fold((0, 0.0), |(bi, bv), (i, s)| if s.max_overlap_ratio > bv || s.max_overlap_ratio.is_nan() { (i, s.max_overlap_ratio) } else { (bi, bv) });
+        let (particle, ratio) = self.row_sums.iter().enumerate().fold((0, 0.0), |(bi, bv), (i, s)| {
+            if s.max_overlap_ratio > bv || s.max_overlap_ratio.is_nan() {
+                (i, s.max_overlap_ratio)
+            } else {
+                (bi, bv)
+            }
+        });
         EngineError::Unstable {
             step: self.step,
             particle,
@@ -403,15 +407,9 @@ fn rotate_axis(r: &mut RodState, p: &RodProps, dt: Real) {
     }
 }
 
-
 impl Backend for CpuBackend {
     fn info(&self) -> BackendInfo {
-        BackendInfo {
-            name: "cpu".into(),
-            device: cpu_model(),
-            precision: "f64".into(),
-            threads: self.threads(),
-        }
+        BackendInfo { name: "cpu".into(), device: cpu_model(), precision: "f64".into(), threads: self.threads() }
     }
 
     fn particle_count(&self) -> usize {

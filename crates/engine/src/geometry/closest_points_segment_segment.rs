@@ -74,11 +74,7 @@ pub fn closest_points_segment_segment(d: Vec3, n_i: Vec3, h_i: Real, n_j: Vec3, 
     let separation = d + n_i * s_i - n_j * s_j;
     let distance = separation.norm();
     let scale = d.norm().max(h_i + h_j).max(1.0);
-    let normal = if distance > CROSSING_TOLERANCE * scale {
-        separation / distance
-    } else {
-        crossing_normal(d, n_i, n_j)
-    };
+    let normal = if distance > CROSSING_TOLERANCE * scale { separation / distance } else { crossing_normal(d, n_i, n_j) };
     let is_end = s_i.abs() >= h_i || s_j.abs() >= h_j;
     ClosestPoints { s_i, s_j, separation, distance, normal, is_end }
 }
