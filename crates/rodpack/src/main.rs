@@ -1,1 +1,323 @@
-fn main(){}
+//! The `rodpack` command line.
+//!
+//! Today: `info` (version, backends, devices) and `bench neighbour|step` (the CPU reference backend's
+//! neighbour-list build time and particle-steps per second). The campaign commands are later issues.
+//! Tables go to stdout; logs (`RUST_LOG`, default `info`) go to stderr.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use rodpack_engine::cpu::cpu_model;
+use rodpack_engine::prelude::*;
+use std::time::Instant;
+
+#[derive(Parser, Debug)]
+#[command(name = "rodpack", version, about = "Simulations of sheared frictional spherocylinder packings")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Version, and the backends and devices this build can use.
+    Info,
+    /// Benchmarks of the CPU reference backend.
+    #[command(subcommand)]
+    Bench(Bench),
+}
+
+#[derive(Subcommand, Debug)]
+enum Bench {
+    /// Neighbour-list build time against N, at a dilute and a dense volume fraction per aspect ratio.
+    Neighbour(NeighbourArgs),
+    /// Particle-steps per second of a relaxed packing under steady frictional shear.
+    Step(StepArgs),
+}
+
+#[derive(Args, Debug)]
+struct NeighbourArgs {
+    /// Aspect ratios.
+    #[arg(long, value_delimiter = ',', default_value = "10,40")]
+    alpha: Vec<f64>,
+    /// Numbers of rods.
+    #[arg(long, value_delimiter = ',', default_value = "500,1000,2000,4000,8000,16000")]
+    n: Vec<usize>,
+    /// Dense volume fraction for each alpha, in the same order (default: 0.3 for alpha 10, 0.1 for alpha 40).
+    #[arg(long, value_delimiter = ',')]
+    dense_phi: Vec<f64>,
+    /// Worker threads (0: rayon's default, all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Timed builds per case; the median is reported.
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+#[derive(Args, Debug)]
+struct StepArgs {
+    /// Thread counts to time.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    threads: Vec<usize>,
+    /// Timed steps per thread count.
+    #[arg(long, default_value_t = 2000)]
+    steps: u64,
+    /// Untimed steps under shear before the timed ones.
+    #[arg(long, default_value_t = 200)]
+    warmup: u64,
+    /// FIRE iteration limit of the preparation.
+    #[arg(long, default_value_t = 20000)]
+    max_iterations: u64,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+/// Neighbour-list skin used by every benchmark (the engine's default).
+const SKIN: f64 = 0.3;
+
+fn main() -> Result<()> {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_ansi(ansi).init();
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Info => info(),
+        Command::Bench(Bench::Neighbour(a)) => bench_neighbour(&a),
+        Command::Bench(Bench::Step(a)) => bench_step(&a),
+    }
+}
+
+fn info() -> Result<()> {
+    println!("rodpack {}", env!("CARGO_PKG_VERSION"));
+    println!("backends:");
+    println!("  cpu  f64 reference, rayon-parallel, deterministic");
+    println!("       device:  {}", cpu_model());
+    println!("       threads: {} (rayon default)", rayon::current_num_threads());
+    println!("  gpu  not available in this build (the wgpu backend is a later issue)");
+    Ok(())
+}
+
+fn print_machine() {
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    println!("machine: {}, {} logical CPUs available, rayon default {} threads", cpu_model(), cores, rayon::current_num_threads());
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let k = v.len();
+    if k % 2 == 1 {
+        v[k / 2]
+    } else {
+        0.5 * (v[k / 2 - 1] + v[k / 2])
+    }
+}
+
+/// Largest `phi`, rounded down to two significant digits, at which `random_configuration(n, alpha, phi)`
+/// is accepted (the box rule), found by bisection against the engine itself.
+fn largest_accepted_phi(n: usize, alpha: f64, seed: u64) -> Result<f64> {
+    let ok = |phi: f64| random_configuration(n, alpha, phi, seed, SKIN).is_ok();
+    let (mut lo, mut hi) = (1e-9, 0.999);
+    if !ok(lo) {
+        bail!("no volume fraction admits {n} rods of aspect ratio {alpha}");
+    }
+    if ok(hi) {
+        return Ok(hi);
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let unit = 10f64.powi(lo.log10().floor() as i32 - 1);
+    let mut digits = (lo / unit).floor();
+    let mut phi = digits * unit;
+    while !ok(phi) && digits > 1.0 {
+        digits -= 1.0;
+        phi = digits * unit;
+    }
+    Ok(phi)
+}
+
+/// A volume fraction with at least two significant digits shown (`0.10`, `0.0063`).
+fn fmt_phi(phi: f64) -> String {
+    let decimals = (1 - phi.log10().floor() as i32).max(2) as usize;
+    format!("{phi:.decimals$}")
+}
+
+fn default_dense_phi(alpha: f64) -> Option<f64> {
+    if alpha == 10.0 {
+        Some(0.3)
+    } else if alpha == 40.0 {
+        Some(0.1)
+    } else {
+        None
+    }
+}
+
+fn bench_neighbour(a: &NeighbourArgs) -> Result<()> {
+    if a.repeats == 0 {
+        bail!("--repeats must be at least 1");
+    }
+    if !a.dense_phi.is_empty() && a.dense_phi.len() != a.alpha.len() {
+        bail!("--dense-phi has {} values for {} values of --alpha", a.dense_phi.len(), a.alpha.len());
+    }
+    print_machine();
+    let threads = if a.threads == 0 { rayon::current_num_threads() } else { a.threads };
+    println!("bench neighbour: CPU backend, {threads} thread(s), skin {SKIN}, seed {}, median of {} builds", a.seed, a.repeats);
+    println!("dilute phi: the largest phi (2 significant digits) at which N = 500 satisfies the box rule (edge >= 3 rod lengths)");
+    println!();
+    println!("{:>6} {:>8} {:>7} {:>9} {:>11} {:>13} {:>14}", "alpha", "phi", "N", "edge", "median_ms", "us/particle", "pairs/particle");
+    for (k, &alpha) in a.alpha.iter().enumerate() {
+        let dilute = largest_accepted_phi(500, alpha, a.seed)?;
+        let dense = match a.dense_phi.get(k).copied().or_else(|| default_dense_phi(alpha)) {
+            Some(p) => p,
+            None => bail!("no default dense volume fraction for alpha = {alpha}; give --dense-phi"),
+        };
+        for phi in [dilute, dense] {
+            let phi_s = fmt_phi(phi);
+            for &n in &a.n {
+                let configuration = match random_configuration(n, alpha, phi, a.seed, SKIN) {
+                    Ok(c) => c,
+                    Err(e) => {
+                        println!("{alpha:>6} {phi_s:>8} {n:>7}   refused: {e}");
+                        continue;
+                    }
+                };
+                let edge = configuration.bx.lengths.x;
+                let options = CpuOptions { threads: a.threads, skin: SKIN, ..Default::default() };
+                let mut backend = CpuBackend::new(configuration, ContactParameters::elastic(), options)
+                    .with_context(|| format!("alpha {alpha}, phi {phi}, N {n}"))?;
+                let mut times = Vec::with_capacity(a.repeats);
+                for _ in 0..a.repeats {
+                    let t0 = Instant::now();
+                    backend.rebuild_neighbour_list();
+                    times.push(t0.elapsed().as_secs_f64());
+                }
+                let ms = median(times) * 1e3;
+                let pairs = backend.neighbour_list().pair_count() as f64 / n as f64;
+                println!("{alpha:>6} {phi_s:>8} {n:>7} {edge:>9.2} {ms:>11.3} {:>13.3} {pairs:>14.2}", ms * 1e3 / n as f64);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// One case of the step benchmark.
+struct StepCase {
+    alpha: f64,
+    phi: f64,
+    n: usize,
+    note: Option<String>,
+}
+
+/// The smallest N, a multiple of 64, that the box rule admits at `alpha, phi`.
+fn smallest_fitting_n(alpha: f64, phi: f64, seed: u64, start: usize) -> Result<(usize, String)> {
+    let mut n = start;
+    let mut first_refusal = None;
+    for _ in 0..20 {
+        match random_configuration(n, alpha, phi, seed, SKIN) {
+            Ok(_) => {
+                let why = match first_refusal {
+                    Some(msg) => format!("N = {start} refused ({msg}); using the smallest multiple of 64 that fits: N = {n}"),
+                    None => format!("N = {n} fits"),
+                };
+                return Ok((n, why));
+            }
+            Err(e) => {
+                let EngineError::BoxTooSmall { particles_needed, .. } = e else { return Err(e.into()) };
+                first_refusal.get_or_insert_with(|| e.to_string());
+                n = particles_needed.max(n + 1).div_ceil(64) * 64;
+            }
+        }
+    }
+    bail!("no N found that fits alpha {alpha} at phi {phi}")
+}
+
+fn bench_step(a: &StepArgs) -> Result<()> {
+    if a.threads.is_empty() || a.threads.contains(&0) {
+        bail!("--threads needs positive thread counts");
+    }
+    print_machine();
+    let (n40, note40) = smallest_fitting_n(40.0, 0.10, a.seed, 2048)?;
+    let cases = [StepCase { alpha: 10.0, phi: 0.40, n: 2048, note: None }, StepCase { alpha: 40.0, phi: 0.10, n: n40, note: Some(note40) }];
+    let law = ContactParameters::standard(0.5);
+    let rate = 1e-5;
+    println!(
+        "bench step: skin {SKIN}, seed {}, law standard(mu = 0.5) {:?}, drive steady rate {rate:e}, {} warm-up + {} timed steps",
+        a.seed, law, a.warmup, a.steps
+    );
+    let fire = FireOptions { force_tolerance: 1e-6, max_iterations: a.max_iterations, ..Default::default() };
+    for case in &cases {
+        println!();
+        println!("case alpha {} phi {} N {}", case.alpha, fmt_phi(case.phi), case.n);
+        if let Some(note) = &case.note {
+            println!("  {note}");
+        }
+        let configuration = random_configuration(case.n, case.alpha, case.phi, a.seed, SKIN)?;
+        println!("  box edge {:.3}", configuration.bx.lengths.x);
+        let prep_options = CpuOptions { threads: 0, skin: SKIN, ..Default::default() };
+        let mut prep = CpuBackend::new(configuration.clone(), ContactParameters::elastic(), prep_options)?;
+        tracing::info!(alpha = case.alpha, n = case.n, threads = prep.threads(), "FIRE preparation");
+        let t0 = Instant::now();
+        let report = prep.minimise(&fire);
+        let fire_s = t0.elapsed().as_secs_f64();
+        println!(
+            "  FIRE (tolerance {:e}, max {} iterations, {} threads): {} iterations in {:.1} s, energy {:.6e}, max force {:.3e}, max torque/(l/2) {:.3e}: {}",
+            fire.force_tolerance,
+            fire.max_iterations,
+            prep.threads(),
+            report.iterations,
+            fire_s,
+            report.energy,
+            report.max_force,
+            report.max_torque_over_half_length,
+            if report.converged {
+                "converged".to_string()
+            } else {
+                format!("partially relaxed (not converged: {})", report.stop_reason.as_deref().unwrap_or("iteration limit"))
+            }
+        );
+        let state = prep.export_state();
+        drop(prep);
+        println!(
+            "  {:>7} {:>12} {:>16} {:>15} {:>13} {:>13}",
+            "threads", "seconds", "particle-steps/s", "builds(timed)", "contacts/rod", "shear_stress"
+        );
+        let mut first_fingerprint: Option<String> = None;
+        let mut identical = true;
+        for &threads in &a.threads {
+            let options = CpuOptions { threads, skin: SKIN, ..Default::default() };
+            let mut backend = CpuBackend::new(configuration.clone(), ContactParameters::elastic(), options)?;
+            backend.import_state(&state)?;
+            backend.set_law(law)?;
+            backend.set_drive(Drive::Steady { rate });
+            backend.advance(a.warmup)?;
+            let before = backend.counters();
+            let t0 = Instant::now();
+            backend.advance(a.steps)?;
+            let seconds = t0.elapsed().as_secs_f64();
+            let builds = backend.counters().neighbour_builds - before.neighbour_builds;
+            let obs = backend.observe();
+            let rate_ps = (case.n as f64 * a.steps as f64) / seconds;
+            println!(
+                "  {threads:>7} {seconds:>12.3} {rate_ps:>16.4e} {builds:>15} {:>13.3} {:>13.5e}",
+                obs.contact_number, obs.shear_stress
+            );
+            // Bit-level fingerprint of the end state: the engine promises thread-count independence.
+            let end = backend.export_state();
+            let fingerprint = format!("{:?}{:?}{:?}", end.configuration.positions, end.velocities, end.angular_momenta);
+            match &first_fingerprint {
+                None => first_fingerprint = Some(fingerprint),
+                Some(f) => identical &= *f == fingerprint,
+            }
+        }
+        if a.threads.len() > 1 {
+            println!("  end states bit-identical across thread counts: {}", if identical { "yes" } else { "NO" });
+        }
+    }
+    Ok(())
+}
