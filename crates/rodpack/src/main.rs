@@ -11,7 +11,7 @@ use rodpack_engine::prelude::*;
 use std::time::Instant;
 
 #[derive(Parser, Debug)]
-#[command(name = "rodpack", version, about = "Simulations of sheared frictional spherocylinder packings")]
+#[command(name = "rodpack", version, about = "Simulations of sheared frictional spherocylinder packings", args_override_self = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
