@@ -38,7 +38,7 @@ impl Default for FireOptions {
             max_iterations: 1_000_000,
             dt_start: 0.1,
             dt_max: 0.5,
-            dt_min: 0.002,
+            dt_min: 1e-6,
             n_delay: 20,
             f_inc: 1.1,
             f_dec: 0.5,

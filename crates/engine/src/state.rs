@@ -54,6 +54,9 @@ pub struct ContactEntry {
     /// Force on i at the last evaluation, and its tangential part.
     pub force: Vec3,
     pub tangential_force: Vec3,
+    /// Torques of this contact on i and on j.
+    pub torque_i: Vec3,
+    pub torque_j: Vec3,
     pub sliding: bool,
     /// The pair touched at the last evaluation.
     pub in_contact: bool,

@@ -29,6 +29,8 @@ impl CpuBackend {
                         reference_overlap,
                         force: r.force,
                         tangential_force: r.tangential_force,
+                        torque_i: r.torque_i,
+                        torque_j: r.torque_j,
                         sliding: r.sliding,
                         in_contact: r.in_contact,
                     });
@@ -62,7 +64,9 @@ impl CpuBackend {
     pub(super) fn load_state(&mut self, s: &SystemState) -> Result<(), EngineError> {
         let c = &s.configuration;
         let n = c.len();
-        for (what, len) in [("velocities", s.velocities.len()), ("angular momenta", s.angular_momenta.len()), ("y images", s.y_images.len())] {
+        for (what, len) in
+            [("velocities", s.velocities.len()), ("angular momenta", s.angular_momenta.len()), ("y images", s.y_images.len())]
+        {
             if len != n {
                 return Err(EngineError::StateMismatch(format!("{n} particles but {len} {what}")));
             }
@@ -76,14 +80,11 @@ impl CpuBackend {
         check_configuration(c, s.skin)?;
         let kind = s.law.kind().map_err(EngineError::InvalidLaw)?;
         self.options.skin = s.skin;
-        self.props = c
-            .shapes
-            .iter()
-            .map(|&shape| RodProps { shape, half_length: 0.5 * shape.length, inertia: shape.inertia() })
-            .collect();
+        self.props = c.shapes.iter().map(|&shape| RodProps { shape, half_length: 0.5 * shape.length, inertia: shape.inertia() }).collect();
         self.rods = (0..n)
             .map(|i| {
-                let axis = c.axes[i].normalized();
+                // axes from a checkpoint are unit to round-off already: keep their bits
+                let axis = if (c.axes[i].norm2() - 1.0).abs() > 1e-12 { c.axes[i].normalized() } else { c.axes[i] };
                 RodState {
                     position: c.bx.wrap(c.positions[i]).position,
                     axis,
@@ -126,9 +127,10 @@ impl CpuBackend {
             if i >= n || j >= n || i >= j {
                 return Err(EngineError::StateMismatch(format!("contact ({i}, {j}) is not a pair of this system in canonical order")));
             }
-            let k = self.list.row(i).binary_search(&e.j).map_err(|_| {
-                EngineError::StateMismatch(format!("saved contact ({i}, {j}) is farther apart than the neighbour cut-off"))
-            })?;
+            let k =
+                self.list.row(i).binary_search(&e.j).map_err(|_| {
+                    EngineError::StateMismatch(format!("saved contact ({i}, {j}) is farther apart than the neighbour cut-off"))
+                })?;
             let slot = i * cap + k;
             if self.history.has_springs() {
                 self.history.springs[slot] = e.spring;
@@ -149,8 +151,8 @@ impl CpuBackend {
                     self.results[slot] = PairResult {
                         force: e.force,
                         tangential_force: e.tangential_force,
-                        torque_i: g.lever_i.cross(e.force),
-                        torque_j: -g.lever_j.cross(e.force),
+                        torque_i: e.torque_i,
+                        torque_j: e.torque_j,
                         separation: g.separation,
                         overlap: g.overlap,
                         viscous_power: 0.0,

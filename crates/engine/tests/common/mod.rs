@@ -1,0 +1,40 @@
+//! Small systems shared by the engine's physics tests.
+#![allow(dead_code)]
+
+use rodpack_engine::prelude::*;
+
+pub const SKIN: Real = 0.3;
+
+/// A random packing of `n` rods at `phi`, relaxed by FIRE with the elastic law.
+pub fn relaxed_packing(n: usize, alpha: Real, phi: Real, seed: u64, tolerance: Real) -> (CpuBackend, FireReport) {
+    let c = random_configuration(n, alpha, phi, seed, SKIN).expect("configuration");
+    let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).expect("backend");
+    let report = b.minimise(&FireOptions { force_tolerance: tolerance, max_iterations: 200_000, ..Default::default() });
+    (b, report)
+}
+
+/// Two rods in a box of edge 30 (no periodic neighbours matter).
+pub fn two_rods(shape_i: Shape, shape_j: Shape, r_i: Vec3, n_i: Vec3, r_j: Vec3, n_j: Vec3, law: ContactParameters) -> CpuBackend {
+    let c =
+        Configuration { bx: LeesEdwardsBox::cubic(30.0), shapes: vec![shape_i, shape_j], positions: vec![r_i, r_j], axes: vec![n_i, n_j] };
+    CpuBackend::new(c, law, CpuOptions::default()).expect("two rods")
+}
+
+/// Bit-level identity of two states (Debug prints the shortest round-trip form of every float).
+pub fn same_bits<T: std::fmt::Debug>(a: &T, b: &T) -> bool {
+    format!("{a:?}") == format!("{b:?}")
+}
+
+/// A state with random peculiar and angular velocities of the given scale.
+pub fn with_random_velocities(mut s: SystemState, scale: Real, seed: u64) -> SystemState {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut r = || rng.gen_range(-scale..scale);
+    for v in s.velocities.iter_mut() {
+        *v = Vec3::new(r(), r(), r());
+    }
+    for l in s.angular_momenta.iter_mut() {
+        *l = Vec3::new(r(), r(), r());
+    }
+    s
+}

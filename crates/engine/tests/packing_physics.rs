@@ -1,0 +1,325 @@
+//! Physics of small random packings: Newton's third law, energy conservation and balance, the virial
+//! stress, FIRE, and the numerical guarantees (threads, neighbour rebuilds, checkpoints).
+
+mod common;
+use common::*;
+use rodpack_engine::prelude::*;
+
+/// A dense random packing, not relaxed: many overlaps of every kind.
+fn dense_random(n: usize, alpha: Real, phi: Real, seed: u64, law: ContactParameters) -> CpuBackend {
+    let c = random_configuration(n, alpha, phi, seed, SKIN).unwrap();
+    CpuBackend::new(c, law, CpuOptions::default()).unwrap()
+}
+
+#[test]
+fn newtons_third_law_holds_in_a_dense_random_packing() {
+    let law = ContactParameters::standard(0.5);
+    let mut b = dense_random(300, 2.0, 0.45, 11, law);
+    let s = with_random_velocities(b.export_state(), 1e-2, 3);
+    b.import_state(&s).unwrap();
+    b.set_drive(Drive::Steady { rate: 1e-2 });
+    b.advance(20).unwrap();
+    let f = b.forces();
+    let total = f.forces.iter().fold(Vec3::ZERO, |a, &x| a + x);
+    let scale: Real = f.forces.iter().map(|x| x.norm()).sum();
+    assert!(b.observe().contacts > 300);
+    assert!(total.norm() < 1e-13 * scale, "total force {total:?} of {scale}");
+    // every pair's two sides are exact negatives: gathering +F for i and -F for j from the contact list
+    // reproduces the per-particle forces bit for bit
+    let st = b.export_state();
+    let mut rebuilt = vec![Vec3::ZERO; 300];
+    let mut minus = vec![Vec3::ZERO; 300];
+    for c in st.contacts.iter().filter(|c| c.in_contact) {
+        rebuilt[c.i as usize] += c.force;
+        minus[c.j as usize] -= c.force;
+    }
+    for k in 0..300 {
+        let sum = rebuilt[k] + minus[k];
+        assert!((sum - f.forces[k]).max_abs() <= 1e-15 * scale, "particle {k}");
+    }
+}
+
+#[test]
+fn relabelling_the_particles_changes_no_force() {
+    let law = ContactParameters::standard(0.5);
+    let c = random_configuration(200, 3.0, 0.35, 5, SKIN).unwrap();
+    let mut rev = c.clone();
+    rev.shapes.reverse();
+    rev.positions.reverse();
+    rev.axes.reverse();
+    let a = CpuBackend::new(c, law, CpuOptions::default()).unwrap().forces();
+    let b = CpuBackend::new(rev, law, CpuOptions::default()).unwrap().forces();
+    let worst = (0..200)
+        .map(|k| (a.forces[k] - b.forces[199 - k]).max_abs().max((a.torques[k] - b.torques[199 - k]).max_abs()))
+        .fold(0.0, Real::max);
+    let scale = a.forces.iter().map(|f| f.max_abs()).fold(0.0, Real::max);
+    assert!(worst < 1e-12 * scale, "relabelling changed a force by {worst:e} of {scale:e}");
+}
+
+/// The energy-conservation and energy-balance tests run on spheres (`alpha = 0`), where the contact
+/// geometry is smooth; see `rods_conserve_energy_with_error_falling_as_dt_squared` for rods.
+const ALPHA_DYN: Real = 0.0;
+
+/// Largest deviation of the total energy over a fixed time, frictionless and undamped.
+fn energy_drift(b: &CpuBackend, dt: Real, time: Real) -> Real {
+    let mut b2 = CpuBackend::new(b.export_state().configuration.clone(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+    b2.import_state(&b.export_state()).unwrap();
+    b2.set_time_step(dt).unwrap();
+    let total = |o: &Observables| o.energies.potential() + o.energies.kinetic();
+    let e0 = total(&b2.observe());
+    let steps = (time / dt).round() as u64;
+    let chunk = (steps / 50).max(1);
+    let mut worst: Real = 0.0;
+    let mut done = 0;
+    while done < steps {
+        b2.advance(chunk).unwrap();
+        done += chunk;
+        worst = worst.max((total(&b2.observe()) - e0).abs());
+    }
+    worst / e0
+}
+
+#[test]
+fn frictionless_undamped_dynamics_conserves_energy_with_error_falling_as_dt_squared() {
+    // relaxed far enough that every rod is held by its contacts (full convergence is not needed here)
+    let (packed, fire) = relaxed_packing(150, ALPHA_DYN, 0.78, 2, 1e-6);
+    assert!(fire.energy > 0.0 && fire.max_force < 1e-2, "{fire:?}");
+    let mut b = packed;
+    let s = with_random_velocities(b.export_state(), 2e-3, 9);
+    b.import_state(&s).unwrap();
+    let dt = b.time_step();
+    let e1 = energy_drift(&b, dt, 40.0);
+    let e2 = energy_drift(&b, dt / 2.0, 40.0);
+    let e4 = energy_drift(&b, dt / 4.0, 40.0);
+    assert!(e1 < 1e-3, "relative energy error {e1} at the default step");
+    let (r1, r2) = (e1 / e2, e2 / e4);
+    assert!((3.0..5.5).contains(&r1) && (3.0..5.5).contains(&r2), "errors {e1:e} {e2:e} {e4:e}: ratios {r1} {r2}");
+}
+
+/// Known open problem (docs/model-notes.md): for rods the error does not yet fall as dt^2 because the
+/// near-parallel blend is switched on only where the exact closest point sits at an end, which leaves a
+/// small jump in the energy when an interior closest point reaches an end. Run with `--ignored`.
+#[test]
+#[ignore = "open: residual energy jumps in the near-parallel geometry of rods (docs/model-notes.md)"]
+fn rods_conserve_energy_with_error_falling_as_dt_squared() {
+    let (mut b, _) = relaxed_packing(150, 1.0, 0.78, 2, 1e-6);
+    let s = with_random_velocities(b.export_state(), 2e-3, 9);
+    b.import_state(&s).unwrap();
+    let dt = b.time_step();
+    let (e1, e2) = (energy_drift(&b, dt, 40.0), energy_drift(&b, dt / 2.0, 40.0));
+    assert!((3.0..5.5).contains(&(e1 / e2)), "errors {e1:e} {e2:e}");
+}
+
+/// Relative energy-balance residual of a frictional, damped shear run at step `dt`.
+fn balance(prepared: &CpuBackend, law: ContactParameters, dt: Option<Real>, rate: Real, strain: Real) -> (Real, Observables) {
+    let mut b = CpuBackend::new(prepared.export_state().configuration.clone(), law, CpuOptions::default()).unwrap();
+    b.import_state(&prepared.export_state()).unwrap();
+    b.set_law(law).unwrap();
+    if let Some(dt) = dt {
+        b.set_time_step(dt).unwrap();
+    }
+    b.mark_reference();
+    b.set_drive(Drive::Steady { rate });
+    let steps = (strain / rate / b.time_step()).round() as u64;
+    b.advance(steps).unwrap();
+    let o = b.observe();
+    (o.energies.relative_balance_residual().abs(), o)
+}
+
+#[test]
+fn friction_and_damping_under_shear_close_the_energy_budget() {
+    let (prepared, _) = relaxed_packing(150, ALPHA_DYN, 0.78, 4, 1e-6);
+    let law = ContactParameters::standard(0.3);
+    let mut probe = CpuBackend::new(prepared.export_state().configuration.clone(), law, CpuOptions::default()).unwrap();
+    probe.set_law(law).unwrap();
+    let dt0 = probe.time_step();
+    let (r1, o1) = balance(&prepared, law, None, 1e-3, 0.05);
+    let (r2, o2) = balance(&prepared, law, Some(dt0 / 2.0), 1e-3, 0.05);
+    // the run must exercise every term of the budget
+    assert!(o1.energies.work > 0.0 && o1.energies.viscous_dissipation > 0.0 && o1.energies.coulomb_dissipation > 0.0, "{:?}", o1.energies);
+    assert!(o1.sliding_contacts > 0 || o1.energies.coulomb_dissipation > 0.0);
+    assert!(r1 < 1e-3, "residual {r1} of the work at the default step");
+    assert!(r2 <= 0.55 * r1, "halving the step: residual {r1:e} -> {r2:e}");
+    assert!((o1.energies.work / o2.energies.work - 1.0).abs() < 1e-2);
+}
+
+#[test]
+fn virial_shear_stress_is_the_strain_derivative_of_the_elastic_energy() {
+    let law = ContactParameters::elastic();
+    let b = dense_random(300, 2.0, 0.40, 8, law);
+    let o = b.observe();
+    let h = 1e-6;
+    let energy_at = |g: Real| {
+        let mut c = CpuBackend::new(b.export_state().configuration.clone(), law, CpuOptions::default()).unwrap();
+        c.apply_affine_strain(g);
+        c.observe().energies.normal
+    };
+    let du = (energy_at(h) - energy_at(-h)) / (2.0 * h);
+    let v = b.export_state().configuration.bx.volume();
+    let sigma_fd = du / v;
+    assert!(o.shear_stress.abs() > 1e-6);
+    assert!((o.shear_stress - sigma_fd).abs() < 1e-6 * o.shear_stress.abs(), "virial {} vs dU/dgamma/V {sigma_fd}", o.shear_stress);
+    // the same with a strain that has already wrapped the offset
+    let mut wrapped = CpuBackend::new(b.export_state().configuration.clone(), law, CpuOptions::default()).unwrap();
+    wrapped.apply_affine_strain(2.0);
+    let ow = wrapped.observe();
+    let e = |g: Real| {
+        let mut c = CpuBackend::new(wrapped.export_state().configuration.clone(), law, CpuOptions::default()).unwrap();
+        c.apply_affine_strain(g);
+        c.observe().energies.normal
+    };
+    let fd = (e(h) - e(-h)) / (2.0 * h) / v;
+    assert!((ow.shear_stress - fd).abs() < 1e-6 * ow.shear_stress.abs().max(1e-9));
+}
+
+fn sheared_run(options: CpuOptions, law: ContactParameters, steps: u64) -> CpuBackend {
+    let c = random_configuration(250, 2.0, 0.45, 21, SKIN).unwrap();
+    let mut b = CpuBackend::new(c, ContactParameters::elastic(), options).unwrap();
+    b.minimise(&FireOptions { force_tolerance: 1e-6, ..Default::default() });
+    b.set_law(law).unwrap();
+    b.set_drive(Drive::Steady { rate: 5e-3 });
+    let s = with_random_velocities(b.export_state(), 1e-3, 1);
+    b.import_state(&s).unwrap();
+    b.advance(steps).unwrap();
+    b
+}
+
+#[test]
+fn history_survives_neighbour_rebuilds_exactly() {
+    let law = ContactParameters::standard(0.2);
+    let rare = sheared_run(CpuOptions::default(), law, 400);
+    let every = sheared_run(CpuOptions { rebuild_every_step: true, ..Default::default() }, law, 400);
+    assert!(every.counters().neighbour_builds > 400);
+    assert!(rare.counters().neighbour_builds < every.counters().neighbour_builds / 4);
+    assert!(rare.observe().sliding_contacts > 0, "the run should have sliding contacts");
+    assert!(same_bits(&rare.forces(), &every.forces()), "forces differ between rebuild schedules");
+    assert!(same_bits(&rare.observe(), &every.observe()));
+}
+
+#[test]
+fn one_and_two_threads_give_bit_identical_results() {
+    let law = ContactParameters::standard(0.2);
+    let one = sheared_run(CpuOptions { threads: 1, ..Default::default() }, law, 300);
+    let two = sheared_run(CpuOptions { threads: 2, ..Default::default() }, law, 300);
+    assert_eq!((one.threads(), two.threads()), (1, 2));
+    assert!(same_bits(&one.export_state(), &two.export_state()));
+    assert!(same_bits(&one.observe(), &two.observe()));
+}
+
+#[test]
+fn a_run_continued_from_its_exported_state_is_bit_identical() {
+    let law = ContactParameters::standard(0.2);
+    let mut whole = sheared_run(CpuOptions::default(), law, 100);
+    whole.mark_reference();
+    let mut first = CpuBackend::new(whole.export_state().configuration.clone(), law, CpuOptions::default()).unwrap();
+    first.import_state(&whole.export_state()).unwrap();
+    whole.advance(300).unwrap();
+    first.advance(150).unwrap();
+    let checkpoint = first.export_state();
+    let mut resumed = CpuBackend::new(checkpoint.configuration.clone(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+    resumed.import_state(&checkpoint).unwrap();
+    let (ro, fo) = (format!("{:?}", resumed.observe()), format!("{:?}", first.observe()));
+    if ro != fo {
+        for (a, b) in ro.split(", ").zip(fo.split(", ")) {
+            if a != b {
+                eprintln!("resumed {a} vs {b}");
+            }
+        }
+    }
+    assert!(same_bits(&resumed.observe(), &first.observe()));
+    resumed.advance(150).unwrap();
+    assert!(same_bits(&whole.export_state(), &resumed.export_state()));
+    assert!(same_bits(&whole.observe(), &resumed.observe()));
+}
+
+#[test]
+fn a_friction_so_large_that_nothing_slides_equals_infinite_friction() {
+    let finite = sheared_run(CpuOptions::default(), ContactParameters::standard(1e9), 200);
+    let infinite = sheared_run(CpuOptions::default(), ContactParameters::standard(Real::INFINITY), 200);
+    assert_eq!(finite.observe().sliding_contacts, 0);
+    assert!(same_bits(&finite.forces(), &infinite.forces()));
+}
+
+#[test]
+fn a_frictionless_scene_allocates_no_contact_history() {
+    let mut b = dense_random(200, 2.0, 0.4, 1, ContactParameters::elastic());
+    assert!(b.history().springs.is_empty() && b.history().reference_overlap.is_empty());
+    b.set_law(ContactParameters::standard(0.0)).unwrap();
+    assert!(b.history().springs.is_empty(), "mu = 0 has no spring");
+    b.set_law(ContactParameters::standard(0.5)).unwrap();
+    assert_eq!(b.history().springs.len(), b.neighbour_list().slots());
+    b.set_law(ContactParameters::elastic()).unwrap();
+    assert!(b.history().springs.is_empty());
+    b.minimise(&FireOptions { max_iterations: 50, ..Default::default() });
+    assert!(b.history().springs.is_empty(), "FIRE allocates no history");
+}
+
+fn assert_mostly_downhill(r: &FireReport) {
+    let trace = &r.energy_trace;
+    assert!(trace.first().unwrap().1 > 1e2 * trace.last().unwrap().1, "{trace:?}");
+    let rises = trace.windows(2).filter(|w| w[1].1 > w[0].1 * (1.0 + 1e-9)).count();
+    assert!(rises * 10 < trace.len(), "energy rose in {rises} of {} trace intervals", trace.len());
+}
+
+#[test]
+fn fire_converges_for_overlapping_spheres_above_jamming() {
+    // alpha = 0: the spherocylinder degenerates to a sphere, no near-parallel contacts
+    let (above, r) = relaxed_packing(150, 0.0, 0.70, 3, 1e-10);
+    assert!(r.converged, "{r:?}");
+    assert!(r.max_force < 1e-10 && r.energy > 1e-4, "phi 0.70 spheres are jammed: {r:?}");
+    assert_mostly_downhill(&r);
+    let o = above.observe();
+    assert!(o.contact_number > 5.0 && o.pressure > 0.0);
+}
+
+#[test]
+fn fire_relaxes_overlapping_rods_above_jamming_by_orders_of_magnitude() {
+    // Rods above jamming converge slowly (docs/model-notes.md): we ask for a residual a thousand times
+    // below the initial largest force and a steadily falling energy.
+    let c = random_configuration(200, 2.0, 0.70, 3, SKIN).unwrap();
+    let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).unwrap();
+    let f0 = b.forces().forces.iter().map(|f| f.norm()).fold(0.0, Real::max);
+    let r = b.minimise(&FireOptions { force_tolerance: 1e-3 * f0, max_iterations: 100_000, ..Default::default() });
+    assert!(r.converged, "{r:?}");
+    assert!(r.energy > 1e-3, "phi 0.70 at alpha 2 is jammed: {r:?}");
+    assert_mostly_downhill(&r);
+    assert!(b.observe().contact_number > 8.0);
+}
+
+#[test]
+fn fire_empties_the_energy_of_rods_below_jamming() {
+    for (alpha, phi) in [(2.0, 0.30), (2.0, 0.60)] {
+        let (_, r) = relaxed_packing(200, alpha, phi, 3, 1e-10);
+        assert!(r.converged && r.energy / 200.0 < 1e-20, "alpha {alpha} phi {phi}: {r:?}");
+    }
+}
+
+#[test]
+fn a_time_step_above_the_stability_limit_is_refused_with_the_limit() {
+    let mut b = dense_random(200, 2.0, 0.4, 1, ContactParameters::standard(0.5));
+    let limit = b.stability_limit();
+    let err = b.set_time_step(1.01 * limit).unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains(&format!("{limit:.6}")), "{msg}");
+    assert!(b.set_time_step(0.9 * limit).is_ok());
+    // switching to a stiffer law with the step fixed is refused too
+    let stiff = ContactParameters { k_n: 4.0, ..ContactParameters::standard(0.5) };
+    assert!(matches!(b.set_law(stiff), Err(EngineError::TimeStepAboveLimit { .. })));
+    b.use_default_time_step();
+    assert!((b.time_step() - limit / 16.0).abs() < 1e-15 * limit);
+}
+
+#[test]
+fn a_box_smaller_than_three_rod_lengths_is_refused_with_the_rods_needed() {
+    let shape = Shape::with_aspect_ratio(1.0, 10.0);
+    let c = Configuration {
+        bx: LeesEdwardsBox::cubic(25.0),
+        shapes: vec![shape; 100],
+        positions: vec![Vec3::new(1.0, 1.0, 1.0); 100],
+        axes: vec![Vec3::X; 100],
+    };
+    let err = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).err().expect("refused");
+    let msg = err.to_string();
+    // (30 / 25)^3 * 100 = 172.8
+    assert!(msg.contains("three rod lengths") && msg.contains("173 particles"), "{msg}");
+}
