@@ -103,6 +103,45 @@ fn print_machine() {
     println!("machine: {}, {} logical CPUs available, rayon default {} threads", cpu_model(), cores, rayon::current_num_threads());
 }
 
+/// CPU time that other processes used while a benchmark ran, from `/proc` (Linux; `None` elsewhere).
+/// On a small machine a concurrent build or test run would otherwise silently slow the numbers down.
+struct OtherLoad {
+    start: Instant,
+    busy: u64,
+    own: u64,
+}
+
+impl OtherLoad {
+    /// Clock ticks (USER_HZ, 100 per second on Linux) of all CPUs busy, and of this process.
+    fn ticks() -> Option<(u64, u64)> {
+        let stat = std::fs::read_to_string("/proc/stat").ok()?;
+        let cpu: Vec<u64> = stat.lines().next()?.split_whitespace().skip(1).take(8).map(|v| v.parse().unwrap_or(0)).collect();
+        let busy = cpu.iter().sum::<u64>() - cpu.get(3)? - cpu.get(4)?;
+        let own = std::fs::read_to_string("/proc/self/stat").ok()?;
+        let fields: Vec<u64> = own.rsplit_once(')')?.1.split_whitespace().skip(11).take(2).map(|v| v.parse().unwrap_or(0)).collect();
+        Some((busy, fields.iter().sum()))
+    }
+
+    fn start() -> Option<Self> {
+        let (busy, own) = Self::ticks()?;
+        Some(OtherLoad { start: Instant::now(), busy, own })
+    }
+
+    /// Average number of cores kept busy by other processes since `start`.
+    fn cores(&self) -> Option<f64> {
+        let (busy, own) = Self::ticks()?;
+        let other = (busy - self.busy).saturating_sub(own - self.own);
+        Some(other as f64 / 100.0 / self.start.elapsed().as_secs_f64())
+    }
+}
+
+fn fmt_other_load(load: &Option<OtherLoad>) -> String {
+    match load.as_ref().and_then(OtherLoad::cores) {
+        Some(c) => format!("{c:.2}"),
+        None => "n/a".into(),
+    }
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let k = v.len();
@@ -171,6 +210,7 @@ fn bench_neighbour(a: &NeighbourArgs) -> Result<()> {
     println!("dilute phi: the largest phi (2 significant digits) at which N = 500 satisfies the box rule (edge >= 3 rod lengths)");
     println!();
     println!("{:>6} {:>8} {:>7} {:>9} {:>11} {:>13} {:>14}", "alpha", "phi", "N", "edge", "median_ms", "us/particle", "pairs/particle");
+    let load = OtherLoad::start();
     for (k, &alpha) in a.alpha.iter().enumerate() {
         let dilute = largest_accepted_phi(500, alpha, a.seed)?;
         let dense = match a.dense_phi.get(k).copied().or_else(|| default_dense_phi(alpha)) {
@@ -203,6 +243,7 @@ fn bench_neighbour(a: &NeighbourArgs) -> Result<()> {
             }
         }
     }
+    println!("other processes kept {} cores busy on average during this run (0.00: the machine was quiet)", fmt_other_load(&load));
     Ok(())
 }
 
@@ -297,6 +338,7 @@ fn bench_step(a: &StepArgs) -> Result<()> {
             backend.set_drive(Drive::Steady { rate });
             backend.advance(a.warmup)?;
             let before = backend.counters();
+            let load = OtherLoad::start();
             let t0 = Instant::now();
             backend.advance(a.steps)?;
             let seconds = t0.elapsed().as_secs_f64();
@@ -304,8 +346,10 @@ fn bench_step(a: &StepArgs) -> Result<()> {
             let obs = backend.observe();
             let rate_ps = (case.n as f64 * a.steps as f64) / seconds;
             println!(
-                "  {threads:>7} {seconds:>12.3} {rate_ps:>16.4e} {builds:>15} {:>13.3} {:>13.5e}",
-                obs.contact_number, obs.shear_stress
+                "  {threads:>7} {seconds:>12.3} {rate_ps:>16.4e} {builds:>15} {:>13.3} {:>13.5e} {:>10}",
+                obs.contact_number,
+                obs.shear_stress,
+                fmt_other_load(&load)
             );
             // Bit-level fingerprint of the end state: the engine promises thread-count independence.
             let end = backend.export_state();
@@ -318,6 +362,7 @@ fn bench_step(a: &StepArgs) -> Result<()> {
         if a.threads.len() > 1 {
             println!("  end states bit-identical across thread counts: {}", if identical { "yes" } else { "NO" });
         }
+        println!("  (other_load: cores kept busy by other processes during the timed steps; 0.00: the machine was quiet)");
     }
     Ok(())
 }
