@@ -60,6 +60,10 @@ pub struct FireReport {
     pub max_torque_over_half_length: Real,
     /// `(iteration, energy)` every `trace_every` iterations, and at the end.
     pub energy_trace: Vec<(u64, Real)>,
+    /// Iterations with `P <= 0` (each moves back half a step and zeroes the velocities).
+    pub uphill_steps: u64,
+    /// The step at the end, as a fraction of the elastic stability limit.
+    pub final_dt: Real,
     /// Why it stopped when it did not converge.
     pub stop_reason: Option<String>,
 }

@@ -43,7 +43,10 @@ impl CpuBackend {
                     report.stop_reason = Some(format!("more than {} consecutive uphill steps", o.n_negative_max));
                     break;
                 }
-                FireAction::Backtrack => self.fire_backtrack(control.dt),
+                FireAction::Backtrack => {
+                    report.uphill_steps += 1;
+                    self.fire_backtrack(control.dt)
+                }
                 FireAction::Continue { .. } => {}
             }
             self.fire_euler_step(control.dt, control.alpha);
@@ -52,6 +55,7 @@ impl CpuBackend {
         }
         let (max_force, max_torque) = self.residuals();
         report.iterations = iteration;
+        report.final_dt = control.dt / dt_unit;
         report.energy = self.totals.elastic_energy;
         report.max_force = max_force;
         report.max_torque_over_half_length = max_torque;
@@ -106,7 +110,9 @@ impl CpuBackend {
         let (mut v2, mut f2, mut l2, mut t2) = (0.0, 0.0, 0.0, 0.0);
         for ((r, p), (f, t)) in self.rods.iter_mut().zip(&self.props).zip(self.force.iter().zip(&self.torque)) {
             r.velocity += *f * (dt / p.shape.mass);
-            r.angular_momentum += *t * dt;
+            // spin about the axis moves nothing and only inflates |L| in the mixing: keep L perpendicular
+            let l = r.angular_momentum + *t * dt;
+            r.angular_momentum = l - r.axis * l.dot(r.axis);
             v2 += r.velocity.norm2();
             f2 += f.norm2();
             l2 += r.angular_momentum.norm2();
