@@ -15,7 +15,7 @@
 //! | [`UncappedSpring`] (`mu = inf`)  | same           | `-k_t xi - c_t v_t`                           | `xi`    |
 
 use crate::boundary::LeesEdwardsBox;
-use crate::geometry::{closest_points_segment_segment, near_parallel_ends, OverlapEnd, PARALLEL_TOLERANCE};
+use crate::geometry::{closest_points_segment_segment, near_parallel_distance, DistanceGradient};
 use crate::vec3::{Real, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -166,9 +166,6 @@ pub struct PairResult {
     pub sliding: bool,
 }
 
-/// Width of the near-parallel blending zone relative to the overlap (see [`contact_geometry`]).
-pub const PARALLEL_BLEND: Real = 0.2;
-
 /// Geometry of a pair: overlap, the elastic force direction and moments, and the contact point that the
 /// dashpots and the tangential spring act at. Shared by every variant of the law.
 #[derive(Clone, Copy, Debug)]
@@ -182,8 +179,8 @@ pub struct ContactGeometry {
     /// Lever arms `y_ij`, `y_ji` from the centres to the contact point.
     pub lever_i: Vec3,
     pub lever_j: Vec3,
-    /// The elastic force on i is `k_n delta elastic_direction`, its torques `k_n delta elastic_moment_{i,j}`.
-    /// For a single contact point these are `e`, `y_ij x e` and `-y_ji x e`.
+    /// The elastic force on i is `k_n delta elastic_direction`, its torques `k_n delta elastic_moment_{i,j}`
+    /// (the gradient of the distance). For a single contact point these are `e`, `y_ij x e`, `-y_ji x e`.
     pub elastic_direction: Vec3,
     pub elastic_moment_i: Vec3,
     pub elastic_moment_j: Vec3,
@@ -192,110 +189,34 @@ pub struct ContactGeometry {
 
 /// Closest points of the backbones of i and j and, when they overlap, the contact point with the lever
 /// arms `y_ij = s_i n_i - (d_i - delta)/2 e`, `y_ji = s_j n_j + (d_j - delta)/2 e`. `None` when apart.
-///
-/// Near-parallel blend (MODEL.md is silent here; this is our choice, see docs/model-notes.md): for nearly
-/// parallel rods the exact distance is `min(r_a, r_b)` over the two ends of their overlap, whose V-shaped
-/// cusp at parallel alignment leaves a torque that never vanishes and a minimiser that never converges.
-/// Where the two ends are within `w = PARALLEL_BLEND (d_ij - m) L/(L + d_ij)` of each other (`m = (r_a + r_b)/2`,
-/// `sigma = r_b - r_a`), the distance is replaced by the C1 soft minimum
-/// `r = m - (w^2 + sigma^2) / (4 w)`, which equals `min(r_a, r_b)` at `|sigma| = w` and exceeds the
-/// overlap by at most `w/4` (5 % of it) at exact alignment. The elastic force is its exact gradient, a
-/// two-point force at the overlap ends; the dashpots and the spring act at the weighted mean point,
-/// which moves continuously from one end through the middle (exact alignment) to the other.
+/// Nearly parallel rods use the regularised distance of [`near_parallel_distance`] (docs/model-notes.md).
 #[inline]
 pub fn contact_geometry(bx: &LeesEdwardsBox, offset: Real, i: &Body, j: &Body) -> Option<ContactGeometry> {
     let mut d = i.position - j.position;
     bx.minimum_image_with_offset(&mut d, offset);
-    let cp = closest_points_segment_segment(d, i.axis, i.half_length, j.axis, j.half_length);
     let d_ij = 0.5 * (i.diameter + j.diameter);
-    let parallel = 1.0 - i.axis.dot(j.axis).powi(2) <= PARALLEL_TOLERANCE;
-    if cp.is_end || parallel {
-        if let Some(g) = blended_geometry(d, d_ij, i, j) {
-            return g;
-        }
-    }
-    let overlap = d_ij - cp.distance;
+    let cp = closest_points_segment_segment(d, i.axis, i.half_length, j.axis, j.half_length);
+    // the regularised distance exceeds the exact one by at most a quarter of REGULARISATION times the overlap
+    let smooth = if cp.distance < d_ij { near_parallel_distance(d, i.axis, i.half_length, j.axis, j.half_length, d_ij) } else { None };
+    let (distance, s_i, s_j, e, gradient, is_end) = match smooth {
+        Some(r) => (r.distance, r.s_i, r.s_j, r.normal, r.gradient, r.s_i.abs() >= i.half_length || r.s_j.abs() >= j.half_length),
+        None => (cp.distance, cp.s_i, cp.s_j, cp.normal, DistanceGradient::of_point(i.axis, cp.s_i, j.axis, cp.s_j, cp.normal), cp.is_end),
+    };
+    let overlap = d_ij - distance;
     if overlap <= 0.0 {
         return None;
     }
-    let e = cp.normal;
-    let lever_i = i.axis * cp.s_i - e * (0.5 * (i.diameter - overlap));
-    let lever_j = j.axis * cp.s_j + e * (0.5 * (j.diameter - overlap));
     Some(ContactGeometry {
         separation: d,
         normal: e,
         overlap,
-        lever_i,
-        lever_j,
-        elastic_direction: e,
-        elastic_moment_i: lever_i.cross(e),
-        elastic_moment_j: -lever_j.cross(e),
-        is_end: cp.is_end,
-    })
-}
-
-/// The blended two-point geometry, `Some(None)` when the blend applies and the rods are apart, `None` when
-/// it does not apply (the exact single point is used).
-///
-/// `r = m - (w^2 + sigma^2)/(4w)` with `w = PARALLEL_BLEND (d_ij - m) L/(L + d_ij)`, `L` the distance of
-/// the two rod end points that bound the overlap (so the blend fades out as the overlap shrinks to a point and nothing jumps).
-/// The elastic force and torques are the exact gradient of `r` (through `r_a`, `r_b` and `L`).
-#[inline]
-fn blended_geometry(d: Vec3, d_ij: Real, i: &Body, j: &Body) -> Option<Option<ContactGeometry>> {
-    let [a, b] = near_parallel_ends(d, i.axis, i.half_length, j.axis, j.half_length)?;
-    let m = 0.5 * (a.distance + b.distance);
-    // the overlap's length: distance of the two rod end points that bound it (independent of labels)
-    let end_point = |e: &OverlapEnd| if e.from_j { j.axis * e.s_j } else { d + i.axis * e.s_i };
-    let span = end_point(&b) - end_point(&a);
-    let len = span.norm();
-    let g = len / (len + d_ij);
-    let w = PARALLEL_BLEND * (d_ij - m) * g;
-    let sigma = b.distance - a.distance;
-    if !(w > 0.0 && sigma.abs() < w) || a.distance == 0.0 || b.distance == 0.0 {
-        return None;
-    }
-    let r = m - (w * w + sigma * sigma) / (4.0 * w);
-    let overlap = d_ij - r;
-    if overlap <= 0.0 {
-        return Some(None);
-    }
-    let (n_i, n_j) = (i.axis, j.axis);
-    let r_w = (sigma * sigma - w * w) / (4.0 * w * w);
-    let r_m = 1.0 - r_w * PARALLEL_BLEND * g;
-    let r_sigma = -sigma / (2.0 * w);
-    let r_len = r_w * PARALLEL_BLEND * (d_ij - m) * d_ij / ((len + d_ij) * (len + d_ij));
-    let (wa, wb) = (0.5 * r_m - r_sigma, 0.5 * r_m + r_sigma);
-    let (ea, eb) = (a.separation / a.distance, b.separation / b.distance);
-    // gradient of the length through the two end points (each moves with its rod)
-    let u = span / len;
-    let (mut len_r_i, mut len_phi_i, mut len_phi_j) = (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
-    for (end, sign) in [(&a, -1.0), (&b, 1.0)] {
-        if end.from_j {
-            len_phi_j += (n_j * end.s_j).cross(u * sign);
-        } else {
-            len_r_i += u * sign;
-            len_phi_i += (n_i * end.s_i).cross(u * sign);
-        }
-    }
-    let direction = ea * wa + eb * wb + len_r_i * r_len;
-    let moment_i = (n_i * a.s_i).cross(ea) * wa + (n_i * b.s_i).cross(eb) * wb + len_phi_i * r_len;
-    let moment_j = -((n_j * a.s_j).cross(ea) * wa + (n_j * b.s_j).cross(eb) * wb) + len_phi_j * r_len;
-    // the point the dashpots and the spring act at
-    let (fa, fb) = (wa / (wa + wb), wb / (wa + wb));
-    let e = (ea * wa + eb * wb).normalized();
-    let (s_i, s_j) = (a.s_i * fa + b.s_i * fb, a.s_j * fa + b.s_j * fb);
-    let is_end = s_i.abs() >= i.half_length || s_j.abs() >= j.half_length;
-    Some(Some(ContactGeometry {
-        separation: d,
-        normal: e,
-        overlap,
-        lever_i: n_i * s_i - e * (0.5 * (i.diameter - overlap)),
-        lever_j: n_j * s_j + e * (0.5 * (j.diameter - overlap)),
-        elastic_direction: direction,
-        elastic_moment_i: moment_i,
-        elastic_moment_j: moment_j,
+        lever_i: i.axis * s_i - e * (0.5 * (i.diameter - overlap)),
+        lever_j: j.axis * s_j + e * (0.5 * (j.diameter - overlap)),
+        elastic_direction: gradient.d,
+        elastic_moment_i: gradient.phi_i,
+        elastic_moment_j: gradient.phi_j,
         is_end,
-    }))
+    })
 }
 
 /// Evaluate the law for pair `(i, j)`. `spring` is the pair's tangential spring `xi`, updated in place

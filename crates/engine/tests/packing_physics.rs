@@ -56,9 +56,8 @@ fn relabelling_the_particles_changes_no_force() {
     assert!(worst < 1e-12 * scale, "relabelling changed a force by {worst:e} of {scale:e}");
 }
 
-/// The energy-conservation and energy-balance tests run on spheres (`alpha = 0`), where the contact
-/// geometry is smooth; see `rods_conserve_energy_with_error_falling_as_dt_squared` for rods.
-const ALPHA_DYN: Real = 0.0;
+/// Short rods: every kind of contact (side, end, nearly parallel) occurs in a small box.
+const ALPHA_DYN: Real = 1.0;
 
 /// Largest deviation of the total energy over a fixed time, frictionless and undamped.
 fn energy_drift(b: &CpuBackend, dt: Real, time: Real) -> Real {
@@ -93,21 +92,8 @@ fn frictionless_undamped_dynamics_conserves_energy_with_error_falling_as_dt_squa
     let e4 = energy_drift(&b, dt / 4.0, 40.0);
     assert!(e1 < 1e-3, "relative energy error {e1} at the default step");
     let (r1, r2) = (e1 / e2, e2 / e4);
+    eprintln!("relative energy error at dt, dt/2, dt/4: {e1:.3e} {e2:.3e} {e4:.3e} (ratios {r1:.2} {r2:.2})");
     assert!((3.0..5.5).contains(&r1) && (3.0..5.5).contains(&r2), "errors {e1:e} {e2:e} {e4:e}: ratios {r1} {r2}");
-}
-
-/// Known open problem (docs/model-notes.md): for rods the error does not yet fall as dt^2 because the
-/// near-parallel blend is switched on only where the exact closest point sits at an end, which leaves a
-/// small jump in the energy when an interior closest point reaches an end. Run with `--ignored`.
-#[test]
-#[ignore = "open: residual energy jumps in the near-parallel geometry of rods (docs/model-notes.md)"]
-fn rods_conserve_energy_with_error_falling_as_dt_squared() {
-    let (mut b, _) = relaxed_packing(150, 1.0, 0.78, 2, 1e-6);
-    let s = with_random_velocities(b.export_state(), 2e-3, 9);
-    b.import_state(&s).unwrap();
-    let dt = b.time_step();
-    let (e1, e2) = (energy_drift(&b, dt, 40.0), energy_drift(&b, dt / 2.0, 40.0));
-    assert!((3.0..5.5).contains(&(e1 / e2)), "errors {e1:e} {e2:e}");
 }
 
 /// Relative energy-balance residual of a frictional, damped shear run at step `dt`.
@@ -135,6 +121,7 @@ fn friction_and_damping_under_shear_close_the_energy_budget() {
     let dt0 = probe.time_step();
     let (r1, o1) = balance(&prepared, law, None, 1e-3, 0.05);
     let (r2, o2) = balance(&prepared, law, Some(dt0 / 2.0), 1e-3, 0.05);
+    eprintln!("energy-balance residual / work: {r1:.3e} at dt = {dt0:.4}, {r2:.3e} at dt/2; {:?}", o1.energies);
     // the run must exercise every term of the budget
     assert!(o1.energies.work > 0.0 && o1.energies.viscous_dissipation > 0.0 && o1.energies.coulomb_dissipation > 0.0, "{:?}", o1.energies);
     assert!(o1.sliding_contacts > 0 || o1.energies.coulomb_dissipation > 0.0);
@@ -273,17 +260,16 @@ fn fire_converges_for_overlapping_spheres_above_jamming() {
 }
 
 #[test]
-fn fire_relaxes_overlapping_rods_above_jamming_by_orders_of_magnitude() {
-    // Rods above jamming converge slowly (docs/model-notes.md): we ask for a residual a thousand times
-    // below the initial largest force and a steadily falling energy.
-    let c = random_configuration(200, 2.0, 0.70, 3, SKIN).unwrap();
-    let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    let f0 = b.forces().forces.iter().map(|f| f.norm()).fold(0.0, Real::max);
-    let r = b.minimise(&FireOptions { force_tolerance: 1e-3 * f0, max_iterations: 100_000, ..Default::default() });
-    assert!(r.converged, "{r:?}");
-    assert!(r.energy > 1e-3, "phi 0.70 at alpha 2 is jammed: {r:?}");
-    assert_mostly_downhill(&r);
-    assert!(b.observe().contact_number > 8.0);
+fn fire_converges_for_overlapping_rods_above_jamming() {
+    for (alpha, phi, n) in [(2.0, 0.70, 200), (1.0, 0.74, 150)] {
+        let (packed, r) = relaxed_packing(n, alpha, phi, 3, 1e-10);
+        assert!(r.converged, "alpha {alpha} phi {phi}: {r:?}");
+        assert!(r.max_force < 1e-10 && r.max_torque_over_half_length < 1e-10);
+        assert!(r.energy > 1e-3, "alpha {alpha} phi {phi} is jammed: {r:?}");
+        assert_mostly_downhill(&r);
+        let o = packed.observe();
+        assert!(o.contact_number > 8.0 && o.pressure > 0.0, "z {} p {}", o.contact_number, o.pressure);
+    }
 }
 
 #[test]

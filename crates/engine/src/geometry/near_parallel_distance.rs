@@ -1,0 +1,284 @@
+//! A smooth distance for nearly parallel backbones, with its exact gradient.
+//!
+//! For nearly parallel rods the exact distance `min_s f(s)` (`f(s)` the distance from the point `s` of i's
+//! backbone to segment j) has a cone-shaped singularity at parallel alignment: the minimiser jumps from one
+//! end of the overlap to the other, the torque flips sign and never vanishes, and a minimiser such as FIRE
+//! cannot converge. MODEL.md asks for the middle of the overlap when the axes are parallel; it is silent on
+//! how to get there without a jump. Our choice (docs/model-notes.md): regularise the minimisation,
+//!
+//! `r_i = min_s [ f(s) + kappa/2 (s - s_c)^2 ]`, `kappa = chi(theta) 2 c delta_c / L^2`,
+//!
+//! with `s_c` and `L` the middle and the length of the overlap of the two backbones along i's axis,
+//! `delta_c = d_ij - f(s_c)` the overlap at that middle and `c = `[`REGULARISATION`]. The regularised
+//! problem is strictly convex, so `r_i` is C1 (Danskin) and its minimiser moves continuously from one end,
+//! through the middle at exact alignment, to the other. `chi` goes smoothly from 1 below
+//! [`SIN2_FULL`] to 0 at [`SIN2_NONE`] in `1 - (n_i.n_j)^2`, so beyond about 6 degrees the distance is the
+//! exact one. The change of the distance is at most `c delta_c / 4` (5 % of the overlap, in the end regime
+//! near alignment). The same is done from j's side and the two are averaged, so the result does not depend
+//! on which rod is called i.
+//!
+//! Known kink: `kappa` is proportional to `max(delta_c, 0)`, so the force has a small kink (at most
+//! `c/4` of it) where the middle of the overlap starts to touch.
+
+use crate::vec3::{Real, Vec3};
+
+/// `c`: strength of the regularisation relative to the overlap.
+pub const REGULARISATION: Real = 0.2;
+/// Full regularisation for `1 - (n_i.n_j)^2` below this (about 2.9 degrees) ...
+pub const SIN2_FULL: Real = 0.0025;
+/// ... none at or above this (about 5.7 degrees).
+pub const SIN2_NONE: Real = 0.01;
+
+/// Derivatives of a distance with respect to the separation `D = R_i - R_j` and to rotations of the axes
+/// (`d r = grad.d . dD + grad.phi_i . dphi_i + grad.phi_j . dphi_j` for `dn = dphi x n`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DistanceGradient {
+    pub d: Vec3,
+    pub phi_i: Vec3,
+    pub phi_j: Vec3,
+}
+
+impl DistanceGradient {
+    /// Gradient of `|D + s n_i - t n_j|` with the points `s`, `t` held (optimal or clamped) and unit `e`.
+    pub fn of_point(n_i: Vec3, s: Real, n_j: Vec3, t: Real, e: Vec3) -> Self {
+        DistanceGradient { d: e, phi_i: (n_i * s).cross(e), phi_j: -(n_j * t).cross(e) }
+    }
+    fn scaled(self, k: Real) -> Self {
+        DistanceGradient { d: self.d * k, phi_i: self.phi_i * k, phi_j: self.phi_j * k }
+    }
+    fn plus(self, o: Self) -> Self {
+        DistanceGradient { d: self.d + o.d, phi_i: self.phi_i + o.phi_i, phi_j: self.phi_j + o.phi_j }
+    }
+    /// The same gradient seen with the roles of i and j exchanged (`D -> -D`).
+    fn swapped(self) -> Self {
+        DistanceGradient { d: -self.d, phi_i: self.phi_j, phi_j: self.phi_i }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SmoothDistance {
+    pub distance: Real,
+    /// Contact point parameters on i and j, and the unit normal from j towards i there.
+    pub s_i: Real,
+    pub s_j: Real,
+    pub normal: Vec3,
+    pub gradient: DistanceGradient,
+}
+
+/// The regularised distance of two nearly parallel backbones, or `None` where it is the exact one
+/// (axes more than about 6 degrees apart, no overlap along the axes, or no overlap at its middle).
+pub fn near_parallel_distance(d: Vec3, n_i: Vec3, h_i: Real, n_j: Vec3, h_j: Real, d_ij: Real) -> Option<SmoothDistance> {
+    let b = n_i.dot(n_j);
+    if 1.0 - b * b >= SIN2_NONE {
+        return None;
+    }
+    let from_i = one_side(d, n_i, h_i, n_j, h_j, d_ij);
+    let from_j = one_side(-d, n_j, h_j, n_i, h_i, d_ij);
+    if from_i.is_none() && from_j.is_none() {
+        return None;
+    }
+    let exact_i = || exact_side(d, n_i, h_i, n_j, h_j);
+    let a = from_i.unwrap_or_else(exact_i);
+    let bj = from_j.unwrap_or_else(|| exact_side(-d, n_j, h_j, n_i, h_i));
+    let normal = (a.normal - bj.normal).normalized();
+    Some(SmoothDistance {
+        distance: 0.5 * (a.distance + bj.distance),
+        s_i: 0.5 * (a.s_i + bj.s_j),
+        s_j: 0.5 * (a.s_j + bj.s_i),
+        normal,
+        gradient: a.gradient.scaled(0.5).plus(bj.gradient.swapped().scaled(0.5)),
+    })
+}
+
+/// `f(s)`: distance from the point `s` of i's backbone to segment j, with the closest parameter on j,
+/// the unit separation, and the first and second derivatives along s.
+struct PointToSegment {
+    f: Real,
+    t: Real,
+    e: Vec3,
+    df: Real,
+    d2f: Real,
+}
+
+fn point_to_segment(d: Vec3, n_i: Vec3, s: Real, n_j: Vec3, h_j: Real) -> PointToSegment {
+    let p = d + n_i * s;
+    let t_free = n_j.dot(p);
+    let t = t_free.clamp(-h_j, h_j);
+    let sep = p - n_j * t;
+    let f = sep.norm();
+    let e = if f > 0.0 { sep / f } else { Vec3::ZERO };
+    let df = e.dot(n_i);
+    let b = n_i.dot(n_j);
+    let curvature = if t_free.abs() < h_j { 1.0 - b * b } else { 1.0 };
+    let d2f = if f > 0.0 { (curvature - df * df).max(0.0) / f } else { 0.0 };
+    PointToSegment { f, t, e, df, d2f }
+}
+
+/// The exact minimum over i's segment of `f(s)` (used for a side whose regularisation is off).
+fn exact_side(d: Vec3, n_i: Vec3, h_i: Real, n_j: Vec3, h_j: Real) -> SmoothDistance {
+    let cp = super::closest_points_segment_segment(d, n_i, h_i, n_j, h_j);
+    SmoothDistance {
+        distance: cp.distance,
+        s_i: cp.s_i,
+        s_j: cp.s_j,
+        normal: cp.normal,
+        gradient: DistanceGradient::of_point(n_i, cp.s_i, n_j, cp.s_j, cp.normal),
+    }
+}
+
+/// `3u^2 - 2u^3` on `[0, 1]` and its derivative in `u`.
+fn smoothstep(u: Real) -> (Real, Real) {
+    if u <= 0.0 {
+        (0.0, 0.0)
+    } else if u >= 1.0 {
+        (1.0, 0.0)
+    } else {
+        (u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u))
+    }
+}
+
+/// The regularised minimisation along i's axis.
+fn one_side(d: Vec3, n_i: Vec3, h_i: Real, n_j: Vec3, h_j: Real, d_ij: Real) -> Option<SmoothDistance> {
+    let b = n_i.dot(n_j);
+    let sin2 = 1.0 - b * b;
+    // chi(theta) and its gradient (b depends on the axes only: db/dphi_i = n_i x n_j = -db/dphi_j)
+    let (step, dstep) = smoothstep((sin2 - SIN2_FULL) / (SIN2_NONE - SIN2_FULL));
+    let chi = 1.0 - step;
+    let dchi_db = dstep / (SIN2_NONE - SIN2_FULL) * 2.0 * b;
+    let grad_chi = DistanceGradient { d: Vec3::ZERO, phi_i: n_i.cross(n_j) * dchi_db, phi_j: n_j.cross(n_i) * dchi_db };
+
+    // the overlap along i's axis: j's ends project to s = b t - di, t = -+h_j
+    let di = n_i.dot(d);
+    let end_of_j = |t: Real| {
+        let s = b * t - di;
+        let grad = DistanceGradient { d: -n_i, phi_i: n_i.cross(n_j * t - d), phi_j: n_j.cross(n_i * t) };
+        (s, grad)
+    };
+    let (pa, pb) = (end_of_j(-h_j), end_of_j(h_j));
+    let (j_lo, j_hi) = if pa.0 <= pb.0 { (pa, pb) } else { (pb, pa) };
+    let (lo, grad_lo) = if j_lo.0 > -h_i { j_lo } else { (-h_i, DistanceGradient::default()) };
+    let (hi, grad_hi) = if j_hi.0 < h_i { j_hi } else { (h_i, DistanceGradient::default()) };
+    let len = hi - lo;
+    if !(len > 1e-9 * d_ij) || chi == 0.0 {
+        return None;
+    }
+    let s_c = 0.5 * (lo + hi);
+    let grad_len = grad_hi.plus(grad_lo.scaled(-1.0));
+    let grad_sc = grad_hi.plus(grad_lo).scaled(0.5);
+
+    // overlap at the middle, and kappa
+    let mid = point_to_segment(d, n_i, s_c, n_j, h_j);
+    let delta_c = d_ij - mid.f;
+    if !(delta_c > 0.0) || mid.f == 0.0 {
+        return None;
+    }
+    let grad_delta_c = DistanceGradient::of_point(n_i, s_c, n_j, mid.t, mid.e).plus(grad_sc.scaled(mid.df)).scaled(-1.0);
+    let base = 2.0 * REGULARISATION / (len * len);
+    let kappa = chi * base * delta_c;
+    let grad_kappa = grad_chi.scaled(base * delta_c).plus(grad_delta_c.scaled(chi * base)).plus(grad_len.scaled(-2.0 * kappa / len));
+
+    // strictly convex 1-D minimisation: safeguarded Newton on phi'(s) = f'(s) + kappa (s - s_c)
+    let dphi = |s: Real| {
+        let p = point_to_segment(d, n_i, s, n_j, h_j);
+        (p.df + kappa * (s - s_c), p.d2f + kappa, p)
+    };
+    let (mut a, mut z) = (-h_i, h_i);
+    let s_star = if dphi(a).0 >= 0.0 {
+        a
+    } else if dphi(z).0 <= 0.0 {
+        z
+    } else {
+        let mut s = s_c.clamp(a, z);
+        for _ in 0..100 {
+            let (g, h, _) = dphi(s);
+            if g > 0.0 {
+                z = s;
+            } else {
+                a = s;
+            }
+            let mut next = s - g / h;
+            if !(next > a && next < z) {
+                next = 0.5 * (a + z);
+            }
+            if (next - s).abs() <= 1e-15 * (1.0 + h_i) {
+                s = next;
+                break;
+            }
+            s = next;
+        }
+        s
+    };
+    let p = point_to_segment(d, n_i, s_star, n_j, h_j);
+    if p.f == 0.0 {
+        return None;
+    }
+    let offset = s_star - s_c;
+    let distance = p.f + 0.5 * kappa * offset * offset;
+    // Danskin: the minimiser is held; kappa and s_c move with the configuration
+    let gradient = DistanceGradient::of_point(n_i, s_star, n_j, p.t, p.e)
+        .plus(grad_kappa.scaled(0.5 * offset * offset))
+        .plus(grad_sc.scaled(-kappa * offset));
+    Some(SmoothDistance { distance, s_i: s_star, s_j: p.t, normal: p.e, gradient })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit(x: Real, y: Real, z: Real) -> Vec3 {
+        Vec3::new(x, y, z).normalized()
+    }
+
+    /// Central differences of the distance against its gradient, in D and in rotations of both axes.
+    fn check_gradient(d: Vec3, n_i: Vec3, h_i: Real, n_j: Vec3, h_j: Real, d_ij: Real) {
+        let r = |d: Vec3, n_i: Vec3, n_j: Vec3| near_parallel_distance(d, n_i, h_i, n_j, h_j, d_ij).map(|x| x.distance);
+        let g = near_parallel_distance(d, n_i, h_i, n_j, h_j, d_ij).expect("regularised").gradient;
+        let h = 1e-7;
+        for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+            let fd = (r(d + axis * h, n_i, n_j).unwrap() - r(d - axis * h, n_i, n_j).unwrap()) / (2.0 * h);
+            assert!((fd - g.d.dot(axis)).abs() < 1e-6, "dD {axis:?}: {fd} vs {}", g.d.dot(axis));
+            let fi = (r(d, n_i.rotated(axis, h), n_j).unwrap() - r(d, n_i.rotated(axis, -h), n_j).unwrap()) / (2.0 * h);
+            assert!((fi - g.phi_i.dot(axis)).abs() < 1e-6, "dphi_i {axis:?}: {fi} vs {}", g.phi_i.dot(axis));
+            let fj = (r(d, n_i, n_j.rotated(axis, h)).unwrap() - r(d, n_i, n_j.rotated(axis, -h)).unwrap()) / (2.0 * h);
+            assert!((fj - g.phi_j.dot(axis)).abs() < 1e-6, "dphi_j {axis:?}: {fj} vs {}", g.phi_j.dot(axis));
+        }
+    }
+
+    #[test]
+    fn the_gradient_is_exact_in_every_regime() {
+        // exactly parallel, tilted inside the full zone, in the fading zone, partial overlap, crossing in projection
+        check_gradient(Vec3::new(0.3, 0.95, 0.0), Vec3::X, 2.0, Vec3::X, 2.0, 1.0);
+        check_gradient(Vec3::new(0.3, 0.95, 0.01), unit(1.0, 0.01, 0.02), 2.0, Vec3::X, 2.8, 1.2);
+        check_gradient(Vec3::new(0.3, 0.95, 0.01), unit(1.0, 0.07, 0.0), 2.0, Vec3::X, 2.0, 1.0);
+        check_gradient(Vec3::new(3.1, 0.97, 0.0), unit(1.0, 0.02, 0.0), 2.0, Vec3::X, 2.0, 1.0);
+        check_gradient(Vec3::new(0.0, 0.0, 0.9), unit(1.0, 0.03, 0.0), 2.0, unit(1.0, -0.03, 0.0), 2.0, 1.0);
+    }
+
+    #[test]
+    fn exactly_parallel_rods_touch_at_the_middle_of_their_overlap() {
+        let r = near_parallel_distance(Vec3::new(1.0, 0.9, 0.0), Vec3::X, 3.0, Vec3::X, 3.0, 1.0).unwrap();
+        assert!((r.distance - 0.9).abs() < 1e-14);
+        assert!((r.s_i + 0.5).abs() < 1e-12 && (r.s_j - 0.5).abs() < 1e-12);
+        assert!((r.gradient.d - Vec3::Y).max_abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_distance_is_exact_beyond_six_degrees_and_close_to_it_below() {
+        let d = Vec3::new(0.2, 0.9, 0.0);
+        assert!(near_parallel_distance(d, unit(1.0, 0.11, 0.0), 3.0, Vec3::X, 3.0, 1.0).is_none());
+        let n_i = unit(1.0, 0.02, 0.0);
+        let smooth = near_parallel_distance(d, n_i, 3.0, Vec3::X, 3.0, 1.0).unwrap().distance;
+        let exact = super::super::closest_points_segment_segment(d, n_i, 3.0, Vec3::X, 3.0).distance;
+        assert!(smooth >= exact - 1e-15 && smooth - exact <= REGULARISATION / 4.0 * (1.0 - exact) + 1e-12, "{smooth} vs {exact}");
+    }
+
+    #[test]
+    fn the_result_does_not_depend_on_which_rod_is_called_i() {
+        let (d, n_i, n_j) = (Vec3::new(0.4, 0.9, 0.05), unit(1.0, 0.02, 0.01), unit(1.0, -0.01, 0.0));
+        let a = near_parallel_distance(d, n_i, 2.0, n_j, 2.8, 1.2).unwrap();
+        let b = near_parallel_distance(-d, n_j, 2.8, n_i, 2.0, 1.2).unwrap();
+        assert!((a.distance - b.distance).abs() < 1e-15);
+        assert!((a.gradient.d + b.gradient.d).max_abs() < 1e-14);
+        assert!((a.gradient.phi_i - b.gradient.phi_j).max_abs() < 1e-14);
+    }
+}
