@@ -9,10 +9,19 @@
 //!
 //! `dt < dt_limit = 2 / (sqrt(k kappa + (c kappa / 2)^2) + c kappa / 2)`,
 //!
-//! which is `2/omega` undamped and `2/(c kappa)` for a pure dashpot. The default step is
-//! `dt_limit / 16`: 50 steps per period of the stiffest undamped mode.
+//! which is `2/omega` undamped and `2/(c kappa)` for a pure dashpot.
+//!
+//! Nearly parallel rods add one stiffer mode: the regularised distance
+//! (`crate::geometry::near_parallel_distance`) resists a relative tilt with a stiffness up to
+//! `k_n L^2 / (2 c)` (`L` the overlap, at most the shorter rod), against the inverse inertia
+//! `1/I_perp,i + 1/I_perp,j`, so `omega_tilt^2 <= k_n / c max_s (l_s^2 / I_perp,s)`. The limit uses the larger
+//! of `k kappa` and `omega_tilt^2`.
+//!
+//! The default step is `1/16` of the two-body limit (50 steps per period of the stiffest contact mode),
+//! and never more than `1/12` of the full limit (over 37 steps per period of the tilt mode).
 
 use crate::contact::ContactParameters;
+use crate::geometry::REGULARISATION;
 use crate::particle::Shape;
 use crate::vec3::Real;
 
@@ -21,19 +30,25 @@ pub const DEFAULT_FRACTION_OF_LIMIT: Real = 1.0 / 16.0;
 
 /// Stability limit of velocity Verlet for this law and these shapes.
 pub fn stability_limit(law: &ContactParameters, shapes: &[Shape]) -> Real {
+    let tilt = law.k_n / REGULARISATION * shapes.iter().map(|s| s.length * s.length / s.inertia().perpendicular).fold(0.0, Real::max);
+    limit(law, shapes, tilt)
+}
+
+/// The default time step (see the module page).
+pub fn default_time_step(law: &ContactParameters, shapes: &[Shape]) -> Real {
+    (limit(law, shapes, 0.0) * DEFAULT_FRACTION_OF_LIMIT).min(stability_limit(law, shapes) / 12.0)
+}
+
+/// `2 / (sqrt(max(k kappa, omega_tilt^2) + (c kappa / 2)^2) + c kappa / 2)`.
+fn limit(law: &ContactParameters, shapes: &[Shape], omega_tilt2: Real) -> Real {
     let kappa = 2.0 * shapes.iter().map(Shape::max_inverse_mass).fold(0.0, Real::max);
     let k = law.k_n.max(law.k_t);
     let c = law.c_n.max(law.c_t);
     let half_damping = 0.5 * c * kappa;
-    let denom = (k * kappa + half_damping * half_damping).sqrt() + half_damping;
+    let denom = ((k * kappa).max(omega_tilt2) + half_damping * half_damping).sqrt() + half_damping;
     if denom > 0.0 {
         2.0 / denom
     } else {
         Real::INFINITY
     }
-}
-
-/// The default time step, `stability_limit / 16`.
-pub fn default_time_step(law: &ContactParameters, shapes: &[Shape]) -> Real {
-    stability_limit(law, shapes) * DEFAULT_FRACTION_OF_LIMIT
 }

@@ -292,7 +292,12 @@ fn a_time_step_above_the_stability_limit_is_refused_with_the_limit() {
     let stiff = ContactParameters { k_n: 4.0, ..ContactParameters::standard(0.5) };
     assert!(matches!(b.set_law(stiff), Err(EngineError::TimeStepAboveLimit { .. })));
     b.use_default_time_step();
-    assert!((b.time_step() - limit / 16.0).abs() < 1e-15 * limit);
+    // undamped, the limit is 2/omega: the default leaves well over 30 steps per stiffest period
+    let mut elastic = dense_random(200, 2.0, 0.4, 1, ContactParameters::elastic());
+    elastic.use_default_time_step();
+    let steps_per_period = std::f64::consts::PI * elastic.stability_limit() / elastic.time_step();
+    assert!(steps_per_period > 35.0, "{steps_per_period} steps per period");
+    assert!(b.time_step() < limit / 10.0);
 }
 
 #[test]
