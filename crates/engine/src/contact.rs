@@ -13,6 +13,10 @@
 //! | [`ViscousTangential`] (`mu = 0`) | `k_n delta e - c_n v_n` | `-c_t v_t`                     | none    |
 //! | [`CappedSpring`] (finite `mu`)   | same           | `-k_t xi - c_t v_t`, capped at `mu |F_n|`     | `xi`    |
 //! | [`UncappedSpring`] (`mu = inf`)  | same           | `-k_t xi - c_t v_t`                           | `xi`    |
+//!
+//! The distance `r` is the exact closest-point distance of the backbones, except for nearly parallel rods,
+//! where it is the regularised distance of `crate::geometry::near_parallel_distance` and the elastic force
+//! is its exact gradient (so energy is conserved and minimisers converge; docs/model-notes.md).
 
 use crate::boundary::LeesEdwardsBox;
 use crate::geometry::{closest_points_segment_segment, near_parallel_distance, DistanceGradient};

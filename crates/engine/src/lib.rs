@@ -12,7 +12,7 @@
 //! | 3-vectors, the precision (`Real = f64`) | [`vec3`] |
 //! | rod shape, volume, inertia of a spherocylinder | [`particle`] |
 //! | periodic box, Lees-Edwards offset, minimum image, wrapping | [`boundary`] |
-//! | closest points of two backbones (parallel, crossing, end/side) | [`geometry`] |
+//! | closest points of two backbones (parallel, crossing, end/side); the smooth near-parallel distance | [`geometry`] |
 //! | one pair: lever arms, Cundall-Strack law in four compile-time variants | [`contact`] |
 //! | Verlet list by sub-segment cells, O(N) for long rods | [`neighbour`] |
 //! | tangential springs carried across rebuilds | [`history`] |
@@ -45,6 +45,9 @@
 //! ```
 //!
 //! Units: lengths in the small diameter `d = 1`, mass `m = 1`, time `sqrt(m/k_n)`, stress `k_n/d`.
+//!
+//! Where MODEL.md is silent (no SLLOD term, the near-parallel regularisation, the time-step bound, FIRE
+//! details) the choice is written in `docs/model-notes.md`.
 //!
 //! What the engine does not do: choose protocols, sample schedules or files; it reports observables when
 //! asked and keeps integrals (work, dissipation) between samples.
