@@ -45,12 +45,7 @@ impl PairPass<'_> {
             let spring = if L::SPRING { &mut springs[k] } else { &mut no_spring };
             let r = evaluate_pair::<L, SHEAR>(self.law, self.bx, self.offset, &bi, &self.body::<L>(j), self.rate, self.spring_dt, spring);
             if r.in_contact {
-                sums.virial_xy += r.force.x * r.separation.y;
-                sums.viscous_power += r.viscous_power;
-                sums.coulomb_loss += r.coulomb_loss;
-                sums.elastic_energy += 0.5 * self.law.k_n * r.overlap * r.overlap;
-                let d_ij = 0.5 * (bi.diameter + self.props[j].shape.diameter);
-                sums.max_overlap_ratio = sums.max_overlap_ratio.max(r.overlap / d_ij);
+                sums.add(&r, self.law.k_n, 0.5 * (bi.diameter + self.props[j].shape.diameter));
             }
             out[k] = r;
         }

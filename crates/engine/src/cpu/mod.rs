@@ -107,6 +107,18 @@ struct RowSums {
     max_overlap_ratio: Real,
 }
 
+impl RowSums {
+    /// Add one contact (in the order of its row).
+    #[inline]
+    fn add(&mut self, r: &PairResult, k_n: Real, d_ij: Real) {
+        self.virial_xy += r.force.x * r.separation.y;
+        self.viscous_power += r.viscous_power;
+        self.coulomb_loss += r.coulomb_loss;
+        self.elastic_energy += 0.5 * k_n * r.overlap * r.overlap;
+        self.max_overlap_ratio = self.max_overlap_ratio.max(r.overlap / d_ij);
+    }
+}
+
 pub struct CpuBackend {
     pool: rayon::ThreadPool,
     options: CpuOptions,

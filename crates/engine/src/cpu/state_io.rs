@@ -170,10 +170,7 @@ impl CpuBackend {
             for (k, &j) in self.list.row(i).iter().enumerate() {
                 let r = &self.results[i * cap + k];
                 if r.in_contact {
-                    sums.virial_xy += r.force.x * r.separation.y;
-                    sums.elastic_energy += 0.5 * self.law.k_n * r.overlap * r.overlap;
-                    let d_ij = 0.5 * (self.props[i].shape.diameter + self.props[j as usize].shape.diameter);
-                    sums.max_overlap_ratio = sums.max_overlap_ratio.max(r.overlap / d_ij);
+                    sums.add(r, self.law.k_n, 0.5 * (self.props[i].shape.diameter + self.props[j as usize].shape.diameter));
                 }
             }
             self.row_sums[i] = sums;
