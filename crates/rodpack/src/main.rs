@@ -307,11 +307,12 @@ fn bench_step(a: &StepArgs) -> Result<()> {
         let report = prep.minimise(&fire);
         let fire_s = t0.elapsed().as_secs_f64();
         println!(
-            "  FIRE (tolerance {:e}, max {} iterations, {} threads): {} iterations in {:.1} s, energy {:.6e}, max force {:.3e}, max torque/(l/2) {:.3e}: {}",
+            "  FIRE (tolerance {:e}, max {} iterations, {} threads): {} iterations ({} neighbour builds) in {:.1} s, energy {:.6e}, max force {:.3e}, max torque/(l/2) {:.3e}: {}",
             fire.force_tolerance,
             fire.max_iterations,
             prep.threads(),
             report.iterations,
+            prep.counters().neighbour_builds,
             fire_s,
             report.energy,
             report.max_force,
