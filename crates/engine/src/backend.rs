@@ -34,6 +34,7 @@ pub struct ForceSnapshot {
 /// Counters that show what the backend did (cost records, tests).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct WorkCounters {
+    /// Force evaluations of dynamics steps and FIRE iterations.
     pub steps: u64,
     pub neighbour_builds: u64,
     pub table_grows: u32,

@@ -1,1 +1,39 @@
+//! # rodpack-protocols
+//!
+//! The four protocols of MODEL.md, written against the engine's [`Backend`](rodpack_engine::backend::Backend)
+//! trait only, so each runs unchanged on every backend:
+//!
+//! | protocol | what it does | home |
+//! |---|---|---|
+//! | prepare | random centres and axes, FIRE with the elastic law; energy, pressure, z, rattlers | [`prepare`] |
+//! | ramp | friction on, constant strain rate; log + linear samples; modulus, secant, crossover | [`ramp`] |
+//! | oscillate | `gamma_0 sin(omega t)`; per cycle G', G'', loop work against dissipation | [`oscillate`] |
+//! | quasistatic | affine strain steps + FIRE; the `mu = 0` quasistatic line and `g_0` | [`quasistatic`] |
+//!
+//! Shared pieces: sample schedules ([`sampling`]), the analysis of stress-strain data ([`analysis`]), and
+//! what every result carries beside its physics: cost, error indicators, progress ([`record`]).
+//!
+//! ```
+//! use rodpack_engine::prelude::*;
+//! use rodpack_protocols::{prepare::{prepare, PrepareSpec}, ramp::{RampRun, RampSpec}};
+//!
+//! let spec = PrepareSpec::new(150, 1.0, 0.78, 1);
+//! let mut engine = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+//! let packing = prepare(&mut engine, &FireOptions { force_tolerance: 1e-8, ..Default::default() });
+//! assert!(packing.jammed);
+//! let ramp = RampRun::start(&mut engine, RampSpec::new(ContactParameters::standard(0.5), 1e-3, 1e-3)).unwrap();
+//! let result = ramp.run(&mut engine, &mut |_| {}).unwrap();
+//! assert!(result.modulus.unwrap().modulus > 0.0);
+//! ```
+//!
+//! A blow-up inside the engine comes back as [`record::ProtocolError::Engine`] with the engine's diagnosis
+//! (step, particle, likely cause). The protocols print nothing; callers get [`record::Progress`] through a
+//! callback. What they do not do: files, campaigns, job identity (that is `rodpack-campaign`).
 
+pub mod analysis;
+pub mod oscillate;
+pub mod prepare;
+pub mod quasistatic;
+pub mod ramp;
+pub mod record;
+pub mod sampling;

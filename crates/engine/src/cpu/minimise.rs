@@ -50,6 +50,7 @@ impl CpuBackend {
                 FireAction::Continue { .. } => {}
             }
             self.fire_euler_step(control.dt, control.alpha);
+            self.counters.steps += 1;
             self.rebuild_if_needed();
             self.evaluate_forces::<Elastic, false>(0.0);
         }

@@ -1,0 +1,86 @@
+//! quasistatic: the frictionless reference. Strain steps, each an affine shift of the centres followed by
+//! FIRE with the elastic law; the stress-strain line and `g_0`.
+
+use crate::analysis::{default_window, linear_modulus, ModulusFit};
+use crate::record::{invalid, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use rodpack_engine::backend::Backend;
+use rodpack_engine::contact::ContactParameters;
+use rodpack_engine::fire::FireOptions;
+use rodpack_engine::observables::Observables;
+use rodpack_engine::vec3::Real;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QuasistaticSpec {
+    pub strain_step: Real,
+    pub final_strain: Real,
+    pub fire: FireOptions,
+    pub modulus_window: Option<(Real, Real)>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QuasistaticResult {
+    pub spec: QuasistaticSpec,
+    pub initial: Observables,
+    pub samples: Vec<Observables>,
+    pub strain: Vec<Real>,
+    pub stress_change: Vec<Real>,
+    /// `g_0`, the slope of the line over the window.
+    pub modulus: Option<ModulusFit>,
+    /// Whether every minimisation converged.
+    pub all_converged: bool,
+    pub cost: Cost,
+    pub indicators: ErrorIndicators,
+}
+
+pub fn quasistatic(
+    backend: &mut dyn Backend,
+    spec: QuasistaticSpec,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<QuasistaticResult, ProtocolError> {
+    if !(spec.strain_step > 0.0 && spec.final_strain >= spec.strain_step) {
+        return Err(invalid("quasistatic", "needs 0 < strain_step <= final_strain"));
+    }
+    backend.set_law(ContactParameters::elastic())?;
+    let mut meter = Meter::default();
+    let first = meter.run(backend, |b| b.minimise(&spec.fire));
+    let initial = backend.observe();
+    let steps = (spec.final_strain / spec.strain_step).round() as usize;
+    let (mut samples, mut all_converged, mut residual) = (Vec::with_capacity(steps), first.converged, 0.0 as Real);
+    for k in 0..steps {
+        let report = meter.run(backend, |b| {
+            b.apply_affine_strain(spec.strain_step);
+            b.minimise(&spec.fire)
+        });
+        all_converged &= report.converged;
+        residual = residual.max(report.max_force.max(report.max_torque_over_half_length));
+        let o = backend.observe();
+        progress(&Progress {
+            protocol: "quasistatic",
+            samples_done: k + 1,
+            samples_total: steps,
+            strain: o.strain - initial.strain,
+            steps_per_second: meter.steps_per_second(),
+        });
+        samples.push(o);
+    }
+    let strain: Vec<Real> = samples.iter().map(|o| o.strain - initial.strain).collect();
+    let stress_change: Vec<Real> = samples.iter().map(|o| o.shear_stress - initial.shear_stress).collect();
+    let window = spec.modulus_window.or_else(|| default_window(&strain, 4)).unwrap_or((0.0, spec.final_strain));
+    Ok(QuasistaticResult {
+        modulus: linear_modulus(&strain, &stress_change, window),
+        indicators: ErrorIndicators {
+            energy_balance_relative: Real::NAN,
+            max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
+            time_step_over_limit: Real::NAN,
+            fire_residual: Some(residual),
+        },
+        cost: meter.cost(backend),
+        spec,
+        initial,
+        samples,
+        strain,
+        stress_change,
+        all_converged,
+    })
+}

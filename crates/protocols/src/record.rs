@@ -1,0 +1,130 @@
+//! What every protocol reports beside its physics: cost, error indicators, progress, errors.
+
+use rodpack_engine::backend::Backend;
+use rodpack_engine::error::EngineError;
+use rodpack_engine::vec3::Real;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+use thiserror::Error;
+
+/// What a protocol cost and on what.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Cost {
+    pub wall_seconds: Real,
+    pub steps: u64,
+    pub particle_steps_per_second: Real,
+    pub backend: String,
+    pub device: String,
+    pub precision: String,
+    pub threads: usize,
+}
+
+/// How far the numbers can be trusted.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ErrorIndicators {
+    /// Energy-balance residual over the work (`NaN` when no work was done).
+    pub energy_balance_relative: Real,
+    /// Largest `delta / d_ij` seen at a sample.
+    pub max_overlap_ratio: Real,
+    /// The time step over its stability limit.
+    pub time_step_over_limit: Real,
+    /// Largest residual force of the last minimisation (prepare, quasistatic).
+    pub fire_residual: Option<Real>,
+}
+
+/// Reported to the caller's callback after every sample (the protocols print nothing themselves).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Progress {
+    pub protocol: &'static str,
+    pub samples_done: usize,
+    pub samples_total: usize,
+    pub strain: Real,
+    pub steps_per_second: Real,
+}
+
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ProtocolError {
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    #[error("invalid {protocol} request: {message}")]
+    Invalid { protocol: &'static str, message: String },
+}
+
+/// Energy the budget may miss, as a fraction of the work plus the energy at the reference point, before a
+/// run counts as blown up (a healthy run misses about `1e-4` of its work).
+pub const BUDGET_BLOW_UP: Real = 0.5;
+
+/// Stop a run whose energy budget no longer closes (a kinetic-energy jump: the step is too large for the
+/// stiffness, or the drive too fast), naming the step, the fastest particle and the likely cause.
+pub fn check_energy_budget(
+    backend: &dyn Backend,
+    o: &rodpack_engine::observables::Observables,
+    reference_energy: Real,
+) -> Result<(), ProtocolError> {
+    let e = &o.energies;
+    let scale = e.work.abs() + reference_energy.abs() + 1e-12 * backend.particle_count() as Real;
+    if e.balance_residual.abs() <= BUDGET_BLOW_UP * scale {
+        return Ok(());
+    }
+    let state = backend.export_state();
+    let particle = state.velocities.iter().enumerate().max_by(|a, b| a.1.norm2().total_cmp(&b.1.norm2())).map(|(i, _)| i).unwrap_or(0);
+    Err(ProtocolError::Engine(EngineError::Unstable {
+        step: o.step,
+        particle,
+        what: format!(
+            "kinetic energy jump: the energy budget misses {:.3e} against work {:.3e} and initial energy {:.3e}",
+            e.balance_residual, e.work, reference_energy
+        ),
+        cause: format!(
+            "time step {:.4e} is {:.3} of the stability limit; if that is small, the strain rate {:.3e} is too fast",
+            backend.time_step(),
+            backend.time_step() / backend.stability_limit(),
+            o.strain_rate
+        ),
+    }))
+}
+
+pub fn invalid(protocol: &'static str, message: impl Into<String>) -> ProtocolError {
+    ProtocolError::Invalid { protocol, message: message.into() }
+}
+
+/// Wall time and steps spent on a backend, accumulated over the pieces of a protocol.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Meter {
+    pub wall_seconds: Real,
+    pub steps: u64,
+}
+
+impl Meter {
+    /// Run `f` and add its wall time and the steps the backend counted.
+    pub fn run<T>(&mut self, backend: &mut dyn Backend, f: impl FnOnce(&mut dyn Backend) -> T) -> T {
+        let steps0 = backend.counters().steps;
+        let t0 = Instant::now();
+        let out = f(backend);
+        self.wall_seconds += t0.elapsed().as_secs_f64();
+        self.steps += backend.counters().steps - steps0;
+        out
+    }
+
+    pub fn cost(&self, backend: &dyn Backend) -> Cost {
+        let info = backend.info();
+        let n = backend.particle_count() as Real;
+        Cost {
+            wall_seconds: self.wall_seconds,
+            steps: self.steps,
+            particle_steps_per_second: if self.wall_seconds > 0.0 { n * self.steps as Real / self.wall_seconds } else { 0.0 },
+            backend: info.name,
+            device: info.device,
+            precision: info.precision,
+            threads: info.threads,
+        }
+    }
+
+    pub fn steps_per_second(&self) -> Real {
+        if self.wall_seconds > 0.0 {
+            self.steps as Real / self.wall_seconds
+        } else {
+            0.0
+        }
+    }
+}
