@@ -57,6 +57,9 @@ struct NeighbourArgs {
 
 #[derive(Args, Debug)]
 struct StepArgs {
+    /// Cases to run, by aspect ratio: 10 (N = 2048 at phi 0.40) and 40 (phi 0.10, the smallest N the box admits).
+    #[arg(long, value_delimiter = ',', default_value = "10,40")]
+    alpha: Vec<f64>,
     /// Thread counts to time.
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     threads: Vec<usize>,
@@ -283,8 +286,17 @@ fn bench_step(a: &StepArgs) -> Result<()> {
         bail!("--threads needs positive thread counts");
     }
     print_machine();
-    let (n40, note40) = smallest_fitting_n(40.0, 0.10, a.seed, 2048)?;
-    let cases = [StepCase { alpha: 10.0, phi: 0.40, n: 2048, note: None }, StepCase { alpha: 40.0, phi: 0.10, n: n40, note: Some(note40) }];
+    let mut cases = Vec::new();
+    for &alpha in &a.alpha {
+        if alpha == 10.0 {
+            cases.push(StepCase { alpha, phi: 0.40, n: 2048, note: None });
+        } else if alpha == 40.0 {
+            let (n, note) = smallest_fitting_n(alpha, 0.10, a.seed, 2048)?;
+            cases.push(StepCase { alpha, phi: 0.10, n, note: Some(note) });
+        } else {
+            bail!("bench step has cases for alpha 10 and 40, not {alpha}");
+        }
+    }
     let law = ContactParameters::standard(0.5);
     let rate = 1e-5;
     println!(
