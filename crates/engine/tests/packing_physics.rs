@@ -61,8 +61,7 @@ const ALPHA_DYN: Real = 1.0;
 
 /// Largest deviation of the total energy over a fixed time, frictionless and undamped.
 fn energy_drift(b: &CpuBackend, dt: Real, time: Real) -> Real {
-    let mut b2 = CpuBackend::new(b.export_state().configuration.clone(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    b2.import_state(&b.export_state()).unwrap();
+    let mut b2 = CpuBackend::from_state(&b.export_state(), CpuOptions::default()).unwrap();
     b2.set_time_step(dt).unwrap();
     let total = |o: &Observables| o.energies.potential() + o.energies.kinetic();
     let e0 = total(&b2.observe());
@@ -98,8 +97,7 @@ fn frictionless_undamped_dynamics_conserves_energy_with_error_falling_as_dt_squa
 
 /// Relative energy-balance residual of a frictional, damped shear run at step `dt`.
 fn balance(prepared: &CpuBackend, law: ContactParameters, dt: Option<Real>, rate: Real, strain: Real) -> (Real, Observables) {
-    let mut b = CpuBackend::new(prepared.export_state().configuration.clone(), law, CpuOptions::default()).unwrap();
-    b.import_state(&prepared.export_state()).unwrap();
+    let mut b = CpuBackend::from_state(&prepared.export_state(), CpuOptions::default()).unwrap();
     b.set_law(law).unwrap();
     if let Some(dt) = dt {
         b.set_time_step(dt).unwrap();
@@ -198,13 +196,11 @@ fn a_run_continued_from_its_exported_state_is_bit_identical() {
     let law = ContactParameters::standard(0.2);
     let mut whole = sheared_run(CpuOptions::default(), law, 100);
     whole.mark_reference();
-    let mut first = CpuBackend::new(whole.export_state().configuration.clone(), law, CpuOptions::default()).unwrap();
-    first.import_state(&whole.export_state()).unwrap();
+    let mut first = CpuBackend::from_state(&whole.export_state(), CpuOptions::default()).unwrap();
     whole.advance(300).unwrap();
     first.advance(150).unwrap();
     let checkpoint = first.export_state();
-    let mut resumed = CpuBackend::new(checkpoint.configuration.clone(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    resumed.import_state(&checkpoint).unwrap();
+    let mut resumed = CpuBackend::from_state(&checkpoint, CpuOptions::default()).unwrap();
     let (ro, fo) = (format!("{:?}", resumed.observe()), format!("{:?}", first.observe()));
     if ro != fo {
         for (a, b) in ro.split(", ").zip(fo.split(", ")) {

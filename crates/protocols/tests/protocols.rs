@@ -86,8 +86,7 @@ fn frictionless_ramps_approach_the_quasistatic_line_as_the_rate_falls() {
     let (start, _) = prepared(0.76, 7);
     let state = start.export_state();
     let fresh = || {
-        let mut b = CpuBackend::new(state.configuration.clone(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-        b.import_state(&state).unwrap();
+        let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
         b
     };
     let (final_strain, window) = (2e-3, (2e-4, 2e-3));
@@ -119,8 +118,7 @@ fn friction_so_large_that_nothing_slides_is_infinite_friction_and_finite_frictio
     let (start, _) = prepared(0.76, 9);
     let state = start.export_state();
     let fresh = || {
-        let mut b = CpuBackend::new(state.configuration.clone(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-        b.import_state(&state).unwrap();
+        let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
         b
     };
     let sampling = StrainSampling { smallest_strain: 1e-5, per_decade: 4, linear: 10 };
@@ -150,8 +148,7 @@ fn oscillation_moduli_and_loop_energy() {
     let (start, _) = prepared(0.76, 11);
     let state = start.export_state();
     let fresh = || {
-        let mut b = CpuBackend::new(state.configuration.clone(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-        b.import_state(&state).unwrap();
+        let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
         b
     };
     // mu = inf at small amplitude: elastic
@@ -207,8 +204,7 @@ fn a_ramp_continued_from_its_exported_state_gives_the_same_samples() {
     let (start, _) = prepared(0.76, 13);
     let state = start.export_state();
     let fresh = |s: &SystemState| {
-        let mut b = CpuBackend::new(s.configuration.clone(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-        b.import_state(s).unwrap();
+        let mut b = CpuBackend::from_state(s, CpuOptions::default()).unwrap();
         b
     };
     let spec = RampSpec {

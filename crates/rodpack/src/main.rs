@@ -345,8 +345,7 @@ fn bench_step(a: &StepArgs) -> Result<()> {
         let mut identical = true;
         for &threads in &a.threads {
             let options = CpuOptions { threads, skin: SKIN, ..Default::default() };
-            let mut backend = CpuBackend::new(configuration.clone(), ContactParameters::elastic(), options)?;
-            backend.import_state(&state)?;
+            let mut backend = CpuBackend::from_state(&state, options)?;
             backend.set_law(law)?;
             backend.set_drive(Drive::Steady { rate });
             backend.advance(a.warmup)?;

@@ -151,7 +151,7 @@ pub struct CpuBackend {
 }
 
 impl CpuBackend {
-    /// A backend holding `configuration` at rest under `law`.
+    /// A backend holding `configuration` at rest under `law`, with the skin of `options`.
     pub fn new(configuration: Configuration, law: ContactParameters, options: CpuOptions) -> Result<Self, EngineError> {
         let n = configuration.len();
         if configuration.positions.len() != n || configuration.axes.len() != n {
@@ -180,6 +180,12 @@ impl CpuBackend {
             energy: EnergyAccumulators::default(),
             reference_y: Vec::new(),
         };
+        Self::from_state(&state, options)
+    }
+
+    /// A backend continuing from an exported state (a checkpoint). The state's skin is used;
+    /// `options` gives the threads and the rebuild policy.
+    pub fn from_state(state: &SystemState, options: CpuOptions) -> Result<Self, EngineError> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(options.threads)
             .build()
@@ -193,7 +199,7 @@ impl CpuBackend {
             torque: Vec::new(),
             omega: Vec::new(),
             bx: state.configuration.bx,
-            law,
+            law: state.law,
             kind: LawKind::Elastic,
             drive: Drive::Rest,
             time_step: TimeStepChoice::Default,
@@ -211,7 +217,7 @@ impl CpuBackend {
             reference_y: Vec::new(),
             counters: WorkCounters::default(),
         };
-        backend.import_state(&state)?;
+        backend.import_state(state)?;
         Ok(backend)
     }
 
