@@ -130,7 +130,7 @@ fn grid(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> (Grid, Real) {
         let c = (l[a] / cutoff).floor() as usize;
         // fewer than three cells would make neighbour cells repeat: search the whole direction instead
         if c >= 3 {
-            cells[a] = c.min(1 << 10);
+            cells[a] = c;
             width[a] = l[a] / cells[a] as Real;
         }
     }
@@ -151,7 +151,6 @@ fn cell_coord(p: Real, width: Real, cells: usize) -> usize {
 fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<u32>> {
     let (g, target) = grid(bx, rods, skin);
     let [nx, ny, nz] = g.cells;
-    let ncell = nx * ny * nz;
     let cell_of = |p: Vec3| {
         let w = bx.wrap(p).position;
         let cx = cell_coord(w.x, g.width[0], nx);
@@ -159,7 +158,6 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
         let cz = cell_coord(w.z, g.width[2], nz);
         ((cz * ny + cy) * nx + cx, w)
     };
-    // bin sub-segment centres: counting sort by cell, stable in particle order
     let mut entries: Vec<(usize, u32, Vec3)> = Vec::new();
     for (i, r) in rods.iter().enumerate() {
         for c in sub_segments(r, target) {
@@ -167,18 +165,24 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
             entries.push((cell, i as u32, w));
         }
     }
-    let mut start = vec![0usize; ncell + 1];
+    // Cells map to buckets: directly while there are few cells, by hashing when a dilute box has many
+    // more cells than sub-segments, so memory and time stay proportional to N. A bucket shared by
+    // several cells only adds candidates, which the distance checks below remove.
+    let buckets = Buckets::new(nx * ny * nz, entries.len());
+    // bin sub-segment centres: counting sort by bucket, stable in particle order
+    let mut start = vec![0u32; buckets.len() + 1];
     for e in &entries {
-        start[e.0 + 1] += 1;
+        start[buckets.of(e.0) + 1] += 1;
     }
-    for k in 0..ncell {
+    for k in 0..buckets.len() {
         start[k + 1] += start[k];
     }
     let mut fill = start.clone();
     let mut binned = vec![(0u32, Vec3::ZERO); entries.len()];
     for e in &entries {
-        binned[fill[e.0]] = (e.1, e.2);
-        fill[e.0] += 1;
+        let b = buckets.of(e.0);
+        binned[fill[b] as usize] = (e.1, e.2);
+        fill[b] += 1;
     }
     let offset = bx.lees_edwards_offset();
     let rc2 = g.cutoff * g.cutoff;
@@ -215,8 +219,8 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
                             (0, 0)
                         };
                         for x in (lo..=hi).map(|x| x.rem_euclid(nx as isize) as usize) {
-                            let cell = (z * ny + y) * nx + x;
-                            for &(j, cj) in &binned[start[cell]..start[cell + 1]] {
+                            let b = buckets.of((z * ny + y) * nx + x);
+                            for &(j, cj) in &binned[start[b] as usize..start[b + 1] as usize] {
                                 if (j as usize) <= i {
                                     continue;
                                 }
@@ -241,6 +245,37 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
             cand
         })
         .collect()
+}
+
+/// Cell index to bucket index.
+struct Buckets {
+    /// `None`: one bucket per cell; `Some(bits)`: `2^bits` hashed buckets.
+    hashed: Option<u32>,
+    len: usize,
+}
+
+impl Buckets {
+    fn new(cells: usize, entries: usize) -> Self {
+        let hashed_len = (8 * entries).next_power_of_two().max(64);
+        if cells <= hashed_len {
+            Buckets { hashed: None, len: cells }
+        } else {
+            Buckets { hashed: Some(hashed_len.trailing_zeros()), len: hashed_len }
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    #[inline]
+    fn of(&self, cell: usize) -> usize {
+        match self.hashed {
+            None => cell,
+            // Fibonacci hashing
+            Some(bits) => ((cell as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize,
+        }
+    }
 }
 
 /// Pairs within `d_ij + skin` by checking every pair: the O(N^2) oracle for tests and small systems.
@@ -289,7 +324,10 @@ mod tests {
 
     #[test]
     fn cell_build_finds_exactly_the_brute_force_pairs_under_lees_edwards() {
-        for (alpha, edge, strain) in [(4.0, 20.0, 0.0), (10.0, 45.0, 0.37), (10.0, 45.0, 7.81), (1.0, 9.0, 0.5)] {
+        // the last two are dilute: their cells are hashed into buckets
+        for (alpha, edge, strain) in
+            [(4.0, 20.0, 0.0), (10.0, 45.0, 0.37), (10.0, 45.0, 7.81), (1.0, 9.0, 0.5), (4.0, 80.0, 0.7), (1.0, 60.0, 3.3)]
+        {
             let rods = random_rods(300, edge, alpha, 7);
             let bx = LeesEdwardsBox { lengths: Vec3::new(edge, edge, edge), strain };
             let mut nl = NeighbourList::default();
