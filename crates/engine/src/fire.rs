@@ -29,6 +29,9 @@ pub struct FireOptions {
     pub n_negative_max: u32,
     /// Record the energy every this many iterations in the report.
     pub trace_every: u64,
+    /// Neighbour-list skin during the minimisation (the results do not depend on it; a larger one means
+    /// fewer rebuilds while rods turn fast). `None`: the larger of the backend's skin and 1.
+    pub skin: Option<Real>,
 }
 
 impl Default for FireOptions {
@@ -46,6 +49,7 @@ impl Default for FireOptions {
             f_alpha: 0.99,
             n_negative_max: 2000,
             trace_every: 100,
+            skin: None,
         }
     }
 }

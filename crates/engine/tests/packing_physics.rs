@@ -310,3 +310,17 @@ fn a_box_smaller_than_three_rod_lengths_is_refused_with_the_rods_needed() {
     // (30 / 25)^3 * 100 = 172.8
     assert!(msg.contains("three rod lengths") && msg.contains("173 particles"), "{msg}");
 }
+
+#[test]
+fn the_minimisation_does_not_depend_on_the_neighbour_skin() {
+    let c = random_configuration(150, 2.0, 0.7, 4, SKIN).unwrap();
+    let run = |skin: Real| {
+        let mut b = CpuBackend::new(c.clone(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+        let r = b.minimise(&FireOptions { force_tolerance: 1e-8, skin: Some(skin), ..Default::default() });
+        (r, b.export_state(), b.counters().neighbour_builds)
+    };
+    let (r1, s1, builds_small) = run(0.3);
+    let (r2, s2, builds_large) = run(2.0);
+    assert!(r1.converged && same_bits(&r1, &r2) && same_bits(&s1, &s2));
+    assert!(builds_large * 2 < builds_small, "{builds_large} vs {builds_small} builds");
+}

@@ -9,6 +9,18 @@ use rayon::prelude::*;
 
 impl CpuBackend {
     pub(super) fn fire(&mut self, o: &FireOptions) -> FireReport {
+        let skin = self.options.skin;
+        self.options.skin = o.skin.unwrap_or(skin.max(1.0));
+        self.rebuild();
+        let report = self.fire_with_current_skin(o);
+        self.options.skin = skin;
+        self.rebuild();
+        // forces of the current law (they do not depend on the list)
+        self.refresh_forces();
+        report
+    }
+
+    fn fire_with_current_skin(&mut self, o: &FireOptions) -> FireReport {
         let dt_unit = stability_limit(&ContactParameters::elastic(), &self.shapes());
         let mut control = FireControl::new(o, dt_unit);
         for r in &mut self.rods {
@@ -67,7 +79,6 @@ impl CpuBackend {
             r.velocity = Vec3::ZERO;
             r.angular_momentum = Vec3::ZERO;
         }
-        self.refresh_forces();
         report
     }
 
