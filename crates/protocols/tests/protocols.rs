@@ -22,6 +22,15 @@ fn prepared(phi: Real, seed: u64) -> (CpuBackend, PrepareResult) {
     (b, r)
 }
 
+/// Least-squares slope with intercept.
+fn linear_slope(x: &[Real], y: &[Real]) -> Real {
+    let n = x.len() as Real;
+    let (mx, my) = (x.iter().sum::<Real>() / n, y.iter().sum::<Real>() / n);
+    let sxy: Real = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: Real = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    sxy / sxx
+}
+
 fn same_bits<T: std::fmt::Debug>(a: &T, b: &T) -> bool {
     format!("{a:?}") == format!("{b:?}")
 }
@@ -85,10 +94,7 @@ fn a_ramp_with_infinite_friction_is_linear_in_strain() {
 fn frictionless_ramps_approach_the_quasistatic_line_as_the_rate_falls() {
     let (start, _) = prepared(0.76, 7);
     let state = start.export_state();
-    let fresh = || {
-        let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
-        b
-    };
+    let fresh = || CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     let (final_strain, window) = (2e-3, (2e-4, 2e-3));
     let mut qs_backend = fresh();
     let qs = quasistatic(
@@ -117,10 +123,7 @@ fn frictionless_ramps_approach_the_quasistatic_line_as_the_rate_falls() {
 fn friction_so_large_that_nothing_slides_is_infinite_friction_and_finite_friction_softens() {
     let (start, _) = prepared(0.76, 9);
     let state = start.export_state();
-    let fresh = || {
-        let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
-        b
-    };
+    let fresh = || CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     let sampling = StrainSampling { smallest_strain: 1e-5, per_decade: 4, linear: 10 };
     let large = ramp(&mut fresh(), ContactParameters::standard(1e12), 1e-4, 2e-3, sampling, None);
     let inf = ramp(&mut fresh(), ContactParameters::standard(Real::INFINITY), 1e-4, 2e-3, sampling, None);
@@ -141,16 +144,29 @@ fn friction_so_large_that_nothing_slides_is_infinite_friction_and_finite_frictio
     assert!(g_free < g_fric, "friction stiffens the linear response: {g_free} vs {g_fric}");
     assert!(last < 0.5 * g_fric, "the secant modulus falls: {last} vs {g_fric}");
     assert!(finite.crossover_strain.is_some_and(|c| c > 1e-5 && c < 0.05), "{:?}", finite.crossover_strain);
+    // at large strain the tangent modulus has come down to the frictionless one
+    let tangent = |r: &rodpack_protocols::ramp::RampResult| {
+        let n = r.strain.len();
+        linear_slope(&r.strain[n - 5..], &r.stress_change[n - 5..])
+    };
+    // at large strain the tangent modulus has come down to the frictionless (quasistatic, linear) one
+    let qs = quasistatic(
+        &mut fresh(),
+        QuasistaticSpec { strain_step: 1e-4, final_strain: 1e-3, fire: fire(), modulus_window: None },
+        &mut |_| {},
+    )
+    .unwrap();
+    let g0 = qs.modulus.unwrap().modulus;
+    let t_fric = tangent(&finite);
+    eprintln!("tangent modulus over the last samples, mu = {mu}: {t_fric:.4e}; frictionless quasistatic g0 {g0:.4e}");
+    assert!((t_fric / g0 - 1.0).abs() < 0.3, "tangent {t_fric} vs frictionless g0 {g0}");
 }
 
 #[test]
 fn oscillation_moduli_and_loop_energy() {
     let (start, _) = prepared(0.76, 11);
     let state = start.export_state();
-    let fresh = || {
-        let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
-        b
-    };
+    let fresh = || CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     // mu = inf at small amplitude: elastic
     let amplitude = 1e-4;
     let spec = OscillateSpec {
@@ -203,10 +219,7 @@ fn oscillation_moduli_and_loop_energy() {
 fn a_ramp_continued_from_its_exported_state_gives_the_same_samples() {
     let (start, _) = prepared(0.76, 13);
     let state = start.export_state();
-    let fresh = |s: &SystemState| {
-        let mut b = CpuBackend::from_state(s, CpuOptions::default()).unwrap();
-        b
-    };
+    let fresh = |s: &SystemState| CpuBackend::from_state(s, CpuOptions::default()).unwrap();
     let spec = RampSpec {
         sampling: StrainSampling { smallest_strain: 1e-5, per_decade: 4, linear: 6 },
         ..RampSpec::new(ContactParameters::standard(0.1), 1e-3, 0.01)
