@@ -33,7 +33,7 @@ impl CpuBackend {
         loop {
             let (max_force, max_torque) = self.residuals();
             let energy = self.totals.elastic_energy;
-            if o.trace_every > 0 && iteration % o.trace_every == 0 {
+            if o.trace_every > 0 && iteration.is_multiple_of(o.trace_every) {
                 report.energy_trace.push((iteration, energy));
             }
             if max_force < o.force_tolerance && max_torque < o.force_tolerance {

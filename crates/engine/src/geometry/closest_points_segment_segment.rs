@@ -121,7 +121,7 @@ mod tests {
         #[test]
         fn matches_brute_force_on_random_pairs(
             dx in -6.0..6.0f64, dy in -6.0..6.0f64, dz in -6.0..6.0f64,
-            t1 in 0.0..3.1416f64, p1 in 0.0..6.2832f64, t2 in 0.0..3.1416f64, p2 in 0.0..6.2832f64,
+            t1 in 0.0..std::f64::consts::PI, p1 in 0.0..std::f64::consts::TAU, t2 in 0.0..std::f64::consts::PI, p2 in 0.0..std::f64::consts::TAU,
             h_i in 0.0..5.0f64, h_j in 0.0..5.0f64,
         ) {
             let (d, n_i, n_j) = (Vec3::new(dx, dy, dz), unit(t1, p1), unit(t2, p2));
@@ -138,7 +138,7 @@ mod tests {
         #[test]
         fn swapping_the_rods_mirrors_the_result(
             dx in -4.0..4.0f64, dy in -4.0..4.0f64, dz in -4.0..4.0f64,
-            t1 in 0.0..3.1416f64, p1 in 0.0..6.2832f64, t2 in 0.0..3.1416f64, p2 in 0.0..6.2832f64,
+            t1 in 0.0..std::f64::consts::PI, p1 in 0.0..std::f64::consts::TAU, t2 in 0.0..std::f64::consts::PI, p2 in 0.0..std::f64::consts::TAU,
         ) {
             let (d, n_i, n_j) = (Vec3::new(dx, dy, dz), unit(t1, p1), unit(t2, p2));
             let a = closest_points_segment_segment(d, n_i, 2.0, n_j, 3.0);
