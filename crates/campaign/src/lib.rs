@@ -1,1 +1,33 @@
+//! # rodpack-campaign
+//!
+//! Campaign files and the jobs they expand to. Today: the YAML spec with its JSON Schema ([`spec`]),
+//! reading and checking a file with errors that name the file, line, column and key ([`load`]), grid
+//! expansion and job identity ([`jobs`]), and the plan a user reviews before running ([`plan`]).
+//! Still to come (see the campaign issue): the HDF5 store, `run` with checkpoints and resume, `status`,
+//! claims and Slurm arrays.
+//!
+//! ```
+//! let text = "
+//! name: demo
+//! packing: { n: 150, alpha: 1.0, phi: 0.78, seed: [1, 2] }
+//! law: { mu: [0.1, inf] }
+//! protocols:
+//!   - { kind: ramp, strain_rate: 1e-4, final_strain: 0.01 }
+//! ";
+//! let spec = rodpack_campaign::load::parse("demo.yaml", text).unwrap();
+//! let jobs = rodpack_campaign::jobs::expand(&spec);
+//! assert_eq!(jobs.len(), 2 + 2 * 2); // two packings, each sheared with two frictions
+//! ```
+//!
+//! It knows nothing of kernels: it drives `rodpack-protocols`, which drive an engine backend.
 
+pub mod jobs;
+pub mod load;
+pub mod plan;
+pub mod spec;
+
+/// The JSON Schema of the campaign file, as checked in at `schemas/campaign.schema.json`.
+pub fn campaign_schema() -> String {
+    let schema = schemars::schema_for!(spec::CampaignSpec);
+    serde_json::to_string_pretty(&schema).expect("the schema serialises") + "\n"
+}

@@ -24,6 +24,22 @@ enum Command {
     /// Benchmarks of the CPU reference backend.
     #[command(subcommand)]
     Bench(Bench),
+    /// Campaign files: plan (run, status and slurm are to come).
+    #[command(subcommand)]
+    Campaign(CampaignCommand),
+}
+
+#[derive(Subcommand, Debug)]
+enum CampaignCommand {
+    /// Check a campaign file, expand its grids and print the jobs with their estimated cost. Nothing is computed.
+    Plan {
+        file: std::path::PathBuf,
+        /// The same as JSON, for scripts.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print the JSON Schema of campaign files (as checked in at schemas/campaign.schema.json).
+    Schema,
 }
 
 #[derive(Subcommand, Debug)]
@@ -89,7 +105,25 @@ fn main() -> Result<()> {
         Command::Info => info(),
         Command::Bench(Bench::Neighbour(a)) => bench_neighbour(&a),
         Command::Bench(Bench::Step(a)) => bench_step(&a),
+        Command::Campaign(CampaignCommand::Plan { file, json }) => campaign_plan(&file, json),
+        Command::Campaign(CampaignCommand::Schema) => {
+            print!("{}", rodpack_campaign::campaign_schema());
+            Ok(())
+        }
     }
+}
+
+fn campaign_plan(file: &std::path::Path, json: bool) -> Result<()> {
+    let campaign = rodpack_campaign::load::load(file)?;
+    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    let plan = rodpack_campaign::plan::plan(&jobs, rodpack_campaign::plan::calibrate());
+    if json {
+        println!("{}", serde_json::to_string_pretty(&plan)?);
+    } else {
+        println!("campaign {} ({}), store {}", campaign.spec.name, file.display(), campaign.store().display());
+        print!("{}", plan.table());
+    }
+    Ok(())
 }
 
 /// `rodpack ... | head` closes stdout early: end quietly (as `cat` does, status 141) instead of panicking.

@@ -1,0 +1,164 @@
+//! The plan: every job with the parameters that vary, its dependency, and an estimate of its cost.
+//!
+//! Step counts follow from the parameters (strain over rate and the law's default step; FIRE iterations
+//! are not known in advance and are assumed, [`ASSUMED_FIRE_ITERATIONS`]). Seconds come from a short
+//! calibration of the CPU backend on this machine (particle-steps per second of a small frictional
+//! packing under shear), so they are estimates to within a factor of a few, not promises.
+
+use crate::jobs::{Job, JobKind, Value};
+use rodpack_engine::backend::Backend;
+use rodpack_engine::contact::ContactParameters;
+use rodpack_engine::cpu::{CpuBackend, CpuOptions};
+use rodpack_engine::drive::Drive;
+use rodpack_engine::packing::random_configuration;
+use rodpack_engine::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
+use rodpack_engine::time_step::default_time_step;
+use serde::Serialize;
+use std::collections::{BTreeMap, BTreeSet};
+use std::time::Instant;
+
+/// FIRE iterations assumed for a packing, and per quasistatic strain step.
+pub const ASSUMED_FIRE_ITERATIONS: u64 = 20_000;
+pub const ASSUMED_FIRE_ITERATIONS_PER_STEP: u64 = 2_000;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PlannedJob {
+    pub id: String,
+    pub kind: JobKind,
+    pub parameters: BTreeMap<String, Value>,
+    pub depends_on: Option<String>,
+    /// `pending` until the store exists (a later issue).
+    pub status: String,
+    pub particles: u64,
+    pub estimated_steps: u64,
+    pub estimated_seconds: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Plan {
+    pub jobs: Vec<PlannedJob>,
+    /// Parameters that take more than one value among the jobs of one kind.
+    pub varying: BTreeMap<String, Vec<String>>,
+    pub calibration_particle_steps_per_second: f64,
+    pub total_steps: u64,
+    pub total_seconds: f64,
+}
+
+/// Particle-steps per second of the CPU backend here (a fraction of a second).
+pub fn calibrate() -> f64 {
+    let c = random_configuration(200, 1.0, 0.6, 1, 0.3).expect("the calibration packing fits");
+    let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).expect("the calibration backend");
+    b.set_law(ContactParameters::standard(0.5)).expect("standard law");
+    b.set_drive(Drive::Steady { rate: 1e-4 });
+    b.advance(20).expect("warm-up");
+    let t = Instant::now();
+    b.advance(200).expect("calibration steps");
+    200.0 * 200.0 / t.elapsed().as_secs_f64()
+}
+
+fn law_of(job: &Job) -> ContactParameters {
+    let r = |k: &str| job.real(k).unwrap_or(0.0);
+    ContactParameters { k_n: r("k_n"), k_t: r("k_t"), c_n: r("c_n"), c_t: r("c_t"), mu: r("mu") }
+}
+
+fn estimated_steps(job: &Job, packing: &Job) -> u64 {
+    let alpha = packing.real("alpha").unwrap_or(0.0);
+    let shapes = [Shape::with_aspect_ratio(SMALL_DIAMETER, alpha), Shape::with_aspect_ratio(LARGE_DIAMETER, alpha)];
+    let dt = || job.real("time_step").unwrap_or_else(|| default_time_step(&law_of(job), &shapes));
+    match job.kind {
+        JobKind::Packing => ASSUMED_FIRE_ITERATIONS,
+        JobKind::Ramp => (job.real("final_strain").unwrap_or(0.0) / (job.real("strain_rate").unwrap_or(1.0) * dt())).ceil() as u64,
+        JobKind::Oscillate => {
+            let omega = job.real("omega").unwrap_or_else(|| job.real("strain_rate").unwrap_or(1.0) / job.real("amplitude").unwrap_or(1.0));
+            (job.real("cycles").unwrap_or(1.0) * std::f64::consts::TAU / omega / dt()).ceil() as u64
+        }
+        JobKind::Quasistatic => {
+            let steps = (job.real("final_strain").unwrap_or(0.0) / job.real("strain_step").unwrap_or(1.0)).round() as u64;
+            steps * ASSUMED_FIRE_ITERATIONS_PER_STEP
+        }
+    }
+}
+
+/// The plan of these jobs, with `rate` particle-steps per second.
+pub fn plan(jobs: &[Job], rate: f64) -> Plan {
+    let by_id: BTreeMap<&str, &Job> = jobs.iter().map(|j| (j.id.as_str(), j)).collect();
+    let planned: Vec<PlannedJob> = jobs
+        .iter()
+        .map(|job| {
+            let packing = job.depends_on.as_deref().and_then(|id| by_id.get(id).copied()).unwrap_or(job);
+            let particles = packing.real("n").unwrap_or(0.0) as u64;
+            let steps = estimated_steps(job, packing);
+            PlannedJob {
+                id: job.id.clone(),
+                kind: job.kind,
+                parameters: job.parameters.clone(),
+                depends_on: job.depends_on.clone(),
+                status: "pending".into(),
+                particles,
+                estimated_steps: steps,
+                estimated_seconds: steps as f64 * particles as f64 / rate,
+            }
+        })
+        .collect();
+    let mut values: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for j in jobs {
+        for (k, v) in &j.parameters {
+            if k != "packing" {
+                values.entry(k.clone()).or_default().insert(v.to_string());
+            }
+        }
+    }
+    let varying = values.into_iter().filter(|(_, v)| v.len() > 1).map(|(k, v)| (k, v.into_iter().collect())).collect();
+    Plan {
+        total_steps: planned.iter().map(|j| j.estimated_steps).sum(),
+        total_seconds: planned.iter().map(|j| j.estimated_seconds).sum(),
+        jobs: planned,
+        varying,
+        calibration_particle_steps_per_second: rate,
+    }
+}
+
+impl Plan {
+    /// The table a person reads.
+    pub fn table(&self) -> String {
+        let keys: Vec<&String> = self.varying.keys().collect();
+        let mut out = format!("{:<16} {:<12} {:<16}", "id", "kind", "after");
+        for k in &keys {
+            out.push_str(&format!(" {:>14}", k));
+        }
+        out.push_str(&format!(" {:>12} {:>12} {:>9}\n", "steps", "est. time", "status"));
+        for j in &self.jobs {
+            out.push_str(&format!("{:<16} {:<12} {:<16}", j.id, j.kind.to_string(), j.depends_on.as_deref().unwrap_or("-")));
+            for k in &keys {
+                out.push_str(&format!(" {:>14}", j.parameters.get(*k).map(|v| v.to_string()).unwrap_or_else(|| "-".into())));
+            }
+            out.push_str(&format!(" {:>12} {:>12} {:>9}\n", j.estimated_steps, human(j.estimated_seconds), j.status));
+        }
+        let count = |k: JobKind| self.jobs.iter().filter(|j| j.kind == k).count();
+        out.push_str(&format!(
+            "\n{} jobs ({} packings, {} ramps, {} oscillations, {} quasistatic); {} steps, about {} on this machine's CPU \
+             (calibrated at {:.3e} particle-steps/s; FIRE iterations assumed)\n",
+            self.jobs.len(),
+            count(JobKind::Packing),
+            count(JobKind::Ramp),
+            count(JobKind::Oscillate),
+            count(JobKind::Quasistatic),
+            self.total_steps,
+            human(self.total_seconds),
+            self.calibration_particle_steps_per_second
+        ));
+        out
+    }
+}
+
+fn human(seconds: f64) -> String {
+    if seconds < 120.0 {
+        format!("{seconds:.0} s")
+    } else if seconds < 7200.0 {
+        format!("{:.0} min", seconds / 60.0)
+    } else if seconds < 2.0 * 86400.0 {
+        format!("{:.1} h", seconds / 3600.0)
+    } else {
+        format!("{:.1} d", seconds / 86400.0)
+    }
+}
