@@ -24,7 +24,9 @@
 pub mod jobs;
 pub mod load;
 pub mod plan;
+pub mod run;
 pub mod spec;
+pub mod store;
 
 /// The JSON Schema of the campaign file, as checked in at `schemas/campaign.schema.json`.
 pub fn campaign_schema() -> String {

@@ -38,6 +38,25 @@ enum CampaignCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Run every job that is not done (packings first) on the CPU backend; resumes interrupted ramps.
+    Run {
+        file: std::path::PathBuf,
+        /// Worker threads of the backend (0: all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Run only these job ids.
+        #[arg(long, value_delimiter = ',')]
+        jobs: Vec<String>,
+        /// Wall seconds between checkpoints of a ramp.
+        #[arg(long, default_value_t = 120.0)]
+        checkpoint_seconds: f64,
+    },
+    /// Done, running, failed (with the diagnosis) and pending jobs.
+    Status {
+        file: std::path::PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the JSON Schema of campaign files (as checked in at schemas/campaign.schema.json).
     Schema,
 }
@@ -106,6 +125,37 @@ fn main() -> Result<()> {
         Command::Bench(Bench::Neighbour(a)) => bench_neighbour(&a),
         Command::Bench(Bench::Step(a)) => bench_step(&a),
         Command::Campaign(CampaignCommand::Plan { file, json }) => campaign_plan(&file, json),
+        Command::Campaign(CampaignCommand::Run { file, threads, jobs, checkpoint_seconds }) => {
+            let campaign = rodpack_campaign::load::load(&file)?;
+            let opts = rodpack_campaign::run::RunOptions { threads, checkpoint_seconds, only: jobs, stop_after_samples: None };
+            let s = rodpack_campaign::run::run(&campaign, &opts, &mut |line| tracing::info!("{line}"))?;
+            println!("{} done, {} already done, {} failed; store {}", s.done, s.skipped, s.failed, campaign.store().display());
+            Ok(())
+        }
+        Command::Campaign(CampaignCommand::Status { file, json }) => {
+            let campaign = rodpack_campaign::load::load(&file)?;
+            let rows = rodpack_campaign::run::status(&campaign)?;
+            if json {
+                let v: Vec<_> = rows
+                    .iter()
+                    .map(|(j, s, d)| serde_json::json!({"id": j.id, "kind": j.kind, "status": s.as_str(), "diagnosis": d}))
+                    .collect();
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                for (j, s, d) in &rows {
+                    println!("{:<16} {:<12} {:<8} {}", j.id, j.kind.to_string(), s.as_str(), d);
+                }
+                let count = |x: &str| rows.iter().filter(|r| r.1.as_str() == x).count();
+                println!(
+                    "\n{} done, {} running, {} failed, {} pending",
+                    count("done"),
+                    count("running"),
+                    count("failed"),
+                    count("pending")
+                );
+            }
+            Ok(())
+        }
         Command::Campaign(CampaignCommand::Schema) => {
             print!("{}", rodpack_campaign::campaign_schema());
             Ok(())

@@ -1,0 +1,343 @@
+//! Running a campaign: every job that is not done, packings first, on the CPU backend; ramps checkpoint
+//! at sample boundaries (every `checkpoint_seconds` of wall time) and resume from their last checkpoint.
+//! A job that fails is marked failed with its diagnosis and the others go on.
+
+use crate::jobs::{Job, JobKind};
+use crate::load::Campaign;
+use crate::store::{JobRecord, Series, Status, Store, StoreError};
+use rodpack_engine::backend::Backend;
+use rodpack_engine::contact::ContactParameters;
+use rodpack_engine::cpu::{CpuBackend, CpuOptions};
+use rodpack_engine::fire::FireOptions;
+use rodpack_engine::observables::Observables;
+use rodpack_engine::state::SystemState;
+use rodpack_protocols::oscillate::{oscillate, OscillateSpec};
+use rodpack_protocols::prepare::{prepare, PrepareSpec};
+use rodpack_protocols::quasistatic::{quasistatic, QuasistaticSpec};
+use rodpack_protocols::ramp::{RampResult, RampRun, RampSpec};
+use rodpack_protocols::record::{Cost, ErrorIndicators};
+use rodpack_protocols::sampling::StrainSampling;
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub threads: usize,
+    pub checkpoint_seconds: f64,
+    /// Run only these job ids (empty: all).
+    pub only: Vec<String>,
+    /// Stop after this many samples of ramps in total (tests of resume; `None`: never).
+    pub stop_after_samples: Option<usize>,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions { threads: 0, checkpoint_seconds: 120.0, only: Vec::new(), stop_after_samples: None }
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunSummary {
+    pub done: usize,
+    pub skipped: usize,
+    pub failed: usize,
+    pub interrupted: bool,
+}
+
+pub fn spec_hash(text: &str) -> String {
+    Sha256::digest(text.as_bytes()).iter().take(8).map(|b| format!("{b:02x}")).collect()
+}
+
+fn law_of(job: &Job) -> ContactParameters {
+    let r = |k: &str| job.real(k).unwrap_or(0.0);
+    ContactParameters { k_n: r("k_n"), k_t: r("k_t"), c_n: r("c_n"), c_t: r("c_t"), mu: r("mu") }
+}
+
+fn cost_record(cost: &Cost, ind: &ErrorIndicators, rec: &mut JobRecord) {
+    rec.cost.insert("wall_seconds".into(), cost.wall_seconds);
+    rec.cost.insert("steps".into(), cost.steps as f64);
+    rec.cost.insert("particle_steps_per_second".into(), cost.particle_steps_per_second);
+    rec.cost.insert("threads".into(), cost.threads as f64);
+    rec.cost_text.insert("backend".into(), cost.backend.clone());
+    rec.cost_text.insert("device".into(), cost.device.clone());
+    rec.cost_text.insert("precision".into(), cost.precision.clone());
+    rec.indicators.insert("energy_balance_relative".into(), ind.energy_balance_relative);
+    rec.indicators.insert("max_overlap_ratio".into(), ind.max_overlap_ratio);
+    rec.indicators.insert("time_step_over_limit".into(), ind.time_step_over_limit);
+    rec.indicators.insert("fire_residual".into(), ind.fire_residual.unwrap_or(f64::NAN));
+}
+
+/// The observables of MODEL.md as one series each.
+fn series(samples: &[Observables]) -> BTreeMap<String, Series> {
+    let mut out = BTreeMap::new();
+    let mut add = |name: &str, units: &'static str, description: &'static str, f: &dyn Fn(&Observables) -> f64| {
+        out.insert(name.to_string(), Series { values: samples.iter().map(f).collect(), units, description });
+    };
+    add("time", "sqrt(m/k_n)", "time since the start of the run", &|o| o.time);
+    add("strain", "1", "shear strain gamma", &|o| o.strain);
+    add("shear_stress", "k_n/d", "sigma = -P_xy, contact part", &|o| o.shear_stress);
+    add("shear_stress_normal", "k_n/d", "sigma from the normal forces", &|o| o.shear_stress_normal);
+    add("shear_stress_tangential", "k_n/d", "sigma from the tangential forces", &|o| o.shear_stress_tangential);
+    add("shear_stress_side", "k_n/d", "sigma from side contacts", &|o| o.shear_stress_side);
+    add("shear_stress_end", "k_n/d", "sigma from end contacts", &|o| o.shear_stress_end);
+    add("pressure", "k_n/d", "tr(P)/3, contact part", &|o| o.pressure);
+    add("contact_number", "1", "z = 2 N_c / N", &|o| o.contact_number);
+    add("end_contact_fraction", "1", "fraction of end contacts", &|o| o.end_contact_fraction);
+    add("sliding_contacts", "1", "contacts at the Coulomb limit", &|o| o.sliding_contacts as f64);
+    add("spring_mean_square", "d^2", "<xi.xi> over contacts", &|o| o.spring_mean_square);
+    add("overlap_mean_square", "d^2", "<delta^2> over contacts", &|o| o.overlap_mean_square);
+    add("reference_overlap_change_mean_square", "d^2", "<(delta - delta_0)^2> over the initial contacts", &|o| {
+        o.reference_overlap_change_mean_square
+    });
+    add("nonaffine_y_mean_square", "d^2", "(1/N) sum (Y_i - Y_i(0))^2", &|o| o.nonaffine_y_mean_square);
+    add("energy_normal", "k_n d^2", "E_n", &|o| o.energies.normal);
+    add("energy_tangential", "k_n d^2", "E_t", &|o| o.energies.tangential);
+    add("energy_kinetic", "k_n d^2", "translational plus rotational kinetic energy", &|o| o.energies.kinetic());
+    add("work", "k_n d^2", "W = V int sigma dgamma", &|o| o.energies.work);
+    add("viscous_dissipation", "k_n d^2", "int sum (c_n v_n^2 + c_t v_t^2) dt", &|o| o.energies.viscous_dissipation);
+    add("coulomb_dissipation", "k_n d^2", "spring energy removed by sliding", &|o| o.energies.coulomb_dissipation);
+    add("energy_balance_residual", "k_n d^2", "W - dE_pot - dE_kin - D_visc - D_coulomb", &|o| o.energies.balance_residual);
+    out
+}
+
+fn packing_record(state: &SystemState, results: BTreeMap<String, f64>) -> JobRecord {
+    let c = &state.configuration;
+    let n = c.len();
+    let flat = |v: &[rodpack_engine::vec3::Vec3]| v.iter().flat_map(|p| [p.x, p.y, p.z]).collect::<Vec<f64>>();
+    let mut rec = JobRecord { status: Some(Status::Done), results, ..Default::default() };
+    rec.arrays.insert("positions".into(), (flat(&c.positions), vec![n, 3]));
+    rec.arrays.insert("axes".into(), (flat(&c.axes), vec![n, 3]));
+    rec.arrays.insert("diameters".into(), (c.shapes.iter().map(|s| s.diameter).collect(), vec![n]));
+    rec.arrays.insert("lengths".into(), (c.shapes.iter().map(|s| s.length).collect(), vec![n]));
+    rec.arrays.insert("box".into(), (vec![c.bx.lengths.x, c.bx.lengths.y, c.bx.lengths.z], vec![3]));
+    rec.checkpoint = Some(bincode::serialize(&(state, ())).expect("a state serialises"));
+    rec
+}
+
+fn packing_state(store: &Store, id: &str) -> Result<SystemState, String> {
+    let (status, bytes) = store.read(id).map_err(|e| e.to_string())?;
+    if status != Status::Done {
+        return Err(format!("its packing {id} is {}", status.as_str()));
+    }
+    let bytes = bytes.ok_or_else(|| format!("packing {id} has no state"))?;
+    bincode::deserialize::<(SystemState, ())>(&bytes).map(|s| s.0).map_err(|e| format!("packing {id}: unreadable state: {e}"))
+}
+
+fn ramp_results(r: &RampResult) -> BTreeMap<String, f64> {
+    let mut m = BTreeMap::new();
+    m.insert("modulus".into(), r.modulus.map(|f| f.modulus).unwrap_or(f64::NAN));
+    m.insert("crossover_strain".into(), r.crossover_strain.unwrap_or(f64::NAN));
+    let last = r.samples.last().cloned().unwrap_or_default();
+    m.insert("final_shear_stress".into(), last.shear_stress);
+    m.insert("final_contact_number".into(), last.contact_number);
+    m.insert("final_pressure".into(), last.pressure);
+    m
+}
+
+/// Run every job that is not done. Returns what happened; store errors end the run.
+pub fn run(campaign: &Campaign, opts: &RunOptions, log: &mut dyn FnMut(&str)) -> Result<RunSummary, StoreError> {
+    let store = Store::open(&campaign.store())?;
+    let mut jobs = crate::jobs::expand(&campaign.spec);
+    jobs.sort_by_key(|j| crate::store::run_order(j.kind));
+    let mut summary = RunSummary::default();
+    let mut samples_left = opts.stop_after_samples;
+    let cpu = CpuOptions { threads: opts.threads, ..Default::default() };
+    let hash = spec_hash(&campaign.text);
+    let write_index = |store: &Store| -> Result<(), StoreError> {
+        let rows: Vec<(Status, BTreeMap<String, f64>)> = jobs
+            .iter()
+            .map(|j| {
+                let status = store.read(&j.id).map(|r| r.0).unwrap_or(Status::Pending);
+                (status, read_results(store, &j.id))
+            })
+            .collect();
+        store.write_index(&campaign.spec.name, &campaign.text, &hash, &jobs, &rows)
+    };
+    for job in &jobs {
+        if !opts.only.is_empty() && !opts.only.contains(&job.id) {
+            continue;
+        }
+        let (status, checkpoint) = store.read(&job.id)?;
+        if status == Status::Done {
+            summary.skipped += 1;
+            continue;
+        }
+        log(&format!("{} {}: starting{}", job.kind, job.id, if checkpoint.is_some() { " from its checkpoint" } else { "" }));
+        let outcome: Result<Option<JobRecord>, String> = (|| match job.kind {
+            JobKind::Packing => {
+                let spec = PrepareSpec::new(
+                    job.real("n").unwrap() as usize,
+                    job.real("alpha").unwrap(),
+                    job.real("phi").unwrap(),
+                    job.real("seed").unwrap() as u64,
+                );
+                let mut b = CpuBackend::new(spec.initial_configuration().map_err(|e| e.to_string())?, ContactParameters::elastic(), cpu)
+                    .map_err(|e| e.to_string())?;
+                let r = prepare(&mut b, &FireOptions { force_tolerance: job.real("fire_tolerance").unwrap(), ..Default::default() });
+                let mut results = BTreeMap::new();
+                results.insert("energy".into(), r.energy);
+                results.insert("pressure".into(), r.pressure);
+                results.insert("contact_number".into(), r.contact_number);
+                results.insert("contact_number_without_rattlers".into(), r.contact_number_without_rattlers);
+                results.insert("end_contact_fraction".into(), r.end_contact_fraction);
+                results.insert("rattlers".into(), r.rattlers as f64);
+                results.insert("jammed".into(), if r.jammed { 1.0 } else { 0.0 });
+                results.insert("fire_converged".into(), if r.fire.converged { 1.0 } else { 0.0 });
+                let mut rec = packing_record(&r.state, results);
+                cost_record(&r.cost, &r.indicators, &mut rec);
+                Ok(Some(rec))
+            }
+            JobKind::Ramp => {
+                let sampling = match (job.real("smallest_strain"), job.real("per_decade"), job.real("linear")) {
+                    (Some(s), Some(p), Some(l)) => StrainSampling { smallest_strain: s, per_decade: p as u32, linear: l as u32 },
+                    _ => StrainSampling::default(),
+                };
+                let spec = RampSpec {
+                    sampling,
+                    time_step: job.real("time_step"),
+                    ..RampSpec::new(law_of(job), job.real("strain_rate").unwrap(), job.real("final_strain").unwrap())
+                };
+                let (mut b, mut run) = match &checkpoint {
+                    Some(bytes) => {
+                        let (state, run): (SystemState, RampRun) =
+                            bincode::deserialize(bytes).map_err(|e| format!("unreadable checkpoint: {e}"))?;
+                        (CpuBackend::from_state(&state, cpu).map_err(|e| e.to_string())?, run)
+                    }
+                    None => {
+                        let state = packing_state(&store, job.depends_on.as_deref().unwrap())?;
+                        let mut b = CpuBackend::from_state(&state, cpu).map_err(|e| e.to_string())?;
+                        let run = RampRun::start(&mut b, spec).map_err(|e| e.to_string())?;
+                        (b, run)
+                    }
+                };
+                let mut last_checkpoint = Instant::now();
+                while !run.is_done() {
+                    run.advance(&mut b).map_err(|e| e.to_string())?;
+                    let stop = samples_left.as_mut().map(|n| {
+                        *n = n.saturating_sub(1);
+                        *n == 0
+                    });
+                    if last_checkpoint.elapsed().as_secs_f64() >= opts.checkpoint_seconds || stop == Some(true) {
+                        let rec = JobRecord {
+                            status: Some(Status::Running),
+                            series: series(&run.samples),
+                            checkpoint: Some(bincode::serialize(&(b.export_state(), &run)).expect("serialises")),
+                            ..Default::default()
+                        };
+                        store.write_job(job, &rec).map_err(|e| e.to_string())?;
+                        last_checkpoint = Instant::now();
+                        if stop == Some(true) {
+                            return Ok(None);
+                        }
+                    }
+                }
+                let r = run.finish(&b);
+                let mut rec =
+                    JobRecord { status: Some(Status::Done), results: ramp_results(&r), series: series(&r.samples), ..Default::default() };
+                cost_record(&r.cost, &r.indicators, &mut rec);
+                Ok(Some(rec))
+            }
+            JobKind::Oscillate => {
+                let state = packing_state(&store, job.depends_on.as_deref().unwrap())?;
+                let mut b = CpuBackend::from_state(&state, cpu).map_err(|e| e.to_string())?;
+                let spec = OscillateSpec {
+                    law: law_of(job),
+                    amplitude: job.real("amplitude").unwrap(),
+                    strain_rate: job.real("strain_rate").unwrap(),
+                    omega: job.real("omega"),
+                    cycles: job.real("cycles").unwrap() as u32,
+                    samples_per_cycle: job.real("samples_per_cycle").unwrap() as u32,
+                    time_step: None,
+                };
+                let r = oscillate(&mut b, spec, &mut |_| {}).map_err(|e| e.to_string())?;
+                let mut rec = JobRecord { status: Some(Status::Done), series: series(&r.samples), ..Default::default() };
+                let cycle = |f: &dyn Fn(&rodpack_protocols::oscillate::CycleResult) -> f64| Series {
+                    values: r.cycles.iter().map(f).collect(),
+                    units: "k_n/d or k_n d^2",
+                    description: "per cycle",
+                };
+                rec.series.insert("cycle_storage_modulus".into(), cycle(&|c| c.storage_modulus));
+                rec.series.insert("cycle_loss_modulus".into(), cycle(&|c| c.loss_modulus));
+                rec.series.insert("cycle_loop_work".into(), cycle(&|c| c.loop_work));
+                rec.series.insert("cycle_dissipated".into(), cycle(&|c| c.dissipated));
+                if let Some(c) = r.cycles.last() {
+                    rec.results.insert("storage_modulus".into(), c.storage_modulus);
+                    rec.results.insert("loss_modulus".into(), c.loss_modulus);
+                }
+                cost_record(&r.cost, &r.indicators, &mut rec);
+                Ok(Some(rec))
+            }
+            JobKind::Quasistatic => {
+                let state = packing_state(&store, job.depends_on.as_deref().unwrap())?;
+                let mut b = CpuBackend::from_state(&state, cpu).map_err(|e| e.to_string())?;
+                let spec = QuasistaticSpec {
+                    strain_step: job.real("strain_step").unwrap(),
+                    final_strain: job.real("final_strain").unwrap(),
+                    fire: FireOptions { force_tolerance: job.real("fire_tolerance").unwrap(), ..Default::default() },
+                    modulus_window: None,
+                };
+                let r = quasistatic(&mut b, spec, &mut |_| {}).map_err(|e| e.to_string())?;
+                let mut rec = JobRecord { status: Some(Status::Done), series: series(&r.samples), ..Default::default() };
+                rec.results.insert("modulus".into(), r.modulus.map(|m| m.modulus).unwrap_or(f64::NAN));
+                rec.results.insert("all_converged".into(), if r.all_converged { 1.0 } else { 0.0 });
+                cost_record(&r.cost, &r.indicators, &mut rec);
+                Ok(Some(rec))
+            }
+        })();
+        match outcome {
+            Ok(Some(rec)) => {
+                store.write_job(job, &rec)?;
+                summary.done += 1;
+                log(&format!("{} {}: done", job.kind, job.id));
+            }
+            Ok(None) => {
+                summary.interrupted = true;
+                write_index(&store)?;
+                log(&format!("{} {}: stopped after a checkpoint", job.kind, job.id));
+                return Ok(summary);
+            }
+            Err(diagnosis) => {
+                store.write_job(job, &JobRecord { status: Some(Status::Failed), diagnosis: diagnosis.clone(), ..Default::default() })?;
+                summary.failed += 1;
+                log(&format!("{} {}: failed: {diagnosis}", job.kind, job.id));
+            }
+        }
+        write_index(&store)?;
+    }
+    write_index(&store)?;
+    Ok(summary)
+}
+
+/// The `/results` numbers of a job file (empty if none).
+pub fn read_results(store: &Store, id: &str) -> BTreeMap<String, f64> {
+    let path = store.job_path(id);
+    let mut out = BTreeMap::new();
+    if let Ok(f) = hdf5::File::open(&path) {
+        if let Ok(g) = f.group("results") {
+            for name in g.attr_names().unwrap_or_default() {
+                if let Ok(v) = g.attr(&name).and_then(|a| a.read_scalar::<f64>()) {
+                    out.insert(name, v);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Status of every job: `(job, status, diagnosis)`.
+pub fn status(campaign: &Campaign) -> Result<Vec<(Job, Status, String)>, StoreError> {
+    let store = Store::open(&campaign.store())?;
+    crate::jobs::expand(&campaign.spec)
+        .into_iter()
+        .map(|j| {
+            let (s, _) = store.read(&j.id)?;
+            let diagnosis = hdf5::File::open(store.job_path(&j.id))
+                .ok()
+                .and_then(|f| f.attr("diagnosis").ok()?.read_scalar::<hdf5::types::VarLenUnicode>().ok())
+                .map(|d| d.as_str().to_string())
+                .unwrap_or_default();
+            Ok((j, s, diagnosis))
+        })
+        .collect()
+}
