@@ -1,0 +1,71 @@
+//! Running a tiny campaign into a store: every job done, a second run does nothing, and a ramp stopped
+//! after a checkpoint and resumed ends with exactly the series of an uninterrupted run.
+
+use rodpack_campaign::load::load;
+use rodpack_campaign::run::{run, status, RunOptions};
+use rodpack_campaign::store::Status;
+use std::path::{Path, PathBuf};
+
+const TINY: &str = "
+name: tiny
+store: store
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
+law: { mu: [0.1, inf] }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.005, sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 5 } }
+  - { kind: quasistatic, strain_step: 1.0e-4, final_strain: 3.0e-4 }
+";
+
+fn campaign_in(dir: &str) -> PathBuf {
+    let root = std::env::temp_dir().join(format!("rodpack-test-{dir}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let file = root.join("tiny.yaml");
+    std::fs::write(&file, TINY).unwrap();
+    file
+}
+
+fn series(store: &Path, id: &str, name: &str) -> Vec<f64> {
+    let f = hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap();
+    f.dataset(&format!("series/{name}")).unwrap().read_raw::<f64>().unwrap()
+}
+
+#[test]
+fn a_campaign_runs_once_and_a_second_run_does_nothing() {
+    let file = campaign_in("once");
+    let c = load(&file).unwrap();
+    let first = run(&c, &RunOptions::default(), &mut |_| {}).unwrap();
+    assert_eq!((first.done, first.failed, first.skipped), (4, 0, 0));
+    assert!(status(&c).unwrap().iter().all(|(_, s, _)| *s == Status::Done));
+    let second = run(&c, &RunOptions::default(), &mut |_| {}).unwrap();
+    assert_eq!((second.done, second.skipped), (0, 4));
+    assert!(c.store().join("campaign.h5").exists());
+    // no temporary generation is left behind
+    let leftovers: Vec<_> = std::fs::read_dir(c.store().join("jobs"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn an_interrupted_ramp_resumes_to_the_same_series() {
+    let whole = load(&campaign_in("whole")).unwrap();
+    run(&whole, &RunOptions::default(), &mut |_| {}).unwrap();
+
+    let parts = load(&campaign_in("parts")).unwrap();
+    let stopped =
+        run(&parts, &RunOptions { stop_after_samples: Some(4), checkpoint_seconds: 1e9, ..Default::default() }, &mut |_| {}).unwrap();
+    assert!(stopped.interrupted);
+    let running: Vec<_> = status(&parts).unwrap().into_iter().filter(|(_, s, _)| *s == Status::Running).collect();
+    assert_eq!(running.len(), 1, "one ramp holds a checkpoint");
+    let resumed = run(&parts, &RunOptions::default(), &mut |_| {}).unwrap();
+    assert!(!resumed.interrupted && resumed.failed == 0);
+    let id = &running[0].0.id;
+    for name in ["shear_stress", "strain", "energy_balance_residual", "sliding_contacts"] {
+        let (a, b) = (series(&whole.store(), id, name), series(&parts.store(), id, name));
+        assert_eq!(a.len(), b.len());
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{name} differs after resume");
+    }
+}
