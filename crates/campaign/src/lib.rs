@@ -2,9 +2,11 @@
 //!
 //! Campaign files and the jobs they expand to. Today: the YAML spec with its JSON Schema ([`spec`]),
 //! reading and checking a file with errors that name the file, line, column and key ([`load`]), grid
-//! expansion and job identity ([`jobs`]), and the plan a user reviews before running ([`plan`]).
-//! Still to come (see the campaign issue): the HDF5 store, `run` with checkpoints and resume, `status`,
-//! claims and Slurm arrays.
+//! expansion and job identity ([`jobs`]), the plan a user reviews before running ([`plan`]), the HDF5
+//! store written in whole generations ([`store`], layout in `schemas/results.md`), and the sequential
+//! runner with ramp checkpoints and resume ([`run`]).
+//! Still to come (see the campaign issue): several workers, claims, shards and Slurm arrays, progress
+//! bars and per-job logs.
 //!
 //! ```
 //! let text = "
