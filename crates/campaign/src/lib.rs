@@ -23,6 +23,7 @@
 //!
 //! It knows nothing of kernels: it drives `rodpack-protocols`, which drive an engine backend.
 
+pub mod claim;
 pub mod jobs;
 pub mod load;
 pub mod plan;

@@ -29,11 +29,13 @@ pub struct RunOptions {
     pub only: Vec<String>,
     /// Stop after this many samples of ramps in total (tests of resume; `None`: never).
     pub stop_after_samples: Option<usize>,
+    /// `(k, n)`: run only the k-th (from 0) of n shards; a packing and its jobs share a shard.
+    pub shard: Option<(usize, usize)>,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { threads: 0, checkpoint_seconds: 120.0, only: Vec::new(), stop_after_samples: None }
+        RunOptions { threads: 0, checkpoint_seconds: 120.0, only: Vec::new(), stop_after_samples: None, shard: None }
     }
 }
 
@@ -42,7 +44,20 @@ pub struct RunSummary {
     pub done: usize,
     pub skipped: usize,
     pub failed: usize,
+    /// Jobs another live runner holds.
+    pub busy: usize,
     pub interrupted: bool,
+}
+
+/// The shard (from 0) of every job: packings are dealt round-robin in plan order, and every shear job
+/// goes with its packing.
+pub fn shards(jobs: &[Job], n: usize) -> Vec<usize> {
+    let mut of_packing = std::collections::HashMap::new();
+    for j in jobs.iter().filter(|j| j.kind == JobKind::Packing) {
+        let k = of_packing.len() % n.max(1);
+        of_packing.insert(j.id.clone(), k);
+    }
+    jobs.iter().map(|j| of_packing[j.depends_on.as_ref().unwrap_or(&j.id)]).collect()
 }
 
 pub fn spec_hash(text: &str) -> String {
@@ -154,10 +169,34 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &mut dyn FnMut(&str)) ->
             .collect();
         store.write_index(&campaign.spec.name, &campaign.text, &hash, &jobs, &rows)
     };
-    for job in &jobs {
+    let shard_of = shards(&jobs, opts.shard.map(|s| s.1).unwrap_or(1));
+    for (job, &shard) in jobs.iter().zip(&shard_of) {
         if !opts.only.is_empty() && !opts.only.contains(&job.id) {
             continue;
         }
+        if opts.shard.is_some_and(|(k, _)| k != shard) {
+            continue;
+        }
+        if store.read(&job.id)?.0 == Status::Done {
+            summary.skipped += 1;
+            continue;
+        }
+        let jobs_dir = store.root.join("jobs");
+        let _claim = match crate::claim::try_claim(&jobs_dir, &job.id)
+            .map_err(|source| StoreError::Io { path: jobs_dir.display().to_string(), source })?
+        {
+            crate::claim::Attempt::Taken(c) => c,
+            crate::claim::Attempt::TakenOver(c, h) => {
+                log(&format!("{} {}: taking over the stale claim of {} pid {}", job.kind, job.id, h.host, h.pid));
+                c
+            }
+            crate::claim::Attempt::Busy(h) => {
+                log(&format!("{} {}: held by {} pid {}, left to it", job.kind, job.id, h.host, h.pid));
+                summary.busy += 1;
+                continue;
+            }
+        };
+        // read again under the claim: another runner may have finished it meanwhile
         let (status, checkpoint) = store.read(&job.id)?;
         if status == Status::Done {
             summary.skipped += 1;
@@ -332,6 +371,9 @@ pub fn status(campaign: &Campaign) -> Result<Vec<(Job, Status, String)>, StoreEr
         .into_iter()
         .map(|j| {
             let (s, _) = store.read(&j.id)?;
+            if let Some(h) = crate::claim::holder(&store.root.join("jobs"), &j.id) {
+                return Ok((j, Status::Running, format!("claimed by {} pid {} since {}", h.host, h.pid, h.since)));
+            }
             let diagnosis = hdf5::File::open(store.job_path(&j.id))
                 .ok()
                 .and_then(|f| f.attr("diagnosis").ok()?.read_scalar::<hdf5::types::VarLenUnicode>().ok())

@@ -69,3 +69,44 @@ fn an_interrupted_ramp_resumes_to_the_same_series() {
         assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{name} differs after resume");
     }
 }
+
+#[test]
+fn shards_keep_a_packing_with_its_jobs_and_cover_every_job_once() {
+    let text = "name: s\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2, 3] }\nlaw: { mu: [0.1, inf] }\nprotocols:\n  - { kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }\n";
+    let jobs = rodpack_campaign::jobs::expand(&rodpack_campaign::load::parse("s.yaml", text).unwrap());
+    let shard = rodpack_campaign::run::shards(&jobs, 2);
+    let by_id: std::collections::HashMap<&str, usize> = jobs.iter().zip(&shard).map(|(j, s)| (j.id.as_str(), *s)).collect();
+    for (j, s) in jobs.iter().zip(&shard) {
+        if let Some(p) = &j.depends_on {
+            assert_eq!(by_id[p.as_str()], *s, "a shear job shares its packing's shard");
+        }
+    }
+    assert_eq!(shard.iter().filter(|s| **s == 0).count() + shard.iter().filter(|s| **s == 1).count(), jobs.len());
+    assert!(shard.contains(&0) && shard.contains(&1));
+}
+
+#[test]
+fn a_live_claim_is_left_alone_and_a_stale_one_is_taken_over() {
+    let file = campaign_in("claims");
+    let c = load(&file).unwrap();
+    let jobs = rodpack_campaign::jobs::expand(&c.spec);
+    let packing = &jobs[0];
+    let dir = c.store().join("jobs");
+    std::fs::create_dir_all(&dir).unwrap();
+    let host = rodpack_campaign::claim::host_name();
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs();
+    // a live holder: this very process
+    std::fs::write(dir.join(format!("{}.claim", packing.id)), format!("{host} {} {now}\n", std::process::id())).unwrap();
+    let mut log = Vec::new();
+    let s = run(&c, &RunOptions::default(), &mut |l| log.push(l.to_string())).unwrap();
+    assert!(s.busy >= 1, "{log:?}");
+    assert!(status(&c).unwrap().iter().any(|(j, st, d)| j.id == packing.id && *st == Status::Running && d.contains("claimed by")));
+    // a dead holder on this host: taken over, and said so
+    std::fs::write(dir.join(format!("{}.claim", packing.id)), format!("{host} 4000000000 {now}\n")).unwrap();
+    let mut log = Vec::new();
+    let s = run(&c, &RunOptions::default(), &mut |l| log.push(l.to_string())).unwrap();
+    assert_eq!(s.failed, 0);
+    assert!(log.iter().any(|l| l.contains("taking over the stale claim")), "{log:?}");
+    assert!(status(&c).unwrap().iter().all(|(_, st, _)| *st == Status::Done));
+    assert!(!dir.join(format!("{}.claim", packing.id)).exists(), "claims are released");
+}

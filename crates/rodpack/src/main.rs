@@ -50,6 +50,21 @@ enum CampaignCommand {
         /// Wall seconds between checkpoints of a ramp.
         #[arg(long, default_value_t = 120.0)]
         checkpoint_seconds: f64,
+        /// `K/N`: run only shard K (from 0) of N; a packing and its jobs share a shard.
+        #[arg(long)]
+        shard: Option<String>,
+    },
+    /// Write an sbatch array script whose tasks each run one shard of the campaign.
+    Slurm {
+        file: std::path::PathBuf,
+        /// Array tasks (default: one per packing).
+        #[arg(long)]
+        tasks: Option<usize>,
+        /// Wall time per task, as sbatch takes it.
+        #[arg(long, default_value = "24:00:00")]
+        time: String,
+        #[arg(long, default_value_t = 4)]
+        cpus: usize,
     },
     /// Done, running, failed (with the diagnosis) and pending jobs.
     Status {
@@ -125,9 +140,10 @@ fn main() -> Result<()> {
         Command::Bench(Bench::Neighbour(a)) => bench_neighbour(&a),
         Command::Bench(Bench::Step(a)) => bench_step(&a),
         Command::Campaign(CampaignCommand::Plan { file, json }) => campaign_plan(&file, json),
-        Command::Campaign(CampaignCommand::Run { file, threads, jobs, checkpoint_seconds }) => {
+        Command::Campaign(CampaignCommand::Run { file, threads, jobs, checkpoint_seconds, shard }) => {
             let campaign = rodpack_campaign::load::load(&file)?;
-            let opts = rodpack_campaign::run::RunOptions { threads, checkpoint_seconds, only: jobs, stop_after_samples: None };
+            let shard = shard.map(|s| parse_shard(&s)).transpose()?;
+            let opts = rodpack_campaign::run::RunOptions { threads, checkpoint_seconds, only: jobs, stop_after_samples: None, shard };
             let s = rodpack_campaign::run::run(&campaign, &opts, &mut |line| tracing::info!("{line}"))?;
             println!("{} done, {} already done, {} failed; store {}", s.done, s.skipped, s.failed, campaign.store().display());
             Ok(())
@@ -156,11 +172,51 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
+        Command::Campaign(CampaignCommand::Slurm { file, tasks, time, cpus }) => {
+            let campaign = rodpack_campaign::load::load(&file)?;
+            let packings = rodpack_campaign::jobs::expand(&campaign.spec)
+                .iter()
+                .filter(|j| j.kind == rodpack_campaign::jobs::JobKind::Packing)
+                .count();
+            let tasks = tasks.unwrap_or(packings).clamp(1, packings.max(1));
+            let store = campaign.store();
+            std::fs::create_dir_all(&store)?;
+            let script = store.join("slurm.sh");
+            let file_abs = std::fs::canonicalize(&file)?;
+            let exe = std::env::current_exe()?;
+            std::fs::write(
+                &script,
+                format!(
+                    "#!/bin/bash\n#SBATCH --job-name=rodpack-{name}\n#SBATCH --array=0-{last}\n#SBATCH --cpus-per-task={cpus}\n#SBATCH --time={time}\n\
+                     #SBATCH --output={store}/slurm-%A_%a.out\n\n# Written by `rodpack campaign slurm`: each task runs one shard (a packing and its jobs stay together).\n\
+                     # Submit with `sbatch {script}`; run it again after a time limit and finished jobs are skipped.\n\
+                     exec {exe} campaign run {file} --shard \"$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT\" --threads \"$SLURM_CPUS_PER_TASK\"\n",
+                    name = campaign.spec.name,
+                    last = tasks - 1,
+                    store = std::fs::canonicalize(&store)?.display(),
+                    script = script.display(),
+                    exe = exe.display(),
+                    file = file_abs.display(),
+                ),
+            )?;
+            println!("{} ({} array tasks over {} packings)", script.display(), tasks, packings);
+            Ok(())
+        }
         Command::Campaign(CampaignCommand::Schema) => {
             print!("{}", rodpack_campaign::campaign_schema());
             Ok(())
         }
     }
+}
+
+/// `K/N` with `0 <= K < N`.
+fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let (k, n) = s.split_once('/').context("--shard takes K/N, for example 0/4")?;
+    let (k, n): (usize, usize) = (k.trim().parse().context("shard K")?, n.trim().parse().context("shard N")?);
+    if n == 0 || k >= n {
+        bail!("--shard {s}: needs 0 <= K < N (shards count from 0, as Slurm array task ids from --array=0-(N-1))");
+    }
+    Ok((k, n))
 }
 
 fn campaign_plan(file: &std::path::Path, json: bool) -> Result<()> {
