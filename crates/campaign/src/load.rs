@@ -20,11 +20,16 @@ pub struct Campaign {
     pub path: PathBuf,
     pub text: String,
     pub spec: CampaignSpec,
+    /// `--store DIR` from the command line, over the file's `store`.
+    pub store_override: Option<PathBuf>,
 }
 
 impl Campaign {
     /// The store folder: `store` relative to the file's folder, or `runs/<name>` beside the file.
     pub fn store(&self) -> PathBuf {
+        if let Some(s) = &self.store_override {
+            return s.clone();
+        }
         let dir = self.path.parent().unwrap_or(Path::new("."));
         dir.join(self.spec.store.clone().unwrap_or_else(|| format!("runs/{}", self.spec.name)))
     }
@@ -34,7 +39,7 @@ pub fn load(path: &Path) -> Result<Campaign, SpecError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io { file: file.clone(), source })?;
     let spec = parse(&file, &text)?;
-    Ok(Campaign { path: path.to_path_buf(), text, spec })
+    Ok(Campaign { path: path.to_path_buf(), text, spec, store_override: None })
 }
 
 /// Parse and check the text of a campaign file (`file` names it in errors).

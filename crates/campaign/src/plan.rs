@@ -27,7 +27,7 @@ pub struct PlannedJob {
     pub kind: JobKind,
     pub parameters: BTreeMap<String, Value>,
     pub depends_on: Option<String>,
-    /// `pending` until the store exists (a later issue).
+    /// From the store, where it exists.
     pub status: String,
     pub particles: u64,
     pub estimated_steps: u64,
@@ -79,8 +79,9 @@ fn estimated_steps(job: &Job, packing: &Job) -> u64 {
     }
 }
 
-/// The plan of these jobs, with `rate` particle-steps per second.
-pub fn plan(jobs: &[Job], rate: f64) -> Plan {
+/// The plan of these jobs, with `rate` particle-steps per second and each job's status in the store
+/// (`pending` for those not in `statuses`).
+pub fn plan(jobs: &[Job], rate: f64, statuses: &BTreeMap<String, String>) -> Plan {
     let by_id: BTreeMap<&str, &Job> = jobs.iter().map(|j| (j.id.as_str(), j)).collect();
     let planned: Vec<PlannedJob> = jobs
         .iter()
@@ -93,7 +94,7 @@ pub fn plan(jobs: &[Job], rate: f64) -> Plan {
                 kind: job.kind,
                 parameters: job.parameters.clone(),
                 depends_on: job.depends_on.clone(),
-                status: "pending".into(),
+                status: statuses.get(&job.id).cloned().unwrap_or_else(|| "pending".into()),
                 particles,
                 estimated_steps: steps,
                 estimated_seconds: steps as f64 * particles as f64 / rate,

@@ -31,11 +31,13 @@ pub struct RunOptions {
     pub stop_after_samples: Option<usize>,
     /// `(k, n)`: run only the k-th (from 0) of n shards; a packing and its jobs share a shard.
     pub shard: Option<(usize, usize)>,
+    /// Set (by Ctrl-C) to stop: a running ramp writes a checkpoint at its next sample and the run ends.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { threads: 0, checkpoint_seconds: 120.0, only: Vec::new(), stop_after_samples: None, shard: None }
+        RunOptions { threads: 0, checkpoint_seconds: 120.0, only: Vec::new(), stop_after_samples: None, shard: None, stop: None }
     }
 }
 
@@ -153,6 +155,19 @@ fn ramp_results(r: &RampResult) -> BTreeMap<String, f64> {
 /// Run every job that is not done. Returns what happened; store errors end the run.
 pub fn run(campaign: &Campaign, opts: &RunOptions, log: &mut dyn FnMut(&str)) -> Result<RunSummary, StoreError> {
     let store = Store::open(&campaign.store())?;
+    let logs = store.root.join("logs");
+    let _ = std::fs::create_dir_all(&logs);
+    // every line also goes to the job's own log file
+    let mut log = |line: &str| {
+        log(line);
+        if let Some(id) = line.split_whitespace().nth(1).map(|s| s.trim_end_matches(':')) {
+            if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(logs.join(format!("{id}.log"))) {
+                use std::io::Write;
+                let _ = writeln!(f, "{line}");
+            }
+        }
+    };
+    let stopping = || opts.stop.as_ref().is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed));
     let mut jobs = crate::jobs::expand(&campaign.spec);
     jobs.sort_by_key(|j| crate::store::run_order(j.kind));
     let mut summary = RunSummary::default();
@@ -176,6 +191,10 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &mut dyn FnMut(&str)) ->
         }
         if opts.shard.is_some_and(|(k, _)| k != shard) {
             continue;
+        }
+        if stopping() {
+            summary.interrupted = true;
+            break;
         }
         if store.read(&job.id)?.0 == Status::Done {
             summary.skipped += 1;
@@ -257,6 +276,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &mut dyn FnMut(&str)) ->
                         *n = n.saturating_sub(1);
                         *n == 0
                     });
+                    let stop = if stopping() { Some(true) } else { stop };
                     if last_checkpoint.elapsed().as_secs_f64() >= opts.checkpoint_seconds || stop == Some(true) {
                         let rec = JobRecord {
                             status: Some(Status::Running),

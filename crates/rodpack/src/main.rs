@@ -37,6 +37,9 @@ enum CampaignCommand {
         /// The same as JSON, for scripts.
         #[arg(long)]
         json: bool,
+        /// Store folder, over the file's `store`.
+        #[arg(long)]
+        store: Option<std::path::PathBuf>,
     },
     /// Run every job that is not done (packings first) on the CPU backend; resumes interrupted ramps.
     Run {
@@ -53,6 +56,12 @@ enum CampaignCommand {
         /// `K/N`: run only shard K (from 0) of N; a packing and its jobs share a shard.
         #[arg(long)]
         shard: Option<String>,
+        /// Store folder, over the file's `store`.
+        #[arg(long)]
+        store: Option<std::path::PathBuf>,
+        /// Backend, over the file's `backend`: auto, cpu or gpu.
+        #[arg(long)]
+        backend: Option<String>,
     },
     /// Write an sbatch array script whose tasks each run one shard of the campaign.
     Slurm {
@@ -71,6 +80,9 @@ enum CampaignCommand {
         file: std::path::PathBuf,
         #[arg(long)]
         json: bool,
+        /// Store folder, over the file's `store`.
+        #[arg(long)]
+        store: Option<std::path::PathBuf>,
     },
     /// Print the JSON Schema of campaign files (as checked in at schemas/campaign.schema.json).
     Schema,
@@ -129,7 +141,15 @@ struct StepArgs {
 /// Neighbour-list skin used by every benchmark (the engine's default).
 const SKIN: f64 = 0.3;
 
-fn main() -> Result<()> {
+fn main() {
+    if let Err(e) = run() {
+        // the whole chain of causes on one line, without a backtrace
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<()> {
     quiet_on_broken_pipe();
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
@@ -139,17 +159,44 @@ fn main() -> Result<()> {
         Command::Info => info(),
         Command::Bench(Bench::Neighbour(a)) => bench_neighbour(&a),
         Command::Bench(Bench::Step(a)) => bench_step(&a),
-        Command::Campaign(CampaignCommand::Plan { file, json }) => campaign_plan(&file, json),
-        Command::Campaign(CampaignCommand::Run { file, threads, jobs, checkpoint_seconds, shard }) => {
-            let campaign = rodpack_campaign::load::load(&file)?;
+        Command::Campaign(CampaignCommand::Plan { file, json, store }) => campaign_plan(&file, json, store),
+        Command::Campaign(CampaignCommand::Run { file, threads, jobs, checkpoint_seconds, shard, store, backend }) => {
+            let mut campaign = rodpack_campaign::load::load(&file)?;
+            campaign.store_override = store;
+            let choice = match backend.as_deref() {
+                None => campaign.spec.backend,
+                Some("auto") => rodpack_campaign::spec::BackendChoice::Auto,
+                Some("cpu") => rodpack_campaign::spec::BackendChoice::Cpu,
+                Some("gpu") => rodpack_campaign::spec::BackendChoice::Gpu,
+                Some(other) => bail!("--backend {other}: accepted are auto, cpu and gpu"),
+            };
+            if choice == rodpack_campaign::spec::BackendChoice::Gpu {
+                bail!("backend gpu: this build has no GPU backend yet (the wgpu backend is a later issue); use backend cpu or auto");
+            }
             let shard = shard.map(|s| parse_shard(&s)).transpose()?;
-            let opts = rodpack_campaign::run::RunOptions { threads, checkpoint_seconds, only: jobs, stop_after_samples: None, shard };
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            let flag = stop.clone();
+            ctrlc::set_handler(move || {
+                if flag.swap(true, std::sync::atomic::Ordering::Relaxed) {
+                    std::process::exit(130);
+                }
+                eprintln!("stopping after the next checkpoint (Ctrl-C again to stop at once; the last checkpoint is kept)");
+            })?;
+            let opts = rodpack_campaign::run::RunOptions {
+                threads,
+                checkpoint_seconds,
+                only: jobs,
+                stop_after_samples: None,
+                shard,
+                stop: Some(stop),
+            };
             let s = rodpack_campaign::run::run(&campaign, &opts, &mut |line| tracing::info!("{line}"))?;
             println!("{} done, {} already done, {} failed; store {}", s.done, s.skipped, s.failed, campaign.store().display());
             Ok(())
         }
-        Command::Campaign(CampaignCommand::Status { file, json }) => {
-            let campaign = rodpack_campaign::load::load(&file)?;
+        Command::Campaign(CampaignCommand::Status { file, json, store }) => {
+            let mut campaign = rodpack_campaign::load::load(&file)?;
+            campaign.store_override = store;
             let rows = rodpack_campaign::run::status(&campaign)?;
             if json {
                 let v: Vec<_> = rows
@@ -219,10 +266,17 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-fn campaign_plan(file: &std::path::Path, json: bool) -> Result<()> {
-    let campaign = rodpack_campaign::load::load(file)?;
+fn campaign_plan(file: &std::path::Path, json: bool, store: Option<std::path::PathBuf>) -> Result<()> {
+    let mut campaign = rodpack_campaign::load::load(file)?;
+    campaign.store_override = store;
     let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
-    let plan = rodpack_campaign::plan::plan(&jobs, rodpack_campaign::plan::calibrate());
+    // statuses only where a store exists: plan computes and creates nothing
+    let statuses = if campaign.store().join("jobs").exists() {
+        rodpack_campaign::run::status(&campaign)?.into_iter().map(|(j, s, _)| (j.id, s.as_str().to_string())).collect()
+    } else {
+        Default::default()
+    };
+    let plan = rodpack_campaign::plan::plan(&jobs, rodpack_campaign::plan::calibrate(), &statuses);
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
     } else {

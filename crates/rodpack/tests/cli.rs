@@ -45,3 +45,31 @@ fn output_into_a_closed_pipe_ends_quietly() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn ctrl_c_keeps_a_checkpoint_and_the_next_run_finishes_the_job() {
+    let dir = std::env::temp_dir().join(format!("rodpack-cli-ctrlc-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("c.yaml");
+    std::fs::write(
+        &file,
+        "name: c\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }\nlaw: { mu: 0.1 }\n\
+         protocols:\n  - { kind: ramp, strain_rate: 1.0e-5, final_strain: 0.006, sampling: { smallest_strain: 1.0e-6, per_decade: 4, linear: 200 } }\n",
+    )
+    .unwrap();
+    let exe = env!("CARGO_BIN_EXE_rodpack");
+    let child =
+        Command::new(exe).args(["campaign", "run", file.to_str().unwrap()]).env("RUST_LOG", "warn").stderr(Stdio::piped()).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(2500));
+    Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let status = rodpack(&["campaign", "status", file.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&status.stdout);
+    assert!(text.contains("1 done, 1 running"), "the ramp holds a checkpoint: {text}");
+    let again = rodpack(&["campaign", "run", file.to_str().unwrap()]);
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    let status = String::from_utf8_lossy(&rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout).to_string();
+    assert!(status.contains("2 done, 0 running, 0 failed, 0 pending"), "{status}");
+}
