@@ -31,13 +31,23 @@ pub struct RunOptions {
     pub stop_after_samples: Option<usize>,
     /// `(k, n)`: run only the k-th (from 0) of n shards; a packing and its jobs share a shard.
     pub shard: Option<(usize, usize)>,
+    /// Jobs run at the same time (the threads are shared out between them).
+    pub workers: usize,
     /// Set (by Ctrl-C) to stop: a running ramp writes a checkpoint at its next sample and the run ends.
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { threads: 0, checkpoint_seconds: 120.0, only: Vec::new(), stop_after_samples: None, shard: None, stop: None }
+        RunOptions {
+            threads: 0,
+            checkpoint_seconds: 120.0,
+            only: Vec::new(),
+            stop_after_samples: None,
+            shard: None,
+            workers: 1,
+            stop: None,
+        }
     }
 }
 
@@ -153,12 +163,12 @@ fn ramp_results(r: &RampResult) -> BTreeMap<String, f64> {
 }
 
 /// Run every job that is not done. Returns what happened; store errors end the run.
-pub fn run(campaign: &Campaign, opts: &RunOptions, log: &mut dyn FnMut(&str)) -> Result<RunSummary, StoreError> {
+pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) -> Result<RunSummary, StoreError> {
     let store = Store::open(&campaign.store())?;
     let logs = store.root.join("logs");
     let _ = std::fs::create_dir_all(&logs);
     // every line also goes to the job's own log file
-    let mut log = |line: &str| {
+    let log = |line: &str| {
         log(line);
         if let Some(id) = line.split_whitespace().nth(1).map(|s| s.trim_end_matches(':')) {
             if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(logs.join(format!("{id}.log"))) {
@@ -170,11 +180,16 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &mut dyn FnMut(&str)) ->
     let stopping = || opts.stop.as_ref().is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed));
     let mut jobs = crate::jobs::expand(&campaign.spec);
     jobs.sort_by_key(|j| crate::store::run_order(j.kind));
-    let mut summary = RunSummary::default();
-    let mut samples_left = opts.stop_after_samples;
-    let cpu = CpuOptions { threads: opts.threads, ..Default::default() };
+    let summary = std::sync::Mutex::new(RunSummary::default());
+    let samples_left = std::sync::Mutex::new(opts.stop_after_samples);
+    let workers = opts.workers.max(1);
+    // the cores are shared out between the workers
+    let threads = if opts.threads == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { opts.threads };
+    let cpu = CpuOptions { threads: (threads / workers).max(1), ..Default::default() };
+    let index_lock = std::sync::Mutex::new(());
     let hash = spec_hash(&campaign.text);
     let write_index = |store: &Store| -> Result<(), StoreError> {
+        let _one_at_a_time = index_lock.lock().unwrap();
         let rows: Vec<(Status, BTreeMap<String, f64>)> = jobs
             .iter()
             .map(|j| {
@@ -185,20 +200,16 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &mut dyn FnMut(&str)) ->
         store.write_index(&campaign.spec.name, &campaign.text, &hash, &jobs, &rows)
     };
     let shard_of = shards(&jobs, opts.shard.map(|s| s.1).unwrap_or(1));
-    for (job, &shard) in jobs.iter().zip(&shard_of) {
-        if !opts.only.is_empty() && !opts.only.contains(&job.id) {
-            continue;
-        }
-        if opts.shard.is_some_and(|(k, _)| k != shard) {
-            continue;
-        }
-        if stopping() {
-            summary.interrupted = true;
-            break;
+    let interrupted = std::sync::atomic::AtomicBool::new(false);
+    let count = |f: &dyn Fn(&mut RunSummary)| f(&mut summary.lock().unwrap());
+    let process = |job: &Job| -> Result<(), StoreError> {
+        if stopping() || interrupted.load(std::sync::atomic::Ordering::Relaxed) {
+            count(&|s| s.interrupted = true);
+            return Ok(());
         }
         if store.read(&job.id)?.0 == Status::Done {
-            summary.skipped += 1;
-            continue;
+            count(&|s| s.skipped += 1);
+            return Ok(());
         }
         let jobs_dir = store.root.join("jobs");
         let _claim = match crate::claim::try_claim(&jobs_dir, &job.id)
@@ -211,15 +222,15 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &mut dyn FnMut(&str)) ->
             }
             crate::claim::Attempt::Busy(h) => {
                 log(&format!("{} {}: held by {} pid {}, left to it", job.kind, job.id, h.host, h.pid));
-                summary.busy += 1;
-                continue;
+                count(&|s| s.busy += 1);
+                return Ok(());
             }
         };
         // read again under the claim: another runner may have finished it meanwhile
         let (status, checkpoint) = store.read(&job.id)?;
         if status == Status::Done {
-            summary.skipped += 1;
-            continue;
+            count(&|s| s.skipped += 1);
+            return Ok(());
         }
         log(&format!("{} {}: starting{}", job.kind, job.id, if checkpoint.is_some() { " from its checkpoint" } else { "" }));
         let outcome: Result<Option<JobRecord>, String> = (|| match job.kind {
@@ -272,7 +283,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &mut dyn FnMut(&str)) ->
                 let mut last_checkpoint = Instant::now();
                 while !run.is_done() {
                     run.advance(&mut b).map_err(|e| e.to_string())?;
-                    let stop = samples_left.as_mut().map(|n| {
+                    let stop = samples_left.lock().unwrap().as_mut().map(|n| {
                         *n = n.saturating_sub(1);
                         *n == 0
                     });
@@ -347,25 +358,53 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &mut dyn FnMut(&str)) ->
         match outcome {
             Ok(Some(rec)) => {
                 store.write_job(job, &rec)?;
-                summary.done += 1;
+                count(&|s| s.done += 1);
                 log(&format!("{} {}: done", job.kind, job.id));
             }
             Ok(None) => {
-                summary.interrupted = true;
-                write_index(&store)?;
+                count(&|s| s.interrupted = true);
+                interrupted.store(true, std::sync::atomic::Ordering::Relaxed);
                 log(&format!("{} {}: stopped after a checkpoint", job.kind, job.id));
-                return Ok(summary);
             }
             Err(diagnosis) => {
                 store.write_job(job, &JobRecord { status: Some(Status::Failed), diagnosis: diagnosis.clone(), ..Default::default() })?;
-                summary.failed += 1;
+                count(&|s| s.failed += 1);
                 log(&format!("{} {}: failed: {diagnosis}", job.kind, job.id));
             }
         }
-        write_index(&store)?;
+        write_index(&store)
+    };
+    // packings first, then the jobs that start from them; each phase shared by the workers
+    for phase in [true, false] {
+        let queue: std::sync::Mutex<std::collections::VecDeque<&Job>> = std::sync::Mutex::new(
+            jobs.iter()
+                .zip(&shard_of)
+                .filter(|(j, &k)| {
+                    (j.kind == JobKind::Packing) == phase
+                        && (opts.only.is_empty() || opts.only.contains(&j.id))
+                        && opts.shard.is_none_or(|(mine, _)| mine == k)
+                })
+                .map(|(j, _)| j)
+                .collect(),
+        );
+        let errors = std::sync::Mutex::new(Vec::new());
+        std::thread::scope(|scope| {
+            for _ in 0..workers {
+                scope.spawn(|| loop {
+                    let Some(job) = queue.lock().unwrap().pop_front() else { break };
+                    if let Err(e) = process(job) {
+                        errors.lock().unwrap().push(e);
+                        break;
+                    }
+                });
+            }
+        });
+        if let Some(e) = errors.into_inner().unwrap().into_iter().next() {
+            return Err(e);
+        }
     }
     write_index(&store)?;
-    Ok(summary)
+    Ok(summary.into_inner().unwrap())
 }
 
 /// The `/results` numbers of a job file (empty if none).

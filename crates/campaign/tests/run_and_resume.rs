@@ -34,10 +34,10 @@ fn series(store: &Path, id: &str, name: &str) -> Vec<f64> {
 fn a_campaign_runs_once_and_a_second_run_does_nothing() {
     let file = campaign_in("once");
     let c = load(&file).unwrap();
-    let first = run(&c, &RunOptions::default(), &mut |_| {}).unwrap();
+    let first = run(&c, &RunOptions::default(), &|_| {}).unwrap();
     assert_eq!((first.done, first.failed, first.skipped), (4, 0, 0));
     assert!(status(&c).unwrap().iter().all(|(_, s, _)| *s == Status::Done));
-    let second = run(&c, &RunOptions::default(), &mut |_| {}).unwrap();
+    let second = run(&c, &RunOptions::default(), &|_| {}).unwrap();
     assert_eq!((second.done, second.skipped), (0, 4));
     assert!(c.store().join("campaign.h5").exists());
     // no temporary generation is left behind
@@ -50,17 +50,32 @@ fn a_campaign_runs_once_and_a_second_run_does_nothing() {
 }
 
 #[test]
+fn two_workers_give_the_same_results_as_one() {
+    let one = load(&campaign_in("one-worker")).unwrap();
+    run(&one, &RunOptions { workers: 1, threads: 2, ..Default::default() }, &|_| {}).unwrap();
+    let two = load(&campaign_in("two-workers")).unwrap();
+    let s = run(&two, &RunOptions { workers: 2, threads: 2, ..Default::default() }, &|_| {}).unwrap();
+    assert_eq!((s.done, s.failed), (4, 0));
+    for (job, status, _) in status(&one).unwrap() {
+        assert_eq!(status, Status::Done);
+        if job.kind == rodpack_campaign::jobs::JobKind::Ramp {
+            let (a, b) = (series(&one.store(), &job.id, "shear_stress"), series(&two.store(), &job.id, "shear_stress"));
+            assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "results do not depend on the workers");
+        }
+    }
+}
+
+#[test]
 fn an_interrupted_ramp_resumes_to_the_same_series() {
     let whole = load(&campaign_in("whole")).unwrap();
-    run(&whole, &RunOptions::default(), &mut |_| {}).unwrap();
+    run(&whole, &RunOptions::default(), &|_| {}).unwrap();
 
     let parts = load(&campaign_in("parts")).unwrap();
-    let stopped =
-        run(&parts, &RunOptions { stop_after_samples: Some(4), checkpoint_seconds: 1e9, ..Default::default() }, &mut |_| {}).unwrap();
+    let stopped = run(&parts, &RunOptions { stop_after_samples: Some(4), checkpoint_seconds: 1e9, ..Default::default() }, &|_| {}).unwrap();
     assert!(stopped.interrupted);
     let running: Vec<_> = status(&parts).unwrap().into_iter().filter(|(_, s, _)| *s == Status::Running).collect();
     assert_eq!(running.len(), 1, "one ramp holds a checkpoint");
-    let resumed = run(&parts, &RunOptions::default(), &mut |_| {}).unwrap();
+    let resumed = run(&parts, &RunOptions::default(), &|_| {}).unwrap();
     assert!(!resumed.interrupted && resumed.failed == 0);
     let id = &running[0].0.id;
     for name in ["shear_stress", "strain", "energy_balance_residual", "sliding_contacts"] {
@@ -97,15 +112,16 @@ fn a_live_claim_is_left_alone_and_a_stale_one_is_taken_over() {
     let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs();
     // a live holder: this very process
     std::fs::write(dir.join(format!("{}.claim", packing.id)), format!("{host} {} {now}\n", std::process::id())).unwrap();
-    let mut log = Vec::new();
-    let s = run(&c, &RunOptions::default(), &mut |l| log.push(l.to_string())).unwrap();
+    let log = std::sync::Mutex::new(Vec::new());
+    let s = run(&c, &RunOptions::default(), &|l| log.lock().unwrap().push(l.to_string())).unwrap();
     assert!(s.busy >= 1, "{log:?}");
     assert!(status(&c).unwrap().iter().any(|(j, st, d)| j.id == packing.id && *st == Status::Running && d.contains("claimed by")));
     // a dead holder on this host: taken over, and said so
     std::fs::write(dir.join(format!("{}.claim", packing.id)), format!("{host} 4000000000 {now}\n")).unwrap();
-    let mut log = Vec::new();
-    let s = run(&c, &RunOptions::default(), &mut |l| log.push(l.to_string())).unwrap();
+    let log = std::sync::Mutex::new(Vec::new());
+    let s = run(&c, &RunOptions::default(), &|l| log.lock().unwrap().push(l.to_string())).unwrap();
     assert_eq!(s.failed, 0);
+    let log = log.into_inner().unwrap();
     assert!(log.iter().any(|l| l.contains("taking over the stale claim")), "{log:?}");
     assert!(status(&c).unwrap().iter().all(|(_, st, _)| *st == Status::Done));
     assert!(!dir.join(format!("{}.claim", packing.id)).exists(), "claims are released");

@@ -44,9 +44,12 @@ enum CampaignCommand {
     /// Run every job that is not done (packings first) on the CPU backend; resumes interrupted ramps.
     Run {
         file: std::path::PathBuf,
-        /// Worker threads of the backend (0: all cores).
+        /// Threads in all (0: all cores), shared out between the workers.
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// Jobs run at the same time.
+        #[arg(long, default_value_t = 1)]
+        workers: usize,
         /// Run only these job ids.
         #[arg(long, value_delimiter = ',')]
         jobs: Vec<String>,
@@ -160,7 +163,7 @@ fn run() -> Result<()> {
         Command::Bench(Bench::Neighbour(a)) => bench_neighbour(&a),
         Command::Bench(Bench::Step(a)) => bench_step(&a),
         Command::Campaign(CampaignCommand::Plan { file, json, store }) => campaign_plan(&file, json, store),
-        Command::Campaign(CampaignCommand::Run { file, threads, jobs, checkpoint_seconds, shard, store, backend }) => {
+        Command::Campaign(CampaignCommand::Run { file, threads, workers, jobs, checkpoint_seconds, shard, store, backend }) => {
             let mut campaign = rodpack_campaign::load::load(&file)?;
             campaign.store_override = store;
             let choice = match backend.as_deref() {
@@ -184,13 +187,14 @@ fn run() -> Result<()> {
             })?;
             let opts = rodpack_campaign::run::RunOptions {
                 threads,
+                workers,
                 checkpoint_seconds,
                 only: jobs,
                 stop_after_samples: None,
                 shard,
                 stop: Some(stop),
             };
-            let s = rodpack_campaign::run::run(&campaign, &opts, &mut |line| tracing::info!("{line}"))?;
+            let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
             println!("{} done, {} already done, {} failed; store {}", s.done, s.skipped, s.failed, campaign.store().display());
             Ok(())
         }
