@@ -21,7 +21,21 @@ use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-#[derive(Clone, Debug)]
+/// What the runner reports while a job runs (after every sample, and once when it ends).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JobProgress {
+    pub id: String,
+    pub kind: JobKind,
+    pub samples_done: usize,
+    pub samples_total: usize,
+    pub strain: f64,
+    pub steps_per_second: f64,
+    pub finished: bool,
+}
+
+pub type ProgressSink = std::sync::Arc<dyn Fn(&JobProgress) + Send + Sync>;
+
+#[derive(Clone)]
 pub struct RunOptions {
     pub threads: usize,
     pub checkpoint_seconds: f64,
@@ -33,6 +47,8 @@ pub struct RunOptions {
     pub shard: Option<(usize, usize)>,
     /// Jobs run at the same time (the threads are shared out between them).
     pub workers: usize,
+    /// Where progress goes (bars on a terminal, log lines elsewhere); `None`: nowhere.
+    pub progress: Option<ProgressSink>,
     /// Set (by Ctrl-C) to stop: a running ramp writes a checkpoint at its next sample and the run ends.
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
@@ -46,6 +62,7 @@ impl Default for RunOptions {
             stop_after_samples: None,
             shard: None,
             workers: 1,
+            progress: None,
             stop: None,
         }
     }
@@ -177,6 +194,32 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
             }
         }
     };
+    let report = |job: &Job, p: &rodpack_protocols::record::Progress| {
+        if let Some(sink) = &opts.progress {
+            sink(&JobProgress {
+                id: job.id.clone(),
+                kind: job.kind,
+                samples_done: p.samples_done,
+                samples_total: p.samples_total,
+                strain: p.strain,
+                steps_per_second: p.steps_per_second,
+                finished: false,
+            });
+        }
+    };
+    let finished = |job: &Job| {
+        if let Some(sink) = &opts.progress {
+            sink(&JobProgress {
+                id: job.id.clone(),
+                kind: job.kind,
+                samples_done: 0,
+                samples_total: 0,
+                strain: 0.0,
+                steps_per_second: 0.0,
+                finished: true,
+            });
+        }
+    };
     let stopping = || opts.stop.as_ref().is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed));
     let mut jobs = crate::jobs::expand(&campaign.spec);
     jobs.sort_by_key(|j| crate::store::run_order(j.kind));
@@ -282,7 +325,17 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                 };
                 let mut last_checkpoint = Instant::now();
                 while !run.is_done() {
-                    run.advance(&mut b).map_err(|e| e.to_string())?;
+                    let strain = run.advance(&mut b).map_err(|e| e.to_string())?.strain - run.initial.strain;
+                    report(
+                        job,
+                        &rodpack_protocols::record::Progress {
+                            protocol: "ramp",
+                            samples_done: run.samples.len(),
+                            samples_total: run.sample_steps.len(),
+                            strain,
+                            steps_per_second: run.meter.steps_per_second(),
+                        },
+                    );
                     let stop = samples_left.lock().unwrap().as_mut().map(|n| {
                         *n = n.saturating_sub(1);
                         *n == 0
@@ -320,7 +373,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                     samples_per_cycle: job.real("samples_per_cycle").unwrap() as u32,
                     time_step: None,
                 };
-                let r = oscillate(&mut b, spec, &mut |_| {}).map_err(|e| e.to_string())?;
+                let r = oscillate(&mut b, spec, &mut |p| report(job, p)).map_err(|e| e.to_string())?;
                 let mut rec = JobRecord { status: Some(Status::Done), series: series(&r.samples), ..Default::default() };
                 let cycle = |f: &dyn Fn(&rodpack_protocols::oscillate::CycleResult) -> f64| Series {
                     values: r.cycles.iter().map(f).collect(),
@@ -347,7 +400,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                     fire: FireOptions { force_tolerance: job.real("fire_tolerance").unwrap(), ..Default::default() },
                     modulus_window: None,
                 };
-                let r = quasistatic(&mut b, spec, &mut |_| {}).map_err(|e| e.to_string())?;
+                let r = quasistatic(&mut b, spec, &mut |p| report(job, p)).map_err(|e| e.to_string())?;
                 let mut rec = JobRecord { status: Some(Status::Done), series: series(&r.samples), ..Default::default() };
                 rec.results.insert("modulus".into(), r.modulus.map(|m| m.modulus).unwrap_or(f64::NAN));
                 rec.results.insert("all_converged".into(), if r.all_converged { 1.0 } else { 0.0 });
@@ -372,6 +425,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                 log(&format!("{} {}: failed: {diagnosis}", job.kind, job.id));
             }
         }
+        finished(job);
         write_index(&store)
     };
     // packings first, then the jobs that start from them; each phase shared by the workers

@@ -192,6 +192,7 @@ fn run() -> Result<()> {
                 only: jobs,
                 stop_after_samples: None,
                 shard,
+                progress: Some(progress_sink()),
                 stop: Some(stop),
             };
             let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
@@ -257,6 +258,60 @@ fn run() -> Result<()> {
             print!("{}", rodpack_campaign::campaign_schema());
             Ok(())
         }
+    }
+}
+
+/// Progress of running jobs: a bar per job on a terminal (samples, strain, steps per second, ETA);
+/// elsewhere a log line per job at most every 30 s.
+fn progress_sink() -> rodpack_campaign::run::ProgressSink {
+    use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex};
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        let multi = MultiProgress::new();
+        let bars: Mutex<HashMap<String, ProgressBar>> = Mutex::new(HashMap::new());
+        let style = ProgressStyle::with_template("{prefix:28} [{bar:30}] {pos}/{len} samples {msg} ETA {eta}")
+            .expect("a valid template")
+            .progress_chars("=> ");
+        Arc::new(move |p| {
+            let mut bars = bars.lock().unwrap();
+            if p.finished {
+                if let Some(bar) = bars.remove(&p.id) {
+                    bar.finish_and_clear();
+                }
+                return;
+            }
+            let bar = bars.entry(p.id.clone()).or_insert_with(|| {
+                let bar = multi.add(ProgressBar::new(p.samples_total as u64));
+                bar.set_style(style.clone());
+                bar.set_prefix(format!("{} {}", p.kind, p.id));
+                bar
+            });
+            bar.set_length(p.samples_total as u64);
+            bar.set_position(p.samples_done as u64);
+            bar.set_message(format!("strain {:.3e}, {:.0} steps/s", p.strain, p.steps_per_second));
+        })
+    } else {
+        let last: Mutex<HashMap<String, Instant>> = Mutex::new(HashMap::new());
+        Arc::new(move |p| {
+            if p.finished {
+                return;
+            }
+            let mut last = last.lock().unwrap();
+            let due = last.get(&p.id).is_none_or(|t| t.elapsed().as_secs_f64() >= 30.0) || p.samples_done == p.samples_total;
+            if due {
+                last.insert(p.id.clone(), Instant::now());
+                tracing::info!(
+                    "{} {}: sample {}/{}, strain {:.3e}, {:.0} steps/s",
+                    p.kind,
+                    p.id,
+                    p.samples_done,
+                    p.samples_total,
+                    p.strain,
+                    p.steps_per_second
+                );
+            }
+        })
     }
 }
 
