@@ -254,6 +254,25 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
             count(&|s| s.skipped += 1);
             return Ok(());
         }
+        // a shear job waits for its packing: another runner may still be preparing it
+        if let Some(packing) = &job.depends_on {
+            match store.read(packing)?.0 {
+                Status::Done => {}
+                Status::Failed => {
+                    let diagnosis = format!("its packing {packing} failed");
+                    store
+                        .write_job(job, &JobRecord { status: Some(Status::Failed), diagnosis: diagnosis.clone(), ..Default::default() })?;
+                    count(&|s| s.failed += 1);
+                    log(&format!("{} {}: failed: {diagnosis}", job.kind, job.id));
+                    return write_index(&store);
+                }
+                other => {
+                    log(&format!("{} {}: waiting, its packing {packing} is {}", job.kind, job.id, other.as_str()));
+                    count(&|s| s.busy += 1);
+                    return Ok(());
+                }
+            }
+        }
         let jobs_dir = store.root.join("jobs");
         let _claim = match crate::claim::try_claim(&jobs_dir, &job.id)
             .map_err(|source| StoreError::Io { path: jobs_dir.display().to_string(), source })?

@@ -109,7 +109,8 @@ fn get_str(loc: &hdf5::Location, name: &str) -> Option<String> {
 
 /// Write a file by building it beside the target and renaming it over (see the module page).
 fn write_atomically(path: &Path, build: impl FnOnce(&hdf5::File) -> hdf5::Result<()>) -> Result<()> {
-    let tmp = path.with_extension("h5.tmp");
+    // one temporary name per process, so two runners on one store never write the same file
+    let tmp = path.with_extension(format!("h5.{}.tmp", std::process::id()));
     {
         let file = h5(&tmp, hdf5::File::create(&tmp))?;
         h5(&tmp, build(&file))?;
@@ -139,7 +140,10 @@ impl Store {
         if !path.exists() {
             return Ok((Status::Pending, None));
         }
-        let file = h5(&path, hdf5::File::open(&path))?;
+        let file = hdf5::File::open(&path).map_err(|e| StoreError::Corrupt {
+            path: path.display().to_string(),
+            message: format!("not a readable job file ({e}); move it aside to rerun the job"),
+        })?;
         let status = Status::parse(&get_str(&file, "status").unwrap_or_default());
         let checkpoint = file.dataset("checkpoint/state").ok().and_then(|d| d.read_raw::<u8>().ok());
         Ok((status, checkpoint))

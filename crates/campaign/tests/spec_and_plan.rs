@@ -17,8 +17,8 @@ fn ids(text: &str) -> Vec<String> {
 fn quickstart_expands_to_its_jobs_with_stable_ids() {
     let c = load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../campaigns/quickstart.yaml")).unwrap();
     let jobs = expand(&c.spec);
-    // 2 seeds; 3 frictions x (ramp + oscillation) per packing; 1 quasistatic per packing
-    assert_eq!(jobs.len(), 2 + 2 * 3 * 2 + 2);
+    // 2 seeds; 2 frictions x (ramp + oscillation) per packing
+    assert_eq!(jobs.len(), 2 + 2 * 2 * 2);
     assert_eq!(jobs.iter().filter(|j| j.kind == JobKind::Packing).count(), 2);
     let unique: BTreeSet<&String> = jobs.iter().map(|j| &j.id).collect();
     assert_eq!(unique.len(), jobs.len(), "ids must be distinct");
@@ -41,7 +41,9 @@ fn reordering_the_keys_changes_no_id() {
 fn adding_one_friction_adds_exactly_its_jobs() {
     let text = quickstart();
     let before: BTreeSet<String> = ids(&text).into_iter().collect();
-    let after: BTreeSet<String> = ids(&text.replace("mu: [0.05, 0.5, inf]", "mu: [0.05, 0.5, 1.0, inf]")).into_iter().collect();
+    let grown = text.replace("mu: [0.1, inf]", "mu: [0.1, 1.0, inf]");
+    assert_ne!(grown, text);
+    let after: BTreeSet<String> = ids(&grown).into_iter().collect();
     assert!(before.is_subset(&after), "every existing job keeps its id");
     // one more friction: a ramp and an oscillation for each of the two packings
     assert_eq!(after.len() - before.len(), 4);
@@ -60,7 +62,7 @@ fn an_unknown_key_is_named_with_its_line_and_column() {
 
 #[test]
 fn a_packing_the_engine_cannot_make_is_refused_with_the_fix() {
-    let text = quickstart().replace("alpha: 1.0", "alpha: 40.0").replace("phi: 0.76", "phi: 0.9");
+    let text = quickstart().replace("alpha: 5.0", "alpha: 40.0").replace("phi: 0.6", "phi: 0.9");
     let err = parse("q.yaml", &text).unwrap_err().to_string();
     let line = text.lines().position(|l| l.trim_start().starts_with("phi:")).unwrap() + 1;
     assert!(err.starts_with(&format!("q.yaml:{line}:")), "{err}");

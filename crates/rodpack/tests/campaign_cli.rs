@@ -1,0 +1,199 @@
+//! `rodpack campaign` as a user runs it: kills at random moments, two runners on one store, bad input,
+//! and the Slurm script.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::Duration;
+
+const EXE: &str = env!("CARGO_BIN_EXE_rodpack");
+
+const SMALL: &str = "name: small
+store: store
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2], fire_tolerance: 1.0e-8 }
+law: { mu: [0.1, inf] }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 0.004, sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 12 } }
+  - { kind: oscillate, amplitude: 1.0e-3, strain_rate: 1.0e-3, cycles: 1, samples_per_cycle: 16 }
+";
+
+fn setup(tag: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rodpack-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("c.yaml");
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
+fn rodpack(args: &[&str]) -> Output {
+    Command::new(EXE).args(args).env("RUST_LOG", "warn").output().unwrap()
+}
+
+fn job_files(store: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(store.join("jobs"))
+        .map(|d| d.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "h5")).collect())
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Every series and result of every job file, as bits (cost and timing excluded).
+fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
+    let mut out = Vec::new();
+    for path in job_files(store) {
+        let f = hdf5::File::open(&path).unwrap();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if let Ok(g) = f.group("series") {
+            for s in g.member_names().unwrap() {
+                let v: Vec<f64> = g.dataset(&s).unwrap().read_raw().unwrap();
+                out.push((format!("{name}/series/{s}"), v.iter().map(|x| x.to_bits()).collect()));
+            }
+        }
+        let g = f.group("results").unwrap();
+        for a in g.attr_names().unwrap() {
+            if let Ok(v) = g.attr(&a).unwrap().read_scalar::<f64>() {
+                out.push((format!("{name}/results/{a}"), vec![v.to_bits()]));
+            }
+        }
+    }
+    out
+}
+
+fn all_done(file: &Path) -> bool {
+    String::from_utf8_lossy(&rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout).contains(" 0 running, 0 failed, 0 pending")
+}
+
+#[test]
+fn kill_9_at_random_moments_then_rerun_gives_the_uninterrupted_results() {
+    let whole = setup("whole", SMALL);
+    assert!(rodpack(&["campaign", "run", whole.to_str().unwrap()]).status.success());
+    let expected = fingerprint(&whole.parent().unwrap().join("store"));
+    assert!(expected.len() > 20);
+
+    let killed = setup("killed", SMALL);
+    let store = killed.parent().unwrap().join("store");
+    let mut seed: u64 = 0x9e3779b97f4a7c15;
+    let mut kills = 0;
+    // six runs killed at pseudo-random moments (whatever they had reached), then one left to finish
+    for round in 0..6 {
+        let mut child = Command::new(EXE)
+            .args(["campaign", "run", killed.to_str().unwrap(), "--checkpoint-seconds", "0"])
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        // pseudo-random moments between 0.2 and 1.4 s (xorshift, fixed seed: the test is repeatable)
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        std::thread::sleep(Duration::from_millis(200 + seed % 1200));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+        // every job file is readable at every kill point
+        for path in job_files(&store) {
+            assert!(hdf5::File::open(&path).is_ok(), "round {round}: {} unreadable after a kill", path.display());
+        }
+        if store.join("campaign.h5").exists() {
+            assert!(hdf5::File::open(store.join("campaign.h5")).is_ok());
+        }
+    }
+    assert!(kills >= 2, "the runs were too short to be killed ({kills} kills)");
+    assert!(rodpack(&["campaign", "run", killed.to_str().unwrap()]).status.success());
+    assert!(
+        all_done(&killed),
+        "the campaign did not finish: {}",
+        String::from_utf8_lossy(&rodpack(&["campaign", "status", killed.to_str().unwrap()]).stdout)
+    );
+    assert_eq!(fingerprint(&store), expected, "results after kills differ from the uninterrupted run");
+}
+
+#[test]
+fn two_runners_on_one_store_run_every_job_exactly_once() {
+    let file = setup("two", SMALL);
+    let spawn = || {
+        Command::new(EXE)
+            .args(["campaign", "run", file.to_str().unwrap()])
+            .env("RUST_LOG", "info")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn(), spawn());
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    assert!(a.status.success() && b.status.success());
+    assert!(all_done(&file));
+    let logs = file.parent().unwrap().join("store/logs");
+    let mut jobs = 0;
+    for entry in std::fs::read_dir(&logs).unwrap() {
+        let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
+        assert_eq!(text.matches(": starting").count(), 1, "{text}");
+        assert_eq!(text.matches(": done").count(), 1, "{text}");
+        jobs += 1;
+    }
+    assert_eq!(jobs, 10);
+}
+
+#[test]
+fn bad_input_gets_a_clear_message_and_leaves_finished_jobs_alone() {
+    let expect_error = |args: &[&str], needle: &str| {
+        let out = rodpack(args);
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(err.contains(needle), "expected {needle:?} in: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    };
+    let malformed = setup("malformed", "name: x\npacking: { n: 150, alpha: [1.0\n");
+    expect_error(&["campaign", "plan", malformed.to_str().unwrap()], "c.yaml:");
+    let negative = setup("negative", &SMALL.replace("mu: [0.1, inf]", "mu: [-0.1, inf]"));
+    expect_error(&["campaign", "run", negative.to_str().unwrap()], "mu: -0.1 must be non-negative");
+    let impossible = setup("impossible", &SMALL.replace("phi: 0.76", "phi: 1.5"));
+    expect_error(&["campaign", "plan", impossible.to_str().unwrap()], "phi = 1.5");
+    // a store that cannot be created (a file is in the way)
+    let blocked = setup("blocked", SMALL);
+    std::fs::write(blocked.parent().unwrap().join("store"), "not a folder").unwrap();
+    expect_error(&["campaign", "run", blocked.to_str().unwrap()], "store");
+
+    // a corrupted job file: named in the message, every other finished job untouched
+    let file = setup("corrupt", SMALL);
+    assert!(rodpack(&["campaign", "run", file.to_str().unwrap()]).status.success());
+    let store = file.parent().unwrap().join("store");
+    let files = job_files(&store);
+    let before: Vec<Vec<u8>> = files.iter().map(|p| std::fs::read(p).unwrap()).collect();
+    std::fs::write(&files[0], b"this is not HDF5").unwrap();
+    expect_error(&["campaign", "run", file.to_str().unwrap()], &files[0].file_name().unwrap().to_string_lossy());
+    for (p, b) in files.iter().zip(&before).skip(1) {
+        assert_eq!(&std::fs::read(p).unwrap(), b, "{} was touched", p.display());
+    }
+}
+
+#[test]
+fn the_slurm_script_is_a_valid_sbatch_array() {
+    let file = setup("slurm", SMALL);
+    let out = rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--time", "02:00:00", "--cpus", "8"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let script_path = file.parent().unwrap().join("store/slurm.sh");
+    let script = std::fs::read_to_string(&script_path).unwrap();
+    let lines: Vec<&str> = script.lines().collect();
+    assert_eq!(lines[0], "#!/bin/bash");
+    let directives: Vec<&str> = lines.iter().filter_map(|l| l.strip_prefix("#SBATCH ")).collect();
+    let get = |key: &str| {
+        directives.iter().find_map(|d| d.strip_prefix(&format!("--{key}="))).unwrap_or_else(|| panic!("no --{key} in {directives:?}"))
+    };
+    assert_eq!(get("array"), "0-1", "one task per packing");
+    assert_eq!(get("cpus-per-task"), "8");
+    assert_eq!(get("time"), "02:00:00");
+    assert!(get("output").contains("%A_%a"));
+    // the directives come before the first command, as sbatch requires
+    let first_command = lines.iter().position(|l| !l.starts_with('#') && !l.trim().is_empty()).unwrap();
+    assert!(lines.iter().rposition(|l| l.starts_with("#SBATCH")).unwrap() < first_command);
+    assert!(
+        lines[first_command].contains("campaign run")
+            && lines[first_command].contains("--shard \"$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT\"")
+    );
+    assert!(Command::new("bash").args(["-n", script_path.to_str().unwrap()]).status().unwrap().success(), "bash -n rejects the script");
+}
