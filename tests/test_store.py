@@ -1,0 +1,88 @@
+"""A real store read with h5py, as an analyst would (pytest).
+
+Runs a small campaign with the rodpack binary (RODPACK_BIN, default target/release/rodpack), checks the
+store against the layout in schemas/results.md, and does what the README shows: list the jobs with their
+parameters, read a ramp's series and results through the external link, and plot stress against strain."""
+import math
+import os
+import pathlib
+import subprocess
+
+import h5py
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pytest  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+RODPACK = os.environ.get("RODPACK_BIN", str(ROOT / "target" / "release" / "rodpack"))
+CAMPAIGN = """
+name: read-store
+store: store
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
+law: { mu: [0.1, inf] }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.005, sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 5 } }
+"""
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("campaign")
+    spec = tmp / "c.yaml"
+    spec.write_text(CAMPAIGN)
+    subprocess.run([RODPACK, "campaign", "run", str(spec)], check=True, capture_output=True)
+    return tmp / "store"
+
+
+def required_paths():
+    text = (ROOT / "schemas" / "results.md").read_text()
+    block = text.split("```required", 1)[1].split("```", 1)[0]
+    return [line.strip() for line in block.splitlines() if line.strip()]
+
+
+def test_the_store_has_every_documented_path(store):
+    with h5py.File(store / "campaign.h5", "r") as f:
+        ids = list(f["index/id"].asstr()[()])
+        kinds = list(f["index/kind"].asstr()[()])
+        assert list(f["index/status"].asstr()[()]) == ["done"] * len(ids)
+        assert isinstance(f.attrs["spec"], str) and "read-store" in f.attrs["spec"]
+        jobs = {"packing": ids[kinds.index("packing")], "ramp": ids[kinds.index("ramp")]}
+        missing = []
+        for path in required_paths():
+            where, inner = path.split(":", 1)
+            obj = f if where == "campaign.h5" else f["jobs"][jobs[where.strip("<>")]]
+            if "@" in inner:
+                group, attr = inner.rsplit("@", 1)
+                node = obj[group.rstrip("/")] if group.rstrip("/") else obj
+                ok = attr in node.attrs
+            else:
+                ok = inner in obj
+            if not ok:
+                missing.append(path)
+        assert not missing, missing
+        assert f["jobs"][jobs["packing"]]["packing/positions"].shape == (150, 3)
+        assert f["jobs"][jobs["ramp"]]["series/shear_stress"].attrs["units"] == "k_n/d"
+
+
+def test_what_the_readme_shows_an_analyst(store, tmp_path):
+    f = h5py.File(store / "campaign.h5", "r")
+    ids = f["index/id"].asstr()[()]
+    kinds = f["index/kind"].asstr()[()]
+    mu = f["index/mu"][()]
+    ramps = [i for i, k in enumerate(kinds) if k == "ramp"]
+    assert len(ramps) == 2 and sorted(mu[ramps].tolist())[1] == math.inf
+    fig, ax = plt.subplots()
+    for i in ramps:
+        job = f["jobs"][ids[i]]
+        gamma, sigma = job["series/strain"][()], job["series/shear_stress"][()]
+        assert len(gamma) == len(sigma) > 5 and all(b > a for a, b in zip(gamma, gamma[1:]))
+        assert job["results"].attrs["modulus"] > 0
+        ax.loglog(gamma, abs(sigma - sigma[0]), label=f"mu = {mu[i]}")
+    ax.set_xlabel("strain")
+    ax.set_ylabel("shear stress change")
+    ax.legend()
+    png = tmp_path / "stress-strain.png"
+    fig.savefig(png)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 1000
