@@ -192,7 +192,7 @@ fn run() -> Result<()> {
                 only: jobs,
                 stop_after_samples: None,
                 shard,
-                progress: Some(progress_sink()),
+                progress: Some(progress_sink(rodpack_campaign::jobs::expand(&campaign.spec).len())),
                 stop: Some(stop),
             };
             let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
@@ -263,12 +263,19 @@ fn run() -> Result<()> {
 
 /// Progress of running jobs: a bar per job on a terminal (samples, strain, steps per second, ETA);
 /// elsewhere a log line per job at most every 30 s.
-fn progress_sink() -> rodpack_campaign::run::ProgressSink {
+fn progress_sink(total_jobs: usize) -> rodpack_campaign::run::ProgressSink {
     use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
     use std::collections::HashMap;
     use std::sync::{Arc, Mutex};
     if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         let multi = MultiProgress::new();
+        let campaign = multi.add(ProgressBar::new(total_jobs as u64));
+        campaign.set_style(
+            ProgressStyle::with_template("{prefix:28} [{bar:30}] {pos}/{len} jobs finished here, {elapsed}")
+                .expect("a valid template")
+                .progress_chars("=> "),
+        );
+        campaign.set_prefix("campaign");
         let bars: Mutex<HashMap<String, ProgressBar>> = Mutex::new(HashMap::new());
         let style = ProgressStyle::with_template("{prefix:28} [{bar:30}] {pos}/{len} samples {msg} ETA {eta}")
             .expect("a valid template")
@@ -279,6 +286,7 @@ fn progress_sink() -> rodpack_campaign::run::ProgressSink {
                 if let Some(bar) = bars.remove(&p.id) {
                     bar.finish_and_clear();
                 }
+                campaign.inc(1);
                 return;
             }
             let bar = bars.entry(p.id.clone()).or_insert_with(|| {
