@@ -72,6 +72,12 @@ impl Job {
         Job { id, kind, parameters, depends_on, canonical }
     }
 
+    /// The contact law of a shear job (zeros where a parameter is absent, as for a packing).
+    pub fn law(&self) -> rodpack_engine::contact::ContactParameters {
+        let r = |k: &str| self.real(k).unwrap_or(0.0);
+        rodpack_engine::contact::ContactParameters { k_n: r("k_n"), k_t: r("k_t"), c_n: r("c_n"), c_t: r("c_t"), mu: r("mu") }
+    }
+
     pub fn real(&self, key: &str) -> Option<f64> {
         match self.parameters.get(key)? {
             Value::Real(v) => Some(*v),

@@ -56,15 +56,10 @@ pub fn calibrate() -> f64 {
     200.0 * 200.0 / t.elapsed().as_secs_f64()
 }
 
-fn law_of(job: &Job) -> ContactParameters {
-    let r = |k: &str| job.real(k).unwrap_or(0.0);
-    ContactParameters { k_n: r("k_n"), k_t: r("k_t"), c_n: r("c_n"), c_t: r("c_t"), mu: r("mu") }
-}
-
 fn estimated_steps(job: &Job, packing: &Job) -> u64 {
     let alpha = packing.real("alpha").unwrap_or(0.0);
     let shapes = [Shape::with_aspect_ratio(SMALL_DIAMETER, alpha), Shape::with_aspect_ratio(LARGE_DIAMETER, alpha)];
-    let dt = || job.real("time_step").unwrap_or_else(|| default_time_step(&law_of(job), &shapes));
+    let dt = || job.real("time_step").unwrap_or_else(|| default_time_step(&job.law(), &shapes));
     match job.kind {
         JobKind::Packing => ASSUMED_FIRE_ITERATIONS,
         JobKind::Ramp => (job.real("final_strain").unwrap_or(0.0) / (job.real("strain_rate").unwrap_or(1.0) * dt())).ceil() as u64,

@@ -93,11 +93,6 @@ pub fn spec_hash(text: &str) -> String {
     Sha256::digest(text.as_bytes()).iter().take(8).map(|b| format!("{b:02x}")).collect()
 }
 
-fn law_of(job: &Job) -> ContactParameters {
-    let r = |k: &str| job.real(k).unwrap_or(0.0);
-    ContactParameters { k_n: r("k_n"), k_t: r("k_t"), c_n: r("c_n"), c_t: r("c_t"), mu: r("mu") }
-}
-
 fn cost_record(cost: &Cost, ind: &ErrorIndicators, rec: &mut JobRecord) {
     rec.cost.insert("wall_seconds".into(), cost.wall_seconds);
     rec.cost.insert("steps".into(), cost.steps as f64);
@@ -327,7 +322,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                 let spec = RampSpec {
                     sampling,
                     time_step: job.real("time_step"),
-                    ..RampSpec::new(law_of(job), job.real("strain_rate").unwrap(), job.real("final_strain").unwrap())
+                    ..RampSpec::new(job.law(), job.real("strain_rate").unwrap(), job.real("final_strain").unwrap())
                 };
                 let (mut b, mut run) = match &checkpoint {
                     Some(bytes) => {
@@ -384,7 +379,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                 let state = packing_state(&store, job.depends_on.as_deref().unwrap())?;
                 let mut b = CpuBackend::from_state(&state, cpu).map_err(|e| e.to_string())?;
                 let spec = OscillateSpec {
-                    law: law_of(job),
+                    law: job.law(),
                     amplitude: job.real("amplitude").unwrap(),
                     strain_rate: job.real("strain_rate").unwrap(),
                     omega: job.real("omega"),
