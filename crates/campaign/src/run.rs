@@ -1,4 +1,5 @@
-//! Running a campaign: every job that is not done, packings first, on the CPU backend; ramps checkpoint
+//! Running a campaign: every job that is not done, packings first, on the CPU backend; ramps and
+//! oscillations checkpoint
 //! at sample boundaries (every `checkpoint_seconds` of wall time) and resume from their last checkpoint.
 //! A job that fails is marked failed with its diagnosis and the others go on.
 
@@ -11,7 +12,7 @@ use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::fire::FireOptions;
 use rodpack_engine::observables::Observables;
 use rodpack_engine::state::SystemState;
-use rodpack_protocols::oscillate::{oscillate, OscillateSpec};
+use rodpack_protocols::oscillate::{OscillateRun, OscillateSpec};
 use rodpack_protocols::prepare::{prepare, PrepareSpec};
 use rodpack_protocols::quasistatic::{quasistatic, QuasistaticSpec};
 use rodpack_protocols::ramp::{RampResult, RampRun, RampSpec};
@@ -174,6 +175,105 @@ fn ramp_results(r: &RampResult) -> BTreeMap<String, f64> {
     m
 }
 
+/// A protocol that advances sample by sample and can be checkpointed between samples.
+trait SampledRun: serde::Serialize + serde::de::DeserializeOwned {
+    fn done(&self) -> bool;
+    fn step(&mut self, b: &mut dyn Backend) -> Result<(), rodpack_protocols::record::ProtocolError>;
+    fn samples(&self) -> &[Observables];
+    fn progress(&self) -> rodpack_protocols::record::Progress;
+}
+
+impl SampledRun for RampRun {
+    fn done(&self) -> bool {
+        self.is_done()
+    }
+    fn step(&mut self, b: &mut dyn Backend) -> Result<(), rodpack_protocols::record::ProtocolError> {
+        self.advance(b).map(|_| ())
+    }
+    fn samples(&self) -> &[Observables] {
+        &self.samples
+    }
+    fn progress(&self) -> rodpack_protocols::record::Progress {
+        rodpack_protocols::record::Progress {
+            protocol: "ramp",
+            samples_done: self.samples.len(),
+            samples_total: self.sample_steps.len(),
+            strain: self.samples.last().map(|o| o.strain - self.initial.strain).unwrap_or(0.0),
+            steps_per_second: self.meter.steps_per_second(),
+        }
+    }
+}
+
+impl SampledRun for OscillateRun {
+    fn done(&self) -> bool {
+        self.is_done()
+    }
+    fn step(&mut self, b: &mut dyn Backend) -> Result<(), rodpack_protocols::record::ProtocolError> {
+        self.advance(b).map(|_| ())
+    }
+    fn samples(&self) -> &[Observables] {
+        &self.samples
+    }
+    fn progress(&self) -> rodpack_protocols::record::Progress {
+        OscillateRun::progress(self)
+    }
+}
+
+/// What a sampled run needs from the runner.
+struct Ctx<'a> {
+    store: &'a Store,
+    cpu: CpuOptions,
+    opts: &'a RunOptions,
+    samples_left: &'a std::sync::Mutex<Option<usize>>,
+    report: &'a (dyn Fn(&Job, &rodpack_protocols::record::Progress) + Sync),
+}
+
+/// Start a sampled run from the job's packing, or continue it from the job's checkpoint; advance it to
+/// the end, writing a checkpoint every `checkpoint_seconds` and when asked to stop (then `None`).
+fn sampled<R: SampledRun>(
+    ctx: &Ctx,
+    job: &Job,
+    checkpoint: &Option<Vec<u8>>,
+    start: impl FnOnce(&mut dyn Backend) -> Result<R, String>,
+) -> Result<Option<(CpuBackend, R)>, String> {
+    let (mut b, mut run) = match checkpoint {
+        Some(bytes) => {
+            let (state, run): (SystemState, R) = bincode::deserialize(bytes).map_err(|e| format!("unreadable checkpoint: {e}"))?;
+            (CpuBackend::from_state(&state, ctx.cpu).map_err(|e| e.to_string())?, run)
+        }
+        None => {
+            let state = packing_state(ctx.store, job.depends_on.as_deref().unwrap_or_default())?;
+            let mut b = CpuBackend::from_state(&state, ctx.cpu).map_err(|e| e.to_string())?;
+            let run = start(&mut b)?;
+            (b, run)
+        }
+    };
+    let mut last_checkpoint = Instant::now();
+    while !run.done() {
+        run.step(&mut b).map_err(|e| e.to_string())?;
+        (ctx.report)(job, &run.progress());
+        let budget_spent = ctx.samples_left.lock().unwrap().as_mut().is_some_and(|n| {
+            *n = n.saturating_sub(1);
+            *n == 0
+        });
+        let stop = budget_spent || ctx.opts.stop.as_ref().is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed));
+        if stop || last_checkpoint.elapsed().as_secs_f64() >= ctx.opts.checkpoint_seconds {
+            let rec = JobRecord {
+                status: Some(Status::Running),
+                series: series(run.samples()),
+                checkpoint: Some(bincode::serialize(&(b.export_state(), &run)).expect("a run state serialises")),
+                ..Default::default()
+            };
+            ctx.store.write_job(job, &rec).map_err(|e| e.to_string())?;
+            last_checkpoint = Instant::now();
+            if stop {
+                return Ok(None);
+            }
+        }
+    }
+    Ok(Some((b, run)))
+}
+
 /// Run every job that is not done. Returns what happened; store errors end the run.
 pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) -> Result<RunSummary, StoreError> {
     let store = Store::open(&campaign.store())?;
@@ -240,6 +340,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
     let shard_of = shards(&jobs, opts.shard.map(|s| s.1).unwrap_or(1));
     let interrupted = std::sync::atomic::AtomicBool::new(false);
     let count = |f: &dyn Fn(&mut RunSummary)| f(&mut summary.lock().unwrap());
+    let ctx = Ctx { store: &store, cpu, opts, samples_left: &samples_left, report: &report };
     let process = |job: &Job| -> Result<(), StoreError> {
         if stopping() || interrupted.load(std::sync::atomic::Ordering::Relaxed) {
             count(&|s| s.interrupted = true);
@@ -324,51 +425,9 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                     time_step: job.real("time_step"),
                     ..RampSpec::new(job.law(), job.real("strain_rate").unwrap(), job.real("final_strain").unwrap())
                 };
-                let (mut b, mut run) = match &checkpoint {
-                    Some(bytes) => {
-                        let (state, run): (SystemState, RampRun) =
-                            bincode::deserialize(bytes).map_err(|e| format!("unreadable checkpoint: {e}"))?;
-                        (CpuBackend::from_state(&state, cpu).map_err(|e| e.to_string())?, run)
-                    }
-                    None => {
-                        let state = packing_state(&store, job.depends_on.as_deref().unwrap())?;
-                        let mut b = CpuBackend::from_state(&state, cpu).map_err(|e| e.to_string())?;
-                        let run = RampRun::start(&mut b, spec).map_err(|e| e.to_string())?;
-                        (b, run)
-                    }
+                let Some((b, run)) = sampled(&ctx, job, &checkpoint, |b| RampRun::start(b, spec).map_err(|e| e.to_string()))? else {
+                    return Ok(None);
                 };
-                let mut last_checkpoint = Instant::now();
-                while !run.is_done() {
-                    let strain = run.advance(&mut b).map_err(|e| e.to_string())?.strain - run.initial.strain;
-                    report(
-                        job,
-                        &rodpack_protocols::record::Progress {
-                            protocol: "ramp",
-                            samples_done: run.samples.len(),
-                            samples_total: run.sample_steps.len(),
-                            strain,
-                            steps_per_second: run.meter.steps_per_second(),
-                        },
-                    );
-                    let stop = samples_left.lock().unwrap().as_mut().map(|n| {
-                        *n = n.saturating_sub(1);
-                        *n == 0
-                    });
-                    let stop = if stopping() { Some(true) } else { stop };
-                    if last_checkpoint.elapsed().as_secs_f64() >= opts.checkpoint_seconds || stop == Some(true) {
-                        let rec = JobRecord {
-                            status: Some(Status::Running),
-                            series: series(&run.samples),
-                            checkpoint: Some(bincode::serialize(&(b.export_state(), &run)).expect("serialises")),
-                            ..Default::default()
-                        };
-                        store.write_job(job, &rec).map_err(|e| e.to_string())?;
-                        last_checkpoint = Instant::now();
-                        if stop == Some(true) {
-                            return Ok(None);
-                        }
-                    }
-                }
                 let r = run.finish(&b);
                 let mut rec =
                     JobRecord { status: Some(Status::Done), results: ramp_results(&r), series: series(&r.samples), ..Default::default() };
@@ -376,8 +435,6 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                 Ok(Some(rec))
             }
             JobKind::Oscillate => {
-                let state = packing_state(&store, job.depends_on.as_deref().unwrap())?;
-                let mut b = CpuBackend::from_state(&state, cpu).map_err(|e| e.to_string())?;
                 let spec = OscillateSpec {
                     law: job.law(),
                     amplitude: job.real("amplitude").unwrap(),
@@ -387,7 +444,10 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                     samples_per_cycle: job.real("samples_per_cycle").unwrap() as u32,
                     time_step: None,
                 };
-                let r = oscillate(&mut b, spec, &mut |p| report(job, p)).map_err(|e| e.to_string())?;
+                let Some((b, run)) = sampled(&ctx, job, &checkpoint, |b| OscillateRun::start(b, spec).map_err(|e| e.to_string()))? else {
+                    return Ok(None);
+                };
+                let r = run.finish(&b);
                 let mut rec = JobRecord { status: Some(Status::Done), series: series(&r.samples), ..Default::default() };
                 let cycle = |f: &dyn Fn(&rodpack_protocols::oscillate::CycleResult) -> f64| Series {
                     values: r.cycles.iter().map(f).collect(),

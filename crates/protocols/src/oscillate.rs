@@ -47,79 +47,123 @@ pub struct OscillateResult {
     pub indicators: ErrorIndicators,
 }
 
+/// An oscillation in progress; with the backend's exported state it continues exactly (like `RampRun`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OscillateRun {
+    pub spec: OscillateSpec,
+    pub omega: Real,
+    pub steps_per_sample: u64,
+    pub total: usize,
+    pub initial: Observables,
+    pub samples: Vec<Observables>,
+    pub meter: Meter,
+}
+
+impl OscillateRun {
+    /// Switch on the law, choose a step that divides the sample interval, mark the reference point and
+    /// start the drive.
+    pub fn start(backend: &mut dyn Backend, spec: OscillateSpec) -> Result<Self, ProtocolError> {
+        if !(spec.amplitude > 0.0 && spec.cycles > 0 && spec.samples_per_cycle >= 4) {
+            return Err(invalid("oscillate", "needs amplitude > 0, cycles > 0 and samples_per_cycle >= 4"));
+        }
+        let omega = spec.omega.unwrap_or(spec.strain_rate / spec.amplitude);
+        if !(omega > 0.0 && omega.is_finite()) {
+            return Err(invalid("oscillate", format!("omega = {omega} must be positive")));
+        }
+        backend.set_law(spec.law)?;
+        backend.use_default_time_step();
+        let bound = spec.time_step.unwrap_or(backend.time_step());
+        let sample_time = std::f64::consts::TAU / omega / spec.samples_per_cycle as Real;
+        let steps_per_sample = (sample_time / bound).ceil().max(1.0) as u64;
+        backend.set_time_step(sample_time / steps_per_sample as Real)?;
+        backend.mark_reference();
+        let initial = backend.observe();
+        backend.set_drive(Drive::Oscillatory { amplitude: spec.amplitude, omega, start_time: initial.time, base_strain: initial.strain });
+        let total = (spec.cycles * spec.samples_per_cycle) as usize;
+        Ok(OscillateRun { spec, omega, steps_per_sample, total, initial, samples: Vec::with_capacity(total), meter: Meter::default() })
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.samples.len() >= self.total
+    }
+
+    /// Advance one sample interval and record the sample.
+    pub fn advance(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
+        if self.is_done() {
+            return Err(invalid("oscillate", "the oscillation is already complete"));
+        }
+        let steps = self.steps_per_sample;
+        self.meter.run(backend, |b| b.advance(steps))?;
+        let o = backend.observe();
+        check_energy_budget(backend, &o, self.initial.energies.potential() + self.initial.energies.kinetic())?;
+        self.samples.push(o);
+        Ok(self.samples.last().unwrap())
+    }
+
+    pub fn progress(&self) -> Progress {
+        Progress {
+            protocol: "oscillate",
+            samples_done: self.samples.len(),
+            samples_total: self.total,
+            strain: self.samples.last().map(|o| o.strain - self.initial.strain).unwrap_or(0.0),
+            steps_per_second: self.meter.steps_per_second(),
+        }
+    }
+
+    /// Per-cycle moduli and energies.
+    pub fn finish(self, backend: &dyn Backend) -> OscillateResult {
+        let (spec, initial, samples) = (self.spec, self.initial, self.samples);
+        let volume = backend.export_state().configuration.bx.volume();
+        let spc = spec.samples_per_cycle as usize;
+        let cycles = (0..spec.cycles as usize)
+            .map(|c| {
+                // phases 0 .. 2pi (1 - 1/n): the sample that starts the cycle and the n - 1 after it
+                let start = if c == 0 { &initial } else { &samples[c * spc - 1] };
+                let cycle: Vec<&Observables> = std::iter::once(start).chain(samples[c * spc..(c + 1) * spc - 1].iter()).collect();
+                let strain: Vec<Real> = cycle.iter().map(|o| o.strain - initial.strain).collect();
+                let stress: Vec<Real> = cycle.iter().map(|o| o.shear_stress).collect();
+                let (storage_modulus, loss_modulus) = first_harmonic(&stress, spec.amplitude);
+                let end = &samples[(c + 1) * spc - 1];
+                let e = |o: &Observables| o.energies.viscous_dissipation + o.energies.coulomb_dissipation;
+                let stored = |o: &Observables| o.energies.potential() + o.energies.kinetic();
+                CycleResult {
+                    storage_modulus,
+                    loss_modulus,
+                    loop_work: volume * loop_area(&strain, &stress),
+                    dissipated: e(end) - e(start),
+                    stored: stored(end) - stored(start),
+                }
+            })
+            .collect();
+        let last = samples.last().cloned().unwrap_or_default();
+        OscillateResult {
+            indicators: ErrorIndicators {
+                energy_balance_relative: last.energies.balance_residual
+                    / samples.iter().map(|o| o.energies.viscous_dissipation + o.energies.coulomb_dissipation).fold(0.0, Real::max),
+                max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
+                time_step_over_limit: backend.time_step() / backend.stability_limit(),
+                fire_residual: None,
+            },
+            cost: self.meter.cost(backend),
+            spec,
+            omega: self.omega,
+            initial,
+            samples,
+            cycles,
+        }
+    }
+}
+
+/// Run a whole oscillation, reporting progress after every sample.
 pub fn oscillate(
     backend: &mut dyn Backend,
     spec: OscillateSpec,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<OscillateResult, ProtocolError> {
-    if !(spec.amplitude > 0.0 && spec.cycles > 0 && spec.samples_per_cycle >= 4) {
-        return Err(invalid("oscillate", "needs amplitude > 0, cycles > 0 and samples_per_cycle >= 4"));
+    let mut run = OscillateRun::start(backend, spec)?;
+    while !run.is_done() {
+        run.advance(backend)?;
+        progress(&run.progress());
     }
-    let omega = spec.omega.unwrap_or(spec.strain_rate / spec.amplitude);
-    if !(omega > 0.0 && omega.is_finite()) {
-        return Err(invalid("oscillate", format!("omega = {omega} must be positive")));
-    }
-    backend.set_law(spec.law)?;
-    backend.use_default_time_step();
-    let bound = spec.time_step.unwrap_or(backend.time_step());
-    let sample_time = std::f64::consts::TAU / omega / spec.samples_per_cycle as Real;
-    let steps_per_sample = (sample_time / bound).ceil().max(1.0) as u64;
-    backend.set_time_step(sample_time / steps_per_sample as Real)?;
-    backend.mark_reference();
-    let initial = backend.observe();
-    backend.set_drive(Drive::Oscillatory { amplitude: spec.amplitude, omega, start_time: initial.time, base_strain: initial.strain });
-    let mut meter = Meter::default();
-    let total = (spec.cycles * spec.samples_per_cycle) as usize;
-    let mut samples = Vec::with_capacity(total);
-    for k in 0..total {
-        meter.run(backend, |b| b.advance(steps_per_sample))?;
-        let o = backend.observe();
-        check_energy_budget(backend, &o, initial.energies.potential() + initial.energies.kinetic())?;
-        progress(&Progress {
-            protocol: "oscillate",
-            samples_done: k + 1,
-            samples_total: total,
-            strain: o.strain - initial.strain,
-            steps_per_second: meter.steps_per_second(),
-        });
-        samples.push(o);
-    }
-    let volume = backend.export_state().configuration.bx.volume();
-    let spc = spec.samples_per_cycle as usize;
-    let cycles = (0..spec.cycles as usize)
-        .map(|c| {
-            // phases 0 .. 2pi (1 - 1/n): the sample that starts the cycle and the n - 1 after it
-            let start = if c == 0 { &initial } else { &samples[c * spc - 1] };
-            let cycle: Vec<&Observables> = std::iter::once(start).chain(samples[c * spc..(c + 1) * spc - 1].iter()).collect();
-            let strain: Vec<Real> = cycle.iter().map(|o| o.strain - initial.strain).collect();
-            let stress: Vec<Real> = cycle.iter().map(|o| o.shear_stress).collect();
-            let (storage_modulus, loss_modulus) = first_harmonic(&stress, spec.amplitude);
-            let end = &samples[(c + 1) * spc - 1];
-            let e = |o: &Observables| o.energies.viscous_dissipation + o.energies.coulomb_dissipation;
-            let stored = |o: &Observables| o.energies.potential() + o.energies.kinetic();
-            CycleResult {
-                storage_modulus,
-                loss_modulus,
-                loop_work: volume * loop_area(&strain, &stress),
-                dissipated: e(end) - e(start),
-                stored: stored(end) - stored(start),
-            }
-        })
-        .collect();
-    let last = samples.last().cloned().unwrap_or_default();
-    Ok(OscillateResult {
-        indicators: ErrorIndicators {
-            energy_balance_relative: last.energies.balance_residual
-                / samples.iter().map(|o| o.energies.viscous_dissipation + o.energies.coulomb_dissipation).fold(0.0, Real::max),
-            max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
-            time_step_over_limit: backend.time_step() / backend.stability_limit(),
-            fire_residual: None,
-        },
-        cost: meter.cost(backend),
-        spec,
-        omega,
-        initial,
-        samples,
-        cycles,
-    })
+    Ok(run.finish(backend))
 }
