@@ -1,6 +1,6 @@
-//! Running a campaign: every job that is not done, packings first, on the CPU backend; ramps and
-//! oscillations checkpoint
-//! at sample boundaries (every `checkpoint_seconds` of wall time) and resume from their last checkpoint.
+//! Running a campaign: every job that is not done, packings first, on the CPU backend. Ramps and
+//! oscillations checkpoint between samples (every `checkpoint_seconds` of wall time, and on Ctrl-C) and
+//! resume from their last checkpoint.
 //! A job that fails is marked failed with its diagnosis and the others go on.
 
 use crate::jobs::{Job, JobKind};
