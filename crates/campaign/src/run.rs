@@ -17,6 +17,7 @@ use rodpack_protocols::prepare::{prepare, PrepareSpec};
 use rodpack_protocols::quasistatic::{quasistatic, QuasistaticSpec};
 use rodpack_protocols::ramp::{RampResult, RampRun, RampSpec};
 use rodpack_protocols::record::{Cost, ErrorIndicators};
+use rodpack_protocols::sampled::SampledRun;
 use rodpack_protocols::sampling::StrainSampling;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -175,50 +176,6 @@ fn ramp_results(r: &RampResult) -> BTreeMap<String, f64> {
     m
 }
 
-/// A protocol that advances sample by sample and can be checkpointed between samples.
-trait SampledRun: serde::Serialize + serde::de::DeserializeOwned {
-    fn done(&self) -> bool;
-    fn step(&mut self, b: &mut dyn Backend) -> Result<(), rodpack_protocols::record::ProtocolError>;
-    fn samples(&self) -> &[Observables];
-    fn progress(&self) -> rodpack_protocols::record::Progress;
-}
-
-impl SampledRun for RampRun {
-    fn done(&self) -> bool {
-        self.is_done()
-    }
-    fn step(&mut self, b: &mut dyn Backend) -> Result<(), rodpack_protocols::record::ProtocolError> {
-        self.advance(b).map(|_| ())
-    }
-    fn samples(&self) -> &[Observables] {
-        &self.samples
-    }
-    fn progress(&self) -> rodpack_protocols::record::Progress {
-        rodpack_protocols::record::Progress {
-            protocol: "ramp",
-            samples_done: self.samples.len(),
-            samples_total: self.sample_steps.len(),
-            strain: self.samples.last().map(|o| o.strain - self.initial.strain).unwrap_or(0.0),
-            steps_per_second: self.meter.steps_per_second(),
-        }
-    }
-}
-
-impl SampledRun for OscillateRun {
-    fn done(&self) -> bool {
-        self.is_done()
-    }
-    fn step(&mut self, b: &mut dyn Backend) -> Result<(), rodpack_protocols::record::ProtocolError> {
-        self.advance(b).map(|_| ())
-    }
-    fn samples(&self) -> &[Observables] {
-        &self.samples
-    }
-    fn progress(&self) -> rodpack_protocols::record::Progress {
-        OscillateRun::progress(self)
-    }
-}
-
 /// What a sampled run needs from the runner.
 struct Ctx<'a> {
     store: &'a Store,
@@ -249,8 +206,8 @@ fn sampled<R: SampledRun>(
         }
     };
     let mut last_checkpoint = Instant::now();
-    while !run.done() {
-        run.step(&mut b).map_err(|e| e.to_string())?;
+    while !run.is_done() {
+        run.advance(&mut b).map_err(|e| e.to_string())?;
         (ctx.report)(job, &run.progress());
         let budget_spent = ctx.samples_left.lock().unwrap().as_mut().is_some_and(|n| {
             *n = n.saturating_sub(1);
@@ -316,8 +273,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
         }
     };
     let stopping = || opts.stop.as_ref().is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed));
-    let mut jobs = crate::jobs::expand(&campaign.spec);
-    jobs.sort_by_key(|j| crate::store::run_order(j.kind));
+    let jobs = crate::jobs::expand(&campaign.spec);
     let summary = std::sync::Mutex::new(RunSummary::default());
     let samples_left = std::sync::Mutex::new(opts.stop_after_samples);
     let workers = opts.workers.max(1);

@@ -4,7 +4,7 @@
 //! one (`<name>.tmp`), syncs it, renames it over the old one and syncs the folder, so a kill at any
 //! instant leaves the last complete generation and h5py can read any file at any time.
 
-use crate::jobs::{Job, JobKind};
+use crate::jobs::Job;
 use hdf5::types::VarLenUnicode;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -254,13 +254,5 @@ impl Store {
             }
             Ok(())
         })
-    }
-}
-
-/// Kinds in the order they must run (packings before the jobs that start from them).
-pub fn run_order(k: JobKind) -> u8 {
-    match k {
-        JobKind::Packing => 0,
-        _ => 1,
     }
 }

@@ -10,7 +10,8 @@
 //! | oscillate | `gamma_0 sin(omega t)`; per cycle G', G'', loop work against dissipation | [`oscillate`] |
 //! | quasistatic | affine strain steps + FIRE; the `mu = 0` quasistatic line and `g_0` | [`quasistatic`] |
 //!
-//! Shared pieces: sample schedules ([`sampling`]), the analysis of stress-strain data ([`analysis`]), and
+//! Shared pieces: the sample-by-sample runs that ramps and oscillations are ([`sampled`]), sample
+//! schedules ([`sampling`]), the analysis of stress-strain data ([`analysis`]), and
 //! what every result carries beside its physics: cost, error indicators, progress ([`record`]).
 //!
 //! ```
@@ -36,4 +37,5 @@ pub mod prepare;
 pub mod quasistatic;
 pub mod ramp;
 pub mod record;
+pub mod sampled;
 pub mod sampling;

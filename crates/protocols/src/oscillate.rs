@@ -3,6 +3,7 @@
 
 use crate::analysis::{first_harmonic, loop_area};
 use crate::record::{check_energy_budget, invalid, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use crate::sampled::SampledRun;
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::drive::Drive;
@@ -83,33 +84,6 @@ impl OscillateRun {
         Ok(OscillateRun { spec, omega, steps_per_sample, total, initial, samples: Vec::with_capacity(total), meter: Meter::default() })
     }
 
-    pub fn is_done(&self) -> bool {
-        self.samples.len() >= self.total
-    }
-
-    /// Advance one sample interval and record the sample.
-    pub fn advance(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
-        if self.is_done() {
-            return Err(invalid("oscillate", "the oscillation is already complete"));
-        }
-        let steps = self.steps_per_sample;
-        self.meter.run(backend, |b| b.advance(steps))?;
-        let o = backend.observe();
-        check_energy_budget(backend, &o, self.initial.energies.potential() + self.initial.energies.kinetic())?;
-        self.samples.push(o);
-        Ok(self.samples.last().unwrap())
-    }
-
-    pub fn progress(&self) -> Progress {
-        Progress {
-            protocol: "oscillate",
-            samples_done: self.samples.len(),
-            samples_total: self.total,
-            strain: self.samples.last().map(|o| o.strain - self.initial.strain).unwrap_or(0.0),
-            steps_per_second: self.meter.steps_per_second(),
-        }
-    }
-
     /// Per-cycle moduli and energies.
     pub fn finish(self, backend: &dyn Backend) -> OscillateResult {
         let (spec, initial, samples) = (self.spec, self.initial, self.samples);
@@ -154,6 +128,38 @@ impl OscillateRun {
     }
 }
 
+impl SampledRun for OscillateRun {
+    fn is_done(&self) -> bool {
+        self.samples.len() >= self.total
+    }
+
+    fn advance(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
+        if self.is_done() {
+            return Err(invalid("oscillate", "the oscillation is already complete"));
+        }
+        let steps = self.steps_per_sample;
+        self.meter.run(backend, |b| b.advance(steps))?;
+        let o = backend.observe();
+        check_energy_budget(backend, &o, self.initial.energies.potential() + self.initial.energies.kinetic())?;
+        self.samples.push(o);
+        Ok(self.samples.last().unwrap())
+    }
+
+    fn progress(&self) -> Progress {
+        Progress {
+            protocol: "oscillate",
+            samples_done: self.samples.len(),
+            samples_total: self.total,
+            strain: self.samples.last().map(|o| o.strain - self.initial.strain).unwrap_or(0.0),
+            steps_per_second: self.meter.steps_per_second(),
+        }
+    }
+
+    fn samples(&self) -> &[Observables] {
+        &self.samples
+    }
+}
+
 /// Run a whole oscillation, reporting progress after every sample.
 pub fn oscillate(
     backend: &mut dyn Backend,
@@ -161,9 +167,6 @@ pub fn oscillate(
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<OscillateResult, ProtocolError> {
     let mut run = OscillateRun::start(backend, spec)?;
-    while !run.is_done() {
-        run.advance(backend)?;
-        progress(&run.progress());
-    }
+    run.run_to_end(backend, progress)?;
     Ok(run.finish(backend))
 }

@@ -5,6 +5,7 @@
 
 use crate::analysis::{crossover_strain, default_window, linear_modulus, secant_moduli, ModulusFit};
 use crate::record::{check_energy_budget, invalid, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use crate::sampled::SampledRun;
 use crate::sampling::{sample_steps, strain_schedule, StrainSampling};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
@@ -90,36 +91,9 @@ impl RampRun {
         })
     }
 
-    pub fn is_done(&self) -> bool {
-        self.samples.len() == self.sample_steps.len()
-    }
-
-    /// Advance to the next sample and record it. The backend must be the one the run started on, or one
-    /// restored from its exported state at the last sample.
-    pub fn advance(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
-        let k = self.samples.len();
-        let target = *self.sample_steps.get(k).ok_or_else(|| invalid("ramp", "the ramp is already complete"))?;
-        let done = self.samples.last().map(|o| o.step - self.initial.step).unwrap_or(0);
-        self.meter.run(backend, |b| b.advance(target - done))?;
-        let o = backend.observe();
-        let e0 = &self.initial.energies;
-        check_energy_budget(backend, &o, e0.potential() + e0.kinetic())?;
-        self.samples.push(o);
-        Ok(self.samples.last().unwrap())
-    }
-
     /// Advance to the end, reporting progress after every sample.
     pub fn run(mut self, backend: &mut dyn Backend, progress: &mut dyn FnMut(&Progress)) -> Result<RampResult, ProtocolError> {
-        while !self.is_done() {
-            let strain = self.advance(backend)?.strain - self.initial.strain;
-            progress(&Progress {
-                protocol: "ramp",
-                samples_done: self.samples.len(),
-                samples_total: self.sample_steps.len(),
-                strain,
-                steps_per_second: self.meter.steps_per_second(),
-            });
-        }
+        self.run_to_end(backend, progress)?;
         Ok(self.finish(backend))
     }
 
@@ -152,6 +126,38 @@ impl RampRun {
             secant_moduli: secant,
             modulus,
             crossover_strain: crossover,
+        }
+    }
+}
+
+impl SampledRun for RampRun {
+    fn is_done(&self) -> bool {
+        self.samples.len() == self.sample_steps.len()
+    }
+
+    fn advance(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
+        let k = self.samples.len();
+        let target = *self.sample_steps.get(k).ok_or_else(|| invalid("ramp", "the ramp is already complete"))?;
+        let done = self.samples.last().map(|o| o.step - self.initial.step).unwrap_or(0);
+        self.meter.run(backend, |b| b.advance(target - done))?;
+        let o = backend.observe();
+        let e0 = &self.initial.energies;
+        check_energy_budget(backend, &o, e0.potential() + e0.kinetic())?;
+        self.samples.push(o);
+        Ok(self.samples.last().unwrap())
+    }
+
+    fn samples(&self) -> &[Observables] {
+        &self.samples
+    }
+
+    fn progress(&self) -> Progress {
+        Progress {
+            protocol: "ramp",
+            samples_done: self.samples.len(),
+            samples_total: self.sample_steps.len(),
+            strain: self.samples.last().map(|o| o.strain - self.initial.strain).unwrap_or(0.0),
+            steps_per_second: self.meter.steps_per_second(),
         }
     }
 }

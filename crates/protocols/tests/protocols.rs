@@ -6,6 +6,7 @@ use rodpack_protocols::oscillate::{oscillate, OscillateSpec};
 use rodpack_protocols::prepare::{prepare, PrepareResult, PrepareSpec};
 use rodpack_protocols::quasistatic::{quasistatic, QuasistaticSpec};
 use rodpack_protocols::ramp::{RampResult, RampRun, RampSpec};
+use rodpack_protocols::sampled::SampledRun;
 use rodpack_protocols::sampling::StrainSampling;
 
 const ALPHA: Real = 1.0;
