@@ -1,6 +1,7 @@
-//! Claims: a runner takes a job by creating `jobs/<id>.claim` exclusively, holding its host, pid and the
-//! time. A claim whose process is gone (same host, no such pid) or that is older than
-//! [`STALE_AFTER_SECONDS`] is stale: it is taken over, and the log says so.
+//! Claims: a runner takes a job by creating `jobs/<id>.claim` exclusively, holding its host, pid, the
+//! time and the process's start time. A claim whose process is gone (same host, and no process with that
+//! pid and that start time: pids, and thread ids, which share their numbers, are reused) or that is older
+//! than [`STALE_AFTER_SECONDS`] is stale: it is taken over, and the log says so.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -22,23 +23,35 @@ fn now() -> u64 {
     SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0)
 }
 
+/// Start time of a process (clock ticks since boot, field 22 of `/proc/<pid>/stat`), `None` if there is
+/// no such process.
+fn process_start(pid: u32) -> Option<u64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // the command name is in parentheses and may hold spaces: count fields after the last ')'
+    let rest = &stat[stat.rfind(')')? + 1..];
+    rest.split_whitespace().nth(19)?.parse().ok()
+}
+
 /// Who holds a claim.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Holder {
     pub host: String,
     pub pid: u32,
     pub since: u64,
+    /// The holder's process start time (0 if unknown).
+    pub start: u64,
 }
 
 impl Holder {
     fn parse(text: &str) -> Option<Holder> {
         let mut it = text.split_whitespace();
-        Some(Holder { host: it.next()?.to_string(), pid: it.next()?.parse().ok()?, since: it.next()?.parse().ok()? })
+        let (host, pid, since) = (it.next()?.to_string(), it.next()?.parse().ok()?, it.next()?.parse().ok()?);
+        Some(Holder { host, pid, since, start: it.next().and_then(|s| s.parse().ok()).unwrap_or(0) })
     }
 
-    /// Dead process on this host, or too old.
+    /// Dead process on this host (no process with its pid and start time), or too old.
     pub fn is_stale(&self) -> bool {
-        let dead_here = self.host == host_name() && !Path::new(&format!("/proc/{}", self.pid)).exists();
+        let dead_here = self.host == host_name() && process_start(self.pid).is_none_or(|s| self.start != 0 && s != self.start);
         dead_here || now().saturating_sub(self.since) > STALE_AFTER_SECONDS
     }
 }
@@ -70,7 +83,8 @@ pub fn try_claim(jobs_dir: &Path, id: &str) -> std::io::Result<Attempt> {
     let create = || -> std::io::Result<bool> {
         match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
             Ok(mut f) => {
-                writeln!(f, "{} {} {}", host_name(), std::process::id(), now())?;
+                let pid = std::process::id();
+                writeln!(f, "{} {} {} {}", host_name(), pid, now(), process_start(pid).unwrap_or(0))?;
                 f.sync_all()?;
                 Ok(true)
             }
@@ -83,7 +97,7 @@ pub fn try_claim(jobs_dir: &Path, id: &str) -> std::io::Result<Attempt> {
     }
     let Some(h) = holder(jobs_dir, id) else {
         // unreadable (being written, or damaged): treat as busy this time
-        return Ok(Attempt::Busy(Holder { host: "?".into(), pid: 0, since: now() }));
+        return Ok(Attempt::Busy(Holder { host: "?".into(), pid: 0, since: now(), start: 0 }));
     };
     if h.is_stale() {
         std::fs::remove_file(&path)?;
@@ -98,5 +112,22 @@ pub fn try_claim(jobs_dir: &Path, id: &str) -> std::io::Result<Attempt> {
 impl Drop for Claim {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_claim_is_live_only_for_its_own_process() {
+        let me = std::process::id();
+        let start = process_start(me).expect("this process has a start time");
+        let live = Holder { host: host_name(), pid: me, since: now(), start };
+        assert!(!live.is_stale());
+        // the same pid with another start time is a reused number: the holder is gone
+        assert!(Holder { start: start + 1, ..live.clone() }.is_stale());
+        assert!(Holder { pid: 4_000_000_000, ..live.clone() }.is_stale());
+        assert!(Holder { since: 0, host: "elsewhere".into(), ..live }.is_stale());
     }
 }
