@@ -78,7 +78,7 @@ impl ContactParameters {
 }
 
 /// The run-time name of a compile-time law variant.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum LawKind {
     Elastic,
     ViscousTangential,

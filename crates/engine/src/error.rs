@@ -22,6 +22,9 @@ pub enum EngineError {
     #[error("the run became unstable at step {step}: {what} (particle {particle}); likely cause: {cause}")]
     Unstable { step: u64, particle: usize, what: String, cause: String },
 
+    #[error("no usable GPU adapter: {0}")]
+    NoAdapter(String),
+
     #[error("state does not match this system: {0}")]
     StateMismatch(String),
 }

@@ -24,6 +24,7 @@
 //! | checkpointable state | [`state`] |
 //! | the interface of every backend | [`backend`] |
 //! | the double-precision reference backend | [`cpu`] |
+//! | the wgpu/WGSL backend (f64 kernels, device-side step and FIRE loops) | [`gpu`] |
 //!
 //! ```
 //! use rodpack_engine::prelude::*;
@@ -60,6 +61,7 @@ pub mod drive;
 pub mod error;
 pub mod fire;
 pub mod geometry;
+pub mod gpu;
 pub mod history;
 pub mod neighbour;
 pub mod observables;
@@ -78,6 +80,7 @@ pub mod prelude {
     pub use crate::drive::Drive;
     pub use crate::error::EngineError;
     pub use crate::fire::{FireOptions, FireReport};
+    pub use crate::gpu::{GpuBackend, GpuOptions};
     pub use crate::observables::{Energies, Observables};
     pub use crate::packing::random_configuration;
     pub use crate::particle::Shape;

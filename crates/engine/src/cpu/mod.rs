@@ -99,8 +99,8 @@ struct RodState {
 
 /// Per-row partial sums of one force evaluation, added over particles in index order.
 #[derive(Clone, Copy, Debug, Default)]
-struct RowSums {
-    virial_xy: Real,
+pub(crate) struct RowSums {
+    pub(crate) virial_xy: Real,
     viscous_power: Real,
     coulomb_loss: Real,
     elastic_energy: Real,
@@ -121,33 +121,33 @@ impl RowSums {
 
 pub struct CpuBackend {
     pool: rayon::ThreadPool,
-    options: CpuOptions,
+    pub(crate) options: CpuOptions,
     props: Vec<RodProps>,
     rods: Vec<RodState>,
     force: Vec<Vec3>,
     torque: Vec<Vec3>,
     /// Angular velocities for the pair pass (only filled for damped laws).
     omega: Vec<Vec3>,
-    bx: LeesEdwardsBox,
-    law: ContactParameters,
+    pub(crate) bx: LeesEdwardsBox,
+    pub(crate) law: ContactParameters,
     kind: LawKind,
-    drive: Drive,
-    time_step: TimeStepChoice,
-    dt: Real,
-    time: Real,
-    step: u64,
+    pub(crate) drive: Drive,
+    pub(crate) time_step: TimeStepChoice,
+    pub(crate) dt: Real,
+    pub(crate) time: Real,
+    pub(crate) step: u64,
     list: NeighbourList,
-    history: ContactHistory,
+    pub(crate) history: ContactHistory,
     results: Vec<PairResult>,
     row_sums: Vec<RowSums>,
     /// Totals of the last force evaluation.
-    totals: RowSums,
+    pub(crate) totals: RowSums,
     strain_at_build: Real,
     /// Bound on `|D_y|` of a listed pair, for the strain part of the rebuild rule.
     listed_reach: Real,
-    energy: EnergyAccumulators,
-    reference_y: Vec<Real>,
-    counters: WorkCounters,
+    pub(crate) energy: EnergyAccumulators,
+    pub(crate) reference_y: Vec<Real>,
+    pub(crate) counters: WorkCounters,
 }
 
 impl CpuBackend {
@@ -241,6 +241,10 @@ impl CpuBackend {
         self.rebuild();
     }
 
+    pub(crate) fn export_shapes(&self) -> Vec<Shape> {
+        self.shapes()
+    }
+
     fn shapes(&self) -> Vec<Shape> {
         self.props.iter().map(|p| p.shape).collect()
     }
@@ -314,7 +318,7 @@ impl CpuBackend {
 
     /// Evaluate the current law at the current state without stretching the springs (after a law switch,
     /// a minimisation or an affine step).
-    fn refresh_forces(&mut self) {
+    pub(crate) fn refresh_forces(&mut self) {
         let shear = !self.drive.is_rest();
         dispatch_law!(self.kind, L => if shear { self.evaluate_forces::<L, true>(0.0) } else { self.evaluate_forces::<L, false>(0.0) });
     }
@@ -339,7 +343,7 @@ impl CpuBackend {
         Ok(())
     }
 
-    fn likely_cause(&self) -> String {
+    pub(crate) fn likely_cause(&self) -> String {
         let limit = stability_limit(&self.law, &self.shapes());
         format!(
             "time step {:.4e} is {:.3} of the stability limit {:.4e}; if that is small, the strain rate {:.3e} or the initial overlaps are too large",

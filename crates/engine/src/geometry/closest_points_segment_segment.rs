@@ -18,7 +18,7 @@ use crate::vec3::{Real, Vec3};
 pub const PARALLEL_TOLERANCE: Real = 1e-12;
 
 /// Relative distance below which the backbones are taken to cross.
-const CROSSING_TOLERANCE: Real = 1e-12;
+pub const CROSSING_TOLERANCE: Real = 1e-12;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClosestPoints {
