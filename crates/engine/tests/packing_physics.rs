@@ -1,5 +1,11 @@
 //! Physics of small random packings: Newton's third law, energy conservation and balance, the virial
 //! stress, FIRE, and the numerical guarantees (threads, neighbour rebuilds, checkpoints).
+//!
+//! The physics is written once and run on every backend (as OpenMM does): each test that is a function of
+//! a [`Factory`] is instantiated by `physics_suite!` for the CPU reference and for the GPU backend. GPU
+//! instances print that they were skipped, and why, where no adapter with SHADER_F64 exists;
+//! `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`, which installs Mesa lavapipe) makes that a failure.
+//! Tests of one backend's own machinery (threads, allocation) are plain tests.
 
 mod common;
 use common::*;
@@ -11,12 +17,10 @@ fn dense_random(n: usize, alpha: Real, phi: Real, seed: u64, law: ContactParamet
     CpuBackend::new(c, law, CpuOptions::default()).unwrap()
 }
 
-#[test]
-fn newtons_third_law_holds_in_a_dense_random_packing() {
+fn newtons_third_law_holds_in_a_dense_random_packing(make: Factory) {
     let law = ContactParameters::standard(0.5);
-    let mut b = dense_random(300, 2.0, 0.45, 11, law);
-    let s = with_random_velocities(b.export_state(), 1e-2, 3);
-    b.import_state(&s).unwrap();
+    let s = with_random_velocities(dense_random(300, 2.0, 0.45, 11, law).export_state(), 1e-2, 3);
+    let mut b = make(&s, false);
     b.set_drive(Drive::Steady { rate: 1e-2 });
     b.advance(20).unwrap();
     let f = b.forces();
@@ -60,8 +64,8 @@ fn relabelling_the_particles_changes_no_force() {
 const ALPHA_DYN: Real = 1.0;
 
 /// Largest deviation of the total energy over a fixed time, frictionless and undamped.
-fn energy_drift(b: &CpuBackend, dt: Real, time: Real) -> Real {
-    let mut b2 = CpuBackend::from_state(&b.export_state(), CpuOptions::default()).unwrap();
+fn energy_drift(make: Factory, s: &SystemState, dt: Real, time: Real) -> Real {
+    let mut b2 = make(s, false);
     b2.set_time_step(dt).unwrap();
     let total = |o: &Observables| o.energies.potential() + o.energies.kinetic();
     let e0 = total(&b2.observe());
@@ -77,18 +81,15 @@ fn energy_drift(b: &CpuBackend, dt: Real, time: Real) -> Real {
     worst / e0
 }
 
-#[test]
-fn frictionless_undamped_dynamics_conserves_energy_with_error_falling_as_dt_squared() {
+fn frictionless_undamped_dynamics_conserves_energy_with_error_falling_as_dt_squared(make: Factory) {
     // relaxed far enough that every rod is held by its contacts (full convergence is not needed here)
     let (packed, fire) = relaxed_packing(150, ALPHA_DYN, 0.78, 2, 1e-6);
     assert!(fire.energy > 0.0 && fire.max_force < 1e-2, "{fire:?}");
-    let mut b = packed;
-    let s = with_random_velocities(b.export_state(), 2e-3, 9);
-    b.import_state(&s).unwrap();
-    let dt = b.time_step();
-    let e1 = energy_drift(&b, dt, 40.0);
-    let e2 = energy_drift(&b, dt / 2.0, 40.0);
-    let e4 = energy_drift(&b, dt / 4.0, 40.0);
+    let s = with_random_velocities(packed.export_state(), 2e-3, 9);
+    let dt = packed.time_step();
+    let e1 = energy_drift(make, &s, dt, 40.0);
+    let e2 = energy_drift(make, &s, dt / 2.0, 40.0);
+    let e4 = energy_drift(make, &s, dt / 4.0, 40.0);
     assert!(e1 < 1e-3, "relative energy error {e1} at the default step");
     let (r1, r2) = (e1 / e2, e2 / e4);
     eprintln!("relative energy error at dt, dt/2, dt/4: {e1:.3e} {e2:.3e} {e4:.3e} (ratios {r1:.2} {r2:.2})");
@@ -96,8 +97,15 @@ fn frictionless_undamped_dynamics_conserves_energy_with_error_falling_as_dt_squa
 }
 
 /// Relative energy-balance residual of a frictional, damped shear run at step `dt`.
-fn balance(prepared: &CpuBackend, law: ContactParameters, dt: Option<Real>, rate: Real, strain: Real) -> (Real, Observables) {
-    let mut b = CpuBackend::from_state(&prepared.export_state(), CpuOptions::default()).unwrap();
+fn balance(
+    make: Factory,
+    prepared: &CpuBackend,
+    law: ContactParameters,
+    dt: Option<Real>,
+    rate: Real,
+    strain: Real,
+) -> (Real, Observables) {
+    let mut b = make(&prepared.export_state(), false);
     b.set_law(law).unwrap();
     if let Some(dt) = dt {
         b.set_time_step(dt).unwrap();
@@ -110,15 +118,14 @@ fn balance(prepared: &CpuBackend, law: ContactParameters, dt: Option<Real>, rate
     (o.energies.relative_balance_residual().abs(), o)
 }
 
-#[test]
-fn friction_and_damping_under_shear_close_the_energy_budget() {
+fn friction_and_damping_under_shear_close_the_energy_budget(make: Factory) {
     let (prepared, _) = relaxed_packing(150, ALPHA_DYN, 0.78, 4, 1e-6);
     let law = ContactParameters::standard(0.3);
     let mut probe = CpuBackend::new(prepared.export_state().configuration.clone(), law, CpuOptions::default()).unwrap();
     probe.set_law(law).unwrap();
     let dt0 = probe.time_step();
-    let (r1, o1) = balance(&prepared, law, None, 1e-3, 0.05);
-    let (r2, o2) = balance(&prepared, law, Some(dt0 / 2.0), 1e-3, 0.05);
+    let (r1, o1) = balance(make, &prepared, law, None, 1e-3, 0.05);
+    let (r2, o2) = balance(make, &prepared, law, Some(dt0 / 2.0), 1e-3, 0.05);
     eprintln!("energy-balance residual / work: {r1:.3e} at dt = {dt0:.4}, {r2:.3e} at dt/2; {:?}", o1.energies);
     // the run must exercise every term of the budget
     assert!(o1.energies.work > 0.0 && o1.energies.viscous_dissipation > 0.0 && o1.energies.coulomb_dissipation > 0.0, "{:?}", o1.energies);
@@ -157,9 +164,9 @@ fn virial_shear_stress_is_the_strain_derivative_of_the_elastic_energy() {
     assert!((ow.shear_stress - fd).abs() < 1e-6 * ow.shear_stress.abs().max(1e-9));
 }
 
-fn sheared_run(options: CpuOptions, law: ContactParameters, steps: u64) -> CpuBackend {
+fn sheared_run(make: Factory, rebuild_every_step: bool, law: ContactParameters, steps: u64) -> Box<dyn Backend> {
     let c = random_configuration(250, 2.0, 0.45, 21, SKIN).unwrap();
-    let mut b = CpuBackend::new(c, ContactParameters::elastic(), options).unwrap();
+    let mut b = make(&at_rest(c, ContactParameters::elastic()), rebuild_every_step);
     b.minimise(&FireOptions { force_tolerance: 1e-6, ..Default::default() });
     b.set_law(law).unwrap();
     b.set_drive(Drive::Steady { rate: 5e-3 });
@@ -169,11 +176,10 @@ fn sheared_run(options: CpuOptions, law: ContactParameters, steps: u64) -> CpuBa
     b
 }
 
-#[test]
-fn history_survives_neighbour_rebuilds_exactly() {
+fn history_survives_neighbour_rebuilds_exactly(make: Factory) {
     let law = ContactParameters::standard(0.2);
-    let rare = sheared_run(CpuOptions::default(), law, 400);
-    let every = sheared_run(CpuOptions { rebuild_every_step: true, ..Default::default() }, law, 400);
+    let rare = sheared_run(make, false, law, 400);
+    let every = sheared_run(make, true, law, 400);
     assert!(every.counters().neighbour_builds > 400);
     assert!(rare.counters().neighbour_builds < every.counters().neighbour_builds / 4);
     assert!(rare.observe().sliding_contacts > 0, "the run should have sliding contacts");
@@ -184,23 +190,29 @@ fn history_survives_neighbour_rebuilds_exactly() {
 #[test]
 fn one_and_two_threads_give_bit_identical_results() {
     let law = ContactParameters::standard(0.2);
-    let one = sheared_run(CpuOptions { threads: 1, ..Default::default() }, law, 300);
-    let two = sheared_run(CpuOptions { threads: 2, ..Default::default() }, law, 300);
-    assert_eq!((one.threads(), two.threads()), (1, 2));
+    let threads = |n: usize| -> Factory {
+        if n == 1 {
+            |s, _| Box::new(CpuBackend::from_state(s, CpuOptions { threads: 1, ..Default::default() }).unwrap())
+        } else {
+            |s, _| Box::new(CpuBackend::from_state(s, CpuOptions { threads: 2, ..Default::default() }).unwrap())
+        }
+    };
+    let one = sheared_run(threads(1), false, law, 300);
+    let two = sheared_run(threads(2), false, law, 300);
+    assert_eq!((one.info().threads, two.info().threads), (1, 2));
     assert!(same_bits(&one.export_state(), &two.export_state()));
     assert!(same_bits(&one.observe(), &two.observe()));
 }
 
-#[test]
-fn a_run_continued_from_its_exported_state_is_bit_identical() {
+fn a_run_continued_from_its_exported_state_is_bit_identical(make: Factory) {
     let law = ContactParameters::standard(0.2);
-    let mut whole = sheared_run(CpuOptions::default(), law, 100);
+    let mut whole = sheared_run(make, false, law, 100);
     whole.mark_reference();
-    let mut first = CpuBackend::from_state(&whole.export_state(), CpuOptions::default()).unwrap();
+    let mut first = make(&whole.export_state(), false);
     whole.advance(300).unwrap();
     first.advance(150).unwrap();
     let checkpoint = first.export_state();
-    let mut resumed = CpuBackend::from_state(&checkpoint, CpuOptions::default()).unwrap();
+    let mut resumed = make(&checkpoint, false);
     let (ro, fo) = (format!("{:?}", resumed.observe()), format!("{:?}", first.observe()));
     if ro != fo {
         for (a, b) in ro.split(", ").zip(fo.split(", ")) {
@@ -215,12 +227,19 @@ fn a_run_continued_from_its_exported_state_is_bit_identical() {
     assert!(same_bits(&whole.observe(), &resumed.observe()));
 }
 
-#[test]
-fn a_friction_so_large_that_nothing_slides_equals_infinite_friction() {
-    let finite = sheared_run(CpuOptions::default(), ContactParameters::standard(1e9), 200);
-    let infinite = sheared_run(CpuOptions::default(), ContactParameters::standard(Real::INFINITY), 200);
+fn a_friction_so_large_that_nothing_slides_equals_infinite_friction(make: Factory) {
+    let finite = sheared_run(make, false, ContactParameters::standard(1e9), 200);
+    let infinite = sheared_run(make, false, ContactParameters::standard(Real::INFINITY), 200);
     assert_eq!(finite.observe().sliding_contacts, 0);
-    assert!(same_bits(&finite.forces(), &infinite.forces()));
+    let (a, b) = (finite.forces(), infinite.forces());
+    if finite.info().name == "cpu" {
+        assert!(same_bits(&a, &b));
+    } else {
+        // the two laws are two compiled kernels, and a driver may fuse multiply-adds differently in each
+        let scale = a.forces.iter().map(|f| f.max_abs()).fold(0.0, Real::max);
+        let worst = a.forces.iter().zip(&b.forces).map(|(x, y)| (*x - *y).max_abs()).fold(0.0, Real::max);
+        assert!(worst <= 1e-12 * scale, "{worst:e} of {scale:e}");
+    }
 }
 
 #[test]
@@ -244,10 +263,9 @@ fn assert_mostly_downhill(r: &FireReport) {
     assert!(rises * 10 < trace.len(), "energy rose in {rises} of {} trace intervals", trace.len());
 }
 
-#[test]
-fn fire_converges_for_overlapping_spheres_above_jamming() {
+fn fire_converges_for_overlapping_spheres_above_jamming(make: Factory) {
     // alpha = 0: the spherocylinder degenerates to a sphere, no near-parallel contacts
-    let (above, r) = relaxed_packing(150, 0.0, 0.70, 3, 1e-10);
+    let (above, r) = relaxed_on(make, 150, 0.0, 0.70, 3, 1e-10);
     assert!(r.converged, "{r:?}");
     assert!(r.max_force < 1e-10 && r.energy > 1e-4, "phi 0.70 spheres are jammed: {r:?}");
     assert_mostly_downhill(&r);
@@ -255,10 +273,9 @@ fn fire_converges_for_overlapping_spheres_above_jamming() {
     assert!(o.contact_number > 5.0 && o.pressure > 0.0);
 }
 
-#[test]
-fn fire_converges_for_overlapping_rods_above_jamming() {
+fn fire_converges_for_overlapping_rods_above_jamming(make: Factory) {
     for (alpha, phi, n) in [(2.0, 0.70, 200), (1.0, 0.74, 150)] {
-        let (packed, r) = relaxed_packing(n, alpha, phi, 3, 1e-10);
+        let (packed, r) = relaxed_on(make, n, alpha, phi, 3, 1e-10);
         assert!(r.converged, "alpha {alpha} phi {phi}: {r:?}");
         assert!(r.max_force < 1e-10 && r.max_torque_over_half_length < 1e-10);
         assert!(r.energy > 1e-3, "alpha {alpha} phi {phi} is jammed: {r:?}");
@@ -268,10 +285,9 @@ fn fire_converges_for_overlapping_rods_above_jamming() {
     }
 }
 
-#[test]
-fn fire_empties_the_energy_of_rods_below_jamming() {
+fn fire_empties_the_energy_of_rods_below_jamming(make: Factory) {
     for (alpha, phi) in [(2.0, 0.30), (2.0, 0.60)] {
-        let (_, r) = relaxed_packing(200, alpha, phi, 3, 1e-10);
+        let (_, r) = relaxed_on(make, 200, alpha, phi, 3, 1e-10);
         assert!(r.converged && r.energy / 200.0 < 1e-20, "alpha {alpha} phi {phi}: {r:?}");
     }
 }
@@ -311,11 +327,10 @@ fn a_box_smaller_than_three_rod_lengths_is_refused_with_the_rods_needed() {
     assert!(msg.contains("three rod lengths") && msg.contains("173 particles"), "{msg}");
 }
 
-#[test]
-fn the_minimisation_does_not_depend_on_the_neighbour_skin() {
+fn the_minimisation_does_not_depend_on_the_neighbour_skin(make: Factory) {
     let c = random_configuration(150, 2.0, 0.7, 4, SKIN).unwrap();
     let run = |skin: Real| {
-        let mut b = CpuBackend::new(c.clone(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+        let mut b = make(&at_rest(c.clone(), ContactParameters::elastic()), false);
         let r = b.minimise(&FireOptions { force_tolerance: 1e-8, skin: Some(skin), ..Default::default() });
         (r, b.export_state(), b.counters().neighbour_builds)
     };
@@ -324,3 +339,18 @@ fn the_minimisation_does_not_depend_on_the_neighbour_skin() {
     assert!(r1.converged && same_bits(&r1, &r2) && same_bits(&s1, &s2));
     assert!(builds_large * 2 < builds_small, "{builds_large} vs {builds_small} builds");
 }
+
+physics_suite!(
+    cpu,
+    gpu:
+    newtons_third_law_holds_in_a_dense_random_packing,
+    frictionless_undamped_dynamics_conserves_energy_with_error_falling_as_dt_squared,
+    friction_and_damping_under_shear_close_the_energy_budget,
+    history_survives_neighbour_rebuilds_exactly,
+    a_run_continued_from_its_exported_state_is_bit_identical,
+    a_friction_so_large_that_nothing_slides_equals_infinite_friction,
+    fire_converges_for_overlapping_spheres_above_jamming,
+    fire_converges_for_overlapping_rods_above_jamming,
+    fire_empties_the_energy_of_rods_below_jamming,
+    the_minimisation_does_not_depend_on_the_neighbour_skin,
+);

@@ -1,7 +1,64 @@
 //! Small systems shared by the engine's physics tests.
 #![allow(dead_code)]
 
+use rodpack_engine::gpu::{usable_adapter, GpuBackend, GpuOptions};
 use rodpack_engine::prelude::*;
+
+/// Makes a backend continuing from a state; `rebuild_every_step` forces a neighbour build at every step.
+pub type Factory = fn(&SystemState, bool) -> Box<dyn Backend>;
+
+pub fn cpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
+    Box::new(CpuBackend::from_state(state, CpuOptions { rebuild_every_step, ..Default::default() }).expect("CPU backend"))
+}
+
+pub fn gpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
+    let options = GpuOptions { cpu: CpuOptions { rebuild_every_step, ..Default::default() }, ..Default::default() };
+    Box::new(GpuBackend::from_state(state, options).expect("GPU backend"))
+}
+
+/// Whether `backend` can run here; for the GPU without an adapter, says that the test was skipped and
+/// why (or fails, under `RODPACK_REQUIRE_GPU=1`).
+pub fn available(backend: &str, test: &str) -> bool {
+    if backend != "gpu" || usable_adapter().is_some() {
+        return true;
+    }
+    let why = format!("{backend}::{test}: SKIPPED, no adapter with SHADER_F64 (adapters: {:?})", rodpack_engine::gpu::adapters());
+    assert!(std::env::var("RODPACK_REQUIRE_GPU").as_deref() != Ok("1"), "{why}, but RODPACK_REQUIRE_GPU=1");
+    eprintln!("{why}");
+    false
+}
+
+/// One `#[test]` per backend and test function: `physics_suite!(cpu, gpu: test_a, test_b)`.
+#[macro_export]
+macro_rules! physics_suite {
+    ($first:ident $(, $rest:ident)* : $($test:ident),* $(,)?) => {
+        mod $first {
+            $(
+                #[test]
+                fn $test() {
+                    if super::available(stringify!($first), stringify!($test)) {
+                        super::$test(super::$first);
+                    }
+                }
+            )*
+        }
+        physics_suite!($($rest),* : $($test),*);
+    };
+    (: $($test:ident),* $(,)?) => {};
+}
+
+/// A configuration at rest under `law`, as a state any backend starts from.
+pub fn at_rest(configuration: Configuration, law: ContactParameters) -> SystemState {
+    CpuBackend::new(configuration, law, CpuOptions::default()).expect("configuration").export_state()
+}
+
+/// A random packing relaxed by FIRE on the backend `make` builds.
+pub fn relaxed_on(make: Factory, n: usize, alpha: Real, phi: Real, seed: u64, tolerance: Real) -> (Box<dyn Backend>, FireReport) {
+    let c = random_configuration(n, alpha, phi, seed, SKIN).expect("configuration");
+    let mut b = make(&at_rest(c, ContactParameters::elastic()), false);
+    let report = b.minimise(&FireOptions { force_tolerance: tolerance, max_iterations: 200_000, ..Default::default() });
+    (b, report)
+}
 
 pub const SKIN: Real = 0.3;
 
