@@ -1,4 +1,4 @@
-//! Running a campaign: every job that is not done, packings first, on the CPU backend. Ramps and
+//! Running a campaign: every job that is not done, packings first, on the chosen backend. Ramps and
 //! oscillations checkpoint between samples (every `checkpoint_seconds` of wall time, and on Ctrl-C) and
 //! resume from their last checkpoint.
 //! A job that fails is marked failed with its diagnosis and the others go on.
@@ -6,11 +6,12 @@
 use crate::jobs::{Job, JobKind};
 use crate::load::Campaign;
 use crate::store::{JobRecord, Series, Status, Store, StoreError};
-use rodpack_engine::backend::Backend;
+use rodpack_engine::backend::{backend_from_state, Backend, BackendChoice};
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::fire::FireOptions;
 use rodpack_engine::observables::Observables;
+use rodpack_engine::state::SystemState as State;
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::{OscillateRun, OscillateSpec};
 use rodpack_protocols::prepare::{prepare, PrepareSpec};
@@ -53,6 +54,8 @@ pub struct RunOptions {
     pub progress: Option<ProgressSink>,
     /// Set (by Ctrl-C) to stop: a running ramp writes a checkpoint at its next sample and the run ends.
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// The backend every job runs on (`Auto`: a hardware GPU with f64 where there is one).
+    pub backend: BackendChoice,
 }
 
 impl Default for RunOptions {
@@ -66,6 +69,7 @@ impl Default for RunOptions {
             workers: 1,
             progress: None,
             stop: None,
+            backend: BackendChoice::Auto,
         }
     }
 }
@@ -180,9 +184,17 @@ fn ramp_results(r: &RampResult) -> BTreeMap<String, f64> {
 struct Ctx<'a> {
     store: &'a Store,
     cpu: CpuOptions,
+    backend: BackendChoice,
     opts: &'a RunOptions,
     samples_left: &'a std::sync::Mutex<Option<usize>>,
     report: &'a (dyn Fn(&Job, &rodpack_protocols::record::Progress) + Sync),
+}
+
+impl Ctx<'_> {
+    /// The job's backend, continuing from `state`.
+    fn open(&self, state: &State) -> Result<Box<dyn Backend>, String> {
+        backend_from_state(self.backend, state, self.cpu).map_err(|e| e.to_string())
+    }
 }
 
 /// Start a sampled run from the job's packing, or continue it from the job's checkpoint; advance it to
@@ -192,22 +204,22 @@ fn sampled<R: SampledRun>(
     job: &Job,
     checkpoint: &Option<Vec<u8>>,
     start: impl FnOnce(&mut dyn Backend) -> Result<R, String>,
-) -> Result<Option<(CpuBackend, R)>, String> {
+) -> Result<Option<(Box<dyn Backend>, R)>, String> {
     let (mut b, mut run) = match checkpoint {
         Some(bytes) => {
             let (state, run): (SystemState, R) = bincode::deserialize(bytes).map_err(|e| format!("unreadable checkpoint: {e}"))?;
-            (CpuBackend::from_state(&state, ctx.cpu).map_err(|e| e.to_string())?, run)
+            (ctx.open(&state)?, run)
         }
         None => {
             let state = packing_state(ctx.store, job.depends_on.as_deref().unwrap_or_default())?;
-            let mut b = CpuBackend::from_state(&state, ctx.cpu).map_err(|e| e.to_string())?;
-            let run = start(&mut b)?;
+            let mut b = ctx.open(&state)?;
+            let run = start(&mut *b)?;
             (b, run)
         }
     };
     let mut last_checkpoint = Instant::now();
     while !run.is_done() {
-        run.advance(&mut b).map_err(|e| e.to_string())?;
+        run.advance(&mut *b).map_err(|e| e.to_string())?;
         (ctx.report)(job, &run.progress());
         let budget_spent = ctx.samples_left.lock().unwrap().as_mut().is_some_and(|n| {
             *n = n.saturating_sub(1);
@@ -296,7 +308,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
     let shard_of = shards(&jobs, opts.shard.map(|s| s.1).unwrap_or(1));
     let interrupted = std::sync::atomic::AtomicBool::new(false);
     let count = |f: &dyn Fn(&mut RunSummary)| f(&mut summary.lock().unwrap());
-    let ctx = Ctx { store: &store, cpu, opts, samples_left: &samples_left, report: &report };
+    let ctx = Ctx { store: &store, cpu, backend: opts.backend, opts, samples_left: &samples_left, report: &report };
     let process = |job: &Job| -> Result<(), StoreError> {
         if stopping() || interrupted.load(std::sync::atomic::Ordering::Relaxed) {
             count(&|s| s.interrupted = true);
@@ -355,9 +367,11 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                     job.real("phi").unwrap(),
                     job.real("seed").unwrap() as u64,
                 );
-                let mut b = CpuBackend::new(spec.initial_configuration().map_err(|e| e.to_string())?, ContactParameters::elastic(), cpu)
-                    .map_err(|e| e.to_string())?;
-                let r = prepare(&mut b, &FireOptions { force_tolerance: job.real("fire_tolerance").unwrap(), ..Default::default() });
+                let start = CpuBackend::new(spec.initial_configuration().map_err(|e| e.to_string())?, ContactParameters::elastic(), cpu)
+                    .map_err(|e| e.to_string())?
+                    .export_state();
+                let mut b = ctx.open(&start)?;
+                let r = prepare(&mut *b, &FireOptions { force_tolerance: job.real("fire_tolerance").unwrap(), ..Default::default() });
                 let mut results = BTreeMap::new();
                 results.insert("energy".into(), r.energy);
                 results.insert("pressure".into(), r.pressure);
@@ -384,7 +398,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                 let Some((b, run)) = sampled(&ctx, job, &checkpoint, |b| RampRun::start(b, spec).map_err(|e| e.to_string()))? else {
                     return Ok(None);
                 };
-                let r = run.finish(&b);
+                let r = run.finish(&*b);
                 let mut rec =
                     JobRecord { status: Some(Status::Done), results: ramp_results(&r), series: series(&r.samples), ..Default::default() };
                 cost_record(&r.cost, &r.indicators, &mut rec);
@@ -403,7 +417,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                 let Some((b, run)) = sampled(&ctx, job, &checkpoint, |b| OscillateRun::start(b, spec).map_err(|e| e.to_string()))? else {
                     return Ok(None);
                 };
-                let r = run.finish(&b);
+                let r = run.finish(&*b);
                 let mut rec = JobRecord { status: Some(Status::Done), series: series(&r.samples), ..Default::default() };
                 let cycle = |f: &dyn Fn(&rodpack_protocols::oscillate::CycleResult) -> f64| Series {
                     values: r.cycles.iter().map(f).collect(),
@@ -423,14 +437,14 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
             }
             JobKind::Quasistatic => {
                 let state = packing_state(&store, job.depends_on.as_deref().unwrap())?;
-                let mut b = CpuBackend::from_state(&state, cpu).map_err(|e| e.to_string())?;
+                let mut b = ctx.open(&state)?;
                 let spec = QuasistaticSpec {
                     strain_step: job.real("strain_step").unwrap(),
                     final_strain: job.real("final_strain").unwrap(),
                     fire: FireOptions { force_tolerance: job.real("fire_tolerance").unwrap(), ..Default::default() },
                     modulus_window: None,
                 };
-                let r = quasistatic(&mut b, spec, &mut |p| report(job, p)).map_err(|e| e.to_string())?;
+                let r = quasistatic(&mut *b, spec, &mut |p| report(job, p)).map_err(|e| e.to_string())?;
                 let mut rec = JobRecord { status: Some(Status::Done), series: series(&r.samples), ..Default::default() };
                 rec.results.insert("modulus".into(), r.modulus.map(|m| m.modulus).unwrap_or(f64::NAN));
                 rec.results.insert("all_converged".into(), if r.all_converged { 1.0 } else { 0.0 });

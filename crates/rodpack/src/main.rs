@@ -1,7 +1,7 @@
 //! The `rodpack` command line.
 //!
-//! Today: `info` (version, backends, devices) and `bench neighbour|step` (the CPU reference backend's
-//! neighbour-list build time and particle-steps per second). The campaign commands are later issues.
+//! `info` (version, backends, adapters), `bench neighbour|step` (neighbour-list build time; particle-steps
+//! per second on the CPU and GPU backends), and `campaign plan|run|status|slurm|schema`.
 //! Tables go to stdout; logs (`RUST_LOG`, default `info`) go to stderr.
 
 use anyhow::{bail, Context, Result};
@@ -41,7 +41,7 @@ enum CampaignCommand {
         #[arg(long)]
         store: Option<std::path::PathBuf>,
     },
-    /// Run every job that is not done (packings first) on the CPU backend; resumes interrupted ramps.
+    /// Run every job that is not done (packings first) on the chosen backend; resumes interrupted ramps.
     Run {
         file: std::path::PathBuf,
         /// Threads in all (0: all cores), shared out between the workers.
@@ -125,9 +125,15 @@ struct StepArgs {
     /// Cases to run, by aspect ratio: 10 (N = 2048 at phi 0.40) and 40 (phi 0.10, the smallest N the box admits).
     #[arg(long, value_delimiter = ',', default_value = "10,40")]
     alpha: Vec<f64>,
-    /// Thread counts to time.
+    /// Thread counts to time (CPU backend).
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     threads: Vec<usize>,
+    /// Backends to time, in the same run: cpu, gpu.
+    #[arg(long, value_delimiter = ',', default_value = "cpu")]
+    backend: Vec<String>,
+    /// Numbers of rods (for alpha 40, the smallest N the box admits is used when one is too small).
+    #[arg(long, value_delimiter = ',', default_value = "2048")]
+    n: Vec<usize>,
     /// Timed steps per thread count.
     #[arg(long, default_value_t = 2000)]
     steps: u64,
@@ -166,16 +172,24 @@ fn run() -> Result<()> {
         Command::Campaign(CampaignCommand::Run { file, threads, workers, jobs, checkpoint_seconds, shard, store, backend }) => {
             let mut campaign = rodpack_campaign::load::load(&file)?;
             campaign.store_override = store;
+            use rodpack_campaign::spec::BackendChoice as Spec;
+            use rodpack_engine::backend::BackendChoice;
             let choice = match backend.as_deref() {
-                None => campaign.spec.backend,
-                Some("auto") => rodpack_campaign::spec::BackendChoice::Auto,
-                Some("cpu") => rodpack_campaign::spec::BackendChoice::Cpu,
-                Some("gpu") => rodpack_campaign::spec::BackendChoice::Gpu,
+                None => match campaign.spec.backend {
+                    Spec::Auto => BackendChoice::Auto,
+                    Spec::Cpu => BackendChoice::Cpu,
+                    Spec::Gpu => BackendChoice::Gpu,
+                },
+                Some("auto") => BackendChoice::Auto,
+                Some("cpu") => BackendChoice::Cpu,
+                Some("gpu") => BackendChoice::Gpu,
                 Some(other) => bail!("--backend {other}: accepted are auto, cpu and gpu"),
             };
-            if choice == rodpack_campaign::spec::BackendChoice::Gpu {
-                bail!("backend gpu: this build has no GPU backend yet (the wgpu backend is a later issue); use backend cpu or auto");
+            if choice == BackendChoice::Gpu {
+                // refuse up front, with the adapters that exist, rather than fail every job
+                rodpack_engine::gpu::GpuDevice::open(None)?;
             }
+            tracing::info!("backend: {:?} (resolves to {:?} here)", choice, choice.resolve());
             let shard = shard.map(|s| parse_shard(&s)).transpose()?;
             let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
             let flag = stop.clone();
@@ -194,6 +208,7 @@ fn run() -> Result<()> {
                 shard,
                 progress: Some(progress_sink(rodpack_campaign::jobs::expand(&campaign.spec).len())),
                 stop: Some(stop),
+                backend: choice,
             };
             let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
             println!("{} done, {} already done, {} failed; store {}", s.done, s.skipped, s.failed, campaign.store().display());
@@ -373,7 +388,25 @@ fn info() -> Result<()> {
     println!("  cpu  f64 reference, rayon-parallel, deterministic");
     println!("       device:  {}", cpu_model());
     println!("       threads: {} (rayon default)", rayon::current_num_threads());
-    println!("  gpu  not available in this build (the wgpu backend is a later issue)");
+    println!("  gpu  f64 WGSL kernels through wgpu; needs an adapter with SHADER_F64");
+    let adapters = rodpack_engine::gpu::adapters();
+    if adapters.is_empty() {
+        println!("       adapters: none found (for a software Vulkan adapter: apt-get install mesa-vulkan-drivers libvulkan1)");
+    }
+    for a in &adapters {
+        println!(
+            "       adapter: {} [{} {}] SHADER_F64 {}, {} storage buffers/stage, max binding {} MiB, workgroup x {}: {}",
+            a.name,
+            a.backend,
+            a.device_type,
+            if a.shader_f64 { "yes" } else { "no" },
+            a.max_storage_buffers_per_stage,
+            a.max_storage_buffer_binding_size >> 20,
+            a.max_compute_workgroup_size_x,
+            a.usable().err().map(|e| format!("not usable ({e})")).unwrap_or_else(|| "usable".into())
+        );
+    }
+    println!("  auto resolves to: {:?}", rodpack_engine::backend::BackendChoice::Auto.resolve());
     Ok(())
 }
 
@@ -562,15 +595,26 @@ fn bench_step(a: &StepArgs) -> Result<()> {
         bail!("--threads needs positive thread counts");
     }
     print_machine();
+    for b in &a.backend {
+        if b != "cpu" && b != "gpu" {
+            bail!("--backend {b}: accepted are cpu and gpu");
+        }
+    }
+    if a.backend.iter().any(|b| b == "gpu") {
+        let gpu = rodpack_engine::gpu::GpuDevice::open(None)?;
+        println!("gpu adapter: {} [{} {}], driver {}", gpu.adapter.name, gpu.adapter.backend, gpu.adapter.device_type, gpu.adapter.driver);
+    }
     let mut cases = Vec::new();
     for &alpha in &a.alpha {
-        if alpha == 10.0 {
-            cases.push(StepCase { alpha, phi: 0.40, n: 2048, note: None });
-        } else if alpha == 40.0 {
-            let (n, note) = smallest_fitting_n(alpha, 0.10, a.seed, 2048)?;
-            cases.push(StepCase { alpha, phi: 0.10, n, note: Some(note) });
-        } else {
-            bail!("bench step has cases for alpha 10 and 40, not {alpha}");
+        for &n in &a.n {
+            if alpha == 10.0 {
+                cases.push(StepCase { alpha, phi: 0.40, n, note: None });
+            } else if alpha == 40.0 {
+                let (n, note) = smallest_fitting_n(alpha, 0.10, a.seed, n)?;
+                cases.push(StepCase { alpha, phi: 0.10, n, note: Some(note) });
+            } else {
+                bail!("bench step has cases for alpha 10 and 40, not {alpha}");
+            }
         }
     }
     let law = ContactParameters::standard(0.5);
@@ -614,18 +658,32 @@ fn bench_step(a: &StepArgs) -> Result<()> {
         let state = prep.export_state();
         drop(prep);
         println!(
-            "  {:>7} {:>12} {:>16} {:>15} {:>13} {:>13}",
-            "threads", "seconds", "particle-steps/s", "builds(timed)", "contacts/rod", "shear_stress"
+            "  {:>7} {:>7} {:>12} {:>16} {:>15} {:>13} {:>13} {:>14}",
+            "backend", "threads", "seconds", "particle-steps/s", "builds(timed)", "contacts/rod", "shear_stress", "host us/step"
         );
         let mut first_fingerprint: Option<String> = None;
         let mut identical = true;
-        for &threads in &a.threads {
+        let mut runs: Vec<(&str, usize)> = Vec::new();
+        for b in &a.backend {
+            if b == "cpu" {
+                runs.extend(a.threads.iter().map(|&t| ("cpu", t)));
+            } else {
+                runs.push(("gpu", 1));
+            }
+        }
+        let mut reference: Option<(f64, f64)> = None;
+        for &(kind, threads) in &runs {
             let options = CpuOptions { threads, skin: SKIN, ..Default::default() };
-            let mut backend = CpuBackend::from_state(&state, options)?;
+            let mut backend: Box<dyn Backend> = if kind == "gpu" {
+                Box::new(GpuBackend::from_state(&state, GpuOptions { cpu: options, ..Default::default() })?)
+            } else {
+                Box::new(CpuBackend::from_state(&state, options)?)
+            };
             backend.set_law(law)?;
             backend.set_drive(Drive::Steady { rate });
             backend.advance(a.warmup)?;
             let before = backend.counters();
+            let host_before = backend.host_seconds();
             let load = OtherLoad::start();
             let t0 = Instant::now();
             backend.advance(a.steps)?;
@@ -633,12 +691,28 @@ fn bench_step(a: &StepArgs) -> Result<()> {
             let builds = backend.counters().neighbour_builds - before.neighbour_builds;
             let obs = backend.observe();
             let rate_ps = (case.n as f64 * a.steps as f64) / seconds;
+            let host = backend
+                .host_seconds()
+                .map(|h| format!("{:.1}", (h - host_before.unwrap_or(0.0)) / a.steps as f64 * 1e6))
+                .unwrap_or_else(|| "-".into());
             println!(
-                "  {threads:>7} {seconds:>12.3} {rate_ps:>16.4e} {builds:>15} {:>13.3} {:>13.5e} {:>10}",
+                "  {kind:>7} {threads:>7} {seconds:>12.3} {rate_ps:>16.4e} {builds:>15} {:>13.3} {:>13.5e} {host:>14} {:>10}",
                 obs.contact_number,
                 obs.shear_stress,
                 fmt_other_load(&load)
             );
+            match reference {
+                None => reference = Some((rate_ps, obs.shear_stress)),
+                Some((r0, s0)) => println!(
+                    "  {:>7} speed {:.2}x the first row; shear stress differs from it by {:.1e} (relative)",
+                    "",
+                    rate_ps / r0,
+                    ((obs.shear_stress - s0) / s0).abs()
+                ),
+            }
+            if kind == "gpu" {
+                continue;
+            }
             // Bit-level fingerprint of the end state: the engine promises thread-count independence.
             let end = backend.export_state();
             let fingerprint = format!("{:?}{:?}{:?}", end.configuration.positions, end.velocities, end.angular_momenta);
@@ -647,8 +721,8 @@ fn bench_step(a: &StepArgs) -> Result<()> {
                 Some(f) => identical &= *f == fingerprint,
             }
         }
-        if a.threads.len() > 1 {
-            println!("  end states bit-identical across thread counts: {}", if identical { "yes" } else { "NO" });
+        if a.threads.len() > 1 && a.backend.iter().any(|b| b == "cpu") {
+            println!("  CPU end states bit-identical across thread counts: {}", if identical { "yes" } else { "NO" });
         }
         println!("  (other_load: cores kept busy by other processes during the timed steps; 0.00: the machine was quiet)");
     }

@@ -112,6 +112,8 @@ pub struct GpuBackend {
     min_cap: usize,
     stride: u64,
     counters: WorkCounters,
+    /// Wall seconds the host spent preparing and encoding steps (not waiting for the device).
+    host_seconds: Real,
 }
 
 impl GpuBackend {
@@ -147,6 +149,7 @@ impl GpuBackend {
             min_cap: 0,
             stride,
             counters: WorkCounters::default(),
+            host_seconds: 0.0,
         };
         backend.after_host_change();
         Ok(backend)
@@ -517,6 +520,7 @@ impl GpuBackend {
         let mut done = 0u64;
         let mut history: Vec<(Real, Real)> = Vec::new();
         while done < steps {
+            let host_start = std::time::Instant::now();
             let chunk = (steps - done).min(per_submit);
             let mut params = Vec::with_capacity(chunk as usize);
             for k in 0..chunk {
@@ -557,6 +561,7 @@ impl GpuBackend {
                 }
             }
             self.gpu.queue.submit([encoder.finish()]);
+            self.host_seconds += host_start.elapsed().as_secs_f64();
             done += chunk;
         }
         let status = self.status();
@@ -853,5 +858,9 @@ impl Backend for GpuBackend {
 
     fn counters(&self) -> WorkCounters {
         self.counters
+    }
+
+    fn host_seconds(&self) -> Option<Real> {
+        Some(self.host_seconds)
     }
 }
