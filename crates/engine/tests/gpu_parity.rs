@@ -1,54 +1,93 @@
-//! The GPU backend against the CPU reference: the same states, the same calls, results within stated
-//! tolerances. Runs on any adapter with SHADER_F64 (Mesa lavapipe in CI). Without one the tests print
-//! that they were skipped and why; with `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`, which installs
-//! lavapipe) a missing adapter is a failure.
+//! The GPU backend against the CPU reference at the level of single force evaluations and short runs, for
+//! every variant of the contact law, and the GPU's own machinery (row overflow). The protocols' parity is
+//! in `rodpack-protocols/tests/gpu_parity.rs`; the shared physics suite in `packing_physics.rs`.
+//!
+//! Needs an adapter with SHADER_F64 (Mesa lavapipe in CI); without one each test says it was skipped and
+//! why, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) it fails.
 
 mod common;
 use common::*;
-use rodpack_engine::gpu::{usable_adapter, GpuBackend, GpuOptions};
+use rodpack_engine::gpu::{GpuBackend, GpuOptions};
 use rodpack_engine::prelude::*;
 
-/// Whether an adapter can run the kernels; prints why not, or fails when one is required.
-fn have_gpu(test: &str) -> bool {
-    if usable_adapter().is_some() {
-        return true;
-    }
-    let why = format!("{test}: SKIPPED, no adapter with SHADER_F64 (adapters: {:?})", rodpack_engine::gpu::adapters());
-    assert!(std::env::var("RODPACK_REQUIRE_GPU").as_deref() != Ok("1"), "{why}, but RODPACK_REQUIRE_GPU=1");
-    eprintln!("{why}");
-    false
+fn dense(law: ContactParameters) -> SystemState {
+    let c = random_configuration(300, 2.0, 0.45, 11, SKIN).unwrap();
+    with_random_velocities(at_rest(c, law), 1e-2, 3)
 }
 
-fn gpu_from(state: &SystemState) -> GpuBackend {
-    GpuBackend::from_state(state, GpuOptions::default()).expect("GPU backend")
+fn largest(v: &[Vec3]) -> Real {
+    v.iter().map(|x| x.max_abs()).fold(0.0, Real::max)
 }
 
-fn rel(a: Real, b: Real) -> Real {
-    (a - b).abs() / a.abs().max(b.abs()).max(1e-300)
+fn worst_difference(a: &[Vec3], b: &[Vec3]) -> Real {
+    a.iter().zip(b).map(|(x, y)| (*x - *y).max_abs()).fold(0.0, Real::max)
 }
 
 #[test]
-fn a_frictional_ramp_matches_the_cpu() {
-    if !have_gpu("a_frictional_ramp_matches_the_cpu") {
+fn every_law_variant_gives_the_cpu_forces_under_shear() {
+    if !available("gpu", "every_law_variant_gives_the_cpu_forces_under_shear") {
         return;
     }
-    let (mut cpu, report) = relaxed_packing(120, 2.0, 0.62, 3, 1e-9);
-    assert!(report.converged);
-    cpu.set_law(ContactParameters::standard(0.3)).unwrap();
-    cpu.mark_reference();
-    cpu.set_drive(Drive::Steady { rate: 1e-3 });
-    let mut gpu = gpu_from(&cpu.export_state());
-    for _ in 0..4 {
-        cpu.advance(50).unwrap();
-        gpu.advance(50).unwrap();
-        let (a, b) = (cpu.observe(), gpu.observe());
-        eprintln!(
-            "strain {:.3e}: shear stress cpu {:.15e} gpu {:.15e}; contacts {} {}",
-            a.strain, a.shear_stress, b.shear_stress, a.contacts, b.contacts
+    for law in [
+        ContactParameters::elastic(),
+        ContactParameters::standard(0.0),
+        ContactParameters::standard(0.5),
+        ContactParameters::standard(Real::INFINITY),
+    ] {
+        let s = dense(law);
+        let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
+        let mut gpu = GpuBackend::from_state(&s, GpuOptions::default()).unwrap();
+        for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
+            b.set_drive(Drive::Steady { rate: 1e-2 });
+            b.mark_reference();
+            b.advance(40).unwrap();
+        }
+        let (fa, fb) = (cpu.forces(), gpu.forces());
+        let (df, dt) = (
+            worst_difference(&fa.forces, &fb.forces) / largest(&fa.forces),
+            worst_difference(&fa.torques, &fb.torques) / largest(&fa.torques),
         );
-        assert_eq!(a.contacts, b.contacts);
-        assert_eq!(a.step, b.step);
-        assert!(rel(a.shear_stress, b.shear_stress) < 1e-9, "{} vs {}", a.shear_stress, b.shear_stress);
-        assert!(rel(a.pressure, b.pressure) < 1e-9);
+        let (sa, sb) = (cpu.export_state(), gpu.export_state());
+        let dx = worst_difference(&sa.configuration.positions, &sb.configuration.positions);
+        let dn = worst_difference(&sa.configuration.axes, &sb.configuration.axes);
+        eprintln!("{:?}: forces {df:.1e}, torques {dt:.1e} of the largest; positions {dx:.1e}, axes {dn:.1e}", law.kind().unwrap());
+        assert!(df < 1e-10 && dt < 1e-10 && dx < 1e-12 && dn < 1e-12);
+        assert_eq!(sa.y_images, sb.y_images);
+        assert_eq!(sa.contacts.len(), sb.contacts.len());
+        let springs = sa.contacts.iter().zip(&sb.contacts).map(|(x, y)| (x.spring - y.spring).max_abs()).fold(0.0, Real::max);
+        assert!(springs < 1e-12, "springs differ by {springs:e}");
+        let (oa, ob) = (cpu.observe(), gpu.observe());
+        assert_eq!(
+            (oa.contacts, oa.sliding_contacts, oa.reference_contacts_remaining),
+            (ob.contacts, ob.sliding_contacts, ob.reference_contacts_remaining)
+        );
     }
+}
+
+#[test]
+fn a_row_overflow_grows_the_table_and_changes_nothing() {
+    if !available("gpu", "a_row_overflow_grows_the_table_and_changes_nothing") {
+        return;
+    }
+    let s = dense(ContactParameters::standard(0.5));
+    let run = |row_slack| {
+        let mut b = GpuBackend::from_state(&s, GpuOptions { row_slack, ..Default::default() }).unwrap();
+        b.set_drive(Drive::Steady { rate: 5e-2 });
+        b.advance(150).unwrap();
+        (b.export_state(), b.counters())
+    };
+    let ((roomy, c0), (tight, c1)) = (run((1.5, 8)), run((1.0, 0)));
+    eprintln!("table grows: roomy {}, tight {}", c0.table_grows, c1.table_grows);
+    assert_eq!(c0.table_grows, 0);
+    assert!(c1.table_grows > 0, "rows filled to capacity should have overflowed");
+    assert!(same_bits(&roomy, &tight));
+}
+
+#[test]
+fn a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list() {
+    let c = random_configuration(100, 2.0, 0.3, 1, SKIN).unwrap();
+    let options = GpuOptions { adapter: Some("no such adapter".into()), ..Default::default() };
+    let err = GpuBackend::new(c, ContactParameters::elastic(), options).err().expect("refused");
+    let msg = err.to_string();
+    assert!(msg.contains("SHADER_F64") && msg.contains("no such adapter") && msg.contains("--backend cpu"), "{msg}");
 }

@@ -21,7 +21,7 @@
 //! workgroup. A run is bit-reproducible on one device; against the CPU it differs by round-off (the trees,
 //! and the series for `sin`/`cos`, which naga lacks in f64).
 //!
-//! **Capacity.** Rows have a fixed capacity (1.5 times the fullest row at upload, plus 8). A build that
+//! **Capacity.** Rows have a fixed capacity (1.5 times the fullest row at upload, plus 8: `row_slack`). A build that
 //! finds more partners records the need; the call is then redone from its starting state with a larger
 //! capacity (the results do not depend on it), so nothing is ever truncated.
 
@@ -58,11 +58,20 @@ pub struct GpuOptions {
     pub steps_per_submit: u32,
     /// FIRE iterations per submit (the convergence flag is read back after each).
     pub fire_iterations_per_submit: u32,
+    /// Row capacity at upload: the fullest row times `.0`, plus `.1` (tests use `(1.0, 0)` to force
+    /// overflows).
+    pub row_slack: (f64, usize),
 }
 
 impl Default for GpuOptions {
     fn default() -> Self {
-        GpuOptions { adapter: None, cpu: CpuOptions::default(), steps_per_submit: 256, fire_iterations_per_submit: 200 }
+        GpuOptions {
+            adapter: None,
+            cpu: CpuOptions::default(),
+            steps_per_submit: 256,
+            fire_iterations_per_submit: 200,
+            row_slack: (1.5, 8),
+        }
     }
 }
 
@@ -165,11 +174,6 @@ impl GpuBackend {
         self.dev.as_ref().map_or(0, |d| d.cap)
     }
 
-    /// Start every later upload with at least this row capacity (tests: a small one forces overflows).
-    pub fn set_min_row_capacity(&mut self, cap: usize) {
-        self.min_cap = cap;
-    }
-
     /// The host mirror changed: take time, step and strain from it; the device copy is stale.
     fn after_host_change(&mut self) {
         let m = self.mirror.get_mut();
@@ -225,7 +229,8 @@ impl GpuBackend {
             }
         }
         let widest = full.iter().map(Vec::len).max().unwrap_or(0);
-        let cap = (widest * 3 / 2 + 8).max(self.min_cap);
+        let (factor, extra) = self.options.row_slack;
+        let cap = (((widest as f64 * factor).ceil() as usize).max(widest) + extra).max(self.min_cap).max(1);
         let mut nbr = vec![0u32; n * cap];
         let count: Vec<u32> = full.iter().map(|r| r.len() as u32).collect();
         for (i, row) in full.iter().enumerate() {
@@ -485,7 +490,8 @@ impl GpuBackend {
     fn overflowed(&mut self, status: &[u32]) -> bool {
         let d = self.dev.as_ref().expect("device state");
         if status[cu::MAX_ROW] as usize > d.cap {
-            self.min_cap = status[cu::MAX_ROW] as usize * 3 / 2 + 8;
+            let (factor, extra) = self.options.row_slack;
+            self.min_cap = (status[cu::MAX_ROW] as f64 * factor).ceil() as usize + extra;
             self.counters.table_grows += 1;
             true
         } else {

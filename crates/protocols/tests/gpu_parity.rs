@@ -1,0 +1,165 @@
+//! Every protocol on the GPU backend against the CPU reference, from the same packing: prepare, a
+//! frictional ramp, oscillations at mu = 0 and mu = inf, and the quasistatic line. Stated tolerances:
+//! identical contact counts at every sample and relative differences of stresses and energies under
+//! 1e-9 over these short f64 runs (the backends differ only in summation trees and the sin/cos series).
+//!
+//! Needs an adapter with SHADER_F64 (Mesa lavapipe in CI); without one each test says it was skipped and
+//! why, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) it fails.
+
+use rodpack_engine::gpu::{usable_adapter, GpuBackend, GpuOptions};
+use rodpack_engine::prelude::*;
+use rodpack_protocols::oscillate::{oscillate, OscillateSpec};
+use rodpack_protocols::prepare::{prepare, PrepareSpec};
+use rodpack_protocols::quasistatic::{quasistatic, QuasistaticSpec};
+use rodpack_protocols::ramp::{RampRun, RampSpec};
+use rodpack_protocols::sampling::StrainSampling;
+
+const TOLERANCE: Real = 1e-9;
+
+fn have_gpu(test: &str) -> bool {
+    if usable_adapter().is_some() {
+        return true;
+    }
+    let why = format!("{test}: SKIPPED, no adapter with SHADER_F64 (adapters: {:?})", rodpack_engine::gpu::adapters());
+    assert!(std::env::var("RODPACK_REQUIRE_GPU").as_deref() != Ok("1"), "{why}, but RODPACK_REQUIRE_GPU=1");
+    eprintln!("{why}");
+    false
+}
+
+/// Both backends holding the same random start.
+fn pair(n: usize, alpha: Real, phi: Real, seed: u64) -> (CpuBackend, GpuBackend) {
+    let spec = PrepareSpec::new(n, alpha, phi, seed);
+    let cpu = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+    let gpu = GpuBackend::from_state(&cpu.export_state(), GpuOptions::default()).unwrap();
+    (cpu, gpu)
+}
+
+/// A relaxed packing, as a state both backends continue from.
+fn packing() -> SystemState {
+    let (mut cpu, _) = pair(150, 1.0, 0.76, 3);
+    prepare(&mut cpu, &FireOptions { force_tolerance: 1e-10, ..Default::default() }).state
+}
+
+fn rel(a: Real, b: Real, scale: Real) -> Real {
+    (a - b).abs() / scale.max(1e-300)
+}
+
+/// Samples of the two backends agree: contacts exactly, stresses and energies to `TOLERANCE` of their scale.
+fn compare(what: &str, a: &[Observables], b: &[Observables]) {
+    assert_eq!(a.len(), b.len(), "{what}: sample counts");
+    let stress = a.iter().map(|o| o.shear_stress.abs().max(o.pressure.abs())).fold(0.0, Real::max);
+    let energy = a.iter().map(|o| o.energies.potential() + o.energies.kinetic() + o.energies.work.abs()).fold(0.0, Real::max);
+    let mut worst: (Real, Real) = (0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        assert_eq!(x.step, y.step, "{what}");
+        assert_eq!(x.contacts, y.contacts, "{what}: contacts at strain {}", x.strain);
+        assert_eq!(x.sliding_contacts, y.sliding_contacts, "{what}: sliding contacts at strain {}", x.strain);
+        worst.0 = worst.0.max(rel(x.shear_stress, y.shear_stress, stress)).max(rel(x.pressure, y.pressure, stress));
+        for (p, q) in [
+            (x.energies.potential(), y.energies.potential()),
+            (x.energies.kinetic(), y.energies.kinetic()),
+            (x.energies.work, y.energies.work),
+            (x.energies.viscous_dissipation, y.energies.viscous_dissipation),
+            (x.energies.coulomb_dissipation, y.energies.coulomb_dissipation),
+        ] {
+            worst.1 = worst.1.max(rel(p, q, energy));
+        }
+    }
+    eprintln!("{what}: {} samples, largest relative differences: stress {:.2e}, energies {:.2e}", a.len(), worst.0, worst.1);
+    assert!(worst.0 < TOLERANCE && worst.1 < TOLERANCE, "{what}: {worst:?}");
+}
+
+/// FIRE from a random start is chaotic: round-off differences (the reduction trees) change its path, and
+/// the two backends end in different minima of the same landscape. They must agree as packings do.
+#[test]
+fn prepare_gives_an_equivalent_packing() {
+    if !have_gpu("prepare_gives_an_equivalent_packing") {
+        return;
+    }
+    let (mut cpu, mut gpu) = pair(150, 1.0, 0.76, 5);
+    let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
+    let (a, b) = (prepare(&mut cpu, &fire), prepare(&mut gpu, &fire));
+    eprintln!(
+        "FIRE: cpu {} iterations, energy {:.6e}, z {:.4}; gpu {} iterations, energy {:.6e}, z {:.4}",
+        a.fire.iterations, a.energy, a.contact_number, b.fire.iterations, b.energy, b.contact_number
+    );
+    assert!(a.fire.converged && b.fire.converged && a.jammed && b.jammed);
+    assert!(b.fire.max_force < 1e-10 && b.fire.max_torque_over_half_length < 1e-10);
+    assert!(rel(a.energy, b.energy, a.energy) < 0.2, "energy {} vs {}", a.energy, b.energy);
+    assert!(rel(a.pressure, b.pressure, a.pressure) < 0.2, "pressure {} vs {}", a.pressure, b.pressure);
+    assert!((a.contact_number - b.contact_number).abs() < 0.3, "z {} vs {}", a.contact_number, b.contact_number);
+    assert_eq!(b.cost.backend, "gpu");
+}
+
+#[test]
+fn a_frictional_ramp_agrees() {
+    if !have_gpu("a_frictional_ramp_agrees") {
+        return;
+    }
+    let state = packing();
+    let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    let mut gpu = GpuBackend::from_state(&state, GpuOptions::default()).unwrap();
+    let spec = RampSpec {
+        sampling: StrainSampling { smallest_strain: 1e-4, per_decade: 4, linear: 4 },
+        ..RampSpec::new(ContactParameters::standard(0.3), 1e-3, 5e-3)
+    };
+    let a = RampRun::start(&mut cpu, spec.clone()).unwrap().run(&mut cpu, &mut |_| {}).unwrap();
+    let b = RampRun::start(&mut gpu, spec).unwrap().run(&mut gpu, &mut |_| {}).unwrap();
+    compare("ramp mu 0.3", &a.samples, &b.samples);
+    let (ma, mb) = (a.modulus.unwrap().modulus, b.modulus.unwrap().modulus);
+    assert!(rel(ma, mb, ma) < TOLERANCE, "modulus {ma} vs {mb}");
+    assert!(a.samples.last().unwrap().sliding_contacts > 0, "the ramp should make contacts slide");
+}
+
+#[test]
+fn oscillations_agree_without_friction_and_without_sliding() {
+    if !have_gpu("oscillations_agree_without_friction_and_without_sliding") {
+        return;
+    }
+    let state = packing();
+    for mu in [0.0, Real::INFINITY] {
+        let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+        let mut gpu = GpuBackend::from_state(&state, GpuOptions::default()).unwrap();
+        let spec = OscillateSpec {
+            law: ContactParameters::standard(mu),
+            amplitude: 2e-3,
+            strain_rate: 2e-3,
+            omega: None,
+            cycles: 1,
+            samples_per_cycle: 8,
+            time_step: None,
+        };
+        let a = oscillate(&mut cpu, spec.clone(), &mut |_| {}).unwrap();
+        let b = oscillate(&mut gpu, spec, &mut |_| {}).unwrap();
+        compare(&format!("oscillation mu {mu}"), &a.samples, &b.samples);
+        let (ga, gb) = (a.cycles[0].storage_modulus, b.cycles[0].storage_modulus);
+        assert!(rel(ga, gb, ga) < TOLERANCE, "G' {ga} vs {gb}");
+    }
+}
+
+#[test]
+fn the_quasistatic_line_agrees() {
+    if !have_gpu("the_quasistatic_line_agrees") {
+        return;
+    }
+    let state = packing();
+    let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    let mut gpu = GpuBackend::from_state(&state, GpuOptions::default()).unwrap();
+    let spec = QuasistaticSpec {
+        strain_step: 1e-4,
+        final_strain: 5e-4,
+        fire: FireOptions { force_tolerance: 1e-11, ..Default::default() },
+        modulus_window: None,
+    };
+    let a = quasistatic(&mut cpu, spec.clone(), &mut |_| {}).unwrap();
+    let b = quasistatic(&mut gpu, spec, &mut |_| {}).unwrap();
+    assert!(a.all_converged && b.all_converged);
+    // each point is a minimum found to 1e-11 in force: the two agree to what that tolerance fixes
+    for (x, y) in a.samples.iter().zip(&b.samples) {
+        assert_eq!(x.contacts, y.contacts);
+        assert!(rel(x.shear_stress, y.shear_stress, x.pressure) < 1e-7, "{} vs {}", x.shear_stress, y.shear_stress);
+    }
+    let (ga, gb) = (a.modulus.unwrap().modulus, b.modulus.unwrap().modulus);
+    eprintln!("quasistatic g0: cpu {ga:.10e} gpu {gb:.10e}");
+    assert!(rel(ga, gb, ga) < 1e-5);
+}
