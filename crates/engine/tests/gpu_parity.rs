@@ -91,3 +91,30 @@ fn a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list() {
     let msg = err.to_string();
     assert!(msg.contains("SHADER_F64") && msg.contains("no such adapter") && msg.contains("--backend cpu"), "{msg}");
 }
+
+/// The device's cell-list build finds every pair the CPU finds, across Lees-Edwards faces at large
+/// strains (offsets of many box lengths, both signs), for spheres (many cells) and rods (few cells).
+#[test]
+fn the_device_neighbour_build_misses_no_pair_across_sheared_faces() {
+    if !available("gpu", "the_device_neighbour_build_misses_no_pair_across_sheared_faces") {
+        return;
+    }
+    for (alpha, phi, n) in [(0.0, 0.5, 400), (2.0, 0.45, 300), (4.0, 0.3, 300)] {
+        for strain in [0.37, 1.7, -2.45, 13.1] {
+            let mut c = random_configuration(n, alpha, phi, 17, SKIN).unwrap();
+            c.bx.strain = strain;
+            let s = with_random_velocities(at_rest(c, ContactParameters::standard(0.5)), 1e-3, 4);
+            let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
+            let options = GpuOptions { cpu: CpuOptions { rebuild_every_step: true, ..Default::default() }, ..Default::default() };
+            let mut gpu = GpuBackend::from_state(&s, options).unwrap();
+            cpu.advance(3).unwrap();
+            gpu.advance(3).unwrap();
+            assert!(gpu.counters().neighbour_builds >= 3);
+            let (oa, ob) = (cpu.observe(), gpu.observe());
+            assert_eq!(oa.contacts, ob.contacts, "alpha {alpha} strain {strain}");
+            let (fa, fb) = (cpu.forces(), gpu.forces());
+            let d = worst_difference(&fa.forces, &fb.forces) / largest(&fa.forces);
+            assert!(d < 1e-10, "alpha {alpha} strain {strain}: forces differ by {d:e}");
+        }
+    }
+}

@@ -34,9 +34,9 @@ impl AdapterReport {
 }
 
 /// Storage buffers the kernels bind (see `shaders/kernels.wgsl`).
-pub const STORAGE_BUFFERS: u32 = 18;
+pub const STORAGE_BUFFERS: u32 = 20;
 /// Of which in bind group 0 (the rest, the indirect arguments, in group 1).
-pub const GROUP0_STORAGE_BUFFERS: u32 = 17;
+pub const GROUP0_STORAGE_BUFFERS: u32 = 19;
 
 fn instance() -> wgpu::Instance {
     let mut d = wgpu::InstanceDescriptor::new_without_display_handle();

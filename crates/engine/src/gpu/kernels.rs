@@ -105,6 +105,10 @@ pub struct Params {
     pub fire_f_dec: f64,
     pub fire_alpha_start: f64,
     pub fire_f_alpha: f64,
+    /// Cell widths of the neighbour build's grid.
+    pub cwx: f64,
+    pub cwy: f64,
+    pub cwz: f64,
     pub n: u32,
     pub cap: u32,
     /// Write the per-slot results (the last step of a call).
@@ -116,7 +120,11 @@ pub struct Params {
     pub trace_every: u32,
     pub max_iterations: u32,
     pub rebuild_always: u32,
-    pub pad: u32,
+    /// Cells of the grid along x, y, z.
+    pub ncx: u32,
+    pub ncy: u32,
+    pub ncz: u32,
+    pub pad: [u32; 2],
 }
 
 impl Params {
@@ -124,9 +132,9 @@ impl Params {
     lx: f64, ly: f64, lz: f64, offset: f64, dt: f64, half_dt: f64, dg: f64, rate: f64,
     spring_dt: f64, strain: f64, k_n: f64, k_t: f64, c_n: f64, c_t: f64, mu: f64, skin: f64,
     reach: f64, fire_tol: f64, fire_dt_max: f64, fire_dt_min: f64, fire_f_inc: f64, fire_f_dec: f64,
-    fire_alpha_start: f64, fire_f_alpha: f64,
+    fire_alpha_start: f64, fire_f_alpha: f64, cwx: f64, cwy: f64, cwz: f64,
     n: u32, cap: u32, record: u32, step: u32, n_delay: u32, n_negative_max: u32, trace_every: u32,
-    max_iterations: u32, rebuild_always: u32, pad: u32,
+    max_iterations: u32, rebuild_always: u32, ncx: u32, ncy: u32, ncz: u32, pad0: u32, pad1: u32,
 }
 ";
 }
@@ -233,6 +241,9 @@ pub struct Pipelines {
     pub kick_drift: wgpu::ComputePipeline,
     pub kick: wgpu::ComputePipeline,
     pub decide: wgpu::ComputePipeline,
+    pub bin_count: wgpu::ComputePipeline,
+    pub bin_scan: wgpu::ComputePipeline,
+    pub bin_fill: wgpu::ComputePipeline,
     pub build: wgpu::ComputePipeline,
     pub commit: wgpu::ComputePipeline,
     pub forces: wgpu::ComputePipeline,
@@ -325,6 +336,9 @@ impl Pipelines {
             kick_drift: make("kick_drift"),
             kick: make("kick"),
             decide: make("decide"),
+            bin_count: make("bin_count"),
+            bin_scan: make("bin_scan"),
+            bin_fill: make("bin_fill"),
             build: make("build"),
             commit: make("commit"),
             forces: make("forces"),
@@ -361,7 +375,7 @@ mod tests {
 
     #[test]
     fn the_uniform_block_has_the_size_the_shader_expects() {
-        // 24 f64 and 10 u32, no padding
-        assert_eq!(std::mem::size_of::<Params>(), 24 * 8 + 10 * 4);
+        // 27 f64 and 14 u32, no padding
+        assert_eq!(std::mem::size_of::<Params>(), 27 * 8 + 14 * 4);
     }
 }

@@ -96,6 +96,8 @@ struct DeviceState {
     params_entries: usize,
     bind_group: wgpu::BindGroup,
     indirect_group: wgpu::BindGroup,
+    /// The neighbour build's cell grid: cells and widths along x, y, z.
+    grid: ([u32; 3], [f64; 3]),
     /// Image counts at upload; the device counts crossings since.
     y_base: Vec<i64>,
     /// `ctlu[BUILDS]` already added to the counters.
@@ -294,8 +296,16 @@ impl GpuBackend {
         let slots = g.storage("slots", &vec![0.0f64; SW * n * cap], none);
         let ctl_buf = g.storage("ctl", &ctl_init, none);
         let ctlu_buf = g.storage("ctlu", &ctlu_init, none);
-        let indirect = g.storage("indirect", &[0u32, 1, 1, 0], wgpu::BufferUsages::INDIRECT);
+        let indirect = g.storage("indirect", &[0u32, 1, 1, 0, 1, 1], wgpu::BufferUsages::INDIRECT);
         let trace = g.storage("trace", &vec![0.0f64; 2 * trace_entries], none);
+        // centre cells at least as wide as the largest centre distance of a listed pair
+        let reach = max_listed_centre_distance(&segments, skin);
+        let l = [c.bx.lengths.x, c.bx.lengths.y, c.bx.lengths.z];
+        let cells_along = l.map(|e| ((e / reach).floor() as u32).max(1));
+        let grid = (cells_along, [l[0] / cells_along[0] as f64, l[1] / cells_along[1] as f64, l[2] / cells_along[2] as f64]);
+        let cell_total = cells_along.iter().map(|&k| k as usize).product::<usize>();
+        let cell_atomics = g.storage("cell atomics", &vec![0u32; 2 * cell_total], none);
+        let cells = g.storage("cells", &vec![0u32; cell_total + 1 + n], none);
         let params_entries = self.options.steps_per_submit.max(2) as usize;
         let params = g.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("params"),
@@ -321,6 +331,8 @@ impl GpuBackend {
             &ctl_buf,
             &ctlu_buf,
             &trace,
+            &cell_atomics,
+            &cells,
         ];
         let mut entries = vec![wgpu::BindGroupEntry {
             binding: 0,
@@ -364,6 +376,7 @@ impl GpuBackend {
             params_entries,
             bind_group,
             indirect_group,
+            grid,
             y_base: st.y_images.clone(),
             builds_seen: 0,
         });
@@ -478,6 +491,12 @@ impl GpuBackend {
             n: d.n as u32,
             cap: d.cap as u32,
             rebuild_always: self.options.cpu.rebuild_every_step as u32,
+            ncx: d.grid.0[0],
+            ncy: d.grid.0[1],
+            ncz: d.grid.0[2],
+            cwx: d.grid.1[0],
+            cwy: d.grid.1[1],
+            cwz: d.grid.1[2],
             ..Default::default()
         }
     }
@@ -557,10 +576,7 @@ impl GpuBackend {
                     pass.set_bind_group(0, &d.bind_group, &[(k * self.stride) as u32]);
                     per_particle(&mut pass, &p.kick_drift, n);
                     decide(&mut pass, &p.decide, d);
-                    pass.set_pipeline(&p.build);
-                    pass.dispatch_workgroups_indirect(&d.indirect, 0);
-                    pass.set_pipeline(&p.commit);
-                    pass.dispatch_workgroups_indirect(&d.indirect, 0);
+                    rebuild(&mut pass, p, d);
                     per_particle(&mut pass, &p.forces, n);
                     single(&mut pass, &p.totals);
                     per_particle(&mut pass, &p.kick, n);
@@ -665,10 +681,7 @@ impl GpuBackend {
                     single(&mut pass, &p.fire_mix);
                     per_particle(&mut pass, &p.fire_move, n);
                     decide(&mut pass, &p.decide, d);
-                    pass.set_pipeline(&p.build);
-                    pass.dispatch_workgroups_indirect(&d.indirect, 0);
-                    pass.set_pipeline(&p.commit);
-                    pass.dispatch_workgroups_indirect(&d.indirect, 0);
+                    rebuild(&mut pass, p, d);
                     per_particle(&mut pass, &p.forces, n);
                 }
                 if iterations == 0 {
@@ -743,6 +756,14 @@ fn initial_status() -> Vec<u32> {
 fn per_particle(pass: &mut wgpu::ComputePass<'_>, pipeline: &wgpu::ComputePipeline, n: u32) {
     pass.set_pipeline(pipeline);
     pass.dispatch_workgroups(n.div_ceil(WG), 1, 1);
+}
+
+/// The neighbour build, dispatched indirectly: no work unless `decide` asked for it.
+fn rebuild(pass: &mut wgpu::ComputePass<'_>, p: &Pipelines, d: &DeviceState) {
+    for (pipeline, offset) in [(&p.bin_count, 0), (&p.bin_scan, 12), (&p.bin_fill, 0), (&p.build, 0), (&p.commit, 0)] {
+        pass.set_pipeline(pipeline);
+        pass.dispatch_workgroups_indirect(&d.indirect, offset);
+    }
 }
 
 fn decide(pass: &mut wgpu::ComputePass<'_>, pipeline: &wgpu::ComputePipeline, d: &DeviceState) {
