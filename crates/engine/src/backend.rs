@@ -78,8 +78,9 @@ pub trait Backend {
 
     fn forces(&self) -> ForceSnapshot;
     fn counters(&self) -> WorkCounters;
-    /// Wall seconds the host spent driving a device (preparing and encoding steps), where there is a
-    /// device; `None` for a backend that computes on the host.
+    /// Wall seconds the host spent driving a device (computing the steps' uniform blocks and encoding
+    /// them; not the submits, nor waiting), where there is a device; `None` for a backend that computes on
+    /// the host.
     fn host_seconds(&self) -> Option<Real> {
         None
     }

@@ -123,7 +123,7 @@ pub struct GpuBackend {
     min_cap: usize,
     stride: u64,
     counters: WorkCounters,
-    /// Wall seconds the host spent preparing and encoding steps (not waiting for the device).
+    /// Wall seconds the host spent computing uniform blocks and encoding steps (not submitting or waiting).
     host_seconds: Real,
 }
 
@@ -582,8 +582,11 @@ impl GpuBackend {
                     per_particle(&mut pass, &p.kick, n);
                 }
             }
-            self.gpu.queue.submit([encoder.finish()]);
+            let commands = encoder.finish();
+            // the host's own cost: the uniform blocks and the encoding (a software adapter such as
+            // lavapipe runs the work inside submit, which is device time)
             self.host_seconds += host_start.elapsed().as_secs_f64();
+            self.gpu.queue.submit([commands]);
             done += chunk;
         }
         let status = self.status();
