@@ -70,7 +70,8 @@ impl JsonSchema for Number {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum BackendChoice {
-    /// The GPU where one with what the scene needs exists, else the CPU.
+    /// The GPU backend on a hardware GPU with SHADER_F64 where there is one, else the CPU (a software
+    /// adapter such as lavapipe is never chosen automatically).
     #[default]
     Auto,
     Cpu,
