@@ -210,7 +210,6 @@ impl GpuBackend {
         let m = self.mirror.get_mut();
         let st = m.export_state();
         let forces = m.forces();
-        let virial = m.totals.virial_xy;
         let c = &st.configuration;
         let n = c.len();
         let segments: Vec<Segment> = (0..n)
@@ -240,6 +239,8 @@ impl GpuBackend {
         }
         let mut springs = vec![0.0f64; if st.has_springs { 3 * n * cap } else { 0 }];
         let mut refs = vec![-1.0f64; if st.has_reference { n * cap } else { 0 }];
+        // the last evaluation of every contact, in its canonical slot (as a step records it)
+        let mut slots = vec![0.0f64; SW * n * cap];
         for e in &st.contacts {
             for (a, b) in [(e.i, e.j), (e.j, e.i)] {
                 let k = full[a as usize].binary_search(&b).map_err(|_| {
@@ -251,6 +252,13 @@ impl GpuBackend {
                 }
                 if st.has_reference && !e.reference_overlap.is_nan() {
                     refs[s] = e.reference_overlap;
+                }
+                if a == e.i && e.in_contact {
+                    let o = SW * s;
+                    for (v, x) in [e.force, e.tangential_force, e.torque_i, e.torque_j].iter().enumerate() {
+                        slots[o + 3 * v..o + 3 * v + 3].copy_from_slice(&[x.x, x.y, x.z]);
+                    }
+                    slots[o + 12] = (1 + 2 * e.sliding as u32) as f64;
                 }
             }
         }
@@ -271,7 +279,6 @@ impl GpuBackend {
             ft[6 * i..6 * i + 6].copy_from_slice(&[f.x, f.y, f.z, t.x, t.y, t.z]);
         }
         let mut ctl_init = vec![0.0f64; ctl::LEN];
-        ctl_init[ctl::VIRIAL] = virial;
         ctl_init[ctl::WORK] = st.energy.work;
         ctl_init[ctl::VISCOUS] = st.energy.viscous_dissipation;
         ctl_init[ctl::COULOMB] = st.energy.coulomb_dissipation;
@@ -293,7 +300,7 @@ impl GpuBackend {
         let new_springs = g.storage("new_springs", &springs, none);
         let new_refs = g.storage("new_refs", &refs, none);
         let rowsum = g.storage("rowsum", &vec![0.0f64; RW * n], none);
-        let slots = g.storage("slots", &vec![0.0f64; SW * n * cap], none);
+        let slots = g.storage("slots", &slots, none);
         let ctl_buf = g.storage("ctl", &ctl_init, none);
         let ctlu_buf = g.storage("ctlu", &ctlu_init, none);
         let indirect = g.storage("indirect", &[0u32, 1, 1, 0, 1, 1], wgpu::BufferUsages::INDIRECT);
@@ -382,7 +389,27 @@ impl GpuBackend {
         });
         self.device_valid = true;
         self.counters.neighbour_builds += 1;
+        self.resume_virial(st.law.kind().map_err(EngineError::InvalidLaw)?, skin);
         Ok(())
+    }
+
+    /// The total virial of the uploaded contacts, reduced on the device (see `resume_rows`).
+    fn resume_virial(&mut self, law: LawKind, skin: Real) {
+        let d = self.dev.as_ref().expect("device state");
+        let variant = Variant { law, shear: false, springs: d.springs, reference: d.reference };
+        let n = d.n as u32;
+        let params = self.base_params(&self.mirror.borrow().law, skin);
+        self.write_params(&[params]);
+        self.pipelines(variant);
+        let (p, d) = (&self.pipelines[&variant], self.dev.as_ref().expect("device state"));
+        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_bind_group(0, &d.bind_group, &[0]);
+            per_particle(&mut pass, &p.resume_rows, n);
+            single(&mut pass, &p.totals);
+        }
+        self.gpu.queue.submit([encoder.finish()]);
     }
 
     /// Rebuild the mirror from the device (after `at_rest`: FIRE, so velocities are zero).

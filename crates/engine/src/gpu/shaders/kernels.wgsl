@@ -569,6 +569,33 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>) {
     rowsum[o + ROW_RATIO] = ratio;
 }
 
+// After an upload: each row's virial from the recorded forces of its contacts, formed as `forces` forms
+// it, so that `totals` (with dt = dgamma = 0) gives the device's own total for the work integral's next
+// trapezoid (a host sum would differ in the last bits, and a resumed run would not continue exactly).
+@compute @workgroup_size(WG)
+fn resume_rows(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if i >= p.n {
+        return;
+    }
+    let base = i * p.cap;
+    var virial = 0.0lf;
+    for (var k = 0u; k < min(count[i], p.cap); k++) {
+        let j = nbr[base + k];
+        let s = base + k;
+        if j > i && (u32(slots[SW * s + 12u]) & 1u) != 0u {
+            let d = minimum_image(v3(RS * i) - v3(RS * j));
+            virial += slots[SW * s] * d.y;
+        }
+    }
+    let o = RW * i;
+    rowsum[o + ROW_VIRIAL] = virial;
+    rowsum[o + ROW_VISCOUS] = 0.0lf;
+    rowsum[o + ROW_COULOMB] = 0.0lf;
+    rowsum[o + ROW_ELASTIC] = 0.0lf;
+    rowsum[o + ROW_RATIO] = 0.0lf;
+}
+
 // Totals of one dynamics step, and the energy budget: W -= (V_before + V) dgamma / 2 (trapezoid in
 // strain), viscous += P dt, Coulomb += loss. Flags the step where backbones cross or the stress is not finite.
 @compute @workgroup_size(REDUCE_WG)
