@@ -54,7 +54,7 @@ fn report(a: &wgpu::Adapter) -> AdapterReport {
         driver: format!("{} {}", i.driver, i.driver_info).trim().to_string(),
         shader_f64: a.features().contains(wgpu::Features::SHADER_F64),
         max_storage_buffers_per_stage: l.max_storage_buffers_per_shader_stage,
-        max_storage_buffer_binding_size: l.max_storage_buffer_binding_size as u64,
+        max_storage_buffer_binding_size: l.max_storage_buffer_binding_size,
         max_compute_workgroup_size_x: l.max_compute_workgroup_size_x,
     }
 }

@@ -658,7 +658,7 @@ impl GpuBackend {
             (m.law, o.skin.unwrap_or(m.options.skin.max(1.0)), m.history.has_springs())
         };
         let dt_unit = stability_limit(&ContactParameters::elastic(), &self.shapes);
-        let trace_entries = if o.trace_every > 0 { (o.max_iterations / o.trace_every + 2) as usize } else { 0 };
+        let trace_entries = o.max_iterations.checked_div(o.trace_every).map_or(0, |k| (k + 2) as usize);
         self.upload(skin, true, trace_entries)?;
         let d = self.dev.as_ref().expect("device state");
         let reference = d.reference;

@@ -196,11 +196,42 @@ fn kick(@builtin(global_invocation_id) gid: vec3<u32>) {
 // ---------------------------------------------------------------------------------------------------
 // neighbour list: decide (one workgroup), build and commit (indirect dispatch)
 
-fn tree_max(t: u32) {
+const SUM: u32 = 0u;
+const MAX: u32 = 1u;
+
+fn combine(a: f64, b: f64, op: u32) -> f64 {
+    if op == MAX {
+        return max(a, b);
+    }
+    return a + b;
+}
+
+// Sums or maxima (ops) over particles of four row fields into red..red4[0], in a fixed order: each
+// thread takes particles t, t + REDUCE_WG, ..., then `tree`. Nothing is read when `live` is false.
+fn reduce_rows(t: u32, fields: vec4<u32>, ops: vec4<u32>, live: bool) {
+    var acc = vec4<f64>(0.0lf, 0.0lf, 0.0lf, 0.0lf);
+    for (var i = t; i < select(0u, p.n, live); i += REDUCE_WG) {
+        for (var k = 0u; k < 4u; k++) {
+            acc[k] = combine(acc[k], rowsum[RW * i + fields[k]], ops[k]);
+        }
+    }
+    red[t] = acc.x;
+    red2[t] = acc.y;
+    red3[t] = acc.z;
+    red4[t] = acc.w;
+    workgroupBarrier();
+    tree(t, ops);
+}
+
+// Fixed-order tree over the workgroup's partial results in red..red4, each combined by its op (SUM or
+// MAX); the result is in element 0. Called by every thread of the workgroup.
+fn tree(t: u32, ops: vec4<u32>) {
     for (var s = REDUCE_WG / 2u; s > 0u; s >>= 1u) {
         if t < s {
-            red[t] = max(red[t], red[t + s]);
-            red2[t] = max(red2[t], red2[t + s]);
+            red[t] = combine(red[t], red[t + s], ops.x);
+            red2[t] = combine(red2[t], red2[t + s], ops.y);
+            red3[t] = combine(red3[t], red3[t + s], ops.z);
+            red4[t] = combine(red4[t], red4[t + s], ops.w);
         }
         workgroupBarrier();
     }
@@ -230,8 +261,10 @@ fn decide(@builtin(local_invocation_id) lid: vec3<u32>) {
     }
     red[t] = moved;
     red2[t] = bad;
+    red3[t] = 0.0lf;
+    red4[t] = 0.0lf;
     workgroupBarrier();
-    tree_max(t);
+    tree(t, vec4<u32>(MAX, MAX, MAX, MAX));
     if t == 0u {
         let strained = abs(p.strain - ctl[CTL_STRAIN_AT_BUILD]) * (p.reach + p.skin);
         let rebuild = !stop && (p.rebuild_always != 0u || 2.0lf * red[0] + strained >= p.skin);
@@ -602,30 +635,7 @@ fn resume_rows(@builtin(global_invocation_id) gid: vec3<u32>) {
 fn totals(@builtin(local_invocation_id) lid: vec3<u32>) {
     let t = lid.x;
     let stop = halted();
-    var a = 0.0lf;
-    var b = 0.0lf;
-    var c = 0.0lf;
-    var r = 0.0lf;
-    for (var i = t; i < select(p.n, 0u, stop); i += REDUCE_WG) {
-        a += rowsum[RW * i + ROW_VIRIAL];
-        b += rowsum[RW * i + ROW_VISCOUS];
-        c += rowsum[RW * i + ROW_COULOMB];
-        r = max(r, rowsum[RW * i + ROW_RATIO]);
-    }
-    red[t] = a;
-    red2[t] = b;
-    red3[t] = c;
-    red4[t] = r;
-    workgroupBarrier();
-    for (var s = REDUCE_WG / 2u; s > 0u; s >>= 1u) {
-        if t < s {
-            red[t] += red[t + s];
-            red2[t] += red2[t + s];
-            red3[t] += red3[t + s];
-            red4[t] = max(red4[t], red4[t + s]);
-        }
-        workgroupBarrier();
-    }
+    reduce_rows(t, vec4<u32>(ROW_VIRIAL, ROW_VISCOUS, ROW_COULOMB, ROW_RATIO), vec4<u32>(SUM, SUM, SUM, MAX), !stop);
     if t == 0u && !stop {
         let virial = red[0];
         ctl[CTL_WORK] -= 0.5lf * (ctl[CTL_VIRIAL] + virial) * p.dg;
@@ -666,15 +676,9 @@ fn fire_check(@builtin(local_invocation_id) lid: vec3<u32>) {
     red[t] = mf;
     red2[t] = mt;
     red3[t] = e;
+    red4[t] = 0.0lf;
     workgroupBarrier();
-    for (var s = REDUCE_WG / 2u; s > 0u; s >>= 1u) {
-        if t < s {
-            red[t] = max(red[t], red[t + s]);
-            red2[t] = max(red2[t], red2[t + s]);
-            red3[t] += red3[t + s];
-        }
-        workgroupBarrier();
-    }
+    tree(t, vec4<u32>(MAX, MAX, SUM, SUM));
     if t == 0u && !stop {
         let iteration = atomicLoad(&ctlu[CU_FIRE_ITERATION]);
         ctl[CTL_MAX_FORCE] = red[0];
@@ -710,18 +714,7 @@ fn fire_power(@builtin(global_invocation_id) gid: vec3<u32>) {
 fn fire_control(@builtin(local_invocation_id) lid: vec3<u32>) {
     let t = lid.x;
     let stop = fire_done();
-    var s = 0.0lf;
-    for (var i = t; i < select(p.n, 0u, stop); i += REDUCE_WG) {
-        s += rowsum[RW * i + ROW_POWER];
-    }
-    red[t] = s;
-    workgroupBarrier();
-    for (var w = REDUCE_WG / 2u; w > 0u; w >>= 1u) {
-        if t < w {
-            red[t] += red[t + w];
-        }
-        workgroupBarrier();
-    }
+    reduce_rows(t, vec4<u32>(ROW_POWER, ROW_POWER, ROW_POWER, ROW_POWER), vec4<u32>(SUM, SUM, SUM, SUM), !stop);
     if t == 0u && !stop {
         let power = red[0];
         // the control's own count of earlier calls (FireControl::iteration)
@@ -785,30 +778,7 @@ fn fire_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
 fn fire_mix(@builtin(local_invocation_id) lid: vec3<u32>) {
     let t = lid.x;
     let stop = fire_done();
-    var a = 0.0lf;
-    var b = 0.0lf;
-    var c = 0.0lf;
-    var d = 0.0lf;
-    for (var i = t; i < select(p.n, 0u, stop); i += REDUCE_WG) {
-        a += rowsum[RW * i + ROW_V2];
-        b += rowsum[RW * i + ROW_F2];
-        c += rowsum[RW * i + ROW_L2];
-        d += rowsum[RW * i + ROW_T2];
-    }
-    red[t] = a;
-    red2[t] = b;
-    red3[t] = c;
-    red4[t] = d;
-    workgroupBarrier();
-    for (var s = REDUCE_WG / 2u; s > 0u; s >>= 1u) {
-        if t < s {
-            red[t] += red[t + s];
-            red2[t] += red2[t + s];
-            red3[t] += red3[t + s];
-            red4[t] += red4[t + s];
-        }
-        workgroupBarrier();
-    }
+    reduce_rows(t, vec4<u32>(ROW_V2, ROW_F2, ROW_L2, ROW_T2), vec4<u32>(SUM, SUM, SUM, SUM), !stop);
     if t == 0u && !stop {
         let alpha = ctl[CTL_FIRE_ALPHA];
         var mix_v = 0.0lf;
