@@ -78,6 +78,18 @@ impl Job {
         rodpack_engine::contact::ContactParameters { k_n: r("k_n"), k_t: r("k_t"), c_n: r("c_n"), c_t: r("c_t"), mu: r("mu") }
     }
 
+    /// The fixed time step of a shear job on rods of aspect ratio `alpha`: `time_step`, or
+    /// `time_step_over_default` times the law's default step, or `time_step_over_limit` times its stability
+    /// limit; `None`: the default step.
+    pub fn time_step(&self, alpha: f64) -> Option<f64> {
+        use rodpack_engine::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
+        let shapes = &[Shape::with_aspect_ratio(SMALL_DIAMETER, alpha), Shape::with_aspect_ratio(LARGE_DIAMETER, alpha)];
+        let law = self.law();
+        self.real("time_step")
+            .or_else(|| self.real("time_step_over_default").map(|f| f * rodpack_engine::time_step::default_time_step(&law, shapes)))
+            .or_else(|| self.real("time_step_over_limit").map(|f| f * rodpack_engine::time_step::stability_limit(&law, shapes)))
+    }
+
     pub fn real(&self, key: &str) -> Option<f64> {
         match self.parameters.get(key)? {
             Value::Real(v) => Some(*v),
@@ -119,19 +131,21 @@ pub fn expand(spec: &CampaignSpec) -> Vec<Job> {
     }
     let law = &spec.law;
     let k_n = law.k_n.unwrap_or(1.0);
-    let k_t = law.k_t.unwrap_or(2.0 / 7.0 * k_n);
+    let k_ts = law.k_t.as_ref().map(|k| k.values()).unwrap_or_else(|| vec![2.0 / 7.0 * k_n]);
     let c_n = law.c_n.unwrap_or(0.5);
     let c_ts = law.c_t.as_ref().map(|c| c.values()).unwrap_or_else(|| vec![0.1 * c_n]);
     let mut laws = Vec::new();
     for mu in law.mu.values() {
         for &c_t in &c_ts {
-            laws.push(BTreeMap::from([
-                ("k_n".to_string(), Value::Real(k_n)),
-                ("k_t".to_string(), Value::Real(k_t)),
-                ("c_n".to_string(), Value::Real(c_n)),
-                ("c_t".to_string(), Value::Real(c_t)),
-                ("mu".to_string(), Value::Real(mu.0)),
-            ]));
+            for &k_t in &k_ts {
+                laws.push(BTreeMap::from([
+                    ("k_n".to_string(), Value::Real(k_n)),
+                    ("k_t".to_string(), Value::Real(k_t)),
+                    ("c_n".to_string(), Value::Real(c_n)),
+                    ("c_t".to_string(), Value::Real(c_t)),
+                    ("mu".to_string(), Value::Real(mu.0)),
+                ]));
+            }
         }
     }
     let mut shear = Vec::new();
@@ -148,7 +162,27 @@ pub fn expand(spec: &CampaignSpec) -> Vec<Job> {
                 m
             };
             match protocol {
-                ProtocolGrid::Ramp { strain_rate, final_strain, final_strain_per_mu, sampling, time_step } => {
+                ProtocolGrid::Ramp {
+                    strain_rate,
+                    final_strain,
+                    final_strain_per_mu,
+                    sampling,
+                    time_step,
+                    time_step_over_default,
+                    time_step_over_limit,
+                } => {
+                    // one entry per time step: absolute, relative to the default or to the limit, or the default
+                    let mut steps: Vec<Option<(&str, f64)>> = Vec::new();
+                    for (key, values) in [
+                        ("time_step", time_step),
+                        ("time_step_over_default", time_step_over_default),
+                        ("time_step_over_limit", time_step_over_limit),
+                    ] {
+                        steps.extend(values.iter().flat_map(|v| v.values()).map(|v| Some((key, v))));
+                    }
+                    if steps.is_empty() {
+                        steps.push(None);
+                    }
                     for l in &laws {
                         for &rate in &strain_rate.values() {
                             let mu = match l["mu"] {
@@ -161,16 +195,18 @@ pub fn expand(spec: &CampaignSpec) -> Vec<Job> {
                                 (None, None) => vec![],
                             };
                             for f in finals {
-                                let mut extra = vec![("strain_rate", Value::Real(rate)), ("final_strain", Value::Real(f))];
-                                if let Some(s) = sampling {
-                                    extra.push(("smallest_strain", Value::Real(s.smallest_strain)));
-                                    extra.push(("per_decade", Value::Int(s.per_decade as u64)));
-                                    extra.push(("linear", Value::Int(s.linear as u64)));
+                                for step in &steps {
+                                    let mut extra = vec![("strain_rate", Value::Real(rate)), ("final_strain", Value::Real(f))];
+                                    if let Some(s) = sampling {
+                                        extra.push(("smallest_strain", Value::Real(s.smallest_strain)));
+                                        extra.push(("per_decade", Value::Int(s.per_decade as u64)));
+                                        extra.push(("linear", Value::Int(s.linear as u64)));
+                                    }
+                                    if let Some((key, v)) = step {
+                                        extra.push((key, Value::Real(*v)));
+                                    }
+                                    shear.push(Job::new(JobKind::Ramp, with(&extra, Some(l)), Some(packing.id.clone())));
                                 }
-                                if let Some(dt) = time_step {
-                                    extra.push(("time_step", Value::Real(*dt)));
-                                }
-                                shear.push(Job::new(JobKind::Ramp, with(&extra, Some(l)), Some(packing.id.clone())));
                             }
                         }
                     }

@@ -4,7 +4,7 @@
 //! reading and checking a file with errors that name the file, line, column and key ([`load`]), grid
 //! expansion and job identity ([`jobs`]), the plan a user reviews before running ([`plan`]), the HDF5
 //! store written in whole generations ([`store`], layout in `schemas/results.md`), and the sequential
-//! runner with ramp checkpoints and resume ([`run`]).
+//! runner with ramp checkpoints and resume ([`run`]), and the report of accuracy against cost ([`report`]).
 //! Still to come (see the campaign issue): several workers, claims, shards and Slurm arrays, progress
 //! bars and per-job logs.
 //!
@@ -27,6 +27,7 @@ pub mod claim;
 pub mod jobs;
 pub mod load;
 pub mod plan;
+pub mod report;
 pub mod run;
 pub mod spec;
 pub mod store;

@@ -93,15 +93,40 @@ fn check(file: &str, text: &str, spec: &CampaignSpec) -> Result<(), SpecError> {
             return fail("c_t", format!("{c} must be non-negative and finite"));
         }
     }
+    for k in spec.law.k_t.iter().flat_map(|k| k.values()) {
+        if !(k >= 0.0 && k.is_finite()) {
+            return fail("k_t", format!("{k} must be non-negative and finite"));
+        }
+    }
     if spec.protocols.is_empty() {
         return fail("protocols", "the list is empty: give at least one of ramp, oscillate, quasistatic".into());
     }
     for protocol in &spec.protocols {
         match protocol {
-            ProtocolGrid::Ramp { strain_rate, final_strain, final_strain_per_mu, .. } => {
+            ProtocolGrid::Ramp {
+                strain_rate,
+                final_strain,
+                final_strain_per_mu,
+                time_step,
+                time_step_over_default,
+                time_step_over_limit,
+                ..
+            } => {
                 for r in strain_rate.values() {
                     if !(r > 0.0 && r.is_finite()) {
                         return fail("strain_rate", format!("{r} must be positive"));
+                    }
+                }
+                for (key, values) in [
+                    ("time_step", time_step),
+                    ("time_step_over_default", time_step_over_default),
+                    ("time_step_over_limit", time_step_over_limit),
+                ] {
+                    if let Some(v) = values.iter().flat_map(|v| v.values()).find(|v| !(*v > 0.0 && v.is_finite())) {
+                        return fail(
+                            key,
+                            format!("{v} must be positive (a step above the stability limit is refused when the job starts)"),
+                        );
                     }
                 }
                 match (final_strain, final_strain_per_mu) {

@@ -59,7 +59,7 @@ pub fn calibrate() -> f64 {
 fn estimated_steps(job: &Job, packing: &Job) -> u64 {
     let alpha = packing.real("alpha").unwrap_or(0.0);
     let shapes = [Shape::with_aspect_ratio(SMALL_DIAMETER, alpha), Shape::with_aspect_ratio(LARGE_DIAMETER, alpha)];
-    let dt = || job.real("time_step").unwrap_or_else(|| default_time_step(&job.law(), &shapes));
+    let dt = || job.time_step(alpha).unwrap_or_else(|| default_time_step(&job.law(), &shapes));
     match job.kind {
         JobKind::Packing => ASSUMED_FIRE_ITERATIONS,
         JobKind::Ramp => (job.real("final_strain").unwrap_or(0.0) / (job.real("strain_rate").unwrap_or(1.0) * dt())).ceil() as u64,

@@ -53,6 +53,8 @@ pub struct RunOptions {
     pub progress: Option<ProgressSink>,
     /// Set (by Ctrl-C) to stop: a running ramp writes a checkpoint at its next sample and the run ends.
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Debug switch: let fixed time steps above the stability limit through (to see such a run caught).
+    pub unchecked_time_step: bool,
 }
 
 impl Default for RunOptions {
@@ -66,6 +68,7 @@ impl Default for RunOptions {
             workers: 1,
             progress: None,
             stop: None,
+            unchecked_time_step: false,
         }
     }
 }
@@ -100,6 +103,7 @@ fn cost_record(cost: &Cost, ind: &ErrorIndicators, rec: &mut JobRecord) {
     rec.cost.insert("steps".into(), cost.steps as f64);
     rec.cost.insert("particle_steps_per_second".into(), cost.particle_steps_per_second);
     rec.cost.insert("threads".into(), cost.threads as f64);
+    rec.cost.insert("time_step".into(), cost.time_step);
     rec.cost_text.insert("backend".into(), cost.backend.clone());
     rec.cost_text.insert("device".into(), cost.device.clone());
     rec.cost_text.insert("precision".into(), cost.precision.clone());
@@ -107,6 +111,8 @@ fn cost_record(cost: &Cost, ind: &ErrorIndicators, rec: &mut JobRecord) {
     rec.indicators.insert("max_overlap_ratio".into(), ind.max_overlap_ratio);
     rec.indicators.insert("time_step_over_limit".into(), ind.time_step_over_limit);
     rec.indicators.insert("fire_residual".into(), ind.fire_residual.unwrap_or(f64::NAN));
+    rec.indicators.insert("momentum_per_particle".into(), ind.momentum_per_particle);
+    rec.warnings = ind.warnings();
 }
 
 /// The observables of MODEL.md as one series each.
@@ -274,24 +280,17 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
     };
     let stopping = || opts.stop.as_ref().is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed));
     let jobs = crate::jobs::expand(&campaign.spec);
+    let alpha_of = |job: &Job| jobs.iter().find(|p| job.depends_on.as_ref() == Some(&p.id)).and_then(|p| p.real("alpha")).unwrap_or(0.0);
     let summary = std::sync::Mutex::new(RunSummary::default());
     let samples_left = std::sync::Mutex::new(opts.stop_after_samples);
     let workers = opts.workers.max(1);
     // the cores are shared out between the workers
     let threads = if opts.threads == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { opts.threads };
-    let cpu = CpuOptions { threads: (threads / workers).max(1), ..Default::default() };
+    let cpu = CpuOptions { threads: (threads / workers).max(1), unchecked_time_step: opts.unchecked_time_step, ..Default::default() };
     let index_lock = std::sync::Mutex::new(());
-    let hash = spec_hash(&campaign.text);
     let write_index = |store: &Store| -> Result<(), StoreError> {
         let _one_at_a_time = index_lock.lock().unwrap();
-        let rows: Vec<(Status, BTreeMap<String, f64>)> = jobs
-            .iter()
-            .map(|j| {
-                let status = store.read(&j.id).map(|r| r.0).unwrap_or(Status::Pending);
-                (status, read_results(store, &j.id))
-            })
-            .collect();
-        store.write_index(&campaign.spec.name, &campaign.text, &hash, &jobs, &rows)
+        write_index(campaign, store, &jobs)
     };
     let shard_of = shards(&jobs, opts.shard.map(|s| s.1).unwrap_or(1));
     let interrupted = std::sync::atomic::AtomicBool::new(false);
@@ -378,7 +377,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                 };
                 let spec = RampSpec {
                     sampling,
-                    time_step: job.real("time_step"),
+                    time_step: job.time_step(alpha_of(job)),
                     ..RampSpec::new(job.law(), job.real("strain_rate").unwrap(), job.real("final_strain").unwrap())
                 };
                 let Some((b, run)) = sampled(&ctx, job, &checkpoint, |b| RampRun::start(b, spec).map_err(|e| e.to_string()))? else {
@@ -442,6 +441,9 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
             Ok(Some(rec)) => {
                 store.write_job(job, &rec)?;
                 count(&|s| s.done += 1);
+                for w in &rec.warnings {
+                    log(&format!("{} {}: warning: {w}", job.kind, job.id));
+                }
                 log(&format!("{} {}: done", job.kind, job.id));
             }
             Ok(None) => {
@@ -491,20 +493,11 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
     Ok(summary.into_inner().unwrap())
 }
 
-/// The `/results` numbers of a job file (empty if none).
-pub fn read_results(store: &Store, id: &str) -> BTreeMap<String, f64> {
-    let path = store.job_path(id);
-    let mut out = BTreeMap::new();
-    if let Ok(f) = hdf5::File::open(&path) {
-        if let Ok(g) = f.group("results") {
-            for name in g.attr_names().unwrap_or_default() {
-                if let Ok(v) = g.attr(&name).and_then(|a| a.read_scalar::<f64>()) {
-                    out.insert(name, v);
-                }
-            }
-        }
-    }
-    out
+/// Rewrite `campaign.h5` from the job files: the spec, every job's status and headline results, the links.
+pub fn write_index(campaign: &Campaign, store: &Store, jobs: &[Job]) -> Result<(), StoreError> {
+    let rows: Vec<(Status, BTreeMap<String, f64>)> =
+        jobs.iter().map(|j| (store.read(&j.id).map(|r| r.0).unwrap_or(Status::Pending), store.read_results(&j.id))).collect();
+    store.write_index(&campaign.spec.name, &campaign.text, &spec_hash(&campaign.text), jobs, &rows)
 }
 
 /// Status of every job: `(job, status, diagnosis)`.

@@ -133,7 +133,7 @@ pub struct LawGrid {
     pub k_n: Option<f64>,
     /// Tangential stiffness (default `2/7 k_n`).
     #[serde(default)]
-    pub k_t: Option<f64>,
+    pub k_t: Option<OneOrMany<f64>>,
     /// Normal damping (default 0.5).
     #[serde(default)]
     pub c_n: Option<f64>,
@@ -162,9 +162,16 @@ pub enum ProtocolGrid {
         final_strain_per_mu: Option<f64>,
         #[serde(default)]
         sampling: Option<SamplingSpec>,
-        /// Fixed time step (default: the law's default step).
+        /// Fixed time steps (default: the law's default step). With `time_step_over_default` and
+        /// `time_step_over_limit`, every value of the three keys makes its own jobs.
         #[serde(default)]
-        time_step: Option<f64>,
+        time_step: Option<OneOrMany<f64>>,
+        /// Time steps as fractions of the law's default step (`0.25`: a quarter of it).
+        #[serde(default)]
+        time_step_over_default: Option<OneOrMany<f64>>,
+        /// Time steps as fractions of the law's stability limit (`0.9`).
+        #[serde(default)]
+        time_step_over_limit: Option<OneOrMany<f64>>,
     },
     /// `gamma_0 sin(omega t)`, for every law.
     Oscillate {

@@ -79,6 +79,8 @@ pub struct JobRecord {
     pub cost: BTreeMap<String, f64>,
     pub cost_text: BTreeMap<String, String>,
     pub indicators: BTreeMap<String, f64>,
+    /// Bounds of a healthy run the job crossed (`/indicators@warnings`, one per line; empty when none).
+    pub warnings: Vec<String>,
     /// `/series/<name>`.
     pub series: BTreeMap<String, Series>,
     /// `/packing/<name>`: row-major arrays with their shapes.
@@ -105,6 +107,29 @@ fn put_f64(loc: &hdf5::Location, name: &str, value: f64) -> hdf5::Result<()> {
 
 fn get_str(loc: &hdf5::Location, name: &str) -> Option<String> {
     loc.attr(name).ok()?.read_scalar::<VarLenUnicode>().ok().map(|s| s.as_str().to_string())
+}
+
+/// A column of `report.h5`.
+#[derive(Clone, Debug)]
+pub enum Column {
+    Numbers(Vec<f64>),
+    Text(Vec<String>),
+    /// Stored as `u8` 0/1 (h5py reads numbers; `.astype(bool)` for flags).
+    Flags(Vec<bool>),
+}
+
+/// The `f64` and the string attributes of a group.
+fn attrs(loc: &hdf5::Location) -> (BTreeMap<String, f64>, BTreeMap<String, String>) {
+    let (mut numbers, mut text) = (BTreeMap::new(), BTreeMap::new());
+    for name in loc.attr_names().unwrap_or_default() {
+        let Ok(a) = loc.attr(&name) else { continue };
+        if let Ok(v) = a.read_scalar::<f64>() {
+            numbers.insert(name, v);
+        } else if let Ok(v) = a.read_scalar::<VarLenUnicode>() {
+            text.insert(name, v.as_str().to_string());
+        }
+    }
+    (numbers, text)
 }
 
 /// Write a file by building it beside the target and renaming it over (see the module page).
@@ -149,6 +174,55 @@ impl Store {
         Ok((status, checkpoint))
     }
 
+    /// The `/results` numbers of a job file (empty if none).
+    pub fn read_results(&self, id: &str) -> BTreeMap<String, f64> {
+        hdf5::File::open(self.job_path(id)).ok().and_then(|f| f.group("results").ok().map(|g| attrs(&g).0)).unwrap_or_default()
+    }
+
+    /// Status, diagnosis and what the report needs of a job file (`None` if there is none or it is unreadable).
+    pub fn read_job_data(&self, id: &str) -> Option<(Status, String, crate::report::JobData)> {
+        let f = hdf5::File::open(self.job_path(id)).ok()?;
+        let status = Status::parse(&get_str(&f, "status").unwrap_or_default());
+        let group = |name: &str| f.group(name).ok().map(|g| attrs(&g)).unwrap_or_default();
+        let series = |name: &str| f.dataset(&format!("series/{name}")).and_then(|d| d.read_raw::<f64>()).unwrap_or_default();
+        let (cost, cost_text) = group("cost");
+        let (indicators, indicator_text) = group("indicators");
+        let data = crate::report::JobData {
+            results: group("results").0,
+            cost,
+            cost_text,
+            indicators,
+            warnings: indicator_text.get("warnings").cloned().unwrap_or_default(),
+            strain: series("strain"),
+            shear_stress: series("shear_stress"),
+        };
+        Some((status, get_str(&f, "diagnosis").unwrap_or_default(), data))
+    }
+
+    /// Write `report.h5`: one dataset per column, in the group `/report` of `campaign.h5` through its link.
+    pub fn write_report(&self, columns: &[(String, Column)]) -> Result<()> {
+        write_atomically(&self.root.join("report.h5"), |f| {
+            put_str(f, "description", "rodpack campaign report: cost and error of every finished job (schemas/results.md)")?;
+            for (name, col) in columns {
+                let name = name.as_str();
+                match col {
+                    Column::Numbers(v) => {
+                        f.new_dataset_builder().with_data(v.as_slice()).create(name)?;
+                    }
+                    Column::Text(v) => {
+                        let v: Vec<VarLenUnicode> = v.iter().map(|s| vlu(s)).collect();
+                        f.new_dataset_builder().with_data(v.as_slice()).create(name)?;
+                    }
+                    Column::Flags(v) => {
+                        let v: Vec<u8> = v.iter().map(|&b| b as u8).collect();
+                        f.new_dataset_builder().with_data(v.as_slice()).create(name)?;
+                    }
+                }
+            }
+            Ok(())
+        })
+    }
+
     /// Write a complete new generation of a job's file.
     pub fn write_job(&self, job: &Job, record: &JobRecord) -> Result<()> {
         let path = self.job_path(&job.id);
@@ -184,6 +258,7 @@ impl Store {
             for (k, v) in &record.indicators {
                 put_f64(&indicators, k, *v)?;
             }
+            put_str(&indicators, "warnings", &record.warnings.join("\n"))?;
             if !record.series.is_empty() {
                 let g = f.create_group("series")?;
                 for (k, s) in &record.series {
@@ -251,6 +326,9 @@ impl Store {
             let links = f.create_group("jobs")?;
             for j in jobs {
                 links.link_external(&format!("jobs/{}.h5", j.id), "/", &j.id)?;
+            }
+            if self.root.join("report.h5").exists() {
+                f.link_external("report.h5", "/", "report")?;
             }
             Ok(())
         })

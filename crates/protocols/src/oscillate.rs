@@ -2,7 +2,7 @@
 //! storage and loss moduli, the loop area and the dissipation the engine accumulated.
 
 use crate::analysis::{first_harmonic, loop_area};
-use crate::record::{check_energy_budget, invalid, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use crate::record::{check_energy_budget, invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
 use crate::sampled::SampledRun;
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
@@ -117,6 +117,7 @@ impl OscillateRun {
                 max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
                 time_step_over_limit: backend.time_step() / backend.stability_limit(),
                 fire_residual: None,
+                momentum_per_particle: momentum_per_particle(&samples, backend.particle_count()),
             },
             cost: self.meter.cost(backend),
             spec,

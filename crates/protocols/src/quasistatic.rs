@@ -2,7 +2,7 @@
 //! FIRE with the elastic law; the stress-strain line and `g_0`.
 
 use crate::analysis::{default_window, linear_modulus, ModulusFit};
-use crate::record::{invalid, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use crate::record::{invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::fire::FireOptions;
@@ -74,6 +74,7 @@ pub fn quasistatic(
             max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
             time_step_over_limit: Real::NAN,
             fire_residual: Some(residual),
+            momentum_per_particle: momentum_per_particle(&samples, backend.particle_count()),
         },
         cost: meter.cost(backend),
         spec,

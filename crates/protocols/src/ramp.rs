@@ -4,7 +4,7 @@
 //! it and the backend's exported state are all that is needed to continue exactly where it stopped.
 
 use crate::analysis::{crossover_strain, default_window, linear_modulus, secant_moduli, ModulusFit};
-use crate::record::{check_energy_budget, invalid, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use crate::record::{check_energy_budget, invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
 use crate::sampled::SampledRun;
 use crate::sampling::{sample_steps, strain_schedule, StrainSampling};
 use rodpack_engine::backend::Backend;
@@ -116,6 +116,7 @@ impl RampRun {
                 max_overlap_ratio: self.samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
                 time_step_over_limit: self.time_step_over_limit,
                 fire_residual: None,
+                momentum_per_particle: momentum_per_particle(&self.samples, backend.particle_count()),
             },
             cost: self.meter.cost(backend),
             spec: self.spec,

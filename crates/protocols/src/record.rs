@@ -17,6 +17,8 @@ pub struct Cost {
     pub device: String,
     pub precision: String,
     pub threads: usize,
+    /// The dynamics time step (`NaN` for a minimisation: FIRE adapts its own).
+    pub time_step: Real,
 }
 
 /// How far the numbers can be trusted.
@@ -30,6 +32,47 @@ pub struct ErrorIndicators {
     pub time_step_over_limit: Real,
     /// Largest residual force of the last minimisation (prepare, quasistatic).
     pub fire_residual: Option<Real>,
+    /// Largest `|sum m u| / N` seen at a sample (zero up to round-off: pairs act with equal and opposite forces).
+    pub momentum_per_particle: Real,
+}
+
+/// Bounds of a healthy run (docs/accuracy.md says how they were chosen); a job beyond one is still done,
+/// with a warning in its log and in the store.
+pub const WARN_ENERGY_BALANCE: Real = 1e-2;
+/// Round-off of `sum F = 0` over 10^6 steps of a small system stays many decades below this.
+pub const WARN_MOMENTUM_PER_PARTICLE: Real = 1e-9;
+/// An overlap of a tenth of the contact diameter: the contacts are far softer than the load (too fast a drive).
+pub const WARN_OVERLAP_RATIO: Real = 0.1;
+
+impl ErrorIndicators {
+    /// The bounds this run crossed, in words (empty for a healthy run).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.energy_balance_relative.abs() > WARN_ENERGY_BALANCE {
+            out.push(format!(
+                "energy balance residual {:.3e} of the work is above {WARN_ENERGY_BALANCE:e}: time step or strain rate too large",
+                self.energy_balance_relative
+            ));
+        }
+        if self.momentum_per_particle > WARN_MOMENTUM_PER_PARTICLE {
+            out.push(format!(
+                "total momentum per particle {:.3e} is above {WARN_MOMENTUM_PER_PARTICLE:e}: forces are not pairwise balanced",
+                self.momentum_per_particle
+            ));
+        }
+        if self.max_overlap_ratio > WARN_OVERLAP_RATIO {
+            out.push(format!(
+                "largest overlap {:.3} of the contact diameter is above {WARN_OVERLAP_RATIO}: the drive is too fast for the contact stiffness",
+                self.max_overlap_ratio
+            ));
+        }
+        out
+    }
+}
+
+/// Largest `|sum m u| / N` over these samples.
+pub fn momentum_per_particle(samples: &[rodpack_engine::observables::Observables], n: usize) -> Real {
+    samples.iter().map(|o| o.momentum.norm() / n.max(1) as Real).fold(0.0, Real::max)
 }
 
 /// Reported to the caller's callback after every sample (the protocols print nothing themselves).
@@ -75,12 +118,21 @@ pub fn check_energy_budget(
             "kinetic energy jump: the energy budget misses {:.3e} against work {:.3e} and initial energy {:.3e}",
             e.balance_residual, e.work, reference_energy
         ),
-        cause: format!(
-            "time step {:.4e} is {:.3} of the stability limit; if that is small, the strain rate {:.3e} is too fast",
-            backend.time_step(),
-            backend.time_step() / backend.stability_limit(),
-            o.strain_rate
-        ),
+        cause: if backend.time_step() > backend.stability_limit() {
+            format!(
+                "the time step {:.4e} is {:.3} times the stability limit {:.4e} of this law: use at most the limit",
+                backend.time_step(),
+                backend.time_step() / backend.stability_limit(),
+                backend.stability_limit()
+            )
+        } else {
+            format!(
+                "time step {:.4e} is {:.3} of the stability limit; if that is small, the strain rate {:.3e} is too fast",
+                backend.time_step(),
+                backend.time_step() / backend.stability_limit(),
+                o.strain_rate
+            )
+        },
     }))
 }
 
@@ -117,6 +169,7 @@ impl Meter {
             device: info.device,
             precision: info.precision,
             threads: info.threads,
+            time_step: backend.time_step(),
         }
     }
 

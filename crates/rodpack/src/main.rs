@@ -65,6 +65,9 @@ enum CampaignCommand {
         /// Backend, over the file's `backend`: auto, cpu or gpu.
         #[arg(long)]
         backend: Option<String>,
+        /// Debug: accept fixed time steps above the stability limit (to see an unstable run caught; never for results).
+        #[arg(long)]
+        debug_unchecked_time_step: bool,
     },
     /// Write an sbatch array script whose tasks each run one shard of the campaign.
     Slurm {
@@ -86,6 +89,18 @@ enum CampaignCommand {
         /// Store folder, over the file's `store`.
         #[arg(long)]
         store: Option<std::path::PathBuf>,
+    },
+    /// Cost beside error indicators for every finished job; for jobs that differ only in numerical settings,
+    /// the error of each against the most accurate one. Writes report.csv, report.png and report.h5 (linked
+    /// from campaign.h5 as `report`) into the store.
+    Report {
+        file: std::path::PathBuf,
+        /// Store folder, over the file's `store`.
+        #[arg(long)]
+        store: Option<std::path::PathBuf>,
+        /// Skip the PNG (no Python needed).
+        #[arg(long)]
+        no_plot: bool,
     },
     /// Print the JSON Schema of campaign files (as checked in at schemas/campaign.schema.json).
     Schema,
@@ -163,7 +178,17 @@ fn run() -> Result<()> {
         Command::Bench(Bench::Neighbour(a)) => bench_neighbour(&a),
         Command::Bench(Bench::Step(a)) => bench_step(&a),
         Command::Campaign(CampaignCommand::Plan { file, json, store }) => campaign_plan(&file, json, store),
-        Command::Campaign(CampaignCommand::Run { file, threads, workers, jobs, checkpoint_seconds, shard, store, backend }) => {
+        Command::Campaign(CampaignCommand::Run {
+            file,
+            threads,
+            workers,
+            jobs,
+            checkpoint_seconds,
+            shard,
+            store,
+            backend,
+            debug_unchecked_time_step,
+        }) => {
             let mut campaign = rodpack_campaign::load::load(&file)?;
             campaign.store_override = store;
             let choice = match backend.as_deref() {
@@ -194,6 +219,7 @@ fn run() -> Result<()> {
                 shard,
                 progress: Some(progress_sink(rodpack_campaign::jobs::expand(&campaign.spec).len())),
                 stop: Some(stop),
+                unchecked_time_step: debug_unchecked_time_step,
             };
             let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
             println!("{} done, {} already done, {} failed; store {}", s.done, s.skipped, s.failed, campaign.store().display());
@@ -254,6 +280,7 @@ fn run() -> Result<()> {
             println!("{} ({} array tasks over {} packings)", script.display(), tasks, packings);
             Ok(())
         }
+        Command::Campaign(CampaignCommand::Report { file, store, no_plot }) => campaign_report(&file, store, no_plot),
         Command::Campaign(CampaignCommand::Schema) => {
             print!("{}", rodpack_campaign::campaign_schema());
             Ok(())
@@ -349,6 +376,37 @@ fn campaign_plan(file: &std::path::Path, json: bool, store: Option<std::path::Pa
     } else {
         println!("campaign {} ({}), store {}", campaign.spec.name, file.display(), campaign.store().display());
         print!("{}", plan.table());
+    }
+    Ok(())
+}
+
+fn campaign_report(file: &std::path::Path, store: Option<std::path::PathBuf>, no_plot: bool) -> Result<()> {
+    use rodpack_campaign::report::{plot, Report};
+    let mut campaign = rodpack_campaign::load::load(file)?;
+    campaign.store_override = store;
+    let root = campaign.store();
+    if !root.join("jobs").exists() {
+        bail!("{}: no store yet; run `rodpack campaign run {}` first", root.display(), file.display());
+    }
+    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    let st = rodpack_campaign::store::Store::open(&root)?;
+    let report = Report::of_store(&jobs, &st);
+    println!("campaign {} ({}), store {}\n", campaign.spec.name, file.display(), root.display());
+    print!("{}", report.table());
+    let csv = root.join("report.csv");
+    std::fs::write(&csv, report.csv()).with_context(|| format!("writing {}", csv.display()))?;
+    report.write_h5(&st)?;
+    rodpack_campaign::run::write_index(&campaign, &st, &jobs)?;
+    println!("\ntable as CSV: {}", csv.display());
+    println!("the same numbers in {} (group `report`)", root.join("campaign.h5").display());
+    let png = root.join("report.png");
+    if no_plot {
+        println!("no plot (--no-plot)");
+    } else {
+        match plot(&csv, &png) {
+            Ok(()) => println!("plot of error against wall time: {}", png.display()),
+            Err(why) => println!("no plot: {why}"),
+        }
     }
     Ok(())
 }

@@ -68,11 +68,14 @@ pub struct CpuOptions {
     pub skin: Real,
     /// Rebuild the neighbour list at every step (tests; the results are the same either way).
     pub rebuild_every_step: bool,
+    /// Debug switch: accept a fixed time step above the stability limit instead of refusing it (to show that
+    /// an unstable run is caught and diagnosed; never for results).
+    pub unchecked_time_step: bool,
 }
 
 impl Default for CpuOptions {
     fn default() -> Self {
-        CpuOptions { threads: 0, skin: 0.3, rebuild_every_step: false }
+        CpuOptions { threads: 0, skin: 0.3, rebuild_every_step: false, unchecked_time_step: false }
     }
 }
 
@@ -306,7 +309,7 @@ impl CpuBackend {
     fn check_time_step(&self, dt: Real, law: &ContactParameters) -> Result<(), EngineError> {
         let shapes = self.shapes();
         let limit = stability_limit(law, &shapes);
-        if !(dt > 0.0 && dt.is_finite()) || dt > limit {
+        if !(dt > 0.0 && dt.is_finite()) || (dt > limit && !self.options.unchecked_time_step) {
             return Err(EngineError::TimeStepAboveLimit { requested: dt, limit, default: default_time_step(law, &shapes) });
         }
         Ok(())
@@ -341,6 +344,16 @@ impl CpuBackend {
 
     fn likely_cause(&self) -> String {
         let limit = stability_limit(&self.law, &self.shapes());
+        if self.dt > limit {
+            return format!(
+                "the time step {:.4e} is {:.3} times the stability limit {:.4e} of this law (accepted only through the debug switch \
+                 unchecked_time_step); use at most the limit, or the default step {:.4e}",
+                self.dt,
+                self.dt / limit,
+                limit,
+                default_time_step(&self.law, &self.shapes())
+            );
+        }
         format!(
             "time step {:.4e} is {:.3} of the stability limit {:.4e}; if that is small, the strain rate {:.3e} or the initial overlaps are too large",
             self.dt,

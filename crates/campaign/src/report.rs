@@ -1,0 +1,456 @@
+//! Accuracy against cost: what every finished job cost beside how far its numbers can be trusted, and, for
+//! jobs that differ only in their numerical settings, the error of each against the most accurate one.
+//!
+//! * **Groups.** Two jobs are in one group when they have the same kind and the same parameters once the
+//!   numerical settings ([`NUMERICAL_SETTINGS`]: time step, strain rate, FIRE tolerance, skin, precision,
+//!   backend) are left out; a shear job's packing counts through the packing's own parameters, so ramps on
+//!   packings relaxed to different FIRE tolerances are in one group.
+//! * **Reference.** In each group, the member with the smallest time step (the one it ran with), then the
+//!   smallest strain rate, then the tightest FIRE tolerance, then f64 before mixed precision. When no member is
+//!   finest in every setting, [`Group::reference_is_finest`] says so (design the study so that one is).
+//! * **Errors** of each member against the reference: relative differences of the modulus, the crossover
+//!   strain, the final contact number (ramps), the storage and loss moduli (oscillations); and the stress
+//!   curve: `sqrt(int (sigma - sigma_ref)^2 dgamma / int sigma_ref^2 dgamma)` over the strains both cover,
+//!   on the reference's samples (trapezoid weights) with the member's curve interpolated linearly.
+//! * **Cost** of a member: its own wall seconds plus those of its packing (a coarser FIRE tolerance is
+//!   cheaper in the packing job, not in the ramp). The Pareto front of each error against this cost
+//!   ([`pareto_front`]) is taken over the members other than the reference (whose error is zero by definition).
+//!
+//! Output: [`Report::table`] for the terminal, [`Report::csv`], `report.h5` in the store (linked from
+//! `campaign.h5` as `report`; layout in `schemas/results.md`), and a PNG drawn by `scripts/plot_report.py`.
+
+use crate::jobs::{Job, JobKind};
+use crate::store::{Status, Store};
+use std::collections::BTreeMap;
+
+/// The parameters that change how a job is computed, not what is computed.
+pub const NUMERICAL_SETTINGS: &[&str] =
+    &["time_step", "time_step_over_default", "time_step_over_limit", "strain_rate", "fire_tolerance", "skin", "precision", "backend"];
+
+/// The error columns, in order: (name, the result it compares; `None` for the stress curve).
+pub const ERRORS: &[(&str, Option<&str>)] = &[
+    ("modulus", Some("modulus")),
+    ("crossover_strain", Some("crossover_strain")),
+    ("stress_curve", None),
+    ("final_contact_number", Some("final_contact_number")),
+    ("storage_modulus", Some("storage_modulus")),
+    ("loss_modulus", Some("loss_modulus")),
+];
+
+/// The indicator columns.
+pub const INDICATORS: &[&str] =
+    &["energy_balance_relative", "max_overlap_ratio", "time_step_over_limit", "fire_residual", "momentum_per_particle"];
+
+/// Which points are on the Pareto front of (cost, error), both to be small: those that no other point
+/// matches or beats in both and beats in one. Points with a non-finite coordinate are never on it and beat none.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<bool> {
+    let ok = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    points.iter().map(|p| ok(p) && !points.iter().any(|q| ok(q) && q.0 <= p.0 && q.1 <= p.1 && (q.0 < p.0 || q.1 < p.1))).collect()
+}
+
+/// `sqrt(int (y - y_ref)^2 dx / int y_ref^2 dx)` over the common range of `x` (both increasing), on the
+/// reference's points with `y` interpolated linearly; `NaN` when fewer than two reference points fall in it.
+pub fn relative_l2(x_ref: &[f64], y_ref: &[f64], x: &[f64], y: &[f64]) -> f64 {
+    if x.len() < 2 || x_ref.len() < 2 {
+        return f64::NAN;
+    }
+    let (lo, hi) = (x_ref[0].max(x[0]), x_ref[x_ref.len() - 1].min(x[x.len() - 1]));
+    let pts: Vec<(f64, f64, f64)> = x_ref
+        .iter()
+        .zip(y_ref)
+        .filter(|(xr, _)| **xr >= lo && **xr <= hi)
+        .map(|(&xr, &yr)| {
+            let k = x.partition_point(|&v| v < xr).clamp(1, x.len() - 1);
+            let t = if x[k] > x[k - 1] { (xr - x[k - 1]) / (x[k] - x[k - 1]) } else { 0.0 };
+            (xr, yr, y[k - 1] + t * (y[k] - y[k - 1]))
+        })
+        .collect();
+    if pts.len() < 2 {
+        return f64::NAN;
+    }
+    let (mut num, mut den) = (0.0, 0.0);
+    for w in pts.windows(2) {
+        let dx = w[1].0 - w[0].0;
+        num += 0.5 * dx * ((w[0].2 - w[0].1).powi(2) + (w[1].2 - w[1].1).powi(2));
+        den += 0.5 * dx * (w[0].1.powi(2) + w[1].1.powi(2));
+    }
+    (num / den).sqrt()
+}
+
+/// What the report reads of one finished job.
+#[derive(Clone, Debug, Default)]
+pub struct JobData {
+    pub results: BTreeMap<String, f64>,
+    pub cost: BTreeMap<String, f64>,
+    pub cost_text: BTreeMap<String, String>,
+    pub indicators: BTreeMap<String, f64>,
+    pub warnings: String,
+    /// `series/strain` and `series/shear_stress` (empty for packings).
+    pub strain: Vec<f64>,
+    pub shear_stress: Vec<f64>,
+}
+
+/// One row of the report.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub id: String,
+    pub kind: JobKind,
+    pub group: usize,
+    /// The numerical settings of the job and of its packing (`fire_tolerance`), as written in the plan.
+    pub settings: BTreeMap<String, String>,
+    pub data: JobData,
+    /// Own wall seconds plus the packing's.
+    pub total_wall_seconds: f64,
+    /// By [`ERRORS`] name; `NaN` where not applicable.
+    pub errors: BTreeMap<String, f64>,
+    pub pareto: BTreeMap<String, bool>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Group {
+    /// The parameters the members share (the packing's as `packing.<name>`).
+    pub key: BTreeMap<String, String>,
+    pub members: Vec<usize>,
+    pub reference: usize,
+    /// Whether the reference is the finest member in every numerical setting that varies in the group.
+    pub reference_is_finest: bool,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Report {
+    pub rows: Vec<Row>,
+    pub groups: Vec<Group>,
+    /// Jobs that failed, with their diagnosis.
+    pub failed: Vec<(String, JobKind, String)>,
+}
+
+fn settings_of(job: &Job, packing: Option<&Job>) -> BTreeMap<String, String> {
+    let mut out = BTreeMap::new();
+    for j in std::iter::once(job).chain(packing) {
+        for (k, v) in &j.parameters {
+            if NUMERICAL_SETTINGS.contains(&k.as_str()) {
+                out.entry(k.clone()).or_insert_with(|| v.to_string());
+            }
+        }
+    }
+    out
+}
+
+fn group_key(job: &Job, packing: Option<&Job>) -> BTreeMap<String, String> {
+    let mut key = BTreeMap::from([("kind".to_string(), job.kind.to_string())]);
+    let physical = |j: &Job, prefix: &str, key: &mut BTreeMap<String, String>| {
+        for (k, v) in &j.parameters {
+            if !NUMERICAL_SETTINGS.contains(&k.as_str()) && k != "packing" {
+                key.insert(format!("{prefix}{k}"), v.to_string());
+            }
+        }
+    };
+    physical(job, "", &mut key);
+    if let Some(p) = packing {
+        physical(p, "packing.", &mut key);
+    }
+    key
+}
+
+/// How fine a member's settings are, smaller first: time step, strain rate, FIRE tolerance, precision.
+fn fineness(row: &Row, jobs: &BTreeMap<&str, (&Job, Option<&Job>)>) -> [f64; 4] {
+    let (job, packing) = jobs[row.id.as_str()];
+    let real = |k: &str| job.real(k).or_else(|| packing.and_then(|p| p.real(k))).unwrap_or(0.0);
+    let dt = row.data.cost.get("time_step").copied().filter(|v| v.is_finite()).unwrap_or(0.0);
+    let precision = if row.settings.get("precision").is_some_and(|p| !p.contains("f64")) { 1.0 } else { 0.0 };
+    [dt, real("strain_rate"), real("fire_tolerance"), precision]
+}
+
+impl Report {
+    /// The report of these jobs (in plan order) from what the store holds.
+    pub fn build(jobs: &[Job], read: impl Fn(&str) -> Option<(Status, String, JobData)>) -> Report {
+        let by_id: BTreeMap<&str, &Job> = jobs.iter().map(|j| (j.id.as_str(), j)).collect();
+        let with_packing: BTreeMap<&str, (&Job, Option<&Job>)> =
+            jobs.iter().map(|j| (j.id.as_str(), (j, j.depends_on.as_deref().and_then(|p| by_id.get(p).copied())))).collect();
+        let mut report = Report::default();
+        let mut packing_wall = BTreeMap::new();
+        let mut keys: Vec<BTreeMap<String, String>> = Vec::new();
+        for job in jobs {
+            let Some((status, diagnosis, data)) = read(&job.id) else { continue };
+            match status {
+                Status::Failed => report.failed.push((job.id.clone(), job.kind, diagnosis)),
+                Status::Done => {
+                    let packing = with_packing[job.id.as_str()].1;
+                    let own = data.cost.get("wall_seconds").copied().unwrap_or(f64::NAN);
+                    if job.kind == JobKind::Packing {
+                        packing_wall.insert(job.id.clone(), own);
+                    }
+                    let key = group_key(job, packing);
+                    let group = keys.iter().position(|k| *k == key).unwrap_or_else(|| {
+                        keys.push(key);
+                        keys.len() - 1
+                    });
+                    let extra = job.depends_on.as_ref().and_then(|p| packing_wall.get(p)).copied().unwrap_or(0.0);
+                    report.rows.push(Row {
+                        id: job.id.clone(),
+                        kind: job.kind,
+                        group,
+                        settings: settings_of(job, packing),
+                        data,
+                        total_wall_seconds: own + extra,
+                        errors: BTreeMap::new(),
+                        pareto: BTreeMap::new(),
+                    });
+                }
+                _ => {}
+            }
+        }
+        for (g, key) in keys.into_iter().enumerate() {
+            let members: Vec<usize> = (0..report.rows.len()).filter(|&i| report.rows[i].group == g).collect();
+            let fine: Vec<[f64; 4]> = members.iter().map(|&i| fineness(&report.rows[i], &with_packing)).collect();
+            let best = (0..members.len())
+                .min_by(|&a, &b| {
+                    fine[a].iter().zip(&fine[b]).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal)
+                })
+                .expect("a group has a member");
+            let finest = (0..4).all(|k| fine.iter().all(|f| fine[best][k] <= f[k]));
+            let reference = members[best];
+            let r = report.rows[reference].data.clone();
+            for &i in &members {
+                let d = &report.rows[i].data;
+                let mut errors = BTreeMap::new();
+                for (name, result) in ERRORS {
+                    let e = match result {
+                        Some(k) => match (d.results.get(*k), r.results.get(*k)) {
+                            (Some(x), Some(x_ref)) => ((x - x_ref) / x_ref).abs(),
+                            _ => f64::NAN,
+                        },
+                        None => relative_l2(&r.strain, &r.shear_stress, &d.strain, &d.shear_stress),
+                    };
+                    errors.insert(name.to_string(), if i == reference && e.is_finite() { 0.0 } else { e });
+                }
+                report.rows[i].errors = errors;
+            }
+            let others: Vec<usize> = members.iter().copied().filter(|&i| i != reference).collect();
+            for (name, _) in ERRORS {
+                let pts: Vec<(f64, f64)> =
+                    others.iter().map(|&i| (report.rows[i].total_wall_seconds, report.rows[i].errors[*name])).collect();
+                for (&i, on) in others.iter().zip(pareto_front(&pts)) {
+                    report.rows[i].pareto.insert(name.to_string(), on);
+                }
+                report.rows[reference].pareto.insert(name.to_string(), false);
+            }
+            report.groups.push(Group { key, members, reference, reference_is_finest: finest });
+        }
+        report
+    }
+
+    /// The report of a campaign's store.
+    pub fn of_store(jobs: &[Job], store: &Store) -> Report {
+        Report::build(jobs, |id| store.read_job_data(id))
+    }
+
+    /// Numerical settings that take more than one value in the group.
+    fn varying(&self, g: &Group) -> Vec<String> {
+        let mut keys: Vec<String> = g.members.iter().flat_map(|&i| self.rows[i].settings.keys().cloned()).collect();
+        keys.sort();
+        keys.dedup();
+        keys.into_iter()
+            .filter(|k| {
+                let mut v: Vec<Option<&String>> = g.members.iter().map(|&i| self.rows[i].settings.get(k)).collect();
+                v.dedup();
+                v.len() > 1
+            })
+            .collect()
+    }
+
+    /// The table a person reads: per group, the shared parameters, then one line per member
+    /// (`*` marks the Pareto front of that error against the cost, `ref` the reference).
+    pub fn table(&self) -> String {
+        let mut out = String::new();
+        let errors: Vec<&str> = ERRORS.iter().map(|e| e.0).collect();
+        for (g, group) in self.groups.iter().enumerate() {
+            let shared: Vec<String> = group.key.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            out.push_str(&format!("group {g}: {}\n", shared.join(" ")));
+            if !group.reference_is_finest {
+                out.push_str("  note: no member is finest in every setting; the reference is the one with the smallest time step, then strain rate, then FIRE tolerance\n");
+            }
+            let varying = self.varying(group);
+            let used: Vec<&str> =
+                errors.iter().copied().filter(|e| group.members.iter().any(|&i| self.rows[i].errors[*e].is_finite())).collect();
+            out.push_str(&format!("  {:<16}", "id"));
+            for k in &varying {
+                out.push_str(&format!(" {:>13}", abbreviate(k)));
+            }
+            out.push_str(&format!(" {:>9} {:>10} {:>7} {:>9} {:>9} {:>7}", "wall_s", "psteps/s", "backend", "E_bal", "overlap", "dt/lim"));
+            for e in &used {
+                out.push_str(&format!(" {:>11}", format!("err_{}", abbreviate(e))));
+            }
+            out.push('\n');
+            for &i in &group.members {
+                let r = &self.rows[i];
+                out.push_str(&format!("  {:<16}", r.id));
+                for k in &varying {
+                    out.push_str(&format!(" {:>13}", r.settings.get(k).map(String::as_str).unwrap_or("-")));
+                }
+                let c = |k: &str| r.data.cost.get(k).copied().unwrap_or(f64::NAN);
+                let ind = |k: &str| r.data.indicators.get(k).copied().unwrap_or(f64::NAN);
+                out.push_str(&format!(
+                    " {:>9.3} {:>10.3e} {:>7} {:>9.2e} {:>9.2e} {:>7.3}",
+                    r.total_wall_seconds,
+                    c("particle_steps_per_second"),
+                    format!("{}/{}", r.data.cost_text.get("backend").map(String::as_str).unwrap_or("?"), short_precision(r)),
+                    ind("energy_balance_relative"),
+                    ind("max_overlap_ratio"),
+                    ind("time_step_over_limit"),
+                ));
+                for e in &used {
+                    let mark = if i == group.reference {
+                        " ref"
+                    } else if r.pareto.get(*e).copied().unwrap_or(false) {
+                        "*"
+                    } else {
+                        ""
+                    };
+                    out.push_str(&format!(" {:>11}", format!("{:.2e}{mark}", r.errors[*e])));
+                }
+                if !r.data.warnings.is_empty() {
+                    out.push_str(&format!("  warning: {}", r.data.warnings.replace('\n', "; ")));
+                }
+                out.push('\n');
+            }
+            out.push('\n');
+        }
+        for (id, kind, why) in &self.failed {
+            out.push_str(&format!("failed {kind} {id}: {why}\n"));
+        }
+        out.push_str(
+            "wall_s: the job's wall seconds plus its packing's; * Pareto front of that error against wall_s; ref: the reference\n",
+        );
+        out
+    }
+
+    /// Column names of the CSV and of `report.h5`, and each row's values as text.
+    fn columns(&self) -> (Vec<String>, Vec<Vec<String>>) {
+        let mut names: Vec<String> = ["group", "id", "kind", "reference", "is_reference"].iter().map(|s| s.to_string()).collect();
+        let mut settings: Vec<&String> = self.rows.iter().flat_map(|r| r.settings.keys()).collect();
+        settings.sort();
+        settings.dedup();
+        names.extend(settings.iter().map(|s| format!("setting_{s}")));
+        names.extend(
+            ["time_step", "wall_seconds", "total_wall_seconds", "particle_steps_per_second", "backend", "precision"].map(String::from),
+        );
+        names.extend(INDICATORS.iter().map(|s| s.to_string()));
+        names.extend(ERRORS.iter().map(|e| format!("error_{}", e.0)));
+        names.extend(ERRORS.iter().map(|e| format!("pareto_{}", e.0)));
+        names.push("warnings".into());
+        let rows = self
+            .rows
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let g = &self.groups[r.group];
+                let num = |v: Option<&f64>| format!("{:e}", v.copied().unwrap_or(f64::NAN));
+                let mut v = vec![
+                    r.group.to_string(),
+                    r.id.clone(),
+                    r.kind.to_string(),
+                    self.rows[g.reference].id.clone(),
+                    (g.reference == i).to_string(),
+                ];
+                v.extend(settings.iter().map(|s| r.settings.get(*s).cloned().unwrap_or_default()));
+                v.push(num(r.data.cost.get("time_step")));
+                v.push(num(r.data.cost.get("wall_seconds")));
+                v.push(num(Some(&r.total_wall_seconds)));
+                v.push(num(r.data.cost.get("particle_steps_per_second")));
+                v.push(r.data.cost_text.get("backend").cloned().unwrap_or_default());
+                v.push(r.data.cost_text.get("precision").cloned().unwrap_or_default());
+                v.extend(INDICATORS.iter().map(|k| num(r.data.indicators.get(*k))));
+                v.extend(ERRORS.iter().map(|e| num(r.errors.get(e.0))));
+                v.extend(ERRORS.iter().map(|e| r.pareto.get(e.0).copied().unwrap_or(false).to_string()));
+                v.push(r.data.warnings.replace('\n', "; "));
+                v
+            })
+            .collect();
+        (names, rows)
+    }
+
+    /// One line per finished job, with a header (values with a comma or quote are quoted).
+    pub fn csv(&self) -> String {
+        let (names, rows) = self.columns();
+        let quote = |s: &str| if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() };
+        let mut out = names.iter().map(|s| quote(s)).collect::<Vec<_>>().join(",") + "\n";
+        for r in rows {
+            out.push_str(&(r.iter().map(|s| quote(s)).collect::<Vec<_>>().join(",") + "\n"));
+        }
+        out
+    }
+
+    /// `report.h5` in the store: one dataset per column (numbers as f64, the rest as strings).
+    pub fn write_h5(&self, store: &Store) -> crate::store::Result<()> {
+        let (names, rows) = self.columns();
+        let text = |k: &str| matches!(k, "id" | "kind" | "reference" | "backend" | "precision" | "warnings");
+        let columns: Vec<(String, crate::store::Column)> = names
+            .iter()
+            .enumerate()
+            .map(|(c, k)| {
+                let values = rows.iter().map(|r| r[c].clone());
+                let col = if k == "is_reference" || k.starts_with("pareto_") {
+                    crate::store::Column::Flags(values.map(|v| v == "true").collect())
+                } else if text(k) {
+                    crate::store::Column::Text(values.collect())
+                } else {
+                    crate::store::Column::Numbers(values.map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+                };
+                (k.clone(), col)
+            })
+            .collect();
+        store.write_report(&columns)
+    }
+}
+
+fn short_precision(r: &Row) -> String {
+    r.data.cost_text.get("precision").cloned().unwrap_or_else(|| "?".into())
+}
+
+fn abbreviate(k: &str) -> String {
+    match k {
+        "time_step_over_default" => "dt/default".into(),
+        "time_step_over_limit" => "dt/limit".into(),
+        "crossover_strain" => "crossover".into(),
+        "final_contact_number" => "z".into(),
+        "stress_curve" => "curve".into(),
+        "storage_modulus" => "G'".into(),
+        "loss_modulus" => "G''".into(),
+        "fire_tolerance" => "fire_tol".into(),
+        other => other.to_string(),
+    }
+}
+
+/// Draw `png` from `csv` with `scripts/plot_report.py` (built into the binary) and `python3` with matplotlib.
+/// `Err` says why there is no plot; the table and the CSV do not depend on it.
+pub fn plot(csv: &std::path::Path, png: &std::path::Path) -> Result<(), String> {
+    use std::io::Write;
+    let mut child = std::process::Command::new("python3")
+        .arg("-")
+        .arg(csv)
+        .arg(png)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("python3 not found ({e}); install Python 3 with matplotlib (scripts/setup) to get the plot"))?;
+    child
+        .stdin
+        .take()
+        .expect("piped stdin")
+        .write_all(include_str!("../../../scripts/plot_report.py").as_bytes())
+        .map_err(|e| format!("python3: {e}"))?;
+    let out = child.wait_with_output().map_err(|e| format!("python3: {e}"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let last = err.lines().last().unwrap_or("").to_string();
+        if err.contains("No module named") {
+            Err(format!("{last}; install matplotlib (scripts/setup) to get the plot"))
+        } else {
+            Err(format!("the plot script failed: {last}"))
+        }
+    }
+}
