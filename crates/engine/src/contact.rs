@@ -239,10 +239,14 @@ pub fn evaluate_pair<L: ContactLaw, const SHEAR: bool>(
     spring: &mut Vec3,
 ) -> PairResult {
     let Some(g) = contact_geometry(bx, offset, i, j) else {
+        // the spring ends with the contact; the energy it held is lost (counted with the Coulomb losses so that
+        // the energy budget closes: with mu = inf a spring can open loaded)
+        let mut r = PairResult::default();
         if L::SPRING {
+            r.coulomb_loss = 0.5 * p.k_t * spring.norm2();
             *spring = Vec3::ZERO;
         }
-        return PairResult::default();
+        return r;
     };
     let e = g.normal;
     let elastic = p.k_n * g.overlap;
@@ -267,6 +271,7 @@ pub fn evaluate_pair<L: ContactLaw, const SHEAR: bool>(
         if L::SPRING {
             // rotate the spring into the current tangent plane, keeping its length, then stretch it
             let len2 = spring.norm2();
+            let stored_before = 0.5 * p.k_t * len2;
             if len2 > 0.0 {
                 let projected = *spring - e * spring.dot(e);
                 let pl2 = projected.norm2();
@@ -278,10 +283,13 @@ pub fn evaluate_pair<L: ContactLaw, const SHEAR: bool>(
                 let cap = p.mu * f_n.norm();
                 let ft2 = f_t.norm2();
                 if ft2 > cap * cap {
-                    let before = spring.norm2();
                     f_t *= cap / ft2.sqrt();
                     *spring = -(f_t + v_t * p.c_t) / p.k_t;
-                    coulomb_loss = 0.5 * p.k_t * (before - spring.norm2());
+                    // the capped force, dashpot included, does -F_t.v_t dt of work on the sliding contact; what the
+                    // spring does not keep of it is lost (exact bookkeeping; counting the uncapped dashpot and the
+                    // spring's reset instead missed the budget by an error of first order in dt)
+                    viscous_power = p.c_n * v_n.norm2();
+                    coulomb_loss = -f_t.dot(v_t) * dt - (0.5 * p.k_t * spring.norm2() - stored_before);
                     sliding = true;
                 }
             }

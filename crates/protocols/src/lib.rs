@@ -12,7 +12,8 @@
 //!
 //! Shared pieces: the sample-by-sample runs that ramps and oscillations are ([`sampled`]), sample
 //! schedules ([`sampling`]), the analysis of stress-strain data ([`analysis`]), and
-//! what every result carries beside its physics: cost, error indicators, progress ([`record`]).
+//! what every result carries beside its physics: cost, error indicators, progress ([`record`]), and the
+//! suite of stiff and extreme requests every backend must survive or refuse ([`stability`]).
 //!
 //! ```
 //! use rodpack_engine::prelude::*;
@@ -39,3 +40,4 @@ pub mod ramp;
 pub mod record;
 pub mod sampled;
 pub mod sampling;
+pub mod stability;

@@ -24,9 +24,16 @@ enum Command {
     /// Benchmarks of the CPU reference backend.
     #[command(subcommand)]
     Bench(Bench),
-    /// Campaign files: plan (run, status and slurm are to come).
+    /// Campaign files: plan, run, status, report, slurm, schema.
     #[command(subcommand)]
     Campaign(CampaignCommand),
+    /// The stability suite on the CPU backend: stiff and extreme requests, each finishing within the energy
+    /// bound or refused up front (crates/protocols/src/stability.rs, docs/stability.md).
+    Stability {
+        /// Size: K times the rods (where a case has a packing) and K times the steps of the test size.
+        #[arg(long, default_value_t = 1)]
+        scale: usize,
+    },
 }
 
 #[derive(Subcommand, Debug)]
@@ -177,6 +184,7 @@ fn run() -> Result<()> {
         Command::Info => info(),
         Command::Bench(Bench::Neighbour(a)) => bench_neighbour(&a),
         Command::Bench(Bench::Step(a)) => bench_step(&a),
+        Command::Stability { scale } => stability(scale),
         Command::Campaign(CampaignCommand::Plan { file, json, store }) => campaign_plan(&file, json, store),
         Command::Campaign(CampaignCommand::Run {
             file,
@@ -377,6 +385,45 @@ fn campaign_plan(file: &std::path::Path, json: bool, store: Option<std::path::Pa
         println!("campaign {} ({}), store {}", campaign.spec.name, file.display(), campaign.store().display());
         print!("{}", plan.table());
     }
+    Ok(())
+}
+
+fn stability(scale: usize) -> Result<()> {
+    use rodpack_protocols::stability::{run_case, Outcome, BUDGET_BOUND, CASES};
+    print_machine();
+    println!("stability suite at scale {scale}: a case passes when it finishes with |budget residual| <= {BUDGET_BOUND:e}");
+    println!("(without a non-finite number) or is refused before its first step, as the case expects\n");
+    println!(
+        "{:<24} {:>7} {:>8} {:>8} {:>10} {:>9} {:>9} {:>8} {:>6}  what",
+        "case", "expects", "outcome", "seconds", "residual", "overlap", "dt/limit", "strain", "pass"
+    );
+    let cpu = |c: Configuration| -> std::result::Result<Box<dyn Backend>, EngineError> {
+        Ok(Box::new(CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default())?))
+    };
+    let mut failed = 0;
+    for case in CASES {
+        let t0 = Instant::now();
+        let outcome = run_case(case, scale, &cpu);
+        let seconds = t0.elapsed().as_secs_f64();
+        let pass = outcome.passes(case.expect);
+        failed += usize::from(!pass);
+        let expects = format!("{:?}", case.expect).to_lowercase();
+        match &outcome {
+            Outcome::Finished { budget_residual, max_overlap_ratio, time_step_over_limit, final_strain, .. } => println!(
+                "{:<24} {expects:>7} {:>8} {seconds:>8.2} {budget_residual:>10.2e} {max_overlap_ratio:>9.3} {time_step_over_limit:>9.3} {final_strain:>8.4} {:>6}  {}",
+                case.name, "finished", if pass { "yes" } else { "NO" }, case.what
+            ),
+            Outcome::Refused(why) | Outcome::Failed(why) => {
+                let word = if matches!(outcome, Outcome::Refused(_)) { "refused" } else { "failed" };
+                println!("{:<24} {expects:>7} {word:>8} {seconds:>8.2} {:>10} {:>9} {:>9} {:>8} {:>6}  {}", case.name, "-", "-", "-", "-", if pass { "yes" } else { "NO" }, case.what);
+                println!("{:<24}   why: {why}", "");
+            }
+        }
+    }
+    if failed > 0 {
+        bail!("{failed} case(s) did not pass");
+    }
+    println!("\nall {} cases passed", CASES.len());
     Ok(())
 }
 

@@ -46,6 +46,9 @@ impl PairPass<'_> {
             let r = evaluate_pair::<L, SHEAR>(self.law, self.bx, self.offset, &bi, &self.body::<L>(j), self.rate, self.spring_dt, spring);
             if r.in_contact {
                 sums.add(&r, self.law.k_n, 0.5 * (bi.diameter + self.props[j].shape.diameter));
+            } else {
+                // a spring dropped with its contact
+                sums.coulomb_loss += r.coulomb_loss;
             }
             out[k] = r;
         }
