@@ -78,16 +78,14 @@ impl Job {
         rodpack_engine::contact::ContactParameters { k_n: r("k_n"), k_t: r("k_t"), c_n: r("c_n"), c_t: r("c_t"), mu: r("mu") }
     }
 
-    /// The fixed time step of a shear job on rods of aspect ratio `alpha`: `time_step`, or
-    /// `time_step_over_default` times the law's default step, or `time_step_over_limit` times its stability
-    /// limit; `None`: the default step.
-    pub fn time_step(&self, alpha: f64) -> Option<f64> {
-        use rodpack_engine::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
-        let shapes = &[Shape::with_aspect_ratio(SMALL_DIAMETER, alpha), Shape::with_aspect_ratio(LARGE_DIAMETER, alpha)];
-        let law = self.law();
+    /// The fixed time step of a shear job: `time_step`, or `time_step_over_default` times `default` (the law's
+    /// default step), or `time_step_over_limit` times `limit` (the stability limit of the law, which in a
+    /// packing depends on its contacts: the runner asks the backend, the plan uses the two-body limit);
+    /// `None`: the default step.
+    pub fn time_step(&self, default: f64, limit: f64) -> Option<f64> {
         self.real("time_step")
-            .or_else(|| self.real("time_step_over_default").map(|f| f * rodpack_engine::time_step::default_time_step(&law, shapes)))
-            .or_else(|| self.real("time_step_over_limit").map(|f| f * rodpack_engine::time_step::stability_limit(&law, shapes)))
+            .or_else(|| self.real("time_step_over_default").map(|f| f * default))
+            .or_else(|| self.real("time_step_over_limit").map(|f| f * limit))
     }
 
     pub fn real(&self, key: &str) -> Option<f64> {

@@ -12,7 +12,7 @@ use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::drive::Drive;
 use rodpack_engine::packing::random_configuration;
 use rodpack_engine::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
-use rodpack_engine::time_step::default_time_step;
+use rodpack_engine::time_step::{default_time_step, stability_limit};
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::Instant;
@@ -59,7 +59,10 @@ pub fn calibrate() -> f64 {
 fn estimated_steps(job: &Job, packing: &Job) -> u64 {
     let alpha = packing.real("alpha").unwrap_or(0.0);
     let shapes = [Shape::with_aspect_ratio(SMALL_DIAMETER, alpha), Shape::with_aspect_ratio(LARGE_DIAMETER, alpha)];
-    let dt = || job.time_step(alpha).unwrap_or_else(|| default_time_step(&job.law(), &shapes));
+    let dt = || {
+        let default = default_time_step(&job.law(), &shapes);
+        job.time_step(default, stability_limit(&job.law(), &shapes)).unwrap_or(default)
+    };
     match job.kind {
         JobKind::Packing => ASSUMED_FIRE_ITERATIONS,
         JobKind::Ramp => (job.real("final_strain").unwrap_or(0.0) / (job.real("strain_rate").unwrap_or(1.0) * dt())).ceil() as u64,

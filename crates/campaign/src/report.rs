@@ -454,3 +454,35 @@ pub fn plot(csv: &std::path::Path, png: &std::path::Path) -> Result<(), String> 
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pareto_front_keeps_exactly_the_points_no_other_beats() {
+        // (cost, error): 0 and 2 and 4 are on the front; 1 is beaten by 0, 3 by 2, 5 ties 2 in cost and loses
+        let pts = [(1.0, 0.5), (2.0, 0.6), (3.0, 0.1), (4.0, 0.2), (5.0, 0.01), (3.0, 0.3)];
+        assert_eq!(pareto_front(&pts), vec![true, false, true, false, true, false]);
+        // an exact tie: neither beats the other
+        assert_eq!(pareto_front(&[(1.0, 1.0), (1.0, 1.0)]), vec![true, true]);
+        // non-finite points are off the front and beat nothing
+        assert_eq!(pareto_front(&[(1.0, f64::NAN), (2.0, 1.0), (f64::INFINITY, 0.0)]), vec![false, true, false]);
+        assert!(pareto_front(&[]).is_empty());
+    }
+
+    #[test]
+    fn the_relative_l2_error_interpolates_over_the_common_strains() {
+        let x: Vec<f64> = (0..=10).map(|k| k as f64 * 0.1).collect();
+        let y: Vec<f64> = x.iter().map(|v| 2.0 * v).collect();
+        // the same line sampled elsewhere and over a shorter range: no error
+        let x2: Vec<f64> = (0..=7).map(|k| 0.05 + k as f64 * 0.1).collect();
+        let y2: Vec<f64> = x2.iter().map(|v| 2.0 * v).collect();
+        assert!(relative_l2(&x, &y, &x2, &y2) < 1e-12);
+        // ten per cent too high everywhere
+        let y3: Vec<f64> = y.iter().map(|v| 1.1 * v).collect();
+        assert!((relative_l2(&x, &y, &x, &y3) - 0.1).abs() < 1e-12);
+        // no overlap of the ranges
+        assert!(relative_l2(&x, &y, &[2.0, 3.0], &[1.0, 1.0]).is_nan());
+    }
+}

@@ -280,7 +280,6 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
     };
     let stopping = || opts.stop.as_ref().is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed));
     let jobs = crate::jobs::expand(&campaign.spec);
-    let alpha_of = |job: &Job| jobs.iter().find(|p| job.depends_on.as_ref() == Some(&p.id)).and_then(|p| p.real("alpha")).unwrap_or(0.0);
     let summary = std::sync::Mutex::new(RunSummary::default());
     let samples_left = std::sync::Mutex::new(opts.stop_after_samples);
     let workers = opts.workers.max(1);
@@ -375,12 +374,16 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
                     (Some(s), Some(p), Some(l)) => StrainSampling { smallest_strain: s, per_decade: p as u32, linear: l as u32 },
                     _ => StrainSampling::default(),
                 };
-                let spec = RampSpec {
-                    sampling,
-                    time_step: job.time_step(alpha_of(job)),
-                    ..RampSpec::new(job.law(), job.real("strain_rate").unwrap(), job.real("final_strain").unwrap())
+                let spec =
+                    RampSpec { sampling, ..RampSpec::new(job.law(), job.real("strain_rate").unwrap(), job.real("final_strain").unwrap()) };
+                let start = |b: &mut dyn Backend| {
+                    // the default step and the limit of this law on this packing (the limit depends on its contacts)
+                    b.set_law(spec.law).map_err(|e| e.to_string())?;
+                    b.use_default_time_step();
+                    let spec = RampSpec { time_step: job.time_step(b.time_step(), b.stability_limit()), ..spec };
+                    RampRun::start(b, spec).map_err(|e| e.to_string())
                 };
-                let Some((b, run)) = sampled(&ctx, job, &checkpoint, |b| RampRun::start(b, spec).map_err(|e| e.to_string()))? else {
+                let Some((b, run)) = sampled(&ctx, job, &checkpoint, start)? else {
                     return Ok(None);
                 };
                 let r = run.finish(&b);

@@ -6,7 +6,7 @@ use thiserror::Error;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum EngineError {
     #[error(
-        "time step {requested} is above the stability limit {limit:.6} of this contact law and these rods (default step {default:.6})"
+        "time step {requested} is above the stability limit {limit:.6} of this contact law, these rods and their contacts (default step {default:.6})"
     )]
     TimeStepAboveLimit { requested: Real, limit: Real, default: Real },
 

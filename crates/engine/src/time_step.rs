@@ -17,6 +17,9 @@
 //! `1/I_perp,i + 1/I_perp,j`, so `omega_tilt^2 <= k_n / c max_s (l_s^2 / I_perp,s)`. The limit uses the larger
 //! of `k kappa` and `omega_tilt^2`.
 //!
+//! In a packing, the stiffnesses of a rod's contacts add up: [`stability_limit_with_contacts`] is the limit
+//! for a contact network, the one a backend checks a requested step against.
+//!
 //! The default step is `1/16` of the two-body limit (50 steps per period of the stiffest contact mode),
 //! and never more than `1/12` of the full limit (over 37 steps per period of the tilt mode).
 
@@ -28,10 +31,25 @@ use crate::vec3::Real;
 /// Default step as a fraction of the stability limit.
 pub const DEFAULT_FRACTION_OF_LIMIT: Real = 1.0 / 16.0;
 
-/// Stability limit of velocity Verlet for this law and these shapes.
+/// Stability limit of velocity Verlet for this law and these shapes, for a pair of rods.
 pub fn stability_limit(law: &ContactParameters, shapes: &[Shape]) -> Real {
+    stability_limit_with_contacts(law, shapes, 1)
+}
+
+/// The stability limit in a contact network where no rod has more than `contacts_per_rod` contacts.
+///
+/// The dashpots of a rod's contacts all act on its one velocity, so their rates add: by Gershgorin's theorem
+/// on the mass-weighted damping matrix (one row per contact; two contacts couple through a rod they share),
+/// its largest eigenvalue is at most `c kappa z`, `z` the most contacts of one rod, and the limit is the
+/// two-body formula with the damping `c` times `z`. The springs are left at their two-body value: `kappa` is
+/// the largest inverse mass a single contact can see on either rod, a bound loose enough to hold the sum
+/// over a rod's contacts as measured (docs/stability.md: at 0.9 of the two-body limit, short rods at
+/// `phi = 0.8`, up to 14 contacts on a rod, ran with `c_t = 0` and `k_t = k_n`, and blew up within 25 steps
+/// with `c_t >= c_n` unless the contacts slid).
+pub fn stability_limit_with_contacts(law: &ContactParameters, shapes: &[Shape], contacts_per_rod: usize) -> Real {
+    let z = contacts_per_rod.max(1) as Real;
     let tilt = law.k_n / REGULARISATION * shapes.iter().map(|s| s.length * s.length / s.inertia().perpendicular).fold(0.0, Real::max);
-    limit(law, shapes, tilt)
+    limit(&ContactParameters { c_n: law.c_n * z, c_t: law.c_t * z, ..*law }, shapes, tilt)
 }
 
 /// The default time step (see the module page).

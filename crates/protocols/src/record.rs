@@ -60,6 +60,12 @@ impl ErrorIndicators {
                 self.momentum_per_particle
             ));
         }
+        if self.time_step_over_limit > 1.0 {
+            out.push(format!(
+                "the time step is {:.3} times the stability limit of the contact network at the start",
+                self.time_step_over_limit
+            ));
+        }
         if self.max_overlap_ratio > WARN_OVERLAP_RATIO {
             out.push(format!(
                 "largest overlap {:.3} of the contact diameter is above {WARN_OVERLAP_RATIO}: the drive is too fast for the contact stiffness",

@@ -197,3 +197,84 @@ fn the_slurm_script_is_a_valid_sbatch_array() {
     );
     assert!(Command::new("bash").args(["-n", script_path.to_str().unwrap()]).status().unwrap().success(), "bash -n rejects the script");
 }
+
+/// `k_n` raised a hundredfold while one ramp keeps a step made for `k_n = 1`: refused up front without the
+/// debug switch; with it, caught within a few steps with a diagnosis that names the step against its
+/// limit. Either way that job is failed and the campaign's other jobs finish; the report lists the failure.
+#[test]
+fn an_unstable_request_is_caught_with_its_cause_and_the_other_jobs_finish() {
+    const STIFF: &str = "name: stiff
+store: store
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
+law: { mu: 0.5, k_n: 100.0 }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.002, time_step: [0.002, 0.2], sampling: { smallest_strain: 1.0e-4, per_decade: 2, linear: 4 } }
+";
+    let failed_diagnosis = |file: &Path| {
+        let out = rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let jobs = v.as_array().unwrap().clone();
+        let failed: Vec<String> =
+            jobs.iter().filter(|j| j["status"] == "failed").map(|j| j["diagnosis"].as_str().unwrap().to_string()).collect();
+        let done = jobs.iter().filter(|j| j["status"] == "done").count();
+        (failed, done, jobs.len())
+    };
+    // without the switch: refused before the first step
+    let file = setup("stiff-refused", STIFF);
+    assert!(rodpack(&["campaign", "run", file.to_str().unwrap()]).status.success());
+    let (failed, done, total) = failed_diagnosis(&file);
+    assert_eq!((failed.len(), done, total), (1, 2, 3), "{failed:?}");
+    assert!(failed[0].contains("above the stability limit"), "{}", failed[0]);
+
+    // with the debug switch: it runs, and is stopped a few steps in
+    let file = setup("stiff-forced", STIFF);
+    let out = rodpack(&["campaign", "run", file.to_str().unwrap(), "--debug-unchecked-time-step"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (failed, done, total) = failed_diagnosis(&file);
+    assert_eq!((failed.len(), done, total), (1, 2, 3), "{failed:?}");
+    let why = &failed[0];
+    assert!(why.contains("unstable at step") && why.contains("times the stability limit"), "{why}");
+    let step: u64 = why.split("unstable at step ").nth(1).unwrap().split(':').next().unwrap().trim().parse().unwrap();
+    assert!(step <= 32, "caught only at step {step}: {why}");
+    // the job log says it too, and the report lists the failure beside the finished jobs
+    let logs = file.parent().unwrap().join("store/logs");
+    let logged: String = std::fs::read_dir(&logs).unwrap().map(|e| std::fs::read_to_string(e.unwrap().path()).unwrap()).collect();
+    assert!(logged.contains("failed: the run became unstable"), "{logged}");
+    let report = rodpack(&["campaign", "report", file.to_str().unwrap(), "--no-plot"]);
+    assert!(report.status.success(), "{}", String::from_utf8_lossy(&report.stderr));
+    let text = String::from_utf8_lossy(&report.stdout);
+    assert!(text.contains("failed ramp") && text.contains("times the stability limit"), "{text}");
+}
+
+/// The report command writes the table, the CSV, `report.h5` (reached through `campaign.h5/report`) and,
+/// with matplotlib, the PNG; without a plotter it still writes the rest and says why there is no plot.
+#[test]
+fn the_report_writes_its_table_csv_h5_and_plot_and_does_without_the_plot() {
+    let file = setup("report", SMALL);
+    assert!(rodpack(&["campaign", "run", file.to_str().unwrap()]).status.success());
+    let out = rodpack(&["campaign", "report", file.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("group 0:") && text.contains("psteps/s"), "{text}");
+    let store = file.parent().unwrap().join("store");
+    let csv = std::fs::read_to_string(store.join("report.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 10, "two packings and eight shear jobs: {csv}");
+    let f = hdf5::File::open(store.join("campaign.h5")).unwrap();
+    let ids: Vec<hdf5::types::VarLenUnicode> = f.dataset("report/id").unwrap().read_raw().unwrap();
+    assert_eq!(ids.len(), 10);
+    let wall: Vec<f64> = f.dataset("report/wall_seconds").unwrap().read_raw().unwrap();
+    assert!(wall.iter().all(|w| *w > 0.0));
+    if text.contains("plot of error against wall time") {
+        let png = std::fs::read(store.join("report.png")).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+    } else {
+        assert!(text.contains("no plot:"), "{text}");
+    }
+    // no python on the PATH: table and CSV as before, and a clear message
+    std::fs::remove_file(store.join("report.csv")).unwrap();
+    let out = Command::new(EXE).args(["campaign", "report", file.to_str().unwrap()]).env("PATH", "/nonexistent").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("no plot: python3 not found"), "{text}");
+    assert!(store.join("report.csv").exists());
+}

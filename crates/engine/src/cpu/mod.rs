@@ -55,9 +55,14 @@ use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment};
 use crate::observables::Observables;
 use crate::particle::{Inertia, Shape};
 use crate::state::{Configuration, EnergyAccumulators, SystemState, TimeStepChoice};
-use crate::time_step::{default_time_step, stability_limit};
+use crate::time_step::{default_time_step, stability_limit_with_contacts};
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
+
+/// Steps between the checks of [`CpuBackend::check_motion`] (and one at the end of every `advance`).
+const MOTION_CHECK_INTERVAL: u64 = 16;
+/// Largest motion per step, in radii (or radians), of a healthy run; see [`CpuBackend::check_motion`].
+pub const MAX_STEP_MOTION: Real = 0.5;
 
 /// Options of the CPU backend.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -308,7 +313,7 @@ impl CpuBackend {
 
     fn check_time_step(&self, dt: Real, law: &ContactParameters) -> Result<(), EngineError> {
         let shapes = self.shapes();
-        let limit = stability_limit(law, &shapes);
+        let limit = stability_limit_with_contacts(law, &shapes, self.most_contacts_per_rod());
         if !(dt > 0.0 && dt.is_finite()) || (dt > limit && !self.options.unchecked_time_step) {
             return Err(EngineError::TimeStepAboveLimit { requested: dt, limit, default: default_time_step(law, &shapes) });
         }
@@ -323,12 +328,16 @@ impl CpuBackend {
     }
 
     fn run_steps<L: ContactLaw, const SHEAR: bool>(&mut self, steps: u64) -> Result<(), EngineError> {
-        for _ in 0..steps {
+        for k in 0..steps {
             self.verlet_step::<L, SHEAR>();
             if self.totals.max_overlap_ratio > 1.0 || !self.totals.virial_xy.is_finite() {
                 return Err(self.diagnose_instability());
             }
+            if k % MOTION_CHECK_INTERVAL == MOTION_CHECK_INTERVAL - 1 {
+                self.check_motion()?;
+            }
         }
+        self.check_motion()?;
         if let Some(i) =
             self.rods.iter().position(|r| !(r.position.is_finite() && r.velocity.is_finite() && r.angular_momentum.is_finite()))
         {
@@ -342,12 +351,53 @@ impl CpuBackend {
         Ok(())
     }
 
+    /// Stop a run in which some rod moves more than [`MAX_STEP_MOTION`] of its radius, or turns more than
+    /// that many radians, in one step: no healthy run comes near it (contacts would be jumped over), and an
+    /// unstable one crosses it a few steps after the instability starts, long before a number overflows.
+    fn check_motion(&self) -> Result<(), EngineError> {
+        let dt = self.dt;
+        let worst = self
+            .rods
+            .iter()
+            .zip(&self.props)
+            .enumerate()
+            .map(|(i, (r, p))| {
+                let w = p.inertia.angular_velocity(r.angular_momentum, r.axis);
+                (i, (r.velocity.norm() * dt / (0.5 * p.shape.diameter)).max(w.norm() * dt))
+            })
+            .fold((0, 0.0), |a, b| if b.1 > a.1 || b.1.is_nan() { b } else { a });
+        if worst.1 > MAX_STEP_MOTION || worst.1.is_nan() {
+            return Err(EngineError::Unstable {
+                step: self.step,
+                particle: worst.0,
+                what: format!("a rod moved {:.3e} of its radius (or radians) in one step", worst.1),
+                cause: self.likely_cause(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The most contacts any one rod has at the last force evaluation.
+    fn most_contacts_per_rod(&self) -> usize {
+        let mut per_rod = vec![0usize; self.rods.len()];
+        let cap = self.list.capacity;
+        for i in 0..self.rods.len().min(self.list.count.len()) {
+            for (k, &j) in self.list.row(i).iter().enumerate() {
+                if self.results.get(i * cap + k).is_some_and(|r| r.in_contact) {
+                    per_rod[i] += 1;
+                    per_rod[j as usize] += 1;
+                }
+            }
+        }
+        per_rod.into_iter().max().unwrap_or(0)
+    }
+
     fn likely_cause(&self) -> String {
-        let limit = stability_limit(&self.law, &self.shapes());
+        let limit = self.stability_limit();
         if self.dt > limit {
             return format!(
-                "the time step {:.4e} is {:.3} times the stability limit {:.4e} of this law (accepted only through the debug switch \
-                 unchecked_time_step); use at most the limit, or the default step {:.4e}",
+                "the time step {:.4e} is {:.3} times the stability limit {:.4e} of this law and contact network (accepted only \
+                 through the debug switch unchecked_time_step); use at most the limit, or the default step {:.4e}",
                 self.dt,
                 self.dt / limit,
                 limit,
@@ -488,8 +538,9 @@ impl Backend for CpuBackend {
         self.update_time_step();
     }
 
+    /// The limit of the current contact network (`time_step::stability_limit_with_contacts`).
     fn stability_limit(&self) -> Real {
-        stability_limit(&self.law, &self.shapes())
+        stability_limit_with_contacts(&self.law, &self.shapes(), self.most_contacts_per_rod())
     }
 
     fn advance(&mut self, steps: u64) -> Result<(), EngineError> {

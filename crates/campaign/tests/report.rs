@@ -1,0 +1,112 @@
+//! The report on a small synthetic study: four time steps, each half the one before, on one packing. The
+//! finest is the reference; the error of the stress curve falls as the step falls, at the order of the
+//! integrator (velocity Verlet: 2 for the conservative forces; 1 once the dashpots act, since they see the
+//! half-step velocity, docs/accuracy.md); and the Pareto front marks exactly the members no other beats.
+
+use rodpack_campaign::load::load;
+use rodpack_campaign::report::Report;
+use rodpack_campaign::run::{run, RunOptions};
+use rodpack_campaign::store::Store;
+
+const STEPS: [f64; 4] = [0.02, 0.01, 0.005, 0.0025];
+
+/// A ramp at four time steps (samples at whole multiples of every step's strain increment, so every member
+/// samples the same strains), with the dashpots `c_n`, `c_t`.
+fn study(tag: &str, c_n: f64, c_t: f64) -> Report {
+    let root = std::env::temp_dir().join(format!("rodpack-report-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let file = root.join("study.yaml");
+    std::fs::write(
+        &file,
+        format!(
+            "name: study
+store: store
+packing: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }}
+law: {{ mu: inf, c_n: {c_n}, c_t: {c_t} }}
+protocols:
+  - {{ kind: ramp, strain_rate: 1.0e-3, final_strain: 0.004, time_step: {STEPS:?},
+      sampling: {{ smallest_strain: 1.0e-4, per_decade: 1, linear: 40 }} }}
+"
+        ),
+    )
+    .unwrap();
+    let campaign = load(&file).unwrap();
+    let summary = run(&campaign, &RunOptions::default(), &|_| {}).unwrap();
+    assert_eq!(summary.failed, 0);
+    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    Report::of_store(&jobs, &Store::open(&campaign.store()).unwrap())
+}
+
+/// `p` with `e1 / e2 = (h1^p - h^p) / (h2^p - h^p)`: the order of an error `C (h^p - h_ref^p)` measured
+/// against a reference at step `h`.
+fn observed_order(e1: f64, e2: f64, h1: f64, h2: f64, h: f64) -> f64 {
+    let ratio = |p: f64| (h1.powf(p) - h.powf(p)) / (h2.powf(p) - h.powf(p));
+    let (mut lo, mut hi) = (0.05, 6.0);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if ratio(mid) < e1 / e2 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The ramp group's members in the order of `STEPS`, with their stress-curve errors.
+fn curve_errors(report: &Report) -> Vec<f64> {
+    let group = report.groups.iter().find(|g| g.key["kind"] == "ramp").expect("a ramp group");
+    assert_eq!(group.members.len(), STEPS.len());
+    assert!(group.reference_is_finest);
+    let mut rows: Vec<_> = group.members.iter().map(|&i| &report.rows[i]).collect();
+    rows.sort_by(|a, b| b.data.cost["time_step"].total_cmp(&a.data.cost["time_step"]));
+    assert_eq!(rows.iter().map(|r| r.data.cost["time_step"]).collect::<Vec<_>>(), STEPS);
+    assert_eq!(report.rows[group.reference].id, rows[3].id, "the finest step is the reference");
+    rows.iter().map(|r| r.errors["stress_curve"]).collect()
+}
+
+fn check_order(e: &[f64], expected: f64) {
+    assert_eq!(e[3], 0.0);
+    assert!(e[0] > e[1] && e[1] > e[2] && e[2] > 0.0, "errors must fall with the step: {e:?}");
+    for k in 0..2 {
+        let p = observed_order(e[k], e[k + 1], STEPS[k], STEPS[k + 1], STEPS[3]);
+        println!("steps {} -> {}: errors {:.3e} -> {:.3e}, order {p:.2}", STEPS[k], STEPS[k + 1], e[k], e[k + 1]);
+        assert!((p - expected).abs() < 0.4, "order {p:.2} between steps {} and {}, expected {expected}: {e:?}", STEPS[k], STEPS[k + 1]);
+    }
+}
+
+fn check_pareto(report: &Report) {
+    for g in &report.groups {
+        let others: Vec<usize> = g.members.iter().copied().filter(|&i| i != g.reference).collect();
+        for (name, _) in rodpack_campaign::report::ERRORS {
+            for &i in &others {
+                let (c, e) = (report.rows[i].total_wall_seconds, report.rows[i].errors[*name]);
+                let beaten = others.iter().any(|&j| {
+                    let (cj, ej) = (report.rows[j].total_wall_seconds, report.rows[j].errors[*name]);
+                    cj <= c && ej <= e && (cj < c || ej < e)
+                });
+                let expected = c.is_finite() && e.is_finite() && !beaten;
+                assert_eq!(report.rows[i].pareto[*name], expected, "{name} of {}", report.rows[i].id);
+            }
+            assert!(!report.rows[g.reference].pareto[*name]);
+        }
+    }
+}
+
+#[test]
+fn undamped_study_errors_fall_at_second_order_and_the_front_is_right() {
+    let report = study("undamped", 0.0, 0.0);
+    check_order(&curve_errors(&report), 2.0);
+    check_pareto(&report);
+    let csv = report.csv();
+    assert_eq!(csv.lines().count(), 1 + report.rows.len());
+    assert!(csv.lines().next().unwrap().contains("error_stress_curve"));
+}
+
+#[test]
+fn damped_study_errors_fall_at_first_order() {
+    let report = study("damped", 0.5, 0.05);
+    check_order(&curve_errors(&report), 1.0);
+    check_pareto(&report);
+}
