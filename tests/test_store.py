@@ -33,6 +33,7 @@ def store(tmp_path_factory):
     spec = tmp / "c.yaml"
     spec.write_text(CAMPAIGN)
     subprocess.run([RODPACK, "campaign", "run", str(spec)], check=True, capture_output=True)
+    subprocess.run([RODPACK, "campaign", "report", str(spec)], check=True, capture_output=True)
     return tmp / "store"
 
 
@@ -86,3 +87,18 @@ def test_what_the_readme_shows_an_analyst(store, tmp_path):
     png = tmp_path / "stress-strain.png"
     fig.savefig(png)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 1000
+
+
+def test_the_report_reads_as_documented(store):
+    f = h5py.File(store / "campaign.h5", "r")
+    r = f["report"]
+    ids = list(r["id"].asstr()[()])
+    assert sorted(ids) == sorted(f["index/id"].asstr()[()])  # every job finished, every job reported
+    refs = r["reference"].asstr()[()]
+    is_ref = r["is_reference"][()].astype(bool)
+    for i, ident in enumerate(ids):
+        assert is_ref[i] == (refs[i] == ident)
+        if is_ref[i] and r["kind"].asstr()[i] == "ramp":
+            assert r["error_modulus"][i] == 0.0
+    assert all(w > 0 for w in r["total_wall_seconds"][()])
+    assert (store / "report.csv").read_text().splitlines()[0].startswith("group,id,kind,reference")

@@ -110,3 +110,39 @@ fn damped_study_errors_fall_at_first_order() {
     check_order(&curve_errors(&report), 1.0);
     check_pareto(&report);
 }
+
+/// A packing compressed far past contact (overlaps over a tenth of the diameter) is a done job with a
+/// warning: in the runner's log, in the job's log file and in `indicators@warnings` of its file.
+#[test]
+fn a_job_past_a_bound_is_done_with_a_warning_in_its_log_and_its_file() {
+    let root = std::env::temp_dir().join(format!("rodpack-report-warn-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let file = root.join("dense.yaml");
+    std::fs::write(
+        &file,
+        "name: dense
+store: store
+packing: { n: 150, alpha: 1.0, phi: 0.85, seed: 1, fire_tolerance: 1.0e-6 }
+law: { mu: 0.5 }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.001, sampling: { smallest_strain: 1.0e-4, per_decade: 2, linear: 3 } }
+",
+    )
+    .unwrap();
+    let campaign = load(&file).unwrap();
+    let lines = std::sync::Mutex::new(Vec::new());
+    let summary = run(&campaign, &RunOptions::default(), &|l| lines.lock().unwrap().push(l.to_string())).unwrap();
+    assert_eq!((summary.done, summary.failed), (2, 0));
+    let lines = lines.into_inner().unwrap();
+    let warned: Vec<&String> = lines.iter().filter(|l| l.starts_with("ramp ") && l.contains("warning: largest overlap")).collect();
+    assert_eq!(warned.len(), 1, "{lines:?}");
+    let id = warned[0].split_whitespace().nth(1).unwrap().trim_end_matches(':').to_string();
+    let store = campaign.store();
+    assert!(std::fs::read_to_string(store.join("logs").join(format!("{id}.log"))).unwrap().contains("warning: largest overlap"));
+    let f = hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap();
+    let w: hdf5::types::VarLenUnicode = f.group("indicators").unwrap().attr("warnings").unwrap().read_scalar().unwrap();
+    assert!(w.as_str().contains("largest overlap"), "{}", w.as_str());
+    let report = Report::of_store(&rodpack_campaign::jobs::expand(&campaign.spec), &Store::open(&store).unwrap());
+    assert!(report.table().contains("warning: largest overlap"));
+}

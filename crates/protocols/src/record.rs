@@ -41,7 +41,7 @@ pub struct ErrorIndicators {
 pub const WARN_ENERGY_BALANCE: Real = 1e-2;
 /// Round-off of `sum F = 0` over 10^6 steps of a small system stays many decades below this.
 pub const WARN_MOMENTUM_PER_PARTICLE: Real = 1e-9;
-/// An overlap of a tenth of the contact diameter: the contacts are far softer than the load (too fast a drive).
+/// An overlap of a tenth of the contact diameter: far from the small-overlap regime the contact law is meant for.
 pub const WARN_OVERLAP_RATIO: Real = 0.1;
 
 impl ErrorIndicators {
@@ -68,7 +68,8 @@ impl ErrorIndicators {
         }
         if self.max_overlap_ratio > WARN_OVERLAP_RATIO {
             out.push(format!(
-                "largest overlap {:.3} of the contact diameter is above {WARN_OVERLAP_RATIO}: the drive is too fast for the contact stiffness",
+                "largest overlap {:.3} of the contact diameter is above {WARN_OVERLAP_RATIO}: the packing is compressed far past contact, \
+                 or the drive is too fast for the contact stiffness",
                 self.max_overlap_ratio
             ));
         }
