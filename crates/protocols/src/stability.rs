@@ -167,6 +167,11 @@ fn pair(r_j: Vec3, d: Vec3, axis_i: Vec3, axis_j: Vec3, strain: Real) -> Configu
     Configuration { bx, shapes: vec![shape, shape], positions: vec![bx.wrap(r_j + d).position, r_j], axes: vec![axis_i, axis_j] }
 }
 
+/// A pair released at rest under shear at `1e-2` with the standard law at `mu = 0.5`.
+fn sheared_pair(c: Configuration, scale: usize) -> Setup {
+    Setup { configuration: Ok(c), relax: None, law: standard(0.5), step: Step::Default, rate: 1e-2, steps: 2000 * scale as u64 }
+}
+
 const CENTRE: Vec3 = Vec3 { x: 15.0, y: 15.0, z: 15.0 };
 
 /// Sixteen rods of aspect ratio 80 thrown into a region of 12 around the centre of a box of 340 (three
@@ -284,45 +289,23 @@ pub const CASES: &[Case] = &[
         name: "exactly_parallel",
         what: "two exactly parallel rods side by side, overlapping, sheared",
         expect: Expect::Finish,
-        setup: |s| Setup {
-            configuration: Ok(pair(CENTRE, Vec3::new(0.3, 0.9, 0.0), Vec3::X, Vec3::X, 0.0)),
-            relax: None,
-            law: standard(0.5),
-            step: Step::Default,
-            rate: 1e-2,
-            steps: 2000 * s as u64,
-        },
+        setup: |s| sheared_pair(pair(CENTRE, Vec3::new(0.3, 0.9, 0.0), Vec3::X, Vec3::X, 0.0), s),
     },
     Case {
         name: "exactly_crossing",
         what: "two rods whose backbones cross exactly (r = 0), released under shear",
         expect: Expect::Finish,
-        setup: |s| Setup {
-            configuration: Ok(pair(CENTRE, Vec3::ZERO, Vec3::X, Vec3::Z, 0.0)),
-            relax: None,
-            law: standard(0.5),
-            step: Step::Default,
-            rate: 1e-2,
-            steps: 2000 * s as u64,
-        },
+        setup: |s| sheared_pair(pair(CENTRE, Vec3::ZERO, Vec3::X, Vec3::Z, 0.0), s),
     },
     Case {
         name: "straddling_at_strain_13",
         what: "a pair across the y faces at strain 13.37 (offset wrapped 13 times), sheared",
         expect: Expect::Finish,
-        setup: |s| Setup {
-            configuration: Ok(pair(
-                Vec3::new(10.0, 29.5, 12.0),
-                Vec3::new(0.2, 0.97, 0.1),
-                Vec3::X,
-                Vec3::new(0.1, 0.2, 1.0).normalized(),
-                13.37,
-            )),
-            relax: None,
-            law: standard(0.5),
-            step: Step::Default,
-            rate: 1e-2,
-            steps: 2000 * s as u64,
+        setup: |s| {
+            sheared_pair(
+                pair(Vec3::new(10.0, 29.5, 12.0), Vec3::new(0.2, 0.97, 0.1), Vec3::X, Vec3::new(0.1, 0.2, 1.0).normalized(), 13.37),
+                s,
+            )
         },
     },
     Case {
