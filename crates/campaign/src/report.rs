@@ -5,8 +5,9 @@
 //!   numerical settings ([`NUMERICAL_SETTINGS`]: time step, strain rate, FIRE tolerance, skin, precision,
 //!   backend) are left out; a shear job's packing counts through the packing's own parameters, so ramps on
 //!   packings relaxed to different FIRE tolerances are in one group.
-//! * **Reference.** In each group, the member with the smallest time step (the one it ran with), then the
-//!   smallest strain rate, then the tightest FIRE tolerance, then f64 before mixed precision. When no member is
+//! * **Reference.** In each group, the member with the smallest strain rate (it changes the physics most:
+//!   docs/accuracy.md), then the smallest time step (the one it ran with), then the tightest FIRE tolerance,
+//!   then f64 before mixed precision. When no member is
 //!   finest in every setting, [`Group::reference_is_finest`] says so (design the study so that one is).
 //! * **Errors** of each member against the reference: relative differences of the modulus, the crossover
 //!   strain, the final contact number (ramps), the storage and loss moduli (oscillations); and the stress
@@ -152,13 +153,13 @@ fn group_key(job: &Job, packing: Option<&Job>) -> BTreeMap<String, String> {
     key
 }
 
-/// How fine a member's settings are, smaller first: time step, strain rate, FIRE tolerance, precision.
+/// How fine a member's settings are, smaller first: strain rate, time step, FIRE tolerance, precision.
 fn fineness(row: &Row, jobs: &BTreeMap<&str, (&Job, Option<&Job>)>) -> [f64; 4] {
     let (job, packing) = jobs[row.id.as_str()];
     let real = |k: &str| job.real(k).or_else(|| packing.and_then(|p| p.real(k))).unwrap_or(0.0);
     let dt = row.data.cost.get("time_step").copied().filter(|v| v.is_finite()).unwrap_or(0.0);
     let precision = if row.settings.get("precision").is_some_and(|p| !p.contains("f64")) { 1.0 } else { 0.0 };
-    [dt, real("strain_rate"), real("fire_tolerance"), precision]
+    [real("strain_rate"), dt, real("fire_tolerance"), precision]
 }
 
 impl Report {
@@ -268,7 +269,7 @@ impl Report {
             let shared: Vec<String> = group.key.iter().map(|(k, v)| format!("{k}={v}")).collect();
             out.push_str(&format!("group {g}: {}\n", shared.join(" ")));
             if !group.reference_is_finest {
-                out.push_str("  note: no member is finest in every setting; the reference is the one with the smallest time step, then strain rate, then FIRE tolerance\n");
+                out.push_str("  note: no member is finest in every setting; the reference is the one with the smallest strain rate, then time step, then FIRE tolerance\n");
             }
             let varying = self.varying(group);
             let used: Vec<&str> =

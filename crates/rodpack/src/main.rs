@@ -1,7 +1,8 @@
 //! The `rodpack` command line.
 //!
-//! Today: `info` (version, backends, devices) and `bench neighbour|step` (the CPU reference backend's
-//! neighbour-list build time and particle-steps per second). The campaign commands are later issues.
+//! `info` (version, backends, devices), `bench neighbour|step` (the CPU reference backend's neighbour-list
+//! build time and particle-steps per second), `stability` (the stability suite) and
+//! `campaign plan|run|status|report|slurm|schema`.
 //! Tables go to stdout; logs (`RUST_LOG`, default `info`) go to stderr.
 
 use anyhow::{bail, Context, Result};
