@@ -284,8 +284,9 @@ fn a_time_step_above_the_stability_limit_is_refused_with_the_limit() {
     let msg = err.to_string();
     assert!(msg.contains(&format!("{limit:.6}")), "{msg}");
     assert!(b.set_time_step(0.9 * limit).is_ok());
-    // switching to a stiffer law with the step fixed is refused too
-    let stiff = ContactParameters { k_n: 4.0, ..ContactParameters::standard(0.5) };
+    // switching to a stiffer law with the step fixed is refused too (the network limit of this packing is set
+    // by its dashpots, docs/model-notes.md: the stiffness has to grow well past them to move it)
+    let stiff = ContactParameters { k_n: 100.0, ..ContactParameters::standard(0.5) };
     assert!(matches!(b.set_law(stiff), Err(EngineError::TimeStepAboveLimit { .. })));
     b.use_default_time_step();
     // undamped, the limit is 2/omega: the default leaves well over 30 steps per stiffest period
@@ -293,7 +294,11 @@ fn a_time_step_above_the_stability_limit_is_refused_with_the_limit() {
     elastic.use_default_time_step();
     let steps_per_period = std::f64::consts::PI * elastic.stability_limit() / elastic.time_step();
     assert!(steps_per_period > 35.0, "{steps_per_period} steps per period");
-    assert!(b.time_step() < limit / 10.0);
+    // the default is a sixteenth of the two-body limit, and below the network limit of the packing
+    let shapes = b.export_state().configuration.shapes;
+    let two_body = rodpack_engine::time_step::stability_limit(&b.law(), &shapes);
+    assert!(b.time_step() < two_body / 10.0 && b.time_step() < limit, "default {} two-body {two_body} network {limit}", b.time_step());
+    assert!(limit <= two_body);
 }
 
 #[test]
