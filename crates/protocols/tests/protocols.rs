@@ -242,15 +242,38 @@ fn a_ramp_continued_from_its_exported_state_gives_the_same_samples() {
 
 #[test]
 fn a_blow_up_stops_the_ramp_with_a_diagnosis() {
-    // a legal but absurd request: rods thrown at each other far faster than the contacts can resolve
+    // a step three times the two-body stability limit (far above the limit of the packing's contact network),
+    // let through by the debug switch
+    let (prepared, _) = prepared(0.76, 15);
+    let options = CpuOptions { unchecked_time_step: true, ..Default::default() };
+    let mut b = CpuBackend::from_state(&prepared.export_state(), options).unwrap();
+    let law = ContactParameters::standard(0.5);
+    b.set_law(law).unwrap();
+    let two_body = rodpack_engine::time_step::stability_limit(&law, &b.export_state().configuration.shapes);
+    let spec = RampSpec { time_step: Some(3.0 * two_body), ..RampSpec::new(law, 1e-3, 1e-2) };
+    let err = RampRun::start(&mut b, spec).unwrap().run(&mut b, &mut |_| {}).unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains("unstable at step") && msg.contains("particle") && msg.contains("times the stability limit"), "{msg}");
+    let step: u64 = msg.split("unstable at step ").nth(1).unwrap().split(':').next().unwrap().parse().unwrap();
+    assert!(step <= 32, "caught at step {step}");
+}
+
+#[test]
+fn rods_thrown_through_each_other_keep_the_budget_and_are_flagged() {
+    // a legal but absurd request: rods thrown at each other far faster than the contacts can resolve. The
+    // integration stays stable and the budget closes (springs dropped loaded when contacts open count as
+    // lost), but the rods pass through each other: the overlap warning says so.
     let (mut b, _) = prepared(0.76, 15);
     let mut s = b.export_state();
     for (k, v) in s.velocities.iter_mut().enumerate() {
         *v = Vec3::new(3.0, -2.0, 1.0) * if k % 2 == 0 { 1.0 } else { -1.0 };
     }
     b.import_state(&s).unwrap();
+    let e0 = b.observe().energies.kinetic();
     let spec = RampSpec::new(ContactParameters { k_n: 1.0, k_t: 1.0, c_n: 0.0, c_t: 0.0, mu: Real::INFINITY }, 1e-3, 1e-2);
-    let err = RampRun::start(&mut b, spec).unwrap().run(&mut b, &mut |_| {}).unwrap_err();
-    let msg = err.to_string();
-    assert!(msg.contains("unstable at step") && msg.contains("particle") && msg.contains("likely cause"), "{msg}");
+    let r = RampRun::start(&mut b, spec).unwrap().run(&mut b, &mut |_| {}).unwrap();
+    let e = r.samples.last().unwrap().energies;
+    assert!(e.balance_residual.abs() < 0.1 * e0, "residual {} of {e0}", e.balance_residual);
+    assert!(r.indicators.max_overlap_ratio > 0.9);
+    assert!(r.indicators.warnings().iter().any(|w| w.contains("largest overlap")), "{:?}", r.indicators.warnings());
 }
