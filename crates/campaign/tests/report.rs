@@ -10,16 +10,22 @@ use rodpack_campaign::store::Store;
 
 const STEPS: [f64; 4] = [0.02, 0.01, 0.005, 0.0025];
 
-/// A ramp at four time steps (samples at whole multiples of every step's strain increment, so every member
-/// samples the same strains), with the dashpots `c_n`, `c_t`.
-fn study(tag: &str, c_n: f64, c_t: f64) -> Report {
+/// `text` as a campaign file in a fresh folder of its own.
+fn campaign_file(tag: &str, text: &str) -> std::path::PathBuf {
     let root = std::env::temp_dir().join(format!("rodpack-report-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     std::fs::create_dir_all(&root).unwrap();
-    let file = root.join("study.yaml");
-    std::fs::write(
-        &file,
-        format!(
+    let file = root.join("campaign.yaml");
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
+/// A ramp at four time steps (samples at whole multiples of every step's strain increment, so every member
+/// samples the same strains), with the dashpots `c_n`, `c_t`.
+fn study(tag: &str, c_n: f64, c_t: f64) -> Report {
+    let file = campaign_file(
+        tag,
+        &format!(
             "name: study
 store: store
 packing: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }}
@@ -29,8 +35,7 @@ protocols:
       sampling: {{ smallest_strain: 1.0e-4, per_decade: 1, linear: 40 }} }}
 "
         ),
-    )
-    .unwrap();
+    );
     let campaign = load(&file).unwrap();
     let summary = run(&campaign, &RunOptions::default(), &|_| {}).unwrap();
     assert_eq!(summary.failed, 0);
@@ -115,12 +120,8 @@ fn damped_study_errors_fall_at_first_order() {
 /// warning: in the runner's log, in the job's log file and in `indicators@warnings` of its file.
 #[test]
 fn a_job_past_a_bound_is_done_with_a_warning_in_its_log_and_its_file() {
-    let root = std::env::temp_dir().join(format!("rodpack-report-warn-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
-    std::fs::create_dir_all(&root).unwrap();
-    let file = root.join("dense.yaml");
-    std::fs::write(
-        &file,
+    let file = campaign_file(
+        "warn",
         "name: dense
 store: store
 packing: { n: 150, alpha: 1.0, phi: 0.85, seed: 1, fire_tolerance: 1.0e-6 }
@@ -128,8 +129,7 @@ law: { mu: 0.5 }
 protocols:
   - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.001, sampling: { smallest_strain: 1.0e-4, per_decade: 2, linear: 3 } }
 ",
-    )
-    .unwrap();
+    );
     let campaign = load(&file).unwrap();
     let lines = std::sync::Mutex::new(Vec::new());
     let summary = run(&campaign, &RunOptions::default(), &|l| lines.lock().unwrap().push(l.to_string())).unwrap();
