@@ -118,3 +118,34 @@ fn the_device_neighbour_build_misses_no_pair_across_sheared_faces() {
         }
     }
 }
+
+/// A step above the stability limit (let through by the debug switch: three times the two-body limit,
+/// far above the network's) is caught within a few steps on the device as on the CPU, with the CPU's
+/// diagnosis: a rod moving more than half its radius per step, and the step against the limit as the cause.
+#[test]
+fn an_unstable_step_is_caught_on_the_device() {
+    if !available("gpu", "an_unstable_step_is_caught_on_the_device") {
+        return;
+    }
+    let (packed, _) = relaxed_packing(150, 1.0, 0.78, 2, 1e-6);
+    let law = ContactParameters::standard(0.5);
+    let dt = 3.0 * rodpack_engine::time_step::stability_limit(&law, &packed.export_state().configuration.shapes);
+    let cpu = CpuOptions { unchecked_time_step: true, ..Default::default() };
+    let mut backends: Vec<Box<dyn Backend>> = vec![
+        Box::new(CpuBackend::from_state(&packed.export_state(), cpu).unwrap()),
+        Box::new(GpuBackend::from_state(&packed.export_state(), GpuOptions { cpu, ..Default::default() }).unwrap()),
+    ];
+    for b in backends.iter_mut() {
+        b.set_law(law).unwrap();
+        b.set_drive(Drive::Steady { rate: 1e-3 });
+        b.set_time_step(dt).unwrap();
+        match b.advance(2000) {
+            Err(EngineError::Unstable { step, what, cause, .. }) => {
+                eprintln!("{}: caught at step {step}: {what}; {cause}", b.info().name);
+                assert!(step <= 32, "caught only at step {step}");
+                assert!(what.contains("of its radius") && cause.contains("times the stability limit"), "{what}; {cause}");
+            }
+            other => panic!("{}: expected an instability, got {other:?}", b.info().name),
+        }
+    }
+}

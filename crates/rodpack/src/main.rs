@@ -1,7 +1,8 @@
 //! The `rodpack` command line.
 //!
 //! `info` (version, backends, adapters), `bench neighbour|step` (neighbour-list build time; particle-steps
-//! per second on the CPU and GPU backends), and `campaign plan|run|status|slurm|schema`.
+//! per second on the CPU and GPU backends), `stability` (the stability suite) and
+//! `campaign plan|run|status|report|slurm|schema`.
 //! Tables go to stdout; logs (`RUST_LOG`, default `info`) go to stderr.
 
 use anyhow::{bail, Context, Result};
@@ -24,9 +25,16 @@ enum Command {
     /// Benchmarks of the CPU reference backend.
     #[command(subcommand)]
     Bench(Bench),
-    /// Campaign files: plan (run, status and slurm are to come).
+    /// Campaign files: plan, run, status, report, slurm, schema.
     #[command(subcommand)]
     Campaign(CampaignCommand),
+    /// The stability suite on the CPU backend: stiff and extreme requests, each finishing within the energy
+    /// bound or refused up front (crates/protocols/src/stability.rs, docs/stability.md).
+    Stability {
+        /// Size: K times the rods (where a case has a packing) and K times the steps of the test size.
+        #[arg(long, default_value_t = 1)]
+        scale: usize,
+    },
 }
 
 #[derive(Subcommand, Debug)]
@@ -65,6 +73,9 @@ enum CampaignCommand {
         /// Backend, over the file's `backend`: auto, cpu or gpu.
         #[arg(long)]
         backend: Option<String>,
+        /// Debug: accept fixed time steps above the stability limit (to see an unstable run caught; never for results).
+        #[arg(long)]
+        debug_unchecked_time_step: bool,
     },
     /// Write an sbatch array script whose tasks each run one shard of the campaign.
     Slurm {
@@ -86,6 +97,18 @@ enum CampaignCommand {
         /// Store folder, over the file's `store`.
         #[arg(long)]
         store: Option<std::path::PathBuf>,
+    },
+    /// Cost beside error indicators for every finished job; for jobs that differ only in numerical settings,
+    /// the error of each against the most accurate one. Writes report.csv, report.png and report.h5 (linked
+    /// from campaign.h5 as `report`) into the store.
+    Report {
+        file: std::path::PathBuf,
+        /// Store folder, over the file's `store`.
+        #[arg(long)]
+        store: Option<std::path::PathBuf>,
+        /// Skip the PNG (no Python needed).
+        #[arg(long)]
+        no_plot: bool,
     },
     /// Print the JSON Schema of campaign files (as checked in at schemas/campaign.schema.json).
     Schema,
@@ -168,8 +191,19 @@ fn run() -> Result<()> {
         Command::Info => info(),
         Command::Bench(Bench::Neighbour(a)) => bench_neighbour(&a),
         Command::Bench(Bench::Step(a)) => bench_step(&a),
+        Command::Stability { scale } => stability(scale),
         Command::Campaign(CampaignCommand::Plan { file, json, store }) => campaign_plan(&file, json, store),
-        Command::Campaign(CampaignCommand::Run { file, threads, workers, jobs, checkpoint_seconds, shard, store, backend }) => {
+        Command::Campaign(CampaignCommand::Run {
+            file,
+            threads,
+            workers,
+            jobs,
+            checkpoint_seconds,
+            shard,
+            store,
+            backend,
+            debug_unchecked_time_step,
+        }) => {
             let mut campaign = rodpack_campaign::load::load(&file)?;
             campaign.store_override = store;
             use rodpack_campaign::spec::BackendChoice as Spec;
@@ -209,6 +243,7 @@ fn run() -> Result<()> {
                 progress: Some(progress_sink(rodpack_campaign::jobs::expand(&campaign.spec).len())),
                 stop: Some(stop),
                 backend: choice,
+                unchecked_time_step: debug_unchecked_time_step,
             };
             let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
             println!("{} done, {} already done, {} failed; store {}", s.done, s.skipped, s.failed, campaign.store().display());
@@ -269,6 +304,7 @@ fn run() -> Result<()> {
             println!("{} ({} array tasks over {} packings)", script.display(), tasks, packings);
             Ok(())
         }
+        Command::Campaign(CampaignCommand::Report { file, store, no_plot }) => campaign_report(&file, store, no_plot),
         Command::Campaign(CampaignCommand::Schema) => {
             print!("{}", rodpack_campaign::campaign_schema());
             Ok(())
@@ -364,6 +400,76 @@ fn campaign_plan(file: &std::path::Path, json: bool, store: Option<std::path::Pa
     } else {
         println!("campaign {} ({}), store {}", campaign.spec.name, file.display(), campaign.store().display());
         print!("{}", plan.table());
+    }
+    Ok(())
+}
+
+fn stability(scale: usize) -> Result<()> {
+    use rodpack_protocols::stability::{run_case, Outcome, BUDGET_BOUND, CASES};
+    print_machine();
+    println!("stability suite at scale {scale}: a case passes when it finishes with |budget residual| <= {BUDGET_BOUND:e}");
+    println!("(without a non-finite number) or is refused before its first step, as the case expects\n");
+    println!(
+        "{:<24} {:>7} {:>8} {:>8} {:>10} {:>9} {:>9} {:>8} {:>6}  what",
+        "case", "expects", "outcome", "seconds", "residual", "overlap", "dt/limit", "strain", "pass"
+    );
+    let cpu = |c: Configuration| -> std::result::Result<Box<dyn Backend>, EngineError> {
+        Ok(Box::new(CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default())?))
+    };
+    let mut failed = 0;
+    for case in CASES {
+        let t0 = Instant::now();
+        let outcome = run_case(case, scale, &cpu);
+        let seconds = t0.elapsed().as_secs_f64();
+        let pass = outcome.passes(case.expect);
+        failed += usize::from(!pass);
+        let expects = format!("{:?}", case.expect).to_lowercase();
+        match &outcome {
+            Outcome::Finished { budget_residual, max_overlap_ratio, time_step_over_limit, final_strain, .. } => println!(
+                "{:<24} {expects:>7} {:>8} {seconds:>8.2} {budget_residual:>10.2e} {max_overlap_ratio:>9.3} {time_step_over_limit:>9.3} {final_strain:>8.4} {:>6}  {}",
+                case.name, "finished", if pass { "yes" } else { "NO" }, case.what
+            ),
+            Outcome::Refused(why) | Outcome::Failed(why) => {
+                let word = if matches!(outcome, Outcome::Refused(_)) { "refused" } else { "failed" };
+                println!("{:<24} {expects:>7} {word:>8} {seconds:>8.2} {:>10} {:>9} {:>9} {:>8} {:>6}  {}", case.name, "-", "-", "-", "-", if pass { "yes" } else { "NO" }, case.what);
+                println!("{:<24}   why: {why}", "");
+            }
+        }
+    }
+    if failed > 0 {
+        bail!("{failed} case(s) did not pass");
+    }
+    println!("\nall {} cases passed", CASES.len());
+    Ok(())
+}
+
+fn campaign_report(file: &std::path::Path, store: Option<std::path::PathBuf>, no_plot: bool) -> Result<()> {
+    use rodpack_campaign::report::{plot, Report};
+    let mut campaign = rodpack_campaign::load::load(file)?;
+    campaign.store_override = store;
+    let root = campaign.store();
+    if !root.join("jobs").exists() {
+        bail!("{}: no store yet; run `rodpack campaign run {}` first", root.display(), file.display());
+    }
+    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    let st = rodpack_campaign::store::Store::open(&root)?;
+    let report = Report::of_store(&jobs, &st);
+    println!("campaign {} ({}), store {}\n", campaign.spec.name, file.display(), root.display());
+    print!("{}", report.table());
+    let csv = root.join("report.csv");
+    std::fs::write(&csv, report.csv()).with_context(|| format!("writing {}", csv.display()))?;
+    report.write_h5(&st)?;
+    rodpack_campaign::run::write_index(&campaign, &st, &jobs)?;
+    println!("\ntable as CSV: {}", csv.display());
+    println!("the same numbers in {} (group `report`)", root.join("campaign.h5").display());
+    let png = root.join("report.png");
+    if no_plot {
+        println!("no plot (--no-plot)");
+    } else {
+        match plot(&csv, &png) {
+            Ok(()) => println!("plot of error against wall time: {}", png.display()),
+            Err(why) => println!("no plot: {why}"),
+        }
     }
     Ok(())
 }

@@ -30,6 +30,8 @@ pub mod ctl {
     pub const MAX_TORQUE: usize = 10;
     pub const ENERGY: usize = 11;
     pub const UNSTABLE_RATIO: usize = 12;
+    /// Largest motion per step (in radii or radians) above the bound, when the motion check stopped a run.
+    pub const MOTION: usize = 13;
     pub const LEN: usize = 16;
 }
 
@@ -47,6 +49,7 @@ pub mod cu {
     pub const FIRE_ACTION: usize = 9;
     pub const FIRE_UPHILL: usize = 10;
     pub const TRACE_LEN: usize = 11;
+    pub const MOTION_PARTICLE: usize = 12;
     pub const LEN: usize = 16;
 }
 
@@ -188,6 +191,7 @@ impl Variant {
             ("CTL_MAX_TORQUE", ctl::MAX_TORQUE),
             ("CTL_ENERGY", ctl::ENERGY),
             ("CTL_UNSTABLE_RATIO", ctl::UNSTABLE_RATIO),
+            ("CTL_MOTION", ctl::MOTION),
             ("CU_BUILDS", cu::BUILDS),
             ("CU_MAX_ROW", cu::MAX_ROW),
             ("CU_UNSTABLE_STEP", cu::UNSTABLE_STEP),
@@ -200,6 +204,7 @@ impl Variant {
             ("CU_FIRE_ACTION", cu::FIRE_ACTION),
             ("CU_FIRE_UPHILL", cu::FIRE_UPHILL),
             ("CU_TRACE_LEN", cu::TRACE_LEN),
+            ("CU_MOTION_PARTICLE", cu::MOTION_PARTICLE),
         ] {
             c(name, format!("{v}u"));
         }
@@ -216,6 +221,7 @@ impl Variant {
         c("REGULARISATION", lit(REGULARISATION));
         c("SIN2_FULL", lit(SIN2_FULL));
         c("SIN2_NONE", lit(SIN2_NONE));
+        c("MAX_STEP_MOTION", lit(crate::cpu::MAX_STEP_MOTION));
         c("PARALLEL_TOLERANCE", lit(PARALLEL_TOLERANCE));
         c("CROSSING_TOLERANCE", lit(CROSSING_TOLERANCE));
         // Taylor coefficients: sin r = r (1 + sum_k SIN_Ck r^2k), cos r = 1 + sum_k COS_Ck r^2k

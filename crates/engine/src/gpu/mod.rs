@@ -630,6 +630,14 @@ impl GpuBackend {
         self.counters.steps += last;
         if failed != 0 {
             let ratio: Vec<f64> = self.gpu.read(&self.dev.as_ref().expect("device state").ctl, ctl::LEN);
+            if status[cu::MOTION_PARTICLE] != u32::MAX {
+                return Err(EngineError::Unstable {
+                    step: self.step,
+                    particle: status[cu::MOTION_PARTICLE] as usize,
+                    what: format!("a rod moved {:.3e} of its radius (or radians) in one step", ratio[ctl::MOTION]),
+                    cause: self.mirror.borrow().likely_cause(),
+                });
+            }
             return Err(EngineError::Unstable {
                 step: self.step,
                 particle: status[cu::BAD_PARTICLE].min(n.saturating_sub(1)) as usize,
@@ -780,6 +788,7 @@ fn initial_status() -> Vec<u32> {
     let mut s = vec![0u32; cu::LEN];
     s[cu::NONFINITE_PARTICLE] = u32::MAX;
     s[cu::BAD_PARTICLE] = u32::MAX;
+    s[cu::MOTION_PARTICLE] = u32::MAX;
     s
 }
 
@@ -846,7 +855,8 @@ impl Backend for GpuBackend {
     }
 
     fn set_time_step(&mut self, dt: Real) -> Result<(), EngineError> {
-        self.mirror.get_mut().set_time_step(dt)
+        // the limit depends on the contacts: the mirror must hold the current ones
+        self.mirror_mut().set_time_step(dt)
     }
 
     fn use_default_time_step(&mut self) {
@@ -854,6 +864,7 @@ impl Backend for GpuBackend {
     }
 
     fn stability_limit(&self) -> Real {
+        self.sync_host();
         self.mirror.borrow().stability_limit()
     }
 

@@ -378,10 +378,14 @@ fn evaluate_pair(bi: Body, bj: Body, spring: ptr<function, vec3<f64>>) -> PairRe
     }
     let overlap = d_ij - distance;
     if overlap <= 0.0lf {
+        var r = no_contact();
         if SPRING {
+            // the spring ends with the contact; the energy it held is lost (counted with the Coulomb
+            // losses, so that the budget closes: with mu = inf a spring can open loaded)
+            r.coulomb_loss = 0.5lf * p.k_t * norm2(*spring);
             *spring = zero;
         }
-        return no_contact();
+        return r;
     }
     let lever_i = bi.axis * s_i - e * (0.5lf * (bi.diameter - overlap));
     let lever_j = bj.axis * s_j + e * (0.5lf * (bj.diameter - overlap));
@@ -406,6 +410,7 @@ fn evaluate_pair(bi: Body, bj: Body, spring: ptr<function, vec3<f64>>) -> PairRe
         if SPRING {
             var xi = *spring;
             let len2 = norm2(xi);
+            let stored_before = 0.5lf * p.k_t * len2;
             if len2 > 0.0lf {
                 let projected = xi - e * dot(xi, e);
                 let pl2 = norm2(projected);
@@ -421,10 +426,12 @@ fn evaluate_pair(bi: Body, bj: Body, spring: ptr<function, vec3<f64>>) -> PairRe
                 let cap = p.mu * norm(f_n);
                 let ft2 = norm2(f_t);
                 if ft2 > cap * cap {
-                    let before = norm2(xi);
                     f_t *= cap / sqrt(ft2);
                     xi = -(f_t + v_t * p.c_t) / p.k_t;
-                    coulomb_loss = 0.5lf * p.k_t * (before - norm2(xi));
+                    // the capped force, dashpot included, does -F_t.v_t dt of work on the sliding contact;
+                    // what the spring does not keep of it is lost (contact.rs)
+                    viscous_power = p.c_n * norm2(v_n);
+                    coulomb_loss = -dot(f_t, v_t) * p.spring_dt - (0.5lf * p.k_t * norm2(xi) - stored_before);
                     sliding = true;
                 }
             }

@@ -245,11 +245,18 @@ fn decide(@builtin(local_invocation_id) lid: vec3<u32>) {
     let stop = halted();
     var moved = 0.0lf;
     var bad = 0.0lf;
+    var motion = 0.0lf;
     if !stop {
         for (var i = t; i < p.n; i += REDUCE_WG) {
             let b = RS * i;
             let m = norm(v3(b + 12u)) + props[5u * i] * norm(v3(b + 3u) - v3(b + 15u));
             moved = max(moved, m);
+            // the motion check of the CPU backend (cpu::MAX_STEP_MOTION), at every dynamics step
+            let step_motion = max(norm(v3(b + 6u)) * p.dt / (0.5lf * props[5u * i + 1u]), norm(angular_velocity(i)) * p.dt);
+            if p.dt > 0.0lf && !(step_motion <= MAX_STEP_MOTION) {
+                atomicMin(&ctlu[CU_MOTION_PARTICLE], i);
+                motion = max(motion, select(step_motion, 1e300lf, step_motion != step_motion));
+            }
             let x = v3(b);
             let u = v3(b + 6u);
             let l = v3(b + 9u);
@@ -261,10 +268,14 @@ fn decide(@builtin(local_invocation_id) lid: vec3<u32>) {
     }
     red[t] = moved;
     red2[t] = bad;
-    red3[t] = 0.0lf;
+    red3[t] = motion;
     red4[t] = 0.0lf;
     workgroupBarrier();
     tree(t, vec4<u32>(MAX, MAX, MAX, MAX));
+    if t == 0u && red3[0] > 0.0lf {
+        ctl[CTL_MOTION] = red3[0];
+        atomicStore(&ctlu[CU_UNSTABLE_STEP], p.step + 1u);
+    }
     if t == 0u {
         let strained = abs(p.strain - ctl[CTL_STRAIN_AT_BUILD]) * (p.reach + p.skin);
         let rebuild = !stop && (p.rebuild_always != 0u || 2.0lf * red[0] + strained >= p.skin);
@@ -574,6 +585,9 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>) {
             coulomb += r.coulomb_loss;
             elastic += 0.5lf * p.k_n * r.overlap * r.overlap;
             ratio = max(ratio, r.overlap / (0.5lf * (props[5u * i + 1u] + props[5u * j + 1u])));
+        } else {
+            // a spring dropped with its contact
+            coulomb += r.coulomb_loss;
         }
         if p.record != 0u {
             record(base + k, r);
