@@ -1,12 +1,11 @@
 //! # rodpack-campaign
 //!
-//! Campaign files and the jobs they expand to. Today: the YAML spec with its JSON Schema ([`spec`]),
-//! reading and checking a file with errors that name the file, line, column and key ([`load`]), grid
-//! expansion and job identity ([`jobs`]), the plan a user reviews before running ([`plan`]), the HDF5
-//! store written in whole generations ([`store`], layout in `schemas/results.md`), and the sequential
-//! runner with ramp checkpoints and resume ([`run`]), and the report of accuracy against cost ([`report`]).
-//! Still to come (see the campaign issue): several workers, claims, shards and Slurm arrays, progress
-//! bars and per-job logs.
+//! Campaign files and the jobs they expand to: the YAML spec with its JSON Schema ([`spec`]), reading and
+//! checking a file with errors that name the file, line, column and key ([`load`]), grid expansion and job
+//! identity ([`jobs`]), the plan a user reviews before running ([`plan`]), the HDF5 store written in whole
+//! generations ([`store`], layout in `schemas/results.md`), the runner with workers, shards, checkpoints,
+//! resume, progress and per-job logs on the chosen backend ([`run`]), the claims that let runners share
+//! a store ([`claim`]), and the report of accuracy against cost ([`report`]).
 //!
 //! ```
 //! let text = "

@@ -1,5 +1,10 @@
-//! Every case of the stability suite, at the small size, on the CPU reference backend: it finishes with the
-//! energy budget closed to the suite's bound, or it is refused up front, as the case expects.
+//! Every case of the stability suite, at the small size, on the CPU reference backend and on the GPU
+//! backend: it finishes with the energy budget closed to the suite's bound, or it is refused up front, as
+//! the case expects. The GPU instance runs the cases that reach distinct paths of its kernels (the Coulomb cap
+//! at mu = 1e-7, no cap at mu = inf, exactly parallel and crossing rods, pairs across the Lees-Edwards face at
+//! strain 13, alpha 80, a refused step); on lavapipe the whole suite takes about four minutes, which
+//! `rodpack stability --backend gpu` runs. It needs an adapter with SHADER_F64 (lavapipe in CI); without one
+//! it says it was skipped, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) it fails.
 
 use rodpack_engine::prelude::*;
 use rodpack_protocols::stability::{run_case, Expect, Outcome, BUDGET_BOUND, CASES};
@@ -8,12 +13,36 @@ fn cpu(c: Configuration) -> Result<Box<dyn Backend>, EngineError> {
     Ok(Box::new(CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default())?))
 }
 
+fn gpu(c: Configuration) -> Result<Box<dyn Backend>, EngineError> {
+    Ok(Box::new(GpuBackend::new(c, ContactParameters::elastic(), GpuOptions::default())?))
+}
+
 #[test]
 fn every_stability_case_finishes_within_its_budget_or_is_refused_up_front() {
+    cases(&cpu, |_| true);
+}
+
+#[test]
+fn the_stability_cases_pass_on_the_gpu_too() {
+    if rodpack_engine::gpu::usable_adapter().is_none() {
+        let why = "the_stability_cases_pass_on_the_gpu_too: SKIPPED, no adapter with SHADER_F64";
+        assert!(std::env::var("RODPACK_REQUIRE_GPU").as_deref() != Ok("1"), "{why}, but RODPACK_REQUIRE_GPU=1");
+        eprintln!("{why}");
+        return;
+    }
+    let on_gpu =
+        ["mu_1e-7", "mu_inf", "exactly_parallel", "exactly_crossing", "straddling_at_strain_13", "alpha_80_tangle", "dt_1.1_limit"];
+    for name in on_gpu {
+        assert!(CASES.iter().any(|c| c.name == name), "no case {name}");
+    }
+    cases(&gpu, |name| on_gpu.contains(&name));
+}
+
+fn cases(make: &dyn Fn(Configuration) -> Result<Box<dyn Backend>, EngineError>, chosen: impl Fn(&str) -> bool) {
     let mut failures = Vec::new();
-    for case in CASES {
+    for case in CASES.iter().filter(|c| chosen(c.name)) {
         let t = std::time::Instant::now();
-        let outcome = run_case(case, 1, &cpu);
+        let outcome = run_case(case, 1, make);
         println!("{:<24} {:?} {:.2} s: {:?}", case.name, case.expect, t.elapsed().as_secs_f64(), outcome);
         if !outcome.passes(case.expect) {
             failures.push(format!("{} (expects {:?}): {:?}", case.name, case.expect, outcome));

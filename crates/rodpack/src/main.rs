@@ -22,18 +22,21 @@ struct Cli {
 enum Command {
     /// Version, and the backends and devices this build can use.
     Info,
-    /// Benchmarks of the CPU reference backend.
+    /// Benchmarks: neighbour builds (CPU), particle-steps per second (CPU and GPU).
     #[command(subcommand)]
     Bench(Bench),
     /// Campaign files: plan, run, status, report, slurm, schema.
     #[command(subcommand)]
     Campaign(CampaignCommand),
-    /// The stability suite on the CPU backend: stiff and extreme requests, each finishing within the energy
-    /// bound or refused up front (crates/protocols/src/stability.rs, docs/stability.md).
+    /// The stability suite: stiff and extreme requests, each finishing within the energy bound or refused
+    /// up front (crates/protocols/src/stability.rs, docs/stability.md).
     Stability {
         /// Size: K times the rods (where a case has a packing) and K times the steps of the test size.
         #[arg(long, default_value_t = 1)]
         scale: usize,
+        /// Backend: cpu or gpu.
+        #[arg(long, default_value = "cpu")]
+        backend: String,
     },
 }
 
@@ -191,7 +194,7 @@ fn run() -> Result<()> {
         Command::Info => info(),
         Command::Bench(Bench::Neighbour(a)) => bench_neighbour(&a),
         Command::Bench(Bench::Step(a)) => bench_step(&a),
-        Command::Stability { scale } => stability(scale),
+        Command::Stability { scale, backend } => stability(scale, &backend),
         Command::Campaign(CampaignCommand::Plan { file, json, store }) => campaign_plan(&file, json, store),
         Command::Campaign(CampaignCommand::Run {
             file,
@@ -404,22 +407,35 @@ fn campaign_plan(file: &std::path::Path, json: bool, store: Option<std::path::Pa
     Ok(())
 }
 
-fn stability(scale: usize) -> Result<()> {
+fn stability(scale: usize, backend: &str) -> Result<()> {
     use rodpack_protocols::stability::{run_case, Outcome, BUDGET_BOUND, CASES};
+    let gpu = match backend {
+        "cpu" => false,
+        "gpu" => {
+            let g = rodpack_engine::gpu::GpuDevice::open(None)?;
+            println!("gpu adapter: {} [{} {}]", g.adapter.name, g.adapter.backend, g.adapter.device_type);
+            true
+        }
+        other => bail!("--backend {other}: accepted are cpu and gpu"),
+    };
     print_machine();
-    println!("stability suite at scale {scale}: a case passes when it finishes with |budget residual| <= {BUDGET_BOUND:e}");
+    println!("stability suite at scale {scale} on the {backend} backend: a case passes when it finishes with |budget residual| <= {BUDGET_BOUND:e}");
     println!("(without a non-finite number) or is refused before its first step, as the case expects\n");
     println!(
         "{:<24} {:>7} {:>8} {:>8} {:>10} {:>9} {:>9} {:>8} {:>6}  what",
         "case", "expects", "outcome", "seconds", "residual", "overlap", "dt/limit", "strain", "pass"
     );
-    let cpu = |c: Configuration| -> std::result::Result<Box<dyn Backend>, EngineError> {
-        Ok(Box::new(CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default())?))
+    let make = |c: Configuration| -> std::result::Result<Box<dyn Backend>, EngineError> {
+        Ok(if gpu {
+            Box::new(GpuBackend::new(c, ContactParameters::elastic(), GpuOptions::default())?)
+        } else {
+            Box::new(CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default())?)
+        })
     };
     let mut failed = 0;
     for case in CASES {
         let t0 = Instant::now();
-        let outcome = run_case(case, scale, &cpu);
+        let outcome = run_case(case, scale, &make);
         let seconds = t0.elapsed().as_secs_f64();
         let pass = outcome.passes(case.expect);
         failed += usize::from(!pass);
