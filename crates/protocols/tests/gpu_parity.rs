@@ -103,7 +103,7 @@ fn a_frictional_ramp_agrees() {
         sampling: StrainSampling { smallest_strain: 1e-4, per_decade: 4, linear: 4 },
         ..RampSpec::new(ContactParameters::standard(0.3), 1e-3, 5e-3)
     };
-    let a = RampRun::start(&mut cpu, spec.clone()).unwrap().run(&mut cpu, &mut |_| {}).unwrap();
+    let a = RampRun::start(&mut cpu, spec).unwrap().run(&mut cpu, &mut |_| {}).unwrap();
     let b = RampRun::start(&mut gpu, spec).unwrap().run(&mut gpu, &mut |_| {}).unwrap();
     compare("ramp mu 0.3", &a.samples, &b.samples);
     let (ma, mb) = (a.modulus.unwrap().modulus, b.modulus.unwrap().modulus);
@@ -129,7 +129,7 @@ fn oscillations_agree_without_friction_and_without_sliding() {
             samples_per_cycle: 8,
             time_step: None,
         };
-        let a = oscillate(&mut cpu, spec.clone(), &mut |_| {}).unwrap();
+        let a = oscillate(&mut cpu, spec, &mut |_| {}).unwrap();
         let b = oscillate(&mut gpu, spec, &mut |_| {}).unwrap();
         compare(&format!("oscillation mu {mu}"), &a.samples, &b.samples);
         let (ga, gb) = (a.cycles[0].storage_modulus, b.cycles[0].storage_modulus);
@@ -151,7 +151,7 @@ fn the_quasistatic_line_agrees() {
         fire: FireOptions { force_tolerance: 1e-11, ..Default::default() },
         modulus_window: None,
     };
-    let a = quasistatic(&mut cpu, spec.clone(), &mut |_| {}).unwrap();
+    let a = quasistatic(&mut cpu, spec, &mut |_| {}).unwrap();
     let b = quasistatic(&mut gpu, spec, &mut |_| {}).unwrap();
     assert!(a.all_converged && b.all_converged);
     // each point is a minimum found to 1e-11 in force: the two agree to what that tolerance fixes
