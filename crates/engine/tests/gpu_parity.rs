@@ -149,3 +149,36 @@ fn an_unstable_step_is_caught_on_the_device() {
         }
     }
 }
+
+/// Two crossed rods thrown at each other along the line of their centres, on the device: an elastic
+/// collision of equal masses exchanges the velocities, and the CPU integrates the same trajectory.
+#[test]
+fn two_rods_collide_elastically_on_the_device() {
+    if !available("gpu", "two_rods_collide_elastically_on_the_device") {
+        return;
+    }
+    let rod = Shape { diameter: 1.0, length: 4.0, mass: 1.0 };
+    let c = Configuration {
+        bx: LeesEdwardsBox::cubic(30.0),
+        shapes: vec![rod, rod],
+        positions: vec![Vec3::new(15.0, 15.0, 16.5), Vec3::new(15.0, 15.0, 13.5)],
+        axes: vec![Vec3::X, Vec3::Y],
+    };
+    let mut s = at_rest(c, ContactParameters::elastic());
+    s.velocities = vec![Vec3::new(0.0, 0.0, -0.05), Vec3::new(0.0, 0.0, 0.05)];
+    let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
+    let mut gpu = GpuBackend::from_state(&s, GpuOptions::default()).unwrap();
+    // 2 units of gap at 0.1 closing speed, then the contact (about pi time units): 60 time units in all
+    let steps = (60.0 / cpu.time_step()).round() as u64;
+    cpu.advance(steps).unwrap();
+    gpu.advance(steps).unwrap();
+    let (a, b) = (cpu.export_state(), gpu.export_state());
+    assert!(b.contacts.is_empty(), "the rods should have separated");
+    for k in 0..2 {
+        let expected = s.velocities[1 - k];
+        // to the integrator's error at the default step (measured 4.1e-6 of 0.05)
+        assert!((b.velocities[k] - expected).max_abs() < 1e-5, "rod {k}: {:?} against {expected:?}", b.velocities[k]);
+        assert!((a.velocities[k] - b.velocities[k]).max_abs() < 1e-14);
+        assert!((a.configuration.positions[k] - b.configuration.positions[k]).max_abs() < 1e-12);
+    }
+}
