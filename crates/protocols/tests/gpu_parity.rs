@@ -6,7 +6,7 @@
 //! Needs an adapter with SHADER_F64 (Mesa lavapipe in CI); without one each test says it was skipped and
 //! why, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) it fails.
 
-use rodpack_engine::gpu::{usable_adapter, GpuBackend, GpuOptions};
+use rodpack_engine::gpu::{adapter_for_test as have_gpu, GpuBackend, GpuOptions};
 use rodpack_engine::prelude::*;
 use rodpack_protocols::oscillate::{oscillate, OscillateSpec};
 use rodpack_protocols::prepare::{prepare, PrepareSpec};
@@ -15,16 +15,6 @@ use rodpack_protocols::ramp::{RampRun, RampSpec};
 use rodpack_protocols::sampling::StrainSampling;
 
 const TOLERANCE: Real = 1e-9;
-
-fn have_gpu(test: &str) -> bool {
-    if usable_adapter().is_some() {
-        return true;
-    }
-    let why = format!("{test}: SKIPPED, no adapter with SHADER_F64 (adapters: {:?})", rodpack_engine::gpu::adapters());
-    assert!(std::env::var("RODPACK_REQUIRE_GPU").as_deref() != Ok("1"), "{why}, but RODPACK_REQUIRE_GPU=1");
-    eprintln!("{why}");
-    false
-}
 
 /// Both backends holding the same random start.
 fn pair(n: usize, alpha: Real, phi: Real, seed: u64) -> (CpuBackend, GpuBackend) {

@@ -24,10 +24,7 @@ fn every_stability_case_finishes_within_its_budget_or_is_refused_up_front() {
 
 #[test]
 fn the_stability_cases_pass_on_the_gpu_too() {
-    if rodpack_engine::gpu::usable_adapter().is_none() {
-        let why = "the_stability_cases_pass_on_the_gpu_too: SKIPPED, no adapter with SHADER_F64";
-        assert!(std::env::var("RODPACK_REQUIRE_GPU").as_deref() != Ok("1"), "{why}, but RODPACK_REQUIRE_GPU=1");
-        eprintln!("{why}");
+    if !rodpack_engine::gpu::adapter_for_test("the_stability_cases_pass_on_the_gpu_too") {
         return;
     }
     let on_gpu =

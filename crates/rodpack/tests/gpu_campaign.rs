@@ -61,10 +61,7 @@ fn series(store: &Path) -> Vec<(String, Vec<f64>)> {
 
 #[test]
 fn a_campaign_runs_on_the_gpu_with_the_cpu_results() {
-    if rodpack_engine::gpu::usable_adapter().is_none() {
-        let why = "a_campaign_runs_on_the_gpu_with_the_cpu_results: SKIPPED, no adapter with SHADER_F64";
-        assert!(std::env::var("RODPACK_REQUIRE_GPU").as_deref() != Ok("1"), "{why}, but RODPACK_REQUIRE_GPU=1");
-        eprintln!("{why}");
+    if !rodpack_engine::gpu::adapter_for_test("a_campaign_runs_on_the_gpu_with_the_cpu_results") {
         return;
     }
     let dir = std::env::temp_dir().join(format!("rodpack-gpu-campaign-{}", std::process::id()));

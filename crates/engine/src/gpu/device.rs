@@ -70,6 +70,19 @@ pub fn usable_adapter() -> Option<AdapterReport> {
     adapters().into_iter().filter(|a| a.usable().is_ok()).min_by_key(|a| preference(&a.device_type))
 }
 
+/// Test support: whether a GPU test can run here. Without a usable adapter it prints that `test` was
+/// skipped and why, or panics when `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`, which installs Mesa
+/// lavapipe), so that a GPU test never passes silently.
+pub fn adapter_for_test(test: &str) -> bool {
+    if usable_adapter().is_some() {
+        return true;
+    }
+    let why = format!("{test}: SKIPPED, no adapter with SHADER_F64 (adapters: {:?})", adapters());
+    assert!(std::env::var("RODPACK_REQUIRE_GPU").as_deref() != Ok("1"), "{why}, but RODPACK_REQUIRE_GPU=1");
+    eprintln!("{why}");
+    false
+}
+
 fn preference(device_type: &str) -> u8 {
     match device_type {
         "DiscreteGpu" => 0,

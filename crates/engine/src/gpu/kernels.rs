@@ -226,12 +226,15 @@ impl Variant {
         c("CROSSING_TOLERANCE", lit(CROSSING_TOLERANCE));
         // Taylor coefficients: sin r = r (1 + sum_k SIN_Ck r^2k), cos r = 1 + sum_k COS_Ck r^2k
         let (mut fs, mut fc) = (1.0f64, 1.0f64);
+        let (mut sin_c, mut cos_c) = (Vec::new(), Vec::new());
         for k in 1..=10 {
             fs *= -((2 * k) as f64) * ((2 * k + 1) as f64);
             fc *= -((2 * k - 1) as f64) * ((2 * k) as f64);
-            c(&format!("SIN_C{k}"), lit(1.0 / fs));
-            c(&format!("COS_C{k}"), lit(1.0 / fc));
+            sin_c.push(lit(1.0 / fs));
+            cos_c.push(lit(1.0 / fc));
         }
+        c("SIN_C", format!("array<f64, 10>({})", sin_c.join(", ")));
+        c("COS_C", format!("array<f64, 10>({})", cos_c.join(", ")));
         s.push_str(Params::WGSL);
         s
     }

@@ -28,7 +28,7 @@
 mod device;
 mod kernels;
 
-pub use device::{adapters, usable_adapter, AdapterReport, GpuDevice};
+pub use device::{adapter_for_test, adapters, usable_adapter, AdapterReport, GpuDevice};
 
 use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
 use crate::boundary::LeesEdwardsBox;

@@ -1,7 +1,7 @@
 //! Small systems shared by the engine's physics tests.
 #![allow(dead_code)]
 
-use rodpack_engine::gpu::{usable_adapter, GpuBackend, GpuOptions};
+use rodpack_engine::gpu::{GpuBackend, GpuOptions};
 use rodpack_engine::prelude::*;
 
 /// Makes a backend continuing from a state; `rebuild_every_step` forces a neighbour build at every step.
@@ -16,16 +16,9 @@ pub fn gpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
     Box::new(GpuBackend::from_state(state, options).expect("GPU backend"))
 }
 
-/// Whether `backend` can run here; for the GPU without an adapter, says that the test was skipped and
-/// why (or fails, under `RODPACK_REQUIRE_GPU=1`).
+/// Whether `backend` can run here (for the GPU: `adapter_for_test`, which says why a test is skipped).
 pub fn available(backend: &str, test: &str) -> bool {
-    if backend != "gpu" || usable_adapter().is_some() {
-        return true;
-    }
-    let why = format!("{backend}::{test}: SKIPPED, no adapter with SHADER_F64 (adapters: {:?})", rodpack_engine::gpu::adapters());
-    assert!(std::env::var("RODPACK_REQUIRE_GPU").as_deref() != Ok("1"), "{why}, but RODPACK_REQUIRE_GPU=1");
-    eprintln!("{why}");
-    false
+    backend != "gpu" || rodpack_engine::gpu::adapter_for_test(&format!("{backend}::{test}"))
 }
 
 /// One `#[test]` per backend and test function: `physics_suite!(cpu, gpu: test_a, test_b)`.

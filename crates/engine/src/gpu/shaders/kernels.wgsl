@@ -82,29 +82,14 @@ fn sin_cos(x: f64) -> vec2<f64> {
     let q = round_away(x * 0.63661977236758134lf);
     let r = (x - q * 1.5707963267948966lf) - q * 6.123233995736766e-17lf;
     let r2 = r * r;
-    var s = SIN_C10;
-    s = s * r2 + SIN_C9;
-    s = s * r2 + SIN_C8;
-    s = s * r2 + SIN_C7;
-    s = s * r2 + SIN_C6;
-    s = s * r2 + SIN_C5;
-    s = s * r2 + SIN_C4;
-    s = s * r2 + SIN_C3;
-    s = s * r2 + SIN_C2;
-    s = s * r2 + SIN_C1;
-    s = s * r2 + 1.0lf;
-    s = s * r;
-    var c = COS_C10;
-    c = c * r2 + COS_C9;
-    c = c * r2 + COS_C8;
-    c = c * r2 + COS_C7;
-    c = c * r2 + COS_C6;
-    c = c * r2 + COS_C5;
-    c = c * r2 + COS_C4;
-    c = c * r2 + COS_C3;
-    c = c * r2 + COS_C2;
-    c = c * r2 + COS_C1;
-    c = c * r2 + 1.0lf;
+    var s = 0.0lf;
+    var c = 0.0lf;
+    for (var k = 9; k >= 0; k--) {
+        s = (s + SIN_C[k]) * r2;
+        c = (c + COS_C[k]) * r2;
+    }
+    s = (s + 1.0lf) * r;
+    c = c + 1.0lf;
     let quadrant = i32(q - 4.0lf * floor(q * 0.25lf));
     if quadrant == 0 {
         return vec2<f64>(s, c);
