@@ -306,13 +306,15 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
     let shard_of = shards(&jobs, opts.shard.map(|s| s.1).unwrap_or(1));
     let interrupted = std::sync::atomic::AtomicBool::new(false);
     let count = |f: &dyn Fn(&mut RunSummary)| f(&mut summary.lock().unwrap());
-    let ctx = Ctx { store: &store, cpu, backend: opts.backend, opts, samples_left: &samples_left, report: &report };
+    // resolved once: `auto` probes the adapters
+    let ctx = Ctx { store: &store, cpu, backend: opts.backend.resolve(), opts, samples_left: &samples_left, report: &report };
     let process = |job: &Job| -> Result<(), StoreError> {
         if stopping() || interrupted.load(std::sync::atomic::Ordering::Relaxed) {
             count(&|s| s.interrupted = true);
             return Ok(());
         }
         if store.read(&job.id)?.0 == Status::Done {
+            remove_stale_claim(&store.root.join("jobs"), job, &log);
             count(&|s| s.skipped += 1);
             return Ok(());
         }
@@ -518,14 +520,28 @@ pub fn write_index(campaign: &Campaign, store: &Store, jobs: &[Job]) -> Result<(
 }
 
 /// Status of every job: `(job, status, diagnosis)`.
+/// A finished job's claim left by a runner killed after writing the results and before removing it.
+fn remove_stale_claim(jobs_dir: &std::path::Path, job: &Job, log: &dyn Fn(&str)) {
+    if let Some(h) = crate::claim::holder(jobs_dir, &job.id).filter(crate::claim::Holder::is_stale) {
+        if std::fs::remove_file(crate::claim::claim_path(jobs_dir, &job.id)).is_ok() {
+            log(&format!("{} {}: done; removed the stale claim of {} pid {}", job.kind, job.id, h.host, h.pid));
+        }
+    }
+}
+
 pub fn status(campaign: &Campaign) -> Result<Vec<(Job, Status, String)>, StoreError> {
     let store = Store::open(&campaign.store())?;
     crate::jobs::expand(&campaign.spec)
         .into_iter()
         .map(|j| {
             let (s, _) = store.read(&j.id)?;
-            if let Some(h) = crate::claim::holder(&store.root.join("jobs"), &j.id) {
-                return Ok((j, Status::Running, format!("claimed by {} pid {} since {}", h.host, h.pid, h.since)));
+            // a claim counts only while its holder lives, and never over a finished job: a runner killed
+            // between writing a job's results and removing its claim leaves the claim behind
+            if let Some(h) = crate::claim::holder(&store.root.join("jobs"), &j.id).filter(|_| s != Status::Done) {
+                if !h.is_stale() {
+                    return Ok((j, Status::Running, format!("claimed by {} pid {} since {}", h.host, h.pid, h.since)));
+                }
+                return Ok((j, s, format!("stale claim of {} pid {} (the next run takes it over)", h.host, h.pid)));
             }
             let diagnosis = hdf5::File::open(store.job_path(&j.id))
                 .ok()

@@ -49,6 +49,29 @@ fn a_campaign_runs_once_and_a_second_run_does_nothing() {
     assert!(leftovers.is_empty());
 }
 
+/// A runner killed after writing a job's results and before removing its claim leaves the claim behind:
+/// the job is still done, and the next run clears the claim.
+#[test]
+fn a_claim_left_on_a_finished_job_does_not_make_it_running() {
+    let file = campaign_in("left-claim");
+    let c = load(&file).unwrap();
+    run(&c, &RunOptions::default(), &|_| {}).unwrap();
+    let (job, _, _) = status(&c).unwrap().into_iter().next().unwrap();
+    let claim = c.store().join("jobs").join(format!("{}.claim", job.id));
+    // a dead holder on this host: no process has pid 4e9
+    let host = rodpack_campaign::claim::host_name();
+    std::fs::write(&claim, format!("{host} 4000000000 1 1\n")).unwrap();
+    let rows = status(&c).unwrap();
+    assert!(rows.iter().all(|(_, s, _)| *s == Status::Done), "{rows:?}");
+    // a live holder of a finished job does not make it running either
+    std::fs::write(&claim, format!("{host} {} 1 0\n", std::process::id())).unwrap();
+    assert!(status(&c).unwrap().iter().all(|(_, s, _)| *s == Status::Done));
+    std::fs::write(&claim, format!("{host} 4000000000 1 1\n")).unwrap();
+    let second = run(&c, &RunOptions::default(), &|_| {}).unwrap();
+    assert_eq!(second.skipped, 4);
+    assert!(!claim.exists(), "the stale claim of a finished job should be removed");
+}
+
 #[test]
 fn two_workers_give_the_same_results_as_one() {
     let one = load(&campaign_in("one-worker")).unwrap();

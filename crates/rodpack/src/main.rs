@@ -177,6 +177,17 @@ struct StepArgs {
 const SKIN: f64 = 0.3;
 
 fn main() {
+    // the Vulkan loader wants a private runtime folder and complains on every adapter probe without one
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        use std::os::unix::fs::MetadataExt;
+        let uid = std::fs::metadata("/proc/self").map(|m| m.uid()).unwrap_or(0);
+        let dir = std::env::temp_dir().join(format!("rodpack-runtime-{uid}"));
+        if std::fs::create_dir_all(&dir).is_ok() {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+            std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        }
+    }
     if let Err(e) = run() {
         // the whole chain of causes on one line, without a backtrace
         eprintln!("error: {e:#}");

@@ -103,17 +103,6 @@ fn kill_9_at_random_moments_then_rerun_gives_the_uninterrupted_results() {
     }
     assert!(kills >= 2, "the runs were too short to be killed ({kills} kills)");
     assert!(rodpack(&["campaign", "run", killed.to_str().unwrap()]).status.success());
-    if !all_done(&killed) {
-        // Seen once in CI under load: the rerun found the last killed runner's claim still looking alive
-        // (a process with its pid and start time), left that job to it and ended. A later run takes the
-        // claim over once the holder is gone; say so, so that a recurrence is visible in the log.
-        eprintln!(
-            "the first rerun left jobs to a claim that looked alive; running again:\n{}",
-            String::from_utf8_lossy(&rodpack(&["campaign", "status", killed.to_str().unwrap()]).stdout)
-        );
-        std::thread::sleep(Duration::from_secs(1));
-        assert!(rodpack(&["campaign", "run", killed.to_str().unwrap()]).status.success());
-    }
     assert!(
         all_done(&killed),
         "the campaign did not finish: {}",
