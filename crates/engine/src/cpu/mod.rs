@@ -107,8 +107,8 @@ struct RodState {
 
 /// Per-row partial sums of one force evaluation, added over particles in index order.
 #[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct RowSums {
-    pub(crate) virial_xy: Real,
+struct RowSums {
+    virial_xy: Real,
     viscous_power: Real,
     coulomb_loss: Real,
     elastic_energy: Real,
@@ -149,7 +149,7 @@ pub struct CpuBackend {
     results: Vec<PairResult>,
     row_sums: Vec<RowSums>,
     /// Totals of the last force evaluation.
-    pub(crate) totals: RowSums,
+    totals: RowSums,
     strain_at_build: Real,
     /// Bound on `|D_y|` of a listed pair, for the strain part of the rebuild rule.
     listed_reach: Real,

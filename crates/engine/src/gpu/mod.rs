@@ -96,6 +96,9 @@ struct DeviceState {
     params_entries: usize,
     bind_group: wgpu::BindGroup,
     indirect_group: wgpu::BindGroup,
+    /// The skin the rows were listed with, and the largest centre distance of a listed pair.
+    skin: Real,
+    reach: Real,
     /// The neighbour build's cell grid: cells and widths along x, y, z.
     grid: ([u32; 3], [f64; 3]),
     /// Image counts at upload; the device counts crossings since.
@@ -169,11 +172,6 @@ impl GpuBackend {
     /// The adapter this backend runs on.
     pub fn adapter(&self) -> &AdapterReport {
         &self.gpu.adapter
-    }
-
-    /// The row capacity of the device's neighbour table (tests: overflow handling).
-    pub fn row_capacity(&self) -> usize {
-        self.dev.as_ref().map_or(0, |d| d.cap)
     }
 
     /// The host mirror changed: take time, step and strain from it; the device copy is stale.
@@ -383,22 +381,24 @@ impl GpuBackend {
             params_entries,
             bind_group,
             indirect_group,
+            skin,
+            reach,
             grid,
             y_base: st.y_images.clone(),
             builds_seen: 0,
         });
         self.device_valid = true;
         self.counters.neighbour_builds += 1;
-        self.resume_virial(st.law.kind().map_err(EngineError::InvalidLaw)?, skin);
+        self.resume_virial(st.law.kind().map_err(EngineError::InvalidLaw)?);
         Ok(())
     }
 
     /// The total virial of the uploaded contacts, reduced on the device (see `resume_rows`).
-    fn resume_virial(&mut self, law: LawKind, skin: Real) {
+    fn resume_virial(&mut self, law: LawKind) {
         let d = self.dev.as_ref().expect("device state");
         let variant = Variant { law, shear: false, springs: d.springs, reference: d.reference };
         let n = d.n as u32;
-        let params = self.base_params(&self.mirror.borrow().law, skin);
+        let params = self.base_params(&self.mirror.borrow().law);
         self.write_params(&[params]);
         self.pipelines(variant);
         let (p, d) = (&self.pipelines[&variant], self.dev.as_ref().expect("device state"));
@@ -493,15 +493,10 @@ impl GpuBackend {
     }
 
     /// The fixed part of every uniform block.
-    fn base_params(&self, law: &ContactParameters, skin: Real) -> Params {
+    fn base_params(&self, law: &ContactParameters) -> Params {
         let d = self.dev.as_ref().expect("device state");
         let l = self.mirror.borrow().bx.lengths;
         let bx = LeesEdwardsBox { lengths: l, strain: self.strain };
-        let segments: Vec<Segment> = self
-            .shapes
-            .iter()
-            .map(|s| Segment { centre: Vec3::ZERO, axis: Vec3::X, half_length: 0.5 * s.length, diameter: s.diameter })
-            .collect();
         Params {
             lx: l.x,
             ly: l.y,
@@ -513,8 +508,8 @@ impl GpuBackend {
             c_n: law.c_n,
             c_t: law.c_t,
             mu: law.mu,
-            skin,
-            reach: max_listed_centre_distance(&segments, skin),
+            skin: d.skin,
+            reach: d.reach,
             n: d.n as u32,
             cap: d.cap as u32,
             rebuild_always: self.options.cpu.rebuild_every_step as u32,
@@ -565,7 +560,7 @@ impl GpuBackend {
         let variant = Variant { law: kind, shear, springs: d.springs, reference };
         let (n, per_submit) = (d.n as u32, d.params_entries as u64);
         self.pipelines(variant);
-        let base = self.base_params(&law, skin);
+        let base = self.base_params(&law);
         let lengths = self.mirror.borrow().bx.lengths;
         let (start_time, start_step, start_strain) = (self.time, self.step, self.strain);
         let (mut t, mut g0) = (self.time, self.strain);
@@ -673,14 +668,6 @@ impl GpuBackend {
         let variant = Variant { law: LawKind::Elastic, shear: false, springs, reference };
         let n = d.n as u32;
         self.pipelines(variant);
-        let mut control = vec![0.0f64; ctl::LEN];
-        {
-            let d = self.dev.as_ref().expect("device state");
-            let c: Vec<f64> = self.gpu.read(&d.ctl, ctl::LEN);
-            control.copy_from_slice(&c);
-        }
-        control[ctl::FIRE_DT] = o.dt_start * dt_unit;
-        control[ctl::FIRE_ALPHA] = o.alpha_start;
         let base = Params {
             fire_tol: o.force_tolerance,
             fire_dt_max: o.dt_max * dt_unit,
@@ -693,12 +680,15 @@ impl GpuBackend {
             n_negative_max: o.n_negative_max,
             trace_every: o.trace_every.min(u32::MAX as u64) as u32,
             max_iterations: o.max_iterations.min(u32::MAX as u64 - 1) as u32,
-            ..self.base_params(&law, skin)
+            ..self.base_params(&law)
         };
         self.write_params(&[base, Params { record: 1, ..base }]);
         {
+            // the control's starting step and mixing (adjacent entries of ctl)
+            debug_assert_eq!(ctl::FIRE_ALPHA, ctl::FIRE_DT + 1);
             let d = self.dev.as_ref().expect("device state");
-            self.gpu.queue.write_buffer(&d.ctl, 0, bytemuck::cast_slice(&control));
+            let start = [o.dt_start * dt_unit, o.alpha_start];
+            self.gpu.queue.write_buffer(&d.ctl, (ctl::FIRE_DT * 8) as u64, bytemuck::cast_slice(&start));
         }
         let stride = self.stride as u32;
         let encode = |backend: &GpuBackend, iterations: u32, first: bool| {

@@ -229,7 +229,6 @@ fn decide(@builtin(local_invocation_id) lid: vec3<u32>) {
     let t = lid.x;
     let stop = halted();
     var moved = 0.0lf;
-    var bad = 0.0lf;
     var motion = 0.0lf;
     if !stop {
         for (var i = t; i < p.n; i += REDUCE_WG) {
@@ -247,12 +246,11 @@ fn decide(@builtin(local_invocation_id) lid: vec3<u32>) {
             let l = v3(b + 9u);
             if !(is_finite(x.x) && is_finite(x.y) && is_finite(x.z) && is_finite(u.x) && is_finite(u.y) && is_finite(u.z) && is_finite(l.x) && is_finite(l.y) && is_finite(l.z)) {
                 atomicMin(&ctlu[CU_NONFINITE_PARTICLE], i);
-                bad = 1.0lf;
             }
         }
     }
     red[t] = moved;
-    red2[t] = bad;
+    red2[t] = 0.0lf;
     red3[t] = motion;
     red4[t] = 0.0lf;
     workgroupBarrier();
