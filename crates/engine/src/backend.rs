@@ -8,7 +8,7 @@ use crate::contact::ContactParameters;
 use crate::cpu::{CpuBackend, CpuOptions};
 use crate::drive::Drive;
 use crate::error::EngineError;
-use crate::fire::{FireOptions, FireReport};
+use crate::fire::{FireOptions, FireProgress, FireReport};
 use crate::gpu::{GpuBackend, GpuOptions};
 use crate::observables::Observables;
 use crate::state::SystemState;
@@ -66,7 +66,13 @@ pub trait Backend {
     /// Shift every centre affinely by `d_gamma * y` along x and add `d_gamma` to the strain (quasistatic steps).
     fn apply_affine_strain(&mut self, d_gamma: Real);
     /// FIRE 2.0 with the elastic law; ends with zero velocities and forces of the current law.
-    fn minimise(&mut self, options: &FireOptions) -> FireReport;
+    fn minimise(&mut self, options: &FireOptions) -> FireReport {
+        self.minimise_with_progress(options, &mut |_| {})
+    }
+    /// [`Backend::minimise`], calling `progress` about every `options.progress_every` iterations (a
+    /// device backend reports at the end of the first batch of iterations past each multiple). The
+    /// minimisation is the same with or without it.
+    fn minimise_with_progress(&mut self, options: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport;
 
     /// Observables of the current state.
     fn observe(&self) -> Observables;

@@ -29,6 +29,10 @@ pub struct FireOptions {
     pub n_negative_max: u32,
     /// Record the energy every this many iterations in the report.
     pub trace_every: u64,
+    /// Report progress every this many iterations to `Backend::minimise_with_progress`'s callback (`0`:
+    /// never). It changes nothing in the minimisation.
+    #[serde(default = "default_progress_every")]
+    pub progress_every: u64,
     /// Neighbour-list skin during the minimisation (the results do not depend on it; a larger one means
     /// fewer rebuilds while rods turn fast). `None`: the larger of the backend's skin and 1.
     pub skin: Option<Real>,
@@ -49,9 +53,26 @@ impl Default for FireOptions {
             f_alpha: 0.99,
             n_negative_max: 2000,
             trace_every: 100,
+            progress_every: default_progress_every(),
             skin: None,
         }
     }
+}
+
+fn default_progress_every() -> u64 {
+    1000
+}
+
+/// Where a minimisation stands, reported while it runs (every `FireOptions::progress_every` iterations).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FireProgress {
+    pub iteration: u64,
+    /// `max |F_i|` and `max |tau_i| / (l_i/2)`, against `force_tolerance`.
+    pub max_force: Real,
+    pub max_torque_over_half_length: Real,
+    pub force_tolerance: Real,
+    /// Elastic energy `sum 1/2 k_n delta^2`.
+    pub energy: Real,
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -18,7 +18,7 @@
 //! | tangential springs carried across rebuilds | [`history`] |
 //! | stability limit and default time step | [`time_step`] |
 //! | the imposed strain (rest, steady, oscillatory) | [`drive`] |
-//! | FIRE 2.0 control | [`fire`] |
+//! | FIRE 2.0 control, its options, report and progress | [`fire`] |
 //! | stress, contact statistics, energy budget | [`observables`] |
 //! | random initial configurations (bidisperse, isotropic) | [`packing`] |
 //! | checkpointable state | [`state`] |
@@ -79,7 +79,7 @@ pub mod prelude {
     pub use crate::cpu::{CpuBackend, CpuOptions};
     pub use crate::drive::Drive;
     pub use crate::error::EngineError;
-    pub use crate::fire::{FireOptions, FireReport};
+    pub use crate::fire::{FireOptions, FireProgress, FireReport};
     pub use crate::gpu::{GpuBackend, GpuOptions};
     pub use crate::observables::{Energies, Observables};
     pub use crate::packing::random_configuration;

@@ -66,7 +66,11 @@ pub struct Observables {
     pub contacts: usize,
     /// `z = 2 N_c / N`.
     pub contact_number: Real,
+    /// Fraction of contacts that are end contacts.
     pub end_contact_fraction: Real,
+    /// Fraction of rods that take part in at least one end contact (the paper's `f`; both rods of an
+    /// end contact count).
+    pub end_contact_rod_fraction: Real,
     pub sliding_contacts: usize,
     /// `<xi.xi>` over contacts.
     pub spring_mean_square: Real,
@@ -83,4 +87,17 @@ pub struct Observables {
     /// `sum m u` (should stay zero).
     pub momentum: Vec3,
     pub energies: Energies,
+}
+
+impl Observables {
+    /// `-K_xy` of the kinetic part `K = (1/V) sum m u u` (peculiar velocities), the kinetic counterpart
+    /// of `shear_stress`.
+    pub fn kinetic_shear_stress(&self) -> Real {
+        -self.kinetic_stress[0][1]
+    }
+
+    /// `tr(K)/3` of the kinetic part.
+    pub fn kinetic_pressure(&self) -> Real {
+        (self.kinetic_stress[0][0] + self.kinetic_stress[1][1] + self.kinetic_stress[2][2]) / 3.0
+    }
 }

@@ -28,7 +28,7 @@ fn crossed_rods_side_contact_pushes_with_k_n_delta_along_the_normal() {
     assert!(f.torques[0].max_abs() < 1e-15 && f.torques[1].max_abs() < 1e-15);
     let o = b.observe();
     assert_eq!(o.contacts, 1);
-    assert_eq!(o.end_contact_fraction, 0.0);
+    assert_eq!((o.end_contact_fraction, o.end_contact_rod_fraction), (0.0, 0.0));
     assert!((o.energies.normal - 0.5 * delta * delta).abs() < 1e-17);
 }
 
@@ -89,6 +89,35 @@ fn rod_end_on_the_side_of_another_is_an_end_contact() {
     assert_eq!(o.end_contact_fraction, 1.0);
     assert!((b.forces().forces[0] - Vec3::Z * delta).max_abs() < 1e-13);
     assert!((o.shear_stress_end - o.shear_stress).abs() < 1e-18 && o.shear_stress_side == 0.0);
+}
+
+#[test]
+fn both_rods_of_an_end_contact_count_as_rods_in_end_contacts() {
+    // i stands on j's side (an end contact); k crosses j side on side below it
+    let delta = 0.05;
+    let c = Configuration {
+        bx: LeesEdwardsBox::cubic(30.0),
+        shapes: vec![ROD; 3],
+        positions: vec![Vec3::new(15.5, 15.0, 18.0 - delta), Vec3::new(15.0, 15.0, 15.0), Vec3::new(13.5, 15.0, 14.0 + delta)],
+        axes: vec![Vec3::Z, Vec3::X, Vec3::Y],
+    };
+    let o = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).unwrap().observe();
+    assert_eq!(o.contacts, 2);
+    assert_eq!(o.end_contact_fraction, 0.5);
+    assert_eq!(o.end_contact_rod_fraction, 2.0 / 3.0);
+}
+
+#[test]
+fn kinetic_stress_of_two_free_rods_is_their_momentum_flux() {
+    let mut b = two_rods(ROD, ROD, Vec3::new(5.0, 5.0, 5.0), Vec3::X, Vec3::new(20.0, 20.0, 20.0), Vec3::Y, ContactParameters::elastic());
+    let mut s = b.export_state();
+    s.velocities = vec![Vec3::new(1.0, 2.0, 0.0), Vec3::new(-1.0, 0.5, 3.0)];
+    b.import_state(&s).unwrap();
+    let (o, v) = (b.observe(), 30.0 * 30.0 * 30.0);
+    // K_xy = (1/V) sum m u_x u_y = (2 - 0.5) / V; tr K / 3 = sum m u^2 / 3V
+    assert!((o.kinetic_shear_stress() + 1.5 / v).abs() < 1e-18, "{}", o.kinetic_shear_stress());
+    assert!((o.kinetic_pressure() - 15.25 / (3.0 * v)).abs() < 1e-18, "{}", o.kinetic_pressure());
+    assert_eq!(o.shear_stress, 0.0);
 }
 
 /// Rod i pressed on rod j with a fixed overlap and dragged sideways at constant speed: the tangential force

@@ -5,13 +5,14 @@
 //!
 //! | protocol | what it does | home |
 //! |---|---|---|
-//! | prepare | random centres and axes, FIRE with the elastic law; energy, pressure, z, rattlers | [`prepare`] |
-//! | ramp | friction on, constant strain rate; log + linear samples; modulus, secant, crossover | [`ramp`] |
+//! | prepare | random centres and axes, FIRE with the elastic law; energy, pressure, z, rattlers, jammed or not | [`prepare`] |
+//! | ramp | friction on, constant strain rate; log + linear samples; the paper's `g`, `g_s`, crossover, plateau, displacements per strain | [`ramp`] |
 //! | oscillate | `gamma_0 sin(omega t)`; per cycle G', G'', loop work against dissipation | [`oscillate`] |
 //! | quasistatic | affine strain steps + FIRE; the `mu = 0` quasistatic line and `g_0` | [`quasistatic`] |
 //!
 //! Shared pieces: the sample-by-sample runs that ramps and oscillations are ([`sampled`]), sample
-//! schedules ([`sampling`]), the analysis of stress-strain data ([`analysis`]), and
+//! schedules ([`sampling`]), the analysis of stress-strain data ([`analysis`]) and the default window of
+//! its small-strain fits ([`modulus_window`]), and
 //! what every result carries beside its physics: cost, error indicators, progress ([`record`]), and the
 //! suite of stiff and extreme requests every backend must survive or refuse ([`stability`]).
 //!
@@ -23,9 +24,12 @@
 //! let mut engine = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
 //! let packing = prepare(&mut engine, &FireOptions { force_tolerance: 1e-8, ..Default::default() });
 //! assert!(packing.jammed);
-//! let ramp = RampRun::start(&mut engine, RampSpec::new(ContactParameters::standard(0.5), 1e-3, 1e-3)).unwrap();
+//! // slow enough that the start-up transient ends well below the strain 1e-3 where the modulus window ends
+//! let ramp = RampRun::start(&mut engine, RampSpec::new(ContactParameters::standard(0.5), 1e-5, 1e-3)).unwrap();
 //! let result = ramp.run(&mut engine, &mut |_| {}).unwrap();
-//! assert!(result.modulus.unwrap().modulus > 0.0);
+//! assert!(result.modulus.unwrap().modulus > 0.0, "{:?}", result.analysis_warnings);
+//! // the ramp is too short for the large-strain regime: no crossover, and the warning says how far to go
+//! assert!(result.crossover_strain.is_none());
 //! ```
 //!
 //! A blow-up inside the engine comes back as [`record::ProtocolError::Engine`] with the engine's diagnosis
@@ -33,6 +37,7 @@
 //! callback. What they do not do: files, campaigns, job identity (that is `rodpack-campaign`).
 
 pub mod analysis;
+pub mod modulus_window;
 pub mod oscillate;
 pub mod prepare;
 pub mod quasistatic;

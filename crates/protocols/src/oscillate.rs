@@ -153,6 +153,7 @@ impl SampledRun for OscillateRun {
             samples_total: self.total,
             strain: self.samples.last().map(|o| o.strain - self.initial.strain).unwrap_or(0.0),
             steps_per_second: self.meter.steps_per_second(),
+            minimisation: None,
         }
     }
 

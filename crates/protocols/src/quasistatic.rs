@@ -1,7 +1,8 @@
 //! quasistatic: the frictionless reference. Strain steps, each an affine shift of the centres followed by
 //! FIRE with the elastic law; the stress-strain line and `g_0`.
 
-use crate::analysis::{default_window, linear_modulus, ModulusFit};
+use crate::analysis::{linear_modulus, missing, ModulusFit};
+use crate::modulus_window::{default_modulus_window, WindowInputs};
 use crate::record::{invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
@@ -25,8 +26,12 @@ pub struct QuasistaticResult {
     pub samples: Vec<Observables>,
     pub strain: Vec<Real>,
     pub stress_change: Vec<Real>,
-    /// `g_0`, the slope of the line over the window.
+    /// `g_0`: the least-squares line (with intercept) of `sigma - sigma(0)` over the window, as a ramp's
+    /// modulus; the default window is a ramp's without friction and without a transient (from the first
+    /// step to `1e-3`).
     pub modulus: Option<ModulusFit>,
+    /// Why the modulus is missing, when it is.
+    pub analysis_warnings: Vec<String>,
     /// Whether every minimisation converged.
     pub all_converged: bool,
     pub cost: Cost,
@@ -61,14 +66,23 @@ pub fn quasistatic(
             samples_total: steps,
             strain: o.strain - initial.strain,
             steps_per_second: meter.steps_per_second(),
+            minimisation: None,
         });
         samples.push(o);
     }
     let strain: Vec<Real> = samples.iter().map(|o| o.strain - initial.strain).collect();
     let stress_change: Vec<Real> = samples.iter().map(|o| o.shear_stress - initial.shear_stress).collect();
-    let window = spec.modulus_window.or_else(|| default_window(&strain, 4)).unwrap_or((0.0, spec.final_strain));
+    let window = match spec.modulus_window {
+        Some(w) => Ok(w),
+        None => {
+            let inputs = WindowInputs::of(&backend.export_state().configuration, 0.0, 0.0, 0.0);
+            default_modulus_window(&strain, &stress_change, &inputs).map(|w| w.window)
+        }
+    };
+    let modulus = window.and_then(|w| linear_modulus(&strain, &stress_change, w));
     Ok(QuasistaticResult {
-        modulus: linear_modulus(&strain, &stress_change, window),
+        analysis_warnings: missing(&[("modulus", modulus.as_ref().err())]),
+        modulus: modulus.ok(),
         indicators: ErrorIndicators {
             energy_balance_relative: Real::NAN,
             max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),

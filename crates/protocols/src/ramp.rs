@@ -3,7 +3,10 @@
 //! The run is a small state machine ([`RampRun`]) that advances the backend from one sample to the next;
 //! it and the backend's exported state are all that is needed to continue exactly where it stopped.
 
-use crate::analysis::{crossover_strain, default_window, linear_modulus, secant_moduli, ModulusFit};
+use crate::analysis::{crossover, growth_per_strain, linear_modulus, missing, secant_moduli, ModulusFit};
+#[cfg(test)]
+use crate::modulus_window::CROSSOVER_PER_MU;
+use crate::modulus_window::{default_modulus_window, ModulusWindow, WindowInputs, BELOW_CROSSOVER};
 use crate::record::{check_energy_budget, invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
 use crate::sampled::SampledRun;
 use crate::sampling::{sample_steps, strain_schedule, StrainSampling};
@@ -23,7 +26,8 @@ pub struct RampSpec {
     pub sampling: StrainSampling,
     /// `None`: the default step of the law.
     pub time_step: Option<Real>,
-    /// Window of the linear-modulus fit; `None`: the smallest decade with at least 4 samples.
+    /// Window of the small-strain fits (modulus, side-contact modulus, displacements per strain); `None`:
+    /// the default of [`crate::modulus_window`], below the crossover and past the start-up transient.
     pub modulus_window: Option<(Real, Real)>,
 }
 
@@ -55,12 +59,141 @@ pub struct RampResult {
     pub strain: Vec<Real>,
     pub stress_change: Vec<Real>,
     pub secant_moduli: Vec<Real>,
+    /// The window of the small-strain fits and how it was chosen (`spec.modulus_window`, or derived from
+    /// `mu`, the rate and the box: [`crate::modulus_window`]). Each `None` here and below is explained in
+    /// `analysis_warnings`.
+    pub modulus_window: Option<ModulusWindow>,
+    /// The paper's `g`: the least-squares line (with intercept) of `sigma - sigma(0)` over the window.
     pub modulus: Option<ModulusFit>,
-    /// For finite `mu`: where the secant modulus has fallen halfway (in log) from the linear modulus to its
-    /// value at the final strain.
+    /// `sigma_y + g_0 gamma` over the last half of the ramp; measured with the crossover only.
+    pub large_strain_line: Option<ModulusFit>,
+    /// Where `g gamma` meets the large-strain line, `sigma_y / (g - g_0)`; finite, non-zero `mu` only.
     pub crossover_strain: Option<Real>,
+    /// `g_s`: the same fit to the side-contact part of the stress.
+    pub side_contact_modulus: Option<ModulusFit>,
+    /// `delta_t / gamma`, `delta_n / gamma`, `delta_y / gamma`: slopes of `sqrt(<xi.xi>)`,
+    /// `sqrt(<(delta - delta_0)^2>)` and `sqrt((1/N) sum (Y - Y(0))^2)` against strain over the window.
+    pub tangential_displacement_per_strain: Option<Real>,
+    pub normal_overlap_change_per_strain: Option<Real>,
+    pub nonaffine_y_per_strain: Option<Real>,
+    /// Why a headline result is missing (each reason once, after the results it stands for), and doubts
+    /// about the fits that were made; one line each.
+    pub analysis_warnings: Vec<String>,
     pub cost: Cost,
     pub indicators: ErrorIndicators,
+}
+
+impl RampResult {
+    /// The analysis of a ramp's samples. `inputs` give what the default window is derived from.
+    pub fn analyse(
+        spec: RampSpec,
+        initial: Observables,
+        samples: Vec<Observables>,
+        inputs: &WindowInputs,
+        cost: Cost,
+        indicators: ErrorIndicators,
+    ) -> Self {
+        let strain: Vec<Real> = samples.iter().map(|o| o.strain - initial.strain).collect();
+        let change = |f: fn(&Observables) -> Real| -> Vec<Real> { samples.iter().map(|o| f(o) - f(&initial)).collect() };
+        let stress_change = change(|o| o.shear_stress);
+        let modulus_window = match spec.modulus_window {
+            Some(w) => Ok(ModulusWindow::given(w, inputs)),
+            None => default_modulus_window(&strain, &stress_change, inputs),
+        };
+        let window = modulus_window.as_ref().map(|w| w.window).map_err(Clone::clone);
+        let modulus = window.clone().and_then(|w| linear_modulus(&strain, &stress_change, w));
+        let mu = spec.law.mu;
+        let crossover = if mu == 0.0 {
+            Err("frictionless (mu = 0): no crossover".to_string())
+        } else if mu.is_infinite() {
+            Err("infinite friction: no crossover".to_string())
+        } else {
+            modulus.clone().and_then(|g| crossover(&strain, &stress_change, &g, inputs.crossover_estimate()))
+        };
+        let over_window = |f: fn(&Observables) -> Real| {
+            let values: Vec<Real> = samples.iter().map(f).collect();
+            window.clone().and_then(|w| growth_per_strain(&strain, &values, w))
+        };
+        let side_change = change(|o| o.shear_stress_side);
+        let side_contact_modulus = window.clone().and_then(|w| linear_modulus(&strain, &side_change, w));
+        let tangential = over_window(|o| o.spring_mean_square);
+        let normal = over_window(|o| o.reference_overlap_change_mean_square);
+        let nonaffine = over_window(|o| o.nonaffine_y_mean_square);
+        let mut analysis_warnings = missing(&[
+            ("modulus", modulus.as_ref().err()),
+            ("crossover_strain", crossover.as_ref().err()),
+            ("side_contact_modulus", side_contact_modulus.as_ref().err()),
+            ("tangential_displacement_per_strain", tangential.as_ref().err()),
+            ("normal_overlap_change_per_strain", normal.as_ref().err()),
+            ("nonaffine_y_per_strain", nonaffine.as_ref().err()),
+        ]);
+        if let Ok(g) = &modulus {
+            analysis_warnings.extend(nonlinearity(&strain, &stress_change, g));
+            if let Ok(c) = &crossover {
+                // the default puts the end a tenth of the estimate down; twice that of the measured value is too close
+                if g.window.1 > 2.0 * BELOW_CROSSOVER * c.strain {
+                    analysis_warnings.push(format!(
+                        "modulus: the window ends at {:.3e}, above {} of the measured crossover {:.3e}: set modulus_window lower",
+                        g.window.1,
+                        2.0 * BELOW_CROSSOVER,
+                        c.strain
+                    ));
+                }
+            }
+        }
+        RampResult {
+            secant_moduli: secant_moduli(&strain, &stress_change),
+            modulus_window: modulus_window.ok(),
+            modulus: modulus.ok(),
+            large_strain_line: crossover.as_ref().ok().map(|c| c.large_strain),
+            crossover_strain: crossover.ok().map(|c| c.strain),
+            side_contact_modulus: side_contact_modulus.ok(),
+            tangential_displacement_per_strain: tangential.ok(),
+            normal_overlap_change_per_strain: normal.ok(),
+            nonaffine_y_per_strain: nonaffine.ok(),
+            analysis_warnings,
+            spec,
+            initial,
+            samples,
+            strain,
+            stress_change,
+            cost,
+            indicators,
+        }
+    }
+
+    /// The headline numbers by their store names, `NaN` where not measured (`analysis_warnings` says why).
+    pub fn headline(&self) -> Vec<(&'static str, Real)> {
+        let fit = |m: Option<ModulusFit>, f: fn(&ModulusFit) -> Real| m.as_ref().map(f).unwrap_or(Real::NAN);
+        let value = |m: Option<Real>| m.unwrap_or(Real::NAN);
+        let window = self.modulus_window.map(|w| w.window).unwrap_or((Real::NAN, Real::NAN));
+        vec![
+            ("modulus", fit(self.modulus, |f| f.modulus)),
+            ("modulus_window_lo", window.0),
+            ("modulus_window_hi", window.1),
+            ("crossover_strain", value(self.crossover_strain)),
+            ("plateau_stress", fit(self.large_strain_line, |f| f.intercept)),
+            ("large_strain_modulus", fit(self.large_strain_line, |f| f.modulus)),
+            ("side_contact_modulus", fit(self.side_contact_modulus, |f| f.modulus)),
+            ("tangential_displacement_per_strain", value(self.tangential_displacement_per_strain)),
+            ("normal_overlap_change_per_strain", value(self.normal_overlap_change_per_strain)),
+            ("nonaffine_y_per_strain", value(self.nonaffine_y_per_strain)),
+        ]
+    }
+}
+
+/// Slopes over the lower and upper halves (in log strain) of a fit's window that differ by more than a
+/// fifth: the stress is not linear there.
+fn nonlinearity(strain: &[Real], stress_change: &[Real], g: &ModulusFit) -> Option<String> {
+    let (lo, hi) = g.window;
+    let mid = (lo * hi).sqrt();
+    let (a, b) = (linear_modulus(strain, stress_change, (lo, mid)).ok()?, linear_modulus(strain, stress_change, (mid, hi)).ok()?);
+    ((a.modulus / b.modulus - 1.0).abs() > 0.2).then(|| {
+        format!(
+            "modulus: the stress is not linear over the window: slope {:.3e} over [{lo:.3e}, {mid:.3e}], {:.3e} over [{mid:.3e}, {hi:.3e}]",
+            a.modulus, b.modulus
+        )
+    })
 }
 
 impl RampRun {
@@ -98,36 +231,16 @@ impl RampRun {
     }
 
     pub fn finish(self, backend: &dyn Backend) -> RampResult {
-        let strain: Vec<Real> = self.samples.iter().map(|o| o.strain - self.initial.strain).collect();
-        let stress_change: Vec<Real> = self.samples.iter().map(|o| o.shear_stress - self.initial.shear_stress).collect();
-        let secant = secant_moduli(&strain, &stress_change);
-        let window = self.spec.modulus_window.or_else(|| default_window(&strain, 4));
-        let modulus = window.and_then(|w| linear_modulus(&strain, &stress_change, w));
-        let crossover = match (modulus, secant.last()) {
-            (Some(m), Some(&last)) if self.spec.law.mu.is_finite() && self.spec.law.mu > 0.0 => {
-                crossover_strain(&strain, &secant, m.modulus, last)
-            }
-            _ => None,
-        };
         let last = self.samples.last().cloned().unwrap_or_default();
-        RampResult {
-            indicators: ErrorIndicators {
-                energy_balance_relative: last.energies.relative_balance_residual(),
-                max_overlap_ratio: self.samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
-                time_step_over_limit: self.time_step_over_limit,
-                fire_residual: None,
-                momentum_per_particle: momentum_per_particle(&self.samples, backend.particle_count()),
-            },
-            cost: self.meter.cost(backend),
-            spec: self.spec,
-            initial: self.initial,
-            samples: self.samples,
-            strain,
-            stress_change,
-            secant_moduli: secant,
-            modulus,
-            crossover_strain: crossover,
-        }
+        let indicators = ErrorIndicators {
+            energy_balance_relative: last.energies.relative_balance_residual(),
+            max_overlap_ratio: self.samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
+            time_step_over_limit: self.time_step_over_limit,
+            fire_residual: None,
+            momentum_per_particle: momentum_per_particle(&self.samples, backend.particle_count()),
+        };
+        let inputs = WindowInputs::of(&backend.export_state().configuration, self.spec.law.mu, self.spec.strain_rate, backend.time_step());
+        RampResult::analyse(self.spec, self.initial, self.samples, &inputs, self.meter.cost(backend), indicators)
     }
 }
 
@@ -159,6 +272,127 @@ impl SampledRun for RampRun {
             samples_total: self.sample_steps.len(),
             strain: self.samples.last().map(|o| o.strain - self.initial.strain).unwrap_or(0.0),
             steps_per_second: self.meter.steps_per_second(),
+            minimisation: None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::strain_schedule;
+
+    /// A ramp's samples with the stress `sigma(gamma)`, its side-contact part a fixed share of it, and
+    /// displacements `delta_t = 0.3 gamma`, `delta_n = 0.02 gamma`, `delta_y = 0.1 gamma + 1e-7`.
+    fn synthetic(mu: Real, inputs: &WindowInputs, strains: &[Real], sigma: &dyn Fn(Real) -> Real) -> RampResult {
+        let sampling = StrainSampling { smallest_strain: strains[0], per_decade: 10, linear: 20 };
+        let spec = RampSpec { sampling, ..RampSpec::new(ContactParameters::standard(mu), 1e-7, *strains.last().unwrap()) };
+        let initial = Observables { shear_stress: 2.5e-5, shear_stress_side: 2e-5, ..Default::default() };
+        let samples = strains
+            .iter()
+            .map(|&g| Observables {
+                strain: g,
+                shear_stress: initial.shear_stress + sigma(g),
+                shear_stress_side: initial.shear_stress_side + 0.8 * sigma(g),
+                spring_mean_square: (0.3 * g).powi(2),
+                reference_overlap_change_mean_square: (0.02 * g).powi(2),
+                nonaffine_y_mean_square: (0.1 * g + 1e-7).powi(2),
+                ..Default::default()
+            })
+            .collect();
+        RampResult::analyse(spec, initial, samples, inputs, Cost::default(), ErrorIndicators::default())
+    }
+
+    fn no_transient(mu: Real) -> WindowInputs {
+        WindowInputs { mu, strain_rate: 0.0, box_length: 20.0, mass_density: 0.1, strain_per_step: 0.0 }
+    }
+
+    fn piecewise(gamma: Real, gamma_c: Real, g_inf: Real, g_0: Real) -> Real {
+        if gamma <= gamma_c {
+            g_inf * gamma
+        } else {
+            (g_inf - g_0) * gamma_c + g_0 * gamma
+        }
+    }
+
+    #[test]
+    fn the_headline_results_of_the_papers_model_curve() {
+        // gamma_c = 0.05 mu, as the default window assumes; samples as a ramp's schedule
+        let strains = strain_schedule(0.1, &StrainSampling { smallest_strain: 1e-9, per_decade: 10, linear: 20 });
+        for gamma_c in [1e-6, 1e-5, 1e-4, 1e-3, 1e-2] {
+            for ratio in [10.0, 100.0, 1000.0] {
+                let (g_inf, g_0) = (0.02, 0.02 / ratio);
+                let mu = gamma_c / CROSSOVER_PER_MU;
+                let r = synthetic(mu, &no_transient(mu), &strains, &|g| piecewise(g, gamma_c, g_inf, g_0));
+                let what = format!("gamma_c {gamma_c} ratio {ratio}: {:?}", r.analysis_warnings);
+                let c = r.crossover_strain.expect(&what);
+                assert!((c / gamma_c - 1.0).abs() < 0.1, "{what}: {c}");
+                let g = r.modulus.unwrap();
+                assert!((g.modulus / g_inf - 1.0).abs() < 1e-9 && g.intercept.abs() < 1e-12 * g_inf, "{what}");
+                assert!((r.side_contact_modulus.unwrap().modulus / (0.8 * g_inf) - 1.0).abs() < 1e-9, "{what}");
+                let large = r.large_strain_line.unwrap();
+                assert!((large.modulus / g_0 - 1.0).abs() < 1e-6 && (large.intercept / ((g_inf - g_0) * gamma_c) - 1.0).abs() < 1e-6);
+                for (value, want) in [
+                    (r.tangential_displacement_per_strain, 0.3),
+                    (r.normal_overlap_change_per_strain, 0.02),
+                    (r.nonaffine_y_per_strain, 0.1),
+                ] {
+                    assert!((value.unwrap() / want - 1.0).abs() < 1e-6, "{what}: {value:?} vs {want}");
+                }
+                assert!(r.analysis_warnings.is_empty(), "{what}");
+                let h = r.headline();
+                assert_eq!(h.iter().find(|(n, _)| *n == "crossover_strain").unwrap().1, c);
+                assert_eq!(h.iter().find(|(n, _)| *n == "modulus_window_hi").unwrap().1, g.window.1);
+            }
+        }
+    }
+
+    #[test]
+    fn the_crossover_is_proportional_to_mu_when_the_curve_is() {
+        // sigma(gamma; mu) = mu F(gamma / mu), sampled at strains proportional to mu, with a smooth crossover
+        let base = strain_schedule(0.1, &StrainSampling { smallest_strain: 1e-8, per_decade: 10, linear: 20 });
+        let at = |mu: Real| {
+            let strains: Vec<Real> = base.iter().map(|g| g * mu / 0.01).collect();
+            let gamma_c = CROSSOVER_PER_MU * mu;
+            let sigma = |g: Real| 2e-4 * g + (0.02 - 2e-4) * gamma_c * (g / gamma_c).tanh();
+            synthetic(mu, &no_transient(mu), &strains, &sigma).crossover_strain.unwrap()
+        };
+        let one = at(0.01);
+        assert!((one / 5e-4 - 1.0).abs() < 0.01, "{one}");
+        for mu in [1e-7, 1e-5, 1e-3, 0.1] {
+            assert!((at(mu) / (one * mu / 0.01) - 1.0).abs() < 1e-9, "mu {mu}: {} vs {}", at(mu), one * mu / 0.01);
+        }
+    }
+
+    #[test]
+    fn the_default_window_skips_the_start_up_transient_that_a_fit_over_the_first_decade_takes_in() {
+        // the case, frictionless: slope 5 g at the start relaxing to g over a strain 4e-5, a residual
+        // shear stress 2.5e-5 in the packing; samples from 1e-6, 10 per decade
+        let g = 0.0065;
+        let strains = strain_schedule(2e-3, &StrainSampling { smallest_strain: 1e-6, per_decade: 10, linear: 20 });
+        let sigma = |x: Real| g * x + 4.0 * g * 4e-5 * (1.0 - (-x / 4e-5).exp());
+        // alpha 5, N 800, phi 0.585 at rate 1e-6: L = 22.5, rho = 0.0704, L / c = 74, transient to 2.2e-4
+        let inputs = WindowInputs { mu: 0.0, strain_rate: 1e-6, box_length: 22.5, mass_density: 0.0704, strain_per_step: 0.0 };
+        let r = synthetic(0.0, &inputs, &strains, &sigma);
+        let w = r.modulus_window.unwrap();
+        assert!((w.transient_strain / 2.2e-4 - 1.0).abs() < 0.05, "{w:?}");
+        let fit = r.modulus.unwrap();
+        assert!((fit.modulus / g - 1.0).abs() < 0.01, "{fit:?}");
+        assert!(r.crossover_strain.is_none() && r.analysis_warnings[0].contains("frictionless"), "{:?}", r.analysis_warnings);
+        // what the old default did: through the origin over the first decade
+        let (x, y): (Vec<Real>, Vec<Real>) = r.strain.iter().zip(&r.stress_change).filter(|(x, _)| **x <= 1e-5 * 1.0001).unzip();
+        let old = x.iter().zip(&y).map(|(a, b)| a * b).sum::<Real>() / x.iter().map(|a| a * a).sum::<Real>();
+        assert!(old > 4.0 * g, "{old}");
+    }
+
+    #[test]
+    fn missing_results_say_why_once() {
+        // samples from 1e-5: nothing below a tenth of the crossover estimate 0.05 mu = 5e-6
+        let strains = strain_schedule(0.01, &StrainSampling { smallest_strain: 1e-5, per_decade: 10, linear: 20 });
+        let r = synthetic(1e-4, &no_transient(1e-4), &strains, &|g| 0.02 * g);
+        assert!(r.modulus.is_none() && r.crossover_strain.is_none() && r.nonaffine_y_per_strain.is_none());
+        assert_eq!(r.analysis_warnings.len(), 1, "{:?}", r.analysis_warnings);
+        assert!(r.analysis_warnings[0].starts_with("modulus, crossover_strain, side_contact_modulus,"), "{:?}", r.analysis_warnings);
+        assert!(r.headline().iter().all(|(_, v)| v.is_nan()));
     }
 }

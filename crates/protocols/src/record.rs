@@ -2,6 +2,7 @@
 
 use rodpack_engine::backend::Backend;
 use rodpack_engine::error::EngineError;
+use rodpack_engine::fire::FireProgress;
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -82,14 +83,19 @@ pub fn momentum_per_particle(samples: &[rodpack_engine::observables::Observables
     samples.iter().map(|o| o.momentum.norm() / n.max(1) as Real).fold(0.0, Real::max)
 }
 
-/// Reported to the caller's callback after every sample (the protocols print nothing themselves).
+/// Reported to the caller's callback after every sample, and during a minimisation (the protocols print
+/// nothing themselves).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Progress {
     pub protocol: &'static str,
+    /// Samples of a shear protocol; for prepare, FIRE iterations out of the most allowed.
     pub samples_done: usize,
     pub samples_total: usize,
     pub strain: Real,
+    /// Dynamics steps or FIRE iterations per wall second.
     pub steps_per_second: Real,
+    /// Where the minimisation stands (prepare; `None` for the shear protocols).
+    pub minimisation: Option<FireProgress>,
 }
 
 #[derive(Debug, Error, Clone, PartialEq)]

@@ -9,7 +9,7 @@
 use rodpack_engine::gpu::{adapter_for_test as have_gpu, GpuBackend, GpuOptions};
 use rodpack_engine::prelude::*;
 use rodpack_protocols::oscillate::{oscillate, OscillateSpec};
-use rodpack_protocols::prepare::{prepare, PrepareSpec};
+use rodpack_protocols::prepare::{prepare, prepare_with_progress, PrepareSpec};
 use rodpack_protocols::quasistatic::{quasistatic, QuasistaticSpec};
 use rodpack_protocols::ramp::{RampRun, RampSpec};
 use rodpack_protocols::sampling::StrainSampling;
@@ -44,6 +44,10 @@ fn compare(what: &str, a: &[Observables], b: &[Observables]) {
         assert_eq!(x.step, y.step, "{what}");
         assert_eq!(x.contacts, y.contacts, "{what}: contacts at strain {}", x.strain);
         assert_eq!(x.sliding_contacts, y.sliding_contacts, "{what}: sliding contacts at strain {}", x.strain);
+        assert_eq!(x.end_contact_rod_fraction, y.end_contact_rod_fraction, "{what}: rods in end contacts at strain {}", x.strain);
+        // |K_xy| <= 3/2 tr(K)/3 for K = (1/V) sum m u u
+        let (k, l) = (x.kinetic_shear_stress(), y.kinetic_shear_stress());
+        assert!(rel(k, l, x.kinetic_pressure()) < TOLERANCE, "{what}: kinetic shear stress {k} vs {l} at strain {}", x.strain);
         worst.0 = worst.0.max(rel(x.shear_stress, y.shear_stress, stress)).max(rel(x.pressure, y.pressure, stress));
         for (p, q) in [
             (x.energies.potential(), y.energies.potential()),
@@ -67,8 +71,14 @@ fn prepare_gives_an_equivalent_packing() {
         return;
     }
     let (mut cpu, mut gpu) = pair(150, 1.0, 0.76, 5);
-    let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
-    let (a, b) = (prepare(&mut cpu, &fire), prepare(&mut gpu, &fire));
+    let fire = FireOptions { force_tolerance: 1e-10, progress_every: 100, ..Default::default() };
+    let mut reports: Vec<FireProgress> = Vec::new();
+    let a = prepare(&mut cpu, &fire);
+    let b = prepare_with_progress(&mut gpu, &fire, &mut |p| reports.push(p.minimisation.unwrap()));
+    // the device reports too: at the first batch, and the converged end
+    let (first, last) = (reports[0], *reports.last().unwrap());
+    assert!(first.iteration > 0 && first.max_force > fire.force_tolerance && first.energy > b.energy, "{first:?}");
+    assert_eq!((last.iteration, last.energy), (b.fire.iterations, b.energy));
     eprintln!(
         "FIRE: cpu {} iterations, energy {:.6e}, z {:.4}; gpu {} iterations, energy {:.6e}, z {:.4}",
         a.fire.iterations, a.energy, a.contact_number, b.fire.iterations, b.energy, b.contact_number
@@ -89,15 +99,20 @@ fn a_frictional_ramp_agrees() {
     let state = packing();
     let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     let mut gpu = GpuBackend::from_state(&state, GpuOptions::default()).unwrap();
+    // a window of its own: at this rate the default one would lie in the start-up transient
     let spec = RampSpec {
         sampling: StrainSampling { smallest_strain: 1e-4, per_decade: 4, linear: 4 },
+        modulus_window: Some((1e-4, 1e-3)),
         ..RampSpec::new(ContactParameters::standard(0.3), 1e-3, 5e-3)
     };
     let a = RampRun::start(&mut cpu, spec).unwrap().run(&mut cpu, &mut |_| {}).unwrap();
     let b = RampRun::start(&mut gpu, spec).unwrap().run(&mut gpu, &mut |_| {}).unwrap();
     compare("ramp mu 0.3", &a.samples, &b.samples);
-    let (ma, mb) = (a.modulus.unwrap().modulus, b.modulus.unwrap().modulus);
-    assert!(rel(ma, mb, ma) < TOLERANCE, "modulus {ma} vs {mb}");
+    for ((name, x), (_, y)) in a.headline().into_iter().zip(b.headline()) {
+        assert!(x.is_nan() == y.is_nan() && (x.is_nan() || rel(x, y, x.abs()) < TOLERANCE), "{name}: {x} vs {y}");
+    }
+    assert_eq!(a.analysis_warnings, b.analysis_warnings);
+    assert!(a.modulus.is_some() && a.side_contact_modulus.is_some() && a.tangential_displacement_per_strain.is_some());
     assert!(a.samples.last().unwrap().sliding_contacts > 0, "the ramp should make contacts slide");
 }
 

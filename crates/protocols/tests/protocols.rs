@@ -3,7 +3,7 @@
 
 use rodpack_engine::prelude::*;
 use rodpack_protocols::oscillate::{oscillate, OscillateSpec};
-use rodpack_protocols::prepare::{prepare, PrepareResult, PrepareSpec};
+use rodpack_protocols::prepare::{prepare, prepare_with_progress, PrepareResult, PrepareSpec};
 use rodpack_protocols::quasistatic::{quasistatic, QuasistaticSpec};
 use rodpack_protocols::ramp::{RampResult, RampRun, RampSpec};
 use rodpack_protocols::sampled::SampledRun;
@@ -75,6 +75,52 @@ fn prepare_is_reproducible_force_balanced_and_follows_the_distance_to_jamming() 
     assert!(!below.jammed && below.energy_per_particle < 1e-20, "{:?}", below.fire);
 }
 
+fn prepared_to(phi: Real, tolerance: Real) -> PrepareResult {
+    let spec = PrepareSpec::new(N, ALPHA, phi, 3);
+    let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+    prepare(&mut b, &FireOptions { force_tolerance: tolerance, ..Default::default() })
+}
+
+#[test]
+fn jamming_is_decided_by_the_load_the_packing_carries_not_by_its_energy() {
+    // below jamming, every rod a rattler, yet FIRE stops at tolerance 1e-8 with overlaps of that order: the
+    // energy per rod (2e-18) is above the old floor of 1e-20, the pressure (6e-11) far below the new one
+    let dilute = prepared_to(0.6, 1e-8);
+    eprintln!("phi 0.6, tolerance 1e-8: p {:.3e} E/N {:.3e} rattlers {}", dilute.pressure, dilute.energy_per_particle, dilute.rattlers);
+    assert!(!dilute.jammed, "{:?}", dilute.below_jamming());
+    let why = dilute.below_jamming().unwrap();
+    assert!(why.starts_with(&format!("packing below jamming: {N}/{N} rattlers, pressure")), "{why}");
+    // just below jamming, a loose tolerance leaves a pressure that follows the tolerance: not load
+    for tolerance in [1e-5, 1e-6, 1e-8] {
+        let marginal = prepared_to(0.7, tolerance);
+        eprintln!("phi 0.7, tolerance {tolerance:e}: p {:.3e} rattlers {}", marginal.pressure, marginal.rattlers);
+        assert!(!marginal.jammed, "tolerance {tolerance}: {marginal:?}");
+    }
+    let jammed = prepared_to(0.76, 1e-5);
+    assert!(jammed.jammed && jammed.below_jamming().is_none(), "p {} rattlers {}", jammed.pressure, jammed.rattlers);
+}
+
+#[test]
+fn prepare_reports_where_fire_stands() {
+    let spec = PrepareSpec::new(N, ALPHA, 0.76, 3);
+    let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+    let fire = FireOptions { force_tolerance: 1e-10, progress_every: 10, ..Default::default() };
+    let mut seen: Vec<FireProgress> = Vec::new();
+    let r = prepare_with_progress(&mut b, &fire, &mut |p| {
+        assert_eq!((p.protocol, p.samples_total), ("prepare", fire.max_iterations as usize));
+        seen.push(p.minimisation.unwrap());
+    });
+    let (first, last) = (seen[0], *seen.last().unwrap());
+    assert_eq!(first.iteration, 0);
+    assert!(first.max_force > fire.force_tolerance && first.energy > r.energy, "{first:?}");
+    assert_eq!((last.iteration, last.max_force, last.energy), (r.fire.iterations, r.fire.max_force, r.energy));
+    assert!(last.max_force < last.force_tolerance && last.max_torque_over_half_length < last.force_tolerance);
+    assert!(seen.windows(2).all(|w| w[0].iteration <= w[1].iteration));
+    // the reports change nothing
+    let (_, quiet) = prepared(0.76, 3);
+    assert!(same_bits(&quiet.state, &r.state));
+}
+
 #[test]
 fn a_ramp_with_infinite_friction_is_linear_in_strain() {
     let (mut b, _) = prepared(0.76, 5);
@@ -127,24 +173,39 @@ fn friction_so_large_that_nothing_slides_is_infinite_friction_and_finite_frictio
     let fresh = || CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     let sampling = StrainSampling { smallest_strain: 1e-5, per_decade: 4, linear: 10 };
     let large = ramp(&mut fresh(), ContactParameters::standard(1e12), 1e-4, 2e-3, sampling, None);
-    let inf = ramp(&mut fresh(), ContactParameters::standard(Real::INFINITY), 1e-4, 2e-3, sampling, None);
+    // at this rate the start-up transient (three shear-wave crossings of the box, about 1.5e-3 in strain)
+    // covers the strains below the crossover: no default window; the comparisons below use one window
+    let why = &large.analysis_warnings;
+    assert!(large.modulus.is_none() && why[0].contains("start-up transient") && why[0].contains("ramp at most at"), "{why:?}");
+    let window = Some((1e-5, 1e-4));
+    let inf = ramp(&mut fresh(), ContactParameters::standard(Real::INFINITY), 1e-4, 2e-3, sampling, window);
     assert!(large.samples.iter().all(|o| o.sliding_contacts == 0));
     assert!(same_bits(&large.samples, &inf.samples));
 
     let mu = 0.05;
-    let finite = ramp(&mut fresh(), ContactParameters::standard(mu), 1e-4, 0.05, sampling, None);
-    let frictionless = ramp(&mut fresh(), ContactParameters::standard(0.0), 1e-4, 0.05, sampling, None);
+    let finite = ramp(&mut fresh(), ContactParameters::standard(mu), 1e-4, 0.05, sampling, window);
+    let frictionless = ramp(&mut fresh(), ContactParameters::standard(0.0), 1e-4, 0.05, sampling, window);
     let sliding: Vec<usize> = finite.samples.iter().map(|o| o.sliding_contacts).collect();
     assert!(sliding.last().unwrap() > &(4 * sliding[2]).max(1), "sliding contacts {sliding:?}");
     let g_fric = finite.modulus.unwrap().modulus;
     let g_inf = inf.modulus.unwrap().modulus;
     assert!((g_fric / g_inf - 1.0).abs() < 0.05, "small strains are frictional: {g_fric} vs {g_inf}");
     let g_free = frictionless.modulus.unwrap().modulus;
-    let last = *finite.secant_moduli.last().unwrap();
-    eprintln!("ramp: g(mu=inf) {g_inf:.4e} g(mu={mu}) {g_fric:.4e} g(mu=0) {g_free:.4e}; secant at 0.05 {last:.4e}; crossover {:?}; sliding {sliding:?}", finite.crossover_strain);
+    let secant_at = |strain: Real| finite.strain.iter().zip(&finite.secant_moduli).find(|(g, _)| **g >= strain).map(|(_, s)| *s).unwrap();
+    let (early, last) = (secant_at(1e-4), *finite.secant_moduli.last().unwrap());
+    eprintln!(
+        "ramp: g(mu=inf) {g_inf:.4e} g(mu={mu}) {g_fric:.4e} g(mu=0) {g_free:.4e}; secant at 1e-4 {early:.4e}, at 0.05 {last:.4e}; \
+         sliding {sliding:?}; {:?}",
+        finite.analysis_warnings
+    );
     assert!(g_free < g_fric, "friction stiffens the linear response: {g_free} vs {g_fric}");
-    assert!(last < 0.5 * g_fric, "the secant modulus falls: {last} vs {g_fric}");
-    assert!(finite.crossover_strain.is_some_and(|c| c > 1e-5 && c < 0.05), "{:?}", finite.crossover_strain);
+    assert!(last < 0.5 * early, "the secant modulus falls: {last} vs {early}");
+    // with the transient's slope for g, the lines meet past the middle of the ramp: not the large-strain regime
+    assert!(finite.crossover_strain.is_none() && finite.large_strain_line.is_none());
+    assert!(finite
+        .analysis_warnings
+        .iter()
+        .any(|w| w.starts_with("crossover_strain: the ramp ends at strain 5.000e-2, inside the crossover")));
     // at large strain the tangent modulus has come down to the frictionless one
     let tangent = |r: &rodpack_protocols::ramp::RampResult| {
         let n = r.strain.len();
@@ -276,4 +337,41 @@ fn rods_thrown_through_each_other_keep_the_budget_and_are_flagged() {
     assert!(e.balance_residual.abs() < 0.1 * e0, "residual {} of {e0}", e.balance_residual);
     assert!(r.indicators.max_overlap_ratio > 0.9);
     assert!(r.indicators.warnings().iter().any(|w| w.contains("largest overlap")), "{:?}", r.indicators.warnings());
+}
+
+/// The paper's observables read from a slow ramp of a real packing, with the default window (about five
+/// minutes: `cargo test --release -p rodpack-protocols --test protocols -- --ignored`).
+#[test]
+#[ignore]
+fn a_slow_ramp_reads_the_papers_observables_with_the_default_window() {
+    let (start, _) = prepared(0.76, 9);
+    let state = start.export_state();
+    let fresh = || CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    // L/c = 7.9 here: at 5e-6 the transient ends near strain 1.2e-4, under the window's end 0.005 mu
+    let (mu, rate) = (0.05, 5e-6);
+    let sampling = StrainSampling { smallest_strain: 1e-6, per_decade: 20, linear: 30 };
+    let finite = ramp(&mut fresh(), ContactParameters::standard(mu), rate, 0.06, sampling, None);
+    let inf = ramp(&mut fresh(), ContactParameters::standard(Real::INFINITY), rate, 1e-3, sampling, None);
+    let qs = quasistatic(
+        &mut fresh(),
+        QuasistaticSpec { strain_step: 1e-4, final_strain: 1e-3, fire: fire(), modulus_window: None },
+        &mut |_| {},
+    )
+    .unwrap();
+    eprintln!("mu {mu}: {:?}\n{:?}", finite.headline(), finite.analysis_warnings);
+    eprintln!("mu inf: {:?}\n{:?}", inf.headline(), inf.analysis_warnings);
+    let (w, g) = (finite.modulus_window.unwrap(), finite.modulus.unwrap());
+    assert!(!w.given && w.window.0 >= w.transient_strain && (w.window.1 / (0.005 * mu) - 1.0).abs() < 1e-12, "{w:?}");
+    let g_inf = inf.modulus.unwrap().modulus;
+    assert!((g.modulus / g_inf - 1.0).abs() < 0.05, "below the crossover friction is infinite: {} vs {g_inf}", g.modulus);
+    let (gamma_c, large) = (finite.crossover_strain.unwrap(), finite.large_strain_line.unwrap());
+    let g0 = qs.modulus.unwrap().modulus;
+    assert!((large.modulus / g0 - 1.0).abs() < 0.3, "large-strain slope {} vs the frictionless g_0 {g0}", large.modulus);
+    // the paper's sigma_y ~ g_inf gamma_c, and the crossover where the secant has fallen between g and g_0
+    assert!(large.intercept > 0.5 * g.modulus * gamma_c && large.intercept < g.modulus * gamma_c, "{large:?} {gamma_c}");
+    assert!(gamma_c > 0.02 * mu && gamma_c < 0.5 * mu, "{gamma_c}");
+    assert!(finite.side_contact_modulus.unwrap().modulus < g.modulus);
+    for d in [finite.tangential_displacement_per_strain, finite.normal_overlap_change_per_strain, finite.nonaffine_y_per_strain] {
+        assert!(d.is_some_and(|d| d > 0.0), "{d:?}");
+    }
 }

@@ -2,17 +2,17 @@
 
 use super::{rotate_axis, CpuBackend};
 use crate::contact::{ContactParameters, Elastic};
-use crate::fire::{FireAction, FireControl, FireOptions, FireReport};
+use crate::fire::{FireAction, FireControl, FireOptions, FireProgress, FireReport};
 use crate::time_step::stability_limit;
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
 
 impl CpuBackend {
-    pub(super) fn fire(&mut self, o: &FireOptions) -> FireReport {
+    pub(super) fn fire(&mut self, o: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
         let skin = self.options.skin;
         self.options.skin = o.skin.unwrap_or(skin.max(1.0));
         self.rebuild();
-        let report = self.fire_with_current_skin(o);
+        let report = self.fire_with_current_skin(o, progress);
         self.options.skin = skin;
         self.rebuild();
         // forces of the current law (they do not depend on the list)
@@ -20,7 +20,7 @@ impl CpuBackend {
         report
     }
 
-    fn fire_with_current_skin(&mut self, o: &FireOptions) -> FireReport {
+    fn fire_with_current_skin(&mut self, o: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
         let dt_unit = stability_limit(&ContactParameters::elastic(), &self.shapes());
         let mut control = FireControl::new(o, dt_unit);
         for r in &mut self.rods {
@@ -35,6 +35,15 @@ impl CpuBackend {
             let energy = self.totals.elastic_energy;
             if o.trace_every > 0 && iteration.is_multiple_of(o.trace_every) {
                 report.energy_trace.push((iteration, energy));
+            }
+            if o.progress_every > 0 && iteration.is_multiple_of(o.progress_every) {
+                progress(&FireProgress {
+                    iteration,
+                    max_force,
+                    max_torque_over_half_length: max_torque,
+                    force_tolerance: o.force_tolerance,
+                    energy,
+                });
             }
             if max_force < o.force_tolerance && max_torque < o.force_tolerance {
                 report.converged = true;

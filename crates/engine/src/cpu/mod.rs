@@ -49,7 +49,7 @@ use crate::boundary::{check_box, LeesEdwardsBox};
 use crate::contact::{CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential};
 use crate::drive::Drive;
 use crate::error::EngineError;
-use crate::fire::{FireOptions, FireReport};
+use crate::fire::{FireOptions, FireProgress, FireReport};
 use crate::history::ContactHistory;
 use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment};
 use crate::observables::Observables;
@@ -568,8 +568,8 @@ impl Backend for CpuBackend {
         self.energy.work -= 0.5 * (virial_before + self.totals.virial_xy) * d_gamma;
     }
 
-    fn minimise(&mut self, options: &FireOptions) -> FireReport {
-        self.fire(options)
+    fn minimise_with_progress(&mut self, options: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
+        self.fire(options, progress)
     }
 
     fn observe(&self) -> Observables {

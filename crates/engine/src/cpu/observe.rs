@@ -77,6 +77,7 @@ impl CpuBackend {
         };
         let (mut tangential, mut side, mut end) = ([[0.0; 3]; 3], [[0.0; 3]; 3], [[0.0; 3]; 3]);
         let (mut ends, mut xi2, mut d2, mut dd0, mut e_n, mut e_t) = (0usize, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut in_end_contact = vec![false; n];
         for i in 0..n {
             for (k, &j) in self.list.row(i).iter().enumerate() {
                 let slot = i * cap + k;
@@ -89,6 +90,10 @@ impl CpuBackend {
                 add_outer(&mut tangential, r.tangential_force, r.separation, 1.0 / v);
                 add_outer(if r.is_end { &mut end } else { &mut side }, r.force, r.separation, 1.0 / v);
                 ends += r.is_end as usize;
+                if r.is_end {
+                    in_end_contact[i] = true;
+                    in_end_contact[j as usize] = true;
+                }
                 o.sliding_contacts += r.sliding as usize;
                 d2 += r.overlap * r.overlap;
                 e_n += 0.5 * self.law.k_n * r.overlap * r.overlap;
@@ -109,6 +114,7 @@ impl CpuBackend {
         let nc = o.contacts.max(1) as Real;
         o.contact_number = 2.0 * o.contacts as Real / n.max(1) as Real;
         o.end_contact_fraction = ends as Real / nc;
+        o.end_contact_rod_fraction = in_end_contact.iter().filter(|e| **e).count() as Real / n.max(1) as Real;
         o.spring_mean_square = xi2 / nc;
         o.overlap_mean_square = d2 / nc;
         o.reference_overlap_change_mean_square = dd0 / o.reference_contacts_remaining.max(1) as Real;

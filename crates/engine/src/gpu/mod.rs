@@ -36,7 +36,7 @@ use crate::contact::{ContactParameters, LawKind};
 use crate::cpu::{CpuBackend, CpuOptions};
 use crate::drive::Drive;
 use crate::error::EngineError;
-use crate::fire::{FireOptions, FireReport};
+use crate::fire::{FireOptions, FireProgress, FireReport};
 use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment};
 use crate::observables::Observables;
 use crate::particle::Shape;
@@ -655,7 +655,7 @@ impl GpuBackend {
     }
 
     /// FIRE on the device from the mirror's state; `Ok(None)` on a row overflow.
-    fn run_fire(&mut self, o: &FireOptions) -> Result<Option<FireReport>, EngineError> {
+    fn run_fire(&mut self, o: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> Result<Option<FireReport>, EngineError> {
         let (law, skin, springs) = {
             let m = self.mirror.get_mut();
             (m.law, o.skin.unwrap_or(m.options.skin.max(1.0)), m.history.has_springs())
@@ -722,12 +722,26 @@ impl GpuBackend {
         };
         let mut first = true;
         let mut chunk = self.options.fire_iterations_per_submit.max(1) / 4 + 1;
+        let mut next_progress = 0u64;
         let status = loop {
             encode(self, chunk, first);
             first = false;
             let status = self.status();
             if status[cu::FIRE_DONE] != 0 || status[cu::MAX_ROW] as usize > self.dev.as_ref().expect("device state").cap {
                 break status;
+            }
+            let iteration = status[cu::FIRE_ITERATION] as u64;
+            if o.progress_every > 0 && iteration >= next_progress {
+                // the residuals of the last convergence check, one iteration behind the state
+                let control: Vec<f64> = self.gpu.read(&self.dev.as_ref().expect("device state").ctl, ctl::LEN);
+                progress(&FireProgress {
+                    iteration,
+                    max_force: control[ctl::MAX_FORCE],
+                    max_torque_over_half_length: control[ctl::MAX_TORQUE],
+                    force_tolerance: o.force_tolerance,
+                    energy: control[ctl::ENERGY],
+                });
+                next_progress = (iteration / o.progress_every + 1) * o.progress_every;
             }
             chunk = (chunk * 2).min(self.options.fire_iterations_per_submit.max(1));
         };
@@ -877,10 +891,10 @@ impl Backend for GpuBackend {
         self.after_host_change();
     }
 
-    fn minimise(&mut self, options: &FireOptions) -> FireReport {
+    fn minimise_with_progress(&mut self, options: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
         self.sync_host();
         loop {
-            match self.run_fire(options) {
+            match self.run_fire(options, progress) {
                 Ok(Some(report)) => return report,
                 Ok(None) => continue,
                 Err(e) => return FireReport { stop_reason: Some(format!("{e}")), ..Default::default() },
