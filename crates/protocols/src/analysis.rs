@@ -58,7 +58,7 @@ pub fn linear_modulus(x: &[Real], y: &[Real], window: (Real, Real)) -> Measured<
     let (mx, my) = (pts.iter().map(|p| p.0).sum::<Real>() / n, pts.iter().map(|p| p.1).sum::<Real>() / n);
     let sxx: Real = pts.iter().map(|(g, _)| (g - mx) * (g - mx)).sum();
     let sxy: Real = pts.iter().map(|(g, s)| (g - mx) * (s - my)).sum();
-    if !(sxx > 0.0) {
+    if sxx.is_nan() || sxx <= 0.0 {
         return Err(format!("the samples in [{:.3e}, {:.3e}] all sit at one strain", window.0, window.1));
     }
     let modulus = sxy / sxx;
@@ -107,7 +107,7 @@ pub fn crossover(strain: &[Real], stress_change: &[Real], small: &ModulusFit, es
         ));
     }
     let gamma_c = sigma_y / (g - g_0);
-    if !(gamma_c > 0.0) {
+    if gamma_c.is_nan() || gamma_c <= 0.0 {
         return Err(format!(
             "the large-strain line ({sigma_y:.3e} + {g_0:.3e} gamma) meets g gamma at strain {gamma_c:.3e}, not above zero; {}",
             advice(10.0 * last)

@@ -117,8 +117,12 @@ pub fn default_modulus_window(strain: &[Real], stress_change: &[Real], inputs: &
         // the slope over the top decade (or the top MIN_WINDOW_POINTS samples), where the transient is least
         let top = (hi / 10.0).min(below[below.len() - MIN_WINDOW_POINTS]);
         let g = linear_modulus(strain, stress_change, (top, hi))?.modulus;
-        if !(g > 0.0) {
-            return Err(format!("the stress does not rise with strain up to {hi:.3e} (slope {g:.3e}): no modulus"));
+        if g.is_nan() || g <= 0.0 {
+            return Err(format!(
+                "the stress does not rise with strain over [{top:.3e}, {hi:.3e}] (slope {g:.3e}): at rate {:.1e} the start-up \
+                 transient is not over there (ramp slower) or the packing carries no load",
+                inputs.strain_rate
+            ));
         }
         crossing = inputs.box_length / (g / inputs.mass_density).sqrt();
         transient = TRANSIENT_CROSSINGS * inputs.strain_rate * crossing;

@@ -116,7 +116,8 @@ impl RampResult {
         };
         let side_change = change(|o| o.shear_stress_side);
         let side_contact_modulus = window.clone().and_then(|w| linear_modulus(&strain, &side_change, w));
-        let tangential = over_window(|o| o.spring_mean_square);
+        let tangential =
+            if mu == 0.0 { Err("frictionless (mu = 0): no tangential springs".to_string()) } else { over_window(|o| o.spring_mean_square) };
         let normal = over_window(|o| o.reference_overlap_change_mean_square);
         let nonaffine = over_window(|o| o.nonaffine_y_mean_square);
         let mut analysis_warnings = missing(&[
