@@ -186,10 +186,10 @@ mod tests {
 
     #[test]
     fn a_given_window_holds_the_samples_scheduled_at_its_ends() {
-        // scheduled at 1e-5 and 1e-4, reached at whole steps of 3e-7
-        let strains = [33.0 * 3e-7, 2e-5, 4e-5, 6e-5, 334.0 * 3e-7];
+        // scheduled at 1e-5 and 1e-4, reached at the nearest whole steps of 7e-7: 14 and 143 steps
+        let strains = [14.0 * 7e-7, 2e-5, 4e-5, 6e-5, 143.0 * 7e-7];
         let stress: Vec<Real> = strains.iter().map(|x| 0.01 * x).collect();
-        let w = ModulusWindow::given((1e-5, 1e-4), &WindowInputs { strain_per_step: 3e-7, ..inputs(1.0, 1e-4) });
+        let w = ModulusWindow::given((1e-5, 1e-4), &WindowInputs { strain_per_step: 7e-7, ..inputs(1.0, 1e-4) });
         assert_eq!(linear_modulus(&strains, &stress, w.window).unwrap().points, 5);
         assert_eq!(
             linear_modulus(&strains, &stress, (1e-5, 1e-4)).unwrap_err(),
