@@ -11,7 +11,7 @@ fn main() {
     }
     let num = |k: usize| args[k].parse::<f64>().unwrap_or_else(|e| panic!("argument {}: {e}", k + 1));
     let (alpha, phi, n, tol) = (num(0), num(1), num(2) as usize, num(3));
-    let c = random_configuration(n, alpha, phi, 3, 0.3).unwrap_or_else(|e| panic!("{e}"));
+    let c = random_configuration(n, alpha, phi, 3, DEFAULT_SKIN).unwrap_or_else(|e| panic!("{e}"));
     let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).unwrap();
     let t = std::time::Instant::now();
     let r = b.minimise(&FireOptions { force_tolerance: tol, max_iterations: 100_000, ..Default::default() });

@@ -9,7 +9,7 @@ fn main() {
         eprintln!("usage: stability_probe ALPHA PHI N FRACTION STEPS");
         std::process::exit(2);
     };
-    let c = random_configuration(n as usize, alpha, phi, 7, 0.3).unwrap_or_else(|e| panic!("{e}"));
+    let c = random_configuration(n as usize, alpha, phi, 7, DEFAULT_SKIN).unwrap_or_else(|e| panic!("{e}"));
     let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).unwrap();
     let fire = b.minimise(&FireOptions { force_tolerance: 1e-8, ..Default::default() });
     b.set_law(ContactParameters::standard(0.5)).unwrap();

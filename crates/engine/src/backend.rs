@@ -21,7 +21,7 @@ pub struct BackendInfo {
     pub name: String,
     /// Device description (processor, adapter).
     pub device: String,
-    /// `f64`, or the mixed mode's name.
+    /// The arithmetic: `f64` on both backends.
     pub precision: String,
     pub threads: usize,
 }
@@ -115,7 +115,7 @@ impl BackendChoice {
 /// (of the GPU backend's host mirror, for `Gpu`).
 pub fn backend_from_state(choice: BackendChoice, state: &SystemState, cpu: CpuOptions) -> Result<Box<dyn Backend>, EngineError> {
     Ok(match choice.resolve() {
-        BackendChoice::Gpu => Box::new(GpuBackend::from_state(state, GpuOptions { cpu, ..Default::default() })?),
+        BackendChoice::Gpu => Box::new(GpuBackend::from_state(state, GpuOptions { mirror: cpu, ..Default::default() })?),
         _ => Box::new(CpuBackend::from_state(state, cpu)?),
     })
 }

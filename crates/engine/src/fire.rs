@@ -30,8 +30,16 @@ pub struct FireOptions {
     /// Record the energy every this many iterations in the report.
     pub trace_every: u64,
     /// Neighbour-list skin during the minimisation (the results do not depend on it; a larger one means
-    /// fewer rebuilds while rods turn fast). `None`: the larger of the backend's skin and 1.
+    /// fewer rebuilds while rods turn fast). `None`: the larger of the backend's skin and 1 (see
+    /// [`FireOptions::skin_for`]).
     pub skin: Option<Real>,
+}
+
+impl FireOptions {
+    /// The skin a minimisation lists pairs with, on a backend whose own skin is `backend_skin`.
+    pub fn skin_for(&self, backend_skin: Real) -> Real {
+        self.skin.unwrap_or(backend_skin.max(1.0))
+    }
 }
 
 impl Default for FireOptions {
@@ -70,6 +78,34 @@ pub struct FireReport {
     pub final_dt: Real,
     /// Why it stopped when it did not converge.
     pub stop_reason: Option<String>,
+}
+
+impl FireReport {
+    /// End the energy trace with the final energy, unless it ends there already.
+    pub fn finish_trace(&mut self) {
+        if self.energy_trace.last().map(|e| e.0) != Some(self.iterations) {
+            self.energy_trace.push((self.iterations, self.energy));
+        }
+    }
+}
+
+/// Why a minimisation stopped without converging.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FireStop {
+    MaxIterations,
+    NonFiniteForce,
+    TooManyUphillSteps,
+}
+
+impl FireStop {
+    /// The report's `stop_reason`.
+    pub fn reason(self, o: &FireOptions) -> String {
+        match self {
+            FireStop::MaxIterations => format!("reached {} iterations", o.max_iterations),
+            FireStop::NonFiniteForce => "non-finite force".into(),
+            FireStop::TooManyUphillSteps => format!("more than {} consecutive uphill steps", o.n_negative_max),
+        }
+    }
 }
 
 /// What the control asks the backend to do before the next Euler step.

@@ -81,6 +81,7 @@ pub mod prelude {
     pub use crate::error::EngineError;
     pub use crate::fire::{FireOptions, FireReport};
     pub use crate::gpu::{GpuBackend, GpuOptions};
+    pub use crate::neighbour::DEFAULT_SKIN;
     pub use crate::observables::{Energies, Observables};
     pub use crate::packing::random_configuration;
     pub use crate::particle::Shape;

@@ -18,6 +18,10 @@ use crate::geometry::closest_points_segment_segment;
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
 
+/// The neighbour-list skin every backend and protocol uses unless told otherwise: the extra backbone
+/// distance, in diameters of the small rods, listed beyond contact (the results do not depend on it).
+pub const DEFAULT_SKIN: Real = 0.3;
+
 /// One particle's shape and pose, as the list needs it.
 #[derive(Clone, Copy, Debug)]
 pub struct Segment {
@@ -331,8 +335,8 @@ mod tests {
             let rods = random_rods(300, edge, alpha, 7);
             let bx = LeesEdwardsBox { lengths: Vec3::new(edge, edge, edge), strain };
             let mut nl = NeighbourList::default();
-            nl.build(&bx, &rods, 0.3);
-            assert_eq!(listed_pairs(&nl), brute_force_pairs(&bx, &rods, 0.3), "alpha {alpha} strain {strain}");
+            nl.build(&bx, &rods, DEFAULT_SKIN);
+            assert_eq!(listed_pairs(&nl), brute_force_pairs(&bx, &rods, DEFAULT_SKIN), "alpha {alpha} strain {strain}");
         }
     }
 

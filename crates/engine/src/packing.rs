@@ -47,25 +47,26 @@ pub fn random_unit_vector(rng: &mut impl Rng) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::neighbour::DEFAULT_SKIN;
 
     #[test]
     fn half_small_half_large_and_the_requested_volume_fraction() {
-        let c = random_configuration(401, 3.0, 0.3, 1, 0.3).unwrap();
+        let c = random_configuration(401, 3.0, 0.3, 1, DEFAULT_SKIN).unwrap();
         let large = c.shapes.iter().filter(|s| s.diameter == LARGE_DIAMETER).count();
         assert_eq!(large, 200);
         assert!((c.volume_fraction() - 0.3).abs() < 1e-12);
         assert!(c.shapes.iter().all(|s| (s.length / s.diameter - 3.0).abs() < 1e-12));
-        assert_eq!(c, random_configuration(401, 3.0, 0.3, 1, 0.3).unwrap());
-        assert_ne!(c, random_configuration(401, 3.0, 0.3, 2, 0.3).unwrap());
+        assert_eq!(c, random_configuration(401, 3.0, 0.3, 1, DEFAULT_SKIN).unwrap());
+        assert_ne!(c, random_configuration(401, 3.0, 0.3, 2, DEFAULT_SKIN).unwrap());
     }
 
     #[test]
     fn a_box_under_three_rod_lengths_is_refused_with_the_number_of_rods_needed() {
-        let err = random_configuration(50, 20.0, 0.3, 1, 0.3).unwrap_err();
+        let err = random_configuration(50, 20.0, 0.3, 1, DEFAULT_SKIN).unwrap_err();
         let EngineError::BoxTooSmall { particles_needed, .. } = err.clone() else { panic!("{err}") };
         let msg = err.to_string();
         assert!(msg.contains("three rod lengths") && msg.contains(&particles_needed.to_string()), "{msg}");
         // and the suggested number is indeed enough
-        assert!(random_configuration(particles_needed, 20.0, 0.3, 1, 0.3).is_ok());
+        assert!(random_configuration(particles_needed, 20.0, 0.3, 1, DEFAULT_SKIN).is_ok());
     }
 }

@@ -105,7 +105,7 @@ fn the_device_neighbour_build_misses_no_pair_across_sheared_faces() {
             c.bx.strain = strain;
             let s = with_random_velocities(at_rest(c, ContactParameters::standard(0.5)), 1e-3, 4);
             let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
-            let options = GpuOptions { cpu: CpuOptions { rebuild_every_step: true, ..Default::default() }, ..Default::default() };
+            let options = GpuOptions { mirror: CpuOptions { rebuild_every_step: true, ..Default::default() }, ..Default::default() };
             let mut gpu = GpuBackend::from_state(&s, options).unwrap();
             cpu.advance(3).unwrap();
             gpu.advance(3).unwrap();
@@ -133,7 +133,7 @@ fn an_unstable_step_is_caught_on_the_device() {
     let cpu = CpuOptions { unchecked_time_step: true, ..Default::default() };
     let mut backends: Vec<Box<dyn Backend>> = vec![
         Box::new(CpuBackend::from_state(&packed.export_state(), cpu).unwrap()),
-        Box::new(GpuBackend::from_state(&packed.export_state(), GpuOptions { cpu, ..Default::default() }).unwrap()),
+        Box::new(GpuBackend::from_state(&packed.export_state(), GpuOptions { mirror: cpu, ..Default::default() }).unwrap()),
     ];
     for b in backends.iter_mut() {
         b.set_law(law).unwrap();

@@ -4,6 +4,7 @@ use crate::record::{Cost, ErrorIndicators, Meter};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::error::EngineError;
 use rodpack_engine::fire::{FireOptions, FireReport};
+use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::random_configuration;
 use rodpack_engine::state::{Configuration, SystemState};
 use rodpack_engine::vec3::Real;
@@ -22,7 +23,7 @@ pub struct PrepareSpec {
 
 impl PrepareSpec {
     pub fn new(n: usize, alpha: Real, phi: Real, seed: u64) -> Self {
-        PrepareSpec { n, alpha, phi, seed, skin: 0.3, fire: FireOptions::default() }
+        PrepareSpec { n, alpha, phi, seed, skin: DEFAULT_SKIN, fire: FireOptions::default() }
     }
 
     /// The random starting configuration (refused when the box would be under three rod lengths, with the

@@ -1,7 +1,8 @@
 //! What every protocol reports beside its physics: cost, error indicators, progress, errors.
 
 use rodpack_engine::backend::Backend;
-use rodpack_engine::error::EngineError;
+use rodpack_engine::error::{EngineError, LikelyCause};
+use rodpack_engine::time_step::default_time_step;
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -118,29 +119,21 @@ pub fn check_energy_budget(
     }
     let state = backend.export_state();
     let particle = state.velocities.iter().enumerate().max_by(|a, b| a.1.norm2().total_cmp(&b.1.norm2())).map(|(i, _)| i).unwrap_or(0);
-    Err(ProtocolError::Engine(EngineError::Unstable {
-        step: o.step,
+    let cause = LikelyCause {
+        dt: backend.time_step(),
+        limit: backend.stability_limit(),
+        default_dt: default_time_step(&backend.law(), &state.configuration.shapes),
+        strain_rate: o.strain_rate,
+    };
+    Err(ProtocolError::Engine(EngineError::unstable(
+        o.step,
         particle,
-        what: format!(
+        format!(
             "kinetic energy jump: the energy budget misses {:.3e} against work {:.3e} and initial energy {:.3e}",
             e.balance_residual, e.work, reference_energy
         ),
-        cause: if backend.time_step() > backend.stability_limit() {
-            format!(
-                "the time step {:.4e} is {:.3} times the stability limit {:.4e} of this law: use at most the limit",
-                backend.time_step(),
-                backend.time_step() / backend.stability_limit(),
-                backend.stability_limit()
-            )
-        } else {
-            format!(
-                "time step {:.4e} is {:.3} of the stability limit; if that is small, the strain rate {:.3e} is too fast",
-                backend.time_step(),
-                backend.time_step() / backend.stability_limit(),
-                o.strain_rate
-            )
-        },
-    }))
+        cause,
+    )))
 }
 
 pub fn invalid(protocol: &'static str, message: impl Into<String>) -> ProtocolError {

@@ -16,6 +16,7 @@ use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::drive::Drive;
 use rodpack_engine::error::EngineError;
 use rodpack_engine::fire::FireOptions;
+use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::random_configuration;
 use rodpack_engine::particle::Shape;
 use rodpack_engine::state::Configuration;
@@ -151,7 +152,7 @@ fn fire() -> Option<FireOptions> {
 
 /// A random packing of `150 scale` rods (relaxed by the case).
 fn packing(alpha: Real, phi: Real, scale: usize) -> Result<Configuration, EngineError> {
-    random_configuration(150 * scale, alpha, phi, 3, 0.3)
+    random_configuration(150 * scale, alpha, phi, 3, DEFAULT_SKIN)
 }
 
 /// A jammed packing of short rods sheared at `rate` under `law`, the workhorse of the law cases.

@@ -13,7 +13,7 @@ use rodpack_protocols::stability::BUDGET_BOUND;
 #[ignore = "10^6 steps: a few minutes; run with --ignored"]
 fn a_million_steps_of_shear_keep_the_budget_the_momentum_and_the_contact_number() {
     let steps: u64 = std::env::var("RODPACK_DRIFT_STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(1_000_000);
-    let c = random_configuration(80, 1.0, 0.78, 5, 0.3).unwrap();
+    let c = random_configuration(80, 1.0, 0.78, 5, DEFAULT_SKIN).unwrap();
     let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).unwrap();
     assert!(b.minimise(&FireOptions { force_tolerance: 1e-10, max_iterations: 200_000, ..Default::default() }).converged);
     b.set_law(ContactParameters::standard(0.5)).unwrap();

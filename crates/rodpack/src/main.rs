@@ -808,7 +808,7 @@ fn bench_step(a: &StepArgs) -> Result<()> {
         for &(kind, threads) in &runs {
             let options = CpuOptions { threads, skin: SKIN, ..Default::default() };
             let mut backend: Box<dyn Backend> = if kind == "gpu" {
-                Box::new(GpuBackend::from_state(&state, GpuOptions { cpu: options, ..Default::default() })?)
+                Box::new(GpuBackend::from_state(&state, GpuOptions { mirror: options, ..Default::default() })?)
             } else {
                 Box::new(CpuBackend::from_state(&state, options)?)
             };

@@ -2,7 +2,7 @@
 
 use super::{rotate_axis, CpuBackend};
 use crate::contact::{ContactParameters, Elastic};
-use crate::fire::{FireAction, FireControl, FireOptions, FireReport};
+use crate::fire::{FireAction, FireControl, FireOptions, FireReport, FireStop};
 use crate::time_step::stability_limit;
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
@@ -10,7 +10,7 @@ use rayon::prelude::*;
 impl CpuBackend {
     pub(super) fn fire(&mut self, o: &FireOptions) -> FireReport {
         let skin = self.options.skin;
-        self.options.skin = o.skin.unwrap_or(skin.max(1.0));
+        self.options.skin = o.skin_for(skin);
         self.rebuild();
         let report = self.fire_with_current_skin(o);
         self.options.skin = skin;
@@ -41,18 +41,18 @@ impl CpuBackend {
                 break;
             }
             if iteration >= o.max_iterations {
-                report.stop_reason = Some(format!("reached {} iterations", o.max_iterations));
+                report.stop_reason = Some(FireStop::MaxIterations.reason(o));
                 break;
             }
             if !(max_force.is_finite() && max_torque.is_finite()) {
-                report.stop_reason = Some("non-finite force".into());
+                report.stop_reason = Some(FireStop::NonFiniteForce.reason(o));
                 break;
             }
             iteration += 1;
             let power = self.fire_power();
             match control.on_power(power) {
                 FireAction::Stop => {
-                    report.stop_reason = Some(format!("more than {} consecutive uphill steps", o.n_negative_max));
+                    report.stop_reason = Some(FireStop::TooManyUphillSteps.reason(o));
                     break;
                 }
                 FireAction::Backtrack => {
@@ -72,9 +72,7 @@ impl CpuBackend {
         report.energy = self.totals.elastic_energy;
         report.max_force = max_force;
         report.max_torque_over_half_length = max_torque;
-        if report.energy_trace.last().map(|e| e.0) != Some(iteration) {
-            report.energy_trace.push((iteration, report.energy));
-        }
+        report.finish_trace();
         for r in &mut self.rods {
             r.velocity = Vec3::ZERO;
             r.angular_momentum = Vec3::ZERO;

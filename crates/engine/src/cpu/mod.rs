@@ -41,6 +41,7 @@ macro_rules! dispatch_law {
 
 mod forces;
 mod minimise;
+mod mirror;
 mod observe;
 mod state_io;
 
@@ -48,16 +49,18 @@ use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
 use crate::boundary::{check_box, LeesEdwardsBox};
 use crate::contact::{CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential};
 use crate::drive::Drive;
-use crate::error::EngineError;
+use crate::error::{EngineError, LikelyCause};
 use crate::fire::{FireOptions, FireReport};
 use crate::history::ContactHistory;
-use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment};
+use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment, DEFAULT_SKIN};
 use crate::observables::Observables;
 use crate::particle::{Inertia, Shape};
 use crate::state::{Configuration, EnergyAccumulators, SystemState, TimeStepChoice};
 use crate::time_step::{default_time_step, stability_limit_with_contacts};
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
+
+pub(crate) use mirror::DeviceResults;
 
 /// Steps between the checks of [`CpuBackend::check_motion`] (and one at the end of every `advance`).
 const MOTION_CHECK_INTERVAL: u64 = 16;
@@ -69,7 +72,8 @@ pub const MAX_STEP_MOTION: Real = 0.5;
 pub struct CpuOptions {
     /// Worker threads; 0 takes rayon's default (all cores).
     pub threads: usize,
-    /// Neighbour-list skin, in diameters of the small rods.
+    /// Neighbour-list skin, in diameters of the small rods ([`DEFAULT_SKIN`]); a backend continuing from a
+    /// state takes the state's.
     pub skin: Real,
     /// Rebuild the neighbour list at every step (tests; the results are the same either way).
     pub rebuild_every_step: bool,
@@ -80,7 +84,7 @@ pub struct CpuOptions {
 
 impl Default for CpuOptions {
     fn default() -> Self {
-        CpuOptions { threads: 0, skin: 0.3, rebuild_every_step: false, unchecked_time_step: false }
+        CpuOptions { threads: 0, skin: DEFAULT_SKIN, rebuild_every_step: false, unchecked_time_step: false }
     }
 }
 
@@ -129,23 +133,23 @@ impl RowSums {
 
 pub struct CpuBackend {
     pool: rayon::ThreadPool,
-    pub(crate) options: CpuOptions,
+    options: CpuOptions,
     props: Vec<RodProps>,
     rods: Vec<RodState>,
     force: Vec<Vec3>,
     torque: Vec<Vec3>,
     /// Angular velocities for the pair pass (only filled for damped laws).
     omega: Vec<Vec3>,
-    pub(crate) bx: LeesEdwardsBox,
-    pub(crate) law: ContactParameters,
+    bx: LeesEdwardsBox,
+    law: ContactParameters,
     kind: LawKind,
-    pub(crate) drive: Drive,
-    pub(crate) time_step: TimeStepChoice,
-    pub(crate) dt: Real,
-    pub(crate) time: Real,
-    pub(crate) step: u64,
+    drive: Drive,
+    time_step: TimeStepChoice,
+    dt: Real,
+    time: Real,
+    step: u64,
     list: NeighbourList,
-    pub(crate) history: ContactHistory,
+    history: ContactHistory,
     results: Vec<PairResult>,
     row_sums: Vec<RowSums>,
     /// Totals of the last force evaluation.
@@ -153,9 +157,9 @@ pub struct CpuBackend {
     strain_at_build: Real,
     /// Bound on `|D_y|` of a listed pair, for the strain part of the rebuild rule.
     listed_reach: Real,
-    pub(crate) energy: EnergyAccumulators,
-    pub(crate) reference_y: Vec<Real>,
-    pub(crate) counters: WorkCounters,
+    energy: EnergyAccumulators,
+    reference_y: Vec<Real>,
+    counters: WorkCounters,
 }
 
 impl CpuBackend {
@@ -249,11 +253,7 @@ impl CpuBackend {
         self.rebuild();
     }
 
-    pub(crate) fn export_shapes(&self) -> Vec<Shape> {
-        self.shapes()
-    }
-
-    fn shapes(&self) -> Vec<Shape> {
+    pub(crate) fn shapes(&self) -> Vec<Shape> {
         self.props.iter().map(|p| p.shape).collect()
     }
 
@@ -345,12 +345,7 @@ impl CpuBackend {
         if let Some(i) =
             self.rods.iter().position(|r| !(r.position.is_finite() && r.velocity.is_finite() && r.angular_momentum.is_finite()))
         {
-            return Err(EngineError::Unstable {
-                step: self.step,
-                particle: i,
-                what: "non-finite position or velocity".into(),
-                cause: self.likely_cause(),
-            });
+            return Err(EngineError::non_finite_state(self.step, i, self.likely_cause()));
         }
         Ok(())
     }
@@ -371,12 +366,7 @@ impl CpuBackend {
             })
             .fold((0, 0.0), |a, b| if b.1 > a.1 || b.1.is_nan() { b } else { a });
         if worst.1 > MAX_STEP_MOTION || worst.1.is_nan() {
-            return Err(EngineError::Unstable {
-                step: self.step,
-                particle: worst.0,
-                what: format!("a rod moved {:.3e} of its radius (or radians) in one step", worst.1),
-                cause: self.likely_cause(),
-            });
+            return Err(EngineError::moved_too_far(self.step, worst.0, worst.1, self.likely_cause()));
         }
         Ok(())
     }
@@ -396,25 +386,15 @@ impl CpuBackend {
         per_rod.into_iter().max().unwrap_or(0)
     }
 
-    pub(crate) fn likely_cause(&self) -> String {
-        let limit = self.stability_limit();
-        if self.dt > limit {
-            return format!(
-                "the time step {:.4e} is {:.3} times the stability limit {:.4e} of this law and contact network (accepted only \
-                 through the debug switch unchecked_time_step); use at most the limit, or the default step {:.4e}",
-                self.dt,
-                self.dt / limit,
-                limit,
-                default_time_step(&self.law, &self.shapes())
-            );
+    /// The time step against the limit of the current contact network: what an instability's message
+    /// names as its likely cause.
+    pub(crate) fn likely_cause(&self) -> LikelyCause {
+        LikelyCause {
+            dt: self.dt,
+            limit: self.stability_limit(),
+            default_dt: default_time_step(&self.law, &self.shapes()),
+            strain_rate: self.drive.rate_at(self.time),
         }
-        format!(
-            "time step {:.4e} is {:.3} of the stability limit {:.4e}; if that is small, the strain rate {:.3e} or the initial overlaps are too large",
-            self.dt,
-            self.dt / limit,
-            limit,
-            self.drive.rate_at(self.time)
-        )
     }
 
     fn diagnose_instability(&self) -> EngineError {
@@ -425,12 +405,7 @@ impl CpuBackend {
                 (bi, bv)
             }
         });
-        EngineError::Unstable {
-            step: self.step,
-            particle,
-            what: format!("overlap {ratio:.3} of the contact diameter (backbones crossing) or a non-finite stress"),
-            cause: self.likely_cause(),
-        }
+        EngineError::backbones_crossing(self.step, particle, ratio, self.likely_cause())
     }
 
     fn verlet_step<L: ContactLaw, const SHEAR: bool>(&mut self) {

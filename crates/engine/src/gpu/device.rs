@@ -1,6 +1,7 @@
 //! Adapters and the device: which adapters exist, which can run the f64 kernels, and the helpers that
 //! move data between host and device.
 
+use super::layout::STORAGE_BUFFERS;
 use crate::error::EngineError;
 use serde::Serialize;
 
@@ -32,11 +33,6 @@ impl AdapterReport {
         Ok(())
     }
 }
-
-/// Storage buffers the kernels bind (see `shaders/kernels.wgsl`).
-pub const STORAGE_BUFFERS: u32 = 20;
-/// Of which in bind group 0 (the rest, the indirect arguments, in group 1).
-pub const GROUP0_STORAGE_BUFFERS: u32 = 19;
 
 fn instance() -> wgpu::Instance {
     let mut d = wgpu::InstanceDescriptor::new_without_display_handle();

@@ -1,146 +1,23 @@
-//! The WGSL kernels, specialised per scene: a generated prelude of constants, the contact law and the
-//! kernels (`shaders/`), compiled into one set of pipelines per [`Variant`].
+//! The WGSL kernels, specialised per scene: a generated prelude (the scene's constants, and the layout of
+//! `layout.rs`), then the shader files of `shaders/`, compiled into one set of pipelines per [`Variant`];
+//! and the helpers that encode their dispatches.
 
 use super::device::GpuDevice;
+use super::layout::{
+    fire_stop, row, scalar, status, storage_declarations, Params, REDUCE_WG, ROD_STRIDE, ROWSUM_STRIDE, SLOT_STRIDE, STORAGE, WG,
+};
 use crate::contact::LawKind;
 use crate::geometry::{CROSSING_TOLERANCE, PARALLEL_TOLERANCE, REGULARISATION, SIN2_FULL, SIN2_NONE};
-use bytemuck::{Pod, Zeroable};
 
-/// Threads per workgroup of the per-particle kernels.
-pub const WG: u32 = 64;
-/// Threads of the one-workgroup reductions (a power of two).
-pub const REDUCE_WG: u32 = 256;
-/// f64 per particle in `rod`, per particle in `rowsum`, per slot in `slots`.
-pub const RS: usize = 20;
-pub const RW: usize = 10;
-pub const SW: usize = 13;
-
-/// Indices into the f64 control buffer `ctl`.
-pub mod ctl {
-    pub const VIRIAL: usize = 0;
-    pub const WORK: usize = 1;
-    pub const VISCOUS: usize = 2;
-    pub const COULOMB: usize = 3;
-    pub const STRAIN_AT_BUILD: usize = 4;
-    pub const FIRE_DT: usize = 5;
-    pub const FIRE_ALPHA: usize = 6;
-    pub const MIX_V: usize = 7;
-    pub const MIX_L: usize = 8;
-    pub const MAX_FORCE: usize = 9;
-    pub const MAX_TORQUE: usize = 10;
-    pub const ENERGY: usize = 11;
-    pub const UNSTABLE_RATIO: usize = 12;
-    /// Largest motion per step (in radii or radians) above the bound, when the motion check stopped a run.
-    pub const MOTION: usize = 13;
-    pub const LEN: usize = 16;
-}
-
-/// Indices into the u32 control buffer `ctlu`.
-pub mod cu {
-    pub const BUILDS: usize = 0;
-    pub const MAX_ROW: usize = 1;
-    pub const UNSTABLE_STEP: usize = 2;
-    pub const NONFINITE_PARTICLE: usize = 3;
-    pub const BAD_PARTICLE: usize = 4;
-    pub const FIRE_DONE: usize = 5;
-    pub const FIRE_ITERATION: usize = 6;
-    pub const FIRE_N_POS: usize = 7;
-    pub const FIRE_N_NEG: usize = 8;
-    pub const FIRE_ACTION: usize = 9;
-    pub const FIRE_UPHILL: usize = 10;
-    pub const TRACE_LEN: usize = 11;
-    pub const MOTION_PARTICLE: usize = 12;
-    pub const LEN: usize = 16;
-}
-
-/// Why a device minimisation stopped (`ctlu[FIRE_DONE]`).
-pub const FIRE_CONVERGED: u32 = 1;
-pub const FIRE_MAX_ITERATIONS: u32 = 2;
-pub const FIRE_NONFINITE: u32 = 3;
-pub const FIRE_UPHILL: u32 = 4;
-
-/// Row-sum fields (`rowsum[RW i + ...]`).
-const ROWS: [(&str, usize); 10] = [
-    ("ROW_VIRIAL", 0),
-    ("ROW_VISCOUS", 1),
-    ("ROW_COULOMB", 2),
-    ("ROW_ELASTIC", 3),
-    ("ROW_RATIO", 4),
-    ("ROW_POWER", 5),
-    ("ROW_V2", 6),
-    ("ROW_F2", 7),
-    ("ROW_L2", 8),
-    ("ROW_T2", 9),
+/// The shader files, in the order they follow the prelude (WGSL does not care; readers do).
+const SHADERS: [&str; 6] = [
+    include_str!("shaders/contact.wgsl"),
+    include_str!("shaders/common.wgsl"),
+    include_str!("shaders/verlet.wgsl"),
+    include_str!("shaders/neighbour.wgsl"),
+    include_str!("shaders/forces.wgsl"),
+    include_str!("shaders/minimise.wgsl"),
 ];
-
-/// The uniform block of one step (one 256-byte-aligned entry per step of a submit); the WGSL struct of
-/// the same name is generated from [`Params::WGSL`].
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-pub struct Params {
-    pub lx: f64,
-    pub ly: f64,
-    pub lz: f64,
-    /// Lees-Edwards offset of the box after this step's strain.
-    pub offset: f64,
-    pub dt: f64,
-    pub half_dt: f64,
-    /// Strain increment of this step.
-    pub dg: f64,
-    /// Strain rate at the force evaluation.
-    pub rate: f64,
-    /// Time over which springs are stretched (`dt`, or 0 for a re-evaluation).
-    pub spring_dt: f64,
-    /// Strain after this step.
-    pub strain: f64,
-    pub k_n: f64,
-    pub k_t: f64,
-    pub c_n: f64,
-    pub c_t: f64,
-    pub mu: f64,
-    pub skin: f64,
-    /// Bound on the centre distance of a listed pair (strain part of the rebuild rule).
-    pub reach: f64,
-    pub fire_tol: f64,
-    pub fire_dt_max: f64,
-    pub fire_dt_min: f64,
-    pub fire_f_inc: f64,
-    pub fire_f_dec: f64,
-    pub fire_alpha_start: f64,
-    pub fire_f_alpha: f64,
-    /// Cell widths of the neighbour build's grid.
-    pub cwx: f64,
-    pub cwy: f64,
-    pub cwz: f64,
-    pub n: u32,
-    pub cap: u32,
-    /// Write the per-slot results (the last step of a call).
-    pub record: u32,
-    /// Index of the step within the call.
-    pub step: u32,
-    pub n_delay: u32,
-    pub n_negative_max: u32,
-    pub trace_every: u32,
-    pub max_iterations: u32,
-    pub rebuild_always: u32,
-    /// Cells of the grid along x, y, z.
-    pub ncx: u32,
-    pub ncy: u32,
-    pub ncz: u32,
-    pub pad: [u32; 2],
-}
-
-impl Params {
-    const WGSL: &'static str = "struct Params {
-    lx: f64, ly: f64, lz: f64, offset: f64, dt: f64, half_dt: f64, dg: f64, rate: f64,
-    spring_dt: f64, strain: f64, k_n: f64, k_t: f64, c_n: f64, c_t: f64, mu: f64, skin: f64,
-    reach: f64, fire_tol: f64, fire_dt_max: f64, fire_dt_min: f64, fire_f_inc: f64, fire_f_dec: f64,
-    fire_alpha_start: f64, fire_f_alpha: f64, cwx: f64, cwy: f64, cwz: f64,
-    n: u32, cap: u32, record: u32, step: u32, n_delay: u32, n_negative_max: u32, trace_every: u32,
-    max_iterations: u32, rebuild_always: u32, ncx: u32, ncy: u32, ncz: u32, pad0: u32, pad1: u32,
-}
-";
-}
 
 /// What a scene needs compiled in: the law's terms, the streaming term, the history buffers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -171,49 +48,13 @@ impl Variant {
         c("REFERENCE", self.reference.to_string());
         c("WG", format!("{WG}u"));
         c("REDUCE_WG", format!("{REDUCE_WG}u"));
-        c("RS", format!("{RS}u"));
-        c("RW", format!("{RW}u"));
-        c("SW", format!("{SW}u"));
-        for (name, v) in ROWS {
+        c("ROD_STRIDE", format!("{ROD_STRIDE}u"));
+        c("ROWSUM_STRIDE", format!("{ROWSUM_STRIDE}u"));
+        c("SLOT_STRIDE", format!("{SLOT_STRIDE}u"));
+        for &(name, v) in scalar::WGSL.iter().chain(status::WGSL).chain(row::WGSL) {
             c(name, format!("{v}u"));
         }
-        for (name, v) in [
-            ("CTL_VIRIAL", ctl::VIRIAL),
-            ("CTL_WORK", ctl::WORK),
-            ("CTL_VISCOUS", ctl::VISCOUS),
-            ("CTL_COULOMB", ctl::COULOMB),
-            ("CTL_STRAIN_AT_BUILD", ctl::STRAIN_AT_BUILD),
-            ("CTL_FIRE_DT", ctl::FIRE_DT),
-            ("CTL_FIRE_ALPHA", ctl::FIRE_ALPHA),
-            ("CTL_MIX_V", ctl::MIX_V),
-            ("CTL_MIX_L", ctl::MIX_L),
-            ("CTL_MAX_FORCE", ctl::MAX_FORCE),
-            ("CTL_MAX_TORQUE", ctl::MAX_TORQUE),
-            ("CTL_ENERGY", ctl::ENERGY),
-            ("CTL_UNSTABLE_RATIO", ctl::UNSTABLE_RATIO),
-            ("CTL_MOTION", ctl::MOTION),
-            ("CU_BUILDS", cu::BUILDS),
-            ("CU_MAX_ROW", cu::MAX_ROW),
-            ("CU_UNSTABLE_STEP", cu::UNSTABLE_STEP),
-            ("CU_NONFINITE_PARTICLE", cu::NONFINITE_PARTICLE),
-            ("CU_BAD_PARTICLE", cu::BAD_PARTICLE),
-            ("CU_FIRE_DONE", cu::FIRE_DONE),
-            ("CU_FIRE_ITERATION", cu::FIRE_ITERATION),
-            ("CU_FIRE_N_POS", cu::FIRE_N_POS),
-            ("CU_FIRE_N_NEG", cu::FIRE_N_NEG),
-            ("CU_FIRE_ACTION", cu::FIRE_ACTION),
-            ("CU_FIRE_UPHILL", cu::FIRE_UPHILL),
-            ("CU_TRACE_LEN", cu::TRACE_LEN),
-            ("CU_MOTION_PARTICLE", cu::MOTION_PARTICLE),
-        ] {
-            c(name, format!("{v}u"));
-        }
-        for (name, v) in [
-            ("FIRE_CONVERGED", FIRE_CONVERGED),
-            ("FIRE_MAX_ITERATIONS", FIRE_MAX_ITERATIONS),
-            ("FIRE_NONFINITE", FIRE_NONFINITE),
-            ("FIRE_UPHILL", FIRE_UPHILL),
-        ] {
+        for &(name, v) in fire_stop::WGSL {
             c(name, format!("{v}u"));
         }
         // f64 constants as literals (naga does no f64 arithmetic in constant expressions)
@@ -235,13 +76,19 @@ impl Variant {
         }
         c("SIN_C", format!("array<f64, 10>({})", sin_c.join(", ")));
         c("COS_C", format!("array<f64, 10>({})", cos_c.join(", ")));
-        s.push_str(Params::WGSL);
+        s.push_str(&Params::wgsl());
+        s.push_str(&storage_declarations());
         s
     }
 
-    /// The full WGSL source of this variant.
+    /// The full WGSL source of this variant: the prelude, then the shader files.
     pub fn source(&self) -> String {
-        format!("{}\n{}\n{}", self.prelude(), include_str!("shaders/contact.wgsl"), include_str!("shaders/kernels.wgsl"))
+        let mut s = self.prelude();
+        for file in SHADERS {
+            s.push('\n');
+            s.push_str(file);
+        }
+        s
     }
 }
 
@@ -249,7 +96,7 @@ impl Variant {
 pub struct Pipelines {
     pub kick_drift: wgpu::ComputePipeline,
     pub kick: wgpu::ComputePipeline,
-    pub decide: wgpu::ComputePipeline,
+    pub schedule_rebuild: wgpu::ComputePipeline,
     pub bin_count: wgpu::ComputePipeline,
     pub bin_scan: wgpu::ComputePipeline,
     pub bin_fill: wgpu::ComputePipeline,
@@ -267,7 +114,7 @@ pub struct Pipelines {
 }
 
 /// The layouts: group 0, which every pipeline binds (a dynamic-offset uniform, then the storage
-/// buffers), and group 1, the indirect arguments, which only `decide` binds.
+/// buffers), and group 1, the indirect arguments, which only `schedule_rebuild` binds.
 pub struct Layouts {
     pub group0: wgpu::BindGroupLayout,
     pub group1: wgpu::BindGroupLayout,
@@ -301,12 +148,12 @@ fn group0_layout(gpu: &GpuDevice) -> wgpu::BindGroupLayout {
         },
         count: None,
     }];
-    for b in 1..=super::device::GROUP0_STORAGE_BUFFERS {
+    for (k, b) in STORAGE.iter().enumerate() {
         entries.push(wgpu::BindGroupLayoutEntry {
-            binding: b,
+            binding: k as u32 + 1,
             visibility: wgpu::ShaderStages::COMPUTE,
             ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only: b == 1 },
+                ty: wgpu::BufferBindingType::Storage { read_only: b.read_only },
                 has_dynamic_offset: false,
                 min_binding_size: None,
             },
@@ -328,14 +175,14 @@ impl Pipelines {
             immediate_size: 0,
         });
         let two = gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("rodpack decide"),
+            label: Some("rodpack schedule_rebuild"),
             bind_group_layouts: &[Some(&layouts.group0), Some(&layouts.group1)],
             immediate_size: 0,
         });
         let make = |entry: &str| {
             gpu.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(entry),
-                layout: Some(if entry == "decide" { &two } else { &one }),
+                layout: Some(if entry == "schedule_rebuild" { &two } else { &one }),
                 module: &module,
                 entry_point: Some(entry),
                 compilation_options: Default::default(),
@@ -345,7 +192,7 @@ impl Pipelines {
         Pipelines {
             kick_drift: make("kick_drift"),
             kick: make("kick"),
-            decide: make("decide"),
+            schedule_rebuild: make("schedule_rebuild"),
             bin_count: make("bin_count"),
             bin_scan: make("bin_scan"),
             bin_fill: make("bin_fill"),
@@ -362,6 +209,19 @@ impl Pipelines {
             fire_move: make("fire_move"),
         }
     }
+}
+
+/// A kernel with one thread per particle.
+pub fn per_particle(pass: &mut wgpu::ComputePass<'_>, pipeline: &wgpu::ComputePipeline, n: u32) {
+    pass.set_pipeline(pipeline);
+    pass.dispatch_workgroups(n.div_ceil(WG), 1, 1);
+}
+
+/// A kernel of one workgroup (the reductions and the scalar controls).
+pub fn single(pass: &mut wgpu::ComputePass<'_>, pipeline: &wgpu::ComputePipeline) {
+    debug_assert!(REDUCE_WG.is_power_of_two());
+    pass.set_pipeline(pipeline);
+    pass.dispatch_workgroups(1, 1, 1);
 }
 
 #[cfg(test)]
@@ -382,11 +242,5 @@ mod tests {
                     .unwrap_or_else(|e| panic!("{v:?}: {}", e.emit_to_string(&source)));
             }
         }
-    }
-
-    #[test]
-    fn the_uniform_block_has_the_size_the_shader_expects() {
-        // 27 f64 and 14 u32, no padding
-        assert_eq!(std::mem::size_of::<Params>(), 27 * 8 + 14 * 4);
     }
 }

@@ -12,7 +12,7 @@ pub fn cpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
 }
 
 pub fn gpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
-    let options = GpuOptions { cpu: CpuOptions { rebuild_every_step, ..Default::default() }, ..Default::default() };
+    let options = GpuOptions { mirror: CpuOptions { rebuild_every_step, ..Default::default() }, ..Default::default() };
     Box::new(GpuBackend::from_state(state, options).expect("GPU backend"))
 }
 
@@ -53,7 +53,7 @@ pub fn relaxed_on(make: Factory, n: usize, alpha: Real, phi: Real, seed: u64, to
     (b, report)
 }
 
-pub const SKIN: Real = 0.3;
+pub const SKIN: Real = DEFAULT_SKIN;
 
 /// A random packing of `n` rods at `phi`, relaxed by FIRE with the elastic law.
 pub fn relaxed_packing(n: usize, alpha: Real, phi: Real, seed: u64, tolerance: Real) -> (CpuBackend, FireReport) {

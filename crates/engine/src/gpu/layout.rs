@@ -1,0 +1,286 @@
+//! What the host and the kernels agree on: the uniform block, the storage buffers and their bindings,
+//! the strides of the per-rod and per-slot arrays, and the indices of the device's scalars and status
+//! words. Each is written here once; the WGSL declarations of the generated prelude come from the same
+//! lists (`kernels::Variant::source`), so the two sides cannot drift apart.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Threads per workgroup of the per-particle kernels.
+pub const WG: u32 = 64;
+/// Threads of the one-workgroup reductions (a power of two).
+pub const REDUCE_WG: u32 = 256;
+/// f64 per rod in `rod`: position 0..3, axis 3..6, velocity 6..9, angular momentum 9..12, drift since the
+/// last build 12..15, axis at the last build 15..18.
+pub const ROD_STRIDE: usize = 20;
+/// f64 per rod in `rowsum` (the fields of [`row`]).
+pub const ROWSUM_STRIDE: usize = 10;
+/// f64 per slot in `slots`: force, tangential force, torque on i, torque on j, flags (see `record`).
+pub const SLOT_STRIDE: usize = 13;
+
+/// Named indices into a device buffer, and their WGSL constants (`PREFIX` + name) for the prelude.
+macro_rules! buffer_indices {
+    ($(#[$doc:meta])* $module:ident: $ty:ty, $prefix:literal { $($(#[$item_doc:meta])* $name:ident = $value:expr,)* } $(len $len:expr)?) => {
+        $(#[$doc])*
+        pub mod $module {
+            $($(#[$item_doc])* pub const $name: $ty = $value;)*
+            $(
+                /// Entries of the buffer.
+                pub const LEN: usize = $len;
+            )?
+            /// `(WGSL name, value)` of every index, for the generated prelude.
+            pub(crate) const WGSL: &[(&str, $ty)] = &[$((concat!($prefix, stringify!($name)), $name)),*];
+        }
+    };
+}
+
+buffer_indices! {
+    /// Indices into the device's f64 scalars (`scalars`): the energy integrals and the FIRE control.
+    scalar: usize, "SCALAR_" {
+        VIRIAL = 0,
+        WORK = 1,
+        VISCOUS = 2,
+        COULOMB = 3,
+        STRAIN_AT_BUILD = 4,
+        FIRE_DT = 5,
+        FIRE_ALPHA = 6,
+        MIX_V = 7,
+        MIX_L = 8,
+        MAX_FORCE = 9,
+        MAX_TORQUE = 10,
+        ENERGY = 11,
+        UNSTABLE_RATIO = 12,
+        /// Largest motion per step (in radii or radians) above the bound, when the motion check stopped a run.
+        MOTION = 13,
+    } len 16
+}
+
+buffer_indices! {
+    /// Indices into the device's u32 status words (`status`): counters, flags and the FIRE counters, the
+    /// only words read back at the end of a call.
+    status: usize, "STATUS_" {
+        BUILDS = 0,
+        MAX_ROW = 1,
+        /// One past the step (within the call) where a run became unstable; 0 while it is stable.
+        UNSTABLE_STEP = 2,
+        NONFINITE_PARTICLE = 3,
+        BAD_PARTICLE = 4,
+        /// Why FIRE stopped ([`super::fire_stop`]); 0 while it runs.
+        FIRE_DONE = 5,
+        FIRE_ITERATION = 6,
+        FIRE_N_POS = 7,
+        FIRE_N_NEG = 8,
+        /// What the control asked for: 0 continue, 1 backtrack.
+        FIRE_ACTION = 9,
+        FIRE_UPHILL = 10,
+        TRACE_LEN = 11,
+        MOTION_PARTICLE = 12,
+    } len 16
+}
+
+buffer_indices! {
+    /// The fields of one rod's row sums (`rowsum[ROWSUM_STRIDE i + ...]`): its pairs' contributions, and the
+    /// FIRE partials.
+    row: usize, "ROW_" {
+        VIRIAL = 0,
+        VISCOUS = 1,
+        COULOMB = 2,
+        ELASTIC = 3,
+        RATIO = 4,
+        POWER = 5,
+        V2 = 6,
+        F2 = 7,
+        L2 = 8,
+        T2 = 9,
+    }
+}
+
+buffer_indices! {
+    /// Why a device minimisation stopped (`status[FIRE_DONE]`).
+    fire_stop: u32, "FIRE_" {
+        CONVERGED = 1,
+        MAX_ITERATIONS = 2,
+        NONFINITE = 3,
+        UPHILL = 4,
+    }
+}
+
+/// One storage buffer of bind group 0: its WGSL name, element type and access.
+pub struct StorageBinding {
+    pub name: &'static str,
+    pub element: &'static str,
+    pub read_only: bool,
+}
+
+const fn storage(name: &'static str, element: &'static str, read_only: bool) -> StorageBinding {
+    StorageBinding { name, element, read_only }
+}
+
+/// The storage buffers of bind group 0 in binding order, from binding 1 (binding 0 is the uniform block
+/// [`Params`]). `state_io::upload` creates them in this order; the WGSL declarations are generated from it.
+pub const STORAGE: [StorageBinding; 19] = [
+    // per rod: half length, diameter, mass, I_par, I_perp
+    storage("props", "f64", true),
+    storage("rod", "f64", false),
+    // per rod: force 0..3, torque 3..6
+    storage("ft", "f64", false),
+    // per rod: y faces crossed since the upload
+    storage("y_crossings", "i32", false),
+    // rows (slot s = i * row_capacity + k): partners (all j != i, ascending), their count, springs[3 s],
+    // reference overlaps (-1: none)
+    storage("nbr", "u32", false),
+    storage("count", "u32", false),
+    storage("springs", "f64", false),
+    storage("refs", "f64", false),
+    // the rows being built, committed after the build
+    storage("new_nbr", "u32", false),
+    storage("new_count", "u32", false),
+    storage("new_springs", "f64", false),
+    storage("new_refs", "f64", false),
+    storage("rowsum", "f64", false),
+    // the last evaluation of every pair in its canonical slot (record steps)
+    storage("slots", "f64", false),
+    storage("scalars", "f64", false),
+    storage("status", "atomic<u32>", false),
+    // FIRE's energy trace: (iteration, energy) pairs
+    storage("trace", "f64", false),
+    // cell list of the neighbour build: [count (cells) | cursor (cells)] and [start (cells + 1) | members (n)]
+    storage("cell_atomics", "atomic<u32>", false),
+    storage("cells", "u32", false),
+];
+
+/// Storage buffers the kernels bind: those of group 0, and the indirect arguments in group 1.
+pub const STORAGE_BUFFERS: u32 = STORAGE.len() as u32 + 1;
+
+/// The WGSL declarations of bind group 0.
+pub fn storage_declarations() -> String {
+    let mut s = String::from("@group(0) @binding(0) var<uniform> p: Params;\n");
+    for (k, b) in STORAGE.iter().enumerate() {
+        let access = if b.read_only { "read" } else { "read_write" };
+        s.push_str(&format!("@group(0) @binding({}) var<storage, {access}> {}: array<{}>;\n", k + 1, b.name, b.element));
+    }
+    s
+}
+
+/// A `#[repr(C)]` struct of `f64` and `u32` fields, and the WGSL struct of the same name and fields,
+/// generated from the one list.
+macro_rules! uniform_block {
+    ($(#[$doc:meta])* pub struct $name:ident { $($(#[$field_doc:meta])* pub $field:ident: $ty:ident,)* }) => {
+        $(#[$doc])*
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+        pub struct $name {
+            $($(#[$field_doc])* pub $field: $ty,)*
+        }
+
+        impl $name {
+            /// The WGSL struct, field for field (the Rust and WGSL names of `f64` and `u32` coincide).
+            pub fn wgsl() -> String {
+                let mut s = format!("struct {} {{\n", stringify!($name));
+                $(s.push_str(concat!("    ", stringify!($field), ": ", stringify!($ty), ",\n"));)*
+                s.push_str("}\n");
+                s
+            }
+
+            /// Every field's name and byte offset, in order (to check the WGSL layout against).
+            #[cfg(test)]
+            pub const FIELDS: &[(&str, usize)] = &[$((stringify!($field), std::mem::offset_of!($name, $field))),*];
+        }
+    };
+}
+
+uniform_block! {
+    /// The uniform block of one step (one entry per step of a submit, at the adapter's uniform offset
+    /// alignment).
+    pub struct Params {
+        pub lx: f64,
+        pub ly: f64,
+        pub lz: f64,
+        /// Lees-Edwards offset of the box after this step's strain.
+        pub offset: f64,
+        pub dt: f64,
+        pub half_dt: f64,
+        /// Strain increment of this step.
+        pub dg: f64,
+        /// Strain rate at the force evaluation.
+        pub rate: f64,
+        /// Time over which springs are stretched (`dt`, or 0 for a re-evaluation).
+        pub spring_dt: f64,
+        /// Strain after this step.
+        pub strain: f64,
+        pub k_n: f64,
+        pub k_t: f64,
+        pub c_n: f64,
+        pub c_t: f64,
+        pub mu: f64,
+        pub skin: f64,
+        /// Bound on the centre distance of a listed pair (strain part of the rebuild rule).
+        pub reach: f64,
+        pub fire_tol: f64,
+        pub fire_dt_max: f64,
+        pub fire_dt_min: f64,
+        pub fire_f_inc: f64,
+        pub fire_f_dec: f64,
+        pub fire_alpha_start: f64,
+        pub fire_f_alpha: f64,
+        /// Cell widths of the neighbour build's grid.
+        pub cwx: f64,
+        pub cwy: f64,
+        pub cwz: f64,
+        pub n: u32,
+        /// Slots per row of the neighbour table.
+        pub row_capacity: u32,
+        /// Write the per-slot results (the last step of a call).
+        pub record: u32,
+        /// Index of the step within the call.
+        pub step: u32,
+        pub n_delay: u32,
+        pub n_negative_max: u32,
+        pub trace_every: u32,
+        pub max_iterations: u32,
+        pub rebuild_always: u32,
+        /// Cells of the grid along x, y, z.
+        pub ncx: u32,
+        pub ncy: u32,
+        pub ncz: u32,
+        /// Unused (padding).
+        pub pad0: u32,
+        pub pad1: u32,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The WGSL struct as naga lays it out has every field of the Rust one at the same offset, and the
+    /// same size: the uniform block means the same on both sides.
+    #[test]
+    fn the_uniform_block_has_the_layout_the_shader_expects() {
+        let module = naga::front::wgsl::parse_str(&Params::wgsl()).expect("the generated struct parses");
+        let (members, span) = module
+            .types
+            .iter()
+            .find_map(|(_, t)| match (&t.name, &t.inner) {
+                (Some(name), naga::TypeInner::Struct { members, span }) if name == "Params" => Some((members.clone(), *span)),
+                _ => None,
+            })
+            .expect("a struct Params");
+        let wgsl: Vec<(String, usize)> = members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset as usize)).collect();
+        let rust: Vec<(String, usize)> = Params::FIELDS.iter().map(|&(n, o)| (n.to_string(), o)).collect();
+        assert_eq!(wgsl, rust);
+        assert_eq!(span as usize, std::mem::size_of::<Params>());
+    }
+
+    #[test]
+    fn every_buffer_index_is_inside_its_buffer_and_used_once() {
+        for (what, indices, len) in
+            [("scalar", scalar::WGSL, scalar::LEN), ("status", status::WGSL, status::LEN), ("row", row::WGSL, ROWSUM_STRIDE)]
+        {
+            let mut seen: Vec<usize> = indices.iter().map(|&(_, v)| v).collect();
+            seen.sort_unstable();
+            seen.dedup();
+            assert_eq!(seen.len(), indices.len(), "{what}: an index used twice");
+            assert!(seen.iter().all(|&v| v < len), "{what}: an index past the buffer's {len} entries");
+        }
+    }
+}

@@ -1,0 +1,170 @@
+// What every kernel of the GPU backend shares: the data layout, the rod accessors, the rotation and the
+// wrap of a move, and the fixed-order reductions. The kernels are in verlet.wgsl (one step's kicks and
+// drift), neighbour.wgsl (the rebuild rule and the cell-list build), forces.wgsl (the pair pass, totals
+// and energy budget) and minimise.wgsl (FIRE 2.0); contact.wgsl is the pair law. They are concatenated
+// after the generated prelude (gpu/kernels.rs), which declares the constants, `Params` and bind group 0
+// from gpu/layout.rs.
+//
+// Layout (all f64 unless said; `i` a particle, `s = i * p.row_capacity + k` a slot of i's row):
+//   props[5 i + ...]                half length, diameter, mass, I_par, I_perp
+//   rod[ROD_STRIDE i + ...]         position 0..3, axis 3..6, velocity 6..9, angular momentum 9..12,
+//                                   drift since the last build 12..15, axis at the last build 15..18
+//   ft[6 i + ...]                   force 0..3, torque 3..6
+//   y_crossings[i] (i32)            y faces crossed since the upload
+//   rows: nbr[s] (u32, all partners j != i, ascending), count[i]; springs[3 s]; refs[s] (-1: none)
+//   rowsum[ROWSUM_STRIDE i + ...]   the row's sums over its partners j > i (see ROW_*), and FIRE partials
+//   slots[SLOT_STRIDE s + ...]      for record steps: force, tangential force, torque_i, torque_j, flags
+//                                   (canonical slots)
+//   scalars / status                device scalars (SCALAR_*) and u32 status words (STATUS_*), read back
+//                                   only at the end of a call
+//   cells                           centre cells of edge >= the largest listed centre distance, for the
+//                                   O(N) build
+//
+// Every pair is evaluated in canonical order (lower index first) by both of its particles, so both see
+// bit-identical numbers, and each particle sums its partners j > i first, then j < i, both ascending: the
+// order of the CPU reference. Reductions over particles use one workgroup and a fixed tree.
+
+// The build's indirect dispatch arguments: a group of their own, bound only for `schedule_rebuild` (a
+// buffer may not be written and read as indirect arguments within one dispatch).
+@group(1) @binding(0) var<storage, read_write> indirect: array<u32>;
+
+var<workgroup> red: array<f64, REDUCE_WG>;
+var<workgroup> red2: array<f64, REDUCE_WG>;
+var<workgroup> red3: array<f64, REDUCE_WG>;
+var<workgroup> red4: array<f64, REDUCE_WG>;
+
+fn v3(buf_index: u32) -> vec3<f64> {
+    return vec3<f64>(rod[buf_index], rod[buf_index + 1u], rod[buf_index + 2u]);
+}
+
+fn set_rod(at: u32, v: vec3<f64>) {
+    rod[at] = v.x;
+    rod[at + 1u] = v.y;
+    rod[at + 2u] = v.z;
+}
+
+fn force_of(i: u32) -> vec3<f64> {
+    return vec3<f64>(ft[6u * i], ft[6u * i + 1u], ft[6u * i + 2u]);
+}
+
+fn torque_of(i: u32) -> vec3<f64> {
+    return vec3<f64>(ft[6u * i + 3u], ft[6u * i + 4u], ft[6u * i + 5u]);
+}
+
+fn halted() -> bool {
+    return atomicLoad(&status[STATUS_UNSTABLE_STEP]) != 0u || atomicLoad(&status[STATUS_FIRE_DONE]) != 0u;
+}
+
+// w = L_par / I_par + L_perp / I_perp
+fn angular_velocity(i: u32) -> vec3<f64> {
+    let l = v3(ROD_STRIDE * i + 9u);
+    let n = v3(ROD_STRIDE * i + 3u);
+    let l_par = n * dot(l, n);
+    return l_par / props[5u * i + 3u] + (l - l_par) / props[5u * i + 4u];
+}
+
+// sin and cos in f64 (naga has no f64 transcendentals): Cody-Waite reduction to |r| <= pi/4, Taylor
+// series to r^21 (truncation below 1e-22).
+fn sin_cos(x: f64) -> vec2<f64> {
+    let q = round_away(x * 0.63661977236758134lf);
+    let r = (x - q * 1.5707963267948966lf) - q * 6.123233995736766e-17lf;
+    let r2 = r * r;
+    var s = 0.0lf;
+    var c = 0.0lf;
+    for (var k = 9; k >= 0; k--) {
+        s = (s + SIN_C[k]) * r2;
+        c = (c + COS_C[k]) * r2;
+    }
+    s = (s + 1.0lf) * r;
+    c = c + 1.0lf;
+    let quadrant = i32(q - 4.0lf * floor(q * 0.25lf));
+    if quadrant == 0 {
+        return vec2<f64>(s, c);
+    } else if quadrant == 1 {
+        return vec2<f64>(c, -s);
+    } else if quadrant == 2 {
+        return vec2<f64>(-s, -c);
+    }
+    return vec2<f64>(-c, s);
+}
+
+// Turn the axis about w by |w| dt (cpu::rotate_axis).
+fn rotate_axis(i: u32, dt: f64) {
+    let w = angular_velocity(i);
+    let wn = norm(w);
+    if wn > 0.0lf {
+        let k = w / wn;
+        let n = v3(ROD_STRIDE * i + 3u);
+        let sc = sin_cos(wn * dt);
+        let rotated = n * sc.y + cross(k, n) * sc.x + k * (dot(k, n) * (1.0lf - sc.y));
+        set_rod(ROD_STRIDE * i + 3u, normalized(rotated));
+    }
+}
+
+// Move i by `step` (peculiar), plus the affine shear shift, and wrap into the box of this step.
+fn move_by(i: u32, step: vec3<f64>, affine: f64) {
+    let old = v3(ROD_STRIDE * i);
+    var x = old + step;
+    x.x += affine * old.y;
+    set_rod(ROD_STRIDE * i + 12u, v3(ROD_STRIDE * i + 12u) + step);
+    let ky = floor(x.y / p.ly);
+    x.y -= ky * p.ly;
+    x.x -= ky * p.offset;
+    x.x -= floor(x.x / p.lx) * p.lx;
+    x.z -= floor(x.z / p.lz) * p.lz;
+    if x.x >= p.lx {
+        x.x -= p.lx;
+    }
+    if x.y >= p.ly {
+        x.y -= p.ly;
+    }
+    if x.z >= p.lz {
+        x.z -= p.lz;
+    }
+    set_rod(ROD_STRIDE * i, x);
+    y_crossings[i] += i32(ky);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// fixed-order reductions over particles (one workgroup)
+
+const SUM: u32 = 0u;
+const MAX: u32 = 1u;
+
+fn combine(a: f64, b: f64, op: u32) -> f64 {
+    if op == MAX {
+        return max(a, b);
+    }
+    return a + b;
+}
+
+// Sums or maxima (ops) over particles of four row fields into red..red4[0], in a fixed order: each
+// thread takes particles t, t + REDUCE_WG, ..., then `tree`. Nothing is read when `live` is false.
+fn reduce_rows(t: u32, fields: vec4<u32>, ops: vec4<u32>, live: bool) {
+    var acc = vec4<f64>(0.0lf, 0.0lf, 0.0lf, 0.0lf);
+    for (var i = t; i < select(0u, p.n, live); i += REDUCE_WG) {
+        for (var k = 0u; k < 4u; k++) {
+            acc[k] = combine(acc[k], rowsum[ROWSUM_STRIDE * i + fields[k]], ops[k]);
+        }
+    }
+    red[t] = acc.x;
+    red2[t] = acc.y;
+    red3[t] = acc.z;
+    red4[t] = acc.w;
+    workgroupBarrier();
+    tree(t, ops);
+}
+
+// Fixed-order tree over the workgroup's partial results in red..red4, each combined by its op (SUM or
+// MAX); the result is in element 0. Called by every thread of the workgroup.
+fn tree(t: u32, ops: vec4<u32>) {
+    for (var s = REDUCE_WG / 2u; s > 0u; s >>= 1u) {
+        if t < s {
+            red[t] = combine(red[t], red[t + s], ops.x);
+            red2[t] = combine(red2[t], red2[t + s], ops.y);
+            red3[t] = combine(red3[t], red3[t + s], ops.z);
+            red4[t] = combine(red4[t], red4[t + s], ops.w);
+        }
+        workgroupBarrier();
+    }
+}
