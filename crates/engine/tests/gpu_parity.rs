@@ -2,12 +2,14 @@
 //! every variant of the contact law, and the GPU's own machinery (row overflow). The protocols' parity is
 //! in `rodpack-protocols/tests/gpu_parity.rs`; the shared physics suite in `packing_physics.rs`.
 //!
-//! Needs an adapter with SHADER_F64 (Mesa lavapipe in CI); without one each test says it was skipped and
-//! why, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) it fails.
+//! Needs an adapter with SHADER_F64 (Mesa lavapipe in CI); without one the GPU tests are reported as
+//! ignored, with the reason, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) they fail (the
+//! harness: `common/harness.rs`).
 
 mod common;
 use common::*;
 use rodpack_engine::gpu::{GpuBackend, GpuOptions};
+use rodpack_engine::neighbour::{brute_force_pairs, Segment};
 use rodpack_engine::prelude::*;
 
 fn dense(law: ContactParameters) -> SystemState {
@@ -23,11 +25,7 @@ fn worst_difference(a: &[Vec3], b: &[Vec3]) -> Real {
     a.iter().zip(b).map(|(x, y)| (*x - *y).max_abs()).fold(0.0, Real::max)
 }
 
-#[test]
 fn every_law_variant_gives_the_cpu_forces_under_shear() {
-    if !available("gpu", "every_law_variant_gives_the_cpu_forces_under_shear") {
-        return;
-    }
     for law in [
         ContactParameters::elastic(),
         ContactParameters::standard(0.0),
@@ -64,11 +62,7 @@ fn every_law_variant_gives_the_cpu_forces_under_shear() {
     }
 }
 
-#[test]
 fn a_row_overflow_grows_the_table_and_changes_nothing() {
-    if !available("gpu", "a_row_overflow_grows_the_table_and_changes_nothing") {
-        return;
-    }
     let s = dense(ContactParameters::standard(0.5));
     let run = |row_slack| {
         let mut b = GpuBackend::from_state(&s, GpuOptions { row_slack, ..Default::default() }).unwrap();
@@ -83,7 +77,6 @@ fn a_row_overflow_grows_the_table_and_changes_nothing() {
     assert!(same_bits(&roomy, &tight));
 }
 
-#[test]
 fn a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list() {
     let c = random_configuration(100, 2.0, 0.3, 1, SKIN).unwrap();
     let options = GpuOptions { adapter: Some("no such adapter".into()), ..Default::default() };
@@ -92,13 +85,10 @@ fn a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list() {
     assert!(msg.contains("SHADER_F64") && msg.contains("no such adapter") && msg.contains("--backend cpu"), "{msg}");
 }
 
-/// The device's cell-list build finds every pair the CPU finds, across Lees-Edwards faces at large
-/// strains (offsets of many box lengths, both signs), for spheres (many cells) and rods (few cells).
-#[test]
+/// The device's cell-list build lists exactly the pairs within `d_ij + skin` (the O(N^2) oracle's, on the
+/// device's own positions), across Lees-Edwards faces at large strains (offsets of many box lengths, both
+/// signs), for spheres (many cells) and rods (few cells); and the forces are the CPU's.
 fn the_device_neighbour_build_misses_no_pair_across_sheared_faces() {
-    if !available("gpu", "the_device_neighbour_build_misses_no_pair_across_sheared_faces") {
-        return;
-    }
     for (alpha, phi, n) in [(0.0, 0.5, 400), (2.0, 0.45, 300), (4.0, 0.3, 300)] {
         for strain in [0.37, 1.7, -2.45, 13.1] {
             let mut c = random_configuration(n, alpha, phi, 17, SKIN).unwrap();
@@ -110,6 +100,26 @@ fn the_device_neighbour_build_misses_no_pair_across_sheared_faces() {
             cpu.advance(3).unwrap();
             gpu.advance(3).unwrap();
             assert!(gpu.counters().neighbour_builds >= 3);
+            // built at every step: the rows are those of the final positions
+            let rows = gpu.device_neighbour_rows().expect("the device holds the state");
+            let listed: Vec<(u32, u32)> =
+                rows.iter().enumerate().flat_map(|(i, r)| r.iter().filter(move |&&j| j > i as u32).map(move |&j| (i as u32, j))).collect();
+            let mirrored = rows.iter().enumerate().all(|(i, r)| r.iter().all(|&j| rows[j as usize].contains(&(i as u32))));
+            assert!(mirrored && rows.iter().all(|r| r.is_sorted_by(|a, b| a < b)), "rows are both-way and ascending");
+            let st = gpu.export_state();
+            let segments: Vec<Segment> = (0..n)
+                .map(|i| Segment {
+                    centre: st.configuration.positions[i],
+                    axis: st.configuration.axes[i],
+                    half_length: 0.5 * st.configuration.shapes[i].length,
+                    diameter: st.configuration.shapes[i].diameter,
+                })
+                .collect();
+            let oracle = brute_force_pairs(&st.configuration.bx, &segments, SKIN);
+            let missing: Vec<_> = oracle.iter().filter(|p| listed.binary_search(p).is_err()).take(5).collect();
+            let extra: Vec<_> = listed.iter().filter(|p| oracle.binary_search(p).is_err()).take(5).collect();
+            assert!(missing.is_empty() && extra.is_empty(), "alpha {alpha} strain {strain}: missing {missing:?}, extra {extra:?}");
+            assert_eq!(listed, oracle);
             let (oa, ob) = (cpu.observe(), gpu.observe());
             assert_eq!(oa.contacts, ob.contacts, "alpha {alpha} strain {strain}");
             let (fa, fb) = (cpu.forces(), gpu.forces());
@@ -122,11 +132,7 @@ fn the_device_neighbour_build_misses_no_pair_across_sheared_faces() {
 /// A step above the stability limit (let through by the debug switch: three times the two-body limit,
 /// far above the network's) is caught within a few steps on the device as on the CPU, with the CPU's
 /// diagnosis: a rod moving more than half its radius per step, and the step against the limit as the cause.
-#[test]
 fn an_unstable_step_is_caught_on_the_device() {
-    if !available("gpu", "an_unstable_step_is_caught_on_the_device") {
-        return;
-    }
     let (packed, _) = relaxed_packing(150, 1.0, 0.78, 2, 1e-6);
     let law = ContactParameters::standard(0.5);
     let dt = 3.0 * rodpack_engine::time_step::stability_limit(&law, &packed.export_state().configuration.shapes);
@@ -152,11 +158,7 @@ fn an_unstable_step_is_caught_on_the_device() {
 
 /// Two crossed rods thrown at each other along the line of their centres, on the device: an elastic
 /// collision of equal masses exchanges the velocities, and the CPU integrates the same trajectory.
-#[test]
 fn two_rods_collide_elastically_on_the_device() {
-    if !available("gpu", "two_rods_collide_elastically_on_the_device") {
-        return;
-    }
     let rod = Shape { diameter: 1.0, length: 4.0, mass: 1.0 };
     let c = Configuration {
         bx: LeesEdwardsBox::cubic(30.0),
@@ -181,4 +183,10 @@ fn two_rods_collide_elastically_on_the_device() {
         assert!((a.velocities[k] - b.velocities[k]).max_abs() < 1e-14);
         assert!((a.configuration.positions[k] - b.configuration.positions[k]).max_abs() < 1e-12);
     }
+}
+
+fn main() {
+    harness::run(
+        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device),
+    );
 }

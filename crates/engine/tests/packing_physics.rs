@@ -2,10 +2,10 @@
 //! stress, FIRE, and the numerical guarantees (threads, neighbour rebuilds, checkpoints).
 //!
 //! The physics is written once and run on every backend (as OpenMM does): each test that is a function of
-//! a [`Factory`] is instantiated by `physics_suite!` for the CPU reference and for the GPU backend. GPU
-//! instances print that they were skipped, and why, where no adapter with SHADER_F64 exists;
-//! `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`, which installs Mesa lavapipe) makes that a failure.
-//! Tests of one backend's own machinery (threads, allocation) are plain tests.
+//! a [`Factory`] is instantiated by `physics_suite!` for the CPU reference and for the GPU backend. Where no
+//! adapter with SHADER_F64 exists the GPU instances are reported as ignored, with the reason;
+//! `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`, which installs Mesa lavapipe) makes that a failure (the
+//! harness: `common/harness.rs`). Tests of one backend's own machinery (threads, allocation) are plain tests.
 
 mod common;
 use common::*;
@@ -43,7 +43,6 @@ fn newtons_third_law_holds_in_a_dense_random_packing(make: Factory) {
     }
 }
 
-#[test]
 fn relabelling_the_particles_changes_no_force() {
     let law = ContactParameters::standard(0.5);
     let c = random_configuration(200, 3.0, 0.35, 5, SKIN).unwrap();
@@ -135,7 +134,6 @@ fn friction_and_damping_under_shear_close_the_energy_budget(make: Factory) {
     assert!((o1.energies.work / o2.energies.work - 1.0).abs() < 1e-2);
 }
 
-#[test]
 fn virial_shear_stress_is_the_strain_derivative_of_the_elastic_energy() {
     let law = ContactParameters::elastic();
     let b = dense_random(300, 2.0, 0.40, 8, law);
@@ -187,7 +185,6 @@ fn history_survives_neighbour_rebuilds_exactly(make: Factory) {
     assert!(same_bits(&rare.observe(), &every.observe()));
 }
 
-#[test]
 fn one_and_two_threads_give_bit_identical_results() {
     let law = ContactParameters::standard(0.2);
     let threads = |n: usize| -> Factory {
@@ -242,7 +239,6 @@ fn a_friction_so_large_that_nothing_slides_equals_infinite_friction(make: Factor
     }
 }
 
-#[test]
 fn a_frictionless_scene_allocates_no_contact_history() {
     let mut b = dense_random(200, 2.0, 0.4, 1, ContactParameters::elastic());
     assert!(b.history().springs.is_empty() && b.history().reference_overlap.is_empty());
@@ -292,7 +288,6 @@ fn fire_empties_the_energy_of_rods_below_jamming(make: Factory) {
     }
 }
 
-#[test]
 fn a_time_step_above_the_stability_limit_is_refused_with_the_limit() {
     let mut b = dense_random(200, 2.0, 0.4, 1, ContactParameters::standard(0.5));
     let limit = b.stability_limit();
@@ -317,7 +312,6 @@ fn a_time_step_above_the_stability_limit_is_refused_with_the_limit() {
     assert!(limit <= two_body);
 }
 
-#[test]
 fn a_box_smaller_than_three_rod_lengths_is_refused_with_the_rods_needed() {
     let shape = Shape::with_aspect_ratio(1.0, 10.0);
     let c = Configuration {
@@ -339,23 +333,25 @@ fn the_minimisation_does_not_depend_on_the_neighbour_skin(make: Factory) {
         let r = b.minimise(&FireOptions { force_tolerance: 1e-8, skin: Some(skin), ..Default::default() });
         (r, b.export_state(), b.counters().neighbour_builds)
     };
-    let (r1, s1, builds_small) = run(0.3);
+    let (r1, s1, builds_small) = run(SKIN);
     let (r2, s2, builds_large) = run(2.0);
     assert!(r1.converged && same_bits(&r1, &r2) && same_bits(&s1, &s2));
     assert!(builds_large * 2 < builds_small, "{builds_large} vs {builds_small} builds");
 }
 
-physics_suite!(
-    cpu,
-    gpu:
-    newtons_third_law_holds_in_a_dense_random_packing,
-    frictionless_undamped_dynamics_conserves_energy_with_error_falling_as_dt_squared,
-    friction_and_damping_under_shear_close_the_energy_budget,
-    history_survives_neighbour_rebuilds_exactly,
-    a_run_continued_from_its_exported_state_is_bit_identical,
-    a_friction_so_large_that_nothing_slides_equals_infinite_friction,
-    fire_converges_for_overlapping_spheres_above_jamming,
-    fire_converges_for_overlapping_rods_above_jamming,
-    fire_empties_the_energy_of_rods_below_jamming,
-    the_minimisation_does_not_depend_on_the_neighbour_skin,
-);
+fn main() {
+    let mut cases = physics_suite!(
+        newtons_third_law_holds_in_a_dense_random_packing,
+        frictionless_undamped_dynamics_conserves_energy_with_error_falling_as_dt_squared,
+        friction_and_damping_under_shear_close_the_energy_budget,
+        history_survives_neighbour_rebuilds_exactly,
+        a_run_continued_from_its_exported_state_is_bit_identical,
+        a_friction_so_large_that_nothing_slides_equals_infinite_friction,
+        fire_converges_for_overlapping_spheres_above_jamming,
+        fire_converges_for_overlapping_rods_above_jamming,
+        fire_empties_the_energy_of_rods_below_jamming,
+        the_minimisation_does_not_depend_on_the_neighbour_skin,
+    );
+    cases.extend(cases!(test: relabelling_the_particles_changes_no_force, virial_shear_stress_is_the_strain_derivative_of_the_elastic_energy, one_and_two_threads_give_bit_identical_results, a_frictionless_scene_allocates_no_contact_history, a_time_step_above_the_stability_limit_is_refused_with_the_limit, a_box_smaller_than_three_rod_lengths_is_refused_with_the_rods_needed));
+    harness::run(cases);
+}

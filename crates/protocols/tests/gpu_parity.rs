@@ -3,10 +3,14 @@
 //! identical contact counts at every sample and relative differences of stresses and energies under
 //! 1e-9 over these short f64 runs (the backends differ only in summation trees and the sin/cos series).
 //!
-//! Needs an adapter with SHADER_F64 (Mesa lavapipe in CI); without one each test says it was skipped and
-//! why, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) it fails.
+//! Needs an adapter with SHADER_F64 (Mesa lavapipe in CI); without one the tests are reported as ignored,
+//! with the reason, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) they fail (the harness:
+//! `rodpack-engine`'s `tests/common/harness.rs`).
 
-use rodpack_engine::gpu::{adapter_for_test as have_gpu, GpuBackend, GpuOptions};
+use rodpack_engine::gpu::{GpuBackend, GpuOptions};
+#[path = "../../engine/tests/common/harness.rs"]
+mod harness;
+
 use rodpack_engine::prelude::*;
 use rodpack_protocols::oscillate::{oscillate, OscillateSpec};
 use rodpack_protocols::prepare::{prepare, PrepareSpec};
@@ -61,11 +65,7 @@ fn compare(what: &str, a: &[Observables], b: &[Observables]) {
 
 /// FIRE from a random start is chaotic: round-off differences (the reduction trees) change its path, and
 /// the two backends end in different minima of the same landscape. They must agree as packings do.
-#[test]
 fn prepare_gives_an_equivalent_packing() {
-    if !have_gpu("prepare_gives_an_equivalent_packing") {
-        return;
-    }
     let (mut cpu, mut gpu) = pair(150, 1.0, 0.76, 5);
     let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
     let (a, b) = (prepare(&mut cpu, &fire), prepare(&mut gpu, &fire));
@@ -81,11 +81,7 @@ fn prepare_gives_an_equivalent_packing() {
     assert_eq!(b.cost.backend, "gpu");
 }
 
-#[test]
 fn a_frictional_ramp_agrees() {
-    if !have_gpu("a_frictional_ramp_agrees") {
-        return;
-    }
     let state = packing();
     let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     let mut gpu = GpuBackend::from_state(&state, GpuOptions::default()).unwrap();
@@ -101,11 +97,7 @@ fn a_frictional_ramp_agrees() {
     assert!(a.samples.last().unwrap().sliding_contacts > 0, "the ramp should make contacts slide");
 }
 
-#[test]
 fn oscillations_agree_without_friction_and_without_sliding() {
-    if !have_gpu("oscillations_agree_without_friction_and_without_sliding") {
-        return;
-    }
     let state = packing();
     for mu in [0.0, Real::INFINITY] {
         let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
@@ -127,11 +119,7 @@ fn oscillations_agree_without_friction_and_without_sliding() {
     }
 }
 
-#[test]
 fn the_quasistatic_line_agrees() {
-    if !have_gpu("the_quasistatic_line_agrees") {
-        return;
-    }
     let state = packing();
     let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     let mut gpu = GpuBackend::from_state(&state, GpuOptions::default()).unwrap();
@@ -152,4 +140,10 @@ fn the_quasistatic_line_agrees() {
     let (ga, gb) = (a.modulus.unwrap().modulus, b.modulus.unwrap().modulus);
     eprintln!("quasistatic g0: cpu {ga:.10e} gpu {gb:.10e}");
     assert!(rel(ga, gb, ga) < 1e-5);
+}
+
+fn main() {
+    harness::run(
+        cases!(gpu_test: prepare_gives_an_equivalent_packing, a_frictional_ramp_agrees, oscillations_agree_without_friction_and_without_sliding, the_quasistatic_line_agrees),
+    );
 }

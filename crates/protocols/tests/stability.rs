@@ -4,7 +4,11 @@
 //! at mu = 1e-7, no cap at mu = inf, exactly parallel and crossing rods, pairs across the Lees-Edwards face at
 //! strain 13, alpha 80, a refused step); on lavapipe the whole suite takes about four minutes, which
 //! `rodpack stability --backend gpu` runs. It needs an adapter with SHADER_F64 (lavapipe in CI); without one
-//! it says it was skipped, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) it fails.
+//! it is reported as ignored, with the reason, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) it
+//! fails (the harness: `rodpack-engine`'s `tests/common/harness.rs`).
+
+#[path = "../../engine/tests/common/harness.rs"]
+mod harness;
 
 use rodpack_engine::prelude::*;
 use rodpack_protocols::stability::{run_case, Expect, Outcome, BUDGET_BOUND, CASES};
@@ -17,16 +21,11 @@ fn gpu(c: Configuration) -> Result<Box<dyn Backend>, EngineError> {
     Ok(Box::new(GpuBackend::new(c, ContactParameters::elastic(), GpuOptions::default())?))
 }
 
-#[test]
 fn every_stability_case_finishes_within_its_budget_or_is_refused_up_front() {
     cases(&cpu, |_| true);
 }
 
-#[test]
 fn the_stability_cases_pass_on_the_gpu_too() {
-    if !rodpack_engine::gpu::adapter_for_test("the_stability_cases_pass_on_the_gpu_too") {
-        return;
-    }
     let on_gpu =
         ["mu_1e-7", "mu_inf", "exactly_parallel", "exactly_crossing", "straddling_at_strain_13", "alpha_80_tangle", "dt_1.1_limit"];
     for name in on_gpu {
@@ -48,7 +47,6 @@ fn cases(make: &dyn Fn(Configuration) -> Result<Box<dyn Backend>, EngineError>, 
     assert!(failures.is_empty(), "bound {BUDGET_BOUND:e}; failing cases:\n{}", failures.join("\n"));
 }
 
-#[test]
 fn the_suite_covers_both_outcomes_and_names_why_a_request_is_refused() {
     let refused: Vec<_> = CASES.iter().filter(|c| c.expect == Expect::Refuse).collect();
     assert!(refused.len() >= 2 && CASES.len() - refused.len() >= 10);
@@ -62,4 +60,10 @@ fn the_suite_covers_both_outcomes_and_names_why_a_request_is_refused() {
         Outcome::Refused(why) => assert!(why.contains("particles are needed"), "{why}"),
         other => panic!("{other:?}"),
     }
+}
+
+fn main() {
+    harness::run(
+        cases!(test: every_stability_case_finishes_within_its_budget_or_is_refused_up_front, the_suite_covers_both_outcomes_and_names_why_a_request_is_refused; gpu_test: the_stability_cases_pass_on_the_gpu_too),
+    );
 }

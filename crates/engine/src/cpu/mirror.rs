@@ -1,6 +1,7 @@
 //! The interface of a `CpuBackend` serving as the GPU backend's host *mirror* (see `crate::gpu`): what
-//! the device needs to know to run a call, and the import of what it computed. Besides the `Backend`
-//! trait, these are all the GPU side sees of the mirror, so the CPU backend's fields stay its own.
+//! the device needs to know to run a call, and the import of what it computed. With the `Backend` trait
+//! and three crate-visible methods of `cpu/mod.rs` (`shapes`, `likely_cause`, `refresh_forces`), these are
+//! all the GPU side sees of the mirror: the CPU backend's fields stay its own.
 
 use super::CpuBackend;
 use crate::boundary::LeesEdwardsBox;

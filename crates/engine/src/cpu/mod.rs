@@ -131,6 +131,7 @@ impl RowSums {
     }
 }
 
+/// The double-precision reference backend (see the module's documentation).
 pub struct CpuBackend {
     pool: rayon::ThreadPool,
     options: CpuOptions,

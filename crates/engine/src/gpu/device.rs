@@ -66,17 +66,45 @@ pub fn usable_adapter() -> Option<AdapterReport> {
     adapters().into_iter().filter(|a| a.usable().is_ok()).min_by_key(|a| preference(&a.device_type))
 }
 
-/// Test support: whether a GPU test can run here. Without a usable adapter it prints that `test` was
-/// skipped and why, or panics when `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`, which installs Mesa
-/// lavapipe), so that a GPU test never passes silently.
-pub fn adapter_for_test(test: &str) -> bool {
+/// Test support: whether the GPU tests can run on this machine, and what becomes of them when they cannot.
+#[derive(Clone, Debug, PartialEq)]
+pub enum GpuTestGate {
+    /// A usable adapter is there: they run.
+    Run,
+    /// No usable adapter, and `RODPACK_REQUIRE_GPU=1` is not set: they are skipped, for this reason
+    /// (the test harness of `crates/engine/tests/common/harness.rs` reports them as ignored).
+    Skip(String),
+    /// No usable adapter, but `RODPACK_REQUIRE_GPU=1` is set (CI and `scripts/test`, which install Mesa
+    /// lavapipe): they fail, for this reason.
+    Fail(String),
+}
+
+/// The gate of the GPU tests on this machine (see [`GpuTestGate`]).
+pub fn gpu_test_gate() -> GpuTestGate {
     if usable_adapter().is_some() {
-        return true;
+        return GpuTestGate::Run;
     }
-    let why = format!("{test}: SKIPPED, no adapter with SHADER_F64 (adapters: {:?})", adapters());
-    assert!(std::env::var("RODPACK_REQUIRE_GPU").as_deref() != Ok("1"), "{why}, but RODPACK_REQUIRE_GPU=1");
-    eprintln!("{why}");
-    false
+    let why = format!("no adapter with SHADER_F64 (adapters: {:?})", adapters());
+    if std::env::var("RODPACK_REQUIRE_GPU").as_deref() == Ok("1") {
+        GpuTestGate::Fail(format!("{why}, but RODPACK_REQUIRE_GPU=1"))
+    } else {
+        GpuTestGate::Skip(why)
+    }
+}
+
+/// Test support for a GPU test on libtest's own harness: whether it can run here. It panics under
+/// [`GpuTestGate::Fail`]; under `Skip` it prints that `test` was skipped and why, which libtest shows
+/// only with `--nocapture` (the engine's and the protocols' GPU tests use the harness of
+/// `crates/engine/tests/common/harness.rs` instead, which reports a skip in the summary).
+pub fn adapter_for_test(test: &str) -> bool {
+    match gpu_test_gate() {
+        GpuTestGate::Run => true,
+        GpuTestGate::Fail(why) => panic!("{test}: {why}"),
+        GpuTestGate::Skip(why) => {
+            eprintln!("{test}: SKIPPED, {why}");
+            false
+        }
+    }
 }
 
 fn preference(device_type: &str) -> u8 {

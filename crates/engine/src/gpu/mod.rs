@@ -42,7 +42,7 @@ mod minimise;
 mod neighbour;
 mod state_io;
 
-pub use device::{adapter_for_test, adapters, usable_adapter, AdapterReport, GpuDevice};
+pub use device::{adapter_for_test, adapters, gpu_test_gate, usable_adapter, AdapterReport, GpuDevice, GpuTestGate};
 
 use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
 use crate::boundary::LeesEdwardsBox;
@@ -90,6 +90,8 @@ impl Default for GpuOptions {
     }
 }
 
+/// The GPU backend (see the module's documentation): the device holds the state while it runs, the host
+/// mirror whenever the host is asked for it.
 pub struct GpuBackend {
     gpu: GpuDevice,
     layouts: Layouts,

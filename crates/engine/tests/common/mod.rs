@@ -1,6 +1,8 @@
 //! Small systems shared by the engine's physics tests.
 #![allow(dead_code)]
 
+pub mod harness;
+
 use rodpack_engine::gpu::{GpuBackend, GpuOptions};
 use rodpack_engine::prelude::*;
 
@@ -16,28 +18,16 @@ pub fn gpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
     Box::new(GpuBackend::from_state(state, options).expect("GPU backend"))
 }
 
-/// Whether `backend` can run here (for the GPU: `adapter_for_test`, which says why a test is skipped).
-pub fn available(backend: &str, test: &str) -> bool {
-    backend != "gpu" || rodpack_engine::gpu::adapter_for_test(&format!("{backend}::{test}"))
-}
-
-/// One `#[test]` per backend and test function: `physics_suite!(cpu, gpu: test_a, test_b)`.
+/// The cases of a physics suite, each test function once per backend: `physics_suite!(a, b)` gives
+/// `cpu::a`, `gpu::a`, `cpu::b`, `gpu::b` (the GPU ones gated by the adapter, see `harness`).
 #[macro_export]
 macro_rules! physics_suite {
-    ($first:ident $(, $rest:ident)* : $($test:ident),* $(,)?) => {
-        mod $first {
-            $(
-                #[test]
-                fn $test() {
-                    if super::available(stringify!($first), stringify!($test)) {
-                        super::$test(super::$first);
-                    }
-                }
-            )*
-        }
-        physics_suite!($($rest),* : $($test),*);
+    ($($test:ident),* $(,)?) => {
+        vec![$(
+            harness::test(concat!("cpu::", stringify!($test)), || $test(cpu)),
+            harness::gpu_test(concat!("gpu::", stringify!($test)), || $test(gpu)),
+        )*]
     };
-    (: $($test:ident),* $(,)?) => {};
 }
 
 /// A configuration at rest under `law`, as a state any backend starts from.
