@@ -205,4 +205,6 @@ fn an_array_job_runs_every_task_once() {
     finished.sort();
     let expected: Vec<(u32, String)> = (0..4).map(|t| (t, "COMPLETED".to_string())).collect();
     assert_eq!(finished, expected, "the completion log of job {job}");
+    // kept when an assertion fails, for a look
+    let _ = std::fs::remove_dir_all(&dir);
 }
