@@ -16,7 +16,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 
-SETTINGS = ["strain_rate", "time_step_over_default", "time_step_over_limit", "time_step", "fire_tolerance", "precision", "backend", "skin"]
+# the numerical settings a job carries (NUMERICAL_SETTINGS in crates/campaign/src/report.rs), in plotting order
+SETTINGS = ["strain_rate", "time_step_over_default", "time_step_over_limit", "time_step", "fire_tolerance", "precision"]
 LABELS = {"time_step_over_default": "dt/default", "time_step_over_limit": "dt/limit", "fire_tolerance": "FIRE tol", "strain_rate": "rate"}
 MARKERS = "osD^v<>pP*X"
 

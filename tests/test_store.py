@@ -1,7 +1,7 @@
 """A real store read with h5py, as an analyst would (pytest).
 
-Runs a small campaign with the rodpack binary (RODPACK_BIN, default target/release/rodpack), checks the
-store against the layout in schemas/results.md, and does what the README shows: list the jobs with their
+Runs a small campaign with the rodpack binary (RODPACK_BIN, default target/release/rodpack) on the CPU
+backend (whatever adapters the machine has), checks the store against the layout in schemas/results.md, and does what the README shows: list the jobs with their
 parameters, read a ramp's series and results through the external link, and plot stress against strain."""
 import math
 import os
@@ -32,7 +32,7 @@ def store(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("campaign")
     spec = tmp / "c.yaml"
     spec.write_text(CAMPAIGN)
-    subprocess.run([RODPACK, "campaign", "run", str(spec)], check=True, capture_output=True)
+    subprocess.run([RODPACK, "campaign", "run", str(spec), "--backend", "cpu"], check=True, capture_output=True)
     subprocess.run([RODPACK, "campaign", "report", str(spec)], check=True, capture_output=True)
     return tmp / "store"
 
@@ -101,4 +101,8 @@ def test_the_report_reads_as_documented(store):
         if is_ref[i] and r["kind"].asstr()[i] == "ramp":
             assert r["error_modulus"][i] == 0.0
     assert all(w > 0 for w in r["total_wall_seconds"][()])
+    assert list(r["backend"].asstr()[()]) == ["cpu"] * len(ids)
+    # settings keep their types: the precision as text, the FIRE tolerance as a number
+    assert list(r["setting_precision"].asstr()[()]) == ["f64"] * len(ids)
+    assert all(t == 1.0e-8 for t in r["setting_fire_tolerance"][()])
     assert (store / "report.csv").read_text().splitlines()[0].startswith("group,id,kind,reference")

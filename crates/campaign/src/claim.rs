@@ -109,6 +109,14 @@ pub fn try_claim(jobs_dir: &Path, id: &str) -> std::io::Result<Attempt> {
     Ok(Attempt::Busy(h))
 }
 
+/// Remove the claim of a finished job if its holder is gone (a runner killed after writing the job's
+/// results and before releasing it); returns that holder.
+pub fn remove_if_stale(jobs_dir: &Path, id: &str) -> Option<Holder> {
+    let h = holder(jobs_dir, id).filter(Holder::is_stale)?;
+    std::fs::remove_file(claim_path(jobs_dir, id)).ok()?;
+    Some(h)
+}
+
 impl Drop for Claim {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.path);

@@ -50,6 +50,25 @@ impl fmt::Display for Value {
     }
 }
 
+impl Value {
+    /// The value as a person reads it: numbers as in the canonical text, text without its quotes.
+    pub fn plain(&self) -> String {
+        match self {
+            Value::Text(t) => t.clone(),
+            number => number.to_string(),
+        }
+    }
+
+    /// A number as `f64` (an integer converted); `None` for text.
+    pub fn number(&self) -> Option<f64> {
+        match self {
+            Value::Real(v) => Some(*v),
+            Value::Int(v) => Some(*v as f64),
+            Value::Text(_) => None,
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Job {
     pub id: String,
@@ -67,34 +86,24 @@ impl Job {
         for (k, v) in &parameters {
             canonical.push_str(&format!("{k}={v}\n"));
         }
-        let digest = Sha256::digest(canonical.as_bytes());
-        let id = digest.iter().take(8).map(|b| format!("{b:02x}")).collect();
-        Job { id, kind, parameters, depends_on, canonical }
+        Job { id: short_hash(&canonical), kind, parameters, depends_on, canonical }
     }
 
-    /// The contact law of a shear job (zeros where a parameter is absent, as for a packing).
-    pub fn law(&self) -> rodpack_engine::contact::ContactParameters {
-        let r = |k: &str| self.real(k).unwrap_or(0.0);
-        rodpack_engine::contact::ContactParameters { k_n: r("k_n"), k_t: r("k_t"), c_n: r("c_n"), c_t: r("c_t"), mu: r("mu") }
+    /// What the job computes, as the protocol's own types (see [`crate::job_spec`]).
+    pub fn spec(&self) -> Result<crate::job_spec::JobSpec, crate::job_spec::JobSpecError> {
+        crate::job_spec::JobSpec::of(self)
     }
 
-    /// The fixed time step of a shear job: `time_step`, or `time_step_over_default` times `default` (the law's
-    /// default step), or `time_step_over_limit` times `limit` (the stability limit of the law, which in a
-    /// packing depends on its contacts: the runner asks the backend, the plan uses the two-body limit);
-    /// `None`: the default step.
-    pub fn time_step(&self, default: f64, limit: f64) -> Option<f64> {
-        self.real("time_step")
-            .or_else(|| self.real("time_step_over_default").map(|f| f * default))
-            .or_else(|| self.real("time_step_over_limit").map(|f| f * limit))
-    }
-
+    /// A number parameter (an integer as `f64`); `None` if absent or text.
     pub fn real(&self, key: &str) -> Option<f64> {
-        match self.parameters.get(key)? {
-            Value::Real(v) => Some(*v),
-            Value::Int(v) => Some(*v as f64),
-            Value::Text(_) => None,
-        }
+        self.parameters.get(key)?.number()
     }
+}
+
+/// The first 16 hex digits of the SHA-256 of `text`: a job's id (of its canonical text) and the index's
+/// `spec_hash` (of the campaign file).
+pub fn short_hash(text: &str) -> String {
+    Sha256::digest(text.as_bytes()).iter().take(8).map(|b| format!("{b:02x}")).collect()
 }
 
 /// FIRE tolerance when the file gives none.

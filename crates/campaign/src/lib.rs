@@ -2,10 +2,12 @@
 //!
 //! Campaign files and the jobs they expand to: the YAML spec with its JSON Schema ([`spec`]), reading and
 //! checking a file with errors that name the file, line, column and key ([`load`]), grid expansion and job
-//! identity ([`jobs`]), the plan a user reviews before running ([`plan`]), the HDF5 store written in whole
-//! generations ([`store`], layout in `schemas/results.md`), the runner with workers, shards, checkpoints,
-//! resume, progress and per-job logs on the chosen backend ([`run`]), the claims that let runners share
-//! a store ([`claim`]), and the report of accuracy against cost ([`report`]).
+//! identity ([`jobs`]), each job's parameters as the protocol's typed spec ([`job_spec`]), the plan a user
+//! reviews before running ([`plan`]), the HDF5 store written in whole generations ([`store`], layout in
+//! `schemas/results.md`), the runner with workers, shards, checkpoints, resume, progress and per-job logs
+//! on the chosen backend ([`run`]; one job's run in `execute`, what it leaves in its file in `records`),
+//! the claims that let runners share a store ([`claim`]), the status of every job ([`status`]), the report
+//! of accuracy against cost ([`report`]), and temporary campaign folders for tests ([`testing`]).
 //!
 //! ```
 //! let text = "
@@ -23,13 +25,18 @@
 //! It knows nothing of kernels: it drives `rodpack-protocols`, which drive an engine backend.
 
 pub mod claim;
+mod execute;
+pub mod job_spec;
 pub mod jobs;
 pub mod load;
 pub mod plan;
+mod records;
 pub mod report;
 pub mod run;
 pub mod spec;
+pub mod status;
 pub mod store;
+pub mod testing;
 
 /// The JSON Schema of the campaign file, as checked in at `schemas/campaign.schema.json`.
 pub fn campaign_schema() -> String {

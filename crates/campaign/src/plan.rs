@@ -5,6 +5,7 @@
 //! calibration of the CPU backend on this machine (particle-steps per second of a small frictional
 //! packing under shear), so they are estimates to within a factor of a few, not promises.
 
+use crate::job_spec::{JobSpec, TimeStepRule};
 use crate::jobs::{Job, JobKind, Value};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
@@ -56,24 +57,22 @@ pub fn calibrate() -> f64 {
     200.0 * 200.0 / t.elapsed().as_secs_f64()
 }
 
-fn estimated_steps(job: &Job, packing: &Job) -> u64 {
-    let alpha = packing.real("alpha").unwrap_or(0.0);
+/// Steps of a job on packings of aspect ratio `alpha`: strain over rate and the law's default step (or
+/// the job's own step rule, against the two-body stability limit), or FIRE iterations assumed.
+fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
     let shapes = [Shape::with_aspect_ratio(SMALL_DIAMETER, alpha), Shape::with_aspect_ratio(LARGE_DIAMETER, alpha)];
-    let dt = || {
-        let default = default_time_step(&job.law(), &shapes);
-        job.time_step(default, stability_limit(&job.law(), &shapes)).unwrap_or(default)
+    let dt = |law: &ContactParameters, rule: Option<TimeStepRule>| {
+        let default = default_time_step(law, &shapes);
+        rule.map_or(default, |r| r.step(default, stability_limit(law, &shapes)))
     };
-    match job.kind {
-        JobKind::Packing => ASSUMED_FIRE_ITERATIONS,
-        JobKind::Ramp => (job.real("final_strain").unwrap_or(0.0) / (job.real("strain_rate").unwrap_or(1.0) * dt())).ceil() as u64,
-        JobKind::Oscillate => {
-            let omega = job.real("omega").unwrap_or_else(|| job.real("strain_rate").unwrap_or(1.0) / job.real("amplitude").unwrap_or(1.0));
-            (job.real("cycles").unwrap_or(1.0) * std::f64::consts::TAU / omega / dt()).ceil() as u64
+    match spec {
+        JobSpec::Packing(_) => ASSUMED_FIRE_ITERATIONS,
+        JobSpec::Ramp { spec, time_step } => (spec.final_strain / (spec.strain_rate * dt(&spec.law, *time_step))).ceil() as u64,
+        JobSpec::Oscillate(s) => {
+            let omega = s.omega.unwrap_or(s.strain_rate / s.amplitude);
+            (s.cycles as f64 * std::f64::consts::TAU / omega / dt(&s.law, None)).ceil() as u64
         }
-        JobKind::Quasistatic => {
-            let steps = (job.real("final_strain").unwrap_or(0.0) / job.real("strain_step").unwrap_or(1.0)).round() as u64;
-            steps * ASSUMED_FIRE_ITERATIONS_PER_STEP
-        }
+        JobSpec::Quasistatic(s) => (s.final_strain / s.strain_step).round() as u64 * ASSUMED_FIRE_ITERATIONS_PER_STEP,
     }
 }
 
@@ -85,8 +84,11 @@ pub fn plan(jobs: &[Job], rate: f64, statuses: &BTreeMap<String, String>) -> Pla
         .iter()
         .map(|job| {
             let packing = job.depends_on.as_deref().and_then(|id| by_id.get(id).copied()).unwrap_or(job);
-            let particles = packing.real("n").unwrap_or(0.0) as u64;
-            let steps = estimated_steps(job, packing);
+            let (particles, steps) = match (job.spec(), packing.spec()) {
+                (Ok(spec), Ok(JobSpec::Packing(p))) => (p.n as u64, estimated_steps(&spec, p.alpha)),
+                // parameters the runner refuses (it says which): nothing to estimate
+                _ => (0, 0),
+            };
             PlannedJob {
                 id: job.id.clone(),
                 kind: job.kind,

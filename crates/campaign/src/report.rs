@@ -2,8 +2,8 @@
 //! jobs that differ only in their numerical settings, the error of each against the most accurate one.
 //!
 //! * **Groups.** Two jobs are in one group when they have the same kind and the same parameters once the
-//!   numerical settings ([`NUMERICAL_SETTINGS`]: time step, strain rate, FIRE tolerance, skin, precision,
-//!   backend) are left out; a shear job's packing counts through the packing's own parameters, so ramps on
+//!   numerical settings ([`NUMERICAL_SETTINGS`]: time step, strain rate, FIRE tolerance, precision) are
+//!   left out (the backend is not a parameter: backends agree to their stated tolerances); a shear job's packing counts through the packing's own parameters, so ramps on
 //!   packings relaxed to different FIRE tolerances are in one group.
 //! * **Reference.** In each group, the member with the smallest strain rate (it changes the physics most:
 //!   docs/accuracy.md), then the smallest time step (the one it ran with), then the tightest FIRE tolerance,
@@ -17,16 +17,17 @@
 //!   cheaper in the packing job, not in the ramp). The Pareto front of each error against this cost
 //!   ([`pareto_front`]) is taken over the members other than the reference (whose error is zero by definition).
 //!
-//! Output: [`Report::table`] for the terminal, [`Report::csv`], `report.h5` in the store (linked from
-//! `campaign.h5` as `report`; layout in `schemas/results.md`), and a PNG drawn by `scripts/plot_report.py`.
+//! Output: [`Report::table`] for the terminal, and from one typed table ([`Report::columns`]) both
+//! [`Report::csv`] and `report.h5` in the store (linked from `campaign.h5` as `report`; layout in
+//! `schemas/results.md`); and a PNG drawn by `scripts/plot_report.py`.
 
-use crate::jobs::{Job, JobKind};
-use crate::store::{Status, Store};
+use crate::jobs::{Job, JobKind, Value};
+use crate::store::{Column, JobData, Status, Store};
 use std::collections::BTreeMap;
 
 /// The parameters that change how a job is computed, not what is computed.
 pub const NUMERICAL_SETTINGS: &[&str] =
-    &["time_step", "time_step_over_default", "time_step_over_limit", "strain_rate", "fire_tolerance", "skin", "precision", "backend"];
+    &["time_step", "time_step_over_default", "time_step_over_limit", "strain_rate", "fire_tolerance", "precision"];
 
 /// The error columns, in order: (name, the result it compares; `None` for the stress curve).
 pub const ERRORS: &[(&str, Option<&str>)] = &[
@@ -78,27 +79,14 @@ pub fn relative_l2(x_ref: &[f64], y_ref: &[f64], x: &[f64], y: &[f64]) -> f64 {
     (num / den).sqrt()
 }
 
-/// What the report reads of one finished job.
-#[derive(Clone, Debug, Default)]
-pub struct JobData {
-    pub results: BTreeMap<String, f64>,
-    pub cost: BTreeMap<String, f64>,
-    pub cost_text: BTreeMap<String, String>,
-    pub indicators: BTreeMap<String, f64>,
-    pub warnings: String,
-    /// `series/strain` and `series/shear_stress` (empty for packings).
-    pub strain: Vec<f64>,
-    pub shear_stress: Vec<f64>,
-}
-
 /// One row of the report.
 #[derive(Clone, Debug)]
 pub struct Row {
     pub id: String,
     pub kind: JobKind,
     pub group: usize,
-    /// The numerical settings of the job and of its packing (`fire_tolerance`), as written in the plan.
-    pub settings: BTreeMap<String, String>,
+    /// The numerical settings of the job and of its packing (`fire_tolerance`).
+    pub settings: BTreeMap<String, Value>,
     pub data: JobData,
     /// Own wall seconds plus the packing's.
     pub total_wall_seconds: f64,
@@ -125,12 +113,12 @@ pub struct Report {
     pub failed: Vec<(String, JobKind, String)>,
 }
 
-fn settings_of(job: &Job, packing: Option<&Job>) -> BTreeMap<String, String> {
+fn settings_of(job: &Job, packing: Option<&Job>) -> BTreeMap<String, Value> {
     let mut out = BTreeMap::new();
     for j in std::iter::once(job).chain(packing) {
         for (k, v) in &j.parameters {
             if NUMERICAL_SETTINGS.contains(&k.as_str()) {
-                out.entry(k.clone()).or_insert_with(|| v.to_string());
+                out.entry(k.clone()).or_insert_with(|| v.clone());
             }
         }
     }
@@ -158,7 +146,7 @@ fn fineness(row: &Row, jobs: &BTreeMap<&str, (&Job, Option<&Job>)>) -> [f64; 4] 
     let (job, packing) = jobs[row.id.as_str()];
     let real = |k: &str| job.real(k).or_else(|| packing.and_then(|p| p.real(k))).unwrap_or(0.0);
     let dt = row.data.cost.get("time_step").copied().filter(|v| v.is_finite()).unwrap_or(0.0);
-    let precision = if row.settings.get("precision").is_some_and(|p| !p.contains("f64")) { 1.0 } else { 0.0 };
+    let precision = if row.settings.get("precision").is_some_and(|p| p.plain() != "f64") { 1.0 } else { 0.0 };
     [real("strain_rate"), dt, real("fire_tolerance"), precision]
 }
 
@@ -253,7 +241,7 @@ impl Report {
         keys.dedup();
         keys.into_iter()
             .filter(|k| {
-                let mut v: Vec<Option<&String>> = g.members.iter().map(|&i| self.rows[i].settings.get(k)).collect();
+                let mut v: Vec<Option<&Value>> = g.members.iter().map(|&i| self.rows[i].settings.get(k)).collect();
                 v.dedup();
                 v.len() > 1
             })
@@ -287,7 +275,7 @@ impl Report {
                 let r = &self.rows[i];
                 out.push_str(&format!("  {:<16}", r.id));
                 for k in &varying {
-                    out.push_str(&format!(" {:>13}", r.settings.get(k).map(String::as_str).unwrap_or("-")));
+                    out.push_str(&format!(" {:>13}", r.settings.get(k).map(Value::plain).as_deref().unwrap_or("-")));
                 }
                 let c = |k: &str| r.data.cost.get(k).copied().unwrap_or(f64::NAN);
                 let ind = |k: &str| r.data.indicators.get(k).copied().unwrap_or(f64::NAN);
@@ -326,82 +314,71 @@ impl Report {
         out
     }
 
-    /// Column names of the CSV and of `report.h5`, and each row's values as text.
-    fn columns(&self) -> (Vec<String>, Vec<Vec<String>>) {
-        let mut names: Vec<String> = ["group", "id", "kind", "reference", "is_reference"].iter().map(|s| s.to_string()).collect();
-        let mut settings: Vec<&String> = self.rows.iter().flat_map(|r| r.settings.keys()).collect();
+    /// The table of the CSV and of `report.h5`: one typed column per name, one entry per finished job.
+    pub fn columns(&self) -> Vec<(String, Column)> {
+        let rows = &self.rows;
+        let numbers = |f: &dyn Fn(&Row) -> Option<f64>| Column::Numbers(rows.iter().map(|r| f(r).unwrap_or(f64::NAN)).collect());
+        let text = |f: &dyn Fn(&Row) -> String| Column::Text(rows.iter().map(f).collect());
+        let flags = |f: &dyn Fn(usize, &Row) -> bool| Column::Flags(rows.iter().enumerate().map(|(i, r)| f(i, r)).collect());
+        let mut out: Vec<(String, Column)> = vec![
+            ("group".into(), Column::Counts(rows.iter().map(|r| r.group as u64).collect())),
+            ("id".into(), text(&|r| r.id.clone())),
+            ("kind".into(), text(&|r| r.kind.to_string())),
+            ("reference".into(), text(&|r| rows[self.groups[r.group].reference].id.clone())),
+            ("is_reference".into(), flags(&|i, r| self.groups[r.group].reference == i)),
+        ];
+        let mut settings: Vec<&String> = rows.iter().flat_map(|r| r.settings.keys()).collect();
         settings.sort();
         settings.dedup();
-        names.extend(settings.iter().map(|s| format!("setting_{s}")));
-        names.extend(
-            ["time_step", "wall_seconds", "total_wall_seconds", "particle_steps_per_second", "backend", "precision"].map(String::from),
-        );
-        names.extend(INDICATORS.iter().map(|s| s.to_string()));
-        names.extend(ERRORS.iter().map(|e| format!("error_{}", e.0)));
-        names.extend(ERRORS.iter().map(|e| format!("pareto_{}", e.0)));
-        names.push("warnings".into());
-        let rows = self
-            .rows
-            .iter()
-            .enumerate()
-            .map(|(i, r)| {
-                let g = &self.groups[r.group];
-                let num = |v: Option<&f64>| format!("{:e}", v.copied().unwrap_or(f64::NAN));
-                let mut v = vec![
-                    r.group.to_string(),
-                    r.id.clone(),
-                    r.kind.to_string(),
-                    self.rows[g.reference].id.clone(),
-                    (g.reference == i).to_string(),
-                ];
-                v.extend(settings.iter().map(|s| r.settings.get(*s).cloned().unwrap_or_default()));
-                v.push(num(r.data.cost.get("time_step")));
-                v.push(num(r.data.cost.get("wall_seconds")));
-                v.push(num(Some(&r.total_wall_seconds)));
-                v.push(num(r.data.cost.get("particle_steps_per_second")));
-                v.push(r.data.cost_text.get("backend").cloned().unwrap_or_default());
-                v.push(r.data.cost_text.get("precision").cloned().unwrap_or_default());
-                v.extend(INDICATORS.iter().map(|k| num(r.data.indicators.get(*k))));
-                v.extend(ERRORS.iter().map(|e| num(r.errors.get(e.0))));
-                v.extend(ERRORS.iter().map(|e| r.pareto.get(e.0).copied().unwrap_or(false).to_string()));
-                v.push(r.data.warnings.replace('\n', "; "));
-                v
-            })
-            .collect();
-        (names, rows)
+        for s in settings {
+            let values: Vec<Option<&Value>> = rows.iter().map(|r| r.settings.get(s)).collect();
+            let column = if values.iter().flatten().all(|v| v.number().is_some()) {
+                Column::Numbers(values.iter().map(|v| v.and_then(Value::number).unwrap_or(f64::NAN)).collect())
+            } else {
+                Column::Text(values.iter().map(|v| v.map(Value::plain).unwrap_or_default()).collect())
+            };
+            out.push((format!("setting_{s}"), column));
+        }
+        let cost = |k: &'static str| move |r: &Row| r.data.cost.get(k).copied();
+        let cost_text = |k: &'static str| move |r: &Row| r.data.cost_text.get(k).cloned().unwrap_or_default();
+        out.push(("time_step".into(), numbers(&cost("time_step"))));
+        out.push(("wall_seconds".into(), numbers(&cost("wall_seconds"))));
+        out.push(("total_wall_seconds".into(), numbers(&|r| Some(r.total_wall_seconds))));
+        out.push(("particle_steps_per_second".into(), numbers(&cost("particle_steps_per_second"))));
+        out.push(("backend".into(), text(&cost_text("backend"))));
+        out.push(("precision".into(), text(&cost_text("precision"))));
+        out.extend(INDICATORS.iter().map(|k| (k.to_string(), numbers(&|r| r.data.indicators.get(*k).copied()))));
+        out.extend(ERRORS.iter().map(|(e, _)| (format!("error_{e}"), numbers(&|r| r.errors.get(*e).copied()))));
+        out.extend(ERRORS.iter().map(|(e, _)| (format!("pareto_{e}"), flags(&|_, r| r.pareto.get(*e).copied().unwrap_or(false)))));
+        out.push(("warnings".into(), text(&|r| r.data.warnings.replace('\n', "; "))));
+        out
     }
 
     /// One line per finished job, with a header (values with a comma or quote are quoted).
     pub fn csv(&self) -> String {
-        let (names, rows) = self.columns();
+        let columns = self.columns();
         let quote = |s: &str| if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() };
-        let mut out = names.iter().map(|s| quote(s)).collect::<Vec<_>>().join(",") + "\n";
-        for r in rows {
-            out.push_str(&(r.iter().map(|s| quote(s)).collect::<Vec<_>>().join(",") + "\n"));
+        let line = |cells: Vec<String>| cells.iter().map(|s| quote(s)).collect::<Vec<_>>().join(",") + "\n";
+        let mut out = line(columns.iter().map(|c| c.0.clone()).collect());
+        for i in 0..self.rows.len() {
+            out.push_str(&line(columns.iter().map(|(_, c)| csv_cell(c, i)).collect()));
         }
         out
     }
 
-    /// `report.h5` in the store: one dataset per column (numbers as f64, the rest as strings).
+    /// `report.h5` in the store: [`Report::columns`] as they are.
     pub fn write_h5(&self, store: &Store) -> crate::store::Result<()> {
-        let (names, rows) = self.columns();
-        let text = |k: &str| matches!(k, "id" | "kind" | "reference" | "backend" | "precision" | "warnings");
-        let columns: Vec<(String, crate::store::Column)> = names
-            .iter()
-            .enumerate()
-            .map(|(c, k)| {
-                let values = rows.iter().map(|r| r[c].clone());
-                let col = if k == "is_reference" || k.starts_with("pareto_") {
-                    crate::store::Column::Flags(values.map(|v| v == "true").collect())
-                } else if text(k) {
-                    crate::store::Column::Text(values.collect())
-                } else {
-                    crate::store::Column::Numbers(values.map(|v| v.parse().unwrap_or(f64::NAN)).collect())
-                };
-                (k.clone(), col)
-            })
-            .collect();
-        store.write_report(&columns)
+        store.write_report(&self.columns())
+    }
+}
+
+/// Entry `i` of a column as the CSV writes it (numbers in exponent form, exact).
+fn csv_cell(column: &Column, i: usize) -> String {
+    match column {
+        Column::Numbers(v) => format!("{:e}", v[i]),
+        Column::Text(v) => v[i].clone(),
+        Column::Flags(v) => v[i].to_string(),
+        Column::Counts(v) => v[i].to_string(),
     }
 }
 

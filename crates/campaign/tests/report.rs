@@ -2,29 +2,21 @@
 //! finest is the reference; the error of the stress curve falls as the step falls, at the order of the
 //! integrator (velocity Verlet: 2 for the conservative forces; 1 once the dashpots act, since they see the
 //! half-step velocity, docs/accuracy.md); and the Pareto front marks exactly the members no other beats.
+//! All on the CPU backend.
 
 use rodpack_campaign::load::load;
 use rodpack_campaign::report::Report;
-use rodpack_campaign::run::{run, RunOptions};
-use rodpack_campaign::store::Store;
+use rodpack_campaign::run::run;
+use rodpack_campaign::store::{Column, Store};
+use rodpack_campaign::testing::{campaign_file, on_cpu};
 
 const STEPS: [f64; 4] = [0.02, 0.01, 0.005, 0.0025];
 
-/// `text` as a campaign file in a fresh folder of its own.
-fn campaign_file(tag: &str, text: &str) -> std::path::PathBuf {
-    let root = std::env::temp_dir().join(format!("rodpack-report-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
-    std::fs::create_dir_all(&root).unwrap();
-    let file = root.join("campaign.yaml");
-    std::fs::write(&file, text).unwrap();
-    file
-}
-
 /// A ramp at four time steps (samples at whole multiples of every step's strain increment, so every member
-/// samples the same strains), with the dashpots `c_n`, `c_t`.
-fn study(tag: &str, c_n: f64, c_t: f64) -> Report {
+/// samples the same strains), with the dashpots `c_n`, `c_t`; the report and the store.
+fn study(tag: &str, c_n: f64, c_t: f64) -> (Report, Store) {
     let file = campaign_file(
-        tag,
+        &format!("report-{tag}"),
         &format!(
             "name: study
 store: store
@@ -37,10 +29,11 @@ protocols:
         ),
     );
     let campaign = load(&file).unwrap();
-    let summary = run(&campaign, &RunOptions::default(), &|_| {}).unwrap();
+    let summary = run(&campaign, &on_cpu(), &|_| {}).unwrap();
     assert_eq!(summary.failed, 0);
     let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
-    Report::of_store(&jobs, &Store::open(&campaign.store()).unwrap())
+    let store = Store::open(&campaign.store()).unwrap();
+    (Report::of_store(&jobs, &store), store)
 }
 
 /// `p` with `e1 / e2 = (h1^p - h^p) / (h2^p - h^p)`: the order of an error `C (h^p - h_ref^p)` measured
@@ -99,19 +92,50 @@ fn check_pareto(report: &Report) {
     }
 }
 
+/// The settings keep their types from the job to the CSV and `report.h5`: the time steps as numbers, the
+/// precision as text (it once went through a string and came out as `NaN`, and as `"f64"` in quotes).
+fn check_typed_columns(report: &Report, store: &Store) {
+    let columns = report.columns();
+    let column = |name: &str| &columns.iter().find(|c| c.0 == name).unwrap_or_else(|| panic!("no column {name}")).1;
+    let ramps: Vec<usize> = (0..report.rows.len()).filter(|&i| report.rows[i].kind.to_string() == "ramp").collect();
+    let Column::Numbers(steps) = column("setting_time_step") else { panic!("setting_time_step is not numbers") };
+    let mut ramp_steps: Vec<f64> = ramps.iter().map(|&i| steps[i]).collect();
+    ramp_steps.sort_by(|a, b| b.total_cmp(a));
+    assert_eq!(ramp_steps, STEPS);
+    assert_eq!(column("setting_precision"), &Column::Text(vec!["f64".to_string(); report.rows.len()]));
+    assert!(matches!(column("group"), Column::Counts(_)));
+    // the CSV: the precision bare, the group a whole number
+    let csv = report.csv();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for line in csv.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells[at("setting_precision")], "f64", "{line}");
+        assert!(cells[at("group")].parse::<u64>().is_ok(), "{line}");
+    }
+    // report.h5, as h5py would read it
+    report.write_h5(store).unwrap();
+    let f = hdf5::File::open(store.root.join("report.h5")).unwrap();
+    let precision: Vec<hdf5::types::VarLenUnicode> = f.dataset("setting_precision").unwrap().read_raw().unwrap();
+    assert!(precision.iter().all(|p| p.as_str() == "f64"), "{precision:?}");
+    let stored: Vec<f64> = f.dataset("setting_time_step").unwrap().read_raw().unwrap();
+    assert_eq!(stored.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), steps.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+}
+
 #[test]
 fn undamped_study_errors_fall_at_second_order_and_the_front_is_right() {
-    let report = study("undamped", 0.0, 0.0);
+    let (report, store) = study("undamped", 0.0, 0.0);
     check_order(&curve_errors(&report), 2.0);
     check_pareto(&report);
     let csv = report.csv();
     assert_eq!(csv.lines().count(), 1 + report.rows.len());
     assert!(csv.lines().next().unwrap().contains("error_stress_curve"));
+    check_typed_columns(&report, &store);
 }
 
 #[test]
 fn damped_study_errors_fall_at_first_order() {
-    let report = study("damped", 0.5, 0.05);
+    let (report, _) = study("damped", 0.5, 0.05);
     check_order(&curve_errors(&report), 1.0);
     check_pareto(&report);
 }
@@ -121,7 +145,7 @@ fn damped_study_errors_fall_at_first_order() {
 #[test]
 fn a_job_past_a_bound_is_done_with_a_warning_in_its_log_and_its_file() {
     let file = campaign_file(
-        "warn",
+        "report-warn",
         "name: dense
 store: store
 packing: { n: 150, alpha: 1.0, phi: 0.85, seed: 1, fire_tolerance: 1.0e-6 }
@@ -132,7 +156,7 @@ protocols:
     );
     let campaign = load(&file).unwrap();
     let lines = std::sync::Mutex::new(Vec::new());
-    let summary = run(&campaign, &RunOptions::default(), &|l| lines.lock().unwrap().push(l.to_string())).unwrap();
+    let summary = run(&campaign, &on_cpu(), &|l| lines.lock().unwrap().push(l.to_string())).unwrap();
     assert_eq!((summary.done, summary.failed), (2, 0));
     let lines = lines.into_inner().unwrap();
     let warned: Vec<&String> = lines.iter().filter(|l| l.starts_with("ramp ") && l.contains("warning: largest overlap")).collect();

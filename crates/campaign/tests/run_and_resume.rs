@@ -1,9 +1,11 @@
-//! Running a tiny campaign into a store: every job done, a second run does nothing, and a ramp stopped
-//! after a checkpoint and resumed ends with exactly the series of an uninterrupted run.
+//! Running a tiny campaign into a store on the CPU backend: every job done, a second run does nothing,
+//! and a ramp stopped after a checkpoint and resumed ends with exactly the series of an uninterrupted run.
 
 use rodpack_campaign::load::load;
-use rodpack_campaign::run::{run, status, RunOptions};
+use rodpack_campaign::run::{run, RunOptions};
+use rodpack_campaign::status::status;
 use rodpack_campaign::store::Status;
+use rodpack_campaign::testing::{campaign_file, on_cpu};
 use std::path::{Path, PathBuf};
 
 const TINY: &str = "
@@ -16,13 +18,8 @@ protocols:
   - { kind: quasistatic, strain_step: 1.0e-4, final_strain: 3.0e-4 }
 ";
 
-fn campaign_in(dir: &str) -> PathBuf {
-    let root = std::env::temp_dir().join(format!("rodpack-test-{dir}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
-    std::fs::create_dir_all(&root).unwrap();
-    let file = root.join("tiny.yaml");
-    std::fs::write(&file, TINY).unwrap();
-    file
+fn campaign_in(tag: &str) -> PathBuf {
+    campaign_file(&format!("run-{tag}"), TINY)
 }
 
 fn series(store: &Path, id: &str, name: &str) -> Vec<f64> {
@@ -30,14 +27,19 @@ fn series(store: &Path, id: &str, name: &str) -> Vec<f64> {
     f.dataset(&format!("series/{name}")).unwrap().read_raw::<f64>().unwrap()
 }
 
+/// Whether two series are the same, length and every bit.
+fn identical(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 #[test]
 fn a_campaign_runs_once_and_a_second_run_does_nothing() {
     let file = campaign_in("once");
     let c = load(&file).unwrap();
-    let first = run(&c, &RunOptions::default(), &|_| {}).unwrap();
+    let first = run(&c, &on_cpu(), &|_| {}).unwrap();
     assert_eq!((first.done, first.failed, first.skipped), (4, 0, 0));
     assert!(status(&c).unwrap().iter().all(|(_, s, _)| *s == Status::Done));
-    let second = run(&c, &RunOptions::default(), &|_| {}).unwrap();
+    let second = run(&c, &on_cpu(), &|_| {}).unwrap();
     assert_eq!((second.done, second.skipped), (0, 4));
     assert!(c.store().join("campaign.h5").exists());
     // no temporary generation is left behind
@@ -55,7 +57,7 @@ fn a_campaign_runs_once_and_a_second_run_does_nothing() {
 fn a_claim_left_on_a_finished_job_does_not_make_it_running() {
     let file = campaign_in("left-claim");
     let c = load(&file).unwrap();
-    run(&c, &RunOptions::default(), &|_| {}).unwrap();
+    run(&c, &on_cpu(), &|_| {}).unwrap();
     let (job, _, _) = status(&c).unwrap().into_iter().next().unwrap();
     let claim = c.store().join("jobs").join(format!("{}.claim", job.id));
     // a dead holder on this host: no process has pid 4e9
@@ -67,7 +69,7 @@ fn a_claim_left_on_a_finished_job_does_not_make_it_running() {
     std::fs::write(&claim, format!("{host} {} 1 0\n", std::process::id())).unwrap();
     assert!(status(&c).unwrap().iter().all(|(_, s, _)| *s == Status::Done));
     std::fs::write(&claim, format!("{host} 4000000000 1 1\n")).unwrap();
-    let second = run(&c, &RunOptions::default(), &|_| {}).unwrap();
+    let second = run(&c, &on_cpu(), &|_| {}).unwrap();
     assert_eq!(second.skipped, 4);
     assert!(!claim.exists(), "the stale claim of a finished job should be removed");
 }
@@ -75,36 +77,42 @@ fn a_claim_left_on_a_finished_job_does_not_make_it_running() {
 #[test]
 fn two_workers_give_the_same_results_as_one() {
     let one = load(&campaign_in("one-worker")).unwrap();
-    run(&one, &RunOptions { workers: 1, threads: 2, ..Default::default() }, &|_| {}).unwrap();
+    run(&one, &RunOptions { workers: 1, threads: 2, ..on_cpu() }, &|_| {}).unwrap();
     let two = load(&campaign_in("two-workers")).unwrap();
-    let s = run(&two, &RunOptions { workers: 2, threads: 2, ..Default::default() }, &|_| {}).unwrap();
+    let s = run(&two, &RunOptions { workers: 2, threads: 2, ..on_cpu() }, &|_| {}).unwrap();
     assert_eq!((s.done, s.failed), (4, 0));
+    let mut compared = 0;
     for (job, status, _) in status(&one).unwrap() {
         assert_eq!(status, Status::Done);
-        if job.kind == rodpack_campaign::jobs::JobKind::Ramp {
-            let (a, b) = (series(&one.store(), &job.id, "shear_stress"), series(&two.store(), &job.id, "shear_stress"));
-            assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "results do not depend on the workers");
+        if job.kind != rodpack_campaign::jobs::JobKind::Packing {
+            for name in ["shear_stress", "strain", "energy_balance_residual"] {
+                let (a, b) = (series(&one.store(), &job.id, name), series(&two.store(), &job.id, name));
+                assert!(a.len() >= 3, "{name} of {} has {} samples", job.id, a.len());
+                assert!(identical(&a, &b), "{name} of {} depends on the workers", job.id);
+            }
+            compared += 1;
         }
     }
+    assert_eq!(compared, 3, "two ramps and a quasistatic run");
 }
 
 #[test]
 fn an_interrupted_ramp_resumes_to_the_same_series() {
     let whole = load(&campaign_in("whole")).unwrap();
-    run(&whole, &RunOptions::default(), &|_| {}).unwrap();
+    run(&whole, &on_cpu(), &|_| {}).unwrap();
 
     let parts = load(&campaign_in("parts")).unwrap();
-    let stopped = run(&parts, &RunOptions { stop_after_samples: Some(4), checkpoint_seconds: 1e9, ..Default::default() }, &|_| {}).unwrap();
+    let stopped = run(&parts, &RunOptions { stop_after_samples: Some(4), checkpoint_seconds: 1e9, ..on_cpu() }, &|_| {}).unwrap();
     assert!(stopped.interrupted);
     let running: Vec<_> = status(&parts).unwrap().into_iter().filter(|(_, s, _)| *s == Status::Running).collect();
     assert_eq!(running.len(), 1, "one ramp holds a checkpoint");
-    let resumed = run(&parts, &RunOptions::default(), &|_| {}).unwrap();
+    let resumed = run(&parts, &on_cpu(), &|_| {}).unwrap();
     assert!(!resumed.interrupted && resumed.failed == 0);
     let id = &running[0].0.id;
     for name in ["shear_stress", "strain", "energy_balance_residual", "sliding_contacts"] {
         let (a, b) = (series(&whole.store(), id, name), series(&parts.store(), id, name));
-        assert_eq!(a.len(), b.len());
-        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{name} differs after resume");
+        assert!(a.len() > 4, "{name} has {} samples: the ramp was not stopped part way", a.len());
+        assert!(identical(&a, &b), "{name} differs after resume");
     }
 }
 
@@ -119,8 +127,11 @@ fn shards_keep_a_packing_with_its_jobs_and_cover_every_job_once() {
             assert_eq!(by_id[p.as_str()], *s, "a shear job shares its packing's shard");
         }
     }
-    assert_eq!(shard.iter().filter(|s| **s == 0).count() + shard.iter().filter(|s| **s == 1).count(), jobs.len());
-    assert!(shard.contains(&0) && shard.contains(&1));
+    assert_eq!(shard.len(), jobs.len());
+    assert!(shard.iter().all(|s| *s < 2), "{shard:?}");
+    // three packings dealt round-robin: two in shard 0, one in shard 1, each with its two ramps
+    assert_eq!(shard.iter().filter(|s| **s == 0).count(), 2 * 3);
+    assert_eq!(shard.iter().filter(|s| **s == 1).count(), 3);
 }
 
 #[test]
@@ -136,13 +147,13 @@ fn a_live_claim_is_left_alone_and_a_stale_one_is_taken_over() {
     // a live holder: this very process
     std::fs::write(dir.join(format!("{}.claim", packing.id)), format!("{host} {} {now}\n", std::process::id())).unwrap();
     let log = std::sync::Mutex::new(Vec::new());
-    let s = run(&c, &RunOptions::default(), &|l| log.lock().unwrap().push(l.to_string())).unwrap();
+    let s = run(&c, &on_cpu(), &|l| log.lock().unwrap().push(l.to_string())).unwrap();
     assert!(s.busy >= 1, "{log:?}");
     assert!(status(&c).unwrap().iter().any(|(j, st, d)| j.id == packing.id && *st == Status::Running && d.contains("claimed by")));
     // a dead holder on this host: taken over, and said so
     std::fs::write(dir.join(format!("{}.claim", packing.id)), format!("{host} 4000000000 {now}\n")).unwrap();
     let log = std::sync::Mutex::new(Vec::new());
-    let s = run(&c, &RunOptions::default(), &|l| log.lock().unwrap().push(l.to_string())).unwrap();
+    let s = run(&c, &on_cpu(), &|l| log.lock().unwrap().push(l.to_string())).unwrap();
     assert_eq!(s.failed, 0);
     let log = log.into_inner().unwrap();
     assert!(log.iter().any(|l| l.contains("taking over the stale claim")), "{log:?}");

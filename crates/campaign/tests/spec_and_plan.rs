@@ -88,3 +88,62 @@ fn the_checked_in_schema_is_up_to_date() {
         "schemas/campaign.schema.json is stale: run `cargo run -p rodpack -- campaign schema > schemas/campaign.schema.json`"
     );
 }
+
+/// A grid with every kind of job and every time-step rule.
+const EVERY_KIND: &str = "name: g
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2], fire_tolerance: [1.0e-8, 1.0e-7] }
+law: { mu: [0.1, inf] }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.003, time_step_over_default: [1.0, 0.5], sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 5 } }
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.002, time_step: 0.01 }
+  - { kind: oscillate, amplitude: 1.0e-3, strain_rate: 1.0e-3, cycles: 1, samples_per_cycle: 8 }
+  - { kind: quasistatic, strain_step: 1.0e-4, final_strain: 3.0e-4 }
+";
+
+/// Ids and canonical texts are what existing stores hold (written down from stores made before the job
+/// parameters were typed): changing how a job is described must not rename it.
+#[test]
+fn ids_and_canonical_texts_are_those_of_existing_stores() {
+    let jobs = expand(&parse("g.yaml", EVERY_KIND).unwrap());
+    assert_eq!(jobs.len(), 40);
+    let find = |id: &str| jobs.iter().find(|j| j.id == id).unwrap_or_else(|| panic!("no job {id}"));
+    assert_eq!(
+        find("89ae1364f4802bcd").canonical,
+        "kind=packing\nalpha=1.0\nfire_tolerance=1e-8\nn=150\nphi=0.76\nprecision=\"f64\"\nseed=1\n"
+    );
+    assert_eq!(
+        find("53f2299b8040cd50").canonical,
+        "kind=ramp\nc_n=0.5\nc_t=0.05\nfinal_strain=0.003\nk_n=1.0\nk_t=0.2857142857142857\nlinear=5\nmu=0.1\n\
+         packing=\"89ae1364f4802bcd\"\nper_decade=3\nprecision=\"f64\"\nsmallest_strain=1e-5\nstrain_rate=0.001\n\
+         time_step_over_default=0.5\n"
+    );
+    for (id, kind) in [
+        ("5b110a36fa767c6e", JobKind::Packing),
+        ("860ddd1eca0be71e", JobKind::Ramp),
+        ("cd8c08b00463b525", JobKind::Oscillate),
+        ("0ffe682e73d02e56", JobKind::Quasistatic),
+    ] {
+        assert_eq!(find(id).kind, kind);
+    }
+    // every job's parameters make a spec of its kind
+    for j in &jobs {
+        j.spec().unwrap_or_else(|e| panic!("{e}"));
+    }
+}
+
+/// The plan's step estimates, as the string-keyed estimator gave them for the same grid: FIRE assumed for
+/// packings, ramps at their default step and at half of it (153, 305) and at a fixed step (200),
+/// oscillations (320), quasistatic strain steps (3 of 2000 FIRE iterations).
+#[test]
+fn the_plan_estimates_the_steps_it_did() {
+    let jobs = expand(&parse("g.yaml", EVERY_KIND).unwrap());
+    let plan = rodpack_campaign::plan::plan(&jobs, 1e6, &Default::default());
+    let steps: Vec<u64> = plan.jobs.iter().map(|j| j.estimated_steps).collect();
+    let mut expected = vec![20_000; 4];
+    expected.extend([153, 305].repeat(8));
+    expected.extend([200; 8]);
+    expected.extend([320; 8]);
+    expected.extend([6000; 4]);
+    assert_eq!(steps, expected);
+    assert!(plan.jobs.iter().all(|j| j.particles == 150));
+}

@@ -266,7 +266,7 @@ fn run() -> Result<()> {
         Command::Campaign(CampaignCommand::Status { file, json, store }) => {
             let mut campaign = rodpack_campaign::load::load(&file)?;
             campaign.store_override = store;
-            let rows = rodpack_campaign::run::status(&campaign)?;
+            let rows = rodpack_campaign::status::status(&campaign)?;
             if json {
                 let v: Vec<_> = rows
                     .iter()
@@ -404,7 +404,7 @@ fn campaign_plan(file: &std::path::Path, json: bool, store: Option<std::path::Pa
     let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
     // statuses only where a store exists: plan computes and creates nothing
     let statuses = if campaign.store().join("jobs").exists() {
-        rodpack_campaign::run::status(&campaign)?.into_iter().map(|(j, s, _)| (j.id, s.as_str().to_string())).collect()
+        rodpack_campaign::status::status(&campaign)?.into_iter().map(|(j, s, _)| (j.id, s.as_str().to_string())).collect()
     } else {
         Default::default()
     };
@@ -486,7 +486,7 @@ fn campaign_report(file: &std::path::Path, store: Option<std::path::PathBuf>, no
     let csv = root.join("report.csv");
     std::fs::write(&csv, report.csv()).with_context(|| format!("writing {}", csv.display()))?;
     report.write_h5(&st)?;
-    rodpack_campaign::run::write_index(&campaign, &st, &jobs)?;
+    st.rewrite_index(&campaign.spec.name, &campaign.text, &jobs)?;
     println!("\ntable as CSV: {}", csv.display());
     println!("the same numbers in {} (group `report`)", root.join("campaign.h5").display());
     let png = root.join("report.png");

@@ -17,12 +17,7 @@ protocols:
 ";
 
 fn setup(tag: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("rodpack-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("c.yaml");
-    std::fs::write(&file, text).unwrap();
-    file
+    rodpack_campaign::testing::campaign_file(&format!("cli-{tag}"), text)
 }
 
 fn rodpack(args: &[&str]) -> Output {
@@ -148,7 +143,7 @@ fn bad_input_gets_a_clear_message_and_leaves_finished_jobs_alone() {
         assert!(!err.contains("panicked"), "{err}");
     };
     let malformed = setup("malformed", "name: x\npacking: { n: 150, alpha: [1.0\n");
-    expect_error(&["campaign", "plan", malformed.to_str().unwrap()], "c.yaml:");
+    expect_error(&["campaign", "plan", malformed.to_str().unwrap()], "campaign.yaml:");
     let negative = setup("negative", &SMALL.replace("mu: [0.1, inf]", "mu: [-0.1, inf]"));
     expect_error(&["campaign", "run", negative.to_str().unwrap()], "mu: -0.1 must be non-negative");
     let impossible = setup("impossible", &SMALL.replace("phi: 0.76", "phi: 1.5"));

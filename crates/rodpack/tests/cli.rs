@@ -48,16 +48,11 @@ fn output_into_a_closed_pipe_ends_quietly() {
 
 #[test]
 fn ctrl_c_keeps_a_checkpoint_and_the_next_run_finishes_the_job() {
-    let dir = std::env::temp_dir().join(format!("rodpack-cli-ctrlc-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("c.yaml");
-    std::fs::write(
-        &file,
+    let file = rodpack_campaign::testing::campaign_file(
+        "cli-ctrlc",
         "name: c\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }\nlaw: { mu: 0.1 }\n\
          protocols:\n  - { kind: ramp, strain_rate: 1.0e-5, final_strain: 0.006, sampling: { smallest_strain: 1.0e-6, per_decade: 4, linear: 200 } }\n",
-    )
-    .unwrap();
+    );
     let exe = env!("CARGO_BIN_EXE_rodpack");
     let child =
         Command::new(exe).args(["campaign", "run", file.to_str().unwrap()]).env("RUST_LOG", "warn").stderr(Stdio::piped()).spawn().unwrap();

@@ -64,11 +64,8 @@ fn a_campaign_runs_on_the_gpu_with_the_cpu_results() {
     if !rodpack_engine::gpu::adapter_for_test("a_campaign_runs_on_the_gpu_with_the_cpu_results") {
         return;
     }
-    let dir = std::env::temp_dir().join(format!("rodpack-gpu-campaign-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("c.yaml");
-    std::fs::write(&file, CAMPAIGN).unwrap();
+    let file = rodpack_campaign::testing::campaign_file("gpu-campaign", CAMPAIGN);
+    let dir = file.parent().unwrap();
     let f = file.to_str().unwrap();
     let plan: serde_json::Value = serde_json::from_str(&ok(rodpack(&["campaign", "plan", f, "--json"]))).unwrap();
     let packing = plan["jobs"].as_array().unwrap().iter().find(|j| j["kind"] == "packing").unwrap()["id"].as_str().unwrap().to_string();

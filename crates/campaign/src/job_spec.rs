@@ -1,0 +1,215 @@
+//! What a job computes, as the protocols' own specs: parsed once from the job's `key=value` parameters
+//! (which stay its identity: [`crate::jobs`] makes the id and the canonical text from them), so the runner
+//! and the plan read typed fields, and a job whose parameters do not fit its kind is refused with the key.
+
+use crate::jobs::{Job, JobKind, Value};
+use rodpack_engine::contact::ContactParameters;
+use rodpack_engine::fire::FireOptions;
+use rodpack_protocols::oscillate::OscillateSpec;
+use rodpack_protocols::prepare::PrepareSpec;
+use rodpack_protocols::quasistatic::QuasistaticSpec;
+use rodpack_protocols::ramp::RampSpec;
+use rodpack_protocols::sampling::StrainSampling;
+
+/// A job's protocol and its settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JobSpec {
+    /// A random packing relaxed by FIRE (`fire` holds the job's tolerance).
+    Packing(PrepareSpec),
+    /// A ramp; its `time_step` is `None` here and is settled when it starts, by `time_step` (its default
+    /// step and stability limit depend on the packing's contacts, which only the backend knows).
+    Ramp {
+        spec: RampSpec,
+        time_step: Option<TimeStepRule>,
+    },
+    Oscillate(OscillateSpec),
+    Quasistatic(QuasistaticSpec),
+}
+
+/// The fixed time step a ramp asks for (none: the law's default step).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TimeStepRule {
+    /// `time_step`.
+    Fixed(f64),
+    /// `time_step_over_default`: a fraction of the law's default step.
+    OverDefault(f64),
+    /// `time_step_over_limit`: a fraction of the stability limit (of the contact network in the runner,
+    /// of two bodies in the plan).
+    OverLimit(f64),
+}
+
+impl TimeStepRule {
+    pub fn step(self, default: f64, limit: f64) -> f64 {
+        match self {
+            TimeStepRule::Fixed(dt) => dt,
+            TimeStepRule::OverDefault(f) => f * default,
+            TimeStepRule::OverLimit(f) => f * limit,
+        }
+    }
+}
+
+/// A job whose parameters do not make a spec of its kind (a store written by another version, or a
+/// grid key the parser does not know yet).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{kind} {id}: parameter `{key}` {problem}; rerun `rodpack campaign plan` with this version to see the jobs it makes")]
+pub struct JobSpecError {
+    pub id: String,
+    pub kind: JobKind,
+    pub key: String,
+    pub problem: String,
+}
+
+/// Typed reads of a job's parameters.
+struct Parameters<'a>(&'a Job);
+
+impl Parameters<'_> {
+    fn error(&self, key: &str, problem: impl Into<String>) -> JobSpecError {
+        JobSpecError { id: self.0.id.clone(), kind: self.0.kind, key: key.to_string(), problem: problem.into() }
+    }
+
+    fn optional_real(&self, key: &str) -> Result<Option<f64>, JobSpecError> {
+        match self.0.parameters.get(key) {
+            None => Ok(None),
+            Some(v) => v.number().map(Some).ok_or_else(|| self.error(key, format!("= {v} is text, not a number"))),
+        }
+    }
+
+    fn real(&self, key: &str) -> Result<f64, JobSpecError> {
+        self.optional_real(key)?.ok_or_else(|| self.error(key, format!("is missing (a {} job needs it)", self.0.kind)))
+    }
+
+    fn optional_whole<T: TryFrom<u64>>(&self, key: &str) -> Result<Option<T>, JobSpecError> {
+        match self.0.parameters.get(key) {
+            None => Ok(None),
+            Some(Value::Int(v)) => T::try_from(*v).map(Some).map_err(|_| self.error(key, format!("= {v} is too large"))),
+            Some(other) => Err(self.error(key, format!("= {other} is not a whole number"))),
+        }
+    }
+
+    fn whole<T: TryFrom<u64>>(&self, key: &str) -> Result<T, JobSpecError> {
+        self.optional_whole(key)?.ok_or_else(|| self.error(key, format!("is missing (a {} job needs it)", self.0.kind)))
+    }
+
+    /// The frictional law of a shear job (every coefficient is a parameter of its own).
+    fn law(&self) -> Result<ContactParameters, JobSpecError> {
+        Ok(ContactParameters {
+            k_n: self.real("k_n")?,
+            k_t: self.real("k_t")?,
+            c_n: self.real("c_n")?,
+            c_t: self.real("c_t")?,
+            mu: self.real("mu")?,
+        })
+    }
+
+    fn fire(&self) -> Result<FireOptions, JobSpecError> {
+        Ok(FireOptions { force_tolerance: self.real("fire_tolerance")?, ..Default::default() })
+    }
+
+    /// A ramp's sampling: all three keys or none (the protocol's default).
+    fn sampling(&self) -> Result<Option<StrainSampling>, JobSpecError> {
+        let (s, p, l) = (self.optional_real("smallest_strain")?, self.optional_whole("per_decade")?, self.optional_whole("linear")?);
+        match (s, p, l) {
+            (Some(smallest_strain), Some(per_decade), Some(linear)) => Ok(Some(StrainSampling { smallest_strain, per_decade, linear })),
+            (None, None, None) => Ok(None),
+            _ => Err(self.error("smallest_strain", "comes without all of smallest_strain, per_decade and linear")),
+        }
+    }
+
+    fn time_step(&self) -> Result<Option<TimeStepRule>, JobSpecError> {
+        let rules = [
+            self.optional_real("time_step")?.map(TimeStepRule::Fixed),
+            self.optional_real("time_step_over_default")?.map(TimeStepRule::OverDefault),
+            self.optional_real("time_step_over_limit")?.map(TimeStepRule::OverLimit),
+        ];
+        let mut given = rules.into_iter().flatten();
+        let first = given.next();
+        if given.next().is_some() {
+            return Err(self.error("time_step", "is given more than once (time_step, time_step_over_default, time_step_over_limit)"));
+        }
+        Ok(first)
+    }
+}
+
+impl JobSpec {
+    /// The spec of `job`, or the parameter that is missing or of the wrong type.
+    pub fn of(job: &Job) -> Result<JobSpec, JobSpecError> {
+        let p = Parameters(job);
+        Ok(match job.kind {
+            JobKind::Packing => JobSpec::Packing(PrepareSpec {
+                fire: p.fire()?,
+                ..PrepareSpec::new(p.whole("n")?, p.real("alpha")?, p.real("phi")?, p.whole("seed")?)
+            }),
+            JobKind::Ramp => {
+                let spec = RampSpec::new(p.law()?, p.real("strain_rate")?, p.real("final_strain")?);
+                JobSpec::Ramp { spec: RampSpec { sampling: p.sampling()?.unwrap_or(spec.sampling), ..spec }, time_step: p.time_step()? }
+            }
+            JobKind::Oscillate => JobSpec::Oscillate(OscillateSpec {
+                law: p.law()?,
+                amplitude: p.real("amplitude")?,
+                strain_rate: p.real("strain_rate")?,
+                omega: p.optional_real("omega")?,
+                cycles: p.whole("cycles")?,
+                samples_per_cycle: p.whole("samples_per_cycle")?,
+                time_step: None,
+            }),
+            JobKind::Quasistatic => JobSpec::Quasistatic(QuasistaticSpec {
+                strain_step: p.real("strain_step")?,
+                final_strain: p.real("final_strain")?,
+                fire: p.fire()?,
+                modulus_window: None,
+            }),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+
+    fn ramp(extra: &[(&str, Value)]) -> Job {
+        let text = "name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1 }\nlaw: { mu: 0.5 }\nprotocols:\n  - { kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }\n";
+        let mut job = crate::jobs::expand(&crate::load::parse("t.yaml", text).unwrap()).pop().unwrap();
+        job.parameters.extend(extra.iter().map(|(k, v)| (k.to_string(), v.clone())));
+        job
+    }
+
+    #[test]
+    fn a_ramp_reads_its_law_rate_and_default_sampling() {
+        let JobSpec::Ramp { spec, time_step } = ramp(&[]).spec().unwrap() else { panic!("not a ramp") };
+        assert_eq!((spec.strain_rate, spec.final_strain, spec.law.mu, spec.law.k_n), (1e-3, 0.01, 0.5, 1.0));
+        assert_eq!(spec.sampling, StrainSampling::default());
+        assert_eq!((spec.time_step, time_step), (None, None));
+        let with = ramp(&[("time_step_over_limit", Value::Real(0.9))]);
+        let JobSpec::Ramp { time_step: Some(rule), .. } = with.spec().unwrap() else { panic!("no rule") };
+        assert_eq!(rule, TimeStepRule::OverLimit(0.9));
+        assert_eq!(rule.step(1.0, 0.5), 0.45);
+    }
+
+    #[test]
+    fn a_missing_or_mistyped_parameter_is_named() {
+        let mut job = ramp(&[]);
+        job.parameters.remove("strain_rate");
+        let e = job.spec().unwrap_err();
+        assert_eq!(e.key, "strain_rate");
+        assert!(e.to_string().contains(&format!("ramp {}: parameter `strain_rate` is missing", job.id)), "{e}");
+        let e = ramp(&[("per_decade", Value::Int(3))]).spec().unwrap_err();
+        assert!(e.problem.contains("without all of"), "{e}");
+        let e = ramp(&[("time_step", Value::Real(0.01)), ("time_step_over_default", Value::Real(0.5))]).spec().unwrap_err();
+        assert_eq!(e.key, "time_step");
+        let e = ramp(&[("mu", Value::Text("lots".into()))]).spec().unwrap_err();
+        assert!(e.problem.contains("is text, not a number"), "{e}");
+    }
+
+    #[test]
+    fn whole_numbers_are_read_exactly() {
+        let job = Job { parameters: BTreeMap::new(), ..ramp(&[]) };
+        let p = Parameters(&job);
+        assert!(p.whole::<u32>("cycles").is_err());
+        // a seed above 2^53 is not rounded through f64
+        let big = Job { parameters: BTreeMap::from([("seed".to_string(), Value::Int((1 << 53) + 1))]), ..job.clone() };
+        assert_eq!(Parameters(&big).whole::<u64>("seed").unwrap(), (1 << 53) + 1);
+        let wide = Job { parameters: BTreeMap::from([("cycles".to_string(), Value::Int(1 << 40))]), ..job };
+        assert!(Parameters(&wide).whole::<u32>("cycles").unwrap_err().problem.contains("too large"));
+    }
+}

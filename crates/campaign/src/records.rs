@@ -1,0 +1,171 @@
+//! What a finished (or checkpointed) run leaves in its job file: the protocol's results as a
+//! [`JobRecord`] (headline numbers, the observables as series, cost and indicators), and the engine state
+//! saved in a packing or a checkpoint, read back when a shear job starts or resumes.
+
+use crate::store::{JobRecord, Series, Status, Store};
+use rodpack_engine::observables::Observables;
+use rodpack_engine::state::SystemState;
+use rodpack_protocols::oscillate::{CycleResult, OscillateResult};
+use rodpack_protocols::prepare::PrepareResult;
+use rodpack_protocols::quasistatic::QuasistaticResult;
+use rodpack_protocols::ramp::RampResult;
+use rodpack_protocols::record::{Cost, ErrorIndicators};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// A finished job's record: `results` and `series`, with the cost and the indicators of the run.
+fn done(results: BTreeMap<String, f64>, series: BTreeMap<String, Series>, cost: &Cost, ind: &ErrorIndicators) -> JobRecord {
+    let mut rec = JobRecord { status: Some(Status::Done), results, series, ..Default::default() };
+    rec.cost.insert("wall_seconds".into(), cost.wall_seconds);
+    rec.cost.insert("steps".into(), cost.steps as f64);
+    rec.cost.insert("particle_steps_per_second".into(), cost.particle_steps_per_second);
+    rec.cost.insert("threads".into(), cost.threads as f64);
+    rec.cost.insert("time_step".into(), cost.time_step);
+    rec.cost_text.insert("backend".into(), cost.backend.clone());
+    rec.cost_text.insert("device".into(), cost.device.clone());
+    rec.cost_text.insert("precision".into(), cost.precision.clone());
+    rec.indicators.insert("energy_balance_relative".into(), ind.energy_balance_relative);
+    rec.indicators.insert("max_overlap_ratio".into(), ind.max_overlap_ratio);
+    rec.indicators.insert("time_step_over_limit".into(), ind.time_step_over_limit);
+    rec.indicators.insert("fire_residual".into(), ind.fire_residual.unwrap_or(f64::NAN));
+    rec.indicators.insert("momentum_per_particle".into(), ind.momentum_per_particle);
+    rec.warnings = ind.warnings();
+    rec
+}
+
+/// A job that failed, with why.
+pub fn failed(diagnosis: String) -> JobRecord {
+    JobRecord { status: Some(Status::Failed), diagnosis, ..Default::default() }
+}
+
+fn flag(b: bool) -> f64 {
+    if b {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// The observables of MODEL.md as one series each.
+pub fn series(samples: &[Observables]) -> BTreeMap<String, Series> {
+    let mut out = BTreeMap::new();
+    let mut add = |name: &str, units: &'static str, description: &'static str, f: &dyn Fn(&Observables) -> f64| {
+        out.insert(name.to_string(), Series { values: samples.iter().map(f).collect(), units, description });
+    };
+    add("time", "sqrt(m/k_n)", "time since the start of the run", &|o| o.time);
+    add("strain", "1", "shear strain gamma", &|o| o.strain);
+    add("shear_stress", "k_n/d", "sigma = -P_xy, contact part", &|o| o.shear_stress);
+    add("shear_stress_normal", "k_n/d", "sigma from the normal forces", &|o| o.shear_stress_normal);
+    add("shear_stress_tangential", "k_n/d", "sigma from the tangential forces", &|o| o.shear_stress_tangential);
+    add("shear_stress_side", "k_n/d", "sigma from side contacts", &|o| o.shear_stress_side);
+    add("shear_stress_end", "k_n/d", "sigma from end contacts", &|o| o.shear_stress_end);
+    add("pressure", "k_n/d", "tr(P)/3, contact part", &|o| o.pressure);
+    add("contact_number", "1", "z = 2 N_c / N", &|o| o.contact_number);
+    add("end_contact_fraction", "1", "fraction of end contacts", &|o| o.end_contact_fraction);
+    add("sliding_contacts", "1", "contacts at the Coulomb limit", &|o| o.sliding_contacts as f64);
+    add("spring_mean_square", "d^2", "<xi.xi> over contacts", &|o| o.spring_mean_square);
+    add("overlap_mean_square", "d^2", "<delta^2> over contacts", &|o| o.overlap_mean_square);
+    add("reference_overlap_change_mean_square", "d^2", "<(delta - delta_0)^2> over the initial contacts", &|o| {
+        o.reference_overlap_change_mean_square
+    });
+    add("nonaffine_y_mean_square", "d^2", "(1/N) sum (Y_i - Y_i(0))^2", &|o| o.nonaffine_y_mean_square);
+    add("energy_normal", "k_n d^2", "E_n", &|o| o.energies.normal);
+    add("energy_tangential", "k_n d^2", "E_t", &|o| o.energies.tangential);
+    add("energy_kinetic", "k_n d^2", "translational plus rotational kinetic energy", &|o| o.energies.kinetic());
+    add("work", "k_n d^2", "W = V int sigma dgamma", &|o| o.energies.work);
+    add("viscous_dissipation", "k_n d^2", "int sum (c_n v_n^2 + c_t v_t^2) dt", &|o| o.energies.viscous_dissipation);
+    add("coulomb_dissipation", "k_n d^2", "spring energy removed by sliding", &|o| o.energies.coulomb_dissipation);
+    add("energy_balance_residual", "k_n d^2", "W - dE_pot - dE_kin - D_visc - D_coulomb", &|o| o.energies.balance_residual);
+    out
+}
+
+/// A relaxed packing: its headline numbers, its arrays for analysts, and its state for the shear jobs.
+pub fn packing(r: &PrepareResult) -> JobRecord {
+    let results = BTreeMap::from([
+        ("energy".to_string(), r.energy),
+        ("pressure".to_string(), r.pressure),
+        ("contact_number".to_string(), r.contact_number),
+        ("contact_number_without_rattlers".to_string(), r.contact_number_without_rattlers),
+        ("end_contact_fraction".to_string(), r.end_contact_fraction),
+        ("rattlers".to_string(), r.rattlers as f64),
+        ("jammed".to_string(), flag(r.jammed)),
+        ("fire_converged".to_string(), flag(r.fire.converged)),
+    ]);
+    let mut rec = done(results, BTreeMap::new(), &r.cost, &r.indicators);
+    let c = &r.state.configuration;
+    let n = c.len();
+    let flat = |v: &[rodpack_engine::vec3::Vec3]| v.iter().flat_map(|p| [p.x, p.y, p.z]).collect::<Vec<f64>>();
+    rec.arrays.insert("positions".into(), (flat(&c.positions), vec![n, 3]));
+    rec.arrays.insert("axes".into(), (flat(&c.axes), vec![n, 3]));
+    rec.arrays.insert("diameters".into(), (c.shapes.iter().map(|s| s.diameter).collect(), vec![n]));
+    rec.arrays.insert("lengths".into(), (c.shapes.iter().map(|s| s.length).collect(), vec![n]));
+    rec.arrays.insert("box".into(), (vec![c.bx.lengths.x, c.bx.lengths.y, c.bx.lengths.z], vec![3]));
+    rec.checkpoint = Some(bincode::serialize(&(&r.state, ())).expect("a state serialises"));
+    rec
+}
+
+pub fn ramp(r: &RampResult) -> JobRecord {
+    let last = r.samples.last().cloned().unwrap_or_default();
+    let results = BTreeMap::from([
+        ("modulus".to_string(), r.modulus.map(|f| f.modulus).unwrap_or(f64::NAN)),
+        ("crossover_strain".to_string(), r.crossover_strain.unwrap_or(f64::NAN)),
+        ("final_shear_stress".to_string(), last.shear_stress),
+        ("final_contact_number".to_string(), last.contact_number),
+        ("final_pressure".to_string(), last.pressure),
+    ]);
+    done(results, series(&r.samples), &r.cost, &r.indicators)
+}
+
+/// An oscillation: the samples' series, one entry per cycle, and the last cycle's moduli.
+pub fn oscillation(r: &OscillateResult) -> JobRecord {
+    let mut results = BTreeMap::new();
+    if let Some(c) = r.cycles.last() {
+        results.insert("storage_modulus".into(), c.storage_modulus);
+        results.insert("loss_modulus".into(), c.loss_modulus);
+    }
+    let mut series = series(&r.samples);
+    let cycle = |f: &dyn Fn(&CycleResult) -> f64| Series {
+        values: r.cycles.iter().map(f).collect(),
+        units: "k_n/d or k_n d^2",
+        description: "per cycle",
+    };
+    series.insert("cycle_storage_modulus".into(), cycle(&|c| c.storage_modulus));
+    series.insert("cycle_loss_modulus".into(), cycle(&|c| c.loss_modulus));
+    series.insert("cycle_loop_work".into(), cycle(&|c| c.loop_work));
+    series.insert("cycle_dissipated".into(), cycle(&|c| c.dissipated));
+    done(results, series, &r.cost, &r.indicators)
+}
+
+pub fn quasistatic(r: &QuasistaticResult) -> JobRecord {
+    let results = BTreeMap::from([
+        ("modulus".to_string(), r.modulus.map(|m| m.modulus).unwrap_or(f64::NAN)),
+        ("all_converged".to_string(), flag(r.all_converged)),
+    ]);
+    done(results, series(&r.samples), &r.cost, &r.indicators)
+}
+
+/// A sampled run stopped between samples: its series so far and what it needs to continue exactly.
+pub fn checkpoint<R: Serialize>(state: &SystemState, run: &R, samples: &[Observables]) -> JobRecord {
+    JobRecord {
+        status: Some(Status::Running),
+        series: series(samples),
+        checkpoint: Some(bincode::serialize(&(state, run)).expect("a run state serialises")),
+        ..Default::default()
+    }
+}
+
+/// The engine state and the run a checkpoint holds.
+pub fn resume<R: DeserializeOwned>(bytes: &[u8]) -> Result<(SystemState, R), String> {
+    bincode::deserialize(bytes).map_err(|e| format!("unreadable checkpoint: {e}"))
+}
+
+/// The state packing `id` left, to start a shear job from.
+pub fn packing_state(store: &Store, id: &str) -> Result<SystemState, String> {
+    let (status, bytes) = store.read(id).map_err(|e| e.to_string())?;
+    if status != Status::Done {
+        return Err(format!("its packing {id} is {}", status.as_str()));
+    }
+    let bytes = bytes.ok_or_else(|| format!("packing {id} has no state"))?;
+    bincode::deserialize::<(SystemState, ())>(&bytes).map(|s| s.0).map_err(|e| format!("packing {id}: unreadable state: {e}"))
+}

@@ -1,0 +1,133 @@
+//! `campaign.h5`: the spec, one row per job (status, parameters, headline results) and links to the job
+//! files. The runner keeps the table in memory and updates a row as each job ends, so writing the index
+//! (still a whole new file each time, see the module page) reads no job file.
+
+use super::{put_str, put_strings, write_atomically, Result, Status, Store};
+use crate::jobs::{short_hash, Job};
+use std::collections::{BTreeMap, HashMap};
+
+/// What the index says of one job.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct IndexRow {
+    pub status: Status,
+    /// The job's `/results` numbers (empty until it is done).
+    pub results: BTreeMap<String, f64>,
+}
+
+/// Every job of the campaign in plan order, with its row.
+#[derive(Clone, Debug)]
+pub struct IndexTable {
+    jobs: Vec<Job>,
+    rows: Vec<IndexRow>,
+    position: HashMap<String, usize>,
+}
+
+impl IndexTable {
+    /// The rows as the job files say (one read of each; a missing or unreadable file is pending).
+    pub fn read(store: &Store, jobs: &[Job]) -> IndexTable {
+        let rows = jobs
+            .iter()
+            .map(|j| IndexRow { status: store.read_status(&j.id).map(|r| r.0).unwrap_or_default(), results: store.read_results(&j.id) })
+            .collect();
+        let position = jobs.iter().enumerate().map(|(k, j)| (j.id.clone(), k)).collect();
+        IndexTable { jobs: jobs.to_vec(), rows, position }
+    }
+
+    /// Set the row of job `id` (one of the table's jobs).
+    pub fn update(&mut self, id: &str, row: IndexRow) {
+        let k = self.position[id];
+        self.rows[k] = row;
+    }
+
+    pub fn rows(&self) -> impl Iterator<Item = (&Job, &IndexRow)> {
+        self.jobs.iter().zip(&self.rows)
+    }
+}
+
+impl Store {
+    /// Write `campaign.h5` of campaign `name` with file text `spec_text` from `table`.
+    pub fn write_index(&self, name: &str, spec_text: &str, table: &IndexTable) -> Result<()> {
+        let jobs = &table.jobs;
+        let path = self.root.join("campaign.h5");
+        write_atomically(&path, |f| {
+            put_str(f, "name", name)?;
+            put_str(f, "spec", spec_text)?;
+            put_str(f, "spec_hash", &short_hash(spec_text))?;
+            let index = f.create_group("index")?;
+            put_strings(&index, "id", jobs.iter().map(|j| j.id.as_str()))?;
+            let kinds: Vec<String> = jobs.iter().map(|j| j.kind.to_string()).collect();
+            put_strings(&index, "kind", kinds.iter().map(String::as_str))?;
+            put_strings(&index, "status", table.rows.iter().map(|r| r.status.as_str()))?;
+            put_strings(&index, "depends_on", jobs.iter().map(|j| j.depends_on.as_deref().unwrap_or_default()))?;
+            let mut keys: Vec<&String> = jobs.iter().flat_map(|j| j.parameters.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            // one column per number parameter (the packing's id and the precision are text)
+            for k in keys.into_iter().filter(|k| *k != "packing" && *k != "precision") {
+                let col: Vec<f64> = jobs.iter().map(|j| j.real(k).unwrap_or(f64::NAN)).collect();
+                index.new_dataset_builder().with_data(col.as_slice()).create(k.as_str())?;
+            }
+            let mut result_keys: Vec<&String> = table.rows.iter().flat_map(|r| r.results.keys()).collect();
+            result_keys.sort();
+            result_keys.dedup();
+            for k in result_keys {
+                let col: Vec<f64> = table.rows.iter().map(|r| r.results.get(k).copied().unwrap_or(f64::NAN)).collect();
+                index.new_dataset_builder().with_data(col.as_slice()).create(format!("result_{k}").as_str())?;
+            }
+            let links = f.create_group("jobs")?;
+            for j in jobs {
+                links.link_external(&format!("jobs/{}.h5", j.id), "/", &j.id)?;
+            }
+            if self.root.join("report.h5").exists() {
+                f.link_external("report.h5", "/", "report")?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Rewrite `campaign.h5` from the job files (after a report, to link it; the runner keeps its own table).
+    pub fn rewrite_index(&self, name: &str, spec_text: &str, jobs: &[Job]) -> Result<()> {
+        self.write_index(name, spec_text, &IndexTable::read(self, jobs))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::Status;
+
+    /// The index is written from the table, not from the job files: a row updated in memory is what
+    /// `campaign.h5` says, in the layout h5py readers use.
+    #[test]
+    fn the_index_writes_the_rows_it_holds() {
+        let file = crate::testing::campaign_file(
+            "index-table",
+            "name: t\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2] }\nlaw: { mu: 0.5 }\n\
+             protocols:\n  - { kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }\n",
+        );
+        let campaign = crate::load::load(&file).unwrap();
+        let jobs = crate::jobs::expand(&campaign.spec);
+        let store = Store::open(&campaign.store()).unwrap();
+        let mut table = IndexTable::read(&store, &jobs);
+        assert!(table.rows().all(|(_, r)| r.status == Status::Pending && r.results.is_empty()));
+        table.update(&jobs[2].id, IndexRow { status: Status::Done, results: BTreeMap::from([("modulus".to_string(), 2.5)]) });
+        table.update(&jobs[3].id, IndexRow { status: Status::Failed, results: BTreeMap::new() });
+        store.write_index("t", &campaign.text, &table).unwrap();
+        let f = hdf5::File::open(store.root.join("campaign.h5")).unwrap();
+        let strings = |name: &str| -> Vec<String> {
+            let v: Vec<hdf5::types::VarLenUnicode> = f.dataset(name).unwrap().read_raw().unwrap();
+            v.iter().map(|s| s.as_str().to_string()).collect()
+        };
+        assert_eq!(strings("index/id"), jobs.iter().map(|j| j.id.clone()).collect::<Vec<_>>());
+        assert_eq!(strings("index/status"), ["pending", "pending", "done", "failed"]);
+        assert_eq!(strings("index/depends_on")[2], jobs[0].id);
+        let modulus: Vec<f64> = f.dataset("index/result_modulus").unwrap().read_raw().unwrap();
+        assert!(modulus[2] == 2.5 && modulus.iter().enumerate().all(|(k, m)| k == 2 || m.is_nan()), "{modulus:?}");
+        let seed: Vec<f64> = f.dataset("index/seed").unwrap().read_raw().unwrap();
+        assert_eq!(&seed[..2], [1.0, 2.0]);
+        assert!(f.dataset("index/packing").is_err() && f.dataset("index/precision").is_err(), "text parameters have no column");
+        let hash: hdf5::types::VarLenUnicode = f.attr("spec_hash").unwrap().read_scalar().unwrap();
+        assert_eq!(hash.as_str(), short_hash(&campaign.text));
+        assert_eq!(f.group("jobs").unwrap().member_names().unwrap().len(), 4);
+    }
+}

@@ -1,0 +1,164 @@
+//! `jobs/<id>.h5`: one job's parameters, status, results, series, cost, indicators and checkpoint.
+
+use super::{attrs, get_str, put_f64, put_str, write_atomically, Result, Status, Store, StoreError};
+use crate::jobs::{Job, Value};
+use std::collections::BTreeMap;
+
+/// A 1-D series with its unit and meaning.
+#[derive(Clone, Debug, Default)]
+pub struct Series {
+    pub values: Vec<f64>,
+    pub units: &'static str,
+    pub description: &'static str,
+}
+
+/// Everything one generation of a job file holds.
+#[derive(Clone, Debug, Default)]
+pub struct JobRecord {
+    pub status: Option<Status>,
+    pub diagnosis: String,
+    /// `/results` attributes (headline numbers).
+    pub results: BTreeMap<String, f64>,
+    /// `/results` string attributes.
+    pub notes: BTreeMap<String, String>,
+    /// `/cost` and `/indicators` attributes.
+    pub cost: BTreeMap<String, f64>,
+    pub cost_text: BTreeMap<String, String>,
+    pub indicators: BTreeMap<String, f64>,
+    /// Bounds of a healthy run the job crossed (`/indicators@warnings`, one per line; empty when none).
+    pub warnings: Vec<String>,
+    /// `/series/<name>`.
+    pub series: BTreeMap<String, Series>,
+    /// `/packing/<name>`: row-major arrays with their shapes.
+    pub arrays: BTreeMap<String, (Vec<f64>, Vec<usize>)>,
+    /// `/checkpoint/state`: the engine state and the protocol's run state (bincode; opaque to analysts).
+    pub checkpoint: Option<Vec<u8>>,
+}
+
+/// What the report reads of one finished job file.
+#[derive(Clone, Debug, Default)]
+pub struct JobData {
+    pub results: BTreeMap<String, f64>,
+    pub cost: BTreeMap<String, f64>,
+    pub cost_text: BTreeMap<String, String>,
+    pub indicators: BTreeMap<String, f64>,
+    pub warnings: String,
+    /// `series/strain` and `series/shear_stress` (empty for packings).
+    pub strain: Vec<f64>,
+    pub shear_stress: Vec<f64>,
+}
+
+impl Store {
+    /// A job's file, `None` if it has none yet; an error naming the file (and the fix) if it is unreadable.
+    fn open_job(&self, id: &str) -> Result<Option<hdf5::File>> {
+        let path = self.job_path(id);
+        if !path.exists() {
+            return Ok(None);
+        }
+        hdf5::File::open(&path).map(Some).map_err(|e| StoreError::Corrupt {
+            path: path.display().to_string(),
+            message: format!("not a readable job file ({e}); move it aside to rerun the job"),
+        })
+    }
+
+    /// The status of a job, and its checkpoint if it has one.
+    pub fn read(&self, id: &str) -> Result<(Status, Option<Vec<u8>>)> {
+        let Some(file) = self.open_job(id)? else { return Ok((Status::Pending, None)) };
+        let checkpoint = file.dataset("checkpoint/state").ok().and_then(|d| d.read_raw::<u8>().ok());
+        Ok((status_of(&file), checkpoint))
+    }
+
+    /// The status of a job and its diagnosis (empty unless it failed), without its checkpoint.
+    pub fn read_status(&self, id: &str) -> Result<(Status, String)> {
+        let Some(file) = self.open_job(id)? else { return Ok((Status::Pending, String::new())) };
+        Ok((status_of(&file), get_str(&file, "diagnosis").unwrap_or_default()))
+    }
+
+    /// The `/results` numbers of a job file (empty if none).
+    pub fn read_results(&self, id: &str) -> BTreeMap<String, f64> {
+        hdf5::File::open(self.job_path(id)).ok().and_then(|f| f.group("results").ok().map(|g| attrs(&g).0)).unwrap_or_default()
+    }
+
+    /// Status, diagnosis and what the report needs of a job file (`None` if there is none or it is unreadable).
+    pub fn read_job_data(&self, id: &str) -> Option<(Status, String, JobData)> {
+        let f = hdf5::File::open(self.job_path(id)).ok()?;
+        let group = |name: &str| f.group(name).ok().map(|g| attrs(&g)).unwrap_or_default();
+        let series = |name: &str| f.dataset(&format!("series/{name}")).and_then(|d| d.read_raw::<f64>()).unwrap_or_default();
+        let (cost, cost_text) = group("cost");
+        let (indicators, indicator_text) = group("indicators");
+        let data = JobData {
+            results: group("results").0,
+            cost,
+            cost_text,
+            indicators,
+            warnings: indicator_text.get("warnings").cloned().unwrap_or_default(),
+            strain: series("strain"),
+            shear_stress: series("shear_stress"),
+        };
+        Some((status_of(&f), get_str(&f, "diagnosis").unwrap_or_default(), data))
+    }
+
+    /// Write a complete new generation of a job's file.
+    pub fn write_job(&self, job: &Job, record: &JobRecord) -> Result<()> {
+        let path = self.job_path(&job.id);
+        write_atomically(&path, |f| {
+            put_str(f, "id", &job.id)?;
+            put_str(f, "kind", &job.kind.to_string())?;
+            put_str(f, "status", record.status.unwrap_or(Status::Pending).as_str())?;
+            put_str(f, "diagnosis", &record.diagnosis)?;
+            put_str(f, "canonical_parameters", &job.canonical)?;
+            put_str(f, "depends_on", job.depends_on.as_deref().unwrap_or(""))?;
+            let params = f.create_group("parameters")?;
+            for (k, v) in &job.parameters {
+                match v {
+                    Value::Text(t) => put_str(&params, k, t)?,
+                    _ => put_f64(&params, k, job.real(k).unwrap_or(f64::NAN))?,
+                }
+            }
+            let results = f.create_group("results")?;
+            for (k, v) in &record.results {
+                put_f64(&results, k, *v)?;
+            }
+            for (k, v) in &record.notes {
+                put_str(&results, k, v)?;
+            }
+            let cost = f.create_group("cost")?;
+            for (k, v) in &record.cost {
+                put_f64(&cost, k, *v)?;
+            }
+            for (k, v) in &record.cost_text {
+                put_str(&cost, k, v)?;
+            }
+            let indicators = f.create_group("indicators")?;
+            for (k, v) in &record.indicators {
+                put_f64(&indicators, k, *v)?;
+            }
+            put_str(&indicators, "warnings", &record.warnings.join("\n"))?;
+            if !record.series.is_empty() {
+                let g = f.create_group("series")?;
+                for (k, s) in &record.series {
+                    let d = g.new_dataset_builder().with_data(s.values.as_slice()).create(k.as_str())?;
+                    put_str(&d, "units", s.units)?;
+                    put_str(&d, "description", s.description)?;
+                }
+            }
+            if !record.arrays.is_empty() {
+                let g = f.create_group("packing")?;
+                for (k, (values, shape)) in &record.arrays {
+                    let d = g.new_dataset::<f64>().shape(shape.as_slice()).create(k.as_str())?;
+                    d.write_raw(values.as_slice())?;
+                }
+            }
+            if let Some(bytes) = &record.checkpoint {
+                let g = f.create_group("checkpoint")?;
+                let d = g.new_dataset_builder().with_data(bytes.as_slice()).create("state")?;
+                put_str(&d, "format", "bincode 1 of (rodpack_engine::state::SystemState, protocol run state)")?;
+            }
+            Ok(())
+        })
+    }
+}
+
+fn status_of(file: &hdf5::File) -> Status {
+    Status::parse(&get_str(file, "status").unwrap_or_default())
+}
