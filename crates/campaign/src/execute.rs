@@ -53,7 +53,7 @@ impl Executor<'_> {
 
     /// Run `job` to its end (or to a stop), continuing from `checkpoint` where it has one.
     pub fn execute(&self, job: &Job, checkpoint: Option<&[u8]>) -> Result<Outcome, String> {
-        match job.spec().map_err(|e| e.to_string())? {
+        match JobSpec::of(job).map_err(|e| e.to_string())? {
             JobSpec::Packing(spec) => {
                 // the random start is made on the CPU, then handed to the chosen backend
                 let start =

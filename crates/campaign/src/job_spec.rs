@@ -176,12 +176,12 @@ mod tests {
 
     #[test]
     fn a_ramp_reads_its_law_rate_and_default_sampling() {
-        let JobSpec::Ramp { spec, time_step } = ramp(&[]).spec().unwrap() else { panic!("not a ramp") };
+        let JobSpec::Ramp { spec, time_step } = JobSpec::of(&ramp(&[])).unwrap() else { panic!("not a ramp") };
         assert_eq!((spec.strain_rate, spec.final_strain, spec.law.mu, spec.law.k_n), (1e-3, 0.01, 0.5, 1.0));
         assert_eq!(spec.sampling, StrainSampling::default());
         assert_eq!((spec.time_step, time_step), (None, None));
         let with = ramp(&[("time_step_over_limit", Value::Real(0.9))]);
-        let JobSpec::Ramp { time_step: Some(rule), .. } = with.spec().unwrap() else { panic!("no rule") };
+        let JobSpec::Ramp { time_step: Some(rule), .. } = JobSpec::of(&with).unwrap() else { panic!("no rule") };
         assert_eq!(rule, TimeStepRule::OverLimit(0.9));
         assert_eq!(rule.step(1.0, 0.5), 0.45);
     }
@@ -190,14 +190,14 @@ mod tests {
     fn a_missing_or_mistyped_parameter_is_named() {
         let mut job = ramp(&[]);
         job.parameters.remove("strain_rate");
-        let e = job.spec().unwrap_err();
+        let e = JobSpec::of(&job).unwrap_err();
         assert_eq!(e.key, "strain_rate");
         assert!(e.to_string().contains(&format!("ramp {}: parameter `strain_rate` is missing", job.id)), "{e}");
-        let e = ramp(&[("per_decade", Value::Int(3))]).spec().unwrap_err();
+        let e = JobSpec::of(&ramp(&[("per_decade", Value::Int(3))])).unwrap_err();
         assert!(e.problem.contains("without all of"), "{e}");
-        let e = ramp(&[("time_step", Value::Real(0.01)), ("time_step_over_default", Value::Real(0.5))]).spec().unwrap_err();
+        let e = JobSpec::of(&ramp(&[("time_step", Value::Real(0.01)), ("time_step_over_default", Value::Real(0.5))])).unwrap_err();
         assert_eq!(e.key, "time_step");
-        let e = ramp(&[("mu", Value::Text("lots".into()))]).spec().unwrap_err();
+        let e = JobSpec::of(&ramp(&[("mu", Value::Text("lots".into()))])).unwrap_err();
         assert!(e.problem.contains("is text, not a number"), "{e}");
     }
 

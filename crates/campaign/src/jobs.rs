@@ -89,11 +89,6 @@ impl Job {
         Job { id: short_hash(&canonical), kind, parameters, depends_on, canonical }
     }
 
-    /// What the job computes, as the protocol's own types (see [`crate::job_spec`]).
-    pub fn spec(&self) -> Result<crate::job_spec::JobSpec, crate::job_spec::JobSpecError> {
-        crate::job_spec::JobSpec::of(self)
-    }
-
     /// A number parameter (an integer as `f64`); `None` if absent or text.
     pub fn real(&self, key: &str) -> Option<f64> {
         self.parameters.get(key)?.number()

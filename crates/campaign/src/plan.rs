@@ -84,7 +84,7 @@ pub fn plan(jobs: &[Job], rate: f64, statuses: &BTreeMap<String, String>) -> Pla
         .iter()
         .map(|job| {
             let packing = job.depends_on.as_deref().and_then(|id| by_id.get(id).copied()).unwrap_or(job);
-            let (particles, steps) = match (job.spec(), packing.spec()) {
+            let (particles, steps) = match (JobSpec::of(job), JobSpec::of(packing)) {
                 (Ok(spec), Ok(JobSpec::Packing(p))) => (p.n as u64, estimated_steps(&spec, p.alpha)),
                 // parameters the runner refuses (it says which): nothing to estimate
                 _ => (0, 0),

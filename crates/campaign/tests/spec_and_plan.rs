@@ -127,7 +127,7 @@ fn ids_and_canonical_texts_are_those_of_existing_stores() {
     }
     // every job's parameters make a spec of its kind
     for j in &jobs {
-        j.spec().unwrap_or_else(|e| panic!("{e}"));
+        rodpack_campaign::job_spec::JobSpec::of(j).unwrap_or_else(|e| panic!("{e}"));
     }
 }
 
