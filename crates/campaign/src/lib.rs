@@ -5,7 +5,8 @@
 //! identity ([`jobs`]), the plan a user reviews before running ([`plan`]), the HDF5 store written in whole
 //! generations ([`store`], layout in `schemas/results.md`), the runner with workers, shards, checkpoints,
 //! resume, progress and per-job logs on the chosen backend ([`run`]), the claims that let runners share
-//! a store ([`claim`]), and the report of accuracy against cost ([`report`]).
+//! a store ([`claim`]), the report of accuracy against cost ([`report`]), and the Slurm array script
+//! whose tasks each run one shard ([`slurm`]).
 //!
 //! ```
 //! let text = "
@@ -28,6 +29,7 @@ pub mod load;
 pub mod plan;
 pub mod report;
 pub mod run;
+pub mod slurm;
 pub mod spec;
 pub mod store;
 

@@ -68,14 +68,6 @@ fn check(file: &str, text: &str, spec: &CampaignSpec) -> Result<(), SpecError> {
         let (line, column) = locate(text, key);
         Err(SpecError::Invalid { file: file.to_string(), line, column, message: format!("{key}: {message}") })
     };
-    if spec.precision == crate::spec::Precision::Mixed {
-        return fail(
-            "precision",
-            "mixed is not offered: both backends compute in f64 (a mixed mode is only worth having once an accuracy \
-             study shows what it costs in error; see docs/gpu.md)"
-                .into(),
-        );
-    }
     let p = &spec.packing;
     for &n in &p.n.values() {
         for &alpha in &p.alpha.values() {

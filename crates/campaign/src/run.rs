@@ -6,11 +6,12 @@
 use crate::jobs::{Job, JobKind};
 use crate::load::Campaign;
 use crate::store::{JobRecord, Series, Status, Store, StoreError};
-use rodpack_engine::backend::{backend_from_state, Backend, BackendChoice};
+use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::fire::FireOptions;
 use rodpack_engine::observables::Observables;
+use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState as State;
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::{OscillateRun, OscillateSpec};

@@ -67,23 +67,35 @@ impl JsonSchema for Number {
     }
 }
 
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum BackendChoice {
-    /// The GPU backend on a hardware GPU with SHADER_F64 where there is one, else the CPU (a software
-    /// adapter such as lavapipe is never chosen automatically).
-    #[default]
-    Auto,
-    Cpu,
-    Gpu,
+pub use rodpack_engine::select::BackendChoice;
+
+/// The schema of [`BackendChoice`] (the engine's type, which knows nothing of schemars): its names, from
+/// the type itself.
+struct BackendChoiceSchema;
+
+impl JsonSchema for BackendChoiceSchema {
+    fn schema_name() -> String {
+        "BackendChoice".into()
+    }
+    fn json_schema(_: &mut schemars::gen::SchemaGenerator) -> schemars::schema::Schema {
+        let names: Vec<&str> = BackendChoice::ALL.iter().map(|c| c.as_str()).collect();
+        serde_json::from_value(serde_json::json!({
+            "type": "string",
+            "enum": names,
+            "description": "`auto`: the GPU backend on a hardware GPU with SHADER_F64 where there is one, else the CPU (a \
+                software adapter such as lavapipe is never chosen automatically); `cpu`; `gpu`."
+        }))
+        .expect("a valid schema")
+    }
 }
 
+/// The arithmetic of the jobs: `f64`, what both backends compute in, is the only value (it is part of
+/// every job's identity).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
     #[default]
     F64,
-    Mixed,
 }
 
 /// The whole campaign file.
@@ -96,6 +108,7 @@ pub struct CampaignSpec {
     #[serde(default)]
     pub store: Option<String>,
     #[serde(default)]
+    #[schemars(with = "BackendChoiceSchema")]
     pub backend: BackendChoice,
     #[serde(default)]
     pub precision: Precision,

@@ -2,14 +2,13 @@
 //!
 //! A backend owns the state on its device. The protocols ask it to advance `k` steps under a drive, to
 //! minimise, to change the contact law or the drive, and to report observables at sample points only;
-//! nothing else crosses the interface between samples.
+//! nothing else crosses the interface between samples. Which backend runs, and how one is made from a
+//! choice, is [`crate::select`].
 
 use crate::contact::ContactParameters;
-use crate::cpu::{CpuBackend, CpuOptions};
 use crate::drive::Drive;
 use crate::error::EngineError;
 use crate::fire::{FireOptions, FireReport};
-use crate::gpu::{GpuBackend, GpuOptions};
 use crate::observables::Observables;
 use crate::state::SystemState;
 use crate::vec3::{Real, Vec3};
@@ -21,7 +20,7 @@ pub struct BackendInfo {
     pub name: String,
     /// Device description (processor, adapter).
     pub device: String,
-    /// `f64`, or the mixed mode's name.
+    /// `f64` (both backends compute in double precision).
     pub precision: String,
     pub threads: usize,
 }
@@ -84,38 +83,4 @@ pub trait Backend {
     fn host_seconds(&self) -> Option<Real> {
         None
     }
-}
-
-/// Which backend runs a job.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum BackendChoice {
-    /// The GPU backend on a hardware adapter (discrete or integrated) that can run the f64 kernels;
-    /// otherwise the CPU. A software adapter (Mesa lavapipe) is never chosen automatically: it runs the
-    /// same kernels more slowly than the CPU reference.
-    #[default]
-    Auto,
-    Cpu,
-    Gpu,
-}
-
-impl BackendChoice {
-    /// The backend `Auto` resolves to on this machine (`Cpu` and `Gpu` resolve to themselves).
-    pub fn resolve(self) -> BackendChoice {
-        match self {
-            BackendChoice::Auto => match crate::gpu::usable_adapter() {
-                Some(a) if a.device_type == "DiscreteGpu" || a.device_type == "IntegratedGpu" => BackendChoice::Gpu,
-                _ => BackendChoice::Cpu,
-            },
-            other => other,
-        }
-    }
-}
-
-/// A backend of the chosen kind continuing from `state`; `cpu` gives the threads and the rebuild policy
-/// (of the GPU backend's host mirror, for `Gpu`).
-pub fn backend_from_state(choice: BackendChoice, state: &SystemState, cpu: CpuOptions) -> Result<Box<dyn Backend>, EngineError> {
-    Ok(match choice.resolve() {
-        BackendChoice::Gpu => Box::new(GpuBackend::from_state(state, GpuOptions { cpu, ..Default::default() })?),
-        _ => Box::new(CpuBackend::from_state(state, cpu)?),
-    })
 }

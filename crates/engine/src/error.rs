@@ -25,6 +25,9 @@ pub enum EngineError {
     #[error("no usable GPU adapter: {0}")]
     NoAdapter(String),
 
+    #[error("this build has no GPU backend: rebuild with --features gpu")]
+    NoGpuBackend,
+
     #[error("state does not match this system: {0}")]
     StateMismatch(String),
 }

@@ -23,8 +23,9 @@
 //! | random initial configurations (bidisperse, isotropic) | [`packing`] |
 //! | checkpointable state | [`state`] |
 //! | the interface of every backend | [`backend`] |
+//! | choosing a backend (`auto`, `cpu`, `gpu`) and making one from the choice | [`select`] |
 //! | the double-precision reference backend | [`cpu`] |
-//! | the wgpu/WGSL backend (f64 kernels, device-side step and FIRE loops) | [`gpu`] |
+//! | the wgpu/WGSL backend (f64 kernels, device-side step and FIRE loops; the `gpu` feature) | `gpu` |
 //!
 //! ```
 //! use rodpack_engine::prelude::*;
@@ -50,23 +51,30 @@
 //! Where MODEL.md is silent (no SLLOD term, the near-parallel regularisation, the time-step bound, FIRE
 //! details) the choice is written in `docs/model-notes.md`.
 //!
+//! The GPU backend and its dependency on wgpu are behind the `gpu` cargo feature, on by default; a build
+//! with `--no-default-features` has the CPU backend only, and refuses `gpu` with a message saying so.
+//!
 //! What the engine does not do: choose protocols, sample schedules or files; it reports observables when
 //! asked and keeps integrals (work, dissipation) between samples.
 
 pub mod backend;
 pub mod boundary;
 pub mod contact;
+// the parts of the CPU backend that only the GPU backend's host mirror uses are unused without it
+#[cfg_attr(not(feature = "gpu"), allow(dead_code))]
 pub mod cpu;
 pub mod drive;
 pub mod error;
 pub mod fire;
 pub mod geometry;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod history;
 pub mod neighbour;
 pub mod observables;
 pub mod packing;
 pub mod particle;
+pub mod select;
 pub mod state;
 pub mod time_step;
 pub mod vec3;
@@ -80,10 +88,12 @@ pub mod prelude {
     pub use crate::drive::Drive;
     pub use crate::error::EngineError;
     pub use crate::fire::{FireOptions, FireReport};
+    #[cfg(feature = "gpu")]
     pub use crate::gpu::{GpuBackend, GpuOptions};
     pub use crate::observables::{Energies, Observables};
     pub use crate::packing::random_configuration;
     pub use crate::particle::Shape;
+    pub use crate::select::BackendChoice;
     pub use crate::state::{Configuration, SystemState};
     pub use crate::vec3::{Real, Vec3};
 }

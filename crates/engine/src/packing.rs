@@ -36,6 +36,59 @@ pub fn random_configuration(n: usize, alpha: Real, phi: Real, seed: u64, skin: R
     Ok(Configuration { bx, shapes, positions, axes })
 }
 
+/// Largest `phi`, rounded down to two significant digits, at which `random_configuration(n, alpha, phi, seed,
+/// skin)` is accepted (the box rule), found by bisection against [`random_configuration`] itself.
+pub fn largest_accepted_phi(n: usize, alpha: Real, seed: u64, skin: Real) -> Result<Real, EngineError> {
+    let ok = |phi: Real| random_configuration(n, alpha, phi, seed, skin).is_ok();
+    let (mut lo, mut hi) = (1e-9, 0.999);
+    if !ok(lo) {
+        return Err(EngineError::InvalidInput(format!("no volume fraction admits {n} rods of aspect ratio {alpha}")));
+    }
+    if ok(hi) {
+        return Ok(hi);
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let unit = (10.0 as Real).powi(lo.log10().floor() as i32 - 1);
+    let mut digits = (lo / unit).floor();
+    let mut phi = digits * unit;
+    while !ok(phi) && digits > 1.0 {
+        digits -= 1.0;
+        phi = digits * unit;
+    }
+    Ok(phi)
+}
+
+/// The smallest `n` at or above `start` that the box rule admits at `alpha, phi`: `start` itself when it
+/// fits, else a multiple of 64. Returned with the refusal of `start`, if it was refused.
+pub fn smallest_fitting_n(
+    alpha: Real,
+    phi: Real,
+    seed: u64,
+    skin: Real,
+    start: usize,
+) -> Result<(usize, Option<EngineError>), EngineError> {
+    let mut n = start;
+    let mut first_refusal = None;
+    for _ in 0..20 {
+        match random_configuration(n, alpha, phi, seed, skin) {
+            Ok(_) => return Ok((n, first_refusal)),
+            Err(e) => {
+                let EngineError::BoxTooSmall { particles_needed, .. } = e else { return Err(e) };
+                n = particles_needed.max(n + 1).div_ceil(64) * 64;
+                first_refusal.get_or_insert(e);
+            }
+        }
+    }
+    Err(EngineError::InvalidInput(format!("no N found that fits alpha {alpha} at phi {phi}")))
+}
+
 /// Isotropic unit vector (Archimedes: uniform `z`, uniform azimuth).
 pub fn random_unit_vector(rng: &mut impl Rng) -> Vec3 {
     let z: Real = rng.gen_range(-1.0..=1.0);
@@ -67,5 +120,42 @@ mod tests {
         assert!(msg.contains("three rod lengths") && msg.contains(&particles_needed.to_string()), "{msg}");
         // and the suggested number is indeed enough
         assert!(random_configuration(particles_needed, 20.0, 0.3, 1, 0.3).is_ok());
+    }
+
+    /// The box rule in closed form, as `check_box` states it: the edge is at least three rod lengths and
+    /// twice the reach of a pair; the largest volume fraction is the rods' volume over that edge cubed.
+    fn box_rule_limit(n: usize, alpha: Real, skin: Real) -> Real {
+        let c = random_configuration(n, alpha, 1e-6, 1, skin).unwrap();
+        let volume: Real = c.shapes.iter().map(Shape::volume).sum();
+        let l_max = c.shapes.iter().map(|s| s.length).fold(0.0, Real::max);
+        let d_max = c.shapes.iter().map(|s| s.diameter).fold(0.0, Real::max);
+        let edge = (3.0 * l_max).max(2.0 * (l_max + d_max + skin));
+        volume / edge.powi(3)
+    }
+
+    #[test]
+    fn the_largest_accepted_phi_is_the_box_rule_limit_rounded_down_to_two_digits() {
+        for (n, alpha, expected_first_digits) in [(500, 10.0, None), (500, 40.0, None), (500, 0.5, Some(0.999))] {
+            let phi = largest_accepted_phi(n, alpha, 1, 0.3).unwrap();
+            assert!(random_configuration(n, alpha, phi, 1, 0.3).is_ok());
+            let expected = expected_first_digits.unwrap_or_else(|| {
+                let limit = box_rule_limit(n, alpha, 0.3);
+                let unit = (10.0 as Real).powi(limit.log10().floor() as i32 - 1);
+                (limit / unit).floor() * unit
+            });
+            assert!((phi - expected).abs() <= 1e-12 * expected, "n {n} alpha {alpha}: {phi} against {expected}");
+        }
+    }
+
+    #[test]
+    fn the_smallest_fitting_n_is_start_when_it_fits_else_the_first_multiple_of_64_that_does() {
+        assert_eq!(smallest_fitting_n(10.0, 0.4, 1, 0.3, 2048).unwrap(), (2048, None));
+        let (n, refusal) = smallest_fitting_n(40.0, 0.1, 1, 0.3, 2048).unwrap();
+        assert!(matches!(refusal, Some(EngineError::BoxTooSmall { .. })), "{refusal:?}");
+        assert_eq!(n % 64, 0);
+        assert!(random_configuration(n, 40.0, 0.1, 1, 0.3).is_ok());
+        assert!(random_configuration(n - 64, 40.0, 0.1, 1, 0.3).is_err(), "{n} - 64 fits too");
+        let invalid = smallest_fitting_n(40.0, 1.5, 1, 0.3, 2048).unwrap_err();
+        assert!(matches!(invalid, EngineError::InvalidInput(_)), "{invalid}");
     }
 }

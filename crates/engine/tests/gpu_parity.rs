@@ -4,6 +4,7 @@
 //!
 //! Needs an adapter with SHADER_F64 (Mesa lavapipe in CI); without one each test says it was skipped and
 //! why, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) it fails.
+#![cfg(feature = "gpu")]
 
 mod common;
 use common::*;

@@ -5,6 +5,7 @@
 //!
 //! Needs an adapter with SHADER_F64 (Mesa lavapipe in CI); without one each test says it was skipped and
 //! why, and under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`) it fails.
+#![cfg(feature = "gpu")]
 
 use rodpack_engine::gpu::{adapter_for_test as have_gpu, GpuBackend, GpuOptions};
 use rodpack_engine::prelude::*;

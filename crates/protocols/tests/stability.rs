@@ -13,6 +13,7 @@ fn cpu(c: Configuration) -> Result<Box<dyn Backend>, EngineError> {
     Ok(Box::new(CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default())?))
 }
 
+#[cfg(feature = "gpu")]
 fn gpu(c: Configuration) -> Result<Box<dyn Backend>, EngineError> {
     Ok(Box::new(GpuBackend::new(c, ContactParameters::elastic(), GpuOptions::default())?))
 }
@@ -22,6 +23,7 @@ fn every_stability_case_finishes_within_its_budget_or_is_refused_up_front() {
     cases(&cpu, |_| true);
 }
 
+#[cfg(feature = "gpu")]
 #[test]
 fn the_stability_cases_pass_on_the_gpu_too() {
     if !rodpack_engine::gpu::adapter_for_test("the_stability_cases_pass_on_the_gpu_too") {

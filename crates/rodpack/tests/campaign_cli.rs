@@ -1,5 +1,6 @@
 //! `rodpack campaign` as a user runs it: kills at random moments, two runners on one store, bad input,
-//! and the Slurm script.
+//! and the Slurm script. The campaigns say `backend: cpu`, so that they test the same thing on a machine
+//! with a GPU (the GPU campaign is `gpu_campaign.rs`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -9,6 +10,7 @@ const EXE: &str = env!("CARGO_BIN_EXE_rodpack");
 
 const SMALL: &str = "name: small
 store: store
+backend: cpu
 packing: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2], fire_tolerance: 1.0e-8 }
 law: { mu: [0.1, inf] }
 protocols:
@@ -205,6 +207,7 @@ fn the_slurm_script_is_a_valid_sbatch_array() {
 fn an_unstable_request_is_caught_with_its_cause_and_the_other_jobs_finish() {
     const STIFF: &str = "name: stiff
 store: store
+backend: cpu
 packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
 law: { mu: 0.5, k_n: 100.0 }
 protocols:

@@ -19,8 +19,21 @@ fn info_names_the_cpu_reference_backend_and_says_what_is_missing() {
     let out = rodpack(&["info"]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("cpu") && text.contains("f64"), "{text}");
-    assert!(text.contains("gpu"), "info should say whether a GPU backend exists: {text}");
+    assert!(text.contains("cpu  f64 reference"), "{text}");
+    // what `auto` picks here, as the engine itself resolves it
+    let auto = format!("auto resolves to: {:?}", rodpack_engine::select::BackendChoice::Auto.resolve());
+    assert!(text.contains(&auto), "expected {auto:?} in: {text}");
+    #[cfg(feature = "gpu")]
+    {
+        // every adapter wgpu finds, or the hint for installing one
+        let adapters = rodpack_engine::gpu::adapters();
+        for a in &adapters {
+            assert!(text.contains(&format!("adapter: {} [{} {}]", a.name, a.backend, a.device_type)), "{a:?} not in: {text}");
+        }
+        assert_eq!(text.contains("adapters: none found"), adapters.is_empty(), "{text}");
+    }
+    #[cfg(not(feature = "gpu"))]
+    assert!(text.contains("this build has no GPU backend: rebuild with --features gpu"), "{text}");
 }
 
 #[test]
@@ -48,23 +61,41 @@ fn output_into_a_closed_pipe_ends_quietly() {
 
 #[test]
 fn ctrl_c_keeps_a_checkpoint_and_the_next_run_finishes_the_job() {
+    use std::io::BufRead;
     let dir = std::env::temp_dir().join(format!("rodpack-cli-ctrlc-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("c.yaml");
     std::fs::write(
         &file,
-        "name: c\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }\nlaw: { mu: 0.1 }\n\
+        "name: c\nstore: store\nbackend: cpu\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }\nlaw: { mu: 0.1 }\n\
          protocols:\n  - { kind: ramp, strain_rate: 1.0e-5, final_strain: 0.006, sampling: { smallest_strain: 1.0e-6, per_decade: 4, linear: 200 } }\n",
     )
     .unwrap();
     let exe = env!("CARGO_BIN_EXE_rodpack");
-    let child =
-        Command::new(exe).args(["campaign", "run", file.to_str().unwrap()]).env("RUST_LOG", "warn").stderr(Stdio::piped()).spawn().unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(2500));
+    let mut child =
+        Command::new(exe).args(["campaign", "run", file.to_str().unwrap()]).env("RUST_LOG", "info").stderr(Stdio::piped()).spawn().unwrap();
+    // interrupt once the ramp has taken its first sample (the progress log says so), whatever the load
+    let (sampled, seen) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut log = String::new();
+        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains("ramp ") && line.contains(": sample ") {
+                let _ = sampled.send(());
+            }
+            log.push_str(&line);
+            log.push('\n');
+        }
+        log
+    });
+    let started = seen.recv_timeout(std::time::Duration::from_secs(300));
     Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let status = child.wait().unwrap();
+    let log = reader.join().unwrap();
+    assert!(started.is_ok(), "the ramp took no sample within 300 s: {log}");
+    assert!(status.success(), "{log}");
+    assert!(log.contains("stopped after a checkpoint"), "{log}");
     let status = rodpack(&["campaign", "status", file.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&status.stdout);
     assert!(text.contains("1 done, 1 running"), "the ramp holds a checkpoint: {text}");

@@ -1,7 +1,6 @@
 //! Small systems shared by the engine's physics tests.
 #![allow(dead_code)]
 
-use rodpack_engine::gpu::{GpuBackend, GpuOptions};
 use rodpack_engine::prelude::*;
 
 /// Makes a backend continuing from a state; `rebuild_every_step` forces a neighbour build at every step.
@@ -11,14 +10,35 @@ pub fn cpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
     Box::new(CpuBackend::from_state(state, CpuOptions { rebuild_every_step, ..Default::default() }).expect("CPU backend"))
 }
 
+#[cfg(feature = "gpu")]
 pub fn gpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
+    use rodpack_engine::gpu::{GpuBackend, GpuOptions};
     let options = GpuOptions { cpu: CpuOptions { rebuild_every_step, ..Default::default() }, ..Default::default() };
     Box::new(GpuBackend::from_state(state, options).expect("GPU backend"))
 }
 
-/// Whether `backend` can run here (for the GPU: `adapter_for_test`, which says why a test is skipped).
+/// A build without the GPU backend: the GPU instances of the suite are skipped (by `available`).
+#[cfg(not(feature = "gpu"))]
+pub fn gpu(_: &SystemState, _: bool) -> Box<dyn Backend> {
+    unreachable!("`available` skips the GPU tests in a build without the gpu feature")
+}
+
+/// Whether `backend` can run here (for the GPU: `adapter_for_test`, which says why a test is skipped; in a
+/// build without the `gpu` feature the GPU tests are skipped, saying so, and fail under
+/// `RODPACK_REQUIRE_GPU=1`).
 pub fn available(backend: &str, test: &str) -> bool {
-    backend != "gpu" || rodpack_engine::gpu::adapter_for_test(&format!("{backend}::{test}"))
+    #[cfg(feature = "gpu")]
+    return backend != "gpu" || rodpack_engine::gpu::adapter_for_test(&format!("{backend}::{test}"));
+    #[cfg(not(feature = "gpu"))]
+    {
+        if backend != "gpu" {
+            return true;
+        }
+        let why = format!("{backend}::{test}: SKIPPED, this build has no GPU backend (the gpu feature is off)");
+        assert!(std::env::var("RODPACK_REQUIRE_GPU").as_deref() != Ok("1"), "{why}, but RODPACK_REQUIRE_GPU=1");
+        eprintln!("{why}");
+        false
+    }
 }
 
 /// One `#[test]` per backend and test function: `physics_suite!(cpu, gpu: test_a, test_b)`.

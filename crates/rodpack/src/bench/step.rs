@@ -1,0 +1,184 @@
+//! `rodpack bench step`: particle-steps per second under steady frictional shear, CPU and GPU, from one
+//! relaxed packing.
+
+use super::other_load::{fmt_other_load, OtherLoad};
+use super::{fmt_phi, skin};
+use crate::machine::{gpu_adapter_line, print_machine};
+use anyhow::{bail, Result};
+use clap::Args;
+use rodpack_engine::packing::smallest_fitting_n;
+use rodpack_engine::prelude::*;
+use rodpack_engine::select::backend_from_state;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct StepArgs {
+    /// Cases to run, by aspect ratio: 10 (N = 2048 at phi 0.40) and 40 (phi 0.10, the smallest N the box admits).
+    #[arg(long, value_delimiter = ',', default_value = "10,40")]
+    alpha: Vec<f64>,
+    /// Thread counts to time (CPU backend).
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    threads: Vec<usize>,
+    /// Backends to time, in the same run: cpu, gpu.
+    #[arg(long, value_delimiter = ',', default_value = "cpu")]
+    backend: Vec<BackendChoice>,
+    /// Numbers of rods (for alpha 40, the smallest N the box admits is used when one is too small).
+    #[arg(long, value_delimiter = ',', default_value = "2048")]
+    n: Vec<usize>,
+    /// Timed steps per thread count.
+    #[arg(long, default_value_t = 2000)]
+    steps: u64,
+    /// Untimed steps under shear before the timed ones.
+    #[arg(long, default_value_t = 200)]
+    warmup: u64,
+    /// FIRE iteration limit of the preparation.
+    #[arg(long, default_value_t = 20000)]
+    max_iterations: u64,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+/// One case of the step benchmark.
+struct StepCase {
+    alpha: f64,
+    phi: f64,
+    n: usize,
+    note: Option<String>,
+}
+
+pub fn run(a: &StepArgs) -> Result<()> {
+    if a.threads.is_empty() || a.threads.contains(&0) {
+        bail!("--threads needs positive thread counts");
+    }
+    let skin = skin();
+    print_machine();
+    if a.backend.contains(&BackendChoice::Auto) {
+        bail!("--backend auto: accepted are cpu and gpu");
+    }
+    if a.backend.contains(&BackendChoice::Gpu) {
+        println!("{}", gpu_adapter_line(true)?);
+    }
+    let mut cases = Vec::new();
+    for &alpha in &a.alpha {
+        for &n in &a.n {
+            if alpha == 10.0 {
+                cases.push(StepCase { alpha, phi: 0.40, n, note: None });
+            } else if alpha == 40.0 {
+                let (fitting, refusal) = smallest_fitting_n(alpha, 0.10, a.seed, skin, n)?;
+                let note = match refusal {
+                    Some(e) => format!("N = {n} refused ({e}); using the smallest multiple of 64 that fits: N = {fitting}"),
+                    None => format!("N = {fitting} fits"),
+                };
+                cases.push(StepCase { alpha, phi: 0.10, n: fitting, note: Some(note) });
+            } else {
+                bail!("bench step has cases for alpha 10 and 40, not {alpha}");
+            }
+        }
+    }
+    let law = ContactParameters::standard(0.5);
+    let rate = 1e-5;
+    println!(
+        "bench step: skin {skin}, seed {}, law standard(mu = 0.5) {:?}, drive steady rate {rate:e}, {} warm-up + {} timed steps",
+        a.seed, law, a.warmup, a.steps
+    );
+    let fire = FireOptions { force_tolerance: 1e-6, max_iterations: a.max_iterations, ..Default::default() };
+    for case in &cases {
+        println!();
+        println!("case alpha {} phi {} N {}", case.alpha, fmt_phi(case.phi), case.n);
+        if let Some(note) = &case.note {
+            println!("  {note}");
+        }
+        let configuration = random_configuration(case.n, case.alpha, case.phi, a.seed, skin)?;
+        println!("  box edge {:.3}", configuration.bx.lengths.x);
+        let prep_options = CpuOptions { threads: 0, skin, ..Default::default() };
+        let mut prep = CpuBackend::new(configuration.clone(), ContactParameters::elastic(), prep_options)?;
+        tracing::info!(alpha = case.alpha, n = case.n, threads = prep.threads(), "FIRE preparation");
+        let t0 = Instant::now();
+        let report = prep.minimise(&fire);
+        let fire_s = t0.elapsed().as_secs_f64();
+        println!(
+            "  FIRE (tolerance {:e}, max {} iterations, {} threads): {} iterations ({} neighbour builds) in {:.1} s, energy {:.6e}, max force {:.3e}, max torque/(l/2) {:.3e}: {}",
+            fire.force_tolerance,
+            fire.max_iterations,
+            prep.threads(),
+            report.iterations,
+            prep.counters().neighbour_builds,
+            fire_s,
+            report.energy,
+            report.max_force,
+            report.max_torque_over_half_length,
+            if report.converged {
+                "converged".to_string()
+            } else {
+                format!("partially relaxed (not converged: {})", report.stop_reason.as_deref().unwrap_or("iteration limit"))
+            }
+        );
+        let state = prep.export_state();
+        drop(prep);
+        println!(
+            "  {:>7} {:>7} {:>12} {:>16} {:>15} {:>13} {:>13} {:>14}",
+            "backend", "threads", "seconds", "particle-steps/s", "builds(timed)", "contacts/rod", "shear_stress", "host us/step"
+        );
+        let mut first_fingerprint: Option<String> = None;
+        let mut identical = true;
+        let mut runs: Vec<(BackendChoice, usize)> = Vec::new();
+        for &b in &a.backend {
+            if b == BackendChoice::Cpu {
+                runs.extend(a.threads.iter().map(|&t| (b, t)));
+            } else {
+                runs.push((b, 1));
+            }
+        }
+        let mut reference: Option<(f64, f64)> = None;
+        for &(kind, threads) in &runs {
+            let options = CpuOptions { threads, skin, ..Default::default() };
+            let mut backend = backend_from_state(kind, &state, options)?;
+            backend.set_law(law)?;
+            backend.set_drive(Drive::Steady { rate });
+            backend.advance(a.warmup)?;
+            let before = backend.counters();
+            let host_before = backend.host_seconds();
+            let load = OtherLoad::start();
+            let t0 = Instant::now();
+            backend.advance(a.steps)?;
+            let seconds = t0.elapsed().as_secs_f64();
+            let builds = backend.counters().neighbour_builds - before.neighbour_builds;
+            let obs = backend.observe();
+            let rate_ps = (case.n as f64 * a.steps as f64) / seconds;
+            let host = backend
+                .host_seconds()
+                .map(|h| format!("{:.1}", (h - host_before.unwrap_or(0.0)) / a.steps as f64 * 1e6))
+                .unwrap_or_else(|| "-".into());
+            println!(
+                "  {kind:>7} {threads:>7} {seconds:>12.3} {rate_ps:>16.4e} {builds:>15} {:>13.3} {:>13.5e} {host:>14} {:>10}",
+                obs.contact_number,
+                obs.shear_stress,
+                fmt_other_load(&load)
+            );
+            match reference {
+                None => reference = Some((rate_ps, obs.shear_stress)),
+                Some((r0, s0)) => println!(
+                    "  {:>7} speed {:.2}x the first row; shear stress differs from it by {:.1e} (relative)",
+                    "",
+                    rate_ps / r0,
+                    ((obs.shear_stress - s0) / s0).abs()
+                ),
+            }
+            if kind == BackendChoice::Gpu {
+                continue;
+            }
+            // Bit-level fingerprint of the end state: the engine promises thread-count independence.
+            let end = backend.export_state();
+            let fingerprint = format!("{:?}{:?}{:?}", end.configuration.positions, end.velocities, end.angular_momenta);
+            match &first_fingerprint {
+                None => first_fingerprint = Some(fingerprint),
+                Some(f) => identical &= *f == fingerprint,
+            }
+        }
+        if a.threads.len() > 1 && a.backend.contains(&BackendChoice::Cpu) {
+            println!("  CPU end states bit-identical across thread counts: {}", if identical { "yes" } else { "NO" });
+        }
+        println!("  (other_load: cores kept busy by other processes during the timed steps; 0.00: the machine was quiet)");
+    }
+    Ok(())
+}

@@ -1,0 +1,66 @@
+//! What a user sees of running jobs: bars on a terminal, log lines elsewhere.
+
+use rodpack_campaign::run::ProgressSink;
+use std::time::Instant;
+
+/// Progress of running jobs: a bar per job on a terminal (samples, strain, steps per second, ETA);
+/// elsewhere a log line per job at most every 30 s.
+pub fn sink(total_jobs: usize) -> ProgressSink {
+    use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex};
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        let multi = MultiProgress::new();
+        let campaign = multi.add(ProgressBar::new(total_jobs as u64));
+        campaign.set_style(
+            ProgressStyle::with_template("{prefix:28} [{bar:30}] {pos}/{len} jobs finished here, {elapsed}")
+                .expect("a valid template")
+                .progress_chars("=> "),
+        );
+        campaign.set_prefix("campaign");
+        let bars: Mutex<HashMap<String, ProgressBar>> = Mutex::new(HashMap::new());
+        let style = ProgressStyle::with_template("{prefix:28} [{bar:30}] {pos}/{len} samples {msg} ETA {eta}")
+            .expect("a valid template")
+            .progress_chars("=> ");
+        Arc::new(move |p| {
+            let mut bars = bars.lock().unwrap();
+            if p.finished {
+                if let Some(bar) = bars.remove(&p.id) {
+                    bar.finish_and_clear();
+                }
+                campaign.inc(1);
+                return;
+            }
+            let bar = bars.entry(p.id.clone()).or_insert_with(|| {
+                let bar = multi.add(ProgressBar::new(p.samples_total as u64));
+                bar.set_style(style.clone());
+                bar.set_prefix(format!("{} {}", p.kind, p.id));
+                bar
+            });
+            bar.set_length(p.samples_total as u64);
+            bar.set_position(p.samples_done as u64);
+            bar.set_message(format!("strain {:.3e}, {:.0} steps/s", p.strain, p.steps_per_second));
+        })
+    } else {
+        let last: Mutex<HashMap<String, Instant>> = Mutex::new(HashMap::new());
+        Arc::new(move |p| {
+            if p.finished {
+                return;
+            }
+            let mut last = last.lock().unwrap();
+            let due = last.get(&p.id).is_none_or(|t| t.elapsed().as_secs_f64() >= 30.0) || p.samples_done == p.samples_total;
+            if due {
+                last.insert(p.id.clone(), Instant::now());
+                tracing::info!(
+                    "{} {}: sample {}/{}, strain {:.3e}, {:.0} steps/s",
+                    p.kind,
+                    p.id,
+                    p.samples_done,
+                    p.samples_total,
+                    p.strain,
+                    p.steps_per_second
+                );
+            }
+        })
+    }
+}
