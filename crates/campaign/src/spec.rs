@@ -200,3 +200,30 @@ pub enum ProtocolGrid {
     /// Frictionless strain steps with FIRE (independent of the law).
     Quasistatic { strain_step: OneOrMany<f64>, final_strain: f64 },
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::jobs::expand;
+    use crate::load::parse;
+
+    const DEMO: &str = "name: demo\npacking: { n: 150, alpha: 1.0, phi: 0.78, seed: 1 }\nlaw: { mu: 0.1 }\n\
+                        protocols:\n  - { kind: ramp, strain_rate: 1e-4, final_strain: 0.01 }\n";
+
+    #[test]
+    fn precision_f64_is_the_default_and_changes_no_job_id_and_nothing_else_is_accepted() {
+        let ids = |text: &str| expand(&parse("demo.yaml", text).unwrap()).into_iter().map(|j| j.id).collect::<Vec<_>>();
+        assert_eq!(ids(DEMO), ids(&format!("precision: f64\n{DEMO}")));
+        let err = parse("demo.yaml", &format!("precision: mixed\n{DEMO}")).unwrap_err().to_string();
+        assert!(err.starts_with("demo.yaml:1:") && err.contains("precision") && err.contains("`f64`"), "{err}");
+    }
+
+    #[test]
+    fn the_backend_is_read_by_its_name_and_left_out_of_the_job_ids() {
+        let spec = parse("demo.yaml", &format!("backend: cpu\n{DEMO}")).unwrap();
+        assert_eq!(spec.backend, super::BackendChoice::Cpu);
+        let ids = |text: &str| expand(&parse("demo.yaml", text).unwrap()).into_iter().map(|j| j.id).collect::<Vec<_>>();
+        assert_eq!(ids(DEMO), ids(&format!("backend: gpu\n{DEMO}")));
+        let err = parse("demo.yaml", &format!("backend: fast\n{DEMO}")).unwrap_err().to_string();
+        assert!(err.contains("backend") && err.contains("`fast`"), "{err}");
+    }
+}
