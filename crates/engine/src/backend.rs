@@ -20,7 +20,7 @@ pub struct BackendInfo {
     pub name: String,
     /// Device description (processor, adapter).
     pub device: String,
-    /// `f64` (both backends compute in double precision).
+    /// The arithmetic: `f64` on both backends.
     pub precision: String,
     pub threads: usize,
 }

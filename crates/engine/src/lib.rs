@@ -60,8 +60,8 @@
 pub mod backend;
 pub mod boundary;
 pub mod contact;
-// the parts of the CPU backend that only the GPU backend's host mirror uses are unused without it
-#[cfg_attr(not(feature = "gpu"), allow(dead_code))]
+// the CPU backend's interface as the GPU backend's host mirror (`cpu::mirror`) is unused without it
+#[cfg_attr(not(feature = "gpu"), allow(dead_code, unused_imports))]
 pub mod cpu;
 pub mod drive;
 pub mod error;
@@ -90,6 +90,7 @@ pub mod prelude {
     pub use crate::fire::{FireOptions, FireReport};
     #[cfg(feature = "gpu")]
     pub use crate::gpu::{GpuBackend, GpuOptions};
+    pub use crate::neighbour::DEFAULT_SKIN;
     pub use crate::observables::{Energies, Observables};
     pub use crate::packing::random_configuration;
     pub use crate::particle::Shape;

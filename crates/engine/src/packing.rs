@@ -100,26 +100,27 @@ pub fn random_unit_vector(rng: &mut impl Rng) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::neighbour::DEFAULT_SKIN;
 
     #[test]
     fn half_small_half_large_and_the_requested_volume_fraction() {
-        let c = random_configuration(401, 3.0, 0.3, 1, 0.3).unwrap();
+        let c = random_configuration(401, 3.0, 0.3, 1, DEFAULT_SKIN).unwrap();
         let large = c.shapes.iter().filter(|s| s.diameter == LARGE_DIAMETER).count();
         assert_eq!(large, 200);
         assert!((c.volume_fraction() - 0.3).abs() < 1e-12);
         assert!(c.shapes.iter().all(|s| (s.length / s.diameter - 3.0).abs() < 1e-12));
-        assert_eq!(c, random_configuration(401, 3.0, 0.3, 1, 0.3).unwrap());
-        assert_ne!(c, random_configuration(401, 3.0, 0.3, 2, 0.3).unwrap());
+        assert_eq!(c, random_configuration(401, 3.0, 0.3, 1, DEFAULT_SKIN).unwrap());
+        assert_ne!(c, random_configuration(401, 3.0, 0.3, 2, DEFAULT_SKIN).unwrap());
     }
 
     #[test]
     fn a_box_under_three_rod_lengths_is_refused_with_the_number_of_rods_needed() {
-        let err = random_configuration(50, 20.0, 0.3, 1, 0.3).unwrap_err();
+        let err = random_configuration(50, 20.0, 0.3, 1, DEFAULT_SKIN).unwrap_err();
         let EngineError::BoxTooSmall { particles_needed, .. } = err.clone() else { panic!("{err}") };
         let msg = err.to_string();
         assert!(msg.contains("three rod lengths") && msg.contains(&particles_needed.to_string()), "{msg}");
         // and the suggested number is indeed enough
-        assert!(random_configuration(particles_needed, 20.0, 0.3, 1, 0.3).is_ok());
+        assert!(random_configuration(particles_needed, 20.0, 0.3, 1, DEFAULT_SKIN).is_ok());
     }
 
     /// The box rule in closed form, as `check_box` states it: the edge is at least three rod lengths and
@@ -136,10 +137,10 @@ mod tests {
     #[test]
     fn the_largest_accepted_phi_is_the_box_rule_limit_rounded_down_to_two_digits() {
         for (n, alpha, expected_first_digits) in [(500, 10.0, None), (500, 40.0, None), (500, 0.5, Some(0.999))] {
-            let phi = largest_accepted_phi(n, alpha, 1, 0.3).unwrap();
-            assert!(random_configuration(n, alpha, phi, 1, 0.3).is_ok());
+            let phi = largest_accepted_phi(n, alpha, 1, DEFAULT_SKIN).unwrap();
+            assert!(random_configuration(n, alpha, phi, 1, DEFAULT_SKIN).is_ok());
             let expected = expected_first_digits.unwrap_or_else(|| {
-                let limit = box_rule_limit(n, alpha, 0.3);
+                let limit = box_rule_limit(n, alpha, DEFAULT_SKIN);
                 let unit = (10.0 as Real).powi(limit.log10().floor() as i32 - 1);
                 (limit / unit).floor() * unit
             });
@@ -149,13 +150,13 @@ mod tests {
 
     #[test]
     fn the_smallest_fitting_n_is_start_when_it_fits_else_the_first_multiple_of_64_that_does() {
-        assert_eq!(smallest_fitting_n(10.0, 0.4, 1, 0.3, 2048).unwrap(), (2048, None));
-        let (n, refusal) = smallest_fitting_n(40.0, 0.1, 1, 0.3, 2048).unwrap();
+        assert_eq!(smallest_fitting_n(10.0, 0.4, 1, DEFAULT_SKIN, 2048).unwrap(), (2048, None));
+        let (n, refusal) = smallest_fitting_n(40.0, 0.1, 1, DEFAULT_SKIN, 2048).unwrap();
         assert!(matches!(refusal, Some(EngineError::BoxTooSmall { .. })), "{refusal:?}");
         assert_eq!(n % 64, 0);
-        assert!(random_configuration(n, 40.0, 0.1, 1, 0.3).is_ok());
-        assert!(random_configuration(n - 64, 40.0, 0.1, 1, 0.3).is_err(), "{n} - 64 fits too");
-        let invalid = smallest_fitting_n(40.0, 1.5, 1, 0.3, 2048).unwrap_err();
+        assert!(random_configuration(n, 40.0, 0.1, 1, DEFAULT_SKIN).is_ok());
+        assert!(random_configuration(n - 64, 40.0, 0.1, 1, DEFAULT_SKIN).is_err(), "{n} - 64 fits too");
+        let invalid = smallest_fitting_n(40.0, 1.5, 1, DEFAULT_SKIN, 2048).unwrap_err();
         assert!(matches!(invalid, EngineError::InvalidInput(_)), "{invalid}");
     }
 }

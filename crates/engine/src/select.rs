@@ -113,11 +113,11 @@ mod gpu_backend {
     }
 
     pub fn from_state(state: &SystemState, cpu: CpuOptions) -> Result<Box<dyn Backend>, EngineError> {
-        Ok(Box::new(GpuBackend::from_state(state, GpuOptions { cpu, ..Default::default() })?))
+        Ok(Box::new(GpuBackend::from_state(state, GpuOptions { mirror: cpu, ..Default::default() })?))
     }
 
     pub fn new(configuration: Configuration, law: ContactParameters, cpu: CpuOptions) -> Result<Box<dyn Backend>, EngineError> {
-        Ok(Box::new(GpuBackend::new(configuration, law, GpuOptions { cpu, ..Default::default() })?))
+        Ok(Box::new(GpuBackend::new(configuration, law, GpuOptions { mirror: cpu, ..Default::default() })?))
     }
 
     /// Whether the adapter the GPU backend would open is hardware (discrete or integrated).
@@ -184,7 +184,7 @@ mod tests {
         assert_eq!(BackendChoice::Auto.resolve(), BackendChoice::Cpu);
         let err = BackendChoice::Gpu.check_available().unwrap_err();
         assert!(err.to_string().contains("rebuild with --features gpu"), "{err}");
-        let c = crate::packing::random_configuration(10, 1.0, 0.1, 1, 0.3).unwrap();
+        let c = crate::packing::random_configuration(10, 1.0, 0.1, 1, crate::neighbour::DEFAULT_SKIN).unwrap();
         let made = new_backend(BackendChoice::Gpu, c, ContactParameters::elastic(), CpuOptions::default());
         assert_eq!(made.err(), Some(EngineError::NoGpuBackend));
     }

@@ -8,7 +8,6 @@ mod step;
 
 use anyhow::Result;
 use clap::Subcommand;
-use rodpack_engine::prelude::*;
 
 #[derive(Subcommand, Debug)]
 pub enum Bench {
@@ -23,11 +22,6 @@ pub fn run(bench: &Bench) -> Result<()> {
         Bench::Neighbour(a) => neighbour::run(a),
         Bench::Step(a) => step::run(a),
     }
-}
-
-/// Neighbour-list skin used by every benchmark: the engine's default.
-fn skin() -> Real {
-    CpuOptions::default().skin
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

@@ -1,7 +1,7 @@
 //! `rodpack bench neighbour`: the CPU neighbour-list build against N, dilute and dense.
 
 use super::other_load::{fmt_other_load, OtherLoad};
-use super::{fmt_phi, median, skin};
+use super::{fmt_phi, median};
 use crate::machine::print_machine;
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -47,7 +47,8 @@ pub fn run(a: &NeighbourArgs) -> Result<()> {
     if !a.dense_phi.is_empty() && a.dense_phi.len() != a.alpha.len() {
         bail!("--dense-phi has {} values for {} values of --alpha", a.dense_phi.len(), a.alpha.len());
     }
-    let skin = skin();
+    // the engine's default, in every benchmark
+    let skin = DEFAULT_SKIN;
     print_machine();
     let threads = if a.threads == 0 { rayon::current_num_threads() } else { a.threads };
     println!("bench neighbour: CPU backend, {threads} thread(s), skin {skin}, seed {}, median of {} builds", a.seed, a.repeats);

@@ -1,8 +1,8 @@
 //! `rodpack bench step`: particle-steps per second under steady frictional shear, CPU and GPU, from one
 //! relaxed packing.
 
+use super::fmt_phi;
 use super::other_load::{fmt_other_load, OtherLoad};
-use super::{fmt_phi, skin};
 use crate::machine::{gpu_adapter_line, print_machine};
 use anyhow::{bail, Result};
 use clap::Args;
@@ -50,7 +50,8 @@ pub fn run(a: &StepArgs) -> Result<()> {
     if a.threads.is_empty() || a.threads.contains(&0) {
         bail!("--threads needs positive thread counts");
     }
-    let skin = skin();
+    // the engine's default, in every benchmark
+    let skin = DEFAULT_SKIN;
     print_machine();
     if a.backend.contains(&BackendChoice::Auto) {
         bail!("--backend auto: accepted are cpu and gpu");
