@@ -2,7 +2,6 @@
 //! shear jobs run once with `--backend gpu` and once with `--backend cpu` on copies of that store, and
 //! every series agrees to the parity tolerance; the cost records say which backend ran. Skipped (saying
 //! so) without an adapter with SHADER_F64; a failure under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`).
-#![cfg(feature = "gpu")]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
