@@ -7,7 +7,8 @@
 //! `schemas/results.md`), the runner with workers, shards, checkpoints, resume, progress and per-job logs
 //! on the chosen backend ([`run`]; one job's run in `execute`, what it leaves in its file in `records`),
 //! the claims that let runners share a store ([`claim`]), the status of every job ([`status`]), the report
-//! of accuracy against cost ([`report`]), and temporary campaign folders for tests ([`testing`]).
+//! of accuracy against cost ([`report`]), the Slurm array script whose tasks each run one shard
+//! ([`slurm`]), and temporary campaign folders for tests ([`testing`]).
 //!
 //! ```
 //! let text = "
@@ -33,6 +34,7 @@ pub mod plan;
 mod records;
 pub mod report;
 pub mod run;
+pub mod slurm;
 pub mod spec;
 pub mod status;
 pub mod store;

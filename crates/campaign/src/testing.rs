@@ -3,7 +3,7 @@
 //! not change with the adapters of the machine it runs on.
 
 use crate::run::RunOptions;
-use rodpack_engine::backend::BackendChoice;
+use rodpack_engine::select::BackendChoice;
 use std::path::PathBuf;
 
 /// `text` written as `campaign.yaml` in the folder `rodpack-<tag>-<pid>` of the temporary folder, emptied

@@ -18,7 +18,7 @@ fn cpu(c: Configuration) -> Result<Box<dyn Backend>, EngineError> {
 }
 
 fn gpu(c: Configuration) -> Result<Box<dyn Backend>, EngineError> {
-    Ok(Box::new(GpuBackend::new(c, ContactParameters::elastic(), GpuOptions::default())?))
+    rodpack_engine::select::new_backend(BackendChoice::Gpu, c, ContactParameters::elastic(), CpuOptions::default())
 }
 
 fn every_stability_case_finishes_within_its_budget_or_is_refused_up_front() {

@@ -13,6 +13,7 @@
 //! libtest-mimic, which does not capture the tests' output.
 
 use libtest_mimic::{Arguments, Trial};
+#[cfg(feature = "gpu")]
 use rodpack_engine::gpu::{gpu_test_gate, GpuTestGate};
 
 /// One test: its name, its body, and whether it needs an adapter.
@@ -68,4 +69,23 @@ macro_rules! cases {
     ($($kind:ident: $($test:ident),* $(,)?);* $(;)?) => {
         vec![$($(harness::$kind(stringify!($test), $test)),*),*]
     };
+}
+
+/// A build without the GPU backend (the `gpu` feature off): the GPU tests cannot run, as on a machine
+/// without an adapter.
+#[cfg(not(feature = "gpu"))]
+enum GpuTestGate {
+    Run,
+    Skip(String),
+    Fail(String),
+}
+
+#[cfg(not(feature = "gpu"))]
+fn gpu_test_gate() -> GpuTestGate {
+    let why = rodpack_engine::error::EngineError::NoGpuBackend.to_string();
+    if std::env::var("RODPACK_REQUIRE_GPU").as_deref() == Ok("1") {
+        GpuTestGate::Fail(format!("{why}, but RODPACK_REQUIRE_GPU=1"))
+    } else {
+        GpuTestGate::Skip(why)
+    }
 }

@@ -3,7 +3,6 @@
 
 pub mod harness;
 
-use rodpack_engine::gpu::{GpuBackend, GpuOptions};
 use rodpack_engine::prelude::*;
 
 /// Makes a backend continuing from a state; `rebuild_every_step` forces a neighbour build at every step.
@@ -13,9 +12,18 @@ pub fn cpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
     Box::new(CpuBackend::from_state(state, CpuOptions { rebuild_every_step, ..Default::default() }).expect("CPU backend"))
 }
 
+#[cfg(feature = "gpu")]
 pub fn gpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
+    use rodpack_engine::gpu::{GpuBackend, GpuOptions};
     let options = GpuOptions { mirror: CpuOptions { rebuild_every_step, ..Default::default() }, ..Default::default() };
     Box::new(GpuBackend::from_state(state, options).expect("GPU backend"))
+}
+
+/// A build without the GPU backend: the harness reports the GPU tests as ignored (or failed under
+/// `RODPACK_REQUIRE_GPU=1`) without running them.
+#[cfg(not(feature = "gpu"))]
+pub fn gpu(_: &SystemState, _: bool) -> Box<dyn Backend> {
+    unreachable!("the harness runs no GPU test in a build without the gpu feature")
 }
 
 /// The cases of a physics suite, each test function once per backend: `physics_suite!(a, b)` gives
