@@ -67,23 +67,35 @@ impl JsonSchema for Number {
     }
 }
 
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum BackendChoice {
-    /// The GPU backend on a hardware GPU with SHADER_F64 where there is one, else the CPU (a software
-    /// adapter such as lavapipe is never chosen automatically).
-    #[default]
-    Auto,
-    Cpu,
-    Gpu,
+pub use rodpack_engine::select::BackendChoice;
+
+/// The schema of [`BackendChoice`] (the engine's type, which knows nothing of schemars): its names, from
+/// the type itself.
+struct BackendChoiceSchema;
+
+impl JsonSchema for BackendChoiceSchema {
+    fn schema_name() -> String {
+        "BackendChoice".into()
+    }
+    fn json_schema(_: &mut schemars::gen::SchemaGenerator) -> schemars::schema::Schema {
+        let names: Vec<&str> = BackendChoice::ALL.iter().map(|c| c.as_str()).collect();
+        serde_json::from_value(serde_json::json!({
+            "type": "string",
+            "enum": names,
+            "description": "`auto`: the GPU backend on a hardware GPU with SHADER_F64 where there is one, else the CPU (a \
+                software adapter such as lavapipe is never chosen automatically); `cpu`; `gpu`."
+        }))
+        .expect("a valid schema")
+    }
 }
 
+/// The arithmetic of the jobs: `f64`, what both backends compute in, is the only value (it is part of
+/// every job's identity).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
     #[default]
     F64,
-    Mixed,
 }
 
 /// The whole campaign file.
@@ -96,6 +108,7 @@ pub struct CampaignSpec {
     #[serde(default)]
     pub store: Option<String>,
     #[serde(default)]
+    #[schemars(with = "BackendChoiceSchema")]
     pub backend: BackendChoice,
     #[serde(default)]
     pub precision: Precision,
@@ -186,4 +199,31 @@ pub enum ProtocolGrid {
     },
     /// Frictionless strain steps with FIRE (independent of the law).
     Quasistatic { strain_step: OneOrMany<f64>, final_strain: f64 },
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::jobs::expand;
+    use crate::load::parse;
+
+    const DEMO: &str = "name: demo\npacking: { n: 150, alpha: 1.0, phi: 0.78, seed: 1 }\nlaw: { mu: 0.1 }\n\
+                        protocols:\n  - { kind: ramp, strain_rate: 1e-4, final_strain: 0.01 }\n";
+
+    #[test]
+    fn precision_f64_is_the_default_and_changes_no_job_id_and_nothing_else_is_accepted() {
+        let ids = |text: &str| expand(&parse("demo.yaml", text).unwrap()).into_iter().map(|j| j.id).collect::<Vec<_>>();
+        assert_eq!(ids(DEMO), ids(&format!("precision: f64\n{DEMO}")));
+        let err = parse("demo.yaml", &format!("precision: mixed\n{DEMO}")).unwrap_err().to_string();
+        assert!(err.starts_with("demo.yaml:1:") && err.contains("precision") && err.contains("`f64`"), "{err}");
+    }
+
+    #[test]
+    fn the_backend_is_read_by_its_name_and_left_out_of_the_job_ids() {
+        let spec = parse("demo.yaml", &format!("backend: cpu\n{DEMO}")).unwrap();
+        assert_eq!(spec.backend, super::BackendChoice::Cpu);
+        let ids = |text: &str| expand(&parse("demo.yaml", text).unwrap()).into_iter().map(|j| j.id).collect::<Vec<_>>();
+        assert_eq!(ids(DEMO), ids(&format!("backend: gpu\n{DEMO}")));
+        let err = parse("demo.yaml", &format!("backend: fast\n{DEMO}")).unwrap_err().to_string();
+        assert!(err.contains("backend") && err.contains("`fast`"), "{err}");
+    }
 }

@@ -1,7 +1,8 @@
 //! Small systems shared by the engine's physics tests.
 #![allow(dead_code)]
 
-use rodpack_engine::gpu::{GpuBackend, GpuOptions};
+pub mod harness;
+
 use rodpack_engine::prelude::*;
 
 /// Makes a backend continuing from a state; `rebuild_every_step` forces a neighbour build at every step.
@@ -11,33 +12,30 @@ pub fn cpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
     Box::new(CpuBackend::from_state(state, CpuOptions { rebuild_every_step, ..Default::default() }).expect("CPU backend"))
 }
 
+#[cfg(feature = "gpu")]
 pub fn gpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
-    let options = GpuOptions { cpu: CpuOptions { rebuild_every_step, ..Default::default() }, ..Default::default() };
+    use rodpack_engine::gpu::{GpuBackend, GpuOptions};
+    let options = GpuOptions { mirror: CpuOptions { rebuild_every_step, ..Default::default() }, ..Default::default() };
     Box::new(GpuBackend::from_state(state, options).expect("GPU backend"))
 }
 
-/// Whether `backend` can run here (for the GPU: `adapter_for_test`, which says why a test is skipped).
-pub fn available(backend: &str, test: &str) -> bool {
-    backend != "gpu" || rodpack_engine::gpu::adapter_for_test(&format!("{backend}::{test}"))
+/// A build without the GPU backend: the harness reports the GPU tests as ignored (or failed under
+/// `RODPACK_REQUIRE_GPU=1`) without running them.
+#[cfg(not(feature = "gpu"))]
+pub fn gpu(_: &SystemState, _: bool) -> Box<dyn Backend> {
+    unreachable!("the harness runs no GPU test in a build without the gpu feature")
 }
 
-/// One `#[test]` per backend and test function: `physics_suite!(cpu, gpu: test_a, test_b)`.
+/// The cases of a physics suite, each test function once per backend: `physics_suite!(a, b)` gives
+/// `cpu::a`, `gpu::a`, `cpu::b`, `gpu::b` (the GPU ones gated by the adapter, see `harness`).
 #[macro_export]
 macro_rules! physics_suite {
-    ($first:ident $(, $rest:ident)* : $($test:ident),* $(,)?) => {
-        mod $first {
-            $(
-                #[test]
-                fn $test() {
-                    if super::available(stringify!($first), stringify!($test)) {
-                        super::$test(super::$first);
-                    }
-                }
-            )*
-        }
-        physics_suite!($($rest),* : $($test),*);
+    ($($test:ident),* $(,)?) => {
+        vec![$(
+            harness::test(concat!("cpu::", stringify!($test)), || $test(cpu)),
+            harness::gpu_test(concat!("gpu::", stringify!($test)), || $test(gpu)),
+        )*]
     };
-    (: $($test:ident),* $(,)?) => {};
 }
 
 /// A configuration at rest under `law`, as a state any backend starts from.
@@ -53,7 +51,7 @@ pub fn relaxed_on(make: Factory, n: usize, alpha: Real, phi: Real, seed: u64, to
     (b, report)
 }
 
-pub const SKIN: Real = 0.3;
+pub const SKIN: Real = DEFAULT_SKIN;
 
 /// A random packing of `n` rods at `phi`, relaxed by FIRE with the elastic law.
 pub fn relaxed_packing(n: usize, alpha: Real, phi: Real, seed: u64, tolerance: Real) -> (CpuBackend, FireReport) {
