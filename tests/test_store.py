@@ -21,9 +21,10 @@ CAMPAIGN = """
 name: read-store
 store: store
 packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
-law: { mu: [0.1, inf] }
+law: { mu: [1.0, inf] }
+# slow enough that the default modulus window (past the start-up transient, below 1e-3) holds samples
 protocols:
-  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.005, sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 5 } }
+  - { kind: ramp, strain_rate: 2.0e-6, final_strain: 0.002, sampling: { smallest_strain: 1.0e-5, per_decade: 5, linear: 5 } }
 """
 
 

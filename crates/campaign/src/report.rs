@@ -6,8 +6,8 @@
 //!   left out (the backend is not a parameter: backends agree to their stated tolerances); a shear job's packing counts through the packing's own parameters, so ramps on
 //!   packings relaxed to different FIRE tolerances are in one group.
 //! * **Reference.** In each group, the member with the smallest strain rate (it changes the physics most:
-//!   docs/accuracy.md), then the smallest time step (the one it ran with), then the tightest FIRE tolerance,
-//!   then f64 before mixed precision. When no member is
+//!   docs/accuracy.md), then the smallest time step (the one it ran with), then the tightest FIRE tolerance
+//!   (then f64 before any other precision, should one return). When no member is
 //!   finest in every setting, [`Group::reference_is_finest`] says so (design the study so that one is).
 //! * **Errors** of each member against the reference: relative differences of the modulus, the crossover
 //!   strain, the final contact number (ramps), the storage and loss moduli (oscillations); and the stress
