@@ -1,5 +1,6 @@
 # The quickstart: two small packings of rods of aspect ratio 5, start-up ramps at two frictions and one
-# oscillation each; about a minute on a laptop CPU.
+# oscillation each; a few minutes on a laptop CPU. The ramps are slow (2e-6) so that the small-strain
+# modulus is read past the start-up transient (docs/observables.md); a faster ramp gives NaN with a warning.
 #   rodpack campaign plan campaigns/quickstart.yaml     # the jobs and what they cost
 #   rodpack campaign run  campaigns/quickstart.yaml     # runs them into runs/quickstart
 name: quickstart
@@ -13,12 +14,12 @@ packing:
   seed: [1, 2]
   fire_tolerance: 1.0e-8
 law:
-  mu: [0.1, inf]
+  mu: [1.0, inf]
   c_t: 0.05
 protocols:
   - kind: ramp
-    strain_rate: 1.0e-3
-    final_strain: 0.01
+    strain_rate: 2.0e-6
+    final_strain: 0.002
     sampling: { smallest_strain: 1.0e-5, per_decade: 5, linear: 20 }
   - kind: oscillate
     amplitude: 1.0e-3
