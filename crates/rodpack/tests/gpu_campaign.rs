@@ -1,7 +1,11 @@
 //! A campaign on the GPU backend, end to end through the binary: the packing is prepared on the CPU, the
 //! shear jobs run once with `--backend gpu` and once with `--backend cpu` on copies of that store, and
-//! every series agrees to the parity tolerance; the cost records say which backend ran. Skipped (saying
-//! so) without an adapter with SHADER_F64; a failure under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`).
+//! every series agrees to the parity tolerance; the cost records say which backend ran. Without an adapter
+//! with SHADER_F64 it is reported as ignored in the summary, with the reason; under `RODPACK_REQUIRE_GPU=1`
+//! (set by `scripts/test`) it fails (the harness: `rodpack-engine`'s `tests/common/harness.rs`).
+
+#[path = "../../engine/tests/common/harness.rs"]
+mod harness;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -59,11 +63,11 @@ fn series(store: &Path) -> Vec<(String, Vec<f64>)> {
     out
 }
 
-#[test]
+fn main() {
+    harness::run(vec![harness::gpu_test("a_campaign_runs_on_the_gpu_with_the_cpu_results", a_campaign_runs_on_the_gpu_with_the_cpu_results)]);
+}
+
 fn a_campaign_runs_on_the_gpu_with_the_cpu_results() {
-    if !rodpack_engine::gpu::adapter_for_test("a_campaign_runs_on_the_gpu_with_the_cpu_results") {
-        return;
-    }
     let file = rodpack_campaign::testing::campaign_file("gpu-campaign", CAMPAIGN);
     let dir = file.parent().unwrap();
     let f = file.to_str().unwrap();
