@@ -4,9 +4,10 @@
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use rodpack_campaign::load::{load, Campaign};
+use rodpack_campaign::slurm::{self, Gres, Memory, Resources, TimeLimit};
 use rodpack_engine::select::BackendChoice;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::Arc;
 
 #[derive(Subcommand, Debug)]
@@ -23,18 +24,10 @@ pub enum CampaignCommand {
     },
     /// Run every job that is not done (packings first) on the chosen backend; resumes interrupted ramps.
     Run(RunArgs),
-    /// Write an sbatch array script whose tasks each run one shard of the campaign.
-    Slurm {
-        file: PathBuf,
-        /// Array tasks (default: one per packing).
-        #[arg(long)]
-        tasks: Option<usize>,
-        /// Wall time per task, as sbatch takes it.
-        #[arg(long, default_value = "24:00:00")]
-        time: String,
-        #[arg(long, default_value_t = 4)]
-        cpus: usize,
-    },
+    /// Write STORE/slurm.sh, an sbatch array script whose tasks each run one shard of the campaign, checked
+    /// against what the cluster's partition can give (where `sinfo` answers) and the plan's estimates;
+    /// optionally submit it.
+    Slurm(SlurmArgs),
     /// Done, running, failed (with the diagnosis) and pending jobs.
     Status {
         file: PathBuf,
@@ -60,6 +53,52 @@ pub enum CampaignCommand {
     Schema,
 }
 
+/// `rodpack campaign slurm`.
+#[derive(Args, Debug)]
+pub struct SlurmArgs {
+    file: PathBuf,
+    /// Array tasks, each one shard (default: one per packing).
+    #[arg(long)]
+    tasks: Option<usize>,
+    /// Wall time per task, as sbatch takes it (90, 1:30:00, 2-00:00:00); refused when shorter than a job's estimate.
+    #[arg(long, default_value = "24:00:00")]
+    time: TimeLimit,
+    /// CPUs per task: the task's runner threads.
+    #[arg(long = "cpus-per-task", visible_alias = "cpus", default_value_t = slurm::DEFAULT_CPUS_PER_TASK)]
+    cpus_per_task: usize,
+    /// Partition (default: the cluster's default one).
+    #[arg(long)]
+    partition: Option<String>,
+    /// A generic resource per task, such as gpu:1 (the campaign's backend says whether the GPU is used).
+    #[arg(long)]
+    gres: Option<Gres>,
+    /// Memory per task, as sbatch takes it (4000 for megabytes, 4G).
+    #[arg(long)]
+    mem: Option<Memory>,
+    /// Account charged for the tasks.
+    #[arg(long)]
+    account: Option<String>,
+    /// A further `#SBATCH` line, such as --qos=long or --constraint=v100 (repeatable).
+    #[arg(long = "sbatch", value_name = "OPTION", value_parser = slurm::extra_directive)]
+    extra: Vec<String>,
+    /// Wall seconds between a ramp's checkpoints; the task is warned this long before its limit (USR1).
+    #[arg(long, default_value_t = DEFAULT_CHECKPOINT_SECONDS)]
+    checkpoint_seconds: f64,
+    /// Store folder, over the file's `store`.
+    #[arg(long)]
+    store: Option<PathBuf>,
+    /// Submit the script (sbatch) and print the job id.
+    #[arg(long)]
+    submit: bool,
+    /// Submit only the tasks whose shards have jobs not done and no live runner (after a time limit, a
+    /// cancel, a failure).
+    #[arg(long, conflicts_with = "submit")]
+    resubmit: bool,
+}
+
+/// Wall seconds between a ramp's checkpoints, by default.
+const DEFAULT_CHECKPOINT_SECONDS: f64 = 120.0;
+
 /// `rodpack campaign run`.
 #[derive(Args, Debug)]
 pub struct RunArgs {
@@ -74,7 +113,7 @@ pub struct RunArgs {
     #[arg(long, value_delimiter = ',')]
     jobs: Vec<String>,
     /// Wall seconds between checkpoints of a ramp.
-    #[arg(long, default_value_t = 120.0)]
+    #[arg(long, default_value_t = DEFAULT_CHECKPOINT_SECONDS)]
     checkpoint_seconds: f64,
     /// `K/N`: run only shard K (from 0) of N; a packing and its jobs share a shard.
     #[arg(long)]
@@ -95,7 +134,7 @@ pub fn run(command: CampaignCommand) -> Result<()> {
         CampaignCommand::Plan { file, json, store } => plan(&file, json, store),
         CampaignCommand::Run(args) => run_jobs(args),
         CampaignCommand::Status { file, json, store } => status(&file, json, store),
-        CampaignCommand::Slurm { file, tasks, time, cpus } => slurm(&file, tasks, &time, cpus),
+        CampaignCommand::Slurm(args) => slurm(args),
         CampaignCommand::Report { file, store, no_plot } => report(&file, store, no_plot),
         CampaignCommand::Schema => {
             print!("{}", rodpack_campaign::campaign_schema());
@@ -119,13 +158,7 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     tracing::info!("backend: {:?} (resolves to {:?} here)", choice, choice.resolve());
     let shard = a.shard.map(|s| parse_shard(&s)).transpose()?;
     let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || {
-        if flag.swap(true, Ordering::Relaxed) {
-            std::process::exit(130);
-        }
-        eprintln!("stopping after the next checkpoint (Ctrl-C again to stop at once; the last checkpoint is kept)");
-    })?;
+    let caught = stop_on_signals(stop.clone())?;
     let opts = rodpack_campaign::run::RunOptions {
         threads: a.threads,
         workers: a.workers,
@@ -140,7 +173,50 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     };
     let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
     println!("{} done, {} already done, {} failed; store {}", s.done, s.skipped, s.failed, campaign.store().display());
+    let signal = caught.load(Ordering::Relaxed);
+    if s.interrupted && signal != 0 {
+        println!("stopped by {}: the running job kept its checkpoint; run again (or resubmit) to finish", signal_name(signal));
+        // 128 + the signal, as a shell reports a process the signal ended: Slurm and scripts see that it did not finish
+        std::process::exit(128 + signal);
+    }
     Ok(())
+}
+
+/// SIGINT (Ctrl-C), SIGTERM (scancel, a time limit) and SIGUSR1 (Slurm's warning before the limit, from
+/// `--signal=B:USR1@N`) set `stop`: the running job checkpoints at its next sample and the run ends. A
+/// second Ctrl-C ends it at once (the last checkpoint is kept); the other signals only repeat the request,
+/// since Slurm sends SIGTERM after its warning and SIGKILL follows anyway. Returns the first signal caught
+/// (0 until then).
+fn stop_on_signals(stop: Arc<AtomicBool>) -> Result<Arc<AtomicI32>> {
+    use signal_hook::consts::{SIGINT, SIGTERM, SIGUSR1};
+    let caught = Arc::new(AtomicI32::new(0));
+    let first = caught.clone();
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGUSR1]).context("installing the signal handlers")?;
+    std::thread::spawn(move || {
+        for signal in signals.forever() {
+            if signal == SIGINT && stop.load(Ordering::Relaxed) {
+                std::process::exit(128 + SIGINT);
+            }
+            stop.store(true, Ordering::Relaxed);
+            let _ = first.compare_exchange(0, signal, Ordering::Relaxed, Ordering::Relaxed);
+            match signal {
+                SIGINT => eprintln!("stopping after the next checkpoint (Ctrl-C again to stop at once; the last checkpoint is kept)"),
+                SIGUSR1 => eprintln!("SIGUSR1 (the time limit is near): stopping at the next sample, after a checkpoint"),
+                _ => eprintln!("{}: stopping at the next sample, after a checkpoint", signal_name(signal)),
+            }
+        }
+    });
+    Ok(caught)
+}
+
+fn signal_name(signal: i32) -> &'static str {
+    use signal_hook::consts::{SIGINT, SIGTERM, SIGUSR1};
+    match signal {
+        SIGINT => "SIGINT",
+        SIGTERM => "SIGTERM",
+        SIGUSR1 => "SIGUSR1",
+        _ => "a signal",
+    }
 }
 
 fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
@@ -160,11 +236,73 @@ fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     Ok(())
 }
 
-fn slurm(file: &Path, tasks: Option<usize>, time: &str, cpus: usize) -> Result<()> {
-    let campaign = load(file)?;
-    let written = rodpack_campaign::slurm::write(&campaign, tasks, time, cpus, &std::env::current_exe()?)?;
+fn slurm(a: SlurmArgs) -> Result<()> {
+    let campaign = open(&a.file, a.store)?;
+    if a.cpus_per_task == 0 {
+        bail!("--cpus-per-task 0: a task needs at least one CPU");
+    }
+    if !(a.checkpoint_seconds >= 0.0) {
+        bail!("--checkpoint-seconds {}: give the seconds between checkpoints, 0 or more", a.checkpoint_seconds);
+    }
+    let resources = Resources {
+        cpus_per_task: a.cpus_per_task,
+        time: a.time,
+        partition: a.partition,
+        gres: a.gres,
+        mem: a.mem,
+        account: a.account,
+        extra: a.extra,
+    };
+    // what the cluster cannot give is refused now, not left pending for ever
+    match slurm::partition::query() {
+        Some(partitions) => {
+            let p = slurm::partition::check(&partitions, &resources).map_err(anyhow::Error::msg)?;
+            println!("partition {}: a node can give {} CPUs per task{}", p.name, resources.cpus_per_task, resources.gres.as_ref().map(|g| format!(" and {g}")).unwrap_or_default());
+        }
+        None => println!("no answer from sinfo here: the resources are not checked against the cluster"),
+    }
+    let file = a.file.display();
+    let statuses = job_statuses(&campaign)?;
+    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    let plan = rodpack_campaign::plan::plan(&jobs, rodpack_campaign::plan::calibrate(), &statuses);
+    if let Some(job) = slurm::too_long_for(resources.time, &plan) {
+        bail!(
+            "--time {}: shorter than the estimate of job {} ({} s on this machine's CPU, `rodpack campaign plan {file}`); \
+             a task that cannot finish a packing or a quasistatic run within its limit starts it over each time. Ask for \
+             --time {} or more",
+            resources.time,
+            job.id,
+            job.estimated_seconds.round(),
+            TimeLimit::Minutes((job.estimated_seconds / 60.0).ceil() as u64)
+        );
+    }
+    let exe = std::env::current_exe()?;
+    let written = slurm::write(&campaign, a.tasks, &resources, a.checkpoint_seconds, &exe)?;
     println!("{} ({} array tasks over {} packings)", written.script.display(), written.tasks, written.packings);
+    let only = if a.resubmit {
+        let shards = slurm::shards_to_submit(&campaign, written.tasks)?;
+        if shards.is_empty() {
+            println!("nothing to resubmit: every job is done or held by a live runner (`rodpack campaign status {file}`)");
+            return Ok(());
+        }
+        Some(shards)
+    } else {
+        None
+    };
+    if a.submit || a.resubmit {
+        let job = slurm::submit(&written.script, only.as_deref()).map_err(anyhow::Error::msg)?;
+        let which = only.map(|s| format!("tasks {}", s.iter().map(usize::to_string).collect::<Vec<_>>().join(","))).unwrap_or("all tasks".into());
+        println!("submitted job {job} ({which}): `squeue -j {job}`, `rodpack campaign status {file}`");
+    }
     Ok(())
+}
+
+/// Each job's status where the store exists (none of it otherwise: nothing is created).
+fn job_statuses(campaign: &Campaign) -> Result<std::collections::BTreeMap<String, String>> {
+    if !campaign.store().join("jobs").exists() {
+        return Ok(Default::default());
+    }
+    Ok(rodpack_campaign::status::status(campaign)?.into_iter().map(|(j, s, _)| (j.id, s.as_str().to_string())).collect())
 }
 
 /// `K/N` with `0 <= K < N`.
@@ -181,11 +319,7 @@ fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     let campaign = open(file, store)?;
     let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
     // statuses only where a store exists: plan computes and creates nothing
-    let statuses = if campaign.store().join("jobs").exists() {
-        rodpack_campaign::status::status(&campaign)?.into_iter().map(|(j, s, _)| (j.id, s.as_str().to_string())).collect()
-    } else {
-        Default::default()
-    };
+    let statuses = job_statuses(&campaign)?;
     let plan = rodpack_campaign::plan::plan(&jobs, rodpack_campaign::plan::calibrate(), &statuses);
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);

@@ -89,7 +89,8 @@ fn ctrl_c_keeps_a_checkpoint_and_the_next_run_finishes_the_job() {
     let status = child.wait().unwrap();
     let log = reader.join().unwrap();
     assert!(started.is_ok(), "the ramp took no sample within 300 s: {log}");
-    assert!(status.success(), "{log}");
+    // 128 + SIGINT: stopped, not finished
+    assert_eq!(status.code(), Some(130), "{log}");
     assert!(log.contains("stopped after a checkpoint"), "{log}");
     let status = rodpack(&["campaign", "status", file.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&status.stdout);
