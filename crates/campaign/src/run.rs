@@ -183,7 +183,7 @@ impl Runner<'_> {
         let jobs_dir = self.store.jobs_dir();
         if self.store.read_status(&job.id)?.0 == Status::Done {
             if let Some(h) = crate::claim::remove_if_stale(&jobs_dir, &job.id) {
-                self.log.say(job, &format!("done; removed the stale claim of {} pid {}", h.host, h.pid));
+                self.log.say(job, &format!("done; removed the stale claim of {h}"));
             }
             self.count(|s| s.skipped += 1);
             return Ok(());
@@ -204,11 +204,11 @@ impl Runner<'_> {
         let _claim = match attempt {
             Attempt::Taken(c) => c,
             Attempt::TakenOver(c, h) => {
-                self.log.say(job, &format!("taking over the stale claim of {} pid {}", h.host, h.pid));
+                self.log.say(job, &format!("taking over the stale claim of {h}"));
                 c
             }
             Attempt::Busy(h) => {
-                self.log.say(job, &format!("held by {} pid {}, left to it", h.host, h.pid));
+                self.log.say(job, &format!("held by {h}, left to it"));
                 self.count(|s| s.busy += 1);
                 return Ok(());
             }

@@ -380,13 +380,14 @@ pub fn write(
     let store = campaign.store();
     // Slurm does not create the folder of --output: a task without it fails before it starts
     std::fs::create_dir_all(store.join("slurm"))?;
+    let store = std::fs::canonicalize(&store)?;
     let path = store.join("slurm.sh");
     let options = SlurmOptions {
         name: campaign.spec.name.clone(),
         tasks,
         resources: resources.clone(),
         checkpoint_seconds,
-        store: std::fs::canonicalize(&store)?,
+        store,
         script: path.clone(),
         exe: exe.to_path_buf(),
         campaign_file: std::fs::canonicalize(&campaign.path)?,
@@ -395,19 +396,33 @@ pub fn write(
     Ok(Written { script: path, tasks, packings })
 }
 
-/// Submit `script` (`sbatch --parsable`), only the array tasks `only` where given; returns the job id.
-pub fn submit(script: &Path, only: Option<&[usize]>) -> Result<u64, String> {
-    let mut c = std::process::Command::new("sbatch");
-    c.arg("--parsable");
-    if let Some(tasks) = only {
-        // over the script's --array: the shard count stays the script's own
-        c.arg(format!("--array={}", tasks.iter().map(usize::to_string).collect::<Vec<_>>().join(",")));
-    }
-    let out = c.arg(script).output().map_err(|e| format!("sbatch cannot be run here ({e}): submit {} on the cluster", script.display()))?;
-    let stdout = String::from_utf8_lossy(&out.stdout);
+/// `sbatch ARGS SCRIPT`: what it printed on stdout, or why it refused (its stderr).
+fn sbatch(args: &[String], script: &Path) -> Result<String, String> {
+    let out = std::process::Command::new("sbatch")
+        .args(args)
+        .arg(script)
+        .output()
+        .map_err(|e| format!("sbatch cannot be run here ({e}): submit {} on the cluster", script.display()))?;
     if !out.status.success() {
         return Err(format!("sbatch refused {}: {}", script.display(), String::from_utf8_lossy(&out.stderr).trim()));
     }
+    Ok(String::from_utf8_lossy(&out.stdout).to_string())
+}
+
+/// Ask the controller whether it would take `script` (`sbatch --test-only`: nothing is submitted); it
+/// knows what `sinfo` does not say (accounts, QOS, limits of the cluster's own).
+pub fn test_only(script: &Path) -> Result<(), String> {
+    sbatch(&["--test-only".into()], script).map(|_| ())
+}
+
+/// Submit `script` (`sbatch --parsable`), only the array tasks `only` where given; returns the job id.
+pub fn submit(script: &Path, only: Option<&[usize]>) -> Result<u64, String> {
+    let mut args = vec!["--parsable".to_string()];
+    if let Some(tasks) = only {
+        // over the script's --array: the shard count stays the script's own
+        args.push(format!("--array={}", tasks.iter().map(usize::to_string).collect::<Vec<_>>().join(",")));
+    }
+    let stdout = sbatch(&args, script)?;
     // `JOBID` or `JOBID;CLUSTER`
     stdout.trim().split(';').next().and_then(|id| id.parse().ok()).ok_or_else(|| format!("sbatch printed {stdout:?}, not a job id"))
 }

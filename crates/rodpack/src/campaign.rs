@@ -79,7 +79,7 @@ pub struct SlurmArgs {
     #[arg(long)]
     account: Option<String>,
     /// A further `#SBATCH` line, such as --qos=long or --constraint=v100 (repeatable).
-    #[arg(long = "sbatch", value_name = "OPTION", value_parser = slurm::extra_directive)]
+    #[arg(long = "sbatch", value_name = "OPTION", value_parser = slurm::extra_directive, allow_hyphen_values = true)]
     extra: Vec<String>,
     /// Wall seconds between a ramp's checkpoints; the task is warned this long before its limit (USR1).
     #[arg(long, default_value_t = DEFAULT_CHECKPOINT_SECONDS)]
@@ -151,14 +151,15 @@ fn open(file: &Path, store: Option<PathBuf>) -> Result<Campaign> {
 }
 
 fn run_jobs(a: RunArgs) -> Result<()> {
+    // first: until the handlers are in, SIGUSR1 and SIGTERM would end the process at once
+    let stop = Arc::new(AtomicBool::new(false));
+    let caught = stop_on_signals(stop.clone())?;
     let campaign = open(&a.file, a.store)?;
     let choice = a.backend.unwrap_or(campaign.spec.backend);
     // refuse up front, with the adapters that exist, rather than fail every job
     choice.check_available()?;
     tracing::info!("backend: {:?} (resolves to {:?} here)", choice, choice.resolve());
     let shard = a.shard.map(|s| parse_shard(&s)).transpose()?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let caught = stop_on_signals(stop.clone())?;
     let opts = rodpack_campaign::run::RunOptions {
         threads: a.threads,
         workers: a.workers,
@@ -254,10 +255,12 @@ fn slurm(a: SlurmArgs) -> Result<()> {
         extra: a.extra,
     };
     // what the cluster cannot give is refused now, not left pending for ever
-    match slurm::partition::query() {
+    let partitions = slurm::partition::query();
+    match &partitions {
         Some(partitions) => {
-            let p = slurm::partition::check(&partitions, &resources).map_err(anyhow::Error::msg)?;
-            println!("partition {}: a node can give {} CPUs per task{}", p.name, resources.cpus_per_task, resources.gres.as_ref().map(|g| format!(" and {g}")).unwrap_or_default());
+            let p = slurm::partition::check(partitions, &resources).map_err(anyhow::Error::msg)?;
+            let gres = resources.gres.as_ref().map(|g| format!(" and {g}")).unwrap_or_default();
+            println!("partition {}: a node can give {} CPUs per task{gres}", p.name, resources.cpus_per_task);
         }
         None => println!("no answer from sinfo here: the resources are not checked against the cluster"),
     }
@@ -278,6 +281,12 @@ fn slurm(a: SlurmArgs) -> Result<()> {
     }
     let exe = std::env::current_exe()?;
     let written = slurm::write(&campaign, a.tasks, &resources, a.checkpoint_seconds, &exe)?;
+    if partitions.is_some() {
+        if let Err(why) = slurm::test_only(&written.script) {
+            let _ = std::fs::remove_file(&written.script);
+            bail!("{why}");
+        }
+    }
     println!("{} ({} array tasks over {} packings)", written.script.display(), written.tasks, written.packings);
     let only = if a.resubmit {
         let shards = slurm::shards_to_submit(&campaign, written.tasks)?;

@@ -1,5 +1,9 @@
 //! Campaigns on a real Slurm: a one-node cluster on localhost (`scripts/slurm-local`: munged, slurmctld and
-//! slurmd of Debian's slurm-wlm) that each test starts and stops itself.
+//! slurmd of Debian's slurm-wlm) that each test starts and stops itself. `rodpack campaign slurm` writes
+//! and submits the array; its tasks run the shards on one shared store. Checked: the store equals a local
+//! run job by job; what the partition cannot give and a limit below a job's estimate are refused up front;
+//! and the faults of a cluster (`scancel` of a task, a task at its time limit, a node going down under its
+//! tasks) lose nothing and compute nothing twice once resubmitted (the per-job logs tell).
 //!
 //! The cluster runs wherever it can be installed and started (root, or sudo, with Debian's package archive:
 //! CI). Where slurm-wlm and munge are missing and cannot be installed, a test says `SKIPPED` on the test
@@ -7,6 +11,7 @@
 //! and passes; `RODPACK_REQUIRE_SLURM=1` (set by `scripts/test`) makes that a failure. Any other failure
 //! to start the cluster fails the test, with the daemons' logs.
 
+use rodpack_campaign::jobs::{expand, Job, JobKind};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -99,6 +104,45 @@ impl Slurm {
         out
     }
 
+    /// `rodpack` on this cluster (`campaign slurm` asks sinfo and sbatch; `campaign status`, squeue), with
+    /// its log at info (the tasks inherit it: their logs then show every sample).
+    fn rodpack(&self, args: &[&str]) -> Output {
+        Command::new(env!("CARGO_BIN_EXE_rodpack")).args(args).env("SLURM_CONF", &self.conf).env("RUST_LOG", "info").output().unwrap()
+    }
+
+    /// `rodpack campaign slurm FILE ARGS --submit|--resubmit`: the array job's id, and what was printed.
+    fn submit_campaign(&self, file: &Path, args: &[&str]) -> (u64, String) {
+        let mut all = vec!["campaign", "slurm", file.to_str().unwrap()];
+        all.extend_from_slice(args);
+        let out = self.rodpack(&all);
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        assert!(out.status.success(), "rodpack {all:?}: {}\n{text}{}", out.status, String::from_utf8_lossy(&out.stderr));
+        let job = text
+            .lines()
+            .find_map(|l| l.strip_prefix("submitted job "))
+            .and_then(|l| l.split_whitespace().next())
+            .and_then(|id| id.parse().ok())
+            .unwrap_or_else(|| panic!("rodpack {all:?} printed no job id:\n{text}"));
+        (job, text)
+    }
+
+    /// The array tasks of `array` in the queue: task id, its own job id, state, restart count.
+    fn queued_tasks(&self, array: u64) -> Vec<(u32, u64, String, u32)> {
+        let out = self.command("squeue").args(["-h", "-j", &array.to_string(), "-O", "ArrayTaskID:12,JobID:12,State:16,RestartCnt:8"]).output().unwrap();
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter_map(|l| {
+                let w: Vec<&str> = l.split_whitespace().collect();
+                Some((w.first()?.parse().ok()?, w.get(1)?.parse().ok()?, w.get(2)?.to_string(), w.get(3)?.parse().ok()?))
+            })
+            .collect()
+    }
+
+    /// The one node of this cluster.
+    fn node(&self) -> String {
+        String::from_utf8_lossy(&self.run("sinfo", &["-h", "-N", "-o", "%N"]).stdout).trim().to_string()
+    }
+
     /// Submit a batch script (`sbatch --parsable`), returning the job id.
     fn sbatch(&self, script: &Path, args: &[&str]) -> u64 {
         let mut all = vec!["--parsable", "--partition", &self.partition];
@@ -170,6 +214,15 @@ struct Completion {
     state: String,
 }
 
+/// Wait until `done` holds, at most `limit`; panics with `what` and `why()` then.
+fn wait_until(what: &str, limit: Duration, mut done: impl FnMut() -> bool, why: impl Fn() -> String) {
+    let began = Instant::now();
+    while !done() {
+        assert!(began.elapsed() < limit, "{what}: not within {limit:?}\n{}", why());
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
 /// A fresh folder for one test's files.
 fn workdir(tag: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("rodpack-slurm-{tag}-{}", std::process::id()));
@@ -207,4 +260,269 @@ fn an_array_job_runs_every_task_once() {
     assert_eq!(finished, expected, "the completion log of job {job}");
     // kept when an assertion fails, for a look
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The campaign of the array test: four packings (one task each) with a short ramp each, on the CPU
+/// backend (so that a machine with a GPU tests the same thing).
+const ARRAY: &str = "name: array
+store: store
+backend: cpu
+packing: { n: 120, alpha: 1.5, phi: 0.76, seed: [1, 2, 3, 4], fire_tolerance: 1.0e-8 }
+law: { mu: 0.1 }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 0.01, sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 8 } }
+";
+
+/// The campaign of the fault test: two packings with a ramp each that takes about a minute on one core of
+/// the project's machine (plan estimate 45 s: a one-minute limit is accepted), and samples it every second.
+/// Its second task must outlast the warning of a one-minute limit (within 30 s of its start), and its
+/// first must still run when the test cancels it.
+const FAULTS: &str = "name: faults
+store: store
+backend: cpu
+packing: { n: 120, alpha: 1.5, phi: 0.76, seed: [1, 2], fire_tolerance: 1.0e-8 }
+law: { mu: 0.1 }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 0.5, sampling: { smallest_strain: 1.0e-5, per_decade: 2, linear: 60 } }
+";
+
+fn campaign(tag: &str, text: &str) -> PathBuf {
+    rodpack_campaign::testing::campaign_file(&format!("slurm-{tag}"), text)
+}
+
+fn jobs_of(file: &Path) -> Vec<Job> {
+    expand(&rodpack_campaign::load::load(file).unwrap().spec)
+}
+
+fn job_log(store: &Path, id: &str) -> String {
+    std::fs::read_to_string(store.join("logs").join(format!("{id}.log"))).unwrap_or_default()
+}
+
+/// Every job ran once: started from scratch exactly once, each further start from the checkpoint its
+/// previous run stopped at (never from scratch again, never from an older checkpoint), and done once.
+fn assert_computed_once(store: &Path, jobs: &[Job]) {
+    for job in jobs {
+        let log = job_log(store, &job.id);
+        let events: Vec<&str> = log
+            .lines()
+            .filter_map(|l| l.split_once(": ").map(|(_, what)| what))
+            .filter(|w| ["starting", "starting from its checkpoint", "stopped after a checkpoint", "done"].contains(w))
+            .collect();
+        let mut expected = vec!["starting"];
+        for pair in events[1..events.len().saturating_sub(1)].chunks(2) {
+            assert_eq!(pair, ["stopped after a checkpoint", "starting from its checkpoint"], "job {}: {log}", job.id);
+            expected.extend_from_slice(pair);
+        }
+        expected.push("done");
+        assert_eq!(events, expected, "job {} of {}: computed other than once:\n{log}", job.id, store.display());
+    }
+}
+
+/// Every series, packing array and result of every job file, as bits (cost, timing and indicators left
+/// out: they hold wall times).
+fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
+    let mut out = Vec::new();
+    let mut files: Vec<PathBuf> =
+        std::fs::read_dir(store.join("jobs")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "h5")).collect();
+    files.sort();
+    for path in files {
+        let file = hdf5::File::open(&path).unwrap();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        for group in ["series", "packing"] {
+            let Ok(g) = file.group(group) else { continue };
+            for d in g.member_names().unwrap() {
+                let v: Vec<f64> = g.dataset(&d).unwrap().read_raw().unwrap();
+                out.push((format!("{name}/{group}/{d}"), v.into_iter().map(f64::to_bits).collect()));
+            }
+        }
+        let results = file.group("results").unwrap();
+        for a in results.attr_names().unwrap() {
+            if let Ok(v) = results.attr(&a).unwrap().read_scalar::<f64>() {
+                out.push((format!("{name}/results@{a}"), vec![v.to_bits()]));
+            }
+        }
+    }
+    out
+}
+
+fn status_text(slurm: &Slurm, file: &Path) -> String {
+    String::from_utf8_lossy(&slurm.rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout).to_string()
+}
+
+#[test]
+fn a_campaign_array_gives_the_store_of_a_local_run_and_impossible_requests_are_refused() {
+    let Some(slurm) = Slurm::start("a_campaign_array_gives_the_store_of_a_local_run") else { return };
+    let began = Instant::now();
+    let file = campaign("array", ARRAY);
+    let dir = file.parent().unwrap();
+    let store = dir.join("store");
+    let refused = |args: &[&str], says: &[&str]| {
+        let mut all = vec!["campaign", "slurm", file.to_str().unwrap()];
+        all.extend_from_slice(args);
+        let out = slurm.rodpack(&all);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "rodpack {all:?} should be refused:\n{}", String::from_utf8_lossy(&out.stdout));
+        for s in says {
+            assert!(err.contains(s), "rodpack {all:?}: the refusal should say {s:?}:\n{err}");
+        }
+    };
+    // what this 2-CPU, one-GPU node cannot give is refused before anything is written or submitted
+    let cpus = String::from_utf8_lossy(&slurm.run("sinfo", &["-h", "-N", "-o", "%c"]).stdout).trim().to_string();
+    let too_many = (cpus.parse::<usize>().unwrap() + 1).to_string();
+    refused(&["--cpus-per-task", &too_many, "--submit"], &["--cpus-per-task", &format!("at most {cpus} CPUs")]);
+    refused(&["--cpus", &too_many], &["--cpus-per-task"]);
+    refused(&["--partition", "nonesuch"], &["no such partition", &slurm.partition]);
+    refused(&["--gres", "gpu:2"], &["--gres gpu:2", "at most 1"]);
+    refused(&["--mem", "100T"], &["--mem 100T"]);
+    refused(&["--sbatch", "--array=0-9"], &["--tasks"]);
+    // what only the controller knows: sbatch --test-only
+    refused(&["--sbatch", "--constraint=nonesuch"], &["sbatch refused", "Invalid feature"]);
+    assert!(!store.join("slurm.sh").exists(), "a refused request writes no script");
+    // a limit shorter than a job's estimate (a long ramp), with the estimate and the limit to ask for
+    let long = campaign("long", &ARRAY.replace("final_strain: 0.01", "final_strain: 20"));
+    let out = slurm.rodpack(&["campaign", "slurm", long.to_str().unwrap(), "--time", "1"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("--time 00:01:00: shorter than the estimate of job") && err.contains("or more"), "{err}");
+
+    // the array, with every option a cluster user sets; the same file run here meanwhile
+    let (array, printed) = slurm.submit_campaign(
+        &file,
+        &["--tasks", "4", "--partition", &slurm.partition, "--time", "10", "--mem", "500M", "--account", "physics", "--sbatch", "--comment=rodpack-test", "--submit"],
+    );
+    assert!(printed.contains("(4 array tasks over 4 packings)"), "{printed}");
+    let local = dir.join("local");
+    let here = slurm.rodpack(&["campaign", "run", file.to_str().unwrap(), "--store", local.to_str().unwrap(), "--threads", "1"]);
+    assert!(here.status.success(), "{}", String::from_utf8_lossy(&here.stderr));
+    slurm.wait_finished(array, Duration::from_secs(120));
+    let job = String::from_utf8_lossy(&slurm.run("scontrol", &["show", "job", &format!("{array}_0")]).stdout).to_string();
+    assert!(job.contains("Account=physics") && job.contains("Comment=rodpack-test"), "the directives reached Slurm:\n{job}");
+    let mut finished: Vec<(u32, String)> =
+        slurm.completions().into_iter().filter(|c| c.array_job == Some(array)).map(|c| (c.array_task.unwrap(), c.state)).collect();
+    finished.sort();
+    assert_eq!(finished, (0..4).map(|t| (t, "COMPLETED".to_string())).collect::<Vec<_>>(), "the completion log of job {array}");
+    for task in 0..4 {
+        let log = std::fs::read_to_string(store.join("slurm").join(format!("{array}_{task}.out"))).unwrap_or_default();
+        assert!(log.contains("2 done, 0 already done, 0 failed"), "task {task} ran its shard (a packing and its ramp):\n{log}");
+    }
+
+    let status = status_text(&slurm, &file);
+    assert!(status.contains("8 done, 0 running, 0 failed, 0 pending"), "{status}");
+    let jobs = jobs_of(&file);
+    assert_computed_once(&store, &jobs);
+    let expected = fingerprint(&local);
+    let ramps_with_series = expected.iter().filter(|(k, _)| k.ends_with("/series/strain")).count();
+    assert_eq!(ramps_with_series, 4, "every ramp has its series: {expected:?}");
+    assert_eq!(fingerprint(&store), expected, "the array's store differs from the local run's");
+    let again = slurm.rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--tasks", "4", "--resubmit"]);
+    assert!(String::from_utf8_lossy(&again.stdout).contains("nothing to resubmit"), "{}", String::from_utf8_lossy(&again.stdout));
+    eprintln!("array of 4 tasks and the local run: {:.1} s", began.elapsed().as_secs_f64());
+    let _ = std::fs::remove_dir_all(dir);
+    let _ = std::fs::remove_dir_all(long.parent().unwrap());
+}
+
+#[test]
+fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_only_what_is_missing() {
+    let Some(slurm) = Slurm::start("cancel_time_limit_and_node_failure") else { return };
+    let began = Instant::now();
+    let file = campaign("faults", FAULTS);
+    let dir = file.parent().unwrap();
+    let store = dir.join("store");
+    let jobs = jobs_of(&file);
+    let shard_of = rodpack_campaign::run::shards(&jobs, 2);
+    let ramp = |shard: usize| jobs.iter().zip(&shard_of).find(|(j, &k)| j.kind == JobKind::Ramp && k == shard).unwrap().0.id.clone();
+    let (cancelled, limited) = (ramp(0), ramp(1));
+    let log = |id: &str| job_log(&store, id);
+    let task_log = |array: u64, task: u32| std::fs::read_to_string(store.join("slurm").join(format!("{array}_{task}.out"))).unwrap_or_default();
+    let why = || format!("{}\n{}", status_text(&slurm, &file), slurm.logs());
+
+    // 1. one-minute tasks (sbatch's --time over the script's: the plan's estimate, from a calibration on
+    // this machine, may be above a minute when the machine is busy), warned 30 s before the limit
+    // (checkpoints every 30 s); task 0 is cancelled once its ramp runs, task 1 runs into its limit
+    let written = slurm.rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--tasks", "2", "--time", "5", "--checkpoint-seconds", "30"]);
+    assert!(written.status.success(), "{}", String::from_utf8_lossy(&written.stderr));
+    let first = slurm.sbatch(&store.join("slurm.sh"), &["--time=1"]);
+    let script = std::fs::read_to_string(store.join("slurm.sh")).unwrap();
+    assert!(script.contains("#SBATCH --signal=B:USR1@30\n") && script.contains("#SBATCH --open-mode=append\n"), "{script}");
+    let sampled = format!("ramp {cancelled}: sample");
+    wait_until("the ramp of task 0 runs", Duration::from_secs(90), || task_log(first, 0).contains(&sampled), &why);
+    std::thread::sleep(Duration::from_secs(2));
+    // Slurm ids in the claims, and in the status
+    let tasks = slurm.queued_tasks(first);
+    let (_, job0, _, _) = *tasks.iter().find(|t| t.0 == 0).unwrap_or_else(|| panic!("task 0 of {first} is not queued: {tasks:?}"));
+    let status = status_text(&slurm, &file);
+    let claimed = status.lines().find(|l| l.starts_with(&cancelled)).unwrap_or("").to_string();
+    assert!(claimed.contains("running") && claimed.contains(&format!("claimed by Slurm job {job0} (array task {first}_0) on node")), "{status}");
+    slurm.run("scancel", &[&format!("{first}_0")]);
+    slurm.wait_finished(first, Duration::from_secs(120));
+    let phase1 = began.elapsed();
+    assert!(log(&cancelled).contains("stopped after a checkpoint"), "the cancelled ramp checkpointed on SIGTERM:\n{}", log(&cancelled));
+    assert!(task_log(first, 0).contains("stopped by SIGTERM"), "{}", task_log(first, 0));
+    let limited_log = task_log(first, 1);
+    assert!(limited_log.contains("SIGUSR1") && limited_log.contains("stopped by SIGUSR1"), "task 1 was warned of its limit and stopped:\n{limited_log}");
+    // the warning may come before the packing is done (then the ramp had not started): nothing to keep
+    assert!(!log(&limited).contains("starting") || log(&limited).contains("stopped after a checkpoint"), "{}", log(&limited));
+    let states: Vec<(u32, String)> =
+        slurm.completions().into_iter().filter(|c| c.array_job == Some(first)).map(|c| (c.array_task.unwrap(), c.state)).collect();
+    assert!(states.contains(&(0, "CANCELLED".into())) && states.iter().any(|(t, s)| *t == 1 && s != "COMPLETED"), "{states:?}");
+    let status = status_text(&slurm, &file);
+    let counts = if log(&limited).contains("starting") { "2 done, 2 running, 0 failed, 0 pending" } else { "2 done, 1 running, 0 failed, 1 pending" };
+    assert!(status.contains(counts) && status.contains("interrupted at a checkpoint"), "{status}");
+
+    // 2. resubmitted with a longer limit: both shards again, each from its checkpoint; then the node goes
+    // down under them: Slurm requeues the tasks (same job ids, restart count 1), which go on by themselves
+    let (second, printed) = slurm.submit_campaign(&file, &["--tasks", "2", "--time", "5", "--checkpoint-seconds", "30", "--resubmit"]);
+    assert!(printed.contains("(tasks 0,1)"), "{printed}");
+    wait_until("the cancelled ramp goes on from its checkpoint", Duration::from_secs(60), || log(&cancelled).contains("starting from its checkpoint"), &why);
+    std::thread::sleep(Duration::from_secs(2));
+    let node = slurm.node();
+    slurm.run("scontrol", &["update", &format!("nodename={node}"), "state=down", "reason=rodpack-test"]);
+    wait_until(
+        "the task of the cancelled ramp requeued and running again",
+        Duration::from_secs(90),
+        || slurm.queued_tasks(second).iter().any(|t| t.0 == 0 && t.2 == "RUNNING" && t.3 == 1) && log(&cancelled).matches("starting from its checkpoint").count() == 2,
+        &why,
+    );
+    // a claim of another host, from that task before its requeue, is stale; one from it now is live
+    let other = campaign("claims", &FAULTS.replace("seed: [1, 2]", "seed: 3"));
+    let packing = jobs_of(&other).into_iter().find(|j| j.kind == JobKind::Packing).unwrap().id;
+    let (_, job, _, _) = *slurm.queued_tasks(second).iter().find(|t| t.0 == 0).unwrap();
+    let claim = other.parent().unwrap().join("store/jobs").join(format!("{packing}.claim"));
+    std::fs::create_dir_all(claim.parent().unwrap()).unwrap();
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs();
+    for (restarts, says) in [(0, "stale claim of Slurm job"), (1, "claimed by Slurm job")] {
+        std::fs::write(&claim, format!("elsewhere 12345 {now} 1 slurm_job={job} restarts={restarts} array_job={second} array_task=0 node=elsewhere\n")).unwrap();
+        let status = status_text(&slurm, &other);
+        assert!(status.contains(says), "a claim of restart {restarts} while the task runs after restart 1: {status}");
+    }
+    slurm.wait_finished(second, Duration::from_secs(240));
+    let states: Vec<(u32, String)> =
+        slurm.completions().into_iter().filter(|c| c.array_job == Some(second)).map(|c| (c.array_task.unwrap(), c.state)).collect();
+    assert!(states.contains(&(0, "NODE_FAIL".into())) && states.contains(&(0, "COMPLETED".into())), "{states:?}");
+    // one log for both starts of the requeued task (--open-mode=append)
+    let requeued = task_log(second, 0);
+    assert!(requeued.contains("stopped by SIGTERM") && requeued.contains("1 done, 1 already done, 0 failed"), "{requeued}");
+
+    // 3. complete: every job done once, nothing left to submit
+    let status = status_text(&slurm, &file);
+    assert!(status.contains("4 done, 0 running, 0 failed, 0 pending"), "{status}");
+    assert_computed_once(&store, &jobs);
+    for id in [&cancelled, &limited] {
+        let f = hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap();
+        let strain: Vec<f64> = f.dataset("series/strain").unwrap().read_raw().unwrap();
+        // 60 linear samples and the logarithmic ones below them, the last at the final strain (to a step)
+        assert!(strain.len() > 60 && (strain.last().unwrap() - 0.5).abs() < 1e-4, "ramp {id} sampled to its end: {strain:?}");
+    }
+    let again = slurm.rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--tasks", "2", "--resubmit"]);
+    assert!(String::from_utf8_lossy(&again.stdout).contains("nothing to resubmit"), "{}", String::from_utf8_lossy(&again.stdout));
+    let state = String::from_utf8_lossy(&slurm.run("sinfo", &["-h", "-N", "-o", "%t"]).stdout).trim().to_string();
+    if state != "idle" {
+        slurm.run("scontrol", &["update", &format!("nodename={node}"), "state=resume"]);
+    }
+    eprintln!(
+        "faults: cancel and time limit {:.0} s, resubmission with a node failure {:.0} s",
+        phase1.as_secs_f64(),
+        (began.elapsed() - phase1).as_secs_f64()
+    );
+    let _ = std::fs::remove_dir_all(dir);
+    let _ = std::fs::remove_dir_all(other.parent().unwrap());
 }
