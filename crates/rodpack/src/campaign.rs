@@ -242,7 +242,7 @@ fn slurm(a: SlurmArgs) -> Result<()> {
     if a.cpus_per_task == 0 {
         bail!("--cpus-per-task 0: a task needs at least one CPU");
     }
-    if !(a.checkpoint_seconds >= 0.0) {
+    if a.checkpoint_seconds.is_nan() || a.checkpoint_seconds < 0.0 {
         bail!("--checkpoint-seconds {}: give the seconds between checkpoints, 0 or more", a.checkpoint_seconds);
     }
     let resources = Resources {
@@ -300,7 +300,8 @@ fn slurm(a: SlurmArgs) -> Result<()> {
     };
     if a.submit || a.resubmit {
         let job = slurm::submit(&written.script, only.as_deref()).map_err(anyhow::Error::msg)?;
-        let which = only.map(|s| format!("tasks {}", s.iter().map(usize::to_string).collect::<Vec<_>>().join(","))).unwrap_or("all tasks".into());
+        let which =
+            only.map(|s| format!("tasks {}", s.iter().map(usize::to_string).collect::<Vec<_>>().join(","))).unwrap_or("all tasks".into());
         println!("submitted job {job} ({which}): `squeue -j {job}`, `rodpack campaign status {file}`");
     }
     Ok(())

@@ -128,7 +128,11 @@ impl Slurm {
 
     /// The array tasks of `array` in the queue: task id, its own job id, state, restart count.
     fn queued_tasks(&self, array: u64) -> Vec<(u32, u64, String, u32)> {
-        let out = self.command("squeue").args(["-h", "-j", &array.to_string(), "-O", "ArrayTaskID:12,JobID:12,State:16,RestartCnt:8"]).output().unwrap();
+        let out = self
+            .command("squeue")
+            .args(["-h", "-j", &array.to_string(), "-O", "ArrayTaskID:12,JobID:12,State:16,RestartCnt:8"])
+            .output()
+            .unwrap();
         String::from_utf8_lossy(&out.stdout)
             .lines()
             .filter_map(|l| {
@@ -322,8 +326,11 @@ fn assert_computed_once(store: &Path, jobs: &[Job]) {
 /// out: they hold wall times).
 fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
     let mut out = Vec::new();
-    let mut files: Vec<PathBuf> =
-        std::fs::read_dir(store.join("jobs")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "h5")).collect();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(store.join("jobs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "h5"))
+        .collect();
     files.sort();
     for path in files {
         let file = hdf5::File::open(&path).unwrap();
@@ -387,7 +394,21 @@ fn a_campaign_array_gives_the_store_of_a_local_run_and_impossible_requests_are_r
     // the array, with every option a cluster user sets; the same file run here meanwhile
     let (array, printed) = slurm.submit_campaign(
         &file,
-        &["--tasks", "4", "--partition", &slurm.partition, "--time", "10", "--mem", "500M", "--account", "physics", "--sbatch", "--comment=rodpack-test", "--submit"],
+        &[
+            "--tasks",
+            "4",
+            "--partition",
+            &slurm.partition,
+            "--time",
+            "10",
+            "--mem",
+            "500M",
+            "--account",
+            "physics",
+            "--sbatch",
+            "--comment=rodpack-test",
+            "--submit",
+        ],
     );
     assert!(printed.contains("(4 array tasks over 4 packings)"), "{printed}");
     let local = dir.join("local");
@@ -432,55 +453,75 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
     let ramp = |shard: usize| jobs.iter().zip(&shard_of).find(|(j, &k)| j.kind == JobKind::Ramp && k == shard).unwrap().0.id.clone();
     let (cancelled, limited) = (ramp(0), ramp(1));
     let log = |id: &str| job_log(&store, id);
-    let task_log = |array: u64, task: u32| std::fs::read_to_string(store.join("slurm").join(format!("{array}_{task}.out"))).unwrap_or_default();
+    let task_log =
+        |array: u64, task: u32| std::fs::read_to_string(store.join("slurm").join(format!("{array}_{task}.out"))).unwrap_or_default();
     let why = || format!("{}\n{}", status_text(&slurm, &file), slurm.logs());
 
     // 1. one-minute tasks (sbatch's --time over the script's: the plan's estimate, from a calibration on
     // this machine, may be above a minute when the machine is busy), warned 30 s before the limit
     // (checkpoints every 30 s); task 0 is cancelled once its ramp runs, task 1 runs into its limit
-    let written = slurm.rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--tasks", "2", "--time", "5", "--checkpoint-seconds", "30"]);
+    let written =
+        slurm.rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--tasks", "2", "--time", "5", "--checkpoint-seconds", "30"]);
     assert!(written.status.success(), "{}", String::from_utf8_lossy(&written.stderr));
     let first = slurm.sbatch(&store.join("slurm.sh"), &["--time=1"]);
     let script = std::fs::read_to_string(store.join("slurm.sh")).unwrap();
     assert!(script.contains("#SBATCH --signal=B:USR1@30\n") && script.contains("#SBATCH --open-mode=append\n"), "{script}");
     let sampled = format!("ramp {cancelled}: sample");
-    wait_until("the ramp of task 0 runs", Duration::from_secs(90), || task_log(first, 0).contains(&sampled), &why);
+    wait_until("the ramp of task 0 runs", Duration::from_secs(90), || task_log(first, 0).contains(&sampled), why);
     std::thread::sleep(Duration::from_secs(2));
     // Slurm ids in the claims, and in the status
     let tasks = slurm.queued_tasks(first);
     let (_, job0, _, _) = *tasks.iter().find(|t| t.0 == 0).unwrap_or_else(|| panic!("task 0 of {first} is not queued: {tasks:?}"));
     let status = status_text(&slurm, &file);
     let claimed = status.lines().find(|l| l.starts_with(&cancelled)).unwrap_or("").to_string();
-    assert!(claimed.contains("running") && claimed.contains(&format!("claimed by Slurm job {job0} (array task {first}_0) on node")), "{status}");
+    assert!(
+        claimed.contains("running") && claimed.contains(&format!("claimed by Slurm job {job0} (array task {first}_0) on node")),
+        "{status}"
+    );
     slurm.run("scancel", &[&format!("{first}_0")]);
     slurm.wait_finished(first, Duration::from_secs(120));
     let phase1 = began.elapsed();
     assert!(log(&cancelled).contains("stopped after a checkpoint"), "the cancelled ramp checkpointed on SIGTERM:\n{}", log(&cancelled));
     assert!(task_log(first, 0).contains("stopped by SIGTERM"), "{}", task_log(first, 0));
     let limited_log = task_log(first, 1);
-    assert!(limited_log.contains("SIGUSR1") && limited_log.contains("stopped by SIGUSR1"), "task 1 was warned of its limit and stopped:\n{limited_log}");
+    assert!(
+        limited_log.contains("SIGUSR1") && limited_log.contains("stopped by SIGUSR1"),
+        "task 1 was warned of its limit and stopped:\n{limited_log}"
+    );
     // the warning may come before the packing is done (then the ramp had not started): nothing to keep
     assert!(!log(&limited).contains("starting") || log(&limited).contains("stopped after a checkpoint"), "{}", log(&limited));
     let states: Vec<(u32, String)> =
         slurm.completions().into_iter().filter(|c| c.array_job == Some(first)).map(|c| (c.array_task.unwrap(), c.state)).collect();
     assert!(states.contains(&(0, "CANCELLED".into())) && states.iter().any(|(t, s)| *t == 1 && s != "COMPLETED"), "{states:?}");
     let status = status_text(&slurm, &file);
-    let counts = if log(&limited).contains("starting") { "2 done, 2 running, 0 failed, 0 pending" } else { "2 done, 1 running, 0 failed, 1 pending" };
+    let counts = if log(&limited).contains("starting") {
+        "2 done, 2 running, 0 failed, 0 pending"
+    } else {
+        "2 done, 1 running, 0 failed, 1 pending"
+    };
     assert!(status.contains(counts) && status.contains("interrupted at a checkpoint"), "{status}");
 
     // 2. resubmitted with a longer limit: both shards again, each from its checkpoint; then the node goes
     // down under them: Slurm requeues the tasks (same job ids, restart count 1), which go on by themselves
     let (second, printed) = slurm.submit_campaign(&file, &["--tasks", "2", "--time", "5", "--checkpoint-seconds", "30", "--resubmit"]);
     assert!(printed.contains("(tasks 0,1)"), "{printed}");
-    wait_until("the cancelled ramp goes on from its checkpoint", Duration::from_secs(60), || log(&cancelled).contains("starting from its checkpoint"), &why);
+    wait_until(
+        "the cancelled ramp goes on from its checkpoint",
+        Duration::from_secs(60),
+        || log(&cancelled).contains("starting from its checkpoint"),
+        why,
+    );
     std::thread::sleep(Duration::from_secs(2));
     let node = slurm.node();
     slurm.run("scontrol", &["update", &format!("nodename={node}"), "state=down", "reason=rodpack-test"]);
     wait_until(
         "the task of the cancelled ramp requeued and running again",
         Duration::from_secs(90),
-        || slurm.queued_tasks(second).iter().any(|t| t.0 == 0 && t.2 == "RUNNING" && t.3 == 1) && log(&cancelled).matches("starting from its checkpoint").count() == 2,
-        &why,
+        || {
+            slurm.queued_tasks(second).iter().any(|t| t.0 == 0 && t.2 == "RUNNING" && t.3 == 1)
+                && log(&cancelled).matches("starting from its checkpoint").count() == 2
+        },
+        why,
     );
     // a claim of another host, from that task before its requeue, is stale; one from it now is live
     let other = campaign("claims", &FAULTS.replace("seed: [1, 2]", "seed: 3"));
@@ -490,7 +531,11 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
     std::fs::create_dir_all(claim.parent().unwrap()).unwrap();
     let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs();
     for (restarts, says) in [(0, "stale claim of Slurm job"), (1, "claimed by Slurm job")] {
-        std::fs::write(&claim, format!("elsewhere 12345 {now} 1 slurm_job={job} restarts={restarts} array_job={second} array_task=0 node=elsewhere\n")).unwrap();
+        std::fs::write(
+            &claim,
+            format!("elsewhere 12345 {now} 1 slurm_job={job} restarts={restarts} array_job={second} array_task=0 node=elsewhere\n"),
+        )
+        .unwrap();
         let status = status_text(&slurm, &other);
         assert!(status.contains(says), "a claim of restart {restarts} while the task runs after restart 1: {status}");
     }

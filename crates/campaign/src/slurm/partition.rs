@@ -103,7 +103,10 @@ pub fn check<'a>(partitions: &'a [Partition], r: &Resources) -> Result<&'a Parti
             .ok_or_else(|| format!("this cluster has no default partition: name one with --partition ({})", names()))?,
     };
     if r.time > p.time_limit {
-        return Err(format!("--time {}: partition {} allows at most {}; ask for --time {} or less", r.time, p.name, p.time_limit, p.time_limit));
+        return Err(format!(
+            "--time {}: partition {} allows at most {}; ask for --time {} or less",
+            r.time, p.name, p.time_limit, p.time_limit
+        ));
     }
     let most = |f: &dyn Fn(&Node) -> u64| p.nodes.iter().map(f).max().unwrap_or(0);
     let cpus = most(&|n| n.cpus as u64);
@@ -117,7 +120,10 @@ pub fn check<'a>(partitions: &'a [Partition], r: &Resources) -> Result<&'a Parti
     if let Some(mem) = r.mem {
         let memory = most(&|n| n.memory_megabytes);
         if mem.megabytes > memory {
-            return Err(format!("--mem {mem}: the nodes of partition {} have at most {memory} MB; ask for --mem {memory}M or less", p.name));
+            return Err(format!(
+                "--mem {mem}: the nodes of partition {} have at most {memory} MB; ask for --mem {memory}M or less",
+                p.name
+            ));
         }
     }
     if let Some(g) = &r.gres {
@@ -149,7 +155,9 @@ fn gres_summary(p: &Partition) -> String {
     let mut all: Vec<String> = p
         .nodes
         .iter()
-        .flat_map(|n| n.gres.iter().map(|(name, kind, count)| format!("{name}:{}{count}", kind.as_ref().map(|k| format!("{k}:")).unwrap_or_default())))
+        .flat_map(|n| {
+            n.gres.iter().map(|(name, kind, count)| format!("{name}:{}{count}", kind.as_ref().map(|k| format!("{k}:")).unwrap_or_default()))
+        })
         .collect();
     all.sort();
     all.dedup();
@@ -235,10 +243,7 @@ mod tests {
         });
         assert!(e.is_ok(), "n2 has 32 CPUs and 128 GB: {e:?}");
         let two_kinds = parse("p*|a|32|1000|(null)|infinite\np*|b|2|64000|(null)|infinite\n");
-        let both = check(
-            &two_kinds,
-            &Resources { cpus_per_task: 32, mem: Some("64000".parse().unwrap()), ..Default::default() },
-        );
+        let both = check(&two_kinds, &Resources { cpus_per_task: 32, mem: Some("64000".parse().unwrap()), ..Default::default() });
         assert!(both.unwrap_err().contains("at once"));
     }
 }
