@@ -190,7 +190,8 @@ fn the_slurm_script_is_a_valid_sbatch_array() {
     assert!(lines.iter().rposition(|l| l.starts_with("#SBATCH")).unwrap() < first_command);
     assert!(
         lines[first_command].contains("campaign run")
-            && lines[first_command].contains("--shard \"$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT\"")
+            // the shard count is the script's own, so that a resubmission of some tasks keeps it
+            && lines[first_command].contains("--shard \"$SLURM_ARRAY_TASK_ID/2\"")
     );
     assert!(Command::new("bash").args(["-n", script_path.to_str().unwrap()]).status().unwrap().success(), "bash -n rejects the script");
 }
