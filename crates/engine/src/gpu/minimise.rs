@@ -9,12 +9,13 @@ use super::neighbour::encode_rebuild;
 use super::GpuBackend;
 use crate::contact::{ContactParameters, LawKind};
 use crate::error::EngineError;
-use crate::fire::{FireOptions, FireReport, FireStop};
+use crate::fire::{FireOptions, FireProgress, FireReport, FireStop};
 use crate::time_step::stability_limit;
 
 impl GpuBackend {
     /// FIRE on the device from the mirror's state; `Ok(None)` on a row overflow.
-    pub(super) fn run_fire(&mut self, o: &FireOptions) -> Result<Option<FireReport>, EngineError> {
+    /// `progress` is called at the end of the first chunk past each multiple of `o.progress_every`.
+    pub(super) fn run_fire(&mut self, o: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> Result<Option<FireReport>, EngineError> {
         let settings = self.mirror.get_mut().mirror_settings();
         let dt_unit = stability_limit(&ContactParameters::elastic(), &self.shapes);
         let trace_entries = o.max_iterations.checked_div(o.trace_every).map_or(0, |k| (k + 2) as usize);
@@ -75,12 +76,26 @@ impl GpuBackend {
         };
         let mut first = true;
         let mut chunk = self.options.fire_iterations_per_submit.max(1) / 4 + 1;
+        let mut next_progress = 0u64;
         let words = loop {
             encode(self, chunk, first);
             first = false;
             let words = self.read_status();
             if words[status::FIRE_DONE] != 0 || words[status::MAX_ROW] as usize > self.uploaded().row_capacity {
                 break words;
+            }
+            let iteration = words[status::FIRE_ITERATION] as u64;
+            if o.progress_every > 0 && iteration >= next_progress {
+                // the residuals of the last convergence check, one iteration behind the state
+                let scalars: Vec<f64> = self.gpu.read(self.uploaded().buffer("scalars"), scalar::LEN);
+                progress(&FireProgress {
+                    iteration,
+                    max_force: scalars[scalar::MAX_FORCE],
+                    max_torque_over_half_length: scalars[scalar::MAX_TORQUE],
+                    force_tolerance: o.force_tolerance,
+                    energy: scalars[scalar::ENERGY],
+                });
+                next_progress = (iteration / o.progress_every + 1) * o.progress_every;
             }
             chunk = (chunk * 2).min(self.options.fire_iterations_per_submit.max(1));
         };

@@ -50,7 +50,7 @@ use crate::contact::ContactParameters;
 use crate::cpu::{CpuBackend, CpuOptions};
 use crate::drive::Drive;
 use crate::error::EngineError;
-use crate::fire::{FireOptions, FireReport};
+use crate::fire::{FireOptions, FireProgress, FireReport};
 use crate::observables::Observables;
 use crate::particle::Shape;
 use crate::state::{Configuration, SystemState};
@@ -315,10 +315,10 @@ impl Backend for GpuBackend {
         self.after_host_change();
     }
 
-    fn minimise(&mut self, options: &FireOptions) -> FireReport {
+    fn minimise_with_progress(&mut self, options: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
         self.sync_host();
         loop {
-            match self.run_fire(options) {
+            match self.run_fire(options, progress) {
                 Ok(Some(report)) => return report,
                 Ok(None) => continue,
                 Err(e) => return FireReport { stop_reason: Some(format!("{e}")), ..Default::default() },
