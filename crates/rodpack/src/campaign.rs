@@ -200,10 +200,11 @@ fn stop_on_signals(stop: Arc<AtomicBool>) -> Result<Arc<AtomicI32>> {
             }
             stop.store(true, Ordering::Relaxed);
             let _ = first.compare_exchange(0, signal, Ordering::Relaxed, Ordering::Relaxed);
+            // through the log, for its time stamp: the task log then shows how long the stop took
             match signal {
-                SIGINT => eprintln!("stopping after the next checkpoint (Ctrl-C again to stop at once; the last checkpoint is kept)"),
-                SIGUSR1 => eprintln!("SIGUSR1 (the time limit is near): stopping at the next sample, after a checkpoint"),
-                _ => eprintln!("{}: stopping at the next sample, after a checkpoint", signal_name(signal)),
+                SIGINT => tracing::warn!("stopping after the next checkpoint (Ctrl-C again to stop at once; the last checkpoint is kept)"),
+                SIGUSR1 => tracing::warn!("SIGUSR1 (the time limit is near): stopping at the next sample, after a checkpoint"),
+                _ => tracing::warn!("{}: stopping at the next sample, after a checkpoint", signal_name(signal)),
             }
         }
     });

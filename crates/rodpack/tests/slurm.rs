@@ -280,7 +280,7 @@ protocols:
 /// The campaign of the fault test: two packings with a ramp each that takes about a minute on one core of
 /// the project's machine (plan estimate 45 s: a one-minute limit is accepted), and samples it every second.
 /// Its second task must outlast the warning of a one-minute limit (within 30 s of its start), and its
-/// first must still run when the test cancels it.
+/// first must still run when the test cancels it, just after that warning.
 const FAULTS: &str = "name: faults
 store: store
 backend: cpu
@@ -320,6 +320,26 @@ fn assert_computed_once(store: &Path, jobs: &[Job]) {
         expected.push("done");
         assert_eq!(events, expected, "job {} of {}: computed other than once:\n{log}", job.id, store.display());
     }
+}
+
+/// Seconds from the first `SIGNAL: stopping` line of a task log to the next `ramp ID: stopped after a
+/// checkpoint` (the log's time stamps, `2026-12-15T11:26:53.698837Z`): what the stop cost.
+fn stop_seconds(task_log: &str, ramp: &str, signal: &str) -> f64 {
+    let seconds = |line: &str| {
+        let time = line.split_whitespace().next().and_then(|t| t.split_once('T')).map(|(_, t)| t.trim_end_matches('Z'));
+        let hms: Vec<f64> = time.map(|t| t.split(':').filter_map(|x| x.parse().ok()).collect()).unwrap_or_default();
+        assert_eq!(hms.len(), 3, "no time stamp on {line:?}");
+        hms[0] * 3600.0 + hms[1] * 60.0 + hms[2]
+    };
+    let lines: Vec<&str> = task_log.lines().collect();
+    let warned = lines.iter().position(|l| l.contains(signal) && l.contains("stopping at the next sample"));
+    let warned = warned.unwrap_or_else(|| panic!("no {signal} in the task log:\n{task_log}"));
+    let stopped = lines[warned..]
+        .iter()
+        .find(|l| l.contains(&format!("ramp {ramp}: stopped after a checkpoint")))
+        .unwrap_or_else(|| panic!("ramp {ramp} did not stop after the {signal}:\n{task_log}"));
+    // a day boundary between the two
+    (seconds(stopped) - seconds(lines[warned])).rem_euclid(86400.0)
 }
 
 /// Every series, packing array and result of every job file, as bits (cost, timing and indicators left
@@ -459,7 +479,7 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
 
     // 1. one-minute tasks (sbatch's --time over the script's: the plan's estimate, from a calibration on
     // this machine, may be above a minute when the machine is busy), warned 30 s before the limit
-    // (checkpoints every 30 s); task 0 is cancelled once its ramp runs, task 1 runs into its limit
+    // (checkpoints every 30 s); task 1 runs into its limit, task 0 is cancelled then
     let written =
         slurm.rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--tasks", "2", "--time", "5", "--checkpoint-seconds", "30"]);
     assert!(written.status.success(), "{}", String::from_utf8_lossy(&written.stderr));
@@ -478,11 +498,20 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
         claimed.contains("running") && claimed.contains(&format!("claimed by Slurm job {job0} (array task {first}_0) on node")),
         "{status}"
     );
+    // cancelled once task 1 has its warning (or is gone): the ramp of task 0 has run as long meanwhile, and
+    // the resubmission has that much less to do
+    wait_until(
+        "task 1 warned of its limit",
+        Duration::from_secs(120),
+        || task_log(first, 1).contains("SIGUSR1 (the time limit is near)") || !slurm.queued_tasks(first).iter().any(|t| t.0 == 1),
+        why,
+    );
     slurm.run("scancel", &[&format!("{first}_0")]);
     slurm.wait_finished(first, Duration::from_secs(120));
     let phase1 = began.elapsed();
     assert!(log(&cancelled).contains("stopped after a checkpoint"), "the cancelled ramp checkpointed on SIGTERM:\n{}", log(&cancelled));
     assert!(task_log(first, 0).contains("stopped by SIGTERM"), "{}", task_log(first, 0));
+    let mut stops = vec![("scancel", stop_seconds(&task_log(first, 0), &cancelled, "SIGTERM"))];
     let limited_log = task_log(first, 1);
     assert!(
         limited_log.contains("SIGUSR1") && limited_log.contains("stopped by SIGUSR1"),
@@ -490,6 +519,9 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
     );
     // the warning may come before the packing is done (then the ramp had not started): nothing to keep
     assert!(!log(&limited).contains("starting") || log(&limited).contains("stopped after a checkpoint"), "{}", log(&limited));
+    if log(&limited).contains("starting") {
+        stops.push(("time limit warning", stop_seconds(&limited_log, &limited, "SIGUSR1")));
+    }
     let states: Vec<(u32, String)> =
         slurm.completions().into_iter().filter(|c| c.array_job == Some(first)).map(|c| (c.array_task.unwrap(), c.state)).collect();
     assert!(states.contains(&(0, "CANCELLED".into())) && states.iter().any(|(t, s)| *t == 1 && s != "COMPLETED"), "{states:?}");
@@ -503,7 +535,8 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
 
     // 2. resubmitted with a longer limit: both shards again, each from its checkpoint; then the node goes
     // down under them: Slurm requeues the tasks (same job ids, restart count 1), which go on by themselves
-    let (second, printed) = slurm.submit_campaign(&file, &["--tasks", "2", "--time", "5", "--checkpoint-seconds", "30", "--resubmit"]);
+    // (a limit far above the minute or so the rest takes, so that a busy machine does not reach it)
+    let (second, printed) = slurm.submit_campaign(&file, &["--tasks", "2", "--time", "10", "--checkpoint-seconds", "30", "--resubmit"]);
     assert!(printed.contains("(tasks 0,1)"), "{printed}");
     wait_until(
         "the cancelled ramp goes on from its checkpoint",
@@ -539,13 +572,18 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
         let status = status_text(&slurm, &other);
         assert!(status.contains(says), "a claim of restart {restarts} while the task runs after restart 1: {status}");
     }
-    slurm.wait_finished(second, Duration::from_secs(240));
+    slurm.wait_finished(second, Duration::from_secs(540));
     let states: Vec<(u32, String)> =
         slurm.completions().into_iter().filter(|c| c.array_job == Some(second)).map(|c| (c.array_task.unwrap(), c.state)).collect();
     assert!(states.contains(&(0, "NODE_FAIL".into())) && states.contains(&(0, "COMPLETED".into())), "{states:?}");
     // one log for both starts of the requeued task (--open-mode=append)
     let requeued = task_log(second, 0);
     assert!(requeued.contains("stopped by SIGTERM") && requeued.contains("1 done, 1 already done, 0 failed"), "{requeued}");
+    stops.push(("node failure", stop_seconds(&requeued, &cancelled, "SIGTERM")));
+    // a stop loses at most one checkpoint interval: the checkpoint comes at the next sample, well within it
+    for (what, seconds) in &stops {
+        assert!(*seconds < 30.0, "{what}: the ramp stopped {seconds:.1} s after the signal, over the checkpoint interval of 30 s");
+    }
 
     // 3. complete: every job done once, nothing left to submit
     let status = status_text(&slurm, &file);
@@ -564,7 +602,7 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
         slurm.run("scontrol", &["update", &format!("nodename={node}"), "state=resume"]);
     }
     eprintln!(
-        "faults: cancel and time limit {:.0} s, resubmission with a node failure {:.0} s",
+        "faults: cancel and time limit {:.0} s, resubmission with a node failure {:.0} s; from signal to checkpoint: {stops:.1?} s",
         phase1.as_secs_f64(),
         (began.elapsed() - phase1).as_secs_f64()
     );
