@@ -479,11 +479,13 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
 
     // 1. one-minute tasks (sbatch's --time over the script's: the plan's estimate, from a calibration on
     // this machine, may be above a minute when the machine is busy), warned 30 s before the limit
-    // (checkpoints every 30 s); task 1 runs into its limit, task 0 is cancelled then
+    // (checkpoints every 30 s); task 1 runs into its limit, task 0 (with a longer one) is cancelled then
     let written =
         slurm.rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--tasks", "2", "--time", "5", "--checkpoint-seconds", "30"]);
     assert!(written.status.success(), "{}", String::from_utf8_lossy(&written.stderr));
     let first = slurm.sbatch(&store.join("slurm.sh"), &["--time=1"]);
+    // task 0 gets a limit of its own, so that the warning of task 1's finds it running, to be cancelled
+    slurm.run("scontrol", &["update", &format!("jobid={first}_0"), "timelimit=5"]);
     let script = std::fs::read_to_string(store.join("slurm.sh")).unwrap();
     assert!(script.contains("#SBATCH --signal=B:USR1@30\n") && script.contains("#SBATCH --open-mode=append\n"), "{script}");
     let sampled = format!("ramp {cancelled}: sample");
