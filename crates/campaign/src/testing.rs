@@ -4,7 +4,7 @@
 
 use crate::run::RunOptions;
 use rodpack_engine::select::BackendChoice;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// `text` written as `campaign.yaml` in the folder `rodpack-<tag>-<pid>` of the temporary folder, emptied
 /// first (so a test's reruns start clean and test binaries running at once never share one); returns the
@@ -21,4 +21,16 @@ pub fn campaign_file(tag: &str, text: &str) -> PathBuf {
 /// The default run options on the CPU backend.
 pub fn on_cpu() -> RunOptions {
     RunOptions { backend: BackendChoice::Cpu, ..Default::default() }
+}
+
+/// The job files (`STORE/jobs/*.h5`) of a store, sorted: what tests compare between two stores.
+pub fn job_files(store: &Path) -> Vec<PathBuf> {
+    let dir = store.join("jobs");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "h5"))
+        .collect();
+    files.sort();
+    files
 }

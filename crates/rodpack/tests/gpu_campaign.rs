@@ -3,7 +3,7 @@
 //! every series agrees to the parity tolerance; the cost records say which backend ran. Skipped (saying
 //! so) without an adapter with SHADER_F64; a failure under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 const EXE: &str = env!("CARGO_BIN_EXE_rodpack");
@@ -42,13 +42,7 @@ fn copy_dir(from: &Path, to: &Path) {
 /// Every series of every shear job file: (file/series, values).
 fn series(store: &Path) -> Vec<(String, Vec<f64>)> {
     let mut out = Vec::new();
-    let mut files: Vec<PathBuf> = std::fs::read_dir(store.join("jobs"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "h5"))
-        .collect();
-    files.sort();
-    for path in files {
+    for path in rodpack_campaign::testing::job_files(store) {
         let f = hdf5::File::open(&path).unwrap();
         let Ok(g) = f.group("series") else { continue };
         for s in g.member_names().unwrap() {

@@ -346,13 +346,7 @@ fn stop_seconds(task_log: &str, ramp: &str, signal: &str) -> f64 {
 /// out: they hold wall times).
 fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
     let mut out = Vec::new();
-    let mut files: Vec<PathBuf> = std::fs::read_dir(store.join("jobs"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "h5"))
-        .collect();
-    files.sort();
-    for path in files {
+    for path in rodpack_campaign::testing::job_files(store) {
         let file = hdf5::File::open(&path).unwrap();
         let name = path.file_name().unwrap().to_string_lossy().to_string();
         for group in ["series", "packing"] {
