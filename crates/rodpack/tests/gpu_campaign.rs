@@ -7,7 +7,7 @@
 #[path = "../../engine/tests/common/harness.rs"]
 mod harness;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 const EXE: &str = env!("CARGO_BIN_EXE_rodpack");
@@ -46,13 +46,7 @@ fn copy_dir(from: &Path, to: &Path) {
 /// Every series of every shear job file: (file/series, values).
 fn series(store: &Path) -> Vec<(String, Vec<f64>)> {
     let mut out = Vec::new();
-    let mut files: Vec<PathBuf> = std::fs::read_dir(store.join("jobs"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "h5"))
-        .collect();
-    files.sort();
-    for path in files {
+    for path in rodpack_campaign::testing::job_files(store) {
         let f = hdf5::File::open(&path).unwrap();
         let Ok(g) = f.group("series") else { continue };
         for s in g.member_names().unwrap() {
