@@ -28,6 +28,9 @@ pub enum EngineError {
     #[error("no usable GPU adapter: {0}")]
     NoAdapter(String),
 
+    #[error("the GPU adapter cannot hold this system: {0}")]
+    DeviceMemory(String),
+
     #[error("this build has no GPU backend: rebuild with --features gpu")]
     NoGpuBackend,
 

@@ -47,12 +47,54 @@ pub struct NeighbourList {
     pub grow_count: u32,
 }
 
-/// Cell grid and sub-segment sizes for a build.
-#[derive(Clone, Copy, Debug)]
-struct Grid {
-    cells: [usize; 3],
-    width: [Real; 3],
-    cutoff: Real,
+/// The cell grid of a build and the sub-segments binned in it: each rod is cut into
+/// [`pieces`](SubSegmentGrid::pieces) of length at most `target = d_max + skin`, and their centres are
+/// binned in cells at least `cutoff = target + 2 h_sub` wide (`h_sub`: the longest half piece). Fewer than
+/// three cells along an axis would make neighbour cells repeat: that axis is one cell. The GPU backend
+/// bins the same sub-segments on the device (`gpu/neighbour.rs`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct SubSegmentGrid {
+    pub cells: [usize; 3],
+    pub width: [Real; 3],
+    pub cutoff: Real,
+    /// The longest piece.
+    pub target: Real,
+}
+
+impl SubSegmentGrid {
+    /// The grid for rods of these `(half length, diameter)` in a box of these edges.
+    pub(crate) fn new(lengths: Vec3, rods: impl Iterator<Item = (Real, Real)> + Clone, skin: Real) -> Self {
+        let d_max = rods.clone().map(|(_, d)| d).fold(0.0, Real::max);
+        // sub-segments of length at most d_max + skin
+        let target = d_max + skin;
+        let h_sub_max = rods.map(|(h, _)| h / pieces(h, target) as Real).fold(0.0, Real::max);
+        let cutoff = d_max + skin + 2.0 * h_sub_max;
+        let l = [lengths.x, lengths.y, lengths.z];
+        let mut cells = [1usize; 3];
+        let mut width = l;
+        for a in 0..3 {
+            let c = (l[a] / cutoff).floor() as usize;
+            // fewer than three cells would make neighbour cells repeat: search the whole direction instead
+            if c >= 3 {
+                cells[a] = c;
+                width[a] = l[a] / cells[a] as Real;
+            }
+        }
+        SubSegmentGrid { cells, width, cutoff, target }
+    }
+
+    /// How many pieces a rod of half length `h` is cut into.
+    pub(crate) fn pieces(&self, h: Real) -> usize {
+        pieces(h, self.target)
+    }
+
+    pub(crate) fn total_cells(&self) -> usize {
+        self.cells.iter().product()
+    }
+}
+
+fn pieces(h: Real, target: Real) -> usize {
+    (2.0 * h / target).ceil().max(1.0) as usize
 }
 
 impl NeighbourList {
@@ -121,29 +163,13 @@ pub fn max_listed_centre_distance(rods: &[Segment], skin: Real) -> Real {
     2.0 * h + d + skin
 }
 
-fn grid(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> (Grid, Real) {
-    let d_max = rods.iter().map(|r| r.diameter).fold(0.0, Real::max);
-    // sub-segments of length at most d_max + skin
-    let target = d_max + skin;
-    let h_sub_max = rods.iter().map(|r| r.half_length / (2.0 * r.half_length / target).ceil().max(1.0)).fold(0.0, Real::max);
-    let cutoff = d_max + skin + 2.0 * h_sub_max;
-    let l = [bx.lengths.x, bx.lengths.y, bx.lengths.z];
-    let mut cells = [1usize; 3];
-    let mut width = l;
-    for a in 0..3 {
-        let c = (l[a] / cutoff).floor() as usize;
-        // fewer than three cells would make neighbour cells repeat: search the whole direction instead
-        if c >= 3 {
-            cells[a] = c;
-            width[a] = l[a] / cells[a] as Real;
-        }
-    }
-    (Grid { cells, width, cutoff }, target)
+fn grid(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> SubSegmentGrid {
+    SubSegmentGrid::new(bx.lengths, rods.iter().map(|r| (r.half_length, r.diameter)), skin)
 }
 
 /// Sub-segment centres of rod i: `m` pieces of equal length.
-fn sub_segments(r: &Segment, target: Real) -> impl Iterator<Item = Vec3> + '_ {
-    let m = (2.0 * r.half_length / target).ceil().max(1.0) as usize;
+fn sub_segments<'a>(r: &'a Segment, g: &SubSegmentGrid) -> impl Iterator<Item = Vec3> + 'a {
+    let m = g.pieces(r.half_length);
     (0..m).map(move |k| r.centre + r.axis * (r.half_length * (2.0 * (k as Real + 0.5) / m as Real - 1.0)))
 }
 
@@ -153,7 +179,7 @@ fn cell_coord(p: Real, width: Real, cells: usize) -> usize {
 
 /// For every rod, its partners of higher index within `d_ij + skin`, ascending.
 fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<u32>> {
-    let (g, target) = grid(bx, rods, skin);
+    let g = grid(bx, rods, skin);
     let [nx, ny, nz] = g.cells;
     let cell_of = |p: Vec3| {
         let w = bx.wrap(p).position;
@@ -164,7 +190,7 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
     };
     let mut entries: Vec<(usize, u32, Vec3)> = Vec::new();
     for (i, r) in rods.iter().enumerate() {
-        for c in sub_segments(r, target) {
+        for c in sub_segments(r, &g) {
             let (cell, w) = cell_of(c);
             entries.push((cell, i as u32, w));
         }
@@ -196,7 +222,7 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
         .map(|i| {
             let ri = &rods[i];
             let mut cand: Vec<u32> = Vec::new();
-            for c in sub_segments(ri, target) {
+            for c in sub_segments(ri, &g) {
                 let (_, w) = cell_of(c);
                 let cy = cell_coord(w.y, g.width[1], ny) as isize;
                 let cz = cell_coord(w.z, g.width[2], nz) as isize;
@@ -252,14 +278,15 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
 }
 
 /// Cell index to bucket index.
-struct Buckets {
+pub(crate) struct Buckets {
     /// `None`: one bucket per cell; `Some(bits)`: `2^bits` hashed buckets.
-    hashed: Option<u32>,
+    pub hashed: Option<u32>,
     len: usize,
 }
 
 impl Buckets {
-    fn new(cells: usize, entries: usize) -> Self {
+    /// Buckets for `cells` cells holding `entries` sub-segments.
+    pub(crate) fn new(cells: usize, entries: usize) -> Self {
         let hashed_len = (8 * entries).next_power_of_two().max(64);
         if cells <= hashed_len {
             Buckets { hashed: None, len: cells }
@@ -268,7 +295,7 @@ impl Buckets {
         }
     }
 
-    fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.len
     }
 

@@ -9,7 +9,7 @@
 mod common;
 use common::*;
 use rodpack_engine::gpu::{GpuBackend, GpuOptions};
-use rodpack_engine::neighbour::{brute_force_pairs, Segment};
+use rodpack_engine::neighbour::{brute_force_pairs, NeighbourList, Segment};
 use rodpack_engine::prelude::*;
 
 fn dense(law: ContactParameters) -> SystemState {
@@ -129,6 +129,71 @@ fn the_device_neighbour_build_misses_no_pair_across_sheared_faces() {
     }
 }
 
+/// `n` rods of aspect ratio `alpha` (diameters 1 and 1.4) in the smallest box the box rule admits (or
+/// `min_edge`), random axes, centres uniform in x and z and within `slab / 2` of the y face: rods cross
+/// the y face, where the Lees-Edwards offset shifts their images, and long rods meet many others.
+fn slab_of_rods(n: usize, alpha: Real, slab: Real, min_edge: Real, strain: Real, seed: u64) -> Configuration {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let shapes: Vec<Shape> = (0..n).map(|k| Shape::with_aspect_ratio(if k % 2 == 0 { 1.0 } else { 1.4 }, alpha)).collect();
+    let l_max = shapes.iter().map(|s| s.length).fold(0.0, Real::max);
+    let edge = (3.0 * l_max).max(2.0 * (l_max + 1.4 + SKIN)).max(min_edge) * 1.01;
+    let mut bx = LeesEdwardsBox::cubic(edge);
+    bx.strain = strain;
+    let positions = (0..n)
+        .map(|_| {
+            let y: Real = rng.gen_range(-0.5 * slab..0.5 * slab);
+            bx.wrap(Vec3::new(rng.gen_range(0.0..edge), y, rng.gen_range(0.0..edge))).position
+        })
+        .collect();
+    let axes = (0..n)
+        .map(|_| {
+            let z: Real = rng.gen_range(-1.0..1.0);
+            let phi: Real = rng.gen_range(0.0..std::f64::consts::TAU);
+            let s = (1.0 - z * z).sqrt();
+            Vec3::new(s * phi.cos(), s * phi.sin(), z)
+        })
+        .collect();
+    Configuration { bx, shapes, positions, axes }
+}
+
+/// The device's sub-segment build gives the CPU's rows exactly (every partner of every rod, not just the
+/// counts) for short and long rods, alpha 1 to 80, in boxes sheared past a strain of 10 either way (the
+/// Lees-Edwards offset across the y face, which the slab of rods straddles), with cells kept one per
+/// bucket (alpha 1, 10, 40) and hashed into buckets (alpha 80, a dilute box).
+fn the_device_build_lists_the_cpus_rows_at_any_aspect_ratio() {
+    for (alpha, n, slab, min_edge) in [(1.0, 300, 12.0, 12.0), (10.0, 300, 12.0, 0.0), (40.0, 500, 10.0, 0.0), (80.0, 600, 8.0, 0.0)] {
+        for strain in [0.0, 10.7, -13.3] {
+            let c = slab_of_rods(n, alpha, slab, min_edge, strain, 7);
+            let mut gpu = GpuBackend::from_state(&at_rest(c.clone(), ContactParameters::elastic()), GpuOptions::default()).unwrap();
+            gpu.rebuild_neighbour_list().unwrap();
+            let rows = gpu.device_neighbour_rows().expect("the device holds the state");
+            let segments: Vec<Segment> = (0..n)
+                .map(|i| Segment { centre: c.positions[i], axis: c.axes[i], half_length: 0.5 * c.shapes[i].length, diameter: c.shapes[i].diameter })
+                .collect();
+            let mut list = NeighbourList::default();
+            list.build(&c.bx, &segments, SKIN);
+            let mut cpu_rows = vec![Vec::new(); n];
+            for i in 0..n {
+                for &j in list.row(i) {
+                    cpu_rows[i].push(j);
+                    cpu_rows[j as usize].push(i as u32);
+                }
+            }
+            cpu_rows.iter_mut().for_each(|r| r.sort_unstable());
+            let pairs = list.pair_count();
+            eprintln!("alpha {alpha} strain {strain}: {pairs} pairs, {:.2} per rod", pairs as Real / n as Real);
+            assert!(pairs as Real > 0.5 * n as Real, "alpha {alpha}: too few pairs ({pairs}) to test the build");
+            let differing: Vec<usize> = (0..n).filter(|&i| rows[i] != cpu_rows[i]).take(3).collect();
+            assert!(
+                differing.is_empty(),
+                "alpha {alpha} strain {strain}: rows differ, e.g. {:?}",
+                differing.iter().map(|&i| (i, &rows[i], &cpu_rows[i])).collect::<Vec<_>>()
+            );
+        }
+    }
+}
+
 /// A step above the stability limit (let through by the debug switch: three times the two-body limit,
 /// far above the network's) is caught within a few steps on the device as on the CPU, with the CPU's
 /// diagnosis: a rod moving more than half its radius per step, and the step against the limit as the cause.
@@ -187,6 +252,6 @@ fn two_rods_collide_elastically_on_the_device() {
 
 fn main() {
     harness::run(
-        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device),
+        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, the_device_build_lists_the_cpus_rows_at_any_aspect_ratio, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device),
     );
 }

@@ -4,7 +4,8 @@
 use super::device::GpuDevice;
 use super::kernels::Layouts;
 use super::layout::{Params, STORAGE};
-use super::neighbour::CellGrid;
+use super::neighbour::DeviceGrid;
+use crate::error::EngineError;
 use crate::vec3::Real;
 
 /// What an upload puts into the storage buffers, in host memory (the buffers not named here start at zero).
@@ -23,7 +24,7 @@ pub(super) struct HostArrays {
     pub status: Vec<u32>,
     /// Entries of FIRE's energy trace.
     pub trace_entries: usize,
-    pub grid: CellGrid,
+    pub grid: DeviceGrid,
 }
 
 impl HostArrays {
@@ -31,7 +32,7 @@ impl HostArrays {
     fn contents(&self, name: &str) -> Vec<u8> {
         let bytes = |v: &[u8]| v.to_vec();
         let zeros = |values: usize, size: usize| vec![0u8; values * size];
-        let cells = self.grid.total();
+        let g = &self.grid;
         match name {
             "props" => bytes(bytemuck::cast_slice(&self.props)),
             "rod" => bytes(bytemuck::cast_slice(&self.rod)),
@@ -47,8 +48,9 @@ impl HostArrays {
             "scalars" => bytes(bytemuck::cast_slice(&self.scalars)),
             "status" => bytes(bytemuck::cast_slice(&self.status)),
             "trace" => zeros(2 * self.trace_entries, 8),
-            "cell_atomics" => zeros(2 * cells, 4),
-            "cells" => zeros(cells + 1 + self.n, 4),
+            "cell_atomics" => zeros(2 * g.buckets, 4),
+            "cells" => zeros(g.cells_len(self.n), 4),
+            "subs" => zeros(g.subs_len(self.n), 8),
             other => unreachable!("no contents for the storage buffer {other}"),
         }
     }
@@ -72,7 +74,7 @@ pub(super) struct DeviceState {
     /// The skin the rows were listed with, and the largest centre distance of a listed pair.
     pub skin: Real,
     pub reach: Real,
-    pub grid: CellGrid,
+    pub grid: DeviceGrid,
     /// Image counts at upload; the device counts crossings since.
     pub y_base: Vec<i64>,
     /// `status[BUILDS]` already added to the counters.
@@ -91,9 +93,25 @@ pub(super) struct Setup {
 }
 
 impl DeviceState {
-    pub fn create(gpu: &GpuDevice, layouts: &Layouts, arrays: &HostArrays, setup: Setup) -> Self {
+    pub fn create(gpu: &GpuDevice, layouts: &Layouts, arrays: &HostArrays, setup: Setup) -> Result<Self, EngineError> {
+        // a buffer past the adapter's limits would fail inside wgpu: refuse the system instead, naming it
+        let limit = gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size);
+        let contents: Vec<Vec<u8>> = STORAGE.iter().map(|b| arrays.contents(b.name)).collect();
+        for (b, c) in STORAGE.iter().zip(&contents) {
+            let bytes = c.len() as u64;
+            if bytes > limit {
+                return Err(EngineError::DeviceMemory(format!(
+                    "its buffer `{}` needs {} MiB, above the adapter's largest storage binding of {} MiB ({} rods, {} slots per row)",
+                    b.name,
+                    bytes >> 20,
+                    limit >> 20,
+                    arrays.n,
+                    arrays.row_capacity
+                )));
+            }
+        }
         let storage: Vec<wgpu::Buffer> =
-            STORAGE.iter().map(|b| gpu.storage(b.name, &arrays.contents(b.name), wgpu::BufferUsages::empty())).collect();
+            STORAGE.iter().zip(&contents).map(|(b, c)| gpu.storage(b.name, c, wgpu::BufferUsages::empty())).collect();
         let indirect = gpu.storage("indirect", &[0u32, 1, 1, 0, 1, 1], wgpu::BufferUsages::INDIRECT);
         let params = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("params"),
@@ -119,7 +137,7 @@ impl DeviceState {
             layout: &layouts.group1,
             entries: &[wgpu::BindGroupEntry { binding: 0, resource: indirect.as_entire_binding() }],
         });
-        DeviceState {
+        Ok(DeviceState {
             n: arrays.n,
             row_capacity: arrays.row_capacity,
             springs: setup.springs,
@@ -135,7 +153,7 @@ impl DeviceState {
             grid: arrays.grid,
             y_base: setup.y_base,
             builds_seen: 0,
-        }
+        })
     }
 
     /// The storage buffer `name` of `layout::STORAGE`.

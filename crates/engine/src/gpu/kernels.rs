@@ -4,7 +4,8 @@
 
 use super::device::GpuDevice;
 use super::layout::{
-    fire_stop, row, scalar, status, storage_declarations, Params, REDUCE_WG, ROD_STRIDE, ROWSUM_STRIDE, SLOT_STRIDE, STORAGE, WG,
+    fire_stop, row, scalar, status, storage_declarations, Params, REDUCE_WG, ROD_STRIDE, ROWSUM_STRIDE, SCAN_BLOCK, SCAN_PER_THREAD, SLOT_STRIDE,
+    STORAGE, WG,
 };
 use crate::contact::LawKind;
 use crate::geometry::{CROSSING_TOLERANCE, PARALLEL_TOLERANCE, REGULARISATION, SIN2_FULL, SIN2_NONE};
@@ -48,6 +49,8 @@ impl Variant {
         c("REFERENCE", self.reference.to_string());
         c("WG", format!("{WG}u"));
         c("REDUCE_WG", format!("{REDUCE_WG}u"));
+        c("SCAN_PER_THREAD", format!("{SCAN_PER_THREAD}u"));
+        c("SCAN_BLOCK", format!("{SCAN_BLOCK}u"));
         c("ROD_STRIDE", format!("{ROD_STRIDE}u"));
         c("ROWSUM_STRIDE", format!("{ROWSUM_STRIDE}u"));
         c("SLOT_STRIDE", format!("{SLOT_STRIDE}u"));
@@ -98,7 +101,8 @@ pub struct Pipelines {
     pub kick: wgpu::ComputePipeline,
     pub schedule_rebuild: wgpu::ComputePipeline,
     pub bin_count: wgpu::ComputePipeline,
-    pub bin_scan: wgpu::ComputePipeline,
+    pub bin_scan_blocks: wgpu::ComputePipeline,
+    pub bin_scan_apply: wgpu::ComputePipeline,
     pub bin_fill: wgpu::ComputePipeline,
     pub build: wgpu::ComputePipeline,
     pub commit: wgpu::ComputePipeline,
@@ -194,7 +198,8 @@ impl Pipelines {
             kick: make("kick"),
             schedule_rebuild: make("schedule_rebuild"),
             bin_count: make("bin_count"),
-            bin_scan: make("bin_scan"),
+            bin_scan_blocks: make("bin_scan_blocks"),
+            bin_scan_apply: make("bin_scan_apply"),
             bin_fill: make("bin_fill"),
             build: make("build"),
             commit: make("commit"),

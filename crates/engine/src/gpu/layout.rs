@@ -14,6 +14,9 @@ pub const REDUCE_WG: u32 = 256;
 pub const ROD_STRIDE: usize = 20;
 /// f64 per rod in `rowsum` (the fields of [`row`]).
 pub const ROWSUM_STRIDE: usize = 10;
+/// Bucket counts each thread of the cell scan takes, and the buckets of one scan block (one workgroup).
+pub const SCAN_PER_THREAD: u32 = 4;
+pub const SCAN_BLOCK: u32 = SCAN_PER_THREAD * REDUCE_WG;
 /// f64 per slot in `slots`: force, tangential force, torque on i, torque on j, flags (see `record`).
 pub const SLOT_STRIDE: usize = 13;
 
@@ -117,7 +120,7 @@ const fn storage(name: &'static str, element: &'static str, read_only: bool) -> 
 
 /// The storage buffers of bind group 0 in binding order, from binding 1 (binding 0 is the uniform block
 /// [`Params`]). `state_io::upload` creates them in this order; the WGSL declarations are generated from it.
-pub const STORAGE: [StorageBinding; 19] = [
+pub const STORAGE: [StorageBinding; 20] = [
     // per rod: half length, diameter, mass, I_par, I_perp
     storage("props", "f64", true),
     storage("rod", "f64", false),
@@ -143,9 +146,11 @@ pub const STORAGE: [StorageBinding; 19] = [
     storage("status", "atomic<u32>", false),
     // FIRE's energy trace: (iteration, energy) pairs
     storage("trace", "f64", false),
-    // cell list of the neighbour build: [count (cells) | cursor (cells)] and [start (cells + 1) | members (n)]
+    // the sub-segment cell list of the neighbour build (layout in shaders/neighbour.wgsl): bucket counts
+    // and cursors; starts, scan blocks, members and each piece's bucket; the pieces' centres
     storage("cell_atomics", "atomic<u32>", false),
     storage("cells", "u32", false),
+    storage("subs", "f64", false),
 ];
 
 /// Storage buffers the kernels bind: those of group 0, and the indirect arguments in group 1.
@@ -222,6 +227,9 @@ uniform_block! {
         pub fire_f_dec: f64,
         pub fire_alpha_start: f64,
         pub fire_f_alpha: f64,
+        /// The neighbour build's sub-segments: their longest piece, and the cut-off of their centres.
+        pub sub_target: f64,
+        pub cutoff: f64,
         /// Cell widths of the neighbour build's grid.
         pub cwx: f64,
         pub cwy: f64,
@@ -242,9 +250,16 @@ uniform_block! {
         pub ncx: u32,
         pub ncy: u32,
         pub ncz: u32,
+        /// Buckets of the cell list, and the bits of their hash (0: one bucket per cell).
+        pub buckets: u32,
+        pub hash_bits: u32,
+        /// Most pieces of a rod, and pieces in all.
+        pub sub_max: u32,
+        pub sub_total: u32,
+        /// Workgroups of the cell scan.
+        pub scan_blocks: u32,
         /// Unused (padding).
         pub pad0: u32,
-        pub pad1: u32,
     }
 }
 

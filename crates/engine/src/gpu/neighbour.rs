@@ -1,33 +1,57 @@
 //! The host side of the device's neighbour list (the kernels are `shaders/neighbour.wgsl`): the full rows
-//! an upload starts from, the rows' capacity and its growth after an overflow, the cell grid of the
+//! an upload starts from, the rows' capacity and its growth after an overflow, the sub-segment grid of the
 //! device's build, and the dispatches of a rebuild.
 
 use super::buffers::DeviceState;
 use super::kernels::{single, Pipelines};
-use super::layout::status;
+use super::layout::{status, SCAN_BLOCK};
 use super::GpuBackend;
-use crate::neighbour::NeighbourList;
+use crate::error::EngineError;
+use crate::neighbour::{Buckets, NeighbourList, SubSegmentGrid};
+use crate::particle::Shape;
 use crate::vec3::{Real, Vec3};
 
-/// Centre cells at least as wide as the largest centre distance of a listed pair (`reach`), so that a
-/// rod's partners are in the 27 cells around it.
+/// The device's build: the CPU's sub-segment grid ([`SubSegmentGrid`]), its buckets, and the sizes of the
+/// cell list's buffers.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct CellGrid {
-    /// Cells along x, y, z.
-    pub cells: [u32; 3],
-    /// Their widths.
-    pub width: [f64; 3],
+pub(super) struct DeviceGrid {
+    pub sub: SubSegmentGrid,
+    /// Buckets, and the bits of their hash (0: one bucket per cell).
+    pub buckets: usize,
+    pub hash_bits: u32,
+    /// Most pieces of one rod, and pieces in all.
+    pub sub_max: usize,
+    pub sub_total: usize,
 }
 
-impl CellGrid {
-    pub fn covering(lengths: Vec3, reach: Real) -> Self {
-        let l = [lengths.x, lengths.y, lengths.z];
-        let cells = l.map(|e| ((e / reach).floor() as u32).max(1));
-        CellGrid { cells, width: [l[0] / cells[0] as f64, l[1] / cells[1] as f64, l[2] / cells[2] as f64] }
+impl DeviceGrid {
+    pub fn new(lengths: Vec3, shapes: &[Shape], skin: Real) -> Result<Self, EngineError> {
+        let sub = SubSegmentGrid::new(lengths, shapes.iter().map(|s| (0.5 * s.length, s.diameter)), skin);
+        let pieces = shapes.iter().map(|s| sub.pieces(0.5 * s.length));
+        let (sub_max, sub_total) = pieces.fold((1, 0), |(m, t), k| (m.max(k), t + k));
+        let cells = sub.total_cells();
+        if cells > u32::MAX as usize {
+            return Err(EngineError::InvalidInput(format!(
+                "the device's neighbour grid would have {cells} cells, more than a u32 indexes: the box is too dilute for the GPU backend"
+            )));
+        }
+        let buckets = Buckets::new(cells, sub_total);
+        Ok(DeviceGrid { sub, buckets: buckets.len(), hash_bits: buckets.hashed.unwrap_or(0), sub_max, sub_total })
     }
 
-    pub fn total(&self) -> usize {
-        self.cells.iter().map(|&k| k as usize).product()
+    /// Workgroups of the cell scan.
+    pub fn scan_blocks(&self) -> usize {
+        self.buckets.div_ceil(SCAN_BLOCK as usize)
+    }
+
+    /// Entries of `cells`: starts, the scan's block sums, members, and each piece's bucket.
+    pub fn cells_len(&self, n: usize) -> usize {
+        self.buckets + 1 + self.scan_blocks() + self.sub_total + n * self.sub_max
+    }
+
+    /// Entries of `subs`: the centres of every piece, and of the members.
+    pub fn subs_len(&self, n: usize) -> usize {
+        3 * (n * self.sub_max + self.sub_total)
     }
 }
 
@@ -52,7 +76,8 @@ pub(super) fn with_slack(widest: usize, (factor, extra): (f64, usize)) -> usize 
 pub(super) fn encode_rebuild(pass: &mut wgpu::ComputePass<'_>, p: &Pipelines, d: &DeviceState) {
     pass.set_bind_group(1, &d.indirect_group, &[]);
     single(pass, &p.schedule_rebuild);
-    for (pipeline, offset) in [(&p.bin_count, 0), (&p.bin_scan, 12), (&p.bin_fill, 0), (&p.build, 0), (&p.commit, 0)] {
+    let stages = [(&p.bin_count, 0), (&p.bin_scan_blocks, 12), (&p.bin_scan_apply, 12), (&p.bin_fill, 0), (&p.build, 0), (&p.commit, 0)];
+    for (pipeline, offset) in stages {
         pass.set_pipeline(pipeline);
         pass.dispatch_workgroups_indirect(&d.indirect, offset);
     }
@@ -90,5 +115,39 @@ impl GpuBackend {
         let nbr: Vec<u32> = self.gpu.read(d.buffer("nbr"), d.n * d.row_capacity);
         let row = |i: usize| &nbr[i * d.row_capacity..i * d.row_capacity + (count[i] as usize).min(d.row_capacity)];
         Some((0..d.n).map(|i| row(i).to_vec()).collect())
+    }
+}
+
+impl GpuBackend {
+    /// Rebuild the device's list now from the device's positions (tests and benchmarks), and wait for it.
+    pub fn rebuild_neighbour_list(&mut self) -> Result<(), EngineError> {
+        self.sync_host();
+        loop {
+            if !self.device_valid {
+                let skin = self.mirror.get_mut().mirror_settings().skin;
+                self.upload(skin, false, 0)?;
+            }
+            let settings = self.mirror.get_mut().mirror_settings();
+            let d = self.uploaded();
+            let variant = super::kernels::Variant { law: settings.kind, shear: false, springs: d.springs, reference: d.reference };
+            self.pipelines(variant);
+            let params = super::layout::Params { rebuild_always: 1, ..self.base_params(&settings.law) };
+            self.write_params(&[params]);
+            let (p, d) = (&self.pipelines[&variant], self.uploaded());
+            let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_bind_group(0, &d.bind_group, &[0]);
+                encode_rebuild(&mut pass, p, d);
+            }
+            self.gpu.queue.submit([encoder.finish()]);
+            let words = self.read_status();
+            if self.overflowed(&words) {
+                self.device_valid = false;
+                continue;
+            }
+            self.count_builds(&words);
+            return Ok(());
+        }
     }
 }

@@ -8,7 +8,7 @@
 use super::buffers::{DeviceState, HostArrays, Setup};
 use super::kernels::{per_particle, single, Variant};
 use super::layout::{scalar, status, ROD_STRIDE, SLOT_STRIDE};
-use super::neighbour::{full_rows, with_slack, CellGrid};
+use super::neighbour::{full_rows, with_slack, DeviceGrid};
 use super::GpuBackend;
 use crate::backend::Backend;
 use crate::cpu::DeviceResults;
@@ -113,7 +113,7 @@ impl GpuBackend {
             scalars,
             status: initial_status(),
             trace_entries,
-            grid: CellGrid::covering(c.bx.lengths, reach),
+            grid: DeviceGrid::new(c.bx.lengths, &c.shapes, skin)?,
         };
         let setup = Setup {
             springs: st.has_springs,
@@ -124,7 +124,7 @@ impl GpuBackend {
             params_entries: self.options.steps_per_submit.max(2) as usize,
             params_stride: self.params_stride,
         };
-        self.device = Some(DeviceState::create(&self.gpu, &self.layouts, &arrays, setup));
+        self.device = Some(DeviceState::create(&self.gpu, &self.layouts, &arrays, setup)?);
         self.device_valid = true;
         self.counters.neighbour_builds += 1;
         self.resume_virial(st.law.kind().map_err(EngineError::InvalidLaw)?);

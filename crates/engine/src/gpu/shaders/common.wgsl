@@ -17,8 +17,7 @@
 //                                   (canonical slots)
 //   scalars / status                device scalars (SCALAR_*) and u32 status words (STATUS_*), read back
 //                                   only at the end of a call
-//   cells                           centre cells of edge >= the largest listed centre distance, for the
-//                                   O(N) build
+//   cell_atomics, cells, subs        the sub-segment cell list of the O(N) build (neighbour.wgsl)
 //
 // Every pair is evaluated in canonical order (lower index first) by both of its particles, so both see
 // bit-identical numbers, and each particle sums its partners j > i first, then j < i, both ascending: the
@@ -101,17 +100,21 @@ fn rotate_axis(i: u32, dt: f64) {
     }
 }
 
-// Move i by `step` (peculiar), plus the affine shear shift, and wrap into the box of this step.
-fn move_by(i: u32, step: vec3<f64>, affine: f64) {
-    let old = v3(ROD_STRIDE * i);
-    var x = old + step;
-    x.x += affine * old.y;
-    set_rod(ROD_STRIDE * i + 12u, v3(ROD_STRIDE * i + 12u) + step);
+// A position brought into the box (LeesEdwardsBox::wrap): crossing a y face shifts x by -+offset; `ky`
+// counts the y faces crossed.
+struct Wrapped {
+    position: vec3<f64>,
+    ky: f64,
+}
+
+fn wrapped(p_in: vec3<f64>) -> Wrapped {
+    var x = p_in;
     let ky = floor(x.y / p.ly);
     x.y -= ky * p.ly;
     x.x -= ky * p.offset;
     x.x -= floor(x.x / p.lx) * p.lx;
     x.z -= floor(x.z / p.lz) * p.lz;
+    // floor can leave exactly L after rounding of a tiny negative number
     if x.x >= p.lx {
         x.x -= p.lx;
     }
@@ -121,8 +124,18 @@ fn move_by(i: u32, step: vec3<f64>, affine: f64) {
     if x.z >= p.lz {
         x.z -= p.lz;
     }
-    set_rod(ROD_STRIDE * i, x);
-    y_crossings[i] += i32(ky);
+    return Wrapped(x, ky);
+}
+
+// Move i by `step` (peculiar), plus the affine shear shift, and wrap into the box of this step.
+fn move_by(i: u32, step: vec3<f64>, affine: f64) {
+    let old = v3(ROD_STRIDE * i);
+    var x = old + step;
+    x.x += affine * old.y;
+    set_rod(ROD_STRIDE * i + 12u, v3(ROD_STRIDE * i + 12u) + step);
+    let w = wrapped(x);
+    set_rod(ROD_STRIDE * i, w.position);
+    y_crossings[i] += i32(w.ky);
 }
 
 // ---------------------------------------------------------------------------------------------------

@@ -1,6 +1,14 @@
 // The neighbour list (the CPU's rule is `rebuild_if_needed` in cpu/mod.rs, its list neighbour.rs):
-// `schedule_rebuild` (one workgroup) decides, then the cell-list build and the commit run through
-// indirect dispatch (no work unless it asked).
+// `schedule_rebuild` (one workgroup) decides, then the build and the commit run through indirect
+// dispatch (no work unless it asked). The build bins sub-segments as the CPU's does (neighbour.rs,
+// `SubSegmentGrid`): each rod is cut into pieces no longer than `p.sub_target`, their centres are binned
+// in cells at least `p.cutoff` wide (hashed into `p.buckets` buckets in a dilute box), and the rods whose
+// pieces come within the cut-off are checked on the exact backbone distance. O(N) at any aspect ratio.
+//
+// The cell list: cell_atomics = [count (buckets) | cursor (buckets)];
+// cells = [start (buckets + 1) | block sums of the scan (scan_blocks) | members (sub_total, rod ids, by
+// bucket) | each piece's bucket (n sub_max)]; subs = [piece centres (3 n sub_max) | the centres of the
+// members (3 sub_total)].
 
 // Rebuild when 2 max_i (|drift_i| + h_i |n_i - n_i(build)|) + |gamma - gamma(build)| (reach + skin) >= skin,
 // by writing the indirect arguments of the build. The same pass over the rods runs the per-step checks:
@@ -43,10 +51,10 @@ fn schedule_rebuild(@builtin(local_invocation_id) lid: vec3<u32>) {
     if t == 0u {
         let strained = abs(p.strain - scalars[SCALAR_STRAIN_AT_BUILD]) * (p.reach + p.skin);
         let rebuild = !stop && (p.rebuild_always != 0u || 2.0lf * red[0] + strained >= p.skin);
-        // two sets of indirect arguments: per particle, and the one workgroup of the cell scan
+        // two sets of indirect arguments: per particle, and per block of the cell scan
         if rebuild {
             indirect[0] = (p.n + WG - 1u) / WG;
-            indirect[3] = 1u;
+            indirect[3] = p.scan_blocks;
             scalars[SCALAR_STRAIN_AT_BUILD] = p.strain;
             atomicAdd(&status[STATUS_BUILDS], 1u);
         } else {
@@ -64,42 +72,120 @@ fn cell_coordinate(x: f64, width: f64, cells: u32) -> u32 {
     return min(u32(max(floor(x / width), 0.0lf)), cells - 1u);
 }
 
-fn cell_of(i: u32) -> u32 {
-    let x = v3(ROD_STRIDE * i);
-    return cell_coordinate(x.x, p.cwx, p.ncx) + p.ncx * (cell_coordinate(x.y, p.cwy, p.ncy) + p.ncy * cell_coordinate(x.z, p.cwz, p.ncz));
+fn wrap_cell(k: i32, cells: u32) -> u32 {
+    let n = i32(cells);
+    return u32(((k % n) + n) % n);
 }
 
-fn cell_count() -> u32 {
-    return p.ncx * p.ncy * p.ncz;
+// The bucket of a cell: the cell itself, or a multiplicative (Fibonacci) hash of it in a dilute box.
+fn bucket_of(cell: u32) -> u32 {
+    if p.hash_bits == 0u {
+        return cell;
+    }
+    return (cell * 2654435769u) >> (32u - p.hash_bits);
 }
 
+fn members_at() -> u32 {
+    return p.buckets + 1u + p.scan_blocks;
+}
+
+// Where piece k of rod i keeps its bucket (in `cells`) and its centre (in `subs`, times 3).
+fn piece_slot(i: u32, k: u32) -> u32 {
+    return i * p.sub_max + k;
+}
+
+fn piece_centre(i: u32, k: u32) -> vec3<f64> {
+    let s = 3u * piece_slot(i, k);
+    return vec3<f64>(subs[s], subs[s + 1u], subs[s + 2u]);
+}
+
+// Pieces of rod i (neighbour.rs, `SubSegmentGrid::pieces`).
+fn pieces(i: u32) -> u32 {
+    return u32(max(ceil(2.0lf * props[5u * i] / p.sub_target), 1.0lf));
+}
+
+// Bin the centre of every piece: its bucket and centre are kept for the fill and the search.
 @compute @workgroup_size(WG)
 fn bin_count(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
     if i >= p.n {
         return;
     }
-    atomicAdd(&cell_atomics[cell_of(i)], 1u);
+    let m = pieces(i);
+    let h = props[5u * i];
+    let x = v3(ROD_STRIDE * i);
+    let axis = v3(ROD_STRIDE * i + 3u);
+    for (var k = 0u; k < m; k++) {
+        let w = wrapped(x + axis * (h * (2.0lf * (f64(k) + 0.5lf) / f64(m) - 1.0lf))).position;
+        let cell = cell_coordinate(w.x, p.cwx, p.ncx) + p.ncx * (cell_coordinate(w.y, p.cwy, p.ncy) + p.ncy * cell_coordinate(w.z, p.cwz, p.ncz));
+        let b = bucket_of(cell);
+        let s = piece_slot(i, k);
+        cells[members_at() + p.sub_total + s] = b;
+        subs[3u * s] = w.x;
+        subs[3u * s + 1u] = w.y;
+        subs[3u * s + 2u] = w.z;
+        atomicAdd(&cell_atomics[b], 1u);
+    }
 }
 
-// Exclusive scan of the counts into the starts (and the fill cursors); the counts are left at zero for
-// the next build. One workgroup: contiguous blocks per thread, then a scan over the block sums.
+// Sum of block[0..REDUCE_WG] into block[0] (every thread calls it).
+fn block_tree(t: u32) {
+    for (var s = REDUCE_WG / 2u; s > 0u; s >>= 1u) {
+        if t < s {
+            block[t] += block[t + s];
+        }
+        workgroupBarrier();
+    }
+}
+
+// The scan of the bucket counts into their starts, in blocks of SCAN_BLOCK buckets: each block's sum...
 var<workgroup> block: array<u32, REDUCE_WG>;
 
 @compute @workgroup_size(REDUCE_WG)
-fn bin_scan(@builtin(local_invocation_id) lid: vec3<u32>) {
+fn bin_scan_blocks(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = lid.x;
-    let total = cell_count();
-    let per = (total + REDUCE_WG - 1u) / REDUCE_WG;
-    let lo = min(t * per, total);
-    let hi = min(lo + per, total);
+    let first = wid.x * SCAN_BLOCK + SCAN_PER_THREAD * t;
     var sum = 0u;
-    for (var c = lo; c < hi; c++) {
-        sum += atomicLoad(&cell_atomics[c]);
+    for (var q = 0u; q < SCAN_PER_THREAD; q++) {
+        if first + q < p.buckets {
+            sum += atomicLoad(&cell_atomics[first + q]);
+        }
     }
     block[t] = sum;
     workgroupBarrier();
-    // Hillis-Steele inclusive scan of the block sums
+    block_tree(t);
+    if t == 0u {
+        cells[p.buckets + 1u + wid.x] = block[0];
+    }
+}
+
+// ... then, per block, the sum of the blocks before it and the block's own exclusive scan: the starts and
+// the fill cursors; the counts are left at zero for the next build.
+@compute @workgroup_size(REDUCE_WG)
+fn bin_scan_apply(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
+    let t = lid.x;
+    var before = 0u;
+    for (var v = t; v < wid.x; v += REDUCE_WG) {
+        before += cells[p.buckets + 1u + v];
+    }
+    block[t] = before;
+    workgroupBarrier();
+    block_tree(t);
+    let offset = block[0];
+    workgroupBarrier();
+    let first = wid.x * SCAN_BLOCK + SCAN_PER_THREAD * t;
+    var counts: array<u32, SCAN_PER_THREAD>;
+    var sum = 0u;
+    for (var q = 0u; q < SCAN_PER_THREAD; q++) {
+        counts[q] = 0u;
+        if first + q < p.buckets {
+            counts[q] = atomicLoad(&cell_atomics[first + q]);
+        }
+        sum += counts[q];
+    }
+    block[t] = sum;
+    workgroupBarrier();
+    // Hillis-Steele inclusive scan of the threads' sums
     for (var s = 1u; s < REDUCE_WG; s <<= 1u) {
         var add = 0u;
         if t >= s {
@@ -109,16 +195,18 @@ fn bin_scan(@builtin(local_invocation_id) lid: vec3<u32>) {
         block[t] += add;
         workgroupBarrier();
     }
-    var start = block[t] - sum;
-    for (var c = lo; c < hi; c++) {
-        let k = atomicLoad(&cell_atomics[c]);
-        cells[c] = start;
-        atomicStore(&cell_atomics[total + c], start);
-        atomicStore(&cell_atomics[c], 0u);
-        start += k;
-    }
-    if t == REDUCE_WG - 1u {
-        cells[total] = block[t];
+    var start = offset + block[t] - sum;
+    for (var q = 0u; q < SCAN_PER_THREAD; q++) {
+        let c = first + q;
+        if c < p.buckets {
+            cells[c] = start;
+            atomicStore(&cell_atomics[p.buckets + c], start);
+            atomicStore(&cell_atomics[c], 0u);
+            start += counts[q];
+            if c + 1u == p.buckets {
+                cells[p.buckets] = start;
+            }
+        }
     }
 }
 
@@ -128,101 +216,117 @@ fn bin_fill(@builtin(global_invocation_id) gid: vec3<u32>) {
     if i >= p.n {
         return;
     }
-    let k = atomicAdd(&cell_atomics[cell_count() + cell_of(i)], 1u);
-    cells[cell_count() + 1u + k] = i;
-}
-
-// Every member of cell c as a candidate partner of i: listed when within d_ij + skin of backbone distance.
-fn visit_cell(i: u32, c: u32, found: ptr<function, u32>) {
-    let xi = v3(ROD_STRIDE * i);
-    let ni = v3(ROD_STRIDE * i + 3u);
-    let hi = props[5u * i];
-    let di = props[5u * i + 1u];
-    let base = i * p.row_capacity;
-    let members = cell_count() + 1u;
-    for (var m = cells[c]; m < cells[c + 1u]; m++) {
-        let j = cells[members + m];
-        if j == i {
-            continue;
-        }
-        let hj = props[5u * j];
-        let d_ij = 0.5lf * (di + props[5u * j + 1u]);
-        let reach = hi + hj + d_ij + p.skin;
-        let d = minimum_image(xi - v3(ROD_STRIDE * j));
-        if norm2(d) >= reach * reach {
-            continue;
-        }
-        let cp = closest_points(d, ni, hi, v3(ROD_STRIDE * j + 3u), hj);
-        if !(cp.distance < d_ij + p.skin) {
-            continue;
-        }
-        if *found < p.row_capacity {
-            new_nbr[base + *found] = j;
-        }
-        *found += 1u;
+    let m = pieces(i);
+    let binned = 3u * p.n * p.sub_max;
+    for (var k = 0u; k < m; k++) {
+        let s = piece_slot(i, k);
+        let at = atomicAdd(&cell_atomics[p.buckets + cells[members_at() + p.sub_total + s]], 1u);
+        cells[members_at() + at] = i;
+        subs[binned + 3u * at] = subs[3u * s];
+        subs[binned + 3u * at + 1u] = subs[3u * s + 1u];
+        subs[binned + 3u * at + 2u] = subs[3u * s + 2u];
     }
 }
 
-fn wrap_cell(k: i32, cells: u32) -> u32 {
-    let n = i32(cells);
-    return u32(((k % n) + n) % n);
+// Whether rods a and b are listed: backbones closer than d_ab + skin, evaluated in canonical order (lower
+// index first) as the CPU's list does, so both rows agree.
+fn listed(a: u32, b: u32) -> bool {
+    let lo = min(a, b);
+    let hi = max(a, b);
+    let d = minimum_image(v3(ROD_STRIDE * lo) - v3(ROD_STRIDE * hi));
+    let cp = closest_points(d, v3(ROD_STRIDE * lo + 3u), props[5u * lo], v3(ROD_STRIDE * hi + 3u), props[5u * hi]);
+    return cp.distance < 0.5lf * (props[5u * lo + 1u] + props[5u * hi + 1u]) + p.skin;
 }
 
-// Row i of the new list from the 27 cells around i (across a y face the x range is shifted by the
-// Lees-Edwards offset), sorted ascending; then the springs and reference overlaps of the old row are
-// carried over by partner id. Cells are at least as wide as the largest listed centre distance, so the
-// build is O(N) at fixed alpha and phi.
+// Distinct candidates a build remembers per rod (more are checked again: slower, never wrong).
+const SEEN: u32 = 64u;
+
+// Row i of the new list: the rods with a piece within the cut-off of one of i's pieces, through the 27
+// cells around each piece (across a y face the x range is shifted by the Lees-Edwards offset), checked
+// on the exact distance, sorted ascending; then the springs and reference overlaps of the old row are
+// carried over by partner id.
 @compute @workgroup_size(WG)
 fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
     if i >= p.n {
         return;
     }
-    let xi = v3(ROD_STRIDE * i);
-    let cy = i32(cell_coordinate(xi.y, p.cwy, p.ncy));
-    let cz = i32(cell_coordinate(xi.z, p.cwz, p.ncz));
-    // fewer than three cells along an axis: visit each of them once
-    let all_y = p.ncy < 3u;
-    let all_z = p.ncz < 3u;
+    let base = i * p.row_capacity;
+    let members = members_at();
+    let binned = 3u * p.n * p.sub_max;
+    let rc2 = p.cutoff * p.cutoff;
+    var seen: array<u32, SEEN>;
+    var n_seen = 0u;
     var found = 0u;
-    let ny = select(3u, p.ncy, all_y);
-    let nz = select(3u, p.ncz, all_z);
-    for (var bz = 0u; bz < nz; bz++) {
-        var z = i32(bz);
-        if !all_z {
-            z = cz - 1 + i32(bz);
-        }
-        let wz = wrap_cell(z, p.ncz);
-        for (var by = 0u; by < ny; by++) {
-            var y = i32(by);
-            if !all_y {
-                y = cy - 1 + i32(by);
-            }
-            let wy = wrap_cell(y, p.ncy);
-            // partners seen across a y face sit at x shifted by the offset (the image of a rod above the
-            // box is displaced by +offset); with every y row visited, all x cells are
-            var all_x = p.ncx < 4u || all_y;
-            var xc = xi.x;
-            if y < 0 {
-                xc += p.offset;
-            } else if y >= i32(p.ncy) {
-                xc -= p.offset;
-            }
-            var x_lo = i32(floor((xc - p.reach) / p.cwx));
-            var x_hi = i32(floor((xc + p.reach) / p.cwx));
-            if x_hi - x_lo + 1 >= i32(p.ncx) {
-                all_x = true;
-            }
-            if all_x {
-                x_lo = 0;
-                x_hi = i32(p.ncx) - 1;
-            }
-            for (var x = x_lo; x <= x_hi; x++) {
-                visit_cell(i, wrap_cell(x, p.ncx) + p.ncx * (wy + p.ncy * wz), &found);
+    let sy = select(0, 1, p.ncy >= 3u);
+    let sz = select(0, 1, p.ncz >= 3u);
+    let m = pieces(i);
+    for (var k = 0u; k < m; k++) {
+        let w = piece_centre(i, k);
+        let cy = i32(cell_coordinate(w.y, p.cwy, p.ncy));
+        let cz = i32(cell_coordinate(w.z, p.cwz, p.ncz));
+        for (var dz = -sz; dz <= sz; dz++) {
+            let z = wrap_cell(cz + dz, p.ncz);
+            for (var dy = -sy; dy <= sy; dy++) {
+                let yy = cy + dy;
+                // rows across a y face hold images displaced by +-offset along x
+                var k_img = 0.0lf;
+                if yy < 0 {
+                    k_img = -1.0lf;
+                } else if yy >= i32(p.ncy) {
+                    k_img = 1.0lf;
+                }
+                let y = wrap_cell(yy, p.ncy);
+                // at most three cells, distinct since ncx >= 3 and the width is at least the cut-off
+                var lo = 0;
+                var hi = 0;
+                if p.ncx >= 3u {
+                    let xq = w.x - k_img * p.offset;
+                    lo = i32(floor((xq - p.cutoff) / p.cwx));
+                    hi = i32(floor((xq + p.cutoff) / p.cwx));
+                }
+                for (var x = lo; x <= hi; x++) {
+                    let b = bucket_of(wrap_cell(x, p.ncx) + p.ncx * (y + p.ncy * z));
+                    for (var at = cells[b]; at < cells[b + 1u]; at++) {
+                        let j = cells[members + at];
+                        if j == i {
+                            continue;
+                        }
+                        let o = binned + 3u * at;
+                        let d = minimum_image(w - vec3<f64>(subs[o], subs[o + 1u], subs[o + 2u]));
+                        if !(norm2(d) < rc2) {
+                            continue;
+                        }
+                        var known = false;
+                        for (var q = 0u; q < n_seen; q++) {
+                            known = known || seen[q] == j;
+                        }
+                        if known {
+                            continue;
+                        }
+                        if n_seen < SEEN {
+                            seen[n_seen] = j;
+                            n_seen++;
+                        } else {
+                            // the memory is full: look in the row itself
+                            for (var q = 0u; q < min(found, p.row_capacity); q++) {
+                                known = known || new_nbr[base + q] == j;
+                            }
+                            if known {
+                                continue;
+                            }
+                        }
+                        if listed(i, j) {
+                            if found < p.row_capacity {
+                                new_nbr[base + found] = j;
+                            }
+                            found += 1u;
+                        }
+                    }
+                }
             }
         }
     }
-    let base = i * p.row_capacity;
     let kept = min(found, p.row_capacity);
     // insertion sort: rows are ascending (the order of the sums, and the carry below)
     for (var a = 1u; a < kept; a++) {
