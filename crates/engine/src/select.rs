@@ -113,11 +113,11 @@ mod gpu_backend {
     }
 
     pub fn from_state(state: &SystemState, cpu: CpuOptions) -> Result<Box<dyn Backend>, EngineError> {
-        Ok(Box::new(GpuBackend::from_state(state, GpuOptions { mirror: cpu, ..Default::default() })?))
+        Ok(Box::new(GpuBackend::from_state(state, GpuOptions { numerics: cpu, ..Default::default() })?))
     }
 
     pub fn new(configuration: Configuration, law: ContactParameters, cpu: CpuOptions) -> Result<Box<dyn Backend>, EngineError> {
-        Ok(Box::new(GpuBackend::new(configuration, law, GpuOptions { mirror: cpu, ..Default::default() })?))
+        Ok(Box::new(GpuBackend::new(configuration, law, GpuOptions { numerics: cpu, ..Default::default() })?))
     }
 
     /// Whether the adapter the GPU backend would open is hardware (discrete or integrated).

@@ -94,3 +94,29 @@ pub struct SystemState {
     /// Unwrapped `Y_i` at the reference point (empty if none).
     pub reference_y: Vec<Real>,
 }
+
+impl SystemState {
+    /// A configuration at rest under `law`, listing pairs within `skin`: what a backend made from a
+    /// configuration starts from.
+    pub fn at_rest(configuration: Configuration, law: ContactParameters, skin: Real) -> Self {
+        let n = configuration.len();
+        let zeros = vec![Vec3::ZERO; n];
+        SystemState {
+            configuration,
+            velocities: zeros.clone(),
+            angular_momenta: zeros,
+            y_images: vec![0; n],
+            time: 0.0,
+            step: 0,
+            law,
+            drive: Drive::Rest,
+            time_step: TimeStepChoice::Default,
+            skin,
+            contacts: Vec::new(),
+            has_springs: law.kind().map(crate::contact::LawKind::has_spring).unwrap_or(false),
+            has_reference: false,
+            energy: EnergyAccumulators::default(),
+            reference_y: Vec::new(),
+        }
+    }
+}

@@ -95,13 +95,13 @@ fn the_device_neighbour_build_misses_no_pair_across_sheared_faces() {
             c.bx.strain = strain;
             let s = with_random_velocities(at_rest(c, ContactParameters::standard(0.5)), 1e-3, 4);
             let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
-            let options = GpuOptions { mirror: CpuOptions { rebuild_every_step: true, ..Default::default() }, ..Default::default() };
+            let options = GpuOptions { numerics: CpuOptions { rebuild_every_step: true, ..Default::default() }, ..Default::default() };
             let mut gpu = GpuBackend::from_state(&s, options).unwrap();
             cpu.advance(3).unwrap();
             gpu.advance(3).unwrap();
             assert!(gpu.counters().neighbour_builds >= 3);
             // built at every step: the rows are those of the final positions
-            let rows = gpu.device_neighbour_rows().expect("the device holds the state");
+            let rows = gpu.device_neighbour_rows();
             let listed: Vec<(u32, u32)> =
                 rows.iter().enumerate().flat_map(|(i, r)| r.iter().filter(move |&&j| j > i as u32).map(move |&j| (i as u32, j))).collect();
             let mirrored = rows.iter().enumerate().all(|(i, r)| r.iter().all(|&j| rows[j as usize].contains(&(i as u32))));
@@ -167,7 +167,7 @@ fn the_device_build_lists_the_cpus_rows_at_any_aspect_ratio() {
             let c = slab_of_rods(n, alpha, slab, min_edge, strain, 7);
             let mut gpu = GpuBackend::from_state(&at_rest(c.clone(), ContactParameters::elastic()), GpuOptions::default()).unwrap();
             gpu.rebuild_neighbour_list().unwrap();
-            let rows = gpu.device_neighbour_rows().expect("the device holds the state");
+            let rows = gpu.device_neighbour_rows();
             let segments: Vec<Segment> = (0..n)
                 .map(|i| Segment { centre: c.positions[i], axis: c.axes[i], half_length: 0.5 * c.shapes[i].length, diameter: c.shapes[i].diameter })
                 .collect();
@@ -204,7 +204,7 @@ fn an_unstable_step_is_caught_on_the_device() {
     let cpu = CpuOptions { unchecked_time_step: true, ..Default::default() };
     let mut backends: Vec<Box<dyn Backend>> = vec![
         Box::new(CpuBackend::from_state(&packed.export_state(), cpu).unwrap()),
-        Box::new(GpuBackend::from_state(&packed.export_state(), GpuOptions { mirror: cpu, ..Default::default() }).unwrap()),
+        Box::new(GpuBackend::from_state(&packed.export_state(), GpuOptions { numerics: cpu, ..Default::default() }).unwrap()),
     ];
     for b in backends.iter_mut() {
         b.set_law(law).unwrap();
@@ -250,8 +250,148 @@ fn two_rods_collide_elastically_on_the_device() {
     }
 }
 
+/// The relative difference of two observables against a scale.
+fn off(a: Real, b: Real, scale: Real) -> Real {
+    (a - b).abs() / scale.max(1e-300)
+}
+
+/// Every field of a sample the device reduces (stress and its parts, pressure, energies and their budget,
+/// contact, end and sliding counts, the mean squares, the momentum) is the CPU's to round-off, after a
+/// sheared run from a reference point and after an affine step of the quasistatic protocol (a kernel).
+fn every_observable_of_a_sample_is_the_cpus() {
+    let s = dense(ContactParameters::standard(0.5));
+    let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
+    let mut gpu = GpuBackend::from_state(&s, GpuOptions::default()).unwrap();
+    let mut samples: Vec<(Observables, Observables)> = Vec::new();
+    for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
+        b.set_drive(Drive::Steady { rate: 1e-2 });
+        b.mark_reference();
+        b.advance(60).unwrap();
+    }
+    samples.push((cpu.observe(), gpu.observe()));
+    for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
+        b.set_drive(Drive::Rest);
+        b.apply_affine_strain(2e-3);
+    }
+    samples.push((cpu.observe(), gpu.observe()));
+    for (what, (a, b)) in ["sheared run", "affine step"].iter().zip(&samples) {
+        assert!(a.contacts > 100 && a.sliding_contacts > 0 && a.reference_contacts_remaining > 0, "{what}: a dense sliding packing: {a:?}");
+        assert_eq!((a.step, a.contacts, a.sliding_contacts, a.reference_contacts_remaining), (b.step, b.contacts, b.sliding_contacts, b.reference_contacts_remaining), "{what}");
+        assert_eq!((a.time, a.strain, a.strain_rate), (b.time, b.strain, b.strain_rate), "{what}");
+        let stress = a.contact_stress.iter().flatten().fold(0.0 as Real, |m, x| m.max(x.abs()));
+        let kinetic = a.kinetic_stress.iter().flatten().fold(0.0 as Real, |m, x| m.max(x.abs()));
+        let mut worst: Vec<(&str, Real)> = Vec::new();
+        for r in 0..3 {
+            for c in 0..3 {
+                worst.push(("contact stress", off(a.contact_stress[r][c], b.contact_stress[r][c], stress)));
+                worst.push(("kinetic stress", off(a.kinetic_stress[r][c], b.kinetic_stress[r][c], kinetic)));
+            }
+        }
+        for (name, x, y) in [
+            ("pressure", a.pressure, b.pressure),
+            ("shear stress", a.shear_stress, b.shear_stress),
+            ("normal part", a.shear_stress_normal, b.shear_stress_normal),
+            ("tangential part", a.shear_stress_tangential, b.shear_stress_tangential),
+            ("side part", a.shear_stress_side, b.shear_stress_side),
+            ("end part", a.shear_stress_end, b.shear_stress_end),
+        ] {
+            worst.push((name, off(x, y, stress)));
+        }
+        let e = (&a.energies, &b.energies);
+        let energy = e.0.potential() + e.0.kinetic() + e.0.work.abs();
+        for (name, x, y) in [
+            ("normal energy", e.0.normal, e.1.normal),
+            ("tangential energy", e.0.tangential, e.1.tangential),
+            ("translational kinetic", e.0.kinetic_translational, e.1.kinetic_translational),
+            ("rotational kinetic", e.0.kinetic_rotational, e.1.kinetic_rotational),
+            ("work", e.0.work, e.1.work),
+            ("viscous dissipation", e.0.viscous_dissipation, e.1.viscous_dissipation),
+            ("Coulomb dissipation", e.0.coulomb_dissipation, e.1.coulomb_dissipation),
+            ("balance residual", e.0.balance_residual, e.1.balance_residual),
+        ] {
+            worst.push((name, off(x, y, energy)));
+        }
+        for (name, x, y) in [
+            ("contact number", a.contact_number, b.contact_number),
+            ("end-contact fraction", a.end_contact_fraction, b.end_contact_fraction),
+            ("spring mean square", a.spring_mean_square, b.spring_mean_square),
+            ("overlap mean square", a.overlap_mean_square, b.overlap_mean_square),
+            ("reference overlap change", a.reference_overlap_change_mean_square, b.reference_overlap_change_mean_square),
+            ("nonaffine y mean square", a.nonaffine_y_mean_square, b.nonaffine_y_mean_square),
+            ("largest overlap ratio", a.max_overlap_ratio, b.max_overlap_ratio),
+        ] {
+            worst.push((name, off(x, y, x.abs())));
+        }
+        let p = a.momentum.max_abs().max(1e-12);
+        worst.push(("momentum", (a.momentum - b.momentum).max_abs() / p));
+        let (name, w) = worst.iter().fold(("", 0.0 as Real), |m, &(n, x)| if x > m.1 { (n, x) } else { m });
+        eprintln!("{what}: worst relative difference {w:.1e} ({name})");
+        assert!(w < 1e-9, "{what}: {name} differs by {w:e} of its scale");
+    }
+}
+
+/// Systems of one packing under different laws, rates and step counts (and one whose time step is far
+/// above the limit) advanced in one batch give, bit for bit, what each gives alone on the same device;
+/// the unstable one fails alone and the others go on.
+fn a_batch_advances_each_system_as_it_runs_alone() {
+    let (packed, _) = relaxed_packing(150, 1.0, 0.78, 2, 1e-6);
+    let state = packed.export_state();
+    let numerics = CpuOptions { unchecked_time_step: true, ..Default::default() };
+    let options = GpuOptions { numerics, steps_per_submit: 16, ..Default::default() };
+    let law = ContactParameters::standard(0.5);
+    let too_long = 3.0 * rodpack_engine::time_step::stability_limit(&law, &state.configuration.shapes);
+    // (law, rate, steps, time step)
+    let systems = [
+        (ContactParameters::standard(0.0), 1e-2, 90u64, None),
+        (ContactParameters::standard(0.5), 3e-3, 70, None),
+        (ContactParameters::standard(Real::INFINITY), 1e-2, 90, None),
+        (ContactParameters::elastic(), 0.0, 40, None),
+        (ContactParameters::standard(0.5), 1e-3, 500, Some(too_long)),
+    ];
+    let setup = |b: &mut dyn Backend, (law, rate, _, dt): (ContactParameters, Real, u64, Option<Real>)| {
+        b.set_law(law).unwrap();
+        b.set_drive(if rate > 0.0 { Drive::Steady { rate } } else { Drive::Rest });
+        if let Some(dt) = dt {
+            b.set_time_step(dt).unwrap();
+        }
+        b.mark_reference();
+    };
+    let alone: Vec<(Result<(), EngineError>, SystemState, Observables)> = systems
+        .iter()
+        .map(|&sys| {
+            let mut b = GpuBackend::from_state(&state, options.clone()).unwrap();
+            setup(&mut b, sys);
+            let r = b.advance(sys.2);
+            (r, b.export_state(), b.observe())
+        })
+        .collect();
+    let batch = rodpack_engine::gpu::GpuBatch::from_states(&vec![state.clone(); systems.len()], options).unwrap();
+    let mut members: Vec<GpuBackend> = (0..systems.len()).map(|k| batch.system(k)).collect();
+    for (b, &sys) in members.iter_mut().zip(&systems) {
+        setup(b, sys);
+    }
+    let results = batch.advance_each(&systems.iter().enumerate().map(|(k, s)| (k, s.2)).collect::<Vec<_>>());
+    for (k, (r, (alone_r, alone_s, alone_o))) in results.iter().zip(&alone).enumerate() {
+        let last = k == systems.len() - 1;
+        assert_eq!(r.is_err(), last, "system {k}: {r:?}");
+        assert_eq!(alone_r.is_err(), last, "system {k} alone: {alone_r:?}");
+        let (s, o) = (members[k].export_state(), members[k].observe());
+        assert_eq!(s.step, alone_s.step, "system {k}");
+        assert!(same_bits(&s, alone_s), "system {k}: the batch's state differs from the system's alone");
+        assert!(same_bits(&o, alone_o), "system {k}: the batch's observables differ from the system's alone");
+    }
+    // the batch's systems went their own ways: no two end states alike
+    let ends: Vec<String> = members.iter().map(|b| format!("{:?}", b.export_state().velocities)).collect();
+    assert!(ends.iter().enumerate().all(|(k, e)| ends[..k].iter().all(|f| f != e)));
+    // and a later call on one system alone leaves the others where they are
+    let before = members[1].export_state();
+    members[0].advance(10).unwrap();
+    assert!(same_bits(&before, &members[1].export_state()));
+}
+
 fn main() {
     harness::run(
-        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, the_device_build_lists_the_cpus_rows_at_any_aspect_ratio, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device),
+        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, the_device_build_lists_the_cpus_rows_at_any_aspect_ratio, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device, every_observable_of_a_sample_is_the_cpus, a_batch_advances_each_system_as_it_runs_alone),
     );
 }
+

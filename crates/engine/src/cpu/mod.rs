@@ -41,7 +41,6 @@ macro_rules! dispatch_law {
 
 mod forces;
 mod minimise;
-mod mirror;
 mod observe;
 mod state_io;
 
@@ -60,7 +59,7 @@ use crate::time_step::{default_time_step, stability_limit_with_contacts};
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
 
-pub(crate) use mirror::DeviceResults;
+pub(crate) use state_io::{check_state, unit_axis};
 
 /// Steps between the checks of [`CpuBackend::check_motion`] (and one at the end of every `advance`).
 const MOTION_CHECK_INTERVAL: u64 = 16;
@@ -166,33 +165,7 @@ pub struct CpuBackend {
 impl CpuBackend {
     /// A backend holding `configuration` at rest under `law`, with the skin of `options`.
     pub fn new(configuration: Configuration, law: ContactParameters, options: CpuOptions) -> Result<Self, EngineError> {
-        let n = configuration.len();
-        if configuration.positions.len() != n || configuration.axes.len() != n {
-            return Err(EngineError::InvalidInput(format!(
-                "{} shapes but {} positions and {} axes",
-                n,
-                configuration.positions.len(),
-                configuration.axes.len()
-            )));
-        }
-        let zeros = vec![Vec3::ZERO; n];
-        let state = SystemState {
-            configuration,
-            velocities: zeros.clone(),
-            angular_momenta: zeros,
-            y_images: vec![0; n],
-            time: 0.0,
-            step: 0,
-            law,
-            drive: Drive::Rest,
-            time_step: TimeStepChoice::Default,
-            skin: options.skin,
-            contacts: Vec::new(),
-            has_springs: law.kind().map(LawKind::has_spring).unwrap_or(false),
-            has_reference: false,
-            energy: EnergyAccumulators::default(),
-            reference_y: Vec::new(),
-        };
+        let state = SystemState::at_rest(configuration, law, options.skin);
         Self::from_state(&state, options)
     }
 

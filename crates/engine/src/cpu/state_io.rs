@@ -5,7 +5,7 @@
 //! (deterministic) contact geometry, so that the next half kick and the work integral continue exactly.
 
 use super::{check_configuration, CpuBackend, RodProps, RodState};
-use crate::contact::{contact_geometry, Body, PairResult};
+use crate::contact::{contact_geometry, Body, LawKind, PairResult};
 use crate::error::EngineError;
 use crate::history::ContactHistory;
 use crate::state::{Configuration, ContactEntry, SystemState};
@@ -62,29 +62,14 @@ impl CpuBackend {
     }
 
     pub(super) fn load_state(&mut self, s: &SystemState) -> Result<(), EngineError> {
+        let kind = check_state(s)?;
         let c = &s.configuration;
         let n = c.len();
-        for (what, len) in
-            [("velocities", s.velocities.len()), ("angular momenta", s.angular_momenta.len()), ("y images", s.y_images.len())]
-        {
-            if len != n {
-                return Err(EngineError::StateMismatch(format!("{n} particles but {len} {what}")));
-            }
-        }
-        if !s.reference_y.is_empty() && s.reference_y.len() != n {
-            return Err(EngineError::StateMismatch(format!("{n} particles but {} reference heights", s.reference_y.len())));
-        }
-        if !(s.skin > 0.0 && s.skin.is_finite()) {
-            return Err(EngineError::InvalidInput(format!("skin {} must be positive", s.skin)));
-        }
-        check_configuration(c, s.skin)?;
-        let kind = s.law.kind().map_err(EngineError::InvalidLaw)?;
         self.options.skin = s.skin;
         self.props = c.shapes.iter().map(|&shape| RodProps { shape, half_length: 0.5 * shape.length, inertia: shape.inertia() }).collect();
         self.rods = (0..n)
             .map(|i| {
-                // axes from a checkpoint are unit to round-off already: keep their bits
-                let axis = if (c.axes[i].norm2() - 1.0).abs() > 1e-12 { c.axes[i].normalized() } else { c.axes[i] };
+                let axis = unit_axis(c.axes[i]);
                 RodState {
                     position: c.bx.wrap(c.positions[i]).position,
                     axis,
@@ -181,5 +166,38 @@ impl CpuBackend {
             self.refresh_forces();
         }
         Ok(())
+    }
+}
+
+/// Check that a state can be loaded (every backend's import): its arrays match, its skin and
+/// configuration are usable; the law's variant.
+pub(crate) fn check_state(s: &SystemState) -> Result<LawKind, EngineError> {
+    let c = &s.configuration;
+    let n = c.len();
+    if c.positions.len() != n || c.axes.len() != n {
+        return Err(EngineError::InvalidInput(format!("{} shapes but {} positions and {} axes", n, c.positions.len(), c.axes.len())));
+    }
+    for (what, len) in [("velocities", s.velocities.len()), ("angular momenta", s.angular_momenta.len()), ("y images", s.y_images.len())] {
+        if len != n {
+            return Err(EngineError::StateMismatch(format!("{n} particles but {len} {what}")));
+        }
+    }
+    if !s.reference_y.is_empty() && s.reference_y.len() != n {
+        return Err(EngineError::StateMismatch(format!("{n} particles but {} reference heights", s.reference_y.len())));
+    }
+    if !(s.skin > 0.0 && s.skin.is_finite()) {
+        return Err(EngineError::InvalidInput(format!("skin {} must be positive", s.skin)));
+    }
+    check_configuration(c, s.skin)?;
+    s.law.kind().map_err(EngineError::InvalidLaw)
+}
+
+/// A saved axis as a backend takes it: axes from a checkpoint are unit to round-off already, and keep
+/// their bits; others are normalised.
+pub(crate) fn unit_axis(axis: Vec3) -> Vec3 {
+    if (axis.norm2() - 1.0).abs() > 1e-12 {
+        axis.normalized()
+    } else {
+        axis
     }
 }

@@ -185,9 +185,24 @@ impl GpuDevice {
         buffer
     }
 
+    /// A zeroed storage buffer of `bytes` (at least 16, so that empty regions still bind).
+    pub fn zeroed(&self, label: &str, bytes: u64) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: bytes.max(16).next_multiple_of(8),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
     /// Copy `buffer` back to the host (waits for the device).
     pub fn read<T: bytemuck::Pod>(&self, buffer: &wgpu::Buffer, len: usize) -> Vec<T> {
-        let size = (len * std::mem::size_of::<T>()) as u64;
+        self.read_range(buffer, 0, len * std::mem::size_of::<T>())
+    }
+
+    /// Copy `bytes` of `buffer` from `offset` back to the host (waits for the device).
+    pub fn read_range<T: bytemuck::Pod>(&self, buffer: &wgpu::Buffer, offset: u64, bytes: usize) -> Vec<T> {
+        let size = bytes as u64;
         if size == 0 {
             return Vec::new();
         }
@@ -198,12 +213,17 @@ impl GpuDevice {
             mapped_at_creation: false,
         });
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size.next_multiple_of(4));
+        encoder.copy_buffer_to_buffer(buffer, offset, &staging, 0, size.next_multiple_of(4));
         self.queue.submit([encoder.finish()]);
         staging.map_async(wgpu::MapMode::Read, .., |r| r.expect("mapping a read-back buffer"));
         self.device.poll(wgpu::PollType::wait_indefinitely()).expect("waiting for the device");
         let data = bytemuck::cast_slice::<u8, T>(&staging.get_mapped_range(..size).expect("mapped read-back")[..]).to_vec();
         staging.unmap();
         data
+    }
+
+    /// Wait until the device has done everything submitted.
+    pub fn wait(&self) {
+        self.device.poll(wgpu::PollType::wait_indefinitely()).expect("waiting for the device");
     }
 }

@@ -1,24 +1,29 @@
 //! What the host and the kernels agree on: the uniform block, the storage buffers and their bindings,
 //! the strides of the per-rod and per-slot arrays, and the indices of the device's scalars and status
 //! words. Each is written here once; the WGSL declarations of the generated prelude come from the same
-//! lists (`kernels::Variant::source`), so the two sides cannot drift apart.
+//! lists (`kernels::source`), so the two sides cannot drift apart.
 
 use bytemuck::{Pod, Zeroable};
 
 /// Threads per workgroup of the per-particle kernels.
 pub const WG: u32 = 64;
-/// Threads of the one-workgroup reductions (a power of two).
+/// Threads of the one-workgroup-per-system reductions (a power of two).
 pub const REDUCE_WG: u32 = 256;
 /// f64 per rod in `rod`: position 0..3, axis 3..6, velocity 6..9, angular momentum 9..12, drift since the
-/// last build 12..15, axis at the last build 15..18.
-pub const ROD_STRIDE: usize = 20;
+/// last build 12..15, axis at the last build 15..18, the half step's velocity and angular momentum 18..24.
+pub const ROD_STRIDE: usize = 24;
+/// Where the state's velocity (then angular momentum) is in a rod's entries, and the half step's.
+pub const ROD_VELOCITY: usize = 6;
+pub const ROD_HALF_VELOCITY: usize = 18;
 /// f64 per rod in `rowsum` (the fields of [`row`]).
-pub const ROWSUM_STRIDE: usize = 10;
+pub const ROWSUM_STRIDE: usize = 11;
 /// Bucket counts each thread of the cell scan takes, and the buckets of one scan block (one workgroup).
 pub const SCAN_PER_THREAD: u32 = 4;
 pub const SCAN_BLOCK: u32 = SCAN_PER_THREAD * REDUCE_WG;
-/// f64 per slot in `slots`: force, tangential force, torque on i, torque on j, flags (see `record`).
-pub const SLOT_STRIDE: usize = 13;
+/// f64 per slot in `slots` (the fields of [`slot`]).
+pub const SLOT_STRIDE: usize = 17;
+/// f64 per staged contact of an import (the fields of [`staged`]).
+pub const STAGED_STRIDE: usize = 20;
 
 /// Named indices into a device buffer, and their WGSL constants (`PREFIX` + name) for the prelude.
 macro_rules! buffer_indices {
@@ -37,7 +42,8 @@ macro_rules! buffer_indices {
 }
 
 buffer_indices! {
-    /// Indices into the device's f64 scalars (`scalars`): the energy integrals and the FIRE control.
+    /// Indices into a system's f64 scalars (`scalars[SCALAR_LEN sys + ...]`): the energy integrals, the FIRE
+    /// control and the reduced observables of a sample (all a sample reads back).
     scalar: usize, "SCALAR_" {
         VIRIAL = 0,
         WORK = 1,
@@ -54,12 +60,17 @@ buffer_indices! {
         UNSTABLE_RATIO = 12,
         /// Largest motion per step (in radii or radians) above the bound, when the motion check stopped a run.
         MOTION = 13,
-    } len 16
+        /// Potential and kinetic energy at the reference point.
+        REFERENCE_POTENTIAL = 14,
+        REFERENCE_KINETIC = 15,
+        /// The first of the reduced observables (`SCALAR_OBSERVED + obs::X`).
+        OBSERVED = 16,
+    } len 16 + super::obs::LEN
 }
 
 buffer_indices! {
-    /// Indices into the device's u32 status words (`status`): counters, flags and the FIRE counters, the
-    /// only words read back at the end of a call.
+    /// Indices into a system's u32 status words (`status[STATUS_LEN sys + ...]`): counters, flags and the
+    /// FIRE counters, the only words read back at the end of a call.
     status: usize, "STATUS_" {
         BUILDS = 0,
         MAX_ROW = 1,
@@ -77,6 +88,13 @@ buffer_indices! {
         FIRE_UPHILL = 10,
         TRACE_LEN = 11,
         MOTION_PARTICLE = 12,
+        /// One past the step (within the call) where a build found a row longer than the capacity; the
+        /// system stops there and the host resumes that step with more room.
+        OVERFLOW_STEP = 13,
+        /// Whether the system rebuilds its list in this step (set by `schedule_rebuild`).
+        REBUILDING = 14,
+        /// Saved contacts of an import that the device's rows do not list.
+        MISPLACED = 15,
     } len 16
 }
 
@@ -94,7 +112,74 @@ buffer_indices! {
         F2 = 7,
         L2 = 8,
         T2 = 9,
+        /// Contacts of the rod (both directions), for the stability limit.
+        CONTACTS = 10,
     }
+}
+
+buffer_indices! {
+    /// The fields of one recorded pair evaluation (`slots[SLOT_STRIDE s + ...]`, canonical slots).
+    slot: usize, "SLOT_" {
+        FORCE = 0,
+        TANGENTIAL = 3,
+        TORQUE_I = 6,
+        TORQUE_J = 9,
+        SEPARATION = 12,
+        OVERLAP = 15,
+        /// 1 in contact, 2 sliding, 4 end contact.
+        FLAGS = 16,
+    }
+}
+
+buffer_indices! {
+    /// The fields of one staged contact of an import (`staging[STAGED_STRIDE e + ...]`; the rods as f64).
+    staged: usize, "STAGED_" {
+        I = 0,
+        J = 1,
+        SPRING = 2,
+        /// The reference overlap, -1 for none.
+        REFERENCE = 5,
+        FORCE = 6,
+        TANGENTIAL = 9,
+        TORQUE_I = 12,
+        TORQUE_J = 15,
+        SLIDING = 18,
+        IN_CONTACT = 19,
+    }
+}
+
+buffer_indices! {
+    /// A rod's share of the observables (`obs[OBS_STRIDE i + ...]`), reduced per system into the scalars from
+    /// `scalar::OBSERVED`: sums, except the maxima RATIO and MOST_CONTACTS. Stresses are already divided by
+    /// the volume.
+    obs: usize, "OBS_" {
+        /// F D / V (row-major, 9).
+        STRESS = 0,
+        TANGENTIAL_XY = 9,
+        SIDE_XY = 10,
+        END_XY = 11,
+        CONTACTS = 12,
+        SLIDING = 13,
+        ENDS = 14,
+        /// 1 for a rod in at least one end contact.
+        END_RODS = 15,
+        SPRING2 = 16,
+        OVERLAP2 = 17,
+        REFERENCE_CHANGE2 = 18,
+        REFERENCE_REMAINING = 19,
+        NORMAL_ENERGY = 20,
+        TANGENTIAL_ENERGY = 21,
+        RATIO = 22,
+        /// m u u / V (row-major, 9).
+        KINETIC_STRESS = 23,
+        MOMENTUM = 32,
+        KINETIC_TRANSLATIONAL = 35,
+        KINETIC_ROTATIONAL = 36,
+        NONAFFINE_Y2 = 37,
+        MOST_CONTACTS = 38,
+        /// Spring energy of every listed pair (the reference point's potential energy counts it).
+        SPRING_ENERGY_ALL = 39,
+    } len 40
 }
 
 buffer_indices! {
@@ -104,6 +189,18 @@ buffer_indices! {
         MAX_ITERATIONS = 2,
         NONFINITE = 3,
         UPHILL = 4,
+    }
+}
+
+buffer_indices! {
+    /// What `totals` does with an evaluation (`Params::mode`).
+    totals_mode: u32, "TOTALS_" {
+        /// A dynamics step: the energy budget and the instability flag.
+        STEP = 0,
+        /// An affine step: the work only.
+        AFFINE = 1,
+        /// A re-evaluation at fixed state: the virial only.
+        REFRESH = 2,
     }
 }
 
@@ -118,18 +215,20 @@ const fn storage(name: &'static str, element: &'static str, read_only: bool) -> 
     StorageBinding { name, element, read_only }
 }
 
-/// The storage buffers of bind group 0 in binding order, from binding 1 (binding 0 is the uniform block
-/// [`Params`]). `state_io::upload` creates them in this order; the WGSL declarations are generated from it.
-pub const STORAGE: [StorageBinding; 20] = [
+/// The storage buffers of bind group 0 in binding order, from binding 1 (binding 0 is the systems'
+/// uniform blocks, [`Params`], at each step's dynamic offset). Every buffer holds the systems of a batch one
+/// after the other; `buffers.rs` creates them in this order, and the WGSL declarations are generated from
+/// it.
+pub const STORAGE: [StorageBinding; 23] = [
     // per rod: half length, diameter, mass, I_par, I_perp
     storage("props", "f64", true),
     storage("rod", "f64", false),
     // per rod: force 0..3, torque 3..6
     storage("ft", "f64", false),
-    // per rod: y faces crossed since the upload
-    storage("y_crossings", "i32", false),
-    // rows (slot s = i * row_capacity + k): partners (all j != i, ascending), their count, springs[3 s],
-    // reference overlaps (-1: none)
+    // per rod: y faces crossed (unwrapped Y = y + y_images Ly)
+    storage("y_images", "i32", false),
+    // rows (slot s = i * row_capacity + k): partners (all j != i, ascending, global indices), their count,
+    // springs[3 s], reference overlaps (-1: none)
     storage("nbr", "u32", false),
     storage("count", "u32", false),
     storage("springs", "f64", false),
@@ -140,25 +239,31 @@ pub const STORAGE: [StorageBinding; 20] = [
     storage("new_springs", "f64", false),
     storage("new_refs", "f64", false),
     storage("rowsum", "f64", false),
-    // the last evaluation of every pair in its canonical slot (record steps)
+    // the last recorded evaluation of every pair in its canonical slot (see `slot`)
     storage("slots", "f64", false),
     storage("scalars", "f64", false),
     storage("status", "atomic<u32>", false),
-    // FIRE's energy trace: (iteration, energy) pairs
+    // FIRE's energy trace: (iteration, energy) pairs, per system
     storage("trace", "f64", false),
     // the sub-segment cell list of the neighbour build (layout in shaders/neighbour.wgsl): bucket counts
     // and cursors; starts, scan blocks, members and each piece's bucket; the pieces' centres
     storage("cell_atomics", "atomic<u32>", false),
     storage("cells", "u32", false),
     storage("subs", "f64", false),
+    // each rod's share of the observables of a sample (see `obs`), and its unwrapped Y at the reference
+    storage("obs", "f64", false),
+    storage("ref_y", "f64", false),
+    // an import's saved contacts (see `staged`)
+    storage("staging", "f64", true),
 ];
 
-/// Storage buffers the kernels bind: those of group 0, and the indirect arguments in group 1.
-pub const STORAGE_BUFFERS: u32 = STORAGE.len() as u32 + 1;
+/// Storage buffers the kernels bind: the uniform blocks and those of group 0, and the indirect arguments in
+/// group 1.
+pub const STORAGE_BUFFERS: u32 = STORAGE.len() as u32 + 2;
 
 /// The WGSL declarations of bind group 0.
 pub fn storage_declarations() -> String {
-    let mut s = String::from("@group(0) @binding(0) var<uniform> p: Params;\n");
+    let mut s = String::from("@group(0) @binding(0) var<storage, read> params: array<Params>;\n");
     for (k, b) in STORAGE.iter().enumerate() {
         let access = if b.read_only { "read" } else { "read_write" };
         s.push_str(&format!("@group(0) @binding({}) var<storage, {access}> {}: array<{}>;\n", k + 1, b.name, b.element));
@@ -194,14 +299,15 @@ macro_rules! uniform_block {
 }
 
 uniform_block! {
-    /// The uniform block of one step (one entry per step of a submit, at the adapter's uniform offset
-    /// alignment).
+    /// The uniform block of one system for one step (a storage array, one entry per system, for each step of
+    /// a submit at the adapter's storage offset alignment; `enter` in common.wgsl reads it into `p`).
     pub struct Params {
         pub lx: f64,
         pub ly: f64,
         pub lz: f64,
         /// Lees-Edwards offset of the box after this step's strain.
         pub offset: f64,
+        pub volume: f64,
         pub dt: f64,
         pub half_dt: f64,
         /// Strain increment of this step.
@@ -234,11 +340,33 @@ uniform_block! {
         pub cwx: f64,
         pub cwy: f64,
         pub cwz: f64,
+        /// Rods per system, and systems in the batch.
         pub n: u32,
+        pub systems: u32,
         /// Slots per row of the neighbour table.
         pub row_capacity: u32,
-        /// Write the per-slot results (the last step of a call).
+        /// 0: the system sits this step out (finished, failed, or not part of the call).
+        pub live: u32,
+        /// The law's terms (contact.wgsl): dashpots, a tangential spring, the Coulomb cap; the streaming
+        /// term; springs kept (HISTORY); reference overlaps kept; an unwrapped Y at the reference point.
+        pub damped: u32,
+        pub spring: u32,
+        pub cap: u32,
+        pub shear: u32,
+        pub history: u32,
+        pub reference: u32,
+        pub reference_y: u32,
+        /// A dynamics step: pairs see the half step's velocities and the force pass kicks (0: a
+        /// re-evaluation at fixed state, or FIRE).
+        pub kick: u32,
+        /// Write the per-slot results (the last evaluation of a call).
         pub record: u32,
+        /// What `totals` does (`totals_mode`).
+        pub mode: u32,
+        /// The step redoes one stopped by a row overflow: its drift (or affine shift) is done.
+        pub resume: u32,
+        /// `observe_totals` marks the reference point.
+        pub mark: u32,
         /// Index of the step within the call.
         pub step: u32,
         pub n_delay: u32,
@@ -258,6 +386,13 @@ uniform_block! {
         pub sub_total: u32,
         /// Workgroups of the cell scan.
         pub scan_blocks: u32,
+        /// Entries of each system's region of `cell_atomics`, `cells`, `subs` and `trace`.
+        pub atomics_stride: u32,
+        pub cells_stride: u32,
+        pub subs_stride: u32,
+        pub trace_stride: u32,
+        /// Staged contacts of an import.
+        pub contacts: u32,
         /// Unused (padding).
         pub pad0: u32,
     }
@@ -288,9 +423,14 @@ mod tests {
 
     #[test]
     fn every_buffer_index_is_inside_its_buffer_and_used_once() {
-        for (what, indices, len) in
-            [("scalar", scalar::WGSL, scalar::LEN), ("status", status::WGSL, status::LEN), ("row", row::WGSL, ROWSUM_STRIDE)]
-        {
+        for (what, indices, len) in [
+            ("scalar", scalar::WGSL, scalar::OBSERVED + 1),
+            ("status", status::WGSL, status::LEN),
+            ("row", row::WGSL, ROWSUM_STRIDE),
+            ("obs", obs::WGSL, obs::LEN),
+            ("slot", slot::WGSL, SLOT_STRIDE),
+            ("staged", staged::WGSL, STAGED_STRIDE),
+        ] {
             let mut seen: Vec<usize> = indices.iter().map(|&(_, v)| v).collect();
             seen.sort_unstable();
             seen.dedup();

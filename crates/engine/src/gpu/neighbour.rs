@@ -1,13 +1,12 @@
-//! The host side of the device's neighbour list (the kernels are `shaders/neighbour.wgsl`): the full rows
-//! an upload starts from, the rows' capacity and its growth after an overflow, the sub-segment grid of the
-//! device's build, and the dispatches of a rebuild.
+//! The host side of the device's neighbour list (the kernels are `shaders/neighbour.wgsl`): the
+//! sub-segment grid of the device's build, the build's dispatches, the rows' capacity and its growth after
+//! an overflow, and a build on its own (tests, benchmarks).
 
-use super::buffers::DeviceState;
-use super::kernels::{single, Pipelines};
+use super::buffers::Sizes;
 use super::layout::{status, SCAN_BLOCK};
-use super::GpuBackend;
+use super::{Encoder, Systems};
 use crate::error::EngineError;
-use crate::neighbour::{Buckets, NeighbourList, SubSegmentGrid};
+use crate::neighbour::{Buckets, SubSegmentGrid};
 use crate::particle::Shape;
 use crate::vec3::{Real, Vec3};
 
@@ -44,110 +43,131 @@ impl DeviceGrid {
         self.buckets.div_ceil(SCAN_BLOCK as usize)
     }
 
-    /// Entries of `cells`: starts, the scan's block sums, members, and each piece's bucket.
+    /// Entries of a system's region of `cells`: starts, the scan's block sums, members, each piece's bucket.
     pub fn cells_len(&self, n: usize) -> usize {
         self.buckets + 1 + self.scan_blocks() + self.sub_total + n * self.sub_max
     }
 
-    /// Entries of `subs`: the centres of every piece, and of the members.
+    /// Entries of a system's region of `subs`: the centres of every piece, and of the members.
     pub fn subs_len(&self, n: usize) -> usize {
         3 * (n * self.sub_max + self.sub_total)
     }
 }
 
-/// Every partner of each rod, both directions, ascending: the device's rows, from the CPU's half list.
-pub(super) fn full_rows(list: &NeighbourList, n: usize) -> Vec<Vec<u32>> {
-    let mut full: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for i in 0..n {
-        for &j in list.row(i) {
-            full[i].push(j);
-            full[j as usize].push(i as u32);
-        }
-    }
-    full
-}
-
 /// Slots per row for rows of up to `widest` partners: `widest` times `slack.0`, plus `slack.1`.
 pub(super) fn with_slack(widest: usize, (factor, extra): (f64, usize)) -> usize {
-    ((widest as f64 * factor).ceil() as usize).max(widest) + extra
+    ((widest as f64 * factor).ceil() as usize).max(widest).max(1) + extra
 }
 
-/// Schedule a rebuild, then the build itself, dispatched indirectly: no work unless the schedule asked.
-pub(super) fn encode_rebuild(pass: &mut wgpu::ComputePass<'_>, p: &Pipelines, d: &DeviceState) {
-    pass.set_bind_group(1, &d.indirect_group, &[]);
-    single(pass, &p.schedule_rebuild);
-    let stages = [(&p.bin_count, 0), (&p.bin_scan_blocks, 12), (&p.bin_scan_apply, 12), (&p.bin_fill, 0), (&p.build, 0), (&p.commit, 0)];
-    for (pipeline, offset) in stages {
-        pass.set_pipeline(pipeline);
-        pass.dispatch_workgroups_indirect(&d.indirect, offset);
-    }
-}
-
-impl GpuBackend {
-    /// Whether some row outgrew its capacity in the call that left `words`; if so, the next upload
-    /// makes room.
-    pub(super) fn overflowed(&mut self, words: &[u32]) -> bool {
-        let widest = words[status::MAX_ROW] as usize;
-        if widest > self.uploaded().row_capacity {
-            self.min_row_capacity = with_slack(widest, self.options.row_slack);
-            self.counters.table_grows += 1;
-            true
-        } else {
-            false
+impl Encoder<'_> {
+    /// Schedule a rebuild, then the build itself, dispatched indirectly: no work unless a system asked.
+    /// The kernel before it cleared the indirect arguments.
+    pub fn rebuild(&self, pass: &mut wgpu::ComputePass<'_>) {
+        self.per_system(pass, &self.p.schedule_rebuild);
+        let p = self.p;
+        let stages = [(&p.bin_count, 0), (&p.bin_scan_blocks, 12), (&p.bin_scan_apply, 12), (&p.bin_fill, 0), (&p.build, 0), (&p.commit, 0)];
+        for (pipeline, offset) in stages {
+            pass.set_pipeline(pipeline);
+            pass.dispatch_workgroups_indirect(&self.b.indirect, offset);
         }
     }
 
-    /// Add the device's builds since the last count to the counters.
-    pub(super) fn count_builds(&mut self, words: &[u32]) {
-        let d = self.device.as_mut().expect("a system uploaded to the device");
-        self.counters.neighbour_builds += (words[status::BUILDS] - d.builds_seen) as u64;
-        d.builds_seen = words[status::BUILDS];
-    }
-
-    /// The rows the device lists now (every partner of each rod, ascending), or `None` when the device
-    /// holds no current state (tests compare them with the CPU's list).
-    pub fn device_neighbour_rows(&self) -> Option<Vec<Vec<u32>>> {
-        if !self.device_valid {
-            return None;
-        }
-        let d = self.uploaded();
-        let count: Vec<u32> = self.gpu.read(d.buffer("count"), d.n);
-        let nbr: Vec<u32> = self.gpu.read(d.buffer("nbr"), d.n * d.row_capacity);
-        let row = |i: usize| &nbr[i * d.row_capacity..i * d.row_capacity + (count[i] as usize).min(d.row_capacity)];
-        Some((0..d.n).map(|i| row(i).to_vec()).collect())
+    /// A rebuild on its own (after no kernel of a step): clear the indirect arguments first.
+    pub fn rebuild_alone(&self, pass: &mut wgpu::ComputePass<'_>) {
+        pass.set_pipeline(&self.p.clear_indirect);
+        pass.dispatch_workgroups(1, 1, 1);
+        self.rebuild(pass);
     }
 }
 
-impl GpuBackend {
-    /// Rebuild the device's list now from the device's positions (tests and benchmarks), and wait for it.
-    pub fn rebuild_neighbour_list(&mut self) -> Result<(), EngineError> {
-        self.sync_host();
+impl Systems {
+    /// After a call: make room when some system's rows outgrew the capacity (`true` then). `in_run`: the
+    /// overflow happened in a run (counted as a table grow), not while sizing an import.
+    pub(super) fn grow_rows_if_needed(&mut self, words: &[[u32; status::LEN]], in_run: bool) -> Result<bool, EngineError> {
+        let widest = words.iter().filter(|w| w[status::OVERFLOW_STEP] != 0).map(|w| w[status::MAX_ROW] as usize).max();
+        let Some(widest) = widest else { return Ok(false) };
+        let capacity = with_slack(widest, self.options.row_slack).max(self.buffers.sizes.row_capacity + 1);
+        self.resize(Sizes { row_capacity: capacity, ..self.buffers.sizes })?;
+        if in_run {
+            self.table_grows += 1;
+        }
+        Ok(true)
+    }
+
+    /// New buffer sizes, every system's rows carried into the new capacity (the rest of a buffer whose
+    /// size changed starts at zero, and is rebuilt before it is read).
+    pub(super) fn resize(&mut self, sizes: Sizes) -> Result<(), EngineError> {
+        let old = self.buffers.sizes;
+        let gpu = &self.gpu;
+        let row_entries = |name: &str| match name {
+            "nbr" | "new_nbr" | "refs" | "new_refs" => Some(1),
+            "springs" | "new_springs" => Some(3),
+            "slots" => Some(super::layout::SLOT_STRIDE),
+            _ => None,
+        };
+        self.buffers.resize(gpu, &self.layouts, sizes, |from, to, name| {
+            let Some(per_slot) = row_entries(name) else { return };
+            if old.row_capacity == sizes.row_capacity {
+                return;
+            }
+            // row by row: old rows of `old.row_capacity` slots into rows of `sizes.row_capacity`
+            let width = (per_slot * old.row_capacity * element(name)) as u64;
+            let mut encoder = gpu.device.create_command_encoder(&Default::default());
+            for row in 0..(old.systems * old.n) as u64 {
+                let to_at = row * (per_slot * sizes.row_capacity * element(name)) as u64;
+                encoder.copy_buffer_to_buffer(from, row * width, to, to_at, width);
+            }
+            gpu.queue.submit([encoder.finish()]);
+        })?;
+        for h in &mut self.hosts {
+            h.touched();
+        }
+        Ok(())
+    }
+
+    /// Make the cell list's regions large enough for `grid`.
+    pub(super) fn fit_grid(&mut self, grid: &DeviceGrid) -> Result<(), EngineError> {
+        let mut sizes = self.buffers.sizes;
+        sizes.fit_grid(grid);
+        if sizes != self.buffers.sizes {
+            self.resize(sizes)?;
+        }
+        Ok(())
+    }
+
+    /// Rebuild system `k`'s list now, at its skin, and wait (growing the rows as needed).
+    pub(super) fn forced_rebuild(&mut self, k: usize) -> Result<(), EngineError> {
         loop {
-            if !self.device_valid {
-                let skin = self.mirror.get_mut().mirror_settings().skin;
-                self.upload(skin, false, 0)?;
-            }
-            let settings = self.mirror.get_mut().mirror_settings();
-            let d = self.uploaded();
-            let variant = super::kernels::Variant { law: settings.kind, shear: false, springs: d.springs, reference: d.reference };
-            self.pipelines(variant);
-            let params = super::layout::Params { rebuild_always: 1, ..self.base_params(&settings.law) };
-            self.write_params(&[params]);
-            let (p, d) = (&self.pipelines[&variant], self.uploaded());
-            let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
-            {
-                let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_bind_group(0, &d.bind_group, &[0]);
-                encode_rebuild(&mut pass, p, d);
-            }
-            self.gpu.queue.submit([encoder.finish()]);
+            let skin = self.hosts[k].numerics.skin;
+            let grid = self.grid(skin)?;
+            self.fit_grid(&grid)?;
+            let params = super::Params { rebuild_always: 1, ..self.base_params(k, skin, &grid) };
+            self.write_params(&self.blocks_for(&[(k, params)]));
+            self.reset_status(k);
+            self.submit(|pass, e| {
+                e.bind(pass, 0);
+                e.rebuild_alone(pass);
+            });
             let words = self.read_status();
-            if self.overflowed(&words) {
-                self.device_valid = false;
+            if self.grow_rows_if_needed(&words, false)? {
                 continue;
             }
             self.count_builds(&words);
             return Ok(());
         }
     }
+
+    /// The rows of system `k` (every partner of each rod, ascending, local indices).
+    pub(super) fn neighbour_rows(&self, k: usize) -> Vec<Vec<u32>> {
+        let (n, cap, b) = (self.n(), self.buffers.sizes.row_capacity, &self.buffers);
+        let count: Vec<u32> = b.read(&self.gpu, "count", k, 0, n);
+        let nbr: Vec<u32> = b.read(&self.gpu, "nbr", k, 0, n * cap);
+        let first = (k * n) as u32;
+        (0..n).map(|i| nbr[i * cap..i * cap + (count[i] as usize).min(cap)].iter().map(|&j| j - first).collect()).collect()
+    }
+}
+
+/// Bytes per entry of the storage buffer `name`.
+fn element(name: &str) -> usize {
+    super::layout::STORAGE.iter().find(|b| b.name == name).map_or(8, |b| if b.element == "f64" { 8 } else { 4 })
 }

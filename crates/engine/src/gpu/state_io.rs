@@ -1,209 +1,224 @@
-//! The state between the host mirror and the device (the CPU twin: `cpu/state_io.rs`).
+//! Import and export of a system's complete state (checkpoints; the CPU twin: `cpu/state_io.rs`).
 //!
-//! An upload lists the pairs on the host, puts every saved contact's history and last evaluation into its
-//! slot, and reduces the uploaded contacts' virial on the device, so that the work integral continues
-//! exactly. A download reads the state back and hands it to the mirror, whose import (the one a
-//! checkpoint uses) rebuilds its own list and restores every contact's last evaluation.
+//! An import writes the rods into the system's regions, lets the device build its own rows from them,
+//! then puts every saved contact into its slots (springs, reference overlaps, the recorded evaluation with
+//! its geometry) and gathers forces, torques and the virial from them as an evaluation forms them: the
+//! next half kick and the work integral continue exactly, and nothing is listed on the host. An export
+//! reads the whole state back (the only read-back larger than a few hundred bytes).
 
-use super::buffers::{DeviceState, HostArrays, Setup};
-use super::kernels::{per_particle, single, Variant};
-use super::layout::{scalar, status, ROD_STRIDE, SLOT_STRIDE};
-use super::neighbour::{full_rows, with_slack, DeviceGrid};
-use super::GpuBackend;
-use crate::backend::Backend;
-use crate::cpu::DeviceResults;
+use super::layout::{scalar, slot, staged, status, totals_mode, ROD_STRIDE, SLOT_STRIDE, STAGED_STRIDE};
+use super::{Params, Systems};
+use crate::cpu::{check_state, unit_axis};
 use crate::error::EngineError;
-use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment};
-use crate::state::ContactEntry;
+use crate::state::{Configuration, ContactEntry, EnergyAccumulators, SystemState, TimeStepChoice};
 use crate::vec3::{Real, Vec3};
 
-/// Status words before any step: no instability, no particle flagged.
-fn initial_status() -> Vec<u32> {
-    let mut s = vec![0u32; status::LEN];
-    s[status::NONFINITE_PARTICLE] = u32::MAX;
-    s[status::BAD_PARTICLE] = u32::MAX;
-    s[status::MOTION_PARTICLE] = u32::MAX;
-    s
-}
-
-impl GpuBackend {
-    /// Copy the mirror's state to the device, listing pairs within `skin`. `at_rest` zeroes the velocities.
-    pub(super) fn upload(&mut self, skin: Real, at_rest: bool, trace_entries: usize) -> Result<(), EngineError> {
-        let m = self.mirror.get_mut();
-        let st = m.export_state();
-        let forces = m.forces();
-        let c = &st.configuration;
-        let n = c.len();
-        let segments: Vec<Segment> = (0..n)
-            .map(|i| Segment {
-                centre: c.positions[i],
-                axis: c.axes[i],
-                half_length: 0.5 * c.shapes[i].length,
-                diameter: c.shapes[i].diameter,
-            })
-            .collect();
-        let mut list = NeighbourList::default();
-        list.build(&c.bx, &segments, skin);
-        let full = full_rows(&list, n);
-        let widest = full.iter().map(Vec::len).max().unwrap_or(0);
-        let cap = with_slack(widest, self.options.row_slack).max(self.min_row_capacity).max(1);
-        let mut nbr = vec![0u32; n * cap];
-        let count: Vec<u32> = full.iter().map(|r| r.len() as u32).collect();
-        for (i, row) in full.iter().enumerate() {
-            nbr[i * cap..i * cap + row.len()].copy_from_slice(row);
+impl Systems {
+    /// System `k` takes `state` (of this batch's rods and box).
+    pub(super) fn import_state(&mut self, k: usize, state: &SystemState) -> Result<(), EngineError> {
+        let kind = check_state(state)?;
+        let c = &state.configuration;
+        if c.shapes != self.shapes || c.bx.lengths != self.lengths {
+            return Err(EngineError::StateMismatch("the state holds other rods or another box than this system".into()));
         }
-        let mut springs = vec![0.0f64; if st.has_springs { 3 * n * cap } else { 0 }];
-        let mut refs = vec![-1.0f64; if st.has_reference { n * cap } else { 0 }];
-        // the last evaluation of every contact, in its canonical slot (as a step records it)
-        let mut slots = vec![0.0f64; SLOT_STRIDE * n * cap];
-        for e in &st.contacts {
-            for (a, b) in [(e.i, e.j), (e.j, e.i)] {
-                let k = full[a as usize].binary_search(&b).map_err(|_| {
-                    EngineError::StateMismatch(format!("contact ({}, {}) is farther apart than the neighbour cut-off", e.i, e.j))
-                })?;
-                let s = a as usize * cap + k;
-                if st.has_springs {
-                    springs[3 * s..3 * s + 3].copy_from_slice(&[e.spring.x, e.spring.y, e.spring.z]);
-                }
-                if st.has_reference && !e.reference_overlap.is_nan() {
-                    refs[s] = e.reference_overlap;
-                }
-                if a == e.i && e.in_contact {
-                    let o = SLOT_STRIDE * s;
-                    for (v, x) in [e.force, e.tangential_force, e.torque_i, e.torque_j].iter().enumerate() {
-                        slots[o + 3 * v..o + 3 * v + 3].copy_from_slice(&[x.x, x.y, x.z]);
-                    }
-                    slots[o + 12] = (1 + 2 * e.sliding as u32) as f64;
-                }
+        if state.skin != self.hosts[k].numerics.skin && self.systems() > 1 {
+            return Err(EngineError::StateMismatch(format!(
+                "the state's skin {} is not the batch's {}: a batch lists every system's pairs alike",
+                state.skin, self.hosts[k].numerics.skin
+            )));
+        }
+        let n = self.n();
+        for e in &state.contacts {
+            if e.i as usize >= n || e.j as usize >= n || e.i >= e.j {
+                return Err(EngineError::StateMismatch(format!("contact ({}, {}) is not a pair of this system in canonical order", e.i, e.j)));
             }
         }
-        let mut props = Vec::with_capacity(5 * n);
-        for s in &c.shapes {
-            let inertia = s.inertia();
-            props.extend_from_slice(&[0.5 * s.length, s.diameter, s.mass, inertia.parallel, inertia.perpendicular]);
+        let y_images: Vec<i32> = state
+            .y_images
+            .iter()
+            .map(|&y| i32::try_from(y).map_err(|_| EngineError::StateMismatch(format!("{y} y images do not fit the device's i32"))))
+            .collect::<Result<_, _>>()?;
+        if let TimeStepChoice::Fixed(dt) = state.time_step {
+            // as a fresh CPU backend checks it: before any contact is evaluated
+            self.check_time_step(k, dt, &state.law, 0)?;
         }
+        {
+            let h = &mut self.hosts[k];
+            h.law = state.law;
+            h.kind = kind;
+            h.drive = state.drive;
+            h.time_step = state.time_step;
+            h.time = state.time;
+            h.step = state.step;
+            h.strain = c.bx.strain;
+            h.numerics.skin = state.skin;
+            h.has_springs = state.has_springs && kind.has_spring();
+            h.has_reference = state.has_reference;
+            h.has_reference_y = !state.reference_y.is_empty();
+            h.touched();
+        }
+        let shapes = self.shapes.clone();
+        self.hosts[k].update_time_step(&shapes);
         let mut rod = vec![0.0f64; ROD_STRIDE * n];
-        let mut ft = vec![0.0f64; 6 * n];
         for i in 0..n {
-            let (u, l) = if at_rest { (Vec3::ZERO, Vec3::ZERO) } else { (st.velocities[i], st.angular_momenta[i]) };
+            let axis = unit_axis(c.axes[i]);
             let r = &mut rod[ROD_STRIDE * i..ROD_STRIDE * (i + 1)];
-            for (k, v) in [c.positions[i], c.axes[i], u, l, Vec3::ZERO, c.axes[i]].iter().enumerate() {
-                r[3 * k..3 * k + 3].copy_from_slice(&[v.x, v.y, v.z]);
+            for (f, v) in [c.bx.wrap(c.positions[i]).position, axis, state.velocities[i], state.angular_momenta[i], Vec3::ZERO, axis].iter().enumerate() {
+                r[3 * f..3 * f + 3].copy_from_slice(&[v.x, v.y, v.z]);
             }
-            let (f, t) = (forces.forces[i], forces.torques[i]);
-            ft[6 * i..6 * i + 6].copy_from_slice(&[f.x, f.y, f.z, t.x, t.y, t.z]);
         }
         let mut scalars = vec![0.0f64; scalar::LEN];
-        scalars[scalar::WORK] = st.energy.work;
-        scalars[scalar::VISCOUS] = st.energy.viscous_dissipation;
-        scalars[scalar::COULOMB] = st.energy.coulomb_dissipation;
+        let e = &state.energy;
+        scalars[scalar::WORK] = e.work;
+        scalars[scalar::VISCOUS] = e.viscous_dissipation;
+        scalars[scalar::COULOMB] = e.coulomb_dissipation;
+        scalars[scalar::REFERENCE_POTENTIAL] = e.reference_potential;
+        scalars[scalar::REFERENCE_KINETIC] = e.reference_kinetic;
         scalars[scalar::STRAIN_AT_BUILD] = c.bx.strain;
-        let reach = max_listed_centre_distance(&segments, skin);
-        let arrays = HostArrays {
-            n,
-            row_capacity: cap,
-            props,
-            rod,
-            ft,
-            nbr,
-            count,
-            springs,
-            refs,
-            slots,
-            scalars,
-            status: initial_status(),
-            trace_entries,
-            grid: DeviceGrid::new(c.bx.lengths, &c.shapes, skin)?,
-        };
-        let setup = Setup {
-            springs: st.has_springs,
-            reference: st.has_reference,
-            skin,
-            reach,
-            y_base: st.y_images.clone(),
-            params_entries: self.options.steps_per_submit.max(2) as usize,
-            params_stride: self.params_stride,
-        };
-        self.device = Some(DeviceState::create(&self.gpu, &self.layouts, &arrays, setup)?);
-        self.device_valid = true;
-        self.counters.neighbour_builds += 1;
-        self.resume_virial(st.law.kind().map_err(EngineError::InvalidLaw)?);
-        Ok(())
-    }
-
-    /// The total virial of the uploaded contacts, reduced on the device (see `resume_rows`).
-    fn resume_virial(&mut self, law: crate::contact::LawKind) {
-        let d = self.uploaded();
-        let variant = Variant { law, shear: false, springs: d.springs, reference: d.reference };
-        let n = d.n as u32;
-        let params = self.base_params(&self.mirror.borrow().law());
-        self.write_params(&[params]);
-        self.pipelines(variant);
-        let (p, d) = (&self.pipelines[&variant], self.uploaded());
-        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
-        {
-            let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_bind_group(0, &d.bind_group, &[0]);
-            per_particle(&mut pass, &p.resume_rows, n);
-            single(&mut pass, &p.totals);
+        let staged = stage(&state.contacts);
+        let contacts = state.contacts.len();
+        if contacts > self.buffers.sizes.staged {
+            self.resize(super::buffers::Sizes { staged: contacts, ..self.buffers.sizes })?;
         }
-        self.gpu.queue.submit([encoder.finish()]);
+        let grid = self.grid(state.skin)?;
+        self.fit_grid(&grid)?;
+        loop {
+            let b = &self.buffers;
+            let g = &self.gpu;
+            b.write(g, "rod", k, 0, &rod);
+            b.write(g, "y_images", k, 0, &y_images);
+            b.write(g, "ref_y", k, 0, &state.reference_y);
+            b.write(g, "scalars", k, 0, &scalars);
+            b.write(g, "staging", 0, 0, &staged);
+            for name in ["ft", "count", "new_count", "slots", "rowsum"] {
+                b.clear(g, name, k);
+            }
+            self.reset_status(k);
+            // the rows from scratch (nothing carried), the contacts into them, then what they exert
+            let base = self.base_params(k, state.skin, &grid);
+            let build = Params { rebuild_always: 1, contacts: contacts as u32, ..base };
+            let refresh = Params { record: 1, mode: totals_mode::REFRESH, ..self.refresh_params(k)? };
+            self.write_params(&[self.blocks_for(&[(k, build)]), self.blocks_for(&[(k, refresh)])].concat());
+            let fresh = state.contacts.is_empty();
+            self.submit(|pass, e| {
+                e.bind(pass, 0);
+                e.rebuild_alone(pass);
+                super::kernels::per_item(pass, &e.p.place_contacts, contacts, e.b.sizes.systems);
+                e.per_particle(pass, &e.p.gather_slots);
+                if fresh {
+                    // a fresh configuration: evaluate the law
+                    e.bind(pass, 1);
+                    e.per_particle(pass, &e.p.forces);
+                }
+                e.per_system(pass, &e.p.totals);
+            });
+            let words = self.read_status();
+            if self.grow_rows_if_needed(&words, false)? {
+                continue;
+            }
+            self.count_builds(&words);
+            let misplaced = words[k][status::MISPLACED];
+            if misplaced > 0 {
+                return Err(EngineError::StateMismatch(format!(
+                    "{misplaced} saved contact(s) are farther apart than the neighbour cut-off"
+                )));
+            }
+            return Ok(());
+        }
     }
 
-    /// Rebuild the mirror from the device (after `at_rest`: FIRE, so velocities are zero).
-    pub(super) fn download(&self, at_rest: bool) -> Result<(), EngineError> {
-        let d = self.uploaded();
-        let (g, n, cap) = (&self.gpu, d.n, d.row_capacity);
-        let rod: Vec<f64> = g.read(d.buffer("rod"), ROD_STRIDE * n);
-        let y_crossings: Vec<i32> = g.read(d.buffer("y_crossings"), n);
-        let count: Vec<u32> = g.read(d.buffer("count"), n);
-        let nbr: Vec<u32> = g.read(d.buffer("nbr"), n * cap);
-        let springs: Vec<f64> = if d.springs { g.read(d.buffer("springs"), 3 * n * cap) } else { Vec::new() };
-        let refs: Vec<f64> = if d.reference { g.read(d.buffer("refs"), n * cap) } else { Vec::new() };
-        let slots: Vec<f64> = g.read(d.buffer("slots"), SLOT_STRIDE * n * cap);
-        let scalars: Vec<f64> = g.read(d.buffer("scalars"), scalar::LEN);
-        let v3 = |b: &[f64], o: usize| Vec3::new(b[o], b[o + 1], b[o + 2]);
+    /// The complete state of system `k` (reads it back from the device).
+    pub(super) fn export_state(&mut self, k: usize) -> SystemState {
+        let (n, cap) = (self.n(), self.buffers.sizes.row_capacity);
+        let (b, g, h) = (&self.buffers, &self.gpu, &self.hosts[k]);
+        let rod: Vec<f64> = b.read(g, "rod", k, 0, ROD_STRIDE * n);
+        let y_images: Vec<i32> = b.read(g, "y_images", k, 0, n);
+        let count: Vec<u32> = b.read(g, "count", k, 0, n);
+        let nbr: Vec<u32> = b.read(g, "nbr", k, 0, n * cap);
+        let springs: Vec<f64> = if h.has_springs { b.read(g, "springs", k, 0, 3 * n * cap) } else { Vec::new() };
+        let refs: Vec<f64> = if h.has_reference { b.read(g, "refs", k, 0, n * cap) } else { Vec::new() };
+        let slots: Vec<f64> = b.read(g, "slots", k, 0, SLOT_STRIDE * n * cap);
+        let scalars: Vec<f64> = b.read(g, "scalars", k, 0, scalar::LEN);
+        let reference_y: Vec<f64> = if h.has_reference_y { b.read(g, "ref_y", k, 0, n) } else { Vec::new() };
+        let v3 = |v: &[f64], o: usize| Vec3::new(v[o], v[o + 1], v[o + 2]);
+        let first = (k * n) as u32;
         let mut contacts = Vec::new();
         for i in 0..n {
-            for k in 0..(count[i] as usize).min(cap) {
-                let j = nbr[i * cap + k] as usize;
-                let s = i * cap + k;
-                let flags = slots[SLOT_STRIDE * s + 12] as u32;
-                if j <= i || flags & 1 == 0 {
+            for q in 0..(count[i] as usize).min(cap) {
+                let j = (nbr[i * cap + q] - first) as usize;
+                if j <= i {
                     continue;
                 }
+                let s = i * cap + q;
                 let o = SLOT_STRIDE * s;
-                contacts.push(ContactEntry {
-                    i: i as u32,
-                    j: j as u32,
-                    spring: if d.springs { v3(&springs, 3 * s) } else { Vec3::ZERO },
-                    reference_overlap: if d.reference && refs[s] >= 0.0 { refs[s] } else { Real::NAN },
-                    force: v3(&slots, o),
-                    tangential_force: v3(&slots, o + 3),
-                    torque_i: v3(&slots, o + 6),
-                    torque_j: v3(&slots, o + 9),
-                    sliding: flags & 2 != 0,
-                    in_contact: true,
-                });
+                let flags = slots[o + slot::FLAGS] as u32;
+                let spring = if h.has_springs { v3(&springs, 3 * s) } else { Vec3::ZERO };
+                let reference_overlap = if h.has_reference && refs[s] >= 0.0 { refs[s] } else { Real::NAN };
+                let in_contact = flags & 1 != 0;
+                if in_contact || spring != Vec3::ZERO || !reference_overlap.is_nan() {
+                    contacts.push(ContactEntry {
+                        i: i as u32,
+                        j: j as u32,
+                        spring,
+                        reference_overlap,
+                        force: v3(&slots, o + slot::FORCE),
+                        tangential_force: v3(&slots, o + slot::TANGENTIAL),
+                        torque_i: v3(&slots, o + slot::TORQUE_I),
+                        torque_j: v3(&slots, o + slot::TORQUE_J),
+                        sliding: flags & 2 != 0,
+                        in_contact,
+                    });
+                }
             }
         }
-        let at =
-            |k: usize| (0..n).map(|i| if at_rest && k >= 2 { Vec3::ZERO } else { v3(&rod, ROD_STRIDE * i + 3 * k) }).collect::<Vec<_>>();
-        self.mirror.borrow_mut().import_device_results(DeviceResults {
-            time: self.time,
-            step: self.step,
-            strain: self.strain,
-            positions: at(0),
-            axes: at(1),
+        let at = |f: usize| (0..n).map(|i| v3(&rod, ROD_STRIDE * i + 3 * f)).collect::<Vec<_>>();
+        SystemState {
+            configuration: Configuration { bx: self.box_of(k), shapes: self.shapes.clone(), positions: at(0), axes: at(1) },
             velocities: at(2),
             angular_momenta: at(3),
-            y_images: d.y_base.iter().zip(&y_crossings).map(|(&b, &y)| b + y as i64).collect(),
+            y_images: y_images.iter().map(|&y| y as i64).collect(),
+            time: h.time,
+            step: h.step,
+            law: h.law,
+            drive: h.drive,
+            time_step: h.time_step,
+            skin: h.numerics.skin,
             contacts,
-            has_springs: d.springs,
-            has_reference: d.reference,
-            work: scalars[scalar::WORK],
-            viscous_dissipation: scalars[scalar::VISCOUS],
-            coulomb_dissipation: scalars[scalar::COULOMB],
-        })
+            has_springs: h.has_springs,
+            has_reference: h.has_reference,
+            energy: EnergyAccumulators {
+                work: scalars[scalar::WORK],
+                viscous_dissipation: scalars[scalar::VISCOUS],
+                coulomb_dissipation: scalars[scalar::COULOMB],
+                reference_potential: scalars[scalar::REFERENCE_POTENTIAL],
+                reference_kinetic: scalars[scalar::REFERENCE_KINETIC],
+            },
+            reference_y,
+        }
     }
+
+    /// Forces and torques of system `k` at the last evaluation.
+    pub(super) fn forces(&mut self, k: usize) -> crate::backend::ForceSnapshot {
+        let n = self.n();
+        let ft: Vec<f64> = self.buffers.read(&self.gpu, "ft", k, 0, 6 * n);
+        let v3 = |o: usize| Vec3::new(ft[o], ft[o + 1], ft[o + 2]);
+        crate::backend::ForceSnapshot { forces: (0..n).map(|i| v3(6 * i)).collect(), torques: (0..n).map(|i| v3(6 * i + 3)).collect() }
+    }
+}
+
+/// The saved contacts as the staging buffer holds them (`layout::staged`).
+fn stage(contacts: &[ContactEntry]) -> Vec<f64> {
+    let mut out = vec![0.0f64; STAGED_STRIDE * contacts.len()];
+    for (e, c) in contacts.iter().enumerate() {
+        let o = &mut out[STAGED_STRIDE * e..STAGED_STRIDE * (e + 1)];
+        o[staged::I] = c.i as f64;
+        o[staged::J] = c.j as f64;
+        for (f, v) in [(staged::SPRING, c.spring), (staged::FORCE, c.force), (staged::TANGENTIAL, c.tangential_force), (staged::TORQUE_I, c.torque_i), (staged::TORQUE_J, c.torque_j)] {
+            o[f..f + 3].copy_from_slice(&[v.x, v.y, v.z]);
+        }
+        o[staged::REFERENCE] = if c.reference_overlap.is_nan() { -1.0 } else { c.reference_overlap };
+        o[staged::SLIDING] = c.sliding as u32 as f64;
+        o[staged::IN_CONTACT] = c.in_contact as u32 as f64;
+    }
+    out
 }

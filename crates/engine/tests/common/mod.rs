@@ -15,7 +15,7 @@ pub fn cpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
 #[cfg(feature = "gpu")]
 pub fn gpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
     use rodpack_engine::gpu::{GpuBackend, GpuOptions};
-    let options = GpuOptions { mirror: CpuOptions { rebuild_every_step, ..Default::default() }, ..Default::default() };
+    let options = GpuOptions { numerics: CpuOptions { rebuild_every_step, ..Default::default() }, ..Default::default() };
     Box::new(GpuBackend::from_state(state, options).expect("GPU backend"))
 }
 

@@ -1,20 +1,26 @@
-// FIRE 2.0 (crate::fire, cpu/minimise.rs); the control lives in `scalars` / `status` and every kernel is a
-// no-op once status[STATUS_FIRE_DONE] is set, so the host can submit iterations in chunks and read back
-// rarely.
+// FIRE 2.0 (crate::fire, cpu/minimise.rs); the control lives in the system's scalars and status words,
+// and every kernel is a no-op once the system has stopped (STATUS_FIRE_DONE, or a row overflow), so the
+// host can submit iterations in chunks and read back rarely. The velocities are the state's (ROD_VELOCITY).
 
 fn fire_done() -> bool {
-    return atomicLoad(&status[STATUS_FIRE_DONE]) != 0u;
+    return halted();
+}
+
+fn trace_at() -> u32 {
+    return sys * p.trace_stride;
 }
 
 // Residuals, the energy trace, and the stopping tests at the top of an iteration.
 @compute @workgroup_size(REDUCE_WG)
-fn fire_check(@builtin(local_invocation_id) lid: vec3<u32>) {
+fn fire_check(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = lid.x;
+    enter(wid.y);
     let stop = fire_done();
     var mf = 0.0lf;
     var mt = 0.0lf;
     var e = 0.0lf;
-    for (var i = t; i < select(p.n, 0u, stop); i += REDUCE_WG) {
+    for (var l = t; l < select(p.n, 0u, stop); l += REDUCE_WG) {
+        let i = rod_index(l);
         mf = max(mf, norm(force_of(i)));
         let h = props[5u * i];
         if h > 0.0lf {
@@ -29,66 +35,68 @@ fn fire_check(@builtin(local_invocation_id) lid: vec3<u32>) {
     workgroupBarrier();
     tree(t, vec4<u32>(MAX, MAX, SUM, SUM));
     if t == 0u && !stop {
-        let iteration = atomicLoad(&status[STATUS_FIRE_ITERATION]);
-        scalars[SCALAR_MAX_FORCE] = red[0];
-        scalars[SCALAR_MAX_TORQUE] = red2[0];
-        scalars[SCALAR_ENERGY] = red3[0];
+        let iteration = atomicLoad(&status[st(STATUS_FIRE_ITERATION)]);
+        scalars[sc(SCALAR_MAX_FORCE)] = red[0];
+        scalars[sc(SCALAR_MAX_TORQUE)] = red2[0];
+        scalars[sc(SCALAR_ENERGY)] = red3[0];
         if p.trace_every > 0u && iteration % p.trace_every == 0u {
             let k = iteration / p.trace_every;
-            trace[2u * k] = f64(iteration);
-            trace[2u * k + 1u] = red3[0];
-            atomicStore(&status[STATUS_TRACE_LEN], k + 1u);
+            trace[trace_at() + 2u * k] = f64(iteration);
+            trace[trace_at() + 2u * k + 1u] = red3[0];
+            atomicStore(&status[st(STATUS_TRACE_LEN)], k + 1u);
         }
         if red[0] < p.fire_tol && red2[0] < p.fire_tol {
-            atomicStore(&status[STATUS_FIRE_DONE], FIRE_CONVERGED);
+            atomicStore(&status[st(STATUS_FIRE_DONE)], FIRE_CONVERGED);
         } else if iteration >= p.max_iterations {
-            atomicStore(&status[STATUS_FIRE_DONE], FIRE_MAX_ITERATIONS);
+            atomicStore(&status[st(STATUS_FIRE_DONE)], FIRE_MAX_ITERATIONS);
         } else if !(is_finite(red[0]) && is_finite(red2[0])) {
-            atomicStore(&status[STATUS_FIRE_DONE], FIRE_NONFINITE);
+            atomicStore(&status[st(STATUS_FIRE_DONE)], FIRE_NONFINITE);
         }
     }
 }
 
 @compute @workgroup_size(WG)
 fn fire_power(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= p.n || fire_done() {
+    enter(gid.y);
+    if gid.x >= p.n || fire_done() {
         return;
     }
+    let i = rod_index(gid.x);
     rowsum[ROWSUM_STRIDE * i + ROW_POWER] = dot(force_of(i), v3(ROD_STRIDE * i + 6u)) + dot(torque_of(i), angular_velocity(i));
 }
 
 // FireControl::on_power on the device.
 @compute @workgroup_size(REDUCE_WG)
-fn fire_control(@builtin(local_invocation_id) lid: vec3<u32>) {
+fn fire_control(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = lid.x;
+    enter(wid.y);
     let stop = fire_done();
     reduce_rows(t, vec4<u32>(ROW_POWER, ROW_POWER, ROW_POWER, ROW_POWER), vec4<u32>(SUM, SUM, SUM, SUM), !stop);
     if t == 0u && !stop {
         let power = red[0];
         // the control's own count of earlier calls (FireControl::iteration)
-        let control_i = atomicAdd(&status[STATUS_FIRE_ITERATION], 1u);
+        let control_i = atomicAdd(&status[st(STATUS_FIRE_ITERATION)], 1u);
         if power > 0.0lf {
-            let n_pos = atomicAdd(&status[STATUS_FIRE_N_POS], 1u) + 1u;
-            atomicStore(&status[STATUS_FIRE_N_NEG], 0u);
+            let n_pos = atomicAdd(&status[st(STATUS_FIRE_N_POS)], 1u) + 1u;
+            atomicStore(&status[st(STATUS_FIRE_N_NEG)], 0u);
             if n_pos > p.n_delay {
-                scalars[SCALAR_FIRE_DT] = min(scalars[SCALAR_FIRE_DT] * p.fire_f_inc, p.fire_dt_max);
-                scalars[SCALAR_FIRE_ALPHA] *= p.fire_f_alpha;
+                scalars[sc(SCALAR_FIRE_DT)] = min(scalars[sc(SCALAR_FIRE_DT)] * p.fire_f_inc, p.fire_dt_max);
+                scalars[sc(SCALAR_FIRE_ALPHA)] *= p.fire_f_alpha;
             }
-            atomicStore(&status[STATUS_FIRE_ACTION], 0u);
+            atomicStore(&status[st(STATUS_FIRE_ACTION)], 0u);
         } else {
-            atomicStore(&status[STATUS_FIRE_N_POS], 0u);
-            let n_neg = atomicAdd(&status[STATUS_FIRE_N_NEG], 1u) + 1u;
+            atomicStore(&status[st(STATUS_FIRE_N_POS)], 0u);
+            let n_neg = atomicAdd(&status[st(STATUS_FIRE_N_NEG)], 1u) + 1u;
             if n_neg > p.n_negative_max {
-                atomicStore(&status[STATUS_FIRE_DONE], FIRE_UPHILL);
+                atomicStore(&status[st(STATUS_FIRE_DONE)], FIRE_UPHILL);
                 return;
             }
-            if control_i >= p.n_delay && scalars[SCALAR_FIRE_DT] * p.fire_f_dec >= p.fire_dt_min {
-                scalars[SCALAR_FIRE_DT] *= p.fire_f_dec;
-                scalars[SCALAR_FIRE_ALPHA] = p.fire_alpha_start;
+            if control_i >= p.n_delay && scalars[sc(SCALAR_FIRE_DT)] * p.fire_f_dec >= p.fire_dt_min {
+                scalars[sc(SCALAR_FIRE_DT)] *= p.fire_f_dec;
+                scalars[sc(SCALAR_FIRE_ALPHA)] = p.fire_alpha_start;
             }
-            atomicStore(&status[STATUS_FIRE_ACTION], 1u);
-            atomicAdd(&status[STATUS_FIRE_UPHILL], 1u);
+            atomicStore(&status[st(STATUS_FIRE_ACTION)], 1u);
+            atomicAdd(&status[st(STATUS_FIRE_UPHILL)], 1u);
         }
     }
 }
@@ -96,15 +104,16 @@ fn fire_control(@builtin(local_invocation_id) lid: vec3<u32>) {
 // Backtrack if asked, then the Euler kick (spin about the axis removed), and the norms for the mixing.
 @compute @workgroup_size(WG)
 fn fire_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= p.n || fire_done() {
+    enter(gid.y);
+    if gid.x >= p.n || fire_done() {
         return;
     }
-    let dt = scalars[SCALAR_FIRE_DT];
+    let i = rod_index(gid.x);
+    let dt = scalars[sc(SCALAR_FIRE_DT)];
     let zero = vec3<f64>(0.0lf, 0.0lf, 0.0lf);
-    if atomicLoad(&status[STATUS_FIRE_ACTION]) == 1u {
+    if atomicLoad(&status[st(STATUS_FIRE_ACTION)]) == 1u {
         move_by(i, v3(ROD_STRIDE * i + 6u) * (-0.5lf * dt), 0.0lf);
-        rotate_axis(i, -0.5lf * dt);
+        rotate_axis(i, -0.5lf * dt, ROD_VELOCITY + 3u);
         set_rod(ROD_STRIDE * i + 6u, zero);
         set_rod(ROD_STRIDE * i + 9u, zero);
     }
@@ -124,12 +133,13 @@ fn fire_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
 }
 
 @compute @workgroup_size(REDUCE_WG)
-fn fire_mix(@builtin(local_invocation_id) lid: vec3<u32>) {
+fn fire_mix(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = lid.x;
+    enter(wid.y);
     let stop = fire_done();
     reduce_rows(t, vec4<u32>(ROW_V2, ROW_F2, ROW_L2, ROW_T2), vec4<u32>(SUM, SUM, SUM, SUM), !stop);
     if t == 0u && !stop {
-        let alpha = scalars[SCALAR_FIRE_ALPHA];
+        let alpha = scalars[sc(SCALAR_FIRE_ALPHA)];
         var mix_v = 0.0lf;
         if red2[0] > 0.0lf {
             mix_v = alpha * sqrt(red[0] / red2[0]);
@@ -138,22 +148,24 @@ fn fire_mix(@builtin(local_invocation_id) lid: vec3<u32>) {
         if red4[0] > 0.0lf {
             mix_l = alpha * sqrt(red3[0] / red4[0]);
         }
-        scalars[SCALAR_MIX_V] = mix_v;
-        scalars[SCALAR_MIX_L] = mix_l;
+        scalars[sc(SCALAR_MIX_V)] = mix_v;
+        scalars[sc(SCALAR_MIX_L)] = mix_l;
     }
 }
 
 @compute @workgroup_size(WG)
 fn fire_move(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= p.n || fire_done() {
+    clear_indirect_by(gid);
+    enter(gid.y);
+    if gid.x >= p.n || fire_done() {
         return;
     }
-    let dt = scalars[SCALAR_FIRE_DT];
-    let alpha = scalars[SCALAR_FIRE_ALPHA];
-    let u = v3(ROD_STRIDE * i + 6u) * (1.0lf - alpha) + force_of(i) * scalars[SCALAR_MIX_V];
+    let i = rod_index(gid.x);
+    let dt = scalars[sc(SCALAR_FIRE_DT)];
+    let alpha = scalars[sc(SCALAR_FIRE_ALPHA)];
+    let u = v3(ROD_STRIDE * i + 6u) * (1.0lf - alpha) + force_of(i) * scalars[sc(SCALAR_MIX_V)];
     set_rod(ROD_STRIDE * i + 6u, u);
-    set_rod(ROD_STRIDE * i + 9u, v3(ROD_STRIDE * i + 9u) * (1.0lf - alpha) + torque_of(i) * scalars[SCALAR_MIX_L]);
+    set_rod(ROD_STRIDE * i + 9u, v3(ROD_STRIDE * i + 9u) * (1.0lf - alpha) + torque_of(i) * scalars[sc(SCALAR_MIX_L)]);
     move_by(i, u * dt, 0.0lf);
-    rotate_axis(i, dt);
+    rotate_axis(i, dt, ROD_VELOCITY + 3u);
 }

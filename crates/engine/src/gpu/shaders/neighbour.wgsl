@@ -5,37 +5,41 @@
 // in cells at least `p.cutoff` wide (hashed into `p.buckets` buckets in a dilute box), and the rods whose
 // pieces come within the cut-off are checked on the exact backbone distance. O(N) at any aspect ratio.
 //
-// The cell list: cell_atomics = [count (buckets) | cursor (buckets)];
+// The cell list, one region per system: cell_atomics = [count (buckets) | cursor (buckets), from half the
+// region];
 // cells = [start (buckets + 1) | block sums of the scan (scan_blocks) | members (sub_total, rod ids, by
 // bucket) | each piece's bucket (n sub_max)]; subs = [piece centres (3 n sub_max) | the centres of the
-// members (3 sub_total)].
+// members (3 sub_total)]. The regions are sized for the smallest skin the system uses (a minimisation's
+// is wider, so its grid is coarser and fits).
 
 // Rebuild when 2 max_i (|drift_i| + h_i |n_i - n_i(build)|) + |gamma - gamma(build)| (reach + skin) >= skin,
-// by writing the indirect arguments of the build. The same pass over the rods runs the per-step checks:
-// the CPU's motion check, and the first particle with a non-finite state.
+// by raising the indirect arguments of the build (one workgroup per system; the build runs when any
+// system asked, each system's kernels only when it did). The same pass over the rods runs the per-step
+// checks: the CPU's motion check, and the first particle with a non-finite state.
 @compute @workgroup_size(REDUCE_WG)
-fn schedule_rebuild(@builtin(local_invocation_id) lid: vec3<u32>) {
+fn schedule_rebuild(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = lid.x;
+    enter(wid.y);
     let stop = halted();
     var moved = 0.0lf;
     var motion = 0.0lf;
-    if !stop {
-        for (var i = t; i < p.n; i += REDUCE_WG) {
-            let b = ROD_STRIDE * i;
-            let m = norm(v3(b + 12u)) + props[5u * i] * norm(v3(b + 3u) - v3(b + 15u));
-            moved = max(moved, m);
-            // the motion check of the CPU backend (cpu::MAX_STEP_MOTION), at every dynamics step
-            let step_motion = max(norm(v3(b + 6u)) * p.dt / (0.5lf * props[5u * i + 1u]), norm(angular_velocity(i)) * p.dt);
-            if p.dt > 0.0lf && !(step_motion <= MAX_STEP_MOTION) {
-                atomicMin(&status[STATUS_MOTION_PARTICLE], i);
-                motion = max(motion, select(step_motion, 1e300lf, step_motion != step_motion));
-            }
-            let x = v3(b);
-            let u = v3(b + 6u);
-            let l = v3(b + 9u);
-            if !(is_finite(x.x) && is_finite(x.y) && is_finite(x.z) && is_finite(u.x) && is_finite(u.y) && is_finite(u.z) && is_finite(l.x) && is_finite(l.y) && is_finite(l.z)) {
-                atomicMin(&status[STATUS_NONFINITE_PARTICLE], i);
-            }
+    let vel = velocity_at();
+    for (var l = t; l < select(p.n, 0u, stop); l += REDUCE_WG) {
+        let i = rod_index(l);
+        let b = ROD_STRIDE * i;
+        let m = norm(v3(b + 12u)) + props[5u * i] * norm(v3(b + 3u) - v3(b + 15u));
+        moved = max(moved, m);
+        // the motion check of the CPU backend (cpu::MAX_STEP_MOTION), at every dynamics step
+        let step_motion = max(norm(v3(b + vel)) * p.dt / (0.5lf * props[5u * i + 1u]), norm(angular_velocity_from(i, vel + 3u)) * p.dt);
+        if p.dt > 0.0lf && !(step_motion <= MAX_STEP_MOTION) {
+            atomicMin(&status[st(STATUS_MOTION_PARTICLE)], l);
+            motion = max(motion, select(step_motion, 1e300lf, step_motion != step_motion));
+        }
+        let x = v3(b);
+        let u = v3(b + vel);
+        let w = v3(b + vel + 3u);
+        if !(is_finite(x.x) && is_finite(x.y) && is_finite(x.z) && is_finite(u.x) && is_finite(u.y) && is_finite(u.z) && is_finite(w.x) && is_finite(w.y) && is_finite(w.z)) {
+            atomicMin(&status[st(STATUS_NONFINITE_PARTICLE)], l);
         }
     }
     red[t] = moved;
@@ -45,27 +49,31 @@ fn schedule_rebuild(@builtin(local_invocation_id) lid: vec3<u32>) {
     workgroupBarrier();
     tree(t, vec4<u32>(MAX, MAX, MAX, MAX));
     if t == 0u && red3[0] > 0.0lf {
-        scalars[SCALAR_MOTION] = red3[0];
-        atomicStore(&status[STATUS_UNSTABLE_STEP], p.step + 1u);
+        scalars[sc(SCALAR_MOTION)] = red3[0];
+        atomicStore(&status[st(STATUS_UNSTABLE_STEP)], p.step + 1u);
     }
     if t == 0u {
-        let strained = abs(p.strain - scalars[SCALAR_STRAIN_AT_BUILD]) * (p.reach + p.skin);
+        let strained = abs(p.strain - scalars[sc(SCALAR_STRAIN_AT_BUILD)]) * (p.reach + p.skin);
         let rebuild = !stop && (p.rebuild_always != 0u || 2.0lf * red[0] + strained >= p.skin);
-        // two sets of indirect arguments: per particle, and per block of the cell scan
         if rebuild {
-            indirect[0] = (p.n + WG - 1u) / WG;
-            indirect[3] = p.scan_blocks;
-            scalars[SCALAR_STRAIN_AT_BUILD] = p.strain;
-            atomicAdd(&status[STATUS_BUILDS], 1u);
-        } else {
-            indirect[0] = 0u;
-            indirect[3] = 0u;
+            atomicMax(&indirect[0], (p.n + WG - 1u) / WG);
+            atomicMax(&indirect[3], p.scan_blocks);
+            scalars[sc(SCALAR_STRAIN_AT_BUILD)] = p.strain;
+            atomicAdd(&status[st(STATUS_BUILDS)], 1u);
         }
-        indirect[1] = 1u;
-        indirect[2] = 1u;
-        indirect[4] = 1u;
-        indirect[5] = 1u;
+        atomicStore(&status[st(STATUS_REBUILDING)], select(0u, 1u, rebuild));
     }
+}
+
+// Clear the indirect arguments before a schedule that follows no kernel of the step (a rebuild on its own).
+@compute @workgroup_size(1)
+fn clear_indirect(@builtin(global_invocation_id) gid: vec3<u32>) {
+    clear_indirect_by(gid);
+}
+
+// Whether this system is rebuilding its list in this step.
+fn rebuilding() -> bool {
+    return p.live != 0u && atomicLoad(&status[st(STATUS_REBUILDING)]) != 0u;
 }
 
 fn cell_coordinate(x: f64, width: f64, cells: u32) -> u32 {
@@ -85,17 +93,49 @@ fn bucket_of(cell: u32) -> u32 {
     return (cell * 2654435769u) >> (32u - p.hash_bits);
 }
 
+// This system's regions of the cell list: bucket counts (cursors follow them), starts (the scan's block
+// sums, the members and the pieces' buckets follow), and the pieces' centres (the members' follow).
+fn counts_at() -> u32 {
+    return sys * p.atomics_stride;
+}
+
+// (at half the region, whatever this call's grid: the counts of a finer grid must not meet the cursors a
+// coarser one left)
+fn cursors_at() -> u32 {
+    return counts_at() + p.atomics_stride / 2u;
+}
+
+fn starts_at() -> u32 {
+    return sys * p.cells_stride;
+}
+
+fn blocks_at() -> u32 {
+    return starts_at() + p.buckets + 1u;
+}
+
 fn members_at() -> u32 {
-    return p.buckets + 1u + p.scan_blocks;
+    return blocks_at() + p.scan_blocks;
 }
 
-// Where piece k of rod i keeps its bucket (in `cells`) and its centre (in `subs`, times 3).
-fn piece_slot(i: u32, k: u32) -> u32 {
-    return i * p.sub_max + k;
+fn piece_buckets_at() -> u32 {
+    return members_at() + p.sub_total;
 }
 
-fn piece_centre(i: u32, k: u32) -> vec3<f64> {
-    let s = 3u * piece_slot(i, k);
+fn centres_at() -> u32 {
+    return sys * p.subs_stride;
+}
+
+fn binned_at() -> u32 {
+    return centres_at() + 3u * p.n * p.sub_max;
+}
+
+// Where piece k of local rod l keeps its bucket and its centre (times 3), from the regions' starts.
+fn piece_slot(l: u32, k: u32) -> u32 {
+    return l * p.sub_max + k;
+}
+
+fn piece_centre(l: u32, k: u32) -> vec3<f64> {
+    let s = centres_at() + 3u * piece_slot(l, k);
     return vec3<f64>(subs[s], subs[s + 1u], subs[s + 2u]);
 }
 
@@ -107,10 +147,12 @@ fn pieces(i: u32) -> u32 {
 // Bin the centre of every piece: its bucket and centre are kept for the fill and the search.
 @compute @workgroup_size(WG)
 fn bin_count(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= p.n {
+    enter(gid.y);
+    if gid.x >= p.n || !rebuilding() {
         return;
     }
+    let l = gid.x;
+    let i = rod_index(l);
     let m = pieces(i);
     let h = props[5u * i];
     let x = v3(ROD_STRIDE * i);
@@ -119,12 +161,13 @@ fn bin_count(@builtin(global_invocation_id) gid: vec3<u32>) {
         let w = wrapped(x + axis * (h * (2.0lf * (f64(k) + 0.5lf) / f64(m) - 1.0lf))).position;
         let cell = cell_coordinate(w.x, p.cwx, p.ncx) + p.ncx * (cell_coordinate(w.y, p.cwy, p.ncy) + p.ncy * cell_coordinate(w.z, p.cwz, p.ncz));
         let b = bucket_of(cell);
-        let s = piece_slot(i, k);
-        cells[members_at() + p.sub_total + s] = b;
-        subs[3u * s] = w.x;
-        subs[3u * s + 1u] = w.y;
-        subs[3u * s + 2u] = w.z;
-        atomicAdd(&cell_atomics[b], 1u);
+        let s = piece_slot(l, k);
+        cells[piece_buckets_at() + s] = b;
+        let c = centres_at() + 3u * s;
+        subs[c] = w.x;
+        subs[c + 1u] = w.y;
+        subs[c + 2u] = w.z;
+        atomicAdd(&cell_atomics[counts_at() + b], 1u);
     }
 }
 
@@ -144,18 +187,21 @@ var<workgroup> block: array<u32, REDUCE_WG>;
 @compute @workgroup_size(REDUCE_WG)
 fn bin_scan_blocks(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = lid.x;
+    enter(wid.y);
+    // (no early return: every thread reaches the barriers)
+    let live = rebuilding() && wid.x < p.scan_blocks;
     let first = wid.x * SCAN_BLOCK + SCAN_PER_THREAD * t;
     var sum = 0u;
     for (var q = 0u; q < SCAN_PER_THREAD; q++) {
-        if first + q < p.buckets {
-            sum += atomicLoad(&cell_atomics[first + q]);
+        if live && first + q < p.buckets {
+            sum += atomicLoad(&cell_atomics[counts_at() + first + q]);
         }
     }
     block[t] = sum;
     workgroupBarrier();
     block_tree(t);
-    if t == 0u {
-        cells[p.buckets + 1u + wid.x] = block[0];
+    if t == 0u && live {
+        cells[blocks_at() + wid.x] = block[0];
     }
 }
 
@@ -164,9 +210,11 @@ fn bin_scan_blocks(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgr
 @compute @workgroup_size(REDUCE_WG)
 fn bin_scan_apply(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = lid.x;
+    enter(wid.y);
+    let live = rebuilding() && wid.x < p.scan_blocks;
     var before = 0u;
-    for (var v = t; v < wid.x; v += REDUCE_WG) {
-        before += cells[p.buckets + 1u + v];
+    for (var v = t; v < select(0u, wid.x, live); v += REDUCE_WG) {
+        before += cells[blocks_at() + v];
     }
     block[t] = before;
     workgroupBarrier();
@@ -178,8 +226,8 @@ fn bin_scan_apply(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgro
     var sum = 0u;
     for (var q = 0u; q < SCAN_PER_THREAD; q++) {
         counts[q] = 0u;
-        if first + q < p.buckets {
-            counts[q] = atomicLoad(&cell_atomics[first + q]);
+        if live && first + q < p.buckets {
+            counts[q] = atomicLoad(&cell_atomics[counts_at() + first + q]);
         }
         sum += counts[q];
     }
@@ -198,13 +246,13 @@ fn bin_scan_apply(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgro
     var start = offset + block[t] - sum;
     for (var q = 0u; q < SCAN_PER_THREAD; q++) {
         let c = first + q;
-        if c < p.buckets {
-            cells[c] = start;
-            atomicStore(&cell_atomics[p.buckets + c], start);
-            atomicStore(&cell_atomics[c], 0u);
+        if live && c < p.buckets {
+            cells[starts_at() + c] = start;
+            atomicStore(&cell_atomics[cursors_at() + c], start);
+            atomicStore(&cell_atomics[counts_at() + c], 0u);
             start += counts[q];
             if c + 1u == p.buckets {
-                cells[p.buckets] = start;
+                cells[starts_at() + p.buckets] = start;
             }
         }
     }
@@ -212,19 +260,22 @@ fn bin_scan_apply(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgro
 
 @compute @workgroup_size(WG)
 fn bin_fill(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= p.n {
+    enter(gid.y);
+    if gid.x >= p.n || !rebuilding() {
         return;
     }
+    let l = gid.x;
+    let i = rod_index(l);
     let m = pieces(i);
-    let binned = 3u * p.n * p.sub_max;
     for (var k = 0u; k < m; k++) {
-        let s = piece_slot(i, k);
-        let at = atomicAdd(&cell_atomics[p.buckets + cells[members_at() + p.sub_total + s]], 1u);
+        let s = piece_slot(l, k);
+        let at = atomicAdd(&cell_atomics[cursors_at() + cells[piece_buckets_at() + s]], 1u);
         cells[members_at() + at] = i;
-        subs[binned + 3u * at] = subs[3u * s];
-        subs[binned + 3u * at + 1u] = subs[3u * s + 1u];
-        subs[binned + 3u * at + 2u] = subs[3u * s + 2u];
+        let src = centres_at() + 3u * s;
+        let dst = binned_at() + 3u * at;
+        subs[dst] = subs[src];
+        subs[dst + 1u] = subs[src + 1u];
+        subs[dst + 2u] = subs[src + 2u];
     }
 }
 
@@ -247,13 +298,16 @@ const SEEN: u32 = 64u;
 // carried over by partner id.
 @compute @workgroup_size(WG)
 fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= p.n {
+    enter(gid.y);
+    if gid.x >= p.n || !rebuilding() {
         return;
     }
+    let l = gid.x;
+    let i = rod_index(l);
     let base = i * p.row_capacity;
+    let starts = starts_at();
     let members = members_at();
-    let binned = 3u * p.n * p.sub_max;
+    let binned = binned_at();
     let rc2 = p.cutoff * p.cutoff;
     var seen: array<u32, SEEN>;
     var n_seen = 0u;
@@ -262,7 +316,7 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
     let sz = select(0, 1, p.ncz >= 3u);
     let m = pieces(i);
     for (var k = 0u; k < m; k++) {
-        let w = piece_centre(i, k);
+        let w = piece_centre(l, k);
         let cy = i32(cell_coordinate(w.y, p.cwy, p.ncy));
         let cz = i32(cell_coordinate(w.z, p.cwz, p.ncz));
         for (var dz = -sz; dz <= sz; dz++) {
@@ -287,7 +341,7 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
                 }
                 for (var x = lo; x <= hi; x++) {
                     let b = bucket_of(wrap_cell(x, p.ncx) + p.ncx * (y + p.ncy * z));
-                    for (var at = cells[b]; at < cells[b + 1u]; at++) {
+                    for (var at = cells[starts + b]; at < cells[starts + b + 1u]; at++) {
                         let j = cells[members + at];
                         if j == i {
                             continue;
@@ -365,15 +419,21 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     new_count[i] = found;
-    atomicMax(&status[STATUS_MAX_ROW], found);
+    atomicMax(&status[st(STATUS_MAX_ROW)], found);
+    if found > p.row_capacity {
+        // the row did not fit: the system stops here, and the host resumes this step with more room
+        atomicMax(&status[st(STATUS_OVERFLOW_STEP)], p.step + 1u);
+    }
 }
 
+// The new rows become current, and the drift and axes are measured from here (not after an overflow).
 @compute @workgroup_size(WG)
 fn commit(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= p.n {
+    enter(gid.y);
+    if gid.x >= p.n || !rebuilding() || atomicLoad(&status[st(STATUS_OVERFLOW_STEP)]) != 0u {
         return;
     }
+    let i = rod_index(gid.x);
     let c = new_count[i];
     count[i] = c;
     let base = i * p.row_capacity;
