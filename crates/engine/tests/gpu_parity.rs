@@ -314,6 +314,7 @@ fn every_observable_of_a_sample_is_the_cpus() {
         for (name, x, y) in [
             ("contact number", a.contact_number, b.contact_number),
             ("end-contact fraction", a.end_contact_fraction, b.end_contact_fraction),
+            ("rods in end contacts", a.end_contact_rod_fraction, b.end_contact_rod_fraction),
             ("spring mean square", a.spring_mean_square, b.spring_mean_square),
             ("overlap mean square", a.overlap_mean_square, b.overlap_mean_square),
             ("reference overlap change", a.reference_overlap_change_mean_square, b.reference_overlap_change_mean_square),

@@ -9,7 +9,7 @@ use super::layout::{fire_stop, scalar, status};
 use super::{Params, Systems};
 use crate::contact::ContactParameters;
 use crate::error::EngineError;
-use crate::fire::{FireOptions, FireReport, FireStop};
+use crate::fire::{FireOptions, FireProgress, FireReport, FireStop};
 use crate::time_step::stability_limit;
 
 /// The uniform blocks of a minimisation: its first build (forced), its iterations, its last build and
@@ -19,7 +19,9 @@ const ITERATE: usize = 1;
 const LAST: usize = 2;
 
 impl Systems {
-    pub(super) fn minimise(&mut self, k: usize, o: &FireOptions) -> Result<FireReport, EngineError> {
+    /// FIRE on system `k`; `progress` is called at the end of the first chunk past each multiple of
+    /// `o.progress_every`.
+    pub(super) fn minimise(&mut self, k: usize, o: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> Result<FireReport, EngineError> {
         let dt_unit = stability_limit(&ContactParameters::elastic(), &self.shapes);
         let trace_entries = o.max_iterations.checked_div(o.trace_every).map_or(0, |m| (m + 2) as usize);
         if trace_entries > self.buffers.sizes.trace {
@@ -80,6 +82,7 @@ impl Systems {
         };
         let mut first = true;
         let mut chunk = self.options.fire_iterations_per_submit.max(1) / 4 + 1;
+        let mut next_progress = 0u64;
         let words = loop {
             encode(self, chunk, first);
             first = false;
@@ -99,6 +102,19 @@ impl Systems {
             }
             if words[k][status::FIRE_DONE] != 0 {
                 break words;
+            }
+            let iteration = words[k][status::FIRE_ITERATION] as u64;
+            if o.progress_every > 0 && iteration >= next_progress {
+                // the residuals of the last convergence check, one iteration behind the state
+                let scalars: Vec<f64> = self.buffers.read(&self.gpu, "scalars", k, 0, scalar::LEN);
+                progress(&FireProgress {
+                    iteration,
+                    max_force: scalars[scalar::MAX_FORCE],
+                    max_torque_over_half_length: scalars[scalar::MAX_TORQUE],
+                    force_tolerance: o.force_tolerance,
+                    energy: scalars[scalar::ENERGY],
+                });
+                next_progress = (iteration / o.progress_every + 1) * o.progress_every;
             }
             chunk = (chunk * 2).min(self.options.fire_iterations_per_submit.max(1));
         };

@@ -60,7 +60,7 @@ use crate::contact::ContactParameters;
 use crate::cpu::CpuOptions;
 use crate::drive::Drive;
 use crate::error::{EngineError, LikelyCause};
-use crate::fire::{FireOptions, FireReport};
+use crate::fire::{FireOptions, FireProgress, FireReport};
 use crate::observables::Observables;
 use crate::particle::Shape;
 use crate::state::{Configuration, SystemState, TimeStepChoice};
@@ -511,8 +511,8 @@ impl Backend for GpuBackend {
         self.with(|s, k| s.apply_affine_strain(k, d_gamma)).expect("an affine step on the device")
     }
 
-    fn minimise(&mut self, options: &FireOptions) -> FireReport {
-        self.with(|s, k| s.minimise(k, options)).unwrap_or_else(|e| FireReport { stop_reason: Some(format!("{e}")), ..Default::default() })
+    fn minimise_with_progress(&mut self, options: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
+        self.with(|s, k| s.minimise(k, options, progress)).unwrap_or_else(|e| FireReport { stop_reason: Some(format!("{e}")), ..Default::default() })
     }
 
     fn observe(&self) -> Observables {

@@ -92,6 +92,7 @@ impl Systems {
             contacts,
             contact_number: 2.0 * contacts as Real / n.max(1) as Real,
             end_contact_fraction: o(obs::ENDS) / nc,
+            end_contact_rod_fraction: o(obs::END_RODS) / n.max(1) as Real,
             sliding_contacts: count(obs::SLIDING),
             spring_mean_square: o(obs::SPRING2) / nc,
             overlap_mean_square: o(obs::OVERLAP2) / nc,
