@@ -169,7 +169,12 @@ fn the_device_build_lists_the_cpus_rows_at_any_aspect_ratio() {
             gpu.rebuild_neighbour_list().unwrap();
             let rows = gpu.device_neighbour_rows();
             let segments: Vec<Segment> = (0..n)
-                .map(|i| Segment { centre: c.positions[i], axis: c.axes[i], half_length: 0.5 * c.shapes[i].length, diameter: c.shapes[i].diameter })
+                .map(|i| Segment {
+                    centre: c.positions[i],
+                    axis: c.axes[i],
+                    half_length: 0.5 * c.shapes[i].length,
+                    diameter: c.shapes[i].diameter,
+                })
                 .collect();
             let mut list = NeighbourList::default();
             list.build(&c.bx, &segments, SKIN);
@@ -276,7 +281,11 @@ fn every_observable_of_a_sample_is_the_cpus() {
     samples.push((cpu.observe(), gpu.observe()));
     for (what, (a, b)) in ["sheared run", "affine step"].iter().zip(&samples) {
         assert!(a.contacts > 100 && a.sliding_contacts > 0 && a.reference_contacts_remaining > 0, "{what}: a dense sliding packing: {a:?}");
-        assert_eq!((a.step, a.contacts, a.sliding_contacts, a.reference_contacts_remaining), (b.step, b.contacts, b.sliding_contacts, b.reference_contacts_remaining), "{what}");
+        assert_eq!(
+            (a.step, a.contacts, a.sliding_contacts, a.reference_contacts_remaining),
+            (b.step, b.contacts, b.sliding_contacts, b.reference_contacts_remaining),
+            "{what}"
+        );
         assert_eq!((a.time, a.strain, a.strain_rate), (b.time, b.strain, b.strain_rate), "{what}");
         let stress = a.contact_stress.iter().flatten().fold(0.0 as Real, |m, x| m.max(x.abs()));
         let kinetic = a.kinetic_stress.iter().flatten().fold(0.0 as Real, |m, x| m.max(x.abs()));
@@ -395,4 +404,3 @@ fn main() {
         cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, the_device_build_lists_the_cpus_rows_at_any_aspect_ratio, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device, every_observable_of_a_sample_is_the_cpus, a_batch_advances_each_system_as_it_runs_alone),
     );
 }
-

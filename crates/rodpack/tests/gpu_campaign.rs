@@ -8,6 +8,12 @@ use std::process::{Command, Output};
 
 const EXE: &str = env!("CARGO_BIN_EXE_rodpack");
 
+/// The binary under test: `RODPACK_BIN` where set (scripts/gpu-check runs this test binary on a machine
+/// where the build's path does not exist), else the one cargo built beside it.
+fn exe() -> String {
+    std::env::var("RODPACK_BIN").unwrap_or_else(|_| EXE.into())
+}
+
 const CAMPAIGN: &str = "name: gpu
 store: store
 packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
@@ -18,7 +24,7 @@ protocols:
 ";
 
 fn rodpack(args: &[&str]) -> Output {
-    Command::new(EXE).args(args).env("RUST_LOG", "warn").output().unwrap()
+    Command::new(exe()).args(args).env("RUST_LOG", "warn").output().unwrap()
 }
 
 fn ok(out: Output) -> String {

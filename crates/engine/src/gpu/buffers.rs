@@ -216,7 +216,8 @@ fn bind_groups(
     for (k, b) in storage.iter().enumerate() {
         entries.push(wgpu::BindGroupEntry { binding: k as u32 + 1, resource: b.as_entire_binding() });
     }
-    let group0 = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("rodpack"), layout: &layouts.group0, entries: &entries });
+    let group0 =
+        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("rodpack"), layout: &layouts.group0, entries: &entries });
     let group1 = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("indirect"),
         layout: &layouts.group1,

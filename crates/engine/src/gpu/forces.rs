@@ -53,8 +53,14 @@ impl Systems {
         loop {
             let refresh = self.refresh_params(k)?;
             let bx = LeesEdwardsBox { lengths: self.lengths, strain: self.hosts[k].strain };
-            let params =
-                Params { dg: d_gamma, offset: bx.lees_edwards_offset(), mode: totals_mode::AFFINE, resume, rebuild_always: resume | refresh.rebuild_always, ..refresh };
+            let params = Params {
+                dg: d_gamma,
+                offset: bx.lees_edwards_offset(),
+                mode: totals_mode::AFFINE,
+                resume,
+                rebuild_always: resume | refresh.rebuild_always,
+                ..refresh
+            };
             self.write_params(&self.blocks_for(&[(k, params)]));
             self.reset_status(k);
             self.submit(|pass, e| {

@@ -145,11 +145,16 @@ pub fn layouts(gpu: &GpuDevice) -> Layouts {
 
 impl Pipelines {
     pub fn new(gpu: &GpuDevice, layouts: &Layouts) -> Self {
-        let module = gpu
-            .device
-            .create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("rodpack kernels"), source: wgpu::ShaderSource::Wgsl(source().into()) });
+        let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("rodpack kernels"),
+            source: wgpu::ShaderSource::Wgsl(source().into()),
+        });
         let pipeline_layout = |label, groups: &[Option<&wgpu::BindGroupLayout>]| {
-            gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(label), bind_group_layouts: groups, immediate_size: 0 })
+            gpu.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(label),
+                bind_group_layouts: groups,
+                immediate_size: 0,
+            })
         };
         let one = pipeline_layout("rodpack", &[Some(&layouts.group0)]);
         let two = pipeline_layout("rodpack with indirect arguments", &[Some(&layouts.group0), Some(&layouts.group1)]);

@@ -21,7 +21,12 @@ const LAST: usize = 2;
 impl Systems {
     /// FIRE on system `k`; `progress` is called at the end of the first chunk past each multiple of
     /// `o.progress_every`.
-    pub(super) fn minimise(&mut self, k: usize, o: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> Result<FireReport, EngineError> {
+    pub(super) fn minimise(
+        &mut self,
+        k: usize,
+        o: &FireOptions,
+        progress: &mut dyn FnMut(&FireProgress),
+    ) -> Result<FireReport, EngineError> {
         let dt_unit = stability_limit(&ContactParameters::elastic(), &self.shapes);
         let trace_entries = o.max_iterations.checked_div(o.trace_every).map_or(0, |m| (m + 2) as usize);
         if trace_entries > self.buffers.sizes.trace {

@@ -158,11 +158,14 @@ impl Systems {
             table_grows: 0,
             options,
         };
-        let props: Vec<f64> = systems.shapes.iter().flat_map(|s| {
-            let inertia = s.inertia();
-            [0.5 * s.length, s.diameter, s.mass, inertia.parallel, inertia.perpendicular]
-        })
-        .collect();
+        let props: Vec<f64> = systems
+            .shapes
+            .iter()
+            .flat_map(|s| {
+                let inertia = s.inertia();
+                [0.5 * s.length, s.diameter, s.mass, inertia.parallel, inertia.perpendicular]
+            })
+            .collect();
         for (k, s) in states.iter().enumerate() {
             systems.buffers.write(&systems.gpu, "props", k, 0, &props);
             systems.hosts.push(SystemHost {
@@ -456,7 +459,12 @@ impl GpuBackend {
 impl Backend for GpuBackend {
     fn info(&self) -> BackendInfo {
         let a = self.adapter();
-        BackendInfo { name: "gpu".into(), device: format!("{} ({} {})", a.name, a.backend, a.device_type), precision: "f64".into(), threads: 1 }
+        BackendInfo {
+            name: "gpu".into(),
+            device: format!("{} ({} {})", a.name, a.backend, a.device_type),
+            precision: "f64".into(),
+            threads: 1,
+        }
     }
 
     fn particle_count(&self) -> usize {
@@ -512,7 +520,8 @@ impl Backend for GpuBackend {
     }
 
     fn minimise_with_progress(&mut self, options: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
-        self.with(|s, k| s.minimise(k, options, progress)).unwrap_or_else(|e| FireReport { stop_reason: Some(format!("{e}")), ..Default::default() })
+        self.with(|s, k| s.minimise(k, options, progress))
+            .unwrap_or_else(|e| FireReport { stop_reason: Some(format!("{e}")), ..Default::default() })
     }
 
     fn observe(&self) -> Observables {

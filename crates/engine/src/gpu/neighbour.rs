@@ -65,7 +65,8 @@ impl Encoder<'_> {
     pub fn rebuild(&self, pass: &mut wgpu::ComputePass<'_>) {
         self.per_system(pass, &self.p.schedule_rebuild);
         let p = self.p;
-        let stages = [(&p.bin_count, 0), (&p.bin_scan_blocks, 12), (&p.bin_scan_apply, 12), (&p.bin_fill, 0), (&p.build, 0), (&p.commit, 0)];
+        let stages =
+            [(&p.bin_count, 0), (&p.bin_scan_blocks, 12), (&p.bin_scan_apply, 12), (&p.bin_fill, 0), (&p.build, 0), (&p.commit, 0)];
         for (pipeline, offset) in stages {
             pass.set_pipeline(pipeline);
             pass.dispatch_workgroups_indirect(&self.b.indirect, offset);

@@ -30,7 +30,10 @@ impl Systems {
         let n = self.n();
         for e in &state.contacts {
             if e.i as usize >= n || e.j as usize >= n || e.i >= e.j {
-                return Err(EngineError::StateMismatch(format!("contact ({}, {}) is not a pair of this system in canonical order", e.i, e.j)));
+                return Err(EngineError::StateMismatch(format!(
+                    "contact ({}, {}) is not a pair of this system in canonical order",
+                    e.i, e.j
+                )));
             }
         }
         let y_images: Vec<i32> = state
@@ -63,7 +66,10 @@ impl Systems {
         for i in 0..n {
             let axis = unit_axis(c.axes[i]);
             let r = &mut rod[ROD_STRIDE * i..ROD_STRIDE * (i + 1)];
-            for (f, v) in [c.bx.wrap(c.positions[i]).position, axis, state.velocities[i], state.angular_momenta[i], Vec3::ZERO, axis].iter().enumerate() {
+            for (f, v) in [c.bx.wrap(c.positions[i]).position, axis, state.velocities[i], state.angular_momenta[i], Vec3::ZERO, axis]
+                .iter()
+                .enumerate()
+            {
                 r[3 * f..3 * f + 3].copy_from_slice(&[v.x, v.y, v.z]);
             }
         }
@@ -213,7 +219,13 @@ fn stage(contacts: &[ContactEntry]) -> Vec<f64> {
         let o = &mut out[STAGED_STRIDE * e..STAGED_STRIDE * (e + 1)];
         o[staged::I] = c.i as f64;
         o[staged::J] = c.j as f64;
-        for (f, v) in [(staged::SPRING, c.spring), (staged::FORCE, c.force), (staged::TANGENTIAL, c.tangential_force), (staged::TORQUE_I, c.torque_i), (staged::TORQUE_J, c.torque_j)] {
+        for (f, v) in [
+            (staged::SPRING, c.spring),
+            (staged::FORCE, c.force),
+            (staged::TANGENTIAL, c.tangential_force),
+            (staged::TORQUE_I, c.torque_i),
+            (staged::TORQUE_J, c.torque_j),
+        ] {
             o[f..f + 3].copy_from_slice(&[v.x, v.y, v.z]);
         }
         o[staged::REFERENCE] = if c.reference_overlap.is_nan() { -1.0 } else { c.reference_overlap };

@@ -143,7 +143,7 @@ fn device_builds(configuration: &Configuration, skin: f64, repeats: usize) -> Re
     // the first build compiles nothing (the pipelines are made with the backend) but touches the buffers
     b.rebuild_neighbour_list()?;
     let times = timed(repeats, || Ok(b.rebuild_neighbour_list()?))?;
-    let rows = b.device_neighbour_rows().expect("the device holds the state");
+    let rows = b.device_neighbour_rows();
     Ok((times, rows.iter().map(Vec::len).sum::<usize>() / 2))
 }
 

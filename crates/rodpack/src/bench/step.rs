@@ -34,6 +34,10 @@ pub struct StepArgs {
     /// FIRE iteration limit of the preparation.
     #[arg(long, default_value_t = 20000)]
     max_iterations: u64,
+    /// Systems per batch on the GPU backend (a mu sweep on the packing, advanced in lock step; 1: the
+    /// backend alone). The CPU backend runs 1 only.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    batch: Vec<usize>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
 }
@@ -49,6 +53,12 @@ struct StepCase {
 pub fn run(a: &StepArgs) -> Result<()> {
     if a.threads.is_empty() || a.threads.contains(&0) {
         bail!("--threads needs positive thread counts");
+    }
+    if a.batch.is_empty() || a.batch.contains(&0) {
+        bail!("--batch needs positive numbers of systems");
+    }
+    if a.batch.iter().any(|&k| k > 1) && !a.backend.contains(&BackendChoice::Gpu) {
+        bail!("--batch above 1 batches GPU systems: add gpu to --backend");
     }
     // the engine's default, in every benchmark
     let skin = DEFAULT_SKIN;
@@ -117,8 +127,8 @@ pub fn run(a: &StepArgs) -> Result<()> {
         let state = prep.export_state();
         drop(prep);
         println!(
-            "  {:>7} {:>7} {:>12} {:>16} {:>15} {:>13} {:>13} {:>14}",
-            "backend", "threads", "seconds", "particle-steps/s", "builds(timed)", "contacts/rod", "shear_stress", "host us/step"
+            "  {:>7} {:>7} {:>5} {:>12} {:>16} {:>15} {:>13} {:>13} {:>14}",
+            "backend", "threads", "batch", "seconds", "particle-steps/s", "builds(timed)", "contacts/rod", "shear_stress", "host us/step"
         );
         let mut first_fingerprint: Option<String> = None;
         let mut identical = true;
@@ -151,7 +161,8 @@ pub fn run(a: &StepArgs) -> Result<()> {
                 .map(|h| format!("{:.1}", (h - host_before.unwrap_or(0.0)) / a.steps as f64 * 1e6))
                 .unwrap_or_else(|| "-".into());
             println!(
-                "  {kind:>7} {threads:>7} {seconds:>12.3} {rate_ps:>16.4e} {builds:>15} {:>13.3} {:>13.5e} {host:>14} {:>10}",
+                "  {kind:>7} {threads:>7} {:>5} {seconds:>12.3} {rate_ps:>16.4e} {builds:>15} {:>13.3} {:>13.5e} {host:>14} {:>10}",
+                1,
                 obs.contact_number,
                 obs.shear_stress,
                 fmt_other_load(&load)
@@ -166,6 +177,30 @@ pub fn run(a: &StepArgs) -> Result<()> {
                 ),
             }
             if kind == BackendChoice::Gpu {
+                #[cfg(feature = "gpu")]
+                for &k in a.batch.iter().filter(|&&k| k > 1) {
+                    let options = CpuOptions { threads, skin, ..Default::default() };
+                    let row = batched::run(&state, options, k, law, rate, a.warmup, a.steps)?;
+                    let rate_ps = (k * case.n) as f64 * a.steps as f64 / row.seconds;
+                    println!(
+                        "  {kind:>7} {threads:>7} {k:>5} {:>12.3} {rate_ps:>16.4e} {:>15} {:>13.3} {:>13.5e} {:>14.1} {:>10}",
+                        row.seconds,
+                        row.builds,
+                        row.first.contact_number,
+                        row.first.shear_stress,
+                        row.host_seconds / a.steps as f64 * 1e6,
+                        fmt_other_load(&row.load)
+                    );
+                    let (r0, _) = reference.expect("the first row");
+                    println!(
+                        "  {:>7} speed {:.2}x the first row, {:.1} MiB of buffers; system 0 (mu = {}) bit-identical to the gpu row alone: {}",
+                        "",
+                        rate_ps / r0,
+                        row.device_bytes as f64 / (1u64 << 20) as f64,
+                        law.mu,
+                        if batched::same(&row.first, &obs) { "yes" } else { "NO" }
+                    );
+                }
                 continue;
             }
             // Bit-level fingerprint of the end state: the engine promises thread-count independence.
@@ -182,4 +217,59 @@ pub fn run(a: &StepArgs) -> Result<()> {
         println!("  (other_load: cores kept busy by other processes during the timed steps; 0.00: the machine was quiet)");
     }
     Ok(())
+}
+
+/// The GPU rows of `--batch K`: `K` systems of the packing, system 0 under the benchmark's law and the
+/// others a sweep of `mu` about it, advanced in lock step by one set of dispatches.
+#[cfg(feature = "gpu")]
+mod batched {
+    use super::OtherLoad;
+    use anyhow::Result;
+    use rodpack_engine::gpu::{GpuBatch, GpuOptions};
+    use rodpack_engine::prelude::*;
+    use std::time::Instant;
+
+    pub struct Row {
+        pub seconds: f64,
+        pub builds: u64,
+        pub host_seconds: f64,
+        /// Bytes of the batch's buffers on the device.
+        pub device_bytes: u64,
+        /// System 0's sample at the end.
+        pub first: Observables,
+        pub load: Option<OtherLoad>,
+    }
+
+    pub fn run(
+        state: &SystemState,
+        numerics: CpuOptions,
+        k: usize,
+        law: ContactParameters,
+        rate: f64,
+        warmup: u64,
+        steps: u64,
+    ) -> Result<Row> {
+        let batch = GpuBatch::from_states(&vec![state.clone(); k], GpuOptions { numerics, ..Default::default() })?;
+        let mut systems: Vec<GpuBackend> = (0..k).map(|s| batch.system(s)).collect();
+        for (s, b) in systems.iter_mut().enumerate() {
+            b.set_law(ContactParameters { mu: law.mu * (1.0 + 0.1 * s as f64), ..law })?;
+            b.set_drive(Drive::Steady { rate });
+        }
+        let all = |n: u64| (0..k).map(|s| (s, n)).collect::<Vec<_>>();
+        batch.advance_each(&all(warmup)).into_iter().collect::<Result<Vec<()>, _>>()?;
+        let before = systems[0].counters().neighbour_builds;
+        let host_before = systems[0].host_seconds().unwrap_or(0.0);
+        let load = OtherLoad::start();
+        let t0 = Instant::now();
+        batch.advance_each(&all(steps)).into_iter().collect::<Result<Vec<()>, _>>()?;
+        let seconds = t0.elapsed().as_secs_f64();
+        let builds = systems[0].counters().neighbour_builds - before;
+        let host_seconds = systems[0].host_seconds().unwrap_or(0.0) - host_before;
+        Ok(Row { seconds, builds, host_seconds, device_bytes: batch.device_bytes(), first: systems[0].observe(), load })
+    }
+
+    /// Two samples alike to the bit.
+    pub fn same(a: &Observables, b: &Observables) -> bool {
+        format!("{a:?}") == format!("{b:?}")
+    }
 }
