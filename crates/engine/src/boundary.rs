@@ -52,23 +52,24 @@ impl LeesEdwardsBox {
     #[inline]
     pub fn minimum_image_with_offset(&self, d: &mut Vec3, offset: Real) {
         let l = self.lengths;
-        let k = (d.y / l.y).round();
+        let k = round_half_away(d.y / l.y);
         d.y -= k * l.y;
         d.x -= k * offset;
-        d.x -= (d.x / l.x).round() * l.x;
-        d.z -= (d.z / l.z).round() * l.z;
+        d.x -= round_half_away(d.x / l.x) * l.x;
+        d.z -= round_half_away(d.z / l.z) * l.z;
     }
 
     /// Bring a position into `[0, L)` in each direction; crossing a y face shifts x by `-+Delta`.
     #[inline]
     pub fn wrap(&self, p: Vec3) -> Wrapped {
         let l = self.lengths;
-        let ky = (p.y / l.y).floor();
+        let ky = floor_inside(p.y / l.y);
         let mut q = p;
         q.y -= ky * l.y;
-        q.x -= ky * self.lees_edwards_offset();
-        q.x -= (q.x / l.x).floor() * l.x;
-        q.z -= (q.z / l.z).floor() * l.z;
+        // ky = +-0 times any offset is the zero it is: the offset (a remainder) only where needed
+        q.x -= ky * if ky == 0.0 { 0.0 } else { self.lees_edwards_offset() };
+        q.x -= floor_inside(q.x / l.x) * l.x;
+        q.z -= floor_inside(q.z / l.z) * l.z;
         // floor can leave exactly L after rounding of a tiny negative number
         if q.x >= l.x {
             q.x -= l.x;
@@ -80,6 +81,28 @@ impl LeesEdwardsBox {
             q.z -= l.z;
         }
         Wrapped { position: q, y_images: ky as i64 }
+    }
+}
+
+/// `q.floor()`, bit for bit, without the library call in the common case `0 <= q < 1` (a rod that stays
+/// inside the box), where it is a zero with the sign of `q`.
+#[inline(always)]
+fn floor_inside(q: Real) -> Real {
+    if (0.0..1.0).contains(&q) {
+        (0.0 as Real).copysign(q)
+    } else {
+        q.floor()
+    }
+}
+
+/// `q.round()`, bit for bit, without the library call in the common case `|q| < 1/2` (a pair inside the
+/// box), where it is a zero with the sign of `q`: the minimum image is in the innermost loop.
+#[inline(always)]
+fn round_half_away(q: Real) -> Real {
+    if q.abs() < 0.5 {
+        (0.0 as Real).copysign(q)
+    } else {
+        q.round()
     }
 }
 
@@ -107,6 +130,17 @@ pub fn check_box(bx: &LeesEdwardsBox, shapes: &[Shape], skin: Real) -> Result<()
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fast_paths_of_round_and_floor_are_bit_identical_to_the_library() {
+        let tiny = Real::MIN_POSITIVE;
+        let half_below = 0.5 - Real::EPSILON / 4.0;
+        let one_below = 1.0 - Real::EPSILON / 2.0;
+        for q in [0.0, -0.0, tiny, -tiny, 0.3, -0.3, half_below, -half_below, 0.5, -0.5, one_below, 1.0, -1.0, 1.5, -2.5, 7.25, Real::NAN, Real::INFINITY, -Real::INFINITY] {
+            assert_eq!(round_half_away(q).to_bits(), q.round().to_bits(), "round {q}");
+            assert_eq!(floor_inside(q).to_bits(), q.floor().to_bits(), "floor {q}");
+        }
+    }
 
     #[test]
     fn minimum_image_without_strain_is_componentwise() {

@@ -19,7 +19,7 @@
 //! is its exact gradient (so energy is conserved and minimisers converge; docs/model-notes.md).
 
 use crate::boundary::LeesEdwardsBox;
-use crate::geometry::{closest_points_segment_segment, near_parallel_distance, DistanceGradient};
+use crate::geometry::{closest_parameters, finish_closest_points, near_parallel_distance, DistanceGradient};
 use crate::vec3::{Real, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -135,7 +135,7 @@ impl ContactLaw for UncappedSpring {
 }
 
 /// What a pair evaluation needs to know about one rod.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Body {
     pub position: Vec3,
     pub axis: Vec3,
@@ -199,7 +199,13 @@ pub fn contact_geometry(bx: &LeesEdwardsBox, offset: Real, i: &Body, j: &Body) -
     let mut d = i.position - j.position;
     bx.minimum_image_with_offset(&mut d, offset);
     let d_ij = 0.5 * (i.diameter + j.diameter);
-    let cp = closest_points_segment_segment(d, i.axis, i.half_length, j.axis, j.half_length);
+    let (s_i, s_j, r_ij) = closest_parameters(d, i.axis, i.half_length, j.axis, j.half_length);
+    let r2 = r_ij.norm2();
+    // clearly apart (the regularised distance is never shorter than the exact one): most listed pairs
+    if r2 > d_ij * d_ij * (1.0 + 1e-12) {
+        return None;
+    }
+    let cp = finish_closest_points(d, i.axis, i.half_length, j.axis, j.half_length, s_i, s_j, r_ij, r2);
     // the regularised distance exceeds the exact one by at most a quarter of REGULARISATION times the overlap
     let smooth = if cp.distance < d_ij { near_parallel_distance(d, i.axis, i.half_length, j.axis, j.half_length, d_ij) } else { None };
     let (distance, s_i, s_j, e, gradient, is_end) = match smooth {

@@ -47,7 +47,7 @@ mod state_io;
 
 use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
 use crate::boundary::{check_box, LeesEdwardsBox};
-use crate::contact::{CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential};
+use crate::contact::{Body, CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential};
 use crate::drive::Drive;
 use crate::error::{EngineError, LikelyCause};
 use crate::fire::{FireOptions, FireReport};
@@ -139,8 +139,8 @@ pub struct CpuBackend {
     rods: Vec<RodState>,
     force: Vec<Vec3>,
     torque: Vec<Vec3>,
-    /// Angular velocities for the pair pass (only filled for damped laws).
-    omega: Vec<Vec3>,
+    /// The rods as the pair pass reads them, packed (angular velocities only for damped laws).
+    bodies: Vec<Body>,
     bx: LeesEdwardsBox,
     law: ContactParameters,
     kind: LawKind,
@@ -210,7 +210,7 @@ impl CpuBackend {
             rods: Vec::new(),
             force: Vec::new(),
             torque: Vec::new(),
-            omega: Vec::new(),
+            bodies: Vec::new(),
             bx: state.configuration.bx,
             law: state.law,
             kind: LawKind::Elastic,
@@ -295,13 +295,14 @@ impl CpuBackend {
         } else {
             let rods = &self.rods;
             let props = &self.props;
-            self.pool.install(|| {
-                rods.par_iter()
-                    .zip(props.par_iter())
-                    .map(|(r, p)| r.drift.norm() + p.half_length * (r.axis - r.axis_at_build).norm())
-                    .reduce(|| 0.0, Real::max)
-            })
+            self.pool.install(|| rods.par_iter().zip(props.par_iter()).map(|(r, p)| motion_since_build(r, p)).reduce(|| 0.0, Real::max))
         };
+        self.rebuild_if_moved(moved);
+    }
+
+    /// The rule of [`Self::rebuild_if_needed`] with `moved = max_i (|drift_i| + (l_i/2)|n_i - n_i(build)|)`.
+    fn rebuild_if_moved(&mut self, moved: Real) {
+        let moved = if self.options.rebuild_every_step { Real::INFINITY } else { moved };
         let skin = self.options.skin;
         let strained = (self.bx.strain - self.strain_at_build).abs() * (self.listed_reach + skin);
         if 2.0 * moved + strained >= skin {
@@ -416,45 +417,64 @@ impl CpuBackend {
         let g1 = if SHEAR { self.drive.strain_after(g0, self.time, dt) } else { g0 };
         let dg = g1 - g0;
         let new_box = LeesEdwardsBox { strain: g1, ..self.bx };
-        {
-            let (rods, props, force, torque) = (&mut self.rods, &self.props, &self.force, &self.torque);
+        // first half kick and drift, packing the rods for the pair pass and measuring the motion since the
+        // last neighbour build on the way
+        self.bodies.resize(self.rods.len(), Body::default());
+        let moved = {
+            let (rods, props, force, torque, bodies) = (&mut self.rods, &self.props, &self.force, &self.torque, &mut self.bodies);
             self.pool.install(|| {
-                rods.par_iter_mut().zip(props.par_iter()).zip(force.par_iter().zip(torque.par_iter())).for_each(|((r, p), (f, t))| {
-                    r.velocity += *f * (half / p.shape.mass);
-                    r.angular_momentum += *t * half;
-                    let mut x = r.position + r.velocity * dt;
-                    if SHEAR {
-                        x.x += dg * r.position.y;
-                    }
-                    r.drift += r.velocity * dt;
-                    rotate_axis(r, p, dt);
-                    let w = new_box.wrap(x);
-                    r.position = w.position;
-                    r.y_images += w.y_images;
-                });
-            });
-        }
+                rods.par_iter_mut()
+                    .zip(props.par_iter())
+                    .zip(force.par_iter().zip(torque.par_iter()))
+                    .zip(bodies.par_iter_mut())
+                    .map(|(((r, p), (f, t)), b)| {
+                        r.velocity += *f * (half / p.shape.mass);
+                        r.angular_momentum += *t * half;
+                        let mut x = r.position + r.velocity * dt;
+                        if SHEAR {
+                            x.x += dg * r.position.y;
+                        }
+                        r.drift += r.velocity * dt;
+                        rotate_axis(r, p, dt);
+                        let w = new_box.wrap(x);
+                        r.position = w.position;
+                        r.y_images += w.y_images;
+                        *b = Body {
+                            position: r.position,
+                            axis: r.axis,
+                            half_length: p.half_length,
+                            diameter: p.shape.diameter,
+                            velocity: r.velocity,
+                            angular_velocity: if L::DAMPED {
+                                p.inertia.angular_velocity(r.angular_momentum, r.axis)
+                            } else {
+                                Vec3::ZERO
+                            },
+                        };
+                        motion_since_build(r, p)
+                    })
+                    .reduce(|| 0.0, Real::max)
+            })
+        };
         self.bx = new_box;
         self.time += dt;
         self.step += 1;
         self.counters.steps += 1;
-        self.rebuild_if_needed();
+        self.rebuild_if_moved(moved);
         let virial_before = self.totals.virial_xy;
-        self.evaluate_forces::<L, SHEAR>(dt);
-        {
-            let (rods, props, force, torque) = (&mut self.rods, &self.props, &self.force, &self.torque);
-            self.pool.install(|| {
-                rods.par_iter_mut().zip(props.par_iter()).zip(force.par_iter().zip(torque.par_iter())).for_each(|((r, p), (f, t))| {
-                    r.velocity += *f * (half / p.shape.mass);
-                    r.angular_momentum += *t * half;
-                });
-            });
-        }
+        self.pair_pass::<L, SHEAR>(dt);
+        self.gather_and_kick(half);
         // V sigma = -sum F^x D^y; trapezoid in strain
         self.energy.work -= 0.5 * (virial_before + self.totals.virial_xy) * dg;
         self.energy.viscous_dissipation += self.totals.viscous_power * dt;
         self.energy.coulomb_dissipation += self.totals.coulomb_loss;
     }
+}
+
+/// How far any point of the backbone may have moved since the last neighbour build (peculiar motion).
+#[inline]
+fn motion_since_build(r: &RodState, p: &RodProps) -> Real {
+    r.drift.norm() + p.half_length * (r.axis - r.axis_at_build).norm()
 }
 
 /// Turn the axis about the angular velocity `w = L_par/I_par + L_perp/I_perp` by `|w| dt`. The part of `w`

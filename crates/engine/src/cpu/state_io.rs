@@ -18,7 +18,8 @@ impl CpuBackend {
         for i in 0..self.rods.len() {
             for (k, &j) in self.list.row(i).iter().enumerate() {
                 let slot = i * cap + k;
-                let r = &self.results[slot];
+                // a slot out of contact keeps only its flag from the last evaluation
+                let r = if self.results[slot].in_contact { self.results[slot] } else { PairResult::default() };
                 let spring = self.history.springs.get(slot).copied().unwrap_or(Vec3::ZERO);
                 let reference_overlap = self.history.reference_overlap.get(slot).copied().unwrap_or(Real::NAN);
                 if r.in_contact || spring != Vec3::ZERO || !reference_overlap.is_nan() {
@@ -164,7 +165,9 @@ impl CpuBackend {
                 }
             }
         }
-        // row sums as the pair pass forms them, then the gather
+        // row sums and own-row forces as the pair pass forms them, then the gather
+        self.force.resize(n, Vec3::ZERO);
+        self.torque.resize(n, Vec3::ZERO);
         for i in 0..n {
             let mut sums = super::RowSums::default();
             for (k, &j) in self.list.row(i).iter().enumerate() {
@@ -174,6 +177,7 @@ impl CpuBackend {
                 }
             }
             self.row_sums[i] = sums;
+            (self.force[i], self.torque[i]) = self.own_row_sums(i);
         }
         self.gather();
         if s.contacts.is_empty() {

@@ -38,7 +38,16 @@ pub struct ClosestPoints {
 
 /// Closest points of segments `s n_i, |s| <= h_i` (centred at `D`) and `t n_j, |t| <= h_j` (centred at 0).
 /// `n_i` and `n_j` must be unit vectors.
+#[inline]
 pub fn closest_points_segment_segment(d: Vec3, n_i: Vec3, h_i: Real, n_j: Vec3, h_j: Real) -> ClosestPoints {
+    let (s_i, s_j, separation) = closest_parameters(d, n_i, h_i, n_j, h_j);
+    finish_closest_points(d, n_i, h_i, n_j, h_j, s_i, s_j, separation, separation.norm2())
+}
+
+/// The parameters `(s_i, s_j)` of the closest points and `r_ij`, without the distance and the normal (which
+/// cost a square root and divisions that a pair found apart does not need).
+#[inline]
+pub fn closest_parameters(d: Vec3, n_i: Vec3, h_i: Real, n_j: Vec3, h_j: Real) -> (Real, Real, Vec3) {
     let b = n_i.dot(n_j);
     let di = n_i.dot(d);
     let dj = n_j.dot(d);
@@ -71,10 +80,28 @@ pub fn closest_points_segment_segment(d: Vec3, n_i: Vec3, h_i: Real, n_j: Vec3, 
         ((b * t - di).clamp(-h_i, h_i), t)
     };
 
-    let separation = d + n_i * s_i - n_j * s_j;
-    let distance = separation.norm();
-    let scale = d.norm().max(h_i + h_j).max(1.0);
-    let normal = if distance > CROSSING_TOLERANCE * scale { separation / distance } else { crossing_normal(d, n_i, n_j) };
+    (s_i, s_j, d + n_i * s_i - n_j * s_j)
+}
+
+/// [`ClosestPoints`] from the output of [`closest_parameters`] and `|r_ij|^2`.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn finish_closest_points(
+    d: Vec3,
+    n_i: Vec3,
+    h_i: Real,
+    n_j: Vec3,
+    h_j: Real,
+    s_i: Real,
+    s_j: Real,
+    separation: Vec3,
+    distance2: Real,
+) -> ClosestPoints {
+    let distance = distance2.sqrt();
+    // |D| <= r + h_i + h_j, so far from crossing the test against `scale` needs no |D| (same decision)
+    let crossing = !(distance > CROSSING_TOLERANCE * 2.0 * (distance + h_i + h_j + 1.0))
+        && !(distance > CROSSING_TOLERANCE * d.norm().max(h_i + h_j).max(1.0));
+    let normal = if crossing { crossing_normal(d, n_i, n_j) } else { separation / distance };
     let is_end = s_i.abs() >= h_i || s_j.abs() >= h_j;
     ClosestPoints { s_i, s_j, separation, distance, normal, is_end }
 }
