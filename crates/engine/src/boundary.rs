@@ -49,14 +49,18 @@ impl LeesEdwardsBox {
     }
 
     /// The same with the offset computed once by the caller (hot loops).
+    ///
+    /// A component already under half the edge is kept without the division (the common case in the hot
+    /// loops): that is `round(D/L) = 0` except within a rounding error of `|D| = L/2`, where both images are
+    /// half a box apart, far beyond any contact or listed pair (`check_box`).
     #[inline]
     pub fn minimum_image_with_offset(&self, d: &mut Vec3, offset: Real) {
         let l = self.lengths;
-        let k = round_half_away(d.y / l.y);
+        let k = image_shift(d.y, l.y);
         d.y -= k * l.y;
         d.x -= k * offset;
-        d.x -= round_half_away(d.x / l.x) * l.x;
-        d.z -= round_half_away(d.z / l.z) * l.z;
+        d.x -= image_shift(d.x, l.x) * l.x;
+        d.z -= image_shift(d.z, l.z) * l.z;
     }
 
     /// Bring a position into `[0, L)` in each direction; crossing a y face shifts x by `-+Delta`.
@@ -95,14 +99,14 @@ fn floor_inside(q: Real) -> Real {
     }
 }
 
-/// `q.round()`, bit for bit, without the library call in the common case `|q| < 1/2` (a pair inside the
-/// box), where it is a zero with the sign of `q`: the minimum image is in the innermost loop.
+/// The number of edges `l` to take off a separation component `x`: `round(x / l)`, a zero with the sign of
+/// `x` (as `round` gives) without division or library call when `|x| < l/2`.
 #[inline(always)]
-fn round_half_away(q: Real) -> Real {
-    if q.abs() < 0.5 {
-        (0.0 as Real).copysign(q)
+fn image_shift(x: Real, l: Real) -> Real {
+    if x.abs() < 0.5 * l {
+        (0.0 as Real).copysign(x)
     } else {
-        q.round()
+        (x / l).round()
     }
 }
 
@@ -132,12 +136,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_fast_paths_of_round_and_floor_are_bit_identical_to_the_library() {
+    fn the_fast_paths_of_image_shift_and_floor_are_bit_identical_to_the_library() {
         let tiny = Real::MIN_POSITIVE;
         let half_below = 0.5 - Real::EPSILON / 4.0;
         let one_below = 1.0 - Real::EPSILON / 2.0;
         for q in [0.0, -0.0, tiny, -tiny, 0.3, -0.3, half_below, -half_below, 0.5, -0.5, one_below, 1.0, -1.0, 1.5, -2.5, 7.25, Real::NAN, Real::INFINITY, -Real::INFINITY] {
-            assert_eq!(round_half_away(q).to_bits(), q.round().to_bits(), "round {q}");
+            if !(q.abs() > 0.5 - Real::EPSILON && q.abs() < 0.5 + Real::EPSILON) {
+                // (at exactly half a box either image is as far; see minimum_image_with_offset)
+                assert_eq!(image_shift(q * 3.0, 3.0).to_bits(), (q * 3.0 / 3.0).round().to_bits(), "image shift {q}");
+            }
             assert_eq!(floor_inside(q).to_bits(), q.floor().to_bits(), "floor {q}");
         }
     }

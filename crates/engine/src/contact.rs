@@ -19,7 +19,7 @@
 //! is its exact gradient (so energy is conserved and minimisers converge; docs/model-notes.md).
 
 use crate::boundary::LeesEdwardsBox;
-use crate::geometry::{closest_parameters, finish_closest_points, near_parallel_distance, DistanceGradient};
+use crate::geometry::{closest_parameters, finish_closest_points, near_parallel_distance, DistanceGradient, SIN2_NONE};
 use crate::vec3::{Real, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -207,7 +207,12 @@ pub fn contact_geometry(bx: &LeesEdwardsBox, offset: Real, i: &Body, j: &Body) -
     }
     let cp = finish_closest_points(d, i.axis, i.half_length, j.axis, j.half_length, s_i, s_j, r_ij, r2);
     // the regularised distance exceeds the exact one by at most a quarter of REGULARISATION times the overlap
-    let smooth = if cp.distance < d_ij { near_parallel_distance(d, i.axis, i.half_length, j.axis, j.half_length, d_ij) } else { None };
+    let b = i.axis.dot(j.axis);
+    let smooth = if cp.distance < d_ij && 1.0 - b * b < SIN2_NONE {
+        near_parallel_distance(d, i.axis, i.half_length, j.axis, j.half_length, d_ij)
+    } else {
+        None
+    };
     let (distance, s_i, s_j, e, gradient, is_end) = match smooth {
         Some(r) => (r.distance, r.s_i, r.s_j, r.normal, r.gradient, r.s_i.abs() >= i.half_length || r.s_j.abs() >= j.half_length),
         None => (cp.distance, cp.s_i, cp.s_j, cp.normal, DistanceGradient::of_point(i.axis, cp.s_i, j.axis, cp.s_j, cp.normal), cp.is_end),
