@@ -191,9 +191,17 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
     let offset = bx.lees_edwards_offset();
     let rc2 = g.cutoff * g.cutoff;
 
-    (0..rods.len())
-        .into_par_iter()
-        .map(|i| {
+    // Rods are searched in the Morton order of their centres' cells, so that consecutive searches read the
+    // same buckets and partners (cache hits: the build stays O(N) in time, not only in work); each rod's
+    // row is the same whatever the order.
+    let order = morton_order(rods.iter().map(|r| {
+        let w = bx.wrap(r.centre).position;
+        [cell_coord(w.x, g.width[0], nx), cell_coord(w.y, g.width[1], ny), cell_coord(w.z, g.width[2], nz)]
+    }));
+    let found: Vec<Vec<u32>> = order
+        .par_iter()
+        .map(|&i| {
+            let i = i as usize;
             let ri = &rods[i];
             let mut cand: Vec<u32> = Vec::new();
             for c in sub_segments(ri, target) {
@@ -248,7 +256,29 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
             });
             cand
         })
-        .collect()
+        .collect();
+    let mut rows = vec![Vec::new(); rods.len()];
+    for (&i, row) in order.iter().zip(found) {
+        rows[i as usize] = row;
+    }
+    rows
+}
+
+/// Indices sorted by the Morton code (bit interleaving) of their integer cell coordinates; ties by index.
+fn morton_order(cells: impl Iterator<Item = [usize; 3]>) -> Vec<u32> {
+    // 21 bits per coordinate fill a u64; cell counts are far below 2^21
+    let spread = |v: usize| {
+        let mut x = (v as u64) & 0x1f_ffff;
+        x = (x | x << 32) & 0x1f00000000ffff;
+        x = (x | x << 16) & 0x1f0000ff0000ff;
+        x = (x | x << 8) & 0x100f00f00f00f00f;
+        x = (x | x << 4) & 0x10c30c30c30c30c3;
+        (x | x << 2) & 0x1249249249249249
+    };
+    let mut keyed: Vec<(u64, u32)> =
+        cells.enumerate().map(|(i, [x, y, z])| (spread(x) | spread(y) << 1 | spread(z) << 2, i as u32)).collect();
+    keyed.sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 /// Cell index to bucket index.
@@ -338,6 +368,15 @@ mod tests {
             nl.build(&bx, &rods, DEFAULT_SKIN);
             assert_eq!(listed_pairs(&nl), brute_force_pairs(&bx, &rods, DEFAULT_SKIN), "alpha {alpha} strain {strain}");
         }
+    }
+
+    #[test]
+    fn morton_order_visits_the_cells_along_the_z_curve() {
+        // the 2 x 2 x 2 cube: x is the lowest bit, then y, then z; equal cells keep their index order
+        let cells = [[1, 1, 1], [0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [0, 0, 1], [1, 0, 1], [0, 1, 1], [0, 0, 0]];
+        assert_eq!(morton_order(cells.into_iter()), vec![1, 8, 2, 3, 4, 5, 6, 7, 0]);
+        // far cells: a coordinate's high bits outrank every lower bit of the others
+        assert_eq!(morton_order([[0, 0, 1 << 20], [(1 << 20) - 1, (1 << 20) - 1, 0]].into_iter()), vec![1, 0]);
     }
 
     #[test]
