@@ -140,7 +140,27 @@ mod tests {
         let tiny = Real::MIN_POSITIVE;
         let half_below = 0.5 - Real::EPSILON / 4.0;
         let one_below = 1.0 - Real::EPSILON / 2.0;
-        for q in [0.0, -0.0, tiny, -tiny, 0.3, -0.3, half_below, -half_below, 0.5, -0.5, one_below, 1.0, -1.0, 1.5, -2.5, 7.25, Real::NAN, Real::INFINITY, -Real::INFINITY] {
+        for q in [
+            0.0,
+            -0.0,
+            tiny,
+            -tiny,
+            0.3,
+            -0.3,
+            half_below,
+            -half_below,
+            0.5,
+            -0.5,
+            one_below,
+            1.0,
+            -1.0,
+            1.5,
+            -2.5,
+            7.25,
+            Real::NAN,
+            Real::INFINITY,
+            -Real::INFINITY,
+        ] {
             if !(q.abs() > 0.5 - Real::EPSILON && q.abs() < 0.5 + Real::EPSILON) {
                 // (at exactly half a box either image is as far; see minimum_image_with_offset)
                 assert_eq!(image_shift(q * 3.0, 3.0).to_bits(), (q * 3.0 / 3.0).round().to_bits(), "image shift {q}");

@@ -59,7 +59,7 @@ fn carry_buffer<T: Copy>(src: &[T], old: &NeighbourList, new: &NeighbourList, em
                 std::cmp::Ordering::Less => p += 1,
                 std::cmp::Ordering::Greater => q += 1,
                 std::cmp::Ordering::Equal => {
-                    dst[i * new.capacity + q] = src[i * old.capacity + p];
+                    dst[new.slot(i, q)] = src[old.slot(i, p)];
                     p += 1;
                     q += 1;
                 }

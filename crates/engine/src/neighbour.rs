@@ -8,10 +8,13 @@
 //! y face are found through the Lees-Edwards offset) are then checked on the exact backbone distance.
 //!
 //! The list is a fixed-capacity table: row `i` holds the partners `j > i` in ascending order in slots
-//! `i * capacity ..`. The contact history lives in the same slots (see `crate::history`). A row that
-//! would not fit grows the capacity for every row and the build is redone: nothing is truncated.
+//! `rank[i] * capacity ..`, where the rows are laid out in the Morton order of the rods' cells (refreshed
+//! at every build), so that rows of rods near in space are near in memory and a rod's partners' rows are
+//! near its own. The layout is memory only: every sum still runs in particle order. The contact history
+//! lives in the same slots (see `crate::history`). A row that would not fit grows the capacity for every
+//! row and the build is redone: nothing is truncated.
 //! A reverse index lists, for every particle, the slots where it is the partner, in ascending order of
-//! the row, so that gathering forces is a fixed-order sum.
+//! the row's particle, so that gathering forces is a fixed-order sum.
 
 use crate::boundary::LeesEdwardsBox;
 use crate::geometry::closest_points_segment_segment;
@@ -37,8 +40,13 @@ pub struct NeighbourList {
     pub capacity: usize,
     /// Number of partners in each row.
     pub count: Vec<u32>,
-    /// `partner[i * capacity + k]`: the k-th partner of i (ascending, all `> i`); `u32::MAX` in unused slots.
+    /// `partner[rank[i] * capacity + k]`: the k-th partner of i (ascending, all `> i`); `u32::MAX` in unused
+    /// slots.
     pub partner: Vec<u32>,
+    /// `order[p]`: the particle whose row is the p-th in memory (Morton order of the cells at the build).
+    pub order: Vec<u32>,
+    /// `rank[i]`: where row i is in memory (`order[rank[i]] = i`).
+    pub rank: Vec<u32>,
     /// Reverse index: for particle j, `reverse_slots[reverse_offsets[j]..reverse_offsets[j + 1]]` are the
     /// slots whose partner is j, in ascending order.
     pub reverse_offsets: Vec<u32>,
@@ -64,14 +72,27 @@ impl NeighbourList {
         self.count.iter().map(|&c| c as usize).sum()
     }
 
+    /// The first slot of row i.
+    #[inline]
+    pub fn row_start(&self, i: usize) -> usize {
+        self.rank[i] as usize * self.capacity
+    }
+
+    /// The slot of the k-th partner of i.
+    #[inline]
+    pub fn slot(&self, i: usize, k: usize) -> usize {
+        self.row_start(i) + k
+    }
+
     /// The partners of row i.
     pub fn row(&self, i: usize) -> &[u32] {
-        &self.partner[i * self.capacity..i * self.capacity + self.count[i] as usize]
+        let s = self.row_start(i);
+        &self.partner[s..s + self.count[i] as usize]
     }
 
     /// Rebuild from the current configuration. `skin` is the extra backbone distance listed beyond contact.
     pub fn build(&mut self, bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) {
-        let rows = candidate_rows(bx, rods, skin);
+        let (rows, order) = candidate_rows(bx, rods, skin);
         let needed = rows.iter().map(Vec::len).max().unwrap_or(0).max(1);
         if needed > self.capacity {
             if self.capacity > 0 {
@@ -85,10 +106,17 @@ impl NeighbourList {
         let n = rods.len();
         self.count.clear();
         self.count.extend(rows.iter().map(|r| r.len() as u32));
+        let mut rank = vec![0u32; n];
+        for (p, &i) in order.iter().enumerate() {
+            rank[i as usize] = p as u32;
+        }
+        self.order = order;
+        self.rank = rank;
         self.partner.clear();
         self.partner.resize(n * cap, u32::MAX);
         for (i, r) in rows.iter().enumerate() {
-            self.partner[i * cap..i * cap + r.len()].copy_from_slice(r);
+            let s = self.row_start(i);
+            self.partner[s..s + r.len()].copy_from_slice(r);
         }
         // reverse index by counting sort over rows in ascending order
         let mut offsets = vec![0u32; n + 1];
@@ -103,9 +131,10 @@ impl NeighbourList {
         let mut fill = offsets.clone();
         let mut slots = vec![0u32; offsets[n] as usize];
         for (i, r) in rows.iter().enumerate() {
+            let s = self.row_start(i);
             for (k, &j) in r.iter().enumerate() {
                 let at = &mut fill[j as usize];
-                slots[*at as usize] = (i * cap + k) as u32;
+                slots[*at as usize] = (s + k) as u32;
                 *at += 1;
             }
         }
@@ -151,8 +180,9 @@ fn cell_coord(p: Real, width: Real, cells: usize) -> usize {
     ((p / width).floor().max(0.0) as usize).min(cells - 1)
 }
 
-/// For every rod, its partners of higher index within `d_ij + skin`, ascending.
-fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<u32>> {
+/// For every rod, its partners of higher index within `d_ij + skin`, ascending; and the rods in the Morton
+/// order of their centres' cells.
+fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> (Vec<Vec<u32>>, Vec<u32>) {
     let (g, target) = grid(bx, rods, skin);
     let [nx, ny, nz] = g.cells;
     let cell_of = |p: Vec3| {
@@ -261,7 +291,7 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
     for (&i, row) in order.iter().zip(found) {
         rows[i as usize] = row;
     }
-    rows
+    (rows, order)
 }
 
 /// Indices sorted by the Morton code (bit interleaving) of their integer cell coordinates; ties by index.
@@ -386,15 +416,18 @@ mod tests {
         let mut nl = NeighbourList::default();
         nl.build(&bx, &rods, 0.4);
         let mut seen = 0;
+        let row_of = |slot: u32| nl.order[slot as usize / nl.capacity];
         for j in 0..rods.len() {
             let s = &nl.reverse_slots[nl.reverse_offsets[j] as usize..nl.reverse_offsets[j + 1] as usize];
-            assert!(s.windows(2).all(|w| w[0] < w[1]));
+            assert!(s.windows(2).all(|w| row_of(w[0]) < row_of(w[1])));
             for &slot in s {
                 assert_eq!(nl.partner[slot as usize], j as u32);
             }
             seen += s.len();
         }
         assert_eq!(seen, nl.pair_count());
+        // the row layout is a permutation and its inverse
+        assert!((0..rods.len()).all(|i| nl.order[nl.rank[i] as usize] as usize == i));
     }
 
     #[test]

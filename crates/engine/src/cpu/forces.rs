@@ -1,10 +1,11 @@
 //! One force evaluation: every listed pair once, into its slot; then a fixed-order gather per particle.
 //!
-//! The pair pass reads one packed [`Body`] per rod (filled by the drift of a step, or by
-//! [`CpuBackend::fill_bodies`]), writes a slot only for a pair in contact (a slot out of contact keeps only
+//! The pair pass reads one packed [`Body`] per rod (filled by [`CpuBackend::fill_bodies`]), writes a slot only for a pair in contact (a slot out of contact keeps only
 //! its `in_contact = false`: every reader checks it first) and sums each row's own forces as it goes; the
-//! gather then adds the slots where the particle is the partner. The sums are those of the module page of
-//! `cpu`, in the same order.
+//! gather then adds the slots where the particle is the partner. The pair pass visits the rows in their
+//! memory order (the neighbour list's spatial layout, so that consecutive rows share partners in cache),
+//! and the row sums are kept in that order; the sums themselves are those of the module page of `cpu`, in
+//! the same order, whatever the layout.
 
 use super::{CpuBackend, RowSums};
 use crate::boundary::LeesEdwardsBox;
@@ -32,28 +33,23 @@ struct RowOut<'a> {
     springs: &'a mut [Vec3],
     /// The row's reference overlaps (empty unless a reference is kept).
     reference: &'a mut [Real],
+    /// The row's sums, its own forces and torques on i included.
     sums: &'a mut RowSums,
-    /// The sums of the row's own forces and torques on i, in slot order.
-    force: &'a mut Vec3,
-    torque: &'a mut Vec3,
 }
 
 impl PairPass<'_> {
-    /// Row i: its partners j > i in ascending order.
+    /// Row i, the p-th in memory: its partners j > i in ascending order.
     #[inline]
-    fn row<L: ContactLaw, const SHEAR: bool>(&self, i: usize, out: RowOut<'_>) {
-        let bi = &self.bodies[i];
+    fn row<L: ContactLaw, const SHEAR: bool>(&self, p: usize, i: usize, out: RowOut<'_>) {
+        let bi = &self.bodies[p];
         let mut sums = RowSums::default();
-        let (mut fs, mut ts) = (Vec3::ZERO, Vec3::ZERO);
         let mut no_spring = Vec3::ZERO;
         for (k, &j) in self.list.row(i).iter().enumerate() {
-            let bj = &self.bodies[j as usize];
+            let bj = &self.bodies[self.list.rank[j as usize] as usize];
             let spring = if L::SPRING { &mut out.springs[k] } else { &mut no_spring };
             let r = evaluate_pair::<L, SHEAR>(self.law, self.bx, self.offset, bi, bj, self.rate, self.spring_dt, spring);
             if r.in_contact {
                 sums.add(&r, self.law.k_n, 0.5 * (bi.diameter + bj.diameter));
-                fs += r.force;
-                ts += r.torque_i;
                 out.results[k] = r;
             } else {
                 // a spring dropped with its contact
@@ -66,8 +62,6 @@ impl PairPass<'_> {
             }
         }
         *out.sums = sums;
-        *out.force = fs;
-        *out.torque = ts;
     }
 }
 
@@ -81,13 +75,15 @@ fn rows_of<T: Send>(buffer: &mut [T], capacity: usize, rows: usize) -> impl Inde
 }
 
 impl CpuBackend {
-    /// The packed rods of the pair pass from the current state (outside a step, whose drift fills them).
+    /// The packed rods of the pair pass from the current state, in the rows' memory order (so that a row's
+    /// partners, near in space, are near in memory).
     pub(super) fn fill_bodies<L: ContactLaw>(&mut self) {
         let n = self.rods.len();
         self.bodies.resize(n, Body::default());
-        let (bodies, rods, props) = (&mut self.bodies, &self.rods, &self.props);
+        let (bodies, rods, props, order) = (&mut self.bodies, &self.rods, &self.props, &self.list.order);
         self.pool.install(|| {
-            bodies.par_iter_mut().zip(rods.par_iter().zip(props.par_iter())).for_each(|(b, (r, p))| {
+            bodies.par_iter_mut().zip(order.par_iter()).for_each(|(b, &i)| {
+                let (r, p) = (&rods[i as usize], &props[i as usize]);
                 *b = Body {
                     position: r.position,
                     axis: r.axis,
@@ -124,17 +120,17 @@ impl CpuBackend {
             bodies: &self.bodies,
         };
         let springs = if L::SPRING { &mut self.history.springs[..] } else { &mut [][..] };
-        let (results, row_sums) = (&mut self.results, &mut self.row_sums);
-        let (reference, force, torque) = (&mut self.history.reference_overlap, &mut self.force, &mut self.torque);
+        let (results, row_sums, order) = (&mut self.results, &mut self.row_sums, &self.list.order);
+        let reference = &mut self.history.reference_overlap;
         self.pool.install(|| {
             results
                 .par_chunks_mut(cap)
                 .zip(rows_of(springs, cap, n))
                 .zip(rows_of(reference, cap, n))
-                .zip(row_sums.par_iter_mut().zip(force.par_iter_mut().zip(torque.par_iter_mut())))
+                .zip(row_sums.par_iter_mut().zip(order.par_iter()))
                 .enumerate()
-                .for_each(|(i, (((results, springs), reference), (sums, (force, torque))))| {
-                    pass.row::<L, SHEAR>(i, RowOut { results, springs, reference, sums, force, torque })
+                .for_each(|(p, (((results, springs), reference), (sums, &i)))| {
+                    pass.row::<L, SHEAR>(p, i as usize, RowOut { results, springs, reference, sums })
                 });
         });
     }
@@ -142,46 +138,84 @@ impl CpuBackend {
     /// Add to each particle's own-row sums the slots where it is the partner; then the totals, in a fixed
     /// order.
     pub(super) fn gather(&mut self) {
-        let (force, torque, results, list) = (&mut self.force, &mut self.torque, &self.results, &self.list);
+        let n = self.rods.len();
+        self.force.resize(n, Vec3::ZERO);
+        self.torque.resize(n, Vec3::ZERO);
+        self.add_partner_slots();
+        let (force, torque, list, rows) = (&mut self.force, &mut self.torque, &self.list, &self.row_sums);
         self.pool.install(|| {
-            force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().for_each(|(i, (f, t))| add_partner_slots(list, results, i, f, t))
+            force.par_iter_mut().zip(torque.par_iter_mut()).zip(list.rank.par_iter()).for_each(|((f, t), &p)| {
+                let s = &rows[p as usize];
+                (*f, *t) = (s.force, s.torque);
+            })
         });
         self.sum_rows();
+    }
+
+    /// Continue every row's own force and torque with the slots where its particle is the partner, in
+    /// ascending order, in the rows' memory order (the partner slots of rods near in space are near in
+    /// memory): each row then holds its particle's total.
+    fn add_partner_slots(&mut self) {
+        let (rows, results, list) = (&mut self.row_sums, &self.results, &self.list);
+        self.pool.install(|| {
+            rows.par_iter_mut().zip(list.order.par_iter()).for_each(|(s, &i)| {
+                let i = i as usize;
+                let (mut fs, mut ts) = (s.force, s.torque);
+                for &slot in &list.reverse_slots[list.reverse_offsets[i] as usize..list.reverse_offsets[i + 1] as usize] {
+                    let r = &results[slot as usize];
+                    if r.in_contact {
+                        fs -= r.force;
+                        ts += r.torque_j;
+                    }
+                }
+                (s.force, s.torque) = (fs, ts);
+            })
+        });
     }
 
     /// [`Self::gather`] and the second half kick of a step (`half` = dt/2), in one pass.
     pub(super) fn gather_and_kick(&mut self, half: Real) {
-        let (force, torque, results, list) = (&mut self.force, &mut self.torque, &self.results, &self.list);
+        self.add_partner_slots();
+        let (force, torque, list, rows) = (&mut self.force, &mut self.torque, &self.list, &self.row_sums);
         let (rods, props) = (&mut self.rods, &self.props);
         self.pool.install(|| {
-            force.par_iter_mut().zip(torque.par_iter_mut()).zip(rods.par_iter_mut().zip(props.par_iter())).enumerate().for_each(
-                |(i, ((f, t), (r, p)))| {
-                    add_partner_slots(list, results, i, f, t);
+            force
+                .par_iter_mut()
+                .zip(torque.par_iter_mut())
+                .zip(rods.par_iter_mut().zip(props.par_iter()))
+                .zip(list.rank.par_iter())
+                .for_each(|(((f, t), (r, p)), &q)| {
+                    let s = &rows[q as usize];
+                    (*f, *t) = (s.force, s.torque);
                     r.velocity += *f * (half / p.shape.mass);
                     r.angular_momentum += *t * half;
-                },
-            )
+                })
         });
         self.sum_rows();
     }
 
-    /// The sums of row i's own slots in contact, as the pair pass forms them (a state import).
-    pub(super) fn own_row_sums(&self, i: usize) -> (Vec3, Vec3) {
-        let cap = self.list.capacity;
-        let (mut fs, mut ts) = (Vec3::ZERO, Vec3::ZERO);
-        for r in &self.results[i * cap..i * cap + self.list.count[i] as usize] {
-            if r.in_contact {
-                fs += r.force;
-                ts += r.torque_i;
+    /// Every row's sums from its slots, as the pair pass forms them (a state import, whose slots hold the
+    /// saved results).
+    pub(super) fn restore_rows(&mut self) {
+        let (list, results, props, k_n) = (&self.list, &self.results, &self.props, self.law.k_n);
+        for (s, &i) in self.row_sums.iter_mut().zip(&list.order) {
+            let i = i as usize;
+            let mut sums = RowSums::default();
+            for (k, &j) in list.row(i).iter().enumerate() {
+                let r = &results[list.slot(i, k)];
+                if r.in_contact {
+                    sums.add(r, k_n, 0.5 * (props[i].shape.diameter + props[j as usize].shape.diameter));
+                }
             }
+            *s = sums;
         }
-        (fs, ts)
     }
 
     /// The totals of the last evaluation: the row sums added in particle order.
     fn sum_rows(&mut self) {
         let mut totals = RowSums::default();
-        for s in &self.row_sums {
+        for &p in &self.list.rank {
+            let s = &self.row_sums[p as usize];
             totals.virial_xy += s.virial_xy;
             totals.viscous_power += s.viscous_power;
             totals.coulomb_loss += s.coulomb_loss;
@@ -190,19 +224,4 @@ impl CpuBackend {
         }
         self.totals = totals;
     }
-}
-
-/// Continue particle i's sums (its own row's) with the slots where it is the partner, in ascending order.
-#[inline]
-fn add_partner_slots(list: &NeighbourList, results: &[PairResult], i: usize, f: &mut Vec3, t: &mut Vec3) {
-    let (mut fs, mut ts) = (*f, *t);
-    for &slot in &list.reverse_slots[list.reverse_offsets[i] as usize..list.reverse_offsets[i + 1] as usize] {
-        let r = &results[slot as usize];
-        if r.in_contact {
-            fs -= r.force;
-            ts += r.torque_j;
-        }
-    }
-    *f = fs;
-    *t = ts;
 }

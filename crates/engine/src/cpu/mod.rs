@@ -109,7 +109,8 @@ struct RodState {
     axis_at_build: Vec3,
 }
 
-/// Per-row partial sums of one force evaluation, added over particles in index order.
+/// Per-row partial sums of one force evaluation, added over particles in index order (kept in the rows'
+/// memory order, see `neighbour`).
 #[derive(Clone, Copy, Debug, Default)]
 struct RowSums {
     virial_xy: Real,
@@ -117,6 +118,9 @@ struct RowSums {
     coulomb_loss: Real,
     elastic_energy: Real,
     max_overlap_ratio: Real,
+    /// The row's own forces and torques on i, in slot order; after the gather, the particle's totals.
+    force: Vec3,
+    torque: Vec3,
 }
 
 impl RowSums {
@@ -128,6 +132,8 @@ impl RowSums {
         self.coulomb_loss += r.coulomb_loss;
         self.elastic_energy += 0.5 * k_n * r.overlap * r.overlap;
         self.max_overlap_ratio = self.max_overlap_ratio.max(r.overlap / d_ij);
+        self.force += r.force;
+        self.torque += r.torque_i;
     }
 }
 
@@ -376,10 +382,9 @@ impl CpuBackend {
     /// The most contacts any one rod has at the last force evaluation.
     fn most_contacts_per_rod(&self) -> usize {
         let mut per_rod = vec![0usize; self.rods.len()];
-        let cap = self.list.capacity;
         for i in 0..self.rods.len().min(self.list.count.len()) {
             for (k, &j) in self.list.row(i).iter().enumerate() {
-                if self.results.get(i * cap + k).is_some_and(|r| r.in_contact) {
+                if self.results.get(self.list.slot(i, k)).is_some_and(|r| r.in_contact) {
                     per_rod[i] += 1;
                     per_rod[j as usize] += 1;
                 }
@@ -400,7 +405,8 @@ impl CpuBackend {
     }
 
     fn diagnose_instability(&self) -> EngineError {
-        let (particle, ratio) = self.row_sums.iter().enumerate().fold((0, 0.0), |(bi, bv), (i, s)| {
+        let rows = self.list.rank.iter().map(|&p| &self.row_sums[p as usize]);
+        let (particle, ratio) = rows.enumerate().fold((0, 0.0), |(bi, bv), (i, s)| {
             if s.max_overlap_ratio > bv || s.max_overlap_ratio.is_nan() {
                 (i, s.max_overlap_ratio)
             } else {
@@ -417,17 +423,14 @@ impl CpuBackend {
         let g1 = if SHEAR { self.drive.strain_after(g0, self.time, dt) } else { g0 };
         let dg = g1 - g0;
         let new_box = LeesEdwardsBox { strain: g1, ..self.bx };
-        // first half kick and drift, packing the rods for the pair pass and measuring the motion since the
-        // last neighbour build on the way
-        self.bodies.resize(self.rods.len(), Body::default());
+        // first half kick and drift, measuring the motion since the last neighbour build on the way
         let moved = {
-            let (rods, props, force, torque, bodies) = (&mut self.rods, &self.props, &self.force, &self.torque, &mut self.bodies);
+            let (rods, props, force, torque) = (&mut self.rods, &self.props, &self.force, &self.torque);
             self.pool.install(|| {
                 rods.par_iter_mut()
                     .zip(props.par_iter())
                     .zip(force.par_iter().zip(torque.par_iter()))
-                    .zip(bodies.par_iter_mut())
-                    .map(|(((r, p), (f, t)), b)| {
+                    .map(|((r, p), (f, t))| {
                         r.velocity += *f * (half / p.shape.mass);
                         r.angular_momentum += *t * half;
                         let mut x = r.position + r.velocity * dt;
@@ -439,18 +442,6 @@ impl CpuBackend {
                         let w = new_box.wrap(x);
                         r.position = w.position;
                         r.y_images += w.y_images;
-                        *b = Body {
-                            position: r.position,
-                            axis: r.axis,
-                            half_length: p.half_length,
-                            diameter: p.shape.diameter,
-                            velocity: r.velocity,
-                            angular_velocity: if L::DAMPED {
-                                p.inertia.angular_velocity(r.angular_momentum, r.axis)
-                            } else {
-                                Vec3::ZERO
-                            },
-                        };
                         motion_since_build(r, p)
                     })
                     .reduce(|| 0.0, Real::max)
@@ -462,6 +453,8 @@ impl CpuBackend {
         self.counters.steps += 1;
         self.rebuild_if_moved(moved);
         let virial_before = self.totals.virial_xy;
+        // packed after the rebuild, whose layout they follow
+        self.fill_bodies::<L>();
         self.pair_pass::<L, SHEAR>(dt);
         self.gather_and_kick(half);
         // V sigma = -sum F^x D^y; trapezoid in strain

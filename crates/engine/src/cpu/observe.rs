@@ -25,12 +25,11 @@ impl CpuBackend {
 
     pub(super) fn spring_energy(&self) -> Real {
         let k_t = self.law.k_t;
-        let cap = self.list.capacity;
         let mut e = 0.0;
         if self.history.has_springs() {
             for i in 0..self.rods.len() {
                 for k in 0..self.list.count[i] as usize {
-                    e += 0.5 * k_t * self.history.springs[i * cap + k].norm2();
+                    e += 0.5 * k_t * self.history.springs[self.list.slot(i, k)].norm2();
                 }
             }
         }
@@ -51,13 +50,13 @@ impl CpuBackend {
             ..Default::default()
         };
         self.reference_y = (0..self.rods.len()).map(|i| self.unwrapped_y(i)).collect();
-        let cap = self.list.capacity;
         let mut d0 = vec![Real::NAN; self.list.slots()];
         for i in 0..self.rods.len() {
             for k in 0..self.list.count[i] as usize {
-                let r = &self.results[i * cap + k];
+                let slot = self.list.slot(i, k);
+                let r = &self.results[slot];
                 if r.in_contact {
-                    d0[i * cap + k] = r.overlap;
+                    d0[slot] = r.overlap;
                 }
             }
         }
@@ -67,7 +66,6 @@ impl CpuBackend {
     pub(super) fn observables(&self) -> Observables {
         let n = self.rods.len();
         let v = self.bx.volume();
-        let cap = self.list.capacity;
         let mut o = Observables {
             step: self.step,
             time: self.time,
@@ -80,7 +78,7 @@ impl CpuBackend {
         let mut in_end_contact = vec![false; n];
         for i in 0..n {
             for (k, &j) in self.list.row(i).iter().enumerate() {
-                let slot = i * cap + k;
+                let slot = self.list.slot(i, k);
                 let r = &self.results[slot];
                 if !r.in_contact {
                     continue;

@@ -13,11 +13,10 @@ use crate::vec3::{Real, Vec3};
 
 impl CpuBackend {
     pub(super) fn state(&self) -> SystemState {
-        let cap = self.list.capacity;
         let mut contacts = Vec::new();
         for i in 0..self.rods.len() {
             for (k, &j) in self.list.row(i).iter().enumerate() {
-                let slot = i * cap + k;
+                let slot = self.list.slot(i, k);
                 // a slot out of contact keeps only its flag from the last evaluation
                 let r = if self.results[slot].in_contact { self.results[slot] } else { PairResult::default() };
                 let spring = self.history.springs.get(slot).copied().unwrap_or(Vec3::ZERO);
@@ -114,7 +113,6 @@ impl CpuBackend {
         self.rebuild();
 
         // history and the last force of every saved contact into the new slots
-        let cap = self.list.capacity;
         let slots = self.list.slots();
         self.history.set_springs(s.has_springs && kind.has_spring(), slots);
         if s.has_reference {
@@ -132,7 +130,7 @@ impl CpuBackend {
                 self.list.row(i).binary_search(&e.j).map_err(|_| {
                     EngineError::StateMismatch(format!("saved contact ({i}, {j}) is farther apart than the neighbour cut-off"))
                 })?;
-            let slot = i * cap + k;
+            let slot = self.list.slot(i, k);
             if self.history.has_springs() {
                 self.history.springs[slot] = e.spring;
             }
@@ -166,19 +164,7 @@ impl CpuBackend {
             }
         }
         // row sums and own-row forces as the pair pass forms them, then the gather
-        self.force.resize(n, Vec3::ZERO);
-        self.torque.resize(n, Vec3::ZERO);
-        for i in 0..n {
-            let mut sums = super::RowSums::default();
-            for (k, &j) in self.list.row(i).iter().enumerate() {
-                let r = &self.results[i * cap + k];
-                if r.in_contact {
-                    sums.add(r, self.law.k_n, 0.5 * (self.props[i].shape.diameter + self.props[j as usize].shape.diameter));
-                }
-            }
-            self.row_sums[i] = sums;
-            (self.force[i], self.torque[i]) = self.own_row_sums(i);
-        }
+        self.restore_rows();
         self.gather();
         if s.contacts.is_empty() {
             // a fresh configuration: evaluate the law
