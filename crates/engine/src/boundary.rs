@@ -49,26 +49,31 @@ impl LeesEdwardsBox {
     }
 
     /// The same with the offset computed once by the caller (hot loops).
+    ///
+    /// A component already under half the edge is kept without the division (the common case in the hot
+    /// loops): that is `round(D/L) = 0` except within a rounding error of `|D| = L/2`, where both images are
+    /// half a box apart, far beyond any contact or listed pair (`check_box`).
     #[inline]
     pub fn minimum_image_with_offset(&self, d: &mut Vec3, offset: Real) {
         let l = self.lengths;
-        let k = (d.y / l.y).round();
+        let k = image_shift(d.y, l.y);
         d.y -= k * l.y;
         d.x -= k * offset;
-        d.x -= (d.x / l.x).round() * l.x;
-        d.z -= (d.z / l.z).round() * l.z;
+        d.x -= image_shift(d.x, l.x) * l.x;
+        d.z -= image_shift(d.z, l.z) * l.z;
     }
 
     /// Bring a position into `[0, L)` in each direction; crossing a y face shifts x by `-+Delta`.
     #[inline]
     pub fn wrap(&self, p: Vec3) -> Wrapped {
         let l = self.lengths;
-        let ky = (p.y / l.y).floor();
+        let ky = floor_inside(p.y / l.y);
         let mut q = p;
         q.y -= ky * l.y;
-        q.x -= ky * self.lees_edwards_offset();
-        q.x -= (q.x / l.x).floor() * l.x;
-        q.z -= (q.z / l.z).floor() * l.z;
+        // ky = +-0 times any offset is the zero it is: the offset (a remainder) only where needed
+        q.x -= ky * if ky == 0.0 { 0.0 } else { self.lees_edwards_offset() };
+        q.x -= floor_inside(q.x / l.x) * l.x;
+        q.z -= floor_inside(q.z / l.z) * l.z;
         // floor can leave exactly L after rounding of a tiny negative number
         if q.x >= l.x {
             q.x -= l.x;
@@ -80,6 +85,28 @@ impl LeesEdwardsBox {
             q.z -= l.z;
         }
         Wrapped { position: q, y_images: ky as i64 }
+    }
+}
+
+/// `q.floor()`, bit for bit, without the library call in the common case `0 <= q < 1` (a rod that stays
+/// inside the box), where it is a zero with the sign of `q`.
+#[inline(always)]
+fn floor_inside(q: Real) -> Real {
+    if (0.0..1.0).contains(&q) {
+        (0.0 as Real).copysign(q)
+    } else {
+        q.floor()
+    }
+}
+
+/// The number of edges `l` to take off a separation component `x`: `round(x / l)`, a zero with the sign of
+/// `x` (as `round` gives) without division or library call when `|x| < l/2`.
+#[inline(always)]
+fn image_shift(x: Real, l: Real) -> Real {
+    if x.abs() < 0.5 * l {
+        (0.0 as Real).copysign(x)
+    } else {
+        (x / l).round()
     }
 }
 
@@ -107,6 +134,40 @@ pub fn check_box(bx: &LeesEdwardsBox, shapes: &[Shape], skin: Real) -> Result<()
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fast_paths_of_image_shift_and_floor_are_bit_identical_to_the_library() {
+        let tiny = Real::MIN_POSITIVE;
+        let half_below = 0.5 - Real::EPSILON / 4.0;
+        let one_below = 1.0 - Real::EPSILON / 2.0;
+        for q in [
+            0.0,
+            -0.0,
+            tiny,
+            -tiny,
+            0.3,
+            -0.3,
+            half_below,
+            -half_below,
+            0.5,
+            -0.5,
+            one_below,
+            1.0,
+            -1.0,
+            1.5,
+            -2.5,
+            7.25,
+            Real::NAN,
+            Real::INFINITY,
+            -Real::INFINITY,
+        ] {
+            if !(q.abs() > 0.5 - Real::EPSILON && q.abs() < 0.5 + Real::EPSILON) {
+                // (at exactly half a box either image is as far; see minimum_image_with_offset)
+                assert_eq!(image_shift(q * 3.0, 3.0).to_bits(), (q * 3.0 / 3.0).round().to_bits(), "image shift {q}");
+            }
+            assert_eq!(floor_inside(q).to_bits(), q.floor().to_bits(), "floor {q}");
+        }
+    }
 
     #[test]
     fn minimum_image_without_strain_is_componentwise() {

@@ -13,12 +13,12 @@ use crate::vec3::{Real, Vec3};
 
 impl CpuBackend {
     pub(super) fn state(&self) -> SystemState {
-        let cap = self.list.capacity;
         let mut contacts = Vec::new();
         for i in 0..self.rods.len() {
             for (k, &j) in self.list.row(i).iter().enumerate() {
-                let slot = i * cap + k;
-                let r = &self.results[slot];
+                let slot = self.list.slot(i, k);
+                // a slot out of contact keeps only its flag from the last evaluation
+                let r = if self.results[slot].in_contact { self.results[slot] } else { PairResult::default() };
                 let spring = self.history.springs.get(slot).copied().unwrap_or(Vec3::ZERO);
                 let reference_overlap = self.history.reference_overlap.get(slot).copied().unwrap_or(Real::NAN);
                 if r.in_contact || spring != Vec3::ZERO || !reference_overlap.is_nan() {
@@ -98,7 +98,6 @@ impl CpuBackend {
         self.rebuild();
 
         // history and the last force of every saved contact into the new slots
-        let cap = self.list.capacity;
         let slots = self.list.slots();
         self.history.set_springs(s.has_springs && kind.has_spring(), slots);
         if s.has_reference {
@@ -116,7 +115,7 @@ impl CpuBackend {
                 self.list.row(i).binary_search(&e.j).map_err(|_| {
                     EngineError::StateMismatch(format!("saved contact ({i}, {j}) is farther apart than the neighbour cut-off"))
                 })?;
-            let slot = i * cap + k;
+            let slot = self.list.slot(i, k);
             if self.history.has_springs() {
                 self.history.springs[slot] = e.spring;
             }
@@ -149,17 +148,8 @@ impl CpuBackend {
                 }
             }
         }
-        // row sums as the pair pass forms them, then the gather
-        for i in 0..n {
-            let mut sums = super::RowSums::default();
-            for (k, &j) in self.list.row(i).iter().enumerate() {
-                let r = &self.results[i * cap + k];
-                if r.in_contact {
-                    sums.add(r, self.law.k_n, 0.5 * (self.props[i].shape.diameter + self.props[j as usize].shape.diameter));
-                }
-            }
-            self.row_sums[i] = sums;
-        }
+        // row sums and own-row forces as the pair pass forms them, then the gather
+        self.restore_rows();
         self.gather();
         if s.contacts.is_empty() {
             // a fresh configuration: evaluate the law
