@@ -1,4 +1,4 @@
-//! `rodpack campaign plan|run|status|report|slurm|schema`: campaign files on the command line. The work is
+//! `rodpack campaign plan|run|status|report|figures|slurm|schema`: campaign files on the command line. The work is
 //! in `rodpack-campaign`; here are the flags and what is printed.
 
 use anyhow::{bail, Context, Result};
@@ -56,6 +56,17 @@ pub enum CampaignCommand {
         #[arg(long)]
         no_plot: bool,
     },
+    /// Draw the paper's figures from whatever jobs the store holds: PNG, PDF and the data as CSV into
+    /// `<store>/figures`, by the Python package (`python3 -m rodpack.figures`; `pip install ./python`).
+    Figures {
+        file: PathBuf,
+        /// Store folder, over the file's `store`.
+        #[arg(long)]
+        store: Option<PathBuf>,
+        /// Folder for the figures (default `<store>/figures`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Print the JSON Schema of campaign files (as checked in at schemas/campaign.schema.json).
     Schema,
 }
@@ -97,6 +108,7 @@ pub fn run(command: CampaignCommand) -> Result<()> {
         CampaignCommand::Status { file, json, store } => status(&file, json, store),
         CampaignCommand::Slurm { file, tasks, time, cpus } => slurm(&file, tasks, &time, cpus),
         CampaignCommand::Report { file, store, no_plot } => report(&file, store, no_plot),
+        CampaignCommand::Figures { file, store, out } => figures(&file, store, out),
         CampaignCommand::Schema => {
             print!("{}", rodpack_campaign::campaign_schema());
             Ok(())
@@ -224,4 +236,60 @@ fn report(file: &Path, store: Option<PathBuf>, no_plot: bool) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `rodpack campaign figures`: the figures are drawn in Python (python/rodpack/figures.py), one home for them.
+fn figures(file: &Path, store: Option<PathBuf>, out: Option<PathBuf>) -> Result<()> {
+    let campaign = open(file, store)?;
+    let root = campaign.store();
+    if !root.join("campaign.h5").exists() {
+        bail!("{}: no store yet; run `rodpack campaign run {}` first", root.display(), file.display());
+    }
+    let out = out.unwrap_or_else(|| root.join("figures"));
+    let run = std::process::Command::new("python3")
+        .args(["-m", "rodpack.figures"])
+        .arg(&root)
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::inherit())
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .map_err(|e| anyhow::anyhow!("python3 not found ({e}): install Python 3, then the package with `pip install ./python`"))?;
+    if !run.status.success() {
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        eprint!("{stderr}");
+        bail!("{}", figures_failure(&stderr));
+    }
+    Ok(())
+}
+
+/// What to tell the user when `python3 -m rodpack.figures` failed with this standard error.
+fn figures_failure(stderr: &str) -> String {
+    let last = stderr.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("").trim();
+    if stderr.contains("No module named rodpack") || stderr.contains("No module named 'rodpack'") {
+        "the Python package `rodpack` is not installed: run `pip install ./python` in the repository (scripts/setup does it), \
+         or set PYTHONPATH to the repository's python/ folder"
+            .to_string()
+    } else if stderr.contains("No module named") {
+        format!("{last}: the figures need numpy, h5py, matplotlib and pandas; `pip install ./python` installs them")
+    } else {
+        format!("python3 -m rodpack.figures failed: {last}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::figures_failure;
+
+    #[test]
+    fn a_missing_package_or_dependency_is_named_with_the_fix() {
+        let missing = "/usr/bin/python3: No module named rodpack.figures\n";
+        assert!(figures_failure("/usr/bin/python3: Error while finding module specification for 'rodpack.figures' (ModuleNotFoundError: No module named 'rodpack')").contains("pip install ./python"));
+        assert!(figures_failure(missing).contains("not installed"), "{}", figures_failure(missing));
+        let pandas = "Traceback (most recent call last):\n  ...\nModuleNotFoundError: No module named 'pandas'\n";
+        let why = figures_failure(pandas);
+        assert!(why.contains("'pandas'") && why.contains("pip install ./python") && !why.contains("not installed"), "{why}");
+        let other = figures_failure("Traceback ...\nValueError: bad store\n");
+        assert_eq!(other, "python3 -m rodpack.figures failed: ValueError: bad store");
+    }
 }

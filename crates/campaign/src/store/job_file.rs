@@ -110,9 +110,11 @@ impl Store {
             put_str(f, "depends_on", job.depends_on.as_deref().unwrap_or(""))?;
             let params = f.create_group("parameters")?;
             for (k, v) in &job.parameters {
+                // typed as in the campaign file, so readers get integers back as integers
                 match v {
                     Value::Text(t) => put_str(&params, k, t)?,
-                    _ => put_f64(&params, k, job.real(k).unwrap_or(f64::NAN))?,
+                    Value::Int(i) => params.new_attr::<i64>().shape(()).create(k.as_str())?.write_scalar(&(*i as i64))?,
+                    Value::Real(x) => put_f64(&params, k, *x)?,
                 }
             }
             let results = f.create_group("results")?;

@@ -1,0 +1,586 @@
+"""The paper's figures from whatever a store holds: `python -m rodpack.figures STORE --out DIR`.
+
+Each figure is drawn from the finished jobs it needs, as PNG and PDF, with the plotted data beside it
+as CSV (`figN_<name>.{png,pdf,csv}`; fits as `figN_<name>_fit.csv`). A figure whose jobs are missing is
+skipped with one line naming the campaign keys that would make it. The numbers the paper quotes
+(`z_0`, `gamma_c / mu`, `eps`) are printed.
+
+1. `g_inf` (`mu >= 10`) against `z`, per `alpha`, with the frictionless `g_0` (quasistatic, and ramps at
+   `mu = 0`) and the fit `g = a (z - z_0)` per alpha
+2. `(delta_t/gamma)^2` against `z`, raw and over `l^2`; `(delta_n/gamma)^2` against `z`
+3. the side-contact modulus `g_s` against `z`, with the full `g_inf` of the longest rods
+4. `(delta_y/gamma)^2` against `z`, raw and over `l^2`
+5. stress against strain for every `mu` of one packing, with the `g_inf gamma` and `g_0 gamma` lines;
+   `sigma/gamma` against `gamma/mu` with `gamma/mu = 0.05` and the model `sigma = g_0 gamma + g_inf gamma_c`
+6. the strain cycle nearest `gamma_0 = 1e-4` (and `mu = 1e-5`): stress against strain over the last
+   cycle, with the limits `g_inf gamma` and `g_0 gamma`
+7. viscous dissipation at `mu = 0`: stress against strain for every `c_t/c_n` with the quasistatic line;
+   `sigma/(gammadot c_t)` against `t/c_t` with the early-time power law `x^eps` and the elastic line
+8. the estimate of `phi_J alpha` and the packings' `z` against `alpha`
+
+Conventions: `z` is the packing's contact number (`packing_contact_number`: every rod counted); `l` is
+the length of the small rods, `alpha` in units of the small diameter; stresses are changes from the start
+of the run (`stress_change` says where the start value comes from); among jobs that differ only
+in numerical settings the figure takes the most accurate (`pick_most_accurate`).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import functools
+import math
+import pathlib
+import sys
+from typing import Callable, Dict, List, Optional
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from . import analysis  # noqa: E402
+from .analysis import INFINITE_FRICTION, PAPER_CROSSOVER_PER_MU  # noqa: E402
+
+# the contact number of a shear job's packing (the store's `z`)
+Z = "packing_contact_number"
+# the paper's strain cycle (Fig. 6C)
+PAPER_AMPLITUDE = 1e-4
+PAPER_CYCLE_MU = 1e-5
+# keys a campaign file needs for each kind of job the figures use (said when a figure is skipped)
+KEYS_INFINITE = "law: {mu: [10]} with a ramp protocol (kind: ramp) over packings of several phi per alpha (packing: {alpha: [...], phi: [...]})"
+KEYS_G0 = "a quasistatic protocol (kind: quasistatic, strain_step, final_strain) or law mu: 0 with a ramp"
+
+
+class Missing(Exception):
+    """The store holds none of the jobs a figure needs; the message names the campaign keys to add."""
+
+
+@dataclasses.dataclass
+class Drawn:
+    """A figure, its data (`csv[""]` beside the figure, `csv["fit"]` as `<name>_fit.csv`) and the lines
+    it prints (the fitted numbers)."""
+
+    figure: "plt.Figure"
+    csv: Dict[str, pd.DataFrame]
+    lines: List[str]
+
+
+# -- selections ------------------------------------------------------------------------------------
+def done(jobs: pd.DataFrame, kind: str) -> pd.DataFrame:
+    return jobs[(jobs["kind"] == kind) & (jobs["status"] == "done")]
+
+
+def column(jobs: pd.DataFrame, name: str) -> pd.Series:
+    """A column as floats (NaN where absent)."""
+    if name not in jobs:
+        return pd.Series(math.nan, index=jobs.index, dtype=float)
+    return pd.to_numeric(jobs[name], errors="coerce").astype(float)
+
+
+def pick_most_accurate(jobs: pd.DataFrame, by: List[str]) -> pd.DataFrame:
+    """One job per value of `by`: the slowest strain rate, then the smallest time step it ran with, then
+    the largest final strain (the reference of `rodpack campaign report`, docs/accuracy.md)."""
+    if jobs.empty:
+        return jobs
+    keyed = jobs.assign(
+        _rate=column(jobs, "strain_rate").fillna(0.0),
+        _dt=column(jobs, "cost_time_step").fillna(0.0),
+        _final=-column(jobs, "final_strain").fillna(0.0),
+    )
+    keyed = keyed.sort_values(["_rate", "_dt", "_final"], kind="stable")
+    return keyed.drop_duplicates(subset=by, keep="first").drop(columns=["_rate", "_dt", "_final"]).sort_index()
+
+
+def infinite_friction_ramps(jobs: pd.DataFrame) -> pd.DataFrame:
+    """Finished ramps at the paper's infinite friction (`mu >= 10`, inf included), one per packing
+    (`mu = 10` before larger ones)."""
+    ramps = done(jobs, "ramp")
+    ramps = ramps[column(ramps, "mu") >= INFINITE_FRICTION]
+    ramps = ramps.assign(_mu=column(ramps, "mu")).sort_values("_mu", kind="stable").drop(columns="_mu")
+    return pick_most_accurate(ramps, ["packing"])
+
+
+def frictionless_moduli(jobs: pd.DataFrame) -> pd.DataFrame:
+    """`g_0` per packing where the store has one: the quasistatic modulus, else the modulus of a ramp at
+    `mu = 0`. Columns `packing`, `alpha`, `phi`, `z`, `g_0`, `source`."""
+    rows = []
+    qs = done(jobs, "quasistatic")
+    qs = qs[np.isfinite(column(qs, "modulus"))]
+    qs = qs.assign(_step=column(qs, "strain_step")).sort_values("_step", kind="stable").drop_duplicates("packing")
+    for _, r in qs.iterrows():
+        rows.append({"packing": r["packing"], "alpha": r["alpha"], "phi": r["phi"], "z": r.get(Z, math.nan), "g_0": r["modulus"], "source": "quasistatic"})
+    ramps = done(jobs, "ramp")
+    ramps = pick_most_accurate(ramps[(column(ramps, "mu") == 0) & np.isfinite(column(ramps, "modulus"))], ["packing"])
+    for _, r in ramps.iterrows():
+        rows.append({"packing": r["packing"], "alpha": r["alpha"], "phi": r["phi"], "z": r.get(Z, math.nan), "g_0": r["modulus"], "source": "ramp mu = 0"})
+    return pd.DataFrame(rows, columns=["packing", "alpha", "phi", "z", "g_0", "source"])
+
+
+def modulus_of(table: pd.DataFrame, packing: str, name: str = "modulus") -> float:
+    """The first finite `name` of `table`'s rows on `packing` (NaN if none)."""
+    rows = table[table["packing"] == packing]
+    values = column(rows, name).dropna()
+    return float(values.iloc[0]) if len(values) else math.nan
+
+
+def stress_change(campaign, row: pd.Series, name: str = "shear_stress"):
+    """`(gamma, Delta sigma, where sigma(0) came from, the series)` of a shear job: its strain (the
+    packing starts at zero) and series `name` less its value at the start of the run, as the job
+    recorded it or, where it did not, as `packing_start` estimates it."""
+    s = campaign.series(row["id"])
+    results = {k: row[k] for k in row.index if k.startswith("initial_")}
+    start, source = analysis.recorded_start(s, name, results)
+    if source == "none":
+        start, source = packing_start(campaign, row["packing"], name)
+    return s["strain"].to_numpy(dtype=float), s[name].to_numpy(dtype=float) - start, source, s
+
+
+@functools.lru_cache(maxsize=None)
+def packing_start(campaign, packing: str, name: str):
+    """`(value, source)` of series `name` at the start of any shear job on `packing`: every such job
+    starts from the packing at rest, where the springs and dashpots carry nothing, so the value is the
+    packing's. Estimated (`analysis.extrapolated_start`) from the job on it whose start is most nearly
+    linear: a quasistatic run (no transient), else a ramp at infinite friction, else any ramp."""
+    jobs = campaign.jobs
+    on = jobs[(jobs["status"] == "done") & (jobs.get("packing") == packing)]
+    ramps = on[on["kind"] == "ramp"]
+    for candidates in (on[on["kind"] == "quasistatic"], ramps[column(ramps, "mu") >= INFINITE_FRICTION], ramps):
+        for _, r in candidates.iterrows():
+            s = campaign.series(r["id"])
+            start, source = analysis.recorded_start(s, name)
+            if source != "none":
+                return start, f"{source} of {r['kind']} {r['id']}"
+            value = analysis.extrapolated_start(s["strain"], s[name])
+            if value == value:
+                return value, "extrapolated"
+    return math.nan, "none"
+
+
+def alpha_colours(alphas) -> Dict[float, tuple]:
+    alphas = sorted(set(alphas))
+    cmap = plt.get_cmap("viridis")
+    return {a: cmap(k / max(len(alphas) - 1, 1) * 0.9) for k, a in enumerate(alphas)}
+
+
+def log_colour(values) -> Callable[[float], tuple]:
+    """A colour per value on a log scale (for friction coefficients and rates)."""
+    finite = [v for v in values if 0 < v < math.inf]
+    lo, hi = (math.log10(min(finite)), math.log10(max(finite))) if finite else (0.0, 1.0)
+    cmap = plt.get_cmap("plasma")
+    return lambda v: cmap(0.85 * (math.log10(v) - lo) / (hi - lo) if hi > lo and 0 < v < math.inf else 0.0)
+
+
+def positive(x, y):
+    """The points a log-log plot can show."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    return x[ok], y[ok]
+
+
+def mu_label(mu: float) -> str:
+    return "mu = inf" if mu == math.inf else f"mu = {mu:g}"
+
+
+# -- figures 1-4: a quantity of the mu = 10 ramps against z, per alpha ---------------------------------
+def scatter_by_alpha(ax, rows: pd.DataFrame, values: pd.Series, colours, marker="o", filled=True, label="{alpha}") -> List[dict]:
+    """One series per alpha of `values` against the packing's `z`; returns the CSV rows."""
+    out = []
+    for alpha, group in rows.groupby("alpha", sort=True):
+        y = values.loc[group.index]
+        ok = np.isfinite(y) & np.isfinite(column(group, Z))
+        if not ok.any():
+            continue
+        c = colours[alpha]
+        ax.plot(column(group, Z)[ok], y[ok], marker, color=c, mfc=c if filled else "none", ls="none", label=label.format(alpha=f"{alpha:g}"))
+        for idx in group.index[ok]:
+            out.append({"alpha": alpha, "phi": group.at[idx, "phi"], "seed": group.at[idx, "seed"] if "seed" in group else None, "packing": group.at[idx, "packing"], "z": group.at[idx, Z], "value": y[idx]})
+    return out
+
+
+def needs_results(ramps: pd.DataFrame, names: List[str], what: str) -> None:
+    """Skip a figure whose mu = 10 ramps lack the results `names`."""
+    if ramps.empty:
+        raise Missing(f"needs ramps at mu = 10 on jammed packings: {KEYS_INFINITE}")
+    lacking = [n for n in names if not np.isfinite(column(ramps, n)).any()]
+    if lacking:
+        raise Missing(
+            f"the {len(ramps)} ramp(s) at mu = 10 have no {', '.join(lacking)} ({what}); stores written before the campaign had "
+            "these results lack them, and a ramp too fast for the modulus window has none (see its warnings)"
+        )
+
+
+def fig_g_inf(campaign) -> Drawn:
+    jobs = campaign.jobs
+    ramps = infinite_friction_ramps(jobs)
+    needs_results(ramps, ["modulus"], "the modulus g_inf")
+    ramps = ramps[np.isfinite(column(ramps, "modulus"))]
+    g0 = frictionless_moduli(jobs)
+    colours = alpha_colours(list(ramps["alpha"]) + list(g0["alpha"]))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.5))
+    rows = [dict(r, quantity="g_inf") for r in scatter_by_alpha(ax, ramps, column(ramps, "modulus"), colours, label="g_inf, alpha {alpha}")]
+    scatter_by_alpha(bx, ramps, column(ramps, "modulus"), colours, label="g_inf, alpha {alpha}")
+    for source, marker in (("quasistatic", "s"), ("ramp mu = 0", "^")):
+        part = g0[g0["source"] == source].rename(columns={"z": Z})
+        rows += [dict(r, quantity=f"g_0 ({source})") for r in scatter_by_alpha(bx, part, part["g_0"], colours, marker, False, f"g_0 {source}, alpha {{alpha}}")]
+    fits, lines = [], []
+    for alpha, group in ramps.groupby("alpha", sort=True):
+        fit = analysis.zero_crossing_fit(column(group, Z), column(group, "modulus"))
+        fits.append({"alpha": alpha, "z_0": fit.z0, "slope": fit.slope, "packings": fit.points})
+        if fit.z0 == fit.z0:
+            z = np.linspace(min(fit.z0, column(group, Z).min()), column(group, Z).max(), 50)
+            ax.plot(z, fit.slope * (z - fit.z0), "-", color=colours[alpha], lw=0.8)
+            lines.append(f"alpha {alpha:g}: z_0 = {fit.z0:.3f} (g = {fit.slope:.4g} (z - z_0), {fit.points} packings; paper: 6 to 6.5)")
+        else:
+            lines.append(f"alpha {alpha:g}: no z_0 fit ({fit.points} packing(s): needs two of different z, i.e. several phi)")
+    ax.axhline(0, color="0.7", lw=0.5)
+    ax.set_title("g_inf (mu = 10), fit g = a (z - z_0) per alpha")
+    bx.set_yscale("log")
+    bx.set_title("g_inf and the frictionless g_0")
+    for a in (ax, bx):
+        a.set_xlabel("z (packing)")
+        a.set_ylabel("modulus")
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    return Drawn(fig, {"": pd.DataFrame(rows), "fit": pd.DataFrame(fits)}, lines)
+
+
+def per_strain_squared(ramps: pd.DataFrame, name: str) -> pd.Series:
+    return column(ramps, name) ** 2
+
+
+def fig_displacements(campaign) -> Drawn:
+    ramps = infinite_friction_ramps(campaign.jobs)
+    needs_results(ramps, ["tangential_displacement_per_strain", "normal_overlap_change_per_strain"], "delta_t/gamma, delta_n/gamma")
+    colours = alpha_colours(ramps["alpha"])
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
+    dt2 = per_strain_squared(ramps, "tangential_displacement_per_strain")
+    l2 = column(ramps, "alpha") ** 2
+    panels = [
+        (dt2, "(delta_t/gamma)^2", "delta_t_sq"),
+        (dt2 / l2, "(delta_t/gamma)^2 / l^2", "delta_t_sq_over_l_sq"),
+        (per_strain_squared(ramps, "normal_overlap_change_per_strain"), "(delta_n/gamma)^2", "delta_n_sq"),
+    ]
+    rows = []
+    for ax, (values, ylabel, quantity) in zip(axes, panels):
+        rows += [dict(r, quantity=quantity) for r in scatter_by_alpha(ax, ramps, values, colours, label="alpha {alpha}")]
+        ax.set_yscale("log")
+        ax.set_xlabel("z (packing)")
+        ax.set_ylabel(ylabel)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("spring and overlap growth per strain at mu = 10 (paper: delta_t ~ 0.1 gamma l, delta_n ~ d gamma)")
+    fig.tight_layout()
+    return Drawn(fig, {"": pd.DataFrame(rows)}, [])
+
+
+def fig_side_modulus(campaign) -> Drawn:
+    ramps = infinite_friction_ramps(campaign.jobs)
+    needs_results(ramps, ["side_contact_modulus"], "the side-contact modulus g_s")
+    colours = alpha_colours(ramps["alpha"])
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    rows = [dict(r, quantity="g_s") for r in scatter_by_alpha(ax, ramps, column(ramps, "side_contact_modulus"), colours, label="g_s, alpha {alpha}")]
+    longest = ramps[ramps["alpha"] == ramps["alpha"].max()]
+    rows += [dict(r, quantity="g_inf") for r in scatter_by_alpha(ax, longest, column(longest, "modulus"), colours, "D", False, "g_inf, alpha {alpha}")]
+    ax.set_yscale("log")
+    ax.set_xlabel("z (packing)")
+    ax.set_ylabel("modulus")
+    ax.set_title("side-contact modulus g_s (mu = 10), full g_inf of the longest rods")
+    ax.legend(fontsize=7)
+    return Drawn(fig, {"": pd.DataFrame(rows)}, [])
+
+
+def fig_nonaffine(campaign) -> Drawn:
+    ramps = infinite_friction_ramps(campaign.jobs)
+    needs_results(ramps, ["nonaffine_y_per_strain"], "delta_y/gamma")
+    colours = alpha_colours(ramps["alpha"])
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    dy2 = per_strain_squared(ramps, "nonaffine_y_per_strain")
+    rows = []
+    for ax, (values, ylabel, quantity) in zip(axes, [(dy2, "(delta_y/gamma)^2", "delta_y_sq"), (dy2 / column(ramps, "alpha") ** 2, "(delta_y/gamma)^2 / l^2", "delta_y_sq_over_l_sq")]):
+        rows += [dict(r, quantity=quantity) for r in scatter_by_alpha(ax, ramps, values, colours, label="alpha {alpha}")]
+        ax.set_yscale("log")
+        ax.set_xlabel("z (packing)")
+        ax.set_ylabel(ylabel)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("non-affine displacement along y per strain at mu = 10 (paper: delta_y ~ 0.05 gamma l)")
+    fig.tight_layout()
+    return Drawn(fig, {"": pd.DataFrame(rows)}, [])
+
+
+# -- figure 5: stress against strain over mu, and the collapse --------------------------------------
+def busiest_packing(rows: pd.DataFrame, count: str) -> str:
+    """The packing with the most distinct values of `count` among `rows` (then the longest rods, then
+    plan order)."""
+    stats = rows.groupby("packing", sort=False).agg(n=(count, "nunique"), alpha=("alpha", "max"))
+    stats = stats.assign(order=range(len(stats))).sort_values(["n", "alpha", "order"], ascending=[False, False, True])
+    return stats.index[0]
+
+
+def fig_stress_strain(campaign) -> Drawn:
+    jobs = campaign.jobs
+    ramps = done(jobs, "ramp")
+    if ramps.empty:
+        raise Missing("needs ramps over several mu on one packing: law: {mu: [1.0e-5, ..., 1, 10, 0]} with a ramp protocol")
+    packing = busiest_packing(ramps, "mu")
+    ramps = pick_most_accurate(ramps[ramps["packing"] == packing], ["mu"])
+    ramps = ramps.assign(_mu=column(ramps, "mu")).sort_values("_mu").drop(columns="_mu")
+    g0 = frictionless_moduli(jobs)
+    g_inf = modulus_of(infinite_friction_ramps(jobs), packing)
+    g_0 = modulus_of(g0, packing, "g_0")
+    colour = log_colour(column(ramps, "mu"))
+    first = ramps.iloc[0]
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.6))
+    rows, lines, sources = [], [], set()
+    finite = []
+    for _, r in ramps.iterrows():
+        mu = float(r["mu"])
+        gamma, dsigma, source, _ = stress_change(campaign, r)
+        sources.add(source)
+        style = {"color": "k", "lw": 2} if mu >= INFINITE_FRICTION else {"color": "0.5", "ls": "--", "lw": 2} if mu == 0 else {"color": colour(mu)}
+        ax.loglog(*positive(gamma, dsigma), label=mu_label(mu), **style)
+        rows += [{"mu": mu, "strain": g, "shear_stress_change": s} for g, s in zip(gamma, dsigma)]
+        if 0 < mu < INFINITE_FRICTION:
+            finite.append(r)
+            bx.loglog(*positive(gamma / mu, dsigma / gamma), color=colour(mu), label=mu_label(mu))
+    strains = [row["strain"] for row in rows if row["strain"] > 0]
+    line = np.geomspace(min(strains, default=1e-6), max(strains, default=1.0), 20)
+    if g_inf == g_inf:
+        ax.loglog(line, g_inf * line, "k:", lw=1, label=f"g_inf gamma (g_inf = {g_inf:.3g})")
+    if g_0 == g_0:
+        ax.loglog(line, g_0 * line, ":", color="0.5", lw=1, label=f"g_0 gamma (g_0 = {g_0:.3g})")
+    ax.set_xlabel("strain gamma")
+    ax.set_ylabel("shear stress change")
+    ax.set_title(f"packing {packing}: alpha {first['alpha']:g}, phi {first['phi']:g}")
+    ax.legend(fontsize=7)
+    fits = []
+    if finite:
+        finite = pd.DataFrame(finite)
+        collapse = analysis.crossover_collapse(column(finite, "mu"), column(finite, "crossover_strain"))
+        bx.axvline(PAPER_CROSSOVER_PER_MU, color="k", lw=0.8, ls="--", label="gamma/mu = 0.05 (paper)")
+        if collapse.points:
+            bx.axvline(collapse.per_mu, color="tab:red", lw=0.8, label=f"gamma_c/mu = {collapse.per_mu:.3g} (fit)")
+            lines.append(f"gamma_c = {collapse.per_mu:.4g} mu over {collapse.points} ramp(s) (spread {collapse.spread:.2g} in log10; paper: 0.05)")
+            fits.append({"packing": packing, "gamma_c_per_mu": collapse.per_mu, "log10_spread": collapse.spread, "ramps": collapse.points})
+        else:
+            lines.append("no crossover strain among the finite-mu ramps (ramp further: their warnings say to which strain)")
+        if g_inf == g_inf:
+            lo, hi = bx.get_xlim()
+            x = np.geomspace(lo, hi, 200)
+            bx.loglog(x, analysis.collapse_model(x, g_inf, g_0 if g_0 == g_0 else 0.0), "k-", lw=1, label="model: sigma = g_0 gamma + g_inf gamma_c")
+        bx.set_xlabel("gamma / mu")
+        bx.set_ylabel("sigma / gamma")
+        bx.legend(fontsize=7)
+    else:
+        bx.text(0.5, 0.5, "no finite mu > 0 on this packing", ha="center", transform=bx.transAxes)
+    if "extrapolated" in sources:
+        lines.append("sigma(0) extrapolated from the first samples of a quasistatic run or a ramp on the packing (the store holds no sample at zero strain)")
+    fig.tight_layout()
+    return Drawn(fig, {"": pd.DataFrame(rows), "fit": pd.DataFrame(fits)}, lines)
+
+
+# -- figure 6: the strain cycle -----------------------------------------------------------------------
+def log_distance(value: float, target: float) -> float:
+    if not 0 < value < math.inf:
+        return math.inf
+    return abs(math.log10(value / target))
+
+
+def fig_cycle(campaign) -> Drawn:
+    jobs = campaign.jobs
+    osc = done(jobs, "oscillate")
+    if osc.empty:
+        raise Missing("needs an oscillation: protocols: [{kind: oscillate, amplitude: 1.0e-4, strain_rate: ..., cycles: 3}] with law mu: 1.0e-5")
+    osc = osc.assign(
+        _a=[log_distance(a, PAPER_AMPLITUDE) for a in column(osc, "amplitude")],
+        _m=[log_distance(m, PAPER_CYCLE_MU) for m in column(osc, "mu")],
+        _rate=column(osc, "strain_rate"),
+    ).sort_values(["_a", "_m", "_rate"], kind="stable")
+    r = osc.iloc[0]
+    gamma, dsigma, source, s = stress_change(campaign, r)
+    strain = s["strain"].to_numpy(dtype=float)
+    params = {k: r[k] for k in ("omega", "strain_rate", "amplitude") if k in r}
+    last = analysis.last_cycle(s["time"], analysis.oscillation_period(params), int(r["cycles"]))
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    ax.plot(strain, dsigma, color="0.8", lw=0.8, label="all cycles")
+    ax.plot(strain[last], dsigma[last], "o-", color="tab:blue", ms=3, label="last cycle")
+    amplitude = float(r["amplitude"])
+    line = np.linspace(-amplitude, amplitude, 2)
+    g_inf = modulus_of(infinite_friction_ramps(jobs), r["packing"])
+    g_0 = modulus_of(frictionless_moduli(jobs), r["packing"], "g_0")
+    lines = []
+    for g, style, name in ((g_inf, "k--", "g_inf gamma (mu = 10)"), (g_0, "k:", "g_0 gamma (mu = 0)")):
+        if g == g:
+            ax.plot(line, g * line, style, lw=1, label=f"{name}, {g:.3g}")
+        else:
+            lines.append(f"limit {name} not drawn: no such modulus on packing {r['packing']} ({KEYS_INFINITE if 'inf' in name else KEYS_G0})")
+    if source == "extrapolated":
+        lines.append("sigma(0) extrapolated from the first samples of a quasistatic run or a ramp on the packing (the store holds no sample at zero strain)")
+    ax.set_xlabel("strain gamma")
+    ax.set_ylabel("shear stress change")
+    ax.ticklabel_format(style="sci", scilimits=(-2, 2))
+    ax.set_title(f"cycle at gamma_0 = {amplitude:g}, {mu_label(float(r['mu']))}, alpha {r['alpha']:g}, phi {r['phi']:g}")
+    ax.legend(fontsize=7)
+    data = pd.DataFrame({"time": s["time"], "strain": strain, "shear_stress_change": dsigma, "last_cycle": last})
+    return Drawn(fig, {"": data}, lines)
+
+
+# -- figure 7: viscous dissipation at mu = 0 -----------------------------------------------------------
+def fig_viscous(campaign) -> Drawn:
+    jobs = campaign.jobs
+    ramps = done(jobs, "ramp")
+    ramps = ramps[column(ramps, "mu") == 0]
+    if ramps.empty:
+        raise Missing("needs ramps at mu = 0: law: {mu: [0], c_t: [0.05, ..., 2.0]} with a ramp protocol over strain_rate: [1.0e-6, 1.0e-7, 1.0e-8]")
+    packing = busiest_packing(ramps.assign(_ct_rate=list(zip(column(ramps, "c_t"), column(ramps, "strain_rate")))), "_ct_rate")
+    ramps = pick_most_accurate(ramps[ramps["packing"] == packing], ["c_t", "strain_rate"])
+    rates = ramps.groupby("strain_rate")["c_t"].nunique().sort_index()
+    rate = rates.index[rates.argmax()]
+    qs = done(jobs, "quasistatic")
+    qs = qs[qs["packing"] == packing]
+    g_0 = modulus_of(frictionless_moduli(jobs[jobs["kind"] == "quasistatic"]), packing, "g_0")
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.6))
+    ct_colour = log_colour(column(ramps, "c_t"))
+    markers = dict(zip(sorted(column(ramps, "strain_rate").unique()), "o^sDv<>"))
+    rows, fits, lines = [], [], []
+    pooled_x, pooled_y = [], []
+    for _, r in ramps.sort_values(["strain_rate", "c_t"]).iterrows():
+        c_t, gdot, c_n = float(r["c_t"]), float(r["strain_rate"]), float(r.get("c_n", math.nan))
+        gamma, dsigma, source, s = stress_change(campaign, r)
+        time = s["time"].to_numpy(dtype=float)
+        label = f"c_t/c_n = {c_t / c_n:g}, rate {gdot:g}"
+        if gdot == rate:
+            ax.loglog(*positive(gamma, dsigma), color=ct_colour(c_t), label=f"c_t/c_n = {c_t / c_n:g}")
+        x, f = time / c_t, dsigma / (gdot * c_t)
+        bx.loglog(*positive(x, f), marker=markers[gdot], ms=2.5, lw=0.6, color=ct_colour(c_t), label=label)
+        window = analysis.early_time_window(time, f, g_0 / c_t if g_0 == g_0 else None)
+        fit = analysis.power_law_fit(x[window], f[window])
+        pooled_x += list(x[window])
+        pooled_y += list(f[window])
+        fits.append({"c_t": c_t, "strain_rate": gdot, "eps": fit.exponent, "prefactor": fit.prefactor, "points": fit.points})
+        lines.append(f"{label}: eps = {fit.exponent:.3f} over {fit.points} early samples" if fit.points >= 3 else f"{label}: no early-time fit ({fit.points} samples with t >= {analysis.EARLY_TIME_START:g} in the viscous regime)")
+        rows += [{"c_t": c_t, "c_n": c_n, "strain_rate": gdot, "time": t, "strain": g, "shear_stress_change": ds, "t_over_c_t": xx, "F": ff, "early": w} for t, g, ds, xx, ff, w in zip(time, gamma, dsigma, x, f, window)]
+    if not qs.empty:
+        q = qs.iloc[0]
+        qg, qd, _, _ = stress_change(campaign, q)
+        ax.loglog(*positive(qg, qd), "k-", lw=2, label="quasistatic")
+    elif g_0 == g_0:
+        gm = np.geomspace(1e-6, 1e-2, 10)
+        ax.loglog(gm, g_0 * gm, "k-", lw=1, label="g_0 gamma")
+    else:
+        lines.append(f"no quasistatic line: no quasistatic job on packing {packing} ({KEYS_G0})")
+    pooled = analysis.power_law_fit(pooled_x, pooled_y)
+    if pooled.points >= 3:
+        xs = np.geomspace(min(pooled_x), max(pooled_x), 20)
+        bx.loglog(xs, pooled(xs), "r-", lw=2, label=f"x^eps, eps = {pooled.exponent:.3f}")
+        lines.append(f"all curves: eps = {pooled.exponent:.3f} over {pooled.points} samples (paper: about 0.13)")
+    lo, hi = bx.get_xlim()
+    xs = np.geomspace(lo, hi, 20)
+    if g_0 == g_0:
+        bx.loglog(xs, g_0 * xs, "k--", lw=1, label="g_0 x (quasistatic)")
+    else:
+        bx.loglog(xs, xs * pooled_y[-1] / pooled_x[-1] if pooled_x else xs, "k--", lw=1, label="~ x")
+    first = ramps.iloc[0]
+    ax.set_title(f"mu = 0, rate {rate:g}: alpha {first['alpha']:g}, phi {first['phi']:g}")
+    ax.set_xlabel("strain gamma")
+    ax.set_ylabel("shear stress change")
+    ax.legend(fontsize=7)
+    bx.set_xlabel("t / c_t")
+    bx.set_ylabel("sigma / (gammadot c_t)")
+    bx.legend(fontsize=6)
+    fig.tight_layout()
+    return Drawn(fig, {"": pd.DataFrame(rows), "fit": pd.DataFrame(fits)}, lines)
+
+
+# -- figure 8: the packings ------------------------------------------------------------------------------
+def fig_packings(campaign) -> Drawn:
+    packings = done(campaign.jobs, "packing")
+    if packings.empty:
+        raise Missing("needs packings: packing: {n: ..., alpha: [...], phi: [...], seed: ...}")
+    jam = analysis.jamming_estimate(packings)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.2))
+    est = jam[np.isfinite(jam["phi_J"])]
+    below = est["phi_below"].fillna(est["phi_J"])
+    ax.errorbar(est["alpha"], est["phi_J"] * est["alpha"], yerr=[(est["phi_J"] - below) * est["alpha"], 0 * est["alpha"]], fmt="o", capsize=3)
+    ax.set_xscale("log")
+    ax.set_xlabel("alpha")
+    ax.set_ylabel("phi_J alpha (estimate)")
+    ax.set_title("phi_J: lowest jammed phi, bar down to the highest unjammed")
+    jammed = packings[packings["jammed"].astype(bool)]
+    sc = bx.scatter(jammed["alpha"], jammed["contact_number"], c=jammed["phi"], cmap="viridis")
+    fig.colorbar(sc, ax=bx, label="phi")
+    bx.set_xscale("log")
+    bx.set_xlabel("alpha")
+    bx.set_ylabel("z (jammed packings)")
+    fig.tight_layout()
+    lines = [
+        f"alpha {a:g}: phi_J in ({b:g}, {p:g}], phi_J alpha <= {p * a:.3g}" if b == b else f"alpha {a:g}: phi_J <= {p:g} (no unjammed packing below it), phi_J alpha <= {p * a:.3g}"
+        for a, p, b in zip(est["alpha"], est["phi_J"], est["phi_below"])
+    ]
+    lines += [f"alpha {a:g}: no jammed packing (highest phi {b:g})" for a, b in zip(jam["alpha"], jam["phi_below"]) if a not in set(est["alpha"])]
+    cols = ["id", "alpha", "phi", "n", "seed", "jammed", "contact_number", "contact_number_without_rattlers", "pressure"]
+    return Drawn(fig, {"": packings[[c for c in cols if c in packings]], "fit": jam}, lines)
+
+
+FIGURES = [
+    (1, "g_inf_vs_z", "g_inf against z with g_0 and the z_0 fit", fig_g_inf),
+    (2, "displacements_vs_z", "(delta_t/gamma)^2 and (delta_n/gamma)^2 against z", fig_displacements),
+    (3, "side_modulus_vs_z", "side-contact modulus g_s against z", fig_side_modulus),
+    (4, "nonaffine_vs_z", "(delta_y/gamma)^2 against z", fig_nonaffine),
+    (5, "stress_strain", "stress against strain over mu, and sigma/gamma against gamma/mu", fig_stress_strain),
+    (6, "cycle", "the strain cycle", fig_cycle),
+    (7, "viscous", "viscous dissipation at mu = 0", fig_viscous),
+    (8, "packings", "phi_J alpha and z of the packings against alpha", fig_packings),
+]
+
+
+def draw_all(campaign, out: pathlib.Path, only: Optional[List[int]] = None, say=print) -> Dict[int, List[pathlib.Path]]:
+    """Every figure the store can give into `out`; returns the files written per figure number."""
+    out.mkdir(parents=True, exist_ok=True)
+    written = {}
+    for number, name, title, draw in FIGURES:
+        if only and number not in only:
+            continue
+        try:
+            drawn = draw(campaign)
+        except Missing as why:
+            say(f"figure {number} ({title}) skipped: {why}")
+            continue
+        stem = out / f"fig{number}_{name}"
+        files = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
+        for f in files:
+            drawn.figure.savefig(f, dpi=150)
+        plt.close(drawn.figure)
+        for key, table in drawn.csv.items():
+            path = pathlib.Path(f"{stem}_{key}.csv" if key else f"{stem}.csv")
+            table.to_csv(path, index=False)
+            files.append(path)
+        written[number] = files
+        say(f"figure {number} ({title}): {', '.join(f.name for f in files)}")
+        for line in drawn.lines:
+            say(f"  {line}")
+    return written
+
+
+def main(argv=None) -> int:
+    from .store import StoreError, open as open_store
+
+    p = argparse.ArgumentParser(prog="python -m rodpack.figures", description=__doc__.split("\n\n")[0])
+    p.add_argument("store", help="the store folder (with campaign.h5) or its campaign.h5")
+    p.add_argument("--out", help="folder for the figures (default STORE/figures)")
+    p.add_argument("--only", help="figure numbers, e.g. 1,5")
+    a = p.parse_args(argv)
+    try:
+        campaign = open_store(a.store)
+    except StoreError as e:
+        print(f"rodpack.figures: {e}", file=sys.stderr)
+        return 2
+    out = pathlib.Path(a.out) if a.out else campaign.root / "figures"
+    only = [int(x) for x in a.only.split(",")] if a.only else None
+    print(f"campaign {campaign.name!r}, store {campaign.root}: {len(campaign.jobs)} jobs, figures into {out}")
+    draw_all(campaign, out, only)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

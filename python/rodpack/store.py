@@ -1,0 +1,349 @@
+"""Reading a campaign's store (the layout of schemas/results.md) into pandas, with h5py only.
+
+`open(store)` reads `campaign.h5`'s index and, through its links, every job file once, and gives a
+`Campaign`: `.jobs`, one row per job in plan order, `.series(job)`, `.cycles(job)`, `.packing(job)`,
+`.report`. Nothing is written. Re-open the store to see jobs that finished since.
+
+Column names of `.jobs` (every attribute the store holds becomes a column, so new parameters and
+results arrive without a code change):
+
+- `id`, `kind`, `status`, `diagnosis`, `warnings` (the bounds of a healthy run the job crossed, one per
+  line; empty when none)
+- every parameter of the job under its own name (`mu`, `strain_rate`, `packing`: the packing's id, ...)
+- on shear rows, every parameter of their packing under its own name (`alpha`, `phi`, `n`, `seed`,
+  `fire_tolerance`); one the shear job has itself (`precision`, a quasistatic job's `fire_tolerance`)
+  comes as `packing_<name>`
+- every headline result of the job under its own name (`modulus`, `crossover_strain`, `contact_number`,
+  ...); one whose name is also a parameter's comes as `result_<name>` (as in the index)
+- on shear rows, every headline result of their packing as `packing_<name>` (`packing_contact_number`
+  is the packing's `z`, `packing_jammed`, `packing_pressure`, ...)
+- `cost_<name>` for the `/cost` attributes (`cost_wall_seconds`, `cost_backend`, ...) and
+  `indicator_<name>` for the `/indicators` numbers (`indicator_energy_balance_relative`, ...)
+
+Types: strings are `str`; a number the store wrote as an integer attribute is an integer; so is every
+field named in `INTEGER_FIELDS`, and every field in `FLAG_FIELDS` is a bool (the store writes results
+and costs as f64 attributes, 0/1 for flags). A column with gaps (a parameter only some kinds have) uses
+pandas' nullable `Int64` / `boolean`; missing numbers are NaN, missing text is None.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+from typing import Any, Optional, Union
+
+import h5py
+import numpy as np
+import pandas as pd
+
+# Fields that hold whole numbers although the store may write them as f64 attributes: parameters
+# (crates/campaign/src/jobs.rs, `Value::Int`), results and costs (crates/campaign/src/records.rs).
+# A prefixed column (`packing_rattlers`, `cost_steps`) is matched by the name after its prefix.
+INTEGER_FIELDS = frozenset({"n", "seed", "per_decade", "linear", "cycles", "samples_per_cycle", "rattlers", "steps", "threads", "sliding_contacts"})
+# Fields that are yes/no flags, written as 0.0 / 1.0.
+FLAG_FIELDS = frozenset({"jammed", "fire_converged", "all_converged"})
+# Column prefixes of the joined groups, stripped before looking a name up in the lists above.
+PREFIXES = ("packing_", "result_", "cost_", "indicator_")
+# The groups of a job file whose attributes become columns, with their column prefix.
+GROUP_PREFIX = {"cost": "cost_", "indicators": "indicator_"}
+
+JobRef = Union[str, pd.Series, pd.DataFrame, dict]
+
+
+class StoreError(Exception):
+    """A store that cannot be read as schemas/results.md lays it out (the message names the file)."""
+
+
+@dataclasses.dataclass
+class Packing:
+    """A relaxed packing's arrays (units of the small diameter): rod `i` is the segment
+    `positions[i] + s axes[i]`, `|s| <= lengths[i]/2`, of diameter `diameters[i]`, in a periodic box
+    `box` (edges along x, y, z)."""
+
+    id: str
+    positions: np.ndarray  # (N, 3)
+    axes: np.ndarray  # (N, 3), unit vectors
+    diameters: np.ndarray  # (N,)
+    lengths: np.ndarray  # (N,)
+    box: np.ndarray  # (3,)
+
+    @property
+    def n(self) -> int:
+        return len(self.diameters)
+
+    @property
+    def volume_fraction(self) -> float:
+        """`phi = sum_i (pi a_i^2 l_i + 4/3 pi a_i^3) / V_box` (MODEL.md)."""
+        a = self.diameters / 2
+        return float(np.sum(math.pi * a**2 * self.lengths + 4 / 3 * math.pi * a**3) / np.prod(self.box))
+
+
+def _plain(value: Any) -> Any:
+    """An attribute value as a Python scalar: str, int, bool or float."""
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, np.ndarray) and value.shape == ():
+        return _plain(value[()])
+    return value
+
+
+def _attrs(group: Optional[h5py.Group]) -> dict:
+    return {} if group is None else {k: _plain(v) for k, v in group.attrs.items()}
+
+
+def _base(name: str) -> str:
+    for p in PREFIXES:
+        if name.startswith(p):
+            return name[len(p):]
+    return name
+
+
+def _strings(ds: h5py.Dataset) -> list:
+    return list(ds.asstr()[()])
+
+
+def _missing(v: Any) -> bool:
+    return v is None or (isinstance(v, float) and math.isnan(v))
+
+
+def _typed_column(name: str, values: list) -> pd.Series:
+    """One column with the type its field has (see the module page)."""
+    present = [v for v in values if not _missing(v)]
+    base = _base(name)
+    gaps = len(present) < len(values)
+    if present and all(isinstance(v, str) for v in present):
+        return pd.Series([v if isinstance(v, str) else None for v in values], name=name)
+    if not all(isinstance(v, (int, float, bool)) for v in present):
+        return pd.Series(values, dtype=object, name=name)
+    if base in FLAG_FIELDS or (present and all(isinstance(v, bool) for v in present)):
+        flags = [None if _missing(v) else bool(v) for v in values]
+        return pd.Series(flags, dtype="boolean" if gaps else bool, name=name)
+    whole = all(isinstance(v, int) or float(v).is_integer() for v in present)
+    if whole and (base in INTEGER_FIELDS or (present and all(isinstance(v, int) for v in present))):
+        ints = [None if _missing(v) else int(v) for v in values]
+        return pd.Series(ints, dtype="Int64" if gaps else np.int64, name=name)
+    return pd.Series([math.nan if _missing(v) else float(v) for v in values], dtype=float, name=name)
+
+
+def _job_ref(job: JobRef) -> str:
+    """A job's id from an id, a row of `.jobs`, a one-row frame or a dict with `id`."""
+    if isinstance(job, str):
+        return job
+    if isinstance(job, pd.DataFrame):
+        if len(job) != 1:
+            raise ValueError(f"expected one job, got a frame of {len(job)} rows; select one row (e.g. .iloc[0])")
+        return str(job["id"].iloc[0])
+    if isinstance(job, (pd.Series, dict)):
+        return str(job["id"])
+    raise TypeError(f"a job is an id, a row of .jobs or a one-row frame, not {type(job).__name__}")
+
+
+class Campaign:
+    """A campaign's store, read once (see the module page for the columns of `.jobs`)."""
+
+    def __init__(self, root: pathlib.Path):
+        self.root = root
+        self.index_path = root / "campaign.h5"
+        if not self.index_path.exists():
+            raise StoreError(f"{self.index_path}: no campaign index; run `rodpack campaign run FILE` to make the store")
+        with h5py.File(self.index_path, "r") as f:
+            self.name = _plain(f.attrs.get("name", ""))
+            self.spec = _plain(f.attrs.get("spec", ""))
+            self.spec_hash = _plain(f.attrs.get("spec_hash", ""))
+            if "index" not in f:
+                raise StoreError(f"{self.index_path}: no `index` group (not a campaign store?)")
+            rows = self._rows(f)
+            self.report = self._report(f)
+        self.jobs = self._frame(rows)
+
+    # -- reading ---------------------------------------------------------------------------------
+    def _rows(self, f: h5py.File) -> list:
+        index = f["index"]
+        ids = _strings(index["id"])
+        columns = {}
+        for name, ds in index.items():
+            if name in ("id", "kind", "status", "depends_on"):
+                continue
+            columns[name] = ds.asstr()[()] if ds.dtype.kind in "OSU" else ds[()]
+        kinds, statuses, depends = _strings(index["kind"]), _strings(index["status"]), _strings(index["depends_on"])
+        rows, files = [], {}
+        for k, ident in enumerate(ids):
+            row = {"id": ident, "kind": kinds[k], "status": statuses[k]}
+            rows.append(row)
+            job = self._job_file(f, ident)
+            if job is None:
+                # no job file yet (pending): the index's numbers, NaN where the job has none
+                params = {n: _plain(v[k]) for n, v in columns.items() if not n.startswith("result_")}
+                params = {n: v for n, v in params.items() if not (isinstance(v, float) and math.isnan(v))}
+                if depends[k]:
+                    params["packing"] = depends[k]
+                files[ident] = {"parameters": params, "results": {}, "cost": {}, "indicators": {}, "diagnosis": ""}
+            else:
+                files[ident] = job
+                # the job file is written at every checkpoint and end, the index as each job ends
+                row["status"] = job["status"] or row["status"]
+        for row in rows:
+            job = files[row["id"]]
+            row["diagnosis"] = job["diagnosis"]
+            row["warnings"] = job["indicators"].pop("warnings", "")
+            row["_parameters"] = job["parameters"]
+            row["_results"] = job["results"]
+            row["_groups"] = {g: job[g] for g in GROUP_PREFIX}
+        return rows
+
+    def _job_file(self, f: h5py.File, ident: str) -> Optional[dict]:
+        """A job file's groups through the index's external link (`None` where there is no file yet)."""
+        path = self.root / "jobs" / f"{ident}.h5"
+        if not path.exists():
+            return None
+        try:
+            g = f["jobs"][ident]
+        except (KeyError, OSError) as e:
+            raise StoreError(f"{path}: not readable through campaign.h5's link ({e})") from e
+        out = {
+            "status": _plain(g.attrs.get("status", "")),
+            "diagnosis": _plain(g.attrs.get("diagnosis", "")),
+            "parameters": _attrs(g.get("parameters")),
+            "results": _attrs(g.get("results")),
+            "cost": _attrs(g.get("cost")),
+            "indicators": _attrs(g.get("indicators")),
+        }
+        g.file.close()
+        return out
+
+    def _report(self, f: h5py.File) -> Optional[pd.DataFrame]:
+        if "report" not in f:
+            return None
+        try:
+            r = f["report"]
+        except (KeyError, OSError):
+            return None
+        data = {}
+        for name, ds in r.items():
+            values = _strings(ds) if ds.dtype.kind in "OSU" else [_plain(v) for v in ds[()]]
+            data[name] = _typed_column(name, values) if name not in ("is_reference",) and not name.startswith("pareto_") else pd.Series(
+                [bool(v) for v in values], dtype=bool, name=name
+            )
+        return pd.DataFrame(data)
+
+    def _frame(self, rows: list) -> pd.DataFrame:
+        by_id = {r["id"]: r for r in rows}
+        param_names = set()
+        for r in rows:
+            param_names.update(r["_parameters"])
+        # columns in this order of groups, each in the order the names first appear
+        order = ["job", "parameters", "packing parameters", "results", "packing results", "cost", "indicators", "notes"]
+        names: dict = {group: {} for group in order}
+        records = []
+        for r in rows:
+            rec = {}
+
+            def put(group, name, value):
+                rec[name] = value
+                names[group].setdefault(name, None)
+
+            for k in ("id", "kind", "status"):
+                put("job", k, r[k])
+            for k, v in r["_parameters"].items():
+                put("parameters", k, v)
+            packing = by_id.get(r["_parameters"].get("packing", ""))
+            if packing is not None:
+                for k, v in packing["_parameters"].items():
+                    put("packing parameters", f"packing_{k}" if k in r["_parameters"] else k, v)
+            for k, v in r["_results"].items():
+                put("results", f"result_{k}" if k in param_names else k, v)
+            if packing is not None:
+                for k, v in packing["_results"].items():
+                    put("packing results", f"packing_{k}", v)
+            for group, prefix in GROUP_PREFIX.items():
+                for k, v in r["_groups"][group].items():
+                    put(group, prefix + k, v)
+            put("notes", "warnings", r["warnings"])
+            put("notes", "diagnosis", r["diagnosis"])
+            records.append(rec)
+        columns = [n for group in order for n in names[group]]
+        frame = pd.DataFrame({n: _typed_column(n, [rec.get(n) for rec in records]) for n in columns})
+        frame.attrs["store"] = str(self.root)
+        return frame
+
+    def _open_job(self, job: JobRef) -> h5py.File:
+        ident = _job_ref(job)
+        path = self.root / "jobs" / f"{ident}.h5"
+        if not path.exists():
+            known = ident in set(self.jobs["id"])
+            raise StoreError(f"{path}: " + ("the job has no file yet (it is pending)" if known else f"no job {ident} in this campaign"))
+        return h5py.File(path, "r")
+
+    # -- per job ---------------------------------------------------------------------------------
+    def series(self, job: JobRef) -> pd.DataFrame:
+        """A shear job's observables at every sample, one column each (`time`, `strain`, `shear_stress`,
+        ...), in store order. `attrs["units"]` and `attrs["description"]` map each column to its unit and
+        meaning; `attrs["id"]`, `attrs["kind"]` name the job. Per-cycle series of an oscillation are in
+        `cycles(job)`."""
+        return self._series(job, per_cycle=False)
+
+    def cycles(self, job: JobRef) -> pd.DataFrame:
+        """An oscillation's per-cycle series (`cycle_storage_modulus`, `cycle_loss_modulus`,
+        `cycle_loop_work`, `cycle_dissipated`): one row per cycle, with `attrs` as in `series`."""
+        return self._series(job, per_cycle=True)
+
+    def _series(self, job: JobRef, per_cycle: bool) -> pd.DataFrame:
+        with self._open_job(job) as f:
+            ident, kind = _plain(f.attrs.get("id", "")), _plain(f.attrs.get("kind", ""))
+            if "series" not in f:
+                raise StoreError(f"{f.filename}: a {kind} job has no series (only shear jobs have)")
+            g = f["series"]
+            samples = len(g["time"]) if "time" in g else None
+            data, units, description = {}, {}, {}
+            for name, ds in g.items():
+                if (len(ds) != samples) != per_cycle:
+                    continue
+                values = ds[()]
+                if _base(name) in INTEGER_FIELDS and np.all(np.isfinite(values)):
+                    values = values.astype(np.int64)
+                data[name] = values
+                units[name] = _plain(ds.attrs.get("units", ""))
+                description[name] = _plain(ds.attrs.get("description", ""))
+        frame = pd.DataFrame(data)
+        frame.attrs.update({"id": ident, "kind": kind, "units": units, "description": description})
+        return frame
+
+    def packing(self, job: JobRef) -> Packing:
+        """The arrays of a packing, given the packing or any shear job on it."""
+        ident = _job_ref(job)
+        row = self.jobs[self.jobs["id"] == ident]
+        if len(row) and row["kind"].iloc[0] != "packing":
+            ident = row["packing"].iloc[0]
+        with self._open_job(ident) as f:
+            if "packing" not in f:
+                raise StoreError(f"{f.filename}: no packing arrays (status {_plain(f.attrs.get('status', ''))})")
+            g = f["packing"]
+            arrays = {name: g[name][()] for name in ("positions", "axes", "diameters", "lengths", "box")}
+        return Packing(id=ident, **arrays)
+
+    def done(self, kind: Optional[str] = None) -> pd.DataFrame:
+        """The finished jobs (of one kind, if given)."""
+        jobs = self.jobs[self.jobs["status"] == "done"]
+        return jobs if kind is None else jobs[jobs["kind"] == kind]
+
+    def __repr__(self) -> str:
+        counts = self.jobs.groupby(["kind", "status"]).size()
+        parts = ", ".join(f"{n} {k} {s}" for (k, s), n in counts.items())
+        return f"<rodpack campaign {self.name!r} at {self.root}: {parts}>"
+
+
+def open(store: Union[str, "pathlib.Path"]) -> Campaign:  # noqa: A001 (rodpack.open, as the brief names it)
+    """The campaign in `store`: its folder (the one with `campaign.h5` and `jobs/`) or its `campaign.h5`."""
+    root = pathlib.Path(store)
+    if root.name == "campaign.h5":
+        root = root.parent
+    if not root.exists():
+        raise StoreError(f"{root}: no such store folder (the `store:` of the campaign file, default runs/<name>)")
+    return Campaign(root)
+

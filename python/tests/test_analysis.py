@@ -1,0 +1,107 @@
+"""The fits behind the figures, on synthetic data with known answers."""
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rodpack import analysis
+
+
+def test_zero_crossing_of_a_line_in_z():
+    z = np.array([7.0, 8.0, 9.5, 11.0])
+    fit = analysis.zero_crossing_fit(z, 0.02 * (z - 6.3))
+    assert fit.z0 == pytest.approx(6.3, abs=1e-12) and fit.slope == pytest.approx(0.02, rel=1e-12) and fit.points == 4
+    rng = np.random.default_rng(1)
+    z = np.linspace(7, 12, 40)
+    noisy = analysis.zero_crossing_fit(z, 0.02 * (z - 6.3) * (1 + 0.01 * rng.standard_normal(40)))
+    assert noisy.z0 == pytest.approx(6.3, abs=0.05)
+    assert math.isnan(analysis.zero_crossing_fit([8.0, 8.0], [0.1, 0.2]).z0)  # one z: no fit
+    assert math.isnan(analysis.zero_crossing_fit([8.0, math.nan], [0.1, 0.2]).z0)
+
+
+def test_power_law_of_known_exponent():
+    x = np.geomspace(1, 1e4, 30)
+    fit = analysis.power_law_fit(x, 2.5 * x**0.13)
+    assert fit.exponent == pytest.approx(0.13, abs=1e-12) and fit.prefactor == pytest.approx(2.5, rel=1e-12)
+    # non-positive points are left out, not fitted
+    y = 2.5 * x**0.13
+    y[3] = -1.0
+    assert analysis.power_law_fit(x, y).points == 29 and analysis.power_law_fit(x, y).exponent == pytest.approx(0.13, abs=1e-12)
+
+
+def viscous_response(t, eps=0.13, g0_over_ct=1e-3, hump=True):
+    """`F = x^eps + (g_0/c_t) t` with a hump from the first collisions at `t ~ 1`."""
+    f = t**eps + g0_over_ct * t
+    return f * (1 + (3 * np.exp(-((np.log(t)) ** 2)) if hump else 0))
+
+
+def test_the_early_time_window_skips_the_hump_and_the_elastic_regime():
+    t = np.geomspace(0.1, 1e6, 200)
+    elastic = 1e-3
+    f = viscous_response(t, g0_over_ct=elastic)
+    w = analysis.early_time_window(t, f, elastic)
+    assert t[w].min() >= analysis.EARLY_TIME_START
+    assert (f[w] >= analysis.VISCOUS_DOMINANCE * elastic * t[w]).all()
+    # contiguous: once the elastic part caught up, no later sample is taken
+    assert np.all(np.diff(np.flatnonzero(w)) == 1)
+    fit = analysis.power_law_fit(t[w], f[w])
+    # the elastic part, at most a tenth of the stress in the window, steepens the slope a little
+    assert fit.exponent == pytest.approx(0.13, abs=0.03)
+    assert fit.points > 30
+    # pure power law past the hump: exact
+    pure = viscous_response(t, g0_over_ct=0.0, hump=False)
+    assert analysis.power_law_fit(t[w], pure[w]).exponent == pytest.approx(0.13, abs=1e-12)
+    # without g_0: one decade from the start
+    w2 = analysis.early_time_window(t, f)
+    assert t[w2].min() >= 10 and t[w2].max() <= 100 and w2.sum() > 10
+
+
+def test_the_collapse_constant_of_crossovers_proportional_to_mu():
+    mu = np.array([1e-5, 1e-4, 1e-3, 1e-2, 1e-1])
+    c = analysis.crossover_collapse(mu, 0.05 * mu)
+    assert c.per_mu == pytest.approx(0.05, rel=1e-12) and c.spread == pytest.approx(0, abs=1e-12) and c.points == 5
+    scatter = analysis.crossover_collapse(mu, 0.05 * mu * np.array([0.5, 2.0, 1.0, 0.5, 2.0]) ** 0.5)
+    # factors whose geometric mean is one: the same constant, with the scatter in the spread
+    assert scatter.per_mu == pytest.approx(0.05, rel=1e-12) and scatter.spread == pytest.approx(np.std(np.log10([0.5, 2, 1, 0.5, 2]) / 2))
+    assert analysis.crossover_collapse([1e-3, 0], [math.nan, 1e-4]).points == 0
+
+
+def test_the_model_of_the_collapse():
+    x = np.array([1e-3, 0.049, 0.1, 1.0])
+    y = analysis.collapse_model(x, g_inf=2.0, g_0=0.01)
+    np.testing.assert_allclose(y, [2.0, 2.0, 0.01 + 2.0 * 0.5, 0.01 + 2.0 * 0.05])
+
+
+def test_the_last_cycle_of_an_oscillation():
+    period, cycles, per = 2 * math.pi / 0.3, 3, 16
+    t = np.arange(1, cycles * per + 1) * period / per
+    last = analysis.last_cycle(t, period, cycles)
+    assert last.sum() == per + 1 and t[last].min() == pytest.approx(2 * period) and t[last].max() == pytest.approx(3 * period)
+    assert analysis.oscillation_period({"strain_rate": 1e-4, "amplitude": 1e-3}) == pytest.approx(2 * math.pi / 0.1)
+    assert analysis.oscillation_period({"strain_rate": 1e-4, "amplitude": 1e-3, "omega": 2.0}) == pytest.approx(math.pi)
+
+
+def test_the_jamming_estimate_brackets_phi_j():
+    packings = pd.DataFrame(
+        {
+            "alpha": [5, 5, 5, 5, 10, 10, 20],
+            "phi": [0.40, 0.45, 0.50, 0.55, 0.30, 0.35, 0.2],
+            "jammed": [False, False, True, True, True, True, False],
+        }
+    )
+    est = analysis.jamming_estimate(packings).set_index("alpha")
+    assert est.loc[5, "phi_J"] == 0.50 and est.loc[5, "phi_below"] == 0.45
+    assert est.loc[10, "phi_J"] == 0.30 and math.isnan(est.loc[10, "phi_below"])
+    assert math.isnan(est.loc[20, "phi_J"]) and est.loc[20, "phi_below"] == 0.2
+
+
+def test_the_start_of_a_run():
+    s = pd.DataFrame({"strain": [0.0, 1e-5, 2e-5], "shear_stress": [3e-4, 4e-4, 5e-4]})
+    assert analysis.recorded_start(s, "shear_stress") == (3e-4, "first sample")
+    later = s.iloc[1:].reset_index(drop=True)
+    assert analysis.recorded_start(later, "shear_stress", {"initial_shear_stress": 2.9e-4}) == (2.9e-4, "initial_shear_stress")
+    assert analysis.recorded_start(later, "shear_stress")[1] == "none"
+    gamma = np.array([1e-4, 2e-4, 3e-4, 4e-4])
+    assert analysis.extrapolated_start(gamma, 7e-5 + 0.02 * gamma) == pytest.approx(7e-5, rel=1e-9)
+    assert analysis.extrapolated_start(gamma, 7e-5 + 0.02 * gamma + 1e3 * (gamma > 3.5e-4)) == pytest.approx(7e-5, rel=1e-9)

@@ -1,0 +1,161 @@
+"""`rodpack.open` on a real store: one typed row per job with its packing joined, series, packing arrays."""
+import math
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import make_store, rodpack
+
+import rodpack as rp
+
+
+@pytest.fixture(scope="module")
+def campaign(store):
+    return rp.open(store)
+
+
+def test_one_row_per_job_in_plan_order(campaign, store):
+    with h5py.File(store / "campaign.h5", "r") as f:
+        ids = list(f["index/id"].asstr()[()])
+        kinds = list(f["index/kind"].asstr()[()])
+    assert list(campaign.jobs["id"]) == ids and list(campaign.jobs["kind"]) == kinds
+    assert sorted(set(kinds)) == ["oscillate", "packing", "quasistatic", "ramp"]
+    assert (campaign.jobs["status"] == "done").all()
+    assert campaign.name == "analyst" and "analyst" in campaign.spec
+    assert rp.open(store / "campaign.h5").jobs.equals(campaign.jobs)
+
+
+def test_every_attribute_of_every_job_file_is_a_column(campaign, store):
+    """Read independently with h5py: each parameter, result, cost and indicator is in the row, by the
+    naming rules of rodpack.store, with the same value."""
+    jobs = campaign.jobs.set_index("id")
+    with h5py.File(store / "campaign.h5", "r") as f:
+        for ident in jobs.index:
+            g = f["jobs"][ident]
+            row = jobs.loc[ident]
+            params = dict(g["parameters"].attrs)
+            for group, prefix in (("parameters", ""), ("results", ""), ("cost", "cost_"), ("indicators", "indicator_")):
+                for name, value in g[group].attrs.items():
+                    col = "warnings" if name == "warnings" else prefix + name
+                    if group == "results" and name in params:
+                        col = "result_" + name
+                    got = row[col]
+                    if isinstance(value, str):
+                        assert got == value, (ident, col)
+                    elif math.isnan(value):
+                        assert pd.isna(got), (ident, col)
+                    else:
+                        assert float(got) == float(value), (ident, col, got, value)
+
+
+def test_the_index_results_agree_with_the_rows(campaign, store):
+    with h5py.File(store / "campaign.h5", "r") as f:
+        for name in f["index"]:
+            if name.startswith("result_"):
+                stored = f["index"][name][()]
+                column = campaign.jobs[name[len("result_"):]].astype(float).to_numpy()
+                np.testing.assert_array_equal(column, stored, err_msg=name)
+
+
+def test_shear_rows_carry_their_packing(campaign):
+    jobs = campaign.jobs
+    packings = jobs[jobs["kind"] == "packing"].set_index("id")
+    shear = jobs[jobs["kind"] != "packing"]
+    assert len(shear) == 10
+    for _, r in shear.iterrows():
+        p = packings.loc[r["packing"]]
+        for name in ("alpha", "phi", "n", "seed", "fire_tolerance" if r["kind"] != "quasistatic" else "packing_fire_tolerance"):
+            assert r[name] == p[name.removeprefix("packing_")], name
+        assert r["packing_contact_number"] == p["contact_number"] and r["packing_jammed"] == p["jammed"]
+        assert r["packing_precision"] == p["precision"] == r["precision"] == "f64"
+    # selection by physics, as the package promises
+    one = jobs.query("kind == 'ramp' and mu == 10 and alpha == 1 and phi == 0.76")
+    assert len(one) == 1 and one["modulus"].iloc[0] > 0
+    assert len(jobs.query("kind == 'ramp' and mu == inf")) == 0
+
+
+def test_columns_are_typed(campaign):
+    j = campaign.jobs
+    assert j["n"].dtype == np.int64 and j["seed"].dtype == np.int64  # every row has them (joined)
+    assert str(j["per_decade"].dtype) == "Int64" and j.loc[j["kind"] == "ramp", "per_decade"].eq(4).all()
+    assert str(j["cycles"].dtype) == "Int64" and j["cycles"].isna().sum() == len(j) - 4
+    assert j["cost_steps"].dtype == np.int64 and j["cost_threads"].dtype == np.int64
+    assert str(j["rattlers"].dtype) == "Int64" and str(j["packing_rattlers"].dtype) == "Int64"
+    packings = j[j["kind"] == "packing"]
+    assert packings["jammed"].map(type).eq(bool).all() and packings["jammed"].all()
+    assert str(j["all_converged"].dtype) == "boolean"
+    for name in ("id", "kind", "status", "packing", "cost_backend", "warnings"):
+        assert all(isinstance(v, str) for v in j[name].dropna()), name
+    assert j["mu"].dtype == float and j["modulus"].dtype == float
+    assert isinstance(j["n"].iloc[0], (int, np.integer))
+
+
+def test_the_store_writes_integer_parameters_as_integers(campaign, store):
+    """The writer's side of the typing: `Value::Int` parameters are i64 attributes, numbers f64."""
+    packing = campaign.jobs[campaign.jobs["kind"] == "packing"]["id"].iloc[0]
+    with h5py.File(store / "jobs" / f"{packing}.h5", "r") as f:
+        attrs = f["parameters"].attrs
+        assert attrs["n"].dtype.kind == "i" and attrs["seed"].dtype.kind == "i"
+        assert attrs["phi"].dtype.kind == "f" and isinstance(attrs["precision"], str)
+
+
+def test_series_of_a_ramp_and_an_oscillation(campaign, store):
+    ramp = campaign.jobs.query("kind == 'ramp' and mu == 10").iloc[0]
+    s = campaign.series(ramp)
+    with h5py.File(store / "jobs" / f"{ramp['id']}.h5", "r") as f:
+        names = set(f["series"])
+        np.testing.assert_array_equal(s["shear_stress"].to_numpy(), f["series/shear_stress"][()])
+    assert set(s.columns) == names
+    assert s.attrs["units"]["shear_stress"] == "k_n/d" and s.attrs["units"]["strain"] == "1"
+    assert "sigma" in s.attrs["description"]["shear_stress"] and s.attrs["id"] == ramp["id"]
+    assert s["sliding_contacts"].dtype == np.int64
+    assert (np.diff(s["strain"]) > 0).all() and s["strain"].iloc[-1] == pytest.approx(1e-3, rel=1e-4)  # whole steps of gammadot dt
+    assert campaign.series(ramp["id"]).equals(s) and campaign.series(campaign.jobs[campaign.jobs["id"] == ramp["id"]]).equals(s)
+    osc = campaign.jobs.query("kind == 'oscillate'").iloc[0]
+    cycles = campaign.cycles(osc)
+    assert len(cycles) == 2 and set(cycles.columns) == {"cycle_storage_modulus", "cycle_loss_modulus", "cycle_loop_work", "cycle_dissipated"}
+    assert len(campaign.series(osc)) == 32 and "cycle_loop_work" not in campaign.series(osc)
+    with pytest.raises(rp.StoreError, match="no series"):
+        campaign.series(ramp["packing"])
+
+
+def test_packing_arrays(campaign):
+    p_row = campaign.jobs.query("kind == 'packing' and phi == 0.76").iloc[0]
+    p = campaign.packing(p_row)
+    assert p.positions.shape == (150, 3) and p.axes.shape == (150, 3) and p.box.shape == (3,)
+    np.testing.assert_allclose(np.linalg.norm(p.axes, axis=1), 1.0, rtol=1e-12)
+    assert sorted(set(p.diameters)) == [1.0, 1.4] and (p.diameters == 1.4).sum() == 75
+    np.testing.assert_allclose(p.lengths, p.diameters * 1.0)
+    assert p.volume_fraction == pytest.approx(0.76, rel=1e-9)
+    ramp = campaign.jobs.query("kind == 'ramp' and phi == 0.76").iloc[0]
+    assert campaign.packing(ramp).id == p_row["id"]
+    np.testing.assert_array_equal(campaign.packing(ramp).positions, p.positions)
+
+
+def test_pending_jobs_have_rows_from_the_index(tmp_path):
+    """A campaign run only in part: the jobs not run have no file; their rows come from the index."""
+    text = "name: part\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2], fire_tolerance: 1.0e-6 }\nlaw: { mu: 0.5 }\nprotocols:\n  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 1.0e-3 }\n"
+    (tmp_path / "campaign.yaml").write_text(text)
+    plan = rodpack("campaign", "plan", tmp_path / "campaign.yaml", "--json").stdout
+    import json
+
+    first = [j for j in json.loads(plan)["jobs"] if j["kind"] == "packing"][0]["id"]
+    store = make_store(tmp_path, text, "--jobs", first)
+    j = rp.open(store).jobs
+    assert list(j["status"]) == ["done", "pending", "pending", "pending"]
+    assert list(j["kind"]) == ["packing", "packing", "ramp", "ramp"]
+    assert list(j["seed"]) == [1, 2, 1, 2] and j["seed"].dtype == np.int64
+    ramps = j[j["kind"] == "ramp"]
+    assert ramps["mu"].eq(0.5).all() and ramps["packing"].notna().all()
+    assert ramps["packing_contact_number"].isna().tolist() == [False, True]  # packing 1 is done, packing 2 is not
+    with pytest.raises(rp.StoreError, match="pending"):
+        rp.open(store).series(ramps.iloc[0])
+
+
+def test_a_missing_store_is_named(tmp_path):
+    with pytest.raises(rp.StoreError, match="no such store"):
+        rp.open(tmp_path / "nowhere")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(rp.StoreError, match="campaign run"):
+        rp.open(tmp_path / "empty")

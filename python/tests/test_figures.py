@@ -1,0 +1,187 @@
+"""The figures: on a synthetic campaign whose answers are known (z_0, gamma_c/mu, eps), on a store with
+nothing but packings (every other figure skipped with the keys to add), on the real store, and through
+`rodpack campaign figures` on the quickstart's campaign."""
+import math
+import os
+import pathlib
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import RODPACK, ROOT, STORE_CAMPAIGN, make_store
+
+from rodpack import figures
+
+G0 = {5: 4e-4, 10: 1e-4}  # the frictionless modulus of every packing of that alpha
+Z0 = {5: 6.2, 10: 6.4}  # g_inf = 0.01 (z - z_0)
+EPS = 0.13
+SIGMA0 = 2e-4  # the packing's residual shear stress, which every figure must take out
+
+
+class Synthetic:
+    """A campaign with the interface the figures use (`jobs`, `series(id)`), from the paper's model."""
+
+    def __init__(self, only_packings=False):
+        rows, self.data = [], {}
+        packings = [(5, 0.40, 0.0, False), (5, 0.50, 7.0, True), (5, 0.55, 8.0, True), (5, 0.60, 9.0, True), (10, 0.30, 7.5, True), (10, 0.35, 9.5, True)]
+        for k, (alpha, phi, z, jammed) in enumerate(packings):
+            pid = f"p{k}"
+            rows.append({"id": pid, "kind": "packing", "status": "done", "alpha": alpha, "phi": phi, "n": 100, "seed": 1, "contact_number": z, "jammed": jammed})
+            if only_packings or not jammed:
+                continue
+            shared = {"packing": pid, "alpha": alpha, "phi": phi, "n": 100, "seed": 1, "packing_contact_number": z, "k_t": 2 / 7, "c_n": 0.5}
+            g_inf = 0.01 * (z - Z0[alpha])
+            rows.append(
+                dict(shared, id=f"r{k}", kind="ramp", status="done", mu=10.0, c_t=0.05, strain_rate=1e-7, final_strain=1e-3, modulus=g_inf,
+                     tangential_displacement_per_strain=0.1 * alpha, normal_overlap_change_per_strain=0.3,
+                     side_contact_modulus=0.9 * g_inf, nonaffine_y_per_strain=0.05 * alpha)
+            )
+            # a faster duplicate, to be left out by pick_most_accurate
+            rows.append(dict(rows[-1], id=f"r{k}fast", strain_rate=1e-5, modulus=2 * g_inf))
+            rows.append(dict(shared, id=f"q{k}", kind="quasistatic", status="done", strain_step=1e-4, modulus=G0[alpha]))
+            gamma = np.arange(1, 11) * 1e-4
+            self.data[f"q{k}"] = pd.DataFrame({"time": 0 * gamma, "strain": gamma, "shear_stress": SIGMA0 + G0[alpha] * gamma})
+            self.data[f"r{k}"] = self.data[f"r{k}fast"] = self.ramp(g_inf, G0[alpha], math.inf, 1e-7)
+        if not only_packings:
+            self.add_busy_packing(rows, "p5", 10, 0.35, 9.5)
+        self.jobs = pd.DataFrame(rows)
+
+    @staticmethod
+    def ramp(g_inf, g_0, gamma_c, rate):
+        gamma = np.geomspace(1e-7, 1e-1, 61)
+        sigma = g_inf * np.minimum(gamma, gamma_c) + g_0 * np.maximum(gamma - gamma_c, 0)
+        return pd.DataFrame({"time": gamma / rate, "strain": gamma, "shear_stress": SIGMA0 + sigma})
+
+    def add_busy_packing(self, rows, pid, alpha, phi, z):
+        """Ramps over mu, an oscillation and the viscous sweep on one packing."""
+        shared = {"packing": pid, "alpha": alpha, "phi": phi, "packing_contact_number": z, "c_n": 0.5, "status": "done"}
+        g_inf, g_0 = 0.01 * (z - Z0[alpha]), G0[alpha]
+        for k, mu in enumerate([1e-5, 1e-4, 1e-3, 1e-2, 1e-1]):
+            rows.append(dict(shared, id=f"mu{k}", kind="ramp", mu=mu, c_t=0.05, strain_rate=1e-7, final_strain=0.1, modulus=g_inf, crossover_strain=0.05 * mu))
+            self.data[f"mu{k}"] = self.ramp(g_inf, g_0, 0.05 * mu, 1e-7)
+        rate, amplitude, cycles = 1e-7, 1e-4, 3
+        omega = rate / amplitude
+        t = np.arange(1, 16 * cycles + 1) * 2 * math.pi / omega / 16
+        gamma = amplitude * np.sin(omega * t)
+        rows.append(dict(shared, id="osc", kind="oscillate", mu=1e-5, amplitude=amplitude, strain_rate=rate, cycles=cycles, c_t=0.05))
+        self.data["osc"] = pd.DataFrame({"time": t, "strain": gamma, "shear_stress": SIGMA0 + g_0 * gamma + 1e-6 * np.cos(omega * t)})
+        for c_t in (0.05, 0.5, 2.0):
+            for r in (1e-6, 1e-7):
+                ident = f"v{c_t}-{r}"
+                rows.append(dict(shared, id=ident, kind="ramp", mu=0.0, c_t=c_t, strain_rate=r, final_strain=1e-2))
+                time = np.geomspace(0.1, 1e6, 120)
+                x = time / c_t
+                stress = c_t * r * (x**EPS + g_0 * x)
+                self.data[ident] = pd.DataFrame({"time": time, "strain": r * time, "shear_stress": SIGMA0 + stress})
+
+    def series(self, ident):
+        return self.data[ident]
+
+
+def draw(campaign, out, only=None):
+    lines = []
+    written = figures.draw_all(campaign, out, only, say=lines.append)
+    return written, lines
+
+
+def number_after(lines, pattern):
+    hits = [float(m.group(1)) for line in lines for m in [re.search(pattern, line)] if m]
+    assert hits, (pattern, lines)
+    return hits
+
+
+def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
+    written, lines = draw(Synthetic(), tmp_path)
+    assert sorted(written) == list(range(1, 9)), lines
+    for files in written.values():
+        assert {f.suffix for f in files} >= {".png", ".pdf", ".csv"} and all(f.stat().st_size > 0 for f in files)
+    # figure 1: z_0 per alpha, from the most accurate ramp of each packing
+    assert number_after(lines, r"alpha 5: z_0 = ([\d.]+)") == [pytest.approx(6.2, abs=1e-3)]
+    assert number_after(lines, r"alpha 10: z_0 = ([\d.]+)") == [pytest.approx(6.4, abs=1e-3)]
+    fig1 = pd.read_csv(tmp_path / "fig1_g_inf_vs_z.csv")
+    assert (fig1["quantity"] == "g_inf").sum() == 5 and (fig1["quantity"] == "g_0 (quasistatic)").sum() == 5
+    # figure 2: delta_t ~ 0.1 gamma l collapses over l^2
+    fig2 = pd.read_csv(tmp_path / "fig2_displacements_vs_z.csv")
+    np.testing.assert_allclose(fig2.loc[fig2["quantity"] == "delta_t_sq_over_l_sq", "value"], 0.01)
+    # figure 5: gamma_c = 0.05 mu; stresses measured from the start (sigma(0) taken out)
+    assert number_after(lines, r"gamma_c = ([\d.e-]+) mu") == [pytest.approx(0.05, rel=1e-9)]
+    fig5 = pd.read_csv(tmp_path / "fig5_stress_strain.csv")
+    small = fig5[(fig5["mu"] == 1e-1) & (fig5["strain"] < 1e-3)]
+    np.testing.assert_allclose(small["shear_stress_change"] / small["strain"], 0.01 * (9.5 - 6.4), rtol=1e-6)
+    # figure 6: the last of three cycles, closed
+    fig6 = pd.read_csv(tmp_path / "fig6_cycle.csv")
+    assert fig6["last_cycle"].sum() == 17
+    # figure 7: eps of the early-time power law, every curve and all together; the elastic part (up to a
+    # tenth of the stress in the window) steepens it a little, most for the smallest c_t
+    eps = number_after(lines, r"eps = ([\d.]+) over")
+    assert len(eps) == 7 and all(EPS <= e < EPS + 0.035 for e in eps), eps
+    # figure 8: phi_J bracketed per alpha
+    fit8 = pd.read_csv(tmp_path / "fig8_packings_fit.csv").set_index("alpha")
+    assert fit8.loc[5, "phi_J"] == 0.5 and fit8.loc[5, "phi_below"] == 0.4 and fit8.loc[10, "phi_J"] == 0.3
+
+
+def test_a_store_of_packings_skips_the_rest_with_the_keys_to_add(tmp_path):
+    written, lines = draw(Synthetic(only_packings=True), tmp_path)
+    assert list(written) == [8]
+    skipped = [line for line in lines if "skipped" in line]
+    assert [int(line.split()[1]) for line in skipped] == [1, 2, 3, 4, 5, 6, 7]
+    for line in skipped:
+        assert "law:" in line or "protocols:" in line, line
+
+
+def test_results_the_store_lacks_are_named(tmp_path):
+    c = Synthetic()
+    c.jobs = c.jobs.drop(columns=["side_contact_modulus"])
+    written, lines = draw(c, tmp_path, only=[3])
+    assert not written
+    assert any(line.startswith("figure 3 ") and "side_contact_modulus" in line for line in lines), lines
+
+
+def env_with_package():
+    return dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "python"), os.environ.get("PYTHONPATH", "")]))
+
+
+def test_the_command_on_a_real_store(store, tmp_path):
+    out = tmp_path / "figures"
+    run = subprocess.run([sys.executable, "-m", "rodpack.figures", str(store), "--out", str(out)], capture_output=True, text=True, env=env_with_package())
+    assert run.returncode == 0, run.stderr
+    for n in range(1, 9):
+        assert re.search(rf"^figure {n} \(", run.stdout, re.M), run.stdout
+    # what this store holds: moduli at mu = 10 and quasistatic g_0, ramps at mu = 0, a cycle, packings
+    for n in (1, 5, 6, 7, 8):
+        assert list(out.glob(f"fig{n}_*.png")) and list(out.glob(f"fig{n}_*.csv")), run.stdout
+    assert "alpha 1: z_0 =" in run.stdout
+
+
+QUICKSTART_PACKING = "packing: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2], fire_tolerance: 1.0e-8 }\n"
+
+
+def test_rodpack_campaign_figures_on_the_quickstart(tmp_path):
+    """campaigns/quickstart.yaml's law and protocols, on packings of 150 rods (seconds instead of a
+    minute); every figure drawn or skipped, none failing."""
+    text = (ROOT / "campaigns" / "quickstart.yaml").read_text()
+    block = re.search(r"^packing:\n(?:  .*\n)+", text, re.M)
+    assert block, "the quickstart's packing block moved: update this test"
+    text = text.replace(block.group(0), QUICKSTART_PACKING).replace("store: ../runs/quickstart", "store: store")
+    make_store(tmp_path, text)
+    run = subprocess.run([RODPACK, "campaign", "figures", str(tmp_path / "campaign.yaml")], capture_output=True, text=True, env=env_with_package())
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert len(re.findall(r"^figure \d \(", run.stdout, re.M)) == 8, run.stdout
+    out = tmp_path / "store" / "figures"
+    assert (out / "fig5_stress_strain.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (out / "fig8_packings.pdf").exists()
+
+
+def test_rodpack_campaign_figures_without_the_package_says_how_to_install_it(store, tmp_path):
+    spec = tmp_path / "c.yaml"
+    spec.write_text(STORE_CAMPAIGN.replace("store: store", f"store: {store}"))
+    # an interpreter that cannot see the package: isolated mode ignores PYTHONPATH and the user's site
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "python3").write_text(f"#!/bin/sh\nexec {sys.executable} -I -S \"$@\"\n")
+    (fake / "python3").chmod(0o755)
+    env = dict(os.environ, PATH=f"{fake}{os.pathsep}{os.environ['PATH']}")
+    run = subprocess.run([RODPACK, "campaign", "figures", str(spec)], capture_output=True, text=True, env=env)
+    assert run.returncode != 0 and "pip install ./python" in run.stderr, run.stderr
