@@ -34,14 +34,12 @@ import sys
 from typing import Callable, Dict, List, Optional
 
 import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from . import analysis  # noqa: E402
-from .analysis import INFINITE_FRICTION, PAPER_CROSSOVER_PER_MU  # noqa: E402
+from . import analysis
+from .analysis import INFINITE_FRICTION, PAPER_CROSSOVER_PER_MU
 
 # the contact number of a shear job's packing (the store's `z`)
 Z = "packing_contact_number"
@@ -570,6 +568,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", help="folder for the figures (default STORE/figures)")
     p.add_argument("--only", help="figure numbers, e.g. 1,5")
     a = p.parse_args(argv)
+    matplotlib.use("Agg")  # files only; a library user keeps their own backend
     try:
         campaign = open_store(a.store)
     except StoreError as e:

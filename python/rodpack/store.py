@@ -172,29 +172,30 @@ class Campaign:
                 continue
             columns[name] = ds.asstr()[()] if ds.dtype.kind in "OSU" else ds[()]
         kinds, statuses, depends = _strings(index["kind"]), _strings(index["status"]), _strings(index["depends_on"])
-        rows, files = [], {}
+        rows = []
         for k, ident in enumerate(ids):
-            row = {"id": ident, "kind": kinds[k], "status": statuses[k]}
-            rows.append(row)
             job = self._job_file(f, ident)
+            status = statuses[k]
             if job is None:
                 # no job file yet (pending): the index's numbers, NaN where the job has none
                 params = {n: _plain(v[k]) for n, v in columns.items() if not n.startswith("result_")}
-                params = {n: v for n, v in params.items() if not (isinstance(v, float) and math.isnan(v))}
+                params = {n: v for n, v in params.items() if not _missing(v)}
                 if depends[k]:
                     params["packing"] = depends[k]
-                files[ident] = {"parameters": params, "results": {}, "cost": {}, "indicators": {}, "diagnosis": ""}
-            else:
-                files[ident] = job
-                # the job file is written at every checkpoint and end, the index as each job ends
-                row["status"] = job["status"] or row["status"]
-        for row in rows:
-            job = files[row["id"]]
-            row["diagnosis"] = job["diagnosis"]
-            row["warnings"] = job["indicators"].pop("warnings", "")
-            row["_parameters"] = job["parameters"]
-            row["_results"] = job["results"]
-            row["_groups"] = {g: job[g] for g in GROUP_PREFIX}
+                job = {"status": "", "parameters": params, "results": {}, "cost": {}, "indicators": {}, "diagnosis": ""}
+            rows.append(
+                {
+                    "id": ident,
+                    "kind": kinds[k],
+                    # the job file is written at every checkpoint and end, the index as each job ends
+                    "status": job["status"] or status,
+                    "diagnosis": job["diagnosis"],
+                    "warnings": job["indicators"].pop("warnings", ""),
+                    "_parameters": job["parameters"],
+                    "_results": job["results"],
+                    "_groups": {g: job[g] for g in GROUP_PREFIX},
+                }
+            )
         return rows
 
     def _job_file(self, f: h5py.File, ident: str) -> Optional[dict]:

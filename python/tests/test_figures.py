@@ -3,7 +3,6 @@ nothing but packings (every other figure skipped with the keys to add), on the r
 `rodpack campaign figures` on the quickstart's campaign."""
 import math
 import os
-import pathlib
 import re
 import subprocess
 import sys
