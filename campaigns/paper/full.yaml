@@ -1,0 +1,57 @@
+# The paper's study at the paper's scale (MODEL.md, "What the paper reports"): alpha up to 40, the paper's
+# box rule and 6144 rods, ramps at 1e-7 (moduli checked at 1e-8), mu = 1e-7 ... 1 and 10, the strain cycle at
+# gamma_0 = 1e-4, mu = 1e-5, and the viscous sweep c_t/c_n = 0.1 ... 4 at mu = 0 over rates 1e-6 ... 1e-8.
+#   rodpack campaign plan  campaigns/paper/full.yaml            # its cost on this CPU, job by job
+#   rodpack campaign slurm campaigns/paper/full.yaml > full.sh  # one shard per array task (docs/cluster.md)
+#   rodpack campaign run   campaigns/paper/full.yaml --shard K/N --workers W
+# The plan's estimate, and what a GPU or a Slurm allocation changes, are in docs/paper.md. Every job is
+# independent once its packing is made, so N array tasks divide the wall time by up to N; the GPU backend
+# (`backend: auto` picks it on a GPU with f64) gives the per-job speed-up of docs/benchmarks.md at these
+# sizes. Jobs checkpoint between samples: a task killed at its time limit continues where it stopped.
+#
+# Settings: those of the paper where it states them (standard law k_n = 1, k_t = 2/7, c_n = 0.5, c_t = 0.05;
+# mu = 10 for infinite friction; rate 1e-7 checked against 1e-8; moduli from strains near 1e-4); FIRE
+# tolerance 1e-8 (docs/accuracy.md: 1e-6 is already 1e-5 from 1e-10 on the modulus at alpha 2; 1e-8 for
+# margin at the larger alpha, where it was not measured). Volume fractions from just above jamming
+# (phi_J alpha near 3 to 4.5 at large alpha; the paper's alpha 40 packing is at phi 0.11) to z near 10; shear
+# jobs on a packing found below jamming are skipped with the reason.
+name: paper-full
+store: ../../runs/paper-full
+backend: auto
+precision: f64
+packing:
+  - { n: auto, n_min: 6144, alpha: 5.0, phi: [0.56, 0.60, 0.65, 0.70], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 6144, alpha: 10.0, phi: [0.36, 0.40, 0.45, 0.50], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 6144, alpha: 20.0, phi: [0.20, 0.22, 0.25, 0.28], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 6144, alpha: 40.0, phi: [0.10, 0.11, 0.12, 0.14], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
+protocols:
+  # g_0 (figures 1, 5, 7)
+  - kind: quasistatic
+    strain_step: 1.0e-4
+    final_strain: 2.0e-3
+  # g_inf, g_s, delta_t, delta_n, delta_y (figures 1-4), and the rate check of the moduli
+  - kind: ramp
+    law: { mu: 10 }
+    strain_rate: [1.0e-7, 1.0e-8]
+    final_strain: 2.0e-3
+    sampling: { smallest_strain: 1.0e-7, per_decade: 10, linear: 20 }
+  # stress against strain over friction (figure 5): to at least six crossover strains (0.3 mu) for
+  # mu <= 1e-2, and for mu = 0.1 and 1 the stress at small gamma/mu
+  - kind: ramp
+    law: { mu: [1.0e-7, 1.0e-6, 1.0e-5, 1.0e-4, 1.0e-3, 1.0e-2, 0.1, 1.0] }
+    strain_rate: 1.0e-7
+    final_strain: 1.0e-2
+    sampling: { smallest_strain: 1.0e-8, per_decade: 10, linear: 40 }
+  # the strain cycle (figure 6): gamma_0 omega equal to the ramps' rate
+  - kind: oscillate
+    law: { mu: 1.0e-5 }
+    amplitude: 1.0e-4
+    strain_rate: 1.0e-7
+    cycles: 3
+    samples_per_cycle: 64
+  # viscous dissipation alone (figure 7): c_t/c_n = 0.1 ... 4
+  - kind: ramp
+    law: { mu: 0, c_t: [0.05, 0.1, 0.25, 0.5, 1.0, 2.0] }
+    strain_rate: [1.0e-6, 1.0e-7, 1.0e-8]
+    final_strain: 1.0e-3
+    sampling: { smallest_strain: 1.0e-9, per_decade: 10, linear: 20 }

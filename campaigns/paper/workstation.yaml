@@ -1,0 +1,69 @@
+# The paper's study (MODEL.md, "What the paper reports"), scaled to a 2-core workstation CPU: about two
+# hours with `--workers 2` by `rodpack campaign plan` (the estimate of this file is in docs/paper.md).
+#   rodpack campaign plan    campaigns/paper/workstation.yaml      # the jobs and what they cost here
+#   rodpack campaign run     campaigns/paper/workstation.yaml --workers 2
+#   rodpack campaign figures campaigns/paper/workstation.yaml      # figures 1-8 into runs/paper-workstation/figures
+# docs/paper.md sets each claim of the paper beside what this campaign gives.
+#
+# What is scaled, and what it costs in accuracy (docs/accuracy.md, docs/observables.md):
+# - Sizes: alpha 5, 10 and 20 (the paper: up to 40), the smallest box the paper's rule admits (`n: auto`,
+#   `box_rule: small_rods`: every edge three lengths of the small rods), at least 300 rods. Box edges about
+#   17, 30 and 60; one seed. Finite size moves z and the moduli by a few per cent from seed to seed; the
+#   figures' scatter shows it.
+# - Volume fractions: three per alpha above jamming for alpha 5 and 10, two for alpha 20 (two are what the fit
+#   g ~ (z - z_0) needs). Jamming is near phi alpha = 3 to 4.5 for long rods; a packing found below jamming
+#   is recorded, and the shear jobs on it are skipped with the reason (figure 8 brackets phi_J with them).
+# - FIRE tolerance 1e-6: docs/accuracy.md measured it 1e-5 or less from 1e-10 on the modulus at half the
+#   packing's cost.
+# - The moduli (figures 1-4) from ramps at mu = 10 at rate 5e-7, the displacements per strain with them.
+#   docs/accuracy.md: the modulus moves by 6 % from rate 1e-4 to 1e-5, a factor 20 less per decade; and the
+#   fit window must start three shear-wave crossings of the box into the ramp (docs/observables.md: lo = 3
+#   gammadot L/c), which for L = 60 and g_inf ~ 1e-2 is strain 3e-4 at 5e-7, below the window's end 1e-3.
+#   The paper ramps at 1e-7. g_0 from quasistatic steps (no rate at all), the paper's own check.
+# - The friction sweep (figure 5) at rate 1e-5 to strain 1e-2, mu = 1e-5 ... 1 and 10 on every packing:
+#   the curves and their collapse over gamma/mu. At this rate the fit window of g cannot start before the
+#   crossover of mu <= 0.1 (lo ~ 3e-3 > 0.005 mu), so the ramps give no crossover_strain and figure 5
+#   shows the curves only: gamma_c ~ 0.05 mu needs the paper's rate 1e-7 (full.yaml). The paper notes that a
+#   levelling-off of sigma/gamma at small gamma/mu is the mark of too fast a rate; expect it here.
+# - One oscillation set (figure 6): gamma_0 = 1e-4 at mu = 1e-5, gamma_0 omega = 1e-6, three cycles.
+# - Viscous dissipation (figure 7): mu = 0, c_t/c_n = 0.1, 1, 4 (c_n = 0.5: c_t = 0.05, 0.5, 2), rates 1e-4
+#   and 1e-5 to strain 5e-3 (times t = 50 and 500: the early-time power law x^eps over t >= 10; the late
+#   elastic regime x past tau ~ z^2 c_t / g_0 needs the paper's 1e-6 ... 1e-8).
+name: paper-workstation
+store: ../../runs/paper-workstation
+backend: auto
+precision: f64
+packing:
+  - { n: auto, n_min: 300, alpha: 5.0, phi: [0.56, 0.60, 0.65], seed: 1, fire_tolerance: 1.0e-6, box_rule: small_rods }
+  - { n: auto, n_min: 300, alpha: 10.0, phi: [0.36, 0.40, 0.45], seed: 1, fire_tolerance: 1.0e-6, box_rule: small_rods }
+  - { n: auto, n_min: 300, alpha: 20.0, phi: [0.22, 0.26], seed: 1, fire_tolerance: 1.0e-6, box_rule: small_rods }
+protocols:
+  # g_0 of every packing (figures 1, 5, 7): frictionless strain steps, each minimised by FIRE
+  - kind: quasistatic
+    strain_step: 1.0e-4
+    final_strain: 1.0e-3
+  # g_inf, g_s, delta_t, delta_n, delta_y (figures 1-4): the paper's infinite friction
+  - kind: ramp
+    law: { mu: 10 }
+    strain_rate: 5.0e-7
+    final_strain: 2.0e-3
+    sampling: { smallest_strain: 1.0e-6, per_decade: 10, linear: 20 }
+  # stress against strain over friction (figure 5)
+  - kind: ramp
+    law: { mu: [1.0e-5, 1.0e-4, 1.0e-3, 1.0e-2, 0.1, 1.0, 10] }
+    strain_rate: 1.0e-5
+    final_strain: 1.0e-2
+    sampling: { smallest_strain: 1.0e-6, per_decade: 10, linear: 20 }
+  # the strain cycle (figure 6): gamma_0 omega equal to the ramps' rate of figure 1
+  - kind: oscillate
+    law: { mu: 1.0e-5 }
+    amplitude: 1.0e-4
+    strain_rate: 1.0e-6
+    cycles: 3
+    samples_per_cycle: 64
+  # viscous dissipation alone (figure 7)
+  - kind: ramp
+    law: { mu: 0, c_t: [0.05, 0.5, 2.0] }
+    strain_rate: [1.0e-4, 1.0e-5]
+    final_strain: 5.0e-3
+    sampling: { smallest_strain: 1.0e-7, per_decade: 10, linear: 20 }

@@ -1,0 +1,54 @@
+//! The paper's campaigns (campaigns/paper/) plan: they parse, expand into every kind of job the figures
+//! need, and cover the paper's ranges. They are written in the campaign syntax of issue 10 (lists of
+//! packing grids, `n: auto`, a law per protocol block).
+
+use std::path::Path;
+use std::process::Command;
+
+/// `rodpack campaign plan --json` of one paper campaign, parsed.
+fn plan(name: &str) -> serde_json::Value {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../campaigns/paper").join(format!("{name}.yaml"));
+    let out = Command::new(env!("CARGO_BIN_EXE_rodpack"))
+        .args(["campaign", "plan", "--json"])
+        .arg(&file)
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("rodpack runs");
+    assert!(out.status.success(), "plan of {}: {}", file.display(), String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("the plan is JSON")
+}
+
+/// The values a parameter takes among the planned jobs of one kind.
+fn values(plan: &serde_json::Value, kind: &str, key: &str) -> Vec<f64> {
+    let mut v: Vec<f64> = plan["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|j| j["kind"] == kind)
+        .filter_map(|j| j["parameters"][key].as_f64())
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+#[test]
+#[ignore = "campaigns/paper/*.yaml use issue 10's campaign syntax: remove this line once i10 is merged"]
+fn the_paper_campaigns_plan_with_every_kind_of_job_over_the_papers_ranges() {
+    for (name, alpha_max, slowest_rate, mu_min) in [("workstation", 20.0, 5e-7, 1e-5), ("full", 40.0, 1e-8, 1e-7)] {
+        let p = plan(name);
+        for kind in ["packing", "ramp", "oscillate", "quasistatic"] {
+            assert!(p["jobs"].as_array().unwrap().iter().any(|j| j["kind"] == kind), "{name}: no {kind} job");
+        }
+        assert_eq!(values(&p, "packing", "alpha").last(), Some(&alpha_max), "{name}");
+        assert_eq!(values(&p, "ramp", "strain_rate").first(), Some(&slowest_rate), "{name}");
+        let mu = values(&p, "ramp", "mu");
+        assert_eq!(mu.first(), Some(&0.0), "{name}: the viscous sweep at mu = 0");
+        assert_eq!(mu[1], mu_min, "{name}");
+        assert_eq!(mu.last(), Some(&10.0), "{name}: the paper's infinite friction");
+        let c_t = values(&p, "ramp", "c_t");
+        assert!(c_t.first() == Some(&0.05) && c_t.last() == Some(&2.0), "{name}: c_t/c_n = 0.1 ... 4, got {c_t:?}");
+        assert_eq!(values(&p, "oscillate", "amplitude"), [1e-4], "{name}");
+        assert!(p["total_seconds"].as_f64().unwrap() > 0.0, "{name}: a cost");
+    }
+}
