@@ -4,7 +4,10 @@
 #   rodpack campaign plan  campaigns/paper/full.yaml            # its cost on this CPU, job by job
 #   rodpack campaign slurm campaigns/paper/full.yaml > full.sh  # one shard per array task (docs/cluster.md)
 #   rodpack campaign run   campaigns/paper/full.yaml --shard K/N --workers W
-# The plan's estimate, and what a GPU or a Slurm allocation changes, are in docs/paper.md. Every job is
+# The plan: 992 jobs (32 packings of 6144 rods; on each a quasistatic run, 28 ramps and an oscillation),
+# 2.5e13 particle-steps, about 9900 core-hours at 7.8e5 particle-steps/s per core (docs/benchmarks.md); most
+# of it in the friction sweep at 1e-7 (4000 core-h: every block runs from every packing) and the viscous
+# sweep at 1e-8 (4200 core-h). docs/paper.md says what a GPU or a Slurm allocation changes. Every job is
 # independent once its packing is made, so N array tasks divide the wall time by up to N; the GPU backend
 # (`backend: auto` picks it on a GPU with f64) gives the per-job speed-up of docs/benchmarks.md at these
 # sizes. Jobs checkpoint between samples: a task killed at its time limit continues where it stopped.

@@ -1,5 +1,8 @@
-# The paper's study (MODEL.md, "What the paper reports"), scaled to a 2-core workstation CPU: about two
-# hours with `--workers 2` by `rodpack campaign plan` (the estimate of this file is in docs/paper.md).
+# The paper's study (MODEL.md, "What the paper reports"), scaled to a 2-core workstation CPU: 136 jobs
+# (8 packings; on each a quasistatic run, 14 ramps and an oscillation), 7.2e9 particle-steps by
+# `rodpack campaign plan`: 2.6 h on one core at the 7.8e5 particle-steps/s docs/benchmarks.md measured for
+# alpha 10 and 40 on a quiet core, so about 1.5 h with `--workers 2`, plus the packings' FIRE, which the plan
+# only assumes (docs/paper.md).
 #   rodpack campaign plan    campaigns/paper/workstation.yaml      # the jobs and what they cost here
 #   rodpack campaign run     campaigns/paper/workstation.yaml --workers 2
 #   rodpack campaign figures campaigns/paper/workstation.yaml      # figures 1-8 into runs/paper-workstation/figures

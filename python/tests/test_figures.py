@@ -139,6 +139,31 @@ def test_results_the_store_lacks_are_named(tmp_path):
     assert any(line.startswith("figure 3 ") and "side_contact_modulus" in line for line in lines), lines
 
 
+SUBSETS = {
+    "no ramps at mu = 10": lambda j: j[~((j["kind"] == "ramp") & (j["mu"] == 10))],
+    "no quasistatic runs": lambda j: j[j["kind"] != "quasistatic"],
+    "no frictionless ramps": lambda j: j[~((j["kind"] == "ramp") & (j["mu"] == 0))],
+    "no oscillation": lambda j: j[j["kind"] != "oscillate"],
+    "one packing and its jobs": lambda j: j[(j["id"] == "p5") | (j.get("packing") == "p5")],
+    "NaN results": lambda j: j.assign(**{c: math.nan for c in ("modulus", "crossover_strain", "side_contact_modulus")}),
+}
+
+
+@pytest.mark.parametrize("subset", sorted(SUBSETS))
+def test_a_store_that_lacks_some_jobs_skips_or_draws_but_never_fails(subset, tmp_path):
+    """Every figure either draws from what is left or says what is missing (figures.Missing): no other
+    error, whichever part of the study a store lacks."""
+    c = Synthetic()
+    c.jobs = SUBSETS[subset](c.jobs).reset_index(drop=True)
+    for number, name, title, fig in figures.FIGURES:
+        try:
+            drawn = fig(c)
+        except figures.Missing as why:
+            assert str(why), (subset, number)
+            continue
+        figures.plt.close(drawn.figure)
+
+
 def env_with_package():
     return dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "python"), os.environ.get("PYTHONPATH", "")]))
 
