@@ -1,8 +1,9 @@
-# The paper's study (MODEL.md, "What the paper reports"), scaled to a 2-core workstation CPU: 136 jobs
-# (8 packings; on each a quasistatic run, 14 ramps and an oscillation), 7.2e9 particle-steps by
-# `rodpack campaign plan`: 2.6 h on one core at the 7.8e5 particle-steps/s docs/benchmarks.md measured for
-# alpha 10 and 40 on a quiet core, so about 1.5 h with `--workers 2`, plus the packings' FIRE, which the plan
-# only assumes (docs/paper.md).
+# The paper's study (MODEL.md, "What the paper reports"), scaled to a 2-core workstation CPU: 192 jobs
+# (12 packings; on each a quasistatic run, 13 ramps and an oscillation), 1.06e10 particle-steps by
+# `rodpack campaign plan --json`: 3.8 h on one core at the 7.8e5 particle-steps/s docs/benchmarks.md measured
+# for alpha 10 and 40 on a quiet core, so about 1.9 h with `--workers 2`, less the shear jobs on packings
+# found below jamming (those at alpha 5, phi 0.56 and alpha 10, phi 0.40, 0.9e9 particle-steps, were
+# measured unjammed), plus the packings' FIRE, which the plan only assumes (docs/paper.md).
 #   rodpack campaign plan    campaigns/paper/workstation.yaml      # the jobs and what they cost here
 #   rodpack campaign run     campaigns/paper/workstation.yaml --workers 2
 #   rodpack campaign figures campaigns/paper/workstation.yaml      # figures 1-8 into runs/paper-workstation/figures
@@ -11,21 +12,24 @@
 # What is scaled, and what it costs in accuracy (docs/accuracy.md, docs/observables.md):
 # - Sizes: alpha 5, 10 and 20 (the paper: up to 40), the smallest box the paper's rule admits (`n: auto`,
 #   `box_rule: small_rods`: every edge three lengths of the small rods), at least 300 rods. Box edges about
-#   17, 30 and 60; one seed. Finite size moves z and the moduli by a few per cent from seed to seed; the
-#   figures' scatter shows it.
-# - Volume fractions: three per alpha above jamming for alpha 5 and 10, two for alpha 20 (two are what the fit
-#   g ~ (z - z_0) needs). Jamming is near phi alpha = 3 to 4.5 for long rods; a packing found below jamming
-#   is recorded, and the shear jobs on it are skipped with the reason (figure 8 brackets phi_J with them).
-# - FIRE tolerance 1e-6: docs/accuracy.md measured it 1e-5 or less from 1e-10 on the modulus at half the
-#   packing's cost.
+#   17, 30 and 60; one seed (the scatter between seeds is not measured here; full.yaml has two).
+# - Volume fractions: from jamming up, finely near it, where z moves fast. Measured with this file's boxes
+#   at FIRE tolerance 1e-6 (docs/paper.md, "Packings"): alpha 5: phi 0.56 z 8.6, unjammed by the load test
+#   (pressure 8e-7), 0.60 z 11.2, 0.65 z 12.3; alpha 10: 0.40 z 6.7 unjammed, 0.45 z 11.0; alpha 20: 0.22
+#   unjammed (526 of 1564 rattlers), so 0.24 up. Shear jobs on a
+#   packing found below jamming are skipped with the reason (figure 8 brackets phi_J with it).
+# - FIRE tolerance 1e-8: docs/accuracy.md measured 1e-6 within 1e-5 of 1e-10 on the modulus, but a packing
+#   counts as jammed only with pressure above max(1e-6, 100 tol) (docs/model-notes.md), so at 1e-6 every
+#   packing with pressure below 1e-4, the ones nearest jamming, would be skipped.
 # - The moduli (figures 1-4) from ramps at mu = 10 at rate 5e-7, the displacements per strain with them.
 #   docs/accuracy.md: the modulus moves by 6 % from rate 1e-4 to 1e-5, a factor 20 less per decade; and the
 #   fit window must start three shear-wave crossings of the box into the ramp (docs/observables.md: lo = 3
-#   gammadot L/c), which for L = 60 and g_inf ~ 1e-2 is strain 3e-4 at 5e-7, below the window's end 1e-3.
+#   gammadot L/c, c = sqrt(g/rho)), which for L = 60, g_inf ~ 1e-2, rho ~ 0.24 is strain 4.5e-4 at 5e-7,
+#   just below half the window's end 1e-3 (the window needs hi >= 2 lo).
 #   The paper ramps at 1e-7. g_0 from quasistatic steps (no rate at all), the paper's own check.
-# - The friction sweep (figure 5) at rate 1e-5 to strain 1e-2, mu = 1e-5 ... 1 and 10 on every packing:
+# - The friction sweep (figure 5) at rate 1e-5 to strain 1e-2, mu = 1e-5 ... 1 on every packing (mu = 10 above):
 #   the curves and their collapse over gamma/mu. At this rate the fit window of g cannot start before the
-#   crossover of mu <= 0.1 (lo ~ 3e-3 > 0.005 mu), so the ramps give no crossover_strain and figure 5
+#   crossover of mu <= 0.1 (lo of several 1e-3 against hi = 0.005 mu), so the ramps give no crossover_strain and figure 5
 #   shows the curves only: gamma_c ~ 0.05 mu needs the paper's rate 1e-7 (full.yaml). The paper notes that a
 #   levelling-off of sigma/gamma at small gamma/mu is the mark of too fast a rate; expect it here.
 # - One oscillation set (figure 6): gamma_0 = 1e-4 at mu = 1e-5, gamma_0 omega = 1e-6, three cycles.
@@ -37,9 +41,9 @@ store: ../../runs/paper-workstation
 backend: auto
 precision: f64
 packing:
-  - { n: auto, n_min: 300, alpha: 5.0, phi: [0.56, 0.60, 0.65], seed: 1, fire_tolerance: 1.0e-6, box_rule: small_rods }
-  - { n: auto, n_min: 300, alpha: 10.0, phi: [0.36, 0.40, 0.45], seed: 1, fire_tolerance: 1.0e-6, box_rule: small_rods }
-  - { n: auto, n_min: 300, alpha: 20.0, phi: [0.22, 0.26], seed: 1, fire_tolerance: 1.0e-6, box_rule: small_rods }
+  - { n: auto, n_min: 300, alpha: 5.0, phi: [0.56, 0.57, 0.58, 0.60, 0.63], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 300, alpha: 10.0, phi: [0.40, 0.42, 0.43, 0.45], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 300, alpha: 20.0, phi: [0.24, 0.26, 0.29], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
 protocols:
   # g_0 of every packing (figures 1, 5, 7): frictionless strain steps, each minimised by FIRE
   - kind: quasistatic
@@ -53,7 +57,7 @@ protocols:
     sampling: { smallest_strain: 1.0e-6, per_decade: 10, linear: 20 }
   # stress against strain over friction (figure 5)
   - kind: ramp
-    law: { mu: [1.0e-5, 1.0e-4, 1.0e-3, 1.0e-2, 0.1, 1.0, 10] }
+    law: { mu: [1.0e-5, 1.0e-4, 1.0e-3, 1.0e-2, 0.1, 1.0] }
     strain_rate: 1.0e-5
     final_strain: 1.0e-2
     sampling: { smallest_strain: 1.0e-6, per_decade: 10, linear: 20 }
