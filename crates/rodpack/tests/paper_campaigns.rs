@@ -20,13 +20,8 @@ fn plan(name: &str) -> serde_json::Value {
 
 /// The values a parameter takes among the planned jobs of one kind.
 fn values(plan: &serde_json::Value, kind: &str, key: &str) -> Vec<f64> {
-    let mut v: Vec<f64> = plan["jobs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|j| j["kind"] == kind)
-        .filter_map(|j| j["parameters"][key].as_f64())
-        .collect();
+    let mut v: Vec<f64> =
+        plan["jobs"].as_array().unwrap().iter().filter(|j| j["kind"] == kind).filter_map(|j| j["parameters"][key].as_f64()).collect();
     v.sort_by(f64::total_cmp);
     v.dedup();
     v
