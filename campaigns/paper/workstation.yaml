@@ -1,5 +1,5 @@
 # The paper's study (MODEL.md, "What the paper reports"), scaled to a 2-core workstation CPU: 192 jobs
-# (12 packings; on each a quasistatic run, 13 ramps and an oscillation), 1.06e10 particle-steps by
+# (12 packings; on each a quasistatic run, 13 ramps and an oscillation), 1.05e10 particle-steps by
 # `rodpack campaign plan --json`: 3.8 h on one core at the 7.8e5 particle-steps/s docs/benchmarks.md measured
 # for alpha 10 and 40 on a quiet core, so about 1.9 h with `--workers 2`, less the shear jobs on packings
 # found below jamming (those at alpha 5, phi 0.56 and alpha 10, phi 0.40, 0.9e9 particle-steps, were
@@ -16,7 +16,8 @@
 # - Volume fractions: from jamming up, finely near it, where z moves fast. Measured with this file's boxes
 #   at FIRE tolerance 1e-6 (docs/paper.md, "Packings"): alpha 5: phi 0.56 z 8.6, unjammed by the load test
 #   (pressure 8e-7), 0.60 z 11.2, 0.65 z 12.3; alpha 10: 0.40 z 6.7 unjammed, 0.45 z 11.0; alpha 20: 0.22
-#   unjammed (526 of 1564 rattlers), so 0.24 up. Shear jobs on a
+#   unjammed (526 of 1564 rattlers), so 0.24 up. Not far up: at alpha 5, phi 0.60 the largest overlap is
+#   already 0.114 d (the run warns above 0.1), while the paper's packings sit near contact. Shear jobs on a
 #   packing found below jamming are skipped with the reason (figure 8 brackets phi_J with it).
 # - FIRE tolerance 1e-8: docs/accuracy.md measured 1e-6 within 1e-5 of 1e-10 on the modulus, but a packing
 #   counts as jammed only with pressure above max(1e-6, 100 tol) (docs/model-notes.md), so at 1e-6 every
@@ -41,8 +42,8 @@ store: ../../runs/paper-workstation
 backend: auto
 precision: f64
 packing:
-  - { n: auto, n_min: 300, alpha: 5.0, phi: [0.56, 0.57, 0.58, 0.60, 0.63], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
-  - { n: auto, n_min: 300, alpha: 10.0, phi: [0.40, 0.42, 0.43, 0.45], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 300, alpha: 5.0, phi: [0.56, 0.57, 0.58, 0.59, 0.60], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 300, alpha: 10.0, phi: [0.40, 0.42, 0.43, 0.44], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
   - { n: auto, n_min: 300, alpha: 20.0, phi: [0.24, 0.26, 0.29], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
 protocols:
   # g_0 of every packing (figures 1, 5, 7): frictionless strain steps, each minimised by FIRE
