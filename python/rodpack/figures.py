@@ -248,18 +248,11 @@ def per_strain_squared(ramps: pd.DataFrame, name: str) -> pd.Series:
     return column(ramps, name) ** 2
 
 
-def fig_displacements(campaign) -> Drawn:
-    ramps = infinite_friction_ramps(campaign.jobs)
-    needs_results(ramps, ["tangential_displacement_per_strain", "normal_overlap_change_per_strain"], "delta_t/gamma, delta_n/gamma")
+def panels_against_z(ramps: pd.DataFrame, panels, title: str) -> Drawn:
+    """One log panel per `(values, ylabel, quantity)` against the packings' z, a series per alpha; the CSV
+    holds every point with its quantity."""
     colours = alpha_colours(ramps["alpha"])
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
-    dt2 = per_strain_squared(ramps, "tangential_displacement_per_strain")
-    l2 = column(ramps, "alpha") ** 2
-    panels = [
-        (dt2, "(delta_t/gamma)^2", "delta_t_sq"),
-        (dt2 / l2, "(delta_t/gamma)^2 / l^2", "delta_t_sq_over_l_sq"),
-        (per_strain_squared(ramps, "normal_overlap_change_per_strain"), "(delta_n/gamma)^2", "delta_n_sq"),
-    ]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.3 * len(panels) + 0.5, 4.2))
     rows = []
     for ax, (values, ylabel, quantity) in zip(axes, panels):
         rows += [dict(r, quantity=quantity) for r in scatter_by_alpha(ax, ramps, values, colours, label="alpha {alpha}")]
@@ -267,9 +260,21 @@ def fig_displacements(campaign) -> Drawn:
         ax.set_xlabel("z (packing)")
         ax.set_ylabel(ylabel)
     axes[0].legend(fontsize=7)
-    fig.suptitle("spring and overlap growth per strain at mu = 10 (paper: delta_t ~ 0.1 gamma l, delta_n ~ d gamma)")
+    fig.suptitle(title)
     fig.tight_layout()
     return Drawn(fig, {"": pd.DataFrame(rows)}, [])
+
+
+def fig_displacements(campaign) -> Drawn:
+    ramps = infinite_friction_ramps(campaign.jobs)
+    needs_results(ramps, ["tangential_displacement_per_strain", "normal_overlap_change_per_strain"], "delta_t/gamma, delta_n/gamma")
+    dt2 = per_strain_squared(ramps, "tangential_displacement_per_strain")
+    panels = [
+        (dt2, "(delta_t/gamma)^2", "delta_t_sq"),
+        (dt2 / column(ramps, "alpha") ** 2, "(delta_t/gamma)^2 / l^2", "delta_t_sq_over_l_sq"),
+        (per_strain_squared(ramps, "normal_overlap_change_per_strain"), "(delta_n/gamma)^2", "delta_n_sq"),
+    ]
+    return panels_against_z(ramps, panels, "spring and overlap growth per strain at mu = 10 (paper: delta_t ~ 0.1 gamma l, delta_n ~ d gamma)")
 
 
 def fig_side_modulus(campaign) -> Drawn:
@@ -291,19 +296,9 @@ def fig_side_modulus(campaign) -> Drawn:
 def fig_nonaffine(campaign) -> Drawn:
     ramps = infinite_friction_ramps(campaign.jobs)
     needs_results(ramps, ["nonaffine_y_per_strain"], "delta_y/gamma")
-    colours = alpha_colours(ramps["alpha"])
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
     dy2 = per_strain_squared(ramps, "nonaffine_y_per_strain")
-    rows = []
-    for ax, (values, ylabel, quantity) in zip(axes, [(dy2, "(delta_y/gamma)^2", "delta_y_sq"), (dy2 / column(ramps, "alpha") ** 2, "(delta_y/gamma)^2 / l^2", "delta_y_sq_over_l_sq")]):
-        rows += [dict(r, quantity=quantity) for r in scatter_by_alpha(ax, ramps, values, colours, label="alpha {alpha}")]
-        ax.set_yscale("log")
-        ax.set_xlabel("z (packing)")
-        ax.set_ylabel(ylabel)
-    axes[0].legend(fontsize=7)
-    fig.suptitle("non-affine displacement along y per strain at mu = 10 (paper: delta_y ~ 0.05 gamma l)")
-    fig.tight_layout()
-    return Drawn(fig, {"": pd.DataFrame(rows)}, [])
+    panels = [(dy2, "(delta_y/gamma)^2", "delta_y_sq"), (dy2 / column(ramps, "alpha") ** 2, "(delta_y/gamma)^2 / l^2", "delta_y_sq_over_l_sq")]
+    return panels_against_z(ramps, panels, "non-affine displacement along y per strain at mu = 10 (paper: delta_y ~ 0.05 gamma l)")
 
 
 # -- figure 5: stress against strain over mu, and the collapse --------------------------------------
