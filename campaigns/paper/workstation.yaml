@@ -13,12 +13,12 @@
 # - Sizes: alpha 5, 10 and 20 (the paper: up to 40), the smallest box the paper's rule admits (`n: auto`,
 #   `box_rule: small_rods`: every edge three lengths of the small rods), at least 300 rods. Box edges about
 #   17, 30 and 60; one seed (the scatter between seeds is not measured here; full.yaml has two).
-# - Volume fractions: from jamming up, finely near it, where z moves fast. Measured with this file's boxes
-#   at FIRE tolerance 1e-6 (docs/paper.md, "Packings"): alpha 5: phi 0.56 z 8.6, unjammed by the load test
-#   (pressure 8e-7), 0.60 z 11.2, 0.65 z 12.3; alpha 10: 0.40 z 6.7 unjammed, 0.45 z 11.0; alpha 20: 0.22
-#   unjammed (526 of 1564 rattlers), so 0.24 up. Not far up: at alpha 5, phi 0.60 the largest overlap is
-#   already 0.114 d (the run warns above 0.1), while the paper's packings sit near contact. Shear jobs on a
-#   packing found below jamming are skipped with the reason (figure 8 brackets phi_J with it).
+# - Volume fractions: from jamming up, finely near it, where z jumps. Measured with this file's boxes
+#   (docs/paper.md, "Packings"): alpha 5 at FIRE 1e-8: phi 0.56 unjammed (z 6.9), 0.57 z 10.2 ... 0.60 z 11.2;
+#   at 1e-6: alpha 10: 0.40 unjammed (z 6.7), 0.45 z 11.0; alpha 20: 0.22 unjammed (z 6.4), 0.26 z 10.1.
+#   Not far up: at alpha 5, phi 0.60 the largest overlap is already 0.114 d (the run warns above 0.1),
+#   while the paper's packings sit near contact. Shear jobs on a packing found below jamming are skipped
+#   with the reason (figure 8 brackets phi_J with it).
 # - FIRE tolerance 1e-8: docs/accuracy.md measured 1e-6 within 1e-5 of 1e-10 on the modulus, but a packing
 #   counts as jammed only with pressure above max(1e-6, 100 tol) (docs/model-notes.md), so at 1e-6 every
 #   packing with pressure below 1e-4, the ones nearest jamming, would be skipped.
