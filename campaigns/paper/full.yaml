@@ -9,8 +9,9 @@
 # of it in the friction sweep at 1e-7 (4000 core-h: every block runs from every packing) and the viscous
 # sweep at 1e-8 (4200 core-h). docs/paper.md says what a GPU or a Slurm allocation changes. Every job is
 # independent once its packing is made, so N array tasks divide the wall time by up to N; the GPU backend
-# (`backend: auto` picks it on a GPU with f64) gives the per-job speed-up of docs/benchmarks.md at these
-# sizes. Jobs checkpoint between samples: a task killed at its time limit continues where it stopped.
+# (`backend: auto` picks it on a GPU with f64) changes the per-job time by a factor not measured yet on a
+# hardware GPU (docs/benchmarks.md). Jobs checkpoint between samples: a task killed at its time limit
+# continues where it stopped.
 #
 # Settings: those of the paper where it states them (standard law k_n = 1, k_t = 2/7, c_n = 0.5, c_t = 0.05;
 # mu = 10 for infinite friction; rate 1e-7 checked against 1e-8; moduli from strains near 1e-4); FIRE
