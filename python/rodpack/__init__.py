@@ -2,7 +2,7 @@
 
     import rodpack
     c = rodpack.open("runs/quickstart")              # the store folder (or its campaign.h5)
-    ramps = c.jobs.query("kind == 'ramp' and status == 'done' and mu == 0.1 and alpha == 5")
+    ramps = c.jobs.query("kind == 'ramp' and status == 'done' and mu == 1 and alpha == 5")
     s = c.series(ramps.iloc[0])                      # time, strain, shear_stress, ...; units in s.attrs
     p = c.packing(ramps.iloc[0])                     # the packing the ramp started from: positions, axes, ...
 
