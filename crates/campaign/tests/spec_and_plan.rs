@@ -41,7 +41,7 @@ fn reordering_the_keys_changes_no_id() {
 fn adding_one_friction_adds_exactly_its_jobs() {
     let text = quickstart();
     let before: BTreeSet<String> = ids(&text).into_iter().collect();
-    let grown = text.replace("mu: [0.1, inf]", "mu: [0.1, 1.0, inf]");
+    let grown = text.replace("mu: [1.0, inf]", "mu: [0.1, 1.0, inf]");
     assert_ne!(grown, text);
     let after: BTreeSet<String> = ids(&grown).into_iter().collect();
     assert!(before.is_subset(&after), "every existing job keeps its id");
