@@ -106,7 +106,6 @@ pub fn new_backend(
 mod gpu_backend {
     use super::*;
     use crate::gpu::{GpuBackend, GpuDevice, GpuOptions};
-    use wgpu::DeviceType;
 
     pub fn open_device() -> Result<(), EngineError> {
         GpuDevice::open(None).map(drop)
@@ -121,14 +120,8 @@ mod gpu_backend {
     }
 
     /// Whether the adapter the GPU backend would open is hardware (discrete or integrated).
-    /// `AdapterReport` carries the device type as the name wgpu's `Debug` gives it; it is mapped back to
-    /// wgpu's typed value here, in one place.
     pub fn hardware_adapter_usable() -> bool {
-        let Some(report) = crate::gpu::usable_adapter() else { return false };
-        let device_type = [DeviceType::DiscreteGpu, DeviceType::IntegratedGpu, DeviceType::VirtualGpu, DeviceType::Cpu, DeviceType::Other]
-            .into_iter()
-            .find(|t| format!("{t:?}") == report.device_type);
-        matches!(device_type, Some(DeviceType::DiscreteGpu | DeviceType::IntegratedGpu))
+        crate::gpu::usable_adapter().is_some_and(|report| report.device_type.is_hardware())
     }
 }
 

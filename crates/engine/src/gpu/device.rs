@@ -11,8 +11,8 @@ pub struct AdapterReport {
     pub name: String,
     /// `Vulkan`, `Metal`, `Dx12`, `Gl`.
     pub backend: String,
-    /// `DiscreteGpu`, `IntegratedGpu`, `Cpu` (software, such as Mesa lavapipe), ...
-    pub device_type: String,
+    /// Discrete, integrated, virtual, software (`Cpu`, such as Mesa lavapipe) or other.
+    pub device_type: DeviceKind,
     pub driver: String,
     /// Whether the adapter offers SHADER_F64, which the kernels need.
     pub shader_f64: bool,
@@ -34,6 +34,40 @@ impl AdapterReport {
     }
 }
 
+/// The kind of an adapter, in wgpu's words; the variants are in the order of preference (discrete
+/// first). Shown and serialised as wgpu names it (`DiscreteGpu`, ...).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+pub enum DeviceKind {
+    DiscreteGpu,
+    IntegratedGpu,
+    VirtualGpu,
+    Cpu,
+    Other,
+}
+
+impl DeviceKind {
+    fn of(t: wgpu::DeviceType) -> Self {
+        match t {
+            wgpu::DeviceType::DiscreteGpu => DeviceKind::DiscreteGpu,
+            wgpu::DeviceType::IntegratedGpu => DeviceKind::IntegratedGpu,
+            wgpu::DeviceType::VirtualGpu => DeviceKind::VirtualGpu,
+            wgpu::DeviceType::Cpu => DeviceKind::Cpu,
+            wgpu::DeviceType::Other => DeviceKind::Other,
+        }
+    }
+
+    /// A hardware GPU (discrete or integrated), not a software or virtual one.
+    pub fn is_hardware(self) -> bool {
+        matches!(self, DeviceKind::DiscreteGpu | DeviceKind::IntegratedGpu)
+    }
+}
+
+impl std::fmt::Display for DeviceKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Debug::fmt(self, f)
+    }
+}
+
 fn instance() -> wgpu::Instance {
     let mut d = wgpu::InstanceDescriptor::new_without_display_handle();
     d.backends = wgpu::Backends::all();
@@ -46,7 +80,7 @@ fn report(a: &wgpu::Adapter) -> AdapterReport {
     AdapterReport {
         name: i.name,
         backend: format!("{:?}", i.backend),
-        device_type: format!("{:?}", i.device_type),
+        device_type: DeviceKind::of(i.device_type),
         driver: format!("{} {}", i.driver, i.driver_info).trim().to_string(),
         shader_f64: a.features().contains(wgpu::Features::SHADER_F64),
         max_storage_buffers_per_stage: l.max_storage_buffers_per_shader_stage,
@@ -63,7 +97,7 @@ pub fn adapters() -> Vec<AdapterReport> {
 
 /// Whether some adapter can run the kernels (for `backend: auto` and for tests that need one).
 pub fn usable_adapter() -> Option<AdapterReport> {
-    adapters().into_iter().filter(|a| a.usable().is_ok()).min_by_key(|a| preference(&a.device_type))
+    adapters().into_iter().filter(|a| a.usable().is_ok()).min_by_key(|a| a.device_type)
 }
 
 /// Test support: whether the GPU tests can run on this machine, and what becomes of them when they cannot.
@@ -107,16 +141,6 @@ pub fn adapter_for_test(test: &str) -> bool {
     }
 }
 
-fn preference(device_type: &str) -> u8 {
-    match device_type {
-        "DiscreteGpu" => 0,
-        "IntegratedGpu" => 1,
-        "VirtualGpu" => 2,
-        "Cpu" => 3,
-        _ => 4,
-    }
-}
-
 /// The device and queue of the chosen adapter.
 pub struct GpuDevice {
     pub device: wgpu::Device,
@@ -149,7 +173,7 @@ impl GpuDevice {
             .iter()
             .filter(|a| report(a).usable().is_ok())
             .filter(|a| name.is_none_or(|n| a.get_info().name.contains(n)))
-            .min_by_key(|a| preference(&format!("{:?}", a.get_info().device_type)));
+            .min_by_key(|a| DeviceKind::of(a.get_info().device_type));
         let Some(adapter) = chosen else {
             return Err(EngineError::NoAdapter(format!(
                 "the GPU backend needs an adapter with SHADER_F64 and {STORAGE_BUFFERS} storage buffers per stage{}; found: {}. \
