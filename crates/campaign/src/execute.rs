@@ -8,12 +8,14 @@ use crate::jobs::Job;
 use crate::records;
 use crate::store::{JobRecord, Store};
 use rodpack_engine::backend::Backend;
+use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::{CpuBackend, CpuOptions};
+use rodpack_engine::packing::random_configuration_under;
 use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::OscillateRun;
-use rodpack_protocols::prepare::prepare;
+use rodpack_protocols::prepare::prepare_with_progress;
 use rodpack_protocols::quasistatic::quasistatic;
 use rodpack_protocols::ramp::{RampRun, RampSpec};
 use rodpack_protocols::record::Progress;
@@ -47,22 +49,25 @@ pub struct Executor<'a> {
 }
 
 impl Executor<'_> {
-    /// A backend continuing from `state`.
-    fn open(&self, state: &SystemState) -> Result<Box<dyn Backend>, String> {
-        backend_from_state(self.backend, state, self.cpu).map_err(|e| e.to_string())
+    /// A backend continuing from `state`, its box checked by `box_rule`.
+    fn open(&self, state: &SystemState, box_rule: BoxRule) -> Result<Box<dyn Backend>, String> {
+        backend_from_state(self.backend, state, CpuOptions { box_rule, ..self.cpu }).map_err(|e| e.to_string())
     }
 
-    /// Run `job` to its end (or to a stop), continuing from `checkpoint` where it has one.
-    pub fn execute(&self, job: &Job, checkpoint: Option<&[u8]>) -> Result<Outcome, String> {
+    /// Run `job` to its end (or to a stop), continuing from `checkpoint` where it has one. `box_rule` is
+    /// that of the job's packing (of the job itself, for a packing).
+    pub fn execute(&self, job: &Job, box_rule: BoxRule, checkpoint: Option<&[u8]>) -> Result<Outcome, String> {
         match JobSpec::of(job).map_err(|e| e.to_string())? {
-            JobSpec::Packing(spec) => {
+            JobSpec::Packing { spec, .. } => {
                 // the random start is made on the CPU, then handed to the chosen backend
-                let start =
-                    CpuBackend::new(spec.initial_configuration().map_err(|e| e.to_string())?, ContactParameters::elastic(), self.cpu)
-                        .map_err(|e| e.to_string())?
-                        .export_state();
-                let mut b = self.open(&start)?;
-                Ok(Outcome::Done(Box::new(records::packing(&prepare(&mut *b, &spec.fire)))))
+                let configuration = random_configuration_under(spec.n, spec.alpha, spec.phi, spec.seed, spec.skin, box_rule)
+                    .map_err(|e| e.to_string())?;
+                let start = CpuBackend::new(configuration, ContactParameters::elastic(), CpuOptions { box_rule, ..self.cpu })
+                    .map_err(|e| e.to_string())?
+                    .export_state();
+                let mut b = self.open(&start, box_rule)?;
+                let r = prepare_with_progress(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p));
+                Ok(Outcome::Done(Box::new(records::packing(&r))))
             }
             JobSpec::Ramp { spec, time_step } => {
                 let start = |b: &mut dyn Backend| {
@@ -72,20 +77,20 @@ impl Executor<'_> {
                     let time_step = time_step.map(|rule| rule.step(b.time_step(), b.stability_limit()));
                     RampRun::start(b, RampSpec { time_step, ..spec }).map_err(|e| e.to_string())
                 };
-                Ok(match self.sampled(job, checkpoint, start)? {
+                Ok(match self.sampled(job, box_rule, checkpoint, start)? {
                     Some((b, run)) => Outcome::Done(Box::new(records::ramp(&run.finish(&*b)))),
                     None => Outcome::Stopped,
                 })
             }
             JobSpec::Oscillate(spec) => {
                 let start = |b: &mut dyn Backend| OscillateRun::start(b, spec).map_err(|e| e.to_string());
-                Ok(match self.sampled(job, checkpoint, start)? {
+                Ok(match self.sampled(job, box_rule, checkpoint, start)? {
                     Some((b, run)) => Outcome::Done(Box::new(records::oscillation(&run.finish(&*b)))),
                     None => Outcome::Stopped,
                 })
             }
             JobSpec::Quasistatic(spec) => {
-                let mut b = self.open(&self.packing_of(job)?)?;
+                let mut b = self.open(&self.packing_of(job)?, box_rule)?;
                 let r = quasistatic(&mut *b, spec, &mut |p| (self.progress)(job, p)).map_err(|e| e.to_string())?;
                 Ok(Outcome::Done(Box::new(records::quasistatic(&r))))
             }
@@ -107,16 +112,17 @@ impl Executor<'_> {
     fn sampled<R: SampledRun>(
         &self,
         job: &Job,
+        box_rule: BoxRule,
         checkpoint: Option<&[u8]>,
         start: impl FnOnce(&mut dyn Backend) -> Result<R, String>,
     ) -> Result<Option<Finished<R>>, String> {
         let (mut b, mut run) = match checkpoint {
             Some(bytes) => {
                 let (state, run) = records::resume::<R>(bytes)?;
-                (self.open(&state)?, run)
+                (self.open(&state, box_rule)?, run)
             }
             None => {
-                let mut b = self.open(&self.packing_of(job)?)?;
+                let mut b = self.open(&self.packing_of(job)?, box_rule)?;
                 let run = start(&mut *b)?;
                 (b, run)
             }

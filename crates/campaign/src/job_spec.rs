@@ -3,6 +3,7 @@
 //! and the plan read typed fields, and a job whose parameters do not fit its kind is refused with the key.
 
 use crate::jobs::{Job, JobKind, Value};
+use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::fire::FireOptions;
 use rodpack_protocols::oscillate::OscillateSpec;
@@ -14,8 +15,8 @@ use rodpack_protocols::sampling::StrainSampling;
 /// A job's protocol and its settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum JobSpec {
-    /// A random packing relaxed by FIRE (`fire` holds the job's tolerance).
-    Packing(PrepareSpec),
+    /// A random packing relaxed by FIRE (`fire` holds the job's tolerance), its box checked by `box_rule`.
+    Packing { spec: PrepareSpec, box_rule: BoxRule },
     /// A ramp; its `time_step` is `None` here and is settled when it starts, by `time_step` (its default
     /// step and stability limit depend on the packing's contacts, which only the backend knows).
     Ramp {
@@ -115,6 +116,24 @@ impl Parameters<'_> {
         }
     }
 
+    /// A ramp's modulus window: both ends or neither (the protocol's default).
+    fn modulus_window(&self) -> Result<Option<(f64, f64)>, JobSpecError> {
+        match (self.optional_real("modulus_window_lo")?, self.optional_real("modulus_window_hi")?) {
+            (Some(lo), Some(hi)) => Ok(Some((lo, hi))),
+            (None, None) => Ok(None),
+            _ => Err(self.error("modulus_window_lo", "comes without modulus_window_hi, or the other way round")),
+        }
+    }
+
+    /// The box rule of a packing (the default where the parameter is absent).
+    fn box_rule(&self) -> Result<BoxRule, JobSpecError> {
+        match self.0.parameters.get("box_rule") {
+            None => Ok(BoxRule::default()),
+            Some(Value::Text(t)) => t.parse().map_err(|e: String| self.error("box_rule", e)),
+            Some(other) => Err(self.error("box_rule", format!("= {other} is not a rule's name"))),
+        }
+    }
+
     fn time_step(&self) -> Result<Option<TimeStepRule>, JobSpecError> {
         let rules = [
             self.optional_real("time_step")?.map(TimeStepRule::Fixed),
@@ -131,17 +150,27 @@ impl Parameters<'_> {
 }
 
 impl JobSpec {
+    /// The box rule that the backends of `packing`'s jobs check its box against (`packing` a packing job;
+    /// the default for any other).
+    pub fn box_rule(packing: &Job) -> Result<BoxRule, JobSpecError> {
+        Parameters(packing).box_rule()
+    }
+
     /// The spec of `job`, or the parameter that is missing or of the wrong type.
     pub fn of(job: &Job) -> Result<JobSpec, JobSpecError> {
         let p = Parameters(job);
         Ok(match job.kind {
-            JobKind::Packing => JobSpec::Packing(PrepareSpec {
-                fire: p.fire()?,
-                ..PrepareSpec::new(p.whole("n")?, p.real("alpha")?, p.real("phi")?, p.whole("seed")?)
-            }),
+            JobKind::Packing => JobSpec::Packing {
+                spec: PrepareSpec {
+                    fire: p.fire()?,
+                    ..PrepareSpec::new(p.whole("n")?, p.real("alpha")?, p.real("phi")?, p.whole("seed")?)
+                },
+                box_rule: p.box_rule()?,
+            },
             JobKind::Ramp => {
                 let spec = RampSpec::new(p.law()?, p.real("strain_rate")?, p.real("final_strain")?);
-                JobSpec::Ramp { spec: RampSpec { sampling: p.sampling()?.unwrap_or(spec.sampling), ..spec }, time_step: p.time_step()? }
+                let spec = RampSpec { sampling: p.sampling()?.unwrap_or(spec.sampling), modulus_window: p.modulus_window()?, ..spec };
+                JobSpec::Ramp { spec, time_step: p.time_step()? }
             }
             JobKind::Oscillate => JobSpec::Oscillate(OscillateSpec {
                 law: p.law()?,
@@ -184,6 +213,11 @@ mod tests {
         let JobSpec::Ramp { time_step: Some(rule), .. } = JobSpec::of(&with).unwrap() else { panic!("no rule") };
         assert_eq!(rule, TimeStepRule::OverLimit(0.9));
         assert_eq!(rule.step(1.0, 0.5), 0.45);
+        let windowed = ramp(&[("modulus_window_lo", Value::Real(1e-5)), ("modulus_window_hi", Value::Real(1e-4))]);
+        let JobSpec::Ramp { spec, .. } = JobSpec::of(&windowed).unwrap() else { panic!("not a ramp") };
+        assert_eq!(spec.modulus_window, Some((1e-5, 1e-4)));
+        let half = ramp(&[("modulus_window_hi", Value::Real(1e-4))]);
+        assert_eq!(JobSpec::of(&half).unwrap_err().key, "modulus_window_lo");
     }
 
     #[test]

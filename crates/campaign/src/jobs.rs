@@ -5,11 +5,15 @@
 //! `inf` for infinite friction). Growing a grid therefore reuses the ids of the jobs it already had, and
 //! changing one value makes a new job. A shear job's parameters include the id of its packing.
 //! The backend is not part of the identity (backends agree to their stated tolerances); the precision is.
+//! A key added later stays out of the canonical text at its default (`box_rule`, `modulus_window`), so
+//! the jobs of existing stores keep their ids.
 
-use crate::spec::{CampaignSpec, ProtocolGrid};
+use crate::spec::{BoxRule, CampaignSpec, LawGrid, OneOrMany, PackingGrid, ProtocolGrid, ProtocolKind, RodCount};
+use rodpack_engine::neighbour::DEFAULT_SKIN;
+use rodpack_engine::packing::smallest_admitted_even_n;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
@@ -104,20 +108,106 @@ pub fn short_hash(text: &str) -> String {
 /// FIRE tolerance when the file gives none.
 pub const DEFAULT_FIRE_TOLERANCE: f64 = 1e-10;
 
-/// Every job of the campaign: the packings first, then the shear jobs in the order of the protocol list,
-/// each over every packing and, for ramps and oscillations, every law. Law defaults are MODEL.md's:
-/// `k_n = 1`, `k_t = 2/7 k_n`, `c_n = 0.5`, `c_t = 0.1 c_n`.
+/// The jobs of a campaign, and what `plan` says about how they were formed.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Expansion {
+    /// Every job once, in plan order.
+    pub jobs: Vec<Job>,
+    /// Jobs that the grids give more than once, merged into one (one line per block that repeats them).
+    pub notes: Vec<String>,
+}
+
+/// Every job of the campaign: the packings of every grid first, then the shear jobs in the order of the
+/// protocol list, each over every packing and, for ramps and oscillations, every law of the block (its
+/// own `law`, or the campaign's). Law defaults are MODEL.md's: `k_n = 1`, `k_t = 2/7 k_n`, `c_n = 0.5`,
+/// `c_t = 0.1 c_n`. A job given twice (a value repeated, two grids or blocks that overlap) is one job.
 pub fn expand(spec: &CampaignSpec) -> Vec<Job> {
-    let p = &spec.packing;
+    expansion(spec).jobs
+}
+
+/// [`expand`], with the notes of the jobs merged.
+pub fn expansion(spec: &CampaignSpec) -> Expansion {
     let precision = Value::Text(format!("{:?}", spec.precision).to_lowercase());
-    let tolerances = p.fire_tolerance.as_ref().map(|t| t.values()).unwrap_or_else(|| vec![DEFAULT_FIRE_TOLERANCE]);
-    let mut packings = Vec::new();
-    for &n in &p.n.values() {
-        for &alpha in &p.alpha.values() {
-            for &phi in &p.phi.values() {
-                for &seed in &p.seed.values() {
+    let mut merged = Merged::default();
+    for (place, grid) in spec.packing.grids() {
+        for params in packing_parameters(grid, &precision) {
+            merged.add(Job::new(JobKind::Packing, params, None), &place);
+        }
+    }
+    let packings = merged.jobs.clone();
+    for (k, protocol) in spec.protocols.iter().enumerate() {
+        let place = format!("protocols[{k}]");
+        let laws = protocol.law(spec).map(law_parameters).unwrap_or_default();
+        for packing in &packings {
+            for job in shear_jobs(protocol, &laws, packing, &precision) {
+                merged.add(job, &place);
+            }
+        }
+    }
+    merged.finish()
+}
+
+/// Jobs collected once each, with where the repeats came from.
+#[derive(Default)]
+struct Merged {
+    jobs: Vec<Job>,
+    /// The place in the file (`packing[1]`, `protocols[0]`) that first gave each id.
+    first: HashMap<String, String>,
+    /// `(place, place that gave them first)` and how many jobs it repeats, in the order met.
+    repeats: Vec<((String, String), usize)>,
+}
+
+impl Merged {
+    fn add(&mut self, job: Job, place: &str) {
+        let Some(first) = self.first.get(&job.id) else {
+            self.first.insert(job.id.clone(), place.to_string());
+            self.jobs.push(job);
+            return;
+        };
+        let key = (place.to_string(), first.clone());
+        match self.repeats.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, count)) => *count += 1,
+            None => self.repeats.push((key, 1)),
+        }
+    }
+
+    fn finish(self) -> Expansion {
+        let notes = self
+            .repeats
+            .into_iter()
+            .map(|((place, first), count)| {
+                let jobs = if count == 1 { "1 job".to_string() } else { format!("{count} jobs") };
+                if place == first {
+                    format!("{place} gives {jobs} more than once (a value repeated in its grid): merged, each runs once")
+                } else {
+                    format!("{place} gives {jobs} that {first} gives already: merged, each runs once")
+                }
+            })
+            .collect();
+        Expansion { jobs: self.jobs, notes }
+    }
+}
+
+/// The parameters of every packing of one grid (`n: auto` resolved at each alpha and phi).
+fn packing_parameters(grid: &PackingGrid, precision: &Value) -> Vec<BTreeMap<String, Value>> {
+    let tolerances = grid.fire_tolerance.as_ref().map(|t| t.values()).unwrap_or_else(|| vec![DEFAULT_FIRE_TOLERANCE]);
+    let mut out = Vec::new();
+    for count in grid.n.values() {
+        for &alpha in &grid.alpha.values() {
+            for &phi in &grid.phi.values() {
+                let n = match count {
+                    RodCount::Given(n) => n,
+                    RodCount::Auto => {
+                        match smallest_admitted_even_n(alpha, phi, DEFAULT_SKIN, grid.box_rule, grid.n_min.unwrap_or(0)) {
+                            Ok(n) => n,
+                            // refused when the file was read
+                            Err(_) => continue,
+                        }
+                    }
+                };
+                for &seed in &grid.seed.values() {
                     for &tol in &tolerances {
-                        let params = BTreeMap::from([
+                        let mut params = BTreeMap::from([
                             ("n".to_string(), Value::Int(n as u64)),
                             ("alpha".to_string(), Value::Real(alpha)),
                             ("phi".to_string(), Value::Real(phi)),
@@ -125,13 +215,21 @@ pub fn expand(spec: &CampaignSpec) -> Vec<Job> {
                             ("fire_tolerance".to_string(), Value::Real(tol)),
                             ("precision".to_string(), precision.clone()),
                         ]);
-                        packings.push(Job::new(JobKind::Packing, params, None));
+                        // at its default the rule stays out of the identity: the ids of existing stores hold
+                        if grid.box_rule != BoxRule::default() {
+                            params.insert("box_rule".to_string(), Value::Text(grid.box_rule.as_str().to_string()));
+                        }
+                        out.push(params);
                     }
                 }
             }
         }
     }
-    let law = &spec.law;
+    out
+}
+
+/// Every law of a law grid, as job parameters.
+fn law_parameters(law: &LawGrid) -> Vec<BTreeMap<String, Value>> {
     let k_n = law.k_n.unwrap_or(1.0);
     let k_ts = law.k_t.as_ref().map(|k| k.values()).unwrap_or_else(|| vec![2.0 / 7.0 * k_n]);
     let c_n = law.c_n.unwrap_or(0.5);
@@ -150,100 +248,98 @@ pub fn expand(spec: &CampaignSpec) -> Vec<Job> {
             }
         }
     }
-    let mut shear = Vec::new();
-    for protocol in &spec.protocols {
-        for packing in &packings {
-            let base =
-                BTreeMap::from([("packing".to_string(), Value::Text(packing.id.clone())), ("precision".to_string(), precision.clone())]);
-            let with = |extra: &[(&str, Value)], law: Option<&BTreeMap<String, Value>>| {
-                let mut m = base.clone();
-                if let Some(l) = law {
-                    m.extend(l.clone());
-                }
-                m.extend(extra.iter().map(|(k, v)| (k.to_string(), v.clone())));
-                m
-            };
-            match protocol {
-                ProtocolGrid::Ramp {
-                    strain_rate,
-                    final_strain,
-                    final_strain_per_mu,
-                    sampling,
-                    time_step,
-                    time_step_over_default,
-                    time_step_over_limit,
-                } => {
-                    // one entry per time step: absolute, relative to the default or to the limit, or the default
-                    let mut steps: Vec<Option<(&str, f64)>> = Vec::new();
-                    for (key, values) in [
-                        ("time_step", time_step),
-                        ("time_step_over_default", time_step_over_default),
-                        ("time_step_over_limit", time_step_over_limit),
-                    ] {
-                        steps.extend(values.iter().flat_map(|v| v.values()).map(|v| Some((key, v))));
-                    }
-                    if steps.is_empty() {
-                        steps.push(None);
-                    }
-                    for l in &laws {
-                        for &rate in &strain_rate.values() {
-                            let mu = match l["mu"] {
-                                Value::Real(v) => v,
-                                _ => unreachable!(),
-                            };
-                            let finals = match (final_strain, final_strain_per_mu) {
-                                (Some(f), _) => f.values(),
-                                (None, Some(k)) => vec![k * mu],
-                                (None, None) => vec![],
-                            };
-                            for f in finals {
-                                for step in &steps {
-                                    let mut extra = vec![("strain_rate", Value::Real(rate)), ("final_strain", Value::Real(f))];
-                                    if let Some(s) = sampling {
-                                        extra.push(("smallest_strain", Value::Real(s.smallest_strain)));
-                                        extra.push(("per_decade", Value::Int(s.per_decade as u64)));
-                                        extra.push(("linear", Value::Int(s.linear as u64)));
-                                    }
-                                    if let Some((key, v)) = step {
-                                        extra.push((key, Value::Real(*v)));
-                                    }
-                                    shear.push(Job::new(JobKind::Ramp, with(&extra, Some(l)), Some(packing.id.clone())));
-                                }
+    laws
+}
+
+/// The jobs of one protocol block from one packing, over `laws` (the block's law grid).
+fn shear_jobs(protocol: &ProtocolGrid, laws: &[BTreeMap<String, Value>], packing: &Job, precision: &Value) -> Vec<Job> {
+    let base = BTreeMap::from([("packing".to_string(), Value::Text(packing.id.clone())), ("precision".to_string(), precision.clone())]);
+    let job = |kind: JobKind, extra: &[(&str, Value)], law: Option<&BTreeMap<String, Value>>| {
+        let mut m = base.clone();
+        if let Some(l) = law {
+            m.extend(l.clone());
+        }
+        m.extend(extra.iter().map(|(k, v)| (k.to_string(), v.clone())));
+        Job::new(kind, m, Some(packing.id.clone()))
+    };
+    let values = |v: &Option<OneOrMany<f64>>| v.as_ref().map(|v| v.values()).unwrap_or_default();
+    let mut out = Vec::new();
+    match protocol.kind {
+        ProtocolKind::Ramp => {
+            // one entry per time step: absolute, relative to the default or to the limit, or the default
+            let mut steps: Vec<Option<(&str, f64)>> = Vec::new();
+            for (key, given) in [
+                ("time_step", &protocol.time_step),
+                ("time_step_over_default", &protocol.time_step_over_default),
+                ("time_step_over_limit", &protocol.time_step_over_limit),
+            ] {
+                steps.extend(values(given).into_iter().map(|v| Some((key, v))));
+            }
+            if steps.is_empty() {
+                steps.push(None);
+            }
+            for l in laws {
+                for rate in values(&protocol.strain_rate) {
+                    let mu = l["mu"].number().expect("mu is a number");
+                    let finals = match (&protocol.final_strain, protocol.final_strain_per_mu) {
+                        (Some(f), _) => f.values(),
+                        (None, Some(k)) => vec![k * mu],
+                        (None, None) => vec![],
+                    };
+                    for f in finals {
+                        for step in &steps {
+                            let mut extra = vec![("strain_rate", Value::Real(rate)), ("final_strain", Value::Real(f))];
+                            if let Some(s) = protocol.sampling {
+                                extra.push(("smallest_strain", Value::Real(s.smallest_strain)));
+                                extra.push(("per_decade", Value::Int(s.per_decade as u64)));
+                                extra.push(("linear", Value::Int(s.linear as u64)));
                             }
-                        }
-                    }
-                }
-                ProtocolGrid::Oscillate { amplitude, strain_rate, omega, cycles, samples_per_cycle } => {
-                    for l in &laws {
-                        for &a in &amplitude.values() {
-                            for &rate in &strain_rate.values() {
-                                let mut extra = vec![
-                                    ("amplitude", Value::Real(a)),
-                                    ("strain_rate", Value::Real(rate)),
-                                    ("cycles", Value::Int(*cycles as u64)),
-                                    ("samples_per_cycle", Value::Int(*samples_per_cycle as u64)),
-                                ];
-                                if let Some(w) = omega {
-                                    extra.push(("omega", Value::Real(*w)));
-                                }
-                                shear.push(Job::new(JobKind::Oscillate, with(&extra, Some(l)), Some(packing.id.clone())));
+                            if let Some((key, v)) = step {
+                                extra.push((key, Value::Real(*v)));
                             }
+                            if let Some([lo, hi]) = protocol.modulus_window {
+                                extra.push(("modulus_window_lo", Value::Real(lo)));
+                                extra.push(("modulus_window_hi", Value::Real(hi)));
+                            }
+                            out.push(job(JobKind::Ramp, &extra, Some(l)));
                         }
-                    }
-                }
-                ProtocolGrid::Quasistatic { strain_step, final_strain } => {
-                    for &step in &strain_step.values() {
-                        let extra = [
-                            ("strain_step", Value::Real(step)),
-                            ("final_strain", Value::Real(*final_strain)),
-                            ("fire_tolerance", packing.parameters["fire_tolerance"].clone()),
-                        ];
-                        shear.push(Job::new(JobKind::Quasistatic, with(&extra, None), Some(packing.id.clone())));
                     }
                 }
             }
         }
+        ProtocolKind::Oscillate => {
+            let (Some(cycles), Some(samples_per_cycle)) = (protocol.cycles, protocol.samples_per_cycle) else {
+                return out; // refused when the file was read
+            };
+            for l in laws {
+                for a in values(&protocol.amplitude) {
+                    for rate in values(&protocol.strain_rate) {
+                        let mut extra = vec![
+                            ("amplitude", Value::Real(a)),
+                            ("strain_rate", Value::Real(rate)),
+                            ("cycles", Value::Int(cycles as u64)),
+                            ("samples_per_cycle", Value::Int(samples_per_cycle as u64)),
+                        ];
+                        if let Some(w) = protocol.omega {
+                            extra.push(("omega", Value::Real(w)));
+                        }
+                        out.push(job(JobKind::Oscillate, &extra, Some(l)));
+                    }
+                }
+            }
+        }
+        ProtocolKind::Quasistatic => {
+            for step in values(&protocol.strain_step) {
+                for f in values(&protocol.final_strain) {
+                    let extra = [
+                        ("strain_step", Value::Real(step)),
+                        ("final_strain", Value::Real(f)),
+                        ("fire_tolerance", packing.parameters["fire_tolerance"].clone()),
+                    ];
+                    out.push(job(JobKind::Quasistatic, &extra, None));
+                }
+            }
+        }
     }
-    packings.extend(shear);
-    packings
+    out
 }

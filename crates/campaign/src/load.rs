@@ -1,8 +1,14 @@
 //! Reading a campaign file: YAML errors with file, line and column; then the checks that need the
 //! physics (a packing the engine can make, a final strain for every ramp), naming the key and its line.
+//!
+//! Every error stands at the key it is about, in block and flow style alike: a wrong value is reported by
+//! serde_yaml at the value (the grid types of [`crate::spec`] read each scalar themselves, so nothing is
+//! buffered and the position is the value's own) and moved to its key; a check after parsing names its key
+//! by its path (`protocols[1].law.mu`), found in the text by walking the YAML document to that node.
 
-use crate::spec::{CampaignSpec, ProtocolGrid};
-use rodpack_engine::packing::random_configuration;
+use crate::spec::{CampaignSpec, LawGrid, OneOrMany, PackingGrid, ProtocolGrid, ProtocolKind, RodCount};
+use rodpack_engine::neighbour::DEFAULT_SKIN;
+use rodpack_engine::packing::{random_configuration_under, smallest_admitted_even_n};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -44,128 +50,364 @@ pub fn load(path: &Path) -> Result<Campaign, SpecError> {
 
 /// Parse and check the text of a campaign file (`file` names it in errors).
 pub fn parse(file: &str, text: &str) -> Result<CampaignSpec, SpecError> {
-    let spec: CampaignSpec = serde_yaml::from_str(text).map_err(|e| {
-        let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((0, 0));
-        SpecError::Invalid { file: file.to_string(), line, column, message: e.to_string() }
-    })?;
-    check(file, text, &spec)?;
+    let spec: CampaignSpec = serde_yaml::from_str(text).map_err(|e| yaml_error(file, text, &e))?;
+    Checker { file, text }.check(&spec)?;
     Ok(spec)
 }
 
-/// Line and column of the first `key:` in the text, for errors found after parsing.
-fn locate(text: &str, key: &str) -> (usize, usize) {
-    for (i, line) in text.lines().enumerate() {
-        let trimmed = line.trim_start().trim_start_matches("- ");
-        if trimmed.starts_with(&format!("{key}:")) {
-            return (i + 1, line.len() - trimmed.len() + 1);
-        }
-    }
-    (0, 0)
+/// A YAML error at its position: a wrong value is reported at its key (on the key's line), an unknown key
+/// at itself. The message is serde_yaml's (`packing.n: "two hundred" is not a whole number; ...`, the
+/// path first) without the position it appends.
+fn yaml_error(file: &str, text: &str, e: &serde_yaml::Error) -> SpecError {
+    let message = e.to_string();
+    let Some(at) = e.location() else {
+        return SpecError::Invalid { file: file.to_string(), line: 1, column: 1, message };
+    };
+    let suffix = format!(" at line {} column {}", at.line(), at.column());
+    let message = message.strip_suffix(&suffix).map(str::to_string).unwrap_or(message);
+    let (line, column) = key_of_value(text, at.line(), at.column(), false);
+    SpecError::Invalid { file: file.to_string(), line, column, message }
 }
 
-fn check(file: &str, text: &str, spec: &CampaignSpec) -> Result<(), SpecError> {
-    let fail = |key: &str, message: String| {
-        let (line, column) = locate(text, key);
-        Err(SpecError::Invalid { file: file.to_string(), line, column, message: format!("{key}: {message}") })
-    };
-    let p = &spec.packing;
-    for &n in &p.n.values() {
-        for &alpha in &p.alpha.values() {
-            for &phi in &p.phi.values() {
-                if let Err(e) = random_configuration(n, alpha, phi, 0, 0.3) {
-                    return fail("phi", format!("phi = {phi} with n = {n}, alpha = {alpha} is not a packing this code can make: {e}"));
+/// The byte offset of 1-based `line` and `column` (in characters) in `text`.
+fn offset(text: &str, line: usize, column: usize) -> usize {
+    let start: usize = text.split_inclusive('\n').take(line.saturating_sub(1)).map(str::len).sum();
+    let rest = &text[start.min(text.len())..];
+    start + rest.char_indices().nth(column.saturating_sub(1)).map_or(rest.len(), |(k, _)| k)
+}
+
+/// 1-based line and column (in characters) of byte offset `at`.
+fn line_column(text: &str, at: usize) -> (usize, usize) {
+    let before = &text[..at];
+    let line_start = before.rfind('\n').map_or(0, |k| k + 1);
+    (before.matches('\n').count() + 1, before[line_start..].chars().count() + 1)
+}
+
+/// The position of the key whose value starts at `line`, `column`: `key: value` in block and flow style
+/// (with `across_lines`, also a value on the lines below its key). A node that is not such a value (a
+/// key itself, a list element) keeps its own position.
+fn key_of_value(text: &str, line: usize, column: usize, across_lines: bool) -> (usize, usize) {
+    let at = offset(text, line, column);
+    let before = &text[..at];
+    let gap = if across_lines { before.trim_end() } else { before.trim_end_matches([' ', '\t']) };
+    let Some(key_end) = gap.strip_suffix(':').map(|g| g.trim_end_matches([' ', '\t'])) else { return (line, column) };
+    let key_chars = |c: char| c.is_alphanumeric() || matches!(c, '_' | '-' | '"' | '\'');
+    let key_start = key_end.trim_end_matches(key_chars).len();
+    if key_start == key_end.len() {
+        return (line, column);
+    }
+    line_column(text, key_start)
+}
+
+/// One step of a path into the file: a key of a mapping or an index into a list.
+enum Step<'a> {
+    Key(&'a str),
+    Index(usize),
+}
+
+/// `packing[1].n` as steps.
+fn steps(path: &str) -> Vec<Step<'_>> {
+    let mut out = Vec::new();
+    for part in path.split('.') {
+        let (key, indices) = part.split_once('[').map_or((part, ""), |(k, rest)| (k, rest));
+        if !key.is_empty() {
+            out.push(Step::Key(key));
+        }
+        out.extend(indices.split('[').filter_map(|i| i.trim_end_matches(']').parse().ok()).map(Step::Index));
+    }
+    out
+}
+
+/// What the seek below returns when it reaches its node: serde_yaml puts the node's position on it.
+const FOUND: &str = "found";
+
+/// Walks the YAML document to the node at the end of its steps and fails there (see [`position`]).
+struct Seek<'s, 'p>(&'s [Step<'p>]);
+
+impl<'de> serde::de::DeserializeSeed<'de> for Seek<'_, '_> {
+    type Value = ();
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> serde::de::Visitor<'de> for Seek<'_, '_> {
+    type Value = ();
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("any YAML node")
+    }
+    fn visit_bool<E: serde::de::Error>(self, _: bool) -> Result<(), E> {
+        self.leaf()
+    }
+    fn visit_i64<E: serde::de::Error>(self, _: i64) -> Result<(), E> {
+        self.leaf()
+    }
+    fn visit_u64<E: serde::de::Error>(self, _: u64) -> Result<(), E> {
+        self.leaf()
+    }
+    fn visit_f64<E: serde::de::Error>(self, _: f64) -> Result<(), E> {
+        self.leaf()
+    }
+    fn visit_str<E: serde::de::Error>(self, _: &str) -> Result<(), E> {
+        self.leaf()
+    }
+    fn visit_unit<E: serde::de::Error>(self) -> Result<(), E> {
+        self.leaf()
+    }
+    fn visit_none<E: serde::de::Error>(self) -> Result<(), E> {
+        self.leaf()
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        let [Step::Key(want), rest @ ..] = self.0 else { return self.leaf() };
+        while let Some(key) = map.next_key::<serde_yaml::Value>()? {
+            if key.as_str() == Some(want) {
+                return map.next_value_seed(Seek(rest));
+            }
+            map.next_value::<serde::de::IgnoredAny>()?;
+        }
+        Ok(())
+    }
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        let [Step::Index(want), rest @ ..] = self.0 else { return self.leaf() };
+        for _ in 0..*want {
+            if seq.next_element::<serde::de::IgnoredAny>()?.is_none() {
+                return Ok(());
+            }
+        }
+        seq.next_element_seed(Seek(rest)).map(drop)
+    }
+}
+
+impl Seek<'_, '_> {
+    /// At a scalar: found if the steps end here.
+    fn leaf<E: serde::de::Error>(&self) -> Result<(), E> {
+        if self.0.is_empty() {
+            Err(E::custom(FOUND))
+        } else {
+            Ok(())
+        }
+    }
+}
+
+/// Line and column of the node at `path` (`protocols[0].law.mu`) in `text`, in block and flow style: for
+/// a key's value, the key's. `None` if the file has no such node.
+fn position(text: &str, path: &str) -> Option<(usize, usize)> {
+    use serde::de::DeserializeSeed;
+    let steps = steps(path);
+    let err = Seek(&steps).deserialize(serde_yaml::Deserializer::from_str(text)).err()?;
+    let at = err.location()?;
+    let to_key = matches!(steps.last(), Some(Step::Key(_)));
+    Some(if to_key { key_of_value(text, at.line(), at.column(), true) } else { (at.line(), at.column()) })
+}
+
+/// The checks that need the physics, each failing at the key it names.
+struct Checker<'a> {
+    file: &'a str,
+    text: &'a str,
+}
+
+/// A finite, positive number.
+fn positive(v: f64) -> bool {
+    v > 0.0 && v.is_finite()
+}
+
+impl Checker<'_> {
+    /// `path: message` at the position of `path` (or of the nearest node above it that the file has).
+    fn fail(&self, path: &str, message: impl std::fmt::Display) -> SpecError {
+        let mut at = path;
+        let (line, column) = loop {
+            if let Some(p) = position(self.text, at) {
+                break p;
+            }
+            match at.rfind(['.', '[']) {
+                Some(k) => at = &at[..k],
+                None => break (1, 1),
+            }
+        };
+        SpecError::Invalid { file: self.file.to_string(), line, column, message: format!("{path}: {message}") }
+    }
+
+    fn check(&self, spec: &CampaignSpec) -> Result<(), SpecError> {
+        for (path, grid) in spec.packing.grids() {
+            self.packing(&path, grid)?;
+        }
+        if let Some(law) = &spec.law {
+            self.law("law", law)?;
+        }
+        for (k, protocol) in spec.protocols.iter().enumerate() {
+            self.protocol(&format!("protocols[{k}]"), protocol, spec)?;
+        }
+        Ok(())
+    }
+
+    fn packing(&self, path: &str, g: &PackingGrid) -> Result<(), SpecError> {
+        let key = |k: &str| format!("{path}.{k}");
+        let counts = g.n.values();
+        for n in &counts {
+            if let RodCount::Given(n) = n {
+                if *n < 2 {
+                    return Err(self.fail(&key("n"), format!("{n} rods: a packing needs at least 2 (or give n: auto)")));
                 }
             }
         }
-    }
-    for t in p.fire_tolerance.iter().flat_map(|t| t.values()) {
-        if !(t > 0.0) {
-            return fail("fire_tolerance", format!("{t} must be positive"));
+        if g.n_min.is_some() && !counts.contains(&RodCount::Auto) {
+            return Err(self.fail(&key("n_min"), "applies to n: auto only (give n: auto, or leave n_min out)"));
         }
-    }
-    for mu in spec.law.mu.values() {
-        if mu.0.is_nan() || mu.0 < 0.0 {
-            return fail("mu", format!("{} must be non-negative (inf is accepted)", mu.0));
+        for alpha in g.alpha.values() {
+            if !(alpha >= 0.0 && alpha.is_finite()) {
+                return Err(self.fail(&key("alpha"), format!("{alpha} must be finite and non-negative")));
+            }
         }
-    }
-    for c in spec.law.c_t.iter().flat_map(|c| c.values()) {
-        if !(c >= 0.0 && c.is_finite()) {
-            return fail("c_t", format!("{c} must be non-negative and finite"));
+        for phi in g.phi.values() {
+            if !(phi > 0.0 && phi < 1.0) {
+                return Err(self.fail(&key("phi"), format!("{phi} must lie between 0 and 1")));
+            }
         }
-    }
-    for k in spec.law.k_t.iter().flat_map(|k| k.values()) {
-        if !(k >= 0.0 && k.is_finite()) {
-            return fail("k_t", format!("{k} must be non-negative and finite"));
+        for t in g.fire_tolerance.iter().flat_map(|t| t.values()) {
+            if !positive(t) {
+                return Err(self.fail(&key("fire_tolerance"), format!("{t} must be positive")));
+            }
         }
-    }
-    if spec.protocols.is_empty() {
-        return fail("protocols", "the list is empty: give at least one of ramp, oscillate, quasistatic".into());
-    }
-    for protocol in &spec.protocols {
-        match protocol {
-            ProtocolGrid::Ramp {
-                strain_rate,
-                final_strain,
-                final_strain_per_mu,
-                time_step,
-                time_step_over_default,
-                time_step_over_limit,
-                ..
-            } => {
-                for r in strain_rate.values() {
-                    if !(r > 0.0 && r.is_finite()) {
-                        return fail("strain_rate", format!("{r} must be positive"));
+        for n in &counts {
+            for alpha in g.alpha.values() {
+                for phi in g.phi.values() {
+                    match *n {
+                        RodCount::Given(n) => {
+                            if let Err(e) = random_configuration_under(n, alpha, phi, 0, DEFAULT_SKIN, g.box_rule) {
+                                return Err(self.fail(
+                                    &key("phi"),
+                                    format!(
+                                        "phi = {phi} with n = {n}, alpha = {alpha} is not a packing this code can make: {e} \
+                                         (or give n: auto)"
+                                    ),
+                                ));
+                            }
+                        }
+                        RodCount::Auto => {
+                            if let Err(e) = smallest_admitted_even_n(alpha, phi, DEFAULT_SKIN, g.box_rule, g.n_min.unwrap_or(0)) {
+                                return Err(self.fail(&key("n"), format!("auto at alpha = {alpha}, phi = {phi}: {e}")));
+                            }
+                        }
                     }
                 }
-                for (key, values) in [
-                    ("time_step", time_step),
-                    ("time_step_over_default", time_step_over_default),
-                    ("time_step_over_limit", time_step_over_limit),
+            }
+        }
+        Ok(())
+    }
+
+    fn law(&self, path: &str, law: &LawGrid) -> Result<(), SpecError> {
+        for mu in law.mu.values() {
+            if mu.0.is_nan() || mu.0 < 0.0 {
+                return Err(self.fail(&format!("{path}.mu"), format!("{} must be non-negative (10 is the paper's infinite friction, inf the exact limit)", mu.0)));
+            }
+        }
+        for (k, values) in [("c_t", &law.c_t), ("k_t", &law.k_t)] {
+            if let Some(v) = values.iter().flat_map(|v| v.values()).find(|v| !(*v >= 0.0 && v.is_finite())) {
+                return Err(self.fail(&format!("{path}.{k}"), format!("{v} must be non-negative and finite")));
+            }
+        }
+        for (k, value) in [("k_n", law.k_n), ("c_n", law.c_n)] {
+            if let Some(v) = value.filter(|v| !(*v >= 0.0 && v.is_finite()) || (k == "k_n" && *v == 0.0)) {
+                return Err(self.fail(&format!("{path}.{k}"), format!("{v} must be {}", if k == "k_n" { "positive" } else { "non-negative" })));
+            }
+        }
+        Ok(())
+    }
+
+    fn protocol(&self, path: &str, p: &ProtocolGrid, spec: &CampaignSpec) -> Result<(), SpecError> {
+        let key = |k: &str| format!("{path}.{k}");
+        let kind = p.kind.as_str();
+        let (takes, needs) = p.kind.keys();
+        let given = p.given_keys();
+        if let Some(stray) = given.iter().find(|k| !takes.contains(&k.as_str())) {
+            let elsewhere: Vec<&str> = [ProtocolKind::Ramp, ProtocolKind::Oscillate, ProtocolKind::Quasistatic]
+                .into_iter()
+                .filter(|other| other.keys().0.contains(&stray.as_str()))
+                .map(ProtocolKind::as_str)
+                .collect();
+            return Err(self.fail(
+                &key(stray),
+                format!("is not a key of a {kind} block (a key of {}); a {kind} block takes kind, {}", elsewhere.join(" and "), takes.join(", ")),
+            ));
+        }
+        if let Some(missing) = needs.iter().find(|k| !given.iter().any(|g| g == *k)) {
+            return Err(self.fail(path, format!("a {kind} block needs `{missing}`")));
+        }
+        let every = |v: &Option<OneOrMany<f64>>| v.iter().flat_map(|v| v.values()).collect::<Vec<f64>>();
+        let law = if p.kind == ProtocolKind::Quasistatic {
+            None
+        } else {
+            if let Some(own) = &p.law {
+                self.law(&key("law"), own)?;
+            }
+            Some(p.law(spec).ok_or_else(|| {
+                self.fail(path, format!("a {kind} block needs a contact law: give `law:` in the block, or at the top of the file"))
+            })?)
+        };
+        for (k, values) in [("strain_rate", &p.strain_rate), ("amplitude", &p.amplitude), ("strain_step", &p.strain_step)] {
+            if let Some(v) = every(values).into_iter().find(|v| !positive(*v)) {
+                return Err(self.fail(&key(k), format!("{v} must be positive")));
+            }
+        }
+        match p.kind {
+            ProtocolKind::Ramp => {
+                for (k, values) in [
+                    ("time_step", &p.time_step),
+                    ("time_step_over_default", &p.time_step_over_default),
+                    ("time_step_over_limit", &p.time_step_over_limit),
                 ] {
-                    if let Some(v) = values.iter().flat_map(|v| v.values()).find(|v| !(*v > 0.0 && v.is_finite())) {
-                        return fail(
-                            key,
+                    if let Some(v) = every(values).into_iter().find(|v| !positive(*v)) {
+                        return Err(self.fail(
+                            &key(k),
                             format!("{v} must be positive (a step above the stability limit is refused when the job starts)"),
-                        );
+                        ));
                     }
                 }
-                match (final_strain, final_strain_per_mu) {
+                match (&p.final_strain, p.final_strain_per_mu) {
                     (Some(_), Some(_)) | (None, None) => {
-                        return fail("final_strain", "a ramp needs exactly one of final_strain and final_strain_per_mu".into())
+                        return Err(self.fail(path, "a ramp needs exactly one of final_strain and final_strain_per_mu"));
                     }
-                    (None, Some(k)) => {
-                        for mu in spec.law.mu.values() {
-                            if !(k * mu.0 > 0.0 && (k * mu.0).is_finite()) {
-                                return fail(
-                                    "final_strain_per_mu",
-                                    format!("{k} x mu = {} is not a final strain: use final_strain for mu = 0 or inf", mu.0),
-                                );
+                    (None, Some(f)) => {
+                        for mu in law.expect("a ramp has a law").mu.values() {
+                            if !positive(f * mu.0) {
+                                return Err(self.fail(
+                                    &key("final_strain_per_mu"),
+                                    format!("{f} x mu = {} is not a final strain: use final_strain for mu = 0 or inf", mu.0),
+                                ));
                             }
                         }
                     }
-                    (Some(f), None) => {
-                        for f in f.values() {
-                            if !(f > 0.0 && f.is_finite()) {
-                                return fail("final_strain", format!("{f} must be positive"));
-                            }
-                        }
+                    (Some(_), None) => {}
+                }
+                if let Some([lo, hi]) = p.modulus_window {
+                    if !(lo >= 0.0 && hi > lo && hi.is_finite()) {
+                        return Err(self.fail(&key("modulus_window"), format!("[{lo}, {hi}] is not a window of strains: give [lo, hi], 0 <= lo < hi")));
                     }
                 }
             }
-            ProtocolGrid::Oscillate { amplitude, strain_rate, cycles, samples_per_cycle, .. } => {
-                if amplitude.values().iter().chain(strain_rate.values().iter()).any(|v| !(*v > 0.0 && v.is_finite())) {
-                    return fail("amplitude", "amplitudes and strain rates must be positive".into());
+            ProtocolKind::Oscillate => {
+                if p.cycles == Some(0) {
+                    return Err(self.fail(&key("cycles"), "needs at least 1 cycle"));
                 }
-                if *cycles == 0 || *samples_per_cycle < 4 {
-                    return fail("cycles", "needs cycles >= 1 and samples_per_cycle >= 4".into());
+                if p.samples_per_cycle.is_some_and(|s| s < 4) {
+                    return Err(self.fail(&key("samples_per_cycle"), "needs at least 4 samples per cycle"));
+                }
+                if let Some(w) = p.omega.filter(|w| !positive(*w)) {
+                    return Err(self.fail(&key("omega"), format!("{w} must be positive")));
                 }
             }
-            ProtocolGrid::Quasistatic { strain_step, final_strain } => {
-                if strain_step.values().iter().any(|s| !(*s > 0.0 && s <= final_strain)) {
-                    return fail("strain_step", format!("needs 0 < strain_step <= final_strain = {final_strain}"));
-                }
+            ProtocolKind::Quasistatic => {}
+        }
+        if let Some(f) = every(&p.final_strain).into_iter().find(|f| !positive(*f)) {
+            return Err(self.fail(&key("final_strain"), format!("{f} must be positive")));
+        }
+        if p.kind == ProtocolKind::Quasistatic {
+            let largest = every(&p.final_strain).into_iter().fold(f64::INFINITY, f64::min);
+            if let Some(s) = every(&p.strain_step).into_iter().find(|s| *s > largest) {
+                return Err(self.fail(&key("strain_step"), format!("{s} must not exceed the final strain {largest}")));
             }
         }
+        Ok(())
     }
-    Ok(())
 }

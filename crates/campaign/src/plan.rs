@@ -6,7 +6,8 @@
 //! packing under shear), so they are estimates to within a factor of a few, not promises.
 
 use crate::job_spec::{JobSpec, TimeStepRule};
-use crate::jobs::{Job, JobKind, Value};
+use crate::jobs::{Expansion, Job, JobKind, Value};
+use crate::store::Status;
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::{CpuBackend, CpuOptions};
@@ -30,6 +31,8 @@ pub struct PlannedJob {
     pub depends_on: Option<String>,
     /// From the store, where it exists.
     pub status: String,
+    /// Why it failed or is skipped (from the store; empty otherwise).
+    pub reason: String,
     pub particles: u64,
     pub estimated_steps: u64,
     pub estimated_seconds: f64,
@@ -38,6 +41,8 @@ pub struct PlannedJob {
 #[derive(Clone, Debug, Serialize)]
 pub struct Plan {
     pub jobs: Vec<PlannedJob>,
+    /// Jobs the grids give more than once, merged ([`crate::jobs::Expansion::notes`]).
+    pub notes: Vec<String>,
     /// Parameters that take more than one value among the jobs of one kind.
     pub varying: BTreeMap<String, Vec<String>>,
     pub calibration_particle_steps_per_second: f64,
@@ -66,7 +71,7 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
         rule.map_or(default, |r| r.step(default, stability_limit(law, &shapes)))
     };
     match spec {
-        JobSpec::Packing(_) => ASSUMED_FIRE_ITERATIONS,
+        JobSpec::Packing { .. } => ASSUMED_FIRE_ITERATIONS,
         JobSpec::Ramp { spec, time_step } => (spec.final_strain / (spec.strain_rate * dt(&spec.law, *time_step))).ceil() as u64,
         JobSpec::Oscillate(s) => {
             let omega = s.omega.unwrap_or(s.strain_rate / s.amplitude);
@@ -76,16 +81,17 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
     }
 }
 
-/// The plan of these jobs, with `rate` particle-steps per second and each job's status in the store
-/// (`pending` for those not in `statuses`).
-pub fn plan(jobs: &[Job], rate: f64, statuses: &BTreeMap<String, String>) -> Plan {
+/// The plan of a campaign's jobs, with `rate` particle-steps per second and each job's status in the store
+/// with its reason (`pending` for those not in `statuses`).
+pub fn plan(expansion: &Expansion, rate: f64, statuses: &BTreeMap<String, (Status, String)>) -> Plan {
+    let jobs = &expansion.jobs;
     let by_id: BTreeMap<&str, &Job> = jobs.iter().map(|j| (j.id.as_str(), j)).collect();
     let planned: Vec<PlannedJob> = jobs
         .iter()
         .map(|job| {
             let packing = job.depends_on.as_deref().and_then(|id| by_id.get(id).copied()).unwrap_or(job);
             let (particles, steps) = match (JobSpec::of(job), JobSpec::of(packing)) {
-                (Ok(spec), Ok(JobSpec::Packing(p))) => (p.n as u64, estimated_steps(&spec, p.alpha)),
+                (Ok(spec), Ok(JobSpec::Packing { spec: p, .. })) => (p.n as u64, estimated_steps(&spec, p.alpha)),
                 // parameters the runner refuses (it says which): nothing to estimate
                 _ => (0, 0),
             };
@@ -94,7 +100,8 @@ pub fn plan(jobs: &[Job], rate: f64, statuses: &BTreeMap<String, String>) -> Pla
                 kind: job.kind,
                 parameters: job.parameters.clone(),
                 depends_on: job.depends_on.clone(),
-                status: statuses.get(&job.id).cloned().unwrap_or_else(|| "pending".into()),
+                status: statuses.get(&job.id).map_or(Status::Pending, |s| s.0).as_str().to_string(),
+                reason: statuses.get(&job.id).map(|s| s.1.clone()).unwrap_or_default(),
                 particles,
                 estimated_steps: steps,
                 estimated_seconds: steps as f64 * particles as f64 / rate,
@@ -102,7 +109,7 @@ pub fn plan(jobs: &[Job], rate: f64, statuses: &BTreeMap<String, String>) -> Pla
         })
         .collect();
     let mut values: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    for j in jobs {
+    for j in jobs.iter() {
         for (k, v) in &j.parameters {
             if k != "packing" {
                 values.entry(k.clone()).or_default().insert(v.to_string());
@@ -114,6 +121,7 @@ pub fn plan(jobs: &[Job], rate: f64, statuses: &BTreeMap<String, String>) -> Pla
         total_steps: planned.iter().map(|j| j.estimated_steps).sum(),
         total_seconds: planned.iter().map(|j| j.estimated_seconds).sum(),
         jobs: planned,
+        notes: expansion.notes.clone(),
         varying,
         calibration_particle_steps_per_second: rate,
     }
@@ -148,6 +156,20 @@ impl Plan {
             human(self.total_seconds),
             self.calibration_particle_steps_per_second
         ));
+        for note in &self.notes {
+            out.push_str(&format!("note: {note}\n"));
+        }
+        // skipped jobs, one line per reason (the jobs of one packing share it)
+        let mut reasons: Vec<(&str, usize)> = Vec::new();
+        for j in self.jobs.iter().filter(|j| j.status == Status::Skipped.as_str()) {
+            match reasons.iter_mut().find(|(r, _)| *r == j.reason) {
+                Some((_, count)) => *count += 1,
+                None => reasons.push((&j.reason, 1)),
+            }
+        }
+        for (reason, count) in reasons {
+            out.push_str(&format!("skipped: {count} job{}: {reason}\n", if count == 1 { "" } else { "s" }));
+        }
         out
     }
 }

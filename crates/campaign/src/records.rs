@@ -39,6 +39,11 @@ pub fn failed(diagnosis: String) -> JobRecord {
     JobRecord { status: Some(Status::Failed), diagnosis, ..Default::default() }
 }
 
+/// A job not run, with why (a shear job on a packing below jamming).
+pub fn skipped(reason: String) -> JobRecord {
+    JobRecord { status: Some(Status::Skipped), diagnosis: reason, ..Default::default() }
+}
+
 fn flag(b: bool) -> f64 {
     if b {
         1.0
@@ -61,8 +66,13 @@ pub fn series(samples: &[Observables]) -> BTreeMap<String, Series> {
     add("shear_stress_side", "k_n/d", "sigma from side contacts", &|o| o.shear_stress_side);
     add("shear_stress_end", "k_n/d", "sigma from end contacts", &|o| o.shear_stress_end);
     add("pressure", "k_n/d", "tr(P)/3, contact part", &|o| o.pressure);
+    add("kinetic_shear_stress", "k_n/d", "-K_xy, K = (1/V) sum m u u (peculiar velocities)", &|o| o.kinetic_shear_stress());
+    add("kinetic_pressure", "k_n/d", "tr(K)/3", &|o| o.kinetic_pressure());
     add("contact_number", "1", "z = 2 N_c / N", &|o| o.contact_number);
     add("end_contact_fraction", "1", "fraction of end contacts", &|o| o.end_contact_fraction);
+    add("end_contact_rod_fraction", "1", "fraction of rods with at least one end contact (the paper's f)", &|o| {
+        o.end_contact_rod_fraction
+    });
     add("sliding_contacts", "1", "contacts at the Coulomb limit", &|o| o.sliding_contacts as f64);
     add("spring_mean_square", "d^2", "<xi.xi> over contacts", &|o| o.spring_mean_square);
     add("overlap_mean_square", "d^2", "<delta^2> over contacts", &|o| o.overlap_mean_square);
@@ -88,9 +98,11 @@ pub fn packing(r: &PrepareResult) -> JobRecord {
         ("contact_number".to_string(), r.contact_number),
         ("contact_number_without_rattlers".to_string(), r.contact_number_without_rattlers),
         ("end_contact_fraction".to_string(), r.end_contact_fraction),
+        ("end_contact_rod_fraction".to_string(), r.end_contact_rod_fraction),
         ("rattlers".to_string(), r.rattlers as f64),
         ("jammed".to_string(), flag(r.jammed)),
         ("fire_converged".to_string(), flag(r.fire.converged)),
+        ("fire_iterations".to_string(), r.fire.iterations as f64),
     ]);
     let mut rec = done(results, BTreeMap::new(), &r.cost, &r.indicators);
     let c = &r.state.configuration;
@@ -105,16 +117,17 @@ pub fn packing(r: &PrepareResult) -> JobRecord {
     rec
 }
 
+/// A ramp: its headline results (the paper's observables, `NaN` where not measured, with the window of
+/// the small-strain fits), the last sample's state, and the analysis warnings among the job's warnings.
 pub fn ramp(r: &RampResult) -> JobRecord {
     let last = r.samples.last().cloned().unwrap_or_default();
-    let results = BTreeMap::from([
-        ("modulus".to_string(), r.modulus.map(|f| f.modulus).unwrap_or(f64::NAN)),
-        ("crossover_strain".to_string(), r.crossover_strain.unwrap_or(f64::NAN)),
-        ("final_shear_stress".to_string(), last.shear_stress),
-        ("final_contact_number".to_string(), last.contact_number),
-        ("final_pressure".to_string(), last.pressure),
-    ]);
-    done(results, series(&r.samples), &r.cost, &r.indicators)
+    let mut results: BTreeMap<String, f64> = r.headline().into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+    results.insert("final_shear_stress".into(), last.shear_stress);
+    results.insert("final_contact_number".into(), last.contact_number);
+    results.insert("final_pressure".into(), last.pressure);
+    let mut rec = done(results, series(&r.samples), &r.cost, &r.indicators);
+    rec.warnings.extend(r.analysis_warnings.iter().cloned());
+    rec
 }
 
 /// An oscillation: the samples' series, one entry per cycle, and the last cycle's moduli.
@@ -142,7 +155,9 @@ pub fn quasistatic(r: &QuasistaticResult) -> JobRecord {
         ("modulus".to_string(), r.modulus.map(|m| m.modulus).unwrap_or(f64::NAN)),
         ("all_converged".to_string(), flag(r.all_converged)),
     ]);
-    done(results, series(&r.samples), &r.cost, &r.indicators)
+    let mut rec = done(results, series(&r.samples), &r.cost, &r.indicators);
+    rec.warnings.extend(r.analysis_warnings.iter().cloned());
+    rec
 }
 
 /// A sampled run stopped between samples: its series so far and what it needs to continue exactly.

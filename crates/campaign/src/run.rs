@@ -6,16 +6,21 @@
 //! and the others go on. Every line about a job goes to the runner's log and to the job's log file.
 
 use crate::claim::{try_claim, Attempt};
+use crate::job_spec::JobSpec;
 use crate::execute::{Executor, Outcome};
 use crate::jobs::{Job, JobKind};
 use crate::load::Campaign;
-use crate::store::{IndexRow, IndexTable, Status, Store, StoreError};
+use crate::store::{IndexRow, IndexTable, JobRecord, Status, Store, StoreError};
+use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::CpuOptions;
+use rodpack_engine::fire::FireProgress;
 use rodpack_engine::select::BackendChoice;
+use rodpack_protocols::prepare::below_jamming;
 use rodpack_protocols::record::Progress;
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
+use std::time::Instant;
 
 /// What the runner reports while a job runs (after every sample, and once when it ends).
 #[derive(Clone, Debug, PartialEq)]
@@ -26,6 +31,8 @@ pub struct JobProgress {
     pub samples_total: usize,
     pub strain: f64,
     pub steps_per_second: f64,
+    /// Where FIRE stands, while a packing is relaxed (`samples_done` counts its iterations then).
+    pub minimisation: Option<FireProgress>,
     pub finished: bool,
 }
 
@@ -38,6 +45,7 @@ impl JobProgress {
             samples_total: p.samples_total,
             strain: p.strain,
             steps_per_second: p.steps_per_second,
+            minimisation: p.minimisation,
             finished: false,
         }
     }
@@ -50,6 +58,7 @@ impl JobProgress {
             samples_total: 0,
             strain: 0.0,
             steps_per_second: 0.0,
+            minimisation: None,
             finished: true,
         }
     }
@@ -99,7 +108,10 @@ impl Default for RunOptions {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunSummary {
     pub done: usize,
-    pub skipped: usize,
+    /// Jobs found done already.
+    pub already_done: usize,
+    /// Shear jobs not run: their packing is below jamming (marked `skipped`, with the reason).
+    pub below_jamming: usize,
     pub failed: usize,
     /// Jobs another live runner holds.
     pub busy: usize,
@@ -125,19 +137,58 @@ struct JobLog<'a> {
 
 impl JobLog<'_> {
     fn say(&self, job: &Job, what: &str) {
-        let line = format!("{} {}: {what}", job.kind, job.id);
-        (self.runner)(&line);
+        (self.runner)(&self.line(job, what));
+        self.note(job, what);
+    }
+
+    /// A line in the job's log file only (progress, which the runner shows its own way).
+    fn note(&self, job: &Job, what: &str) {
         if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(self.store.log_path(&job.id)) {
             use std::io::Write;
-            let _ = writeln!(f, "{line}");
+            let _ = writeln!(f, "{}", self.line(job, what));
         }
     }
+
+    fn line(&self, job: &Job, what: &str) -> String {
+        format!("{} {}: {what}", job.kind, job.id)
+    }
+}
+
+/// `done`, and for a packing where FIRE ended and whether it carries load.
+fn done_line(rec: &JobRecord) -> String {
+    let r = |k: &str| rec.results.get(k).copied().unwrap_or(f64::NAN);
+    if !rec.results.contains_key("fire_iterations") {
+        return "done".into();
+    }
+    format!(
+        "done: FIRE {} after {} iterations, residual {:.3e}, energy {:.6e}; pressure {:.3e}, {} rattlers, {}",
+        if r("fire_converged") == 1.0 { "converged" } else { "stopped unconverged" },
+        r("fire_iterations"),
+        rec.indicators.get("fire_residual").copied().unwrap_or(f64::NAN),
+        r("energy"),
+        r("pressure"),
+        r("rattlers"),
+        if r("jammed") == 1.0 { "jammed" } else { "below jamming" }
+    )
+}
+
+/// Seconds between the FIRE lines of a packing's log file (the first is always written).
+pub const FIRE_LOG_SECONDS: f64 = 30.0;
+
+/// A FIRE progress line: iteration, largest force and torque against the tolerance, energy.
+pub fn fire_line(p: &FireProgress) -> String {
+    format!(
+        "FIRE iteration {}: largest force {:.3e}, torque/(l/2) {:.3e} (tolerance {:.1e}), energy {:.6e}",
+        p.iteration, p.max_force, p.max_torque_over_half_length, p.force_tolerance, p.energy
+    )
 }
 
 /// One run over a campaign's jobs; its workers share it.
 struct Runner<'a> {
     campaign: &'a Campaign,
     store: &'a Store,
+    /// The campaign's jobs by id (a shear job's packing).
+    jobs: HashMap<&'a str, &'a Job>,
     log: JobLog<'a>,
     executor: Executor<'a>,
     progress: Option<&'a ProgressSink>,
@@ -168,6 +219,28 @@ impl Runner<'_> {
         self.index(job, IndexRow { status: Status::Failed, results: Default::default() })
     }
 
+    /// Mark a shear job skipped with why, unless it says so already.
+    fn skip(&self, job: &Job, reason: String) -> Result<(), StoreError> {
+        self.count(|s| s.below_jamming += 1);
+        self.report_finished(job);
+        if self.store.read_status(&job.id)? == (Status::Skipped, reason.clone()) {
+            return Ok(());
+        }
+        self.store.write_job(job, &crate::records::skipped(reason.clone()))?;
+        self.log.say(job, &format!("skipped: {reason}"));
+        self.index(job, IndexRow { status: Status::Skipped, results: Default::default() })
+    }
+
+    /// Why the shear jobs of finished packing `packing` do not run (`None`: they do): the jamming rule of
+    /// `rodpack_protocols::prepare` applied to what its file holds (so a packing stored by an older
+    /// version is judged by the same rule).
+    fn below_jamming(&self, packing: &Job) -> Option<String> {
+        let results = self.store.read_results(&packing.id);
+        let (Some(&pressure), Some(&rattlers)) = (results.get("pressure"), results.get("rattlers")) else { return None };
+        let JobSpec::Packing { spec, .. } = JobSpec::of(packing).ok()? else { return None };
+        below_jamming(pressure, ContactParameters::elastic().k_n, spec.fire.force_tolerance, rattlers as usize, spec.n)
+    }
+
     fn report_finished(&self, job: &Job) {
         if let Some(sink) = self.progress {
             sink(&JobProgress::finished(job));
@@ -185,13 +258,18 @@ impl Runner<'_> {
             if let Some(h) = crate::claim::remove_if_stale(&jobs_dir, &job.id) {
                 self.log.say(job, &format!("done; removed the stale claim of {} pid {}", h.host, h.pid));
             }
-            self.count(|s| s.skipped += 1);
+            self.count(|s| s.already_done += 1);
             return Ok(());
         }
         // a shear job waits for its packing: another runner may still be preparing it
+        let packing_job = job.depends_on.as_deref().and_then(|id| self.jobs.get(id).copied());
         if let Some(packing) = &job.depends_on {
             match self.store.read_status(packing)?.0 {
-                Status::Done => {}
+                Status::Done => {
+                    if let Some(reason) = packing_job.and_then(|p| self.below_jamming(p)) {
+                        return self.skip(job, reason);
+                    }
+                }
                 Status::Failed => return self.fail(job, format!("its packing {packing} failed")),
                 other => {
                     self.log.say(job, &format!("waiting, its packing {packing} is {}", other.as_str()));
@@ -216,18 +294,22 @@ impl Runner<'_> {
         // read again under the claim: another runner may have finished it meanwhile
         let (status, checkpoint) = self.store.read(&job.id)?;
         if status == Status::Done {
-            self.count(|s| s.skipped += 1);
+            self.count(|s| s.already_done += 1);
             return Ok(());
         }
+        let box_rule = match JobSpec::box_rule(packing_job.unwrap_or(job)) {
+            Ok(rule) => rule,
+            Err(e) => return self.fail(job, e.to_string()),
+        };
         self.log.say(job, if checkpoint.is_some() { "starting from its checkpoint" } else { "starting" });
-        match self.executor.execute(job, checkpoint.as_deref()) {
+        match self.executor.execute(job, box_rule, checkpoint.as_deref()) {
             Ok(Outcome::Done(rec)) => {
                 self.store.write_job(job, &rec)?;
                 self.count(|s| s.done += 1);
                 for w in &rec.warnings {
                     self.log.say(job, &format!("warning: {w}"));
                 }
-                self.log.say(job, "done");
+                self.log.say(job, &done_line(&rec));
                 self.report_finished(job);
                 self.index(job, IndexRow { status: Status::Done, results: rec.results })
             }
@@ -251,20 +333,34 @@ impl Runner<'_> {
 pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) -> Result<RunSummary, StoreError> {
     let store = Store::open(&campaign.store())?;
     let _ = std::fs::create_dir_all(store.root.join("logs"));
+    for path in store.remove_leftover_temporaries() {
+        log(&format!("removed {}, a generation an earlier run left unfinished", path.display()));
+    }
     let jobs = crate::jobs::expand(&campaign.spec);
     let workers = opts.workers.max(1);
     // the cores are shared out between the workers
     let threads = if opts.threads == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { opts.threads };
     let cpu = CpuOptions { threads: (threads / workers).max(1), unchecked_time_step: opts.unchecked_time_step, ..Default::default() };
     let samples_left = Mutex::new(opts.stop_after_samples);
+    let job_log = JobLog { runner: log, store: &store };
+    // FIRE lines in a packing's log: the first, then one every FIRE_LOG_SECONDS (the end is in the `done` line)
+    let fire_logged: Mutex<HashMap<String, Instant>> = Mutex::new(HashMap::new());
     let progress = |job: &Job, p: &Progress| {
         if let Some(sink) = &opts.progress {
             sink(&JobProgress::running(job, p));
+        }
+        if let Some(m) = &p.minimisation {
+            let mut last = fire_logged.lock().unwrap();
+            if last.get(&job.id).is_none_or(|t| t.elapsed().as_secs_f64() >= FIRE_LOG_SECONDS) {
+                last.insert(job.id.clone(), Instant::now());
+                job_log.note(job, &fire_line(m));
+            }
         }
     };
     let runner = Runner {
         campaign,
         store: &store,
+        jobs: jobs.iter().map(|j| (j.id.as_str(), j)).collect(),
         log: JobLog { runner: log, store: &store },
         executor: Executor {
             store: &store,

@@ -5,14 +5,167 @@
 //! fails when the checked-in copy is stale.
 
 use schemars::JsonSchema;
+use serde::de::{self, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use std::fmt;
+use std::marker::PhantomData;
+
+/// A scalar as the YAML file gave it: what grid values are made from, and what a message quotes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Scalar<'a> {
+    Whole(u64),
+    Negative(i64),
+    Real(f64),
+    Text(&'a str),
+    /// Anything else, described: `true`, `an empty value`, `a mapping`, `a list`.
+    Other(String),
+}
+
+impl fmt::Display for Scalar<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Scalar::Whole(v) => write!(f, "{v}"),
+            Scalar::Negative(v) => write!(f, "{v}"),
+            Scalar::Real(v) => write!(f, "{v}"),
+            Scalar::Text(t) => write!(f, "{t:?}"),
+            Scalar::Other(what) => f.write_str(what),
+        }
+    }
+}
+
+/// A value of a grid key (a number, a whole number, a friction that may be `inf`, a rod count that may be
+/// `auto`), read from one YAML scalar so that a wrong one is refused at its own line and column, with the
+/// key, the value and what is accepted.
+pub trait GridValue: Sized + Clone {
+    /// Words accepted besides numbers (`inf`, `auto`), as the messages list them.
+    const WORDS: &'static [&'static str] = &[];
+    /// The value, or what is wrong with it (`is not a whole number`).
+    fn from_scalar(s: &Scalar) -> Result<Self, String>;
+}
+
+impl GridValue for f64 {
+    fn from_scalar(s: &Scalar) -> Result<Self, String> {
+        match *s {
+            Scalar::Whole(v) => Ok(v as f64),
+            Scalar::Negative(v) => Ok(v as f64),
+            Scalar::Real(v) => Ok(v),
+            _ => Err("is not a number".into()),
+        }
+    }
+}
+
+impl GridValue for u64 {
+    fn from_scalar(s: &Scalar) -> Result<Self, String> {
+        match *s {
+            Scalar::Whole(v) => Ok(v),
+            Scalar::Negative(_) => Err("is negative, not a whole number of 0 or more".into()),
+            _ => Err("is not a whole number".into()),
+        }
+    }
+}
+
+impl GridValue for usize {
+    fn from_scalar(s: &Scalar) -> Result<Self, String> {
+        u64::from_scalar(s).and_then(|v| usize::try_from(v).map_err(|_| "is too large".into()))
+    }
+}
+
+/// Names the alternatives of a grid key: `a number or a list`, `a number, a list, or auto`.
+fn alternatives(words: &[&str], list: bool) -> String {
+    let mut all: Vec<String> = vec!["a number".into()];
+    if list {
+        all.push("a list".into());
+    }
+    all.extend(words.iter().map(|w| w.to_string()));
+    match all.len() {
+        1 => all.remove(0),
+        2 => format!("{} or {}", all[0], all[1]),
+        k => format!("{}, or {}", all[..k - 1].join(", "), all[k - 1]),
+    }
+}
+
+/// Reads one grid value (`list`: or a list of them) from whatever YAML node comes.
+struct GridVisitor<T> {
+    list: bool,
+    value: PhantomData<T>,
+}
+
+impl<T: GridValue> GridVisitor<T> {
+    fn scalar<E: de::Error>(&self, s: Scalar) -> Result<OneOrMany<T>, E> {
+        T::from_scalar(&s).map(OneOrMany::One).map_err(|problem| {
+            E::custom(format!("{s} {problem}; give {}", alternatives(T::WORDS, self.list)))
+        })
+    }
+}
+
+impl<'de, T: GridValue> Visitor<'de> for GridVisitor<T> {
+    type Value = OneOrMany<T>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(&alternatives(T::WORDS, self.list))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
+        self.scalar(Scalar::Whole(v))
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
+        self.scalar(if v >= 0 { Scalar::Whole(v as u64) } else { Scalar::Negative(v) })
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
+        self.scalar(Scalar::Real(v))
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+        self.scalar(Scalar::Text(v))
+    }
+    fn visit_bool<E: de::Error>(self, v: bool) -> Result<Self::Value, E> {
+        self.scalar(Scalar::Other(v.to_string()))
+    }
+    fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
+        self.scalar(Scalar::Other("an empty value".into()))
+    }
+    fn visit_none<E: de::Error>(self) -> Result<Self::Value, E> {
+        self.visit_unit()
+    }
+    fn visit_map<A: de::MapAccess<'de>>(self, _: A) -> Result<Self::Value, A::Error> {
+        self.scalar(Scalar::Other("a mapping".into()))
+    }
+    fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        if !self.list {
+            return self.scalar(Scalar::Other("a list".into()));
+        }
+        let mut values = Vec::new();
+        while let Some(v) = seq.next_element_seed(GridElement::<T>(PhantomData))? {
+            values.push(v);
+        }
+        Ok(OneOrMany::Many(values))
+    }
+}
+
+/// One element of a list, read at its own position.
+struct GridElement<T>(PhantomData<T>);
+
+impl<'de, T: GridValue> de::DeserializeSeed<'de> for GridElement<T> {
+    type Value = T;
+
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<T, D::Error> {
+        match d.deserialize_any(GridVisitor::<T> { list: false, value: PhantomData })? {
+            OneOrMany::One(v) => Ok(v),
+            OneOrMany::Many(_) => unreachable!("a list element is read without lists"),
+        }
+    }
+}
 
 /// A scalar or a list of values.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 #[serde(untagged)]
 pub enum OneOrMany<T> {
     One(T),
     Many(Vec<T>),
+}
+
+impl<'de, T: GridValue> Deserialize<'de> for OneOrMany<T> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(GridVisitor { list: true, value: PhantomData })
+    }
 }
 
 impl<T: Clone> OneOrMany<T> {
@@ -24,22 +177,16 @@ impl<T: Clone> OneOrMany<T> {
     }
 }
 
-/// A real number that may also be `inf` (`.inf` or the string `inf` in YAML), as friction may.
+/// A real number that may also be `inf` (`.inf` or the word `inf` in YAML), as friction may.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Number(pub f64);
 
-impl<'de> Deserialize<'de> for Number {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Raw {
-            Float(f64),
-            Text(String),
-        }
-        match Raw::deserialize(d)? {
-            Raw::Float(v) => Ok(Number(v)),
-            Raw::Text(t) if matches!(t.trim().to_ascii_lowercase().as_str(), "inf" | "infinity" | ".inf") => Ok(Number(f64::INFINITY)),
-            Raw::Text(t) => Err(serde::de::Error::custom(format!("`{t}` is not a number (numbers, or `inf`, are accepted)"))),
+impl GridValue for Number {
+    const WORDS: &'static [&'static str] = &["inf"];
+    fn from_scalar(s: &Scalar) -> Result<Self, String> {
+        match s {
+            Scalar::Text(t) if matches!(t.trim().to_ascii_lowercase().as_str(), "inf" | "infinity" | ".inf") => Ok(Number(f64::INFINITY)),
+            other => f64::from_scalar(other).map(Number),
         }
     }
 }
@@ -62,6 +209,45 @@ impl JsonSchema for Number {
         serde_json::from_value(serde_json::json!({
             "anyOf": [{ "type": "number" }, { "type": "string", "enum": ["inf", ".inf", "infinity"] }],
             "description": "a number, or `inf`"
+        }))
+        .expect("a valid schema")
+    }
+}
+
+/// A number of rods: given, or `auto`, the smallest even number the box rule admits (at least `n_min`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RodCount {
+    Given(usize),
+    Auto,
+}
+
+impl GridValue for RodCount {
+    const WORDS: &'static [&'static str] = &["auto"];
+    fn from_scalar(s: &Scalar) -> Result<Self, String> {
+        match s {
+            Scalar::Text("auto") => Ok(RodCount::Auto),
+            other => usize::from_scalar(other).map(RodCount::Given),
+        }
+    }
+}
+
+impl Serialize for RodCount {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            RodCount::Given(n) => s.serialize_u64(*n as u64),
+            RodCount::Auto => s.serialize_str("auto"),
+        }
+    }
+}
+
+impl JsonSchema for RodCount {
+    fn schema_name() -> String {
+        "RodCount".into()
+    }
+    fn json_schema(_: &mut schemars::gen::SchemaGenerator) -> schemars::schema::Schema {
+        serde_json::from_value(serde_json::json!({
+            "anyOf": [{ "type": "integer", "minimum": 2 }, { "type": "string", "enum": ["auto"] }],
+            "description": "a number of rods, or `auto`: the smallest even number the box rule admits (at least `n_min`)"
         }))
         .expect("a valid schema")
     }
@@ -98,6 +284,29 @@ pub enum Precision {
     F64,
 }
 
+pub use rodpack_engine::boundary::BoxRule;
+
+/// The schema of [`BoxRule`] (the engine's type): its names, from the type itself.
+struct BoxRuleSchema;
+
+impl JsonSchema for BoxRuleSchema {
+    fn schema_name() -> String {
+        "BoxRule".into()
+    }
+    fn json_schema(_: &mut schemars::gen::SchemaGenerator) -> schemars::schema::Schema {
+        let names: Vec<&str> = BoxRule::ALL.iter().map(|r| r.as_str()).collect();
+        serde_json::from_value(serde_json::json!({
+            "type": "string",
+            "enum": names,
+            "description": "`longest_rods` (default): every box edge at least three lengths of the longest rods; \
+                `small_rods`: three lengths of the small rods, the paper's reading (its 6144 rods at alpha 40, phi 0.1 \
+                have a box of about 154: 3 x 40 = 120 fits, 3 x 56 = 168 does not). Either way at least \
+                2 (l_max + d_max + skin)."
+        }))
+        .expect("a valid schema")
+    }
+}
+
 /// The whole campaign file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -112,17 +321,67 @@ pub struct CampaignSpec {
     pub backend: BackendChoice,
     #[serde(default)]
     pub precision: Precision,
-    pub packing: PackingGrid,
-    pub law: LawGrid,
+    /// One grid of packings, or a list of grids (each alpha with its own `phi` list): the packings are
+    /// the union, identical ones counted once.
+    pub packing: Packings,
+    /// The contact law of the ramps and oscillations that give none of their own.
+    #[serde(default)]
+    pub law: Option<LawGrid>,
+    /// Protocols run from every packing; none: a campaign of packings alone.
+    #[serde(default)]
     pub protocols: Vec<ProtocolGrid>,
 }
 
-/// Packings: one job per combination.
+/// `packing:` of a campaign file: one grid or a list of grids.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+#[serde(untagged)]
+pub enum Packings {
+    One(PackingGrid),
+    Many(Vec<PackingGrid>),
+}
+
+impl<'de> Deserialize<'de> for Packings {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct PackingsVisitor;
+        impl<'de> Visitor<'de> for PackingsVisitor {
+            type Value = Packings;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a grid of packings (n, alpha, phi, seed) or a list of grids")
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<Packings, A::Error> {
+                PackingGrid::deserialize(de::value::MapAccessDeserializer::new(map)).map(Packings::One)
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Packings, A::Error> {
+                let mut grids = Vec::new();
+                while let Some(g) = seq.next_element()? {
+                    grids.push(g);
+                }
+                Ok(Packings::Many(grids))
+            }
+        }
+        d.deserialize_any(PackingsVisitor)
+    }
+}
+
+impl Packings {
+    /// Every grid with its place in the file (`packing`, or `packing[k]` in a list).
+    pub fn grids(&self) -> Vec<(String, &PackingGrid)> {
+        match self {
+            Packings::One(g) => vec![("packing".to_string(), g)],
+            Packings::Many(gs) => gs.iter().enumerate().map(|(k, g)| (format!("packing[{k}]"), g)).collect(),
+        }
+    }
+}
+
+/// A grid of packings: one job per combination.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PackingGrid {
-    /// Number of rods.
-    pub n: OneOrMany<usize>,
+    /// Number of rods, or `auto`: the smallest even number the box rule admits at each alpha and phi.
+    pub n: OneOrMany<RodCount>,
+    /// With `n: auto`: at least this many rods.
+    #[serde(default)]
+    pub n_min: Option<usize>,
     /// Aspect ratio `l/d`.
     pub alpha: OneOrMany<f64>,
     /// Volume fraction.
@@ -131,13 +390,18 @@ pub struct PackingGrid {
     /// FIRE tolerance on the largest force and torque over half length (default `1e-10`).
     #[serde(default)]
     pub fire_tolerance: Option<OneOrMany<f64>>,
+    /// The rods the box edge is measured against (`longest_rods`, the default, or `small_rods`).
+    #[serde(default)]
+    #[schemars(with = "BoxRuleSchema")]
+    pub box_rule: BoxRule,
 }
 
 /// The frictional contact law of the shear protocols; MODEL.md's standard values by default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LawGrid {
-    /// Friction coefficient: `0` frictionless, `inf` never sliding.
+    /// Friction coefficient: `0` frictionless; `10` is the paper's infinite friction (contacts that open
+    /// and close near `delta = 0` still slide at 10), `inf` the exact limit that never slides.
     pub mu: OneOrMany<Number>,
     /// Tangential damping (default `0.1 c_n`).
     #[serde(default)]
@@ -162,43 +426,118 @@ pub struct SamplingSpec {
     pub linear: u32,
 }
 
-/// A protocol and its own grid; every shear protocol starts from every packing.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
-pub enum ProtocolGrid {
+/// The protocols a block may run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum ProtocolKind {
     /// Constant-rate start-up shear, for every law.
-    Ramp {
-        strain_rate: OneOrMany<f64>,
-        /// Final strain; or give `final_strain_per_mu` for `final_strain = factor * mu`.
-        #[serde(default)]
-        final_strain: Option<OneOrMany<f64>>,
-        #[serde(default)]
-        final_strain_per_mu: Option<f64>,
-        #[serde(default)]
-        sampling: Option<SamplingSpec>,
-        /// Fixed time steps (default: the law's default step). With `time_step_over_default` and
-        /// `time_step_over_limit`, every value of the three keys makes its own jobs.
-        #[serde(default)]
-        time_step: Option<OneOrMany<f64>>,
-        /// Time steps as fractions of the law's default step (`0.25`: a quarter of it).
-        #[serde(default)]
-        time_step_over_default: Option<OneOrMany<f64>>,
-        /// Time steps as fractions of the law's stability limit (`0.9`).
-        #[serde(default)]
-        time_step_over_limit: Option<OneOrMany<f64>>,
-    },
+    Ramp,
     /// `gamma_0 sin(omega t)`, for every law.
-    Oscillate {
-        amplitude: OneOrMany<f64>,
-        /// Peak strain rate `gamma_0 omega` (sets `omega` unless `omega` is given).
-        strain_rate: OneOrMany<f64>,
-        #[serde(default)]
-        omega: Option<f64>,
-        cycles: u32,
-        samples_per_cycle: u32,
-    },
+    Oscillate,
     /// Frictionless strain steps with FIRE (independent of the law).
-    Quasistatic { strain_step: OneOrMany<f64>, final_strain: f64 },
+    Quasistatic,
+}
+
+impl ProtocolKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ProtocolKind::Ramp => "ramp",
+            ProtocolKind::Oscillate => "oscillate",
+            ProtocolKind::Quasistatic => "quasistatic",
+        }
+    }
+
+    /// The keys a block of this kind takes (besides `kind`), and those it needs.
+    pub fn keys(self) -> (&'static [&'static str], &'static [&'static str]) {
+        match self {
+            ProtocolKind::Ramp => (
+                &[
+                    "law",
+                    "strain_rate",
+                    "final_strain",
+                    "final_strain_per_mu",
+                    "sampling",
+                    "time_step",
+                    "time_step_over_default",
+                    "time_step_over_limit",
+                    "modulus_window",
+                ],
+                &["strain_rate"],
+            ),
+            ProtocolKind::Oscillate => {
+                (&["law", "amplitude", "strain_rate", "omega", "cycles", "samples_per_cycle"], &["amplitude", "strain_rate", "cycles", "samples_per_cycle"])
+            }
+            ProtocolKind::Quasistatic => (&["strain_step", "final_strain"], &["strain_step", "final_strain"]),
+        }
+    }
+}
+
+/// A protocol block and its own grid; every block runs from every packing. The keys are those of every
+/// kind (so that a wrong value is refused where it stands); which kind takes which key is
+/// [`ProtocolKind::keys`], checked when the file is read.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ProtocolGrid {
+    pub kind: ProtocolKind,
+    /// Ramp, oscillate: the contact law grid of this block, in place of the campaign's `law`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<LawGrid>,
+    /// Ramp, oscillate: `gammadot` (an oscillation's peak rate `gamma_0 omega`, which sets `omega` unless
+    /// `omega` is given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain_rate: Option<OneOrMany<f64>>,
+    /// Ramp, quasistatic: the final strain (a ramp may give `final_strain_per_mu` instead).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_strain: Option<OneOrMany<f64>>,
+    /// Ramp: `final_strain = factor * mu`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_strain_per_mu: Option<f64>,
+    /// Ramp: the strains it samples at (default: the protocol's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sampling: Option<SamplingSpec>,
+    /// Ramp: fixed time steps (default: the law's default step). With `time_step_over_default` and
+    /// `time_step_over_limit`, every value of the three keys makes its own jobs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step: Option<OneOrMany<f64>>,
+    /// Ramp: time steps as fractions of the law's default step (`0.25`: a quarter of it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step_over_default: Option<OneOrMany<f64>>,
+    /// Ramp: time steps as fractions of the law's stability limit (`0.9`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step_over_limit: Option<OneOrMany<f64>>,
+    /// Ramp: `[lo, hi]`, the strains of the small-strain fits (modulus, side-contact modulus,
+    /// displacements per strain); default: below the crossover and past the start-up transient
+    /// (docs/observables.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modulus_window: Option<[f64; 2]>,
+    /// Oscillate: strain amplitudes `gamma_0`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<OneOrMany<f64>>,
+    /// Oscillate: the angular frequency (default `strain_rate / amplitude`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub omega: Option<f64>,
+    /// Oscillate: cycles, and samples in each.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cycles: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples_per_cycle: Option<u32>,
+    /// Quasistatic: strain steps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain_step: Option<OneOrMany<f64>>,
+}
+
+impl ProtocolGrid {
+    /// The keys this block gives (besides `kind`), by their names in the file.
+    pub fn given_keys(&self) -> Vec<String> {
+        // the fields left out when absent: what serde writes is what the file gave
+        let serde_json::Value::Object(keys) = serde_json::to_value(self).expect("a block serialises") else { unreachable!() };
+        keys.into_iter().map(|(k, _)| k).filter(|k| k != "kind").collect()
+    }
+
+    /// The law grid of this block: its own, or the campaign's.
+    pub fn law<'a>(&'a self, campaign: &'a CampaignSpec) -> Option<&'a LawGrid> {
+        self.law.as_ref().or(campaign.law.as_ref())
+    }
 }
 
 #[cfg(test)]

@@ -136,8 +136,8 @@ fn ids_and_canonical_texts_are_those_of_existing_stores() {
 /// oscillations (320), quasistatic strain steps (3 of 2000 FIRE iterations).
 #[test]
 fn the_plan_estimates_the_steps_it_did() {
-    let jobs = expand(&parse("g.yaml", EVERY_KIND).unwrap());
-    let plan = rodpack_campaign::plan::plan(&jobs, 1e6, &Default::default());
+    let expansion = rodpack_campaign::jobs::expansion(&parse("g.yaml", EVERY_KIND).unwrap());
+    let plan = rodpack_campaign::plan::plan(&expansion, 1e6, &Default::default());
     let steps: Vec<u64> = plan.jobs.iter().map(|j| j.estimated_steps).collect();
     let mut expected = vec![20_000; 4];
     expected.extend([153, 305].repeat(8));

@@ -83,16 +83,67 @@ impl LeesEdwardsBox {
     }
 }
 
-/// Check that the box can hold these rods: every edge at least three rod lengths (MODEL.md), and at
-/// least `2 (l_max + d_max + skin)` so that the minimum image of two centres is the image that the
-/// contact and the neighbour list see (this second bound matters only for short rods, `alpha < ~3`).
-pub fn check_box(bx: &LeesEdwardsBox, shapes: &[Shape], skin: Real) -> Result<(), EngineError> {
+/// Which rods the box edge is measured against (MODEL.md: at least three rod lengths).
+///
+/// The default reads the rule with the longest rods, `3 l_max = 3 alpha d_large`. The paper's own systems
+/// read it with the small rods: its 6144 rods at alpha 40, phi 0.1 have a box of about 154, three lengths of
+/// the small rods (120) but not of the large ones (168). Either way the box also holds the bound of
+/// unambiguous minimum images, `2 (l_max + d_max + skin)`, which the engine needs for its own correctness.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoxRule {
+    /// Every edge at least three lengths of the longest rods.
+    #[default]
+    LongestRods,
+    /// Every edge at least three lengths of the small rods (the paper's reading).
+    SmallRods,
+}
+
+impl BoxRule {
+    /// Every rule, in the order the messages list them.
+    pub const ALL: [BoxRule; 2] = [BoxRule::LongestRods, BoxRule::SmallRods];
+
+    /// The name in campaign files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BoxRule::LongestRods => "longest_rods",
+            BoxRule::SmallRods => "small_rods",
+        }
+    }
+
+    /// The rod length the rule measures the edge against, and how the refusal words it.
+    fn length(self, shapes: &[Shape]) -> (Real, &'static str) {
+        let lengths = shapes.iter().map(|s| s.length);
+        match self {
+            BoxRule::LongestRods => (lengths.fold(0.0, Real::max), "three rod lengths"),
+            BoxRule::SmallRods => (lengths.fold(Real::INFINITY, Real::min), "three lengths of the small rods"),
+        }
+    }
+}
+
+impl std::str::FromStr for BoxRule {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        BoxRule::ALL
+            .into_iter()
+            .find(|r| r.as_str() == s)
+            .ok_or_else(|| format!("`{s}` is not a box rule: accepted are longest_rods and small_rods"))
+    }
+}
+
+/// Check that the box can hold these rods: every edge at least three rod lengths (MODEL.md; of the
+/// longest or of the small rods, as `rule` says), and at least `2 (l_max + d_max + skin)` so that the
+/// minimum image of two centres is the image that the contact and the neighbour list see (this second
+/// bound matters only for short rods, `alpha < ~3`, or for the small-rods rule).
+pub fn check_box(bx: &LeesEdwardsBox, shapes: &[Shape], skin: Real, rule: BoxRule) -> Result<(), EngineError> {
     let l_max = shapes.iter().map(|s| s.length).fold(0.0, Real::max);
     let d_max = shapes.iter().map(|s| s.diameter).fold(0.0, Real::max);
-    let by_length = 3.0 * l_max;
+    let (l_rule, by_length_reason) = rule.length(shapes);
+    let by_length = if shapes.is_empty() { 0.0 } else { 3.0 * l_rule };
     let by_image = 2.0 * (l_max + d_max + skin);
     let (required, reason) = if by_length >= by_image {
-        (by_length, "three rod lengths")
+        (by_length, by_length_reason)
     } else {
         (by_image, "twice the reach of a pair, 2 (l + d + skin), for unambiguous minimum images")
     };

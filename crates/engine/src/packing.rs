@@ -1,6 +1,6 @@
 //! Random initial configurations: the starting point of packing preparation.
 
-use crate::boundary::{check_box, LeesEdwardsBox};
+use crate::boundary::{check_box, BoxRule, LeesEdwardsBox};
 use crate::error::EngineError;
 use crate::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
 use crate::state::Configuration;
@@ -12,8 +12,21 @@ use rand_chacha::ChaCha8Rng;
 /// `n` rods of aspect ratio `alpha`, exactly half of diameter 1 and half of diameter 1.4 (assigned at
 /// random; the odd one out of an odd `n` is small), uniformly random centres and isotropic random axes,
 /// in the cubic box that gives volume fraction `phi`. Reproducible from `seed` (ChaCha8).
-/// Refused when the box would be smaller than the engine accepts, with the number of rods that would fit.
+/// Refused when the box would be smaller than the engine accepts (the default [`BoxRule`]), with the number
+/// of rods that would fit.
 pub fn random_configuration(n: usize, alpha: Real, phi: Real, seed: u64, skin: Real) -> Result<Configuration, EngineError> {
+    random_configuration_under(n, alpha, phi, seed, skin, BoxRule::default())
+}
+
+/// [`random_configuration`] with the box edge checked by `rule`.
+pub fn random_configuration_under(
+    n: usize,
+    alpha: Real,
+    phi: Real,
+    seed: u64,
+    skin: Real,
+    rule: BoxRule,
+) -> Result<Configuration, EngineError> {
     if n < 2 {
         return Err(EngineError::InvalidInput(format!("n = {n}: a packing needs at least 2 rods")));
     }
@@ -30,7 +43,7 @@ pub fn random_configuration(n: usize, alpha: Real, phi: Real, seed: u64, skin: R
     let volume: Real = shapes.iter().map(Shape::volume).sum();
     let edge = (volume / phi).cbrt();
     let bx = LeesEdwardsBox::cubic(edge);
-    check_box(&bx, &shapes, skin)?;
+    check_box(&bx, &shapes, skin, rule)?;
     let positions = (0..n).map(|_| Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge))).collect();
     let axes = (0..n).map(|_| random_unit_vector(&mut rng)).collect();
     Ok(Configuration { bx, shapes, positions, axes })
@@ -87,6 +100,28 @@ pub fn smallest_fitting_n(
         }
     }
     Err(EngineError::InvalidInput(format!("no N found that fits alpha {alpha} at phi {phi}")))
+}
+
+/// The smallest even `n`, at least `at_least`, that `rule` admits at `alpha, phi` (`n: auto` of a campaign).
+/// An even `n` has exactly half large rods whatever the seed, so the box, and the answer, do not depend on it.
+pub fn smallest_admitted_even_n(alpha: Real, phi: Real, skin: Real, rule: BoxRule, at_least: usize) -> Result<usize, EngineError> {
+    let admits = |n: usize| match random_configuration_under(n, alpha, phi, 0, skin, rule) {
+        Ok(_) => Ok(None),
+        Err(EngineError::BoxTooSmall { particles_needed, .. }) => Ok(Some(particles_needed)),
+        Err(e) => Err(e),
+    };
+    let even = |n: usize| n.max(2).div_ceil(2) * 2;
+    let start = even(at_least);
+    let Some(needed) = admits(start)? else { return Ok(start) };
+    // the box edge goes as n^(1/3): the refusal's estimate is within rounding of the answer; walk up from below it
+    let mut n = even(needed.saturating_sub(4)).max(start);
+    for _ in 0..64 {
+        if admits(n)?.is_none() {
+            return Ok(n);
+        }
+        n += 2;
+    }
+    Err(EngineError::InvalidInput(format!("no n found that fits alpha {alpha} at phi {phi}")))
 }
 
 /// Isotropic unit vector (Archimedes: uniform `z`, uniform azimuth).
@@ -146,6 +181,30 @@ mod tests {
             });
             assert!((phi - expected).abs() <= 1e-12 * expected, "n {n} alpha {alpha}: {phi} against {expected}");
         }
+    }
+
+    #[test]
+    fn the_smallest_admitted_even_n_is_admitted_and_two_fewer_is_not() {
+        for (alpha, phi, rule) in [(40.0, 0.1, BoxRule::LongestRods), (40.0, 0.1, BoxRule::SmallRods), (5.0, 0.6, BoxRule::default())] {
+            let n = smallest_admitted_even_n(alpha, phi, DEFAULT_SKIN, rule, 0).unwrap();
+            assert_eq!(n % 2, 0);
+            assert!(random_configuration_under(n, alpha, phi, 1, DEFAULT_SKIN, rule).is_ok(), "{alpha} {phi} {rule:?}: {n}");
+            assert!(random_configuration_under(n - 2, alpha, phi, 1, DEFAULT_SKIN, rule).is_err(), "{alpha} {phi} {rule:?}: {n} - 2");
+        }
+        // the paper's alpha 40, phi 0.1: its 6144 rods fit the small-rods rule (box about 154 > 120), not the default (168)
+        assert!(random_configuration_under(6144, 40.0, 0.1, 1, DEFAULT_SKIN, BoxRule::SmallRods).is_ok());
+        let refused = random_configuration(6144, 40.0, 0.1, 1, DEFAULT_SKIN).unwrap_err();
+        let EngineError::BoxTooSmall { edge, required, .. } = refused else { panic!("{refused}") };
+        assert!((edge - 154.3).abs() < 0.1 && (required - 168.0).abs() < 1e-9, "{edge} {required}");
+        assert!(smallest_admitted_even_n(40.0, 0.1, DEFAULT_SKIN, BoxRule::SmallRods, 0).unwrap() < 6144);
+        // a backend continuing from such a packing needs the rule too
+        let paper = random_configuration_under(6144, 40.0, 0.1, 1, DEFAULT_SKIN, BoxRule::SmallRods).unwrap();
+        let law = crate::contact::ContactParameters::elastic();
+        assert!(crate::cpu::CpuBackend::new(paper.clone(), law, crate::cpu::CpuOptions::default()).is_err());
+        let small_rods = crate::cpu::CpuOptions { box_rule: BoxRule::SmallRods, threads: 1, ..Default::default() };
+        assert!(crate::cpu::CpuBackend::new(paper, law, small_rods).is_ok());
+        // at least `at_least`, even
+        assert_eq!(smallest_admitted_even_n(5.0, 0.6, DEFAULT_SKIN, BoxRule::default(), 1001).unwrap(), 1002);
     }
 
     #[test]

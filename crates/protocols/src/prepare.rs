@@ -87,16 +87,21 @@ pub fn pressure_floor(k_n: Real, force_tolerance: Real) -> Real {
 impl PrepareResult {
     /// Why the packing counts as below jamming (`None` when jammed), for the shear jobs that skip it.
     pub fn below_jamming(&self) -> Option<String> {
-        let n = self.state.configuration.len();
-        let floor = pressure_floor(self.state.law.k_n, self.fire_tolerance);
-        (!self.jammed).then(|| {
-            format!(
-                "packing below jamming: {}/{n} rattlers, pressure {:.3e} (jammed: pressure at least {floor:.1e} and fewer than \
-                 {JAMMED_MAX_RATTLER_FRACTION} of the rods rattlers)",
-                self.rattlers, self.pressure
-            )
-        })
+        below_jamming(self.pressure, self.state.law.k_n, self.fire_tolerance, self.rattlers, self.state.configuration.len())
     }
+}
+
+/// Why a packing of `n` rods relaxed to `force_tolerance` with `rattlers` rattlers and this pressure
+/// counts as below jamming ([`carries_load`]; `None` when it carries load): also for a packing read back
+/// from a store, whose numbers are all that is left of it.
+pub fn below_jamming(pressure: Real, k_n: Real, force_tolerance: Real, rattlers: usize, n: usize) -> Option<String> {
+    let floor = pressure_floor(k_n, force_tolerance);
+    (!carries_load(pressure, k_n, force_tolerance, rattlers, n)).then(|| {
+        format!(
+            "packing below jamming: {rattlers}/{n} rattlers, pressure {pressure:.3e} (jammed: pressure at least {floor:.1e} and fewer \
+             than {JAMMED_MAX_RATTLER_FRACTION} of the rods rattlers)"
+        )
+    })
 }
 
 /// Relax the configuration the backend holds (it should have been built from

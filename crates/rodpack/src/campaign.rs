@@ -139,7 +139,14 @@ fn run_jobs(a: RunArgs) -> Result<()> {
         unchecked_time_step: a.debug_unchecked_time_step,
     };
     let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
-    println!("{} done, {} already done, {} failed; store {}", s.done, s.skipped, s.failed, campaign.store().display());
+    println!(
+        "{} done, {} already done, {} skipped (packing below jamming), {} failed; store {}",
+        s.done,
+        s.already_done,
+        s.below_jamming,
+        s.failed,
+        campaign.store().display()
+    );
     Ok(())
 }
 
@@ -155,7 +162,14 @@ fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
             println!("{:<16} {:<12} {:<8} {}", j.id, j.kind.to_string(), s.as_str(), d);
         }
         let count = |x: &str| rows.iter().filter(|r| r.1.as_str() == x).count();
-        println!("\n{} done, {} running, {} failed, {} pending", count("done"), count("running"), count("failed"), count("pending"));
+        println!(
+            "\n{} done, {} running, {} failed, {} skipped, {} pending",
+            count("done"),
+            count("running"),
+            count("failed"),
+            count("skipped"),
+            count("pending")
+        );
     }
     Ok(())
 }
@@ -179,14 +193,14 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 
 fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     let campaign = open(file, store)?;
-    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
     // statuses only where a store exists: plan computes and creates nothing
     let statuses = if campaign.store().join("jobs").exists() {
-        rodpack_campaign::status::status(&campaign)?.into_iter().map(|(j, s, _)| (j.id, s.as_str().to_string())).collect()
+        rodpack_campaign::status::status(&campaign)?.into_iter().map(|(j, s, why)| (j.id, (s, why))).collect()
     } else {
         Default::default()
     };
-    let plan = rodpack_campaign::plan::plan(&jobs, rodpack_campaign::plan::calibrate(), &statuses);
+    let plan = rodpack_campaign::plan::plan(&expansion, rodpack_campaign::plan::calibrate(), &statuses);
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
     } else {

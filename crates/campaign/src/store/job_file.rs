@@ -68,7 +68,7 @@ impl Store {
         Ok((status_of(&file), checkpoint))
     }
 
-    /// The status of a job and its diagnosis (empty unless it failed), without its checkpoint.
+    /// The status of a job and its diagnosis (why it failed or was skipped; else empty), without its checkpoint.
     pub fn read_status(&self, id: &str) -> Result<(Status, String)> {
         let Some(file) = self.open_job(id)? else { return Ok((Status::Pending, String::new())) };
         Ok((status_of(&file), get_str(&file, "diagnosis").unwrap_or_default()))

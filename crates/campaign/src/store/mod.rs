@@ -47,6 +47,9 @@ pub enum Status {
     Running,
     Done,
     Failed,
+    /// Not run, for a reason in its diagnosis: a shear job whose packing is below jamming. The next run
+    /// decides again (a job whose reason is gone runs).
+    Skipped,
 }
 
 impl Status {
@@ -56,6 +59,7 @@ impl Status {
             Status::Running => "running",
             Status::Done => "done",
             Status::Failed => "failed",
+            Status::Skipped => "skipped",
         }
     }
 
@@ -65,10 +69,14 @@ impl Status {
             "running" => Status::Running,
             "done" => Status::Done,
             "failed" => Status::Failed,
+            "skipped" => Status::Skipped,
             _ => Status::Pending,
         }
     }
 }
+
+/// Age after which a temporary generation is a leftover ([`Store::remove_leftover_temporaries`]).
+pub const LEFTOVER_SECONDS: f64 = 600.0;
 
 /// A store folder.
 pub struct Store {
@@ -116,10 +124,15 @@ fn attrs(loc: &hdf5::Location) -> (BTreeMap<String, f64>, BTreeMap<String, Strin
 fn write_atomically(path: &Path, build: impl FnOnce(&hdf5::File) -> hdf5::Result<()>) -> Result<()> {
     // one temporary name per process, so two runners on one store never write the same file
     let tmp = path.with_extension(format!("h5.{}.tmp", std::process::id()));
-    {
+    let built = (|| {
         let file = h5(&tmp, hdf5::File::create(&tmp))?;
         h5(&tmp, build(&file))?;
-        h5(&tmp, file.flush())?;
+        h5(&tmp, file.flush())
+    })();
+    if built.is_err() {
+        // a generation that could not be completed is not left behind
+        let _ = std::fs::remove_file(&tmp);
+        return built;
     }
     io(&tmp, std::fs::File::open(&tmp).and_then(|f| f.sync_all()))?;
     io(path, std::fs::rename(&tmp, path))?;
@@ -142,6 +155,28 @@ impl Store {
 
     pub fn job_path(&self, id: &str) -> PathBuf {
         self.jobs_dir().join(format!("{id}.h5"))
+    }
+
+    /// Remove the temporary generations (`<name>.h5.<pid>.tmp`) that a writer left behind: those not
+    /// touched for [`LEFTOVER_SECONDS`] (a generation is renamed into place seconds after it is begun;
+    /// an older one is a write that failed, as every index write of a store with a duplicated job id did
+    /// before ids were merged). Returns the paths removed.
+    pub fn remove_leftover_temporaries(&self) -> Vec<PathBuf> {
+        let mut removed = Vec::new();
+        for dir in [self.root.clone(), self.jobs_dir()] {
+            let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+            for entry in entries.flatten() {
+                let path = entry.path();
+                let name = entry.file_name().to_string_lossy().to_string();
+                let age = entry.metadata().and_then(|m| m.modified()).ok().and_then(|t| t.elapsed().ok());
+                if name.contains(".h5.") && name.ends_with(".tmp") && age.is_some_and(|a| a.as_secs_f64() > LEFTOVER_SECONDS) {
+                    if std::fs::remove_file(&path).is_ok() {
+                        removed.push(path);
+                    }
+                }
+            }
+        }
+        removed
     }
 
     /// `logs/<id>.log`: the lines the runner wrote about one job.

@@ -46,7 +46,7 @@ mod observe;
 mod state_io;
 
 use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
-use crate::boundary::{check_box, LeesEdwardsBox};
+use crate::boundary::{check_box, BoxRule, LeesEdwardsBox};
 use crate::contact::{CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential};
 use crate::drive::Drive;
 use crate::error::{EngineError, LikelyCause};
@@ -80,11 +80,14 @@ pub struct CpuOptions {
     /// Debug switch: accept a fixed time step above the stability limit instead of refusing it (to show that
     /// an unstable run is caught and diagnosed; never for results).
     pub unchecked_time_step: bool,
+    /// The box rule a configuration is checked against (a packing made under the small-rods rule needs it
+    /// for every backend that continues from it).
+    pub box_rule: BoxRule,
 }
 
 impl Default for CpuOptions {
     fn default() -> Self {
-        CpuOptions { threads: 0, skin: DEFAULT_SKIN, rebuild_every_step: false, unchecked_time_step: false }
+        CpuOptions { threads: 0, skin: DEFAULT_SKIN, rebuild_every_step: false, unchecked_time_step: false, box_rule: BoxRule::LongestRods }
     }
 }
 
@@ -581,8 +584,8 @@ pub fn cpu_model() -> String {
         .unwrap_or_else(|| std::env::consts::ARCH.to_string())
 }
 
-pub(crate) fn check_configuration(c: &Configuration, skin: Real) -> Result<(), EngineError> {
-    check_box(&c.bx, &c.shapes, skin)?;
+pub(crate) fn check_configuration(c: &Configuration, skin: Real, rule: BoxRule) -> Result<(), EngineError> {
+    check_box(&c.bx, &c.shapes, skin, rule)?;
     for (i, (p, n)) in c.positions.iter().zip(&c.axes).enumerate() {
         if !p.is_finite() || !n.is_finite() || n.norm2() == 0.0 {
             return Err(EngineError::InvalidInput(format!("particle {i}: position {p:?} or axis {n:?} is not usable")));

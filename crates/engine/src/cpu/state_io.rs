@@ -77,7 +77,7 @@ impl CpuBackend {
         if !(s.skin > 0.0 && s.skin.is_finite()) {
             return Err(EngineError::InvalidInput(format!("skin {} must be positive", s.skin)));
         }
-        check_configuration(c, s.skin)?;
+        check_configuration(c, s.skin, self.options.box_rule)?;
         let kind = s.law.kind().map_err(EngineError::InvalidLaw)?;
         self.options.skin = s.skin;
         self.props = c.shapes.iter().map(|&shape| RodProps { shape, half_length: 0.5 * shape.length, inertia: shape.inertia() }).collect();
