@@ -269,29 +269,48 @@ impl Checker<'_> {
                 return Err(self.fail(&key("fire_tolerance"), format!("{t} must be positive")));
             }
         }
+        // every combination the grid cannot make, each with its fix, in one message
+        let mut impossible = Vec::new();
+        let mut auto_refused = Vec::new();
         for n in &counts {
             for alpha in g.alpha.values() {
                 for phi in g.phi.values() {
                     match *n {
                         RodCount::Given(n) => {
                             if let Err(e) = random_configuration_under(n, alpha, phi, 0, DEFAULT_SKIN, g.box_rule) {
-                                return Err(self.fail(
-                                    &key("phi"),
-                                    format!(
-                                        "phi = {phi} with n = {n}, alpha = {alpha} is not a packing this code can make: {e} \
-                                         (or give n: auto)"
-                                    ),
-                                ));
+                                let fix = match e {
+                                    rodpack_engine::error::EngineError::BoxTooSmall { particles_needed, .. } => {
+                                        format!(" (give n >= {particles_needed} for it, or n: auto)")
+                                    }
+                                    _ => String::new(),
+                                };
+                                impossible.push(format!("phi = {phi} with n = {n}, alpha = {alpha}: {e}{fix}"));
                             }
                         }
                         RodCount::Auto => {
                             if let Err(e) = smallest_admitted_even_n(alpha, phi, DEFAULT_SKIN, g.box_rule, g.n_min.unwrap_or(0)) {
-                                return Err(self.fail(&key("n"), format!("auto at alpha = {alpha}, phi = {phi}: {e}")));
+                                auto_refused.push(format!("auto at alpha = {alpha}, phi = {phi}: {e}"));
                             }
                         }
                     }
                 }
             }
+        }
+        if !auto_refused.is_empty() {
+            return Err(self.fail(&key("n"), auto_refused.join("; ")));
+        }
+        if !impossible.is_empty() {
+            let combinations = counts.len() * g.alpha.values().len() * g.phi.values().len();
+            return Err(self.fail(
+                &key("phi"),
+                format!(
+                    "{} of the {combinations} combinations of n, alpha and phi are not packings this code can make:\n  {}\n\
+                     a grid is every combination of its values: give each alpha its own grid (`packing:` as a list of grids, \
+                     each with its own phi and n), or n: auto",
+                    impossible.len(),
+                    impossible.join("\n  ")
+                ),
+            ));
         }
         Ok(())
     }

@@ -37,10 +37,10 @@ fn a_campaign_runs_once_and_a_second_run_does_nothing() {
     let file = campaign_in("once");
     let c = load(&file).unwrap();
     let first = run(&c, &on_cpu(), &|_| {}).unwrap();
-    assert_eq!((first.done, first.failed, first.skipped), (4, 0, 0));
+    assert_eq!((first.done, first.failed, first.already_done), (4, 0, 0));
     assert!(status(&c).unwrap().iter().all(|(_, s, _)| *s == Status::Done));
     let second = run(&c, &on_cpu(), &|_| {}).unwrap();
-    assert_eq!((second.done, second.skipped), (0, 4));
+    assert_eq!((second.done, second.already_done), (0, 4));
     assert!(c.store().join("campaign.h5").exists());
     // no temporary generation is left behind
     let leftovers: Vec<_> = std::fs::read_dir(c.store().join("jobs"))
@@ -70,7 +70,7 @@ fn a_claim_left_on_a_finished_job_does_not_make_it_running() {
     assert!(status(&c).unwrap().iter().all(|(_, s, _)| *s == Status::Done));
     std::fs::write(&claim, format!("{host} 4000000000 1 1\n")).unwrap();
     let second = run(&c, &on_cpu(), &|_| {}).unwrap();
-    assert_eq!(second.skipped, 4);
+    assert_eq!(second.already_done, 4);
     assert!(!claim.exists(), "the stale claim of a finished job should be removed");
 }
 
@@ -159,4 +159,103 @@ fn a_live_claim_is_left_alone_and_a_stale_one_is_taken_over() {
     assert!(log.iter().any(|l| l.contains("taking over the stale claim")), "{log:?}");
     assert!(status(&c).unwrap().iter().all(|(_, st, _)| *st == Status::Done));
     assert!(!dir.join(format!("{}.claim", packing.id)).exists(), "claims are released");
+}
+
+/// Two aspect ratios, each with its own `phi` and `n` (one of them `n: auto`), run into one store whose
+/// index lists every job with the ramps' headline results.
+#[test]
+fn a_campaign_of_two_grids_runs_into_one_store() {
+    let text = "name: grids\nstore: store\npacking:\n  - { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }\n  \
+                - { n: auto, alpha: 0.5, phi: 0.8, seed: 1, fire_tolerance: 1.0e-8 }\nlaw: { mu: 0.1 }\nprotocols:\n  \
+                - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.005, modulus_window: [1.0e-4, 1.0e-3], \
+                sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 5 } }\n";
+    let c = load(&campaign_file("run-grids", text)).unwrap();
+    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((s.done, s.failed, s.below_jamming), (4, 0, 0));
+    let f = hdf5::File::open(c.store().join("campaign.h5")).unwrap();
+    let strings = |name: &str| -> Vec<String> {
+        let v: Vec<hdf5::types::VarLenUnicode> = f.dataset(name).unwrap().read_raw().unwrap();
+        v.iter().map(|s| s.as_str().to_string()).collect()
+    };
+    let jobs = rodpack_campaign::jobs::expand(&c.spec);
+    assert_eq!(strings("index/id"), jobs.iter().map(|j| j.id.clone()).collect::<Vec<_>>());
+    assert!(strings("index/status").iter().all(|s| s == "done"));
+    let column = |name: &str| f.dataset(&format!("index/{name}")).unwrap().read_raw::<f64>().unwrap();
+    assert_eq!(column("alpha"), [1.0, 0.5, 1.0, 0.5]);
+    // the window given is the window used, beside the headline results of both ramps
+    assert_eq!(&column("result_modulus_window_lo")[2..], [1.0e-4, 1.0e-4]);
+    assert_eq!(&column("result_modulus_window_hi")[2..], [1.0e-3, 1.0e-3]);
+    assert!(column("result_modulus")[2..].iter().all(|g| g.is_finite() && *g > 0.0));
+    for name in ["crossover_strain", "plateau_stress", "large_strain_modulus", "side_contact_modulus", "end_contact_rod_fraction"] {
+        assert!(f.dataset(&format!("index/result_{name}")).is_ok(), "no column result_{name}");
+    }
+}
+
+/// `mu: [0.1, 0.1]` is one job per packing, and a store left with the temporary files of the index writes
+/// that failed on a duplicated id (as older versions left it) is cleaned on the next run.
+#[test]
+fn a_repeated_value_runs_once_and_leftover_temporaries_are_removed() {
+    let text = TINY.replace("mu: [0.1, inf]", "mu: [0.1, 0.1]");
+    let c = load(&campaign_file("run-repeated", &text)).unwrap();
+    let jobs_dir = c.store().join("jobs");
+    std::fs::create_dir_all(&jobs_dir).unwrap();
+    let an_hour_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
+    let leftovers = [c.store().join("campaign.h5.4000000.tmp"), jobs_dir.join("0123456789abcdef.h5.4000000.tmp")];
+    for path in &leftovers {
+        std::fs::write(path, "an unfinished generation").unwrap();
+        std::fs::File::options().write(true).open(path).unwrap().set_modified(an_hour_ago).unwrap();
+    }
+    let log = std::sync::Mutex::new(Vec::new());
+    let s = run(&c, &on_cpu(), &|l| log.lock().unwrap().push(l.to_string())).unwrap();
+    assert_eq!((s.done, s.failed), (3, 0), "a packing, one ramp and one quasistatic run");
+    assert!(leftovers.iter().all(|p| !p.exists()));
+    assert_eq!(log.into_inner().unwrap().iter().filter(|l| l.starts_with("removed ")).count(), 2);
+    let again = run(&c, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((again.done, again.already_done, again.failed), (0, 3, 0));
+}
+
+/// A packing far below jamming is recorded as not jammed; its shear jobs are skipped with the reason, the
+/// rest of the campaign runs, and the packing's log shows FIRE at work.
+#[test]
+fn shear_jobs_on_a_packing_below_jamming_are_skipped_with_the_reason() {
+    let text = TINY.replace("phi: 0.76, seed: 1", "phi: [0.3, 0.76], seed: 1");
+    let c = load(&campaign_file("run-unjammed", &text)).unwrap();
+    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((s.done, s.failed, s.below_jamming), (2 + 3, 0, 3), "both packings and the jammed one's 3 shear jobs");
+    let rows = status(&c).unwrap();
+    let jobs = rodpack_campaign::jobs::expand(&c.spec);
+    let dilute = jobs.iter().find(|j| j.real("phi") == Some(0.3)).unwrap();
+    let store = rodpack_campaign::store::Store::open(&c.store()).unwrap();
+    assert_eq!(store.read_results(&dilute.id)["jammed"], 0.0);
+    for (job, st, why) in &rows {
+        if job.depends_on.as_deref() == Some(dilute.id.as_str()) {
+            assert_eq!(*st, Status::Skipped);
+            assert!(why.starts_with("packing below jamming: ") && why.contains("/150 rattlers"), "{why}");
+        } else {
+            assert_eq!(*st, Status::Done, "{job:?}");
+        }
+    }
+    let log = std::fs::read_to_string(store.log_path(&dilute.id)).unwrap();
+    assert!(log.contains("FIRE iteration") && log.contains("done: FIRE converged") && log.contains("below jamming"), "{log}");
+    // a second run decides again and changes nothing
+    let again = run(&c, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((again.done, again.below_jamming, again.failed), (0, 3, 0));
+    let plan = rodpack_campaign::plan::plan(
+        &rodpack_campaign::jobs::expansion(&c.spec),
+        1e6,
+        &rows.iter().map(|(j, s, why)| (j.id.clone(), (*s, why.clone()))).collect(),
+    );
+    assert!(plan.table().contains("skipped: 3 jobs: packing below jamming"), "{}", plan.table());
+}
+
+/// A campaign of packings alone runs, and records whether each carries load.
+#[test]
+fn a_campaign_of_packings_alone_runs() {
+    let text = "name: phi-j\nstore: store\npacking: { n: 150, alpha: 1.0, phi: [0.3, 0.76], seed: 1, fire_tolerance: 1.0e-8 }\n";
+    let c = load(&campaign_file("run-packings", text)).unwrap();
+    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((s.done, s.failed), (2, 0));
+    let f = hdf5::File::open(c.store().join("campaign.h5")).unwrap();
+    let jammed: Vec<f64> = f.dataset("index/result_jammed").unwrap().read_raw().unwrap();
+    assert_eq!(jammed, [0.0, 1.0]);
 }

@@ -147,3 +147,151 @@ fn the_plan_estimates_the_steps_it_did() {
     assert_eq!(steps, expected);
     assert!(plan.jobs.iter().all(|j| j.particles == 150));
 }
+
+/// One grid per aspect ratio, each with its own `phi` list and `n` (or `n: auto`): the packings are the
+/// union, and a one-grid file gives the ids it always did.
+const TWO_ALPHAS: &str = "name: two
+packing:
+  - { n: 150, alpha: 1.0, phi: [0.74, 0.76], seed: 1 }
+  - { n: auto, alpha: 0.5, phi: 0.7, seed: 1 }
+law: { mu: 0.1 }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.003 }
+";
+
+#[test]
+fn a_list_of_grids_gives_each_alpha_its_own_phi_and_n() {
+    use rodpack_engine::packing::smallest_admitted_even_n;
+    let jobs = expand(&parse("two.yaml", TWO_ALPHAS).unwrap());
+    let packings: Vec<_> = jobs.iter().filter(|j| j.kind == JobKind::Packing).collect();
+    let of = |j: &rodpack_campaign::jobs::Job| (j.real("alpha").unwrap(), j.real("phi").unwrap(), j.real("n").unwrap() as usize);
+    let auto = smallest_admitted_even_n(0.5, 0.7, rodpack_engine::neighbour::DEFAULT_SKIN, Default::default(), 0).unwrap();
+    assert_eq!(packings.iter().map(|j| of(j)).collect::<Vec<_>>(), [(1.0, 0.74, 150), (1.0, 0.76, 150), (0.5, 0.7, auto)]);
+    assert_eq!(jobs.len(), 6, "one ramp per packing");
+    // the first grid alone is the one-grid file it always was: same ids
+    let one = "name: two\npacking: { n: 150, alpha: 1.0, phi: [0.74, 0.76], seed: 1 }\nlaw: { mu: 0.1 }\n\
+               protocols:\n  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.003 }\n";
+    let listed: BTreeSet<String> = jobs.iter().map(|j| j.id.clone()).collect();
+    assert!(ids(one).iter().all(|id| listed.contains(id)));
+    // n: auto with n_min: at least n_min, even; n_min without auto is refused at its key
+    let at_least = expand(&parse("a.yaml", &TWO_ALPHAS.replace("n: auto,", "n: auto, n_min: 301,")).unwrap());
+    assert!(at_least.iter().any(|j| j.real("alpha") == Some(0.5) && j.real("n") == Some(auto.max(302) as f64)), "{auto}");
+    let err = parse("a.yaml", &TWO_ALPHAS.replace("n: 150,", "n: 150, n_min: 200,")).unwrap_err().to_string();
+    assert!(err.starts_with("a.yaml:3:") && err.contains("packing[0].n_min") && err.contains("n: auto"), "{err}");
+}
+
+/// The Cartesian product of `alpha: [1, 40]` and `phi: [0.76, 0.1]` holds combinations no box admits at
+/// `n = 150`: every one is named, with the `n` it needs, and the fix.
+#[test]
+fn every_impossible_combination_is_named_with_its_fix() {
+    let text = TWO_ALPHAS.replace("alpha: 1.0, phi: [0.74, 0.76]", "alpha: [1.0, 40.0], phi: [0.76, 0.1]");
+    let err = parse("x.yaml", &text).unwrap_err().to_string();
+    assert!(err.starts_with("x.yaml:3:") && err.contains("packing[0].phi: 3 of the 4 combinations"), "{err}");
+    for combination in ["phi = 0.1 with n = 150, alpha = 1", "phi = 0.76 with n = 150, alpha = 40", "phi = 0.1 with n = 150, alpha = 40"] {
+        assert!(err.contains(combination), "{combination}: {err}");
+    }
+    assert!(err.contains("give n >= ") && err.contains("its own grid") && err.contains("n: auto"), "{err}");
+    // with n: auto every combination is a packing
+    let auto = text.replace("n: 150, alpha: [1.0, 40.0]", "n: auto, alpha: [1.0, 40.0]");
+    assert_eq!(expand(&parse("x.yaml", &auto).unwrap()).iter().filter(|j| j.kind == JobKind::Packing).count(), 5);
+}
+
+/// A value repeated, two grids or two blocks that overlap: each job once, with a note in the plan.
+#[test]
+fn jobs_given_twice_are_one_job_with_a_note() {
+    let single = ids(TWO_ALPHAS);
+    let repeated = TWO_ALPHAS
+        .replace("mu: 0.1", "mu: [0.1, 0.1]")
+        .replace("  - { n: auto", "  - { n: 150, alpha: 1.0, phi: 0.76, seed: 1 }\n  - { n: auto")
+        .replace("protocols:\n", "protocols:\n  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.003, law: { mu: 0.1 } }\n");
+    let expansion = rodpack_campaign::jobs::expansion(&parse("r.yaml", &repeated).unwrap());
+    assert_eq!(expansion.jobs.iter().map(|j| j.id.clone()).collect::<Vec<_>>(), single);
+    let notes = expansion.notes.join("\n");
+    assert!(notes.contains("packing[1] gives 1 job that packing[0] gives already"), "{notes}");
+    assert!(notes.contains("protocols[1] gives 6 jobs that protocols[0] gives already"), "{notes}");
+    let plan = rodpack_campaign::plan::plan(&expansion, 1e6, &Default::default());
+    assert!(plan.table().contains("note: protocols[1] gives 6 jobs"), "{}", plan.table());
+}
+
+/// A block's own law replaces the campaign's for its jobs; a ramp with no law anywhere is refused at the block.
+#[test]
+fn a_protocol_block_may_carry_its_own_law() {
+    let text = TWO_ALPHAS.replace(
+        "protocols:\n",
+        "protocols:\n  - { kind: oscillate, amplitude: 1.0e-3, strain_rate: 1.0e-3, cycles: 1, samples_per_cycle: 8, law: { mu: [1.0e-5, 10] } }\n",
+    );
+    let jobs = expand(&parse("l.yaml", &text).unwrap());
+    let mus = |kind: JobKind| -> BTreeSet<String> {
+        jobs.iter().filter(|j| j.kind == kind).map(|j| format!("{}", j.real("mu").unwrap())).collect()
+    };
+    assert_eq!(mus(JobKind::Oscillate), BTreeSet::from(["0.00001".to_string(), "10".to_string()]));
+    assert_eq!(mus(JobKind::Ramp), BTreeSet::from(["0.1".to_string()]));
+    let lawless = text.replace("law: { mu: 0.1 }\n", "");
+    let err = parse("l.yaml", &lawless).unwrap_err().to_string();
+    let line = lawless.lines().position(|l| l.contains("kind: ramp")).unwrap() + 1;
+    assert!(err.starts_with(&format!("l.yaml:{line}:")) && err.contains("protocols[1]: a ramp block needs a contact law"), "{err}");
+    // a key of another kind is refused at its key, saying whose it is
+    let stray = TWO_ALPHAS.replace("final_strain: 0.003 }", "final_strain: 0.003, cycles: 2 }");
+    let err = parse("s.yaml", &stray).unwrap_err().to_string();
+    assert!(err.contains("protocols[0].cycles: is not a key of a ramp block (a key of oscillate)"), "{err}");
+}
+
+/// Finding `phi_J` is a campaign of packings alone: no `protocols` (or an empty list), no `law`.
+#[test]
+fn a_campaign_of_packings_alone_is_accepted() {
+    for text in ["name: p\npacking: { n: 150, alpha: 1.0, phi: [0.5, 0.6, 0.7], seed: 1 }\n", "name: p\npacking: { n: 150, alpha: 1.0, phi: [0.5, 0.6, 0.7], seed: 1 }\nprotocols: []\n"] {
+        let expansion = rodpack_campaign::jobs::expansion(&parse("p.yaml", text).unwrap());
+        assert_eq!(expansion.jobs.len(), 3);
+        assert!(expansion.jobs.iter().all(|j| j.kind == JobKind::Packing));
+        assert_eq!(rodpack_campaign::plan::plan(&expansion, 1e6, &Default::default()).jobs.len(), 3);
+    }
+}
+
+/// A value of the wrong type is refused at its key's line and column, with the key, the value and what
+/// is accepted, in block and in flow style.
+#[test]
+fn a_wrong_type_is_named_at_its_key() {
+    let block = "name: t\npacking:\n  n: NVALUE\n  alpha: 1.0\n  phi: 0.76\n  seed: SEED\nlaw:\n  mu: MU\nprotocols: []\n";
+    let flow = "name: t\npacking: { alpha: 1.0, n: NVALUE, phi: 0.76, seed: SEED }\nlaw: { mu: MU }\n";
+    let good = [("NVALUE", "150"), ("SEED", "1"), ("MU", "0.1")];
+    let with = |text: &str, key: &str, value: &str| {
+        let mut t = text.replace(key, value);
+        for (k, v) in good {
+            t = t.replace(k, v);
+        }
+        t
+    };
+    for (placeholder, value, key, says) in [
+        ("NVALUE", "\"two hundred\"", "packing.n", "\"two hundred\" is not a whole number; give a number, a list, or auto"),
+        ("SEED", "-1", "packing.seed", "-1 is negative"),
+        ("MU", "infinite", "law.mu", "\"infinite\" is not a number; give a number, a list, or inf"),
+    ] {
+        for text in [block, flow] {
+            let text = with(text, placeholder, value);
+            let err = parse("t.yaml", &text).unwrap_err();
+            let SpecError::Invalid { line, column, ref message, .. } = err else { panic!("{err}") };
+            let bare = key.rsplit('.').next().unwrap();
+            let want_line = text.lines().position(|l| l.contains(&format!("{bare}: {value}"))).unwrap();
+            let want_column = text.lines().nth(want_line).unwrap().find(&format!("{bare}: {value}")).unwrap() + 1;
+            assert_eq!((line, column), (want_line + 1, want_column), "{err}\n{text}");
+            assert!(message.starts_with(&format!("{key}: ")) && message.contains(says), "{message}");
+        }
+    }
+    // in a list of grids the path carries the index
+    let listed = "name: t\npacking:\n  - { n: 150, alpha: 1.0, phi: 0.76, seed: 1 }\n  - { n: 150, alpha: 1.0, phi: abc, seed: 1 }\n";
+    let err = parse("t.yaml", listed).unwrap_err().to_string();
+    assert!(err.starts_with("t.yaml:4:") && err.contains("packing[1].phi: \"abc\" is not a number"), "{err}");
+    // n: 0 is blamed on n, not on phi
+    let err = parse("t.yaml", &with(block, "NVALUE", "0")).unwrap_err().to_string();
+    assert!(err.starts_with("t.yaml:3:3:") && err.contains("packing.n: 0 rods"), "{err}");
+}
+
+/// The box rule at its default leaves the ids alone; the paper's reading is a new packing.
+#[test]
+fn the_box_rule_is_part_of_a_packing_only_when_it_is_not_the_default() {
+    let base = "name: b\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1 RULE}\n";
+    assert_eq!(ids(&base.replace("RULE", "")), ids(&base.replace("RULE", ", box_rule: longest_rods ")));
+    assert_ne!(ids(&base.replace("RULE", "")), ids(&base.replace("RULE", ", box_rule: small_rods ")));
+    let err = parse("b.yaml", &base.replace("RULE", ", box_rule: big ")).unwrap_err().to_string();
+    assert!(err.contains("box_rule") && err.contains("longest_rods"), "{err}");
+}

@@ -1,6 +1,6 @@
 //! What a user sees of running jobs: bars on a terminal, log lines elsewhere.
 
-use rodpack_campaign::run::ProgressSink;
+use rodpack_campaign::run::{JobProgress, ProgressSink};
 use std::time::Instant;
 
 /// Progress of running jobs: a bar per job on a terminal (samples, strain, steps per second, ETA);
@@ -19,7 +19,7 @@ pub fn sink(total_jobs: usize) -> ProgressSink {
         );
         campaign.set_prefix("campaign");
         let bars: Mutex<HashMap<String, ProgressBar>> = Mutex::new(HashMap::new());
-        let style = ProgressStyle::with_template("{prefix:28} [{bar:30}] {pos}/{len} samples {msg} ETA {eta}")
+        let style = ProgressStyle::with_template("{prefix:28} [{bar:30}] {pos}/{len} {msg} ETA {eta}")
             .expect("a valid template")
             .progress_chars("=> ");
         Arc::new(move |p| {
@@ -39,7 +39,7 @@ pub fn sink(total_jobs: usize) -> ProgressSink {
             });
             bar.set_length(p.samples_total as u64);
             bar.set_position(p.samples_done as u64);
-            bar.set_message(format!("strain {:.3e}, {:.0} steps/s", p.strain, p.steps_per_second));
+            bar.set_message(format!("{}s, {}", unit(p), state(p)));
         })
     } else {
         let last: Mutex<HashMap<String, Instant>> = Mutex::new(HashMap::new());
@@ -51,16 +51,29 @@ pub fn sink(total_jobs: usize) -> ProgressSink {
             let due = last.get(&p.id).is_none_or(|t| t.elapsed().as_secs_f64() >= 30.0) || p.samples_done == p.samples_total;
             if due {
                 last.insert(p.id.clone(), Instant::now());
-                tracing::info!(
-                    "{} {}: sample {}/{}, strain {:.3e}, {:.0} steps/s",
-                    p.kind,
-                    p.id,
-                    p.samples_done,
-                    p.samples_total,
-                    p.strain,
-                    p.steps_per_second
-                );
+                tracing::info!("{} {}: {} {}/{}, {}", p.kind, p.id, unit(p), p.samples_done, p.samples_total, state(p));
             }
         })
+    }
+}
+
+/// What a job counts: samples, or FIRE iterations while a packing is relaxed (out of its most).
+fn unit(p: &JobProgress) -> &'static str {
+    if p.minimisation.is_some() {
+        "FIRE iteration"
+    } else {
+        "sample"
+    }
+}
+
+/// Where a job stands: for a packing, FIRE's largest force and torque against the tolerance and the
+/// energy; for a shear job, the strain and the speed.
+fn state(p: &JobProgress) -> String {
+    match &p.minimisation {
+        Some(m) => format!(
+            "force {:.2e}, torque/(l/2) {:.2e} (tolerance {:.0e}), energy {:.4e}",
+            m.max_force, m.max_torque_over_half_length, m.force_tolerance, m.energy
+        ),
+        None => format!("strain {:.3e}, {:.0} steps/s", p.strain, p.steps_per_second),
     }
 }
