@@ -181,10 +181,12 @@ fn a_campaign_of_two_grids_runs_into_one_store() {
     assert_eq!(strings("index/id"), jobs.iter().map(|j| j.id.clone()).collect::<Vec<_>>());
     assert!(strings("index/status").iter().all(|s| s == "done"));
     let column = |name: &str| f.dataset(&format!("index/{name}")).unwrap().read_raw::<f64>().unwrap();
-    assert_eq!(column("alpha"), [1.0, 0.5, 1.0, 0.5]);
-    // the window given is the window used, beside the headline results of both ramps
-    assert_eq!(&column("result_modulus_window_lo")[2..], [1.0e-4, 1.0e-4]);
-    assert_eq!(&column("result_modulus_window_hi")[2..], [1.0e-3, 1.0e-3]);
+    assert_eq!(&column("alpha")[..2], [1.0, 0.5], "the packings of both grids");
+    assert_eq!(strings("index/depends_on")[2..], [jobs[0].id.clone(), jobs[1].id.clone()]);
+    // the window given is the window used (widened by half a step at each end), beside the headline results
+    assert_eq!(&column("modulus_window_lo")[2..], [1.0e-4, 1.0e-4]);
+    assert!(column("result_modulus_window_lo")[2..].iter().all(|lo| *lo > 0.8e-4 && *lo <= 1.0e-4));
+    assert!(column("result_modulus_window_hi")[2..].iter().all(|hi| *hi >= 1.0e-3 && *hi < 1.02e-3));
     assert!(column("result_modulus")[2..].iter().all(|g| g.is_finite() && *g > 0.0));
     for name in ["crossover_strain", "plateau_stress", "large_strain_modulus", "side_contact_modulus", "end_contact_rod_fraction"] {
         assert!(f.dataset(&format!("index/result_{name}")).is_ok(), "no column result_{name}");

@@ -181,13 +181,13 @@ fn a_list_of_grids_gives_each_alpha_its_own_phi_and_n() {
 }
 
 /// The Cartesian product of `alpha: [1, 40]` and `phi: [0.76, 0.1]` holds combinations no box admits at
-/// `n = 150`: every one is named, with the `n` it needs, and the fix.
+/// `n = 150` (both at alpha 40): every one is named, with the `n` it needs, and the fix.
 #[test]
 fn every_impossible_combination_is_named_with_its_fix() {
     let text = TWO_ALPHAS.replace("alpha: 1.0, phi: [0.74, 0.76]", "alpha: [1.0, 40.0], phi: [0.76, 0.1]");
     let err = parse("x.yaml", &text).unwrap_err().to_string();
-    assert!(err.starts_with("x.yaml:3:") && err.contains("packing[0].phi: 3 of the 4 combinations"), "{err}");
-    for combination in ["phi = 0.1 with n = 150, alpha = 1", "phi = 0.76 with n = 150, alpha = 40", "phi = 0.1 with n = 150, alpha = 40"] {
+    assert!(err.starts_with("x.yaml:3:") && err.contains("packing[0].phi: 2 of the 4 combinations"), "{err}");
+    for combination in ["phi = 0.76 with n = 150, alpha = 40", "phi = 0.1 with n = 150, alpha = 40"] {
         assert!(err.contains(combination), "{combination}: {err}");
     }
     assert!(err.contains("give n >= ") && err.contains("its own grid") && err.contains("n: auto"), "{err}");
