@@ -60,8 +60,8 @@ impl Executor<'_> {
         match JobSpec::of(job).map_err(|e| e.to_string())? {
             JobSpec::Packing { spec, .. } => {
                 // the random start is made on the CPU, then handed to the chosen backend
-                let configuration = random_configuration_under(spec.n, spec.alpha, spec.phi, spec.seed, spec.skin, box_rule)
-                    .map_err(|e| e.to_string())?;
+                let configuration =
+                    random_configuration_under(spec.n, spec.alpha, spec.phi, spec.seed, spec.skin, box_rule).map_err(|e| e.to_string())?;
                 let start = CpuBackend::new(configuration, ContactParameters::elastic(), CpuOptions { box_rule, ..self.cpu })
                     .map_err(|e| e.to_string())?
                     .export_state();

@@ -16,7 +16,10 @@ use rodpack_protocols::sampling::StrainSampling;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum JobSpec {
     /// A random packing relaxed by FIRE (`fire` holds the job's tolerance), its box checked by `box_rule`.
-    Packing { spec: PrepareSpec, box_rule: BoxRule },
+    Packing {
+        spec: PrepareSpec,
+        box_rule: BoxRule,
+    },
     /// A ramp; its `time_step` is `None` here and is settled when it starts, by `time_step` (its default
     /// step and stability limit depend on the packing's contacts, which only the backend knows).
     Ramp {

@@ -318,7 +318,10 @@ impl Checker<'_> {
     fn law(&self, path: &str, law: &LawGrid) -> Result<(), SpecError> {
         for mu in law.mu.values() {
             if mu.0.is_nan() || mu.0 < 0.0 {
-                return Err(self.fail(&format!("{path}.mu"), format!("{} must be non-negative (10 is the paper's infinite friction, inf the exact limit)", mu.0)));
+                return Err(self.fail(
+                    &format!("{path}.mu"),
+                    format!("{} must be non-negative (10 is the paper's infinite friction, inf the exact limit)", mu.0),
+                ));
             }
         }
         for (k, values) in [("c_t", &law.c_t), ("k_t", &law.k_t)] {
@@ -328,7 +331,9 @@ impl Checker<'_> {
         }
         for (k, value) in [("k_n", law.k_n), ("c_n", law.c_n)] {
             if let Some(v) = value.filter(|v| !(*v >= 0.0 && v.is_finite()) || (k == "k_n" && *v == 0.0)) {
-                return Err(self.fail(&format!("{path}.{k}"), format!("{v} must be {}", if k == "k_n" { "positive" } else { "non-negative" })));
+                return Err(
+                    self.fail(&format!("{path}.{k}"), format!("{v} must be {}", if k == "k_n" { "positive" } else { "non-negative" }))
+                );
             }
         }
         Ok(())
@@ -347,7 +352,11 @@ impl Checker<'_> {
                 .collect();
             return Err(self.fail(
                 &key(stray),
-                format!("is not a key of a {kind} block (a key of {}); a {kind} block takes kind, {}", elsewhere.join(" and "), takes.join(", ")),
+                format!(
+                    "is not a key of a {kind} block (a key of {}); a {kind} block takes kind, {}",
+                    elsewhere.join(" and "),
+                    takes.join(", ")
+                ),
             ));
         }
         if let Some(missing) = needs.iter().find(|k| !given.iter().any(|g| g == *k)) {
@@ -401,7 +410,10 @@ impl Checker<'_> {
                 }
                 if let Some([lo, hi]) = p.modulus_window {
                     if !(lo >= 0.0 && hi > lo && hi.is_finite()) {
-                        return Err(self.fail(&key("modulus_window"), format!("[{lo}, {hi}] is not a window of strains: give [lo, hi], 0 <= lo < hi")));
+                        return Err(self.fail(
+                            &key("modulus_window"),
+                            format!("[{lo}, {hi}] is not a window of strains: give [lo, hi], 0 <= lo < hi"),
+                        ));
                     }
                 }
             }

@@ -70,9 +70,7 @@ pub fn series(samples: &[Observables]) -> BTreeMap<String, Series> {
     add("kinetic_pressure", "k_n/d", "tr(K)/3", &|o| o.kinetic_pressure());
     add("contact_number", "1", "z = 2 N_c / N", &|o| o.contact_number);
     add("end_contact_fraction", "1", "fraction of end contacts", &|o| o.end_contact_fraction);
-    add("end_contact_rod_fraction", "1", "fraction of rods with at least one end contact (the paper's f)", &|o| {
-        o.end_contact_rod_fraction
-    });
+    add("end_contact_rod_fraction", "1", "fraction of rods with at least one end contact (the paper's f)", &|o| o.end_contact_rod_fraction);
     add("sliding_contacts", "1", "contacts at the Coulomb limit", &|o| o.sliding_contacts as f64);
     add("spring_mean_square", "d^2", "<xi.xi> over contacts", &|o| o.spring_mean_square);
     add("overlap_mean_square", "d^2", "<delta^2> over contacts", &|o| o.overlap_mean_square);

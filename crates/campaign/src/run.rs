@@ -6,8 +6,8 @@
 //! and the others go on. Every line about a job goes to the runner's log and to the job's log file.
 
 use crate::claim::{try_claim, Attempt};
-use crate::job_spec::JobSpec;
 use crate::execute::{Executor, Outcome};
+use crate::job_spec::JobSpec;
 use crate::jobs::{Job, JobKind};
 use crate::load::Campaign;
 use crate::store::{IndexRow, IndexTable, JobRecord, Status, Store, StoreError};

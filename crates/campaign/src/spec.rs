@@ -92,9 +92,9 @@ struct GridVisitor<T> {
 
 impl<T: GridValue> GridVisitor<T> {
     fn scalar<E: de::Error>(&self, s: Scalar) -> Result<OneOrMany<T>, E> {
-        T::from_scalar(&s).map(OneOrMany::One).map_err(|problem| {
-            E::custom(format!("{s} {problem}; give {}", alternatives(T::WORDS, self.list)))
-        })
+        T::from_scalar(&s)
+            .map(OneOrMany::One)
+            .map_err(|problem| E::custom(format!("{s} {problem}; give {}", alternatives(T::WORDS, self.list))))
     }
 }
 
@@ -464,9 +464,10 @@ impl ProtocolKind {
                 ],
                 &["strain_rate"],
             ),
-            ProtocolKind::Oscillate => {
-                (&["law", "amplitude", "strain_rate", "omega", "cycles", "samples_per_cycle"], &["amplitude", "strain_rate", "cycles", "samples_per_cycle"])
-            }
+            ProtocolKind::Oscillate => (
+                &["law", "amplitude", "strain_rate", "omega", "cycles", "samples_per_cycle"],
+                &["amplitude", "strain_rate", "cycles", "samples_per_cycle"],
+            ),
             ProtocolKind::Quasistatic => (&["strain_step", "final_strain"], &["strain_step", "final_strain"]),
         }
     }

@@ -239,7 +239,10 @@ fn a_protocol_block_may_carry_its_own_law() {
 /// Finding `phi_J` is a campaign of packings alone: no `protocols` (or an empty list), no `law`.
 #[test]
 fn a_campaign_of_packings_alone_is_accepted() {
-    for text in ["name: p\npacking: { n: 150, alpha: 1.0, phi: [0.5, 0.6, 0.7], seed: 1 }\n", "name: p\npacking: { n: 150, alpha: 1.0, phi: [0.5, 0.6, 0.7], seed: 1 }\nprotocols: []\n"] {
+    for text in [
+        "name: p\npacking: { n: 150, alpha: 1.0, phi: [0.5, 0.6, 0.7], seed: 1 }\n",
+        "name: p\npacking: { n: 150, alpha: 1.0, phi: [0.5, 0.6, 0.7], seed: 1 }\nprotocols: []\n",
+    ] {
         let expansion = rodpack_campaign::jobs::expansion(&parse("p.yaml", text).unwrap());
         assert_eq!(expansion.jobs.len(), 3);
         assert!(expansion.jobs.iter().all(|j| j.kind == JobKind::Packing));
