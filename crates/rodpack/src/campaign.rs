@@ -185,7 +185,14 @@ fn run_jobs(a: RunArgs) -> Result<()> {
         unchecked_time_step: a.debug_unchecked_time_step,
     };
     let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
-    println!("{} done, {} already done, {} failed; store {}", s.done, s.skipped, s.failed, campaign.store().display());
+    println!(
+        "{} done, {} already done, {} skipped (packing below jamming), {} failed; store {}",
+        s.done,
+        s.already_done,
+        s.below_jamming,
+        s.failed,
+        campaign.store().display()
+    );
     let signal = caught.load(Ordering::Relaxed);
     if s.interrupted && signal != 0 {
         println!("stopped by {}: the running job kept its checkpoint; run again (or resubmit) to finish", signal_name(signal));
@@ -245,7 +252,14 @@ fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
             println!("{:<16} {:<12} {:<8} {}", j.id, j.kind.to_string(), s.as_str(), d);
         }
         let count = |x: &str| rows.iter().filter(|r| r.1.as_str() == x).count();
-        println!("\n{} done, {} running, {} failed, {} pending", count("done"), count("running"), count("failed"), count("pending"));
+        println!(
+            "\n{} done, {} running, {} failed, {} skipped, {} pending",
+            count("done"),
+            count("running"),
+            count("failed"),
+            count("skipped"),
+            count("pending")
+        );
     }
     Ok(())
 }
@@ -279,8 +293,8 @@ fn slurm(a: SlurmArgs) -> Result<()> {
     }
     let file = a.file.display();
     let statuses = job_statuses(&campaign)?;
-    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
-    let plan = rodpack_campaign::plan::plan(&jobs, rodpack_campaign::plan::calibrate(), &statuses);
+    let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
+    let plan = rodpack_campaign::plan::plan(&expansion, rodpack_campaign::plan::calibrate(), &statuses);
     if let Some(job) = slurm::too_long_for(resources.time, &plan) {
         bail!(
             "--time {}: shorter than the estimate of job {} ({} s on this machine's CPU, `rodpack campaign plan {file}`); \
@@ -320,12 +334,12 @@ fn slurm(a: SlurmArgs) -> Result<()> {
     Ok(())
 }
 
-/// Each job's status where the store exists (none of it otherwise: nothing is created).
-fn job_statuses(campaign: &Campaign) -> Result<std::collections::BTreeMap<String, String>> {
+/// Each job's status and its reason where the store exists (none of it otherwise: nothing is created).
+fn job_statuses(campaign: &Campaign) -> Result<std::collections::BTreeMap<String, (rodpack_campaign::store::Status, String)>> {
     if !campaign.store().join("jobs").exists() {
         return Ok(Default::default());
     }
-    Ok(rodpack_campaign::status::status(campaign)?.into_iter().map(|(j, s, _)| (j.id, s.as_str().to_string())).collect())
+    Ok(rodpack_campaign::status::status(campaign)?.into_iter().map(|(j, s, why)| (j.id, (s, why))).collect())
 }
 
 /// `K/N` with `0 <= K < N`.
@@ -340,10 +354,10 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 
 fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     let campaign = open(file, store)?;
-    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
     // statuses only where a store exists: plan computes and creates nothing
     let statuses = job_statuses(&campaign)?;
-    let plan = rodpack_campaign::plan::plan(&jobs, rodpack_campaign::plan::calibrate(), &statuses);
+    let plan = rodpack_campaign::plan::plan(&expansion, rodpack_campaign::plan::calibrate(), &statuses);
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
     } else {

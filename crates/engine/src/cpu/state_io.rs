@@ -5,6 +5,7 @@
 //! (deterministic) contact geometry, so that the next half kick and the work integral continue exactly.
 
 use super::{check_configuration, CpuBackend, RodProps, RodState};
+use crate::boundary::BoxRule;
 use crate::contact::{contact_geometry, Body, LawKind, PairResult};
 use crate::error::EngineError;
 use crate::history::ContactHistory;
@@ -62,7 +63,7 @@ impl CpuBackend {
     }
 
     pub(super) fn load_state(&mut self, s: &SystemState) -> Result<(), EngineError> {
-        let kind = check_state(s)?;
+        let kind = check_state(s, self.options.box_rule)?;
         let c = &s.configuration;
         let n = c.len();
         self.options.skin = s.skin;
@@ -161,7 +162,7 @@ impl CpuBackend {
 
 /// Check that a state can be loaded (every backend's import): its arrays match, its skin and
 /// configuration are usable; the law's variant.
-pub(crate) fn check_state(s: &SystemState) -> Result<LawKind, EngineError> {
+pub(crate) fn check_state(s: &SystemState, rule: BoxRule) -> Result<LawKind, EngineError> {
     let c = &s.configuration;
     let n = c.len();
     if c.positions.len() != n || c.axes.len() != n {
@@ -178,7 +179,7 @@ pub(crate) fn check_state(s: &SystemState) -> Result<LawKind, EngineError> {
     if !(s.skin > 0.0 && s.skin.is_finite()) {
         return Err(EngineError::InvalidInput(format!("skin {} must be positive", s.skin)));
     }
-    check_configuration(c, s.skin)?;
+    check_configuration(c, s.skin, rule)?;
     s.law.kind().map_err(EngineError::InvalidLaw)
 }
 

@@ -16,7 +16,7 @@ use crate::vec3::{Real, Vec3};
 impl Systems {
     /// System `k` takes `state` (of this batch's rods and box).
     pub(super) fn import_state(&mut self, k: usize, state: &SystemState) -> Result<(), EngineError> {
-        let kind = check_state(state)?;
+        let kind = check_state(state, self.hosts[k].numerics.box_rule)?;
         let c = &state.configuration;
         if c.shapes != self.shapes || c.bx.lengths != self.lengths {
             return Err(EngineError::StateMismatch("the state holds other rods or another box than this system".into()));
