@@ -186,11 +186,11 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     };
     let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
     println!(
-        "{} done, {} already done, {} skipped (packing below jamming), {} failed; store {}",
+        "{} done, {} already done, {} failed, {} skipped (packing below jamming); store {}",
         s.done,
         s.already_done,
-        s.below_jamming,
         s.failed,
+        s.below_jamming,
         campaign.store().display()
     );
     let signal = caught.load(Ordering::Relaxed);
@@ -253,12 +253,12 @@ fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
         }
         let count = |x: &str| rows.iter().filter(|r| r.1.as_str() == x).count();
         println!(
-            "\n{} done, {} running, {} failed, {} skipped, {} pending",
+            "\n{} done, {} running, {} failed, {} pending, {} skipped",
             count("done"),
             count("running"),
             count("failed"),
-            count("skipped"),
-            count("pending")
+            count("pending"),
+            count("skipped")
         );
     }
     Ok(())
