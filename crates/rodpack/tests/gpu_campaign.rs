@@ -64,7 +64,10 @@ fn series(store: &Path) -> Vec<(String, Vec<f64>)> {
 }
 
 fn main() {
-    harness::run(vec![harness::gpu_test("a_campaign_runs_on_the_gpu_with_the_cpu_results", a_campaign_runs_on_the_gpu_with_the_cpu_results)]);
+    harness::run(vec![harness::gpu_test(
+        "a_campaign_runs_on_the_gpu_with_the_cpu_results",
+        a_campaign_runs_on_the_gpu_with_the_cpu_results,
+    )]);
 }
 
 fn a_campaign_runs_on_the_gpu_with_the_cpu_results() {

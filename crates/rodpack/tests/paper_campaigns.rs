@@ -28,7 +28,6 @@ fn values(plan: &serde_json::Value, kind: &str, key: &str) -> Vec<f64> {
 }
 
 #[test]
-#[ignore = "campaigns/paper/*.yaml use issue 10's campaign syntax: remove this line once i10 is merged"]
 fn the_paper_campaigns_plan_with_every_kind_of_job_over_the_papers_ranges() {
     for (name, alpha_max, slowest_rate, mu_min) in [("workstation", 20.0, 5e-7, 1e-5), ("full", 40.0, 1e-8, 1e-7)] {
         let p = plan(name);

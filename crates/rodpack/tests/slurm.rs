@@ -310,6 +310,8 @@ fn assert_computed_once(store: &Path, jobs: &[Job]) {
         let events: Vec<&str> = log
             .lines()
             .filter_map(|l| l.split_once(": ").map(|(_, what)| what))
+            // a packing's done line goes on with what FIRE reached (`done: FIRE converged after ...`)
+            .map(|w| if w.starts_with("done: ") { "done" } else { w })
             .filter(|w| ["starting", "starting from its checkpoint", "stopped after a checkpoint", "done"].contains(w))
             .collect();
         let mut expected = vec!["starting"];
