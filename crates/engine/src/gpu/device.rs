@@ -126,21 +126,6 @@ pub fn gpu_test_gate() -> GpuTestGate {
     }
 }
 
-/// Test support for a GPU test on libtest's own harness: whether it can run here. It panics under
-/// [`GpuTestGate::Fail`]; under `Skip` it prints that `test` was skipped and why, which libtest shows
-/// only with `--nocapture` (the engine's and the protocols' GPU tests use the harness of
-/// `crates/engine/tests/common/harness.rs` instead, which reports a skip in the summary).
-pub fn adapter_for_test(test: &str) -> bool {
-    match gpu_test_gate() {
-        GpuTestGate::Run => true,
-        GpuTestGate::Fail(why) => panic!("{test}: {why}"),
-        GpuTestGate::Skip(why) => {
-            eprintln!("{test}: SKIPPED, {why}");
-            false
-        }
-    }
-}
-
 /// The device and queue of the chosen adapter.
 pub struct GpuDevice {
     pub device: wgpu::Device,

@@ -52,7 +52,7 @@ mod state_io;
 mod system;
 
 pub use batch::GpuBatch;
-pub use device::{adapter_for_test, adapters, gpu_test_gate, usable_adapter, AdapterReport, DeviceKind, GpuDevice, GpuTestGate};
+pub use device::{adapters, gpu_test_gate, usable_adapter, AdapterReport, DeviceKind, GpuDevice, GpuTestGate};
 
 use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
 use crate::boundary::LeesEdwardsBox;
