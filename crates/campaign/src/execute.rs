@@ -1,13 +1,15 @@
-//! Running one job on the chosen backend: a packing prepared from its random start, a ramp or an
-//! oscillation started from its packing or resumed from its checkpoint (writing checkpoints as it goes), a
-//! quasistatic run from its packing. Whether a job runs at all (done, waiting, claimed) is the scheduler's
+//! Running jobs on the chosen backend: a packing prepared from its random start, a quasistatic run from its
+//! packing, and ramps and oscillations started from their packing or resumed from their checkpoints
+//! (writing checkpoints as they go), several of one packing at once as one [`Batch`] of systems where the
+//! runner groups them (`--batch`). Whether a job runs at all (done, waiting, claimed) is the scheduler's
 //! business ([`crate::run`]).
 
 use crate::job_spec::JobSpec;
 use crate::jobs::Job;
 use crate::records;
-use crate::store::{JobRecord, Store};
+use crate::store::{JobRecord, Store, StoreError};
 use rodpack_engine::backend::Backend;
+use rodpack_engine::batch::{batch_capacity, Batch};
 use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::{CpuBackend, CpuOptions};
@@ -18,8 +20,10 @@ use rodpack_protocols::oscillate::OscillateRun;
 use rodpack_protocols::prepare::prepare_with_progress;
 use rodpack_protocols::quasistatic::quasistatic;
 use rodpack_protocols::ramp::{RampRun, RampSpec};
-use rodpack_protocols::record::Progress;
+use rodpack_protocols::record::{Progress, ProtocolError};
 use rodpack_protocols::sampled::SampledRun;
+use serde::de::DeserializeOwned;
+use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -30,9 +34,6 @@ pub enum Outcome {
     /// Stopped at a sample after writing a checkpoint (Ctrl-C, or the sample budget of a test).
     Stopped,
 }
-
-/// A sampled run at its end, with the backend it ran on.
-type Finished<R> = (Box<dyn Backend>, R);
 
 /// What running a job needs from the runner; shared by its workers.
 pub struct Executor<'a> {
@@ -45,56 +46,205 @@ pub struct Executor<'a> {
     pub stop: Option<&'a AtomicBool>,
     /// Samples left before every sampled run stops (`None`: no limit).
     pub samples_left: &'a Mutex<Option<usize>>,
+    /// How many shear jobs of one packing share a batch of systems.
+    pub batch: BatchSize,
     pub progress: &'a (dyn Fn(&Job, &Progress) + Sync),
+}
+
+/// How many shear jobs of one packing run together as one batch of systems (`campaign run --batch`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BatchSize {
+    /// As many as the adapter's limits allow for the packing's size (see `GpuBatch::systems_that_fit`).
+    Auto,
+    /// At most this many (1: every job alone).
+    Fixed(usize),
+}
+
+impl Default for BatchSize {
+    fn default() -> Self {
+        BatchSize::Fixed(1)
+    }
+}
+
+impl BatchSize {
+    /// The most jobs in one batch (the executor may make fewer, to fit the device).
+    pub fn limit(self) -> usize {
+        match self {
+            BatchSize::Auto => usize::MAX,
+            BatchSize::Fixed(k) => k.max(1),
+        }
+    }
+}
+
+impl std::str::FromStr for BatchSize {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match (s, s.parse::<usize>()) {
+            ("auto", _) => Ok(BatchSize::Auto),
+            (_, Ok(k)) if k >= 1 => Ok(BatchSize::Fixed(k)),
+            _ => Err(format!("`{s}` is not a batch size: give auto or a whole number of jobs, 1 or more (1: every job alone)")),
+        }
+    }
+}
+
+/// A job the runner has claimed: its packing's box rule (its own, for a packing) and its checkpoint.
+pub struct Ready<'j> {
+    pub job: &'j Job,
+    pub box_rule: BoxRule,
+    pub checkpoint: Option<Vec<u8>>,
+}
+
+/// What the runner does as each job ends: write its record, log it, update the index.
+pub type Ended<'a> = dyn Fn(&Job, Result<Outcome, String>) -> Result<(), StoreError> + 'a;
+
+/// A ramp or an oscillation in progress, with what its job file holds at a checkpoint and at its end.
+trait Shear {
+    fn run(&mut self) -> &mut dyn SampledRun;
+    fn checkpoint(&self, state: &SystemState) -> JobRecord;
+    fn finish(self: Box<Self>, backend: &dyn Backend) -> JobRecord;
+}
+
+/// A [`Shear`] of one protocol: its run and the record its result makes.
+struct Typed<R> {
+    run: R,
+    record: fn(R, &dyn Backend) -> JobRecord,
+}
+
+impl<R: SampledRun + Serialize> Shear for Typed<R> {
+    fn run(&mut self) -> &mut dyn SampledRun {
+        &mut self.run
+    }
+
+    fn checkpoint(&self, state: &SystemState) -> JobRecord {
+        records::checkpoint(state, &self.run, self.run.samples())
+    }
+
+    fn finish(self: Box<Self>, backend: &dyn Backend) -> JobRecord {
+        (self.record)(self.run, backend)
+    }
+}
+
+type StartShear = Box<dyn FnOnce(&mut dyn Backend) -> Result<Box<dyn Shear>, String>>;
+
+/// A shear job before its batch is made: the state it continues from (its packing's, or its
+/// checkpoint's) and its run, or how it starts.
+struct Member<'j> {
+    job: &'j Job,
+    box_rule: BoxRule,
+    state: SystemState,
+    run: Result<Box<dyn Shear>, StartShear>,
+}
+
+/// A shear job running as system `k` of its batch.
+struct Live<'j> {
+    job: &'j Job,
+    k: usize,
+    run: Box<dyn Shear>,
 }
 
 impl Executor<'_> {
     /// A backend continuing from `state`, its box checked by `box_rule`.
     fn open(&self, state: &SystemState, box_rule: BoxRule) -> Result<Box<dyn Backend>, String> {
-        backend_from_state(self.backend, state, CpuOptions { box_rule, ..self.cpu }).map_err(|e| e.to_string())
+        backend_from_state(self.backend, state, self.options(box_rule)).map_err(|e| e.to_string())
     }
 
-    /// Run `job` to its end (or to a stop), continuing from `checkpoint` where it has one. `box_rule` is
-    /// that of the job's packing (of the job itself, for a packing).
-    pub fn execute(&self, job: &Job, box_rule: BoxRule, checkpoint: Option<&[u8]>) -> Result<Outcome, String> {
+    fn options(&self, box_rule: BoxRule) -> CpuOptions {
+        CpuOptions { box_rule, ..self.cpu }
+    }
+
+    /// Run these jobs to their ends (or to a stop), calling `ended` as each ends. The ramps and
+    /// oscillations among them (the runner groups only those of one packing) share batches of systems, as
+    /// many per batch as `batch` and the device allow; the others run alone.
+    pub fn execute(&self, ready: &[Ready], ended: &Ended) -> Result<(), StoreError> {
+        let mut members = Vec::new();
+        for r in ready {
+            match self.member(r) {
+                Ok(Some(m)) => members.push(m),
+                Ok(None) => ended(r.job, self.alone(r))?,
+                Err(e) => ended(r.job, Err(e))?,
+            }
+        }
+        let Some(first) = members.first() else { return Ok(()) };
+        let fit = if members.len() > 1 && self.batch.limit() > 1 {
+            // an error here is the batch's too, and is reported when the batch is made
+            batch_capacity(self.backend, &first.state, self.options(first.box_rule)).unwrap_or(1)
+        } else {
+            1
+        };
+        let size = fit.min(self.batch.limit()).max(1);
+        let mut rest = members.into_iter().peekable();
+        while rest.peek().is_some() {
+            if !self.batch_run(rest.by_ref().take(size).collect(), ended)? {
+                break; // stopped: the jobs not started are left for the next run
+            }
+        }
+        Ok(())
+    }
+
+    /// A packing or a quasistatic run, alone.
+    fn alone(&self, r: &Ready) -> Result<Outcome, String> {
+        let (job, box_rule) = (r.job, r.box_rule);
         match JobSpec::of(job).map_err(|e| e.to_string())? {
             JobSpec::Packing { spec, .. } => {
                 // the random start is made on the CPU, then handed to the chosen backend
                 let configuration =
                     random_configuration_under(spec.n, spec.alpha, spec.phi, spec.seed, spec.skin, box_rule).map_err(|e| e.to_string())?;
-                let start = CpuBackend::new(configuration, ContactParameters::elastic(), CpuOptions { box_rule, ..self.cpu })
+                let start = CpuBackend::new(configuration, ContactParameters::elastic(), self.options(box_rule))
                     .map_err(|e| e.to_string())?
                     .export_state();
                 let mut b = self.open(&start, box_rule)?;
                 let r = prepare_with_progress(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p));
                 Ok(Outcome::Done(Box::new(records::packing(&r))))
             }
+            JobSpec::Quasistatic(spec) => {
+                let mut b = self.open(&self.packing_of(job)?, box_rule)?;
+                let r = quasistatic(&mut *b, spec, &mut |p| (self.progress)(job, p)).map_err(|e| e.to_string())?;
+                Ok(Outcome::Done(Box::new(records::quasistatic(&r))))
+            }
+            JobSpec::Ramp { .. } | JobSpec::Oscillate(_) => unreachable!("ramps and oscillations run in batches"),
+        }
+    }
+
+    /// A ramp or an oscillation as a member of a batch (`None`: another kind, which runs alone).
+    fn member<'j>(&self, r: &Ready<'j>) -> Result<Option<Member<'j>>, String> {
+        Ok(Some(match JobSpec::of(r.job).map_err(|e| e.to_string())? {
             JobSpec::Ramp { spec, time_step } => {
-                let start = |b: &mut dyn Backend| {
+                let start = move |b: &mut dyn Backend| {
                     // the default step and the limit of this law on this packing (the limit depends on its contacts)
                     b.set_law(spec.law).map_err(|e| e.to_string())?;
                     b.use_default_time_step();
                     let time_step = time_step.map(|rule| rule.step(b.time_step(), b.stability_limit()));
                     RampRun::start(b, RampSpec { time_step, ..spec }).map_err(|e| e.to_string())
                 };
-                Ok(match self.sampled(job, box_rule, checkpoint, start)? {
-                    Some((b, run)) => Outcome::Done(Box::new(records::ramp(&run.finish(&*b)))),
-                    None => Outcome::Stopped,
-                })
+                self.shear(r, start, |run, b| records::ramp(&run.finish(b)))?
             }
             JobSpec::Oscillate(spec) => {
-                let start = |b: &mut dyn Backend| OscillateRun::start(b, spec).map_err(|e| e.to_string());
-                Ok(match self.sampled(job, box_rule, checkpoint, start)? {
-                    Some((b, run)) => Outcome::Done(Box::new(records::oscillation(&run.finish(&*b)))),
-                    None => Outcome::Stopped,
-                })
+                let start = move |b: &mut dyn Backend| OscillateRun::start(b, spec).map_err(|e| e.to_string());
+                self.shear(r, start, |run, b| records::oscillation(&run.finish(b)))?
             }
-            JobSpec::Quasistatic(spec) => {
-                let mut b = self.open(&self.packing_of(job)?, box_rule)?;
-                let r = quasistatic(&mut *b, spec, &mut |p| (self.progress)(job, p)).map_err(|e| e.to_string())?;
-                Ok(Outcome::Done(Box::new(records::quasistatic(&r))))
+            JobSpec::Packing { .. } | JobSpec::Quasistatic(_) => return Ok(None),
+        }))
+    }
+
+    /// A member continuing from the job's checkpoint, or starting by `start` from its packing.
+    fn shear<'j, R: SampledRun + Serialize + DeserializeOwned + 'static>(
+        &self,
+        r: &Ready<'j>,
+        start: impl FnOnce(&mut dyn Backend) -> Result<R, String> + 'static,
+        record: fn(R, &dyn Backend) -> JobRecord,
+    ) -> Result<Member<'j>, String> {
+        let (state, run) = match &r.checkpoint {
+            Some(bytes) => {
+                let (state, run) = records::resume::<R>(bytes)?;
+                (state, Ok(Box::new(Typed { run, record }) as Box<dyn Shear>))
             }
-        }
+            None => {
+                let start: StartShear = Box::new(move |b| Ok(Box::new(Typed { run: start(b)?, record }) as Box<dyn Shear>));
+                (self.packing_of(r.job)?, Err(start))
+            }
+        };
+        Ok(Member { job: r.job, box_rule: r.box_rule, state, run })
     }
 
     /// The state a shear job starts from: its packing's.
@@ -107,44 +257,114 @@ impl Executor<'_> {
         self.stop.is_some_and(|s| s.load(Ordering::Relaxed))
     }
 
-    /// Start a sampled run from the job's packing, or continue it from the job's checkpoint; advance it to
-    /// the end, writing a checkpoint every `checkpoint_seconds` and when asked to stop (then `None`).
-    fn sampled<R: SampledRun>(
-        &self,
-        job: &Job,
-        box_rule: BoxRule,
-        checkpoint: Option<&[u8]>,
-        start: impl FnOnce(&mut dyn Backend) -> Result<R, String>,
-    ) -> Result<Option<Finished<R>>, String> {
-        let (mut b, mut run) = match checkpoint {
-            Some(bytes) => {
-                let (state, run) = records::resume::<R>(bytes)?;
-                (self.open(&state, box_rule)?, run)
-            }
-            None => {
-                let mut b = self.open(&self.packing_of(job)?, box_rule)?;
-                let run = start(&mut *b)?;
-                (b, run)
+    /// Run these members as one batch of systems to their ends, advancing all that are left by one sample
+    /// per call; write a checkpoint of each every `checkpoint_seconds`, and when asked to stop (then each
+    /// ends `Stopped`, and this returns `false`). A member that fails or finishes leaves the batch; the
+    /// others go on. A batch of one is a job run alone.
+    fn batch_run(&self, members: Vec<Member>, ended: &Ended) -> Result<bool, StoreError> {
+        let states: Vec<SystemState> = members.iter().map(|m| m.state.clone()).collect();
+        let mut batch = match Batch::from_states(self.backend, &states, self.options(members[0].box_rule)) {
+            Ok(b) => b,
+            Err(e) => {
+                for m in &members {
+                    ended(m.job, Err(e.to_string()))?;
+                }
+                return Ok(true);
             }
         };
+        drop(states);
+        let mut live = Vec::with_capacity(members.len());
+        for (k, m) in members.into_iter().enumerate() {
+            match m.run.or_else(|start| start(batch.system(k))) {
+                Ok(run) => live.push(Live { job: m.job, k, run }),
+                Err(e) => ended(m.job, Err(e))?,
+            }
+        }
         let mut last_checkpoint = Instant::now();
-        while !run.is_done() {
-            run.advance(&mut *b).map_err(|e| e.to_string())?;
-            (self.progress)(job, &run.progress());
-            let budget_spent = self.samples_left.lock().unwrap().as_mut().is_some_and(|n| {
-                *n = n.saturating_sub(1);
-                *n == 0
-            });
-            let stop = budget_spent || self.stopping();
-            if stop || last_checkpoint.elapsed().as_secs_f64() >= self.checkpoint_seconds {
-                let rec = records::checkpoint(&b.export_state(), &run, run.samples());
-                self.store.write_job(job, &rec).map_err(|e| e.to_string())?;
+        let mut stop = false;
+        loop {
+            for m in extract(&mut live, |m| m.run.run().is_done()) {
+                ended(m.job, Ok(Outcome::Done(Box::new(m.run.finish(batch.system(m.k))))))?;
+            }
+            if live.is_empty() {
+                return Ok(true);
+            }
+            if stop {
+                for m in &live {
+                    let rec = m.run.checkpoint(&batch.system(m.k).export_state());
+                    match self.store.write_job(m.job, &rec) {
+                        Ok(()) => ended(m.job, Ok(Outcome::Stopped))?,
+                        Err(e) => ended(m.job, Err(e.to_string()))?,
+                    }
+                }
+                return Ok(false);
+            }
+            let (mut failed, budget_spent) = self.advance_one_sample(&mut batch, &mut live);
+            stop = budget_spent || self.stopping();
+            if !stop && last_checkpoint.elapsed().as_secs_f64() >= self.checkpoint_seconds {
+                for (a, m) in live.iter_mut().enumerate() {
+                    if failed.iter().any(|f| f.0 == a) || m.run.run().is_done() {
+                        continue;
+                    }
+                    if let Err(e) = self.store.write_job(m.job, &m.run.checkpoint(&batch.system(m.k).export_state())) {
+                        failed.push((a, e.to_string()));
+                    }
+                }
                 last_checkpoint = Instant::now();
-                if stop {
-                    return Ok(None);
+            }
+            failed.sort_by_key(|f| f.0);
+            for (a, diagnosis) in failed.into_iter().rev() {
+                ended(live.remove(a).job, Err(diagnosis))?;
+            }
+        }
+    }
+
+    /// Advance every live member to its next sample in one call and record the sample: the members that
+    /// failed (by index, with the diagnosis), and whether the sample budget ran out.
+    fn advance_one_sample(&self, batch: &mut Batch, live: &mut [Live]) -> (Vec<(usize, String)>, bool) {
+        let mut failed = Vec::new();
+        let mut listed = Vec::with_capacity(live.len());
+        for (a, m) in live.iter_mut().enumerate() {
+            match m.run.run().steps_to_next_sample() {
+                Ok(n) => listed.push((a, (m.k, n))),
+                Err(e) => failed.push((a, e.to_string())),
+            }
+        }
+        let steps: Vec<(usize, u64)> = listed.iter().map(|l| l.1).collect();
+        let before: Vec<u64> = steps.iter().map(|&(k, _)| batch.system(k).counters().steps).collect();
+        let t0 = Instant::now();
+        let results = batch.advance_each(&steps);
+        let wall = t0.elapsed().as_secs_f64();
+        let mut budget_spent = false;
+        for ((&(a, (k, _)), result), steps0) in listed.iter().zip(results).zip(before) {
+            let m = &mut live[a];
+            let b = batch.system(k);
+            m.run.run().meter().add(wall, b.counters().steps - steps0);
+            match result.map_err(ProtocolError::from).and_then(|()| m.run.run().record_sample(b).map(drop)) {
+                Err(e) => failed.push((a, e.to_string())),
+                Ok(()) => {
+                    (self.progress)(m.job, &m.run.run().progress());
+                    budget_spent |= self.samples_left.lock().unwrap().as_mut().is_some_and(|n| {
+                        *n = n.saturating_sub(1);
+                        *n == 0
+                    });
                 }
             }
         }
-        Ok(Some((b, run)))
+        (failed, budget_spent)
     }
+}
+
+/// Take out of `v` the items `leaves` says leave, in their order.
+fn extract<T>(v: &mut Vec<T>, mut leaves: impl FnMut(&mut T) -> bool) -> Vec<T> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < v.len() {
+        if leaves(&mut v[i]) {
+            out.push(v.remove(i));
+        } else {
+            i += 1;
+        }
+    }
+    out
 }

@@ -1,12 +1,14 @@
 //! Running a campaign: every job that is not done, packings first, shared out between workers, on the
 //! chosen backend. For each job the scheduler here decides whether it runs (done already, waiting for its
 //! packing, claimed by another runner), runs it ([`crate::execute`]), writes what it left and updates the
-//! index. Ramps and oscillations checkpoint between samples (every `checkpoint_seconds` of wall time, and
+//! index. On the GPU, with `batch` above 1, the ramps and oscillations of one packing are taken in groups
+//! ([`groups`]) and run as batches of systems; each job still ends, checkpoints and resumes on its own. Ramps and oscillations checkpoint between samples (every `checkpoint_seconds` of wall time, and
 //! on Ctrl-C) and resume from their last checkpoint. A job that fails is marked failed with its diagnosis
 //! and the others go on. Every line about a job goes to the runner's log and to the job's log file.
 
-use crate::claim::{try_claim, Attempt};
-use crate::execute::{Executor, Outcome};
+use crate::claim::{try_claim, Attempt, Claim};
+pub use crate::execute::BatchSize;
+use crate::execute::{Executor, Outcome, Ready};
 use crate::job_spec::JobSpec;
 use crate::jobs::{Job, JobKind};
 use crate::load::Campaign;
@@ -86,6 +88,9 @@ pub struct RunOptions {
     pub backend: BackendChoice,
     /// Debug switch: let fixed time steps above the stability limit through (to see such a run caught).
     pub unchecked_time_step: bool,
+    /// Ramps and oscillations of one packing run as one batch of systems on the GPU, this many at most
+    /// (`Fixed(1)`, the default: every job alone; the CPU runs every job alone whatever this says).
+    pub batch: BatchSize,
 }
 
 impl Default for RunOptions {
@@ -101,6 +106,7 @@ impl Default for RunOptions {
             stop: None,
             backend: BackendChoice::Auto,
             unchecked_time_step: false,
+            batch: BatchSize::default(),
         }
     }
 }
@@ -247,11 +253,31 @@ impl Runner<'_> {
         }
     }
 
-    /// Run `job` if it is this runner's to run: not done, its packing done, and its claim taken.
-    fn take_turn(&self, job: &Job) -> Result<(), StoreError> {
+    /// Run the jobs of `group` that are this runner's to run (see `admit`): a shear job of a batch, or any
+    /// job alone.
+    fn take_turn(&self, group: &[&Job]) -> Result<(), StoreError> {
+        let mut claims = Vec::with_capacity(group.len());
+        let mut ready = Vec::with_capacity(group.len());
+        for job in group {
+            if let Some((claim, r)) = self.admit(job)? {
+                claims.push(claim);
+                ready.push(r);
+            }
+        }
+        if ready.len() > 1 {
+            for r in &ready {
+                self.log.say(r.job, &format!("in a batch of {} jobs on packing {}", ready.len(), r.job.depends_on.as_deref().unwrap_or("?")));
+            }
+        }
+        // the claims are held until every job of the group has ended
+        self.executor.execute(&ready, &|job, outcome| self.settle(job, outcome))
+    }
+
+    /// `job`, claimed, if it is this runner's to run: not done, its packing done, and its claim taken.
+    fn admit<'j>(&self, job: &'j Job) -> Result<Option<(Claim, Ready<'j>)>, StoreError> {
         if self.executor.stopping() || self.interrupted.load(Ordering::Relaxed) {
             self.count(|s| s.interrupted = true);
-            return Ok(());
+            return Ok(None);
         }
         let jobs_dir = self.store.jobs_dir();
         if self.store.read_status(&job.id)?.0 == Status::Done {
@@ -259,7 +285,7 @@ impl Runner<'_> {
                 self.log.say(job, &format!("done; removed the stale claim of {h}"));
             }
             self.count(|s| s.already_done += 1);
-            return Ok(());
+            return Ok(None);
         }
         // a shear job waits for its packing: another runner may still be preparing it
         let packing_job = job.depends_on.as_deref().and_then(|id| self.jobs.get(id).copied());
@@ -267,19 +293,19 @@ impl Runner<'_> {
             match self.store.read_status(packing)?.0 {
                 Status::Done => {
                     if let Some(reason) = packing_job.and_then(|p| self.below_jamming(p)) {
-                        return self.skip(job, reason);
+                        return self.skip(job, reason).map(|()| None);
                     }
                 }
-                Status::Failed => return self.fail(job, format!("its packing {packing} failed")),
+                Status::Failed => return self.fail(job, format!("its packing {packing} failed")).map(|()| None),
                 other => {
                     self.log.say(job, &format!("waiting, its packing {packing} is {}", other.as_str()));
                     self.count(|s| s.busy += 1);
-                    return Ok(());
+                    return Ok(None);
                 }
             }
         }
         let attempt = try_claim(&jobs_dir, &job.id).map_err(|source| StoreError::Io { path: jobs_dir.display().to_string(), source })?;
-        let _claim = match attempt {
+        let claim = match attempt {
             Attempt::Taken(c) => c,
             Attempt::TakenOver(c, h) => {
                 self.log.say(job, &format!("taking over the stale claim of {h}"));
@@ -288,21 +314,26 @@ impl Runner<'_> {
             Attempt::Busy(h) => {
                 self.log.say(job, &format!("held by {h}, left to it"));
                 self.count(|s| s.busy += 1);
-                return Ok(());
+                return Ok(None);
             }
         };
         // read again under the claim: another runner may have finished it meanwhile
         let (status, checkpoint) = self.store.read(&job.id)?;
         if status == Status::Done {
             self.count(|s| s.already_done += 1);
-            return Ok(());
+            return Ok(None);
         }
         let box_rule = match JobSpec::box_rule(packing_job.unwrap_or(job)) {
             Ok(rule) => rule,
-            Err(e) => return self.fail(job, e.to_string()),
+            Err(e) => return self.fail(job, e.to_string()).map(|()| None),
         };
         self.log.say(job, if checkpoint.is_some() { "starting from its checkpoint" } else { "starting" });
-        match self.executor.execute(job, box_rule, checkpoint.as_deref()) {
+        Ok(Some((claim, Ready { job, box_rule, checkpoint })))
+    }
+
+    /// What a job's end leaves: its record, the log's lines and its row of the index.
+    fn settle(&self, job: &Job, outcome: Result<Outcome, String>) -> Result<(), StoreError> {
+        match outcome {
             Ok(Outcome::Done(rec)) => {
                 self.store.write_job(job, &rec)?;
                 self.count(|s| s.done += 1);
@@ -327,6 +358,32 @@ impl Runner<'_> {
             }
         }
     }
+}
+
+/// The groups of jobs the workers take in turn: with `batch` above 1 on the GPU, the ramps and
+/// oscillations of one packing in groups of up to `batch` (all of them for `auto`: the executor sizes
+/// the batches by the device), in plan order; every other job alone. The CPU runs every job alone.
+pub fn groups<'j>(jobs: &[&'j Job], batch: BatchSize, backend: BackendChoice) -> Vec<Vec<&'j Job>> {
+    let batched = |j: &Job| matches!(j.kind, JobKind::Ramp | JobKind::Oscillate) && j.depends_on.is_some();
+    let limit = if backend == BackendChoice::Gpu { batch.limit() } else { 1 };
+    let mut out: Vec<Vec<&Job>> = Vec::new();
+    // the open group of each packing, by index into `out`
+    let mut open: HashMap<&str, usize> = HashMap::new();
+    for &j in jobs {
+        if limit == 1 || !batched(j) {
+            out.push(vec![j]);
+            continue;
+        }
+        let packing = j.depends_on.as_deref().unwrap_or_default();
+        match open.get(packing) {
+            Some(&g) if out[g].len() < limit => out[g].push(j),
+            _ => {
+                open.insert(packing, out.len());
+                out.push(vec![j]);
+            }
+        }
+    }
+    out
 }
 
 /// Run every job that is not done. Returns what happened; store errors end the run.
@@ -370,6 +427,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
             checkpoint_seconds: opts.checkpoint_seconds,
             stop: opts.stop.as_deref(),
             samples_left: &samples_left,
+            batch: opts.batch,
             progress: &progress,
         },
         progress: opts.progress.as_ref(),
@@ -378,25 +436,28 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
         interrupted: AtomicBool::new(false),
     };
     let shard_of = shards(&jobs, opts.shard.map(|s| s.1).unwrap_or(1));
+    if opts.batch.limit() > 1 && runner.executor.backend != BackendChoice::Gpu {
+        log("--batch: the CPU backend runs every job alone (a batch of systems is a GPU dispatch)");
+    }
     // packings first, then the jobs that start from them; each phase shared by the workers
     for packings in [true, false] {
-        let queue: Mutex<VecDeque<&Job>> = Mutex::new(
-            jobs.iter()
-                .zip(&shard_of)
-                .filter(|(j, &k)| {
-                    (j.kind == JobKind::Packing) == packings
-                        && (opts.only.is_empty() || opts.only.contains(&j.id))
-                        && opts.shard.is_none_or(|(mine, _)| mine == k)
-                })
-                .map(|(j, _)| j)
-                .collect(),
-        );
+        let phase: Vec<&Job> = jobs
+            .iter()
+            .zip(&shard_of)
+            .filter(|(j, &k)| {
+                (j.kind == JobKind::Packing) == packings
+                    && (opts.only.is_empty() || opts.only.contains(&j.id))
+                    && opts.shard.is_none_or(|(mine, _)| mine == k)
+            })
+            .map(|(j, _)| j)
+            .collect();
+        let queue: Mutex<VecDeque<Vec<&Job>>> = Mutex::new(groups(&phase, opts.batch, runner.executor.backend).into());
         let errors = Mutex::new(Vec::new());
         std::thread::scope(|scope| {
             for _ in 0..workers {
                 scope.spawn(|| loop {
-                    let Some(job) = queue.lock().unwrap().pop_front() else { break };
-                    if let Err(e) = runner.take_turn(job) {
+                    let Some(group) = queue.lock().unwrap().pop_front() else { break };
+                    if let Err(e) = runner.take_turn(&group) {
                         errors.lock().unwrap().push(e);
                         break;
                     }

@@ -24,6 +24,7 @@
 //! | checkpointable state | [`state`] |
 //! | the interface of every backend | [`backend`] |
 //! | choosing a backend (`auto`, `cpu`, `gpu`) and making one from the choice | [`select`] |
+//! | systems of one packing advanced together (a GPU batch, or CPU backends one after another) | [`batch`] |
 //! | the double-precision reference backend | [`cpu`] |
 //! | the wgpu/WGSL backend (f64 kernels, device-side step and FIRE loops; the `gpu` feature) | `gpu` |
 //!
@@ -58,6 +59,7 @@
 //! asked and keeps integrals (work, dissipation) between samples.
 
 pub mod backend;
+pub mod batch;
 pub mod boundary;
 pub mod contact;
 // the CPU backend's interface as the GPU backend's host mirror (`cpu::mirror`) is unused without it

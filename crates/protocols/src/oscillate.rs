@@ -134,16 +134,22 @@ impl SampledRun for OscillateRun {
         self.samples.len() >= self.total
     }
 
-    fn advance(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
+    fn steps_to_next_sample(&self) -> Result<u64, ProtocolError> {
         if self.is_done() {
             return Err(invalid("oscillate", "the oscillation is already complete"));
         }
-        let steps = self.steps_per_sample;
-        self.meter.run(backend, |b| b.advance(steps))?;
+        Ok(self.steps_per_sample)
+    }
+
+    fn record_sample(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
         let o = backend.observe();
         check_energy_budget(backend, &o, self.initial.energies.potential() + self.initial.energies.kinetic())?;
         self.samples.push(o);
         Ok(self.samples.last().unwrap())
+    }
+
+    fn meter(&mut self) -> &mut Meter {
+        &mut self.meter
     }
 
     fn progress(&self) -> Progress {

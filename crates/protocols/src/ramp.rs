@@ -250,16 +250,22 @@ impl SampledRun for RampRun {
         self.samples.len() == self.sample_steps.len()
     }
 
-    fn advance(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
-        let k = self.samples.len();
-        let target = *self.sample_steps.get(k).ok_or_else(|| invalid("ramp", "the ramp is already complete"))?;
+    fn steps_to_next_sample(&self) -> Result<u64, ProtocolError> {
+        let target = *self.sample_steps.get(self.samples.len()).ok_or_else(|| invalid("ramp", "the ramp is already complete"))?;
         let done = self.samples.last().map(|o| o.step - self.initial.step).unwrap_or(0);
-        self.meter.run(backend, |b| b.advance(target - done))?;
+        Ok(target - done)
+    }
+
+    fn record_sample(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
         let o = backend.observe();
         let e0 = &self.initial.energies;
         check_energy_budget(backend, &o, e0.potential() + e0.kinetic())?;
         self.samples.push(o);
         Ok(self.samples.last().unwrap())
+    }
+
+    fn meter(&mut self) -> &mut Meter {
+        &mut self.meter
     }
 
     fn samples(&self) -> &[Observables] {

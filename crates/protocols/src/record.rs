@@ -159,9 +159,15 @@ impl Meter {
         let steps0 = backend.counters().steps;
         let t0 = Instant::now();
         let out = f(backend);
-        self.wall_seconds += t0.elapsed().as_secs_f64();
-        self.steps += backend.counters().steps - steps0;
+        self.add(t0.elapsed().as_secs_f64(), backend.counters().steps - steps0);
         out
+    }
+
+    /// Add wall time and steps spent elsewhere (a batch's call: each of its systems is charged the call's
+    /// whole wall time, so the batch's throughput is the sum of its jobs').
+    pub fn add(&mut self, wall_seconds: Real, steps: u64) {
+        self.wall_seconds += wall_seconds;
+        self.steps += steps;
     }
 
     pub fn cost(&self, backend: &dyn Backend) -> Cost {

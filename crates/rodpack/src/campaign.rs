@@ -138,6 +138,12 @@ pub struct RunArgs {
     /// Debug: accept fixed time steps above the stability limit (to see an unstable run caught; never for results).
     #[arg(long)]
     debug_unchecked_time_step: bool,
+    /// On the GPU, run up to K ramps and oscillations of one packing as one batch of systems (one set of
+    /// dispatches per step; each job's results are those it has alone): K, or auto for as many as the
+    /// adapter's limits allow. A job that fails or finishes leaves the batch; the others go on. The CPU
+    /// backend runs every job alone (as K = 1), saying so in the log.
+    #[arg(long, default_value = "1", value_name = "K|auto")]
+    batch: rodpack_campaign::run::BatchSize,
 }
 
 pub fn run(command: CampaignCommand) -> Result<()> {
@@ -183,6 +189,7 @@ fn run_jobs(a: RunArgs) -> Result<()> {
         stop: Some(stop),
         backend: choice,
         unchecked_time_step: a.debug_unchecked_time_step,
+        batch: a.batch,
     };
     let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
     println!(

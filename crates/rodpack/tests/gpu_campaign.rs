@@ -1,13 +1,15 @@
 //! A campaign on the GPU backend, end to end through the binary: the packing is prepared on the CPU, the
 //! shear jobs run once with `--backend gpu` and once with `--backend cpu` on copies of that store, and
-//! every series agrees to the parity tolerance; the cost records say which backend ran. Without an adapter
+//! every series agrees to the parity tolerance; the cost records say which backend ran. Batches
+//! (`--batch`): a sweep run in batches gives every job the bits it has run alone, through stops and
+//! resumes that split and regroup the batches, and a job that fails leaves the others to finish. Without an adapter
 //! with SHADER_F64 it is reported as ignored in the summary, with the reason; under `RODPACK_REQUIRE_GPU=1`
 //! (set by `scripts/test`) it fails (the harness: `rodpack-engine`'s `tests/common/harness.rs`).
 
 #[path = "../../engine/tests/common/harness.rs"]
 mod harness;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 const EXE: &str = env!("CARGO_BIN_EXE_rodpack");
@@ -64,10 +66,148 @@ fn series(store: &Path) -> Vec<(String, Vec<f64>)> {
 }
 
 fn main() {
-    harness::run(vec![harness::gpu_test(
-        "a_campaign_runs_on_the_gpu_with_the_cpu_results",
-        a_campaign_runs_on_the_gpu_with_the_cpu_results,
-    )]);
+    harness::run(vec![
+        harness::gpu_test("a_campaign_runs_on_the_gpu_with_the_cpu_results", a_campaign_runs_on_the_gpu_with_the_cpu_results),
+        harness::gpu_test("a_sweep_in_batches_gives_each_job_its_results_alone", a_sweep_in_batches_gives_each_job_its_results_alone),
+        harness::gpu_test("a_batched_job_that_fails_fails_alone", a_batched_job_that_fails_fails_alone),
+    ]);
+}
+
+/// The campaign's packing prepared on the CPU, and copies of its store, one per name: (file, stores).
+fn prepared(tag: &str, text: &str, copies: &[&str]) -> (PathBuf, Vec<PathBuf>) {
+    let file = rodpack_campaign::testing::campaign_file(tag, text);
+    let dir = file.parent().unwrap().to_path_buf();
+    let f = file.to_str().unwrap();
+    let plan: serde_json::Value = serde_json::from_str(&ok(rodpack(&["campaign", "plan", f, "--json"]))).unwrap();
+    let packings: Vec<&str> =
+        plan["jobs"].as_array().unwrap().iter().filter(|j| j["kind"] == "packing").map(|j| j["id"].as_str().unwrap()).collect();
+    ok(rodpack(&["campaign", "run", f, "--backend", "cpu", "--jobs", &packings.join(",")]));
+    let stores = copies.iter().map(|c| dir.join(c)).collect::<Vec<_>>();
+    for s in &stores {
+        copy_dir(&dir.join("store"), s);
+    }
+    (file, stores)
+}
+
+/// Every series and result of every job file as bits (cost and timing excluded), and the number of
+/// shear jobs done.
+fn fingerprint(store: &Path) -> (Vec<(String, Vec<u64>)>, usize) {
+    let mut out = Vec::new();
+    let mut done = 0;
+    for path in rodpack_campaign::testing::job_files(store) {
+        let f = hdf5::File::open(&path).unwrap();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let Ok(g) = f.group("series") else { continue };
+        for s in g.member_names().unwrap() {
+            let v: Vec<f64> = g.dataset(&s).unwrap().read_raw().unwrap();
+            out.push((format!("{name}/series/{s}"), v.iter().map(|x| x.to_bits()).collect()));
+        }
+        let r = f.group("results").unwrap();
+        for a in r.attr_names().unwrap() {
+            if let Ok(v) = r.attr(&a).unwrap().read_scalar::<f64>() {
+                out.push((format!("{name}/results/{a}"), vec![v.to_bits()]));
+            }
+        }
+        done += 1;
+    }
+    (out, done)
+}
+
+/// `rodpack_campaign::run` on the GPU in `store` (the sample budget is not on the command line).
+fn run_in(file: &Path, store: &Path, batch: &str, stop_after_samples: Option<usize>) -> rodpack_campaign::run::RunSummary {
+    let mut campaign = rodpack_campaign::load::load(file).unwrap();
+    campaign.store_override = Some(store.to_path_buf());
+    let opts = rodpack_campaign::run::RunOptions {
+        backend: rodpack_engine::select::BackendChoice::Gpu,
+        batch: batch.parse().unwrap(),
+        stop_after_samples,
+        checkpoint_seconds: 1e9,
+        ..Default::default()
+    };
+    rodpack_campaign::run::run(&campaign, &opts, &|_| {}).unwrap()
+}
+
+/// Whether every shear job's log says it ran in a batch of `k` (at some point).
+fn logged_batches(store: &Path) -> Vec<String> {
+    let mut lines: Vec<String> = std::fs::read_dir(store.join("logs"))
+        .unwrap()
+        .flat_map(|e| std::fs::read_to_string(e.unwrap().path()).unwrap().lines().map(String::from).collect::<Vec<_>>())
+        .filter(|l| l.contains("in a batch of"))
+        .collect();
+    lines.sort();
+    lines
+}
+
+/// Four ramps (two frictions, two rates) and two oscillations on one packing.
+const SWEEP: &str = "name: sweep
+store: store
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
+law: { mu: [0.1, inf] }
+protocols:
+  - { kind: ramp, strain_rate: [1.0e-3, 2.0e-3], final_strain: 0.002, sampling: { smallest_strain: 1.0e-4, per_decade: 3, linear: 4 } }
+  - { kind: oscillate, amplitude: 1.0e-3, strain_rate: 1.0e-3, cycles: 1, samples_per_cycle: 8 }
+";
+
+fn a_sweep_in_batches_gives_each_job_its_results_alone() {
+    let (file, stores) = prepared("gpu-batch-sweep", SWEEP, &["alone", "batched", "stopped"]);
+    let f = file.to_str().unwrap();
+    let store = |k: usize| stores[k].to_str().unwrap();
+    ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--store", store(0)]));
+    ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--batch", "4", "--store", store(1)]));
+    let (alone, done) = fingerprint(&stores[0]);
+    assert_eq!(done, 6, "four ramps and two oscillations");
+    assert!(logged_batches(&stores[0]).is_empty());
+    // six jobs in batches of four: a batch of four (ramps and an oscillation together), then one of two
+    let batched = logged_batches(&stores[1]);
+    assert_eq!(batched.iter().filter(|l| l.contains("in a batch of 4 jobs")).count(), 4, "{batched:#?}");
+    assert_eq!(batched.iter().filter(|l| l.contains("in a batch of 2 jobs")).count(), 2, "{batched:#?}");
+    assert_eq!(fingerprint(&stores[1]), (alone.clone(), 6), "batched jobs differ from the same jobs run alone");
+
+    // stopped in a batch of all six, resumed alone and stopped again, then resumed in batches of three
+    let s = run_in(&file, &stores[2], "auto", Some(9));
+    assert!(s.interrupted && s.done == 0 && s.failed == 0, "{s:?}");
+    let s = run_in(&file, &stores[2], "1", Some(4));
+    assert!(s.interrupted && s.failed == 0, "{s:?}");
+    let s = run_in(&file, &stores[2], "3", None);
+    assert!(!s.interrupted && s.failed == 0, "{s:?}");
+    let resumed = logged_batches(&stores[2]);
+    assert!(resumed.iter().any(|l| l.contains("in a batch of 6 jobs")), "{resumed:#?}");
+    assert!(resumed.iter().any(|l| l.contains("in a batch of 3 jobs")), "{resumed:#?}");
+    assert_eq!(fingerprint(&stores[2]), (alone, 6), "jobs stopped and resumed in other batches differ from the same jobs run alone");
+}
+
+/// Two frictions, each at a safe time step and at one a hundred times too large, let through by the
+/// debug switch: the two unstable ramps fail where they fail alone, and the two others finish with the
+/// bits they have alone.
+const STIFF: &str = "name: stiff
+store: store
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
+law: { mu: [0.5, 1.0], k_n: 100.0 }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.002, time_step: [0.002, 0.2], sampling: { smallest_strain: 1.0e-4, per_decade: 2, linear: 4 } }
+";
+
+fn a_batched_job_that_fails_fails_alone() {
+    let (file, stores) = prepared("gpu-batch-stiff", STIFF, &["alone", "batched"]);
+    let f = file.to_str().unwrap();
+    let mut diagnoses = Vec::new();
+    for (store, batch) in stores.iter().zip(["1", "4"]) {
+        let s = store.to_str().unwrap();
+        ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--batch", batch, "--debug-unchecked-time-step", "--store", s]));
+        let out = ok(rodpack(&["campaign", "status", f, "--json", "--store", s]));
+        let jobs: Vec<serde_json::Value> = serde_json::from_str::<serde_json::Value>(&out).unwrap().as_array().unwrap().clone();
+        let failed: Vec<String> =
+            jobs.iter().filter(|j| j["status"] == "failed").map(|j| format!("{}: {}", j["id"], j["diagnosis"].as_str().unwrap())).collect();
+        assert_eq!(failed.len(), 2, "{failed:#?}");
+        assert!(failed.iter().all(|d| d.contains("unstable at step")), "{failed:#?}");
+        assert_eq!(jobs.iter().filter(|j| j["status"] == "done").count(), 3, "the packing and the two stable ramps");
+        diagnoses.push(failed);
+    }
+    assert_eq!(logged_batches(&stores[1]).len(), 4, "the four ramps shared one batch");
+    assert_eq!(diagnoses[0], diagnoses[1], "a batched job fails as it fails alone");
+    let (alone, batched) = (fingerprint(&stores[0]), fingerprint(&stores[1]));
+    assert_eq!(alone.1, 2);
+    assert_eq!(alone, batched, "the stable ramps of a batch differ from the same ramps run alone");
 }
 
 fn a_campaign_runs_on_the_gpu_with_the_cpu_results() {

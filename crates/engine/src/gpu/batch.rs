@@ -32,6 +32,13 @@ impl GpuBatch {
         self.systems.borrow().buffers.sizes.total_bytes()
     }
 
+    /// The most systems of this batch's shape (rods, contacts) one batch can hold on this adapter (see
+    /// `buffers::systems_that_fit`): what `campaign run --batch auto` sizes its batches by.
+    pub fn systems_that_fit(&self) -> usize {
+        let s = self.systems.borrow();
+        super::buffers::systems_that_fit(&s.gpu, &s.buffers.sizes)
+    }
+
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

@@ -181,6 +181,23 @@ fn index(name: &str) -> usize {
     STORAGE.iter().position(|b| b.name == name).unwrap_or_else(|| panic!("no storage buffer {name}"))
 }
 
+/// The most systems of these sizes one batch can hold within the adapter's largest storage binding, with
+/// room for the rows to double (a denser contact network under shear grows them). wgpu reports no memory
+/// size, so the binding limit is the bound it knows; the device's memory may be the tighter one.
+pub(super) fn systems_that_fit(gpu: &GpuDevice, sizes: &Sizes) -> usize {
+    let limit = gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size);
+    let one = Sizes { systems: 1, row_capacity: 2 * sizes.row_capacity, ..*sizes };
+    let two = Sizes { systems: 2, ..one };
+    STORAGE
+        .iter()
+        .map(|b| two.bytes(b.name) - one.bytes(b.name))
+        .filter(|&per_system| per_system > 0)
+        .map(|per_system| (limit / per_system) as usize)
+        .min()
+        .unwrap_or(usize::MAX)
+        .max(1)
+}
+
 /// A buffer past the adapter's limits would fail inside wgpu: refuse the system instead, naming it.
 fn check_limits(gpu: &GpuDevice, sizes: &Sizes) -> Result<(), EngineError> {
     let limit = gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size);
