@@ -266,7 +266,8 @@ impl Runner<'_> {
         }
         if ready.len() > 1 {
             for r in &ready {
-                self.log.say(r.job, &format!("in a batch of {} jobs on packing {}", ready.len(), r.job.depends_on.as_deref().unwrap_or("?")));
+                self.log
+                    .say(r.job, &format!("in a batch of {} jobs on packing {}", ready.len(), r.job.depends_on.as_deref().unwrap_or("?")));
             }
         }
         // the claims are held until every job of the group has ended

@@ -261,3 +261,48 @@ fn a_campaign_of_packings_alone_runs() {
     let jammed: Vec<f64> = f.dataset("index/result_jammed").unwrap().read_raw().unwrap();
     assert_eq!(jammed, [0.0, 1.0]);
 }
+
+/// `--batch`: on the GPU the ramps and oscillations of one packing go together, up to the size, in plan
+/// order; quasistatic runs and packings alone; on the CPU every job alone. The size reads as the command
+/// line writes it.
+#[test]
+fn batches_group_the_ramps_and_oscillations_of_one_packing() {
+    use rodpack_campaign::jobs::JobKind;
+    use rodpack_campaign::run::{groups, BatchSize};
+    use rodpack_engine::select::BackendChoice;
+    let text = "name: b\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2] }\nlaw: { mu: [0.1, 0.2, inf] }\nprotocols:\n  - { kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }\n  - { kind: oscillate, amplitude: 1.0e-3, strain_rate: 1.0e-3, cycles: 1, samples_per_cycle: 8 }\n  - { kind: quasistatic, strain_step: 1.0e-4, final_strain: 3.0e-4 }\n";
+    let jobs = rodpack_campaign::jobs::expand(&rodpack_campaign::load::parse("b.yaml", text).unwrap());
+    let shear: Vec<&rodpack_campaign::jobs::Job> = jobs.iter().filter(|j| j.kind != JobKind::Packing).collect();
+    // per packing three ramps, three oscillations (one per mu) and one quasistatic run
+    assert_eq!(shear.len(), 2 * 7);
+    assert_eq!(shear.iter().filter(|j| j.kind == JobKind::Quasistatic).count(), 2);
+    let sizes = |batch: &str, backend| {
+        let g = groups(&shear, batch.parse().unwrap(), backend);
+        // every job once, in plan order within each group, and a group is of one packing and batchable kinds
+        let mut all: Vec<&str> = g.iter().flatten().map(|j| j.id.as_str()).collect();
+        all.sort();
+        let mut want: Vec<&str> = shear.iter().map(|j| j.id.as_str()).collect();
+        want.sort();
+        assert_eq!(all, want);
+        for group in g.iter().filter(|g| g.len() > 1) {
+            assert!(group.iter().all(|j| j.depends_on == group[0].depends_on && j.kind != JobKind::Quasistatic), "{group:?}");
+        }
+        let mut s: Vec<usize> = g.iter().map(|g| g.len()).collect();
+        s.sort();
+        s
+    };
+    let alone = vec![1; 14];
+    assert_eq!(sizes("1", BackendChoice::Gpu), alone);
+    assert_eq!(sizes("4", BackendChoice::Cpu), alone);
+    assert_eq!(sizes("auto", BackendChoice::Cpu), alone);
+    // per packing: the six ramps and oscillations together, the quasistatic run alone
+    assert_eq!(sizes("auto", BackendChoice::Gpu), vec![1, 1, 6, 6]);
+    assert_eq!(sizes("4", BackendChoice::Gpu), vec![1, 1, 2, 2, 4, 4]);
+    assert_eq!("auto".parse::<BatchSize>(), Ok(BatchSize::Auto));
+    assert_eq!("8".parse::<BatchSize>(), Ok(BatchSize::Fixed(8)));
+    assert_eq!(BatchSize::default(), BatchSize::Fixed(1));
+    for bad in ["0", "-2", "all", ""] {
+        let e = bad.parse::<BatchSize>().unwrap_err();
+        assert!(e.contains("give auto or a whole number"), "{e}");
+    }
+}

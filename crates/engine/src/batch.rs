@@ -66,7 +66,8 @@ impl Batch {
 pub fn batch_capacity(choice: BackendChoice, state: &SystemState, cpu: CpuOptions) -> Result<usize, EngineError> {
     #[cfg(feature = "gpu")]
     if choice.resolve() == BackendChoice::Gpu {
-        let probe = crate::gpu::GpuBatch::from_states(std::slice::from_ref(state), crate::gpu::GpuOptions { numerics: cpu, ..Default::default() })?;
+        let probe =
+            crate::gpu::GpuBatch::from_states(std::slice::from_ref(state), crate::gpu::GpuOptions { numerics: cpu, ..Default::default() })?;
         return Ok(probe.systems_that_fit());
     }
     let _ = (choice, state, cpu);
