@@ -48,6 +48,8 @@ pub struct Executor<'a> {
     pub samples_left: &'a Mutex<Option<usize>>,
     /// How many shear jobs of one packing share a batch of systems.
     pub batch: BatchSize,
+    /// A line about a job, to the runner's log and the job's log file.
+    pub say: &'a (dyn Fn(&Job, &str) + Sync),
     pub progress: &'a (dyn Fn(&Job, &Progress) + Sync),
 }
 
@@ -273,6 +275,12 @@ impl Executor<'_> {
             }
         };
         drop(states);
+        if members.len() > 1 {
+            let packing = members[0].job.depends_on.as_deref().unwrap_or_default();
+            for m in &members {
+                (self.say)(m.job, &format!("in a batch of {} jobs on packing {packing}", members.len()));
+            }
+        }
         let mut live = Vec::with_capacity(members.len());
         for (k, m) in members.into_iter().enumerate() {
             match m.run.or_else(|start| start(batch.system(k))) {
@@ -283,7 +291,7 @@ impl Executor<'_> {
         let mut last_checkpoint = Instant::now();
         let mut stop = false;
         loop {
-            for m in extract(&mut live, |m| m.run.run().is_done()) {
+            for m in live.extract_if(.., |m| m.run.run().is_done()).collect::<Vec<_>>() {
                 ended(m.job, Ok(Outcome::Done(Box::new(m.run.finish(batch.system(m.k))))))?;
             }
             if live.is_empty() {
@@ -353,18 +361,4 @@ impl Executor<'_> {
         }
         (failed, budget_spent)
     }
-}
-
-/// Take out of `v` the items `leaves` says leave, in their order.
-fn extract<T>(v: &mut Vec<T>, mut leaves: impl FnMut(&mut T) -> bool) -> Vec<T> {
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < v.len() {
-        if leaves(&mut v[i]) {
-            out.push(v.remove(i));
-        } else {
-            i += 1;
-        }
-    }
-    out
 }

@@ -429,6 +429,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
             stop: opts.stop.as_deref(),
             samples_left: &samples_left,
             batch: opts.batch,
+            say: &|job, what| job_log.say(job, what),
             progress: &progress,
         },
         progress: opts.progress.as_ref(),

@@ -1,6 +1,7 @@
 //! Support for tests that run campaigns (this crate's and the binary's): a campaign file in a fresh
-//! temporary folder of its own, and run options pinned to the CPU backend, so that what a test checks does
-//! not change with the adapters of the machine it runs on.
+//! temporary folder of its own, run options pinned to the CPU backend, so that what a test checks does
+//! not change with the adapters of the machine it runs on, and the job files and their bits that tests
+//! compare between stores.
 
 use crate::run::RunOptions;
 use rodpack_engine::select::BackendChoice;
@@ -33,4 +34,27 @@ pub fn job_files(store: &Path) -> Vec<PathBuf> {
         .collect();
     files.sort();
     files
+}
+
+/// Every series and result of every job file of a store, as bits (cost and timing excluded): what a test
+/// compares for bit-identity between two stores.
+pub fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
+    let mut out = Vec::new();
+    for path in job_files(store) {
+        let f = hdf5::File::open(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if let Ok(g) = f.group("series") {
+            for s in g.member_names().unwrap() {
+                let v: Vec<f64> = g.dataset(&s).unwrap().read_raw().unwrap();
+                out.push((format!("{name}/series/{s}"), v.iter().map(|x| x.to_bits()).collect()));
+            }
+        }
+        let g = f.group("results").unwrap();
+        for a in g.attr_names().unwrap() {
+            if let Ok(v) = g.attr(&a).unwrap().read_scalar::<f64>() {
+                out.push((format!("{name}/results/{a}"), vec![v.to_bits()]));
+            }
+        }
+    }
+    out
 }

@@ -2,6 +2,7 @@
 //! and the Slurm script. The campaigns say `backend: cpu`, so that they test the same thing on a machine
 //! with a GPU (the GPU campaign is `gpu_campaign.rs`).
 
+use rodpack_campaign::testing::fingerprint;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
@@ -32,28 +33,6 @@ fn job_files(store: &Path) -> Vec<PathBuf> {
         .unwrap_or_default();
     v.sort();
     v
-}
-
-/// Every series and result of every job file, as bits (cost and timing excluded).
-fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
-    let mut out = Vec::new();
-    for path in job_files(store) {
-        let f = hdf5::File::open(&path).unwrap();
-        let name = path.file_name().unwrap().to_string_lossy().to_string();
-        if let Ok(g) = f.group("series") {
-            for s in g.member_names().unwrap() {
-                let v: Vec<f64> = g.dataset(&s).unwrap().read_raw().unwrap();
-                out.push((format!("{name}/series/{s}"), v.iter().map(|x| x.to_bits()).collect()));
-            }
-        }
-        let g = f.group("results").unwrap();
-        for a in g.attr_names().unwrap() {
-            if let Ok(v) = g.attr(&a).unwrap().read_scalar::<f64>() {
-                out.push((format!("{name}/results/{a}"), vec![v.to_bits()]));
-            }
-        }
-    }
-    out
 }
 
 fn all_done(file: &Path) -> bool {

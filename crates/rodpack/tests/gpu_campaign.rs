@@ -89,28 +89,13 @@ fn prepared(tag: &str, text: &str, copies: &[&str]) -> (PathBuf, Vec<PathBuf>) {
     (file, stores)
 }
 
-/// Every series and result of every job file as bits (cost and timing excluded), and the number of
-/// shear jobs done.
-fn fingerprint(store: &Path) -> (Vec<(String, Vec<u64>)>, usize) {
-    let mut out = Vec::new();
-    let mut done = 0;
-    for path in rodpack_campaign::testing::job_files(store) {
-        let f = hdf5::File::open(&path).unwrap();
-        let name = path.file_name().unwrap().to_string_lossy().to_string();
-        let Ok(g) = f.group("series") else { continue };
-        for s in g.member_names().unwrap() {
-            let v: Vec<f64> = g.dataset(&s).unwrap().read_raw().unwrap();
-            out.push((format!("{name}/series/{s}"), v.iter().map(|x| x.to_bits()).collect()));
-        }
-        let r = f.group("results").unwrap();
-        for a in r.attr_names().unwrap() {
-            if let Ok(v) = r.attr(&a).unwrap().read_scalar::<f64>() {
-                out.push((format!("{name}/results/{a}"), vec![v.to_bits()]));
-            }
-        }
-        done += 1;
-    }
-    (out, done)
+/// The bits of every job file (`testing::fingerprint`), and the number of shear jobs done.
+fn fingerprint(file: &Path, store: &Path) -> (Vec<(String, Vec<u64>)>, usize) {
+    let mut campaign = rodpack_campaign::load::load(file).unwrap();
+    campaign.store_override = Some(store.to_path_buf());
+    let rows = rodpack_campaign::status::status(&campaign).unwrap();
+    let done = rows.iter().filter(|(j, s, _)| j.depends_on.is_some() && *s == rodpack_campaign::store::Status::Done).count();
+    (rodpack_campaign::testing::fingerprint(store), done)
 }
 
 /// `rodpack_campaign::run` on the GPU in `store` (the sample budget is not on the command line).
@@ -154,14 +139,14 @@ fn a_sweep_in_batches_gives_each_job_its_results_alone() {
     let store = |k: usize| stores[k].to_str().unwrap();
     ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--store", store(0)]));
     ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--batch", "4", "--store", store(1)]));
-    let (alone, done) = fingerprint(&stores[0]);
+    let (alone, done) = fingerprint(&file, &stores[0]);
     assert_eq!(done, 6, "four ramps and two oscillations");
     assert!(logged_batches(&stores[0]).is_empty());
     // six jobs in batches of four: a batch of four (ramps and an oscillation together), then one of two
     let batched = logged_batches(&stores[1]);
     assert_eq!(batched.iter().filter(|l| l.contains("in a batch of 4 jobs")).count(), 4, "{batched:#?}");
     assert_eq!(batched.iter().filter(|l| l.contains("in a batch of 2 jobs")).count(), 2, "{batched:#?}");
-    assert_eq!(fingerprint(&stores[1]), (alone.clone(), 6), "batched jobs differ from the same jobs run alone");
+    assert_eq!(fingerprint(&file, &stores[1]), (alone.clone(), 6), "batched jobs differ from the same jobs run alone");
 
     // stopped in a batch of all six, resumed alone and stopped again, then resumed in batches of three
     let s = run_in(&file, &stores[2], "auto", Some(9));
@@ -173,7 +158,7 @@ fn a_sweep_in_batches_gives_each_job_its_results_alone() {
     let resumed = logged_batches(&stores[2]);
     assert!(resumed.iter().any(|l| l.contains("in a batch of 6 jobs")), "{resumed:#?}");
     assert!(resumed.iter().any(|l| l.contains("in a batch of 3 jobs")), "{resumed:#?}");
-    assert_eq!(fingerprint(&stores[2]), (alone, 6), "jobs stopped and resumed in other batches differ from the same jobs run alone");
+    assert_eq!(fingerprint(&file, &stores[2]), (alone, 6), "jobs stopped and resumed in other batches differ from the same jobs run alone");
 }
 
 /// Two frictions, each at a safe time step and at one a hundred times too large, let through by the
@@ -205,7 +190,7 @@ fn a_batched_job_that_fails_fails_alone() {
     }
     assert_eq!(logged_batches(&stores[1]).len(), 4, "the four ramps shared one batch");
     assert_eq!(diagnoses[0], diagnoses[1], "a batched job fails as it fails alone");
-    let (alone, batched) = (fingerprint(&stores[0]), fingerprint(&stores[1]));
+    let (alone, batched) = (fingerprint(&file, &stores[0]), fingerprint(&file, &stores[1]));
     assert_eq!(alone.1, 2);
     assert_eq!(alone, batched, "the stable ramps of a batch differ from the same ramps run alone");
 }
