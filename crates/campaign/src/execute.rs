@@ -73,21 +73,21 @@ impl Executor<'_> {
                     RampRun::start(b, RampSpec { time_step, ..spec }).map_err(|e| e.to_string())
                 };
                 Ok(match self.sampled(job, checkpoint, start)? {
-                    Some((b, run)) => Outcome::Done(Box::new(records::ramp(&run.finish(&*b)))),
+                    Some((b, run)) => Outcome::Done(with_final_state(records::ramp(&run.finish(&*b)), &*b)),
                     None => Outcome::Stopped,
                 })
             }
             JobSpec::Oscillate(spec) => {
                 let start = |b: &mut dyn Backend| OscillateRun::start(b, spec).map_err(|e| e.to_string());
                 Ok(match self.sampled(job, checkpoint, start)? {
-                    Some((b, run)) => Outcome::Done(Box::new(records::oscillation(&run.finish(&*b)))),
+                    Some((b, run)) => Outcome::Done(with_final_state(records::oscillation(&run.finish(&*b)), &*b)),
                     None => Outcome::Stopped,
                 })
             }
             JobSpec::Quasistatic(spec) => {
                 let mut b = self.open(&self.packing_of(job)?)?;
                 let r = quasistatic(&mut *b, spec, &mut |p| (self.progress)(job, p)).map_err(|e| e.to_string())?;
-                Ok(Outcome::Done(Box::new(records::quasistatic(&r))))
+                Ok(Outcome::Done(with_final_state(records::quasistatic(&r), &*b)))
             }
         }
     }
@@ -141,4 +141,10 @@ impl Executor<'_> {
         }
         Ok(Some((b, run)))
     }
+}
+
+/// A finished shear job keeps its final state (as a packing keeps its own) for `rodpack export`.
+fn with_final_state(mut rec: JobRecord, b: &dyn Backend) -> Box<JobRecord> {
+    rec.checkpoint = Some(bincode::serialize(&(b.export_state(), ())).expect("a state serialises"));
+    Box::new(rec)
 }

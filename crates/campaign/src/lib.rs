@@ -6,9 +6,9 @@
 //! reviews before running ([`plan`]), the HDF5 store written in whole generations ([`store`], layout in
 //! `schemas/results.md`), the runner with workers, shards, checkpoints, resume, progress and per-job logs
 //! on the chosen backend ([`run`]; one job's run in `execute`, what it leaves in its file in `records`),
-//! the claims that let runners share a store ([`claim`]), the status of every job ([`status`]), the report
+//! the claims that let runners share a store ([`claim`]), a job's configuration as files viewers open ([`export`]), the status of every job ([`status`]), the report
 //! of accuracy against cost ([`report`]), the Slurm array script whose tasks each run one shard
-//! ([`slurm`]), and temporary campaign folders for tests ([`testing`]).
+//! ([`slurm`]), temporary campaign folders for tests ([`testing`]), and the unit of every parameter and result ([`units`]).
 //!
 //! ```
 //! let text = "
@@ -27,6 +27,7 @@
 
 pub mod claim;
 mod execute;
+pub mod export;
 pub mod job_spec;
 pub mod jobs;
 pub mod load;
@@ -39,6 +40,7 @@ pub mod spec;
 pub mod status;
 pub mod store;
 pub mod testing;
+pub mod units;
 
 /// The JSON Schema of the campaign file, as checked in at `schemas/campaign.schema.json`.
 pub fn campaign_schema() -> String {

@@ -125,15 +125,24 @@ pub fn oscillation(r: &OscillateResult) -> JobRecord {
         results.insert("loss_modulus".into(), c.loss_modulus);
     }
     let mut series = series(&r.samples);
-    let cycle = |f: &dyn Fn(&CycleResult) -> f64| Series {
+    let cycle = |f: &dyn Fn(&CycleResult) -> f64, units: &'static str, description: &'static str| Series {
         values: r.cycles.iter().map(f).collect(),
-        units: "k_n/d or k_n d^2",
-        description: "per cycle",
+        units,
+        description,
     };
-    series.insert("cycle_storage_modulus".into(), cycle(&|c| c.storage_modulus));
-    series.insert("cycle_loss_modulus".into(), cycle(&|c| c.loss_modulus));
-    series.insert("cycle_loop_work".into(), cycle(&|c| c.loop_work));
-    series.insert("cycle_dissipated".into(), cycle(&|c| c.dissipated));
+    series.insert(
+        "cycle_storage_modulus".into(),
+        cycle(&|c| c.storage_modulus, "k_n/d", "G' of each cycle: the stress in phase with the strain over the amplitude"),
+    );
+    series.insert(
+        "cycle_loss_modulus".into(),
+        cycle(&|c| c.loss_modulus, "k_n/d", "G'' of each cycle: the stress in phase with the strain rate over the amplitude"),
+    );
+    series.insert("cycle_loop_work".into(), cycle(&|c| c.loop_work, "k_n d^2", "V oint sigma dgamma over each cycle, from the samples"));
+    series.insert(
+        "cycle_dissipated".into(),
+        cycle(&|c| c.dissipated, "k_n d^2", "viscous plus Coulomb dissipation the engine accumulated over each cycle"),
+    );
     done(results, series, &r.cost, &r.indicators)
 }
 

@@ -87,6 +87,8 @@ pub struct Row {
     pub group: usize,
     /// The numerical settings of the job and of its packing (`fire_tolerance`).
     pub settings: BTreeMap<String, Value>,
+    /// The physical parameters that are numbers, of the job and its packing (`alpha`, `phi`, `mu`, `c_t`, ...).
+    pub physics: BTreeMap<String, f64>,
     pub data: JobData,
     /// Own wall seconds plus the packing's.
     pub total_wall_seconds: f64,
@@ -141,6 +143,19 @@ fn group_key(job: &Job, packing: Option<&Job>) -> BTreeMap<String, String> {
     key
 }
 
+/// The number parameters of a job and its packing that are not numerical settings (the job's own first).
+fn physics_of(job: &Job, packing: Option<&Job>) -> BTreeMap<String, f64> {
+    let mut out = BTreeMap::new();
+    for j in [Some(job), packing].into_iter().flatten() {
+        for (k, v) in &j.parameters {
+            if let (false, Some(x)) = (NUMERICAL_SETTINGS.contains(&k.as_str()), v.number()) {
+                out.entry(k.clone()).or_insert(x);
+            }
+        }
+    }
+    out
+}
+
 /// How fine a member's settings are, smaller first: strain rate, time step, FIRE tolerance, precision.
 fn fineness(row: &Row, jobs: &BTreeMap<&str, (&Job, Option<&Job>)>) -> [f64; 4] {
     let (job, packing) = jobs[row.id.as_str()];
@@ -180,6 +195,7 @@ impl Report {
                         kind: job.kind,
                         group,
                         settings: settings_of(job, packing),
+                        physics: physics_of(job, packing),
                         data,
                         total_wall_seconds: own + extra,
                         errors: BTreeMap::new(),
@@ -327,6 +343,12 @@ impl Report {
             ("reference".into(), text(&|r| rows[self.groups[r.group].reference].id.clone())),
             ("is_reference".into(), flags(&|i, r| self.groups[r.group].reference == i)),
         ];
+        let mut physics: Vec<&String> = rows.iter().flat_map(|r| r.physics.keys()).collect();
+        physics.sort();
+        physics.dedup();
+        for k in physics {
+            out.push((k.clone(), numbers(&|r| r.physics.get(k).copied())));
+        }
         let mut settings: Vec<&String> = rows.iter().flat_map(|r| r.settings.keys()).collect();
         settings.sort();
         settings.dedup();

@@ -165,12 +165,25 @@ impl Runner<'_> {
         self.store.write_job(job, &crate::records::failed(diagnosis.clone()))?;
         self.count(|s| s.failed += 1);
         self.log.say(job, &format!("failed: {diagnosis}"));
-        self.index(job, IndexRow { status: Status::Failed, results: Default::default() })
+        self.index(job, IndexRow { status: Status::Failed, ..Default::default() })
     }
 
     fn report_finished(&self, job: &Job) {
         if let Some(sink) = self.progress {
             sink(&JobProgress::finished(job));
+        }
+    }
+
+    /// A job's status; an unreadable file is moved to `jobs/corrupt/` (and the log says so), and the job is
+    /// pending again, so one bad file stops no other job.
+    fn status_of(&self, job: &Job, id: &str) -> Result<Status, StoreError> {
+        match self.store.read_status(id) {
+            Err(StoreError::Corrupt { path, message }) => {
+                let to = self.store.set_aside(id, &message)?;
+                self.log.say(job, &format!("{path} was unreadable ({message}): moved to {}, computing job {id} again", to.display()));
+                Ok(Status::Pending)
+            }
+            other => other.map(|(s, _)| s),
         }
     }
 
@@ -181,7 +194,7 @@ impl Runner<'_> {
             return Ok(());
         }
         let jobs_dir = self.store.jobs_dir();
-        if self.store.read_status(&job.id)?.0 == Status::Done {
+        if self.status_of(job, &job.id)? == Status::Done {
             if let Some(h) = crate::claim::remove_if_stale(&jobs_dir, &job.id) {
                 self.log.say(job, &format!("done; removed the stale claim of {} pid {}", h.host, h.pid));
             }
@@ -190,7 +203,7 @@ impl Runner<'_> {
         }
         // a shear job waits for its packing: another runner may still be preparing it
         if let Some(packing) = &job.depends_on {
-            match self.store.read_status(packing)?.0 {
+            match self.status_of(job, packing)? {
                 Status::Done => {}
                 Status::Failed => return self.fail(job, format!("its packing {packing} failed")),
                 other => {
@@ -229,14 +242,14 @@ impl Runner<'_> {
                 }
                 self.log.say(job, "done");
                 self.report_finished(job);
-                self.index(job, IndexRow { status: Status::Done, results: rec.results })
+                self.index(job, IndexRow { status: Status::Done, results: rec.results, warnings: rec.warnings.join("\n") })
             }
             Ok(Outcome::Stopped) => {
                 self.count(|s| s.interrupted = true);
                 self.interrupted.store(true, Ordering::Relaxed);
                 self.log.say(job, "stopped after a checkpoint");
                 self.report_finished(job);
-                self.index(job, IndexRow { status: Status::Running, results: Default::default() })
+                self.index(job, IndexRow { status: Status::Running, ..Default::default() })
             }
             Err(diagnosis) => {
                 self.fail(job, diagnosis)?;

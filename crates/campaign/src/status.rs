@@ -1,25 +1,230 @@
-//! The status of every job: what its file says, and the claim of a live runner over a job not done.
+//! The status of every job, as `rodpack campaign status` shows it: what its file says, the claim of a live
+//! runner over a job not done, progress and an estimate of the time left from a running job's last
+//! checkpoint, the warnings of a finished job, and the jobs whose files cannot be read.
+//!
+//! A job is `pending` (no file), `running` (a live runner holds its claim), `interrupted` (stopped at a
+//! checkpoint, nobody holds it: the next run resumes it), `done`, `failed` (with its diagnosis) or
+//! `corrupt` (its file cannot be read: the note says which file and what to do; the other jobs go on).
 
-use crate::jobs::{expand, Job};
+use crate::claim::Holder;
+use crate::job_spec::JobSpec;
+use crate::jobs::{expand, Job, JobKind};
 use crate::load::Campaign;
 use crate::store::{Status, Store, StoreError};
+use rodpack_protocols::oscillate::OscillateRun;
+use rodpack_protocols::ramp::RampRun;
+use rodpack_protocols::sampled::SampledRun;
+use serde::Serialize;
+use std::time::{SystemTime, UNIX_EPOCH};
 
-/// Every job in plan order with its status and a note: the diagnosis of a failed job, or who holds its
-/// claim (a claim counts only while its holder lives, and never over a finished job: a runner killed between
-/// writing a job's results and removing its claim leaves the claim behind).
-pub fn status(campaign: &Campaign) -> Result<Vec<(Job, Status, String)>, StoreError> {
+/// What a job's status says, beyond its store status.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum State {
+    Pending,
+    Running,
+    Interrupted,
+    Done,
+    Failed,
+    Corrupt,
+}
+
+impl State {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            State::Pending => "pending",
+            State::Running => "running",
+            State::Interrupted => "interrupted",
+            State::Done => "done",
+            State::Failed => "failed",
+            State::Corrupt => "corrupt",
+        }
+    }
+}
+
+/// How far a sampled run is, from its last checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct JobProgress {
+    pub samples_done: usize,
+    pub samples_total: usize,
+    pub strain: f64,
+    /// Done fraction: strain over the final strain for a ramp, samples over all samples otherwise.
+    pub fraction: f64,
+    /// When the last checkpoint was written (ISO 8601, UTC).
+    pub checkpoint_at: String,
+    /// Seconds left at the pace since the runner claimed it (`None` before a checkpoint shows progress).
+    pub eta_seconds: Option<f64>,
+}
+
+/// One job's line of the status.
+#[derive(Clone, Debug, Serialize)]
+pub struct JobStatus {
+    pub id: String,
+    pub kind: String,
+    pub state: State,
+    /// The campaign's varying parameters, as `name=value`, in the order of the plan's columns.
+    pub parameters: Vec<(String, String)>,
+    /// The claim's holder and since when (ISO 8601), for a running job.
+    pub holder: Option<String>,
+    pub progress: Option<JobProgress>,
+    /// A done job's warnings (the bounds of a healthy run it crossed).
+    pub warnings: Vec<String>,
+    /// The diagnosis of a failed job (its first line), why a job is corrupt and what to do, or a stale claim.
+    pub note: String,
+}
+
+/// Seconds since the epoch as ISO 8601 (UTC), e.g. `2026-12-15T10:42:28Z`.
+pub fn iso_time(epoch_seconds: u64) -> String {
+    let (days, secs) = ((epoch_seconds / 86_400) as i64, epoch_seconds % 86_400);
+    // civil date from days since 1970-01-01 (Howard Hinnant's algorithm)
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z", secs / 3600, secs / 60 % 60, secs % 60)
+}
+
+fn epoch(t: SystemTime) -> u64 {
+    t.duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0)
+}
+
+/// Progress of a running or interrupted job from its checkpoint; `since` is when its runner claimed it.
+fn progress(store: &Store, job: &Job, checkpoint: &[u8], since: Option<u64>) -> Option<JobProgress> {
+    let p = match job.kind {
+        JobKind::Ramp => crate::records::resume::<RampRun>(checkpoint).ok()?.1.progress(),
+        JobKind::Oscillate => crate::records::resume::<OscillateRun>(checkpoint).ok()?.1.progress(),
+        _ => return None,
+    };
+    let fraction = match JobSpec::of(job).ok()? {
+        JobSpec::Ramp { spec, .. } if spec.final_strain > 0.0 => p.strain / spec.final_strain,
+        _ => p.samples_done as f64 / p.samples_total.max(1) as f64,
+    }
+    .clamp(0.0, 1.0);
+    let written = std::fs::metadata(store.job_path(&job.id)).and_then(|m| m.modified()).map(epoch).ok()?;
+    let eta_seconds = since.filter(|&s| written > s && fraction > 0.0).map(|s| (written - s) as f64 * (1.0 - fraction) / fraction);
+    Some(JobProgress {
+        samples_done: p.samples_done,
+        samples_total: p.samples_total,
+        strain: p.strain,
+        fraction,
+        checkpoint_at: iso_time(written),
+        eta_seconds,
+    })
+}
+
+fn holder_text(h: &Holder) -> String {
+    format!("{} pid {} since {}", h.host, h.pid, iso_time(h.since))
+}
+
+/// One job's status; an unreadable file makes it `corrupt`, never an error.
+pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
+    let parameters =
+        varying.iter().filter_map(|k| job.parameters.get(k).map(|v| (k.clone(), v.plain()))).collect::<Vec<_>>();
+    let mut out = JobStatus {
+        id: job.id.clone(),
+        kind: job.kind.to_string(),
+        state: State::Pending,
+        parameters,
+        holder: None,
+        progress: None,
+        warnings: Vec::new(),
+        note: String::new(),
+    };
+    let (status, checkpoint) = match store.read(&job.id) {
+        Ok(r) => r,
+        Err(e) => {
+            out.state = State::Corrupt;
+            out.note = e.to_string();
+            return out;
+        }
+    };
+    let claim = crate::claim::holder(&store.jobs_dir(), &job.id).filter(|_| status != Status::Done);
+    let live = claim.as_ref().filter(|h| !h.is_stale());
+    out.state = match (status, live) {
+        (Status::Done, _) => State::Done,
+        (Status::Failed, _) => State::Failed,
+        (_, Some(_)) => State::Running,
+        (Status::Running, None) => State::Interrupted,
+        (Status::Pending, None) => State::Pending,
+    };
+    if let Some(h) = live {
+        out.holder = Some(holder_text(h));
+    } else if let Some(h) = &claim {
+        out.note = format!("stale claim of {} pid {} (the next run takes it over)", h.host, h.pid);
+    }
+    if matches!(out.state, State::Running | State::Interrupted) {
+        if let Some(bytes) = &checkpoint {
+            out.progress = progress(store, job, bytes, live.map(|h| h.since));
+        }
+    }
+    match out.state {
+        State::Done => {
+            out.warnings = store
+                .read_job_data(&job.id)
+                .map(|(_, _, d)| d.warnings.lines().map(str::to_string).filter(|l| !l.is_empty()).collect())
+                .unwrap_or_default()
+        }
+        State::Failed => {
+            let (_, diagnosis) = store.read_status(&job.id).unwrap_or_default();
+            out.note = diagnosis.lines().next().unwrap_or("").to_string();
+        }
+        _ => {}
+    }
+    out
+}
+
+/// Every job in plan order with its status. Only a store that cannot be opened is an error.
+pub fn statuses(campaign: &Campaign) -> Result<Vec<JobStatus>, StoreError> {
     let store = Store::open(&campaign.store())?;
-    expand(&campaign.spec)
-        .into_iter()
-        .map(|j| {
-            let (s, diagnosis) = store.read_status(&j.id)?;
-            if let Some(h) = crate::claim::holder(&store.jobs_dir(), &j.id).filter(|_| s != Status::Done) {
-                if !h.is_stale() {
-                    return Ok((j, Status::Running, format!("claimed by {} pid {} since {}", h.host, h.pid, h.since)));
-                }
-                return Ok((j, s, format!("stale claim of {} pid {} (the next run takes it over)", h.host, h.pid)));
-            }
-            Ok((j, s, diagnosis))
-        })
-        .collect()
+    let jobs = expand(&campaign.spec);
+    let varying: Vec<String> = crate::plan::plan(&jobs, 1.0, &Default::default()).varying.into_keys().collect();
+    Ok(jobs.iter().map(|j| job_status(&store, j, &varying)).collect())
+}
+
+/// Every job in plan order with its store status (`running` for an interrupted job too; `pending` for a
+/// corrupt one, whose note says why) and its note.
+pub fn status(campaign: &Campaign) -> Result<Vec<(Job, Status, String)>, StoreError> {
+    let jobs = expand(&campaign.spec);
+    let status_of = |s: State| match s {
+        State::Running | State::Interrupted => Status::Running,
+        State::Done => Status::Done,
+        State::Failed => Status::Failed,
+        State::Pending | State::Corrupt => Status::Pending,
+    };
+    Ok(jobs.into_iter().zip(statuses(campaign)?).map(|(j, s)| (j, status_of(s.state), s.note)).collect())
+}
+
+/// The counts: `3 done (1 with warnings), 1 running, 0 interrupted, 0 failed, 2 pending`, and `, N corrupt`
+/// when there are such jobs.
+pub fn summary(rows: &[JobStatus]) -> String {
+    let count = |state: State| rows.iter().filter(|r| r.state == state).count();
+    let warned = rows.iter().filter(|r| r.state == State::Done && !r.warnings.is_empty()).count();
+    let mut line = format!("{} done", count(State::Done));
+    if warned > 0 {
+        line.push_str(&format!(" ({warned} with warnings)"));
+    }
+    for state in [State::Running, State::Interrupted, State::Failed, State::Pending] {
+        line.push_str(&format!(", {} {}", count(state), state.as_str()));
+    }
+    if count(State::Corrupt) > 0 {
+        line.push_str(&format!(", {} corrupt", count(State::Corrupt)));
+    }
+    line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn iso_times_of_known_instants() {
+        assert_eq!(iso_time(0), "1970-01-01T00:00:00Z");
+        assert_eq!(iso_time(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(iso_time(1_797_313_762), "2026-12-15T05:49:22Z");
+    }
 }

@@ -20,6 +20,7 @@
 //! | the imposed strain (rest, steady, oscillatory) | [`drive`] |
 //! | FIRE 2.0 control, its options, report and progress | [`fire`] |
 //! | stress, contact statistics, energy budget | [`observables`] |
+//! | the contact network of a state: pairs, contact points, normal and tangential forces | [`contact_network`] |
 //! | random initial configurations (bidisperse, isotropic) | [`packing`] |
 //! | checkpointable state | [`state`] |
 //! | the interface of every backend | [`backend`] |
@@ -60,6 +61,7 @@
 pub mod backend;
 pub mod boundary;
 pub mod contact;
+pub mod contact_network;
 // the CPU backend's interface as the GPU backend's host mirror (`cpu::mirror`) is unused without it
 #[cfg_attr(not(feature = "gpu"), allow(dead_code, unused_imports))]
 pub mod cpu;

@@ -35,7 +35,8 @@ pub enum CampaignCommand {
         #[arg(long, default_value_t = 4)]
         cpus: usize,
     },
-    /// Done, running, failed (with the diagnosis) and pending jobs.
+    /// Every job with its varying parameters and state: pending, running (host, pid, progress and time left
+    /// from its last checkpoint), interrupted, done (with its warnings), failed (why), corrupt (which file, what to do).
     Status {
         file: PathBuf,
         #[arg(long)]
@@ -118,6 +119,8 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     choice.check_available()?;
     tracing::info!("backend: {:?} (resolves to {:?} here)", choice, choice.resolve());
     let shard = a.shard.map(|s| parse_shard(&s)).transpose()?;
+    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    check_job_ids(&a.jobs, &jobs, &a.file)?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || {
@@ -133,31 +136,91 @@ fn run_jobs(a: RunArgs) -> Result<()> {
         only: a.jobs,
         stop_after_samples: None,
         shard,
-        progress: Some(crate::progress::sink(rodpack_campaign::jobs::expand(&campaign.spec).len())),
-        stop: Some(stop),
+        progress: Some(crate::progress::sink(jobs.len())),
+        stop: Some(stop.clone()),
         backend: choice,
         unchecked_time_step: a.debug_unchecked_time_step,
     };
     let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
     println!("{} done, {} already done, {} failed; store {}", s.done, s.skipped, s.failed, campaign.store().display());
+    if s.interrupted || stop.load(Ordering::Relaxed) {
+        // as a shell expects of a program stopped by Ctrl-C (128 + SIGINT)
+        println!("interrupted: the jobs not finished keep their last checkpoint; run again to resume");
+        std::process::exit(130);
+    }
+    Ok(())
+}
+
+/// Every `--jobs` id must be one of the campaign's; otherwise an error naming it, with the closest ids.
+fn check_job_ids(wanted: &[String], jobs: &[rodpack_campaign::jobs::Job], file: &Path) -> Result<()> {
+    for w in wanted {
+        if jobs.iter().any(|j| &j.id == w) {
+            continue;
+        }
+        // closest: the longest common beginning, then the most characters in common at the same places
+        let score = |id: &str| {
+            let prefix = id.chars().zip(w.chars()).take_while(|(a, b)| a == b).count();
+            let same = id.chars().zip(w.chars()).filter(|(a, b)| a == b).count();
+            (prefix, same)
+        };
+        let mut ids: Vec<&str> = jobs.iter().map(|j| j.id.as_str()).collect();
+        ids.sort_by_key(|id| std::cmp::Reverse(score(id)));
+        bail!(
+            "--jobs {w}: no job of {} has this id; the closest are {} (every id: `rodpack campaign plan {}` or `rodpack campaign status {}`)",
+            file.display(),
+            ids.iter().take(3).copied().collect::<Vec<_>>().join(", "),
+            file.display(),
+            file.display()
+        );
+    }
     Ok(())
 }
 
 fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
+    use rodpack_campaign::status::{statuses, summary};
     let campaign = open(file, store)?;
-    let rows = rodpack_campaign::status::status(&campaign)?;
+    let rows = statuses(&campaign)?;
     if json {
-        let v: Vec<_> =
-            rows.iter().map(|(j, s, d)| serde_json::json!({"id": j.id, "kind": j.kind, "status": s.as_str(), "diagnosis": d})).collect();
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        for (j, s, d) in &rows {
-            println!("{:<16} {:<12} {:<8} {}", j.id, j.kind.to_string(), s.as_str(), d);
-        }
-        let count = |x: &str| rows.iter().filter(|r| r.1.as_str() == x).count();
-        println!("\n{} done, {} running, {} failed, {} pending", count("done"), count("running"), count("failed"), count("pending"));
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"jobs": rows, "summary": summary(&rows)}))?);
+        return Ok(());
     }
+    for r in &rows {
+        let parameters = r.parameters.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
+        let mut detail = Vec::new();
+        if let Some(h) = &r.holder {
+            detail.push(h.clone());
+        }
+        if let Some(p) = &r.progress {
+            let eta = p.eta_seconds.map(|s| format!(", about {} left", human_seconds(s))).unwrap_or_default();
+            detail.push(format!(
+                "{:.0}% (sample {}/{}, strain {:.3e}) at the checkpoint of {}{eta}",
+                100.0 * p.fraction,
+                p.samples_done,
+                p.samples_total,
+                p.strain,
+                p.checkpoint_at
+            ));
+        }
+        if !r.warnings.is_empty() {
+            detail.push(format!("warnings: {}", r.warnings.join("; ")));
+        }
+        if !r.note.is_empty() {
+            detail.push(r.note.clone());
+        }
+        println!("{:<16} {:<11} {:<11} {:<28} {}", r.id, r.kind, r.state.as_str(), parameters, detail.join(" | "));
+    }
+    println!("\n{}", summary(&rows));
     Ok(())
+}
+
+/// `95 s`, `12 min`, `3.5 h`, `2.1 days`.
+fn human_seconds(s: f64) -> String {
+    match s {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} min", s / 60.0),
+        s if s < 172_800.0 => format!("{:.1} h", s / 3600.0),
+        s => format!("{:.1} days", s / 86_400.0),
+    }
 }
 
 fn slurm(file: &Path, tasks: Option<usize>, time: &str, cpus: usize) -> Result<()> {
@@ -182,7 +245,7 @@ fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
     // statuses only where a store exists: plan computes and creates nothing
     let statuses = if campaign.store().join("jobs").exists() {
-        rodpack_campaign::status::status(&campaign)?.into_iter().map(|(j, s, _)| (j.id, s.as_str().to_string())).collect()
+        rodpack_campaign::status::statuses(&campaign)?.into_iter().map(|s| (s.id, s.state.as_str().to_string())).collect()
     } else {
         Default::default()
     };

@@ -2,14 +2,15 @@
 //!
 //! `info` (version, backends, adapters), `bench neighbour|step` (neighbour-list build time; particle-steps
 //! per second on the CPU and GPU backends), `stability` (the stability suite) and
-//! `campaign plan|run|status|report|slurm|schema`.
+//! `campaign plan|run|status|report|slurm|schema` and `export` (a job's configuration for OVITO and others).
 //! Tables go to stdout; logs (`RUST_LOG`, default `info`) go to stderr.
 //!
 //! Each command family has its module: [`machine`] (`info`), [`bench`], [`stability`], [`campaign`]
-//! (with [`progress`], what a user sees of running jobs).
+//! (with [`progress`], what a user sees of running jobs), [`export`].
 
 mod bench;
 mod campaign;
+mod export;
 mod machine;
 mod progress;
 mod stability;
@@ -35,6 +36,8 @@ enum Command {
     /// Campaign files: plan, run, status, report, slurm, schema.
     #[command(subcommand)]
     Campaign(campaign::CampaignCommand),
+    /// A job's configuration and contact network as extended XYZ or GSD (OVITO, ase, gsd).
+    Export(export::ExportArgs),
     /// The stability suite: stiff and extreme requests, each finishing within the energy bound or refused
     /// up front (crates/protocols/src/stability.rs, docs/stability.md).
     Stability {
@@ -65,6 +68,7 @@ fn run() -> Result<()> {
         Command::Info => machine::info(),
         Command::Bench(b) => bench::run(&b),
         Command::Campaign(c) => campaign::run(c),
+        Command::Export(a) => export::run(a),
         Command::Stability { scale, backend } => stability::run(scale, backend),
     }
 }

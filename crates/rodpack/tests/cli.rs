@@ -89,13 +89,14 @@ fn ctrl_c_keeps_a_checkpoint_and_the_next_run_finishes_the_job() {
     let status = child.wait().unwrap();
     let log = reader.join().unwrap();
     assert!(started.is_ok(), "the ramp took no sample within 300 s: {log}");
-    assert!(status.success(), "{log}");
+    assert_eq!(status.code(), Some(130), "an interrupted run says so in its exit status: {log}");
     assert!(log.contains("stopped after a checkpoint"), "{log}");
     let status = rodpack(&["campaign", "status", file.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&status.stdout);
-    assert!(text.contains("1 done, 1 running"), "the ramp holds a checkpoint: {text}");
+    assert!(text.contains("1 done, 0 running, 1 interrupted"), "the ramp holds a checkpoint: {text}");
+    assert!(text.contains("interrupted") && text.contains("% (sample "), "progress from the checkpoint: {text}");
     let again = rodpack(&["campaign", "run", file.to_str().unwrap()]);
     assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
     let status = String::from_utf8_lossy(&rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout).to_string();
-    assert!(status.contains("2 done, 0 running, 0 failed, 0 pending"), "{status}");
+    assert!(status.contains("2 done, 0 running, 0 interrupted, 0 failed, 0 pending"), "{status}");
 }

@@ -76,7 +76,7 @@ fn a_campaign_runs_on_the_gpu_with_the_cpu_results() {
     ok(rodpack(&["campaign", "run", f, "--backend", "cpu", "--store", cpu_store.to_str().unwrap()]));
     ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--store", gpu_store.to_str().unwrap()]));
     let status = ok(rodpack(&["campaign", "status", f, "--store", gpu_store.to_str().unwrap()]));
-    assert!(status.contains(" 0 running, 0 failed, 0 pending"), "{status}");
+    assert!(status.contains(" 0 running, 0 interrupted, 0 failed, 0 pending"), "{status}");
 
     let (a, b) = (series(&cpu_store), series(&gpu_store));
     assert_eq!(a.len(), b.len());

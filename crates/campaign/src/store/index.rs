@@ -12,6 +12,8 @@ pub struct IndexRow {
     pub status: Status,
     /// The job's `/results` numbers (empty until it is done).
     pub results: BTreeMap<String, f64>,
+    /// The bounds of a healthy run a done job crossed (its `indicators@warnings`, one per line).
+    pub warnings: String,
 }
 
 /// Every job of the campaign in plan order, with its row.
@@ -27,7 +29,11 @@ impl IndexTable {
     pub fn read(store: &Store, jobs: &[Job]) -> IndexTable {
         let rows = jobs
             .iter()
-            .map(|j| IndexRow { status: store.read_status(&j.id).map(|r| r.0).unwrap_or_default(), results: store.read_results(&j.id) })
+            .map(|j| IndexRow {
+                status: store.read_status(&j.id).map(|r| r.0).unwrap_or_default(),
+                results: store.read_results(&j.id),
+                warnings: store.read_job_data(&j.id).map(|(_, _, d)| d.warnings).unwrap_or_default(),
+            })
             .collect();
         let position = jobs.iter().enumerate().map(|(k, j)| (j.id.clone(), k)).collect();
         IndexTable { jobs: jobs.to_vec(), rows, position }
@@ -59,20 +65,22 @@ impl Store {
             put_strings(&index, "kind", kinds.iter().map(String::as_str))?;
             put_strings(&index, "status", table.rows.iter().map(|r| r.status.as_str()))?;
             put_strings(&index, "depends_on", jobs.iter().map(|j| j.depends_on.as_deref().unwrap_or_default()))?;
+            put_strings(&index, "warnings", table.rows.iter().map(|r| r.warnings.as_str()))?;
+            let with_units = |d: hdf5::Dataset, name: &str| put_str(&d, "units", crate::units::of(name));
             let mut keys: Vec<&String> = jobs.iter().flat_map(|j| j.parameters.keys()).collect();
             keys.sort();
             keys.dedup();
             // one column per number parameter (the packing's id and the precision are text)
             for k in keys.into_iter().filter(|k| *k != "packing" && *k != "precision") {
                 let col: Vec<f64> = jobs.iter().map(|j| j.real(k).unwrap_or(f64::NAN)).collect();
-                index.new_dataset_builder().with_data(col.as_slice()).create(k.as_str())?;
+                with_units(index.new_dataset_builder().with_data(col.as_slice()).create(k.as_str())?, k)?;
             }
             let mut result_keys: Vec<&String> = table.rows.iter().flat_map(|r| r.results.keys()).collect();
             result_keys.sort();
             result_keys.dedup();
             for k in result_keys {
                 let col: Vec<f64> = table.rows.iter().map(|r| r.results.get(k).copied().unwrap_or(f64::NAN)).collect();
-                index.new_dataset_builder().with_data(col.as_slice()).create(format!("result_{k}").as_str())?;
+                with_units(index.new_dataset_builder().with_data(col.as_slice()).create(format!("result_{k}").as_str())?, k)?;
             }
             let links = f.create_group("jobs")?;
             for j in jobs {
@@ -85,9 +93,23 @@ impl Store {
         })
     }
 
-    /// Rewrite `campaign.h5` from the job files (after a report, to link it; the runner keeps its own table).
+    /// Rewrite `campaign.h5` from the job files (after a report, to link it; the runner keeps its own table),
+    /// unless it is up to date: nothing is written then, so a run with nothing to do works on a read-only store.
     pub fn rewrite_index(&self, name: &str, spec_text: &str, jobs: &[Job]) -> Result<()> {
+        if self.index_is_current(spec_text, jobs) {
+            return Ok(());
+        }
         self.write_index(name, spec_text, &IndexTable::read(self, jobs))
+    }
+
+    /// `campaign.h5` holds this spec and is newer than every job file and the report.
+    fn index_is_current(&self, spec_text: &str, jobs: &[Job]) -> bool {
+        let modified = |p: &std::path::Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+        let path = self.root.join("campaign.h5");
+        let Some(written) = modified(&path) else { return false };
+        let same_spec = hdf5::File::open(&path).ok().and_then(|f| super::get_str(&f, "spec")).is_some_and(|s| s == spec_text);
+        let older = |p: std::path::PathBuf| modified(&p).is_none_or(|t| t <= written);
+        same_spec && older(self.root.join("report.h5")) && jobs.iter().all(|j| older(self.job_path(&j.id)))
     }
 }
 
@@ -110,8 +132,8 @@ mod tests {
         let store = Store::open(&campaign.store()).unwrap();
         let mut table = IndexTable::read(&store, &jobs);
         assert!(table.rows().all(|(_, r)| r.status == Status::Pending && r.results.is_empty()));
-        table.update(&jobs[2].id, IndexRow { status: Status::Done, results: BTreeMap::from([("modulus".to_string(), 2.5)]) });
-        table.update(&jobs[3].id, IndexRow { status: Status::Failed, results: BTreeMap::new() });
+        table.update(&jobs[2].id, IndexRow { status: Status::Done, results: BTreeMap::from([("modulus".to_string(), 2.5)]), warnings: "a bound\nanother".into() });
+        table.update(&jobs[3].id, IndexRow { status: Status::Failed, ..Default::default() });
         store.write_index("t", &campaign.text, &table).unwrap();
         let f = hdf5::File::open(store.root.join("campaign.h5")).unwrap();
         let strings = |name: &str| -> Vec<String> {
@@ -123,6 +145,12 @@ mod tests {
         assert_eq!(strings("index/depends_on")[2], jobs[0].id);
         let modulus: Vec<f64> = f.dataset("index/result_modulus").unwrap().read_raw().unwrap();
         assert!(modulus[2] == 2.5 && modulus.iter().enumerate().all(|(k, m)| k == 2 || m.is_nan()), "{modulus:?}");
+        assert_eq!(strings("index/warnings"), ["", "", "a bound\nanother", ""]);
+        let units = |name: &str| -> String {
+            let u: hdf5::types::VarLenUnicode = f.dataset(name).unwrap().attr("units").unwrap().read_scalar().unwrap();
+            u.as_str().to_string()
+        };
+        assert_eq!((units("index/phi"), units("index/result_modulus"), units("index/c_t")), ("1".into(), "k_n/d".into(), "sqrt(m k_n)".into()));
         let seed: Vec<f64> = f.dataset("index/seed").unwrap().read_raw().unwrap();
         assert_eq!(&seed[..2], [1.0, 2.0]);
         assert!(f.dataset("index/packing").is_err() && f.dataset("index/precision").is_err(), "text parameters have no column");

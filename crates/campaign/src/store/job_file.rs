@@ -57,8 +57,20 @@ impl Store {
         }
         hdf5::File::open(&path).map(Some).map_err(|e| StoreError::Corrupt {
             path: path.display().to_string(),
-            message: format!("not a readable job file ({e}); move it aside to rerun the job"),
+            message: format!("not a readable job file ({e}); the next `campaign run` moves it to jobs/corrupt/ and computes the job again (or delete it)"),
         })
+    }
+
+    /// Move an unreadable job file to `jobs/corrupt/<id>.h5`, with `<id>.reason` saying why, so the job can be
+    /// computed again and nothing is deleted. Returns where it went.
+    pub fn set_aside(&self, id: &str, reason: &str) -> Result<std::path::PathBuf> {
+        let dir = self.jobs_dir().join("corrupt");
+        super::io(&dir, std::fs::create_dir_all(&dir))?;
+        let to = dir.join(format!("{id}.h5"));
+        super::io(&to, std::fs::rename(self.job_path(id), &to))?;
+        let note = dir.join(format!("{id}.reason"));
+        super::io(&note, std::fs::write(&note, format!("{reason}\n")))?;
+        Ok(to)
     }
 
     /// The status of a job, and its checkpoint if it has one.
@@ -121,6 +133,11 @@ impl Store {
             }
             for (k, v) in &record.notes {
                 put_str(&results, k, v)?;
+            }
+            // attributes have no attributes: the unit of each result is an attribute of `results/units`
+            let units = results.create_group("units")?;
+            for k in record.results.keys() {
+                put_str(&units, k, crate::units::of(k))?;
             }
             let cost = f.create_group("cost")?;
             for (k, v) in &record.cost {

@@ -1,0 +1,43 @@
+//! The unit of every parameter and headline result by name, for the `units` attributes of the store
+//! (`campaign.h5:index/<column>`, `jobs/<id>.h5:results/units`). Units of the model: lengths in the small
+//! diameter `d`, time in `sqrt(m/k_n)`, stress in `k_n/d`, energy in `k_n d^2`; `1` is dimensionless.
+
+/// The unit of a parameter or result, `""` for a name this table does not know.
+pub fn of(name: &str) -> &'static str {
+    let name = name.strip_prefix("result_").unwrap_or(name);
+    match name {
+        // parameters
+        "n" | "seed" | "per_decade" | "linear" | "cycles" | "samples_per_cycle" => "1",
+        "alpha" | "phi" | "mu" | "final_strain" | "smallest_strain" | "amplitude" | "strain_step" => "1",
+        "k_n" => "k_n",
+        "k_t" => "k_n",
+        "c_n" | "c_t" => "sqrt(m k_n)",
+        "strain_rate" | "omega" => "1/sqrt(m/k_n)",
+        "time_step" => "sqrt(m/k_n)",
+        "time_step_over_default" | "time_step_over_limit" => "1",
+        "fire_tolerance" => "k_n d",
+        // results
+        "energy" => "k_n d^2",
+        "pressure" | "final_pressure" | "modulus" | "final_shear_stress" | "storage_modulus" | "loss_modulus" => "k_n/d",
+        "contact_number" | "contact_number_without_rattlers" | "final_contact_number" | "end_contact_fraction" => "1",
+        "rattlers" | "crossover_strain" => "1",
+        "jammed" | "fire_converged" | "all_converged" => "1 (0 or 1)",
+        _ => "",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// Every headline result a job file can hold has a unit (the list of schemas/results.md).
+    #[test]
+    fn every_documented_result_has_a_unit() {
+        let schema = include_str!("../../../schemas/results.md");
+        let line = schema.lines().find(|l| l.starts_with("- `results/`")).expect("the results line");
+        let block: String = schema[schema.find(line).unwrap()..].lines().take_while(|l| !l.starts_with("- `cost/`")).collect();
+        let names: Vec<&str> = block.split('`').skip(1).step_by(2).filter(|n| !n.contains('/') && !n.contains(' ')).collect();
+        assert!(names.len() >= 15, "{names:?}");
+        for n in names {
+            assert!(!super::of(n).is_empty(), "no unit for {n}");
+        }
+    }
+}

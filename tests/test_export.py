@@ -1,0 +1,144 @@
+"""Exported configurations opened by the readers other people use (pytest): ase.io for extended XYZ, the
+gsd package for GSD, and OVITO's Python module for both (each test is skipped, with the reason, where its
+reader cannot be imported; `scripts/setup` installs them with ensure_export_readers).
+
+Runs a small campaign (a packing and a ramp) with the rodpack binary (RODPACK_BIN, default
+target/release/rodpack), exports the packing and the sheared ramp with `rodpack export`, and checks what
+the readers see against the job files read with h5py."""
+import json
+import os
+import pathlib
+import subprocess
+
+import h5py
+import numpy as np
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+RODPACK = os.environ.get("RODPACK_BIN", str(ROOT / "target" / "release" / "rodpack"))
+CAMPAIGN = """
+name: export
+store: store
+backend: cpu
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
+law: { mu: 0.5 }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-2, final_strain: 0.3, sampling: { smallest_strain: 1.0e-3, per_decade: 2, linear: 3 } }
+"""
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("export")
+    spec = tmp / "c.yaml"
+    spec.write_text(CAMPAIGN)
+    subprocess.run([RODPACK, "campaign", "run", str(spec)], check=True, capture_output=True)
+    store = tmp / "store"
+    with h5py.File(store / "campaign.h5", "r") as f:
+        ids = list(f["index/id"].asstr()[()])
+        kinds = list(f["index/kind"].asstr()[()])
+    jobs = {"packing": ids[kinds.index("packing")], "ramp": ids[kinds.index("ramp")]}
+    for fmt in ["xyz", "gsd"]:
+        subprocess.run([RODPACK, "export", str(store), "--format", fmt], check=True, capture_output=True)
+    return store, jobs
+
+
+def job_file(store, kind, jobs):
+    return h5py.File(store / "jobs" / f"{jobs[kind]}.h5", "r")
+
+
+def axis_of(q_wxyz):
+    """The image of z under each unit quaternion (w, x, y, z)."""
+    w, x, y, z = q_wxyz.T
+    return np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=1)
+
+
+def test_ase_reads_the_packing_and_its_contacts(exported):
+    ase_io = pytest.importorskip("ase.io", reason="ase is not installed (pip install ase)")
+    store, jobs = exported
+    rods = ase_io.read(store / "export" / f"{jobs['packing']}.xyz")
+    contacts = ase_io.read(store / "export" / f"{jobs['packing']}.contacts.xyz")
+    with job_file(store, "packing", jobs) as f:
+        positions, axes = f["packing/positions"][()], f["packing/axes"][()]
+        box, diameters, lengths = f["packing/box"][()], f["packing/diameters"][()], f["packing/lengths"][()]
+        z = f["results"].attrs["contact_number"]
+    assert len(rods) == len(positions)
+    # an unsheared packing: a rectangular cell, the positions those of the job file moved by half the box
+    assert np.allclose(rods.cell[:], np.diag(box))
+    shifted = np.mod(rods.positions + box / 2, box)
+    assert np.allclose(np.mod(shifted - positions + box / 2, box) - box / 2, 0, atol=1e-12)
+    assert np.array_equal(rods.arrays["axis"], axes)
+    # OVITO's (x, y, z, w) quaternions turn z onto the axes; the shape is radius, radius, length
+    q = rods.arrays["orientation"]
+    assert np.allclose(axis_of(q[:, [3, 0, 1, 2]]), axes, atol=1e-12)
+    assert np.allclose(rods.arrays["aspherical_shape"], np.stack([diameters / 2, diameters / 2, lengths], axis=1))
+    # the contact network: z = 2 N_c / N, forces along and across the normals, pairs in canonical order
+    assert 2 * len(contacts) / len(rods) == pytest.approx(z)
+    i, j = contacts.arrays["i"], contacts.arrays["j"]
+    assert np.all(i < j)
+    n, fn, ft = contacts.arrays["normal"], contacts.arrays["normal_force"], contacts.arrays["tangential_force"]
+    assert np.allclose(np.linalg.norm(np.cross(fn, n), axis=1), 0, atol=1e-12)
+    assert np.allclose(np.einsum("ij,ij->i", ft, n), 0, atol=1e-12)
+    # the elastic law of a relaxed packing: |F_n| = k_n delta
+    assert np.allclose(np.linalg.norm(fn, axis=1), contacts.arrays["overlap"], rtol=1e-9)
+
+
+def test_the_sheared_cell_is_tilted_by_the_lees_edwards_offset(exported):
+    ase_io = pytest.importorskip("ase.io", reason="ase is not installed (pip install ase)")
+    store, jobs = exported
+    rods = ase_io.read(store / "export" / f"{jobs['ramp']}.xyz")
+    strain = rods.info["strain"]
+    assert strain == pytest.approx(0.3)
+    lx, ly = rods.cell[0, 0], rods.cell[1, 1]
+    tilt = rods.cell[1, 0]
+    offset = np.mod(strain * ly, lx)
+    assert min(abs(tilt - offset), abs(tilt - offset + lx)) < 1e-9 * lx
+    assert abs(tilt) <= lx / 2
+
+
+def test_gsd_reads_spherocylinders_and_the_contact_bonds(exported):
+    hoomd = pytest.importorskip("gsd.hoomd", reason="gsd is not installed (pip install gsd)")
+    ase_io = pytest.importorskip("ase.io", reason="ase is not installed (pip install ase)")
+    store, jobs = exported
+    for kind in ["packing", "ramp"]:
+        with hoomd.open(store / "export" / f"{jobs[kind]}.gsd", "r") as t:
+            frame = t[0]
+        rods = ase_io.read(store / "export" / f"{jobs[kind]}.xyz")
+        contacts = ase_io.read(store / "export" / f"{jobs[kind]}.contacts.xyz")
+        assert frame.particles.N == len(rods)
+        assert np.allclose(frame.particles.position, rods.positions, atol=1e-5)
+        assert np.allclose(axis_of(frame.particles.orientation.astype(float)), rods.arrays["axis"], atol=1e-6)
+        lx, ly, lz, xy, xz, yz = frame.configuration.box
+        assert np.allclose([lx, ly, lz, xy * ly], [rods.cell[0, 0], rods.cell[1, 1], rods.cell[2, 2], rods.cell[1, 0]], rtol=1e-6, atol=1e-5)
+        for name, shape in zip(frame.particles.types, frame.particles.type_shapes):
+            assert shape["type"] == "ConvexPolyhedron" and len(shape["vertices"]) == 2
+            d = float(name[1:])
+            assert shape["rounding_radius"] == pytest.approx(d / 2)
+        assert frame.bonds.N == len(contacts)
+        assert np.array_equal(frame.bonds.group, np.stack([contacts.arrays["i"], contacts.arrays["j"]], axis=1))
+        assert np.array_equal(frame.log["bonds/normal_force"], contacts.arrays["normal_force"])
+        assert frame.log["strain"][0] == rods.info["strain"]
+
+
+def test_ovito_opens_both_formats(exported):
+    try:
+        from ovito.io import import_file
+    except Exception as e:  # ovito needs its Qt libraries as well
+        pytest.skip(f"ovito cannot be imported here ({e}); pip install ovito")
+    store, jobs = exported
+    ramp = jobs["ramp"]
+    xyz = import_file(str(store / "export" / f"{ramp}.xyz")).compute()
+    gsd = import_file(str(store / "export" / f"{ramp}.gsd")).compute()
+    for data in (xyz, gsd):
+        assert data.particles.count == 150
+        assert "Orientation" in data.particles
+    assert "Aspherical Shape" in xyz.particles
+    # the same tilted cell, and the contact network as OVITO bonds
+    assert np.allclose(xyz.cell[:, :3], gsd.cell[:, :3], atol=1e-5)
+    assert xyz.cell[0, 1] != 0
+    contacts = import_file(str(store / "export" / f"{ramp}.contacts.xyz")).compute()
+    assert gsd.particles.bonds.count == contacts.particles.count
+    assert "normal_force" in gsd.particles.bonds
+    # OVITO's spherocylinder for each type, from type_shapes
+    types = gsd.particles.particle_types.types
+    assert len(types) == 2 and all(t.shape is not None for t in types)
