@@ -3,7 +3,7 @@
 //! Campaign files and the jobs they expand to: the YAML spec with its JSON Schema ([`spec`]), reading and
 //! checking a file with errors that name the file, line, column and key ([`load`]), grid expansion and job
 //! identity ([`jobs`]), each job's parameters as the protocol's typed spec ([`job_spec`]), the plan a user
-//! reviews before running ([`plan`]), the HDF5 store written in whole generations ([`store`], layout in
+//! reviews before running ([`plan`], with the machine's speed kept by [`calibration`]), the HDF5 store written in whole generations ([`store`], layout in
 //! `schemas/results.md`), the runner with workers, shards, checkpoints, resume, progress and per-job logs
 //! on the chosen backend ([`run`]; one job's run in `execute`, what it leaves in its file in `records`),
 //! the claims that let runners share a store ([`claim`]), a job's configuration as files viewers open ([`export`]), the status of every job ([`status`]), the report
@@ -25,6 +25,7 @@
 //!
 //! It knows nothing of kernels: it drives `rodpack-protocols`, which drive an engine backend.
 
+pub mod calibration;
 pub mod claim;
 mod execute;
 pub mod export;

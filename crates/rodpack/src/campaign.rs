@@ -249,12 +249,17 @@ fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     } else {
         Default::default()
     };
-    let plan = rodpack_campaign::plan::plan(&jobs, rodpack_campaign::plan::calibrate(), &statuses);
+    let calibration = rodpack_campaign::calibration::calibration();
+    let plan = rodpack_campaign::plan::plan(&jobs, calibration.particle_steps_per_second, &statuses);
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
     } else {
         println!("campaign {} ({}), store {}", campaign.spec.name, file.display(), campaign.store().display());
         print!("{}", plan.table());
+        println!(
+            "estimates at {:.3e} CPU particle-steps per second ({})",
+            calibration.particle_steps_per_second, calibration.source
+        );
     }
     Ok(())
 }
