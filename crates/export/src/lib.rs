@@ -11,7 +11,7 @@
 //! use rodpack_engine::prelude::*;
 //! use rodpack_export::Frame;
 //!
-//! let configuration = random_configuration(20, 2.0, 0.3, 1, DEFAULT_SKIN).unwrap();
+//! let configuration = random_configuration(150, 1.0, 0.3, 1, DEFAULT_SKIN).unwrap();
 //! let state = CpuBackend::new(configuration, ContactParameters::elastic(), CpuOptions::default()).unwrap().export_state();
 //! let frame = Frame::of(&state);
 //! let mut text = Vec::new();

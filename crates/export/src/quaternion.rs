@@ -5,13 +5,14 @@
 use rodpack_engine::vec3::{Real, Vec3};
 
 /// The shortest rotation taking `z` onto the unit vector `n`: the half-way quaternion
-/// `(1 + n_z, z x n)` normalised; for `n = -z` the half turn about `x`.
+/// `(1 + n_z, z x n)` normalised (with `1 + n_z` as `(n_x^2 + n_y^2)/(1 - n_z)` for `n_z < 0`, which keeps
+/// its digits near `-z`); for `n = -z` exactly, the half turn about `x`.
 pub fn from_z_to(n: Vec3) -> [Real; 4] {
-    let w = 1.0 + n.z;
-    if w < 1e-12 {
+    let w = if n.z >= 0.0 { 1.0 + n.z } else { (n.x * n.x + n.y * n.y) / (1.0 - n.z) };
+    let (x, y) = (-n.y, n.x);
+    if w == 0.0 && x == 0.0 && y == 0.0 {
         return [0.0, 1.0, 0.0, 0.0];
     }
-    let (x, y) = (-n.y, n.x);
     let norm = (w * w + x * x + y * y).sqrt();
     [w / norm, x / norm, y / norm, 0.0]
 }

@@ -7,7 +7,7 @@ use rodpack_export::{gsd, xyz, Frame};
 /// A small frictional packing sheared to strain 0.37 (so the cell is tilted), with contacts carrying
 /// normal and tangential forces.
 fn sheared_state() -> SystemState {
-    let mut c = random_configuration(40, 2.0, 0.55, 7, DEFAULT_SKIN).unwrap();
+    let mut c = random_configuration(150, 1.0, 0.76, 7, DEFAULT_SKIN).unwrap();
     c.bx.strain = 0.37;
     let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).unwrap();
     b.minimise(&FireOptions { force_tolerance: 1e-8, max_iterations: 50_000, ..Default::default() });
@@ -114,11 +114,11 @@ fn gsd_reads_back_to_single_precision_and_keeps_the_contacts_exactly() {
 
 #[test]
 fn a_frame_without_contacts_has_no_bonds() {
-    let c = random_configuration(10, 1.0, 0.05, 2, DEFAULT_SKIN).unwrap();
+    let c = random_configuration(150, 1.0, 0.05, 2, DEFAULT_SKIN).unwrap();
     let frame = Frame::of_configuration(&c);
     let back = gsd::read_frame(&gsd::to_bytes(&frame, "t")).unwrap();
     assert!(back.contacts.is_empty());
-    assert_eq!(back.positions.len(), 10);
+    assert_eq!(back.positions.len(), 150);
 }
 
 #[test]
