@@ -36,7 +36,10 @@ pub fn job_state(store: &Store, id: &str) -> Result<SystemState, String> {
     let bytes = bytes.ok_or_else(|| match status {
         Status::Pending => format!("job {id} has not started: no configuration to export"),
         Status::Failed => format!("job {id} failed before keeping a configuration ({})", path.display()),
-        _ => format!("{} keeps no configuration (a store written before rodpack kept final states); rerun the job to get one", path.display()),
+        _ => format!(
+            "{} keeps no configuration (a store written before rodpack kept final states); rerun the job to get one",
+            path.display()
+        ),
     })?;
     // every checkpoint begins with the engine state (the protocol's own state follows it)
     bincode::deserialize::<SystemState>(&bytes).map_err(|e| format!("{}: unreadable state ({e})", path.display()))
@@ -77,7 +80,9 @@ pub fn export_job(store: &Store, id: &str, format: Format, out: &Path, strain: O
     let gamma = state.configuration.bx.strain;
     if let Some(s) = strain {
         if (s - gamma).abs() > 1e-9 * s.abs().max(1e-12) {
-            return Err(format!("job {id} keeps its configuration at strain {gamma} only (asked for {s}); snapshots at other strains are not stored yet"));
+            return Err(format!(
+                "job {id} keeps its configuration at strain {gamma} only (asked for {s}); snapshots at other strains are not stored yet"
+            ));
         }
     }
     let frame = Frame::of(&state);

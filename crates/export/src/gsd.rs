@@ -137,7 +137,11 @@ fn chunks(frame: &Frame) -> Vec<Chunk> {
             f64s("log/bonds/normal", 3, c.iter().flat_map(|c| [c.normal.x, c.normal.y, c.normal.z])),
             f64s("log/bonds/overlap", 1, c.iter().map(|c| c.overlap)),
             f64s("log/bonds/normal_force", 3, c.iter().flat_map(|c| [c.normal_force.x, c.normal_force.y, c.normal_force.z])),
-            f64s("log/bonds/tangential_force", 3, c.iter().flat_map(|c| [c.tangential_force.x, c.tangential_force.y, c.tangential_force.z])),
+            f64s(
+                "log/bonds/tangential_force",
+                3,
+                c.iter().flat_map(|c| [c.tangential_force.x, c.tangential_force.y, c.tangential_force.z]),
+            ),
             flags("log/bonds/sliding", c.iter().map(|c| c.sliding)),
             flags("log/bonds/end", c.iter().map(|c| c.is_end)),
         ]);
@@ -213,7 +217,8 @@ pub fn read_chunks(b: &[u8]) -> Result<BTreeMap<String, (Vec<f64>, u64, u32)>> {
     let (index_location, index_entries) = (u64_at(b, 8)? as usize, u64_at(b, 16)? as usize);
     let (names_location, name_entries) = (u64_at(b, 24)? as usize, u64_at(b, 32)? as usize);
     let gsd_version = u32::from_le_bytes(b[44..48].try_into().expect("4 bytes"));
-    let names_block = b.get(names_location..names_location + name_entries * NAME_BLOCK).ok_or_else(|| bad("the name list lies past the end"))?;
+    let names_block =
+        b.get(names_location..names_location + name_entries * NAME_BLOCK).ok_or_else(|| bad("the name list lies past the end"))?;
     let names: Vec<String> = if gsd_version < version(2, 0) {
         names_block.chunks(NAME_BLOCK).map(|c| String::from_utf8_lossy(c.split(|&x| x == 0).next().unwrap_or(&[])).into_owned()).collect()
     } else {
@@ -280,10 +285,8 @@ pub fn read_frame(b: &[u8]) -> Result<Frame> {
             };
             let radius = number("\"rounding_radius\"").ok_or_else(|| bad(format!("type {name}: no rounding_radius in {shape}")))?;
             let vertices = &shape[shape.find("\"vertices\"").ok_or_else(|| bad(format!("type {name}: no vertices")))?..];
-            let z: Vec<Real> = vertices
-                .split(']')
-                .filter_map(|v| v.rsplit(',').next().and_then(|w| w.trim().parse::<Real>().ok()))
-                .collect();
+            let z: Vec<Real> =
+                vertices.split(']').filter_map(|v| v.rsplit(',').next().and_then(|w| w.trim().parse::<Real>().ok())).collect();
             let length = z.iter().cloned().fold(0.0, Real::max) - z.iter().cloned().fold(0.0, Real::min);
             Ok(RodType { name, diameter: 2.0 * radius, length })
         })

@@ -19,10 +19,8 @@ use rodpack_engine::vec3::{Real, Vec3};
 use std::collections::BTreeMap;
 use std::io::Write;
 
-const ROD_PROPERTIES: &str =
-    "type:S:1:pos:R:3:orientation:R:4:aspherical_shape:R:3:radius:R:1:length:R:1:axis:R:3:mass:R:1";
-const CONTACT_PROPERTIES: &str =
-    "pos:R:3:i:I:1:j:I:1:normal:R:3:overlap:R:1:normal_force:R:3:tangential_force:R:3:sliding:L:1:end:L:1";
+const ROD_PROPERTIES: &str = "type:S:1:pos:R:3:orientation:R:4:aspherical_shape:R:3:radius:R:1:length:R:1:axis:R:3:mass:R:1";
+const CONTACT_PROPERTIES: &str = "pos:R:3:i:I:1:j:I:1:normal:R:3:overlap:R:1:normal_force:R:3:tangential_force:R:3:sliding:L:1:end:L:1";
 
 fn v(p: Vec3) -> String {
     format!("{:?} {:?} {:?}", p.x, p.y, p.z)
@@ -181,7 +179,9 @@ impl Table {
 
     fn vectors(&self, name: &str) -> Result<Vec<Vec3>> {
         let rows = self.reals(name).ok_or_else(|| bad(format!("no {name} column")))??;
-        rows.iter().map(|r| if r.len() == 3 { Ok(Vec3::new(r[0], r[1], r[2])) } else { Err(bad(format!("{name} needs 3 components"))) }).collect()
+        rows.iter()
+            .map(|r| if r.len() == 3 { Ok(Vec3::new(r[0], r[1], r[2])) } else { Err(bad(format!("{name} needs 3 components"))) })
+            .collect()
     }
 
     fn scalars(&self, name: &str) -> Option<Result<Vec<Real>>> {

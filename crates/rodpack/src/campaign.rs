@@ -256,10 +256,7 @@ fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     } else {
         println!("campaign {} ({}), store {}", campaign.spec.name, file.display(), campaign.store().display());
         print!("{}", plan.table());
-        println!(
-            "estimates at {:.3e} CPU particle-steps per second ({})",
-            calibration.particle_steps_per_second, calibration.source
-        );
+        println!("estimates at {:.3e} CPU particle-steps per second ({})", calibration.particle_steps_per_second, calibration.source);
     }
     Ok(())
 }

@@ -57,7 +57,8 @@ fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
 }
 
 fn all_done(file: &Path) -> bool {
-    String::from_utf8_lossy(&rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout).contains(" 0 running, 0 interrupted, 0 failed, 0 pending")
+    String::from_utf8_lossy(&rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout)
+        .contains(" 0 running, 0 interrupted, 0 failed, 0 pending")
 }
 
 #[test]

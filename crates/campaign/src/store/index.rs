@@ -132,7 +132,10 @@ mod tests {
         let store = Store::open(&campaign.store()).unwrap();
         let mut table = IndexTable::read(&store, &jobs);
         assert!(table.rows().all(|(_, r)| r.status == Status::Pending && r.results.is_empty()));
-        table.update(&jobs[2].id, IndexRow { status: Status::Done, results: BTreeMap::from([("modulus".to_string(), 2.5)]), warnings: "a bound\nanother".into() });
+        table.update(
+            &jobs[2].id,
+            IndexRow { status: Status::Done, results: BTreeMap::from([("modulus".to_string(), 2.5)]), warnings: "a bound\nanother".into() },
+        );
         table.update(&jobs[3].id, IndexRow { status: Status::Failed, ..Default::default() });
         store.write_index("t", &campaign.text, &table).unwrap();
         let f = hdf5::File::open(store.root.join("campaign.h5")).unwrap();
@@ -150,7 +153,10 @@ mod tests {
             let u: hdf5::types::VarLenUnicode = f.dataset(name).unwrap().attr("units").unwrap().read_scalar().unwrap();
             u.as_str().to_string()
         };
-        assert_eq!((units("index/phi"), units("index/result_modulus"), units("index/c_t")), ("1".into(), "k_n/d".into(), "sqrt(m k_n)".into()));
+        assert_eq!(
+            (units("index/phi"), units("index/result_modulus"), units("index/c_t")),
+            ("1".into(), "k_n/d".into(), "sqrt(m k_n)".into())
+        );
         let seed: Vec<f64> = f.dataset("index/seed").unwrap().read_raw().unwrap();
         assert_eq!(&seed[..2], [1.0, 2.0]);
         assert!(f.dataset("index/packing").is_err() && f.dataset("index/precision").is_err(), "text parameters have no column");
