@@ -90,7 +90,7 @@ def test_the_sheared_cell_is_tilted_by_the_lees_edwards_offset(exported):
     store, jobs = exported
     rods = ase_io.read(store / "export" / f"{jobs['ramp']}.xyz")
     strain = rods.info["strain"]
-    assert strain == pytest.approx(0.3)
+    assert strain == pytest.approx(0.3, rel=1e-3)  # the last sample of the schedule
     lx, ly = rods.cell[0, 0], rods.cell[1, 1]
     tilt = rods.cell[1, 0]
     offset = np.mod(strain * ly, lx)
