@@ -26,6 +26,8 @@ pub enum State {
     Interrupted,
     Done,
     Failed,
+    /// Not run, for the reason in its note (a shear job whose packing is below jamming).
+    Skipped,
     Corrupt,
 }
 
@@ -37,6 +39,7 @@ impl State {
             State::Interrupted => "interrupted",
             State::Done => "done",
             State::Failed => "failed",
+            State::Skipped => "skipped",
             State::Corrupt => "corrupt",
         }
     }
@@ -117,8 +120,9 @@ fn progress(store: &Store, job: &Job, checkpoint: &[u8], since: Option<u64>) -> 
     })
 }
 
+/// `claimed by host pid 123 since 2026-...Z`, with the Slurm job and array task of a runner in one.
 fn holder_text(h: &Holder) -> String {
-    format!("{} pid {} since {}", h.host, h.pid, iso_time(h.since))
+    format!("claimed by {h} since {}", iso_time(h.since))
 }
 
 /// One job's status; an unreadable file makes it `corrupt`, never an error.
@@ -147,6 +151,7 @@ pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
     out.state = match (status, live) {
         (Status::Done, _) => State::Done,
         (Status::Failed, _) => State::Failed,
+        (Status::Skipped, _) => State::Skipped,
         (_, Some(_)) => State::Running,
         (Status::Running, None) => State::Interrupted,
         (Status::Pending, None) => State::Pending,
@@ -154,7 +159,7 @@ pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
     if let Some(h) = live {
         out.holder = Some(holder_text(h));
     } else if let Some(h) = &claim {
-        out.note = format!("stale claim of {} pid {} (the next run takes it over)", h.host, h.pid);
+        out.note = format!("stale claim of {h} (the next run takes it over)");
     }
     if matches!(out.state, State::Running | State::Interrupted) {
         if let Some(bytes) = &checkpoint {
@@ -168,7 +173,7 @@ pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
                 .map(|(_, _, d)| d.warnings.lines().map(str::to_string).filter(|l| !l.is_empty()).collect())
                 .unwrap_or_default()
         }
-        State::Failed => {
+        State::Failed | State::Skipped => {
             let (_, diagnosis) = store.read_status(&job.id).unwrap_or_default();
             out.note = diagnosis.lines().next().unwrap_or("").to_string();
         }
@@ -180,9 +185,9 @@ pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
 /// Every job in plan order with its status. Only a store that cannot be opened is an error.
 pub fn statuses(campaign: &Campaign) -> Result<Vec<JobStatus>, StoreError> {
     let store = Store::open(&campaign.store())?;
-    let jobs = expand(&campaign.spec);
-    let varying: Vec<String> = crate::plan::plan(&jobs, 1.0, &Default::default()).varying.into_keys().collect();
-    Ok(jobs.iter().map(|j| job_status(&store, j, &varying)).collect())
+    let expansion = crate::jobs::expansion(&campaign.spec);
+    let varying: Vec<String> = crate::plan::plan(&expansion, 1.0, &Default::default()).varying.into_keys().collect();
+    Ok(expansion.jobs.iter().map(|j| job_status(&store, j, &varying)).collect())
 }
 
 /// Every job in plan order with its store status (`running` for an interrupted job too; `pending` for a
@@ -193,9 +198,10 @@ pub fn status(campaign: &Campaign) -> Result<Vec<(Job, Status, String)>, StoreEr
         State::Running | State::Interrupted => Status::Running,
         State::Done => Status::Done,
         State::Failed => Status::Failed,
+        State::Skipped => Status::Skipped,
         State::Pending | State::Corrupt => Status::Pending,
     };
-    Ok(jobs.into_iter().zip(statuses(campaign)?).map(|(j, s)| (j, status_of(s.state), s.note)).collect())
+    Ok(jobs.into_iter().zip(statuses(campaign)?).map(|(j, s)| (j, status_of(s.state), s.holder.unwrap_or(s.note))).collect())
 }
 
 /// The counts: `3 done (1 with warnings), 1 running, 0 interrupted, 0 failed, 2 pending`, and `, N corrupt`
@@ -207,7 +213,7 @@ pub fn summary(rows: &[JobStatus]) -> String {
     if warned > 0 {
         line.push_str(&format!(" ({warned} with warnings)"));
     }
-    for state in [State::Running, State::Interrupted, State::Failed, State::Pending] {
+    for state in [State::Running, State::Interrupted, State::Failed, State::Skipped, State::Pending] {
         line.push_str(&format!(", {} {}", count(state), state.as_str()));
     }
     if count(State::Corrupt) > 0 {

@@ -8,10 +8,13 @@
 //! y face are found through the Lees-Edwards offset) are then checked on the exact backbone distance.
 //!
 //! The list is a fixed-capacity table: row `i` holds the partners `j > i` in ascending order in slots
-//! `i * capacity ..`. The contact history lives in the same slots (see `crate::history`). A row that
-//! would not fit grows the capacity for every row and the build is redone: nothing is truncated.
+//! `rank[i] * capacity ..`, where the rows are laid out in the Morton order of the rods' cells (refreshed
+//! at every build), so that rows of rods near in space are near in memory and a rod's partners' rows are
+//! near its own. The layout is memory only: every sum still runs in particle order. The contact history
+//! lives in the same slots (see `crate::history`). A row that would not fit grows the capacity for every
+//! row and the build is redone: nothing is truncated.
 //! A reverse index lists, for every particle, the slots where it is the partner, in ascending order of
-//! the row, so that gathering forces is a fixed-order sum.
+//! the row's particle, so that gathering forces is a fixed-order sum.
 
 use crate::boundary::LeesEdwardsBox;
 use crate::geometry::closest_points_segment_segment;
@@ -37,8 +40,13 @@ pub struct NeighbourList {
     pub capacity: usize,
     /// Number of partners in each row.
     pub count: Vec<u32>,
-    /// `partner[i * capacity + k]`: the k-th partner of i (ascending, all `> i`); `u32::MAX` in unused slots.
+    /// `partner[rank[i] * capacity + k]`: the k-th partner of i (ascending, all `> i`); `u32::MAX` in unused
+    /// slots.
     pub partner: Vec<u32>,
+    /// `order[p]`: the particle whose row is the p-th in memory (Morton order of the cells at the build).
+    pub order: Vec<u32>,
+    /// `rank[i]`: where row i is in memory (`order[rank[i]] = i`).
+    pub rank: Vec<u32>,
     /// Reverse index: for particle j, `reverse_slots[reverse_offsets[j]..reverse_offsets[j + 1]]` are the
     /// slots whose partner is j, in ascending order.
     pub reverse_offsets: Vec<u32>,
@@ -47,12 +55,54 @@ pub struct NeighbourList {
     pub grow_count: u32,
 }
 
-/// Cell grid and sub-segment sizes for a build.
-#[derive(Clone, Copy, Debug)]
-struct Grid {
-    cells: [usize; 3],
-    width: [Real; 3],
-    cutoff: Real,
+/// The cell grid of a build and the sub-segments binned in it: each rod is cut into
+/// [`pieces`](SubSegmentGrid::pieces) of length at most `target = d_max + skin`, and their centres are
+/// binned in cells at least `cutoff = target + 2 h_sub` wide (`h_sub`: the longest half piece). Fewer than
+/// three cells along an axis would make neighbour cells repeat: that axis is one cell. The GPU backend
+/// bins the same sub-segments on the device (`gpu/neighbour.rs`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct SubSegmentGrid {
+    pub cells: [usize; 3],
+    pub width: [Real; 3],
+    pub cutoff: Real,
+    /// The longest piece.
+    pub target: Real,
+}
+
+impl SubSegmentGrid {
+    /// The grid for rods of these `(half length, diameter)` in a box of these edges.
+    pub(crate) fn new(lengths: Vec3, rods: impl Iterator<Item = (Real, Real)> + Clone, skin: Real) -> Self {
+        let d_max = rods.clone().map(|(_, d)| d).fold(0.0, Real::max);
+        // sub-segments of length at most d_max + skin
+        let target = d_max + skin;
+        let h_sub_max = rods.map(|(h, _)| h / pieces(h, target) as Real).fold(0.0, Real::max);
+        let cutoff = d_max + skin + 2.0 * h_sub_max;
+        let l = [lengths.x, lengths.y, lengths.z];
+        let mut cells = [1usize; 3];
+        let mut width = l;
+        for a in 0..3 {
+            let c = (l[a] / cutoff).floor() as usize;
+            // fewer than three cells would make neighbour cells repeat: search the whole direction instead
+            if c >= 3 {
+                cells[a] = c;
+                width[a] = l[a] / cells[a] as Real;
+            }
+        }
+        SubSegmentGrid { cells, width, cutoff, target }
+    }
+
+    /// How many pieces a rod of half length `h` is cut into.
+    pub(crate) fn pieces(&self, h: Real) -> usize {
+        pieces(h, self.target)
+    }
+
+    pub(crate) fn total_cells(&self) -> usize {
+        self.cells.iter().product()
+    }
+}
+
+fn pieces(h: Real, target: Real) -> usize {
+    (2.0 * h / target).ceil().max(1.0) as usize
 }
 
 impl NeighbourList {
@@ -64,14 +114,27 @@ impl NeighbourList {
         self.count.iter().map(|&c| c as usize).sum()
     }
 
+    /// The first slot of row i.
+    #[inline]
+    pub fn row_start(&self, i: usize) -> usize {
+        self.rank[i] as usize * self.capacity
+    }
+
+    /// The slot of the k-th partner of i.
+    #[inline]
+    pub fn slot(&self, i: usize, k: usize) -> usize {
+        self.row_start(i) + k
+    }
+
     /// The partners of row i.
     pub fn row(&self, i: usize) -> &[u32] {
-        &self.partner[i * self.capacity..i * self.capacity + self.count[i] as usize]
+        let s = self.row_start(i);
+        &self.partner[s..s + self.count[i] as usize]
     }
 
     /// Rebuild from the current configuration. `skin` is the extra backbone distance listed beyond contact.
     pub fn build(&mut self, bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) {
-        let rows = candidate_rows(bx, rods, skin);
+        let (rows, order) = candidate_rows(bx, rods, skin);
         let needed = rows.iter().map(Vec::len).max().unwrap_or(0).max(1);
         if needed > self.capacity {
             if self.capacity > 0 {
@@ -85,10 +148,17 @@ impl NeighbourList {
         let n = rods.len();
         self.count.clear();
         self.count.extend(rows.iter().map(|r| r.len() as u32));
+        let mut rank = vec![0u32; n];
+        for (p, &i) in order.iter().enumerate() {
+            rank[i as usize] = p as u32;
+        }
+        self.order = order;
+        self.rank = rank;
         self.partner.clear();
         self.partner.resize(n * cap, u32::MAX);
         for (i, r) in rows.iter().enumerate() {
-            self.partner[i * cap..i * cap + r.len()].copy_from_slice(r);
+            let s = self.row_start(i);
+            self.partner[s..s + r.len()].copy_from_slice(r);
         }
         // reverse index by counting sort over rows in ascending order
         let mut offsets = vec![0u32; n + 1];
@@ -103,9 +173,10 @@ impl NeighbourList {
         let mut fill = offsets.clone();
         let mut slots = vec![0u32; offsets[n] as usize];
         for (i, r) in rows.iter().enumerate() {
+            let s = self.row_start(i);
             for (k, &j) in r.iter().enumerate() {
                 let at = &mut fill[j as usize];
-                slots[*at as usize] = (i * cap + k) as u32;
+                slots[*at as usize] = (s + k) as u32;
                 *at += 1;
             }
         }
@@ -121,29 +192,13 @@ pub fn max_listed_centre_distance(rods: &[Segment], skin: Real) -> Real {
     2.0 * h + d + skin
 }
 
-fn grid(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> (Grid, Real) {
-    let d_max = rods.iter().map(|r| r.diameter).fold(0.0, Real::max);
-    // sub-segments of length at most d_max + skin
-    let target = d_max + skin;
-    let h_sub_max = rods.iter().map(|r| r.half_length / (2.0 * r.half_length / target).ceil().max(1.0)).fold(0.0, Real::max);
-    let cutoff = d_max + skin + 2.0 * h_sub_max;
-    let l = [bx.lengths.x, bx.lengths.y, bx.lengths.z];
-    let mut cells = [1usize; 3];
-    let mut width = l;
-    for a in 0..3 {
-        let c = (l[a] / cutoff).floor() as usize;
-        // fewer than three cells would make neighbour cells repeat: search the whole direction instead
-        if c >= 3 {
-            cells[a] = c;
-            width[a] = l[a] / cells[a] as Real;
-        }
-    }
-    (Grid { cells, width, cutoff }, target)
+fn grid(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> SubSegmentGrid {
+    SubSegmentGrid::new(bx.lengths, rods.iter().map(|r| (r.half_length, r.diameter)), skin)
 }
 
 /// Sub-segment centres of rod i: `m` pieces of equal length.
-fn sub_segments(r: &Segment, target: Real) -> impl Iterator<Item = Vec3> + '_ {
-    let m = (2.0 * r.half_length / target).ceil().max(1.0) as usize;
+fn sub_segments<'a>(r: &'a Segment, g: &SubSegmentGrid) -> impl Iterator<Item = Vec3> + 'a {
+    let m = g.pieces(r.half_length);
     (0..m).map(move |k| r.centre + r.axis * (r.half_length * (2.0 * (k as Real + 0.5) / m as Real - 1.0)))
 }
 
@@ -151,9 +206,10 @@ fn cell_coord(p: Real, width: Real, cells: usize) -> usize {
     ((p / width).floor().max(0.0) as usize).min(cells - 1)
 }
 
-/// For every rod, its partners of higher index within `d_ij + skin`, ascending.
-fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<u32>> {
-    let (g, target) = grid(bx, rods, skin);
+/// For every rod, its partners of higher index within `d_ij + skin`, ascending; and the rods in the Morton
+/// order of their centres' cells.
+fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> (Vec<Vec<u32>>, Vec<u32>) {
+    let g = grid(bx, rods, skin);
     let [nx, ny, nz] = g.cells;
     let cell_of = |p: Vec3| {
         let w = bx.wrap(p).position;
@@ -164,7 +220,7 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
     };
     let mut entries: Vec<(usize, u32, Vec3)> = Vec::new();
     for (i, r) in rods.iter().enumerate() {
-        for c in sub_segments(r, target) {
+        for c in sub_segments(r, &g) {
             let (cell, w) = cell_of(c);
             entries.push((cell, i as u32, w));
         }
@@ -191,12 +247,20 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
     let offset = bx.lees_edwards_offset();
     let rc2 = g.cutoff * g.cutoff;
 
-    (0..rods.len())
-        .into_par_iter()
-        .map(|i| {
+    // Rods are searched in the Morton order of their centres' cells, so that consecutive searches read the
+    // same buckets and partners (cache hits: the build stays O(N) in time, not only in work); each rod's
+    // row is the same whatever the order.
+    let order = morton_order(rods.iter().map(|r| {
+        let w = bx.wrap(r.centre).position;
+        [cell_coord(w.x, g.width[0], nx), cell_coord(w.y, g.width[1], ny), cell_coord(w.z, g.width[2], nz)]
+    }));
+    let found: Vec<Vec<u32>> = order
+        .par_iter()
+        .map(|&i| {
+            let i = i as usize;
             let ri = &rods[i];
             let mut cand: Vec<u32> = Vec::new();
-            for c in sub_segments(ri, target) {
+            for c in sub_segments(ri, &g) {
                 let (_, w) = cell_of(c);
                 let cy = cell_coord(w.y, g.width[1], ny) as isize;
                 let cz = cell_coord(w.z, g.width[2], nz) as isize;
@@ -248,18 +312,41 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> Vec<Vec<
             });
             cand
         })
-        .collect()
+        .collect();
+    let mut rows = vec![Vec::new(); rods.len()];
+    for (&i, row) in order.iter().zip(found) {
+        rows[i as usize] = row;
+    }
+    (rows, order)
+}
+
+/// Indices sorted by the Morton code (bit interleaving) of their integer cell coordinates; ties by index.
+fn morton_order(cells: impl Iterator<Item = [usize; 3]>) -> Vec<u32> {
+    // 21 bits per coordinate fill a u64; cell counts are far below 2^21
+    let spread = |v: usize| {
+        let mut x = (v as u64) & 0x1f_ffff;
+        x = (x | x << 32) & 0x1f00000000ffff;
+        x = (x | x << 16) & 0x1f0000ff0000ff;
+        x = (x | x << 8) & 0x100f00f00f00f00f;
+        x = (x | x << 4) & 0x10c30c30c30c30c3;
+        (x | x << 2) & 0x1249249249249249
+    };
+    let mut keyed: Vec<(u64, u32)> =
+        cells.enumerate().map(|(i, [x, y, z])| (spread(x) | spread(y) << 1 | spread(z) << 2, i as u32)).collect();
+    keyed.sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 /// Cell index to bucket index.
-struct Buckets {
+pub(crate) struct Buckets {
     /// `None`: one bucket per cell; `Some(bits)`: `2^bits` hashed buckets.
-    hashed: Option<u32>,
+    pub hashed: Option<u32>,
     len: usize,
 }
 
 impl Buckets {
-    fn new(cells: usize, entries: usize) -> Self {
+    /// Buckets for `cells` cells holding `entries` sub-segments.
+    pub(crate) fn new(cells: usize, entries: usize) -> Self {
         let hashed_len = (8 * entries).next_power_of_two().max(64);
         if cells <= hashed_len {
             Buckets { hashed: None, len: cells }
@@ -268,7 +355,7 @@ impl Buckets {
         }
     }
 
-    fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.len
     }
 
@@ -341,21 +428,33 @@ mod tests {
     }
 
     #[test]
+    fn morton_order_visits_the_cells_along_the_z_curve() {
+        // the 2 x 2 x 2 cube: x is the lowest bit, then y, then z; equal cells keep their index order
+        let cells = [[1, 1, 1], [0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [0, 0, 1], [1, 0, 1], [0, 1, 1], [0, 0, 0]];
+        assert_eq!(morton_order(cells.into_iter()), vec![1, 8, 2, 3, 4, 5, 6, 7, 0]);
+        // far cells: a coordinate's high bits outrank every lower bit of the others
+        assert_eq!(morton_order([[0, 0, 1 << 20], [(1 << 20) - 1, (1 << 20) - 1, 0]].into_iter()), vec![1, 0]);
+    }
+
+    #[test]
     fn reverse_index_lists_every_slot_once_in_order() {
         let rods = random_rods(200, 15.0, 3.0, 3);
         let bx = LeesEdwardsBox { lengths: Vec3::new(15.0, 15.0, 15.0), strain: 0.2 };
         let mut nl = NeighbourList::default();
         nl.build(&bx, &rods, 0.4);
         let mut seen = 0;
+        let row_of = |slot: u32| nl.order[slot as usize / nl.capacity];
         for j in 0..rods.len() {
             let s = &nl.reverse_slots[nl.reverse_offsets[j] as usize..nl.reverse_offsets[j + 1] as usize];
-            assert!(s.windows(2).all(|w| w[0] < w[1]));
+            assert!(s.windows(2).all(|w| row_of(w[0]) < row_of(w[1])));
             for &slot in s {
                 assert_eq!(nl.partner[slot as usize], j as u32);
             }
             seen += s.len();
         }
         assert_eq!(seen, nl.pair_count());
+        // the row layout is a permutation and its inverse
+        assert!((0..rods.len()).all(|i| nl.order[nl.rank[i] as usize] as usize == i));
     }
 
     #[test]

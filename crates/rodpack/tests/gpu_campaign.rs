@@ -1,12 +1,22 @@
 //! A campaign on the GPU backend, end to end through the binary: the packing is prepared on the CPU, the
 //! shear jobs run once with `--backend gpu` and once with `--backend cpu` on copies of that store, and
-//! every series agrees to the parity tolerance; the cost records say which backend ran. Skipped (saying
-//! so) without an adapter with SHADER_F64; a failure under `RODPACK_REQUIRE_GPU=1` (set by `scripts/test`).
+//! every series agrees to the parity tolerance; the cost records say which backend ran. Without an adapter
+//! with SHADER_F64 it is reported as ignored in the summary, with the reason; under `RODPACK_REQUIRE_GPU=1`
+//! (set by `scripts/test`) it fails (the harness: `rodpack-engine`'s `tests/common/harness.rs`).
 
-use std::path::{Path, PathBuf};
+#[path = "../../engine/tests/common/harness.rs"]
+mod harness;
+
+use std::path::Path;
 use std::process::{Command, Output};
 
 const EXE: &str = env!("CARGO_BIN_EXE_rodpack");
+
+/// The binary under test: `RODPACK_BIN` where set (scripts/gpu-check runs this test binary on a machine
+/// where the build's path does not exist), else the one cargo built beside it.
+fn exe() -> String {
+    std::env::var("RODPACK_BIN").unwrap_or_else(|_| EXE.into())
+}
 
 const CAMPAIGN: &str = "name: gpu
 store: store
@@ -18,7 +28,7 @@ protocols:
 ";
 
 fn rodpack(args: &[&str]) -> Output {
-    Command::new(EXE).args(args).env("RUST_LOG", "warn").output().unwrap()
+    Command::new(exe()).args(args).env("RUST_LOG", "warn").output().unwrap()
 }
 
 fn ok(out: Output) -> String {
@@ -42,13 +52,7 @@ fn copy_dir(from: &Path, to: &Path) {
 /// Every series of every shear job file: (file/series, values).
 fn series(store: &Path) -> Vec<(String, Vec<f64>)> {
     let mut out = Vec::new();
-    let mut files: Vec<PathBuf> = std::fs::read_dir(store.join("jobs"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "h5"))
-        .collect();
-    files.sort();
-    for path in files {
+    for path in rodpack_campaign::testing::job_files(store) {
         let f = hdf5::File::open(&path).unwrap();
         let Ok(g) = f.group("series") else { continue };
         for s in g.member_names().unwrap() {
@@ -59,11 +63,11 @@ fn series(store: &Path) -> Vec<(String, Vec<f64>)> {
     out
 }
 
-#[test]
+fn main() {
+    harness::run(vec![harness::gpu_test("a_campaign_runs_on_the_gpu_with_the_cpu_results", a_campaign_runs_on_the_gpu_with_the_cpu_results)]);
+}
+
 fn a_campaign_runs_on_the_gpu_with_the_cpu_results() {
-    if !rodpack_engine::gpu::adapter_for_test("a_campaign_runs_on_the_gpu_with_the_cpu_results") {
-        return;
-    }
     let file = rodpack_campaign::testing::campaign_file("gpu-campaign", CAMPAIGN);
     let dir = file.parent().unwrap();
     let f = file.to_str().unwrap();

@@ -80,7 +80,7 @@ impl Store {
         Ok((status_of(&file), checkpoint))
     }
 
-    /// The status of a job and its diagnosis (empty unless it failed), without its checkpoint.
+    /// The status of a job and its diagnosis (why it failed or was skipped; else empty), without its checkpoint.
     pub fn read_status(&self, id: &str) -> Result<(Status, String)> {
         let Some(file) = self.open_job(id)? else { return Ok((Status::Pending, String::new())) };
         Ok((status_of(&file), get_str(&file, "diagnosis").unwrap_or_default()))
@@ -122,9 +122,11 @@ impl Store {
             put_str(f, "depends_on", job.depends_on.as_deref().unwrap_or(""))?;
             let params = f.create_group("parameters")?;
             for (k, v) in &job.parameters {
+                // typed as in the campaign file, so readers get integers back as integers
                 match v {
                     Value::Text(t) => put_str(&params, k, t)?,
-                    _ => put_f64(&params, k, job.real(k).unwrap_or(f64::NAN))?,
+                    Value::Int(i) => params.new_attr::<i64>().shape(()).create(k.as_str())?.write_scalar(&(*i as i64))?,
+                    Value::Real(x) => put_f64(&params, k, *x)?,
                 }
             }
             let results = f.create_group("results")?;

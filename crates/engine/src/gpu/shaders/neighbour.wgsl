@@ -1,33 +1,45 @@
 // The neighbour list (the CPU's rule is `rebuild_if_needed` in cpu/mod.rs, its list neighbour.rs):
-// `schedule_rebuild` (one workgroup) decides, then the cell-list build and the commit run through
-// indirect dispatch (no work unless it asked).
+// `schedule_rebuild` (one workgroup) decides, then the build and the commit run through indirect
+// dispatch (no work unless it asked). The build bins sub-segments as the CPU's does (neighbour.rs,
+// `SubSegmentGrid`): each rod is cut into pieces no longer than `p.sub_target`, their centres are binned
+// in cells at least `p.cutoff` wide (hashed into `p.buckets` buckets in a dilute box), and the rods whose
+// pieces come within the cut-off are checked on the exact backbone distance. O(N) at any aspect ratio.
+//
+// The cell list, one region per system: cell_atomics = [count (buckets) | cursor (buckets), from half the
+// region];
+// cells = [start (buckets + 1) | block sums of the scan (scan_blocks) | members (sub_total, rod ids, by
+// bucket) | each piece's bucket (n sub_max)]; subs = [piece centres (3 n sub_max) | the centres of the
+// members (3 sub_total)]. The regions are sized for the smallest skin the system uses (a minimisation's
+// is wider, so its grid is coarser and fits).
 
 // Rebuild when 2 max_i (|drift_i| + h_i |n_i - n_i(build)|) + |gamma - gamma(build)| (reach + skin) >= skin,
-// by writing the indirect arguments of the build. The same pass over the rods runs the per-step checks:
-// the CPU's motion check, and the first particle with a non-finite state.
+// by raising the indirect arguments of the build (one workgroup per system; the build runs when any
+// system asked, each system's kernels only when it did). The same pass over the rods runs the per-step
+// checks: the CPU's motion check, and the first particle with a non-finite state.
 @compute @workgroup_size(REDUCE_WG)
-fn schedule_rebuild(@builtin(local_invocation_id) lid: vec3<u32>) {
+fn schedule_rebuild(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = lid.x;
+    enter(wid.y);
     let stop = halted();
     var moved = 0.0lf;
     var motion = 0.0lf;
-    if !stop {
-        for (var i = t; i < p.n; i += REDUCE_WG) {
-            let b = ROD_STRIDE * i;
-            let m = norm(v3(b + 12u)) + props[5u * i] * norm(v3(b + 3u) - v3(b + 15u));
-            moved = max(moved, m);
-            // the motion check of the CPU backend (cpu::MAX_STEP_MOTION), at every dynamics step
-            let step_motion = max(norm(v3(b + 6u)) * p.dt / (0.5lf * props[5u * i + 1u]), norm(angular_velocity(i)) * p.dt);
-            if p.dt > 0.0lf && !(step_motion <= MAX_STEP_MOTION) {
-                atomicMin(&status[STATUS_MOTION_PARTICLE], i);
-                motion = max(motion, select(step_motion, 1e300lf, step_motion != step_motion));
-            }
-            let x = v3(b);
-            let u = v3(b + 6u);
-            let l = v3(b + 9u);
-            if !(is_finite(x.x) && is_finite(x.y) && is_finite(x.z) && is_finite(u.x) && is_finite(u.y) && is_finite(u.z) && is_finite(l.x) && is_finite(l.y) && is_finite(l.z)) {
-                atomicMin(&status[STATUS_NONFINITE_PARTICLE], i);
-            }
+    let vel = velocity_at();
+    for (var l = t; l < select(p.n, 0u, stop); l += REDUCE_WG) {
+        let i = rod_index(l);
+        let b = ROD_STRIDE * i;
+        let m = norm(v3(b + 12u)) + props[5u * i] * norm(v3(b + 3u) - v3(b + 15u));
+        moved = max(moved, m);
+        // the motion check of the CPU backend (cpu::MAX_STEP_MOTION), at every dynamics step
+        let step_motion = max(norm(v3(b + vel)) * p.dt / (0.5lf * props[5u * i + 1u]), norm(angular_velocity_from(i, vel + 3u)) * p.dt);
+        if p.dt > 0.0lf && !(step_motion <= MAX_STEP_MOTION) {
+            atomicMin(&status[st(STATUS_MOTION_PARTICLE)], l);
+            motion = max(motion, select(step_motion, 1e300lf, step_motion != step_motion));
+        }
+        let x = v3(b);
+        let u = v3(b + vel);
+        let w = v3(b + vel + 3u);
+        if !(is_finite(x.x) && is_finite(x.y) && is_finite(x.z) && is_finite(u.x) && is_finite(u.y) && is_finite(u.z) && is_finite(w.x) && is_finite(w.y) && is_finite(w.z)) {
+            atomicMin(&status[st(STATUS_NONFINITE_PARTICLE)], l);
         }
     }
     red[t] = moved;
@@ -37,69 +49,191 @@ fn schedule_rebuild(@builtin(local_invocation_id) lid: vec3<u32>) {
     workgroupBarrier();
     tree(t, vec4<u32>(MAX, MAX, MAX, MAX));
     if t == 0u && red3[0] > 0.0lf {
-        scalars[SCALAR_MOTION] = red3[0];
-        atomicStore(&status[STATUS_UNSTABLE_STEP], p.step + 1u);
+        scalars[sc(SCALAR_MOTION)] = red3[0];
+        atomicStore(&status[st(STATUS_UNSTABLE_STEP)], p.step + 1u);
     }
     if t == 0u {
-        let strained = abs(p.strain - scalars[SCALAR_STRAIN_AT_BUILD]) * (p.reach + p.skin);
+        let strained = abs(p.strain - scalars[sc(SCALAR_STRAIN_AT_BUILD)]) * (p.reach + p.skin);
         let rebuild = !stop && (p.rebuild_always != 0u || 2.0lf * red[0] + strained >= p.skin);
-        // two sets of indirect arguments: per particle, and the one workgroup of the cell scan
         if rebuild {
-            indirect[0] = (p.n + WG - 1u) / WG;
-            indirect[3] = 1u;
-            scalars[SCALAR_STRAIN_AT_BUILD] = p.strain;
-            atomicAdd(&status[STATUS_BUILDS], 1u);
-        } else {
-            indirect[0] = 0u;
-            indirect[3] = 0u;
+            atomicMax(&indirect[0], (p.n + WG - 1u) / WG);
+            atomicMax(&indirect[3], p.scan_blocks);
+            scalars[sc(SCALAR_STRAIN_AT_BUILD)] = p.strain;
+            atomicAdd(&status[st(STATUS_BUILDS)], 1u);
         }
-        indirect[1] = 1u;
-        indirect[2] = 1u;
-        indirect[4] = 1u;
-        indirect[5] = 1u;
+        atomicStore(&status[st(STATUS_REBUILDING)], select(0u, 1u, rebuild));
     }
+}
+
+// Clear the indirect arguments before a schedule that follows no kernel of the step (a rebuild on its own).
+@compute @workgroup_size(1)
+fn clear_indirect(@builtin(global_invocation_id) gid: vec3<u32>) {
+    clear_indirect_by(gid);
+}
+
+// Whether this system is rebuilding its list in this step.
+fn rebuilding() -> bool {
+    return p.live != 0u && atomicLoad(&status[st(STATUS_REBUILDING)]) != 0u;
 }
 
 fn cell_coordinate(x: f64, width: f64, cells: u32) -> u32 {
     return min(u32(max(floor(x / width), 0.0lf)), cells - 1u);
 }
 
-fn cell_of(i: u32) -> u32 {
-    let x = v3(ROD_STRIDE * i);
-    return cell_coordinate(x.x, p.cwx, p.ncx) + p.ncx * (cell_coordinate(x.y, p.cwy, p.ncy) + p.ncy * cell_coordinate(x.z, p.cwz, p.ncz));
+fn wrap_cell(k: i32, cells: u32) -> u32 {
+    let n = i32(cells);
+    return u32(((k % n) + n) % n);
 }
 
-fn cell_count() -> u32 {
-    return p.ncx * p.ncy * p.ncz;
+// The bucket of a cell: the cell itself, or a multiplicative (Fibonacci) hash of it in a dilute box.
+fn bucket_of(cell: u32) -> u32 {
+    if p.hash_bits == 0u {
+        return cell;
+    }
+    return (cell * 2654435769u) >> (32u - p.hash_bits);
 }
 
+// This system's regions of the cell list: bucket counts (cursors follow them), starts (the scan's block
+// sums, the members and the pieces' buckets follow), and the pieces' centres (the members' follow).
+fn counts_at() -> u32 {
+    return sys * p.atomics_stride;
+}
+
+// (at half the region, whatever this call's grid: the counts of a finer grid must not meet the cursors a
+// coarser one left)
+fn cursors_at() -> u32 {
+    return counts_at() + p.atomics_stride / 2u;
+}
+
+fn starts_at() -> u32 {
+    return sys * p.cells_stride;
+}
+
+fn blocks_at() -> u32 {
+    return starts_at() + p.buckets + 1u;
+}
+
+fn members_at() -> u32 {
+    return blocks_at() + p.scan_blocks;
+}
+
+fn piece_buckets_at() -> u32 {
+    return members_at() + p.sub_total;
+}
+
+fn centres_at() -> u32 {
+    return sys * p.subs_stride;
+}
+
+fn binned_at() -> u32 {
+    return centres_at() + 3u * p.n * p.sub_max;
+}
+
+// Where piece k of local rod l keeps its bucket and its centre (times 3), from the regions' starts.
+fn piece_slot(l: u32, k: u32) -> u32 {
+    return l * p.sub_max + k;
+}
+
+fn piece_centre(l: u32, k: u32) -> vec3<f64> {
+    let s = centres_at() + 3u * piece_slot(l, k);
+    return vec3<f64>(subs[s], subs[s + 1u], subs[s + 2u]);
+}
+
+// Pieces of rod i (neighbour.rs, `SubSegmentGrid::pieces`).
+fn pieces(i: u32) -> u32 {
+    return u32(max(ceil(2.0lf * props[5u * i] / p.sub_target), 1.0lf));
+}
+
+// Bin the centre of every piece: its bucket and centre are kept for the fill and the search.
 @compute @workgroup_size(WG)
 fn bin_count(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= p.n {
+    enter(gid.y);
+    if gid.x >= p.n || !rebuilding() {
         return;
     }
-    atomicAdd(&cell_atomics[cell_of(i)], 1u);
+    let l = gid.x;
+    let i = rod_index(l);
+    let m = pieces(i);
+    let h = props[5u * i];
+    let x = v3(ROD_STRIDE * i);
+    let axis = v3(ROD_STRIDE * i + 3u);
+    for (var k = 0u; k < m; k++) {
+        let w = wrapped(x + axis * (h * (2.0lf * (f64(k) + 0.5lf) / f64(m) - 1.0lf))).position;
+        let cell = cell_coordinate(w.x, p.cwx, p.ncx) + p.ncx * (cell_coordinate(w.y, p.cwy, p.ncy) + p.ncy * cell_coordinate(w.z, p.cwz, p.ncz));
+        let b = bucket_of(cell);
+        let s = piece_slot(l, k);
+        cells[piece_buckets_at() + s] = b;
+        let c = centres_at() + 3u * s;
+        subs[c] = w.x;
+        subs[c + 1u] = w.y;
+        subs[c + 2u] = w.z;
+        atomicAdd(&cell_atomics[counts_at() + b], 1u);
+    }
 }
 
-// Exclusive scan of the counts into the starts (and the fill cursors); the counts are left at zero for
-// the next build. One workgroup: contiguous blocks per thread, then a scan over the block sums.
+// Sum of block[0..REDUCE_WG] into block[0] (every thread calls it).
+fn block_tree(t: u32) {
+    for (var s = REDUCE_WG / 2u; s > 0u; s >>= 1u) {
+        if t < s {
+            block[t] += block[t + s];
+        }
+        workgroupBarrier();
+    }
+}
+
+// The scan of the bucket counts into their starts, in blocks of SCAN_BLOCK buckets: each block's sum...
 var<workgroup> block: array<u32, REDUCE_WG>;
 
 @compute @workgroup_size(REDUCE_WG)
-fn bin_scan(@builtin(local_invocation_id) lid: vec3<u32>) {
+fn bin_scan_blocks(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = lid.x;
-    let total = cell_count();
-    let per = (total + REDUCE_WG - 1u) / REDUCE_WG;
-    let lo = min(t * per, total);
-    let hi = min(lo + per, total);
+    enter(wid.y);
+    // (no early return: every thread reaches the barriers)
+    let live = rebuilding() && wid.x < p.scan_blocks;
+    let first = wid.x * SCAN_BLOCK + SCAN_PER_THREAD * t;
     var sum = 0u;
-    for (var c = lo; c < hi; c++) {
-        sum += atomicLoad(&cell_atomics[c]);
+    for (var q = 0u; q < SCAN_PER_THREAD; q++) {
+        if live && first + q < p.buckets {
+            sum += atomicLoad(&cell_atomics[counts_at() + first + q]);
+        }
     }
     block[t] = sum;
     workgroupBarrier();
-    // Hillis-Steele inclusive scan of the block sums
+    block_tree(t);
+    if t == 0u && live {
+        cells[blocks_at() + wid.x] = block[0];
+    }
+}
+
+// ... then, per block, the sum of the blocks before it and the block's own exclusive scan: the starts and
+// the fill cursors; the counts are left at zero for the next build.
+@compute @workgroup_size(REDUCE_WG)
+fn bin_scan_apply(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
+    let t = lid.x;
+    enter(wid.y);
+    let live = rebuilding() && wid.x < p.scan_blocks;
+    var before = 0u;
+    for (var v = t; v < select(0u, wid.x, live); v += REDUCE_WG) {
+        before += cells[blocks_at() + v];
+    }
+    block[t] = before;
+    workgroupBarrier();
+    block_tree(t);
+    let offset = block[0];
+    workgroupBarrier();
+    let first = wid.x * SCAN_BLOCK + SCAN_PER_THREAD * t;
+    var counts: array<u32, SCAN_PER_THREAD>;
+    var sum = 0u;
+    for (var q = 0u; q < SCAN_PER_THREAD; q++) {
+        counts[q] = 0u;
+        if live && first + q < p.buckets {
+            counts[q] = atomicLoad(&cell_atomics[counts_at() + first + q]);
+        }
+        sum += counts[q];
+    }
+    block[t] = sum;
+    workgroupBarrier();
+    // Hillis-Steele inclusive scan of the threads' sums
     for (var s = 1u; s < REDUCE_WG; s <<= 1u) {
         var add = 0u;
         if t >= s {
@@ -109,120 +243,144 @@ fn bin_scan(@builtin(local_invocation_id) lid: vec3<u32>) {
         block[t] += add;
         workgroupBarrier();
     }
-    var start = block[t] - sum;
-    for (var c = lo; c < hi; c++) {
-        let k = atomicLoad(&cell_atomics[c]);
-        cells[c] = start;
-        atomicStore(&cell_atomics[total + c], start);
-        atomicStore(&cell_atomics[c], 0u);
-        start += k;
-    }
-    if t == REDUCE_WG - 1u {
-        cells[total] = block[t];
+    var start = offset + block[t] - sum;
+    for (var q = 0u; q < SCAN_PER_THREAD; q++) {
+        let c = first + q;
+        if live && c < p.buckets {
+            cells[starts_at() + c] = start;
+            atomicStore(&cell_atomics[cursors_at() + c], start);
+            atomicStore(&cell_atomics[counts_at() + c], 0u);
+            start += counts[q];
+            if c + 1u == p.buckets {
+                cells[starts_at() + p.buckets] = start;
+            }
+        }
     }
 }
 
 @compute @workgroup_size(WG)
 fn bin_fill(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= p.n {
+    enter(gid.y);
+    if gid.x >= p.n || !rebuilding() {
         return;
     }
-    let k = atomicAdd(&cell_atomics[cell_count() + cell_of(i)], 1u);
-    cells[cell_count() + 1u + k] = i;
-}
-
-// Every member of cell c as a candidate partner of i: listed when within d_ij + skin of backbone distance.
-fn visit_cell(i: u32, c: u32, found: ptr<function, u32>) {
-    let xi = v3(ROD_STRIDE * i);
-    let ni = v3(ROD_STRIDE * i + 3u);
-    let hi = props[5u * i];
-    let di = props[5u * i + 1u];
-    let base = i * p.row_capacity;
-    let members = cell_count() + 1u;
-    for (var m = cells[c]; m < cells[c + 1u]; m++) {
-        let j = cells[members + m];
-        if j == i {
-            continue;
-        }
-        let hj = props[5u * j];
-        let d_ij = 0.5lf * (di + props[5u * j + 1u]);
-        let reach = hi + hj + d_ij + p.skin;
-        let d = minimum_image(xi - v3(ROD_STRIDE * j));
-        if norm2(d) >= reach * reach {
-            continue;
-        }
-        let cp = closest_points(d, ni, hi, v3(ROD_STRIDE * j + 3u), hj);
-        if !(cp.distance < d_ij + p.skin) {
-            continue;
-        }
-        if *found < p.row_capacity {
-            new_nbr[base + *found] = j;
-        }
-        *found += 1u;
+    let l = gid.x;
+    let i = rod_index(l);
+    let m = pieces(i);
+    for (var k = 0u; k < m; k++) {
+        let s = piece_slot(l, k);
+        let at = atomicAdd(&cell_atomics[cursors_at() + cells[piece_buckets_at() + s]], 1u);
+        cells[members_at() + at] = i;
+        let src = centres_at() + 3u * s;
+        let dst = binned_at() + 3u * at;
+        subs[dst] = subs[src];
+        subs[dst + 1u] = subs[src + 1u];
+        subs[dst + 2u] = subs[src + 2u];
     }
 }
 
-fn wrap_cell(k: i32, cells: u32) -> u32 {
-    let n = i32(cells);
-    return u32(((k % n) + n) % n);
+// Whether rods a and b are listed: backbones closer than d_ab + skin, evaluated in canonical order (lower
+// index first) as the CPU's list does, so both rows agree.
+fn listed(a: u32, b: u32) -> bool {
+    let lo = min(a, b);
+    let hi = max(a, b);
+    let d = minimum_image(v3(ROD_STRIDE * lo) - v3(ROD_STRIDE * hi));
+    let cp = closest_points(d, v3(ROD_STRIDE * lo + 3u), props[5u * lo], v3(ROD_STRIDE * hi + 3u), props[5u * hi]);
+    return cp.distance < 0.5lf * (props[5u * lo + 1u] + props[5u * hi + 1u]) + p.skin;
 }
 
-// Row i of the new list from the 27 cells around i (across a y face the x range is shifted by the
-// Lees-Edwards offset), sorted ascending; then the springs and reference overlaps of the old row are
-// carried over by partner id. Cells are at least as wide as the largest listed centre distance, so the
-// build is O(N) at fixed alpha and phi.
+// Distinct candidates a build remembers per rod (more are checked again: slower, never wrong).
+const SEEN: u32 = 64u;
+
+// Row i of the new list: the rods with a piece within the cut-off of one of i's pieces, through the 27
+// cells around each piece (across a y face the x range is shifted by the Lees-Edwards offset), checked
+// on the exact distance, sorted ascending; then the springs and reference overlaps of the old row are
+// carried over by partner id.
 @compute @workgroup_size(WG)
 fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= p.n {
+    enter(gid.y);
+    if gid.x >= p.n || !rebuilding() {
         return;
     }
-    let xi = v3(ROD_STRIDE * i);
-    let cy = i32(cell_coordinate(xi.y, p.cwy, p.ncy));
-    let cz = i32(cell_coordinate(xi.z, p.cwz, p.ncz));
-    // fewer than three cells along an axis: visit each of them once
-    let all_y = p.ncy < 3u;
-    let all_z = p.ncz < 3u;
+    let l = gid.x;
+    let i = rod_index(l);
+    let base = i * p.row_capacity;
+    let starts = starts_at();
+    let members = members_at();
+    let binned = binned_at();
+    let rc2 = p.cutoff * p.cutoff;
+    var seen: array<u32, SEEN>;
+    var n_seen = 0u;
     var found = 0u;
-    let ny = select(3u, p.ncy, all_y);
-    let nz = select(3u, p.ncz, all_z);
-    for (var bz = 0u; bz < nz; bz++) {
-        var z = i32(bz);
-        if !all_z {
-            z = cz - 1 + i32(bz);
-        }
-        let wz = wrap_cell(z, p.ncz);
-        for (var by = 0u; by < ny; by++) {
-            var y = i32(by);
-            if !all_y {
-                y = cy - 1 + i32(by);
-            }
-            let wy = wrap_cell(y, p.ncy);
-            // partners seen across a y face sit at x shifted by the offset (the image of a rod above the
-            // box is displaced by +offset); with every y row visited, all x cells are
-            var all_x = p.ncx < 4u || all_y;
-            var xc = xi.x;
-            if y < 0 {
-                xc += p.offset;
-            } else if y >= i32(p.ncy) {
-                xc -= p.offset;
-            }
-            var x_lo = i32(floor((xc - p.reach) / p.cwx));
-            var x_hi = i32(floor((xc + p.reach) / p.cwx));
-            if x_hi - x_lo + 1 >= i32(p.ncx) {
-                all_x = true;
-            }
-            if all_x {
-                x_lo = 0;
-                x_hi = i32(p.ncx) - 1;
-            }
-            for (var x = x_lo; x <= x_hi; x++) {
-                visit_cell(i, wrap_cell(x, p.ncx) + p.ncx * (wy + p.ncy * wz), &found);
+    let sy = select(0, 1, p.ncy >= 3u);
+    let sz = select(0, 1, p.ncz >= 3u);
+    let m = pieces(i);
+    for (var k = 0u; k < m; k++) {
+        let w = piece_centre(l, k);
+        let cy = i32(cell_coordinate(w.y, p.cwy, p.ncy));
+        let cz = i32(cell_coordinate(w.z, p.cwz, p.ncz));
+        for (var dz = -sz; dz <= sz; dz++) {
+            let z = wrap_cell(cz + dz, p.ncz);
+            for (var dy = -sy; dy <= sy; dy++) {
+                let yy = cy + dy;
+                // rows across a y face hold images displaced by +-offset along x
+                var k_img = 0.0lf;
+                if yy < 0 {
+                    k_img = -1.0lf;
+                } else if yy >= i32(p.ncy) {
+                    k_img = 1.0lf;
+                }
+                let y = wrap_cell(yy, p.ncy);
+                // at most three cells, distinct since ncx >= 3 and the width is at least the cut-off
+                var lo = 0;
+                var hi = 0;
+                if p.ncx >= 3u {
+                    let xq = w.x - k_img * p.offset;
+                    lo = i32(floor((xq - p.cutoff) / p.cwx));
+                    hi = i32(floor((xq + p.cutoff) / p.cwx));
+                }
+                for (var x = lo; x <= hi; x++) {
+                    let b = bucket_of(wrap_cell(x, p.ncx) + p.ncx * (y + p.ncy * z));
+                    for (var at = cells[starts + b]; at < cells[starts + b + 1u]; at++) {
+                        let j = cells[members + at];
+                        if j == i {
+                            continue;
+                        }
+                        let o = binned + 3u * at;
+                        let d = minimum_image(w - vec3<f64>(subs[o], subs[o + 1u], subs[o + 2u]));
+                        if !(norm2(d) < rc2) {
+                            continue;
+                        }
+                        var known = false;
+                        for (var q = 0u; q < n_seen; q++) {
+                            known = known || seen[q] == j;
+                        }
+                        if known {
+                            continue;
+                        }
+                        if n_seen < SEEN {
+                            seen[n_seen] = j;
+                            n_seen++;
+                        } else {
+                            // the memory is full: look in the row itself
+                            for (var q = 0u; q < min(found, p.row_capacity); q++) {
+                                known = known || new_nbr[base + q] == j;
+                            }
+                            if known {
+                                continue;
+                            }
+                        }
+                        if listed(i, j) {
+                            if found < p.row_capacity {
+                                new_nbr[base + found] = j;
+                            }
+                            found += 1u;
+                        }
+                    }
+                }
             }
         }
     }
-    let base = i * p.row_capacity;
     let kept = min(found, p.row_capacity);
     // insertion sort: rows are ascending (the order of the sums, and the carry below)
     for (var a = 1u; a < kept; a++) {
@@ -261,15 +419,21 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     new_count[i] = found;
-    atomicMax(&status[STATUS_MAX_ROW], found);
+    atomicMax(&status[st(STATUS_MAX_ROW)], found);
+    if found > p.row_capacity {
+        // the row did not fit: the system stops here, and the host resumes this step with more room
+        atomicMax(&status[st(STATUS_OVERFLOW_STEP)], p.step + 1u);
+    }
 }
 
+// The new rows become current, and the drift and axes are measured from here (not after an overflow).
 @compute @workgroup_size(WG)
 fn commit(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= p.n {
+    enter(gid.y);
+    if gid.x >= p.n || !rebuilding() || atomicLoad(&status[st(STATUS_OVERFLOW_STEP)]) != 0u {
         return;
     }
+    let i = rod_index(gid.x);
     let c = new_count[i];
     count[i] = c;
     let base = i * p.row_capacity;
