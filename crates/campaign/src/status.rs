@@ -204,20 +204,21 @@ pub fn status(campaign: &Campaign) -> Result<Vec<(Job, Status, String)>, StoreEr
     Ok(jobs.into_iter().zip(statuses(campaign)?).map(|(j, s)| (j, status_of(s.state), s.holder.unwrap_or(s.note))).collect())
 }
 
-/// The counts: `3 done (1 with warnings), 1 running, 0 interrupted, 0 failed, 2 pending`, and `, N corrupt`
-/// when there are such jobs.
+/// The counts: `3 done, 1 running, 0 interrupted, 0 failed, 2 pending, 0 skipped`, then `, N corrupt` when
+/// there are such jobs and `; K done with warnings` when there are.
 pub fn summary(rows: &[JobStatus]) -> String {
     let count = |state: State| rows.iter().filter(|r| r.state == state).count();
     let warned = rows.iter().filter(|r| r.state == State::Done && !r.warnings.is_empty()).count();
     let mut line = format!("{} done", count(State::Done));
-    if warned > 0 {
-        line.push_str(&format!(" ({warned} with warnings)"));
-    }
-    for state in [State::Running, State::Interrupted, State::Failed, State::Skipped, State::Pending] {
+    for state in [State::Running, State::Interrupted, State::Failed, State::Pending, State::Skipped] {
         line.push_str(&format!(", {} {}", count(state), state.as_str()));
     }
     if count(State::Corrupt) > 0 {
         line.push_str(&format!(", {} corrupt", count(State::Corrupt)));
+    }
+    // last, so that the counts before it read the same with or without warnings
+    if warned > 0 {
+        line.push_str(&format!("; {warned} done with warnings"));
     }
     line
 }

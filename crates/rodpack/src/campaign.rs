@@ -189,11 +189,11 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     };
     let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
     println!(
-        "{} done, {} already done, {} skipped (packing below jamming), {} failed; store {}",
+        "{} done, {} already done, {} failed, {} skipped (packing below jamming); store {}",
         s.done,
         s.already_done,
-        s.below_jamming,
         s.failed,
+        s.below_jamming,
         campaign.store().display()
     );
     let signal = caught.load(Ordering::Relaxed);
