@@ -19,8 +19,12 @@ pub fn of(name: &str) -> &'static str {
         // results
         "energy" => "k_n d^2",
         "pressure" | "final_pressure" | "modulus" | "final_shear_stress" | "storage_modulus" | "loss_modulus" => "k_n/d",
+        "plateau_stress" | "large_strain_modulus" | "side_contact_modulus" => "k_n/d",
         "contact_number" | "contact_number_without_rattlers" | "final_contact_number" | "end_contact_fraction" => "1",
-        "rattlers" | "crossover_strain" => "1",
+        "end_contact_rod_fraction" | "rattlers" | "fire_iterations" => "1",
+        "crossover_strain" | "modulus_window_lo" | "modulus_window_hi" => "1",
+        // displacements per unit strain
+        "tangential_displacement_per_strain" | "normal_overlap_change_per_strain" | "nonaffine_y_per_strain" => "d",
         "jammed" | "fire_converged" | "all_converged" => "1 (0 or 1)",
         _ => "",
     }
@@ -33,8 +37,21 @@ mod tests {
     fn every_documented_result_has_a_unit() {
         let schema = include_str!("../../../schemas/results.md");
         let line = schema.lines().find(|l| l.starts_with("- `results/`")).expect("the results line");
-        let block: String = schema[schema.find(line).unwrap()..].lines().take_while(|l| !l.starts_with("- `cost/`")).collect();
-        let names: Vec<&str> = block.split('`').skip(1).step_by(2).filter(|n| !n.contains('/') && !n.contains(' ')).collect();
+        let start = schema.find(line).unwrap();
+        let block: Vec<&str> = schema[start..].lines().enumerate().take_while(|(k, l)| *k == 0 || !l.starts_with("- ")).map(|(_, l)| l).collect();
+        // the names outside the asides in parentheses (those explain, with the paper's symbols)
+        let mut outside = String::new();
+        let mut depth = 0usize;
+        for c in block.join(" ").chars() {
+            match c {
+                '(' => depth += 1,
+                ')' => depth = depth.saturating_sub(1),
+                _ if depth == 0 => outside.push(c),
+                _ => {}
+            }
+        }
+        let is_name = |n: &&str| !n.is_empty() && n.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+        let names: Vec<&str> = outside.split('`').skip(1).step_by(2).filter(is_name).collect();
         assert!(names.len() >= 15, "{names:?}");
         for n in names {
             assert!(!super::of(n).is_empty(), "no unit for {n}");

@@ -155,18 +155,7 @@ fn bad_input_gets_a_clear_message_and_leaves_finished_jobs_alone() {
     let blocked = setup("blocked", SMALL);
     std::fs::write(blocked.parent().unwrap().join("store"), "not a folder").unwrap();
     expect_error(&["campaign", "run", blocked.to_str().unwrap()], "store");
-
-    // a corrupted job file: named in the message, every other finished job untouched
-    let file = setup("corrupt", SMALL);
-    assert!(rodpack(&["campaign", "run", file.to_str().unwrap()]).status.success());
-    let store = file.parent().unwrap().join("store");
-    let files = job_files(&store);
-    let before: Vec<Vec<u8>> = files.iter().map(|p| std::fs::read(p).unwrap()).collect();
-    std::fs::write(&files[0], b"this is not HDF5").unwrap();
-    expect_error(&["campaign", "run", file.to_str().unwrap()], &files[0].file_name().unwrap().to_string_lossy());
-    for (p, b) in files.iter().zip(&before).skip(1) {
-        assert_eq!(&std::fs::read(p).unwrap(), b, "{} was touched", p.display());
-    }
+    // a corrupted job file is set aside and computed again: campaign_faults.rs
 }
 
 #[test]
@@ -213,10 +202,10 @@ protocols:
     let failed_diagnosis = |file: &Path| {
         let out = rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]);
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let jobs = v.as_array().unwrap().clone();
+        let jobs = v["jobs"].as_array().unwrap().clone();
         let failed: Vec<String> =
-            jobs.iter().filter(|j| j["status"] == "failed").map(|j| j["diagnosis"].as_str().unwrap().to_string()).collect();
-        let done = jobs.iter().filter(|j| j["status"] == "done").count();
+            jobs.iter().filter(|j| j["state"] == "failed").map(|j| j["note"].as_str().unwrap().to_string()).collect();
+        let done = jobs.iter().filter(|j| j["state"] == "done").count();
         (failed, done, jobs.len())
     };
     // without the switch: refused before the first step

@@ -2,6 +2,7 @@
 //! rerun with nothing to do (it writes nothing, so it also works on a read-only store), and the status of
 //! what is left.
 
+use rodpack_campaign::testing::job_files;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -43,6 +44,8 @@ fn an_unreadable_job_file_is_reported_set_aside_and_computed_again_while_the_oth
     let store = file.parent().unwrap().join("store");
     let bad = &ramp_ids(&file)[0];
     let path = store.join("jobs").join(format!("{bad}.h5"));
+    let others: Vec<(PathBuf, Vec<u8>)> =
+        job_files(&store).into_iter().filter(|p| *p != path).map(|p| (p.clone(), std::fs::read(&p).unwrap())).collect();
     std::fs::write(&path, b"this is not HDF5").unwrap();
     // status and plan go on, naming the file and what to do
     let status = rodpack(&["campaign", "status", f]);
@@ -61,6 +64,9 @@ fn an_unreadable_job_file_is_reported_set_aside_and_computed_again_while_the_oth
     assert_eq!(std::fs::read(aside.join(format!("{bad}.h5"))).unwrap(), b"this is not HDF5");
     assert!(std::fs::read_to_string(aside.join(format!("{bad}.reason"))).unwrap().contains("not a readable job file"));
     assert!(text(&rodpack(&["campaign", "status", f])).contains("3 done, 0 running, 0 interrupted, 0 failed, 0 pending"));
+    for (p, bytes) in others {
+        assert_eq!(std::fs::read(&p).unwrap(), bytes, "{} was touched", p.display());
+    }
 }
 
 #[test]
