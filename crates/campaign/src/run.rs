@@ -216,7 +216,7 @@ impl Runner<'_> {
         self.store.write_job(job, &crate::records::failed(diagnosis.clone()))?;
         self.count(|s| s.failed += 1);
         self.log.say(job, &format!("failed: {diagnosis}"));
-        self.index(job, IndexRow { status: Status::Failed, results: Default::default() })
+        self.index(job, IndexRow { status: Status::Failed, ..Default::default() })
     }
 
     /// Mark a shear job skipped with why, unless it says so already.
@@ -228,7 +228,7 @@ impl Runner<'_> {
         }
         self.store.write_job(job, &crate::records::skipped(reason.clone()))?;
         self.log.say(job, &format!("skipped: {reason}"));
-        self.index(job, IndexRow { status: Status::Skipped, results: Default::default() })
+        self.index(job, IndexRow { status: Status::Skipped, ..Default::default() })
     }
 
     /// Why the shear jobs of finished packing `packing` do not run (`None`: they do): the jamming rule of
@@ -247,6 +247,19 @@ impl Runner<'_> {
         }
     }
 
+    /// A job's status; an unreadable file is moved to `jobs/corrupt/` (and the log says so), and the job is
+    /// pending again, so one bad file stops no other job.
+    fn status_of(&self, job: &Job, id: &str) -> Result<Status, StoreError> {
+        match self.store.read_status(id) {
+            Err(StoreError::Corrupt { path, message }) => {
+                let to = self.store.set_aside(id, &message)?;
+                self.log.say(job, &format!("{path} was unreadable ({message}): moved to {}, computing job {id} again", to.display()));
+                Ok(Status::Pending)
+            }
+            other => other.map(|(s, _)| s),
+        }
+    }
+
     /// Run `job` if it is this runner's to run: not done, its packing done, and its claim taken.
     fn take_turn(&self, job: &Job) -> Result<(), StoreError> {
         if self.executor.stopping() || self.interrupted.load(Ordering::Relaxed) {
@@ -254,7 +267,7 @@ impl Runner<'_> {
             return Ok(());
         }
         let jobs_dir = self.store.jobs_dir();
-        if self.store.read_status(&job.id)?.0 == Status::Done {
+        if self.status_of(job, &job.id)? == Status::Done {
             if let Some(h) = crate::claim::remove_if_stale(&jobs_dir, &job.id) {
                 self.log.say(job, &format!("done; removed the stale claim of {h}"));
             }
@@ -264,7 +277,7 @@ impl Runner<'_> {
         // a shear job waits for its packing: another runner may still be preparing it
         let packing_job = job.depends_on.as_deref().and_then(|id| self.jobs.get(id).copied());
         if let Some(packing) = &job.depends_on {
-            match self.store.read_status(packing)?.0 {
+            match self.status_of(job, packing)? {
                 Status::Done => {
                     if let Some(reason) = packing_job.and_then(|p| self.below_jamming(p)) {
                         return self.skip(job, reason);
@@ -311,14 +324,14 @@ impl Runner<'_> {
                 }
                 self.log.say(job, &done_line(&rec));
                 self.report_finished(job);
-                self.index(job, IndexRow { status: Status::Done, results: rec.results })
+                self.index(job, IndexRow { status: Status::Done, results: rec.results, warnings: rec.warnings.join("\n") })
             }
             Ok(Outcome::Stopped) => {
                 self.count(|s| s.interrupted = true);
                 self.interrupted.store(true, Ordering::Relaxed);
                 self.log.say(job, "stopped after a checkpoint");
                 self.report_finished(job);
-                self.index(job, IndexRow { status: Status::Running, results: Default::default() })
+                self.index(job, IndexRow { status: Status::Running, ..Default::default() })
             }
             Err(diagnosis) => {
                 self.fail(job, diagnosis)?;

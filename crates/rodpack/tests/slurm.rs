@@ -443,7 +443,7 @@ fn a_campaign_array_gives_the_store_of_a_local_run_and_impossible_requests_are_r
     }
 
     let status = status_text(&slurm, &file);
-    assert!(status.contains("8 done, 0 running, 0 failed, 0 pending"), "{status}");
+    assert!(status.contains("8 done, 0 running, 0 interrupted, 0 failed, 0 pending"), "{status}");
     let jobs = jobs_of(&file);
     assert_computed_once(&store, &jobs);
     let expected = fingerprint(&local);
@@ -525,11 +525,11 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
     assert!(states.contains(&(0, "CANCELLED".into())) && states.iter().any(|(t, s)| *t == 1 && s != "COMPLETED"), "{states:?}");
     let status = status_text(&slurm, &file);
     let counts = if log(&limited).contains("starting") {
-        "2 done, 2 running, 0 failed, 0 pending"
+        "2 done, 0 running, 2 interrupted, 0 failed, 0 pending"
     } else {
-        "2 done, 1 running, 0 failed, 1 pending"
+        "2 done, 0 running, 1 interrupted, 0 failed, 1 pending"
     };
-    assert!(status.contains(counts) && status.contains("interrupted at a checkpoint"), "{status}");
+    assert!(status.contains(counts), "{status}");
 
     // 2. resubmitted with a longer limit: both shards again, each from its checkpoint; then the node goes
     // down under them: Slurm requeues the tasks (same job ids, restart count 1), which go on by themselves
@@ -585,7 +585,7 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
 
     // 3. complete: every job done once, nothing left to submit
     let status = status_text(&slurm, &file);
-    assert!(status.contains("4 done, 0 running, 0 failed, 0 pending"), "{status}");
+    assert!(status.contains("4 done, 0 running, 0 interrupted, 0 failed, 0 pending"), "{status}");
     assert_computed_once(&store, &jobs);
     for id in [&cancelled, &limited] {
         let f = hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap();
