@@ -38,7 +38,8 @@ mod tests {
         let schema = include_str!("../../../schemas/results.md");
         let line = schema.lines().find(|l| l.starts_with("- `results/`")).expect("the results line");
         let start = schema.find(line).unwrap();
-        let block: Vec<&str> = schema[start..].lines().enumerate().take_while(|(k, l)| *k == 0 || !l.starts_with("- ")).map(|(_, l)| l).collect();
+        let block: Vec<&str> =
+            schema[start..].lines().enumerate().take_while(|(k, l)| *k == 0 || !l.starts_with("- ")).map(|(_, l)| l).collect();
         // the names outside the asides in parentheses (those explain, with the paper's symbols)
         let mut outside = String::new();
         let mut depth = 0usize;

@@ -261,3 +261,32 @@ fn a_campaign_of_packings_alone_runs() {
     let jammed: Vec<f64> = f.dataset("index/result_jammed").unwrap().read_raw().unwrap();
     assert_eq!(jammed, [0.0, 1.0]);
 }
+
+/// A study over four aspect ratios in one file (each with its own `phi` list and `n: auto`) plans and runs
+/// into one store, whose index lists every job with its own alpha, phi and n. The packings are dilute
+/// (so the test is quick): their ramps are skipped, which is what a `phi_J` scan starts with.
+#[test]
+fn a_study_over_four_aspect_ratios_runs_into_one_store() {
+    let text = "name: four-alpha\nstore: store\npacking:\n\
+        \x20 - { n: auto, alpha: 5.0, phi: [0.05, 0.10], seed: 1, fire_tolerance: 1.0e-8 }\n\
+        \x20 - { n: auto, alpha: 10.0, phi: 0.04, seed: 1, fire_tolerance: 1.0e-8 }\n\
+        \x20 - { n: auto, alpha: 20.0, phi: 0.02, seed: 1, fire_tolerance: 1.0e-8 }\n\
+        \x20 - { n: auto, alpha: 40.0, phi: 0.01, seed: 1, fire_tolerance: 1.0e-8 }\n\
+        law: { mu: 10 }\nprotocols:\n  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 1.0e-3 }\n";
+    let c = load(&campaign_file("run-four-alpha", text)).unwrap();
+    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((s.done, s.failed, s.below_jamming), (5, 0, 5));
+    let f = hdf5::File::open(c.store().join("campaign.h5")).unwrap();
+    let column = |name: &str| -> Vec<f64> { f.dataset(&format!("index/{name}")).unwrap().read_raw().unwrap() };
+    let (kinds, alpha, phi, n): (Vec<hdf5::types::VarLenUnicode>, _, _, _) =
+        (f.dataset("index/kind").unwrap().read_raw().unwrap(), column("alpha"), column("phi"), column("n"));
+    let mut packings: Vec<(f64, f64, f64)> =
+        (0..kinds.len()).filter(|&k| kinds[k].as_str() == "packing").map(|k| (alpha[k], phi[k], n[k])).collect();
+    packings.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let pairs: Vec<(f64, f64)> = packings.iter().map(|p| (p.0, p.1)).collect();
+    assert_eq!(pairs, [(5.0, 0.05), (5.0, 0.10), (10.0, 0.04), (20.0, 0.02), (40.0, 0.01)], "only the listed pairs");
+    // n: auto is the box rule's smallest even n: it grows with alpha (box of three rod lengths)
+    assert!(packings.iter().all(|p| p.2 >= 2.0 && p.2 % 2.0 == 0.0), "{packings:?}");
+    assert!(packings[3].2 > packings[2].2 && packings[4].2 > packings[3].2, "{packings:?}");
+    assert_eq!(kinds.len(), 10, "five packings and a ramp on each");
+}

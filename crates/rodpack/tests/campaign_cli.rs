@@ -203,8 +203,7 @@ protocols:
         let out = rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]);
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         let jobs = v["jobs"].as_array().unwrap().clone();
-        let failed: Vec<String> =
-            jobs.iter().filter(|j| j["state"] == "failed").map(|j| j["note"].as_str().unwrap().to_string()).collect();
+        let failed: Vec<String> = jobs.iter().filter(|j| j["state"] == "failed").map(|j| j["note"].as_str().unwrap().to_string()).collect();
         let done = jobs.iter().filter(|j| j["state"] == "done").count();
         (failed, done, jobs.len())
     };
