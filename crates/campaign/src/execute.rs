@@ -202,7 +202,7 @@ impl Executor<'_> {
             JobSpec::Quasistatic(spec) => {
                 let mut b = self.open(&self.packing_of(job)?, box_rule)?;
                 let r = quasistatic(&mut *b, spec, &mut |p| (self.progress)(job, p)).map_err(|e| e.to_string())?;
-                Ok(Outcome::Done(Box::new(records::quasistatic(&r))))
+                Ok(Outcome::Done(with_final_state(records::quasistatic(&r), &*b)))
             }
             JobSpec::Ramp { .. } | JobSpec::Oscillate(_) => unreachable!("ramps and oscillations run in batches"),
         }
@@ -292,7 +292,9 @@ impl Executor<'_> {
         let mut stop = false;
         loop {
             for m in live.extract_if(.., |m| m.run.run().is_done()).collect::<Vec<_>>() {
-                ended(m.job, Ok(Outcome::Done(Box::new(m.run.finish(batch.system(m.k))))))?;
+                let b = batch.system(m.k);
+                let rec = m.run.finish(&*b);
+                ended(m.job, Ok(Outcome::Done(with_final_state(rec, &*b))))?;
             }
             if live.is_empty() {
                 return Ok(true);
@@ -361,4 +363,10 @@ impl Executor<'_> {
         }
         (failed, budget_spent)
     }
+}
+
+/// A finished shear job keeps its final state (as a packing keeps its own) for `rodpack export`.
+fn with_final_state(mut rec: JobRecord, b: &dyn Backend) -> Box<JobRecord> {
+    rec.checkpoint = Some(bincode::serialize(&(b.export_state(), ())).expect("a state serialises"));
+    Box::new(rec)
 }

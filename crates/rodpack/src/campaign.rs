@@ -28,7 +28,8 @@ pub enum CampaignCommand {
     /// against what the cluster's partition can give (where `sinfo` answers) and the plan's estimates;
     /// optionally submit it.
     Slurm(SlurmArgs),
-    /// Done, running, failed (with the diagnosis) and pending jobs.
+    /// Every job with its varying parameters and state: pending, running (host, pid, progress and time left
+    /// from its last checkpoint), interrupted, done (with its warnings), failed (why), corrupt (which file, what to do).
     Status {
         file: PathBuf,
         #[arg(long)]
@@ -178,6 +179,8 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     choice.check_available()?;
     tracing::info!("backend: {:?} (resolves to {:?} here)", choice, choice.resolve());
     let shard = a.shard.map(|s| parse_shard(&s)).transpose()?;
+    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    check_job_ids(&a.jobs, &jobs, &a.file)?;
     let opts = rodpack_campaign::run::RunOptions {
         threads: a.threads,
         workers: a.workers,
@@ -185,8 +188,8 @@ fn run_jobs(a: RunArgs) -> Result<()> {
         only: a.jobs,
         stop_after_samples: None,
         shard,
-        progress: Some(crate::progress::sink(rodpack_campaign::jobs::expand(&campaign.spec).len())),
-        stop: Some(stop),
+        progress: Some(crate::progress::sink(jobs.len())),
+        stop: Some(stop.clone()),
         backend: choice,
         unchecked_time_step: a.debug_unchecked_time_step,
         batch: a.batch,
@@ -205,6 +208,31 @@ fn run_jobs(a: RunArgs) -> Result<()> {
         println!("stopped by {}: the running job kept its checkpoint; run again (or resubmit) to finish", signal_name(signal));
         // 128 + the signal, as a shell reports a process the signal ended: Slurm and scripts see that it did not finish
         std::process::exit(128 + signal);
+    }
+    Ok(())
+}
+
+/// Every `--jobs` id must be one of the campaign's; otherwise an error naming it, with the closest ids.
+fn check_job_ids(wanted: &[String], jobs: &[rodpack_campaign::jobs::Job], file: &Path) -> Result<()> {
+    for w in wanted {
+        if jobs.iter().any(|j| &j.id == w) {
+            continue;
+        }
+        // closest: the longest common beginning, then the most characters in common at the same places
+        let score = |id: &str| {
+            let prefix = id.chars().zip(w.chars()).take_while(|(a, b)| a == b).count();
+            let same = id.chars().zip(w.chars()).filter(|(a, b)| a == b).count();
+            (prefix, same)
+        };
+        let mut ids: Vec<&str> = jobs.iter().map(|j| j.id.as_str()).collect();
+        ids.sort_by_key(|id| std::cmp::Reverse(score(id)));
+        bail!(
+            "--jobs {w}: no job of {} has this id; the closest are {} (every id: `rodpack campaign plan {}` or `rodpack campaign status {}`)",
+            file.display(),
+            ids.iter().take(3).copied().collect::<Vec<_>>().join(", "),
+            file.display(),
+            file.display()
+        );
     }
     Ok(())
 }
@@ -248,27 +276,50 @@ fn signal_name(signal: i32) -> &'static str {
 }
 
 fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
+    use rodpack_campaign::status::{statuses, summary};
     let campaign = open(file, store)?;
-    let rows = rodpack_campaign::status::status(&campaign)?;
+    let rows = statuses(&campaign)?;
     if json {
-        let v: Vec<_> =
-            rows.iter().map(|(j, s, d)| serde_json::json!({"id": j.id, "kind": j.kind, "status": s.as_str(), "diagnosis": d})).collect();
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        for (j, s, d) in &rows {
-            println!("{:<16} {:<12} {:<8} {}", j.id, j.kind.to_string(), s.as_str(), d);
-        }
-        let count = |x: &str| rows.iter().filter(|r| r.1.as_str() == x).count();
-        println!(
-            "\n{} done, {} running, {} failed, {} pending, {} skipped",
-            count("done"),
-            count("running"),
-            count("failed"),
-            count("pending"),
-            count("skipped")
-        );
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"jobs": rows, "summary": summary(&rows)}))?);
+        return Ok(());
     }
+    for r in &rows {
+        let parameters = r.parameters.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
+        let mut detail = Vec::new();
+        if let Some(h) = &r.holder {
+            detail.push(h.clone());
+        }
+        if let Some(p) = &r.progress {
+            let eta = p.eta_seconds.map(|s| format!(", about {} left", human_seconds(s))).unwrap_or_default();
+            detail.push(format!(
+                "{:.0}% (sample {}/{}, strain {:.3e}) at the checkpoint of {}{eta}",
+                100.0 * p.fraction,
+                p.samples_done,
+                p.samples_total,
+                p.strain,
+                p.checkpoint_at
+            ));
+        }
+        if !r.warnings.is_empty() {
+            detail.push(format!("warnings: {}", r.warnings.join("; ")));
+        }
+        if !r.note.is_empty() {
+            detail.push(r.note.clone());
+        }
+        println!("{:<16} {:<11} {:<11} {:<28} {}", r.id, r.kind, r.state.as_str(), parameters, detail.join(" | "));
+    }
+    println!("\n{}", summary(&rows));
     Ok(())
+}
+
+/// `95 s`, `12 min`, `3.5 h`, `2.1 days`.
+fn human_seconds(s: f64) -> String {
+    match s {
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} min", s / 60.0),
+        s if s < 172_800.0 => format!("{:.1} h", s / 3600.0),
+        s => format!("{:.1} days", s / 86_400.0),
+    }
 }
 
 fn slurm(a: SlurmArgs) -> Result<()> {
@@ -301,7 +352,7 @@ fn slurm(a: SlurmArgs) -> Result<()> {
     let file = a.file.display();
     let statuses = job_statuses(&campaign)?;
     let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
-    let plan = rodpack_campaign::plan::plan(&expansion, rodpack_campaign::plan::calibrate(), &statuses);
+    let plan = rodpack_campaign::plan::plan(&expansion, rodpack_campaign::calibration::calibration().particle_steps_per_second, &statuses);
     if let Some(job) = slurm::too_long_for(resources.time, &plan) {
         bail!(
             "--time {}: shorter than the estimate of job {} ({} s on this machine's CPU, `rodpack campaign plan {file}`); \
@@ -364,12 +415,14 @@ fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
     // statuses only where a store exists: plan computes and creates nothing
     let statuses = job_statuses(&campaign)?;
-    let plan = rodpack_campaign::plan::plan(&expansion, rodpack_campaign::plan::calibrate(), &statuses);
+    let calibration = rodpack_campaign::calibration::calibration();
+    let plan = rodpack_campaign::plan::plan(&expansion, calibration.particle_steps_per_second, &statuses);
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
     } else {
         println!("campaign {} ({}), store {}", campaign.spec.name, file.display(), campaign.store().display());
         print!("{}", plan.table());
+        println!("estimates at {:.3e} CPU particle-steps per second ({})", calibration.particle_steps_per_second, calibration.source);
     }
     Ok(())
 }

@@ -180,12 +180,13 @@ fn a_batched_job_that_fails_fails_alone() {
         let s = store.to_str().unwrap();
         ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--batch", batch, "--debug-unchecked-time-step", "--store", s]));
         let out = ok(rodpack(&["campaign", "status", f, "--json", "--store", s]));
-        let jobs: Vec<serde_json::Value> = serde_json::from_str::<serde_json::Value>(&out).unwrap().as_array().unwrap().clone();
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let jobs = v["jobs"].as_array().unwrap().clone();
         let failed: Vec<String> =
-            jobs.iter().filter(|j| j["status"] == "failed").map(|j| format!("{}: {}", j["id"], j["diagnosis"].as_str().unwrap())).collect();
+            jobs.iter().filter(|j| j["state"] == "failed").map(|j| format!("{}: {}", j["id"], j["note"].as_str().unwrap())).collect();
         assert_eq!(failed.len(), 2, "{failed:#?}");
         assert!(failed.iter().all(|d| d.contains("unstable at step")), "{failed:#?}");
-        assert_eq!(jobs.iter().filter(|j| j["status"] == "done").count(), 3, "the packing and the two stable ramps");
+        assert_eq!(jobs.iter().filter(|j| j["state"] == "done").count(), 3, "the packing and the two stable ramps");
         diagnoses.push(failed);
     }
     assert_eq!(logged_batches(&stores[1]).len(), 4, "the four ramps shared one batch");
@@ -208,7 +209,7 @@ fn a_campaign_runs_on_the_gpu_with_the_cpu_results() {
     ok(rodpack(&["campaign", "run", f, "--backend", "cpu", "--store", cpu_store.to_str().unwrap()]));
     ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--store", gpu_store.to_str().unwrap()]));
     let status = ok(rodpack(&["campaign", "status", f, "--store", gpu_store.to_str().unwrap()]));
-    assert!(status.contains(" 0 running, 0 failed, 0 pending"), "{status}");
+    assert!(status.contains(" 0 running, 0 interrupted, 0 failed, 0 pending"), "{status}");
 
     let (a, b) = (series(&cpu_store), series(&gpu_store));
     assert_eq!(a.len(), b.len());
