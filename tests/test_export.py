@@ -23,7 +23,8 @@ backend: cpu
 packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
 law: { mu: 0.5 }
 protocols:
-  - { kind: ramp, strain_rate: 1.0e-2, final_strain: 0.3, sampling: { smallest_strain: 1.0e-3, per_decade: 2, linear: 3 } }
+  - { kind: ramp, strain_rate: 1.0e-2, final_strain: 0.3, snapshots: [1.0e-2, 0.1],
+      sampling: { smallest_strain: 1.0e-3, per_decade: 2, linear: 3 } }
 """
 
 
@@ -40,7 +41,17 @@ def exported(tmp_path_factory):
     jobs = {"packing": ids[kinds.index("packing")], "ramp": ids[kinds.index("ramp")]}
     for fmt in ["xyz", "gsd"]:
         subprocess.run([RODPACK, "export", str(store), "--format", fmt], check=True, capture_output=True)
+        # the ramp's snapshot at 0.1, from its job file
+        ramp = store / "jobs" / f"{jobs['ramp']}.h5"
+        subprocess.run([RODPACK, "export", str(ramp), "--format", fmt, "--strain", "0.1"], check=True, capture_output=True)
     return store, jobs
+
+
+def snapshot_name(store, jobs):
+    """The export name of the ramp's snapshot at 0.1, and its group in the job file."""
+    with job_file(store, "ramp", jobs) as f:
+        strain = f["snapshots/1"].attrs["strain"]
+    return f"{jobs['ramp']}.strain-{strain:.4e}".replace("e-0", "e-").replace("e+0", "e")
 
 
 def job_file(store, kind, jobs):
@@ -96,6 +107,42 @@ def test_the_sheared_cell_is_tilted_by_the_lees_edwards_offset(exported):
     offset = np.mod(strain * ly, lx)
     assert min(abs(tilt - offset), abs(tilt - offset + lx)) < 1e-9 * lx
     assert abs(tilt) <= lx / 2
+
+
+def test_a_sheared_snapshot_opens_in_the_readers(exported):
+    ase_io = pytest.importorskip("ase.io", reason="ase is not installed (pip install ase)")
+    hoomd = pytest.importorskip("gsd.hoomd", reason="gsd is not installed (pip install gsd)")
+    store, jobs = exported
+    name = snapshot_name(store, jobs)
+    with job_file(store, "ramp", jobs) as f:
+        g = f["snapshots/1"]
+        assert g.attrs["requested_strain"] == 0.1
+        strain, offset, box = g.attrs["strain"], g.attrs["shear_offset"], g["box"][()]
+        positions, axes, pairs = g["positions"][()], g["axes"][()], g["contacts/pairs"][()]
+        normal_forces = g["contacts/normal_forces"][()]
+        # the snapshot stands on a sample: its strain is one of the series'
+        assert strain in f["series/strain"][()]
+    rods = ase_io.read(store / "export" / f"{name}.xyz")
+    contacts = ase_io.read(store / "export" / f"{name}.contacts.xyz")
+    assert rods.info["strain"] == strain
+    assert np.array_equal(rods.arrays["axis"], axes)
+    # the cell is tilted by the snapshot's Lees-Edwards offset, taken into [-Lx/2, Lx/2)
+    tilt = rods.cell[1, 0]
+    assert min(abs(tilt - offset), abs(tilt - offset + box[0])) < 1e-9 * box[0]
+    # the same rods as the job file's, up to the periodic images of the tilted cell: compare the y and z
+    # images (a shift in x by whole box lengths and the tilt)
+    d = rods.positions + box / 2 - positions
+    assert np.allclose(d[:, 2] - box[2] * np.round(d[:, 2] / box[2]), 0, atol=1e-9)
+    assert np.array_equal(np.stack([contacts.arrays["i"], contacts.arrays["j"]], axis=1), pairs)
+    assert np.array_equal(contacts.arrays["normal_force"], normal_forces)
+    with hoomd.open(store / "export" / f"{name}.gsd", "r") as t:
+        frame = t[0]
+    assert frame.particles.N == len(positions)
+    assert frame.bonds.N == len(pairs)
+    assert np.array_equal(frame.bonds.group, pairs)
+    assert frame.log["strain"][0] == strain
+    lx, ly, lz, xy, xz, yz = frame.configuration.box
+    assert xy * ly == pytest.approx(tilt, abs=1e-5)
 
 
 def test_gsd_reads_spherocylinders_and_the_contact_bonds(exported):

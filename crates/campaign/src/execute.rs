@@ -6,7 +6,7 @@
 use crate::job_spec::JobSpec;
 use crate::jobs::Job;
 use crate::records;
-use crate::store::{JobRecord, Store};
+use crate::store::{JobRecord, Snapshot, Store};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
@@ -31,8 +31,8 @@ pub enum Outcome {
     Stopped,
 }
 
-/// A sampled run at its end, with the backend it ran on.
-type Finished<R> = (Box<dyn Backend>, R);
+/// A sampled run at its end, with the backend it ran on and the snapshots it kept.
+type Finished<R> = (Box<dyn Backend>, R, Vec<Snapshot>);
 
 /// What running a job needs from the runner; shared by its workers.
 pub struct Executor<'a> {
@@ -69,30 +69,35 @@ impl Executor<'_> {
                 let r = prepare_with_progress(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p));
                 Ok(Outcome::Done(Box::new(records::packing(&r))))
             }
-            JobSpec::Ramp { spec, time_step } => {
+            JobSpec::Ramp { spec, time_step, snapshots } => {
                 let start = |b: &mut dyn Backend| {
                     // the default step and the limit of this law on this packing (the limit depends on its contacts)
                     b.set_law(spec.law).map_err(|e| e.to_string())?;
                     b.use_default_time_step();
                     let time_step = time_step.map(|rule| rule.step(b.time_step(), b.stability_limit()));
-                    RampRun::start(b, RampSpec { time_step, ..spec }).map_err(|e| e.to_string())
+                    RampRun::start_sampling_also_at(b, RampSpec { time_step, ..spec }, &snapshots).map_err(|e| e.to_string())
                 };
-                Ok(match self.sampled(job, box_rule, checkpoint, start)? {
-                    Some((b, run)) => Outcome::Done(with_final_state(records::ramp(&run.finish(&*b)), &*b)),
+                // the snapshot whose step the last sample stands on (each is a sample: see start_sampling_also_at)
+                let due = |run: &RampRun, b: &dyn Backend| {
+                    let per_step = run.spec.strain_rate * b.time_step();
+                    snapshots.iter().copied().find(|&g| RampRun::step_of(g, per_step) == run.steps_done())
+                };
+                Ok(match self.sampled(job, box_rule, checkpoint, start, due)? {
+                    Some((b, run, kept)) => Outcome::Done(with_final_state(records::ramp(&run.finish(&*b)), &*b, kept)),
                     None => Outcome::Stopped,
                 })
             }
             JobSpec::Oscillate(spec) => {
                 let start = |b: &mut dyn Backend| OscillateRun::start(b, spec).map_err(|e| e.to_string());
-                Ok(match self.sampled(job, box_rule, checkpoint, start)? {
-                    Some((b, run)) => Outcome::Done(with_final_state(records::oscillation(&run.finish(&*b)), &*b)),
+                Ok(match self.sampled(job, box_rule, checkpoint, start, |_, _| None)? {
+                    Some((b, run, kept)) => Outcome::Done(with_final_state(records::oscillation(&run.finish(&*b)), &*b, kept)),
                     None => Outcome::Stopped,
                 })
             }
             JobSpec::Quasistatic(spec) => {
                 let mut b = self.open(&self.packing_of(job)?, box_rule)?;
                 let r = quasistatic(&mut *b, spec, &mut |p| (self.progress)(job, p)).map_err(|e| e.to_string())?;
-                Ok(Outcome::Done(with_final_state(records::quasistatic(&r), &*b)))
+                Ok(Outcome::Done(with_final_state(records::quasistatic(&r), &*b, Vec::new())))
             }
         }
     }
@@ -107,29 +112,35 @@ impl Executor<'_> {
         self.stop.is_some_and(|s| s.load(Ordering::Relaxed))
     }
 
-    /// Start a sampled run from the job's packing, or continue it from the job's checkpoint; advance it to
-    /// the end, writing a checkpoint every `checkpoint_seconds` and when asked to stop (then `None`).
+    /// Start a sampled run from the job's packing, or continue it from the job's checkpoint (with the
+    /// snapshots its file keeps); advance it to the end, keeping a snapshot at each sample `due` names (by
+    /// its requested strain), writing a checkpoint every `checkpoint_seconds` and when asked to stop (then
+    /// `None`).
     fn sampled<R: SampledRun>(
         &self,
         job: &Job,
         box_rule: BoxRule,
         checkpoint: Option<&[u8]>,
         start: impl FnOnce(&mut dyn Backend) -> Result<R, String>,
+        due: impl Fn(&R, &dyn Backend) -> Option<f64>,
     ) -> Result<Option<Finished<R>>, String> {
-        let (mut b, mut run) = match checkpoint {
+        let (mut b, mut run, mut kept) = match checkpoint {
             Some(bytes) => {
                 let (state, run) = records::resume::<R>(bytes)?;
-                (self.open(&state, box_rule)?, run)
+                (self.open(&state, box_rule)?, run, records::kept_snapshots(self.store, &job.id)?)
             }
             None => {
                 let mut b = self.open(&self.packing_of(job)?, box_rule)?;
                 let run = start(&mut *b)?;
-                (b, run)
+                (b, run, Vec::new())
             }
         };
         let mut last_checkpoint = Instant::now();
         while !run.is_done() {
             run.advance(&mut *b).map_err(|e| e.to_string())?;
+            if let Some(strain) = due(&run, &*b) {
+                kept.push(records::snapshot(&b.export_state(), strain));
+            }
             (self.progress)(job, &run.progress());
             let budget_spent = self.samples_left.lock().unwrap().as_mut().is_some_and(|n| {
                 *n = n.saturating_sub(1);
@@ -137,7 +148,7 @@ impl Executor<'_> {
             });
             let stop = budget_spent || self.stopping();
             if stop || last_checkpoint.elapsed().as_secs_f64() >= self.checkpoint_seconds {
-                let rec = records::checkpoint(&b.export_state(), &run, run.samples());
+                let rec = records::checkpoint(&b.export_state(), &run, run.samples(), &kept);
                 self.store.write_job(job, &rec).map_err(|e| e.to_string())?;
                 last_checkpoint = Instant::now();
                 if stop {
@@ -145,12 +156,14 @@ impl Executor<'_> {
                 }
             }
         }
-        Ok(Some((b, run)))
+        Ok(Some((b, run, kept)))
     }
 }
 
-/// A finished shear job keeps its final state (as a packing keeps its own) for `rodpack export`.
-fn with_final_state(mut rec: JobRecord, b: &dyn Backend) -> Box<JobRecord> {
+/// A finished shear job keeps its final state (as a packing keeps its own) and its snapshots for
+/// `rodpack export`.
+fn with_final_state(mut rec: JobRecord, b: &dyn Backend, snapshots: Vec<Snapshot>) -> Box<JobRecord> {
     rec.checkpoint = Some(bincode::serialize(&(b.export_state(), ())).expect("a state serialises"));
+    rec.snapshots = snapshots;
     Box::new(rec)
 }

@@ -1,8 +1,8 @@
 //! A job's configuration out of the store, as the files of `rodpack-export` (`rodpack export`).
 //!
 //! A packing keeps its relaxed state; a running (or interrupted) ramp or oscillation its last checkpoint;
-//! a finished one its final state (`checkpoint/state`, see `schemas/results.md`). Each is exported with
-//! its contact network.
+//! a finished one its final state (`checkpoint/state`, see `schemas/results.md`), and a ramp with
+//! `snapshots` its state at each of them (`snapshots/<k>/state`). Each is exported with its contact network.
 
 use crate::store::{Status, Store};
 use rodpack_engine::state::SystemState;
@@ -72,19 +72,53 @@ pub fn jobs_at(path: &Path) -> Result<(Store, Vec<String>), String> {
     Ok((store, ids))
 }
 
-/// Write job `id`'s configuration and contact network into `out` in `format`; returns the files written.
-/// With `strain`, refused unless the kept state is at that strain (snapshots at chosen strains are not
-/// kept yet: one state per job).
-pub fn export_job(store: &Store, id: &str, format: Format, out: &Path, strain: Option<f64>) -> Result<Vec<PathBuf>, String> {
-    let state = job_state(store, id)?;
-    let gamma = state.configuration.bx.strain;
-    if let Some(s) = strain {
-        if (s - gamma).abs() > 1e-9 * s.abs().max(1e-12) {
-            return Err(format!(
-                "job {id} keeps its configuration at strain {gamma} only (asked for {s}); snapshots at other strains are not stored yet"
-            ));
+/// How far (relative to the larger) the strain of a kept state, or the strain a snapshot was asked for,
+/// may lie from the one asked for now. (A snapshot lands on the sample step nearest its strain: at small
+/// strains and large steps it may stand further from it than this.)
+pub const STRAIN_TOLERANCE: f64 = 0.05;
+
+/// The kept state nearest `strain` among job `id`'s snapshots and its last state, with the name the files
+/// take (`<id>.strain-<gamma>`): the nearest by its strain, or by the strain it was asked for; refused,
+/// naming the strains kept, when neither lies within [`STRAIN_TOLERANCE`].
+pub fn state_at_strain(store: &Store, id: &str, strain: f64) -> Result<(SystemState, String), String> {
+    // (strain, strain asked for, state)
+    let mut kept: Vec<(f64, f64, SystemState)> = Vec::new();
+    for k in store.read_snapshots(id).map_err(|e| e.to_string())? {
+        let state = bincode::deserialize(&k.state).map_err(|e| format!("{}: unreadable snapshot ({e})", store.job_path(id).display()))?;
+        kept.push((k.strain, k.requested_strain, state));
+    }
+    if let Ok(last) = job_state(store, id) {
+        let gamma = last.configuration.bx.strain;
+        kept.push((gamma, gamma, last));
+    }
+    let distance = |g: f64| (g - strain).abs() / g.abs().max(strain.abs()).max(f64::MIN_POSITIVE);
+    let nearest = |of: fn(&(f64, f64, SystemState)) -> f64| {
+        kept.iter().enumerate().map(|(k, e)| (k, distance(of(e)))).min_by(|a, b| a.1.total_cmp(&b.1)).filter(|(_, d)| *d <= STRAIN_TOLERANCE)
+    };
+    match nearest(|e| e.0).or(nearest(|e| e.1)) {
+        Some((k, _)) => {
+            let (gamma, _, state) = kept.swap_remove(k);
+            Ok((state, format!("{id}.strain-{gamma:.4e}")))
+        }
+        _ => {
+            let strains: Vec<String> = kept.iter().map(|(g, _, _)| format!("{g:.6e}")).collect();
+            let list = if strains.is_empty() { "none".to_string() } else { strains.join(", ") };
+            Err(format!(
+                "job {id} keeps no configuration within {}% of strain {strain}: it keeps strains {list} (give one of them, or                  `snapshots:` in its ramp block for others)",
+                100.0 * STRAIN_TOLERANCE
+            ))
         }
     }
+}
+
+/// Write job `id`'s configuration and contact network into `out` in `format`; returns the files written.
+/// Without `strain`: its last kept state, as `<id>.*`; with it, the kept state nearest that strain
+/// ([`state_at_strain`]), as `<id>.strain-<gamma>.*`.
+pub fn export_job(store: &Store, id: &str, format: Format, out: &Path, strain: Option<f64>) -> Result<Vec<PathBuf>, String> {
+    let (state, name) = match strain {
+        Some(s) => state_at_strain(store, id, s)?,
+        None => (job_state(store, id)?, id.to_string()),
+    };
     let frame = Frame::of(&state);
     let note = format!("job={id} application=rodpack-{}", env!("CARGO_PKG_VERSION"));
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
@@ -97,11 +131,11 @@ pub fn export_job(store: &Store, id: &str, format: Format, out: &Path, strain: O
             let (mut rods, mut contacts) = (Vec::new(), Vec::new());
             xyz::write_rods(&mut rods, &frame, &note).expect("writing to memory");
             xyz::write_contacts(&mut contacts, &frame, &note).expect("writing to memory");
-            Ok(vec![write(out.join(format!("{id}.xyz")), rods)?, write(out.join(format!("{id}.contacts.xyz")), contacts)?])
+            Ok(vec![write(out.join(format!("{name}.xyz")), rods)?, write(out.join(format!("{name}.contacts.xyz")), contacts)?])
         }
         Format::Gsd => {
             let bytes = gsd::to_bytes(&frame, &format!("rodpack {}", env!("CARGO_PKG_VERSION")));
-            Ok(vec![write(out.join(format!("{id}.gsd")), bytes)?])
+            Ok(vec![write(out.join(format!("{name}.gsd")), bytes)?])
         }
     }
 }

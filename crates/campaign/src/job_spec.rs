@@ -10,10 +10,10 @@ use rodpack_protocols::oscillate::OscillateSpec;
 use rodpack_protocols::prepare::PrepareSpec;
 use rodpack_protocols::quasistatic::QuasistaticSpec;
 use rodpack_protocols::ramp::RampSpec;
-use rodpack_protocols::sampling::StrainSampling;
+use rodpack_protocols::sampling::{strains_per_decade, StrainSampling};
 
 /// A job's protocol and its settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum JobSpec {
     /// A random packing relaxed by FIRE (`fire` holds the job's tolerance), its box checked by `box_rule`.
     Packing {
@@ -25,6 +25,9 @@ pub enum JobSpec {
     Ramp {
         spec: RampSpec,
         time_step: Option<TimeStepRule>,
+        /// Strains (ascending, from the start of the ramp) at which the configuration is kept: those of
+        /// `snapshots`, or of `snapshots_per_decade` from the smallest sampled strain to the final one.
+        snapshots: Vec<f64>,
     },
     Oscillate(OscillateSpec),
     Quasistatic(QuasistaticSpec),
@@ -137,6 +140,21 @@ impl Parameters<'_> {
         }
     }
 
+    /// A ramp's snapshot strains (none without `snapshots` or `snapshots_per_decade`).
+    fn snapshots(&self, spec: &RampSpec) -> Result<Vec<f64>, JobSpecError> {
+        let per_decade = self.optional_whole::<u32>("snapshots_per_decade")?;
+        match (self.0.parameters.get("snapshots"), per_decade) {
+            (Some(_), Some(_)) => Err(self.error("snapshots_per_decade", "comes with snapshots")),
+            (None, Some(k)) => Ok(strains_per_decade(spec.sampling.smallest_strain, spec.final_strain, k)),
+            (None, None) => Ok(Vec::new()),
+            (Some(Value::Text(list)), None) => list
+                .split(',')
+                .map(|g| g.trim().parse::<f64>().map_err(|_| self.error("snapshots", format!("= {list:?} is not a list of strains"))))
+                .collect(),
+            (Some(other), None) => Err(self.error("snapshots", format!("= {other} is not a list of strains"))),
+        }
+    }
+
     fn time_step(&self) -> Result<Option<TimeStepRule>, JobSpecError> {
         let rules = [
             self.optional_real("time_step")?.map(TimeStepRule::Fixed),
@@ -173,7 +191,7 @@ impl JobSpec {
             JobKind::Ramp => {
                 let spec = RampSpec::new(p.law()?, p.real("strain_rate")?, p.real("final_strain")?);
                 let spec = RampSpec { sampling: p.sampling()?.unwrap_or(spec.sampling), modulus_window: p.modulus_window()?, ..spec };
-                JobSpec::Ramp { spec, time_step: p.time_step()? }
+                JobSpec::Ramp { snapshots: p.snapshots(&spec)?, spec, time_step: p.time_step()? }
             }
             JobKind::Oscillate => JobSpec::Oscillate(OscillateSpec {
                 law: p.law()?,
@@ -208,7 +226,8 @@ mod tests {
 
     #[test]
     fn a_ramp_reads_its_law_rate_and_default_sampling() {
-        let JobSpec::Ramp { spec, time_step } = JobSpec::of(&ramp(&[])).unwrap() else { panic!("not a ramp") };
+        let JobSpec::Ramp { spec, time_step, snapshots } = JobSpec::of(&ramp(&[])).unwrap() else { panic!("not a ramp") };
+        assert!(snapshots.is_empty());
         assert_eq!((spec.strain_rate, spec.final_strain, spec.law.mu, spec.law.k_n), (1e-3, 0.01, 0.5, 1.0));
         assert_eq!(spec.sampling, StrainSampling::default());
         assert_eq!((spec.time_step, time_step), (None, None));
@@ -221,6 +240,19 @@ mod tests {
         assert_eq!(spec.modulus_window, Some((1e-5, 1e-4)));
         let half = ramp(&[("modulus_window_hi", Value::Real(1e-4))]);
         assert_eq!(JobSpec::of(&half).unwrap_err().key, "modulus_window_lo");
+    }
+
+    #[test]
+    fn snapshots_are_read_as_strains_or_per_decade() {
+        let listed = ramp(&[("snapshots", Value::Text("0.0001,0.001".into()))]);
+        let JobSpec::Ramp { snapshots, .. } = JobSpec::of(&listed).unwrap() else { panic!("not a ramp") };
+        assert_eq!(snapshots, [1e-4, 1e-3]);
+        // the default sampling starts at 1e-6; the ramp ends at 0.01
+        let per_decade = ramp(&[("snapshots_per_decade", Value::Int(1))]);
+        let JobSpec::Ramp { snapshots, .. } = JobSpec::of(&per_decade).unwrap() else { panic!("not a ramp") };
+        assert_eq!(snapshots, [1e-6, 1e-5, 1e-4, 1e-3, 1e-2]);
+        let bad = ramp(&[("snapshots", Value::Text("0.0001,lots".into()))]);
+        assert_eq!(JobSpec::of(&bad).unwrap_err().key, "snapshots");
     }
 
     #[test]

@@ -251,6 +251,15 @@ fn law_parameters(law: &LawGrid) -> Vec<BTreeMap<String, Value>> {
     laws
 }
 
+/// A ramp's `snapshots` as one parameter: the strains ascending, each once, in the canonical number form,
+/// separated by commas (the order and repeats of the file do not make another job).
+fn snapshot_list(strains: &[f64]) -> Value {
+    let mut s = strains.to_vec();
+    s.sort_by(f64::total_cmp);
+    s.dedup();
+    Value::Text(s.iter().map(|g| format!("{g:?}")).collect::<Vec<_>>().join(","))
+}
+
 /// The jobs of one protocol block from one packing, over `laws` (the block's law grid).
 fn shear_jobs(protocol: &ProtocolGrid, laws: &[BTreeMap<String, Value>], packing: &Job, precision: &Value) -> Vec<Job> {
     let base = BTreeMap::from([("packing".to_string(), Value::Text(packing.id.clone())), ("precision".to_string(), precision.clone())]);
@@ -300,6 +309,12 @@ fn shear_jobs(protocol: &ProtocolGrid, laws: &[BTreeMap<String, Value>], packing
                             if let Some([lo, hi]) = protocol.modulus_window {
                                 extra.push(("modulus_window_lo", Value::Real(lo)));
                                 extra.push(("modulus_window_hi", Value::Real(hi)));
+                            }
+                            if let Some(strains) = &protocol.snapshots {
+                                extra.push(("snapshots", snapshot_list(strains)));
+                            }
+                            if let Some(k) = protocol.snapshots_per_decade {
+                                extra.push(("snapshots_per_decade", Value::Int(k as u64)));
                             }
                             out.push(job(JobKind::Ramp, &extra, Some(l)));
                         }

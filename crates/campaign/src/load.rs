@@ -339,6 +339,36 @@ impl Checker<'_> {
         Ok(())
     }
 
+    /// A ramp's snapshots: strains in `(0, final_strain]` of every job of the block, or a count per decade.
+    fn snapshots(&self, path: &str, p: &ProtocolGrid, law: &LawGrid) -> Result<(), SpecError> {
+        let key = |k: &str| format!("{path}.{k}");
+        if p.snapshots.is_some() && p.snapshots_per_decade.is_some() {
+            return Err(self.fail(&key("snapshots_per_decade"), "comes with `snapshots`: give the strains or a count per decade, not both"));
+        }
+        if p.snapshots_per_decade == Some(0) {
+            return Err(self.fail(&key("snapshots_per_decade"), "needs at least 1 snapshot a decade (or leave it out)"));
+        }
+        let Some(strains) = &p.snapshots else { return Ok(()) };
+        let finals: Vec<f64> = match (&p.final_strain, p.final_strain_per_mu) {
+            (Some(f), _) => f.values(),
+            (None, Some(k)) => law.mu.values().into_iter().map(|mu| k * mu.0).collect(),
+            (None, None) => vec![],
+        };
+        let smallest_final = finals.into_iter().fold(f64::INFINITY, f64::min);
+        for (k, &g) in strains.iter().enumerate() {
+            if !positive(g) {
+                return Err(self.fail(&format!("{path}.snapshots[{k}]"), format!("{g} is not a strain: snapshots are positive strains")));
+            }
+            if g > smallest_final {
+                return Err(self.fail(
+                    &format!("{path}.snapshots[{k}]"),
+                    format!("{g} lies beyond the final strain {smallest_final} of this block's ramps: give strains up to it"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     fn protocol(&self, path: &str, p: &ProtocolGrid, spec: &CampaignSpec) -> Result<(), SpecError> {
         let key = |k: &str| format!("{path}.{k}");
         let kind = p.kind.as_str();
@@ -408,6 +438,7 @@ impl Checker<'_> {
                     }
                     (Some(_), None) => {}
                 }
+                self.snapshots(path, p, law.expect("a ramp has a law"))?;
                 if let Some([lo, hi]) = p.modulus_window {
                     if !(lo >= 0.0 && hi > lo && hi.is_finite()) {
                         return Err(self.fail(

@@ -72,7 +72,7 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
     };
     match spec {
         JobSpec::Packing { .. } => ASSUMED_FIRE_ITERATIONS,
-        JobSpec::Ramp { spec, time_step } => (spec.final_strain / (spec.strain_rate * dt(&spec.law, *time_step))).ceil() as u64,
+        JobSpec::Ramp { spec, time_step, .. } => (spec.final_strain / (spec.strain_rate * dt(&spec.law, *time_step))).ceil() as u64,
         JobSpec::Oscillate(s) => {
             let omega = s.omega.unwrap_or(s.strain_rate / s.amplitude);
             (s.cycles as f64 * std::f64::consts::TAU / omega / dt(&s.law, None)).ceil() as u64

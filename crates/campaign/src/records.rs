@@ -2,9 +2,11 @@
 //! [`JobRecord`] (headline numbers, the observables as series, cost and indicators), and the engine state
 //! saved in a packing or a checkpoint, read back when a shear job starts or resumes.
 
-use crate::store::{JobRecord, Series, Status, Store};
+use crate::store::{Array, ArrayValues, JobRecord, Series, Snapshot, Status, Store};
+use rodpack_engine::contact_network::{contact_network, ContactRecord};
 use rodpack_engine::observables::Observables;
-use rodpack_engine::state::SystemState;
+use rodpack_engine::state::{Configuration, SystemState};
+use rodpack_engine::vec3::Vec3;
 use rodpack_protocols::oscillate::{CycleResult, OscillateResult};
 use rodpack_protocols::prepare::PrepareResult;
 use rodpack_protocols::quasistatic::QuasistaticResult;
@@ -103,16 +105,59 @@ pub fn packing(r: &PrepareResult) -> JobRecord {
         ("fire_iterations".to_string(), r.fire.iterations as f64),
     ]);
     let mut rec = done(results, BTreeMap::new(), &r.cost, &r.indicators);
-    let c = &r.state.configuration;
-    let n = c.len();
-    let flat = |v: &[rodpack_engine::vec3::Vec3]| v.iter().flat_map(|p| [p.x, p.y, p.z]).collect::<Vec<f64>>();
-    rec.arrays.insert("positions".into(), (flat(&c.positions), vec![n, 3]));
-    rec.arrays.insert("axes".into(), (flat(&c.axes), vec![n, 3]));
-    rec.arrays.insert("diameters".into(), (c.shapes.iter().map(|s| s.diameter).collect(), vec![n]));
-    rec.arrays.insert("lengths".into(), (c.shapes.iter().map(|s| s.length).collect(), vec![n]));
-    rec.arrays.insert("box".into(), (vec![c.bx.lengths.x, c.bx.lengths.y, c.bx.lengths.z], vec![3]));
+    rec.arrays = configuration_arrays(&r.state.configuration).into_iter().map(|(k, (v, shape, _))| (k.to_string(), (v, shape))).collect();
     rec.checkpoint = Some(bincode::serialize(&(&r.state, ())).expect("a state serialises"));
     rec
+}
+
+fn flat(v: &[Vec3]) -> Vec<f64> {
+    v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
+}
+
+/// A configuration as row-major arrays with their shapes and units: `positions` (in the box `[0, L)`),
+/// `axes`, `diameters`, `lengths`, `box` (what a packing's `packing/` and a snapshot hold).
+fn configuration_arrays(c: &Configuration) -> Vec<(&'static str, (Vec<f64>, Vec<usize>, &'static str))> {
+    let n = c.len();
+    vec![
+        ("positions", (flat(&c.positions), vec![n, 3], "d")),
+        ("axes", (flat(&c.axes), vec![n, 3], "1")),
+        ("diameters", (c.shapes.iter().map(|s| s.diameter).collect(), vec![n], "d")),
+        ("lengths", (c.shapes.iter().map(|s| s.length).collect(), vec![n], "d")),
+        ("box", (vec![c.bx.lengths.x, c.bx.lengths.y, c.bx.lengths.z], vec![3], "d")),
+    ]
+}
+
+/// A shear job's configuration at a sample, kept as `snapshots/<k>/` (schemas/results.md): the
+/// configuration with the orientations as quaternions, the box with its strain and Lees-Edwards offset,
+/// the contact network of the state's last force evaluation, and the state itself.
+pub fn snapshot(state: &SystemState, requested_strain: f64) -> Snapshot {
+    let c = &state.configuration;
+    let real = |values: Vec<f64>, shape: Vec<usize>, units: &'static str| Array { values: ArrayValues::Real(values), shape, units };
+    let mut arrays: BTreeMap<String, Array> =
+        configuration_arrays(c).into_iter().map(|(k, (v, shape, units))| (k.to_string(), real(v, shape, units))).collect();
+    let n = c.len();
+    let orientations = c.axes.iter().flat_map(|&a| rodpack_export::quaternion::from_z_to(a)).collect();
+    arrays.insert("orientations".into(), real(orientations, vec![n, 4], "1 (w, x, y, z)"));
+    let network = contact_network(state);
+    let m = network.len();
+    let whole = |values: Vec<i64>, shape: Vec<usize>| Array { values: ArrayValues::Whole(values), shape, units: "1" };
+    let vectors = |f: fn(&ContactRecord) -> Vec3| flat(&network.iter().map(f).collect::<Vec<_>>());
+    arrays.insert("contacts/pairs".into(), whole(network.iter().flat_map(|e| [e.i as i64, e.j as i64]).collect(), vec![m, 2]));
+    arrays.insert("contacts/points".into(), real(vectors(|e| e.point), vec![m, 3], "d"));
+    arrays.insert("contacts/normals".into(), real(vectors(|e| e.normal), vec![m, 3], "1"));
+    arrays.insert("contacts/overlaps".into(), real(network.iter().map(|e| e.overlap).collect(), vec![m], "d"));
+    arrays.insert("contacts/normal_forces".into(), real(vectors(|e| e.normal_force), vec![m, 3], "k_n d"));
+    arrays.insert("contacts/tangential_forces".into(), real(vectors(|e| e.tangential_force), vec![m, 3], "k_n d"));
+    arrays.insert("contacts/sliding".into(), whole(network.iter().map(|e| e.sliding as i64).collect(), vec![m]));
+    arrays.insert("contacts/is_end".into(), whole(network.iter().map(|e| e.is_end as i64).collect(), vec![m]));
+    let attributes = BTreeMap::from([
+        ("strain".to_string(), c.bx.strain),
+        ("requested_strain".to_string(), requested_strain),
+        ("shear_offset".to_string(), c.bx.lees_edwards_offset()),
+        ("time".to_string(), state.time),
+        ("step".to_string(), state.step as f64),
+    ]);
+    Snapshot { attributes, arrays, state: bincode::serialize(state).expect("a state serialises") }
 }
 
 /// A ramp: its headline results (the paper's observables, `NaN` where not measured, with the window of
@@ -167,14 +212,28 @@ pub fn quasistatic(r: &QuasistaticResult) -> JobRecord {
     rec
 }
 
-/// A sampled run stopped between samples: its series so far and what it needs to continue exactly.
-pub fn checkpoint<R: Serialize>(state: &SystemState, run: &R, samples: &[Observables]) -> JobRecord {
+/// A sampled run stopped between samples: its series and snapshots so far and what it needs to continue
+/// exactly.
+pub fn checkpoint<R: Serialize>(state: &SystemState, run: &R, samples: &[Observables], snapshots: &[Snapshot]) -> JobRecord {
     JobRecord {
         status: Some(Status::Running),
         series: series(samples),
         checkpoint: Some(bincode::serialize(&(state, run)).expect("a run state serialises")),
+        snapshots: snapshots.to_vec(),
         ..Default::default()
     }
+}
+
+/// The snapshots a checkpointed job keeps, made again from their states (so a resumed job writes them
+/// exactly as the run before it did).
+pub fn kept_snapshots(store: &Store, id: &str) -> Result<Vec<Snapshot>, String> {
+    let kept = store.read_snapshots(id).map_err(|e| e.to_string())?;
+    kept.into_iter()
+        .map(|k| {
+            let state: SystemState = bincode::deserialize(&k.state).map_err(|e| format!("job {id}: unreadable snapshot state: {e}"))?;
+            Ok(snapshot(&state, k.requested_strain))
+        })
+        .collect()
 }
 
 /// The engine state and the run a checkpoint holds.

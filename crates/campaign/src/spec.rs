@@ -461,6 +461,8 @@ impl ProtocolKind {
                     "time_step_over_default",
                     "time_step_over_limit",
                     "modulus_window",
+                    "snapshots",
+                    "snapshots_per_decade",
                 ],
                 &["strain_rate"],
             ),
@@ -511,6 +513,14 @@ pub struct ProtocolGrid {
     /// (docs/observables.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub modulus_window: Option<[f64; 2]>,
+    /// Ramp: strains at which the configuration and its contact network are kept in the job file
+    /// (`snapshots/<k>/`, schemas/results.md), each at the sample step nearest it (added to the samples).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub snapshots: Option<Vec<f64>>,
+    /// Ramp: snapshots at this many strains a decade, on the decades (`1`: `1e-4, 1e-3, ...`), from the
+    /// smallest sampled strain to the final strain; instead of `snapshots`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub snapshots_per_decade: Option<u32>,
     /// Oscillate: strain amplitudes `gamma_0`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub amplitude: Option<OneOrMany<f64>>,

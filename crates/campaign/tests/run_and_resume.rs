@@ -261,3 +261,83 @@ fn a_campaign_of_packings_alone_runs() {
     let jammed: Vec<f64> = f.dataset("index/result_jammed").unwrap().read_raw().unwrap();
     assert_eq!(jammed, [0.0, 1.0]);
 }
+
+const SNAPSHOTS: &str = "
+name: snapshots
+store: store
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
+law: { mu: 0.1 }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.005, snapshots: [2.5e-3, 1.0e-4],
+      sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 5 } }
+";
+
+/// Every dataset of every snapshot of a job file, by path, as bits.
+fn snapshot_bits(store: &Path, id: &str) -> Vec<(String, Vec<u64>)> {
+    let f = hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap();
+    let mut out = Vec::new();
+    let Ok(all) = f.group("snapshots") else { return out };
+    for k in all.member_names().unwrap() {
+        let g = all.group(&k).unwrap();
+        out.push((format!("{k}@strain"), vec![g.attr("strain").unwrap().read_scalar::<f64>().unwrap().to_bits()]));
+        out.push((format!("{k}/state"), g.dataset("state").unwrap().read_raw::<u8>().unwrap().into_iter().map(u64::from).collect()));
+        for name in ["positions", "orientations", "contacts/points", "contacts/normal_forces", "contacts/tangential_forces"] {
+            let v: Vec<f64> = g.dataset(name).unwrap().read_raw().unwrap();
+            out.push((format!("{k}/{name}"), v.iter().map(|x| x.to_bits()).collect()));
+        }
+        let pairs: Vec<i64> = g.dataset("contacts/pairs").unwrap().read_raw().unwrap();
+        out.push((format!("{k}/contacts/pairs"), pairs.into_iter().map(|x| x as u64).collect()));
+    }
+    out
+}
+
+/// A ramp keeps its configuration and contact network at the strains asked for, each on a sample (one of
+/// them off the log and linear schedule, so a sample is added there), with as many contacts as the
+/// series' contact number at that sample says; and a ramp stopped between them and resumed keeps the same
+/// snapshots, bit for bit.
+#[test]
+fn a_ramp_keeps_snapshots_on_its_samples_and_a_resumed_one_the_same() {
+    let whole = load(&campaign_file("snap-whole", SNAPSHOTS)).unwrap();
+    let s = run(&whole, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((s.done, s.failed), (2, 0));
+    let ramp = rodpack_campaign::jobs::expand(&whole.spec).pop().unwrap();
+    assert_eq!(ramp.parameters["snapshots"], rodpack_campaign::jobs::Value::Text("0.0001,0.0025".into()));
+    let f = hdf5::File::open(whole.store().join("jobs").join(format!("{}.h5", ramp.id))).unwrap();
+    let strain = series(&whole.store(), &ramp.id, "strain");
+    let z = series(&whole.store(), &ramp.id, "contact_number");
+    // the schedule without snapshots has no sample within 1e-4 of 2.5e-3: one was added
+    assert!(strain.iter().any(|g| (g - 2.5e-3).abs() < 1e-6), "{strain:?}");
+    for (k, want) in [(0, 1e-4), (1, 2.5e-3)] {
+        let g = f.group(&format!("snapshots/{k}")).unwrap();
+        let attr = |name: &str| g.attr(name).unwrap().read_scalar::<f64>().unwrap();
+        assert_eq!(attr("requested_strain"), want);
+        let at = strain.iter().position(|s| s.to_bits() == attr("strain").to_bits()).expect("the snapshot's strain is a sample's");
+        // at the step nearest the strain asked for
+        let per_step = 1.0e-3 * f.group("cost").unwrap().attr("time_step").unwrap().read_scalar::<f64>().unwrap();
+        assert!((attr("strain") - want).abs() <= 0.5 * per_step * (1.0 + 1e-9), "{} for {want}", attr("strain"));
+        let pairs = g.dataset("contacts/pairs").unwrap();
+        assert_eq!(pairs.shape()[1], 2);
+        assert_eq!(2.0 * pairs.shape()[0] as f64 / 150.0, z[at], "z = 2 N_c / N at sample {at}");
+        assert_eq!(g.dataset("positions").unwrap().shape(), [150, 3]);
+        let box_lengths: Vec<f64> = g.dataset("box").unwrap().read_raw().unwrap();
+        assert!((attr("shear_offset") - (attr("strain") * box_lengths[1]).rem_euclid(box_lengths[0])).abs() < 1e-12);
+        // the tangential forces are across the normals
+        let (n, t): (Vec<f64>, Vec<f64>) =
+            (g.dataset("contacts/normals").unwrap().read_raw().unwrap(), g.dataset("contacts/tangential_forces").unwrap().read_raw().unwrap());
+        assert!(n.chunks(3).zip(t.chunks(3)).all(|(n, t)| (n[0] * t[0] + n[1] * t[1] + n[2] * t[2]).abs() < 1e-12));
+    }
+    assert!(f.group("snapshots/2").is_err(), "two snapshots asked for");
+
+    // stopped after the first snapshot (the 4th sample, 1e-4) and before the second
+    let parts = load(&campaign_file("snap-parts", SNAPSHOTS)).unwrap();
+    let stopped = run(&parts, &RunOptions { stop_after_samples: Some(6), checkpoint_seconds: 1e9, ..on_cpu() }, &|_| {}).unwrap();
+    assert!(stopped.interrupted);
+    assert_eq!(snapshot_bits(&parts.store(), &ramp.id).len(), 8, "the checkpoint keeps the first snapshot");
+    run(&parts, &on_cpu(), &|_| {}).unwrap();
+    let expected = snapshot_bits(&whole.store(), &ramp.id);
+    assert_eq!(expected.len(), 16);
+    assert!(snapshot_bits(&parts.store(), &ramp.id) == expected, "the snapshots differ after resume");
+    for name in ["strain", "shear_stress"] {
+        assert!(identical(&series(&whole.store(), &ramp.id, name), &series(&parts.store(), &ramp.id, name)));
+    }
+}

@@ -298,3 +298,28 @@ fn the_box_rule_is_part_of_a_packing_only_when_it_is_not_the_default() {
     let err = parse("b.yaml", &base.replace("RULE", ", box_rule: big ")).unwrap_err().to_string();
     assert!(err.contains("box_rule") && err.contains("longest_rods"), "{err}");
 }
+
+/// `snapshots` and `snapshots_per_decade` are parameters of a ramp only when given (the ids of a block
+/// without them stay those above), in one canonical form whatever the order in the file, and refused at
+/// their key when they cannot be taken.
+#[test]
+fn snapshots_are_parameters_only_when_given_and_checked_at_their_key() {
+    let plain = "name: s\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1 }\nlaw: { mu: 0.1 }\n\
+                 protocols:\n  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.003 }\n";
+    let with = |keys: &str| plain.replace("final_strain: 0.003 }", &format!("final_strain: 0.003, {keys} }}"));
+    let ramp = |text: &str| expand(&parse("s.yaml", text).unwrap_or_else(|e| panic!("{e}"))).pop().unwrap();
+    assert!(!ramp(plain).canonical.contains("snapshots"));
+    let listed = ramp(&with("snapshots: [1.0e-3, 1.0e-4, 1.0e-3]"));
+    assert!(listed.canonical.contains("snapshots=\"0.0001,0.001\"\n"), "{}", listed.canonical);
+    assert_eq!(listed.id, ramp(&with("snapshots: [1.0e-4, 1.0e-3]")).id);
+    assert_ne!(listed.id, ramp(plain).id);
+    assert!(ramp(&with("snapshots_per_decade: 2")).canonical.contains("snapshots_per_decade=2\n"));
+    let err = |keys: &str| parse("s.yaml", &with(keys)).unwrap_err().to_string();
+    let e = err("snapshots: [1.0e-4, 0.01]");
+    assert!(e.starts_with("s.yaml:5:") && e.contains("protocols[0].snapshots[1]: 0.01 lies beyond the final strain 0.003"), "{e}");
+    assert!(err("snapshots: [-1.0e-4]").contains("snapshots[0]: -0.0001 is not a strain"));
+    assert!(err("snapshots: [1.0e-4], snapshots_per_decade: 1").contains("snapshots_per_decade: comes with `snapshots`"));
+    assert!(err("snapshots_per_decade: 0").contains("at least 1"));
+    let e = parse("s.yaml", &plain.replace("kind: ramp", "kind: quasistatic, strain_step: 1.0e-4, snapshots: [1.0e-4]").replace("strain_rate: 1.0e-3, ", "")).unwrap_err().to_string();
+    assert!(e.contains("snapshots: is not a key of a quasistatic block (a key of ramp)"), "{e}");
+}

@@ -200,6 +200,12 @@ fn nonlinearity(strain: &[Real], stress_change: &[Real], g: &ModulusFit) -> Opti
 impl RampRun {
     /// Switch on the law, mark the reference point and impose the rate. The backend should hold a packing at rest.
     pub fn start(backend: &mut dyn Backend, spec: RampSpec) -> Result<Self, ProtocolError> {
+        RampRun::start_sampling_also_at(backend, spec, &[])
+    }
+
+    /// [`RampRun::start`], with samples also at the steps nearest `strains` (since the start; those of
+    /// snapshots), merged into the schedule: each is then a sample, at the step [`RampRun::step_of`] gives.
+    pub fn start_sampling_also_at(backend: &mut dyn Backend, spec: RampSpec, strains: &[Real]) -> Result<Self, ProtocolError> {
         if !(spec.strain_rate > 0.0 && spec.strain_rate.is_finite()) {
             return Err(invalid("ramp", format!("strain_rate = {} must be positive", spec.strain_rate)));
         }
@@ -214,9 +220,15 @@ impl RampRun {
         backend.mark_reference();
         backend.set_drive(Drive::Steady { rate: spec.strain_rate });
         let per_step = spec.strain_rate * backend.time_step();
-        let strains = strain_schedule(spec.final_strain, &spec.sampling);
+        let mut steps = sample_steps(&strain_schedule(spec.final_strain, &spec.sampling), per_step);
+        if let Some(&beyond) = strains.iter().find(|&&g| !(g > 0.0 && g <= spec.final_strain)) {
+            return Err(invalid("ramp", format!("a sample at strain {beyond} lies outside (0, final_strain = {}]", spec.final_strain)));
+        }
+        steps.extend(sample_steps(strains, per_step));
+        steps.sort_unstable();
+        steps.dedup();
         Ok(RampRun {
-            sample_steps: sample_steps(&strains, per_step),
+            sample_steps: steps,
             samples: Vec::new(),
             initial: backend.observe(),
             meter: Meter::default(),
@@ -245,6 +257,19 @@ impl RampRun {
     }
 }
 
+impl RampRun {
+    /// The step (since the start) of the sample at `strain`, as [`RampRun::start_sampling_also_at`] puts
+    /// it; `strain_per_step` is the rate times the backend's time step.
+    pub fn step_of(strain: Real, strain_per_step: Real) -> u64 {
+        sample_steps(&[strain], strain_per_step)[0]
+    }
+
+    /// Steps since the start at the last sample (0 before the first).
+    pub fn steps_done(&self) -> u64 {
+        self.samples.last().map(|o| o.step - self.initial.step).unwrap_or(0)
+    }
+}
+
 impl SampledRun for RampRun {
     fn is_done(&self) -> bool {
         self.samples.len() == self.sample_steps.len()
@@ -253,7 +278,7 @@ impl SampledRun for RampRun {
     fn advance(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
         let k = self.samples.len();
         let target = *self.sample_steps.get(k).ok_or_else(|| invalid("ramp", "the ramp is already complete"))?;
-        let done = self.samples.last().map(|o| o.step - self.initial.step).unwrap_or(0);
+        let done = self.steps_done();
         self.meter.run(backend, |b| b.advance(target - done))?;
         let o = backend.observe();
         let e0 = &self.initial.energies;

@@ -47,6 +47,18 @@ pub fn sample_steps(strains: &[Real], strain_per_step: Real) -> Vec<u64> {
     out
 }
 
+/// `per_decade` strains in every decade, on the decades (`1e-4, 1e-3, ...` for one a decade), from
+/// `smallest` to `largest` inclusive: where snapshots are kept with `snapshots_per_decade`.
+pub fn strains_per_decade(smallest: Real, largest: Real, per_decade: u32) -> Vec<Real> {
+    if per_decade == 0 || !(smallest > 0.0 && largest >= smallest) {
+        return Vec::new();
+    }
+    let k = per_decade as Real;
+    // a hair inside each end, so that an end on a decade (1e-3 from log10 = -2.9999999999999996) is kept
+    let (first, last) = ((k * smallest.log10() - 1e-9).ceil() as i64, (k * largest.log10() + 1e-9).floor() as i64);
+    (first..=last).map(|j| (10.0 as Real).powf(j as Real / k)).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -60,5 +72,14 @@ mod tests {
         let steps = sample_steps(&s, 1e-5);
         assert_eq!(steps[0], 1);
         assert!(steps.windows(2).all(|w| w[0] < w[1]));
+    }
+
+    #[test]
+    fn strains_per_decade_stand_on_the_decades_and_keep_both_ends() {
+        assert_eq!(strains_per_decade(1e-5, 1e-2, 1), vec![1e-5, 1e-4, 1e-3, 1e-2]);
+        let two = strains_per_decade(2e-4, 0.05, 2);
+        assert_eq!(two.len(), 5, "{two:?}"); // 10^-3.5, 1e-3, 10^-2.5, 1e-2, 10^-1.5
+        assert!((two[0] / 10f64.powf(-3.5) - 1.0).abs() < 1e-12 && two[1] == 1e-3);
+        assert!(strains_per_decade(1e-3, 1e-4, 3).is_empty() && strains_per_decade(1e-5, 1e-3, 0).is_empty());
     }
 }

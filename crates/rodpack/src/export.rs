@@ -16,7 +16,8 @@ pub struct ExportArgs {
     /// Only these job ids (or unique beginnings of them), in a store.
     #[arg(long, value_delimiter = ',')]
     jobs: Vec<String>,
-    /// The strain of the configuration wanted: refused unless the job keeps one at that strain.
+    /// The strain wanted: the kept configuration nearest it (a ramp's `snapshots`, or its last state),
+    /// written as `<id>.strain-<gamma>.*`; refused, naming the strains kept, when none lies within 5%.
     #[arg(long)]
     strain: Option<f64>,
     /// Folder for the files (default: `<store>/export`).

@@ -14,7 +14,8 @@ backend: cpu
 packing: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2], fire_tolerance: 1.0e-8 }
 law: { mu: [0.1, inf] }
 protocols:
-  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 0.004, sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 12 } }
+  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 0.004, snapshots: [1.0e-4, 2.5e-3],
+      sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 12 } }
   - { kind: oscillate, amplitude: 1.0e-3, strain_rate: 1.0e-3, cycles: 1, samples_per_cycle: 16 }
 ";
 
@@ -34,7 +35,7 @@ fn job_files(store: &Path) -> Vec<PathBuf> {
     v
 }
 
-/// Every series and result of every job file, as bits (cost and timing excluded).
+/// Every series, result and snapshot dataset of every job file, as bits (cost and timing excluded).
 fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
     let mut out = Vec::new();
     for path in job_files(store) {
@@ -44,6 +45,17 @@ fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
             for s in g.member_names().unwrap() {
                 let v: Vec<f64> = g.dataset(&s).unwrap().read_raw().unwrap();
                 out.push((format!("{name}/series/{s}"), v.iter().map(|x| x.to_bits()).collect()));
+            }
+        }
+        if let Ok(all) = f.group("snapshots") {
+            for k in all.member_names().unwrap() {
+                let g = all.group(&k).unwrap();
+                let state: Vec<u8> = g.dataset("state").unwrap().read_raw().unwrap();
+                out.push((format!("{name}/snapshots/{k}/state"), state.into_iter().map(u64::from).collect()));
+                for d in ["positions", "orientations", "contacts/normal_forces", "contacts/tangential_forces"] {
+                    let v: Vec<f64> = g.dataset(d).unwrap().read_raw().unwrap();
+                    out.push((format!("{name}/snapshots/{k}/{d}"), v.iter().map(|x| x.to_bits()).collect()));
+                }
             }
         }
         let g = f.group("results").unwrap();

@@ -12,6 +12,40 @@ pub struct Series {
     pub description: &'static str,
 }
 
+/// The values of a dataset of a snapshot.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ArrayValues {
+    Real(Vec<f64>),
+    Whole(Vec<i64>),
+}
+
+/// A row-major dataset with its shape and unit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Array {
+    pub values: ArrayValues,
+    pub shape: Vec<usize>,
+    pub units: &'static str,
+}
+
+/// One configuration a shear job keeps (`snapshots/<k>/`): made from its engine state at a sample.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Snapshot {
+    /// Attributes of the group (`strain`, `requested_strain`, `step`, ...).
+    pub attributes: BTreeMap<String, f64>,
+    /// Datasets by their path in the group (`positions`, `contacts/normal_force`).
+    pub arrays: BTreeMap<String, Array>,
+    /// `state`: the engine state (bincode) the rest was made from, read back to resume and to export.
+    pub state: Vec<u8>,
+}
+
+/// A snapshot as read back: where it stands and its state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KeptSnapshot {
+    pub strain: f64,
+    pub requested_strain: f64,
+    pub state: Vec<u8>,
+}
+
 /// Everything one generation of a job file holds.
 #[derive(Clone, Debug, Default)]
 pub struct JobRecord {
@@ -33,6 +67,8 @@ pub struct JobRecord {
     pub arrays: BTreeMap<String, (Vec<f64>, Vec<usize>)>,
     /// `/checkpoint/state`: the engine state and the protocol's run state (bincode; opaque to analysts).
     pub checkpoint: Option<Vec<u8>>,
+    /// `/snapshots/<k>`, in the order taken.
+    pub snapshots: Vec<Snapshot>,
 }
 
 /// What the report reads of one finished job file.
@@ -110,6 +146,19 @@ impl Store {
         Some((status_of(&f), get_str(&f, "diagnosis").unwrap_or_default(), data))
     }
 
+    /// The snapshots job `id` keeps, in the order taken (none without a file or snapshots).
+    pub fn read_snapshots(&self, id: &str) -> Result<Vec<KeptSnapshot>> {
+        let Some(file) = self.open_job(id)? else { return Ok(Vec::new()) };
+        let mut out = Vec::new();
+        while let Ok(g) = file.group(&format!("snapshots/{}", out.len())) {
+            let number = |name: &str| g.attr(name).and_then(|a| a.read_scalar::<f64>()).unwrap_or(f64::NAN);
+            let state = g.dataset("state").and_then(|d| d.read_raw::<u8>());
+            let state = super::h5(&self.job_path(id), state)?;
+            out.push(KeptSnapshot { strain: number("strain"), requested_strain: number("requested_strain"), state });
+        }
+        Ok(out)
+    }
+
     /// Write a complete new generation of a job's file.
     pub fn write_job(&self, job: &Job, record: &JobRecord) -> Result<()> {
         let path = self.job_path(&job.id);
@@ -168,6 +217,12 @@ impl Store {
                     d.write_raw(values.as_slice())?;
                 }
             }
+            if !record.snapshots.is_empty() {
+                let all = f.create_group("snapshots")?;
+                for (k, snapshot) in record.snapshots.iter().enumerate() {
+                    write_snapshot(&all.create_group(&k.to_string())?, snapshot)?;
+                }
+            }
             if let Some(bytes) = &record.checkpoint {
                 let g = f.create_group("checkpoint")?;
                 let d = g.new_dataset_builder().with_data(bytes.as_slice()).create("state")?;
@@ -176,6 +231,34 @@ impl Store {
             Ok(())
         })
     }
+}
+
+/// `snapshots/<k>/`: its attributes, its datasets (in subgroups where a path has one) and its state.
+fn write_snapshot(g: &hdf5::Group, snapshot: &Snapshot) -> hdf5::Result<()> {
+    for (k, v) in &snapshot.attributes {
+        put_f64(g, k, *v)?;
+    }
+    for (path, array) in &snapshot.arrays {
+        let (parent, name) = match path.rsplit_once('/') {
+            Some((sub, name)) => (g.group(sub).or_else(|_| g.create_group(sub))?, name),
+            None => (g.clone(), path.as_str()),
+        };
+        let d = match &array.values {
+            ArrayValues::Real(v) => {
+                let d = parent.new_dataset::<f64>().shape(array.shape.as_slice()).create(name)?;
+                d.write_raw(v.as_slice())?;
+                d
+            }
+            ArrayValues::Whole(v) => {
+                let d = parent.new_dataset::<i64>().shape(array.shape.as_slice()).create(name)?;
+                d.write_raw(v.as_slice())?;
+                d
+            }
+        };
+        put_str(&d, "units", array.units)?;
+    }
+    let d = g.new_dataset_builder().with_data(snapshot.state.as_slice()).create("state")?;
+    put_str(&d, "format", "bincode 1 of rodpack_engine::state::SystemState")
 }
 
 fn status_of(file: &hdf5::File) -> Status {
