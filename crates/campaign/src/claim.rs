@@ -37,6 +37,11 @@ fn process_start(pid: u32) -> Option<u64> {
     rest.split_whitespace().nth(19)?.parse().ok()
 }
 
+/// Whether a process with this pid runs on this host.
+pub fn process_alive(pid: u32) -> bool {
+    process_start(pid).is_some()
+}
+
 /// Who holds a claim.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Holder {

@@ -6,7 +6,7 @@
 use crate::job_spec::JobSpec;
 use crate::jobs::Job;
 use crate::records;
-use crate::store::{JobRecord, Snapshot, Store};
+use crate::store::{JobRecord, Snapshot, Store, StoreError};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
@@ -29,6 +29,21 @@ pub enum Outcome {
     Done(Box<JobRecord>),
     /// Stopped at a sample after writing a checkpoint (Ctrl-C, or the sample budget of a test).
     Stopped,
+}
+
+/// Why a job's run did not end.
+#[derive(Debug)]
+pub enum Failure {
+    /// The job failed: its diagnosis, for its file.
+    Job(String),
+    /// A checkpoint could not be written (a full disk): the run stops, the job file keeps what it had.
+    Store(StoreError),
+}
+
+impl From<String> for Failure {
+    fn from(diagnosis: String) -> Self {
+        Failure::Job(diagnosis)
+    }
 }
 
 /// A sampled run at its end, with the backend it ran on and the snapshots it kept.
@@ -56,7 +71,7 @@ impl Executor<'_> {
 
     /// Run `job` to its end (or to a stop), continuing from `checkpoint` where it has one. `box_rule` is
     /// that of the job's packing (of the job itself, for a packing).
-    pub fn execute(&self, job: &Job, box_rule: BoxRule, checkpoint: Option<&[u8]>) -> Result<Outcome, String> {
+    pub fn execute(&self, job: &Job, box_rule: BoxRule, checkpoint: Option<&[u8]>) -> Result<Outcome, Failure> {
         match JobSpec::of(job).map_err(|e| e.to_string())? {
             JobSpec::Packing { spec, .. } => {
                 // the random start is made on the CPU, then handed to the chosen backend
@@ -123,7 +138,7 @@ impl Executor<'_> {
         checkpoint: Option<&[u8]>,
         start: impl FnOnce(&mut dyn Backend) -> Result<R, String>,
         due: impl Fn(&R, &dyn Backend) -> Option<f64>,
-    ) -> Result<Option<Finished<R>>, String> {
+    ) -> Result<Option<Finished<R>>, Failure> {
         let (mut b, mut run, mut kept) = match checkpoint {
             Some(bytes) => {
                 let (state, run) = records::resume::<R>(bytes)?;
@@ -149,7 +164,7 @@ impl Executor<'_> {
             let stop = budget_spent || self.stopping();
             if stop || last_checkpoint.elapsed().as_secs_f64() >= self.checkpoint_seconds {
                 let rec = records::checkpoint(&b.export_state(), &run, run.samples(), &kept);
-                self.store.write_job(job, &rec).map_err(|e| e.to_string())?;
+                self.store.write_job(job, &rec).map_err(Failure::Store)?;
                 last_checkpoint = Instant::now();
                 if stop {
                     return Ok(None);

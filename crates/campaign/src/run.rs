@@ -10,6 +10,7 @@ use crate::execute::{Executor, Outcome};
 use crate::job_spec::JobSpec;
 use crate::jobs::{Job, JobKind};
 use crate::load::Campaign;
+use crate::execute::Failure;
 use crate::store::{IndexRow, IndexTable, JobRecord, Status, Store, StoreError};
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::CpuOptions;
@@ -333,7 +334,8 @@ impl Runner<'_> {
                 self.report_finished(job);
                 self.index(job, IndexRow { status: Status::Running, ..Default::default() })
             }
-            Err(diagnosis) => {
+            Err(Failure::Store(e)) => Err(e),
+            Err(Failure::Job(diagnosis)) => {
                 self.fail(job, diagnosis)?;
                 self.report_finished(job);
                 Ok(())

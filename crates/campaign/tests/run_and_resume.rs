@@ -341,3 +341,41 @@ fn a_ramp_keeps_snapshots_on_its_samples_and_a_resumed_one_the_same() {
         assert!(identical(&series(&whole.store(), &ramp.id, name), &series(&parts.store(), &ramp.id, name)));
     }
 }
+
+/// A job file write that the file system refuses for want of space (the temporary generation is a link to
+/// `/dev/full`, whose every write fails with ENOSPC) ends the run with one line, without HDF5's error
+/// stack, and leaves no temporary file; the next run (space freed) finishes the campaign.
+#[test]
+fn a_full_disk_is_said_in_one_line_and_the_next_run_finishes() {
+    let c = load(&campaign_file("full-disk", TINY)).unwrap();
+    let packing = rodpack_campaign::jobs::expand(&c.spec).remove(0);
+    let jobs_dir = c.store().join("jobs");
+    std::fs::create_dir_all(&jobs_dir).unwrap();
+    let tmp = jobs_dir.join(format!("{}.h5.{}.tmp", packing.id, std::process::id()));
+    std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
+    let e = run(&c, &on_cpu(), &|_| {}).err().expect("the write fails");
+    assert_eq!(
+        e.to_string(),
+        format!("no space left on device while writing jobs/{}.h5: nothing finished is lost; free space and run again", packing.id)
+    );
+    assert!(std::fs::symlink_metadata(&tmp).is_err(), "the temporary generation is removed");
+    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((s.done, s.failed), (4, 0));
+}
+
+/// The temporary generation of a job file whose writer is dead (no process with its pid on this host) is
+/// removed by the next run however new it is; a live writer's, and one claimed from another host, stay.
+#[test]
+fn the_temporaries_of_dead_writers_are_removed() {
+    let c = load(&campaign_file("dead-writers", "name: d\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.3, seed: 1 }\n")).unwrap();
+    let store = rodpack_campaign::store::Store::open(&c.store()).unwrap();
+    let dir = store.jobs_dir();
+    let path = |id: &str, pid: u32| dir.join(format!("{id}.h5.{pid}.tmp"));
+    let (dead, live, elsewhere) = (path("00000000000000aa", 4_000_000_000), path("00000000000000bb", std::process::id()), path("00000000000000cc", 4_000_000_000));
+    for p in [&dead, &live, &elsewhere] {
+        std::fs::write(p, "an unfinished generation").unwrap();
+    }
+    std::fs::write(dir.join("00000000000000cc.claim"), "another-host 4000000000 1 1\n").unwrap();
+    assert_eq!(store.remove_leftover_temporaries(), vec![dead.clone()]);
+    assert!(!dead.exists() && live.exists() && elsewhere.exists());
+}

@@ -28,6 +28,39 @@ pub enum StoreError {
     Io { path: String, source: std::io::Error },
     #[error("{path}: {message}")]
     Corrupt { path: String, message: String },
+    /// A write that the file system refused for want of space (or quota): one line, no HDF5 error stack.
+    /// The file written is a new generation beside the old one, so the old one stands.
+    #[error("no space left on device while writing {name}: nothing finished is lost; free space and run again")]
+    NoSpace { name: String },
+}
+
+/// `ENOSPC` and `EDQUOT` (Linux numbering; HDF5 reports them in its error stack by number and by text).
+const NO_SPACE_ERRNOS: [i32; 2] = [28, 122];
+
+impl StoreError {
+    /// Whether the file system ran out of space (or quota) under this error.
+    pub fn is_no_space(&self) -> bool {
+        match self {
+            StoreError::Io { source, .. } => source.raw_os_error().is_some_and(|e| NO_SPACE_ERRNOS.contains(&e)),
+            StoreError::Hdf5 { source, .. } => {
+                let text = source.to_string();
+                text.contains("No space left on device")
+                    || text.contains("Disk quota exceeded")
+                    || NO_SPACE_ERRNOS.iter().any(|e| text.contains(&format!("errno = {e},")))
+            }
+            StoreError::NoSpace { .. } => true,
+            StoreError::Corrupt { .. } => false,
+        }
+    }
+}
+
+/// A store file's name as the messages give it: `jobs/<id>.h5`, `campaign.h5`.
+fn store_name(path: &Path) -> String {
+    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    match path.parent().and_then(Path::file_name) {
+        Some(dir) if dir == "jobs" => format!("jobs/{name}"),
+        _ => name,
+    }
 }
 
 fn h5<T>(path: &Path, r: hdf5::Result<T>) -> Result<T> {
@@ -120,22 +153,46 @@ fn attrs(loc: &hdf5::Location) -> (BTreeMap<String, f64>, BTreeMap<String, Strin
     (numbers, text)
 }
 
-/// Write a file by building it beside the target and renaming it over (see the module page).
+/// Write a file by building it beside the target and renaming it over (see the module page); a write
+/// refused for want of space is [`StoreError::NoSpace`], with the temporary generation removed.
 fn write_atomically(path: &Path, build: impl FnOnce(&hdf5::File) -> hdf5::Result<()>) -> Result<()> {
-    // one temporary name per process, so two runners on one store never write the same file
-    let tmp = path.with_extension(format!("h5.{}.tmp", std::process::id()));
+    let tmp = temporary_of(path);
+    let written = build_and_rename(path, &tmp, build);
+    match written {
+        Err(e) if e.is_no_space() => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(StoreError::NoSpace { name: store_name(path) })
+        }
+        other => other,
+    }
+}
+
+/// `<name>.h5.<pid>.tmp`: one temporary name per process, so two runners on one store never write the
+/// same file.
+fn temporary_of(path: &Path) -> PathBuf {
+    path.with_extension(format!("h5.{}.tmp", std::process::id()))
+}
+
+/// The pid of a temporary generation's writer, from its name (`None` for any other file).
+fn writer_of(name: &str) -> Option<u32> {
+    name.strip_suffix(".tmp")?.rsplit_once(".h5.")?.1.parse().ok()
+}
+
+fn build_and_rename(path: &Path, tmp: &Path, build: impl FnOnce(&hdf5::File) -> hdf5::Result<()>) -> Result<()> {
     let built = (|| {
-        let file = h5(&tmp, hdf5::File::create(&tmp))?;
-        h5(&tmp, build(&file))?;
-        h5(&tmp, file.flush())
+        let file = h5(tmp, hdf5::File::create(tmp))?;
+        h5(tmp, build(&file))?;
+        h5(tmp, file.flush())?;
+        // closed here, where HDF5 writes what it still holds: a full disk shows now, not at the rename
+        h5(tmp, file.close())
     })();
     if built.is_err() {
         // a generation that could not be completed is not left behind
-        let _ = std::fs::remove_file(&tmp);
+        let _ = std::fs::remove_file(tmp);
         return built;
     }
-    io(&tmp, std::fs::File::open(&tmp).and_then(|f| f.sync_all()))?;
-    io(path, std::fs::rename(&tmp, path))?;
+    io(tmp, std::fs::File::open(tmp).and_then(|f| f.sync_all()))?;
+    io(path, std::fs::rename(tmp, path))?;
     if let Some(dir) = path.parent() {
         io(dir, std::fs::File::open(dir).and_then(|f| f.sync_all()))?;
     }
@@ -160,7 +217,9 @@ impl Store {
     /// Remove the temporary generations (`<name>.h5.<pid>.tmp`) that a writer left behind: those not
     /// touched for [`LEFTOVER_SECONDS`] (a generation is renamed into place seconds after it is begun;
     /// an older one is a write that failed, as every index write of a store with a duplicated job id did
-    /// before ids were merged). Returns the paths removed.
+    /// before ids were merged), and a job file's whose writer is dead: no process with its pid on this
+    /// host, and the job not claimed from another host (whose processes this host cannot see; a runner
+    /// writes a job's file only under its claim). Returns the paths removed.
     pub fn remove_leftover_temporaries(&self) -> Vec<PathBuf> {
         let mut removed = Vec::new();
         for dir in [self.root.clone(), self.jobs_dir()] {
@@ -168,11 +227,15 @@ impl Store {
             for entry in entries.flatten() {
                 let path = entry.path();
                 let name = entry.file_name().to_string_lossy().to_string();
+                let Some(pid) = writer_of(&name) else { continue };
                 let age = entry.metadata().and_then(|m| m.modified()).ok().and_then(|t| t.elapsed().ok());
-                if name.contains(".h5.") && name.ends_with(".tmp") && age.is_some_and(|a| a.as_secs_f64() > LEFTOVER_SECONDS) {
-                    if std::fs::remove_file(&path).is_ok() {
-                        removed.push(path);
-                    }
+                let old = age.is_some_and(|a| a.as_secs_f64() > LEFTOVER_SECONDS);
+                let dead_writer = dir == self.jobs_dir() && !crate::claim::process_alive(pid) && {
+                    let id = name.split('.').next().unwrap_or_default();
+                    crate::claim::holder(&dir, id).is_none_or(|h| h.host == crate::claim::host_name())
+                };
+                if (old || dead_writer) && std::fs::remove_file(&path).is_ok() {
+                    removed.push(path);
                 }
             }
         }
