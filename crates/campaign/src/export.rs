@@ -93,7 +93,11 @@ pub fn state_at_strain(store: &Store, id: &str, strain: f64) -> Result<(SystemSt
     }
     let distance = |g: f64| (g - strain).abs() / g.abs().max(strain.abs()).max(f64::MIN_POSITIVE);
     let nearest = |of: fn(&(f64, f64, SystemState)) -> f64| {
-        kept.iter().enumerate().map(|(k, e)| (k, distance(of(e)))).min_by(|a, b| a.1.total_cmp(&b.1)).filter(|(_, d)| *d <= STRAIN_TOLERANCE)
+        kept.iter()
+            .enumerate()
+            .map(|(k, e)| (k, distance(of(e))))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .filter(|(_, d)| *d <= STRAIN_TOLERANCE)
     };
     match nearest(|e| e.0).or(nearest(|e| e.1)) {
         Some((k, _)) => {

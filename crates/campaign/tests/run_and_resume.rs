@@ -322,8 +322,10 @@ fn a_ramp_keeps_snapshots_on_its_samples_and_a_resumed_one_the_same() {
         let box_lengths: Vec<f64> = g.dataset("box").unwrap().read_raw().unwrap();
         assert!((attr("shear_offset") - (attr("strain") * box_lengths[1]).rem_euclid(box_lengths[0])).abs() < 1e-12);
         // the tangential forces are across the normals
-        let (n, t): (Vec<f64>, Vec<f64>) =
-            (g.dataset("contacts/normals").unwrap().read_raw().unwrap(), g.dataset("contacts/tangential_forces").unwrap().read_raw().unwrap());
+        let (n, t): (Vec<f64>, Vec<f64>) = (
+            g.dataset("contacts/normals").unwrap().read_raw().unwrap(),
+            g.dataset("contacts/tangential_forces").unwrap().read_raw().unwrap(),
+        );
         assert!(n.chunks(3).zip(t.chunks(3)).all(|(n, t)| (n[0] * t[0] + n[1] * t[1] + n[2] * t[2]).abs() < 1e-12));
     }
     assert!(f.group("snapshots/2").is_err(), "two snapshots asked for");
@@ -371,11 +373,41 @@ fn the_temporaries_of_dead_writers_are_removed() {
     let store = rodpack_campaign::store::Store::open(&c.store()).unwrap();
     let dir = store.jobs_dir();
     let path = |id: &str, pid: u32| dir.join(format!("{id}.h5.{pid}.tmp"));
-    let (dead, live, elsewhere) = (path("00000000000000aa", 4_000_000_000), path("00000000000000bb", std::process::id()), path("00000000000000cc", 4_000_000_000));
+    let (dead, live, elsewhere) =
+        (path("00000000000000aa", 4_000_000_000), path("00000000000000bb", std::process::id()), path("00000000000000cc", 4_000_000_000));
     for p in [&dead, &live, &elsewhere] {
         std::fs::write(p, "an unfinished generation").unwrap();
     }
     std::fs::write(dir.join("00000000000000cc.claim"), "another-host 4000000000 1 1\n").unwrap();
     assert_eq!(store.remove_leftover_temporaries(), vec![dead.clone()]);
     assert!(!dead.exists() && live.exists() && elsewhere.exists());
+}
+
+/// A study over four aspect ratios in one file (each with its own `phi` list and `n: auto`) plans and runs
+/// into one store, whose index lists every job with its own alpha, phi and n. The packings are dilute
+/// (so the test is quick): their ramps are skipped, which is what a `phi_J` scan starts with.
+#[test]
+fn a_study_over_four_aspect_ratios_runs_into_one_store() {
+    let text = "name: four-alpha\nstore: store\npacking:\n\
+        \x20 - { n: auto, alpha: 5.0, phi: [0.05, 0.10], seed: 1, fire_tolerance: 1.0e-8 }\n\
+        \x20 - { n: auto, alpha: 10.0, phi: 0.04, seed: 1, fire_tolerance: 1.0e-8 }\n\
+        \x20 - { n: auto, alpha: 20.0, phi: 0.02, seed: 1, fire_tolerance: 1.0e-8 }\n\
+        \x20 - { n: auto, alpha: 40.0, phi: 0.01, seed: 1, fire_tolerance: 1.0e-8 }\n\
+        law: { mu: 10 }\nprotocols:\n  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 1.0e-3 }\n";
+    let c = load(&campaign_file("run-four-alpha", text)).unwrap();
+    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((s.done, s.failed, s.below_jamming), (5, 0, 5));
+    let f = hdf5::File::open(c.store().join("campaign.h5")).unwrap();
+    let column = |name: &str| -> Vec<f64> { f.dataset(&format!("index/{name}")).unwrap().read_raw().unwrap() };
+    let (kinds, alpha, phi, n): (Vec<hdf5::types::VarLenUnicode>, _, _, _) =
+        (f.dataset("index/kind").unwrap().read_raw().unwrap(), column("alpha"), column("phi"), column("n"));
+    let mut packings: Vec<(f64, f64, f64)> =
+        (0..kinds.len()).filter(|&k| kinds[k].as_str() == "packing").map(|k| (alpha[k], phi[k], n[k])).collect();
+    packings.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let pairs: Vec<(f64, f64)> = packings.iter().map(|p| (p.0, p.1)).collect();
+    assert_eq!(pairs, [(5.0, 0.05), (5.0, 0.10), (10.0, 0.04), (20.0, 0.02), (40.0, 0.01)], "only the listed pairs");
+    // n: auto is the box rule's smallest even n: it grows with alpha (box of three rod lengths)
+    assert!(packings.iter().all(|p| p.2 >= 2.0 && p.2 % 2.0 == 0.0), "{packings:?}");
+    assert!(packings[3].2 > packings[2].2 && packings[4].2 > packings[3].2, "{packings:?}");
+    assert_eq!(kinds.len(), 10, "five packings and a ramp on each");
 }

@@ -320,6 +320,11 @@ fn snapshots_are_parameters_only_when_given_and_checked_at_their_key() {
     assert!(err("snapshots: [-1.0e-4]").contains("snapshots[0]: -0.0001 is not a strain"));
     assert!(err("snapshots: [1.0e-4], snapshots_per_decade: 1").contains("snapshots_per_decade: comes with `snapshots`"));
     assert!(err("snapshots_per_decade: 0").contains("at least 1"));
-    let e = parse("s.yaml", &plain.replace("kind: ramp", "kind: quasistatic, strain_step: 1.0e-4, snapshots: [1.0e-4]").replace("strain_rate: 1.0e-3, ", "")).unwrap_err().to_string();
+    let e = parse(
+        "s.yaml",
+        &plain.replace("kind: ramp", "kind: quasistatic, strain_step: 1.0e-4, snapshots: [1.0e-4]").replace("strain_rate: 1.0e-3, ", ""),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("snapshots: is not a key of a quasistatic block (a key of ramp)"), "{e}");
 }
