@@ -105,7 +105,11 @@ pub fn packing(r: &PrepareResult) -> JobRecord {
         ("fire_iterations".to_string(), r.fire.iterations as f64),
     ]);
     let mut rec = done(results, BTreeMap::new(), &r.cost, &r.indicators);
-    rec.arrays = configuration_arrays(&r.state.configuration).into_iter().map(|(k, (v, shape, _))| (k.to_string(), (v, shape))).collect();
+    for (name, array) in configuration_arrays(&r.state.configuration) {
+        if let ArrayValues::Real(values) = array.values {
+            rec.arrays.insert(name.to_string(), (values, array.shape));
+        }
+    }
     rec.checkpoint = Some(bincode::serialize(&(&r.state, ())).expect("a state serialises"));
     rec
 }
@@ -114,16 +118,20 @@ fn flat(v: &[Vec3]) -> Vec<f64> {
     v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
 }
 
+fn real(values: Vec<f64>, shape: Vec<usize>, units: &'static str) -> Array {
+    Array { values: ArrayValues::Real(values), shape, units }
+}
+
 /// A configuration as row-major arrays with their shapes and units: `positions` (in the box `[0, L)`),
 /// `axes`, `diameters`, `lengths`, `box` (what a packing's `packing/` and a snapshot hold).
-fn configuration_arrays(c: &Configuration) -> Vec<(&'static str, (Vec<f64>, Vec<usize>, &'static str))> {
+fn configuration_arrays(c: &Configuration) -> Vec<(&'static str, Array)> {
     let n = c.len();
     vec![
-        ("positions", (flat(&c.positions), vec![n, 3], "d")),
-        ("axes", (flat(&c.axes), vec![n, 3], "1")),
-        ("diameters", (c.shapes.iter().map(|s| s.diameter).collect(), vec![n], "d")),
-        ("lengths", (c.shapes.iter().map(|s| s.length).collect(), vec![n], "d")),
-        ("box", (vec![c.bx.lengths.x, c.bx.lengths.y, c.bx.lengths.z], vec![3], "d")),
+        ("positions", real(flat(&c.positions), vec![n, 3], "d")),
+        ("axes", real(flat(&c.axes), vec![n, 3], "1")),
+        ("diameters", real(c.shapes.iter().map(|s| s.diameter).collect(), vec![n], "d")),
+        ("lengths", real(c.shapes.iter().map(|s| s.length).collect(), vec![n], "d")),
+        ("box", real(vec![c.bx.lengths.x, c.bx.lengths.y, c.bx.lengths.z], vec![3], "d")),
     ]
 }
 
@@ -132,9 +140,7 @@ fn configuration_arrays(c: &Configuration) -> Vec<(&'static str, (Vec<f64>, Vec<
 /// the contact network of the state's last force evaluation, and the state itself.
 pub fn snapshot(state: &SystemState, requested_strain: f64) -> Snapshot {
     let c = &state.configuration;
-    let real = |values: Vec<f64>, shape: Vec<usize>, units: &'static str| Array { values: ArrayValues::Real(values), shape, units };
-    let mut arrays: BTreeMap<String, Array> =
-        configuration_arrays(c).into_iter().map(|(k, (v, shape, units))| (k.to_string(), real(v, shape, units))).collect();
+    let mut arrays: BTreeMap<String, Array> = configuration_arrays(c).into_iter().map(|(k, a)| (k.to_string(), a)).collect();
     let n = c.len();
     let orientations = c.axes.iter().flat_map(|&a| rodpack_export::quaternion::from_z_to(a)).collect();
     arrays.insert("orientations".into(), real(orientations, vec![n, 4], "1 (w, x, y, z)"));

@@ -355,7 +355,7 @@ fn a_full_disk_is_said_in_one_line_and_the_next_run_finishes() {
     std::fs::create_dir_all(&jobs_dir).unwrap();
     let tmp = jobs_dir.join(format!("{}.h5.{}.tmp", packing.id, std::process::id()));
     std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
-    let e = run(&c, &on_cpu(), &|_| {}).err().expect("the write fails");
+    let e = run(&c, &on_cpu(), &|_| {}).expect_err("the write fails");
     assert_eq!(
         e.to_string(),
         format!("no space left on device while writing jobs/{}.h5: nothing finished is lost; free space and run again", packing.id)
