@@ -7,7 +7,7 @@
 use crate::job_spec::JobSpec;
 use crate::jobs::Job;
 use crate::records;
-use crate::store::{JobRecord, Store, StoreError};
+use crate::store::{JobRecord, Snapshot, Store, StoreError};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::batch::{batch_capacity, Batch};
 use rodpack_engine::boundary::BoxRule;
@@ -103,14 +103,21 @@ pub type Ended<'a> = dyn Fn(&Job, Result<Outcome, String>) -> Result<(), StoreEr
 /// A ramp or an oscillation in progress, with what its job file holds at a checkpoint and at its end.
 trait Shear {
     fn run(&mut self) -> &mut dyn SampledRun;
+    /// After each sample: keep a snapshot of the state if the sample is one asked for.
+    fn sampled(&mut self, backend: &dyn Backend);
     fn checkpoint(&self, state: &SystemState) -> JobRecord;
     fn finish(self: Box<Self>, backend: &dyn Backend) -> JobRecord;
 }
 
-/// A [`Shear`] of one protocol: its run and the record its result makes.
+/// Which snapshot, by its requested strain, the run's last sample stands on (`None`: none).
+type Due<R> = Box<dyn Fn(&R, &dyn Backend) -> Option<f64>>;
+
+/// A [`Shear`] of one protocol: its run, the record its result makes, and the snapshots it keeps.
 struct Typed<R> {
     run: R,
     record: fn(R, &dyn Backend) -> JobRecord,
+    due: Due<R>,
+    kept: Vec<Snapshot>,
 }
 
 impl<R: SampledRun + Serialize> Shear for Typed<R> {
@@ -118,12 +125,20 @@ impl<R: SampledRun + Serialize> Shear for Typed<R> {
         &mut self.run
     }
 
+    fn sampled(&mut self, backend: &dyn Backend) {
+        if let Some(strain) = (self.due)(&self.run, backend) {
+            self.kept.push(records::snapshot(&backend.export_state(), strain));
+        }
+    }
+
     fn checkpoint(&self, state: &SystemState) -> JobRecord {
-        records::checkpoint(state, &self.run, self.run.samples())
+        records::checkpoint(state, &self.run, self.run.samples(), &self.kept)
     }
 
     fn finish(self: Box<Self>, backend: &dyn Backend) -> JobRecord {
-        (self.record)(self.run, backend)
+        let mut rec = (self.record)(self.run, backend);
+        rec.snapshots = self.kept;
+        rec
     }
 }
 
@@ -211,38 +226,48 @@ impl Executor<'_> {
     /// A ramp or an oscillation as a member of a batch (`None`: another kind, which runs alone).
     fn member<'j>(&self, r: &Ready<'j>) -> Result<Option<Member<'j>>, String> {
         Ok(Some(match JobSpec::of(r.job).map_err(|e| e.to_string())? {
-            JobSpec::Ramp { spec, time_step } => {
+            JobSpec::Ramp { spec, time_step, snapshots } => {
+                // the snapshot whose step the last sample stands on (each is a sample: see start_sampling_also_at)
+                let strains = snapshots.clone();
+                let due: Due<RampRun> = Box::new(move |run, b| {
+                    let per_step = run.spec.strain_rate * b.time_step();
+                    strains.iter().copied().find(|&g| RampRun::step_of(g, per_step) == run.steps_done())
+                });
                 let start = move |b: &mut dyn Backend| {
                     // the default step and the limit of this law on this packing (the limit depends on its contacts)
                     b.set_law(spec.law).map_err(|e| e.to_string())?;
                     b.use_default_time_step();
                     let time_step = time_step.map(|rule| rule.step(b.time_step(), b.stability_limit()));
-                    RampRun::start(b, RampSpec { time_step, ..spec }).map_err(|e| e.to_string())
+                    RampRun::start_sampling_also_at(b, RampSpec { time_step, ..spec }, &snapshots).map_err(|e| e.to_string())
                 };
-                self.shear(r, start, |run, b| records::ramp(&run.finish(b)))?
+                self.shear(r, start, |run, b| records::ramp(&run.finish(b)), due)?
             }
             JobSpec::Oscillate(spec) => {
                 let start = move |b: &mut dyn Backend| OscillateRun::start(b, spec).map_err(|e| e.to_string());
-                self.shear(r, start, |run, b| records::oscillation(&run.finish(b)))?
+                self.shear(r, start, |run, b| records::oscillation(&run.finish(b)), Box::new(|_, _| None))?
             }
             JobSpec::Packing { .. } | JobSpec::Quasistatic(_) => return Ok(None),
         }))
     }
 
-    /// A member continuing from the job's checkpoint, or starting by `start` from its packing.
+    /// A member continuing from the job's checkpoint (with the snapshots its file keeps), or starting by
+    /// `start` from its packing; it keeps a snapshot at each sample `due` names.
     fn shear<'j, R: SampledRun + Serialize + DeserializeOwned + 'static>(
         &self,
         r: &Ready<'j>,
         start: impl FnOnce(&mut dyn Backend) -> Result<R, String> + 'static,
         record: fn(R, &dyn Backend) -> JobRecord,
+        due: Due<R>,
     ) -> Result<Member<'j>, String> {
         let (state, run) = match &r.checkpoint {
             Some(bytes) => {
                 let (state, run) = records::resume::<R>(bytes)?;
-                (state, Ok(Box::new(Typed { run, record }) as Box<dyn Shear>))
+                let kept = records::kept_snapshots(self.store, &r.job.id)?;
+                (state, Ok(Box::new(Typed { run, record, due, kept }) as Box<dyn Shear>))
             }
             None => {
-                let start: StartShear = Box::new(move |b| Ok(Box::new(Typed { run: start(b)?, record }) as Box<dyn Shear>));
+                let start: StartShear =
+                    Box::new(move |b| Ok(Box::new(Typed { run: start(b)?, record, due, kept: Vec::new() }) as Box<dyn Shear>));
                 (self.packing_of(r.job)?, Err(start))
             }
         };
@@ -262,7 +287,8 @@ impl Executor<'_> {
     /// Run these members as one batch of systems to their ends, advancing all that are left by one sample
     /// per call; write a checkpoint of each every `checkpoint_seconds`, and when asked to stop (then each
     /// ends `Stopped`, and this returns `false`). A member that fails or finishes leaves the batch; the
-    /// others go on. A batch of one is a job run alone.
+    /// others go on. A batch of one is a job run alone. A checkpoint the store cannot write (a full disk)
+    /// stops the run: the job files keep what they had.
     fn batch_run(&self, members: Vec<Member>, ended: &Ended) -> Result<bool, StoreError> {
         let states: Vec<SystemState> = members.iter().map(|m| m.state.clone()).collect();
         let mut batch = match Batch::from_states(self.backend, &states, self.options(members[0].box_rule)) {
@@ -301,11 +327,8 @@ impl Executor<'_> {
             }
             if stop {
                 for m in &live {
-                    let rec = m.run.checkpoint(&batch.system(m.k).export_state());
-                    match self.store.write_job(m.job, &rec) {
-                        Ok(()) => ended(m.job, Ok(Outcome::Stopped))?,
-                        Err(e) => ended(m.job, Err(e.to_string()))?,
-                    }
+                    self.store.write_job(m.job, &m.run.checkpoint(&batch.system(m.k).export_state()))?;
+                    ended(m.job, Ok(Outcome::Stopped))?;
                 }
                 return Ok(false);
             }
@@ -316,9 +339,7 @@ impl Executor<'_> {
                     if failed.iter().any(|f| f.0 == a) || m.run.run().is_done() {
                         continue;
                     }
-                    if let Err(e) = self.store.write_job(m.job, &m.run.checkpoint(&batch.system(m.k).export_state())) {
-                        failed.push((a, e.to_string()));
-                    }
+                    self.store.write_job(m.job, &m.run.checkpoint(&batch.system(m.k).export_state()))?;
                 }
                 last_checkpoint = Instant::now();
             }
@@ -353,6 +374,7 @@ impl Executor<'_> {
             match result.map_err(ProtocolError::from).and_then(|()| m.run.run().record_sample(b).map(drop)) {
                 Err(e) => failed.push((a, e.to_string())),
                 Ok(()) => {
+                    m.run.sampled(&*b);
                     (self.progress)(m.job, &m.run.run().progress());
                     budget_spent |= self.samples_left.lock().unwrap().as_mut().is_some_and(|n| {
                         *n = n.saturating_sub(1);

@@ -36,7 +36,7 @@ pub fn job_files(store: &Path) -> Vec<PathBuf> {
     files
 }
 
-/// Every series and result of every job file of a store, as bits (cost and timing excluded): what a test
+/// Every series, result and snapshot of every job file of a store, as bits (cost and timing excluded): what a test
 /// compares for bit-identity between two stores.
 pub fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
     let mut out = Vec::new();
@@ -47,6 +47,17 @@ pub fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
             for s in g.member_names().unwrap() {
                 let v: Vec<f64> = g.dataset(&s).unwrap().read_raw().unwrap();
                 out.push((format!("{name}/series/{s}"), v.iter().map(|x| x.to_bits()).collect()));
+            }
+        }
+        if let Ok(all) = f.group("snapshots") {
+            for k in all.member_names().unwrap() {
+                let g = all.group(&k).unwrap();
+                let state: Vec<u8> = g.dataset("state").unwrap().read_raw().unwrap();
+                out.push((format!("{name}/snapshots/{k}/state"), state.into_iter().map(u64::from).collect()));
+                for d in ["positions", "orientations", "contacts/normal_forces", "contacts/tangential_forces"] {
+                    let v: Vec<f64> = g.dataset(d).unwrap().read_raw().unwrap();
+                    out.push((format!("{name}/snapshots/{k}/{d}"), v.iter().map(|x| x.to_bits()).collect()));
+                }
             }
         }
         let g = f.group("results").unwrap();

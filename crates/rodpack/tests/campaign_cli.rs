@@ -15,7 +15,8 @@ backend: cpu
 packing: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2], fire_tolerance: 1.0e-8 }
 law: { mu: [0.1, inf] }
 protocols:
-  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 0.004, sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 12 } }
+  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 0.004, snapshots: [1.0e-4, 2.5e-3],
+      sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 12 } }
   - { kind: oscillate, amplitude: 1.0e-3, strain_rate: 1.0e-3, cycles: 1, samples_per_cycle: 16 }
 ";
 
