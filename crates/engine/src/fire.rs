@@ -37,12 +37,22 @@ pub struct FireOptions {
     /// fewer rebuilds while rods turn fast). `None`: the larger of the backend's skin and 1 (see
     /// [`FireOptions::skin_for`]).
     pub skin: Option<Real>,
+    /// Stop after this many wall seconds (`None`: no limit), checked every iteration (on a GPU, between
+    /// submits). Benchmarks use it to report a case that does not converge in reasonable time; it changes
+    /// nothing before it triggers.
+    #[serde(default)]
+    pub max_seconds: Option<Real>,
 }
 
 impl FireOptions {
     /// The skin a minimisation lists pairs with, on a backend whose own skin is `backend_skin`.
     pub fn skin_for(&self, backend_skin: Real) -> Real {
         self.skin.unwrap_or(backend_skin.max(1.0))
+    }
+
+    /// Whether a minimisation that started at `started` has run past `max_seconds`.
+    pub fn past_time_limit(&self, started: std::time::Instant) -> bool {
+        self.max_seconds.is_some_and(|s| started.elapsed().as_secs_f64() >= s)
     }
 }
 
@@ -63,6 +73,7 @@ impl Default for FireOptions {
             trace_every: 100,
             progress_every: default_progress_every(),
             skin: None,
+            max_seconds: None,
         }
     }
 }
@@ -116,6 +127,7 @@ pub enum FireStop {
     MaxIterations,
     NonFiniteForce,
     TooManyUphillSteps,
+    TimeLimit,
 }
 
 impl FireStop {
@@ -125,6 +137,7 @@ impl FireStop {
             FireStop::MaxIterations => format!("reached {} iterations", o.max_iterations),
             FireStop::NonFiniteForce => "non-finite force".into(),
             FireStop::TooManyUphillSteps => format!("more than {} consecutive uphill steps", o.n_negative_max),
+            FireStop::TimeLimit => format!("reached the time limit of {} s", o.max_seconds.unwrap_or(Real::INFINITY)),
         }
     }
 }

@@ -1,7 +1,9 @@
-//! Random initial configurations: the starting point of packing preparation.
+//! Random initial configurations, the starting points of packing preparation: uniformly random rods
+//! (overlapping) and random sequential addition (no overlap).
 
 use crate::boundary::{check_box, LeesEdwardsBox};
 use crate::error::EngineError;
+use crate::geometry::closest_points_segment_segment;
 use crate::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
 use crate::state::Configuration;
 use crate::vec3::{Real, Vec3};
@@ -14,6 +16,72 @@ use rand_chacha::ChaCha8Rng;
 /// in the cubic box that gives volume fraction `phi`. Reproducible from `seed` (ChaCha8).
 /// Refused when the box would be smaller than the engine accepts, with the number of rods that would fit.
 pub fn random_configuration(n: usize, alpha: Real, phi: Real, seed: u64, skin: Real) -> Result<Configuration, EngineError> {
+    let (mut rng, shapes, bx) = mixture_in_box(n, alpha, phi, seed, skin)?;
+    let edge = bx.lengths.x;
+    let positions = (0..n).map(|_| Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge))).collect();
+    let axes = (0..n).map(|_| random_unit_vector(&mut rng)).collect();
+    Ok(Configuration { bx, shapes, positions, axes })
+}
+
+/// Trials allowed for one rod of a random sequential addition before it is refused as too dense.
+pub const ADDITION_TRIALS_PER_ROD: usize = 100_000;
+
+/// The mixture of [`random_configuration`] placed by random sequential addition: rods are added one at a
+/// time (in the random order of their species) at uniformly random centres with isotropic axes, and a
+/// trial that would overlap a rod already placed is drawn again. The result has no overlap (backbone
+/// distance at least `(d_i + d_j)/2` for every pair). Refused like [`random_configuration`] for a box
+/// under the box rule, and when a rod finds no place in [`ADDITION_TRIALS_PER_ROD`] trials (`phi` too
+/// close to the saturation of the addition).
+pub fn random_sequential_addition(n: usize, alpha: Real, phi: Real, seed: u64, skin: Real) -> Result<Configuration, EngineError> {
+    let (mut rng, shapes, bx) = mixture_in_box(n, alpha, phi, seed, skin)?;
+    let edge = bx.lengths.x;
+    let reach = shapes.iter().map(|s| s.length + s.diameter).fold(0.0, Real::max);
+    let grid = CellGrid::new(edge, reach);
+    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); grid.cells()];
+    let mut positions: Vec<Vec3> = Vec::with_capacity(n);
+    let mut axes: Vec<Vec3> = Vec::with_capacity(n);
+    for (i, shape) in shapes.iter().enumerate() {
+        let mut placed = false;
+        for _ in 0..ADDITION_TRIALS_PER_ROD {
+            let p = Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge));
+            let a = random_unit_vector(&mut rng);
+            let overlaps = grid.neighbours(p).any(|c| {
+                cells[c].iter().any(|&j| {
+                    let j = j as usize;
+                    let other = &shapes[j];
+                    let d = bx.minimum_image(p - positions[j]);
+                    let contact = 0.5 * (shape.diameter + other.diameter);
+                    d.norm() < 0.5 * (shape.length + other.length) + contact
+                        && closest_points_segment_segment(d, a, 0.5 * shape.length, axes[j], 0.5 * other.length).distance < contact
+                })
+            });
+            if !overlaps {
+                cells[grid.cell(p)].push(i as u32);
+                positions.push(p);
+                axes.push(a);
+                placed = true;
+                break;
+            }
+        }
+        if !placed {
+            return Err(EngineError::InvalidInput(format!(
+                "random sequential addition at phi = {phi}: rod {i} of {n} found no place in {ADDITION_TRIALS_PER_ROD} trials; start \
+                 the addition at a lower volume fraction"
+            )));
+        }
+    }
+    Ok(Configuration { bx, shapes, positions, axes })
+}
+
+/// The checked arguments, the random generator after assigning the species, the shapes and the cubic box
+/// of volume fraction `phi` (refused under the box rule).
+fn mixture_in_box(
+    n: usize,
+    alpha: Real,
+    phi: Real,
+    seed: u64,
+    skin: Real,
+) -> Result<(ChaCha8Rng, Vec<Shape>, LeesEdwardsBox), EngineError> {
     if n < 2 {
         return Err(EngineError::InvalidInput(format!("n = {n}: a packing needs at least 2 rods")));
     }
@@ -28,12 +96,53 @@ pub fn random_configuration(n: usize, alpha: Real, phi: Real, seed: u64, skin: R
     diameters.shuffle(&mut rng);
     let shapes: Vec<Shape> = diameters.iter().map(|&d| Shape::with_aspect_ratio(d, alpha)).collect();
     let volume: Real = shapes.iter().map(Shape::volume).sum();
-    let edge = (volume / phi).cbrt();
-    let bx = LeesEdwardsBox::cubic(edge);
+    let bx = LeesEdwardsBox::cubic((volume / phi).cbrt());
     check_box(&bx, &shapes, skin)?;
-    let positions = (0..n).map(|_| Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge))).collect();
-    let axes = (0..n).map(|_| random_unit_vector(&mut rng)).collect();
-    Ok(Configuration { bx, shapes, positions, axes })
+    Ok((rng, shapes, bx))
+}
+
+/// Cubic cells at least `reach` wide on a periodic cubic box: two rods whose centres are under `reach`
+/// apart sit in the same or adjacent cells.
+struct CellGrid {
+    per_axis: usize,
+    width: Real,
+}
+
+impl CellGrid {
+    fn new(edge: Real, reach: Real) -> Self {
+        let per_axis = ((edge / reach).floor() as usize).max(1);
+        CellGrid { per_axis, width: edge / per_axis as Real }
+    }
+
+    fn cells(&self) -> usize {
+        self.per_axis.pow(3)
+    }
+
+    fn coordinates(&self, p: Vec3) -> [usize; 3] {
+        let c = |x: Real| ((x / self.width) as usize).min(self.per_axis - 1);
+        [c(p.x), c(p.y), c(p.z)]
+    }
+
+    fn cell(&self, p: Vec3) -> usize {
+        let [x, y, z] = self.coordinates(p);
+        (x * self.per_axis + y) * self.per_axis + z
+    }
+
+    /// The cells around `p`'s (each once, also when there are fewer than three per axis).
+    fn neighbours(&self, p: Vec3) -> impl Iterator<Item = usize> + '_ {
+        let m = self.per_axis;
+        let around = |c: usize| {
+            let mut v: Vec<usize> = if m >= 3 { vec![(c + m - 1) % m, c, (c + 1) % m] } else { (0..m).collect() };
+            v.dedup();
+            v
+        };
+        let [x, y, z] = self.coordinates(p);
+        let (xs, ys, zs) = (around(x), around(y), around(z));
+        xs.into_iter().flat_map(move |a| {
+            let zs = zs.clone();
+            ys.clone().into_iter().flat_map(move |b| zs.clone().into_iter().map(move |c| (a * m + b) * m + c))
+        })
+    }
 }
 
 /// Largest `phi`, rounded down to two significant digits, at which `random_configuration(n, alpha, phi, seed,

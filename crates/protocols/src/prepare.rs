@@ -1,17 +1,22 @@
-//! prepare: a random packing relaxed by FIRE with the elastic law.
+//! prepare: a frictionless packing, a FIRE minimum of the elastic energy `sum 1/2 k_n delta^2` at the
+//! requested volume fraction, from one of two starts ([`Start`]): uniformly random rods at the final
+//! volume fraction (an overlap soup), or random sequential addition at a lower one, compressed in small
+//! affine steps with FIRE between them.
 
 use crate::record::{Cost, ErrorIndicators, Meter, Progress};
 use rodpack_engine::backend::Backend;
+use rodpack_engine::boundary::LeesEdwardsBox;
 use rodpack_engine::error::EngineError;
 use rodpack_engine::fire::{FireOptions, FireProgress, FireReport};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
-use rodpack_engine::packing::random_configuration;
+use rodpack_engine::packing::{random_configuration, random_sequential_addition};
+use rodpack_engine::particle::Shape;
 use rodpack_engine::state::{Configuration, SystemState};
-use rodpack_engine::vec3::Real;
+use rodpack_engine::vec3::{Real, Vec3};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// `(N, alpha, phi, seed)` and the minimiser's settings.
+/// `(N, alpha, phi, seed)`, the start and the minimiser's settings (`fire`: the final minimisation's).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PrepareSpec {
     pub n: usize,
@@ -20,17 +25,103 @@ pub struct PrepareSpec {
     pub seed: u64,
     pub skin: Real,
     pub fire: FireOptions,
+    #[serde(default)]
+    pub start: Start,
+}
+
+/// Where the minimisation starts.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Start {
+    /// Uniformly random centres and isotropic axes at the final volume fraction, then FIRE (the start of
+    /// O'Hern et al.'s protocol: an infinitely fast quench from random).
+    Random,
+    /// Random sequential addition (no overlap, isotropic axes) at `start_fraction` of the final volume
+    /// fraction, then compression: the centres and the box are scaled affinely so that `phi` grows by a
+    /// factor `1 + phi_step` per step (the last step ends at the final `phi`), with FIRE to
+    /// `step_tolerance` after each step and to the spec's tolerance at the end.
+    Compress(Compression),
+}
+
+/// The compression schedule of [`Start::Compress`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Compression {
+    pub start_fraction: Real,
+    pub phi_step: Real,
+    pub step_tolerance: Real,
+}
+
+impl Default for Compression {
+    fn default() -> Self {
+        Compression { start_fraction: 0.25, phi_step: 0.05, step_tolerance: 1e-4 }
+    }
+}
+
+impl Default for Start {
+    fn default() -> Self {
+        Start::default_compression()
+    }
+}
+
+impl Start {
+    pub fn default_compression() -> Self {
+        Start::Compress(Compression::default())
+    }
+
+    /// One line for logs and benchmark headers.
+    pub fn describe(&self) -> String {
+        match self {
+            Start::Random => "uniformly random rods at the final phi, then FIRE".into(),
+            Start::Compress(c) => format!(
+                "random sequential addition at {} of the final phi, then steps of phi x {} with FIRE to {:e} between them",
+                c.start_fraction,
+                1.0 + c.phi_step,
+                c.step_tolerance
+            ),
+        }
+    }
 }
 
 impl PrepareSpec {
     pub fn new(n: usize, alpha: Real, phi: Real, seed: u64) -> Self {
-        PrepareSpec { n, alpha, phi, seed, skin: DEFAULT_SKIN, fire: FireOptions::default() }
+        PrepareSpec { n, alpha, phi, seed, skin: DEFAULT_SKIN, fire: FireOptions::default(), start: Start::default() }
     }
 
-    /// The random starting configuration (refused when the box would be under three rod lengths, with the
-    /// number of rods that would fit).
+    /// Uniformly random rods at `phi`: the random start, and the configuration to build the backend of
+    /// [`prepare_packing`] with (refused when the box would be under three rod lengths, with the number of
+    /// rods that would fit).
     pub fn initial_configuration(&self) -> Result<Configuration, EngineError> {
         random_configuration(self.n, self.alpha, self.phi, self.seed, self.skin)
+    }
+
+    /// Where the start protocol begins: [`PrepareSpec::initial_configuration`], or the random sequential
+    /// addition at the start of the compression (refused like it when the final box breaks the box rule,
+    /// since a compression ends there).
+    pub fn start_configuration(&self) -> Result<Configuration, EngineError> {
+        let random = self.initial_configuration()?;
+        match self.start {
+            Start::Random => Ok(random),
+            Start::Compress(c) => {
+                c.check()?;
+                random_sequential_addition(self.n, self.alpha, self.phi * c.start_fraction, self.seed, self.skin)
+            }
+        }
+    }
+}
+
+impl Compression {
+    fn check(&self) -> Result<(), EngineError> {
+        let bad = |what: &str| Err(EngineError::InvalidInput(format!("compression: {what}")));
+        if !(self.start_fraction > 0.0 && self.start_fraction <= 1.0) {
+            return bad(&format!("start_fraction = {} must lie in (0, 1]", self.start_fraction));
+        }
+        if !(self.phi_step > 0.0 && self.phi_step.is_finite()) {
+            return bad(&format!("phi_step = {} must be positive", self.phi_step));
+        }
+        if !(self.step_tolerance > 0.0) {
+            return bad(&format!("step_tolerance = {} must be positive", self.step_tolerance));
+        }
+        Ok(())
     }
 }
 
@@ -65,7 +156,12 @@ pub struct PrepareResult {
     pub contact_number_without_rattlers: Real,
     /// The packing carries load ([`carries_load`]).
     pub jammed: bool,
+    /// The final minimisation (of a compression: the one at the final volume fraction; the cost counts
+    /// all of them).
     pub fire: FireReport,
+    /// Compression steps taken before the final minimisation (0 for the random start).
+    #[serde(default)]
+    pub compression_steps: usize,
     /// The force tolerance FIRE was asked for.
     pub fire_tolerance: Real,
     pub cost: Cost,
@@ -99,8 +195,8 @@ impl PrepareResult {
     }
 }
 
-/// Relax the configuration the backend holds (it should have been built from
-/// [`PrepareSpec::initial_configuration`]).
+/// Relax the configuration the backend holds by FIRE: the random start when it holds
+/// [`PrepareSpec::initial_configuration`] (see [`prepare_packing`] for the spec's own start).
 pub fn prepare(backend: &mut dyn Backend, fire: &FireOptions) -> PrepareResult {
     prepare_with_progress(backend, fire, &mut |_| {})
 }
@@ -109,34 +205,146 @@ pub fn prepare(backend: &mut dyn Backend, fire: &FireOptions) -> PrepareResult {
 /// energy) in `Progress::minimisation`: the first report, then at most one every [`PROGRESS_SECONDS`]
 /// (FIRE reports every `fire.progress_every` iterations), and the final state.
 pub fn prepare_with_progress(backend: &mut dyn Backend, fire: &FireOptions, progress: &mut dyn FnMut(&Progress)) -> PrepareResult {
-    let mut meter = Meter::default();
-    let started = Instant::now();
-    let mut throttle = Throttle::new(PROGRESS_SECONDS);
-    let mut report_progress = |p: &FireProgress| {
-        let seconds = started.elapsed().as_secs_f64();
+    minimise_packing(backend, fire, Minimisations::new(fire), progress)
+}
+
+/// Prepare the packing of `spec` by its start protocol, on a backend holding
+/// [`PrepareSpec::initial_configuration`] (any configuration of the spec's rods will do: a compression
+/// replaces it by its own start). Progress as [`prepare_with_progress`], the iterations counted over all
+/// minimisations; the cost and the time limit (`fire.max_seconds`) cover them all. Refused for an
+/// invalid compression schedule or a random sequential addition that finds no room.
+pub fn prepare_packing(
+    backend: &mut dyn Backend,
+    spec: &PrepareSpec,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<PrepareResult, EngineError> {
+    let mut run = Minimisations::new(&spec.fire);
+    if let Start::Compress(c) = spec.start {
+        let start = spec.start_configuration()?;
+        let volume: Real = start.shapes.iter().map(Shape::volume).sum();
+        let mut phi = start.volume_fraction();
+        let mut state = backend.export_state();
+        state.configuration = start;
+        backend.import_state(&at_rest(state))?;
+        while phi < spec.phi {
+            // the last step lands on the final phi (at once past the time limit), and the final box is the
+            // random start's to the bit
+            let next = phi * (1.0 + c.phi_step);
+            phi = if next >= spec.phi || run.past_time_limit() { spec.phi } else { next };
+            scale_box(backend, (volume / phi).cbrt())?;
+            run.compression_steps += 1;
+            if phi < spec.phi {
+                run.minimise(backend, &FireOptions { force_tolerance: c.step_tolerance, ..spec.fire }, progress);
+            }
+        }
+    }
+    Ok(minimise_packing(backend, &spec.fire, run, progress))
+}
+
+/// A state at rest, before a minimisation: velocities, contacts and image counts dropped.
+fn at_rest(mut state: SystemState) -> SystemState {
+    state.velocities.iter_mut().chain(state.angular_momenta.iter_mut()).for_each(|v| *v = Vec3::ZERO);
+    state.y_images.iter_mut().for_each(|k| *k = 0);
+    state.contacts.clear();
+    state
+}
+
+/// Scale the centres and the box affinely to a cubic box of edge `edge`, at rest.
+fn scale_box(backend: &mut dyn Backend, edge: Real) -> Result<(), EngineError> {
+    let mut state = at_rest(backend.export_state());
+    let c = &mut state.configuration;
+    let ratio = edge / c.bx.lengths.x;
+    c.bx = LeesEdwardsBox::cubic(edge);
+    for p in &mut c.positions {
+        *p = *p * ratio;
+    }
+    backend.import_state(&state)
+}
+
+/// The minimisations of one preparation: their cost, the time limit over all of them, and the throttled
+/// progress reports (iterations counted over all of them).
+struct Minimisations {
+    meter: Meter,
+    started: Instant,
+    throttle: Throttle,
+    iterations_before: u64,
+    max_seconds: Option<Real>,
+    max_iterations: u64,
+    compression_steps: usize,
+}
+
+impl Minimisations {
+    fn new(fire: &FireOptions) -> Self {
+        Minimisations {
+            meter: Meter::default(),
+            started: Instant::now(),
+            throttle: Throttle::new(PROGRESS_SECONDS),
+            iterations_before: 0,
+            max_seconds: fire.max_seconds,
+            max_iterations: fire.max_iterations,
+            compression_steps: 0,
+        }
+    }
+
+    fn past_time_limit(&self) -> bool {
+        self.max_seconds.is_some_and(|s| self.started.elapsed().as_secs_f64() >= s)
+    }
+
+    /// Report `p`, whose iterations count from `base`.
+    fn report(&self, base: u64, p: &FireProgress, progress: &mut dyn FnMut(&Progress)) {
+        let seconds = self.started.elapsed().as_secs_f64();
+        let iteration = base + p.iteration;
         progress(&Progress {
             protocol: "prepare",
-            samples_done: p.iteration as usize,
-            samples_total: fire.max_iterations as usize,
+            samples_done: iteration as usize,
+            samples_total: self.max_iterations as usize,
             strain: 0.0,
-            steps_per_second: if seconds > 0.0 { p.iteration as Real / seconds } else { 0.0 },
-            minimisation: Some(*p),
+            steps_per_second: if seconds > 0.0 { iteration as Real / seconds } else { 0.0 },
+            minimisation: Some(FireProgress { iteration, ..*p }),
         })
-    };
-    let report = meter.run(backend, |b| {
-        b.minimise_with_progress(fire, &mut |p| {
-            if throttle.due(Instant::now()) {
-                report_progress(p)
-            }
-        })
-    });
-    report_progress(&FireProgress {
-        iteration: report.iterations,
-        max_force: report.max_force,
-        max_torque_over_half_length: report.max_torque_over_half_length,
-        force_tolerance: fire.force_tolerance,
-        energy: report.energy,
-    });
+    }
+
+    /// One minimisation, within what is left of the time limit.
+    fn minimise(&mut self, backend: &mut dyn Backend, fire: &FireOptions, progress: &mut dyn FnMut(&Progress)) -> FireReport {
+        let left = self.max_seconds.map(|s| (s - self.started.elapsed().as_secs_f64()).max(0.0));
+        let o = FireOptions { max_seconds: left, ..*fire };
+        let mut meter = std::mem::take(&mut self.meter);
+        let mut throttle = std::mem::replace(&mut self.throttle, Throttle::new(PROGRESS_SECONDS));
+        let base = self.iterations_before;
+        let report = meter.run(backend, |b| {
+            b.minimise_with_progress(&o, &mut |p| {
+                if throttle.due(Instant::now()) {
+                    self.report(base, p, progress)
+                }
+            })
+        });
+        self.meter = meter;
+        self.throttle = throttle;
+        self.iterations_before += report.iterations;
+        report
+    }
+}
+
+/// FIRE from the configuration the backend holds, and the packing it reaches: the random start's
+/// minimisation and the last one of a compression.
+fn minimise_packing(
+    backend: &mut dyn Backend,
+    fire: &FireOptions,
+    mut run: Minimisations,
+    progress: &mut dyn FnMut(&Progress),
+) -> PrepareResult {
+    let report = run.minimise(backend, fire, progress);
+    run.report(
+        run.iterations_before,
+        &FireProgress {
+            iteration: 0,
+            max_force: report.max_force,
+            max_torque_over_half_length: report.max_torque_over_half_length,
+            force_tolerance: fire.force_tolerance,
+            energy: report.energy,
+        },
+        progress,
+    );
     let o = backend.observe();
     let state = backend.export_state();
     let n = backend.particle_count();
@@ -160,7 +368,8 @@ pub fn prepare_with_progress(backend: &mut dyn Backend, fire: &FireOptions, prog
         contact_number_without_rattlers: if kept > 0 { 2.0 * kept_contacts as Real / kept as Real } else { 0.0 },
         jammed: carries_load(o.pressure, state.law.k_n, fire.force_tolerance, n - kept, n),
         fire_tolerance: fire.force_tolerance,
-        cost: Cost { time_step: Real::NAN, ..meter.cost(backend) },
+        compression_steps: run.compression_steps,
+        cost: Cost { time_step: Real::NAN, ..run.meter.cost(backend) },
         indicators: ErrorIndicators {
             energy_balance_relative: Real::NAN,
             max_overlap_ratio: o.max_overlap_ratio,

@@ -30,6 +30,7 @@ impl CpuBackend {
         self.evaluate_forces::<Elastic, false>(0.0);
         let mut report = FireReport::default();
         let mut iteration = 0u64;
+        let started = std::time::Instant::now();
         loop {
             let (max_force, max_torque) = self.residuals();
             let energy = self.totals.elastic_energy;
@@ -55,6 +56,10 @@ impl CpuBackend {
             }
             if !(max_force.is_finite() && max_torque.is_finite()) {
                 report.stop_reason = Some(FireStop::NonFiniteForce.reason(o));
+                break;
+            }
+            if o.past_time_limit(started) {
+                report.stop_reason = Some(FireStop::TimeLimit.reason(o));
                 break;
             }
             iteration += 1;

@@ -77,11 +77,17 @@ impl GpuBackend {
         let mut first = true;
         let mut chunk = self.options.fire_iterations_per_submit.max(1) / 4 + 1;
         let mut next_progress = 0u64;
+        let started = std::time::Instant::now();
+        let mut timed_out = false;
         let words = loop {
             encode(self, chunk, first);
             first = false;
             let words = self.read_status();
             if words[status::FIRE_DONE] != 0 || words[status::MAX_ROW] as usize > self.uploaded().row_capacity {
+                break words;
+            }
+            if o.past_time_limit(started) {
+                timed_out = true;
                 break words;
             }
             let iteration = words[status::FIRE_ITERATION] as u64;
@@ -124,6 +130,7 @@ impl GpuBackend {
                 fire_stop::MAX_ITERATIONS => Some(FireStop::MaxIterations.reason(o)),
                 fire_stop::NONFINITE => Some(FireStop::NonFiniteForce.reason(o)),
                 fire_stop::UPHILL => Some(FireStop::TooManyUphillSteps.reason(o)),
+                _ if timed_out => Some(FireStop::TimeLimit.reason(o)),
                 _ => None,
             },
         };

@@ -4,6 +4,7 @@
 
 mod neighbour;
 mod other_load;
+mod prepare;
 mod step;
 
 use anyhow::Result;
@@ -15,12 +16,16 @@ pub enum Bench {
     Neighbour(neighbour::NeighbourArgs),
     /// Particle-steps per second of a relaxed packing under steady frictional shear.
     Step(step::StepArgs),
+    /// Wall time, iterations and neighbour builds to a converged frictionless packing, and its z, pressure
+    /// and rattlers.
+    Prepare(prepare::PrepareArgs),
 }
 
 pub fn run(bench: &Bench) -> Result<()> {
     match bench {
         Bench::Neighbour(a) => neighbour::run(a),
         Bench::Step(a) => step::run(a),
+        Bench::Prepare(a) => prepare::run(a),
     }
 }
 

@@ -26,6 +26,12 @@ impl OtherLoad {
         Some(OtherLoad { start: Instant::now(), busy, own })
     }
 
+    /// CPU seconds this process used since `start` (all its threads).
+    pub fn own_seconds(&self) -> Option<f64> {
+        let (_, own) = Self::ticks()?;
+        Some((own - self.own) as f64 / 100.0)
+    }
+
     /// Average number of cores kept busy by other processes since `start`.
     pub fn cores(&self) -> Option<f64> {
         let (busy, own) = Self::ticks()?;
