@@ -1,4 +1,4 @@
-//! Running one job on the chosen backend: a packing prepared from its random start, a ramp or an
+//! Running one job on the chosen backend: a packing prepared from its start (random or compressed), a ramp or an
 //! oscillation started from its packing or resumed from its checkpoint (writing checkpoints as it goes), a
 //! quasistatic run from its packing. Whether a job runs at all (done, waiting, claimed) is the scheduler's
 //! business ([`crate::run`]).
@@ -13,7 +13,7 @@ use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::OscillateRun;
-use rodpack_protocols::prepare::prepare;
+use rodpack_protocols::prepare::prepare_packing;
 use rodpack_protocols::quasistatic::quasistatic;
 use rodpack_protocols::ramp::{RampRun, RampSpec};
 use rodpack_protocols::record::Progress;
@@ -62,7 +62,8 @@ impl Executor<'_> {
                         .map_err(|e| e.to_string())?
                         .export_state();
                 let mut b = self.open(&start)?;
-                Ok(Outcome::Done(Box::new(records::packing(&prepare(&mut *b, &spec.fire)))))
+                let packing = prepare_packing(&mut *b, &spec, &mut |_| {}).map_err(|e| e.to_string())?;
+                Ok(Outcome::Done(Box::new(records::packing(&packing))))
             }
             JobSpec::Ramp { spec, time_step } => {
                 let start = |b: &mut dyn Backend| {

@@ -6,7 +6,7 @@ use crate::jobs::{Job, JobKind, Value};
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::fire::FireOptions;
 use rodpack_protocols::oscillate::OscillateSpec;
-use rodpack_protocols::prepare::PrepareSpec;
+use rodpack_protocols::prepare::{PrepareSpec, Start};
 use rodpack_protocols::quasistatic::QuasistaticSpec;
 use rodpack_protocols::ramp::RampSpec;
 use rodpack_protocols::sampling::StrainSampling;
@@ -101,6 +101,16 @@ impl Parameters<'_> {
         })
     }
 
+    /// A packing's start: `random` unless the job names another.
+    fn start(&self) -> Result<Start, JobSpecError> {
+        match self.0.parameters.get("start") {
+            None => Ok(Start::Random),
+            Some(Value::Text(t)) if t == "random" => Ok(Start::Random),
+            Some(Value::Text(t)) if t == "compress" => Ok(Start::default_compression()),
+            Some(other) => Err(self.error("start", format!("= {other} is not a start (random or compress)"))),
+        }
+    }
+
     fn fire(&self) -> Result<FireOptions, JobSpecError> {
         Ok(FireOptions { force_tolerance: self.real("fire_tolerance")?, ..Default::default() })
     }
@@ -137,6 +147,7 @@ impl JobSpec {
         Ok(match job.kind {
             JobKind::Packing => JobSpec::Packing(PrepareSpec {
                 fire: p.fire()?,
+                start: p.start()?,
                 ..PrepareSpec::new(p.whole("n")?, p.real("alpha")?, p.real("phi")?, p.whole("seed")?)
             }),
             JobKind::Ramp => {
@@ -199,6 +210,30 @@ mod tests {
         assert_eq!(e.key, "time_step");
         let e = JobSpec::of(&ramp(&[("mu", Value::Text("lots".into()))])).unwrap_err();
         assert!(e.problem.contains("is text, not a number"), "{e}");
+    }
+
+    fn packing(start: &str) -> Vec<Job> {
+        let text = format!("name: t\npacking: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1{start} }}\nlaw: {{ mu: 0.5 }}\nprotocols:\n  - {{ kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }}\n");
+        crate::jobs::expand(&crate::load::parse("t.yaml", &text).unwrap())
+    }
+
+    #[test]
+    fn a_packing_starts_at_random_unless_it_asks_for_compression() {
+        let read = |jobs: Vec<Job>| {
+            let JobSpec::Packing(spec) = JobSpec::of(&jobs[0]).unwrap() else { panic!("not a packing") };
+            (jobs[0].id.clone(), spec.start)
+        };
+        let (plain, start) = read(packing(""));
+        assert_eq!(start, Start::Random);
+        // naming the default changes no id; another start is another job
+        assert_eq!(read(packing(", start: random")), (plain.clone(), Start::Random));
+        let (compressed, start) = read(packing(", start: compress"));
+        assert_eq!(start, Start::default_compression());
+        assert_ne!(compressed, plain);
+        let mut job = packing("").remove(0);
+        job.parameters.insert("start".into(), Value::Text("gently".into()));
+        let e = JobSpec::of(&job).unwrap_err();
+        assert!(e.key == "start" && e.problem.contains("random or compress"), "{e}");
     }
 
     #[test]

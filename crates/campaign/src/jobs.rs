@@ -6,7 +6,7 @@
 //! changing one value makes a new job. A shear job's parameters include the id of its packing.
 //! The backend is not part of the identity (backends agree to their stated tolerances); the precision is.
 
-use crate::spec::{CampaignSpec, ProtocolGrid};
+use crate::spec::{CampaignSpec, PackingStart, ProtocolGrid};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -117,7 +117,7 @@ pub fn expand(spec: &CampaignSpec) -> Vec<Job> {
             for &phi in &p.phi.values() {
                 for &seed in &p.seed.values() {
                     for &tol in &tolerances {
-                        let params = BTreeMap::from([
+                        let mut params = BTreeMap::from([
                             ("n".to_string(), Value::Int(n as u64)),
                             ("alpha".to_string(), Value::Real(alpha)),
                             ("phi".to_string(), Value::Real(phi)),
@@ -125,6 +125,11 @@ pub fn expand(spec: &CampaignSpec) -> Vec<Job> {
                             ("fire_tolerance".to_string(), Value::Real(tol)),
                             ("precision".to_string(), precision.clone()),
                         ]);
+                        // only a start other than the default is a parameter: the random start's jobs keep
+                        // the ids they had before starts could be chosen
+                        if p.start == Some(PackingStart::Compress) {
+                            params.insert("start".to_string(), Value::Text("compress".into()));
+                        }
                         packings.push(Job::new(JobKind::Packing, params, None));
                     }
                 }

@@ -131,6 +131,22 @@ pub struct PackingGrid {
     /// FIRE tolerance on the largest force and torque over half length (default `1e-10`).
     #[serde(default)]
     pub fire_tolerance: Option<OneOrMany<f64>>,
+    /// Where FIRE starts (default `random`).
+    #[serde(default)]
+    pub start: Option<PackingStart>,
+}
+
+/// The start of a packing's preparation (`rodpack_protocols::prepare::Start`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum PackingStart {
+    /// Uniformly random rods at the final volume fraction (an overlap soup), then FIRE.
+    #[default]
+    Random,
+    /// Random sequential addition at a quarter of the final volume fraction, then compression in steps of
+    /// 5 % in phi with FIRE to `1e-4` between them, and FIRE to `fire_tolerance` at the end: the same kind of
+    /// packing, reached faster at large aspect ratios (docs/model-notes.md).
+    Compress,
 }
 
 /// The frictional contact law of the shear protocols; MODEL.md's standard values by default.

@@ -223,6 +223,30 @@ mod tests {
     }
 
     #[test]
+    fn random_sequential_addition_places_every_rod_without_overlap_in_the_random_starts_mixture() {
+        let (n, alpha, phi) = (300, 5.0, 0.15);
+        let c = random_sequential_addition(n, alpha, phi, 4, DEFAULT_SKIN).unwrap();
+        let random = random_configuration(n, alpha, phi, 4, DEFAULT_SKIN).unwrap();
+        assert_eq!((&c.shapes, c.bx), (&random.shapes, random.bx), "the same rods in the same box as the random start");
+        assert_eq!(c, random_sequential_addition(n, alpha, phi, 4, DEFAULT_SKIN).unwrap());
+        let mut closest = Real::INFINITY;
+        for i in 0..n {
+            for j in 0..i {
+                let (a, b) = (&c.shapes[i], &c.shapes[j]);
+                let d = c.bx.minimum_image(c.positions[i] - c.positions[j]);
+                let gap = closest_points_segment_segment(d, c.axes[i], 0.5 * a.length, c.axes[j], 0.5 * b.length).distance
+                    - 0.5 * (a.diameter + b.diameter);
+                closest = closest.min(gap);
+            }
+        }
+        assert!(closest >= 0.0, "overlap of {}", -closest);
+        assert!(c.axes.iter().all(|a| (a.norm() - 1.0).abs() < 1e-12));
+        // too dense for the addition: refused, naming the fix
+        let err = random_sequential_addition(200, 1.0, 0.6, 1, DEFAULT_SKIN).unwrap_err().to_string();
+        assert!(err.contains("lower volume fraction"), "{err}");
+    }
+
+    #[test]
     fn a_box_under_three_rod_lengths_is_refused_with_the_number_of_rods_needed() {
         let err = random_configuration(50, 20.0, 0.3, 1, DEFAULT_SKIN).unwrap_err();
         let EngineError::BoxTooSmall { particles_needed, .. } = err.clone() else { panic!("{err}") };

@@ -7,7 +7,7 @@ use crate::record::{Cost, ErrorIndicators, Meter, Progress};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::LeesEdwardsBox;
 use rodpack_engine::error::EngineError;
-use rodpack_engine::fire::{FireOptions, FireProgress, FireReport};
+use rodpack_engine::fire::{FireOptions, FireProgress, FireReport, FireStop};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::{random_configuration, random_sequential_addition};
 use rodpack_engine::particle::Shape;
@@ -29,12 +29,15 @@ pub struct PrepareSpec {
     pub start: Start,
 }
 
-/// Where the minimisation starts.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// Where the minimisation starts. The default is the random start: what every preparation did before
+/// starts could be chosen, so that a spec without a start (and a campaign job without one) prepares the
+/// packing it always did, to the bit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Start {
     /// Uniformly random centres and isotropic axes at the final volume fraction, then FIRE (the start of
     /// O'Hern et al.'s protocol: an infinitely fast quench from random).
+    #[default]
     Random,
     /// Random sequential addition (no overlap, isotropic axes) at `start_fraction` of the final volume
     /// fraction, then compression: the centres and the box are scaled affinely so that `phi` grows by a
@@ -57,13 +60,9 @@ impl Default for Compression {
     }
 }
 
-impl Default for Start {
-    fn default() -> Self {
-        Start::default_compression()
-    }
-}
 
 impl Start {
+    /// [`Start::Compress`] with the default schedule ([`Compression::default`]).
     pub fn default_compression() -> Self {
         Start::Compress(Compression::default())
     }
@@ -311,7 +310,7 @@ impl Minimisations {
         let mut meter = std::mem::take(&mut self.meter);
         let mut throttle = std::mem::replace(&mut self.throttle, Throttle::new(PROGRESS_SECONDS));
         let base = self.iterations_before;
-        let report = meter.run(backend, |b| {
+        let mut report = meter.run(backend, |b| {
             b.minimise_with_progress(&o, &mut |p| {
                 if throttle.due(Instant::now()) {
                     self.report(base, p, progress)
@@ -321,6 +320,10 @@ impl Minimisations {
         self.meter = meter;
         self.throttle = throttle;
         self.iterations_before += report.iterations;
+        if report.stop_reason.is_some() && self.past_time_limit() {
+            // name the limit of the whole preparation, not what was left of it
+            report.stop_reason = Some(FireStop::TimeLimit.reason(&FireOptions { max_seconds: self.max_seconds, ..*fire }));
+        }
         report
     }
 }

@@ -93,10 +93,11 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
         println!("  start {:?}: {}", s, s.start().describe());
     }
     println!("  z: contacts per rod; z_nr: without rattlers; rattlers: fraction of rods with fewer than 6 contacts");
-    println!("  seconds: wall; cpu_s: CPU seconds of this process; other: cores kept busy by other processes");
+    println!("  iterations: FIRE iterations of all minimisations; final: of the last one (at the final phi)");
+    println!("  seconds: wall; cpu: CPU seconds of this process; other: cores kept busy by other processes");
     println!();
     println!(
-        "{:>5} {:>6} {:>6} {:>5} {:>8} {:>4} {:>8} {:>8} {:>10} {:>7} {:>10} {:>6} {:>6} {:>10} {:>8} {:>6}  result",
+        "{:>5} {:>6} {:>6} {:>5} {:>8} {:>4} {:>8} {:>8} {:>10} {:>6} {:>7} {:>10} {:>6} {:>6} {:>10} {:>8} {:>6}  result",
         "alpha",
         "phi",
         "N",
@@ -106,6 +107,7 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
         "tol",
         "seconds",
         "iterations",
+        "final",
         "builds",
         "residual",
         "z",
@@ -155,11 +157,12 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
                         format!("not converged after {seconds:.0} s ({})", r.fire.stop_reason.as_deref().unwrap_or("?"))
                     };
                     println!(
-                        "{alpha:>5} {:>6} {n:>6} {:>5.2} {:>8} {seed:>4} {tol:>8.0e} {seconds:>8.1} {:>10} {builds:>7} {residual:>10.2e} {:>6.3} {:>6.3} {:>10.3e} {:>8.4} {:>6}  {result}{}",
+                        "{alpha:>5} {:>6} {n:>6} {:>5.2} {:>8} {seed:>4} {tol:>8.0e} {seconds:>8.1} {:>10} {:>6} {builds:>7} {residual:>10.2e} {:>6.3} {:>6.3} {:>10.3e} {:>8.4} {:>6}  {result}{}",
                         fmt_phi(phi),
                         phi * alpha,
                         format!("{start_choice:?}").to_lowercase(),
                         r.cost.steps,
+                        r.fire.iterations,
                         r.contact_number,
                         r.contact_number_without_rattlers,
                         r.pressure,
