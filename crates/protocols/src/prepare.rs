@@ -60,7 +60,6 @@ impl Default for Compression {
     }
 }
 
-
 impl Start {
     /// [`Start::Compress`] with the default schedule ([`Compression::default`]).
     pub fn default_compression() -> Self {
