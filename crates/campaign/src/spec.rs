@@ -144,8 +144,8 @@ pub enum PackingStart {
     #[default]
     Random,
     /// Random sequential addition at a quarter of the final volume fraction, then compression in steps of
-    /// 5 % in phi with FIRE to `1e-4` between them, and FIRE to `fire_tolerance` at the end: the same kind of
-    /// packing, reached faster at large aspect ratios (docs/model-notes.md).
+    /// 5 % in phi with FIRE to `1e-4` between them, and FIRE to `fire_tolerance` at the end. Another quench:
+    /// its packings have measurably more contacts and pressure than the random start's (docs/model-notes.md).
     Compress,
 }
 

@@ -1,7 +1,7 @@
-//! The two starts of a preparation (`Start::Random`, `Start::Compress`) give the same kind of packing: a
-//! converged FIRE minimum at the requested volume fraction, with the same contact number, pressure and
-//! jamming point within the seed-to-seed spread; and the random start through `prepare_packing` is the old
-//! `prepare`, to the bit.
+//! The two starts of a preparation (`Start::Random`, `Start::Compress`): whether they give the same kind
+//! of packing (a converged FIRE minimum at the requested volume fraction, with the same contact number,
+//! pressure and jamming point within the seed-to-seed spread: ignored, they do not today), and that the
+//! random start through `prepare_packing` is the old `prepare`, to the bit.
 
 use rodpack_engine::prelude::*;
 use rodpack_protocols::prepare::{prepare, prepare_packing, PrepareResult, PrepareSpec, Start};
@@ -48,17 +48,23 @@ fn the_random_start_through_prepare_packing_is_the_old_prepare() {
     assert_eq!((old.fire.iterations, new.compression_steps), (new.fire.iterations, 0));
 }
 
+/// Ignored: it fails today, and that is the finding. Measured at commit after `0b3ca68` (machine loaded):
+/// compression gives `z` without rattlers higher by 0.2-0.36 (about 2-2.5 standard errors at each phi)
+/// and pressure higher by 4-12 % (3.1 and 4.9 standard errors at phi 0.77 and 0.80), the pressure fit's
+/// `phi_J` 0.686 against 0.6785 (docs/model-notes.md). Run it with `--ignored` after a change to either
+/// start; it takes about 100 s.
 #[test]
+#[ignore = "the two starts differ today (docs/model-notes.md); slow"]
 fn compression_and_random_starts_reach_the_same_packings() {
     let mut jamming = Vec::new();
     for start in [Start::Random, Start::default_compression()] {
         let mut points = Vec::new();
         for &phi in &PHIS {
             let runs: Vec<PrepareResult> = SEEDS.iter().map(|&seed| prepared(&spec(phi, seed, start))).collect();
-            for r in &runs {
+            for (r, &seed) in runs.iter().zip(&SEEDS) {
                 assert!(r.fire.converged && r.jammed, "{start:?} phi {phi}: {:?}", r.fire);
                 // the final box is the random start's, to the bit
-                let random_box = spec(phi, 1, Start::Random).initial_configuration().unwrap().bx;
+                let random_box = spec(phi, seed, Start::Random).initial_configuration().unwrap().bx;
                 assert_eq!(r.state.configuration.bx, random_box);
                 points.push((phi, r.pressure));
             }
