@@ -20,7 +20,7 @@
 //! | the imposed strain (rest, steady, oscillatory) | [`drive`] |
 //! | FIRE 2.0 control, its options, report and progress | [`fire`] |
 //! | stress, contact statistics, energy budget | [`observables`] |
-//! | random initial configurations (bidisperse, isotropic) | [`packing`] |
+//! | random initial configurations (bidisperse, isotropic; overlapping or by random sequential addition) | [`packing`] |
 //! | checkpointable state | [`state`] |
 //! | the interface of every backend | [`backend`] |
 //! | choosing a backend (`auto`, `cpu`, `gpu`) and making one from the choice | [`select`] |
