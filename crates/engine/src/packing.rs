@@ -1,7 +1,7 @@
 //! Random initial configurations, the starting points of packing preparation: uniformly random rods
 //! (overlapping) and random sequential addition (no overlap).
 
-use crate::boundary::{check_box, LeesEdwardsBox};
+use crate::boundary::{check_box, BoxRule, LeesEdwardsBox};
 use crate::error::EngineError;
 use crate::geometry::closest_points_segment_segment;
 use crate::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
@@ -14,9 +14,22 @@ use rand_chacha::ChaCha8Rng;
 /// `n` rods of aspect ratio `alpha`, exactly half of diameter 1 and half of diameter 1.4 (assigned at
 /// random; the odd one out of an odd `n` is small), uniformly random centres and isotropic random axes,
 /// in the cubic box that gives volume fraction `phi`. Reproducible from `seed` (ChaCha8).
-/// Refused when the box would be smaller than the engine accepts, with the number of rods that would fit.
+/// Refused when the box would be smaller than the engine accepts (the default [`BoxRule`]), with the number
+/// of rods that would fit.
 pub fn random_configuration(n: usize, alpha: Real, phi: Real, seed: u64, skin: Real) -> Result<Configuration, EngineError> {
-    let (mut rng, shapes, bx) = mixture_in_box(n, alpha, phi, seed, skin)?;
+    random_configuration_under(n, alpha, phi, seed, skin, BoxRule::default())
+}
+
+/// [`random_configuration`] with the box edge checked by `rule`.
+pub fn random_configuration_under(
+    n: usize,
+    alpha: Real,
+    phi: Real,
+    seed: u64,
+    skin: Real,
+    rule: BoxRule,
+) -> Result<Configuration, EngineError> {
+    let (mut rng, shapes, bx) = mixture_in_box(n, alpha, phi, seed, skin, rule)?;
     let edge = bx.lengths.x;
     let positions = (0..n).map(|_| Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge))).collect();
     let axes = (0..n).map(|_| random_unit_vector(&mut rng)).collect();
@@ -30,10 +43,17 @@ pub const ADDITION_TRIALS_PER_ROD: usize = 100_000;
 /// time (in the random order of their species) at uniformly random centres with isotropic axes, and a
 /// trial that would overlap a rod already placed is drawn again. The result has no overlap (backbone
 /// distance at least `(d_i + d_j)/2` for every pair). Refused like [`random_configuration`] for a box
-/// under the box rule, and when a rod finds no place in [`ADDITION_TRIALS_PER_ROD`] trials (`phi` too
+/// under `rule`, and when a rod finds no place in [`ADDITION_TRIALS_PER_ROD`] trials (`phi` too
 /// close to the saturation of the addition).
-pub fn random_sequential_addition(n: usize, alpha: Real, phi: Real, seed: u64, skin: Real) -> Result<Configuration, EngineError> {
-    let (mut rng, shapes, bx) = mixture_in_box(n, alpha, phi, seed, skin)?;
+pub fn random_sequential_addition(
+    n: usize,
+    alpha: Real,
+    phi: Real,
+    seed: u64,
+    skin: Real,
+    rule: BoxRule,
+) -> Result<Configuration, EngineError> {
+    let (mut rng, shapes, bx) = mixture_in_box(n, alpha, phi, seed, skin, rule)?;
     let edge = bx.lengths.x;
     let reach = shapes.iter().map(|s| s.length + s.diameter).fold(0.0, Real::max);
     let grid = CellGrid::new(edge, reach);
@@ -81,6 +101,7 @@ fn mixture_in_box(
     phi: Real,
     seed: u64,
     skin: Real,
+    rule: BoxRule,
 ) -> Result<(ChaCha8Rng, Vec<Shape>, LeesEdwardsBox), EngineError> {
     if n < 2 {
         return Err(EngineError::InvalidInput(format!("n = {n}: a packing needs at least 2 rods")));
@@ -97,7 +118,7 @@ fn mixture_in_box(
     let shapes: Vec<Shape> = diameters.iter().map(|&d| Shape::with_aspect_ratio(d, alpha)).collect();
     let volume: Real = shapes.iter().map(Shape::volume).sum();
     let bx = LeesEdwardsBox::cubic((volume / phi).cbrt());
-    check_box(&bx, &shapes, skin)?;
+    check_box(&bx, &shapes, skin, rule)?;
     Ok((rng, shapes, bx))
 }
 
@@ -198,6 +219,28 @@ pub fn smallest_fitting_n(
     Err(EngineError::InvalidInput(format!("no N found that fits alpha {alpha} at phi {phi}")))
 }
 
+/// The smallest even `n`, at least `at_least`, that `rule` admits at `alpha, phi` (`n: auto` of a campaign).
+/// An even `n` has exactly half large rods whatever the seed, so the box, and the answer, do not depend on it.
+pub fn smallest_admitted_even_n(alpha: Real, phi: Real, skin: Real, rule: BoxRule, at_least: usize) -> Result<usize, EngineError> {
+    let admits = |n: usize| match random_configuration_under(n, alpha, phi, 0, skin, rule) {
+        Ok(_) => Ok(None),
+        Err(EngineError::BoxTooSmall { particles_needed, .. }) => Ok(Some(particles_needed)),
+        Err(e) => Err(e),
+    };
+    let even = |n: usize| n.max(2).div_ceil(2) * 2;
+    let start = even(at_least);
+    let Some(needed) = admits(start)? else { return Ok(start) };
+    // the box edge goes as n^(1/3): the refusal's estimate is within rounding of the answer; walk up from below it
+    let mut n = even(needed.saturating_sub(4)).max(start);
+    for _ in 0..64 {
+        if admits(n)?.is_none() {
+            return Ok(n);
+        }
+        n += 2;
+    }
+    Err(EngineError::InvalidInput(format!("no n found that fits alpha {alpha} at phi {phi}")))
+}
+
 /// Isotropic unit vector (Archimedes: uniform `z`, uniform azimuth).
 pub fn random_unit_vector(rng: &mut impl Rng) -> Vec3 {
     let z: Real = rng.gen_range(-1.0..=1.0);
@@ -225,10 +268,10 @@ mod tests {
     #[test]
     fn random_sequential_addition_places_every_rod_without_overlap_in_the_random_starts_mixture() {
         let (n, alpha, phi) = (300, 5.0, 0.15);
-        let c = random_sequential_addition(n, alpha, phi, 4, DEFAULT_SKIN).unwrap();
+        let c = random_sequential_addition(n, alpha, phi, 4, DEFAULT_SKIN, BoxRule::default()).unwrap();
         let random = random_configuration(n, alpha, phi, 4, DEFAULT_SKIN).unwrap();
         assert_eq!((&c.shapes, c.bx), (&random.shapes, random.bx), "the same rods in the same box as the random start");
-        assert_eq!(c, random_sequential_addition(n, alpha, phi, 4, DEFAULT_SKIN).unwrap());
+        assert_eq!(c, random_sequential_addition(n, alpha, phi, 4, DEFAULT_SKIN, BoxRule::default()).unwrap());
         let mut closest = Real::INFINITY;
         for i in 0..n {
             for j in 0..i {
@@ -242,7 +285,7 @@ mod tests {
         assert!(closest >= 0.0, "overlap of {}", -closest);
         assert!(c.axes.iter().all(|a| (a.norm() - 1.0).abs() < 1e-12));
         // too dense for the addition: refused, naming the fix
-        let err = random_sequential_addition(200, 1.0, 0.6, 1, DEFAULT_SKIN).unwrap_err().to_string();
+        let err = random_sequential_addition(200, 1.0, 0.6, 1, DEFAULT_SKIN, BoxRule::default()).unwrap_err().to_string();
         assert!(err.contains("lower volume fraction"), "{err}");
     }
 
@@ -279,6 +322,30 @@ mod tests {
             });
             assert!((phi - expected).abs() <= 1e-12 * expected, "n {n} alpha {alpha}: {phi} against {expected}");
         }
+    }
+
+    #[test]
+    fn the_smallest_admitted_even_n_is_admitted_and_two_fewer_is_not() {
+        for (alpha, phi, rule) in [(40.0, 0.1, BoxRule::LongestRods), (40.0, 0.1, BoxRule::SmallRods), (5.0, 0.6, BoxRule::default())] {
+            let n = smallest_admitted_even_n(alpha, phi, DEFAULT_SKIN, rule, 0).unwrap();
+            assert_eq!(n % 2, 0);
+            assert!(random_configuration_under(n, alpha, phi, 1, DEFAULT_SKIN, rule).is_ok(), "{alpha} {phi} {rule:?}: {n}");
+            assert!(random_configuration_under(n - 2, alpha, phi, 1, DEFAULT_SKIN, rule).is_err(), "{alpha} {phi} {rule:?}: {n} - 2");
+        }
+        // the paper's alpha 40, phi 0.1: its 6144 rods fit the small-rods rule (box about 154 > 120), not the default (168)
+        assert!(random_configuration_under(6144, 40.0, 0.1, 1, DEFAULT_SKIN, BoxRule::SmallRods).is_ok());
+        let refused = random_configuration(6144, 40.0, 0.1, 1, DEFAULT_SKIN).unwrap_err();
+        let EngineError::BoxTooSmall { edge, required, .. } = refused else { panic!("{refused}") };
+        assert!((edge - 154.3).abs() < 0.1 && (required - 168.0).abs() < 1e-9, "{edge} {required}");
+        assert!(smallest_admitted_even_n(40.0, 0.1, DEFAULT_SKIN, BoxRule::SmallRods, 0).unwrap() < 6144);
+        // a backend continuing from such a packing needs the rule too
+        let paper = random_configuration_under(6144, 40.0, 0.1, 1, DEFAULT_SKIN, BoxRule::SmallRods).unwrap();
+        let law = crate::contact::ContactParameters::elastic();
+        assert!(crate::cpu::CpuBackend::new(paper.clone(), law, crate::cpu::CpuOptions::default()).is_err());
+        let small_rods = crate::cpu::CpuOptions { box_rule: BoxRule::SmallRods, threads: 1, ..Default::default() };
+        assert!(crate::cpu::CpuBackend::new(paper, law, small_rods).is_ok());
+        // at least `at_least`, even
+        assert_eq!(smallest_admitted_even_n(5.0, 0.6, DEFAULT_SKIN, BoxRule::default(), 1001).unwrap(), 1002);
     }
 
     #[test]

@@ -9,7 +9,7 @@
 mod common;
 use common::*;
 use rodpack_engine::gpu::{GpuBackend, GpuOptions};
-use rodpack_engine::neighbour::{brute_force_pairs, Segment};
+use rodpack_engine::neighbour::{brute_force_pairs, NeighbourList, Segment};
 use rodpack_engine::prelude::*;
 
 fn dense(law: ContactParameters) -> SystemState {
@@ -95,13 +95,13 @@ fn the_device_neighbour_build_misses_no_pair_across_sheared_faces() {
             c.bx.strain = strain;
             let s = with_random_velocities(at_rest(c, ContactParameters::standard(0.5)), 1e-3, 4);
             let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
-            let options = GpuOptions { mirror: CpuOptions { rebuild_every_step: true, ..Default::default() }, ..Default::default() };
+            let options = GpuOptions { numerics: CpuOptions { rebuild_every_step: true, ..Default::default() }, ..Default::default() };
             let mut gpu = GpuBackend::from_state(&s, options).unwrap();
             cpu.advance(3).unwrap();
             gpu.advance(3).unwrap();
             assert!(gpu.counters().neighbour_builds >= 3);
             // built at every step: the rows are those of the final positions
-            let rows = gpu.device_neighbour_rows().expect("the device holds the state");
+            let rows = gpu.device_neighbour_rows();
             let listed: Vec<(u32, u32)> =
                 rows.iter().enumerate().flat_map(|(i, r)| r.iter().filter(move |&&j| j > i as u32).map(move |&j| (i as u32, j))).collect();
             let mirrored = rows.iter().enumerate().all(|(i, r)| r.iter().all(|&j| rows[j as usize].contains(&(i as u32))));
@@ -129,6 +129,76 @@ fn the_device_neighbour_build_misses_no_pair_across_sheared_faces() {
     }
 }
 
+/// `n` rods of aspect ratio `alpha` (diameters 1 and 1.4) in the smallest box the box rule admits (or
+/// `min_edge`), random axes, centres uniform in x and z and within `slab / 2` of the y face: rods cross
+/// the y face, where the Lees-Edwards offset shifts their images, and long rods meet many others.
+fn slab_of_rods(n: usize, alpha: Real, slab: Real, min_edge: Real, strain: Real, seed: u64) -> Configuration {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let shapes: Vec<Shape> = (0..n).map(|k| Shape::with_aspect_ratio(if k % 2 == 0 { 1.0 } else { 1.4 }, alpha)).collect();
+    let l_max = shapes.iter().map(|s| s.length).fold(0.0, Real::max);
+    let edge = (3.0 * l_max).max(2.0 * (l_max + 1.4 + SKIN)).max(min_edge) * 1.01;
+    let mut bx = LeesEdwardsBox::cubic(edge);
+    bx.strain = strain;
+    let positions = (0..n)
+        .map(|_| {
+            let y: Real = rng.gen_range(-0.5 * slab..0.5 * slab);
+            bx.wrap(Vec3::new(rng.gen_range(0.0..edge), y, rng.gen_range(0.0..edge))).position
+        })
+        .collect();
+    let axes = (0..n)
+        .map(|_| {
+            let z: Real = rng.gen_range(-1.0..1.0);
+            let phi: Real = rng.gen_range(0.0..std::f64::consts::TAU);
+            let s = (1.0 - z * z).sqrt();
+            Vec3::new(s * phi.cos(), s * phi.sin(), z)
+        })
+        .collect();
+    Configuration { bx, shapes, positions, axes }
+}
+
+/// The device's sub-segment build gives the CPU's rows exactly (every partner of every rod, not just the
+/// counts) for short and long rods, alpha 1 to 80, in boxes sheared past a strain of 10 either way (the
+/// Lees-Edwards offset across the y face, which the slab of rods straddles), with cells kept one per
+/// bucket (alpha 1, 10, 40) and hashed into buckets (alpha 80, a dilute box).
+fn the_device_build_lists_the_cpus_rows_at_any_aspect_ratio() {
+    for (alpha, n, slab, min_edge) in [(1.0, 300, 12.0, 12.0), (10.0, 300, 12.0, 0.0), (40.0, 500, 10.0, 0.0), (80.0, 600, 8.0, 0.0)] {
+        for strain in [0.0, 10.7, -13.3] {
+            let c = slab_of_rods(n, alpha, slab, min_edge, strain, 7);
+            let mut gpu = GpuBackend::from_state(&at_rest(c.clone(), ContactParameters::elastic()), GpuOptions::default()).unwrap();
+            gpu.rebuild_neighbour_list().unwrap();
+            let rows = gpu.device_neighbour_rows();
+            let segments: Vec<Segment> = (0..n)
+                .map(|i| Segment {
+                    centre: c.positions[i],
+                    axis: c.axes[i],
+                    half_length: 0.5 * c.shapes[i].length,
+                    diameter: c.shapes[i].diameter,
+                })
+                .collect();
+            let mut list = NeighbourList::default();
+            list.build(&c.bx, &segments, SKIN);
+            let mut cpu_rows = vec![Vec::new(); n];
+            for i in 0..n {
+                for &j in list.row(i) {
+                    cpu_rows[i].push(j);
+                    cpu_rows[j as usize].push(i as u32);
+                }
+            }
+            cpu_rows.iter_mut().for_each(|r| r.sort_unstable());
+            let pairs = list.pair_count();
+            eprintln!("alpha {alpha} strain {strain}: {pairs} pairs, {:.2} per rod", pairs as Real / n as Real);
+            assert!(pairs as Real > 0.5 * n as Real, "alpha {alpha}: too few pairs ({pairs}) to test the build");
+            let differing: Vec<usize> = (0..n).filter(|&i| rows[i] != cpu_rows[i]).take(3).collect();
+            assert!(
+                differing.is_empty(),
+                "alpha {alpha} strain {strain}: rows differ, e.g. {:?}",
+                differing.iter().map(|&i| (i, &rows[i], &cpu_rows[i])).collect::<Vec<_>>()
+            );
+        }
+    }
+}
+
 /// A step above the stability limit (let through by the debug switch: three times the two-body limit,
 /// far above the network's) is caught within a few steps on the device as on the CPU, with the CPU's
 /// diagnosis: a rod moving more than half its radius per step, and the step against the limit as the cause.
@@ -139,7 +209,7 @@ fn an_unstable_step_is_caught_on_the_device() {
     let cpu = CpuOptions { unchecked_time_step: true, ..Default::default() };
     let mut backends: Vec<Box<dyn Backend>> = vec![
         Box::new(CpuBackend::from_state(&packed.export_state(), cpu).unwrap()),
-        Box::new(GpuBackend::from_state(&packed.export_state(), GpuOptions { mirror: cpu, ..Default::default() }).unwrap()),
+        Box::new(GpuBackend::from_state(&packed.export_state(), GpuOptions { numerics: cpu, ..Default::default() }).unwrap()),
     ];
     for b in backends.iter_mut() {
         b.set_law(law).unwrap();
@@ -185,8 +255,152 @@ fn two_rods_collide_elastically_on_the_device() {
     }
 }
 
+/// The relative difference of two observables against a scale.
+fn off(a: Real, b: Real, scale: Real) -> Real {
+    (a - b).abs() / scale.max(1e-300)
+}
+
+/// Every field of a sample the device reduces (stress and its parts, pressure, energies and their budget,
+/// contact, end and sliding counts, the mean squares, the momentum) is the CPU's to round-off, after a
+/// sheared run from a reference point and after an affine step of the quasistatic protocol (a kernel).
+fn every_observable_of_a_sample_is_the_cpus() {
+    let s = dense(ContactParameters::standard(0.5));
+    let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
+    let mut gpu = GpuBackend::from_state(&s, GpuOptions::default()).unwrap();
+    let mut samples: Vec<(Observables, Observables)> = Vec::new();
+    for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
+        b.set_drive(Drive::Steady { rate: 1e-2 });
+        b.mark_reference();
+        b.advance(60).unwrap();
+    }
+    samples.push((cpu.observe(), gpu.observe()));
+    for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
+        b.set_drive(Drive::Rest);
+        b.apply_affine_strain(2e-3);
+    }
+    samples.push((cpu.observe(), gpu.observe()));
+    for (what, (a, b)) in ["sheared run", "affine step"].iter().zip(&samples) {
+        assert!(a.contacts > 100 && a.sliding_contacts > 0 && a.reference_contacts_remaining > 0, "{what}: a dense sliding packing: {a:?}");
+        assert_eq!(
+            (a.step, a.contacts, a.sliding_contacts, a.reference_contacts_remaining),
+            (b.step, b.contacts, b.sliding_contacts, b.reference_contacts_remaining),
+            "{what}"
+        );
+        assert_eq!((a.time, a.strain, a.strain_rate), (b.time, b.strain, b.strain_rate), "{what}");
+        let stress = a.contact_stress.iter().flatten().fold(0.0 as Real, |m, x| m.max(x.abs()));
+        let kinetic = a.kinetic_stress.iter().flatten().fold(0.0 as Real, |m, x| m.max(x.abs()));
+        let mut worst: Vec<(&str, Real)> = Vec::new();
+        for r in 0..3 {
+            for c in 0..3 {
+                worst.push(("contact stress", off(a.contact_stress[r][c], b.contact_stress[r][c], stress)));
+                worst.push(("kinetic stress", off(a.kinetic_stress[r][c], b.kinetic_stress[r][c], kinetic)));
+            }
+        }
+        for (name, x, y) in [
+            ("pressure", a.pressure, b.pressure),
+            ("shear stress", a.shear_stress, b.shear_stress),
+            ("normal part", a.shear_stress_normal, b.shear_stress_normal),
+            ("tangential part", a.shear_stress_tangential, b.shear_stress_tangential),
+            ("side part", a.shear_stress_side, b.shear_stress_side),
+            ("end part", a.shear_stress_end, b.shear_stress_end),
+        ] {
+            worst.push((name, off(x, y, stress)));
+        }
+        let e = (&a.energies, &b.energies);
+        let energy = e.0.potential() + e.0.kinetic() + e.0.work.abs();
+        for (name, x, y) in [
+            ("normal energy", e.0.normal, e.1.normal),
+            ("tangential energy", e.0.tangential, e.1.tangential),
+            ("translational kinetic", e.0.kinetic_translational, e.1.kinetic_translational),
+            ("rotational kinetic", e.0.kinetic_rotational, e.1.kinetic_rotational),
+            ("work", e.0.work, e.1.work),
+            ("viscous dissipation", e.0.viscous_dissipation, e.1.viscous_dissipation),
+            ("Coulomb dissipation", e.0.coulomb_dissipation, e.1.coulomb_dissipation),
+            ("balance residual", e.0.balance_residual, e.1.balance_residual),
+        ] {
+            worst.push((name, off(x, y, energy)));
+        }
+        for (name, x, y) in [
+            ("contact number", a.contact_number, b.contact_number),
+            ("end-contact fraction", a.end_contact_fraction, b.end_contact_fraction),
+            ("rods in end contacts", a.end_contact_rod_fraction, b.end_contact_rod_fraction),
+            ("spring mean square", a.spring_mean_square, b.spring_mean_square),
+            ("overlap mean square", a.overlap_mean_square, b.overlap_mean_square),
+            ("reference overlap change", a.reference_overlap_change_mean_square, b.reference_overlap_change_mean_square),
+            ("nonaffine y mean square", a.nonaffine_y_mean_square, b.nonaffine_y_mean_square),
+            ("largest overlap ratio", a.max_overlap_ratio, b.max_overlap_ratio),
+        ] {
+            worst.push((name, off(x, y, x.abs())));
+        }
+        let p = a.momentum.max_abs().max(1e-12);
+        worst.push(("momentum", (a.momentum - b.momentum).max_abs() / p));
+        let (name, w) = worst.iter().fold(("", 0.0 as Real), |m, &(n, x)| if x > m.1 { (n, x) } else { m });
+        eprintln!("{what}: worst relative difference {w:.1e} ({name})");
+        assert!(w < 1e-9, "{what}: {name} differs by {w:e} of its scale");
+    }
+}
+
+/// Systems of one packing under different laws, rates and step counts (and one whose time step is far
+/// above the limit) advanced in one batch give, bit for bit, what each gives alone on the same device;
+/// the unstable one fails alone and the others go on.
+fn a_batch_advances_each_system_as_it_runs_alone() {
+    let (packed, _) = relaxed_packing(150, 1.0, 0.78, 2, 1e-6);
+    let state = packed.export_state();
+    let numerics = CpuOptions { unchecked_time_step: true, ..Default::default() };
+    let options = GpuOptions { numerics, steps_per_submit: 16, ..Default::default() };
+    let law = ContactParameters::standard(0.5);
+    let too_long = 3.0 * rodpack_engine::time_step::stability_limit(&law, &state.configuration.shapes);
+    // (law, rate, steps, time step)
+    let systems = [
+        (ContactParameters::standard(0.0), 1e-2, 90u64, None),
+        (ContactParameters::standard(0.5), 3e-3, 70, None),
+        (ContactParameters::standard(Real::INFINITY), 1e-2, 90, None),
+        (ContactParameters::elastic(), 0.0, 40, None),
+        (ContactParameters::standard(0.5), 1e-3, 500, Some(too_long)),
+    ];
+    let setup = |b: &mut dyn Backend, (law, rate, _, dt): (ContactParameters, Real, u64, Option<Real>)| {
+        b.set_law(law).unwrap();
+        b.set_drive(if rate > 0.0 { Drive::Steady { rate } } else { Drive::Rest });
+        if let Some(dt) = dt {
+            b.set_time_step(dt).unwrap();
+        }
+        b.mark_reference();
+    };
+    let alone: Vec<(Result<(), EngineError>, SystemState, Observables)> = systems
+        .iter()
+        .map(|&sys| {
+            let mut b = GpuBackend::from_state(&state, options.clone()).unwrap();
+            setup(&mut b, sys);
+            let r = b.advance(sys.2);
+            (r, b.export_state(), b.observe())
+        })
+        .collect();
+    let batch = rodpack_engine::gpu::GpuBatch::from_states(&vec![state.clone(); systems.len()], options).unwrap();
+    let mut members: Vec<GpuBackend> = (0..systems.len()).map(|k| batch.system(k)).collect();
+    for (b, &sys) in members.iter_mut().zip(&systems) {
+        setup(b, sys);
+    }
+    let results = batch.advance_each(&systems.iter().enumerate().map(|(k, s)| (k, s.2)).collect::<Vec<_>>());
+    for (k, (r, (alone_r, alone_s, alone_o))) in results.iter().zip(&alone).enumerate() {
+        let last = k == systems.len() - 1;
+        assert_eq!(r.is_err(), last, "system {k}: {r:?}");
+        assert_eq!(alone_r.is_err(), last, "system {k} alone: {alone_r:?}");
+        let (s, o) = (members[k].export_state(), members[k].observe());
+        assert_eq!(s.step, alone_s.step, "system {k}");
+        assert!(same_bits(&s, alone_s), "system {k}: the batch's state differs from the system's alone");
+        assert!(same_bits(&o, alone_o), "system {k}: the batch's observables differ from the system's alone");
+    }
+    // the batch's systems went their own ways: no two end states alike
+    let ends: Vec<String> = members.iter().map(|b| format!("{:?}", b.export_state().velocities)).collect();
+    assert!(ends.iter().enumerate().all(|(k, e)| ends[..k].iter().all(|f| f != e)));
+    // and a later call on one system alone leaves the others where they are
+    let before = members[1].export_state();
+    members[0].advance(10).unwrap();
+    assert!(same_bits(&before, &members[1].export_state()));
+}
+
 fn main() {
     harness::run(
-        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device),
+        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, the_device_build_lists_the_cpus_rows_at_any_aspect_ratio, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device, every_observable_of_a_sample_is_the_cpus, a_batch_advances_each_system_as_it_runs_alone),
     );
 }

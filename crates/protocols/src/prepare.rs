@@ -5,11 +5,11 @@
 
 use crate::record::{Cost, ErrorIndicators, Meter, Progress};
 use rodpack_engine::backend::Backend;
-use rodpack_engine::boundary::LeesEdwardsBox;
+use rodpack_engine::boundary::{BoxRule, LeesEdwardsBox};
 use rodpack_engine::error::EngineError;
 use rodpack_engine::fire::{FireOptions, FireProgress, FireReport, FireStop};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
-use rodpack_engine::packing::{random_configuration, random_sequential_addition};
+use rodpack_engine::packing::{random_configuration_under, random_sequential_addition};
 use rodpack_engine::particle::Shape;
 use rodpack_engine::state::{Configuration, SystemState};
 use rodpack_engine::vec3::{Real, Vec3};
@@ -27,6 +27,9 @@ pub struct PrepareSpec {
     pub fire: FireOptions,
     #[serde(default)]
     pub start: Start,
+    /// The rods the box edge is checked against.
+    #[serde(default)]
+    pub box_rule: BoxRule,
 }
 
 /// Where the minimisation starts. The default is the random start: what every preparation did before
@@ -82,14 +85,23 @@ impl Start {
 
 impl PrepareSpec {
     pub fn new(n: usize, alpha: Real, phi: Real, seed: u64) -> Self {
-        PrepareSpec { n, alpha, phi, seed, skin: DEFAULT_SKIN, fire: FireOptions::default(), start: Start::default() }
+        PrepareSpec {
+            n,
+            alpha,
+            phi,
+            seed,
+            skin: DEFAULT_SKIN,
+            fire: FireOptions::default(),
+            start: Start::default(),
+            box_rule: BoxRule::default(),
+        }
     }
 
     /// Uniformly random rods at `phi`: the random start, and the configuration to build the backend of
-    /// [`prepare_packing`] with (refused when the box would be under three rod lengths, with the number of
+    /// [`prepare_packing`] with (refused when the box breaks the spec's box rule, with the number of
     /// rods that would fit).
     pub fn initial_configuration(&self) -> Result<Configuration, EngineError> {
-        random_configuration(self.n, self.alpha, self.phi, self.seed, self.skin)
+        random_configuration_under(self.n, self.alpha, self.phi, self.seed, self.skin, self.box_rule)
     }
 
     /// Where the start protocol begins: [`PrepareSpec::initial_configuration`], or the random sequential
@@ -101,7 +113,7 @@ impl PrepareSpec {
             Start::Random => Ok(random),
             Start::Compress(c) => {
                 c.check()?;
-                random_sequential_addition(self.n, self.alpha, self.phi * c.start_fraction, self.seed, self.skin)
+                random_sequential_addition(self.n, self.alpha, self.phi * c.start_fraction, self.seed, self.skin, self.box_rule)
             }
         }
     }
@@ -181,16 +193,21 @@ pub fn pressure_floor(k_n: Real, force_tolerance: Real) -> Real {
 impl PrepareResult {
     /// Why the packing counts as below jamming (`None` when jammed), for the shear jobs that skip it.
     pub fn below_jamming(&self) -> Option<String> {
-        let n = self.state.configuration.len();
-        let floor = pressure_floor(self.state.law.k_n, self.fire_tolerance);
-        (!self.jammed).then(|| {
-            format!(
-                "packing below jamming: {}/{n} rattlers, pressure {:.3e} (jammed: pressure at least {floor:.1e} and fewer than \
-                 {JAMMED_MAX_RATTLER_FRACTION} of the rods rattlers)",
-                self.rattlers, self.pressure
-            )
-        })
+        below_jamming(self.pressure, self.state.law.k_n, self.fire_tolerance, self.rattlers, self.state.configuration.len())
     }
+}
+
+/// Why a packing of `n` rods relaxed to `force_tolerance` with `rattlers` rattlers and this pressure
+/// counts as below jamming ([`carries_load`]; `None` when it carries load): also for a packing read back
+/// from a store, whose numbers are all that is left of it.
+pub fn below_jamming(pressure: Real, k_n: Real, force_tolerance: Real, rattlers: usize, n: usize) -> Option<String> {
+    let floor = pressure_floor(k_n, force_tolerance);
+    (!carries_load(pressure, k_n, force_tolerance, rattlers, n)).then(|| {
+        format!(
+            "packing below jamming: {rattlers}/{n} rattlers, pressure {pressure:.3e} (jammed: pressure at least {floor:.1e} and fewer \
+             than {JAMMED_MAX_RATTLER_FRACTION} of the rods rattlers)"
+        )
+    })
 }
 
 /// Relax the configuration the backend holds by FIRE: the random start when it holds

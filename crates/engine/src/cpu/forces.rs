@@ -1,10 +1,18 @@
 //! One force evaluation: every listed pair once, into its slot; then a fixed-order gather per particle.
+//!
+//! The pair pass reads one packed [`Body`] per rod (filled by [`CpuBackend::fill_bodies`]), writes a slot only for a pair in contact (a slot out of contact keeps only
+//! its `in_contact = false`: every reader checks it first) and sums each row's own forces as it goes; the
+//! gather then adds the slots where the particle is the partner. The pair pass visits the rows in their
+//! memory order (the neighbour list's spatial layout, so that consecutive rows share partners in cache),
+//! and the row sums are kept in that order; the sums themselves are those of the module page of `cpu`, in
+//! the same order, whatever the layout.
 
-use super::{CpuBackend, RodProps, RodState, RowSums};
+use super::{CpuBackend, RowSums};
 use crate::boundary::LeesEdwardsBox;
 use crate::contact::{evaluate_pair, Body, ContactLaw, ContactParameters, PairResult};
 use crate::neighbour::NeighbourList;
 use crate::vec3::{Real, Vec3};
+use rayon::iter::Either;
 use rayon::prelude::*;
 
 /// Read-only inputs of a pair pass.
@@ -15,62 +23,93 @@ struct PairPass<'a> {
     rate: Real,
     spring_dt: Real,
     list: &'a NeighbourList,
-    rods: &'a [RodState],
-    props: &'a [RodProps],
-    omega: &'a [Vec3],
+    bodies: &'a [Body],
+}
+
+/// What one row of the pair pass writes.
+struct RowOut<'a> {
+    results: &'a mut [PairResult],
+    /// The row's springs (empty without a spring law).
+    springs: &'a mut [Vec3],
+    /// The row's reference overlaps (empty unless a reference is kept).
+    reference: &'a mut [Real],
+    /// The row's sums, its own forces and torques on i included.
+    sums: &'a mut RowSums,
 }
 
 impl PairPass<'_> {
+    /// Row i, the p-th in memory: its partners j > i in ascending order.
     #[inline]
-    fn body<L: ContactLaw>(&self, i: usize) -> Body {
-        let (r, p) = (&self.rods[i], &self.props[i]);
-        Body {
-            position: r.position,
-            axis: r.axis,
-            half_length: p.half_length,
-            diameter: p.shape.diameter,
-            velocity: r.velocity,
-            angular_velocity: if L::DAMPED { self.omega[i] } else { Vec3::ZERO },
-        }
-    }
-
-    /// Row i: its partners j > i in ascending order.
-    #[inline]
-    fn row<L: ContactLaw, const SHEAR: bool>(&self, i: usize, out: &mut [PairResult], springs: &mut [Vec3]) -> RowSums {
-        let bi = self.body::<L>(i);
+    fn row<L: ContactLaw, const SHEAR: bool>(&self, p: usize, i: usize, out: RowOut<'_>) {
+        let bi = &self.bodies[p];
         let mut sums = RowSums::default();
         let mut no_spring = Vec3::ZERO;
         for (k, &j) in self.list.row(i).iter().enumerate() {
-            let j = j as usize;
-            let spring = if L::SPRING { &mut springs[k] } else { &mut no_spring };
-            let r = evaluate_pair::<L, SHEAR>(self.law, self.bx, self.offset, &bi, &self.body::<L>(j), self.rate, self.spring_dt, spring);
+            let bj = &self.bodies[self.list.rank[j as usize] as usize];
+            let spring = if L::SPRING { &mut out.springs[k] } else { &mut no_spring };
+            let r = evaluate_pair::<L, SHEAR>(self.law, self.bx, self.offset, bi, bj, self.rate, self.spring_dt, spring);
             if r.in_contact {
-                sums.add(&r, self.law.k_n, 0.5 * (bi.diameter + self.props[j].shape.diameter));
+                sums.add(&r, self.law.k_n, 0.5 * (bi.diameter + bj.diameter));
+                out.results[k] = r;
             } else {
                 // a spring dropped with its contact
                 sums.coulomb_loss += r.coulomb_loss;
+                out.results[k].in_contact = false;
+                if let Some(d0) = out.reference.get_mut(k) {
+                    // a reference contact that has ended no longer counts, even if it forms again
+                    *d0 = Real::NAN;
+                }
             }
-            out[k] = r;
         }
-        sums
+        *out.sums = sums;
+    }
+}
+
+/// The rows of a per-slot buffer, or empty rows where the buffer is not kept.
+fn rows_of<T: Send>(buffer: &mut [T], capacity: usize, rows: usize) -> impl IndexedParallelIterator<Item = &mut [T]> {
+    if buffer.is_empty() {
+        Either::Right((0..rows).into_par_iter().map(|_| <&mut [T]>::default()))
+    } else {
+        Either::Left(buffer.par_chunks_mut(capacity))
     }
 }
 
 impl CpuBackend {
+    /// The packed rods of the pair pass from the current state, in the rows' memory order (so that a row's
+    /// partners, near in space, are near in memory).
+    pub(super) fn fill_bodies<L: ContactLaw>(&mut self) {
+        let n = self.rods.len();
+        self.bodies.resize(n, Body::default());
+        let (bodies, rods, props, order) = (&mut self.bodies, &self.rods, &self.props, &self.list.order);
+        self.pool.install(|| {
+            bodies.par_iter_mut().zip(order.par_iter()).for_each(|(b, &i)| {
+                let (r, p) = (&rods[i as usize], &props[i as usize]);
+                *b = Body {
+                    position: r.position,
+                    axis: r.axis,
+                    half_length: p.half_length,
+                    diameter: p.shape.diameter,
+                    velocity: r.velocity,
+                    angular_velocity: if L::DAMPED { p.inertia.angular_velocity(r.angular_momentum, r.axis) } else { Vec3::ZERO },
+                }
+            })
+        });
+    }
+
     /// Evaluate all contacts with law `L` and gather forces and torques. `spring_dt` is the time over
     /// which the springs are stretched (`dt` in a step, `0` for a re-evaluation at fixed state).
     pub(super) fn evaluate_forces<L: ContactLaw, const SHEAR: bool>(&mut self, spring_dt: Real) {
+        self.fill_bodies::<L>();
+        self.pair_pass::<L, SHEAR>(spring_dt);
+        self.gather();
+    }
+
+    /// The pair pass on the packed rods (see the module page): slots, row sums and each row's own forces.
+    pub(super) fn pair_pass<L: ContactLaw, const SHEAR: bool>(&mut self, spring_dt: Real) {
         let n = self.rods.len();
         let cap = self.list.capacity;
-        if L::DAMPED {
-            self.omega.resize(n, Vec3::ZERO);
-            let (omega, rods, props) = (&mut self.omega, &self.rods, &self.props);
-            self.pool.install(|| {
-                omega.par_iter_mut().zip(rods.par_iter().zip(props.par_iter())).for_each(|(w, (r, p))| {
-                    *w = p.inertia.angular_velocity(r.angular_momentum, r.axis);
-                })
-            });
-        }
+        self.force.resize(n, Vec3::ZERO);
+        self.torque.resize(n, Vec3::ZERO);
         let pass = PairPass {
             law: &self.law,
             bx: &self.bx,
@@ -78,65 +117,105 @@ impl CpuBackend {
             rate: if SHEAR { self.drive.rate_at(self.time) } else { 0.0 },
             spring_dt,
             list: &self.list,
-            rods: &self.rods,
-            props: &self.props,
-            omega: &self.omega,
+            bodies: &self.bodies,
         };
-        let (results, row_sums, springs) = (&mut self.results, &mut self.row_sums, &mut self.history.springs);
+        let springs = if L::SPRING { &mut self.history.springs[..] } else { &mut [][..] };
+        let (results, row_sums, order) = (&mut self.results, &mut self.row_sums, &self.list.order);
+        let reference = &mut self.history.reference_overlap;
         self.pool.install(|| {
-            let rows = results.par_chunks_mut(cap).zip(row_sums.par_iter_mut()).enumerate();
-            if L::SPRING {
-                rows.zip(springs.par_chunks_mut(cap)).for_each(|((i, (out, sums)), xi)| *sums = pass.row::<L, SHEAR>(i, out, xi));
-            } else {
-                rows.for_each(|(i, (out, sums))| *sums = pass.row::<L, SHEAR>(i, out, &mut []));
-            }
+            results
+                .par_chunks_mut(cap)
+                .zip(rows_of(springs, cap, n))
+                .zip(rows_of(reference, cap, n))
+                .zip(row_sums.par_iter_mut().zip(order.par_iter()))
+                .enumerate()
+                .for_each(|(p, (((results, springs), reference), (sums, &i)))| {
+                    pass.row::<L, SHEAR>(p, i as usize, RowOut { results, springs, reference, sums })
+                });
         });
-        if self.history.has_reference() {
-            // a reference contact that has ended no longer counts, even if it forms again
-            let (refs, results, list) = (&mut self.history.reference_overlap, &self.results, &self.list);
-            self.pool.install(|| {
-                refs.par_chunks_mut(cap).zip(results.par_chunks(cap)).enumerate().for_each(|(i, (d0, res))| {
-                    for k in 0..list.count[i] as usize {
-                        if !res[k].in_contact {
-                            d0[k] = Real::NAN;
-                        }
-                    }
-                })
-            });
-        }
-        self.gather();
     }
 
-    /// Forces and torques from the slots, and the totals, in a fixed order.
+    /// Add to each particle's own-row sums the slots where it is the partner; then the totals, in a fixed
+    /// order.
     pub(super) fn gather(&mut self) {
         let n = self.rods.len();
         self.force.resize(n, Vec3::ZERO);
         self.torque.resize(n, Vec3::ZERO);
-        let (force, torque, results, list) = (&mut self.force, &mut self.torque, &self.results, &self.list);
-        let cap = list.capacity;
+        self.add_partner_slots();
+        let (force, torque, list, rows) = (&mut self.force, &mut self.torque, &self.list, &self.row_sums);
         self.pool.install(|| {
-            force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().for_each(|(i, (f, t))| {
-                let (mut fs, mut ts) = (Vec3::ZERO, Vec3::ZERO);
-                for r in &results[i * cap..i * cap + list.count[i] as usize] {
-                    if r.in_contact {
-                        fs += r.force;
-                        ts += r.torque_i;
-                    }
-                }
-                let rev = &list.reverse_slots[list.reverse_offsets[i] as usize..list.reverse_offsets[i + 1] as usize];
-                for &slot in rev {
+            force.par_iter_mut().zip(torque.par_iter_mut()).zip(list.rank.par_iter()).for_each(|((f, t), &p)| {
+                let s = &rows[p as usize];
+                (*f, *t) = (s.force, s.torque);
+            })
+        });
+        self.sum_rows();
+    }
+
+    /// Continue every row's own force and torque with the slots where its particle is the partner, in
+    /// ascending order, in the rows' memory order (the partner slots of rods near in space are near in
+    /// memory): each row then holds its particle's total.
+    fn add_partner_slots(&mut self) {
+        let (rows, results, list) = (&mut self.row_sums, &self.results, &self.list);
+        self.pool.install(|| {
+            rows.par_iter_mut().zip(list.order.par_iter()).for_each(|(s, &i)| {
+                let i = i as usize;
+                let (mut fs, mut ts) = (s.force, s.torque);
+                for &slot in &list.reverse_slots[list.reverse_offsets[i] as usize..list.reverse_offsets[i + 1] as usize] {
                     let r = &results[slot as usize];
                     if r.in_contact {
                         fs -= r.force;
                         ts += r.torque_j;
                     }
                 }
-                *f = fs;
-                *t = ts;
+                (s.force, s.torque) = (fs, ts);
             })
         });
+    }
+
+    /// [`Self::gather`] and the second half kick of a step (`half` = dt/2), in one pass.
+    pub(super) fn gather_and_kick(&mut self, half: Real) {
+        self.add_partner_slots();
+        let (force, torque, list, rows) = (&mut self.force, &mut self.torque, &self.list, &self.row_sums);
+        let (rods, props) = (&mut self.rods, &self.props);
+        self.pool.install(|| {
+            force
+                .par_iter_mut()
+                .zip(torque.par_iter_mut())
+                .zip(rods.par_iter_mut().zip(props.par_iter()))
+                .zip(list.rank.par_iter())
+                .for_each(|(((f, t), (r, p)), &q)| {
+                    let s = &rows[q as usize];
+                    (*f, *t) = (s.force, s.torque);
+                    r.velocity += *f * (half / p.shape.mass);
+                    r.angular_momentum += *t * half;
+                })
+        });
+        self.sum_rows();
+    }
+
+    /// Every row's sums from its slots, as the pair pass forms them (a state import, whose slots hold the
+    /// saved results).
+    pub(super) fn restore_rows(&mut self) {
+        let (list, results, props, k_n) = (&self.list, &self.results, &self.props, self.law.k_n);
+        for (s, &i) in self.row_sums.iter_mut().zip(&list.order) {
+            let i = i as usize;
+            let mut sums = RowSums::default();
+            for (k, &j) in list.row(i).iter().enumerate() {
+                let r = &results[list.slot(i, k)];
+                if r.in_contact {
+                    sums.add(r, k_n, 0.5 * (props[i].shape.diameter + props[j as usize].shape.diameter));
+                }
+            }
+            *s = sums;
+        }
+    }
+
+    /// The totals of the last evaluation: the row sums added in particle order.
+    fn sum_rows(&mut self) {
         let mut totals = RowSums::default();
-        for s in &self.row_sums {
+        for &p in &self.list.rank {
+            let s = &self.row_sums[p as usize];
             totals.virial_xy += s.virial_xy;
             totals.viscous_power += s.viscous_power;
             totals.coulomb_loss += s.coulomb_loss;

@@ -41,13 +41,12 @@ macro_rules! dispatch_law {
 
 mod forces;
 mod minimise;
-mod mirror;
 mod observe;
 mod state_io;
 
 use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
-use crate::boundary::{check_box, LeesEdwardsBox};
-use crate::contact::{CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential};
+use crate::boundary::{check_box, BoxRule, LeesEdwardsBox};
+use crate::contact::{Body, CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential};
 use crate::drive::Drive;
 use crate::error::{EngineError, LikelyCause};
 use crate::fire::{FireOptions, FireProgress, FireReport};
@@ -60,7 +59,7 @@ use crate::time_step::{default_time_step, stability_limit_with_contacts};
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
 
-pub(crate) use mirror::DeviceResults;
+pub(crate) use state_io::{check_state, unit_axis};
 
 /// Steps between the checks of [`CpuBackend::check_motion`] (and one at the end of every `advance`).
 const MOTION_CHECK_INTERVAL: u64 = 16;
@@ -80,11 +79,14 @@ pub struct CpuOptions {
     /// Debug switch: accept a fixed time step above the stability limit instead of refusing it (to show that
     /// an unstable run is caught and diagnosed; never for results).
     pub unchecked_time_step: bool,
+    /// The box rule a configuration is checked against (a packing made under the small-rods rule needs it
+    /// for every backend that continues from it).
+    pub box_rule: BoxRule,
 }
 
 impl Default for CpuOptions {
     fn default() -> Self {
-        CpuOptions { threads: 0, skin: DEFAULT_SKIN, rebuild_every_step: false, unchecked_time_step: false }
+        CpuOptions { threads: 0, skin: DEFAULT_SKIN, rebuild_every_step: false, unchecked_time_step: false, box_rule: BoxRule::LongestRods }
     }
 }
 
@@ -109,7 +111,8 @@ struct RodState {
     axis_at_build: Vec3,
 }
 
-/// Per-row partial sums of one force evaluation, added over particles in index order.
+/// Per-row partial sums of one force evaluation, added over particles in index order (kept in the rows'
+/// memory order, see `neighbour`).
 #[derive(Clone, Copy, Debug, Default)]
 struct RowSums {
     virial_xy: Real,
@@ -117,6 +120,9 @@ struct RowSums {
     coulomb_loss: Real,
     elastic_energy: Real,
     max_overlap_ratio: Real,
+    /// The row's own forces and torques on i, in slot order; after the gather, the particle's totals.
+    force: Vec3,
+    torque: Vec3,
 }
 
 impl RowSums {
@@ -128,6 +134,8 @@ impl RowSums {
         self.coulomb_loss += r.coulomb_loss;
         self.elastic_energy += 0.5 * k_n * r.overlap * r.overlap;
         self.max_overlap_ratio = self.max_overlap_ratio.max(r.overlap / d_ij);
+        self.force += r.force;
+        self.torque += r.torque_i;
     }
 }
 
@@ -139,8 +147,8 @@ pub struct CpuBackend {
     rods: Vec<RodState>,
     force: Vec<Vec3>,
     torque: Vec<Vec3>,
-    /// Angular velocities for the pair pass (only filled for damped laws).
-    omega: Vec<Vec3>,
+    /// The rods as the pair pass reads them, packed (angular velocities only for damped laws).
+    bodies: Vec<Body>,
     bx: LeesEdwardsBox,
     law: ContactParameters,
     kind: LawKind,
@@ -166,33 +174,7 @@ pub struct CpuBackend {
 impl CpuBackend {
     /// A backend holding `configuration` at rest under `law`, with the skin of `options`.
     pub fn new(configuration: Configuration, law: ContactParameters, options: CpuOptions) -> Result<Self, EngineError> {
-        let n = configuration.len();
-        if configuration.positions.len() != n || configuration.axes.len() != n {
-            return Err(EngineError::InvalidInput(format!(
-                "{} shapes but {} positions and {} axes",
-                n,
-                configuration.positions.len(),
-                configuration.axes.len()
-            )));
-        }
-        let zeros = vec![Vec3::ZERO; n];
-        let state = SystemState {
-            configuration,
-            velocities: zeros.clone(),
-            angular_momenta: zeros,
-            y_images: vec![0; n],
-            time: 0.0,
-            step: 0,
-            law,
-            drive: Drive::Rest,
-            time_step: TimeStepChoice::Default,
-            skin: options.skin,
-            contacts: Vec::new(),
-            has_springs: law.kind().map(LawKind::has_spring).unwrap_or(false),
-            has_reference: false,
-            energy: EnergyAccumulators::default(),
-            reference_y: Vec::new(),
-        };
+        let state = SystemState::at_rest(configuration, law, options.skin);
         Self::from_state(&state, options)
     }
 
@@ -210,7 +192,7 @@ impl CpuBackend {
             rods: Vec::new(),
             force: Vec::new(),
             torque: Vec::new(),
-            omega: Vec::new(),
+            bodies: Vec::new(),
             bx: state.configuration.bx,
             law: state.law,
             kind: LawKind::Elastic,
@@ -295,13 +277,14 @@ impl CpuBackend {
         } else {
             let rods = &self.rods;
             let props = &self.props;
-            self.pool.install(|| {
-                rods.par_iter()
-                    .zip(props.par_iter())
-                    .map(|(r, p)| r.drift.norm() + p.half_length * (r.axis - r.axis_at_build).norm())
-                    .reduce(|| 0.0, Real::max)
-            })
+            self.pool.install(|| rods.par_iter().zip(props.par_iter()).map(|(r, p)| motion_since_build(r, p)).reduce(|| 0.0, Real::max))
         };
+        self.rebuild_if_moved(moved);
+    }
+
+    /// The rule of [`Self::rebuild_if_needed`] with `moved = max_i (|drift_i| + (l_i/2)|n_i - n_i(build)|)`.
+    fn rebuild_if_moved(&mut self, moved: Real) {
+        let moved = if self.options.rebuild_every_step { Real::INFINITY } else { moved };
         let skin = self.options.skin;
         let strained = (self.bx.strain - self.strain_at_build).abs() * (self.listed_reach + skin);
         if 2.0 * moved + strained >= skin {
@@ -375,10 +358,9 @@ impl CpuBackend {
     /// The most contacts any one rod has at the last force evaluation.
     fn most_contacts_per_rod(&self) -> usize {
         let mut per_rod = vec![0usize; self.rods.len()];
-        let cap = self.list.capacity;
         for i in 0..self.rods.len().min(self.list.count.len()) {
             for (k, &j) in self.list.row(i).iter().enumerate() {
-                if self.results.get(i * cap + k).is_some_and(|r| r.in_contact) {
+                if self.results.get(self.list.slot(i, k)).is_some_and(|r| r.in_contact) {
                     per_rod[i] += 1;
                     per_rod[j as usize] += 1;
                 }
@@ -399,7 +381,8 @@ impl CpuBackend {
     }
 
     fn diagnose_instability(&self) -> EngineError {
-        let (particle, ratio) = self.row_sums.iter().enumerate().fold((0, 0.0), |(bi, bv), (i, s)| {
+        let rows = self.list.rank.iter().map(|&p| &self.row_sums[p as usize]);
+        let (particle, ratio) = rows.enumerate().fold((0, 0.0), |(bi, bv), (i, s)| {
             if s.max_overlap_ratio > bv || s.max_overlap_ratio.is_nan() {
                 (i, s.max_overlap_ratio)
             } else {
@@ -416,45 +399,51 @@ impl CpuBackend {
         let g1 = if SHEAR { self.drive.strain_after(g0, self.time, dt) } else { g0 };
         let dg = g1 - g0;
         let new_box = LeesEdwardsBox { strain: g1, ..self.bx };
-        {
+        // first half kick and drift, measuring the motion since the last neighbour build on the way
+        let moved = {
             let (rods, props, force, torque) = (&mut self.rods, &self.props, &self.force, &self.torque);
             self.pool.install(|| {
-                rods.par_iter_mut().zip(props.par_iter()).zip(force.par_iter().zip(torque.par_iter())).for_each(|((r, p), (f, t))| {
-                    r.velocity += *f * (half / p.shape.mass);
-                    r.angular_momentum += *t * half;
-                    let mut x = r.position + r.velocity * dt;
-                    if SHEAR {
-                        x.x += dg * r.position.y;
-                    }
-                    r.drift += r.velocity * dt;
-                    rotate_axis(r, p, dt);
-                    let w = new_box.wrap(x);
-                    r.position = w.position;
-                    r.y_images += w.y_images;
-                });
-            });
-        }
+                rods.par_iter_mut()
+                    .zip(props.par_iter())
+                    .zip(force.par_iter().zip(torque.par_iter()))
+                    .map(|((r, p), (f, t))| {
+                        r.velocity += *f * (half / p.shape.mass);
+                        r.angular_momentum += *t * half;
+                        let mut x = r.position + r.velocity * dt;
+                        if SHEAR {
+                            x.x += dg * r.position.y;
+                        }
+                        r.drift += r.velocity * dt;
+                        rotate_axis(r, p, dt);
+                        let w = new_box.wrap(x);
+                        r.position = w.position;
+                        r.y_images += w.y_images;
+                        motion_since_build(r, p)
+                    })
+                    .reduce(|| 0.0, Real::max)
+            })
+        };
         self.bx = new_box;
         self.time += dt;
         self.step += 1;
         self.counters.steps += 1;
-        self.rebuild_if_needed();
+        self.rebuild_if_moved(moved);
         let virial_before = self.totals.virial_xy;
-        self.evaluate_forces::<L, SHEAR>(dt);
-        {
-            let (rods, props, force, torque) = (&mut self.rods, &self.props, &self.force, &self.torque);
-            self.pool.install(|| {
-                rods.par_iter_mut().zip(props.par_iter()).zip(force.par_iter().zip(torque.par_iter())).for_each(|((r, p), (f, t))| {
-                    r.velocity += *f * (half / p.shape.mass);
-                    r.angular_momentum += *t * half;
-                });
-            });
-        }
+        // packed after the rebuild, whose layout they follow
+        self.fill_bodies::<L>();
+        self.pair_pass::<L, SHEAR>(dt);
+        self.gather_and_kick(half);
         // V sigma = -sum F^x D^y; trapezoid in strain
         self.energy.work -= 0.5 * (virial_before + self.totals.virial_xy) * dg;
         self.energy.viscous_dissipation += self.totals.viscous_power * dt;
         self.energy.coulomb_dissipation += self.totals.coulomb_loss;
     }
+}
+
+/// How far any point of the backbone may have moved since the last neighbour build (peculiar motion).
+#[inline]
+fn motion_since_build(r: &RodState, p: &RodProps) -> Real {
+    r.drift.norm() + p.half_length * (r.axis - r.axis_at_build).norm()
 }
 
 /// Turn the axis about the angular velocity `w = L_par/I_par + L_perp/I_perp` by `|w| dt`. The part of `w`
@@ -581,8 +570,8 @@ pub fn cpu_model() -> String {
         .unwrap_or_else(|| std::env::consts::ARCH.to_string())
 }
 
-pub(crate) fn check_configuration(c: &Configuration, skin: Real) -> Result<(), EngineError> {
-    check_box(&c.bx, &c.shapes, skin)?;
+pub(crate) fn check_configuration(c: &Configuration, skin: Real, rule: BoxRule) -> Result<(), EngineError> {
+    check_box(&c.bx, &c.shapes, skin, rule)?;
     for (i, (p, n)) in c.positions.iter().zip(&c.axes).enumerate() {
         if !p.is_finite() || !n.is_finite() || n.norm2() == 0.0 {
             return Err(EngineError::InvalidInput(format!("particle {i}: position {p:?} or axis {n:?} is not usable")));

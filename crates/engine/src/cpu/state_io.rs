@@ -5,7 +5,8 @@
 //! (deterministic) contact geometry, so that the next half kick and the work integral continue exactly.
 
 use super::{check_configuration, CpuBackend, RodProps, RodState};
-use crate::contact::{contact_geometry, Body, PairResult};
+use crate::boundary::BoxRule;
+use crate::contact::{contact_geometry, Body, LawKind, PairResult};
 use crate::error::EngineError;
 use crate::history::ContactHistory;
 use crate::state::{Configuration, ContactEntry, SystemState};
@@ -13,12 +14,12 @@ use crate::vec3::{Real, Vec3};
 
 impl CpuBackend {
     pub(super) fn state(&self) -> SystemState {
-        let cap = self.list.capacity;
         let mut contacts = Vec::new();
         for i in 0..self.rods.len() {
             for (k, &j) in self.list.row(i).iter().enumerate() {
-                let slot = i * cap + k;
-                let r = &self.results[slot];
+                let slot = self.list.slot(i, k);
+                // a slot out of contact keeps only its flag from the last evaluation
+                let r = if self.results[slot].in_contact { self.results[slot] } else { PairResult::default() };
                 let spring = self.history.springs.get(slot).copied().unwrap_or(Vec3::ZERO);
                 let reference_overlap = self.history.reference_overlap.get(slot).copied().unwrap_or(Real::NAN);
                 if r.in_contact || spring != Vec3::ZERO || !reference_overlap.is_nan() {
@@ -62,29 +63,14 @@ impl CpuBackend {
     }
 
     pub(super) fn load_state(&mut self, s: &SystemState) -> Result<(), EngineError> {
+        let kind = check_state(s, self.options.box_rule)?;
         let c = &s.configuration;
         let n = c.len();
-        for (what, len) in
-            [("velocities", s.velocities.len()), ("angular momenta", s.angular_momenta.len()), ("y images", s.y_images.len())]
-        {
-            if len != n {
-                return Err(EngineError::StateMismatch(format!("{n} particles but {len} {what}")));
-            }
-        }
-        if !s.reference_y.is_empty() && s.reference_y.len() != n {
-            return Err(EngineError::StateMismatch(format!("{n} particles but {} reference heights", s.reference_y.len())));
-        }
-        if !(s.skin > 0.0 && s.skin.is_finite()) {
-            return Err(EngineError::InvalidInput(format!("skin {} must be positive", s.skin)));
-        }
-        check_configuration(c, s.skin)?;
-        let kind = s.law.kind().map_err(EngineError::InvalidLaw)?;
         self.options.skin = s.skin;
         self.props = c.shapes.iter().map(|&shape| RodProps { shape, half_length: 0.5 * shape.length, inertia: shape.inertia() }).collect();
         self.rods = (0..n)
             .map(|i| {
-                // axes from a checkpoint are unit to round-off already: keep their bits
-                let axis = if (c.axes[i].norm2() - 1.0).abs() > 1e-12 { c.axes[i].normalized() } else { c.axes[i] };
+                let axis = unit_axis(c.axes[i]);
                 RodState {
                     position: c.bx.wrap(c.positions[i]).position,
                     axis,
@@ -113,7 +99,6 @@ impl CpuBackend {
         self.rebuild();
 
         // history and the last force of every saved contact into the new slots
-        let cap = self.list.capacity;
         let slots = self.list.slots();
         self.history.set_springs(s.has_springs && kind.has_spring(), slots);
         if s.has_reference {
@@ -131,7 +116,7 @@ impl CpuBackend {
                 self.list.row(i).binary_search(&e.j).map_err(|_| {
                     EngineError::StateMismatch(format!("saved contact ({i}, {j}) is farther apart than the neighbour cut-off"))
                 })?;
-            let slot = i * cap + k;
+            let slot = self.list.slot(i, k);
             if self.history.has_springs() {
                 self.history.springs[slot] = e.spring;
             }
@@ -164,22 +149,46 @@ impl CpuBackend {
                 }
             }
         }
-        // row sums as the pair pass forms them, then the gather
-        for i in 0..n {
-            let mut sums = super::RowSums::default();
-            for (k, &j) in self.list.row(i).iter().enumerate() {
-                let r = &self.results[i * cap + k];
-                if r.in_contact {
-                    sums.add(r, self.law.k_n, 0.5 * (self.props[i].shape.diameter + self.props[j as usize].shape.diameter));
-                }
-            }
-            self.row_sums[i] = sums;
-        }
+        // row sums and own-row forces as the pair pass forms them, then the gather
+        self.restore_rows();
         self.gather();
         if s.contacts.is_empty() {
             // a fresh configuration: evaluate the law
             self.refresh_forces();
         }
         Ok(())
+    }
+}
+
+/// Check that a state can be loaded (every backend's import): its arrays match, its skin and
+/// configuration are usable; the law's variant.
+pub(crate) fn check_state(s: &SystemState, rule: BoxRule) -> Result<LawKind, EngineError> {
+    let c = &s.configuration;
+    let n = c.len();
+    if c.positions.len() != n || c.axes.len() != n {
+        return Err(EngineError::InvalidInput(format!("{} shapes but {} positions and {} axes", n, c.positions.len(), c.axes.len())));
+    }
+    for (what, len) in [("velocities", s.velocities.len()), ("angular momenta", s.angular_momenta.len()), ("y images", s.y_images.len())] {
+        if len != n {
+            return Err(EngineError::StateMismatch(format!("{n} particles but {len} {what}")));
+        }
+    }
+    if !s.reference_y.is_empty() && s.reference_y.len() != n {
+        return Err(EngineError::StateMismatch(format!("{n} particles but {} reference heights", s.reference_y.len())));
+    }
+    if !(s.skin > 0.0 && s.skin.is_finite()) {
+        return Err(EngineError::InvalidInput(format!("skin {} must be positive", s.skin)));
+    }
+    check_configuration(c, s.skin, rule)?;
+    s.law.kind().map_err(EngineError::InvalidLaw)
+}
+
+/// A saved axis as a backend takes it: axes from a checkpoint are unit to round-off already, and keep
+/// their bits; others are normalised.
+pub(crate) fn unit_axis(axis: Vec3) -> Vec3 {
+    if (axis.norm2() - 1.0).abs() > 1e-12 {
+        axis.normalized()
+    } else {
+        axis
     }
 }

@@ -11,8 +11,8 @@ pub struct AdapterReport {
     pub name: String,
     /// `Vulkan`, `Metal`, `Dx12`, `Gl`.
     pub backend: String,
-    /// `DiscreteGpu`, `IntegratedGpu`, `Cpu` (software, such as Mesa lavapipe), ...
-    pub device_type: String,
+    /// Discrete, integrated, virtual, software (`Cpu`, such as Mesa lavapipe) or other.
+    pub device_type: DeviceKind,
     pub driver: String,
     /// Whether the adapter offers SHADER_F64, which the kernels need.
     pub shader_f64: bool,
@@ -34,6 +34,40 @@ impl AdapterReport {
     }
 }
 
+/// The kind of an adapter, in wgpu's words; the variants are in the order of preference (discrete
+/// first). Shown and serialised as wgpu names it (`DiscreteGpu`, ...).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+pub enum DeviceKind {
+    DiscreteGpu,
+    IntegratedGpu,
+    VirtualGpu,
+    Cpu,
+    Other,
+}
+
+impl DeviceKind {
+    fn of(t: wgpu::DeviceType) -> Self {
+        match t {
+            wgpu::DeviceType::DiscreteGpu => DeviceKind::DiscreteGpu,
+            wgpu::DeviceType::IntegratedGpu => DeviceKind::IntegratedGpu,
+            wgpu::DeviceType::VirtualGpu => DeviceKind::VirtualGpu,
+            wgpu::DeviceType::Cpu => DeviceKind::Cpu,
+            wgpu::DeviceType::Other => DeviceKind::Other,
+        }
+    }
+
+    /// A hardware GPU (discrete or integrated), not a software or virtual one.
+    pub fn is_hardware(self) -> bool {
+        matches!(self, DeviceKind::DiscreteGpu | DeviceKind::IntegratedGpu)
+    }
+}
+
+impl std::fmt::Display for DeviceKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Debug::fmt(self, f)
+    }
+}
+
 fn instance() -> wgpu::Instance {
     let mut d = wgpu::InstanceDescriptor::new_without_display_handle();
     d.backends = wgpu::Backends::all();
@@ -46,7 +80,7 @@ fn report(a: &wgpu::Adapter) -> AdapterReport {
     AdapterReport {
         name: i.name,
         backend: format!("{:?}", i.backend),
-        device_type: format!("{:?}", i.device_type),
+        device_type: DeviceKind::of(i.device_type),
         driver: format!("{} {}", i.driver, i.driver_info).trim().to_string(),
         shader_f64: a.features().contains(wgpu::Features::SHADER_F64),
         max_storage_buffers_per_stage: l.max_storage_buffers_per_shader_stage,
@@ -63,7 +97,7 @@ pub fn adapters() -> Vec<AdapterReport> {
 
 /// Whether some adapter can run the kernels (for `backend: auto` and for tests that need one).
 pub fn usable_adapter() -> Option<AdapterReport> {
-    adapters().into_iter().filter(|a| a.usable().is_ok()).min_by_key(|a| preference(&a.device_type))
+    adapters().into_iter().filter(|a| a.usable().is_ok()).min_by_key(|a| a.device_type)
 }
 
 /// Test support: whether the GPU tests can run on this machine, and what becomes of them when they cannot.
@@ -89,31 +123,6 @@ pub fn gpu_test_gate() -> GpuTestGate {
         GpuTestGate::Fail(format!("{why}, but RODPACK_REQUIRE_GPU=1"))
     } else {
         GpuTestGate::Skip(why)
-    }
-}
-
-/// Test support for a GPU test on libtest's own harness: whether it can run here. It panics under
-/// [`GpuTestGate::Fail`]; under `Skip` it prints that `test` was skipped and why, which libtest shows
-/// only with `--nocapture` (the engine's and the protocols' GPU tests use the harness of
-/// `crates/engine/tests/common/harness.rs` instead, which reports a skip in the summary).
-pub fn adapter_for_test(test: &str) -> bool {
-    match gpu_test_gate() {
-        GpuTestGate::Run => true,
-        GpuTestGate::Fail(why) => panic!("{test}: {why}"),
-        GpuTestGate::Skip(why) => {
-            eprintln!("{test}: SKIPPED, {why}");
-            false
-        }
-    }
-}
-
-fn preference(device_type: &str) -> u8 {
-    match device_type {
-        "DiscreteGpu" => 0,
-        "IntegratedGpu" => 1,
-        "VirtualGpu" => 2,
-        "Cpu" => 3,
-        _ => 4,
     }
 }
 
@@ -149,7 +158,7 @@ impl GpuDevice {
             .iter()
             .filter(|a| report(a).usable().is_ok())
             .filter(|a| name.is_none_or(|n| a.get_info().name.contains(n)))
-            .min_by_key(|a| preference(&format!("{:?}", a.get_info().device_type)));
+            .min_by_key(|a| DeviceKind::of(a.get_info().device_type));
         let Some(adapter) = chosen else {
             return Err(EngineError::NoAdapter(format!(
                 "the GPU backend needs an adapter with SHADER_F64 and {STORAGE_BUFFERS} storage buffers per stage{}; found: {}. \
@@ -185,9 +194,24 @@ impl GpuDevice {
         buffer
     }
 
+    /// A zeroed storage buffer of `bytes` (at least 16, so that empty regions still bind).
+    pub fn zeroed(&self, label: &str, bytes: u64) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: bytes.max(16).next_multiple_of(8),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
     /// Copy `buffer` back to the host (waits for the device).
     pub fn read<T: bytemuck::Pod>(&self, buffer: &wgpu::Buffer, len: usize) -> Vec<T> {
-        let size = (len * std::mem::size_of::<T>()) as u64;
+        self.read_range(buffer, 0, len * std::mem::size_of::<T>())
+    }
+
+    /// Copy `bytes` of `buffer` from `offset` back to the host (waits for the device).
+    pub fn read_range<T: bytemuck::Pod>(&self, buffer: &wgpu::Buffer, offset: u64, bytes: usize) -> Vec<T> {
+        let size = bytes as u64;
         if size == 0 {
             return Vec::new();
         }
@@ -198,12 +222,17 @@ impl GpuDevice {
             mapped_at_creation: false,
         });
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size.next_multiple_of(4));
+        encoder.copy_buffer_to_buffer(buffer, offset, &staging, 0, size.next_multiple_of(4));
         self.queue.submit([encoder.finish()]);
         staging.map_async(wgpu::MapMode::Read, .., |r| r.expect("mapping a read-back buffer"));
         self.device.poll(wgpu::PollType::wait_indefinitely()).expect("waiting for the device");
         let data = bytemuck::cast_slice::<u8, T>(&staging.get_mapped_range(..size).expect("mapped read-back")[..]).to_vec();
         staging.unmap();
         data
+    }
+
+    /// Wait until the device has done everything submitted.
+    pub fn wait(&self) {
+        self.device.poll(wgpu::PollType::wait_indefinitely()).expect("waiting for the device");
     }
 }
