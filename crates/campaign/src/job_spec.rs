@@ -175,7 +175,7 @@ impl JobSpec {
         Ok(match job.kind {
             JobKind::Packing => JobSpec::Packing {
                 spec: PrepareSpec {
-                    fire: p.fire()?,
+                    fire: FireOptions { force_tolerance: p.real("fire_tolerance")?, ..FireOptions::preparation() },
                     start: p.start()?,
                     box_rule: p.box_rule()?,
                     ..PrepareSpec::new(p.whole("n")?, p.real("alpha")?, p.real("phi")?, p.whole("seed")?)

@@ -16,7 +16,8 @@ pub struct FireOptions {
     /// Tolerance on `max |F_i|` and `max |tau_i| / (l_i/2)`, in `k_n d`.
     pub force_tolerance: Real,
     pub max_iterations: u64,
-    /// Initial step, as a fraction of the elastic law's stability limit.
+    /// Initial step, as a fraction of the step unit ([`crate::time_step::fire_stability_limit`]; the
+    /// elastic law's stability limit at `rotational_inertia` 1); so are `dt_max` and `dt_min`.
     pub dt_start: Real,
     pub dt_max: Real,
     pub dt_min: Real,
@@ -42,9 +43,26 @@ pub struct FireOptions {
     /// nothing before it triggers.
     #[serde(default)]
     pub max_seconds: Option<Real>,
+    /// FIRE's rotational inertia, as a multiple of the rods' own. Any positive value has the same minima
+    /// (only the path to one changes); above 1 the rotations, light against the translations for long rods,
+    /// are slowed and the step unit ([`crate::time_step::fire_stability_limit`]) grows with it.
+    #[serde(default = "one")]
+    pub rotational_inertia: Real,
 }
 
+/// FIRE's rotational inertia in the preparation of packings ([`FireOptions::preparation`]), as a multiple
+/// of the rods' own: measured to converge fastest among 1, 3, 5, 10 and 20 (docs/benchmarks.md,
+/// "Preparation"; docs/model-notes.md).
+pub const PREPARATION_ROTATIONAL_INERTIA: Real = 5.0;
+
 impl FireOptions {
+    /// The settings of a preparation: the defaults with FIRE's rotational inertia at
+    /// [`PREPARATION_ROTATIONAL_INERTIA`] (the other minimisations, the quasistatic protocol's, keep the
+    /// rods' own inertia and so their results to the bit).
+    pub fn preparation() -> Self {
+        FireOptions { rotational_inertia: PREPARATION_ROTATIONAL_INERTIA, ..Default::default() }
+    }
+
     /// The skin a minimisation lists pairs with, on a backend whose own skin is `backend_skin`.
     pub fn skin_for(&self, backend_skin: Real) -> Real {
         self.skin.unwrap_or(backend_skin.max(1.0))
@@ -74,8 +92,13 @@ impl Default for FireOptions {
             progress_every: default_progress_every(),
             skin: None,
             max_seconds: None,
+            rotational_inertia: 1.0,
         }
     }
+}
+
+fn one() -> Real {
+    1.0
 }
 
 fn default_progress_every() -> u64 {

@@ -57,10 +57,16 @@ impl Shape {
     /// `1/m + a^2/I_par + ((l/2)^2 + a^2)/I_perp`. The torque `y x f` has a component along the axis of
     /// at most `a` (the lever's part off the axis) and a perpendicular part of at most `|y|`.
     pub fn max_inverse_mass(&self) -> Real {
+        self.max_inverse_mass_with_rotational_inertia(1.0)
+    }
+
+    /// [`Shape::max_inverse_mass`] of a body whose rotational inertia is `factor` times this one's (FIRE's
+    /// own dynamics, `FireOptions::rotational_inertia`).
+    pub fn max_inverse_mass_with_rotational_inertia(&self, factor: Real) -> Real {
         let a = 0.5 * self.diameter;
         let h = 0.5 * self.length;
         let i = self.inertia();
-        1.0 / self.mass + a * a / i.parallel + (h * h + a * a) / i.perpendicular
+        1.0 / self.mass + a * a / (factor * i.parallel) + (h * h + a * a) / (factor * i.perpendicular)
     }
 }
 

@@ -48,18 +48,32 @@ pub fn stability_limit(law: &ContactParameters, shapes: &[Shape]) -> Real {
 /// with `c_t >= c_n` unless the contacts slid).
 pub fn stability_limit_with_contacts(law: &ContactParameters, shapes: &[Shape], contacts_per_rod: usize) -> Real {
     let z = contacts_per_rod.max(1) as Real;
-    let tilt = law.k_n / REGULARISATION * shapes.iter().map(|s| s.length * s.length / s.inertia().perpendicular).fold(0.0, Real::max);
-    limit(&ContactParameters { c_n: law.c_n * z, c_t: law.c_t * z, ..*law }, shapes, tilt)
+    limit(&ContactParameters { c_n: law.c_n * z, c_t: law.c_t * z, ..*law }, shapes, omega_tilt2(law, shapes, 1.0), 1.0)
+}
+
+/// The step unit of FIRE: the two-body limit of the elastic law for rods whose rotational inertia is
+/// `rotational_inertia` times their own (FIRE's own dynamics, `FireOptions::rotational_inertia`; at 1, the
+/// [`stability_limit`] of the elastic law). A heavier rotation softens the tilt mode and the rotational
+/// part of `kappa`, so the translations take longer steps.
+pub fn fire_stability_limit(shapes: &[Shape], rotational_inertia: Real) -> Real {
+    let law = ContactParameters::elastic();
+    limit(&law, shapes, omega_tilt2(&law, shapes, rotational_inertia), rotational_inertia)
+}
+
+/// `omega_tilt^2` of the near-parallel regularisation with the rotational inertia times `factor`.
+fn omega_tilt2(law: &ContactParameters, shapes: &[Shape], factor: Real) -> Real {
+    law.k_n / REGULARISATION * shapes.iter().map(|s| s.length * s.length / (factor * s.inertia().perpendicular)).fold(0.0, Real::max)
 }
 
 /// The default time step (see the module page).
 pub fn default_time_step(law: &ContactParameters, shapes: &[Shape]) -> Real {
-    (limit(law, shapes, 0.0) * DEFAULT_FRACTION_OF_LIMIT).min(stability_limit(law, shapes) / 12.0)
+    (limit(law, shapes, 0.0, 1.0) * DEFAULT_FRACTION_OF_LIMIT).min(stability_limit(law, shapes) / 12.0)
 }
 
-/// `2 / (sqrt(max(k kappa, omega_tilt^2) + (c kappa / 2)^2) + c kappa / 2)`.
-fn limit(law: &ContactParameters, shapes: &[Shape], omega_tilt2: Real) -> Real {
-    let kappa = 2.0 * shapes.iter().map(Shape::max_inverse_mass).fold(0.0, Real::max);
+/// `2 / (sqrt(max(k kappa, omega_tilt^2) + (c kappa / 2)^2) + c kappa / 2)`, `kappa` of rods whose
+/// rotational inertia is `rotational_inertia` times their own.
+fn limit(law: &ContactParameters, shapes: &[Shape], omega_tilt2: Real, rotational_inertia: Real) -> Real {
+    let kappa = 2.0 * shapes.iter().map(|s| s.max_inverse_mass_with_rotational_inertia(rotational_inertia)).fold(0.0, Real::max);
     let k = law.k_n.max(law.k_t);
     let c = law.c_n.max(law.c_t);
     let half_damping = 0.5 * c * kappa;

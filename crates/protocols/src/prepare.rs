@@ -91,7 +91,7 @@ impl PrepareSpec {
             phi,
             seed,
             skin: DEFAULT_SKIN,
-            fire: FireOptions::default(),
+            fire: FireOptions::preparation(),
             start: Start::default(),
             box_rule: BoxRule::default(),
         }

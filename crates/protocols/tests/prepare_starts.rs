@@ -1,7 +1,9 @@
-//! The two starts of a preparation (`Start::Random`, `Start::Compress`): whether they give the same kind
-//! of packing (a converged FIRE minimum at the requested volume fraction, with the same contact number,
-//! pressure and jamming point within the seed-to-seed spread: ignored, they do not today), and that the
-//! random start through `prepare_packing` is the old `prepare`, to the bit.
+//! The preparations' ensemble: whether two ways of preparing give the same kind of packing (a converged
+//! FIRE minimum at the requested volume fraction, with the same contact number without rattlers,
+//! pressure and jamming point within the seed-to-seed spread). Compared: FIRE with the preparation's
+//! rotational inertia against the rods' own (they agree); the two starts, `Start::Random` and
+//! `Start::Compress` (ignored: they do not today). And the random start through `prepare_packing` is the
+//! old `prepare`, to the bit.
 
 use rodpack_engine::prelude::*;
 use rodpack_protocols::prepare::{prepare, prepare_packing, PrepareResult, PrepareSpec, Start};
@@ -14,7 +16,8 @@ const SEEDS: [u64; 4] = [1, 2, 3, 4];
 const PHIS: [Real; 3] = [0.74, 0.77, 0.80];
 
 fn spec(phi: Real, seed: u64, start: Start) -> PrepareSpec {
-    PrepareSpec { start, fire: FireOptions { force_tolerance: TOLERANCE, ..Default::default() }, ..PrepareSpec::new(N, ALPHA, phi, seed) }
+    let s = PrepareSpec::new(N, ALPHA, phi, seed);
+    PrepareSpec { start, fire: FireOptions { force_tolerance: TOLERANCE, ..s.fire }, ..s }
 }
 
 fn prepared(spec: &PrepareSpec) -> PrepareResult {
@@ -48,43 +51,68 @@ fn the_random_start_through_prepare_packing_is_the_old_prepare() {
     assert_eq!((old.fire.iterations, new.compression_steps), (new.fire.iterations, 0));
 }
 
+/// Per phi of [`PHIS`], `(phi, z without rattlers, pressure)` as means and standard errors over [`SEEDS`],
+/// and the pressure fit's `phi_J`, of the packings of `spec_of(phi, seed)`.
+struct Ensemble {
+    rows: Vec<(Real, (Real, Real), (Real, Real))>,
+    phi_j: Real,
+}
+
+fn ensemble(what: &str, spec_of: impl Fn(Real, u64) -> PrepareSpec) -> Ensemble {
+    let (mut rows, mut points) = (Vec::new(), Vec::new());
+    for &phi in &PHIS {
+        let runs: Vec<PrepareResult> = SEEDS.iter().map(|&seed| prepared(&spec_of(phi, seed))).collect();
+        for (r, &seed) in runs.iter().zip(&SEEDS) {
+            assert!(r.fire.converged && r.jammed, "{what} phi {phi}: {:?}", r.fire);
+            // the final box is the random start's, to the bit
+            let random_box = spec(phi, seed, Start::Random).initial_configuration().unwrap().bx;
+            assert_eq!(r.state.configuration.bx, random_box);
+            points.push((phi, r.pressure));
+        }
+        let z = mean_and_error(&runs.iter().map(|r| r.contact_number_without_rattlers).collect::<Vec<_>>());
+        let p = mean_and_error(&runs.iter().map(|r| r.pressure).collect::<Vec<_>>());
+        eprintln!("{what} phi {phi}: z_nr {:.3} +- {:.3}, p {:.4e} +- {:.1e}", z.0, z.1, p.0, p.1);
+        rows.push((phi, z, p));
+    }
+    let phi_j = jamming_point(&points);
+    eprintln!("{what}: phi_J {phi_j:.4} (alpha phi_J {:.3})", ALPHA * phi_j);
+    Ensemble { rows, phi_j }
+}
+
+/// `z` without rattlers and the pressure agree within 4 standard errors (plus 2 %) at each phi, and
+/// `phi_J` within 0.01.
+fn assert_same_ensemble(a: &Ensemble, b: &Ensemble) {
+    for (r, c) in a.rows.iter().zip(&b.rows) {
+        for (what, x, y) in [("z without rattlers", r.1, c.1), ("pressure", r.2, c.2)] {
+            let sigma = (x.1 * x.1 + y.1 * y.1).sqrt();
+            assert!((x.0 - y.0).abs() < 4.0 * sigma + 0.02 * x.0.abs(), "phi {}: {what} {:?} vs {:?}", r.0, x, y);
+        }
+    }
+    assert!((a.phi_j - b.phi_j).abs() < 0.01, "phi_J: {} vs {}", a.phi_j, b.phi_j);
+}
+
+/// The preparation's FIRE inertia (`FireOptions::preparation`) finds the packings of the rods' own: FIRE
+/// minima both, of the same ensemble. Measured (docs/model-notes.md): see the numbers printed with
+/// `--nocapture`.
+#[test]
+fn the_preparation_inertia_and_the_rods_own_reach_the_same_packings() {
+    let own = ensemble("rods' own inertia", |phi, seed| {
+        let s = spec(phi, seed, Start::Random);
+        PrepareSpec { fire: FireOptions { rotational_inertia: 1.0, ..s.fire }, ..s }
+    });
+    let preparation = ensemble("preparation inertia", |phi, seed| spec(phi, seed, Start::Random));
+    assert_same_ensemble(&own, &preparation);
+}
+
 /// Ignored: it fails today, and that is the finding. Measured at commit after `0b3ca68` (machine loaded):
 /// compression gives `z` without rattlers higher by 0.2-0.36 (about 2-2.5 standard errors at each phi)
 /// and pressure higher by 4-12 % (3.1 and 4.9 standard errors at phi 0.77 and 0.80), the pressure fit's
-/// `phi_J` 0.686 against 0.6785 (docs/model-notes.md). Run it with `--ignored` after a change to either
-/// start; it takes about 100 s.
+/// `phi_J` 0.686 against 0.6785 (docs/model-notes.md), with the rods' own inertia in FIRE. Run it with
+/// `--ignored` after a change to either start; it takes about 100 s.
 #[test]
 #[ignore = "the two starts differ today (docs/model-notes.md); slow"]
 fn compression_and_random_starts_reach_the_same_packings() {
-    let mut jamming = Vec::new();
-    for start in [Start::Random, Start::default_compression()] {
-        let mut points = Vec::new();
-        for &phi in &PHIS {
-            let runs: Vec<PrepareResult> = SEEDS.iter().map(|&seed| prepared(&spec(phi, seed, start))).collect();
-            for (r, &seed) in runs.iter().zip(&SEEDS) {
-                assert!(r.fire.converged && r.jammed, "{start:?} phi {phi}: {:?}", r.fire);
-                // the final box is the random start's, to the bit
-                let random_box = spec(phi, seed, Start::Random).initial_configuration().unwrap().bx;
-                assert_eq!(r.state.configuration.bx, random_box);
-                points.push((phi, r.pressure));
-            }
-            let z = mean_and_error(&runs.iter().map(|r| r.contact_number_without_rattlers).collect::<Vec<_>>());
-            let p = mean_and_error(&runs.iter().map(|r| r.pressure).collect::<Vec<_>>());
-            eprintln!("{start:?} phi {phi}: z_nr {:.3} +- {:.3}, p {:.4e} +- {:.1e}", z.0, z.1, p.0, p.1);
-            jamming.push((phi, z, p));
-        }
-        let phi_j = jamming_point(&points);
-        eprintln!("{start:?}: phi_J {phi_j:.4} (alpha phi_J {:.3})", ALPHA * phi_j);
-        jamming.push((phi_j, (0.0, 0.0), (0.0, 0.0)));
-    }
-    // the random start's rows come first: PHIS, then its phi_J; then the compression's
-    let (random, compress) = jamming.split_at(PHIS.len() + 1);
-    for (r, c) in random.iter().zip(compress).take(PHIS.len()) {
-        for (what, a, b) in [("z without rattlers", r.1, c.1), ("pressure", r.2, c.2)] {
-            let sigma = (a.1 * a.1 + b.1 * b.1).sqrt();
-            assert!((a.0 - b.0).abs() < 4.0 * sigma + 0.02 * a.0.abs(), "phi {}: {what} {:?} (random) vs {:?} (compress)", r.0, a, b);
-        }
-    }
-    let (phi_r, phi_c) = (random[PHIS.len()].0, compress[PHIS.len()].0);
-    assert!((phi_r - phi_c).abs() < 0.01, "phi_J: {phi_r} (random) vs {phi_c} (compress)");
+    let random = ensemble("random", |phi, seed| spec(phi, seed, Start::Random));
+    let compress = ensemble("compress", |phi, seed| spec(phi, seed, Start::default_compression()));
+    assert_same_ensemble(&random, &compress);
 }

@@ -1,9 +1,9 @@
 //! FIRE 2.0 on translations and rotations with the elastic law (see `crate::fire`).
 
 use super::{rotate_axis, CpuBackend};
-use crate::contact::{ContactParameters, Elastic};
+use crate::contact::Elastic;
 use crate::fire::{FireAction, FireControl, FireOptions, FireProgress, FireReport, FireStop};
-use crate::time_step::stability_limit;
+use crate::time_step::fire_stability_limit;
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
 
@@ -21,7 +21,7 @@ impl CpuBackend {
     }
 
     fn fire_with_current_skin(&mut self, o: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
-        let dt_unit = stability_limit(&ContactParameters::elastic(), &self.shapes());
+        let dt_unit = fire_stability_limit(&self.shapes(), o.rotational_inertia);
         let mut control = FireControl::new(o, dt_unit);
         for r in &mut self.rods {
             r.velocity = Vec3::ZERO;
@@ -75,7 +75,7 @@ impl CpuBackend {
                 }
                 FireAction::Continue { .. } => {}
             }
-            self.fire_euler_step(control.dt, control.alpha);
+            self.fire_euler_step(control.dt, control.alpha, o.rotational_inertia);
             self.counters.steps += 1;
             self.rebuild_if_needed();
             self.evaluate_forces::<Elastic, false>(0.0);
@@ -130,12 +130,14 @@ impl CpuBackend {
     }
 
     /// Semi-implicit Euler with FIRE mixing, translational and rotational parts mixed separately.
-    fn fire_euler_step(&mut self, dt: Real, alpha: Real) {
+    /// The angular momentum is that of FIRE's inertia, the rods' own times `rotational_inertia`, divided by
+    /// it (so that the rods' own inertia turns them): the torque kick is divided instead.
+    fn fire_euler_step(&mut self, dt: Real, alpha: Real, rotational_inertia: Real) {
         let (mut v2, mut f2, mut l2, mut t2) = (0.0, 0.0, 0.0, 0.0);
         for ((r, p), (f, t)) in self.rods.iter_mut().zip(&self.props).zip(self.force.iter().zip(&self.torque)) {
             r.velocity += *f * (dt / p.shape.mass);
             // spin about the axis moves nothing and only inflates |L| in the mixing: keep L perpendicular
-            let l = r.angular_momentum + *t * dt;
+            let l = r.angular_momentum + *t * (dt / rotational_inertia);
             r.angular_momentum = l - r.axis * l.dot(r.axis);
             v2 += r.velocity.norm2();
             f2 += f.norm2();

@@ -333,6 +333,8 @@ uniform_block! {
         pub fire_f_dec: f64,
         pub fire_alpha_start: f64,
         pub fire_f_alpha: f64,
+        /// FIRE's rotational inertia over the rods' own (`FireOptions::rotational_inertia`).
+        pub fire_rotational_inertia: f64,
         /// The neighbour build's sub-segments: their longest piece, and the cut-off of their centres.
         pub sub_target: f64,
         pub cutoff: f64,

@@ -7,10 +7,9 @@
 
 use super::layout::{fire_stop, scalar, status};
 use super::{Params, Systems};
-use crate::contact::ContactParameters;
 use crate::error::EngineError;
 use crate::fire::{FireOptions, FireProgress, FireReport, FireStop};
-use crate::time_step::stability_limit;
+use crate::time_step::fire_stability_limit;
 
 /// The uniform blocks of a minimisation: its first build (forced), its iterations, its last build and
 /// evaluation (the system's own skin and law).
@@ -27,7 +26,7 @@ impl Systems {
         o: &FireOptions,
         progress: &mut dyn FnMut(&FireProgress),
     ) -> Result<FireReport, EngineError> {
-        let dt_unit = stability_limit(&ContactParameters::elastic(), &self.shapes);
+        let dt_unit = fire_stability_limit(&self.shapes, o.rotational_inertia);
         let trace_entries = o.max_iterations.checked_div(o.trace_every).map_or(0, |m| (m + 2) as usize);
         if trace_entries > self.buffers.sizes.trace {
             self.resize(super::buffers::Sizes { trace: trace_entries, ..self.buffers.sizes })?;
@@ -50,6 +49,7 @@ impl Systems {
                 fire_f_dec: o.f_dec,
                 fire_alpha_start: o.alpha_start,
                 fire_f_alpha: o.f_alpha,
+                fire_rotational_inertia: o.rotational_inertia,
                 n_delay: o.n_delay,
                 n_negative_max: o.n_negative_max,
                 trace_every: o.trace_every.min(u32::MAX as u64) as u32,

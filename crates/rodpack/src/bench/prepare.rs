@@ -7,7 +7,8 @@ use super::other_load::{fmt_other_load, OtherLoad};
 use crate::machine::{gpu_adapter_line, print_machine};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use rodpack_engine::packing::smallest_fitting_n;
+use rodpack_engine::boundary::BoxRule;
+use rodpack_engine::packing::smallest_admitted_even_n;
 use rodpack_engine::prelude::*;
 use rodpack_engine::select::backend_from_state;
 use rodpack_protocols::prepare::{prepare_packing, PrepareSpec, Start};
@@ -18,9 +19,13 @@ pub struct PrepareArgs {
     /// Cases as ALPHA:PHI (N: `--n` for alpha up to 10, else the smallest N the box rule admits).
     #[arg(long, value_delimiter = ',', default_value = "10:0.44,10:0.48,40:0.11,40:0.14")]
     case: Vec<String>,
-    /// Number of rods where the box admits it; otherwise the smallest multiple of 64 that fits.
+    /// Number of rods where the box admits it; otherwise the smallest even N the box rule admits (what a
+    /// campaign's `n: auto` takes).
     #[arg(long, default_value_t = 2300)]
     n: usize,
+    /// The rods the box edge is checked against: longest_rods (the default) or small_rods.
+    #[arg(long, default_value = "longest_rods")]
+    box_rule: BoxRule,
     /// FIRE force tolerances (each a separate preparation).
     #[arg(long, value_delimiter = ',', default_value = "1e-6,1e-9")]
     tolerance: Vec<f64>,
@@ -40,6 +45,10 @@ pub struct PrepareArgs {
     /// Backend: cpu or gpu.
     #[arg(long, default_value = "cpu")]
     backend: BackendChoice,
+    /// FIRE settings other than the defaults, as KEY=VALUE (dt_start, dt_max, n_delay, f_inc, f_dec,
+    /// alpha_start, f_alpha, skin, max_iterations, rotational_inertia), to compare them.
+    #[arg(long, value_delimiter = ',')]
+    fire: Vec<String>,
     /// Print FIRE's progress (at most one line every this many seconds; 0: never).
     #[arg(long, default_value_t = 0.0)]
     trace_seconds: f64,
@@ -60,6 +69,29 @@ impl StartChoice {
     }
 }
 
+/// The default FIRE options with the `--fire` settings.
+fn fire_options(settings: &[String]) -> Result<FireOptions> {
+    let mut o = FireOptions::preparation();
+    for s in settings {
+        let (k, v) = s.split_once('=').with_context(|| format!("--fire {s}: expected KEY=VALUE, e.g. dt_max=1.0"))?;
+        let x: f64 = v.trim().parse().with_context(|| format!("--fire {s}: {v:?} is not a number"))?;
+        match k.trim() {
+            "dt_start" => o.dt_start = x,
+            "dt_max" => o.dt_max = x,
+            "n_delay" => o.n_delay = x as u32,
+            "f_inc" => o.f_inc = x,
+            "f_dec" => o.f_dec = x,
+            "alpha_start" => o.alpha_start = x,
+            "f_alpha" => o.f_alpha = x,
+            "skin" => o.skin = Some(x),
+            "max_iterations" => o.max_iterations = x as u64,
+            "rotational_inertia" => o.rotational_inertia = x,
+            other => bail!("--fire {s}: `{other}` is not a setting (dt_start, dt_max, n_delay, f_inc, f_dec, alpha_start, f_alpha, skin, max_iterations, rotational_inertia)"),
+        }
+    }
+    Ok(o)
+}
+
 fn parse_case(s: &str) -> Result<(f64, f64)> {
     let (a, p) = s.split_once(':').with_context(|| format!("--case {s}: expected ALPHA:PHI, e.g. 10:0.44"))?;
     let alpha = a.trim().parse().with_context(|| format!("--case {s}: alpha {a:?} is not a number"))?;
@@ -78,17 +110,22 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
         bail!("--backend auto: accepted are cpu and gpu");
     }
     let skin = DEFAULT_SKIN;
+    let fire_base = fire_options(&a.fire)?;
     print_machine();
     if a.backend == BackendChoice::Gpu {
         println!("{}", gpu_adapter_line(true)?);
     }
-    let cpu = CpuOptions { threads: a.threads, skin, ..Default::default() };
+    let cpu = CpuOptions { threads: a.threads, skin, box_rule: a.box_rule, ..Default::default() };
     let threads = if a.threads == 0 { rayon::current_num_threads() } else { a.threads };
     println!(
-        "bench prepare: backend {}, {threads} thread(s), skin {skin}, time limit {} s per preparation",
+        "bench prepare: backend {}, {threads} thread(s), skin {skin}, box rule {}, time limit {} s per preparation",
         a.backend.as_str(),
+        a.box_rule.as_str(),
         a.time_limit
     );
+    if !a.fire.is_empty() {
+        println!("  FIRE settings: {}", a.fire.join(", "));
+    }
     for s in &a.start {
         println!("  start {:?}: {}", s, s.start().describe());
     }
@@ -118,12 +155,13 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
     );
     for case in &a.case {
         let (alpha, phi) = parse_case(case)?;
-        let (n, _) = smallest_fitting_n(alpha, phi, 1, skin, a.n)?;
+        let n = smallest_admitted_even_n(alpha, phi, skin, a.box_rule, a.n)?;
         for &seed in &a.seed {
             for &start_choice in &a.start {
                 for &tol in &a.tolerance {
-                    let fire = FireOptions { force_tolerance: tol, max_seconds: Some(a.time_limit), ..Default::default() };
-                    let spec = PrepareSpec { fire, start: start_choice.start(), ..PrepareSpec::new(n, alpha, phi, seed) };
+                    let fire = FireOptions { force_tolerance: tol, max_seconds: Some(a.time_limit), ..fire_base };
+                    let spec =
+                        PrepareSpec { fire, start: start_choice.start(), box_rule: a.box_rule, ..PrepareSpec::new(n, alpha, phi, seed) };
                     let initial = spec.initial_configuration()?;
                     let load = OtherLoad::start();
                     let t0 = Instant::now();

@@ -120,7 +120,8 @@ fn fire_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = force_of(i);
     let tq = torque_of(i);
     let u = v3(ROD_STRIDE * i + 6u) + f * (dt / props[5u * i + 2u]);
-    let l = v3(ROD_STRIDE * i + 9u) + tq * dt;
+    // FIRE's inertia: the rods' own times p.fire_rotational_inertia, carried as a torque kick divided by it
+    let l = v3(ROD_STRIDE * i + 9u) + tq * (dt / p.fire_rotational_inertia);
     let n = v3(ROD_STRIDE * i + 3u);
     let lp = l - n * dot(l, n);
     set_rod(ROD_STRIDE * i + 6u, u);
