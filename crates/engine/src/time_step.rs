@@ -84,3 +84,30 @@ fn limit(law: &ContactParameters, shapes: &[Shape], omega_tilt2: Real, rotationa
         Real::INFINITY
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mixture(alpha: Real) -> Vec<Shape> {
+        vec![Shape::with_aspect_ratio(1.0, alpha), Shape::with_aspect_ratio(1.4, alpha)]
+    }
+
+    #[test]
+    fn the_fire_step_unit_is_the_elastic_limit_at_the_rods_own_inertia_and_grows_with_more() {
+        for alpha in [0.0, 2.0, 10.0, 40.0] {
+            let shapes = mixture(alpha);
+            // to the bit: FIRE with the rods' own inertia steps as it always did
+            assert_eq!(fire_stability_limit(&shapes, 1.0), stability_limit(&ContactParameters::elastic(), &shapes));
+            assert!(fire_stability_limit(&shapes, 5.0) > fire_stability_limit(&shapes, 1.0));
+        }
+        // alpha 10: the tilt mode (about 56 k_n/m) against the translational contact mode (about 12): five
+        // times the inertia brings the tilt down to it, and the limit goes with 1/sqrt of the stiffest
+        let shapes = mixture(10.0);
+        let gain = fire_stability_limit(&shapes, 5.0) / fire_stability_limit(&shapes, 1.0);
+        assert!((gain - 5.0_f64.sqrt()).abs() < 0.1, "{gain}");
+        // an infinite inertia leaves the translation alone: 2 / sqrt(2 k_n / m)
+        let translation = fire_stability_limit(&shapes, 1e12);
+        assert!((translation - 2.0 / 2.0_f64.sqrt()).abs() < 1e-6, "{translation}");
+    }
+}

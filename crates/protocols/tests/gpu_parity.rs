@@ -91,6 +91,34 @@ fn prepare_gives_an_equivalent_packing() {
     assert_eq!(b.cost.backend, "gpu");
 }
 
+/// The first iterations of FIRE with the preparation's rotational inertia follow the CPU's path (before
+/// round-off has grown): the device applies the same inertia. With the rods' own inertia the path is
+/// visibly another one, so the comparison can tell.
+fn fire_with_the_preparation_inertia_follows_the_cpu_at_first() {
+    let iterations = 30;
+    let fire = FireOptions { max_iterations: iterations, ..FireOptions::preparation() };
+    let run = |b: &mut dyn Backend, fire: &FireOptions| {
+        let r = b.minimise(fire);
+        assert_eq!(r.iterations, iterations);
+        b.export_state().configuration
+    };
+    let farthest = |a: &Configuration, b: &Configuration| {
+        let d = |x: &[Vec3], y: &[Vec3]| x.iter().zip(y).map(|(p, q)| (*p - *q).norm()).fold(0.0, Real::max);
+        d(&a.positions, &b.positions).max(d(&a.axes, &b.axes))
+    };
+    let (mut cpu, mut gpu) = pair(150, 3.0, 0.5, 7);
+    let (mut own, _) = pair(150, 3.0, 0.5, 7);
+    let (a, b) = (run(&mut cpu, &fire), run(&mut gpu, &fire));
+    let c = run(&mut own, &FireOptions { rotational_inertia: 1.0, ..fire });
+    eprintln!(
+        "FIRE, {iterations} iterations: cpu-gpu {:.2e}, own inertia against the preparation's {:.2e}",
+        farthest(&a, &b),
+        farthest(&a, &c)
+    );
+    assert!(farthest(&a, &b) < 1e-9, "{}", farthest(&a, &b));
+    assert!(farthest(&a, &c) > 1e-3, "{}", farthest(&a, &c));
+}
+
 fn a_frictional_ramp_agrees() {
     let state = packing();
     let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
@@ -159,6 +187,6 @@ fn the_quasistatic_line_agrees() {
 
 fn main() {
     harness::run(
-        cases!(gpu_test: prepare_gives_an_equivalent_packing, a_frictional_ramp_agrees, oscillations_agree_without_friction_and_without_sliding, the_quasistatic_line_agrees),
+        cases!(gpu_test: prepare_gives_an_equivalent_packing, fire_with_the_preparation_inertia_follows_the_cpu_at_first, a_frictional_ramp_agrees, oscillations_agree_without_friction_and_without_sliding, the_quasistatic_line_agrees),
     );
 }

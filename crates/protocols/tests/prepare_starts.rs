@@ -71,7 +71,11 @@ fn ensemble(what: &str, spec_of: impl Fn(Real, u64) -> PrepareSpec) -> Ensemble 
         }
         let z = mean_and_error(&runs.iter().map(|r| r.contact_number_without_rattlers).collect::<Vec<_>>());
         let p = mean_and_error(&runs.iter().map(|r| r.pressure).collect::<Vec<_>>());
-        eprintln!("{what} phi {phi}: z_nr {:.3} +- {:.3}, p {:.4e} +- {:.1e}", z.0, z.1, p.0, p.1);
+        let iterations = mean_and_error(&runs.iter().map(|r| r.cost.steps as Real).collect::<Vec<_>>());
+        eprintln!(
+            "{what} phi {phi}: z_nr {:.3} +- {:.3}, p {:.4e} +- {:.1e}, FIRE iterations {:.0} +- {:.0}",
+            z.0, z.1, p.0, p.1, iterations.0, iterations.1
+        );
         rows.push((phi, z, p));
     }
     let phi_j = jamming_point(&points);
