@@ -29,8 +29,23 @@ pub fn random_configuration_under(
     skin: Real,
     rule: BoxRule,
 ) -> Result<Configuration, EngineError> {
-    let (mut rng, shapes, bx) = mixture_in_box(n, alpha, phi, seed, skin, rule)?;
-    let edge = bx.lengths.x;
+    if n < 2 {
+        return Err(EngineError::InvalidInput(format!("n = {n}: a packing needs at least 2 rods")));
+    }
+    if !(alpha >= 0.0 && alpha.is_finite()) {
+        return Err(EngineError::InvalidInput(format!("alpha = {alpha} must be finite and non-negative")));
+    }
+    if !(phi > 0.0 && phi < 1.0) {
+        return Err(EngineError::InvalidInput(format!("phi = {phi} must lie in (0, 1)")));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut diameters: Vec<Real> = (0..n).map(|k| if k < n / 2 { LARGE_DIAMETER } else { SMALL_DIAMETER }).collect();
+    diameters.shuffle(&mut rng);
+    let shapes: Vec<Shape> = diameters.iter().map(|&d| Shape::with_aspect_ratio(d, alpha)).collect();
+    let volume: Real = shapes.iter().map(Shape::volume).sum();
+    let edge = (volume / phi).cbrt();
+    let bx = LeesEdwardsBox::cubic(edge);
+    check_box(&bx, &shapes, skin, rule)?;
     let positions = (0..n).map(|_| Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge))).collect();
     let axes = (0..n).map(|_| random_unit_vector(&mut rng)).collect();
     Ok(Configuration { bx, shapes, positions, axes })
@@ -39,22 +54,29 @@ pub fn random_configuration_under(
 /// Trials allowed for one rod of a random sequential addition before it is refused as too dense.
 pub const ADDITION_TRIALS_PER_ROD: usize = 100_000;
 
-/// The mixture of [`random_configuration`] placed by random sequential addition: rods are added one at a
-/// time (in the random order of their species) at uniformly random centres with isotropic axes, and a
-/// trial that would overlap a rod already placed is drawn again. The result has no overlap (backbone
-/// distance at least `(d_i + d_j)/2` for every pair). Refused like [`random_configuration`] for a box
-/// under `rule`, and when a rod finds no place in [`ADDITION_TRIALS_PER_ROD`] trials (`phi` too
-/// close to the saturation of the addition).
-pub fn random_sequential_addition(
-    n: usize,
-    alpha: Real,
-    phi: Real,
-    seed: u64,
-    skin: Real,
-    rule: BoxRule,
-) -> Result<Configuration, EngineError> {
-    let (mut rng, shapes, bx) = mixture_in_box(n, alpha, phi, seed, skin, rule)?;
-    let edge = bx.lengths.x;
+/// The rods of `random` (a [`random_configuration`]: the same shapes in the same order) placed by random
+/// sequential addition in the cubic box of volume fraction `phi`, at most `random`'s (so that the box,
+/// no smaller, holds whatever box rule `random`'s held): rods are added one at a time, in their order, at
+/// uniformly random centres with isotropic axes, and a trial that would overlap a rod already placed is
+/// drawn again. The result has no overlap (backbone distance at least `(d_i + d_j)/2` for every pair).
+/// Reproducible from `seed` (a ChaCha8 stream of its own, not the random start's). Refused for a `phi`
+/// above `random`'s, and when a rod finds no place in [`ADDITION_TRIALS_PER_ROD`] trials (`phi` too close
+/// to the saturation of the addition).
+pub fn random_sequential_addition(random: &Configuration, phi: Real, seed: u64) -> Result<Configuration, EngineError> {
+    let shapes = random.shapes.clone();
+    let n = shapes.len();
+    // the box of the random start's own phi, recomputed, may come out an ulp off it
+    if !(phi > 0.0 && phi <= random.volume_fraction() * (1.0 + 1e-12)) {
+        return Err(EngineError::InvalidInput(format!(
+            "random sequential addition at phi = {phi}: it must lie in (0, {}], the volume fraction of the random start",
+            random.volume_fraction()
+        )));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(ADDITION_STREAM);
+    let volume: Real = shapes.iter().map(Shape::volume).sum();
+    let edge = (volume / phi).cbrt();
+    let bx = LeesEdwardsBox::cubic(edge);
     let reach = shapes.iter().map(|s| s.length + s.diameter).fold(0.0, Real::max);
     let grid = CellGrid::new(edge, reach);
     let mut cells: Vec<Vec<u32>> = vec![Vec::new(); grid.cells()];
@@ -93,34 +115,8 @@ pub fn random_sequential_addition(
     Ok(Configuration { bx, shapes, positions, axes })
 }
 
-/// The checked arguments, the random generator after assigning the species, the shapes and the cubic box
-/// of volume fraction `phi` (refused under the box rule).
-fn mixture_in_box(
-    n: usize,
-    alpha: Real,
-    phi: Real,
-    seed: u64,
-    skin: Real,
-    rule: BoxRule,
-) -> Result<(ChaCha8Rng, Vec<Shape>, LeesEdwardsBox), EngineError> {
-    if n < 2 {
-        return Err(EngineError::InvalidInput(format!("n = {n}: a packing needs at least 2 rods")));
-    }
-    if !(alpha >= 0.0 && alpha.is_finite()) {
-        return Err(EngineError::InvalidInput(format!("alpha = {alpha} must be finite and non-negative")));
-    }
-    if !(phi > 0.0 && phi < 1.0) {
-        return Err(EngineError::InvalidInput(format!("phi = {phi} must lie in (0, 1)")));
-    }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut diameters: Vec<Real> = (0..n).map(|k| if k < n / 2 { LARGE_DIAMETER } else { SMALL_DIAMETER }).collect();
-    diameters.shuffle(&mut rng);
-    let shapes: Vec<Shape> = diameters.iter().map(|&d| Shape::with_aspect_ratio(d, alpha)).collect();
-    let volume: Real = shapes.iter().map(Shape::volume).sum();
-    let bx = LeesEdwardsBox::cubic((volume / phi).cbrt());
-    check_box(&bx, &shapes, skin, rule)?;
-    Ok((rng, shapes, bx))
-}
+/// The ChaCha8 stream of the random sequential addition (the random start draws from stream 0).
+const ADDITION_STREAM: u64 = 1;
 
 /// Cubic cells at least `reach` wide on a periodic cubic box: two rods whose centres are under `reach`
 /// apart sit in the same or adjacent cells.
@@ -268,10 +264,14 @@ mod tests {
     #[test]
     fn random_sequential_addition_places_every_rod_without_overlap_in_the_random_starts_mixture() {
         let (n, alpha, phi) = (300, 5.0, 0.15);
-        let c = random_sequential_addition(n, alpha, phi, 4, DEFAULT_SKIN, BoxRule::default()).unwrap();
         let random = random_configuration(n, alpha, phi, 4, DEFAULT_SKIN).unwrap();
+        let c = random_sequential_addition(&random, phi, 4).unwrap();
         assert_eq!((&c.shapes, c.bx), (&random.shapes, random.bx), "the same rods in the same box as the random start");
-        assert_eq!(c, random_sequential_addition(n, alpha, phi, 4, DEFAULT_SKIN, BoxRule::default()).unwrap());
+        assert_eq!(c, random_sequential_addition(&random, phi, 4).unwrap());
+        assert_ne!(c.positions, random.positions);
+        // at a lower phi: a larger box; above the random start's: refused
+        assert!(random_sequential_addition(&random, 0.5 * phi, 4).unwrap().bx.lengths.x > random.bx.lengths.x);
+        assert!(random_sequential_addition(&random, 1.01 * phi, 4).unwrap_err().to_string().contains("volume fraction of the random start"));
         let mut closest = Real::INFINITY;
         for i in 0..n {
             for j in 0..i {
@@ -285,7 +285,8 @@ mod tests {
         assert!(closest >= 0.0, "overlap of {}", -closest);
         assert!(c.axes.iter().all(|a| (a.norm() - 1.0).abs() < 1e-12));
         // too dense for the addition: refused, naming the fix
-        let err = random_sequential_addition(200, 1.0, 0.6, 1, DEFAULT_SKIN, BoxRule::default()).unwrap_err().to_string();
+        let dense = random_configuration(200, 1.0, 0.6, 1, DEFAULT_SKIN).unwrap();
+        let err = random_sequential_addition(&dense, 0.6, 1).unwrap_err().to_string();
         assert!(err.contains("lower volume fraction"), "{err}");
     }
 

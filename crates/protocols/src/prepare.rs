@@ -113,7 +113,7 @@ impl PrepareSpec {
             Start::Random => Ok(random),
             Start::Compress(c) => {
                 c.check()?;
-                random_sequential_addition(self.n, self.alpha, self.phi * c.start_fraction, self.seed, self.skin, self.box_rule)
+                random_sequential_addition(&random, self.phi * c.start_fraction, self.seed)
             }
         }
     }
