@@ -106,8 +106,8 @@ fn fire_with_the_preparation_inertia_follows_the_cpu_at_first() {
         let d = |x: &[Vec3], y: &[Vec3]| x.iter().zip(y).map(|(p, q)| (*p - *q).norm()).fold(0.0, Real::max);
         d(&a.positions, &b.positions).max(d(&a.axes, &b.axes))
     };
-    let (mut cpu, mut gpu) = pair(150, 3.0, 0.5, 7);
-    let (mut own, _) = pair(150, 3.0, 0.5, 7);
+    let (mut cpu, mut gpu) = pair(150, 2.0, 0.74, 7);
+    let (mut own, _) = pair(150, 2.0, 0.74, 7);
     let (a, b) = (run(&mut cpu, &fire), run(&mut gpu, &fire));
     let c = run(&mut own, &FireOptions { rotational_inertia: 1.0, ..fire });
     eprintln!(
