@@ -271,7 +271,10 @@ mod tests {
         assert_ne!(c.positions, random.positions);
         // at a lower phi: a larger box; above the random start's: refused
         assert!(random_sequential_addition(&random, 0.5 * phi, 4).unwrap().bx.lengths.x > random.bx.lengths.x);
-        assert!(random_sequential_addition(&random, 1.01 * phi, 4).unwrap_err().to_string().contains("volume fraction of the random start"));
+        assert!(random_sequential_addition(&random, 1.01 * phi, 4)
+            .unwrap_err()
+            .to_string()
+            .contains("volume fraction of the random start"));
         let mut closest = Real::INFINITY;
         for i in 0..n {
             for j in 0..i {
