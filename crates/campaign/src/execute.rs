@@ -1,4 +1,4 @@
-//! Running jobs on the chosen backend: a packing prepared from its random start, a quasistatic run from its
+//! Running jobs on the chosen backend: a packing prepared from its start (random or compressed), a quasistatic run from its
 //! packing, and ramps and oscillations started from their packing or resumed from their checkpoints
 //! (writing checkpoints as they go), several of one packing at once as one [`Batch`] of systems where the
 //! runner groups them (`--batch`). Whether a job runs at all (done, waiting, claimed) is the scheduler's
@@ -13,11 +13,10 @@ use rodpack_engine::batch::{batch_capacity, Batch};
 use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::{CpuBackend, CpuOptions};
-use rodpack_engine::packing::random_configuration_under;
 use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::OscillateRun;
-use rodpack_protocols::prepare::prepare_with_progress;
+use rodpack_protocols::prepare::prepare_packing;
 use rodpack_protocols::quasistatic::quasistatic;
 use rodpack_protocols::ramp::{RampRun, RampSpec};
 use rodpack_protocols::record::{Progress, ProtocolError};
@@ -204,15 +203,17 @@ impl Executor<'_> {
         let (job, box_rule) = (r.job, r.box_rule);
         match JobSpec::of(job).map_err(|e| e.to_string())? {
             JobSpec::Packing { spec, .. } => {
-                // the random start is made on the CPU, then handed to the chosen backend
-                let configuration =
-                    random_configuration_under(spec.n, spec.alpha, spec.phi, spec.seed, spec.skin, box_rule).map_err(|e| e.to_string())?;
-                let start = CpuBackend::new(configuration, ContactParameters::elastic(), self.options(box_rule))
-                    .map_err(|e| e.to_string())?
-                    .export_state();
+                // the start is made on the CPU, then handed to the chosen backend
+                let start = CpuBackend::new(
+                    spec.initial_configuration().map_err(|e| e.to_string())?,
+                    ContactParameters::elastic(),
+                    self.options(box_rule),
+                )
+                .map_err(|e| e.to_string())?
+                .export_state();
                 let mut b = self.open(&start, box_rule)?;
-                let r = prepare_with_progress(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p));
-                Ok(Outcome::Done(Box::new(records::packing(&r))))
+                let packing = prepare_packing(&mut *b, &spec, &mut |p| (self.progress)(job, p)).map_err(|e| e.to_string())?;
+                Ok(Outcome::Done(Box::new(records::packing(&packing))))
             }
             JobSpec::Quasistatic(spec) => {
                 let mut b = self.open(&self.packing_of(job)?, box_rule)?;

@@ -7,7 +7,7 @@ use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::fire::FireOptions;
 use rodpack_protocols::oscillate::OscillateSpec;
-use rodpack_protocols::prepare::PrepareSpec;
+use rodpack_protocols::prepare::{PrepareSpec, Start};
 use rodpack_protocols::quasistatic::QuasistaticSpec;
 use rodpack_protocols::ramp::RampSpec;
 use rodpack_protocols::sampling::{strains_per_decade, StrainSampling};
@@ -15,10 +15,10 @@ use rodpack_protocols::sampling::{strains_per_decade, StrainSampling};
 /// A job's protocol and its settings.
 #[derive(Clone, Debug, PartialEq)]
 pub enum JobSpec {
-    /// A random packing relaxed by FIRE (`fire` holds the job's tolerance), its box checked by `box_rule`.
+    /// A packing relaxed by FIRE (`fire` holds the job's tolerance, `box_rule` the rule its box is
+    /// checked by).
     Packing {
         spec: PrepareSpec,
-        box_rule: BoxRule,
     },
     /// A ramp; its `time_step` is `None` here and is settled when it starts, by `time_step` (its default
     /// step and stability limit depend on the packing's contacts, which only the backend knows).
@@ -108,6 +108,16 @@ impl Parameters<'_> {
         })
     }
 
+    /// A packing's start: `random` unless the job names another.
+    fn start(&self) -> Result<Start, JobSpecError> {
+        match self.0.parameters.get("start") {
+            None => Ok(Start::Random),
+            Some(Value::Text(t)) if t == "random" => Ok(Start::Random),
+            Some(Value::Text(t)) if t == "compress" => Ok(Start::default_compression()),
+            Some(other) => Err(self.error("start", format!("= {other} is not a start (random or compress)"))),
+        }
+    }
+
     fn fire(&self) -> Result<FireOptions, JobSpecError> {
         Ok(FireOptions { force_tolerance: self.real("fire_tolerance")?, ..Default::default() })
     }
@@ -183,10 +193,11 @@ impl JobSpec {
         Ok(match job.kind {
             JobKind::Packing => JobSpec::Packing {
                 spec: PrepareSpec {
-                    fire: p.fire()?,
+                    fire: FireOptions { force_tolerance: p.real("fire_tolerance")?, ..FireOptions::preparation() },
+                    start: p.start()?,
+                    box_rule: p.box_rule()?,
                     ..PrepareSpec::new(p.whole("n")?, p.real("alpha")?, p.real("phi")?, p.whole("seed")?)
                 },
-                box_rule: p.box_rule()?,
             },
             JobKind::Ramp => {
                 let spec = RampSpec::new(p.law()?, p.real("strain_rate")?, p.real("final_strain")?);
@@ -268,6 +279,30 @@ mod tests {
         assert_eq!(e.key, "time_step");
         let e = JobSpec::of(&ramp(&[("mu", Value::Text("lots".into()))])).unwrap_err();
         assert!(e.problem.contains("is text, not a number"), "{e}");
+    }
+
+    fn packing(start: &str) -> Vec<Job> {
+        let text = format!("name: t\npacking: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1{start} }}\nlaw: {{ mu: 0.5 }}\nprotocols:\n  - {{ kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }}\n");
+        crate::jobs::expand(&crate::load::parse("t.yaml", &text).unwrap())
+    }
+
+    #[test]
+    fn a_packing_starts_at_random_unless_it_asks_for_compression() {
+        let read = |jobs: Vec<Job>| {
+            let JobSpec::Packing { spec } = JobSpec::of(&jobs[0]).unwrap() else { panic!("not a packing") };
+            (jobs[0].id.clone(), spec.start)
+        };
+        let (plain, start) = read(packing(""));
+        assert_eq!(start, Start::Random);
+        // naming the default changes no id; another start is another job
+        assert_eq!(read(packing(", start: random")), (plain.clone(), Start::Random));
+        let (compressed, start) = read(packing(", start: compress"));
+        assert_eq!(start, Start::default_compression());
+        assert_ne!(compressed, plain);
+        let mut job = packing("").remove(0);
+        job.parameters.insert("start".into(), Value::Text("gently".into()));
+        let e = JobSpec::of(&job).unwrap_err();
+        assert!(e.key == "start" && e.problem.contains("random or compress"), "{e}");
     }
 
     #[test]

@@ -8,7 +8,7 @@
 //! A key added later stays out of the canonical text at its default (`box_rule`, `modulus_window`), so
 //! the jobs of existing stores keep their ids.
 
-use crate::spec::{BoxRule, CampaignSpec, LawGrid, OneOrMany, PackingGrid, ProtocolGrid, ProtocolKind, RodCount};
+use crate::spec::{BoxRule, CampaignSpec, LawGrid, OneOrMany, PackingGrid, PackingStart, ProtocolGrid, ProtocolKind, RodCount};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::smallest_admitted_even_n;
 use serde::Serialize;
@@ -218,6 +218,11 @@ fn packing_parameters(grid: &PackingGrid, precision: &Value) -> Vec<BTreeMap<Str
                         // at its default the rule stays out of the identity: the ids of existing stores hold
                         if grid.box_rule != BoxRule::default() {
                             params.insert("box_rule".to_string(), Value::Text(grid.box_rule.as_str().to_string()));
+                        }
+                        // only a start other than the default is a parameter: the random start's jobs keep the ids
+                        // they had before starts could be chosen
+                        if grid.start == Some(PackingStart::Compress) {
+                            params.insert("start".to_string(), Value::Text("compress".into()));
                         }
                         out.push(params);
                     }

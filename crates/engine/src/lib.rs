@@ -21,7 +21,7 @@
 //! | FIRE 2.0 control, its options, report and progress | [`fire`] |
 //! | stress, contact statistics, energy budget | [`observables`] |
 //! | the contact network of a state: pairs, contact points, normal and tangential forces | [`contact_network`] |
-//! | random initial configurations (bidisperse, isotropic) | [`packing`] |
+//! | random initial configurations (bidisperse, isotropic; overlapping or by random sequential addition) | [`packing`] |
 //! | checkpointable state | [`state`] |
 //! | the interface of every backend | [`backend`] |
 //! | choosing a backend (`auto`, `cpu`, `gpu`) and making one from the choice | [`select`] |

@@ -1,7 +1,9 @@
-//! Random initial configurations: the starting point of packing preparation.
+//! Random initial configurations, the starting points of packing preparation: uniformly random rods
+//! (overlapping) and random sequential addition (no overlap).
 
 use crate::boundary::{check_box, BoxRule, LeesEdwardsBox};
 use crate::error::EngineError;
+use crate::geometry::closest_points_segment_segment;
 use crate::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
 use crate::state::Configuration;
 use crate::vec3::{Real, Vec3};
@@ -47,6 +49,117 @@ pub fn random_configuration_under(
     let positions = (0..n).map(|_| Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge))).collect();
     let axes = (0..n).map(|_| random_unit_vector(&mut rng)).collect();
     Ok(Configuration { bx, shapes, positions, axes })
+}
+
+/// Trials allowed for one rod of a random sequential addition before it is refused as too dense.
+pub const ADDITION_TRIALS_PER_ROD: usize = 100_000;
+
+/// The rods of `random` (a [`random_configuration`]: the same shapes in the same order) placed by random
+/// sequential addition in the cubic box of volume fraction `phi`, at most `random`'s (so that the box,
+/// no smaller, holds whatever box rule `random`'s held): rods are added one at a time, in their order, at
+/// uniformly random centres with isotropic axes, and a trial that would overlap a rod already placed is
+/// drawn again. The result has no overlap (backbone distance at least `(d_i + d_j)/2` for every pair).
+/// Reproducible from `seed` (a ChaCha8 stream of its own, not the random start's). Refused for a `phi`
+/// above `random`'s, and when a rod finds no place in [`ADDITION_TRIALS_PER_ROD`] trials (`phi` too close
+/// to the saturation of the addition).
+pub fn random_sequential_addition(random: &Configuration, phi: Real, seed: u64) -> Result<Configuration, EngineError> {
+    let shapes = random.shapes.clone();
+    let n = shapes.len();
+    // the box of the random start's own phi, recomputed, may come out an ulp off it
+    if !(phi > 0.0 && phi <= random.volume_fraction() * (1.0 + 1e-12)) {
+        return Err(EngineError::InvalidInput(format!(
+            "random sequential addition at phi = {phi}: it must lie in (0, {}], the volume fraction of the random start",
+            random.volume_fraction()
+        )));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(ADDITION_STREAM);
+    let volume: Real = shapes.iter().map(Shape::volume).sum();
+    let edge = (volume / phi).cbrt();
+    let bx = LeesEdwardsBox::cubic(edge);
+    let reach = shapes.iter().map(|s| s.length + s.diameter).fold(0.0, Real::max);
+    let grid = CellGrid::new(edge, reach);
+    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); grid.cells()];
+    let mut positions: Vec<Vec3> = Vec::with_capacity(n);
+    let mut axes: Vec<Vec3> = Vec::with_capacity(n);
+    for (i, shape) in shapes.iter().enumerate() {
+        let mut placed = false;
+        for _ in 0..ADDITION_TRIALS_PER_ROD {
+            let p = Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge));
+            let a = random_unit_vector(&mut rng);
+            let overlaps = grid.neighbours(p).any(|c| {
+                cells[c].iter().any(|&j| {
+                    let j = j as usize;
+                    let other = &shapes[j];
+                    let d = bx.minimum_image(p - positions[j]);
+                    let contact = 0.5 * (shape.diameter + other.diameter);
+                    d.norm() < 0.5 * (shape.length + other.length) + contact
+                        && closest_points_segment_segment(d, a, 0.5 * shape.length, axes[j], 0.5 * other.length).distance < contact
+                })
+            });
+            if !overlaps {
+                cells[grid.cell(p)].push(i as u32);
+                positions.push(p);
+                axes.push(a);
+                placed = true;
+                break;
+            }
+        }
+        if !placed {
+            return Err(EngineError::InvalidInput(format!(
+                "random sequential addition at phi = {phi}: rod {i} of {n} found no place in {ADDITION_TRIALS_PER_ROD} trials; start \
+                 the addition at a lower volume fraction"
+            )));
+        }
+    }
+    Ok(Configuration { bx, shapes, positions, axes })
+}
+
+/// The ChaCha8 stream of the random sequential addition (the random start draws from stream 0).
+const ADDITION_STREAM: u64 = 1;
+
+/// Cubic cells at least `reach` wide on a periodic cubic box: two rods whose centres are under `reach`
+/// apart sit in the same or adjacent cells.
+struct CellGrid {
+    per_axis: usize,
+    width: Real,
+}
+
+impl CellGrid {
+    fn new(edge: Real, reach: Real) -> Self {
+        let per_axis = ((edge / reach).floor() as usize).max(1);
+        CellGrid { per_axis, width: edge / per_axis as Real }
+    }
+
+    fn cells(&self) -> usize {
+        self.per_axis.pow(3)
+    }
+
+    fn coordinates(&self, p: Vec3) -> [usize; 3] {
+        let c = |x: Real| ((x / self.width) as usize).min(self.per_axis - 1);
+        [c(p.x), c(p.y), c(p.z)]
+    }
+
+    fn cell(&self, p: Vec3) -> usize {
+        let [x, y, z] = self.coordinates(p);
+        (x * self.per_axis + y) * self.per_axis + z
+    }
+
+    /// The cells around `p`'s (each once, also when there are fewer than three per axis).
+    fn neighbours(&self, p: Vec3) -> impl Iterator<Item = usize> + '_ {
+        let m = self.per_axis;
+        let around = |c: usize| {
+            let mut v: Vec<usize> = if m >= 3 { vec![(c + m - 1) % m, c, (c + 1) % m] } else { (0..m).collect() };
+            v.dedup();
+            v
+        };
+        let [x, y, z] = self.coordinates(p);
+        let (xs, ys, zs) = (around(x), around(y), around(z));
+        xs.into_iter().flat_map(move |a| {
+            let zs = zs.clone();
+            ys.clone().into_iter().flat_map(move |b| zs.clone().into_iter().map(move |c| (a * m + b) * m + c))
+        })
+    }
 }
 
 /// Largest `phi`, rounded down to two significant digits, at which `random_configuration(n, alpha, phi, seed,
@@ -146,6 +259,38 @@ mod tests {
         assert!(c.shapes.iter().all(|s| (s.length / s.diameter - 3.0).abs() < 1e-12));
         assert_eq!(c, random_configuration(401, 3.0, 0.3, 1, DEFAULT_SKIN).unwrap());
         assert_ne!(c, random_configuration(401, 3.0, 0.3, 2, DEFAULT_SKIN).unwrap());
+    }
+
+    #[test]
+    fn random_sequential_addition_places_every_rod_without_overlap_in_the_random_starts_mixture() {
+        let (n, alpha, phi) = (300, 5.0, 0.15);
+        let random = random_configuration(n, alpha, phi, 4, DEFAULT_SKIN).unwrap();
+        let c = random_sequential_addition(&random, phi, 4).unwrap();
+        assert_eq!((&c.shapes, c.bx), (&random.shapes, random.bx), "the same rods in the same box as the random start");
+        assert_eq!(c, random_sequential_addition(&random, phi, 4).unwrap());
+        assert_ne!(c.positions, random.positions);
+        // at a lower phi: a larger box; above the random start's: refused
+        assert!(random_sequential_addition(&random, 0.5 * phi, 4).unwrap().bx.lengths.x > random.bx.lengths.x);
+        assert!(random_sequential_addition(&random, 1.01 * phi, 4)
+            .unwrap_err()
+            .to_string()
+            .contains("volume fraction of the random start"));
+        let mut closest = Real::INFINITY;
+        for i in 0..n {
+            for j in 0..i {
+                let (a, b) = (&c.shapes[i], &c.shapes[j]);
+                let d = c.bx.minimum_image(c.positions[i] - c.positions[j]);
+                let gap = closest_points_segment_segment(d, c.axes[i], 0.5 * a.length, c.axes[j], 0.5 * b.length).distance
+                    - 0.5 * (a.diameter + b.diameter);
+                closest = closest.min(gap);
+            }
+        }
+        assert!(closest >= 0.0, "overlap of {}", -closest);
+        assert!(c.axes.iter().all(|a| (a.norm() - 1.0).abs() < 1e-12));
+        // too dense for the addition: refused, naming the fix
+        let dense = random_configuration(200, 1.0, 0.6, 1, DEFAULT_SKIN).unwrap();
+        let err = random_sequential_addition(&dense, 0.6, 1).unwrap_err().to_string();
+        assert!(err.contains("lower volume fraction"), "{err}");
     }
 
     #[test]

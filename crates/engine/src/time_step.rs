@@ -48,18 +48,32 @@ pub fn stability_limit(law: &ContactParameters, shapes: &[Shape]) -> Real {
 /// with `c_t >= c_n` unless the contacts slid).
 pub fn stability_limit_with_contacts(law: &ContactParameters, shapes: &[Shape], contacts_per_rod: usize) -> Real {
     let z = contacts_per_rod.max(1) as Real;
-    let tilt = law.k_n / REGULARISATION * shapes.iter().map(|s| s.length * s.length / s.inertia().perpendicular).fold(0.0, Real::max);
-    limit(&ContactParameters { c_n: law.c_n * z, c_t: law.c_t * z, ..*law }, shapes, tilt)
+    limit(&ContactParameters { c_n: law.c_n * z, c_t: law.c_t * z, ..*law }, shapes, omega_tilt2(law, shapes, 1.0), 1.0)
+}
+
+/// The step unit of FIRE: the two-body limit of the elastic law for rods whose rotational inertia is
+/// `rotational_inertia` times their own (FIRE's own dynamics, `FireOptions::rotational_inertia`; at 1, the
+/// [`stability_limit`] of the elastic law). A heavier rotation softens the tilt mode and the rotational
+/// part of `kappa`, so the translations take longer steps.
+pub fn fire_stability_limit(shapes: &[Shape], rotational_inertia: Real) -> Real {
+    let law = ContactParameters::elastic();
+    limit(&law, shapes, omega_tilt2(&law, shapes, rotational_inertia), rotational_inertia)
+}
+
+/// `omega_tilt^2` of the near-parallel regularisation with the rotational inertia times `factor`.
+fn omega_tilt2(law: &ContactParameters, shapes: &[Shape], factor: Real) -> Real {
+    law.k_n / REGULARISATION * shapes.iter().map(|s| s.length * s.length / (factor * s.inertia().perpendicular)).fold(0.0, Real::max)
 }
 
 /// The default time step (see the module page).
 pub fn default_time_step(law: &ContactParameters, shapes: &[Shape]) -> Real {
-    (limit(law, shapes, 0.0) * DEFAULT_FRACTION_OF_LIMIT).min(stability_limit(law, shapes) / 12.0)
+    (limit(law, shapes, 0.0, 1.0) * DEFAULT_FRACTION_OF_LIMIT).min(stability_limit(law, shapes) / 12.0)
 }
 
-/// `2 / (sqrt(max(k kappa, omega_tilt^2) + (c kappa / 2)^2) + c kappa / 2)`.
-fn limit(law: &ContactParameters, shapes: &[Shape], omega_tilt2: Real) -> Real {
-    let kappa = 2.0 * shapes.iter().map(Shape::max_inverse_mass).fold(0.0, Real::max);
+/// `2 / (sqrt(max(k kappa, omega_tilt^2) + (c kappa / 2)^2) + c kappa / 2)`, `kappa` of rods whose
+/// rotational inertia is `rotational_inertia` times their own.
+fn limit(law: &ContactParameters, shapes: &[Shape], omega_tilt2: Real, rotational_inertia: Real) -> Real {
+    let kappa = 2.0 * shapes.iter().map(|s| s.max_inverse_mass_with_rotational_inertia(rotational_inertia)).fold(0.0, Real::max);
     let k = law.k_n.max(law.k_t);
     let c = law.c_n.max(law.c_t);
     let half_damping = 0.5 * c * kappa;
@@ -68,5 +82,32 @@ fn limit(law: &ContactParameters, shapes: &[Shape], omega_tilt2: Real) -> Real {
         2.0 / denom
     } else {
         Real::INFINITY
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mixture(alpha: Real) -> Vec<Shape> {
+        vec![Shape::with_aspect_ratio(1.0, alpha), Shape::with_aspect_ratio(1.4, alpha)]
+    }
+
+    #[test]
+    fn the_fire_step_unit_is_the_elastic_limit_at_the_rods_own_inertia_and_grows_with_more() {
+        for alpha in [0.0, 2.0, 10.0, 40.0] {
+            let shapes = mixture(alpha);
+            // to the bit: FIRE with the rods' own inertia steps as it always did
+            assert_eq!(fire_stability_limit(&shapes, 1.0), stability_limit(&ContactParameters::elastic(), &shapes));
+            assert!(fire_stability_limit(&shapes, 5.0) > fire_stability_limit(&shapes, 1.0));
+        }
+        // alpha 10: the tilt mode (about 56 k_n/m) against the translational contact mode (about 12): five
+        // times the inertia brings the tilt down to it, and the limit goes with 1/sqrt of the stiffest
+        let shapes = mixture(10.0);
+        let gain = fire_stability_limit(&shapes, 5.0) / fire_stability_limit(&shapes, 1.0);
+        assert!((gain - 5.0_f64.sqrt()).abs() < 0.1, "{gain}");
+        // an infinite inertia leaves the translation alone: 2 / sqrt(2 k_n / m)
+        let translation = fire_stability_limit(&shapes, 1e12);
+        assert!((translation - 2.0 / 2.0_f64.sqrt()).abs() < 1e-6, "{translation}");
     }
 }

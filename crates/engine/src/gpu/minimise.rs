@@ -7,10 +7,9 @@
 
 use super::layout::{fire_stop, scalar, status};
 use super::{Params, Systems};
-use crate::contact::ContactParameters;
 use crate::error::EngineError;
 use crate::fire::{FireOptions, FireProgress, FireReport, FireStop};
-use crate::time_step::stability_limit;
+use crate::time_step::fire_stability_limit;
 
 /// The uniform blocks of a minimisation: its first build (forced), its iterations, its last build and
 /// evaluation (the system's own skin and law).
@@ -27,7 +26,7 @@ impl Systems {
         o: &FireOptions,
         progress: &mut dyn FnMut(&FireProgress),
     ) -> Result<FireReport, EngineError> {
-        let dt_unit = stability_limit(&ContactParameters::elastic(), &self.shapes);
+        let dt_unit = fire_stability_limit(&self.shapes, o.rotational_inertia);
         let trace_entries = o.max_iterations.checked_div(o.trace_every).map_or(0, |m| (m + 2) as usize);
         if trace_entries > self.buffers.sizes.trace {
             self.resize(super::buffers::Sizes { trace: trace_entries, ..self.buffers.sizes })?;
@@ -50,6 +49,7 @@ impl Systems {
                 fire_f_dec: o.f_dec,
                 fire_alpha_start: o.alpha_start,
                 fire_f_alpha: o.f_alpha,
+                fire_rotational_inertia: o.rotational_inertia,
                 n_delay: o.n_delay,
                 n_negative_max: o.n_negative_max,
                 trace_every: o.trace_every.min(u32::MAX as u64) as u32,
@@ -88,6 +88,8 @@ impl Systems {
         let mut first = true;
         let mut chunk = self.options.fire_iterations_per_submit.max(1) / 4 + 1;
         let mut next_progress = 0u64;
+        let started = std::time::Instant::now();
+        let mut timed_out = false;
         let words = loop {
             encode(self, chunk, first);
             first = false;
@@ -106,6 +108,10 @@ impl Systems {
                 continue;
             }
             if words[k][status::FIRE_DONE] != 0 {
+                break words;
+            }
+            if o.past_time_limit(started) {
+                timed_out = true;
                 break words;
             }
             let iteration = words[k][status::FIRE_ITERATION] as u64;
@@ -142,6 +148,7 @@ impl Systems {
                 fire_stop::MAX_ITERATIONS => Some(FireStop::MaxIterations.reason(o)),
                 fire_stop::NONFINITE => Some(FireStop::NonFiniteForce.reason(o)),
                 fire_stop::UPHILL => Some(FireStop::TooManyUphillSteps.reason(o)),
+                _ if timed_out => Some(FireStop::TimeLimit.reason(o)),
                 _ => None,
             },
         };
