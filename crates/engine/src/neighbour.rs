@@ -96,6 +96,7 @@ impl SubSegmentGrid {
         pieces(h, self.target)
     }
 
+    #[cfg(feature = "gpu")]
     pub(crate) fn total_cells(&self) -> usize {
         self.cells.iter().product()
     }
