@@ -36,7 +36,7 @@ pub fn job_files(store: &Path) -> Vec<PathBuf> {
     files
 }
 
-/// Every series, result and snapshot of every job file of a store, as bits (cost and timing excluded): what a test
+/// Every series, result and snapshot ([`snapshot_bits`]) of every job file of a store, as bits (cost and timing excluded): what a test
 /// compares for bit-identity between two stores.
 pub fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
     let mut out = Vec::new();
@@ -49,23 +49,32 @@ pub fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
                 out.push((format!("{name}/series/{s}"), v.iter().map(|x| x.to_bits()).collect()));
             }
         }
-        if let Ok(all) = f.group("snapshots") {
-            for k in all.member_names().unwrap() {
-                let g = all.group(&k).unwrap();
-                let state: Vec<u8> = g.dataset("state").unwrap().read_raw().unwrap();
-                out.push((format!("{name}/snapshots/{k}/state"), state.into_iter().map(u64::from).collect()));
-                for d in ["positions", "orientations", "contacts/normal_forces", "contacts/tangential_forces"] {
-                    let v: Vec<f64> = g.dataset(d).unwrap().read_raw().unwrap();
-                    out.push((format!("{name}/snapshots/{k}/{d}"), v.iter().map(|x| x.to_bits()).collect()));
-                }
-            }
-        }
+        out.extend(snapshot_bits(&f).into_iter().map(|(k, v)| (format!("{name}/snapshots/{k}"), v)));
         let g = f.group("results").unwrap();
         for a in g.attr_names().unwrap() {
             if let Ok(v) = g.attr(&a).unwrap().read_scalar::<f64>() {
                 out.push((format!("{name}/results/{a}"), vec![v.to_bits()]));
             }
         }
+    }
+    out
+}
+
+/// Every snapshot of an open job file (`snapshots/<k>/`: its strain, state, configuration and contact
+/// network), by path below `snapshots/`, as bits; empty without snapshots.
+pub fn snapshot_bits(f: &hdf5::File) -> Vec<(String, Vec<u64>)> {
+    let mut out = Vec::new();
+    let Ok(all) = f.group("snapshots") else { return out };
+    for k in all.member_names().unwrap() {
+        let g = all.group(&k).unwrap();
+        out.push((format!("{k}@strain"), vec![g.attr("strain").unwrap().read_scalar::<f64>().unwrap().to_bits()]));
+        out.push((format!("{k}/state"), g.dataset("state").unwrap().read_raw::<u8>().unwrap().into_iter().map(u64::from).collect()));
+        for name in ["positions", "orientations", "contacts/points", "contacts/normal_forces", "contacts/tangential_forces"] {
+            let v: Vec<f64> = g.dataset(name).unwrap().read_raw().unwrap();
+            out.push((format!("{k}/{name}"), v.iter().map(|x| x.to_bits()).collect()));
+        }
+        let pairs: Vec<i64> = g.dataset("contacts/pairs").unwrap().read_raw().unwrap();
+        out.push((format!("{k}/contacts/pairs"), pairs.into_iter().map(|x| x as u64).collect()));
     }
     out
 }

@@ -317,23 +317,9 @@ protocols:
       sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 5 } }
 ";
 
-/// Every dataset of every snapshot of a job file, by path, as bits.
+/// Every snapshot of a job file, by path, as bits.
 fn snapshot_bits(store: &Path, id: &str) -> Vec<(String, Vec<u64>)> {
-    let f = hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap();
-    let mut out = Vec::new();
-    let Ok(all) = f.group("snapshots") else { return out };
-    for k in all.member_names().unwrap() {
-        let g = all.group(&k).unwrap();
-        out.push((format!("{k}@strain"), vec![g.attr("strain").unwrap().read_scalar::<f64>().unwrap().to_bits()]));
-        out.push((format!("{k}/state"), g.dataset("state").unwrap().read_raw::<u8>().unwrap().into_iter().map(u64::from).collect()));
-        for name in ["positions", "orientations", "contacts/points", "contacts/normal_forces", "contacts/tangential_forces"] {
-            let v: Vec<f64> = g.dataset(name).unwrap().read_raw().unwrap();
-            out.push((format!("{k}/{name}"), v.iter().map(|x| x.to_bits()).collect()));
-        }
-        let pairs: Vec<i64> = g.dataset("contacts/pairs").unwrap().read_raw().unwrap();
-        out.push((format!("{k}/contacts/pairs"), pairs.into_iter().map(|x| x as u64).collect()));
-    }
-    out
+    rodpack_campaign::testing::snapshot_bits(&hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap())
 }
 
 /// A ramp keeps its configuration and contact network at the strains asked for, each on a sample (one of
