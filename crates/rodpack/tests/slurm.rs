@@ -287,8 +287,11 @@ backend: cpu
 packing: { n: 120, alpha: 1.5, phi: 0.76, seed: [1, 2], fire_tolerance: 1.0e-8 }
 law: { mu: 0.1 }
 protocols:
-  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 0.5, sampling: { smallest_strain: 1.0e-5, per_decade: 2, linear: 60 } }
+  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 1.5, sampling: { smallest_strain: 1.0e-5, per_decade: 2, linear: 60 } }
 ";
+/// The final strain of the ramps in [`FAULTS`]: long enough (about 75 s on an idle 2-core machine) that
+/// each ramp still runs when its task is cancelled or warned of its one-minute limit (about 30 s in).
+const FAULTS_FINAL_STRAIN: f64 = 1.5;
 
 fn campaign(tag: &str, text: &str) -> PathBuf {
     rodpack_campaign::testing::campaign_file(&format!("slurm-{tag}"), text)
@@ -591,7 +594,7 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
         let f = hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap();
         let strain: Vec<f64> = f.dataset("series/strain").unwrap().read_raw().unwrap();
         // 60 linear samples and the logarithmic ones below them, the last at the final strain (to a step)
-        assert!(strain.len() > 60 && (strain.last().unwrap() - 0.5).abs() < 1e-4, "ramp {id} sampled to its end: {strain:?}");
+        assert!(strain.len() > 60 && (strain.last().unwrap() - FAULTS_FINAL_STRAIN).abs() < 1e-4, "ramp {id} sampled to its end: {strain:?}");
     }
     let again = slurm.rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--tasks", "2", "--resubmit"]);
     assert!(String::from_utf8_lossy(&again.stdout).contains("nothing to resubmit"), "{}", String::from_utf8_lossy(&again.stdout));
