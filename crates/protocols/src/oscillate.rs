@@ -73,7 +73,9 @@ impl OscillateRun {
         }
         backend.set_law(spec.law)?;
         backend.use_default_time_step();
-        let bound = spec.time_step.unwrap_or(backend.time_step());
+        // the default step, or the limit of this contact network where that is lower (rods with many
+        // contacts: the default runs unchecked, a fixed step is checked against the network's limit)
+        let bound = spec.time_step.unwrap_or_else(|| backend.time_step().min(backend.stability_limit()));
         let sample_time = std::f64::consts::TAU / omega / spec.samples_per_cycle as Real;
         let steps_per_sample = (sample_time / bound).ceil().max(1.0) as u64;
         backend.set_time_step(sample_time / steps_per_sample as Real)?;

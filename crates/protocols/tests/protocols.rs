@@ -224,6 +224,36 @@ fn friction_so_large_that_nothing_slides_is_infinite_friction_and_finite_frictio
     assert!((t_fric / g0 - 1.0).abs() < 0.3, "tangent {t_fric} vs frictionless g0 {g0}");
 }
 
+/// Rods with many contacts and strong dashpots: the default step lies above the limit of the contact
+/// network (the dashpot rates of a rod's contacts add up), which a fixed step is checked against. An
+/// oscillation divides its sample interval into steps no longer than the lower of the two, so it starts (it
+/// failed with "time step above the stability limit" on such packings) and runs stably.
+#[test]
+fn an_oscillation_starts_where_the_default_step_is_above_the_networks_limit() {
+    let (start, _) = prepared(0.80, 11);
+    let state = start.export_state();
+    let law = ContactParameters { c_n: 4.0, c_t: 4.0, ..ContactParameters::standard(Real::INFINITY) };
+    let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    b.set_law(law).unwrap();
+    b.use_default_time_step();
+    let (default, limit) = (b.time_step(), b.stability_limit());
+    assert!(default > limit, "the case must have the default step {default} above the network's limit {limit}");
+    let spec = OscillateSpec {
+        law,
+        amplitude: 1e-4,
+        strain_rate: 1e-5,
+        omega: None,
+        cycles: 1,
+        samples_per_cycle: 16,
+        time_step: None,
+    };
+    let osc = oscillate(&mut b, spec, &mut |_| {}).unwrap();
+    assert!(b.time_step() <= limit, "step {} over the limit {limit}", b.time_step());
+    let c = osc.cycles[0];
+    // stable: an elastic solid at this slow drive, its loop dissipating (storage above loss)
+    assert!(c.storage_modulus > c.loss_modulus && c.loss_modulus > 0.0 && c.loop_work > 0.0, "{c:?}");
+}
+
 #[test]
 fn oscillation_moduli_and_loop_energy() {
     let (start, _) = prepared(0.76, 11);
