@@ -277,7 +277,13 @@ impl SampledRun for RampRun {
 
     fn steps_to_next_sample(&self) -> Result<u64, ProtocolError> {
         let target = *self.sample_steps.get(self.samples.len()).ok_or_else(|| invalid("ramp", "the ramp is already complete"))?;
-        Ok(target - self.steps_done())
+        // a checkpoint whose run does not match its state (a file mixed up by hand) is reported, not a panic
+        target.checked_sub(self.steps_done()).ok_or_else(|| {
+            invalid(
+                "ramp",
+                format!("the run has done {} steps, past its next sample at step {target}: state and run do not match", self.steps_done()),
+            )
+        })
     }
 
     fn record_sample(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
