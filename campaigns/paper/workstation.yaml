@@ -1,9 +1,10 @@
-# The paper's study (MODEL.md, "What the paper reports"), scaled to a 2-core workstation CPU: 192 jobs
-# (12 packings; on each a quasistatic run, 13 ramps and an oscillation), 1.05e10 particle-steps by
-# `rodpack campaign plan --json`: 3.8 h on one core at the 7.8e5 particle-steps/s docs/benchmarks.md measured
-# for alpha 10 and 40 on a quiet core, so about 1.9 h with `--workers 2`, less the shear jobs on packings
+# The paper's study (MODEL.md, "What the paper reports"), scaled to a 2-core workstation CPU: 208 jobs
+# (13 packings; on each a quasistatic run, 13 ramps and an oscillation), 1.22e10 particle-steps by
+# `rodpack campaign plan --json`: 4.3 h on one core at the 7.8e5 particle-steps/s docs/benchmarks.md measured
+# for alpha 10 and 40 on a quiet core, so about 2.2 h with `--workers 2`, less the shear jobs on packings
 # found below jamming (those at alpha 5, phi 0.56 and alpha 10, phi 0.40, 0.9e9 particle-steps, were
-# measured unjammed), plus the packings' FIRE, which the plan only assumes (docs/paper.md).
+# measured unjammed), plus the packings' FIRE, which the plan only assumes. What it took on the shared
+# 2-core machine, and what it gives against the paper: docs/paper.md, "The workstation run".
 #   rodpack campaign plan    campaigns/paper/workstation.yaml      # the jobs and what they cost here
 #   rodpack campaign run     campaigns/paper/workstation.yaml --workers 2
 #   rodpack campaign figures campaigns/paper/workstation.yaml      # figures 1-8 into runs/paper-workstation/figures
@@ -17,7 +18,11 @@
 #   (docs/paper.md, "Packings"): alpha 5 at FIRE 1e-8: phi 0.56 unjammed (z 6.9), 0.57 z 10.2 ... 0.60 z 11.2;
 #   at 1e-6: alpha 10: 0.40 unjammed (z 6.7), 0.45 z 11.0; alpha 20: 0.22 unjammed (z 6.4), 0.26 z 10.1.
 #   Not far up: at alpha 5, phi 0.60 the largest overlap is already 0.114 d (the run warns above 0.1),
-#   while the paper's packings sit near contact. Shear jobs on a packing found below jamming are skipped
+#   while the paper's packings sit near contact. Overlaps grow like (phi - phi_J)/phi_J, so the same step
+#   in phi is a larger compression for longer rods: at alpha 20, phi 0.24 the overlaps have rms 0.055 d
+#   (largest 0.45 d), at 0.26 and 0.29 the largest are 0.67 d and 0.89 d. phi 0.23 was added after the
+#   first run showed it (a new packing; the others and their jobs are unchanged); a new file would start
+#   the alpha-20 list at 0.22 and stop at 0.25. Shear jobs on a packing found below jamming are skipped
 #   with the reason (figure 8 brackets phi_J with it).
 # - FIRE tolerance 1e-8: docs/accuracy.md measured 1e-6 within 1e-5 of 1e-10 on the modulus, but a packing
 #   counts as jammed only with pressure above max(1e-6, 100 tol) (docs/model-notes.md), so at 1e-6 every
@@ -44,7 +49,7 @@ precision: f64
 packing:
   - { n: auto, n_min: 300, alpha: 5.0, phi: [0.56, 0.57, 0.58, 0.59, 0.60], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
   - { n: auto, n_min: 300, alpha: 10.0, phi: [0.40, 0.42, 0.43, 0.44], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
-  - { n: auto, n_min: 300, alpha: 20.0, phi: [0.24, 0.26, 0.29], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 300, alpha: 20.0, phi: [0.23, 0.24, 0.26, 0.29], seed: 1, fire_tolerance: 1.0e-8, box_rule: small_rods }
 protocols:
   # g_0 of every packing (figures 1, 5, 7): frictionless strain steps, each minimised by FIRE
   - kind: quasistatic

@@ -19,9 +19,9 @@ use rodpack_engine::fire::FireProgress;
 use rodpack_engine::select::BackendChoice;
 use rodpack_protocols::prepare::below_jamming;
 use rodpack_protocols::record::Progress;
-use std::collections::{HashMap, VecDeque};
+use std::collections::{HashMap, HashSet};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
 
 /// What the runner reports while a job runs (after every sample, and once when it ends).
@@ -394,6 +394,61 @@ pub fn groups<'j>(jobs: &[&'j Job], batch: BatchSize, backend: BackendChoice) ->
     out
 }
 
+/// The groups the workers take: packings first, and a group of shear jobs only once none of its packings
+/// is still queued or running in this run (a packing made elsewhere, or already done, does not hold it).
+/// The first store error ends the run: the workers stop taking groups.
+struct WorkQueue<'j> {
+    state: Mutex<QueueState<'j>>,
+    changed: Condvar,
+}
+
+struct QueueState<'j> {
+    groups: Vec<Vec<&'j Job>>,
+    /// Packings of this run not yet ended.
+    unmade: HashSet<&'j str>,
+    error: Option<StoreError>,
+}
+
+impl<'j> WorkQueue<'j> {
+    fn new(packings: Vec<Vec<&'j Job>>, shear: Vec<Vec<&'j Job>>) -> Self {
+        let unmade = packings.iter().flatten().map(|j| j.id.as_str()).collect();
+        let groups = packings.into_iter().chain(shear).collect();
+        WorkQueue { state: Mutex::new(QueueState { groups, unmade, error: None }), changed: Condvar::new() }
+    }
+
+    /// The next group whose packings are made, waiting while only held ones are left (`None`: nothing left,
+    /// or the run ended on an error).
+    fn next(&self) -> Option<Vec<&'j Job>> {
+        let mut s = self.state.lock().unwrap();
+        loop {
+            if s.error.is_some() || s.groups.is_empty() {
+                return None;
+            }
+            let held = |j: &&Job| j.depends_on.as_deref().is_some_and(|p| s.unmade.contains(p));
+            if let Some(k) = s.groups.iter().position(|g| !g.iter().any(held)) {
+                return Some(s.groups.remove(k));
+            }
+            s = self.changed.wait(s).unwrap();
+        }
+    }
+
+    /// A group has ended (with the store error that ends the run, if any): its packings are no longer awaited.
+    fn finished(&self, group: &[&'j Job], error: Option<StoreError>) {
+        let mut s = self.state.lock().unwrap();
+        for j in group {
+            s.unmade.remove(j.id.as_str());
+        }
+        if s.error.is_none() {
+            s.error = error;
+        }
+        self.changed.notify_all();
+    }
+
+    fn into_error(self) -> Option<StoreError> {
+        self.state.into_inner().unwrap().error
+    }
+}
+
 /// Run every job that is not done. Returns what happened; store errors end the run.
 pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) -> Result<RunSummary, StoreError> {
     let store = Store::open(&campaign.store())?;
@@ -448,36 +503,78 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
     if opts.batch.limit() > 1 && runner.executor.backend != BackendChoice::Gpu {
         log("--batch: the CPU backend runs every job alone (a batch of systems is a GPU dispatch)");
     }
-    // packings first, then the jobs that start from them; each phase shared by the workers
-    for packings in [true, false] {
-        let phase: Vec<&Job> = jobs
-            .iter()
-            .zip(&shard_of)
-            .filter(|(j, &k)| {
-                (j.kind == JobKind::Packing) == packings
-                    && (opts.only.is_empty() || opts.only.contains(&j.id))
-                    && opts.shard.is_none_or(|(mine, _)| mine == k)
-            })
-            .map(|(j, _)| j)
-            .collect();
-        let queue: Mutex<VecDeque<Vec<&Job>>> = Mutex::new(groups(&phase, opts.batch, runner.executor.backend).into());
-        let errors = Mutex::new(Vec::new());
-        std::thread::scope(|scope| {
-            for _ in 0..workers {
-                scope.spawn(|| loop {
-                    let Some(group) = queue.lock().unwrap().pop_front() else { break };
-                    if let Err(e) = runner.take_turn(&group) {
-                        errors.lock().unwrap().push(e);
-                        break;
-                    }
-                });
-            }
-        });
-        if let Some(e) = errors.into_inner().unwrap().into_iter().next() {
-            return Err(e);
+    // one queue, packings first: a worker takes the first group none of whose packings is still to be made
+    // in this run, so the shear jobs of finished packings go on while the last packings are relaxed
+    let mine: Vec<&Job> = jobs
+        .iter()
+        .zip(&shard_of)
+        .filter(|(j, &k)| (opts.only.is_empty() || opts.only.contains(&j.id)) && opts.shard.is_none_or(|(mine, _)| mine == k))
+        .map(|(j, _)| j)
+        .collect();
+    let (packings, shear): (Vec<&Job>, Vec<&Job>) = mine.into_iter().partition(|j| j.kind == JobKind::Packing);
+    let queue = WorkQueue::new(groups(&packings, opts.batch, runner.executor.backend), groups(&shear, opts.batch, runner.executor.backend));
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                while let Some(group) = queue.next() {
+                    let turn = runner.take_turn(&group);
+                    queue.finished(&group, turn.err());
+                }
+            });
         }
+    });
+    if let Some(e) = queue.into_error() {
+        return Err(e);
     }
     // once more from the job files: other runners on this store may have finished jobs meanwhile
     store.rewrite_index(&campaign.spec.name, &campaign.text, &jobs)?;
     Ok(runner.summary.into_inner().unwrap())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn job(id: &str, kind: JobKind, packing: Option<&str>) -> Job {
+        Job { id: id.into(), kind, parameters: Default::default(), depends_on: packing.map(Into::into), canonical: String::new() }
+    }
+
+    fn ids(group: &[&Job]) -> Vec<String> {
+        group.iter().map(|j| j.id.clone()).collect()
+    }
+
+    /// The shear jobs of a made packing are taken while another packing is still being made; those of the
+    /// unmade one wait for it; a packing made before this run holds nothing.
+    #[test]
+    fn shear_jobs_wait_only_for_their_own_packing() {
+        let (p1, p2) = (job("p1", JobKind::Packing, None), job("p2", JobKind::Packing, None));
+        let (s2, s1, s0) =
+            (job("s2", JobKind::Ramp, Some("p2")), job("s1", JobKind::Ramp, Some("p1")), job("s0", JobKind::Ramp, Some("made")));
+        let queue = WorkQueue::new(vec![vec![&p1], vec![&p2]], vec![vec![&s2], vec![&s1], vec![&s0]]);
+        assert_eq!(ids(&queue.next().unwrap()), ["p1"]);
+        assert_eq!(ids(&queue.next().unwrap()), ["p2"]);
+        // both packings are being made: only the job on the packing made before is free
+        assert_eq!(ids(&queue.next().unwrap()), ["s0"]);
+        std::thread::scope(|scope| {
+            let waiting = scope.spawn(|| queue.next().map(|g| ids(&g)));
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            assert!(!waiting.is_finished(), "s1 and s2 must wait while p1 and p2 are being made");
+            queue.finished(&[&p1], None);
+            assert_eq!(waiting.join().unwrap().unwrap(), ["s1"], "p1 is made, p2 is not");
+        });
+        queue.finished(&[&p2], None);
+        assert_eq!(ids(&queue.next().unwrap()), ["s2"]);
+        assert!(queue.next().is_none());
+    }
+
+    /// A store error ends the run: the workers take nothing more, and the run returns the first error.
+    #[test]
+    fn a_store_error_stops_the_queue() {
+        let (p1, s1) = (job("p1", JobKind::Packing, None), job("s1", JobKind::Ramp, Some("p1")));
+        let queue = WorkQueue::new(vec![vec![&p1]], vec![vec![&s1]]);
+        let p = queue.next().unwrap();
+        queue.finished(&p, Some(StoreError::Io { path: "jobs".into(), source: std::io::Error::other("disk") }));
+        assert!(queue.next().is_none());
+        assert!(queue.into_error().is_some());
+    }
 }
