@@ -16,18 +16,23 @@
 # Settings: those of the paper where it states them (standard law k_n = 1, k_t = 2/7, c_n = 0.5, c_t = 0.05;
 # mu = 10 for infinite friction; rate 1e-7 checked against 1e-8; moduli from strains near 1e-4); FIRE
 # tolerance 1e-8 (docs/accuracy.md: 1e-6 is already 1e-5 from 1e-10 on the modulus at alpha 2; 1e-8 for
-# margin at the larger alpha, where it was not measured). Volume fractions from just above jamming
-# (phi_J alpha near 3 to 4.5 at large alpha; the paper's alpha 40 packing is at phi 0.11) to z near 10; shear
-# jobs on a packing found below jamming are skipped with the reason.
+# margin at the larger alpha, where it was not measured). Volume fractions: one just below jamming (figure
+# 8 brackets phi_J with it; its shear jobs are skipped with the reason) and three within about 10 % above it,
+# where the packings sit near contact as the paper's do. The overlaps grow like (phi - phi_J)/phi_J, so the
+# steps shrink with alpha: workstation.yaml measured phi_J in (0.56, 0.57] at alpha 5, (0.40, 0.42] at alpha
+# 10 and just below 0.23 at alpha 20 (pressure 4e-5 there; at 0.24 the overlaps already have rms 0.055 d,
+# at 0.29 the largest is 0.89 d); at alpha 40 the paper's phi 0.11 is jammed with pressure 2.9e-4
+# (docs/benchmarks.md, N 8724). Larger boxes jam a little more sharply: the lists may need a shift once the
+# first packings are made (their `jammed` and largest overlap are in the index).
 name: paper-full
 store: ../../runs/paper-full
 backend: auto
 precision: f64
 packing:
-  - { n: auto, n_min: 6144, alpha: 5.0, phi: [0.56, 0.60, 0.65, 0.70], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
-  - { n: auto, n_min: 6144, alpha: 10.0, phi: [0.36, 0.40, 0.45, 0.50], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
-  - { n: auto, n_min: 6144, alpha: 20.0, phi: [0.20, 0.22, 0.25, 0.28], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
-  - { n: auto, n_min: 6144, alpha: 40.0, phi: [0.10, 0.11, 0.12, 0.14], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 6144, alpha: 5.0, phi: [0.56, 0.57, 0.58, 0.60], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 6144, alpha: 10.0, phi: [0.40, 0.42, 0.43, 0.44], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 6144, alpha: 20.0, phi: [0.22, 0.23, 0.24, 0.25], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
+  - { n: auto, n_min: 6144, alpha: 40.0, phi: [0.10, 0.105, 0.11, 0.115], seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods }
 protocols:
   # g_0 (figures 1, 5, 7)
   - kind: quasistatic
