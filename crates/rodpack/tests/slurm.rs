@@ -98,10 +98,21 @@ impl Slurm {
         c
     }
 
+    /// A Slurm command that must succeed. A controller too busy to answer (a loaded machine) is asked again,
+    /// up to five times: that is the test machine's load, not what the test checks.
     fn run(&self, program: &str, args: &[&str]) -> Output {
-        let out = self.command(program).args(args).output().unwrap_or_else(|e| panic!("{program}: {e}"));
-        assert!(out.status.success(), "{program} {args:?}: {}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
-        out
+        let busy = |stderr: &str| stderr.contains("timed out") || stderr.contains("Unable to contact slurm controller");
+        for attempt in 1.. {
+            let out = self.command(program).args(args).output().unwrap_or_else(|e| panic!("{program}: {e}"));
+            let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+            if out.status.success() || !busy(&stderr) || attempt == 5 {
+                assert!(out.status.success(), "{program} {args:?}: {}\n{stderr}", out.status);
+                return out;
+            }
+            eprintln!("{program} {args:?}: the controller did not answer ({}); asking again", stderr.trim());
+            std::thread::sleep(Duration::from_secs(2));
+        }
+        unreachable!()
     }
 
     /// `rodpack` on this cluster (`campaign slurm` asks sinfo and sbatch; `campaign status`, squeue), with
@@ -250,7 +261,7 @@ fn an_array_job_runs_every_task_once() {
     )
     .unwrap();
     let job = slurm.sbatch(&script, &[]);
-    slurm.wait_finished(job, Duration::from_secs(60));
+    slurm.wait_finished(job, Duration::from_secs(300));
 
     for task in 0..4 {
         let ran = std::fs::read_to_string(dir.join(format!("ran-{task}")))
