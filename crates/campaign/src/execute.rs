@@ -1,9 +1,10 @@
-//! Running jobs on the chosen backend: a packing prepared from its start (random or compressed), a quasistatic run from its
+//! Running jobs on the chosen backend: a packing prepared from its start (random or compressed) or relaxed from an imported file, a quasistatic run from its
 //! packing, and ramps and oscillations started from their packing or resumed from their checkpoints
 //! (writing checkpoints as they go), several of one packing at once as one [`Batch`] of systems where the
 //! runner groups them (`--batch`). Whether a job runs at all (done, waiting, claimed) is the scheduler's
 //! business ([`crate::run`]).
 
+use crate::import;
 use crate::job_spec::JobSpec;
 use crate::jobs::Job;
 use crate::records;
@@ -16,7 +17,7 @@ use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::OscillateRun;
-use rodpack_protocols::prepare::prepare_packing;
+use rodpack_protocols::prepare::{prepare_packing, prepare_with_progress};
 use rodpack_protocols::quasistatic::quasistatic;
 use rodpack_protocols::ramp::{RampRun, RampSpec};
 use rodpack_protocols::record::{Progress, ProtocolError};
@@ -202,7 +203,7 @@ impl Executor<'_> {
     fn alone(&self, r: &Ready) -> Result<Outcome, String> {
         let (job, box_rule) = (r.job, r.box_rule);
         match JobSpec::of(job).map_err(|e| e.to_string())? {
-            JobSpec::Packing { spec, .. } => {
+            JobSpec::Packing { spec, source: None } => {
                 // the start is made on the CPU, then handed to the chosen backend
                 let start = CpuBackend::new(
                     spec.initial_configuration().map_err(|e| e.to_string())?,
@@ -213,6 +214,14 @@ impl Executor<'_> {
                 .export_state();
                 let mut b = self.open(&start, box_rule)?;
                 let packing = prepare_packing(&mut *b, &spec, &mut |p| (self.progress)(job, p)).map_err(|e| e.to_string())?;
+                Ok(Outcome::Done(Box::new(records::packing(&packing))))
+            }
+            JobSpec::Packing { spec, source: Some(sha256) } => {
+                // FIRE from the file's configuration, at rest, as from a random start
+                let path = job.source.as_deref().ok_or("an imported packing without its file: load the campaign file again")?;
+                let start = import::start_state(path, &sha256, spec.alpha, self.options(box_rule))?;
+                let mut b = self.open(&start, box_rule)?;
+                let packing = prepare_with_progress(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p));
                 Ok(Outcome::Done(Box::new(records::packing(&packing))))
             }
             JobSpec::Quasistatic(spec) => {

@@ -2,6 +2,7 @@
 //! (which stay its identity: [`crate::jobs`] makes the id and the canonical text from them), so the runner
 //! and the plan read typed fields, and a job whose parameters do not fit its kind is refused with the key.
 
+use crate::import::SOURCE_SHA256;
 use crate::jobs::{Job, JobKind, Value};
 use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
@@ -16,9 +17,11 @@ use rodpack_protocols::sampling::{strains_per_decade, StrainSampling};
 #[derive(Clone, Debug, PartialEq)]
 pub enum JobSpec {
     /// A packing relaxed by FIRE (`fire` holds the job's tolerance, `box_rule` the rule its box is
-    /// checked by).
+    /// checked by): from its start, or, with `source` (the SHA-256 of its file), from an imported
+    /// configuration (`spec.seed` and `spec.start` unused then).
     Packing {
         spec: PrepareSpec,
+        source: Option<String>,
     },
     /// A ramp; its `time_step` is `None` here and is settled when it starts, by `time_step` (its default
     /// step and stability limit depend on the packing's contacts, which only the backend knows).
@@ -95,6 +98,14 @@ impl Parameters<'_> {
 
     fn whole<T: TryFrom<u64>>(&self, key: &str) -> Result<T, JobSpecError> {
         self.optional_whole(key)?.ok_or_else(|| self.error(key, format!("is missing (a {} job needs it)", self.0.kind)))
+    }
+
+    fn text(&self, key: &str) -> Result<Option<String>, JobSpecError> {
+        match self.0.parameters.get(key) {
+            None => Ok(None),
+            Some(Value::Text(t)) => Ok(Some(t.clone())),
+            Some(other) => Err(self.error(key, format!("= {other} is not text"))),
+        }
     }
 
     /// The frictional law of a shear job (every coefficient is a parameter of its own).
@@ -191,14 +202,20 @@ impl JobSpec {
     pub fn of(job: &Job) -> Result<JobSpec, JobSpecError> {
         let p = Parameters(job);
         Ok(match job.kind {
-            JobKind::Packing => JobSpec::Packing {
-                spec: PrepareSpec {
-                    fire: FireOptions { force_tolerance: p.real("fire_tolerance")?, ..FireOptions::preparation() },
-                    start: p.start()?,
-                    box_rule: p.box_rule()?,
-                    ..PrepareSpec::new(p.whole("n")?, p.real("alpha")?, p.real("phi")?, p.whole("seed")?)
-                },
-            },
+            JobKind::Packing => {
+                let source = p.text(SOURCE_SHA256)?;
+                // an imported packing has no random start to seed
+                let seed = if source.is_some() { 0 } else { p.whole("seed")? };
+                JobSpec::Packing {
+                    spec: PrepareSpec {
+                        fire: FireOptions { force_tolerance: p.real("fire_tolerance")?, ..FireOptions::preparation() },
+                        start: p.start()?,
+                        box_rule: p.box_rule()?,
+                        ..PrepareSpec::new(p.whole("n")?, p.real("alpha")?, p.real("phi")?, seed)
+                    },
+                    source,
+                }
+            }
             JobKind::Ramp => {
                 let spec = RampSpec::new(p.law()?, p.real("strain_rate")?, p.real("final_strain")?);
                 let spec = RampSpec { sampling: p.sampling()?.unwrap_or(spec.sampling), modulus_window: p.modulus_window()?, ..spec };
@@ -289,7 +306,7 @@ mod tests {
     #[test]
     fn a_packing_starts_at_random_unless_it_asks_for_compression() {
         let read = |jobs: Vec<Job>| {
-            let JobSpec::Packing { spec } = JobSpec::of(&jobs[0]).unwrap() else { panic!("not a packing") };
+            let JobSpec::Packing { spec, .. } = JobSpec::of(&jobs[0]).unwrap() else { panic!("not a packing") };
             (jobs[0].id.clone(), spec.start)
         };
         let (plain, start) = read(packing(""));

@@ -6,8 +6,10 @@
 //! changing one value makes a new job. A shear job's parameters include the id of its packing.
 //! The backend is not part of the identity (backends agree to their stated tolerances); the precision is.
 //! A key added later stays out of the canonical text at its default (`box_rule`, `modulus_window`), so
-//! the jobs of existing stores keep their ids.
+//! the jobs of existing stores keep their ids. An imported packing (`packing: { from: FILE }`) has no
+//! seed; the SHA-256 of its file (`source_sha256`) stands in its identity for where FIRE starts.
 
+use crate::import::SOURCE_SHA256;
 use crate::spec::{BoxRule, CampaignSpec, LawGrid, OneOrMany, PackingGrid, PackingStart, ProtocolGrid, ProtocolKind, RodCount};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::smallest_admitted_even_n;
@@ -15,6 +17,7 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
+use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -63,6 +66,16 @@ impl Value {
         }
     }
 
+    /// The value in a table's column `key`: an imported file's SHA-256 by its first 12 hex digits, anything
+    /// else whole, text in quotes where `quoted` (as the plan shows it) or without ([`Value::plain`]).
+    pub fn in_column(&self, key: &str, quoted: bool) -> String {
+        match self {
+            Value::Text(t) if key == SOURCE_SHA256 => t.chars().take(12).collect(),
+            v if quoted => v.to_string(),
+            v => v.plain(),
+        }
+    }
+
     /// A number as `f64` (an integer converted); `None` for text.
     pub fn number(&self) -> Option<f64> {
         match self {
@@ -82,6 +95,9 @@ pub struct Job {
     pub depends_on: Option<String>,
     /// The text the id is the hash of.
     pub canonical: String,
+    /// The file an imported packing is read from (`packing: { from: FILE }`); not part of the identity,
+    /// which holds the file's hash (`source_sha256`), so a file moved is the same job.
+    pub source: Option<PathBuf>,
 }
 
 impl Job {
@@ -90,7 +106,7 @@ impl Job {
         for (k, v) in &parameters {
             canonical.push_str(&format!("{k}={v}\n"));
         }
-        Job { id: short_hash(&canonical), kind, parameters, depends_on, canonical }
+        Job { id: short_hash(&canonical), kind, parameters, depends_on, canonical, source: None }
     }
 
     /// A number parameter (an integer as `f64`); `None` if absent or text.
@@ -131,7 +147,9 @@ pub fn expansion(spec: &CampaignSpec) -> Expansion {
     let mut merged = Merged::default();
     for (place, grid) in spec.packing.grids() {
         for params in packing_parameters(grid, &precision) {
-            merged.add(Job::new(JobKind::Packing, params, None), &place);
+            let mut job = Job::new(JobKind::Packing, params, None);
+            job.source = grid.imported.as_ref().map(|i| i.path.clone());
+            merged.add(job, &place);
         }
     }
     let packings = merged.jobs.clone();
@@ -191,10 +209,30 @@ impl Merged {
 /// The parameters of every packing of one grid (`n: auto` resolved at each alpha and phi).
 fn packing_parameters(grid: &PackingGrid, precision: &Value) -> Vec<BTreeMap<String, Value>> {
     let tolerances = grid.fire_tolerance.as_ref().map(|t| t.values()).unwrap_or_else(|| vec![DEFAULT_FIRE_TOLERANCE]);
+    // at its default the rule stays out of the identity: the ids of existing stores hold
+    let box_rule = (grid.box_rule != BoxRule::default()).then(|| ("box_rule".to_string(), Value::Text(grid.box_rule.as_str().to_string())));
+    if let Some(imported) = &grid.imported {
+        // no seed and no start: the file's hash stands for where FIRE starts
+        return tolerances
+            .iter()
+            .map(|&tol| {
+                let mut params = BTreeMap::from([
+                    ("n".to_string(), Value::Int(imported.n as u64)),
+                    ("alpha".to_string(), Value::Real(imported.alpha)),
+                    ("phi".to_string(), Value::Real(imported.phi)),
+                    ("fire_tolerance".to_string(), Value::Real(tol)),
+                    ("precision".to_string(), precision.clone()),
+                    (SOURCE_SHA256.to_string(), Value::Text(imported.sha256.clone())),
+                ]);
+                params.extend(box_rule.clone());
+                params
+            })
+            .collect();
+    }
     let mut out = Vec::new();
-    for count in grid.n.values() {
-        for &alpha in &grid.alpha.values() {
-            for &phi in &grid.phi.values() {
+    for count in grid.counts() {
+        for &alpha in &grid.alphas() {
+            for &phi in &grid.phis() {
                 let n = match count {
                     RodCount::Given(n) => n,
                     RodCount::Auto => {
@@ -205,7 +243,7 @@ fn packing_parameters(grid: &PackingGrid, precision: &Value) -> Vec<BTreeMap<Str
                         }
                     }
                 };
-                for &seed in &grid.seed.values() {
+                for &seed in &grid.seeds() {
                     for &tol in &tolerances {
                         let mut params = BTreeMap::from([
                             ("n".to_string(), Value::Int(n as u64)),
@@ -215,10 +253,7 @@ fn packing_parameters(grid: &PackingGrid, precision: &Value) -> Vec<BTreeMap<Str
                             ("fire_tolerance".to_string(), Value::Real(tol)),
                             ("precision".to_string(), precision.clone()),
                         ]);
-                        // at its default the rule stays out of the identity: the ids of existing stores hold
-                        if grid.box_rule != BoxRule::default() {
-                            params.insert("box_rule".to_string(), Value::Text(grid.box_rule.as_str().to_string()));
-                        }
+                        params.extend(box_rule.clone());
                         // only a start other than the default is a parameter: the random start's jobs keep the ids
                         // they had before starts could be chosen
                         if grid.start == Some(PackingStart::Compress) {

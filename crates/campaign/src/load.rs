@@ -6,6 +6,7 @@
 //! buffered and the position is the value's own) and moved to its key; a check after parsing names its key
 //! by its path (`protocols[1].law.mu`), found in the text by walking the YAML document to that node.
 
+use crate::import;
 use crate::spec::{CampaignSpec, LawGrid, OneOrMany, PackingGrid, ProtocolGrid, ProtocolKind, RodCount};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::{random_configuration_under, smallest_admitted_even_n};
@@ -50,8 +51,10 @@ pub fn load(path: &Path) -> Result<Campaign, SpecError> {
 
 /// Parse and check the text of a campaign file (`file` names it in errors).
 pub fn parse(file: &str, text: &str) -> Result<CampaignSpec, SpecError> {
-    let spec: CampaignSpec = serde_yaml::from_str(text).map_err(|e| yaml_error(file, text, &e))?;
-    Checker { file, text }.check(&spec)?;
+    let mut spec: CampaignSpec = serde_yaml::from_str(text).map_err(|e| yaml_error(file, text, &e))?;
+    let checker = Checker { file, text };
+    checker.imports(&mut spec)?;
+    checker.check(&spec)?;
     Ok(spec)
 }
 
@@ -241,9 +244,51 @@ impl Checker<'_> {
         Ok(())
     }
 
+    /// Read the file of every grid with `from` (relative to the campaign file's folder), check it against
+    /// the grid's keys, and keep what it holds in the grid ([`crate::import`]).
+    fn imports(&self, spec: &mut CampaignSpec) -> Result<(), SpecError> {
+        let folder = Path::new(self.file).parent().unwrap_or(Path::new(""));
+        for (place, g) in spec.packing.grids_mut() {
+            let Some(from) = g.from.clone() else { continue };
+            if let Some((key, message)) = import::refused_keys(g) {
+                return Err(self.fail(&format!("{place}.{key}"), message));
+            }
+            let path = folder.join(&from);
+            let (sha256, source) = import::read(&path).map_err(|e| self.fail(&format!("{place}.from"), e))?;
+            let imported = import::check(g, path, sha256, source.configuration())
+                .map_err(|(key, message)| self.fail(&format!("{place}.{key}"), message))?;
+            g.imported = Some(imported);
+        }
+        Ok(())
+    }
+
     fn packing(&self, path: &str, g: &PackingGrid) -> Result<(), SpecError> {
         let key = |k: &str| format!("{path}.{k}");
-        let counts = g.n.values();
+        for t in g.fire_tolerance.iter().flat_map(|t| t.values()) {
+            if !positive(t) {
+                return Err(self.fail(&key("fire_tolerance"), format!("{t} must be positive")));
+            }
+        }
+        if g.from.is_some() {
+            // checked against its file by `imports`
+            return Ok(());
+        }
+        let missing: Vec<&str> =
+            [("n", g.n.is_none()), ("alpha", g.alpha.is_none()), ("phi", g.phi.is_none()), ("seed", g.seed.is_none())]
+                .into_iter()
+                .filter(|(_, absent)| *absent)
+                .map(|(k, _)| k)
+                .collect();
+        if !missing.is_empty() {
+            return Err(self.fail(
+                path,
+                format!(
+                    "a grid of packings needs n, alpha, phi and seed ({} missing), or `from: FILE` to import a packing made elsewhere",
+                    missing.join(", ")
+                ),
+            ));
+        }
+        let counts = g.counts();
         for n in &counts {
             if let RodCount::Given(n) = n {
                 if *n < 2 {
@@ -254,27 +299,22 @@ impl Checker<'_> {
         if g.n_min.is_some() && !counts.contains(&RodCount::Auto) {
             return Err(self.fail(&key("n_min"), "applies to n: auto only (give n: auto, or leave n_min out)"));
         }
-        for alpha in g.alpha.values() {
+        for alpha in g.alphas() {
             if !(alpha >= 0.0 && alpha.is_finite()) {
                 return Err(self.fail(&key("alpha"), format!("{alpha} must be finite and non-negative")));
             }
         }
-        for phi in g.phi.values() {
+        for phi in g.phis() {
             if !(phi > 0.0 && phi < 1.0) {
                 return Err(self.fail(&key("phi"), format!("{phi} must lie between 0 and 1")));
-            }
-        }
-        for t in g.fire_tolerance.iter().flat_map(|t| t.values()) {
-            if !positive(t) {
-                return Err(self.fail(&key("fire_tolerance"), format!("{t} must be positive")));
             }
         }
         // every combination the grid cannot make, each with its fix, in one message
         let mut impossible = Vec::new();
         let mut auto_refused = Vec::new();
         for n in &counts {
-            for alpha in g.alpha.values() {
-                for phi in g.phi.values() {
+            for alpha in g.alphas() {
+                for phi in g.phis() {
                     match *n {
                         RodCount::Given(n) => {
                             if let Err(e) = random_configuration_under(n, alpha, phi, 0, DEFAULT_SKIN, g.box_rule) {
@@ -300,7 +340,7 @@ impl Checker<'_> {
             return Err(self.fail(&key("n"), auto_refused.join("; ")));
         }
         if !impossible.is_empty() {
-            let combinations = counts.len() * g.alpha.values().len() * g.phi.values().len();
+            let combinations = counts.len() * g.alphas().len() * g.phis().len();
             return Err(self.fail(
                 &key("phi"),
                 format!(

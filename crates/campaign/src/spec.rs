@@ -371,22 +371,44 @@ impl Packings {
             Packings::Many(gs) => gs.iter().enumerate().map(|(k, g)| (format!("packing[{k}]"), g)).collect(),
         }
     }
+
+    /// [`Packings::grids`], to fill in what an imported packing's file holds.
+    pub fn grids_mut(&mut self) -> Vec<(String, &mut PackingGrid)> {
+        match self {
+            Packings::One(g) => vec![("packing".to_string(), g)],
+            Packings::Many(gs) => gs.iter_mut().enumerate().map(|(k, g)| (format!("packing[{k}]"), g)).collect(),
+        }
+    }
 }
 
-/// A grid of packings: one job per combination.
+/// A grid of packings: one job per combination; or, with `from`, one packing made elsewhere.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PackingGrid {
     /// Number of rods, or `auto`: the smallest even number the box rule admits at each alpha and phi.
-    pub n: OneOrMany<RodCount>,
+    /// Required, with `alpha`, `phi` and `seed`, unless `from` is given (then it is checked against the file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n: Option<OneOrMany<RodCount>>,
     /// With `n: auto`: at least this many rods.
     #[serde(default)]
     pub n_min: Option<usize>,
     /// Aspect ratio `l/d`.
-    pub alpha: OneOrMany<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<OneOrMany<f64>>,
     /// Volume fraction.
-    pub phi: OneOrMany<f64>,
-    pub seed: OneOrMany<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi: Option<OneOrMany<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<OneOrMany<u64>>,
+    /// A packing made elsewhere, relative to the campaign file: an extended XYZ or a GSD written by
+    /// `rodpack export`, or another store's packing job file (`STORE/jobs/<id>.h5`). FIRE relaxes it to
+    /// `fire_tolerance` (docs/model-notes.md); `n`, `alpha` and `phi`, where given, are checked against it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<String>,
+    /// What `from` holds, read when the file is loaded (`crate::import`).
+    #[serde(skip)]
+    #[schemars(skip)]
+    pub imported: Option<crate::import::ImportedPacking>,
     /// FIRE tolerance on the largest force and torque over half length (default `1e-10`).
     #[serde(default)]
     pub fire_tolerance: Option<OneOrMany<f64>>,
@@ -397,6 +419,28 @@ pub struct PackingGrid {
     /// Where FIRE starts (default `random`).
     #[serde(default)]
     pub start: Option<PackingStart>,
+}
+
+impl PackingGrid {
+    /// The rod counts of the grid (none where `n` is left out).
+    pub fn counts(&self) -> Vec<RodCount> {
+        self.n.as_ref().map(OneOrMany::values).unwrap_or_default()
+    }
+
+    /// The aspect ratios (none where `alpha` is left out).
+    pub fn alphas(&self) -> Vec<f64> {
+        self.alpha.as_ref().map(OneOrMany::values).unwrap_or_default()
+    }
+
+    /// The volume fractions (none where `phi` is left out).
+    pub fn phis(&self) -> Vec<f64> {
+        self.phi.as_ref().map(OneOrMany::values).unwrap_or_default()
+    }
+
+    /// The seeds (none where `seed` is left out).
+    pub fn seeds(&self) -> Vec<u64> {
+        self.seed.as_ref().map(OneOrMany::values).unwrap_or_default()
+    }
 }
 
 /// The start of a packing's preparation (`rodpack_protocols::prepare::Start`).

@@ -112,8 +112,7 @@ impl Store {
     /// The status of a job, and its checkpoint if it has one.
     pub fn read(&self, id: &str) -> Result<(Status, Option<Vec<u8>>)> {
         let Some(file) = self.open_job(id)? else { return Ok((Status::Pending, None)) };
-        let checkpoint = file.dataset("checkpoint/state").ok().and_then(|d| d.read_raw::<u8>().ok());
-        Ok((status_of(&file), checkpoint))
+        Ok((status_of(&file), checkpoint_of(&file)))
     }
 
     /// The status of a job and its diagnosis (why it failed or was skipped; else empty), without its checkpoint.
@@ -169,6 +168,9 @@ impl Store {
             put_str(f, "diagnosis", &record.diagnosis)?;
             put_str(f, "canonical_parameters", &job.canonical)?;
             put_str(f, "depends_on", job.depends_on.as_deref().unwrap_or(""))?;
+            if let Some(source) = &job.source {
+                put_str(f, "source", &source.display().to_string())?;
+            }
             let params = f.create_group("parameters")?;
             for (k, v) in &job.parameters {
                 // typed as in the campaign file, so readers get integers back as integers
@@ -259,6 +261,18 @@ fn write_snapshot(g: &hdf5::Group, snapshot: &Snapshot) -> hdf5::Result<()> {
     }
     let d = g.new_dataset_builder().with_data(snapshot.state.as_slice()).create("state")?;
     put_str(&d, "format", "bincode 1 of rodpack_engine::state::SystemState")
+}
+
+/// A job file anywhere (another store's `jobs/<id>.h5`, to import its packing): its kind, status and
+/// `checkpoint/state`.
+pub fn read_job_file(path: &std::path::Path) -> Result<(String, Status, Option<Vec<u8>>)> {
+    let file = hdf5::File::open(path)
+        .map_err(|e| StoreError::Corrupt { path: path.display().to_string(), message: format!("not a readable job file ({e})") })?;
+    Ok((get_str(&file, "kind").unwrap_or_default(), status_of(&file), checkpoint_of(&file)))
+}
+
+fn checkpoint_of(file: &hdf5::File) -> Option<Vec<u8>> {
+    file.dataset("checkpoint/state").ok().and_then(|d| d.read_raw::<u8>().ok())
 }
 
 fn status_of(file: &hdf5::File) -> Status {

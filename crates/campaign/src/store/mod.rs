@@ -10,7 +10,7 @@ mod job_file;
 mod report_file;
 
 pub use index::{IndexRow, IndexTable};
-pub use job_file::{Array, ArrayValues, JobData, JobRecord, KeptSnapshot, Series, Snapshot};
+pub use job_file::{read_job_file, Array, ArrayValues, JobData, JobRecord, KeptSnapshot, Series, Snapshot};
 pub use report_file::Column;
 
 use hdf5::types::VarLenUnicode;

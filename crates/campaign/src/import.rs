@@ -1,0 +1,278 @@
+//! A packing made elsewhere (`packing: { from: FILE }`): an extended XYZ or a GSD that `rodpack export`
+//! wrote, or another store's packing job file (`STORE/jobs/<id>.h5`).
+//!
+//! The file is read when the campaign file is loaded: its SHA-256 becomes the packing's `source_sha256`
+//! parameter (so a changed file is a new job, the same file the same job), and what it holds is checked
+//! against the model (diameters 1 and 1.4, half and half; one aspect ratio; no shear) and against the
+//! campaign's keys where they are given ([`check`], naming the key, both values and the fix). When the
+//! job runs, the file is read again (and refused if its hash changed) and FIRE relaxes it from rest
+//! ([`start_state`]). A job file gives its whole engine state, to the bit; an XYZ or GSD frame its
+//! positions, axes and box, the rods remade from the model at the job's `alpha` (GSD positions,
+//! orientations and box are `float32`). A sheared frame (strain or cell tilt not zero) is refused: see
+//! docs/model-notes.md.
+
+use crate::spec::{BoxRule, PackingGrid, RodCount};
+use crate::store::{read_job_file, Status};
+use rodpack_engine::backend::Backend;
+use rodpack_engine::boundary::check_box;
+use rodpack_engine::contact::ContactParameters;
+use rodpack_engine::cpu::{CpuBackend, CpuOptions};
+use rodpack_engine::neighbour::DEFAULT_SKIN;
+use rodpack_engine::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
+use rodpack_engine::state::{Configuration, SystemState};
+use rodpack_engine::vec3::Vec3;
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+
+/// The job parameter holding the SHA-256 of an imported packing's file.
+pub const SOURCE_SHA256: &str = "source_sha256";
+
+/// How far (relative) a diameter, a rod's length over its diameter or the volume fraction of a file may
+/// lie from the model's or the campaign's: above the rounding of a GSD's `float32` box (a few `1e-7` in
+/// phi), far below any difference between packings a campaign means.
+pub const RELATIVE_TOLERANCE: f64 = 1e-6;
+
+/// What `from` names, read when the campaign file is loaded.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportedPacking {
+    /// The campaign file's folder joined with `from`.
+    pub path: PathBuf,
+    /// SHA-256 of the file's bytes, 64 hex digits.
+    pub sha256: String,
+    /// The campaign's `n`, `alpha`, `phi` where given (and checked), else the file's.
+    pub n: usize,
+    pub alpha: f64,
+    pub phi: f64,
+}
+
+/// What a source file holds.
+#[derive(Clone, Debug)]
+pub enum Source {
+    /// A finished packing job's engine state.
+    Job(Box<SystemState>),
+    /// An XYZ or GSD frame, its rods as the file gives them.
+    Frame(Configuration),
+}
+
+impl Source {
+    pub fn configuration(&self) -> &Configuration {
+        match self {
+            Source::Job(s) => &s.configuration,
+            Source::Frame(c) => c,
+        }
+    }
+}
+
+/// The first bytes of an HDF5 file.
+const HDF5_SIGNATURE: &[u8] = b"\x89HDF\r\n\x1a\n";
+/// The first bytes of a GSD file (its magic number, little-endian).
+const GSD_MAGIC: [u8; 8] = [0xDF, 0x65, 0xDF, 0x65, 0xDF, 0x65, 0xDF, 0x65];
+
+fn hex_sha256(bytes: &[u8]) -> String {
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The file at `path`: the SHA-256 of its bytes and what it holds. Refused, saying why: a file that cannot
+/// be read, one of another format, a sheared frame, a job file that is not a finished packing.
+pub fn read(path: &Path) -> Result<(String, Source), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let sha256 = hex_sha256(&bytes);
+    let source = if bytes.starts_with(HDF5_SIGNATURE) {
+        job_state(path)?
+    } else if bytes.starts_with(&GSD_MAGIC) {
+        frame(rodpack_export::gsd::read_frame(&bytes), path)?
+    } else {
+        let text = std::str::from_utf8(&bytes).map_err(|_| {
+            format!("{} is neither a job file (HDF5), a GSD file nor an extended XYZ text", path.display())
+        })?;
+        frame(rodpack_export::xyz::read_rods(text), path)?
+    };
+    Ok((sha256, source))
+}
+
+/// A packing job file's state.
+fn job_state(path: &Path) -> Result<Source, String> {
+    let (kind, status, bytes) = read_job_file(path).map_err(|e| e.to_string())?;
+    if kind != "packing" {
+        let what = if kind.is_empty() { "not a job file of a rodpack store".to_string() } else { format!("a {kind} job's file") };
+        return Err(format!("{} is {what}: give a packing job's file (STORE/jobs/<id>.h5 of a packing)", path.display()));
+    }
+    if status != Status::Done {
+        return Err(format!("{}: the packing is {}, not done: run its campaign first", path.display(), status.as_str()));
+    }
+    let bytes = bytes.ok_or_else(|| format!("{}: the packing keeps no state", path.display()))?;
+    let state: SystemState = bincode::deserialize(&bytes).map_err(|e| format!("{}: unreadable state ({e})", path.display()))?;
+    Ok(Source::Job(Box::new(state)))
+}
+
+/// An exported frame's rods, refused when sheared.
+fn frame(read: rodpack_export::Result<rodpack_export::Frame>, path: &Path) -> Result<Source, String> {
+    let f = read.map_err(|e| format!("{}: {e}", path.display()))?;
+    if f.strain != 0.0 || f.tilt != 0.0 {
+        return Err(format!(
+            "{} holds a sheared configuration (strain {}, cell tilt {}): a packing starts unsheared. Export the packing \
+             itself (`rodpack export STORE/jobs/<packing id>.h5`), not a shear job's state",
+            path.display(),
+            f.strain,
+            f.tilt
+        ));
+    }
+    f.configuration().map(Source::Frame).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// What the rods of a file are: their number, aspect ratio and volume fraction (the rods remade by
+/// [`model_shapes`]). Refused, saying how, when they are not the model's mixture.
+pub fn describe(c: &Configuration) -> Result<(usize, f64, f64), String> {
+    let n = c.len();
+    if n < 2 {
+        return Err(format!("it holds {n} rods: a packing needs at least 2"));
+    }
+    let close = |a: f64, b: f64| (a - b).abs() <= RELATIVE_TOLERANCE * b.abs().max(1.0);
+    let mut large = 0;
+    for (k, s) in c.shapes.iter().enumerate() {
+        if close(s.diameter, LARGE_DIAMETER) {
+            large += 1;
+        } else if !close(s.diameter, SMALL_DIAMETER) {
+            return Err(format!(
+                "rod {k} has diameter {}: the model's rods have diameters {SMALL_DIAMETER} and {LARGE_DIAMETER} (MODEL.md), \
+                 lengths in the small diameter",
+                s.diameter
+            ));
+        }
+    }
+    if large != n / 2 {
+        return Err(format!(
+            "it holds {large} rods of diameter {LARGE_DIAMETER} and {} of diameter {SMALL_DIAMETER}: the model's mixture is \
+             half and half ({} of diameter {LARGE_DIAMETER})",
+            n - large,
+            n / 2
+        ));
+    }
+    // the small rods' length is alpha itself (l = alpha d), exactly as rodpack writes it
+    let first = c.shapes.iter().find(|s| close(s.diameter, SMALL_DIAMETER)).unwrap_or(&c.shapes[0]);
+    let alpha = first.length / if close(first.diameter, SMALL_DIAMETER) { 1.0 } else { first.diameter };
+    if let Some((k, s)) = c.shapes.iter().enumerate().find(|(_, s)| !close(s.length / s.diameter, alpha)) {
+        return Err(format!(
+            "rods of more than one aspect ratio: rod {k} has length {} and diameter {} (aspect ratio {}), others {alpha}: \
+             the model's rods share one",
+            s.length,
+            s.diameter,
+            s.length / s.diameter
+        ));
+    }
+    let shapes = model_shapes(c, alpha);
+    let phi = shapes.iter().map(Shape::volume).sum::<f64>() / c.bx.volume();
+    // to 12 significant digits: the box made from phi (an edge `(V/phi)^(1/3)`) gives it back only to a few
+    // ulps, 0.7599999999999999 for 0.76, and analysis groups packings by their phi
+    let phi: f64 = format!("{phi:.11e}").parse().expect("a number reads back");
+    Ok((n, alpha, phi))
+}
+
+/// The rods of `c` remade from the model at `alpha`: diameter 1 or 1.4 as each is nearest, `l = alpha d`,
+/// unit mass (what a file rounds, such as a GSD's `float32` values, made exact again).
+pub fn model_shapes(c: &Configuration, alpha: f64) -> Vec<Shape> {
+    let middle = 0.5 * (SMALL_DIAMETER + LARGE_DIAMETER);
+    c.shapes
+        .iter()
+        .map(|s| Shape::with_aspect_ratio(if s.diameter > middle { LARGE_DIAMETER } else { SMALL_DIAMETER }, alpha))
+        .collect()
+}
+
+/// One given value of a grid key, or `None` when left out; refused for a list.
+fn single<T: Clone>(key: &str, values: Vec<T>, what: &str) -> Result<Option<T>, (String, String)> {
+    match values.len() {
+        0 => Ok(None),
+        1 => Ok(values.into_iter().next()),
+        _ => Err((key.to_string(), format!("an imported packing has one {what}: give one value, or leave {key} out to take the file's"))),
+    }
+}
+
+/// The keys of grid `g` that an import refuses before its file is read, as `(key, message)`.
+pub fn refused_keys(g: &PackingGrid) -> Option<(String, String)> {
+    let refuse = |key: &str, why: &str| Some((key.to_string(), why.to_string()));
+    if g.seed.is_some() {
+        return refuse("seed", "an imported packing has no random start: leave seed out");
+    }
+    if g.start.is_some() {
+        return refuse("start", "an imported packing starts from its file: leave start out");
+    }
+    if g.n_min.is_some() {
+        return refuse("n_min", "applies to n: auto only, and an imported packing has the file's rods: leave n_min out");
+    }
+    if g.counts().contains(&RodCount::Auto) {
+        return refuse("n", "auto does not apply to an imported packing: give the file's number of rods, or leave n out");
+    }
+    None
+}
+
+/// Check the file's rods against the keys the grid gives and its box against the box rule; returns the
+/// import with the campaign's values where given, else the file's. An error is `(key, message)`: the
+/// message names the value in the file, the value in the campaign, and the fix.
+pub fn check(g: &PackingGrid, path: PathBuf, sha256: String, c: &Configuration) -> Result<ImportedPacking, (String, String)> {
+    let (file_n, file_alpha, file_phi) = describe(c).map_err(|e| ("from".to_string(), format!("{}: {e}", path.display())))?;
+    let n = single("n", g.counts(), "number of rods")?.map(|n| match n {
+        RodCount::Given(n) => n,
+        RodCount::Auto => unreachable!("refused before"),
+    });
+    if let Some(n) = n.filter(|&n| n != file_n) {
+        return Err(("n".into(), format!("the file has {file_n} rods, the campaign says {n}: drop n or set it to {file_n}")));
+    }
+    let differs = |a: f64, b: f64| (a - b).abs() > RELATIVE_TOLERANCE * b.abs();
+    let alpha = single("alpha", g.alphas(), "aspect ratio")?;
+    if let Some(a) = alpha.filter(|&a| differs(a, file_alpha)) {
+        return Err((
+            "alpha".into(),
+            format!("the file has rods of aspect ratio {file_alpha:?}, the campaign says {a:?}: drop alpha or set it to {file_alpha:?}"),
+        ));
+    }
+    let phi = single("phi", g.phis(), "volume fraction")?;
+    if let Some(p) = phi.filter(|&p| differs(p, file_phi)) {
+        return Err((
+            "phi".into(),
+            format!(
+                "the file's rods fill {file_phi:?} of its box, the campaign says {p:?}: drop phi or set it to {file_phi:?} \
+                 (within a relative {RELATIVE_TOLERANCE:e})"
+            ),
+        ));
+    }
+    let alpha = alpha.unwrap_or(file_alpha);
+    if let Err(e) = check_box(&c.bx, &model_shapes(c, alpha), DEFAULT_SKIN, g.box_rule) {
+        let other = BoxRule::ALL.into_iter().find(|r| *r != g.box_rule && check_box(&c.bx, &model_shapes(c, alpha), DEFAULT_SKIN, *r).is_ok());
+        let fix = match other {
+            Some(r) => format!("set box_rule: {} or import a larger packing", r.as_str()),
+            None => "import a larger packing".to_string(),
+        };
+        return Err((
+            "box_rule".into(),
+            format!("the file's box {:?} does not hold its rods under box_rule {}: {e}; {fix}", c.bx.lengths, g.box_rule.as_str()),
+        ));
+    }
+    Ok(ImportedPacking { path, sha256, n: file_n, alpha, phi: phi.unwrap_or(file_phi) })
+}
+
+/// The state an imported packing job relaxes from, at rest: the file read again (refused if its hash is no
+/// longer `sha256`), a job file's state as it is, a frame's rods remade at `alpha` on the CPU under
+/// `options` (its box checked by their box rule).
+pub fn start_state(path: &Path, sha256: &str, alpha: f64, options: CpuOptions) -> Result<SystemState, String> {
+    let (now, source) = read(path)?;
+    if now != sha256 {
+        return Err(format!(
+            "{} changed since the campaign file was read (SHA-256 {}..., the job's {}...): run the campaign again (the \
+             changed file is a new job)",
+            path.display(),
+            &now[..12],
+            &sha256[..12.min(sha256.len())]
+        ));
+    }
+    let mut state = match source {
+        Source::Job(state) => *state,
+        Source::Frame(c) => {
+            let c = Configuration { shapes: model_shapes(&c, alpha), ..c };
+            CpuBackend::new(c, ContactParameters::elastic(), options).map_err(|e| e.to_string())?.export_state()
+        }
+    };
+    for v in state.velocities.iter_mut().chain(state.angular_momenta.iter_mut()) {
+        *v = Vec3::ZERO;
+    }
+    Ok(state)
+}
