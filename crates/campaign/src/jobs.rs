@@ -129,7 +129,8 @@ pub const DEFAULT_FIRE_TOLERANCE: f64 = 1e-10;
 pub struct Expansion {
     /// Every job once, in plan order.
     pub jobs: Vec<Job>,
-    /// Jobs that the grids give more than once, merged into one (one line per block that repeats them).
+    /// Jobs that the grids give more than once, merged into one (one line per block that repeats them),
+    /// then the file of each imported packing.
     pub notes: Vec<String>,
 }
 
@@ -148,7 +149,15 @@ pub fn expansion(spec: &CampaignSpec) -> Expansion {
     for (place, grid) in spec.packing.grids() {
         for params in packing_parameters(grid, &precision) {
             let mut job = Job::new(JobKind::Packing, params, None);
-            job.source = grid.imported.as_ref().map(|i| i.path.clone());
+            if let Some(imported) = grid.imported.as_ref().filter(|_| !merged.first.contains_key(&job.id)) {
+                merged.imports.push(format!(
+                    "{place}: packing {} is imported from {} (SHA-256 {}...)",
+                    job.id,
+                    imported.path.display(),
+                    &imported.sha256[..12]
+                ));
+                job.source = Some(imported.path.clone());
+            }
             merged.add(job, &place);
         }
     }
@@ -173,6 +182,8 @@ struct Merged {
     first: HashMap<String, String>,
     /// `(place, place that gave them first)` and how many jobs it repeats, in the order met.
     repeats: Vec<((String, String), usize)>,
+    /// A line for each imported packing: its file.
+    imports: Vec<String>,
 }
 
 impl Merged {
@@ -201,6 +212,7 @@ impl Merged {
                     format!("{place} gives {jobs} that {first} gives already: merged, each runs once")
                 }
             })
+            .chain(self.imports)
             .collect();
         Expansion { jobs: self.jobs, notes }
     }

@@ -5,6 +5,7 @@
 //! calibration of the CPU backend on this machine (particle-steps per second of a small frictional
 //! packing under shear), so they are estimates to within a factor of a few, not promises.
 
+use crate::import::SOURCE_SHA256;
 use crate::job_spec::{JobSpec, TimeStepRule};
 use crate::jobs::{Expansion, Job, JobKind, Value};
 use crate::store::Status;
@@ -43,7 +44,8 @@ pub struct Plan {
     pub jobs: Vec<PlannedJob>,
     /// Jobs the grids give more than once, merged ([`crate::jobs::Expansion::notes`]).
     pub notes: Vec<String>,
-    /// Parameters that take more than one value among the jobs of one kind.
+    /// Parameters that take more than one value among the jobs of one kind (and an imported packing's
+    /// `source_sha256`).
     pub varying: BTreeMap<String, Vec<String>>,
     pub calibration_particle_steps_per_second: f64,
     pub total_steps: u64,
@@ -116,7 +118,9 @@ pub fn plan(expansion: &Expansion, rate: f64, statuses: &BTreeMap<String, (Statu
             }
         }
     }
-    let varying = values.into_iter().filter(|(_, v)| v.len() > 1).map(|(k, v)| (k, v.into_iter().collect())).collect();
+    // an imported packing's file hash is shown as a packing's seed would be, whether or not it varies
+    let varying =
+        values.into_iter().filter(|(k, v)| v.len() > 1 || k == SOURCE_SHA256).map(|(k, v)| (k, v.into_iter().collect())).collect();
     Plan {
         total_steps: planned.iter().map(|j| j.estimated_steps).sum(),
         total_seconds: planned.iter().map(|j| j.estimated_seconds).sum(),

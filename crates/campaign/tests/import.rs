@@ -2,7 +2,8 @@
 //! the start of another campaign; its hash in the job id; the errors of a file that does not fit.
 
 use rodpack_campaign::export::{export_job, job_state, Format};
-use rodpack_campaign::jobs::{expand, Job, JobKind};
+use rodpack_campaign::jobs::{expand, expansion, Job, JobKind};
+use rodpack_campaign::plan::plan;
 use rodpack_campaign::load::{load, parse};
 use rodpack_campaign::run::run;
 use rodpack_campaign::store::{Status, Store};
@@ -118,10 +119,13 @@ fn an_exported_packing_imported_and_sheared_reproduces_its_source() {
                 assert!(dp < 1e-12, "{dp:e}");
             }
             _ => {
-                // float32: centres to about 6e-7 (half an ulp of 6), axes to about 1e-7, the box edge too
+                // float32: centres to about 3e-7 (half an ulp of 6), axes to about 1e-7, the box edge too; FIRE
+                // brings the centres back to the source's minimum to about 1e-7
                 assert!((phi - 0.76).abs() < 1e-6, "{phi}");
-                assert!(dx < 1e-5 && dn < 1e-5, "{dx:e} {dn:e}");
-                assert!(dp < 1e-4, "{dp:e}");
+                assert!(dx < 1e-6 && dn < 1e-6, "{dx:e} {dn:e}");
+                // the box edge's float32 rounding moves phi by about 2e-8 relative: the pressure, about 0.06
+                // above jamming in phi, by about 2e-8 / 0.06 ~ 4e-7 relative, well within this
+                assert!(dp < 1e-5, "{dp:e}");
             }
         }
         assert_eq!(store.read_status(&ramp_of(&jobs)).unwrap().0, Status::Done, "{name}: its ramp ran");
@@ -205,6 +209,29 @@ fn the_file_hash_is_the_identity_a_changed_file_a_new_job_a_moved_one_the_same()
     let sha = packing.parameters["source_sha256"].plain();
     assert_eq!(sha.len(), 64);
     assert!(packing.canonical.contains(&format!("source_sha256=\"{sha}\"")) && !packing.canonical.contains("seed"), "{}", packing.canonical);
+    // the plan shows the hash in short as a column and names the file
+    let table = plan(&expansion(&spec), 1.0, &Default::default()).table();
+    assert!(table.contains("source_sha256") && table.contains(&format!(" {}", &sha[..12])) && !table.contains(&sha), "{table}");
+    let note = format!("note: packing: packing {} is imported from {} (SHA-256 {}...)", packing.id, dir.join("p.xyz").display(), &sha[..12]);
+    assert!(table.contains(&note), "{table}");
+}
+
+/// A file changed between reading the campaign and running its packing: the job fails saying so (the
+/// campaign read again has a new job for it).
+#[test]
+fn a_file_changed_after_loading_fails_its_job_saying_so() {
+    let dir = folder("import-changed");
+    random_xyz(&dir, "p.xyz", 1);
+    let file = dir.join("i.yaml");
+    std::fs::write(&file, format!("store: store\n{}", import_text("p.xyz", ""))).unwrap();
+    let c = load(&file).unwrap();
+    random_xyz(&dir, "p.xyz", 2);
+    let summary = run(&c, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((summary.done, summary.failed), (0, 2), "{summary:?}");
+    let packing = packing_of(&expand(&c.spec)).id.clone();
+    let (status, diagnosis) = Store::open(&c.store()).unwrap().read_status(&packing).unwrap();
+    assert!(status == Status::Failed && diagnosis.contains("p.xyz changed since the campaign file was read"), "{diagnosis}");
+    assert_ne!(packing_of(&expand(&load(&file).unwrap().spec)).id, packing);
 }
 
 #[test]
