@@ -3,6 +3,7 @@
 //! (still a whole new file each time, see the module page) reads no job file.
 
 use super::{put_str, put_strings, write_atomically, Result, Status, Store};
+use crate::import::SOURCE_SHA256;
 use crate::jobs::{short_hash, Job};
 use std::collections::{BTreeMap, HashMap};
 
@@ -72,6 +73,12 @@ impl Store {
             keys.dedup();
             // one column per number parameter (the packing's id and the precision are text)
             for k in keys.into_iter().filter(|k| *k != "packing" && *k != "precision") {
+                if k == SOURCE_SHA256 {
+                    // an imported packing's file hash, as text (empty for the other jobs)
+                    let hashes: Vec<String> = jobs.iter().map(|j| j.parameters.get(k).map(|v| v.plain()).unwrap_or_default()).collect();
+                    put_strings(&index, k, hashes.iter().map(String::as_str))?;
+                    continue;
+                }
                 let col: Vec<f64> = jobs.iter().map(|j| j.real(k).unwrap_or(f64::NAN)).collect();
                 with_units(index.new_dataset_builder().with_data(col.as_slice()).create(k.as_str())?, k)?;
             }
