@@ -159,3 +159,25 @@ def test_a_missing_store_is_named(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(rp.StoreError, match="campaign run"):
         rp.open(tmp_path / "empty")
+
+
+def test_an_imported_packing_has_its_parameters_for_analysis(campaign, store, tmp_path):
+    """A packing of the store exported to XYZ and imported (`packing: { from: FILE }`, n, alpha and phi left
+    out): its row and its ramp's have the file's n, alpha and phi, typed, and its hash and path."""
+    jobs = campaign.jobs
+    source = jobs.query("kind == 'packing' and phi == 0.76").iloc[0]
+    rodpack("export", store / "jobs" / f"{source['id']}.h5", "--format", "xyz", "--out", tmp_path / "export")
+    text = (
+        f"name: imported\nstore: store\npacking: {{ from: export/{source['id']}.xyz, fire_tolerance: 1.0e-8 }}\n"
+        "law: { mu: 0.5 }\nprotocols:\n  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 1.0e-3 }\n"
+    )
+    j = rp.open(make_store(tmp_path, text)).jobs
+    assert list(j["kind"]) == ["packing", "ramp"] and list(j["status"]) == ["done", "done"]
+    for _, r in j.iterrows():
+        assert (r["n"], r["alpha"], r["phi"]) == (150, 1.0, 0.76)
+        assert len(r["source_sha256"]) == 64
+    assert j["n"].dtype == np.int64
+    p = j.iloc[0]
+    assert p["fire_iterations"] == 0 and p["contact_number"] == source["contact_number"] and p["pressure"] == source["pressure"]
+    with h5py.File(tmp_path / "store" / "jobs" / f"{p['id']}.h5") as f:
+        assert f.attrs["source"].endswith(f"export/{source['id']}.xyz")
