@@ -131,6 +131,9 @@ fn bad_input_gets_a_clear_message_and_leaves_finished_jobs_alone() {
     expect_error(&["campaign", "run", negative.to_str().unwrap()], "mu: -0.1 must be non-negative");
     let impossible = setup("impossible", &SMALL.replace("phi: 0.76", "phi: 1.5"));
     expect_error(&["campaign", "plan", impossible.to_str().unwrap()], "packing.phi: 1.5 must lie between 0 and 1");
+    // an imported packing whose file is not there
+    let missing = setup("import-missing", &SMALL.replace("n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2]", "from: packing.xyz"));
+    expect_error(&["campaign", "plan", missing.to_str().unwrap()], "packing.from: cannot read");
     // a store that cannot be created (a file is in the way)
     let blocked = setup("blocked", SMALL);
     std::fs::write(blocked.parent().unwrap().join("store"), "not a folder").unwrap();
