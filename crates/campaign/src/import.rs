@@ -82,9 +82,8 @@ pub fn read(path: &Path) -> Result<(String, Source), String> {
     } else if bytes.starts_with(&GSD_MAGIC) {
         frame(rodpack_export::gsd::read_frame(&bytes), path)?
     } else {
-        let text = std::str::from_utf8(&bytes).map_err(|_| {
-            format!("{} is neither a job file (HDF5), a GSD file nor an extended XYZ text", path.display())
-        })?;
+        let text = std::str::from_utf8(&bytes)
+            .map_err(|_| format!("{} is neither a job file (HDF5), a GSD file nor an extended XYZ text", path.display()))?;
         frame(rodpack_export::xyz::read_rods(text), path)?
     };
     Ok((sha256, source))
@@ -172,10 +171,7 @@ pub fn describe(c: &Configuration) -> Result<(usize, f64, f64), String> {
 /// unit mass (what a file rounds, such as a GSD's `float32` values, made exact again).
 pub fn model_shapes(c: &Configuration, alpha: f64) -> Vec<Shape> {
     let middle = 0.5 * (SMALL_DIAMETER + LARGE_DIAMETER);
-    c.shapes
-        .iter()
-        .map(|s| Shape::with_aspect_ratio(if s.diameter > middle { LARGE_DIAMETER } else { SMALL_DIAMETER }, alpha))
-        .collect()
+    c.shapes.iter().map(|s| Shape::with_aspect_ratio(if s.diameter > middle { LARGE_DIAMETER } else { SMALL_DIAMETER }, alpha)).collect()
 }
 
 /// One given value of a grid key, or `None` when left out; refused for a list.
@@ -237,7 +233,8 @@ pub fn check(g: &PackingGrid, path: PathBuf, sha256: String, c: &Configuration) 
     }
     let alpha = alpha.unwrap_or(file_alpha);
     if let Err(e) = check_box(&c.bx, &model_shapes(c, alpha), DEFAULT_SKIN, g.box_rule) {
-        let other = BoxRule::ALL.into_iter().find(|r| *r != g.box_rule && check_box(&c.bx, &model_shapes(c, alpha), DEFAULT_SKIN, *r).is_ok());
+        let other =
+            BoxRule::ALL.into_iter().find(|r| *r != g.box_rule && check_box(&c.bx, &model_shapes(c, alpha), DEFAULT_SKIN, *r).is_ok());
         let fix = match other {
             Some(r) => format!("set box_rule: {} or import a larger packing", r.as_str()),
             None => "import a larger packing".to_string(),

@@ -273,12 +273,11 @@ impl Checker<'_> {
             // checked against its file by `imports`
             return Ok(());
         }
-        let missing: Vec<&str> =
-            [("n", g.n.is_none()), ("alpha", g.alpha.is_none()), ("phi", g.phi.is_none()), ("seed", g.seed.is_none())]
-                .into_iter()
-                .filter(|(_, absent)| *absent)
-                .map(|(k, _)| k)
-                .collect();
+        let missing: Vec<&str> = [("n", g.n.is_none()), ("alpha", g.alpha.is_none()), ("phi", g.phi.is_none()), ("seed", g.seed.is_none())]
+            .into_iter()
+            .filter(|(_, absent)| *absent)
+            .map(|(k, _)| k)
+            .collect();
         if !missing.is_empty() {
             return Err(self.fail(
                 path,

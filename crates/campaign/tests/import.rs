@@ -3,8 +3,8 @@
 
 use rodpack_campaign::export::{export_job, job_state, Format};
 use rodpack_campaign::jobs::{expand, expansion, Job, JobKind};
-use rodpack_campaign::plan::plan;
 use rodpack_campaign::load::{load, parse};
+use rodpack_campaign::plan::plan;
 use rodpack_campaign::run::run;
 use rodpack_campaign::store::{Status, Store};
 use rodpack_campaign::testing::{campaign_file, on_cpu};
@@ -18,7 +18,10 @@ protocols:
 ";
 
 fn source_campaign(tag: &str) -> PathBuf {
-    campaign_file(tag, &format!("name: source\nstore: source\npacking: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }}\n{RAMP}"))
+    campaign_file(
+        tag,
+        &format!("name: source\nstore: source\npacking: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }}\n{RAMP}"),
+    )
 }
 
 /// A campaign file beside `beside` (in its folder) importing `from`, with more packing keys `extra`.
@@ -99,6 +102,9 @@ fn an_exported_packing_imported_and_sheared_reproduces_its_source() {
             got["fire_iterations"], got["contact_number"], source_results["contact_number"], got["pressure"], source_results["pressure"]
         );
         assert_eq!(got["contact_number"], source_results["contact_number"], "{name}: the same contacts");
+        // relaxed to the campaign's tolerance: force balanced, whatever the file's rounding
+        let residual = store.read_job_data(&imported.id).unwrap().2.indicators["fire_residual"];
+        assert!(got["fire_converged"] == 1.0 && residual < 1e-8, "{name}: residual {residual:e}");
         let f = hdf5::File::open(store.job_path(&imported.id)).unwrap();
         let recorded: hdf5::types::VarLenUnicode = f.attr("source").unwrap().read_scalar().unwrap();
         assert!(recorded.as_str().ends_with(&from), "{name}: the source path is recorded: {recorded}");
@@ -162,10 +168,7 @@ fn a_key_that_the_file_contradicts_is_named_with_both_values_and_the_fix() {
     random_xyz(&dir, "p.xyz", 1);
     let file = dir.join("i.yaml");
     let e = error_of(&file, "p.xyz", ", alpha: 5.0");
-    assert!(
-        e.contains("packing.alpha: the file has rods of aspect ratio 1.0, the campaign says 5.0: drop alpha or set it to 1.0"),
-        "{e}"
-    );
+    assert!(e.contains("packing.alpha: the file has rods of aspect ratio 1.0, the campaign says 5.0: drop alpha or set it to 1.0"), "{e}");
     assert!(e.starts_with(&format!("{}:2:", file.display())), "at the packing's line: {e}");
     let e = error_of(&file, "p.xyz", ", n: 200");
     assert!(e.contains("packing.n: the file has 150 rods, the campaign says 200: drop n or set it to 150"), "{e}");
@@ -208,11 +211,16 @@ fn the_file_hash_is_the_identity_a_changed_file_a_new_job_a_moved_one_the_same()
     let packing = expand(&spec).remove(0);
     let sha = packing.parameters["source_sha256"].plain();
     assert_eq!(sha.len(), 64);
-    assert!(packing.canonical.contains(&format!("source_sha256=\"{sha}\"")) && !packing.canonical.contains("seed"), "{}", packing.canonical);
+    assert!(
+        packing.canonical.contains(&format!("source_sha256=\"{sha}\"")) && !packing.canonical.contains("seed"),
+        "{}",
+        packing.canonical
+    );
     // the plan shows the hash in short as a column and names the file
     let table = plan(&expansion(&spec), 1.0, &Default::default()).table();
     assert!(table.contains("source_sha256") && table.contains(&format!(" {}", &sha[..12])) && !table.contains(&sha), "{table}");
-    let note = format!("note: packing: packing {} is imported from {} (SHA-256 {}...)", packing.id, dir.join("p.xyz").display(), &sha[..12]);
+    let note =
+        format!("note: packing: packing {} is imported from {} (SHA-256 {}...)", packing.id, dir.join("p.xyz").display(), &sha[..12]);
     assert!(table.contains(&note), "{table}");
 }
 

@@ -238,15 +238,7 @@ fn an_oscillation_starts_where_the_default_step_is_above_the_networks_limit() {
     b.use_default_time_step();
     let (default, limit) = (b.time_step(), b.stability_limit());
     assert!(default > limit, "the case must have the default step {default} above the network's limit {limit}");
-    let spec = OscillateSpec {
-        law,
-        amplitude: 1e-4,
-        strain_rate: 1e-5,
-        omega: None,
-        cycles: 1,
-        samples_per_cycle: 16,
-        time_step: None,
-    };
+    let spec = OscillateSpec { law, amplitude: 1e-4, strain_rate: 1e-5, omega: None, cycles: 1, samples_per_cycle: 16, time_step: None };
     let osc = oscillate(&mut b, spec, &mut |_| {}).unwrap();
     assert!(b.time_step() <= limit, "step {} over the limit {limit}", b.time_step());
     let c = osc.cycles[0];
