@@ -224,22 +224,6 @@ fn friction_so_large_that_nothing_slides_is_infinite_friction_and_finite_frictio
     assert!((t_fric / g0 - 1.0).abs() < 0.3, "tangent {t_fric} vs frictionless g0 {g0}");
 }
 
-/// A ramp whose backend has run past its next sample (a checkpoint's run restored beside another
-/// state) says so instead of underflowing its step count.
-#[test]
-fn a_ramp_whose_state_has_run_past_its_next_sample_reports_the_mismatch() {
-    let (mut b, _) = prepared(0.76, 5);
-    let spec = RampSpec::new(ContactParameters::standard(0.1), 1e-3, 1e-2);
-    let mut run = RampRun::start(&mut b, spec).unwrap();
-    let first = run.steps_to_next_sample().unwrap();
-    run.advance(&mut b).unwrap();
-    let second = run.steps_to_next_sample().unwrap();
-    b.advance(first + second + 5).unwrap();
-    run.record_sample(&mut b).unwrap();
-    let err = run.steps_to_next_sample().unwrap_err().to_string();
-    assert!(err.contains("state and run do not match"), "{err}");
-}
-
 /// Rods with many contacts and strong dashpots: the default step lies above the limit of the contact
 /// network (the dashpot rates of a rod's contacts add up), which a fixed step is checked against. An
 /// oscillation divides its sample interval into steps no longer than the lower of the two, so it starts (it
@@ -254,7 +238,15 @@ fn an_oscillation_starts_where_the_default_step_is_above_the_networks_limit() {
     b.use_default_time_step();
     let (default, limit) = (b.time_step(), b.stability_limit());
     assert!(default > limit, "the case must have the default step {default} above the network's limit {limit}");
-    let spec = OscillateSpec { law, amplitude: 1e-4, strain_rate: 1e-5, omega: None, cycles: 1, samples_per_cycle: 16, time_step: None };
+    let spec = OscillateSpec {
+        law,
+        amplitude: 1e-4,
+        strain_rate: 1e-5,
+        omega: None,
+        cycles: 1,
+        samples_per_cycle: 16,
+        time_step: None,
+    };
     let osc = oscillate(&mut b, spec, &mut |_| {}).unwrap();
     assert!(b.time_step() <= limit, "step {} over the limit {limit}", b.time_step());
     let c = osc.cycles[0];

@@ -594,10 +594,7 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
         let f = hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap();
         let strain: Vec<f64> = f.dataset("series/strain").unwrap().read_raw().unwrap();
         // 60 linear samples and the logarithmic ones below them, the last at the final strain (to a step)
-        assert!(
-            strain.len() > 60 && (strain.last().unwrap() - FAULTS_FINAL_STRAIN).abs() < 1e-4,
-            "ramp {id} sampled to its end: {strain:?}"
-        );
+        assert!(strain.len() > 60 && (strain.last().unwrap() - FAULTS_FINAL_STRAIN).abs() < 1e-4, "ramp {id} sampled to its end: {strain:?}");
     }
     let again = slurm.rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--tasks", "2", "--resubmit"]);
     assert!(String::from_utf8_lossy(&again.stdout).contains("nothing to resubmit"), "{}", String::from_utf8_lossy(&again.stdout));
