@@ -257,7 +257,7 @@ impl Checker<'_> {
             let (sha256, source) = import::read(&path).map_err(|e| self.fail(&format!("{place}.from"), e))?;
             let imported = import::check(g, path, sha256, source.configuration())
                 .map_err(|(key, message)| self.fail(&format!("{place}.{key}"), message))?;
-            g.imported = Some(imported);
+            g.imported = Some(Box::new(imported));
         }
         Ok(())
     }

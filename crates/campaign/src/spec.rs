@@ -408,7 +408,7 @@ pub struct PackingGrid {
     /// What `from` holds, read when the file is loaded (`crate::import`).
     #[serde(skip)]
     #[schemars(skip)]
-    pub imported: Option<crate::import::ImportedPacking>,
+    pub imported: Option<Box<crate::import::ImportedPacking>>,
     /// FIRE tolerance on the largest force and torque over half length (default `1e-10`).
     #[serde(default)]
     pub fire_tolerance: Option<OneOrMany<f64>>,
