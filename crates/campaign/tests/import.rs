@@ -239,6 +239,10 @@ fn a_file_changed_after_loading_fails_its_job_saying_so() {
     let packing = packing_of(&expand(&c.spec)).id.clone();
     let (status, diagnosis) = Store::open(&c.store()).unwrap().read_status(&packing).unwrap();
     assert!(status == Status::Failed && diagnosis.contains("p.xyz changed since the campaign file was read"), "{diagnosis}");
+    // status shows the hash in short among the packing's parameters
+    let rows = rodpack_campaign::status::statuses(&c).unwrap();
+    let sha = packing_of(&expand(&c.spec)).parameters["source_sha256"].plain();
+    assert!(rows[0].parameters.contains(&("source_sha256".to_string(), sha[..12].to_string())), "{:?}", rows[0].parameters);
     assert_ne!(packing_of(&expand(&load(&file).unwrap().spec)).id, packing);
 }
 
