@@ -35,7 +35,7 @@ pub const RELATIVE_TOLERANCE: f64 = 1e-6;
 /// What `from` names, read when the campaign file is loaded.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ImportedPacking {
-    /// The campaign file's folder joined with `from`.
+    /// The campaign file's folder joined with `from`, made absolute.
     pub path: PathBuf,
     /// SHA-256 of the file's bytes, 64 hex digits.
     pub sha256: String,

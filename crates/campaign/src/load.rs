@@ -253,7 +253,9 @@ impl Checker<'_> {
             if let Some((key, message)) = import::refused_keys(g) {
                 return Err(self.fail(&format!("{place}.{key}"), message));
             }
+            // absolute, so that the job file's `source` names it wherever the runner was started
             let path = folder.join(&from);
+            let path = std::path::absolute(&path).unwrap_or(path);
             let (sha256, source) = import::read(&path).map_err(|e| self.fail(&format!("{place}.from"), e))?;
             let imported = import::check(g, path, sha256, source.configuration())
                 .map_err(|(key, message)| self.fail(&format!("{place}.{key}"), message))?;
