@@ -147,9 +147,9 @@ pub fn describe(c: &Configuration) -> Result<(usize, f64, f64), String> {
             n / 2
         ));
     }
-    // the small rods' length is alpha itself (l = alpha d), exactly as rodpack writes it
-    let first = c.shapes.iter().find(|s| close(s.diameter, SMALL_DIAMETER)).unwrap_or(&c.shapes[0]);
-    let alpha = first.length / if close(first.diameter, SMALL_DIAMETER) { 1.0 } else { first.diameter };
+    // a small rod's length is alpha itself (l = alpha d), exactly as rodpack writes it
+    let first = c.shapes.iter().find(|s| model_diameter(s.diameter) == SMALL_DIAMETER).unwrap_or(&c.shapes[0]);
+    let alpha = first.length / model_diameter(first.diameter);
     if let Some((k, s)) = c.shapes.iter().enumerate().find(|(_, s)| !close(s.length / s.diameter, alpha)) {
         return Err(format!(
             "rods of more than one aspect ratio: rod {k} has length {} and diameter {} (aspect ratio {}), others {alpha}: \
@@ -170,8 +170,16 @@ pub fn describe(c: &Configuration) -> Result<(usize, f64, f64), String> {
 /// The rods of `c` remade from the model at `alpha`: diameter 1 or 1.4 as each is nearest, `l = alpha d`,
 /// unit mass (what a file rounds, such as a GSD's `float32` values, made exact again).
 pub fn model_shapes(c: &Configuration, alpha: f64) -> Vec<Shape> {
-    let middle = 0.5 * (SMALL_DIAMETER + LARGE_DIAMETER);
-    c.shapes.iter().map(|s| Shape::with_aspect_ratio(if s.diameter > middle { LARGE_DIAMETER } else { SMALL_DIAMETER }, alpha)).collect()
+    c.shapes.iter().map(|s| Shape::with_aspect_ratio(model_diameter(s.diameter), alpha)).collect()
+}
+
+/// The model's diameter nearest `d`: 1 or 1.4.
+fn model_diameter(d: f64) -> f64 {
+    if d > 0.5 * (SMALL_DIAMETER + LARGE_DIAMETER) {
+        LARGE_DIAMETER
+    } else {
+        SMALL_DIAMETER
+    }
 }
 
 /// One given value of a grid key, or `None` when left out; refused for a list.
