@@ -28,7 +28,8 @@
 #   counts as jammed only with pressure above max(1e-6, 100 tol) (docs/model-notes.md), so at 1e-6 every
 #   packing with pressure below 1e-4, the ones nearest jamming, would be skipped.
 # - The moduli (figures 1-4) from ramps at mu = 10 at rate 5e-7, the displacements per strain with them.
-#   docs/accuracy.md: the modulus moves by 6 % from rate 1e-4 to 1e-5, a factor 20 less per decade; and the
+#   docs/accuracy.md: the modulus moves by 6 % from rate 1e-4 to 1e-5 at alpha 2, and at alpha 10 by 3.9e-3 from
+#   1e-6 to 1e-7 (the curve by 1.8e-4; the scatter between packings is ten times that); and the
 #   fit window must start three shear-wave crossings of the box into the ramp (docs/observables.md: lo = 3
 #   gammadot L/c, c = sqrt(g/rho)), which for L = 60, g_inf ~ 1e-2, rho ~ 0.24 is strain 4.5e-4 at 5e-7,
 #   just below half the window's end 1e-3 (the window needs hi >= 2 lo).
