@@ -536,7 +536,14 @@ mod tests {
     use super::*;
 
     fn job(id: &str, kind: JobKind, packing: Option<&str>) -> Job {
-        Job { id: id.into(), kind, parameters: Default::default(), depends_on: packing.map(Into::into), canonical: String::new() }
+        Job {
+            id: id.into(),
+            kind,
+            parameters: Default::default(),
+            depends_on: packing.map(Into::into),
+            canonical: String::new(),
+            source: None,
+        }
     }
 
     fn ids(group: &[&Job]) -> Vec<String> {
