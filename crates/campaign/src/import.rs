@@ -249,7 +249,13 @@ pub fn check(g: &PackingGrid, path: PathBuf, sha256: String, c: &Configuration) 
         };
         return Err((
             "box_rule".into(),
-            format!("the file's box {:?} does not hold its rods under box_rule {}: {e}; {fix}", c.bx.lengths, g.box_rule.as_str()),
+            format!(
+                "the file's box {:.3} x {:.3} x {:.3} does not hold its rods under box_rule {}: {e}; {fix}",
+                c.bx.lengths.x,
+                c.bx.lengths.y,
+                c.bx.lengths.z,
+                g.box_rule.as_str()
+            ),
         ));
     }
     Ok(ImportedPacking { path, sha256, n: file_n, alpha, phi: phi.unwrap_or(file_phi) })
