@@ -29,9 +29,9 @@ pub struct PrepareArgs {
     /// FIRE force tolerances (each a separate preparation).
     #[arg(long, value_delimiter = ',', default_value = "1e-6,1e-9")]
     tolerance: Vec<f64>,
-    /// Start protocols: random (FIRE from uniformly random rods at the final phi), compress (random
-    /// sequential addition at a low phi, then compression in steps with FIRE between them).
-    #[arg(long, value_delimiter = ',', default_value = "compress")]
+    /// Start protocols: random (FIRE from uniformly random rods at the final phi: the campaigns' default),
+    /// compress (random sequential addition at a low phi, then compression in steps with FIRE between them).
+    #[arg(long, value_delimiter = ',', default_value = "random")]
     start: Vec<StartChoice>,
     /// Seeds (each a separate preparation).
     #[arg(long, value_delimiter = ',', default_value = "1")]
