@@ -177,9 +177,10 @@ class Campaign:
             job = self._job_file(f, ident)
             status = statuses[k]
             if job is None:
-                # no job file yet (pending): the index's numbers, NaN where the job has none
+                # no job file yet (pending): the index's parameters, NaN (a number) or empty (a text) where
+                # the job has none
                 params = {n: _plain(v[k]) for n, v in columns.items() if not n.startswith("result_")}
-                params = {n: v for n, v in params.items() if not _missing(v)}
+                params = {n: v for n, v in params.items() if not _missing(v) and v != ""}
                 if depends[k]:
                     params["packing"] = depends[k]
                 job = {"status": "", "parameters": params, "results": {}, "cost": {}, "indicators": {}, "diagnosis": ""}

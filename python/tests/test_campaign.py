@@ -134,8 +134,9 @@ def test_packing_arrays(campaign):
 
 
 def test_pending_jobs_have_rows_from_the_index(tmp_path):
-    """A campaign run only in part: the jobs not run have no file; their rows come from the index."""
-    text = "name: part\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2], fire_tolerance: 1.0e-6 }\nlaw: { mu: 0.5 }\nprotocols:\n  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 1.0e-3 }\n"
+    """A campaign run only in part: the jobs not run have no file; their rows come from the index, text
+    parameters (box_rule) as text."""
+    text = "name: part\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2], fire_tolerance: 1.0e-6, box_rule: small_rods }\nlaw: { mu: 0.5 }\nprotocols:\n  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 1.0e-3 }\n"
     (tmp_path / "campaign.yaml").write_text(text)
     plan = rodpack("campaign", "plan", tmp_path / "campaign.yaml", "--json").stdout
     import json
@@ -146,6 +147,10 @@ def test_pending_jobs_have_rows_from_the_index(tmp_path):
     assert list(j["status"]) == ["done", "pending", "pending", "pending"]
     assert list(j["kind"]) == ["packing", "packing", "ramp", "ramp"]
     assert list(j["seed"]) == [1, 2, 1, 2] and j["seed"].dtype == np.int64
+    # the packings' box rule, on done and pending rows (a ramp's packing parameters carry the prefix)
+    assert list(j["box_rule"][:2]) == ["small_rods", "small_rods"], j["box_rule"]
+    with h5py.File(store / "campaign.h5") as f:
+        assert list(f["index/box_rule"].asstr()[()]) == ["small_rods", "small_rods", "", ""]
     ramps = j[j["kind"] == "ramp"]
     assert ramps["mu"].eq(0.5).all() and ramps["packing"].notna().all()
     assert ramps["packing_contact_number"].isna().tolist() == [False, True]  # packing 1 is done, packing 2 is not

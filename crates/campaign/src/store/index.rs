@@ -3,7 +3,6 @@
 //! (still a whole new file each time, see the module page) reads no job file.
 
 use super::{put_str, put_strings, write_atomically, Result, Status, Store};
-use crate::import::SOURCE_SHA256;
 use crate::jobs::{short_hash, Job};
 use std::collections::{BTreeMap, HashMap};
 
@@ -71,12 +70,13 @@ impl Store {
             let mut keys: Vec<&String> = jobs.iter().flat_map(|j| j.parameters.keys()).collect();
             keys.sort();
             keys.dedup();
-            // one column per number parameter (the packing's id and the precision are text)
+            // one column per parameter (the packing's id and the precision are text): numbers as numbers (NaN
+            // for a job without it), a text parameter (`box_rule`, `start`, `snapshots`, an imported packing's
+            // file hash) as text (empty for a job without it)
             for k in keys.into_iter().filter(|k| *k != "packing" && *k != "precision") {
-                if k == SOURCE_SHA256 {
-                    // an imported packing's file hash, as text (empty for the other jobs)
-                    let hashes: Vec<String> = jobs.iter().map(|j| j.parameters.get(k).map(|v| v.plain()).unwrap_or_default()).collect();
-                    put_strings(&index, k, hashes.iter().map(String::as_str))?;
+                if jobs.iter().any(|j| j.parameters.contains_key(k.as_str()) && j.real(k).is_none()) {
+                    let texts: Vec<String> = jobs.iter().map(|j| j.parameters.get(k).map(|v| v.plain()).unwrap_or_default()).collect();
+                    put_strings(&index, k, texts.iter().map(String::as_str))?;
                     continue;
                 }
                 let col: Vec<f64> = jobs.iter().map(|j| j.real(k).unwrap_or(f64::NAN)).collect();
