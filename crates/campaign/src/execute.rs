@@ -78,6 +78,16 @@ impl BatchSize {
     }
 }
 
+/// As `campaign run --batch` takes it: `auto` or the number.
+impl std::fmt::Display for BatchSize {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            BatchSize::Auto => write!(f, "auto"),
+            BatchSize::Fixed(k) => write!(f, "{k}"),
+        }
+    }
+}
+
 impl std::str::FromStr for BatchSize {
     type Err = String;
 

@@ -14,6 +14,7 @@
 pub mod partition;
 pub mod task;
 
+use crate::execute::BatchSize;
 use crate::jobs::{expand, JobKind};
 use crate::load::Campaign;
 use crate::plan::Plan;
@@ -254,6 +255,8 @@ pub struct SlurmOptions {
     pub resources: Resources,
     /// Wall seconds between a ramp's checkpoints (`campaign run --checkpoint-seconds`).
     pub checkpoint_seconds: f64,
+    /// The tasks' `campaign run --batch` (left out of the script at 1, the runner's default).
+    pub batch: BatchSize,
     /// Store folder (absolute): the tasks run on it, and their logs go to its `slurm/`.
     pub store: PathBuf,
     /// Where the script is written (named in its comment, for `sbatch`).
@@ -309,8 +312,9 @@ pub fn script(o: &SlurmOptions) -> String {
          # and checkpoints its ramp on USR1 (the warning before the limit), on SIGTERM (scancel, the limit) and\n\
          # every {checkpoint} s. Submit with `sbatch {script}`; submit it again (or `rodpack campaign slurm FILE\n\
          # --resubmit`) after a time limit or a failure and only what is missing runs.\n\
-         exec {exe} campaign run {file} --store {store} --shard \"$SLURM_ARRAY_TASK_ID/{tasks}\" --threads \"$SLURM_CPUS_PER_TASK\" --checkpoint-seconds {checkpoint}\n",
+         exec {exe} campaign run {file} --store {store} --shard \"$SLURM_ARRAY_TASK_ID/{tasks}\" --threads \"$SLURM_CPUS_PER_TASK\" --checkpoint-seconds {checkpoint}{batch}\n",
         checkpoint = o.checkpoint_seconds,
+        batch = if o.batch == BatchSize::Fixed(1) { String::new() } else { format!(" --batch {}", o.batch) },
         script = o.script.display(),
         exe = o.exe.display(),
         file = o.campaign_file.display(),
@@ -373,6 +377,7 @@ pub fn write(
     tasks: Option<usize>,
     resources: &Resources,
     checkpoint_seconds: f64,
+    batch: BatchSize,
     exe: &Path,
 ) -> std::io::Result<Written> {
     let packings = expand(&campaign.spec).iter().filter(|j| j.kind == JobKind::Packing).count();
@@ -387,6 +392,7 @@ pub fn write(
         tasks,
         resources: resources.clone(),
         checkpoint_seconds,
+        batch,
         store,
         script: path.clone(),
         exe: exe.to_path_buf(),
@@ -437,6 +443,7 @@ mod tests {
             tasks: 3,
             resources: Resources { cpus_per_task: 8, time: "02:00:00".parse().unwrap(), ..Default::default() },
             checkpoint_seconds: 120.0,
+            batch: BatchSize::Fixed(1),
             store: "/data/runs/demo".into(),
             script: "/data/runs/demo/slurm.sh".into(),
             exe: "/opt/bin/rodpack".into(),
@@ -463,6 +470,22 @@ mod tests {
             assert!(directive(&text, absent).is_empty(), "--{absent} only where asked for:\n{text}");
         }
         assert!(text.contains("sbatch /data/runs/demo/slurm.sh"), "{text}");
+    }
+
+    /// The tasks run `campaign run` with the batch size asked for; at 1 (the runner's default) the script
+    /// does not say it.
+    #[test]
+    fn the_tasks_run_with_the_batch_size_asked_for() {
+        let exec = |batch| {
+            let text = script(&SlurmOptions { batch, ..options() });
+            text.lines().find(|l| l.starts_with("exec ")).unwrap().to_string()
+        };
+        assert!(exec(BatchSize::Auto).ends_with(" --batch auto"), "{}", exec(BatchSize::Auto));
+        assert!(exec(BatchSize::Fixed(8)).ends_with(" --batch 8"), "{}", exec(BatchSize::Fixed(8)));
+        assert!(!exec(BatchSize::Fixed(1)).contains("--batch"), "{}", exec(BatchSize::Fixed(1)));
+        // what the script says, the runner takes
+        assert_eq!("auto".parse::<BatchSize>(), Ok(BatchSize::Auto));
+        assert_eq!(BatchSize::Fixed(8).to_string().parse::<BatchSize>(), Ok(BatchSize::Fixed(8)));
     }
 
     #[test]

@@ -96,6 +96,10 @@ pub struct SlurmArgs {
     /// Wall seconds between a ramp's checkpoints; the task is warned this long before its limit (USR1).
     #[arg(long, default_value_t = DEFAULT_CHECKPOINT_SECONDS)]
     checkpoint_seconds: f64,
+    /// The tasks' `campaign run --batch`: on a GPU node, up to K ramps and oscillations of one packing as one
+    /// batch of systems (K, or auto); the CPU runs every job alone.
+    #[arg(long, default_value = "1", value_name = "K|auto")]
+    batch: rodpack_campaign::run::BatchSize,
     /// Store folder, over the file's `store`.
     #[arg(long)]
     store: Option<PathBuf>,
@@ -365,7 +369,7 @@ fn slurm(a: SlurmArgs) -> Result<()> {
         );
     }
     let exe = std::env::current_exe()?;
-    let written = slurm::write(&campaign, a.tasks, &resources, a.checkpoint_seconds, &exe)?;
+    let written = slurm::write(&campaign, a.tasks, &resources, a.checkpoint_seconds, a.batch, &exe)?;
     if partitions.is_some() {
         if let Err(why) = slurm::test_only(&written.script) {
             let _ = std::fs::remove_file(&written.script);
