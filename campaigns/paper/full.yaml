@@ -21,7 +21,7 @@
 # where the packings sit near contact as the paper's do. The overlaps grow like (phi - phi_J)/phi_J, so the
 # steps shrink with alpha: workstation.yaml measured phi_J in (0.56, 0.57] at alpha 5, (0.40, 0.42] at alpha
 # 10 and just below 0.23 at alpha 20 (pressure 4e-5 there; at 0.24 the overlaps already have rms 0.055 d,
-# at 0.29 the largest is 0.89 d); at alpha 40 the paper's phi 0.11 is jammed with pressure 2.9e-4
+# at 0.29 the largest delta/d_ij is 0.89); at alpha 40 the paper's phi 0.11 is jammed with pressure 2.9e-4
 # (docs/benchmarks.md, N 8724). Larger boxes jam a little more sharply: the lists may need a shift once the
 # first packings are made (their `jammed` and largest overlap are in the index).
 name: paper-full

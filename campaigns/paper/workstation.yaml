@@ -20,7 +20,7 @@
 #   Not far up: at alpha 5, phi 0.60 the largest overlap is already 0.114 d (the run warns above 0.1),
 #   while the paper's packings sit near contact. Overlaps grow like (phi - phi_J)/phi_J, so the same step
 #   in phi is a larger compression for longer rods: at alpha 20, phi 0.24 the overlaps have rms 0.055 d
-#   (largest 0.45 d), at 0.26 and 0.29 the largest are 0.67 d and 0.89 d. phi 0.23 was added after the
+#   (largest 0.45 d), and at 0.26 and 0.29 the largest delta/d_ij are 0.67 and 0.89. phi 0.23 was added after the
 #   first run showed it (a new packing; the others and their jobs are unchanged); a new file would start
 #   the alpha-20 list at 0.22 and stop at 0.25. Shear jobs on a packing found below jamming are skipped
 #   with the reason (figure 8 brackets phi_J with it).
