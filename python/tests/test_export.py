@@ -2,20 +2,14 @@
 gsd package for GSD, and OVITO's Python module for both (each test is skipped, with the reason, where its
 reader cannot be imported; `scripts/setup` installs them with ensure_export_readers).
 
-Runs a small campaign (a packing and a ramp) with the rodpack binary (RODPACK_BIN, default
-target/release/rodpack), exports the packing and the sheared ramp with `rodpack export`, and checks what
+Runs a small campaign (a packing and a ramp) with the rodpack binary (conftest.py's `make_store`), exports the packing and the sheared ramp with `rodpack export`, and checks what
 the readers see against the job files read with h5py."""
-import json
-import os
-import pathlib
-import subprocess
 
 import h5py
 import numpy as np
 import pytest
+from conftest import make_store, rodpack
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-RODPACK = os.environ.get("RODPACK_BIN", str(ROOT / "target" / "release" / "rodpack"))
 CAMPAIGN = """
 name: export
 store: store
@@ -30,20 +24,15 @@ protocols:
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("export")
-    spec = tmp / "c.yaml"
-    spec.write_text(CAMPAIGN)
-    subprocess.run([RODPACK, "campaign", "run", str(spec)], check=True, capture_output=True)
-    store = tmp / "store"
+    store = make_store(tmp_path_factory.mktemp("export"), CAMPAIGN)
     with h5py.File(store / "campaign.h5", "r") as f:
         ids = list(f["index/id"].asstr()[()])
         kinds = list(f["index/kind"].asstr()[()])
     jobs = {"packing": ids[kinds.index("packing")], "ramp": ids[kinds.index("ramp")]}
     for fmt in ["xyz", "gsd"]:
-        subprocess.run([RODPACK, "export", str(store), "--format", fmt], check=True, capture_output=True)
+        rodpack("export", store, "--format", fmt)
         # the ramp's snapshot at 0.1, from its job file
-        ramp = store / "jobs" / f"{jobs['ramp']}.h5"
-        subprocess.run([RODPACK, "export", str(ramp), "--format", fmt, "--strain", "0.1"], check=True, capture_output=True)
+        rodpack("export", store / "jobs" / f"{jobs['ramp']}.h5", "--format", fmt, "--strain", "0.1")
     return store, jobs
 
 
