@@ -5,10 +5,12 @@ reader cannot be imported; `scripts/setup` installs them with ensure_export_read
 Runs a small campaign (a packing and a ramp) with the rodpack binary (conftest.py's `make_store`), exports the packing and the sheared ramp with `rodpack export`, and checks what
 the readers see against the job files read with h5py."""
 
+import subprocess
+
 import h5py
 import numpy as np
 import pytest
-from conftest import make_store, rodpack
+from conftest import RODPACK, make_store, rodpack
 
 CAMPAIGN = """
 name: export
@@ -180,3 +182,17 @@ def test_ovito_opens_both_formats(exported):
     # OVITO's spherocylinder for each type, from type_shapes
     types = gsd.particles.particle_types.types
     assert len(types) == 2 and all(t.shape is not None for t in types)
+
+
+def test_a_strain_not_kept_is_refused_naming_the_strains_kept(exported):
+    """`--strain` between the kept states (1e-2, 0.1 and the end at 0.3): refused in one line that names them."""
+    store, jobs = exported
+    run = subprocess.run(
+        [RODPACK, "export", str(store / "jobs" / f"{jobs['ramp']}.h5"), "--strain", "0.05"], capture_output=True, text=True
+    )
+    assert run.returncode != 0
+    message = run.stderr.strip().splitlines()[-1]
+    assert "keeps no configuration within 5% of strain 0.05" in message and "  " not in message, message
+    # the two snapshots and the end, each on its sample step (within half a step of 1e-2, 0.1 and 0.3)
+    kept = [float(g) for g in message.split("it keeps strains ")[1].split(" (")[0].split(", ")]
+    assert np.allclose(kept, [1e-2, 0.1, 0.3], rtol=1e-2), message

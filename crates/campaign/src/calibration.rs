@@ -55,7 +55,7 @@ pub fn calibration_in(dir: Option<&Path>, measure: impl Fn() -> f64) -> Calibrat
         }
     }
     let rate = (0..3).map(|_| measure()).fold(0.0, f64::max);
-    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let now = crate::claim::now();
     let kept = file.as_ref().is_some_and(|f| {
         let mut lines: Vec<&str> = text.lines().filter(|l| !l.starts_with(&key)).collect();
         let line = format!("{key} {rate:e} {}", crate::status::iso_time(now));

@@ -251,7 +251,7 @@ impl Executor<'_> {
                 let strains = snapshots.clone();
                 let due: Due<RampRun> = Box::new(move |run, b| {
                     let per_step = run.spec.strain_rate * b.time_step();
-                    strains.iter().copied().find(|&g| RampRun::step_of(g, per_step) == run.steps_done())
+                    strains.iter().copied().find(|&g| rodpack_protocols::sampling::step_of(g, per_step) == run.steps_done())
                 });
                 let start = move |b: &mut dyn Backend| {
                     // the default step and the limit of this law on this packing (the limit depends on its contacts)

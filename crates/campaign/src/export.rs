@@ -51,10 +51,11 @@ pub fn jobs_at(path: &Path) -> Result<(Store, Vec<String>), String> {
     if is_job_file {
         let root = path.parent().and_then(Path::parent).expect("a job file lies in <store>/jobs");
         let id = path.file_stem().and_then(|s| s.to_str()).ok_or_else(|| format!("{}: not a job file name", path.display()))?;
-        let store = Store::open(root).map_err(|e| e.to_string())?;
+        // before opening the store, which would make `jobs/` for a mistyped path
         if !path.exists() {
             return Err(format!("{}: no such job file", path.display()));
         }
+        let store = Store::open(root).map_err(|e| e.to_string())?;
         return Ok((store, vec![id.to_string()]));
     }
     let root = if path.file_name().is_some_and(|n| n == "campaign.h5") { path.parent().unwrap_or(Path::new(".")) } else { path };
@@ -72,6 +73,12 @@ pub fn jobs_at(path: &Path) -> Result<(Store, Vec<String>), String> {
     Ok((store, ids))
 }
 
+/// A kept state of a job: a snapshot (its bincode bytes) or the job's last state.
+enum Kept {
+    Snapshot(Vec<u8>),
+    Last(Box<SystemState>),
+}
+
 /// How far (relative to the larger) the strain of a kept state, or the strain a snapshot was asked for,
 /// may lie from the one asked for now. (A snapshot lands on the sample step nearest its strain: at small
 /// strains and large steps it may stand further from it than this.)
@@ -81,34 +88,41 @@ pub const STRAIN_TOLERANCE: f64 = 0.05;
 /// take (`<id>.strain-<gamma>`): the nearest by its strain, or by the strain it was asked for; refused,
 /// naming the strains kept, when neither lies within [`STRAIN_TOLERANCE`].
 pub fn state_at_strain(store: &Store, id: &str, strain: f64) -> Result<(SystemState, String), String> {
-    // (strain, strain asked for, state)
-    let mut kept: Vec<(f64, f64, SystemState)> = Vec::new();
-    for k in store.read_snapshots(id).map_err(|e| e.to_string())? {
-        let state = bincode::deserialize(&k.state).map_err(|e| format!("{}: unreadable snapshot ({e})", store.job_path(id).display()))?;
-        kept.push((k.strain, k.requested_strain, state));
-    }
+    // (strain, strain asked for, the state: a snapshot's bytes, decoded once chosen, or the last state)
+    let mut kept: Vec<(f64, f64, Kept)> = store
+        .read_snapshots(id)
+        .map_err(|e| e.to_string())?
+        .into_iter()
+        .map(|k| (k.strain, k.requested_strain, Kept::Snapshot(k.state)))
+        .collect();
     if let Ok(last) = job_state(store, id) {
         let gamma = last.configuration.bx.strain;
-        kept.push((gamma, gamma, last));
+        kept.push((gamma, gamma, Kept::Last(Box::new(last))));
     }
     let distance = |g: f64| (g - strain).abs() / g.abs().max(strain.abs()).max(f64::MIN_POSITIVE);
-    let nearest = |of: fn(&(f64, f64, SystemState)) -> f64| {
+    let nearest = |of: fn(&(f64, f64, Kept)) -> f64| {
         kept.iter()
             .enumerate()
             .map(|(k, e)| (k, distance(of(e))))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .filter(|(_, d)| *d <= STRAIN_TOLERANCE)
     };
-    match nearest(|e| e.0).or(nearest(|e| e.1)) {
+    match nearest(|e| e.0).or_else(|| nearest(|e| e.1)) {
         Some((k, _)) => {
             let (gamma, _, state) = kept.swap_remove(k);
+            let state = match state {
+                Kept::Snapshot(bytes) => {
+                    bincode::deserialize(&bytes).map_err(|e| format!("{}: unreadable snapshot ({e})", store.job_path(id).display()))?
+                }
+                Kept::Last(state) => *state,
+            };
             Ok((state, format!("{id}.strain-{gamma:.4e}")))
         }
         _ => {
             let strains: Vec<String> = kept.iter().map(|(g, _, _)| format!("{g:.6e}")).collect();
             let list = if strains.is_empty() { "none".to_string() } else { strains.join(", ") };
             Err(format!(
-                "job {id} keeps no configuration within {}% of strain {strain}: it keeps strains {list} (give one of them, or                  `snapshots:` in its ramp block for others)",
+                "job {id} keeps no configuration within {}% of strain {strain}: it keeps strains {list} (give one of them, or `snapshots:` in its ramp block for others)",
                 100.0 * STRAIN_TOLERANCE
             ))
         }

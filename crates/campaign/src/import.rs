@@ -21,7 +21,6 @@ use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
 use rodpack_engine::state::{Configuration, SystemState};
 use rodpack_engine::vec3::Vec3;
-use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
 /// The job parameter holding the SHA-256 of an imported packing's file.
@@ -65,21 +64,15 @@ impl Source {
 
 /// The first bytes of an HDF5 file.
 const HDF5_SIGNATURE: &[u8] = b"\x89HDF\r\n\x1a\n";
-/// The first bytes of a GSD file (its magic number, little-endian).
-const GSD_MAGIC: [u8; 8] = [0xDF, 0x65, 0xDF, 0x65, 0xDF, 0x65, 0xDF, 0x65];
-
-fn hex_sha256(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
-}
 
 /// The file at `path`: the SHA-256 of its bytes and what it holds. Refused, saying why: a file that cannot
 /// be read, one of another format, a sheared frame, a job file that is not a finished packing.
 pub fn read(path: &Path) -> Result<(String, Source), String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let sha256 = hex_sha256(&bytes);
+    let sha256 = crate::jobs::hex_sha256(&bytes);
     let source = if bytes.starts_with(HDF5_SIGNATURE) {
         job_state(path)?
-    } else if bytes.starts_with(&GSD_MAGIC) {
+    } else if rodpack_export::gsd::is_gsd(&bytes) {
         frame(rodpack_export::gsd::read_frame(&bytes), path)?
     } else {
         let text = std::str::from_utf8(&bytes)
@@ -240,9 +233,9 @@ pub fn check(g: &PackingGrid, path: PathBuf, sha256: String, c: &Configuration) 
         ));
     }
     let alpha = alpha.unwrap_or(file_alpha);
-    if let Err(e) = check_box(&c.bx, &model_shapes(c, alpha), DEFAULT_SKIN, g.box_rule) {
-        let other =
-            BoxRule::ALL.into_iter().find(|r| *r != g.box_rule && check_box(&c.bx, &model_shapes(c, alpha), DEFAULT_SKIN, *r).is_ok());
+    let shapes = model_shapes(c, alpha);
+    if let Err(e) = check_box(&c.bx, &shapes, DEFAULT_SKIN, g.box_rule) {
+        let other = BoxRule::ALL.into_iter().find(|r| *r != g.box_rule && check_box(&c.bx, &shapes, DEFAULT_SKIN, *r).is_ok());
         let fix = match other {
             Some(r) => format!("set box_rule: {} or import a larger packing", r.as_str()),
             None => "import a larger packing".to_string(),

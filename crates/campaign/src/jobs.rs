@@ -118,7 +118,12 @@ impl Job {
 /// The first 16 hex digits of the SHA-256 of `text`: a job's id (of its canonical text) and the index's
 /// `spec_hash` (of the campaign file).
 pub fn short_hash(text: &str) -> String {
-    Sha256::digest(text.as_bytes()).iter().take(8).map(|b| format!("{b:02x}")).collect()
+    hex_sha256(text.as_bytes())[..16].to_string()
+}
+
+/// The SHA-256 of `bytes` in hex (64 digits).
+pub fn hex_sha256(bytes: &[u8]) -> String {
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// FIRE tolerance when the file gives none.

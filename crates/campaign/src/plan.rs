@@ -178,7 +178,8 @@ impl Plan {
     }
 }
 
-fn human(seconds: f64) -> String {
+/// Seconds as a person reads them: `45 s`, `12 min`, `3.5 h`, `2.1 d`.
+pub fn human(seconds: f64) -> String {
     if seconds < 120.0 {
         format!("{seconds:.0} s")
     } else if seconds < 7200.0 {

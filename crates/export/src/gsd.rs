@@ -19,6 +19,11 @@ use rodpack_engine::vec3::{Real, Vec3};
 use std::collections::BTreeMap;
 
 const MAGIC: u64 = 0x65DF_65DF_65DF_65DF;
+
+/// Whether `bytes` begin as a GSD file does (its magic number).
+pub fn is_gsd(bytes: &[u8]) -> bool {
+    bytes.starts_with(&MAGIC.to_le_bytes())
+}
 const HEADER_SIZE: usize = 256;
 const INDEX_ENTRY_SIZE: usize = 32;
 const NAME_BLOCK: usize = 64;

@@ -204,7 +204,7 @@ impl RampRun {
     }
 
     /// [`RampRun::start`], with samples also at the steps nearest `strains` (since the start; those of
-    /// snapshots), merged into the schedule: each is then a sample, at the step [`RampRun::step_of`] gives.
+    /// snapshots), merged into the schedule: each is then a sample, at the step [`crate::sampling::step_of`] gives.
     pub fn start_sampling_also_at(backend: &mut dyn Backend, spec: RampSpec, strains: &[Real]) -> Result<Self, ProtocolError> {
         if !(spec.strain_rate > 0.0 && spec.strain_rate.is_finite()) {
             return Err(invalid("ramp", format!("strain_rate = {} must be positive", spec.strain_rate)));
@@ -258,12 +258,6 @@ impl RampRun {
 }
 
 impl RampRun {
-    /// The step (since the start) of the sample at `strain`, as [`RampRun::start_sampling_also_at`] puts
-    /// it; `strain_per_step` is the rate times the backend's time step.
-    pub fn step_of(strain: Real, strain_per_step: Real) -> u64 {
-        sample_steps(&[strain], strain_per_step)[0]
-    }
-
     /// Steps since the start at the last sample (0 before the first).
     pub fn steps_done(&self) -> u64 {
         self.samples.last().map(|o| o.step - self.initial.step).unwrap_or(0)

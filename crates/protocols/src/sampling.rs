@@ -34,12 +34,17 @@ pub fn strain_schedule(final_strain: Real, s: &StrainSampling) -> Vec<Real> {
     out
 }
 
+/// The step (since the start, at least 1) nearest `strain`, `strain_per_step` the rate times the time step.
+pub fn step_of(strain: Real, strain_per_step: Real) -> u64 {
+    ((strain / strain_per_step).round() as u64).max(1)
+}
+
 /// The step counts (from the start of the protocol) at which strains are reached with `strain_per_step`,
 /// rounded to the nearest step, at least 1, strictly increasing.
 pub fn sample_steps(strains: &[Real], strain_per_step: Real) -> Vec<u64> {
     let mut out: Vec<u64> = Vec::with_capacity(strains.len());
     for &g in strains {
-        let k = ((g / strain_per_step).round() as u64).max(1);
+        let k = step_of(g, strain_per_step);
         if out.last().is_none_or(|&last| k > last) {
             out.push(k);
         }

@@ -294,7 +294,7 @@ fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
             detail.push(h.clone());
         }
         if let Some(p) = &r.progress {
-            let eta = p.eta_seconds.map(|s| format!(", about {} left", human_seconds(s))).unwrap_or_default();
+            let eta = p.eta_seconds.map(|s| format!(", about {} left", rodpack_campaign::plan::human(s))).unwrap_or_default();
             detail.push(format!(
                 "{:.0}% (sample {}/{}, strain {:.3e}) at the checkpoint of {}{eta}",
                 100.0 * p.fraction,
@@ -317,15 +317,6 @@ fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
 }
 
 /// `95 s`, `12 min`, `3.5 h`, `2.1 days`.
-fn human_seconds(s: f64) -> String {
-    match s {
-        s if s < 120.0 => format!("{s:.0} s"),
-        s if s < 7200.0 => format!("{:.0} min", s / 60.0),
-        s if s < 172_800.0 => format!("{:.1} h", s / 3600.0),
-        s => format!("{:.1} days", s / 86_400.0),
-    }
-}
-
 fn slurm(a: SlurmArgs) -> Result<()> {
     let campaign = open(&a.file, a.store)?;
     if a.cpus_per_task == 0 {

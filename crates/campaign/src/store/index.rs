@@ -29,10 +29,9 @@ impl IndexTable {
     pub fn read(store: &Store, jobs: &[Job]) -> IndexTable {
         let rows = jobs
             .iter()
-            .map(|j| IndexRow {
-                status: store.read_status(&j.id).map(|r| r.0).unwrap_or_default(),
-                results: store.read_results(&j.id),
-                warnings: store.read_job_data(&j.id).map(|(_, _, d)| d.warnings).unwrap_or_default(),
+            .map(|j| match store.read_job_data(&j.id) {
+                Some((status, _, d)) => IndexRow { status, results: d.results, warnings: d.warnings },
+                None => IndexRow::default(),
             })
             .collect();
         let position = jobs.iter().enumerate().map(|(k, j)| (j.id.clone(), k)).collect();
