@@ -138,7 +138,8 @@ pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
         warnings: Vec::new(),
         note: String::new(),
     };
-    let (status, checkpoint) = match store.read(&job.id) {
+    // status and diagnosis only: the checkpoint (a whole engine state) is read for a running job alone
+    let (status, diagnosis) = match store.read_status(&job.id) {
         Ok(r) => r,
         Err(e) => {
             out.state = State::Corrupt;
@@ -162,8 +163,8 @@ pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
         out.note = format!("stale claim of {h} (the next run takes it over)");
     }
     if matches!(out.state, State::Running | State::Interrupted) {
-        if let Some(bytes) = &checkpoint {
-            out.progress = progress(store, job, bytes, live.map(|h| h.since));
+        if let Ok((_, Some(bytes))) = store.read(&job.id) {
+            out.progress = progress(store, job, &bytes, live.map(|h| h.since));
         }
     }
     match out.state {
@@ -173,10 +174,7 @@ pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
                 .map(|(_, _, d)| d.warnings.lines().map(str::to_string).filter(|l| !l.is_empty()).collect())
                 .unwrap_or_default()
         }
-        State::Failed | State::Skipped => {
-            let (_, diagnosis) = store.read_status(&job.id).unwrap_or_default();
-            out.note = diagnosis.lines().next().unwrap_or("").to_string();
-        }
+        State::Failed | State::Skipped => out.note = diagnosis.lines().next().unwrap_or("").to_string(),
         _ => {}
     }
     out
