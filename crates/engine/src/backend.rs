@@ -9,6 +9,7 @@ use crate::contact::ContactParameters;
 use crate::drive::Drive;
 use crate::error::EngineError;
 use crate::fire::{FireOptions, FireProgress, FireReport};
+use crate::network_modes::NetworkModes;
 use crate::observables::Observables;
 use crate::state::SystemState;
 use crate::vec3::{Real, Vec3};
@@ -58,7 +59,12 @@ pub trait Backend {
     fn set_time_step(&mut self, dt: Real) -> Result<(), EngineError>;
     /// Go back to the default step of the current law.
     fn use_default_time_step(&mut self);
-    fn stability_limit(&self) -> Real;
+    /// The stiffest modes of the current contact network under the current law.
+    fn network_modes(&self) -> NetworkModes;
+    /// The stability limit of the current law and contact network ([`crate::network_modes`]).
+    fn stability_limit(&self) -> Real {
+        self.network_modes().stability_limit()
+    }
 
     /// Advance `steps` velocity-Verlet steps under the current drive and law.
     fn advance(&mut self, steps: u64) -> Result<(), EngineError>;

@@ -17,6 +17,7 @@
 //! | Verlet list by sub-segment cells, O(N) for long rods | [`neighbour`] |
 //! | tangential springs carried across rebuilds | [`history`] |
 //! | stability limit and default time step | [`time_step`] |
+//! | the stiffest modes of a packing's contact network, measured, and the limit they set | [`network_modes`] |
 //! | the imposed strain (rest, steady, oscillatory) | [`drive`] |
 //! | FIRE 2.0 control, its options, report and progress | [`fire`] |
 //! | stress, contact statistics, energy budget | [`observables`] |
@@ -75,6 +76,7 @@ pub mod geometry;
 pub mod gpu;
 pub mod history;
 pub mod neighbour;
+pub mod network_modes;
 pub mod observables;
 pub mod packing;
 pub mod particle;

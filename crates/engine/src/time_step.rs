@@ -17,15 +17,19 @@
 //! `1/I_perp,i + 1/I_perp,j`, so `omega_tilt^2 <= k_n / c max_s (l_s^2 / I_perp,s)`. The limit uses the larger
 //! of `k kappa` and `omega_tilt^2`.
 //!
-//! In a packing, the stiffnesses of a rod's contacts add up: [`stability_limit_with_contacts`] is the limit
-//! for a contact network, the one a backend checks a requested step against.
+//! In a packing, the stiffnesses and dashpots of a rod's contacts add up. The limit of a packing is measured
+//! on its contact network ([`crate::network_modes`]); [`check_requested_step`] is the check every backend
+//! makes of a requested step against it.
 //!
 //! The default step is `1/16` of the two-body limit (50 steps per period of the stiffest contact mode),
 //! and never more than `1/12` of the full limit (over 37 steps per period of the tilt mode).
 
 use crate::contact::ContactParameters;
+use crate::error::EngineError;
+use crate::network_modes::network_modes_of_state;
 use crate::geometry::REGULARISATION;
 use crate::particle::Shape;
+use crate::state::SystemState;
 use crate::vec3::Real;
 
 /// Default step as a fraction of the stability limit.
@@ -33,22 +37,40 @@ pub const DEFAULT_FRACTION_OF_LIMIT: Real = 1.0 / 16.0;
 
 /// Stability limit of velocity Verlet for this law and these shapes, for a pair of rods.
 pub fn stability_limit(law: &ContactParameters, shapes: &[Shape]) -> Real {
-    stability_limit_with_contacts(law, shapes, 1)
+    limit(law, shapes, omega_tilt2(law, shapes, 1.0), 1.0)
 }
 
-/// The stability limit in a contact network where no rod has more than `contacts_per_rod` contacts.
-///
-/// The dashpots of a rod's contacts all act on its one velocity, so their rates add: by Gershgorin's theorem
-/// on the mass-weighted damping matrix (one row per contact; two contacts couple through a rod they share),
-/// its largest eigenvalue is at most `c kappa z`, `z` the most contacts of one rod, and the limit is the
-/// two-body formula with the damping `c` times `z`. The springs are left at their two-body value: `kappa` is
-/// the largest inverse mass a single contact can see on either rod, a bound loose enough to hold the sum
-/// over a rod's contacts as measured (docs/stability.md: at 0.9 of the two-body limit, short rods at
-/// `phi = 0.8`, up to 14 contacts on a rod, ran with `c_t = 0` and `k_t = k_n`, and blew up within 25 steps
-/// with `c_t >= c_n` unless the contacts slid).
-pub fn stability_limit_with_contacts(law: &ContactParameters, shapes: &[Shape], contacts_per_rod: usize) -> Real {
-    let z = contacts_per_rod.max(1) as Real;
-    limit(&ContactParameters { c_n: law.c_n * z, c_t: law.c_t * z, ..*law }, shapes, omega_tilt2(law, shapes, 1.0), 1.0)
+/// Whether a requested step may run: positive and finite, and at most the larger of the default step
+/// (a step the engine takes by itself is never refused) and `network_limit`, the limit of the contact
+/// network, called only for a step above the default. `unchecked` (a debug switch) skips the limit.
+pub fn check_requested_step(
+    dt: Real,
+    law: &ContactParameters,
+    shapes: &[Shape],
+    network_limit: impl FnOnce() -> Real,
+    unchecked: bool,
+) -> Result<(), EngineError> {
+    let default = default_time_step(law, shapes);
+    if !(dt > 0.0 && dt.is_finite()) {
+        return Err(EngineError::TimeStepAboveLimit { requested: dt, limit: network_limit(), default });
+    }
+    if dt <= default || unchecked {
+        return Ok(());
+    }
+    let limit = network_limit();
+    if dt > limit {
+        return Err(EngineError::TimeStepAboveLimit { requested: dt, limit, default });
+    }
+    Ok(())
+}
+
+/// [`check_requested_step`] for the fixed step `dt` of an imported state (a checkpoint), against the larger
+/// of the two-body limit and that of the state's network: the step was checked when it was chosen, and a
+/// network that has stiffened since does not refuse a resumption the uninterrupted run would have continued.
+pub fn check_imported_step(dt: Real, state: &SystemState, unchecked: bool) -> Result<(), EngineError> {
+    let shapes = &state.configuration.shapes;
+    let limit = || stability_limit(&state.law, shapes).max(network_modes_of_state(state, &state.law).stability_limit());
+    check_requested_step(dt, &state.law, shapes, limit, unchecked)
 }
 
 /// The step unit of FIRE: the two-body limit of the elastic law for rods whose rotational inertia is

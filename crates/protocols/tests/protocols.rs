@@ -245,7 +245,10 @@ fn a_ramp_whose_state_has_run_past_its_next_sample_reports_the_mismatch() {
 /// oscillation divides its sample interval into steps no longer than the lower of the two, so it starts (it
 /// failed with "time step above the stability limit" on such packings) and runs stably.
 #[test]
-fn an_oscillation_starts_where_the_default_step_is_above_the_networks_limit() {
+/// Strong dashpots on a dense packing (phi 0.8, up to 14 contacts on a rod): the case where the Gershgorin
+/// bound of earlier versions lay below the default step. The measured limit of the network lies above it, and
+/// the oscillation runs at the default.
+fn an_oscillation_with_strong_dashpots_in_a_dense_packing_runs_below_the_networks_limit() {
     let (start, _) = prepared(0.80, 11);
     let state = start.export_state();
     let law = ContactParameters { c_n: 4.0, c_t: 4.0, ..ContactParameters::standard(Real::INFINITY) };
@@ -253,10 +256,10 @@ fn an_oscillation_starts_where_the_default_step_is_above_the_networks_limit() {
     b.set_law(law).unwrap();
     b.use_default_time_step();
     let (default, limit) = (b.time_step(), b.stability_limit());
-    assert!(default > limit, "the case must have the default step {default} above the network's limit {limit}");
+    assert!(2.0 * default < limit, "the default step {default} against the network's limit {limit}");
     let spec = OscillateSpec { law, amplitude: 1e-4, strain_rate: 1e-5, omega: None, cycles: 1, samples_per_cycle: 16, time_step: None };
     let osc = oscillate(&mut b, spec, &mut |_| {}).unwrap();
-    assert!(b.time_step() <= limit, "step {} over the limit {limit}", b.time_step());
+    assert!(b.time_step() <= default, "step {} over the default {default}", b.time_step());
     let c = osc.cycles[0];
     // stable: an elastic solid at this slow drive, its loop dissipating (storage above loss)
     assert!(c.storage_modulus > c.loss_modulus && c.loss_modulus > 0.0 && c.loop_work > 0.0, "{c:?}");

@@ -55,7 +55,8 @@ use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment, DEFAU
 use crate::observables::Observables;
 use crate::particle::{Inertia, Shape};
 use crate::state::{Configuration, EnergyAccumulators, SystemState, TimeStepChoice};
-use crate::time_step::{default_time_step, stability_limit_with_contacts};
+use crate::network_modes::{network_modes_of_state, NetworkModes};
+use crate::time_step::{check_requested_step, default_time_step};
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
 
@@ -299,13 +300,9 @@ impl CpuBackend {
         };
     }
 
+    /// A requested step against the limit of the current contact network (`time_step::check_requested_step`).
     fn check_time_step(&self, dt: Real, law: &ContactParameters) -> Result<(), EngineError> {
-        let shapes = self.shapes();
-        let limit = stability_limit_with_contacts(law, &shapes, self.most_contacts_per_rod());
-        if !(dt > 0.0 && dt.is_finite()) || (dt > limit && !self.options.unchecked_time_step) {
-            return Err(EngineError::TimeStepAboveLimit { requested: dt, limit, default: default_time_step(law, &shapes) });
-        }
-        Ok(())
+        check_requested_step(dt, law, &self.shapes(), || network_modes_of_state(&self.state(), law).stability_limit(), self.options.unchecked_time_step)
     }
 
     /// Evaluate the current law at the current state without stretching the springs (after a law switch,
@@ -356,19 +353,6 @@ impl CpuBackend {
     }
 
     /// The most contacts any one rod has at the last force evaluation.
-    fn most_contacts_per_rod(&self) -> usize {
-        let mut per_rod = vec![0usize; self.rods.len()];
-        for i in 0..self.rods.len().min(self.list.count.len()) {
-            for (k, &j) in self.list.row(i).iter().enumerate() {
-                if self.results.get(self.list.slot(i, k)).is_some_and(|r| r.in_contact) {
-                    per_rod[i] += 1;
-                    per_rod[j as usize] += 1;
-                }
-            }
-        }
-        per_rod.into_iter().max().unwrap_or(0)
-    }
-
     /// The time step against the limit of the current contact network: what an instability's message
     /// names as its likely cause.
     pub(crate) fn likely_cause(&self) -> LikelyCause {
@@ -507,9 +491,8 @@ impl Backend for CpuBackend {
         self.update_time_step();
     }
 
-    /// The limit of the current contact network (`time_step::stability_limit_with_contacts`).
-    fn stability_limit(&self) -> Real {
-        stability_limit_with_contacts(&self.law, &self.shapes(), self.most_contacts_per_rod())
+    fn network_modes(&self) -> NetworkModes {
+        network_modes_of_state(&self.state(), &self.law)
     }
 
     fn advance(&mut self, steps: u64) -> Result<(), EngineError> {

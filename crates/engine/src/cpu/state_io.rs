@@ -10,6 +10,7 @@ use crate::contact::{contact_geometry, Body, LawKind, PairResult};
 use crate::error::EngineError;
 use crate::history::ContactHistory;
 use crate::state::{Configuration, ContactEntry, SystemState};
+use crate::time_step::check_imported_step;
 use crate::vec3::{Real, Vec3};
 
 impl CpuBackend {
@@ -92,7 +93,7 @@ impl CpuBackend {
         self.energy = s.energy;
         self.reference_y = s.reference_y.clone();
         if let crate::state::TimeStepChoice::Fixed(dt) = s.time_step {
-            self.check_time_step(dt, &s.law)?;
+            check_imported_step(dt, s, self.options.unchecked_time_step)?;
         }
         self.update_time_step();
         self.history = ContactHistory::default();

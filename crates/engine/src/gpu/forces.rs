@@ -26,8 +26,7 @@ impl Systems {
     pub(super) fn set_law(&mut self, k: usize, law: ContactParameters) -> Result<(), EngineError> {
         let kind = law.kind().map_err(EngineError::InvalidLaw)?;
         if let TimeStepChoice::Fixed(dt) = self.hosts[k].time_step {
-            let contacts = self.most_contacts_per_rod(k);
-            self.check_time_step(k, dt, &law, contacts)?;
+            self.check_time_step(k, dt, &law)?;
         }
         let h = &mut self.hosts[k];
         h.law = law;

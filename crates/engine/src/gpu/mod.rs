@@ -64,7 +64,8 @@ use crate::fire::{FireOptions, FireProgress, FireReport};
 use crate::observables::Observables;
 use crate::particle::Shape;
 use crate::state::{Configuration, SystemState, TimeStepChoice};
-use crate::time_step::{default_time_step, stability_limit_with_contacts};
+use crate::network_modes::{network_modes_of_state, NetworkModes};
+use crate::time_step::{check_requested_step, default_time_step};
 use crate::vec3::{Real, Vec3};
 use buffers::DeviceBuffers;
 use kernels::{Layouts, Pipelines};
@@ -330,18 +331,21 @@ impl Systems {
         }
     }
 
-    fn check_time_step(&mut self, k: usize, dt: Real, law: &ContactParameters, contacts_per_rod: usize) -> Result<(), EngineError> {
-        let limit = stability_limit_with_contacts(law, &self.shapes, contacts_per_rod);
-        if !(dt > 0.0 && dt.is_finite()) || (dt > limit && !self.hosts[k].numerics.unchecked_time_step) {
-            return Err(EngineError::TimeStepAboveLimit { requested: dt, limit, default: default_time_step(law, &self.shapes) });
-        }
-        Ok(())
+    /// A requested step against the limit of system `k`'s contact network (`time_step::check_requested_step`).
+    fn check_time_step(&mut self, k: usize, dt: Real, law: &ContactParameters) -> Result<(), EngineError> {
+        let unchecked = self.hosts[k].numerics.unchecked_time_step;
+        let shapes = self.shapes.clone();
+        check_requested_step(dt, law, &shapes, || network_modes_of_state(&self.export_state(k), law).stability_limit(), unchecked)
     }
 
-    /// The limit of system `k`'s law and current contact network.
+    /// The stiffest modes of system `k`'s law and current contact network.
+    fn network_modes(&mut self, k: usize) -> NetworkModes {
+        let law = self.hosts[k].law;
+        network_modes_of_state(&self.export_state(k), &law)
+    }
+
     fn stability_limit(&mut self, k: usize) -> Real {
-        let contacts = self.most_contacts_per_rod(k);
-        stability_limit_with_contacts(&self.hosts[k].law, &self.shapes, contacts)
+        self.network_modes(k).stability_limit()
     }
 
     /// What an instability of system `k` names as its likely cause.
@@ -352,9 +356,8 @@ impl Systems {
     }
 
     fn set_time_step(&mut self, k: usize, dt: Real) -> Result<(), EngineError> {
-        let contacts = self.most_contacts_per_rod(k);
         let law = self.hosts[k].law;
-        self.check_time_step(k, dt, &law, contacts)?;
+        self.check_time_step(k, dt, &law)?;
         self.hosts[k].time_step = TimeStepChoice::Fixed(dt);
         self.hosts[k].update_time_step(&self.shapes);
         Ok(())
@@ -507,8 +510,8 @@ impl Backend for GpuBackend {
         })
     }
 
-    fn stability_limit(&self) -> Real {
-        self.with(|s, k| s.stability_limit(k))
+    fn network_modes(&self) -> NetworkModes {
+        self.with(|s, k| s.network_modes(k))
     }
 
     fn advance(&mut self, steps: u64) -> Result<(), EngineError> {

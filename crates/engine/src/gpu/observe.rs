@@ -38,10 +38,6 @@ impl Systems {
     }
 
     /// The most contacts one rod of system `k` has at the last evaluation.
-    pub(super) fn most_contacts_per_rod(&mut self, k: usize) -> usize {
-        self.observed(k)[scalar::OBSERVED + obs::MOST_CONTACTS] as usize
-    }
-
     pub(super) fn mark_reference(&mut self, k: usize) {
         self.hosts[k].has_reference = true;
         self.hosts[k].has_reference_y = true;

@@ -11,6 +11,7 @@ use super::{Params, Systems};
 use crate::cpu::{check_state, unit_axis};
 use crate::error::EngineError;
 use crate::state::{Configuration, ContactEntry, EnergyAccumulators, SystemState, TimeStepChoice};
+use crate::time_step::check_imported_step;
 use crate::vec3::{Real, Vec3};
 
 impl Systems {
@@ -42,8 +43,7 @@ impl Systems {
             .map(|&y| i32::try_from(y).map_err(|_| EngineError::StateMismatch(format!("{y} y images do not fit the device's i32"))))
             .collect::<Result<_, _>>()?;
         if let TimeStepChoice::Fixed(dt) = state.time_step {
-            // as a fresh CPU backend checks it: before any contact is evaluated
-            self.check_time_step(k, dt, &state.law, 0)?;
+            check_imported_step(dt, state, self.hosts[k].numerics.unchecked_time_step)?;
         }
         {
             let h = &mut self.hosts[k];

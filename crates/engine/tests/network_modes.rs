@@ -1,0 +1,66 @@
+//! The measured stability limit of a packing (`network_modes`) against where its dynamics really go
+//! unstable: below the limit a sheared packing runs, above it it blows up, for laws whose limit is set by
+//! the springs and for laws whose limit is set by the dashpots.
+
+mod common;
+
+use common::*;
+use rodpack_engine::prelude::*;
+
+/// Whether `steps` steps at `factor` times the measured limit of `law` on the relaxed packing `state`, sheared at
+/// `1e-4`, run without an instability and close the energy budget to 1 % of the work (the step checked by
+/// nothing: `unchecked_time_step`). The measured limit is returned.
+fn runs_at(state: &SystemState, law: ContactParameters, factor: Real, steps: u64) -> Result<Real, String> {
+    let options = CpuOptions { unchecked_time_step: true, ..Default::default() };
+    let mut b = CpuBackend::from_state(state, options).expect("backend");
+    b.set_law(law).map_err(|e| e.to_string())?;
+    let limit = b.stability_limit();
+    b.set_time_step(factor * limit).map_err(|e| e.to_string())?;
+    b.set_drive(Drive::Steady { rate: 1e-4 });
+    b.mark_reference();
+    b.advance(steps).map_err(|e| e.to_string())?;
+    // an instability that saturates (a contact that chatters open and shut) shows in the energy budget
+    let e = b.observe().energies;
+    if e.balance_residual.abs() > 1e-2 * e.work.abs() {
+        return Err(format!("the energy budget misses {:.3e} of the work {:.3e}", e.balance_residual, e.work));
+    }
+    Ok(limit)
+}
+
+fn the_measured_limit_separates_stable_from_unstable_steps() {
+    let (mut b, report) = relaxed_packing(150, 2.0, 0.7, 2, 1e-7);
+    assert!(report.converged, "{report:?}");
+    let state = b.export_state();
+    let viscous = ContactParameters { c_t: 2.0, mu: 0.0, ..ContactParameters::standard(0.0) };
+    let dashpots = ContactParameters { c_t: 4.0 * 0.5, ..ContactParameters::standard(0.5) };
+    for (name, law) in [("standard, mu 10", ContactParameters::standard(10.0)), ("viscous c_t 2", viscous), ("c_t 4 c_n, mu 0.5", dashpots)] {
+        // measured here: stable (budget closed to 2.3e-4 of the work or better) at 1.0 times the limit, unstable
+        // at 1.1 for all three laws
+        let limit = runs_at(&state, law, 0.95, 3000).unwrap_or_else(|e| panic!("{name}: unstable at 0.95 of the limit: {e}"));
+        let above = runs_at(&state, law, 1.15, 3000);
+        assert!(above.is_err(), "{name}: stable at 1.15 times the measured limit {limit}");
+        // the default step lies well below the limit
+        b.set_law(law).unwrap();
+        b.use_default_time_step();
+        assert!(b.time_step() < 0.5 * limit, "{name}: default {} against the limit {limit}", b.time_step());
+    }
+}
+
+/// A step the engine would take by itself is never refused, a step above the network's limit is, with the limit
+/// in the message; the modes do not depend on the thread count.
+fn the_check_accepts_the_default_and_refuses_above_the_limit() {
+    let (mut b, _) = relaxed_packing(150, 2.0, 0.7, 2, 1e-6);
+    b.set_law(ContactParameters::standard(0.5)).unwrap();
+    let default = b.time_step();
+    assert!(b.set_time_step(default).is_ok());
+    let limit = b.stability_limit();
+    let msg = b.set_time_step(1.01 * limit).unwrap_err().to_string();
+    assert!(msg.contains(&format!("{limit:.6}")), "{msg}");
+    assert!(b.set_time_step(0.99 * limit).is_ok());
+    let two = CpuBackend::from_state(&b.export_state(), CpuOptions { threads: 2, ..Default::default() }).unwrap();
+    assert_eq!(two.network_modes(), b.network_modes());
+}
+
+fn main() {
+    harness::run(cases!(test: the_measured_limit_separates_stable_from_unstable_steps, the_check_accepts_the_default_and_refuses_above_the_limit));
+}
