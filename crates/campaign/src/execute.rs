@@ -257,7 +257,10 @@ impl Executor<'_> {
                     // the default step and the limit of this law on this packing (the limit depends on its contacts)
                     b.set_law(spec.law).map_err(|e| e.to_string())?;
                     b.use_default_time_step();
-                    let time_step = time_step.map(|rule| rule.step(b.time_step(), b.stability_limit()));
+                    let time_step = time_step.map(|rule| {
+                        let modes = b.network_modes();
+                        rule.step(b.time_step(), modes.stability_limit(), modes.stiffest_period())
+                    });
                     RampRun::start_sampling_also_at(b, RampSpec { time_step, ..spec }, &snapshots).map_err(|e| e.to_string())
                 };
                 self.shear(r, start, |run, b| records::ramp(&run.finish(b)), due)?

@@ -46,14 +46,21 @@ pub enum TimeStepRule {
     /// `time_step_over_limit`: a fraction of the stability limit (of the contact network in the runner,
     /// of two bodies in the plan).
     OverLimit(f64),
+    /// `time_step_per_period`: this many steps per period of the stiffest mode (of the contact network in
+    /// the runner, of two bodies in the plan), and never more than half the stability limit (where the
+    /// dashpots bound the step rather than the springs).
+    PerPeriod(f64),
 }
 
 impl TimeStepRule {
-    pub fn step(self, default: f64, limit: f64) -> f64 {
+    /// The step of this rule, for a law whose default step is `default`, whose stability limit is `limit` and
+    /// whose stiffest mode has the period `period`.
+    pub fn step(self, default: f64, limit: f64, period: f64) -> f64 {
         match self {
             TimeStepRule::Fixed(dt) => dt,
             TimeStepRule::OverDefault(f) => f * default,
             TimeStepRule::OverLimit(f) => f * limit,
+            TimeStepRule::PerPeriod(steps) => (period / steps).min(0.5 * limit),
         }
     }
 }
@@ -181,11 +188,15 @@ impl Parameters<'_> {
             self.optional_real("time_step")?.map(TimeStepRule::Fixed),
             self.optional_real("time_step_over_default")?.map(TimeStepRule::OverDefault),
             self.optional_real("time_step_over_limit")?.map(TimeStepRule::OverLimit),
+            self.optional_real("time_step_per_period")?.map(TimeStepRule::PerPeriod),
         ];
         let mut given = rules.into_iter().flatten();
         let first = given.next();
         if given.next().is_some() {
-            return Err(self.error("time_step", "is given more than once (time_step, time_step_over_default, time_step_over_limit)"));
+            return Err(self.error(
+                "time_step",
+                "is given more than once (time_step, time_step_over_default, time_step_over_limit, time_step_per_period)",
+            ));
         }
         Ok(first)
     }
@@ -262,7 +273,13 @@ mod tests {
         let with = ramp(&[("time_step_over_limit", Value::Real(0.9))]);
         let JobSpec::Ramp { time_step: Some(rule), .. } = JobSpec::of(&with).unwrap() else { panic!("no rule") };
         assert_eq!(rule, TimeStepRule::OverLimit(0.9));
-        assert_eq!(rule.step(1.0, 0.5), 0.45);
+        assert_eq!(rule.step(1.0, 0.5, 2.0), 0.45);
+        let with = ramp(&[("time_step_per_period", Value::Real(40.0))]);
+        let JobSpec::Ramp { time_step: Some(rule), .. } = JobSpec::of(&with).unwrap() else { panic!("no rule") };
+        assert_eq!(rule, TimeStepRule::PerPeriod(40.0));
+        assert_eq!(rule.step(1.0, 0.5, 2.0), 0.05);
+        // a dashpot-bound law: half the limit
+        assert_eq!(rule.step(1.0, 0.06, 2.0), 0.03);
         let windowed = ramp(&[("modulus_window_lo", Value::Real(1e-5)), ("modulus_window_hi", Value::Real(1e-4))]);
         let JobSpec::Ramp { spec, .. } = JobSpec::of(&windowed).unwrap() else { panic!("not a ramp") };
         assert_eq!(spec.modulus_window, Some((1e-5, 1e-4)));

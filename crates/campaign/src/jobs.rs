@@ -338,6 +338,7 @@ fn shear_jobs(protocol: &ProtocolGrid, laws: &[BTreeMap<String, Value>], packing
                 ("time_step", &protocol.time_step),
                 ("time_step_over_default", &protocol.time_step_over_default),
                 ("time_step_over_limit", &protocol.time_step_over_limit),
+                ("time_step_per_period", &protocol.time_step_per_period),
             ] {
                 steps.extend(values(given).into_iter().map(|v| Some((key, v))));
             }

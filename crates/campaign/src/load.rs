@@ -455,6 +455,7 @@ impl Checker<'_> {
                     ("time_step", &p.time_step),
                     ("time_step_over_default", &p.time_step_over_default),
                     ("time_step_over_limit", &p.time_step_over_limit),
+                    ("time_step_per_period", &p.time_step_per_period),
                 ] {
                     if let Some(v) = every(values).into_iter().find(|v| !positive(*v)) {
                         return Err(self.fail(

@@ -15,7 +15,7 @@ use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::drive::Drive;
 use rodpack_engine::packing::random_configuration;
 use rodpack_engine::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
-use rodpack_engine::time_step::{default_time_step, stability_limit};
+use rodpack_engine::time_step::{default_time_step, stability_limit, stiffest_two_body_period};
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::Instant;
@@ -70,7 +70,7 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
     let shapes = [Shape::with_aspect_ratio(SMALL_DIAMETER, alpha), Shape::with_aspect_ratio(LARGE_DIAMETER, alpha)];
     let dt = |law: &ContactParameters, rule: Option<TimeStepRule>| {
         let default = default_time_step(law, &shapes);
-        rule.map_or(default, |r| r.step(default, stability_limit(law, &shapes)))
+        rule.map_or(default, |r| r.step(default, stability_limit(law, &shapes), stiffest_two_body_period(law, &shapes)))
     };
     match spec {
         JobSpec::Packing { .. } => ASSUMED_FIRE_ITERATIONS,

@@ -27,7 +27,7 @@ use std::collections::BTreeMap;
 
 /// The parameters that change how a job is computed, not what is computed.
 pub const NUMERICAL_SETTINGS: &[&str] =
-    &["time_step", "time_step_over_default", "time_step_over_limit", "strain_rate", "fire_tolerance", "precision"];
+    &["time_step", "time_step_over_default", "time_step_over_limit", "time_step_per_period", "strain_rate", "fire_tolerance", "precision"];
 
 /// The error columns, in order: (name, the result it compares; `None` for the stress curve).
 pub const ERRORS: &[(&str, Option<&str>)] = &[
@@ -412,6 +412,7 @@ fn abbreviate(k: &str) -> String {
     match k {
         "time_step_over_default" => "dt/default".into(),
         "time_step_over_limit" => "dt/limit".into(),
+        "time_step_per_period" => "steps/T".into(),
         "crossover_strain" => "crossover".into(),
         "final_contact_number" => "z".into(),
         "stress_curve" => "curve".into(),

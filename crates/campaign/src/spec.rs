@@ -520,6 +520,7 @@ impl ProtocolKind {
                     "time_step",
                     "time_step_over_default",
                     "time_step_over_limit",
+                    "time_step_per_period",
                     "modulus_window",
                     "snapshots",
                     "snapshots_per_decade",
@@ -558,16 +559,20 @@ pub struct ProtocolGrid {
     /// Ramp: the strains it samples at (default: the protocol's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sampling: Option<SamplingSpec>,
-    /// Ramp: fixed time steps (default: the law's default step). With `time_step_over_default` and
-    /// `time_step_over_limit`, every value of the three keys makes its own jobs.
+    /// Ramp: fixed time steps (default: the law's default step). With `time_step_over_default`,
+    /// `time_step_over_limit` and `time_step_per_period`, every value of the four keys makes its own jobs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_step: Option<OneOrMany<f64>>,
     /// Ramp: time steps as fractions of the law's default step (`0.25`: a quarter of it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_step_over_default: Option<OneOrMany<f64>>,
-    /// Ramp: time steps as fractions of the law's stability limit (`0.9`).
+    /// Ramp: time steps as fractions of the stability limit of the law on the packing's contact network (`0.9`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_step_over_limit: Option<OneOrMany<f64>>,
+    /// Ramp: time steps as steps per period of the stiffest mode of the packing's contact network (`32`),
+    /// at most half its stability limit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step_per_period: Option<OneOrMany<f64>>,
     /// Ramp: `[lo, hi]`, the strains of the small-strain fits (modulus, side-contact modulus,
     /// displacements per strain); default: below the crossover and past the start-up transient
     /// (docs/observables.md).

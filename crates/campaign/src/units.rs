@@ -14,7 +14,7 @@ pub fn of(name: &str) -> &'static str {
         "c_n" | "c_t" => "sqrt(m k_n)",
         "strain_rate" | "omega" => "1/sqrt(m/k_n)",
         "time_step" => "sqrt(m/k_n)",
-        "time_step_over_default" | "time_step_over_limit" => "1",
+        "time_step_over_default" | "time_step_over_limit" | "time_step_per_period" => "1",
         "fire_tolerance" => "k_n d",
         // results
         "energy" => "k_n d^2",

@@ -59,9 +59,14 @@ impl NetworkModes {
         }
     }
 
-    /// Steps of `dt` per period `2 pi / omega_max` of the stiffest mode.
+    /// `2 pi / omega_max`, the period of the stiffest mode.
+    pub fn stiffest_period(&self) -> Real {
+        std::f64::consts::TAU / self.stiffness.sqrt()
+    }
+
+    /// Steps of `dt` per period of the stiffest mode.
     pub fn steps_per_period(&self, dt: Real) -> Real {
-        std::f64::consts::TAU / (self.stiffness.sqrt() * dt)
+        self.stiffest_period() / dt
     }
 }
 

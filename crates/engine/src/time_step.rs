@@ -26,8 +26,8 @@
 
 use crate::contact::ContactParameters;
 use crate::error::EngineError;
-use crate::network_modes::network_modes_of_state;
 use crate::geometry::REGULARISATION;
+use crate::network_modes::network_modes_of_state;
 use crate::particle::Shape;
 use crate::state::SystemState;
 use crate::vec3::Real;
@@ -38,6 +38,12 @@ pub const DEFAULT_FRACTION_OF_LIMIT: Real = 1.0 / 16.0;
 /// Stability limit of velocity Verlet for this law and these shapes, for a pair of rods.
 pub fn stability_limit(law: &ContactParameters, shapes: &[Shape]) -> Real {
     limit(law, shapes, omega_tilt2(law, shapes, 1.0), 1.0)
+}
+
+/// `2 pi / omega`, the period of the stiffest two-body mode (the tilt mode included), undamped.
+pub fn stiffest_two_body_period(law: &ContactParameters, shapes: &[Shape]) -> Real {
+    let kappa = 2.0 * shapes.iter().map(Shape::max_inverse_mass).fold(0.0, Real::max);
+    std::f64::consts::TAU / (law.k_n.max(law.k_t) * kappa).max(omega_tilt2(law, shapes, 1.0)).sqrt()
 }
 
 /// Whether a requested step may run: positive and finite, and at most the larger of the default step

@@ -33,7 +33,8 @@ fn the_measured_limit_separates_stable_from_unstable_steps() {
     let state = b.export_state();
     let viscous = ContactParameters { c_t: 2.0, mu: 0.0, ..ContactParameters::standard(0.0) };
     let dashpots = ContactParameters { c_t: 4.0 * 0.5, ..ContactParameters::standard(0.5) };
-    for (name, law) in [("standard, mu 10", ContactParameters::standard(10.0)), ("viscous c_t 2", viscous), ("c_t 4 c_n, mu 0.5", dashpots)] {
+    for (name, law) in [("standard, mu 10", ContactParameters::standard(10.0)), ("viscous c_t 2", viscous), ("c_t 4 c_n, mu 0.5", dashpots)]
+    {
         // measured here: stable (budget closed to 2.3e-4 of the work or better) at 1.0 times the limit, unstable
         // at 1.1 for all three laws
         let limit = runs_at(&state, law, 0.95, 3000).unwrap_or_else(|e| panic!("{name}: unstable at 0.95 of the limit: {e}"));
@@ -62,5 +63,7 @@ fn the_check_accepts_the_default_and_refuses_above_the_limit() {
 }
 
 fn main() {
-    harness::run(cases!(test: the_measured_limit_separates_stable_from_unstable_steps, the_check_accepts_the_default_and_refuses_above_the_limit));
+    harness::run(
+        cases!(test: the_measured_limit_separates_stable_from_unstable_steps, the_check_accepts_the_default_and_refuses_above_the_limit),
+    );
 }

@@ -52,10 +52,10 @@ use crate::error::{EngineError, LikelyCause};
 use crate::fire::{FireOptions, FireProgress, FireReport};
 use crate::history::ContactHistory;
 use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment, DEFAULT_SKIN};
+use crate::network_modes::{network_modes_of_state, NetworkModes};
 use crate::observables::Observables;
 use crate::particle::{Inertia, Shape};
 use crate::state::{Configuration, EnergyAccumulators, SystemState, TimeStepChoice};
-use crate::network_modes::{network_modes_of_state, NetworkModes};
 use crate::time_step::{check_requested_step, default_time_step};
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
@@ -302,7 +302,13 @@ impl CpuBackend {
 
     /// A requested step against the limit of the current contact network (`time_step::check_requested_step`).
     fn check_time_step(&self, dt: Real, law: &ContactParameters) -> Result<(), EngineError> {
-        check_requested_step(dt, law, &self.shapes(), || network_modes_of_state(&self.state(), law).stability_limit(), self.options.unchecked_time_step)
+        check_requested_step(
+            dt,
+            law,
+            &self.shapes(),
+            || network_modes_of_state(&self.state(), law).stability_limit(),
+            self.options.unchecked_time_step,
+        )
     }
 
     /// Evaluate the current law at the current state without stretching the springs (after a law switch,

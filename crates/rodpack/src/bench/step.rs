@@ -1,14 +1,18 @@
 //! `rodpack bench step`: particle-steps per second under steady frictional shear, CPU and GPU, from one
-//! relaxed packing.
+//! relaxed packing, and the simulated time per second (`time/s`: strain per second over the strain rate,
+//! what a study's cost per unit strain goes with) at the default step or at a step per stiffest period.
 
 use super::fmt_phi;
 use super::other_load::{fmt_other_load, OtherLoad};
 use crate::machine::{gpu_adapter_line, print_machine};
 use anyhow::{bail, Result};
 use clap::Args;
+use rodpack_campaign::job_spec::TimeStepRule;
+use rodpack_engine::network_modes::network_modes_of_state;
 use rodpack_engine::packing::smallest_fitting_n;
 use rodpack_engine::prelude::*;
 use rodpack_engine::select::backend_from_state;
+use rodpack_engine::time_step::default_time_step;
 use std::time::Instant;
 
 #[derive(Args, Debug)]
@@ -40,6 +44,10 @@ pub struct StepArgs {
     batch: Vec<usize>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Time the steps at this many steps per period of the packing's stiffest mode (the campaign rule
+    /// `time_step_per_period`) instead of the law's default step.
+    #[arg(long)]
+    time_step_per_period: Option<f64>,
 }
 
 /// One case of the step benchmark.
@@ -126,9 +134,32 @@ pub fn run(a: &StepArgs) -> Result<()> {
         );
         let state = prep.export_state();
         drop(prep);
+        let modes = network_modes_of_state(&state, &law);
+        let default = default_time_step(&law, &state.configuration.shapes);
+        let dt = match a.time_step_per_period {
+            Some(p) => TimeStepRule::PerPeriod(p).step(default, modes.stability_limit(), modes.stiffest_period()),
+            None => default,
+        };
         println!(
-            "  {:>7} {:>7} {:>5} {:>12} {:>16} {:>15} {:>13} {:>13} {:>14}",
-            "backend", "threads", "batch", "seconds", "particle-steps/s", "builds(timed)", "contacts/rod", "shear_stress", "host us/step"
+            "  contact network: omega_max^2 {:.4}, gamma_max {:.4}, stability limit {:.5}; default step {default:.5}; timed step {dt:.5} ({:.1} steps per stiffest period, {:.3} of the limit)",
+            modes.stiffness,
+            modes.damping,
+            modes.stability_limit(),
+            modes.steps_per_period(dt),
+            dt / modes.stability_limit()
+        );
+        println!(
+            "  {:>7} {:>7} {:>5} {:>12} {:>16} {:>12} {:>15} {:>13} {:>13} {:>14}",
+            "backend",
+            "threads",
+            "batch",
+            "seconds",
+            "particle-steps/s",
+            "time/s",
+            "builds(timed)",
+            "contacts/rod",
+            "shear_stress",
+            "host us/step"
         );
         let mut first_fingerprint: Option<String> = None;
         let mut identical = true;
@@ -145,6 +176,9 @@ pub fn run(a: &StepArgs) -> Result<()> {
             let options = CpuOptions { threads, skin, ..Default::default() };
             let mut backend = backend_from_state(kind, &state, options)?;
             backend.set_law(law)?;
+            if a.time_step_per_period.is_some() {
+                backend.set_time_step(dt)?;
+            }
             backend.set_drive(Drive::Steady { rate });
             backend.advance(a.warmup)?;
             let before = backend.counters();
@@ -161,8 +195,9 @@ pub fn run(a: &StepArgs) -> Result<()> {
                 .map(|h| format!("{:.1}", (h - host_before.unwrap_or(0.0)) / a.steps as f64 * 1e6))
                 .unwrap_or_else(|| "-".into());
             println!(
-                "  {kind:>7} {threads:>7} {:>5} {seconds:>12.3} {rate_ps:>16.4e} {builds:>15} {:>13.3} {:>13.5e} {host:>14} {:>10}",
+                "  {kind:>7} {threads:>7} {:>5} {seconds:>12.3} {rate_ps:>16.4e} {:>12.4e} {builds:>15} {:>13.3} {:>13.5e} {host:>14} {:>10}",
                 1,
+                dt * a.steps as f64 / seconds,
                 obs.contact_number,
                 obs.shear_stress,
                 fmt_other_load(&load)
@@ -180,11 +215,12 @@ pub fn run(a: &StepArgs) -> Result<()> {
                 #[cfg(feature = "gpu")]
                 for &k in a.batch.iter().filter(|&&k| k > 1) {
                     let options = CpuOptions { threads, skin, ..Default::default() };
-                    let row = batched::run(&state, options, k, law, rate, a.warmup, a.steps)?;
+                    let row = batched::run(&state, options, k, law, a.time_step_per_period.map(|_| dt), rate, a.warmup, a.steps)?;
                     let rate_ps = (k * case.n) as f64 * a.steps as f64 / row.seconds;
                     println!(
-                        "  {kind:>7} {threads:>7} {k:>5} {:>12.3} {rate_ps:>16.4e} {:>15} {:>13.3} {:>13.5e} {:>14.1} {:>10}",
+                        "  {kind:>7} {threads:>7} {k:>5} {:>12.3} {rate_ps:>16.4e} {:>12.4e} {:>15} {:>13.3} {:>13.5e} {:>14.1} {:>10}",
                         row.seconds,
+                        dt * a.steps as f64 / row.seconds,
                         row.builds,
                         row.first.contact_number,
                         row.first.shear_stress,
@@ -240,11 +276,13 @@ mod batched {
         pub load: Option<OtherLoad>,
     }
 
+    #[allow(clippy::too_many_arguments)]
     pub fn run(
         state: &SystemState,
         numerics: CpuOptions,
         k: usize,
         law: ContactParameters,
+        time_step: Option<f64>,
         rate: f64,
         warmup: u64,
         steps: u64,
@@ -253,6 +291,9 @@ mod batched {
         let mut systems: Vec<GpuBackend> = (0..k).map(|s| batch.system(s)).collect();
         for (s, b) in systems.iter_mut().enumerate() {
             b.set_law(ContactParameters { mu: law.mu * (1.0 + 0.1 * s as f64), ..law })?;
+            if let Some(dt) = time_step {
+                b.set_time_step(dt)?;
+            }
             b.set_drive(Drive::Steady { rate });
         }
         let all = |n: u64| (0..k).map(|s| (s, n)).collect::<Vec<_>>();
