@@ -442,3 +442,51 @@ fn a_study_over_four_aspect_ratios_runs_into_one_store() {
     assert!(packings[3].2 > packings[2].2 && packings[4].2 > packings[3].2, "{packings:?}");
     assert_eq!(kinds.len(), 10, "five packings and a ramp on each");
 }
+
+const STEP_RULES: &str = "
+name: step-rules
+store: store
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
+law: { mu: 0.5 }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 1.0e-3, time_step_per_period: [64, 32], time_step_over_limit: 0.5 }
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 1.0e-3 }
+";
+
+/// The rules measured on the packing's contact network: a fraction of its limit, steps per period of its
+/// stiffest mode.
+#[test]
+fn time_steps_by_the_limit_and_by_the_period_are_those_of_the_packings_network() {
+    let c = load(&campaign_file("step-rules", STEP_RULES)).unwrap();
+    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((s.done, s.failed), (5, 0), "a packing and four ramps");
+    let store = rodpack_campaign::store::Store::open(&c.store()).unwrap();
+    let jobs = rodpack_campaign::jobs::expand(&c.spec);
+    let data = |key: &str, v: f64| {
+        let job = jobs.iter().find(|j| j.real(key) == Some(v)).unwrap_or_else(|| panic!("no job with {key} {v}"));
+        store.read_job_data(&job.id).unwrap().2
+    };
+    let default = jobs
+        .iter()
+        .find(|j| {
+            j.kind == rodpack_campaign::jobs::JobKind::Ramp
+                && j.real("time_step_over_limit").is_none()
+                && j.real("time_step_per_period").is_none()
+        })
+        .unwrap();
+    let default = store.read_job_data(&default.id).unwrap().2;
+    let (p64, p32, half) = (data("time_step_per_period", 64.0), data("time_step_per_period", 32.0), data("time_step_over_limit", 0.5));
+    let dt = |d: &rodpack_campaign::store::JobData| d.cost["time_step"];
+    // twice the steps per period, half the step; neither the default
+    assert!((dt(&p64) * 64.0 / (dt(&p32) * 32.0) - 1.0).abs() < 1e-12, "{} {}", dt(&p64), dt(&p32));
+    assert!(dt(&p32) != dt(&default) && dt(&p64) != dt(&default));
+    // the indicator is against the same limit as the rule
+    assert!((half.indicators["time_step_over_limit"] - 0.5).abs() < 1e-9, "{:?}", half.indicators);
+    assert!((dt(&p32) / dt(&half) - p32.indicators["time_step_over_limit"] / 0.5).abs() < 1e-9);
+    // the budget misses more the longer the step (measured: 64 per period, the default, 32 per period and half
+    // the limit at steps 0.0166, 0.0197, 0.0332, 0.110 miss 2.5e-3, 3.0e-3, 5.2e-3, 2.0e-2 of the work)
+    let budget = |d: &rodpack_campaign::store::JobData| d.indicators["energy_balance_relative"].abs();
+    let mut by_step = [&p64, &default, &p32, &half];
+    by_step.sort_by(|a, b| dt(a).total_cmp(&dt(b)));
+    assert!(by_step.windows(2).all(|w| budget(w[0]) < budget(w[1])), "{:?}", by_step.map(|d| (dt(d), budget(d))));
+}
