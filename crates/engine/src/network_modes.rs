@@ -1,10 +1,12 @@
 //! The stiffest modes of a contact network, and the stability limit they set.
 //!
-//! [`crate::time_step`] bounds the step from two bodies, and for a packing from Gershgorin's theorem (every
-//! contact of a rod at the worst point of its surface). Both are bounds, loose by a factor that depends on
-//! the packing. This module measures the packing instead: the largest eigenvalues of the mass-weighted
-//! stiffness `M^-1/2 K M^-1/2` and damping `M^-1/2 C M^-1/2` of the actual contact network, linearised at
-//! the state, by Lanczos iteration on the `6 N` velocities and angular velocities of the rods.
+//! [`crate::time_step`] bounds the step from two bodies, and the default step follows from that bound. In a
+//! packing the springs and dashpots of a rod's contacts add up, by an amount no a-priori bound knows (a
+//! Gershgorin bound, every contact at the worst point of the rod's surface, was 6 to 10 times too low). This
+//! module measures the packing instead: the largest eigenvalues of the mass-weighted stiffness
+//! `M^-1/2 K M^-1/2` and damping `M^-1/2 C M^-1/2` of the actual contact network, linearised at the state, by
+//! Lanczos iteration on the `6 N` velocities and angular velocities of the rods. It is the limit a backend
+//! checks a requested step against ([`crate::time_step::check_requested_step`]).
 //!
 //! - `K` holds the normal springs with everything the geometry adds: the curvature of the distance, and
 //!   the tilt stiffness of the near-parallel regularisation (`crate::geometry::near_parallel_distance`).

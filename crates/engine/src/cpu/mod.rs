@@ -358,7 +358,6 @@ impl CpuBackend {
         Ok(())
     }
 
-    /// The most contacts any one rod has at the last force evaluation.
     /// The time step against the limit of the current contact network: what an instability's message
     /// names as its likely cause.
     pub(crate) fn likely_cause(&self) -> LikelyCause {
