@@ -334,12 +334,7 @@ fn shear_jobs(protocol: &ProtocolGrid, laws: &[BTreeMap<String, Value>], packing
         ProtocolKind::Ramp => {
             // one entry per time step: absolute, relative to the default or to the limit, or the default
             let mut steps: Vec<Option<(&str, f64)>> = Vec::new();
-            for (key, given) in [
-                ("time_step", &protocol.time_step),
-                ("time_step_over_default", &protocol.time_step_over_default),
-                ("time_step_over_limit", &protocol.time_step_over_limit),
-                ("time_step_per_period", &protocol.time_step_per_period),
-            ] {
+            for (key, given) in protocol.time_steps() {
                 steps.extend(values(given).into_iter().map(|v| Some((key, v))));
             }
             if steps.is_empty() {

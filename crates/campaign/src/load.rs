@@ -451,12 +451,7 @@ impl Checker<'_> {
         }
         match p.kind {
             ProtocolKind::Ramp => {
-                for (k, values) in [
-                    ("time_step", &p.time_step),
-                    ("time_step_over_default", &p.time_step_over_default),
-                    ("time_step_over_limit", &p.time_step_over_limit),
-                    ("time_step_per_period", &p.time_step_per_period),
-                ] {
+                for (k, values) in p.time_steps() {
                     if let Some(v) = every(values).into_iter().find(|v| !positive(*v)) {
                         return Err(self.fail(
                             &key(k),

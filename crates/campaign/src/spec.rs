@@ -603,6 +603,16 @@ pub struct ProtocolGrid {
 }
 
 impl ProtocolGrid {
+    /// A ramp block's time-step keys with their values (each value its own jobs).
+    pub fn time_steps(&self) -> [(&'static str, &Option<OneOrMany<f64>>); 4] {
+        [
+            ("time_step", &self.time_step),
+            ("time_step_over_default", &self.time_step_over_default),
+            ("time_step_over_limit", &self.time_step_over_limit),
+            ("time_step_per_period", &self.time_step_per_period),
+        ]
+    }
+
     /// The keys this block gives (besides `kind`), by their names in the file.
     pub fn given_keys(&self) -> Vec<String> {
         // the fields left out when absent: what serde writes is what the file gave

@@ -1,8 +1,9 @@
 //! The stiffest modes of a contact network, and the stability limit they set.
 //!
 //! [`crate::time_step`] bounds the step from two bodies, and the default step follows from that bound. In a
-//! packing the springs and dashpots of a rod's contacts add up, by an amount no a-priori bound knows (a
-//! Gershgorin bound, every contact at the worst point of the rod's surface, was 6 to 10 times too low). This
+//! packing the springs and dashpots of a rod's contacts add up, by an amount no a-priori bound knows (the
+//! Gershgorin bound this replaces, every contact at the worst point of the rod's surface, lay at 1.24 times the
+//! default step on the alpha-10 packing of docs/accuracy.md, where the measured limit is 9.8 times it). This
 //! module measures the packing instead: the largest eigenvalues of the mass-weighted stiffness
 //! `M^-1/2 K M^-1/2` and damping `M^-1/2 C M^-1/2` of the actual contact network, linearised at the state, by
 //! Lanczos iteration on the `6 N` velocities and angular velocities of the rods. It is the limit a backend
@@ -20,19 +21,21 @@
 //! The limit is the two-body formula of [`crate::time_step`] with `omega^2 = lambda_max(K)` and the
 //! damping rate `gamma = lambda_max(C)`, `2 / (sqrt(omega^2 + (gamma/2)^2) + gamma/2)`: exact when the
 //! stiffest and the most damped modes are one, as for two bodies, and the worst case of the formula when
-//! they are not (it falls with both). On a sheared packing it is sharp: stable at the limit, unstable at
-//! 1.1 times it, for spring-bound and dashpot-bound laws alike (`tests/network_modes.rs`).
+//! they are not (it falls with both). On a sheared packing it is sharp: stable at 0.95 of the limit,
+//! unstable at 1.15 times it, for spring-bound and dashpot-bound laws alike (`tests/network_modes.rs`).
 //!
-//! A measurement costs about 160 force evaluations' worth of geometry (80 Lanczos steps, two probes per
-//! contact each): a backend measures at a law or step change and when asked, never during a run.
+//! A measurement costs about 160 evaluations of each contact's geometry (80 Lanczos steps on the stiffness,
+//! two probes each; the geometry at the state is found once): a backend measures when a step above the
+//! default is asked for and when asked, never during a run.
 
 use crate::boundary::LeesEdwardsBox;
-use crate::contact::{contact_geometry, Body, ContactParameters};
+use crate::contact::{contact_geometry, Body, ContactGeometry, ContactParameters};
 use crate::state::{Configuration, SystemState};
 use crate::vec3::{Real, Vec3};
 
-/// Lanczos steps: the extreme Ritz value of a packing's spectrum converges to a few parts in `1e4` well
-/// within them (the test against a dense eigensolver asks `1e-6` on a small packing).
+/// Lanczos steps. The largest Ritz value approaches the largest eigenvalue from below: on a dense spectrum of
+/// 500 values it is within `1e-3` after these (unit test); on packings, `tests/network_modes.rs` checks the
+/// limit against where the dynamics go unstable.
 const LANCZOS_STEPS: usize = 80;
 /// The largest displacement of a contact point by one finite-difference step, in diameters: far below any
 /// overlap of a packing (`1e-4` and up), far above round-off of the positions.
@@ -52,13 +55,7 @@ pub struct NetworkModes {
 impl NetworkModes {
     /// Velocity Verlet with the dashpots on the half-step velocity is stable below this step.
     pub fn stability_limit(&self) -> Real {
-        let half = 0.5 * self.damping;
-        let denom = (self.stiffness.max(0.0) + half * half).sqrt() + half;
-        if denom > 0.0 {
-            2.0 / denom
-        } else {
-            Real::INFINITY
-        }
+        crate::time_step::damped_limit(self.stiffness, self.damping)
     }
 
     /// `2 pi / omega_max`, the period of the stiffest mode.
@@ -97,7 +94,8 @@ enum Part {
 
 struct Network<'a> {
     c: &'a Configuration,
-    pairs: &'a [(u32, u32)],
+    /// The touching pairs with their geometry at the state (pairs found apart are left out).
+    contacts: Vec<(usize, usize, ContactGeometry)>,
     law: ContactParameters,
     tangential_spring: bool,
     offset: Real,
@@ -106,7 +104,7 @@ struct Network<'a> {
 }
 
 impl<'a> Network<'a> {
-    fn new(c: &'a Configuration, pairs: &'a [(u32, u32)], law: &ContactParameters) -> Self {
+    fn new(c: &'a Configuration, pairs: &[(u32, u32)], law: &ContactParameters) -> Self {
         let inverse_root_mass = c
             .shapes
             .iter()
@@ -116,7 +114,17 @@ impl<'a> Network<'a> {
             })
             .collect();
         let tangential_spring = law.kind().is_ok_and(|k| k.has_spring());
-        Network { c, pairs, law: *law, tangential_spring, offset: c.bx.lees_edwards_offset(), inverse_root_mass }
+        let mut network =
+            Network { c, contacts: Vec::new(), law: *law, tangential_spring, offset: c.bx.lees_edwards_offset(), inverse_root_mass };
+        network.contacts = pairs
+            .iter()
+            .filter_map(|&(i, j)| {
+                let (i, j) = (i as usize, j as usize);
+                let (bi, bj) = (network.body(i, Vec3::ZERO, Vec3::ZERO), network.body(j, Vec3::ZERO, Vec3::ZERO));
+                contact_geometry(&c.bx, network.offset, &bi, &bj).map(|g| (i, j, g))
+            })
+            .collect();
+        network
     }
 
     fn body(&self, q: usize, shift: Vec3, turn: Vec3) -> Body {
@@ -157,14 +165,9 @@ impl<'a> Network<'a> {
         y.fill(0.0);
         let bx: &LeesEdwardsBox = &self.c.bx;
         let law = &self.law;
-        for &(i, j) in self.pairs {
-            let (i, j) = (i as usize, j as usize);
+        for &(i, j, ref g) in &self.contacts {
             let (u_i, w_i) = self.unweight(x, i);
             let (u_j, w_j) = self.unweight(x, j);
-            let Some(g) = contact_geometry(bx, self.offset, &self.body(i, Vec3::ZERO, Vec3::ZERO), &self.body(j, Vec3::ZERO, Vec3::ZERO))
-            else {
-                continue;
-            };
             let mut f_i = Vec3::ZERO;
             let (mut tau_i, mut tau_j) = (Vec3::ZERO, Vec3::ZERO);
             // the relative velocity (or displacement) of the contact points, and what it acts with there

@@ -42,7 +42,7 @@ pub fn stability_limit(law: &ContactParameters, shapes: &[Shape]) -> Real {
 
 /// `2 pi / omega`, the period of the stiffest two-body mode (the tilt mode included), undamped.
 pub fn stiffest_two_body_period(law: &ContactParameters, shapes: &[Shape]) -> Real {
-    let kappa = 2.0 * shapes.iter().map(Shape::max_inverse_mass).fold(0.0, Real::max);
+    let kappa = pair_inverse_mass(shapes, 1.0);
     std::f64::consts::TAU / (law.k_n.max(law.k_t) * kappa).max(omega_tilt2(law, shapes, 1.0)).sqrt()
 }
 
@@ -101,11 +101,21 @@ pub fn default_time_step(law: &ContactParameters, shapes: &[Shape]) -> Real {
 /// `2 / (sqrt(max(k kappa, omega_tilt^2) + (c kappa / 2)^2) + c kappa / 2)`, `kappa` of rods whose
 /// rotational inertia is `rotational_inertia` times their own.
 fn limit(law: &ContactParameters, shapes: &[Shape], omega_tilt2: Real, rotational_inertia: Real) -> Real {
-    let kappa = 2.0 * shapes.iter().map(|s| s.max_inverse_mass_with_rotational_inertia(rotational_inertia)).fold(0.0, Real::max);
-    let k = law.k_n.max(law.k_t);
-    let c = law.c_n.max(law.c_t);
-    let half_damping = 0.5 * c * kappa;
-    let denom = ((k * kappa).max(omega_tilt2) + half_damping * half_damping).sqrt() + half_damping;
+    let kappa = pair_inverse_mass(shapes, rotational_inertia);
+    damped_limit((law.k_n.max(law.k_t) * kappa).max(omega_tilt2), law.c_n.max(law.c_t) * kappa)
+}
+
+/// `kappa`: twice the largest inverse mass a contact can see on one rod, for rods whose rotational inertia is
+/// `rotational_inertia` times their own.
+fn pair_inverse_mass(shapes: &[Shape], rotational_inertia: Real) -> Real {
+    2.0 * shapes.iter().map(|s| s.max_inverse_mass_with_rotational_inertia(rotational_inertia)).fold(0.0, Real::max)
+}
+
+/// Velocity Verlet with the dashpots on the half-step velocity is stable below this step for a mode of
+/// squared frequency `omega2` and damping rate `gamma`: `2 / (sqrt(omega2 + (gamma/2)^2) + gamma/2)`.
+pub fn damped_limit(omega2: Real, gamma: Real) -> Real {
+    let half = 0.5 * gamma;
+    let denom = (omega2.max(0.0) + half * half).sqrt() + half;
     if denom > 0.0 {
         2.0 / denom
     } else {
@@ -119,6 +129,24 @@ mod tests {
 
     fn mixture(alpha: Real) -> Vec<Shape> {
         vec![Shape::with_aspect_ratio(1.0, alpha), Shape::with_aspect_ratio(1.4, alpha)]
+    }
+
+    /// A step at or below the default is never refused, whatever the network's limit (which is then not even
+    /// measured); above the default the limit decides.
+    #[test]
+    fn a_requested_step_is_refused_only_above_both_the_default_and_the_limit() {
+        let (law, shapes) = (ContactParameters::standard(0.5), mixture(10.0));
+        let default = default_time_step(&law, &shapes);
+        let unmeasured = || -> Real { panic!("the limit is not needed at or below the default") };
+        assert!(check_requested_step(default, &law, &shapes, unmeasured, false).is_ok());
+        assert!(check_requested_step(0.5 * default, &law, &shapes, unmeasured, false).is_ok());
+        assert!(check_requested_step(2.0 * default, &law, &shapes, || 3.0 * default, false).is_ok());
+        let refused = check_requested_step(2.0 * default, &law, &shapes, || 1.5 * default, false);
+        assert!(matches!(refused, Err(EngineError::TimeStepAboveLimit { limit, .. }) if limit == 1.5 * default), "{refused:?}");
+        assert!(check_requested_step(2.0 * default, &law, &shapes, || 1.5 * default, true).is_ok(), "the debug switch");
+        for bad in [0.0, -default, Real::NAN, Real::INFINITY] {
+            assert!(check_requested_step(bad, &law, &shapes, || 3.0 * default, false).is_err(), "{bad}");
+        }
     }
 
     #[test]

@@ -18,11 +18,18 @@ fn runs_at(state: &SystemState, law: ContactParameters, factor: Real, steps: u64
     b.set_time_step(factor * limit).map_err(|e| e.to_string())?;
     b.set_drive(Drive::Steady { rate: 1e-4 });
     b.mark_reference();
-    b.advance(steps).map_err(|e| e.to_string())?;
+    b.advance(steps).map_err(|e| {
+        let said = format!("{factor} times the limit {limit:.5}: {e}");
+        eprintln!("  {said}");
+        said
+    })?;
     // an instability that saturates (a contact that chatters open and shut) shows in the energy budget
     let e = b.observe().energies;
-    if e.balance_residual.abs() > 1e-2 * e.work.abs() {
-        return Err(format!("the energy budget misses {:.3e} of the work {:.3e}", e.balance_residual, e.work));
+    let missed = e.balance_residual / e.work;
+    let said = format!("{factor} times the limit {limit:.5}: the budget misses {missed:.3e} of the work");
+    eprintln!("  {said}");
+    if missed.abs() > 1e-2 {
+        return Err(said);
     }
     Ok(limit)
 }
@@ -35,8 +42,8 @@ fn the_measured_limit_separates_stable_from_unstable_steps() {
     let dashpots = ContactParameters { c_t: 4.0 * 0.5, ..ContactParameters::standard(0.5) };
     for (name, law) in [("standard, mu 10", ContactParameters::standard(10.0)), ("viscous c_t 2", viscous), ("c_t 4 c_n, mu 0.5", dashpots)]
     {
-        // measured here: stable (budget closed to 2.3e-4 of the work or better) at 1.0 times the limit, unstable
-        // at 1.1 for all three laws
+        // what each run gave is printed (`-- --nocapture`; docs/model-notes.md, "Time step")
+        eprintln!("{name}:");
         let limit = runs_at(&state, law, 0.95, 3000).unwrap_or_else(|e| panic!("{name}: unstable at 0.95 of the limit: {e}"));
         let above = runs_at(&state, law, 1.15, 3000);
         assert!(above.is_err(), "{name}: stable at 1.15 times the measured limit {limit}");
@@ -47,8 +54,9 @@ fn the_measured_limit_separates_stable_from_unstable_steps() {
     }
 }
 
-/// A step the engine would take by itself is never refused, a step above the network's limit is, with the limit
-/// in the message; the modes do not depend on the thread count.
+/// The default step and a step below the network's limit run, a step above it is refused with the limit in the
+/// message; a backend continued from the exported state measures the same modes (the state keeps the contacts
+/// they are measured on).
 fn the_check_accepts_the_default_and_refuses_above_the_limit() {
     let (mut b, _) = relaxed_packing(150, 2.0, 0.7, 2, 1e-6);
     b.set_law(ContactParameters::standard(0.5)).unwrap();
@@ -58,8 +66,9 @@ fn the_check_accepts_the_default_and_refuses_above_the_limit() {
     let msg = b.set_time_step(1.01 * limit).unwrap_err().to_string();
     assert!(msg.contains(&format!("{limit:.6}")), "{msg}");
     assert!(b.set_time_step(0.99 * limit).is_ok());
-    let two = CpuBackend::from_state(&b.export_state(), CpuOptions { threads: 2, ..Default::default() }).unwrap();
-    assert_eq!(two.network_modes(), b.network_modes());
+    let continued = CpuBackend::from_state(&b.export_state(), CpuOptions { threads: 2, ..Default::default() }).unwrap();
+    assert_eq!(continued.network_modes(), b.network_modes());
+    assert!(b.network_modes().contacts > 150, "{:?}", b.network_modes());
 }
 
 fn main() {

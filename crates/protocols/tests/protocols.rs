@@ -240,10 +240,6 @@ fn a_ramp_whose_state_has_run_past_its_next_sample_reports_the_mismatch() {
     assert!(err.contains("state and run do not match"), "{err}");
 }
 
-/// Rods with many contacts and strong dashpots: the default step lies above the limit of the contact
-/// network (the dashpot rates of a rod's contacts add up), which a fixed step is checked against. An
-/// oscillation divides its sample interval into steps no longer than the lower of the two, so it starts (it
-/// failed with "time step above the stability limit" on such packings) and runs stably.
 #[test]
 /// Strong dashpots on a dense packing (phi 0.8, up to 14 contacts on a rod): the case where the Gershgorin
 /// bound of earlier versions lay below the default step. The measured limit of the network lies above it, and

@@ -316,7 +316,6 @@ fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     Ok(())
 }
 
-/// `95 s`, `12 min`, `3.5 h`, `2.1 days`.
 fn slurm(a: SlurmArgs) -> Result<()> {
     let campaign = open(&a.file, a.store)?;
     if a.cpus_per_task == 0 {

@@ -150,7 +150,7 @@ buffer_indices! {
 
 buffer_indices! {
     /// A rod's share of the observables (`obs[OBS_STRIDE i + ...]`), reduced per system into the scalars from
-    /// `scalar::OBSERVED`: sums, except the maxima RATIO and MOST_CONTACTS. Stresses are already divided by
+    /// `scalar::OBSERVED`: sums, except the maximum RATIO. Stresses are already divided by
     /// the volume.
     obs: usize, "OBS_" {
         /// F D / V (row-major, 9).
@@ -176,7 +176,8 @@ buffer_indices! {
         KINETIC_TRANSLATIONAL = 35,
         KINETIC_ROTATIONAL = 36,
         NONAFFINE_Y2 = 37,
-        MOST_CONTACTS = 38,
+        /// Free (zero): keeps the fields a multiple of four, as the reduction takes them.
+        FREE = 38,
         /// Spring energy of every listed pair (the reference point's potential energy counts it).
         SPRING_ENERGY_ALL = 39,
     } len 40

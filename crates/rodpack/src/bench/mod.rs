@@ -2,6 +2,7 @@
 //! and how busy other processes kept it, beside its table. One file per benchmark; a new one is a variant
 //! of [`Bench`] and a file here.
 
+mod modes;
 mod neighbour;
 mod other_load;
 mod prepare;
@@ -19,6 +20,8 @@ pub enum Bench {
     /// Wall time, iterations and neighbour builds to a converged frictionless packing, and its z, pressure
     /// and rattlers.
     Prepare(prepare::PrepareArgs),
+    /// The stiffest modes of the packings in a store, and the stability limit against the default step.
+    Modes(modes::ModesArgs),
 }
 
 pub fn run(bench: &Bench) -> Result<()> {
@@ -26,6 +29,7 @@ pub fn run(bench: &Bench) -> Result<()> {
         Bench::Neighbour(a) => neighbour::run(a),
         Bench::Step(a) => step::run(a),
         Bench::Prepare(a) => prepare::run(a),
+        Bench::Modes(a) => modes::run(a),
     }
 }
 

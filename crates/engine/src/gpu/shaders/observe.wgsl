@@ -106,13 +106,12 @@ fn observe_rows(@builtin(global_invocation_id) gid: vec3<u32>) {
         let y = rod[ROD_STRIDE * i + 1u] + f64(y_images[i]) * p.ly;
         v[OBS_NONAFFINE_Y2] = (y - ref_y[i]) * (y - ref_y[i]);
     }
-    v[OBS_MOST_CONTACTS] = rowsum[ROWSUM_STRIDE * i + ROW_CONTACTS];
     for (var f = 0u; f < OBS_STRIDE; f++) {
         obs[OBS_STRIDE * i + f] = v[f];
     }
 }
 
-// Sums over the system's rods of each OBS_ field (maxima for OBS_RATIO and OBS_MOST_CONTACTS), four at a
+// Sums over the system's rods of each OBS_ field (the maximum for OBS_RATIO), four at a
 // time, into the system's scalars at SCALAR_OBSERVED + field.
 @compute @workgroup_size(REDUCE_WG)
 fn observe_totals(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
@@ -123,7 +122,7 @@ fn observe_totals(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgro
         let fields = vec4<u32>(g, g + 1u, g + 2u, g + 3u);
         var ops = vec4<u32>(SUM, SUM, SUM, SUM);
         for (var k = 0u; k < 4u; k++) {
-            if fields[k] == OBS_RATIO || fields[k] == OBS_MOST_CONTACTS {
+            if fields[k] == OBS_RATIO {
                 ops[k] = MAX;
             }
         }
