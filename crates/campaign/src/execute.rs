@@ -8,18 +8,19 @@ use crate::import;
 use crate::job_spec::JobSpec;
 use crate::jobs::Job;
 use crate::records;
-use crate::store::{JobRecord, Snapshot, Store, StoreError};
+use crate::store::{JobRecord, Snapshot, Status, Store, StoreError};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::batch::{batch_capacity, Batch};
 use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::{CpuBackend, CpuOptions};
+use rodpack_engine::error::EngineError;
 use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::OscillateRun;
 use rodpack_protocols::prepare::{prepare_packing, prepare_with_progress};
 use rodpack_protocols::quasistatic::quasistatic;
-use rodpack_protocols::ramp::{RampRun, RampSpec};
+use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::record::{Progress, ProtocolError};
 use rodpack_protocols::sampled::SampledRun;
 use serde::de::DeserializeOwned;
@@ -27,6 +28,28 @@ use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
+
+/// Why a job failed: the engine's, the protocol's or the store's own error, or what the executor found,
+/// carried to the runner, which formats it as the job's diagnosis.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    #[error(transparent)]
+    Protocol(#[from] ProtocolError),
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// An imported packing's file, refused when the job starts (moved, changed, or not a packing).
+    #[error("{0}")]
+    Import(String),
+    #[error("an imported packing without its file: load the campaign file again")]
+    ImportWithoutFile,
+    #[error("its packing {id} is {}", status.as_str())]
+    PackingNotDone { id: String, status: Status },
+    /// A checkpoint, snapshot or packing state the job's file holds but that cannot be decoded.
+    #[error("{what}: unreadable: {reason}")]
+    Unreadable { what: String, reason: String },
+}
 
 /// How a job's run ended (a failure is an `Err` with its diagnosis).
 pub enum Outcome {
@@ -108,7 +131,7 @@ pub struct Ready<'j> {
 }
 
 /// What the runner does as each job ends: write its record, log it, update the index.
-pub type Ended<'a> = dyn Fn(&Job, Result<Outcome, String>) -> Result<(), StoreError> + 'a;
+pub type Ended<'a> = dyn Fn(&Job, Result<Outcome, JobError>) -> Result<(), StoreError> + 'a;
 
 /// A ramp or an oscillation in progress, with what its job file holds at a checkpoint and at its end.
 trait Shear {
@@ -152,7 +175,7 @@ impl<R: SampledRun + Serialize> Shear for Typed<R> {
     }
 }
 
-type StartShear = Box<dyn FnOnce(&mut dyn Backend) -> Result<Box<dyn Shear>, String>>;
+type StartShear = Box<dyn FnOnce(&mut dyn Backend) -> Result<Box<dyn Shear>, JobError>>;
 
 /// A shear job before its batch is made: the state it continues from (its packing's, or its
 /// checkpoint's) and its run, or how it starts.
@@ -172,8 +195,8 @@ struct Live<'j> {
 
 impl Executor<'_> {
     /// A backend continuing from `state`, its box checked by `box_rule`.
-    fn open(&self, state: &SystemState, box_rule: BoxRule) -> Result<Box<dyn Backend>, String> {
-        backend_from_state(self.backend, state, self.options(box_rule)).map_err(|e| e.to_string())
+    fn open(&self, state: &SystemState, box_rule: BoxRule) -> Result<Box<dyn Backend>, JobError> {
+        Ok(backend_from_state(self.backend, state, self.options(box_rule))?)
     }
 
     fn options(&self, box_rule: BoxRule) -> CpuOptions {
@@ -210,66 +233,60 @@ impl Executor<'_> {
     }
 
     /// A packing or a quasistatic run, alone.
-    fn alone(&self, r: &Ready) -> Result<Outcome, String> {
+    fn alone(&self, r: &Ready) -> Result<Outcome, JobError> {
         let (job, box_rule) = (r.job, r.box_rule);
-        match JobSpec::of(job).map_err(|e| e.to_string())? {
-            JobSpec::Packing { spec, source: None } => {
-                // the start is made on the CPU, then handed to the chosen backend
-                let start = CpuBackend::new(
-                    spec.initial_configuration().map_err(|e| e.to_string())?,
-                    ContactParameters::elastic(),
-                    self.options(box_rule),
-                )
-                .map_err(|e| e.to_string())?
-                .export_state();
+        match &job.spec {
+            JobSpec::Packing(packing) => {
+                let spec = packing.prepare_spec();
+                let start = match packing.source_sha256() {
+                    // the start is made on the CPU, then handed to the chosen backend
+                    None => {
+                        CpuBackend::new(spec.initial_configuration()?, ContactParameters::elastic(), self.options(box_rule))?.export_state()
+                    }
+                    // FIRE from the file's configuration, at rest, as from a random start
+                    Some(sha256) => {
+                        let path = job.source.as_deref().ok_or(JobError::ImportWithoutFile)?;
+                        import::start_state(path, sha256, spec.alpha, self.options(box_rule)).map_err(JobError::Import)?
+                    }
+                };
                 let mut b = self.open(&start, box_rule)?;
-                let packing = prepare_packing(&mut *b, &spec, &mut |p| (self.progress)(job, p)).map_err(|e| e.to_string())?;
+                let packing = match packing.source_sha256() {
+                    None => prepare_packing(&mut *b, &spec, &mut |p| (self.progress)(job, p))?,
+                    Some(_) => prepare_with_progress(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p)),
+                };
                 Ok(Outcome::Done(Box::new(records::packing(&packing))))
             }
-            JobSpec::Packing { spec, source: Some(sha256) } => {
-                // FIRE from the file's configuration, at rest, as from a random start
-                let path = job.source.as_deref().ok_or("an imported packing without its file: load the campaign file again")?;
-                let start = import::start_state(path, &sha256, spec.alpha, self.options(box_rule))?;
-                let mut b = self.open(&start, box_rule)?;
-                let packing = prepare_with_progress(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p));
-                Ok(Outcome::Done(Box::new(records::packing(&packing))))
-            }
-            JobSpec::Quasistatic(spec) => {
+            JobSpec::Quasistatic(q) => {
                 let mut b = self.open(&self.packing_of(job)?, box_rule)?;
-                let r = quasistatic(&mut *b, spec, &mut |p| (self.progress)(job, p)).map_err(|e| e.to_string())?;
+                let r = quasistatic(&mut *b, q.quasistatic_spec(), &mut |p| (self.progress)(job, p))?;
                 Ok(Outcome::Done(with_final_state(records::quasistatic(&r), &*b)))
             }
-            JobSpec::Ramp { .. } | JobSpec::Oscillate(_) => unreachable!("ramps and oscillations run in batches"),
+            JobSpec::Ramp(_) | JobSpec::Oscillate(_) => unreachable!("ramps and oscillations run in batches"),
         }
     }
 
     /// A ramp or an oscillation as a member of a batch (`None`: another kind, which runs alone).
-    fn member<'j>(&self, r: &Ready<'j>) -> Result<Option<Member<'j>>, String> {
-        Ok(Some(match JobSpec::of(r.job).map_err(|e| e.to_string())? {
-            JobSpec::Ramp { spec, time_step, snapshots } => {
+    fn member<'j>(&self, r: &Ready<'j>) -> Result<Option<Member<'j>>, JobError> {
+        Ok(Some(match &r.job.spec {
+            JobSpec::Ramp(ramp) => {
                 // the snapshot whose step the last sample stands on (each is a sample: see start_sampling_also_at)
+                let snapshots = ramp.snapshot_strains();
                 let strains = snapshots.clone();
                 let due: Due<RampRun> = Box::new(move |run, b| {
                     let per_step = run.spec.strain_rate * b.time_step();
                     strains.iter().copied().find(|&g| rodpack_protocols::sampling::step_of(g, per_step) == run.steps_done())
                 });
-                let start = move |b: &mut dyn Backend| {
-                    // the default step and the limit of this law on this packing (the limit depends on its contacts)
-                    b.set_law(spec.law).map_err(|e| e.to_string())?;
-                    b.use_default_time_step();
-                    let time_step = time_step.map(|rule| {
-                        let modes = b.network_modes();
-                        rule.step(b.time_step(), modes.stability_limit(), modes.stiffest_period())
-                    });
-                    RampRun::start_sampling_also_at(b, RampSpec { time_step, ..spec }, &snapshots).map_err(|e| e.to_string())
-                };
+                let (spec, rule) = (ramp.ramp_spec(), ramp.time_step);
+                // the step is settled on this packing's contact network, measured once
+                let start = move |b: &mut dyn Backend| Ok(RampRun::start_by_rule(b, spec, rule, &snapshots)?);
                 self.shear(r, start, |run, b| records::ramp(&run.finish(b)), due)?
             }
-            JobSpec::Oscillate(spec) => {
-                let start = move |b: &mut dyn Backend| OscillateRun::start(b, spec).map_err(|e| e.to_string());
+            JobSpec::Oscillate(o) => {
+                let spec = o.oscillate_spec();
+                let start = move |b: &mut dyn Backend| Ok(OscillateRun::start(b, spec)?);
                 self.shear(r, start, |run, b| records::oscillation(&run.finish(b)), Box::new(|_, _| None))?
             }
-            JobSpec::Packing { .. } | JobSpec::Quasistatic(_) => return Ok(None),
+            JobSpec::Packing(_) | JobSpec::Quasistatic(_) => return Ok(None),
         }))
     }
 
@@ -278,10 +295,10 @@ impl Executor<'_> {
     fn shear<'j, R: SampledRun + Serialize + DeserializeOwned + 'static>(
         &self,
         r: &Ready<'j>,
-        start: impl FnOnce(&mut dyn Backend) -> Result<R, String> + 'static,
+        start: impl FnOnce(&mut dyn Backend) -> Result<R, JobError> + 'static,
         record: fn(R, &dyn Backend) -> JobRecord,
         due: Due<R>,
-    ) -> Result<Member<'j>, String> {
+    ) -> Result<Member<'j>, JobError> {
         let (state, run) = match &r.checkpoint {
             Some(bytes) => {
                 let (state, run) = records::resume::<R>(bytes)?;
@@ -298,7 +315,7 @@ impl Executor<'_> {
     }
 
     /// The state a shear job starts from: its packing's.
-    fn packing_of(&self, job: &Job) -> Result<SystemState, String> {
+    fn packing_of(&self, job: &Job) -> Result<SystemState, JobError> {
         records::packing_state(self.store, job.depends_on.as_deref().unwrap_or_default())
     }
 
@@ -318,7 +335,7 @@ impl Executor<'_> {
             Ok(b) => b,
             Err(e) => {
                 for m in &members {
-                    ended(m.job, Err(e.to_string()))?;
+                    ended(m.job, Err(JobError::Engine(e.clone())))?;
                 }
                 return Ok(true);
             }
@@ -375,13 +392,13 @@ impl Executor<'_> {
 
     /// Advance every live member to its next sample in one call and record the sample: the members that
     /// failed (by index, with the diagnosis), and whether the sample budget ran out.
-    fn advance_one_sample(&self, batch: &mut Batch, live: &mut [Live]) -> (Vec<(usize, String)>, bool) {
+    fn advance_one_sample(&self, batch: &mut Batch, live: &mut [Live]) -> (Vec<(usize, JobError)>, bool) {
         let mut failed = Vec::new();
         let mut listed = Vec::with_capacity(live.len());
         for (a, m) in live.iter_mut().enumerate() {
             match m.run.run().steps_to_next_sample() {
                 Ok(n) => listed.push((a, (m.k, n))),
-                Err(e) => failed.push((a, e.to_string())),
+                Err(e) => failed.push((a, e.into())),
             }
         }
         let steps: Vec<(usize, u64)> = listed.iter().map(|l| l.1).collect();
@@ -395,7 +412,7 @@ impl Executor<'_> {
             let b = batch.system(k);
             m.run.run().meter().add(wall, b.counters().steps - steps0);
             match result.map_err(ProtocolError::from).and_then(|()| m.run.run().record_sample(b).map(drop)) {
-                Err(e) => failed.push((a, e.to_string())),
+                Err(e) => failed.push((a, e.into())),
                 Ok(()) => {
                     m.run.sampled(&*b);
                     (self.progress)(m.job, &m.run.run().progress());

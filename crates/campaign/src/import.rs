@@ -11,7 +11,7 @@
 //! orientations and box are `float32`). A sheared frame (strain or cell tilt not zero) is refused: see
 //! docs/model-notes.md.
 
-use crate::spec::{BoxRule, PackingGrid, RodCount};
+use crate::spec::{BoxRule, ImportedPacking, PackingGrid, RodCount};
 use crate::store::{read_job_file, Status};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::check_box;
@@ -23,26 +23,10 @@ use rodpack_engine::state::{Configuration, SystemState};
 use rodpack_engine::vec3::Vec3;
 use std::path::{Path, PathBuf};
 
-/// The job parameter holding the SHA-256 of an imported packing's file.
-pub const SOURCE_SHA256: &str = "source_sha256";
-
 /// How far (relative) a diameter, a rod's length over its diameter or the volume fraction of a file may
 /// lie from the model's or the campaign's: above the rounding of a GSD's `float32` box (a few `1e-7` in
 /// phi), far below any difference between packings a campaign means.
 pub const RELATIVE_TOLERANCE: f64 = 1e-6;
-
-/// What `from` names, read when the campaign file is loaded.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ImportedPacking {
-    /// The campaign file's folder joined with `from`, made absolute.
-    pub path: PathBuf,
-    /// SHA-256 of the file's bytes, 64 hex digits.
-    pub sha256: String,
-    /// The campaign's `n`, `alpha`, `phi` where given (and checked), else the file's.
-    pub n: usize,
-    pub alpha: f64,
-    pub phi: f64,
-}
 
 /// What a source file holds.
 #[derive(Clone, Debug)]

@@ -1,9 +1,13 @@
-//! What a job computes, as the protocols' own specs: parsed once from the job's `key=value` parameters
-//! (which stay its identity: [`crate::jobs`] makes the id and the canonical text from them), so the runner
-//! and the plan read typed fields, and a job whose parameters do not fit its kind is refused with the key.
+//! What a job computes: one typed struct per kind, made by grid expansion ([`crate::jobs`]) and read by the
+//! plan and the executor as it is. Its parameters as `key=value` pairs ([`JobSpec::parameters`]) are
+//! derived from it, and are what the job's canonical text and id are made of (and the index's columns), so
+//! the struct is the one place where a parameter is named.
+//!
+//! Keys added after the first stores stay out of the parameters at their defaults (`box_rule`, `start`,
+//! `sampling`, `modulus_window`, the time-step rule, snapshots), so the jobs of existing stores keep their ids.
 
-use crate::import::SOURCE_SHA256;
-use crate::jobs::{Job, JobKind, Value};
+use crate::jobs::{JobKind, Value};
+use crate::spec::{PackingStart, Precision};
 use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::fire::FireOptions;
@@ -12,342 +16,345 @@ use rodpack_protocols::prepare::{PrepareSpec, Start};
 use rodpack_protocols::quasistatic::QuasistaticSpec;
 use rodpack_protocols::ramp::RampSpec;
 use rodpack_protocols::sampling::{strains_per_decade, StrainSampling};
+pub use rodpack_protocols::time_step_rule::TimeStepRule;
+use std::collections::BTreeMap;
 
 /// A job's protocol and its settings.
 #[derive(Clone, Debug, PartialEq)]
 pub enum JobSpec {
-    /// A packing relaxed by FIRE (`fire` holds the job's tolerance, `box_rule` the rule its box is
-    /// checked by): from its start, or, with `source` (the SHA-256 of its file), from an imported
-    /// configuration (`spec.seed` and `spec.start` unused then).
-    Packing {
-        spec: PrepareSpec,
-        source: Option<String>,
-    },
-    /// A ramp; its `time_step` is `None` here and is settled when it starts, by `time_step` (its default
-    /// step and stability limit depend on the packing's contacts, which only the backend knows).
-    Ramp {
-        spec: RampSpec,
-        time_step: Option<TimeStepRule>,
-        /// Strains (ascending, from the start of the ramp) at which the configuration is kept: those of
-        /// `snapshots`, or of `snapshots_per_decade` from the smallest sampled strain to the final one.
-        snapshots: Vec<f64>,
-    },
-    Oscillate(OscillateSpec),
-    Quasistatic(QuasistaticSpec),
+    Packing(PackingJob),
+    Ramp(RampJob),
+    Oscillate(OscillateJob),
+    Quasistatic(QuasistaticJob),
 }
 
-/// The fixed time step a ramp asks for (none: the law's default step).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum TimeStepRule {
-    /// `time_step`.
-    Fixed(f64),
-    /// `time_step_over_default`: a fraction of the law's default step.
-    OverDefault(f64),
-    /// `time_step_over_limit`: a fraction of the stability limit (of the contact network in the runner,
-    /// of two bodies in the plan).
-    OverLimit(f64),
-    /// `time_step_per_period`: this many steps per period of the stiffest mode (of the contact network in
-    /// the runner, of two bodies in the plan), and never more than half the stability limit (where the
-    /// dashpots bound the step rather than the springs).
-    PerPeriod(f64),
+/// Where a packing's FIRE starts.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PackingOrigin {
+    /// From a start made from `seed` (random, or compressed).
+    Seeded { seed: u64, start: PackingStart },
+    /// From the configuration of a file made elsewhere, by the SHA-256 of the file (`source_sha256`).
+    Imported { sha256: String },
 }
 
-impl TimeStepRule {
-    /// The step of this rule, for a law whose default step is `default`, whose stability limit is `limit` and
-    /// whose stiffest mode has the period `period`.
-    pub fn step(self, default: f64, limit: f64, period: f64) -> f64 {
-        match self {
-            TimeStepRule::Fixed(dt) => dt,
-            TimeStepRule::OverDefault(f) => f * default,
-            TimeStepRule::OverLimit(f) => f * limit,
-            TimeStepRule::PerPeriod(steps) => (period / steps).min(0.5 * limit),
-        }
-    }
+/// The name of an imported packing's parameter that holds its file's SHA-256.
+pub const SOURCE_SHA256: &str = "source_sha256";
+
+/// A packing relaxed by FIRE, its box checked by `box_rule`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PackingJob {
+    pub n: usize,
+    pub alpha: f64,
+    pub phi: f64,
+    pub origin: PackingOrigin,
+    pub fire_tolerance: f64,
+    pub box_rule: BoxRule,
+    pub precision: Precision,
 }
 
-/// A job whose parameters do not make a spec of its kind (a store written by another version, or a
-/// grid key the parser does not know yet).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{kind} {id}: parameter `{key}` {problem}; rerun `rodpack campaign plan` with this version to see the jobs it makes")]
-pub struct JobSpecError {
-    pub id: String,
-    pub kind: JobKind,
-    pub key: String,
-    pub problem: String,
+/// A ramp from the packing `packing` (its id).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RampJob {
+    pub packing: String,
+    pub precision: Precision,
+    pub law: ContactParameters,
+    pub strain_rate: f64,
+    pub final_strain: f64,
+    /// `None`: the protocol's default sampling.
+    pub sampling: Option<StrainSampling>,
+    /// `None`: the law's default step. Settled when the run starts, on the packing's contact network.
+    pub time_step: Option<TimeStepRule>,
+    /// `None`: the protocol's default window.
+    pub modulus_window: Option<(f64, f64)>,
+    /// `None`: no snapshots.
+    pub snapshots: Option<Snapshots>,
 }
 
-/// Typed reads of a job's parameters.
-struct Parameters<'a>(&'a Job);
+/// The strains at which a ramp keeps its configuration.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Snapshots {
+    /// `snapshots`: these strains, ascending, each once.
+    At(Vec<f64>),
+    /// `snapshots_per_decade`: this many a decade from the smallest sampled strain to the final one.
+    PerDecade(u32),
+}
 
-impl Parameters<'_> {
-    fn error(&self, key: &str, problem: impl Into<String>) -> JobSpecError {
-        JobSpecError { id: self.0.id.clone(), kind: self.0.kind, key: key.to_string(), problem: problem.into() }
+/// An oscillation from the packing `packing`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OscillateJob {
+    pub packing: String,
+    pub precision: Precision,
+    pub law: ContactParameters,
+    pub amplitude: f64,
+    pub strain_rate: f64,
+    pub omega: Option<f64>,
+    pub cycles: u32,
+    pub samples_per_cycle: u32,
+}
+
+/// Frictionless quasistatic strain steps from the packing `packing`, relaxed to `fire_tolerance` (the
+/// packing's).
+#[derive(Clone, Debug, PartialEq)]
+pub struct QuasistaticJob {
+    pub packing: String,
+    pub precision: Precision,
+    pub strain_step: f64,
+    pub final_strain: f64,
+    pub fire_tolerance: f64,
+}
+
+/// A job's parameters as they are written: the canonical text, the index's columns, the job file.
+#[derive(Default)]
+struct Parameters(BTreeMap<String, Value>);
+
+impl Parameters {
+    fn real(&mut self, key: &str, v: f64) -> &mut Self {
+        self.0.insert(key.to_string(), Value::Real(v));
+        self
     }
-
-    fn optional_real(&self, key: &str) -> Result<Option<f64>, JobSpecError> {
-        match self.0.parameters.get(key) {
-            None => Ok(None),
-            Some(v) => v.number().map(Some).ok_or_else(|| self.error(key, format!("= {v} is text, not a number"))),
-        }
+    fn whole(&mut self, key: &str, v: u64) -> &mut Self {
+        self.0.insert(key.to_string(), Value::Int(v));
+        self
     }
-
-    fn real(&self, key: &str) -> Result<f64, JobSpecError> {
-        self.optional_real(key)?.ok_or_else(|| self.error(key, format!("is missing (a {} job needs it)", self.0.kind)))
+    fn text(&mut self, key: &str, v: impl Into<String>) -> &mut Self {
+        self.0.insert(key.to_string(), Value::Text(v.into()));
+        self
     }
-
-    fn optional_whole<T: TryFrom<u64>>(&self, key: &str) -> Result<Option<T>, JobSpecError> {
-        match self.0.parameters.get(key) {
-            None => Ok(None),
-            Some(Value::Int(v)) => T::try_from(*v).map(Some).map_err(|_| self.error(key, format!("= {v} is too large"))),
-            Some(other) => Err(self.error(key, format!("= {other} is not a whole number"))),
-        }
+    fn precision(&mut self, p: Precision) -> &mut Self {
+        self.text("precision", format!("{p:?}").to_lowercase())
     }
-
-    fn whole<T: TryFrom<u64>>(&self, key: &str) -> Result<T, JobSpecError> {
-        self.optional_whole(key)?.ok_or_else(|| self.error(key, format!("is missing (a {} job needs it)", self.0.kind)))
-    }
-
-    fn text(&self, key: &str) -> Result<Option<String>, JobSpecError> {
-        match self.0.parameters.get(key) {
-            None => Ok(None),
-            Some(Value::Text(t)) => Ok(Some(t.clone())),
-            Some(other) => Err(self.error(key, format!("= {other} is not text"))),
-        }
-    }
-
-    /// The frictional law of a shear job (every coefficient is a parameter of its own).
-    fn law(&self) -> Result<ContactParameters, JobSpecError> {
-        Ok(ContactParameters {
-            k_n: self.real("k_n")?,
-            k_t: self.real("k_t")?,
-            c_n: self.real("c_n")?,
-            c_t: self.real("c_t")?,
-            mu: self.real("mu")?,
-        })
-    }
-
-    /// A packing's start: `random` unless the job names another.
-    fn start(&self) -> Result<Start, JobSpecError> {
-        match self.0.parameters.get("start") {
-            None => Ok(Start::Random),
-            Some(Value::Text(t)) if t == "random" => Ok(Start::Random),
-            Some(Value::Text(t)) if t == "compress" => Ok(Start::default_compression()),
-            Some(other) => Err(self.error("start", format!("= {other} is not a start (random or compress)"))),
-        }
-    }
-
-    fn fire(&self) -> Result<FireOptions, JobSpecError> {
-        Ok(FireOptions { force_tolerance: self.real("fire_tolerance")?, ..Default::default() })
-    }
-
-    /// A ramp's sampling: all three keys or none (the protocol's default).
-    fn sampling(&self) -> Result<Option<StrainSampling>, JobSpecError> {
-        let (s, p, l) = (self.optional_real("smallest_strain")?, self.optional_whole("per_decade")?, self.optional_whole("linear")?);
-        match (s, p, l) {
-            (Some(smallest_strain), Some(per_decade), Some(linear)) => Ok(Some(StrainSampling { smallest_strain, per_decade, linear })),
-            (None, None, None) => Ok(None),
-            _ => Err(self.error("smallest_strain", "comes without all of smallest_strain, per_decade and linear")),
-        }
-    }
-
-    /// A ramp's modulus window: both ends or neither (the protocol's default).
-    fn modulus_window(&self) -> Result<Option<(f64, f64)>, JobSpecError> {
-        match (self.optional_real("modulus_window_lo")?, self.optional_real("modulus_window_hi")?) {
-            (Some(lo), Some(hi)) => Ok(Some((lo, hi))),
-            (None, None) => Ok(None),
-            _ => Err(self.error("modulus_window_lo", "comes without modulus_window_hi, or the other way round")),
-        }
-    }
-
-    /// The box rule of a packing (the default where the parameter is absent).
-    fn box_rule(&self) -> Result<BoxRule, JobSpecError> {
-        match self.0.parameters.get("box_rule") {
-            None => Ok(BoxRule::default()),
-            Some(Value::Text(t)) => t.parse().map_err(|e: String| self.error("box_rule", e)),
-            Some(other) => Err(self.error("box_rule", format!("= {other} is not a rule's name"))),
-        }
-    }
-
-    /// A ramp's snapshot strains (none without `snapshots` or `snapshots_per_decade`).
-    fn snapshots(&self, spec: &RampSpec) -> Result<Vec<f64>, JobSpecError> {
-        let per_decade = self.optional_whole::<u32>("snapshots_per_decade")?;
-        match (self.0.parameters.get("snapshots"), per_decade) {
-            (Some(_), Some(_)) => Err(self.error("snapshots_per_decade", "comes with snapshots")),
-            (None, Some(k)) => Ok(strains_per_decade(spec.sampling.smallest_strain, spec.final_strain, k)),
-            (None, None) => Ok(Vec::new()),
-            (Some(Value::Text(list)), None) => list
-                .split(',')
-                .map(|g| g.trim().parse::<f64>().map_err(|_| self.error("snapshots", format!("= {list:?} is not a list of strains"))))
-                .collect(),
-            (Some(other), None) => Err(self.error("snapshots", format!("= {other} is not a list of strains"))),
-        }
-    }
-
-    fn time_step(&self) -> Result<Option<TimeStepRule>, JobSpecError> {
-        let rules = [
-            self.optional_real("time_step")?.map(TimeStepRule::Fixed),
-            self.optional_real("time_step_over_default")?.map(TimeStepRule::OverDefault),
-            self.optional_real("time_step_over_limit")?.map(TimeStepRule::OverLimit),
-            self.optional_real("time_step_per_period")?.map(TimeStepRule::PerPeriod),
-        ];
-        let mut given = rules.into_iter().flatten();
-        let first = given.next();
-        if given.next().is_some() {
-            return Err(self.error(
-                "time_step",
-                "is given more than once (time_step, time_step_over_default, time_step_over_limit, time_step_per_period)",
-            ));
-        }
-        Ok(first)
+    /// Every coefficient of a shear job's law is a parameter of its own.
+    fn law(&mut self, law: &ContactParameters) -> &mut Self {
+        self.real("k_n", law.k_n).real("k_t", law.k_t).real("c_n", law.c_n).real("c_t", law.c_t).real("mu", law.mu)
     }
 }
 
 impl JobSpec {
-    /// The box rule that the backends of `packing`'s jobs check its box against (`packing` a packing job;
-    /// the default for any other).
-    pub fn box_rule(packing: &Job) -> Result<BoxRule, JobSpecError> {
-        Parameters(packing).box_rule()
+    pub fn kind(&self) -> JobKind {
+        match self {
+            JobSpec::Packing(_) => JobKind::Packing,
+            JobSpec::Ramp(_) => JobKind::Ramp,
+            JobSpec::Oscillate(_) => JobKind::Oscillate,
+            JobSpec::Quasistatic(_) => JobKind::Quasistatic,
+        }
     }
 
-    /// The spec of `job`, or the parameter that is missing or of the wrong type.
-    pub fn of(job: &Job) -> Result<JobSpec, JobSpecError> {
-        let p = Parameters(job);
-        Ok(match job.kind {
-            JobKind::Packing => {
-                let source = p.text(SOURCE_SHA256)?;
-                // an imported packing has no random start to seed
-                let seed = if source.is_some() { 0 } else { p.whole("seed")? };
-                JobSpec::Packing {
-                    spec: PrepareSpec {
-                        fire: FireOptions { force_tolerance: p.real("fire_tolerance")?, ..FireOptions::preparation() },
-                        start: p.start()?,
-                        box_rule: p.box_rule()?,
-                        ..PrepareSpec::new(p.whole("n")?, p.real("alpha")?, p.real("phi")?, seed)
-                    },
-                    source,
+    /// The parameters that make the job's identity, by name.
+    pub fn parameters(&self) -> BTreeMap<String, Value> {
+        let mut p = Parameters::default();
+        match self {
+            JobSpec::Packing(j) => {
+                p.whole("n", j.n as u64).real("alpha", j.alpha).real("phi", j.phi).real("fire_tolerance", j.fire_tolerance);
+                p.precision(j.precision);
+                if j.box_rule != BoxRule::default() {
+                    p.text("box_rule", j.box_rule.as_str());
+                }
+                match &j.origin {
+                    PackingOrigin::Seeded { seed, start } => {
+                        p.whole("seed", *seed);
+                        if *start == PackingStart::Compress {
+                            p.text("start", "compress");
+                        }
+                    }
+                    PackingOrigin::Imported { sha256 } => {
+                        p.text(SOURCE_SHA256, sha256.clone());
+                    }
                 }
             }
-            JobKind::Ramp => {
-                let spec = RampSpec::new(p.law()?, p.real("strain_rate")?, p.real("final_strain")?);
-                let spec = RampSpec { sampling: p.sampling()?.unwrap_or(spec.sampling), modulus_window: p.modulus_window()?, ..spec };
-                JobSpec::Ramp { snapshots: p.snapshots(&spec)?, spec, time_step: p.time_step()? }
+            JobSpec::Ramp(j) => {
+                p.text("packing", j.packing.clone()).precision(j.precision).law(&j.law);
+                p.real("strain_rate", j.strain_rate).real("final_strain", j.final_strain);
+                if let Some(s) = j.sampling {
+                    p.real("smallest_strain", s.smallest_strain).whole("per_decade", s.per_decade as u64).whole("linear", s.linear as u64);
+                }
+                if let Some(rule) = j.time_step {
+                    let (key, v) = rule.key_and_value();
+                    p.real(key, v);
+                }
+                if let Some((lo, hi)) = j.modulus_window {
+                    p.real("modulus_window_lo", lo).real("modulus_window_hi", hi);
+                }
+                match &j.snapshots {
+                    Some(Snapshots::At(strains)) => {
+                        p.text("snapshots", strains.iter().map(|g| format!("{g:?}")).collect::<Vec<_>>().join(","));
+                    }
+                    Some(Snapshots::PerDecade(k)) => {
+                        p.whole("snapshots_per_decade", *k as u64);
+                    }
+                    None => {}
+                }
             }
-            JobKind::Oscillate => JobSpec::Oscillate(OscillateSpec {
-                law: p.law()?,
-                amplitude: p.real("amplitude")?,
-                strain_rate: p.real("strain_rate")?,
-                omega: p.optional_real("omega")?,
-                cycles: p.whole("cycles")?,
-                samples_per_cycle: p.whole("samples_per_cycle")?,
-                time_step: None,
-            }),
-            JobKind::Quasistatic => JobSpec::Quasistatic(QuasistaticSpec {
-                strain_step: p.real("strain_step")?,
-                final_strain: p.real("final_strain")?,
-                fire: p.fire()?,
-                modulus_window: None,
-            }),
-        })
+            JobSpec::Oscillate(j) => {
+                p.text("packing", j.packing.clone()).precision(j.precision).law(&j.law);
+                p.real("amplitude", j.amplitude).real("strain_rate", j.strain_rate);
+                p.whole("cycles", j.cycles as u64).whole("samples_per_cycle", j.samples_per_cycle as u64);
+                if let Some(w) = j.omega {
+                    p.real("omega", w);
+                }
+            }
+            JobSpec::Quasistatic(j) => {
+                p.text("packing", j.packing.clone()).precision(j.precision);
+                p.real("strain_step", j.strain_step).real("final_strain", j.final_strain).real("fire_tolerance", j.fire_tolerance);
+            }
+        }
+        p.0
+    }
+
+    /// The packing job, if this is one.
+    pub fn packing(&self) -> Option<&PackingJob> {
+        match self {
+            JobSpec::Packing(p) => Some(p),
+            _ => None,
+        }
+    }
+}
+
+impl PackingJob {
+    /// The preparation this job runs (`seed` and `start` unused for an imported packing, which FIRE relaxes
+    /// from its file's configuration).
+    pub fn prepare_spec(&self) -> PrepareSpec {
+        let (seed, start) = match self.origin {
+            PackingOrigin::Seeded { seed, start: PackingStart::Random } => (seed, Start::Random),
+            PackingOrigin::Seeded { seed, start: PackingStart::Compress } => (seed, Start::default_compression()),
+            PackingOrigin::Imported { .. } => (0, Start::Random),
+        };
+        PrepareSpec {
+            fire: FireOptions { force_tolerance: self.fire_tolerance, ..FireOptions::preparation() },
+            start,
+            box_rule: self.box_rule,
+            ..PrepareSpec::new(self.n, self.alpha, self.phi, seed)
+        }
+    }
+
+    /// The SHA-256 of an imported packing's file (`None`: made from a seed).
+    pub fn source_sha256(&self) -> Option<&str> {
+        match &self.origin {
+            PackingOrigin::Imported { sha256 } => Some(sha256),
+            PackingOrigin::Seeded { .. } => None,
+        }
+    }
+}
+
+impl RampJob {
+    /// The ramp this job runs; its step is settled when it starts (by [`RampJob::time_step`]).
+    pub fn ramp_spec(&self) -> RampSpec {
+        let spec = RampSpec::new(self.law, self.strain_rate, self.final_strain);
+        RampSpec { sampling: self.sampling.unwrap_or(spec.sampling), modulus_window: self.modulus_window, ..spec }
+    }
+
+    /// The strains (ascending, from the start of the ramp) at which the configuration is kept.
+    pub fn snapshot_strains(&self) -> Vec<f64> {
+        match &self.snapshots {
+            None => Vec::new(),
+            Some(Snapshots::At(strains)) => strains.clone(),
+            Some(Snapshots::PerDecade(k)) => strains_per_decade(self.ramp_spec().sampling.smallest_strain, self.final_strain, *k),
+        }
+    }
+}
+
+impl OscillateJob {
+    pub fn oscillate_spec(&self) -> OscillateSpec {
+        OscillateSpec {
+            law: self.law,
+            amplitude: self.amplitude,
+            strain_rate: self.strain_rate,
+            omega: self.omega,
+            cycles: self.cycles,
+            samples_per_cycle: self.samples_per_cycle,
+            time_step: None,
+        }
+    }
+}
+
+impl QuasistaticJob {
+    pub fn quasistatic_spec(&self) -> QuasistaticSpec {
+        QuasistaticSpec {
+            strain_step: self.strain_step,
+            final_strain: self.final_strain,
+            fire: FireOptions { force_tolerance: self.fire_tolerance, ..Default::default() },
+            modulus_window: None,
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::collections::BTreeMap;
+    use crate::jobs::Job;
 
-    fn ramp(extra: &[(&str, Value)]) -> Job {
-        let text = "name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1 }\nlaw: { mu: 0.5 }\nprotocols:\n  - { kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }\n";
-        let mut job = crate::jobs::expand(&crate::load::parse("t.yaml", text).unwrap()).pop().unwrap();
-        job.parameters.extend(extra.iter().map(|(k, v)| (k.to_string(), v.clone())));
-        job
+    fn ramp(extra: &str) -> Job {
+        let text = format!(
+            "name: t\npacking: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1 }}\nlaw: {{ mu: 0.5 }}\nprotocols:\n  - {{ kind: ramp, strain_rate: 1e-3, final_strain: 0.01{extra} }}\n"
+        );
+        crate::jobs::expand(&crate::load::parse("t.yaml", &text).unwrap()).pop().unwrap()
+    }
+
+    fn ramp_job(extra: &str) -> RampJob {
+        match ramp(extra).spec {
+            JobSpec::Ramp(r) => r,
+            other => panic!("not a ramp: {other:?}"),
+        }
     }
 
     #[test]
     fn a_ramp_reads_its_law_rate_and_default_sampling() {
-        let JobSpec::Ramp { spec, time_step, snapshots } = JobSpec::of(&ramp(&[])).unwrap() else { panic!("not a ramp") };
-        assert!(snapshots.is_empty());
+        let r = ramp_job("");
+        let spec = r.ramp_spec();
+        assert!(r.snapshot_strains().is_empty());
         assert_eq!((spec.strain_rate, spec.final_strain, spec.law.mu, spec.law.k_n), (1e-3, 0.01, 0.5, 1.0));
         assert_eq!(spec.sampling, StrainSampling::default());
-        assert_eq!((spec.time_step, time_step), (None, None));
-        let with = ramp(&[("time_step_over_limit", Value::Real(0.9))]);
-        let JobSpec::Ramp { time_step: Some(rule), .. } = JobSpec::of(&with).unwrap() else { panic!("no rule") };
-        assert_eq!(rule, TimeStepRule::OverLimit(0.9));
-        assert_eq!(rule.step(1.0, 0.5, 2.0), 0.45);
-        let with = ramp(&[("time_step_per_period", Value::Real(40.0))]);
-        let JobSpec::Ramp { time_step: Some(rule), .. } = JobSpec::of(&with).unwrap() else { panic!("no rule") };
-        assert_eq!(rule, TimeStepRule::PerPeriod(40.0));
-        assert_eq!(rule.step(1.0, 0.5, 2.0), 0.05);
-        // a dashpot-bound law: half the limit
-        assert_eq!(rule.step(1.0, 0.06, 2.0), 0.03);
-        let windowed = ramp(&[("modulus_window_lo", Value::Real(1e-5)), ("modulus_window_hi", Value::Real(1e-4))]);
-        let JobSpec::Ramp { spec, .. } = JobSpec::of(&windowed).unwrap() else { panic!("not a ramp") };
-        assert_eq!(spec.modulus_window, Some((1e-5, 1e-4)));
-        let half = ramp(&[("modulus_window_hi", Value::Real(1e-4))]);
-        assert_eq!(JobSpec::of(&half).unwrap_err().key, "modulus_window_lo");
+        assert_eq!((spec.time_step, r.time_step), (None, None));
+        assert_eq!(ramp_job(", time_step_over_limit: 0.9").time_step, Some(TimeStepRule::OverLimit(0.9)));
+        assert_eq!(ramp_job(", time_step_per_period: 40").time_step, Some(TimeStepRule::PerPeriod(40.0)));
+        let windowed = ramp_job(", modulus_window: [1e-5, 1e-4]");
+        assert_eq!(windowed.ramp_spec().modulus_window, Some((1e-5, 1e-4)));
+        // the rule and the window are parameters of the job, by their keys
+        let p = JobSpec::Ramp(windowed).parameters();
+        assert_eq!((p.get("modulus_window_lo"), p.get("modulus_window_hi")), (Some(&Value::Real(1e-5)), Some(&Value::Real(1e-4))));
+        assert_eq!(JobSpec::Ramp(ramp_job(", time_step_over_limit: 0.9")).parameters()["time_step_over_limit"], Value::Real(0.9));
     }
 
     #[test]
     fn snapshots_are_read_as_strains_or_per_decade() {
-        let listed = ramp(&[("snapshots", Value::Text("0.0001,0.001".into()))]);
-        let JobSpec::Ramp { snapshots, .. } = JobSpec::of(&listed).unwrap() else { panic!("not a ramp") };
-        assert_eq!(snapshots, [1e-4, 1e-3]);
+        let listed = ramp_job(", snapshots: [0.001, 0.0001, 0.001]");
+        // ascending, each once: the order and repeats of the file do not make another job
+        assert_eq!(listed.snapshot_strains(), [1e-4, 1e-3]);
+        assert_eq!(JobSpec::Ramp(listed).parameters()["snapshots"], Value::Text("0.0001,0.001".into()));
         // the default sampling starts at 1e-6; the ramp ends at 0.01
-        let per_decade = ramp(&[("snapshots_per_decade", Value::Int(1))]);
-        let JobSpec::Ramp { snapshots, .. } = JobSpec::of(&per_decade).unwrap() else { panic!("not a ramp") };
-        assert_eq!(snapshots, [1e-6, 1e-5, 1e-4, 1e-3, 1e-2]);
-        let bad = ramp(&[("snapshots", Value::Text("0.0001,lots".into()))]);
-        assert_eq!(JobSpec::of(&bad).unwrap_err().key, "snapshots");
-    }
-
-    #[test]
-    fn a_missing_or_mistyped_parameter_is_named() {
-        let mut job = ramp(&[]);
-        job.parameters.remove("strain_rate");
-        let e = JobSpec::of(&job).unwrap_err();
-        assert_eq!(e.key, "strain_rate");
-        assert!(e.to_string().contains(&format!("ramp {}: parameter `strain_rate` is missing", job.id)), "{e}");
-        let e = JobSpec::of(&ramp(&[("per_decade", Value::Int(3))])).unwrap_err();
-        assert!(e.problem.contains("without all of"), "{e}");
-        let e = JobSpec::of(&ramp(&[("time_step", Value::Real(0.01)), ("time_step_over_default", Value::Real(0.5))])).unwrap_err();
-        assert_eq!(e.key, "time_step");
-        let e = JobSpec::of(&ramp(&[("mu", Value::Text("lots".into()))])).unwrap_err();
-        assert!(e.problem.contains("is text, not a number"), "{e}");
-    }
-
-    fn packing(start: &str) -> Vec<Job> {
-        let text = format!("name: t\npacking: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1{start} }}\nlaw: {{ mu: 0.5 }}\nprotocols:\n  - {{ kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }}\n");
-        crate::jobs::expand(&crate::load::parse("t.yaml", &text).unwrap())
+        assert_eq!(ramp_job(", snapshots_per_decade: 1").snapshot_strains(), [1e-6, 1e-5, 1e-4, 1e-3, 1e-2]);
     }
 
     #[test]
     fn a_packing_starts_at_random_unless_it_asks_for_compression() {
-        let read = |jobs: Vec<Job>| {
-            let JobSpec::Packing { spec, .. } = JobSpec::of(&jobs[0]).unwrap() else { panic!("not a packing") };
-            (jobs[0].id.clone(), spec.start)
+        let read = |start: &str| {
+            let text = format!("name: t\npacking: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1{start} }}\n");
+            let job = crate::jobs::expand(&crate::load::parse("t.yaml", &text).unwrap()).remove(0);
+            let JobSpec::Packing(p) = &job.spec else { panic!("not a packing") };
+            (job.id.clone(), p.prepare_spec().start)
         };
-        let (plain, start) = read(packing(""));
+        let (plain, start) = read("");
         assert_eq!(start, Start::Random);
         // naming the default changes no id; another start is another job
-        assert_eq!(read(packing(", start: random")), (plain.clone(), Start::Random));
-        let (compressed, start) = read(packing(", start: compress"));
+        assert_eq!(read(", start: random"), (plain.clone(), Start::Random));
+        let (compressed, start) = read(", start: compress");
         assert_eq!(start, Start::default_compression());
         assert_ne!(compressed, plain);
-        let mut job = packing("").remove(0);
-        job.parameters.insert("start".into(), Value::Text("gently".into()));
-        let e = JobSpec::of(&job).unwrap_err();
-        assert!(e.key == "start" && e.problem.contains("random or compress"), "{e}");
     }
 
     #[test]
-    fn whole_numbers_are_read_exactly() {
-        let job = Job { parameters: BTreeMap::new(), ..ramp(&[]) };
-        let p = Parameters(&job);
-        assert!(p.whole::<u32>("cycles").is_err());
+    fn whole_numbers_are_written_exactly() {
         // a seed above 2^53 is not rounded through f64
-        let big = Job { parameters: BTreeMap::from([("seed".to_string(), Value::Int((1 << 53) + 1))]), ..job.clone() };
-        assert_eq!(Parameters(&big).whole::<u64>("seed").unwrap(), (1 << 53) + 1);
-        let wide = Job { parameters: BTreeMap::from([("cycles".to_string(), Value::Int(1 << 40))]), ..job };
-        assert!(Parameters(&wide).whole::<u32>("cycles").unwrap_err().problem.contains("too large"));
+        let seed = (1u64 << 53) + 1;
+        let job = JobSpec::Packing(PackingJob {
+            n: 150,
+            alpha: 1.0,
+            phi: 0.7,
+            origin: PackingOrigin::Seeded { seed, start: PackingStart::Random },
+            fire_tolerance: 1e-10,
+            box_rule: BoxRule::default(),
+            precision: Precision::F64,
+        });
+        assert_eq!(job.parameters()["seed"], Value::Int(seed));
+        assert_eq!(Job::new(job).canonical.lines().find(|l| l.starts_with("seed=")), Some("seed=9007199254740993"));
     }
 }

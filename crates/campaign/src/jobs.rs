@@ -9,10 +9,12 @@
 //! the jobs of existing stores keep their ids. An imported packing (`packing: { from: FILE }`) has no
 //! seed; the SHA-256 of its file (`source_sha256`) stands in its identity for where FIRE starts.
 
-use crate::import::SOURCE_SHA256;
-use crate::spec::{BoxRule, CampaignSpec, LawGrid, OneOrMany, PackingGrid, PackingStart, ProtocolGrid, ProtocolKind, RodCount};
+use crate::job_spec::{JobSpec, OscillateJob, PackingJob, PackingOrigin, QuasistaticJob, RampJob, Snapshots, TimeStepRule, SOURCE_SHA256};
+use crate::spec::{CampaignSpec, LawGrid, PackingGrid, Precision, ProtocolGrid, RodCount};
+use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::smallest_admitted_even_n;
+use rodpack_protocols::sampling::StrainSampling;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, HashMap};
@@ -86,14 +88,14 @@ impl Value {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// A job: its typed spec, and the identity made from it.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Job {
     pub id: String,
-    pub kind: JobKind,
-    pub parameters: BTreeMap<String, Value>,
+    pub spec: JobSpec,
     /// The packing a shear job starts from.
     pub depends_on: Option<String>,
-    /// The text the id is the hash of.
+    /// The text the id is the hash of: the kind and [`JobSpec::parameters`] as `key=value` lines.
     pub canonical: String,
     /// The file an imported packing is read from (`packing: { from: FILE }`); not part of the identity,
     /// which holds the file's hash (`source_sha256`), so a file moved is the same job.
@@ -101,17 +103,34 @@ pub struct Job {
 }
 
 impl Job {
-    fn new(kind: JobKind, parameters: BTreeMap<String, Value>, depends_on: Option<String>) -> Self {
+    /// The job of `spec`, its id the hash of its canonical text.
+    pub fn new(spec: JobSpec) -> Self {
+        let kind = spec.kind();
         let mut canonical = format!("kind={kind}\n");
-        for (k, v) in &parameters {
+        for (k, v) in spec.parameters() {
             canonical.push_str(&format!("{k}={v}\n"));
         }
-        Job { id: short_hash(&canonical), kind, parameters, depends_on, canonical, source: None }
+        let depends_on = match &spec {
+            JobSpec::Packing(_) => None,
+            JobSpec::Ramp(RampJob { packing, .. })
+            | JobSpec::Oscillate(OscillateJob { packing, .. })
+            | JobSpec::Quasistatic(QuasistaticJob { packing, .. }) => Some(packing.clone()),
+        };
+        Job { id: short_hash(&canonical), spec, depends_on, canonical, source: None }
+    }
+
+    pub fn kind(&self) -> JobKind {
+        self.spec.kind()
+    }
+
+    /// The job's parameters by name (derived from its spec: [`JobSpec::parameters`]).
+    pub fn parameters(&self) -> BTreeMap<String, Value> {
+        self.spec.parameters()
     }
 
     /// A number parameter (an integer as `f64`); `None` if absent or text.
     pub fn real(&self, key: &str) -> Option<f64> {
-        self.parameters.get(key)?.number()
+        self.parameters().get(key)?.number()
     }
 }
 
@@ -149,11 +168,10 @@ pub fn expand(spec: &CampaignSpec) -> Vec<Job> {
 
 /// [`expand`], with the notes of the jobs merged.
 pub fn expansion(spec: &CampaignSpec) -> Expansion {
-    let precision = Value::Text(format!("{:?}", spec.precision).to_lowercase());
     let mut merged = Merged::default();
     for (place, grid) in spec.packing.grids() {
-        for params in packing_parameters(grid, &precision) {
-            let mut job = Job::new(JobKind::Packing, params, None);
+        for packing in packing_jobs(grid, spec.precision) {
+            let mut job = Job::new(JobSpec::Packing(packing));
             if let Some(imported) = grid.imported.as_ref().filter(|_| !merged.first.contains_key(&job.id)) {
                 merged.imports.push(format!(
                     "{place}: packing {} is imported from {} (SHA-256 {}...)",
@@ -169,10 +187,12 @@ pub fn expansion(spec: &CampaignSpec) -> Expansion {
     let packings = merged.jobs.clone();
     for (k, protocol) in spec.protocols.iter().enumerate() {
         let place = format!("protocols[{k}]");
-        let laws = protocol.law(spec).map(law_parameters).unwrap_or_default();
+        let laws = protocol.law(spec).map(laws).unwrap_or_default();
         for packing in &packings {
-            for job in shear_jobs(protocol, &laws, packing, &precision) {
-                merged.add(job, &place);
+            let JobSpec::Packing(p) = &packing.spec else { continue };
+            let from = From { id: &packing.id, packing: p, precision: spec.precision };
+            for job in shear_jobs(protocol, &laws, &from) {
+                merged.add(Job::new(job), &place);
             }
         }
     }
@@ -223,29 +243,26 @@ impl Merged {
     }
 }
 
-/// The parameters of every packing of one grid (`n: auto` resolved at each alpha and phi).
-fn packing_parameters(grid: &PackingGrid, precision: &Value) -> Vec<BTreeMap<String, Value>> {
+/// Every packing of one grid (`n: auto` resolved at each alpha and phi).
+fn packing_jobs(grid: &PackingGrid, precision: Precision) -> Vec<PackingJob> {
     let tolerances = grid.fire_tolerance.as_ref().map(|t| t.values()).unwrap_or_else(|| vec![DEFAULT_FIRE_TOLERANCE]);
-    // at its default the rule stays out of the identity: the ids of existing stores hold
-    let box_rule = (grid.box_rule != BoxRule::default()).then(|| ("box_rule".to_string(), Value::Text(grid.box_rule.as_str().to_string())));
+    let job = |n: usize, alpha: f64, phi: f64, origin: PackingOrigin, fire_tolerance: f64| PackingJob {
+        n,
+        alpha,
+        phi,
+        origin,
+        fire_tolerance,
+        box_rule: grid.box_rule,
+        precision,
+    };
     if let Some(imported) = &grid.imported {
         // no seed and no start: the file's hash stands for where FIRE starts
         return tolerances
             .iter()
-            .map(|&tol| {
-                let mut params = BTreeMap::from([
-                    ("n".to_string(), Value::Int(imported.n as u64)),
-                    ("alpha".to_string(), Value::Real(imported.alpha)),
-                    ("phi".to_string(), Value::Real(imported.phi)),
-                    ("fire_tolerance".to_string(), Value::Real(tol)),
-                    ("precision".to_string(), precision.clone()),
-                    (SOURCE_SHA256.to_string(), Value::Text(imported.sha256.clone())),
-                ]);
-                params.extend(box_rule.clone());
-                params
-            })
+            .map(|&tol| job(imported.n, imported.alpha, imported.phi, PackingOrigin::Imported { sha256: imported.sha256.clone() }, tol))
             .collect();
     }
+    let start = grid.start.unwrap_or_default();
     let mut out = Vec::new();
     for count in grid.counts() {
         for &alpha in &grid.alphas() {
@@ -262,21 +279,7 @@ fn packing_parameters(grid: &PackingGrid, precision: &Value) -> Vec<BTreeMap<Str
                 };
                 for &seed in &grid.seeds() {
                     for &tol in &tolerances {
-                        let mut params = BTreeMap::from([
-                            ("n".to_string(), Value::Int(n as u64)),
-                            ("alpha".to_string(), Value::Real(alpha)),
-                            ("phi".to_string(), Value::Real(phi)),
-                            ("seed".to_string(), Value::Int(seed)),
-                            ("fire_tolerance".to_string(), Value::Real(tol)),
-                            ("precision".to_string(), precision.clone()),
-                        ]);
-                        params.extend(box_rule.clone());
-                        // only a start other than the default is a parameter: the random start's jobs keep the ids
-                        // they had before starts could be chosen
-                        if grid.start == Some(PackingStart::Compress) {
-                            params.insert("start".to_string(), Value::Text("compress".into()));
-                        }
-                        out.push(params);
+                        out.push(job(n, alpha, phi, PackingOrigin::Seeded { seed, start }, tol));
                     }
                 }
             }
@@ -285,8 +288,8 @@ fn packing_parameters(grid: &PackingGrid, precision: &Value) -> Vec<BTreeMap<Str
     out
 }
 
-/// Every law of a law grid, as job parameters.
-fn law_parameters(law: &LawGrid) -> Vec<BTreeMap<String, Value>> {
+/// Every law of a law grid. Defaults are MODEL.md's: `k_n = 1`, `k_t = 2/7 k_n`, `c_n = 0.5`, `c_t = 0.1 c_n`.
+fn laws(law: &LawGrid) -> Vec<ContactParameters> {
     let k_n = law.k_n.unwrap_or(1.0);
     let k_ts = law.k_t.as_ref().map(|k| k.values()).unwrap_or_else(|| vec![2.0 / 7.0 * k_n]);
     let c_n = law.c_n.unwrap_or(0.5);
@@ -295,116 +298,91 @@ fn law_parameters(law: &LawGrid) -> Vec<BTreeMap<String, Value>> {
     for mu in law.mu.values() {
         for &c_t in &c_ts {
             for &k_t in &k_ts {
-                laws.push(BTreeMap::from([
-                    ("k_n".to_string(), Value::Real(k_n)),
-                    ("k_t".to_string(), Value::Real(k_t)),
-                    ("c_n".to_string(), Value::Real(c_n)),
-                    ("c_t".to_string(), Value::Real(c_t)),
-                    ("mu".to_string(), Value::Real(mu.0)),
-                ]));
+                laws.push(ContactParameters { k_n, k_t, c_n, c_t, mu: mu.0 });
             }
         }
     }
     laws
 }
 
-/// A ramp's `snapshots` as one parameter: the strains ascending, each once, in the canonical number form,
-/// separated by commas (the order and repeats of the file do not make another job).
-fn snapshot_list(strains: &[f64]) -> Value {
-    let mut s = strains.to_vec();
-    s.sort_by(f64::total_cmp);
-    s.dedup();
-    Value::Text(s.iter().map(|g| format!("{g:?}")).collect::<Vec<_>>().join(","))
+/// The packing a block's jobs start from.
+struct From<'a> {
+    id: &'a str,
+    packing: &'a PackingJob,
+    precision: Precision,
 }
 
 /// The jobs of one protocol block from one packing, over `laws` (the block's law grid).
-fn shear_jobs(protocol: &ProtocolGrid, laws: &[BTreeMap<String, Value>], packing: &Job, precision: &Value) -> Vec<Job> {
-    let base = BTreeMap::from([("packing".to_string(), Value::Text(packing.id.clone())), ("precision".to_string(), precision.clone())]);
-    let job = |kind: JobKind, extra: &[(&str, Value)], law: Option<&BTreeMap<String, Value>>| {
-        let mut m = base.clone();
-        if let Some(l) = law {
-            m.extend(l.clone());
-        }
-        m.extend(extra.iter().map(|(k, v)| (k.to_string(), v.clone())));
-        Job::new(kind, m, Some(packing.id.clone()))
-    };
-    let values = |v: &Option<OneOrMany<f64>>| v.as_ref().map(|v| v.values()).unwrap_or_default();
+fn shear_jobs(protocol: &ProtocolGrid, laws: &[ContactParameters], from: &From) -> Vec<JobSpec> {
+    let (packing, precision) = (from.id.to_string(), from.precision);
     let mut out = Vec::new();
-    match protocol.kind {
-        ProtocolKind::Ramp => {
+    match protocol {
+        ProtocolGrid::Ramp(block) => {
             // one entry per time step: absolute, relative to the default or to the limit, or the default
-            let mut steps: Vec<Option<(&str, f64)>> = Vec::new();
-            for (key, given) in protocol.time_steps() {
-                steps.extend(values(given).into_iter().map(|v| Some((key, v))));
-            }
+            let mut steps: Vec<Option<TimeStepRule>> = block.time_step_rules().into_iter().map(Some).collect();
             if steps.is_empty() {
                 steps.push(None);
             }
-            for l in laws {
-                for rate in values(&protocol.strain_rate) {
-                    let mu = l["mu"].number().expect("mu is a number");
-                    let finals = match (&protocol.final_strain, protocol.final_strain_per_mu) {
-                        (Some(f), _) => f.values(),
-                        (None, Some(k)) => vec![k * mu],
-                        (None, None) => vec![],
-                    };
-                    for f in finals {
-                        for step in &steps {
-                            let mut extra = vec![("strain_rate", Value::Real(rate)), ("final_strain", Value::Real(f))];
-                            if let Some(s) = protocol.sampling {
-                                extra.push(("smallest_strain", Value::Real(s.smallest_strain)));
-                                extra.push(("per_decade", Value::Int(s.per_decade as u64)));
-                                extra.push(("linear", Value::Int(s.linear as u64)));
-                            }
-                            if let Some((key, v)) = step {
-                                extra.push((key, Value::Real(*v)));
-                            }
-                            if let Some([lo, hi]) = protocol.modulus_window {
-                                extra.push(("modulus_window_lo", Value::Real(lo)));
-                                extra.push(("modulus_window_hi", Value::Real(hi)));
-                            }
-                            if let Some(strains) = &protocol.snapshots {
-                                extra.push(("snapshots", snapshot_list(strains)));
-                            }
-                            if let Some(k) = protocol.snapshots_per_decade {
-                                extra.push(("snapshots_per_decade", Value::Int(k as u64)));
-                            }
-                            out.push(job(JobKind::Ramp, &extra, Some(l)));
-                        }
-                    }
+            let snapshots = match (&block.snapshots, block.snapshots_per_decade) {
+                (Some(strains), _) => {
+                    let mut s = strains.clone();
+                    s.sort_by(f64::total_cmp);
+                    s.dedup();
+                    Some(Snapshots::At(s))
                 }
-            }
-        }
-        ProtocolKind::Oscillate => {
-            let (Some(cycles), Some(samples_per_cycle)) = (protocol.cycles, protocol.samples_per_cycle) else {
-                return out; // refused when the file was read
+                (None, Some(k)) => Some(Snapshots::PerDecade(k)),
+                (None, None) => None,
             };
-            for l in laws {
-                for a in values(&protocol.amplitude) {
-                    for rate in values(&protocol.strain_rate) {
-                        let mut extra = vec![
-                            ("amplitude", Value::Real(a)),
-                            ("strain_rate", Value::Real(rate)),
-                            ("cycles", Value::Int(cycles as u64)),
-                            ("samples_per_cycle", Value::Int(samples_per_cycle as u64)),
-                        ];
-                        if let Some(w) = protocol.omega {
-                            extra.push(("omega", Value::Real(w)));
+            let sampling =
+                block.sampling.map(|s| StrainSampling { smallest_strain: s.smallest_strain, per_decade: s.per_decade, linear: s.linear });
+            for law in laws {
+                for strain_rate in block.strain_rate.values() {
+                    for final_strain in block.final_strains(law.mu) {
+                        for &time_step in &steps {
+                            out.push(JobSpec::Ramp(RampJob {
+                                packing: packing.clone(),
+                                precision,
+                                law: *law,
+                                strain_rate,
+                                final_strain,
+                                sampling,
+                                time_step,
+                                modulus_window: block.modulus_window.map(|[lo, hi]| (lo, hi)),
+                                snapshots: snapshots.clone(),
+                            }));
                         }
-                        out.push(job(JobKind::Oscillate, &extra, Some(l)));
                     }
                 }
             }
         }
-        ProtocolKind::Quasistatic => {
-            for step in values(&protocol.strain_step) {
-                for f in values(&protocol.final_strain) {
-                    let extra = [
-                        ("strain_step", Value::Real(step)),
-                        ("final_strain", Value::Real(f)),
-                        ("fire_tolerance", packing.parameters["fire_tolerance"].clone()),
-                    ];
-                    out.push(job(JobKind::Quasistatic, &extra, None));
+        ProtocolGrid::Oscillate(block) => {
+            for law in laws {
+                for amplitude in block.amplitude.values() {
+                    for strain_rate in block.strain_rate.values() {
+                        out.push(JobSpec::Oscillate(OscillateJob {
+                            packing: packing.clone(),
+                            precision,
+                            law: *law,
+                            amplitude,
+                            strain_rate,
+                            omega: block.omega,
+                            cycles: block.cycles,
+                            samples_per_cycle: block.samples_per_cycle,
+                        }));
+                    }
+                }
+            }
+        }
+        ProtocolGrid::Quasistatic(block) => {
+            for strain_step in block.strain_step.values() {
+                for final_strain in block.final_strain.values() {
+                    out.push(JobSpec::Quasistatic(QuasistaticJob {
+                        packing: packing.clone(),
+                        precision,
+                        strain_step,
+                        final_strain,
+                        fire_tolerance: from.packing.fire_tolerance,
+                    }));
                 }
             }
         }

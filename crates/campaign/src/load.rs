@@ -7,7 +7,7 @@
 //! by its path (`protocols[1].law.mu`), found in the text by walking the YAML document to that node.
 
 use crate::import;
-use crate::spec::{CampaignSpec, LawGrid, OneOrMany, PackingGrid, ProtocolGrid, ProtocolKind, RodCount};
+use crate::spec::{CampaignSpec, LawGrid, OneOrMany, PackingGrid, ProtocolGrid, RampGrid, RodCount};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::{random_configuration_under, smallest_admitted_even_n};
 use std::path::{Path, PathBuf};
@@ -68,8 +68,31 @@ fn yaml_error(file: &str, text: &str, e: &serde_yaml::Error) -> SpecError {
     };
     let suffix = format!(" at line {} column {}", at.line(), at.column());
     let message = message.strip_suffix(&suffix).map(str::to_string).unwrap_or(message);
-    let (line, column) = key_of_value(text, at.line(), at.column(), false);
+    let message = key_into_path(&message);
+    // an error a block raises about one of its keys (`protocols[0].cycles: is not a key ...`) stands at
+    // that key; any other at the key of the value serde_yaml stopped at
+    let path = message.split_once(": ").map(|(p, _)| p).filter(|p| !p.contains(' '));
+    let (line, column) = match path.and_then(|p| p.rsplit_once('.').map(|(_, key)| (p, key))) {
+        Some((p, key)) if message.contains(&format!("{key}: is not a key")) => {
+            position(text, p).unwrap_or_else(|| key_of_value(text, at.line(), at.column(), false))
+        }
+        _ => key_of_value(text, at.line(), at.column(), false),
+    };
     SpecError::Invalid { file: file.to_string(), line, column, message }
+}
+
+/// `protocols[0]: cycles: is not ...` as `protocols[0].cycles: is not ...`: a message a block gives about one
+/// of its keys, with the key in the path.
+fn key_into_path(message: &str) -> String {
+    let mut parts = message.splitn(3, ": ");
+    match (parts.next(), parts.next(), parts.next()) {
+        (Some(path), Some(key), Some(rest))
+            if !path.contains(' ') && !key.is_empty() && key.chars().all(|c| c.is_ascii_lowercase() || c == '_') =>
+        {
+            format!("{path}.{key}: {rest}")
+        }
+        _ => message.to_string(),
+    }
 }
 
 /// The byte offset of 1-based `line` and `column` (in characters) in `text`.
@@ -381,7 +404,7 @@ impl Checker<'_> {
     }
 
     /// A ramp's snapshots: strains in `(0, final_strain]` of every job of the block, or a count per decade.
-    fn snapshots(&self, path: &str, p: &ProtocolGrid, law: &LawGrid) -> Result<(), SpecError> {
+    fn snapshots(&self, path: &str, p: &RampGrid, law: &LawGrid) -> Result<(), SpecError> {
         let key = |k: &str| format!("{path}.{k}");
         if p.snapshots.is_some() && p.snapshots_per_decade.is_some() {
             return Err(self.fail(&key("snapshots_per_decade"), "comes with `snapshots`: give the strains or a count per decade, not both"));
@@ -390,12 +413,7 @@ impl Checker<'_> {
             return Err(self.fail(&key("snapshots_per_decade"), "needs at least 1 snapshot a decade (or leave it out)"));
         }
         let Some(strains) = &p.snapshots else { return Ok(()) };
-        let finals: Vec<f64> = match (&p.final_strain, p.final_strain_per_mu) {
-            (Some(f), _) => f.values(),
-            (None, Some(k)) => law.mu.values().into_iter().map(|mu| k * mu.0).collect(),
-            (None, None) => vec![],
-        };
-        let smallest_final = finals.into_iter().fold(f64::INFINITY, f64::min);
+        let smallest_final = law.mu.values().into_iter().flat_map(|mu| p.final_strains(mu.0)).fold(f64::INFINITY, f64::min);
         for (k, &g) in strains.iter().enumerate() {
             if !positive(g) {
                 return Err(self.fail(&format!("{path}.snapshots[{k}]"), format!("{g} is not a strain: snapshots are positive strains")));
@@ -410,61 +428,46 @@ impl Checker<'_> {
         Ok(())
     }
 
+    /// Every value of `values` positive, or the first that is not, at `key`.
+    fn all_positive(&self, key: &str, values: &OneOrMany<f64>, why: &str) -> Result<(), SpecError> {
+        match values.values().into_iter().find(|v| !positive(*v)) {
+            Some(v) => Err(self.fail(key, format!("{v} must be positive{why}"))),
+            None => Ok(()),
+        }
+    }
+
+    /// The block's law (its own, checked, or the campaign's), which a ramp and an oscillation need.
+    fn law_of<'s>(&self, path: &str, own: &'s Option<LawGrid>, spec: &'s CampaignSpec, kind: &str) -> Result<&'s LawGrid, SpecError> {
+        if let Some(own) = own {
+            self.law(&format!("{path}.law"), own)?;
+        }
+        own.as_ref().or(spec.law.as_ref()).ok_or_else(|| {
+            self.fail(path, format!("a {kind} block needs a contact law: give `law:` in the block, or at the top of the file"))
+        })
+    }
+
     fn protocol(&self, path: &str, p: &ProtocolGrid, spec: &CampaignSpec) -> Result<(), SpecError> {
         let key = |k: &str| format!("{path}.{k}");
-        let kind = p.kind.as_str();
-        let (takes, needs) = p.kind.keys();
-        let given = p.given_keys();
-        if let Some(stray) = given.iter().find(|k| !takes.contains(&k.as_str())) {
-            let elsewhere: Vec<&str> = [ProtocolKind::Ramp, ProtocolKind::Oscillate, ProtocolKind::Quasistatic]
-                .into_iter()
-                .filter(|other| other.keys().0.contains(&stray.as_str()))
-                .map(ProtocolKind::as_str)
-                .collect();
-            return Err(self.fail(
-                &key(stray),
-                format!(
-                    "is not a key of a {kind} block (a key of {}); a {kind} block takes kind, {}",
-                    elsewhere.join(" and "),
-                    takes.join(", ")
-                ),
-            ));
-        }
-        if let Some(missing) = needs.iter().find(|k| !given.iter().any(|g| g == *k)) {
-            return Err(self.fail(path, format!("a {kind} block needs `{missing}`")));
-        }
-        let every = |v: &Option<OneOrMany<f64>>| v.iter().flat_map(|v| v.values()).collect::<Vec<f64>>();
-        let law = if p.kind == ProtocolKind::Quasistatic {
-            None
-        } else {
-            if let Some(own) = &p.law {
-                self.law(&key("law"), own)?;
-            }
-            Some(p.law(spec).ok_or_else(|| {
-                self.fail(path, format!("a {kind} block needs a contact law: give `law:` in the block, or at the top of the file"))
-            })?)
-        };
-        for (k, values) in [("strain_rate", &p.strain_rate), ("amplitude", &p.amplitude), ("strain_step", &p.strain_step)] {
-            if let Some(v) = every(values).into_iter().find(|v| !positive(*v)) {
-                return Err(self.fail(&key(k), format!("{v} must be positive")));
-            }
-        }
-        match p.kind {
-            ProtocolKind::Ramp => {
-                for (k, values) in p.time_steps() {
-                    if let Some(v) = every(values).into_iter().find(|v| !positive(*v)) {
-                        return Err(self.fail(
-                            &key(k),
-                            format!("{v} must be positive (a step above the stability limit is refused when the job starts)"),
-                        ));
+        match p {
+            ProtocolGrid::Ramp(r) => {
+                let law = self.law_of(path, &r.law, spec, "ramp")?;
+                self.all_positive(&key("strain_rate"), &r.strain_rate, "")?;
+                for (k, values) in [
+                    ("time_step", &r.time_step),
+                    ("time_step_over_default", &r.time_step_over_default),
+                    ("time_step_over_limit", &r.time_step_over_limit),
+                    ("time_step_per_period", &r.time_step_per_period),
+                ] {
+                    if let Some(values) = values {
+                        self.all_positive(&key(k), values, " (a step above the stability limit is refused when the job starts)")?;
                     }
                 }
-                match (&p.final_strain, p.final_strain_per_mu) {
+                match (&r.final_strain, r.final_strain_per_mu) {
                     (Some(_), Some(_)) | (None, None) => {
                         return Err(self.fail(path, "a ramp needs exactly one of final_strain and final_strain_per_mu"));
                     }
                     (None, Some(f)) => {
-                        for mu in law.expect("a ramp has a law").mu.values() {
+                        for mu in law.mu.values() {
                             if !positive(f * mu.0) {
                                 return Err(self.fail(
                                     &key("final_strain_per_mu"),
@@ -473,10 +476,10 @@ impl Checker<'_> {
                             }
                         }
                     }
-                    (Some(_), None) => {}
+                    (Some(f), None) => self.all_positive(&key("final_strain"), f, "")?,
                 }
-                self.snapshots(path, p, law.expect("a ramp has a law"))?;
-                if let Some([lo, hi]) = p.modulus_window {
+                self.snapshots(path, r, law)?;
+                if let Some([lo, hi]) = r.modulus_window {
                     if !(lo >= 0.0 && hi > lo && hi.is_finite()) {
                         return Err(self.fail(
                             &key("modulus_window"),
@@ -485,26 +488,27 @@ impl Checker<'_> {
                     }
                 }
             }
-            ProtocolKind::Oscillate => {
-                if p.cycles == Some(0) {
+            ProtocolGrid::Oscillate(o) => {
+                self.law_of(path, &o.law, spec, "oscillate")?;
+                self.all_positive(&key("amplitude"), &o.amplitude, "")?;
+                self.all_positive(&key("strain_rate"), &o.strain_rate, "")?;
+                if o.cycles == 0 {
                     return Err(self.fail(&key("cycles"), "needs at least 1 cycle"));
                 }
-                if p.samples_per_cycle.is_some_and(|s| s < 4) {
+                if o.samples_per_cycle < 4 {
                     return Err(self.fail(&key("samples_per_cycle"), "needs at least 4 samples per cycle"));
                 }
-                if let Some(w) = p.omega.filter(|w| !positive(*w)) {
+                if let Some(w) = o.omega.filter(|w| !positive(*w)) {
                     return Err(self.fail(&key("omega"), format!("{w} must be positive")));
                 }
             }
-            ProtocolKind::Quasistatic => {}
-        }
-        if let Some(f) = every(&p.final_strain).into_iter().find(|f| !positive(*f)) {
-            return Err(self.fail(&key("final_strain"), format!("{f} must be positive")));
-        }
-        if p.kind == ProtocolKind::Quasistatic {
-            let largest = every(&p.final_strain).into_iter().fold(f64::INFINITY, f64::min);
-            if let Some(s) = every(&p.strain_step).into_iter().find(|s| *s > largest) {
-                return Err(self.fail(&key("strain_step"), format!("{s} must not exceed the final strain {largest}")));
+            ProtocolGrid::Quasistatic(q) => {
+                self.all_positive(&key("strain_step"), &q.strain_step, "")?;
+                self.all_positive(&key("final_strain"), &q.final_strain, "")?;
+                let largest = q.final_strain.values().into_iter().fold(f64::INFINITY, f64::min);
+                if let Some(s) = q.strain_step.values().into_iter().find(|s| *s > largest) {
+                    return Err(self.fail(&key("strain_step"), format!("{s} must not exceed the final strain {largest}")));
+                }
             }
         }
         Ok(())

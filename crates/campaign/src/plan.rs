@@ -5,8 +5,7 @@
 //! calibration of the CPU backend on this machine (particle-steps per second of a small frictional
 //! packing under shear), so they are estimates to within a factor of a few, not promises.
 
-use crate::import::SOURCE_SHA256;
-use crate::job_spec::{JobSpec, TimeStepRule};
+use crate::job_spec::{JobSpec, TimeStepRule, SOURCE_SHA256};
 use crate::jobs::{Expansion, Job, JobKind, Value};
 use crate::store::Status;
 use rodpack_engine::backend::Backend;
@@ -73,8 +72,8 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
         rule.map_or(default, |r| r.step(default, stability_limit(law, &shapes), stiffest_two_body_period(law, &shapes)))
     };
     match spec {
-        JobSpec::Packing { .. } => ASSUMED_FIRE_ITERATIONS,
-        JobSpec::Ramp { spec, time_step, .. } => (spec.final_strain / (spec.strain_rate * dt(&spec.law, *time_step))).ceil() as u64,
+        JobSpec::Packing(_) => ASSUMED_FIRE_ITERATIONS,
+        JobSpec::Ramp(r) => (r.final_strain / (r.strain_rate * dt(&r.law, r.time_step))).ceil() as u64,
         JobSpec::Oscillate(s) => {
             let omega = s.omega.unwrap_or(s.strain_rate / s.amplitude);
             (s.cycles as f64 * std::f64::consts::TAU / omega / dt(&s.law, None)).ceil() as u64
@@ -92,15 +91,15 @@ pub fn plan(expansion: &Expansion, rate: f64, statuses: &BTreeMap<String, (Statu
         .iter()
         .map(|job| {
             let packing = job.depends_on.as_deref().and_then(|id| by_id.get(id).copied()).unwrap_or(job);
-            let (particles, steps) = match (JobSpec::of(job), JobSpec::of(packing)) {
-                (Ok(spec), Ok(JobSpec::Packing { spec: p, .. })) => (p.n as u64, estimated_steps(&spec, p.alpha)),
-                // parameters the runner refuses (it says which): nothing to estimate
+            let (particles, steps) = match &packing.spec {
+                JobSpec::Packing(p) => (p.n as u64, estimated_steps(&job.spec, p.alpha)),
+                // a shear job whose packing is not among the jobs: nothing to estimate
                 _ => (0, 0),
             };
             PlannedJob {
                 id: job.id.clone(),
-                kind: job.kind,
-                parameters: job.parameters.clone(),
+                kind: job.kind(),
+                parameters: job.parameters(),
                 depends_on: job.depends_on.clone(),
                 status: statuses.get(&job.id).map_or(Status::Pending, |s| s.0).as_str().to_string(),
                 reason: statuses.get(&job.id).map(|s| s.1.clone()).unwrap_or_default(),
@@ -112,9 +111,9 @@ pub fn plan(expansion: &Expansion, rate: f64, statuses: &BTreeMap<String, (Statu
         .collect();
     let mut values: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
     for j in jobs.iter() {
-        for (k, v) in &j.parameters {
+        for (k, v) in j.parameters() {
             if k != "packing" {
-                values.entry(k.clone()).or_default().insert(v.to_string());
+                values.entry(k).or_default().insert(v.to_string());
             }
         }
     }

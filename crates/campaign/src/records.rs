@@ -2,6 +2,7 @@
 //! [`JobRecord`] (headline numbers, the observables as series, cost and indicators), and the engine state
 //! saved in a packing or a checkpoint, read back when a shear job starts or resumes.
 
+use crate::execute::JobError;
 use crate::store::{Array, ArrayValues, JobRecord, Series, Snapshot, Status, Store};
 use rodpack_engine::contact_network::{contact_network, ContactRecord};
 use rodpack_engine::observables::Observables;
@@ -232,27 +233,29 @@ pub fn checkpoint<R: Serialize>(state: &SystemState, run: &R, samples: &[Observa
 
 /// The snapshots a checkpointed job keeps, made again from their states (so a resumed job writes them
 /// exactly as the run before it did).
-pub fn kept_snapshots(store: &Store, id: &str) -> Result<Vec<Snapshot>, String> {
-    let kept = store.read_snapshots(id).map_err(|e| e.to_string())?;
+pub fn kept_snapshots(store: &Store, id: &str) -> Result<Vec<Snapshot>, JobError> {
+    let kept = store.read_snapshots(id)?;
     kept.into_iter()
         .map(|k| {
-            let state: SystemState = bincode::deserialize(&k.state).map_err(|e| format!("job {id}: unreadable snapshot state: {e}"))?;
+            let state: SystemState = bincode::deserialize(&k.state)
+                .map_err(|e| JobError::Unreadable { what: format!("job {id}: snapshot state"), reason: e.to_string() })?;
             Ok(snapshot(&state, k.requested_strain))
         })
         .collect()
 }
 
 /// The engine state and the run a checkpoint holds.
-pub fn resume<R: DeserializeOwned>(bytes: &[u8]) -> Result<(SystemState, R), String> {
-    bincode::deserialize(bytes).map_err(|e| format!("unreadable checkpoint: {e}"))
+pub fn resume<R: DeserializeOwned>(bytes: &[u8]) -> Result<(SystemState, R), JobError> {
+    bincode::deserialize(bytes).map_err(|e| JobError::Unreadable { what: "checkpoint".into(), reason: e.to_string() })
 }
 
 /// The state packing `id` left, to start a shear job from.
-pub fn packing_state(store: &Store, id: &str) -> Result<SystemState, String> {
-    let (status, bytes) = store.read(id).map_err(|e| e.to_string())?;
+pub fn packing_state(store: &Store, id: &str) -> Result<SystemState, JobError> {
+    let (status, bytes) = store.read(id)?;
     if status != Status::Done {
-        return Err(format!("its packing {id} is {}", status.as_str()));
+        return Err(JobError::PackingNotDone { id: id.to_string(), status });
     }
-    let bytes = bytes.ok_or_else(|| format!("packing {id} has no state"))?;
-    bincode::deserialize::<(SystemState, ())>(&bytes).map(|s| s.0).map_err(|e| format!("packing {id}: unreadable state: {e}"))
+    let unreadable = |reason: String| JobError::Unreadable { what: format!("packing {id}: state"), reason };
+    let bytes = bytes.ok_or_else(|| unreadable("the file holds none".into()))?;
+    bincode::deserialize::<(SystemState, ())>(&bytes).map(|s| s.0).map_err(|e| unreadable(e.to_string()))
 }

@@ -118,7 +118,7 @@ pub struct Report {
 fn settings_of(job: &Job, packing: Option<&Job>) -> BTreeMap<String, Value> {
     let mut out = BTreeMap::new();
     for j in std::iter::once(job).chain(packing) {
-        for (k, v) in &j.parameters {
+        for (k, v) in &j.parameters() {
             if NUMERICAL_SETTINGS.contains(&k.as_str()) {
                 out.entry(k.clone()).or_insert_with(|| v.clone());
             }
@@ -128,9 +128,9 @@ fn settings_of(job: &Job, packing: Option<&Job>) -> BTreeMap<String, Value> {
 }
 
 fn group_key(job: &Job, packing: Option<&Job>) -> BTreeMap<String, String> {
-    let mut key = BTreeMap::from([("kind".to_string(), job.kind.to_string())]);
+    let mut key = BTreeMap::from([("kind".to_string(), job.kind().to_string())]);
     let physical = |j: &Job, prefix: &str, key: &mut BTreeMap<String, String>| {
-        for (k, v) in &j.parameters {
+        for (k, v) in &j.parameters() {
             if !NUMERICAL_SETTINGS.contains(&k.as_str()) && k != "packing" {
                 key.insert(format!("{prefix}{k}"), v.to_string());
             }
@@ -147,7 +147,7 @@ fn group_key(job: &Job, packing: Option<&Job>) -> BTreeMap<String, String> {
 fn physics_of(job: &Job, packing: Option<&Job>) -> BTreeMap<String, f64> {
     let mut out = BTreeMap::new();
     for j in [Some(job), packing].into_iter().flatten() {
-        for (k, v) in &j.parameters {
+        for (k, v) in &j.parameters() {
             if let (false, Some(x)) = (NUMERICAL_SETTINGS.contains(&k.as_str()), v.number()) {
                 out.entry(k.clone()).or_insert(x);
             }
@@ -177,11 +177,11 @@ impl Report {
         for job in jobs {
             let Some((status, diagnosis, data)) = read(&job.id) else { continue };
             match status {
-                Status::Failed => report.failed.push((job.id.clone(), job.kind, diagnosis)),
+                Status::Failed => report.failed.push((job.id.clone(), job.kind(), diagnosis)),
                 Status::Done => {
                     let packing = with_packing[job.id.as_str()].1;
                     let own = data.cost.get("wall_seconds").copied().unwrap_or(f64::NAN);
-                    if job.kind == JobKind::Packing {
+                    if job.kind() == JobKind::Packing {
                         packing_wall.insert(job.id.clone(), own);
                     }
                     let key = group_key(job, packing);
@@ -192,7 +192,7 @@ impl Report {
                     let extra = job.depends_on.as_ref().and_then(|p| packing_wall.get(p)).copied().unwrap_or(0.0);
                     report.rows.push(Row {
                         id: job.id.clone(),
-                        kind: job.kind,
+                        kind: job.kind(),
                         group,
                         settings: settings_of(job, packing),
                         physics: physics_of(job, packing),

@@ -8,8 +8,7 @@
 
 use crate::claim::{try_claim, Attempt, Claim};
 pub use crate::execute::BatchSize;
-use crate::execute::{Executor, Outcome, Ready};
-use crate::job_spec::JobSpec;
+use crate::execute::{Executor, JobError, Outcome, Ready};
 use crate::jobs::{Job, JobKind};
 use crate::load::Campaign;
 use crate::store::{IndexRow, IndexTable, JobRecord, Status, Store, StoreError};
@@ -42,7 +41,7 @@ impl JobProgress {
     fn running(job: &Job, p: &Progress) -> Self {
         JobProgress {
             id: job.id.clone(),
-            kind: job.kind,
+            kind: job.kind(),
             samples_done: p.samples_done,
             samples_total: p.samples_total,
             strain: p.strain,
@@ -55,7 +54,7 @@ impl JobProgress {
     fn finished(job: &Job) -> Self {
         JobProgress {
             id: job.id.clone(),
-            kind: job.kind,
+            kind: job.kind(),
             samples_done: 0,
             samples_total: 0,
             strain: 0.0,
@@ -128,7 +127,7 @@ pub struct RunSummary {
 /// goes with its packing.
 pub fn shards(jobs: &[Job], n: usize) -> Vec<usize> {
     let mut of_packing = HashMap::new();
-    for j in jobs.iter().filter(|j| j.kind == JobKind::Packing) {
+    for j in jobs.iter().filter(|j| j.kind() == JobKind::Packing) {
         let k = of_packing.len() % n.max(1);
         of_packing.insert(j.id.clone(), k);
     }
@@ -156,7 +155,7 @@ impl JobLog<'_> {
     }
 
     fn line(&self, job: &Job, what: &str) -> String {
-        format!("{} {}: {what}", job.kind, job.id)
+        format!("{} {}: {what}", job.kind(), job.id)
     }
 }
 
@@ -243,8 +242,8 @@ impl Runner<'_> {
     fn below_jamming(&self, packing: &Job) -> Option<String> {
         let results = self.store.read_results(&packing.id);
         let (Some(&pressure), Some(&rattlers)) = (results.get("pressure"), results.get("rattlers")) else { return None };
-        let JobSpec::Packing { spec, .. } = JobSpec::of(packing).ok()? else { return None };
-        below_jamming(pressure, ContactParameters::elastic().k_n, spec.fire.force_tolerance, rattlers as usize, spec.n)
+        let spec = packing.spec.packing()?;
+        below_jamming(pressure, ContactParameters::elastic().k_n, spec.fire_tolerance, rattlers as usize, spec.n)
     }
 
     fn report_finished(&self, job: &Job) {
@@ -331,16 +330,14 @@ impl Runner<'_> {
             self.count(|s| s.already_done += 1);
             return Ok(None);
         }
-        let box_rule = match JobSpec::box_rule(packing_job.unwrap_or(job)) {
-            Ok(rule) => rule,
-            Err(e) => return self.fail(job, e.to_string()).map(|()| None),
-        };
+        // the rule its packing's box was made by (the default for a shear job whose packing is not here)
+        let box_rule = packing_job.unwrap_or(job).spec.packing().map(|p| p.box_rule).unwrap_or_default();
         self.log.say(job, if checkpoint.is_some() { "starting from its checkpoint" } else { "starting" });
         Ok(Some((claim, Ready { job, box_rule, checkpoint })))
     }
 
     /// What a job's end leaves: its record, the log's lines and its row of the index.
-    fn settle(&self, job: &Job, outcome: Result<Outcome, String>) -> Result<(), StoreError> {
+    fn settle(&self, job: &Job, outcome: Result<Outcome, JobError>) -> Result<(), StoreError> {
         match outcome {
             Ok(Outcome::Done(rec)) => {
                 self.store.write_job(job, &rec)?;
@@ -359,8 +356,9 @@ impl Runner<'_> {
                 self.report_finished(job);
                 self.index(job, IndexRow { status: Status::Running, ..Default::default() })
             }
-            Err(diagnosis) => {
-                self.fail(job, diagnosis)?;
+            Err(error) => {
+                // the job's diagnosis, as its file and the index keep it
+                self.fail(job, error.to_string())?;
                 self.report_finished(job);
                 Ok(())
             }
@@ -372,7 +370,7 @@ impl Runner<'_> {
 /// oscillations of one packing in groups of up to `batch` (all of them for `auto`: the executor sizes
 /// the batches by the device), in plan order; every other job alone. The CPU runs every job alone.
 pub fn groups<'j>(jobs: &[&'j Job], batch: BatchSize, backend: BackendChoice) -> Vec<Vec<&'j Job>> {
-    let batched = |j: &Job| matches!(j.kind, JobKind::Ramp | JobKind::Oscillate) && j.depends_on.is_some();
+    let batched = |j: &Job| matches!(j.kind(), JobKind::Ramp | JobKind::Oscillate) && j.depends_on.is_some();
     let limit = if backend == BackendChoice::Gpu { batch.limit() } else { 1 };
     let mut out: Vec<Vec<&Job>> = Vec::new();
     // the open group of each packing, by index into `out`
@@ -511,7 +509,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
         .filter(|(j, &k)| (opts.only.is_empty() || opts.only.contains(&j.id)) && opts.shard.is_none_or(|(mine, _)| mine == k))
         .map(|(j, _)| j)
         .collect();
-    let (packings, shear): (Vec<&Job>, Vec<&Job>) = mine.into_iter().partition(|j| j.kind == JobKind::Packing);
+    let (packings, shear): (Vec<&Job>, Vec<&Job>) = mine.into_iter().partition(|j| j.kind() == JobKind::Packing);
     let queue = WorkQueue::new(groups(&packings, opts.batch, runner.executor.backend), groups(&shear, opts.batch, runner.executor.backend));
     std::thread::scope(|scope| {
         for _ in 0..workers {
@@ -535,15 +533,29 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
 mod tests {
     use super::*;
 
+    /// A job of `kind` with the id `id` (the queue reads only ids, kinds and packings).
     fn job(id: &str, kind: JobKind, packing: Option<&str>) -> Job {
-        Job {
-            id: id.into(),
-            kind,
-            parameters: Default::default(),
-            depends_on: packing.map(Into::into),
-            canonical: String::new(),
-            source: None,
-        }
+        use crate::job_spec::*;
+        let packing_job = PackingJob {
+            n: 2,
+            alpha: 1.0,
+            phi: 0.5,
+            origin: PackingOrigin::Seeded { seed: 1, start: Default::default() },
+            fire_tolerance: 1e-10,
+            box_rule: Default::default(),
+            precision: Default::default(),
+        };
+        let spec = match kind {
+            JobKind::Packing => JobSpec::Packing(packing_job),
+            _ => JobSpec::Quasistatic(QuasistaticJob {
+                packing: packing.unwrap_or_default().into(),
+                precision: Default::default(),
+                strain_step: 1e-3,
+                final_strain: 1e-2,
+                fire_tolerance: 1e-10,
+            }),
+        };
+        Job { id: id.into(), ..Job::new(spec) }
     }
 
     fn ids(group: &[&Job]) -> Vec<String> {

@@ -380,7 +380,7 @@ pub fn write(
     batch: BatchSize,
     exe: &Path,
 ) -> std::io::Result<Written> {
-    let packings = expand(&campaign.spec).iter().filter(|j| j.kind == JobKind::Packing).count();
+    let packings = expand(&campaign.spec).iter().filter(|j| j.kind() == JobKind::Packing).count();
     let tasks = array_tasks(tasks, packings);
     let store = campaign.store();
     // Slurm does not create the folder of --output: a task without it fails before it starts

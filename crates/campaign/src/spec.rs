@@ -9,6 +9,7 @@ use serde::de::{self, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt;
 use std::marker::PhantomData;
+use std::path::PathBuf;
 
 /// A scalar as the YAML file gave it: what grid values are made from, and what a message quotes.
 #[derive(Clone, Debug, PartialEq)]
@@ -408,7 +409,7 @@ pub struct PackingGrid {
     /// What `from` holds, read when the file is loaded (`crate::import`).
     #[serde(skip)]
     #[schemars(skip)]
-    pub imported: Option<Box<crate::import::ImportedPacking>>,
+    pub imported: Option<Box<ImportedPacking>>,
     /// FIRE tolerance on the largest force and torque over half length (default `1e-10`).
     #[serde(default)]
     pub fire_tolerance: Option<OneOrMany<f64>>,
@@ -441,6 +442,19 @@ impl PackingGrid {
     pub fn seeds(&self) -> Vec<u64> {
         self.seed.as_ref().map(OneOrMany::values).unwrap_or_default()
     }
+}
+
+/// What `from` names, read when the campaign file is loaded (by `crate::import`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportedPacking {
+    /// The campaign file's folder joined with `from`, made absolute.
+    pub path: PathBuf,
+    /// SHA-256 of the file's bytes, 64 hex digits.
+    pub sha256: String,
+    /// The campaign's `n`, `alpha`, `phi` where given (and checked), else the file's.
+    pub n: usize,
+    pub alpha: f64,
+    pub phi: f64,
 }
 
 /// The start of a packing's preparation (`rodpack_protocols::prepare::Start`).
@@ -486,143 +500,230 @@ pub struct SamplingSpec {
     pub linear: u32,
 }
 
-/// The protocols a block may run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum ProtocolKind {
-    /// Constant-rate start-up shear, for every law.
-    Ramp,
-    /// `gamma_0 sin(omega t)`, for every law.
-    Oscillate,
-    /// Frictionless strain steps with FIRE (independent of the law).
-    Quasistatic,
-}
+pub use rodpack_protocols::time_step_rule::TimeStepRule;
 
-impl ProtocolKind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ProtocolKind::Ramp => "ramp",
-            ProtocolKind::Oscillate => "oscillate",
-            ProtocolKind::Quasistatic => "quasistatic",
-        }
-    }
-
-    /// The keys a block of this kind takes (besides `kind`), and those it needs.
-    pub fn keys(self) -> (&'static [&'static str], &'static [&'static str]) {
-        match self {
-            ProtocolKind::Ramp => (
-                &[
-                    "law",
-                    "strain_rate",
-                    "final_strain",
-                    "final_strain_per_mu",
-                    "sampling",
-                    "time_step",
-                    "time_step_over_default",
-                    "time_step_over_limit",
-                    "time_step_per_period",
-                    "modulus_window",
-                    "snapshots",
-                    "snapshots_per_decade",
-                ],
-                &["strain_rate"],
-            ),
-            ProtocolKind::Oscillate => (
-                &["law", "amplitude", "strain_rate", "omega", "cycles", "samples_per_cycle"],
-                &["amplitude", "strain_rate", "cycles", "samples_per_cycle"],
-            ),
-            ProtocolKind::Quasistatic => (&["strain_step", "final_strain"], &["strain_step", "final_strain"]),
-        }
-    }
-}
-
-/// A protocol block and its own grid; every block runs from every packing. The keys are those of every
-/// kind (so that a wrong value is refused where it stands); which kind takes which key is
-/// [`ProtocolKind::keys`], checked when the file is read.
+/// `kind: ramp`: constant-rate start-up shear, for every law of the block.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
-pub struct ProtocolGrid {
-    pub kind: ProtocolKind,
-    /// Ramp, oscillate: the contact law grid of this block, in place of the campaign's `law`.
+pub struct RampGrid {
+    /// The contact law grid of this block, in place of the campaign's `law`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub law: Option<LawGrid>,
-    /// Ramp, oscillate: `gammadot` (an oscillation's peak rate `gamma_0 omega`, which sets `omega` unless
-    /// `omega` is given).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub strain_rate: Option<OneOrMany<f64>>,
-    /// Ramp, quasistatic: the final strain (a ramp may give `final_strain_per_mu` instead).
+    /// `gammadot`.
+    pub strain_rate: OneOrMany<f64>,
+    /// The final strain (or `final_strain_per_mu`: exactly one of the two).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub final_strain: Option<OneOrMany<f64>>,
-    /// Ramp: `final_strain = factor * mu`.
+    /// `final_strain = factor * mu`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub final_strain_per_mu: Option<f64>,
-    /// Ramp: the strains it samples at (default: the protocol's).
+    /// The strains it samples at (default: the protocol's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sampling: Option<SamplingSpec>,
-    /// Ramp: fixed time steps (default: the law's default step). With `time_step_over_default`,
+    /// Fixed time steps (default: the law's default step). With `time_step_over_default`,
     /// `time_step_over_limit` and `time_step_per_period`, every value of the four keys makes its own jobs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_step: Option<OneOrMany<f64>>,
-    /// Ramp: time steps as fractions of the law's default step (`0.25`: a quarter of it).
+    /// Time steps as fractions of the law's default step (`0.25`: a quarter of it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_step_over_default: Option<OneOrMany<f64>>,
-    /// Ramp: time steps as fractions of the stability limit of the law on the packing's contact network (`0.9`).
+    /// Time steps as fractions of the stability limit of the law on the packing's contact network (`0.9`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_step_over_limit: Option<OneOrMany<f64>>,
-    /// Ramp: time steps as steps per period of the stiffest mode of the packing's contact network (`32`),
-    /// at most half its stability limit.
+    /// Time steps as steps per period of the stiffest mode of the packing's contact network (`32`), at most
+    /// half its stability limit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_step_per_period: Option<OneOrMany<f64>>,
-    /// Ramp: `[lo, hi]`, the strains of the small-strain fits (modulus, side-contact modulus,
-    /// displacements per strain); default: below the crossover and past the start-up transient
-    /// (docs/observables.md).
+    /// `[lo, hi]`, the strains of the small-strain fits (modulus, side-contact modulus, displacements per
+    /// strain); default: below the crossover and past the start-up transient (docs/observables.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub modulus_window: Option<[f64; 2]>,
-    /// Ramp: strains at which the configuration and its contact network are kept in the job file
+    /// Strains at which the configuration and its contact network are kept in the job file
     /// (`snapshots/<k>/`, schemas/results.md), each at the sample step nearest it (added to the samples).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub snapshots: Option<Vec<f64>>,
-    /// Ramp: snapshots at this many strains a decade, on the decades (`1`: `1e-4, 1e-3, ...`), from the
-    /// smallest sampled strain to the final strain; instead of `snapshots`.
+    /// Snapshots at this many strains a decade, on the decades (`1`: `1e-4, 1e-3, ...`), from the smallest
+    /// sampled strain to the final strain; instead of `snapshots`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub snapshots_per_decade: Option<u32>,
-    /// Oscillate: strain amplitudes `gamma_0`.
+}
+
+impl RampGrid {
+    /// Every time-step rule the block asks for, each value its own jobs (empty: the law's default step).
+    pub fn time_step_rules(&self) -> Vec<TimeStepRule> {
+        let values = |v: &Option<OneOrMany<f64>>| v.as_ref().map(OneOrMany::values).unwrap_or_default();
+        let mut rules: Vec<TimeStepRule> = values(&self.time_step).into_iter().map(TimeStepRule::Fixed).collect();
+        rules.extend(values(&self.time_step_over_default).into_iter().map(TimeStepRule::OverDefault));
+        rules.extend(values(&self.time_step_over_limit).into_iter().map(TimeStepRule::OverLimit));
+        rules.extend(values(&self.time_step_per_period).into_iter().map(TimeStepRule::PerPeriod));
+        rules
+    }
+
+    /// The final strains of the block's ramps at friction `mu`.
+    pub fn final_strains(&self, mu: f64) -> Vec<f64> {
+        match (&self.final_strain, self.final_strain_per_mu) {
+            (Some(f), _) => f.values(),
+            (None, Some(k)) => vec![k * mu],
+            (None, None) => vec![],
+        }
+    }
+}
+
+/// `kind: oscillate`: `gamma_0 sin(omega t)`, for every law of the block.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct OscillateGrid {
+    /// The contact law grid of this block, in place of the campaign's `law`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub amplitude: Option<OneOrMany<f64>>,
-    /// Oscillate: the angular frequency (default `strain_rate / amplitude`).
+    pub law: Option<LawGrid>,
+    /// Strain amplitudes `gamma_0`.
+    pub amplitude: OneOrMany<f64>,
+    /// The peak rate `gamma_0 omega`, which sets `omega` unless `omega` is given.
+    pub strain_rate: OneOrMany<f64>,
+    /// The angular frequency (default `strain_rate / amplitude`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub omega: Option<f64>,
-    /// Oscillate: cycles, and samples in each.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cycles: Option<u32>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub samples_per_cycle: Option<u32>,
-    /// Quasistatic: strain steps.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub strain_step: Option<OneOrMany<f64>>,
+    /// Cycles, and samples in each.
+    pub cycles: u32,
+    pub samples_per_cycle: u32,
+}
+
+/// `kind: quasistatic`: frictionless strain steps with FIRE (independent of the law).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct QuasistaticGrid {
+    /// Strain steps.
+    pub strain_step: OneOrMany<f64>,
+    pub final_strain: OneOrMany<f64>,
+}
+
+/// A protocol block and its own grid, tagged by `kind`; every block runs from every packing. A new kind
+/// is a struct of its keys here, a variant below, its jobs in [`crate::jobs`] and its run in the executor.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum ProtocolGrid {
+    Ramp(RampGrid),
+    Oscillate(OscillateGrid),
+    Quasistatic(QuasistaticGrid),
 }
 
 impl ProtocolGrid {
-    /// A ramp block's time-step keys with their values (each value its own jobs).
-    pub fn time_steps(&self) -> [(&'static str, &Option<OneOrMany<f64>>); 4] {
-        [
-            ("time_step", &self.time_step),
-            ("time_step_over_default", &self.time_step_over_default),
-            ("time_step_over_limit", &self.time_step_over_limit),
-            ("time_step_per_period", &self.time_step_per_period),
-        ]
+    /// The kinds by their names in the file.
+    pub const KINDS: [&'static str; 3] = ["ramp", "oscillate", "quasistatic"];
+
+    /// The block's `kind`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ProtocolGrid::Ramp(_) => "ramp",
+            ProtocolGrid::Oscillate(_) => "oscillate",
+            ProtocolGrid::Quasistatic(_) => "quasistatic",
+        }
     }
 
-    /// The keys this block gives (besides `kind`), by their names in the file.
-    pub fn given_keys(&self) -> Vec<String> {
-        // the fields left out when absent: what serde writes is what the file gave
-        let serde_json::Value::Object(keys) = serde_json::to_value(self).expect("a block serialises") else { unreachable!() };
-        keys.into_iter().map(|(k, _)| k).filter(|k| k != "kind").collect()
-    }
-
-    /// The law grid of this block: its own, or the campaign's.
+    /// The law grid of this block (its own, or the campaign's); `None` for a kind without a law.
     pub fn law<'a>(&'a self, campaign: &'a CampaignSpec) -> Option<&'a LawGrid> {
-        self.law.as_ref().or(campaign.law.as_ref())
+        match self {
+            ProtocolGrid::Ramp(RampGrid { law, .. }) | ProtocolGrid::Oscillate(OscillateGrid { law, .. }) => {
+                law.as_ref().or(campaign.law.as_ref())
+            }
+            ProtocolGrid::Quasistatic(_) => None,
+        }
+    }
+
+    /// The keys a block of `kind` takes besides `kind` (from its struct's schema, so they cannot drift).
+    pub fn keys_of(kind: &str) -> Vec<String> {
+        let schema = match kind {
+            "ramp" => schemars::schema_for!(RampGrid),
+            "oscillate" => schemars::schema_for!(OscillateGrid),
+            "quasistatic" => schemars::schema_for!(QuasistaticGrid),
+            _ => return Vec::new(),
+        };
+        schema.schema.object.map(|o| o.properties.keys().cloned().collect()).unwrap_or_default()
+    }
+}
+
+/// Reads a block straight into its kind's struct where `kind` is its first key (as every example writes it),
+/// so a wrong value is reported at its own line and column; otherwise through a buffer (serde's tagged form).
+/// A key of another kind is refused at the key, saying whose it is and what this kind takes.
+impl<'de> Deserialize<'de> for ProtocolGrid {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct BlockVisitor;
+        impl<'de> Visitor<'de> for BlockVisitor {
+            type Value = ProtocolGrid;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a protocol block: a mapping with `kind` (ramp, oscillate or quasistatic) and its keys")
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, mut map: A) -> Result<ProtocolGrid, A::Error> {
+                let Some(first) = map.next_key::<String>()? else {
+                    return Err(de::Error::custom("a protocol block needs `kind` (ramp, oscillate or quasistatic)"));
+                };
+                if first == "kind" {
+                    let kind: String = map.next_value()?;
+                    let rest = KeysOf { kind: &kind, map };
+                    let rest = de::value::MapAccessDeserializer::new(rest);
+                    return match kind.as_str() {
+                        "ramp" => RampGrid::deserialize(rest).map(ProtocolGrid::Ramp),
+                        "oscillate" => OscillateGrid::deserialize(rest).map(ProtocolGrid::Oscillate),
+                        "quasistatic" => QuasistaticGrid::deserialize(rest).map(ProtocolGrid::Quasistatic),
+                        other => Err(de::Error::unknown_variant(other, &ProtocolGrid::KINDS)),
+                    };
+                }
+                // `kind` later in the block: collect the block, then read it by its kind
+                let mut block = serde_yaml::Mapping::new();
+                block.insert(first.into(), map.next_value()?);
+                while let Some((k, v)) = map.next_entry::<serde_yaml::Value, serde_yaml::Value>()? {
+                    block.insert(k, v);
+                }
+                let kind = block.remove("kind").and_then(|k| k.as_str().map(str::to_string));
+                let Some(kind) = kind else {
+                    return Err(de::Error::custom("a protocol block needs `kind` (ramp, oscillate or quasistatic)"));
+                };
+                if let Some(stray) = block.keys().filter_map(|k| k.as_str()).find(|k| !ProtocolGrid::keys_of(&kind).iter().any(|t| t == k))
+                {
+                    return Err(de::Error::custom(stray_key(&kind, stray)));
+                }
+                let block = serde_yaml::Value::Mapping(block);
+                let read = match kind.as_str() {
+                    "ramp" => serde_yaml::from_value(block).map(ProtocolGrid::Ramp),
+                    "oscillate" => serde_yaml::from_value(block).map(ProtocolGrid::Oscillate),
+                    "quasistatic" => serde_yaml::from_value(block).map(ProtocolGrid::Quasistatic),
+                    other => return Err(de::Error::unknown_variant(other, &ProtocolGrid::KINDS)),
+                };
+                read.map_err(de::Error::custom)
+            }
+        }
+        d.deserialize_map(BlockVisitor)
+    }
+}
+
+/// `key: is not a key of a ramp block (a key of oscillate); a ramp block takes kind, ...`.
+fn stray_key(kind: &str, key: &str) -> String {
+    let elsewhere: Vec<&str> = ProtocolGrid::KINDS.into_iter().filter(|k| ProtocolGrid::keys_of(k).iter().any(|t| t == key)).collect();
+    let whose = if elsewhere.is_empty() { "a key of no block".to_string() } else { format!("a key of {}", elsewhere.join(" and ")) };
+    format!("{key}: is not a key of a {kind} block ({whose}); a {kind} block takes kind, {}", ProtocolGrid::keys_of(kind).join(", "))
+}
+
+/// The rest of a block after its `kind`, refusing a key its kind does not take at the key itself.
+struct KeysOf<'k, A> {
+    kind: &'k str,
+    map: A,
+}
+
+impl<'de, A: de::MapAccess<'de>> de::MapAccess<'de> for KeysOf<'_, A> {
+    type Error = A::Error;
+    fn next_key_seed<K: de::DeserializeSeed<'de>>(&mut self, seed: K) -> Result<Option<K::Value>, A::Error> {
+        // the key is read as text first to check it, then handed on
+        let Some(key) = self.map.next_key::<String>()? else { return Ok(None) };
+        if key == "kind" {
+            return Err(de::Error::custom(format!("kind: is given twice in one block (it is {})", self.kind)));
+        }
+        if !ProtocolGrid::keys_of(self.kind).contains(&key) {
+            return Err(de::Error::custom(stray_key(self.kind, &key)));
+        }
+        seed.deserialize(de::value::StringDeserializer::new(key)).map(Some)
+    }
+    fn next_value_seed<V: de::DeserializeSeed<'de>>(&mut self, seed: V) -> Result<V::Value, A::Error> {
+        self.map.next_value_seed(seed)
     }
 }
 

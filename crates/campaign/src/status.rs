@@ -98,13 +98,13 @@ fn epoch(t: SystemTime) -> u64 {
 
 /// Progress of a running or interrupted job from its checkpoint; `since` is when its runner claimed it.
 fn progress(store: &Store, job: &Job, checkpoint: &[u8], since: Option<u64>) -> Option<JobProgress> {
-    let p = match job.kind {
+    let p = match job.kind() {
         JobKind::Ramp => crate::records::resume::<RampRun>(checkpoint).ok()?.1.progress(),
         JobKind::Oscillate => crate::records::resume::<OscillateRun>(checkpoint).ok()?.1.progress(),
         _ => return None,
     };
-    let fraction = match JobSpec::of(job).ok()? {
-        JobSpec::Ramp { spec, .. } if spec.final_strain > 0.0 => p.strain / spec.final_strain,
+    let fraction = match &job.spec {
+        JobSpec::Ramp(r) if r.final_strain > 0.0 => p.strain / r.final_strain,
         _ => p.samples_done as f64 / p.samples_total.max(1) as f64,
     }
     .clamp(0.0, 1.0);
@@ -127,10 +127,10 @@ fn holder_text(h: &Holder) -> String {
 
 /// One job's status; an unreadable file makes it `corrupt`, never an error.
 pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
-    let parameters = varying.iter().filter_map(|k| job.parameters.get(k).map(|v| (k.clone(), v.in_column(k, false)))).collect::<Vec<_>>();
+    let parameters = varying.iter().filter_map(|k| job.parameters().get(k).map(|v| (k.clone(), v.in_column(k, false)))).collect::<Vec<_>>();
     let mut out = JobStatus {
         id: job.id.clone(),
-        kind: job.kind.to_string(),
+        kind: job.kind().to_string(),
         state: State::Pending,
         parameters,
         holder: None,

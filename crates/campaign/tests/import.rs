@@ -33,7 +33,7 @@ fn importing(beside: &Path, name: &str, from: &str, extra: &str) -> PathBuf {
 }
 
 fn packing_of(jobs: &[Job]) -> &Job {
-    jobs.iter().find(|j| j.kind == JobKind::Packing).unwrap()
+    jobs.iter().find(|j| j.kind() == JobKind::Packing).unwrap()
 }
 
 fn results(store: &Store, id: &str) -> std::collections::BTreeMap<String, f64> {
@@ -78,7 +78,7 @@ fn an_exported_packing_imported_and_sheared_reproduces_its_source() {
     export_job(&source_store, &packing.id, Format::Xyz, &dir.join("export"), None).unwrap();
     export_job(&source_store, &packing.id, Format::Gsd, &dir.join("export"), None).unwrap();
 
-    let ramp_of = |jobs: &[Job]| jobs.iter().find(|j| j.kind == JobKind::Ramp).unwrap().id.clone();
+    let ramp_of = |jobs: &[Job]| jobs.iter().find(|j| j.kind() == JobKind::Ramp).unwrap().id.clone();
     for (name, from) in [
         ("from-job", format!("source/jobs/{}.h5", packing.id)),
         ("from-xyz", format!("export/{}.xyz", packing.id)),
@@ -209,7 +209,7 @@ fn the_file_hash_is_the_identity_a_changed_file_a_new_job_a_moved_one_the_same()
     assert!(changed[0].0 != first[0].0 && changed[1].0 != first[1].0, "{changed:?} {first:?}");
     let spec = parse(&file.display().to_string(), &import_text("p.xyz", "")).unwrap();
     let packing = expand(&spec).remove(0);
-    let sha = packing.parameters["source_sha256"].plain();
+    let sha = packing.parameters()["source_sha256"].plain();
     assert_eq!(sha.len(), 64);
     assert!(
         packing.canonical.contains(&format!("source_sha256=\"{sha}\"")) && !packing.canonical.contains("seed"),
@@ -241,7 +241,7 @@ fn a_file_changed_after_loading_fails_its_job_saying_so() {
     assert!(status == Status::Failed && diagnosis.contains("p.xyz changed since the campaign file was read"), "{diagnosis}");
     // status shows the hash in short among the packing's parameters
     let rows = rodpack_campaign::status::statuses(&c).unwrap();
-    let sha = packing_of(&expand(&c.spec)).parameters["source_sha256"].plain();
+    let sha = packing_of(&expand(&c.spec)).parameters()["source_sha256"].plain();
     assert!(rows[0].parameters.contains(&("source_sha256".to_string(), sha[..12].to_string())), "{:?}", rows[0].parameters);
     assert_ne!(packing_of(&expand(&load(&file).unwrap().spec)).id, packing);
 }

@@ -84,7 +84,7 @@ fn two_workers_give_the_same_results_as_one() {
     let mut compared = 0;
     for (job, status, _) in status(&one).unwrap() {
         assert_eq!(status, Status::Done);
-        if job.kind != rodpack_campaign::jobs::JobKind::Packing {
+        if job.kind() != rodpack_campaign::jobs::JobKind::Packing {
             for name in ["shear_stress", "strain", "energy_balance_residual"] {
                 let (a, b) = (series(&one.store(), &job.id, name), series(&two.store(), &job.id, name));
                 assert!(a.len() >= 3, "{name} of {} has {} samples", job.id, a.len());
@@ -272,10 +272,10 @@ fn batches_group_the_ramps_and_oscillations_of_one_packing() {
     use rodpack_engine::select::BackendChoice;
     let text = "name: b\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2] }\nlaw: { mu: [0.1, 0.2, inf] }\nprotocols:\n  - { kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }\n  - { kind: oscillate, amplitude: 1.0e-3, strain_rate: 1.0e-3, cycles: 1, samples_per_cycle: 8 }\n  - { kind: quasistatic, strain_step: 1.0e-4, final_strain: 3.0e-4 }\n";
     let jobs = rodpack_campaign::jobs::expand(&rodpack_campaign::load::parse("b.yaml", text).unwrap());
-    let shear: Vec<&rodpack_campaign::jobs::Job> = jobs.iter().filter(|j| j.kind != JobKind::Packing).collect();
+    let shear: Vec<&rodpack_campaign::jobs::Job> = jobs.iter().filter(|j| j.kind() != JobKind::Packing).collect();
     // per packing three ramps, three oscillations (one per mu) and one quasistatic run
     assert_eq!(shear.len(), 2 * 7);
-    assert_eq!(shear.iter().filter(|j| j.kind == JobKind::Quasistatic).count(), 2);
+    assert_eq!(shear.iter().filter(|j| j.kind() == JobKind::Quasistatic).count(), 2);
     let sizes = |batch: &str, backend| {
         let g = groups(&shear, batch.parse().unwrap(), backend);
         // every job once, in plan order within each group, and a group is of one packing and batchable kinds
@@ -285,7 +285,7 @@ fn batches_group_the_ramps_and_oscillations_of_one_packing() {
         want.sort();
         assert_eq!(all, want);
         for group in g.iter().filter(|g| g.len() > 1) {
-            assert!(group.iter().all(|j| j.depends_on == group[0].depends_on && j.kind != JobKind::Quasistatic), "{group:?}");
+            assert!(group.iter().all(|j| j.depends_on == group[0].depends_on && j.kind() != JobKind::Quasistatic), "{group:?}");
         }
         let mut s: Vec<usize> = g.iter().map(|g| g.len()).collect();
         s.sort();
@@ -332,7 +332,7 @@ fn a_ramp_keeps_snapshots_on_its_samples_and_a_resumed_one_the_same() {
     let s = run(&whole, &on_cpu(), &|_| {}).unwrap();
     assert_eq!((s.done, s.failed), (2, 0));
     let ramp = rodpack_campaign::jobs::expand(&whole.spec).pop().unwrap();
-    assert_eq!(ramp.parameters["snapshots"], rodpack_campaign::jobs::Value::Text("0.0001,0.0025".into()));
+    assert_eq!(ramp.parameters()["snapshots"], rodpack_campaign::jobs::Value::Text("0.0001,0.0025".into()));
     let f = hdf5::File::open(whole.store().join("jobs").join(format!("{}.h5", ramp.id))).unwrap();
     let strain = series(&whole.store(), &ramp.id, "strain");
     let z = series(&whole.store(), &ramp.id, "contact_number");
@@ -469,7 +469,7 @@ fn time_steps_by_the_limit_and_by_the_period_are_those_of_the_packings_network()
     let default = jobs
         .iter()
         .find(|j| {
-            j.kind == rodpack_campaign::jobs::JobKind::Ramp
+            j.kind() == rodpack_campaign::jobs::JobKind::Ramp
                 && j.real("time_step_over_limit").is_none()
                 && j.real("time_step_per_period").is_none()
         })

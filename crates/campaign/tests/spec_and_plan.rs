@@ -19,10 +19,10 @@ fn quickstart_expands_to_its_jobs_with_stable_ids() {
     let jobs = expand(&c.spec);
     // 2 seeds; 2 frictions x (ramp + oscillation) per packing
     assert_eq!(jobs.len(), 2 + 2 * 2 * 2);
-    assert_eq!(jobs.iter().filter(|j| j.kind == JobKind::Packing).count(), 2);
+    assert_eq!(jobs.iter().filter(|j| j.kind() == JobKind::Packing).count(), 2);
     let unique: BTreeSet<&String> = jobs.iter().map(|j| &j.id).collect();
     assert_eq!(unique.len(), jobs.len(), "ids must be distinct");
-    assert!(jobs.iter().filter(|j| j.kind != JobKind::Packing).all(|j| j.depends_on.as_ref().is_some_and(|p| unique.contains(p))));
+    assert!(jobs.iter().filter(|j| j.kind() != JobKind::Packing).all(|j| j.depends_on.as_ref().is_some_and(|p| unique.contains(p))));
     assert_eq!(ids(&quickstart()), ids(&quickstart()), "the same file gives the same ids");
 }
 
@@ -123,11 +123,7 @@ fn ids_and_canonical_texts_are_those_of_existing_stores() {
         ("cd8c08b00463b525", JobKind::Oscillate),
         ("0ffe682e73d02e56", JobKind::Quasistatic),
     ] {
-        assert_eq!(find(id).kind, kind);
-    }
-    // every job's parameters make a spec of its kind
-    for j in &jobs {
-        rodpack_campaign::job_spec::JobSpec::of(j).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(find(id).kind(), kind);
     }
 }
 
@@ -163,7 +159,7 @@ protocols:
 fn a_list_of_grids_gives_each_alpha_its_own_phi_and_n() {
     use rodpack_engine::packing::smallest_admitted_even_n;
     let jobs = expand(&parse("two.yaml", TWO_ALPHAS).unwrap());
-    let packings: Vec<_> = jobs.iter().filter(|j| j.kind == JobKind::Packing).collect();
+    let packings: Vec<_> = jobs.iter().filter(|j| j.kind() == JobKind::Packing).collect();
     let of = |j: &rodpack_campaign::jobs::Job| (j.real("alpha").unwrap(), j.real("phi").unwrap(), j.real("n").unwrap() as usize);
     let auto = smallest_admitted_even_n(0.5, 0.7, rodpack_engine::neighbour::DEFAULT_SKIN, Default::default(), 0).unwrap();
     assert_eq!(packings.iter().map(|j| of(j)).collect::<Vec<_>>(), [(1.0, 0.74, 150), (1.0, 0.76, 150), (0.5, 0.7, auto)]);
@@ -193,7 +189,7 @@ fn every_impossible_combination_is_named_with_its_fix() {
     assert!(err.contains("give n >= ") && err.contains("its own grid") && err.contains("n: auto"), "{err}");
     // with n: auto every combination is a packing
     let auto = text.replace("n: 150, alpha: [1.0, 40.0]", "n: auto, alpha: [1.0, 40.0]");
-    assert_eq!(expand(&parse("x.yaml", &auto).unwrap()).iter().filter(|j| j.kind == JobKind::Packing).count(), 5);
+    assert_eq!(expand(&parse("x.yaml", &auto).unwrap()).iter().filter(|j| j.kind() == JobKind::Packing).count(), 5);
 }
 
 /// A value repeated, two grids or two blocks that overlap: each job once, with a note in the plan.
@@ -222,7 +218,7 @@ fn a_protocol_block_may_carry_its_own_law() {
     );
     let jobs = expand(&parse("l.yaml", &text).unwrap());
     let mus = |kind: JobKind| -> BTreeSet<String> {
-        jobs.iter().filter(|j| j.kind == kind).map(|j| format!("{}", j.real("mu").unwrap())).collect()
+        jobs.iter().filter(|j| j.kind() == kind).map(|j| format!("{}", j.real("mu").unwrap())).collect()
     };
     assert_eq!(mus(JobKind::Oscillate), BTreeSet::from(["0.00001".to_string(), "10".to_string()]));
     assert_eq!(mus(JobKind::Ramp), BTreeSet::from(["0.1".to_string()]));
@@ -245,7 +241,7 @@ fn a_campaign_of_packings_alone_is_accepted() {
     ] {
         let expansion = rodpack_campaign::jobs::expansion(&parse("p.yaml", text).unwrap());
         assert_eq!(expansion.jobs.len(), 3);
-        assert!(expansion.jobs.iter().all(|j| j.kind == JobKind::Packing));
+        assert!(expansion.jobs.iter().all(|j| j.kind() == JobKind::Packing));
         assert_eq!(rodpack_campaign::plan::plan(&expansion, 1e6, &Default::default()).jobs.len(), 3);
     }
 }
@@ -327,4 +323,29 @@ fn snapshots_are_parameters_only_when_given_and_checked_at_their_key() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("snapshots: is not a key of a quasistatic block (a key of ramp)"), "{e}");
+}
+
+/// A protocol block is its kind's own struct: a wrong value in it is refused at its key's line and column,
+/// a key of another kind at that key, and a block whose `kind` comes later reads the same as one where it
+/// comes first.
+#[test]
+fn a_protocol_block_is_read_as_its_kind() {
+    let base = "name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1 }\nlaw: { mu: 0.1 }\nprotocols:\n  - kind: ramp\n    final_strain: 0.01\n    strain_rate: RATE\n";
+    let err = parse("t.yaml", &base.replace("RATE", "fast")).unwrap_err();
+    let SpecError::Invalid { line, column, ref message, .. } = err else { panic!("{err}") };
+    assert_eq!((line, column), (7, 5), "{err}");
+    assert!(message.starts_with("protocols[0].strain_rate: \"fast\" is not a number"), "{message}");
+    let stray = base.replace("RATE", "1e-3") + "    cycles: 2\n";
+    let err = parse("t.yaml", &stray).unwrap_err();
+    let SpecError::Invalid { line, column, ref message, .. } = err else { panic!("{err}") };
+    assert_eq!((line, column), (8, 5), "{err}");
+    assert!(message.starts_with("protocols[0].cycles: is not a key of a ramp block (a key of oscillate)"), "{message}");
+    let first = expand(&parse("t.yaml", &base.replace("RATE", "1e-3")).unwrap());
+    let later =
+        base.replace("RATE", "1e-3").replace("  - kind: ramp\n    final_strain: 0.01\n", "  - final_strain: 0.01\n    kind: ramp\n");
+    let later = expand(&parse("t.yaml", &later).unwrap());
+    assert_eq!(first, later);
+    assert!(matches!(later[1].spec, rodpack_campaign::job_spec::JobSpec::Ramp(_)));
+    let err = parse("t.yaml", &base.replace("RATE", "1e-3").replace("kind: ramp", "kind: shear")).unwrap_err().to_string();
+    assert!(err.contains("shear") && err.contains("ramp") && err.contains("quasistatic"), "{err}");
 }

@@ -57,6 +57,9 @@ pub trait Backend {
     fn time_step(&self) -> Real;
     /// Fix the time step; refused above the stability limit.
     fn set_time_step(&mut self, dt: Real) -> Result<(), EngineError>;
+    /// [`Backend::set_time_step`] against a stability `limit` the caller has just measured (of
+    /// [`Backend::network_modes`] under the current law), so that the network is not measured again.
+    fn set_time_step_under(&mut self, dt: Real, limit: Real) -> Result<(), EngineError>;
     /// Go back to the default step of the current law.
     fn use_default_time_step(&mut self);
     /// The stiffest modes of the current contact network under the current law.

@@ -11,7 +11,7 @@
 //! | quasistatic | affine strain steps + FIRE; the `mu = 0` quasistatic line and `g_0` | [`quasistatic`] |
 //!
 //! Shared pieces: the sample-by-sample runs that ramps and oscillations are ([`sampled`]), sample
-//! schedules ([`sampling`]), the analysis of stress-strain data ([`analysis`]) and the default window of
+//! schedules ([`sampling`]), the time step a run asks for and its resolution when it starts ([`time_step_rule`]), the analysis of stress-strain data ([`analysis`]) and the default window of
 //! its small-strain fits ([`modulus_window`]), and
 //! what every result carries beside its physics: cost, error indicators, progress ([`record`]), and the
 //! suite of stiff and extreme requests every backend must survive or refuse ([`stability`]).
@@ -46,3 +46,4 @@ pub mod record;
 pub mod sampled;
 pub mod sampling;
 pub mod stability;
+pub mod time_step_rule;

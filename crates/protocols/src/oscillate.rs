@@ -4,6 +4,7 @@
 use crate::analysis::{first_harmonic, loop_area};
 use crate::record::{check_energy_budget, invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
 use crate::sampled::SampledRun;
+use crate::time_step_rule::{choose_time_step, ChosenStep};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::drive::Drive;
@@ -72,13 +73,13 @@ impl OscillateRun {
             return Err(invalid("oscillate", format!("omega = {omega} must be positive")));
         }
         backend.set_law(spec.law)?;
-        backend.use_default_time_step();
         // the default step, or the limit of this contact network where that is lower (rods with many
         // contacts: the default runs unchecked, a fixed step is checked against the network's limit)
-        let bound = spec.time_step.unwrap_or_else(|| backend.time_step().min(backend.stability_limit()));
+        let ChosenStep { time_step, stability_limit } = choose_time_step(backend, None)?;
+        let bound = spec.time_step.unwrap_or(time_step.min(stability_limit));
         let sample_time = std::f64::consts::TAU / omega / spec.samples_per_cycle as Real;
         let steps_per_sample = (sample_time / bound).ceil().max(1.0) as u64;
-        backend.set_time_step(sample_time / steps_per_sample as Real)?;
+        backend.set_time_step_under(sample_time / steps_per_sample as Real, stability_limit)?;
         backend.mark_reference();
         let initial = backend.observe();
         backend.set_drive(Drive::Oscillatory { amplitude: spec.amplitude, omega, start_time: initial.time, base_strain: initial.strain });

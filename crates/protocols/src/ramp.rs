@@ -10,6 +10,7 @@ use crate::modulus_window::{default_modulus_window, ModulusWindow, WindowInputs,
 use crate::record::{check_energy_budget, invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
 use crate::sampled::SampledRun;
 use crate::sampling::{sample_steps, strain_schedule, StrainSampling};
+use crate::time_step_rule::{choose_time_step, TimeStepRule};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::drive::Drive;
@@ -206,6 +207,18 @@ impl RampRun {
     /// [`RampRun::start`], with samples also at the steps nearest `strains` (since the start; those of
     /// snapshots), merged into the schedule: each is then a sample, at the step [`crate::sampling::step_of`] gives.
     pub fn start_sampling_also_at(backend: &mut dyn Backend, spec: RampSpec, strains: &[Real]) -> Result<Self, ProtocolError> {
+        RampRun::start_by_rule(backend, spec, spec.time_step.map(TimeStepRule::Fixed), strains)
+    }
+
+    /// [`RampRun::start_sampling_also_at`] with the step chosen by `rule` (none: the law's default) on this
+    /// packing's contact network, measured once ([`choose_time_step`]); `spec.time_step` becomes the step
+    /// chosen, so that a resumed run keeps it.
+    pub fn start_by_rule(
+        backend: &mut dyn Backend,
+        mut spec: RampSpec,
+        rule: Option<TimeStepRule>,
+        strains: &[Real],
+    ) -> Result<Self, ProtocolError> {
         if !(spec.strain_rate > 0.0 && spec.strain_rate.is_finite()) {
             return Err(invalid("ramp", format!("strain_rate = {} must be positive", spec.strain_rate)));
         }
@@ -213,10 +226,8 @@ impl RampRun {
             return Err(invalid("ramp", format!("final_strain = {} must be positive", spec.final_strain)));
         }
         backend.set_law(spec.law)?;
-        match spec.time_step {
-            Some(dt) => backend.set_time_step(dt)?,
-            None => backend.use_default_time_step(),
-        }
+        let chosen = choose_time_step(backend, rule)?;
+        spec.time_step = rule.map(|_| chosen.time_step);
         backend.mark_reference();
         backend.set_drive(Drive::Steady { rate: spec.strain_rate });
         let per_step = spec.strain_rate * backend.time_step();
@@ -232,7 +243,7 @@ impl RampRun {
             samples: Vec::new(),
             initial: backend.observe(),
             meter: Meter::default(),
-            time_step_over_limit: backend.time_step() / backend.stability_limit(),
+            time_step_over_limit: chosen.time_step / chosen.stability_limit,
             spec,
         })
     }

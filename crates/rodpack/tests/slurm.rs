@@ -480,7 +480,7 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
     let store = dir.join("store");
     let jobs = jobs_of(&file);
     let shard_of = rodpack_campaign::run::shards(&jobs, 2);
-    let ramp = |shard: usize| jobs.iter().zip(&shard_of).find(|(j, &k)| j.kind == JobKind::Ramp && k == shard).unwrap().0.id.clone();
+    let ramp = |shard: usize| jobs.iter().zip(&shard_of).find(|(j, &k)| j.kind() == JobKind::Ramp && k == shard).unwrap().0.id.clone();
     let (cancelled, limited) = (ramp(0), ramp(1));
     let log = |id: &str| job_log(&store, id);
     let task_log =
@@ -570,7 +570,7 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
     );
     // a claim of another host, from that task before its requeue, is stale; one from it now is live
     let other = campaign("claims", &FAULTS.replace("seed: [1, 2]", "seed: 3"));
-    let packing = jobs_of(&other).into_iter().find(|j| j.kind == JobKind::Packing).unwrap().id;
+    let packing = jobs_of(&other).into_iter().find(|j| j.kind() == JobKind::Packing).unwrap().id;
     let (_, job, _, _) = *slurm.queued_tasks(second).iter().find(|t| t.0 == 0).unwrap();
     let claim = other.parent().unwrap().join("store/jobs").join(format!("{packing}.claim"));
     std::fs::create_dir_all(claim.parent().unwrap()).unwrap();

@@ -3,7 +3,7 @@
 //! (still a whole new file each time, see the module page) reads no job file.
 
 use super::{put_str, put_strings, write_atomically, Result, Status, Store};
-use crate::jobs::{short_hash, Job};
+use crate::jobs::{short_hash, Job, Value};
 use std::collections::{BTreeMap, HashMap};
 
 /// What the index says of one job.
@@ -60,25 +60,26 @@ impl Store {
             put_str(f, "spec_hash", &short_hash(spec_text))?;
             let index = f.create_group("index")?;
             put_strings(&index, "id", jobs.iter().map(|j| j.id.as_str()))?;
-            let kinds: Vec<String> = jobs.iter().map(|j| j.kind.to_string()).collect();
+            let kinds: Vec<String> = jobs.iter().map(|j| j.kind().to_string()).collect();
             put_strings(&index, "kind", kinds.iter().map(String::as_str))?;
             put_strings(&index, "status", table.rows.iter().map(|r| r.status.as_str()))?;
             put_strings(&index, "depends_on", jobs.iter().map(|j| j.depends_on.as_deref().unwrap_or_default()))?;
             put_strings(&index, "warnings", table.rows.iter().map(|r| r.warnings.as_str()))?;
             let with_units = |d: hdf5::Dataset, name: &str| put_str(&d, "units", crate::units::of(name));
-            let mut keys: Vec<&String> = jobs.iter().flat_map(|j| j.parameters.keys()).collect();
+            let parameters: Vec<BTreeMap<String, Value>> = jobs.iter().map(Job::parameters).collect();
+            let mut keys: Vec<&String> = parameters.iter().flat_map(|p| p.keys()).collect();
             keys.sort();
             keys.dedup();
             // one column per parameter (the packing's id and the precision are text): numbers as numbers (NaN
             // for a job without it), a text parameter (`box_rule`, `start`, `snapshots`, an imported packing's
             // file hash) as text (empty for a job without it)
             for k in keys.into_iter().filter(|k| *k != "packing" && *k != "precision") {
-                if jobs.iter().any(|j| j.parameters.contains_key(k.as_str()) && j.real(k).is_none()) {
-                    let texts: Vec<String> = jobs.iter().map(|j| j.parameters.get(k).map(|v| v.plain()).unwrap_or_default()).collect();
+                if parameters.iter().any(|p| p.get(k.as_str()).is_some_and(|v| v.number().is_none())) {
+                    let texts: Vec<String> = parameters.iter().map(|p| p.get(k.as_str()).map(|v| v.plain()).unwrap_or_default()).collect();
                     put_strings(&index, k, texts.iter().map(String::as_str))?;
                     continue;
                 }
-                let col: Vec<f64> = jobs.iter().map(|j| j.real(k).unwrap_or(f64::NAN)).collect();
+                let col: Vec<f64> = parameters.iter().map(|p| p.get(k.as_str()).and_then(Value::number).unwrap_or(f64::NAN)).collect();
                 with_units(index.new_dataset_builder().with_data(col.as_slice()).create(k.as_str())?, k)?;
             }
             let mut result_keys: Vec<&String> = table.rows.iter().flat_map(|r| r.results.keys()).collect();

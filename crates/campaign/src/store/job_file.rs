@@ -163,7 +163,7 @@ impl Store {
         let path = self.job_path(&job.id);
         write_atomically(&path, |f| {
             put_str(f, "id", &job.id)?;
-            put_str(f, "kind", &job.kind.to_string())?;
+            put_str(f, "kind", &job.kind().to_string())?;
             put_str(f, "status", record.status.unwrap_or(Status::Pending).as_str())?;
             put_str(f, "diagnosis", &record.diagnosis)?;
             put_str(f, "canonical_parameters", &job.canonical)?;
@@ -172,7 +172,7 @@ impl Store {
                 put_str(f, "source", &source.display().to_string())?;
             }
             let params = f.create_group("parameters")?;
-            for (k, v) in &job.parameters {
+            for (k, v) in &job.parameters() {
                 // typed as in the campaign file, so readers get integers back as integers
                 match v {
                     Value::Text(t) => put_str(&params, k, t)?,

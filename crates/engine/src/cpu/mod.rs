@@ -491,6 +491,13 @@ impl Backend for CpuBackend {
         Ok(())
     }
 
+    fn set_time_step_under(&mut self, dt: Real, limit: Real) -> Result<(), EngineError> {
+        check_requested_step(dt, &self.law, &self.shapes(), || limit, self.options.unchecked_time_step)?;
+        self.time_step = TimeStepChoice::Fixed(dt);
+        self.update_time_step();
+        Ok(())
+    }
+
     fn use_default_time_step(&mut self) {
         self.time_step = TimeStepChoice::Default;
         self.update_time_step();

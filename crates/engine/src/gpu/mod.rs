@@ -358,9 +358,21 @@ impl Systems {
     fn set_time_step(&mut self, k: usize, dt: Real) -> Result<(), EngineError> {
         let law = self.hosts[k].law;
         self.check_time_step(k, dt, &law)?;
+        self.fix_time_step(k, dt);
+        Ok(())
+    }
+
+    /// [`Backend::set_time_step_under`] for system `k`.
+    fn set_time_step_under(&mut self, k: usize, dt: Real, limit: Real) -> Result<(), EngineError> {
+        let (law, unchecked) = (self.hosts[k].law, self.hosts[k].numerics.unchecked_time_step);
+        check_requested_step(dt, &law, &self.shapes, || limit, unchecked)?;
+        self.fix_time_step(k, dt);
+        Ok(())
+    }
+
+    fn fix_time_step(&mut self, k: usize, dt: Real) {
         self.hosts[k].time_step = TimeStepChoice::Fixed(dt);
         self.hosts[k].update_time_step(&self.shapes);
-        Ok(())
     }
 }
 
@@ -500,6 +512,10 @@ impl Backend for GpuBackend {
 
     fn set_time_step(&mut self, dt: Real) -> Result<(), EngineError> {
         self.with(|s, k| s.set_time_step(k, dt))
+    }
+
+    fn set_time_step_under(&mut self, dt: Real, limit: Real) -> Result<(), EngineError> {
+        self.with(|s, k| s.set_time_step_under(k, dt, limit))
     }
 
     fn use_default_time_step(&mut self) {

@@ -7,12 +7,12 @@ use super::other_load::{fmt_other_load, OtherLoad};
 use crate::machine::{gpu_adapter_line, print_machine};
 use anyhow::{bail, Result};
 use clap::Args;
-use rodpack_campaign::job_spec::TimeStepRule;
 use rodpack_engine::network_modes::network_modes_of_state;
 use rodpack_engine::packing::smallest_fitting_n;
 use rodpack_engine::prelude::*;
 use rodpack_engine::select::backend_from_state;
 use rodpack_engine::time_step::default_time_step;
+use rodpack_protocols::time_step_rule::TimeStepRule;
 use std::time::Instant;
 
 #[derive(Args, Debug)]

@@ -1,0 +1,27 @@
+//! Every job of the campaign files in `campaigns/` keeps its id: `campaign_ids.txt` beside this file lists
+//! them as the string-keyed expansion made them before the job parameters were typed (`file id kind`,
+//! in plan order). A change to how jobs are described or expanded must not rename a job, or every store
+//! made with the file would recompute it.
+
+use rodpack_campaign::jobs::expand;
+use rodpack_campaign::load::load;
+use std::path::Path;
+
+#[test]
+fn every_job_of_the_campaign_files_keeps_its_id() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let listed = include_str!("campaign_ids.txt");
+    let mut files: Vec<&str> = listed.lines().filter_map(|l| l.split_whitespace().next()).collect();
+    files.dedup();
+    assert!(files.len() >= 5, "the list covers the campaign files: {files:?}");
+    for file in files {
+        let want: Vec<String> = listed
+            .lines()
+            .filter(|l| l.split_whitespace().next() == Some(file))
+            .map(|l| l.split_whitespace().skip(1).collect::<Vec<_>>().join(" "))
+            .collect();
+        let campaign = load(&root.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let got: Vec<String> = expand(&campaign.spec).iter().map(|j| format!("{} {}", j.id, j.kind())).collect();
+        assert_eq!(got, want, "{file}: the jobs and their ids");
+    }
+}
