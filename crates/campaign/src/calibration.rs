@@ -35,7 +35,7 @@ fn key() -> String {
         .map(|m| (m.len(), m.modified().ok().and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok()).map_or(0, |d| d.as_secs())))
         .unwrap_or((0, 0));
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    format!("{} {threads} rodpack-{}-{size}-{modified}", crate::claim::host_name(), env!("CARGO_PKG_VERSION"))
+    format!("{} {threads} rodpack-{}-{size}-{modified}", rodpack_store::host::host_name(), env!("CARGO_PKG_VERSION"))
 }
 
 /// The calibration for this machine and binary from the cache in `dir`, measuring (with `measure`) and
@@ -55,7 +55,7 @@ pub fn calibration_in(dir: Option<&Path>, measure: impl Fn() -> f64) -> Calibrat
         }
     }
     let rate = (0..3).map(|_| measure()).fold(0.0, f64::max);
-    let now = crate::claim::now();
+    let now = rodpack_store::host::now();
     let kept = file.as_ref().is_some_and(|f| {
         let mut lines: Vec<&str> = text.lines().filter(|l| !l.starts_with(&key)).collect();
         let line = format!("{key} {rate:e} {}", crate::status::iso_time(now));

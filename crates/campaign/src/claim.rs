@@ -7,40 +7,18 @@
 //! [`STALE_AFTER_SECONDS`].
 
 use crate::slurm::task::{Liveness, SlurmTask};
+pub use rodpack_store::host::{host_name, now, process_alive, process_start};
 use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::{SystemTime, UNIX_EPOCH};
 
 /// A claim older than this is stale whatever its host (a crashed node never removes its claims).
 pub const STALE_AFTER_SECONDS: u64 = 7 * 24 * 3600;
 
-pub fn host_name() -> String {
-    std::fs::read_to_string("/etc/hostname")
-        .ok()
-        .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty())
-        .or_else(|| std::env::var("HOSTNAME").ok())
-        .unwrap_or_else(|| "unknown-host".into())
-}
-
-/// Seconds since the Unix epoch (0 on a clock before it).
-pub(crate) fn now() -> u64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0)
-}
-
-/// Start time of a process (clock ticks since boot, field 22 of `/proc/<pid>/stat`), `None` if there is
-/// no such process.
-fn process_start(pid: u32) -> Option<u64> {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // the command name is in parentheses and may hold spaces: count fields after the last ')'
-    let rest = &stat[stat.rfind(')')? + 1..];
-    rest.split_whitespace().nth(19)?.parse().ok()
-}
-
-/// Whether a process with this pid runs on this host.
-pub fn process_alive(pid: u32) -> bool {
-    process_start(pid).is_some()
+/// Whether job `id` of the store whose jobs are in `jobs_dir` is claimed from another host (whose processes
+/// this host cannot see): what [`rodpack_store::Store::remove_leftover_temporaries`] asks.
+pub fn claimed_elsewhere(jobs_dir: &Path) -> impl Fn(&str) -> bool + '_ {
+    move |id| holder(jobs_dir, id).is_some_and(|h| h.host != host_name())
 }
 
 /// Who holds a claim.

@@ -367,7 +367,7 @@ impl Executor<'_> {
             }
             if stop {
                 for m in &live {
-                    self.store.write_job(m.job, &m.run.checkpoint(&batch.system(m.k).export_state()))?;
+                    self.store.write_job(&m.job.entry(), &m.run.checkpoint(&batch.system(m.k).export_state()))?;
                     ended(m.job, Ok(Outcome::Stopped))?;
                 }
                 return Ok(false);
@@ -379,7 +379,7 @@ impl Executor<'_> {
                     if failed.iter().any(|f| f.0 == a) || m.run.run().is_done() {
                         continue;
                     }
-                    self.store.write_job(m.job, &m.run.checkpoint(&batch.system(m.k).export_state()))?;
+                    self.store.write_job(&m.job.entry(), &m.run.checkpoint(&batch.system(m.k).export_state()))?;
                 }
                 last_checkpoint = Instant::now();
             }

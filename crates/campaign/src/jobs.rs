@@ -15,8 +15,8 @@ use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::smallest_admitted_even_n;
 use rodpack_protocols::sampling::StrainSampling;
+use rodpack_store::JobEntry;
 use serde::Serialize;
-use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 use std::path::PathBuf;
@@ -41,50 +41,15 @@ impl fmt::Display for JobKind {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(untagged)]
-pub enum Value {
-    Int(u64),
-    Real(f64),
-    Text(String),
-}
+pub use rodpack_store::{hex_sha256, short_hash, Value};
 
-impl fmt::Display for Value {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Value::Int(v) => write!(f, "{v}"),
-            Value::Real(v) => write!(f, "{v:?}"),
-            Value::Text(v) => write!(f, "{v:?}"),
-        }
-    }
-}
-
-impl Value {
-    /// The value as a person reads it: numbers as in the canonical text, text without its quotes.
-    pub fn plain(&self) -> String {
-        match self {
-            Value::Text(t) => t.clone(),
-            number => number.to_string(),
-        }
-    }
-
-    /// The value in a table's column `key`: an imported file's SHA-256 by its first 12 hex digits, anything
-    /// else whole, text in quotes where `quoted` (as the plan shows it) or without ([`Value::plain`]).
-    pub fn in_column(&self, key: &str, quoted: bool) -> String {
-        match self {
-            Value::Text(t) if key == SOURCE_SHA256 => t.chars().take(12).collect(),
-            v if quoted => v.to_string(),
-            v => v.plain(),
-        }
-    }
-
-    /// A number as `f64` (an integer converted); `None` for text.
-    pub fn number(&self) -> Option<f64> {
-        match self {
-            Value::Real(v) => Some(*v),
-            Value::Int(v) => Some(*v as f64),
-            Value::Text(_) => None,
-        }
+/// A parameter's value in a table's column `key`: an imported file's SHA-256 by its first 12 hex digits,
+/// anything else whole, text in quotes where `quoted` (as the plan shows it) or without ([`Value::plain`]).
+pub fn column_text(value: &Value, key: &str, quoted: bool) -> String {
+    match value {
+        Value::Text(t) if key == SOURCE_SHA256 => t.chars().take(12).collect(),
+        v if quoted => v.to_string(),
+        v => v.plain(),
     }
 }
 
@@ -128,21 +93,22 @@ impl Job {
         self.spec.parameters()
     }
 
+    /// What the store keeps of the job.
+    pub fn entry(&self) -> JobEntry {
+        JobEntry {
+            id: self.id.clone(),
+            kind: self.kind().to_string(),
+            depends_on: self.depends_on.clone(),
+            canonical: self.canonical.clone(),
+            parameters: self.parameters(),
+            source: self.source.clone(),
+        }
+    }
+
     /// A number parameter (an integer as `f64`); `None` if absent or text.
     pub fn real(&self, key: &str) -> Option<f64> {
         self.parameters().get(key)?.number()
     }
-}
-
-/// The first 16 hex digits of the SHA-256 of `text`: a job's id (of its canonical text) and the index's
-/// `spec_hash` (of the campaign file).
-pub fn short_hash(text: &str) -> String {
-    hex_sha256(text.as_bytes())[..16].to_string()
-}
-
-/// The SHA-256 of `bytes` in hex (64 digits).
-pub fn hex_sha256(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// FIRE tolerance when the file gives none.

@@ -3,7 +3,7 @@
 //! Campaign files and the jobs they expand to: the YAML spec with its JSON Schema ([`spec`]), reading and
 //! checking a file with errors that name the file, line, column and key ([`load`]), grid expansion and job
 //! identity ([`jobs`]), each job's parameters as the protocol's typed spec ([`job_spec`]), the plan a user
-//! reviews before running ([`plan`], with the machine's speed kept by [`calibration`]), the HDF5 store written in whole generations ([`store`], layout in
+//! reviews before running ([`plan`], with the machine's speed kept by [`calibration`]), the HDF5 store written in whole generations ([`store`], the crate `rodpack-store`, layout in
 //! `schemas/results.md`), the runner with workers, shards, checkpoints, resume, progress and per-job logs
 //! on the chosen backend ([`run`]; one job's run in `execute`, what it leaves in its file in `records`),
 //! the claims that let runners share a store ([`claim`]), a job's configuration as files viewers open ([`export`]), a packing made elsewhere as a campaign's start ([`import`]), the status of every job ([`status`]), the report
@@ -40,9 +40,12 @@ pub mod run;
 pub mod slurm;
 pub mod spec;
 pub mod status;
-pub mod store;
 pub mod testing;
-pub mod units;
+
+/// The HDF5 store (the crate `rodpack-store`), which the runner writes into and everything else reads.
+pub use rodpack_store as store;
+/// The unit of every parameter and result (in the store's crate, whose attributes carry them).
+pub use rodpack_store::units;
 
 /// The JSON Schema of the campaign file, as checked in at `schemas/campaign.schema.json`.
 pub fn campaign_schema() -> String {

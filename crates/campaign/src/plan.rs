@@ -142,7 +142,10 @@ impl Plan {
         for j in &self.jobs {
             out.push_str(&format!("{:<16} {:<12} {:<16}", j.id, j.kind.to_string(), j.depends_on.as_deref().unwrap_or("-")));
             for k in &keys {
-                out.push_str(&format!(" {:>14}", j.parameters.get(*k).map(|v| v.in_column(k, true)).unwrap_or_else(|| "-".into())));
+                out.push_str(&format!(
+                    " {:>14}",
+                    j.parameters.get(*k).map(|v| crate::jobs::column_text(v, k, true)).unwrap_or_else(|| "-".into())
+                ));
             }
             out.push_str(&format!(" {:>12} {:>12} {:>9}\n", j.estimated_steps, human(j.estimated_seconds), j.status));
         }

@@ -218,7 +218,7 @@ impl Runner<'_> {
 
     /// Mark a job failed with why, in its file, the log and the index.
     fn fail(&self, job: &Job, diagnosis: String) -> Result<(), StoreError> {
-        self.store.write_job(job, &crate::records::failed(diagnosis.clone()))?;
+        self.store.write_job(&job.entry(), &crate::records::failed(diagnosis.clone()))?;
         self.count(|s| s.failed += 1);
         self.log.say(job, &format!("failed: {diagnosis}"));
         self.index(job, IndexRow { status: Status::Failed, ..Default::default() })
@@ -231,7 +231,7 @@ impl Runner<'_> {
         if self.store.read_status(&job.id)? == (Status::Skipped, reason.clone()) {
             return Ok(());
         }
-        self.store.write_job(job, &crate::records::skipped(reason.clone()))?;
+        self.store.write_job(&job.entry(), &crate::records::skipped(reason.clone()))?;
         self.log.say(job, &format!("skipped: {reason}"));
         self.index(job, IndexRow { status: Status::Skipped, ..Default::default() })
     }
@@ -340,7 +340,7 @@ impl Runner<'_> {
     fn settle(&self, job: &Job, outcome: Result<Outcome, JobError>) -> Result<(), StoreError> {
         match outcome {
             Ok(Outcome::Done(rec)) => {
-                self.store.write_job(job, &rec)?;
+                self.store.write_job(&job.entry(), &rec)?;
                 self.count(|s| s.done += 1);
                 for w in &rec.warnings {
                     self.log.say(job, &format!("warning: {w}"));
@@ -451,7 +451,7 @@ impl<'j> WorkQueue<'j> {
 pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) -> Result<RunSummary, StoreError> {
     let store = Store::open(&campaign.store())?;
     let _ = std::fs::create_dir_all(store.root.join("logs"));
-    for path in store.remove_leftover_temporaries() {
+    for path in store.remove_leftover_temporaries(&crate::claim::claimed_elsewhere(&store.jobs_dir())) {
         log(&format!("removed {}, a generation an earlier run left unfinished", path.display()));
     }
     let jobs = crate::jobs::expand(&campaign.spec);
@@ -493,7 +493,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
             progress: &progress,
         },
         progress: opts.progress.as_ref(),
-        index: Mutex::new(IndexTable::read(&store, &jobs)),
+        index: Mutex::new(IndexTable::read(&store, &jobs.iter().map(Job::entry).collect::<Vec<_>>())),
         summary: Mutex::new(RunSummary::default()),
         interrupted: AtomicBool::new(false),
     };
@@ -525,7 +525,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
         return Err(e);
     }
     // once more from the job files: other runners on this store may have finished jobs meanwhile
-    store.rewrite_index(&campaign.spec.name, &campaign.text, &jobs)?;
+    store.rewrite_index(&campaign.spec.name, &campaign.text, &jobs.iter().map(Job::entry).collect::<Vec<_>>())?;
     Ok(runner.summary.into_inner().unwrap())
 }
 

@@ -127,7 +127,10 @@ fn holder_text(h: &Holder) -> String {
 
 /// One job's status; an unreadable file makes it `corrupt`, never an error.
 pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
-    let parameters = varying.iter().filter_map(|k| job.parameters().get(k).map(|v| (k.clone(), v.in_column(k, false)))).collect::<Vec<_>>();
+    let parameters = varying
+        .iter()
+        .filter_map(|k| job.parameters().get(k).map(|v| (k.clone(), crate::jobs::column_text(v, k, false))))
+        .collect::<Vec<_>>();
     let mut out = JobStatus {
         id: job.id.clone(),
         kind: job.kind().to_string(),

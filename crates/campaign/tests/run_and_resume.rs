@@ -410,7 +410,7 @@ fn the_temporaries_of_dead_writers_are_removed() {
         std::fs::write(p, "an unfinished generation").unwrap();
     }
     std::fs::write(dir.join("00000000000000cc.claim"), "another-host 4000000000 1 1\n").unwrap();
-    assert_eq!(store.remove_leftover_temporaries(), vec![dead.clone()]);
+    assert_eq!(store.remove_leftover_temporaries(&rodpack_campaign::claim::claimed_elsewhere(&store.jobs_dir())), vec![dead.clone()]);
     assert!(!dead.exists() && live.exists() && elsewhere.exists());
 }
 

@@ -436,7 +436,7 @@ fn report(file: &Path, store: Option<PathBuf>, no_plot: bool) -> Result<()> {
     let csv = root.join("report.csv");
     std::fs::write(&csv, report.csv()).with_context(|| format!("writing {}", csv.display()))?;
     report.write_h5(&st)?;
-    st.rewrite_index(&campaign.spec.name, &campaign.text, &jobs)?;
+    st.rewrite_index(&campaign.spec.name, &campaign.text, &jobs.iter().map(|j| j.entry()).collect::<Vec<_>>())?;
     println!("\ntable as CSV: {}", csv.display());
     println!("the same numbers in {} (group `report`)", root.join("campaign.h5").display());
     let png = root.join("report.png");

@@ -3,7 +3,7 @@
 //! (still a whole new file each time, see the module page) reads no job file.
 
 use super::{put_str, put_strings, write_atomically, Result, Status, Store};
-use crate::jobs::{short_hash, Job, Value};
+use crate::{short_hash, JobEntry, Value};
 use std::collections::{BTreeMap, HashMap};
 
 /// What the index says of one job.
@@ -19,14 +19,14 @@ pub struct IndexRow {
 /// Every job of the campaign in plan order, with its row.
 #[derive(Clone, Debug)]
 pub struct IndexTable {
-    jobs: Vec<Job>,
+    jobs: Vec<JobEntry>,
     rows: Vec<IndexRow>,
     position: HashMap<String, usize>,
 }
 
 impl IndexTable {
     /// The rows as the job files say (one read of each; a missing or unreadable file is pending).
-    pub fn read(store: &Store, jobs: &[Job]) -> IndexTable {
+    pub fn read(store: &Store, jobs: &[JobEntry]) -> IndexTable {
         let rows = jobs
             .iter()
             .map(|j| match store.read_job_data(&j.id) {
@@ -44,7 +44,7 @@ impl IndexTable {
         self.rows[k] = row;
     }
 
-    pub fn rows(&self) -> impl Iterator<Item = (&Job, &IndexRow)> {
+    pub fn rows(&self) -> impl Iterator<Item = (&JobEntry, &IndexRow)> {
         self.jobs.iter().zip(&self.rows)
     }
 }
@@ -60,13 +60,13 @@ impl Store {
             put_str(f, "spec_hash", &short_hash(spec_text))?;
             let index = f.create_group("index")?;
             put_strings(&index, "id", jobs.iter().map(|j| j.id.as_str()))?;
-            let kinds: Vec<String> = jobs.iter().map(|j| j.kind().to_string()).collect();
+            let kinds: Vec<String> = jobs.iter().map(|j| j.kind.clone()).collect();
             put_strings(&index, "kind", kinds.iter().map(String::as_str))?;
             put_strings(&index, "status", table.rows.iter().map(|r| r.status.as_str()))?;
             put_strings(&index, "depends_on", jobs.iter().map(|j| j.depends_on.as_deref().unwrap_or_default()))?;
             put_strings(&index, "warnings", table.rows.iter().map(|r| r.warnings.as_str()))?;
             let with_units = |d: hdf5::Dataset, name: &str| put_str(&d, "units", crate::units::of(name));
-            let parameters: Vec<BTreeMap<String, Value>> = jobs.iter().map(Job::parameters).collect();
+            let parameters: Vec<&BTreeMap<String, Value>> = jobs.iter().map(|j| &j.parameters).collect();
             let mut keys: Vec<&String> = parameters.iter().flat_map(|p| p.keys()).collect();
             keys.sort();
             keys.dedup();
@@ -102,7 +102,7 @@ impl Store {
 
     /// Rewrite `campaign.h5` from the job files (after a report, to link it; the runner keeps its own table),
     /// unless it is up to date: nothing is written then, so a run with nothing to do works on a read-only store.
-    pub fn rewrite_index(&self, name: &str, spec_text: &str, jobs: &[Job]) -> Result<()> {
+    pub fn rewrite_index(&self, name: &str, spec_text: &str, jobs: &[JobEntry]) -> Result<()> {
         if self.index_is_current(spec_text, jobs) {
             return Ok(());
         }
@@ -110,65 +110,12 @@ impl Store {
     }
 
     /// `campaign.h5` holds this spec and is newer than every job file and the report.
-    fn index_is_current(&self, spec_text: &str, jobs: &[Job]) -> bool {
+    fn index_is_current(&self, spec_text: &str, jobs: &[JobEntry]) -> bool {
         let modified = |p: &std::path::Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
         let path = self.root.join("campaign.h5");
         let Some(written) = modified(&path) else { return false };
         let same_spec = hdf5::File::open(&path).ok().and_then(|f| super::get_str(&f, "spec")).is_some_and(|s| s == spec_text);
         let older = |p: std::path::PathBuf| modified(&p).is_none_or(|t| t <= written);
         same_spec && older(self.root.join("report.h5")) && jobs.iter().all(|j| older(self.job_path(&j.id)))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::store::Status;
-
-    /// The index is written from the table, not from the job files: a row updated in memory is what
-    /// `campaign.h5` says, in the layout h5py readers use.
-    #[test]
-    fn the_index_writes_the_rows_it_holds() {
-        let file = crate::testing::campaign_file(
-            "index-table",
-            "name: t\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2] }\nlaw: { mu: 0.5 }\n\
-             protocols:\n  - { kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }\n",
-        );
-        let campaign = crate::load::load(&file).unwrap();
-        let jobs = crate::jobs::expand(&campaign.spec);
-        let store = Store::open(&campaign.store()).unwrap();
-        let mut table = IndexTable::read(&store, &jobs);
-        assert!(table.rows().all(|(_, r)| r.status == Status::Pending && r.results.is_empty()));
-        table.update(
-            &jobs[2].id,
-            IndexRow { status: Status::Done, results: BTreeMap::from([("modulus".to_string(), 2.5)]), warnings: "a bound\nanother".into() },
-        );
-        table.update(&jobs[3].id, IndexRow { status: Status::Failed, ..Default::default() });
-        store.write_index("t", &campaign.text, &table).unwrap();
-        let f = hdf5::File::open(store.root.join("campaign.h5")).unwrap();
-        let strings = |name: &str| -> Vec<String> {
-            let v: Vec<hdf5::types::VarLenUnicode> = f.dataset(name).unwrap().read_raw().unwrap();
-            v.iter().map(|s| s.as_str().to_string()).collect()
-        };
-        assert_eq!(strings("index/id"), jobs.iter().map(|j| j.id.clone()).collect::<Vec<_>>());
-        assert_eq!(strings("index/status"), ["pending", "pending", "done", "failed"]);
-        assert_eq!(strings("index/depends_on")[2], jobs[0].id);
-        let modulus: Vec<f64> = f.dataset("index/result_modulus").unwrap().read_raw().unwrap();
-        assert!(modulus[2] == 2.5 && modulus.iter().enumerate().all(|(k, m)| k == 2 || m.is_nan()), "{modulus:?}");
-        assert_eq!(strings("index/warnings"), ["", "", "a bound\nanother", ""]);
-        let units = |name: &str| -> String {
-            let u: hdf5::types::VarLenUnicode = f.dataset(name).unwrap().attr("units").unwrap().read_scalar().unwrap();
-            u.as_str().to_string()
-        };
-        assert_eq!(
-            (units("index/phi"), units("index/result_modulus"), units("index/c_t")),
-            ("1".into(), "k_n/d".into(), "sqrt(m k_n)".into())
-        );
-        let seed: Vec<f64> = f.dataset("index/seed").unwrap().read_raw().unwrap();
-        assert_eq!(&seed[..2], [1.0, 2.0]);
-        assert!(f.dataset("index/packing").is_err() && f.dataset("index/precision").is_err(), "text parameters have no column");
-        let hash: hdf5::types::VarLenUnicode = f.attr("spec_hash").unwrap().read_scalar().unwrap();
-        assert_eq!(hash.as_str(), short_hash(&campaign.text));
-        assert_eq!(f.group("jobs").unwrap().member_names().unwrap().len(), 4);
     }
 }

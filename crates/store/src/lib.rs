@@ -1,13 +1,20 @@
-//! The HDF5 store: `campaign.h5` (the index, [`IndexTable`]), `jobs/<id>.h5` (one job each, [`JobRecord`]
+//! # rodpack-store
+//!
+//! The HDF5 store of a campaign, what `rodpack export` and the Python package read: `campaign.h5` (the index, [`IndexTable`]), `jobs/<id>.h5` (one job each, [`JobRecord`]
 //! written, [`JobData`] read) and `report.h5` (typed [`Column`]s). Layout: `schemas/results.md`.
 //!
 //! Crash safety: a file is never modified in place. Every write builds a complete new file beside the old
 //! one (`<name>.tmp`), syncs it, renames it over the old one and syncs the folder, so a kill at any
 //! instant leaves the last complete generation and h5py can read any file at any time.
 
+mod entry;
+pub mod host;
 mod index;
 mod job_file;
 mod report_file;
+pub mod units;
+
+pub use entry::{hex_sha256, short_hash, JobEntry, Value};
 
 pub use index::{IndexRow, IndexTable};
 pub use job_file::{read_job_file, Array, ArrayValues, JobData, JobRecord, KeptSnapshot, Series, Snapshot};
@@ -219,8 +226,9 @@ impl Store {
     /// an older one is a write that failed, as every index write of a store with a duplicated job id did
     /// before ids were merged), and a job file's whose writer is dead: no process with its pid on this
     /// host, and the job not claimed from another host (whose processes this host cannot see; a runner
-    /// writes a job's file only under its claim). Returns the paths removed.
-    pub fn remove_leftover_temporaries(&self) -> Vec<PathBuf> {
+    /// writes a job's file only under its claim: `claimed_elsewhere` says whether a job id is). Returns the
+    /// paths removed.
+    pub fn remove_leftover_temporaries(&self, claimed_elsewhere: &dyn Fn(&str) -> bool) -> Vec<PathBuf> {
         let mut removed = Vec::new();
         for dir in [self.root.clone(), self.jobs_dir()] {
             let Ok(entries) = std::fs::read_dir(&dir) else { continue };
@@ -230,9 +238,9 @@ impl Store {
                 let Some(pid) = writer_of(&name) else { continue };
                 let age = entry.metadata().and_then(|m| m.modified()).ok().and_then(|t| t.elapsed().ok());
                 let old = age.is_some_and(|a| a.as_secs_f64() > LEFTOVER_SECONDS);
-                let dead_writer = dir == self.jobs_dir() && !crate::claim::process_alive(pid) && {
+                let dead_writer = dir == self.jobs_dir() && !host::process_alive(pid) && {
                     let id = name.split('.').next().unwrap_or_default();
-                    crate::claim::holder(&dir, id).is_none_or(|h| h.host == crate::claim::host_name())
+                    !claimed_elsewhere(id)
                 };
                 if (old || dead_writer) && std::fs::remove_file(&path).is_ok() {
                     removed.push(path);

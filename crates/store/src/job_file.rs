@@ -1,7 +1,7 @@
 //! `jobs/<id>.h5`: one job's parameters, status, results, series, cost, indicators and checkpoint.
 
 use super::{attrs, get_str, put_f64, put_str, write_atomically, Result, Status, Store, StoreError};
-use crate::jobs::{Job, Value};
+use crate::{JobEntry, Value};
 use std::collections::BTreeMap;
 
 /// A 1-D series with its unit and meaning.
@@ -159,11 +159,11 @@ impl Store {
     }
 
     /// Write a complete new generation of a job's file.
-    pub fn write_job(&self, job: &Job, record: &JobRecord) -> Result<()> {
+    pub fn write_job(&self, job: &JobEntry, record: &JobRecord) -> Result<()> {
         let path = self.job_path(&job.id);
         write_atomically(&path, |f| {
             put_str(f, "id", &job.id)?;
-            put_str(f, "kind", &job.kind().to_string())?;
+            put_str(f, "kind", &job.kind)?;
             put_str(f, "status", record.status.unwrap_or(Status::Pending).as_str())?;
             put_str(f, "diagnosis", &record.diagnosis)?;
             put_str(f, "canonical_parameters", &job.canonical)?;
@@ -172,7 +172,7 @@ impl Store {
                 put_str(f, "source", &source.display().to_string())?;
             }
             let params = f.create_group("parameters")?;
-            for (k, v) in &job.parameters() {
+            for (k, v) in &job.parameters {
                 // typed as in the campaign file, so readers get integers back as integers
                 match v {
                     Value::Text(t) => put_str(&params, k, t)?,
