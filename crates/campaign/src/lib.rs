@@ -8,7 +8,7 @@
 //! on the chosen backend ([`run`]; one job's run in `execute`, what it leaves in its file in `records`),
 //! the claims that let runners share a store ([`claim`]), a job's configuration as files viewers open ([`export`]), a packing made elsewhere as a campaign's start ([`import`]), the status of every job ([`status`]), the report
 //! of accuracy against cost ([`report`]), the Slurm array script whose tasks each run one shard
-//! ([`slurm`]), temporary campaign folders for tests ([`testing`]), and the unit of every parameter and result ([`units`]).
+//! ([`slurm`]), and the unit of every parameter and result ([`units`]).
 //!
 //! ```
 //! let text = "
@@ -40,7 +40,6 @@ pub mod run;
 pub mod slurm;
 pub mod spec;
 pub mod status;
-pub mod testing;
 
 /// The HDF5 store (the crate `rodpack-store`), which the runner writes into and everything else reads.
 pub use rodpack_store as store;

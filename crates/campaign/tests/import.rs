@@ -7,9 +7,9 @@ use rodpack_campaign::load::{load, parse};
 use rodpack_campaign::plan::plan;
 use rodpack_campaign::run::run;
 use rodpack_campaign::store::{Status, Store};
-use rodpack_campaign::testing::{campaign_file, on_cpu};
 use rodpack_engine::prelude::*;
 use rodpack_export::{xyz, Frame};
+use rodpack_testkit::{campaign_file, on_cpu};
 use std::path::{Path, PathBuf};
 
 const RAMP: &str = "law: { mu: 0.5 }

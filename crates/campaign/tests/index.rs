@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 /// `campaign.h5` says, in the layout h5py readers use.
 #[test]
 fn the_index_writes_the_rows_it_holds() {
-    let file = rodpack_campaign::testing::campaign_file(
+    let file = rodpack_testkit::campaign_file(
         "index-table",
         "name: t\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2] }\nlaw: { mu: 0.5 }\n\
          protocols:\n  - { kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }\n",

@@ -8,7 +8,7 @@ use rodpack_campaign::load::load;
 use rodpack_campaign::report::Report;
 use rodpack_campaign::run::run;
 use rodpack_campaign::store::{Column, Store};
-use rodpack_campaign::testing::{campaign_file, on_cpu};
+use rodpack_testkit::{campaign_file, on_cpu};
 
 const STEPS: [f64; 4] = [0.02, 0.01, 0.005, 0.0025];
 

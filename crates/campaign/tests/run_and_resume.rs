@@ -5,7 +5,7 @@ use rodpack_campaign::load::load;
 use rodpack_campaign::run::{run, RunOptions};
 use rodpack_campaign::status::status;
 use rodpack_campaign::store::Status;
-use rodpack_campaign::testing::{campaign_file, on_cpu};
+use rodpack_testkit::{campaign_file, on_cpu};
 use std::path::{Path, PathBuf};
 
 const TINY: &str = "
@@ -319,7 +319,7 @@ protocols:
 
 /// Every snapshot of a job file, by path, as bits.
 fn snapshot_bits(store: &Path, id: &str) -> Vec<(String, Vec<u64>)> {
-    rodpack_campaign::testing::snapshot_bits(&hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap())
+    rodpack_testkit::snapshot_bits(&hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap())
 }
 
 /// A ramp keeps its configuration and contact network at the strains asked for, each on a sample (one of

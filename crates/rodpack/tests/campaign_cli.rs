@@ -2,7 +2,7 @@
 //! and the Slurm script. The campaigns say `backend: cpu`, so that they test the same thing on a machine
 //! with a GPU (the GPU campaign is `gpu_campaign.rs`).
 
-use rodpack_campaign::testing::fingerprint;
+use rodpack_testkit::fingerprint;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
@@ -21,7 +21,7 @@ protocols:
 ";
 
 fn setup(tag: &str, text: &str) -> PathBuf {
-    rodpack_campaign::testing::campaign_file(&format!("cli-{tag}"), text)
+    rodpack_testkit::campaign_file(&format!("cli-{tag}"), text)
 }
 
 fn rodpack(args: &[&str]) -> Output {

@@ -2,7 +2,7 @@
 //! rerun with nothing to do (it writes nothing, so it also works on a read-only store), and the status of
 //! what is left.
 
-use rodpack_campaign::testing::job_files;
+use rodpack_testkit::job_files;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -26,7 +26,7 @@ fn text(o: &Output) -> String {
 }
 
 fn ran(tag: &str) -> PathBuf {
-    let file = rodpack_campaign::testing::campaign_file(&format!("faults-{tag}"), TINY);
+    let file = rodpack_testkit::campaign_file(&format!("faults-{tag}"), TINY);
     let run = rodpack(&["campaign", "run", file.to_str().unwrap()]);
     assert!(run.status.success(), "{}", text(&run));
     file
@@ -71,7 +71,7 @@ fn an_unreadable_job_file_is_reported_set_aside_and_computed_again_while_the_oth
 
 #[test]
 fn an_unknown_job_id_is_an_error_naming_it_and_the_closest_ids() {
-    let file = rodpack_campaign::testing::campaign_file("faults-unknown", TINY);
+    let file = rodpack_testkit::campaign_file("faults-unknown", TINY);
     let ids = ramp_ids(&file);
     // one character off the end of a real id
     let near = format!("{}0", &ids[0][..ids[0].len() - 1]);

@@ -62,7 +62,7 @@ fn output_into_a_closed_pipe_ends_quietly() {
 #[test]
 fn ctrl_c_keeps_a_checkpoint_and_the_next_run_finishes_the_job() {
     use std::io::BufRead;
-    let file = rodpack_campaign::testing::campaign_file(
+    let file = rodpack_testkit::campaign_file(
         "cli-ctrlc",
         "name: c\nstore: store\nbackend: cpu\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }\nlaw: { mu: 0.1 }\n\
          protocols:\n  - { kind: ramp, strain_rate: 1.0e-5, final_strain: 0.006, sampling: { smallest_strain: 1.0e-6, per_decade: 4, linear: 200 } }\n",

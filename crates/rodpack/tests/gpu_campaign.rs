@@ -54,7 +54,7 @@ fn copy_dir(from: &Path, to: &Path) {
 /// Every series of every shear job file: (file/series, values).
 fn series(store: &Path) -> Vec<(String, Vec<f64>)> {
     let mut out = Vec::new();
-    for path in rodpack_campaign::testing::job_files(store) {
+    for path in rodpack_testkit::job_files(store) {
         let f = hdf5::File::open(&path).unwrap();
         let Ok(g) = f.group("series") else { continue };
         for s in g.member_names().unwrap() {
@@ -75,7 +75,7 @@ fn main() {
 
 /// The campaign's packing prepared on the CPU, and copies of its store, one per name: (file, stores).
 fn prepared(tag: &str, text: &str, copies: &[&str]) -> (PathBuf, Vec<PathBuf>) {
-    let file = rodpack_campaign::testing::campaign_file(tag, text);
+    let file = rodpack_testkit::campaign_file(tag, text);
     let dir = file.parent().unwrap().to_path_buf();
     let f = file.to_str().unwrap();
     let plan: serde_json::Value = serde_json::from_str(&ok(rodpack(&["campaign", "plan", f, "--json"]))).unwrap();
@@ -95,7 +95,7 @@ fn fingerprint(file: &Path, store: &Path) -> (Vec<(String, Vec<u64>)>, usize) {
     campaign.store_override = Some(store.to_path_buf());
     let rows = rodpack_campaign::status::status(&campaign).unwrap();
     let done = rows.iter().filter(|(j, s, _)| j.depends_on.is_some() && *s == rodpack_campaign::store::Status::Done).count();
-    (rodpack_campaign::testing::fingerprint(store), done)
+    (rodpack_testkit::fingerprint(store), done)
 }
 
 /// `rodpack_campaign::run` on the GPU in `store` (the sample budget is not on the command line).
@@ -197,7 +197,7 @@ fn a_batched_job_that_fails_fails_alone() {
 }
 
 fn a_campaign_runs_on_the_gpu_with_the_cpu_results() {
-    let file = rodpack_campaign::testing::campaign_file("gpu-campaign", CAMPAIGN);
+    let file = rodpack_testkit::campaign_file("gpu-campaign", CAMPAIGN);
     let dir = file.parent().unwrap();
     let f = file.to_str().unwrap();
     let plan: serde_json::Value = serde_json::from_str(&ok(rodpack(&["campaign", "plan", f, "--json"]))).unwrap();

@@ -305,7 +305,7 @@ protocols:
 const FAULTS_FINAL_STRAIN: f64 = 1.5;
 
 fn campaign(tag: &str, text: &str) -> PathBuf {
-    rodpack_campaign::testing::campaign_file(&format!("slurm-{tag}"), text)
+    rodpack_testkit::campaign_file(&format!("slurm-{tag}"), text)
 }
 
 fn jobs_of(file: &Path) -> Vec<Job> {
@@ -362,7 +362,7 @@ fn stop_seconds(task_log: &str, ramp: &str, signal: &str) -> f64 {
 /// out: they hold wall times).
 fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
     let mut out = Vec::new();
-    for path in rodpack_campaign::testing::job_files(store) {
+    for path in rodpack_testkit::job_files(store) {
         let file = hdf5::File::open(&path).unwrap();
         let name = path.file_name().unwrap().to_string_lossy().to_string();
         for group in ["series", "packing"] {

@@ -1,9 +1,11 @@
+//! # rodpack-testkit
+//!
 //! Support for tests that run campaigns (this crate's and the binary's): a campaign file in a fresh
 //! temporary folder of its own, run options pinned to the CPU backend, so that what a test checks does
 //! not change with the adapters of the machine it runs on, and the job files and their bits that tests
 //! compare between stores.
 
-use crate::run::RunOptions;
+use rodpack_campaign::run::RunOptions;
 use rodpack_engine::select::BackendChoice;
 use std::path::{Path, PathBuf};
 
