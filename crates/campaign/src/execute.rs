@@ -330,6 +330,7 @@ impl Executor<'_> {
     /// others go on. A batch of one is a job run alone. A checkpoint the store cannot write (a full disk)
     /// stops the run: the job files keep what they had.
     fn batch_run(&self, members: Vec<Member>, ended: &Ended) -> Result<bool, StoreError> {
+        let systems = members.len();
         let states: Vec<SystemState> = members.iter().map(|m| m.state.clone()).collect();
         let mut batch = match Batch::from_states(self.backend, &states, self.options(members[0].box_rule)) {
             Ok(b) => b,
@@ -359,7 +360,8 @@ impl Executor<'_> {
         loop {
             for m in live.extract_if(.., |m| m.run.run().is_done()).collect::<Vec<_>>() {
                 let b = batch.system(m.k);
-                let rec = m.run.finish(&*b);
+                let mut rec = m.run.finish(&*b);
+                rec.cost.insert("batch_systems".into(), systems as f64);
                 ended(m.job, Ok(Outcome::Done(with_final_state(rec, &*b))))?;
             }
             if live.is_empty() {

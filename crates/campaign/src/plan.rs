@@ -29,6 +29,8 @@ pub struct PlannedJob {
     pub kind: JobKind,
     pub parameters: BTreeMap<String, Value>,
     pub depends_on: Option<String>,
+    /// A shear job's packing's parameters (empty for a packing).
+    pub packing_parameters: BTreeMap<String, Value>,
     /// From the store, where it exists.
     pub status: String,
     /// Why it failed or is skipped (from the store; empty otherwise).
@@ -101,6 +103,7 @@ pub fn plan(expansion: &Expansion, rate: f64, statuses: &BTreeMap<String, (Statu
                 kind: job.kind(),
                 parameters: job.parameters(),
                 depends_on: job.depends_on.clone(),
+                packing_parameters: if job.depends_on.is_some() { packing.parameters() } else { BTreeMap::new() },
                 status: statuses.get(&job.id).map_or(Status::Pending, |s| s.0).as_str().to_string(),
                 reason: statuses.get(&job.id).map(|s| s.1.clone()).unwrap_or_default(),
                 particles,
@@ -144,7 +147,11 @@ impl Plan {
             for k in &keys {
                 out.push_str(&format!(
                     " {:>14}",
-                    j.parameters.get(*k).map(|v| crate::jobs::column_text(v, k, true)).unwrap_or_else(|| "-".into())
+                    j.parameters
+                        .get(*k)
+                        .or(j.packing_parameters.get(*k))
+                        .map(|v| crate::jobs::column_text(v, k, true))
+                        .unwrap_or_else(|| "-".into())
                 ));
             }
             out.push_str(&format!(" {:>12} {:>12} {:>9}\n", j.estimated_steps, human(j.estimated_seconds), j.status));

@@ -2,52 +2,26 @@
 //! runner over a job not done, progress and an estimate of the time left from a running job's last
 //! checkpoint, the warnings of a finished job, and the jobs whose files cannot be read.
 //!
-//! A job is `pending` (no file), `running` (a live runner holds its claim), `interrupted` (stopped at a
+//! A job's [`Status`] is `pending` (no file), `running` (a live runner holds its claim), `interrupted` (stopped at a
 //! checkpoint, nobody holds it: the next run resumes it), `done`, `failed` (with its diagnosis) or
 //! `corrupt` (its file cannot be read: the note says which file and what to do; the other jobs go on).
 
 use crate::claim::Holder;
 use crate::job_spec::JobSpec;
-use crate::jobs::{expand, Job, JobKind};
+use crate::jobs::{expand, Job, JobKind, Value};
 use crate::load::Campaign;
 use crate::store::{Status, Store, StoreError};
 use rodpack_protocols::oscillate::OscillateRun;
 use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::sampled::SampledRun;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::time::{SystemTime, UNIX_EPOCH};
 
-/// What a job's status says, beyond its store status.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum State {
-    Pending,
-    Running,
-    Interrupted,
-    Done,
-    Failed,
-    /// Not run, for the reason in its note (a shear job whose packing is below jamming).
-    Skipped,
-    Corrupt,
-}
-
-impl State {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            State::Pending => "pending",
-            State::Running => "running",
-            State::Interrupted => "interrupted",
-            State::Done => "done",
-            State::Failed => "failed",
-            State::Skipped => "skipped",
-            State::Corrupt => "corrupt",
-        }
-    }
-}
-
-/// How far a sampled run is, from its last checkpoint.
+/// How far a sampled run is, as its last checkpoint says (what a live runner reports after every sample is
+/// [`crate::run::JobProgress`]).
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct JobProgress {
+pub struct CheckpointProgress {
     pub samples_done: usize,
     pub samples_total: usize,
     pub strain: f64,
@@ -64,12 +38,19 @@ pub struct JobProgress {
 pub struct JobStatus {
     pub id: String,
     pub kind: String,
-    pub state: State,
-    /// The campaign's varying parameters, as `name=value`, in the order of the plan's columns.
-    pub parameters: Vec<(String, String)>,
+    pub state: Status,
+    /// The job's parameters, typed (numbers as numbers), as `plan --json` and the index give them.
+    pub parameters: BTreeMap<String, Value>,
+    /// A shear job's packing (its id), and that packing's parameters.
+    pub depends_on: Option<String>,
+    pub packing_parameters: BTreeMap<String, Value>,
+    /// The campaign's varying parameters of the job or its packing, as `name=value` text, in the order of
+    /// the plan's columns: what the table shows.
+    #[serde(skip)]
+    pub columns: Vec<(String, String)>,
     /// The claim's holder and since when (ISO 8601), for a running job.
     pub holder: Option<String>,
-    pub progress: Option<JobProgress>,
+    pub progress: Option<CheckpointProgress>,
     /// A done job's warnings (the bounds of a healthy run it crossed).
     pub warnings: Vec<String>,
     /// The diagnosis of a failed job (its first line), why a job is corrupt and what to do, or a stale claim.
@@ -97,7 +78,7 @@ fn epoch(t: SystemTime) -> u64 {
 }
 
 /// Progress of a running or interrupted job from its checkpoint; `since` is when its runner claimed it.
-fn progress(store: &Store, job: &Job, checkpoint: &[u8], since: Option<u64>) -> Option<JobProgress> {
+fn progress(store: &Store, job: &Job, checkpoint: &[u8], since: Option<u64>) -> Option<CheckpointProgress> {
     let p = match job.kind() {
         JobKind::Ramp => crate::records::resume::<RampRun>(checkpoint).ok()?.1.progress(),
         JobKind::Oscillate => crate::records::resume::<OscillateRun>(checkpoint).ok()?.1.progress(),
@@ -110,7 +91,7 @@ fn progress(store: &Store, job: &Job, checkpoint: &[u8], since: Option<u64>) -> 
     .clamp(0.0, 1.0);
     let written = std::fs::metadata(store.job_path(&job.id)).and_then(|m| m.modified()).map(epoch).ok()?;
     let eta_seconds = since.filter(|&s| written > s && fraction > 0.0).map(|s| (written - s) as f64 * (1.0 - fraction) / fraction);
-    Some(JobProgress {
+    Some(CheckpointProgress {
         samples_done: p.samples_done,
         samples_total: p.samples_total,
         strain: p.strain,
@@ -126,16 +107,20 @@ fn holder_text(h: &Holder) -> String {
 }
 
 /// One job's status; an unreadable file makes it `corrupt`, never an error.
-pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
-    let parameters = varying
+pub fn job_status(store: &Store, job: &Job, packing: Option<&Job>, varying: &[String]) -> JobStatus {
+    let (parameters, packing_parameters) = (job.parameters(), packing.map(Job::parameters).unwrap_or_default());
+    let columns = varying
         .iter()
-        .filter_map(|k| job.parameters().get(k).map(|v| (k.clone(), crate::jobs::column_text(v, k, false))))
+        .filter_map(|k| parameters.get(k).or(packing_parameters.get(k)).map(|v| (k.clone(), crate::jobs::column_text(v, k, false))))
         .collect::<Vec<_>>();
     let mut out = JobStatus {
         id: job.id.clone(),
         kind: job.kind().to_string(),
-        state: State::Pending,
+        state: Status::Pending,
         parameters,
+        depends_on: job.depends_on.clone(),
+        packing_parameters,
+        columns,
         holder: None,
         progress: None,
         warnings: Vec::new(),
@@ -145,7 +130,7 @@ pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
     let (status, diagnosis) = match store.read_status(&job.id) {
         Ok(r) => r,
         Err(e) => {
-            out.state = State::Corrupt;
+            out.state = Status::Corrupt;
             out.note = e.to_string();
             return out;
         }
@@ -153,31 +138,28 @@ pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
     let claim = crate::claim::holder(&store.jobs_dir(), &job.id).filter(|_| status != Status::Done);
     let live = claim.as_ref().filter(|h| !h.is_stale());
     out.state = match (status, live) {
-        (Status::Done, _) => State::Done,
-        (Status::Failed, _) => State::Failed,
-        (Status::Skipped, _) => State::Skipped,
-        (_, Some(_)) => State::Running,
-        (Status::Running, None) => State::Interrupted,
-        (Status::Pending, None) => State::Pending,
+        (Status::Running | Status::Pending, Some(_)) => Status::Running,
+        (Status::Running, None) => Status::Interrupted,
+        (stored, _) => stored,
     };
     if let Some(h) = live {
         out.holder = Some(holder_text(h));
     } else if let Some(h) = &claim {
         out.note = format!("stale claim of {h} (the next run takes it over)");
     }
-    if matches!(out.state, State::Running | State::Interrupted) {
+    if matches!(out.state, Status::Running | Status::Interrupted) {
         if let Ok((_, Some(bytes))) = store.read(&job.id) {
             out.progress = progress(store, job, &bytes, live.map(|h| h.since));
         }
     }
     match out.state {
-        State::Done => {
+        Status::Done => {
             out.warnings = store
                 .read_job_data(&job.id)
                 .map(|(_, _, d)| d.warnings.lines().map(str::to_string).filter(|l| !l.is_empty()).collect())
                 .unwrap_or_default()
         }
-        State::Failed | State::Skipped => out.note = diagnosis.lines().next().unwrap_or("").to_string(),
+        Status::Failed | Status::Skipped => out.note = diagnosis.lines().next().unwrap_or("").to_string(),
         _ => {}
     }
     out
@@ -188,34 +170,29 @@ pub fn statuses(campaign: &Campaign) -> Result<Vec<JobStatus>, StoreError> {
     let store = Store::open(&campaign.store())?;
     let expansion = crate::jobs::expansion(&campaign.spec);
     let varying: Vec<String> = crate::plan::plan(&expansion, 1.0, &Default::default()).varying.into_keys().collect();
-    Ok(expansion.jobs.iter().map(|j| job_status(&store, j, &varying)).collect())
+    let by_id: std::collections::HashMap<&str, &Job> = expansion.jobs.iter().map(|j| (j.id.as_str(), j)).collect();
+    let packing_of = |j: &Job| j.depends_on.as_deref().and_then(|id| by_id.get(id).copied());
+    Ok(expansion.jobs.iter().map(|j| job_status(&store, j, packing_of(j), &varying)).collect())
 }
 
 /// Every job in plan order with its store status (`running` for an interrupted job too; `pending` for a
 /// corrupt one, whose note says why) and its note.
 pub fn status(campaign: &Campaign) -> Result<Vec<(Job, Status, String)>, StoreError> {
     let jobs = expand(&campaign.spec);
-    let status_of = |s: State| match s {
-        State::Running | State::Interrupted => Status::Running,
-        State::Done => Status::Done,
-        State::Failed => Status::Failed,
-        State::Skipped => Status::Skipped,
-        State::Pending | State::Corrupt => Status::Pending,
-    };
-    Ok(jobs.into_iter().zip(statuses(campaign)?).map(|(j, s)| (j, status_of(s.state), s.holder.unwrap_or(s.note))).collect())
+    Ok(jobs.into_iter().zip(statuses(campaign)?).map(|(j, s)| (j, s.state.stored(), s.holder.unwrap_or(s.note))).collect())
 }
 
 /// The counts: `3 done, 1 running, 0 interrupted, 0 failed, 2 pending, 0 skipped`, then `, N corrupt` when
 /// there are such jobs and `; K done with warnings` when there are.
 pub fn summary(rows: &[JobStatus]) -> String {
-    let count = |state: State| rows.iter().filter(|r| r.state == state).count();
-    let warned = rows.iter().filter(|r| r.state == State::Done && !r.warnings.is_empty()).count();
-    let mut line = format!("{} done", count(State::Done));
-    for state in [State::Running, State::Interrupted, State::Failed, State::Pending, State::Skipped] {
+    let count = |state: Status| rows.iter().filter(|r| r.state == state).count();
+    let warned = rows.iter().filter(|r| r.state == Status::Done && !r.warnings.is_empty()).count();
+    let mut line = format!("{} done", count(Status::Done));
+    for state in [Status::Running, Status::Interrupted, Status::Failed, Status::Pending, Status::Skipped] {
         line.push_str(&format!(", {} {}", count(state), state.as_str()));
     }
-    if count(State::Corrupt) > 0 {
-        line.push_str(&format!(", {} corrupt", count(State::Corrupt)));
+    if count(Status::Corrupt) > 0 {
+        line.push_str(&format!(", {} corrupt", count(Status::Corrupt)));
     }
     // last, so that the counts before it read the same with or without warnings
     if warned > 0 {

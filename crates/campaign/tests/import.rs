@@ -242,7 +242,7 @@ fn a_file_changed_after_loading_fails_its_job_saying_so() {
     // status shows the hash in short among the packing's parameters
     let rows = rodpack_campaign::status::statuses(&c).unwrap();
     let sha = packing_of(&expand(&c.spec)).parameters()["source_sha256"].plain();
-    assert!(rows[0].parameters.contains(&("source_sha256".to_string(), sha[..12].to_string())), "{:?}", rows[0].parameters);
+    assert!(rows[0].columns.contains(&("source_sha256".to_string(), sha[..12].to_string())), "{:?}", rows[0].columns);
     assert_ne!(packing_of(&expand(&load(&file).unwrap().spec)).id, packing);
 }
 

@@ -349,3 +349,23 @@ fn a_protocol_block_is_read_as_its_kind() {
     let err = parse("t.yaml", &base.replace("RATE", "1e-3").replace("kind: ramp", "kind: shear")).unwrap_err().to_string();
     assert!(err.contains("shear") && err.contains("ramp") && err.contains("quasistatic"), "{err}");
 }
+
+/// A shear job is shown with its packing: the plan's JSON gives the packing's parameters, typed, beside the
+/// job's own, and the table's row of a ramp shows its packing's varying `phi` (not `-`).
+#[test]
+fn the_plan_shows_each_shear_job_with_its_packing() {
+    let text = "name: t\npacking: { n: 150, alpha: 1.0, phi: [0.76, 0.78], seed: 1 }\nlaw: { mu: 0.1 }\n\
+                protocols:\n  - { kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }\n";
+    let plan = rodpack_campaign::plan::plan(&rodpack_campaign::jobs::expansion(&parse("t.yaml", text).unwrap()), 1e6, &Default::default());
+    let ramps: Vec<_> = plan.jobs.iter().filter(|j| j.kind == JobKind::Ramp).collect();
+    assert_eq!(ramps.len(), 2);
+    for (ramp, phi) in ramps.iter().zip([0.76, 0.78]) {
+        assert_eq!(ramp.packing_parameters.get("phi"), Some(&rodpack_campaign::jobs::Value::Real(phi)));
+        assert_eq!(ramp.parameters.get("mu"), Some(&rodpack_campaign::jobs::Value::Real(0.1)), "numbers as numbers");
+        let row = plan.table().lines().find(|l| l.starts_with(&ramp.id)).unwrap().to_string();
+        assert!(row.contains(&format!("{phi}")), "{row}");
+    }
+    let json = serde_json::to_value(&plan.jobs[2]).unwrap();
+    assert_eq!(json["packing_parameters"]["phi"], serde_json::json!(0.76));
+    assert_eq!(json["depends_on"], serde_json::json!(plan.jobs[0].id));
+}

@@ -288,7 +288,7 @@ fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
         return Ok(());
     }
     for r in &rows {
-        let parameters = r.parameters.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
+        let parameters = r.columns.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
         let mut detail = Vec::new();
         if let Some(h) = &r.holder {
             detail.push(h.clone());

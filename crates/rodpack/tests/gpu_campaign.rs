@@ -112,15 +112,17 @@ fn run_in(file: &Path, store: &Path, batch: &str, stop_after_samples: Option<usi
     rodpack_campaign::run::run(&campaign, &opts, &|_| {}).unwrap()
 }
 
-/// Whether every shear job's log says it ran in a batch of `k` (at some point).
-fn logged_batches(store: &Path) -> Vec<String> {
-    let mut lines: Vec<String> = std::fs::read_dir(store.join("logs"))
-        .unwrap()
-        .flat_map(|e| std::fs::read_to_string(e.unwrap().path()).unwrap().lines().map(String::from).collect::<Vec<_>>())
-        .filter(|l| l.contains("in a batch of"))
+/// The batch each shear job finished in (`cost/batch_systems` of its file), sorted.
+fn batch_sizes(store: &Path) -> Vec<u64> {
+    let mut sizes: Vec<u64> = rodpack_testkit::job_files(store)
+        .iter()
+        .filter_map(|path| {
+            let f = hdf5::File::open(path).unwrap();
+            f.group("cost").unwrap().attr("batch_systems").ok().map(|a| a.read_scalar::<f64>().unwrap() as u64)
+        })
         .collect();
-    lines.sort();
-    lines
+    sizes.sort();
+    sizes
 }
 
 /// Four ramps (two frictions, two rates) and two oscillations on one packing.
@@ -141,11 +143,9 @@ fn a_sweep_in_batches_gives_each_job_its_results_alone() {
     ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--batch", "4", "--store", store(1)]));
     let (alone, done) = fingerprint(&file, &stores[0]);
     assert_eq!(done, 6, "four ramps and two oscillations");
-    assert!(logged_batches(&stores[0]).is_empty());
+    assert_eq!(batch_sizes(&stores[0]), [1; 6], "alone: every job a batch of one");
     // six jobs in batches of four: a batch of four (ramps and an oscillation together), then one of two
-    let batched = logged_batches(&stores[1]);
-    assert_eq!(batched.iter().filter(|l| l.contains("in a batch of 4 jobs")).count(), 4, "{batched:#?}");
-    assert_eq!(batched.iter().filter(|l| l.contains("in a batch of 2 jobs")).count(), 2, "{batched:#?}");
+    assert_eq!(batch_sizes(&stores[1]), [2, 2, 4, 4, 4, 4]);
     assert_eq!(fingerprint(&file, &stores[1]), (alone.clone(), 6), "batched jobs differ from the same jobs run alone");
 
     // stopped in a batch of all six, resumed alone and stopped again, then resumed in batches of three
@@ -155,9 +155,9 @@ fn a_sweep_in_batches_gives_each_job_its_results_alone() {
     assert!(s.interrupted && s.failed == 0, "{s:?}");
     let s = run_in(&file, &stores[2], "3", None);
     assert!(!s.interrupted && s.failed == 0, "{s:?}");
-    let resumed = logged_batches(&stores[2]);
-    assert!(resumed.iter().any(|l| l.contains("in a batch of 6 jobs")), "{resumed:#?}");
-    assert!(resumed.iter().any(|l| l.contains("in a batch of 3 jobs")), "{resumed:#?}");
+    // the jobs left after the two stops finished in batches of at most three
+    let resumed = batch_sizes(&stores[2]);
+    assert!(resumed.len() == 6 && resumed.iter().all(|&k| (1..=3).contains(&k)) && resumed.contains(&3), "{resumed:?}");
     assert_eq!(fingerprint(&file, &stores[2]), (alone, 6), "jobs stopped and resumed in other batches differ from the same jobs run alone");
 }
 
@@ -189,7 +189,7 @@ fn a_batched_job_that_fails_fails_alone() {
         assert_eq!(jobs.iter().filter(|j| j["state"] == "done").count(), 3, "the packing and the two stable ramps");
         diagnoses.push(failed);
     }
-    assert_eq!(logged_batches(&stores[1]).len(), 4, "the four ramps shared one batch");
+    assert_eq!(batch_sizes(&stores[1]), [4, 4], "the four ramps shared one batch (the two that finish record it)");
     assert_eq!(diagnoses[0], diagnoses[1], "a batched job fails as it fails alone");
     let (alone, batched) = (fingerprint(&file, &stores[0]), fingerprint(&file, &stores[1]));
     assert_eq!(alone.1, 2);

@@ -78,18 +78,25 @@ fn io<T>(path: &Path, r: std::io::Result<T>) -> Result<T> {
     r.map_err(|source| StoreError::Io { path: path.display().to_string(), source })
 }
 
-/// A job's state in the store (the `status` attribute of its file; `pending` when there is no file).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// A job's status: what its file says (its `status` attribute; `pending` when there is no file), and, as
+/// `campaign status` refines it from the claims and the file's readability, `interrupted` and `corrupt`
+/// (never written to a file).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Status {
     #[default]
     Pending,
-    /// Being run, or stopped with a checkpoint to resume from.
+    /// Being run, or stopped with a checkpoint to resume from (`campaign status`: a live runner holds it).
     Running,
+    /// `campaign status`: stopped at a checkpoint, nobody holds it; the next run resumes it.
+    Interrupted,
     Done,
     Failed,
     /// Not run, for a reason in its diagnosis: a shear job whose packing is below jamming. The next run
     /// decides again (a job whose reason is gone runs).
     Skipped,
+    /// `campaign status`: its file cannot be read (the note says which file and what to do).
+    Corrupt,
 }
 
 impl Status {
@@ -97,9 +104,21 @@ impl Status {
         match self {
             Status::Pending => "pending",
             Status::Running => "running",
+            Status::Interrupted => "interrupted",
             Status::Done => "done",
             Status::Failed => "failed",
             Status::Skipped => "skipped",
+            Status::Corrupt => "corrupt",
+        }
+    }
+
+    /// What the runner and the plan act on: an interrupted job is running (it resumes), a corrupt one pending
+    /// (it is run again once its file is set aside).
+    pub fn stored(self) -> Status {
+        match self {
+            Status::Interrupted => Status::Running,
+            Status::Corrupt => Status::Pending,
+            s => s,
         }
     }
 
