@@ -4,6 +4,14 @@
 `Campaign`: `.jobs`, one row per job in plan order, `.series(job)`, `.cycles(job)`, `.packing(job)`,
 `.report`. Nothing is written. Re-open the store to see jobs that finished since.
 
+A job file that cannot be read (a truncated copy, a full disk), or that is another job's (its `id` or
+the hash of its `canonical_parameters` is not the id its name gives), does not stop the others: its row
+has the index's parameters, status `corrupt` and a diagnosis naming the file, and a `UserWarning` names
+it with the `rodpack campaign run` that sets it aside (`jobs/corrupt/`) and computes the job again.
+
+`series(job)` and `cycles(job)` raise `StoreError` for a job that has no such series (`series` on a
+packing, `cycles` on anything but an oscillation), as for a job with no file yet.
+
 Column names of `.jobs` (every attribute the store holds becomes a column, so new parameters and
 results arrive without a code change):
 
@@ -28,8 +36,10 @@ pandas' nullable `Int64` / `boolean`; missing numbers are NaN, missing text is N
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import pathlib
+import warnings
 from typing import Any, Optional, Union
 
 import h5py
@@ -54,7 +64,7 @@ class StoreError(Exception):
     """A store that cannot be read as schemas/results.md lays it out (the message names the file)."""
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(repr=False)
 class Packing:
     """A relaxed packing's arrays (units of the small diameter): rod `i` is the segment
     `positions[i] + s axes[i]`, `|s| <= lengths[i]/2`, of diameter `diameters[i]`, in a periodic box
@@ -76,6 +86,11 @@ class Packing:
         """`phi = sum_i (pi a_i^2 l_i + 4/3 pi a_i^3) / V_box` (MODEL.md)."""
         a = self.diameters / 2
         return float(np.sum(math.pi * a**2 * self.lengths + 4 / 3 * math.pi * a**3) / np.prod(self.box))
+
+    def __repr__(self) -> str:
+        # the arrays by their shapes only: a packing has thousands of rods
+        box = " x ".join(f"{x:.6g}" for x in self.box)
+        return f"<Packing {self.id}: {self.n} rods in a box {box}, phi {self.volume_fraction:.6g}>"
 
 
 def _plain(value: Any) -> Any:
@@ -151,6 +166,13 @@ class Campaign:
         self.root = root
         self.index_path = root / "campaign.h5"
         if not self.index_path.exists():
+            jobs = root / "jobs"
+            started = jobs.is_dir() and any(p.suffix in (".h5", ".claim", ".tmp") for p in jobs.iterdir())
+            if started:
+                raise StoreError(
+                    f"{self.index_path}: no campaign index yet: a run has begun (see {jobs}) and writes the index "
+                    "as its first job ends; open the store again then (`rodpack campaign status FILE` shows how far it is)"
+                )
             raise StoreError(f"{self.index_path}: no campaign index; run `rodpack campaign run FILE` to make the store")
         with h5py.File(self.index_path, "r") as f:
             self.name = _plain(f.attrs.get("name", ""))
@@ -174,16 +196,22 @@ class Campaign:
         kinds, statuses, depends = _strings(index["kind"]), _strings(index["status"]), _strings(index["depends_on"])
         rows = []
         for k, ident in enumerate(ids):
-            job = self._job_file(f, ident)
+            try:
+                job = self._job_file(f, ident)
+            except StoreError as unreadable:
+                # one bad file stops no other job: its row is the index's, with why
+                warnings.warn(f"{unreadable}; its row has the index's parameters and status 'corrupt'", stacklevel=3)
+                job = {"status": "corrupt", "diagnosis": str(unreadable)}
             status = statuses[k]
-            if job is None:
-                # no job file yet (pending): the index's parameters, NaN (a number) or empty (a text) where
-                # the job has none
+            if job is None or "parameters" not in job:
+                # no job file yet (pending), or one that cannot be read: the index's parameters, NaN (a
+                # number) or empty (a text) where the job has none
                 params = {n: _plain(v[k]) for n, v in columns.items() if not n.startswith("result_")}
                 params = {n: v for n, v in params.items() if not _missing(v) and v != ""}
                 if depends[k]:
                     params["packing"] = depends[k]
-                job = {"status": "", "parameters": params, "results": {}, "cost": {}, "indicators": {}, "diagnosis": ""}
+                job = {"status": "", "diagnosis": "", **(job or {})}
+                job.update({"parameters": params, "results": {}, "cost": {}, "indicators": {}})
             rows.append(
                 {
                     "id": ident,
@@ -200,23 +228,32 @@ class Campaign:
         return rows
 
     def _job_file(self, f: h5py.File, ident: str) -> Optional[dict]:
-        """A job file's groups through the index's external link (`None` where there is no file yet)."""
+        """A job file's groups through the index's external link (`None` where there is no file yet); a
+        `StoreError` naming the file and the repair where it cannot be read or is another job's."""
         path = self.root / "jobs" / f"{ident}.h5"
         if not path.exists():
             return None
+        repair = "`rodpack campaign run FILE` (FILE: this store's campaign file) moves it to jobs/corrupt/ and computes the job again"
         try:
             g = f["jobs"][ident]
-        except (KeyError, OSError) as e:
-            raise StoreError(f"{path}: not readable through campaign.h5's link ({e})") from e
-        out = {
-            "status": _plain(g.attrs.get("status", "")),
-            "diagnosis": _plain(g.attrs.get("diagnosis", "")),
-            "parameters": _attrs(g.get("parameters")),
-            "results": _attrs(g.get("results")),
-            "cost": _attrs(g.get("cost")),
-            "indicators": _attrs(g.get("indicators")),
-        }
-        g.file.close()
+            try:
+                inside = _plain(g.attrs.get("id", ""))
+                canonical = _plain(g.attrs.get("canonical_parameters", ""))
+                out = {
+                    "status": _plain(g.attrs.get("status", "")),
+                    "diagnosis": _plain(g.attrs.get("diagnosis", "")),
+                    "parameters": _attrs(g.get("parameters")),
+                    "results": _attrs(g.get("results")),
+                    "cost": _attrs(g.get("cost")),
+                    "indicators": _attrs(g.get("indicators")),
+                }
+            finally:
+                g.file.close()
+        except (KeyError, OSError, RuntimeError) as e:
+            raise StoreError(f"{path}: not a readable job file ({e}); {repair}") from e
+        # a job file is not trusted by its name (as `rodpack campaign run` checks it)
+        if inside != ident or hashlib.sha256(str(canonical).encode()).hexdigest()[:16] != ident:
+            raise StoreError(f"{path}: holds job {inside!r} (or parameters that are not job {ident}'s): renamed or copied from elsewhere; {repair}")
         return out
 
     def _report(self, f: h5py.File) -> Optional[pd.DataFrame]:
@@ -292,7 +329,8 @@ class Campaign:
 
     def cycles(self, job: JobRef) -> pd.DataFrame:
         """An oscillation's per-cycle series (`cycle_storage_modulus`, `cycle_loss_modulus`,
-        `cycle_loop_work`, `cycle_dissipated`): one row per cycle, with `attrs` as in `series`."""
+        `cycle_loop_work`, `cycle_dissipated`): one row per cycle, with `attrs` as in `series`. Any other
+        job has no cycles: a `StoreError` says so (as `series` does for a packing)."""
         return self._series(job, per_cycle=True)
 
     def _series(self, job: JobRef, per_cycle: bool) -> pd.DataFrame:
@@ -300,6 +338,8 @@ class Campaign:
             ident, kind = _plain(f.attrs.get("id", "")), _plain(f.attrs.get("kind", ""))
             if "series" not in f:
                 raise StoreError(f"{f.filename}: a {kind} job has no series (only shear jobs have)")
+            if per_cycle and kind != "oscillate":
+                raise StoreError(f"{f.filename}: a {kind} job has no cycles (only oscillations have); its samples are in series()")
             g = f["series"]
             samples = len(g["time"]) if "time" in g else None
             data, units, description = {}, {}, {}

@@ -1,5 +1,6 @@
 """`rodpack.open` on a real store: one typed row per job with its packing joined, series, packing arrays."""
 import math
+import shutil
 
 import h5py
 import numpy as np
@@ -156,6 +157,66 @@ def test_pending_jobs_have_rows_from_the_index(tmp_path):
     assert ramps["packing_contact_number"].isna().tolist() == [False, True]  # packing 1 is done, packing 2 is not
     with pytest.raises(rp.StoreError, match="pending"):
         rp.open(store).series(ramps.iloc[0])
+
+
+def test_an_unreadable_job_file_is_skipped_with_a_warning_and_the_repair(store, tmp_path):
+    """`truncate -s 5000` on one job file: the store still opens, that row is `corrupt` with the index's
+    parameters, and the warning names the file and the `campaign run` that repairs it."""
+    copy = tmp_path / "store"
+    shutil.copytree(store, copy)
+    with h5py.File(copy / "campaign.h5", "r") as f:
+        ids, kinds = list(f["index/id"].asstr()[()]), list(f["index/kind"].asstr()[()])
+    bad = ids[kinds.index("ramp")]
+    path = copy / "jobs" / f"{bad}.h5"
+    with open(path, "r+b") as f:
+        f.truncate(5000)
+    with pytest.warns(UserWarning, match="campaign run") as caught:
+        c = rp.open(copy)
+    assert any(str(path) in str(w.message) for w in caught), [str(w.message) for w in caught]
+    row = c.jobs.set_index("id").loc[bad]
+    assert row["status"] == "corrupt" and str(path) in row["diagnosis"]
+    assert row["mu"] in (0, 10) and not math.isnan(row["phi"])  # the index's parameters, and its packing's
+    assert (c.jobs[c.jobs["id"] != bad]["status"] == "done").all()
+
+
+def test_a_job_file_under_another_jobs_name_is_not_taken_for_it(store, tmp_path):
+    """Another job's file renamed to this job's id: not read as this job (whose parameters would be the
+    other's), but set apart as corrupt, with a warning."""
+    copy = tmp_path / "store"
+    shutil.copytree(store, copy)
+    with h5py.File(copy / "campaign.h5", "r") as f:
+        ids, kinds = list(f["index/id"].asstr()[()]), list(f["index/kind"].asstr()[()])
+    ramps = [i for i, k in zip(ids, kinds) if k == "ramp"]
+    shutil.copy(copy / "jobs" / f"{ramps[1]}.h5", copy / "jobs" / f"{ramps[0]}.h5")
+    with pytest.warns(UserWarning, match="renamed or copied"):
+        c = rp.open(copy)
+    rows = c.jobs.set_index("id")
+    assert rows.loc[ramps[0], "status"] == "corrupt" and rows.loc[ramps[1], "status"] == "done"
+
+
+def test_a_store_whose_first_job_still_runs_says_so(tmp_path):
+    """Before the first job of a run ends there is no index yet, only jobs/ with a claim: the message says
+    a run has begun, not to run `campaign run`."""
+    (tmp_path / "jobs").mkdir()
+    (tmp_path / "jobs" / "0123456789abcdef.claim").write_text("host 1 0 1\n")
+    with pytest.raises(rp.StoreError, match="a run has begun") as e:
+        rp.open(tmp_path)
+    assert "rodpack campaign run" not in str(e.value)
+
+
+def test_series_and_cycles_of_a_job_without_them_both_raise(campaign):
+    packing = campaign.jobs.query("kind == 'packing'").iloc[0]
+    ramp = campaign.jobs.query("kind == 'ramp'").iloc[0]
+    with pytest.raises(rp.StoreError, match="no series"):
+        campaign.series(packing)
+    with pytest.raises(rp.StoreError, match="no cycles"):
+        campaign.cycles(ramp)
+
+
+def test_a_packing_prints_in_one_line(campaign):
+    p = campaign.packing(campaign.jobs.query("kind == 'packing'").iloc[0])
+    text = repr(p)
+    assert "\n" not in text and len(text) < 200 and f"{p.n} rods" in text, text
 
 
 def test_a_missing_store_is_named(tmp_path):

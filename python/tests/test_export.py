@@ -31,6 +31,9 @@ def exported(tmp_path_factory):
         ids = list(f["index/id"].asstr()[()])
         kinds = list(f["index/kind"].asstr()[()])
     jobs = {"packing": ids[kinds.index("packing")], "ramp": ids[kinds.index("ramp")]}
+    # the exported files are named by id, then alpha, phi and mu (the ramp's alpha and phi are its packing's)
+    jobs["packing_name"] = f"{jobs['packing']}.alpha-1.0.phi-0.76"
+    jobs["ramp_name"] = f"{jobs['ramp']}.alpha-1.0.phi-0.76.mu-0.5"
     for fmt in ["xyz", "gsd"]:
         rodpack("export", store, "--format", fmt)
         # the ramp's snapshot at 0.1, from its job file
@@ -42,7 +45,7 @@ def snapshot_name(store, jobs):
     """The export name of the ramp's snapshot at 0.1, and its group in the job file."""
     with job_file(store, "ramp", jobs) as f:
         strain = f["snapshots/1"].attrs["strain"]
-    return f"{jobs['ramp']}.strain-{strain:.4e}".replace("e-0", "e-").replace("e+0", "e")
+    return f"{jobs['ramp_name']}.strain-{strain:.4e}".replace("e-0", "e-").replace("e+0", "e")
 
 
 def job_file(store, kind, jobs):
@@ -58,8 +61,8 @@ def axis_of(q_wxyz):
 def test_ase_reads_the_packing_and_its_contacts(exported):
     ase_io = pytest.importorskip("ase.io", reason="ase is not installed (pip install ase)")
     store, jobs = exported
-    rods = ase_io.read(store / "export" / f"{jobs['packing']}.xyz")
-    contacts = ase_io.read(store / "export" / f"{jobs['packing']}.contacts.xyz")
+    rods = ase_io.read(store / "export" / f"{jobs['packing_name']}.xyz")
+    contacts = ase_io.read(store / "export" / f"{jobs['packing_name']}.contacts.xyz")
     with job_file(store, "packing", jobs) as f:
         positions, axes = f["packing/positions"][()], f["packing/axes"][()]
         box, diameters, lengths = f["packing/box"][()], f["packing/diameters"][()], f["packing/lengths"][()]
@@ -90,7 +93,7 @@ def test_ase_reads_the_packing_and_its_contacts(exported):
 def test_the_sheared_cell_is_tilted_by_the_lees_edwards_offset(exported):
     ase_io = pytest.importorskip("ase.io", reason="ase is not installed (pip install ase)")
     store, jobs = exported
-    rods = ase_io.read(store / "export" / f"{jobs['ramp']}.xyz")
+    rods = ase_io.read(store / "export" / f"{jobs['ramp_name']}.xyz")
     strain = rods.info["strain"]
     assert strain == pytest.approx(0.3, rel=1e-3)  # the last sample of the schedule
     lx, ly = rods.cell[0, 0], rods.cell[1, 1]
@@ -141,10 +144,10 @@ def test_gsd_reads_spherocylinders_and_the_contact_bonds(exported):
     ase_io = pytest.importorskip("ase.io", reason="ase is not installed (pip install ase)")
     store, jobs = exported
     for kind in ["packing", "ramp"]:
-        with hoomd.open(store / "export" / f"{jobs[kind]}.gsd", "r") as t:
+        with hoomd.open(store / "export" / f"{jobs[kind + '_name']}.gsd", "r") as t:
             frame = t[0]
-        rods = ase_io.read(store / "export" / f"{jobs[kind]}.xyz")
-        contacts = ase_io.read(store / "export" / f"{jobs[kind]}.contacts.xyz")
+        rods = ase_io.read(store / "export" / f"{jobs[kind + '_name']}.xyz")
+        contacts = ase_io.read(store / "export" / f"{jobs[kind + '_name']}.contacts.xyz")
         assert frame.particles.N == len(rods)
         assert np.allclose(frame.particles.position, rods.positions, atol=1e-5)
         assert np.allclose(axis_of(frame.particles.orientation.astype(float)), rods.arrays["axis"], atol=1e-6)
@@ -166,7 +169,7 @@ def test_ovito_opens_both_formats(exported):
     except Exception as e:  # ovito needs its Qt libraries as well
         pytest.skip(f"ovito cannot be imported here ({e}); pip install ovito")
     store, jobs = exported
-    ramp = jobs["ramp"]
+    ramp = jobs["ramp_name"]
     xyz = import_file(str(store / "export" / f"{ramp}.xyz")).compute()
     gsd = import_file(str(store / "export" / f"{ramp}.gsd")).compute()
     for data in (xyz, gsd):

@@ -7,6 +7,13 @@
 //! One line per key `host threads binary`, where the binary is the version with the executable's size and
 //! modification time (a rebuilt binary measures again). The measurement is the best of three short runs
 //! ([`crate::plan::calibrate`]): the one least slowed by other work. Delete the file to measure again.
+//!
+//! A cached number must not outlive what it measured (a calibration taken on a busy machine would make
+//! every later estimate of that machine too long): each use checks it against one quick run now, and
+//! measures again (best of three, replacing the cached line) when the two differ by more than
+//! [`AGREEMENT_FACTOR`]. The source says which happened. `RODPACK_CALIBRATION` (particle-steps per second)
+//! gives the number outright, measuring nothing: tests set it, so that what they check does not depend
+//! on the machine's speed or load.
 
 use std::path::{Path, PathBuf};
 
@@ -38,40 +45,68 @@ fn key() -> String {
     format!("{} {threads} rodpack-{}-{size}-{modified}", crate::claim::host_name(), env!("CARGO_PKG_VERSION"))
 }
 
-/// The calibration for this machine and binary from the cache in `dir`, measuring (with `measure`) and
-/// keeping it there when there is none. A cache that cannot be written only costs a measurement per call.
+/// The environment variable that gives the calibration (CPU particle-steps per second) over the cache.
+pub const CALIBRATION_VAR: &str = "RODPACK_CALIBRATION";
+
+/// A cached calibration stands while a quick measurement now is within this factor of it, either way.
+pub const AGREEMENT_FACTOR: f64 = 2.0;
+
+/// The calibration for this machine and binary from the cache in `dir`, checked against one measurement
+/// now (with `measure`): kept when they agree within [`AGREEMENT_FACTOR`], else measured again and kept
+/// there, as when there is none. A cache that cannot be written only costs a measurement per call.
 pub fn calibration_in(dir: Option<&Path>, measure: impl Fn() -> f64) -> Calibration {
     let key = key();
     let file = dir.map(|d| d.join("calibration"));
     let text = file.as_ref().and_then(|f| std::fs::read_to_string(f).ok()).unwrap_or_default();
-    for line in text.lines() {
+    let where_ = file.as_ref().map(|f| f.display().to_string()).unwrap_or_default();
+    let cached = text.lines().find_map(|line| {
         // `<key> <rate> <when>`; the key has three words
         let words: Vec<&str> = line.split_whitespace().collect();
-        if words.len() == 5 && words[..3].join(" ") == key {
-            if let Ok(rate) = words[3].parse::<f64>() {
-                let where_ = file.as_ref().map(|f| f.display().to_string()).unwrap_or_default();
-                return Calibration { particle_steps_per_second: rate, source: format!("measured {}, cached in {where_}", words[4]) };
+        (words.len() == 5 && words[..3].join(" ") == key).then(|| words[3].parse::<f64>().ok().map(|r| (r, words[4].to_string())))?
+    });
+    let (now, why) = match cached {
+        Some((rate, when)) => {
+            let quick = measure();
+            if rate / quick <= AGREEMENT_FACTOR && quick / rate <= AGREEMENT_FACTOR {
+                let source =
+                    format!("measured {when}, cached in {where_}; a measurement now ({quick:.3e}) agrees within {AGREEMENT_FACTOR}x");
+                return Calibration { particle_steps_per_second: rate, source };
             }
+            // the quick run is one of the three
+            let rate_now = (0..2).map(|_| measure()).fold(quick, f64::max);
+            let why =
+                format!("the cached {rate:.3e} of {when} and a measurement now ({quick:.3e}) differ by more than {AGREEMENT_FACTOR}x: ");
+            (rate_now, why)
         }
-    }
-    let rate = (0..3).map(|_| measure()).fold(0.0, f64::max);
-    let now = crate::claim::now();
+        None => ((0..3).map(|_| measure()).fold(0.0, f64::max), String::new()),
+    };
     let kept = file.as_ref().is_some_and(|f| {
         let mut lines: Vec<&str> = text.lines().filter(|l| !l.starts_with(&key)).collect();
-        let line = format!("{key} {rate:e} {}", crate::status::iso_time(now));
+        let line = format!("{key} {now:e} {}", crate::status::iso_time(crate::claim::now()));
         lines.push(&line);
         f.parent().is_some_and(|d| std::fs::create_dir_all(d).is_ok()) && std::fs::write(f, lines.join("\n") + "\n").is_ok()
     });
     let source = match (&file, kept) {
-        (Some(f), true) => format!("measured now (best of 3), kept in {}", f.display()),
-        _ => "measured now (best of 3; no cache folder to keep it in)".to_string(),
+        (Some(f), true) => format!("{why}measured now (best of 3), kept in {}", f.display()),
+        _ => format!("{why}measured now (best of 3; no cache folder to keep it in)"),
     };
-    Calibration { particle_steps_per_second: rate, source }
+    Calibration { particle_steps_per_second: now, source }
 }
 
-/// The calibration of this machine and binary (the user's cache, see the module page).
-pub fn calibration() -> Calibration {
-    calibration_in(cache_dir().as_deref(), crate::plan::calibrate)
+/// The calibration of this machine and binary: `RODPACK_CALIBRATION` where set, else the user's cache
+/// (see the module page). An unusable `RODPACK_CALIBRATION` is an error naming it.
+pub fn calibration() -> Result<Calibration, String> {
+    match std::env::var(CALIBRATION_VAR) {
+        Ok(given) => match given.trim().parse::<f64>() {
+            Ok(rate) if rate.is_finite() && rate > 0.0 => {
+                Ok(Calibration { particle_steps_per_second: rate, source: format!("given by {CALIBRATION_VAR}") })
+            }
+            _ => Err(format!(
+                "{CALIBRATION_VAR}={given}: give CPU particle-steps per second, a positive number such as 8e5 (or unset it to measure)"
+            )),
+        },
+        Err(_) => Ok(calibration_in(cache_dir().as_deref(), crate::plan::calibrate)),
+    }
 }
 
 #[cfg(test)]
@@ -80,7 +115,7 @@ mod tests {
     use std::sync::atomic::{AtomicUsize, Ordering};
 
     #[test]
-    fn a_calibration_is_measured_once_then_reused() {
+    fn a_calibration_is_measured_once_then_reused_while_a_measurement_now_agrees() {
         let dir = std::env::temp_dir().join(format!("rodpack-calibration-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let calls = AtomicUsize::new(0);
@@ -89,11 +124,32 @@ mod tests {
         let first = calibration_in(Some(&dir), measure);
         assert_eq!(first.particle_steps_per_second, 250.0);
         assert!(first.source.contains("measured now"), "{}", first.source);
-        let again = calibration_in(Some(&dir), || panic!("measured again"));
-        assert_eq!(again.particle_steps_per_second, 250.0);
-        assert!(again.source.contains("cached in"), "{}", again.source);
+        // a quick run within the factor: the cached number stands, measured once more only
+        let quick = AtomicUsize::new(0);
+        let again = calibration_in(Some(&dir), || {
+            quick.fetch_add(1, Ordering::Relaxed);
+            250.0 / AGREEMENT_FACTOR
+        });
+        assert_eq!((again.particle_steps_per_second, quick.load(Ordering::Relaxed)), (250.0, 1));
+        assert!(again.source.contains("cached in") && again.source.contains("agrees"), "{}", again.source);
         // without a cache folder it measures every time
         assert!(calibration_in(None, || 7.0).source.contains("no cache folder"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The case: cached while the machine was busy, the machine quiet now (or the other way round):
+    /// the cached number is measured again, said so, and the new one kept.
+    #[test]
+    fn a_cached_calibration_that_a_measurement_now_contradicts_is_measured_again() {
+        let dir = std::env::temp_dir().join(format!("rodpack-calibration-stale-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let busy = calibration_in(Some(&dir), || 2.96e5);
+        assert_eq!(busy.particle_steps_per_second, 2.96e5);
+        let quiet = calibration_in(Some(&dir), || 8.1e5);
+        assert_eq!(quiet.particle_steps_per_second, 8.1e5);
+        assert!(quiet.source.contains("differ by more than") && quiet.source.contains("measured now"), "{}", quiet.source);
+        let kept = calibration_in(Some(&dir), || 8.0e5);
+        assert_eq!(kept.particle_steps_per_second, 8.1e5, "{}", kept.source);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

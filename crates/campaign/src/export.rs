@@ -129,13 +129,39 @@ pub fn state_at_strain(store: &Store, id: &str, strain: f64) -> Result<(SystemSt
     }
 }
 
+/// The parameters an exported file's name carries after the id, where the job has them.
+pub const NAMED_PARAMETERS: [&str; 3] = ["alpha", "phi", "mu"];
+
+/// The beginning of the names of job `id`'s exported files: its id, then its alpha, phi and mu (a shear
+/// job's alpha and phi are its packing's), so that a folder of exports reads without the index:
+/// `<id>.alpha-10.0.phi-0.44.mu-0.01`.
+pub fn file_stem(store: &Store, id: &str) -> String {
+    let (mut numbers, packing) = store.read_parameters(id);
+    if !packing.is_empty() {
+        for (k, v) in store.read_parameters(&packing).0 {
+            numbers.entry(k).or_insert(v);
+        }
+    }
+    let mut stem = id.to_string();
+    for k in NAMED_PARAMETERS {
+        if let Some(v) = numbers.get(k) {
+            stem.push_str(&format!(".{k}-{v:?}"));
+        }
+    }
+    stem
+}
+
 /// Write job `id`'s configuration and contact network into `out` in `format`; returns the files written.
-/// Without `strain`: its last kept state, as `<id>.*`; with it, the kept state nearest that strain
-/// ([`state_at_strain`]), as `<id>.strain-<gamma>.*`.
+/// Without `strain`: its last kept state, as `<stem>.*` ([`file_stem`]); with it, the kept state nearest
+/// that strain ([`state_at_strain`]), as `<stem>.strain-<gamma>.*`.
 pub fn export_job(store: &Store, id: &str, format: Format, out: &Path, strain: Option<f64>) -> Result<Vec<PathBuf>, String> {
+    let stem = file_stem(store, id);
     let (state, name) = match strain {
-        Some(s) => state_at_strain(store, id, s)?,
-        None => (job_state(store, id)?, id.to_string()),
+        Some(s) => {
+            let (state, name) = state_at_strain(store, id, s)?;
+            (state, name.replacen(id, &stem, 1))
+        }
+        None => (job_state(store, id)?, stem),
     };
     let frame = Frame::of(&state);
     let note = format!("job={id} application=rodpack-{}", env!("CARGO_PKG_VERSION"));

@@ -6,7 +6,7 @@
 //! reviews before running ([`plan`], with the machine's speed kept by [`calibration`]), the HDF5 store written in whole generations ([`store`], layout in
 //! `schemas/results.md`), the runner with workers, shards, checkpoints, resume, progress and per-job logs
 //! on the chosen backend ([`run`]; one job's run in `execute`, what it leaves in its file in `records`),
-//! the claims that let runners share a store ([`claim`]), a job's configuration as files viewers open ([`export`]), a packing made elsewhere as a campaign's start ([`import`]), the status of every job ([`status`]), the report
+//! the claims that let runners share a store ([`claim`]), job ids as a user types them ([`ids`]), a job's configuration as files viewers open ([`export`]), a packing made elsewhere as a campaign's start ([`import`]), the status of every job ([`status`]), the report
 //! of accuracy against cost ([`report`]), the Slurm array script whose tasks each run one shard
 //! ([`slurm`]), temporary campaign folders for tests ([`testing`]), and the unit of every parameter and result ([`units`]).
 //!
@@ -29,6 +29,7 @@ pub mod calibration;
 pub mod claim;
 mod execute;
 pub mod export;
+pub mod ids;
 pub mod import;
 pub mod job_spec;
 pub mod jobs;

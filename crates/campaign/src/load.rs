@@ -67,7 +67,10 @@ fn yaml_error(file: &str, text: &str, e: &serde_yaml::Error) -> SpecError {
         return SpecError::Invalid { file: file.to_string(), line: 1, column: 1, message };
     };
     let suffix = format!(" at line {} column {}", at.line(), at.column());
-    let message = message.strip_suffix(&suffix).map(str::to_string).unwrap_or(message);
+    let mut message = message.strip_suffix(&suffix).map(str::to_string).unwrap_or(message);
+    if text.lines().nth(at.line().saturating_sub(1)).is_some_and(|l| l[..l.len() - l.trim_start().len()].contains('\t')) {
+        message.push_str(": this line is indented with a tab, and YAML allows no tabs in indentation; indent with spaces");
+    }
     let (line, column) = key_of_value(text, at.line(), at.column(), false);
     SpecError::Invalid { file: file.to_string(), line, column, message }
 }

@@ -113,6 +113,8 @@ pub struct Report {
     pub groups: Vec<Group>,
     /// Jobs that failed, with their diagnosis.
     pub failed: Vec<(String, JobKind, String)>,
+    /// Jobs whose file cannot be read (or is another job's), with why and what to do.
+    pub unreadable: Vec<(String, JobKind, String)>,
 }
 
 fn settings_of(job: &Job, packing: Option<&Job>) -> BTreeMap<String, Value> {
@@ -247,7 +249,10 @@ impl Report {
 
     /// The report of a campaign's store.
     pub fn of_store(jobs: &[Job], store: &Store) -> Report {
-        Report::build(jobs, |id| store.read_job_data(id))
+        let mut report = Report::build(jobs, |id| store.read_job_data(id));
+        let why = |j: &Job| store.read_status(&j.id).err().map(|e| (j.id.clone(), j.kind, e.to_string()));
+        report.unreadable = jobs.iter().filter_map(why).collect();
+        report
     }
 
     /// Numerical settings that take more than one value in the group.
@@ -323,6 +328,9 @@ impl Report {
         }
         for (id, kind, why) in &self.failed {
             out.push_str(&format!("failed {kind} {id}: {why}\n"));
+        }
+        for (id, kind, why) in &self.unreadable {
+            out.push_str(&format!("unreadable {kind} {id}: {why}\n"));
         }
         out.push_str(
             "wall_s: the job's wall seconds plus its packing's; * Pareto front of that error against wall_s; ref: the reference\n",

@@ -72,7 +72,7 @@ pub type ProgressSink = Arc<dyn Fn(&JobProgress) + Send + Sync>;
 pub struct RunOptions {
     pub threads: usize,
     pub checkpoint_seconds: f64,
-    /// Run only these job ids (empty: all).
+    /// Run only these job ids (empty: all), and the packings of their shear jobs.
     pub only: Vec<String>,
     /// Stop after this many samples of ramps in total (tests of resume; `None`: never).
     pub stop_after_samples: Option<usize>,
@@ -135,23 +135,35 @@ pub fn shards(jobs: &[Job], n: usize) -> Vec<usize> {
     jobs.iter().map(|j| of_packing[j.depends_on.as_ref().unwrap_or(&j.id)]).collect()
 }
 
-/// Lines about a job: to the runner's log and appended to the job's own log file.
+/// How much a line of the runner's log matters: a failed job is an error, a bound crossed a warning, the
+/// rest information (`RUST_LOG=warn` then shows every failure and warning, and nothing else).
+pub use tracing::Level;
+
+/// Where the runner's lines go: each with its level.
+pub type RunnerLog<'a> = &'a (dyn Fn(Level, &str) + Sync);
+
+/// Lines about a job: to the runner's log and appended, time-stamped, to the job's own log file.
 struct JobLog<'a> {
-    runner: &'a (dyn Fn(&str) + Sync),
+    runner: RunnerLog<'a>,
     store: &'a Store,
 }
 
 impl JobLog<'_> {
     fn say(&self, job: &Job, what: &str) {
-        (self.runner)(&self.line(job, what));
+        self.say_at(Level::INFO, job, what);
+    }
+
+    fn say_at(&self, level: Level, job: &Job, what: &str) {
+        (self.runner)(level, &self.line(job, what));
         self.note(job, what);
     }
 
-    /// A line in the job's log file only (progress, which the runner shows its own way).
+    /// A line in the job's log file only (progress, which the runner shows its own way), after the time
+    /// it was written (ISO 8601, UTC).
     fn note(&self, job: &Job, what: &str) {
         if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(self.store.log_path(&job.id)) {
             use std::io::Write;
-            let _ = writeln!(f, "{}", self.line(job, what));
+            let _ = writeln!(f, "{} {}", crate::status::iso_time(crate::claim::now()), self.line(job, what));
         }
     }
 
@@ -221,7 +233,7 @@ impl Runner<'_> {
     fn fail(&self, job: &Job, diagnosis: String) -> Result<(), StoreError> {
         self.store.write_job(job, &crate::records::failed(diagnosis.clone()))?;
         self.count(|s| s.failed += 1);
-        self.log.say(job, &format!("failed: {diagnosis}"));
+        self.log.say_at(Level::ERROR, job, &format!("failed: {diagnosis}"));
         self.index(job, IndexRow { status: Status::Failed, ..Default::default() })
     }
 
@@ -259,7 +271,11 @@ impl Runner<'_> {
         match self.store.read_status(id) {
             Err(StoreError::Corrupt { path, message }) => {
                 let to = self.store.set_aside(id, &message)?;
-                self.log.say(job, &format!("{path} was unreadable ({message}): moved to {}, computing job {id} again", to.display()));
+                self.log.say_at(
+                    Level::WARN,
+                    job,
+                    &format!("{path} was unreadable ({message}): moved to {}, computing job {id} again", to.display()),
+                );
                 Ok(Status::Pending)
             }
             other => other.map(|(s, _)| s),
@@ -346,7 +362,7 @@ impl Runner<'_> {
                 self.store.write_job(job, &rec)?;
                 self.count(|s| s.done += 1);
                 for w in &rec.warnings {
-                    self.log.say(job, &format!("warning: {w}"));
+                    self.log.say_at(Level::WARN, job, &format!("warning: {w}"));
                 }
                 self.log.say(job, &done_line(&rec));
                 self.report_finished(job);
@@ -449,12 +465,19 @@ impl<'j> WorkQueue<'j> {
     }
 }
 
-/// Run every job that is not done. Returns what happened; store errors end the run.
-pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) -> Result<RunSummary, StoreError> {
+/// The ids `only` names and the packings their shear jobs start from: a packing is part of its jobs, so
+/// one not done runs first (one done counts as already done).
+fn with_their_packings<'j>(only: &'j [String], jobs: &'j [Job]) -> HashSet<&'j str> {
+    let packing_of: HashMap<&str, &str> = jobs.iter().filter_map(|j| Some((j.id.as_str(), j.depends_on.as_deref()?))).collect();
+    only.iter().flat_map(|id| std::iter::once(id.as_str()).chain(packing_of.get(id.as_str()).copied())).collect()
+}
+
+/// Run every job that is not done (of `opts.only` where given, with their packings). Returns what happened; store errors end the run.
+pub fn run(campaign: &Campaign, opts: &RunOptions, log: RunnerLog) -> Result<RunSummary, StoreError> {
     let store = Store::open(&campaign.store())?;
     let _ = std::fs::create_dir_all(store.root.join("logs"));
     for path in store.remove_leftover_temporaries() {
-        log(&format!("removed {}, a generation an earlier run left unfinished", path.display()));
+        log(Level::INFO, &format!("removed {}, a generation an earlier run left unfinished", path.display()));
     }
     let jobs = crate::jobs::expand(&campaign.spec);
     let workers = opts.workers.max(1);
@@ -501,14 +524,15 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
     };
     let shard_of = shards(&jobs, opts.shard.map(|s| s.1).unwrap_or(1));
     if opts.batch.limit() > 1 && runner.executor.backend != BackendChoice::Gpu {
-        log("--batch: the CPU backend runs every job alone (a batch of systems is a GPU dispatch)");
+        log(Level::INFO, "--batch: the CPU backend runs every job alone (a batch of systems is a GPU dispatch)");
     }
     // one queue, packings first: a worker takes the first group none of whose packings is still to be made
     // in this run, so the shear jobs of finished packings go on while the last packings are relaxed
+    let wanted = with_their_packings(&opts.only, &jobs);
     let mine: Vec<&Job> = jobs
         .iter()
         .zip(&shard_of)
-        .filter(|(j, &k)| (opts.only.is_empty() || opts.only.contains(&j.id)) && opts.shard.is_none_or(|(mine, _)| mine == k))
+        .filter(|(j, &k)| (wanted.is_empty() || wanted.contains(j.id.as_str())) && opts.shard.is_none_or(|(mine, _)| mine == k))
         .map(|(j, _)| j)
         .collect();
     let (packings, shear): (Vec<&Job>, Vec<&Job>) = mine.into_iter().partition(|j| j.kind == JobKind::Packing);

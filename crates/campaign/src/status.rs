@@ -182,7 +182,7 @@ pub fn job_status(store: &Store, job: &Job, varying: &[String]) -> JobStatus {
 
 /// Every job in plan order with its status. Only a store that cannot be opened is an error.
 pub fn statuses(campaign: &Campaign) -> Result<Vec<JobStatus>, StoreError> {
-    let store = Store::open(&campaign.store())?;
+    let store = Store::to_read(&campaign.store());
     let expansion = crate::jobs::expansion(&campaign.spec);
     let varying: Vec<String> = crate::plan::plan(&expansion, 1.0, &Default::default()).varying.into_keys().collect();
     Ok(expansion.jobs.iter().map(|j| job_status(&store, j, &varying)).collect())

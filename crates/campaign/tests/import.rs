@@ -66,7 +66,7 @@ fn distance(a: &Configuration, b: &Configuration) -> (f64, f64) {
 fn an_exported_packing_imported_and_sheared_reproduces_its_source() {
     let source_file = source_campaign("import-round-trip");
     let source = load(&source_file).unwrap();
-    let summary = run(&source, &on_cpu(), &|_| {}).unwrap();
+    let summary = run(&source, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((summary.done, summary.failed), (2, 0), "{summary:?}");
     let source_jobs = expand(&source.spec);
     let packing = packing_of(&source_jobs);
@@ -75,14 +75,17 @@ fn an_exported_packing_imported_and_sheared_reproduces_its_source() {
     let source_results = results(&source_store, &packing.id);
     assert_eq!(source_results["jammed"], 1.0, "the source must be jammed for its ramp to run");
     let dir = source_file.parent().unwrap();
-    export_job(&source_store, &packing.id, Format::Xyz, &dir.join("export"), None).unwrap();
-    export_job(&source_store, &packing.id, Format::Gsd, &dir.join("export"), None).unwrap();
+    let written = |format| export_job(&source_store, &packing.id, format, &dir.join("export"), None).unwrap()[0].clone();
+    let name = |path: std::path::PathBuf| path.file_name().unwrap().to_string_lossy().to_string();
+    let (xyz, gsd) = (name(written(Format::Xyz)), name(written(Format::Gsd)));
+    // named by id, alpha and phi (a packing has no mu)
+    assert_eq!(xyz, format!("{}.alpha-1.0.phi-0.76.xyz", packing.id));
 
     let ramp_of = |jobs: &[Job]| jobs.iter().find(|j| j.kind == JobKind::Ramp).unwrap().id.clone();
     for (name, from) in [
         ("from-job", format!("source/jobs/{}.h5", packing.id)),
-        ("from-xyz", format!("export/{}.xyz", packing.id)),
-        ("from-gsd", format!("export/{}.gsd", packing.id)),
+        ("from-xyz", format!("export/{xyz}")),
+        ("from-gsd", format!("export/{gsd}")),
     ] {
         let c = load(&importing(&source_file, name, &from, "")).unwrap_or_else(|e| panic!("{name}: {e}"));
         let jobs = expand(&c.spec);
@@ -90,7 +93,7 @@ fn an_exported_packing_imported_and_sheared_reproduces_its_source() {
         // the keys left out are the file's, for analysis
         assert_eq!((imported.real("n"), imported.real("alpha")), (Some(150.0), Some(1.0)), "{name}");
         let phi = imported.real("phi").unwrap();
-        let summary = run(&c, &on_cpu(), &|_| {}).unwrap();
+        let summary = run(&c, &on_cpu(), &|_, _| {}).unwrap();
         assert_eq!((summary.done, summary.failed, summary.below_jamming), (2, 0, 0), "{name}: {summary:?}");
         let store = Store::open(&c.store()).unwrap();
         let state = job_state(&store, &imported.id).unwrap();
@@ -234,7 +237,7 @@ fn a_file_changed_after_loading_fails_its_job_saying_so() {
     std::fs::write(&file, format!("store: store\n{}", import_text("p.xyz", ""))).unwrap();
     let c = load(&file).unwrap();
     random_xyz(&dir, "p.xyz", 2);
-    let summary = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let summary = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((summary.done, summary.failed), (0, 2), "{summary:?}");
     let packing = packing_of(&expand(&c.spec)).id.clone();
     let (status, diagnosis) = Store::open(&c.store()).unwrap().read_status(&packing).unwrap();

@@ -36,10 +36,10 @@ fn identical(a: &[f64], b: &[f64]) -> bool {
 fn a_campaign_runs_once_and_a_second_run_does_nothing() {
     let file = campaign_in("once");
     let c = load(&file).unwrap();
-    let first = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let first = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((first.done, first.failed, first.already_done), (4, 0, 0));
     assert!(status(&c).unwrap().iter().all(|(_, s, _)| *s == Status::Done));
-    let second = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let second = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((second.done, second.already_done), (0, 4));
     assert!(c.store().join("campaign.h5").exists());
     // no temporary generation is left behind
@@ -57,7 +57,7 @@ fn a_campaign_runs_once_and_a_second_run_does_nothing() {
 fn a_claim_left_on_a_finished_job_does_not_make_it_running() {
     let file = campaign_in("left-claim");
     let c = load(&file).unwrap();
-    run(&c, &on_cpu(), &|_| {}).unwrap();
+    run(&c, &on_cpu(), &|_, _| {}).unwrap();
     let (job, _, _) = status(&c).unwrap().into_iter().next().unwrap();
     let claim = c.store().join("jobs").join(format!("{}.claim", job.id));
     // a dead holder on this host: no process has pid 4e9
@@ -69,7 +69,7 @@ fn a_claim_left_on_a_finished_job_does_not_make_it_running() {
     std::fs::write(&claim, format!("{host} {} 1 0\n", std::process::id())).unwrap();
     assert!(status(&c).unwrap().iter().all(|(_, s, _)| *s == Status::Done));
     std::fs::write(&claim, format!("{host} 4000000000 1 1\n")).unwrap();
-    let second = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let second = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!(second.already_done, 4);
     assert!(!claim.exists(), "the stale claim of a finished job should be removed");
 }
@@ -77,9 +77,9 @@ fn a_claim_left_on_a_finished_job_does_not_make_it_running() {
 #[test]
 fn two_workers_give_the_same_results_as_one() {
     let one = load(&campaign_in("one-worker")).unwrap();
-    run(&one, &RunOptions { workers: 1, threads: 2, ..on_cpu() }, &|_| {}).unwrap();
+    run(&one, &RunOptions { workers: 1, threads: 2, ..on_cpu() }, &|_, _| {}).unwrap();
     let two = load(&campaign_in("two-workers")).unwrap();
-    let s = run(&two, &RunOptions { workers: 2, threads: 2, ..on_cpu() }, &|_| {}).unwrap();
+    let s = run(&two, &RunOptions { workers: 2, threads: 2, ..on_cpu() }, &|_, _| {}).unwrap();
     assert_eq!((s.done, s.failed), (4, 0));
     let mut compared = 0;
     for (job, status, _) in status(&one).unwrap() {
@@ -99,14 +99,14 @@ fn two_workers_give_the_same_results_as_one() {
 #[test]
 fn an_interrupted_ramp_resumes_to_the_same_series() {
     let whole = load(&campaign_in("whole")).unwrap();
-    run(&whole, &on_cpu(), &|_| {}).unwrap();
+    run(&whole, &on_cpu(), &|_, _| {}).unwrap();
 
     let parts = load(&campaign_in("parts")).unwrap();
-    let stopped = run(&parts, &RunOptions { stop_after_samples: Some(4), checkpoint_seconds: 1e9, ..on_cpu() }, &|_| {}).unwrap();
+    let stopped = run(&parts, &RunOptions { stop_after_samples: Some(4), checkpoint_seconds: 1e9, ..on_cpu() }, &|_, _| {}).unwrap();
     assert!(stopped.interrupted);
     let running: Vec<_> = status(&parts).unwrap().into_iter().filter(|(_, s, _)| *s == Status::Running).collect();
     assert_eq!(running.len(), 1, "one ramp holds a checkpoint");
-    let resumed = run(&parts, &on_cpu(), &|_| {}).unwrap();
+    let resumed = run(&parts, &on_cpu(), &|_, _| {}).unwrap();
     assert!(!resumed.interrupted && resumed.failed == 0);
     let id = &running[0].0.id;
     for name in ["shear_stress", "strain", "energy_balance_residual", "sliding_contacts"] {
@@ -147,13 +147,13 @@ fn a_live_claim_is_left_alone_and_a_stale_one_is_taken_over() {
     // a live holder: this very process
     std::fs::write(dir.join(format!("{}.claim", packing.id)), format!("{host} {} {now}\n", std::process::id())).unwrap();
     let log = std::sync::Mutex::new(Vec::new());
-    let s = run(&c, &on_cpu(), &|l| log.lock().unwrap().push(l.to_string())).unwrap();
+    let s = run(&c, &on_cpu(), &|_, l| log.lock().unwrap().push(l.to_string())).unwrap();
     assert!(s.busy >= 1, "{log:?}");
     assert!(status(&c).unwrap().iter().any(|(j, st, d)| j.id == packing.id && *st == Status::Running && d.contains("claimed by")));
     // a dead holder on this host: taken over, and said so
     std::fs::write(dir.join(format!("{}.claim", packing.id)), format!("{host} 4000000000 {now}\n")).unwrap();
     let log = std::sync::Mutex::new(Vec::new());
-    let s = run(&c, &on_cpu(), &|l| log.lock().unwrap().push(l.to_string())).unwrap();
+    let s = run(&c, &on_cpu(), &|_, l| log.lock().unwrap().push(l.to_string())).unwrap();
     assert_eq!(s.failed, 0);
     let log = log.into_inner().unwrap();
     assert!(log.iter().any(|l| l.contains("taking over the stale claim")), "{log:?}");
@@ -170,7 +170,7 @@ fn a_campaign_of_two_grids_runs_into_one_store() {
                 - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.005, modulus_window: [1.0e-4, 1.0e-3], \
                 sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 5 } }\n";
     let c = load(&campaign_file("run-grids", text)).unwrap();
-    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((s.done, s.failed, s.below_jamming), (4, 0, 0));
     let f = hdf5::File::open(c.store().join("campaign.h5")).unwrap();
     let strings = |name: &str| -> Vec<String> {
@@ -208,11 +208,11 @@ fn a_repeated_value_runs_once_and_leftover_temporaries_are_removed() {
         std::fs::File::options().write(true).open(path).unwrap().set_modified(an_hour_ago).unwrap();
     }
     let log = std::sync::Mutex::new(Vec::new());
-    let s = run(&c, &on_cpu(), &|l| log.lock().unwrap().push(l.to_string())).unwrap();
+    let s = run(&c, &on_cpu(), &|_, l| log.lock().unwrap().push(l.to_string())).unwrap();
     assert_eq!((s.done, s.failed), (3, 0), "a packing, one ramp and one quasistatic run");
     assert!(leftovers.iter().all(|p| !p.exists()));
     assert_eq!(log.into_inner().unwrap().iter().filter(|l| l.starts_with("removed ")).count(), 2);
-    let again = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let again = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((again.done, again.already_done, again.failed), (0, 3, 0));
 }
 
@@ -222,7 +222,7 @@ fn a_repeated_value_runs_once_and_leftover_temporaries_are_removed() {
 fn shear_jobs_on_a_packing_below_jamming_are_skipped_with_the_reason() {
     let text = TINY.replace("phi: 0.76, seed: 1", "phi: [0.3, 0.76], seed: 1");
     let c = load(&campaign_file("run-unjammed", &text)).unwrap();
-    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((s.done, s.failed, s.below_jamming), (2 + 3, 0, 3), "both packings and the jammed one's 3 shear jobs");
     let rows = status(&c).unwrap();
     let jobs = rodpack_campaign::jobs::expand(&c.spec);
@@ -240,7 +240,7 @@ fn shear_jobs_on_a_packing_below_jamming_are_skipped_with_the_reason() {
     let log = std::fs::read_to_string(store.log_path(&dilute.id)).unwrap();
     assert!(log.contains("FIRE iteration") && log.contains("done: FIRE converged") && log.contains("below jamming"), "{log}");
     // a second run decides again and changes nothing
-    let again = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let again = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((again.done, again.below_jamming, again.failed), (0, 3, 0));
     let plan = rodpack_campaign::plan::plan(
         &rodpack_campaign::jobs::expansion(&c.spec),
@@ -255,7 +255,7 @@ fn shear_jobs_on_a_packing_below_jamming_are_skipped_with_the_reason() {
 fn a_campaign_of_packings_alone_runs() {
     let text = "name: phi-j\nstore: store\npacking: { n: 150, alpha: 1.0, phi: [0.3, 0.76], seed: 1, fire_tolerance: 1.0e-8 }\n";
     let c = load(&campaign_file("run-packings", text)).unwrap();
-    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((s.done, s.failed), (2, 0));
     let f = hdf5::File::open(c.store().join("campaign.h5")).unwrap();
     let jammed: Vec<f64> = f.dataset("index/result_jammed").unwrap().read_raw().unwrap();
@@ -329,7 +329,7 @@ fn snapshot_bits(store: &Path, id: &str) -> Vec<(String, Vec<u64>)> {
 #[test]
 fn a_ramp_keeps_snapshots_on_its_samples_and_a_resumed_one_the_same() {
     let whole = load(&campaign_file("snap-whole", SNAPSHOTS)).unwrap();
-    let s = run(&whole, &on_cpu(), &|_| {}).unwrap();
+    let s = run(&whole, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((s.done, s.failed), (2, 0));
     let ramp = rodpack_campaign::jobs::expand(&whole.spec).pop().unwrap();
     assert_eq!(ramp.parameters["snapshots"], rodpack_campaign::jobs::Value::Text("0.0001,0.0025".into()));
@@ -363,10 +363,10 @@ fn a_ramp_keeps_snapshots_on_its_samples_and_a_resumed_one_the_same() {
 
     // stopped after the first snapshot (the 4th sample, 1e-4) and before the second
     let parts = load(&campaign_file("snap-parts", SNAPSHOTS)).unwrap();
-    let stopped = run(&parts, &RunOptions { stop_after_samples: Some(6), checkpoint_seconds: 1e9, ..on_cpu() }, &|_| {}).unwrap();
+    let stopped = run(&parts, &RunOptions { stop_after_samples: Some(6), checkpoint_seconds: 1e9, ..on_cpu() }, &|_, _| {}).unwrap();
     assert!(stopped.interrupted);
     assert_eq!(snapshot_bits(&parts.store(), &ramp.id).len(), 8, "the checkpoint keeps the first snapshot");
-    run(&parts, &on_cpu(), &|_| {}).unwrap();
+    run(&parts, &on_cpu(), &|_, _| {}).unwrap();
     let expected = snapshot_bits(&whole.store(), &ramp.id);
     assert_eq!(expected.len(), 16);
     assert!(snapshot_bits(&parts.store(), &ramp.id) == expected, "the snapshots differ after resume");
@@ -386,13 +386,13 @@ fn a_full_disk_is_said_in_one_line_and_the_next_run_finishes() {
     std::fs::create_dir_all(&jobs_dir).unwrap();
     let tmp = jobs_dir.join(format!("{}.h5.{}.tmp", packing.id, std::process::id()));
     std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
-    let e = run(&c, &on_cpu(), &|_| {}).expect_err("the write fails");
+    let e = run(&c, &on_cpu(), &|_, _| {}).expect_err("the write fails");
     assert_eq!(
         e.to_string(),
         format!("no space left on device while writing jobs/{}.h5: nothing finished is lost; free space and run again", packing.id)
     );
     assert!(std::fs::symlink_metadata(&tmp).is_err(), "the temporary generation is removed");
-    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((s.done, s.failed), (4, 0));
 }
 
@@ -426,7 +426,7 @@ fn a_study_over_four_aspect_ratios_runs_into_one_store() {
         \x20 - { n: auto, alpha: 40.0, phi: 0.01, seed: 1, fire_tolerance: 1.0e-8 }\n\
         law: { mu: 10 }\nprotocols:\n  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 1.0e-3 }\n";
     let c = load(&campaign_file("run-four-alpha", text)).unwrap();
-    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((s.done, s.failed, s.below_jamming), (5, 0, 5));
     let f = hdf5::File::open(c.store().join("campaign.h5")).unwrap();
     let column = |name: &str| -> Vec<f64> { f.dataset(&format!("index/{name}")).unwrap().read_raw().unwrap() };
@@ -458,7 +458,7 @@ protocols:
 #[test]
 fn time_steps_by_the_limit_and_by_the_period_are_those_of_the_packings_network() {
     let c = load(&campaign_file("step-rules", STEP_RULES)).unwrap();
-    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
     assert_eq!((s.done, s.failed), (5, 0), "a packing and four ramps");
     let store = rodpack_campaign::store::Store::open(&c.store()).unwrap();
     let jobs = rodpack_campaign::jobs::expand(&c.spec);

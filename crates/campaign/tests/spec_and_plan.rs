@@ -328,3 +328,15 @@ fn snapshots_are_parameters_only_when_given_and_checked_at_their_key() {
     .to_string();
     assert!(e.contains("snapshots: is not a key of a quasistatic block (a key of ramp)"), "{e}");
 }
+
+/// A tab in the indentation (an editor's default) gets YAML's message with the reason and the fix: YAML
+/// allows no tabs there.
+#[test]
+fn tab_indentation_is_named_as_not_allowed_in_yaml() {
+    let text = "name: t\npacking:\n\tn: 150\n\talpha: 1.0\n";
+    let e = parse("tabs.yaml", text).unwrap_err().to_string();
+    assert!(e.starts_with("tabs.yaml:") && e.contains("indented with a tab") && e.contains("indent with spaces"), "{e}");
+    // spaces where the tab was: no such message
+    let spaced = parse("spaces.yaml", &text.replace('\t', "  ")).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(!spaced.contains("tab"), "{spaced}");
+}

@@ -14,6 +14,7 @@ use std::sync::Arc;
 pub enum CampaignCommand {
     /// Check a campaign file, expand its grids and print the jobs with their estimated cost. Nothing is computed.
     Plan {
+        /// The campaign file (YAML; `rodpack campaign schema` prints what it may hold).
         file: PathBuf,
         /// The same as JSON, for scripts.
         #[arg(long)]
@@ -31,7 +32,9 @@ pub enum CampaignCommand {
     /// Every job with its varying parameters and state: pending, running (host, pid, progress and time left
     /// from its last checkpoint), interrupted, done (with its warnings), failed (why), corrupt (which file, what to do).
     Status {
+        /// The campaign file (YAML; `rodpack campaign schema` prints what it may hold).
         file: PathBuf,
+        /// The same as JSON, for scripts.
         #[arg(long)]
         json: bool,
         /// Store folder, over the file's `store`.
@@ -42,6 +45,7 @@ pub enum CampaignCommand {
     /// the error of each against the most accurate one. Writes report.csv, report.png and report.h5 (linked
     /// from campaign.h5 as `report`) into the store.
     Report {
+        /// The campaign file (YAML; `rodpack campaign schema` prints what it may hold).
         file: PathBuf,
         /// Store folder, over the file's `store`.
         #[arg(long)]
@@ -53,6 +57,7 @@ pub enum CampaignCommand {
     /// Draw the paper's figures from whatever jobs the store holds: PNG, PDF and the data as CSV into
     /// `<store>/figures`, by the Python package (`python3 -m rodpack.figures`; `pip install ./python`).
     Figures {
+        /// The campaign file (YAML; `rodpack campaign schema` prints what it may hold).
         file: PathBuf,
         /// Store folder, over the file's `store`.
         #[arg(long)]
@@ -68,9 +73,10 @@ pub enum CampaignCommand {
 /// `rodpack campaign slurm`.
 #[derive(Args, Debug)]
 pub struct SlurmArgs {
+    /// The campaign file (YAML; `rodpack campaign schema` prints what it may hold).
     file: PathBuf,
-    /// Array tasks, each one shard (default: one per packing).
-    #[arg(long)]
+    /// Array tasks, each one shard (1 or more; default: one per packing, and never more than packings).
+    #[arg(long, value_parser = at_least_one)]
     tasks: Option<usize>,
     /// Wall time per task, as sbatch takes it (90, 1:30:00, 2-00:00:00); refused when shorter than a job's estimate.
     #[arg(long, default_value = "24:00:00")]
@@ -93,7 +99,8 @@ pub struct SlurmArgs {
     /// A further `#SBATCH` line, such as --qos=long or --constraint=v100 (repeatable).
     #[arg(long = "sbatch", value_name = "OPTION", value_parser = slurm::extra_directive, allow_hyphen_values = true)]
     extra: Vec<String>,
-    /// Wall seconds between a ramp's checkpoints; the task is warned this long before its limit (USR1).
+    /// Wall seconds between the checkpoints of a ramp or an oscillation; the task is warned this long
+    /// before its limit (USR1).
     #[arg(long, default_value_t = DEFAULT_CHECKPOINT_SECONDS)]
     checkpoint_seconds: f64,
     /// The tasks' `campaign run --batch`: on a GPU node, up to K ramps and oscillations of one packing as one
@@ -112,23 +119,34 @@ pub struct SlurmArgs {
     resubmit: bool,
 }
 
-/// Wall seconds between a ramp's checkpoints, by default.
+/// A count of 1 or more (`--workers`, `--tasks`): clap names the flag with the message.
+fn at_least_one(s: &str) -> std::result::Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(0) => Err("0 would do nothing: give 1 or more".into()),
+        Ok(n) => Ok(n),
+        Err(_) => Err(format!("{s:?} is not a whole number: give 1 or more")),
+    }
+}
+
+/// Wall seconds between the checkpoints of a ramp or an oscillation, by default.
 const DEFAULT_CHECKPOINT_SECONDS: f64 = 120.0;
 
 /// `rodpack campaign run`.
 #[derive(Args, Debug)]
 pub struct RunArgs {
+    /// The campaign file (YAML; `rodpack campaign schema` prints what it may hold).
     file: PathBuf,
     /// Threads in all (0: all cores), shared out between the workers.
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// Jobs run at the same time.
-    #[arg(long, default_value_t = 1)]
+    /// Jobs run at the same time (1 or more).
+    #[arg(long, default_value_t = 1, value_parser = at_least_one)]
     workers: usize,
-    /// Run only these job ids.
+    /// Run only these jobs: ids or unique beginnings of them, comma-separated (`campaign plan` lists them).
+    /// A shear job's packing runs first where it is not done: it is part of the job.
     #[arg(long, value_delimiter = ',')]
     jobs: Vec<String>,
-    /// Wall seconds between checkpoints of a ramp.
+    /// Wall seconds between the checkpoints of a ramp or an oscillation (and on Ctrl-C).
     #[arg(long, default_value_t = DEFAULT_CHECKPOINT_SECONDS)]
     checkpoint_seconds: f64,
     /// `K/N`: run only shard K (from 0) of N; a packing and its jobs share a shard.
@@ -173,6 +191,25 @@ fn open(file: &Path, store: Option<PathBuf>) -> Result<Campaign> {
     Ok(campaign)
 }
 
+/// The campaign file for a command that only reads its store (status, plan, report, figures), which
+/// creates nothing: a `--store` that does not exist is an error naming it (a mistyped path would read as
+/// a store where nothing has run), while the file's own store not existing yet means nothing has run.
+fn open_to_read(file: &Path, store: Option<PathBuf>) -> Result<Campaign> {
+    let campaign = open(file, store)?;
+    if let Some(given) = campaign.store_override.as_ref().filter(|s| !s.is_dir()) {
+        let own = Campaign { store_override: None, ..campaign.clone() }.store();
+        bail!(
+            "--store {}: no such store folder (nothing is created by this command); check the path, or leave --store out \
+             to read the file's own store {} (`rodpack campaign run {} --store {}` makes a new one)",
+            given.display(),
+            own.display(),
+            file.display(),
+            given.display()
+        );
+    }
+    Ok(campaign)
+}
+
 fn run_jobs(a: RunArgs) -> Result<()> {
     // first: until the handlers are in, SIGUSR1 and SIGTERM would end the process at once
     let stop = Arc::new(AtomicBool::new(false));
@@ -184,12 +221,12 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     tracing::info!("backend: {:?} (resolves to {:?} here)", choice, choice.resolve());
     let shard = a.shard.map(|s| parse_shard(&s)).transpose()?;
     let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
-    check_job_ids(&a.jobs, &jobs, &a.file)?;
+    let only = chosen_jobs(&a.jobs, &jobs, &a.file)?;
     let opts = rodpack_campaign::run::RunOptions {
         threads: a.threads,
         workers: a.workers,
         checkpoint_seconds: a.checkpoint_seconds,
-        only: a.jobs,
+        only,
         stop_after_samples: None,
         shard,
         progress: Some(crate::progress::sink(jobs.len())),
@@ -198,7 +235,7 @@ fn run_jobs(a: RunArgs) -> Result<()> {
         unchecked_time_step: a.debug_unchecked_time_step,
         batch: a.batch,
     };
-    let s = rodpack_campaign::run::run(&campaign, &opts, &|line| tracing::info!("{line}"))?;
+    let s = rodpack_campaign::run::run(&campaign, &opts, &log_at_level)?;
     println!(
         "{} done, {} already done, {} failed, {} skipped (packing below jamming); store {}",
         s.done,
@@ -210,35 +247,48 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     let signal = caught.load(Ordering::Relaxed);
     if s.interrupted && signal != 0 {
         println!("stopped by {}: the running job kept its checkpoint; run again (or resubmit) to finish", signal_name(signal));
-        // 128 + the signal, as a shell reports a process the signal ended: Slurm and scripts see that it did not finish
-        std::process::exit(128 + signal);
+        std::process::exit(exit::INTERRUPTED + signal);
+    }
+    if s.failed > 0 {
+        let file = a.file.display();
+        tracing::error!("{} jobs failed: `rodpack campaign status {file}` says why", s.failed);
+        std::process::exit(exit::SOME_FAILED);
     }
     Ok(())
 }
 
-/// Every `--jobs` id must be one of the campaign's; otherwise an error naming it, with the closest ids.
-fn check_job_ids(wanted: &[String], jobs: &[rodpack_campaign::jobs::Job], file: &Path) -> Result<()> {
-    for w in wanted {
-        if jobs.iter().any(|j| &j.id == w) {
-            continue;
-        }
-        // closest: the longest common beginning, then the most characters in common at the same places
-        let score = |id: &str| {
-            let prefix = id.chars().zip(w.chars()).take_while(|(a, b)| a == b).count();
-            let same = id.chars().zip(w.chars()).filter(|(a, b)| a == b).count();
-            (prefix, same)
-        };
-        let mut ids: Vec<&str> = jobs.iter().map(|j| j.id.as_str()).collect();
-        ids.sort_by_key(|id| std::cmp::Reverse(score(id)));
-        bail!(
-            "--jobs {w}: no job of {} has this id; the closest are {} (every id: `rodpack campaign plan {}` or `rodpack campaign status {}`)",
-            file.display(),
-            ids.iter().take(3).copied().collect::<Vec<_>>().join(", "),
-            file.display(),
-            file.display()
-        );
+/// The exit status of `campaign run`, so that a batch system records what happened (a Slurm task that
+/// ends with any but 0 is FAILED). Documented in the README and `schemas/results.md`. 0: nothing failed
+/// and nothing was interrupted: every job the run could take is done (or skipped, its packing below
+/// jamming); jobs held by another live runner are left to it.
+pub mod exit {
+    /// 1: refused, before any job ran (bad input, a missing backend, an unknown `--jobs` id) or when
+    /// the store could not be written (the run stops; nothing finished is lost).
+    pub const REFUSED: i32 = 1;
+    /// 2: some jobs failed (each with its diagnosis in `campaign status`); the others ran.
+    pub const SOME_FAILED: i32 = 2;
+    /// 128 + the signal (130 Ctrl-C, 138 SIGUSR1, 143 SIGTERM): stopped by a signal after a checkpoint,
+    /// as a shell reports a process the signal ended; the next run goes on from there.
+    pub const INTERRUPTED: i32 = 128;
+}
+
+/// The runner's lines through `tracing`, at the level each has (failures at error, warnings at warn).
+fn log_at_level(level: rodpack_campaign::run::Level, line: &str) {
+    use rodpack_campaign::run::Level;
+    match level {
+        Level::ERROR => tracing::error!("{line}"),
+        Level::WARN => tracing::warn!("{line}"),
+        _ => tracing::info!("{line}"),
     }
-    Ok(())
+}
+
+/// The campaign's job ids that `--jobs` names (whole ids or unique beginnings); an error naming one that
+/// names no job, or several.
+fn chosen_jobs(wanted: &[String], jobs: &[rodpack_campaign::jobs::Job], file: &Path) -> Result<Vec<String>> {
+    rodpack_campaign::ids::resolve(wanted, jobs.iter().map(|j| j.id.as_str())).map_err(|why| {
+        let file = file.display();
+        anyhow::anyhow!("--jobs {why} (every id of {file}: `rodpack campaign plan {file}` or `rodpack campaign status {file}`)")
+    })
 }
 
 /// SIGINT (Ctrl-C), SIGTERM (scancel, a time limit) and SIGUSR1 (Slurm's warning before the limit, from
@@ -281,7 +331,7 @@ fn signal_name(signal: i32) -> &'static str {
 
 fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     use rodpack_campaign::status::{statuses, summary};
-    let campaign = open(file, store)?;
+    let campaign = open_to_read(file, store)?;
     let rows = statuses(&campaign)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&serde_json::json!({"jobs": rows, "summary": summary(&rows)}))?);
@@ -346,7 +396,7 @@ fn slurm(a: SlurmArgs) -> Result<()> {
     let file = a.file.display();
     let statuses = job_statuses(&campaign)?;
     let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
-    let plan = rodpack_campaign::plan::plan(&expansion, rodpack_campaign::calibration::calibration().particle_steps_per_second, &statuses);
+    let plan = rodpack_campaign::plan::plan(&expansion, calibration()?.particle_steps_per_second, &statuses);
     if let Some(job) = slurm::too_long_for(resources.time, &plan) {
         bail!(
             "--time {}: shorter than the estimate of job {} ({} s on this machine's CPU, `rodpack campaign plan {file}`); \
@@ -394,6 +444,10 @@ fn job_statuses(campaign: &Campaign) -> Result<std::collections::BTreeMap<String
     Ok(rodpack_campaign::status::status(campaign)?.into_iter().map(|(j, s, why)| (j.id, (s, why))).collect())
 }
 
+fn calibration() -> Result<rodpack_campaign::calibration::Calibration> {
+    rodpack_campaign::calibration::calibration().map_err(anyhow::Error::msg)
+}
+
 /// `K/N` with `0 <= K < N`.
 fn parse_shard(s: &str) -> Result<(usize, usize)> {
     let (k, n) = s.split_once('/').context("--shard takes K/N, for example 0/4")?;
@@ -405,11 +459,11 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 }
 
 fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
-    let campaign = open(file, store)?;
+    let campaign = open_to_read(file, store)?;
     let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
     // statuses only where a store exists: plan computes and creates nothing
     let statuses = job_statuses(&campaign)?;
-    let calibration = rodpack_campaign::calibration::calibration();
+    let calibration = calibration()?;
     let plan = rodpack_campaign::plan::plan(&expansion, calibration.particle_steps_per_second, &statuses);
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
@@ -423,7 +477,7 @@ fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
 
 fn report(file: &Path, store: Option<PathBuf>, no_plot: bool) -> Result<()> {
     use rodpack_campaign::report::{plot, Report};
-    let campaign = open(file, store)?;
+    let campaign = open_to_read(file, store)?;
     let root = campaign.store();
     if !root.join("jobs").exists() {
         bail!("{}: no store yet; run `rodpack campaign run {}` first", root.display(), file.display());
@@ -453,7 +507,7 @@ fn report(file: &Path, store: Option<PathBuf>, no_plot: bool) -> Result<()> {
 
 /// `rodpack campaign figures`: the figures are drawn in Python (python/rodpack/figures.py), one home for them.
 fn figures(file: &Path, store: Option<PathBuf>, out: Option<PathBuf>) -> Result<()> {
-    let campaign = open(file, store)?;
+    let campaign = open_to_read(file, store)?;
     let root = campaign.store();
     if !root.join("campaign.h5").exists() {
         bail!("{}: no store yet; run `rodpack campaign run {}` first", root.display(), file.display());

@@ -29,16 +29,8 @@ pub fn run(a: ExportArgs) -> Result<()> {
     let format: Format = a.format.parse().map_err(anyhow::Error::msg)?;
     let (store, mut ids) = jobs_at(&a.path).map_err(anyhow::Error::msg)?;
     if !a.jobs.is_empty() {
-        let mut chosen = Vec::new();
-        for want in &a.jobs {
-            let matching: Vec<&String> = ids.iter().filter(|id| id.starts_with(want.as_str())).collect();
-            match matching.as_slice() {
-                [one] => chosen.push((*one).clone()),
-                [] => bail!("no job {want} in {} (its ids: `ls {}`)", store.root.display(), store.jobs_dir().display()),
-                many => bail!("{want} begins {} job ids ({}...): give more of it", many.len(), many[0]),
-            }
-        }
-        ids = chosen;
+        ids = rodpack_campaign::ids::resolve(&a.jobs, ids.iter().map(String::as_str))
+            .map_err(|why| anyhow::anyhow!("--jobs {why} in {} (its ids: `ls {}`)", store.root.display(), store.jobs_dir().display()))?;
     }
     let out = a.out.unwrap_or_else(|| store.root.join("export"));
     let single = ids.len() == 1;

@@ -2,7 +2,7 @@
 //!
 //! `info` (version, backends, adapters), `bench neighbour|step` (neighbour-list build time; particle-steps
 //! per second on the CPU and GPU backends), `stability` (the stability suite) and
-//! `campaign plan|run|status|report|slurm|schema` and `export` (a job's configuration for OVITO and others).
+//! `campaign plan|run|status|report|figures|slurm|schema` and `export` (a job's configuration for OVITO and others).
 //! Tables go to stdout; logs (`RUST_LOG`, default `info`) go to stderr.
 //!
 //! Each command family has its module: [`machine`] (`info`), [`bench`], [`stability`], [`campaign`]
@@ -33,7 +33,7 @@ enum Command {
     /// Benchmarks: neighbour builds (CPU), particle-steps per second (CPU and GPU).
     #[command(subcommand)]
     Bench(bench::Bench),
-    /// Campaign files: plan, run, status, report, slurm, schema.
+    /// Campaign files: plan, run, status, report, figures, slurm, schema.
     #[command(subcommand)]
     Campaign(campaign::CampaignCommand),
     /// A job's configuration and contact network as extended XYZ or GSD (OVITO, ase, gsd).
@@ -53,9 +53,8 @@ enum Command {
 fn main() {
     give_the_vulkan_loader_a_runtime_folder();
     if let Err(e) = run() {
-        // the whole chain of causes on one line, without a backtrace
-        eprintln!("error: {e:#}");
-        std::process::exit(1);
+        eprintln!("error: {}", one_line(&e));
+        std::process::exit(campaign::exit::REFUSED);
     }
 }
 
@@ -71,6 +70,24 @@ fn run() -> Result<()> {
         Command::Export(a) => export::run(a),
         Command::Stability { scale, backend } => stability::run(scale, backend),
     }
+}
+
+/// The error and its chain of causes on one line, without a backtrace, each cause once: an error whose
+/// message already holds its source's (thiserror's `{source}`) is not followed by that source again, so
+/// an OS error is printed once, not as "(os error 2): ... (os error 2)".
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
 }
 
 /// The Vulkan loader wants a private runtime folder and complains on every adapter probe without one.
@@ -99,4 +116,20 @@ fn quiet_on_broken_pipe() {
         }
         default(info);
     }));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::one_line;
+
+    #[test]
+    fn an_os_error_is_printed_once_and_a_context_with_it() {
+        let missing = rodpack_campaign::load::SpecError::Io { file: "typo.yaml".into(), source: std::io::Error::from_raw_os_error(2) };
+        let line = one_line(&anyhow::Error::new(missing));
+        assert_eq!(line.matches("(os error 2)").count(), 1, "{line}");
+        assert!(line.starts_with("typo.yaml: cannot read: "), "{line}");
+        let context = anyhow::Error::new(std::io::Error::from_raw_os_error(2)).context("writing report.csv");
+        let line = one_line(&context);
+        assert!(line.starts_with("writing report.csv: ") && line.contains("(os error 2)"), "{line}");
+    }
 }

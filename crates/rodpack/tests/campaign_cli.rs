@@ -190,17 +190,28 @@ protocols:
         let done = jobs.iter().filter(|j| j["state"] == "done").count();
         (failed, done, jobs.len())
     };
+    // a run with a failed job exits 2 (not 0: a batch system records it), and says why at error level, so
+    // that RUST_LOG=warn (these runs') still shows it
+    let exits_failed = |out: &Output| {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.lines().any(|l| l.contains("ERROR") && l.contains(": failed: ")), "the failure at error level: {err}");
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("2 done, 0 already done, 1 failed"),
+            "{}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+    };
     // without the switch: refused before the first step
     let file = setup("stiff-refused", STIFF);
-    assert!(rodpack(&["campaign", "run", file.to_str().unwrap()]).status.success());
+    exits_failed(&rodpack(&["campaign", "run", file.to_str().unwrap()]));
     let (failed, done, total) = failed_diagnosis(&file);
     assert_eq!((failed.len(), done, total), (1, 2, 3), "{failed:?}");
     assert!(failed[0].contains("above the stability limit"), "{}", failed[0]);
 
     // with the debug switch: it runs, and is stopped a few steps in
     let file = setup("stiff-forced", STIFF);
-    let out = rodpack(&["campaign", "run", file.to_str().unwrap(), "--debug-unchecked-time-step"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    exits_failed(&rodpack(&["campaign", "run", file.to_str().unwrap(), "--debug-unchecked-time-step"]));
     let (failed, done, total) = failed_diagnosis(&file);
     assert_eq!((failed.len(), done, total), (1, 2, 3), "{failed:?}");
     let why = &failed[0];
@@ -211,6 +222,9 @@ protocols:
     let logs = file.parent().unwrap().join("store/logs");
     let logged: String = std::fs::read_dir(&logs).unwrap().map(|e| std::fs::read_to_string(e.unwrap().path()).unwrap()).collect();
     assert!(logged.contains("failed: the run became unstable"), "{logged}");
+    // every line of a job's log begins with when it was written (ISO 8601, UTC)
+    let stamped = |l: &str| l.len() > 20 && l.as_bytes()[4] == b'-' && l.as_bytes()[10] == b'T' && l[..20].ends_with("Z ");
+    assert!(logged.lines().all(stamped), "{logged}");
     let report = rodpack(&["campaign", "report", file.to_str().unwrap(), "--no-plot"]);
     assert!(report.status.success(), "{}", String::from_utf8_lossy(&report.stderr));
     let text = String::from_utf8_lossy(&report.stdout);

@@ -108,3 +108,89 @@ fn a_run_with_nothing_to_do_writes_nothing() {
     assert!(again.status.success() && text(&again).contains("0 done, 3 already done"), "{}", text(&again));
     assert_eq!(files(&store), before, "a run with nothing to do changed the store");
 }
+
+/// `status`, `plan`, `report`, `figures` and `export` only read: a campaign never run has nothing to
+/// show and gets no store; a `--store` (or export path) that does not exist is an error naming it, and
+/// nothing is created there (a mistyped path read as an empty store would report everything pending).
+#[test]
+fn read_only_commands_create_no_store_and_a_missing_store_is_named() {
+    let file = rodpack_campaign::testing::campaign_file("faults-read-only", TINY);
+    let f = file.to_str().unwrap();
+    let dir = file.parent().unwrap();
+    let (own, typo) = (dir.join("store"), dir.join("typo"));
+    let status = rodpack(&["campaign", "status", f]);
+    assert!(
+        status.status.success() && text(&status).contains("0 done, 0 running, 0 interrupted, 0 failed, 3 pending"),
+        "{}",
+        text(&status)
+    );
+    let plan = rodpack(&["campaign", "plan", f]);
+    assert!(plan.status.success(), "{}", text(&plan));
+    for command in ["report", "figures"] {
+        let out = rodpack(&["campaign", command, f]);
+        assert!(!out.status.success() && text(&out).contains(own.to_str().unwrap()), "{command}: {}", text(&out));
+    }
+    assert!(!own.exists(), "a read-only command created {}", own.display());
+    for command in ["status", "plan", "report", "figures"] {
+        let out = rodpack(&["campaign", command, f, "--store", typo.to_str().unwrap()]);
+        let said = text(&out);
+        assert_eq!(out.status.code(), Some(1), "{command} --store typo: {said}");
+        assert!(said.contains(&format!("--store {}: no such store folder", typo.display())), "{command}: {said}");
+        assert!(!typo.exists(), "{command} --store created {}", typo.display());
+    }
+    let export = rodpack(&["export", typo.to_str().unwrap()]);
+    assert!(!export.status.success() && text(&export).contains(typo.to_str().unwrap()), "{}", text(&export));
+    assert!(!typo.exists() && !own.exists());
+}
+
+/// `run --jobs RAMP` on a campaign never run: the ramp's packing is part of it and runs first (not a
+/// `waiting` and rc 0 with nothing done); the ramp is given by a unique beginning of its id, as `export
+/// --jobs` takes it (the refusal of a beginning several ids share: `rodpack_campaign::ids`).
+#[test]
+fn a_ramp_asked_for_runs_its_packing_first_and_is_named_by_a_beginning_of_its_id() {
+    let file = rodpack_campaign::testing::campaign_file("faults-jobs", TINY);
+    let f = file.to_str().unwrap();
+    let campaign = rodpack_campaign::load::load(&file).unwrap();
+    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    let ramp = &ramp_ids(&file)[0];
+    let unique = (1..=ramp.len()).map(|n| &ramp[..n]).find(|b| jobs.iter().filter(|j| j.id.starts_with(b)).count() == 1).unwrap();
+    let run = rodpack(&["campaign", "run", f, "--jobs", unique]);
+    assert!(run.status.success(), "{}", text(&run));
+    assert!(text(&run).contains("2 done, 0 already done, 0 failed"), "the packing, then the ramp: {}", text(&run));
+    let status = text(&rodpack(&["campaign", "status", f]));
+    assert!(status.contains("2 done, 0 running, 0 interrupted, 0 failed, 1 pending"), "{status}");
+    let line = status.lines().find(|l| l.starts_with(ramp.as_str())).unwrap_or_else(|| panic!("{status}"));
+    assert!(line.contains("done"), "{line}");
+}
+
+/// A job file is not taken for the job its name gives: another job's file copied under this job's name,
+/// and one whose `id` was made to match but whose parameters are the other job's, are each reported as
+/// corrupt by `status`, set aside by the next run (as an unreadable file is) and computed again.
+#[test]
+fn a_job_file_under_another_jobs_name_is_set_aside_and_computed_again() {
+    let file = ran("renamed");
+    let f = file.to_str().unwrap();
+    let store = file.parent().unwrap().join("store");
+    let ramps = ramp_ids(&file);
+    let (this, other) = (&ramps[0], &ramps[1]);
+    let path = |id: &str| store.join("jobs").join(format!("{id}.h5"));
+    for forge in ["copied", "id rewritten"] {
+        std::fs::copy(path(other), path(this)).unwrap();
+        if forge == "id rewritten" {
+            let h5 = hdf5::File::open_rw(path(this)).unwrap();
+            h5.delete_attr("id").unwrap();
+            let id: hdf5::types::VarLenUnicode = this.parse().unwrap();
+            h5.new_attr::<hdf5::types::VarLenUnicode>().shape(()).create("id").unwrap().write_scalar(&id).unwrap();
+        }
+        let status = text(&rodpack(&["campaign", "status", f]));
+        let line = status.lines().find(|l| l.starts_with(this.as_str())).unwrap_or_else(|| panic!("{status}"));
+        assert!(line.contains("corrupt") && line.contains("jobs/corrupt/"), "{forge}: {line}");
+        let run = rodpack(&["campaign", "run", f]);
+        assert!(run.status.success() && text(&run).contains("1 done, 2 already done"), "{forge}: {}", text(&run));
+        let reason = std::fs::read_to_string(store.join("jobs/corrupt").join(format!("{this}.reason"))).unwrap();
+        assert!(reason.contains(if forge == "copied" { "not job" } else { "parameters" }), "{forge}: {reason}");
+        let f5 = hdf5::File::open(path(this)).unwrap();
+        let canonical: hdf5::types::VarLenUnicode = f5.attr("canonical_parameters").unwrap().read_scalar().unwrap();
+        assert_eq!(rodpack_campaign::jobs::short_hash(canonical.as_str()), *this, "{forge}: computed again as itself");
+    }
+}

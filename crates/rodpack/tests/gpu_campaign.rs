@@ -109,7 +109,7 @@ fn run_in(file: &Path, store: &Path, batch: &str, stop_after_samples: Option<usi
         checkpoint_seconds: 1e9,
         ..Default::default()
     };
-    rodpack_campaign::run::run(&campaign, &opts, &|_| {}).unwrap()
+    rodpack_campaign::run::run(&campaign, &opts, &|_, _| {}).unwrap()
 }
 
 /// Whether every shear job's log says it ran in a batch of `k` (at some point).

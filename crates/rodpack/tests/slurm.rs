@@ -116,9 +116,27 @@ impl Slurm {
     }
 
     /// `rodpack` on this cluster (`campaign slurm` asks sinfo and sbatch; `campaign status`, squeue), with
-    /// its log at info (the tasks inherit it: their logs then show every sample).
+    /// its log at info (the tasks inherit it: their logs then show every sample), planning with the
+    /// calibration [`CALIBRATION`] given, never the one a busy machine measured and cached.
     fn rodpack(&self, args: &[&str]) -> Output {
-        Command::new(env!("CARGO_BIN_EXE_rodpack")).args(args).env("SLURM_CONF", &self.conf).env("RUST_LOG", "info").output().unwrap()
+        Command::new(env!("CARGO_BIN_EXE_rodpack"))
+            .args(args)
+            .env("SLURM_CONF", &self.conf)
+            .env("RUST_LOG", "info")
+            .env(rodpack_campaign::calibration::CALIBRATION_VAR, CALIBRATION)
+            .output()
+            .unwrap()
+    }
+
+    /// The longest estimate among `file`'s jobs in whole minutes (rounded up), as `campaign plan --json`
+    /// gives it at the calibration these tests pin: what `campaign slurm` checks a `--time` against.
+    fn longest_estimate_minutes(&self, file: &Path) -> u64 {
+        let out = self.rodpack(&["campaign", "plan", file.to_str().unwrap(), "--json"]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let plan: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(plan["calibration_particle_steps_per_second"].as_f64(), CALIBRATION.parse().ok(), "the pinned calibration");
+        let longest = plan["jobs"].as_array().unwrap().iter().filter_map(|j| j["estimated_seconds"].as_f64()).fold(0.0, f64::max);
+        (longest / 60.0).ceil() as u64
     }
 
     /// `rodpack campaign slurm FILE ARGS --submit|--resubmit`: the array job's id, and what was printed.
@@ -237,6 +255,12 @@ fn wait_until(what: &str, limit: Duration, mut done: impl FnMut() -> bool, why: 
         std::thread::sleep(Duration::from_millis(200));
     }
 }
+
+/// The CPU particle-steps per second every `rodpack` of these tests plans with (`RODPACK_CALIBRATION`): a
+/// number given, so that the plan's estimates, and the `--time` limits checked against them, are the same
+/// on a busy machine and a quiet one. How long the tasks really run is the machine's; the limits the tasks
+/// run under are sbatch's own (`--time=1`) or far above what they take.
+const CALIBRATION: &str = "8e5";
 
 /// A fresh folder for one test's files.
 fn workdir(tag: &str) -> PathBuf {
@@ -417,11 +441,14 @@ fn a_campaign_array_gives_the_store_of_a_local_run_and_impossible_requests_are_r
     assert!(!store.join("slurm.sh").exists(), "a refused request writes no script");
     // a limit shorter than a job's estimate (a long ramp), with the estimate and the limit to ask for
     let long = campaign("long", &ARRAY.replace("final_strain: 0.01", "final_strain: 20"));
+    assert!(slurm.longest_estimate_minutes(&long) > 1, "the long campaign must outlast a minute by its estimate");
     let out = slurm.rodpack(&["campaign", "slurm", long.to_str().unwrap(), "--time", "1"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("--time 00:01:00: shorter than the estimate of job") && err.contains("or more"), "{err}");
 
-    // the array, with every option a cluster user sets; the same file run here meanwhile
+    // the array, with every option a cluster user sets; the same file run here meanwhile (a limit of ten
+    // minutes: above the estimate, and far above what the tasks take)
+    assert!(slurm.longest_estimate_minutes(&file) <= 10);
     let (array, printed) = slurm.submit_campaign(
         &file,
         &[
@@ -487,11 +514,12 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
         |array: u64, task: u32| std::fs::read_to_string(store.join("slurm").join(format!("{array}_{task}.out"))).unwrap_or_default();
     let why = || format!("{}\n{}", status_text(&slurm, &file), slurm.logs());
 
-    // 1. one-minute tasks (sbatch's --time over the script's: the plan's estimate, from a calibration on
-    // this machine, may be above a minute when the machine is busy), warned 30 s before the limit
-    // (checkpoints every 30 s); task 1 runs into its limit, task 0 (with a longer one) is cancelled then
+    // 1. one-minute tasks (sbatch's --time over the script's, which is the plan's estimate at the pinned
+    // calibration: what `campaign slurm` accepts), warned 30 s before the limit (checkpoints every 30 s);
+    // task 1 runs into its limit, task 0 (with a longer one) is cancelled then
+    let estimate = slurm.longest_estimate_minutes(&file).max(1).to_string();
     let written =
-        slurm.rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--tasks", "2", "--time", "5", "--checkpoint-seconds", "30"]);
+        slurm.rodpack(&["campaign", "slurm", file.to_str().unwrap(), "--tasks", "2", "--time", &estimate, "--checkpoint-seconds", "30"]);
     assert!(written.status.success(), "{}", String::from_utf8_lossy(&written.stderr));
     let first = slurm.sbatch(&store.join("slurm.sh"), &["--time=1"]);
     // task 0 gets a limit of its own, so that the warning of task 1's finds it running, to be cancelled
@@ -548,6 +576,7 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
     // 2. resubmitted with a longer limit: both shards again, each from its checkpoint; then the node goes
     // down under them: Slurm requeues the tasks (same job ids, restart count 1), which go on by themselves
     // (a limit far above the minute or so the rest takes, so that a busy machine does not reach it)
+    assert!(slurm.longest_estimate_minutes(&file) <= 10);
     let (second, printed) = slurm.submit_campaign(&file, &["--tasks", "2", "--time", "10", "--checkpoint-seconds", "30", "--resubmit"]);
     assert!(printed.contains("(tasks 0,1)"), "{printed}");
     wait_until(
@@ -623,4 +652,32 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
     );
     let _ = std::fs::remove_dir_all(dir);
     let _ = std::fs::remove_dir_all(other.parent().unwrap());
+}
+
+/// A task whose job fails ends FAILED, not COMPLETED: the runner exits 2 when a job failed (the script
+/// `exec`s it), so the cluster's records show what happened; its log names the failure.
+#[test]
+fn a_task_with_a_failed_job_is_failed_in_slurm() {
+    let Some(slurm) = Slurm::start("a_task_with_a_failed_job_is_failed_in_slurm") else { return };
+    // k_n raised a hundredfold while one ramp keeps a step made for k_n = 1: that ramp is refused, failed
+    let file = campaign(
+        "failed",
+        "name: failed
+store: store
+backend: cpu
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
+law: { mu: 0.5, k_n: 100.0 }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.002, time_step: [0.002, 0.2], sampling: { smallest_strain: 1.0e-4, per_decade: 2, linear: 4 } }
+",
+    );
+    let store = file.parent().unwrap().join("store");
+    let (array, _) = slurm.submit_campaign(&file, &["--tasks", "1", "--time", "10", "--submit"]);
+    slurm.wait_finished(array, Duration::from_secs(300));
+    let states: Vec<(u32, String)> =
+        slurm.completions().into_iter().filter(|c| c.array_job == Some(array)).map(|c| (c.array_task.unwrap(), c.state)).collect();
+    let log = std::fs::read_to_string(store.join("slurm").join(format!("{array}_0.out"))).unwrap_or_default();
+    assert_eq!(states, [(0, "FAILED".to_string())], "{log}");
+    assert!(log.contains("2 done, 0 already done, 1 failed") && log.contains("ERROR"), "{log}");
+    let _ = std::fs::remove_dir_all(file.parent().unwrap());
 }

@@ -1,7 +1,7 @@
 //! `jobs/<id>.h5`: one job's parameters, status, results, series, cost, indicators and checkpoint.
 
 use super::{attrs, get_str, put_f64, put_str, write_atomically, Result, Status, Store, StoreError};
-use crate::jobs::{Job, Value};
+use crate::jobs::{short_hash, Job, Value};
 use std::collections::BTreeMap;
 
 /// A 1-D series with its unit and meaning.
@@ -85,16 +85,20 @@ pub struct JobData {
 }
 
 impl Store {
-    /// A job's file, `None` if it has none yet; an error naming the file (and the fix) if it is unreadable.
+    /// A job's file, `None` if it has none yet; an error naming the file (and the fix) if it is unreadable
+    /// or is not job `id`'s ([`check_identity`]): either way the next run sets it aside.
     fn open_job(&self, id: &str) -> Result<Option<hdf5::File>> {
         let path = self.job_path(id);
         if !path.exists() {
             return Ok(None);
         }
-        hdf5::File::open(&path).map(Some).map_err(|e| StoreError::Corrupt {
+        let corrupt = |what: String| StoreError::Corrupt {
             path: path.display().to_string(),
-            message: format!("not a readable job file ({e}); the next `campaign run` moves it to jobs/corrupt/ and computes the job again (or delete it)"),
-        })
+            message: format!("{what}; the next `campaign run` moves it to jobs/corrupt/ and computes the job again (or delete it)"),
+        };
+        let file = hdf5::File::open(&path).map_err(|e| corrupt(format!("not a readable job file ({e})")))?;
+        check_identity(&file, id).map_err(corrupt)?;
+        Ok(Some(file))
     }
 
     /// Move an unreadable job file to `jobs/corrupt/<id>.h5`, with `<id>.reason` saying why, so the job can be
@@ -121,14 +125,22 @@ impl Store {
         Ok((status_of(&file), get_str(&file, "diagnosis").unwrap_or_default()))
     }
 
+    /// The numeric `/parameters` of a job file and the packing it starts from (`depends_on`; empty for a
+    /// packing); nothing without a readable file.
+    pub fn read_parameters(&self, id: &str) -> (BTreeMap<String, f64>, String) {
+        let Some(f) = self.open_job(id).ok().flatten() else { return Default::default() };
+        let numbers = f.group("parameters").ok().map(|g| attrs(&g).0).unwrap_or_default();
+        (numbers, get_str(&f, "depends_on").unwrap_or_default())
+    }
+
     /// The `/results` numbers of a job file (empty if none).
     pub fn read_results(&self, id: &str) -> BTreeMap<String, f64> {
-        hdf5::File::open(self.job_path(id)).ok().and_then(|f| f.group("results").ok().map(|g| attrs(&g).0)).unwrap_or_default()
+        self.open_job(id).ok().flatten().and_then(|f| f.group("results").ok().map(|g| attrs(&g).0)).unwrap_or_default()
     }
 
     /// Status, diagnosis and what the report needs of a job file (`None` if there is none or it is unreadable).
     pub fn read_job_data(&self, id: &str) -> Option<(Status, String, JobData)> {
-        let f = hdf5::File::open(self.job_path(id)).ok()?;
+        let f = self.open_job(id).ok()??;
         let group = |name: &str| f.group(name).ok().map(|g| attrs(&g)).unwrap_or_default();
         let series = |name: &str| f.dataset(&format!("series/{name}")).and_then(|d| d.read_raw::<f64>()).unwrap_or_default();
         let (cost, cost_text) = group("cost");
@@ -269,6 +281,22 @@ pub fn read_job_file(path: &std::path::Path) -> Result<(String, Status, Option<V
     let file = hdf5::File::open(path)
         .map_err(|e| StoreError::Corrupt { path: path.display().to_string(), message: format!("not a readable job file ({e})") })?;
     Ok((get_str(&file, "kind").unwrap_or_default(), status_of(&file), checkpoint_of(&file)))
+}
+
+/// A job file is not trusted by its name: the id inside it must be the one its name gives, and its
+/// canonical parameters must be that job's (the id is their hash), so that a file copied or renamed from
+/// another job or store is not taken for this one. A file without an id (none is written so) fails too.
+fn check_identity(file: &hdf5::File, id: &str) -> std::result::Result<(), String> {
+    let inside = get_str(file, "id").unwrap_or_default();
+    if inside != id {
+        return Err(format!("the file holds job {inside:?}, not job {id} its name says (renamed or copied from elsewhere)"));
+    }
+    let canonical = get_str(file, "canonical_parameters").unwrap_or_default();
+    if short_hash(&canonical) != id {
+        let one_line = canonical.trim_end().replace('\n', " ");
+        return Err(format!("its parameters ({one_line}) are not those of job {id} (the id is the hash of a job's parameters: edited or copied from elsewhere)"));
+    }
+    Ok(())
 }
 
 fn checkpoint_of(file: &hdf5::File) -> Option<Vec<u8>> {

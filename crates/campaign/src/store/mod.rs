@@ -200,9 +200,16 @@ fn build_and_rename(path: &Path, tmp: &Path, build: impl FnOnce(&hdf5::File) -> 
 }
 
 impl Store {
+    /// The store at `root`, made (with `jobs/`) where it does not exist yet: for the commands that write.
     pub fn open(root: &Path) -> Result<Self> {
         io(root, std::fs::create_dir_all(root.join("jobs")))?;
         Ok(Store { root: root.to_path_buf() })
+    }
+
+    /// The store at `root` to read, creating nothing (the read-only commands: status, plan, report,
+    /// figures, export): a folder that does not exist yet reads as a store where nothing has run.
+    pub fn to_read(root: &Path) -> Self {
+        Store { root: root.to_path_buf() }
     }
 
     /// `jobs/`: the job files, their claims.
