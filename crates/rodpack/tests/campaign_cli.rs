@@ -174,14 +174,7 @@ fn the_slurm_script_is_a_valid_sbatch_array() {
 /// limit. Either way that job is failed and the campaign's other jobs finish; the report lists the failure.
 #[test]
 fn an_unstable_request_is_caught_with_its_cause_and_the_other_jobs_finish() {
-    const STIFF: &str = "name: stiff
-store: store
-backend: cpu
-packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
-law: { mu: 0.5, k_n: 100.0 }
-protocols:
-  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.002, time_step: [0.002, 0.2], sampling: { smallest_strain: 1.0e-4, per_decade: 2, linear: 4 } }
-";
+    use rodpack_campaign::testing::ONE_UNSTABLE_RAMP as STIFF;
     let failed_diagnosis = |file: &Path| {
         let out = rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]);
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -223,7 +216,7 @@ protocols:
     let logged: String = std::fs::read_dir(&logs).unwrap().map(|e| std::fs::read_to_string(e.unwrap().path()).unwrap()).collect();
     assert!(logged.contains("failed: the run became unstable"), "{logged}");
     // every line of a job's log begins with when it was written (ISO 8601, UTC)
-    let stamped = |l: &str| l.len() > 20 && l.as_bytes()[4] == b'-' && l.as_bytes()[10] == b'T' && l[..20].ends_with("Z ");
+    let stamped = |l: &str| l.len() > 21 && l.as_bytes()[4] == b'-' && l.as_bytes()[10] == b'T' && l[..21].ends_with("Z ");
     assert!(logged.lines().all(stamped), "{logged}");
     let report = rodpack(&["campaign", "report", file.to_str().unwrap(), "--no-plot"]);
     assert!(report.status.success(), "{}", String::from_utf8_lossy(&report.stderr));

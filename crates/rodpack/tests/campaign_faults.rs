@@ -56,6 +56,11 @@ fn an_unreadable_job_file_is_reported_set_aside_and_computed_again_while_the_oth
     assert!(shown.contains("2 done") && shown.contains("1 corrupt"), "{shown}");
     let plan = rodpack(&["campaign", "plan", f]);
     assert!(plan.status.success() && text(&plan).contains("corrupt"), "{}", text(&plan));
+    // the report lists it, not leaves it out silently
+    let report = rodpack(&["campaign", "report", f, "--no-plot"]);
+    let listed = text(&report);
+    let line = listed.lines().find(|l| l.starts_with(&format!("unreadable ramp {bad}"))).unwrap_or_else(|| panic!("{listed}"));
+    assert!(report.status.success() && line.contains(&format!("{bad}.h5")) && line.contains("campaign run"), "{line}");
     // the run sets the file aside with why, computes that job again and leaves the others
     let run = rodpack(&["campaign", "run", f]);
     assert!(run.status.success(), "{}", text(&run));

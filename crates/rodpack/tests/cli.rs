@@ -14,6 +14,57 @@ fn help_lists_the_commands() {
     assert!(text.contains("info") && text.contains("bench"), "{text}");
 }
 
+/// Every campaign command is named where commands are listed, and every argument has its help line.
+#[test]
+fn help_lists_figures_and_explains_every_argument() {
+    let help = |args: &[&str]| {
+        let out = rodpack(args);
+        assert!(out.status.success(), "{args:?}");
+        String::from_utf8_lossy(&out.stdout).to_string()
+    };
+    let top = help(&["--help"]);
+    let campaign_line = top.lines().find(|l| l.trim_start().starts_with("campaign")).unwrap_or_else(|| panic!("{top}"));
+    assert!(campaign_line.contains("figures"), "{campaign_line}");
+    let campaign = help(&["campaign", "--help"]);
+    assert!(campaign.lines().next().unwrap_or("").contains("figures"), "{campaign}");
+    // an argument's help: its line and the next (clap puts long help under the name)
+    let about = |text: &str, name: &str| {
+        let lines: Vec<&str> = text.lines().collect();
+        let k = lines.iter().position(|l| l.trim_start().starts_with(name)).unwrap_or_else(|| panic!("no {name} in {text}"));
+        format!("{} {}", lines[k], lines.get(k + 1).unwrap_or(&""))
+    };
+    for command in ["plan", "run", "status", "report", "figures", "slurm"] {
+        let text = help(&["campaign", command, "--help"]);
+        assert!(about(&text, "<FILE>").contains("campaign file"), "{command}: {text}");
+        if text.contains("--json") {
+            assert!(about(&text, "--json").contains("JSON"), "{command}: {text}");
+        }
+    }
+    for command in ["run", "slurm"] {
+        let checkpoints = about(&help(&["campaign", command, "--help"]), "--checkpoint-seconds");
+        assert!(checkpoints.contains("ramp or an oscillation"), "{command}: {checkpoints}");
+    }
+}
+
+/// `--workers 0` and `slurm --tasks 0` would do nothing (or silently one): refused, naming the flag.
+#[test]
+fn zero_workers_or_tasks_are_refused_naming_the_flag() {
+    let file = rodpack_campaign::testing::campaign_file(
+        "cli-zero",
+        "name: zero\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1 }\nlaw: { mu: 0.5 }\n\
+         protocols:\n  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.001 }\n",
+    );
+    let f = file.to_str().unwrap();
+    for (args, flag) in
+        [(vec!["campaign", "run", f, "--workers", "0"], "--workers"), (vec!["campaign", "slurm", f, "--tasks", "0"], "--tasks")]
+    {
+        let out = rodpack(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(flag) && err.contains("1 or more"), "{args:?}: {err}");
+    }
+    assert!(!file.parent().unwrap().join("store").exists(), "nothing ran, nothing was written");
+}
+
 #[test]
 fn info_names_the_cpu_reference_backend_and_says_what_is_missing() {
     let out = rodpack(&["info"]);

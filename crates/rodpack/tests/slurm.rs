@@ -659,18 +659,8 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
 #[test]
 fn a_task_with_a_failed_job_is_failed_in_slurm() {
     let Some(slurm) = Slurm::start("a_task_with_a_failed_job_is_failed_in_slurm") else { return };
-    // k_n raised a hundredfold while one ramp keeps a step made for k_n = 1: that ramp is refused, failed
-    let file = campaign(
-        "failed",
-        "name: failed
-store: store
-backend: cpu
-packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
-law: { mu: 0.5, k_n: 100.0 }
-protocols:
-  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.002, time_step: [0.002, 0.2], sampling: { smallest_strain: 1.0e-4, per_decade: 2, linear: 4 } }
-",
-    );
+    // one of its ramps is refused for its time step, and so failed
+    let file = campaign("failed", rodpack_campaign::testing::ONE_UNSTABLE_RAMP);
     let store = file.parent().unwrap().join("store");
     let (array, _) = slurm.submit_campaign(&file, &["--tasks", "1", "--time", "10", "--submit"]);
     slurm.wait_finished(array, Duration::from_secs(300));
