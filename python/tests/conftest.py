@@ -27,6 +27,11 @@ protocols:
 """
 
 
+# the calibration `campaign plan` estimates with, given (never measured or read from the user's cache;
+# crates/campaign/src/testing.rs, PINNED_CALIBRATION)
+os.environ.setdefault("RODPACK_CALIBRATION", "8e5")
+
+
 def rodpack(*args, **kw):
     """The binary, with its output kept (shown when it fails)."""
     run = subprocess.run([RODPACK, *map(str, args)], capture_output=True, text=True, **kw)

@@ -232,9 +232,12 @@ def test_an_imported_packing_has_its_parameters_for_analysis(campaign, store, tm
     out): its row and its ramp's have the file's n, alpha and phi, typed, and its hash and path."""
     jobs = campaign.jobs
     source = jobs.query("kind == 'packing' and phi == 0.76").iloc[0]
-    rodpack("export", store / "jobs" / f"{source['id']}.h5", "--format", "xyz", "--out", tmp_path / "export")
+    written = rodpack("export", store / "jobs" / f"{source['id']}.h5", "--format", "xyz", "--out", tmp_path / "export").stdout.split()
+    # named by id, alpha and phi
+    xyz = f"{source['id']}.alpha-1.0.phi-0.76.xyz"
+    assert str(tmp_path / "export" / xyz) in written, written
     text = (
-        f"name: imported\nstore: store\npacking: {{ from: export/{source['id']}.xyz, fire_tolerance: 1.0e-8 }}\n"
+        f"name: imported\nstore: store\npacking: {{ from: export/{xyz}, fire_tolerance: 1.0e-8 }}\n"
         "law: { mu: 0.5 }\nprotocols:\n  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 1.0e-3 }\n"
     )
     j = rp.open(make_store(tmp_path, text)).jobs
@@ -246,4 +249,4 @@ def test_an_imported_packing_has_its_parameters_for_analysis(campaign, store, tm
     p = j.iloc[0]
     assert p["fire_iterations"] == 0 and p["contact_number"] == source["contact_number"] and p["pressure"] == source["pressure"]
     with h5py.File(tmp_path / "store" / "jobs" / f"{p['id']}.h5") as f:
-        assert f.attrs["source"].endswith(f"export/{source['id']}.xyz")
+        assert f.attrs["source"].endswith(f"export/{xyz}")

@@ -31,6 +31,12 @@ protocols:
   - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.002, time_step: [0.002, 0.2], sampling: { smallest_strain: 1.0e-4, per_decade: 2, linear: 4 } }
 ";
 
+/// The CPU particle-steps per second the tests plan with, given through
+/// [`crate::calibration::CALIBRATION_VAR`]: never measured, never read from the user's cache, so that the
+/// plan's estimates and the `--time` limits checked against them are the same on a busy machine and a
+/// quiet one (what a test checks of real run times is the machine's, and stated as such).
+pub const PINNED_CALIBRATION: &str = "8e5";
+
 /// The default run options on the CPU backend.
 pub fn on_cpu() -> RunOptions {
     RunOptions { backend: BackendChoice::Cpu, ..Default::default() }

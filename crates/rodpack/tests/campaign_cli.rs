@@ -2,7 +2,9 @@
 //! and the Slurm script. The campaigns say `backend: cpu`, so that they test the same thing on a machine
 //! with a GPU (the GPU campaign is `gpu_campaign.rs`).
 
+use rodpack_campaign::calibration::CALIBRATION_VAR;
 use rodpack_campaign::testing::fingerprint;
+use rodpack_campaign::testing::PINNED_CALIBRATION;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
@@ -25,7 +27,7 @@ fn setup(tag: &str, text: &str) -> PathBuf {
 }
 
 fn rodpack(args: &[&str]) -> Output {
-    Command::new(EXE).args(args).env("RUST_LOG", "warn").output().unwrap()
+    Command::new(EXE).args(args).env("RUST_LOG", "warn").env(CALIBRATION_VAR, PINNED_CALIBRATION).output().unwrap()
 }
 
 fn job_files(store: &Path) -> Vec<PathBuf> {

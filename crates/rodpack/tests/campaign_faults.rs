@@ -2,7 +2,9 @@
 //! rerun with nothing to do (it writes nothing, so it also works on a read-only store), and the status of
 //! what is left.
 
+use rodpack_campaign::calibration::CALIBRATION_VAR;
 use rodpack_campaign::testing::job_files;
+use rodpack_campaign::testing::PINNED_CALIBRATION;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -18,7 +20,7 @@ protocols:
 ";
 
 fn rodpack(args: &[&str]) -> Output {
-    Command::new(EXE).args(args).env("RUST_LOG", "warn").output().unwrap()
+    Command::new(EXE).args(args).env("RUST_LOG", "warn").env(CALIBRATION_VAR, PINNED_CALIBRATION).output().unwrap()
 }
 
 fn text(o: &Output) -> String {

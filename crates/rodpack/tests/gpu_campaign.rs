@@ -9,6 +9,8 @@
 #[path = "../../engine/tests/common/harness.rs"]
 mod harness;
 
+use rodpack_campaign::calibration::CALIBRATION_VAR;
+use rodpack_campaign::testing::PINNED_CALIBRATION;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -30,7 +32,7 @@ protocols:
 ";
 
 fn rodpack(args: &[&str]) -> Output {
-    Command::new(exe()).args(args).env("RUST_LOG", "warn").output().unwrap()
+    Command::new(exe()).args(args).env("RUST_LOG", "warn").env(CALIBRATION_VAR, PINNED_CALIBRATION).output().unwrap()
 }
 
 fn ok(out: Output) -> String {

@@ -2,6 +2,8 @@
 //! need, and cover the paper's ranges. They are written in the campaign syntax of issue 10 (lists of
 //! packing grids, `n: auto`, a law per protocol block).
 
+use rodpack_campaign::calibration::CALIBRATION_VAR;
+use rodpack_campaign::testing::PINNED_CALIBRATION;
 use std::path::Path;
 use std::process::Command;
 
@@ -12,6 +14,7 @@ fn plan(name: &str) -> serde_json::Value {
         .args(["campaign", "plan", "--json"])
         .arg(&file)
         .env("RUST_LOG", "warn")
+        .env(CALIBRATION_VAR, PINNED_CALIBRATION)
         .output()
         .expect("rodpack runs");
     assert!(out.status.success(), "plan of {}: {}", file.display(), String::from_utf8_lossy(&out.stderr));

@@ -12,6 +12,7 @@
 //! to start the cluster fails the test, with the daemons' logs.
 
 use rodpack_campaign::jobs::{expand, Job, JobKind};
+use rodpack_campaign::testing::PINNED_CALIBRATION;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -117,13 +118,13 @@ impl Slurm {
 
     /// `rodpack` on this cluster (`campaign slurm` asks sinfo and sbatch; `campaign status`, squeue), with
     /// its log at info (the tasks inherit it: their logs then show every sample), planning with the
-    /// calibration [`CALIBRATION`] given, never the one a busy machine measured and cached.
+    /// calibration given ([`PINNED_CALIBRATION`]), never the one a busy machine measured and cached.
     fn rodpack(&self, args: &[&str]) -> Output {
         Command::new(env!("CARGO_BIN_EXE_rodpack"))
             .args(args)
             .env("SLURM_CONF", &self.conf)
             .env("RUST_LOG", "info")
-            .env(rodpack_campaign::calibration::CALIBRATION_VAR, CALIBRATION)
+            .env(rodpack_campaign::calibration::CALIBRATION_VAR, PINNED_CALIBRATION)
             .output()
             .unwrap()
     }
@@ -134,7 +135,7 @@ impl Slurm {
         let out = self.rodpack(&["campaign", "plan", file.to_str().unwrap(), "--json"]);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let plan: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        assert_eq!(plan["calibration_particle_steps_per_second"].as_f64(), CALIBRATION.parse().ok(), "the pinned calibration");
+        assert_eq!(plan["calibration_particle_steps_per_second"].as_f64(), PINNED_CALIBRATION.parse().ok(), "the pinned calibration");
         let longest = plan["jobs"].as_array().unwrap().iter().filter_map(|j| j["estimated_seconds"].as_f64()).fold(0.0, f64::max);
         (longest / 60.0).ceil() as u64
     }
@@ -255,12 +256,6 @@ fn wait_until(what: &str, limit: Duration, mut done: impl FnMut() -> bool, why: 
         std::thread::sleep(Duration::from_millis(200));
     }
 }
-
-/// The CPU particle-steps per second every `rodpack` of these tests plans with (`RODPACK_CALIBRATION`): a
-/// number given, so that the plan's estimates, and the `--time` limits checked against them, are the same
-/// on a busy machine and a quiet one. How long the tasks really run is the machine's; the limits the tasks
-/// run under are sbatch's own (`--time=1`) or far above what they take.
-const CALIBRATION: &str = "8e5";
 
 /// A fresh folder for one test's files.
 fn workdir(tag: &str) -> PathBuf {
