@@ -265,7 +265,7 @@ impl Runner<'_> {
         }
     }
 
-    /// A job's status; an unreadable file is moved to `jobs/corrupt/` (and the log says so), and the job is
+    /// A job's status; an unreadable file, or another job's (see `Store::read_status`), is moved to `jobs/corrupt/` (and the log says so), and the job is
     /// pending again, so one bad file stops no other job.
     fn status_of(&self, job: &Job, id: &str) -> Result<Status, StoreError> {
         match self.store.read_status(id) {
@@ -274,7 +274,7 @@ impl Runner<'_> {
                 self.log.say_at(
                     Level::WARN,
                     job,
-                    &format!("{path} was unreadable ({message}): moved to {}, computing job {id} again", to.display()),
+                    &format!("{path} could not be used ({message}): moved to {}, computing job {id} again", to.display()),
                 );
                 Ok(Status::Pending)
             }
