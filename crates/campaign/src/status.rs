@@ -167,7 +167,7 @@ pub fn job_status(store: &Store, job: &Job, packing: Option<&Job>, varying: &[St
 
 /// Every job in plan order with its status. Only a store that cannot be opened is an error.
 pub fn statuses(campaign: &Campaign) -> Result<Vec<JobStatus>, StoreError> {
-    let store = Store::open(&campaign.store())?;
+    let store = Store::to_read(&campaign.store());
     let expansion = crate::jobs::expansion(&campaign.spec);
     let varying: Vec<String> = crate::plan::plan(&expansion, 1.0, &Default::default()).varying.into_keys().collect();
     let by_id: std::collections::HashMap<&str, &Job> = expansion.jobs.iter().map(|j| (j.id.as_str(), j)).collect();

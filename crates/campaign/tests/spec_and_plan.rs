@@ -369,3 +369,15 @@ fn the_plan_shows_each_shear_job_with_its_packing() {
     assert_eq!(json["packing_parameters"]["phi"], serde_json::json!(0.76));
     assert_eq!(json["depends_on"], serde_json::json!(plan.jobs[0].id));
 }
+
+/// A tab in the indentation (an editor's default) gets YAML's message with the reason and the fix: YAML
+/// allows no tabs there.
+#[test]
+fn tab_indentation_is_named_as_not_allowed_in_yaml() {
+    let text = "name: t\npacking:\n\tn: 150\n\talpha: 1.0\n";
+    let e = parse("tabs.yaml", text).unwrap_err().to_string();
+    assert!(e.starts_with("tabs.yaml:") && e.contains("indented with a tab") && e.contains("indent with spaces"), "{e}");
+    // spaces where the tab was: no such message
+    let spaced = parse("spaces.yaml", &text.replace('\t', "  ")).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(!spaced.contains("tab"), "{spaced}");
+}

@@ -2,7 +2,9 @@
 //! and the Slurm script. The campaigns say `backend: cpu`, so that they test the same thing on a machine
 //! with a GPU (the GPU campaign is `gpu_campaign.rs`).
 
+use rodpack_campaign::calibration::CALIBRATION_VAR;
 use rodpack_testkit::fingerprint;
+use rodpack_testkit::PINNED_CALIBRATION;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
@@ -25,7 +27,7 @@ fn setup(tag: &str, text: &str) -> PathBuf {
 }
 
 fn rodpack(args: &[&str]) -> Output {
-    Command::new(EXE).args(args).env("RUST_LOG", "warn").output().unwrap()
+    Command::new(EXE).args(args).env("RUST_LOG", "warn").env(CALIBRATION_VAR, PINNED_CALIBRATION).output().unwrap()
 }
 
 fn job_files(store: &Path) -> Vec<PathBuf> {
@@ -174,14 +176,7 @@ fn the_slurm_script_is_a_valid_sbatch_array() {
 /// limit. Either way that job is failed and the campaign's other jobs finish; the report lists the failure.
 #[test]
 fn an_unstable_request_is_caught_with_its_cause_and_the_other_jobs_finish() {
-    const STIFF: &str = "name: stiff
-store: store
-backend: cpu
-packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
-law: { mu: 0.5, k_n: 100.0 }
-protocols:
-  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.002, time_step: [0.002, 0.2], sampling: { smallest_strain: 1.0e-4, per_decade: 2, linear: 4 } }
-";
+    use rodpack_testkit::ONE_UNSTABLE_RAMP as STIFF;
     let failed_diagnosis = |file: &Path| {
         let out = rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]);
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -190,17 +185,28 @@ protocols:
         let done = jobs.iter().filter(|j| j["state"] == "done").count();
         (failed, done, jobs.len())
     };
+    // a run with a failed job exits 2 (not 0: a batch system records it), and says why at error level, so
+    // that RUST_LOG=warn (these runs') still shows it
+    let exits_failed = |out: &Output| {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.lines().any(|l| l.contains("ERROR") && l.contains(": failed: ")), "the failure at error level: {err}");
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("2 done, 0 already done, 1 failed"),
+            "{}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+    };
     // without the switch: refused before the first step
     let file = setup("stiff-refused", STIFF);
-    assert!(rodpack(&["campaign", "run", file.to_str().unwrap()]).status.success());
+    exits_failed(&rodpack(&["campaign", "run", file.to_str().unwrap()]));
     let (failed, done, total) = failed_diagnosis(&file);
     assert_eq!((failed.len(), done, total), (1, 2, 3), "{failed:?}");
     assert!(failed[0].contains("above the stability limit"), "{}", failed[0]);
 
     // with the debug switch: it runs, and is stopped a few steps in
     let file = setup("stiff-forced", STIFF);
-    let out = rodpack(&["campaign", "run", file.to_str().unwrap(), "--debug-unchecked-time-step"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    exits_failed(&rodpack(&["campaign", "run", file.to_str().unwrap(), "--debug-unchecked-time-step"]));
     let (failed, done, total) = failed_diagnosis(&file);
     assert_eq!((failed.len(), done, total), (1, 2, 3), "{failed:?}");
     let why = &failed[0];
@@ -211,6 +217,9 @@ protocols:
     let logs = file.parent().unwrap().join("store/logs");
     let logged: String = std::fs::read_dir(&logs).unwrap().map(|e| std::fs::read_to_string(e.unwrap().path()).unwrap()).collect();
     assert!(logged.contains("failed: the run became unstable"), "{logged}");
+    // every line of a job's log begins with when it was written (ISO 8601, UTC)
+    let stamped = |l: &str| l.len() > 21 && l.as_bytes()[4] == b'-' && l.as_bytes()[10] == b'T' && l[..21].ends_with("Z ");
+    assert!(logged.lines().all(stamped), "{logged}");
     let report = rodpack(&["campaign", "report", file.to_str().unwrap(), "--no-plot"]);
     assert!(report.status.success(), "{}", String::from_utf8_lossy(&report.stderr));
     let text = String::from_utf8_lossy(&report.stdout);

@@ -9,6 +9,8 @@
 #[path = "../../engine/tests/common/harness.rs"]
 mod harness;
 
+use rodpack_campaign::calibration::CALIBRATION_VAR;
+use rodpack_testkit::PINNED_CALIBRATION;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -30,7 +32,7 @@ protocols:
 ";
 
 fn rodpack(args: &[&str]) -> Output {
-    Command::new(exe()).args(args).env("RUST_LOG", "warn").output().unwrap()
+    Command::new(exe()).args(args).env("RUST_LOG", "warn").env(CALIBRATION_VAR, PINNED_CALIBRATION).output().unwrap()
 }
 
 fn ok(out: Output) -> String {
@@ -109,7 +111,7 @@ fn run_in(file: &Path, store: &Path, batch: &str, stop_after_samples: Option<usi
         checkpoint_seconds: 1e9,
         ..Default::default()
     };
-    rodpack_campaign::run::run(&campaign, &opts, &|_| {}).unwrap()
+    rodpack_campaign::run::run(&campaign, &opts, &|_, _| {}).unwrap()
 }
 
 /// The batch each shear job finished in (`cost/batch_systems` of its file), sorted.
