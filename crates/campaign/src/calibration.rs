@@ -6,7 +6,7 @@
 //! not in the store: `plan` creates nothing in a store, and one machine's speed serves all its campaigns.
 //! One line per key `host threads binary`, where the binary is the version with the executable's size and
 //! modification time (a rebuilt binary measures again). The measurement is the best of three short runs
-//! ([`crate::plan::calibrate`]): the one least slowed by other work. Delete the file to measure again.
+//! ([`calibrate`]): the one least slowed by other work. Delete the file to measure again.
 //!
 //! A cached number must not outlive what it measured (a calibration taken on a busy machine would make
 //! every later estimate of that machine too long): each use checks it against one quick run now, and
@@ -15,7 +15,13 @@
 //! gives the number outright, measuring nothing: tests set it, so that what they check does not depend
 //! on the machine's speed or load.
 
+use rodpack_engine::backend::Backend;
+use rodpack_engine::contact::ContactParameters;
+use rodpack_engine::cpu::{CpuBackend, CpuOptions};
+use rodpack_engine::drive::Drive;
+use rodpack_engine::packing::random_configuration;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// A calibration and where it came from.
 #[derive(Clone, Debug, PartialEq)]
@@ -82,7 +88,7 @@ pub fn calibration_in(dir: Option<&Path>, measure: impl Fn() -> f64) -> Calibrat
     };
     let kept = file.as_ref().is_some_and(|f| {
         let mut lines: Vec<&str> = text.lines().filter(|l| !l.starts_with(&key)).collect();
-        let line = format!("{key} {now:e} {}", crate::status::iso_time(crate::claim::now()));
+        let line = format!("{key} {now:e} {}", rodpack_store::host::iso_time(crate::claim::now()));
         lines.push(&line);
         f.parent().is_some_and(|d| std::fs::create_dir_all(d).is_ok()) && std::fs::write(f, lines.join("\n") + "\n").is_ok()
     });
@@ -105,8 +111,20 @@ pub fn calibration() -> Result<Calibration, String> {
                 "{CALIBRATION_VAR}={given}: give CPU particle-steps per second, a positive number such as 8e5 (or unset it to measure)"
             )),
         },
-        Err(_) => Ok(calibration_in(cache_dir().as_deref(), crate::plan::calibrate)),
+        Err(_) => Ok(calibration_in(cache_dir().as_deref(), calibrate)),
     }
+}
+
+/// Particle-steps per second of the CPU backend here (a fraction of a second).
+pub fn calibrate() -> f64 {
+    let c = random_configuration(200, 1.0, 0.6, 1, 0.3).expect("the calibration packing fits");
+    let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).expect("the calibration backend");
+    b.set_law(ContactParameters::standard(0.5)).expect("standard law");
+    b.set_drive(Drive::Steady { rate: 1e-4 });
+    b.advance(20).expect("warm-up");
+    let t = Instant::now();
+    b.advance(200).expect("calibration steps");
+    200.0 * 200.0 / t.elapsed().as_secs_f64()
 }
 
 #[cfg(test)]

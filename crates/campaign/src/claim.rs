@@ -6,7 +6,7 @@
 //! `squeue` no longer lists it running, or lists it requeued), or when it is older than
 //! [`STALE_AFTER_SECONDS`].
 
-use crate::slurm::task::{Liveness, SlurmTask};
+use crate::slurm_task::{Liveness, SlurmTask};
 pub use rodpack_store::host::{host_name, now, process_alive, process_start};
 use std::fmt;
 use std::io::Write;

@@ -4,17 +4,17 @@
 //! runner groups them (`--batch`). Whether a job runs at all (done, waiting, claimed) is the scheduler's
 //! business ([`crate::run`]).
 
+pub use crate::error::JobError;
 use crate::import;
 use crate::job_spec::JobSpec;
 use crate::jobs::Job;
 use crate::records;
-use crate::store::{JobRecord, Snapshot, Status, Store, StoreError};
+use crate::store::{JobRecord, Snapshot, Store, StoreError};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::batch::{batch_capacity, Batch};
 use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::{CpuBackend, CpuOptions};
-use rodpack_engine::error::EngineError;
 use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::OscillateRun;
@@ -28,28 +28,6 @@ use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
-
-/// Why a job failed: the engine's, the protocol's or the store's own error, or what the executor found,
-/// carried to the runner, which formats it as the job's diagnosis.
-#[derive(Debug, thiserror::Error)]
-pub enum JobError {
-    #[error(transparent)]
-    Engine(#[from] EngineError),
-    #[error(transparent)]
-    Protocol(#[from] ProtocolError),
-    #[error(transparent)]
-    Store(#[from] StoreError),
-    /// An imported packing's file, refused when the job starts (moved, changed, or not a packing).
-    #[error("{0}")]
-    Import(String),
-    #[error("an imported packing without its file: load the campaign file again")]
-    ImportWithoutFile,
-    #[error("its packing {id} is {}", status.as_str())]
-    PackingNotDone { id: String, status: Status },
-    /// A checkpoint, snapshot or packing state the job's file holds but that cannot be decoded.
-    #[error("{what}: unreadable: {reason}")]
-    Unreadable { what: String, reason: String },
-}
 
 /// How a job's run ended (a failure is an `Err` with its diagnosis).
 pub enum Outcome {

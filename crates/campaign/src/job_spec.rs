@@ -6,7 +6,6 @@
 //! Keys added after the first stores stay out of the parameters at their defaults (`box_rule`, `start`,
 //! `sampling`, `modulus_window`, the time-step rule, snapshots), so the jobs of existing stores keep their ids.
 
-use crate::jobs::{JobKind, Value};
 use crate::spec::{PackingStart, Precision};
 use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::contact::ContactParameters;
@@ -17,7 +16,31 @@ use rodpack_protocols::quasistatic::QuasistaticSpec;
 use rodpack_protocols::ramp::RampSpec;
 use rodpack_protocols::sampling::{strains_per_decade, StrainSampling};
 pub use rodpack_protocols::time_step_rule::TimeStepRule;
+use rodpack_store::Value;
+use serde::Serialize;
 use std::collections::BTreeMap;
+use std::fmt;
+
+/// What a job does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JobKind {
+    Packing,
+    Ramp,
+    Oscillate,
+    Quasistatic,
+}
+
+impl fmt::Display for JobKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            JobKind::Packing => "packing",
+            JobKind::Ramp => "ramp",
+            JobKind::Oscillate => "oscillate",
+            JobKind::Quasistatic => "quasistatic",
+        })
+    }
+}
 
 /// A job's protocol and its settings.
 #[derive(Clone, Debug, PartialEq)]

@@ -16,31 +16,10 @@ use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::smallest_admitted_even_n;
 use rodpack_protocols::sampling::StrainSampling;
 use rodpack_store::JobEntry;
-use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
-use std::fmt;
 use std::path::PathBuf;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum JobKind {
-    Packing,
-    Ramp,
-    Oscillate,
-    Quasistatic,
-}
-
-impl fmt::Display for JobKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            JobKind::Packing => "packing",
-            JobKind::Ramp => "ramp",
-            JobKind::Oscillate => "oscillate",
-            JobKind::Quasistatic => "quasistatic",
-        })
-    }
-}
-
+pub use crate::job_spec::JobKind;
 pub use rodpack_store::{hex_sha256, short_hash, Value};
 
 /// A parameter's value in a table's column `key`: an imported file's SHA-256 by its first 12 hex digits,

@@ -27,6 +27,7 @@
 
 pub mod calibration;
 pub mod claim;
+mod error;
 mod execute;
 pub mod export;
 pub mod ids;
@@ -39,6 +40,7 @@ mod records;
 pub mod report;
 pub mod run;
 pub mod slurm;
+pub mod slurm_task;
 pub mod spec;
 pub mod status;
 

@@ -8,16 +8,11 @@
 use crate::job_spec::{JobSpec, TimeStepRule, SOURCE_SHA256};
 use crate::jobs::{Expansion, Job, JobKind, Value};
 use crate::store::Status;
-use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
-use rodpack_engine::cpu::{CpuBackend, CpuOptions};
-use rodpack_engine::drive::Drive;
-use rodpack_engine::packing::random_configuration;
 use rodpack_engine::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
 use rodpack_engine::time_step::{default_time_step, stability_limit, stiffest_two_body_period};
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
-use std::time::Instant;
 
 /// FIRE iterations assumed for a packing, and per quasistatic strain step.
 pub const ASSUMED_FIRE_ITERATIONS: u64 = 20_000;
@@ -51,18 +46,6 @@ pub struct Plan {
     pub calibration_particle_steps_per_second: f64,
     pub total_steps: u64,
     pub total_seconds: f64,
-}
-
-/// Particle-steps per second of the CPU backend here (a fraction of a second).
-pub fn calibrate() -> f64 {
-    let c = random_configuration(200, 1.0, 0.6, 1, 0.3).expect("the calibration packing fits");
-    let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).expect("the calibration backend");
-    b.set_law(ContactParameters::standard(0.5)).expect("standard law");
-    b.set_drive(Drive::Steady { rate: 1e-4 });
-    b.advance(20).expect("warm-up");
-    let t = Instant::now();
-    b.advance(200).expect("calibration steps");
-    200.0 * 200.0 / t.elapsed().as_secs_f64()
 }
 
 /// Steps of a job on packings of aspect ratio `alpha`: strain over rate and the law's default step (or

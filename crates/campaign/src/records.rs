@@ -2,7 +2,7 @@
 //! [`JobRecord`] (headline numbers, the observables as series, cost and indicators), and the engine state
 //! saved in a packing or a checkpoint, read back when a shear job starts or resumes.
 
-use crate::execute::JobError;
+use crate::error::JobError;
 use crate::store::{Array, ArrayValues, JobRecord, Series, Snapshot, Status, Store};
 use rodpack_engine::contact_network::{contact_network, ContactRecord};
 use rodpack_engine::observables::Observables;

@@ -162,7 +162,7 @@ impl JobLog<'_> {
     fn note(&self, job: &Job, what: &str) {
         if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(self.store.log_path(&job.id)) {
             use std::io::Write;
-            let _ = writeln!(f, "{} {}", crate::status::iso_time(crate::claim::now()), self.line(job, what));
+            let _ = writeln!(f, "{} {}", rodpack_store::host::iso_time(crate::claim::now()), self.line(job, what));
         }
     }
 

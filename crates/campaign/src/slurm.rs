@@ -12,7 +12,6 @@
 //! and exits; the SIGTERM of `scancel` or of the limit itself does the same.
 
 pub mod partition;
-pub mod task;
 
 use crate::execute::BatchSize;
 use crate::jobs::{expand, JobKind};

@@ -14,6 +14,7 @@ use crate::store::{Status, Store, StoreError};
 use rodpack_protocols::oscillate::OscillateRun;
 use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::sampled::SampledRun;
+use rodpack_store::host::iso_time;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::{SystemTime, UNIX_EPOCH};
@@ -55,22 +56,6 @@ pub struct JobStatus {
     pub warnings: Vec<String>,
     /// The diagnosis of a failed job (its first line), why a job is corrupt and what to do, or a stale claim.
     pub note: String,
-}
-
-/// Seconds since the epoch as ISO 8601 (UTC), e.g. `2026-12-15T10:42:28Z`.
-pub fn iso_time(epoch_seconds: u64) -> String {
-    let (days, secs) = ((epoch_seconds / 86_400) as i64, epoch_seconds % 86_400);
-    // civil date from days since 1970-01-01 (Howard Hinnant's algorithm)
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z", secs / 3600, secs / 60 % 60, secs % 60)
 }
 
 fn epoch(t: SystemTime) -> u64 {
@@ -199,16 +184,4 @@ pub fn summary(rows: &[JobStatus]) -> String {
         line.push_str(&format!("; {warned} done with warnings"));
     }
     line
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn iso_times_of_known_instants() {
-        assert_eq!(iso_time(0), "1970-01-01T00:00:00Z");
-        assert_eq!(iso_time(951_782_400), "2000-02-29T00:00:00Z");
-        assert_eq!(iso_time(1_797_313_762), "2026-12-15T05:49:22Z");
-    }
 }
