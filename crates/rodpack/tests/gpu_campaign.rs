@@ -180,7 +180,9 @@ fn a_batched_job_that_fails_fails_alone() {
     let mut diagnoses = Vec::new();
     for (store, batch) in stores.iter().zip(["1", "4"]) {
         let s = store.to_str().unwrap();
-        ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--batch", batch, "--debug-unchecked-time-step", "--store", s]));
+        // the two unstable ramps fail: the run says so by its exit code (2: some jobs failed)
+        let out = rodpack(&["campaign", "run", f, "--backend", "gpu", "--batch", batch, "--debug-unchecked-time-step", "--store", s]);
+        assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
         let out = ok(rodpack(&["campaign", "status", f, "--json", "--store", s]));
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
         let jobs = v["jobs"].as_array().unwrap().clone();
