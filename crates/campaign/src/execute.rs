@@ -177,7 +177,7 @@ impl Executor<'_> {
     }
 
     fn options(&self, box_rule: BoxRule) -> CpuOptions {
-        CpuOptions { box_rule, ..self.cpu }
+        CpuOptions { numerics: rodpack_engine::numerics::NumericsOptions { box_rule, ..self.cpu.numerics }, ..self.cpu }
     }
 
     /// Run these jobs to their ends (or to a stop), calling `ended` as each ends. The ramps and

@@ -16,6 +16,7 @@ use crate::store::{IndexRow, IndexTable, JobRecord, Status, Store, StoreError};
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::CpuOptions;
 use rodpack_engine::fire::FireProgress;
+use rodpack_engine::numerics::NumericsOptions;
 use rodpack_engine::select::BackendChoice;
 use rodpack_protocols::prepare::below_jamming;
 use rodpack_protocols::record::Progress;
@@ -460,7 +461,10 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: &(dyn Fn(&str) + Sync)) 
     let workers = opts.workers.max(1);
     // the cores are shared out between the workers
     let threads = if opts.threads == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { opts.threads };
-    let cpu = CpuOptions { threads: (threads / workers).max(1), unchecked_time_step: opts.unchecked_time_step, ..Default::default() };
+    let cpu = CpuOptions {
+        threads: (threads / workers).max(1),
+        numerics: NumericsOptions { unchecked_time_step: opts.unchecked_time_step, ..Default::default() },
+    };
     let samples_left = Mutex::new(opts.stop_after_samples);
     let job_log = JobLog { runner: log, store: &store };
     // FIRE lines in a packing's log: the first, then one every FIRE_LOG_SECONDS (the end is in the `done` line)

@@ -24,7 +24,8 @@ impl Batch {
     pub fn from_states(choice: BackendChoice, states: &[SystemState], cpu: CpuOptions) -> Result<Self, EngineError> {
         #[cfg(feature = "gpu")]
         if choice.resolve() == BackendChoice::Gpu {
-            let device = crate::gpu::GpuBatch::from_states(states, crate::gpu::GpuOptions { numerics: cpu, ..Default::default() })?;
+            let device =
+                crate::gpu::GpuBatch::from_states(states, crate::gpu::GpuOptions { numerics: cpu.numerics, ..Default::default() })?;
             let systems = (0..device.len()).map(|k| Box::new(device.system(k)) as Box<dyn Backend>).collect();
             return Ok(Batch { systems, device: Some(device) });
         }
@@ -66,8 +67,10 @@ impl Batch {
 pub fn batch_capacity(choice: BackendChoice, state: &SystemState, cpu: CpuOptions) -> Result<usize, EngineError> {
     #[cfg(feature = "gpu")]
     if choice.resolve() == BackendChoice::Gpu {
-        let probe =
-            crate::gpu::GpuBatch::from_states(std::slice::from_ref(state), crate::gpu::GpuOptions { numerics: cpu, ..Default::default() })?;
+        let probe = crate::gpu::GpuBatch::from_states(
+            std::slice::from_ref(state),
+            crate::gpu::GpuOptions { numerics: cpu.numerics, ..Default::default() },
+        )?;
         return Ok(probe.systems_that_fit());
     }
     let _ = (choice, state, cpu);

@@ -78,7 +78,7 @@ impl EngineError {
     }
 
     /// A rod moved `motion` of its radius (or turned `motion` radians) in one step, above the bound of a
-    /// healthy run (`cpu::MAX_STEP_MOTION`).
+    /// healthy run (`numerics::MAX_STEP_MOTION`).
     pub fn moved_too_far(step: u64, particle: usize, motion: Real, cause: LikelyCause) -> Self {
         Self::unstable(step, particle, format!("a rod moved {motion:.3e} of its radius (or radians) in one step"), cause)
     }

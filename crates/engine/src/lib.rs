@@ -24,6 +24,7 @@
 //! | the contact network of a state: pairs, contact points, normal and tangential forces | [`contact_network`] |
 //! | random initial configurations (bidisperse, isotropic; overlapping or by random sequential addition) | [`packing`] |
 //! | checkpointable state | [`state`] |
+//! | what every backend shares of its numerics: skin, rebuild policy, time-step check, box rule; the checks of a state before a backend loads it; the largest healthy motion per step | [`numerics`] |
 //! | the interface of every backend | [`backend`] |
 //! | choosing a backend (`auto`, `cpu`, `gpu`) and making one from the choice | [`select`] |
 //! | systems of one packing advanced together (a GPU batch, or CPU backends one after another) | [`batch`] |
@@ -65,8 +66,6 @@ pub mod batch;
 pub mod boundary;
 pub mod contact;
 pub mod contact_network;
-// the CPU backend's interface as the GPU backend's host mirror (`cpu::mirror`) is unused without it
-#[cfg_attr(not(feature = "gpu"), allow(dead_code, unused_imports))]
 pub mod cpu;
 pub mod drive;
 pub mod error;
@@ -77,6 +76,7 @@ pub mod gpu;
 pub mod history;
 pub mod neighbour;
 pub mod network_modes;
+pub mod numerics;
 pub mod observables;
 pub mod packing;
 pub mod particle;
@@ -97,6 +97,7 @@ pub mod prelude {
     #[cfg(feature = "gpu")]
     pub use crate::gpu::{GpuBackend, GpuOptions};
     pub use crate::neighbour::DEFAULT_SKIN;
+    pub use crate::numerics::NumericsOptions;
     pub use crate::observables::{Energies, Observables};
     pub use crate::packing::random_configuration;
     pub use crate::particle::Shape;

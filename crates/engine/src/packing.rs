@@ -346,7 +346,10 @@ mod tests {
         let paper = random_configuration_under(6144, 40.0, 0.1, 1, DEFAULT_SKIN, BoxRule::SmallRods).unwrap();
         let law = crate::contact::ContactParameters::elastic();
         assert!(crate::cpu::CpuBackend::new(paper.clone(), law, crate::cpu::CpuOptions::default()).is_err());
-        let small_rods = crate::cpu::CpuOptions { box_rule: BoxRule::SmallRods, threads: 1, ..Default::default() };
+        let small_rods = crate::cpu::CpuOptions {
+            threads: 1,
+            numerics: crate::numerics::NumericsOptions { box_rule: BoxRule::SmallRods, ..Default::default() },
+        };
         assert!(crate::cpu::CpuBackend::new(paper, law, small_rods).is_ok());
         // at least `at_least`, even
         assert_eq!(smallest_admitted_even_n(5.0, 0.6, DEFAULT_SKIN, BoxRule::default(), 1001).unwrap(), 1002);

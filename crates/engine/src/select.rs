@@ -78,8 +78,8 @@ impl std::str::FromStr for BackendChoice {
     }
 }
 
-/// A backend of the chosen kind continuing from `state`; `cpu` gives the threads and the rebuild policy
-/// (of the GPU backend's host mirror, for `Gpu`).
+/// A backend of the chosen kind continuing from `state`; `cpu` gives the threads (of the CPU backend) and
+/// the numerics every backend shares (`cpu.numerics`, all the GPU backend takes).
 pub fn backend_from_state(choice: BackendChoice, state: &SystemState, cpu: CpuOptions) -> Result<Box<dyn Backend>, EngineError> {
     match choice.resolve() {
         BackendChoice::Gpu => gpu_backend::from_state(state, cpu),
@@ -112,11 +112,11 @@ mod gpu_backend {
     }
 
     pub fn from_state(state: &SystemState, cpu: CpuOptions) -> Result<Box<dyn Backend>, EngineError> {
-        Ok(Box::new(GpuBackend::from_state(state, GpuOptions { numerics: cpu, ..Default::default() })?))
+        Ok(Box::new(GpuBackend::from_state(state, GpuOptions { numerics: cpu.numerics, ..Default::default() })?))
     }
 
     pub fn new(configuration: Configuration, law: ContactParameters, cpu: CpuOptions) -> Result<Box<dyn Backend>, EngineError> {
-        Ok(Box::new(GpuBackend::new(configuration, law, GpuOptions { numerics: cpu, ..Default::default() })?))
+        Ok(Box::new(GpuBackend::new(configuration, law, GpuOptions { numerics: cpu.numerics, ..Default::default() })?))
     }
 
     /// Whether the adapter the GPU backend would open is hardware (discrete or integrated).

@@ -27,7 +27,6 @@
 use crate::contact::ContactParameters;
 use crate::error::EngineError;
 use crate::geometry::REGULARISATION;
-use crate::network_modes::network_modes_of_state;
 use crate::particle::Shape;
 use crate::state::SystemState;
 use crate::vec3::Real;
@@ -71,11 +70,18 @@ pub fn check_requested_step(
 }
 
 /// [`check_requested_step`] for the fixed step `dt` of an imported state (a checkpoint), against the larger
-/// of the two-body limit and that of the state's network: the step was checked when it was chosen, and a
-/// network that has stiffened since does not refuse a resumption the uninterrupted run would have continued.
-pub fn check_imported_step(dt: Real, state: &SystemState, unchecked: bool) -> Result<(), EngineError> {
+/// of the two-body limit and `network_limit`, that of the state's network (the backend measures it, with
+/// [`crate::network_modes`], only when the step is above the default): the step was checked when it was
+/// chosen, and a network that has stiffened since does not refuse a resumption the uninterrupted run would
+/// have continued.
+pub fn check_imported_step(
+    dt: Real,
+    state: &SystemState,
+    network_limit: impl FnOnce() -> Real,
+    unchecked: bool,
+) -> Result<(), EngineError> {
     let shapes = &state.configuration.shapes;
-    let limit = || stability_limit(&state.law, shapes).max(network_modes_of_state(state, &state.law).stability_limit());
+    let limit = || stability_limit(&state.law, shapes).max(network_limit());
     check_requested_step(dt, &state.law, shapes, limit, unchecked)
 }
 

@@ -95,7 +95,7 @@ fn the_device_neighbour_build_misses_no_pair_across_sheared_faces() {
             c.bx.strain = strain;
             let s = with_random_velocities(at_rest(c, ContactParameters::standard(0.5)), 1e-3, 4);
             let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
-            let options = GpuOptions { numerics: CpuOptions { rebuild_every_step: true, ..Default::default() }, ..Default::default() };
+            let options = GpuOptions { numerics: NumericsOptions { rebuild_every_step: true, ..Default::default() }, ..Default::default() };
             let mut gpu = GpuBackend::from_state(&s, options).unwrap();
             cpu.advance(3).unwrap();
             gpu.advance(3).unwrap();
@@ -206,10 +206,10 @@ fn an_unstable_step_is_caught_on_the_device() {
     let (packed, _) = relaxed_packing(150, 1.0, 0.78, 2, 1e-6);
     let law = ContactParameters::standard(0.5);
     let dt = 3.0 * rodpack_engine::time_step::stability_limit(&law, &packed.export_state().configuration.shapes);
-    let cpu = CpuOptions { unchecked_time_step: true, ..Default::default() };
+    let numerics = NumericsOptions { unchecked_time_step: true, ..Default::default() };
     let mut backends: Vec<Box<dyn Backend>> = vec![
-        Box::new(CpuBackend::from_state(&packed.export_state(), cpu).unwrap()),
-        Box::new(GpuBackend::from_state(&packed.export_state(), GpuOptions { numerics: cpu, ..Default::default() }).unwrap()),
+        Box::new(CpuBackend::from_state(&packed.export_state(), CpuOptions { numerics, ..Default::default() }).unwrap()),
+        Box::new(GpuBackend::from_state(&packed.export_state(), GpuOptions { numerics, ..Default::default() }).unwrap()),
     ];
     for b in backends.iter_mut() {
         b.set_law(law).unwrap();
@@ -346,7 +346,7 @@ fn every_observable_of_a_sample_is_the_cpus() {
 fn a_batch_advances_each_system_as_it_runs_alone() {
     let (packed, _) = relaxed_packing(150, 1.0, 0.78, 2, 1e-6);
     let state = packed.export_state();
-    let numerics = CpuOptions { unchecked_time_step: true, ..Default::default() };
+    let numerics = NumericsOptions { unchecked_time_step: true, ..Default::default() };
     let options = GpuOptions { numerics, steps_per_submit: 16, ..Default::default() };
     let law = ContactParameters::standard(0.5);
     let too_long = 3.0 * rodpack_engine::time_step::stability_limit(&law, &state.configuration.shapes);

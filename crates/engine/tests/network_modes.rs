@@ -11,7 +11,7 @@ use rodpack_engine::prelude::*;
 /// `1e-4`, run without an instability and close the energy budget to 1 % of the work (the step checked by
 /// nothing: `unchecked_time_step`). The measured limit is returned.
 fn runs_at(state: &SystemState, law: ContactParameters, factor: Real, steps: u64) -> Result<Real, String> {
-    let options = CpuOptions { unchecked_time_step: true, ..Default::default() };
+    let options = CpuOptions { numerics: NumericsOptions { unchecked_time_step: true, ..Default::default() }, ..Default::default() };
     let mut b = CpuBackend::from_state(state, options).expect("backend");
     b.set_law(law).map_err(|e| e.to_string())?;
     let limit = b.stability_limit();

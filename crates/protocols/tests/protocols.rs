@@ -343,7 +343,7 @@ fn a_blow_up_stops_the_ramp_with_a_diagnosis() {
     // a step three times the two-body stability limit (far above the limit of the packing's contact network),
     // let through by the debug switch
     let (prepared, _) = prepared(0.76, 15);
-    let options = CpuOptions { unchecked_time_step: true, ..Default::default() };
+    let options = CpuOptions { numerics: NumericsOptions { unchecked_time_step: true, ..Default::default() }, ..Default::default() };
     let mut b = CpuBackend::from_state(&prepared.export_state(), options).unwrap();
     let law = ContactParameters::standard(0.5);
     b.set_law(law).unwrap();

@@ -9,11 +9,11 @@ use rayon::prelude::*;
 
 impl CpuBackend {
     pub(super) fn fire(&mut self, o: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
-        let skin = self.options.skin;
-        self.options.skin = o.skin_for(skin);
+        let skin = self.options.numerics.skin;
+        self.options.numerics.skin = o.skin_for(skin);
         self.rebuild();
         let report = self.fire_with_current_skin(o, progress);
-        self.options.skin = skin;
+        self.options.numerics.skin = skin;
         self.rebuild();
         // forces of the current law (they do not depend on the list)
         self.refresh_forces();

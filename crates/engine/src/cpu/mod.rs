@@ -45,14 +45,15 @@ mod observe;
 mod state_io;
 
 use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
-use crate::boundary::{check_box, BoxRule, LeesEdwardsBox};
+use crate::boundary::LeesEdwardsBox;
 use crate::contact::{Body, CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential};
 use crate::drive::Drive;
 use crate::error::{EngineError, LikelyCause};
 use crate::fire::{FireOptions, FireProgress, FireReport};
 use crate::history::ContactHistory;
-use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment, DEFAULT_SKIN};
+use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment};
 use crate::network_modes::{network_modes_of_state, NetworkModes};
+use crate::numerics::{NumericsOptions, MAX_STEP_MOTION};
 use crate::observables::Observables;
 use crate::particle::{Inertia, Shape};
 use crate::state::{Configuration, EnergyAccumulators, SystemState, TimeStepChoice};
@@ -60,35 +61,15 @@ use crate::time_step::{check_requested_step, default_time_step};
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
 
-pub(crate) use state_io::{check_state, unit_axis};
-
 /// Steps between the checks of [`CpuBackend::check_motion`] (and one at the end of every `advance`).
 const MOTION_CHECK_INTERVAL: u64 = 16;
-/// Largest motion per step, in radii (or radians), of a healthy run; see [`CpuBackend::check_motion`].
-pub const MAX_STEP_MOTION: Real = 0.5;
-
-/// Options of the CPU backend.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Options of the CPU backend: its threads, and the numerics every backend shares.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CpuOptions {
     /// Worker threads; 0 takes rayon's default (all cores).
     pub threads: usize,
-    /// Neighbour-list skin, in diameters of the small rods ([`DEFAULT_SKIN`]); a backend continuing from a
-    /// state takes the state's.
-    pub skin: Real,
-    /// Rebuild the neighbour list at every step (tests; the results are the same either way).
-    pub rebuild_every_step: bool,
-    /// Debug switch: accept a fixed time step above the stability limit instead of refusing it (to show that
-    /// an unstable run is caught and diagnosed; never for results).
-    pub unchecked_time_step: bool,
-    /// The box rule a configuration is checked against (a packing made under the small-rods rule needs it
-    /// for every backend that continues from it).
-    pub box_rule: BoxRule,
-}
-
-impl Default for CpuOptions {
-    fn default() -> Self {
-        CpuOptions { threads: 0, skin: DEFAULT_SKIN, rebuild_every_step: false, unchecked_time_step: false, box_rule: BoxRule::LongestRods }
-    }
+    /// The skin, the rebuild policy, the time-step check and the box rule ([`NumericsOptions`]).
+    pub numerics: NumericsOptions,
 }
 
 /// Fixed properties of one rod.
@@ -175,7 +156,7 @@ pub struct CpuBackend {
 impl CpuBackend {
     /// A backend holding `configuration` at rest under `law`, with the skin of `options`.
     pub fn new(configuration: Configuration, law: ContactParameters, options: CpuOptions) -> Result<Self, EngineError> {
-        let state = SystemState::at_rest(configuration, law, options.skin);
+        let state = SystemState::at_rest(configuration, law, options.numerics.skin);
         Self::from_state(&state, options)
     }
 
@@ -253,7 +234,7 @@ impl CpuBackend {
         let segments = self.segments();
         let old = std::mem::take(&mut self.list);
         let mut new = NeighbourList { capacity: old.capacity, grow_count: old.grow_count, ..Default::default() };
-        self.pool.install(|| new.build(&self.bx, &segments, self.options.skin));
+        self.pool.install(|| new.build(&self.bx, &segments, self.options.numerics.skin));
         self.history.carry(&old, &new);
         self.list = new;
         let slots = self.list.slots();
@@ -265,7 +246,7 @@ impl CpuBackend {
             r.axis_at_build = r.axis;
         }
         self.strain_at_build = self.bx.strain;
-        self.listed_reach = max_listed_centre_distance(&segments, self.options.skin);
+        self.listed_reach = max_listed_centre_distance(&segments, self.options.numerics.skin);
         self.counters.neighbour_builds += 1;
         self.counters.table_grows = self.list.grow_count;
     }
@@ -273,7 +254,7 @@ impl CpuBackend {
     /// Rebuild when some listed pair may have come closer than `skin` beyond the list's cut-off:
     /// `2 max_i (|drift_i| + (l_i/2)|n_i - n_i(build)|) + |dgamma| (reach + skin) >= skin`.
     fn rebuild_if_needed(&mut self) {
-        let moved = if self.options.rebuild_every_step {
+        let moved = if self.options.numerics.rebuild_every_step {
             Real::INFINITY
         } else {
             let rods = &self.rods;
@@ -285,8 +266,8 @@ impl CpuBackend {
 
     /// The rule of [`Self::rebuild_if_needed`] with `moved = max_i (|drift_i| + (l_i/2)|n_i - n_i(build)|)`.
     fn rebuild_if_moved(&mut self, moved: Real) {
-        let moved = if self.options.rebuild_every_step { Real::INFINITY } else { moved };
-        let skin = self.options.skin;
+        let moved = if self.options.numerics.rebuild_every_step { Real::INFINITY } else { moved };
+        let skin = self.options.numerics.skin;
         let strained = (self.bx.strain - self.strain_at_build).abs() * (self.listed_reach + skin);
         if 2.0 * moved + strained >= skin {
             self.rebuild();
@@ -307,7 +288,7 @@ impl CpuBackend {
             law,
             &self.shapes(),
             || network_modes_of_state(&self.state(), law).stability_limit(),
-            self.options.unchecked_time_step,
+            self.options.numerics.unchecked_time_step,
         )
     }
 
@@ -556,19 +537,4 @@ pub fn cpu_model() -> String {
         .ok()
         .and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|m| m.trim().to_string()))
         .unwrap_or_else(|| std::env::consts::ARCH.to_string())
-}
-
-pub(crate) fn check_configuration(c: &Configuration, skin: Real, rule: BoxRule) -> Result<(), EngineError> {
-    check_box(&c.bx, &c.shapes, skin, rule)?;
-    for (i, (p, n)) in c.positions.iter().zip(&c.axes).enumerate() {
-        if !p.is_finite() || !n.is_finite() || n.norm2() == 0.0 {
-            return Err(EngineError::InvalidInput(format!("particle {i}: position {p:?} or axis {n:?} is not usable")));
-        }
-    }
-    for (i, s) in c.shapes.iter().enumerate() {
-        if !(s.diameter > 0.0 && s.length >= 0.0 && s.mass > 0.0) {
-            return Err(EngineError::InvalidInput(format!("particle {i}: shape {s:?} needs d > 0, l >= 0, m > 0")));
-        }
-    }
-    Ok(())
 }

@@ -4,11 +4,12 @@
 //! into their slots, and restores the last force evaluation of every contact from the saved forces and the
 //! (deterministic) contact geometry, so that the next half kick and the work integral continue exactly.
 
-use super::{check_configuration, CpuBackend, RodProps, RodState};
-use crate::boundary::BoxRule;
-use crate::contact::{contact_geometry, Body, LawKind, PairResult};
+use super::{CpuBackend, RodProps, RodState};
+use crate::contact::{contact_geometry, Body, PairResult};
 use crate::error::EngineError;
 use crate::history::ContactHistory;
+use crate::network_modes::network_modes_of_state;
+use crate::numerics::{check_state, unit_axis};
 use crate::state::{Configuration, ContactEntry, SystemState};
 use crate::time_step::check_imported_step;
 use crate::vec3::{Real, Vec3};
@@ -54,7 +55,7 @@ impl CpuBackend {
             law: self.law,
             drive: self.drive,
             time_step: self.time_step,
-            skin: self.options.skin,
+            skin: self.options.numerics.skin,
             contacts,
             has_springs: self.history.has_springs(),
             has_reference: self.history.has_reference(),
@@ -64,10 +65,10 @@ impl CpuBackend {
     }
 
     pub(super) fn load_state(&mut self, s: &SystemState) -> Result<(), EngineError> {
-        let kind = check_state(s, self.options.box_rule)?;
+        let kind = check_state(s, self.options.numerics.box_rule)?;
         let c = &s.configuration;
         let n = c.len();
-        self.options.skin = s.skin;
+        self.options.numerics.skin = s.skin;
         self.props = c.shapes.iter().map(|&shape| RodProps { shape, half_length: 0.5 * shape.length, inertia: shape.inertia() }).collect();
         self.rods = (0..n)
             .map(|i| {
@@ -93,7 +94,8 @@ impl CpuBackend {
         self.energy = s.energy;
         self.reference_y = s.reference_y.clone();
         if let crate::state::TimeStepChoice::Fixed(dt) = s.time_step {
-            check_imported_step(dt, s, self.options.unchecked_time_step)?;
+            let network_limit = || network_modes_of_state(s, &s.law).stability_limit();
+            check_imported_step(dt, s, network_limit, self.options.numerics.unchecked_time_step)?;
         }
         self.update_time_step();
         self.history = ContactHistory::default();
@@ -158,38 +160,5 @@ impl CpuBackend {
             self.refresh_forces();
         }
         Ok(())
-    }
-}
-
-/// Check that a state can be loaded (every backend's import): its arrays match, its skin and
-/// configuration are usable; the law's variant.
-pub(crate) fn check_state(s: &SystemState, rule: BoxRule) -> Result<LawKind, EngineError> {
-    let c = &s.configuration;
-    let n = c.len();
-    if c.positions.len() != n || c.axes.len() != n {
-        return Err(EngineError::InvalidInput(format!("{} shapes but {} positions and {} axes", n, c.positions.len(), c.axes.len())));
-    }
-    for (what, len) in [("velocities", s.velocities.len()), ("angular momenta", s.angular_momenta.len()), ("y images", s.y_images.len())] {
-        if len != n {
-            return Err(EngineError::StateMismatch(format!("{n} particles but {len} {what}")));
-        }
-    }
-    if !s.reference_y.is_empty() && s.reference_y.len() != n {
-        return Err(EngineError::StateMismatch(format!("{n} particles but {} reference heights", s.reference_y.len())));
-    }
-    if !(s.skin > 0.0 && s.skin.is_finite()) {
-        return Err(EngineError::InvalidInput(format!("skin {} must be positive", s.skin)));
-    }
-    check_configuration(c, s.skin, rule)?;
-    s.law.kind().map_err(EngineError::InvalidLaw)
-}
-
-/// A saved axis as a backend takes it: axes from a checkpoint are unit to round-off already, and keep
-/// their bits; others are normalised.
-pub(crate) fn unit_axis(axis: Vec3) -> Vec3 {
-    if (axis.norm2() - 1.0).abs() > 1e-12 {
-        axis.normalized()
-    } else {
-        axis
     }
 }

@@ -7,7 +7,7 @@
 //! resumes it there (its drift was done: the step redoes the build, forces and totals), so the results do
 //! not depend on the capacity. A system that becomes unstable stops and reports it; the others go on.
 
-use super::layout::{scalar, status, totals_mode};
+use super::layout::{scalar, status, totals_mode, Buffer};
 use super::{Params, Systems};
 use crate::boundary::LeesEdwardsBox;
 use crate::drive::Drive;
@@ -195,7 +195,7 @@ impl Systems {
         if w[status::UNSTABLE_STEP] == 0 {
             return EngineError::non_finite_state(step, w[status::NONFINITE_PARTICLE] as usize, cause);
         }
-        let scalars: Vec<f64> = self.buffers.read(&self.gpu, "scalars", k, 0, scalar::LEN);
+        let scalars: Vec<f64> = self.buffers.read(&self.gpu, Buffer::Scalars, k, 0, scalar::LEN);
         if w[status::MOTION_PARTICLE] != u32::MAX {
             return EngineError::moved_too_far(step, w[status::MOTION_PARTICLE] as usize, scalars[scalar::MOTION], cause);
         }

@@ -1,11 +1,11 @@
 //! The buffers of a batch of systems (one region per system in each, in the binding order of
-//! `layout::STORAGE`), their sizes, the bind groups the kernels see them through, and the host's writes
+//! `layout::STORAGE`, each named by its [`Buffer`] variant), their sizes, the bind groups the kernels see them through, and the host's writes
 //! and reads of one system's region. They are made once per batch and kept: only a row overflow (more
 //! slots per row), a wider cell grid, a longer FIRE trace or a larger import make new ones.
 
 use super::device::GpuDevice;
 use super::kernels::Layouts;
-use super::layout::{scalar, status, Params, ROD_STRIDE, ROWSUM_STRIDE, SLOT_STRIDE, STAGED_STRIDE, STORAGE};
+use super::layout::{obs, scalar, status, Buffer, Params, ROD_STRIDE, ROWSUM_STRIDE, SLOT_STRIDE, STAGED_STRIDE, STORAGE};
 use super::neighbour::DeviceGrid;
 use crate::error::EngineError;
 
@@ -44,44 +44,51 @@ impl Sizes {
         self.systems * self.n * self.row_capacity
     }
 
-    /// Entries of the storage buffer `name` (of its element type) for all systems.
-    pub fn entries(&self, name: &str) -> usize {
+    /// Entries of buffer `b` (of its element type) for all systems.
+    pub fn entries(&self, b: Buffer) -> usize {
         let (k, n) = (self.systems, self.systems * self.n);
-        match name {
-            "props" => 5 * n,
-            "rod" => ROD_STRIDE * n,
-            "ft" => 6 * n,
-            "y_images" | "count" | "new_count" | "ref_y" => n,
-            "nbr" | "new_nbr" | "refs" | "new_refs" => self.slots(),
-            "springs" | "new_springs" => 3 * self.slots(),
-            "rowsum" => ROWSUM_STRIDE * n,
-            "slots" => SLOT_STRIDE * self.slots(),
-            "scalars" => scalar::LEN * k,
-            "status" => status::LEN * k,
-            "trace" => 2 * self.trace * k,
-            "cell_atomics" => self.atomics * k,
-            "cells" => self.cells * k,
-            "subs" => self.subs * k,
-            "obs" => super::layout::obs::LEN * n,
-            "staging" => STAGED_STRIDE * self.staged,
-            other => unreachable!("no storage buffer {other}"),
+        match b {
+            Buffer::Props => 5 * n,
+            Buffer::Rod => ROD_STRIDE * n,
+            Buffer::ForceTorque => 6 * n,
+            Buffer::YImages | Buffer::Count | Buffer::NewCount | Buffer::ReferenceY => n,
+            Buffer::RowSums => ROWSUM_STRIDE * n,
+            Buffer::Scalars => scalar::LEN * k,
+            Buffer::Status => status::LEN * k,
+            Buffer::Trace => 2 * self.trace * k,
+            Buffer::CellAtomics => self.atomics * k,
+            Buffer::Cells => self.cells * k,
+            Buffer::Subs => self.subs * k,
+            Buffer::Observed => obs::LEN * n,
+            Buffer::Staging => STAGED_STRIDE * self.staged,
+            row => row_entries(row).expect("a buffer of rows") * self.slots(),
         }
     }
 
-    /// Bytes of the storage buffer `name`.
-    pub fn bytes(&self, name: &str) -> u64 {
-        let element = STORAGE.iter().find(|b| b.name == name).map_or(8, |b| if b.element == "f64" { 8 } else { 4 });
-        (self.entries(name) * element) as u64
+    /// Bytes of buffer `b`.
+    pub fn bytes(&self, b: Buffer) -> u64 {
+        (self.entries(b) * b.element_bytes()) as u64
     }
 
     /// Bytes of every buffer (for choosing a batch size from the device's memory).
     pub fn total_bytes(&self) -> u64 {
-        STORAGE.iter().map(|b| self.bytes(b.name)).sum()
+        STORAGE.iter().map(|&b| self.bytes(b)).sum()
     }
 
-    /// The buffers of `STORAGE` whose size changed from `old`.
-    fn changed(&self, old: &Sizes) -> Vec<&'static str> {
-        STORAGE.iter().filter(|b| self.bytes(b.name) != old.bytes(b.name)).map(|b| b.name).collect()
+    /// The buffers whose size changed from `old`.
+    fn changed(&self, old: &Sizes) -> Vec<Buffer> {
+        STORAGE.iter().copied().filter(|&b| self.bytes(b) != old.bytes(b)).collect()
+    }
+}
+
+/// Entries per slot of a buffer laid out in rows of slots (`None` for the others): what a row capacity
+/// change moves.
+pub(super) fn row_entries(b: Buffer) -> Option<usize> {
+    match b {
+        Buffer::Neighbours | Buffer::NewNeighbours | Buffer::References | Buffer::NewReferences => Some(1),
+        Buffer::Springs | Buffer::NewSprings => Some(3),
+        Buffer::Slots => Some(SLOT_STRIDE),
+        _ => None,
     }
 }
 
@@ -106,7 +113,7 @@ impl DeviceBuffers {
     /// Zeroed buffers of these sizes (refused when one is past the adapter's limits).
     pub fn create(gpu: &GpuDevice, layouts: &Layouts, sizes: Sizes, params_entries: usize) -> Result<Self, EngineError> {
         check_limits(gpu, &sizes)?;
-        let storage: Vec<wgpu::Buffer> = STORAGE.iter().map(|b| gpu.zeroed(b.name, sizes.bytes(b.name))).collect();
+        let storage: Vec<wgpu::Buffer> = STORAGE.iter().map(|&b| gpu.zeroed(b.name(), sizes.bytes(b))).collect();
         let indirect = gpu.storage("indirect", &[0u32, sizes.systems as u32, 1, 0, sizes.systems as u32, 1], wgpu::BufferUsages::INDIRECT);
         let block = (std::mem::size_of::<Params>() * sizes.systems) as u64;
         let params_stride = block.next_multiple_of(gpu.limits.min_storage_buffer_offset_alignment as u64);
@@ -121,20 +128,19 @@ impl DeviceBuffers {
     }
 
     /// New sizes: the buffers whose size changed are made anew and their contents carried over by `carry`
-    /// (old buffer, new buffer, name), the others kept; the bind groups follow.
+    /// (old buffer, new buffer, which), the others kept; the bind groups follow.
     pub fn resize(
         &mut self,
         gpu: &GpuDevice,
         layouts: &Layouts,
         sizes: Sizes,
-        mut carry: impl FnMut(&wgpu::Buffer, &wgpu::Buffer, &str),
+        mut carry: impl FnMut(&wgpu::Buffer, &wgpu::Buffer, Buffer),
     ) -> Result<(), EngineError> {
         check_limits(gpu, &sizes)?;
-        for name in sizes.changed(&self.sizes) {
-            let k = index(name);
-            let new = gpu.zeroed(name, sizes.bytes(name));
-            carry(&self.storage[k], &new, name);
-            self.storage[k] = new;
+        for b in sizes.changed(&self.sizes) {
+            let new = gpu.zeroed(b.name(), sizes.bytes(b));
+            carry(&self.storage[b as usize], &new, b);
+            self.storage[b as usize] = new;
         }
         self.sizes = sizes;
         let block = (std::mem::size_of::<Params>() * sizes.systems) as u64;
@@ -142,43 +148,47 @@ impl DeviceBuffers {
         Ok(())
     }
 
-    /// The storage buffer `name` of `layout::STORAGE`.
-    pub fn buffer(&self, name: &str) -> &wgpu::Buffer {
-        &self.storage[index(name)]
+    /// The device's buffer `b`.
+    pub fn buffer(&self, b: Buffer) -> &wgpu::Buffer {
+        &self.storage[b as usize]
     }
 
-    /// Entries of `name` per system (its regions are this long, one after the other).
-    pub fn per_system(&self, name: &str) -> usize {
-        self.sizes.entries(name) / self.sizes.systems
+    /// Entries of `b` per system (its regions are this long, one after the other).
+    pub fn per_system(&self, b: Buffer) -> usize {
+        self.sizes.entries(b) / self.sizes.systems
     }
 
-    /// Write `data` into system `k`'s region of `name`, from entry `at` of the region.
-    pub fn write<T: bytemuck::Pod>(&self, gpu: &GpuDevice, name: &str, k: usize, at: usize, data: &[T]) {
+    /// Write `data` into system `k`'s region of `b`, from entry `at` of the region.
+    pub fn write<T: bytemuck::Pod>(&self, gpu: &GpuDevice, b: impl Into<Buffer>, k: usize, at: usize, data: &[T]) {
+        let b = b.into();
         if data.is_empty() {
             return;
         }
-        let offset = ((self.per_system(name) * k + at) * std::mem::size_of::<T>()) as u64;
-        gpu.queue.write_buffer(self.buffer(name), offset, bytemuck::cast_slice(data));
+        let offset = ((self.per_system(b) * k + at) * std::mem::size_of::<T>()) as u64;
+        gpu.queue.write_buffer(self.buffer(b), offset, bytemuck::cast_slice(data));
     }
 
-    /// Read `len` entries of system `k`'s region of `name` from entry `at` (waits for the device).
-    pub fn read<T: bytemuck::Pod>(&self, gpu: &GpuDevice, name: &str, k: usize, at: usize, len: usize) -> Vec<T> {
-        let size = std::mem::size_of::<T>();
-        gpu.read_range(self.buffer(name), ((self.per_system(name) * k + at) * size) as u64, len * size)
+    /// Read `len` entries of system `k`'s region of `b` from entry `at` (waits for the device).
+    pub fn read<T: bytemuck::Pod>(&self, gpu: &GpuDevice, b: impl Into<Buffer>, k: usize, at: usize, len: usize) -> Vec<T> {
+        let (b, size) = (b.into(), std::mem::size_of::<T>());
+        gpu.read_range(self.buffer(b), ((self.per_system(b) * k + at) * size) as u64, len * size)
     }
 
-    /// Zero system `k`'s region of `name` (on the queue, before the next submit's work).
-    pub fn clear(&self, gpu: &GpuDevice, name: &str, k: usize) {
-        let element = self.sizes.bytes(name) / self.sizes.entries(name).max(1) as u64;
-        let per = self.per_system(name) as u64 * element;
+    /// Zero system `k`'s region of `b` (on the queue, before the next submit's work).
+    pub fn clear(&self, gpu: &GpuDevice, b: Buffer, k: usize) {
+        let per = (self.per_system(b) * b.element_bytes()) as u64;
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        encoder.clear_buffer(self.buffer(name), per * k as u64, Some(per));
+        encoder.clear_buffer(self.buffer(b), per * k as u64, Some(per));
         gpu.queue.submit([encoder.finish()]);
     }
 }
 
-fn index(name: &str) -> usize {
-    STORAGE.iter().position(|b| b.name == name).unwrap_or_else(|| panic!("no storage buffer {name}"))
+/// Until `gpu/minimise.rs` (another branch's) names its buffers by [`Buffer`]: its string names, looked up
+/// in [`STORAGE`]. Remove this, and the `impl Into<Buffer>` of `write` and `read`, once it does.
+impl From<&str> for Buffer {
+    fn from(name: &str) -> Buffer {
+        STORAGE.iter().copied().find(|b| b.name() == name).unwrap_or_else(|| panic!("no storage buffer {name}"))
+    }
 }
 
 /// The most systems of these sizes one batch can hold within the adapter's largest storage binding, with
@@ -190,7 +200,7 @@ pub(super) fn systems_that_fit(gpu: &GpuDevice, sizes: &Sizes) -> usize {
     let two = Sizes { systems: 2, ..one };
     STORAGE
         .iter()
-        .map(|b| two.bytes(b.name) - one.bytes(b.name))
+        .map(|&b| two.bytes(b) - one.bytes(b))
         .filter(|&per_system| per_system > 0)
         .map(|per_system| (limit / per_system) as usize)
         .min()
@@ -201,12 +211,12 @@ pub(super) fn systems_that_fit(gpu: &GpuDevice, sizes: &Sizes) -> usize {
 /// A buffer past the adapter's limits would fail inside wgpu: refuse the system instead, naming it.
 fn check_limits(gpu: &GpuDevice, sizes: &Sizes) -> Result<(), EngineError> {
     let limit = gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size);
-    for b in &STORAGE {
-        let bytes = sizes.bytes(b.name);
+    for &b in STORAGE {
+        let bytes = sizes.bytes(b);
         if bytes > limit {
             return Err(EngineError::DeviceMemory(format!(
                 "its buffer `{}` needs {} MiB, above the adapter's largest storage binding of {} MiB ({} system(s) of {} rods, {} slots per row)",
-                b.name,
+                b.name(),
                 bytes >> 20,
                 limit >> 20,
                 sizes.systems,
@@ -230,8 +240,8 @@ fn bind_groups(
         binding: 0,
         resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: params, offset: 0, size: std::num::NonZeroU64::new(block) }),
     }];
-    for (k, b) in storage.iter().enumerate() {
-        entries.push(wgpu::BindGroupEntry { binding: k as u32 + 1, resource: b.as_entire_binding() });
+    for (&b, buffer) in STORAGE.iter().zip(storage) {
+        entries.push(wgpu::BindGroupEntry { binding: b.binding(), resource: buffer.as_entire_binding() });
     }
     let group0 =
         gpu.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("rodpack"), layout: &layouts.group0, entries: &entries });

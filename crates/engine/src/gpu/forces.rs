@@ -2,7 +2,7 @@
 //! `apply_affine_strain` in `cpu/mod.rs`): a law switch, and the affine step of the quasistatic protocol
 //! (a shift of every centre, the rebuild rule, and the evaluation with the work it does).
 
-use super::layout::totals_mode;
+use super::layout::{totals_mode, Buffer};
 use super::{Params, Systems};
 use crate::boundary::LeesEdwardsBox;
 use crate::contact::ContactParameters;
@@ -34,8 +34,8 @@ impl Systems {
         // springs start from zero when the new law has them and the old one had not
         if kind.has_spring() && !h.has_springs {
             h.has_springs = true;
-            self.buffers.clear(&self.gpu, "springs", k);
-            self.buffers.clear(&self.gpu, "new_springs", k);
+            self.buffers.clear(&self.gpu, Buffer::Springs, k);
+            self.buffers.clear(&self.gpu, Buffer::NewSprings, k);
         } else if !kind.has_spring() {
             h.has_springs = false;
         }

@@ -54,7 +54,7 @@ fn prelude() -> String {
     c("REGULARISATION", lit(REGULARISATION));
     c("SIN2_FULL", lit(SIN2_FULL));
     c("SIN2_NONE", lit(SIN2_NONE));
-    c("MAX_STEP_MOTION", lit(crate::cpu::MAX_STEP_MOTION));
+    c("MAX_STEP_MOTION", lit(crate::numerics::MAX_STEP_MOTION));
     c("PARALLEL_TOLERANCE", lit(PARALLEL_TOLERANCE));
     c("CROSSING_TOLERANCE", lit(CROSSING_TOLERANCE));
     // Taylor coefficients: sin r = r (1 + sum_k SIN_Ck r^2k), cos r = 1 + sum_k COS_Ck r^2k
@@ -134,8 +134,8 @@ fn buffer_entry(binding: u32, ty: wgpu::BufferBindingType, has_dynamic_offset: b
 pub fn layouts(gpu: &GpuDevice) -> Layouts {
     let storage = |read_only| wgpu::BufferBindingType::Storage { read_only };
     let mut entries = vec![buffer_entry(0, storage(true), true)];
-    for (k, b) in STORAGE.iter().enumerate() {
-        entries.push(buffer_entry(k as u32 + 1, storage(b.read_only), false));
+    for &b in STORAGE {
+        entries.push(buffer_entry(b.binding(), storage(b.read_only()), false));
     }
     let layout = |label, entries: &[wgpu::BindGroupLayoutEntry]| {
         gpu.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries })

@@ -205,58 +205,109 @@ buffer_indices! {
     }
 }
 
-/// One storage buffer of bind group 0: its WGSL name, element type and access.
-pub struct StorageBinding {
-    pub name: &'static str,
-    pub element: &'static str,
-    pub read_only: bool,
+/// The storage buffers of bind group 0, as a type: [`Buffer`], one variant per buffer, with its WGSL name,
+/// element type and access, and [`STORAGE`], every variant in binding order. The host names a buffer by
+/// its variant (a mistyped name does not compile) and the WGSL declarations are generated from the same list.
+macro_rules! storage_buffers {
+    ($($(#[$doc:meta])* $variant:ident = $name:literal: $element:literal, $access:ident;)*) => {
+        /// A storage buffer of bind group 0 (see [`STORAGE`]).
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum Buffer {
+            $($(#[$doc])* $variant,)*
+        }
+
+        impl Buffer {
+            /// The buffer's name in the WGSL (and its label).
+            pub const fn name(self) -> &'static str {
+                match self {
+                    $(Buffer::$variant => $name,)*
+                }
+            }
+
+            /// Its WGSL element type.
+            pub const fn element(self) -> &'static str {
+                match self {
+                    $(Buffer::$variant => $element,)*
+                }
+            }
+
+            /// Whether the kernels only read it.
+            pub const fn read_only(self) -> bool {
+                match self {
+                    $(Buffer::$variant => storage_buffers!(@read_only $access),)*
+                }
+            }
+        }
+
+        /// The storage buffers of bind group 0 in binding order, from binding 1 (binding 0 is the systems'
+        /// uniform blocks, [`Params`], at each step's dynamic offset). Every buffer holds the systems of a
+        /// batch one after the other; `buffers.rs` creates them in this order, and the WGSL declarations are
+        /// generated from it.
+        pub const STORAGE: &[Buffer] = &[$(Buffer::$variant),*];
+    };
+    (@read_only read) => { true };
+    (@read_only read_write) => { false };
 }
 
-const fn storage(name: &'static str, element: &'static str, read_only: bool) -> StorageBinding {
-    StorageBinding { name, element, read_only }
+storage_buffers! {
+    /// Per rod: half length, diameter, mass, I_par, I_perp.
+    Props = "props": "f64", read;
+    /// Per rod: the fields of [`ROD_STRIDE`].
+    Rod = "rod": "f64", read_write;
+    /// Per rod: force 0..3, torque 3..6.
+    ForceTorque = "ft": "f64", read_write;
+    /// Per rod: y faces crossed (unwrapped Y = y + y_images Ly).
+    YImages = "y_images": "i32", read_write;
+    /// Rows (slot s = i * row_capacity + k): partners (all j != i, ascending, global indices).
+    Neighbours = "nbr": "u32", read_write;
+    /// Partners in each row.
+    Count = "count": "u32", read_write;
+    /// Tangential springs, `springs[3 s]`.
+    Springs = "springs": "f64", read_write;
+    /// Reference overlaps (-1: none).
+    References = "refs": "f64", read_write;
+    /// The rows being built, committed after the build.
+    NewNeighbours = "new_nbr": "u32", read_write;
+    NewCount = "new_count": "u32", read_write;
+    NewSprings = "new_springs": "f64", read_write;
+    NewReferences = "new_refs": "f64", read_write;
+    /// Per rod: the fields of [`row`].
+    RowSums = "rowsum": "f64", read_write;
+    /// The last recorded evaluation of every pair in its canonical slot (see [`slot`]).
+    Slots = "slots": "f64", read_write;
+    /// Per system: the fields of [`scalar`].
+    Scalars = "scalars": "f64", read_write;
+    /// Per system: the words of [`status`].
+    Status = "status": "atomic<u32>", read_write;
+    /// FIRE's energy trace: (iteration, energy) pairs, per system.
+    Trace = "trace": "f64", read_write;
+    /// The sub-segment cell list of the neighbour build (layout in shaders/neighbour.wgsl): bucket counts
+    /// and cursors; starts, scan blocks, members and each piece's bucket; the pieces' centres.
+    CellAtomics = "cell_atomics": "atomic<u32>", read_write;
+    Cells = "cells": "u32", read_write;
+    Subs = "subs": "f64", read_write;
+    /// Each rod's share of the observables of a sample (see [`obs`]).
+    Observed = "obs": "f64", read_write;
+    /// Each rod's unwrapped Y at the reference point.
+    ReferenceY = "ref_y": "f64", read_write;
+    /// An import's saved contacts (see [`staged`]).
+    Staging = "staging": "f64", read;
 }
 
-/// The storage buffers of bind group 0 in binding order, from binding 1 (binding 0 is the systems'
-/// uniform blocks, [`Params`], at each step's dynamic offset). Every buffer holds the systems of a batch one
-/// after the other; `buffers.rs` creates them in this order, and the WGSL declarations are generated from
-/// it.
-pub const STORAGE: [StorageBinding; 23] = [
-    // per rod: half length, diameter, mass, I_par, I_perp
-    storage("props", "f64", true),
-    storage("rod", "f64", false),
-    // per rod: force 0..3, torque 3..6
-    storage("ft", "f64", false),
-    // per rod: y faces crossed (unwrapped Y = y + y_images Ly)
-    storage("y_images", "i32", false),
-    // rows (slot s = i * row_capacity + k): partners (all j != i, ascending, global indices), their count,
-    // springs[3 s], reference overlaps (-1: none)
-    storage("nbr", "u32", false),
-    storage("count", "u32", false),
-    storage("springs", "f64", false),
-    storage("refs", "f64", false),
-    // the rows being built, committed after the build
-    storage("new_nbr", "u32", false),
-    storage("new_count", "u32", false),
-    storage("new_springs", "f64", false),
-    storage("new_refs", "f64", false),
-    storage("rowsum", "f64", false),
-    // the last recorded evaluation of every pair in its canonical slot (see `slot`)
-    storage("slots", "f64", false),
-    storage("scalars", "f64", false),
-    storage("status", "atomic<u32>", false),
-    // FIRE's energy trace: (iteration, energy) pairs, per system
-    storage("trace", "f64", false),
-    // the sub-segment cell list of the neighbour build (layout in shaders/neighbour.wgsl): bucket counts
-    // and cursors; starts, scan blocks, members and each piece's bucket; the pieces' centres
-    storage("cell_atomics", "atomic<u32>", false),
-    storage("cells", "u32", false),
-    storage("subs", "f64", false),
-    // each rod's share of the observables of a sample (see `obs`), and its unwrapped Y at the reference
-    storage("obs", "f64", false),
-    storage("ref_y", "f64", false),
-    // an import's saved contacts (see `staged`)
-    storage("staging", "f64", true),
-];
+impl Buffer {
+    /// Its binding in group 0.
+    pub const fn binding(self) -> u32 {
+        self as u32 + 1
+    }
+
+    /// Bytes per entry.
+    pub const fn element_bytes(self) -> usize {
+        match self.element().as_bytes() {
+            b"f64" => 8,
+            _ => 4,
+        }
+    }
+}
 
 /// Storage buffers the kernels bind: the uniform blocks and those of group 0, and the indirect arguments in
 /// group 1.
@@ -265,9 +316,9 @@ pub const STORAGE_BUFFERS: u32 = STORAGE.len() as u32 + 2;
 /// The WGSL declarations of bind group 0.
 pub fn storage_declarations() -> String {
     let mut s = String::from("@group(0) @binding(0) var<storage, read> params: array<Params>;\n");
-    for (k, b) in STORAGE.iter().enumerate() {
-        let access = if b.read_only { "read" } else { "read_write" };
-        s.push_str(&format!("@group(0) @binding({}) var<storage, {access}> {}: array<{}>;\n", k + 1, b.name, b.element));
+    for b in STORAGE {
+        let access = if b.read_only() { "read" } else { "read_write" };
+        s.push_str(&format!("@group(0) @binding({}) var<storage, {access}> {}: array<{}>;\n", b.binding(), b.name(), b.element()));
     }
     s
 }
@@ -422,6 +473,18 @@ mod tests {
         let rust: Vec<(String, usize)> = Params::FIELDS.iter().map(|&(n, o)| (n.to_string(), o)).collect();
         assert_eq!(wgsl, rust);
         assert_eq!(span as usize, std::mem::size_of::<Params>());
+    }
+
+    /// A buffer's binding is its place in `STORAGE`, and no two buffers share a WGSL name.
+    #[test]
+    fn every_storage_buffer_has_its_own_binding_and_name() {
+        for (k, b) in STORAGE.iter().enumerate() {
+            assert_eq!(b.binding() as usize, k + 1, "{b:?}");
+        }
+        let mut names: Vec<&str> = STORAGE.iter().map(|b| b.name()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), STORAGE.len());
     }
 
     #[test]

@@ -57,11 +57,11 @@ pub use device::{adapters, gpu_test_gate, usable_adapter, AdapterReport, DeviceK
 use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
 use crate::boundary::LeesEdwardsBox;
 use crate::contact::ContactParameters;
-use crate::cpu::CpuOptions;
 use crate::drive::Drive;
 use crate::error::{EngineError, LikelyCause};
 use crate::fire::{FireOptions, FireProgress, FireReport};
 use crate::network_modes::{network_modes_of_state, NetworkModes};
+use crate::numerics::NumericsOptions;
 use crate::observables::Observables;
 use crate::particle::Shape;
 use crate::state::{Configuration, SystemState, TimeStepChoice};
@@ -69,7 +69,7 @@ use crate::time_step::{check_requested_step, default_time_step};
 use crate::vec3::{Real, Vec3};
 use buffers::DeviceBuffers;
 use kernels::{Layouts, Pipelines};
-use layout::{status, totals_mode, Params};
+use layout::{status, totals_mode, Buffer, Params};
 use neighbour::DeviceGrid;
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -80,9 +80,9 @@ use system::SystemHost;
 pub struct GpuOptions {
     /// Use the first usable adapter whose name contains this; `None`: the preferred one.
     pub adapter: Option<String>,
-    /// The numerical settings the device shares with the CPU backend: the skin, the rebuild rule and the
-    /// time-step check (a backend continuing from a state takes the state's skin; `threads` is unused).
-    pub numerics: CpuOptions,
+    /// The numerics every backend shares: the skin, the rebuild rule, the time-step check and the box rule
+    /// (a backend continuing from a state takes the state's skin).
+    pub numerics: NumericsOptions,
     /// Steps encoded per submit.
     pub steps_per_submit: u32,
     /// FIRE iterations per submit (the convergence flag is read back after each).
@@ -95,7 +95,7 @@ impl Default for GpuOptions {
     fn default() -> Self {
         GpuOptions {
             adapter: None,
-            numerics: CpuOptions::default(),
+            numerics: NumericsOptions::default(),
             steps_per_submit: 256,
             fire_iterations_per_submit: 200,
             row_slack: (1.5, 8),
@@ -168,7 +168,7 @@ impl Systems {
             })
             .collect();
         for (k, s) in states.iter().enumerate() {
-            systems.buffers.write(&systems.gpu, "props", k, 0, &props);
+            systems.buffers.write(&systems.gpu, Buffer::Props, k, 0, &props);
             systems.hosts.push(SystemHost {
                 law: s.law,
                 kind: s.law.kind().map_err(EngineError::InvalidLaw)?,
@@ -178,7 +178,7 @@ impl Systems {
                 time: s.time,
                 step: s.step,
                 strain: s.configuration.bx.strain,
-                numerics: CpuOptions { skin: s.skin, ..systems.options.numerics },
+                numerics: NumericsOptions { skin: s.skin, ..systems.options.numerics },
                 has_springs: false,
                 has_reference: false,
                 has_reference_y: false,
@@ -304,12 +304,12 @@ impl Systems {
     /// Reset the status words of system `k` (all but the build count) before a call.
     fn reset_status(&self, k: usize) {
         let words = fresh_status();
-        self.buffers.write(&self.gpu, "status", k, 1, &words[1..]);
+        self.buffers.write(&self.gpu, Buffer::Status, k, 1, &words[1..]);
     }
 
     /// The status words of every system (waits for the device).
     fn read_status(&self) -> Vec<[u32; status::LEN]> {
-        let all: Vec<u32> = self.gpu.read(self.buffers.buffer("status"), status::LEN * self.systems());
+        let all: Vec<u32> = self.gpu.read(self.buffers.buffer(Buffer::Status), status::LEN * self.systems());
         all.chunks(status::LEN).map(|c| c.try_into().expect("a system's status words")).collect()
     }
 

@@ -2,8 +2,8 @@
 //! sub-segment grid of the device's build, the build's dispatches, the rows' capacity and its growth after
 //! an overflow, and a build on its own (tests, benchmarks).
 
-use super::buffers::Sizes;
-use super::layout::{status, SCAN_BLOCK};
+use super::buffers::{row_entries, Sizes};
+use super::layout::{status, Buffer, SCAN_BLOCK};
 use super::{Encoder, Systems};
 use crate::error::EngineError;
 use crate::neighbour::{Buckets, SubSegmentGrid};
@@ -100,22 +100,16 @@ impl Systems {
     pub(super) fn resize(&mut self, sizes: Sizes) -> Result<(), EngineError> {
         let old = self.buffers.sizes;
         let gpu = &self.gpu;
-        let row_entries = |name: &str| match name {
-            "nbr" | "new_nbr" | "refs" | "new_refs" => Some(1),
-            "springs" | "new_springs" => Some(3),
-            "slots" => Some(super::layout::SLOT_STRIDE),
-            _ => None,
-        };
-        self.buffers.resize(gpu, &self.layouts, sizes, |from, to, name| {
-            let Some(per_slot) = row_entries(name) else { return };
+        self.buffers.resize(gpu, &self.layouts, sizes, |from, to, b| {
+            let Some(per_slot) = row_entries(b) else { return };
             if old.row_capacity == sizes.row_capacity {
                 return;
             }
             // row by row: old rows of `old.row_capacity` slots into rows of `sizes.row_capacity`
-            let width = (per_slot * old.row_capacity * element(name)) as u64;
+            let width = (per_slot * old.row_capacity * b.element_bytes()) as u64;
             let mut encoder = gpu.device.create_command_encoder(&Default::default());
             for row in 0..(old.systems * old.n) as u64 {
-                let to_at = row * (per_slot * sizes.row_capacity * element(name)) as u64;
+                let to_at = row * (per_slot * sizes.row_capacity * b.element_bytes()) as u64;
                 encoder.copy_buffer_to_buffer(from, row * width, to, to_at, width);
             }
             gpu.queue.submit([encoder.finish()]);
@@ -161,14 +155,9 @@ impl Systems {
     /// The rows of system `k` (every partner of each rod, ascending, local indices).
     pub(super) fn neighbour_rows(&self, k: usize) -> Vec<Vec<u32>> {
         let (n, cap, b) = (self.n(), self.buffers.sizes.row_capacity, &self.buffers);
-        let count: Vec<u32> = b.read(&self.gpu, "count", k, 0, n);
-        let nbr: Vec<u32> = b.read(&self.gpu, "nbr", k, 0, n * cap);
+        let count: Vec<u32> = b.read(&self.gpu, Buffer::Count, k, 0, n);
+        let nbr: Vec<u32> = b.read(&self.gpu, Buffer::Neighbours, k, 0, n * cap);
         let first = (k * n) as u32;
         (0..n).map(|i| nbr[i * cap..i * cap + (count[i] as usize).min(cap)].iter().map(|&j| j - first).collect()).collect()
     }
-}
-
-/// Bytes per entry of the storage buffer `name`.
-fn element(name: &str) -> usize {
-    super::layout::STORAGE.iter().find(|b| b.name == name).map_or(8, |b| if b.element == "f64" { 8 } else { 4 })
 }

@@ -3,7 +3,7 @@
 //! system fixed-order sums into its scalars, which are all a sample reads back (`scalar::LEN` f64). The
 //! reference point (`mark_reference`) is set there too.
 
-use super::layout::{obs, scalar};
+use super::layout::{obs, scalar, Buffer};
 use super::{Params, Systems};
 use crate::observables::{Energies, Observables, Tensor};
 use crate::vec3::{Real, Vec3};
@@ -24,7 +24,7 @@ impl Systems {
                 e.per_particle(pass, &e.p.mark_rows);
             }
         });
-        self.buffers.read(&self.gpu, "scalars", k, 0, scalar::LEN)
+        self.buffers.read(&self.gpu, Buffer::Scalars, k, 0, scalar::LEN)
     }
 
     /// System `k`'s scalars with its current observables (reduced once per state).

@@ -6,10 +6,11 @@
 //! next half kick and the work integral continue exactly, and nothing is listed on the host. An export
 //! reads the whole state back (the only read-back larger than a few hundred bytes).
 
-use super::layout::{scalar, slot, staged, status, totals_mode, ROD_STRIDE, SLOT_STRIDE, STAGED_STRIDE};
+use super::layout::{scalar, slot, staged, status, totals_mode, Buffer, ROD_STRIDE, SLOT_STRIDE, STAGED_STRIDE};
 use super::{Params, Systems};
-use crate::cpu::{check_state, unit_axis};
 use crate::error::EngineError;
+use crate::network_modes::network_modes_of_state;
+use crate::numerics::{check_state, unit_axis};
 use crate::state::{Configuration, ContactEntry, EnergyAccumulators, SystemState, TimeStepChoice};
 use crate::time_step::check_imported_step;
 use crate::vec3::{Real, Vec3};
@@ -43,7 +44,8 @@ impl Systems {
             .map(|&y| i32::try_from(y).map_err(|_| EngineError::StateMismatch(format!("{y} y images do not fit the device's i32"))))
             .collect::<Result<_, _>>()?;
         if let TimeStepChoice::Fixed(dt) = state.time_step {
-            check_imported_step(dt, state, self.hosts[k].numerics.unchecked_time_step)?;
+            let network_limit = || network_modes_of_state(state, &state.law).stability_limit();
+            check_imported_step(dt, state, network_limit, self.hosts[k].numerics.unchecked_time_step)?;
         }
         {
             let h = &mut self.hosts[k];
@@ -91,13 +93,13 @@ impl Systems {
         loop {
             let b = &self.buffers;
             let g = &self.gpu;
-            b.write(g, "rod", k, 0, &rod);
-            b.write(g, "y_images", k, 0, &y_images);
-            b.write(g, "ref_y", k, 0, &state.reference_y);
-            b.write(g, "scalars", k, 0, &scalars);
-            b.write(g, "staging", 0, 0, &staged);
-            for name in ["ft", "count", "new_count", "slots", "rowsum"] {
-                b.clear(g, name, k);
+            b.write(g, Buffer::Rod, k, 0, &rod);
+            b.write(g, Buffer::YImages, k, 0, &y_images);
+            b.write(g, Buffer::ReferenceY, k, 0, &state.reference_y);
+            b.write(g, Buffer::Scalars, k, 0, &scalars);
+            b.write(g, Buffer::Staging, 0, 0, &staged);
+            for buffer in [Buffer::ForceTorque, Buffer::Count, Buffer::NewCount, Buffer::Slots, Buffer::RowSums] {
+                b.clear(g, buffer, k);
             }
             self.reset_status(k);
             // the rows from scratch (nothing carried), the contacts into them, then what they exert
@@ -137,15 +139,15 @@ impl Systems {
     pub(super) fn export_state(&mut self, k: usize) -> SystemState {
         let (n, cap) = (self.n(), self.buffers.sizes.row_capacity);
         let (b, g, h) = (&self.buffers, &self.gpu, &self.hosts[k]);
-        let rod: Vec<f64> = b.read(g, "rod", k, 0, ROD_STRIDE * n);
-        let y_images: Vec<i32> = b.read(g, "y_images", k, 0, n);
-        let count: Vec<u32> = b.read(g, "count", k, 0, n);
-        let nbr: Vec<u32> = b.read(g, "nbr", k, 0, n * cap);
-        let springs: Vec<f64> = if h.has_springs { b.read(g, "springs", k, 0, 3 * n * cap) } else { Vec::new() };
-        let refs: Vec<f64> = if h.has_reference { b.read(g, "refs", k, 0, n * cap) } else { Vec::new() };
-        let slots: Vec<f64> = b.read(g, "slots", k, 0, SLOT_STRIDE * n * cap);
-        let scalars: Vec<f64> = b.read(g, "scalars", k, 0, scalar::LEN);
-        let reference_y: Vec<f64> = if h.has_reference_y { b.read(g, "ref_y", k, 0, n) } else { Vec::new() };
+        let rod: Vec<f64> = b.read(g, Buffer::Rod, k, 0, ROD_STRIDE * n);
+        let y_images: Vec<i32> = b.read(g, Buffer::YImages, k, 0, n);
+        let count: Vec<u32> = b.read(g, Buffer::Count, k, 0, n);
+        let nbr: Vec<u32> = b.read(g, Buffer::Neighbours, k, 0, n * cap);
+        let springs: Vec<f64> = if h.has_springs { b.read(g, Buffer::Springs, k, 0, 3 * n * cap) } else { Vec::new() };
+        let refs: Vec<f64> = if h.has_reference { b.read(g, Buffer::References, k, 0, n * cap) } else { Vec::new() };
+        let slots: Vec<f64> = b.read(g, Buffer::Slots, k, 0, SLOT_STRIDE * n * cap);
+        let scalars: Vec<f64> = b.read(g, Buffer::Scalars, k, 0, scalar::LEN);
+        let reference_y: Vec<f64> = if h.has_reference_y { b.read(g, Buffer::ReferenceY, k, 0, n) } else { Vec::new() };
         let v3 = |v: &[f64], o: usize| Vec3::new(v[o], v[o + 1], v[o + 2]);
         let first = (k * n) as u32;
         let mut contacts = Vec::new();
@@ -206,7 +208,7 @@ impl Systems {
     /// Forces and torques of system `k` at the last evaluation.
     pub(super) fn forces(&mut self, k: usize) -> crate::backend::ForceSnapshot {
         let n = self.n();
-        let ft: Vec<f64> = self.buffers.read(&self.gpu, "ft", k, 0, 6 * n);
+        let ft: Vec<f64> = self.buffers.read(&self.gpu, Buffer::ForceTorque, k, 0, 6 * n);
         let v3 = |o: usize| Vec3::new(ft[o], ft[o + 1], ft[o + 2]);
         crate::backend::ForceSnapshot { forces: (0..n).map(|i| v3(6 * i)).collect(), torques: (0..n).map(|i| v3(6 * i + 3)).collect() }
     }

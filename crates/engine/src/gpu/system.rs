@@ -4,8 +4,8 @@
 
 use crate::backend::WorkCounters;
 use crate::contact::{ContactParameters, LawKind};
-use crate::cpu::CpuOptions;
 use crate::drive::Drive;
+use crate::numerics::NumericsOptions;
 use crate::particle::Shape;
 use crate::state::TimeStepChoice;
 use crate::time_step::default_time_step;
@@ -23,8 +23,8 @@ pub(super) struct SystemHost {
     pub time: Real,
     pub step: u64,
     pub strain: Real,
-    /// The skin (the state's), the rebuild rule and the time-step check; `threads` is unused.
-    pub numerics: CpuOptions,
+    /// The skin (the state's), the rebuild rule, the time-step check and the box rule.
+    pub numerics: NumericsOptions,
     /// Whether the system keeps springs, reference overlaps and reference heights.
     pub has_springs: bool,
     pub has_reference: bool,

@@ -9,13 +9,19 @@ use rodpack_engine::prelude::*;
 pub type Factory = fn(&SystemState, bool) -> Box<dyn Backend>;
 
 pub fn cpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
-    Box::new(CpuBackend::from_state(state, CpuOptions { rebuild_every_step, ..Default::default() }).expect("CPU backend"))
+    Box::new(
+        CpuBackend::from_state(
+            state,
+            CpuOptions { numerics: NumericsOptions { rebuild_every_step, ..Default::default() }, ..Default::default() },
+        )
+        .expect("CPU backend"),
+    )
 }
 
 #[cfg(feature = "gpu")]
 pub fn gpu(state: &SystemState, rebuild_every_step: bool) -> Box<dyn Backend> {
     use rodpack_engine::gpu::{GpuBackend, GpuOptions};
-    let options = GpuOptions { numerics: CpuOptions { rebuild_every_step, ..Default::default() }, ..Default::default() };
+    let options = GpuOptions { numerics: NumericsOptions { rebuild_every_step, ..Default::default() }, ..Default::default() };
     Box::new(GpuBackend::from_state(state, options).expect("GPU backend"))
 }
 

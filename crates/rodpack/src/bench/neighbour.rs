@@ -99,7 +99,7 @@ pub fn run(a: &NeighbourArgs) -> Result<()> {
                             }
                         },
                         _ => {
-                            let options = CpuOptions { threads: a.threads, skin, ..Default::default() };
+                            let options = CpuOptions { threads: a.threads, numerics: NumericsOptions { skin, ..Default::default() } };
                             let mut b = CpuBackend::new(configuration.clone(), ContactParameters::elastic(), options)
                                 .with_context(|| format!("alpha {alpha}, phi {phi}, N {n}"))?;
                             let times = timed(a.repeats, || {
@@ -138,7 +138,7 @@ fn timed(repeats: usize, mut build: impl FnMut() -> Result<()>) -> Result<Vec<f6
 #[cfg(feature = "gpu")]
 fn device_builds(configuration: &Configuration, skin: f64, repeats: usize) -> Result<(Vec<f64>, usize)> {
     use rodpack_engine::gpu::{GpuBackend, GpuOptions};
-    let options = GpuOptions { numerics: CpuOptions { skin, ..Default::default() }, ..Default::default() };
+    let options = GpuOptions { numerics: NumericsOptions { skin, ..Default::default() }, ..Default::default() };
     let mut b = GpuBackend::new(configuration.clone(), ContactParameters::elastic(), options)?;
     // the first build compiles nothing (the pipelines are made with the backend) but touches the buffers
     b.rebuild_neighbour_list()?;

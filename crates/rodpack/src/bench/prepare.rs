@@ -115,7 +115,7 @@ pub fn run(a: &PrepareArgs) -> Result<()> {
     if a.backend == BackendChoice::Gpu {
         println!("{}", gpu_adapter_line(true)?);
     }
-    let cpu = CpuOptions { threads: a.threads, skin, box_rule: a.box_rule, ..Default::default() };
+    let cpu = CpuOptions { threads: a.threads, numerics: NumericsOptions { skin, box_rule: a.box_rule, ..Default::default() } };
     let threads = if a.threads == 0 { rayon::current_num_threads() } else { a.threads };
     println!(
         "bench prepare: backend {}, {threads} thread(s), skin {skin}, box rule {}, time limit {} s per preparation",

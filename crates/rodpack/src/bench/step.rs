@@ -109,7 +109,7 @@ pub fn run(a: &StepArgs) -> Result<()> {
         }
         let configuration = random_configuration(case.n, case.alpha, case.phi, a.seed, skin)?;
         println!("  box edge {:.3}", configuration.bx.lengths.x);
-        let prep_options = CpuOptions { threads: 0, skin, ..Default::default() };
+        let prep_options = CpuOptions { threads: 0, numerics: NumericsOptions { skin, ..Default::default() } };
         let mut prep = CpuBackend::new(configuration.clone(), ContactParameters::elastic(), prep_options)?;
         tracing::info!(alpha = case.alpha, n = case.n, threads = prep.threads(), "FIRE preparation");
         let t0 = Instant::now();
@@ -173,7 +173,7 @@ pub fn run(a: &StepArgs) -> Result<()> {
         }
         let mut reference: Option<(f64, f64)> = None;
         for &(kind, threads) in &runs {
-            let options = CpuOptions { threads, skin, ..Default::default() };
+            let options = CpuOptions { threads, numerics: NumericsOptions { skin, ..Default::default() } };
             let mut backend = backend_from_state(kind, &state, options)?;
             backend.set_law(law)?;
             if a.time_step_per_period.is_some() {
@@ -214,7 +214,7 @@ pub fn run(a: &StepArgs) -> Result<()> {
             if kind == BackendChoice::Gpu {
                 #[cfg(feature = "gpu")]
                 for &k in a.batch.iter().filter(|&&k| k > 1) {
-                    let options = CpuOptions { threads, skin, ..Default::default() };
+                    let options = NumericsOptions { skin, ..Default::default() };
                     let row = batched::run(&state, options, k, law, a.time_step_per_period.map(|_| dt), rate, a.warmup, a.steps)?;
                     let rate_ps = (k * case.n) as f64 * a.steps as f64 / row.seconds;
                     println!(
@@ -279,7 +279,7 @@ mod batched {
     #[allow(clippy::too_many_arguments)]
     pub fn run(
         state: &SystemState,
-        numerics: CpuOptions,
+        numerics: NumericsOptions,
         k: usize,
         law: ContactParameters,
         time_step: Option<f64>,

@@ -29,7 +29,7 @@ fn schedule_rebuild(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workg
         let b = ROD_STRIDE * i;
         let m = norm(v3(b + 12u)) + props[5u * i] * norm(v3(b + 3u) - v3(b + 15u));
         moved = max(moved, m);
-        // the motion check of the CPU backend (cpu::MAX_STEP_MOTION), at every dynamics step
+        // the motion check of every backend (numerics::MAX_STEP_MOTION), at every dynamics step
         let step_motion = max(norm(v3(b + vel)) * p.dt / (0.5lf * props[5u * i + 1u]), norm(angular_velocity_from(i, vel + 3u)) * p.dt);
         if p.dt > 0.0lf && !(step_motion <= MAX_STEP_MOTION) {
             atomicMin(&status[st(STATUS_MOTION_PARTICLE)], l);
@@ -292,10 +292,15 @@ fn listed(a: u32, b: u32) -> bool {
 // Distinct candidates a build remembers per rod (more are checked again: slower, never wrong).
 const SEEN: u32 = 64u;
 
-// Row i of the new list: the rods with a piece within the cut-off of one of i's pieces, through the 27
-// cells around each piece (across a y face the x range is shifted by the Lees-Edwards offset), checked
-// on the exact distance, sorted ascending; then the springs and reference overlaps of the old row are
-// carried over by partner id.
+// What the build of one row has gathered so far: the partners found (written into the row up to its
+// capacity, counted beyond it), and the candidates it remembers having considered.
+var<private> found: u32;
+var<private> seen: array<u32, SEEN>;
+var<private> n_seen: u32;
+
+// Row i of the new list: the rods with a piece within the cut-off of one of i's pieces (`search_around`),
+// checked on the exact distance (`consider`), sorted ascending (`sort_row`); then the springs and reference
+// overlaps of the old row are carried over by partner id (`carry_history`).
 @compute @workgroup_size(WG)
 fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
     enter(gid.y);
@@ -305,84 +310,110 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
     let l = gid.x;
     let i = rod_index(l);
     let base = i * p.row_capacity;
-    let starts = starts_at();
-    let members = members_at();
-    let binned = binned_at();
-    let rc2 = p.cutoff * p.cutoff;
-    var seen: array<u32, SEEN>;
-    var n_seen = 0u;
-    var found = 0u;
-    let sy = select(0, 1, p.ncy >= 3u);
-    let sz = select(0, 1, p.ncz >= 3u);
+    found = 0u;
+    n_seen = 0u;
     let m = pieces(i);
     for (var k = 0u; k < m; k++) {
-        let w = piece_centre(l, k);
-        let cy = i32(cell_coordinate(w.y, p.cwy, p.ncy));
-        let cz = i32(cell_coordinate(w.z, p.cwz, p.ncz));
-        for (var dz = -sz; dz <= sz; dz++) {
-            let z = wrap_cell(cz + dz, p.ncz);
-            for (var dy = -sy; dy <= sy; dy++) {
-                let yy = cy + dy;
-                // rows across a y face hold images displaced by +-offset along x
-                var k_img = 0.0lf;
-                if yy < 0 {
-                    k_img = -1.0lf;
-                } else if yy >= i32(p.ncy) {
-                    k_img = 1.0lf;
-                }
-                let y = wrap_cell(yy, p.ncy);
-                // at most three cells, distinct since ncx >= 3 and the width is at least the cut-off
-                var lo = 0;
-                var hi = 0;
-                if p.ncx >= 3u {
-                    let xq = w.x - k_img * p.offset;
-                    lo = i32(floor((xq - p.cutoff) / p.cwx));
-                    hi = i32(floor((xq + p.cutoff) / p.cwx));
-                }
-                for (var x = lo; x <= hi; x++) {
-                    let b = bucket_of(wrap_cell(x, p.ncx) + p.ncx * (y + p.ncy * z));
-                    for (var at = cells[starts + b]; at < cells[starts + b + 1u]; at++) {
-                        let j = cells[members + at];
-                        if j == i {
-                            continue;
-                        }
-                        let o = binned + 3u * at;
-                        let d = minimum_image(w - vec3<f64>(subs[o], subs[o + 1u], subs[o + 2u]));
-                        if !(norm2(d) < rc2) {
-                            continue;
-                        }
-                        var known = false;
-                        for (var q = 0u; q < n_seen; q++) {
-                            known = known || seen[q] == j;
-                        }
-                        if known {
-                            continue;
-                        }
-                        if n_seen < SEEN {
-                            seen[n_seen] = j;
-                            n_seen++;
-                        } else {
-                            // the memory is full: look in the row itself
-                            for (var q = 0u; q < min(found, p.row_capacity); q++) {
-                                known = known || new_nbr[base + q] == j;
-                            }
-                            if known {
-                                continue;
-                            }
-                        }
-                        if listed(i, j) {
-                            if found < p.row_capacity {
-                                new_nbr[base + found] = j;
-                            }
-                            found += 1u;
-                        }
-                    }
-                }
+        search_around(i, piece_centre(l, k), base);
+    }
+    let kept = min(found, p.row_capacity);
+    sort_row(base, kept);
+    carry_history(i, base, kept);
+    new_count[i] = found;
+    atomicMax(&status[st(STATUS_MAX_ROW)], found);
+    if found > p.row_capacity {
+        // the row did not fit: the system stops here, and the host resumes this step with more room
+        atomicMax(&status[st(STATUS_OVERFLOW_STEP)], p.step + 1u);
+    }
+}
+
+// The 27 cells around the piece centre w of rod i (fewer along an axis of fewer than three cells); across
+// a y face the x range is shifted by the Lees-Edwards offset.
+fn search_around(i: u32, w: vec3<f64>, base: u32) {
+    let sy = select(0, 1, p.ncy >= 3u);
+    let sz = select(0, 1, p.ncz >= 3u);
+    let cy = i32(cell_coordinate(w.y, p.cwy, p.ncy));
+    let cz = i32(cell_coordinate(w.z, p.cwz, p.ncz));
+    for (var dz = -sz; dz <= sz; dz++) {
+        let z = wrap_cell(cz + dz, p.ncz);
+        for (var dy = -sy; dy <= sy; dy++) {
+            let yy = cy + dy;
+            // rows across a y face hold images displaced by +-offset along x
+            var k_img = 0.0lf;
+            if yy < 0 {
+                k_img = -1.0lf;
+            } else if yy >= i32(p.ncy) {
+                k_img = 1.0lf;
+            }
+            let y = wrap_cell(yy, p.ncy);
+            // at most three cells, distinct since ncx >= 3 and the width is at least the cut-off
+            var lo = 0;
+            var hi = 0;
+            if p.ncx >= 3u {
+                let xq = w.x - k_img * p.offset;
+                lo = i32(floor((xq - p.cutoff) / p.cwx));
+                hi = i32(floor((xq + p.cutoff) / p.cwx));
+            }
+            for (var x = lo; x <= hi; x++) {
+                search_bucket(i, w, bucket_of(wrap_cell(x, p.ncx) + p.ncx * (y + p.ncy * z)), base);
             }
         }
     }
-    let kept = min(found, p.row_capacity);
-    // insertion sort: rows are ascending (the order of the sums, and the carry below)
+}
+
+// The members of bucket b with a piece within the cut-off of w (other rods than i).
+fn search_bucket(i: u32, w: vec3<f64>, b: u32, base: u32) {
+    let starts = starts_at();
+    for (var at = cells[starts + b]; at < cells[starts + b + 1u]; at++) {
+        let j = cells[members_at() + at];
+        if j == i {
+            continue;
+        }
+        let o = binned_at() + 3u * at;
+        let d = minimum_image(w - vec3<f64>(subs[o], subs[o + 1u], subs[o + 2u]));
+        if norm2(d) < p.cutoff * p.cutoff {
+            consider(i, j, base);
+        }
+    }
+}
+
+// Candidate j of row i (at row `base`): into the row when the backbones are close enough, once.
+fn consider(i: u32, j: u32, base: u32) {
+    if already_considered(j, base) {
+        return;
+    }
+    if listed(i, j) {
+        if found < p.row_capacity {
+            new_nbr[base + found] = j;
+        }
+        found += 1u;
+    }
+}
+
+// Whether j was considered for the row before; remembered from now on while the memory has room, and
+// once it is full, looked up in the row itself.
+fn already_considered(j: u32, base: u32) -> bool {
+    for (var q = 0u; q < n_seen; q++) {
+        if seen[q] == j {
+            return true;
+        }
+    }
+    if n_seen < SEEN {
+        seen[n_seen] = j;
+        n_seen++;
+        return false;
+    }
+    for (var q = 0u; q < min(found, p.row_capacity); q++) {
+        if new_nbr[base + q] == j {
+            return true;
+        }
+    }
+    return false;
+}
+
+// Insertion sort of the row's first `kept` partners: rows are ascending (the order of the sums, and of the
+// carry).
+fn sort_row(base: u32, kept: u32) {
     for (var a = 1u; a < kept; a++) {
         let v = new_nbr[base + a];
         var b = a;
@@ -392,6 +423,11 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         new_nbr[base + b] = v;
     }
+}
+
+// The springs and reference overlaps of rod i's old row into the new one, by partner id (both ascending);
+// a new partner starts with none.
+fn carry_history(i: u32, base: u32, kept: u32) {
     let old_count = min(count[i], p.row_capacity);
     var q = 0u;
     for (var k = 0u; k < kept; k++) {
@@ -417,12 +453,6 @@ fn build(@builtin(global_invocation_id) gid: vec3<u32>) {
                 new_refs[slot] = -1.0lf;
             }
         }
-    }
-    new_count[i] = found;
-    atomicMax(&status[st(STATUS_MAX_ROW)], found);
-    if found > p.row_capacity {
-        // the row did not fit: the system stops here, and the host resumes this step with more room
-        atomicMax(&status[st(STATUS_OVERFLOW_STEP)], p.step + 1u);
     }
 }
 
