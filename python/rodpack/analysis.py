@@ -144,12 +144,16 @@ def last_cycle(time, period: float, cycles: int) -> np.ndarray:
     return t >= (cycles - 1) * period * (1 - 1e-9)
 
 
-def oscillation_period(parameters) -> float:
-    """`2 pi / omega`, `omega` the job's own or `strain_rate / amplitude` (MODEL.md, oscillate)."""
-    omega = parameters.get("omega")
-    if omega is None or omega != omega:
-        omega = parameters["strain_rate"] / parameters["amplitude"]
-    return 2 * math.pi / omega
+def oscillation_period(job) -> float:
+    """`2 pi / omega`, `omega` as the oscillation recorded it: its result `omega` (the one it ran with, given
+    or the default of `OscillateSpec::angular_frequency`, crates/protocols/src/oscillate.rs), which a jobs
+    table names `result_omega` where `omega` is also a parameter; else the job's parameter `omega`, where
+    it was given. `job`: a row of `Campaign.jobs` or a dict."""
+    for name in ("result_omega", "omega"):
+        omega = job.get(name)
+        if omega is not None and omega == omega:
+            return 2 * math.pi / float(omega)
+    raise ValueError("the oscillation records no omega (a job file written before the result `omega`): run it again")
 
 
 def jamming_estimate(packings: pd.DataFrame) -> pd.DataFrame:

@@ -78,17 +78,26 @@ def column(jobs: pd.DataFrame, name: str) -> pd.Series:
 
 
 def pick_most_accurate(jobs: pd.DataFrame, by: List[str]) -> pd.DataFrame:
-    """One job per value of `by`: the slowest strain rate, then the smallest time step it ran with, then
-    the largest final strain (the reference of `rodpack campaign report`, docs/accuracy.md)."""
+    """One job per value of `by`, in the order of the reference of `rodpack campaign report`
+    (crates/campaign/src/report.rs, `fineness`; docs/accuracy.md): the smallest strain rate, then the
+    smallest time step it ran with (`cost_time_step`), then the tightest FIRE tolerance (the job's own,
+    else its packing's), then f64 before any other precision, a missing number counting as 0 as there;
+    a tie goes to the first in the table (plan order, as the report's). Only then, between jobs the report
+    never compares (it groups by every physical parameter), the larger final strain."""
     if jobs.empty:
         return jobs
-    keyed = jobs.assign(
-        _rate=column(jobs, "strain_rate").fillna(0.0),
-        _dt=column(jobs, "cost_time_step").fillna(0.0),
-        _final=-column(jobs, "final_strain").fillna(0.0),
-    )
-    keyed = keyed.sort_values(["_rate", "_dt", "_final"], kind="stable")
-    return keyed.drop_duplicates(subset=by, keep="first").drop(columns=["_rate", "_dt", "_final"]).sort_index()
+    time_step = column(jobs, "cost_time_step")
+    precision = jobs["precision"] if "precision" in jobs else pd.Series(None, index=jobs.index, dtype=object)
+    keys = {
+        "_rate": column(jobs, "strain_rate").fillna(0.0),
+        "_dt": time_step.where(np.isfinite(time_step), 0.0),
+        "_tolerance": column(jobs, "fire_tolerance").fillna(0.0),
+        "_precision": (precision.notna() & (precision != "f64")).astype(float),
+        "_final": -column(jobs, "final_strain").fillna(0.0),
+        "_order": pd.Series(np.arange(len(jobs)), index=jobs.index),
+    }
+    keyed = jobs.assign(**keys).sort_values(list(keys))
+    return keyed.drop_duplicates(subset=by, keep="first").drop(columns=list(keys)).sort_index()
 
 
 def infinite_friction_ramps(jobs: pd.DataFrame) -> pd.DataFrame:
@@ -392,8 +401,7 @@ def fig_cycle(campaign) -> Drawn:
     r = osc.iloc[0]
     gamma, dsigma, source, s = stress_change(campaign, r)
     strain = s["strain"].to_numpy(dtype=float)
-    params = {k: r[k] for k in ("omega", "strain_rate", "amplitude") if k in r}
-    last = analysis.last_cycle(s["time"], analysis.oscillation_period(params), int(r["cycles"]))
+    last = analysis.last_cycle(s["time"], analysis.oscillation_period(r), int(r["cycles"]))
     fig, ax = plt.subplots(figsize=(6, 4.5))
     ax.plot(strain, dsigma, color="0.8", lw=0.8, label="all cycles")
     ax.plot(strain[last], dsigma[last], "o-", color="tab:blue", ms=3, label="last cycle")

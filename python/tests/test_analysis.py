@@ -78,8 +78,12 @@ def test_the_last_cycle_of_an_oscillation():
     t = np.arange(1, cycles * per + 1) * period / per
     last = analysis.last_cycle(t, period, cycles)
     assert last.sum() == per + 1 and t[last].min() == pytest.approx(2 * period) and t[last].max() == pytest.approx(3 * period)
-    assert analysis.oscillation_period({"strain_rate": 1e-4, "amplitude": 1e-3}) == pytest.approx(2 * math.pi / 0.1)
+    # the omega the job recorded, never one derived here from the strain rate
     assert analysis.oscillation_period({"strain_rate": 1e-4, "amplitude": 1e-3, "omega": 2.0}) == pytest.approx(math.pi)
+    assert analysis.oscillation_period({"omega": 5.0, "result_omega": 2.0}) == pytest.approx(math.pi)
+    assert analysis.oscillation_period({"omega": 2.0, "result_omega": math.nan}) == pytest.approx(math.pi)
+    with pytest.raises(ValueError, match="records no omega"):
+        analysis.oscillation_period({"strain_rate": 1e-4, "amplitude": 1e-3})
 
 
 def test_the_jamming_estimate_brackets_phi_j():

@@ -65,7 +65,7 @@ class Synthetic:
         omega = rate / amplitude
         t = np.arange(1, 16 * cycles + 1) * 2 * math.pi / omega / 16
         gamma = amplitude * np.sin(omega * t)
-        rows.append(dict(shared, id="osc", kind="oscillate", mu=1e-5, amplitude=amplitude, strain_rate=rate, cycles=cycles, c_t=0.05))
+        rows.append(dict(shared, id="osc", kind="oscillate", mu=1e-5, amplitude=amplitude, strain_rate=rate, cycles=cycles, c_t=0.05, omega=omega))
         self.data["osc"] = pd.DataFrame({"time": t, "strain": gamma, "shear_stress": SIGMA0 + g_0 * gamma + 1e-6 * np.cos(omega * t)})
         for c_t in (0.05, 0.5, 2.0):
             for r in (1e-6, 1e-7):
@@ -120,6 +120,37 @@ def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
     # figure 8: phi_J bracketed per alpha
     fit8 = pd.read_csv(tmp_path / "fig8_packings_fit.csv").set_index("alpha")
     assert fit8.loc[5, "phi_J"] == 0.5 and fit8.loc[5, "phi_below"] == 0.4 and fit8.loc[10, "phi_J"] == 0.3
+
+
+def test_the_most_accurate_job_is_the_reports_reference():
+    """The order of `rodpack campaign report` (crates/campaign/src/report.rs, `fineness`): strain rate, then
+    the time step it ran with, then the FIRE tolerance, then f64 first; the table's order breaks a tie, and
+    the final strain counts only after all of these. Each packing's pair differs where its name says, the
+    more accurate job second in the table and worse in every later key."""
+    def job(packing, ident, rate=1e-7, dt=0.01, tolerance=1e-10, precision="f64", final=1e-2):
+        return {"packing": packing, "id": ident, "strain_rate": rate, "cost_time_step": dt, "fire_tolerance": tolerance, "precision": precision, "final_strain": final}
+
+    table = pd.DataFrame(
+        [
+            job("rate", "fast", rate=1e-6, dt=0.001, tolerance=1e-12, final=0.1),
+            job("rate", "slow", rate=1e-7, dt=0.02, tolerance=1e-6, precision="f32", final=1e-3),
+            job("step", "long", dt=0.02, tolerance=1e-12, final=0.1),
+            job("step", "short", dt=0.01, tolerance=1e-6, precision="f32", final=1e-3),
+            job("tolerance", "loose", tolerance=1e-6, final=0.1),
+            job("tolerance", "tight", tolerance=1e-10, precision="f32", final=1e-3),
+            job("precision", "f32", precision="f32", final=0.1),
+            job("precision", "f64", final=1e-3),
+            job("final", "short ramp", final=1e-3),
+            job("final", "long ramp", final=1e-2),
+            job("tie", "first"),
+            job("tie", "second"),
+        ]
+    )
+    picked = figures.pick_most_accurate(table, ["packing"])
+    assert dict(zip(picked["packing"], picked["id"])) == {
+        "rate": "slow", "step": "short", "tolerance": "tight", "precision": "f64", "final": "long ramp", "tie": "first"
+    }
+    assert list(picked.index) == sorted(picked.index), "rows keep the table's order"
 
 
 def test_a_store_of_packings_skips_the_rest_with_the_keys_to_add(tmp_path):

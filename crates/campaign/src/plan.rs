@@ -76,7 +76,7 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
         JobSpec::Packing { .. } => ASSUMED_FIRE_ITERATIONS,
         JobSpec::Ramp { spec, time_step, .. } => (spec.final_strain / (spec.strain_rate * dt(&spec.law, *time_step))).ceil() as u64,
         JobSpec::Oscillate(s) => {
-            let omega = s.omega.unwrap_or(s.strain_rate / s.amplitude);
+            let omega = s.angular_frequency();
             (s.cycles as f64 * std::f64::consts::TAU / omega / dt(&s.law, None)).ceil() as u64
         }
         JobSpec::Quasistatic(s) => (s.final_strain / s.strain_step).round() as u64 * ASSUMED_FIRE_ITERATIONS_PER_STEP,

@@ -186,6 +186,8 @@ pub fn oscillation(r: &OscillateResult) -> JobRecord {
         results.insert("storage_modulus".into(), c.storage_modulus);
         results.insert("loss_modulus".into(), c.loss_modulus);
     }
+    // the omega the run used (given, or its default from the strain rate): what readers time cycles by
+    results.insert("omega".into(), r.omega);
     let mut series = series(&r.samples);
     let cycle = |f: &dyn Fn(&CycleResult) -> f64, units: &'static str, description: &'static str| Series {
         values: r.cycles.iter().map(f).collect(),

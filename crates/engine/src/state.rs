@@ -3,7 +3,8 @@
 //! [`Configuration`] is a packing: box, shapes, centres and axes. [`SystemState`] adds everything a run
 //! needs to continue exactly: velocities, the drive, the law, the contacts with their tangential springs
 //! and the forces they last exerted, and the energy accumulators. Importing an exported state and
-//! advancing gives bit-identical results to never having stopped (see `tests/checkpoint.rs`).
+//! advancing gives bit-identical results to never having stopped, on every backend
+//! (`a_run_continued_from_its_exported_state_is_bit_identical` in `tests/packing_physics.rs`).
 
 use crate::boundary::LeesEdwardsBox;
 use crate::contact::ContactParameters;

@@ -25,6 +25,15 @@ pub struct OscillateSpec {
     pub time_step: Option<Real>,
 }
 
+impl OscillateSpec {
+    /// `omega`: the given one, else `strain_rate / amplitude` (the peak rate `gamma_0 omega` is the strain
+    /// rate; MODEL.md, oscillate). The one home of that default: the run, the campaign's cost estimate and
+    /// the store's `omega` result all take it from here.
+    pub fn angular_frequency(&self) -> Real {
+        self.omega.unwrap_or(self.strain_rate / self.amplitude)
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CycleResult {
     pub storage_modulus: Real,
@@ -67,7 +76,7 @@ impl OscillateRun {
         if !(spec.amplitude > 0.0 && spec.cycles > 0 && spec.samples_per_cycle >= 4) {
             return Err(invalid("oscillate", "needs amplitude > 0, cycles > 0 and samples_per_cycle >= 4"));
         }
-        let omega = spec.omega.unwrap_or(spec.strain_rate / spec.amplitude);
+        let omega = spec.angular_frequency();
         if !(omega > 0.0 && omega.is_finite()) {
             return Err(invalid("oscillate", format!("omega = {omega} must be positive")));
         }

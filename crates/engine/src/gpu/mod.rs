@@ -7,7 +7,9 @@
 //! sample (reduced on the device: a sample reads back a few hundred bytes), the reference point, law
 //! switches, the affine step of the quasistatic protocol, and an import's contacts. The host keeps the law,
 //! the drive, the time step and the clock of each system (`system.rs`), computes each step's strain (the
-//! oscillatory drive needs `sin`), and reads the full state back only for a checkpoint (`export_state`).
+//! oscillatory drive needs `sin`), and reads the full state back for a checkpoint (`export_state`), for
+//! `forces` (tests), and for every measurement of the contact network's modes, which runs on the host
+//! (`network_modes`: a fixed step above the default, an instability's diagnosis, and when a caller asks).
 //!
 //! **Batches.** The buffers hold `K` systems of the same packing (same rods, same box), one after the other
 //! ([`GpuBatch`]); every kernel runs all of them in one dispatch, each with its own uniform block, status
