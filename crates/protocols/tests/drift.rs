@@ -10,7 +10,7 @@ use rodpack_protocols::record::{momentum_per_particle, WARN_MOMENTUM_PER_PARTICL
 use rodpack_protocols::stability::BUDGET_BOUND;
 
 #[test]
-#[ignore = "10^6 steps: a few minutes; run with --ignored"]
+#[ignore = "10^6 steps: a few minutes; scripts/test --long"]
 fn a_million_steps_of_shear_keep_the_budget_the_momentum_and_the_contact_number() {
     let steps: u64 = std::env::var("RODPACK_DRIFT_STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(1_000_000);
     let c = random_configuration(80, 1.0, 0.78, 5, DEFAULT_SKIN).unwrap();

@@ -2,8 +2,9 @@
 //! FIRE minimum at the requested volume fraction, with the same contact number without rattlers,
 //! pressure and jamming point within the seed-to-seed spread). Compared: FIRE with the preparation's
 //! rotational inertia against the rods' own (they agree); the two starts, `Start::Random` and
-//! `Start::Compress` (ignored: they do not today). And the random start through `prepare_packing` is the
-//! old `prepare`, to the bit.
+//! `Start::Compress` (they do not: compression gives more contacts and more pressure, the measured
+//! difference's sign is tested; slow, `scripts/test --long`). And the random start through
+//! `prepare_packing` is the old `prepare`, to the bit.
 
 use rodpack_engine::prelude::*;
 use rodpack_protocols::prepare::{prepare, prepare_packing, PrepareResult, PrepareSpec, Start};
@@ -108,15 +109,34 @@ fn the_preparation_inertia_and_the_rods_own_reach_the_same_packings() {
     assert_same_ensemble(&own, &preparation);
 }
 
-/// Ignored: it fails today, and that is the finding. Measured at commit after `0b3ca68` (machine loaded):
-/// compression gives `z` without rattlers higher by 0.2-0.36 (about 2-2.5 standard errors at each phi)
-/// and pressure higher by 4-12 % (3.1 and 4.9 standard errors at phi 0.77 and 0.80), the pressure fit's
-/// `phi_J` 0.686 against 0.6785 (docs/model-notes.md), with the rods' own inertia in FIRE. Run it with
-/// `--ignored` after a change to either start; it takes about 100 s.
+/// The two starts are not one ensemble (docs/model-notes.md): compression reaches packings with more
+/// contacts and more pressure at the same phi. Measured (`--ignored --nocapture`, at the commit after
+/// `5636f77`): `z` without rattlers higher by 0.28, 0.29 and 0.44 at phi 0.74, 0.77 and 0.80 (2.8, 2.1 and
+/// 4.3 standard errors of the difference), the pressure by 8, 10 and 11 % (2.4, 2.1 and 4.5 standard
+/// errors); with the random sequential addition's older stream and the rods' own FIRE inertia
+/// (docs/model-notes.md) the same signs at 2 to 5 standard errors. Tested: the sign at every phi, and the mean difference over the phis at more than 2 of its
+/// standard errors. About a minute.
 #[test]
-#[ignore = "the two starts differ today (docs/model-notes.md); slow"]
-fn compression_and_random_starts_reach_the_same_packings() {
+#[ignore = "slow (about a minute): scripts/test --long"]
+fn compression_reaches_more_contacts_and_more_pressure_than_the_random_start() {
     let random = ensemble("random", |phi, seed| spec(phi, seed, Start::Random));
     let compress = ensemble("compress", |phi, seed| spec(phi, seed, Start::default_compression()));
-    assert_same_ensemble(&random, &compress);
+    let z = |e: &Ensemble| e.rows.iter().map(|r| r.1).collect::<Vec<_>>();
+    let p = |e: &Ensemble| e.rows.iter().map(|r| r.2).collect::<Vec<_>>();
+    assert_higher("z without rattlers", &z(&random), &z(&compress));
+    assert_higher("pressure", &p(&random), &p(&compress));
+}
+
+/// `higher` (mean and standard error per phi of [`PHIS`]) above `lower` at every phi, and on average over
+/// the phis by more than 2 standard errors of that average.
+fn assert_higher(what: &str, lower: &[(Real, Real)], higher: &[(Real, Real)]) {
+    let differences: Vec<(Real, Real)> = lower.iter().zip(higher).map(|(x, y)| (y.0 - x.0, x.1.hypot(y.1))).collect();
+    for (phi, (d, sigma)) in PHIS.iter().zip(&differences) {
+        eprintln!("phi {phi}: {what} compress - random {d:.4e} ({:.1} standard errors)", d / sigma);
+        assert!(*d > 0.0, "phi {phi}: {what} lower after compression by {d:e} (standard error {sigma:e})");
+    }
+    let k = differences.len() as Real;
+    let mean = differences.iter().map(|d| d.0).sum::<Real>() / k;
+    let error = differences.iter().map(|d| d.1 * d.1).sum::<Real>().sqrt() / k;
+    assert!(mean > 2.0 * error, "{what}: mean difference {mean:e}, standard error {error:e}");
 }

@@ -2,6 +2,7 @@
 //! line, friction's effect, oscillation moduli and loop energy, and exact continuation.
 
 use rodpack_engine::prelude::*;
+use rodpack_engine::time_step::default_time_step;
 use rodpack_protocols::oscillate::{oscillate, OscillateSpec};
 use rodpack_protocols::prepare::{prepare, prepare_with_progress, PrepareResult, PrepareSpec};
 use rodpack_protocols::quasistatic::{quasistatic, QuasistaticSpec};
@@ -17,7 +18,11 @@ fn fire() -> FireOptions {
 }
 
 fn prepared(phi: Real, seed: u64) -> (CpuBackend, PrepareResult) {
-    let spec = PrepareSpec::new(N, ALPHA, phi, seed);
+    prepared_of(N, phi, seed)
+}
+
+fn prepared_of(n: usize, phi: Real, seed: u64) -> (CpuBackend, PrepareResult) {
+    let spec = PrepareSpec::new(n, ALPHA, phi, seed);
     let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
     let r = prepare(&mut b, &fire());
     (b, r)
@@ -44,7 +49,19 @@ fn ramp(
     sampling: StrainSampling,
     window: Option<(Real, Real)>,
 ) -> RampResult {
-    let spec = RampSpec { sampling, modulus_window: window, ..RampSpec::new(law, rate, final_strain) };
+    ramp_with_step(b, law, rate, final_strain, sampling, window, None)
+}
+
+fn ramp_with_step(
+    b: &mut CpuBackend,
+    law: ContactParameters,
+    rate: Real,
+    final_strain: Real,
+    sampling: StrainSampling,
+    window: Option<(Real, Real)>,
+    time_step: Option<Real>,
+) -> RampResult {
+    let spec = RampSpec { sampling, modulus_window: window, time_step, ..RampSpec::new(law, rate, final_strain) };
     RampRun::start(b, spec).unwrap().run(b, &mut |_| {}).unwrap()
 }
 
@@ -376,19 +393,29 @@ fn rods_thrown_through_each_other_keep_the_budget_and_are_flagged() {
     assert!(r.indicators.warnings().iter().any(|w| w.contains("largest overlap")), "{:?}", r.indicators.warnings());
 }
 
-/// The paper's observables read from a slow ramp of a real packing, with the default window (about five
-/// minutes: `cargo test --release -p rodpack-protocols --test protocols -- --ignored`).
+/// The paper's observables read from a slow ramp of a real packing, with the default window. The friction
+/// does not set the cost: the window ends at `0.005 mu` and the start-up transient (three shear-wave
+/// crossings of the box) must end well before, so the rate goes with `mu`; the large-strain line must
+/// start 3 crossover strains out (`gamma_c` is `0.2 mu` on this packing), so the final strain goes with
+/// `mu` too. The box does: the smallest the box rule admits at alpha 1, phi 0.76 is 74 rods (80 here, where
+/// `L/c` is 6.3), and the step: twice the default (the ramp checks it against the network's limit;
+/// docs/accuracy.md puts the stress curve's error at twice the default near `3e-5`, far below what this
+/// test resolves). Measured on a shared 2-core machine under load 10: 29 s user and 13 s system time
+/// (88 s wall); at N 150 and the default step it took about five minutes.
 #[test]
-#[ignore]
 fn a_slow_ramp_reads_the_papers_observables_with_the_default_window() {
-    let (start, _) = prepared(0.76, 9);
+    let (start, _) = prepared_of(80, 0.76, 9);
     let state = start.export_state();
-    let fresh = || CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
-    // L/c = 7.9 here: at 5e-6 the transient ends near strain 1.2e-4, under the window's end 0.005 mu
-    let (mu, rate) = (0.05, 5e-6);
+    let one_thread = CpuOptions { threads: 1, ..Default::default() };
+    let fresh = || CpuBackend::from_state(&state, one_thread).unwrap();
+    // at 6.5e-6 the transient ends near strain 1.2e-4, under the window's end 0.005 mu; gamma_c 1.03e-2, so
+    // the large-strain line from 0.035 starts 3.4 crossover strains out
+    let (mu, rate) = (0.05, 6.5e-6);
     let sampling = StrainSampling { smallest_strain: 1e-6, per_decade: 20, linear: 30 };
-    let finite = ramp(&mut fresh(), ContactParameters::standard(mu), rate, 0.06, sampling, None);
-    let inf = ramp(&mut fresh(), ContactParameters::standard(Real::INFINITY), rate, 1e-3, sampling, None);
+    let step = |law: &ContactParameters| Some(2.0 * default_time_step(law, &state.configuration.shapes));
+    let (finite_law, infinite_law) = (ContactParameters::standard(mu), ContactParameters::standard(Real::INFINITY));
+    let finite = ramp_with_step(&mut fresh(), finite_law, rate, 0.07, sampling, None, step(&finite_law));
+    let inf = ramp_with_step(&mut fresh(), infinite_law, rate, 1e-3, sampling, None, step(&infinite_law));
     let qs = quasistatic(
         &mut fresh(),
         QuasistaticSpec { strain_step: 1e-4, final_strain: 1e-3, fire: fire(), modulus_window: None },

@@ -61,7 +61,13 @@ impl Sizes {
             Buffer::Subs => self.subs * k,
             Buffer::Observed => obs::LEN * n,
             Buffer::Staging => STAGED_STRIDE * self.staged,
-            row => row_entries(row).expect("a buffer of rows") * self.slots(),
+            Buffer::Neighbours
+            | Buffer::NewNeighbours
+            | Buffer::References
+            | Buffer::NewReferences
+            | Buffer::Springs
+            | Buffer::NewSprings
+            | Buffer::Slots => row_entries(b).expect("a buffer of rows has entries per slot") * self.slots(),
         }
     }
 
@@ -251,4 +257,26 @@ fn bind_groups(
         entries: &[wgpu::BindGroupEntry { binding: 0, resource: indirect.as_entire_binding() }],
     });
     (group0, group1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The buffers laid out in rows are those whose size follows the row capacity, by their entries per
+    /// slot; the others do not change with it (a resize carries exactly the rows' buffers row by row).
+    #[test]
+    fn the_buffers_of_rows_are_those_that_grow_with_the_row_capacity() {
+        let sizes = |row_capacity| Sizes { systems: 3, n: 10, row_capacity, atomics: 7, cells: 11, subs: 13, trace: 2, staged: 5 };
+        let (narrow, wide) = (sizes(4), sizes(9));
+        for &b in STORAGE {
+            match row_entries(b) {
+                Some(per_slot) => {
+                    assert_eq!(narrow.entries(b), per_slot * narrow.slots(), "{b:?}");
+                    assert_eq!(wide.entries(b), per_slot * wide.slots(), "{b:?}");
+                }
+                None => assert_eq!(narrow.entries(b), wide.entries(b), "{b:?}"),
+            }
+        }
+    }
 }
