@@ -112,8 +112,8 @@ fn the_preparation_inertia_and_the_rods_own_reach_the_same_packings() {
 /// The two starts are not one ensemble (docs/model-notes.md): compression reaches packings with more
 /// contacts and more pressure at the same phi. Measured (`--ignored --nocapture`, at the commit after
 /// `5636f77`): `z` without rattlers higher by 0.28, 0.29 and 0.44 at phi 0.74, 0.77 and 0.80 (2.8, 2.1 and
-/// 4.3 standard errors of the difference), the pressure by 8, 10 and 11 % (2.4, 2.1 and 4.5 standard
-/// errors); with the random sequential addition's older stream and the rods' own FIRE inertia
+/// 4.4 standard errors of the difference), the pressure by 8, 10 and 11 % (1.9, 2.0 and 4.5 standard
+/// errors); over the three phis, 5.1 and 4.6 standard errors; with the random sequential addition's older stream and the rods' own FIRE inertia
 /// (docs/model-notes.md) the same signs at 2 to 5 standard errors. Tested: the sign at every phi, and the mean difference over the phis at more than 2 of its
 /// standard errors. About a minute.
 #[test]

@@ -6,7 +6,6 @@
 use super::device::GpuDevice;
 use super::kernels::Layouts;
 use super::layout::{obs, scalar, status, Buffer, Params, ROD_STRIDE, ROWSUM_STRIDE, SLOT_STRIDE, STAGED_STRIDE, STORAGE};
-use super::neighbour::DeviceGrid;
 use crate::error::EngineError;
 
 /// How large each system's regions are.
@@ -27,17 +26,9 @@ pub(super) struct Sizes {
 }
 
 impl Sizes {
-    pub fn new(systems: usize, n: usize, row_capacity: usize, grid: &DeviceGrid) -> Self {
-        let mut s = Sizes { systems, n, row_capacity, atomics: 0, cells: 0, subs: 0, trace: 2, staged: 1 };
-        s.fit_grid(grid);
-        s
-    }
-
-    /// Room for this grid's cell list (kept if there is already enough).
-    pub fn fit_grid(&mut self, grid: &DeviceGrid) {
-        self.atomics = self.atomics.max(2 * grid.buckets);
-        self.cells = self.cells.max(grid.cells_len(self.n));
-        self.subs = self.subs.max(grid.subs_len(self.n));
+    /// No room for a cell list yet: the grid makes it (`DeviceGrid::fit`).
+    pub fn new(systems: usize, n: usize, row_capacity: usize) -> Self {
+        Sizes { systems, n, row_capacity, atomics: 0, cells: 0, subs: 0, trace: 2, staged: 1 }
     }
 
     pub fn slots(&self) -> usize {

@@ -148,7 +148,8 @@ impl Systems {
         let pipelines = Pipelines::new(&gpu, &layouts);
         let grid = DeviceGrid::new(c.bx.lengths, &c.shapes, first.skin)?;
         let row_capacity = neighbour::with_slack(8, options.row_slack);
-        let sizes = buffers::Sizes::new(states.len(), c.len(), row_capacity, &grid);
+        let mut sizes = buffers::Sizes::new(states.len(), c.len(), row_capacity);
+        grid.fit(&mut sizes);
         let buffers = DeviceBuffers::create(&gpu, &layouts, sizes, options.steps_per_submit.max(4) as usize)?;
         let mut systems = Systems {
             gpu,

@@ -52,6 +52,13 @@ impl DeviceGrid {
     pub fn subs_len(&self, n: usize) -> usize {
         3 * (n * self.sub_max + self.sub_total)
     }
+
+    /// Room in `sizes` for this grid's cell list (kept if there is already enough).
+    pub fn fit(&self, sizes: &mut Sizes) {
+        sizes.atomics = sizes.atomics.max(2 * self.buckets);
+        sizes.cells = sizes.cells.max(self.cells_len(sizes.n));
+        sizes.subs = sizes.subs.max(self.subs_len(sizes.n));
+    }
 }
 
 /// Slots per row for rows of up to `widest` partners: `widest` times `slack.0`, plus `slack.1`.
@@ -123,7 +130,7 @@ impl Systems {
     /// Make the cell list's regions large enough for `grid`.
     pub(super) fn fit_grid(&mut self, grid: &DeviceGrid) -> Result<(), EngineError> {
         let mut sizes = self.buffers.sizes;
-        sizes.fit_grid(grid);
+        grid.fit(&mut sizes);
         if sizes != self.buffers.sizes {
             self.resize(sizes)?;
         }
