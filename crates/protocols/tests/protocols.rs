@@ -49,19 +49,7 @@ fn ramp(
     sampling: StrainSampling,
     window: Option<(Real, Real)>,
 ) -> RampResult {
-    ramp_with_step(b, law, rate, final_strain, sampling, window, None)
-}
-
-fn ramp_with_step(
-    b: &mut CpuBackend,
-    law: ContactParameters,
-    rate: Real,
-    final_strain: Real,
-    sampling: StrainSampling,
-    window: Option<(Real, Real)>,
-    time_step: Option<Real>,
-) -> RampResult {
-    let spec = RampSpec { sampling, modulus_window: window, time_step, ..RampSpec::new(law, rate, final_strain) };
+    let spec = RampSpec { sampling, modulus_window: window, ..RampSpec::new(law, rate, final_strain) };
     RampRun::start(b, spec).unwrap().run(b, &mut |_| {}).unwrap()
 }
 
@@ -412,10 +400,14 @@ fn a_slow_ramp_reads_the_papers_observables_with_the_default_window() {
     // the large-strain line from 0.035 starts 3.4 crossover strains out
     let (mu, rate) = (0.05, 6.5e-6);
     let sampling = StrainSampling { smallest_strain: 1e-6, per_decade: 20, linear: 30 };
-    let step = |law: &ContactParameters| Some(2.0 * default_time_step(law, &state.configuration.shapes));
-    let (finite_law, infinite_law) = (ContactParameters::standard(mu), ContactParameters::standard(Real::INFINITY));
-    let finite = ramp_with_step(&mut fresh(), finite_law, rate, 0.07, sampling, None, step(&finite_law));
-    let inf = ramp_with_step(&mut fresh(), infinite_law, rate, 1e-3, sampling, None, step(&infinite_law));
+    let ramp = |law: ContactParameters, final_strain: Real| {
+        let time_step = Some(2.0 * default_time_step(&law, &state.configuration.shapes));
+        let spec = RampSpec { sampling, time_step, ..RampSpec::new(law, rate, final_strain) };
+        let mut b = fresh();
+        RampRun::start(&mut b, spec).unwrap().run(&mut b, &mut |_| {}).unwrap()
+    };
+    let finite = ramp(ContactParameters::standard(mu), 0.07);
+    let inf = ramp(ContactParameters::standard(Real::INFINITY), 1e-3);
     let qs = quasistatic(
         &mut fresh(),
         QuasistaticSpec { strain_step: 1e-4, final_strain: 1e-3, fire: fire(), modulus_window: None },
