@@ -401,7 +401,11 @@ def fig_cycle(campaign) -> Drawn:
     r = osc.iloc[0]
     gamma, dsigma, source, s = stress_change(campaign, r)
     strain = s["strain"].to_numpy(dtype=float)
-    last = analysis.last_cycle(s["time"], analysis.oscillation_period(r), int(r["cycles"]))
+    try:
+        period = analysis.oscillation_period(r)
+    except ValueError as why:
+        raise Missing(f"oscillation {r['id']}: {why}") from None
+    last = analysis.last_cycle(s["time"], period, int(r["cycles"]))
     fig, ax = plt.subplots(figsize=(6, 4.5))
     ax.plot(strain, dsigma, color="0.8", lw=0.8, label="all cycles")
     ax.plot(strain[last], dsigma[last], "o-", color="tab:blue", ms=3, label="last cycle")

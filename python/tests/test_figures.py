@@ -122,6 +122,14 @@ def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
     assert fit8.loc[5, "phi_J"] == 0.5 and fit8.loc[5, "phi_below"] == 0.4 and fit8.loc[10, "phi_J"] == 0.3
 
 
+def test_an_oscillation_without_its_omega_skips_the_cycle_naming_it(tmp_path):
+    c = Synthetic()
+    c.jobs = c.jobs.drop(columns=["omega"])
+    written, lines = draw(c, tmp_path, only=[6])
+    assert not written
+    assert any(line.startswith("figure 6 ") and "records no omega" in line for line in lines), lines
+
+
 def test_the_most_accurate_job_is_the_reports_reference():
     """The order of `rodpack campaign report` (crates/campaign/src/report.rs, `fineness`): strain rate, then
     the time step it ran with, then the FIRE tolerance, then f64 first; the table's order breaks a tie, and
