@@ -60,7 +60,7 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
         JobSpec::Packing(_) => ASSUMED_FIRE_ITERATIONS,
         JobSpec::Ramp(r) => (r.final_strain / (r.strain_rate * dt(&r.law, r.time_step))).ceil() as u64,
         JobSpec::Oscillate(s) => {
-            let omega = s.angular_frequency();
+            let omega = s.oscillate_spec().angular_frequency();
             (s.cycles as f64 * std::f64::consts::TAU / omega / dt(&s.law, None)).ceil() as u64
         }
         JobSpec::Quasistatic(s) => (s.final_strain / s.strain_step).round() as u64 * ASSUMED_FIRE_ITERATIONS_PER_STEP,

@@ -473,7 +473,7 @@ impl Backend for CpuBackend {
     }
 
     fn set_time_step_under(&mut self, dt: Real, limit: Real) -> Result<(), EngineError> {
-        check_requested_step(dt, &self.law, &self.shapes(), || limit, self.options.unchecked_time_step)?;
+        check_requested_step(dt, &self.law, &self.shapes(), || limit, self.options.numerics.unchecked_time_step)?;
         self.time_step = TimeStepChoice::Fixed(dt);
         self.update_time_step();
         Ok(())
