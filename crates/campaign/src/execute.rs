@@ -17,7 +17,7 @@ use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::OscillateRun;
-use rodpack_protocols::prepare::{prepare_packing, prepare_with_progress};
+use rodpack_protocols::prepare::{prepare_packing_with, prepare_with, PrepareResult};
 use rodpack_protocols::quasistatic::quasistatic;
 use rodpack_protocols::ramp::{RampRun, RampSpec};
 use rodpack_protocols::record::{Progress, ProtocolError};
@@ -188,7 +188,8 @@ impl Executor<'_> {
         for r in ready {
             match self.member(r) {
                 Ok(Some(m)) => members.push(m),
-                Ok(None) => ended(r.job, self.alone(r))?,
+                // a stop asked for while earlier jobs of the group ran: this one starts on the next run
+                Ok(None) => ended(r.job, if self.stopping() { Ok(Outcome::Stopped) } else { self.alone(r) })?,
                 Err(e) => ended(r.job, Err(e))?,
             }
         }
@@ -223,16 +224,17 @@ impl Executor<'_> {
                 .map_err(|e| e.to_string())?
                 .export_state();
                 let mut b = self.open(&start, box_rule)?;
-                let packing = prepare_packing(&mut *b, &spec, &mut |p| (self.progress)(job, p)).map_err(|e| e.to_string())?;
-                Ok(Outcome::Done(Box::new(records::packing(&packing))))
+                let packing =
+                    prepare_packing_with(&mut *b, &spec, &mut |p| (self.progress)(job, p), self.stop).map_err(|e| e.to_string())?;
+                packing_outcome(&packing, &spec.bench_command())
             }
             JobSpec::Packing { spec, source: Some(sha256) } => {
                 // FIRE from the file's configuration, at rest, as from a random start
                 let path = job.source.as_deref().ok_or("an imported packing without its file: load the campaign file again")?;
                 let start = import::start_state(path, &sha256, spec.alpha, self.options(box_rule))?;
                 let mut b = self.open(&start, box_rule)?;
-                let packing = prepare_with_progress(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p));
-                Ok(Outcome::Done(Box::new(records::packing(&packing))))
+                let packing = prepare_with(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p), self.stop);
+                packing_outcome(&packing, &format!("rodpack campaign run <the campaign file> --jobs {}", job.id))
             }
             JobSpec::Quasistatic(spec) => {
                 let mut b = self.open(&self.packing_of(job)?, box_rule)?;
@@ -408,6 +410,20 @@ impl Executor<'_> {
         }
         (failed, budget_spent)
     }
+}
+
+/// What a preparation's end makes of its job: stopped when interrupted (FIRE's state is not kept: the
+/// packing starts over on the next run, see docs/model-notes.md), failed with the diagnosis and the
+/// command that reproduces it when FIRE stalled, done otherwise (converged or not).
+fn packing_outcome(packing: &PrepareResult, reproduce: &str) -> Result<Outcome, String> {
+    if packing.fire.interrupted {
+        return Ok(Outcome::Stopped);
+    }
+    if packing.fire.stalled {
+        let reason = packing.fire.stop_reason.as_deref().unwrap_or("stalled");
+        return Err(format!("FIRE {reason}; to reproduce: {reproduce}"));
+    }
+    Ok(Outcome::Done(Box::new(records::packing(packing))))
 }
 
 /// A finished shear job keeps its final state (as a packing keeps its own) for `rodpack export`.

@@ -355,7 +355,9 @@ impl Runner<'_> {
             Ok(Outcome::Stopped) => {
                 self.count(|s| s.interrupted = true);
                 self.interrupted.store(true, Ordering::Relaxed);
-                self.log.say(job, "stopped after a checkpoint");
+                // a packing keeps no FIRE state (docs/model-notes.md, "Interrupts")
+                let packing = job.kind == crate::jobs::JobKind::Packing;
+                self.log.say(job, if packing { "stopped; the packing starts over on the next run" } else { "stopped after a checkpoint" });
                 self.report_finished(job);
                 self.index(job, IndexRow { status: Status::Running, ..Default::default() })
             }

@@ -8,7 +8,7 @@
 use crate::contact::ContactParameters;
 use crate::drive::Drive;
 use crate::error::EngineError;
-use crate::fire::{FireOptions, FireProgress, FireReport};
+use crate::fire::{FireHooks, FireOptions, FireProgress, FireReport};
 use crate::network_modes::NetworkModes;
 use crate::observables::Observables;
 use crate::state::SystemState;
@@ -77,7 +77,13 @@ pub trait Backend {
     /// [`Backend::minimise`], calling `progress` about every `options.progress_every` iterations (a
     /// device backend reports at the end of the first batch of iterations past each multiple). The
     /// minimisation is the same with or without it.
-    fn minimise_with_progress(&mut self, options: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport;
+    fn minimise_with_progress(&mut self, options: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
+        self.minimise_with(options, FireHooks::new(progress, None))
+    }
+    /// [`Backend::minimise_with_progress`] that also stops, with its report `interrupted`, once
+    /// `hooks.interrupt` is set: at the next iteration on the host, after the submit in flight on a
+    /// device (a second or less). The state is then where FIRE stood, at rest.
+    fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> FireReport;
 
     /// Observables of the current state.
     fn observe(&self) -> Observables;

@@ -10,6 +10,7 @@
 
 use crate::vec3::Real;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FireOptions {
@@ -48,7 +49,20 @@ pub struct FireOptions {
     /// are slowed and the step unit ([`crate::time_step::fire_stability_limit`]) grows with it.
     #[serde(default = "one")]
     pub rotational_inertia: Real,
+    /// Stop as stalled after this many iterations in which neither the energy fell below its best by a
+    /// relative [`STALL_ENERGY_DECREASE`] nor the residual below its best by a relative
+    /// [`STALL_RESIDUAL_DECREASE`] (`0`: never): a minimisation caught in a cycle or on a plateau says so
+    /// instead of running to `max_iterations` (issue 22; docs/model-notes.md). It changes nothing before
+    /// it triggers.
+    #[serde(default = "default_stall_iterations")]
+    pub stall_iterations: u64,
 }
+
+/// The relative decrease of the best energy that counts as progress for [`FireOptions::stall_iterations`]
+/// (well above round-off: a cycle's revisits differ from each other by a few ulps).
+pub const STALL_ENERGY_DECREASE: Real = 1e-12;
+/// The relative decrease of the best residual that counts as progress.
+pub const STALL_RESIDUAL_DECREASE: Real = 1e-3;
 
 /// FIRE's rotational inertia in the preparation of packings ([`FireOptions::preparation`]), as a multiple
 /// of the rods' own: measured to converge fastest among 1, 3, 5, 10 and 20 (docs/benchmarks.md,
@@ -93,6 +107,7 @@ impl Default for FireOptions {
             skin: None,
             max_seconds: None,
             rotational_inertia: 1.0,
+            stall_iterations: default_stall_iterations(),
         }
     }
 }
@@ -103,6 +118,85 @@ fn one() -> Real {
 
 fn default_progress_every() -> u64 {
     1000
+}
+
+fn default_stall_iterations() -> u64 {
+    20_000
+}
+
+/// What a running minimisation tells its caller, and hears from it.
+pub struct FireHooks<'a> {
+    /// Called every [`FireOptions::progress_every`] iterations (see [`crate::backend::Backend::minimise_with`]).
+    pub progress: &'a mut dyn FnMut(&FireProgress),
+    /// Once set (by a signal handler, say), the minimisation stops at its next iteration (on a device,
+    /// after the submit in flight) and its report says [`FireStop::Interrupted`].
+    pub interrupt: Option<&'a AtomicBool>,
+}
+
+impl<'a> FireHooks<'a> {
+    pub fn new(progress: &'a mut dyn FnMut(&FireProgress), interrupt: Option<&'a AtomicBool>) -> Self {
+        FireHooks { progress, interrupt }
+    }
+
+    /// Whether the caller asked the minimisation to stop.
+    pub fn interrupted(&self) -> bool {
+        self.interrupt.is_some_and(|f| f.load(Ordering::Relaxed))
+    }
+}
+
+/// The test of [`FireOptions::stall_iterations`]: the best energy and residual, and the iteration of the
+/// last progress on either. The device runs the same rule (`shaders/minimise.wgsl`, `fire_check`).
+#[derive(Clone, Copy, Debug)]
+pub struct StallWatch {
+    best_energy: Real,
+    best_residual: Real,
+    last_progress: u64,
+    window: u64,
+}
+
+impl StallWatch {
+    pub fn new(o: &FireOptions) -> Self {
+        StallWatch { best_energy: Real::INFINITY, best_residual: Real::INFINITY, last_progress: 0, window: o.stall_iterations }
+    }
+
+    /// Take the energy and the residual (`max(max |F|, max |tau|/(l/2))`) at `iteration`; whether the
+    /// minimisation has made no progress in the last `stall_iterations`.
+    pub fn stalled(&mut self, iteration: u64, energy: Real, residual: Real) -> bool {
+        let energy_fell = energy < self.best_energy - STALL_ENERGY_DECREASE * self.best_energy.abs();
+        let residual_fell = residual < self.best_residual * (1.0 - STALL_RESIDUAL_DECREASE);
+        if energy_fell || residual_fell || self.best_energy == Real::INFINITY {
+            self.last_progress = iteration;
+        }
+        if energy_fell || self.best_energy == Real::INFINITY {
+            self.best_energy = energy;
+        }
+        if residual_fell || self.best_residual == Real::INFINITY {
+            self.best_residual = residual;
+        }
+        self.window > 0 && iteration - self.last_progress >= self.window
+    }
+
+    /// The diagnosis of a stall at `iteration` with this energy and residual.
+    pub fn diagnosis(&self, iteration: u64, energy: Real, residual: Real, uphill_steps: u64) -> String {
+        stall_diagnosis(self.window, iteration, energy, residual, self.best_energy, self.best_residual, uphill_steps)
+    }
+}
+
+/// The words of a stall's diagnosis (both backends).
+pub fn stall_diagnosis(
+    window: u64,
+    iteration: u64,
+    energy: Real,
+    residual: Real,
+    best_energy: Real,
+    best_residual: Real,
+    uphill_steps: u64,
+) -> String {
+    format!(
+        "stalled: in the last {window} iterations (to {iteration}) neither the energy fell below its best {best_energy:.9e} nor the \
+         residual below its best {best_residual:.3e} (now {energy:.9e} and {residual:.3e}; {uphill_steps} uphill steps in all): \
+         a cycle or a plateau, not a minimum"
+    )
 }
 
 /// Where a minimisation stands, reported while it runs (every `FireOptions::progress_every` iterations).
@@ -133,6 +227,12 @@ pub struct FireReport {
     pub final_dt: Real,
     /// Why it stopped when it did not converge.
     pub stop_reason: Option<String>,
+    /// It stopped on a stall ([`FireOptions::stall_iterations`]; the diagnosis is the stop reason).
+    #[serde(default)]
+    pub stalled: bool,
+    /// It stopped because its caller asked ([`FireHooks::interrupt`]): not a result.
+    #[serde(default)]
+    pub interrupted: bool,
 }
 
 impl FireReport {
@@ -151,6 +251,10 @@ pub enum FireStop {
     NonFiniteForce,
     TooManyUphillSteps,
     TimeLimit,
+    /// See [`FireOptions::stall_iterations`]; the report's reason is [`StallWatch::diagnosis`].
+    Stalled,
+    /// The caller asked it to stop ([`FireHooks::interrupt`]).
+    Interrupted,
 }
 
 impl FireStop {
@@ -161,9 +265,14 @@ impl FireStop {
             FireStop::NonFiniteForce => "non-finite force".into(),
             FireStop::TooManyUphillSteps => format!("more than {} consecutive uphill steps", o.n_negative_max),
             FireStop::TimeLimit => format!("reached the time limit of {} s", o.max_seconds.unwrap_or(Real::INFINITY)),
+            FireStop::Stalled => format!("stalled: no progress in {} iterations", o.stall_iterations),
+            FireStop::Interrupted => INTERRUPTED.into(),
         }
     }
 }
+
+/// The stop reason of an interrupted minimisation.
+pub const INTERRUPTED: &str = "interrupted";
 
 /// What the control asks the backend to do before the next Euler step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -222,9 +331,12 @@ impl FireControl {
             if self.n_negative > self.o.n_negative_max {
                 return FireAction::Stop;
             }
-            // initial delay: no step decrease during the first n_delay iterations
-            if i >= self.o.n_delay as u64 && self.dt * self.o.f_dec >= self.dt_min {
-                self.dt *= self.o.f_dec;
+            // initial delay: no step decrease during the first n_delay iterations; after it the mixing is
+            // reset even where the step is at dt_min (FIRE 2.0, Algorithm 2)
+            if i >= self.o.n_delay as u64 {
+                if self.dt * self.o.f_dec >= self.dt_min {
+                    self.dt *= self.o.f_dec;
+                }
                 self.alpha = self.o.alpha_start;
             }
             FireAction::Backtrack

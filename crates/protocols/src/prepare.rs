@@ -7,13 +7,14 @@ use crate::record::{Cost, ErrorIndicators, Meter, Progress};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::{BoxRule, LeesEdwardsBox};
 use rodpack_engine::error::EngineError;
-use rodpack_engine::fire::{FireOptions, FireProgress, FireReport, FireStop};
+use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress, FireReport, FireStop};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::{random_configuration_under, random_sequential_addition};
 use rodpack_engine::particle::Shape;
 use rodpack_engine::state::{Configuration, SystemState};
 use rodpack_engine::vec3::{Real, Vec3};
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// `(N, alpha, phi, seed)`, the start and the minimiser's settings (`fire`: the final minimisation's).
@@ -95,6 +96,31 @@ impl PrepareSpec {
             start: Start::default(),
             box_rule: BoxRule::default(),
         }
+    }
+
+    /// The `rodpack bench prepare` command that prepares this packing alone, with FIRE's progress printed
+    /// (what a failed packing job names to reproduce it; a compression other than the default schedule
+    /// is named after it, since the command has no flags for one).
+    pub fn bench_command(&self) -> String {
+        let start = match self.start {
+            Start::Random => "random".to_string(),
+            Start::Compress(c) if c == Compression::default() => "compress".to_string(),
+            Start::Compress(_) => format!("compress (the spec's schedule: {})", self.start.describe()),
+        };
+        let inertia = if self.fire.rotational_inertia == FireOptions::preparation().rotational_inertia {
+            String::new()
+        } else {
+            format!(" --fire rotational_inertia={}", self.fire.rotational_inertia)
+        };
+        format!(
+            "rodpack bench prepare --case {}:{} --n {} --seed {} --tolerance {:e} --box-rule {} --threads 1 --trace-seconds 10{inertia} --start {start}",
+            self.alpha,
+            self.phi,
+            self.n,
+            self.seed,
+            self.fire.force_tolerance,
+            self.box_rule.as_str()
+        )
     }
 
     /// Uniformly random rods at `phi`: the random start, and the configuration to build the backend of
@@ -220,7 +246,18 @@ pub fn prepare(backend: &mut dyn Backend, fire: &FireOptions) -> PrepareResult {
 /// energy) in `Progress::minimisation`: the first report, then at most one every [`PROGRESS_SECONDS`]
 /// (FIRE reports every `fire.progress_every` iterations), and the final state.
 pub fn prepare_with_progress(backend: &mut dyn Backend, fire: &FireOptions, progress: &mut dyn FnMut(&Progress)) -> PrepareResult {
-    minimise_packing(backend, fire, Minimisations::new(fire), progress)
+    prepare_with(backend, fire, progress, None)
+}
+
+/// [`prepare_with_progress`] that stops once `interrupt` is set (at FIRE's next iteration; see
+/// [`FireHooks::interrupt`]): the result is then not a packing, and says so in `fire.interrupted`.
+pub fn prepare_with(
+    backend: &mut dyn Backend,
+    fire: &FireOptions,
+    progress: &mut dyn FnMut(&Progress),
+    interrupt: Option<&AtomicBool>,
+) -> PrepareResult {
+    minimise_packing(backend, fire, Minimisations::new(fire, interrupt), progress)
 }
 
 /// Prepare the packing of `spec` by its start protocol, on a backend holding
@@ -233,7 +270,18 @@ pub fn prepare_packing(
     spec: &PrepareSpec,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<PrepareResult, EngineError> {
-    let mut run = Minimisations::new(&spec.fire);
+    prepare_packing_with(backend, spec, progress, None)
+}
+
+/// [`prepare_packing`] that stops once `interrupt` is set, as [`prepare_with`] does (a compression
+/// takes no further step).
+pub fn prepare_packing_with(
+    backend: &mut dyn Backend,
+    spec: &PrepareSpec,
+    progress: &mut dyn FnMut(&Progress),
+    interrupt: Option<&AtomicBool>,
+) -> Result<PrepareResult, EngineError> {
+    let mut run = Minimisations::new(&spec.fire, interrupt);
     if let Start::Compress(c) = spec.start {
         let start = spec.start_configuration()?;
         let volume: Real = start.shapes.iter().map(Shape::volume).sum();
@@ -241,7 +289,7 @@ pub fn prepare_packing(
         let mut state = backend.export_state();
         state.configuration = start;
         backend.import_state(&at_rest(state))?;
-        while phi < spec.phi {
+        while phi < spec.phi && !run.interrupted() {
             // the last step lands on the final phi (at once past the time limit), and the final box is the
             // random start's to the bit
             let next = phi * (1.0 + c.phi_step);
@@ -276,9 +324,10 @@ fn scale_box(backend: &mut dyn Backend, edge: Real) -> Result<(), EngineError> {
     backend.import_state(&state)
 }
 
-/// The minimisations of one preparation: their cost, the time limit over all of them, and the throttled
-/// progress reports (iterations counted over all of them).
-struct Minimisations {
+/// The minimisations of one preparation: their cost, the time limit over all of them, the throttled
+/// progress reports (iterations counted over all of them) and the caller's interrupt.
+struct Minimisations<'i> {
+    interrupt: Option<&'i AtomicBool>,
     meter: Meter,
     started: Instant,
     throttle: Throttle,
@@ -288,9 +337,10 @@ struct Minimisations {
     compression_steps: usize,
 }
 
-impl Minimisations {
-    fn new(fire: &FireOptions) -> Self {
+impl<'i> Minimisations<'i> {
+    fn new(fire: &FireOptions, interrupt: Option<&'i AtomicBool>) -> Self {
         Minimisations {
+            interrupt,
             meter: Meter::default(),
             started: Instant::now(),
             throttle: Throttle::new(PROGRESS_SECONDS),
@@ -299,6 +349,10 @@ impl Minimisations {
             max_iterations: fire.max_iterations,
             compression_steps: 0,
         }
+    }
+
+    fn interrupted(&self) -> bool {
+        self.interrupt.is_some_and(|f| f.load(Ordering::Relaxed))
     }
 
     fn past_time_limit(&self) -> bool {
@@ -326,12 +380,14 @@ impl Minimisations {
         let mut meter = std::mem::take(&mut self.meter);
         let mut throttle = std::mem::replace(&mut self.throttle, Throttle::new(PROGRESS_SECONDS));
         let base = self.iterations_before;
+        let interrupt = self.interrupt;
         let mut report = meter.run(backend, |b| {
-            b.minimise_with_progress(&o, &mut |p| {
+            let mut report_progress = |p: &FireProgress| {
                 if throttle.due(Instant::now()) {
                     self.report(base, p, progress)
                 }
-            })
+            };
+            b.minimise_with(&o, FireHooks::new(&mut report_progress, interrupt))
         });
         self.meter = meter;
         self.throttle = throttle;
@@ -349,7 +405,7 @@ impl Minimisations {
 fn minimise_packing(
     backend: &mut dyn Backend,
     fire: &FireOptions,
-    mut run: Minimisations,
+    mut run: Minimisations<'_>,
     progress: &mut dyn FnMut(&Progress),
 ) -> PrepareResult {
     let report = run.minimise(backend, fire, progress);

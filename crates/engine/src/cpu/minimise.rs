@@ -2,17 +2,17 @@
 
 use super::{rotate_axis, CpuBackend};
 use crate::contact::Elastic;
-use crate::fire::{FireAction, FireControl, FireOptions, FireProgress, FireReport, FireStop};
+use crate::fire::{FireAction, FireControl, FireHooks, FireOptions, FireProgress, FireReport, FireStop, StallWatch};
 use crate::time_step::fire_stability_limit;
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
 
 impl CpuBackend {
-    pub(super) fn fire(&mut self, o: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
+    pub(super) fn fire(&mut self, o: &FireOptions, hooks: FireHooks) -> FireReport {
         let skin = self.options.skin;
         self.options.skin = o.skin_for(skin);
         self.rebuild();
-        let report = self.fire_with_current_skin(o, progress);
+        let report = self.fire_with_current_skin(o, hooks);
         self.options.skin = skin;
         self.rebuild();
         // forces of the current law (they do not depend on the list)
@@ -20,9 +20,10 @@ impl CpuBackend {
         report
     }
 
-    fn fire_with_current_skin(&mut self, o: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
+    fn fire_with_current_skin(&mut self, o: &FireOptions, hooks: FireHooks) -> FireReport {
         let dt_unit = fire_stability_limit(&self.shapes(), o.rotational_inertia);
         let mut control = FireControl::new(o, dt_unit);
+        let mut stall = StallWatch::new(o);
         for r in &mut self.rods {
             r.velocity = Vec3::ZERO;
             r.angular_momentum = Vec3::ZERO;
@@ -38,7 +39,7 @@ impl CpuBackend {
                 report.energy_trace.push((iteration, energy));
             }
             if o.progress_every > 0 && iteration.is_multiple_of(o.progress_every) {
-                progress(&FireProgress {
+                (hooks.progress)(&FireProgress {
                     iteration,
                     max_force,
                     max_torque_over_half_length: max_torque,
@@ -56,6 +57,16 @@ impl CpuBackend {
             }
             if !(max_force.is_finite() && max_torque.is_finite()) {
                 report.stop_reason = Some(FireStop::NonFiniteForce.reason(o));
+                break;
+            }
+            if stall.stalled(iteration, energy, max_force.max(max_torque)) {
+                report.stop_reason = Some(stall.diagnosis(iteration, energy, max_force.max(max_torque), report.uphill_steps));
+                report.stalled = true;
+                break;
+            }
+            if hooks.interrupted() {
+                report.stop_reason = Some(FireStop::Interrupted.reason(o));
+                report.interrupted = true;
                 break;
             }
             if o.past_time_limit(started) {

@@ -49,7 +49,7 @@ use crate::boundary::{check_box, BoxRule, LeesEdwardsBox};
 use crate::contact::{Body, CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential};
 use crate::drive::Drive;
 use crate::error::{EngineError, LikelyCause};
-use crate::fire::{FireOptions, FireProgress, FireReport};
+use crate::fire::{FireHooks, FireOptions, FireReport};
 use crate::history::ContactHistory;
 use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment, DEFAULT_SKIN};
 use crate::network_modes::{network_modes_of_state, NetworkModes};
@@ -521,8 +521,8 @@ impl Backend for CpuBackend {
         self.energy.work -= 0.5 * (virial_before + self.totals.virial_xy) * d_gamma;
     }
 
-    fn minimise_with_progress(&mut self, options: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
-        self.fire(options, progress)
+    fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> FireReport {
+        self.fire(options, hooks)
     }
 
     fn observe(&self) -> Observables {

@@ -63,9 +63,12 @@ buffer_indices! {
         /// Potential and kinetic energy at the reference point.
         REFERENCE_POTENTIAL = 14,
         REFERENCE_KINETIC = 15,
+        /// FIRE's best energy and residual at its last progress (`crate::fire::StallWatch`).
+        STALL_ENERGY = 16,
+        STALL_RESIDUAL = 17,
         /// The first of the reduced observables (`SCALAR_OBSERVED + obs::X`).
-        OBSERVED = 16,
-    } len 16 + super::obs::LEN
+        OBSERVED = 18,
+    } len 18 + super::obs::LEN
 }
 
 buffer_indices! {
@@ -95,7 +98,9 @@ buffer_indices! {
         REBUILDING = 14,
         /// Saved contacts of an import that the device's rows do not list.
         MISPLACED = 15,
-    } len 16
+        /// FIRE's iteration of its last progress (`crate::fire::StallWatch`).
+        FIRE_STALL_SINCE = 16,
+    } len 17
 }
 
 buffer_indices! {
@@ -190,6 +195,7 @@ buffer_indices! {
         MAX_ITERATIONS = 2,
         NONFINITE = 3,
         UPHILL = 4,
+        STALLED = 5,
     }
 }
 
@@ -336,6 +342,9 @@ uniform_block! {
         pub fire_f_alpha: f64,
         /// FIRE's rotational inertia over the rods' own (`FireOptions::rotational_inertia`).
         pub fire_rotational_inertia: f64,
+        /// `crate::fire::STALL_ENERGY_DECREASE` and `STALL_RESIDUAL_DECREASE`.
+        pub fire_stall_energy: f64,
+        pub fire_stall_residual: f64,
         /// The neighbour build's sub-segments: their longest piece, and the cut-off of their centres.
         pub sub_target: f64,
         pub cutoff: f64,
@@ -396,8 +405,8 @@ uniform_block! {
         pub trace_stride: u32,
         /// Staged contacts of an import.
         pub contacts: u32,
-        /// Unused (padding).
-        pub pad0: u32,
+        /// `FireOptions::stall_iterations` (0: never).
+        pub stall_iterations: u32,
     }
 }
 

@@ -3,12 +3,18 @@
 //! at rest, FIRE runs with the elastic law, and at the end the rods are at rest again, the list is rebuilt
 //! with the system's own skin and the current law evaluated. Iterations are submitted in chunks that grow
 //! to `fire_iterations_per_submit`; the stop flag is read back after each, and every kernel is a no-op once
-//! it is set, so the count of iterations is exact.
+//! it is set, so the count of iterations is exact. The host's own stops (the time limit, an interrupt)
+//! come between chunks.
+//!
+//! The steps, in order: [`Systems::start_minimisation`], [`Systems::iterate_until_stopped`] (chunks of
+//! [`Systems::submit_iterations`]), [`Systems::fire_report`], [`Systems::finish_minimisation`].
 
 use super::layout::{fire_stop, scalar, status};
 use super::{Params, Systems};
 use crate::error::EngineError;
-use crate::fire::{FireOptions, FireProgress, FireReport, FireStop};
+use crate::fire::{
+    stall_diagnosis, FireHooks, FireOptions, FireProgress, FireReport, FireStop, STALL_ENERGY_DECREASE, STALL_RESIDUAL_DECREASE,
+};
 use crate::time_step::fire_stability_limit;
 
 /// The uniform blocks of a minimisation: its first build (forced), its iterations, its last build and
@@ -17,143 +23,215 @@ const FIRST: usize = 0;
 const ITERATE: usize = 1;
 const LAST: usize = 2;
 
+/// One minimisation of system `k`: its options, step unit and skin.
+struct Run<'o> {
+    k: usize,
+    o: &'o FireOptions,
+    dt_unit: f64,
+    skin: f64,
+}
+
+/// How the iterations ended: the status words of the last read-back, and a stop the host made itself.
+struct Ended {
+    words: Vec<[u32; status::LEN]>,
+    host_stop: Option<FireStop>,
+}
+
 impl Systems {
-    /// FIRE on system `k`; `progress` is called at the end of the first chunk past each multiple of
-    /// `o.progress_every`.
-    pub(super) fn minimise(
-        &mut self,
-        k: usize,
-        o: &FireOptions,
-        progress: &mut dyn FnMut(&FireProgress),
-    ) -> Result<FireReport, EngineError> {
-        let dt_unit = fire_stability_limit(&self.shapes, o.rotational_inertia);
+    /// FIRE on system `k`; `hooks.progress` is called at the end of the first chunk past each multiple of
+    /// `o.progress_every`, and `hooks.interrupt` is read after each chunk.
+    pub(super) fn minimise(&mut self, k: usize, o: &FireOptions, mut hooks: FireHooks) -> Result<FireReport, EngineError> {
+        let run =
+            Run { k, o, dt_unit: fire_stability_limit(&self.shapes, o.rotational_inertia), skin: o.skin_for(self.hosts[k].numerics.skin) };
+        self.start_minimisation(&run)?;
+        let ended = self.iterate_until_stopped(&run, &mut hooks)?;
+        let report = self.fire_report(&run, &ended);
+        self.finish_minimisation(&run)?;
+        Ok(report)
+    }
+
+    /// Room for the energy trace, the grid of the minimisation's skin, the uniform blocks, fresh status
+    /// words and the control's starting step and mixing.
+    fn start_minimisation(&mut self, run: &Run) -> Result<(), EngineError> {
+        let o = run.o;
         let trace_entries = o.max_iterations.checked_div(o.trace_every).map_or(0, |m| (m + 2) as usize);
         if trace_entries > self.buffers.sizes.trace {
             self.resize(super::buffers::Sizes { trace: trace_entries, ..self.buffers.sizes })?;
         }
-        let own_skin = self.hosts[k].numerics.skin;
-        let skin = o.skin_for(own_skin);
-        self.fit_grid(&self.grid(skin)?)?;
-        // the elastic law on the current stiffness, at rest, without streaming
-        let blocks = |s: &Systems| -> Result<Vec<Params>, EngineError> {
-            let grid = s.grid(skin)?;
-            let fire = Params {
-                damped: 0,
-                spring: 0,
-                cap: 0,
-                shear: 0,
-                fire_tol: o.force_tolerance,
-                fire_dt_max: o.dt_max * dt_unit,
-                fire_dt_min: o.dt_min * dt_unit,
-                fire_f_inc: o.f_inc,
-                fire_f_dec: o.f_dec,
-                fire_alpha_start: o.alpha_start,
-                fire_f_alpha: o.f_alpha,
-                fire_rotational_inertia: o.rotational_inertia,
-                n_delay: o.n_delay,
-                n_negative_max: o.n_negative_max,
-                trace_every: o.trace_every.min(u32::MAX as u64) as u32,
-                max_iterations: o.max_iterations.min(u32::MAX as u64 - 1) as u32,
-                ..s.base_params(k, skin, &grid)
-            };
-            let last = Params { rebuild_always: 1, ..s.refresh_params(k)? };
-            Ok([Params { rebuild_always: 1, ..fire }, fire, last].map(|p| s.blocks_for(&[(k, p)])).concat())
-        };
-        self.write_params(&blocks(self)?);
-        self.reset_status(k);
+        self.fit_grid(&self.grid(run.skin)?)?;
+        self.write_params(&self.fire_blocks(run)?);
+        self.reset_status(run.k);
         // the control's starting step and mixing (adjacent scalars)
         debug_assert_eq!(scalar::FIRE_ALPHA, scalar::FIRE_DT + 1);
-        self.buffers.write(&self.gpu, "scalars", k, scalar::FIRE_DT, &[o.dt_start * dt_unit, o.alpha_start]);
-        let encode = |s: &Systems, iterations: u32, first: bool| {
-            s.submit(|pass, e| {
-                e.bind(pass, FIRST);
-                if first {
-                    e.per_particle(pass, &e.p.to_rest);
-                    e.rebuild(pass);
-                    e.per_particle(pass, &e.p.forces);
-                }
-                e.bind(pass, ITERATE);
-                for _ in 0..iterations {
-                    e.per_system(pass, &e.p.fire_check);
-                    e.per_particle(pass, &e.p.fire_power);
-                    e.per_system(pass, &e.p.fire_control);
-                    e.per_particle(pass, &e.p.fire_kick);
-                    e.per_system(pass, &e.p.fire_mix);
-                    e.per_particle(pass, &e.p.fire_move);
-                    e.rebuild(pass);
-                    e.per_particle(pass, &e.p.forces);
-                }
-            })
+        self.buffers.write(&self.gpu, "scalars", run.k, scalar::FIRE_DT, &[o.dt_start * run.dt_unit, o.alpha_start]);
+        Ok(())
+    }
+
+    /// The blocks [`FIRST`], [`ITERATE`] and [`LAST`]: the elastic law on the current stiffness, at rest,
+    /// without streaming, with FIRE's control; the last with the system's own skin and law.
+    fn fire_blocks(&self, run: &Run) -> Result<Vec<Params>, EngineError> {
+        let (o, u) = (run.o, run.dt_unit);
+        let grid = self.grid(run.skin)?;
+        let fire = Params {
+            damped: 0,
+            spring: 0,
+            cap: 0,
+            shear: 0,
+            fire_tol: o.force_tolerance,
+            fire_dt_max: o.dt_max * u,
+            fire_dt_min: o.dt_min * u,
+            fire_f_inc: o.f_inc,
+            fire_f_dec: o.f_dec,
+            fire_alpha_start: o.alpha_start,
+            fire_f_alpha: o.f_alpha,
+            fire_rotational_inertia: o.rotational_inertia,
+            fire_stall_energy: STALL_ENERGY_DECREASE,
+            fire_stall_residual: STALL_RESIDUAL_DECREASE,
+            n_delay: o.n_delay,
+            n_negative_max: o.n_negative_max,
+            trace_every: o.trace_every.min(u32::MAX as u64) as u32,
+            max_iterations: o.max_iterations.min(u32::MAX as u64 - 1) as u32,
+            stall_iterations: o.stall_iterations.min(u32::MAX as u64) as u32,
+            ..self.base_params(run.k, run.skin, &grid)
         };
+        let last = Params { rebuild_always: 1, ..self.refresh_params(run.k)? };
+        Ok([Params { rebuild_always: 1, ..fire }, fire, last].map(|p| self.blocks_for(&[(run.k, p)])).concat())
+    }
+
+    /// Submit `iterations` FIRE iterations (after the first build and evaluation at rest when `first`).
+    fn submit_iterations(&self, iterations: u32, first: bool) {
+        self.submit(|pass, e| {
+            e.bind(pass, FIRST);
+            if first {
+                e.per_particle(pass, &e.p.to_rest);
+                e.rebuild(pass);
+                e.per_particle(pass, &e.p.forces);
+            }
+            e.bind(pass, ITERATE);
+            for _ in 0..iterations {
+                e.per_system(pass, &e.p.fire_check);
+                e.per_particle(pass, &e.p.fire_power);
+                e.per_system(pass, &e.p.fire_control);
+                e.per_particle(pass, &e.p.fire_kick);
+                e.per_system(pass, &e.p.fire_mix);
+                e.per_particle(pass, &e.p.fire_move);
+                e.rebuild(pass);
+                e.per_particle(pass, &e.p.forces);
+            }
+        })
+    }
+
+    /// Submit chunks of iterations until the device stops the minimisation or the host does (the time
+    /// limit, an interrupt); a row overflow gets room and the build it stopped is redone.
+    fn iterate_until_stopped(&mut self, run: &Run, hooks: &mut FireHooks) -> Result<Ended, EngineError> {
+        let (k, o) = (run.k, run.o);
         let mut first = true;
         let mut chunk = self.options.fire_iterations_per_submit.max(1) / 4 + 1;
         let mut next_progress = 0u64;
         let started = std::time::Instant::now();
-        let mut timed_out = false;
-        let words = loop {
-            encode(self, chunk, first);
+        loop {
+            self.submit_iterations(chunk, first);
             first = false;
             let words = self.read_status();
             if words[k][status::OVERFLOW_STEP] != 0 {
-                // the build of an iteration (or the first) outgrew the rows: make room, clear the stop and
-                // redo that build and evaluation (the move is done), then go on
-                self.grow_rows_if_needed(&words, true)?;
-                self.buffers.write(&self.gpu, "status", k, status::OVERFLOW_STEP, &[0u32]);
-                self.write_params(&blocks(self)?);
-                self.submit(|pass, e| {
-                    e.bind(pass, FIRST);
-                    e.rebuild_alone(pass);
-                    e.per_particle(pass, &e.p.forces);
-                });
+                self.redo_overflowed_build(run, &words)?;
                 continue;
             }
-            if words[k][status::FIRE_DONE] != 0 {
-                break words;
-            }
-            if o.past_time_limit(started) {
-                timed_out = true;
-                break words;
-            }
-            let iteration = words[k][status::FIRE_ITERATION] as u64;
-            if o.progress_every > 0 && iteration >= next_progress {
-                // the residuals of the last convergence check, one iteration behind the state
-                let scalars: Vec<f64> = self.buffers.read(&self.gpu, "scalars", k, 0, scalar::LEN);
-                progress(&FireProgress {
-                    iteration,
-                    max_force: scalars[scalar::MAX_FORCE],
-                    max_torque_over_half_length: scalars[scalar::MAX_TORQUE],
-                    force_tolerance: o.force_tolerance,
-                    energy: scalars[scalar::ENERGY],
-                });
-                next_progress = (iteration / o.progress_every + 1) * o.progress_every;
-            }
-            chunk = (chunk * 2).min(self.options.fire_iterations_per_submit.max(1));
-        };
-        self.count_builds(&words);
-        let w = words[k];
+            let host_stop = if words[k][status::FIRE_DONE] != 0 {
+                None
+            } else if hooks.interrupted() {
+                Some(FireStop::Interrupted)
+            } else if o.past_time_limit(started) {
+                Some(FireStop::TimeLimit)
+            } else {
+                next_progress = self.report_progress(run, &words[k], next_progress, hooks);
+                chunk = (chunk * 2).min(self.options.fire_iterations_per_submit.max(1));
+                continue;
+            };
+            return Ok(Ended { words, host_stop });
+        }
+    }
+
+    /// The build of an iteration (or the first) outgrew the rows: make room, clear the stop and redo that
+    /// build and evaluation (the move is done).
+    fn redo_overflowed_build(&mut self, run: &Run, words: &[[u32; status::LEN]]) -> Result<(), EngineError> {
+        self.grow_rows_if_needed(words, true)?;
+        self.buffers.write(&self.gpu, "status", run.k, status::OVERFLOW_STEP, &[0u32]);
+        self.write_params(&self.fire_blocks(run)?);
+        self.submit(|pass, e| {
+            e.bind(pass, FIRST);
+            e.rebuild_alone(pass);
+            e.per_particle(pass, &e.p.forces);
+        });
+        Ok(())
+    }
+
+    /// Report progress once past `next_progress` iterations (the residuals of the last convergence check,
+    /// one iteration behind the state); the next iteration to report at.
+    fn report_progress(&self, run: &Run, words: &[u32; status::LEN], next_progress: u64, hooks: &mut FireHooks) -> u64 {
+        let o = run.o;
+        let iteration = words[status::FIRE_ITERATION] as u64;
+        if o.progress_every == 0 || iteration < next_progress {
+            return next_progress;
+        }
+        let scalars: Vec<f64> = self.buffers.read(&self.gpu, "scalars", run.k, 0, scalar::LEN);
+        (hooks.progress)(&FireProgress {
+            iteration,
+            max_force: scalars[scalar::MAX_FORCE],
+            max_torque_over_half_length: scalars[scalar::MAX_TORQUE],
+            force_tolerance: o.force_tolerance,
+            energy: scalars[scalar::ENERGY],
+        });
+        (iteration / o.progress_every + 1) * o.progress_every
+    }
+
+    /// The report of the iterations (their count, the energy trace, why they stopped).
+    fn fire_report(&mut self, run: &Run, ended: &Ended) -> FireReport {
+        let (k, o) = (run.k, run.o);
+        self.count_builds(&ended.words);
+        let w = ended.words[k];
         let scalars: Vec<f64> = self.buffers.read(&self.gpu, "scalars", k, 0, scalar::LEN);
         let trace: Vec<f64> = self.buffers.read(&self.gpu, "trace", k, 0, 2 * w[status::TRACE_LEN] as usize);
         let iterations = w[status::FIRE_ITERATION] as u64;
         self.hosts[k].counters.steps += iterations;
+        let (energy, residual) = (scalars[scalar::ENERGY], scalars[scalar::MAX_FORCE].max(scalars[scalar::MAX_TORQUE]));
+        let uphill_steps = w[status::FIRE_UPHILL] as u64;
+        let stop_reason = match (w[status::FIRE_DONE], ended.host_stop) {
+            (fire_stop::MAX_ITERATIONS, _) => Some(FireStop::MaxIterations.reason(o)),
+            (fire_stop::NONFINITE, _) => Some(FireStop::NonFiniteForce.reason(o)),
+            (fire_stop::UPHILL, _) => Some(FireStop::TooManyUphillSteps.reason(o)),
+            (fire_stop::STALLED, _) => Some(stall_diagnosis(
+                o.stall_iterations,
+                iterations,
+                energy,
+                residual,
+                scalars[scalar::STALL_ENERGY],
+                scalars[scalar::STALL_RESIDUAL],
+                uphill_steps,
+            )),
+            (_, Some(stop)) => Some(stop.reason(o)),
+            _ => None,
+        };
         let mut report = FireReport {
             converged: w[status::FIRE_DONE] == fire_stop::CONVERGED,
             iterations,
-            energy: scalars[scalar::ENERGY],
+            energy,
             max_force: scalars[scalar::MAX_FORCE],
             max_torque_over_half_length: scalars[scalar::MAX_TORQUE],
             energy_trace: trace.chunks(2).map(|c| (c[0] as u64, c[1])).collect(),
-            uphill_steps: w[status::FIRE_UPHILL] as u64,
-            final_dt: scalars[scalar::FIRE_DT] / dt_unit,
-            stop_reason: match w[status::FIRE_DONE] {
-                fire_stop::MAX_ITERATIONS => Some(FireStop::MaxIterations.reason(o)),
-                fire_stop::NONFINITE => Some(FireStop::NonFiniteForce.reason(o)),
-                fire_stop::UPHILL => Some(FireStop::TooManyUphillSteps.reason(o)),
-                _ if timed_out => Some(FireStop::TimeLimit.reason(o)),
-                _ => None,
-            },
+            uphill_steps,
+            final_dt: scalars[scalar::FIRE_DT] / run.dt_unit,
+            stop_reason,
+            stalled: w[status::FIRE_DONE] == fire_stop::STALLED,
+            interrupted: w[status::FIRE_DONE] == 0 && ended.host_stop == Some(FireStop::Interrupted),
         };
         report.finish_trace();
-        // at rest, listed with the system's own skin, the current law evaluated (recorded)
+        report
+    }
+
+    /// At rest, listed with the system's own skin, the current law evaluated (recorded).
+    fn finish_minimisation(&mut self, run: &Run) -> Result<(), EngineError> {
+        let k = run.k;
         loop {
             self.reset_status(k);
             self.submit(|pass, e| {
@@ -164,13 +242,13 @@ impl Systems {
             });
             let words = self.read_status();
             if self.grow_rows_if_needed(&words, true)? {
-                self.write_params(&blocks(self)?);
+                self.write_params(&self.fire_blocks(run)?);
                 continue;
             }
             self.count_builds(&words);
             break;
         }
         self.hosts[k].touched();
-        Ok(report)
+        Ok(())
     }
 }

@@ -60,7 +60,7 @@ use crate::contact::ContactParameters;
 use crate::cpu::CpuOptions;
 use crate::drive::Drive;
 use crate::error::{EngineError, LikelyCause};
-use crate::fire::{FireOptions, FireProgress, FireReport};
+use crate::fire::{FireHooks, FireOptions, FireReport};
 use crate::network_modes::{network_modes_of_state, NetworkModes};
 use crate::observables::Observables;
 use crate::particle::Shape;
@@ -522,8 +522,8 @@ impl Backend for GpuBackend {
         self.with(|s, k| s.apply_affine_strain(k, d_gamma)).expect("an affine step on the device")
     }
 
-    fn minimise_with_progress(&mut self, options: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
-        self.with(|s, k| s.minimise(k, options, progress))
+    fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> FireReport {
+        self.with(|s, k| s.minimise(k, options, hooks))
             .unwrap_or_else(|e| FireReport { stop_reason: Some(format!("{e}")), ..Default::default() })
     }
 

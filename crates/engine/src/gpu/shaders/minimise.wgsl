@@ -51,8 +51,30 @@ fn fire_check(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_i
             atomicStore(&status[st(STATUS_FIRE_DONE)], FIRE_MAX_ITERATIONS);
         } else if !(is_finite(red[0]) && is_finite(red2[0])) {
             atomicStore(&status[st(STATUS_FIRE_DONE)], FIRE_NONFINITE);
+        } else if stalled(iteration, red3[0], max(red[0], red2[0])) {
+            atomicStore(&status[st(STATUS_FIRE_DONE)], FIRE_STALLED);
         }
     }
+}
+
+// StallWatch::stalled (crate::fire): the best energy and residual at the last progress, and its
+// iteration (set at iteration 0).
+fn stalled(iteration: u32, energy: f64, residual: f64) -> bool {
+    let best_e = scalars[sc(SCALAR_STALL_ENERGY)];
+    let best_r = scalars[sc(SCALAR_STALL_RESIDUAL)];
+    let first = iteration == 0u;
+    let energy_fell = energy < best_e - p.fire_stall_energy * abs(best_e);
+    let residual_fell = residual < best_r * (1.0lf - p.fire_stall_residual);
+    if energy_fell || residual_fell || first {
+        atomicStore(&status[st(STATUS_FIRE_STALL_SINCE)], iteration);
+    }
+    if energy_fell || first {
+        scalars[sc(SCALAR_STALL_ENERGY)] = energy;
+    }
+    if residual_fell || first {
+        scalars[sc(SCALAR_STALL_RESIDUAL)] = residual;
+    }
+    return p.stall_iterations > 0u && iteration - atomicLoad(&status[st(STATUS_FIRE_STALL_SINCE)]) >= p.stall_iterations;
 }
 
 @compute @workgroup_size(WG)
@@ -91,8 +113,10 @@ fn fire_control(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup
                 atomicStore(&status[st(STATUS_FIRE_DONE)], FIRE_UPHILL);
                 return;
             }
-            if control_i >= p.n_delay && scalars[sc(SCALAR_FIRE_DT)] * p.fire_f_dec >= p.fire_dt_min {
-                scalars[sc(SCALAR_FIRE_DT)] *= p.fire_f_dec;
+            if control_i >= p.n_delay {
+                if scalars[sc(SCALAR_FIRE_DT)] * p.fire_f_dec >= p.fire_dt_min {
+                    scalars[sc(SCALAR_FIRE_DT)] *= p.fire_f_dec;
+                }
                 scalars[sc(SCALAR_FIRE_ALPHA)] = p.fire_alpha_start;
             }
             atomicStore(&status[st(STATUS_FIRE_ACTION)], 1u);
