@@ -343,3 +343,41 @@ impl FireControl {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn watch(window: u64) -> StallWatch {
+        StallWatch::new(&FireOptions { stall_iterations: window, ..Default::default() })
+    }
+
+    #[test]
+    fn a_two_state_cycle_stalls_after_the_window() {
+        let mut w = watch(100);
+        // the cycle of issue 22: two states alternating, neither improving on the other
+        let states = [(5.306085103585, 1.702e-2), (5.306797904904, 7.383e-3)];
+        let stalled_at = (0..1000u64).find(|&i| {
+            let (e, r) = states[(i % 2) as usize];
+            w.stalled(i, e, r)
+        });
+        assert_eq!(stalled_at, Some(101), "the last progress is the second state's residual at iteration 1");
+    }
+
+    #[test]
+    fn a_steady_descent_never_stalls_and_a_window_of_zero_never_does() {
+        let mut w = watch(10);
+        assert!((0..10_000u64).all(|i| !w.stalled(i, 1.0 + 1.0 / (1.0 + i as Real), 1.0)));
+        let mut w = watch(10);
+        assert!((0..10_000u64).all(|i| !w.stalled(i, 1.0, 1e-3 * (0.99 as Real).powi(i as i32))));
+        let mut never = watch(0);
+        assert!((0..10_000u64).all(|i| !never.stalled(i, 1.0, 1.0)));
+    }
+
+    #[test]
+    fn changes_below_the_thresholds_are_no_progress() {
+        let mut w = watch(50);
+        let stalled = (0..1000u64).find(|&i| w.stalled(i, 2.0 * (1.0 - 1e-14 * i as Real), 1e-2 * (1.0 - 1e-6 * i as Real)));
+        assert_eq!(stalled, Some(50));
+    }
+}

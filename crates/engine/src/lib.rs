@@ -93,7 +93,7 @@ pub mod prelude {
     pub use crate::cpu::{CpuBackend, CpuOptions};
     pub use crate::drive::Drive;
     pub use crate::error::EngineError;
-    pub use crate::fire::{FireOptions, FireProgress, FireReport};
+    pub use crate::fire::{FireHooks, FireOptions, FireProgress, FireReport};
     #[cfg(feature = "gpu")]
     pub use crate::gpu::{GpuBackend, GpuOptions};
     pub use crate::neighbour::DEFAULT_SKIN;

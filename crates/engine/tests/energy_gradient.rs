@@ -137,8 +137,9 @@ fn state_of(p: &Pair, positions: [Vec3; 2], axes: [Vec3; 2]) -> SystemState {
     at_rest(c, ContactParameters::elastic())
 }
 
-/// Largest deviation of `-dU/dx` and `-dU/dphi` (central differences) from the backend's forces and
-/// torques on both rods, relative to the pair's largest force and torque, with what it found.
+/// Largest deviation of `-dU/dx` and `-dU/dphi` (central differences) from the forces and torques on
+/// both rods of a backend holding the pair, relative to the pair's largest force and torque, with what
+/// it found. `b` must hold the pair's rods in its box (a device backend takes no other).
 fn gradient_error(b: &mut dyn Backend, p: &Pair) -> (Real, String) {
     b.import_state(&state_of(p, p.positions, p.axes)).unwrap();
     let o = b.observe();
@@ -180,8 +181,6 @@ fn gradient_error(b: &mut dyn Backend, p: &Pair) -> (Real, String) {
 fn forces_and_torques_are_the_gradient_of_the_energy_over_random_pair_geometries(make: Factory) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(22);
     let per_kind = 8;
-    let first = draw(Kind::Crossing, &mut rng);
-    let mut b = make(&state_of(&first, first.positions, first.axes), false);
     let mut regularised = [0usize; 2];
     for kind in KINDS {
         for _ in 0..per_kind {
@@ -196,6 +195,7 @@ fn forces_and_torques_are_the_gradient_of_the_energy_over_random_pair_geometries
             } else if sin2 < SIN2_NONE {
                 regularised[1] += 1;
             }
+            let mut b = make(&state_of(&p, p.positions, p.axes), false);
             let (worst, what) = gradient_error(&mut *b, &p);
             assert!(worst < 1e-6, "{:?} {p:?}: {what} (relative error {worst:e})", p.kind);
         }

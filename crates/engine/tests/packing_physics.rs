@@ -288,6 +288,35 @@ fn fire_empties_the_energy_of_rods_below_jamming(make: Factory) {
     }
 }
 
+/// A minimisation asked for a residual below round-off cannot get there: once neither its energy nor its
+/// residual improves for `stall_iterations` it stops as stalled, with the diagnosis, long before
+/// `max_iterations` (issue 22: a cycle ran to the iteration limit).
+fn fire_that_cannot_improve_stops_as_stalled_with_the_diagnosis(make: Factory) {
+    let c = random_configuration(150, 1.0, 0.74, 3, SKIN).unwrap();
+    let mut b = make(&at_rest(c, ContactParameters::elastic()), false);
+    let o = FireOptions { force_tolerance: 1e-300, max_iterations: 1_000_000, stall_iterations: 2000, ..Default::default() };
+    let r = b.minimise(&o);
+    assert!(r.stalled && !r.converged && !r.interrupted, "{r:?}");
+    assert!(r.iterations < o.max_iterations / 10, "{} iterations", r.iterations);
+    let reason = r.stop_reason.as_deref().unwrap_or_default();
+    assert!(reason.starts_with("stalled: in the last 2000 iterations"), "{reason}");
+    // it stalled at the round-off floor of a jammed packing, not on the way there
+    assert!(r.energy > 1e-3 && r.max_force.max(r.max_torque_over_half_length) < 1e-9, "{r:?}");
+}
+
+/// A minimisation whose caller has asked it to stop ends at once, reporting it was interrupted.
+fn an_interrupted_minimisation_stops_at_once_and_says_so(make: Factory) {
+    let c = random_configuration(150, 1.0, 0.74, 3, SKIN).unwrap();
+    let mut b = make(&at_rest(c, ContactParameters::elastic()), false);
+    let stop = std::sync::atomic::AtomicBool::new(true);
+    let r = b.minimise_with(&FireOptions { force_tolerance: 1e-10, ..Default::default() }, FireHooks::new(&mut |_| {}, Some(&stop)));
+    assert!(r.interrupted && !r.converged && !r.stalled, "{r:?}");
+    assert_eq!(r.stop_reason.as_deref(), Some("interrupted"));
+    // the host stops at the next iteration; a device after its first submit
+    assert!(r.iterations <= 200, "{} iterations", r.iterations);
+    assert!(b.observe().energies.kinetic() == 0.0, "ends at rest");
+}
+
 fn a_time_step_above_the_stability_limit_is_refused_with_the_limit() {
     let mut b = dense_random(200, 2.0, 0.4, 1, ContactParameters::standard(0.5));
     let limit = b.stability_limit();
@@ -351,6 +380,8 @@ fn main() {
         fire_converges_for_overlapping_rods_above_jamming,
         fire_empties_the_energy_of_rods_below_jamming,
         the_minimisation_does_not_depend_on_the_neighbour_skin,
+        fire_that_cannot_improve_stops_as_stalled_with_the_diagnosis,
+        an_interrupted_minimisation_stops_at_once_and_says_so,
     );
     cases.extend(cases!(test: relabelling_the_particles_changes_no_force, virial_shear_stress_is_the_strain_derivative_of_the_elastic_energy, one_and_two_threads_give_bit_identical_results, a_frictionless_scene_allocates_no_contact_history, a_time_step_above_the_stability_limit_is_refused_with_the_limit, a_box_smaller_than_three_rod_lengths_is_refused_with_the_rods_needed));
     harness::run(cases);

@@ -209,7 +209,10 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     );
     let signal = caught.load(Ordering::Relaxed);
     if s.interrupted && signal != 0 {
-        println!("stopped by {}: the running job kept its checkpoint; run again (or resubmit) to finish", signal_name(signal));
+        println!(
+            "stopped by {}: a running shear job kept its checkpoint, a packing starts over; run again (or resubmit) to finish",
+            signal_name(signal)
+        );
         // 128 + the signal, as a shell reports a process the signal ended: Slurm and scripts see that it did not finish
         std::process::exit(128 + signal);
     }
@@ -262,7 +265,7 @@ fn stop_on_signals(stop: Arc<AtomicBool>) -> Result<Arc<AtomicI32>> {
             match signal {
                 SIGINT => tracing::warn!("stopping after the next checkpoint (Ctrl-C again to stop at once; the last checkpoint is kept)"),
                 SIGUSR1 => tracing::warn!("SIGUSR1 (the time limit is near): stopping at the next sample, after a checkpoint"),
-                _ => tracing::warn!("{}: stopping at the next sample, after a checkpoint", signal_name(signal)),
+                _ => tracing::warn!("{}: stopping at the next sample, after a checkpoint (a packing's FIRE: at once)", signal_name(signal)),
             }
         }
     });

@@ -101,3 +101,48 @@ fn ctrl_c_keeps_a_checkpoint_and_the_next_run_finishes_the_job() {
     let status = String::from_utf8_lossy(&rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout).to_string();
     assert!(status.contains("2 done, 0 running, 0 interrupted, 0 failed, 0 pending"), "{status}");
 }
+
+#[test]
+fn a_sigterm_during_a_packing_s_fire_ends_the_run_within_seconds() {
+    use std::io::BufRead;
+    // alpha 10 near jamming to 1e-12: FIRE takes minutes here, far longer than the bound below
+    let file = rodpack_campaign::testing::campaign_file(
+        "cli-sigterm-fire",
+        "name: c\nstore: store\nbackend: cpu\npacking: { n: 2300, alpha: 10.0, phi: 0.44, seed: 7, fire_tolerance: 1.0e-12 }\n",
+    );
+    let exe = env!("CARGO_BIN_EXE_rodpack");
+    let mut child = Command::new(exe)
+        .args(["campaign", "run", file.to_str().unwrap(), "--threads", "1"])
+        .env("RUST_LOG", "info")
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // the signal once FIRE runs (its first progress line), whatever the load
+    let (minimising, seen) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut log = String::new();
+        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains("FIRE iteration") {
+                let _ = minimising.send(());
+            }
+            log.push_str(&line);
+            log.push('\n');
+        }
+        log
+    });
+    let started = seen.recv_timeout(std::time::Duration::from_secs(300));
+    let signalled = std::time::Instant::now();
+    Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
+    let status = child.wait().unwrap();
+    let took = signalled.elapsed().as_secs_f64();
+    let log = reader.join().unwrap();
+    assert!(started.is_ok(), "FIRE reported no progress within 300 s: {log}");
+    // an absolute bound for Slurm's KillWait, generous on a loaded machine (the stop comes at FIRE's next iteration)
+    assert!(took < 10.0, "the run took {took:.1} s to end after SIGTERM: {log}");
+    // 128 + SIGTERM: stopped, not finished
+    assert_eq!(status.code(), Some(143), "{log}");
+    assert!(log.contains("stopped; the packing starts over on the next run"), "{log}");
+    let status = String::from_utf8_lossy(&rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout).to_string();
+    assert!(status.contains("0 done") && !status.contains(" 1 failed"), "{status}");
+}

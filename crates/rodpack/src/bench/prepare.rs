@@ -46,7 +46,7 @@ pub struct PrepareArgs {
     #[arg(long, default_value = "cpu")]
     backend: BackendChoice,
     /// FIRE settings other than the defaults, as KEY=VALUE (dt_start, dt_max, n_delay, f_inc, f_dec,
-    /// alpha_start, f_alpha, skin, max_iterations, rotational_inertia), to compare them.
+    /// alpha_start, f_alpha, skin, max_iterations, rotational_inertia, stall_iterations), to compare them.
     #[arg(long, value_delimiter = ',')]
     fire: Vec<String>,
     /// Print FIRE's progress (at most one line every this many seconds; 0: never).
@@ -86,7 +86,8 @@ fn fire_options(settings: &[String]) -> Result<FireOptions> {
             "skin" => o.skin = Some(x),
             "max_iterations" => o.max_iterations = x as u64,
             "rotational_inertia" => o.rotational_inertia = x,
-            other => bail!("--fire {s}: `{other}` is not a setting (dt_start, dt_max, n_delay, f_inc, f_dec, alpha_start, f_alpha, skin, max_iterations, rotational_inertia)"),
+            "stall_iterations" => o.stall_iterations = x as u64,
+            other => bail!("--fire {s}: `{other}` is not a setting (dt_start, dt_max, n_delay, f_inc, f_dec, alpha_start, f_alpha, skin, max_iterations, rotational_inertia, stall_iterations)"),
         }
     }
     Ok(o)
