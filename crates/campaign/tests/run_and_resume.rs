@@ -490,3 +490,23 @@ fn time_steps_by_the_limit_and_by_the_period_are_those_of_the_packings_network()
     by_step.sort_by(|a, b| dt(a).total_cmp(&dt(b)));
     assert!(by_step.windows(2).all(|w| budget(w[0]) < budget(w[1])), "{:?}", by_step.map(|d| (dt(d), budget(d))));
 }
+
+/// A packing whose FIRE cannot improve (a tolerance below round-off) stops as stalled and fails with the
+/// diagnosis and the command that reproduces it, instead of running to the iteration limit; its shear
+/// job fails with it.
+#[test]
+fn a_packing_whose_fire_stalls_fails_with_the_diagnosis_and_the_command_that_reproduces_it() {
+    let file = campaign_file(
+        "run-stalled",
+        "name: stalled\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-300 }\nlaw: { mu: 0.1 }\n\
+         protocols:\n  - { kind: quasistatic, strain_step: 1.0e-4, final_strain: 2.0e-4 }\n",
+    );
+    let c = load(&file).unwrap();
+    let s = run(&c, &on_cpu(), &|_| {}).unwrap();
+    assert_eq!((s.done, s.failed), (0, 2), "{s:?}");
+    let rows = status(&c).unwrap();
+    let (_, state, note) = rows.iter().find(|(j, _, _)| j.depends_on.is_none()).unwrap();
+    assert_eq!(*state, Status::Failed);
+    assert!(note.contains("FIRE stalled: in the last 20000 iterations"), "{note}");
+    assert!(note.contains("to reproduce: rodpack bench prepare --case 1:0.76 --n 150 --seed 1 --tolerance 1e-300"), "{note}");
+}

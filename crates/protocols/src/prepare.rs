@@ -375,6 +375,10 @@ impl<'i> Minimisations<'i> {
 
     /// One minimisation, within what is left of the time limit.
     fn minimise(&mut self, backend: &mut dyn Backend, fire: &FireOptions, progress: &mut dyn FnMut(&Progress)) -> FireReport {
+        if self.interrupted() {
+            // not even started (a compression stopped between its steps, short of the final phi)
+            return FireReport { interrupted: true, stop_reason: Some(FireStop::Interrupted.reason(fire)), ..Default::default() };
+        }
         let left = self.max_seconds.map(|s| (s - self.started.elapsed().as_secs_f64()).max(0.0));
         let o = FireOptions { max_seconds: left, ..*fire };
         let mut meter = std::mem::take(&mut self.meter);

@@ -6,7 +6,7 @@
 //! old `prepare`, to the bit.
 
 use rodpack_engine::prelude::*;
-use rodpack_protocols::prepare::{prepare, prepare_packing, PrepareResult, PrepareSpec, Start};
+use rodpack_protocols::prepare::{prepare, prepare_packing, prepare_packing_with, PrepareResult, PrepareSpec, Start};
 
 const N: usize = 150;
 const ALPHA: Real = 2.0;
@@ -39,6 +39,23 @@ fn jamming_point(points: &[(Real, Real)]) -> Real {
     let sxy: Real = points.iter().map(|(x, y)| (x - mx) * (y - my)).sum();
     let sxx: Real = points.iter().map(|(x, _)| (x - mx) * (x - mx)).sum();
     mx - my / (sxy / sxx)
+}
+
+/// A preparation asked to stop (a signal to `campaign run`) ends without a packing and says so, from
+/// either start: a compression takes no further step and its final minimisation does not run.
+#[test]
+fn an_interrupted_preparation_is_no_packing_and_says_so() {
+    let stop = std::sync::atomic::AtomicBool::new(true);
+    for start in [Start::Random, Start::default_compression()] {
+        let spec = spec(0.77, 1, start);
+        let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+        let r = prepare_packing_with(&mut b, &spec, &mut |_| {}, Some(&stop)).unwrap();
+        assert!(r.fire.interrupted && !r.fire.converged, "{start:?}: {:?}", r.fire);
+        assert_eq!(r.fire.stop_reason.as_deref(), Some("interrupted"));
+        if let Start::Compress(_) = start {
+            assert!(r.compression_steps <= 1, "{} compression steps after the stop", r.compression_steps);
+        }
+    }
 }
 
 #[test]
