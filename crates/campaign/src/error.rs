@@ -22,6 +22,10 @@ pub enum JobError {
     ImportWithoutFile,
     #[error("its packing {id} is {}", status.as_str())]
     PackingNotDone { id: String, status: Status },
+    /// FIRE made no progress for its stall window (a cycle or a stall, not slowness): the diagnosis, and the
+    /// command that reproduces it.
+    #[error("FIRE {reason}; to reproduce: {reproduce}")]
+    FireStalled { reason: String, reproduce: String },
     /// A checkpoint, snapshot or packing state the job's file holds but that cannot be decoded.
     #[error("{what}: unreadable: {reason}")]
     Unreadable { what: String, reason: String },

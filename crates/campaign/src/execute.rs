@@ -18,7 +18,7 @@ use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::OscillateRun;
-use rodpack_protocols::prepare::{prepare_packing, prepare_with_progress};
+use rodpack_protocols::prepare::{prepare_packing_with, prepare_with, PrepareResult};
 use rodpack_protocols::quasistatic::quasistatic;
 use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::record::{Progress, ProtocolError};
@@ -189,7 +189,8 @@ impl Executor<'_> {
         for r in ready {
             match self.member(r) {
                 Ok(Some(m)) => members.push(m),
-                Ok(None) => ended(r.job, self.alone(r))?,
+                // a stop asked for while earlier jobs of the group ran: this one starts on the next run
+                Ok(None) => ended(r.job, if self.stopping() { Ok(Outcome::Stopped) } else { self.alone(r) })?,
                 Err(e) => ended(r.job, Err(e))?,
             }
         }
@@ -228,11 +229,15 @@ impl Executor<'_> {
                     }
                 };
                 let mut b = self.open(&start, box_rule)?;
-                let packing = match packing.source_sha256() {
-                    None => prepare_packing(&mut *b, &spec, &mut |p| (self.progress)(job, p))?,
-                    Some(_) => prepare_with_progress(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p)),
+                let reproduce = match packing.source_sha256() {
+                    None => spec.bench_command(),
+                    Some(_) => format!("rodpack campaign run <the campaign file> --jobs {}", job.id),
                 };
-                Ok(Outcome::Done(Box::new(records::packing(&packing))))
+                let packing = match packing.source_sha256() {
+                    None => prepare_packing_with(&mut *b, &spec, &mut |p| (self.progress)(job, p), self.stop)?,
+                    Some(_) => prepare_with(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p), self.stop),
+                };
+                packing_outcome(&packing, reproduce)
             }
             JobSpec::Quasistatic(q) => {
                 let mut b = self.open(&self.packing_of(job)?, box_rule)?;
@@ -405,6 +410,20 @@ impl Executor<'_> {
         }
         (failed, budget_spent)
     }
+}
+
+/// What a preparation's end makes of its job: stopped when interrupted (FIRE's state is not kept: the
+/// packing starts over on the next run, see docs/model-notes.md), failed with the diagnosis and the
+/// command that reproduces it when FIRE stalled, done otherwise (converged or not).
+fn packing_outcome(packing: &PrepareResult, reproduce: String) -> Result<Outcome, JobError> {
+    if packing.fire.interrupted {
+        return Ok(Outcome::Stopped);
+    }
+    if packing.fire.stalled {
+        let reason = packing.fire.stop_reason.clone().unwrap_or_else(|| "stalled".into());
+        return Err(JobError::FireStalled { reason, reproduce });
+    }
+    Ok(Outcome::Done(Box::new(records::packing(packing))))
 }
 
 /// A finished shear job keeps its final state (as a packing keeps its own) for `rodpack export`.

@@ -156,8 +156,7 @@ impl DeviceBuffers {
     }
 
     /// Write `data` into system `k`'s region of `b`, from entry `at` of the region.
-    pub fn write<T: bytemuck::Pod>(&self, gpu: &GpuDevice, b: impl Into<Buffer>, k: usize, at: usize, data: &[T]) {
-        let b = b.into();
+    pub fn write<T: bytemuck::Pod>(&self, gpu: &GpuDevice, b: Buffer, k: usize, at: usize, data: &[T]) {
         if data.is_empty() {
             return;
         }
@@ -166,8 +165,8 @@ impl DeviceBuffers {
     }
 
     /// Read `len` entries of system `k`'s region of `b` from entry `at` (waits for the device).
-    pub fn read<T: bytemuck::Pod>(&self, gpu: &GpuDevice, b: impl Into<Buffer>, k: usize, at: usize, len: usize) -> Vec<T> {
-        let (b, size) = (b.into(), std::mem::size_of::<T>());
+    pub fn read<T: bytemuck::Pod>(&self, gpu: &GpuDevice, b: Buffer, k: usize, at: usize, len: usize) -> Vec<T> {
+        let size = std::mem::size_of::<T>();
         gpu.read_range(self.buffer(b), ((self.per_system(b) * k + at) * size) as u64, len * size)
     }
 
@@ -177,14 +176,6 @@ impl DeviceBuffers {
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         encoder.clear_buffer(self.buffer(b), per * k as u64, Some(per));
         gpu.queue.submit([encoder.finish()]);
-    }
-}
-
-/// Until `gpu/minimise.rs` (another branch's) names its buffers by [`Buffer`]: its string names, looked up
-/// in [`STORAGE`]. Remove this, and the `impl Into<Buffer>` of `write` and `read`, once it does.
-impl From<&str> for Buffer {
-    fn from(name: &str) -> Buffer {
-        STORAGE.iter().copied().find(|b| b.name() == name).unwrap_or_else(|| panic!("no storage buffer {name}"))
     }
 }
 
