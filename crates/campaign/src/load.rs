@@ -9,7 +9,7 @@
 use crate::import;
 use crate::spec::{CampaignSpec, LawGrid, OneOrMany, PackingGrid, ProtocolGrid, RampGrid, RodCount};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
-use rodpack_engine::packing::{random_configuration_under, smallest_admitted_even_n};
+use rodpack_engine::packing::{check_packing_box, smallest_admitted_even_n};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -263,6 +263,17 @@ impl Checker<'_> {
         }
         if let Some(law) = &spec.law {
             self.law("law", law)?;
+            let takes_it = |p: &ProtocolGrid| match p {
+                ProtocolGrid::Ramp(RampGrid { law, .. }) | ProtocolGrid::Oscillate(crate::spec::OscillateGrid { law, .. }) => law.is_none(),
+                ProtocolGrid::Quasistatic(_) => false,
+            };
+            if !spec.protocols.iter().any(takes_it) {
+                return Err(self.fail(
+                    "law",
+                    "is used by no protocol block: ramps and oscillations without a law of their own take it (quasistatic \
+                     runs and a campaign of packings alone take none); remove it, or add such a block",
+                ));
+            }
         }
         for (k, protocol) in spec.protocols.iter().enumerate() {
             self.protocol(&format!("protocols[{k}]"), protocol, spec)?;
@@ -344,7 +355,7 @@ impl Checker<'_> {
                 for phi in g.phis() {
                     match *n {
                         RodCount::Given(n) => {
-                            if let Err(e) = random_configuration_under(n, alpha, phi, 0, DEFAULT_SKIN, g.box_rule) {
+                            if let Err(e) = check_packing_box(n, alpha, phi, DEFAULT_SKIN, g.box_rule) {
                                 let fix = match e {
                                     rodpack_engine::error::EngineError::BoxTooSmall { particles_needed, .. } => {
                                         format!(" (give n >= {particles_needed} for it, or n: auto)")
@@ -482,11 +493,24 @@ impl Checker<'_> {
                     (Some(f), None) => self.all_positive(&key("final_strain"), f, "")?,
                 }
                 self.snapshots(path, r, law)?;
+                let smallest_final = law.mu.values().into_iter().flat_map(|mu| r.final_strains(mu.0)).fold(f64::INFINITY, f64::min);
+                if let Some(s) = r.sampling.filter(|s| !(s.smallest_strain > 0.0 && s.smallest_strain < smallest_final)) {
+                    return Err(self.fail(
+                        &key("sampling"),
+                        format!("smallest_strain {} must lie between 0 and the final strain {smallest_final}", s.smallest_strain),
+                    ));
+                }
                 if let Some([lo, hi]) = r.modulus_window {
                     if !(lo >= 0.0 && hi > lo && hi.is_finite()) {
                         return Err(self.fail(
                             &key("modulus_window"),
                             format!("[{lo}, {hi}] is not a window of strains: give [lo, hi], 0 <= lo < hi"),
+                        ));
+                    }
+                    if hi > smallest_final {
+                        return Err(self.fail(
+                            &key("modulus_window"),
+                            format!("[{lo}, {hi}] ends past the final strain {smallest_final} of this block's ramps: the fit would see no sample there"),
                         ));
                     }
                 }

@@ -18,6 +18,18 @@ use std::collections::{BTreeMap, BTreeSet};
 pub const ASSUMED_FIRE_ITERATIONS: u64 = 20_000;
 pub const ASSUMED_FIRE_ITERATIONS_PER_STEP: u64 = 2_000;
 
+/// Bytes a job holds per rod at most, an estimate from the engine's layout (the state's vectors, forces,
+/// the neighbour list and the contact history at their capacities, and a checkpoint's copy), so that a plan
+/// can refuse a job this machine cannot hold before anything is allocated.
+pub const ESTIMATED_BYTES_PER_ROD: u64 = 4096;
+
+/// This machine's memory in bytes (`MemTotal` of `/proc/meminfo`; `None` where it cannot be read).
+pub fn machine_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kib: u64 = info.lines().find(|l| l.starts_with("MemTotal:"))?.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct PlannedJob {
     pub id: String,
@@ -33,6 +45,8 @@ pub struct PlannedJob {
     pub particles: u64,
     pub estimated_steps: u64,
     pub estimated_seconds: f64,
+    /// [`ESTIMATED_BYTES_PER_ROD`] times the rods.
+    pub estimated_bytes: u64,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -92,6 +106,7 @@ pub fn plan(expansion: &Expansion, rate: f64, statuses: &BTreeMap<String, (Statu
                 particles,
                 estimated_steps: steps,
                 estimated_seconds: steps as f64 * particles as f64 / rate,
+                estimated_bytes: particles * ESTIMATED_BYTES_PER_ROD,
             }
         })
         .collect();
@@ -117,6 +132,22 @@ pub fn plan(expansion: &Expansion, rate: f64, statuses: &BTreeMap<String, (Statu
 }
 
 impl Plan {
+    /// The first job whose memory estimate exceeds `memory` bytes, with a message that gives the figures.
+    pub fn too_large_for(&self, memory: u64) -> Option<String> {
+        let job = self.jobs.iter().find(|j| j.estimated_bytes > memory)?;
+        let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+        Some(format!(
+            "{} {} holds {} rods: about {:.1} GiB ({} bytes a rod, an estimate), more than this machine's {:.1} GiB; \
+             give fewer rods (n), or plan it where there is the memory",
+            job.kind,
+            job.id,
+            job.particles,
+            gib(job.estimated_bytes),
+            ESTIMATED_BYTES_PER_ROD,
+            gib(memory)
+        ))
+    }
+
     /// The table a person reads.
     pub fn table(&self) -> String {
         let keys: Vec<&String> = self.varying.keys().collect();

@@ -137,6 +137,10 @@ impl<'de, T: GridValue> Visitor<'de> for GridVisitor<T> {
         while let Some(v) = seq.next_element_seed(GridElement::<T>(PhantomData))? {
             values.push(v);
         }
+        if values.is_empty() {
+            // a grid is every combination of its values: an empty list would make no jobs, silently
+            return Err(de::Error::custom(format!("an empty list makes no jobs; give {}", alternatives(T::WORDS, true))));
+        }
         Ok(OneOrMany::Many(values))
     }
 }
@@ -356,6 +360,11 @@ impl<'de> Deserialize<'de> for Packings {
                 let mut grids = Vec::new();
                 while let Some(g) = seq.next_element()? {
                     grids.push(g);
+                }
+                if grids.is_empty() {
+                    return Err(de::Error::custom(
+                        "an empty list of grids makes no packing; give a grid (n, alpha, phi, seed) or a list of them",
+                    ));
                 }
                 Ok(Packings::Many(grids))
             }

@@ -381,3 +381,37 @@ fn tab_indentation_is_named_as_not_allowed_in_yaml() {
     let spaced = parse("spaces.yaml", &text.replace('\t', "  ")).err().map(|e| e.to_string()).unwrap_or_default();
     assert!(!spaced.contains("tab"), "{spaced}");
 }
+
+/// What a file says but cannot mean is refused at its key: an empty grid (no jobs), a law no block uses, a
+/// modulus window or a smallest sampled strain past the final strain; a packing far too large for the
+/// machine is planned without making its rods, and the plan names the job and the memory it needs.
+#[test]
+fn meaningless_requests_are_refused_when_the_file_is_read() {
+    let base = "name: t\npacking: { n: 150, alpha: 1.0, phi: PHI, seed: 1 }\nlaw: { mu: MU }\nprotocols:\n  - { kind: ramp, strain_rate: 1e-3, final_strain: 0.01EXTRA }\n";
+    let with = |phi: &str, mu: &str, extra: &str| base.replace("PHI", phi).replace("MU", mu).replace("EXTRA", extra);
+    let refused = |text: &str| parse("t.yaml", text).unwrap_err().to_string();
+    let e = refused(&with("[]", "0.1", ""));
+    assert!(e.contains("packing.phi: an empty list makes no jobs"), "{e}");
+    let e = refused(&with("0.76", "[]", ""));
+    assert!(e.contains("law.mu: an empty list makes no jobs"), "{e}");
+    let e = refused("name: t\npacking: []\n");
+    assert!(e.contains("packing") && e.contains("empty list of grids"), "{e}");
+    let e = refused("name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1 }\nlaw: { mu: 0.1 }\n");
+    assert!(e.starts_with("t.yaml:3:") && e.contains("law: is used by no protocol block"), "{e}");
+    let e = refused(&with("0.76", "0.1", ", modulus_window: [1e-4, 0.05]"));
+    assert!(e.contains("protocols[0].modulus_window") && e.contains("past the final strain 0.01"), "{e}");
+    let e = refused(&with("0.76", "0.1", ", sampling: { smallest_strain: 0.02, per_decade: 3, linear: 4 }"));
+    assert!(e.contains("protocols[0].sampling") && e.contains("smallest_strain 0.02"), "{e}");
+    assert!(parse("t.yaml", &with("0.76", "0.1", ", modulus_window: [1e-4, 1e-3]")).is_ok());
+    // a billion rods: read and planned with no rod made, and refused by the plan for a machine of 24 GiB
+    let huge = parse("t.yaml", &with("0.76", "0.1", "").replace("n: 150", "n: 1000000000")).unwrap();
+    let plan = rodpack_campaign::plan::plan(&rodpack_campaign::jobs::expansion(&huge), 1e6, &Default::default());
+    let why = plan.too_large_for(24 << 30).expect("refused");
+    assert!(why.contains(&plan.jobs[0].id) && why.contains("1000000000 rods") && why.contains("24.0 GiB"), "{why}");
+    let small = rodpack_campaign::plan::plan(
+        &rodpack_campaign::jobs::expansion(&parse("t.yaml", &with("0.76", "0.1", "")).unwrap()),
+        1e6,
+        &Default::default(),
+    );
+    assert_eq!(small.too_large_for(24 << 30), None);
+}

@@ -29,15 +29,7 @@ pub fn random_configuration_under(
     skin: Real,
     rule: BoxRule,
 ) -> Result<Configuration, EngineError> {
-    if n < 2 {
-        return Err(EngineError::InvalidInput(format!("n = {n}: a packing needs at least 2 rods")));
-    }
-    if !(alpha >= 0.0 && alpha.is_finite()) {
-        return Err(EngineError::InvalidInput(format!("alpha = {alpha} must be finite and non-negative")));
-    }
-    if !(phi > 0.0 && phi < 1.0) {
-        return Err(EngineError::InvalidInput(format!("phi = {phi} must lie in (0, 1)")));
-    }
+    check_request(n, alpha, phi)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut diameters: Vec<Real> = (0..n).map(|k| if k < n / 2 { LARGE_DIAMETER } else { SMALL_DIAMETER }).collect();
     diameters.shuffle(&mut rng);
@@ -49,6 +41,38 @@ pub fn random_configuration_under(
     let positions = (0..n).map(|_| Vec3::new(rng.gen_range(0.0..edge), rng.gen_range(0.0..edge), rng.gen_range(0.0..edge))).collect();
     let axes = (0..n).map(|_| random_unit_vector(&mut rng)).collect();
     Ok(Configuration { bx, shapes, positions, axes })
+}
+
+/// A packing of `n` rods at `alpha` and `phi` this code can make: at least two rods, a finite aspect ratio,
+/// a volume fraction in `(0, 1)`.
+fn check_request(n: usize, alpha: Real, phi: Real) -> Result<(), EngineError> {
+    if n < 2 {
+        return Err(EngineError::InvalidInput(format!("n = {n}: a packing needs at least 2 rods")));
+    }
+    if !(alpha >= 0.0 && alpha.is_finite()) {
+        return Err(EngineError::InvalidInput(format!("alpha = {alpha} must be finite and non-negative")));
+    }
+    if !(phi > 0.0 && phi < 1.0) {
+        return Err(EngineError::InvalidInput(format!("phi = {phi} must lie in (0, 1)")));
+    }
+    Ok(())
+}
+
+/// The checks of [`random_configuration_under`] without making the rods (memory independent of `n`): what
+/// a plan asks of every packing of a campaign file, however many rods it names.
+pub fn check_packing_box(n: usize, alpha: Real, phi: Real, skin: Real, rule: BoxRule) -> Result<(), EngineError> {
+    check_request(n, alpha, phi)?;
+    let (large, small) = (Shape::with_aspect_ratio(LARGE_DIAMETER, alpha), Shape::with_aspect_ratio(SMALL_DIAMETER, alpha));
+    let volume = (n / 2) as Real * large.volume() + (n - n / 2) as Real * small.volume();
+    let edge = (volume / phi).cbrt();
+    match check_box(&LeesEdwardsBox::cubic(edge), &[large, small], skin, rule) {
+        // the count the box would need, of these rods (the check saw two shapes)
+        Err(EngineError::BoxTooSmall { edge, required, reason, .. }) => {
+            let particles_needed = (n as Real * (required / edge).powi(3)).ceil() as usize;
+            Err(EngineError::BoxTooSmall { edge, required, reason, particles_needed })
+        }
+        other => other,
+    }
 }
 
 /// Trials allowed for one rod of a random sequential addition before it is refused as too dense.
@@ -248,6 +272,33 @@ pub fn random_unit_vector(rng: &mut impl Rng) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The check a plan makes without the rods refuses and admits what making the rods does, with the same
+    /// count of rods a refused box would need.
+    #[test]
+    fn the_box_check_without_rods_agrees_with_making_them() {
+        for (n, alpha, phi) in
+            [(150, 1.0, 0.76), (2048, 10.0, 0.4), (300, 10.0, 0.4), (11104, 40.0, 0.14), (2000, 40.0, 0.1), (1, 1.0, 0.5)]
+        {
+            for rule in BoxRule::ALL {
+                let made = random_configuration_under(n, alpha, phi, 1, 0.3, rule).map(drop);
+                let checked = check_packing_box(n, alpha, phi, 0.3, rule);
+                match (&made, &checked) {
+                    (Ok(()), Ok(())) => {}
+                    (
+                        Err(EngineError::BoxTooSmall { particles_needed: a, .. }),
+                        Err(EngineError::BoxTooSmall { particles_needed: b, .. }),
+                    ) => {
+                        assert!(a.abs_diff(*b) <= 1, "n {n} alpha {alpha} phi {phi}: {a} against {b}")
+                    }
+                    (Err(EngineError::InvalidInput(_)), Err(EngineError::InvalidInput(_))) => {}
+                    _ => panic!("n {n} alpha {alpha} phi {phi} {rule:?}: {made:?} against {checked:?}"),
+                }
+            }
+        }
+        // a billion rods are checked as any other count
+        assert!(check_packing_box(1_000_000_000, 10.0, 0.4, 0.3, BoxRule::default()).is_ok());
+    }
     use crate::neighbour::DEFAULT_SKIN;
 
     #[test]

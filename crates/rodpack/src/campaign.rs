@@ -220,7 +220,13 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     choice.check_available()?;
     tracing::info!("backend: {:?} (resolves to {:?} here)", choice, choice.resolve());
     let shard = a.shard.map(|s| parse_shard(&s)).transpose()?;
-    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
+    // a job this machine cannot hold is refused before anything is allocated
+    let sizes = rodpack_campaign::plan::plan(&expansion, 1.0, &Default::default());
+    if let Some(why) = rodpack_campaign::plan::machine_memory().and_then(|m| sizes.too_large_for(m)) {
+        bail!("{}: {why}", a.file.display());
+    }
+    let jobs = expansion.jobs;
     let only = chosen_jobs(&a.jobs, &jobs, &a.file)?;
     let opts = rodpack_campaign::run::RunOptions {
         threads: a.threads,
@@ -468,6 +474,9 @@ fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     let statuses = job_statuses(&campaign)?;
     let calibration = calibration()?;
     let plan = rodpack_campaign::plan::plan(&expansion, calibration.particle_steps_per_second, &statuses);
+    if let Some(why) = rodpack_campaign::plan::machine_memory().and_then(|m| plan.too_large_for(m)) {
+        bail!("{}: {why}", file.display());
+    }
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
     } else {
