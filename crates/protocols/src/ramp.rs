@@ -102,7 +102,17 @@ impl RampResult {
             None => default_modulus_window(&strain, &stress_change, inputs),
         };
         let window = modulus_window.as_ref().map(|w| w.window).map_err(Clone::clone);
-        let modulus = window.clone().and_then(|w| linear_modulus(&strain, &stress_change, w));
+        // a fit that does not rise is no modulus, whoever chose the window (the default refuses such a window)
+        let modulus = window.clone().and_then(|w| linear_modulus(&strain, &stress_change, w)).and_then(|g| {
+            if g.modulus > 0.0 {
+                Ok(g)
+            } else {
+                Err(format!(
+                    "the fit over [{:.3e}, {:.3e}] falls or is flat (slope {:.3e}): not a modulus; set modulus_window where the stress rises",
+                    g.window.0, g.window.1, g.modulus
+                ))
+            }
+        });
         let mu = spec.law.mu;
         let crossover = if mu == 0.0 {
             Err("frictionless (mu = 0): no crossover".to_string())
@@ -425,6 +435,27 @@ mod tests {
         let (x, y): (Vec<Real>, Vec<Real>) = r.strain.iter().zip(&r.stress_change).filter(|(x, _)| **x <= 1e-5 * 1.0001).unzip();
         let old = x.iter().zip(&y).map(|(a, b)| a * b).sum::<Real>() / x.iter().map(|a| a * a).sum::<Real>();
         assert!(old > 4.0 * g, "{old}");
+    }
+
+    /// A window that a user sets where the stress falls gives no modulus (NaN, with the reason), not a
+    /// negative one that averages in with the others.
+    #[test]
+    fn a_falling_stress_over_a_given_window_is_no_modulus() {
+        let strains = strain_schedule(0.01, &StrainSampling { smallest_strain: 1e-6, per_decade: 10, linear: 20 });
+        let mut r = synthetic(0.0, &no_transient(0.0), &strains, &|g| -0.059 * g);
+        assert!(r.modulus.is_none(), "{:?}", r.modulus);
+        let spec = RampSpec { modulus_window: Some((1e-5, 1e-4)), ..r.spec };
+        r = RampResult::analyse(
+            spec,
+            r.initial.clone(),
+            r.samples.clone(),
+            &no_transient(0.0),
+            Cost::default(),
+            ErrorIndicators::default(),
+        );
+        assert!(r.modulus.is_none(), "{:?}", r.modulus);
+        assert!(r.analysis_warnings.iter().any(|w| w.contains("not a modulus") && w.contains("-5.900e-2")), "{:?}", r.analysis_warnings);
+        assert!(r.headline().iter().find(|(k, _)| *k == "modulus").is_some_and(|(_, v)| v.is_nan()));
     }
 
     #[test]
