@@ -498,7 +498,7 @@ fn time_steps_by_the_limit_and_by_the_period_are_those_of_the_packings_network()
 fn a_packing_whose_fire_stalls_fails_with_the_diagnosis_and_the_command_that_reproduces_it() {
     let file = campaign_file(
         "run-stalled",
-        "name: stalled\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-300 }\nlaw: { mu: 0.1 }\n\
+        "name: stalled\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-300 }\n\
          protocols:\n  - { kind: quasistatic, strain_step: 1.0e-4, final_strain: 2.0e-4 }\n",
     );
     let c = load(&file).unwrap();
