@@ -217,25 +217,23 @@ impl Executor<'_> {
         match &job.spec {
             JobSpec::Packing(packing) => {
                 let spec = packing.prepare_spec();
-                let start = match packing.source_sha256() {
-                    // the start is made on the CPU, then handed to the chosen backend
+                let mut progress = |p: &Progress| (self.progress)(job, p);
+                let (packing, reproduce) = match packing.source_sha256() {
                     None => {
-                        CpuBackend::new(spec.initial_configuration()?, ContactParameters::elastic(), self.options(box_rule))?.export_state()
+                        // the start is made on the CPU, then handed to the chosen backend
+                        let start = CpuBackend::new(spec.initial_configuration()?, ContactParameters::elastic(), self.options(box_rule))?
+                            .export_state();
+                        let mut b = self.open(&start, box_rule)?;
+                        (prepare_packing_with(&mut *b, &spec, &mut progress, self.stop)?, spec.bench_command())
                     }
-                    // FIRE from the file's configuration, at rest, as from a random start
                     Some(sha256) => {
+                        // FIRE from the file's configuration, at rest, as from a random start
                         let path = job.source.as_deref().ok_or(JobError::ImportWithoutFile)?;
-                        import::start_state(path, sha256, spec.alpha, self.options(box_rule)).map_err(JobError::Import)?
+                        let start = import::start_state(path, sha256, spec.alpha, self.options(box_rule)).map_err(JobError::Import)?;
+                        let mut b = self.open(&start, box_rule)?;
+                        let packing = prepare_with(&mut *b, &spec.fire, &mut progress, self.stop);
+                        (packing, format!("rodpack campaign run <the campaign file> --jobs {}", job.id))
                     }
-                };
-                let mut b = self.open(&start, box_rule)?;
-                let reproduce = match packing.source_sha256() {
-                    None => spec.bench_command(),
-                    Some(_) => format!("rodpack campaign run <the campaign file> --jobs {}", job.id),
-                };
-                let packing = match packing.source_sha256() {
-                    None => prepare_packing_with(&mut *b, &spec, &mut |p| (self.progress)(job, p), self.stop)?,
-                    Some(_) => prepare_with(&mut *b, &spec.fire, &mut |p| (self.progress)(job, p), self.stop),
                 };
                 packing_outcome(&packing, reproduce)
             }

@@ -427,7 +427,7 @@ impl Checker<'_> {
             return Err(self.fail(&key("snapshots_per_decade"), "needs at least 1 snapshot a decade (or leave it out)"));
         }
         let Some(strains) = &p.snapshots else { return Ok(()) };
-        let smallest_final = law.mu.values().into_iter().flat_map(|mu| p.final_strains(mu.0)).fold(f64::INFINITY, f64::min);
+        let smallest_final = p.smallest_final_strain(law);
         for (k, &g) in strains.iter().enumerate() {
             if !positive(g) {
                 return Err(self.fail(&format!("{path}.snapshots[{k}]"), format!("{g} is not a strain: snapshots are positive strains")));
@@ -466,12 +466,7 @@ impl Checker<'_> {
             ProtocolGrid::Ramp(r) => {
                 let law = self.law_of(path, &r.law, spec, "ramp")?;
                 self.all_positive(&key("strain_rate"), &r.strain_rate, "")?;
-                for (k, values) in [
-                    ("time_step", &r.time_step),
-                    ("time_step_over_default", &r.time_step_over_default),
-                    ("time_step_over_limit", &r.time_step_over_limit),
-                    ("time_step_per_period", &r.time_step_per_period),
-                ] {
+                for (k, values) in r.time_step_keys() {
                     if let Some(values) = values {
                         self.all_positive(&key(k), values, " (a step above the stability limit is refused when the job starts)")?;
                     }
@@ -493,7 +488,7 @@ impl Checker<'_> {
                     (Some(f), None) => self.all_positive(&key("final_strain"), f, "")?,
                 }
                 self.snapshots(path, r, law)?;
-                let smallest_final = law.mu.values().into_iter().flat_map(|mu| r.final_strains(mu.0)).fold(f64::INFINITY, f64::min);
+                let smallest_final = r.smallest_final_strain(law);
                 if let Some(s) = r.sampling.filter(|s| !(s.smallest_strain > 0.0 && s.smallest_strain < smallest_final)) {
                     return Err(self.fail(
                         &key("sampling"),

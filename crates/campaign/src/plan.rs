@@ -18,9 +18,9 @@ use std::collections::{BTreeMap, BTreeSet};
 pub const ASSUMED_FIRE_ITERATIONS: u64 = 20_000;
 pub const ASSUMED_FIRE_ITERATIONS_PER_STEP: u64 = 2_000;
 
-/// Bytes a job holds per rod at most, an estimate from the engine's layout (the state's vectors, forces,
-/// the neighbour list and the contact history at their capacities, and a checkpoint's copy), so that a plan
-/// can refuse a job this machine cannot hold before anything is allocated.
+/// Bytes a job is taken to hold per rod: a round, generous figure (not measured; the state's vectors, forces,
+/// neighbour list, contact history and a checkpoint's copy come to well under it), enough to refuse a job
+/// this machine cannot hold (`n: 1000000000`) before anything is allocated.
 pub const ESTIMATED_BYTES_PER_ROD: u64 = 4096;
 
 /// This machine's memory in bytes (`MemTotal` of `/proc/meminfo`; `None` where it cannot be read).

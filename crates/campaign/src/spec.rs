@@ -558,14 +558,31 @@ pub struct RampGrid {
 }
 
 impl RampGrid {
+    /// The four time-step keys with what the block gives for each, by [`TimeStepRule::KEYS`].
+    pub fn time_step_keys(&self) -> [(&'static str, &Option<OneOrMany<f64>>); 4] {
+        let [fixed, over_default, over_limit, per_period] = TimeStepRule::KEYS;
+        [
+            (fixed, &self.time_step),
+            (over_default, &self.time_step_over_default),
+            (over_limit, &self.time_step_over_limit),
+            (per_period, &self.time_step_per_period),
+        ]
+    }
+
     /// Every time-step rule the block asks for, each value its own jobs (empty: the law's default step).
     pub fn time_step_rules(&self) -> Vec<TimeStepRule> {
-        let values = |v: &Option<OneOrMany<f64>>| v.as_ref().map(OneOrMany::values).unwrap_or_default();
-        let mut rules: Vec<TimeStepRule> = values(&self.time_step).into_iter().map(TimeStepRule::Fixed).collect();
-        rules.extend(values(&self.time_step_over_default).into_iter().map(TimeStepRule::OverDefault));
-        rules.extend(values(&self.time_step_over_limit).into_iter().map(TimeStepRule::OverLimit));
-        rules.extend(values(&self.time_step_per_period).into_iter().map(TimeStepRule::PerPeriod));
-        rules
+        let rule: [fn(f64) -> TimeStepRule; 4] =
+            [TimeStepRule::Fixed, TimeStepRule::OverDefault, TimeStepRule::OverLimit, TimeStepRule::PerPeriod];
+        self.time_step_keys()
+            .into_iter()
+            .zip(rule)
+            .flat_map(|((_, values), rule)| values.as_ref().map(OneOrMany::values).unwrap_or_default().into_iter().map(rule))
+            .collect()
+    }
+
+    /// The smallest final strain of the block's ramps over the frictions of `law`.
+    pub fn smallest_final_strain(&self, law: &LawGrid) -> f64 {
+        law.mu.values().into_iter().flat_map(|mu| self.final_strains(mu.0)).fold(f64::INFINITY, f64::min)
     }
 
     /// The final strains of the block's ramps at friction `mu`.

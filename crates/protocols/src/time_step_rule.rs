@@ -38,17 +38,6 @@ impl TimeStepRule {
         }
     }
 
-    /// The rule named `key` with the number `value` (`None`: not a rule's name).
-    pub fn from_key(key: &str, value: Real) -> Option<TimeStepRule> {
-        Some(match key {
-            k if k == Self::KEYS[0] => TimeStepRule::Fixed(value),
-            k if k == Self::KEYS[1] => TimeStepRule::OverDefault(value),
-            k if k == Self::KEYS[2] => TimeStepRule::OverLimit(value),
-            k if k == Self::KEYS[3] => TimeStepRule::PerPeriod(value),
-            _ => return None,
-        })
-    }
-
     /// The step of this rule, for a law whose default step is `default`, whose stability limit is `limit` and
     /// whose stiffest mode has the period `period`.
     pub fn step(self, default: Real, limit: Real, period: Real) -> Real {
@@ -93,15 +82,5 @@ mod tests {
         assert_eq!(TimeStepRule::PerPeriod(40.0).step(1.0, 0.5, 2.0), 0.05);
         // a dashpot-bound law: half the limit
         assert_eq!(TimeStepRule::PerPeriod(40.0).step(1.0, 0.06, 2.0), 0.03);
-    }
-
-    #[test]
-    fn a_rule_is_read_back_from_its_key() {
-        for rule in [TimeStepRule::Fixed(0.1), TimeStepRule::OverDefault(0.2), TimeStepRule::OverLimit(0.3), TimeStepRule::PerPeriod(32.0)]
-        {
-            let (k, v) = rule.key_and_value();
-            assert_eq!(TimeStepRule::from_key(k, v), Some(rule));
-        }
-        assert_eq!(TimeStepRule::from_key("time_step_over_lunch", 1.0), None);
     }
 }

@@ -222,10 +222,7 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     let shard = a.shard.map(|s| parse_shard(&s)).transpose()?;
     let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
     // a job this machine cannot hold is refused before anything is allocated
-    let sizes = rodpack_campaign::plan::plan(&expansion, 1.0, &Default::default());
-    if let Some(why) = rodpack_campaign::plan::machine_memory().and_then(|m| sizes.too_large_for(m)) {
-        bail!("{}: {why}", a.file.display());
-    }
+    refuse_what_this_machine_cannot_hold(&a.file, &rodpack_campaign::plan::plan(&expansion, 1.0, &Default::default()))?;
     let jobs = expansion.jobs;
     let only = chosen_jobs(&a.jobs, &jobs, &a.file)?;
     let opts = rodpack_campaign::run::RunOptions {
@@ -467,6 +464,14 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
+/// Refuse a campaign with a job whose memory estimate exceeds this machine's (`plan` and `run`).
+fn refuse_what_this_machine_cannot_hold(file: &Path, plan: &rodpack_campaign::plan::Plan) -> Result<()> {
+    match rodpack_campaign::plan::machine_memory().and_then(|m| plan.too_large_for(m)) {
+        Some(why) => bail!("{}: {why}", file.display()),
+        None => Ok(()),
+    }
+}
+
 fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     let campaign = open_to_read(file, store)?;
     let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
@@ -474,9 +479,7 @@ fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     let statuses = job_statuses(&campaign)?;
     let calibration = calibration()?;
     let plan = rodpack_campaign::plan::plan(&expansion, calibration.particle_steps_per_second, &statuses);
-    if let Some(why) = rodpack_campaign::plan::machine_memory().and_then(|m| plan.too_large_for(m)) {
-        bail!("{}: {why}", file.display());
-    }
+    refuse_what_this_machine_cannot_hold(file, &plan)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
     } else {
