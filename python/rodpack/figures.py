@@ -574,11 +574,12 @@ def main(argv=None) -> int:
     p.add_argument("store", help="the store folder (with campaign.h5) or its campaign.h5")
     p.add_argument("--out", help="folder for the figures (default STORE/figures)")
     p.add_argument("--only", help="figure numbers, e.g. 1,5")
+    p.add_argument("--campaign", help="draw only the jobs this campaign file asked for (its spec hash or name; default: every job of the store)")
     a = p.parse_args(argv)
     matplotlib.use("Agg")  # files only; a library user keeps their own backend
     try:
-        campaign = open_store(a.store)
-    except StoreError as e:
+        campaign = open_store(a.store, campaign=a.campaign)
+    except (StoreError, ValueError) as e:
         print(f"rodpack.figures: {e}", file=sys.stderr)
         return 2
     out = pathlib.Path(a.out) if a.out else campaign.root / "figures"

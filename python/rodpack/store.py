@@ -16,7 +16,8 @@ Column names of `.jobs` (every attribute the store holds becomes a column, so ne
 results arrive without a code change):
 
 - `id`, `kind`, `status`, `diagnosis`, `warnings` (the bounds of a healthy run the job crossed, one per
-  line; empty when none)
+  line; empty when none), `campaigns` (the spec hashes of the campaign files that asked for the job, one
+  space between; `.campaigns` lists them with their names and texts; empty for a job file no record names)
 - every parameter of the job under its own name (`mu`, `strain_rate`, `packing`: the packing's id, ...)
 - on shear rows, every parameter of their packing under its own name (`alpha`, `phi`, `n`, `seed`,
   `fire_tolerance`); one the shear job has itself (`precision`, a quasistatic job's `fire_tolerance`)
@@ -162,7 +163,7 @@ def _job_ref(job: JobRef) -> str:
 class Campaign:
     """A campaign's store, read once (see the module page for the columns of `.jobs`)."""
 
-    def __init__(self, root: pathlib.Path):
+    def __init__(self, root: pathlib.Path, campaign: Optional[str] = None):
         self.root = root
         self.index_path = root / "campaign.h5"
         if not self.index_path.exists():
@@ -182,7 +183,30 @@ class Campaign:
                 raise StoreError(f"{self.index_path}: no `index` group (not a campaign store?)")
             rows = self._rows(f)
             self.report = self._report(f)
+            self.campaigns = self._campaigns(f)
         self.jobs = self._frame(rows)
+        if campaign is not None:
+            self.jobs = self.jobs[self.asked_by(campaign)].reset_index(drop=True)
+
+    def asked_by(self, campaign: str) -> pd.Series:
+        """Whether each row of `.jobs` was asked for by `campaign`: a campaign file's `spec_hash` (or a unique
+        prefix of it) or its `name`, as in `.campaigns`. A `ValueError` names the campaigns where none matches."""
+        known = self.campaigns
+        match = known[(known["name"] == campaign) | known["spec_hash"].str.startswith(campaign)]
+        if match.empty:
+            listed = ", ".join(f"{h} ({n})" for h, n in zip(known["spec_hash"], known["name"])) or "none recorded"
+            raise ValueError(f"no campaign {campaign!r} ran on {self.root}: its campaigns are {listed}")
+        hashes = set(match["spec_hash"])
+        return self.jobs["campaigns"].map(lambda asked: bool(hashes & set((asked or "").split())))
+
+    def _campaigns(self, f: h5py.File) -> pd.DataFrame:
+        """The campaign files that ran on the store (`campaigns/` of the index): `spec_hash`, `name`,
+        `first_run`, `spec` (the file's text), oldest first."""
+        rows = []
+        for spec_hash, g in f.get("campaigns", {}).items():
+            rows.append({"spec_hash": spec_hash, **{k: _plain(g.attrs.get(k, "")) for k in ("name", "first_run", "spec")}})
+        frame = pd.DataFrame(rows, columns=["spec_hash", "name", "first_run", "spec"])
+        return frame.sort_values(["first_run", "spec_hash"]).reset_index(drop=True)
 
     # -- reading ---------------------------------------------------------------------------------
     def _rows(self, f: h5py.File) -> list:
@@ -190,10 +214,12 @@ class Campaign:
         ids = _strings(index["id"])
         columns = {}
         for name, ds in index.items():
-            if name in ("id", "kind", "status", "depends_on"):
+            if name in ("id", "kind", "status", "depends_on", "campaigns"):
                 continue
             columns[name] = ds.asstr()[()] if ds.dtype.kind in "OSU" else ds[()]
         kinds, statuses, depends = _strings(index["kind"]), _strings(index["status"]), _strings(index["depends_on"])
+        # the campaign files that asked for each job (their spec hashes); an index from before the column: none
+        asked = _strings(index["campaigns"]) if "campaigns" in index else [""] * len(ids)
         rows = []
         for k, ident in enumerate(ids):
             try:
@@ -218,6 +244,7 @@ class Campaign:
                     "kind": kinds[k],
                     # the job file is written at every checkpoint and end, the index as each job ends
                     "status": job["status"] or status,
+                    "campaigns": asked[k],
                     "diagnosis": job["diagnosis"],
                     "warnings": job["indicators"].pop("warnings", ""),
                     "_parameters": job["parameters"],
@@ -287,7 +314,7 @@ class Campaign:
                 rec[name] = value
                 names[group].setdefault(name, None)
 
-            for k in ("id", "kind", "status"):
+            for k in ("id", "kind", "status", "campaigns"):
                 put("job", k, r[k])
             for k, v in r["_parameters"].items():
                 put("parameters", k, v)
@@ -380,12 +407,17 @@ class Campaign:
         return f"<rodpack campaign {self.name!r} at {self.root}: {parts}>"
 
 
-def open(store: Union[str, "pathlib.Path"]) -> Campaign:  # noqa: A001 (rodpack.open, as the brief names it)
-    """The campaign in `store`: its folder (the one with `campaign.h5` and `jobs/`) or its `campaign.h5`."""
+def open(store: Union[str, "pathlib.Path"], campaign: Optional[str] = None) -> Campaign:  # noqa: A001 (rodpack.open, as the brief names it)
+    """The campaign in `store`: its folder (the one with `campaign.h5` and `jobs/`) or its `campaign.h5`.
+
+    `.jobs` holds every job file of the store, whichever campaign file asked for it (an earlier version of
+    the file, another study run with `--store`); its `campaigns` column names the files that did (their spec
+    hashes, `.campaigns` says which is which). `campaign` (a spec hash, a unique prefix or a name) keeps the
+    rows that campaign file asked for."""
     root = pathlib.Path(store)
     if root.name == "campaign.h5":
         root = root.parent
     if not root.exists():
         raise StoreError(f"{root}: no such store folder (the `store:` of the campaign file, default runs/<name>)")
-    return Campaign(root)
+    return Campaign(root, campaign)
 

@@ -159,6 +159,29 @@ def test_pending_jobs_have_rows_from_the_index(tmp_path):
         rp.open(store).series(ramps.iloc[0])
 
 
+def test_a_store_run_by_two_versions_of_a_file_gives_every_job_with_its_campaigns(tmp_path):
+    """The file edited (one `mu` dropped) and run again on its store: `rodpack.open` still gives the dropped
+    job's row, done, and the `campaigns` column (and `campaign=`) says which version asked for which job."""
+    text = "name: edited\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }\nlaw: { mu: [0.1, 0.5] }\nprotocols:\n  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 1.0e-3 }\n"
+    store = make_store(tmp_path, text)
+    edited = text.replace("mu: [0.1, 0.5]", "mu: 0.1")
+    store = make_store(tmp_path, edited)
+    c = rp.open(store)
+    assert len(c.jobs) == 3 and (c.jobs["status"] == "done").all(), c.jobs[["id", "kind", "status"]]
+    assert sorted(c.jobs["mu"].dropna()) == [0.1, 0.5]
+    assert list(c.campaigns["name"]) == ["edited", "edited"] and set(c.campaigns["spec"]) == {text, edited}
+    first, second = (c.campaigns.set_index("spec").loc[t, "spec_hash"] for t in (text, edited))
+    dropped = c.jobs[c.jobs["mu"] == 0.5]
+    assert list(dropped["campaigns"]) == [first]
+    assert set(c.jobs[c.jobs["kind"] == "packing"]["campaigns"].iloc[0].split()) == {first, second}
+    assert list(c.jobs[c.asked_by(second)]["mu"].dropna()) == [0.1]
+    assert len(rp.open(store, campaign=first).jobs) == 3
+    only = rp.open(store, campaign=second[:6]).jobs
+    assert len(only) == 2 and 0.5 not in set(only["mu"].dropna())
+    with pytest.raises(ValueError, match=first):
+        rp.open(store, campaign="nosuchcampaign")
+
+
 def test_an_unreadable_job_file_is_skipped_with_a_warning_and_the_repair(store, tmp_path):
     """`truncate -s 5000` on one job file: the store still opens, that row is `corrupt` with the index's
     parameters, and the warning names the file and the `campaign run` that repairs it."""

@@ -481,6 +481,13 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: RunnerLog) -> Result<Run
         log(Level::INFO, &format!("removed {}, a generation an earlier run left unfinished", path.display()));
     }
     let jobs = crate::jobs::expand(&campaign.spec);
+    // said before anything is written: what else the store holds, which stays
+    // (a warning the first time this file runs on the store, a note after that)
+    if let Some(note) = crate::status::sharing_note(campaign) {
+        let first = !store.campaigns().iter().any(|c| c.spec_hash == crate::jobs::short_hash(&campaign.text));
+        log(if first { Level::WARN } else { Level::INFO }, &note);
+    }
+    store.record_campaign(&campaign.spec.name, &campaign.text, &jobs.iter().map(|j| j.id.clone()).collect::<Vec<_>>())?;
     let workers = opts.workers.max(1);
     // the cores are shared out between the workers
     let threads = if opts.threads == 0 { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) } else { opts.threads };

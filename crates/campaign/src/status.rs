@@ -160,6 +160,61 @@ pub fn statuses(campaign: &Campaign) -> Result<Vec<JobStatus>, StoreError> {
     Ok(expansion.jobs.iter().map(|j| job_status(&store, j, packing_of(j), &varying)).collect())
 }
 
+/// A job file of the store that the campaign file does not ask for: of an earlier version of the file (one
+/// `mu` dropped) or of another campaign file run on the store. It stays, and the index lists it.
+#[derive(Clone, Debug, Serialize)]
+pub struct OtherJob {
+    pub id: String,
+    pub kind: String,
+    pub state: Status,
+    pub parameters: BTreeMap<String, Value>,
+    pub depends_on: Option<String>,
+    /// The campaign files that asked for it (their `spec_hash`es, oldest first); empty where no record says
+    /// (a job file from before the store kept them).
+    pub campaigns: Vec<String>,
+}
+
+/// The store's job files that `campaign` does not ask for, in id order (a file that cannot be read is left
+/// out: a run of its own campaign sets it aside).
+pub fn not_asked(campaign: &Campaign) -> Vec<OtherJob> {
+    let store = Store::to_read(&campaign.store());
+    let asked: std::collections::HashSet<String> = expand(&campaign.spec).into_iter().map(|j| j.id).collect();
+    let records = store.campaigns();
+    store
+        .job_file_ids()
+        .into_iter()
+        .filter(|id| !asked.contains(id))
+        .filter_map(|id| {
+            let entry = store.read_entry(&id).ok()??;
+            let (state, _) = store.read_status(&id).ok()?;
+            let campaigns = records.iter().filter(|c| c.jobs.contains(&id)).map(|c| c.spec_hash.clone()).collect();
+            Some(OtherJob { id, kind: entry.kind, state, parameters: entry.parameters, depends_on: entry.depends_on, campaigns })
+        })
+        .collect()
+}
+
+/// What a store shared with other campaign files holds beyond what `campaign` asks for, said before a run
+/// writes to it: `None` when it holds nothing else.
+pub fn sharing_note(campaign: &Campaign) -> Option<String> {
+    let others = not_asked(campaign);
+    if others.is_empty() {
+        return None;
+    }
+    let done = others.iter().filter(|o| o.state == Status::Done).count();
+    let mut from: Vec<&str> = others.iter().flat_map(|o| o.campaigns.iter().map(String::as_str)).collect();
+    from.sort();
+    from.dedup();
+    let whose = if from.is_empty() { String::new() } else { format!(" (asked for by the campaign files {})", from.join(", ")) };
+    Some(format!(
+        "{}: the store holds {} job files ({done} done) that this campaign file (spec_hash {}) does not ask for{whose}; \
+         they stay, untouched, and the index lists them with the campaign files that asked for each (its `campaigns` column; \
+         `campaign status` names them)",
+        campaign.store().display(),
+        others.len(),
+        crate::jobs::short_hash(&campaign.text),
+    ))
+}
+
 /// Every job in plan order with its store status (`running` for an interrupted job too; `pending` for a
 /// corrupt one, whose note says why) and its note.
 pub fn status(campaign: &Campaign) -> Result<Vec<(Job, Status, String)>, StoreError> {

@@ -339,8 +339,9 @@ fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     use rodpack_campaign::status::{statuses, summary};
     let campaign = open_to_read(file, store)?;
     let rows = statuses(&campaign)?;
+    let others = rodpack_campaign::status::not_asked(&campaign);
     if json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"jobs": rows, "summary": summary(&rows)}))?);
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"jobs": rows, "summary": summary(&rows), "not_asked": others}))?);
         return Ok(());
     }
     for r in &rows {
@@ -369,6 +370,18 @@ fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
         println!("{:<16} {:<11} {:<11} {:<28} {}", r.id, r.kind, r.state.as_str(), parameters, detail.join(" | "));
     }
     println!("\n{}", summary(&rows));
+    if !others.is_empty() {
+        println!("\nthe store also holds {} job files this file does not ask for (they stay; the index lists them):", others.len());
+        for o in &others {
+            let parameters = o.parameters.iter().map(|(k, v)| format!("{k}={}", v.plain())).collect::<Vec<_>>().join(" ");
+            let asked = if o.campaigns.is_empty() {
+                "asked for by a campaign file not recorded".to_string()
+            } else {
+                format!("asked for by {}", o.campaigns.join(", "))
+            };
+            println!("{:<16} {:<11} {:<11} {parameters} | {asked}", o.id, o.kind, o.state.as_str());
+        }
+    }
     Ok(())
 }
 
@@ -486,6 +499,9 @@ fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
         println!("campaign {} ({}), store {}", campaign.spec.name, file.display(), campaign.store().display());
         print!("{}", plan.table());
         println!("estimates at {:.3e} CPU particle-steps per second ({})", calibration.particle_steps_per_second, calibration.source);
+        if let Some(note) = rodpack_campaign::status::sharing_note(&campaign) {
+            println!("{note}");
+        }
     }
     Ok(())
 }
@@ -528,11 +544,18 @@ fn figures(file: &Path, store: Option<PathBuf>, out: Option<PathBuf>) -> Result<
         bail!("{}: no store yet; run `rodpack campaign run {}` first", root.display(), file.display());
     }
     let out = out.unwrap_or_else(|| root.join("figures"));
+    // the jobs this file asked for, where it has run on the store (a store shared with other files holds theirs too)
+    let spec_hash = rodpack_campaign::jobs::short_hash(&campaign.text);
+    let recorded = rodpack_campaign::store::Store::to_read(&root).campaigns().iter().any(|c| c.spec_hash == spec_hash);
+    if !recorded {
+        eprintln!("{}: this version of the file has not run on the store; the figures draw every job the store holds", file.display());
+    }
     let run = std::process::Command::new("python3")
         .args(["-m", "rodpack.figures"])
         .arg(&root)
         .arg("--out")
         .arg(&out)
+        .args(if recorded { vec!["--campaign".to_string(), spec_hash] } else { vec![] })
         .stdout(std::process::Stdio::inherit())
         .stderr(std::process::Stdio::piped())
         .output()

@@ -201,3 +201,90 @@ fn a_job_file_under_another_jobs_name_is_set_aside_and_computed_again() {
         assert_eq!(rodpack_campaign::jobs::short_hash(canonical.as_str()), *this, "{forge}: computed again as itself");
     }
 }
+
+/// The strings of dataset `name` of `campaign.h5`'s index.
+fn index_strings(store: &Path, name: &str) -> Vec<String> {
+    let f = hdf5::File::open(store.join("campaign.h5")).unwrap();
+    let v: Vec<hdf5::types::VarLenUnicode> = f.dataset(&format!("index/{name}")).unwrap().read_raw().unwrap();
+    v.iter().map(|s| s.as_str().to_string()).collect()
+}
+
+/// A store never loses sight of a finished job: the file edited (one `mu` dropped) and run again on its
+/// store, then another campaign file run with `--store` of the first. The index lists every job file,
+/// each with the campaign files (spec hashes) that asked for it; `status` of the edited file names the job
+/// it no longer asks for; each run says what the store holds beyond its own jobs before it runs.
+#[test]
+fn a_store_never_loses_sight_of_a_finished_job() {
+    let file = ran("shared");
+    let (f, dir) = (file.to_str().unwrap(), file.parent().unwrap());
+    let store = dir.join("store");
+    let hash = |path: &Path| rodpack_campaign::jobs::short_hash(&std::fs::read_to_string(path).unwrap());
+    let first = hash(&file);
+    let dropped = ramp_ids(&file)[1].clone();
+    let (kept, packing): (Vec<String>, String) = {
+        let jobs = rodpack_campaign::jobs::expand(&rodpack_campaign::load::load(&file).unwrap().spec);
+        (jobs.iter().map(|j| j.id.clone()).filter(|id| *id != dropped).collect(), jobs[0].id.clone())
+    };
+    std::fs::write(&file, TINY.replace("mu: [0.1, inf]", "mu: 0.1")).unwrap();
+    let edited = hash(&file);
+    assert_eq!(ramp_ids(&file), vec![ramp_ids_of_text(dir, TINY)[0].clone()], "the edited file keeps the first ramp");
+    let run = rodpack(&["campaign", "run", f]);
+    assert!(run.status.success(), "{}", text(&run));
+    assert!(
+        text(&run).contains("1 job files (1 done) that this campaign file") && text(&run).contains(&first),
+        "said before it ran: {}",
+        text(&run)
+    );
+    let (ids, asked) = (index_strings(&store, "id"), index_strings(&store, "campaigns"));
+    assert_eq!(ids.len(), 3, "every job file is in the index: {ids:?}");
+    let asked_of = |id: &str| asked[ids.iter().position(|i| i == id).unwrap_or_else(|| panic!("{id} not in {ids:?}"))].clone();
+    assert_eq!(asked_of(&dropped), first);
+    for id in &kept {
+        assert_eq!(asked_of(id), format!("{first} {edited}"), "{id}");
+    }
+    assert_eq!(index_strings(&store, "status"), vec!["done"; 3]);
+    let status = rodpack(&["campaign", "status", f, "--json"]);
+    let json: serde_json::Value = serde_json::from_slice(&status.stdout).unwrap();
+    let others = json["not_asked"].as_array().unwrap();
+    assert_eq!(others.len(), 1, "{json}");
+    assert_eq!(others[0]["id"], dropped.as_str());
+    assert_eq!(others[0]["state"], "done");
+    assert_eq!(others[0]["parameters"]["mu"], "inf", "{}", others[0]);
+    assert_eq!(others[0]["campaigns"], serde_json::json!([first]));
+    assert_eq!(json["jobs"].as_array().unwrap().len(), 2);
+    let table = text(&rodpack(&["campaign", "status", f]));
+    assert!(table.contains("does not ask for") && table.lines().any(|l| l.starts_with(dropped.as_str()) && l.contains("done")), "{table}");
+    // another campaign file on the same store: a slower ramp on the same packing
+    let other = dir.join("other.yaml");
+    std::fs::write(
+        &other,
+        TINY.replace("name: tiny", "name: other")
+            .replace("strain_rate: 1.0e-3", "strain_rate: 5.0e-4")
+            .replace("mu: [0.1, inf]", "mu: 0.1"),
+    )
+    .unwrap();
+    let run = rodpack(&["campaign", "run", other.to_str().unwrap(), "--store", store.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", text(&run));
+    let (ids, asked) = (index_strings(&store, "id"), index_strings(&store, "campaigns"));
+    assert_eq!(ids.len(), 4, "{ids:?}");
+    let third = hash(&other);
+    // (oldest first, by the second; the three ran within seconds, so only the set is checked)
+    let mut everyone: Vec<&str> = asked[ids.iter().position(|i| *i == packing).unwrap()].split(' ').collect();
+    everyone.sort();
+    let mut expected = vec![first.as_str(), edited.as_str(), third.as_str()];
+    expected.sort();
+    assert_eq!(everyone, expected, "the packing is everyone's");
+    let h5 = hdf5::File::open(store.join("campaign.h5")).unwrap();
+    let mut recorded = h5.group("campaigns").unwrap().member_names().unwrap();
+    recorded.sort();
+    assert_eq!(recorded, expected);
+}
+
+/// The ramp ids of a campaign text (written beside `dir`'s file under another name).
+fn ramp_ids_of_text(dir: &Path, text: &str) -> Vec<String> {
+    let path = dir.join("scratch.yaml");
+    std::fs::write(&path, text).unwrap();
+    let ids = ramp_ids(&path);
+    std::fs::remove_file(&path).unwrap();
+    ids
+}

@@ -10,12 +10,24 @@ use std::path::PathBuf;
 /// A parameter's value: a whole number, a real number or text. `Display` is the canonical form of a job's
 /// identity: numbers written exactly (Rust's shortest round-trip form, `inf` for infinite friction), text in
 /// quotes.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(untagged)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Value {
     Int(u64),
     Real(f64),
     Text(String),
+}
+
+/// A number as a number, text as text; a real number JSON cannot hold (the infinite friction `mu: inf`) as
+/// its canonical text (`"inf"`), not as `null`.
+impl Serialize for Value {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Value::Int(v) => s.serialize_u64(*v),
+            Value::Real(v) if v.is_finite() => s.serialize_f64(*v),
+            Value::Real(v) => s.serialize_str(&format!("{v:?}")),
+            Value::Text(t) => s.serialize_str(t),
+        }
+    }
 }
 
 impl fmt::Display for Value {

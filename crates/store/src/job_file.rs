@@ -133,6 +133,36 @@ impl Store {
         (numbers, get_str(&f, "depends_on").unwrap_or_default())
     }
 
+    /// The job a file holds, as its campaign made it (id, kind, packing, canonical text, parameters typed as
+    /// written): what the index lists of a job file no campaign file of this run asks for. `None` without a
+    /// file; an error for one that cannot be read or is not job `id`'s.
+    pub fn read_entry(&self, id: &str) -> Result<Option<JobEntry>> {
+        let Some(f) = self.open_job(id)? else { return Ok(None) };
+        let mut parameters = BTreeMap::new();
+        if let Ok(g) = f.group("parameters") {
+            for name in g.attr_names().unwrap_or_default() {
+                let Ok(a) = g.attr(&name) else { continue };
+                let integer = matches!(a.dtype().and_then(|t| t.to_descriptor()), Ok(hdf5::types::TypeDescriptor::Integer(_)));
+                let value = if integer {
+                    a.read_scalar::<i64>().ok().map(|v| Value::Int(v as u64))
+                } else if let Ok(v) = a.read_scalar::<f64>() {
+                    Some(Value::Real(v))
+                } else {
+                    a.read_scalar::<hdf5::types::VarLenUnicode>().ok().map(|v| Value::Text(v.as_str().to_string()))
+                };
+                parameters.extend(value.map(|v| (name, v)));
+            }
+        }
+        Ok(Some(JobEntry {
+            id: id.to_string(),
+            kind: get_str(&f, "kind").unwrap_or_default(),
+            depends_on: get_str(&f, "depends_on").filter(|d| !d.is_empty()),
+            canonical: get_str(&f, "canonical_parameters").unwrap_or_default(),
+            parameters,
+            source: get_str(&f, "source").map(std::path::PathBuf::from),
+        }))
+    }
+
     /// The `/results` numbers of a job file (empty if none).
     pub fn read_results(&self, id: &str) -> BTreeMap<String, f64> {
         self.open_job(id).ok().flatten().and_then(|f| f.group("results").ok().map(|g| attrs(&g).0)).unwrap_or_default()

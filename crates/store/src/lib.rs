@@ -1,12 +1,15 @@
 //! # rodpack-store
 //!
 //! The HDF5 store of a campaign, what `rodpack export` and the Python package read: `campaign.h5` (the index, [`IndexTable`]), `jobs/<id>.h5` (one job each, [`JobRecord`]
-//! written, [`JobData`] read) and `report.h5` (typed [`Column`]s). Layout: `schemas/results.md`.
+//! written, [`JobData`] read), `report.h5` (typed [`Column`]s) and `campaigns/<spec_hash>.json` (each
+//! campaign file that ran on the store and the jobs it asks for, [`CampaignRecord`]). Layout:
+//! `schemas/results.md`.
 //!
 //! Crash safety: a file is never modified in place. Every write builds a complete new file beside the old
 //! one (`<name>.tmp`), syncs it, renames it over the old one and syncs the folder, so a kill at any
 //! instant leaves the last complete generation and h5py can read any file at any time.
 
+mod campaigns;
 mod entry;
 pub mod host;
 mod index;
@@ -14,6 +17,7 @@ mod job_file;
 mod report_file;
 pub mod units;
 
+pub use campaigns::CampaignRecord;
 pub use entry::{hex_sha256, short_hash, JobEntry, Value};
 
 pub use index::{IndexRow, IndexTable};
