@@ -10,7 +10,8 @@ use crate::jobs::{Expansion, Job, JobKind, Value};
 use crate::store::Status;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
-use rodpack_engine::time_step::{default_time_step, stability_limit, stiffest_two_body_period};
+use rodpack_engine::time_step::{default_time_step, largest_network_limit, stability_limit, stiffest_two_body_period};
+use rodpack_protocols::time_step_rule::refused_on_every_packing;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -65,7 +66,7 @@ pub struct Plan {
 /// Steps of a job on packings of aspect ratio `alpha`: strain over rate and the law's default step (or
 /// the job's own step rule, against the two-body stability limit), or FIRE iterations assumed.
 fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
-    let shapes = [Shape::with_aspect_ratio(SMALL_DIAMETER, alpha), Shape::with_aspect_ratio(LARGE_DIAMETER, alpha)];
+    let shapes = shapes_of(alpha);
     let dt = |law: &ContactParameters, rule: Option<TimeStepRule>| {
         let default = default_time_step(law, &shapes);
         rule.map_or(default, |r| r.step(default, stability_limit(law, &shapes), stiffest_two_body_period(law, &shapes)))
@@ -79,6 +80,44 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
         }
         JobSpec::Quasistatic(s) => (s.final_strain / s.strain_step).round() as u64 * ASSUMED_FIRE_ITERATIONS_PER_STEP,
     }
+}
+
+/// The two species of a packing of aspect ratio `alpha`.
+fn shapes_of(alpha: f64) -> [Shape; 2] {
+    [Shape::with_aspect_ratio(SMALL_DIAMETER, alpha), Shape::with_aspect_ratio(LARGE_DIAMETER, alpha)]
+}
+
+/// The first ramp whose time step every packing would refuse when the run starts
+/// ([`rodpack_protocols::time_step_rule::refused_on_every_packing`]), with why and the fix, naming the key:
+/// what `plan` and `run` refuse before any packing is made (unless `--debug-unchecked-time-step`).
+pub fn time_step_refused(jobs: &[Job]) -> Option<String> {
+    let alpha_of =
+        |id: &str| jobs.iter().find(|j| j.id == id).and_then(|j| if let JobSpec::Packing(p) = &j.spec { Some(p.alpha) } else { None });
+    jobs.iter().find_map(|job| {
+        let JobSpec::Ramp(r) = &job.spec else { return None };
+        let (rule, alpha) = (r.time_step?, alpha_of(&r.packing)?);
+        let shapes = shapes_of(alpha);
+        let (default, largest) = (default_time_step(&r.law, &shapes), largest_network_limit(&r.law, &shapes));
+        if !refused_on_every_packing(rule, default, largest) {
+            return None;
+        }
+        let (key, value) = rule.key_and_value();
+        let why = match rule {
+            TimeStepRule::OverLimit(_) => "a step above the stability limit it is measured against".to_string(),
+            _ => format!(
+                "the step {:.4e} is above {largest:.4e}, the largest stability limit any packing with a contact has under this law \
+                 (k_n {}, alpha {alpha})",
+                rule.step(default, f64::NAN, f64::NAN),
+                r.law.k_n
+            ),
+        };
+        Some(format!(
+            "ramp {} (mu {}): `{key}: {value}` is refused by every packing: {why}; use `time_step_over_limit` at most 1 (0.9: \
+             nine tenths of the packing's measured limit), a step under the law's default {default:.4e}, or `time_step_per_period` \
+             (`--debug-unchecked-time-step` on plan and run skips this check)",
+            job.id, r.law.mu
+        ))
+    })
 }
 
 /// The plan of a campaign's jobs, with `rate` particle-steps per second and each job's status in the store

@@ -45,6 +45,17 @@ pub fn stiffest_two_body_period(law: &ContactParameters, shapes: &[Shape]) -> Re
     std::f64::consts::TAU / (law.k_n.max(law.k_t) * kappa).max(omega_tilt2(law, shapes, 1.0)).sqrt()
 }
 
+/// Above this step every contact network of rods of these shapes under this law is unstable, whatever its
+/// geometry, if it holds a contact (a shear job's packing does: one below jamming is skipped), so a plan can
+/// refuse such a step before any packing is made. The stiffest mode of a network is at least as stiff as one
+/// normal spring pushing two centres apart, `k_n (1/m_i + 1/m_j) >= 2 k_n / m_max` (the Rayleigh quotient of
+/// that displacement; the spring's own geometric terms are of the order of the overlap over the length, and
+/// the margin of 10 % covers them), and the dashpots only lower the limit: `1.1 * 2 / sqrt(2 k_n / m_max)`.
+pub fn largest_network_limit(law: &ContactParameters, shapes: &[Shape]) -> Real {
+    let heaviest = shapes.iter().map(|s| s.mass).fold(0.0, Real::max);
+    1.1 * 2.0 / (2.0 * law.k_n / heaviest).sqrt()
+}
+
 /// Whether a requested step may run: positive and finite, and at most the larger of the default step
 /// (a step the engine takes by itself is never refused) and `network_limit`, the limit of the contact
 /// network, called only for a step above the default. `unchecked` (a debug switch) skips the limit.

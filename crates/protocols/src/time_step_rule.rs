@@ -50,6 +50,19 @@ impl TimeStepRule {
     }
 }
 
+/// Whether every run with this rule is refused when it starts, whatever its packing: the step is above the
+/// default (never refused) and above `largest_network_limit` ([`rodpack_engine::time_step::largest_network_limit`])
+/// for a fixed step or one relative to the default, or above the measured limit itself (`time_step_over_limit`
+/// above 1). `time_step_per_period` stays under half the limit, so it never is.
+pub fn refused_on_every_packing(rule: TimeStepRule, default: Real, largest_network_limit: Real) -> bool {
+    match rule {
+        TimeStepRule::Fixed(dt) => dt > default && dt > largest_network_limit,
+        TimeStepRule::OverDefault(f) => f > 1.0 && f * default > largest_network_limit,
+        TimeStepRule::OverLimit(f) => f > 1.0,
+        TimeStepRule::PerPeriod(_) => false,
+    }
+}
+
 /// The step a run starts with, and the stability limit of the network it was checked against.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ChosenStep {
@@ -82,5 +95,18 @@ mod tests {
         assert_eq!(TimeStepRule::PerPeriod(40.0).step(1.0, 0.5, 2.0), 0.05);
         // a dashpot-bound law: half the limit
         assert_eq!(TimeStepRule::PerPeriod(40.0).step(1.0, 0.06, 2.0), 0.03);
+    }
+
+    #[test]
+    fn a_step_is_refused_on_every_packing_only_above_the_largest_limit_any_network_has() {
+        let (default, largest) = (0.01, 0.14);
+        assert!(refused_on_every_packing(TimeStepRule::Fixed(0.2), default, largest));
+        assert!(!refused_on_every_packing(TimeStepRule::Fixed(0.1), default, largest), "a packing may allow it");
+        assert!(!refused_on_every_packing(TimeStepRule::Fixed(0.005), default, 0.001), "the default and below always run");
+        assert!(refused_on_every_packing(TimeStepRule::OverDefault(15.0), default, largest));
+        assert!(!refused_on_every_packing(TimeStepRule::OverDefault(13.0), default, largest));
+        assert!(refused_on_every_packing(TimeStepRule::OverLimit(1.01), default, largest));
+        assert!(!refused_on_every_packing(TimeStepRule::OverLimit(1.0), default, largest));
+        assert!(!refused_on_every_packing(TimeStepRule::PerPeriod(0.1), default, largest));
     }
 }

@@ -22,6 +22,9 @@ pub enum CampaignCommand {
         /// Store folder, over the file's `store`.
         #[arg(long)]
         store: Option<PathBuf>,
+        /// Debug: plan fixed time steps above every packing's stability limit, as `run` with the same switch runs them.
+        #[arg(long)]
+        debug_unchecked_time_step: bool,
     },
     /// Run every job that is not done (packings first) on the chosen backend; resumes interrupted ramps.
     Run(RunArgs),
@@ -171,7 +174,7 @@ pub struct RunArgs {
 
 pub fn run(command: CampaignCommand) -> Result<()> {
     match command {
-        CampaignCommand::Plan { file, json, store } => plan(&file, json, store),
+        CampaignCommand::Plan { file, json, store, debug_unchecked_time_step } => plan(&file, json, store, debug_unchecked_time_step),
         CampaignCommand::Run(args) => run_jobs(args),
         CampaignCommand::Status { file, json, store } => status(&file, json, store),
         CampaignCommand::Slurm(args) => slurm(args),
@@ -221,8 +224,9 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     tracing::info!("backend: {:?} (resolves to {:?} here)", choice, choice.resolve());
     let shard = a.shard.map(|s| parse_shard(&s)).transpose()?;
     let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
-    // a job this machine cannot hold is refused before anything is allocated
-    refuse_what_this_machine_cannot_hold(&a.file, &rodpack_campaign::plan::plan(&expansion, 1.0, &Default::default()))?;
+    // a job this machine cannot hold, or a step no packing allows, is refused before anything is allocated
+    let plan = rodpack_campaign::plan::plan(&expansion, 1.0, &Default::default());
+    refuse_what_cannot_run(&a.file, &expansion, &plan, a.debug_unchecked_time_step)?;
     let jobs = expansion.jobs;
     let only = chosen_jobs(&a.jobs, &jobs, &a.file)?;
     let opts = rodpack_campaign::run::RunOptions {
@@ -477,22 +481,31 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-/// Refuse a campaign with a job whose memory estimate exceeds this machine's (`plan` and `run`).
-fn refuse_what_this_machine_cannot_hold(file: &Path, plan: &rodpack_campaign::plan::Plan) -> Result<()> {
-    match rodpack_campaign::plan::machine_memory().and_then(|m| plan.too_large_for(m)) {
+/// Refuse, at `plan` and before a `run`, a campaign with a job that cannot run: one whose memory estimate
+/// exceeds this machine's, or a ramp whose time step every packing refuses (unless `unchecked`, the debug
+/// switch that lets such a step run).
+fn refuse_what_cannot_run(
+    file: &Path,
+    expansion: &rodpack_campaign::jobs::Expansion,
+    plan: &rodpack_campaign::plan::Plan,
+    unchecked: bool,
+) -> Result<()> {
+    let memory = rodpack_campaign::plan::machine_memory().and_then(|m| plan.too_large_for(m));
+    let step = if unchecked { None } else { rodpack_campaign::plan::time_step_refused(&expansion.jobs) };
+    match memory.or(step) {
         Some(why) => bail!("{}: {why}", file.display()),
         None => Ok(()),
     }
 }
 
-fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
+fn plan(file: &Path, json: bool, store: Option<PathBuf>, unchecked: bool) -> Result<()> {
     let campaign = open_to_read(file, store)?;
     let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
     // statuses only where a store exists: plan computes and creates nothing
     let statuses = job_statuses(&campaign)?;
     let calibration = calibration()?;
     let plan = rodpack_campaign::plan::plan(&expansion, calibration.particle_steps_per_second, &statuses);
-    refuse_what_this_machine_cannot_hold(file, &plan)?;
+    refuse_what_cannot_run(file, &expansion, &plan, unchecked)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
     } else {

@@ -288,3 +288,32 @@ fn ramp_ids_of_text(dir: &Path, text: &str) -> Vec<String> {
     std::fs::remove_file(&path).unwrap();
     ids
 }
+
+/// `time_step: 10` on a ramp (and `time_step_over_limit: 1.5`) is refused by every packing, so `plan` and
+/// `run` refuse it before any packing is made, naming the key and the fix; the debug switch lets it through
+/// to the run's own check (`an_unstable_request_is_caught_with_its_cause_and_the_other_jobs_finish`).
+#[test]
+fn a_time_step_no_packing_allows_is_refused_at_plan_naming_its_key() {
+    for (rule, shown) in [("time_step: 10.0", "`time_step: 10`"), ("time_step_over_limit: 1.5", "`time_step_over_limit: 1.5`")] {
+        let yaml = TINY.replace("final_strain: 0.002,", &format!("final_strain: 0.002, {rule},"));
+        let file = rodpack_testkit::campaign_file("faults-step", &yaml);
+        let f = file.to_str().unwrap();
+        for command in ["plan", "run"] {
+            let out = rodpack(&["campaign", command, f]);
+            let said = text(&out);
+            assert_eq!(out.status.code(), Some(1), "{command} {rule}: {said}");
+            assert!(
+                said.contains(shown) && said.contains("refused by every packing") && said.contains("time_step_over_limit"),
+                "{command}: {said}"
+            );
+        }
+        let store = file.parent().unwrap().join("store");
+        assert!(!store.join("jobs").exists() || job_files(&store).is_empty(), "{rule}: nothing ran");
+        let plan = rodpack(&["campaign", "plan", f, "--debug-unchecked-time-step"]);
+        assert!(plan.status.success(), "{}", text(&plan));
+    }
+    // a step some packing may allow is left to the run, which measures the packing's network
+    let yaml = TINY.replace("final_strain: 0.002,", "final_strain: 0.002, time_step: 0.1,");
+    let plan = rodpack(&["campaign", "plan", rodpack_testkit::campaign_file("faults-step-ok", &yaml).to_str().unwrap()]);
+    assert!(plan.status.success(), "{}", text(&plan));
+}

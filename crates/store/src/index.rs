@@ -25,8 +25,6 @@ pub struct IndexTable {
     jobs: Vec<JobEntry>,
     rows: Vec<IndexRow>,
     position: HashMap<String, usize>,
-    /// How many of `jobs` the campaign asks for (the first ones).
-    asked: usize,
     /// The campaign files that ran on the store ([`Store::campaigns`]).
     campaigns: Vec<CampaignRecord>,
 }
@@ -52,12 +50,7 @@ impl IndexTable {
             })
             .collect();
         let position = all.iter().enumerate().map(|(k, j)| (j.id.clone(), k)).collect();
-        IndexTable { jobs: all, rows, position, asked: jobs.len(), campaigns: store.campaigns() }
-    }
-
-    /// The job files of the store that the campaign does not ask for, with their rows.
-    pub fn others(&self) -> impl Iterator<Item = (&JobEntry, &IndexRow)> {
-        self.rows().skip(self.asked)
+        IndexTable { jobs: all, rows, position, campaigns: store.campaigns() }
     }
 
     /// For each job, the campaign files (their hashes, oldest first by the second of their first run, then by

@@ -22,15 +22,17 @@ pub fn campaign_file(tag: &str, text: &str) -> PathBuf {
 }
 
 /// A campaign with one failing job: `k_n` raised a hundredfold while one of its two ramps keeps a step made
-/// for `k_n = 1` (0.2, above the stability limit): that ramp is refused before its first step (or, with
-/// `--debug-unchecked-time-step`, caught unstable a few steps in); the packing and the other ramp finish.
+/// for `k_n = 1` (0.1: above the stability limit of the packing's network, 0.032, below the largest a network
+/// of these rods can have, 0.156, so the plan cannot refuse it): that ramp is refused before its first step
+/// (or, with `--debug-unchecked-time-step`, caught unstable a few steps in); the packing and the other ramp
+/// finish.
 pub const ONE_UNSTABLE_RAMP: &str = "name: stiff
 store: store
 backend: cpu
 packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }
 law: { mu: 0.5, k_n: 100.0 }
 protocols:
-  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.002, time_step: [0.002, 0.2], sampling: { smallest_strain: 1.0e-4, per_decade: 2, linear: 4 } }
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.002, time_step: [0.002, 0.1], sampling: { smallest_strain: 1.0e-4, per_decade: 2, linear: 4 } }
 ";
 
 /// The CPU particle-steps per second the tests plan with, given through
