@@ -115,12 +115,14 @@ pub struct OscillateJob {
     pub samples_per_cycle: u32,
 }
 
-/// Frictionless quasistatic strain steps from the packing `packing`, relaxed to `fire_tolerance` (the
-/// packing's).
+/// Quasistatic strain steps from the packing `packing`, relaxed to `fire_tolerance` (the packing's):
+/// frictionless without a law, with its tangential springs carried under a frictional one.
 #[derive(Clone, Debug, PartialEq)]
 pub struct QuasistaticJob {
     pub packing: String,
     pub precision: Precision,
+    /// `None`: the frictionless reference (no law parameters, so its ids are those of the first stores).
+    pub law: Option<ContactParameters>,
     pub strain_step: f64,
     pub final_strain: f64,
     pub fire_tolerance: f64,
@@ -217,6 +219,9 @@ impl JobSpec {
             }
             JobSpec::Quasistatic(j) => {
                 p.text("packing", j.packing.clone()).precision(j.precision);
+                if let Some(law) = &j.law {
+                    p.law(law);
+                }
                 p.real("strain_step", j.strain_step).real("final_strain", j.final_strain).real("fire_tolerance", j.fire_tolerance);
             }
         }
@@ -296,6 +301,7 @@ impl QuasistaticJob {
             final_strain: self.final_strain,
             fire: FireOptions { force_tolerance: self.fire_tolerance, ..Default::default() },
             modulus_window: None,
+            law: self.law,
         }
     }
 }

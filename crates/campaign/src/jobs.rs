@@ -319,15 +319,21 @@ fn shear_jobs(protocol: &ProtocolGrid, laws: &[ContactParameters], from: &From) 
             }
         }
         ProtocolGrid::Quasistatic(block) => {
-            for strain_step in block.strain_step.values() {
-                for final_strain in block.final_strain.values() {
-                    out.push(JobSpec::Quasistatic(QuasistaticJob {
-                        packing: packing.clone(),
-                        precision,
-                        strain_step,
-                        final_strain,
-                        fire_tolerance: from.packing.fire_tolerance,
-                    }));
+            // without a law of its own: one frictionless job per step and final strain
+            let laws: Vec<Option<ContactParameters>> =
+                if block.law.is_some() { laws.iter().copied().map(Some).collect() } else { vec![None] };
+            for law in laws {
+                for strain_step in block.strain_step.values() {
+                    for final_strain in block.final_strain.values() {
+                        out.push(JobSpec::Quasistatic(QuasistaticJob {
+                            packing: packing.clone(),
+                            precision,
+                            law,
+                            strain_step,
+                            final_strain,
+                            fire_tolerance: from.packing.fire_tolerance,
+                        }));
+                    }
                 }
             }
         }

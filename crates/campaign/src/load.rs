@@ -525,6 +525,9 @@ impl Checker<'_> {
                 }
             }
             ProtocolGrid::Quasistatic(q) => {
+                if let Some(own) = &q.law {
+                    self.law(&key("law"), own)?;
+                }
                 self.all_positive(&key("strain_step"), &q.strain_step, "")?;
                 self.all_positive(&key("final_strain"), &q.final_strain, "")?;
                 let largest = q.final_strain.values().into_iter().fold(f64::INFINITY, f64::min);

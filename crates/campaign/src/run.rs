@@ -587,6 +587,7 @@ mod tests {
             _ => JobSpec::Quasistatic(QuasistaticJob {
                 packing: packing.unwrap_or_default().into(),
                 precision: Default::default(),
+                law: None,
                 strain_step: 1e-3,
                 final_strain: 1e-2,
                 fire_tolerance: 1e-10,

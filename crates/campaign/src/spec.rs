@@ -621,6 +621,11 @@ pub struct QuasistaticGrid {
     /// Strain steps.
     pub strain_step: OneOrMany<f64>,
     pub final_strain: OneOrMany<f64>,
+    /// A frictional law grid for this block (`mu > 0`: the tangential springs carried through every strain
+    /// step and relaxation, the zero-rate limit of a ramp; the dashpots play no role at zero rate). Without
+    /// it the block is the frictionless reference (the elastic law); the campaign's `law` is not applied here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<LawGrid>,
 }
 
 /// A protocol block and its own grid, tagged by `kind`; every block runs from every packing. A new kind
@@ -652,7 +657,8 @@ impl ProtocolGrid {
             ProtocolGrid::Ramp(RampGrid { law, .. }) | ProtocolGrid::Oscillate(OscillateGrid { law, .. }) => {
                 law.as_ref().or(campaign.law.as_ref())
             }
-            ProtocolGrid::Quasistatic(_) => None,
+            // its own law only: the campaign's would change the frictionless reference's jobs
+            ProtocolGrid::Quasistatic(QuasistaticGrid { law, .. }) => law.as_ref(),
         }
     }
 

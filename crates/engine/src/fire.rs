@@ -56,6 +56,15 @@ pub struct FireOptions {
     /// it triggers.
     #[serde(default = "default_stall_iterations")]
     pub stall_iterations: u64,
+    /// Relax with the current law's tangential springs and Coulomb cap, its dashpots off (they play no role
+    /// at zero rate), the contact history carried along the path: at every iteration each spring advances by
+    /// the relative tangential displacement of its contact points, FIRE's back-steps included (so a spring
+    /// never keeps a displacement the rods undid), rotated and capped as in the dynamics; the springs of
+    /// opened contacts are dropped, new contacts start at zero (the frictional `quasistatic`,
+    /// docs/model-notes.md). `false` (and for a law without springs): the elastic law, springs untouched.
+    /// CPU backend only for now.
+    #[serde(default)]
+    pub friction: bool,
 }
 
 /// The relative decrease of the best energy that counts as progress for [`FireOptions::stall_iterations`]
@@ -108,6 +117,7 @@ impl Default for FireOptions {
             max_seconds: None,
             rotational_inertia: 1.0,
             stall_iterations: default_stall_iterations(),
+            friction: false,
         }
     }
 }

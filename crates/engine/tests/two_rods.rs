@@ -212,3 +212,49 @@ fn a_pair_across_the_lees_edwards_boundary_feels_what_it_feels_inside() {
     assert!((inside.1.shear_stress - across.1.shear_stress).abs() < 1e-14);
     assert!((inside.1.energies.work - across.1.energies.work).abs() < 1e-14);
 }
+
+/// Two crossed rods pressed together (overlap `delta`, normal along y) and sheared by affine strain steps
+/// alone, the zero-rate loading of the frictional `quasistatic`: the spring advances by the relative
+/// displacement of the contact points each shift makes, so the tangential force is `k_t` times it until it
+/// reaches `mu F_n`, then the contact slides at `mu F_n`. The dashpots play no role (the law's are on and
+/// change nothing), the normal force stays `k_n delta`, and the work of the imposed strain splits into the
+/// spring's energy (stick) and the Coulomb loss (slip): exactly over every step that only sticks or only
+/// slides. Over the step in which the spring reaches the cap (here at its very end) the engine's rule (the
+/// capped force times the whole displacement, less the spring's gain, as in the dynamics) counts
+/// `(mu F_n - F_before)^2 / (2 k_t)` more loss than the exact split, second order in the step; the test
+/// pins that too.
+#[test]
+fn crossed_rods_sheared_by_affine_steps_stick_with_k_t_then_slide_at_mu_f_n() {
+    let (delta, mu) = (0.01, 0.1);
+    let law = ContactParameters::standard(mu);
+    // j above i by d - delta; an affine step moves j by d_gamma (d - delta) along x, along i's axis
+    let gap = 1.0 - delta;
+    let b_i = Vec3::new(15.0, 15.0, 15.0);
+    let mut b = two_rods(ROD, ROD, b_i, Vec3::X, b_i + Vec3::Y * gap, Vec3::Z, law);
+    b.mark_reference();
+    let (f_n, cap) = (law.k_n * delta, mu * law.k_n * delta);
+    let gamma_slide = cap / (law.k_t * gap);
+    let d_gamma = gamma_slide / 10.0;
+    let mut gamma = 0.0;
+    for step in 1..=30 {
+        b.apply_affine_strain(d_gamma);
+        gamma += d_gamma;
+        let f = b.forces().forces[1];
+        let tangential = (law.k_t * gamma * gap).min(cap);
+        // j is pushed back against the shift and up along the normal
+        assert!((f.x + tangential).abs() < 1e-14 * cap.max(1.0) + 1e-15, "step {step}: F_x {} against {}", f.x, -tangential);
+        assert!((f.y - f_n).abs() < 1e-14, "step {step}: F_y {}", f.y);
+        assert!(f.z.abs() < 1e-15);
+        let o = b.observe();
+        let e = o.energies;
+        assert!((e.tangential - 0.5 * tangential * tangential / law.k_t).abs() < 1e-15, "step {step}: {e:?}");
+        let slid = (gamma - gamma_slide).max(0.0) * gap;
+        // the transition step's excess: the spring stood at 0.9 of the cap before it
+        let excess = if step >= 10 { (0.1 * cap).powi(2) / (2.0 * law.k_t) } else { 0.0 };
+        let loss = cap * slid + excess;
+        assert!((e.coulomb_dissipation - loss).abs() < 1e-9 * loss.max(1e-12), "step {step}: {} against {loss}", e.coulomb_dissipation);
+        // the work of the imposed strain is the spring's energy and the slip's loss, nothing else
+        assert!((e.work + excess - (e.tangential + e.coulomb_dissipation)).abs() < 1e-15, "step {step}: {e:?}");
+        assert!(e.viscous_dissipation == 0.0 && e.normal > 0.0);
+    }
+}

@@ -63,6 +63,7 @@ fn main() {
                 final_strain: 1e-3,
                 fire: FireOptions { force_tolerance: f(5), ..Default::default() },
                 modulus_window: None,
+                law: None,
             },
             &mut |_| {},
         )

@@ -1,5 +1,12 @@
-//! quasistatic: the frictionless reference. Strain steps, each an affine shift of the centres followed by
-//! FIRE with the elastic law; the stress-strain line and `g_0`.
+//! quasistatic: shear at zero rate. Strain steps, each an affine shift of the centres followed by FIRE to
+//! force and torque balance; the stress-strain line and its modulus.
+//!
+//! Without a law (`law: None`) it is the frictionless reference: the elastic law, `g_0`. With a frictional
+//! law (`mu > 0`, a tangential spring) it is the zero-rate limit of the ramp: the tangential springs advance
+//! by the relative displacement of the contact points, through each affine shift and along each relaxation
+//! (FIRE's back-steps included), rotated and capped as in the dynamics ([`FireOptions::friction`]); the
+//! dashpots play no role at zero rate and are off (docs/model-notes.md, "Frictional quasistatic shear").
+//! A law without a spring (`mu = 0`) relaxes as the frictionless reference does. CPU backend only for now.
 
 use crate::analysis::{linear_modulus, missing, ModulusFit};
 use crate::modulus_window::{default_modulus_window, WindowInputs};
@@ -17,6 +24,9 @@ pub struct QuasistaticSpec {
     pub final_strain: Real,
     pub fire: FireOptions,
     pub modulus_window: Option<(Real, Real)>,
+    /// The contact law (`None`: the elastic law, the frictionless reference).
+    #[serde(default)]
+    pub law: Option<ContactParameters>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -46,16 +56,22 @@ pub fn quasistatic(
     if !(spec.strain_step > 0.0 && spec.final_strain >= spec.strain_step) {
         return Err(invalid("quasistatic", "needs 0 < strain_step <= final_strain"));
     }
-    backend.set_law(ContactParameters::elastic())?;
+    let law = spec.law.unwrap_or_else(ContactParameters::elastic);
+    let friction = law.kind().is_ok_and(|k| k.has_spring());
+    if friction && backend.info().name != "cpu" {
+        return Err(invalid("quasistatic", "a frictional law (mu > 0) runs on the CPU backend only for now; use backend: cpu"));
+    }
+    backend.set_law(law)?;
+    let fire = FireOptions { friction, ..spec.fire };
     let mut meter = Meter::default();
-    let first = meter.run(backend, |b| b.minimise(&spec.fire));
+    let first = meter.run(backend, |b| b.minimise(&fire));
     let initial = backend.observe();
     let steps = (spec.final_strain / spec.strain_step).round() as usize;
     let (mut samples, mut all_converged, mut residual) = (Vec::with_capacity(steps), first.converged, 0.0 as Real);
     for k in 0..steps {
         let report = meter.run(backend, |b| {
             b.apply_affine_strain(spec.strain_step);
-            b.minimise(&spec.fire)
+            b.minimise(&fire)
         });
         all_converged &= report.converged;
         residual = residual.max(report.max_force.max(report.max_torque_over_half_length));

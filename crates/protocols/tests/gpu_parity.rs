@@ -171,6 +171,7 @@ fn the_quasistatic_line_agrees() {
         final_strain: 5e-4,
         fire: FireOptions { force_tolerance: 1e-11, ..Default::default() },
         modulus_window: None,
+        law: None,
     };
     let a = quasistatic(&mut cpu, spec, &mut |_| {}).unwrap();
     let b = quasistatic(&mut gpu, spec, &mut |_| {}).unwrap();

@@ -151,7 +151,7 @@ fn frictionless_ramps_approach_the_quasistatic_line_as_the_rate_falls() {
     let mut qs_backend = fresh();
     let qs = quasistatic(
         &mut qs_backend,
-        QuasistaticSpec { strain_step: 1e-4, final_strain, fire: fire(), modulus_window: Some(window) },
+        QuasistaticSpec { strain_step: 1e-4, final_strain, fire: fire(), modulus_window: Some(window), law: None },
         &mut |_| {},
     )
     .unwrap();
@@ -219,7 +219,7 @@ fn friction_so_large_that_nothing_slides_is_infinite_friction_and_finite_frictio
     // at large strain the tangent modulus has come down to the frictionless (quasistatic, linear) one
     let qs = quasistatic(
         &mut fresh(),
-        QuasistaticSpec { strain_step: 1e-4, final_strain: 1e-3, fire: fire(), modulus_window: None },
+        QuasistaticSpec { strain_step: 1e-4, final_strain: 1e-3, fire: fire(), modulus_window: None, law: None },
         &mut |_| {},
     )
     .unwrap();
@@ -410,7 +410,7 @@ fn a_slow_ramp_reads_the_papers_observables_with_the_default_window() {
     let inf = ramp(ContactParameters::standard(Real::INFINITY), 1e-3);
     let qs = quasistatic(
         &mut fresh(),
-        QuasistaticSpec { strain_step: 1e-4, final_strain: 1e-3, fire: fire(), modulus_window: None },
+        QuasistaticSpec { strain_step: 1e-4, final_strain: 1e-3, fire: fire(), modulus_window: None, law: None },
         &mut |_| {},
     )
     .unwrap();

@@ -104,8 +104,27 @@ impl CpuBackend {
         self.gather();
     }
 
+    /// An evaluation whose springs advance by the relative displacement of the contact points that an affine
+    /// shift by `d_gamma` made (the rods at rest: the shift's flow is the only motion), as the dynamics'
+    /// springs advance under a shear rate over a step.
+    pub(super) fn advance_springs_affinely<L: ContactLaw>(&mut self, d_gamma: Real) {
+        self.fill_bodies::<L>();
+        for b in &mut self.bodies {
+            (b.velocity, b.angular_velocity) = (Vec3::ZERO, Vec3::ZERO);
+        }
+        self.pair_pass_at::<L, true>(1.0, d_gamma);
+        self.gather();
+        self.energy.coulomb_dissipation += self.totals.coulomb_loss;
+    }
+
     /// The pair pass on the packed rods (see the module page): slots, row sums and each row's own forces.
     pub(super) fn pair_pass<L: ContactLaw, const SHEAR: bool>(&mut self, spring_dt: Real) {
+        let rate = if SHEAR { self.drive.rate_at(self.time) } else { 0.0 };
+        self.pair_pass_at::<L, SHEAR>(spring_dt, rate)
+    }
+
+    /// [`Self::pair_pass`] at the shear rate `rate`.
+    fn pair_pass_at<L: ContactLaw, const SHEAR: bool>(&mut self, spring_dt: Real, rate: Real) {
         let n = self.rods.len();
         let cap = self.list.capacity;
         self.force.resize(n, Vec3::ZERO);
@@ -114,7 +133,7 @@ impl CpuBackend {
             law: &self.law,
             bx: &self.bx,
             offset: self.bx.lees_edwards_offset(),
-            rate: if SHEAR { self.drive.rate_at(self.time) } else { 0.0 },
+            rate,
             spring_dt,
             list: &self.list,
             bodies: &self.bodies,

@@ -1,7 +1,8 @@
-//! FIRE 2.0 on translations and rotations with the elastic law (see `crate::fire`).
+//! FIRE 2.0 on translations and rotations with the elastic law, or with the current law's springs and
+//! Coulomb cap and the contact history carried (`FireOptions::friction`; see `crate::fire`).
 
 use super::{rotate_axis, CpuBackend};
-use crate::contact::Elastic;
+use crate::contact::{CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, UncappedSpring};
 use crate::fire::{FireAction, FireControl, FireHooks, FireOptions, FireProgress, FireReport, FireStop, StallWatch};
 use crate::time_step::fire_stability_limit;
 use crate::vec3::{Real, Vec3};
@@ -12,7 +13,11 @@ impl CpuBackend {
         let skin = self.options.numerics.skin;
         self.options.numerics.skin = o.skin_for(skin);
         self.rebuild();
-        let report = self.fire_with_current_skin(o, hooks);
+        let report = match self.kind {
+            LawKind::CappedSpring if o.friction => self.without_dashpots(|b| b.fire_with_current_skin::<CappedSpring>(o, hooks)),
+            LawKind::UncappedSpring if o.friction => self.without_dashpots(|b| b.fire_with_current_skin::<UncappedSpring>(o, hooks)),
+            _ => self.fire_with_current_skin::<Elastic>(o, hooks),
+        };
         self.options.numerics.skin = skin;
         self.rebuild();
         // forces of the current law (they do not depend on the list)
@@ -20,7 +25,18 @@ impl CpuBackend {
         report
     }
 
-    fn fire_with_current_skin(&mut self, o: &FireOptions, hooks: FireHooks) -> FireReport {
+    /// `f` under the current law with its dashpots off (the law's variant unchanged).
+    pub(super) fn without_dashpots<T>(&mut self, f: impl FnOnce(&mut Self) -> T) -> T {
+        let law = self.law;
+        self.law = ContactParameters { c_n: 0.0, c_t: 0.0, ..law };
+        let out = f(self);
+        self.law = law;
+        out
+    }
+
+    /// FIRE with law `L`: `Elastic` (springs untouched), or a spring law without dashpots whose springs are
+    /// stretched by each iteration's displacement (`spring_dt` = FIRE's step and the velocities it moved by).
+    fn fire_with_current_skin<L: ContactLaw>(&mut self, o: &FireOptions, hooks: FireHooks) -> FireReport {
         let dt_unit = fire_stability_limit(&self.shapes(), o.rotational_inertia);
         let mut control = FireControl::new(o, dt_unit);
         let mut stall = StallWatch::new(o);
@@ -28,7 +44,7 @@ impl CpuBackend {
             r.velocity = Vec3::ZERO;
             r.angular_momentum = Vec3::ZERO;
         }
-        self.evaluate_forces::<Elastic, false>(0.0);
+        self.evaluate_forces::<L, false>(0.0);
         let mut report = FireReport::default();
         let mut iteration = 0u64;
         let started = std::time::Instant::now();
@@ -82,14 +98,16 @@ impl CpuBackend {
                 }
                 FireAction::Backtrack => {
                     report.uphill_steps += 1;
-                    self.fire_backtrack(control.dt)
+                    self.fire_backtrack::<L>(control.dt)
                 }
                 FireAction::Continue { .. } => {}
             }
-            self.fire_euler_step(control.dt, control.alpha, o.rotational_inertia);
+            self.fire_euler_step(control.dt, control.alpha, o.rotational_inertia, L::SPRING);
             self.counters.steps += 1;
             self.rebuild_if_needed();
-            self.evaluate_forces::<Elastic, false>(0.0);
+            self.evaluate_forces::<L, false>(control.dt);
+            // what Coulomb slip removed along the path (nothing without springs)
+            self.energy.coulomb_dissipation += self.totals.coulomb_loss;
         }
         let (max_force, max_torque) = self.residuals();
         report.iterations = iteration;
@@ -126,7 +144,10 @@ impl CpuBackend {
         p
     }
 
-    fn fire_backtrack(&mut self, dt: Real) {
+    /// Half a step back along the velocities, which are then zeroed. With springs, the back-step is a move
+    /// of the contact points like any other: the springs advance by it (an evaluation at the velocities
+    /// reversed and halved, over `dt`) before the velocities are zeroed.
+    fn fire_backtrack<L: ContactLaw>(&mut self, dt: Real) {
         let bx = self.bx;
         for (r, p) in self.rods.iter_mut().zip(&self.props) {
             let back = r.velocity * (-0.5 * dt);
@@ -135,21 +156,37 @@ impl CpuBackend {
             r.position = w.position;
             r.y_images += w.y_images;
             rotate_axis(r, p, -0.5 * dt);
-            r.velocity = Vec3::ZERO;
-            r.angular_momentum = Vec3::ZERO;
+            if L::SPRING {
+                r.velocity *= -0.5;
+                r.angular_momentum *= -0.5;
+            } else {
+                r.velocity = Vec3::ZERO;
+                r.angular_momentum = Vec3::ZERO;
+            }
+        }
+        if L::SPRING {
+            self.rebuild_if_needed();
+            self.evaluate_forces::<L, false>(dt);
+            self.energy.coulomb_dissipation += self.totals.coulomb_loss;
+            for r in &mut self.rods {
+                r.velocity = Vec3::ZERO;
+                r.angular_momentum = Vec3::ZERO;
+            }
         }
     }
 
     /// Semi-implicit Euler with FIRE mixing, translational and rotational parts mixed separately.
     /// The angular momentum is that of FIRE's inertia, the rods' own times `rotational_inertia`, divided by
-    /// it (so that the rods' own inertia turns them): the torque kick is divided instead.
-    fn fire_euler_step(&mut self, dt: Real, alpha: Real, rotational_inertia: Real) {
+    /// it (so that the rods' own inertia turns them): the torque kick is divided instead. `spin`: keep the
+    /// part about the axis, which turns no axis but moves the contact points on the surface, so that with
+    /// tangential springs an axial torque relaxes too; without springs it is dropped.
+    fn fire_euler_step(&mut self, dt: Real, alpha: Real, rotational_inertia: Real, spin: bool) {
         let (mut v2, mut f2, mut l2, mut t2) = (0.0, 0.0, 0.0, 0.0);
         for ((r, p), (f, t)) in self.rods.iter_mut().zip(&self.props).zip(self.force.iter().zip(&self.torque)) {
             r.velocity += *f * (dt / p.shape.mass);
             // spin about the axis moves nothing and only inflates |L| in the mixing: keep L perpendicular
             let l = r.angular_momentum + *t * (dt / rotational_inertia);
-            r.angular_momentum = l - r.axis * l.dot(r.axis);
+            r.angular_momentum = if spin { l } else { l - r.axis * l.dot(r.axis) };
             v2 += r.velocity.norm2();
             f2 += f.norm2();
             l2 += r.angular_momentum.norm2();

@@ -505,7 +505,12 @@ impl Backend for CpuBackend {
         self.bx = new_box;
         self.rebuild_if_needed();
         let virial_before = self.totals.virial_xy;
-        self.refresh_forces();
+        match self.kind {
+            // the springs advance by the relative displacement of the contact points the shift makes
+            LawKind::CappedSpring => self.without_dashpots(|b| b.advance_springs_affinely::<CappedSpring>(d_gamma)),
+            LawKind::UncappedSpring => self.without_dashpots(|b| b.advance_springs_affinely::<UncappedSpring>(d_gamma)),
+            _ => self.refresh_forces(),
+        }
         self.energy.work -= 0.5 * (virial_before + self.totals.virial_xy) * d_gamma;
     }
 

@@ -474,6 +474,10 @@ impl GpuBackend {
     }
 }
 
+/// Why a frictional minimisation (`FireOptions::friction`) is refused here.
+pub const FRICTIONAL_FIRE_ON_THE_CPU_ONLY: &str =
+    "a minimisation with the contact history (friction: true, the frictional quasistatic) runs on the CPU backend only for now";
+
 impl Backend for GpuBackend {
     fn info(&self) -> BackendInfo {
         let a = self.adapter();
@@ -542,6 +546,9 @@ impl Backend for GpuBackend {
     }
 
     fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> FireReport {
+        if options.friction && self.host(|h| h.law.kind().is_ok_and(|kind| kind.has_spring())) {
+            return FireReport { stop_reason: Some(FRICTIONAL_FIRE_ON_THE_CPU_ONLY.to_string()), ..Default::default() };
+        }
         self.with(|s, k| s.minimise(k, options, hooks))
             .unwrap_or_else(|e| FireReport { stop_reason: Some(format!("{e}")), ..Default::default() })
     }

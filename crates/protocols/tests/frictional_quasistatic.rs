@@ -1,0 +1,99 @@
+//! The frictional `quasistatic` (issue 23): the zero-rate limit of the ramp, its tangential springs carried
+//! through every affine strain step and relaxation. On packings of 150 rods of aspect ratio 1 (those of
+//! `protocols.rs`): at `mu = 0` it is the frictionless reference to the bit; with friction that nothing
+//! overcomes it is infinite friction, stiffer than the frictionless line, and within a few per cent of the
+//! slowest MD ramp; the work of the imposed strain is the stored energy, the Coulomb losses and what the
+//! relaxation removed (never negative).
+
+use rodpack_engine::prelude::*;
+use rodpack_protocols::prepare::{prepare, PrepareSpec};
+use rodpack_protocols::quasistatic::{quasistatic, QuasistaticResult, QuasistaticSpec};
+use rodpack_protocols::ramp::{RampRun, RampSpec};
+use rodpack_protocols::sampling::StrainSampling;
+
+/// A jammed packing of 150 rods of aspect ratio 1 at `phi`.
+fn packing(phi: Real, seed: u64) -> SystemState {
+    let spec = PrepareSpec::new(150, 1.0, phi, seed);
+    let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+    let r = prepare(&mut b, &FireOptions { force_tolerance: 1e-10, ..Default::default() });
+    assert!(r.fire.converged && r.jammed, "{:?}", r.fire);
+    b.export_state()
+}
+
+fn run(state: &SystemState, law: Option<ContactParameters>, strain_step: Real, final_strain: Real) -> QuasistaticResult {
+    let mut b = CpuBackend::from_state(state, CpuOptions::default()).unwrap();
+    let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
+    let spec = QuasistaticSpec { strain_step, final_strain, fire, modulus_window: Some((strain_step, final_strain)), law };
+    quasistatic(&mut b, spec, &mut |_| {}).unwrap()
+}
+
+fn same_bits<T: std::fmt::Debug>(a: &T, b: &T) -> bool {
+    format!("{a:?}") == format!("{b:?}")
+}
+
+#[test]
+fn at_mu_zero_it_is_the_frictionless_reference_to_the_bit() {
+    let state = packing(0.76, 11);
+    let reference = run(&state, None, 1e-4, 5e-4);
+    let mu_zero = run(&state, Some(ContactParameters::standard(0.0)), 1e-4, 5e-4);
+    assert!(reference.all_converged);
+    assert!(same_bits(&reference.stress_change, &mu_zero.stress_change), "{:?} vs {:?}", reference.stress_change, mu_zero.stress_change);
+    assert!(same_bits(&reference.modulus, &mu_zero.modulus));
+}
+
+#[test]
+fn friction_nothing_overcomes_is_infinite_friction_stiffer_than_none_and_the_slowest_ramps_limit() {
+    let state = packing(0.76, 5);
+    let (step, last) = (1e-5, 1e-4);
+    let free = run(&state, None, step, last);
+    let inf = run(&state, Some(ContactParameters::standard(Real::INFINITY)), step, last);
+    let huge = run(&state, Some(ContactParameters::standard(1e12)), step, last);
+    assert!(inf.all_converged && huge.all_converged && free.all_converged);
+    assert!(inf.samples.iter().all(|o| o.sliding_contacts == 0) && huge.samples.iter().all(|o| o.sliding_contacts == 0));
+    assert!(same_bits(&inf.stress_change, &huge.stress_change), "a cap never reached changes nothing");
+    let (g_inf, g_0) = (inf.modulus.unwrap().modulus, free.modulus.unwrap().modulus);
+    // the springs are loaded: the tangential stress carries part of the load
+    let tangential = inf.samples.last().unwrap().shear_stress_tangential - inf.initial.shear_stress_tangential;
+    assert!(tangential.abs() > 0.01 * inf.stress_change.last().unwrap().abs(), "tangential stress {tangential:e}");
+    assert!(g_inf > 1.2 * g_0, "friction stiffens the linear response: g_inf {g_inf:e} against g_0 {g_0:e}");
+    // the MD ramp at mu = inf, slow (1e-6: the window from 1e-4 is 100 time units past the start) and its
+    // rate-proportional part small: the quasistatic modulus is its limit
+    let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    let (lo, hi) = (1e-4, 1e-3);
+    let spec = RampSpec {
+        sampling: StrainSampling { smallest_strain: lo, per_decade: 5, linear: 1 },
+        modulus_window: Some((lo, hi)),
+        ..RampSpec::new(ContactParameters::standard(Real::INFINITY), 1e-6, hi)
+    };
+    let ramp = RampRun::start(&mut b, spec).unwrap().run(&mut b, &mut |_| {}).unwrap();
+    let g_ramp = ramp.modulus.unwrap().modulus;
+    let qs_far = run(&state, Some(ContactParameters::standard(Real::INFINITY)), 1e-4, hi);
+    let g_qs = qs_far.modulus.unwrap().modulus;
+    eprintln!("g_0 {g_0:.5e}; quasistatic g_inf {g_inf:.5e} (to 1e-4), {g_qs:.5e} (to 1e-3); ramp at 1e-6: {g_ramp:.5e}");
+    // (issue 23 asks 1 %; measured: 1e-5)
+    assert!((g_qs / g_ramp - 1.0).abs() < 0.01, "quasistatic {g_qs:e} against the ramp at 1e-6 {g_ramp:e}");
+}
+
+#[test]
+fn finite_friction_slides_and_the_work_is_stored_slipped_or_relaxed_away() {
+    let state = packing(0.76, 9);
+    let r = run(&state, Some(ContactParameters::standard(0.05)), 2e-4, 2e-2);
+    assert!(r.all_converged);
+    let sliding: Vec<usize> = r.samples.iter().map(|o| o.sliding_contacts).collect();
+    assert!(sliding.iter().any(|&s| s > 0), "some contacts slide: {sliding:?}");
+    let e = |o: &Observables| o.energies;
+    let (first, end) = (e(&r.initial), e(r.samples.last().unwrap()));
+    assert!(end.coulomb_dissipation > first.coulomb_dissipation, "slip removes energy: {end:?}");
+    // every sample: W = dE_pot + D_coulomb + what the relaxation removed, which is never negative
+    for o in &r.samples {
+        let now = e(o);
+        let work = now.work - first.work;
+        let stored = now.potential() - first.potential();
+        let slipped = now.coulomb_dissipation - first.coulomb_dissipation;
+        let relaxed = work - stored - slipped;
+        assert!(relaxed > -1e-9 * work.abs().max(1e-12), "strain {:.3e}: W {work:e} dE {stored:e} D_c {slipped:e}", o.strain);
+    }
+    // and the friction softens the response: the secant stress at the end is below infinite friction's
+    let inf = run(&state, Some(ContactParameters::standard(Real::INFINITY)), 2e-4, 2e-2);
+    assert!(r.stress_change.last().unwrap() < inf.stress_change.last().unwrap());
+}
