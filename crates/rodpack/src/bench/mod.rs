@@ -1,10 +1,10 @@
-//! `rodpack bench`: benchmarks in the repository that anyone can rerun. Each prints the machine it ran on
-//! and how busy other processes kept it, beside its table. One file per benchmark; a new one is a variant
-//! of [`Bench`] and a file here.
+//! `rodpack bench`: benchmarks in the repository that anyone can rerun. The measuring is in
+//! `rodpack-bench`, which hands each result over as a typed line; here each is printed as a table row.
+//! Each prints the machine it ran on and how busy other processes kept it, beside its table. One file per
+//! benchmark; a new one is a variant of [`Bench`], a module of `rodpack-bench` and its printer here.
 
 mod modes;
 mod neighbour;
-mod other_load;
 mod prepare;
 mod step;
 
@@ -14,32 +14,22 @@ use clap::Subcommand;
 #[derive(Subcommand, Debug)]
 pub enum Bench {
     /// Neighbour-list build time against N, at a dilute and a dense volume fraction per aspect ratio.
-    Neighbour(neighbour::NeighbourArgs),
+    Neighbour(rodpack_bench::neighbour::NeighbourArgs),
     /// Particle-steps per second of a relaxed packing under steady frictional shear.
-    Step(step::StepArgs),
+    Step(rodpack_bench::step::StepArgs),
     /// Wall time, iterations and neighbour builds to a converged frictionless packing, and its z, pressure
     /// and rattlers.
-    Prepare(prepare::PrepareArgs),
+    Prepare(rodpack_bench::prepare::PrepareArgs),
     /// The stiffest modes of the packings in a store, and the stability limit against the default step.
     Modes(modes::ModesArgs),
 }
 
 pub fn run(bench: &Bench) -> Result<()> {
     match bench {
-        Bench::Neighbour(a) => neighbour::run(a),
-        Bench::Step(a) => step::run(a),
-        Bench::Prepare(a) => prepare::run(a),
+        Bench::Neighbour(a) => rodpack_bench::neighbour::run(a, &mut |line| neighbour::print(a, line)),
+        Bench::Step(a) => rodpack_bench::step::run(a, &mut |line| step::print(a, line)),
+        Bench::Prepare(a) => rodpack_bench::prepare::run(a, &mut |line| prepare::print(a, line)),
         Bench::Modes(a) => modes::run(a),
-    }
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let k = v.len();
-    if k % 2 == 1 {
-        v[k / 2]
-    } else {
-        0.5 * (v[k / 2 - 1] + v[k / 2])
     }
 }
 
@@ -49,15 +39,26 @@ fn fmt_phi(phi: f64) -> String {
     format!("{phi:.decimals$}")
 }
 
+/// Cores kept busy by other processes, for a table (`n/a` where `/proc` is missing).
+fn fmt_other_load(cores: Option<f64>) -> String {
+    match cores {
+        Some(c) => format!("{c:.2}"),
+        None => "n/a".into(),
+    }
+}
+
+/// The machine line, and the GPU adapter's where `gpu` (opened now, so that a command is refused at once).
+fn print_machine_and_adapter(gpu: bool) -> Result<()> {
+    crate::machine::print_machine();
+    if gpu {
+        println!("{}", crate::machine::gpu_adapter_line(true)?);
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_median_of_odd_and_even_counts() {
-        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), 2.5);
-    }
 
     #[test]
     fn volume_fractions_show_two_significant_digits_at_least() {

@@ -39,11 +39,3 @@ impl OtherLoad {
         Some(other as f64 / 100.0 / self.start.elapsed().as_secs_f64())
     }
 }
-
-/// The average of [`OtherLoad::cores`] for a table (`n/a` where `/proc` is missing).
-pub fn fmt_other_load(load: &Option<OtherLoad>) -> String {
-    match load.as_ref().and_then(OtherLoad::cores) {
-        Some(c) => format!("{c:.2}"),
-        None => "n/a".into(),
-    }
-}
