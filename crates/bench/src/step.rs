@@ -53,8 +53,10 @@ pub struct StepArgs {
 /// timed at, its rows and its end.
 #[derive(Clone, Debug, PartialEq)]
 pub enum StepLine {
-    /// The settings are accepted; nothing is timed yet. Every row is timed under these.
-    Start {
+    /// The flags are accepted; nothing is timed yet.
+    Start,
+    /// The cases are chosen; every row is timed under these.
+    Conditions {
         skin: f64,
         seed: u64,
         law: ContactParameters,
@@ -186,8 +188,10 @@ pub fn run(a: &StepArgs, emit: Emit<StepLine>) -> Result<()> {
     let skin = DEFAULT_SKIN;
     let law = ContactParameters::standard(0.5);
     let rate = 1e-5;
-    emit(StepLine::Start { skin, seed: a.seed, law, rate, warmup: a.warmup, steps: a.steps })?;
-    for case in cases(a, skin)? {
+    emit(StepLine::Start)?;
+    let cases = cases(a, skin)?;
+    emit(StepLine::Conditions { skin, seed: a.seed, law, rate, warmup: a.warmup, steps: a.steps })?;
+    for case in cases {
         run_case(a, case, (law, rate, skin), emit)?;
     }
     Ok(())

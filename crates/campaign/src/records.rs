@@ -42,6 +42,22 @@ pub fn failed(diagnosis: String) -> JobRecord {
     JobRecord { status: Some(Status::Failed), diagnosis, ..Default::default() }
 }
 
+/// Name the runner that wrote a job's end in its record's cost: `runner_host` and `runner_pid`, and in a
+/// Slurm task its ids (`slurm_job`, `slurm_array_job`, `slurm_array_task`, `slurm_restarts`), from the
+/// environment Slurm gives it (schemas/results.md): which task ran a job, for its user and for tests.
+pub fn stamp_runner(rec: &mut JobRecord) {
+    rec.cost_text.insert("runner_host".into(), rodpack_store::host::host_name());
+    rec.cost.insert("runner_pid".into(), std::process::id() as f64);
+    if let Some(task) = crate::slurm_task::SlurmTask::from_env() {
+        let ids = [("slurm_job", Some(task.job)), ("slurm_array_job", task.array_job), ("slurm_array_task", task.array_task)];
+        for (key, id) in ids.into_iter().chain([("slurm_restarts", Some(task.restarts))]) {
+            if let Some(id) = id {
+                rec.cost.insert(key.into(), id as f64);
+            }
+        }
+    }
+}
+
 /// A job not run, with why (a shear job on a packing below jamming).
 pub fn skipped(reason: String) -> JobRecord {
     JobRecord { status: Some(Status::Skipped), diagnosis: reason, ..Default::default() }

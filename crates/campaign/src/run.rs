@@ -19,6 +19,7 @@ use rodpack_engine::numerics::NumericsOptions;
 use rodpack_engine::select::BackendChoice;
 use rodpack_protocols::prepare::below_jamming;
 use rodpack_protocols::record::Progress;
+use serde::Serialize;
 use std::collections::{HashMap, HashSet};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
@@ -111,17 +112,29 @@ impl Default for RunOptions {
     }
 }
 
-#[derive(Clone, Debug, Default, PartialEq)]
+/// What one run did, job by job (`campaign run --json` prints it; README, "Commands"). A job is in at most
+/// one list; jobs of other shards, or not asked for with `--jobs`, are in none.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct RunSummary {
-    pub done: usize,
+    /// Jobs this run finished.
+    pub done: Vec<String>,
     /// Jobs found done already.
-    pub already_done: usize,
+    pub already_done: Vec<String>,
+    /// Jobs that failed, each with its diagnosis (as its file and `campaign status` keep it).
+    pub failed: Vec<JobNote>,
     /// Shear jobs not run: their packing is below jamming (marked `skipped`, with the reason).
-    pub below_jamming: usize,
-    pub failed: usize,
-    /// Jobs another live runner holds.
-    pub busy: usize,
+    pub skipped: Vec<JobNote>,
+    /// Jobs another live runner holds, or whose packing another runner is still making: left to it.
+    pub busy: Vec<String>,
+    /// A job stopped at a checkpoint (a signal, or `stop_after_samples`): the jobs not yet started were left.
     pub interrupted: bool,
+}
+
+/// A job and why it ended as it did.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct JobNote {
+    pub id: String,
+    pub reason: String,
 }
 
 /// The shard (from 0) of every job: packings are dealt round-robin in plan order, and every shear job
@@ -229,22 +242,28 @@ impl Runner<'_> {
         self.store.write_index(&self.campaign.spec.name, &self.campaign.text, &index)
     }
 
+    /// Write the record a job ended with, naming this runner (`crate::records::stamp_runner`).
+    fn write_record(&self, job: &Job, record: &mut JobRecord) -> Result<(), StoreError> {
+        crate::records::stamp_runner(record);
+        self.store.write_job(&job.entry(), record)
+    }
+
     /// Mark a job failed with why, in its file, the log and the index.
     fn fail(&self, job: &Job, diagnosis: String) -> Result<(), StoreError> {
-        self.store.write_job(&job.entry(), &crate::records::failed(diagnosis.clone()))?;
-        self.count(|s| s.failed += 1);
+        self.write_record(job, &mut crate::records::failed(diagnosis.clone()))?;
+        self.count(|s| s.failed.push(JobNote { id: job.id.clone(), reason: diagnosis.clone() }));
         self.log.say_at(Level::ERROR, job, &format!("failed: {diagnosis}"));
         self.index(job, IndexRow { status: Status::Failed, ..Default::default() })
     }
 
     /// Mark a shear job skipped with why, unless it says so already.
     fn skip(&self, job: &Job, reason: String) -> Result<(), StoreError> {
-        self.count(|s| s.below_jamming += 1);
+        self.count(|s| s.skipped.push(JobNote { id: job.id.clone(), reason: reason.clone() }));
         self.report_finished(job);
         if self.store.read_status(&job.id)? == (Status::Skipped, reason.clone()) {
             return Ok(());
         }
-        self.store.write_job(&job.entry(), &crate::records::skipped(reason.clone()))?;
+        self.write_record(job, &mut crate::records::skipped(reason.clone()))?;
         self.log.say(job, &format!("skipped: {reason}"));
         self.index(job, IndexRow { status: Status::Skipped, ..Default::default() })
     }
@@ -308,7 +327,7 @@ impl Runner<'_> {
             if let Some(h) = crate::claim::remove_if_stale(&jobs_dir, &job.id) {
                 self.log.say(job, &format!("done; removed the stale claim of {h}"));
             }
-            self.count(|s| s.already_done += 1);
+            self.count(|s| s.already_done.push(job.id.clone()));
             return Ok(None);
         }
         // a shear job waits for its packing: another runner may still be preparing it
@@ -323,7 +342,7 @@ impl Runner<'_> {
                 Status::Failed => return self.fail(job, format!("its packing {packing} failed")).map(|()| None),
                 other => {
                     self.log.say(job, &format!("waiting, its packing {packing} is {}", other.as_str()));
-                    self.count(|s| s.busy += 1);
+                    self.count(|s| s.busy.push(job.id.clone()));
                     return Ok(None);
                 }
             }
@@ -337,14 +356,14 @@ impl Runner<'_> {
             }
             Attempt::Busy(h) => {
                 self.log.say(job, &format!("held by {h}, left to it"));
-                self.count(|s| s.busy += 1);
+                self.count(|s| s.busy.push(job.id.clone()));
                 return Ok(None);
             }
         };
         // read again under the claim: another runner may have finished it meanwhile
         let (status, checkpoint) = self.store.read(&job.id)?;
         if status == Status::Done {
-            self.count(|s| s.already_done += 1);
+            self.count(|s| s.already_done.push(job.id.clone()));
             return Ok(None);
         }
         // the rule its packing's box was made by (the default for a shear job whose packing is not here)
@@ -356,9 +375,9 @@ impl Runner<'_> {
     /// What a job's end leaves: its record, the log's lines and its row of the index.
     fn settle(&self, job: &Job, outcome: Result<Outcome, JobError>) -> Result<(), StoreError> {
         match outcome {
-            Ok(Outcome::Done(rec)) => {
-                self.store.write_job(&job.entry(), &rec)?;
-                self.count(|s| s.done += 1);
+            Ok(Outcome::Done(mut rec)) => {
+                self.write_record(job, &mut rec)?;
+                self.count(|s| s.done.push(job.id.clone()));
                 for w in &rec.warnings {
                     self.log.say_at(Level::WARN, job, &format!("warning: {w}"));
                 }

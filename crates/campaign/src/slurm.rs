@@ -4,13 +4,15 @@
 //!
 //! Here are the typed resources a task asks for ([`Resources`]: CPUs, wall time, partition, GRES, memory,
 //! account, extra directives) and the script's text; what a partition can give, from `sinfo`, in
-//! [`partition`]; the task a runner is, from the environment Slurm gives it, and whether a job still
-//! runs, from `squeue`, in [`task`].
+//! [`partition`]; the whole of `campaign slurm` (checked, written, submitted) in [`array`]; the task a
+//! runner is, from the environment Slurm gives it, and whether a job still runs, from `squeue`, in
+//! [`crate::slurm_task`].
 //!
 //! A task ends before its limit without losing work: the script asks for `--signal=B:USR1@N` (N from the
 //! checkpoint interval, [`warning_seconds`]), on which the runner checkpoints its job at the next sample
 //! and exits; the SIGTERM of `scancel` or of the limit itself does the same.
 
+pub mod array;
 pub mod partition;
 
 use crate::execute::BatchSize;

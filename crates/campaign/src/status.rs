@@ -167,6 +167,15 @@ pub fn status(campaign: &Campaign) -> Result<Vec<(Job, Status, String)>, StoreEr
     Ok(jobs.into_iter().zip(statuses(campaign)?).map(|(j, s)| (j, s.state.stored(), s.holder.unwrap_or(s.note))).collect())
 }
 
+/// Each job's store status and its note (see [`status`]) by id, where the store exists; none otherwise
+/// (nothing is created).
+pub fn by_id_where_stored(campaign: &Campaign) -> Result<BTreeMap<String, (Status, String)>, StoreError> {
+    if !campaign.store().join("jobs").exists() {
+        return Ok(Default::default());
+    }
+    Ok(status(campaign)?.into_iter().map(|(j, s, why)| (j.id, (s, why))).collect())
+}
+
 /// The counts: `3 done, 1 running, 0 interrupted, 0 failed, 2 pending, 0 skipped`, then `, N corrupt` when
 /// there are such jobs and `; K done with warnings` when there are.
 pub fn summary(rows: &[JobStatus]) -> String {

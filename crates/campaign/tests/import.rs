@@ -67,7 +67,7 @@ fn an_exported_packing_imported_and_sheared_reproduces_its_source() {
     let source_file = source_campaign("import-round-trip");
     let source = load(&source_file).unwrap();
     let summary = run(&source, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((summary.done, summary.failed), (2, 0), "{summary:?}");
+    assert_eq!((summary.done.len(), summary.failed.len()), (2, 0), "{summary:?}");
     let source_jobs = expand(&source.spec);
     let packing = packing_of(&source_jobs);
     let source_store = Store::open(&source.store()).unwrap();
@@ -94,7 +94,7 @@ fn an_exported_packing_imported_and_sheared_reproduces_its_source() {
         assert_eq!((imported.real("n"), imported.real("alpha")), (Some(150.0), Some(1.0)), "{name}");
         let phi = imported.real("phi").unwrap();
         let summary = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-        assert_eq!((summary.done, summary.failed, summary.below_jamming), (2, 0, 0), "{name}: {summary:?}");
+        assert_eq!((summary.done.len(), summary.failed.len(), summary.skipped.len()), (2, 0, 0), "{name}: {summary:?}");
         let store = Store::open(&c.store()).unwrap();
         let state = job_state(&store, &imported.id).unwrap();
         let got = results(&store, &imported.id);
@@ -238,7 +238,7 @@ fn a_file_changed_after_loading_fails_its_job_saying_so() {
     let c = load(&file).unwrap();
     random_xyz(&dir, "p.xyz", 2);
     let summary = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((summary.done, summary.failed), (0, 2), "{summary:?}");
+    assert_eq!((summary.done.len(), summary.failed.len()), (0, 2), "{summary:?}");
     let packing = packing_of(&expand(&c.spec)).id.clone();
     let (status, diagnosis) = Store::open(&c.store()).unwrap().read_status(&packing).unwrap();
     assert!(status == Status::Failed && diagnosis.contains("p.xyz changed since the campaign file was read"), "{diagnosis}");

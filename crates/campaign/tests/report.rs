@@ -30,7 +30,7 @@ protocols:
     );
     let campaign = load(&file).unwrap();
     let summary = run(&campaign, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!(summary.failed, 0);
+    assert_eq!(summary.failed.len(), 0);
     let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
     let store = Store::open(&campaign.store()).unwrap();
     (Report::of_store(&jobs, &store), store)
@@ -157,7 +157,7 @@ protocols:
     let campaign = load(&file).unwrap();
     let lines = std::sync::Mutex::new(Vec::new());
     let summary = run(&campaign, &on_cpu(), &|_, l| lines.lock().unwrap().push(l.to_string())).unwrap();
-    assert_eq!((summary.done, summary.failed), (2, 0));
+    assert_eq!((summary.done.len(), summary.failed.len()), (2, 0));
     let lines = lines.into_inner().unwrap();
     let warned: Vec<&String> = lines.iter().filter(|l| l.starts_with("ramp ") && l.contains("warning: largest overlap")).collect();
     assert_eq!(warned.len(), 1, "{lines:?}");

@@ -37,10 +37,10 @@ fn a_campaign_runs_once_and_a_second_run_does_nothing() {
     let file = campaign_in("once");
     let c = load(&file).unwrap();
     let first = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((first.done, first.failed, first.already_done), (4, 0, 0));
+    assert_eq!((first.done.len(), first.failed.len(), first.already_done.len()), (4, 0, 0));
     assert!(status(&c).unwrap().iter().all(|(_, s, _)| *s == Status::Done));
     let second = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((second.done, second.already_done), (0, 4));
+    assert_eq!((second.done.len(), second.already_done.len()), (0, 4));
     assert!(c.store().join("campaign.h5").exists());
     // no temporary generation is left behind
     let leftovers: Vec<_> = std::fs::read_dir(c.store().join("jobs"))
@@ -70,7 +70,7 @@ fn a_claim_left_on_a_finished_job_does_not_make_it_running() {
     assert!(status(&c).unwrap().iter().all(|(_, s, _)| *s == Status::Done));
     std::fs::write(&claim, format!("{host} 4000000000 1 1\n")).unwrap();
     let second = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!(second.already_done, 4);
+    assert_eq!(second.already_done.len(), 4);
     assert!(!claim.exists(), "the stale claim of a finished job should be removed");
 }
 
@@ -80,7 +80,7 @@ fn two_workers_give_the_same_results_as_one() {
     run(&one, &RunOptions { workers: 1, threads: 2, ..on_cpu() }, &|_, _| {}).unwrap();
     let two = load(&campaign_in("two-workers")).unwrap();
     let s = run(&two, &RunOptions { workers: 2, threads: 2, ..on_cpu() }, &|_, _| {}).unwrap();
-    assert_eq!((s.done, s.failed), (4, 0));
+    assert_eq!((s.done.len(), s.failed.len()), (4, 0));
     let mut compared = 0;
     for (job, status, _) in status(&one).unwrap() {
         assert_eq!(status, Status::Done);
@@ -107,7 +107,7 @@ fn an_interrupted_ramp_resumes_to_the_same_series() {
     let running: Vec<_> = status(&parts).unwrap().into_iter().filter(|(_, s, _)| *s == Status::Running).collect();
     assert_eq!(running.len(), 1, "one ramp holds a checkpoint");
     let resumed = run(&parts, &on_cpu(), &|_, _| {}).unwrap();
-    assert!(!resumed.interrupted && resumed.failed == 0);
+    assert!(!resumed.interrupted && resumed.failed.is_empty());
     let id = &running[0].0.id;
     for name in ["shear_stress", "strain", "energy_balance_residual", "sliding_contacts"] {
         let (a, b) = (series(&whole.store(), id, name), series(&parts.store(), id, name));
@@ -148,13 +148,13 @@ fn a_live_claim_is_left_alone_and_a_stale_one_is_taken_over() {
     std::fs::write(dir.join(format!("{}.claim", packing.id)), format!("{host} {} {now}\n", std::process::id())).unwrap();
     let log = std::sync::Mutex::new(Vec::new());
     let s = run(&c, &on_cpu(), &|_, l| log.lock().unwrap().push(l.to_string())).unwrap();
-    assert!(s.busy >= 1, "{log:?}");
+    assert!(!s.busy.is_empty(), "{log:?}");
     assert!(status(&c).unwrap().iter().any(|(j, st, d)| j.id == packing.id && *st == Status::Running && d.contains("claimed by")));
     // a dead holder on this host: taken over, and said so
     std::fs::write(dir.join(format!("{}.claim", packing.id)), format!("{host} 4000000000 {now}\n")).unwrap();
     let log = std::sync::Mutex::new(Vec::new());
     let s = run(&c, &on_cpu(), &|_, l| log.lock().unwrap().push(l.to_string())).unwrap();
-    assert_eq!(s.failed, 0);
+    assert_eq!(s.failed.len(), 0);
     let log = log.into_inner().unwrap();
     assert!(log.iter().any(|l| l.contains("taking over the stale claim")), "{log:?}");
     assert!(status(&c).unwrap().iter().all(|(_, st, _)| *st == Status::Done));
@@ -171,7 +171,7 @@ fn a_campaign_of_two_grids_runs_into_one_store() {
                 sampling: { smallest_strain: 1.0e-5, per_decade: 3, linear: 5 } }\n";
     let c = load(&campaign_file("run-grids", text)).unwrap();
     let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((s.done, s.failed, s.below_jamming), (4, 0, 0));
+    assert_eq!((s.done.len(), s.failed.len(), s.skipped.len()), (4, 0, 0));
     let f = hdf5::File::open(c.store().join("campaign.h5")).unwrap();
     let strings = |name: &str| -> Vec<String> {
         let v: Vec<hdf5::types::VarLenUnicode> = f.dataset(name).unwrap().read_raw().unwrap();
@@ -209,11 +209,11 @@ fn a_repeated_value_runs_once_and_leftover_temporaries_are_removed() {
     }
     let log = std::sync::Mutex::new(Vec::new());
     let s = run(&c, &on_cpu(), &|_, l| log.lock().unwrap().push(l.to_string())).unwrap();
-    assert_eq!((s.done, s.failed), (3, 0), "a packing, one ramp and one quasistatic run");
+    assert_eq!((s.done.len(), s.failed.len()), (3, 0), "a packing, one ramp and one quasistatic run");
     assert!(leftovers.iter().all(|p| !p.exists()));
     assert_eq!(log.into_inner().unwrap().iter().filter(|l| l.starts_with("removed ")).count(), 2);
     let again = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((again.done, again.already_done, again.failed), (0, 3, 0));
+    assert_eq!((again.done.len(), again.already_done.len(), again.failed.len()), (0, 3, 0));
 }
 
 /// A packing far below jamming is recorded as not jammed; its shear jobs are skipped with the reason, the
@@ -223,7 +223,7 @@ fn shear_jobs_on_a_packing_below_jamming_are_skipped_with_the_reason() {
     let text = TINY.replace("phi: 0.76, seed: 1", "phi: [0.3, 0.76], seed: 1");
     let c = load(&campaign_file("run-unjammed", &text)).unwrap();
     let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((s.done, s.failed, s.below_jamming), (2 + 3, 0, 3), "both packings and the jammed one's 3 shear jobs");
+    assert_eq!((s.done.len(), s.failed.len(), s.skipped.len()), (2 + 3, 0, 3), "both packings and the jammed one's 3 shear jobs");
     let rows = status(&c).unwrap();
     let jobs = rodpack_campaign::jobs::expand(&c.spec);
     let dilute = jobs.iter().find(|j| j.real("phi") == Some(0.3)).unwrap();
@@ -241,7 +241,7 @@ fn shear_jobs_on_a_packing_below_jamming_are_skipped_with_the_reason() {
     assert!(log.contains("FIRE iteration") && log.contains("done: FIRE converged") && log.contains("below jamming"), "{log}");
     // a second run decides again and changes nothing
     let again = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((again.done, again.below_jamming, again.failed), (0, 3, 0));
+    assert_eq!((again.done.len(), again.skipped.len(), again.failed.len()), (0, 3, 0));
     let plan = rodpack_campaign::plan::plan(
         &rodpack_campaign::jobs::expansion(&c.spec),
         1e6,
@@ -256,7 +256,7 @@ fn a_campaign_of_packings_alone_runs() {
     let text = "name: phi-j\nstore: store\npacking: { n: 150, alpha: 1.0, phi: [0.3, 0.76], seed: 1, fire_tolerance: 1.0e-8 }\n";
     let c = load(&campaign_file("run-packings", text)).unwrap();
     let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((s.done, s.failed), (2, 0));
+    assert_eq!((s.done.len(), s.failed.len()), (2, 0));
     let f = hdf5::File::open(c.store().join("campaign.h5")).unwrap();
     let jammed: Vec<f64> = f.dataset("index/result_jammed").unwrap().read_raw().unwrap();
     assert_eq!(jammed, [0.0, 1.0]);
@@ -330,7 +330,7 @@ fn snapshot_bits(store: &Path, id: &str) -> Vec<(String, Vec<u64>)> {
 fn a_ramp_keeps_snapshots_on_its_samples_and_a_resumed_one_the_same() {
     let whole = load(&campaign_file("snap-whole", SNAPSHOTS)).unwrap();
     let s = run(&whole, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((s.done, s.failed), (2, 0));
+    assert_eq!((s.done.len(), s.failed.len()), (2, 0));
     let ramp = rodpack_campaign::jobs::expand(&whole.spec).pop().unwrap();
     assert_eq!(ramp.parameters()["snapshots"], rodpack_campaign::jobs::Value::Text("0.0001,0.0025".into()));
     let f = hdf5::File::open(whole.store().join("jobs").join(format!("{}.h5", ramp.id))).unwrap();
@@ -393,7 +393,7 @@ fn a_full_disk_is_said_in_one_line_and_the_next_run_finishes() {
     );
     assert!(std::fs::symlink_metadata(&tmp).is_err(), "the temporary generation is removed");
     let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((s.done, s.failed), (4, 0));
+    assert_eq!((s.done.len(), s.failed.len()), (4, 0));
 }
 
 /// The temporary generation of a job file whose writer is dead (no process with its pid on this host) is
@@ -427,7 +427,7 @@ fn a_study_over_four_aspect_ratios_runs_into_one_store() {
         law: { mu: 10 }\nprotocols:\n  - { kind: ramp, strain_rate: 1.0e-4, final_strain: 1.0e-3 }\n";
     let c = load(&campaign_file("run-four-alpha", text)).unwrap();
     let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((s.done, s.failed, s.below_jamming), (5, 0, 5));
+    assert_eq!((s.done.len(), s.failed.len(), s.skipped.len()), (5, 0, 5));
     let f = hdf5::File::open(c.store().join("campaign.h5")).unwrap();
     let column = |name: &str| -> Vec<f64> { f.dataset(&format!("index/{name}")).unwrap().read_raw().unwrap() };
     let (kinds, alpha, phi, n): (Vec<hdf5::types::VarLenUnicode>, _, _, _) =
@@ -459,7 +459,7 @@ protocols:
 fn time_steps_by_the_limit_and_by_the_period_are_those_of_the_packings_network() {
     let c = load(&campaign_file("step-rules", STEP_RULES)).unwrap();
     let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((s.done, s.failed), (5, 0), "a packing and four ramps");
+    assert_eq!((s.done.len(), s.failed.len()), (5, 0), "a packing and four ramps");
     let store = rodpack_campaign::store::Store::open(&c.store()).unwrap();
     let jobs = rodpack_campaign::jobs::expand(&c.spec);
     let data = |key: &str, v: f64| {
@@ -503,7 +503,7 @@ fn a_packing_whose_fire_stalls_fails_with_the_diagnosis_and_the_command_that_rep
     );
     let c = load(&file).unwrap();
     let s = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((s.done, s.failed), (0, 2), "{s:?}");
+    assert_eq!((s.done.len(), s.failed.len()), (0, 2), "{s:?}");
     let rows = status(&c).unwrap();
     let (_, state, note) = rows.iter().find(|(j, _, _)| j.depends_on.is_none()).unwrap();
     assert_eq!(*state, Status::Failed);

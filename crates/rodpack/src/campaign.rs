@@ -167,6 +167,11 @@ pub struct RunArgs {
     /// backend runs every job alone (as K = 1), saying so in the log.
     #[arg(long, default_value = "1", value_name = "K|auto")]
     batch: rodpack_campaign::run::BatchSize,
+    /// At the end, what the run did as JSON on stdout, for scripts (instead of the line of counts): the ids
+    /// done, already done, failed (with why), skipped (with why) and left to other runners, whether it
+    /// was interrupted and by which signal, and the store.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn run(command: CampaignCommand) -> Result<()> {
@@ -239,25 +244,34 @@ fn run_jobs(a: RunArgs) -> Result<()> {
         batch: a.batch,
     };
     let s = rodpack_campaign::run::run(&campaign, &opts, &log_at_level)?;
-    println!(
-        "{} done, {} already done, {} failed, {} skipped (packing below jamming); store {}",
-        s.done,
-        s.already_done,
-        s.failed,
-        s.below_jamming,
-        campaign.store().display()
-    );
     let signal = caught.load(Ordering::Relaxed);
-    if s.interrupted && signal != 0 {
+    let stopped_by = (s.interrupted && signal != 0).then(|| signal_name(signal));
+    if a.json {
+        let mut summary = serde_json::to_value(&s)?;
+        summary["store"] = campaign.store().display().to_string().into();
+        summary["signal"] = stopped_by.into();
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
         println!(
-            "stopped by {}: a running shear job kept its checkpoint, a packing starts over; run again (or resubmit) to finish",
-            signal_name(signal)
+            "{} done, {} already done, {} failed, {} skipped (packing below jamming); store {}",
+            s.done.len(),
+            s.already_done.len(),
+            s.failed.len(),
+            s.skipped.len(),
+            campaign.store().display()
         );
+        if let Some(name) = stopped_by {
+            println!(
+                "stopped by {name}: a running shear job kept its checkpoint, a packing starts over; run again (or resubmit) to finish"
+            );
+        }
+    }
+    if stopped_by.is_some() {
         std::process::exit(exit::INTERRUPTED + signal);
     }
-    if s.failed > 0 {
+    if !s.failed.is_empty() {
         let file = a.file.display();
-        tracing::error!("{} jobs failed: `rodpack campaign status {file}` says why", s.failed);
+        tracing::error!("{} jobs failed: `rodpack campaign status {file}` says why", s.failed.len());
         std::process::exit(exit::SOME_FAILED);
     }
     Ok(())
@@ -373,85 +387,53 @@ fn status(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
 }
 
 fn slurm(a: SlurmArgs) -> Result<()> {
+    use slurm::array::{make, ArrayRequest, Submit, Submitted};
     let campaign = open(&a.file, a.store)?;
-    if a.cpus_per_task == 0 {
-        bail!("--cpus-per-task 0: a task needs at least one CPU");
-    }
-    if a.checkpoint_seconds.is_nan() || a.checkpoint_seconds < 0.0 {
-        bail!("--checkpoint-seconds {}: give the seconds between checkpoints, 0 or more", a.checkpoint_seconds);
-    }
-    let resources = Resources {
-        cpus_per_task: a.cpus_per_task,
-        time: a.time,
-        partition: a.partition,
-        gres: a.gres,
-        mem: a.mem,
-        account: a.account,
-        extra: a.extra,
+    let request = ArrayRequest {
+        tasks: a.tasks,
+        resources: Resources {
+            cpus_per_task: a.cpus_per_task,
+            time: a.time,
+            partition: a.partition,
+            gres: a.gres,
+            mem: a.mem,
+            account: a.account,
+            extra: a.extra,
+        },
+        checkpoint_seconds: a.checkpoint_seconds,
+        batch: a.batch,
+        exe: std::env::current_exe()?,
+        submit: if a.resubmit {
+            Submit::Missing
+        } else if a.submit {
+            Submit::All
+        } else {
+            Submit::No
+        },
     };
-    // what the cluster cannot give is refused now, not left pending for ever
-    let partitions = slurm::partition::query();
-    match &partitions {
-        Some(partitions) => {
-            let p = slurm::partition::check(partitions, &resources).map_err(anyhow::Error::msg)?;
-            let gres = resources.gres.as_ref().map(|g| format!(" and {g}")).unwrap_or_default();
-            println!("partition {}: a node can give {} CPUs per task{gres}", p.name, resources.cpus_per_task);
+    let array = make(&campaign, &request)?;
+    match &array.partition {
+        Some(name) => {
+            let gres = request.resources.gres.as_ref().map(|g| format!(" and {g}")).unwrap_or_default();
+            println!("partition {name}: a node can give {} CPUs per task{gres}", request.resources.cpus_per_task);
         }
         None => println!("no answer from sinfo here: the resources are not checked against the cluster"),
     }
-    let file = a.file.display();
-    let statuses = job_statuses(&campaign)?;
-    let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
-    let plan = rodpack_campaign::plan::plan(&expansion, calibration()?.particle_steps_per_second, &statuses);
-    if let Some(job) = slurm::too_long_for(resources.time, &plan) {
-        bail!(
-            "--time {}: shorter than the estimate of job {} ({} s on this machine's CPU, `rodpack campaign plan {file}`); \
-             a task that cannot finish a packing or a quasistatic run within its limit starts it over each time. Ask for \
-             --time {} or more",
-            resources.time,
-            job.id,
-            job.estimated_seconds.round(),
-            TimeLimit::Minutes((job.estimated_seconds / 60.0).ceil() as u64)
-        );
-    }
-    let exe = std::env::current_exe()?;
-    let written = slurm::write(&campaign, a.tasks, &resources, a.checkpoint_seconds, a.batch, &exe)?;
-    if partitions.is_some() {
-        if let Err(why) = slurm::test_only(&written.script) {
-            let _ = std::fs::remove_file(&written.script);
-            bail!("{why}");
-        }
-    }
+    let (written, file) = (&array.written, a.file.display());
     println!("{} ({} array tasks over {} packings)", written.script.display(), written.tasks, written.packings);
-    let only = if a.resubmit {
-        let shards = slurm::shards_to_submit(&campaign, written.tasks)?;
-        if shards.is_empty() {
-            println!("nothing to resubmit: every job is done or held by a live runner (`rodpack campaign status {file}`)");
-            return Ok(());
+    match array.submitted {
+        Submitted::No => {}
+        Submitted::NothingMissing => {
+            println!("nothing to resubmit: every job is done or held by a live runner (`rodpack campaign status {file}`)")
         }
-        Some(shards)
-    } else {
-        None
-    };
-    if a.submit || a.resubmit {
-        let job = slurm::submit(&written.script, only.as_deref()).map_err(anyhow::Error::msg)?;
-        let which =
-            only.map(|s| format!("tasks {}", s.iter().map(usize::to_string).collect::<Vec<_>>().join(","))).unwrap_or("all tasks".into());
-        println!("submitted job {job} ({which}): `squeue -j {job}`, `rodpack campaign status {file}`");
+        Submitted::Job { job, only } => {
+            let which = only
+                .map(|s| format!("tasks {}", s.iter().map(usize::to_string).collect::<Vec<_>>().join(",")))
+                .unwrap_or("all tasks".into());
+            println!("submitted job {job} ({which}): `squeue -j {job}`, `rodpack campaign status {file}`");
+        }
     }
     Ok(())
-}
-
-/// Each job's status and its reason where the store exists (none of it otherwise: nothing is created).
-fn job_statuses(campaign: &Campaign) -> Result<std::collections::BTreeMap<String, (rodpack_campaign::store::Status, String)>> {
-    if !campaign.store().join("jobs").exists() {
-        return Ok(Default::default());
-    }
-    Ok(rodpack_campaign::status::status(campaign)?.into_iter().map(|(j, s, why)| (j.id, (s, why))).collect())
-}
-
-fn calibration() -> Result<rodpack_campaign::calibration::Calibration> {
-    rodpack_campaign::calibration::calibration().map_err(anyhow::Error::msg)
 }
 
 /// `K/N` with `0 <= K < N`.
@@ -476,8 +458,8 @@ fn plan(file: &Path, json: bool, store: Option<PathBuf>) -> Result<()> {
     let campaign = open_to_read(file, store)?;
     let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
     // statuses only where a store exists: plan computes and creates nothing
-    let statuses = job_statuses(&campaign)?;
-    let calibration = calibration()?;
+    let statuses = rodpack_campaign::status::by_id_where_stored(&campaign)?;
+    let calibration = rodpack_campaign::calibration::calibration().map_err(anyhow::Error::msg)?;
     let plan = rodpack_campaign::plan::plan(&expansion, calibration.particle_steps_per_second, &statuses);
     refuse_what_this_machine_cannot_hold(file, &plan)?;
     if json {

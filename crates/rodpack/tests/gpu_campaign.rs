@@ -152,11 +152,11 @@ fn a_sweep_in_batches_gives_each_job_its_results_alone() {
 
     // stopped in a batch of all six, resumed alone and stopped again, then resumed in batches of three
     let s = run_in(&file, &stores[2], "auto", Some(9));
-    assert!(s.interrupted && s.done == 0 && s.failed == 0, "{s:?}");
+    assert!(s.interrupted && s.done.is_empty() && s.failed.is_empty(), "{s:?}");
     let s = run_in(&file, &stores[2], "1", Some(4));
-    assert!(s.interrupted && s.failed == 0, "{s:?}");
+    assert!(s.interrupted && s.failed.is_empty(), "{s:?}");
     let s = run_in(&file, &stores[2], "3", None);
-    assert!(!s.interrupted && s.failed == 0, "{s:?}");
+    assert!(!s.interrupted && s.failed.is_empty(), "{s:?}");
     // the jobs left after the two stops finished in batches of at most three
     let resumed = batch_sizes(&stores[2]);
     assert!(resumed.len() == 6 && resumed.iter().all(|&k| (1..=3).contains(&k)) && resumed.contains(&3), "{resumed:?}");

@@ -8,8 +8,8 @@ use rodpack_engine::select::BackendChoice;
 
 pub fn print(a: &StepArgs, line: StepLine) -> Result<()> {
     match line {
-        StepLine::Start { skin, seed, law, rate, warmup, steps } => {
-            print_machine_and_adapter(a.backend.contains(&BackendChoice::Gpu))?;
+        StepLine::Start => print_machine_and_adapter(a.backend.contains(&BackendChoice::Gpu))?,
+        StepLine::Conditions { skin, seed, law, rate, warmup, steps } => {
             println!(
                 "bench step: skin {skin}, seed {seed}, law standard(mu = 0.5) {law:?}, drive steady rate {rate:e}, {warmup} warm-up + {steps} timed steps"
             );
