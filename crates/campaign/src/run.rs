@@ -19,7 +19,7 @@ use rodpack_engine::numerics::NumericsOptions;
 use rodpack_engine::select::BackendChoice;
 use rodpack_protocols::prepare::below_jamming;
 use rodpack_protocols::record::Progress;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, HashSet};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
@@ -114,7 +114,7 @@ impl Default for RunOptions {
 
 /// What one run did, job by job (`campaign run --json` prints it; README, "Commands"). A job is in at most
 /// one list; jobs of other shards, or not asked for with `--jobs`, are in none.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {
     /// Jobs this run finished.
     pub done: Vec<String>,
@@ -131,7 +131,7 @@ pub struct RunSummary {
 }
 
 /// A job and why it ended as it did.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct JobNote {
     pub id: String,
     pub reason: String,

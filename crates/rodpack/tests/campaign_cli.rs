@@ -38,9 +38,10 @@ fn job_files(store: &Path) -> Vec<PathBuf> {
     v
 }
 
+/// Every job of `file` done or skipped (`campaign status --json`).
 fn all_done(file: &Path) -> bool {
-    String::from_utf8_lossy(&rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout)
-        .contains(" 0 running, 0 interrupted, 0 failed, 0 pending")
+    let states = rodpack_testkit::state_counts(&rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]).stdout);
+    states.keys().all(|s| s == "done" || s == "skipped")
 }
 
 #[test]
@@ -191,22 +192,19 @@ fn an_unstable_request_is_caught_with_its_cause_and_the_other_jobs_finish() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{err}");
         assert!(err.lines().any(|l| l.contains("ERROR") && l.contains(": failed: ")), "the failure at error level: {err}");
-        assert!(
-            String::from_utf8_lossy(&out.stdout).contains("2 done, 0 already done, 1 failed"),
-            "{}",
-            String::from_utf8_lossy(&out.stdout)
-        );
+        let run = rodpack_testkit::run_summary(&out.stdout);
+        assert_eq!((run.done.len(), run.already_done.len(), run.failed.len()), (2, 0, 1), "{run:?}");
     };
     // without the switch: refused before the first step
     let file = setup("stiff-refused", STIFF);
-    exits_failed(&rodpack(&["campaign", "run", file.to_str().unwrap()]));
+    exits_failed(&rodpack(&["campaign", "run", file.to_str().unwrap(), "--json"]));
     let (failed, done, total) = failed_diagnosis(&file);
     assert_eq!((failed.len(), done, total), (1, 2, 3), "{failed:?}");
     assert!(failed[0].contains("above the stability limit"), "{}", failed[0]);
 
     // with the debug switch: it runs, and is stopped a few steps in
     let file = setup("stiff-forced", STIFF);
-    exits_failed(&rodpack(&["campaign", "run", file.to_str().unwrap(), "--debug-unchecked-time-step"]));
+    exits_failed(&rodpack(&["campaign", "run", file.to_str().unwrap(), "--debug-unchecked-time-step", "--json"]));
     let (failed, done, total) = failed_diagnosis(&file);
     assert_eq!((failed.len(), done, total), (1, 2, 3), "{failed:?}");
     let why = &failed[0];

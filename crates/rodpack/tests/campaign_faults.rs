@@ -3,8 +3,7 @@
 //! what is left.
 
 use rodpack_campaign::calibration::CALIBRATION_VAR;
-use rodpack_testkit::job_files;
-use rodpack_testkit::PINNED_CALIBRATION;
+use rodpack_testkit::{counts, job_files, run_summary, state_counts, PINNED_CALIBRATION};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -25,6 +24,20 @@ fn rodpack(args: &[&str]) -> Output {
 
 fn text(o: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// The jobs of `campaign status --json` by state.
+fn states(file: &str) -> std::collections::BTreeMap<String, usize> {
+    let status = rodpack(&["campaign", "status", file, "--json"]);
+    assert!(status.status.success(), "{}", text(&status));
+    state_counts(&status.stdout)
+}
+
+/// `campaign run --json`, which must succeed, and what it did.
+fn run_json(args: &[&str]) -> rodpack_campaign::run::RunSummary {
+    let run = rodpack(&[&["campaign", "run"], args, &["--json"]].concat());
+    assert!(run.status.success(), "{}", text(&run));
+    run_summary(&run.stdout)
 }
 
 fn ran(tag: &str) -> PathBuf {
@@ -55,7 +68,7 @@ fn an_unreadable_job_file_is_reported_set_aside_and_computed_again_while_the_oth
     assert!(status.status.success(), "{shown}");
     let line = shown.lines().find(|l| l.starts_with(bad.as_str())).unwrap_or_else(|| panic!("{shown}"));
     assert!(line.contains("corrupt") && line.contains(&format!("{bad}.h5")) && line.contains("jobs/corrupt/"), "{line}");
-    assert!(shown.contains("2 done") && shown.contains("1 corrupt"), "{shown}");
+    assert_eq!(states(f), counts(&[("done", 2), ("corrupt", 1)]), "{shown}");
     let plan = rodpack(&["campaign", "plan", f]);
     assert!(plan.status.success() && text(&plan).contains("corrupt"), "{}", text(&plan));
     // the report lists it, not leaves it out silently
@@ -64,13 +77,12 @@ fn an_unreadable_job_file_is_reported_set_aside_and_computed_again_while_the_oth
     let line = listed.lines().find(|l| l.starts_with(&format!("unreadable ramp {bad}"))).unwrap_or_else(|| panic!("{listed}"));
     assert!(report.status.success() && line.contains(&format!("{bad}.h5")) && line.contains("campaign run"), "{line}");
     // the run sets the file aside with why, computes that job again and leaves the others
-    let run = rodpack(&["campaign", "run", f]);
-    assert!(run.status.success(), "{}", text(&run));
-    assert!(text(&run).contains("1 done, 2 already done"), "{}", text(&run));
+    let run = run_json(&[f]);
+    assert_eq!((run.done, run.already_done.len(), run.failed), (vec![bad.clone()], 2, vec![]), "{bad}");
     let aside = store.join("jobs").join("corrupt");
     assert_eq!(std::fs::read(aside.join(format!("{bad}.h5"))).unwrap(), b"this is not HDF5");
     assert!(std::fs::read_to_string(aside.join(format!("{bad}.reason"))).unwrap().contains("not a readable job file"));
-    assert!(text(&rodpack(&["campaign", "status", f])).contains("3 done, 0 running, 0 interrupted, 0 failed, 0 pending"));
+    assert_eq!(states(f), counts(&[("done", 3)]));
     for (p, bytes) in others {
         assert_eq!(std::fs::read(&p).unwrap(), bytes, "{} was touched", p.display());
     }
@@ -111,8 +123,8 @@ fn a_run_with_nothing_to_do_writes_nothing() {
     let store = file.parent().unwrap().join("store");
     let before = files(&store);
     std::thread::sleep(std::time::Duration::from_millis(20));
-    let again = rodpack(&["campaign", "run", file.to_str().unwrap()]);
-    assert!(again.status.success() && text(&again).contains("0 done, 3 already done"), "{}", text(&again));
+    let again = run_json(&[file.to_str().unwrap()]);
+    assert!(again.done.is_empty() && again.already_done.len() == 3, "{again:?}");
     assert_eq!(files(&store), before, "a run with nothing to do changed the store");
 }
 
@@ -125,12 +137,7 @@ fn read_only_commands_create_no_store_and_a_missing_store_is_named() {
     let f = file.to_str().unwrap();
     let dir = file.parent().unwrap();
     let (own, typo) = (dir.join("store"), dir.join("typo"));
-    let status = rodpack(&["campaign", "status", f]);
-    assert!(
-        status.status.success() && text(&status).contains("0 done, 0 running, 0 interrupted, 0 failed, 3 pending"),
-        "{}",
-        text(&status)
-    );
+    assert_eq!(states(f), counts(&[("pending", 3)]));
     let plan = rodpack(&["campaign", "plan", f]);
     assert!(plan.status.success(), "{}", text(&plan));
     for command in ["report", "figures"] {
@@ -161,13 +168,11 @@ fn a_ramp_asked_for_runs_its_packing_first_and_is_named_by_a_beginning_of_its_id
     let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
     let ramp = &ramp_ids(&file)[0];
     let unique = (1..=ramp.len()).map(|n| &ramp[..n]).find(|b| jobs.iter().filter(|j| j.id.starts_with(b)).count() == 1).unwrap();
-    let run = rodpack(&["campaign", "run", f, "--jobs", unique]);
-    assert!(run.status.success(), "{}", text(&run));
-    assert!(text(&run).contains("2 done, 0 already done, 0 failed"), "the packing, then the ramp: {}", text(&run));
-    let status = text(&rodpack(&["campaign", "status", f]));
-    assert!(status.contains("2 done, 0 running, 0 interrupted, 0 failed, 1 pending"), "{status}");
-    let line = status.lines().find(|l| l.starts_with(ramp.as_str())).unwrap_or_else(|| panic!("{status}"));
-    assert!(line.contains("done"), "{line}");
+    let run = run_json(&[f, "--jobs", unique]);
+    let packing = jobs.iter().find(|j| j.id == *ramp).unwrap().depends_on.clone().unwrap();
+    assert_eq!(run.done, [packing, ramp.clone()], "the packing, then the ramp: {run:?}");
+    assert!(run.already_done.is_empty() && run.failed.is_empty(), "{run:?}");
+    assert_eq!(states(f), counts(&[("done", 2), ("pending", 1)]));
 }
 
 /// A job file is not taken for the job its name gives: another job's file copied under this job's name,
@@ -192,8 +197,8 @@ fn a_job_file_under_another_jobs_name_is_set_aside_and_computed_again() {
         let status = text(&rodpack(&["campaign", "status", f]));
         let line = status.lines().find(|l| l.starts_with(this.as_str())).unwrap_or_else(|| panic!("{status}"));
         assert!(line.contains("corrupt") && line.contains("jobs/corrupt/"), "{forge}: {line}");
-        let run = rodpack(&["campaign", "run", f]);
-        assert!(run.status.success() && text(&run).contains("1 done, 2 already done"), "{forge}: {}", text(&run));
+        let run = run_json(&[f]);
+        assert_eq!((&run.done, run.already_done.len()), (&vec![this.clone()], 2), "{forge}: {run:?}");
         let reason = std::fs::read_to_string(store.join("jobs/corrupt").join(format!("{this}.reason"))).unwrap();
         assert!(reason.contains(if forge == "copied" { "not job" } else { "parameters" }), "{forge}: {reason}");
         let f5 = hdf5::File::open(path(this)).unwrap();

@@ -1,5 +1,6 @@
 //! The binary as a user runs it.
 
+use rodpack_testkit::{counts, state_counts};
 use std::process::{Command, Stdio};
 
 fn rodpack(args: &[&str]) -> std::process::Output {
@@ -119,8 +120,13 @@ fn ctrl_c_keeps_a_checkpoint_and_the_next_run_finishes_the_job() {
          protocols:\n  - { kind: ramp, strain_rate: 1.0e-5, final_strain: 0.006, sampling: { smallest_strain: 1.0e-6, per_decade: 4, linear: 200 } }\n",
     );
     let exe = env!("CARGO_BIN_EXE_rodpack");
-    let mut child =
-        Command::new(exe).args(["campaign", "run", file.to_str().unwrap()]).env("RUST_LOG", "info").stderr(Stdio::piped()).spawn().unwrap();
+    let mut child = Command::new(exe)
+        .args(["campaign", "run", file.to_str().unwrap(), "--json"])
+        .env("RUST_LOG", "info")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
     // interrupt once the ramp has taken its first sample (the progress log says so), whatever the load
     let (sampled, seen) = std::sync::mpsc::channel();
     let stderr = child.stderr.take().unwrap();
@@ -137,20 +143,24 @@ fn ctrl_c_keeps_a_checkpoint_and_the_next_run_finishes_the_job() {
     });
     let started = seen.recv_timeout(std::time::Duration::from_secs(300));
     Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
-    let status = child.wait().unwrap();
+    let out = child.wait_with_output().unwrap();
     let log = reader.join().unwrap();
     assert!(started.is_ok(), "the ramp took no sample within 300 s: {log}");
     // 128 + SIGINT: stopped, not finished
-    assert_eq!(status.code(), Some(130), "{log}");
+    assert_eq!(out.status.code(), Some(130), "{log}");
     assert!(log.contains("stopped after a checkpoint"), "{log}");
-    let status = rodpack(&["campaign", "status", file.to_str().unwrap()]);
-    let text = String::from_utf8_lossy(&status.stdout);
-    assert!(text.contains("1 done, 0 running, 1 interrupted"), "the ramp holds a checkpoint: {text}");
-    assert!(text.contains("interrupted") && text.contains("% (sample "), "progress from the checkpoint: {text}");
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(summary["interrupted"] == true && summary["signal"] == "SIGINT", "{summary}");
+    assert_eq!(summary["done"].as_array().map(Vec::len), Some(1), "the packing: {summary}");
+    let status = rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]);
+    assert_eq!(state_counts(&status.stdout), counts(&[("done", 1), ("interrupted", 1)]), "the ramp holds a checkpoint");
+    let jobs: serde_json::Value = serde_json::from_slice(&status.stdout).unwrap();
+    let ramp = jobs["jobs"].as_array().unwrap().iter().find(|j| j["state"] == "interrupted").unwrap();
+    assert!(ramp["progress"]["samples_done"].as_u64() > Some(0), "progress from the checkpoint: {ramp}");
     let again = rodpack(&["campaign", "run", file.to_str().unwrap()]);
     assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
-    let status = String::from_utf8_lossy(&rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout).to_string();
-    assert!(status.contains("2 done, 0 running, 0 interrupted, 0 failed, 0 pending"), "{status}");
+    let status = rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]);
+    assert_eq!(state_counts(&status.stdout), counts(&[("done", 2)]));
 }
 
 #[test]
@@ -194,6 +204,6 @@ fn a_sigterm_during_a_packing_s_fire_ends_the_run_within_seconds() {
     // 128 + SIGTERM: stopped, not finished
     assert_eq!(status.code(), Some(143), "{log}");
     assert!(log.contains("stopped; the packing starts over on the next run"), "{log}");
-    let status = String::from_utf8_lossy(&rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout).to_string();
-    assert!(status.contains("0 done") && !status.contains(" 1 failed"), "{status}");
+    let states = state_counts(&rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]).stdout);
+    assert!(!states.contains_key("done") && !states.contains_key("failed"), "{states:?}");
 }

@@ -212,8 +212,9 @@ fn a_campaign_runs_on_the_gpu_with_the_cpu_results() {
     copy_dir(&dir.join("store"), &gpu_store);
     ok(rodpack(&["campaign", "run", f, "--backend", "cpu", "--store", cpu_store.to_str().unwrap()]));
     ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--store", gpu_store.to_str().unwrap()]));
-    let status = ok(rodpack(&["campaign", "status", f, "--store", gpu_store.to_str().unwrap()]));
-    assert!(status.contains(" 0 running, 0 interrupted, 0 failed, 0 pending"), "{status}");
+    let status = ok(rodpack(&["campaign", "status", f, "--json", "--store", gpu_store.to_str().unwrap()]));
+    let states = rodpack_testkit::state_counts(status.as_bytes());
+    assert!(states.keys().all(|s| s == "done" || s == "skipped"), "{states:?}");
 
     let (a, b) = (series(&cpu_store), series(&gpu_store));
     assert_eq!(a.len(), b.len());

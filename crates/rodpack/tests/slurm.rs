@@ -12,7 +12,8 @@
 //! to start the cluster fails the test, with the daemons' logs.
 
 use rodpack_campaign::jobs::{expand, Job, JobKind};
-use rodpack_testkit::PINNED_CALIBRATION;
+use rodpack_testkit::{counts, PINNED_CALIBRATION};
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -401,6 +402,20 @@ fn fingerprint(store: &Path) -> Vec<(String, Vec<u64>)> {
     out
 }
 
+/// The jobs of `file` by state (`campaign status --json`).
+fn job_states(slurm: &Slurm, file: &Path) -> BTreeMap<String, usize> {
+    rodpack_testkit::state_counts(&slurm.rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]).stdout)
+}
+
+/// The Slurm array task whose runner wrote job `id`'s record, as the record names it: `(array job, task,
+/// restarts)` from `cost/slurm_array_job`, `slurm_array_task` and `slurm_restarts`.
+fn ran_in(store: &Path, id: &str) -> Option<(u64, u64, u64)> {
+    let file = hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).ok()?;
+    let cost = file.group("cost").ok()?;
+    let number = |k: &str| cost.attr(k).ok()?.read_scalar::<f64>().ok().map(|v| v as u64);
+    Some((number("slurm_array_job")?, number("slurm_array_task")?, number("slurm_restarts")?))
+}
+
 fn status_text(slurm: &Slurm, file: &Path) -> String {
     String::from_utf8_lossy(&slurm.rodpack(&["campaign", "status", file.to_str().unwrap()]).stdout).to_string()
 }
@@ -473,14 +488,17 @@ fn a_campaign_array_gives_the_store_of_a_local_run_and_impossible_requests_are_r
         slurm.completions().into_iter().filter(|c| c.array_job == Some(array)).map(|c| (c.array_task.unwrap(), c.state)).collect();
     finished.sort();
     assert_eq!(finished, (0..4).map(|t| (t, "COMPLETED".to_string())).collect::<Vec<_>>(), "the completion log of job {array}");
-    for task in 0..4 {
-        let log = std::fs::read_to_string(store.join("slurm").join(format!("{array}_{task}.out"))).unwrap_or_default();
-        assert!(log.contains("2 done, 0 already done, 0 failed"), "task {task} ran its shard (a packing and its ramp):\n{log}");
-    }
-
-    let status = status_text(&slurm, &file);
-    assert!(status.contains("8 done, 0 running, 0 interrupted, 0 failed, 0 pending"), "{status}");
     let jobs = jobs_of(&file);
+    // each task ran its shard, a packing and its ramp, as the jobs' records say
+    let shard_of = rodpack_campaign::run::shards(&jobs, 4);
+    for task in 0..4 {
+        let shard: Vec<&Job> = jobs.iter().zip(&shard_of).filter(|(_, &k)| k == task).map(|(j, _)| j).collect();
+        assert_eq!(shard.len(), 2, "a packing and its ramp in shard {task}");
+        for job in shard {
+            assert_eq!(ran_in(&store, &job.id), Some((array, task as u64, 0)), "job {} of shard {task}", job.id);
+        }
+    }
+    assert_eq!(job_states(&slurm, &file), counts(&[("done", 8)]));
     assert_computed_once(&store, &jobs);
     let expected = fingerprint(&local);
     let ramps_with_series = expected.iter().filter(|(k, _)| k.ends_with("/series/strain")).count();
@@ -560,13 +578,12 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
     let states: Vec<(u32, String)> =
         slurm.completions().into_iter().filter(|c| c.array_job == Some(first)).map(|c| (c.array_task.unwrap(), c.state)).collect();
     assert!(states.contains(&(0, "CANCELLED".into())) && states.iter().any(|(t, s)| *t == 1 && s != "COMPLETED"), "{states:?}");
-    let status = status_text(&slurm, &file);
-    let counts = if log(&limited).contains("starting") {
-        "2 done, 0 running, 2 interrupted, 0 failed, 0 pending"
+    let expected = if log(&limited).contains("starting") {
+        counts(&[("done", 2), ("interrupted", 2)])
     } else {
-        "2 done, 0 running, 1 interrupted, 0 failed, 1 pending"
+        counts(&[("done", 2), ("interrupted", 1), ("pending", 1)])
     };
-    assert!(status.contains(counts), "{status}");
+    assert_eq!(job_states(&slurm, &file), expected, "{}", status_text(&slurm, &file));
 
     // 2. resubmitted with a longer limit: both shards again, each from its checkpoint; then the node goes
     // down under them: Slurm requeues the tasks (same job ids, restart count 1), which go on by themselves
@@ -614,7 +631,11 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
     assert!(states.contains(&(0, "NODE_FAIL".into())) && states.contains(&(0, "COMPLETED".into())), "{states:?}");
     // one log for both starts of the requeued task (--open-mode=append)
     let requeued = task_log(second, 0);
-    assert!(requeued.contains("stopped by SIGTERM") && requeued.contains("1 done, 1 already done, 0 failed"), "{requeued}");
+    assert!(requeued.contains("stopped by SIGTERM"), "{requeued}");
+    // the requeued task (restart 1) finished the cancelled ramp; its packing was done by the first array
+    assert_eq!(ran_in(&store, &cancelled), Some((second, 0, 1)), "{requeued}");
+    let packing = jobs.iter().find(|j| j.id == cancelled).unwrap().depends_on.clone().unwrap();
+    assert_eq!(ran_in(&store, &packing).map(|r| r.0), Some(first), "{requeued}");
     stops.push(("node failure", stop_seconds(&requeued, &cancelled, "SIGTERM")));
     // a stop loses at most one checkpoint interval: the checkpoint comes at the next sample, well within it
     for (what, seconds) in &stops {
@@ -622,8 +643,7 @@ fn cancel_time_limit_and_node_failure_lose_nothing_and_a_resubmission_finishes_o
     }
 
     // 3. complete: every job done once, nothing left to submit
-    let status = status_text(&slurm, &file);
-    assert!(status.contains("4 done, 0 running, 0 interrupted, 0 failed, 0 pending"), "{status}");
+    assert_eq!(job_states(&slurm, &file), counts(&[("done", 4)]));
     assert_computed_once(&store, &jobs);
     for id in [&cancelled, &limited] {
         let f = hdf5::File::open(store.join("jobs").join(format!("{id}.h5"))).unwrap();
@@ -663,6 +683,10 @@ fn a_task_with_a_failed_job_is_failed_in_slurm() {
         slurm.completions().into_iter().filter(|c| c.array_job == Some(array)).map(|c| (c.array_task.unwrap(), c.state)).collect();
     let log = std::fs::read_to_string(store.join("slurm").join(format!("{array}_0.out"))).unwrap_or_default();
     assert_eq!(states, [(0, "FAILED".to_string())], "{log}");
-    assert!(log.contains("2 done, 0 already done, 1 failed") && log.contains("ERROR"), "{log}");
+    assert!(log.contains("ERROR"), "the failure at error level: {log}");
+    assert_eq!(job_states(&slurm, &file), counts(&[("done", 2), ("failed", 1)]), "{log}");
+    for job in jobs_of(&file) {
+        assert_eq!(ran_in(&store, &job.id), Some((array, 0, 0)), "job {}: {log}", job.id);
+    }
     let _ = std::fs::remove_dir_all(file.parent().unwrap());
 }

@@ -3,7 +3,8 @@
 //! Support for tests that run campaigns (this crate's and the binary's): a campaign file in a fresh
 //! temporary folder of its own, run options pinned to the CPU backend, so that what a test checks does
 //! not change with the adapters of the machine it runs on, and the job files and their bits that tests
-//! compare between stores.
+//! compare between stores, and the structured output of `campaign run --json` and `campaign status --json`
+//! that they assert on (not the text of the tables).
 
 use rodpack_campaign::run::RunOptions;
 use rodpack_engine::select::BackendChoice;
@@ -97,4 +98,28 @@ pub fn snapshot_bits(f: &hdf5::File) -> Vec<(String, Vec<u64>)> {
         out.push((format!("{k}/contacts/pairs"), pairs.into_iter().map(|x| x as u64).collect()));
     }
     out
+}
+
+/// `campaign run --json`'s summary, from the run's stdout: the jobs it finished, found done, failed (with
+/// why), skipped (with why) and left to other runners (README, "Commands").
+pub fn run_summary(stdout: &[u8]) -> rodpack_campaign::run::RunSummary {
+    serde_json::from_slice(stdout)
+        .unwrap_or_else(|e| panic!("not the summary of campaign run --json ({e}):\n{}", String::from_utf8_lossy(stdout)))
+}
+
+/// The jobs of `campaign status --json` counted by state, from its stdout: `{"done": 3, "pending": 1}`
+/// (a state no job is in is not there).
+pub fn state_counts(stdout: &[u8]) -> std::collections::BTreeMap<String, usize> {
+    let status: serde_json::Value =
+        serde_json::from_slice(stdout).unwrap_or_else(|e| panic!("not campaign status --json ({e}):\n{}", String::from_utf8_lossy(stdout)));
+    let mut counts = std::collections::BTreeMap::new();
+    for job in status["jobs"].as_array().expect("a list of jobs") {
+        *counts.entry(job["state"].as_str().expect("a state").to_string()).or_insert(0) += 1;
+    }
+    counts
+}
+
+/// Counts by state as [`state_counts`] gives them, for an assertion: `counts(&[("done", 3)])`.
+pub fn counts(states: &[(&str, usize)]) -> std::collections::BTreeMap<String, usize> {
+    states.iter().filter(|(_, n)| *n > 0).map(|(s, n)| (s.to_string(), *n)).collect()
 }
