@@ -8,7 +8,9 @@
 //! on the chosen backend ([`run`]; one job's run in `execute`, what it leaves in its file in `records`),
 //! the claims that let runners share a store ([`claim`]), job ids as a user types them ([`ids`]), a job's configuration as files viewers open ([`export`]), a packing made elsewhere as a campaign's start ([`import`]), the status of every job ([`status`]), the report
 //! of accuracy against cost ([`report`]), the Slurm array script whose tasks each run one shard
-//! ([`slurm`]), and the unit of every parameter and result ([`units`]).
+//! ([`slurm`]; `campaign slurm` from its checks to the submission in [`slurm::array`]), and the unit of
+//! every parameter and result ([`units`]). A run returns what it did job by job ([`run::RunSummary`]), and
+//! every record it writes names the runner (host, pid, Slurm task).
 //!
 //! ```
 //! let text = "

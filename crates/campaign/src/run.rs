@@ -25,45 +25,25 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
 
-/// What the runner reports while a job runs (after every sample, and once when it ends).
+/// What the runner reports while a job runs (after every sample, and once when it ends): the protocol's
+/// own progress, with the job it is of. (What a checkpoint tells of a job no runner reports on is
+/// [`crate::status::CheckpointProgress`].)
 #[derive(Clone, Debug, PartialEq)]
 pub struct JobProgress {
     pub id: String,
     pub kind: JobKind,
-    pub samples_done: usize,
-    pub samples_total: usize,
-    pub strain: f64,
-    pub steps_per_second: f64,
-    /// Where FIRE stands, while a packing is relaxed (`samples_done` counts its iterations then).
-    pub minimisation: Option<FireProgress>,
-    pub finished: bool,
+    /// Where the job stands: samples, strain and speed, or FIRE while a packing is relaxed (`samples_done`
+    /// counts its iterations then); `None` once it has ended.
+    pub now: Option<Progress>,
 }
 
 impl JobProgress {
     fn running(job: &Job, p: &Progress) -> Self {
-        JobProgress {
-            id: job.id.clone(),
-            kind: job.kind(),
-            samples_done: p.samples_done,
-            samples_total: p.samples_total,
-            strain: p.strain,
-            steps_per_second: p.steps_per_second,
-            minimisation: p.minimisation,
-            finished: false,
-        }
+        JobProgress { id: job.id.clone(), kind: job.kind(), now: Some(p.clone()) }
     }
 
     fn finished(job: &Job) -> Self {
-        JobProgress {
-            id: job.id.clone(),
-            kind: job.kind(),
-            samples_done: 0,
-            samples_total: 0,
-            strain: 0.0,
-            steps_per_second: 0.0,
-            minimisation: None,
-            finished: true,
-        }
+        JobProgress { id: job.id.clone(), kind: job.kind(), now: None }
     }
 }
 

@@ -1,12 +1,16 @@
 //! The `rodpack` command line.
 //!
-//! `info` (version, backends, adapters), `bench neighbour|step` (neighbour-list build time; particle-steps
-//! per second on the CPU and GPU backends), `stability` (the stability suite) and
+//! `info` (version, backends, adapters), `bench neighbour|step|prepare|modes` (neighbour-list build time;
+//! particle-steps per second on the CPU and GPU backends; preparation; network modes), `stability` (the
+//! stability suite) and
 //! `campaign plan|run|status|report|figures|slurm|schema` and `export` (a job's configuration for OVITO and others).
 //! Tables go to stdout; logs (`RUST_LOG`, default `info`) go to stderr.
 //!
 //! Each command family has its module: [`machine`] (`info`), [`bench`], [`stability`], [`campaign`]
-//! (with [`progress`], what a user sees of running jobs), [`export`].
+//! (with [`progress`], what a user sees of running jobs), [`export`]. Each parses its flags and prints; the
+//! work is the libraries': `rodpack-bench` measures (and hands over typed rows), `rodpack-campaign` plans,
+//! runs (its summary names every job), reports and writes and submits Slurm arrays, `rodpack-protocols`
+//! holds the stability suite.
 
 mod bench;
 mod campaign;
@@ -30,7 +34,7 @@ struct Cli {
 enum Command {
     /// Version, and the backends and devices this build can use.
     Info,
-    /// Benchmarks: neighbour builds (CPU), particle-steps per second (CPU and GPU).
+    /// Benchmarks: neighbour builds, particle-steps per second (CPU and GPU), preparation, network modes.
     #[command(subcommand)]
     Bench(bench::Bench),
     /// Campaign files: plan, run, status, report, figures, slurm, schema.

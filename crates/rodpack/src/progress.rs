@@ -1,6 +1,7 @@
 //! What a user sees of running jobs: bars on a terminal, log lines elsewhere.
 
-use rodpack_campaign::run::{JobProgress, ProgressSink};
+use rodpack_campaign::run::ProgressSink;
+use rodpack_protocols::record::Progress;
 use std::time::Instant;
 
 /// Progress of running jobs: a bar per job on a terminal (samples, strain, steps per second, ETA);
@@ -22,19 +23,19 @@ pub fn sink(total_jobs: usize) -> ProgressSink {
         let style = ProgressStyle::with_template("{prefix:28} [{bar:30}] {pos}/{len} {msg} ETA {eta}")
             .expect("a valid template")
             .progress_chars("=> ");
-        Arc::new(move |p| {
+        Arc::new(move |job| {
             let mut bars = bars.lock().unwrap();
-            if p.finished {
-                if let Some(bar) = bars.remove(&p.id) {
+            let Some(p) = &job.now else {
+                if let Some(bar) = bars.remove(&job.id) {
                     bar.finish_and_clear();
                 }
                 campaign.inc(1);
                 return;
-            }
-            let bar = bars.entry(p.id.clone()).or_insert_with(|| {
+            };
+            let bar = bars.entry(job.id.clone()).or_insert_with(|| {
                 let bar = multi.add(ProgressBar::new(p.samples_total as u64));
                 bar.set_style(style.clone());
-                bar.set_prefix(format!("{} {}", p.kind, p.id));
+                bar.set_prefix(format!("{} {}", job.kind, job.id));
                 bar
             });
             bar.set_length(p.samples_total as u64);
@@ -43,22 +44,20 @@ pub fn sink(total_jobs: usize) -> ProgressSink {
         })
     } else {
         let last: Mutex<HashMap<String, Instant>> = Mutex::new(HashMap::new());
-        Arc::new(move |p| {
-            if p.finished {
-                return;
-            }
+        Arc::new(move |job| {
+            let Some(p) = &job.now else { return };
             let mut last = last.lock().unwrap();
-            let due = last.get(&p.id).is_none_or(|t| t.elapsed().as_secs_f64() >= 30.0) || p.samples_done == p.samples_total;
+            let due = last.get(&job.id).is_none_or(|t| t.elapsed().as_secs_f64() >= 30.0) || p.samples_done == p.samples_total;
             if due {
-                last.insert(p.id.clone(), Instant::now());
-                tracing::info!("{} {}: {} {}/{}, {}", p.kind, p.id, unit(p), p.samples_done, p.samples_total, state(p));
+                last.insert(job.id.clone(), Instant::now());
+                tracing::info!("{} {}: {} {}/{}, {}", job.kind, job.id, unit(p), p.samples_done, p.samples_total, state(p));
             }
         })
     }
 }
 
 /// What a job counts: samples, or FIRE iterations while a packing is relaxed (out of its most).
-fn unit(p: &JobProgress) -> &'static str {
+fn unit(p: &Progress) -> &'static str {
     if p.minimisation.is_some() {
         "FIRE iteration"
     } else {
@@ -68,7 +67,7 @@ fn unit(p: &JobProgress) -> &'static str {
 
 /// Where a job stands: for a packing, FIRE's largest force and torque against the tolerance and the
 /// energy; for a shear job, the strain and the speed.
-fn state(p: &JobProgress) -> String {
+fn state(p: &Progress) -> String {
     match &p.minimisation {
         Some(m) => format!(
             "force {:.2e}, torque/(l/2) {:.2e} (tolerance {:.0e}), energy {:.4e}",
