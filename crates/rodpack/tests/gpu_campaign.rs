@@ -152,11 +152,11 @@ fn a_sweep_in_batches_gives_each_job_its_results_alone() {
 
     // stopped in a batch of all six, resumed alone and stopped again, then resumed in batches of three
     let s = run_in(&file, &stores[2], "auto", Some(9));
-    assert!(s.interrupted && s.done == 0 && s.failed == 0, "{s:?}");
+    assert!(s.interrupted && s.done.is_empty() && s.failed.is_empty(), "{s:?}");
     let s = run_in(&file, &stores[2], "1", Some(4));
-    assert!(s.interrupted && s.failed == 0, "{s:?}");
+    assert!(s.interrupted && s.failed.is_empty(), "{s:?}");
     let s = run_in(&file, &stores[2], "3", None);
-    assert!(!s.interrupted && s.failed == 0, "{s:?}");
+    assert!(!s.interrupted && s.failed.is_empty(), "{s:?}");
     // the jobs left after the two stops finished in batches of at most three
     let resumed = batch_sizes(&stores[2]);
     assert!(resumed.len() == 6 && resumed.iter().all(|&k| (1..=3).contains(&k)) && resumed.contains(&3), "{resumed:?}");
@@ -212,8 +212,9 @@ fn a_campaign_runs_on_the_gpu_with_the_cpu_results() {
     copy_dir(&dir.join("store"), &gpu_store);
     ok(rodpack(&["campaign", "run", f, "--backend", "cpu", "--store", cpu_store.to_str().unwrap()]));
     ok(rodpack(&["campaign", "run", f, "--backend", "gpu", "--store", gpu_store.to_str().unwrap()]));
-    let status = ok(rodpack(&["campaign", "status", f, "--store", gpu_store.to_str().unwrap()]));
-    assert!(status.contains(" 0 running, 0 interrupted, 0 failed, 0 pending"), "{status}");
+    let status = ok(rodpack(&["campaign", "status", f, "--json", "--store", gpu_store.to_str().unwrap()]));
+    let states = rodpack_testkit::state_counts(status.as_bytes());
+    assert!(states.keys().all(|s| s == "done" || s == "skipped"), "{states:?}");
 
     let (a, b) = (series(&cpu_store), series(&gpu_store));
     assert_eq!(a.len(), b.len());
