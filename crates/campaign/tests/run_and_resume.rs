@@ -510,3 +510,31 @@ fn a_packing_whose_fire_stalls_fails_with_the_diagnosis_and_the_command_that_rep
     assert!(note.contains("FIRE stalled: in the last 20000 iterations"), "{note}");
     assert!(note.contains("to reproduce: rodpack bench prepare --case 1:0.76 --n 150 --seed 1 --tolerance 1e-300"), "{note}");
 }
+
+/// A quasistatic block with a law of its own is the frictional zero-rate limit: its jobs carry the law's
+/// parameters (the frictionless block's do not, so its ids stay), run on the CPU, and at `mu = inf` store a
+/// modulus well above the frictionless one of the same packing.
+#[test]
+fn a_quasistatic_block_with_its_own_law_runs_frictional_and_stiffer() {
+    let text = "
+name: frictional
+store: store
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-9 }
+protocols:
+  - { kind: quasistatic, strain_step: 1.0e-5, final_strain: 1.0e-4 }
+  - { kind: quasistatic, strain_step: 1.0e-5, final_strain: 1.0e-4, law: { mu: [inf, 0] } }
+";
+    let file = campaign_file("run-frictional-qs", text);
+    let c = load(&file).unwrap();
+    let jobs = rodpack_campaign::jobs::expand(&c.spec);
+    let qs: Vec<_> = jobs.iter().filter(|j| j.depends_on.is_some()).collect();
+    assert_eq!(qs.len(), 3);
+    assert!(!qs[0].parameters().contains_key("mu") && qs[1].parameters().contains_key("mu"), "{:?}", qs[1].parameters());
+    let summary = run(&c, &on_cpu(), &|_, _| {}).unwrap();
+    assert_eq!((summary.done, summary.failed), (4, 0));
+    let store = rodpack_campaign::store::Store::open(&c.store()).unwrap();
+    let modulus = |id: &str| store.read_results(id)["modulus"];
+    let (free, inf, zero) = (modulus(&qs[0].id), modulus(&qs[1].id), modulus(&qs[2].id));
+    assert!(inf > 2.0 * free, "mu = inf {inf} against frictionless {free}");
+    assert_eq!(zero.to_bits(), free.to_bits(), "mu = 0 is the frictionless reference");
+}
