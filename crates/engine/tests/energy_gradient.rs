@@ -204,7 +204,53 @@ fn forces_and_torques_are_the_gradient_of_the_energy_over_random_pair_geometries
     assert!(regularised[0] >= 2 && regularised[1] >= 2, "regularised pairs drawn (full, fading): {regularised:?}");
 }
 
+/// The pair of the alpha-10 packing (N 2300, phi 0.44, seed 7) that FIRE cycled on (issue 22), in its
+/// packing's box, as FIRE held it at two iterations 1e-14 apart: the regularised minimisation ended on
+/// either point of a Newton two-cycle, and the energy jumped by 7e-4 between them (the cycle's two states).
+fn the_pair_fire_cycled_on_has_one_energy_and_it_is_the_potential_of_its_forces(make: Factory) {
+    let shapes = [Shape::with_aspect_ratio(1.4, 10.0), Shape::with_aspect_ratio(1.0, 10.0)];
+    let at = |positions: [Vec3; 2], axes: [Vec3; 2]| Pair { kind: None, edge: 43.44100556114225, shapes, positions, axes };
+    let pairs = [
+        at(
+            [
+                Vec3::new(27.04621596106825, 0.5945785868144428, 41.92218130013622),
+                Vec3::new(31.273993526487573, 38.59781995948936, 42.06379113254558),
+            ],
+            [
+                Vec3::new(-0.7269537542569853, 0.6817222876785881, -0.0824194252221361),
+                Vec3::new(-0.7540952304338437, 0.6566711074793529, -0.01111035727456421),
+            ],
+        ),
+        at(
+            [
+                Vec3::new(27.046215961068263, 0.5945785868144577, 41.922181300136224),
+                Vec3::new(31.273993526487565, 38.59781995948935, 42.063791132545575),
+            ],
+            [
+                Vec3::new(-0.726953754256986, 0.6817222876785872, -0.08241942522213667),
+                Vec3::new(-0.7540952304338434, 0.6566711074793533, -0.011110357274564152),
+            ],
+        ),
+    ];
+    let mut b = make(&state_of(&pairs[0], pairs[0].positions, pairs[0].axes), false);
+    let energies: Vec<Real> = pairs
+        .iter()
+        .map(|p| {
+            b.import_state(&state_of(p, p.positions, p.axes)).unwrap();
+            b.observe().energies.normal
+        })
+        .collect();
+    assert!((energies[0] - energies[1]).abs() < 1e-12, "energies {energies:?} of two configurations 1e-14 apart");
+    for p in &pairs {
+        let (worst, what) = gradient_error(&mut *b, p);
+        assert!(worst < 1e-6, "{what} (relative error {worst:e})");
+    }
+}
+
 fn main() {
-    let cases = physics_suite!(forces_and_torques_are_the_gradient_of_the_energy_over_random_pair_geometries,);
+    let cases = physics_suite!(
+        forces_and_torques_are_the_gradient_of_the_energy_over_random_pair_geometries,
+        the_pair_fire_cycled_on_has_one_energy_and_it_is_the_potential_of_its_forces,
+    );
     harness::run(cases);
 }

@@ -137,6 +137,38 @@ fn smoothstep(u: Real) -> (Real, Real) {
     }
 }
 
+/// The root of an increasing `g` (`gh(s) = (g(s), g'(s))`, `g' > 0`) in `[a, z]`, where `g(a) < 0 < g(z)`, from `s`, to
+/// `tol`: Newton's step where it lands inside the bracket and is at most half the step before last,
+/// otherwise bisection (the rule of Numerical Recipes' `rtsafe`). Plain Newton kept inside the bracket
+/// can fall into a two-cycle where `f` passes from the side to the end regime (curvature `sin^2/f`
+/// against `1/f`): the bracket then shrinks by an ulp per iteration, the iterations run out on either
+/// point of the cycle, and the distance jumps (issue 22: FIRE cycled between the two). With this rule
+/// the bracket shrinks at least as fast as by bisection.
+fn root_in_bracket(gh: impl Fn(Real) -> (Real, Real), mut s: Real, mut a: Real, mut z: Real, tol: Real) -> Real {
+    let mut step_before = z - a;
+    let mut step = step_before;
+    for _ in 0..200 {
+        let (gs, hs) = gh(s);
+        if gs == 0.0 {
+            break;
+        }
+        if gs > 0.0 {
+            z = s;
+        } else {
+            a = s;
+        }
+        let newton = s - gs / hs;
+        let next = if newton > a && newton < z && 2.0 * (gs / hs).abs() <= step_before.abs() { newton } else { 0.5 * (a + z) };
+        step_before = step;
+        step = next - s;
+        s = next;
+        if step.abs() <= tol || z - a <= tol {
+            break;
+        }
+    }
+    s
+}
+
 /// The regularised minimisation along i's axis.
 fn one_side(d: Vec3, n_i: Vec3, h_i: Real, n_j: Vec3, h_j: Real, d_ij: Real) -> Option<SmoothDistance> {
     let b = n_i.dot(n_j);
@@ -180,33 +212,15 @@ fn one_side(d: Vec3, n_i: Vec3, h_i: Real, n_j: Vec3, h_j: Real, d_ij: Real) -> 
     // strictly convex 1-D minimisation: safeguarded Newton on phi'(s) = f'(s) + kappa (s - s_c)
     let dphi = |s: Real| {
         let p = point_to_segment(d, n_i, s, n_j, h_j);
-        (p.df + kappa * (s - s_c), p.d2f + kappa, p)
+        (p.df + kappa * (s - s_c), p.d2f + kappa)
     };
-    let (mut a, mut z) = (-h_i, h_i);
+    let (a, z) = (-h_i, h_i);
     let s_star = if dphi(a).0 >= 0.0 {
         a
     } else if dphi(z).0 <= 0.0 {
         z
     } else {
-        let mut s = s_c.clamp(a, z);
-        for _ in 0..100 {
-            let (g, h, _) = dphi(s);
-            if g > 0.0 {
-                z = s;
-            } else {
-                a = s;
-            }
-            let mut next = s - g / h;
-            if !(next > a && next < z) {
-                next = 0.5 * (a + z);
-            }
-            if (next - s).abs() <= 1e-15 * (1.0 + h_i) {
-                s = next;
-                break;
-            }
-            s = next;
-        }
-        s
+        root_in_bracket(dphi, s_c.clamp(a, z), a, z, 1e-15 * (1.0 + h_i))
     };
     let p = point_to_segment(d, n_i, s_star, n_j, h_j);
     if p.f == 0.0 {
@@ -252,6 +266,39 @@ mod tests {
         check_gradient(Vec3::new(0.3, 0.95, 0.01), unit(1.0, 0.07, 0.0), 2.0, Vec3::X, 2.0, 1.0);
         check_gradient(Vec3::new(3.1, 0.97, 0.0), unit(1.0, 0.02, 0.0), 2.0, Vec3::X, 2.0, 1.0);
         check_gradient(Vec3::new(0.0, 0.0, 0.9), unit(1.0, 0.03, 0.0), 2.0, unit(1.0, -0.03, 0.0), 2.0, 1.0);
+    }
+
+    /// The pair of the alpha-10 packing (N 2300, phi 0.44, seed 7) that FIRE cycled on (issue 22), at two
+    /// configurations 1e-14 apart: from j's side the Newton iteration of the regularised minimisation fell
+    /// into a two-cycle between the side and the end regime and ended on either point, so the distance
+    /// jumped by 0.018 (the energy by 7e-4) and its gradient was not the gradient of anything.
+    #[test]
+    fn the_pair_fire_cycled_on_has_a_continuous_distance_and_its_gradient() {
+        let (h_i, h_j, d_ij) = (7.0, 5.0, 1.2);
+        let bx = crate::boundary::LeesEdwardsBox::cubic(43.44100556114225);
+        // centres and axes of the two rods (i: d 1.4, j: d 1.0), as FIRE held them at iterations 10004 and 10005
+        let configurations = [
+            (
+                Vec3::new(27.04621596106825, 0.5945785868144428, 41.92218130013622),
+                Vec3::new(-0.7269537542569853, 0.6817222876785881, -0.0824194252221361),
+                Vec3::new(31.273993526487573, 38.59781995948936, 42.06379113254558),
+                Vec3::new(-0.7540952304338437, 0.6566711074793529, -0.01111035727456421),
+            ),
+            (
+                Vec3::new(27.046215961068263, 0.5945785868144577, 41.922181300136224),
+                Vec3::new(-0.726953754256986, 0.6817222876785872, -0.08241942522213667),
+                Vec3::new(31.273993526487565, 38.59781995948935, 42.063791132545575),
+                Vec3::new(-0.7540952304338434, 0.6566711074793533, -0.011110357274564152),
+            ),
+        ]
+        .map(|(r_i, n_i, r_j, n_j)| (bx.minimum_image(r_i - r_j), n_i, n_j));
+        let r: Vec<SmoothDistance> =
+            configurations.iter().map(|&(d, n_i, n_j)| near_parallel_distance(d, n_i, h_i, n_j, h_j, d_ij).expect("regularised")).collect();
+        assert!((r[0].distance - r[1].distance).abs() < 1e-12, "{} vs {}", r[0].distance, r[1].distance);
+        assert!((r[0].s_j - r[1].s_j).abs() < 1e-9, "the contact point moved from {} to {}", r[0].s_j, r[1].s_j);
+        for &(d, n_i, n_j) in &configurations {
+            check_gradient(d, n_i, h_i, n_j, h_j, d_ij);
+        }
     }
 
     #[test]

@@ -265,25 +265,35 @@ fn one_side(d: vec3<f64>, n_i: vec3<f64>, h_i: f64, n_j: vec3<f64>, h_j: f64, d_
     } else if pz.df + kappa * (z - s_c) <= 0.0lf {
         s_star = z;
     } else {
+        // root_in_bracket (near_parallel_distance.rs): Newton where it lands inside the bracket and is at
+        // most half the step before last, else bisection (no Newton two-cycle, issue 22)
         var s = clamp(s_c, a, z);
-        for (var it = 0; it < 100; it++) {
+        let tol = 1e-15lf * (1.0lf + h_i);
+        var step_before = z - a;
+        var step = step_before;
+        for (var it = 0; it < 200; it++) {
             let q = point_to_segment(d, n_i, s, n_j, h_j);
             let g = q.df + kappa * (s - s_c);
             let h = q.d2f + kappa;
+            if g == 0.0lf {
+                break;
+            }
             if g > 0.0lf {
                 z = s;
             } else {
                 a = s;
             }
-            var next = s - g / h;
-            if !(next > a && next < z) {
-                next = 0.5lf * (a + z);
+            let newton = s - g / h;
+            var next = 0.5lf * (a + z);
+            if newton > a && newton < z && 2.0lf * abs(g / h) <= abs(step_before) {
+                next = newton;
             }
-            if abs(next - s) <= 1e-15lf * (1.0lf + h_i) {
-                s = next;
+            step_before = step;
+            step = next - s;
+            s = next;
+            if abs(step) <= tol || z - a <= tol {
                 break;
             }
-            s = next;
         }
         s_star = s;
     }
