@@ -356,6 +356,8 @@ mod tests {
 
     /// Parallel rods side by side are held parallel by the regularisation: a tilt mode of stiffness up to
     /// `k_n L^2 / (2 c)` (time_step's module page), which the probe finds and two-body normal modes lack.
+    /// Here the two rods' ends coincide, so each end of the overlap is smoothed
+    /// (`geometry::END_SMOOTHING`) and `L` is the rod's length less `END_SMOOTHING d / 2`.
     #[test]
     fn parallel_rods_have_the_regularisations_tilt_mode_within_its_bound() {
         let alpha = 10.0;
@@ -363,7 +365,10 @@ mod tests {
         let modes = network_modes(&c, &[(0, 1)], &ContactParameters::elastic());
         let s = c.shapes[0];
         let bound = 1.0 / crate::geometry::REGULARISATION * s.length * s.length / s.inertia().perpendicular;
-        assert!((modes.stiffness - bound).abs() < 1e-3 * bound, "{} vs {bound}", modes.stiffness);
+        let overlap = s.length - 0.5 * crate::geometry::END_SMOOTHING * s.diameter;
+        let expected = bound * (overlap / s.length).powi(2);
+        assert!((modes.stiffness - expected).abs() < 1e-3 * expected, "{} vs {expected} (bound {bound})", modes.stiffness);
+        assert!(modes.stiffness <= bound);
         // crossed rods of the same overlap have no such mode
         let crossed = two_rods([Vec3::new(20.0, 20.0, 20.0), Vec3::new(20.0, 20.0, 20.99)], [Vec3::X, Vec3::Y], alpha);
         assert!(network_modes(&crossed, &[(0, 1)], &ContactParameters::elastic()).stiffness < 0.1 * bound);

@@ -17,6 +17,11 @@
 //! near alignment). The same is done from j's side and the two are averaged, so the result does not depend
 //! on which rod is called i.
 //!
+//! The ends of the overlap, `max` and `min` of the two rods' ends along i's axis, are smoothed
+//! (`smooth_min`, over [`END_SMOOTHING`] `d_ij`) where an end of j passes an end of i: with a plain
+//! `max` and `min`, `s_c` and `L` have a kink there and the force jumps (FIRE came to rest on such a kink
+//! in the quasistatic parity test: docs/model-notes.md).
+//!
 //! Known kink: `kappa` is proportional to `max(delta_c, 0)`, so the force has a small kink (at most
 //! `c/4` of it) where the middle of the overlap starts to touch.
 
@@ -24,6 +29,9 @@ use crate::vec3::{Real, Vec3};
 
 /// `c`: strength of the regularisation relative to the overlap.
 pub const REGULARISATION: Real = 0.2;
+/// The ends of the overlap along i's axis (`max` and `min` of the two rods' ends) are smoothed over this
+/// times `d_ij` where the two ends come that close (see `smooth_min`).
+pub const END_SMOOTHING: Real = 0.1;
 /// Full regularisation for `1 - (n_i.n_j)^2` below this (about 2.9 degrees) ...
 pub const SIN2_FULL: Real = 0.0025;
 /// ... none at or above this (about 5.7 degrees).
@@ -137,6 +145,19 @@ fn smoothstep(u: Real) -> (Real, Real) {
     }
 }
 
+/// `min(a, b)`, smoothed where `|a - b| < w` to `(a + b)/2 - (w^2 + (a - b)^2) / (4 w)` (C1, at most `w/4`
+/// below the minimum), and its derivative in `a` (that in `b` is one minus it).
+fn smooth_min(a: Real, b: Real, w: Real) -> (Real, Real) {
+    let u = a - b;
+    if u <= -w {
+        (a, 1.0)
+    } else if u >= w {
+        (b, 0.0)
+    } else {
+        (0.5 * (a + b) - (w * w + u * u) / (4.0 * w), 0.5 - u / (2.0 * w))
+    }
+}
+
 /// The root of an increasing `g` (`gh(s) = (g(s), g'(s))`, `g' > 0`) in `[a, z]`, where `g(a) < 0 < g(z)`, from `s`, to
 /// `tol`: Newton's step where it lands inside the bracket and is at most half the step before last,
 /// otherwise bisection (the rule of Numerical Recipes' `rtsafe`). Plain Newton kept inside the bracket
@@ -188,8 +209,13 @@ fn one_side(d: Vec3, n_i: Vec3, h_i: Real, n_j: Vec3, h_j: Real, d_ij: Real) -> 
     };
     let (pa, pb) = (end_of_j(-h_j), end_of_j(h_j));
     let (j_lo, j_hi) = if pa.0 <= pb.0 { (pa, pb) } else { (pb, pa) };
-    let (lo, grad_lo) = if j_lo.0 > -h_i { j_lo } else { (-h_i, DistanceGradient::default()) };
-    let (hi, grad_hi) = if j_hi.0 < h_i { j_hi } else { (h_i, DistanceGradient::default()) };
+    // lo = max(j_lo, -h_i), hi = min(j_hi, h_i), each smoothed where the two ends are within END_SMOOTHING
+    // d_ij of each other (a plain max and min put a kink into s_c and L, and so a jump into the force)
+    let w = END_SMOOTHING * d_ij;
+    let (minus_lo, weight_lo) = smooth_min(-j_lo.0, h_i, w);
+    let (lo, grad_lo) = (-minus_lo, j_lo.1.scaled(weight_lo));
+    let (hi, weight_hi) = smooth_min(j_hi.0, h_i, w);
+    let grad_hi = j_hi.1.scaled(weight_hi);
     let len = hi - lo;
     if !(len > 1e-9 * d_ij) || chi == 0.0 {
         return None;
@@ -298,6 +324,51 @@ mod tests {
         assert!((r[0].s_j - r[1].s_j).abs() < 1e-9, "the contact point moved from {} to {}", r[0].s_j, r[1].s_j);
         for &(d, n_i, n_j) in &configurations {
             check_gradient(d, n_i, h_i, n_j, h_j, d_ij);
+        }
+    }
+
+    /// The pair of the quasistatic parity packing (150 rods, alpha 1, phi 0.76, seed 3, third strain step)
+    /// whose FIRE stopped on 2000 uphill steps at a residual of 2.6e-6: rods 83 and 77, nearly antiparallel
+    /// (`sin^2 = 8.2e-3`, the fading zone), side by side, with j's end projecting onto i's end to 2e-16.
+    /// With a plain `min` of the two ends the middle and the length of the overlap have a kink there, the
+    /// gradient jumped by 1.3e-4 between configurations 1e-14 apart, and FIRE sat on the kink.
+    #[test]
+    fn the_gradient_is_continuous_where_an_end_of_one_rod_passes_the_end_of_the_other() {
+        let (h_i, h_j, d_ij) = (0.7, 0.7, 1.4);
+        let d = Vec3::new(1.288388067806013, 0.21425528410957906, -0.05724870675337579);
+        let n_i = Vec3::new(0.08086510196231776, -0.6914509712703267, -0.7178832701866968);
+        let n_j = Vec3::new(-0.06540720093599434, 0.6253182210525199, 0.7776239582763833);
+        let g = |d: Vec3| near_parallel_distance(d, n_i, h_i, n_j, h_j, d_ij).expect("regularised").gradient;
+        let g0 = g(d);
+        for h in [1e-14, 1e-12, 1e-10] {
+            for axis in [Vec3::X, Vec3::Y, Vec3::Z, n_i] {
+                for sign in [-1.0, 1.0] {
+                    let gh = g(d + axis * (sign * h));
+                    let jump = (gh.d - g0.d).norm().max((gh.phi_i - g0.phi_i).norm()).max((gh.phi_j - g0.phi_j).norm());
+                    assert!(jump < 1e-8, "the gradient moved by {jump:e} under a displacement of {h:e} along {axis:?}");
+                }
+            }
+        }
+        check_gradient(d, n_i, h_i, n_j, h_j, d_ij);
+        // and through the crossing: j slid along i's axis so that its end passes i's end
+        for k in -20..=20 {
+            check_gradient(d + n_i * (0.01 * k as Real), n_i, h_i, n_j, h_j, d_ij);
+        }
+    }
+
+    #[test]
+    fn the_smoothed_minimum_is_the_minimum_away_from_the_crossing_and_c1_across_it() {
+        let w = 0.1;
+        assert_eq!(smooth_min(1.0, 2.0, w), (1.0, 1.0));
+        assert_eq!(smooth_min(2.0, 1.0, w), (1.0, 0.0));
+        for k in -120..=120 {
+            let a = 1.0 + 1e-3 * k as Real;
+            let (v, da) = smooth_min(a, 1.0, w);
+            assert!(v <= a.min(1.0) && v >= a.min(1.0) - w / 4.0);
+            let fd = (smooth_min(a + 1e-7, 1.0, w).0 - smooth_min(a - 1e-7, 1.0, w).0) / 2e-7;
+            assert!((fd - da).abs() < 1e-6, "{a}: {fd} vs {da}");
+            let db = (smooth_min(a, 1.0 + 1e-7, w).0 - smooth_min(a, 1.0 - 1e-7, w).0) / 2e-7;
+            assert!((db - (1.0 - da)).abs() < 1e-6, "{a}: {db} vs {}", 1.0 - da);
         }
     }
 

@@ -10,7 +10,7 @@ use super::layout::{
     fire_stop, obs, row, scalar, slot, staged, status, storage_declarations, totals_mode, Params, REDUCE_WG, ROD_HALF_VELOCITY, ROD_STRIDE,
     ROD_VELOCITY, ROWSUM_STRIDE, SCAN_BLOCK, SCAN_PER_THREAD, SLOT_STRIDE, STAGED_STRIDE, STORAGE, WG,
 };
-use crate::geometry::{CROSSING_TOLERANCE, PARALLEL_TOLERANCE, REGULARISATION, SIN2_FULL, SIN2_NONE};
+use crate::geometry::{CROSSING_TOLERANCE, END_SMOOTHING, PARALLEL_TOLERANCE, REGULARISATION, SIN2_FULL, SIN2_NONE};
 
 /// The shader files, in the order they follow the prelude (WGSL does not care; readers do).
 const SHADERS: [&str; 7] = [
@@ -52,6 +52,7 @@ fn prelude() -> String {
     // f64 constants as literals (naga does no f64 arithmetic in constant expressions)
     let lit = |x: f64| format!("{x:e}lf");
     c("REGULARISATION", lit(REGULARISATION));
+    c("END_SMOOTHING", lit(END_SMOOTHING));
     c("SIN2_FULL", lit(SIN2_FULL));
     c("SIN2_NONE", lit(SIN2_NONE));
     c("MAX_STEP_MOTION", lit(crate::numerics::MAX_STEP_MOTION));

@@ -2,7 +2,7 @@
 // `contact.rs` (the CPU reference is the specification; keep the two in step).
 //
 // Needs from the prelude: `DAMPED`, `SPRING`, `CAP`, `SHEAR` (bool), the `Params` uniform `p`, and the
-// constants `REGULARISATION`, `SIN2_FULL`, `SIN2_NONE`, `PARALLEL_TOLERANCE`, `CROSSING_TOLERANCE`.
+// constants `REGULARISATION`, `END_SMOOTHING`, `SIN2_FULL`, `SIN2_NONE`, `PARALLEL_TOLERANCE`, `CROSSING_TOLERANCE`.
 
 fn norm2(v: vec3<f64>) -> f64 {
     return dot(v, v);
@@ -193,6 +193,18 @@ fn exact_side(d: vec3<f64>, n_i: vec3<f64>, h_i: f64, n_j: vec3<f64>, h_j: f64) 
     return Smooth(true, cp.distance, cp.s_i, cp.s_j, cp.normal, gradient_of_point(n_i, cp.s_i, n_j, cp.s_j, cp.normal));
 }
 
+// min(a, b) smoothed where |a - b| < w, and its derivative in a (near_parallel_distance.rs, smooth_min)
+fn smooth_min(a: f64, b: f64, w: f64) -> vec2<f64> {
+    let u = a - b;
+    if u <= -w {
+        return vec2<f64>(a, 1.0lf);
+    }
+    if u >= w {
+        return vec2<f64>(b, 0.0lf);
+    }
+    return vec2<f64>(0.5lf * (a + b) - (w * w + u * u) / (4.0lf * w), 0.5lf - u / (2.0lf * w));
+}
+
 fn one_side(d: vec3<f64>, n_i: vec3<f64>, h_i: f64, n_j: vec3<f64>, h_j: f64, d_ij: f64) -> Smooth {
     let b = dot(n_i, n_j);
     let sin2 = 1.0lf - b * b;
@@ -225,18 +237,14 @@ fn one_side(d: vec3<f64>, n_i: vec3<f64>, h_i: f64, n_j: vec3<f64>, h_j: f64, d_
         j_hi_s = sa;
         j_hi_g = ga;
     }
-    var lo = -h_i;
-    var grad_lo = g_zero();
-    if j_lo_s > -h_i {
-        lo = j_lo_s;
-        grad_lo = j_lo_g;
-    }
-    var hi = h_i;
-    var grad_hi = g_zero();
-    if j_hi_s < h_i {
-        hi = j_hi_s;
-        grad_hi = j_hi_g;
-    }
+    // lo = max(j_lo, -h_i), hi = min(j_hi, h_i), smoothed (smooth_min, near_parallel_distance.rs)
+    let w = END_SMOOTHING * d_ij;
+    let sm_lo = smooth_min(-j_lo_s, h_i, w);
+    let lo = -sm_lo.x;
+    let grad_lo = g_scaled(j_lo_g, sm_lo.y);
+    let sm_hi = smooth_min(j_hi_s, h_i, w);
+    let hi = sm_hi.x;
+    let grad_hi = g_scaled(j_hi_g, sm_hi.y);
     let len = hi - lo;
     if !(len > 1e-9lf * d_ij) || chi == 0.0lf {
         return smooth_none();
