@@ -2,7 +2,7 @@
 // `contact.rs` (the CPU reference is the specification; keep the two in step).
 //
 // Needs from the prelude: `DAMPED`, `SPRING`, `CAP`, `SHEAR` (bool), the `Params` uniform `p`, and the
-// constants `REGULARISATION`, `SIN2_FULL`, `SIN2_NONE`, `PARALLEL_TOLERANCE`, `CROSSING_TOLERANCE`.
+// constants `REGULARISATION`, `END_SMOOTHING`, `SIN2_FULL`, `SIN2_NONE`, `PARALLEL_TOLERANCE`, `CROSSING_TOLERANCE`.
 
 fn norm2(v: vec3<f64>) -> f64 {
     return dot(v, v);
@@ -193,6 +193,18 @@ fn exact_side(d: vec3<f64>, n_i: vec3<f64>, h_i: f64, n_j: vec3<f64>, h_j: f64) 
     return Smooth(true, cp.distance, cp.s_i, cp.s_j, cp.normal, gradient_of_point(n_i, cp.s_i, n_j, cp.s_j, cp.normal));
 }
 
+// min(a, b) smoothed where |a - b| < w, and its derivative in a (near_parallel_distance.rs, smooth_min)
+fn smooth_min(a: f64, b: f64, w: f64) -> vec2<f64> {
+    let u = a - b;
+    if u <= -w {
+        return vec2<f64>(a, 1.0lf);
+    }
+    if u >= w {
+        return vec2<f64>(b, 0.0lf);
+    }
+    return vec2<f64>(0.5lf * (a + b) - (w * w + u * u) / (4.0lf * w), 0.5lf - u / (2.0lf * w));
+}
+
 fn one_side(d: vec3<f64>, n_i: vec3<f64>, h_i: f64, n_j: vec3<f64>, h_j: f64, d_ij: f64) -> Smooth {
     let b = dot(n_i, n_j);
     let sin2 = 1.0lf - b * b;
@@ -225,18 +237,14 @@ fn one_side(d: vec3<f64>, n_i: vec3<f64>, h_i: f64, n_j: vec3<f64>, h_j: f64, d_
         j_hi_s = sa;
         j_hi_g = ga;
     }
-    var lo = -h_i;
-    var grad_lo = g_zero();
-    if j_lo_s > -h_i {
-        lo = j_lo_s;
-        grad_lo = j_lo_g;
-    }
-    var hi = h_i;
-    var grad_hi = g_zero();
-    if j_hi_s < h_i {
-        hi = j_hi_s;
-        grad_hi = j_hi_g;
-    }
+    // lo = max(j_lo, -h_i), hi = min(j_hi, h_i), smoothed (smooth_min, near_parallel_distance.rs)
+    let w = END_SMOOTHING * d_ij;
+    let sm_lo = smooth_min(-j_lo_s, h_i, w);
+    let lo = -sm_lo.x;
+    let grad_lo = g_scaled(j_lo_g, sm_lo.y);
+    let sm_hi = smooth_min(j_hi_s, h_i, w);
+    let hi = sm_hi.x;
+    let grad_hi = g_scaled(j_hi_g, sm_hi.y);
     let len = hi - lo;
     if !(len > 1e-9lf * d_ij) || chi == 0.0lf {
         return smooth_none();
@@ -265,25 +273,35 @@ fn one_side(d: vec3<f64>, n_i: vec3<f64>, h_i: f64, n_j: vec3<f64>, h_j: f64, d_
     } else if pz.df + kappa * (z - s_c) <= 0.0lf {
         s_star = z;
     } else {
+        // root_in_bracket (near_parallel_distance.rs): Newton where it lands inside the bracket and is at
+        // most half the step before last, else bisection (no Newton two-cycle, issue 22)
         var s = clamp(s_c, a, z);
-        for (var it = 0; it < 100; it++) {
+        let tol = 1e-15lf * (1.0lf + h_i);
+        var step_before = z - a;
+        var step = step_before;
+        for (var it = 0; it < 200; it++) {
             let q = point_to_segment(d, n_i, s, n_j, h_j);
             let g = q.df + kappa * (s - s_c);
             let h = q.d2f + kappa;
+            if g == 0.0lf {
+                break;
+            }
             if g > 0.0lf {
                 z = s;
             } else {
                 a = s;
             }
-            var next = s - g / h;
-            if !(next > a && next < z) {
-                next = 0.5lf * (a + z);
+            let newton = s - g / h;
+            var next = 0.5lf * (a + z);
+            if newton > a && newton < z && 2.0lf * abs(g / h) <= abs(step_before) {
+                next = newton;
             }
-            if abs(next - s) <= 1e-15lf * (1.0lf + h_i) {
-                s = next;
+            step_before = step;
+            step = next - s;
+            s = next;
+            if abs(step) <= tol || z - a <= tol {
                 break;
             }
-            s = next;
         }
         s_star = s;
     }
