@@ -12,7 +12,7 @@ use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::fire::FireOptions;
 use rodpack_protocols::oscillate::OscillateSpec;
 use rodpack_protocols::prepare::{PrepareSpec, Start};
-use rodpack_protocols::quasistatic::QuasistaticSpec;
+use rodpack_protocols::quasistatic::{LogSteps, QuasistaticSpec};
 use rodpack_protocols::ramp::RampSpec;
 use rodpack_protocols::sampling::{strains_per_decade, StrainSampling};
 pub use rodpack_protocols::time_step_rule::TimeStepRule;
@@ -126,6 +126,8 @@ pub struct QuasistaticJob {
     pub strain_step: f64,
     pub final_strain: f64,
     pub fire_tolerance: f64,
+    /// Logarithmic increments (`None`: equal ones, and no parameters for them, so older ids stand).
+    pub log_steps: Option<LogSteps>,
 }
 
 /// A job's parameters as they are written: the canonical text, the index's columns, the job file.
@@ -223,6 +225,9 @@ impl JobSpec {
                     p.law(law);
                 }
                 p.real("strain_step", j.strain_step).real("final_strain", j.final_strain).real("fire_tolerance", j.fire_tolerance);
+                if let Some(l) = j.log_steps {
+                    p.real("first_strain", l.first_strain).whole("strain_steps_per_decade", l.per_decade as u64);
+                }
             }
         }
         p.0
@@ -302,6 +307,7 @@ impl QuasistaticJob {
             fire: FireOptions { force_tolerance: self.fire_tolerance, ..Default::default() },
             modulus_window: None,
             law: self.law,
+            log_steps: self.log_steps,
         }
     }
 }

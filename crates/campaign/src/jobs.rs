@@ -14,6 +14,7 @@ use crate::spec::{CampaignSpec, LawGrid, PackingGrid, Precision, ProtocolGrid, R
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::smallest_admitted_even_n;
+use rodpack_protocols::quasistatic::LogSteps;
 use rodpack_protocols::sampling::StrainSampling;
 use rodpack_store::JobEntry;
 use std::collections::{BTreeMap, HashMap};
@@ -322,17 +323,27 @@ fn shear_jobs(protocol: &ProtocolGrid, laws: &[ContactParameters], from: &From) 
             // without a law of its own: one frictionless job per step and final strain
             let laws: Vec<Option<ContactParameters>> =
                 if block.law.is_some() { laws.iter().copied().map(Some).collect() } else { vec![None] };
+            // without first_strain: equal increments only
+            let log_steps: Vec<Option<LogSteps>> = match (&block.first_strain, block.strain_steps_per_decade) {
+                (Some(first), Some(per_decade)) => {
+                    first.values().into_iter().map(|first_strain| Some(LogSteps { first_strain, per_decade })).collect()
+                }
+                _ => vec![None],
+            };
             for law in laws {
                 for strain_step in block.strain_step.values() {
                     for final_strain in block.final_strain.values() {
-                        out.push(JobSpec::Quasistatic(QuasistaticJob {
-                            packing: packing.clone(),
-                            precision,
-                            law,
-                            strain_step,
-                            final_strain,
-                            fire_tolerance: from.packing.fire_tolerance,
-                        }));
+                        for &log_steps in &log_steps {
+                            out.push(JobSpec::Quasistatic(QuasistaticJob {
+                                packing: packing.clone(),
+                                precision,
+                                law,
+                                strain_step,
+                                final_strain,
+                                fire_tolerance: from.packing.fire_tolerance,
+                                log_steps,
+                            }));
+                        }
                     }
                 }
             }

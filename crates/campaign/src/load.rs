@@ -534,6 +534,33 @@ impl Checker<'_> {
                 if let Some(s) = q.strain_step.values().into_iter().find(|s| *s > largest) {
                     return Err(self.fail(&key("strain_step"), format!("{s} must not exceed the final strain {largest}")));
                 }
+                match (&q.first_strain, q.strain_steps_per_decade) {
+                    (None, None) => {}
+                    (Some(first), Some(per_decade)) => {
+                        self.all_positive(&key("first_strain"), first, "")?;
+                        let smallest = q.strain_step.values().into_iter().fold(f64::INFINITY, f64::min);
+                        if let Some(f) = first.values().into_iter().find(|f| *f >= smallest) {
+                            return Err(self.fail(
+                                &key("first_strain"),
+                                format!("{f} must be below the strain step {smallest}, (the first increment is the smallest)"),
+                            ));
+                        }
+                        if per_decade == 0 {
+                            return Err(self.fail(&key("strain_steps_per_decade"), "needs at least 1 increment per decade"));
+                        }
+                    }
+                    (Some(_), None) => {
+                        return Err(
+                            self.fail(&key("strain_steps_per_decade"), "first_strain needs strain_steps_per_decade (e.g. 10) beside it")
+                        )
+                    }
+                    (None, Some(_)) => {
+                        return Err(self.fail(
+                            &key("first_strain"),
+                            "strain_steps_per_decade needs first_strain (the first increment, e.g. 1.0e-7) beside it",
+                        ))
+                    }
+                }
             }
         }
         Ok(())

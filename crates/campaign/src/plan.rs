@@ -78,7 +78,7 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
             let omega = s.oscillate_spec().angular_frequency();
             (s.cycles as f64 * std::f64::consts::TAU / omega / dt(&s.law, None)).ceil() as u64
         }
-        JobSpec::Quasistatic(s) => (s.final_strain / s.strain_step).round() as u64 * ASSUMED_FIRE_ITERATIONS_PER_STEP,
+        JobSpec::Quasistatic(s) => s.quasistatic_spec().increments().len() as u64 * ASSUMED_FIRE_ITERATIONS_PER_STEP,
     }
 }
 
@@ -89,12 +89,16 @@ fn shapes_of(alpha: f64) -> [Shape; 2] {
 
 /// The first ramp whose time step every packing would refuse when the run starts
 /// ([`rodpack_protocols::time_step_rule::refused_on_every_packing`]), with why and the fix, naming the key:
-/// what `plan` and `run` refuse before any packing is made (unless `--debug-unchecked-time-step`).
-pub fn time_step_refused(jobs: &[Job]) -> Option<String> {
+/// what `plan` and `run` refuse before any packing is made (unless `--debug-unchecked-time-step`). Only the
+/// ramps `only` names are checked (all of them when it is empty: `run --jobs` runs those alone).
+pub fn time_step_refused(jobs: &[Job], only: &[String]) -> Option<String> {
     let alpha_of =
         |id: &str| jobs.iter().find(|j| j.id == id).and_then(|j| if let JobSpec::Packing(p) = &j.spec { Some(p.alpha) } else { None });
     jobs.iter().find_map(|job| {
         let JobSpec::Ramp(r) = &job.spec else { return None };
+        if !(only.is_empty() || only.contains(&job.id)) {
+            return None;
+        }
         let (rule, alpha) = (r.time_step?, alpha_of(&r.packing)?);
         let shapes = shapes_of(alpha);
         let (default, largest) = (default_time_step(&r.law, &shapes), largest_network_limit(&r.law, &shapes));

@@ -8,6 +8,7 @@ use rodpack_engine::contact_network::{contact_network, ContactRecord};
 use rodpack_engine::observables::Observables;
 use rodpack_engine::state::{Configuration, SystemState};
 use rodpack_engine::vec3::Vec3;
+use rodpack_protocols::curve::Curve;
 use rodpack_protocols::oscillate::{CycleResult, OscillateResult};
 use rodpack_protocols::prepare::PrepareResult;
 use rodpack_protocols::quasistatic::QuasistaticResult;
@@ -186,13 +187,20 @@ pub fn snapshot(state: &SystemState, requested_strain: f64) -> Snapshot {
 /// A ramp: its headline results (the paper's observables, `NaN` where not measured, with the window of
 /// the small-strain fits), the last sample's state, and the analysis warnings among the job's warnings.
 pub fn ramp(r: &RampResult) -> JobRecord {
-    let last = r.samples.last().cloned().unwrap_or_default();
-    let mut results: BTreeMap<String, f64> = r.headline().into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+    start_up(&r.curve, &r.samples, &r.cost, &r.indicators, BTreeMap::new())
+}
+
+/// A start-up curve's record: the curve's headline results (a ramp's and a quasistatic run's alike), the
+/// last sample's stress, contact number and pressure, and `extra`.
+fn start_up(curve: &Curve, samples: &[Observables], cost: &Cost, indicators: &ErrorIndicators, extra: BTreeMap<String, f64>) -> JobRecord {
+    let last = samples.last().cloned().unwrap_or_default();
+    let mut results: BTreeMap<String, f64> = curve.headline().into_iter().map(|(k, v)| (k.to_string(), v)).collect();
     results.insert("final_shear_stress".into(), last.shear_stress);
     results.insert("final_contact_number".into(), last.contact_number);
     results.insert("final_pressure".into(), last.pressure);
-    let mut rec = done(results, series(&r.samples), &r.cost, &r.indicators);
-    rec.warnings.extend(r.analysis_warnings.iter().cloned());
+    results.extend(extra);
+    let mut rec = done(results, series(samples), cost, indicators);
+    rec.warnings.extend(curve.analysis_warnings.iter().cloned());
     rec
 }
 
@@ -228,13 +236,7 @@ pub fn oscillation(r: &OscillateResult) -> JobRecord {
 }
 
 pub fn quasistatic(r: &QuasistaticResult) -> JobRecord {
-    let results = BTreeMap::from([
-        ("modulus".to_string(), r.modulus.map(|m| m.modulus).unwrap_or(f64::NAN)),
-        ("all_converged".to_string(), flag(r.all_converged)),
-    ]);
-    let mut rec = done(results, series(&r.samples), &r.cost, &r.indicators);
-    rec.warnings.extend(r.analysis_warnings.iter().cloned());
-    rec
+    start_up(&r.curve, &r.samples, &r.cost, &r.indicators, BTreeMap::from([("all_converged".to_string(), flag(r.all_converged))]))
 }
 
 /// A sampled run stopped between samples: its series and snapshots so far and what it needs to continue

@@ -590,6 +590,7 @@ mod tests {
                 strain_step: 1e-3,
                 final_strain: 1e-2,
                 fire_tolerance: 1e-10,
+                log_steps: None,
             }),
         };
         Job { id: id.into(), ..Job::new(spec) }

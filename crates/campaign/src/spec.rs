@@ -614,13 +614,22 @@ pub struct OscillateGrid {
     pub samples_per_cycle: u32,
 }
 
-/// `kind: quasistatic`: frictionless strain steps with FIRE (independent of the law).
+/// `kind: quasistatic`: shear at zero rate, strain increments each relaxed by FIRE; frictionless without
+/// a law of its own, frictional (the tangential springs carried) with one.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct QuasistaticGrid {
-    /// Strain steps.
+    /// Strain steps (the equal increments; with `first_strain`, the linear targets beside the logarithmic ones).
     pub strain_step: OneOrMany<f64>,
     pub final_strain: OneOrMany<f64>,
+    /// Logarithmic increments from this strain (with `strain_steps_per_decade`): the targets
+    /// `first_strain 10^(k / strain_steps_per_decade)` up to the final strain and every `strain_step`, as a
+    /// ramp's log + linear samples; so one curve holds the small-strain modulus and the crossover.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_strain: Option<OneOrMany<f64>>,
+    /// Logarithmic increments per decade of strain (with `first_strain`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain_steps_per_decade: Option<u32>,
     /// A frictional law grid for this block (`mu > 0`: the tangential springs carried through every strain
     /// step and relaxation, the zero-rate limit of a ramp; the dashpots play no role at zero rate). Without
     /// it the block is the frictionless reference (the elastic law); the campaign's `law` is not applied here.

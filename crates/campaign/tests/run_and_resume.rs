@@ -531,7 +531,7 @@ protocols:
     assert_eq!(qs.len(), 3);
     assert!(!qs[0].parameters().contains_key("mu") && qs[1].parameters().contains_key("mu"), "{:?}", qs[1].parameters());
     let summary = run(&c, &on_cpu(), &|_, _| {}).unwrap();
-    assert_eq!((summary.done, summary.failed), (4, 0));
+    assert_eq!((summary.done.len(), summary.failed.len()), (4, 0), "{summary:?}");
     let store = rodpack_campaign::store::Store::open(&c.store()).unwrap();
     let modulus = |id: &str| store.read_results(id)["modulus"];
     let (free, inf, zero) = (modulus(&qs[0].id), modulus(&qs[1].id), modulus(&qs[2].id));

@@ -415,3 +415,33 @@ fn meaningless_requests_are_refused_when_the_file_is_read() {
     );
     assert_eq!(small.too_large_for(24 << 30), None);
 }
+
+/// A quasistatic block's logarithmic increments: both keys or neither, a first strain below the step; given,
+/// they are part of the job's identity (and a list of first strains is a grid), absent they add nothing, so
+/// the ids of equal-step blocks stand.
+#[test]
+fn logarithmic_quasistatic_increments_are_keys_of_the_job_and_half_of_them_is_refused() {
+    let text = |extra: &str| {
+        format!(
+            "name: t\npacking: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1 }}\nprotocols:\n  - {{ kind: quasistatic, strain_step: 1.0e-3, final_strain: 2.0e-2{extra} }}\n"
+        )
+    };
+    let refused = |extra: &str| parse("t.yaml", &text(extra)).unwrap_err().to_string();
+    let e = refused(", first_strain: 1.0e-6");
+    assert!(e.contains("protocols[0].strain_steps_per_decade") && e.contains("first_strain needs"), "{e}");
+    let e = refused(", strain_steps_per_decade: 5");
+    assert!(e.contains("protocols[0].first_strain") && e.contains("needs first_strain"), "{e}");
+    let e = refused(", first_strain: 2.0e-3, strain_steps_per_decade: 5");
+    assert!(e.contains("protocols[0].first_strain") && e.contains("below the strain step 0.001"), "{e}");
+    let e = refused(", first_strain: 1.0e-6, strain_steps_per_decade: 0");
+    assert!(e.contains("protocols[0].strain_steps_per_decade"), "{e}");
+    let jobs = |extra: &str| expand(&parse("t.yaml", &text(extra)).unwrap());
+    let (equal, log) = (jobs(""), jobs(", first_strain: [1.0e-6, 1.0e-7], strain_steps_per_decade: 5"));
+    let qs = |jobs: &[rodpack_campaign::jobs::Job]| jobs.iter().filter(|j| j.kind() == JobKind::Quasistatic).cloned().collect::<Vec<_>>();
+    let (equal, log) = (qs(&equal), qs(&log));
+    assert_eq!((equal.len(), log.len()), (1, 2));
+    assert!(!equal[0].parameters().contains_key("first_strain") && !equal[0].parameters().contains_key("strain_steps_per_decade"));
+    let p = log[0].parameters();
+    assert_eq!((p["first_strain"].to_string(), p["strain_steps_per_decade"].to_string()), ("1e-6".to_string(), "5".to_string()), "{p:?}");
+    assert!(log[0].id != log[1].id && log.iter().all(|j| j.id != equal[0].id));
+}

@@ -40,13 +40,20 @@ fn the_measured_limit_separates_stable_from_unstable_steps() {
     let state = b.export_state();
     let viscous = ContactParameters { c_t: 2.0, mu: 0.0, ..ContactParameters::standard(0.0) };
     let dashpots = ContactParameters { c_t: 4.0 * 0.5, ..ContactParameters::standard(0.5) };
-    for (name, law) in [("standard, mu 10", ContactParameters::standard(10.0)), ("viscous c_t 2", viscous), ("c_t 4 c_n, mu 0.5", dashpots)]
-    {
+    // the limit is the formula's worst case, sharp where the stiffest mode is the most damped (the
+    // dashpot-bound laws: unstable by 1.15) and conservative where it is not: on this packing the
+    // spring-bound standard law ran at 1.2 and blew up at 1.25 (docs/model-notes.md, "Time step")
+    let laws = [
+        ("standard, mu 10", ContactParameters::standard(10.0), 1.3),
+        ("viscous c_t 2", viscous, 1.15),
+        ("c_t 4 c_n, mu 0.5", dashpots, 1.15),
+    ];
+    for (name, law, unstable_by) in laws {
         // what each run gave is printed (`-- --nocapture`; docs/model-notes.md, "Time step")
         eprintln!("{name}:");
         let limit = runs_at(&state, law, 0.95, 3000).unwrap_or_else(|e| panic!("{name}: unstable at 0.95 of the limit: {e}"));
-        let above = runs_at(&state, law, 1.15, 3000);
-        assert!(above.is_err(), "{name}: stable at 1.15 times the measured limit {limit}");
+        let above = runs_at(&state, law, unstable_by, 3000);
+        assert!(above.is_err(), "{name}: stable at {unstable_by} times the measured limit {limit}");
         // the default step lies well below the limit
         b.set_law(law).unwrap();
         b.use_default_time_step();

@@ -43,15 +43,15 @@ fn main() {
     for (n, v) in r.headline() {
         println!("  {n} = {v:.5e}");
     }
-    println!("  modulus fit {:?}", r.modulus);
-    println!("  window {:?}", r.modulus_window);
+    println!("  modulus fit {:?}", r.curve.modulus);
+    println!("  window {:?}", r.curve.modulus_window);
     println!(
         "  initial shear stress {:.4e}, f_rod {:.3}, final kinetic shear stress {:.3e}",
         r.initial.shear_stress,
         r.initial.end_contact_rod_fraction,
         r.samples.last().unwrap().kinetic_shear_stress()
     );
-    for w in &r.analysis_warnings {
+    for w in &r.curve.analysis_warnings {
         println!("  warning: {w}");
     }
     if std::env::var("QS").is_ok() {
@@ -64,14 +64,15 @@ fn main() {
                 fire: FireOptions { force_tolerance: f(5), ..Default::default() },
                 modulus_window: None,
                 law: None,
+                log_steps: None,
             },
             &mut |_| {},
         )
         .unwrap();
-        println!("quasistatic g0 {:?} {:?}", qs.modulus, qs.analysis_warnings);
+        println!("quasistatic g0 {:?} {:?}", qs.curve.modulus, qs.curve.analysis_warnings);
     }
     if std::env::var("PRINT").is_ok() {
-        for (g, s) in r.strain.iter().zip(&r.stress_change) {
+        for (g, s) in r.curve.strain.iter().zip(&r.curve.stress_change) {
             println!("{g:.5e} {s:.5e}");
         }
     }

@@ -37,6 +37,7 @@
 //! callback. What they do not do: files, campaigns, job identity (that is `rodpack-campaign`).
 
 pub mod analysis;
+pub mod curve;
 pub mod modulus_window;
 pub mod oscillate;
 pub mod prepare;

@@ -7,10 +7,16 @@
 //! (FIRE's back-steps included), rotated and capped as in the dynamics ([`FireOptions::friction`]); the
 //! dashpots play no role at zero rate and are off (docs/model-notes.md, "Frictional quasistatic shear").
 //! A law without a spring (`mu = 0`) relaxes as the frictionless reference does. CPU backend only for now.
+//!
+//! Strain path: `final_strain / strain_step` equal increments, or ([`LogSteps`]) the ramp's log + linear
+//! schedule: logarithmic targets from a first strain and equal ones every `strain_step`, so one curve
+//! resolves both its small-strain modulus and its crossover. The curve is read by the ramp's analysis
+//! ([`Curve`]) without a start-up transient: the default window starts at the first increment.
 
-use crate::analysis::{linear_modulus, missing, ModulusFit};
-use crate::modulus_window::{default_modulus_window, WindowInputs};
+use crate::curve::Curve;
+use crate::modulus_window::WindowInputs;
 use crate::record::{invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use crate::sampling::{strain_schedule, StrainSampling};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::fire::FireOptions;
@@ -27,6 +33,37 @@ pub struct QuasistaticSpec {
     /// The contact law (`None`: the elastic law, the frictionless reference).
     #[serde(default)]
     pub law: Option<ContactParameters>,
+    /// Logarithmic targets beside the equal ones (`None`: equal increments only).
+    #[serde(default)]
+    pub log_steps: Option<LogSteps>,
+}
+
+/// Strain targets `first_strain * 10^(k / per_decade)` up to the final strain and every `strain_step` to
+/// it, ascending, each once: [`strain_schedule`] with `first_strain`, `per_decade` and
+/// `final_strain / strain_step` linear samples. Each increment is the distance to the next target.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LogSteps {
+    pub first_strain: Real,
+    pub per_decade: u32,
+}
+
+impl QuasistaticSpec {
+    /// The strain increments, in order.
+    pub fn increments(&self) -> Vec<Real> {
+        let equal = (self.final_strain / self.strain_step).round().max(1.0);
+        match self.log_steps {
+            // each `strain_step` exactly (as the frictionless runs always stepped)
+            None => vec![self.strain_step; equal as usize],
+            Some(l) => {
+                let targets = strain_schedule(
+                    self.final_strain,
+                    &StrainSampling { smallest_strain: l.first_strain, per_decade: l.per_decade, linear: equal as u32 },
+                );
+                let before = std::iter::once(0.0).chain(targets.iter().copied());
+                targets.iter().zip(before).map(|(t, b)| t - b).collect()
+            }
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -34,14 +71,10 @@ pub struct QuasistaticResult {
     pub spec: QuasistaticSpec,
     pub initial: Observables,
     pub samples: Vec<Observables>,
-    pub strain: Vec<Real>,
-    pub stress_change: Vec<Real>,
-    /// `g_0`: the least-squares line (with intercept) of `sigma - sigma(0)` over the window, as a ramp's
-    /// modulus; the default window is a ramp's without friction and without a transient (from the first
-    /// step to `1e-3`).
-    pub modulus: Option<ModulusFit>,
-    /// Why the modulus is missing, when it is.
-    pub analysis_warnings: Vec<String>,
+    /// The curve and what is read from it, as a ramp's ([`Curve`]): `g_0` without friction, `g_inf` at
+    /// large `mu`, the crossover and the large-strain line at finite `mu`. The default window is a ramp's
+    /// for the law's `mu` without a transient (from the first increment).
+    pub curve: Curve,
     /// Whether every minimisation converged.
     pub all_converged: bool,
     pub cost: Cost,
@@ -56,6 +89,15 @@ pub fn quasistatic(
     if !(spec.strain_step > 0.0 && spec.final_strain >= spec.strain_step) {
         return Err(invalid("quasistatic", "needs 0 < strain_step <= final_strain"));
     }
+    if let Some(l) = spec.log_steps.filter(|l| !(l.first_strain > 0.0 && l.first_strain < spec.strain_step && l.per_decade > 0)) {
+        return Err(invalid(
+            "quasistatic",
+            format!(
+                "needs 0 < first_strain < strain_step and strain_steps_per_decade > 0 (first_strain {:e}, {} per decade)",
+                l.first_strain, l.per_decade
+            ),
+        ));
+    }
     let law = spec.law.unwrap_or_else(ContactParameters::elastic);
     let friction = law.kind().is_ok_and(|k| k.has_spring());
     if friction && backend.info().name != "cpu" {
@@ -65,12 +107,14 @@ pub fn quasistatic(
     let fire = FireOptions { friction, ..spec.fire };
     let mut meter = Meter::default();
     let first = meter.run(backend, |b| b.minimise(&fire));
+    // the reference of the energies and the displacement observables (delta_n, delta_y), as a ramp's
+    backend.mark_reference();
     let initial = backend.observe();
-    let steps = (spec.final_strain / spec.strain_step).round() as usize;
-    let (mut samples, mut all_converged, mut residual) = (Vec::with_capacity(steps), first.converged, 0.0 as Real);
-    for k in 0..steps {
+    let increments = spec.increments();
+    let (mut samples, mut all_converged, mut residual) = (Vec::with_capacity(increments.len()), first.converged, 0.0 as Real);
+    for (k, &increment) in increments.iter().enumerate() {
         let report = meter.run(backend, |b| {
-            b.apply_affine_strain(spec.strain_step);
+            b.apply_affine_strain(increment);
             b.minimise(&fire)
         });
         all_converged &= report.converged;
@@ -79,26 +123,18 @@ pub fn quasistatic(
         progress(&Progress {
             protocol: "quasistatic",
             samples_done: k + 1,
-            samples_total: steps,
+            samples_total: increments.len(),
             strain: o.strain - initial.strain,
             steps_per_second: meter.steps_per_second(),
             minimisation: None,
         });
         samples.push(o);
     }
-    let strain: Vec<Real> = samples.iter().map(|o| o.strain - initial.strain).collect();
-    let stress_change: Vec<Real> = samples.iter().map(|o| o.shear_stress - initial.shear_stress).collect();
-    let window = match spec.modulus_window {
-        Some(w) => Ok(w),
-        None => {
-            let inputs = WindowInputs::of(&backend.export_state().configuration, 0.0, 0.0, 0.0);
-            default_modulus_window(&strain, &stress_change, &inputs).map(|w| w.window)
-        }
-    };
-    let modulus = window.and_then(|w| linear_modulus(&strain, &stress_change, w));
+    // no rate: no start-up transient, the default window starts at the first increment
+    let inputs = WindowInputs::of(&backend.export_state().configuration, law.mu, 0.0, 0.0);
+    let curve = Curve::analyse(&initial, &samples, law.mu, spec.modulus_window, &inputs);
     Ok(QuasistaticResult {
-        analysis_warnings: missing(&[("modulus", modulus.as_ref().err())]),
-        modulus: modulus.ok(),
+        curve,
         indicators: ErrorIndicators {
             energy_balance_relative: Real::NAN,
             max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
@@ -110,8 +146,6 @@ pub fn quasistatic(
         spec,
         initial,
         samples,
-        strain,
-        stress_change,
         all_converged,
     })
 }

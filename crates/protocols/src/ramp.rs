@@ -3,10 +3,10 @@
 //! The run is a small state machine ([`RampRun`]) that advances the backend from one sample to the next;
 //! it and the backend's exported state are all that is needed to continue exactly where it stopped.
 
-use crate::analysis::{crossover, growth_per_strain, linear_modulus, missing, secant_moduli, ModulusFit};
+use crate::curve::Curve;
+use crate::modulus_window::WindowInputs;
 #[cfg(test)]
 use crate::modulus_window::CROSSOVER_PER_MU;
-use crate::modulus_window::{default_modulus_window, ModulusWindow, WindowInputs, BELOW_CROSSOVER};
 use crate::record::{check_energy_budget, invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
 use crate::sampled::SampledRun;
 use crate::sampling::{sample_steps, strain_schedule, StrainSampling};
@@ -56,30 +56,9 @@ pub struct RampResult {
     pub spec: RampSpec,
     pub initial: Observables,
     pub samples: Vec<Observables>,
-    /// Strain relative to the start and `sigma - sigma(0)` at each sample.
-    pub strain: Vec<Real>,
-    pub stress_change: Vec<Real>,
-    pub secant_moduli: Vec<Real>,
-    /// The window of the small-strain fits and how it was chosen (`spec.modulus_window`, or derived from
-    /// `mu`, the rate and the box: [`crate::modulus_window`]). Each `None` here and below is explained in
-    /// `analysis_warnings`.
-    pub modulus_window: Option<ModulusWindow>,
-    /// The paper's `g`: the least-squares line (with intercept) of `sigma - sigma(0)` over the window.
-    pub modulus: Option<ModulusFit>,
-    /// `sigma_y + g_0 gamma` over the last half of the ramp; measured with the crossover only.
-    pub large_strain_line: Option<ModulusFit>,
-    /// Where `g gamma` meets the large-strain line, `sigma_y / (g - g_0)`; finite, non-zero `mu` only.
-    pub crossover_strain: Option<Real>,
-    /// `g_s`: the same fit to the side-contact part of the stress.
-    pub side_contact_modulus: Option<ModulusFit>,
-    /// `delta_t / gamma`, `delta_n / gamma`, `delta_y / gamma`: slopes of `sqrt(<xi.xi>)`,
-    /// `sqrt(<(delta - delta_0)^2>)` and `sqrt((1/N) sum (Y - Y(0))^2)` against strain over the window.
-    pub tangential_displacement_per_strain: Option<Real>,
-    pub normal_overlap_change_per_strain: Option<Real>,
-    pub nonaffine_y_per_strain: Option<Real>,
-    /// Why a headline result is missing (each reason once, after the results it stands for), and doubts
-    /// about the fits that were made; one line each.
-    pub analysis_warnings: Vec<String>,
+    /// The curve and what is read from it (one analysis for ramps and quasistatic runs); its window is
+    /// `spec.modulus_window`, or derived from `mu`, the rate and the box.
+    pub curve: Curve,
     pub cost: Cost,
     pub indicators: ErrorIndicators,
 }
@@ -94,118 +73,14 @@ impl RampResult {
         cost: Cost,
         indicators: ErrorIndicators,
     ) -> Self {
-        let strain: Vec<Real> = samples.iter().map(|o| o.strain - initial.strain).collect();
-        let change = |f: fn(&Observables) -> Real| -> Vec<Real> { samples.iter().map(|o| f(o) - f(&initial)).collect() };
-        let stress_change = change(|o| o.shear_stress);
-        let modulus_window = match spec.modulus_window {
-            Some(w) => Ok(ModulusWindow::given(w, inputs)),
-            None => default_modulus_window(&strain, &stress_change, inputs),
-        };
-        let window = modulus_window.as_ref().map(|w| w.window).map_err(Clone::clone);
-        // a fit that does not rise is no modulus, whoever chose the window (the default refuses such a window)
-        let modulus = window.clone().and_then(|w| linear_modulus(&strain, &stress_change, w)).and_then(|g| {
-            if g.modulus > 0.0 {
-                Ok(g)
-            } else {
-                Err(format!(
-                    "the fit over [{:.3e}, {:.3e}] falls or is flat (slope {:.3e}): not a modulus; set modulus_window where the stress rises",
-                    g.window.0, g.window.1, g.modulus
-                ))
-            }
-        });
-        let mu = spec.law.mu;
-        let crossover = if mu == 0.0 {
-            Err("frictionless (mu = 0): no crossover".to_string())
-        } else if mu.is_infinite() {
-            Err("infinite friction: no crossover".to_string())
-        } else {
-            modulus.clone().and_then(|g| crossover(&strain, &stress_change, &g, inputs.crossover_estimate()))
-        };
-        let over_window = |f: fn(&Observables) -> Real| {
-            let values: Vec<Real> = samples.iter().map(f).collect();
-            window.clone().and_then(|w| growth_per_strain(&strain, &values, w))
-        };
-        let side_change = change(|o| o.shear_stress_side);
-        let side_contact_modulus = window.clone().and_then(|w| linear_modulus(&strain, &side_change, w));
-        let tangential =
-            if mu == 0.0 { Err("frictionless (mu = 0): no tangential springs".to_string()) } else { over_window(|o| o.spring_mean_square) };
-        let normal = over_window(|o| o.reference_overlap_change_mean_square);
-        let nonaffine = over_window(|o| o.nonaffine_y_mean_square);
-        let mut analysis_warnings = missing(&[
-            ("modulus", modulus.as_ref().err()),
-            ("crossover_strain", crossover.as_ref().err()),
-            ("side_contact_modulus", side_contact_modulus.as_ref().err()),
-            ("tangential_displacement_per_strain", tangential.as_ref().err()),
-            ("normal_overlap_change_per_strain", normal.as_ref().err()),
-            ("nonaffine_y_per_strain", nonaffine.as_ref().err()),
-        ]);
-        if let Ok(g) = &modulus {
-            analysis_warnings.extend(nonlinearity(&strain, &stress_change, g));
-            if let Ok(c) = &crossover {
-                // the default puts the end a tenth of the estimate down; twice that of the measured value is too close
-                if g.window.1 > 2.0 * BELOW_CROSSOVER * c.strain {
-                    analysis_warnings.push(format!(
-                        "modulus: the window ends at {:.3e}, above {} of the measured crossover {:.3e}: set modulus_window lower",
-                        g.window.1,
-                        2.0 * BELOW_CROSSOVER,
-                        c.strain
-                    ));
-                }
-            }
-        }
-        RampResult {
-            secant_moduli: secant_moduli(&strain, &stress_change),
-            modulus_window: modulus_window.ok(),
-            modulus: modulus.ok(),
-            large_strain_line: crossover.as_ref().ok().map(|c| c.large_strain),
-            crossover_strain: crossover.ok().map(|c| c.strain),
-            side_contact_modulus: side_contact_modulus.ok(),
-            tangential_displacement_per_strain: tangential.ok(),
-            normal_overlap_change_per_strain: normal.ok(),
-            nonaffine_y_per_strain: nonaffine.ok(),
-            analysis_warnings,
-            spec,
-            initial,
-            samples,
-            strain,
-            stress_change,
-            cost,
-            indicators,
-        }
+        let curve = Curve::analyse(&initial, &samples, spec.law.mu, spec.modulus_window, inputs);
+        RampResult { spec, initial, samples, curve, cost, indicators }
     }
 
-    /// The headline numbers by their store names, `NaN` where not measured (`analysis_warnings` says why).
+    /// The headline numbers by their store names, `NaN` where not measured (`curve.analysis_warnings` says why).
     pub fn headline(&self) -> Vec<(&'static str, Real)> {
-        let fit = |m: Option<ModulusFit>, f: fn(&ModulusFit) -> Real| m.as_ref().map(f).unwrap_or(Real::NAN);
-        let value = |m: Option<Real>| m.unwrap_or(Real::NAN);
-        let window = self.modulus_window.map(|w| w.window).unwrap_or((Real::NAN, Real::NAN));
-        vec![
-            ("modulus", fit(self.modulus, |f| f.modulus)),
-            ("modulus_window_lo", window.0),
-            ("modulus_window_hi", window.1),
-            ("crossover_strain", value(self.crossover_strain)),
-            ("plateau_stress", fit(self.large_strain_line, |f| f.intercept)),
-            ("large_strain_modulus", fit(self.large_strain_line, |f| f.modulus)),
-            ("side_contact_modulus", fit(self.side_contact_modulus, |f| f.modulus)),
-            ("tangential_displacement_per_strain", value(self.tangential_displacement_per_strain)),
-            ("normal_overlap_change_per_strain", value(self.normal_overlap_change_per_strain)),
-            ("nonaffine_y_per_strain", value(self.nonaffine_y_per_strain)),
-        ]
+        self.curve.headline()
     }
-}
-
-/// Slopes over the lower and upper halves (in log strain) of a fit's window that differ by more than a
-/// fifth: the stress is not linear there.
-fn nonlinearity(strain: &[Real], stress_change: &[Real], g: &ModulusFit) -> Option<String> {
-    let (lo, hi) = g.window;
-    let mid = (lo * hi).sqrt();
-    let (a, b) = (linear_modulus(strain, stress_change, (lo, mid)).ok()?, linear_modulus(strain, stress_change, (mid, hi)).ok()?);
-    ((a.modulus / b.modulus - 1.0).abs() > 0.2).then(|| {
-        format!(
-            "modulus: the stress is not linear over the window: slope {:.3e} over [{lo:.3e}, {mid:.3e}], {:.3e} over [{mid:.3e}, {hi:.3e}]",
-            a.modulus, b.modulus
-        )
-    })
 }
 
 impl RampRun {
@@ -376,22 +251,22 @@ mod tests {
                 let (g_inf, g_0) = (0.02, 0.02 / ratio);
                 let mu = gamma_c / CROSSOVER_PER_MU;
                 let r = synthetic(mu, &no_transient(mu), &strains, &|g| piecewise(g, gamma_c, g_inf, g_0));
-                let what = format!("gamma_c {gamma_c} ratio {ratio}: {:?}", r.analysis_warnings);
-                let c = r.crossover_strain.expect(&what);
+                let what = format!("gamma_c {gamma_c} ratio {ratio}: {:?}", r.curve.analysis_warnings);
+                let c = r.curve.crossover_strain.expect(&what);
                 assert!((c / gamma_c - 1.0).abs() < 0.1, "{what}: {c}");
-                let g = r.modulus.unwrap();
+                let g = r.curve.modulus.unwrap();
                 assert!((g.modulus / g_inf - 1.0).abs() < 1e-9 && g.intercept.abs() < 1e-12 * g_inf, "{what}");
-                assert!((r.side_contact_modulus.unwrap().modulus / (0.8 * g_inf) - 1.0).abs() < 1e-9, "{what}");
-                let large = r.large_strain_line.unwrap();
+                assert!((r.curve.side_contact_modulus.unwrap().modulus / (0.8 * g_inf) - 1.0).abs() < 1e-9, "{what}");
+                let large = r.curve.large_strain_line.unwrap();
                 assert!((large.modulus / g_0 - 1.0).abs() < 1e-6 && (large.intercept / ((g_inf - g_0) * gamma_c) - 1.0).abs() < 1e-6);
                 for (value, want) in [
-                    (r.tangential_displacement_per_strain, 0.3),
-                    (r.normal_overlap_change_per_strain, 0.02),
-                    (r.nonaffine_y_per_strain, 0.1),
+                    (r.curve.tangential_displacement_per_strain, 0.3),
+                    (r.curve.normal_overlap_change_per_strain, 0.02),
+                    (r.curve.nonaffine_y_per_strain, 0.1),
                 ] {
                     assert!((value.unwrap() / want - 1.0).abs() < 1e-6, "{what}: {value:?} vs {want}");
                 }
-                assert!(r.analysis_warnings.is_empty(), "{what}");
+                assert!(r.curve.analysis_warnings.is_empty(), "{what}");
                 let h = r.headline();
                 assert_eq!(h.iter().find(|(n, _)| *n == "crossover_strain").unwrap().1, c);
                 assert_eq!(h.iter().find(|(n, _)| *n == "modulus_window_hi").unwrap().1, g.window.1);
@@ -407,7 +282,7 @@ mod tests {
             let strains: Vec<Real> = base.iter().map(|g| g * mu / 0.01).collect();
             let gamma_c = CROSSOVER_PER_MU * mu;
             let sigma = |g: Real| 2e-4 * g + (0.02 - 2e-4) * gamma_c * (g / gamma_c).tanh();
-            synthetic(mu, &no_transient(mu), &strains, &sigma).crossover_strain.unwrap()
+            synthetic(mu, &no_transient(mu), &strains, &sigma).curve.crossover_strain.unwrap()
         };
         let one = at(0.01);
         assert!((one / 5e-4 - 1.0).abs() < 0.01, "{one}");
@@ -426,13 +301,18 @@ mod tests {
         // alpha 5, N 800, phi 0.585 at rate 1e-6: L = 22.5, rho = 0.0704, L / c = 74, transient to 2.2e-4
         let inputs = WindowInputs { mu: 0.0, strain_rate: 1e-6, box_length: 22.5, mass_density: 0.0704, strain_per_step: 0.0 };
         let r = synthetic(0.0, &inputs, &strains, &sigma);
-        let w = r.modulus_window.unwrap();
+        let w = r.curve.modulus_window.unwrap();
         assert!((w.transient_strain / 2.2e-4 - 1.0).abs() < 0.05, "{w:?}");
-        let fit = r.modulus.unwrap();
+        let fit = r.curve.modulus.unwrap();
         assert!((fit.modulus / g - 1.0).abs() < 0.01, "{fit:?}");
-        assert!(r.crossover_strain.is_none() && r.analysis_warnings[0].contains("frictionless"), "{:?}", r.analysis_warnings);
+        assert!(
+            r.curve.crossover_strain.is_none() && r.curve.analysis_warnings[0].contains("frictionless"),
+            "{:?}",
+            r.curve.analysis_warnings
+        );
         // what the old default did: through the origin over the first decade
-        let (x, y): (Vec<Real>, Vec<Real>) = r.strain.iter().zip(&r.stress_change).filter(|(x, _)| **x <= 1e-5 * 1.0001).unzip();
+        let (x, y): (Vec<Real>, Vec<Real>) =
+            r.curve.strain.iter().zip(&r.curve.stress_change).filter(|(x, _)| **x <= 1e-5 * 1.0001).unzip();
         let old = x.iter().zip(&y).map(|(a, b)| a * b).sum::<Real>() / x.iter().map(|a| a * a).sum::<Real>();
         assert!(old > 4.0 * g, "{old}");
     }
@@ -443,7 +323,7 @@ mod tests {
     fn a_falling_stress_over_a_given_window_is_no_modulus() {
         let strains = strain_schedule(0.01, &StrainSampling { smallest_strain: 1e-6, per_decade: 10, linear: 20 });
         let mut r = synthetic(0.0, &no_transient(0.0), &strains, &|g| -0.059 * g);
-        assert!(r.modulus.is_none(), "{:?}", r.modulus);
+        assert!(r.curve.modulus.is_none(), "{:?}", r.curve.modulus);
         let spec = RampSpec { modulus_window: Some((1e-5, 1e-4)), ..r.spec };
         r = RampResult::analyse(
             spec,
@@ -453,8 +333,12 @@ mod tests {
             Cost::default(),
             ErrorIndicators::default(),
         );
-        assert!(r.modulus.is_none(), "{:?}", r.modulus);
-        assert!(r.analysis_warnings.iter().any(|w| w.contains("not a modulus") && w.contains("-5.900e-2")), "{:?}", r.analysis_warnings);
+        assert!(r.curve.modulus.is_none(), "{:?}", r.curve.modulus);
+        assert!(
+            r.curve.analysis_warnings.iter().any(|w| w.contains("not a modulus") && w.contains("-5.900e-2")),
+            "{:?}",
+            r.curve.analysis_warnings
+        );
         assert!(r.headline().iter().find(|(k, _)| *k == "modulus").is_some_and(|(_, v)| v.is_nan()));
     }
 
@@ -463,9 +347,13 @@ mod tests {
         // samples from 1e-5: nothing below a tenth of the crossover estimate 0.05 mu = 5e-6
         let strains = strain_schedule(0.01, &StrainSampling { smallest_strain: 1e-5, per_decade: 10, linear: 20 });
         let r = synthetic(1e-4, &no_transient(1e-4), &strains, &|g| 0.02 * g);
-        assert!(r.modulus.is_none() && r.crossover_strain.is_none() && r.nonaffine_y_per_strain.is_none());
-        assert_eq!(r.analysis_warnings.len(), 1, "{:?}", r.analysis_warnings);
-        assert!(r.analysis_warnings[0].starts_with("modulus, crossover_strain, side_contact_modulus,"), "{:?}", r.analysis_warnings);
+        assert!(r.curve.modulus.is_none() && r.curve.crossover_strain.is_none() && r.curve.nonaffine_y_per_strain.is_none());
+        assert_eq!(r.curve.analysis_warnings.len(), 1, "{:?}", r.curve.analysis_warnings);
+        assert!(
+            r.curve.analysis_warnings[0].starts_with("modulus, crossover_strain, side_contact_modulus,"),
+            "{:?}",
+            r.curve.analysis_warnings
+        );
         assert!(r.headline().iter().all(|(_, v)| v.is_nan()));
     }
 }

@@ -7,7 +7,7 @@
 
 use rodpack_engine::prelude::*;
 use rodpack_protocols::prepare::{prepare, PrepareSpec};
-use rodpack_protocols::quasistatic::{quasistatic, QuasistaticResult, QuasistaticSpec};
+use rodpack_protocols::quasistatic::{quasistatic, LogSteps, QuasistaticResult, QuasistaticSpec};
 use rodpack_protocols::ramp::{RampRun, RampSpec};
 use rodpack_protocols::sampling::StrainSampling;
 
@@ -23,7 +23,7 @@ fn packing(phi: Real, seed: u64) -> SystemState {
 fn run(state: &SystemState, law: Option<ContactParameters>, strain_step: Real, final_strain: Real) -> QuasistaticResult {
     let mut b = CpuBackend::from_state(state, CpuOptions::default()).unwrap();
     let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
-    let spec = QuasistaticSpec { strain_step, final_strain, fire, modulus_window: Some((strain_step, final_strain)), law };
+    let spec = QuasistaticSpec { strain_step, final_strain, fire, modulus_window: Some((strain_step, final_strain)), law, log_steps: None };
     quasistatic(&mut b, spec, &mut |_| {}).unwrap()
 }
 
@@ -37,8 +37,13 @@ fn at_mu_zero_it_is_the_frictionless_reference_to_the_bit() {
     let reference = run(&state, None, 1e-4, 5e-4);
     let mu_zero = run(&state, Some(ContactParameters::standard(0.0)), 1e-4, 5e-4);
     assert!(reference.all_converged);
-    assert!(same_bits(&reference.stress_change, &mu_zero.stress_change), "{:?} vs {:?}", reference.stress_change, mu_zero.stress_change);
-    assert!(same_bits(&reference.modulus, &mu_zero.modulus));
+    assert!(
+        same_bits(&reference.curve.stress_change, &mu_zero.curve.stress_change),
+        "{:?} vs {:?}",
+        reference.curve.stress_change,
+        mu_zero.curve.stress_change
+    );
+    assert!(same_bits(&reference.curve.modulus, &mu_zero.curve.modulus));
 }
 
 #[test]
@@ -50,11 +55,11 @@ fn friction_nothing_overcomes_is_infinite_friction_stiffer_than_none_and_the_slo
     let huge = run(&state, Some(ContactParameters::standard(1e12)), step, last);
     assert!(inf.all_converged && huge.all_converged && free.all_converged);
     assert!(inf.samples.iter().all(|o| o.sliding_contacts == 0) && huge.samples.iter().all(|o| o.sliding_contacts == 0));
-    assert!(same_bits(&inf.stress_change, &huge.stress_change), "a cap never reached changes nothing");
-    let (g_inf, g_0) = (inf.modulus.unwrap().modulus, free.modulus.unwrap().modulus);
+    assert!(same_bits(&inf.curve.stress_change, &huge.curve.stress_change), "a cap never reached changes nothing");
+    let (g_inf, g_0) = (inf.curve.modulus.unwrap().modulus, free.curve.modulus.unwrap().modulus);
     // the springs are loaded: the tangential stress carries part of the load
     let tangential = inf.samples.last().unwrap().shear_stress_tangential - inf.initial.shear_stress_tangential;
-    assert!(tangential.abs() > 0.01 * inf.stress_change.last().unwrap().abs(), "tangential stress {tangential:e}");
+    assert!(tangential.abs() > 0.01 * inf.curve.stress_change.last().unwrap().abs(), "tangential stress {tangential:e}");
     assert!(g_inf > 1.2 * g_0, "friction stiffens the linear response: g_inf {g_inf:e} against g_0 {g_0:e}");
     // the MD ramp at mu = inf, slow (1e-6: the window from 1e-4 is 100 time units past the start) and its
     // rate-proportional part small: the quasistatic modulus is its limit
@@ -66,9 +71,9 @@ fn friction_nothing_overcomes_is_infinite_friction_stiffer_than_none_and_the_slo
         ..RampSpec::new(ContactParameters::standard(Real::INFINITY), 1e-6, hi)
     };
     let ramp = RampRun::start(&mut b, spec).unwrap().run(&mut b, &mut |_| {}).unwrap();
-    let g_ramp = ramp.modulus.unwrap().modulus;
+    let g_ramp = ramp.curve.modulus.unwrap().modulus;
     let qs_far = run(&state, Some(ContactParameters::standard(Real::INFINITY)), 1e-4, hi);
-    let g_qs = qs_far.modulus.unwrap().modulus;
+    let g_qs = qs_far.curve.modulus.unwrap().modulus;
     eprintln!("g_0 {g_0:.5e}; quasistatic g_inf {g_inf:.5e} (to 1e-4), {g_qs:.5e} (to 1e-3); ramp at 1e-6: {g_ramp:.5e}");
     // (issue 23 asks 1 %; measured: 1e-5)
     assert!((g_qs / g_ramp - 1.0).abs() < 0.01, "quasistatic {g_qs:e} against the ramp at 1e-6 {g_ramp:e}");
@@ -95,5 +100,86 @@ fn finite_friction_slides_and_the_work_is_stored_slipped_or_relaxed_away() {
     }
     // and the friction softens the response: the secant stress at the end is below infinite friction's
     let inf = run(&state, Some(ContactParameters::standard(Real::INFINITY)), 2e-4, 2e-2);
-    assert!(r.stress_change.last().unwrap() < inf.stress_change.last().unwrap());
+    assert!(r.curve.stress_change.last().unwrap() < inf.curve.stress_change.last().unwrap());
+}
+
+/// `log_steps` increments from `first` at `per_decade` a decade, then every `strain_step`, to `final_strain`;
+/// the default window (`modulus_window: None`) unless `window` is given.
+fn run_log(
+    state: &SystemState,
+    law: ContactParameters,
+    (first, per_decade, strain_step, final_strain): (Real, u32, Real, Real),
+    window: Option<(Real, Real)>,
+) -> QuasistaticResult {
+    let mut b = CpuBackend::from_state(state, CpuOptions::default()).unwrap();
+    let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
+    let log_steps = Some(LogSteps { first_strain: first, per_decade });
+    let spec = QuasistaticSpec { strain_step, final_strain, fire, modulus_window: window, law: Some(law), log_steps };
+    quasistatic(&mut b, spec, &mut |_| {}).unwrap()
+}
+
+/// The zero-rate start-up curve in one run: logarithmic increments from 1e-6 resolve the small-strain
+/// modulus (infinite friction's, below the crossover) and equal ones of 1e-3 the large-strain line; the
+/// ramp's analysis reads the crossover from it with the default window, which starts at the first
+/// increment (no transient). The large-strain slope is the frictionless curve's over the same strains (the
+/// paper's `g_0`), and the plateau is `g_inf gamma_c` up to the rounding of the bend.
+#[test]
+fn logarithmic_increments_resolve_the_modulus_and_the_crossover_at_zero_rate() {
+    let state = packing(0.76, 5);
+    let mu = 0.01;
+    let path = (1e-6, 5, 1e-3, 2e-2);
+    let r = run_log(&state, ContactParameters::standard(mu), path, None);
+    assert!(r.all_converged);
+    let c = &r.curve;
+    eprintln!("mu {mu}: {:?}\n{:?}", c.headline(), c.analysis_warnings);
+    // the increments: the first is first_strain, the targets reach the final strain
+    assert!((c.strain[0] / 1e-6 - 1.0).abs() < 1e-9 && (c.strain.last().unwrap() / 2e-2 - 1.0).abs() < 1e-9, "{:?}", c.strain);
+    assert_eq!(c.strain.len(), r.spec.increments().len());
+    let w = c.modulus_window.unwrap();
+    assert!(!w.given && w.transient_strain == 0.0 && w.window.0 == c.strain[0], "no transient: {w:?}");
+    let g = c.modulus.unwrap().modulus;
+    let inf = run_log(&state, ContactParameters::standard(Real::INFINITY), (1e-6, 5, 1e-4, 1e-4), Some(w.window));
+    let g_inf = inf.curve.modulus.unwrap().modulus;
+    assert!((g / g_inf - 1.0).abs() < 0.02, "below the crossover friction is infinite: {g:e} against {g_inf:e}");
+    let (gamma_c, large) = (c.crossover_strain.unwrap(), c.large_strain_line.unwrap());
+    // above the crossover: between the frictionless curve over the same strains and its small-strain g_0
+    // (docs/model-notes.md, "The large-strain slope"; measured on this packing: 0.0356 between 0.0132 and g_0)
+    let g_0 = run(&state, None, 1e-4, 1e-3).curve.modulus.unwrap().modulus;
+    let free = run(&state, None, 1e-3, 2e-2);
+    let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    let spec = QuasistaticSpec { modulus_window: Some(large.window), ..free.spec };
+    let free_far = quasistatic(&mut b, spec, &mut |_| {}).unwrap().curve.modulus.unwrap().modulus;
+    eprintln!(
+        "gamma_c {gamma_c:.4e}; large-strain slope {:.4e}: frictionless {free_far:.4e} over {:?}, g_0 {g_0:.4e}",
+        large.modulus, large.window
+    );
+    assert!(
+        large.modulus > 0.7 * free_far && large.modulus < 1.3 * g_0,
+        "large-strain slope {:e}: frictionless {free_far:e} there, g_0 {g_0:e}",
+        large.modulus
+    );
+    assert!(large.intercept > 0.5 * g * gamma_c && large.intercept < g * gamma_c, "{large:?} {gamma_c:e}");
+    assert!(gamma_c > 0.02 * mu && gamma_c < 0.5 * mu, "{gamma_c:e}");
+}
+
+#[test]
+fn the_increments_are_the_strain_steps_or_the_ramps_log_and_linear_schedule() {
+    let fire = FireOptions::default();
+    let equal = QuasistaticSpec { strain_step: 1e-4, final_strain: 5e-4, fire, modulus_window: None, law: None, log_steps: None };
+    assert_eq!(equal.increments(), vec![1e-4; 5], "each exactly strain_step, as before log steps existed");
+    let log = QuasistaticSpec { log_steps: Some(LogSteps { first_strain: 1e-6, per_decade: 2 }), ..equal };
+    let steps = log.increments();
+    let mut total = 0.0;
+    let targets: Vec<Real> = steps
+        .iter()
+        .map(|d| {
+            total += d;
+            total
+        })
+        .collect();
+    // the union of 1e-6, 3.16e-6, ..., 3.16e-4 and 1e-4 (once), 2e-4, ..., 5e-4, ascending
+    assert_eq!(steps.len(), 10, "{targets:?}");
+    assert!(steps.iter().all(|d| *d > 0.0));
+    assert!((targets[1] / 10f64.sqrt() / 1e-6 - 1.0).abs() < 1e-12 && (targets[7] / 10f64.powf(-3.5) - 1.0).abs() < 1e-12, "{targets:?}");
+    assert!((targets[9] / 5e-4 - 1.0).abs() < 1e-12, "{targets:?}");
 }

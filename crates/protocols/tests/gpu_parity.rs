@@ -135,8 +135,8 @@ fn a_frictional_ramp_agrees() {
     for ((name, x), (_, y)) in a.headline().into_iter().zip(b.headline()) {
         assert!(x.is_nan() == y.is_nan() && (x.is_nan() || rel(x, y, x.abs()) < TOLERANCE), "{name}: {x} vs {y}");
     }
-    assert_eq!(a.analysis_warnings, b.analysis_warnings);
-    assert!(a.modulus.is_some() && a.side_contact_modulus.is_some() && a.tangential_displacement_per_strain.is_some());
+    assert_eq!(a.curve.analysis_warnings, b.curve.analysis_warnings);
+    assert!(a.curve.modulus.is_some() && a.curve.side_contact_modulus.is_some() && a.curve.tangential_displacement_per_strain.is_some());
     assert!(a.samples.last().unwrap().sliding_contacts > 0, "the ramp should make contacts slide");
 }
 
@@ -172,6 +172,7 @@ fn the_quasistatic_line_agrees() {
         fire: FireOptions { force_tolerance: 1e-11, ..Default::default() },
         modulus_window: None,
         law: None,
+        log_steps: None,
     };
     let a = quasistatic(&mut cpu, spec, &mut |_| {}).unwrap();
     let b = quasistatic(&mut gpu, spec, &mut |_| {}).unwrap();
@@ -181,7 +182,7 @@ fn the_quasistatic_line_agrees() {
         assert_eq!(x.contacts, y.contacts);
         assert!(rel(x.shear_stress, y.shear_stress, x.pressure) < 1e-7, "{} vs {}", x.shear_stress, y.shear_stress);
     }
-    let (ga, gb) = (a.modulus.unwrap().modulus, b.modulus.unwrap().modulus);
+    let (ga, gb) = (a.curve.modulus.unwrap().modulus, b.curve.modulus.unwrap().modulus);
     eprintln!("quasistatic g0: cpu {ga:.10e} gpu {gb:.10e}");
     assert!(rel(ga, gb, ga) < 1e-5);
 }

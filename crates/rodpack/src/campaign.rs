@@ -231,9 +231,9 @@ fn run_jobs(a: RunArgs) -> Result<()> {
     let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
     // a job this machine cannot hold, or a step no packing allows, is refused before anything is allocated
     let plan = rodpack_campaign::plan::plan(&expansion, 1.0, &Default::default());
-    refuse_what_cannot_run(&a.file, &expansion, &plan, a.debug_unchecked_time_step)?;
+    let only = chosen_jobs(&a.jobs, &expansion.jobs, &a.file)?;
+    refuse_what_cannot_run(&a.file, &expansion, &only, &plan, a.debug_unchecked_time_step)?;
     let jobs = expansion.jobs;
-    let only = chosen_jobs(&a.jobs, &jobs, &a.file)?;
     let opts = rodpack_campaign::run::RunOptions {
         threads: a.threads,
         workers: a.workers,
@@ -428,6 +428,14 @@ fn slurm(a: SlurmArgs) -> Result<()> {
             Submit::No
         },
     };
+    // an array whose every task would refuse its ramps is refused before anything is written or queued
+    let expansion = rodpack_campaign::jobs::expansion(&campaign.spec);
+    if let Some(why) = rodpack_campaign::plan::time_step_refused(&expansion.jobs, &[]) {
+        bail!("{}: {why}", a.file.display());
+    }
+    if let Some(note) = rodpack_campaign::status::sharing_note(&campaign) {
+        println!("{note}");
+    }
     let array = make(&campaign, &request)?;
     match &array.partition {
         Some(name) => {
@@ -469,11 +477,12 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 fn refuse_what_cannot_run(
     file: &Path,
     expansion: &rodpack_campaign::jobs::Expansion,
+    only: &[String],
     plan: &rodpack_campaign::plan::Plan,
     unchecked: bool,
 ) -> Result<()> {
     let memory = rodpack_campaign::plan::machine_memory().and_then(|m| plan.too_large_for(m));
-    let step = if unchecked { None } else { rodpack_campaign::plan::time_step_refused(&expansion.jobs) };
+    let step = if unchecked { None } else { rodpack_campaign::plan::time_step_refused(&expansion.jobs, only) };
     match memory.or(step) {
         Some(why) => bail!("{}: {why}", file.display()),
         None => Ok(()),
@@ -487,7 +496,7 @@ fn plan(file: &Path, json: bool, store: Option<PathBuf>, unchecked: bool) -> Res
     let statuses = rodpack_campaign::status::by_id_where_stored(&campaign)?;
     let calibration = rodpack_campaign::calibration::calibration().map_err(anyhow::Error::msg)?;
     let plan = rodpack_campaign::plan::plan(&expansion, calibration.particle_steps_per_second, &statuses);
-    refuse_what_cannot_run(file, &expansion, &plan, unchecked)?;
+    refuse_what_cannot_run(file, &expansion, &[], &plan, unchecked)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
     } else {

@@ -303,7 +303,8 @@ fn a_time_step_no_packing_allows_is_refused_at_plan_naming_its_key() {
         let yaml = TINY.replace("final_strain: 0.002,", &format!("final_strain: 0.002, {rule},"));
         let file = rodpack_testkit::campaign_file("faults-step", &yaml);
         let f = file.to_str().unwrap();
-        for command in ["plan", "run"] {
+        // slurm writes and submits nothing whose every task would refuse (no Slurm needed: it stops before sinfo)
+        for command in ["plan", "run", "slurm"] {
             let out = rodpack(&["campaign", command, f]);
             let said = text(&out);
             assert_eq!(out.status.code(), Some(1), "{command} {rule}: {said}");
@@ -314,8 +315,15 @@ fn a_time_step_no_packing_allows_is_refused_at_plan_naming_its_key() {
         }
         let store = file.parent().unwrap().join("store");
         assert!(!store.join("jobs").exists() || job_files(&store).is_empty(), "{rule}: nothing ran");
-        let plan = rodpack(&["campaign", "plan", f, "--debug-unchecked-time-step"]);
+        assert!(!store.join("slurm.sh").exists(), "{rule}: no array script written");
+        let plan = rodpack(&["campaign", "plan", f, "--debug-unchecked-time-step", "--json"]);
         assert!(plan.status.success(), "{}", text(&plan));
+        // a run of the packing alone (`--jobs`) is not refused for a ramp it does not run
+        let plan: serde_json::Value = serde_json::from_slice(&plan.stdout).unwrap();
+        let packing = plan["jobs"].as_array().unwrap().iter().find(|j| j["kind"] == "packing").unwrap()["id"].as_str().unwrap().to_string();
+        let elsewhere = file.parent().unwrap().join("packing-only");
+        let out = rodpack(&["campaign", "run", f, "--jobs", &packing, "--store", elsewhere.to_str().unwrap()]);
+        assert!(out.status.success(), "{rule}: --jobs {packing}: {}", text(&out));
     }
     // a step some packing may allow is left to the run, which measures the packing's network
     let yaml = TINY.replace("final_strain: 0.002,", "final_strain: 0.002, time_step: 0.1,");

@@ -80,7 +80,9 @@ fn prepared(tag: &str, text: &str, copies: &[&str]) -> (PathBuf, Vec<PathBuf>) {
     let file = rodpack_testkit::campaign_file(tag, text);
     let dir = file.parent().unwrap().to_path_buf();
     let f = file.to_str().unwrap();
-    let plan: serde_json::Value = serde_json::from_str(&ok(rodpack(&["campaign", "plan", f, "--json"]))).unwrap();
+    // a file with an unstable step on purpose (STIFF): plan would refuse it
+    let plan = ok(rodpack(&["campaign", "plan", f, "--json", "--debug-unchecked-time-step"]));
+    let plan: serde_json::Value = serde_json::from_str(&plan).unwrap();
     let packings: Vec<&str> =
         plan["jobs"].as_array().unwrap().iter().filter(|j| j["kind"] == "packing").map(|j| j["id"].as_str().unwrap()).collect();
     ok(rodpack(&["campaign", "run", f, "--backend", "cpu", "--jobs", &packings.join(",")]));

@@ -45,8 +45,12 @@ impl Systems {
     }
 
     /// Shift every centre of system `k` affinely by `d_gamma y` along x, add `d_gamma` to the strain,
-    /// rebuild by the usual rule, and evaluate (recorded) with the work of the step.
+    /// rebuild by the usual rule, and evaluate (recorded) with the work of the step. Under a spring law the
+    /// springs advance by the relative displacement of the contact points the shift makes (the CPU's
+    /// `advance_springs_affinely`): the evaluation sees the rods at rest (`TOTALS_AFFINE` in forces.wgsl),
+    /// no dashpots, the shear `d_gamma` over a spring time of 1, and its Coulomb losses are counted.
     pub(super) fn apply_affine_strain(&mut self, k: usize, d_gamma: Real) -> Result<(), EngineError> {
+        let spring = self.hosts[k].kind.has_spring();
         self.hosts[k].strain += d_gamma;
         let mut resume = 0;
         loop {
@@ -60,6 +64,7 @@ impl Systems {
                 rebuild_always: resume | refresh.rebuild_always,
                 ..refresh
             };
+            let params = if spring { Params { c_n: 0.0, c_t: 0.0, rate: d_gamma, spring_dt: 1.0, shear: 1, ..params } } else { params };
             self.write_params(&self.blocks_for(&[(k, params)]));
             self.reset_status(k);
             self.submit(|pass, e| {

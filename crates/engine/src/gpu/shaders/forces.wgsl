@@ -1,13 +1,19 @@
 // Forces (cpu/forces.rs): one thread per particle over its row, with the second half kick of a dynamics
 // step; the totals of an evaluation and the energy budget; and an import's contacts (cpu/state_io.rs).
 
+// A rod as the pair evaluation sees it; after an affine step (`TOTALS_AFFINE`) at rest, so that a spring
+// advances by the shift's relative displacement of the contact points alone (cpu `advance_springs_affinely`).
 fn body(i: u32) -> Body {
-    var w = vec3<f64>(0.0lf, 0.0lf, 0.0lf);
+    var v = vec3<f64>(0.0lf, 0.0lf, 0.0lf);
+    var w = v;
     let vel = velocity_at();
-    if DAMPED {
-        w = angular_velocity_from(i, vel + 3u);
+    if p.mode != TOTALS_AFFINE {
+        v = v3(ROD_STRIDE * i + vel);
+        if DAMPED {
+            w = angular_velocity_from(i, vel + 3u);
+        }
     }
-    return Body(v3(ROD_STRIDE * i), v3(ROD_STRIDE * i + 3u), props[5u * i], props[5u * i + 1u], v3(ROD_STRIDE * i + vel), w);
+    return Body(v3(ROD_STRIDE * i), v3(ROD_STRIDE * i + 3u), props[5u * i], props[5u * i + 1u], v, w);
 }
 
 fn pair_in_slot(a: u32, b: u32, slot: u32) -> PairResult {
@@ -128,7 +134,8 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>) {
 // Totals of one evaluation: the virial always (the next trapezoid starts from it); in a dynamics step
 // (`TOTALS_STEP`) the energy budget, W -= (V_before + V) dgamma / 2 (trapezoid in strain), viscous += P dt,
 // Coulomb += loss, and the step where backbones cross or the stress is not finite; after an affine step
-// (`TOTALS_AFFINE`) the work only; after a re-evaluation (`TOTALS_REFRESH`) nothing else.
+// (`TOTALS_AFFINE`) the work and the Coulomb losses of the springs it advanced; after a re-evaluation
+// (`TOTALS_REFRESH`) nothing else.
 @compute @workgroup_size(REDUCE_WG)
 fn totals(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = lid.x;
@@ -141,6 +148,9 @@ fn totals(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) w
             scalars[sc(SCALAR_WORK)] -= 0.5lf * (scalars[sc(SCALAR_VIRIAL)] + virial) * p.dg;
         }
         scalars[sc(SCALAR_VIRIAL)] = virial;
+        if p.mode == TOTALS_AFFINE {
+            scalars[sc(SCALAR_COULOMB)] += red3[0];
+        }
         if p.mode == TOTALS_STEP {
             scalars[sc(SCALAR_VISCOUS)] += red2[0] * p.dt;
             scalars[sc(SCALAR_COULOMB)] += red3[0];
