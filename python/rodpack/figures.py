@@ -70,6 +70,14 @@ def done(jobs: pd.DataFrame, kind: str) -> pd.DataFrame:
     return jobs[(jobs["kind"] == kind) & (jobs["status"] == "done")]
 
 
+def frictionless_quasistatic(jobs: pd.DataFrame) -> pd.DataFrame:
+    """The done quasistatic jobs that are the frictionless reference: without a law of their own (no `mu`)
+    or at `mu = 0`. A frictional quasistatic run is the zero-rate limit of a ramp at its `mu`, not `g_0`."""
+    qs = done(jobs, "quasistatic")
+    mu = column(qs, "mu")
+    return qs[mu.isna() | (mu == 0)]
+
+
 def column(jobs: pd.DataFrame, name: str) -> pd.Series:
     """A column as floats (NaN where absent)."""
     if name not in jobs:
@@ -113,7 +121,7 @@ def frictionless_moduli(jobs: pd.DataFrame) -> pd.DataFrame:
     """`g_0` per packing where the store has one: the quasistatic modulus, else the modulus of a ramp at
     `mu = 0`. Columns `packing`, `alpha`, `phi`, `z`, `g_0`, `source`."""
     rows = []
-    qs = done(jobs, "quasistatic")
+    qs = frictionless_quasistatic(jobs)
     qs = qs[np.isfinite(column(qs, "modulus"))]
     qs = qs.assign(_step=column(qs, "strain_step")).sort_values("_step", kind="stable").drop_duplicates("packing")
     for _, r in qs.iterrows():
@@ -441,7 +449,7 @@ def fig_viscous(campaign) -> Drawn:
     ramps = pick_most_accurate(ramps[ramps["packing"] == packing], ["c_t", "strain_rate"])
     rates = ramps.groupby("strain_rate")["c_t"].nunique().sort_index()
     rate = rates.index[rates.argmax()]
-    qs = done(jobs, "quasistatic")
+    qs = frictionless_quasistatic(jobs)
     qs = qs[qs["packing"] == packing]
     g_0 = modulus_of(frictionless_moduli(jobs[jobs["kind"] == "quasistatic"]), packing, "g_0")
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.6))

@@ -130,6 +130,26 @@ def test_an_oscillation_without_its_omega_skips_the_cycle_naming_it(tmp_path):
     assert any(line.startswith("figure 6 ") and "records no omega" in line for line in lines), lines
 
 
+def test_g_0_comes_from_frictionless_quasistatic_runs_only():
+    """A frictional quasistatic run (its own `mu`) is the zero-rate limit of a ramp, not the frictionless
+    `g_0`: only runs without a law or at `mu = 0` give it, the one with the smallest step first."""
+    def qs(packing, ident, modulus, mu=math.nan, step=1e-4):
+        return {"kind": "quasistatic", "status": "done", "packing": packing, "alpha": 10.0, "phi": 0.44, "id": ident, "modulus": modulus, "mu": mu, "strain_step": step}
+
+    jobs = pd.DataFrame(
+        [
+            qs("a", "frictional", 0.3, mu=0.01, step=1e-5),
+            qs("a", "infinite", 0.4, mu=math.inf, step=1e-6),
+            qs("a", "free", 0.05),
+            qs("b", "zero", 0.06, mu=0.0),
+            qs("c", "only frictional", 0.5, mu=10.0),
+        ]
+    )
+    g_0 = figures.frictionless_moduli(jobs)
+    assert dict(zip(g_0["packing"], g_0["g_0"])) == {"a": 0.05, "b": 0.06}
+    assert set(figures.frictionless_quasistatic(jobs)["id"]) == {"free", "zero"}
+
+
 def test_the_most_accurate_job_is_the_reports_reference():
     """The order of `rodpack campaign report` (crates/campaign/src/report.rs, `fineness`): strain rate, then
     the time step it ran with, then the FIRE tolerance, then f64 first; the table's order breaks a tie, and
