@@ -128,6 +128,8 @@ pub struct QuasistaticJob {
     pub fire_tolerance: f64,
     /// Logarithmic increments (`None`: equal ones, and no parameters for them, so older ids stand).
     pub log_steps: Option<LogSteps>,
+    /// Strain cycles after the start-up (`None`: none, and no parameter).
+    pub cycles: Option<u32>,
 }
 
 /// A job's parameters as they are written: the canonical text, the index's columns, the job file.
@@ -228,6 +230,9 @@ impl JobSpec {
                 if let Some(l) = j.log_steps {
                     p.real("first_strain", l.first_strain).whole("strain_steps_per_decade", l.per_decade as u64);
                 }
+                if let Some(c) = j.cycles {
+                    p.whole("cycles", c as u64);
+                }
             }
         }
         p.0
@@ -308,6 +313,7 @@ impl QuasistaticJob {
             modulus_window: None,
             law: self.law,
             log_steps: self.log_steps,
+            cycles: self.cycles,
         }
     }
 }

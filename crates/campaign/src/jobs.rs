@@ -342,6 +342,7 @@ fn shear_jobs(protocol: &ProtocolGrid, laws: &[ContactParameters], from: &From) 
                                 final_strain,
                                 fire_tolerance: from.packing.fire_tolerance,
                                 log_steps,
+                                cycles: block.cycles,
                             }));
                         }
                     }

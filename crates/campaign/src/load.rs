@@ -561,6 +561,9 @@ impl Checker<'_> {
                         ))
                     }
                 }
+                if q.cycles == Some(0) {
+                    return Err(self.fail(&key("cycles"), "needs at least 1 cycle (leave it out for the start-up alone)"));
+                }
             }
         }
         Ok(())

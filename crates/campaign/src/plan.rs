@@ -78,7 +78,9 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
             let omega = s.oscillate_spec().angular_frequency();
             (s.cycles as f64 * std::f64::consts::TAU / omega / dt(&s.law, None)).ceil() as u64
         }
-        JobSpec::Quasistatic(s) => s.quasistatic_spec().increments().len() as u64 * ASSUMED_FIRE_ITERATIONS_PER_STEP,
+        JobSpec::Quasistatic(s) => {
+            s.quasistatic_spec().legs().iter().map(Vec::len).sum::<usize>() as u64 * ASSUMED_FIRE_ITERATIONS_PER_STEP
+        }
     }
 }
 

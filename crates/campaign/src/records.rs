@@ -214,8 +214,16 @@ pub fn oscillation(r: &OscillateResult) -> JobRecord {
     // the omega the run used (given, or its default from the strain rate): what readers time cycles by
     results.insert("omega".into(), r.omega);
     let mut series = series(&r.samples);
+    series.extend(cycle_series(&r.cycles, "viscous plus Coulomb dissipation the engine accumulated over each cycle"));
+    done(results, series, &r.cost, &r.indicators)
+}
+
+/// The `cycle_*` series of an oscillation's or a quasistatic run's cycles; `dissipated` says what the
+/// engine booked as dissipation there.
+fn cycle_series(cycles: &[CycleResult], dissipated: &'static str) -> BTreeMap<String, Series> {
+    let mut series = BTreeMap::new();
     let cycle = |f: &dyn Fn(&CycleResult) -> f64, units: &'static str, description: &'static str| Series {
-        values: r.cycles.iter().map(f).collect(),
+        values: cycles.iter().map(f).collect(),
         units,
         description,
     };
@@ -228,15 +236,26 @@ pub fn oscillation(r: &OscillateResult) -> JobRecord {
         cycle(&|c| c.loss_modulus, "k_n/d", "G'' of each cycle: the stress in phase with the strain rate over the amplitude"),
     );
     series.insert("cycle_loop_work".into(), cycle(&|c| c.loop_work, "k_n d^2", "V oint sigma dgamma over each cycle, from the samples"));
-    series.insert(
-        "cycle_dissipated".into(),
-        cycle(&|c| c.dissipated, "k_n d^2", "viscous plus Coulomb dissipation the engine accumulated over each cycle"),
-    );
-    done(results, series, &r.cost, &r.indicators)
+    series.insert("cycle_dissipated".into(), cycle(&|c| c.dissipated, "k_n d^2", dissipated));
+    series
 }
 
+/// A quasistatic run: a start-up's record, `all_converged`, and with cycles the `cycle_*` series and the
+/// last cycle's moduli (as an oscillation's; `storage_modulus` the secant between the reversals).
 pub fn quasistatic(r: &QuasistaticResult) -> JobRecord {
-    start_up(&r.curve, &r.samples, &r.cost, &r.indicators, BTreeMap::from([("all_converged".to_string(), flag(r.all_converged))]))
+    let mut extra = BTreeMap::from([("all_converged".to_string(), flag(r.all_converged))]);
+    if let Some(c) = r.cycles.last() {
+        extra.insert("storage_modulus".into(), c.storage_modulus);
+        extra.insert("loss_modulus".into(), c.loss_modulus);
+    }
+    let mut rec = start_up(&r.curve, &r.samples, &r.cost, &r.indicators, extra);
+    if !r.cycles.is_empty() {
+        rec.series.extend(cycle_series(
+            &r.cycles,
+            "Coulomb losses the engine booked over each cycle (FIRE's damping removed the rest of the work)",
+        ));
+    }
+    rec
 }
 
 /// A sampled run stopped between samples: its series and snapshots so far and what it needs to continue

@@ -591,6 +591,7 @@ mod tests {
                 final_strain: 1e-2,
                 fire_tolerance: 1e-10,
                 log_steps: None,
+                cycles: None,
             }),
         };
         Job { id: id.into(), ..Job::new(spec) }

@@ -630,6 +630,10 @@ pub struct QuasistaticGrid {
     /// Logarithmic increments per decade of strain (with `first_strain`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub strain_steps_per_decade: Option<u32>,
+    /// Strain cycles between `+final_strain` and `-final_strain` after the start-up, each leg from a
+    /// reversal on the start-up's schedule (so its reloading is resolved as the start-up is).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cycles: Option<u32>,
     /// A frictional law grid for this block (`mu > 0`: the tangential springs carried through every strain
     /// step and relaxation, the zero-rate limit of a ramp; the dashpots play no role at zero rate). Without
     /// it the block is the frictionless reference (the elastic law); the campaign's `law` is not applied here.

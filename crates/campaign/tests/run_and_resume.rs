@@ -538,3 +538,31 @@ protocols:
     assert!(inf > 2.0 * free, "mu = inf {inf} against frictionless {free}");
     assert_eq!(zero.to_bits(), free.to_bits(), "mu = 0 is the frictionless reference");
 }
+
+/// A frictional quasistatic block with logarithmic increments and a strain cycle runs from the campaign
+/// file: its strain series goes to the amplitude and back through its negative, and the record holds the
+/// start-up's results beside the cycle's moduli (a loop: the loss modulus is positive).
+#[test]
+fn a_quasistatic_cycle_with_logarithmic_increments_runs_from_a_campaign_file() {
+    let text = "
+name: cycle
+store: store
+packing: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-9 }
+protocols:
+  - { kind: quasistatic, strain_step: 2.0e-4, final_strain: 1.0e-3, first_strain: 1.0e-7, strain_steps_per_decade: 3, cycles: 1, law: { mu: 1.0e-3 } }
+";
+    let file = campaign_file("run-qs-cycle", text);
+    let c = load(&file).unwrap();
+    let summary = run(&c, &on_cpu(), &|_, _| {}).unwrap();
+    assert_eq!((summary.done.len(), summary.failed.len()), (2, 0), "{summary:?}");
+    let jobs = rodpack_campaign::jobs::expand(&c.spec);
+    let qs = jobs.iter().find(|j| j.depends_on.is_some()).unwrap();
+    assert_eq!(qs.parameters()["cycles"].to_string(), "1");
+    let store = rodpack_campaign::store::Store::open(&c.store()).unwrap();
+    let (_, _, data) = store.read_job_data(&qs.id).unwrap();
+    let (lo, hi) = data.strain.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &g| (a.min(g), b.max(g)));
+    assert!((hi - 1e-3).abs() < 1e-12 && (lo + 1e-3).abs() < 1e-12, "the strain spans -A..A: {lo:e} {hi:e}");
+    let r = &data.results;
+    assert!(r["storage_modulus"] > 0.0 && r["loss_modulus"] > 0.0 && r["modulus"] > r["storage_modulus"], "{r:?}");
+    assert!(r.contains_key("crossover_strain") && r["all_converged"] == 1.0, "{r:?}");
+}

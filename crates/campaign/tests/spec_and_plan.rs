@@ -229,7 +229,7 @@ fn a_protocol_block_may_carry_its_own_law() {
     // a key of another kind is refused at its key, saying whose it is
     let stray = TWO_ALPHAS.replace("final_strain: 0.003 }", "final_strain: 0.003, cycles: 2 }");
     let err = parse("s.yaml", &stray).unwrap_err().to_string();
-    assert!(err.contains("protocols[0].cycles: is not a key of a ramp block (a key of oscillate)"), "{err}");
+    assert!(err.contains("protocols[0].cycles: is not a key of a ramp block (a key of oscillate and quasistatic)"), "{err}");
 }
 
 /// Finding `phi_J` is a campaign of packings alone: no `protocols` (or an empty list), no `law`.
@@ -339,7 +339,7 @@ fn a_protocol_block_is_read_as_its_kind() {
     let err = parse("t.yaml", &stray).unwrap_err();
     let SpecError::Invalid { line, column, ref message, .. } = err else { panic!("{err}") };
     assert_eq!((line, column), (8, 5), "{err}");
-    assert!(message.starts_with("protocols[0].cycles: is not a key of a ramp block (a key of oscillate)"), "{message}");
+    assert!(message.starts_with("protocols[0].cycles: is not a key of a ramp block (a key of oscillate and quasistatic)"), "{message}");
     let first = expand(&parse("t.yaml", &base.replace("RATE", "1e-3")).unwrap());
     let later =
         base.replace("RATE", "1e-3").replace("  - kind: ramp\n    final_strain: 0.01\n", "  - final_strain: 0.01\n    kind: ramp\n");
@@ -420,7 +420,7 @@ fn meaningless_requests_are_refused_when_the_file_is_read() {
 /// they are part of the job's identity (and a list of first strains is a grid), absent they add nothing, so
 /// the ids of equal-step blocks stand.
 #[test]
-fn logarithmic_quasistatic_increments_are_keys_of_the_job_and_half_of_them_is_refused() {
+fn logarithmic_increments_and_cycles_of_a_quasistatic_block_are_keys_of_the_job_and_half_of_a_pair_is_refused() {
     let text = |extra: &str| {
         format!(
             "name: t\npacking: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1 }}\nprotocols:\n  - {{ kind: quasistatic, strain_step: 1.0e-3, final_strain: 2.0e-2{extra} }}\n"
@@ -435,6 +435,10 @@ fn logarithmic_quasistatic_increments_are_keys_of_the_job_and_half_of_them_is_re
     assert!(e.contains("protocols[0].first_strain") && e.contains("below the strain step 0.001"), "{e}");
     let e = refused(", first_strain: 1.0e-6, strain_steps_per_decade: 0");
     assert!(e.contains("protocols[0].strain_steps_per_decade"), "{e}");
+    let e = refused(", cycles: 0");
+    assert!(e.contains("protocols[0].cycles") && e.contains("at least 1 cycle"), "{e}");
+    let cycled = expand(&parse("t.yaml", &text(", cycles: 2")).unwrap());
+    assert_eq!(cycled.iter().find(|j| j.kind() == JobKind::Quasistatic).unwrap().parameters()["cycles"].to_string(), "2");
     let jobs = |extra: &str| expand(&parse("t.yaml", &text(extra)).unwrap());
     let (equal, log) = (jobs(""), jobs(", first_strain: [1.0e-6, 1.0e-7], strain_steps_per_decade: 5"));
     let qs = |jobs: &[rodpack_campaign::jobs::Job]| jobs.iter().filter(|j| j.kind() == JobKind::Quasistatic).cloned().collect::<Vec<_>>();

@@ -65,6 +65,7 @@ fn main() {
                 modulus_window: None,
                 law: None,
                 log_steps: None,
+                cycles: None,
             },
             &mut |_| {},
         )

@@ -10,11 +10,17 @@
 //!
 //! Strain path: `final_strain / strain_step` equal increments, or ([`LogSteps`]) the ramp's log + linear
 //! schedule: logarithmic targets from a first strain and equal ones every `strain_step`, so one curve
-//! resolves both its small-strain modulus and its crossover. The curve is read by the ramp's analysis
+//! resolves both its small-strain modulus and its crossover. With `cycles`, the start-up to `final_strain`
+//! is followed by that many strain cycles between `+final_strain` and `-final_strain` (the amplitude): each
+//! leg from a reversal takes the same schedule again, measured from the reversal, so the reloading after
+//! each reversal (which spans `gamma_c`) is resolved as the start-up is. Per cycle: the loop's work, its
+//! storage and loss moduli ([`cycle_of_loop`]) and the energies the engine booked over it. The curve is read by the ramp's analysis
 //! ([`Curve`]) without a start-up transient: the default window starts at the first increment.
 
+use crate::analysis::loop_area;
 use crate::curve::Curve;
 use crate::modulus_window::WindowInputs;
+use crate::oscillate::CycleResult;
 use crate::record::{invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
 use crate::sampling::{strain_schedule, StrainSampling};
 use rodpack_engine::backend::Backend;
@@ -36,6 +42,9 @@ pub struct QuasistaticSpec {
     /// Logarithmic targets beside the equal ones (`None`: equal increments only).
     #[serde(default)]
     pub log_steps: Option<LogSteps>,
+    /// Strain cycles of amplitude `final_strain` after the start-up (`None`: the start-up only).
+    #[serde(default)]
+    pub cycles: Option<u32>,
 }
 
 /// Strain targets `first_strain * 10^(k / per_decade)` up to the final strain and every `strain_step` to
@@ -48,21 +57,57 @@ pub struct LogSteps {
 }
 
 impl QuasistaticSpec {
-    /// The strain increments, in order.
+    /// The strain increments of the start-up, in order.
     pub fn increments(&self) -> Vec<Real> {
-        let equal = (self.final_strain / self.strain_step).round().max(1.0);
+        self.leg_increments(self.final_strain)
+    }
+
+    /// The signed increments of every leg: the start-up to `+final_strain`, then per cycle the leg to
+    /// `-final_strain` and the one back.
+    pub fn legs(&self) -> Vec<Vec<Real>> {
+        let (start, reversal) = (self.increments(), self.leg_increments(2.0 * self.final_strain));
+        let back: Vec<Real> = reversal.iter().map(|d| -d).collect();
+        let cycles = self.cycles.unwrap_or(0) as usize;
+        std::iter::once(start).chain((0..cycles).flat_map(|_| [back.clone(), reversal.clone()])).collect()
+    }
+
+    /// The increments over a leg of `length` from its start (a reversal, or the packing).
+    pub fn leg_increments(&self, length: Real) -> Vec<Real> {
+        let equal = (length / self.strain_step).round().max(1.0);
         match self.log_steps {
             // each `strain_step` exactly (as the frictionless runs always stepped)
             None => vec![self.strain_step; equal as usize],
             Some(l) => {
                 let targets = strain_schedule(
-                    self.final_strain,
+                    length,
                     &StrainSampling { smallest_strain: l.first_strain, per_decade: l.per_decade, linear: equal as u32 },
                 );
                 let before = std::iter::once(0.0).chain(targets.iter().copied());
                 targets.iter().zip(before).map(|(t, b)| t - b).collect()
             }
         }
+    }
+}
+
+/// One closed loop of a quasistatic cycle, from `+gamma_0` through `-gamma_0` back to `+gamma_0`
+/// (`samples`, its first at the start of the loop and its last at the end): `loop_work = V oint sigma
+/// dgamma` (the trapezoid over the samples), `storage_modulus` the secant between the loop's extremes,
+/// `(sigma(+gamma_0) - sigma(-gamma_0)) / (2 gamma_0)` at the reversals, `loss_modulus` the loop's work over
+/// `pi gamma_0^2 V`; for an elliptic (linear viscoelastic) loop these are the first-harmonic `G'` and `G''`.
+/// `dissipated` is the Coulomb loss the engine booked over the loop and `stored` the change of potential
+/// energy; what FIRE's damping removed is the rest of the work. `at_minus` is the sample at `-gamma_0`.
+pub fn cycle_of_loop(samples: &[Observables], at_minus: usize, amplitude: Real, volume: Real) -> CycleResult {
+    let (first, last) = (&samples[0], &samples[samples.len() - 1]);
+    let strain: Vec<Real> = samples[..samples.len() - 1].iter().map(|o| o.strain).collect();
+    let stress: Vec<Real> = samples[..samples.len() - 1].iter().map(|o| o.shear_stress).collect();
+    let loop_work = volume * loop_area(&strain, &stress);
+    let storage_modulus = 0.5 * (last.shear_stress - samples[at_minus].shear_stress) / amplitude;
+    CycleResult {
+        storage_modulus,
+        loss_modulus: loop_work / (std::f64::consts::PI * amplitude * amplitude * volume),
+        loop_work,
+        dissipated: last.energies.coulomb_dissipation - first.energies.coulomb_dissipation,
+        stored: last.energies.potential() - first.energies.potential(),
     }
 }
 
@@ -75,6 +120,9 @@ pub struct QuasistaticResult {
     /// large `mu`, the crossover and the large-strain line at finite `mu`. The default window is a ramp's
     /// for the law's `mu` without a transient (from the first increment).
     pub curve: Curve,
+    /// One per strain cycle (none without `cycles`): [`cycle_of_loop`].
+    #[serde(default)]
+    pub cycles: Vec<CycleResult>,
     /// Whether every minimisation converged.
     pub all_converged: bool,
     pub cost: Cost,
@@ -98,6 +146,9 @@ pub fn quasistatic(
             ),
         ));
     }
+    if spec.cycles == Some(0) {
+        return Err(invalid("quasistatic", "cycles: needs at least 1 cycle (leave it out for the start-up alone)"));
+    }
     let law = spec.law.unwrap_or_else(ContactParameters::elastic);
     let friction = law.kind().is_ok_and(|k| k.has_spring());
     if friction && backend.info().name != "cpu" {
@@ -110,7 +161,8 @@ pub fn quasistatic(
     // the reference of the energies and the displacement observables (delta_n, delta_y), as a ramp's
     backend.mark_reference();
     let initial = backend.observe();
-    let increments = spec.increments();
+    let legs = spec.legs();
+    let increments: Vec<Real> = legs.iter().flatten().copied().collect();
     let (mut samples, mut all_converged, mut residual) = (Vec::with_capacity(increments.len()), first.converged, 0.0 as Real);
     for (k, &increment) in increments.iter().enumerate() {
         let report = meter.run(backend, |b| {
@@ -131,10 +183,21 @@ pub fn quasistatic(
         samples.push(o);
     }
     // no rate: no start-up transient, the default window starts at the first increment
-    let inputs = WindowInputs::of(&backend.export_state().configuration, law.mu, 0.0, 0.0);
-    let curve = Curve::analyse(&initial, &samples, law.mu, spec.modulus_window, &inputs);
+    let configuration = backend.export_state().configuration;
+    let inputs = WindowInputs::of(&configuration, law.mu, 0.0, 0.0);
+    let start_up = legs[0].len();
+    let curve = Curve::analyse(&initial, &samples[..start_up], law.mu, spec.modulus_window, &inputs);
+    // each cycle: from the end of the leg before it (at +gamma_0) over its two legs
+    let mut cycles = Vec::new();
+    let mut at = start_up - 1;
+    for pair in legs[1..].chunks(2) {
+        let (down, up) = (pair[0].len(), pair[1].len());
+        cycles.push(cycle_of_loop(&samples[at..=at + down + up], down, spec.final_strain, configuration.bx.volume()));
+        at += down + up;
+    }
     Ok(QuasistaticResult {
         curve,
+        cycles,
         indicators: ErrorIndicators {
             energy_balance_relative: Real::NAN,
             max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),

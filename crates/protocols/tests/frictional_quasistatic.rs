@@ -23,7 +23,15 @@ fn packing(phi: Real, seed: u64) -> SystemState {
 fn run(state: &SystemState, law: Option<ContactParameters>, strain_step: Real, final_strain: Real) -> QuasistaticResult {
     let mut b = CpuBackend::from_state(state, CpuOptions::default()).unwrap();
     let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
-    let spec = QuasistaticSpec { strain_step, final_strain, fire, modulus_window: Some((strain_step, final_strain)), law, log_steps: None };
+    let spec = QuasistaticSpec {
+        strain_step,
+        final_strain,
+        fire,
+        modulus_window: Some((strain_step, final_strain)),
+        law,
+        log_steps: None,
+        cycles: None,
+    };
     quasistatic(&mut b, spec, &mut |_| {}).unwrap()
 }
 
@@ -114,7 +122,7 @@ fn run_log(
     let mut b = CpuBackend::from_state(state, CpuOptions::default()).unwrap();
     let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
     let log_steps = Some(LogSteps { first_strain: first, per_decade });
-    let spec = QuasistaticSpec { strain_step, final_strain, fire, modulus_window: window, law: Some(law), log_steps };
+    let spec = QuasistaticSpec { strain_step, final_strain, fire, modulus_window: window, law: Some(law), log_steps, cycles: None };
     quasistatic(&mut b, spec, &mut |_| {}).unwrap()
 }
 
@@ -165,7 +173,8 @@ fn logarithmic_increments_resolve_the_modulus_and_the_crossover_at_zero_rate() {
 #[test]
 fn the_increments_are_the_strain_steps_or_the_ramps_log_and_linear_schedule() {
     let fire = FireOptions::default();
-    let equal = QuasistaticSpec { strain_step: 1e-4, final_strain: 5e-4, fire, modulus_window: None, law: None, log_steps: None };
+    let equal =
+        QuasistaticSpec { strain_step: 1e-4, final_strain: 5e-4, fire, modulus_window: None, law: None, log_steps: None, cycles: None };
     assert_eq!(equal.increments(), vec![1e-4; 5], "each exactly strain_step, as before log steps existed");
     let log = QuasistaticSpec { log_steps: Some(LogSteps { first_strain: 1e-6, per_decade: 2 }), ..equal };
     let steps = log.increments();
@@ -182,4 +191,64 @@ fn the_increments_are_the_strain_steps_or_the_ramps_log_and_linear_schedule() {
     assert!(steps.iter().all(|d| *d > 0.0));
     assert!((targets[1] / 10f64.sqrt() / 1e-6 - 1.0).abs() < 1e-12 && (targets[7] / 10f64.powf(-3.5) - 1.0).abs() < 1e-12, "{targets:?}");
     assert!((targets[9] / 5e-4 - 1.0).abs() < 1e-12, "{targets:?}");
+}
+
+/// Quasistatic strain cycles: the legs after the start-up take the start-up's schedule from each reversal;
+/// with friction nothing overcomes the loop is closed (elastic: no loss, the secant is `g_inf`), and with
+/// friction the strain overcomes it opens: its work is positive, below the work the engine booked over the
+/// loop, which is the Coulomb losses plus what the relaxations removed (never negative).
+#[test]
+fn strain_cycles_are_elastic_at_infinite_friction_and_open_a_loop_where_contacts_slide() {
+    let state = packing(0.76, 5);
+    let amplitude = 1e-3;
+    let cycle = |mu: Real| {
+        let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+        let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
+        let spec = QuasistaticSpec {
+            strain_step: 1e-4,
+            final_strain: amplitude,
+            fire,
+            modulus_window: None,
+            law: Some(ContactParameters::standard(mu)),
+            log_steps: Some(LogSteps { first_strain: 1e-6, per_decade: 5 }),
+            cycles: Some(1),
+        };
+        let r = quasistatic(&mut b, spec, &mut |_| {}).unwrap();
+        assert!(r.all_converged, "mu {mu}");
+        r
+    };
+    // the path: up to +A, down to -A, up to +A, each leg from its reversal on the same schedule
+    let inf = cycle(Real::INFINITY);
+    let legs = inf.spec.legs();
+    assert_eq!(legs.len(), 3);
+    assert_eq!((legs[1].len(), legs[2].len()), (legs[2].len(), inf.spec.leg_increments(2.0 * amplitude).len()));
+    assert!(legs[1][0] == -1e-6 && legs[2][0] == 1e-6, "each leg starts at the first strain: {:?}", &legs[1][..3]);
+    let strain_at = |r: &QuasistaticResult, k: usize| r.samples[k].strain - r.initial.strain;
+    let ends = [legs[0].len() - 1, legs[0].len() + legs[1].len() - 1, inf.samples.len() - 1];
+    for (end, target) in ends.iter().zip([amplitude, -amplitude, amplitude]) {
+        assert!((strain_at(&inf, *end) - target).abs() < 1e-12, "leg end {end}: {}", strain_at(&inf, *end));
+    }
+    let c = inf.cycles[0];
+    let g_inf = inf.curve.modulus.unwrap().modulus;
+    eprintln!("mu inf: {c:?}, g_inf {g_inf:.4e}");
+    assert!(c.loss_modulus.abs() < 0.01 * c.storage_modulus, "no slip, no loop: {c:?}");
+    assert!((c.storage_modulus / g_inf - 1.0).abs() < 0.05, "the secant is g_inf: {c:?} against {g_inf:e}");
+    let r = cycle(1e-3);
+    let c = r.cycles[0];
+    let (start, end) = (&r.samples[ends[0]], &r.samples[ends[2]]);
+    let work = end.energies.work - start.energies.work;
+    eprintln!("mu 1e-3: {c:?}; the engine's work over the loop {work:.4e}; gamma_c {:?}", r.curve.crossover_strain);
+    assert!(c.loss_modulus > 0.05 * c.storage_modulus, "slip opens the loop: {c:?}");
+    assert!(c.storage_modulus < g_inf, "{c:?}");
+    // the engine books each increment's work at the stress before and just after the affine shift, above
+    // the relaxed stress the samples hold, and FIRE's damping takes the excess away: both shrink with the
+    // increment (docs/accuracy.md, "Quasistatic cycles": 5.52e-5 from the samples against 9.34e-5 here)
+    assert!(c.loop_work > 0.0 && work > c.loop_work, "the loop's work from the samples {:e} against the engine's {work:e}", c.loop_work);
+    let relaxed = work - c.stored - c.dissipated;
+    assert!(
+        c.dissipated > 0.0 && relaxed > -1e-9 * work.abs(),
+        "W {work:e} = dE {:e} + D_c {:e} + relaxed {relaxed:e}",
+        c.stored,
+        c.dissipated
+    );
 }

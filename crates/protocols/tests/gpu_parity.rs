@@ -173,6 +173,7 @@ fn the_quasistatic_line_agrees() {
         modulus_window: None,
         law: None,
         log_steps: None,
+        cycles: None,
     };
     let a = quasistatic(&mut cpu, spec, &mut |_| {}).unwrap();
     let b = quasistatic(&mut gpu, spec, &mut |_| {}).unwrap();

@@ -152,7 +152,15 @@ fn frictionless_ramps_approach_the_quasistatic_line_as_the_rate_falls() {
     let mut qs_backend = fresh();
     let qs = quasistatic(
         &mut qs_backend,
-        QuasistaticSpec { strain_step: 1e-4, final_strain, fire: fire(), modulus_window: Some(window), law: None, log_steps: None },
+        QuasistaticSpec {
+            strain_step: 1e-4,
+            final_strain,
+            fire: fire(),
+            modulus_window: Some(window),
+            law: None,
+            log_steps: None,
+            cycles: None,
+        },
         &mut |_| {},
     )
     .unwrap();
@@ -222,7 +230,15 @@ fn friction_so_large_that_nothing_slides_is_infinite_friction_and_finite_frictio
     // at large strain the tangent modulus has come down to the frictionless (quasistatic, linear) one
     let qs = quasistatic(
         &mut fresh(),
-        QuasistaticSpec { strain_step: 1e-4, final_strain: 1e-3, fire: fire(), modulus_window: None, law: None, log_steps: None },
+        QuasistaticSpec {
+            strain_step: 1e-4,
+            final_strain: 1e-3,
+            fire: fire(),
+            modulus_window: None,
+            law: None,
+            log_steps: None,
+            cycles: None,
+        },
         &mut |_| {},
     )
     .unwrap();
@@ -413,7 +429,15 @@ fn a_slow_ramp_reads_the_papers_observables_with_the_default_window() {
     let inf = ramp(ContactParameters::standard(Real::INFINITY), 1e-3);
     let qs = quasistatic(
         &mut fresh(),
-        QuasistaticSpec { strain_step: 1e-4, final_strain: 1e-3, fire: fire(), modulus_window: None, law: None, log_steps: None },
+        QuasistaticSpec {
+            strain_step: 1e-4,
+            final_strain: 1e-3,
+            fire: fire(),
+            modulus_window: None,
+            law: None,
+            log_steps: None,
+            cycles: None,
+        },
         &mut |_| {},
     )
     .unwrap();
@@ -435,6 +459,7 @@ fn a_slow_ramp_reads_the_papers_observables_with_the_default_window() {
         modulus_window: Some(large.window),
         law: None,
         log_steps: None,
+        cycles: None,
     };
     let free_far = quasistatic(&mut fresh(), spec, &mut |_| {}).unwrap().curve.modulus.unwrap().modulus;
     eprintln!("large-strain slope {:.4e}: frictionless {free_far:.4e} over {:?}, g_0 {g0:.4e} at 1e-3", large.modulus, large.window);
