@@ -19,7 +19,7 @@ use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::OscillateRun;
 use rodpack_protocols::prepare::{prepare_packing_with, prepare_with, PrepareResult};
-use rodpack_protocols::quasistatic::quasistatic;
+use rodpack_protocols::quasistatic::{QuasistaticRun, QuasistaticSpec};
 use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::record::{Progress, ProtocolError};
 use rodpack_protocols::sampled::SampledRun;
@@ -237,13 +237,50 @@ impl Executor<'_> {
                 };
                 packing_outcome(&packing, reproduce)
             }
-            JobSpec::Quasistatic(q) => {
-                let mut b = self.open(&self.packing_of(job)?, box_rule)?;
-                let r = quasistatic(&mut *b, q.quasistatic_spec(), &mut |p| (self.progress)(job, p))?;
-                Ok(Outcome::Done(with_final_state(records::quasistatic(&r), &*b)))
-            }
+            JobSpec::Quasistatic(q) => self.quasistatic(r, q.quasistatic_spec()),
             JobSpec::Ramp(_) | JobSpec::Oscillate(_) => unreachable!("ramps and oscillations run in batches"),
         }
+    }
+
+    /// A quasistatic run alone, from its checkpoint or its packing: a checkpoint after an increment every
+    /// `checkpoint_seconds`, and when a stop is asked for (also in the middle of a relaxation, which then
+    /// stops at once: the increments since the last checkpoint are made again on the next run, exactly).
+    fn quasistatic(&self, r: &Ready, spec: QuasistaticSpec) -> Result<Outcome, JobError> {
+        let job = r.job;
+        let (mut b, mut run) = match &r.checkpoint {
+            Some(bytes) => {
+                let (state, run) = records::resume::<QuasistaticRun>(bytes)?;
+                (self.open(&state, r.box_rule)?, run)
+            }
+            None => {
+                let mut b = self.open(&self.packing_of(job)?, r.box_rule)?;
+                let run = QuasistaticRun::start(&mut *b, spec)?;
+                (b, run)
+            }
+        };
+        let checkpoint = |run: &QuasistaticRun, b: &dyn Backend| {
+            self.store.write_job(&job.entry(), &records::checkpoint(&b.export_state(), run, &run.samples, &[]))
+        };
+        let mut last_checkpoint = Instant::now();
+        while !run.is_done() {
+            if !run.advance(&mut *b, self.stop)? {
+                return Ok(Outcome::Stopped);
+            }
+            (self.progress)(job, &run.progress());
+            let budget_spent = self.samples_left.lock().unwrap().as_mut().is_some_and(|n| {
+                *n = n.saturating_sub(1);
+                *n == 0
+            });
+            if (budget_spent || self.stopping()) && !run.is_done() {
+                checkpoint(&run, &*b)?;
+                return Ok(Outcome::Stopped);
+            }
+            if last_checkpoint.elapsed().as_secs_f64() >= self.checkpoint_seconds && !run.is_done() {
+                checkpoint(&run, &*b)?;
+                last_checkpoint = Instant::now();
+            }
+        }
+        Ok(Outcome::Done(with_final_state(records::quasistatic(&run.finish(&*b)), &*b)))
     }
 
     /// A ramp or an oscillation as a member of a batch (`None`: another kind, which runs alone).

@@ -541,9 +541,10 @@ protocols:
 
 /// A frictional quasistatic block with logarithmic increments and a strain cycle runs from the campaign
 /// file: its strain series goes to the amplitude and back through its negative, and the record holds the
-/// start-up's results beside the cycle's moduli (a loop: the loss modulus is positive).
+/// start-up's results beside the cycle's moduli (a loop: the loss modulus is positive). Stopped after 12
+/// increments (a checkpoint) and run again, it ends with the same bits as the run that was not stopped.
 #[test]
-fn a_quasistatic_cycle_with_logarithmic_increments_runs_from_a_campaign_file() {
+fn a_quasistatic_cycle_with_logarithmic_increments_runs_from_a_campaign_file_and_resumes_exactly() {
     let text = "
 name: cycle
 store: store
@@ -565,4 +566,16 @@ protocols:
     let r = &data.results;
     assert!(r["storage_modulus"] > 0.0 && r["loss_modulus"] > 0.0 && r["modulus"] > r["storage_modulus"], "{r:?}");
     assert!(r.contains_key("crossover_strain") && r["all_converged"] == 1.0, "{r:?}");
+    let parts = load(&campaign_file("run-qs-cycle-parts", text)).unwrap();
+    let stopped = run(&parts, &RunOptions { stop_after_samples: Some(12), checkpoint_seconds: 1e9, ..on_cpu() }, &|_, _| {}).unwrap();
+    assert!(stopped.interrupted);
+    let held: Vec<_> = status(&parts).unwrap().into_iter().filter(|(_, s, _)| *s == Status::Running).collect();
+    assert_eq!(held.len(), 1, "the quasistatic run holds a checkpoint");
+    assert_eq!(series(&parts.store(), &qs.id, "strain").len(), 12, "its series so far");
+    let resumed = run(&parts, &on_cpu(), &|_, _| {}).unwrap();
+    assert!(!resumed.interrupted && resumed.failed.is_empty(), "{resumed:?}");
+    for name in ["shear_stress", "strain", "coulomb_dissipation", "sliding_contacts"] {
+        let (a, b) = (series(&c.store(), &qs.id, name), series(&parts.store(), &qs.id, name));
+        assert!(a.len() > 12 && identical(&a, &b), "{name} differs after resume ({} and {} samples)", a.len(), b.len());
+    }
 }

@@ -25,10 +25,11 @@ use crate::record::{invalid, momentum_per_particle, Cost, ErrorIndicators, Meter
 use crate::sampling::{strain_schedule, StrainSampling};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
-use rodpack_engine::fire::FireOptions;
+use rodpack_engine::fire::{FireHooks, FireOptions};
 use rodpack_engine::observables::Observables;
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::AtomicBool;
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct QuasistaticSpec {
@@ -129,86 +130,142 @@ pub struct QuasistaticResult {
     pub indicators: ErrorIndicators,
 }
 
+/// Run `spec` to its end on `backend` (which holds the packing at rest): [`QuasistaticRun`] from start to
+/// finish, with `progress` after every increment.
 pub fn quasistatic(
     backend: &mut dyn Backend,
     spec: QuasistaticSpec,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<QuasistaticResult, ProtocolError> {
-    if !(spec.strain_step > 0.0 && spec.final_strain >= spec.strain_step) {
-        return Err(invalid("quasistatic", "needs 0 < strain_step <= final_strain"));
+    let mut run = QuasistaticRun::start(backend, spec)?;
+    while !run.is_done() {
+        run.advance(backend, None)?;
+        progress(&run.progress());
     }
-    if let Some(l) = spec.log_steps.filter(|l| !(l.first_strain > 0.0 && l.first_strain < spec.strain_step && l.per_decade > 0)) {
-        return Err(invalid(
-            "quasistatic",
-            format!(
-                "needs 0 < first_strain < strain_step and strain_steps_per_decade > 0 (first_strain {:e}, {} per decade)",
-                l.first_strain, l.per_decade
-            ),
-        ));
+    Ok(run.finish(backend))
+}
+
+/// A quasistatic run in progress: the increments done, their samples and the cost so far. With the
+/// backend's exported state after an increment it is all a run needs to continue exactly (a checkpoint).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QuasistaticRun {
+    pub spec: QuasistaticSpec,
+    /// Every leg's increments, flattened ([`QuasistaticSpec::legs`]).
+    increments: Vec<Real>,
+    pub initial: Observables,
+    pub samples: Vec<Observables>,
+    pub meter: Meter,
+    all_converged: bool,
+    /// The largest force or torque residual any relaxation stopped at.
+    residual: Real,
+}
+
+impl QuasistaticRun {
+    /// Check the spec, switch on the law and relax the packing under it (the reference of the energies
+    /// and of the displacement observables is that relaxed start, as a ramp's start is).
+    pub fn start(backend: &mut dyn Backend, spec: QuasistaticSpec) -> Result<Self, ProtocolError> {
+        if !(spec.strain_step > 0.0 && spec.final_strain >= spec.strain_step) {
+            return Err(invalid("quasistatic", "needs 0 < strain_step <= final_strain"));
+        }
+        if let Some(l) = spec.log_steps.filter(|l| !(l.first_strain > 0.0 && l.first_strain < spec.strain_step && l.per_decade > 0)) {
+            return Err(invalid(
+                "quasistatic",
+                format!(
+                    "needs 0 < first_strain < strain_step and strain_steps_per_decade > 0 (first_strain {:e}, {} per decade)",
+                    l.first_strain, l.per_decade
+                ),
+            ));
+        }
+        if spec.cycles == Some(0) {
+            return Err(invalid("quasistatic", "cycles: needs at least 1 cycle (leave it out for the start-up alone)"));
+        }
+        let law = spec.law.unwrap_or_else(ContactParameters::elastic);
+        if law.kind().is_ok_and(|k| k.has_spring()) && backend.info().name != "cpu" {
+            return Err(invalid("quasistatic", "a frictional law (mu > 0) runs on the CPU backend only for now; use backend: cpu"));
+        }
+        backend.set_law(law)?;
+        let mut meter = Meter::default();
+        let fire = Self::fire_of(&spec);
+        let first = meter.run(backend, |b| b.minimise(&fire));
+        backend.mark_reference();
+        let initial = backend.observe();
+        let increments: Vec<Real> = spec.legs().into_iter().flatten().collect();
+        let samples = Vec::with_capacity(increments.len());
+        Ok(QuasistaticRun { spec, increments, initial, samples, meter, all_converged: first.converged, residual: 0.0 })
     }
-    if spec.cycles == Some(0) {
-        return Err(invalid("quasistatic", "cycles: needs at least 1 cycle (leave it out for the start-up alone)"));
+
+    /// The relaxation of every increment: the spec's FIRE, with the springs carried under a spring law.
+    fn fire_of(spec: &QuasistaticSpec) -> FireOptions {
+        let law = spec.law.unwrap_or_else(ContactParameters::elastic);
+        FireOptions { friction: law.kind().is_ok_and(|k| k.has_spring()), ..spec.fire }
     }
-    let law = spec.law.unwrap_or_else(ContactParameters::elastic);
-    let friction = law.kind().is_ok_and(|k| k.has_spring());
-    if friction && backend.info().name != "cpu" {
-        return Err(invalid("quasistatic", "a frictional law (mu > 0) runs on the CPU backend only for now; use backend: cpu"));
+
+    pub fn is_done(&self) -> bool {
+        self.samples.len() == self.increments.len()
     }
-    backend.set_law(law)?;
-    let fire = FireOptions { friction, ..spec.fire };
-    let mut meter = Meter::default();
-    let first = meter.run(backend, |b| b.minimise(&fire));
-    // the reference of the energies and the displacement observables (delta_n, delta_y), as a ramp's
-    backend.mark_reference();
-    let initial = backend.observe();
-    let legs = spec.legs();
-    let increments: Vec<Real> = legs.iter().flatten().copied().collect();
-    let (mut samples, mut all_converged, mut residual) = (Vec::with_capacity(increments.len()), first.converged, 0.0 as Real);
-    for (k, &increment) in increments.iter().enumerate() {
-        let report = meter.run(backend, |b| {
+
+    /// The next increment: the affine shift, then the relaxation, then its sample. Once `interrupt` is set
+    /// the relaxation stops where it is and this returns `false` with nothing recorded: the backend is then
+    /// mid-increment, and the run continues from its last checkpoint, not from here.
+    pub fn advance(&mut self, backend: &mut dyn Backend, interrupt: Option<&AtomicBool>) -> Result<bool, ProtocolError> {
+        let (increment, fire) = (self.increments[self.samples.len()], Self::fire_of(&self.spec));
+        let report = self.meter.run(backend, |b| {
             b.apply_affine_strain(increment);
-            b.minimise(&fire)
+            b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt))
         });
-        all_converged &= report.converged;
-        residual = residual.max(report.max_force.max(report.max_torque_over_half_length));
-        let o = backend.observe();
-        progress(&Progress {
+        if report.interrupted {
+            return Ok(false);
+        }
+        self.all_converged &= report.converged;
+        self.residual = self.residual.max(report.max_force.max(report.max_torque_over_half_length));
+        self.samples.push(backend.observe());
+        Ok(true)
+    }
+
+    pub fn progress(&self) -> Progress {
+        Progress {
             protocol: "quasistatic",
-            samples_done: k + 1,
-            samples_total: increments.len(),
-            strain: o.strain - initial.strain,
-            steps_per_second: meter.steps_per_second(),
+            samples_done: self.samples.len(),
+            samples_total: self.increments.len(),
+            strain: self.samples.last().map(|o| o.strain - self.initial.strain).unwrap_or(0.0),
+            steps_per_second: self.meter.steps_per_second(),
             minimisation: None,
-        });
-        samples.push(o);
+        }
     }
-    // no rate: no start-up transient, the default window starts at the first increment
-    let configuration = backend.export_state().configuration;
-    let inputs = WindowInputs::of(&configuration, law.mu, 0.0, 0.0);
-    let start_up = legs[0].len();
-    let curve = Curve::analyse(&initial, &samples[..start_up], law.mu, spec.modulus_window, &inputs);
-    // each cycle: from the end of the leg before it (at +gamma_0) over its two legs
-    let mut cycles = Vec::new();
-    let mut at = start_up - 1;
-    for pair in legs[1..].chunks(2) {
-        let (down, up) = (pair[0].len(), pair[1].len());
-        cycles.push(cycle_of_loop(&samples[at..=at + down + up], down, spec.final_strain, configuration.bx.volume()));
-        at += down + up;
+
+    /// The result: the start-up's curve, each cycle's loop, the indicators and the cost.
+    pub fn finish(self, backend: &dyn Backend) -> QuasistaticResult {
+        let QuasistaticRun { spec, initial, samples, meter, all_converged, residual, .. } = self;
+        let law = spec.law.unwrap_or_else(ContactParameters::elastic);
+        let legs = spec.legs();
+        // no rate: no start-up transient, the default window starts at the first increment
+        let configuration = backend.export_state().configuration;
+        let inputs = WindowInputs::of(&configuration, law.mu, 0.0, 0.0);
+        let start_up = legs[0].len();
+        let curve = Curve::analyse(&initial, &samples[..start_up], law.mu, spec.modulus_window, &inputs);
+        // each cycle: from the end of the leg before it (at +gamma_0) over its two legs
+        let mut cycles = Vec::new();
+        let mut at = start_up - 1;
+        for pair in legs[1..].chunks(2) {
+            let (down, up) = (pair[0].len(), pair[1].len());
+            cycles.push(cycle_of_loop(&samples[at..=at + down + up], down, spec.final_strain, configuration.bx.volume()));
+            at += down + up;
+        }
+        QuasistaticResult {
+            curve,
+            cycles,
+            indicators: ErrorIndicators {
+                energy_balance_relative: Real::NAN,
+                max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
+                time_step_over_limit: Real::NAN,
+                fire_residual: Some(residual),
+                momentum_per_particle: momentum_per_particle(&samples, backend.particle_count()),
+            },
+            cost: meter.cost(backend),
+            spec,
+            initial,
+            samples,
+            all_converged,
+        }
     }
-    Ok(QuasistaticResult {
-        curve,
-        cycles,
-        indicators: ErrorIndicators {
-            energy_balance_relative: Real::NAN,
-            max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
-            time_step_over_limit: Real::NAN,
-            fire_residual: Some(residual),
-            momentum_per_particle: momentum_per_particle(&samples, backend.particle_count()),
-        },
-        cost: meter.cost(backend),
-        spec,
-        initial,
-        samples,
-        all_converged,
-    })
 }
