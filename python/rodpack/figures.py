@@ -11,9 +11,11 @@ skipped with one line naming the campaign keys that would make it. The numbers t
 3. the side-contact modulus `g_s` against `z`, with the full `g_inf` of the longest rods
 4. `(delta_y/gamma)^2` against `z`, raw and over `l^2`
 5. stress against strain for every `mu` of one packing, with the `g_inf gamma` and `g_0 gamma` lines;
-   `sigma/gamma` against `gamma/mu` with `gamma/mu = 0.05` and the model `sigma = g_0 gamma + g_inf gamma_c`
+   `sigma/gamma` against `gamma/mu` with `gamma/mu = 0.05` and the model `sigma = g_0 gamma + g_inf gamma_c`;
+   the ramps and, where the store has them, the zero-rate (frictional quasistatic) start-ups
 6. the strain cycle nearest `gamma_0 = 1e-4` (and `mu = 1e-5`): stress against strain over the last
-   cycle, with the limits `g_inf gamma` and `g_0 gamma`
+   cycle, with the limits `g_inf gamma` and `g_0 gamma`; an oscillation's and, where the store has one on
+   its packing at its amplitude and `mu` (or alone), the zero-rate loop of a quasistatic cycle
 7. viscous dissipation at `mu = 0`: stress against strain for every `c_t/c_n` with the quasistatic line;
    `sigma/(gammadot c_t)` against `t/c_t` with the early-time power law `x^eps` and the elastic line
 8. the estimate of `phi_J alpha` and the packings' `z` against `alpha`
@@ -76,6 +78,28 @@ def frictionless_quasistatic(jobs: pd.DataFrame) -> pd.DataFrame:
     qs = done(jobs, "quasistatic")
     mu = column(qs, "mu")
     return qs[mu.isna() | (mu == 0)]
+
+
+def frictional_quasistatic(jobs: pd.DataFrame) -> pd.DataFrame:
+    """The done quasistatic jobs with a friction of their own (`mu > 0`): the zero-rate start-ups (and
+    cycles) figures 5 and 6 draw beside the ramps and oscillations."""
+    qs = done(jobs, "quasistatic")
+    return qs[column(qs, "mu") > 0]
+
+
+def start_up(strain: np.ndarray) -> slice:
+    """The samples of a run's start-up: up to its first reversal (a quasistatic run with `cycles` goes on
+    to the amplitude's negative and back), all of a ramp's."""
+    falls = np.nonzero(np.diff(strain) < 0)[0]
+    return slice(0, int(falls[0]) + 1 if len(falls) else len(strain))
+
+
+def last_loop(strain: np.ndarray) -> np.ndarray:
+    """Whether each sample of a quasistatic cycle run is on its last loop: from the last sample before it
+    at `+gamma_0` (the reversal the loop starts from) to the end."""
+    top = np.nonzero(np.isclose(strain, strain.max(), rtol=1e-9, atol=0))[0]
+    start = top[-2] if len(top) >= 2 else 0
+    return np.arange(len(strain)) >= start
 
 
 def column(jobs: pd.DataFrame, name: str) -> pd.Series:
@@ -329,30 +353,43 @@ def busiest_packing(rows: pd.DataFrame, count: str) -> str:
 
 def fig_stress_strain(campaign) -> Drawn:
     jobs = campaign.jobs
-    ramps = done(jobs, "ramp")
-    if ramps.empty:
-        raise Missing("needs ramps over several mu on one packing: law: {mu: [1.0e-5, ..., 1, 10, 0]} with a ramp protocol")
-    packing = busiest_packing(ramps, "mu")
+    ramps, qs = done(jobs, "ramp"), frictional_quasistatic(jobs)
+    if ramps.empty and qs.empty:
+        raise Missing(
+            "needs ramps over several mu on one packing: law: {mu: [1.0e-5, ..., 1, 10, 0]} with a ramp protocol, "
+            "or their zero-rate limit: a quasistatic protocol with first_strain, strain_steps_per_decade and its own law"
+        )
+    packing = busiest_packing(pd.concat([ramps, qs]), "mu")
     ramps = pick_most_accurate(ramps[ramps["packing"] == packing], ["mu"])
     ramps = ramps.assign(_mu=column(ramps, "mu")).sort_values("_mu").drop(columns="_mu")
+    # the zero-rate curves: one per mu, the finest increments first
+    qs = qs[qs["packing"] == packing]
+    qs = qs.assign(_mu=column(qs, "mu"), _step=column(qs, "strain_step")).sort_values(["_mu", "_step"], kind="stable")
+    qs = qs.drop_duplicates("_mu").drop(columns=["_mu", "_step"])
     g0 = frictionless_moduli(jobs)
     g_inf = modulus_of(infinite_friction_ramps(jobs), packing)
     g_0 = modulus_of(g0, packing, "g_0")
-    colour = log_colour(column(ramps, "mu"))
-    first = ramps.iloc[0]
+    colour = log_colour(pd.concat([column(ramps, "mu"), column(qs, "mu")]))
+    first = (ramps if len(ramps) else qs).iloc[0]
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.6))
     rows, lines, sources = [], [], set()
     finite = []
-    for _, r in ramps.iterrows():
-        mu = float(r["mu"])
-        gamma, dsigma, source, _ = stress_change(campaign, r)
-        sources.add(source)
-        style = {"color": "k", "lw": 2} if mu >= INFINITE_FRICTION else {"color": "0.5", "ls": "--", "lw": 2} if mu == 0 else {"color": colour(mu)}
-        ax.loglog(*positive(gamma, dsigma), label=mu_label(mu), **style)
-        rows += [{"mu": mu, "strain": g, "shear_stress_change": s} for g, s in zip(gamma, dsigma)]
-        if 0 < mu < INFINITE_FRICTION:
-            finite.append(r)
-            bx.loglog(*positive(gamma / mu, dsigma / gamma), color=colour(mu), label=mu_label(mu))
+    for protocol, runs in (("ramp", ramps), ("quasistatic", qs)):
+        for _, r in runs.iterrows():
+            mu = float(r["mu"])
+            gamma, dsigma, source, _ = stress_change(campaign, r)
+            upto = start_up(gamma)
+            gamma, dsigma = gamma[upto], dsigma[upto]
+            sources.add(source)
+            style = {"color": "k", "lw": 2} if mu >= INFINITE_FRICTION else {"color": "0.5", "ls": "--", "lw": 2} if mu == 0 else {"color": colour(mu)}
+            label = mu_label(mu)
+            if protocol == "quasistatic":
+                style, label = dict(style, ls="-.", marker=".", ms=3), f"{label}, zero rate"
+            ax.loglog(*positive(gamma, dsigma), label=label, **style)
+            rows += [{"protocol": protocol, "mu": mu, "strain": g, "shear_stress_change": s} for g, s in zip(gamma, dsigma)]
+            if 0 < mu < INFINITE_FRICTION:
+                finite.append(r)
+                bx.loglog(*positive(gamma / mu, dsigma / gamma), label=label, **dict(style, color=colour(mu)))
     strains = [row["strain"] for row in rows if row["strain"] > 0]
     line = np.geomspace(min(strains, default=1e-6), max(strains, default=1.0), 20)
     if g_inf == g_inf:
@@ -370,10 +407,12 @@ def fig_stress_strain(campaign) -> Drawn:
         bx.axvline(PAPER_CROSSOVER_PER_MU, color="k", lw=0.8, ls="--", label="gamma/mu = 0.05 (paper)")
         if collapse.points:
             bx.axvline(collapse.per_mu, color="tab:red", lw=0.8, label=f"gamma_c/mu = {collapse.per_mu:.3g} (fit)")
-            lines.append(f"gamma_c = {collapse.per_mu:.4g} mu over {collapse.points} ramp(s) (spread {collapse.spread:.2g} in log10; paper: 0.05)")
+            lines.append(
+                f"gamma_c = {collapse.per_mu:.4g} mu over {collapse.points} ramp(s) and zero-rate curve(s) (spread {collapse.spread:.2g} in log10; paper: 0.05)"
+            )
             fits.append({"packing": packing, "gamma_c_per_mu": collapse.per_mu, "log10_spread": collapse.spread, "ramps": collapse.points})
         else:
-            lines.append("no crossover strain among the finite-mu ramps (ramp further: their warnings say to which strain)")
+            lines.append("no crossover strain among the finite-mu curves (go further: their warnings say to which strain)")
         if g_inf == g_inf:
             lo, hi = bx.get_xlim()
             x = np.geomspace(lo, hi, 200)
@@ -396,46 +435,74 @@ def log_distance(value: float, target: float) -> float:
     return abs(math.log10(value / target))
 
 
+def closest_to_the_papers_cycle(runs: pd.DataFrame, amplitude_key: str) -> pd.DataFrame:
+    """`runs` ordered by their distance to the paper's cycle (`gamma_0 = 1e-4`, `mu = 1e-5`), then by rate."""
+    return runs.assign(
+        _a=[log_distance(a, PAPER_AMPLITUDE) for a in column(runs, amplitude_key)],
+        _m=[log_distance(m, PAPER_CYCLE_MU) for m in column(runs, "mu")],
+        _rate=column(runs, "strain_rate"),
+    ).sort_values(["_a", "_m", "_rate"], kind="stable")
+
+
 def fig_cycle(campaign) -> Drawn:
     jobs = campaign.jobs
     osc = done(jobs, "oscillate")
-    if osc.empty:
-        raise Missing("needs an oscillation: protocols: [{kind: oscillate, amplitude: 1.0e-4, strain_rate: ..., cycles: 3}] with law mu: 1.0e-5")
-    osc = osc.assign(
-        _a=[log_distance(a, PAPER_AMPLITUDE) for a in column(osc, "amplitude")],
-        _m=[log_distance(m, PAPER_CYCLE_MU) for m in column(osc, "mu")],
-        _rate=column(osc, "strain_rate"),
-    ).sort_values(["_a", "_m", "_rate"], kind="stable")
-    r = osc.iloc[0]
-    gamma, dsigma, source, s = stress_change(campaign, r)
-    strain = s["strain"].to_numpy(dtype=float)
-    try:
-        period = analysis.oscillation_period(r)
-    except ValueError as why:
-        raise Missing(f"oscillation {r['id']}: {why}") from None
-    last = analysis.last_cycle(s["time"], period, int(r["cycles"]))
+    cycles = frictional_quasistatic(jobs)
+    cycles = cycles[column(cycles, "cycles") > 0]
+    if osc.empty and cycles.empty:
+        raise Missing(
+            "needs an oscillation: protocols: [{kind: oscillate, amplitude: 1.0e-4, strain_rate: ..., cycles: 3}] with law mu: 1.0e-5, "
+            "or its zero-rate limit: {kind: quasistatic, final_strain: 1.0e-4, cycles: 2, first_strain: ..., strain_steps_per_decade: ..., law: {mu: 1.0e-5}}"
+        )
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    ax.plot(strain, dsigma, color="0.8", lw=0.8, label="all cycles")
-    ax.plot(strain[last], dsigma[last], "o-", color="tab:blue", ms=3, label="last cycle")
-    amplitude = float(r["amplitude"])
+    lines, data, sources = [], [], set()
+    r = None
+    if len(osc):
+        r = closest_to_the_papers_cycle(osc, "amplitude").iloc[0]
+        gamma, dsigma, source, s = stress_change(campaign, r)
+        sources.add(source)
+        strain = s["strain"].to_numpy(dtype=float)
+        try:
+            period = analysis.oscillation_period(r)
+        except ValueError as why:
+            raise Missing(f"oscillation {r['id']}: {why}") from None
+        last = analysis.last_cycle(s["time"], period, int(r["cycles"]))
+        ax.plot(strain, dsigma, color="0.8", lw=0.8, label="all cycles")
+        ax.plot(strain[last], dsigma[last], "o-", color="tab:blue", ms=3, label="last cycle")
+        amplitude = float(r["amplitude"])
+        data.append(pd.DataFrame({"protocol": "oscillate", "time": s["time"], "strain": strain, "shear_stress_change": dsigma, "last_cycle": last}))
+    # the zero-rate loop: on the oscillation's packing at its amplitude and mu, or the one closest to the paper's
+    if r is not None:
+        same = cycles[(cycles["packing"] == r["packing"]) & np.isclose(column(cycles, "final_strain"), float(r["amplitude"])) & (column(cycles, "mu") == float(r["mu"]))]
+    else:
+        same = closest_to_the_papers_cycle(cycles, "final_strain").iloc[:1]
+    if len(same):
+        q = same.iloc[0]
+        gamma, dsigma, source, _ = stress_change(campaign, q)
+        sources.add(source)
+        last = last_loop(gamma)
+        ax.plot(gamma[last], dsigma[last], "s-", color="tab:red", ms=2, lw=1, label="last cycle, zero rate (quasistatic)")
+        data.append(pd.DataFrame({"protocol": "quasistatic", "time": np.nan, "strain": gamma, "shear_stress_change": dsigma, "last_cycle": last}))
+        if r is None:
+            r, amplitude = q, float(q["final_strain"])
+    elif r is not None and len(cycles):
+        lines.append(f"no zero-rate loop drawn: no quasistatic cycle on packing {r['packing']} at amplitude {r['amplitude']:g} and {mu_label(float(r['mu']))}")
     line = np.linspace(-amplitude, amplitude, 2)
     g_inf = modulus_of(infinite_friction_ramps(jobs), r["packing"])
     g_0 = modulus_of(frictionless_moduli(jobs), r["packing"], "g_0")
-    lines = []
     for g, style, name in ((g_inf, "k--", "g_inf gamma (mu = 10)"), (g_0, "k:", "g_0 gamma (mu = 0)")):
         if g == g:
             ax.plot(line, g * line, style, lw=1, label=f"{name}, {g:.3g}")
         else:
             lines.append(f"limit {name} not drawn: no such modulus on packing {r['packing']} ({KEYS_INFINITE if 'inf' in name else KEYS_G0})")
-    if source == "extrapolated":
+    if "extrapolated" in sources:
         lines.append("sigma(0) extrapolated from the first samples of a quasistatic run or a ramp on the packing (the store holds no sample at zero strain)")
     ax.set_xlabel("strain gamma")
     ax.set_ylabel("shear stress change")
     ax.ticklabel_format(style="sci", scilimits=(-2, 2))
     ax.set_title(f"cycle at gamma_0 = {amplitude:g}, {mu_label(float(r['mu']))}, alpha {r['alpha']:g}, phi {r['phi']:g}")
     ax.legend(fontsize=7)
-    data = pd.DataFrame({"time": s["time"], "strain": strain, "shear_stress_change": dsigma, "last_cycle": last})
-    return Drawn(fig, {"": data}, lines)
+    return Drawn(fig, {"": pd.concat(data, ignore_index=True)}, lines)
 
 
 # -- figure 7: viscous dissipation at mu = 0 -----------------------------------------------------------

@@ -67,6 +67,19 @@ class Synthetic:
         gamma = amplitude * np.sin(omega * t)
         rows.append(dict(shared, id="osc", kind="oscillate", mu=1e-5, amplitude=amplitude, strain_rate=rate, cycles=cycles, c_t=0.05, omega=omega))
         self.data["osc"] = pd.DataFrame({"time": t, "strain": gamma, "shear_stress": SIGMA0 + g_0 * gamma + 1e-6 * np.cos(omega * t)})
+        # the zero-rate limit: a frictional quasistatic start-up with the ramps' crossover, and a cycle at the
+        # oscillation's amplitude and mu (a parallelogram: elastic g_inf, then sliding at +-sigma_y)
+        rows.append(dict(shared, id="qs-mu", kind="quasistatic", mu=1e-2, strain_step=1e-3, final_strain=0.1, modulus=g_inf, crossover_strain=0.05 * 1e-2))
+        self.data["qs-mu"] = self.ramp(g_inf, g_0, 0.05 * 1e-2, 1e-7).assign(time=np.nan)
+        up = np.linspace(0, amplitude, 11)[1:]
+        legs = np.concatenate([up, amplitude - 2 * up, -amplitude + 2 * up])
+        sigma_y, loop = g_inf * 0.3 * amplitude, []
+        for k, g in enumerate(legs):
+            previous = loop[-1] if loop else 0.0
+            step = g - (legs[k - 1] if k else 0.0)
+            loop.append(float(np.clip(previous + g_inf * step, -sigma_y, sigma_y)))
+        rows.append(dict(shared, id="qs-cycle", kind="quasistatic", mu=1e-5, strain_step=amplitude / 10, final_strain=amplitude, cycles=1, modulus=g_inf))
+        self.data["qs-cycle"] = pd.DataFrame({"time": np.nan, "strain": legs, "shear_stress": SIGMA0 + np.array(loop)})
         for c_t in (0.05, 0.5, 2.0):
             for r in (1e-6, 1e-7):
                 ident = f"v{c_t}-{r}"
@@ -110,9 +123,14 @@ def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
     fig5 = pd.read_csv(tmp_path / "fig5_stress_strain.csv")
     small = fig5[(fig5["mu"] == 1e-1) & (fig5["strain"] < 1e-3)]
     np.testing.assert_allclose(small["shear_stress_change"] / small["strain"], 0.01 * (9.5 - 6.4), rtol=1e-6)
-    # figure 6: the last of three cycles, closed
+    # figure 5 draws the zero-rate start-ups beside the ramps (61 samples, and the cycle's 10 up to its
+    # first reversal), and the one with a crossover enters the collapse (six curves)
+    assert set(fig5["protocol"]) == {"ramp", "quasistatic"} and (fig5["protocol"] == "quasistatic").sum() == 61 + 10
+    assert any("over 6 ramp(s) and zero-rate curve(s)" in line for line in lines), lines
+    # figure 6: the last of three cycles, closed; and the quasistatic cycle's loop (one cycle: 21 samples from +A)
     fig6 = pd.read_csv(tmp_path / "fig6_cycle.csv")
-    assert fig6["last_cycle"].sum() == 17
+    assert fig6.loc[fig6["protocol"] == "oscillate", "last_cycle"].sum() == 17
+    assert fig6.loc[fig6["protocol"] == "quasistatic", "last_cycle"].sum() == 21
     # figure 7: eps of the early-time power law, every curve and all together; the elastic part (up to a
     # tenth of the stress in the window) steepens it a little, most for the smallest c_t
     eps = number_after(lines, r"eps = ([\d.]+) over")
