@@ -239,7 +239,7 @@ fn relaxed_packing(a: &StepArgs, case: &StepCase, configuration: Configuration, 
     let mut prep = CpuBackend::new(configuration, ContactParameters::elastic(), prep_options)?;
     tracing::info!(alpha = case.alpha, n = case.n, threads = prep.threads(), "FIRE preparation");
     let t0 = Instant::now();
-    let report = prep.minimise(&fire);
+    let report = prep.minimise(&fire)?;
     let seconds = t0.elapsed().as_secs_f64();
     let relaxation = Relaxation { fire, threads: prep.threads(), report, neighbour_builds: prep.counters().neighbour_builds, seconds };
     Ok((prep.export_state(), relaxation))

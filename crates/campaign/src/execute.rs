@@ -231,7 +231,7 @@ impl Executor<'_> {
                         let path = job.source.as_deref().ok_or(JobError::ImportWithoutFile)?;
                         let start = import::start_state(path, sha256, spec.alpha, self.options(box_rule)).map_err(JobError::Import)?;
                         let mut b = self.open(&start, box_rule)?;
-                        let packing = prepare_with(&mut *b, &spec.fire, &mut progress, self.stop);
+                        let packing = prepare_with(&mut *b, &spec.fire, &mut progress, self.stop)?;
                         (packing, format!("rodpack campaign run <the campaign file> --jobs {}", job.id))
                     }
                 };

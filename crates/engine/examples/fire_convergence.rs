@@ -14,7 +14,7 @@ fn main() {
     let c = random_configuration(n, alpha, phi, 3, DEFAULT_SKIN).unwrap_or_else(|e| panic!("{e}"));
     let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).unwrap();
     let t = std::time::Instant::now();
-    let r = b.minimise(&FireOptions { force_tolerance: tol, max_iterations: 100_000, ..Default::default() });
+    let r = b.minimise(&FireOptions { force_tolerance: tol, max_iterations: 100_000, ..Default::default() }).unwrap();
     println!(
         "alpha {alpha} phi {phi} N {n}: converged {} after {} iterations ({} uphill, final dt {:.3e} of the limit); E {:.4e}, max F {:.3e}, max T/(l/2) {:.3e}, z {:.2}, {:.1} s",
         r.converged,

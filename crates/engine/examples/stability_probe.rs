@@ -11,7 +11,7 @@ fn main() {
     };
     let c = random_configuration(n as usize, alpha, phi, 7, DEFAULT_SKIN).unwrap_or_else(|e| panic!("{e}"));
     let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    let fire = b.minimise(&FireOptions { force_tolerance: 1e-8, ..Default::default() });
+    let fire = b.minimise(&FireOptions { force_tolerance: 1e-8, ..Default::default() }).unwrap();
     b.set_law(ContactParameters::standard(0.5)).unwrap();
     let dt = fraction * b.stability_limit();
     b.set_time_step(dt).unwrap();

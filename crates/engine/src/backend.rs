@@ -73,20 +73,26 @@ pub trait Backend {
     fn advance(&mut self, steps: u64) -> Result<(), EngineError>;
     /// Shift every centre affinely by `d_gamma * y` along x and add `d_gamma` to the strain (quasistatic steps).
     fn apply_affine_strain(&mut self, d_gamma: Real);
-    /// FIRE 2.0 with the elastic law; ends with zero velocities and forces of the current law.
-    fn minimise(&mut self, options: &FireOptions) -> FireReport {
+    /// FIRE 2.0 with the elastic law; ends with zero velocities and forces of the current law. Not
+    /// converging is a report ([`FireReport::stop_reason`]); an error is what kept FIRE from running (the
+    /// device's, or a request this backend refuses).
+    fn minimise(&mut self, options: &FireOptions) -> Result<FireReport, EngineError> {
         self.minimise_with_progress(options, &mut |_| {})
     }
     /// [`Backend::minimise`], calling `progress` about every `options.progress_every` iterations (a
     /// device backend reports at the end of the first batch of iterations past each multiple). The
     /// minimisation is the same with or without it.
-    fn minimise_with_progress(&mut self, options: &FireOptions, progress: &mut dyn FnMut(&FireProgress)) -> FireReport {
+    fn minimise_with_progress(
+        &mut self,
+        options: &FireOptions,
+        progress: &mut dyn FnMut(&FireProgress),
+    ) -> Result<FireReport, EngineError> {
         self.minimise_with(options, FireHooks::new(progress, None))
     }
     /// [`Backend::minimise_with_progress`] that also stops, with its report `interrupted`, once
     /// `hooks.interrupt` is set: at the next iteration on the host, after the submit in flight on a
     /// device (a second or less). The state is then where FIRE stood, at rest.
-    fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> FireReport;
+    fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> Result<FireReport, EngineError>;
 
     /// Observables of the current state.
     fn observe(&self) -> Observables;

@@ -36,6 +36,10 @@ pub enum EngineError {
 
     #[error("state does not match this system: {0}")]
     StateMismatch(String),
+
+    /// What this backend does not do (yet), with what does.
+    #[error("{0}")]
+    NotOnThisBackend(&'static str),
 }
 
 /// Where the time step stood when a run became unstable: the likely cause an instability names.

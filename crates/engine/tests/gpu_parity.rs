@@ -399,8 +399,21 @@ fn a_batch_advances_each_system_as_it_runs_alone() {
     assert!(same_bits(&before, &members[1].export_state()));
 }
 
+/// A minimisation with the contact history is refused by the device as a value the caller can match (it
+/// runs on the CPU), not a report that reads as a minimisation that did not converge.
+fn a_frictional_minimisation_is_refused_by_the_device_as_an_error() {
+    let s = dense(ContactParameters::standard(0.5));
+    let fire = FireOptions { friction: true, max_iterations: 50, ..Default::default() };
+    let mut gpu = GpuBackend::from_state(&s, GpuOptions::default()).unwrap();
+    assert!(matches!(gpu.minimise(&fire), Err(EngineError::NotOnThisBackend(_))));
+    let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
+    assert!(cpu.minimise(&fire).is_ok_and(|r| r.iterations > 0));
+    // without the history the device minimises
+    assert!(gpu.minimise(&FireOptions { friction: false, ..fire }).is_ok());
+}
+
 fn main() {
     harness::run(
-        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, the_device_build_lists_the_cpus_rows_at_any_aspect_ratio, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device, every_observable_of_a_sample_is_the_cpus, a_batch_advances_each_system_as_it_runs_alone),
+        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, the_device_build_lists_the_cpus_rows_at_any_aspect_ratio, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device, every_observable_of_a_sample_is_the_cpus, a_batch_advances_each_system_as_it_runs_alone, a_frictional_minimisation_is_refused_by_the_device_as_an_error),
     );
 }

@@ -165,7 +165,7 @@ fn virial_shear_stress_is_the_strain_derivative_of_the_elastic_energy() {
 fn sheared_run(make: Factory, rebuild_every_step: bool, law: ContactParameters, steps: u64) -> Box<dyn Backend> {
     let c = random_configuration(250, 2.0, 0.45, 21, SKIN).unwrap();
     let mut b = make(&at_rest(c, ContactParameters::elastic()), rebuild_every_step);
-    b.minimise(&FireOptions { force_tolerance: 1e-6, ..Default::default() });
+    b.minimise(&FireOptions { force_tolerance: 1e-6, ..Default::default() }).unwrap();
     b.set_law(law).unwrap();
     b.set_drive(Drive::Steady { rate: 5e-3 });
     let s = with_random_velocities(b.export_state(), 1e-3, 1);
@@ -248,7 +248,7 @@ fn a_frictionless_scene_allocates_no_contact_history() {
     assert_eq!(b.history().springs.len(), b.neighbour_list().slots());
     b.set_law(ContactParameters::elastic()).unwrap();
     assert!(b.history().springs.is_empty());
-    b.minimise(&FireOptions { max_iterations: 50, ..Default::default() });
+    b.minimise(&FireOptions { max_iterations: 50, ..Default::default() }).unwrap();
     assert!(b.history().springs.is_empty(), "FIRE allocates no history");
 }
 
@@ -295,7 +295,7 @@ fn fire_that_cannot_improve_stops_as_stalled_with_the_diagnosis(make: Factory) {
     let c = random_configuration(150, 1.0, 0.74, 3, SKIN).unwrap();
     let mut b = make(&at_rest(c, ContactParameters::elastic()), false);
     let o = FireOptions { force_tolerance: 1e-300, max_iterations: 1_000_000, stall_iterations: 2000, ..Default::default() };
-    let r = b.minimise(&o);
+    let r = b.minimise(&o).unwrap();
     assert!(r.stalled && !r.converged && !r.interrupted, "{r:?}");
     assert!(r.iterations < o.max_iterations / 10, "{} iterations", r.iterations);
     let reason = r.stop_reason.as_deref().unwrap_or_default();
@@ -309,7 +309,8 @@ fn an_interrupted_minimisation_stops_at_once_and_says_so(make: Factory) {
     let c = random_configuration(150, 1.0, 0.74, 3, SKIN).unwrap();
     let mut b = make(&at_rest(c, ContactParameters::elastic()), false);
     let stop = std::sync::atomic::AtomicBool::new(true);
-    let r = b.minimise_with(&FireOptions { force_tolerance: 1e-10, ..Default::default() }, FireHooks::new(&mut |_| {}, Some(&stop)));
+    let r =
+        b.minimise_with(&FireOptions { force_tolerance: 1e-10, ..Default::default() }, FireHooks::new(&mut |_| {}, Some(&stop))).unwrap();
     assert!(r.interrupted && !r.converged && !r.stalled, "{r:?}");
     assert_eq!(r.stop_reason.as_deref(), Some("interrupted"));
     // the host stops at the next iteration; a device after its first submit
@@ -359,7 +360,7 @@ fn the_minimisation_does_not_depend_on_the_neighbour_skin(make: Factory) {
     let c = random_configuration(150, 2.0, 0.7, 4, SKIN).unwrap();
     let run = |skin: Real| {
         let mut b = make(&at_rest(c.clone(), ContactParameters::elastic()), false);
-        let r = b.minimise(&FireOptions { force_tolerance: 1e-8, skin: Some(skin), ..Default::default() });
+        let r = b.minimise(&FireOptions { force_tolerance: 1e-8, skin: Some(skin), ..Default::default() }).unwrap();
         (r, b.export_state(), b.counters().neighbour_builds)
     };
     let (r1, s1, builds_small) = run(SKIN);

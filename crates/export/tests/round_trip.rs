@@ -10,7 +10,7 @@ fn sheared_state() -> SystemState {
     let mut c = random_configuration(150, 1.0, 0.76, 7, DEFAULT_SKIN).unwrap();
     c.bx.strain = 0.37;
     let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    b.minimise(&FireOptions { force_tolerance: 1e-8, max_iterations: 50_000, ..Default::default() });
+    b.minimise(&FireOptions { force_tolerance: 1e-8, max_iterations: 50_000, ..Default::default() }).unwrap();
     b.set_law(ContactParameters::standard(0.5)).unwrap();
     b.set_drive(Drive::Steady { rate: 1e-3 });
     b.advance(200).unwrap();

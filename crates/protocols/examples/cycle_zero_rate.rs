@@ -13,7 +13,7 @@ fn main() {
     let (mu, amplitude) = (args.first().copied().unwrap_or(1e-3), args.get(1).copied().unwrap_or(1e-3));
     let spec = PrepareSpec::new(150, 1.0, 0.76, 5);
     let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    let packing = prepare(&mut b, &FireOptions { force_tolerance: 1e-10, ..Default::default() });
+    let packing = prepare(&mut b, &FireOptions { force_tolerance: 1e-10, ..Default::default() }).unwrap();
     assert!(packing.jammed);
     let state = b.export_state();
     let law = ContactParameters::standard(mu);

@@ -11,7 +11,7 @@ fn main() {
             let mut b =
                 CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
             let t = std::time::Instant::now();
-            let r = prepare(&mut b, &FireOptions { force_tolerance: tol, ..Default::default() });
+            let r = prepare(&mut b, &FireOptions { force_tolerance: tol, ..Default::default() }).unwrap();
             println!("n {n} alpha {alpha} phi {phi} tol {tol:e}: p {:.3e} rattlers {}/{n} z {:.3} E/N {:.3e} energy rule {} jammed {} iterations {} converged {} {:.1}s f {:.3}",
                 r.pressure, r.rattlers, r.contact_number, r.energy_per_particle, r.energy_per_particle >= 1e-20, r.jammed, r.fire.iterations, r.fire.converged, t.elapsed().as_secs_f64(), r.end_contact_rod_fraction);
         }

@@ -12,7 +12,7 @@ fn main() {
     let spec = PrepareSpec::new(f(1) as usize, f(2), f(3), f(4) as u64);
     let t = std::time::Instant::now();
     let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    let p = prepare(&mut b, &FireOptions { force_tolerance: f(5), ..Default::default() });
+    let p = prepare(&mut b, &FireOptions { force_tolerance: f(5), ..Default::default() }).unwrap();
     println!(
         "packing: p {:.4e} z {:.3} rattlers {} jammed {} f_rod {:.3} end fraction {:.3} ({:.1}s)",
         p.pressure,

@@ -238,14 +238,18 @@ pub fn below_jamming(pressure: Real, k_n: Real, force_tolerance: Real, rattlers:
 
 /// Relax the configuration the backend holds by FIRE: the random start when it holds
 /// [`PrepareSpec::initial_configuration`] (see [`prepare_packing`] for the spec's own start).
-pub fn prepare(backend: &mut dyn Backend, fire: &FireOptions) -> PrepareResult {
+pub fn prepare(backend: &mut dyn Backend, fire: &FireOptions) -> Result<PrepareResult, EngineError> {
     prepare_with_progress(backend, fire, &mut |_| {})
 }
 
 /// [`prepare`], reporting where FIRE stands (iteration, largest force and torque against the tolerance,
 /// energy) in `Progress::minimisation`: the first report, then at most one every [`PROGRESS_SECONDS`]
 /// (FIRE reports every `fire.progress_every` iterations), and the final state.
-pub fn prepare_with_progress(backend: &mut dyn Backend, fire: &FireOptions, progress: &mut dyn FnMut(&Progress)) -> PrepareResult {
+pub fn prepare_with_progress(
+    backend: &mut dyn Backend,
+    fire: &FireOptions,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<PrepareResult, EngineError> {
     prepare_with(backend, fire, progress, None)
 }
 
@@ -256,7 +260,7 @@ pub fn prepare_with(
     fire: &FireOptions,
     progress: &mut dyn FnMut(&Progress),
     interrupt: Option<&AtomicBool>,
-) -> PrepareResult {
+) -> Result<PrepareResult, EngineError> {
     minimise_packing(backend, fire, Minimisations::new(fire, interrupt), progress)
 }
 
@@ -297,11 +301,11 @@ pub fn prepare_packing_with(
             scale_box(backend, (volume / phi).cbrt())?;
             run.compression_steps += 1;
             if phi < spec.phi {
-                run.minimise(backend, &FireOptions { force_tolerance: c.step_tolerance, ..spec.fire }, progress);
+                run.minimise(backend, &FireOptions { force_tolerance: c.step_tolerance, ..spec.fire }, progress)?;
             }
         }
     }
-    Ok(minimise_packing(backend, &spec.fire, run, progress))
+    minimise_packing(backend, &spec.fire, run, progress)
 }
 
 /// A state at rest, before a minimisation: velocities, contacts and image counts dropped.
@@ -374,10 +378,15 @@ impl<'i> Minimisations<'i> {
     }
 
     /// One minimisation, within what is left of the time limit.
-    fn minimise(&mut self, backend: &mut dyn Backend, fire: &FireOptions, progress: &mut dyn FnMut(&Progress)) -> FireReport {
+    fn minimise(
+        &mut self,
+        backend: &mut dyn Backend,
+        fire: &FireOptions,
+        progress: &mut dyn FnMut(&Progress),
+    ) -> Result<FireReport, EngineError> {
         if self.interrupted() {
             // not even started (a compression stopped between its steps, short of the final phi)
-            return FireReport { interrupted: true, stop_reason: Some(FireStop::Interrupted.reason(fire)), ..Default::default() };
+            return Ok(FireReport { interrupted: true, stop_reason: Some(FireStop::Interrupted.reason(fire)), ..Default::default() });
         }
         let left = self.max_seconds.map(|s| (s - self.started.elapsed().as_secs_f64()).max(0.0));
         let o = FireOptions { max_seconds: left, ..*fire };
@@ -385,7 +394,7 @@ impl<'i> Minimisations<'i> {
         let mut throttle = std::mem::replace(&mut self.throttle, Throttle::new(PROGRESS_SECONDS));
         let base = self.iterations_before;
         let interrupt = self.interrupt;
-        let mut report = meter.run(backend, |b| {
+        let report = meter.run(backend, |b| {
             let mut report_progress = |p: &FireProgress| {
                 if throttle.due(Instant::now()) {
                     self.report(base, p, progress)
@@ -394,13 +403,14 @@ impl<'i> Minimisations<'i> {
             b.minimise_with(&o, FireHooks::new(&mut report_progress, interrupt))
         });
         self.meter = meter;
+        let mut report = report?;
         self.throttle = throttle;
         self.iterations_before += report.iterations;
         if report.stop_reason.is_some() && self.past_time_limit() {
             // name the limit of the whole preparation, not what was left of it
             report.stop_reason = Some(FireStop::TimeLimit.reason(&FireOptions { max_seconds: self.max_seconds, ..*fire }));
         }
-        report
+        Ok(report)
     }
 }
 
@@ -411,8 +421,8 @@ fn minimise_packing(
     fire: &FireOptions,
     mut run: Minimisations<'_>,
     progress: &mut dyn FnMut(&Progress),
-) -> PrepareResult {
-    let report = run.minimise(backend, fire, progress);
+) -> Result<PrepareResult, EngineError> {
+    let report = run.minimise(backend, fire, progress)?;
     run.report(
         run.iterations_before,
         &FireProgress {
@@ -436,7 +446,7 @@ fn minimise_packing(
     let rattler: Vec<bool> = (0..n).map(|i| per_particle[i] < needed(i)).collect();
     let kept_contacts = state.contacts.iter().filter(|c| c.in_contact && !rattler[c.i as usize] && !rattler[c.j as usize]).count();
     let kept = rattler.iter().filter(|r| !**r).count();
-    PrepareResult {
+    Ok(PrepareResult {
         energy: report.energy,
         energy_per_particle: report.energy / n as Real,
         pressure: o.pressure,
@@ -458,7 +468,7 @@ fn minimise_packing(
         },
         fire: report,
         state,
-    }
+    })
 }
 
 /// Lets a report through when `every` seconds have passed since the last one let through (the first

@@ -186,7 +186,7 @@ impl QuasistaticRun {
         backend.set_law(law)?;
         let mut meter = Meter::default();
         let fire = Self::fire_of(&spec);
-        let first = meter.run(backend, |b| b.minimise(&fire));
+        let first = meter.run(backend, |b| b.minimise(&fire))?;
         backend.mark_reference();
         let initial = backend.observe();
         let increments: Vec<Real> = spec.legs().into_iter().flatten().collect();
@@ -212,7 +212,7 @@ impl QuasistaticRun {
         let report = self.meter.run(backend, |b| {
             b.apply_affine_strain(increment);
             b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt))
-        });
+        })?;
         if report.interrupted {
             return Ok(false);
         }

@@ -105,8 +105,8 @@ pub fn run_case(case: &Case, scale: usize, make: &dyn Fn(Configuration) -> Resul
         Ok(b) => b,
         Err(e) => return refused(e),
     };
-    if let Some(fire) = &s.relax {
-        b.minimise(fire);
+    if let Some(Err(e)) = s.relax.as_ref().map(|fire| b.minimise(fire)) {
+        return refused(e);
     }
     if let Err(e) = b.set_law(s.law) {
         return refused(e);

@@ -15,7 +15,7 @@ fn a_million_steps_of_shear_keep_the_budget_the_momentum_and_the_contact_number(
     let steps: u64 = std::env::var("RODPACK_DRIFT_STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(1_000_000);
     let c = random_configuration(80, 1.0, 0.78, 5, DEFAULT_SKIN).unwrap();
     let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    assert!(b.minimise(&FireOptions { force_tolerance: 1e-10, max_iterations: 200_000, ..Default::default() }).converged);
+    assert!(b.minimise(&FireOptions { force_tolerance: 1e-10, max_iterations: 200_000, ..Default::default() }).unwrap().converged);
     b.set_law(ContactParameters::standard(0.5)).unwrap();
     b.mark_reference();
     // strain 2 over the run: the offset wraps twice, at increments of about 2e-6 per step

@@ -15,7 +15,7 @@ use rodpack_protocols::sampling::StrainSampling;
 fn packing(phi: Real, seed: u64) -> SystemState {
     let spec = PrepareSpec::new(150, 1.0, phi, seed);
     let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    let r = prepare(&mut b, &FireOptions { force_tolerance: 1e-10, ..Default::default() });
+    let r = prepare(&mut b, &FireOptions { force_tolerance: 1e-10, ..Default::default() }).unwrap();
     assert!(r.fire.converged && r.jammed, "{:?}", r.fire);
     b.export_state()
 }

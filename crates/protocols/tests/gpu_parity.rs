@@ -31,7 +31,7 @@ fn pair(n: usize, alpha: Real, phi: Real, seed: u64) -> (CpuBackend, GpuBackend)
 /// A relaxed packing, as a state both backends continue from.
 fn packing() -> SystemState {
     let (mut cpu, _) = pair(150, 1.0, 0.76, 3);
-    prepare(&mut cpu, &FireOptions { force_tolerance: 1e-10, ..Default::default() }).state
+    prepare(&mut cpu, &FireOptions { force_tolerance: 1e-10, ..Default::default() }).unwrap().state
 }
 
 fn rel(a: Real, b: Real, scale: Real) -> Real {
@@ -73,8 +73,8 @@ fn prepare_gives_an_equivalent_packing() {
     let (mut cpu, mut gpu) = pair(150, 1.0, 0.76, 5);
     let fire = FireOptions { force_tolerance: 1e-10, progress_every: 100, ..Default::default() };
     let mut reports: Vec<FireProgress> = Vec::new();
-    let a = prepare(&mut cpu, &fire);
-    let b = prepare_with_progress(&mut gpu, &fire, &mut |p| reports.push(p.minimisation.unwrap()));
+    let a = prepare(&mut cpu, &fire).unwrap();
+    let b = prepare_with_progress(&mut gpu, &fire, &mut |p| reports.push(p.minimisation.unwrap())).unwrap();
     // the device reports too: at the first batch, and the converged end
     let (first, last) = (reports[0], *reports.last().unwrap());
     assert!(first.iteration > 0 && first.max_force > fire.force_tolerance && first.energy > b.energy, "{first:?}");
@@ -98,7 +98,7 @@ fn fire_with_the_preparation_inertia_follows_the_cpu_at_first() {
     let iterations = 30;
     let fire = FireOptions { max_iterations: iterations, ..FireOptions::preparation() };
     let run = |b: &mut dyn Backend, fire: &FireOptions| {
-        let r = b.minimise(fire);
+        let r = b.minimise(fire).unwrap();
         assert_eq!(r.iterations, iterations);
         b.export_state().configuration
     };

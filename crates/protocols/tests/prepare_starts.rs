@@ -63,7 +63,7 @@ fn an_interrupted_preparation_is_no_packing_and_says_so() {
 fn the_random_start_through_prepare_packing_is_the_old_prepare() {
     let s = spec(0.77, 2, Start::Random);
     let mut b = CpuBackend::new(s.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    let old = prepare(&mut b, &s.fire);
+    let old = prepare(&mut b, &s.fire).unwrap();
     let new = prepared(&s);
     assert_eq!(format!("{:?}", old.state), format!("{:?}", new.state));
     assert_eq!((old.fire.iterations, new.compression_steps), (new.fire.iterations, 0));

@@ -24,7 +24,7 @@ fn prepared(phi: Real, seed: u64) -> (CpuBackend, PrepareResult) {
 fn prepared_of(n: usize, phi: Real, seed: u64) -> (CpuBackend, PrepareResult) {
     let spec = PrepareSpec::new(n, ALPHA, phi, seed);
     let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    let r = prepare(&mut b, &fire());
+    let r = prepare(&mut b, &fire()).unwrap();
     (b, r)
 }
 
@@ -83,7 +83,7 @@ fn prepare_is_reproducible_force_balanced_and_follows_the_distance_to_jamming() 
 fn prepared_to(phi: Real, tolerance: Real) -> PrepareResult {
     let spec = PrepareSpec::new(N, ALPHA, phi, 3);
     let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-    prepare(&mut b, &FireOptions { force_tolerance: tolerance, ..Default::default() })
+    prepare(&mut b, &FireOptions { force_tolerance: tolerance, ..Default::default() }).unwrap()
 }
 
 #[test]
@@ -114,7 +114,8 @@ fn prepare_reports_where_fire_stands() {
     let r = prepare_with_progress(&mut b, &fire, &mut |p| {
         assert_eq!((p.protocol, p.samples_total), ("prepare", fire.max_iterations as usize));
         seen.push(p.minimisation.unwrap());
-    });
+    })
+    .unwrap();
     let (first, last) = (seen[0], *seen.last().unwrap());
     assert_eq!(first.iteration, 0);
     assert!(first.max_force > fire.force_tolerance && first.energy > r.energy, "{first:?}");

@@ -514,8 +514,8 @@ impl Backend for CpuBackend {
         self.energy.work -= 0.5 * (virial_before + self.totals.virial_xy) * d_gamma;
     }
 
-    fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> FireReport {
-        self.fire(options, hooks)
+    fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> Result<FireReport, EngineError> {
+        Ok(self.fire(options, hooks))
     }
 
     fn observe(&self) -> Observables {

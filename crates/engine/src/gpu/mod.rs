@@ -545,12 +545,11 @@ impl Backend for GpuBackend {
         self.with(|s, k| s.apply_affine_strain(k, d_gamma)).expect("an affine step on the device")
     }
 
-    fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> FireReport {
+    fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> Result<FireReport, EngineError> {
         if options.friction && self.host(|h| h.law.kind().is_ok_and(|kind| kind.has_spring())) {
-            return FireReport { stop_reason: Some(FRICTIONAL_FIRE_ON_THE_CPU_ONLY.to_string()), ..Default::default() };
+            return Err(EngineError::NotOnThisBackend(FRICTIONAL_FIRE_ON_THE_CPU_ONLY));
         }
         self.with(|s, k| s.minimise(k, options, hooks))
-            .unwrap_or_else(|e| FireReport { stop_reason: Some(format!("{e}")), ..Default::default() })
     }
 
     fn observe(&self) -> Observables {

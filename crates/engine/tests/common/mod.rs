@@ -53,7 +53,7 @@ pub fn at_rest(configuration: Configuration, law: ContactParameters) -> SystemSt
 pub fn relaxed_on(make: Factory, n: usize, alpha: Real, phi: Real, seed: u64, tolerance: Real) -> (Box<dyn Backend>, FireReport) {
     let c = random_configuration(n, alpha, phi, seed, SKIN).expect("configuration");
     let mut b = make(&at_rest(c, ContactParameters::elastic()), false);
-    let report = b.minimise(&FireOptions { force_tolerance: tolerance, max_iterations: 200_000, ..Default::default() });
+    let report = b.minimise(&FireOptions { force_tolerance: tolerance, max_iterations: 200_000, ..Default::default() }).unwrap();
     (b, report)
 }
 
@@ -63,7 +63,7 @@ pub const SKIN: Real = DEFAULT_SKIN;
 pub fn relaxed_packing(n: usize, alpha: Real, phi: Real, seed: u64, tolerance: Real) -> (CpuBackend, FireReport) {
     let c = random_configuration(n, alpha, phi, seed, SKIN).expect("configuration");
     let mut b = CpuBackend::new(c, ContactParameters::elastic(), CpuOptions::default()).expect("backend");
-    let report = b.minimise(&FireOptions { force_tolerance: tolerance, max_iterations: 200_000, ..Default::default() });
+    let report = b.minimise(&FireOptions { force_tolerance: tolerance, max_iterations: 200_000, ..Default::default() }).unwrap();
     (b, report)
 }
 
