@@ -102,7 +102,7 @@ pub struct SlurmArgs {
     /// A further `#SBATCH` line, such as --qos=long or --constraint=v100 (repeatable).
     #[arg(long = "sbatch", value_name = "OPTION", value_parser = slurm::extra_directive, allow_hyphen_values = true)]
     extra: Vec<String>,
-    /// Wall seconds between the checkpoints of a ramp or an oscillation; the task is warned this long
+    /// Wall seconds between the checkpoints of a ramp, an oscillation or a quasistatic run; the task is warned this long
     /// before its limit (USR1).
     #[arg(long, default_value_t = DEFAULT_CHECKPOINT_SECONDS)]
     checkpoint_seconds: f64,
@@ -131,7 +131,7 @@ fn at_least_one(s: &str) -> std::result::Result<usize, String> {
     }
 }
 
-/// Wall seconds between the checkpoints of a ramp or an oscillation, by default.
+/// Wall seconds between the checkpoints of a ramp, an oscillation or a quasistatic run, by default.
 const DEFAULT_CHECKPOINT_SECONDS: f64 = 120.0;
 
 /// `rodpack campaign run`.
@@ -149,7 +149,7 @@ pub struct RunArgs {
     /// A shear job's packing runs first where it is not done: it is part of the job.
     #[arg(long, value_delimiter = ',')]
     jobs: Vec<String>,
-    /// Wall seconds between the checkpoints of a ramp or an oscillation (and on Ctrl-C).
+    /// Wall seconds between the checkpoints of a ramp, an oscillation or a quasistatic run (and on Ctrl-C).
     #[arg(long, default_value_t = DEFAULT_CHECKPOINT_SECONDS)]
     checkpoint_seconds: f64,
     /// `K/N`: run only shard K (from 0) of N; a packing and its jobs share a shard.

@@ -15,7 +15,7 @@ pub struct ArrayRequest {
     /// Array tasks (default: one per packing, and never more than packings).
     pub tasks: Option<usize>,
     pub resources: Resources,
-    /// Wall seconds between the checkpoints of a ramp or an oscillation (the tasks' `--checkpoint-seconds`).
+    /// Wall seconds between the checkpoints of a ramp, an oscillation or a quasistatic run (the tasks' `--checkpoint-seconds`).
     pub checkpoint_seconds: f64,
     /// The tasks' `campaign run --batch`.
     pub batch: BatchSize,
