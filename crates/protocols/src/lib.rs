@@ -22,14 +22,14 @@
 //!
 //! let spec = PrepareSpec::new(150, 1.0, 0.78, 1);
 //! let mut engine = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
-//! let packing = prepare(&mut engine, &FireOptions { force_tolerance: 1e-8, ..Default::default() });
+//! let packing = prepare(&mut engine, &FireOptions { force_tolerance: 1e-8, ..Default::default() }).unwrap();
 //! assert!(packing.jammed);
 //! // slow enough that the start-up transient ends well below the strain 1e-3 where the modulus window ends
 //! let ramp = RampRun::start(&mut engine, RampSpec::new(ContactParameters::standard(0.5), 1e-5, 1e-3)).unwrap();
 //! let result = ramp.run(&mut engine, &mut |_| {}).unwrap();
-//! assert!(result.modulus.unwrap().modulus > 0.0, "{:?}", result.analysis_warnings);
+//! assert!(result.curve.modulus.unwrap().modulus > 0.0, "{:?}", result.curve.analysis_warnings);
 //! // the ramp is too short for the large-strain regime: no crossover, and the warning says how far to go
-//! assert!(result.crossover_strain.is_none());
+//! assert!(result.curve.crossover_strain.is_none());
 //! ```
 //!
 //! A blow-up inside the engine comes back as [`record::ProtocolError::Engine`] with the engine's diagnosis

@@ -43,7 +43,7 @@ fn help_lists_figures_and_explains_every_argument() {
     }
     for command in ["run", "slurm"] {
         let checkpoints = about(&help(&["campaign", command, "--help"]), "--checkpoint-seconds");
-        assert!(checkpoints.contains("ramp or an oscillation"), "{command}: {checkpoints}");
+        assert!(checkpoints.contains("oscillation") && checkpoints.contains("quasistatic"), "{command}: {checkpoints}");
     }
 }
 
