@@ -1,7 +1,7 @@
 # The frictional quasistatic shear (issue 23) against the MD ramps it replaces, at alpha 10, on one packing
 # (the packing of accuracy-alpha10.yaml: alpha 10, phi 0.44, 870 rods, FIRE 1e-8; its jobs here that are
 # also there have the same ids):
-#   g_inf (mu = 10):         zero rate (logarithmic increments from 1e-7, then every 1e-4, to 1e-3)
+#   g_inf (mu = 10):         zero rate (logarithmic increments from 1e-7, and every 1e-4 or 2.5e-5, to 1e-3)
 #                            against ramps at 1e-6, 3e-7, 1e-7 (to 2e-3, as accuracy-alpha10.yaml)
 #   the crossover (mu = 0.1): zero rate to 3e-2 (the strain accuracy-alpha10.yaml's report asked for)
 #                            against a ramp at 1e-6 to 3e-2
@@ -25,7 +25,7 @@ protocols:
     law: { mu: 10 }
     first_strain: 1.0e-7
     strain_steps_per_decade: 5
-    strain_step: 1.0e-4
+    strain_step: [1.0e-4, 2.5e-5]
     final_strain: 1.0e-3
   - kind: quasistatic
     law: { mu: 0.1 }
