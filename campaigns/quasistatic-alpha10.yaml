@@ -3,7 +3,7 @@
 # also there have the same ids):
 #   g_inf (mu = 10):         zero rate (logarithmic increments from 1e-7, and every 1e-4 or 2.5e-5, to 1e-3)
 #                            against ramps at 1e-6, 3e-7, 1e-7 (to 2e-3, as accuracy-alpha10.yaml)
-#   the crossover (mu = 0.1): zero rate to 3e-2 (the strain accuracy-alpha10.yaml's report asked for)
+#   the crossover (mu = 0.1): zero rate to 3e-2 (the strain accuracy-alpha10.yaml's report asked for), every 1e-3 or 2.5e-4
 #                            against a ramp at 1e-6 to 3e-2
 #   g_0:                     the frictionless quasistatic line
 # The cost of each is in its job file (cost/), side by side. Results: docs/accuracy.md, "Frictional
@@ -31,7 +31,7 @@ protocols:
     law: { mu: 0.1 }
     first_strain: 1.0e-7
     strain_steps_per_decade: 5
-    strain_step: 1.0e-3
+    strain_step: [1.0e-3, 2.5e-4]
     final_strain: 3.0e-2
   - kind: ramp
     law: { mu: 10 }
