@@ -112,7 +112,8 @@ def column(jobs: pd.DataFrame, name: str) -> pd.Series:
 def pick_most_accurate(jobs: pd.DataFrame, by: List[str]) -> pd.DataFrame:
     """One job per value of `by`, in the order of the reference of `rodpack campaign report`
     (crates/campaign/src/report.rs, `fineness`; docs/accuracy.md): the smallest strain rate, then the
-    smallest time step it ran with (`cost_time_step`), then the tightest FIRE tolerance (the job's own,
+    smallest quasistatic increment (`strain_step`), then the smallest time step it ran with
+    (`cost_time_step`), then the tightest FIRE tolerance (the job's own,
     else its packing's), then f64 before any other precision, a missing number counting as 0 as there;
     a tie goes to the first in the table (plan order, as the report's). Only then, between jobs the report
     never compares (it groups by every physical parameter), the larger final strain."""
@@ -122,6 +123,7 @@ def pick_most_accurate(jobs: pd.DataFrame, by: List[str]) -> pd.DataFrame:
     precision = jobs["precision"] if "precision" in jobs else pd.Series(None, index=jobs.index, dtype=object)
     keys = {
         "_rate": column(jobs, "strain_rate").fillna(0.0),
+        "_step": column(jobs, "strain_step").fillna(0.0),
         "_dt": time_step.where(np.isfinite(time_step), 0.0),
         "_tolerance": column(jobs, "fire_tolerance").fillna(0.0),
         "_precision": (precision.notna() & (precision != "f64")).astype(float),

@@ -2,11 +2,13 @@
 //! jobs that differ only in their numerical settings, the error of each against the most accurate one.
 //!
 //! * **Groups.** Two jobs are in one group when they have the same kind and the same parameters once the
-//!   numerical settings ([`NUMERICAL_SETTINGS`]: time step, strain rate, FIRE tolerance, precision) are
+//!   numerical settings ([`NUMERICAL_SETTINGS`]: time step, strain rate, a quasistatic run's increment,
+//!   FIRE tolerance, precision) are
 //!   left out (the backend is not a parameter: backends agree to their stated tolerances); a shear job's packing counts through the packing's own parameters, so ramps on
 //!   packings relaxed to different FIRE tolerances are in one group.
 //! * **Reference.** In each group, the member with the smallest strain rate (it changes the physics most:
-//!   docs/accuracy.md), then the smallest time step (the one it ran with), then the tightest FIRE tolerance
+//!   docs/accuracy.md), then the smallest quasistatic increment (`strain_step`: docs/accuracy.md,
+//!   "Frictional quasistatic at alpha 10"), then the smallest time step (the one it ran with), then the tightest FIRE tolerance
 //!   (then f64 before any other precision, should one return). When no member is
 //!   finest in every setting, [`Group::reference_is_finest`] says so (design the study so that one is).
 //! * **Errors** of each member against the reference: relative differences of the modulus, the crossover
@@ -25,9 +27,18 @@ use crate::jobs::{Job, JobKind, Value};
 use crate::store::{Column, JobData, Status, Store};
 use std::collections::BTreeMap;
 
-/// The parameters that change how a job is computed, not what is computed.
-pub const NUMERICAL_SETTINGS: &[&str] =
-    &["time_step", "time_step_over_default", "time_step_over_limit", "time_step_per_period", "strain_rate", "fire_tolerance", "precision"];
+/// The parameters that change how a job is computed, not what is computed (a quasistatic run's increments,
+/// `strain_step`, are its counterpart of a ramp's rate and step).
+pub const NUMERICAL_SETTINGS: &[&str] = &[
+    "time_step",
+    "time_step_over_default",
+    "time_step_over_limit",
+    "time_step_per_period",
+    "strain_rate",
+    "strain_step",
+    "fire_tolerance",
+    "precision",
+];
 
 /// The error columns, in order: (name, the result it compares; `None` for the stress curve).
 pub const ERRORS: &[(&str, Option<&str>)] = &[
@@ -158,13 +169,14 @@ fn physics_of(job: &Job, packing: Option<&Job>) -> BTreeMap<String, f64> {
     out
 }
 
-/// How fine a member's settings are, smaller first: strain rate, time step, FIRE tolerance, precision.
-fn fineness(row: &Row, jobs: &BTreeMap<&str, (&Job, Option<&Job>)>) -> [f64; 4] {
+/// How fine a member's settings are, smaller first: strain rate, a quasistatic run's increment, time step,
+/// FIRE tolerance, precision.
+fn fineness(row: &Row, jobs: &BTreeMap<&str, (&Job, Option<&Job>)>) -> [f64; 5] {
     let (job, packing) = jobs[row.id.as_str()];
     let real = |k: &str| job.real(k).or_else(|| packing.and_then(|p| p.real(k))).unwrap_or(0.0);
     let dt = row.data.cost.get("time_step").copied().filter(|v| v.is_finite()).unwrap_or(0.0);
     let precision = if row.settings.get("precision").is_some_and(|p| p.plain() != "f64") { 1.0 } else { 0.0 };
-    [real("strain_rate"), dt, real("fire_tolerance"), precision]
+    [real("strain_rate"), real("strain_step"), dt, real("fire_tolerance"), precision]
 }
 
 impl Report {
@@ -209,13 +221,13 @@ impl Report {
         }
         for (g, key) in keys.into_iter().enumerate() {
             let members: Vec<usize> = (0..report.rows.len()).filter(|&i| report.rows[i].group == g).collect();
-            let fine: Vec<[f64; 4]> = members.iter().map(|&i| fineness(&report.rows[i], &with_packing)).collect();
+            let fine: Vec<[f64; 5]> = members.iter().map(|&i| fineness(&report.rows[i], &with_packing)).collect();
             let best = (0..members.len())
                 .min_by(|&a, &b| {
                     fine[a].iter().zip(&fine[b]).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal)
                 })
                 .expect("a group has a member");
-            let finest = (0..4).all(|k| fine.iter().all(|f| fine[best][k] <= f[k]));
+            let finest = (0..5).all(|k| fine.iter().all(|f| fine[best][k] <= f[k]));
             let reference = members[best];
             let r = report.rows[reference].data.clone();
             for &i in &members {

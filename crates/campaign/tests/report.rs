@@ -170,3 +170,37 @@ protocols:
     let report = Report::of_store(&rodpack_campaign::jobs::expand(&campaign.spec), &Store::open(&store).unwrap());
     assert!(report.table().contains("warning: largest overlap"));
 }
+
+/// A quasistatic run's increment is a numerical setting: frictional quasistatic runs that differ only in
+/// `strain_step` are one group, the smallest increment is the reference, and the stress curve's error falls
+/// with the increment (docs/accuracy.md, "Frictional quasistatic at alpha 10": about linearly).
+#[test]
+fn quasistatic_increments_form_a_front_with_the_finest_as_reference() {
+    let steps = [2e-4, 1e-4, 5e-5];
+    let file = campaign_file(
+        "report-qs-increments",
+        &format!(
+            "name: qs
+store: store
+packing: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-9 }}
+protocols:
+  - {{ kind: quasistatic, strain_step: {steps:?}, final_strain: 2.0e-3, law: {{ mu: 1.0e-3 }} }}
+"
+        ),
+    );
+    let campaign = load(&file).unwrap();
+    assert_eq!(run(&campaign, &on_cpu(), &|_, _| {}).unwrap().failed.len(), 0);
+    let jobs = rodpack_campaign::jobs::expand(&campaign.spec);
+    let report = Report::of_store(&jobs, &Store::open(&campaign.store()).unwrap());
+    let group = report.groups.iter().find(|g| g.key["kind"] == "quasistatic").expect("one quasistatic group");
+    assert_eq!(group.members.len(), 3, "{:?}", group.key);
+    assert!(group.reference_is_finest && !group.key.contains_key("strain_step"), "{:?}", group.key);
+    let step = |r: &rodpack_campaign::report::Row| r.settings["strain_step"].number().unwrap();
+    let mut rows: Vec<_> = group.members.iter().map(|&i| &report.rows[i]).collect();
+    rows.sort_by(|a, b| step(b).total_cmp(&step(a)));
+    assert_eq!(rows.iter().map(|r| step(r)).collect::<Vec<_>>(), steps);
+    assert_eq!(report.rows[group.reference].id, rows[2].id, "the smallest increment is the reference");
+    let e: Vec<f64> = rows.iter().map(|r| r.errors["stress_curve"]).collect();
+    println!("stress-curve errors against the increment 5e-5: {e:?}");
+    assert!(e[0] > e[1] && e[1] > 0.0 && e[2] == 0.0, "the error falls with the increment: {e:?}");
+}
