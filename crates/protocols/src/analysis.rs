@@ -92,7 +92,7 @@ pub fn crossover(strain: &[Real], stress_change: &[Real], small: &ModulusFit, es
     let last = strain.iter().copied().filter(|g| g.is_finite()).fold(0.0, Real::max);
     let advice = |at_least: Real| {
         let at_least = if estimate.is_finite() { at_least.max(2.0 * PAST_CROSSOVER * estimate) } else { at_least };
-        format!("ramp to a final strain of at least {at_least:.2e}")
+        format!("shear to a final strain of at least {at_least:.2e}")
     };
     let window = (LARGE_STRAIN_FROM * last, last);
     let large = linear_modulus(strain, stress_change, window)
@@ -260,7 +260,7 @@ mod tests {
         for last in [2e-3, 4e-3] {
             let strains = strain_schedule(last, &StrainSampling { smallest_strain: 1e-7, per_decade: 10, linear: 20 });
             let err = measure(&|g| smooth(g, gamma_c, 0.1, 1e-3), &strains, gamma_c).unwrap_err();
-            assert!(err.contains("ramp to a final strain of at least"), "{err}");
+            assert!(err.contains("shear to a final strain of at least"), "{err}");
         }
         // a straight line has not bent
         let strains = strain_schedule(1e-2, &StrainSampling { smallest_strain: 1e-7, per_decade: 10, linear: 20 });
