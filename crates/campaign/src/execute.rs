@@ -267,11 +267,7 @@ impl Executor<'_> {
                 return Ok(Outcome::Stopped);
             }
             (self.progress)(job, &run.progress());
-            let budget_spent = self.samples_left.lock().unwrap().as_mut().is_some_and(|n| {
-                *n = n.saturating_sub(1);
-                *n == 0
-            });
-            if (budget_spent || self.stopping()) && !run.is_done() {
+            if (self.spend_a_sample() || self.stopping()) && !run.is_done() {
                 checkpoint(&run, &*b)?;
                 return Ok(Outcome::Stopped);
             }
@@ -335,6 +331,14 @@ impl Executor<'_> {
     /// The state a shear job starts from: its packing's.
     fn packing_of(&self, job: &Job) -> Result<SystemState, JobError> {
         records::packing_state(self.store, job.depends_on.as_deref().unwrap_or_default())
+    }
+
+    /// Count a sample against the run's sample budget (`RunOptions::stop_after_samples`): whether it ran out.
+    fn spend_a_sample(&self) -> bool {
+        self.samples_left.lock().unwrap().as_mut().is_some_and(|n| {
+            *n = n.saturating_sub(1);
+            *n == 0
+        })
     }
 
     /// Whether a stop was asked for (Ctrl-C).
@@ -436,10 +440,7 @@ impl Executor<'_> {
                 Ok(()) => {
                     m.run.sampled(&*b);
                     (self.progress)(m.job, &m.run.run().progress());
-                    budget_spent |= self.samples_left.lock().unwrap().as_mut().is_some_and(|n| {
-                        *n = n.saturating_sub(1);
-                        *n == 0
-                    });
+                    budget_spent |= self.spend_a_sample();
                 }
             }
         }

@@ -56,20 +56,9 @@ fn main() {
     }
     if std::env::var("QS").is_ok() {
         let mut q = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
-        let qs = quasistatic(
-            &mut q,
-            QuasistaticSpec {
-                strain_step: 1e-4,
-                final_strain: 1e-3,
-                fire: FireOptions { force_tolerance: f(5), ..Default::default() },
-                modulus_window: None,
-                law: None,
-                log_steps: None,
-                cycles: None,
-            },
-            &mut |_| {},
-        )
-        .unwrap();
+        let qs =
+            quasistatic(&mut q, QuasistaticSpec::new(1e-4, 1e-3, FireOptions { force_tolerance: f(5), ..Default::default() }), &mut |_| {})
+                .unwrap();
         println!("quasistatic g0 {:?} {:?}", qs.curve.modulus, qs.curve.analysis_warnings);
     }
     if std::env::var("PRINT").is_ok() {

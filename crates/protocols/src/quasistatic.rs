@@ -58,6 +58,22 @@ pub struct LogSteps {
 }
 
 impl QuasistaticSpec {
+    /// Equal increments of `strain_step` to `final_strain`, relaxed by `fire`, frictionless, the default
+    /// window; the other keys as struct update (`..QuasistaticSpec::new(..)`).
+    pub fn new(strain_step: Real, final_strain: Real, fire: FireOptions) -> Self {
+        QuasistaticSpec { strain_step, final_strain, fire, modulus_window: None, law: None, log_steps: None, cycles: None }
+    }
+
+    /// The law the run shears with: its own, or the elastic law of the frictionless reference.
+    pub fn law(&self) -> ContactParameters {
+        self.law.unwrap_or_else(ContactParameters::elastic)
+    }
+
+    /// The relaxation of every increment: the spec's FIRE, with the springs carried under a spring law.
+    pub fn relaxation(&self) -> FireOptions {
+        FireOptions { friction: self.law().kind().is_ok_and(|k| k.has_spring()), ..self.fire }
+    }
+
     /// The strain increments of the start-up, in order.
     pub fn increments(&self) -> Vec<Real> {
         self.leg_increments(self.final_strain)
@@ -179,25 +195,18 @@ impl QuasistaticRun {
         if spec.cycles == Some(0) {
             return Err(invalid("quasistatic", "cycles: needs at least 1 cycle (leave it out for the start-up alone)"));
         }
-        let law = spec.law.unwrap_or_else(ContactParameters::elastic);
-        if law.kind().is_ok_and(|k| k.has_spring()) && backend.info().name != "cpu" {
+        let fire = spec.relaxation();
+        if fire.friction && backend.info().name != "cpu" {
             return Err(invalid("quasistatic", "a frictional law (mu > 0) runs on the CPU backend only for now; use backend: cpu"));
         }
-        backend.set_law(law)?;
+        backend.set_law(spec.law())?;
         let mut meter = Meter::default();
-        let fire = Self::fire_of(&spec);
         let first = meter.run(backend, |b| b.minimise(&fire))?;
         backend.mark_reference();
         let initial = backend.observe();
         let increments: Vec<Real> = spec.legs().into_iter().flatten().collect();
         let samples = Vec::with_capacity(increments.len());
         Ok(QuasistaticRun { spec, increments, initial, samples, meter, all_converged: first.converged, residual: 0.0 })
-    }
-
-    /// The relaxation of every increment: the spec's FIRE, with the springs carried under a spring law.
-    fn fire_of(spec: &QuasistaticSpec) -> FireOptions {
-        let law = spec.law.unwrap_or_else(ContactParameters::elastic);
-        FireOptions { friction: law.kind().is_ok_and(|k| k.has_spring()), ..spec.fire }
     }
 
     pub fn is_done(&self) -> bool {
@@ -208,7 +217,7 @@ impl QuasistaticRun {
     /// the relaxation stops where it is and this returns `false` with nothing recorded: the backend is then
     /// mid-increment, and the run continues from its last checkpoint, not from here.
     pub fn advance(&mut self, backend: &mut dyn Backend, interrupt: Option<&AtomicBool>) -> Result<bool, ProtocolError> {
-        let (increment, fire) = (self.increments[self.samples.len()], Self::fire_of(&self.spec));
+        let (increment, fire) = (self.increments[self.samples.len()], self.spec.relaxation());
         let report = self.meter.run(backend, |b| {
             b.apply_affine_strain(increment);
             b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt))
@@ -236,7 +245,7 @@ impl QuasistaticRun {
     /// The result: the start-up's curve, each cycle's loop, the indicators and the cost.
     pub fn finish(self, backend: &dyn Backend) -> QuasistaticResult {
         let QuasistaticRun { spec, initial, samples, meter, all_converged, residual, .. } = self;
-        let law = spec.law.unwrap_or_else(ContactParameters::elastic);
+        let law = spec.law();
         let legs = spec.legs();
         // no rate: no start-up transient, the default window starts at the first increment
         let configuration = backend.export_state().configuration;

@@ -23,15 +23,8 @@ fn packing(phi: Real, seed: u64) -> SystemState {
 fn run(state: &SystemState, law: Option<ContactParameters>, strain_step: Real, final_strain: Real) -> QuasistaticResult {
     let mut b = CpuBackend::from_state(state, CpuOptions::default()).unwrap();
     let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
-    let spec = QuasistaticSpec {
-        strain_step,
-        final_strain,
-        fire,
-        modulus_window: Some((strain_step, final_strain)),
-        law,
-        log_steps: None,
-        cycles: None,
-    };
+    let spec =
+        QuasistaticSpec { modulus_window: Some((strain_step, final_strain)), law, ..QuasistaticSpec::new(strain_step, final_strain, fire) };
     quasistatic(&mut b, spec, &mut |_| {}).unwrap()
 }
 
@@ -122,7 +115,8 @@ fn run_log(
     let mut b = CpuBackend::from_state(state, CpuOptions::default()).unwrap();
     let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
     let log_steps = Some(LogSteps { first_strain: first, per_decade });
-    let spec = QuasistaticSpec { strain_step, final_strain, fire, modulus_window: window, law: Some(law), log_steps, cycles: None };
+    let spec =
+        QuasistaticSpec { modulus_window: window, law: Some(law), log_steps, ..QuasistaticSpec::new(strain_step, final_strain, fire) };
     quasistatic(&mut b, spec, &mut |_| {}).unwrap()
 }
 
@@ -173,8 +167,7 @@ fn logarithmic_increments_resolve_the_modulus_and_the_crossover_at_zero_rate() {
 #[test]
 fn the_increments_are_the_strain_steps_or_the_ramps_log_and_linear_schedule() {
     let fire = FireOptions::default();
-    let equal =
-        QuasistaticSpec { strain_step: 1e-4, final_strain: 5e-4, fire, modulus_window: None, law: None, log_steps: None, cycles: None };
+    let equal = QuasistaticSpec::new(1e-4, 5e-4, fire);
     assert_eq!(equal.increments(), vec![1e-4; 5], "each exactly strain_step, as before log steps existed");
     let log = QuasistaticSpec { log_steps: Some(LogSteps { first_strain: 1e-6, per_decade: 2 }), ..equal };
     let steps = log.increments();

@@ -166,15 +166,7 @@ fn the_quasistatic_line_agrees() {
     let state = packing();
     let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     let mut gpu = GpuBackend::from_state(&state, GpuOptions::default()).unwrap();
-    let spec = QuasistaticSpec {
-        strain_step: 1e-4,
-        final_strain: 5e-4,
-        fire: FireOptions { force_tolerance: 1e-11, ..Default::default() },
-        modulus_window: None,
-        law: None,
-        log_steps: None,
-        cycles: None,
-    };
+    let spec = QuasistaticSpec::new(1e-4, 5e-4, FireOptions { force_tolerance: 1e-11, ..Default::default() });
     let a = quasistatic(&mut cpu, spec, &mut |_| {}).unwrap();
     let b = quasistatic(&mut gpu, spec, &mut |_| {}).unwrap();
     assert!(a.all_converged && b.all_converged);

@@ -153,15 +153,7 @@ fn frictionless_ramps_approach_the_quasistatic_line_as_the_rate_falls() {
     let mut qs_backend = fresh();
     let qs = quasistatic(
         &mut qs_backend,
-        QuasistaticSpec {
-            strain_step: 1e-4,
-            final_strain,
-            fire: fire(),
-            modulus_window: Some(window),
-            law: None,
-            log_steps: None,
-            cycles: None,
-        },
+        QuasistaticSpec { modulus_window: Some(window), ..QuasistaticSpec::new(1e-4, final_strain, fire()) },
         &mut |_| {},
     )
     .unwrap();
@@ -229,20 +221,7 @@ fn friction_so_large_that_nothing_slides_is_infinite_friction_and_finite_frictio
         linear_slope(&r.curve.strain[n - 5..], &r.curve.stress_change[n - 5..])
     };
     // at large strain the tangent modulus has come down to the frictionless (quasistatic, linear) one
-    let qs = quasistatic(
-        &mut fresh(),
-        QuasistaticSpec {
-            strain_step: 1e-4,
-            final_strain: 1e-3,
-            fire: fire(),
-            modulus_window: None,
-            law: None,
-            log_steps: None,
-            cycles: None,
-        },
-        &mut |_| {},
-    )
-    .unwrap();
+    let qs = quasistatic(&mut fresh(), QuasistaticSpec::new(1e-4, 1e-3, fire()), &mut |_| {}).unwrap();
     let g0 = qs.curve.modulus.unwrap().modulus;
     let t_fric = tangent(&finite);
     eprintln!("tangent modulus over the last samples, mu = {mu}: {t_fric:.4e}; frictionless quasistatic g0 {g0:.4e}");
@@ -428,20 +407,7 @@ fn a_slow_ramp_reads_the_papers_observables_with_the_default_window() {
     };
     let finite = ramp(ContactParameters::standard(mu), 0.07);
     let inf = ramp(ContactParameters::standard(Real::INFINITY), 1e-3);
-    let qs = quasistatic(
-        &mut fresh(),
-        QuasistaticSpec {
-            strain_step: 1e-4,
-            final_strain: 1e-3,
-            fire: fire(),
-            modulus_window: None,
-            law: None,
-            log_steps: None,
-            cycles: None,
-        },
-        &mut |_| {},
-    )
-    .unwrap();
+    let qs = quasistatic(&mut fresh(), QuasistaticSpec::new(1e-4, 1e-3, fire()), &mut |_| {}).unwrap();
     eprintln!("mu {mu}: {:?}\n{:?}", finite.headline(), finite.curve.analysis_warnings);
     eprintln!("mu inf: {:?}\n{:?}", inf.headline(), inf.curve.analysis_warnings);
     let (w, g) = (finite.curve.modulus_window.unwrap(), finite.curve.modulus.unwrap());
@@ -453,15 +419,7 @@ fn a_slow_ramp_reads_the_papers_observables_with_the_default_window() {
     // same strains (which yields: 0.0133 on this packing) and its small-strain g_0 (0.0437); measured 0.0236
     // (docs/model-notes.md, "The large-strain slope")
     let g0 = qs.curve.modulus.unwrap().modulus;
-    let spec = QuasistaticSpec {
-        strain_step: 1e-3,
-        final_strain: 0.07,
-        fire: fire(),
-        modulus_window: Some(large.window),
-        law: None,
-        log_steps: None,
-        cycles: None,
-    };
+    let spec = QuasistaticSpec { modulus_window: Some(large.window), ..QuasistaticSpec::new(1e-3, 0.07, fire()) };
     let free_far = quasistatic(&mut fresh(), spec, &mut |_| {}).unwrap().curve.modulus.unwrap().modulus;
     eprintln!("large-strain slope {:.4e}: frictionless {free_far:.4e} over {:?}, g_0 {g0:.4e} at 1e-3", large.modulus, large.window);
     assert!(
