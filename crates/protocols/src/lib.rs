@@ -41,6 +41,7 @@ pub mod curve;
 pub mod modulus_window;
 pub mod oscillate;
 pub mod prepare;
+pub mod pressure_search;
 pub mod quasistatic;
 pub mod ramp;
 pub mod record;

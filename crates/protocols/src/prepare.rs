@@ -1,11 +1,15 @@
 //! prepare: a frictionless packing, a FIRE minimum of the elastic energy `sum 1/2 k_n delta^2` at the
 //! requested volume fraction, from one of two starts ([`Start`]): uniformly random rods at the final
 //! volume fraction (an overlap soup), or random sequential addition at a lower one, compressed in small
-//! affine steps with FIRE between them.
+//! affine steps with FIRE between them. With a pressure target ([`PrepareSpec::pressure`]) the packing
+//! is then rescaled affinely and minimised again until its pressure is the target's
+//! ([`crate::pressure_search`]): `phi` is the search's start.
 
+use crate::pressure_search::{next_phi, PressureSearch, PressureTarget, SearchPoint};
 use crate::record::{Cost, ErrorIndicators, Meter, Progress};
 use rodpack_engine::backend::Backend;
-use rodpack_engine::boundary::{BoxRule, LeesEdwardsBox};
+use rodpack_engine::boundary::{check_box, BoxRule, LeesEdwardsBox};
+use rodpack_engine::contact_network::contact_network;
 use rodpack_engine::error::EngineError;
 use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress, FireReport, FireStop};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
@@ -31,6 +35,11 @@ pub struct PrepareSpec {
     /// The rods the box edge is checked against.
     #[serde(default)]
     pub box_rule: BoxRule,
+    /// A target pressure: after the start protocol at `phi`, the packing is rescaled affinely and
+    /// minimised again until its pressure is within the target's tolerance ([`crate::pressure_search`]);
+    /// `None`: the packing at `phi`.
+    #[serde(default)]
+    pub pressure: Option<PressureTarget>,
 }
 
 /// Where the minimisation starts. The default is the random start: what every preparation did before
@@ -95,6 +104,7 @@ impl PrepareSpec {
             fire: FireOptions::preparation(),
             start: Start::default(),
             box_rule: BoxRule::default(),
+            pressure: None,
         }
     }
 
@@ -198,6 +208,10 @@ pub struct PrepareResult {
     /// Compression steps taken before the final minimisation (0 for the random start).
     #[serde(default)]
     pub compression_steps: usize,
+    /// The search for a target pressure (`None` without one): every packing it minimised, and whether the
+    /// last meets the target.
+    #[serde(default)]
+    pub pressure_search: Option<PressureSearch>,
     /// The force tolerance FIRE was asked for.
     pub fire_tolerance: Real,
     pub cost: Cost,
@@ -216,10 +230,55 @@ pub fn pressure_floor(k_n: Real, force_tolerance: Real) -> Real {
     (JAMMED_MIN_PRESSURE * k_n).max(JAMMED_PRESSURE_OVER_TOLERANCE * force_tolerance)
 }
 
+/// A relaxed packing whose largest `delta / d_ij` is above this has unphysical overlaps: a fifth of the
+/// contact diameter, twice the bound every run is warned at ([`crate::record::WARN_OVERLAP_RATIO`]). The contact law is a
+/// small-overlap law, and the paper's packings sit just above contact (docs/paper.md: alpha 20 at phi 0.23
+/// has 0.028, at 0.24 to 0.29 0.38 to 0.89).
+pub const UNPHYSICAL_OVERLAP_RATIO: Real = 0.2;
+
 impl PrepareResult {
     /// Why the packing counts as below jamming (`None` when jammed), for the shear jobs that skip it.
     pub fn below_jamming(&self) -> Option<String> {
         below_jamming(self.pressure, self.state.law.k_n, self.fire_tolerance, self.rattlers, self.state.configuration.len())
+    }
+
+    /// The volume fraction of the packing (with a pressure target, the one the search reached).
+    pub fn volume_fraction(&self) -> Real {
+        self.state.configuration.volume_fraction()
+    }
+
+    /// Its largest `delta / d_ij` is above [`UNPHYSICAL_OVERLAP_RATIO`].
+    pub fn unphysical_overlap(&self) -> bool {
+        self.indicators.max_overlap_ratio > UNPHYSICAL_OVERLAP_RATIO
+    }
+
+    /// The bounds of a healthy packing it crossed, in words: the indicators' ([`ErrorIndicators::warnings`]),
+    /// the overlap's said as [`UNPHYSICAL_OVERLAP_RATIO`] asks when above it, and a pressure target missed.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = self.indicators.warnings();
+        if self.unphysical_overlap() {
+            // in place of the indicators' milder line
+            out.retain(|w| !w.starts_with("largest overlap"));
+            out.push(format!(
+                "unphysical overlaps: the largest delta/d_ij is {:.3}, above {UNPHYSICAL_OVERLAP_RATIO} (pressure {:.3e} at phi {:.4}): the \
+                 packing is compressed far above jamming, out of the small-overlap regime the contact law is meant for; give the packing \
+                 a lower phi, or a target pressure (`pressure:`, e.g. 1e-4) to match packings by their distance to jamming",
+                self.indicators.max_overlap_ratio,
+                self.pressure,
+                self.volume_fraction()
+            ));
+        }
+        if let Some(search) = self.pressure_search.as_ref().filter(|s| !s.converged) {
+            out.push(format!(
+                "pressure target {:e} not reached: pressure {:.4e} at phi {:.6} after {} rescales ({})",
+                search.target,
+                self.pressure,
+                self.volume_fraction(),
+                search.rescales(),
+                search.stop_reason.as_deref().unwrap_or("no reason given")
+            ));
+        }
+        out
     }
 }
 
@@ -286,6 +345,9 @@ pub fn prepare_packing_with(
     interrupt: Option<&AtomicBool>,
 ) -> Result<PrepareResult, EngineError> {
     let mut run = Minimisations::new(&spec.fire, interrupt);
+    if let Some(target) = spec.pressure {
+        target.check(pressure_floor(backend.law().k_n, spec.fire.force_tolerance)).map_err(EngineError::InvalidInput)?;
+    }
     if let Start::Compress(c) = spec.start {
         let start = spec.start_configuration()?;
         let volume: Real = start.shapes.iter().map(Shape::volume).sum();
@@ -305,7 +367,73 @@ pub fn prepare_packing_with(
             }
         }
     }
-    minimise_packing(backend, &spec.fire, run, progress)
+    let Some(target) = spec.pressure else { return minimise_packing(backend, &spec.fire, run, progress) };
+    let mut report = run.minimise(backend, &spec.fire, progress)?;
+    let mut search = PressureSearch { target: target.pressure, relative_tolerance: target.relative_tolerance, ..Default::default() };
+    while !report.interrupted {
+        let point = search_point(backend, &spec.fire);
+        search.points.push(point);
+        if target.reached(&point) {
+            search.converged = true;
+            break;
+        }
+        let stop = if !report.converged {
+            Some(format!("FIRE did not converge at phi {:.6}: {}", point.phi, report.stop_reason.as_deref().unwrap_or("not converged")))
+        } else if search.rescales() >= target.max_rescales {
+            Some(format!("{} rescales, the most allowed", target.max_rescales))
+        } else {
+            None
+        };
+        if stop.is_some() {
+            search.stop_reason = stop;
+            break;
+        }
+        let phi = next_phi(target.pressure, &search.points);
+        let state = backend.export_state();
+        let volume: Real = state.configuration.shapes.iter().map(Shape::volume).sum();
+        let edge = (volume / phi).cbrt();
+        if let Err(e) = check_box(&LeesEdwardsBox::cubic(edge), &state.configuration.shapes, state.skin, spec.box_rule) {
+            search.stop_reason = Some(format!(
+                "the target needs phi {phi:.4} or more, where the box of {} rods breaks the box rule ({e}): give more rods",
+                state.configuration.len()
+            ));
+            break;
+        }
+        scale_box(backend, edge)?;
+        report = run.minimise(backend, &spec.fire, progress)?;
+    }
+    let mut result = packing_result(backend, &spec.fire, run, report, progress);
+    result.pressure_search = Some(search);
+    Ok(result)
+}
+
+/// The packing the backend holds, minimised, as a point of a pressure search.
+fn search_point(backend: &dyn Backend, fire: &FireOptions) -> SearchPoint {
+    let o = backend.observe();
+    let state = backend.export_state();
+    let n = state.configuration.len();
+    let rattlers = rattlers(&state).iter().filter(|r| **r).count();
+    let network = contact_network(&state);
+    let shapes = &state.configuration.shapes;
+    let ratio_sum: Real = network.iter().map(|c| c.overlap / (0.5 * (shapes[c.i as usize].diameter + shapes[c.j as usize].diameter))).sum();
+    SearchPoint {
+        phi: state.configuration.volume_fraction(),
+        pressure: o.pressure,
+        carries_load: carries_load(o.pressure, state.law.k_n, fire.force_tolerance, rattlers, n),
+        mean_overlap_ratio: if network.is_empty() { 0.0 } else { ratio_sum / network.len() as Real },
+    }
+}
+
+/// Which rods are rattlers: fewer contacts than their degrees of freedom plus one (6 for rods, 4 for spheres).
+fn rattlers(state: &SystemState) -> Vec<bool> {
+    let n = state.configuration.len();
+    let mut per_particle = vec![0usize; n];
+    for c in state.contacts.iter().filter(|c| c.in_contact) {
+        per_particle[c.i as usize] += 1;
+        per_particle[c.j as usize] += 1;
+    }
+    let needed = |i: usize| if state.configuration.shapes[i].length > 0.0 { 6 } else { 4 };
+    (0..n).map(|i| per_particle[i] < needed(i)).collect()
 }
 
 /// A state at rest, before a minimisation: velocities, contacts and image counts dropped.
@@ -423,6 +551,18 @@ fn minimise_packing(
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<PrepareResult, EngineError> {
     let report = run.minimise(backend, fire, progress)?;
+    Ok(packing_result(backend, fire, run, report, progress))
+}
+
+/// The packing the backend holds after the minimisation `report` (the last of `run`), with the final
+/// progress report.
+fn packing_result(
+    backend: &mut dyn Backend,
+    fire: &FireOptions,
+    run: Minimisations<'_>,
+    report: FireReport,
+    progress: &mut dyn FnMut(&Progress),
+) -> PrepareResult {
     run.report(
         run.iterations_before,
         &FireProgress {
@@ -437,16 +577,10 @@ fn minimise_packing(
     let o = backend.observe();
     let state = backend.export_state();
     let n = backend.particle_count();
-    let mut per_particle = vec![0usize; n];
-    for c in state.contacts.iter().filter(|c| c.in_contact) {
-        per_particle[c.i as usize] += 1;
-        per_particle[c.j as usize] += 1;
-    }
-    let needed = |i: usize| if state.configuration.shapes[i].length > 0.0 { 6 } else { 4 };
-    let rattler: Vec<bool> = (0..n).map(|i| per_particle[i] < needed(i)).collect();
+    let rattler = rattlers(&state);
     let kept_contacts = state.contacts.iter().filter(|c| c.in_contact && !rattler[c.i as usize] && !rattler[c.j as usize]).count();
     let kept = rattler.iter().filter(|r| !**r).count();
-    Ok(PrepareResult {
+    PrepareResult {
         energy: report.energy,
         energy_per_particle: report.energy / n as Real,
         pressure: o.pressure,
@@ -458,6 +592,7 @@ fn minimise_packing(
         jammed: carries_load(o.pressure, state.law.k_n, fire.force_tolerance, n - kept, n),
         fire_tolerance: fire.force_tolerance,
         compression_steps: run.compression_steps,
+        pressure_search: None,
         cost: Cost { time_step: Real::NAN, ..run.meter.cost(backend) },
         indicators: ErrorIndicators {
             energy_balance_relative: Real::NAN,
@@ -468,7 +603,7 @@ fn minimise_packing(
         },
         fire: report,
         state,
-    })
+    }
 }
 
 /// Lets a report through when `every` seconds have passed since the last one let through (the first

@@ -1,0 +1,262 @@
+//! Pressure as a packing's target: the volume fraction is searched for at fixed `N` by affine rescaling of
+//! a minimised packing (centres and box), each rescale followed by FIRE from the rescaled packing (a warm
+//! start), until the pressure is within a relative tolerance of the target (O'Hern, Silbert, Liu and Nagel,
+//! PRE 68, 011306 (2003), who find the jamming point the same way). This module is the search's rule: which
+//! volume fraction to try next from the packings minimised so far ([`next_phi`]); the loop that rescales
+//! and minimises is [`crate::prepare::prepare_packing`]'s.
+//!
+//! The rule rests on the harmonic contact law: above jamming the pressure grows linearly with the distance
+//! to jamming, `p ~ B (phi - phi_J) / phi` with a bulk modulus `B` that stays finite at jamming, so the
+//! line through two jammed packings predicts the target's `phi` (a secant, or regula falsi once the target
+//! is bracketed). From a single jammed packing the distance to jamming is read off its overlaps: the
+//! affine decompression that would open its mean contact, `phi_J ~ phi (1 - <delta/d_ij>)^3`. Below jamming
+//! the pressure is zero and says only that the target lies at a larger `phi`. The steps are bracketed (the
+//! densest packing below the target and the loosest above it), bisected when the secant leaves the bracket
+//! or three packings in a row fall on one side, and at most [`MAX_EXTRAPOLATION`] in `phi` while the
+//! target is not bracketed.
+
+use rodpack_engine::vec3::Real;
+use serde::{Deserialize, Serialize};
+
+/// The relative tolerance on the pressure when the campaign gives none: `|p / p_target - 1| <= 0.05`.
+pub const DEFAULT_PRESSURE_TOLERANCE: Real = 0.05;
+/// Rescales (each a minimisation) a search takes at most before it gives up.
+pub const DEFAULT_MAX_RESCALES: usize = 30;
+/// The largest relative change of `phi` in one rescale while the target is not bracketed.
+pub const MAX_EXTRAPOLATION: Real = 0.1;
+/// The first compression of a packing below jamming, relative in `phi`; it doubles at each further
+/// packing below jamming (up to [`MAX_EXTRAPOLATION`]).
+pub const FIRST_COMPRESSION: Real = 0.02;
+/// A secant step closer than this fraction of the bracket to one of its ends is moved to it, so that the
+/// bracket shrinks.
+const BRACKET_MARGIN: Real = 0.01;
+
+/// A target pressure for a preparation (`PrepareSpec::pressure`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PressureTarget {
+    /// The target pressure `p = tr(P)/3` of the relaxed packing, in `k_n / d`.
+    pub pressure: Real,
+    /// Reached when `|p / pressure - 1| <= relative_tolerance`.
+    pub relative_tolerance: Real,
+    /// Rescales allowed (each is a minimisation).
+    pub max_rescales: usize,
+}
+
+impl PressureTarget {
+    /// A target with the default tolerance and number of rescales.
+    pub fn new(pressure: Real) -> Self {
+        PressureTarget { pressure, relative_tolerance: DEFAULT_PRESSURE_TOLERANCE, max_rescales: DEFAULT_MAX_RESCALES }
+    }
+
+    /// Refused: a pressure that is not positive and finite, or below `floor`, the least pressure a packing
+    /// counts as carrying load at (`prepare::pressure_floor`: a target below it could be met by a packing
+    /// below jamming that FIRE has not finished deflating); a tolerance outside `(0, 1)`.
+    pub fn check(&self, floor: Real) -> Result<(), String> {
+        if !(self.pressure > 0.0 && self.pressure.is_finite()) {
+            return Err(format!("pressure target {} must be positive and finite", self.pressure));
+        }
+        if self.pressure < floor {
+            return Err(format!(
+                "pressure target {:e} is below {floor:e}, the least pressure a relaxed packing counts as jammed at with this FIRE \
+                     tolerance (max(1e-6 k_n, 100 fire_tolerance)): give a larger pressure or a smaller fire_tolerance",
+                self.pressure
+            ));
+        }
+        if !(self.relative_tolerance > 0.0 && self.relative_tolerance < 1.0) {
+            return Err(format!("pressure tolerance {} must lie between 0 and 1", self.relative_tolerance));
+        }
+        Ok(())
+    }
+
+    /// Whether this packing meets the target.
+    pub fn reached(&self, p: &SearchPoint) -> bool {
+        p.carries_load && (p.pressure / self.pressure - 1.0).abs() <= self.relative_tolerance
+    }
+}
+
+/// One minimised packing of a search.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SearchPoint {
+    pub phi: Real,
+    /// In `k_n / d`.
+    pub pressure: Real,
+    /// It carries load (`prepare::carries_load`); a packing that does not counts as pressure 0.
+    pub carries_load: bool,
+    /// Mean `delta / d_ij` over its contacts (0 without contacts).
+    pub mean_overlap_ratio: Real,
+}
+
+impl SearchPoint {
+    /// The pressure the rule works with: 0 below jamming.
+    fn load(&self) -> Real {
+        if self.carries_load {
+            self.pressure
+        } else {
+            0.0
+        }
+    }
+}
+
+/// What a search did, kept with the packing.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PressureSearch {
+    /// The target pressure and its relative tolerance.
+    pub target: Real,
+    pub relative_tolerance: Real,
+    /// The final packing meets the target.
+    pub converged: bool,
+    /// Every minimised packing in order: the start's, then one per rescale (the last is the packing).
+    pub points: Vec<SearchPoint>,
+    /// Why it stopped short of the target (`None` when converged).
+    pub stop_reason: Option<String>,
+}
+
+impl PressureSearch {
+    /// Rescales made (the minimisations after the start's).
+    pub fn rescales(&self) -> usize {
+        self.points.len().saturating_sub(1)
+    }
+}
+
+/// The volume fraction to try next for `target` (in `k_n / d`), from the packings minimised so far (at
+/// least one); see the module page for the rule.
+pub fn next_phi(target: Real, points: &[SearchPoint]) -> Real {
+    let by_phi = |a: &&SearchPoint, b: &&SearchPoint| a.phi.total_cmp(&b.phi);
+    let lo = points.iter().filter(|q| q.load() < target).max_by(by_phi);
+    let hi = points.iter().filter(|q| q.load() > target).min_by(by_phi);
+    let estimate = secant(target, lo, hi, points);
+    match (lo, hi) {
+        (Some(lo), Some(hi)) => {
+            let width = hi.phi - lo.phi;
+            let one_sided = points.len() >= 3 && {
+                let side = |q: &SearchPoint| q.load() < target;
+                let last = &points[points.len() - 3..];
+                last.iter().all(|q| side(q) == side(&last[0]))
+            };
+            match estimate {
+                Some(e) if !one_sided && e > lo.phi && e < hi.phi => {
+                    e.clamp(lo.phi + BRACKET_MARGIN * width, hi.phi - BRACKET_MARGIN * width)
+                }
+                _ => 0.5 * (lo.phi + hi.phi),
+            }
+        }
+        // every packing above the target: decompress
+        (None, Some(hi)) => {
+            let e = estimate.filter(|e| *e < hi.phi).unwrap_or(hi.phi * (1.0 - FIRST_COMPRESSION));
+            e.max(hi.phi * (1.0 - MAX_EXTRAPOLATION))
+        }
+        // every packing below the target: compress
+        (Some(lo), None) => {
+            let below = points.iter().filter(|q| !q.carries_load).count();
+            let growth = (FIRST_COMPRESSION * (1u64 << below.saturating_sub(1).min(16)) as Real).min(MAX_EXTRAPOLATION);
+            let e = estimate.filter(|e| *e > lo.phi).unwrap_or(lo.phi * (1.0 + growth));
+            e.min(lo.phi * (1.0 + MAX_EXTRAPOLATION))
+        }
+        // every packing exactly at the target (not reached only through a tolerance of 0): stay
+        (None, None) => points.last().map_or(Real::NAN, |q| q.phi),
+    }
+}
+
+/// The `phi` of the target on the line `p = s (phi - phi_J)`: through the bracket's ends when both carry
+/// load, else through the two jammed packings nearest the target in `log p`, else from the overlaps of
+/// the one jammed packing; `None` below jamming or for a line that does not rise.
+fn secant(target: Real, lo: Option<&SearchPoint>, hi: Option<&SearchPoint>, points: &[SearchPoint]) -> Option<Real> {
+    let line = |a: &SearchPoint, b: &SearchPoint| {
+        let slope = (b.pressure - a.pressure) / (b.phi - a.phi);
+        (slope > 0.0 && slope.is_finite()).then(|| a.phi + (target - a.pressure) / slope)
+    };
+    if let (Some(lo), Some(hi)) = (lo, hi) {
+        if lo.carries_load && hi.carries_load {
+            return line(lo, hi);
+        }
+    }
+    let mut jammed: Vec<&SearchPoint> = points.iter().filter(|q| q.carries_load && q.pressure > 0.0).collect();
+    jammed.sort_by(|a, b| (a.pressure / target).ln().abs().total_cmp(&(b.pressure / target).ln().abs()));
+    match jammed.as_slice() {
+        [a, b, ..] if a.phi != b.phi => line(a, b).or_else(|| from_overlaps(target, a)),
+        [a, ..] => from_overlaps(target, a),
+        [] => None,
+    }
+}
+
+/// From one jammed packing: its jamming point read off its mean overlap, `phi_J = phi (1 - <delta/d_ij>)^3`,
+/// and the target's `phi` on the line from there through the packing.
+fn from_overlaps(target: Real, a: &SearchPoint) -> Option<Real> {
+    let eps = a.mean_overlap_ratio;
+    if !(eps > 0.0 && eps < 1.0) {
+        return None;
+    }
+    let phi_j = a.phi * (1.0 - eps).powi(3);
+    Some(phi_j + (a.phi - phi_j) * target / a.pressure)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A packing on the line `p = s (phi - phi_J)` above jamming, whose mean overlap is the affine one
+    /// times `affine` (below 1: the packing relaxes non-affinely).
+    fn packing(phi: Real, s: Real, phi_j: Real, affine: Real) -> SearchPoint {
+        let p = s * (phi - phi_j);
+        let eps = if p > 0.0 { affine * (1.0 - (phi_j / phi).cbrt()) } else { 0.0 };
+        SearchPoint { phi, pressure: p.max(1e-12), carries_load: p > 1e-6, mean_overlap_ratio: eps }
+    }
+
+    /// Rescales `next_phi` needs from `phi0` to within 5 % of `target`, on the line (`None`: not in 40).
+    fn rescales(target: Real, phi0: Real, s: Real, phi_j: Real, affine: Real) -> Option<usize> {
+        let mut points = vec![packing(phi0, s, phi_j, affine)];
+        let t = PressureTarget::new(target);
+        for k in 0..40 {
+            if t.reached(points.last().unwrap()) {
+                return Some(k);
+            }
+            let phi = next_phi(target, &points);
+            points.push(packing(phi, s, phi_j, affine));
+        }
+        None
+    }
+
+    #[test]
+    fn on_the_harmonic_line_the_search_takes_a_few_rescales_from_either_side_of_jamming() {
+        // alpha 20 in docs/paper.md: p rises by about 0.06 per 0.01 in phi above phi_J ~ 0.229
+        let (s, phi_j) = (0.06 / 0.01, 0.229);
+        for target in [1e-5, 1e-4, 1e-3] {
+            for phi0 in [0.22, 0.23, 0.24, 0.26, 0.29] {
+                for affine in [1.0, 0.5] {
+                    let k = rescales(target, phi0, s, phi_j, affine);
+                    assert!(k.is_some_and(|k| k <= 12), "target {target:e} from phi {phi0} (affine {affine}): {k:?} rescales");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn an_exact_overlap_estimate_lands_on_the_target_in_one_rescale() {
+        // affine overlaps: the one-packing estimate is the line itself
+        let k = rescales(1e-4, 0.26, 6.0, 0.229, 1.0).unwrap();
+        assert_eq!(k, 1);
+    }
+
+    #[test]
+    fn the_steps_stay_inside_the_bracket_and_within_the_extrapolation_limit() {
+        let below = SearchPoint { phi: 0.5, pressure: 1e-12, carries_load: false, mean_overlap_ratio: 0.0 };
+        let next = next_phi(1e-4, &[below]);
+        assert!((next / 0.5 - 1.0 - FIRST_COMPRESSION).abs() < 1e-12, "{next}");
+        let far = SearchPoint { phi: 0.6, pressure: 1.0, carries_load: true, mean_overlap_ratio: 0.5 };
+        let next = next_phi(1e-4, &[far]);
+        assert!((next / 0.6 - 1.0 + MAX_EXTRAPOLATION).abs() < 1e-12, "a decompression is capped: {next}");
+        let above = SearchPoint { phi: 0.52, pressure: 1e-2, carries_load: true, mean_overlap_ratio: 0.01 };
+        let next = next_phi(1e-4, &[below, above]);
+        assert!(next > 0.5 && next < 0.52, "{next}");
+    }
+
+    #[test]
+    fn targets_outside_the_physics_are_refused() {
+        assert!(PressureTarget::new(-1e-4).check(1e-6).is_err());
+        assert!(PressureTarget::new(Real::INFINITY).check(1e-6).is_err());
+        let low = PressureTarget::new(1e-7).check(1e-6).unwrap_err();
+        assert!(low.contains("below 1e-6"), "{low}");
+        assert!(PressureTarget { relative_tolerance: 0.0, ..PressureTarget::new(1e-4) }.check(1e-6).is_err());
+        assert!(PressureTarget::new(1e-4).check(1e-6).is_ok());
+    }
+}
