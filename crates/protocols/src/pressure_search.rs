@@ -232,8 +232,8 @@ mod tests {
 
     #[test]
     fn an_exact_overlap_estimate_lands_on_the_target_in_one_rescale() {
-        // affine overlaps: the one-packing estimate is the line itself
-        let k = rescales(1e-4, 0.26, 6.0, 0.229, 1.0).unwrap();
+        // affine overlaps: the one-packing estimate is the line itself (from within the extrapolation limit)
+        let k = rescales(1e-4, 0.24, 6.0, 0.229, 1.0).unwrap();
         assert_eq!(k, 1);
     }
 
