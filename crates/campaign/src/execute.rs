@@ -235,6 +235,21 @@ impl Executor<'_> {
                         (packing, format!("rodpack campaign run <the campaign file> --jobs {}", job.id))
                     }
                 };
+                if let Some(search) = &packing.pressure_search {
+                    let phis: Vec<String> = search.points.iter().map(|q| format!("{:.6}", q.phi)).collect();
+                    let reached = if search.converged { "reached" } else { "not reached" };
+                    (self.say)(
+                        job,
+                        &format!(
+                            "pressure target {:e} {reached}: pressure {:.4e} at phi {:.6} after {} rescales (phi {})",
+                            search.target,
+                            packing.pressure,
+                            packing.volume_fraction(),
+                            search.rescales(),
+                            phis.join(" -> ")
+                        ),
+                    );
+                }
                 packing_outcome(&packing, reproduce)
             }
             JobSpec::Quasistatic(q) => self.quasistatic(r, q.quasistatic_spec()),

@@ -177,6 +177,16 @@ pub fn refused_keys(g: &PackingGrid) -> Option<(String, String)> {
     if g.start.is_some() {
         return refuse("start", "an imported packing starts from its file: leave start out");
     }
+    if g.pressure.is_some() {
+        return refuse(
+            "pressure",
+            "an imported packing is relaxed at its file's phi, and a target pressure would rescale it: leave pressure out (a packing \
+             at a target pressure is prepared from a seed: n, alpha, seed and pressure)",
+        );
+    }
+    if g.pressure_tolerance.is_some() {
+        return refuse("pressure_tolerance", "applies to target pressures, which an imported packing has none of: leave it out");
+    }
     if g.n_min.is_some() {
         return refuse("n_min", "applies to n: auto only, and an imported packing has the file's rods: leave n_min out");
     }

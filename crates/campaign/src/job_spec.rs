@@ -4,7 +4,7 @@
 //! the struct is the one place where a parameter is named.
 //!
 //! Keys added after the first stores stay out of the parameters at their defaults (`box_rule`, `start`,
-//! `sampling`, `modulus_window`, the time-step rule, snapshots), so the jobs of existing stores keep their ids.
+//! `sampling`, `modulus_window`, the time-step rule, snapshots; a packing's `pressure`), so the jobs of existing stores keep their ids.
 
 use crate::spec::{PackingStart, Precision};
 use rodpack_engine::boundary::BoxRule;
@@ -12,6 +12,7 @@ use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::fire::FireOptions;
 use rodpack_protocols::oscillate::OscillateSpec;
 use rodpack_protocols::prepare::{PrepareSpec, Start};
+use rodpack_protocols::pressure_search::PressureTarget;
 use rodpack_protocols::quasistatic::{LogSteps, QuasistaticSpec};
 use rodpack_protocols::ramp::RampSpec;
 use rodpack_protocols::sampling::{strains_per_decade, StrainSampling};
@@ -73,6 +74,16 @@ pub struct PackingJob {
     pub fire_tolerance: f64,
     pub box_rule: BoxRule,
     pub precision: Precision,
+    /// A target pressure (`phi` is then the search's start); `None`: the packing at `phi`, and no
+    /// parameters for it, so the ids of packings without one stand.
+    pub pressure: Option<PackingPressure>,
+}
+
+/// A packing's target pressure, in `k_n/d`, and its relative tolerance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PackingPressure {
+    pub pressure: f64,
+    pub relative_tolerance: f64,
 }
 
 /// A ramp from the packing `packing` (its id).
@@ -178,6 +189,11 @@ impl JobSpec {
                 if j.box_rule != BoxRule::default() {
                     p.text("box_rule", j.box_rule.as_str());
                 }
+                if let Some(t) = j.pressure {
+                    // not `pressure`: that is the packing's result, and a parameter of the same name would
+                    // rename the result's column (`result_pressure`) in the analysts' table
+                    p.real("pressure_target", t.pressure).real("pressure_tolerance", t.relative_tolerance);
+                }
                 match &j.origin {
                     PackingOrigin::Seeded { seed, start } => {
                         p.whole("seed", *seed);
@@ -260,6 +276,7 @@ impl PackingJob {
             fire: FireOptions { force_tolerance: self.fire_tolerance, ..FireOptions::preparation() },
             start,
             box_rule: self.box_rule,
+            pressure: self.pressure.map(|t| PressureTarget { relative_tolerance: t.relative_tolerance, ..PressureTarget::new(t.pressure) }),
             ..PrepareSpec::new(self.n, self.alpha, self.phi, seed)
         }
     }
@@ -394,6 +411,7 @@ mod tests {
             fire_tolerance: 1e-10,
             box_rule: BoxRule::default(),
             precision: Precision::F64,
+            pressure: None,
         });
         assert_eq!(job.parameters()["seed"], Value::Int(seed));
         assert_eq!(Job::new(job).canonical.lines().find(|l| l.starts_with("seed=")), Some("seed=9007199254740993"));

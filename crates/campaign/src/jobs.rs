@@ -9,11 +9,14 @@
 //! the jobs of existing stores keep their ids. An imported packing (`packing: { from: FILE }`) has no
 //! seed; the SHA-256 of its file (`source_sha256`) stands in its identity for where FIRE starts.
 
-use crate::job_spec::{JobSpec, OscillateJob, PackingJob, PackingOrigin, QuasistaticJob, RampJob, Snapshots, TimeStepRule, SOURCE_SHA256};
+use crate::job_spec::{
+    JobSpec, OscillateJob, PackingJob, PackingOrigin, PackingPressure, QuasistaticJob, RampJob, Snapshots, TimeStepRule, SOURCE_SHA256,
+};
 use crate::spec::{CampaignSpec, LawGrid, PackingGrid, Precision, ProtocolGrid, RodCount};
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::smallest_admitted_even_n;
+use rodpack_protocols::pressure_search::DEFAULT_PRESSURE_TOLERANCE;
 use rodpack_protocols::quasistatic::LogSteps;
 use rodpack_protocols::sampling::StrainSampling;
 use rodpack_store::JobEntry;
@@ -192,7 +195,7 @@ impl Merged {
 /// Every packing of one grid (`n: auto` resolved at each alpha and phi).
 fn packing_jobs(grid: &PackingGrid, precision: Precision) -> Vec<PackingJob> {
     let tolerances = grid.fire_tolerance.as_ref().map(|t| t.values()).unwrap_or_else(|| vec![DEFAULT_FIRE_TOLERANCE]);
-    let job = |n: usize, alpha: f64, phi: f64, origin: PackingOrigin, fire_tolerance: f64| PackingJob {
+    let job = |n: usize, alpha: f64, phi: f64, origin: PackingOrigin, fire_tolerance: f64, pressure: Option<f64>| PackingJob {
         n,
         alpha,
         phi,
@@ -200,23 +203,34 @@ fn packing_jobs(grid: &PackingGrid, precision: Precision) -> Vec<PackingJob> {
         fire_tolerance,
         box_rule: grid.box_rule,
         precision,
+        pressure: pressure.map(|pressure| PackingPressure {
+            pressure,
+            relative_tolerance: grid.pressure_tolerance.unwrap_or(DEFAULT_PRESSURE_TOLERANCE),
+        }),
+    };
+    // without `pressure`, one packing at `phi`; with it, one per target
+    let pressures: Vec<Option<f64>> = match &grid.pressure {
+        Some(p) => p.values().into_iter().map(Some).collect(),
+        None => vec![None],
     };
     if let Some(imported) = &grid.imported {
         // no seed and no start: the file's hash stands for where FIRE starts
         return tolerances
             .iter()
-            .map(|&tol| job(imported.n, imported.alpha, imported.phi, PackingOrigin::Imported { sha256: imported.sha256.clone() }, tol))
+            .map(|&tol| {
+                job(imported.n, imported.alpha, imported.phi, PackingOrigin::Imported { sha256: imported.sha256.clone() }, tol, None)
+            })
             .collect();
     }
     let start = grid.start.unwrap_or_default();
     let mut out = Vec::new();
     for count in grid.counts() {
         for &alpha in &grid.alphas() {
-            for &phi in &grid.phis() {
+            for &phi in &grid.phis_at(alpha) {
                 let n = match count {
                     RodCount::Given(n) => n,
                     RodCount::Auto => {
-                        match smallest_admitted_even_n(alpha, phi, DEFAULT_SKIN, grid.box_rule, grid.n_min.unwrap_or(0)) {
+                        match smallest_admitted_even_n(alpha, grid.auto_n_phi(phi), DEFAULT_SKIN, grid.box_rule, grid.n_min.unwrap_or(0)) {
                             Ok(n) => n,
                             // refused when the file was read
                             Err(_) => continue,
@@ -225,7 +239,9 @@ fn packing_jobs(grid: &PackingGrid, precision: Precision) -> Vec<PackingJob> {
                 };
                 for &seed in &grid.seeds() {
                     for &tol in &tolerances {
-                        out.push(job(n, alpha, phi, PackingOrigin::Seeded { seed, start }, tol));
+                        for &pressure in &pressures {
+                            out.push(job(n, alpha, phi, PackingOrigin::Seeded { seed, start }, tol, pressure));
+                        }
                     }
                 }
             }

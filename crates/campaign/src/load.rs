@@ -10,6 +10,8 @@ use crate::import;
 use crate::spec::{CampaignSpec, LawGrid, OneOrMany, PackingGrid, ProtocolGrid, RampGrid, RodCount};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::{check_packing_box, smallest_admitted_even_n};
+use rodpack_protocols::prepare::pressure_floor;
+use rodpack_protocols::pressure_search::{PressureTarget, DEFAULT_PRESSURE_TOLERANCE};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -312,21 +314,26 @@ impl Checker<'_> {
             // checked against its file by `imports`
             return Ok(());
         }
-        let missing: Vec<&str> = [("n", g.n.is_none()), ("alpha", g.alpha.is_none()), ("phi", g.phi.is_none()), ("seed", g.seed.is_none())]
-            .into_iter()
-            .filter(|(_, absent)| *absent)
-            .map(|(k, _)| k)
-            .collect();
+        self.pressure_targets(path, g)?;
+        let no_target = g.phi.is_none() && g.pressure.is_none();
+        let missing: Vec<&str> =
+            [("n", g.n.is_none()), ("alpha", g.alpha.is_none()), ("phi (or pressure)", no_target), ("seed", g.seed.is_none())]
+                .into_iter()
+                .filter(|(_, absent)| *absent)
+                .map(|(k, _)| k)
+                .collect();
         if !missing.is_empty() {
             return Err(self.fail(
                 path,
                 format!(
-                    "a grid of packings needs n, alpha, phi and seed ({} missing), or `from: FILE` to import a packing made elsewhere",
+                    "a grid of packings needs n, alpha, seed, and phi or pressure as its target ({} missing), or `from: FILE` to import a \
+                     packing made elsewhere",
                     missing.join(", ")
                 ),
             ));
         }
         let counts = g.counts();
+        let phis_of = |alpha: f64| g.phis_at(alpha);
         for n in &counts {
             if let RodCount::Given(n) = n {
                 if *n < 2 {
@@ -352,7 +359,7 @@ impl Checker<'_> {
         let mut auto_refused = Vec::new();
         for n in &counts {
             for alpha in g.alphas() {
-                for phi in g.phis() {
+                for phi in phis_of(alpha) {
                     match *n {
                         RodCount::Given(n) => {
                             if let Err(e) = check_packing_box(n, alpha, phi, DEFAULT_SKIN, g.box_rule) {
@@ -366,7 +373,9 @@ impl Checker<'_> {
                             }
                         }
                         RodCount::Auto => {
-                            if let Err(e) = smallest_admitted_even_n(alpha, phi, DEFAULT_SKIN, g.box_rule, g.n_min.unwrap_or(0)) {
+                            if let Err(e) =
+                                smallest_admitted_even_n(alpha, g.auto_n_phi(phi), DEFAULT_SKIN, g.box_rule, g.n_min.unwrap_or(0))
+                            {
                                 auto_refused.push(format!("auto at alpha = {alpha}, phi = {phi}: {e}"));
                             }
                         }
@@ -378,7 +387,7 @@ impl Checker<'_> {
             return Err(self.fail(&key("n"), auto_refused.join("; ")));
         }
         if !impossible.is_empty() {
-            let combinations = counts.len() * g.alphas().len() * g.phis().len();
+            let combinations: usize = counts.len() * g.alphas().into_iter().map(|a| phis_of(a).len()).sum::<usize>();
             return Err(self.fail(
                 &key("phi"),
                 format!(
@@ -389,6 +398,39 @@ impl Checker<'_> {
                     impossible.join("\n  ")
                 ),
             ));
+        }
+        Ok(())
+    }
+
+    /// A grid's target pressures: each positive and above the least pressure a packing counts as jammed at
+    /// under each of the grid's FIRE tolerances; a tolerance only beside them, and between 0 and 1.
+    fn pressure_targets(&self, path: &str, g: &PackingGrid) -> Result<(), SpecError> {
+        let key = |k: &str| format!("{path}.{k}");
+        let tolerance = g.pressure_tolerance.unwrap_or(DEFAULT_PRESSURE_TOLERANCE);
+        if g.pressure_tolerance.is_some() && g.pressure.is_none() {
+            return Err(self.fail(
+                &key("pressure_tolerance"),
+                "applies to target pressures: give pressure (e.g. [1e-5, 1e-4, 1e-3]), or leave pressure_tolerance out",
+            ));
+        }
+        if !(tolerance > 0.0 && tolerance < 1.0) {
+            return Err(self.fail(
+                &key("pressure_tolerance"),
+                format!("{tolerance} must lie between 0 and 1 (a relative tolerance: 0.05 takes pressures within 5 % of the target)"),
+            ));
+        }
+        let fire_tolerances = g.fire_tolerance.as_ref().map(OneOrMany::values).unwrap_or_else(|| vec![crate::jobs::DEFAULT_FIRE_TOLERANCE]);
+        for p in g.pressures() {
+            if !positive(p) {
+                return Err(self.fail(
+                    &key("pressure"),
+                    format!("{p} must be positive: a target pressure of the relaxed packing in k_n/d, e.g. 1e-4"),
+                ));
+            }
+            for &fire_tolerance in &fire_tolerances {
+                let target = PressureTarget { relative_tolerance: tolerance, ..PressureTarget::new(p) };
+                target.check(pressure_floor(1.0, fire_tolerance)).map_err(|e| self.fail(&key("pressure"), e))?;
+            }
         }
         Ok(())
     }

@@ -11,6 +11,7 @@ use rodpack_engine::vec3::Vec3;
 use rodpack_protocols::curve::Curve;
 use rodpack_protocols::oscillate::{CycleResult, OscillateResult};
 use rodpack_protocols::prepare::PrepareResult;
+use rodpack_protocols::pressure_search::SearchPoint;
 use rodpack_protocols::quasistatic::QuasistaticResult;
 use rodpack_protocols::ramp::RampResult;
 use rodpack_protocols::record::{Cost, ErrorIndicators};
@@ -110,7 +111,7 @@ pub fn series(samples: &[Observables]) -> BTreeMap<String, Series> {
 
 /// A relaxed packing: its headline numbers, its arrays for analysts, and its state for the shear jobs.
 pub fn packing(r: &PrepareResult) -> JobRecord {
-    let results = BTreeMap::from([
+    let mut results = BTreeMap::from([
         ("energy".to_string(), r.energy),
         ("pressure".to_string(), r.pressure),
         ("contact_number".to_string(), r.contact_number),
@@ -121,8 +122,25 @@ pub fn packing(r: &PrepareResult) -> JobRecord {
         ("jammed".to_string(), flag(r.jammed)),
         ("fire_converged".to_string(), flag(r.fire.converged)),
         ("fire_iterations".to_string(), r.fire.iterations as f64),
+        ("phi_reached".to_string(), r.volume_fraction()),
+        ("max_overlap_ratio".to_string(), r.indicators.max_overlap_ratio),
+        ("overlap_unphysical".to_string(), flag(r.unphysical_overlap())),
     ]);
-    let mut rec = done(results, BTreeMap::new(), &r.cost, &r.indicators);
+    let mut series = BTreeMap::new();
+    if let Some(search) = &r.pressure_search {
+        results.insert("pressure_converged".into(), flag(search.converged));
+        results.insert("pressure_rescales".into(), search.rescales() as f64);
+        let of =
+            |f: fn(&SearchPoint) -> f64, units, description| Series { values: search.points.iter().map(f).collect(), units, description };
+        series.insert(
+            "search_phi".to_string(),
+            of(|q| q.phi, "1", "volume fraction of each packing the pressure search minimised (the start's first, the packing's last)"),
+        );
+        series.insert("search_pressure".to_string(), of(|q| q.pressure, "k_n/d", "pressure of each packing the pressure search minimised"));
+    }
+    let mut rec = done(results, series, &r.cost, &r.indicators);
+    // the packing's own words for its overlaps and its pressure target
+    rec.warnings = r.warnings();
     for (name, array) in configuration_arrays(&r.state.configuration) {
         if let ArrayValues::Real(values) = array.values {
             rec.arrays.insert(name.to_string(), (values, array.shape));

@@ -580,6 +580,7 @@ mod tests {
             fire_tolerance: 1e-10,
             box_rule: Default::default(),
             precision: Default::default(),
+            pressure: None,
         };
         let spec = match kind {
             JobKind::Packing => JobSpec::Packing(packing_job),

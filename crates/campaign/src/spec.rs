@@ -405,9 +405,21 @@ pub struct PackingGrid {
     /// Aspect ratio `l/d`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub alpha: Option<OneOrMany<f64>>,
-    /// Volume fraction.
+    /// Volume fraction; with `pressure`, where the search for the target pressure starts (default: a
+    /// little above the jamming point measured at each alpha, `pressure_search::default_start_phi`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phi: Option<OneOrMany<f64>>,
+    /// Target pressures `p = tr(P)/3` of the relaxed packings, in `k_n/d` (`[1e-5, 1e-4, 1e-3]`): each
+    /// packing is prepared at `phi`, then rescaled affinely (box and centres) and relaxed again until its
+    /// pressure is within `pressure_tolerance` of the target, at fixed `n` (docs/model-notes.md). Packings
+    /// of different alpha at one pressure are at the same distance to jamming; the `phi` reached is the
+    /// result `phi_reached`. Not with `from`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure: Option<OneOrMany<f64>>,
+    /// With `pressure`: the relative tolerance, `|p / pressure - 1| <= pressure_tolerance` (default 0.05);
+    /// part of the packing's identity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure_tolerance: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<OneOrMany<u64>>,
     /// A packing made elsewhere, relative to the campaign file: an extended XYZ or a GSD written by
@@ -447,11 +459,40 @@ impl PackingGrid {
         self.phi.as_ref().map(OneOrMany::values).unwrap_or_default()
     }
 
+    /// The volume fractions the packings at `alpha` are prepared at: `phi`, or without it, for target
+    /// pressures, the search's default start at `alpha`.
+    pub fn phis_at(&self, alpha: f64) -> Vec<f64> {
+        match (&self.phi, &self.pressure) {
+            (None, Some(_)) => vec![rodpack_protocols::pressure_search::default_start_phi(alpha)],
+            _ => self.phis(),
+        }
+    }
+
+    /// The target pressures (none where `pressure` is left out).
+    pub fn pressures(&self) -> Vec<f64> {
+        self.pressure.as_ref().map(OneOrMany::values).unwrap_or_default()
+    }
+
+    /// The volume fraction `n: auto` counts the rods at for packings prepared at `phi`: `phi` itself, or
+    /// with target pressures `PRESSURE_AUTO_N_MARGIN` above it, so that the search may compress that far
+    /// before the box breaks the box rule.
+    pub fn auto_n_phi(&self, phi: f64) -> f64 {
+        if self.pressure.is_some() {
+            phi * (1.0 + PRESSURE_AUTO_N_MARGIN)
+        } else {
+            phi
+        }
+    }
+
     /// The seeds (none where `seed` is left out).
     pub fn seeds(&self) -> Vec<u64> {
         self.seed.as_ref().map(OneOrMany::values).unwrap_or_default()
     }
 }
+
+/// With target pressures, `n: auto` counts the rods at this much more than the start's `phi` (relative):
+/// the room the search has to compress before the box is too small for the box rule.
+pub const PRESSURE_AUTO_N_MARGIN: f64 = 0.1;
 
 /// What `from` names, read when the campaign file is loaded (by `crate::import`).
 #[derive(Clone, Debug, PartialEq)]

@@ -117,6 +117,11 @@ impl PrepareSpec {
             Start::Compress(c) if c == Compression::default() => "compress".to_string(),
             Start::Compress(_) => format!("compress (the spec's schedule: {})", self.start.describe()),
         };
+        // the command has no flag for a target pressure: it prepares the search's start
+        let start = match self.pressure {
+            Some(t) => format!("{start} (the start of the search for pressure {:e}, which the command does not make)", t.pressure),
+            None => start,
+        };
         let inertia = if self.fire.rotational_inertia == FireOptions::preparation().rotational_inertia {
             String::new()
         } else {

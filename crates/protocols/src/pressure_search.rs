@@ -31,6 +31,33 @@ pub const FIRST_COMPRESSION: Real = 0.02;
 /// bracket shrinks.
 const BRACKET_MARGIN: Real = 0.01;
 
+/// The jamming points `(alpha, phi_J)` measured in this project, the starts of a search that is given no
+/// `phi` ([`default_start_phi`]): bidisperse spheres (O'Hern et al. 2003), alpha 1 (docs/model-notes.md,
+/// "prepare": jammed at 0.72, not at 0.70), alpha 2 (the straight-line fit of `tests/prepare_starts.rs`),
+/// alpha 5, 10 and 20 (the brackets of docs/paper.md), alpha 40 (the paper's packing at 0.11). Guesses to
+/// start from, not results: the jamming point moves with `N`, the seed and the protocol.
+pub const JAMMING_POINTS: [(Real, Real); 7] =
+    [(0.0, 0.64), (1.0, 0.70), (2.0, 0.68), (5.0, 0.565), (10.0, 0.41), (20.0, 0.229), (40.0, 0.11)];
+/// A search without `phi` starts this far above the jamming point, relative in `phi`.
+pub const DEFAULT_START_ABOVE_JAMMING: Real = 0.03;
+
+/// Where a search starts when given no `phi`: [`DEFAULT_START_ABOVE_JAMMING`] above the jamming point
+/// interpolated linearly in [`JAMMING_POINTS`] (beyond alpha 40, `phi_J alpha` held at its value there), to
+/// three significant digits (so that a job's canonical text reads as a number a person would write).
+pub fn default_start_phi(alpha: Real) -> Real {
+    let (last_alpha, last_phi) = JAMMING_POINTS[JAMMING_POINTS.len() - 1];
+    let phi_j = if alpha >= last_alpha {
+        last_phi * last_alpha / alpha
+    } else {
+        let k = JAMMING_POINTS.iter().rposition(|&(a, _)| a <= alpha).unwrap_or(0);
+        let ((a0, p0), (a1, p1)) = (JAMMING_POINTS[k], JAMMING_POINTS[k + 1]);
+        p0 + (p1 - p0) * (alpha - a0) / (a1 - a0)
+    };
+    let phi = phi_j * (1.0 + DEFAULT_START_ABOVE_JAMMING);
+    let scale = (10.0 as Real).powi(2 - phi.log10().floor() as i32);
+    (phi * scale).round() / scale
+}
+
 /// A target pressure for a preparation (`PrepareSpec::pressure`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PressureTarget {
@@ -248,6 +275,14 @@ mod tests {
         let above = SearchPoint { phi: 0.52, pressure: 1e-2, carries_load: true, mean_overlap_ratio: 0.01 };
         let next = next_phi(1e-4, &[below, above]);
         assert!(next > 0.5 && next < 0.52, "{next}");
+    }
+
+    #[test]
+    fn the_default_start_lies_just_above_the_measured_jamming_points() {
+        assert_eq!([1.0, 5.0, 20.0, 40.0].map(default_start_phi), [0.721, 0.582, 0.236, 0.113]);
+        // between the points, and beyond the last with phi_J alpha held
+        assert!(default_start_phi(7.0) < 0.582 && default_start_phi(7.0) > 0.41);
+        assert_eq!(default_start_phi(80.0), 0.0567);
     }
 
     #[test]

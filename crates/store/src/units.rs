@@ -16,16 +16,19 @@ pub fn of(name: &str) -> &'static str {
         "time_step" => "sqrt(m/k_n)",
         "time_step_over_default" | "time_step_over_limit" | "time_step_per_period" => "1",
         "fire_tolerance" => "k_n d",
+        "pressure_target" => "k_n/d",
+        "pressure_tolerance" => "1",
         // results
         "energy" => "k_n d^2",
         "pressure" | "final_pressure" | "modulus" | "final_shear_stress" | "storage_modulus" | "loss_modulus" => "k_n/d",
         "plateau_stress" | "large_strain_modulus" | "side_contact_modulus" => "k_n/d",
         "contact_number" | "contact_number_without_rattlers" | "final_contact_number" | "end_contact_fraction" => "1",
         "end_contact_rod_fraction" | "rattlers" | "fire_iterations" => "1",
+        "phi_reached" | "max_overlap_ratio" | "pressure_rescales" => "1",
         "crossover_strain" | "modulus_window_lo" | "modulus_window_hi" => "1",
         // displacements per unit strain
         "tangential_displacement_per_strain" | "normal_overlap_change_per_strain" | "nonaffine_y_per_strain" => "d",
-        "jammed" | "fire_converged" | "all_converged" => "1 (0 or 1)",
+        "jammed" | "fire_converged" | "all_converged" | "overlap_unphysical" | "pressure_converged" => "1 (0 or 1)",
         _ => "",
     }
 }

@@ -1,0 +1,113 @@
+//! A packing grid over target pressures (`packing: { pressure: [...] }`): its jobs and their identity,
+//! the errors that name the key, and a run that stores the reached `phi`, the search and the flag on
+//! unphysical overlaps.
+
+use rodpack_campaign::jobs::{expand, Job, JobKind};
+use rodpack_campaign::load::{load, parse};
+use rodpack_campaign::run::run;
+use rodpack_campaign::store::{Status, Store};
+use rodpack_protocols::pressure_search::default_start_phi;
+use rodpack_testkit::{campaign_file, on_cpu};
+use std::sync::Mutex;
+
+fn packings(text: &str) -> Vec<Job> {
+    expand(&parse("t.yaml", text).unwrap()).into_iter().filter(|j| j.kind() == JobKind::Packing).collect()
+}
+
+fn refused(text: &str) -> String {
+    parse("t.yaml", text).unwrap_err().to_string()
+}
+
+/// A packing without `pressure` keeps the canonical text and id it had before the key existed (those of
+/// `ids_and_canonical_texts_are_those_of_existing_stores` in `tests/spec_and_plan.rs`).
+#[test]
+fn a_phi_only_packing_keeps_its_canonical_text_and_id() {
+    let jobs = packings("name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }\n");
+    assert_eq!(jobs.len(), 1);
+    assert_eq!(jobs[0].canonical, "kind=packing\nalpha=1.0\nfire_tolerance=1e-8\nn=150\nphi=0.76\nprecision=\"f64\"\nseed=1\n");
+    assert_eq!(jobs[0].id, "89ae1364f4802bcd");
+    // a grid of pressures beside it changes nothing of it
+    let both = packings(
+        "name: t\npacking:\n  - { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }\n  - { n: 150, alpha: 1.0, seed: 1, pressure: 1e-4 }\n",
+    );
+    assert_eq!(both[0].id, "89ae1364f4802bcd");
+    assert_eq!(both.len(), 2);
+}
+
+/// One packing per target, its target and tolerance in its identity, `phi` its start (given, or the
+/// default at its alpha), and `n: auto` counted with room for the search to compress.
+#[test]
+fn a_pressure_grid_makes_one_packing_per_target_with_the_target_in_its_identity() {
+    let jobs = packings("name: t\npacking: { n: 150, alpha: 2.0, phi: 0.74, seed: 1, pressure: [1e-5, 1e-4, 1e-3] }\n");
+    assert_eq!(jobs.len(), 3);
+    // numbers in the canonical text are Rust's shortest round-trip form
+    for (job, target) in jobs.iter().zip(["1e-5", "0.0001", "0.001"]) {
+        assert!(job.canonical.contains(&format!("\npressure_target={target}\n")), "{}", job.canonical);
+        assert!(job.canonical.contains("\npressure_tolerance=0.05\n") && job.canonical.contains("\nphi=0.74\n"), "{}", job.canonical);
+        assert!(!job.canonical.contains("\npressure="), "the parameter is not named as the packing's result");
+    }
+    let tighter = packings("name: t\npacking: { n: 150, alpha: 2.0, phi: 0.74, seed: 1, pressure: 1e-4, pressure_tolerance: 0.01 }\n");
+    assert_ne!(tighter[0].id, jobs[1].id, "the tolerance is part of the identity");
+    let defaulted = packings("name: t\npacking: { n: 150, alpha: 2.0, seed: 1, pressure: 1e-4 }\n");
+    assert_eq!(defaulted[0].real("phi"), Some(default_start_phi(2.0)));
+    // n: auto at the start's phi, and at 10 % above it with a pressure target
+    let auto =
+        |extra: &str| packings(&format!("name: t\npacking: {{ n: auto, alpha: 5.0, phi: 0.58, seed: 1{extra} }}\n"))[0].real("n").unwrap();
+    assert!(auto(", pressure: 1e-4") > auto(""), "{} rods against {}", auto(", pressure: 1e-4"), auto(""));
+}
+
+/// Every wrong request is refused when the file is read, at its key, with what to do.
+#[test]
+fn wrong_pressure_targets_are_refused_at_their_key() {
+    let grid = |extra: &str| format!("name: t\npacking: {{ n: 150, alpha: 2.0, phi: 0.74, seed: 1{extra} }}\n");
+    let e = refused(&grid(", pressure: -1e-4"));
+    assert!(e.contains("packing.pressure: -0.0001 must be positive"), "{e}");
+    let e = refused(&grid(", pressure: [1e-4, 0]"));
+    assert!(e.contains("packing.pressure: 0 must be positive"), "{e}");
+    let e = refused(&grid(", pressure: 1e-7"));
+    assert!(e.contains("packing.pressure: pressure target 1e-7 is below 1e-6"), "{e}");
+    // the floor follows a loose FIRE tolerance
+    let e = refused(&grid(", pressure: 1e-4, fire_tolerance: 1e-5"));
+    assert!(e.contains("packing.pressure") && e.contains("below 1e-3") && e.contains("fire_tolerance"), "{e}");
+    let e = refused(&grid(", pressure_tolerance: 0.1"));
+    assert!(e.contains("packing.pressure_tolerance: applies to target pressures"), "{e}");
+    let e = refused(&grid(", pressure: 1e-4, pressure_tolerance: 1.5"));
+    assert!(e.contains("packing.pressure_tolerance: 1.5 must lie between 0 and 1"), "{e}");
+    let e = refused("name: t\npacking: { from: elsewhere.xyz, pressure: 1e-4 }\n");
+    assert!(e.contains("packing.pressure: an imported packing") && e.contains("leave pressure out"), "{e}");
+    let e = refused("name: t\npacking: { n: 150, alpha: 2.0, seed: 1 }\n");
+    assert!(e.contains("phi or pressure as its target (phi (or pressure) missing)"), "{e}");
+}
+
+/// A run stores the reached `phi`, the search and the overlap flag, and warns in the log and the store
+/// about the packing far above jamming only.
+#[test]
+fn a_run_stores_the_reached_phi_and_flags_the_packing_with_unphysical_overlaps() {
+    let file = campaign_file(
+        "pressure-run",
+        "name: pressure\nstore: store\npacking:\n  - { n: 150, alpha: 2.0, phi: 0.74, seed: 1, fire_tolerance: 1.0e-9, pressure: 1e-3 }\n  \
+         - { n: 200, alpha: 2.0, phi: 0.95, seed: 1, fire_tolerance: 1.0e-9 }\n",
+    );
+    let c = load(&file).unwrap();
+    let lines = Mutex::new(Vec::new());
+    let summary = run(&c, &on_cpu(), &|level, line| lines.lock().unwrap().push(format!("{level} {line}"))).unwrap();
+    assert_eq!(summary.done.len(), 2);
+    let store = Store::open(&c.store()).unwrap();
+    let jobs = expand(&c.spec);
+    let (status, _, target) = store.read_job_data(&jobs[0].id).unwrap();
+    assert_eq!(status, Status::Done);
+    let r = &target.results;
+    eprintln!("{r:?}");
+    assert_eq!((r["pressure_converged"], r["overlap_unphysical"]), (1.0, 0.0));
+    assert!((r["pressure"] / 1e-3 - 1.0).abs() <= 0.05 && r["phi_reached"] < 0.74 && r["pressure_rescales"] >= 1.0, "{r:?}");
+    assert!(target.warnings.is_empty(), "{}", target.warnings);
+    let (_, _, far) = store.read_job_data(&jobs[1].id).unwrap();
+    assert_eq!(far.results["overlap_unphysical"], 1.0);
+    assert!(far.results["max_overlap_ratio"] > 0.2 && (far.results["phi_reached"] - 0.95).abs() < 1e-12, "{:?}", far.results);
+    assert!(far.warnings.starts_with("unphysical overlaps: the largest delta/d_ij is"), "{}", far.warnings);
+    let lines = lines.into_inner().unwrap();
+    let warned: Vec<&String> = lines.iter().filter(|l| l.starts_with("WARN") && l.contains("unphysical overlaps")).collect();
+    assert_eq!(warned.len(), 1, "{lines:#?}");
+    assert!(warned[0].contains(&jobs[1].id), "{}", warned[0]);
+    assert!(lines.iter().any(|l| l.contains("pressure target 1e-3 reached")), "{lines:#?}");
+}
