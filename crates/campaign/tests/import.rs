@@ -185,7 +185,10 @@ fn a_key_that_the_file_contradicts_is_named_with_both_values_and_the_fix() {
     let spec = parse(&file.display().to_string(), &import_text("p.xyz", ", n: 150, alpha: 1.0, phi: 0.6")).unwrap();
     assert_eq!(packing_of(&expand(&spec)).real("phi"), Some(0.6));
     let e = parse("g.yaml", &format!("name: g\npacking: {{ n: 150, alpha: 1.0, phi: 0.6 }}\n{RAMP}")).unwrap_err().to_string();
-    assert!(e.contains("packing: a grid of packings needs n, alpha, phi and seed (seed missing), or `from: FILE`"), "{e}");
+    assert!(
+        e.contains("packing: a grid of packings needs n, alpha, seed, and phi or pressure as its target (seed missing), or `from: FILE`"),
+        "{e}"
+    );
 }
 
 #[test]
