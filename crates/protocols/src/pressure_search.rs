@@ -247,14 +247,17 @@ mod tests {
     fn on_the_harmonic_line_the_search_takes_a_few_rescales_from_either_side_of_jamming() {
         // alpha 20 in docs/paper.md: p rises by about 0.06 per 0.01 in phi above phi_J ~ 0.229
         let (s, phi_j) = (0.06 / 0.01, 0.229);
+        let mut most = 0;
         for target in [1e-5, 1e-4, 1e-3] {
             for phi0 in [0.22, 0.23, 0.24, 0.26, 0.29] {
                 for affine in [1.0, 0.5] {
                     let k = rescales(target, phi0, s, phi_j, affine);
-                    assert!(k.is_some_and(|k| k <= 12), "target {target:e} from phi {phi0} (affine {affine}): {k:?} rescales");
+                    assert!(k.is_some_and(|k| k <= 6), "target {target:e} from phi {phi0} (affine {affine}): {k:?} rescales");
+                    most = most.max(k.unwrap());
                 }
             }
         }
+        eprintln!("at most {most} rescales");
     }
 
     #[test]
