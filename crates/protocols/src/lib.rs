@@ -5,7 +5,7 @@
 //!
 //! | protocol | what it does | home |
 //! |---|---|---|
-//! | prepare | random centres and axes (or random sequential addition compressed in steps), FIRE with the elastic law; energy, pressure, z, rattlers, jammed or not | [`prepare`] |
+//! | prepare | random centres and axes (or random sequential addition compressed in steps), FIRE with the elastic law, optionally rescaled to a target pressure; energy, pressure, z, rattlers, jammed or not | [`prepare`], [`pressure_search`] |
 //! | ramp | friction on, constant strain rate; log + linear samples; the paper's `g`, `g_s`, crossover, plateau, displacements per strain | [`ramp`] |
 //! | oscillate | `gamma_0 sin(omega t)`; per cycle G', G'', loop work against dissipation | [`oscillate`] |
 //! | quasistatic | affine strain steps + FIRE; the `mu = 0` quasistatic line and `g_0` | [`quasistatic`] |

@@ -331,8 +331,11 @@ pub fn prepare_with(
 /// Prepare the packing of `spec` by its start protocol, on a backend holding
 /// [`PrepareSpec::initial_configuration`] (any configuration of the spec's rods will do: a compression
 /// replaces it by its own start). Progress as [`prepare_with_progress`], the iterations counted over all
-/// minimisations; the cost and the time limit (`fire.max_seconds`) cover them all. Refused for an
-/// invalid compression schedule or a random sequential addition that finds no room.
+/// minimisations; the cost and the time limit (`fire.max_seconds`) cover them all. With a target pressure
+/// (`spec.pressure`) the packing at `phi` is then rescaled and minimised again until its pressure meets the
+/// target ([`crate::pressure_search`]; the result's `pressure_search` says how it went, and a search that
+/// stops short leaves the last packing, with the reason). Refused for an invalid compression schedule, a
+/// random sequential addition that finds no room, or a target outside [`PressureTarget::check`].
 pub fn prepare_packing(
     backend: &mut dyn Backend,
     spec: &PrepareSpec,
