@@ -1,7 +1,7 @@
 //! The plan: every job with the parameters that vary, its dependency, and an estimate of its cost.
 //!
 //! Step counts follow from the parameters (strain over rate and the law's default step; FIRE iterations
-//! are not known in advance and are assumed, [`ASSUMED_FIRE_ITERATIONS`]). Seconds come from a short
+//! are not known in advance and are assumed, [`ASSUMED_FIRE_ITERATIONS`], [`ASSUMED_PRESSURE_RESCALES`]). Seconds come from a short
 //! calibration of the CPU backend on this machine (particle-steps per second of a small frictional
 //! packing under shear), so they are estimates to within a factor of a few, not promises.
 
@@ -18,6 +18,10 @@ use std::collections::{BTreeMap, BTreeSet};
 /// FIRE iterations assumed for a packing, and per quasistatic strain step.
 pub const ASSUMED_FIRE_ITERATIONS: u64 = 20_000;
 pub const ASSUMED_FIRE_ITERATIONS_PER_STEP: u64 = 2_000;
+/// Rescales assumed for a packing at a target pressure, each a minimisation of [`ASSUMED_FIRE_ITERATIONS`]
+/// (3 to 7 measured on small packings, whose rescales near jamming took more iterations than the start's:
+/// docs/model-notes.md, "prepare: a target pressure").
+pub const ASSUMED_PRESSURE_RESCALES: u64 = 5;
 
 /// Bytes a job is taken to hold per rod: a round, generous figure (not measured; the state's vectors, forces,
 /// neighbour list, contact history and a checkpoint's copy come to well under it), enough to refuse a job
@@ -72,6 +76,7 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
         rule.map_or(default, |r| r.step(default, stability_limit(law, &shapes), stiffest_two_body_period(law, &shapes)))
     };
     match spec {
+        JobSpec::Packing(p) if p.pressure.is_some() => ASSUMED_FIRE_ITERATIONS * (1 + ASSUMED_PRESSURE_RESCALES),
         JobSpec::Packing(_) => ASSUMED_FIRE_ITERATIONS,
         JobSpec::Ramp(r) => (r.final_strain / (r.strain_rate * dt(&r.law, r.time_step))).ceil() as u64,
         JobSpec::Oscillate(s) => {

@@ -137,6 +137,10 @@ pub fn packing(r: &PrepareResult) -> JobRecord {
             of(|q| q.phi, "1", "volume fraction of each packing the pressure search minimised (the start's first, the packing's last)"),
         );
         series.insert("search_pressure".to_string(), of(|q| q.pressure, "k_n/d", "pressure of each packing the pressure search minimised"));
+        series.insert(
+            "search_fire_iterations".to_string(),
+            of(|q| q.fire_iterations as f64, "1", "FIRE iterations of each minimisation of the pressure search"),
+        );
     }
     let mut rec = done(results, series, &r.cost, &r.indicators);
     // the packing's own words for its overlaps and its pressure target

@@ -379,7 +379,7 @@ pub fn prepare_packing_with(
     let mut report = run.minimise(backend, &spec.fire, progress)?;
     let mut search = PressureSearch { target: target.pressure, relative_tolerance: target.relative_tolerance, ..Default::default() };
     while !report.interrupted {
-        let point = search_point(backend, &spec.fire);
+        let point = search_point(backend, &spec.fire, report.iterations);
         search.points.push(point);
         if target.reached(&point) {
             search.converged = true;
@@ -415,8 +415,8 @@ pub fn prepare_packing_with(
     Ok(result)
 }
 
-/// The packing the backend holds, minimised, as a point of a pressure search.
-fn search_point(backend: &dyn Backend, fire: &FireOptions) -> SearchPoint {
+/// The packing the backend holds, minimised (in `fire_iterations`), as a point of a pressure search.
+fn search_point(backend: &dyn Backend, fire: &FireOptions, fire_iterations: u64) -> SearchPoint {
     let o = backend.observe();
     let state = backend.export_state();
     let n = state.configuration.len();
@@ -429,6 +429,7 @@ fn search_point(backend: &dyn Backend, fire: &FireOptions) -> SearchPoint {
         pressure: o.pressure,
         carries_load: carries_load(o.pressure, state.law.k_n, fire.force_tolerance, rattlers, n),
         mean_overlap_ratio: if network.is_empty() { 0.0 } else { ratio_sum / network.len() as Real },
+        fire_iterations,
     }
 }
 

@@ -111,6 +111,9 @@ pub struct SearchPoint {
     pub carries_load: bool,
     /// Mean `delta / d_ij` over its contacts (0 without contacts).
     pub mean_overlap_ratio: Real,
+    /// FIRE iterations of its minimisation (of the start's: the last one, at the start `phi`).
+    #[serde(default)]
+    pub fire_iterations: u64,
 }
 
 impl SearchPoint {
@@ -226,7 +229,7 @@ mod tests {
     fn packing(phi: Real, s: Real, phi_j: Real, affine: Real) -> SearchPoint {
         let p = s * (phi - phi_j);
         let eps = if p > 0.0 { affine * (1.0 - (phi_j / phi).cbrt()) } else { 0.0 };
-        SearchPoint { phi, pressure: p.max(1e-12), carries_load: p > 1e-6, mean_overlap_ratio: eps }
+        SearchPoint { phi, pressure: p.max(1e-12), carries_load: p > 1e-6, mean_overlap_ratio: eps, fire_iterations: 0 }
     }
 
     /// Rescales `next_phi` needs from `phi0` to within 5 % of `target`, on the line (`None`: not in 40).
@@ -269,13 +272,13 @@ mod tests {
 
     #[test]
     fn the_steps_stay_inside_the_bracket_and_within_the_extrapolation_limit() {
-        let below = SearchPoint { phi: 0.5, pressure: 1e-12, carries_load: false, mean_overlap_ratio: 0.0 };
+        let below = SearchPoint { phi: 0.5, pressure: 1e-12, carries_load: false, mean_overlap_ratio: 0.0, fire_iterations: 0 };
         let next = next_phi(1e-4, &[below]);
         assert!((next / 0.5 - 1.0 - FIRST_COMPRESSION).abs() < 1e-12, "{next}");
-        let far = SearchPoint { phi: 0.6, pressure: 1.0, carries_load: true, mean_overlap_ratio: 0.5 };
+        let far = SearchPoint { phi: 0.6, pressure: 1.0, carries_load: true, mean_overlap_ratio: 0.5, fire_iterations: 0 };
         let next = next_phi(1e-4, &[far]);
         assert!((next / 0.6 - 1.0 + MAX_EXTRAPOLATION).abs() < 1e-12, "a decompression is capped: {next}");
-        let above = SearchPoint { phi: 0.52, pressure: 1e-2, carries_load: true, mean_overlap_ratio: 0.01 };
+        let above = SearchPoint { phi: 0.52, pressure: 1e-2, carries_load: true, mean_overlap_ratio: 0.01, fire_iterations: 0 };
         let next = next_phi(1e-4, &[below, above]);
         assert!(next > 0.5 && next < 0.52, "{next}");
     }

@@ -24,13 +24,15 @@ fn prepared_of(n: usize, phi: Real, pressure: Option<Real>) -> PrepareResult {
 
 fn describe(r: &PrepareResult) -> String {
     let s = r.pressure_search.as_ref().unwrap();
-    let points: Vec<String> = s.points.iter().map(|q| format!("({:.6}, {:.3e})", q.phi, q.pressure)).collect();
+    let points: Vec<String> = s.points.iter().map(|q| format!("({:.6}, {:.3e}, {})", q.phi, q.pressure, q.fire_iterations)).collect();
     format!(
-        "target {:e}: p {:.4e} at phi {:.6} after {} rescales, z {:.3}, largest overlap {:.4}; (phi, p): {}",
+        "target {:e}: p {:.4e} at phi {:.6} after {} rescales ({} FIRE iterations in all, {} in the last), z {:.3}, largest overlap {:.4}; (phi, p, FIRE iterations): {}",
         s.target,
         r.pressure,
         r.volume_fraction(),
         s.rescales(),
+        r.cost.steps,
+        r.fire.iterations,
         r.contact_number,
         r.indicators.max_overlap_ratio,
         points.join(" ")
