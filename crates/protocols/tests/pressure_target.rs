@@ -2,6 +2,7 @@
 //! affinely and minimises it again until its pressure is the target's; and the flag on packings whose
 //! overlaps are unphysical (`PrepareResult::unphysical_overlap`).
 
+use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::prelude::*;
 use rodpack_protocols::prepare::{prepare_packing, PrepareResult, PrepareSpec, UNPHYSICAL_OVERLAP_RATIO};
 use rodpack_protocols::pressure_search::PressureTarget;
@@ -75,4 +76,28 @@ fn the_overlap_flag_is_set_far_above_jamming_and_not_near_it() {
     let near = prepared_of(200, 0.74, Some(1e-4));
     eprintln!("{}", describe(&near));
     assert!(!near.unphysical_overlap() && near.indicators.max_overlap_ratio < 0.05, "{}", near.indicators.max_overlap_ratio);
+}
+
+/// Longer rods: 500 at alpha 5 (the paper's reading of the box, `small_rods`), from phi 0.60 to `1e-4` and
+/// `1e-3`. Minutes on a laptop core, so `#[ignore]`d (`scripts/test --long`); docs/model-notes.md quotes it.
+#[test]
+#[ignore]
+fn longer_rods_reach_their_target_pressures_too() {
+    let mut reached = Vec::new();
+    for target in [1e-3, 1e-4] {
+        let s = PrepareSpec::new(500, 5.0, 0.60, 1);
+        let spec = PrepareSpec {
+            fire: FireOptions { force_tolerance: TOLERANCE, ..s.fire },
+            box_rule: BoxRule::SmallRods,
+            pressure: Some(PressureTarget::new(target)),
+            ..s
+        };
+        let opts = CpuOptions { numerics: NumericsOptions { box_rule: BoxRule::SmallRods, ..Default::default() }, ..Default::default() };
+        let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), opts).unwrap();
+        let r = prepare_packing(&mut b, &spec, &mut |_| {}).unwrap();
+        eprintln!("alpha 5, {} ({:.0} s)", describe(&r), r.cost.wall_seconds);
+        assert!(r.pressure_search.as_ref().unwrap().converged && (r.pressure / target - 1.0).abs() <= 0.05);
+        reached.push(r.volume_fraction());
+    }
+    assert!(reached[1] < reached[0], "{reached:?}");
 }
