@@ -600,8 +600,141 @@ def fig_packings(campaign) -> Drawn:
         for a, p, b in zip(est["alpha"], est["phi_J"], est["phi_below"])
     ]
     lines += [f"alpha {a:g}: no jammed packing (highest phi {b:g})" for a, b in zip(jam["alpha"], jam["phi_below"]) if a not in set(est["alpha"])]
-    cols = ["id", "alpha", "phi", "n", "seed", "jammed", "contact_number", "contact_number_without_rattlers", "pressure"]
+    # the paper's z_c = 8 + 2 f, f the rods with one of their own caps in a contact
+    f = column(jammed, "one_cap_rod_fraction")
+    if f.notna().any():
+        z_c = 8 + 2 * f
+        bx.scatter(jammed["alpha"], z_c, marker="_", s=200, color="k", label="8 + 2 f (paper's z_c)")
+        bx.legend()
+        excess = (column(jammed, "contact_number") - z_c)[f.notna()]
+        lines.append(f"z - (8 + 2 f) over {int(f.notna().sum())} jammed packing(s): mean {excess.mean():.3g}, from {excess.min():.3g} to {excess.max():.3g}")
+    cols = ["id", "alpha", "phi", "n", "seed", "jammed", "contact_number", "contact_number_without_rattlers", "pressure",
+            "one_cap_rod_fraction", "both_caps_rod_fraction", "mean_normal_force"]
     return Drawn(fig, {"": packings[[c for c in cols if c in packings]], "fit": jam}, lines)
+
+
+# -- figure 9: the crossover law -------------------------------------------------------------------------
+def frictional_curves(jobs: pd.DataFrame) -> pd.DataFrame:
+    """Finished start-ups (ramps and quasistatic runs) at finite `mu > 0` with a crossover."""
+    rows = pd.concat([done(jobs, "ramp"), done(jobs, "quasistatic")])
+    mu = column(rows, "mu")
+    return rows[(mu > 0) & (mu < INFINITE_FRICTION) & np.isfinite(column(rows, "crossover_strain"))]
+
+
+def infinite_friction_moduli(jobs: pd.DataFrame) -> pd.DataFrame:
+    """`g_inf` per packing: the quasistatic modulus at `mu >= 10` where there is one (the zero-rate limit),
+    else the most accurate ramp's."""
+    qs = done(jobs, "quasistatic")
+    qs = qs[(column(qs, "mu") >= INFINITE_FRICTION) & np.isfinite(column(qs, "modulus"))]
+    rows = pd.concat([pick_most_accurate(qs, ["packing"]), infinite_friction_ramps(jobs)])
+    return rows.drop_duplicates("packing", keep="first")
+
+
+def log_where_positive(ax, x, y) -> None:
+    """Log axes for a panel whose data have positive finite values on both (linear otherwise: an empty
+    panel cannot be log-scaled)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    both = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    if both.any():
+        ax.set(xscale="log", yscale="log")
+
+
+def fig_crossover_law(campaign) -> Drawn:
+    """gamma_c/mu against <f_n>/(k_t delta_t/gamma) (the estimate: a contact slides when k_t delta_t reaches
+    mu <f_n>), sigma_y against g gamma_c, g_0 of the large-strain line against the frictionless g_0, the
+    cycle's G'' against the Coulomb estimate, g_inf/g_0 against the pressure."""
+    jobs = campaign.jobs
+    curves = frictional_curves(jobs)
+    if curves.empty:
+        raise Missing("needs frictional start-ups that reach 6 crossover strains: kind: quasistatic (or ramp), law: {mu: [...]}, final_strain")
+    lacking = [n for n in ["start_mean_normal_force", "tangential_displacement_per_strain"] if not np.isfinite(column(curves, n)).any()]
+    if lacking:
+        raise Missing(f"the {len(curves)} curve(s) with a crossover have no {', '.join(lacking)}: stores written before the results held the start's forces lack them")
+    mu = column(curves, "mu")
+    gamma_c = column(curves, "crossover_strain")
+    k_t = column(curves, "k_t").fillna(2 / 7)
+    scale = column(curves, "start_mean_normal_force") / (k_t * column(curves, "tangential_displacement_per_strain"))
+    table = pd.DataFrame({
+        "id": curves["id"], "packing": curves["packing"], "kind": curves["kind"], "alpha": curves["alpha"], "mu": mu,
+        "crossover_per_mu": gamma_c / mu, "force_scale": scale, "plateau_stress": column(curves, "plateau_stress"),
+        "g_gamma_c": column(curves, "modulus") * gamma_c, "large_strain_modulus": column(curves, "large_strain_modulus"),
+        "packing_pressure": column(curves, "packing_pressure"),
+    })
+    g0 = frictionless_moduli(jobs).drop_duplicates("packing").set_index("packing")["g_0"]
+    table["g_0"] = table["packing"].map(g0).astype(float)
+    fig, axes = plt.subplots(2, 3, figsize=(14, 8))
+    colours = alpha_colours(sorted(table["alpha"].unique()))
+    ok = np.isfinite(table["crossover_per_mu"]) & np.isfinite(table["force_scale"]) & (table["force_scale"] > 0)
+    ratio = (table["crossover_per_mu"] / table["force_scale"])[ok]
+    lines = []
+    if ok.any():
+        geo = float(np.exp(np.log(ratio).mean()))
+        spread = float(np.exp(np.log(ratio).std()))
+        lines.append(f"gamma_c/mu = {geo:.3g} <f_n>/(k_t delta_t/gamma) over {int(ok.sum())} curve(s) (geometric scatter x{spread:.3g}; "
+                     f"from {ratio.min():.3g} to {ratio.max():.3g}); the paper's 0.05 mu is a ratio of {0.05 / table.loc[ok, 'force_scale'].median():.3g} at the median force scale")
+    ax = axes[0, 0]
+    for alpha, rows in table[ok].groupby("alpha"):
+        ax.scatter(rows["force_scale"], rows["crossover_per_mu"], color=colours[alpha], label=f"alpha {alpha:g}")
+    if ok.any():
+        x = np.geomspace(table.loc[ok, "force_scale"].min(), table.loc[ok, "force_scale"].max(), 20)
+        ax.plot(x, x, "k--", lw=1, label="gamma_c/mu = <f_n>/(k_t delta_t/gamma)")
+    ax.axhline(0.05, color="grey", lw=1, ls=":", label="paper: 0.05")
+    log_where_positive(ax, table.loc[ok, "force_scale"], table.loc[ok, "crossover_per_mu"])
+    ax.set(xlabel="<f_n> / (k_t delta_t/gamma)", ylabel="gamma_c / mu", title="the crossover against its estimate")
+    ax.legend(fontsize=7)
+    ax = axes[0, 1]
+    for alpha, rows in table.groupby("alpha"):
+        ax.scatter(rows["g_gamma_c"], rows["plateau_stress"], color=colours[alpha], label=f"alpha {alpha:g}")
+    log_where_positive(ax, table["g_gamma_c"], table["plateau_stress"])
+    ax.set(xlabel="g gamma_c", ylabel="sigma_y", title="plateau stress against g gamma_c")
+    ax = axes[0, 2]
+    for alpha, rows in table.groupby("alpha"):
+        ax.scatter(rows["g_0"], rows["large_strain_modulus"], color=colours[alpha], label=f"alpha {alpha:g}")
+    log_where_positive(ax, table["g_0"], table["large_strain_modulus"])
+    ax.set(xlabel="g_0 (frictionless quasistatic)", ylabel="large-strain modulus", title="large-strain slope against g_0")
+    # the cycle: an elastic-plastic contact population (elastic g_inf - g_0 up to gamma_c, then sliding)
+    # beside the g_0 network dissipates 4 (g_inf - g_0) gamma_c (gamma_0 - gamma_c) per cycle and volume
+    ax = axes[1, 0]
+    cycles = pd.concat([done(jobs, "quasistatic"), done(jobs, "oscillate")])
+    cycles = cycles[np.isfinite(column(cycles, "loss_modulus")) & (column(cycles, "mu") > 0) & (column(cycles, "mu") < INFINITE_FRICTION)]
+    g_inf = infinite_friction_moduli(jobs).set_index("packing")["modulus"]
+    cycle_rows = []
+    for _, r in cycles.iterrows():
+        a, gi, g_0 = float(r.get("amplitude", r.get("final_strain", math.nan))), float(g_inf.get(r["packing"], math.nan)), float(g0.get(r["packing"], math.nan))
+        same = table[(table["packing"] == r["packing"]) & np.isclose(table["mu"], float(r["mu"]))]
+        gc = float(same["crossover_per_mu"].iloc[0] * r["mu"]) if len(same) else math.nan
+        if not np.isfinite(gc):
+            # the crossover's estimate at this mu from the curves' law on the same packing
+            here = table[(table["packing"] == r["packing"]) & ok]
+            gc = float((here["crossover_per_mu"]).median() * r["mu"]) if len(here) else math.nan
+        estimate = 4 * (gi - g_0) * gc * max(a - gc, 0.0) / (math.pi * a * a)
+        cycle_rows.append({"id": r["id"], "packing": r["packing"], "kind": r["kind"], "mu": r["mu"], "amplitude": a, "loss_modulus": r["loss_modulus"],
+                           "coulomb_estimate": estimate, "visibility": (gi / g_0) * (gc / a) if g_0 > 0 else math.nan})
+    cycle_table = pd.DataFrame(cycle_rows, columns=["id", "packing", "kind", "mu", "amplitude", "loss_modulus", "coulomb_estimate", "visibility"])
+    if len(cycle_table):
+        ax.scatter(cycle_table["coulomb_estimate"], cycle_table["loss_modulus"])
+        good = cycle_table[(cycle_table["coulomb_estimate"] > 0) & np.isfinite(cycle_table["coulomb_estimate"])]
+        if len(good):
+            x = np.geomspace(good["coulomb_estimate"].min(), good["coulomb_estimate"].max(), 10)
+            ax.plot(x, x, "k--", lw=1)
+            r = good["loss_modulus"] / good["coulomb_estimate"]
+            lines.append(f"cycle G'' over its Coulomb estimate 4 (g_inf - g_0) gamma_c (gamma_0 - gamma_c) / (pi gamma_0^2): {', '.join(f'{v:.3g}' for v in r)}")
+        log_where_positive(ax, cycle_table["coulomb_estimate"], cycle_table["loss_modulus"])
+    ax.set(xlabel="4 (g_inf - g_0) gamma_c (gamma_0 - gamma_c) / (pi gamma_0^2)", ylabel="G''", title="cycle loss modulus against the Coulomb estimate")
+    ax = axes[1, 1]
+    packings = done(jobs, "packing").set_index("id")
+    ratio_rows = []
+    for pid, gi in g_inf.items():
+        if pid in g0.index and pid in packings.index and g0[pid] > 0:
+            ratio_rows.append({"packing": pid, "alpha": packings.loc[pid, "alpha"], "pressure": column(packings.loc[[pid]], "pressure").iloc[0], "g_inf_over_g_0": gi / g0[pid]})
+    ratios = pd.DataFrame(ratio_rows, columns=["packing", "alpha", "pressure", "g_inf_over_g_0"])
+    for alpha, rows in ratios.groupby("alpha"):
+        ax.scatter(rows["pressure"], rows["g_inf_over_g_0"], color=colours.get(alpha, "k"), label=f"alpha {alpha:g}")
+    log_where_positive(ax, ratios["pressure"], ratios["g_inf_over_g_0"])
+    ax.set(xlabel="packing pressure", ylabel="g_inf / g_0", title="g_inf / g_0 against pressure")
+    axes[1, 2].axis("off")
+    fig.tight_layout()
+    return Drawn(fig, {"": table, "cycles": cycle_table, "ratios": ratios}, lines)
 
 
 FIGURES = [
@@ -613,6 +746,7 @@ FIGURES = [
     (6, "cycle", "the strain cycle", fig_cycle),
     (7, "viscous", "viscous dissipation at mu = 0", fig_viscous),
     (8, "packings", "phi_J alpha and z of the packings against alpha", fig_packings),
+    (9, "crossover_law", "the crossover against the packing's forces, and what follows from it", fig_crossover_law),
 ]
 
 

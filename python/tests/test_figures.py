@@ -18,6 +18,8 @@ G0 = {5: 4e-4, 10: 1e-4}  # the frictionless modulus of every packing of that al
 Z0 = {5: 6.2, 10: 6.4}  # g_inf = 0.01 (z - z_0)
 EPS = 0.13
 SIGMA0 = 2e-4  # the packing's residual shear stress, which every figure must take out
+CAP_FRACTION = 0.25  # the paper's f of every packing: z_c = 8.5
+FORCE, SPRING = 0.01, 1.0  # <f_n> and delta_t/gamma of the friction sweep: gamma_c/mu = 0.05 = (0.05 / 0.035) <f_n>/(k_t delta_t/gamma)
 
 
 class Synthetic:
@@ -28,7 +30,8 @@ class Synthetic:
         packings = [(5, 0.40, 0.0, False), (5, 0.50, 7.0, True), (5, 0.55, 8.0, True), (5, 0.60, 9.0, True), (10, 0.30, 7.5, True), (10, 0.35, 9.5, True)]
         for k, (alpha, phi, z, jammed) in enumerate(packings):
             pid = f"p{k}"
-            rows.append({"id": pid, "kind": "packing", "status": "done", "alpha": alpha, "phi": phi, "n": 100, "seed": 1, "contact_number": z, "jammed": jammed})
+            rows.append({"id": pid, "kind": "packing", "status": "done", "alpha": alpha, "phi": phi, "n": 100, "seed": 1, "contact_number": z, "jammed": jammed,
+                         "one_cap_rod_fraction": CAP_FRACTION, "pressure": 1e-3 * (z - 6)})
             if only_packings or not jammed:
                 continue
             shared = {"packing": pid, "alpha": alpha, "phi": phi, "n": 100, "seed": 1, "packing_contact_number": z, "k_t": 2 / 7, "c_n": 0.5}
@@ -59,7 +62,9 @@ class Synthetic:
         shared = {"packing": pid, "alpha": alpha, "phi": phi, "packing_contact_number": z, "c_n": 0.5, "status": "done"}
         g_inf, g_0 = 0.01 * (z - Z0[alpha]), G0[alpha]
         for k, mu in enumerate([1e-5, 1e-4, 1e-3, 1e-2, 1e-1]):
-            rows.append(dict(shared, id=f"mu{k}", kind="ramp", mu=mu, c_t=0.05, strain_rate=1e-7, final_strain=0.1, modulus=g_inf, crossover_strain=0.05 * mu))
+            rows.append(dict(shared, id=f"mu{k}", kind="ramp", mu=mu, c_t=0.05, strain_rate=1e-7, final_strain=0.1, modulus=g_inf, crossover_strain=0.05 * mu,
+                             k_t=2 / 7, start_mean_normal_force=FORCE, tangential_displacement_per_strain=SPRING, plateau_stress=(g_inf - g_0) * 0.05 * mu,
+                             large_strain_modulus=g_0))
             self.data[f"mu{k}"] = self.ramp(g_inf, g_0, 0.05 * mu, 1e-7)
         rate, amplitude, cycles = 1e-7, 1e-4, 3
         omega = rate / amplitude
@@ -78,7 +83,9 @@ class Synthetic:
             previous = loop[-1] if loop else 0.0
             step = g - (legs[k - 1] if k else 0.0)
             loop.append(float(np.clip(previous + g_inf * step, -sigma_y, sigma_y)))
-        rows.append(dict(shared, id="qs-cycle", kind="quasistatic", mu=1e-5, strain_step=amplitude / 10, final_strain=amplitude, cycles=1, modulus=g_inf))
+        loss = 4 * sigma_y * (amplitude - sigma_y / g_inf) / (math.pi * amplitude**2)  # the parallelogram's G''
+        rows.append(dict(shared, id="qs-cycle", kind="quasistatic", mu=1e-5, strain_step=amplitude / 10, final_strain=amplitude, cycles=1, modulus=g_inf,
+                         loss_modulus=loss))
         self.data["qs-cycle"] = pd.DataFrame({"time": np.nan, "strain": legs, "shear_stress": SIGMA0 + np.array(loop)})
         for c_t in (0.05, 0.5, 2.0):
             for r in (1e-6, 1e-7):
@@ -107,7 +114,7 @@ def number_after(lines, pattern):
 
 def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
     written, lines = draw(Synthetic(), tmp_path)
-    assert sorted(written) == list(range(1, 9)), lines
+    assert sorted(written) == list(range(1, 10)), lines
     for files in written.values():
         assert {f.suffix for f in files} >= {".png", ".pdf", ".csv"} and all(f.stat().st_size > 0 for f in files)
     # figure 1: z_0 per alpha, from the most accurate ramp of each packing
@@ -138,6 +145,17 @@ def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
     # figure 8: phi_J bracketed per alpha
     fit8 = pd.read_csv(tmp_path / "fig8_packings_fit.csv").set_index("alpha")
     assert fit8.loc[5, "phi_J"] == 0.5 and fit8.loc[5, "phi_below"] == 0.4 and fit8.loc[10, "phi_J"] == 0.3
+    # and z against the paper's z_c = 8 + 2 f: jammed z 7, 8, 9, 7.5, 9.5 against 8.5
+    assert number_after(lines, r"z - \(8 \+ 2 f\) over 5 jammed packing\(s\): mean ([-\d.e]+)") == [pytest.approx(-0.3, abs=1e-9)]
+    # figure 9: the five ramps' crossover 0.05 mu over <f_n>/(k_t delta_t/gamma) = 0.035, no scatter
+    assert number_after(lines, r"gamma_c/mu = ([\d.e-]+) <f_n>") == [pytest.approx(0.05 / 0.035, rel=1e-3)]
+    assert number_after(lines, r"geometric scatter x([\d.e-]+)") == [pytest.approx(1.0, abs=1e-9)]
+    fig9 = pd.read_csv(tmp_path / "fig9_crossover_law.csv")
+    assert len(fig9) == 6  # the five ramps and the zero-rate start-up with a crossover
+    np.testing.assert_allclose(fig9["plateau_stress"].dropna() / fig9["g_gamma_c"][fig9["plateau_stress"].notna()], 1 - G0[10] / (0.01 * 3.1), rtol=1e-9)
+    # g_inf / g_0 per packing, from the mu = 10 ramps and the frictionless quasistatic runs
+    ratios = pd.read_csv(tmp_path / "fig9_crossover_law_ratios.csv").set_index("packing")
+    np.testing.assert_allclose(ratios.loc["p1", "g_inf_over_g_0"], 0.01 * (7.0 - 6.2) / G0[5])
 
 
 def test_an_oscillation_without_its_omega_skips_the_cycle_naming_it(tmp_path):
@@ -203,7 +221,7 @@ def test_a_store_of_packings_skips_the_rest_with_the_keys_to_add(tmp_path):
     written, lines = draw(Synthetic(only_packings=True), tmp_path)
     assert list(written) == [8]
     skipped = [line for line in lines if "skipped" in line]
-    assert [int(line.split()[1]) for line in skipped] == [1, 2, 3, 4, 5, 6, 7]
+    assert [int(line.split()[1]) for line in skipped] == [1, 2, 3, 4, 5, 6, 7, 9]
     for line in skipped:
         assert "law:" in line or "protocols:" in line, line
 

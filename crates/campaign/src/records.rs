@@ -4,6 +4,7 @@
 
 use crate::error::JobError;
 use crate::store::{Array, ArrayValues, JobRecord, Series, Snapshot, Status, Store};
+use rodpack_engine::contact_forces::ContactForces;
 use rodpack_engine::contact_network::{contact_network, ContactRecord};
 use rodpack_engine::observables::Observables;
 use rodpack_engine::state::{Configuration, SystemState};
@@ -34,6 +35,20 @@ fn done(results: BTreeMap<String, f64>, series: BTreeMap<String, Series>, cost: 
     rec.indicators.insert("time_step_over_limit".into(), ind.time_step_over_limit);
     rec.indicators.insert("fire_residual".into(), ind.fire_residual.unwrap_or(f64::NAN));
     rec.indicators.insert("momentum_per_particle".into(), ind.momentum_per_particle);
+    if let Some(b) = &ind.energy_budget {
+        rec.indicators.insert("energy_balance_over_flows".into(), b.residual_over_flows());
+        for (name, value) in [
+            ("budget_work", b.work),
+            ("budget_normal_energy_change", b.normal_change),
+            ("budget_tangential_energy_change", b.tangential_change),
+            ("budget_kinetic_energy_change", b.kinetic_change),
+            ("budget_viscous_dissipation", b.viscous_dissipation),
+            ("budget_coulomb_dissipation", b.coulomb_dissipation),
+            ("budget_residual", b.residual),
+        ] {
+            rec.results.insert(name.into(), value);
+        }
+    }
     rec.warnings = ind.warnings();
     rec
 }
@@ -90,7 +105,10 @@ pub fn series(samples: &[Observables]) -> BTreeMap<String, Series> {
     add("kinetic_pressure", "k_n/d", "tr(K)/3", &|o| o.kinetic_pressure());
     add("contact_number", "1", "z = 2 N_c / N", &|o| o.contact_number);
     add("end_contact_fraction", "1", "fraction of end contacts", &|o| o.end_contact_fraction);
-    add("end_contact_rod_fraction", "1", "fraction of rods with at least one end contact (the paper's f)", &|o| o.end_contact_rod_fraction);
+    add("end_contact_rod_fraction", "1", "fraction of rods in at least one end contact (both rods of an end contact count)", &|o| {
+        o.end_contact_rod_fraction
+    });
+    add("mean_normal_force", "k_n d", "<|F_n|> over contacts", &|o| o.mean_normal_force);
     add("sliding_contacts", "1", "contacts at the Coulomb limit", &|o| o.sliding_contacts as f64);
     add("spring_mean_square", "d^2", "<xi.xi> over contacts", &|o| o.spring_mean_square);
     add("overlap_mean_square", "d^2", "<delta^2> over contacts", &|o| o.overlap_mean_square);
@@ -122,6 +140,8 @@ pub fn packing(r: &PrepareResult) -> JobRecord {
         ("fire_converged".to_string(), flag(r.fire.converged)),
         ("fire_iterations".to_string(), r.fire.iterations as f64),
     ]);
+    let mut results = results;
+    results.extend(force_results("", &r.forces));
     let mut rec = done(results, BTreeMap::new(), &r.cost, &r.indicators);
     for (name, array) in configuration_arrays(&r.state.configuration) {
         if let ArrayValues::Real(values) = array.values {
@@ -130,6 +150,26 @@ pub fn packing(r: &PrepareResult) -> JobRecord {
     }
     rec.checkpoint = Some(bincode::serialize(&(&r.state, ())).expect("a state serialises"));
     rec
+}
+
+/// A state's normal forces and cap contacts as results, each name after `prefix` (`start_` for the start
+/// of a shear job): `mean_normal_force`, `median_normal_force`, `mean_branch_length`,
+/// `pressure_from_mean_force` and its check `virial_ratio` (the pressure over it), the affine tangential
+/// displacement per strain, and the paper's `f` as `one_cap_rod_fraction` and `both_caps_rod_fraction`.
+fn force_results(prefix: &str, f: &ContactForces) -> Vec<(String, f64)> {
+    [
+        ("mean_normal_force", f.mean_normal_force),
+        ("median_normal_force", f.median_normal_force),
+        ("mean_branch_length", f.mean_branch_length),
+        ("pressure_from_mean_force", f.pressure_from_mean_force),
+        ("virial_ratio", f.pressure / f.pressure_from_mean_force),
+        ("affine_tangential_per_strain", f.affine_tangential_per_strain),
+        ("one_cap_rod_fraction", f.one_cap_rod_fraction),
+        ("both_caps_rod_fraction", f.both_caps_rod_fraction),
+    ]
+    .into_iter()
+    .map(|(k, v)| (format!("{prefix}{k}"), v))
+    .collect()
 }
 
 fn flat(v: &[Vec3]) -> Vec<f64> {
@@ -187,17 +227,25 @@ pub fn snapshot(state: &SystemState, requested_strain: f64) -> Snapshot {
 /// A ramp: its headline results (the paper's observables, `NaN` where not measured, with the window of
 /// the small-strain fits), the last sample's state, and the analysis warnings among the job's warnings.
 pub fn ramp(r: &RampResult) -> JobRecord {
-    start_up(&r.curve, &r.samples, &r.cost, &r.indicators, BTreeMap::new())
+    start_up(&r.curve, &r.start_forces, &r.samples, &r.cost, &r.indicators, BTreeMap::new())
 }
 
 /// A start-up curve's record: the curve's headline results (a ramp's and a quasistatic run's alike), the
-/// last sample's stress, contact number and pressure, and `extra`.
-fn start_up(curve: &Curve, samples: &[Observables], cost: &Cost, indicators: &ErrorIndicators, extra: BTreeMap<String, f64>) -> JobRecord {
+/// last sample's stress, contact number and pressure, the start's normal forces (`start_*`), and `extra`.
+fn start_up(
+    curve: &Curve,
+    start_forces: &ContactForces,
+    samples: &[Observables],
+    cost: &Cost,
+    indicators: &ErrorIndicators,
+    extra: BTreeMap<String, f64>,
+) -> JobRecord {
     let last = samples.last().cloned().unwrap_or_default();
     let mut results: BTreeMap<String, f64> = curve.headline().into_iter().map(|(k, v)| (k.to_string(), v)).collect();
     results.insert("final_shear_stress".into(), last.shear_stress);
     results.insert("final_contact_number".into(), last.contact_number);
     results.insert("final_pressure".into(), last.pressure);
+    results.extend(force_results("start_", start_forces));
     results.extend(extra);
     let mut rec = done(results, series(samples), cost, indicators);
     rec.warnings.extend(curve.analysis_warnings.iter().cloned());
@@ -248,7 +296,7 @@ pub fn quasistatic(r: &QuasistaticResult) -> JobRecord {
         extra.insert("storage_modulus".into(), c.storage_modulus);
         extra.insert("loss_modulus".into(), c.loss_modulus);
     }
-    let mut rec = start_up(&r.curve, &r.samples, &r.cost, &r.indicators, extra);
+    let mut rec = start_up(&r.curve, &r.start_forces, &r.samples, &r.cost, &r.indicators, extra);
     if !r.cycles.is_empty() {
         rec.series.extend(cycle_series(
             &r.cycles,

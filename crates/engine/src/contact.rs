@@ -189,6 +189,10 @@ pub struct ContactGeometry {
     pub elastic_moment_i: Vec3,
     pub elastic_moment_j: Vec3,
     pub is_end: bool,
+    /// The contact point's places along the backbones, `-l_i/2 <= s_i <= l_i/2`: at `|s_i| = l_i/2` it lies
+    /// on one of i's own caps (which, by the sign).
+    pub s_i: Real,
+    pub s_j: Real,
 }
 
 /// Closest points of the backbones of i and j and, when they overlap, the contact point with the lever
@@ -231,6 +235,8 @@ pub fn contact_geometry(bx: &LeesEdwardsBox, offset: Real, i: &Body, j: &Body) -
         elastic_moment_i: gradient.phi_i,
         elastic_moment_j: gradient.phi_j,
         is_end,
+        s_i,
+        s_j,
     })
 }
 

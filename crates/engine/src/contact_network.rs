@@ -3,8 +3,8 @@
 //! (kept with the state), the contact points come from the same geometry the force loop uses
 //! ([`contact_geometry`]), so a network and the stress of the same state agree.
 
-use crate::contact::{contact_geometry, Body};
-use crate::state::SystemState;
+use crate::contact::{contact_geometry, Body, ContactGeometry};
+use crate::state::{ContactEntry, SystemState};
 use crate::vec3::{Real, Vec3};
 
 /// One touching pair `i < j`.
@@ -31,8 +31,27 @@ pub struct ContactRecord {
 /// A remembered pair whose geometry no longer overlaps (possible only for a state edited by hand) is left out.
 pub fn contact_network(state: &SystemState) -> Vec<ContactRecord> {
     let c = &state.configuration;
+    touching(state)
+        .map(|(e, g)| ContactRecord {
+            i: e.i,
+            j: e.j,
+            point: c.positions[e.i as usize] + g.lever_i,
+            normal: g.normal,
+            overlap: g.overlap,
+            normal_force: e.force - e.tangential_force,
+            tangential_force: e.tangential_force,
+            sliding: e.sliding,
+            is_end: g.is_end,
+        })
+        .collect()
+}
+
+/// The remembered pairs of `state` in contact, each with its geometry (what [`contact_network`] and
+/// [`crate::contact_forces`] read).
+pub(crate) fn touching(state: &SystemState) -> impl Iterator<Item = (&ContactEntry, ContactGeometry)> {
+    let c = &state.configuration;
     let offset = c.bx.lees_edwards_offset();
-    let body = |q: usize| Body {
+    let body = move |q: usize| Body {
         position: c.positions[q],
         axis: c.axes[q],
         half_length: 0.5 * c.shapes[q].length,
@@ -40,24 +59,8 @@ pub fn contact_network(state: &SystemState) -> Vec<ContactRecord> {
         velocity: Vec3::ZERO,
         angular_velocity: Vec3::ZERO,
     };
-    state
-        .contacts
-        .iter()
-        .filter(|e| e.in_contact)
-        .filter_map(|e| {
-            let (i, j) = (e.i as usize, e.j as usize);
-            let g = contact_geometry(&c.bx, offset, &body(i), &body(j))?;
-            Some(ContactRecord {
-                i: e.i,
-                j: e.j,
-                point: c.positions[i] + g.lever_i,
-                normal: g.normal,
-                overlap: g.overlap,
-                normal_force: e.force - e.tangential_force,
-                tangential_force: e.tangential_force,
-                sliding: e.sliding,
-                is_end: g.is_end,
-            })
-        })
-        .collect()
+    state.contacts.iter().filter(|e| e.in_contact).filter_map(move |e| {
+        let g = contact_geometry(&c.bx, offset, &body(e.i as usize), &body(e.j as usize))?;
+        Some((e, g))
+    })
 }

@@ -22,6 +22,7 @@
 //! | FIRE 2.0 control, its options, report and progress | [`fire`] |
 //! | stress, contact statistics, energy budget | [`observables`] |
 //! | the contact network of a state: pairs, contact points, normal and tangential forces | [`contact_network`] |
+//! | a state's mean and median normal force, its virial check, the rods touching with their own caps | [`contact_forces`] |
 //! | random initial configurations (bidisperse, isotropic; overlapping or by random sequential addition) | [`packing`] |
 //! | checkpointable state | [`state`] |
 //! | what every backend shares of its numerics: skin, rebuild policy, time-step check, box rule; the checks of a state before a backend loads it; the largest healthy motion per step | [`numerics`] |
@@ -65,6 +66,7 @@ pub mod backend;
 pub mod batch;
 pub mod boundary;
 pub mod contact;
+pub mod contact_forces;
 pub mod contact_network;
 pub mod cpu;
 pub mod drive;

@@ -43,6 +43,47 @@ impl Energies {
     }
 }
 
+/// The energy budget between two samples of one run, term by term: `W = dE_n + dE_t + dK + D_visc +
+/// D_coulomb + residual`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EnergyBudget {
+    pub work: Real,
+    pub normal_change: Real,
+    pub tangential_change: Real,
+    pub kinetic_change: Real,
+    pub viscous_dissipation: Real,
+    pub coulomb_dissipation: Real,
+    pub residual: Real,
+}
+
+impl EnergyBudget {
+    /// From `start` to `end` (samples of the same run: the accumulators count from its reference point).
+    pub fn between(start: &Energies, end: &Energies) -> Self {
+        EnergyBudget {
+            work: end.work - start.work,
+            normal_change: end.normal - start.normal,
+            tangential_change: end.tangential - start.tangential,
+            kinetic_change: end.kinetic() - start.kinetic(),
+            viscous_dissipation: end.viscous_dissipation - start.viscous_dissipation,
+            coulomb_dissipation: end.coulomb_dissipation - start.coulomb_dissipation,
+            residual: end.balance_residual - start.balance_residual,
+        }
+    }
+
+    /// The residual over every flow of the budget, `|W| + |dE_n| + |dE_t| + |dK| + D_visc + D_coulomb`: a
+    /// fraction of what moved, where the residual over `W` alone grows without bound when the work nearly
+    /// cancels against a large change of the stored energy (`NaN` when nothing moved).
+    pub fn residual_over_flows(&self) -> Real {
+        let flows = self.work.abs()
+            + self.normal_change.abs()
+            + self.tangential_change.abs()
+            + self.kinetic_change.abs()
+            + self.viscous_dissipation.abs()
+            + self.coulomb_dissipation.abs();
+        self.residual / flows
+    }
+}
+
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Observables {
     pub step: u64,
@@ -76,6 +117,8 @@ pub struct Observables {
     pub spring_mean_square: Real,
     /// `<delta^2>` over contacts.
     pub overlap_mean_square: Real,
+    /// `<|F_n|>` over contacts, `F_n = F - F_t` (the median and the rest: [`crate::contact_forces`]).
+    pub mean_normal_force: Real,
     /// `<(delta - delta_0)^2>` over the contacts present at the reference point that still exist.
     pub reference_overlap_change_mean_square: Real,
     /// How many of the reference contacts still exist.

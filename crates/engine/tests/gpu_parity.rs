@@ -326,6 +326,7 @@ fn every_observable_of_a_sample_is_the_cpus() {
             ("rods in end contacts", a.end_contact_rod_fraction, b.end_contact_rod_fraction),
             ("spring mean square", a.spring_mean_square, b.spring_mean_square),
             ("overlap mean square", a.overlap_mean_square, b.overlap_mean_square),
+            ("mean normal force", a.mean_normal_force, b.mean_normal_force),
             ("reference overlap change", a.reference_overlap_change_mean_square, b.reference_overlap_change_mean_square),
             ("nonaffine y mean square", a.nonaffine_y_mean_square, b.nonaffine_y_mean_square),
             ("largest overlap ratio", a.max_overlap_ratio, b.max_overlap_ratio),

@@ -28,6 +28,10 @@ pub struct Curve {
     pub large_strain_line: Option<ModulusFit>,
     /// Where `g gamma` meets the large-strain line, `sigma_y / (g - g_0)`; finite, non-zero `mu` only.
     pub crossover_strain: Option<Real>,
+    /// `gamma_c k_t (delta_t/gamma) / (mu <f_n>)` with the start's `<f_n>`
+    /// ([`crate::modulus_window::SlidingScale`]): 1 where a
+    /// contact slides when its spring reaches `mu <f_n>`; with a crossover and `delta_t/gamma` only.
+    pub scaled_crossover_strain: Option<Real>,
     /// `g_s`: the same fit to the side-contact part of the stress.
     pub side_contact_modulus: Option<ModulusFit>,
     /// `delta_t / gamma`, `delta_n / gamma`, `delta_y / gamma`: slopes of `sqrt(<xi.xi>)`,
@@ -102,7 +106,12 @@ impl Curve {
                 }
             }
         }
+        let scaled_crossover_strain = match (&crossover, &tangential, inputs.sliding) {
+            (Ok(c), Ok(t), Some(s)) => Some(s.scaled_crossover(mu, c.strain, *t)),
+            _ => None,
+        };
         Curve {
+            scaled_crossover_strain,
             secant_moduli: secant_moduli(&strain, &stress_change),
             modulus_window: modulus_window.ok(),
             modulus: modulus.ok(),
@@ -128,6 +137,8 @@ impl Curve {
             ("modulus_window_lo", window.0),
             ("modulus_window_hi", window.1),
             ("crossover_strain", value(self.crossover_strain)),
+            ("crossover_strain_scaled", value(self.scaled_crossover_strain)),
+            ("crossover_estimate", self.modulus_window.map_or(Real::NAN, |w| w.crossover_estimate)),
             ("plateau_stress", fit(self.large_strain_line, |f| f.intercept)),
             ("large_strain_modulus", fit(self.large_strain_line, |f| f.modulus)),
             ("side_contact_modulus", fit(self.side_contact_modulus, |f| f.modulus)),

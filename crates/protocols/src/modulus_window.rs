@@ -1,10 +1,12 @@
 //! The default strain window of the small-strain modulus fit: below the crossover, past the start-up
 //! transient (docs/model-notes.md says why each bound is where it is).
 //!
-//! - End: `hi = min(BELOW_CROSSOVER * CROSSOVER_PER_MU * mu, LINEAR_STRAIN_CAP, last sample)`. The paper
-//!   finds the crossover at `gamma_c = 0.05 mu` (Fig. 6); the window ends ten times below it. Without a
-//!   Coulomb crossover (`mu = 0`, `mu = inf`) and for large `mu` it ends at `1e-3`, where the paper reads
-//!   its moduli (about `1e-4`) and where the frictionless line is still straight.
+//! - End: `hi = min(BELOW_CROSSOVER * gamma_c_estimate, LINEAR_STRAIN_CAP, last sample)`: ten times below
+//!   the crossover the packing's own forces predict ([`SlidingScale`]: a contact slides when `k_t delta_t`
+//!   reaches `mu f_n`, so `gamma_c ~ mu <f_n> / (k_t delta_t/gamma)`), or below the paper's
+//!   `gamma_c = 0.05 mu` (Fig. 6, one packing) where the start has no contacts to read. Without a Coulomb
+//!   crossover (`mu = 0`, `mu = inf`) and for large `mu` it ends at `1e-3`, where the paper reads its
+//!   moduli (about `1e-4`) and where the frictionless line is still straight.
 //! - Start: `lo = max(TRANSIENT_CROSSINGS * gammadot * L / c, first sample)`: the ramp starts from rest,
 //!   and the stress relaxes to the quasistatic line after a few crossings of the box by a shear wave,
 //!   `c = sqrt(g / rho)` with `rho` the mass density, `L` the longest box edge and `g` the slope over the
@@ -13,11 +15,13 @@
 //!   window at this rate and sampling, and the reason says what to change.
 
 use crate::analysis::{linear_modulus, Measured, MIN_WINDOW_POINTS};
+use rodpack_engine::contact_forces::ContactForces;
 use rodpack_engine::state::Configuration;
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
 
-/// The paper's crossover strain per unit friction (Fig. 6, alpha 40, phi 0.11).
+/// The paper's crossover strain per unit friction (Fig. 6, alpha 40, phi 0.11): the estimate where the
+/// start has no contact forces to read.
 pub const CROSSOVER_PER_MU: Real = 0.05;
 /// The window ends this fraction of the crossover estimate up (a safety factor of 10).
 pub const BELOW_CROSSOVER: Real = 0.1;
@@ -41,13 +45,56 @@ pub struct WindowInputs {
     /// `gammadot dt`: sample strains are whole steps, so a given window is widened by half of it at each
     /// end to hold the samples scheduled inside it (`0` for quasistatic steps).
     pub strain_per_step: Real,
+    /// The start's own scale of the crossover; `None` without contacts (then `CROSSOVER_PER_MU`).
+    pub sliding: Option<SlidingScale>,
+}
+
+/// The crossover a packing's forces predict: a contact slides when its spring `k_t delta_t` reaches
+/// `mu f_n`, so `gamma_c = mu <f_n> / (k_t delta_t/gamma)`. Before a run `delta_t/gamma` is not known; the
+/// affine tangential displacement of the contact's centres per strain stands for it. The rods relax
+/// against the strain, so the springs grow more slowly than that: the estimate is low, and a window
+/// ended a tenth below it ends below the crossover (docs/observables.md, "The default modulus window").
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SlidingScale {
+    /// `<|F_n|>` at the start.
+    pub mean_normal_force: Real,
+    pub k_t: Real,
+    /// [`ContactForces::affine_tangential_per_strain`] at the start.
+    pub affine_tangential_per_strain: Real,
+}
+
+impl SlidingScale {
+    /// The scale of a start's contact forces under a law with tangential stiffness `k_t`; `None` without
+    /// contacts, springs or affine tangential motion.
+    pub fn of(forces: &ContactForces, k_t: Real) -> Option<Self> {
+        let scale = SlidingScale {
+            mean_normal_force: forces.mean_normal_force,
+            k_t,
+            affine_tangential_per_strain: forces.affine_tangential_per_strain,
+        };
+        (scale.crossover_per_mu() > 0.0 && scale.crossover_per_mu().is_finite()).then_some(scale)
+    }
+
+    /// `<f_n> / (k_t (delta_t/gamma)_affine)`.
+    pub fn crossover_per_mu(&self) -> Real {
+        self.mean_normal_force / (self.k_t * self.affine_tangential_per_strain)
+    }
+
+    /// The paper's scaled crossover `gamma_c k_t (delta_t/gamma) / (mu <f_n>)` of a measured `gamma_c` and
+    /// `delta_t/gamma`: 1 where the estimate holds with the measured spring growth.
+    pub fn scaled_crossover(&self, mu: Real, crossover_strain: Real, tangential_per_strain: Real) -> Real {
+        crossover_strain * self.k_t * tangential_per_strain / (mu * self.mean_normal_force)
+    }
 }
 
 impl WindowInputs {
-    pub fn of(configuration: &Configuration, mu: Real, strain_rate: Real, time_step: Real) -> Self {
+    /// The inputs of a run on `configuration` whose start had `forces`, under friction `mu` and tangential
+    /// stiffness `k_t`.
+    pub fn of(configuration: &Configuration, forces: &ContactForces, mu: Real, k_t: Real, strain_rate: Real, time_step: Real) -> Self {
         let l = configuration.bx.lengths;
         WindowInputs {
             mu,
+            sliding: SlidingScale::of(forces, k_t),
             strain_rate,
             strain_per_step: strain_rate * time_step,
             box_length: l.x.max(l.y).max(l.z),
@@ -55,10 +102,11 @@ impl WindowInputs {
         }
     }
 
-    /// `CROSSOVER_PER_MU mu` for finite positive `mu`; infinite without a Coulomb crossover.
+    /// `mu` times the start's [`SlidingScale::crossover_per_mu`] (or `CROSSOVER_PER_MU`) for finite
+    /// positive `mu`; infinite without a Coulomb crossover.
     pub fn crossover_estimate(&self) -> Real {
         if self.mu > 0.0 && self.mu.is_finite() {
-            CROSSOVER_PER_MU * self.mu
+            self.sliding.map_or(CROSSOVER_PER_MU, |s| s.crossover_per_mu()) * self.mu
         } else {
             Real::INFINITY
         }
@@ -71,7 +119,7 @@ pub struct ModulusWindow {
     pub window: (Real, Real),
     /// Set by the caller (the rest is then `NaN`), or derived by [`default_modulus_window`].
     pub given: bool,
-    /// `CROSSOVER_PER_MU mu` (infinite without friction or with infinite friction).
+    /// [`WindowInputs::crossover_estimate`] (infinite without friction or with infinite friction).
     pub crossover_estimate: Real,
     /// `L / c`, `c = sqrt(g / rho)` with the slope `g` over the window's top decade (`NaN` without a rate).
     pub shear_wave_crossing_time: Real,
@@ -105,7 +153,7 @@ pub fn default_modulus_window(strain: &[Real], stress_change: &[Real], inputs: &
     let below: Vec<Real> = positive.iter().copied().filter(|g| *g <= hi * (1.0 + 1e-9)).collect();
     if below.len() < MIN_WINDOW_POINTS {
         return Err(format!(
-            "only {} samples at strains up to {hi:.3e} (a tenth of the crossover estimate {CROSSOVER_PER_MU} mu, at most \
+            "only {} samples at strains up to {hi:.3e} (a tenth of the crossover estimate {crossover_estimate:.3e}, at most \
              {LINEAR_STRAIN_CAP:e}), at least {MIN_WINDOW_POINTS} needed: start the samples lower \
              (sampling.smallest_strain at most {:.1e}) or set modulus_window",
             below.len(),
@@ -163,7 +211,7 @@ mod tests {
     use crate::sampling::{strain_schedule, StrainSampling};
 
     fn inputs(mu: Real, rate: Real) -> WindowInputs {
-        WindowInputs { mu, strain_rate: rate, box_length: 20.0, mass_density: 0.1, strain_per_step: 0.0 }
+        WindowInputs { mu, strain_rate: rate, box_length: 20.0, mass_density: 0.1, strain_per_step: 0.0, sliding: None }
     }
 
     #[test]

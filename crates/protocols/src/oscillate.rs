@@ -8,7 +8,7 @@ use crate::time_step_rule::{choose_time_step, ChosenStep};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::drive::Drive;
-use rodpack_engine::observables::Observables;
+use rodpack_engine::observables::{EnergyBudget, Observables};
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
 
@@ -126,6 +126,7 @@ impl OscillateRun {
             indicators: ErrorIndicators {
                 energy_balance_relative: last.energies.balance_residual
                     / samples.iter().map(|o| o.energies.viscous_dissipation + o.energies.coulomb_dissipation).fold(0.0, Real::max),
+                energy_budget: Some(EnergyBudget::between(&initial.energies, &last.energies)),
                 max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
                 time_step_over_limit: backend.time_step() / backend.stability_limit(),
                 fire_residual: None,

@@ -6,6 +6,7 @@
 use crate::record::{Cost, ErrorIndicators, Meter, Progress};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::{BoxRule, LeesEdwardsBox};
+use rodpack_engine::contact_forces::{contact_forces, ContactForces};
 use rodpack_engine::error::EngineError;
 use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress, FireReport, FireStop};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
@@ -184,8 +185,12 @@ pub struct PrepareResult {
     pub contact_number: Real,
     /// Fraction of the contacts that are end contacts.
     pub end_contact_fraction: Real,
-    /// Fraction of the rods with at least one end contact (the paper's `f`).
+    /// Fraction of the rods with at least one end contact (both rods of an end contact count).
     pub end_contact_rod_fraction: Real,
+    /// The normal forces and the rods touching with their own caps (the paper's `f` and its both-ends
+    /// fraction): [`contact_forces`].
+    #[serde(default)]
+    pub forces: ContactForces,
     /// Rods with fewer contacts than their degrees of freedom plus one (6 for rods, 4 for spheres).
     pub rattlers: usize,
     /// Contact number without the rattlers and their contacts.
@@ -453,6 +458,7 @@ fn minimise_packing(
         contact_number: o.contact_number,
         end_contact_fraction: o.end_contact_fraction,
         end_contact_rod_fraction: o.end_contact_rod_fraction,
+        forces: contact_forces(&state),
         rattlers: n - kept,
         contact_number_without_rattlers: if kept > 0 { 2.0 * kept_contacts as Real / kept as Real } else { 0.0 },
         jammed: carries_load(o.pressure, state.law.k_n, fire.force_tolerance, n - kept, n),
@@ -461,6 +467,7 @@ fn minimise_packing(
         cost: Cost { time_step: Real::NAN, ..run.meter.cost(backend) },
         indicators: ErrorIndicators {
             energy_balance_relative: Real::NAN,
+            energy_budget: None,
             max_overlap_ratio: o.max_overlap_ratio,
             time_step_over_limit: Real::NAN,
             fire_residual: Some(report.max_force.max(report.max_torque_over_half_length)),

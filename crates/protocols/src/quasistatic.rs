@@ -25,6 +25,7 @@ use crate::record::{invalid, momentum_per_particle, Cost, ErrorIndicators, Meter
 use crate::sampling::{strain_schedule, StrainSampling};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
+use rodpack_engine::contact_forces::{contact_forces, ContactForces};
 use rodpack_engine::fire::{FireHooks, FireOptions};
 use rodpack_engine::observables::Observables;
 use rodpack_engine::vec3::Real;
@@ -132,6 +133,8 @@ pub fn cycle_of_loop(samples: &[Observables], at_minus: usize, amplitude: Real, 
 pub struct QuasistaticResult {
     pub spec: QuasistaticSpec,
     pub initial: Observables,
+    /// The start's normal forces (the crossover's scale: [`crate::modulus_window::SlidingScale`]).
+    pub start_forces: ContactForces,
     pub samples: Vec<Observables>,
     /// The curve and what is read from it, as a ramp's ([`Curve`]): `g_0` without friction, `g_inf` at
     /// large `mu`, the crossover and the large-strain line at finite `mu`. The default window is a ramp's
@@ -169,6 +172,7 @@ pub struct QuasistaticRun {
     /// Every leg's increments, flattened ([`QuasistaticSpec::legs`]).
     increments: Vec<Real>,
     pub initial: Observables,
+    pub start_forces: ContactForces,
     pub samples: Vec<Observables>,
     pub meter: Meter,
     all_converged: bool,
@@ -204,9 +208,10 @@ impl QuasistaticRun {
         let first = meter.run(backend, |b| b.minimise(&fire))?;
         backend.mark_reference();
         let initial = backend.observe();
+        let start_forces = contact_forces(&backend.export_state());
         let increments: Vec<Real> = spec.legs().into_iter().flatten().collect();
         let samples = Vec::with_capacity(increments.len());
-        Ok(QuasistaticRun { spec, increments, initial, samples, meter, all_converged: first.converged, residual: 0.0 })
+        Ok(QuasistaticRun { spec, increments, initial, start_forces, samples, meter, all_converged: first.converged, residual: 0.0 })
     }
 
     pub fn is_done(&self) -> bool {
@@ -244,12 +249,12 @@ impl QuasistaticRun {
 
     /// The result: the start-up's curve, each cycle's loop, the indicators and the cost.
     pub fn finish(self, backend: &dyn Backend) -> QuasistaticResult {
-        let QuasistaticRun { spec, initial, samples, meter, all_converged, residual, .. } = self;
+        let QuasistaticRun { spec, initial, start_forces, samples, meter, all_converged, residual, .. } = self;
         let law = spec.law();
         let legs = spec.legs();
         // no rate: no start-up transient, the default window starts at the first increment
         let configuration = backend.export_state().configuration;
-        let inputs = WindowInputs::of(&configuration, law.mu, 0.0, 0.0);
+        let inputs = WindowInputs::of(&configuration, &start_forces, law.mu, law.k_t, 0.0, 0.0);
         let start_up = legs[0].len();
         let curve = Curve::analyse(&initial, &samples[..start_up], law.mu, spec.modulus_window, &inputs);
         // each cycle: from the end of the leg before it (at +gamma_0) over its two legs
@@ -265,6 +270,7 @@ impl QuasistaticRun {
             cycles,
             indicators: ErrorIndicators {
                 energy_balance_relative: Real::NAN,
+                energy_budget: None,
                 max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
                 time_step_over_limit: Real::NAN,
                 fire_residual: Some(residual),
@@ -273,6 +279,7 @@ impl QuasistaticRun {
             cost: meter.cost(backend),
             spec,
             initial,
+            start_forces,
             samples,
             all_converged,
         }

@@ -13,8 +13,9 @@ use crate::sampling::{sample_steps, strain_schedule, StrainSampling};
 use crate::time_step_rule::{choose_time_step, TimeStepRule};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
+use rodpack_engine::contact_forces::{contact_forces, ContactForces};
 use rodpack_engine::drive::Drive;
-use rodpack_engine::observables::Observables;
+use rodpack_engine::observables::{EnergyBudget, Observables};
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
 
@@ -47,6 +48,8 @@ pub struct RampRun {
     pub samples: Vec<Observables>,
     /// Strain and stress at the start.
     pub initial: Observables,
+    /// The start's normal forces (the crossover's scale).
+    pub start_forces: ContactForces,
     pub meter: Meter,
     pub time_step_over_limit: Real,
 }
@@ -55,6 +58,8 @@ pub struct RampRun {
 pub struct RampResult {
     pub spec: RampSpec,
     pub initial: Observables,
+    /// The start's normal forces (the crossover's scale: [`crate::modulus_window::SlidingScale`]).
+    pub start_forces: ContactForces,
     pub samples: Vec<Observables>,
     /// The curve and what is read from it (one analysis for ramps and quasistatic runs); its window is
     /// `spec.modulus_window`, or derived from `mu`, the rate and the box.
@@ -68,13 +73,14 @@ impl RampResult {
     pub fn analyse(
         spec: RampSpec,
         initial: Observables,
+        start_forces: ContactForces,
         samples: Vec<Observables>,
-        inputs: &WindowInputs,
         cost: Cost,
         indicators: ErrorIndicators,
+        inputs: &WindowInputs,
     ) -> Self {
         let curve = Curve::analyse(&initial, &samples, spec.law.mu, spec.modulus_window, inputs);
-        RampResult { spec, initial, samples, curve, cost, indicators }
+        RampResult { spec, initial, start_forces, samples, curve, cost, indicators }
     }
 
     /// The headline numbers by their store names, `NaN` where not measured (`curve.analysis_warnings` says why).
@@ -127,6 +133,7 @@ impl RampRun {
             sample_steps: steps,
             samples: Vec::new(),
             initial: backend.observe(),
+            start_forces: contact_forces(&backend.export_state()),
             meter: Meter::default(),
             time_step_over_limit: chosen.time_step / chosen.stability_limit,
             spec,
@@ -143,13 +150,22 @@ impl RampRun {
         let last = self.samples.last().cloned().unwrap_or_default();
         let indicators = ErrorIndicators {
             energy_balance_relative: last.energies.relative_balance_residual(),
+            energy_budget: Some(EnergyBudget::between(&self.initial.energies, &last.energies)),
             max_overlap_ratio: self.samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
             time_step_over_limit: self.time_step_over_limit,
             fire_residual: None,
             momentum_per_particle: momentum_per_particle(&self.samples, backend.particle_count()),
         };
-        let inputs = WindowInputs::of(&backend.export_state().configuration, self.spec.law.mu, self.spec.strain_rate, backend.time_step());
-        RampResult::analyse(self.spec, self.initial, self.samples, &inputs, self.meter.cost(backend), indicators)
+        let law = self.spec.law;
+        let inputs = WindowInputs::of(
+            &backend.export_state().configuration,
+            &self.start_forces,
+            law.mu,
+            law.k_t,
+            self.spec.strain_rate,
+            backend.time_step(),
+        );
+        RampResult::analyse(self.spec, self.initial, self.start_forces, self.samples, self.meter.cost(backend), indicators, &inputs)
     }
 }
 
@@ -207,6 +223,7 @@ impl SampledRun for RampRun {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::modulus_window::SlidingScale;
     use crate::sampling::strain_schedule;
 
     /// A ramp's samples with the stress `sigma(gamma)`, its side-contact part a fixed share of it, and
@@ -227,11 +244,11 @@ mod tests {
                 ..Default::default()
             })
             .collect();
-        RampResult::analyse(spec, initial, samples, inputs, Cost::default(), ErrorIndicators::default())
+        RampResult::analyse(spec, initial, ContactForces::default(), samples, Cost::default(), ErrorIndicators::default(), inputs)
     }
 
     fn no_transient(mu: Real) -> WindowInputs {
-        WindowInputs { mu, strain_rate: 0.0, box_length: 20.0, mass_density: 0.1, strain_per_step: 0.0 }
+        WindowInputs { mu, strain_rate: 0.0, box_length: 20.0, mass_density: 0.1, strain_per_step: 0.0, sliding: None }
     }
 
     fn piecewise(gamma: Real, gamma_c: Real, g_inf: Real, g_0: Real) -> Real {
@@ -274,6 +291,37 @@ mod tests {
         }
     }
 
+    /// Near jamming the crossover lies 20 times below the paper's `0.05 mu`: a window that ends a tenth
+    /// below `0.05 mu` ends past it (and says so), the one from the packing's forces ends below it; the
+    /// scaled crossover of the paper's curve with the springs growing as the estimate assumes is 1.
+    #[test]
+    fn the_window_from_the_packings_forces_ends_below_a_crossover_that_the_papers_estimate_overshoots() {
+        let strains = strain_schedule(0.1, &StrainSampling { smallest_strain: 1e-9, per_decade: 10, linear: 20 });
+        let (mu, g_inf, g_0) = (0.1, 0.02, 2e-4);
+        // f_n = 5e-4, k_t = 2/7 and an affine tangential growth 0.7 per strain: gamma_c = 0.0025 mu
+        let sliding = SlidingScale { mean_normal_force: 5e-4, k_t: 2.0 / 7.0, affine_tangential_per_strain: 0.7 };
+        let gamma_c = mu * sliding.crossover_per_mu();
+        assert!((gamma_c / 2.5e-4 - 1.0).abs() < 1e-12);
+        let sigma = |g: Real| piecewise(g, gamma_c, g_inf, g_0);
+        let paper = synthetic(mu, &no_transient(mu), &strains, &sigma);
+        assert!(paper.curve.modulus_window.unwrap().window.1 > gamma_c, "{:?}", paper.curve.modulus_window);
+        assert!(paper.curve.analysis_warnings.iter().any(|w| w.contains("above")), "{:?}", paper.curve.analysis_warnings);
+        let own = synthetic(mu, &WindowInputs { sliding: Some(sliding), ..no_transient(mu) }, &strains, &sigma);
+        let w = own.curve.modulus_window.unwrap();
+        assert!((w.crossover_estimate / gamma_c - 1.0).abs() < 1e-12 && w.window.1 <= 0.1 * gamma_c * (1.0 + 1e-9), "{w:?}");
+        assert!(own.curve.analysis_warnings.is_empty(), "{:?}", own.curve.analysis_warnings);
+        assert!((own.curve.modulus.unwrap().modulus / g_inf - 1.0).abs() < 1e-9);
+        let c = own.curve.crossover_strain.unwrap();
+        assert!((c / gamma_c - 1.0).abs() < 0.1, "{c}");
+        // the synthetic springs grow as 0.3 gamma: scaled = gamma_c k_t 0.3 / (mu f_n) = (c / gamma_c) 0.3 / 0.7
+        let scaled = own.curve.scaled_crossover_strain.unwrap();
+        assert!((scaled / (c / gamma_c * 0.3 / 0.7) - 1.0).abs() < 1e-6, "{scaled}");
+        let h = own.headline();
+        assert_eq!(h.iter().find(|(n, _)| *n == "crossover_strain_scaled").unwrap().1, scaled);
+        // no packing scale, no scaled crossover
+        assert!(paper.curve.scaled_crossover_strain.is_none());
+    }
+
     #[test]
     fn the_crossover_is_proportional_to_mu_when_the_curve_is() {
         // sigma(gamma; mu) = mu F(gamma / mu), sampled at strains proportional to mu, with a smooth crossover
@@ -299,7 +347,8 @@ mod tests {
         let strains = strain_schedule(2e-3, &StrainSampling { smallest_strain: 1e-6, per_decade: 10, linear: 20 });
         let sigma = |x: Real| g * x + 4.0 * g * 4e-5 * (1.0 - (-x / 4e-5).exp());
         // alpha 5, N 800, phi 0.585 at rate 1e-6: L = 22.5, rho = 0.0704, L / c = 74, transient to 2.2e-4
-        let inputs = WindowInputs { mu: 0.0, strain_rate: 1e-6, box_length: 22.5, mass_density: 0.0704, strain_per_step: 0.0 };
+        let inputs =
+            WindowInputs { mu: 0.0, strain_rate: 1e-6, box_length: 22.5, mass_density: 0.0704, strain_per_step: 0.0, sliding: None };
         let r = synthetic(0.0, &inputs, &strains, &sigma);
         let w = r.curve.modulus_window.unwrap();
         assert!((w.transient_strain / 2.2e-4 - 1.0).abs() < 0.05, "{w:?}");
@@ -328,10 +377,11 @@ mod tests {
         r = RampResult::analyse(
             spec,
             r.initial.clone(),
+            r.start_forces,
             r.samples.clone(),
-            &no_transient(0.0),
             Cost::default(),
             ErrorIndicators::default(),
+            &no_transient(0.0),
         );
         assert!(r.curve.modulus.is_none(), "{:?}", r.curve.modulus);
         assert!(

@@ -3,6 +3,7 @@
 use rodpack_engine::backend::Backend;
 use rodpack_engine::error::{EngineError, LikelyCause};
 use rodpack_engine::fire::FireProgress;
+use rodpack_engine::observables::EnergyBudget;
 use rodpack_engine::time_step::default_time_step;
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
@@ -28,6 +29,10 @@ pub struct Cost {
 pub struct ErrorIndicators {
     /// Energy-balance residual over the work (`NaN` when no work was done).
     pub energy_balance_relative: Real,
+    /// The budget from the first sample to the last, term by term (dynamics only: a minimisation's
+    /// damping is not booked), and its residual over all its flows (`EnergyBudget::residual_over_flows`).
+    #[serde(default)]
+    pub energy_budget: Option<EnergyBudget>,
     /// Largest `delta / d_ij` seen at a sample.
     pub max_overlap_ratio: Real,
     /// The time step over its stability limit.

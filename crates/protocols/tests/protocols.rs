@@ -226,6 +226,16 @@ fn friction_so_large_that_nothing_slides_is_infinite_friction_and_finite_frictio
     let t_fric = tangent(&finite);
     eprintln!("tangent modulus over the last samples, mu = {mu}: {t_fric:.4e}; frictionless quasistatic g0 {g0:.4e}");
     assert!((t_fric / g0 - 1.0).abs() < 0.3, "tangent {t_fric} vs frictionless g0 {g0}");
+    // the budget term by term: its parts close on the work, sliding books Coulomb losses and only sliding
+    // does, and the residual over all flows is at most the residual over the work
+    for (r, slides) in [(&finite, true), (&frictionless, false)] {
+        let b = r.indicators.energy_budget.expect("a ramp's budget");
+        let parts = b.normal_change + b.tangential_change + b.kinetic_change + b.viscous_dissipation + b.coulomb_dissipation + b.residual;
+        assert!((b.work - parts).abs() <= 1e-12 * b.work.abs(), "{b:?}");
+        assert_eq!(b.coulomb_dissipation > 0.0, slides, "{b:?}");
+        assert!(b.viscous_dissipation > 0.0 && b.work > 0.0, "{b:?}");
+        assert!(b.residual_over_flows().abs() <= r.indicators.energy_balance_relative.abs(), "{b:?}");
+    }
 }
 
 /// A ramp whose backend has run past its next sample (a checkpoint's run restored beside another
@@ -381,7 +391,8 @@ fn rods_thrown_through_each_other_keep_the_budget_and_are_flagged() {
 }
 
 /// The paper's observables read from a slow ramp of a real packing, with the default window. The friction
-/// does not set the cost: the window ends at `0.005 mu` and the start-up transient (three shear-wave
+/// does not set the cost: the window ends a tenth below the crossover the packing's forces predict
+/// (`mu <f_n> / (k_t a)`, `a` the affine tangential growth: 0.0049 here, the crossover 0.011), and the start-up transient (three shear-wave
 /// crossings of the box) must end well before, so the rate goes with `mu`; the large-strain line must
 /// start 3 crossover strains out (`gamma_c` is `0.2 mu` on this packing), so the final strain goes with
 /// `mu` too. The box does: the smallest the box rule admits at alpha 1, phi 0.76 is 74 rods (80 here, where
@@ -411,10 +422,15 @@ fn a_slow_ramp_reads_the_papers_observables_with_the_default_window() {
     eprintln!("mu {mu}: {:?}\n{:?}", finite.headline(), finite.curve.analysis_warnings);
     eprintln!("mu inf: {:?}\n{:?}", inf.headline(), inf.curve.analysis_warnings);
     let (w, g) = (finite.curve.modulus_window.unwrap(), finite.curve.modulus.unwrap());
-    assert!(!w.given && w.window.0 >= w.transient_strain && (w.window.1 / (0.005 * mu) - 1.0).abs() < 1e-12, "{w:?}");
+    let f = &finite.start_forces;
+    let estimate = mu * f.mean_normal_force / (ContactParameters::standard(mu).k_t * f.affine_tangential_per_strain);
+    assert!((w.crossover_estimate / estimate - 1.0).abs() < 1e-12, "{w:?} vs {estimate}");
+    assert!(!w.given && w.window.0 >= w.transient_strain && (w.window.1 / (0.1 * estimate) - 1.0).abs() < 1e-12, "{w:?}");
     let g_inf = inf.curve.modulus.unwrap().modulus;
     assert!((g.modulus / g_inf - 1.0).abs() < 0.05, "below the crossover friction is infinite: {} vs {g_inf}", g.modulus);
     let (gamma_c, large) = (finite.curve.crossover_strain.unwrap(), finite.curve.large_strain_line.unwrap());
+    // the estimate is low (the springs grow more slowly than the affine motion), so the window ends below
+    assert!(estimate < gamma_c && gamma_c < 10.0 * estimate, "estimate {estimate} against the crossover {gamma_c}");
     // past the crossover: the paper's large-strain slope g_0, here between the frictionless curve over the
     // same strains (which yields: 0.0133 on this packing) and its small-strain g_0 (0.0437); measured 0.0236
     // (docs/model-notes.md, "The large-strain slope")

@@ -23,6 +23,17 @@ pub fn of(name: &str) -> &'static str {
         "contact_number" | "contact_number_without_rattlers" | "final_contact_number" | "end_contact_fraction" => "1",
         "end_contact_rod_fraction" | "rattlers" | "fire_iterations" => "1",
         "crossover_strain" | "modulus_window_lo" | "modulus_window_hi" => "1",
+        "crossover_estimate" | "crossover_strain_scaled" => "1",
+        // the energy budget of a ramp or an oscillation, first sample to last
+        "budget_work" | "budget_normal_energy_change" | "budget_tangential_energy_change" | "budget_kinetic_energy_change" => "k_n d^2",
+        "budget_viscous_dissipation" | "budget_coulomb_dissipation" | "budget_residual" => "k_n d^2",
+        // a state's contact forces (a packing's, and the start's of a shear job as start_*)
+        "mean_normal_force" | "median_normal_force" | "start_mean_normal_force" | "start_median_normal_force" => "k_n d",
+        "mean_branch_length" | "start_mean_branch_length" => "d",
+        "pressure_from_mean_force" | "start_pressure_from_mean_force" => "k_n/d",
+        "affine_tangential_per_strain" | "start_affine_tangential_per_strain" => "d",
+        "virial_ratio" | "one_cap_rod_fraction" | "both_caps_rod_fraction" => "1",
+        "start_virial_ratio" | "start_one_cap_rod_fraction" | "start_both_caps_rod_fraction" => "1",
         // displacements per unit strain
         "tangential_displacement_per_strain" | "normal_overlap_change_per_strain" | "nonaffine_y_per_strain" => "d",
         "jammed" | "fire_converged" | "all_converged" => "1 (0 or 1)",

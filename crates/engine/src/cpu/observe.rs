@@ -74,7 +74,7 @@ impl CpuBackend {
             ..Default::default()
         };
         let (mut tangential, mut side, mut end) = ([[0.0; 3]; 3], [[0.0; 3]; 3], [[0.0; 3]; 3]);
-        let (mut ends, mut xi2, mut d2, mut dd0, mut e_n, mut e_t) = (0usize, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut ends, mut xi2, mut d2, mut dd0, mut e_n, mut e_t, mut f_n) = (0usize, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         let mut in_end_contact = vec![false; n];
         for i in 0..n {
             for (k, &j) in self.list.row(i).iter().enumerate() {
@@ -94,6 +94,7 @@ impl CpuBackend {
                 }
                 o.sliding_contacts += r.sliding as usize;
                 d2 += r.overlap * r.overlap;
+                f_n += (r.force - r.tangential_force).norm();
                 e_n += 0.5 * self.law.k_n * r.overlap * r.overlap;
                 let d_ij = 0.5 * (self.props[i].shape.diameter + self.props[j as usize].shape.diameter);
                 o.max_overlap_ratio = o.max_overlap_ratio.max(r.overlap / d_ij);
@@ -115,6 +116,7 @@ impl CpuBackend {
         o.end_contact_rod_fraction = in_end_contact.iter().filter(|e| **e).count() as Real / n.max(1) as Real;
         o.spring_mean_square = xi2 / nc;
         o.overlap_mean_square = d2 / nc;
+        o.mean_normal_force = f_n / nc;
         o.reference_overlap_change_mean_square = dd0 / o.reference_contacts_remaining.max(1) as Real;
         o.pressure = (o.contact_stress[0][0] + o.contact_stress[1][1] + o.contact_stress[2][2]) / 3.0;
         o.shear_stress = -o.contact_stress[0][1];

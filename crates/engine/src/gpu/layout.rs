@@ -181,8 +181,8 @@ buffer_indices! {
         KINETIC_TRANSLATIONAL = 35,
         KINETIC_ROTATIONAL = 36,
         NONAFFINE_Y2 = 37,
-        /// Free (zero): keeps the fields a multiple of four, as the reduction takes them.
-        FREE = 38,
+        /// `|F - F_t|`.
+        NORMAL_FORCE = 38,
         /// Spring energy of every listed pair (the reference point's potential energy counts it).
         SPRING_ENERGY_ALL = 39,
     } len 40

@@ -92,6 +92,7 @@ impl Systems {
             sliding_contacts: count(obs::SLIDING),
             spring_mean_square: o(obs::SPRING2) / nc,
             overlap_mean_square: o(obs::OVERLAP2) / nc,
+            mean_normal_force: o(obs::NORMAL_FORCE) / nc,
             reference_overlap_change_mean_square: o(obs::REFERENCE_CHANGE2) / remaining.max(1) as Real,
             reference_contacts_remaining: remaining,
             nonaffine_y_mean_square: if h.has_reference_y { o(obs::NONAFFINE_Y2) / n as Real } else { 0.0 },

@@ -75,6 +75,7 @@ fn observe_rows(@builtin(global_invocation_id) gid: vec3<u32>) {
             v[OBS_SLIDING] += 1.0lf;
         }
         v[OBS_OVERLAP2] += overlap * overlap;
+        v[OBS_NORMAL_FORCE] += sqrt(norm2(force - slot3(o + SLOT_TANGENTIAL)));
         v[OBS_NORMAL_ENERGY] += 0.5lf * p.k_n * overlap * overlap;
         v[OBS_RATIO] = max(v[OBS_RATIO], overlap / (0.5lf * (props[5u * i + 1u] + props[5u * j + 1u])));
         if HISTORY {
