@@ -9,8 +9,9 @@
 //! the jobs of existing stores keep their ids. An imported packing (`packing: { from: FILE }`) has no
 //! seed; the SHA-256 of its file (`source_sha256`) stands in its identity for where FIRE starts.
 
+use crate::axes::Choice;
 use crate::job_spec::{JobSpec, OscillateJob, PackingJob, PackingOrigin, QuasistaticJob, RampJob, Snapshots, TimeStepRule, SOURCE_SHA256};
-use crate::spec::{CampaignSpec, LawGrid, PackingGrid, Precision, ProtocolGrid, RodCount};
+use crate::spec::{CampaignSpec, Candidate, LawGrid, PackingGrid, Precision, ProtocolGrid, RodCount, Setting};
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::smallest_admitted_even_n;
@@ -102,12 +103,26 @@ pub struct Expansion {
     /// Jobs that the grids give more than once, merged into one (one line per block that repeats them),
     /// then the file of each imported packing.
     pub notes: Vec<String>,
+    /// Every packing grid and protocol block of the file, in its order, with the jobs it gives first:
+    /// what `plan` costs block by block.
+    pub places: Vec<Place>,
+}
+
+/// A packing grid or a protocol block, and the jobs it gives that no place before it gives.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Place {
+    /// Where it is in the file: `packing`, `packing[k]`, `protocols[k]`.
+    pub place: String,
+    /// The ids of its jobs, in plan order.
+    pub jobs: Vec<String>,
 }
 
 /// Every job of the campaign: the packings of every grid first, then the shear jobs in the order of the
-/// protocol list, each over every packing and, for ramps and oscillations, every law of the block (its
-/// own `law`, or the campaign's). Law defaults are MODEL.md's: `k_n = 1`, `k_t = 2/7 k_n`, `c_n = 0.5`,
-/// `c_t = 0.1 c_n`. A job given twice (a value repeated, two grids or blocks that overlap) is one job.
+/// protocol list, each block over every packing it runs from (all of them, or those its `packings`
+/// chooses) and every choice of its settings ([`crate::axes`]: for ramps and oscillations the laws of the
+/// block's own `law` or the campaign's, its rates, strains and amplitudes, multiplied or, where `pair`
+/// says, zipped). Law defaults are MODEL.md's: `k_n = 1`, `k_t = 2/7 k_n`, `c_n = 0.5`, `c_t = 0.1 c_n`.
+/// A job given twice (a value repeated, two grids or blocks that overlap) is one job.
 pub fn expand(spec: &CampaignSpec) -> Vec<Job> {
     expansion(spec).jobs
 }
@@ -115,9 +130,45 @@ pub fn expand(spec: &CampaignSpec) -> Vec<Job> {
 /// [`expand`], with the notes of the jobs merged.
 pub fn expansion(spec: &CampaignSpec) -> Expansion {
     let mut merged = Merged::default();
+    let packings = packings(spec, &mut merged);
+    for (k, protocol) in spec.protocols.iter().enumerate() {
+        merged.open(&format!("protocols[{k}]"));
+        // refused when the file was read
+        let Ok(choices) = protocol.choices(protocol.law(spec)) else { continue };
+        for (packing, seen) in &packings {
+            let JobSpec::Packing(p) = &packing.spec else { continue };
+            if protocol.packings().is_some_and(|chosen| !seen.iter().any(|c| chosen.chooses(c))) {
+                continue;
+            }
+            let from = From { id: &packing.id, packing: p, precision: spec.precision };
+            for job in shear_jobs(protocol, protocol.law(spec), &choices, &from) {
+                merged.add(Job::new(job));
+            }
+        }
+    }
+    merged.finish()
+}
+
+/// What a block's `packings:` sees of every packing of the campaign, in plan order: one view per grid
+/// that gives the packing. The file's checks ([`crate::load`]) hold selectors against them.
+pub fn packing_views(spec: &CampaignSpec) -> Vec<Vec<Candidate<'_>>> {
+    packings(spec, &mut Merged::default()).into_iter().map(|(_, seen)| seen).collect()
+}
+
+/// The packings of every grid, each once (merged into `merged`), with the view of it from each grid that
+/// gives it.
+fn packings<'s>(spec: &'s CampaignSpec, merged: &mut Merged) -> Vec<(Job, Vec<Candidate<'s>>)> {
+    let mut seen: HashMap<String, Vec<Candidate<'s>>> = HashMap::new();
     for (place, grid) in spec.packing.grids() {
+        merged.open(&place);
         for packing in packing_jobs(grid, spec.precision) {
+            let seed = match packing.origin {
+                PackingOrigin::Seeded { seed, .. } => Some(seed),
+                PackingOrigin::Imported { .. } => None,
+            };
+            let view = Candidate { grid: grid.name.as_deref(), alpha: packing.alpha, phi: packing.phi, seed };
             let mut job = Job::new(JobSpec::Packing(packing));
+            seen.entry(job.id.clone()).or_default().push(view);
             if let Some(imported) = grid.imported.as_ref().filter(|_| !merged.first.contains_key(&job.id)) {
                 merged.imports.push(format!(
                     "{place}: packing {} is imported from {} (SHA-256 {}...)",
@@ -127,28 +178,18 @@ pub fn expansion(spec: &CampaignSpec) -> Expansion {
                 ));
                 job.source = Some(imported.path.clone());
             }
-            merged.add(job, &place);
+            merged.add(job);
         }
     }
-    let packings = merged.jobs.clone();
-    for (k, protocol) in spec.protocols.iter().enumerate() {
-        let place = format!("protocols[{k}]");
-        let laws = protocol.law(spec).map(laws).unwrap_or_default();
-        for packing in &packings {
-            let JobSpec::Packing(p) = &packing.spec else { continue };
-            let from = From { id: &packing.id, packing: p, precision: spec.precision };
-            for job in shear_jobs(protocol, &laws, &from) {
-                merged.add(Job::new(job), &place);
-            }
-        }
-    }
-    merged.finish()
+    merged.jobs.iter().map(|job| (job.clone(), seen.remove(&job.id).unwrap_or_default())).collect()
 }
 
 /// Jobs collected once each, with where the repeats came from.
 #[derive(Default)]
 struct Merged {
     jobs: Vec<Job>,
+    /// The places of the file so far; jobs are added to the last.
+    places: Vec<Place>,
     /// The place in the file (`packing[1]`, `protocols[0]`) that first gave each id.
     first: HashMap<String, String>,
     /// `(place, place that gave them first)` and how many jobs it repeats, in the order met.
@@ -158,13 +199,20 @@ struct Merged {
 }
 
 impl Merged {
-    fn add(&mut self, job: Job, place: &str) {
+    /// Start the jobs of the grid or block at `place`.
+    fn open(&mut self, place: &str) {
+        self.places.push(Place { place: place.to_string(), jobs: Vec::new() });
+    }
+
+    fn add(&mut self, job: Job) {
+        let place = self.places.last_mut().expect("a place is open");
         let Some(first) = self.first.get(&job.id) else {
-            self.first.insert(job.id.clone(), place.to_string());
+            self.first.insert(job.id.clone(), place.place.clone());
+            place.jobs.push(job.id.clone());
             self.jobs.push(job);
             return;
         };
-        let key = (place.to_string(), first.clone());
+        let key = (place.place.clone(), first.clone());
         match self.repeats.iter_mut().find(|(k, _)| *k == key) {
             Some((_, count)) => *count += 1,
             None => self.repeats.push((key, 1)),
@@ -185,7 +233,7 @@ impl Merged {
             })
             .chain(self.imports)
             .collect();
-        Expansion { jobs: self.jobs, notes }
+        Expansion { jobs: self.jobs, notes, places: self.places }
     }
 }
 
@@ -234,21 +282,18 @@ fn packing_jobs(grid: &PackingGrid, precision: Precision) -> Vec<PackingJob> {
     out
 }
 
-/// Every law of a law grid. Defaults are MODEL.md's: `k_n = 1`, `k_t = 2/7 k_n`, `c_n = 0.5`, `c_t = 0.1 c_n`.
-fn laws(law: &LawGrid) -> Vec<ContactParameters> {
+/// The law of a law grid at one choice of its settings. Defaults are MODEL.md's: `k_n = 1`, `k_t = 2/7 k_n`,
+/// `c_n = 0.5`, `c_t = 0.1 c_n`.
+fn law_at(law: &LawGrid, choice: &Choice) -> ContactParameters {
     let k_n = law.k_n.unwrap_or(1.0);
-    let k_ts = law.k_t.as_ref().map(|k| k.values()).unwrap_or_else(|| vec![2.0 / 7.0 * k_n]);
     let c_n = law.c_n.unwrap_or(0.5);
-    let c_ts = law.c_t.as_ref().map(|c| c.values()).unwrap_or_else(|| vec![0.1 * c_n]);
-    let mut laws = Vec::new();
-    for mu in law.mu.values() {
-        for &c_t in &c_ts {
-            for &k_t in &k_ts {
-                laws.push(ContactParameters { k_n, k_t, c_n, c_t, mu: mu.0 });
-            }
-        }
+    ContactParameters {
+        k_n,
+        k_t: choice.get(Setting::KT).unwrap_or(2.0 / 7.0 * k_n),
+        c_n,
+        c_t: choice.get(Setting::CT).unwrap_or(0.1 * c_n),
+        mu: choice.get(Setting::Mu).expect("a law grid has mu"),
     }
-    laws
 }
 
 /// The packing a block's jobs start from.
@@ -258,12 +303,16 @@ struct From<'a> {
     precision: Precision,
 }
 
-/// The jobs of one protocol block from one packing, over `laws` (the block's law grid).
-fn shear_jobs(protocol: &ProtocolGrid, laws: &[ContactParameters], from: &From) -> Vec<JobSpec> {
+/// The jobs of one protocol block from one packing, one per choice of its settings (`choices`, of the
+/// block with `law`, [`ProtocolGrid::choices`]) and, for a ramp, per time step.
+fn shear_jobs(protocol: &ProtocolGrid, law: Option<&LawGrid>, choices: &[Choice], from: &From) -> Vec<JobSpec> {
     let (packing, precision) = (from.id.to_string(), from.precision);
+    let value = |choice: &Choice, setting| choice.get(setting).expect("an axis of every block of its kind");
     let mut out = Vec::new();
     match protocol {
         ProtocolGrid::Ramp(block) => {
+            // a ramp needs a law (refused when the file was read)
+            let Some(law) = law else { return out };
             // one entry per time step: absolute, relative to the default or to the limit, or the default
             let mut steps: Vec<Option<TimeStepRule>> = block.time_step_rules().into_iter().map(Some).collect();
             if steps.is_empty() {
@@ -281,72 +330,59 @@ fn shear_jobs(protocol: &ProtocolGrid, laws: &[ContactParameters], from: &From) 
             };
             let sampling =
                 block.sampling.map(|s| StrainSampling { smallest_strain: s.smallest_strain, per_decade: s.per_decade, linear: s.linear });
-            for law in laws {
-                for strain_rate in block.strain_rate.values() {
-                    for final_strain in block.final_strains(law.mu) {
-                        for &time_step in &steps {
-                            out.push(JobSpec::Ramp(RampJob {
-                                packing: packing.clone(),
-                                precision,
-                                law: *law,
-                                strain_rate,
-                                final_strain,
-                                sampling,
-                                time_step,
-                                modulus_window: block.modulus_window.map(|[lo, hi]| (lo, hi)),
-                                snapshots: snapshots.clone(),
-                            }));
-                        }
-                    }
+            for choice in choices {
+                let law = law_at(law, choice);
+                // final_strain, or final_strain_per_mu times the friction (exactly one, checked when read)
+                let Some(final_strain) = choice.get(Setting::FinalStrain).or(block.final_strain_per_mu.map(|k| k * law.mu)) else {
+                    continue;
+                };
+                for &time_step in &steps {
+                    out.push(JobSpec::Ramp(RampJob {
+                        packing: packing.clone(),
+                        precision,
+                        law,
+                        strain_rate: value(choice, Setting::StrainRate),
+                        final_strain,
+                        sampling,
+                        time_step,
+                        modulus_window: block.modulus_window.map(|[lo, hi]| (lo, hi)),
+                        snapshots: snapshots.clone(),
+                    }));
                 }
             }
         }
         ProtocolGrid::Oscillate(block) => {
-            for law in laws {
-                for amplitude in block.amplitude.values() {
-                    for strain_rate in block.strain_rate.values() {
-                        out.push(JobSpec::Oscillate(OscillateJob {
-                            packing: packing.clone(),
-                            precision,
-                            law: *law,
-                            amplitude,
-                            strain_rate,
-                            omega: block.omega,
-                            cycles: block.cycles,
-                            samples_per_cycle: block.samples_per_cycle,
-                        }));
-                    }
-                }
+            let Some(law) = law else { return out };
+            for choice in choices {
+                out.push(JobSpec::Oscillate(OscillateJob {
+                    packing: packing.clone(),
+                    precision,
+                    law: law_at(law, choice),
+                    amplitude: value(choice, Setting::Amplitude),
+                    strain_rate: value(choice, Setting::StrainRate),
+                    omega: block.omega,
+                    cycles: block.cycles,
+                    samples_per_cycle: block.samples_per_cycle,
+                }));
             }
         }
         ProtocolGrid::Quasistatic(block) => {
-            // without a law of its own: one frictionless job per step and final strain
-            let laws: Vec<Option<ContactParameters>> =
-                if block.law.is_some() { laws.iter().copied().map(Some).collect() } else { vec![None] };
-            // without first_strain: equal increments only
-            let log_steps: Vec<Option<LogSteps>> = match (&block.first_strain, block.strain_steps_per_decade) {
-                (Some(first), Some(per_decade)) => {
-                    first.values().into_iter().map(|first_strain| Some(LogSteps { first_strain, per_decade })).collect()
-                }
-                _ => vec![None],
-            };
-            for law in laws {
-                for strain_step in block.strain_step.values() {
-                    for final_strain in block.final_strain.values() {
-                        for &log_steps in &log_steps {
-                            out.push(JobSpec::Quasistatic(QuasistaticJob {
-                                packing: packing.clone(),
-                                precision,
-                                law,
-                                strain_step,
-                                final_strain,
-                                fire_tolerance: from.packing.fire_tolerance,
-                                log_steps,
-                                cycles: block.cycles,
-                            }));
-                        }
-                    }
-                }
+            for choice in choices {
+                out.push(JobSpec::Quasistatic(QuasistaticJob {
+                    packing: packing.clone(),
+                    precision,
+                    // without a law of its own: frictionless
+                    law: law.map(|l| law_at(l, choice)),
+                    strain_step: value(choice, Setting::StrainStep),
+                    final_strain: value(choice, Setting::FinalStrain),
+                    fire_tolerance: from.packing.fire_tolerance,
+                    // without first_strain: equal increments only
+                    log_steps: block
+                        .strain_steps_per_decade
+                        .zip(choice.get(Setting::FirstStrain))
+                        .map(|(per_decade, first_strain)| LogSteps { first_strain, per_decade }),
+                    cycles: block.cycles,
+                }));
             }
         }
     }

@@ -1,7 +1,7 @@
 //! # rodpack-campaign
 //!
 //! Campaign files and the jobs they expand to: the YAML spec with its JSON Schema ([`spec`]), reading and
-//! checking a file with errors that name the file, line, column and key ([`load`]), grid expansion and job
+//! checking a file with errors that name the file, line, column and key ([`load`]), grid expansion (a block's settings as axes, multiplied or paired: [`axes`]) and job
 //! identity ([`jobs`]), each job's parameters as the protocol's typed spec ([`job_spec`]), the plan a user
 //! reviews before running ([`plan`], with the machine's speed kept by [`calibration`]), the HDF5 store written in whole generations ([`store`], the crate `rodpack-store`, layout in
 //! `schemas/results.md`), the runner with workers, shards, checkpoints, resume, progress and per-job logs
@@ -27,6 +27,7 @@
 //!
 //! It knows nothing of kernels: it drives `rodpack-protocols`, which drive an engine backend.
 
+pub mod axes;
 pub mod calibration;
 pub mod claim;
 mod error;

@@ -7,7 +7,7 @@
 //! by its path (`protocols[1].law.mu`), found in the text by walking the YAML document to that node.
 
 use crate::import;
-use crate::spec::{CampaignSpec, LawGrid, OneOrMany, PackingGrid, ProtocolGrid, RampGrid, RodCount};
+use crate::spec::{CampaignSpec, Candidate, LawGrid, OneOrMany, PackingChoice, PackingGrid, ProtocolGrid, RampGrid, RodCount};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::{check_packing_box, smallest_admitted_even_n};
 use std::path::{Path, PathBuf};
@@ -261,6 +261,7 @@ impl Checker<'_> {
         for (path, grid) in spec.packing.grids() {
             self.packing(&path, grid)?;
         }
+        self.grid_names(spec)?;
         if let Some(law) = &spec.law {
             self.law("law", law)?;
             let takes_it = |p: &ProtocolGrid| match p {
@@ -275,10 +276,104 @@ impl Checker<'_> {
                 ));
             }
         }
+        let views = crate::jobs::packing_views(spec);
         for (k, protocol) in spec.protocols.iter().enumerate() {
-            self.protocol(&format!("protocols[{k}]"), protocol, spec)?;
+            let path = format!("protocols[{k}]");
+            self.protocol(&path, protocol, spec)?;
+            if let Err(e) = protocol.choices(protocol.law(spec)) {
+                return Err(self.fail(&format!("{path}.pair"), e));
+            }
+            if let Some(chosen) = protocol.packings() {
+                self.packings(&format!("{path}.packings"), chosen, spec, &views)?;
+            }
         }
         Ok(())
+    }
+
+    /// The names of the packing grids, each given once.
+    fn grid_names(&self, spec: &CampaignSpec) -> Result<(), SpecError> {
+        let grids = spec.packing.grids();
+        for (k, (place, grid)) in grids.iter().enumerate() {
+            let Some(name) = &grid.name else { continue };
+            if let Some((first, _)) = grids[..k].iter().find(|(_, g)| g.name.as_ref() == Some(name)) {
+                return Err(self.fail(
+                    &format!("{place}.name"),
+                    format!("{name:?} names {first} already: give each grid its own name (a block's `packings: {{ grid: NAME }}` chooses by it)"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// A block's `packings:`: every grid it names exists, every value it lists is that of some packing
+    /// (of the grids it names), and each selector chooses at least one packing. `views` is what a selector
+    /// sees of each packing ([`crate::jobs::packing_views`]).
+    fn packings(&self, path: &str, chosen: &PackingChoice, spec: &CampaignSpec, views: &[Vec<Candidate>]) -> Result<(), SpecError> {
+        let names: Vec<&str> = spec.packing.grids().into_iter().filter_map(|(_, g)| g.name.as_deref()).collect();
+        for (at, selector) in chosen.selectors() {
+            let path = format!("{path}{at}");
+            let key = |k: &str| format!("{path}.{k}");
+            let grids = selector.grid.as_ref().map(OneOrMany::values);
+            for name in grids.iter().flatten() {
+                if !names.contains(&name.as_str()) {
+                    let named = if names.is_empty() {
+                        "no grid of `packing:` has a name: give the grid `name: NAME` to choose it by name, or choose by alpha, \
+                         phi and seed"
+                            .to_string()
+                    } else {
+                        format!("the grids are named {}", names.join(", "))
+                    };
+                    return Err(self.fail(&key("grid"), format!("{name:?} names no packing grid: {named}")));
+                }
+            }
+            // the packings of the named grids (of all, without `grid`), against which each key is held
+            let of_grids: Vec<&Candidate> = views
+                .iter()
+                .flatten()
+                .filter(|c| grids.as_ref().is_none_or(|g| c.grid.is_some_and(|n| g.iter().any(|g| g == n))))
+                .collect();
+            let within = match &grids {
+                Some(g) => format!(" of grid {}", g.join(", ")),
+                None => String::new(),
+            };
+            self.listed(&key("alpha"), &selector.alpha, of_grids.iter().map(|c| Some(c.alpha)), &within)?;
+            self.listed(&key("phi"), &selector.phi, of_grids.iter().map(|c| Some(c.phi)), &within)?;
+            self.listed(&key("seed"), &selector.seed, of_grids.iter().map(|c| c.seed), &within)?;
+            if !views.iter().flatten().any(|c| selector.chooses(c)) {
+                return Err(self.fail(
+                    &path,
+                    "chooses no packing: each value it lists is that of some packing, but no packing has them together; \
+                     list values one packing has (a list of selectors under `packings` chooses the packings of any of them)",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Every value a selector lists under `key` is the value of some packing (`have`, `None`: a packing
+    /// without one), else the values there are.
+    fn listed<T: PartialEq + Clone + PartialOrd + std::fmt::Display>(
+        &self,
+        key: &str,
+        listed: &Option<OneOrMany<T>>,
+        have: impl Iterator<Item = Option<T>>,
+        within: &str,
+    ) -> Result<(), SpecError> {
+        let Some(listed) = listed else { return Ok(()) };
+        let mut have: Vec<T> = have.flatten().collect();
+        have.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+        have.dedup();
+        match listed.values().into_iter().find(|v| !have.contains(v)) {
+            None => Ok(()),
+            Some(v) => {
+                let values = have.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ");
+                let there = if values.is_empty() { "none of them has one".to_string() } else { format!("theirs are {values}") };
+                Err(self.fail(
+                    key,
+                    format!("{v} chooses no packing: no packing{within} has it ({there}; numbers are compared exactly as written)"),
+                ))
+            }
+        }
     }
 
     /// Read the file of every grid with `from` (relative to the campaign file's folder), check it against

@@ -60,7 +60,25 @@ pub struct Plan {
     pub varying: BTreeMap<String, Vec<String>>,
     pub calibration_particle_steps_per_second: f64,
     pub total_steps: u64,
+    pub total_particle_steps: u64,
     pub total_seconds: f64,
+    /// The cost of each packing grid and protocol block, in the file's order.
+    pub blocks: Vec<BlockCost>,
+}
+
+/// What one packing grid or protocol block costs: the jobs it gives first (a job two blocks give counts
+/// for the first, [`crate::jobs::Place`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct BlockCost {
+    /// `packing`, `packing[k]`, `protocols[k]`.
+    pub place: String,
+    /// The kind of its jobs (`None` where it gives no job of its own).
+    pub kind: Option<JobKind>,
+    pub jobs: usize,
+    pub estimated_steps: u64,
+    /// Rods times steps, summed over its jobs.
+    pub estimated_particle_steps: u64,
+    pub estimated_seconds: f64,
 }
 
 /// Steps of a job on packings of aspect ratio `alpha`: strain over rate and the law's default step (or
@@ -166,13 +184,38 @@ pub fn plan(expansion: &Expansion, rate: f64, statuses: &BTreeMap<String, (Statu
     // an imported packing's file hash is shown as a packing's seed would be, whether or not it varies
     let varying =
         values.into_iter().filter(|(k, v)| v.len() > 1 || k == SOURCE_SHA256).map(|(k, v)| (k, v.into_iter().collect())).collect();
+    let by_id: BTreeMap<&str, &PlannedJob> = planned.iter().map(|j| (j.id.as_str(), j)).collect();
+    let blocks = expansion
+        .places
+        .iter()
+        .map(|place| {
+            let jobs: Vec<&PlannedJob> = place.jobs.iter().filter_map(|id| by_id.get(id.as_str()).copied()).collect();
+            BlockCost {
+                place: place.place.clone(),
+                kind: jobs.first().map(|j| j.kind),
+                jobs: jobs.len(),
+                estimated_steps: jobs.iter().map(|j| j.estimated_steps).sum(),
+                estimated_particle_steps: jobs.iter().map(|j| j.particle_steps()).sum(),
+                estimated_seconds: jobs.iter().map(|j| j.estimated_seconds).sum(),
+            }
+        })
+        .collect();
     Plan {
         total_steps: planned.iter().map(|j| j.estimated_steps).sum(),
+        total_particle_steps: planned.iter().map(PlannedJob::particle_steps).sum(),
         total_seconds: planned.iter().map(|j| j.estimated_seconds).sum(),
+        blocks,
         jobs: planned,
         notes: expansion.notes.clone(),
         varying,
         calibration_particle_steps_per_second: rate,
+    }
+}
+
+impl PlannedJob {
+    /// Rods times estimated steps.
+    pub fn particle_steps(&self) -> u64 {
+        self.particles * self.estimated_steps
     }
 }
 
@@ -228,6 +271,21 @@ impl Plan {
             human(self.total_seconds),
             self.calibration_particle_steps_per_second
         ));
+        out.push_str(&format!(
+            "\n{:<16} {:<12} {:>8} {:>16} {:>12} {:>7}\n",
+            "block", "kind", "jobs", "particle-steps", "est. time", "share"
+        ));
+        for b in &self.blocks {
+            out.push_str(&format!(
+                "{:<16} {:<12} {:>8} {:>16.3e} {:>12} {:>6.1}%\n",
+                b.place,
+                b.kind.map_or("-".to_string(), |k| k.to_string()),
+                b.jobs,
+                b.estimated_particle_steps as f64,
+                human(b.estimated_seconds),
+                100.0 * b.estimated_seconds / self.total_seconds.max(f64::MIN_POSITIVE)
+            ));
+        }
         for note in &self.notes {
             out.push_str(&format!("note: {note}\n"));
         }

@@ -71,6 +71,15 @@ impl GridValue for usize {
     }
 }
 
+impl GridValue for String {
+    fn from_scalar(s: &Scalar) -> Result<Self, String> {
+        match *s {
+            Scalar::Text(t) => Ok(t.to_string()),
+            _ => Err("is not a name".into()),
+        }
+    }
+}
+
 /// Names the alternatives of a grid key: `a number or a list`, `a number, a list, or auto`.
 fn alternatives(words: &[&str], list: bool) -> String {
     let mut all: Vec<String> = vec!["a number".into()];
@@ -332,7 +341,8 @@ pub struct CampaignSpec {
     /// The contact law of the ramps and oscillations that give none of their own.
     #[serde(default)]
     pub law: Option<LawGrid>,
-    /// Protocols run from every packing; none: a campaign of packings alone.
+    /// Protocol blocks, each run from every packing or from those its `packings` chooses; none: a campaign
+    /// of packings alone.
     #[serde(default)]
     pub protocols: Vec<ProtocolGrid>,
 }
@@ -395,6 +405,10 @@ impl Packings {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PackingGrid {
+    /// A name for the grid, by which a protocol block's `packings: { grid: NAME }` chooses its packings
+    /// (not part of any job's identity).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
     /// Number of rods, or `auto`: the smallest even number the box rule admits at each alpha and phi.
     /// Required, with `alpha`, `phi` and `seed`, unless `from` is given (then it is checked against the file).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -450,6 +464,134 @@ impl PackingGrid {
     /// The seeds (none where `seed` is left out).
     pub fn seeds(&self) -> Vec<u64> {
         self.seed.as_ref().map(OneOrMany::values).unwrap_or_default()
+    }
+}
+
+/// `packings:` of a protocol block: the packings it runs from, one selector or a list of them (a packing
+/// is chosen when any selector chooses it). A block without it runs from every packing. It chooses, and
+/// is no part of any job's identity: a job it keeps has the id it has without it.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+#[serde(untagged)]
+pub enum PackingChoice {
+    One(PackingSelector),
+    Any(Vec<PackingSelector>),
+}
+
+impl<'de> Deserialize<'de> for PackingChoice {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct ChoiceVisitor;
+        impl<'de> Visitor<'de> for ChoiceVisitor {
+            type Value = PackingChoice;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a selector of packings (grid, alpha, phi, seed) or a list of selectors")
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<PackingChoice, A::Error> {
+                PackingSelector::deserialize(de::value::MapAccessDeserializer::new(map)).map(PackingChoice::One)
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<PackingChoice, A::Error> {
+                let mut selectors = Vec::new();
+                while let Some(s) = seq.next_element()? {
+                    selectors.push(s);
+                }
+                if selectors.is_empty() {
+                    return Err(de::Error::custom(
+                        "an empty list of selectors chooses no packing; give a selector (grid, alpha, phi, seed), or leave \
+                         `packings` out to run from every packing",
+                    ));
+                }
+                Ok(PackingChoice::Any(selectors))
+            }
+        }
+        d.deserialize_any(ChoiceVisitor)
+    }
+}
+
+impl PackingChoice {
+    /// Every selector with its place under `packings` (`""`, or `[k]` in a list).
+    pub fn selectors(&self) -> Vec<(String, &PackingSelector)> {
+        match self {
+            PackingChoice::One(s) => vec![(String::new(), s)],
+            PackingChoice::Any(ss) => ss.iter().enumerate().map(|(k, s)| (format!("[{k}]"), s)).collect(),
+        }
+    }
+
+    /// Whether a packing, seen from one of the grids that give it, is chosen.
+    pub fn chooses(&self, packing: &Candidate) -> bool {
+        self.selectors().iter().any(|(_, s)| s.chooses(packing))
+    }
+}
+
+/// One selector of `packings:`: the packings of the named grids (`grid`, each a grid's `name`) whose
+/// `alpha`, `phi` and `seed` are each among the values listed, for the keys it gives. Numbers compare
+/// exactly: both sides are read from the file by the same parser, so `0.11` chooses the packings of
+/// `phi: [0.10, 0.11]` and `0.110` is the same value, while `0.1100001` is another.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PackingSelector {
+    /// Names of packing grids (`name:` in `packing:`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid: Option<OneOrMany<String>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<OneOrMany<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi: Option<OneOrMany<f64>>,
+    /// Seeds (an imported packing has none, so a seed chooses none of them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<OneOrMany<u64>>,
+}
+
+impl PackingSelector {
+    /// Whether `packing` has a value listed under every key the selector gives.
+    pub fn chooses(&self, packing: &Candidate) -> bool {
+        fn among<T: PartialEq + Clone>(listed: &Option<OneOrMany<T>>, value: Option<T>) -> bool {
+            listed.as_ref().is_none_or(|l| value.is_some_and(|v| l.values().contains(&v)))
+        }
+        among(&self.grid, packing.grid.map(str::to_string))
+            && among(&self.alpha, Some(packing.alpha))
+            && among(&self.phi, Some(packing.phi))
+            && among(&self.seed, packing.seed)
+    }
+}
+
+/// What a selector sees of a packing from one grid that gives it: the grid's name and the packing's
+/// `alpha`, `phi` and `seed` (none for an imported packing).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate<'a> {
+    pub grid: Option<&'a str>,
+    pub alpha: f64,
+    pub phi: f64,
+    pub seed: Option<u64>,
+}
+
+/// A setting of a protocol block that takes a list of values, an axis of the block's grid, by its key:
+/// the law's `mu`, `c_t` and `k_t` (of the law the block runs with, its own or the campaign's), and the
+/// block's own lists. Every combination of the axes' values is a job, except for the settings `pair`
+/// names, whose lists are zipped ([`crate::axes`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, JsonSchema)]
+pub enum Setting {
+    #[serde(rename = "mu")]
+    Mu,
+    #[serde(rename = "c_t")]
+    CT,
+    #[serde(rename = "k_t")]
+    KT,
+    #[serde(rename = "strain_rate")]
+    StrainRate,
+    #[serde(rename = "final_strain")]
+    FinalStrain,
+    #[serde(rename = "amplitude")]
+    Amplitude,
+    #[serde(rename = "strain_step")]
+    StrainStep,
+    #[serde(rename = "first_strain")]
+    FirstStrain,
+}
+
+impl fmt::Display for Setting {
+    /// The key, as the file writes it (from the serde name, so the two cannot differ).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let key = serde_json::to_value(self).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+        f.write_str(&key)
     }
 }
 
@@ -515,6 +657,13 @@ pub use rodpack_protocols::time_step_rule::TimeStepRule;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RampGrid {
+    /// The packings this block runs from (default: every packing); see [`PackingChoice`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub packings: Option<PackingChoice>,
+    /// Settings whose lists are zipped instead of multiplied, the i-th value of each going together
+    /// (`[mu, strain_rate]`: a rate per friction); see [`Setting`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pair: Option<Vec<Setting>>,
     /// The contact law grid of this block, in place of the campaign's `law`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub law: Option<LawGrid>,
@@ -599,6 +748,13 @@ impl RampGrid {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OscillateGrid {
+    /// The packings this block runs from (default: every packing); see [`PackingChoice`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub packings: Option<PackingChoice>,
+    /// Settings whose lists are zipped instead of multiplied, the i-th value of each going together
+    /// (`[mu, strain_rate]`: a rate per friction); see [`Setting`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pair: Option<Vec<Setting>>,
     /// The contact law grid of this block, in place of the campaign's `law`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub law: Option<LawGrid>,
@@ -619,6 +775,13 @@ pub struct OscillateGrid {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct QuasistaticGrid {
+    /// The packings this block runs from (default: every packing); see [`PackingChoice`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub packings: Option<PackingChoice>,
+    /// Settings whose lists are zipped instead of multiplied, the i-th value of each going together
+    /// (`[mu, strain_rate]`: a rate per friction); see [`Setting`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pair: Option<Vec<Setting>>,
     /// Strain steps (the equal increments; with `first_strain`, the linear targets beside the logarithmic ones).
     pub strain_step: OneOrMany<f64>,
     pub final_strain: OneOrMany<f64>,
@@ -641,7 +804,8 @@ pub struct QuasistaticGrid {
     pub law: Option<LawGrid>,
 }
 
-/// A protocol block and its own grid, tagged by `kind`; every block runs from every packing. A new kind
+/// A protocol block and its own grid, tagged by `kind`; a block runs from every packing, or from those its
+/// `packings` chooses. A new kind
 /// is a struct of its keys here, a variant below, its jobs in [`crate::jobs`] and its run in the executor.
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "lowercase")]
@@ -672,6 +836,24 @@ impl ProtocolGrid {
             }
             // its own law only: the campaign's would change the frictionless reference's jobs
             ProtocolGrid::Quasistatic(QuasistaticGrid { law, .. }) => law.as_ref(),
+        }
+    }
+
+    /// The packings the block runs from (`None`: every packing).
+    pub fn packings(&self) -> Option<&PackingChoice> {
+        match self {
+            ProtocolGrid::Ramp(RampGrid { packings, .. })
+            | ProtocolGrid::Oscillate(OscillateGrid { packings, .. })
+            | ProtocolGrid::Quasistatic(QuasistaticGrid { packings, .. }) => packings.as_ref(),
+        }
+    }
+
+    /// The settings the block zips (empty: every setting multiplies).
+    pub fn pair(&self) -> &[Setting] {
+        match self {
+            ProtocolGrid::Ramp(RampGrid { pair, .. })
+            | ProtocolGrid::Oscillate(OscillateGrid { pair, .. })
+            | ProtocolGrid::Quasistatic(QuasistaticGrid { pair, .. }) => pair.as_deref().unwrap_or_default(),
         }
     }
 

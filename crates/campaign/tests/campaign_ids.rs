@@ -1,7 +1,9 @@
 //! Every job of the campaign files in `campaigns/` keeps its id: `campaign_ids.txt` beside this file lists
 //! them as the string-keyed expansion made them before the job parameters were typed (`file id kind`,
 //! in plan order). A change to how jobs are described or expanded must not rename a job, or every store
-//! made with the file would recompute it.
+//! made with the file would recompute it. `campaigns/paper/full.yaml`'s lines are the 264 of its first
+//! 992 that remain since its sweeps were attached to one packing per alpha (`packings:`), in the same
+//! order and with the same ids.
 
 use rodpack_campaign::jobs::expand;
 use rodpack_campaign::load::load;
