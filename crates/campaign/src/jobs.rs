@@ -133,15 +133,16 @@ pub fn expansion(spec: &CampaignSpec) -> Expansion {
     let packings = packings(spec, &mut merged);
     for (k, protocol) in spec.protocols.iter().enumerate() {
         merged.open(&format!("protocols[{k}]"));
+        let law = protocol.law(spec);
         // refused when the file was read
-        let Ok(choices) = protocol.choices(protocol.law(spec)) else { continue };
+        let Ok(choices) = protocol.choices(law) else { continue };
         for (packing, seen) in &packings {
             let JobSpec::Packing(p) = &packing.spec else { continue };
             if protocol.packings().is_some_and(|chosen| !seen.iter().any(|c| chosen.chooses(c))) {
                 continue;
             }
             let from = From { id: &packing.id, packing: p, precision: spec.precision };
-            for job in shear_jobs(protocol, protocol.law(spec), &choices, &from) {
+            for job in shear_jobs(protocol, law, &choices, &from) {
                 merged.add(Job::new(job));
             }
         }

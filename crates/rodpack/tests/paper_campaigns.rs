@@ -47,5 +47,34 @@ fn the_paper_campaigns_plan_with_every_kind_of_job_over_the_papers_ranges() {
         assert!(c_t.first() == Some(&0.05) && c_t.last() == Some(&2.0), "{name}: c_t/c_n = 0.1 ... 4, got {c_t:?}");
         assert_eq!(values(&p, "oscillate", "amplitude"), [1e-4], "{name}");
         assert!(p["total_seconds"].as_f64().unwrap() > 0.0, "{name}: a cost");
+        // the cost per grid and block adds up to the total
+        let blocks = p["blocks"].as_array().unwrap();
+        let sum = |key: &str| blocks.iter().map(|b| b[key].as_u64().unwrap()).sum::<u64>();
+        assert_eq!(sum("jobs"), p["jobs"].as_array().unwrap().len() as u64, "{name}");
+        assert_eq!(sum("estimated_particle_steps"), p["total_particle_steps"].as_u64().unwrap(), "{name}");
     }
+}
+
+/// full.yaml's friction and viscous sweeps run from one packing per alpha (`packings:`), its other blocks
+/// from all 32.
+#[test]
+fn the_full_campaigns_sweeps_run_from_one_packing_per_alpha() {
+    let p = plan("full");
+    let jobs: Vec<u64> = p["blocks"].as_array().unwrap().iter().map(|b| b["jobs"].as_u64().unwrap()).collect();
+    // 4 grids of 8 packings; quasistatic, moduli ramps at two rates, friction sweep (8 mu), the cycle,
+    // viscous sweep (6 c_t x 3 rates)
+    assert_eq!(jobs, [8, 8, 8, 8, 32, 32 * 2, 4 * 8, 32, 4 * 18]);
+    let packing_of = |id: &str| p["jobs"].as_array().unwrap().iter().find(|j| j["id"] == id).unwrap()["parameters"].clone();
+    let mut swept: Vec<(f64, f64, u64)> = p["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|j| j["kind"] == "ramp" && j["parameters"]["mu"].as_f64() == Some(1e-7))
+        .map(|j| {
+            let q = packing_of(j["depends_on"].as_str().unwrap());
+            (q["alpha"].as_f64().unwrap(), q["phi"].as_f64().unwrap(), q["seed"].as_u64().unwrap())
+        })
+        .collect();
+    swept.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    assert_eq!(swept, [(5.0, 0.57, 1), (10.0, 0.42, 1), (20.0, 0.23, 1), (40.0, 0.11, 1)]);
 }
