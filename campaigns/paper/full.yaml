@@ -1,7 +1,7 @@
 # The paper's study at the paper's scale (MODEL.md, "What the paper reports"): alpha up to 40, the paper's
 # box rule and 6144 rods, ramps at 1e-7 (moduli checked at 1e-8), mu = 1e-7 ... 1 and 10, the strain cycle at
 # gamma_0 = 1e-4, mu = 1e-5, and the viscous sweep c_t/c_n = 0.1 ... 4 at mu = 0 over rates 1e-6 ... 1e-8.
-#   rodpack campaign plan  campaigns/paper/full.yaml            # its cost on this CPU, job by job
+#   rodpack campaign plan  campaigns/paper/full.yaml            # its cost on this CPU, job by job and block by block
 #   rodpack campaign slurm campaigns/paper/full.yaml > full.sh  # one shard per array task (docs/cluster.md)
 #   rodpack campaign run   campaigns/paper/full.yaml --shard K/N --workers W
 # The plan: 264 jobs (32 packings of 6144 rods; on each a quasistatic run, the two moduli ramps and an
