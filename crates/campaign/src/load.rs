@@ -7,7 +7,9 @@
 //! by its path (`protocols[1].law.mu`), found in the text by walking the YAML document to that node.
 
 use crate::import;
-use crate::spec::{CampaignSpec, Candidate, LawGrid, OneOrMany, PackingChoice, PackingGrid, ProtocolGrid, RampGrid, RodCount};
+use crate::spec::{
+    CampaignSpec, Candidate, LawGrid, OneOrMany, PackingChoice, PackingGrid, PackingSelector, ProtocolGrid, RampGrid, RodCount,
+};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::{check_packing_box, smallest_admitted_even_n};
 use std::path::{Path, PathBuf};
@@ -327,11 +329,8 @@ impl Checker<'_> {
                 }
             }
             // the packings of the named grids (of all, without `grid`), against which each key is held
-            let of_grids: Vec<&Candidate> = views
-                .iter()
-                .flatten()
-                .filter(|c| grids.as_ref().is_none_or(|g| c.grid.is_some_and(|n| g.iter().any(|g| g == n))))
-                .collect();
+            let by_grid = PackingSelector { grid: selector.grid.clone(), alpha: None, phi: None, seed: None };
+            let of_grids: Vec<&Candidate> = views.iter().flatten().filter(|c| by_grid.chooses(c)).collect();
             let within = match &grids {
                 Some(g) => format!(" of grid {}", g.join(", ")),
                 None => String::new(),
