@@ -357,29 +357,49 @@ pub enum Packings {
 
 impl<'de> Deserialize<'de> for Packings {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct PackingsVisitor;
-        impl<'de> Visitor<'de> for PackingsVisitor {
-            type Value = Packings;
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a grid of packings (n, alpha, phi, seed) or a list of grids")
-            }
-            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<Packings, A::Error> {
-                PackingGrid::deserialize(de::value::MapAccessDeserializer::new(map)).map(Packings::One)
-            }
-            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Packings, A::Error> {
-                let mut grids = Vec::new();
-                while let Some(g) = seq.next_element()? {
-                    grids.push(g);
-                }
-                if grids.is_empty() {
-                    return Err(de::Error::custom(
-                        "an empty list of grids makes no packing; give a grid (n, alpha, phi, seed) or a list of them",
-                    ));
-                }
-                Ok(Packings::Many(grids))
-            }
+        let read = MappingOrList::<PackingGrid> {
+            expecting: "a grid of packings (n, alpha, phi, seed) or a list of grids",
+            empty: "an empty list of grids makes no packing; give a grid (n, alpha, phi, seed) or a list of them",
+            value: PhantomData,
+        };
+        Ok(match d.deserialize_any(read)? {
+            OneOrList::One(g) => Packings::One(g),
+            OneOrList::List(gs) => Packings::Many(gs),
+        })
+    }
+}
+
+/// A mapping or a list of them, read in place (so an error inside one stands at its own line).
+enum OneOrList<T> {
+    One(T),
+    List(Vec<T>),
+}
+
+/// Reads what `packing:` and a block's `packings:` take: one mapping, or a list of them that is not empty
+/// (`empty` says why and what to give instead).
+struct MappingOrList<T> {
+    expecting: &'static str,
+    empty: &'static str,
+    value: PhantomData<T>,
+}
+
+impl<'de, T: Deserialize<'de>> Visitor<'de> for MappingOrList<T> {
+    type Value = OneOrList<T>;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(self.expecting)
+    }
+    fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<OneOrList<T>, A::Error> {
+        T::deserialize(de::value::MapAccessDeserializer::new(map)).map(OneOrList::One)
+    }
+    fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<OneOrList<T>, A::Error> {
+        let mut items = Vec::new();
+        while let Some(item) = seq.next_element()? {
+            items.push(item);
         }
-        d.deserialize_any(PackingsVisitor)
+        if items.is_empty() {
+            return Err(de::Error::custom(self.empty));
+        }
+        Ok(OneOrList::List(items))
     }
 }
 
@@ -479,30 +499,16 @@ pub enum PackingChoice {
 
 impl<'de> Deserialize<'de> for PackingChoice {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct ChoiceVisitor;
-        impl<'de> Visitor<'de> for ChoiceVisitor {
-            type Value = PackingChoice;
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a selector of packings (grid, alpha, phi, seed) or a list of selectors")
-            }
-            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<PackingChoice, A::Error> {
-                PackingSelector::deserialize(de::value::MapAccessDeserializer::new(map)).map(PackingChoice::One)
-            }
-            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<PackingChoice, A::Error> {
-                let mut selectors = Vec::new();
-                while let Some(s) = seq.next_element()? {
-                    selectors.push(s);
-                }
-                if selectors.is_empty() {
-                    return Err(de::Error::custom(
-                        "an empty list of selectors chooses no packing; give a selector (grid, alpha, phi, seed), or leave \
-                         `packings` out to run from every packing",
-                    ));
-                }
-                Ok(PackingChoice::Any(selectors))
-            }
-        }
-        d.deserialize_any(ChoiceVisitor)
+        let read = MappingOrList::<PackingSelector> {
+            expecting: "a selector of packings (grid, alpha, phi, seed) or a list of selectors",
+            empty: "an empty list of selectors chooses no packing; give a selector (grid, alpha, phi, seed), or leave \
+                    `packings` out to run from every packing",
+            value: PhantomData,
+        };
+        Ok(match d.deserialize_any(read)? {
+            OneOrList::One(s) => PackingChoice::One(s),
+            OneOrList::List(ss) => PackingChoice::Any(ss),
+        })
     }
 }
 
