@@ -3,7 +3,8 @@
 //! in plan order). A change to how jobs are described or expanded must not rename a job, or every store
 //! made with the file would recompute it. `campaigns/paper/full.yaml`'s lines are the 264 of its first
 //! 992 that remain since its sweeps were attached to one packing per alpha (`packings:`), in the same
-//! order and with the same ids.
+//! order and with the same ids. `campaigns/quickstart.yaml`'s four quasistatic runs were added after its
+//! ten jobs, which kept their ids.
 
 use rodpack_campaign::jobs::expand;
 use rodpack_campaign::load::load;

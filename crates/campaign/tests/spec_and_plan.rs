@@ -17,8 +17,8 @@ fn ids(text: &str) -> Vec<String> {
 fn quickstart_expands_to_its_jobs_with_stable_ids() {
     let c = load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../campaigns/quickstart.yaml")).unwrap();
     let jobs = expand(&c.spec);
-    // 2 seeds; 2 frictions x (ramp + oscillation) per packing
-    assert_eq!(jobs.len(), 2 + 2 * 2 * 2);
+    // 2 seeds; 2 frictions x (ramp + oscillation) and the two quasistatic runs (g_0, mu = 0.05) per packing
+    assert_eq!(jobs.len(), 2 + 2 * (2 * 2 + 2));
     assert_eq!(jobs.iter().filter(|j| j.kind() == JobKind::Packing).count(), 2);
     let unique: BTreeSet<&String> = jobs.iter().map(|j| &j.id).collect();
     assert_eq!(unique.len(), jobs.len(), "ids must be distinct");
