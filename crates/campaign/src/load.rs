@@ -8,7 +8,7 @@
 
 use crate::import;
 use crate::spec::{
-    CampaignSpec, Candidate, LawGrid, OneOrMany, PackingChoice, PackingGrid, PackingSelector, ProtocolGrid, RampGrid, RodCount,
+    CampaignSpec, Candidate, LawGrid, OneOrMany, PackingChoice, PackingGrid, PackingSelector, ProtocolGrid, RampGrid, RodCount, Setting,
 };
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::{check_packing_box, smallest_admitted_even_n};
@@ -331,7 +331,7 @@ impl Checker<'_> {
                 }
             }
             // the packings of the named grids (of all, without `grid`), against which each key is held
-            let by_grid = PackingSelector { grid: selector.grid.clone(), alpha: None, phi: None, seed: None };
+            let by_grid = PackingSelector { grid: selector.grid.clone(), alpha: None, phi: None, seed: None, pressure: None };
             let of_grids: Vec<&Candidate> = views.iter().flatten().filter(|c| by_grid.chooses(c)).collect();
             let within = match &grids {
                 Some(g) => format!(" of grid {}", g.join(", ")),
@@ -340,6 +340,7 @@ impl Checker<'_> {
             self.listed(&key("alpha"), &selector.alpha, of_grids.iter().map(|c| Some(c.alpha)), &within)?;
             self.listed(&key("phi"), &selector.phi, of_grids.iter().map(|c| Some(c.phi)), &within)?;
             self.listed(&key("seed"), &selector.seed, of_grids.iter().map(|c| c.seed), &within)?;
+            self.listed(&key("pressure"), &selector.pressure, of_grids.iter().map(|c| c.pressure), &within)?;
             if !views.iter().flatten().any(|c| selector.chooses(c)) {
                 return Err(self.fail(
                     &path,
@@ -666,20 +667,27 @@ impl Checker<'_> {
                 }
                 self.all_positive(&key("strain_step"), &q.strain_step, "")?;
                 self.all_positive(&key("final_strain"), &q.final_strain, "")?;
-                let largest = q.final_strain.values().into_iter().fold(f64::INFINITY, f64::min);
-                if let Some(s) = q.strain_step.values().into_iter().find(|s| *s > largest) {
-                    return Err(self.fail(&key("strain_step"), format!("{s} must not exceed the final strain {largest}")));
+                // each run's own settings (with `pair`, the zipped ones; a pair that cannot zip is refused at `pair`)
+                let runs = p.choices(p.law(spec)).unwrap_or_default();
+                let setting = |c: &crate::axes::Choice, s| c.get(s).unwrap_or(f64::NAN);
+                for c in &runs {
+                    let (step, last) = (setting(c, Setting::StrainStep), setting(c, Setting::FinalStrain));
+                    if step > last {
+                        return Err(self.fail(&key("strain_step"), format!("{step} must not exceed the final strain {last}")));
+                    }
                 }
                 match (&q.first_strain, q.strain_steps_per_decade) {
                     (None, None) => {}
                     (Some(first), Some(per_decade)) => {
                         self.all_positive(&key("first_strain"), first, "")?;
-                        let smallest = q.strain_step.values().into_iter().fold(f64::INFINITY, f64::min);
-                        if let Some(f) = first.values().into_iter().find(|f| *f >= smallest) {
-                            return Err(self.fail(
-                                &key("first_strain"),
-                                format!("{f} must be below the strain step {smallest}, (the first increment is the smallest)"),
-                            ));
+                        for c in &runs {
+                            let (f, step) = (setting(c, Setting::FirstStrain), setting(c, Setting::StrainStep));
+                            if f >= step {
+                                return Err(self.fail(
+                                    &key("first_strain"),
+                                    format!("{f} must be below the strain step {step}, (the first increment is the smallest)"),
+                                ));
+                            }
                         }
                         if per_decade == 0 {
                             return Err(self.fail(&key("strain_steps_per_decade"), "needs at least 1 increment per decade"));

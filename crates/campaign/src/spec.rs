@@ -541,8 +541,8 @@ pub enum PackingChoice {
 impl<'de> Deserialize<'de> for PackingChoice {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let read = MappingOrList::<PackingSelector> {
-            expecting: "a selector of packings (grid, alpha, phi, seed) or a list of selectors",
-            empty: "an empty list of selectors chooses no packing; give a selector (grid, alpha, phi, seed), or leave \
+            expecting: "a selector of packings (grid, alpha, phi, seed, pressure) or a list of selectors",
+            empty: "an empty list of selectors chooses no packing; give a selector (grid, alpha, phi, seed, pressure), or leave \
                     `packings` out to run from every packing",
             value: PhantomData,
         };
@@ -569,7 +569,8 @@ impl PackingChoice {
 }
 
 /// One selector of `packings:`: the packings of the named grids (`grid`, each a grid's `name`) whose
-/// `alpha`, `phi` and `seed` are each among the values listed, for the keys it gives. Numbers compare
+/// `alpha`, `phi`, `seed` and target `pressure` are each among the values listed, for the keys it gives
+/// (a packing without a target pressure has none, so `pressure` chooses only packings that have one). Numbers compare
 /// exactly: both sides are read from the file by the same parser, so `0.11` chooses the packings of
 /// `phi: [0.10, 0.11]` and `0.110` is the same value, while `0.1100001` is another.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -585,6 +586,9 @@ pub struct PackingSelector {
     /// Seeds (an imported packing has none, so a seed chooses none of them).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<OneOrMany<u64>>,
+    /// Target pressures (`pressure:` of the packing grid).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure: Option<OneOrMany<f64>>,
 }
 
 impl PackingSelector {
@@ -597,17 +601,19 @@ impl PackingSelector {
             && among(&self.alpha, Some(packing.alpha))
             && among(&self.phi, Some(packing.phi))
             && among(&self.seed, packing.seed)
+            && among(&self.pressure, packing.pressure)
     }
 }
 
 /// What a selector sees of a packing from one grid that gives it: the grid's name and the packing's
-/// `alpha`, `phi` and `seed` (none for an imported packing).
+/// `alpha`, `phi`, `seed` (none for an imported packing) and target pressure (none without one).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Candidate<'a> {
     pub grid: Option<&'a str>,
     pub alpha: f64,
     pub phi: f64,
     pub seed: Option<u64>,
+    pub pressure: Option<f64>,
 }
 
 /// A setting of a protocol block that takes a list of values, an axis of the block's grid, by its key:

@@ -188,3 +188,45 @@ fn what_a_selector_or_a_pair_cannot_mean_is_refused_at_its_key() {
     let e = err(&with(", pair: [mu, friction]"));
     assert!(e.contains("protocols[1].pair") && e.contains("unknown variant `friction`") && e.contains("strain_rate"), "{e}");
 }
+
+/// Packings at target pressures are chosen by their target: a block at `pressure: 1.0e-4` runs from the two
+/// seeds at that target only, and a target no packing has is refused at the key with the targets there are.
+#[test]
+fn a_selector_chooses_packings_by_their_target_pressure() {
+    let text = "name: p
+packing: { n: 150, alpha: 1.0, phi: 0.74, pressure: [1.0e-4, 1.0e-3], seed: [1, 2] }
+law: { mu: 0.1 }
+protocols:
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.003 }
+  - { kind: ramp, strain_rate: 1.0e-3, final_strain: 0.004, packings: { pressure: PRESSURE } }
+";
+    let jobs = expand(&parse("p.yaml", &text.replace("PRESSURE", "1.0e-4")).unwrap_or_else(|e| panic!("{e}")));
+    let target = |id: &str| jobs.iter().find(|j| j.id == id).and_then(|p| p.real("pressure_target"));
+    let chosen: Vec<Option<f64>> =
+        jobs.iter().filter(|j| j.real("final_strain") == Some(0.004)).map(|j| target(j.depends_on.as_deref().unwrap())).collect();
+    assert_eq!(chosen, vec![Some(1e-4), Some(1e-4)]);
+    assert_eq!(jobs.iter().filter(|j| j.real("final_strain") == Some(0.003)).count(), 4);
+    let err = parse("p.yaml", &text.replace("PRESSURE", "3.0e-4")).unwrap_err().to_string();
+    assert!(err.contains("packings.pressure") && err.contains("0.0001") && err.contains("0.001"), "{err}");
+}
+
+/// A quasistatic run's increment is checked against its own final strain and first increment: paired, a
+/// step larger than another run's final strain is fine; a run whose own step exceeds its final strain is not.
+#[test]
+fn paired_quasistatic_steps_are_checked_against_their_own_final_strains() {
+    let text = "name: q
+packing: { n: 150, alpha: 1.0, phi: 0.74, seed: 1 }
+protocols:
+  - kind: quasistatic
+    law: { mu: [1.0e-3, 0.1] }
+    first_strain: 1.0e-8
+    strain_steps_per_decade: 5
+    strain_step: [STEPS]
+    final_strain: [1.5e-3, 0.15]
+    pair: [mu, strain_step, final_strain]
+";
+    let jobs = expand(&parse("q.yaml", &text.replace("STEPS", "3.75e-5, 3.75e-3")).unwrap_or_else(|e| panic!("{e}")));
+    assert_eq!(jobs.iter().filter(|j| j.kind() == JobKind::Quasistatic).count(), 2);
+    let err = parse("q.yaml", &text.replace("STEPS", "3.75e-3, 3.75e-5")).unwrap_err().to_string();
+    assert!(err.contains("protocols[0].strain_step") && err.contains("0.00375") && err.contains("0.0015"), "{err}");
+}
