@@ -280,12 +280,13 @@ impl PrepareResult {
         }
         if let Some(search) = self.pressure_search.as_ref().filter(|s| !s.converged) {
             out.push(format!(
-                "pressure target {:e} not reached: pressure {:.4e} at phi {:.6} after {} rescales ({})",
+                "pressure target {:e} not reached: pressure {:.4e} at phi {:.6} after {} rescales ({}){}",
                 search.target,
                 self.pressure,
                 self.volume_fraction(),
                 search.rescales(),
-                search.stop_reason.as_deref().unwrap_or("no reason given")
+                search.stop_reason.as_deref().unwrap_or("no reason given"),
+                if search.kept.is_some() { "; the packing is the loosest jammed one above the target, not the last minimised" } else { "" }
             ));
         }
         out
@@ -383,12 +384,20 @@ pub fn prepare_packing_with(
     let Some(target) = spec.pressure else { return minimise_packing(backend, &spec.fire, run, progress) };
     let mut report = run.minimise(backend, &spec.fire, progress)?;
     let mut search = PressureSearch { target: target.pressure, relative_tolerance: target.relative_tolerance, ..Default::default() };
+    // the loosest jammed packing above the target: every decompression starts from it, and it is the
+    // packing when the target is not reached (a packing that unjammed on the way down would jam again at
+    // another phi on the way up, a jump the secant cannot follow: docs/model-notes.md)
+    let mut above: Option<(SystemState, FireReport, SearchPoint)> = None;
     while !report.interrupted {
         let point = search_point(backend, &spec.fire, report.iterations);
         search.points.push(point);
         if target.reached(&point) {
             search.converged = true;
             break;
+        }
+        if report.converged && point.carries_load && point.pressure > target.pressure && above.as_ref().is_none_or(|a| point.phi < a.2.phi)
+        {
+            above = Some((backend.export_state(), report.clone(), point));
         }
         let stop = if !report.converged {
             Some(format!("FIRE did not converge at phi {:.6}: {}", point.phi, report.stop_reason.as_deref().unwrap_or("not converged")))
@@ -402,6 +411,10 @@ pub fn prepare_packing_with(
             break;
         }
         let phi = next_phi(target.pressure, &search.points);
+        if let Some((state, _, from)) = above.as_ref().filter(|a| phi < a.2.phi && a.2.phi != point.phi) {
+            backend.import_state(state)?;
+            search.restarts_from.push(from.phi);
+        }
         let state = backend.export_state();
         let volume: Real = state.configuration.shapes.iter().map(Shape::volume).sum();
         let edge = (volume / phi).cbrt();
@@ -414,6 +427,16 @@ pub fn prepare_packing_with(
         }
         scale_box(backend, edge)?;
         report = run.minimise(backend, &spec.fire, progress)?;
+    }
+    // a target not reached: the jammed packing nearest it in log p, the loosest above it unless the last
+    // packing is jammed and nearer
+    if let (false, Some((state, kept, point))) = (search.converged || report.interrupted, above) {
+        let off = |q: &SearchPoint| (q.pressure / target.pressure).ln().abs();
+        if search.points.last().is_some_and(|l| !l.carries_load || off(l) > off(&point)) {
+            backend.import_state(&state)?;
+            search.kept = Some(point);
+            report = kept;
+        }
     }
     let mut result = packing_result(backend, &spec.fire, run, report, progress);
     result.pressure_search = Some(search);

@@ -139,6 +139,14 @@ pub struct PressureSearch {
     pub points: Vec<SearchPoint>,
     /// Why it stopped short of the target (`None` when converged).
     pub stop_reason: Option<String>,
+    /// The `phi` of the packing each decompression started from when it was not the last one minimised:
+    /// the loosest jammed packing above the target (one entry per such restart).
+    #[serde(default)]
+    pub restarts_from: Vec<Real>,
+    /// The packing kept when the target was not reached and the last one minimised was not the nearest
+    /// jammed packing to it: that packing's point (`None` otherwise; the packing is then the last point).
+    #[serde(default)]
+    pub kept: Option<SearchPoint>,
 }
 
 impl PressureSearch {

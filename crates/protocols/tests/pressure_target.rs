@@ -101,3 +101,28 @@ fn longer_rods_reach_their_target_pressures_too() {
     }
     assert!(reached[1] < reached[0], "{reached:?}");
 }
+
+/// Near jamming a decompressed packing may unjam, and compressed again it jams at another phi: every
+/// decompression starts from the loosest jammed packing above the target, and a target not reached leaves
+/// the jammed packing nearest it, never one below jamming (the alpha-10 search for 1e-5 at N 918 ended
+/// below jamming after 30 rescales before this rule).
+#[test]
+fn a_search_near_jamming_decompresses_jammed_packings_and_keeps_one() {
+    // at N 150 this search converges in 5 rescales without unjamming (so do 1.1e-6, 2e-6, 4e-6): the test
+    // holds the rule's invariants; the restart itself is exercised by larger packings nearer jamming
+    let target = 1e-6;
+    let r = prepared(0.74, Some(target));
+    eprintln!("{}", describe(&r));
+    let s = r.pressure_search.as_ref().unwrap();
+    assert!(r.jammed && r.pressure > 0.0, "the packing is jammed: {:?}", r.warnings());
+    for from in &s.restarts_from {
+        let p = s.points.iter().find(|q| q.phi == *from).expect("a restart from a minimised packing");
+        assert!(p.carries_load && p.pressure > target, "restart from {p:?}");
+    }
+    if s.converged {
+        assert!((r.pressure / target - 1.0).abs() <= s.relative_tolerance);
+    } else {
+        let nearest = s.points.iter().filter(|q| q.carries_load).map(|q| (q.pressure / target).ln().abs()).fold(f64::INFINITY, f64::min);
+        assert!(((r.pressure / target).ln().abs() - nearest).abs() < 1e-9, "kept the nearest jammed packing: {}", describe(&r));
+    }
+}
