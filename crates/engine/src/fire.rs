@@ -62,7 +62,8 @@ pub struct FireOptions {
     /// never keeps a displacement the rods undid), rotated and capped as in the dynamics; the springs of
     /// opened contacts are dropped, new contacts start at zero (the frictional `quasistatic`,
     /// docs/model-notes.md). `false` (and for a law without springs): the elastic law, springs untouched.
-    /// CPU backend only for now.
+    /// Both backends: the GPU's springs advance over the step its device-side control keeps
+    /// (`gpu/minimise.rs`).
     #[serde(default)]
     pub friction: bool,
 }

@@ -400,21 +400,107 @@ fn a_batch_advances_each_system_as_it_runs_alone() {
     assert!(same_bits(&before, &members[1].export_state()));
 }
 
-/// A minimisation with the contact history is refused by the device as a value the caller can match (it
-/// runs on the CPU), not a report that reads as a minimisation that did not converge.
-fn a_frictional_minimisation_is_refused_by_the_device_as_an_error() {
-    let s = dense(ContactParameters::standard(0.5));
-    let fire = FireOptions { friction: true, max_iterations: 50, ..Default::default() };
-    let mut gpu = GpuBackend::from_state(&s, GpuOptions::default()).unwrap();
-    assert!(matches!(gpu.minimise(&fire), Err(EngineError::NotOnThisBackend(_))));
-    let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
-    assert!(cpu.minimise(&fire).is_ok_and(|r| r.iterations > 0));
-    // without the history the device minimises
-    assert!(gpu.minimise(&FireOptions { friction: false, ..fire }).is_ok());
+/// Worst differences of two states: positions and axes, and springs (the same contacts, in the same order;
+/// lengths, in diameters), the forces and torques of the last evaluation (relative to the largest), and
+/// the Coulomb losses booked (relative).
+struct StateDifference {
+    place: Real,
+    springs: Real,
+    forces: Real,
+    coulomb: Real,
+}
+
+fn state_difference(a: &SystemState, b: &SystemState) -> StateDifference {
+    let (ca, cb) = (&a.configuration, &b.configuration);
+    assert_eq!(
+        a.contacts.iter().map(|c| (c.i, c.j, c.in_contact)).collect::<Vec<_>>(),
+        b.contacts.iter().map(|c| (c.i, c.j, c.in_contact)).collect::<Vec<_>>()
+    );
+    let force_scale = a.contacts.iter().map(|c| c.force.max_abs()).fold(1e-300, Real::max);
+    StateDifference {
+        place: worst_difference(&ca.positions, &cb.positions).max(worst_difference(&ca.axes, &cb.axes)),
+        springs: a.contacts.iter().zip(&b.contacts).map(|(x, y)| (x.spring - y.spring).max_abs()).fold(0.0, Real::max),
+        forces: a
+            .contacts
+            .iter()
+            .zip(&b.contacts)
+            .map(|(x, y)| (x.force - y.force).max_abs().max((x.torque_i - y.torque_i).max_abs()).max((x.torque_j - y.torque_j).max_abs()))
+            .fold(0.0, Real::max)
+            / force_scale,
+        coulomb: (a.energy.coulomb_dissipation - b.energy.coulomb_dissipation).abs() / a.energy.coulomb_dissipation.abs().max(1e-300),
+    }
+}
+
+/// The frictional FIRE (`FireOptions::friction`, the frictional quasistatic relaxation) on the device
+/// follows the CPU's path: a relaxed packing under mu = 0.02, affine steps each relaxed with the springs
+/// carried (rotated, capped, advanced over FIRE's own step and its back-steps). Over a limited number of
+/// iterations (the path, not only its end) and then to convergence, both agree in every discrete decision
+/// (iterations, back-steps, contacts, sliding) and to round-off in positions, springs, forces and losses.
+fn a_frictional_minimisation_follows_the_cpu() {
+    let (packed, _) = relaxed_packing(150, 1.0, 0.78, 2, 1e-8);
+    let state = packed.export_state();
+    let law = ContactParameters::standard(0.02);
+    let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    let mut gpu = GpuBackend::from_state(&state, GpuOptions::default()).unwrap();
+    let mut worst: (Real, Real, Real, Real, Real) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (k, (d_gamma, max_iterations)) in
+        [(0.0, 1_000_000), (2e-3, 150), (0.0, 1_000_000), (2e-3, 1_000_000), (2e-3, 1_000_000)].into_iter().enumerate()
+    {
+        let fire = FireOptions { friction: true, force_tolerance: 1e-10, max_iterations, ..Default::default() };
+        let mut reports = Vec::new();
+        for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
+            if k == 0 {
+                b.set_law(law).unwrap();
+            }
+            if d_gamma != 0.0 {
+                b.apply_affine_strain(d_gamma);
+            }
+            reports.push(b.minimise(&fire).unwrap());
+        }
+        let (ra, rb) = (&reports[0], &reports[1]);
+        let d = state_difference(&cpu.export_state(), &gpu.export_state());
+        let (oa, ob) = (cpu.observe(), gpu.observe());
+        let stress = (oa.shear_stress - ob.shear_stress).abs() / oa.pressure;
+        eprintln!(
+            "frictional FIRE {k} (dgamma {d_gamma:e}): cpu {} iterations, {} back-steps, dt {:.6e}, {} sliding of {}, converged {}; gpu {} iterations, {} back-steps, dt {:.6e}, {} sliding; \
+             differences: place {:.1e}, springs {:.1e}, forces {:.1e}, coulomb {:.1e}, stress {:.1e}, energy {:.1e}",
+            ra.iterations, ra.uphill_steps, ra.final_dt, oa.sliding_contacts, oa.contacts, ra.converged, rb.iterations, rb.uphill_steps, rb.final_dt, ob.sliding_contacts,
+            d.place, d.springs, d.forces, d.coulomb, stress, (ra.energy - rb.energy).abs() / ra.energy
+        );
+        assert_eq!((ra.iterations, ra.uphill_steps, ra.converged), (rb.iterations, rb.uphill_steps, rb.converged), "step {k}");
+        assert_eq!((oa.contacts, oa.sliding_contacts), (ob.contacts, ob.sliding_contacts), "step {k}");
+        worst = (worst.0.max(d.place), worst.1.max(d.springs), worst.2.max(d.forces), worst.3.max(d.coulomb), worst.4.max(stress));
+    }
+    eprintln!(
+        "frictional FIRE, worst: place {:.1e}, springs {:.1e}, forces {:.1e}, coulomb {:.1e}, stress {:.1e}",
+        worst.0, worst.1, worst.2, worst.3, worst.4
+    );
+    assert!(worst.0 < 1e-9 && worst.1 < 1e-9 && worst.2 < 1e-9 && worst.3 < 1e-9 && worst.4 < 1e-9, "{worst:?}");
+}
+
+/// A frictional FIRE from an overlapping start (rods moving far: many rebuilds, back-steps) gives the same
+/// bits whether the device's rows overflow or not (its builds and back-steps redone with more room).
+fn a_row_overflow_in_a_frictional_minimisation_changes_nothing() {
+    let c = random_configuration(300, 4.0, 0.4, 11, SKIN).unwrap();
+    let s = at_rest(c, ContactParameters::standard(0.5));
+    let fire = FireOptions { friction: true, max_iterations: 2000, skin: Some(0.35), ..Default::default() };
+    let run = |row_slack| {
+        let mut b = GpuBackend::from_state(&s, GpuOptions { row_slack, fire_iterations_per_submit: 50, ..Default::default() }).unwrap();
+        let r = b.minimise(&fire).unwrap();
+        (r, b.export_state(), b.counters())
+    };
+    let ((ra, roomy, c0), (rb, tight, c1)) = (run((1.5, 8)), run((1.0, 0)));
+    eprintln!(
+        "frictional FIRE: {} iterations, {} back-steps; table grows: roomy {}, tight {}",
+        ra.iterations, ra.uphill_steps, c0.table_grows, c1.table_grows
+    );
+    assert!(ra.uphill_steps > 0, "the start should make FIRE step back");
+    assert!(c1.table_grows > c0.table_grows, "rows filled to capacity should have overflowed");
+    assert!(same_bits(&ra, &rb) && same_bits(&roomy, &tight));
 }
 
 fn main() {
     harness::run(
-        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, the_device_build_lists_the_cpus_rows_at_any_aspect_ratio, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device, every_observable_of_a_sample_is_the_cpus, a_batch_advances_each_system_as_it_runs_alone, a_frictional_minimisation_is_refused_by_the_device_as_an_error),
+        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, the_device_build_lists_the_cpus_rows_at_any_aspect_ratio, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device, every_observable_of_a_sample_is_the_cpus, a_batch_advances_each_system_as_it_runs_alone, a_frictional_minimisation_follows_the_cpu, a_row_overflow_in_a_frictional_minimisation_changes_nothing),
     );
 }

@@ -6,7 +6,7 @@
 //! by the relative displacement of the contact points, through each affine shift and along each relaxation
 //! (FIRE's back-steps included), rotated and capped as in the dynamics ([`FireOptions::friction`]); the
 //! dashpots play no role at zero rate and are off (docs/model-notes.md, "Frictional quasistatic shear").
-//! A law without a spring (`mu = 0`) relaxes as the frictionless reference does. CPU backend only for now.
+//! A law without a spring (`mu = 0`) relaxes as the frictionless reference does. Both backends run both.
 //!
 //! Strain path: `final_strain / strain_step` equal increments, or ([`LogSteps`]) the ramp's log + linear
 //! schedule: logarithmic targets from a first strain and equal ones every `strain_step`, so one curve
@@ -200,9 +200,6 @@ impl QuasistaticRun {
             return Err(invalid("quasistatic", "cycles: needs at least 1 cycle (leave it out for the start-up alone)"));
         }
         let fire = spec.relaxation();
-        if fire.friction && backend.info().name != "cpu" {
-            return Err(invalid("quasistatic", "a frictional law (mu > 0) runs on the CPU backend only for now; use backend: cpu"));
-        }
         backend.set_law(spec.law())?;
         let mut meter = Meter::default();
         let first = meter.run(backend, |b| b.minimise(&fire))?;

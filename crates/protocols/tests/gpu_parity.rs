@@ -1,5 +1,6 @@
 //! Every protocol on the GPU backend against the CPU reference, from the same packing: prepare, a
-//! frictional ramp, oscillations at mu = 0 and mu = inf, and the quasistatic line. Stated tolerances:
+//! frictional ramp, oscillations at mu = 0 and mu = inf, the quasistatic line, and the frictional
+//! quasistatic. Stated tolerances:
 //! identical contact counts at every sample and relative differences of stresses and energies under
 //! 1e-9 over these short f64 runs (the backends differ only in summation trees and the sin/cos series).
 //!
@@ -180,8 +181,48 @@ fn the_quasistatic_line_agrees() {
     assert!(rel(ga, gb, ga) < 1e-5);
 }
 
+/// The frictional quasistatic (issue 23) on the device: the same increments (an affine step that advances
+/// the springs, then FIRE with the springs carried along its path and back-steps) as the CPU's. The paths
+/// agree to round-off, so every discrete decision agrees: contacts and sliding contacts at every sample,
+/// and the FIRE iterations of the whole run; stresses, energies (the Coulomb losses included) and springs
+/// to round-off.
+fn the_frictional_quasistatic_agrees() {
+    let state = packing();
+    let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    let mut gpu = GpuBackend::from_state(&state, GpuOptions::default()).unwrap();
+    let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
+    let spec = QuasistaticSpec {
+        law: Some(ContactParameters::standard(0.05)),
+        modulus_window: Some((1e-4, 6e-4)),
+        ..QuasistaticSpec::new(1e-4, 6e-4, fire)
+    };
+    let a = quasistatic(&mut cpu, spec, &mut |_| {}).unwrap();
+    let b = quasistatic(&mut gpu, spec, &mut |_| {}).unwrap();
+    assert!(a.all_converged && b.all_converged);
+    compare("frictional quasistatic mu 0.05", &a.samples, &b.samples);
+    eprintln!(
+        "frictional quasistatic: FIRE iterations cpu {} gpu {}; Coulomb losses {:.3e} of the work {:.3e}; sliding at the end {}",
+        a.cost.steps,
+        b.cost.steps,
+        a.samples.last().unwrap().energies.coulomb_dissipation,
+        a.samples.last().unwrap().energies.work,
+        a.samples.last().unwrap().sliding_contacts
+    );
+    assert_eq!(a.cost.steps, b.cost.steps, "FIRE iterations");
+    assert!(a.samples.last().unwrap().energies.coulomb_dissipation > 0.0, "the springs should slip");
+    let (sa, sb) = (cpu.export_state(), gpu.export_state());
+    assert_eq!(sa.contacts.len(), sb.contacts.len());
+    let springs = sa.contacts.iter().zip(&sb.contacts).map(|(x, y)| (x.spring - y.spring).max_abs()).fold(0.0, Real::max);
+    let largest = sa.contacts.iter().map(|c| c.spring.max_abs()).fold(0.0, Real::max);
+    eprintln!("frictional quasistatic: springs differ by {springs:.2e} (largest {largest:.2e})");
+    assert!(springs < 1e-9 * largest, "springs differ by {springs:e} (largest {largest:e})");
+    for ((name, x), (_, y)) in a.curve.headline().into_iter().zip(b.curve.headline()) {
+        assert!(x.is_nan() == y.is_nan() && (x.is_nan() || rel(x, y, x.abs()) < TOLERANCE), "{name}: {x} vs {y}");
+    }
+}
+
 fn main() {
     harness::run(
-        cases!(gpu_test: prepare_gives_an_equivalent_packing, fire_with_the_preparation_inertia_follows_the_cpu_at_first, a_frictional_ramp_agrees, oscillations_agree_without_friction_and_without_sliding, the_quasistatic_line_agrees),
+        cases!(gpu_test: prepare_gives_an_equivalent_packing, fire_with_the_preparation_inertia_follows_the_cpu_at_first, a_frictional_ramp_agrees, oscillations_agree_without_friction_and_without_sliding, the_quasistatic_line_agrees, the_frictional_quasistatic_agrees),
     );
 }

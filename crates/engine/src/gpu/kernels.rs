@@ -86,7 +86,8 @@ pub fn source() -> String {
 
 /// The kernels that bind the indirect arguments of the build (group 1): `schedule_rebuild`, which raises
 /// them, and the kernels that run just before it and clear them.
-const WRITE_INDIRECT: [&str; 6] = ["kick_drift", "affine_shift", "to_rest", "fire_move", "clear_indirect", "schedule_rebuild"];
+const WRITE_INDIRECT: [&str; 7] =
+    ["kick_drift", "affine_shift", "to_rest", "fire_move", "fire_backstep", "clear_indirect", "schedule_rebuild"];
 
 /// The compute pipelines.
 pub struct Pipelines {
@@ -111,6 +112,7 @@ pub struct Pipelines {
     pub fire_check: wgpu::ComputePipeline,
     pub fire_power: wgpu::ComputePipeline,
     pub fire_control: wgpu::ComputePipeline,
+    pub fire_backstep: wgpu::ComputePipeline,
     pub fire_kick: wgpu::ComputePipeline,
     pub fire_mix: wgpu::ComputePipeline,
     pub fire_move: wgpu::ComputePipeline,
@@ -191,6 +193,7 @@ impl Pipelines {
             fire_check: make("fire_check"),
             fire_power: make("fire_power"),
             fire_control: make("fire_control"),
+            fire_backstep: make("fire_backstep"),
             fire_kick: make("fire_kick"),
             fire_mix: make("fire_mix"),
             fire_move: make("fire_move"),

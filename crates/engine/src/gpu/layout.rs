@@ -100,7 +100,10 @@ buffer_indices! {
         MISPLACED = 15,
         /// FIRE's iteration of its last progress (`crate::fire::StallWatch`).
         FIRE_STALL_SINCE = 16,
-    } len 17
+        /// A frictional FIRE's back-step has moved the rods back and its evaluation is due or done; the kick
+        /// that follows clears it (so after a row overflow the host knows which build to redo).
+        FIRE_BACKSTEP = 17,
+    } len 18
 }
 
 buffer_indices! {
@@ -208,6 +211,9 @@ buffer_indices! {
         AFFINE = 1,
         /// A re-evaluation at fixed state: the virial only.
         REFRESH = 2,
+        /// An evaluation of a frictional FIRE (an iteration's or a back-step's): the virial and the Coulomb
+        /// losses of the springs it advanced.
+        FIRE = 3,
     }
 }
 
@@ -458,6 +464,13 @@ uniform_block! {
         pub contacts: u32,
         /// `FireOptions::stall_iterations` (0: never).
         pub stall_iterations: u32,
+        /// A frictional FIRE (`FireOptions::friction` under a spring law): the springs advance over FIRE's
+        /// own step (`spring_dt` is read from `SCALAR_FIRE_DT` at a kernel's entry), the spin about the axis
+        /// is kept, and a back-step is a move of its own (`fire_backstep`, then an evaluation).
+        pub fire_friction: u32,
+        /// The back-step's block: every kernel is a no-op unless the control asked for a back-step
+        /// (`STATUS_FIRE_ACTION`), so the host can encode it in every iteration.
+        pub fire_backstep: u32,
     }
 }
 

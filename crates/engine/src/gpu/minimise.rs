@@ -9,7 +9,8 @@
 //! The steps, in order: [`Systems::start_minimisation`], [`Systems::iterate_until_stopped`] (chunks of
 //! [`Systems::submit_iterations`]), [`Systems::fire_report`], [`Systems::finish_minimisation`].
 
-use super::layout::{fire_stop, scalar, status, Buffer};
+use super::layout::{fire_stop, scalar, status, totals_mode, Buffer};
+use super::Encoder;
 use super::{Params, Systems};
 use crate::error::EngineError;
 use crate::fire::{
@@ -18,17 +19,24 @@ use crate::fire::{
 use crate::time_step::fire_stability_limit;
 
 /// The uniform blocks of a minimisation: its first build (forced), its iterations, its last build and
-/// evaluation (the system's own skin and law).
+/// evaluation (the system's own skin and law); and, for a frictional one, the back-step's (a no-op unless
+/// the control asks for a back-step) and the redo of an iteration's build after a row overflow (forced).
 const FIRST: usize = 0;
 const ITERATE: usize = 1;
 const LAST: usize = 2;
+const BACKSTEP: usize = 3;
+const REDO: usize = 4;
+/// Sets of uniform blocks a minimisation writes.
+pub(super) const BLOCKS: usize = 5;
 
-/// One minimisation of system `k`: its options, step unit and skin.
+/// One minimisation of system `k`: its options, step unit and skin, and whether it carries the springs
+/// (`FireOptions::friction` under a spring law).
 struct Run<'o> {
     k: usize,
     o: &'o FireOptions,
     dt_unit: f64,
     skin: f64,
+    friction: bool,
 }
 
 /// How the iterations ended: the status words of the last read-back, and a stop the host made itself.
@@ -41,8 +49,13 @@ impl Systems {
     /// FIRE on system `k`; `hooks.progress` is called at the end of the first chunk past each multiple of
     /// `o.progress_every`, and `hooks.interrupt` is read after each chunk.
     pub(super) fn minimise(&mut self, k: usize, o: &FireOptions, mut hooks: FireHooks) -> Result<FireReport, EngineError> {
-        let run =
-            Run { k, o, dt_unit: fire_stability_limit(&self.shapes, o.rotational_inertia), skin: o.skin_for(self.hosts[k].numerics.skin) };
+        let run = Run {
+            k,
+            o,
+            dt_unit: fire_stability_limit(&self.shapes, o.rotational_inertia),
+            skin: o.skin_for(self.hosts[k].numerics.skin),
+            friction: o.friction && self.hosts[k].kind.has_spring(),
+        };
         self.start_minimisation(&run)?;
         let ended = self.iterate_until_stopped(&run, &mut hooks)?;
         let report = self.fire_report(&run, &ended);
@@ -67,15 +80,21 @@ impl Systems {
         Ok(())
     }
 
-    /// The blocks [`FIRST`], [`ITERATE`] and [`LAST`]: the elastic law on the current stiffness, at rest,
-    /// without streaming, with FIRE's control; the last with the system's own skin and law.
+    /// The blocks [`FIRST`], [`ITERATE`], [`LAST`], [`BACKSTEP`] and [`REDO`]: the elastic law on the current
+    /// stiffness (or, frictional, the law's springs and cap without its dashpots, the springs advancing
+    /// over FIRE's step from the device's control), without streaming, with FIRE's control; the last with
+    /// the system's own skin and law.
     fn fire_blocks(&self, run: &Run) -> Result<Vec<Params>, EngineError> {
         let (o, u) = (run.o, run.dt_unit);
         let grid = self.grid(run.skin)?;
+        let base = self.base_params(run.k, run.skin, &grid);
+        let law = if run.friction {
+            // the law's terms (base_params), its dashpots off (the CPU's `without_dashpots`)
+            Params { c_n: 0.0, c_t: 0.0, fire_friction: 1, mode: totals_mode::FIRE, ..base }
+        } else {
+            Params { damped: 0, spring: 0, cap: 0, ..base }
+        };
         let fire = Params {
-            damped: 0,
-            spring: 0,
-            cap: 0,
             shear: 0,
             fire_tol: o.force_tolerance,
             fire_dt_max: o.dt_max * u,
@@ -92,14 +111,23 @@ impl Systems {
             trace_every: o.trace_every.min(u32::MAX as u64) as u32,
             max_iterations: o.max_iterations.min(u32::MAX as u64 - 1) as u32,
             stall_iterations: o.stall_iterations.min(u32::MAX as u64) as u32,
-            ..self.base_params(run.k, run.skin, &grid)
+            ..law
         };
         let last = Params { rebuild_always: 1, ..self.refresh_params(run.k)? };
-        Ok([Params { rebuild_always: 1, ..fire }, fire, last].map(|p| self.blocks_for(&[(run.k, p)])).concat())
+        // the first evaluation at rest stretches nothing (the CPU's at spring_dt 0)
+        let first = Params { rebuild_always: 1, fire_friction: 0, spring_dt: 0.0, ..fire };
+        let backstep = Params { fire_backstep: 1, ..fire };
+        let redo = Params { rebuild_always: 1, ..fire };
+        let blocks = [first, fire, last, backstep, redo];
+        debug_assert_eq!(blocks.len(), BLOCKS);
+        Ok(blocks.map(|p| self.blocks_for(&[(run.k, p)])).concat())
     }
 
     /// Submit `iterations` FIRE iterations (after the first build and evaluation at rest when `first`).
-    fn submit_iterations(&self, iterations: u32, first: bool) {
+    /// Frictional, every iteration also encodes the back-step (its move, the rebuild rule, an evaluation
+    /// and its Coulomb losses: no-ops unless the control asks for it) between the control and the kick, and
+    /// each evaluation's totals (the Coulomb losses).
+    fn submit_iterations(&self, iterations: u32, first: bool, friction: bool) {
         self.submit(|pass, e| {
             e.bind(pass, FIRST);
             if first {
@@ -112,11 +140,14 @@ impl Systems {
                 e.per_system(pass, &e.p.fire_check);
                 e.per_particle(pass, &e.p.fire_power);
                 e.per_system(pass, &e.p.fire_control);
-                e.per_particle(pass, &e.p.fire_kick);
-                e.per_system(pass, &e.p.fire_mix);
-                e.per_particle(pass, &e.p.fire_move);
-                e.rebuild(pass);
-                e.per_particle(pass, &e.p.forces);
+                if friction {
+                    e.bind(pass, BACKSTEP);
+                    e.per_particle(pass, &e.p.fire_backstep);
+                    e.rebuild(pass);
+                    e.evaluate(pass);
+                    e.bind(pass, ITERATE);
+                }
+                e.fire_step(pass, friction);
             }
         })
     }
@@ -130,7 +161,7 @@ impl Systems {
         let mut next_progress = 0u64;
         let started = std::time::Instant::now();
         loop {
-            self.submit_iterations(chunk, first);
+            self.submit_iterations(chunk, first, run.friction);
             first = false;
             let words = self.read_status();
             if words[k][status::OVERFLOW_STEP] != 0 {
@@ -153,15 +184,29 @@ impl Systems {
     }
 
     /// The build of an iteration (or the first) outgrew the rows: make room, clear the stop and redo that
-    /// build and evaluation (the move is done).
+    /// build and evaluation (the move is done). Frictional, the evaluation is the iteration's (over FIRE's
+    /// step, its losses counted), and after a back-step's build the rest of the iteration follows.
     fn redo_overflowed_build(&mut self, run: &Run, words: &[[u32; status::LEN]]) -> Result<(), EngineError> {
         self.grow_rows_if_needed(words, true)?;
         self.buffers.write(&self.gpu, Buffer::Status, run.k, status::OVERFLOW_STEP, &[0u32]);
         self.write_params(&self.fire_blocks(run)?);
+        let (friction, in_backstep) = (run.friction, words[run.k][status::FIRE_BACKSTEP] != 0);
+        // the first build (before any iteration) is redone as it was: at rest, nothing counted
+        let first = words[run.k][status::FIRE_ITERATION] == 0;
         self.submit(|pass, e| {
-            e.bind(pass, FIRST);
-            e.rebuild_alone(pass);
-            e.per_particle(pass, &e.p.forces);
+            if friction && !first {
+                e.bind(pass, REDO);
+                e.rebuild_alone(pass);
+                e.evaluate(pass);
+                if in_backstep {
+                    e.bind(pass, ITERATE);
+                    e.fire_step(pass, true);
+                }
+            } else {
+                e.bind(pass, FIRST);
+                e.rebuild_alone(pass);
+                e.per_particle(pass, &e.p.forces);
+            }
         });
         Ok(())
     }
@@ -250,5 +295,21 @@ impl Systems {
         }
         self.hosts[k].touched();
         Ok(())
+    }
+}
+
+impl Encoder<'_> {
+    /// The part of a FIRE iteration after the control (and a frictional back-step): the kick, the mixing,
+    /// the move, the rebuild rule and the evaluation (with its totals, frictional).
+    fn fire_step(&self, pass: &mut wgpu::ComputePass<'_>, friction: bool) {
+        self.per_particle(pass, &self.p.fire_kick);
+        self.per_system(pass, &self.p.fire_mix);
+        self.per_particle(pass, &self.p.fire_move);
+        self.rebuild(pass);
+        if friction {
+            self.evaluate(pass);
+        } else {
+            self.per_particle(pass, &self.p.forces);
+        }
     }
 }

@@ -150,7 +150,7 @@ impl Systems {
         let row_capacity = neighbour::with_slack(8, options.row_slack);
         let mut sizes = buffers::Sizes::new(states.len(), c.len(), row_capacity);
         grid.fit(&mut sizes);
-        let buffers = DeviceBuffers::create(&gpu, &layouts, sizes, options.steps_per_submit.max(4) as usize)?;
+        let buffers = DeviceBuffers::create(&gpu, &layouts, sizes, options.steps_per_submit.max(minimise::BLOCKS as u32) as usize)?;
         let mut systems = Systems {
             gpu,
             layouts,
@@ -474,10 +474,6 @@ impl GpuBackend {
     }
 }
 
-/// Why a frictional minimisation (`FireOptions::friction`) is refused here.
-pub const FRICTIONAL_FIRE_ON_THE_CPU_ONLY: &str =
-    "a minimisation with the contact history (friction: true, the frictional quasistatic) runs on the CPU backend only for now";
-
 impl Backend for GpuBackend {
     fn info(&self) -> BackendInfo {
         let a = self.adapter();
@@ -546,9 +542,6 @@ impl Backend for GpuBackend {
     }
 
     fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> Result<FireReport, EngineError> {
-        if options.friction && self.host(|h| h.law.kind().is_ok_and(|kind| kind.has_spring())) {
-            return Err(EngineError::NotOnThisBackend(FRICTIONAL_FIRE_ON_THE_CPU_ONLY));
-        }
         self.with(|s, k| s.minimise(k, options, hooks))
     }
 

@@ -60,6 +60,10 @@ fn enter(s: u32) {
     CAP = p.cap != 0u;
     SHEAR = p.shear != 0u;
     REFERENCE = p.reference != 0u;
+    // a frictional FIRE: the springs advance over FIRE's step, which the control keeps on the device
+    if p.fire_friction != 0u {
+        p.spring_dt = scalars[sc(SCALAR_FIRE_DT)];
+    }
 }
 
 // The global index of local rod `local` of this system.
@@ -113,9 +117,12 @@ fn velocity_at() -> u32 {
     return select(ROD_VELOCITY, ROD_HALF_VELOCITY, p.kick != 0u);
 }
 
+// Whether this system's kernels are no-ops: it sits out, has failed, stopped or overflowed, or this is a
+// frictional FIRE's back-step block (`p.fire_backstep`) in an iteration that takes no back-step.
 fn halted() -> bool {
     return p.live == 0u || atomicLoad(&status[st(STATUS_UNSTABLE_STEP)]) != 0u || atomicLoad(&status[st(STATUS_FIRE_DONE)]) != 0u
-        || atomicLoad(&status[st(STATUS_OVERFLOW_STEP)]) != 0u;
+        || atomicLoad(&status[st(STATUS_OVERFLOW_STEP)]) != 0u
+        || (p.fire_backstep != 0u && atomicLoad(&status[st(STATUS_FIRE_ACTION)]) != 1u);
 }
 
 // w = L_par / I_par + L_perp / I_perp, with L at `at` (ROD_VELOCITY + 3 or ROD_HALF_VELOCITY + 3)

@@ -134,8 +134,8 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>) {
 // Totals of one evaluation: the virial always (the next trapezoid starts from it); in a dynamics step
 // (`TOTALS_STEP`) the energy budget, W -= (V_before + V) dgamma / 2 (trapezoid in strain), viscous += P dt,
 // Coulomb += loss, and the step where backbones cross or the stress is not finite; after an affine step
-// (`TOTALS_AFFINE`) the work and the Coulomb losses of the springs it advanced; after a re-evaluation
-// (`TOTALS_REFRESH`) nothing else.
+// (`TOTALS_AFFINE`) the work and the Coulomb losses of the springs it advanced; in a frictional FIRE
+// (`TOTALS_FIRE`) those losses alone; after a re-evaluation (`TOTALS_REFRESH`) nothing else.
 @compute @workgroup_size(REDUCE_WG)
 fn totals(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let t = lid.x;
@@ -144,11 +144,11 @@ fn totals(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) w
     reduce_rows(t, vec4<u32>(ROW_VIRIAL, ROW_VISCOUS, ROW_COULOMB, ROW_RATIO), vec4<u32>(SUM, SUM, SUM, MAX), !stop);
     if t == 0u && !stop {
         let virial = red[0];
-        if p.mode != TOTALS_REFRESH {
+        if p.mode == TOTALS_STEP || p.mode == TOTALS_AFFINE {
             scalars[sc(SCALAR_WORK)] -= 0.5lf * (scalars[sc(SCALAR_VIRIAL)] + virial) * p.dg;
         }
         scalars[sc(SCALAR_VIRIAL)] = virial;
-        if p.mode == TOTALS_AFFINE {
+        if p.mode == TOTALS_AFFINE || p.mode == TOTALS_FIRE {
             scalars[sc(SCALAR_COULOMB)] += red3[0];
         }
         if p.mode == TOTALS_STEP {

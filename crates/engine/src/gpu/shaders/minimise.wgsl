@@ -125,7 +125,30 @@ fn fire_control(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup
     }
 }
 
-// Backtrack if asked, then the Euler kick (spin about the axis removed), and the norms for the mixing.
+// A frictional FIRE's back-step (cpu `fire_backtrack` with springs), in its own block (`p.fire_backstep`:
+// a no-op unless the control asked for one): half a step back along the velocities, which are then
+// reversed and halved, so that the evaluation that follows (over FIRE's step) advances every spring by
+// the back-step's relative displacement of the contact points; `fire_kick` then zeroes them.
+@compute @workgroup_size(WG)
+fn fire_backstep(@builtin(global_invocation_id) gid: vec3<u32>) {
+    clear_indirect_by(gid);
+    enter(gid.y);
+    if gid.x >= p.n || fire_done() {
+        return;
+    }
+    let i = rod_index(gid.x);
+    let dt = scalars[sc(SCALAR_FIRE_DT)];
+    move_by(i, v3(ROD_STRIDE * i + 6u) * (-0.5lf * dt), 0.0lf);
+    rotate_axis(i, -0.5lf * dt, ROD_VELOCITY + 3u);
+    set_rod(ROD_STRIDE * i + 6u, v3(ROD_STRIDE * i + 6u) * -0.5lf);
+    set_rod(ROD_STRIDE * i + 9u, v3(ROD_STRIDE * i + 9u) * -0.5lf);
+    if gid.x == 0u {
+        atomicStore(&status[st(STATUS_FIRE_BACKSTEP)], 1u);
+    }
+}
+
+// Backtrack if asked (a frictional FIRE has moved back in `fire_backstep`: only the velocities are zeroed
+// here), then the Euler kick (spin about the axis removed, unless frictional), and the norms for the mixing.
 @compute @workgroup_size(WG)
 fn fire_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
     enter(gid.y);
@@ -135,11 +158,17 @@ fn fire_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = rod_index(gid.x);
     let dt = scalars[sc(SCALAR_FIRE_DT)];
     let zero = vec3<f64>(0.0lf, 0.0lf, 0.0lf);
+    let friction = p.fire_friction != 0u;
     if atomicLoad(&status[st(STATUS_FIRE_ACTION)]) == 1u {
-        move_by(i, v3(ROD_STRIDE * i + 6u) * (-0.5lf * dt), 0.0lf);
-        rotate_axis(i, -0.5lf * dt, ROD_VELOCITY + 3u);
+        if !friction {
+            move_by(i, v3(ROD_STRIDE * i + 6u) * (-0.5lf * dt), 0.0lf);
+            rotate_axis(i, -0.5lf * dt, ROD_VELOCITY + 3u);
+        }
         set_rod(ROD_STRIDE * i + 6u, zero);
         set_rod(ROD_STRIDE * i + 9u, zero);
+    }
+    if friction && gid.x == 0u {
+        atomicStore(&status[st(STATUS_FIRE_BACKSTEP)], 0u);
     }
     let f = force_of(i);
     let tq = torque_of(i);
@@ -147,7 +176,11 @@ fn fire_kick(@builtin(global_invocation_id) gid: vec3<u32>) {
     // FIRE's inertia: the rods' own times p.fire_rotational_inertia, carried as a torque kick divided by it
     let l = v3(ROD_STRIDE * i + 9u) + tq * (dt / p.fire_rotational_inertia);
     let n = v3(ROD_STRIDE * i + 3u);
-    let lp = l - n * dot(l, n);
+    // with springs the spin about the axis moves the contact points on the surface: kept (cpu `spin`)
+    var lp = l - n * dot(l, n);
+    if friction {
+        lp = l;
+    }
     set_rod(ROD_STRIDE * i + 6u, u);
     set_rod(ROD_STRIDE * i + 9u, lp);
     let o = ROWSUM_STRIDE * i;
