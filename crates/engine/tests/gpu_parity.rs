@@ -471,6 +471,7 @@ fn a_frictional_minimisation_follows_the_cpu() {
         assert_eq!((oa.contacts, oa.sliding_contacts), (ob.contacts, ob.sliding_contacts), "step {k}");
         worst = (worst.0.max(d.place), worst.1.max(d.springs), worst.2.max(d.forces), worst.3.max(d.coulomb), worst.4.max(stress));
     }
+    assert!(cpu.export_state().energy.coulomb_dissipation > 0.0, "the springs should slip");
     eprintln!(
         "frictional FIRE, worst: place {:.1e}, springs {:.1e}, forces {:.1e}, coulomb {:.1e}, stress {:.1e}",
         worst.0, worst.1, worst.2, worst.3, worst.4

@@ -15,7 +15,7 @@ mod harness;
 use rodpack_engine::prelude::*;
 use rodpack_protocols::oscillate::{oscillate, OscillateSpec};
 use rodpack_protocols::prepare::{prepare, prepare_with_progress, PrepareSpec};
-use rodpack_protocols::quasistatic::{quasistatic, QuasistaticSpec};
+use rodpack_protocols::quasistatic::{quasistatic, QuasistaticRun, QuasistaticSpec};
 use rodpack_protocols::ramp::{RampRun, RampSpec};
 use rodpack_protocols::sampling::StrainSampling;
 
@@ -41,6 +41,11 @@ fn rel(a: Real, b: Real, scale: Real) -> Real {
 
 /// Samples of the two backends agree: contacts exactly, stresses and energies to `TOLERANCE` of their scale.
 fn compare(what: &str, a: &[Observables], b: &[Observables]) {
+    compare_samples(what, a, b, true)
+}
+
+/// [`compare`], the sliding contacts compared only when `sliding`.
+fn compare_samples(what: &str, a: &[Observables], b: &[Observables], sliding: bool) {
     assert_eq!(a.len(), b.len(), "{what}: sample counts");
     let stress = a.iter().map(|o| o.shear_stress.abs().max(o.pressure.abs())).fold(0.0, Real::max);
     let energy = a.iter().map(|o| o.energies.potential() + o.energies.kinetic() + o.energies.work.abs()).fold(0.0, Real::max);
@@ -48,7 +53,7 @@ fn compare(what: &str, a: &[Observables], b: &[Observables]) {
     for (x, y) in a.iter().zip(b) {
         assert_eq!(x.step, y.step, "{what}");
         assert_eq!(x.contacts, y.contacts, "{what}: contacts at strain {}", x.strain);
-        assert_eq!(x.sliding_contacts, y.sliding_contacts, "{what}: sliding contacts at strain {}", x.strain);
+        assert!(!sliding || x.sliding_contacts == y.sliding_contacts, "{what}: sliding contacts at strain {}", x.strain);
         assert_eq!(x.end_contact_rod_fraction, y.end_contact_rod_fraction, "{what}: rods in end contacts at strain {}", x.strain);
         // |K_xy| <= 3/2 tr(K)/3 for K = (1/V) sum m u u
         let (k, l) = (x.kinetic_shear_stress(), y.kinetic_shear_stress());
@@ -181,40 +186,64 @@ fn the_quasistatic_line_agrees() {
     assert!(rel(ga, gb, ga) < 1e-5);
 }
 
+/// Contacts at the Coulomb cap, `|F_t| >= (1 - 1e-9) mu |F_n|` (what a relaxed state's sliding flag means:
+/// the flag itself is set by round-off at the cap, on either backend).
+fn at_the_cap(s: &SystemState) -> usize {
+    let mu = s.law.mu;
+    s.contacts
+        .iter()
+        .filter(|c| c.in_contact && c.tangential_force.norm() >= (1.0 - 1e-9) * mu * (c.force - c.tangential_force).norm())
+        .count()
+}
+
 /// The frictional quasistatic (issue 23) on the device: the same increments (an affine step that advances
-/// the springs, then FIRE with the springs carried along its path and back-steps) as the CPU's. The paths
-/// agree to round-off, so every discrete decision agrees: contacts and sliding contacts at every sample,
-/// and the FIRE iterations of the whole run; stresses, energies (the Coulomb losses included) and springs
-/// to round-off.
+/// the springs, then FIRE with the springs carried along its path and back-steps) as the CPU's, at mu 0.01
+/// past the crossover (springs slip in every increment, up to 22 contacts end at the cap). The paths agree to round-off, so every discrete decision
+/// agrees: each relaxation's FIRE iterations, the contacts and the contacts at the Coulomb cap at every
+/// sample; stresses, energies (the Coulomb losses included) and springs agree to round-off. (The sliding
+/// flags of a relaxed state are round-off at the cap and are not compared: `at_the_cap`.)
 fn the_frictional_quasistatic_agrees() {
     let state = packing();
     let mut cpu = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     let mut gpu = GpuBackend::from_state(&state, GpuOptions::default()).unwrap();
     let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
     let spec = QuasistaticSpec {
-        law: Some(ContactParameters::standard(0.05)),
-        modulus_window: Some((1e-4, 6e-4)),
-        ..QuasistaticSpec::new(1e-4, 6e-4, fire)
+        law: Some(ContactParameters::standard(0.01)),
+        modulus_window: Some((2e-4, 2e-3)),
+        ..QuasistaticSpec::new(2e-4, 2e-3, fire)
     };
-    let a = quasistatic(&mut cpu, spec, &mut |_| {}).unwrap();
-    let b = quasistatic(&mut gpu, spec, &mut |_| {}).unwrap();
+    let mut a = QuasistaticRun::start(&mut cpu, spec).unwrap();
+    let mut b = QuasistaticRun::start(&mut gpu, spec).unwrap();
+    let (mut springs, mut largest, mut at_cap): (Real, Real, usize) = (0.0, 0.0, 0);
+    while !a.is_done() {
+        let steps = (cpu.counters().steps, gpu.counters().steps);
+        assert!(a.advance(&mut cpu, None).unwrap() && b.advance(&mut gpu, None).unwrap());
+        let iterations = (cpu.counters().steps - steps.0, gpu.counters().steps - steps.1);
+        let (sa, sb) = (cpu.export_state(), gpu.export_state());
+        let pairs = |s: &SystemState| s.contacts.iter().map(|c| (c.i, c.j, c.in_contact)).collect::<Vec<_>>();
+        assert_eq!(pairs(&sa), pairs(&sb));
+        let d = sa.contacts.iter().zip(&sb.contacts).map(|(x, y)| (x.spring - y.spring).max_abs()).fold(0.0, Real::max);
+        springs = springs.max(d);
+        largest = largest.max(sa.contacts.iter().map(|c| c.spring.max_abs()).fold(0.0, Real::max));
+        let (ca, cb) = (at_the_cap(&sa), at_the_cap(&sb));
+        let o = a.samples.last().unwrap();
+        eprintln!(
+            "  strain {:.1e}: FIRE iterations cpu {} gpu {}; contacts {}, at the cap cpu {ca} gpu {cb}; Coulomb losses {:.3e}; springs differ by {d:.1e}",
+            o.strain - a.initial.strain,
+            iterations.0,
+            iterations.1,
+            o.contacts,
+            o.energies.coulomb_dissipation
+        );
+        assert_eq!(iterations.0, iterations.1, "FIRE iterations at strain {}", o.strain);
+        assert_eq!(ca, cb, "contacts at the cap at strain {}", o.strain);
+        at_cap = at_cap.max(ca);
+    }
+    let (a, b) = (a.finish(&cpu), b.finish(&gpu));
     assert!(a.all_converged && b.all_converged);
-    compare("frictional quasistatic mu 0.05", &a.samples, &b.samples);
-    eprintln!(
-        "frictional quasistatic: FIRE iterations cpu {} gpu {}; Coulomb losses {:.3e} of the work {:.3e}; sliding at the end {}",
-        a.cost.steps,
-        b.cost.steps,
-        a.samples.last().unwrap().energies.coulomb_dissipation,
-        a.samples.last().unwrap().energies.work,
-        a.samples.last().unwrap().sliding_contacts
-    );
-    assert_eq!(a.cost.steps, b.cost.steps, "FIRE iterations");
-    assert!(a.samples.last().unwrap().energies.coulomb_dissipation > 0.0, "the springs should slip");
-    let (sa, sb) = (cpu.export_state(), gpu.export_state());
-    assert_eq!(sa.contacts.len(), sb.contacts.len());
-    let springs = sa.contacts.iter().zip(&sb.contacts).map(|(x, y)| (x.spring - y.spring).max_abs()).fold(0.0, Real::max);
-    let largest = sa.contacts.iter().map(|c| c.spring.max_abs()).fold(0.0, Real::max);
-    eprintln!("frictional quasistatic: springs differ by {springs:.2e} (largest {largest:.2e})");
+    compare_samples("frictional quasistatic mu 0.01", &a.samples, &b.samples, false);
+    eprintln!("frictional quasistatic: springs differ by {springs:.2e} (largest {largest:.2e}); at most {at_cap} contacts at the cap");
+    assert!(at_cap > 0 && a.samples.last().unwrap().energies.coulomb_dissipation > 0.0, "the springs should slip");
     assert!(springs < 1e-9 * largest, "springs differ by {springs:e} (largest {largest:e})");
     for ((name, x), (_, y)) in a.curve.headline().into_iter().zip(b.curve.headline()) {
         assert!(x.is_nan() == y.is_nan() && (x.is_nan() || rel(x, y, x.abs()) < TOLERANCE), "{name}: {x} vs {y}");
