@@ -1,7 +1,18 @@
 //! FIRE 2.0 on the device (the CPU twin: `cpu/minimise.rs`; the control: `crate::fire`, ported in
 //! `shaders/minimise.wgsl`). As on the CPU: the list is rebuilt with the minimisation's skin, the rods start
-//! at rest, FIRE runs with the elastic law, and at the end the rods are at rest again, the list is rebuilt
-//! with the system's own skin and the current law evaluated. Iterations are submitted in chunks that grow
+//! at rest, FIRE runs with the elastic law (or, frictional, with the law's springs and cap, its dashpots
+//! off: see below), and at the end the rods are at rest again, the list is rebuilt with the system's own
+//! skin and the current law evaluated.
+//!
+//! A frictional FIRE (`FireOptions::friction` under a spring law; the CPU's `fire_with_current_skin` with
+//! a spring law) advances every spring by the relative displacement of its contact points at each
+//! iteration and each back-step. FIRE's step lives on the device (`SCALAR_FIRE_DT`): the blocks carry
+//! `fire_friction`, and each kernel's entry takes the springs' time from that scalar. A back-step is a move
+//! of its own, encoded in every iteration between the control and the kick in the [`BACKSTEP`] block,
+//! whose kernels are no-ops unless the control asked for one: half a step back, the velocities reversed
+//! and halved, the rebuild rule and an evaluation over the step (so the springs undo what the rods undid),
+//! after which the kick zeroes the velocities. Each evaluation's Coulomb losses are booked
+//! (`TOTALS_FIRE`). docs/gpu.md, "Frictional FIRE". Iterations are submitted in chunks that grow
 //! to `fire_iterations_per_submit`; the stop flag is read back after each, and every kernel is a no-op once
 //! it is set, so the count of iterations is exact. The host's own stops (the time limit, an interrupt)
 //! come between chunks.
