@@ -435,7 +435,8 @@ fn state_difference(a: &SystemState, b: &SystemState) -> StateDifference {
 /// follows the CPU's path: a relaxed packing under mu = 0.02, affine steps each relaxed with the springs
 /// carried (rotated, capped, advanced over FIRE's own step and its back-steps). Over a limited number of
 /// iterations (the path, not only its end) and then to convergence, both agree in every discrete decision
-/// (iterations, back-steps, contacts, sliding) and to round-off in positions, springs, forces and losses.
+/// (iterations, back-steps and the final step to the bit, contacts, sliding) and to round-off in
+/// positions, springs, forces and losses.
 fn a_frictional_minimisation_follows_the_cpu() {
     let (packed, _) = relaxed_packing(150, 1.0, 0.78, 2, 1e-8);
     let state = packed.export_state();
@@ -468,6 +469,7 @@ fn a_frictional_minimisation_follows_the_cpu() {
             d.place, d.springs, d.forces, d.coulomb, stress, (ra.energy - rb.energy).abs() / ra.energy
         );
         assert_eq!((ra.iterations, ra.uphill_steps, ra.converged), (rb.iterations, rb.uphill_steps, rb.converged), "step {k}");
+        assert_eq!(ra.final_dt.to_bits(), rb.final_dt.to_bits(), "step {k}: FIRE's final step");
         assert_eq!((oa.contacts, oa.sliding_contacts), (ob.contacts, ob.sliding_contacts), "step {k}");
         worst = (worst.0.max(d.place), worst.1.max(d.springs), worst.2.max(d.forces), worst.3.max(d.coulomb), worst.4.max(stress));
     }
@@ -479,8 +481,10 @@ fn a_frictional_minimisation_follows_the_cpu() {
     assert!(worst.0 < 1e-9 && worst.1 < 1e-9 && worst.2 < 1e-9 && worst.3 < 1e-9 && worst.4 < 1e-9, "{worst:?}");
 }
 
-/// A frictional FIRE from an overlapping start (rods moving far: many rebuilds, back-steps) gives the same
-/// bits whether the device's rows overflow or not (its builds and back-steps redone with more room).
+/// A frictional FIRE from an overlapping start of long rods, listed with a small skin (rows that change as
+/// the rods move) gives the same bits whether the device's rows overflow or not: the first build and an
+/// iteration's build (iteration 6 here) are redone with more room. (A back-step's build that overflows is
+/// redone by the same code and then the rest of its iteration; no start tried made one overflow.)
 fn a_row_overflow_in_a_frictional_minimisation_changes_nothing() {
     let c = random_configuration(300, 4.0, 0.4, 11, SKIN).unwrap();
     let s = at_rest(c, ContactParameters::standard(0.5));
