@@ -229,7 +229,7 @@ impl Executor<'_> {
                     Some(sha256) => {
                         // FIRE from the file's configuration, at rest, as from a random start
                         let path = job.source.as_deref().ok_or(JobError::ImportWithoutFile)?;
-                        let start = import::start_state(path, sha256, spec.alpha, self.options(box_rule)).map_err(JobError::Import)?;
+                        let start = import::start_state(path, sha256, spec.alpha, self.options(box_rule))?;
                         let mut b = self.open(&start, box_rule)?;
                         let packing = prepare_with(&mut *b, &spec.fire, &mut progress, self.stop)?;
                         (packing, format!("rodpack campaign run <the campaign file> --jobs {}", job.id))
@@ -467,12 +467,11 @@ impl Executor<'_> {
 /// packing starts over on the next run, see docs/model-notes.md), failed with the diagnosis and the
 /// command that reproduces it when FIRE stalled, done otherwise (converged or not).
 fn packing_outcome(packing: &PrepareResult, reproduce: String) -> Result<Outcome, JobError> {
-    if packing.fire.interrupted {
+    if packing.fire.interrupted() {
         return Ok(Outcome::Stopped);
     }
-    if packing.fire.stalled {
-        let reason = packing.fire.stop_reason.clone().unwrap_or_else(|| "stalled".into());
-        return Err(JobError::FireStalled { reason, reproduce });
+    if let Some(stall) = packing.fire.stalled() {
+        return Err(JobError::FireStalled { stall: *stall, reproduce });
     }
     Ok(Outcome::Done(Box::new(records::packing(packing))))
 }

@@ -12,21 +12,79 @@
 //! docs/model-notes.md.
 
 use crate::spec::{BoxRule, ImportedPacking, PackingGrid, RodCount};
-use crate::store::{read_job_file, Status};
+use crate::store::{read_job_file, Status, StoreError};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::check_box;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::{CpuBackend, CpuOptions};
+use rodpack_engine::error::EngineError;
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::particle::{Shape, LARGE_DIAMETER, SMALL_DIAMETER};
 use rodpack_engine::state::{Configuration, SystemState};
 use rodpack_engine::vec3::Vec3;
+use rodpack_export::ExportError;
 use std::path::{Path, PathBuf};
 
 /// How far (relative) a diameter, a rod's length over its diameter or the volume fraction of a file may
 /// lie from the model's or the campaign's: above the rounding of a GSD's `float32` box (a few `1e-7` in
 /// phi), far below any difference between packings a campaign means.
 pub const RELATIVE_TOLERANCE: f64 = 1e-6;
+
+/// Why a source file is refused, with what it is about: when the campaign file is loaded (the loader
+/// names the key `from`) or when its job starts ([`start_state`], carried in the job's error). Its
+/// `Display` is the message users see.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    /// There is no file at `path`.
+    #[error("cannot read {}: {error}", path.display())]
+    Missing { path: PathBuf, error: std::io::Error },
+    /// The file is there but cannot be read.
+    #[error("cannot read {}: {error}", path.display())]
+    Unreadable { path: PathBuf, error: std::io::Error },
+    /// Neither HDF5 nor GSD, and not text.
+    #[error("{} is neither a job file (HDF5), a GSD file nor an extended XYZ text", path.display())]
+    UnknownFormat { path: PathBuf },
+    /// Its SHA-256 is `sha256` now, not the job's `expected`.
+    #[error(
+        "{} changed since the campaign file was read (SHA-256 {}..., the job's {}...): run the campaign again (the changed file \
+         is a new job)",
+        path.display(),
+        &sha256[..12.min(sha256.len())],
+        &expected[..12.min(expected.len())]
+    )]
+    Changed { path: PathBuf, sha256: String, expected: String },
+    /// An HDF5 file the store cannot open as a job file (the store's error names the path).
+    #[error("{error}")]
+    JobFile { path: PathBuf, error: StoreError },
+    /// An HDF5 file without a job's kind.
+    #[error("{} is not a job file of a rodpack store: give a packing job's file (STORE/jobs/<id>.h5 of a packing)", path.display())]
+    NotAJobFile { path: PathBuf },
+    /// Another kind of job's file.
+    #[error("{} is a {kind} job's file: give a packing job's file (STORE/jobs/<id>.h5 of a packing)", path.display())]
+    NotAPacking { path: PathBuf, kind: String },
+    /// A packing job's file whose job is not done.
+    #[error("{}: the packing is {}, not done: run its campaign first", path.display(), status.as_str())]
+    PackingNotDone { path: PathBuf, status: Status },
+    /// A done packing job's file without its state.
+    #[error("{}: the packing keeps no state", path.display())]
+    NoState { path: PathBuf },
+    /// A packing job's state that does not decode.
+    #[error("{}: unreadable state ({error})", path.display())]
+    UnreadableState { path: PathBuf, error: bincode::Error },
+    /// A GSD or XYZ file that does not read as a frame of rods.
+    #[error("{}: {error}", path.display())]
+    Frame { path: PathBuf, error: ExportError },
+    /// A frame with shear (strain or cell tilt not zero).
+    #[error(
+        "{} holds a sheared configuration (strain {strain}, cell tilt {tilt}): a packing starts unsheared. Export the packing \
+         itself (`rodpack export STORE/jobs/<packing id>.h5`), not a shear job's state",
+        path.display()
+    )]
+    Sheared { path: PathBuf, strain: f64, tilt: f64 },
+    /// A frame's rods, remade from the model, that the engine refuses.
+    #[error("{0}")]
+    Engine(EngineError),
+}
 
 /// What a source file holds.
 #[derive(Clone, Debug)]
@@ -51,49 +109,48 @@ const HDF5_SIGNATURE: &[u8] = b"\x89HDF\r\n\x1a\n";
 
 /// The file at `path`: the SHA-256 of its bytes and what it holds. Refused, saying why: a file that cannot
 /// be read, one of another format, a sheared frame, a job file that is not a finished packing.
-pub fn read(path: &Path) -> Result<(String, Source), String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+pub fn read(path: &Path) -> Result<(String, Source), ImportError> {
+    let bytes = std::fs::read(path).map_err(|error| match error.kind() {
+        std::io::ErrorKind::NotFound => ImportError::Missing { path: path.into(), error },
+        _ => ImportError::Unreadable { path: path.into(), error },
+    })?;
     let sha256 = crate::jobs::hex_sha256(&bytes);
     let source = if bytes.starts_with(HDF5_SIGNATURE) {
         job_state(path)?
     } else if rodpack_export::gsd::is_gsd(&bytes) {
         frame(rodpack_export::gsd::read_frame(&bytes), path)?
     } else {
-        let text = std::str::from_utf8(&bytes)
-            .map_err(|_| format!("{} is neither a job file (HDF5), a GSD file nor an extended XYZ text", path.display()))?;
+        let text = std::str::from_utf8(&bytes).map_err(|_| ImportError::UnknownFormat { path: path.into() })?;
         frame(rodpack_export::xyz::read_rods(text), path)?
     };
     Ok((sha256, source))
 }
 
 /// A packing job file's state.
-fn job_state(path: &Path) -> Result<Source, String> {
-    let (kind, status, bytes) = read_job_file(path).map_err(|e| e.to_string())?;
+fn job_state(path: &Path) -> Result<Source, ImportError> {
+    let (kind, status, bytes) = read_job_file(path).map_err(|error| ImportError::JobFile { path: path.into(), error })?;
+    if kind.is_empty() {
+        return Err(ImportError::NotAJobFile { path: path.into() });
+    }
     if kind != "packing" {
-        let what = if kind.is_empty() { "not a job file of a rodpack store".to_string() } else { format!("a {kind} job's file") };
-        return Err(format!("{} is {what}: give a packing job's file (STORE/jobs/<id>.h5 of a packing)", path.display()));
+        return Err(ImportError::NotAPacking { path: path.into(), kind });
     }
     if status != Status::Done {
-        return Err(format!("{}: the packing is {}, not done: run its campaign first", path.display(), status.as_str()));
+        return Err(ImportError::PackingNotDone { path: path.into(), status });
     }
-    let bytes = bytes.ok_or_else(|| format!("{}: the packing keeps no state", path.display()))?;
-    let state: SystemState = bincode::deserialize(&bytes).map_err(|e| format!("{}: unreadable state ({e})", path.display()))?;
+    let bytes = bytes.ok_or_else(|| ImportError::NoState { path: path.into() })?;
+    let state: SystemState = bincode::deserialize(&bytes).map_err(|error| ImportError::UnreadableState { path: path.into(), error })?;
     Ok(Source::Job(Box::new(state)))
 }
 
 /// An exported frame's rods, refused when sheared.
-fn frame(read: rodpack_export::Result<rodpack_export::Frame>, path: &Path) -> Result<Source, String> {
-    let f = read.map_err(|e| format!("{}: {e}", path.display()))?;
+fn frame(read: rodpack_export::Result<rodpack_export::Frame>, path: &Path) -> Result<Source, ImportError> {
+    let frame_error = |error| ImportError::Frame { path: path.into(), error };
+    let f = read.map_err(frame_error)?;
     if f.strain != 0.0 || f.tilt != 0.0 {
-        return Err(format!(
-            "{} holds a sheared configuration (strain {}, cell tilt {}): a packing starts unsheared. Export the packing \
-             itself (`rodpack export STORE/jobs/<packing id>.h5`), not a shear job's state",
-            path.display(),
-            f.strain,
-            f.tilt
-        ));
+        return Err(ImportError::Sheared { path: path.into(), strain: f.strain, tilt: f.tilt });
     }
-    f.configuration().map(Source::Frame).map_err(|e| format!("{}: {e}", path.display()))
+    f.configuration().map(Source::Frame).map_err(frame_error)
 }
 
 /// What the rods of a file are: their number, aspect ratio and volume fraction (the rods remade by
@@ -251,22 +308,16 @@ pub fn check(g: &PackingGrid, path: PathBuf, sha256: String, c: &Configuration) 
 /// The state an imported packing job relaxes from, at rest: the file read again (refused if its hash is no
 /// longer `sha256`), a job file's state as it is, a frame's rods remade at `alpha` on the CPU under
 /// `options` (its box checked by their box rule).
-pub fn start_state(path: &Path, sha256: &str, alpha: f64, options: CpuOptions) -> Result<SystemState, String> {
+pub fn start_state(path: &Path, sha256: &str, alpha: f64, options: CpuOptions) -> Result<SystemState, ImportError> {
     let (now, source) = read(path)?;
     if now != sha256 {
-        return Err(format!(
-            "{} changed since the campaign file was read (SHA-256 {}..., the job's {}...): run the campaign again (the \
-             changed file is a new job)",
-            path.display(),
-            &now[..12],
-            &sha256[..12.min(sha256.len())]
-        ));
+        return Err(ImportError::Changed { path: path.into(), sha256: now, expected: sha256.to_string() });
     }
     let mut state = match source {
         Source::Job(state) => *state,
         Source::Frame(c) => {
             let c = Configuration { shapes: model_shapes(&c, alpha), ..c };
-            CpuBackend::new(c, ContactParameters::elastic(), options).map_err(|e| e.to_string())?.export_state()
+            CpuBackend::new(c, ContactParameters::elastic(), options).map_err(ImportError::Engine)?.export_state()
         }
     };
     for v in state.velocities.iter_mut().chain(state.angular_momenta.iter_mut()) {

@@ -139,7 +139,7 @@ pub struct FireHooks<'a> {
     /// Called every [`FireOptions::progress_every`] iterations (see [`crate::backend::Backend::minimise_with`]).
     pub progress: &'a mut dyn FnMut(&FireProgress),
     /// Once set (by a signal handler, say), the minimisation stops at its next iteration (on a device,
-    /// after the submit in flight) and its report says [`FireStop::Interrupted`].
+    /// after the submit in flight) and its report says [`FireStopped::Interrupted`].
     pub interrupt: Option<&'a AtomicBool>,
 }
 
@@ -186,27 +186,45 @@ impl StallWatch {
         self.window > 0 && iteration - self.last_progress >= self.window
     }
 
-    /// The diagnosis of a stall at `iteration` with this energy and residual.
-    pub fn diagnosis(&self, iteration: u64, energy: Real, residual: Real, uphill_steps: u64) -> String {
-        stall_diagnosis(self.window, iteration, energy, residual, self.best_energy, self.best_residual, uphill_steps)
+    /// The stall at `iteration` with this energy and residual (its [`Display`](std::fmt::Display) is the
+    /// diagnosis).
+    pub fn stall(&self, iteration: u64, energy: Real, residual: Real, uphill_steps: u64) -> FireStall {
+        FireStall {
+            window: self.window,
+            iteration,
+            energy,
+            residual,
+            best_energy: self.best_energy,
+            best_residual: self.best_residual,
+            uphill_steps,
+        }
     }
 }
 
-/// The words of a stall's diagnosis (both backends).
-pub fn stall_diagnosis(
-    window: u64,
-    iteration: u64,
-    energy: Real,
-    residual: Real,
-    best_energy: Real,
-    best_residual: Real,
-    uphill_steps: u64,
-) -> String {
-    format!(
-        "stalled: in the last {window} iterations (to {iteration}) neither the energy fell below its best {best_energy:.9e} nor the \
-         residual below its best {best_residual:.3e} (now {energy:.9e} and {residual:.3e}; {uphill_steps} uphill steps in all): \
-         a cycle or a plateau, not a minimum"
-    )
+/// A stall ([`FireOptions::stall_iterations`]), as both backends find it: its window, the iteration it was
+/// found at, the energy and residual then and their best, and the uphill steps in all. Its `Display` is the
+/// diagnosis.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FireStall {
+    pub window: u64,
+    pub iteration: u64,
+    pub energy: Real,
+    pub residual: Real,
+    pub best_energy: Real,
+    pub best_residual: Real,
+    pub uphill_steps: u64,
+}
+
+impl std::fmt::Display for FireStall {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let FireStall { window, iteration, energy, residual, best_energy, best_residual, uphill_steps } = *self;
+        write!(
+            f,
+            "stalled: in the last {window} iterations (to {iteration}) neither the energy fell below its best {best_energy:.9e} nor the \
+             residual below its best {best_residual:.3e} (now {energy:.9e} and {residual:.3e}; {uphill_steps} uphill steps in all): \
+             a cycle or a plateau, not a minimum"
+        )
+    }
 }
 
 /// Where a minimisation stands, reported while it runs (every `FireOptions::progress_every` iterations).
@@ -235,14 +253,9 @@ pub struct FireReport {
     pub uphill_steps: u64,
     /// The step at the end, as a fraction of the elastic stability limit.
     pub final_dt: Real,
-    /// Why it stopped when it did not converge.
-    pub stop_reason: Option<String>,
-    /// It stopped on a stall ([`FireOptions::stall_iterations`]; the diagnosis is the stop reason).
+    /// Why it stopped when it did not converge (`None` when it converged).
     #[serde(default)]
-    pub stalled: bool,
-    /// It stopped because its caller asked ([`FireHooks::interrupt`]): not a result.
-    #[serde(default)]
-    pub interrupted: bool,
+    pub stop: Option<FireStopped>,
 }
 
 impl FireReport {
@@ -252,36 +265,81 @@ impl FireReport {
             self.energy_trace.push((self.iterations, self.energy));
         }
     }
+
+    /// It stopped on a stall ([`FireOptions::stall_iterations`]).
+    pub fn stalled(&self) -> Option<&FireStall> {
+        match &self.stop {
+            Some(FireStopped::Stalled(s)) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// It stopped because its caller asked ([`FireHooks::interrupt`]): not a result.
+    pub fn interrupted(&self) -> bool {
+        self.stop == Some(FireStopped::Interrupted)
+    }
+
+    /// Why it stopped, in words (`None` when it converged).
+    pub fn stop_reason(&self) -> Option<String> {
+        self.stop.as_ref().map(FireStopped::reason)
+    }
 }
 
-/// Why a minimisation stopped without converging.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FireStop {
-    MaxIterations,
+/// Why a minimisation stopped without converging, with what the stop is about. Its `Display` is the
+/// report's reason in words, as logs and diagnoses give it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FireStopped {
+    /// It ran [`FireOptions::max_iterations`] (this many).
+    MaxIterations { iterations: u64 },
+    /// A force or a torque is not finite.
     NonFiniteForce,
-    TooManyUphillSteps,
-    TimeLimit,
-    /// See [`FireOptions::stall_iterations`]; the report's reason is [`StallWatch::diagnosis`].
-    Stalled,
+    /// More than [`FireOptions::n_negative_max`] (this many) consecutive uphill steps.
+    TooManyUphillSteps { limit: u32 },
+    /// It ran past [`FireOptions::max_seconds`] (this many).
+    TimeLimit { seconds: Real },
+    /// No progress for [`FireOptions::stall_iterations`]: see [`StallWatch`].
+    Stalled(FireStall),
     /// The caller asked it to stop ([`FireHooks::interrupt`]).
     Interrupted,
 }
 
-impl FireStop {
-    /// The report's `stop_reason`.
-    pub fn reason(self, o: &FireOptions) -> String {
+impl FireStopped {
+    /// The stop at [`FireOptions::max_iterations`] of `o`.
+    pub fn max_iterations(o: &FireOptions) -> Self {
+        FireStopped::MaxIterations { iterations: o.max_iterations }
+    }
+
+    /// The stop past [`FireOptions::n_negative_max`] of `o`.
+    pub fn too_many_uphill_steps(o: &FireOptions) -> Self {
+        FireStopped::TooManyUphillSteps { limit: o.n_negative_max }
+    }
+
+    /// The stop at the time limit of `o` ([`FireOptions::max_seconds`]; infinite when it has none).
+    pub fn time_limit(o: &FireOptions) -> Self {
+        FireStopped::TimeLimit { seconds: o.max_seconds.unwrap_or(Real::INFINITY) }
+    }
+
+    /// The reason in words (its `Display`).
+    pub fn reason(&self) -> String {
+        self.to_string()
+    }
+}
+
+impl std::fmt::Display for FireStopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            FireStop::MaxIterations => format!("reached {} iterations", o.max_iterations),
-            FireStop::NonFiniteForce => "non-finite force".into(),
-            FireStop::TooManyUphillSteps => format!("more than {} consecutive uphill steps", o.n_negative_max),
-            FireStop::TimeLimit => format!("reached the time limit of {} s", o.max_seconds.unwrap_or(Real::INFINITY)),
-            FireStop::Stalled => format!("stalled: no progress in {} iterations", o.stall_iterations),
-            FireStop::Interrupted => INTERRUPTED.into(),
+            FireStopped::MaxIterations { iterations } => write!(f, "reached {iterations} iterations"),
+            FireStopped::NonFiniteForce => f.write_str("non-finite force"),
+            FireStopped::TooManyUphillSteps { limit } => write!(f, "more than {limit} consecutive uphill steps"),
+            FireStopped::TimeLimit { seconds } => write!(f, "reached the time limit of {seconds} s"),
+            FireStopped::Stalled(stall) => stall.fmt(f),
+            FireStopped::Interrupted => f.write_str(INTERRUPTED),
         }
     }
 }
 
-/// The stop reason of an interrupted minimisation.
+/// The reason in words of an interrupted minimisation.
 pub const INTERRUPTED: &str = "interrupted";
 
 /// What the control asks the backend to do before the next Euler step.
@@ -382,6 +440,58 @@ mod tests {
         assert!((0..10_000u64).all(|i| !w.stalled(i, 1.0, 1e-3 * (0.99 as Real).powi(i as i32))));
         let mut never = watch(0);
         assert!((0..10_000u64).all(|i| !never.stalled(i, 1.0, 1.0)));
+    }
+
+    /// The stops read in words as they did when they were strings (logs and stored diagnoses keep them).
+    #[test]
+    fn a_stop_reads_as_its_reason_did() {
+        let o = FireOptions { max_iterations: 500, n_negative_max: 30, max_seconds: Some(2.5), ..Default::default() };
+        let reasons: Vec<String> = [
+            FireStopped::max_iterations(&o),
+            FireStopped::NonFiniteForce,
+            FireStopped::too_many_uphill_steps(&o),
+            FireStopped::time_limit(&o),
+            FireStopped::time_limit(&FireOptions::default()),
+            FireStopped::Interrupted,
+        ]
+        .iter()
+        .map(FireStopped::reason)
+        .collect();
+        assert_eq!(
+            reasons,
+            [
+                "reached 500 iterations",
+                "non-finite force",
+                "more than 30 consecutive uphill steps",
+                "reached the time limit of 2.5 s",
+                "reached the time limit of inf s",
+                "interrupted",
+            ]
+        );
+        let mut w = watch(2);
+        let stalled = (0..10u64).find(|&i| w.stalled(i, 5.25, 1.5e-2)).unwrap();
+        let stop = FireStopped::Stalled(w.stall(stalled, 5.25, 1.5e-2, 7));
+        assert_eq!(
+            stop.to_string(),
+            "stalled: in the last 2 iterations (to 2) neither the energy fell below its best 5.250000000e0 nor the residual below its \
+             best 1.500e-2 (now 5.250000000e0 and 1.500e-2; 7 uphill steps in all): a cycle or a plateau, not a minimum"
+        );
+    }
+
+    /// A report's stop round-trips through JSON, and a report without the field reads as stopped for no
+    /// reason (converged).
+    #[test]
+    fn a_report_with_its_stop_serialises_and_reads_back() {
+        let stall =
+            FireStall { window: 3, iteration: 9, energy: 1.0, residual: 2.0, best_energy: 0.5, best_residual: 1.5, uphill_steps: 4 };
+        for stop in [None, Some(FireStopped::Stalled(stall)), Some(FireStopped::TimeLimit { seconds: 1.0 }), Some(FireStopped::Interrupted)]
+        {
+            let r = FireReport { iterations: 9, stop, ..Default::default() };
+            assert_eq!(serde_json::from_str::<FireReport>(&serde_json::to_string(&r).unwrap()).unwrap(), r);
+        }
+        let old = r#"{"converged":true,"iterations":3,"energy":0.0,"max_force":0.0,"max_torque_over_half_length":0.0,
+            "energy_trace":[],"uphill_steps":0,"final_dt":0.1}"#;
+        assert_eq!(serde_json::from_str::<FireReport>(old).unwrap().stop, None);
     }
 
     #[test]

@@ -9,6 +9,7 @@
 
 mod common;
 use common::*;
+use rodpack_engine::fire::FireStopped;
 use rodpack_engine::prelude::*;
 
 /// A dense random packing, not relaxed: many overlaps of every kind.
@@ -296,10 +297,13 @@ fn fire_that_cannot_improve_stops_as_stalled_with_the_diagnosis(make: Factory) {
     let mut b = make(&at_rest(c, ContactParameters::elastic()), false);
     let o = FireOptions { force_tolerance: 1e-300, max_iterations: 1_000_000, stall_iterations: 2000, ..Default::default() };
     let r = b.minimise(&o).unwrap();
-    assert!(r.stalled && !r.converged && !r.interrupted, "{r:?}");
+    let Some(FireStopped::Stalled(stall)) = r.stop else { panic!("not stalled: {r:?}") };
+    assert!(!r.converged && !r.interrupted(), "{r:?}");
     assert!(r.iterations < o.max_iterations / 10, "{} iterations", r.iterations);
-    let reason = r.stop_reason.as_deref().unwrap_or_default();
-    assert!(reason.starts_with("stalled: in the last 2000 iterations"), "{reason}");
+    // the stall as found: its window, where, and the state then (the report's)
+    assert_eq!((stall.window, stall.iteration, stall.uphill_steps), (2000, r.iterations, r.uphill_steps), "{stall:?}");
+    assert_eq!((stall.energy, stall.residual), (r.energy, r.max_force.max(r.max_torque_over_half_length)), "{stall:?}");
+    assert!(stall.best_residual.is_finite() && stall.best_energy.is_finite(), "{stall:?}");
     // it stalled at the round-off floor of a jammed packing, not on the way there
     assert!(r.energy > 1e-3 && r.max_force.max(r.max_torque_over_half_length) < 1e-9, "{r:?}");
 }
@@ -311,8 +315,8 @@ fn an_interrupted_minimisation_stops_at_once_and_says_so(make: Factory) {
     let stop = std::sync::atomic::AtomicBool::new(true);
     let r =
         b.minimise_with(&FireOptions { force_tolerance: 1e-10, ..Default::default() }, FireHooks::new(&mut |_| {}, Some(&stop))).unwrap();
-    assert!(r.interrupted && !r.converged && !r.stalled, "{r:?}");
-    assert_eq!(r.stop_reason.as_deref(), Some("interrupted"));
+    assert!(!r.converged && r.stalled().is_none(), "{r:?}");
+    assert_eq!(r.stop, Some(FireStopped::Interrupted));
     // the host stops at the next iteration; a device after its first submit
     assert!(r.iterations <= 200, "{} iterations", r.iterations);
     assert!(b.observe().energies.kinetic() == 0.0, "ends at rest");

@@ -5,14 +5,14 @@
 //! is then rescaled affinely and minimised again until its pressure is the target's
 //! ([`crate::pressure_search`]): `phi` is the search's start.
 
-use crate::pressure_search::{next_phi, PressureSearch, PressureTarget, SearchPoint};
+use crate::pressure_search::{next_phi, PressureSearch, PressureTarget, SearchPoint, SearchStopped};
 use crate::record::{Cost, ErrorIndicators, Meter, Progress};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::{check_box, BoxRule, LeesEdwardsBox};
 use rodpack_engine::contact_forces::{contact_forces, ContactForces};
 use rodpack_engine::contact_network::contact_network;
 use rodpack_engine::error::EngineError;
-use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress, FireReport, FireStop};
+use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress, FireReport, FireStopped};
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::{random_configuration_under, random_sequential_addition};
 use rodpack_engine::particle::Shape;
@@ -285,7 +285,7 @@ impl PrepareResult {
                 self.pressure,
                 self.volume_fraction(),
                 search.rescales(),
-                search.stop_reason.as_deref().unwrap_or("no reason given")
+                search.stop.as_ref().map_or_else(|| "no reason given".to_string(), SearchStopped::to_string)
             ));
         }
         out
@@ -323,7 +323,7 @@ pub fn prepare_with_progress(
 }
 
 /// [`prepare_with_progress`] that stops once `interrupt` is set (at FIRE's next iteration; see
-/// [`FireHooks::interrupt`]): the result is then not a packing, and says so in `fire.interrupted`.
+/// [`FireHooks::interrupt`]): the result is then not a packing, and says so in `fire.stop` ([`FireReport::interrupted`]).
 pub fn prepare_with(
     backend: &mut dyn Backend,
     fire: &FireOptions,
@@ -383,7 +383,7 @@ pub fn prepare_packing_with(
     let Some(target) = spec.pressure else { return minimise_packing(backend, &spec.fire, run, progress) };
     let mut report = run.minimise(backend, &spec.fire, progress)?;
     let mut search = PressureSearch { target: target.pressure, relative_tolerance: target.relative_tolerance, ..Default::default() };
-    while !report.interrupted {
+    while !report.interrupted() {
         let point = search_point(backend, &spec.fire, report.iterations);
         search.points.push(point);
         if target.reached(&point) {
@@ -391,14 +391,14 @@ pub fn prepare_packing_with(
             break;
         }
         let stop = if !report.converged {
-            Some(format!("FIRE did not converge at phi {:.6}: {}", point.phi, report.stop_reason.as_deref().unwrap_or("not converged")))
+            Some(SearchStopped::FireNotConverged { phi: point.phi, stop: report.stop.clone() })
         } else if search.rescales() >= target.max_rescales {
-            Some(format!("{} rescales, the most allowed", target.max_rescales))
+            Some(SearchStopped::MaxRescales { rescales: target.max_rescales })
         } else {
             None
         };
         if stop.is_some() {
-            search.stop_reason = stop;
+            search.stop = stop;
             break;
         }
         let phi = next_phi(target.pressure, &search.points);
@@ -406,10 +406,7 @@ pub fn prepare_packing_with(
         let volume: Real = state.configuration.shapes.iter().map(Shape::volume).sum();
         let edge = (volume / phi).cbrt();
         if let Err(e) = check_box(&LeesEdwardsBox::cubic(edge), &state.configuration.shapes, state.skin, spec.box_rule) {
-            search.stop_reason = Some(format!(
-                "the target needs phi {phi:.4} or more, where the box of {} rods breaks the box rule ({e}): give more rods",
-                state.configuration.len()
-            ));
+            search.stop = Some(SearchStopped::BoxRule { phi, n: state.configuration.len(), reason: e.to_string() });
             break;
         }
         scale_box(backend, edge)?;
@@ -528,7 +525,7 @@ impl<'i> Minimisations<'i> {
     ) -> Result<FireReport, EngineError> {
         if self.interrupted() {
             // not even started (a compression stopped between its steps, short of the final phi)
-            return Ok(FireReport { interrupted: true, stop_reason: Some(FireStop::Interrupted.reason(fire)), ..Default::default() });
+            return Ok(FireReport { stop: Some(FireStopped::Interrupted), ..Default::default() });
         }
         let left = self.max_seconds.map(|s| (s - self.started.elapsed().as_secs_f64()).max(0.0));
         let o = FireOptions { max_seconds: left, ..*fire };
@@ -548,9 +545,10 @@ impl<'i> Minimisations<'i> {
         let mut report = report?;
         self.throttle = throttle;
         self.iterations_before += report.iterations;
-        if report.stop_reason.is_some() && self.past_time_limit() {
-            // name the limit of the whole preparation, not what was left of it
-            report.stop_reason = Some(FireStop::TimeLimit.reason(&FireOptions { max_seconds: self.max_seconds, ..*fire }));
+        if matches!(report.stop, Some(FireStopped::TimeLimit { .. })) {
+            // name the limit of the whole preparation, not what was left of it (another stop, such as an
+            // interrupt or a stall, is kept as it is)
+            report.stop = Some(FireStopped::time_limit(&FireOptions { max_seconds: self.max_seconds, ..*fire }));
         }
         Ok(report)
     }

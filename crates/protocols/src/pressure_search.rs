@@ -15,6 +15,7 @@
 //! or three packings in a row fall on one side, and at most [`MAX_EXTRAPOLATION`] in `phi` while the
 //! target is not bracketed.
 
+use rodpack_engine::fire::FireStopped;
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
 
@@ -138,7 +139,39 @@ pub struct PressureSearch {
     /// Every minimised packing in order: the start's, then one per rescale (the last is the packing).
     pub points: Vec<SearchPoint>,
     /// Why it stopped short of the target (`None` when converged).
-    pub stop_reason: Option<String>,
+    #[serde(default)]
+    pub stop: Option<SearchStopped>,
+}
+
+/// Why a pressure search stopped short of its target. Its `Display` is the reason in words, as the
+/// packing's warning gives it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SearchStopped {
+    /// The minimisation at `phi` did not converge, for this reason.
+    FireNotConverged { phi: Real, stop: Option<FireStopped> },
+    /// It took the most rescales allowed ([`PressureTarget::max_rescales`]).
+    MaxRescales { rescales: usize },
+    /// The next `phi` needs a box of `n` rods that breaks the box rule (the rule's own words in `reason`).
+    BoxRule { phi: Real, n: usize, reason: String },
+}
+
+impl std::fmt::Display for SearchStopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SearchStopped::FireNotConverged { phi, stop } => {
+                write!(f, "FIRE did not converge at phi {phi:.6}: ")?;
+                match stop {
+                    Some(stop) => stop.fmt(f),
+                    None => f.write_str("not converged"),
+                }
+            }
+            SearchStopped::MaxRescales { rescales } => write!(f, "{rescales} rescales, the most allowed"),
+            SearchStopped::BoxRule { phi, n, reason } => {
+                write!(f, "the target needs phi {phi:.4} or more, where the box of {n} rods breaks the box rule ({reason}): give more rods")
+            }
+        }
+    }
 }
 
 impl PressureSearch {

@@ -227,7 +227,7 @@ impl QuasistaticRun {
             b.apply_affine_strain(increment);
             b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt))
         })?;
-        if report.interrupted {
+        if report.interrupted() {
             return Ok(false);
         }
         self.all_converged &= report.converged;

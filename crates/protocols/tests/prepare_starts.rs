@@ -6,6 +6,7 @@
 //! difference's sign is tested; slow, `scripts/test --long`). And the random start through
 //! `prepare_packing` is the old `prepare`, to the bit.
 
+use rodpack_engine::fire::FireStopped;
 use rodpack_engine::prelude::*;
 use rodpack_protocols::prepare::{prepare, prepare_packing, prepare_packing_with, PrepareResult, PrepareSpec, Start};
 
@@ -51,8 +52,8 @@ fn an_interrupted_preparation_is_no_packing_and_says_so() {
         let spec = spec(0.77, 1, start);
         let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
         let r = prepare_packing_with(&mut b, &spec, &mut |_| {}, Some(&stop)).unwrap();
-        assert!(r.fire.interrupted && !r.fire.converged, "{start:?}: {:?}", r.fire);
-        assert_eq!(r.fire.stop_reason.as_deref(), Some("interrupted"));
+        assert!(r.fire.interrupted() && !r.fire.converged, "{start:?}: {:?}", r.fire);
+        assert_eq!(r.fire.stop, Some(FireStopped::Interrupted));
         if let Start::Compress(_) = start {
             assert!(r.compression_steps <= 1, "{} compression steps after the stop", r.compression_steps);
         }

@@ -50,9 +50,9 @@ fn a_small_packing_reaches_its_target_pressure_and_two_targets_order_phi_as_pres
         let r = prepared(phi, Some(target));
         eprintln!("start phi {phi}, {}", describe(&r));
         let s = r.pressure_search.as_ref().unwrap();
-        assert!(s.converged, "{:?}", s.stop_reason);
+        assert!(s.converged, "{:?}", s.stop);
         assert!((r.pressure / target - 1.0).abs() <= s.relative_tolerance, "p {} against {target}", r.pressure);
-        assert!(r.fire.converged && r.jammed, "{:?}", r.fire.stop_reason);
+        assert!(r.fire.converged && r.jammed, "{:?}", r.fire.stop);
         assert_eq!(s.points.last().unwrap().phi, r.volume_fraction());
         assert!(s.rescales() <= 15, "{} rescales", s.rescales());
         assert!(r.warnings().is_empty(), "{:?}", r.warnings());

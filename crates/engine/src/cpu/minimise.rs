@@ -3,7 +3,7 @@
 
 use super::{rotate_axis, CpuBackend};
 use crate::contact::{CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, UncappedSpring};
-use crate::fire::{FireAction, FireControl, FireHooks, FireOptions, FireProgress, FireReport, FireStop, StallWatch};
+use crate::fire::{FireAction, FireControl, FireHooks, FireOptions, FireProgress, FireReport, FireStopped, StallWatch};
 use crate::time_step::fire_stability_limit;
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
@@ -68,32 +68,30 @@ impl CpuBackend {
                 break;
             }
             if iteration >= o.max_iterations {
-                report.stop_reason = Some(FireStop::MaxIterations.reason(o));
+                report.stop = Some(FireStopped::max_iterations(o));
                 break;
             }
             if !(max_force.is_finite() && max_torque.is_finite()) {
-                report.stop_reason = Some(FireStop::NonFiniteForce.reason(o));
+                report.stop = Some(FireStopped::NonFiniteForce);
                 break;
             }
             if stall.stalled(iteration, energy, max_force.max(max_torque)) {
-                report.stop_reason = Some(stall.diagnosis(iteration, energy, max_force.max(max_torque), report.uphill_steps));
-                report.stalled = true;
+                report.stop = Some(FireStopped::Stalled(stall.stall(iteration, energy, max_force.max(max_torque), report.uphill_steps)));
                 break;
             }
             if hooks.interrupted() {
-                report.stop_reason = Some(FireStop::Interrupted.reason(o));
-                report.interrupted = true;
+                report.stop = Some(FireStopped::Interrupted);
                 break;
             }
             if o.past_time_limit(started) {
-                report.stop_reason = Some(FireStop::TimeLimit.reason(o));
+                report.stop = Some(FireStopped::time_limit(o));
                 break;
             }
             iteration += 1;
             let power = self.fire_power();
             match control.on_power(power) {
                 FireAction::Stop => {
-                    report.stop_reason = Some(FireStop::TooManyUphillSteps.reason(o));
+                    report.stop = Some(FireStopped::too_many_uphill_steps(o));
                     break;
                 }
                 FireAction::Backtrack => {

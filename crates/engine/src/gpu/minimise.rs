@@ -13,7 +13,7 @@ use super::layout::{fire_stop, scalar, status, Buffer};
 use super::{Params, Systems};
 use crate::error::EngineError;
 use crate::fire::{
-    stall_diagnosis, FireHooks, FireOptions, FireProgress, FireReport, FireStop, STALL_ENERGY_DECREASE, STALL_RESIDUAL_DECREASE,
+    FireHooks, FireOptions, FireProgress, FireReport, FireStall, FireStopped, STALL_ENERGY_DECREASE, STALL_RESIDUAL_DECREASE,
 };
 use crate::time_step::fire_stability_limit;
 
@@ -34,7 +34,7 @@ struct Run<'o> {
 /// How the iterations ended: the status words of the last read-back, and a stop the host made itself.
 struct Ended {
     words: Vec<[u32; status::LEN]>,
-    host_stop: Option<FireStop>,
+    host_stop: Option<FireStopped>,
 }
 
 impl Systems {
@@ -140,9 +140,9 @@ impl Systems {
             let host_stop = if words[k][status::FIRE_DONE] != 0 {
                 None
             } else if hooks.interrupted() {
-                Some(FireStop::Interrupted)
+                Some(FireStopped::Interrupted)
             } else if o.past_time_limit(started) {
-                Some(FireStop::TimeLimit)
+                Some(FireStopped::time_limit(o))
             } else {
                 next_progress = self.report_progress(run, &words[k], next_progress, hooks);
                 chunk = (chunk * 2).min(self.options.fire_iterations_per_submit.max(1));
@@ -196,21 +196,21 @@ impl Systems {
         self.hosts[k].counters.steps += iterations;
         let (energy, residual) = (scalars[scalar::ENERGY], scalars[scalar::MAX_FORCE].max(scalars[scalar::MAX_TORQUE]));
         let uphill_steps = w[status::FIRE_UPHILL] as u64;
-        let stop_reason = match (w[status::FIRE_DONE], ended.host_stop) {
-            (fire_stop::MAX_ITERATIONS, _) => Some(FireStop::MaxIterations.reason(o)),
-            (fire_stop::NONFINITE, _) => Some(FireStop::NonFiniteForce.reason(o)),
-            (fire_stop::UPHILL, _) => Some(FireStop::TooManyUphillSteps.reason(o)),
-            (fire_stop::STALLED, _) => Some(stall_diagnosis(
-                o.stall_iterations,
-                iterations,
+        let stop = match (w[status::FIRE_DONE], &ended.host_stop) {
+            (fire_stop::MAX_ITERATIONS, _) => Some(FireStopped::max_iterations(o)),
+            (fire_stop::NONFINITE, _) => Some(FireStopped::NonFiniteForce),
+            (fire_stop::UPHILL, _) => Some(FireStopped::too_many_uphill_steps(o)),
+            (fire_stop::STALLED, _) => Some(FireStopped::Stalled(FireStall {
+                window: o.stall_iterations,
+                iteration: iterations,
                 energy,
                 residual,
-                scalars[scalar::STALL_ENERGY],
-                scalars[scalar::STALL_RESIDUAL],
+                best_energy: scalars[scalar::STALL_ENERGY],
+                best_residual: scalars[scalar::STALL_RESIDUAL],
                 uphill_steps,
-            )),
-            (_, Some(stop)) => Some(stop.reason(o)),
-            _ => None,
+            })),
+            (fire_stop::CONVERGED, _) => None,
+            (_, host_stop) => host_stop.clone(),
         };
         let mut report = FireReport {
             converged: w[status::FIRE_DONE] == fire_stop::CONVERGED,
@@ -221,9 +221,7 @@ impl Systems {
             energy_trace: trace.chunks(2).map(|c| (c[0] as u64, c[1])).collect(),
             uphill_steps,
             final_dt: scalars[scalar::FIRE_DT] / run.dt_unit,
-            stop_reason,
-            stalled: w[status::FIRE_DONE] == fire_stop::STALLED,
-            interrupted: w[status::FIRE_DONE] == 0 && ended.host_stop == Some(FireStop::Interrupted),
+            stop,
         };
         report.finish_trace();
         report

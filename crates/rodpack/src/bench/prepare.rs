@@ -65,7 +65,7 @@ fn print_row(row: &PrepareRow) {
     let result = if r.fire.converged {
         format!("converged{}", if r.jammed { ", jammed" } else { ", below jamming" })
     } else {
-        format!("not converged after {seconds:.0} s ({})", r.fire.stop_reason.as_deref().unwrap_or("?"))
+        format!("not converged after {seconds:.0} s ({})", r.fire.stop_reason().as_deref().unwrap_or("?"))
     };
     println!(
         "{:>5} {:>6} {:>6} {:>5.2} {:>8} {:>4} {:>8.0e} {seconds:>8.1} {:>10} {:>6} {:>7} {:>10.2e} {:>6.3} {:>6.3} {:>10.3e} {:>8.4} {:>6}  {result}{}",

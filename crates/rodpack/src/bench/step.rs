@@ -81,7 +81,7 @@ fn print_relaxation(r: &Relaxation) {
         if f.converged {
             "converged".to_string()
         } else {
-            format!("partially relaxed (not converged: {})", f.stop_reason.as_deref().unwrap_or("iteration limit"))
+            format!("partially relaxed (not converged: {})", f.stop_reason().as_deref().unwrap_or("iteration limit"))
         }
     );
 }
