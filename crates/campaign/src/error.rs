@@ -32,3 +32,43 @@ pub enum JobError {
     #[error("{what}: unreadable: {reason}")]
     Unreadable { what: String, reason: String },
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    /// The runner's diagnosis of a stall: FIRE's words for it and the command, as before the stall was a value.
+    #[test]
+    fn a_stalled_packing_is_worded_with_the_stall_and_the_command() {
+        let stall = FireStall {
+            window: 20000,
+            iteration: 20417,
+            energy: 1.25,
+            residual: 3e-9,
+            best_energy: 1.0,
+            best_residual: 2e-9,
+            uphill_steps: 12,
+        };
+        let e = JobError::FireStalled { stall, reproduce: "rodpack bench prepare --case 1:0.76".into() };
+        assert_eq!(
+            e.to_string(),
+            "FIRE stalled: in the last 20000 iterations (to 20417) neither the energy fell below its best 1.000000000e0 nor the residual \
+             below its best 2.000e-9 (now 1.250000000e0 and 3.000e-9; 12 uphill steps in all): a cycle or a plateau, not a minimum; to \
+             reproduce: rodpack bench prepare --case 1:0.76"
+        );
+    }
+
+    #[test]
+    fn an_import_error_is_worded_as_the_import_words_it() {
+        let path = PathBuf::from("/data/p.xyz");
+        let changed = ImportError::Changed { path, sha256: "ab".repeat(32), expected: "cd".repeat(32) };
+        let words = changed.to_string();
+        assert_eq!(JobError::from(changed).to_string(), words);
+        assert_eq!(
+            words,
+            "/data/p.xyz changed since the campaign file was read (SHA-256 abababababab..., the job's cdcdcdcdcdcd...): run the \
+             campaign again (the changed file is a new job)"
+        );
+    }
+}

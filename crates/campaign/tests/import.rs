@@ -2,6 +2,7 @@
 //! the start of another campaign; its hash in the job id; the errors of a file that does not fit.
 
 use rodpack_campaign::export::{export_job, job_state, Format};
+use rodpack_campaign::import::{self, ImportError};
 use rodpack_campaign::jobs::{expand, expansion, Job, JobKind};
 use rodpack_campaign::load::{load, parse};
 use rodpack_campaign::plan::plan;
@@ -82,6 +83,10 @@ fn an_exported_packing_imported_and_sheared_reproduces_its_source() {
     assert_eq!(xyz, format!("{}.alpha-1.0.phi-0.76.xyz", packing.id));
 
     let ramp_of = |jobs: &[Job]| jobs.iter().find(|j| j.kind() == JobKind::Ramp).unwrap().id.clone();
+    // a shear job's file is no packing to import
+    let ramp_file = source_store.job_path(&ramp_of(&source_jobs));
+    let refused = import::read(&ramp_file).unwrap_err();
+    assert!(matches!(&refused, ImportError::NotAPacking { kind, .. } if kind == "ramp"), "{refused:?}");
     for (name, from) in [
         ("from-job", format!("source/jobs/{}.h5", packing.id)),
         ("from-xyz", format!("export/{xyz}")),
@@ -244,10 +249,15 @@ fn a_file_changed_after_loading_fails_its_job_saying_so() {
     assert_eq!((summary.done.len(), summary.failed.len()), (0, 2), "{summary:?}");
     let packing = packing_of(&expand(&c.spec)).id.clone();
     let (status, diagnosis) = Store::open(&c.store()).unwrap().read_status(&packing).unwrap();
-    assert!(status == Status::Failed && diagnosis.contains("p.xyz changed since the campaign file was read"), "{diagnosis}");
+    assert_eq!(status, Status::Failed, "{diagnosis}");
+    // refused as changed: the file's hash now against the job's, which the diagnosis words
+    let sha = packing_of(&expand(&c.spec)).parameters()["source_sha256"].plain();
+    let refused = import::start_state(&dir.join("p.xyz"), &sha, 1.0, CpuOptions::default()).unwrap_err();
+    let ImportError::Changed { path, sha256, expected } = &refused else { panic!("{refused:?}") };
+    assert!(path.ends_with("p.xyz") && *expected == sha && *sha256 != sha && sha256.len() == 64, "{refused:?}");
+    assert_eq!(diagnosis, refused.to_string());
     // status shows the hash in short among the packing's parameters
     let rows = rodpack_campaign::status::statuses(&c).unwrap();
-    let sha = packing_of(&expand(&c.spec)).parameters()["source_sha256"].plain();
     assert!(rows[0].columns.contains(&("source_sha256".to_string(), sha[..12].to_string())), "{:?}", rows[0].columns);
     assert_ne!(packing_of(&expand(&load(&file).unwrap().spec)).id, packing);
 }
@@ -256,14 +266,22 @@ fn a_file_changed_after_loading_fails_its_job_saying_so() {
 fn a_missing_unreadable_or_sheared_file_is_refused_saying_why() {
     let dir = folder("import-refused");
     let file = dir.join("i.yaml");
+    // what the file is refused for, as a value; the loader's message names the key and says it
+    let refused = |name: &str| import::read(&dir.join(name)).err().unwrap_or_else(|| panic!("{name} is read"));
+    assert!(matches!(refused("nowhere.xyz"), ImportError::Missing { ref path, .. } if path.ends_with("nowhere.xyz")));
     let e = error_of(&file, "nowhere.xyz", "");
     assert!(e.contains("packing.from: cannot read") && e.contains("nowhere.xyz"), "{e}");
     std::fs::write(dir.join("junk.xyz"), [0xffu8, 0xfe, 0x00, 0x01]).unwrap();
+    assert!(matches!(refused("junk.xyz"), ImportError::UnknownFormat { .. }));
     let e = error_of(&file, "junk.xyz", "");
     assert!(e.contains("packing.from:") && e.contains("neither a job file (HDF5), a GSD file nor an extended XYZ text"), "{e}");
     std::fs::write(dir.join("short.xyz"), "150\nLattice=\"6 0 0 0 6 0 0 0 6\" Properties=pos:R:3\n1 2 3\n").unwrap();
+    assert!(matches!(refused("short.xyz"), ImportError::Frame { error: rodpack_export::ExportError::Format(_), .. }));
     let e = error_of(&file, "short.xyz", "");
     assert!(e.contains("packing.from:") && e.contains("150 lines announced, 1 found"), "{e}");
+    // an HDF5 file that is no job file of a store
+    std::fs::write(dir.join("other.h5"), b"\x89HDF\r\n\x1a\nnot really").unwrap();
+    assert!(matches!(refused("other.h5"), ImportError::JobFile { .. }));
     // a sheared frame: the strain and tilt of a snapshot
     let path = random_xyz(&dir, "sheared.xyz", 1);
     let mut c = rodpack_export::xyz::read_rods(&std::fs::read_to_string(&path).unwrap()).unwrap().configuration().unwrap();
@@ -271,6 +289,8 @@ fn a_missing_unreadable_or_sheared_file_is_refused_saying_why() {
     let mut text = Vec::new();
     xyz::write_rods(&mut text, &Frame::of_configuration(&c), "").unwrap();
     std::fs::write(&path, text).unwrap();
+    let sheared = refused("sheared.xyz");
+    assert!(matches!(sheared, ImportError::Sheared { strain, .. } if strain == 0.01), "{sheared:?}");
     let e = error_of(&file, "sheared.xyz", "");
     assert!(e.contains("packing.from:") && e.contains("holds a sheared configuration (strain 0.01"), "{e}");
     // rods that are not the model's: one diameter 2

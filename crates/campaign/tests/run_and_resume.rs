@@ -3,7 +3,7 @@
 
 use rodpack_campaign::load::load;
 use rodpack_campaign::run::{run, RunOptions};
-use rodpack_campaign::status::status;
+use rodpack_campaign::status::{status, statuses};
 use rodpack_campaign::store::Status;
 use rodpack_testkit::{campaign_file, on_cpu};
 use std::path::{Path, PathBuf};
@@ -149,7 +149,8 @@ fn a_live_claim_is_left_alone_and_a_stale_one_is_taken_over() {
     let log = std::sync::Mutex::new(Vec::new());
     let s = run(&c, &on_cpu(), &|_, l| log.lock().unwrap().push(l.to_string())).unwrap();
     assert!(!s.busy.is_empty(), "{log:?}");
-    assert!(status(&c).unwrap().iter().any(|(j, st, d)| j.id == packing.id && *st == Status::Running && d.contains("claimed by")));
+    let held = statuses(&c).unwrap().into_iter().find(|s| s.id == packing.id).unwrap();
+    assert!(held.state == Status::Running && held.holder.is_some(), "{held:?}");
     // a dead holder on this host: taken over, and said so
     std::fs::write(dir.join(format!("{}.claim", packing.id)), format!("{host} 4000000000 {now}\n")).unwrap();
     let log = std::sync::Mutex::new(Vec::new());
@@ -228,11 +229,16 @@ fn shear_jobs_on_a_packing_below_jamming_are_skipped_with_the_reason() {
     let jobs = rodpack_campaign::jobs::expand(&c.spec);
     let dilute = jobs.iter().find(|j| j.real("phi") == Some(0.3)).unwrap();
     let store = rodpack_campaign::store::Store::open(&c.store()).unwrap();
-    assert_eq!(store.read_results(&dilute.id)["jammed"], 0.0);
+    let results = store.read_results(&dilute.id);
+    assert_eq!(results["jammed"], 0.0);
+    // the reason is the jamming rule's own words for the packing's record
+    let spec = dilute.spec.packing().unwrap();
+    let rule =
+        rodpack_protocols::prepare::below_jamming(results["pressure"], 1.0, spec.fire_tolerance, results["rattlers"] as usize, spec.n);
     for (job, st, why) in &rows {
         if job.depends_on.as_deref() == Some(dilute.id.as_str()) {
             assert_eq!(*st, Status::Skipped);
-            assert!(why.starts_with("packing below jamming: ") && why.contains("/150 rattlers"), "{why}");
+            assert!(why.starts_with("packing below jamming: ") && Some(why) == rule.as_ref(), "{why} {rule:?}");
         } else {
             assert_eq!(*st, Status::Done, "{job:?}");
         }
