@@ -194,9 +194,11 @@ fn a_job_file_under_another_jobs_name_is_set_aside_and_computed_again() {
             let id: hdf5::types::VarLenUnicode = this.parse().unwrap();
             h5.new_attr::<hdf5::types::VarLenUnicode>().shape(()).create("id").unwrap().write_scalar(&id).unwrap();
         }
-        let status = text(&rodpack(&["campaign", "status", f]));
-        let line = status.lines().find(|l| l.starts_with(this.as_str())).unwrap_or_else(|| panic!("{status}"));
-        assert!(line.contains("corrupt") && line.contains("jobs/corrupt/"), "{forge}: {line}");
+        let status = rodpack(&["campaign", "status", f, "--json"]);
+        let json: serde_json::Value = serde_json::from_slice(&status.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&status)));
+        let row = json["jobs"].as_array().unwrap().iter().find(|j| j["id"] == this.as_str()).unwrap_or_else(|| panic!("{json}"));
+        // corrupt, and the note says what the next run does with it
+        assert!(row["state"] == "corrupt" && row["note"].as_str().unwrap().contains("jobs/corrupt/"), "{forge}: {row}");
         let run = run_json(&[f]);
         assert_eq!((&run.done, run.already_done.len()), (&vec![this.clone()], 2), "{forge}: {run:?}");
         let reason = std::fs::read_to_string(store.join("jobs/corrupt").join(format!("{this}.reason"))).unwrap();
