@@ -74,7 +74,7 @@ pub trait Backend {
     /// Shift every centre affinely by `d_gamma * y` along x and add `d_gamma` to the strain (quasistatic steps).
     fn apply_affine_strain(&mut self, d_gamma: Real);
     /// FIRE 2.0 with the elastic law; ends with zero velocities and forces of the current law. Not
-    /// converging is a report ([`FireReport::stop_reason`]); an error is what kept FIRE from running (the
+    /// converging is a report (why, in [`FireReport::stop`]); an error is what kept FIRE from running (the
     /// device's, or a request this backend refuses).
     fn minimise(&mut self, options: &FireOptions) -> Result<FireReport, EngineError> {
         self.minimise_with_progress(options, &mut |_| {})

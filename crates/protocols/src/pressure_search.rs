@@ -257,6 +257,26 @@ fn from_overlaps(target: Real, a: &SearchPoint) -> Option<Real> {
 mod tests {
     use super::*;
 
+    /// A search's stop reads as its reason did when it was a string (the packing's warning quotes it).
+    #[test]
+    fn a_search_stop_reads_as_its_reason_did() {
+        let limit = rodpack_engine::fire::FireStopped::MaxIterations { iterations: 1000 };
+        let words = |s: SearchStopped| s.to_string();
+        assert_eq!(
+            words(SearchStopped::FireNotConverged { phi: 0.7412345678, stop: Some(limit) }),
+            "FIRE did not converge at phi 0.741235: reached 1000 iterations"
+        );
+        assert_eq!(
+            words(SearchStopped::FireNotConverged { phi: 0.74, stop: None }),
+            "FIRE did not converge at phi 0.740000: not converged"
+        );
+        assert_eq!(words(SearchStopped::MaxRescales { rescales: 30 }), "30 rescales, the most allowed");
+        assert_eq!(
+            words(SearchStopped::BoxRule { phi: 0.81234, n: 150, reason: "too small".into() }),
+            "the target needs phi 0.8123 or more, where the box of 150 rods breaks the box rule (too small): give more rods"
+        );
+    }
+
     /// A packing on the line `p = s (phi - phi_J)` above jamming, whose mean overlap is the affine one
     /// times `affine` (below 1: the packing relaxes non-affinely).
     fn packing(phi: Real, s: Real, phi_j: Real, affine: Real) -> SearchPoint {
