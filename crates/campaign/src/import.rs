@@ -86,6 +86,31 @@ pub enum ImportError {
     Engine(EngineError),
 }
 
+/// How a file's rods are not the model's mixture ([`describe`]). Its `Display` is the message users see
+/// (after the file's path).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum NotTheModel {
+    #[error("it holds {n} rods: a packing needs at least 2")]
+    TooFewRods { n: usize },
+    #[error(
+        "rod {rod} has diameter {diameter}: the model's rods have diameters {SMALL_DIAMETER} and {LARGE_DIAMETER} (MODEL.md), lengths \
+         in the small diameter"
+    )]
+    Diameter { rod: usize, diameter: f64 },
+    #[error(
+        "it holds {large} rods of diameter {LARGE_DIAMETER} and {small} of diameter {SMALL_DIAMETER}: the model's mixture is half and \
+         half ({} of diameter {LARGE_DIAMETER})",
+        (large + small) / 2
+    )]
+    Mixture { large: usize, small: usize },
+    #[error(
+        "rods of more than one aspect ratio: rod {rod} has length {length} and diameter {diameter} (aspect ratio {}), others {alpha}: \
+         the model's rods share one",
+        length / diameter
+    )]
+    AspectRatios { rod: usize, length: f64, diameter: f64, alpha: f64 },
+}
+
 /// What a source file holds.
 #[derive(Clone, Debug)]
 pub enum Source {
@@ -155,10 +180,10 @@ fn frame(read: rodpack_export::Result<rodpack_export::Frame>, path: &Path) -> Re
 
 /// What the rods of a file are: their number, aspect ratio and volume fraction (the rods remade by
 /// [`model_shapes`]). Refused, saying how, when they are not the model's mixture.
-pub fn describe(c: &Configuration) -> Result<(usize, f64, f64), String> {
+pub fn describe(c: &Configuration) -> Result<(usize, f64, f64), NotTheModel> {
     let n = c.len();
     if n < 2 {
-        return Err(format!("it holds {n} rods: a packing needs at least 2"));
+        return Err(NotTheModel::TooFewRods { n });
     }
     let close = |a: f64, b: f64| (a - b).abs() <= RELATIVE_TOLERANCE * b.abs().max(1.0);
     let mut large = 0;
@@ -166,32 +191,17 @@ pub fn describe(c: &Configuration) -> Result<(usize, f64, f64), String> {
         if close(s.diameter, LARGE_DIAMETER) {
             large += 1;
         } else if !close(s.diameter, SMALL_DIAMETER) {
-            return Err(format!(
-                "rod {k} has diameter {}: the model's rods have diameters {SMALL_DIAMETER} and {LARGE_DIAMETER} (MODEL.md), \
-                 lengths in the small diameter",
-                s.diameter
-            ));
+            return Err(NotTheModel::Diameter { rod: k, diameter: s.diameter });
         }
     }
     if large != n / 2 {
-        return Err(format!(
-            "it holds {large} rods of diameter {LARGE_DIAMETER} and {} of diameter {SMALL_DIAMETER}: the model's mixture is \
-             half and half ({} of diameter {LARGE_DIAMETER})",
-            n - large,
-            n / 2
-        ));
+        return Err(NotTheModel::Mixture { large, small: n - large });
     }
     // a small rod's length is alpha itself (l = alpha d), exactly as rodpack writes it
     let first = c.shapes.iter().find(|s| model_diameter(s.diameter) == SMALL_DIAMETER).unwrap_or(&c.shapes[0]);
     let alpha = first.length / model_diameter(first.diameter);
     if let Some((k, s)) = c.shapes.iter().enumerate().find(|(_, s)| !close(s.length / s.diameter, alpha)) {
-        return Err(format!(
-            "rods of more than one aspect ratio: rod {k} has length {} and diameter {} (aspect ratio {}), others {alpha}: \
-             the model's rods share one",
-            s.length,
-            s.diameter,
-            s.length / s.diameter
-        ));
+        return Err(NotTheModel::AspectRatios { rod: k, length: s.length, diameter: s.diameter, alpha });
     }
     let shapes = model_shapes(c, alpha);
     let phi = shapes.iter().map(Shape::volume).sum::<f64>() / c.bx.volume();
@@ -324,4 +334,51 @@ pub fn start_state(path: &Path, sha256: &str, alpha: f64, options: CpuOptions) -
         *v = Vec3::ZERO;
     }
     Ok(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The refusals read as they did when they were strings (the loader quotes them after the path).
+    #[test]
+    fn a_file_that_is_not_the_model_is_worded_as_before() {
+        let words: Vec<String> = [
+            NotTheModel::TooFewRods { n: 1 },
+            NotTheModel::Diameter { rod: 7, diameter: 2.0 },
+            NotTheModel::Mixture { large: 70, small: 80 },
+            NotTheModel::AspectRatios { rod: 3, length: 6.0, diameter: 1.0, alpha: 5.0 },
+        ]
+        .iter()
+        .map(ToString::to_string)
+        .collect();
+        assert_eq!(
+            words,
+            [
+                "it holds 1 rods: a packing needs at least 2",
+                "rod 7 has diameter 2: the model's rods have diameters 1 and 1.4 (MODEL.md), lengths in the small diameter",
+                "it holds 70 rods of diameter 1.4 and 80 of diameter 1: the model's mixture is half and half (75 of diameter 1.4)",
+                "rods of more than one aspect ratio: rod 3 has length 6 and diameter 1 (aspect ratio 6), others 5: the model's rods share one",
+            ]
+        );
+        let path = PathBuf::from("/data/s.xyz");
+        let sheared = ImportError::Sheared { path: path.clone(), strain: 0.01, tilt: 0.0 };
+        assert_eq!(
+            sheared.to_string(),
+            "/data/s.xyz holds a sheared configuration (strain 0.01, cell tilt 0): a packing starts unsheared. Export the packing itself \
+             (`rodpack export STORE/jobs/<packing id>.h5`), not a shear job's state"
+        );
+        let not_a_packing = ImportError::NotAPacking { path: path.clone(), kind: "ramp".into() };
+        assert_eq!(
+            not_a_packing.to_string(),
+            "/data/s.xyz is a ramp job's file: give a packing job's file (STORE/jobs/<id>.h5 of a packing)"
+        );
+        let not_a_job = ImportError::NotAJobFile { path: path.clone() };
+        assert_eq!(
+            not_a_job.to_string(),
+            "/data/s.xyz is not a job file of a rodpack store: give a packing job's file (STORE/jobs/<id>.h5 of a packing)"
+        );
+        let not_done = ImportError::PackingNotDone { path, status: Status::Failed };
+        assert_eq!(not_done.to_string(), "/data/s.xyz: the packing is failed, not done: run its campaign first");
+    }
 }

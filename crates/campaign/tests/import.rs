@@ -2,7 +2,7 @@
 //! the start of another campaign; its hash in the job id; the errors of a file that does not fit.
 
 use rodpack_campaign::export::{export_job, job_state, Format};
-use rodpack_campaign::import::{self, ImportError};
+use rodpack_campaign::import::{self, ImportError, NotTheModel};
 use rodpack_campaign::jobs::{expand, expansion, Job, JobKind};
 use rodpack_campaign::load::{load, parse};
 use rodpack_campaign::plan::plan;
@@ -300,6 +300,8 @@ fn a_missing_unreadable_or_sheared_file_is_refused_saying_why() {
     let k = (2..lines.len()).find(|&k| lines[k].starts_with("d1 ")).unwrap();
     lines[k] = lines[k].replacen("d1 ", "d2 ", 1).replace(" 0.5 0.5 1.0 0.5 ", " 1.0 1.0 1.0 1.0 ");
     std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+    let (_, odd) = import::read(&path).unwrap();
+    assert_eq!(import::describe(odd.configuration()), Err(NotTheModel::Diameter { rod: k - 2, diameter: 2.0 }));
     let e = error_of(&file, "odd.xyz", "");
     assert!(e.contains(&format!("rod {} has diameter 2: the model's rods have diameters 1 and 1.4", k - 2)), "{e}");
 }
