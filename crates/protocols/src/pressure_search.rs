@@ -15,6 +15,7 @@
 //! or three packings in a row fall on one side, and at most [`MAX_EXTRAPOLATION`] in `phi` while the
 //! target is not bracketed.
 
+use rodpack_engine::fire::FireStopped;
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
 
@@ -138,7 +139,8 @@ pub struct PressureSearch {
     /// Every minimised packing in order: the start's, then one per rescale (the last is the packing).
     pub points: Vec<SearchPoint>,
     /// Why it stopped short of the target (`None` when converged).
-    pub stop_reason: Option<String>,
+    #[serde(default)]
+    pub stop: Option<SearchStopped>,
     /// The `phi` of the packing each decompression started from when it was not the last one minimised:
     /// the loosest jammed packing above the target (one entry per such restart).
     #[serde(default)]
@@ -147,6 +149,37 @@ pub struct PressureSearch {
     /// jammed packing to it: that packing's point (`None` otherwise; the packing is then the last point).
     #[serde(default)]
     pub kept: Option<SearchPoint>,
+}
+
+/// Why a pressure search stopped short of its target. Its `Display` is the reason in words, as the
+/// packing's warning gives it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SearchStopped {
+    /// The minimisation at `phi` did not converge, for this reason.
+    FireNotConverged { phi: Real, stop: Option<FireStopped> },
+    /// It took the most rescales allowed ([`PressureTarget::max_rescales`]).
+    MaxRescales { rescales: usize },
+    /// The next `phi` needs a box of `n` rods that breaks the box rule (the rule's own words in `reason`).
+    BoxRule { phi: Real, n: usize, reason: String },
+}
+
+impl std::fmt::Display for SearchStopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SearchStopped::FireNotConverged { phi, stop } => {
+                write!(f, "FIRE did not converge at phi {phi:.6}: ")?;
+                match stop {
+                    Some(stop) => stop.fmt(f),
+                    None => f.write_str("not converged"),
+                }
+            }
+            SearchStopped::MaxRescales { rescales } => write!(f, "{rescales} rescales, the most allowed"),
+            SearchStopped::BoxRule { phi, n, reason } => {
+                write!(f, "the target needs phi {phi:.4} or more, where the box of {n} rods breaks the box rule ({reason}): give more rods")
+            }
+        }
+    }
 }
 
 impl PressureSearch {
@@ -231,6 +264,26 @@ fn from_overlaps(target: Real, a: &SearchPoint) -> Option<Real> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A search's stop reads as its reason did when it was a string (the packing's warning quotes it).
+    #[test]
+    fn a_search_stop_reads_as_its_reason_did() {
+        let limit = rodpack_engine::fire::FireStopped::MaxIterations { iterations: 1000 };
+        let words = |s: SearchStopped| s.to_string();
+        assert_eq!(
+            words(SearchStopped::FireNotConverged { phi: 0.7412345678, stop: Some(limit) }),
+            "FIRE did not converge at phi 0.741235: reached 1000 iterations"
+        );
+        assert_eq!(
+            words(SearchStopped::FireNotConverged { phi: 0.74, stop: None }),
+            "FIRE did not converge at phi 0.740000: not converged"
+        );
+        assert_eq!(words(SearchStopped::MaxRescales { rescales: 30 }), "30 rescales, the most allowed");
+        assert_eq!(
+            words(SearchStopped::BoxRule { phi: 0.81234, n: 150, reason: "too small".into() }),
+            "the target needs phi 0.8123 or more, where the box of 150 rods breaks the box rule (too small): give more rods"
+        );
+    }
 
     /// A packing on the line `p = s (phi - phi_J)` above jamming, whose mean overlap is the affine one
     /// times `affine` (below 1: the packing relaxes non-affinely).
