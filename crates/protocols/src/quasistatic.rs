@@ -27,7 +27,7 @@ use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::contact_forces::{contact_forces, ContactForces};
 use rodpack_engine::fire::{FireHooks, FireOptions};
-use rodpack_engine::observables::Observables;
+use rodpack_engine::observables::{EnergyBudget, Observables};
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
@@ -266,8 +266,10 @@ impl QuasistaticRun {
             curve,
             cycles,
             indicators: ErrorIndicators {
+                // the ledger as a ramp's: the affine steps book the work (trapezoidal in the virial), the
+                // relaxations the Coulomb losses, so the residual is what FIRE's damping removed (never negative)
                 energy_balance_relative: Real::NAN,
-                energy_budget: None,
+                energy_budget: samples.last().map(|last| EnergyBudget::between(&initial.energies, &last.energies)),
                 max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
                 time_step_over_limit: Real::NAN,
                 fire_residual: Some(residual),

@@ -104,6 +104,29 @@ fn finite_friction_slides_and_the_work_is_stored_slipped_or_relaxed_away() {
     assert!(r.curve.stress_change.last().unwrap() < inf.curve.stress_change.last().unwrap());
 }
 
+/// The ledger stored like a ramp's (`ErrorIndicators::energy_budget`): the work of the affine steps, the
+/// stored energy, the Coulomb losses, and the residual, which at zero rate is what the relaxations removed.
+/// At infinite friction below any rearrangement the path is reversible: that share of the work falls with
+/// the increment (each relaxation removes a second-order energy, `N` of them a first-order one).
+#[test]
+fn the_ledger_is_stored_and_the_relaxations_share_of_the_work_falls_with_the_increment() {
+    let state = packing(0.76, 9);
+    let law = Some(ContactParameters::standard(Real::INFINITY));
+    let share = |step: Real| {
+        let r = run(&state, law, step, 1e-3);
+        let b = r.indicators.energy_budget.expect("a quasistatic run's ledger");
+        let last = r.samples.last().unwrap().energies;
+        assert_eq!(b.work, last.work - r.initial.energies.work);
+        // nothing slides at infinite friction; a contact that opens drops its spring's energy, booked there too
+        assert!(b.coulomb_dissipation >= 0.0 && b.coulomb_dissipation < 1e-3 * b.work, "{b:?}");
+        assert!(b.residual >= -1e-12 * b.work && b.work > 0.0, "{b:?}");
+        b.residual / b.work
+    };
+    let (coarse, fine) = (share(2e-4), share(5e-5));
+    eprintln!("the relaxations' share of the work: {coarse:.3e} at increments of 2e-4, {fine:.3e} at 5e-5");
+    assert!(fine < 0.5 * coarse, "{fine} against {coarse}");
+}
+
 /// `log_steps` increments from `first` at `per_decade` a decade, then every `strain_step`, to `final_strain`;
 /// the default window (`modulus_window: None`) unless `window` is given.
 fn run_log(
