@@ -7,7 +7,8 @@
 # workstation's, but the key is part of their ids (schemas/campaign.md), so they are new jobs, not its.
 # Cut: with both packings and both frictions `plan` gave 14 jobs, 1.88e6 steps, about 103 min at one worker on
 # the shared 2-core VM (5.975e5 particle-steps/s). Run first on phi 0.29 alone (the worse balance; 7 jobs, 54 min
-# planned, 38.6 min measured), then phi 0.26 at mu = 1e-5 only (the second block; `packings` keeps the ids).
+# planned, 38.6 min measured), then phi 0.26 at mu = 1e-5 only (the second block, 4 jobs, 19.3 min; `packings`
+# keeps the ids).
 #   rodpack campaign plan campaigns/budget-alpha20.yaml
 #   rodpack campaign run  campaigns/budget-alpha20.yaml --workers 1
 name: budget-alpha20

@@ -46,10 +46,6 @@ for _, j in ramps.sort_values(["phi", "mu", "time_step_over_default"], ascending
     row["final_shear_stress"] = float(s["shear_stress"].iloc[-1])
     row["final_pressure"] = float(s["pressure"].iloc[-1])
     row["final_contact_number"] = float(s["contact_number"].iloc[-1])
-    # the modulus the ramps' default window could not give (NaN above): the slope of the stress over strains
-    # 2e-3 to 7e-3, past the start-up and before the rearrangement
-    w = (s["strain"] >= 1.95e-3) & (s["strain"] <= 7.05e-3)
-    row["slope_2e-3_7e-3"] = float(np.polyfit(s["strain"][w], s["shear_stress"][w], 1)[0])
     # the rearrangement: the first sample whose normal energy is 1e-4 below the largest before it
     en = s["energy_normal"].to_numpy()
     drop = np.nonzero(en < (1 - 1e-4) * np.maximum.accumulate(en))[0]
@@ -57,6 +53,12 @@ for _, j in ramps.sort_values(["phi", "mu", "time_step_over_default"], ascending
     before = drop[0] - 1 if len(drop) else len(en) - 1
     row["residual_before_event"] = float(s["energy_balance_residual"].iloc[before] - s["energy_balance_residual"].iloc[0])
     row["work_before_event"] = float(s["work"].iloc[before] - s["work"].iloc[0])
+    # the modulus the ramps' default window could not give (NaN above): the slope of the stress from strain
+    # 2e-3 (past the start-up) to 7e-3 or the last sample before the rearrangement, whichever is first
+    hi = min(7.05e-3, float(s["strain"].iloc[before]) + 1e-9)
+    w = (s["strain"] >= 1.95e-3) & (s["strain"] <= hi)
+    row["slope_window_hi"] = float(s["strain"][w].max())
+    row["slope"] = float(np.polyfit(s["strain"][w], s["shear_stress"][w], 1)[0])
     rows.append(row)
 t = pd.DataFrame(rows)
 
@@ -92,7 +94,7 @@ print()
 print(t[["phi", "mu", "dt/default", "event_strain", "residual_before_event", "work_before_event"]].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
 print()
 print(t[["phi", "mu", "dt/default", "dt", "final_shear_stress", "final_pressure", "final_contact_number", "modulus",
-         "slope_2e-3_7e-3", "curve_error_vs_finest", "curve_error_before_event", "wall_s"]].to_string(index=False, float_format=lambda v: f"{v:.6g}"))
+         "slope", "slope_window_hi", "curve_error_vs_finest", "curve_error_before_event", "wall_s"]].to_string(index=False, float_format=lambda v: f"{v:.6g}"))
 
 # where along the ramp the residual grows: its series at a few strains, and the largest jumps between samples
 for _, r in t.iterrows():
