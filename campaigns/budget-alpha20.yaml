@@ -3,7 +3,8 @@
 # mu = 1e-5 and 1e-3 on its over-compressed alpha-20 packings (phi 0.26 and 0.29, largest delta/d_ij 0.67 and
 # 0.89), whose balance (W - dE - D)/W missed by -2.0 and -34, at the default step, a half and a quarter of it.
 # The packing rule, the rate, the final strain and the sampling are campaigns/paper/workstation.yaml's, so the
-# packings are its jobs (same ids). The ramps at time_step_over_default 1.0 run at the default step, as the
+# packings have its ids (though the current FIRE relaxes them to other configurations than that store's:
+# docs/accuracy.md). The ramps at time_step_over_default 1.0 run at the default step, as the
 # workstation's, but the key is part of their ids (schemas/campaign.md), so they are new jobs, not its.
 # Cut: with both packings and both frictions `plan` gave 14 jobs, 1.88e6 steps, about 103 min at one worker on
 # the shared 2-core VM (5.975e5 particle-steps/s). Run first on phi 0.29 alone (the worse balance; 7 jobs, 54 min
