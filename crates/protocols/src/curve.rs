@@ -32,6 +32,10 @@ pub struct Curve {
     /// ([`crate::modulus_window::SlidingScale`]): 1 where a
     /// contact slides when its spring reaches `mu <f_n>`; with a crossover and `delta_t/gamma` only.
     pub scaled_crossover_strain: Option<Real>,
+    /// The crossover the start's forces predict ([`WindowInputs::crossover_estimate`]; infinite without a
+    /// Coulomb crossover), whether or not a default window could be made of it.
+    #[serde(default)]
+    pub crossover_estimate: Real,
     /// `g_s`: the same fit to the side-contact part of the stress.
     pub side_contact_modulus: Option<ModulusFit>,
     /// `delta_t / gamma`, `delta_n / gamma`, `delta_y / gamma`: slopes of `sqrt(<xi.xi>)`,
@@ -112,6 +116,7 @@ impl Curve {
         };
         Curve {
             scaled_crossover_strain,
+            crossover_estimate: inputs.crossover_estimate(),
             secant_moduli: secant_moduli(&strain, &stress_change),
             modulus_window: modulus_window.ok(),
             modulus: modulus.ok(),
@@ -138,7 +143,7 @@ impl Curve {
             ("modulus_window_hi", window.1),
             ("crossover_strain", value(self.crossover_strain)),
             ("crossover_strain_scaled", value(self.scaled_crossover_strain)),
-            ("crossover_estimate", self.modulus_window.map_or(Real::NAN, |w| w.crossover_estimate)),
+            ("crossover_estimate", if self.crossover_estimate.is_finite() { self.crossover_estimate } else { Real::NAN }),
             ("plateau_stress", fit(self.large_strain_line, |f| f.intercept)),
             ("large_strain_modulus", fit(self.large_strain_line, |f| f.modulus)),
             ("side_contact_modulus", fit(self.side_contact_modulus, |f| f.modulus)),

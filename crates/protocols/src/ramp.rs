@@ -320,6 +320,11 @@ mod tests {
         assert_eq!(h.iter().find(|(n, _)| *n == "crossover_strain_scaled").unwrap().1, scaled);
         // no packing scale, no scaled crossover
         assert!(paper.curve.scaled_crossover_strain.is_none());
+        // the estimate is a result even where no window could be made of it (samples from 1e-4 only)
+        let late: Vec<Real> = strains.iter().copied().filter(|g| *g >= 1e-4).collect();
+        let none = synthetic(mu, &WindowInputs { sliding: Some(sliding), ..no_transient(mu) }, &late, &sigma);
+        assert!(none.curve.modulus_window.is_none());
+        assert_eq!(none.headline().iter().find(|(n, _)| *n == "crossover_estimate").unwrap().1, gamma_c);
     }
 
     #[test]
