@@ -288,7 +288,7 @@ def test_rodpack_campaign_figures_on_the_quickstart(tmp_path):
     make_store(tmp_path, text)
     run = subprocess.run([RODPACK, "campaign", "figures", str(tmp_path / "campaign.yaml")], capture_output=True, text=True, env=env_with_package())
     assert run.returncode == 0, run.stdout + run.stderr
-    assert len(re.findall(r"^figure \d \(", run.stdout, re.M)) == 8, run.stdout
+    assert len(re.findall(r"^figure \d \(", run.stdout, re.M)) == 9, run.stdout
     out = tmp_path / "store" / "figures"
     assert (out / "fig5_stress_strain.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (out / "fig8_packings.pdf").exists()
 
