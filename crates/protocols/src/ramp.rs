@@ -409,6 +409,10 @@ mod tests {
             "{:?}",
             r.curve.analysis_warnings
         );
-        assert!(r.headline().iter().all(|(_, v)| v.is_nan()));
+        // every measured result is missing; the crossover's estimate (the paper's 0.05 mu here: no packing) is not
+        for (name, value) in r.headline() {
+            assert_eq!(value.is_nan(), name != "crossover_estimate", "{name} {value}");
+        }
+        assert_eq!(r.curve.crossover_estimate, 0.05 * 1e-4);
     }
 }
