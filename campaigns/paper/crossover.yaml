@@ -20,6 +20,12 @@
 # cycle at gamma_0 = 1e-4, at mu = 1e-4 (loop visible: (g_inf/g_0)(gamma_c/gamma_0) of order 1) and the
 # paper's 1e-5; and at alpha 10 and 40 the MD ramps at mu = 10 and 0.01 (rate 1e-6) beside the quasistatic
 # curves, the check of the zero-rate route (docs/accuracy.md, "Frictional quasistatic at alpha 10").
+#
+# The plan: 170 jobs (20 packings), about 5.9 h of one core at 8.3e5 particle-steps/s, a third of it the four
+# MD ramps; the quasistatic blocks at the FIRE iterations per increment measured at alpha 5 and 10 (plan.rs:
+# 250 with friction, 5000 without), the packings at 6 minimisations of 20000 iterations each. Measured on the
+# shared 2-core VM, loaded: the alpha-10 packings took 8 to 47 minutes each (FIRE near jamming: 5e5
+# iterations in one minimisation at 1e-5), several times the plan's 2 minutes.
 name: paper-crossover
 store: ../../runs/paper-crossover
 backend: cpu

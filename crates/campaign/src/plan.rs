@@ -15,9 +15,15 @@ use rodpack_protocols::time_step_rule::refused_on_every_packing;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 
-/// FIRE iterations assumed for a packing, and per quasistatic strain step.
+/// FIRE iterations assumed for a packing.
 pub const ASSUMED_FIRE_ITERATIONS: u64 = 20_000;
-pub const ASSUMED_FIRE_ITERATIONS_PER_STEP: u64 = 2_000;
+/// FIRE iterations assumed per quasistatic strain increment without friction: the relaxation of the
+/// frictionless network is slow near jamming (measured 807 an increment at alpha 5, phi 0.60, and 13173 at
+/// alpha 10, phi 0.44, steps of `1e-4`: `runs/quasistatic-alpha5`, `-alpha10`, docs/accuracy.md).
+pub const ASSUMED_FIRE_ITERATIONS_PER_STEP: u64 = 5_000;
+/// ... and with friction (tangential springs hold the packing near its last state): 108 to 218 an increment
+/// measured on the same packings, `mu` from `1e-3` to 10, increments from `1e-8` to `1e-3`.
+pub const ASSUMED_FRICTIONAL_FIRE_ITERATIONS_PER_STEP: u64 = 250;
 /// Rescales assumed for a packing at a target pressure, each a minimisation of [`ASSUMED_FIRE_ITERATIONS`]
 /// (3 to 7 measured on small packings, whose rescales near jamming took more iterations than the start's:
 /// docs/model-notes.md, "prepare: a target pressure").
@@ -102,7 +108,10 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
             (s.cycles as f64 * std::f64::consts::TAU / omega / dt(&s.law, None)).ceil() as u64
         }
         JobSpec::Quasistatic(s) => {
-            s.quasistatic_spec().legs().iter().map(Vec::len).sum::<usize>() as u64 * ASSUMED_FIRE_ITERATIONS_PER_STEP
+            let spec = s.quasistatic_spec();
+            let per_step =
+                if spec.relaxation().friction { ASSUMED_FRICTIONAL_FIRE_ITERATIONS_PER_STEP } else { ASSUMED_FIRE_ITERATIONS_PER_STEP };
+            spec.legs().iter().map(Vec::len).sum::<usize>() as u64 * per_step
         }
     }
 }

@@ -129,7 +129,8 @@ fn ids_and_canonical_texts_are_those_of_existing_stores() {
 
 /// The plan's step estimates, as the string-keyed estimator gave them for the same grid: FIRE assumed for
 /// packings, ramps at their default step and at half of it (153, 305) and at a fixed step (200),
-/// oscillations (320), quasistatic strain steps (3 of 2000 FIRE iterations).
+/// oscillations (320), frictionless quasistatic strain steps (3 of `ASSUMED_FIRE_ITERATIONS_PER_STEP`, 5000
+/// since the frictional and frictionless relaxations are costed apart; 2000 for both before).
 #[test]
 fn the_plan_estimates_the_steps_it_did() {
     let expansion = rodpack_campaign::jobs::expansion(&parse("g.yaml", EVERY_KIND).unwrap());
@@ -139,9 +140,15 @@ fn the_plan_estimates_the_steps_it_did() {
     expected.extend([153, 305].repeat(8));
     expected.extend([200; 8]);
     expected.extend([320; 8]);
-    expected.extend([6000; 4]);
+    expected.extend([3 * rodpack_campaign::plan::ASSUMED_FIRE_ITERATIONS_PER_STEP; 4]);
     assert_eq!(steps, expected);
     assert!(plan.jobs.iter().all(|j| j.particles == 150));
+    // a frictional relaxation converges in far fewer iterations than a frictionless one: costed apart
+    let frictional = EVERY_KIND.replace("{ kind: quasistatic,", "{ kind: quasistatic, law: { mu: 0.1 },");
+    let expansion = rodpack_campaign::jobs::expansion(&parse("g.yaml", &frictional).unwrap());
+    let plan = rodpack_campaign::plan::plan(&expansion, 1e6, &Default::default());
+    let last: Vec<u64> = plan.jobs.iter().rev().take(4).map(|j| j.estimated_steps).collect();
+    assert_eq!(last, vec![3 * rodpack_campaign::plan::ASSUMED_FRICTIONAL_FIRE_ITERATIONS_PER_STEP; 4]);
 }
 
 /// One grid per aspect ratio, each with its own `phi` list and `n` (or `n: auto`): the packings are the
