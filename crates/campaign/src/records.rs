@@ -266,7 +266,7 @@ fn start_up(
     results.insert("final_shear_stress".into(), last.shear_stress);
     results.insert("final_contact_number".into(), last.contact_number);
     results.insert("final_pressure".into(), last.pressure);
-    results.extend(force_results("start_", start_forces));
+    results.extend(force_results(crate::units::START, start_forces));
     results.extend(extra);
     let mut rec = done(results, series(samples), cost, indicators);
     rec.warnings.extend(curve.analysis_warnings.iter().cloned());

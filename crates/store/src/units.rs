@@ -2,9 +2,14 @@
 //! (`campaign.h5:index/<column>`, `jobs/<id>.h5:results/units`). Units of the model: lengths in the small
 //! diameter `d`, time in `sqrt(m/k_n)`, stress in `k_n/d`, energy in `k_n d^2`; `1` is dimensionless.
 
+/// Before a shear job's result that is a quantity of its start (the packing's contact forces: `start_mean_normal_force`),
+/// with the unit of the quantity.
+pub const START: &str = "start_";
+
 /// The unit of a parameter or result, `""` for a name this table does not know.
 pub fn of(name: &str) -> &'static str {
     let name = name.strip_prefix("result_").unwrap_or(name);
+    let name = name.strip_prefix(START).unwrap_or(name);
     match name {
         // parameters
         "n" | "seed" | "per_decade" | "linear" | "cycles" | "samples_per_cycle" => "1",
@@ -27,16 +32,14 @@ pub fn of(name: &str) -> &'static str {
         "phi_reached" | "max_overlap_ratio" | "pressure_rescales" => "1",
         "crossover_strain" | "modulus_window_lo" | "modulus_window_hi" => "1",
         "crossover_estimate" | "crossover_strain_scaled" => "1",
-        // the energy budget of a ramp or an oscillation, first sample to last
+        // the energy budget of a ramp, an oscillation or a quasistatic run, first sample to last
         "budget_work" | "budget_normal_energy_change" | "budget_tangential_energy_change" | "budget_kinetic_energy_change" => "k_n d^2",
         "budget_viscous_dissipation" | "budget_coulomb_dissipation" | "budget_residual" => "k_n d^2",
-        // a state's contact forces (a packing's, and the start's of a shear job as start_*)
-        "mean_normal_force" | "median_normal_force" | "start_mean_normal_force" | "start_median_normal_force" => "k_n d",
-        "mean_branch_length" | "start_mean_branch_length" => "d",
-        "pressure_from_mean_force" | "start_pressure_from_mean_force" => "k_n/d",
-        "affine_tangential_per_strain" | "start_affine_tangential_per_strain" => "d",
+        // a state's contact forces (a packing's, and the start's of a shear job after START)
+        "mean_normal_force" | "median_normal_force" => "k_n d",
+        "mean_branch_length" | "affine_tangential_per_strain" => "d",
+        "pressure_from_mean_force" => "k_n/d",
         "virial_ratio" | "one_cap_rod_fraction" | "both_caps_rod_fraction" => "1",
-        "start_virial_ratio" | "start_one_cap_rod_fraction" | "start_both_caps_rod_fraction" => "1",
         // displacements per unit strain
         "tangential_displacement_per_strain" | "normal_overlap_change_per_strain" | "nonaffine_y_per_strain" => "d",
         "jammed" | "fire_converged" | "all_converged" | "overlap_unphysical" | "pressure_converged" => "1 (0 or 1)",
