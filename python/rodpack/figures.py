@@ -699,8 +699,10 @@ def fig_crossover_law(campaign) -> Drawn:
     cycles = cycles[np.isfinite(column(cycles, "loss_modulus")) & (column(cycles, "mu") > 0) & (column(cycles, "mu") < INFINITE_FRICTION)]
     g_inf = infinite_friction_moduli(jobs).set_index("packing")["modulus"]
     cycle_rows = []
-    for _, r in cycles.iterrows():
-        a, gi, g_0 = float(r.get("amplitude", r.get("final_strain", math.nan))), float(g_inf.get(r["packing"], math.nan)), float(g0.get(r["packing"], math.nan))
+    # an oscillation's amplitude, a quasistatic cycle's final strain (its rows have no amplitude: NaN)
+    amplitudes = column(cycles, "amplitude").fillna(column(cycles, "final_strain"))
+    for (_, r), a in zip(cycles.iterrows(), amplitudes):
+        gi, g_0 = float(g_inf.get(r["packing"], math.nan)), float(g0.get(r["packing"], math.nan))
         same = table[(table["packing"] == r["packing"]) & np.isclose(table["mu"], float(r["mu"]))]
         gc = float(same["crossover_per_mu"].iloc[0] * r["mu"]) if len(same) else math.nan
         if not np.isfinite(gc):

@@ -154,6 +154,11 @@ def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
     assert len(fig9) == 6  # the five ramps and the zero-rate start-up with a crossover
     np.testing.assert_allclose(fig9["plateau_stress"].dropna() / fig9["g_gamma_c"][fig9["plateau_stress"].notna()], 1 - G0[10] / (0.01 * 3.1), rtol=1e-9)
     # g_inf / g_0 per packing, from the mu = 10 ramps and the frictionless quasistatic runs
+    # the cycles' Coulomb estimate: the quasistatic cycle's amplitude is its final strain, its gamma_c the
+    # ramp's at the same mu on its packing (0.05 mu), g_inf and g_0 its packing's
+    cycles9 = pd.read_csv(tmp_path / "fig9_crossover_law_cycles.csv").set_index("id")
+    g_inf5, gc, a = 0.01 * (9.5 - 6.4), 0.05 * 1e-5, 1e-4
+    assert cycles9.loc["qs-cycle", "coulomb_estimate"] == pytest.approx(4 * (g_inf5 - G0[10]) * gc * (a - gc) / (math.pi * a * a), rel=1e-9)
     ratios = pd.read_csv(tmp_path / "fig9_crossover_law_ratios.csv").set_index("packing")
     np.testing.assert_allclose(ratios.loc["p1", "g_inf_over_g_0"], 0.01 * (7.0 - 6.2) / G0[5])
 
