@@ -283,10 +283,8 @@ impl Checker<'_> {
         let views = crate::jobs::packing_views(spec);
         for (k, protocol) in spec.protocols.iter().enumerate() {
             let path = format!("protocols[{k}]");
-            self.protocol(&path, protocol, spec)?;
-            if let Err(e) = protocol.choices(protocol.law(spec)) {
-                return Err(self.fail(&format!("{path}.pair"), e));
-            }
+            let runs = protocol.choices(protocol.law(spec)).map_err(|e| self.fail(&format!("{path}.pair"), e))?;
+            self.protocol(&path, protocol, spec, &runs)?;
             if let Some(chosen) = protocol.packings() {
                 self.packings(&format!("{path}.packings"), chosen, spec, &views)?;
             }
@@ -597,7 +595,8 @@ impl Checker<'_> {
         })
     }
 
-    fn protocol(&self, path: &str, p: &ProtocolGrid, spec: &CampaignSpec) -> Result<(), SpecError> {
+    /// A block's keys; `runs` are its settings run by run ([`ProtocolGrid::choices`]).
+    fn protocol(&self, path: &str, p: &ProtocolGrid, spec: &CampaignSpec, runs: &[crate::axes::Choice]) -> Result<(), SpecError> {
         let key = |k: &str| format!("{path}.{k}");
         match p {
             ProtocolGrid::Ramp(r) => {
@@ -667,10 +666,9 @@ impl Checker<'_> {
                 }
                 self.all_positive(&key("strain_step"), &q.strain_step, "")?;
                 self.all_positive(&key("final_strain"), &q.final_strain, "")?;
-                // each run's own settings (with `pair`, the zipped ones; a pair that cannot zip is refused at `pair`)
-                let runs = p.choices(p.law(spec)).unwrap_or_default();
-                let setting = |c: &crate::axes::Choice, s| c.get(s).unwrap_or(f64::NAN);
-                for c in &runs {
+                // each run's own settings (with `pair`, the zipped ones)
+                let setting = |c: &crate::axes::Choice, s| c.get(s).expect("a quasistatic block's axes");
+                for c in runs {
                     let (step, last) = (setting(c, Setting::StrainStep), setting(c, Setting::FinalStrain));
                     if step > last {
                         return Err(self.fail(&key("strain_step"), format!("{step} must not exceed the final strain {last}")));
@@ -680,7 +678,7 @@ impl Checker<'_> {
                     (None, None) => {}
                     (Some(first), Some(per_decade)) => {
                         self.all_positive(&key("first_strain"), first, "")?;
-                        for c in &runs {
+                        for c in runs {
                             let (f, step) = (setting(c, Setting::FirstStrain), setting(c, Setting::StrainStep));
                             if f >= step {
                                 return Err(self.fail(
