@@ -633,9 +633,7 @@ def infinite_friction_moduli(jobs: pd.DataFrame) -> pd.DataFrame:
 def log_where_positive(ax, x, y) -> None:
     """Log axes for a panel whose data have positive finite values on both (linear otherwise: an empty
     panel cannot be log-scaled)."""
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    both = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
-    if both.any():
+    if positive(x, y)[0].size:
         ax.set(xscale="log", yscale="log")
 
 

@@ -6,8 +6,10 @@
 //! Prints `<f_n>`, the median, the virial check, the affine tangential displacement per strain, the one-
 //! and both-cap fractions and `gamma_c / mu = <f_n> / (k_t (delta_t/gamma)_affine)` at `k_t = 2/7`.
 
+use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::contact_forces::contact_forces;
 use rodpack_engine::state::SystemState;
+use rodpack_protocols::modulus_window::SlidingScale;
 use rodpack_store::Store;
 
 fn main() {
@@ -21,7 +23,7 @@ fn main() {
         let (_, bytes) = store.read(id).expect("a readable job file");
         let (state, ()): (SystemState, ()) = bincode::deserialize(&bytes.expect("a packing's state")).expect("a packing's state");
         let f = contact_forces(&state);
-        let k_t = 2.0 / 7.0;
+        let estimate = SlidingScale::of(&f, ContactParameters::standard(0.0).k_t).map_or(f64::NAN, |s| s.crossover_per_mu());
         println!(
             "{id}: contacts {} mean_normal_force {:.4e} median {:.4e} branch {:.4} pressure {:.4e} from_mean_force {:.4e} \
              (virial ratio {:.3}) affine_tangential_per_strain {:.4} one_cap {:.4} both_caps {:.4} gamma_c/mu estimate {:.4e}",
@@ -35,7 +37,7 @@ fn main() {
             f.affine_tangential_per_strain,
             f.one_cap_rod_fraction,
             f.both_caps_rod_fraction,
-            f.mean_normal_force / (k_t * f.affine_tangential_per_strain)
+            estimate
         );
     }
 }

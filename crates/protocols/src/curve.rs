@@ -33,8 +33,9 @@ pub struct Curve {
     /// contact slides when its spring reaches `mu <f_n>`; with a crossover and `delta_t/gamma` only.
     pub scaled_crossover_strain: Option<Real>,
     /// The crossover the start's forces predict ([`WindowInputs::crossover_estimate`]; infinite without a
-    /// Coulomb crossover), whether or not a default window could be made of it.
-    #[serde(default)]
+    /// Coulomb crossover), whether or not a default window could be made of it (a curve stored before it
+    /// was kept reads back without one: infinite).
+    #[serde(default = "no_estimate")]
     pub crossover_estimate: Real,
     /// `g_s`: the same fit to the side-contact part of the stress.
     pub side_contact_modulus: Option<ModulusFit>,
@@ -152,6 +153,10 @@ impl Curve {
             ("nonaffine_y_per_strain", value(self.nonaffine_y_per_strain)),
         ]
     }
+}
+
+fn no_estimate() -> Real {
+    Real::INFINITY
 }
 
 /// Slopes over the lower and upper halves (in log strain) of a fit's window that differ by more than a

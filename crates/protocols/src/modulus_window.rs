@@ -72,7 +72,8 @@ impl SlidingScale {
             k_t,
             affine_tangential_per_strain: forces.affine_tangential_per_strain,
         };
-        (scale.crossover_per_mu() > 0.0 && scale.crossover_per_mu().is_finite()).then_some(scale)
+        let per_mu = scale.crossover_per_mu();
+        (per_mu > 0.0 && per_mu.is_finite()).then_some(scale)
     }
 
     /// `<f_n> / (k_t (delta_t/gamma)_affine)`.

@@ -29,8 +29,9 @@ pub struct Cost {
 pub struct ErrorIndicators {
     /// Energy-balance residual over the work (`NaN` when no work was done).
     pub energy_balance_relative: Real,
-    /// The budget from the first sample to the last, term by term (dynamics only: a minimisation's
-    /// damping is not booked), and its residual over all its flows (`EnergyBudget::residual_over_flows`).
+    /// The budget from the first sample to the last, term by term, and its residual over all its flows
+    /// (`EnergyBudget::residual_over_flows`); FIRE's damping is not booked, so a quasistatic run's residual
+    /// is what its relaxations removed. `None` for a packing.
     #[serde(default)]
     pub energy_budget: Option<EnergyBudget>,
     /// Largest `delta / d_ij` seen at a sample.

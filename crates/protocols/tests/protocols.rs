@@ -226,15 +226,14 @@ fn friction_so_large_that_nothing_slides_is_infinite_friction_and_finite_frictio
     let t_fric = tangent(&finite);
     eprintln!("tangent modulus over the last samples, mu = {mu}: {t_fric:.4e}; frictionless quasistatic g0 {g0:.4e}");
     assert!((t_fric / g0 - 1.0).abs() < 0.3, "tangent {t_fric} vs frictionless g0 {g0}");
-    // the budget term by term: its parts close on the work, sliding books Coulomb losses and only sliding
-    // does, and the residual over all flows is at most the residual over the work
+    // the budget term by term: sliding books Coulomb losses and only sliding does, the dashpots dissipate,
+    // the drive does work, and the integration misses a small part of what flows (the parts closing on the
+    // work is the residual's definition, so not tested)
     for (r, slides) in [(&finite, true), (&frictionless, false)] {
         let b = r.indicators.energy_budget.expect("a ramp's budget");
-        let parts = b.normal_change + b.tangential_change + b.kinetic_change + b.viscous_dissipation + b.coulomb_dissipation + b.residual;
-        assert!((b.work - parts).abs() <= 1e-12 * b.work.abs(), "{b:?}");
         assert_eq!(b.coulomb_dissipation > 0.0, slides, "{b:?}");
         assert!(b.viscous_dissipation > 0.0 && b.work > 0.0, "{b:?}");
-        assert!(b.residual_over_flows().abs() <= r.indicators.energy_balance_relative.abs(), "{b:?}");
+        assert!(b.residual_over_flows().abs() < 1e-3, "{b:?}");
     }
 }
 
