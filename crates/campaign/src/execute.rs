@@ -237,18 +237,26 @@ impl Executor<'_> {
                 };
                 if let Some(search) = &packing.pressure_search {
                     let phis: Vec<String> = search.points.iter().map(|q| format!("{:.6}", q.phi)).collect();
-                    let reached = if search.converged { "reached" } else { "not reached" };
-                    (self.say)(
-                        job,
-                        &format!(
+                    let line = if packing.fire.interrupted() {
+                        // not a result: no pressure to report, the packing starts over
+                        format!(
+                            "pressure search for {:e} interrupted after {} rescales (phi {})",
+                            search.target,
+                            search.rescales(),
+                            phis.join(" -> ")
+                        )
+                    } else {
+                        let reached = if search.converged { "reached" } else { "not reached" };
+                        format!(
                             "pressure target {:e} {reached}: pressure {:.4e} at phi {:.6} after {} rescales (phi {})",
                             search.target,
                             packing.pressure,
                             packing.volume_fraction(),
                             search.rescales(),
                             phis.join(" -> ")
-                        ),
-                    );
+                        )
+                    };
+                    (self.say)(job, &line);
                 }
                 packing_outcome(&packing, reproduce)
             }

@@ -166,10 +166,12 @@ fn ctrl_c_keeps_a_checkpoint_and_the_next_run_finishes_the_job() {
 #[test]
 fn a_sigterm_during_a_packing_s_fire_ends_the_run_within_seconds() {
     use std::io::BufRead;
-    // alpha 10 near jamming to 1e-12: FIRE takes minutes here, far longer than the bound below
+    // alpha 10 near jamming to 1e-12: FIRE takes minutes here, far longer than the bound below; with a target
+    // pressure, so that the stop is one of a pressure search's minimisations (the search's path is the plain
+    // packing's with rescales after it)
     let file = rodpack_testkit::campaign_file(
         "cli-sigterm-fire",
-        "name: c\nstore: store\nbackend: cpu\npacking: { n: 2300, alpha: 10.0, phi: 0.44, seed: 7, fire_tolerance: 1.0e-12 }\n",
+        "name: c\nstore: store\nbackend: cpu\npacking: { n: 2300, alpha: 10.0, phi: 0.44, seed: 7, fire_tolerance: 1.0e-12, pressure: 1.0e-3 }\n",
     );
     let exe = env!("CARGO_BIN_EXE_rodpack");
     let mut child = Command::new(exe)
@@ -204,6 +206,9 @@ fn a_sigterm_during_a_packing_s_fire_ends_the_run_within_seconds() {
     // 128 + SIGTERM: stopped, not finished
     assert_eq!(status.code(), Some(143), "{log}");
     assert!(log.contains("stopped; the packing starts over on the next run"), "{log}");
+    // an interrupted search says so, not that its target was missed at a pressure of a packing that is none
+    assert!(log.contains("pressure search for 1e-3 interrupted after 0 rescales"), "{log}");
+    assert!(!log.contains("not reached"), "{log}");
     let states = state_counts(&rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]).stdout);
     assert!(!states.contains_key("done") && !states.contains_key("failed"), "{states:?}");
 }
