@@ -52,7 +52,7 @@ import pandas as pd
 # A prefixed column (`packing_rattlers`, `cost_steps`) is matched by the name after its prefix.
 INTEGER_FIELDS = frozenset({"n", "seed", "per_decade", "linear", "cycles", "samples_per_cycle", "rattlers", "steps", "threads", "sliding_contacts", "fire_iterations", "iterations", "pressure_rescales"})
 # Fields that are yes/no flags, written as 0.0 / 1.0.
-FLAG_FIELDS = frozenset({"jammed", "fire_converged", "all_converged", "overlap_unphysical", "pressure_converged"})
+FLAG_FIELDS = frozenset({"jammed", "fire_converged", "all_converged", "overlap_unphysical", "pressure_converged", "pressure_start_shared"})
 # Column prefixes of the joined groups, stripped before looking a name up in the lists above.
 PREFIXES = ("packing_", "result_", "cost_", "indicator_")
 # The groups of a job file whose attributes become columns, with their column prefix.

@@ -18,7 +18,7 @@ use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::OscillateRun;
-use rodpack_protocols::prepare::{prepare_packing_with, prepare_with, PrepareResult};
+use rodpack_protocols::prepare::{prepare_packing_sharing, prepare_with, MinimisedStart, PrepareResult, SharedStarts};
 use rodpack_protocols::quasistatic::{QuasistaticRun, QuasistaticSpec};
 use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::record::{Progress, ProtocolError};
@@ -224,7 +224,9 @@ impl Executor<'_> {
                         let start = CpuBackend::new(spec.initial_configuration()?, ContactParameters::elastic(), self.options(box_rule))?
                             .export_state();
                         let mut b = self.open(&start, box_rule)?;
-                        (prepare_packing_with(&mut *b, &spec, &mut progress, self.stop)?, spec.bench_command())
+                        let shared = job.shared_start().map(|key| StoreStarts { store: self.store, key });
+                        let shared = shared.as_ref().map(|s| s as &dyn SharedStarts);
+                        (prepare_packing_sharing(&mut *b, &spec, &mut progress, self.stop, shared)?, spec.bench_command())
                     }
                     Some(sha256) => {
                         // FIRE from the file's configuration, at rest, as from a random start
@@ -488,4 +490,24 @@ fn packing_outcome(packing: &PrepareResult, reproduce: String) -> Result<Outcome
 fn with_final_state(mut rec: JobRecord, b: &dyn Backend) -> Box<JobRecord> {
     rec.checkpoint = Some(bincode::serialize(&(b.export_state(), ())).expect("a state serialises"));
     Box::new(rec)
+}
+
+/// A campaign's [`SharedStarts`]: `starts/<key>.h5` in its store ([`Store::start_path`]), `key` the
+/// packing's [`Job::shared_start`].
+struct StoreStarts<'s> {
+    store: &'s Store,
+    key: String,
+}
+
+impl SharedStarts for StoreStarts<'_> {
+    fn load(&self) -> Option<MinimisedStart> {
+        bincode::deserialize(&self.store.read_start(&self.key)?).ok()
+    }
+
+    fn save(&self, start: &MinimisedStart) {
+        // a start not kept is computed again by the next search of it; the job's own write reports a full disk
+        if let Ok(bytes) = bincode::serialize(start) {
+            let _ = self.store.write_start(&self.key, &bytes);
+        }
+    }
 }

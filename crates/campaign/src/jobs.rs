@@ -72,6 +72,15 @@ impl Job {
         self.spec.kind()
     }
 
+    /// The start a packing with a target pressure shares with the other targets of its rods, seed, `phi`
+    /// and tolerance: the id of the packing at that `phi` without a target, which is what the start is
+    /// (`None` for a packing without a target, and for other jobs).
+    pub fn shared_start(&self) -> Option<String> {
+        let JobSpec::Packing(p) = &self.spec else { return None };
+        p.pressure?;
+        Some(Job::new(JobSpec::Packing(PackingJob { pressure: None, ..p.clone() })).id)
+    }
+
     /// The job's parameters by name (derived from its spec: [`JobSpec::parameters`]).
     pub fn parameters(&self) -> BTreeMap<String, Value> {
         self.spec.parameters()

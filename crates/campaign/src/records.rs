@@ -148,6 +148,7 @@ pub fn packing(r: &PrepareResult) -> JobRecord {
     if let Some(search) = &r.pressure_search {
         results.insert("pressure_converged".into(), flag(search.converged));
         results.insert("pressure_rescales".into(), search.rescales() as f64);
+        results.insert("pressure_start_shared".into(), flag(search.shared_start));
         let of =
             |f: fn(&SearchPoint) -> f64, units, description| Series { values: search.points.iter().map(f).collect(), units, description };
         series.insert(

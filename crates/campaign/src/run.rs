@@ -412,6 +412,8 @@ pub fn groups<'j>(jobs: &[&'j Job], batch: BatchSize, backend: BackendChoice) ->
 
 /// The groups the workers take: packings first, and a group of shear jobs only once none of its packings
 /// is still queued or running in this run (a packing made elsewhere, or already done, does not hold it).
+/// A packing whose start ([`Job::shared_start`]) another running packing is making waits behind the
+/// packings of other starts, so that it finds the start kept instead of making it again beside the other.
 /// The first store error ends the run: the workers stop taking groups.
 struct WorkQueue<'j> {
     state: Mutex<QueueState<'j>>,
@@ -422,14 +424,20 @@ struct QueueState<'j> {
     groups: Vec<Vec<&'j Job>>,
     /// Packings of this run not yet ended.
     unmade: HashSet<&'j str>,
+    /// The shared start of each packing with one, by job id.
+    starts: HashMap<&'j str, String>,
+    /// The shared starts of the packings running now.
+    starting: HashSet<String>,
     error: Option<StoreError>,
 }
 
 impl<'j> WorkQueue<'j> {
     fn new(packings: Vec<Vec<&'j Job>>, shear: Vec<Vec<&'j Job>>) -> Self {
         let unmade = packings.iter().flatten().map(|j| j.id.as_str()).collect();
+        let starts = packings.iter().flatten().filter_map(|j| Some((j.id.as_str(), j.shared_start()?))).collect();
         let groups = packings.into_iter().chain(shear).collect();
-        WorkQueue { state: Mutex::new(QueueState { groups, unmade, error: None }), changed: Condvar::new() }
+        let state = QueueState { groups, unmade, starts, starting: HashSet::new(), error: None };
+        WorkQueue { state: Mutex::new(state), changed: Condvar::new() }
     }
 
     /// The next group whose packings are made, waiting while only held ones are left (`None`: nothing left,
@@ -441,8 +449,14 @@ impl<'j> WorkQueue<'j> {
                 return None;
             }
             let held = |j: &&Job| j.depends_on.as_deref().is_some_and(|p| s.unmade.contains(p));
-            if let Some(k) = s.groups.iter().position(|g| !g.iter().any(held)) {
-                return Some(s.groups.remove(k));
+            let being_started = |j: &&Job| s.starts.get(j.id.as_str()).is_some_and(|k| s.starting.contains(k));
+            let ready = |g: &&Vec<&Job>| !g.iter().any(held);
+            let first = s.groups.iter().position(|g| ready(&g) && !g.iter().any(being_started));
+            if let Some(k) = first.or_else(|| s.groups.iter().position(|g| ready(&g))) {
+                let group = s.groups.remove(k);
+                let keys: Vec<String> = group.iter().filter_map(|j| s.starts.get(j.id.as_str()).cloned()).collect();
+                s.starting.extend(keys);
+                return Some(group);
             }
             s = self.changed.wait(s).unwrap();
         }
@@ -453,6 +467,9 @@ impl<'j> WorkQueue<'j> {
         let mut s = self.state.lock().unwrap();
         for j in group {
             s.unmade.remove(j.id.as_str());
+            if let Some(k) = s.starts.get(j.id.as_str()).cloned() {
+                s.starting.remove(&k);
+            }
         }
         if s.error.is_none() {
             s.error = error;

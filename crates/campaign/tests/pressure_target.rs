@@ -116,3 +116,32 @@ fn a_run_stores_the_reached_phi_and_flags_the_packing_with_unphysical_overlaps()
     assert!(warned[0].contains(&jobs[1].id), "{}", warned[0]);
     assert!(lines.iter().any(|l| l.contains("pressure target 1e-3 reached")), "{lines:#?}");
 }
+
+/// The targets of one start share its minimisation: the first search keeps it in `starts/`, the second
+/// takes it from there (its results say so), and the second's packing is the one a search alone makes,
+/// every result to the bit.
+#[test]
+fn the_targets_of_one_start_share_its_minimisation_and_make_the_packings_a_search_alone_makes() {
+    let text = |targets: &str| {
+        format!("name: shared\nstore: store\npacking: {{ n: 150, alpha: 2.0, phi: 0.74, seed: 1, fire_tolerance: 1.0e-7, pressure: {targets} }}\n")
+    };
+    let results = |file: &std::path::Path| {
+        let c = load(file).unwrap();
+        let summary = run(&c, &on_cpu(), &|_, _| {}).unwrap();
+        let store = Store::open(&c.store()).unwrap();
+        let jobs = expand(&c.spec);
+        assert_eq!(summary.done.len(), jobs.len());
+        let kept = jobs[0].shared_start().map(|key| store.start_path(&key).exists());
+        (jobs.iter().map(|j| store.read_job_data(&j.id).unwrap().2.results).collect::<Vec<_>>(), kept)
+    };
+    let (both, kept) = results(&campaign_file("shared-start", &text("[1e-3, 3e-4]")));
+    assert_eq!(kept, Some(true), "the first search keeps its start");
+    assert_eq!((both[0]["pressure_start_shared"], both[1]["pressure_start_shared"]), (0.0, 1.0));
+    let (alone, _) = results(&campaign_file("shared-start-alone", &text("3e-4")));
+    assert_eq!(alone[0]["pressure_start_shared"], 0.0);
+    let without_flag = |r: &std::collections::BTreeMap<String, f64>| {
+        r.iter().filter(|(k, _)| *k != "pressure_start_shared").map(|(k, v)| (k.clone(), v.to_bits())).collect::<Vec<_>>()
+    };
+    assert_eq!(without_flag(&both[1]), without_flag(&alone[0]), "{:?}\n{:?}", both[1], alone[0]);
+    assert!(both[1]["pressure_rescales"] >= 1.0 && both[1]["energy"] > 0.0, "{:?}", both[1]);
+}

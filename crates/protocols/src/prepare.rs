@@ -358,6 +358,38 @@ pub fn prepare_packing_with(
     progress: &mut dyn FnMut(&Progress),
     interrupt: Option<&AtomicBool>,
 ) -> Result<PrepareResult, EngineError> {
+    prepare_packing_sharing(backend, spec, progress, interrupt, None)
+}
+
+/// A pressure search's start, minimised at the spec's `phi`: the same for every target of one start (its
+/// rods, seed, `phi`, start protocol and tolerance), so the searches for the others can take it.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct MinimisedStart {
+    pub state: SystemState,
+    pub fire: FireReport,
+}
+
+/// Where the searches of one start keep it ([`prepare_packing_sharing`]; a campaign's store, `starts/`).
+pub trait SharedStarts {
+    /// The start, if a search of it has kept one.
+    fn load(&self) -> Option<MinimisedStart>;
+    /// Keep a converged start (a failure to keep it costs only its recomputation).
+    fn save(&self, start: &MinimisedStart);
+}
+
+/// [`prepare_packing_with`] whose pressure search takes its start's minimisation from `shared` where a
+/// search of the same start has kept it, and keeps its own there otherwise. The packing is the same to the
+/// bit either way: the start minimised here goes through the state a shared one is read back as
+/// ([`Backend::export_state`] then [`Backend::import_state`]), so that nothing the backend built on the
+/// way (a neighbour list's order) can tell the two apart; on the CPU they agree without it too
+/// (`tests/pressure_target.rs` passes either way). Without a target pressure `shared` is unused.
+pub fn prepare_packing_sharing(
+    backend: &mut dyn Backend,
+    spec: &PrepareSpec,
+    progress: &mut dyn FnMut(&Progress),
+    interrupt: Option<&AtomicBool>,
+    shared: Option<&dyn SharedStarts>,
+) -> Result<PrepareResult, EngineError> {
     let mut run = Minimisations::new(&spec.fire, interrupt);
     if let Some(target) = spec.pressure {
         target.check(pressure_floor(backend.law().k_n, spec.fire.force_tolerance)).map_err(EngineError::InvalidInput)?;
@@ -382,8 +414,24 @@ pub fn prepare_packing_with(
         }
     }
     let Some(target) = spec.pressure else { return minimise_packing(backend, &spec.fire, run, progress) };
-    let mut report = run.minimise(backend, &spec.fire, progress)?;
     let mut search = PressureSearch { target: target.pressure, relative_tolerance: target.relative_tolerance, ..Default::default() };
+    let mut report = match shared.and_then(SharedStarts::load) {
+        Some(start) => {
+            backend.import_state(&start.state)?;
+            run.iterations_before += start.fire.iterations;
+            search.shared_start = true;
+            start.fire
+        }
+        None => {
+            let report = run.minimise(backend, &spec.fire, progress)?;
+            let start = MinimisedStart { state: backend.export_state(), fire: report.clone() };
+            backend.import_state(&start.state)?;
+            if let Some(shared) = shared.filter(|_| report.converged) {
+                shared.save(&start);
+            }
+            report
+        }
+    };
     // the loosest jammed packing above the target: every decompression starts from it, and it is the
     // packing when the target is not reached (a packing that unjammed on the way down would jam again at
     // another phi on the way up, a jump the secant cannot follow: docs/model-notes.md)

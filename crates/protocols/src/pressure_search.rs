@@ -149,6 +149,10 @@ pub struct PressureSearch {
     /// jammed packing to it: that packing's point (`None` otherwise; the packing is then the last point).
     #[serde(default)]
     pub kept: Option<SearchPoint>,
+    /// The start's minimisation was another search's, of the same start ([`crate::prepare::SharedStarts`]):
+    /// its iterations count in the first point, its wall time is that search's.
+    #[serde(default)]
+    pub shared_start: bool,
 }
 
 /// Why a pressure search stopped short of its target. Its `Display` is the reason in words, as the

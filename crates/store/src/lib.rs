@@ -251,6 +251,31 @@ impl Store {
         self.jobs_dir().join(format!("{id}.h5"))
     }
 
+    /// `starts/<key>.h5`: a pressure search's start, minimised at the packing's `phi` (bytes the campaign
+    /// makes; opaque here), which the searches for the other targets from the same start take instead of
+    /// minimising it again. A cache: a store without it computes the start again, to the same bits.
+    pub fn start_path(&self, key: &str) -> PathBuf {
+        self.root.join("starts").join(format!("{key}.h5"))
+    }
+
+    /// Keep a minimised start under `key` (written atomically, so a reader sees all of it or nothing).
+    pub fn write_start(&self, key: &str, bytes: &[u8]) -> Result<()> {
+        let path = self.start_path(key);
+        if let Some(dir) = path.parent() {
+            io(dir, std::fs::create_dir_all(dir))?;
+        }
+        write_atomically(&path, |f| {
+            let d = f.new_dataset_builder().with_data(bytes).create("start")?;
+            put_str(&d, "format", "bincode 1, the campaign's (rodpack_protocols::prepare::MinimisedStart)")
+        })
+    }
+
+    /// The start kept under `key`, if there is one that reads.
+    pub fn read_start(&self, key: &str) -> Option<Vec<u8>> {
+        let file = hdf5::File::open(self.start_path(key)).ok()?;
+        file.dataset("start").ok()?.read_raw::<u8>().ok()
+    }
+
     /// Remove the temporary generations (`<name>.h5.<pid>.tmp`) that a writer left behind: those not
     /// touched for [`LEFTOVER_SECONDS`] (a generation is renamed into place seconds after it is begun;
     /// an older one is a write that failed, as every index write of a store with a duplicated job id did
@@ -260,7 +285,7 @@ impl Store {
     /// paths removed.
     pub fn remove_leftover_temporaries(&self, claimed_elsewhere: &dyn Fn(&str) -> bool) -> Vec<PathBuf> {
         let mut removed = Vec::new();
-        for dir in [self.root.clone(), self.jobs_dir()] {
+        for dir in [self.root.clone(), self.jobs_dir(), self.root.join("starts")] {
             let Ok(entries) = std::fs::read_dir(&dir) else { continue };
             for entry in entries.flatten() {
                 let path = entry.path();

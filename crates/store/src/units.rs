@@ -42,7 +42,9 @@ pub fn of(name: &str) -> &'static str {
         "virial_ratio" | "one_cap_rod_fraction" | "both_caps_rod_fraction" => "1",
         // displacements per unit strain
         "tangential_displacement_per_strain" | "normal_overlap_change_per_strain" | "nonaffine_y_per_strain" => "d",
-        "jammed" | "fire_converged" | "all_converged" | "overlap_unphysical" | "pressure_converged" => "1 (0 or 1)",
+        "jammed" | "fire_converged" | "all_converged" | "overlap_unphysical" | "pressure_converged" | "pressure_start_shared" => {
+            "1 (0 or 1)"
+        }
         _ => "",
     }
 }
