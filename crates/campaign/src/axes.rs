@@ -8,7 +8,7 @@
 //! stands where its first setting stands. That is the order the nested loops of the expansion had, so the
 //! plan of a file without `pair` lists its jobs as it did.
 
-use crate::spec::{LawGrid, OneOrMany, ProtocolGrid, Setting};
+use crate::grid::Setting;
 use std::collections::BTreeMap;
 use thiserror::Error;
 
@@ -28,6 +28,13 @@ impl Choice {
     /// `final_strain_per_mu`).
     pub fn get(&self, setting: Setting) -> Option<f64> {
         self.0.get(&setting).copied()
+    }
+
+    /// This choice with `setting` at `value`: a value a kind derives from the others (a ramp's
+    /// `final_strain_per_mu` times the friction), as its list would give it.
+    pub fn with(mut self, setting: Setting, value: f64) -> Self {
+        self.0.insert(setting, value);
+        self
     }
 }
 
@@ -96,45 +103,6 @@ pub fn combinations(axes: &[Axis], pair: &[Setting]) -> Result<Vec<Choice>, Pair
         })
         .collect();
     Ok(choices)
-}
-
-impl ProtocolGrid {
-    /// The axes of the block with `law` (its law, [`ProtocolGrid::law`]), in the order of its expansion:
-    /// the law's (`mu`, then `c_t` and `k_t` where given), then the block's.
-    pub fn axes(&self, law: Option<&LawGrid>) -> Vec<Axis> {
-        let axis = |setting, values: &OneOrMany<f64>| Axis { setting, values: values.values() };
-        let mut axes = Vec::new();
-        if let Some(law) = law {
-            axes.push(Axis { setting: Setting::Mu, values: law.mu.values().into_iter().map(|mu| mu.0).collect() });
-            axes.extend(law.c_t.as_ref().map(|v| axis(Setting::CT, v)));
-            axes.extend(law.k_t.as_ref().map(|v| axis(Setting::KT, v)));
-        }
-        match self {
-            ProtocolGrid::Ramp(r) => {
-                axes.push(axis(Setting::StrainRate, &r.strain_rate));
-                // with final_strain_per_mu the final strain follows mu and is no axis
-                axes.extend(r.final_strain.as_ref().map(|v| axis(Setting::FinalStrain, v)));
-            }
-            ProtocolGrid::Oscillate(o) => {
-                axes.push(axis(Setting::Amplitude, &o.amplitude));
-                axes.push(axis(Setting::StrainRate, &o.strain_rate));
-            }
-            ProtocolGrid::Quasistatic(q) => {
-                axes.push(axis(Setting::StrainStep, &q.strain_step));
-                axes.push(axis(Setting::FinalStrain, &q.final_strain));
-                // the logarithmic increments need both keys; without them, equal increments only
-                if let (Some(first), Some(_)) = (&q.first_strain, q.strain_steps_per_decade) {
-                    axes.push(axis(Setting::FirstStrain, first));
-                }
-            }
-        }
-        axes
-    }
-
-    /// Every choice of settings of the block with `law` ([`ProtocolGrid::law`]), its `pair` zipped.
-    pub fn choices(&self, law: Option<&LawGrid>) -> Result<Vec<Choice>, PairError> {
-        combinations(&self.axes(law), self.pair())
-    }
 }
 
 #[cfg(test)]

@@ -1,26 +1,25 @@
 //! What a job computes: one typed struct per kind, made by grid expansion ([`crate::jobs`]) and read by the
 //! plan and the executor as it is. Its parameters as `key=value` pairs ([`JobSpec::parameters`]) are
 //! derived from it, and are what the job's canonical text and id are made of (and the index's columns), so
-//! the struct is the one place where a parameter is named.
+//! the struct is the one place where a parameter is named. The shear jobs are made with their blocks, one
+//! definition per kind ([`crate::kinds`]); the packing job is here.
 //!
 //! Keys added after the first stores stay out of the parameters at their defaults (`box_rule`, `start`,
 //! `sampling`, `modulus_window`, the time-step rule, snapshots; a packing's `pressure`), so the jobs of existing stores keep their ids.
 
+use crate::kind::Parameters;
 use crate::spec::{PackingStart, Precision};
 use rodpack_engine::boundary::BoxRule;
-use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::fire::FireOptions;
-use rodpack_protocols::oscillate::OscillateSpec;
 use rodpack_protocols::prepare::{PrepareSpec, Start};
 use rodpack_protocols::pressure_search::PressureTarget;
-use rodpack_protocols::quasistatic::{LogSteps, QuasistaticSpec};
-use rodpack_protocols::ramp::RampSpec;
-use rodpack_protocols::sampling::{strains_per_decade, StrainSampling};
 pub use rodpack_protocols::time_step_rule::TimeStepRule;
 use rodpack_store::Value;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt;
+
+pub use crate::kinds::{OscillateJob, QuasistaticJob, RampJob, Snapshots};
 
 /// What a job does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
@@ -86,89 +85,6 @@ pub struct PackingPressure {
     pub relative_tolerance: f64,
 }
 
-/// A ramp from the packing `packing` (its id).
-#[derive(Clone, Debug, PartialEq)]
-pub struct RampJob {
-    pub packing: String,
-    pub precision: Precision,
-    pub law: ContactParameters,
-    pub strain_rate: f64,
-    pub final_strain: f64,
-    /// `None`: the protocol's default sampling.
-    pub sampling: Option<StrainSampling>,
-    /// `None`: the law's default step. Settled when the run starts, on the packing's contact network.
-    pub time_step: Option<TimeStepRule>,
-    /// `None`: the protocol's default window.
-    pub modulus_window: Option<(f64, f64)>,
-    /// `None`: no snapshots.
-    pub snapshots: Option<Snapshots>,
-}
-
-/// The strains at which a ramp keeps its configuration.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Snapshots {
-    /// `snapshots`: these strains, ascending, each once.
-    At(Vec<f64>),
-    /// `snapshots_per_decade`: this many a decade from the smallest sampled strain to the final one.
-    PerDecade(u32),
-}
-
-/// An oscillation from the packing `packing`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct OscillateJob {
-    pub packing: String,
-    pub precision: Precision,
-    pub law: ContactParameters,
-    pub amplitude: f64,
-    pub strain_rate: f64,
-    pub omega: Option<f64>,
-    pub cycles: u32,
-    pub samples_per_cycle: u32,
-}
-
-/// Quasistatic strain steps from the packing `packing`, relaxed to `fire_tolerance` (the packing's):
-/// frictionless without a law, with its tangential springs carried under a frictional one.
-#[derive(Clone, Debug, PartialEq)]
-pub struct QuasistaticJob {
-    pub packing: String,
-    pub precision: Precision,
-    /// `None`: the frictionless reference (no law parameters, so its ids are those of the first stores).
-    pub law: Option<ContactParameters>,
-    pub strain_step: f64,
-    pub final_strain: f64,
-    pub fire_tolerance: f64,
-    /// Logarithmic increments (`None`: equal ones, and no parameters for them, so older ids stand).
-    pub log_steps: Option<LogSteps>,
-    /// Strain cycles after the start-up (`None`: none, and no parameter).
-    pub cycles: Option<u32>,
-}
-
-/// A job's parameters as they are written: the canonical text, the index's columns, the job file.
-#[derive(Default)]
-struct Parameters(BTreeMap<String, Value>);
-
-impl Parameters {
-    fn real(&mut self, key: &str, v: f64) -> &mut Self {
-        self.0.insert(key.to_string(), Value::Real(v));
-        self
-    }
-    fn whole(&mut self, key: &str, v: u64) -> &mut Self {
-        self.0.insert(key.to_string(), Value::Int(v));
-        self
-    }
-    fn text(&mut self, key: &str, v: impl Into<String>) -> &mut Self {
-        self.0.insert(key.to_string(), Value::Text(v.into()));
-        self
-    }
-    fn precision(&mut self, p: Precision) -> &mut Self {
-        self.text("precision", format!("{p:?}").to_lowercase())
-    }
-    /// Every coefficient of a shear job's law is a parameter of its own.
-    fn law(&mut self, law: &ContactParameters) -> &mut Self {
-        self.real("k_n", law.k_n).real("k_t", law.k_t).real("c_n", law.c_n).real("c_t", law.c_t).real("mu", law.mu)
-    }
-}
-
 impl JobSpec {
     pub fn kind(&self) -> JobKind {
         match self {
@@ -206,50 +122,9 @@ impl JobSpec {
                     }
                 }
             }
-            JobSpec::Ramp(j) => {
-                p.text("packing", j.packing.clone()).precision(j.precision).law(&j.law);
-                p.real("strain_rate", j.strain_rate).real("final_strain", j.final_strain);
-                if let Some(s) = j.sampling {
-                    p.real("smallest_strain", s.smallest_strain).whole("per_decade", s.per_decade as u64).whole("linear", s.linear as u64);
-                }
-                if let Some(rule) = j.time_step {
-                    let (key, v) = rule.key_and_value();
-                    p.real(key, v);
-                }
-                if let Some((lo, hi)) = j.modulus_window {
-                    p.real("modulus_window_lo", lo).real("modulus_window_hi", hi);
-                }
-                match &j.snapshots {
-                    Some(Snapshots::At(strains)) => {
-                        p.text("snapshots", strains.iter().map(|g| format!("{g:?}")).collect::<Vec<_>>().join(","));
-                    }
-                    Some(Snapshots::PerDecade(k)) => {
-                        p.whole("snapshots_per_decade", *k as u64);
-                    }
-                    None => {}
-                }
-            }
-            JobSpec::Oscillate(j) => {
-                p.text("packing", j.packing.clone()).precision(j.precision).law(&j.law);
-                p.real("amplitude", j.amplitude).real("strain_rate", j.strain_rate);
-                p.whole("cycles", j.cycles as u64).whole("samples_per_cycle", j.samples_per_cycle as u64);
-                if let Some(w) = j.omega {
-                    p.real("omega", w);
-                }
-            }
-            JobSpec::Quasistatic(j) => {
-                p.text("packing", j.packing.clone()).precision(j.precision);
-                if let Some(law) = &j.law {
-                    p.law(law);
-                }
-                p.real("strain_step", j.strain_step).real("final_strain", j.final_strain).real("fire_tolerance", j.fire_tolerance);
-                if let Some(l) = j.log_steps {
-                    p.real("first_strain", l.first_strain).whole("strain_steps_per_decade", l.per_decade as u64);
-                }
-                if let Some(c) = j.cycles {
-                    p.whole("cycles", c as u64);
-                }
-            }
+            JobSpec::Ramp(j) => j.write_parameters(&mut p),
+            JobSpec::Oscillate(j) => j.write_parameters(&mut p),
+            JobSpec::Quasistatic(j) => j.write_parameters(&mut p),
         }
         p.0
     }
@@ -290,55 +165,11 @@ impl PackingJob {
     }
 }
 
-impl RampJob {
-    /// The ramp this job runs; its step is settled when it starts (by [`RampJob::time_step`]).
-    pub fn ramp_spec(&self) -> RampSpec {
-        let spec = RampSpec::new(self.law, self.strain_rate, self.final_strain);
-        RampSpec { sampling: self.sampling.unwrap_or(spec.sampling), modulus_window: self.modulus_window, ..spec }
-    }
-
-    /// The strains (ascending, from the start of the ramp) at which the configuration is kept.
-    pub fn snapshot_strains(&self) -> Vec<f64> {
-        match &self.snapshots {
-            None => Vec::new(),
-            Some(Snapshots::At(strains)) => strains.clone(),
-            Some(Snapshots::PerDecade(k)) => strains_per_decade(self.ramp_spec().sampling.smallest_strain, self.final_strain, *k),
-        }
-    }
-}
-
-impl OscillateJob {
-    pub fn oscillate_spec(&self) -> OscillateSpec {
-        OscillateSpec {
-            law: self.law,
-            amplitude: self.amplitude,
-            strain_rate: self.strain_rate,
-            omega: self.omega,
-            cycles: self.cycles,
-            samples_per_cycle: self.samples_per_cycle,
-            time_step: None,
-        }
-    }
-}
-
-impl QuasistaticJob {
-    pub fn quasistatic_spec(&self) -> QuasistaticSpec {
-        QuasistaticSpec {
-            strain_step: self.strain_step,
-            final_strain: self.final_strain,
-            fire: FireOptions { force_tolerance: self.fire_tolerance, ..Default::default() },
-            modulus_window: None,
-            law: self.law,
-            log_steps: self.log_steps,
-            cycles: self.cycles,
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::jobs::Job;
+    use rodpack_protocols::sampling::StrainSampling;
 
     fn ramp(extra: &str) -> Job {
         let text = format!(

@@ -11,14 +11,13 @@
 
 use crate::axes::Choice;
 use crate::job_spec::{
-    JobSpec, OscillateJob, PackingJob, PackingOrigin, PackingPressure, QuasistaticJob, RampJob, Snapshots, TimeStepRule, SOURCE_SHA256,
+    JobSpec, OscillateJob, PackingJob, PackingOrigin, PackingPressure, QuasistaticJob, RampJob, TimeStepRule, SOURCE_SHA256,
 };
 use crate::spec::{CampaignSpec, Candidate, LawGrid, PackingGrid, Precision, ProtocolGrid, RodCount, Setting};
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::smallest_admitted_even_n;
 use rodpack_protocols::pressure_search::DEFAULT_PRESSURE_TOLERANCE;
-use rodpack_protocols::quasistatic::LogSteps;
 use rodpack_protocols::sampling::StrainSampling;
 use rodpack_store::JobEntry;
 use std::collections::{BTreeMap, HashMap};
@@ -325,7 +324,6 @@ struct From<'a> {
 /// block with `law`, [`ProtocolGrid::choices`]) and, for a ramp, per time step.
 fn shear_jobs(protocol: &ProtocolGrid, law: Option<&LawGrid>, choices: &[Choice], from: &From) -> Vec<JobSpec> {
     let (packing, precision) = (from.id.to_string(), from.precision);
-    let value = |choice: &Choice, setting| choice.get(setting).expect("an axis of every block of its kind");
     let mut out = Vec::new();
     match protocol {
         ProtocolGrid::Ramp(block) => {
@@ -336,16 +334,6 @@ fn shear_jobs(protocol: &ProtocolGrid, law: Option<&LawGrid>, choices: &[Choice]
             if steps.is_empty() {
                 steps.push(None);
             }
-            let snapshots = match (&block.snapshots, block.snapshots_per_decade) {
-                (Some(strains), _) => {
-                    let mut s = strains.clone();
-                    s.sort_by(f64::total_cmp);
-                    s.dedup();
-                    Some(Snapshots::At(s))
-                }
-                (None, Some(k)) => Some(Snapshots::PerDecade(k)),
-                (None, None) => None,
-            };
             let sampling =
                 block.sampling.map(|s| StrainSampling { smallest_strain: s.smallest_strain, per_decade: s.per_decade, linear: s.linear });
             for choice in choices {
@@ -354,53 +342,23 @@ fn shear_jobs(protocol: &ProtocolGrid, law: Option<&LawGrid>, choices: &[Choice]
                 let Some(final_strain) = choice.get(Setting::FinalStrain).or(block.final_strain_per_mu.map(|k| k * law.mu)) else {
                     continue;
                 };
+                let choice = choice.clone().with(Setting::FinalStrain, final_strain);
                 for &time_step in &steps {
-                    out.push(JobSpec::Ramp(RampJob {
-                        packing: packing.clone(),
-                        precision,
-                        law,
-                        strain_rate: value(choice, Setting::StrainRate),
-                        final_strain,
-                        sampling,
-                        time_step,
-                        modulus_window: block.modulus_window.map(|[lo, hi]| (lo, hi)),
-                        snapshots: snapshots.clone(),
-                    }));
+                    out.push(JobSpec::Ramp(block.job(&choice, packing.clone(), precision, law, sampling, time_step, block.snapshots())));
                 }
             }
         }
         ProtocolGrid::Oscillate(block) => {
             let Some(law) = law else { return out };
             for choice in choices {
-                out.push(JobSpec::Oscillate(OscillateJob {
-                    packing: packing.clone(),
-                    precision,
-                    law: law_at(law, choice),
-                    amplitude: value(choice, Setting::Amplitude),
-                    strain_rate: value(choice, Setting::StrainRate),
-                    omega: block.omega,
-                    cycles: block.cycles,
-                    samples_per_cycle: block.samples_per_cycle,
-                }));
+                out.push(JobSpec::Oscillate(block.job(choice, packing.clone(), precision, law_at(law, choice))));
             }
         }
         ProtocolGrid::Quasistatic(block) => {
             for choice in choices {
-                out.push(JobSpec::Quasistatic(QuasistaticJob {
-                    packing: packing.clone(),
-                    precision,
-                    // without a law of its own: frictionless
-                    law: law.map(|l| law_at(l, choice)),
-                    strain_step: value(choice, Setting::StrainStep),
-                    final_strain: value(choice, Setting::FinalStrain),
-                    fire_tolerance: from.packing.fire_tolerance,
-                    // without first_strain: equal increments only
-                    log_steps: block
-                        .strain_steps_per_decade
-                        .zip(choice.get(Setting::FirstStrain))
-                        .map(|(per_decade, first_strain)| LogSteps { first_strain, per_decade }),
-                    cycles: block.cycles,
-                }));
+                // without a law of its own: frictionless
+                let law = law.map(|l| law_at(l, choice));
+                out.push(JobSpec::Quasistatic(block.job(choice, packing.clone(), precision, law, from.packing.fire_tolerance)));
             }
         }
     }

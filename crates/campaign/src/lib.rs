@@ -1,6 +1,7 @@
 //! # rodpack-campaign
 //!
-//! Campaign files and the jobs they expand to: the YAML spec with its JSON Schema ([`spec`]), reading and
+//! Campaign files and the jobs they expand to: the YAML spec with its JSON Schema ([`spec`], its grid values
+//! [`grid`], and the protocol kinds [`kinds`], each one definition of its block, job and parameters: [`kind`]), reading and
 //! checking a file with errors that name the file, line, column and key ([`load`]), grid expansion (a block's settings as axes, multiplied or paired: [`axes`]) and job
 //! identity ([`jobs`]), each job's parameters as the protocol's typed spec ([`job_spec`]), the plan a user
 //! reviews before running ([`plan`], with the machine's speed kept by [`calibration`]), the HDF5 store written in whole generations ([`store`], the crate `rodpack-store`, layout in
@@ -33,10 +34,13 @@ pub mod claim;
 mod error;
 mod execute;
 pub mod export;
+pub mod grid;
 pub mod ids;
 pub mod import;
 pub mod job_spec;
 pub mod jobs;
+pub mod kind;
+pub mod kinds;
 pub mod load;
 pub mod plan;
 mod records;

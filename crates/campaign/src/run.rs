@@ -591,7 +591,8 @@ mod tests {
                 strain_step: 1e-3,
                 final_strain: 1e-2,
                 fire_tolerance: 1e-10,
-                log_steps: None,
+                first_strain: None,
+                strain_steps_per_decade: None,
                 cycles: None,
             }),
         };

@@ -4,268 +4,20 @@
 //! `schemas/campaign.schema.json` is generated from these types (`rodpack campaign schema`), and a test
 //! fails when the checked-in copy is stale.
 
+use crate::axes::{combinations, Axis, Choice, PairError};
+use crate::grid::{MappingOrList, OneOrList};
 use schemars::JsonSchema;
 use serde::de::{self, Visitor};
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt;
 use std::marker::PhantomData;
 use std::path::PathBuf;
 
-/// A scalar as the YAML file gave it: what grid values are made from, and what a message quotes.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Scalar<'a> {
-    Whole(u64),
-    Negative(i64),
-    Real(f64),
-    Text(&'a str),
-    /// Anything else, described: `true`, `an empty value`, `a mapping`, `a list`.
-    Other(String),
-}
-
-impl fmt::Display for Scalar<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Scalar::Whole(v) => write!(f, "{v}"),
-            Scalar::Negative(v) => write!(f, "{v}"),
-            Scalar::Real(v) => write!(f, "{v}"),
-            Scalar::Text(t) => write!(f, "{t:?}"),
-            Scalar::Other(what) => f.write_str(what),
-        }
-    }
-}
-
-/// A value of a grid key (a number, a whole number, a friction that may be `inf`, a rod count that may be
-/// `auto`), read from one YAML scalar so that a wrong one is refused at its own line and column, with the
-/// key, the value and what is accepted.
-pub trait GridValue: Sized + Clone {
-    /// Words accepted besides numbers (`inf`, `auto`), as the messages list them.
-    const WORDS: &'static [&'static str] = &[];
-    /// The value, or what is wrong with it (`is not a whole number`).
-    fn from_scalar(s: &Scalar) -> Result<Self, String>;
-}
-
-impl GridValue for f64 {
-    fn from_scalar(s: &Scalar) -> Result<Self, String> {
-        match *s {
-            Scalar::Whole(v) => Ok(v as f64),
-            Scalar::Negative(v) => Ok(v as f64),
-            Scalar::Real(v) => Ok(v),
-            _ => Err("is not a number".into()),
-        }
-    }
-}
-
-impl GridValue for u64 {
-    fn from_scalar(s: &Scalar) -> Result<Self, String> {
-        match *s {
-            Scalar::Whole(v) => Ok(v),
-            Scalar::Negative(_) => Err("is negative, not a whole number of 0 or more".into()),
-            _ => Err("is not a whole number".into()),
-        }
-    }
-}
-
-impl GridValue for usize {
-    fn from_scalar(s: &Scalar) -> Result<Self, String> {
-        u64::from_scalar(s).and_then(|v| usize::try_from(v).map_err(|_| "is too large".into()))
-    }
-}
-
-impl GridValue for String {
-    fn from_scalar(s: &Scalar) -> Result<Self, String> {
-        match *s {
-            Scalar::Text(t) => Ok(t.to_string()),
-            _ => Err("is not a name".into()),
-        }
-    }
-}
-
-/// Names the alternatives of a grid key: `a number or a list`, `a number, a list, or auto`.
-fn alternatives(words: &[&str], list: bool) -> String {
-    let mut all: Vec<String> = vec!["a number".into()];
-    if list {
-        all.push("a list".into());
-    }
-    all.extend(words.iter().map(|w| w.to_string()));
-    match all.len() {
-        1 => all.remove(0),
-        2 => format!("{} or {}", all[0], all[1]),
-        k => format!("{}, or {}", all[..k - 1].join(", "), all[k - 1]),
-    }
-}
-
-/// Reads one grid value (`list`: or a list of them) from whatever YAML node comes.
-struct GridVisitor<T> {
-    list: bool,
-    value: PhantomData<T>,
-}
-
-impl<T: GridValue> GridVisitor<T> {
-    fn scalar<E: de::Error>(&self, s: Scalar) -> Result<OneOrMany<T>, E> {
-        T::from_scalar(&s)
-            .map(OneOrMany::One)
-            .map_err(|problem| E::custom(format!("{s} {problem}; give {}", alternatives(T::WORDS, self.list))))
-    }
-}
-
-impl<'de, T: GridValue> Visitor<'de> for GridVisitor<T> {
-    type Value = OneOrMany<T>;
-
-    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str(&alternatives(T::WORDS, self.list))
-    }
-    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
-        self.scalar(Scalar::Whole(v))
-    }
-    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
-        self.scalar(if v >= 0 { Scalar::Whole(v as u64) } else { Scalar::Negative(v) })
-    }
-    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
-        self.scalar(Scalar::Real(v))
-    }
-    fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
-        self.scalar(Scalar::Text(v))
-    }
-    fn visit_bool<E: de::Error>(self, v: bool) -> Result<Self::Value, E> {
-        self.scalar(Scalar::Other(v.to_string()))
-    }
-    fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
-        self.scalar(Scalar::Other("an empty value".into()))
-    }
-    fn visit_none<E: de::Error>(self) -> Result<Self::Value, E> {
-        self.visit_unit()
-    }
-    fn visit_map<A: de::MapAccess<'de>>(self, _: A) -> Result<Self::Value, A::Error> {
-        self.scalar(Scalar::Other("a mapping".into()))
-    }
-    fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
-        if !self.list {
-            return self.scalar(Scalar::Other("a list".into()));
-        }
-        let mut values = Vec::new();
-        while let Some(v) = seq.next_element_seed(GridElement::<T>(PhantomData))? {
-            values.push(v);
-        }
-        if values.is_empty() {
-            // a grid is every combination of its values: an empty list would make no jobs, silently
-            return Err(de::Error::custom(format!("an empty list makes no jobs; give {}", alternatives(T::WORDS, true))));
-        }
-        Ok(OneOrMany::Many(values))
-    }
-}
-
-/// One element of a list, read at its own position.
-struct GridElement<T>(PhantomData<T>);
-
-impl<'de, T: GridValue> de::DeserializeSeed<'de> for GridElement<T> {
-    type Value = T;
-
-    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<T, D::Error> {
-        match d.deserialize_any(GridVisitor::<T> { list: false, value: PhantomData })? {
-            OneOrMany::One(v) => Ok(v),
-            OneOrMany::Many(_) => unreachable!("a list element is read without lists"),
-        }
-    }
-}
-
-/// A scalar or a list of values.
-#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
-#[serde(untagged)]
-pub enum OneOrMany<T> {
-    One(T),
-    Many(Vec<T>),
-}
-
-impl<'de, T: GridValue> Deserialize<'de> for OneOrMany<T> {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_any(GridVisitor { list: true, value: PhantomData })
-    }
-}
-
-impl<T: Clone> OneOrMany<T> {
-    pub fn values(&self) -> Vec<T> {
-        match self {
-            OneOrMany::One(v) => vec![v.clone()],
-            OneOrMany::Many(v) => v.clone(),
-        }
-    }
-}
-
-/// A real number that may also be `inf` (`.inf` or the word `inf` in YAML), as friction may.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Number(pub f64);
-
-impl GridValue for Number {
-    const WORDS: &'static [&'static str] = &["inf"];
-    fn from_scalar(s: &Scalar) -> Result<Self, String> {
-        match s {
-            Scalar::Text(t) if matches!(t.trim().to_ascii_lowercase().as_str(), "inf" | "infinity" | ".inf") => Ok(Number(f64::INFINITY)),
-            other => f64::from_scalar(other).map(Number),
-        }
-    }
-}
-
-impl Serialize for Number {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        if self.0.is_infinite() && self.0 > 0.0 {
-            s.serialize_str("inf")
-        } else {
-            s.serialize_f64(self.0)
-        }
-    }
-}
-
-impl JsonSchema for Number {
-    fn schema_name() -> String {
-        "Number".into()
-    }
-    fn json_schema(_: &mut schemars::gen::SchemaGenerator) -> schemars::schema::Schema {
-        serde_json::from_value(serde_json::json!({
-            "anyOf": [{ "type": "number" }, { "type": "string", "enum": ["inf", ".inf", "infinity"] }],
-            "description": "a number, or `inf`"
-        }))
-        .expect("a valid schema")
-    }
-}
-
-/// A number of rods: given, or `auto`, the smallest even number the box rule admits (at least `n_min`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum RodCount {
-    Given(usize),
-    Auto,
-}
-
-impl GridValue for RodCount {
-    const WORDS: &'static [&'static str] = &["auto"];
-    fn from_scalar(s: &Scalar) -> Result<Self, String> {
-        match s {
-            Scalar::Text("auto") => Ok(RodCount::Auto),
-            other => usize::from_scalar(other).map(RodCount::Given),
-        }
-    }
-}
-
-impl Serialize for RodCount {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        match self {
-            RodCount::Given(n) => s.serialize_u64(*n as u64),
-            RodCount::Auto => s.serialize_str("auto"),
-        }
-    }
-}
-
-impl JsonSchema for RodCount {
-    fn schema_name() -> String {
-        "RodCount".into()
-    }
-    fn json_schema(_: &mut schemars::gen::SchemaGenerator) -> schemars::schema::Schema {
-        serde_json::from_value(serde_json::json!({
-            "anyOf": [{ "type": "integer", "minimum": 2 }, { "type": "string", "enum": ["auto"] }],
-            "description": "a number of rods, or `auto`: the smallest even number the box rule admits (at least `n_min`)"
-        }))
-        .expect("a valid schema")
-    }
-}
+pub use crate::grid::{
+    Candidate, GridValue, LawGrid, Number, OneOrMany, PackingChoice, PackingSelector, Precision, RodCount, SamplingSpec, Scalar, Setting,
+};
+pub use crate::kinds::{OscillateGrid, QuasistaticGrid, RampGrid};
+pub use rodpack_protocols::time_step_rule::TimeStepRule;
 
 pub use rodpack_engine::select::BackendChoice;
 
@@ -287,15 +39,6 @@ impl JsonSchema for BackendChoiceSchema {
         }))
         .expect("a valid schema")
     }
-}
-
-/// The arithmetic of the jobs: `f64`, what both backends compute in, is the only value (it is part of
-/// every job's identity).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum Precision {
-    #[default]
-    F64,
 }
 
 pub use rodpack_engine::boundary::BoxRule;
@@ -366,40 +109,6 @@ impl<'de> Deserialize<'de> for Packings {
             OneOrList::One(g) => Packings::One(g),
             OneOrList::List(gs) => Packings::Many(gs),
         })
-    }
-}
-
-/// A mapping or a list of them, read in place (so an error inside one stands at its own line).
-enum OneOrList<T> {
-    One(T),
-    List(Vec<T>),
-}
-
-/// Reads what `packing:` and a block's `packings:` take: one mapping, or a list of them that is not empty
-/// (`empty` says why and what to give instead).
-struct MappingOrList<T> {
-    expecting: &'static str,
-    empty: &'static str,
-    value: PhantomData<T>,
-}
-
-impl<'de, T: Deserialize<'de>> Visitor<'de> for MappingOrList<T> {
-    type Value = OneOrList<T>;
-    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str(self.expecting)
-    }
-    fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<OneOrList<T>, A::Error> {
-        T::deserialize(de::value::MapAccessDeserializer::new(map)).map(OneOrList::One)
-    }
-    fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<OneOrList<T>, A::Error> {
-        let mut items = Vec::new();
-        while let Some(item) = seq.next_element()? {
-            items.push(item);
-        }
-        if items.is_empty() {
-            return Err(de::Error::custom(self.empty));
-        }
-        Ok(OneOrList::List(items))
     }
 }
 
@@ -528,126 +237,6 @@ impl PackingGrid {
 /// the room the search has to compress before the box is too small for the box rule.
 pub const PRESSURE_AUTO_N_MARGIN: f64 = 0.1;
 
-/// `packings:` of a protocol block: the packings it runs from, one selector or a list of them (a packing
-/// is chosen when any selector chooses it). A block without it runs from every packing. It chooses, and
-/// is no part of any job's identity: a job it keeps has the id it has without it.
-#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
-#[serde(untagged)]
-pub enum PackingChoice {
-    One(PackingSelector),
-    Any(Vec<PackingSelector>),
-}
-
-impl<'de> Deserialize<'de> for PackingChoice {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let read = MappingOrList::<PackingSelector> {
-            expecting: "a selector of packings (grid, alpha, phi, seed, pressure) or a list of selectors",
-            empty: "an empty list of selectors chooses no packing; give a selector (grid, alpha, phi, seed, pressure), or leave \
-                    `packings` out to run from every packing",
-            value: PhantomData,
-        };
-        Ok(match d.deserialize_any(read)? {
-            OneOrList::One(s) => PackingChoice::One(s),
-            OneOrList::List(ss) => PackingChoice::Any(ss),
-        })
-    }
-}
-
-impl PackingChoice {
-    /// Every selector with its place under `packings` (`""`, or `[k]` in a list).
-    pub fn selectors(&self) -> Vec<(String, &PackingSelector)> {
-        match self {
-            PackingChoice::One(s) => vec![(String::new(), s)],
-            PackingChoice::Any(ss) => ss.iter().enumerate().map(|(k, s)| (format!("[{k}]"), s)).collect(),
-        }
-    }
-
-    /// Whether a packing, seen from one of the grids that give it, is chosen.
-    pub fn chooses(&self, packing: &Candidate) -> bool {
-        self.selectors().iter().any(|(_, s)| s.chooses(packing))
-    }
-}
-
-/// One selector of `packings:`: the packings of the named grids (`grid`, each a grid's `name`) whose
-/// `alpha`, `phi`, `seed` and target `pressure` are each among the values listed, for the keys it gives
-/// (a packing without a target pressure has none, so `pressure` chooses only packings that have one). Numbers compare
-/// exactly: both sides are read from the file by the same parser, so `0.11` chooses the packings of
-/// `phi: [0.10, 0.11]` and `0.110` is the same value, while `0.1100001` is another.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct PackingSelector {
-    /// Names of packing grids (`name:` in `packing:`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub grid: Option<OneOrMany<String>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub alpha: Option<OneOrMany<f64>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub phi: Option<OneOrMany<f64>>,
-    /// Seeds (an imported packing has none, so a seed chooses none of them).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub seed: Option<OneOrMany<u64>>,
-    /// Target pressures (`pressure:` of the packing grid).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pressure: Option<OneOrMany<f64>>,
-}
-
-impl PackingSelector {
-    /// Whether `packing` has a value listed under every key the selector gives.
-    pub fn chooses(&self, packing: &Candidate) -> bool {
-        fn among<T: PartialEq + Clone>(listed: &Option<OneOrMany<T>>, value: Option<T>) -> bool {
-            listed.as_ref().is_none_or(|l| value.is_some_and(|v| l.values().contains(&v)))
-        }
-        among(&self.grid, packing.grid.map(str::to_string))
-            && among(&self.alpha, Some(packing.alpha))
-            && among(&self.phi, Some(packing.phi))
-            && among(&self.seed, packing.seed)
-            && among(&self.pressure, packing.pressure)
-    }
-}
-
-/// What a selector sees of a packing from one grid that gives it: the grid's name and the packing's
-/// `alpha`, `phi`, `seed` (none for an imported packing) and target pressure (none without one).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Candidate<'a> {
-    pub grid: Option<&'a str>,
-    pub alpha: f64,
-    pub phi: f64,
-    pub seed: Option<u64>,
-    pub pressure: Option<f64>,
-}
-
-/// A setting of a protocol block that takes a list of values, an axis of the block's grid, by its key:
-/// the law's `mu`, `c_t` and `k_t` (of the law the block runs with, its own or the campaign's), and the
-/// block's own lists. Every combination of the axes' values is a job, except for the settings `pair`
-/// names, whose lists are zipped ([`crate::axes`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, JsonSchema)]
-pub enum Setting {
-    #[serde(rename = "mu")]
-    Mu,
-    #[serde(rename = "c_t")]
-    CT,
-    #[serde(rename = "k_t")]
-    KT,
-    #[serde(rename = "strain_rate")]
-    StrainRate,
-    #[serde(rename = "final_strain")]
-    FinalStrain,
-    #[serde(rename = "amplitude")]
-    Amplitude,
-    #[serde(rename = "strain_step")]
-    StrainStep,
-    #[serde(rename = "first_strain")]
-    FirstStrain,
-}
-
-impl fmt::Display for Setting {
-    /// The key, as the file writes it (from the serde name, so the two cannot differ).
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let key = serde_json::to_value(self).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
-        f.write_str(&key)
-    }
-}
-
 /// What `from` names, read when the campaign file is loaded (by `crate::import`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ImportedPacking {
@@ -674,192 +263,9 @@ pub enum PackingStart {
     Compress,
 }
 
-/// The frictional contact law of the shear protocols; MODEL.md's standard values by default.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct LawGrid {
-    /// Friction coefficient: `0` frictionless; `10` is the paper's infinite friction (contacts that open
-    /// and close near `delta = 0` still slide at 10), `inf` the exact limit that never slides.
-    pub mu: OneOrMany<Number>,
-    /// Tangential damping (default `0.1 c_n`).
-    #[serde(default)]
-    pub c_t: Option<OneOrMany<f64>>,
-    /// Normal stiffness (default 1).
-    #[serde(default)]
-    pub k_n: Option<f64>,
-    /// Tangential stiffness (default `2/7 k_n`).
-    #[serde(default)]
-    pub k_t: Option<OneOrMany<f64>>,
-    /// Normal damping (default 0.5).
-    #[serde(default)]
-    pub c_n: Option<f64>,
-}
-
-/// Log + linear sampling of a ramp.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct SamplingSpec {
-    pub smallest_strain: f64,
-    pub per_decade: u32,
-    pub linear: u32,
-}
-
-pub use rodpack_protocols::time_step_rule::TimeStepRule;
-
-/// `kind: ramp`: constant-rate start-up shear, for every law of the block.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RampGrid {
-    /// The packings this block runs from (default: every packing); see [`PackingChoice`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub packings: Option<PackingChoice>,
-    /// Settings whose lists are zipped instead of multiplied, the i-th value of each going together
-    /// (`[mu, strain_rate]`: a rate per friction); see [`Setting`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pair: Option<Vec<Setting>>,
-    /// The contact law grid of this block, in place of the campaign's `law`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub law: Option<LawGrid>,
-    /// `gammadot`.
-    pub strain_rate: OneOrMany<f64>,
-    /// The final strain (or `final_strain_per_mu`: exactly one of the two).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub final_strain: Option<OneOrMany<f64>>,
-    /// `final_strain = factor * mu`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub final_strain_per_mu: Option<f64>,
-    /// The strains it samples at (default: the protocol's).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sampling: Option<SamplingSpec>,
-    /// Fixed time steps (default: the law's default step). With `time_step_over_default`,
-    /// `time_step_over_limit` and `time_step_per_period`, every value of the four keys makes its own jobs.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub time_step: Option<OneOrMany<f64>>,
-    /// Time steps as fractions of the law's default step (`0.25`: a quarter of it).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub time_step_over_default: Option<OneOrMany<f64>>,
-    /// Time steps as fractions of the stability limit of the law on the packing's contact network (`0.9`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub time_step_over_limit: Option<OneOrMany<f64>>,
-    /// Time steps as steps per period of the stiffest mode of the packing's contact network (`32`), at most
-    /// half its stability limit.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub time_step_per_period: Option<OneOrMany<f64>>,
-    /// `[lo, hi]`, the strains of the small-strain fits (modulus, side-contact modulus, displacements per
-    /// strain); default: below the crossover and past the start-up transient (docs/observables.md).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub modulus_window: Option<[f64; 2]>,
-    /// Strains at which the configuration and its contact network are kept in the job file
-    /// (`snapshots/<k>/`, schemas/results.md), each at the sample step nearest it (added to the samples).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub snapshots: Option<Vec<f64>>,
-    /// Snapshots at this many strains a decade, on the decades (`1`: `1e-4, 1e-3, ...`), from the smallest
-    /// sampled strain to the final strain; instead of `snapshots`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub snapshots_per_decade: Option<u32>,
-}
-
-impl RampGrid {
-    /// The four time-step keys with what the block gives for each, by [`TimeStepRule::KEYS`].
-    pub fn time_step_keys(&self) -> [(&'static str, &Option<OneOrMany<f64>>); 4] {
-        let [fixed, over_default, over_limit, per_period] = TimeStepRule::KEYS;
-        [
-            (fixed, &self.time_step),
-            (over_default, &self.time_step_over_default),
-            (over_limit, &self.time_step_over_limit),
-            (per_period, &self.time_step_per_period),
-        ]
-    }
-
-    /// Every time-step rule the block asks for, each value its own jobs (empty: the law's default step).
-    pub fn time_step_rules(&self) -> Vec<TimeStepRule> {
-        let rule: [fn(f64) -> TimeStepRule; 4] =
-            [TimeStepRule::Fixed, TimeStepRule::OverDefault, TimeStepRule::OverLimit, TimeStepRule::PerPeriod];
-        self.time_step_keys()
-            .into_iter()
-            .zip(rule)
-            .flat_map(|((_, values), rule)| values.as_ref().map(OneOrMany::values).unwrap_or_default().into_iter().map(rule))
-            .collect()
-    }
-
-    /// The smallest final strain of the block's ramps over the frictions of `law`.
-    pub fn smallest_final_strain(&self, law: &LawGrid) -> f64 {
-        law.mu.values().into_iter().flat_map(|mu| self.final_strains(mu.0)).fold(f64::INFINITY, f64::min)
-    }
-
-    /// The final strains of the block's ramps at friction `mu`.
-    pub fn final_strains(&self, mu: f64) -> Vec<f64> {
-        match (&self.final_strain, self.final_strain_per_mu) {
-            (Some(f), _) => f.values(),
-            (None, Some(k)) => vec![k * mu],
-            (None, None) => vec![],
-        }
-    }
-}
-
-/// `kind: oscillate`: `gamma_0 sin(omega t)`, for every law of the block.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct OscillateGrid {
-    /// The packings this block runs from (default: every packing); see [`PackingChoice`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub packings: Option<PackingChoice>,
-    /// Settings whose lists are zipped instead of multiplied, the i-th value of each going together
-    /// (`[mu, strain_rate]`: a rate per friction); see [`Setting`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pair: Option<Vec<Setting>>,
-    /// The contact law grid of this block, in place of the campaign's `law`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub law: Option<LawGrid>,
-    /// Strain amplitudes `gamma_0`.
-    pub amplitude: OneOrMany<f64>,
-    /// The peak rate `gamma_0 omega`, which sets `omega` unless `omega` is given.
-    pub strain_rate: OneOrMany<f64>,
-    /// The angular frequency (default `strain_rate / amplitude`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub omega: Option<f64>,
-    /// Cycles, and samples in each.
-    pub cycles: u32,
-    pub samples_per_cycle: u32,
-}
-
-/// `kind: quasistatic`: shear at zero rate, strain increments each relaxed by FIRE; frictionless without
-/// a law of its own, frictional (the tangential springs carried) with one.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct QuasistaticGrid {
-    /// The packings this block runs from (default: every packing); see [`PackingChoice`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub packings: Option<PackingChoice>,
-    /// Settings whose lists are zipped instead of multiplied, the i-th value of each going together
-    /// (`[mu, strain_rate]`: a rate per friction); see [`Setting`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pair: Option<Vec<Setting>>,
-    /// Strain steps (the equal increments; with `first_strain`, the linear targets beside the logarithmic ones).
-    pub strain_step: OneOrMany<f64>,
-    pub final_strain: OneOrMany<f64>,
-    /// Logarithmic increments from this strain (with `strain_steps_per_decade`): the targets
-    /// `first_strain 10^(k / strain_steps_per_decade)` up to the final strain and every `strain_step`, as a
-    /// ramp's log + linear samples; so one curve holds the small-strain modulus and the crossover.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub first_strain: Option<OneOrMany<f64>>,
-    /// Logarithmic increments per decade of strain (with `first_strain`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub strain_steps_per_decade: Option<u32>,
-    /// Strain cycles between `+final_strain` and `-final_strain` after the start-up, each leg from a
-    /// reversal on the start-up's schedule (so its reloading is resolved as the start-up is).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cycles: Option<u32>,
-    /// A frictional law grid for this block (`mu > 0`: the tangential springs carried through every strain
-    /// step and relaxation, the zero-rate limit of a ramp; the dashpots play no role at zero rate). Without
-    /// it the block is the frictionless reference (the elastic law); the campaign's `law` is not applied here.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub law: Option<LawGrid>,
-}
-
 /// A protocol block and its own grid, tagged by `kind`; a block runs from every packing, or from those its
-/// `packings` chooses. A new kind
-/// is a struct of its keys here, a variant below, its jobs in [`crate::jobs`] and its run in the executor.
+/// `packings` chooses. Each kind is one definition in [`crate::kinds`] (its block, its job and the job's
+/// parameters), whose page says what a new kind or a new key needs.
 #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum ProtocolGrid {
@@ -908,6 +314,28 @@ impl ProtocolGrid {
             | ProtocolGrid::Oscillate(OscillateGrid { pair, .. })
             | ProtocolGrid::Quasistatic(QuasistaticGrid { pair, .. }) => pair.as_deref().unwrap_or_default(),
         }
+    }
+
+    /// The axes of the block with `law` (its law, [`ProtocolGrid::law`]), in the order of its expansion:
+    /// the law's (`mu`, then `c_t` and `k_t` where given), then the block's, in the order of its keys.
+    pub fn axes(&self, law: Option<&LawGrid>) -> Vec<Axis> {
+        let mut axes = Vec::new();
+        if let Some(law) = law {
+            axes.push(Axis { setting: Setting::Mu, values: law.mu.values().into_iter().map(|mu| mu.0).collect() });
+            axes.extend(law.c_t.as_ref().map(|v| Axis { setting: Setting::CT, values: v.values() }));
+            axes.extend(law.k_t.as_ref().map(|v| Axis { setting: Setting::KT, values: v.values() }));
+        }
+        axes.extend(match self {
+            ProtocolGrid::Ramp(block) => block.axes_of_keys(),
+            ProtocolGrid::Oscillate(block) => block.axes_of_keys(),
+            ProtocolGrid::Quasistatic(block) => block.axes_of_keys(),
+        });
+        axes
+    }
+
+    /// Every choice of settings of the block with `law` ([`ProtocolGrid::law`]), its `pair` zipped.
+    pub fn choices(&self, law: Option<&LawGrid>) -> Result<Vec<Choice>, PairError> {
+        combinations(&self.axes(law), self.pair())
     }
 
     /// The keys a block of `kind` takes besides `kind` (from its struct's schema, so they cannot drift).
