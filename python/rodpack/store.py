@@ -57,6 +57,11 @@ FLAG_FIELDS = frozenset({"jammed", "fire_converged", "all_converged", "overlap_u
 PREFIXES = ("packing_", "result_", "cost_", "indicator_")
 # The groups of a job file whose attributes become columns, with their column prefix.
 GROUP_PREFIX = {"cost": "cost_", "indicators": "indicator_"}
+# Indicators as stores written before named them, and their names now (crates/store/src/indicators.rs,
+# `RENAMED`): read under the new name, in `.jobs` (`indicator_<name>`) and `.report`, so an older store reads
+# as one written now. `time_step_over_network_limit` (the step over the stability limit measured on the
+# contact network) was stored as `time_step_over_limit`, the name of the campaign key that asks for a step.
+RENAMED_INDICATORS = {"time_step_over_limit": "time_step_over_network_limit"}
 
 JobRef = Union[str, pd.Series, pd.DataFrame, dict]
 
@@ -272,7 +277,7 @@ class Campaign:
                     "parameters": _attrs(g.get("parameters")),
                     "results": _attrs(g.get("results")),
                     "cost": _attrs(g.get("cost")),
-                    "indicators": _attrs(g.get("indicators")),
+                    "indicators": {RENAMED_INDICATORS.get(k, k): v for k, v in _attrs(g.get("indicators")).items()},
                 }
             finally:
                 g.file.close()
@@ -291,7 +296,9 @@ class Campaign:
         except (KeyError, OSError):
             return None
         data = {}
-        for name, ds in r.items():
+        for stored, ds in r.items():
+            # the report's indicator columns are bare names (the campaign key is `setting_time_step_over_limit`)
+            name = RENAMED_INDICATORS.get(stored, stored)
             values = _strings(ds) if ds.dtype.kind in "OSU" else [_plain(v) for v in ds[()]]
             data[name] = _typed_column(name, values) if name not in ("is_reference",) and not name.startswith("pareto_") else pd.Series(
                 [bool(v) for v in values], dtype=bool, name=name

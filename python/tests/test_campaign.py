@@ -202,6 +202,28 @@ def test_an_unreadable_job_file_is_skipped_with_a_warning_and_the_repair(store, 
     assert (c.jobs[c.jobs["id"] != bad]["status"] == "done").all()
 
 
+def test_an_indicator_stored_under_its_old_name_reads_under_its_new_one(campaign, store, tmp_path):
+    """A store written before `time_step_over_network_limit` had its name (stored as `time_step_over_limit`,
+    the campaign key's name) reads as one written now: the same column, the same values, no old column."""
+    copy = tmp_path / "store"
+    shutil.copytree(store, copy)
+    new, old = "time_step_over_network_limit", "time_step_over_limit"
+    renamed = 0
+    for path in (copy / "jobs").glob("*.h5"):
+        with h5py.File(path, "r+") as f:
+            indicators = f["indicators"].attrs
+            if new in indicators:
+                indicators[old] = indicators[new]
+                del indicators[new]
+                renamed += 1
+    assert renamed > 0
+    c = rp.open(copy)
+    assert "indicator_" + old not in c.jobs.columns
+    now, before = campaign.jobs.set_index("id")["indicator_" + new], c.jobs.set_index("id")["indicator_" + new]
+    pd.testing.assert_series_equal(now, before)
+    assert now.notna().any()
+
+
 def test_a_job_file_under_another_jobs_name_is_not_taken_for_it(store, tmp_path):
     """Another job's file renamed to this job's id: not read as this job (whose parameters would be the
     other's), but set apart as corrupt, with a warning."""

@@ -3,6 +3,7 @@
 //! saved in a packing or a checkpoint, read back when a shear job starts or resumes.
 
 use crate::error::JobError;
+use crate::store::indicators::TIME_STEP_OVER_NETWORK_LIMIT;
 use crate::store::{Array, ArrayValues, JobRecord, Series, Snapshot, Status, Store};
 use rodpack_engine::contact_forces::ContactForces;
 use rodpack_engine::contact_network::{contact_network, ContactRecord};
@@ -33,7 +34,7 @@ fn done(results: BTreeMap<String, f64>, series: BTreeMap<String, Series>, cost: 
     rec.cost_text.insert("precision".into(), cost.precision.clone());
     rec.indicators.insert("energy_balance_relative".into(), ind.energy_balance_relative);
     rec.indicators.insert("max_overlap_ratio".into(), ind.max_overlap_ratio);
-    rec.indicators.insert("time_step_over_limit".into(), ind.time_step_over_limit);
+    rec.indicators.insert(TIME_STEP_OVER_NETWORK_LIMIT.into(), ind.time_step_over_network_limit);
     rec.indicators.insert("fire_residual".into(), ind.fire_residual.unwrap_or(f64::NAN));
     rec.indicators.insert("momentum_per_particle".into(), ind.momentum_per_particle);
     if let Some(b) = &ind.energy_budget {

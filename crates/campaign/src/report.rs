@@ -24,6 +24,7 @@
 //! `schemas/results.md`); and a PNG drawn by `scripts/plot_report.py`.
 
 use crate::jobs::{Job, JobKind, Value};
+use crate::store::indicators::TIME_STEP_OVER_NETWORK_LIMIT;
 use crate::store::{Column, JobData, Status, Store};
 use std::collections::BTreeMap;
 
@@ -50,9 +51,10 @@ pub const ERRORS: &[(&str, Option<&str>)] = &[
     ("loss_modulus", Some("loss_modulus")),
 ];
 
-/// The indicator columns.
+/// The indicator columns (a store written before `time_step_over_network_limit` had its name is read with
+/// it under this name: `store::indicators::RENAMED`).
 pub const INDICATORS: &[&str] =
-    &["energy_balance_relative", "max_overlap_ratio", "time_step_over_limit", "fire_residual", "momentum_per_particle"];
+    &["energy_balance_relative", "max_overlap_ratio", TIME_STEP_OVER_NETWORK_LIMIT, "fire_residual", "momentum_per_particle"];
 
 /// Which points are on the Pareto front of (cost, error), both to be small: those that no other point
 /// matches or beats in both and beats in one. Points with a non-finite coordinate are never on it and beat none.
@@ -319,7 +321,7 @@ impl Report {
                     format!("{}/{}", r.data.cost_text.get("backend").map(String::as_str).unwrap_or("?"), short_precision(r)),
                     ind("energy_balance_relative"),
                     ind("max_overlap_ratio"),
-                    ind("time_step_over_limit"),
+                    ind(TIME_STEP_OVER_NETWORK_LIMIT),
                 ));
                 for e in &used {
                     let mark = if i == group.reference {

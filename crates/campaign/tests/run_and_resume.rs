@@ -4,6 +4,7 @@
 use rodpack_campaign::load::load;
 use rodpack_campaign::run::{run, RunOptions};
 use rodpack_campaign::status::{status, statuses};
+use rodpack_campaign::store::indicators::TIME_STEP_OVER_NETWORK_LIMIT;
 use rodpack_campaign::store::Status;
 use rodpack_testkit::{campaign_file, on_cpu};
 use std::path::{Path, PathBuf};
@@ -487,8 +488,8 @@ fn time_steps_by_the_limit_and_by_the_period_are_those_of_the_packings_network()
     assert!((dt(&p64) * 64.0 / (dt(&p32) * 32.0) - 1.0).abs() < 1e-12, "{} {}", dt(&p64), dt(&p32));
     assert!(dt(&p32) != dt(&default) && dt(&p64) != dt(&default));
     // the indicator is against the same limit as the rule
-    assert!((half.indicators["time_step_over_limit"] - 0.5).abs() < 1e-9, "{:?}", half.indicators);
-    assert!((dt(&p32) / dt(&half) - p32.indicators["time_step_over_limit"] / 0.5).abs() < 1e-9);
+    assert!((half.indicators[TIME_STEP_OVER_NETWORK_LIMIT] - 0.5).abs() < 1e-9, "{:?}", half.indicators);
+    assert!((dt(&p32) / dt(&half) - p32.indicators[TIME_STEP_OVER_NETWORK_LIMIT] / 0.5).abs() < 1e-9);
     // the budget misses more the longer the step (measured: 64 per period, the default, 32 per period and half
     // the limit at steps 0.0166, 0.0197, 0.0332, 0.110 miss 2.5e-3, 3.0e-3, 5.2e-3, 2.0e-2 of the work)
     let budget = |d: &rodpack_campaign::store::JobData| d.indicators["energy_balance_relative"].abs();

@@ -128,7 +128,7 @@ impl OscillateRun {
                     / samples.iter().map(|o| o.energies.viscous_dissipation + o.energies.coulomb_dissipation).fold(0.0, Real::max),
                 energy_budget: Some(EnergyBudget::between(&initial.energies, &last.energies)),
                 max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
-                time_step_over_limit: backend.time_step() / backend.stability_limit(),
+                time_step_over_network_limit: backend.time_step() / backend.stability_limit(),
                 fire_residual: None,
                 momentum_per_particle: momentum_per_particle(&samples, backend.particle_count()),
             },

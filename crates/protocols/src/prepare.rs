@@ -634,7 +634,7 @@ fn packing_result(
             energy_balance_relative: Real::NAN,
             energy_budget: None,
             max_overlap_ratio: o.max_overlap_ratio,
-            time_step_over_limit: Real::NAN,
+            time_step_over_network_limit: Real::NAN,
             fire_residual: Some(report.max_force.max(report.max_torque_over_half_length)),
             momentum_per_particle: o.momentum.norm() / n as Real,
         },

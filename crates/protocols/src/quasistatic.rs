@@ -271,7 +271,7 @@ impl QuasistaticRun {
                 energy_balance_relative: Real::NAN,
                 energy_budget: samples.last().map(|last| EnergyBudget::between(&initial.energies, &last.energies)),
                 max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
-                time_step_over_limit: Real::NAN,
+                time_step_over_network_limit: Real::NAN,
                 fire_residual: Some(residual),
                 momentum_per_particle: momentum_per_particle(&samples, backend.particle_count()),
             },

@@ -51,7 +51,9 @@ pub struct RampRun {
     /// The start's normal forces (the crossover's scale).
     pub start_forces: ContactForces,
     pub meter: Meter,
-    pub time_step_over_limit: Real,
+    /// The step over the network's stability limit at the start (the indicator, `ErrorIndicators`).
+    #[serde(alias = "time_step_over_limit")]
+    pub time_step_over_network_limit: Real,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -135,7 +137,7 @@ impl RampRun {
             initial: backend.observe(),
             start_forces: contact_forces(&backend.export_state()),
             meter: Meter::default(),
-            time_step_over_limit: chosen.time_step / chosen.stability_limit,
+            time_step_over_network_limit: chosen.time_step / chosen.stability_limit,
             spec,
         })
     }
@@ -152,7 +154,7 @@ impl RampRun {
             energy_balance_relative: last.energies.relative_balance_residual(),
             energy_budget: Some(EnergyBudget::between(&self.initial.energies, &last.energies)),
             max_overlap_ratio: self.samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
-            time_step_over_limit: self.time_step_over_limit,
+            time_step_over_network_limit: self.time_step_over_network_limit,
             fire_residual: None,
             momentum_per_particle: momentum_per_particle(&self.samples, backend.particle_count()),
         };

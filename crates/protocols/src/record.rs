@@ -36,8 +36,13 @@ pub struct ErrorIndicators {
     pub energy_budget: Option<EnergyBudget>,
     /// Largest `delta / d_ij` seen at a sample.
     pub max_overlap_ratio: Real,
-    /// The time step over its stability limit.
-    pub time_step_over_limit: Real,
+    /// The time step over the stability limit measured on the contact network (a ramp's at its start, an
+    /// oscillation's at its end), whichever rule chose the step; stored as the indicator
+    /// `time_step_over_network_limit` (`rodpack_store::indicators`). Not the campaign key
+    /// `time_step_over_limit` ([`TimeStepRule::OverLimit`](crate::time_step_rule::TimeStepRule::OverLimit)),
+    /// which asks for a step as a fraction of that limit.
+    #[serde(alias = "time_step_over_limit")]
+    pub time_step_over_network_limit: Real,
     /// Largest residual force of the last minimisation (prepare, quasistatic).
     pub fire_residual: Option<Real>,
     /// Largest `|sum m u| / N` seen at a sample (zero up to round-off: pairs act with equal and opposite forces).
@@ -68,10 +73,10 @@ impl ErrorIndicators {
                 self.momentum_per_particle
             ));
         }
-        if self.time_step_over_limit > 1.0 {
+        if self.time_step_over_network_limit > 1.0 {
             out.push(format!(
                 "the time step is {:.3} times the stability limit of the contact network at the start",
-                self.time_step_over_limit
+                self.time_step_over_network_limit
             ));
         }
         if self.max_overlap_ratio > WARN_OVERLAP_RATIO {

@@ -2,7 +2,8 @@
 //! law's default step, a fixed step, or a step relative to the default, to the stability limit, or to the
 //! period of the stiffest mode of the packing's contact network ([`rodpack_engine::network_modes`]). The
 //! network is measured once per start, and the measured limit is what the step is checked against and what
-//! the run's `time_step_over_limit` indicator is measured by.
+//! the run's indicator `time_step_over_network_limit` ([`crate::record::ErrorIndicators`]: the step that ran
+//! over that limit, whichever rule chose it) is measured by; the key `time_step_over_limit` is a rule, asked for.
 
 use crate::record::ProtocolError;
 use rodpack_engine::backend::Backend;

@@ -31,8 +31,8 @@ pub fn run(scale: usize, backend: BackendChoice) -> Result<()> {
         failed += usize::from(!pass);
         let expects = format!("{:?}", case.expect).to_lowercase();
         match &outcome {
-            Outcome::Finished { budget_residual, max_overlap_ratio, time_step_over_limit, final_strain, .. } => println!(
-                "{:<24} {expects:>7} {:>8} {seconds:>8.2} {budget_residual:>10.2e} {max_overlap_ratio:>9.3} {time_step_over_limit:>9.3} {final_strain:>8.4} {:>6}  {}",
+            Outcome::Finished { budget_residual, max_overlap_ratio, time_step_over_network_limit, final_strain, .. } => println!(
+                "{:<24} {expects:>7} {:>8} {seconds:>8.2} {budget_residual:>10.2e} {max_overlap_ratio:>9.3} {time_step_over_network_limit:>9.3} {final_strain:>8.4} {:>6}  {}",
                 case.name, "finished", if pass { "yes" } else { "NO" }, case.what
             ),
             Outcome::Refused(why) | Outcome::Failed(why) => {

@@ -175,6 +175,8 @@ impl Store {
         let series = |name: &str| f.dataset(&format!("series/{name}")).and_then(|d| d.read_raw::<f64>()).unwrap_or_default();
         let (cost, cost_text) = group("cost");
         let (indicators, indicator_text) = group("indicators");
+        // a store written before an indicator was renamed: under its name now
+        let indicators = indicators.into_iter().map(|(k, v)| (crate::indicators::current_name(&k).to_string(), v)).collect();
         let data = JobData {
             results: group("results").0,
             cost,
@@ -335,4 +337,39 @@ fn checkpoint_of(file: &hdf5::File) -> Option<Vec<u8>> {
 
 fn status_of(file: &hdf5::File) -> Status {
     Status::parse(&get_str(file, "status").unwrap_or_default())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::indicators::TIME_STEP_OVER_NETWORK_LIMIT;
+
+    /// A job file written before the indicator had a name of its own is read with it under its name now.
+    #[test]
+    fn an_indicator_stored_under_its_old_name_is_read_under_its_new_one() {
+        let root = std::env::temp_dir().join(format!("rodpack-store-renamed-indicator-{}", std::process::id()));
+        let store = Store::open(&root).unwrap();
+        let canonical = "kind=ramp\nstrain_rate=0.001\n".to_string();
+        let job = JobEntry {
+            id: short_hash(&canonical),
+            kind: "ramp".into(),
+            depends_on: None,
+            canonical,
+            parameters: BTreeMap::new(),
+            source: None,
+        };
+        let record = |name: &str| JobRecord {
+            status: Some(Status::Done),
+            indicators: BTreeMap::from([(name.to_string(), 0.5), ("max_overlap_ratio".to_string(), 0.01)]),
+            ..Default::default()
+        };
+        for name in ["time_step_over_limit", TIME_STEP_OVER_NETWORK_LIMIT] {
+            store.write_job(&job, &record(name)).unwrap();
+            let (_, _, data) = store.read_job_data(&job.id).unwrap();
+            assert_eq!(data.indicators.get(TIME_STEP_OVER_NETWORK_LIMIT), Some(&0.5), "stored as {name}: {:?}", data.indicators);
+            assert!(!data.indicators.contains_key("time_step_over_limit"));
+            assert_eq!(data.indicators.get("max_overlap_ratio"), Some(&0.01));
+        }
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 }

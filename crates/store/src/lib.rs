@@ -13,6 +13,7 @@ mod campaigns;
 mod entry;
 pub mod host;
 mod index;
+pub mod indicators;
 mod job_file;
 mod report_file;
 pub mod units;
