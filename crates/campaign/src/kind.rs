@@ -17,7 +17,7 @@
 //! (\*) where the list is left out, the kind's hand-written keys set the value in the choice
 //! ([`Choice::with`](crate::axes::Choice::with)): a ramp's `final_strain_per_mu` times the friction.
 //!
-//! A list is an axis of the block's grid, named by its [`Setting`](crate::grid::Setting) (the names `pair`
+//! A list is an axis of the block's grid, named by its [`Setting`] (the names `pair`
 //! takes): every combination of the axes' values (or the zipped ones) is a job. Every block has
 //! `packings` and `pair`, every job `packing` (the id of its packing) and `precision`; keys that are no
 //! plain list or value (a law, a time-step rule of four keys, snapshots) are written by hand in the
@@ -28,9 +28,20 @@
 //! `JsonSchema`, `OneOrMany`, `PackingChoice`, `Setting`, `Precision`, `Axis`, `Choice`, `Parameters`,
 //! `Parameter`.
 
-use crate::grid::Precision;
+use crate::axes::Axis;
+use crate::grid::{PackingChoice, Precision, Setting};
 use rodpack_store::Value;
 use std::collections::BTreeMap;
+
+/// What every protocol block has, whatever its kind (each kind's by `protocol_kind!`).
+pub trait ProtocolBlock {
+    /// The packings the block runs from (`None`: every packing).
+    fn packings(&self) -> Option<&PackingChoice>;
+    /// The settings the block zips (empty: every setting multiplies).
+    fn pair(&self) -> &[Setting];
+    /// The axes of the block's own lists, in the order of its keys (the law's come before them).
+    fn axes_of_keys(&self) -> Vec<Axis>;
+}
 
 /// A job's parameters as they are written: the canonical text, the index's columns, the job file.
 #[derive(Default)]
@@ -111,9 +122,9 @@ impl<T: Parameter> Parameter for Option<T> {
 /// }
 /// ```
 ///
-/// It makes `$Grid::axes_of_keys` (the axes of its lists, in the order of the keys), `$Grid::job` (the job at
-/// one choice, given `packing`, `precision` and the job's hand-written fields, in their order) and
-/// `$Job::write_parameters`.
+/// It makes `$Grid`'s [`ProtocolBlock`] (its `packings`, `pair` and the axes of its lists, in the order of
+/// the keys), `$Grid::job` (the job at one choice, given `packing`, `precision` and the job's hand-written
+/// fields, in their order) and `$Job::write_parameters`.
 macro_rules! protocol_kind {
     (
         $(#[$grid_meta:meta])*
@@ -149,15 +160,22 @@ macro_rules! protocol_kind {
             $( $(#[$k_meta])* pub $k: protocol_kind!(@job_type $shape ( $($arg)* )), )*
         }
 
-        impl $Grid {
-            /// The axes of the block's own lists, in the order of its keys (the law's come before them).
-            pub fn axes_of_keys(&self) -> Vec<Axis> {
+        impl $crate::kind::ProtocolBlock for $Grid {
+            fn packings(&self) -> Option<&PackingChoice> {
+                self.packings.as_ref()
+            }
+            fn pair(&self) -> &[Setting] {
+                self.pair.as_deref().unwrap_or_default()
+            }
+            fn axes_of_keys(&self) -> Vec<Axis> {
                 #[allow(unused_mut)]
                 let mut axes = Vec::new();
                 $( protocol_kind!(@axis axes self $k $shape ( $($arg)* )); )*
                 axes
             }
+        }
 
+        impl $Grid {
             /// The job of this block at `choice` (one value of every axis), from `packing` (its id).
             #[allow(clippy::too_many_arguments)]
             pub fn job(&self, choice: &Choice, packing: String, precision: Precision, $( $oj: $oj_ty ),*) -> $Job {

@@ -9,10 +9,13 @@
 //! checks, where it has any, go in [`crate::load`]. An `optional` key left out is no parameter, so the ids
 //! of the jobs stored before it stand.
 //!
-//! **A new kind** is one definition here, its variant in [`ProtocolGrid`](crate::spec::ProtocolGrid) and
-//! [`JobSpec`](crate::job_spec::JobSpec) (the compiler then names every match that must take it: the kind's
-//! name, its law, its jobs in `jobs::shear_jobs`, its cost in the plan), its run in the executor, and the
-//! schema regenerated.
+//! **A new kind** is one definition here and one line in `protocol_grid!` (spec.rs: its name in the file,
+//! its variant of [`ProtocolGrid`](crate::spec::ProtocolGrid), how its block is read); its job's variant of
+//! [`JobSpec`](crate::job_spec::JobSpec) and [`JobKind`](crate::job_spec::JobKind); then the compiler names
+//! every match that must take it, each the kind's own logic: its law (`ProtocolGrid::law`), its checks
+//! (`load`), its jobs from a block (`jobs::shear_jobs`, which calls the generated `job`), its parameters and
+//! packing (`JobSpec::parameters`, `Job::new`: one call each), its cost in the plan, and its run in the
+//! executor. The schema is regenerated (`rodpack campaign schema`).
 
 use crate::axes::{Axis, Choice};
 use crate::grid::{LawGrid, OneOrMany, PackingChoice, Precision, SamplingSpec, Setting};

@@ -6,6 +6,7 @@
 
 use crate::axes::{combinations, Axis, Choice, PairError};
 use crate::grid::{MappingOrList, OneOrList};
+use crate::kind::ProtocolBlock;
 use schemars::JsonSchema;
 use serde::de::{self, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
@@ -263,30 +264,68 @@ pub enum PackingStart {
     Compress,
 }
 
-/// A protocol block and its own grid, tagged by `kind`; a block runs from every packing, or from those its
-/// `packings` chooses. Each kind is one definition in [`crate::kinds`] (its block, its job and the job's
-/// parameters), whose page says what a new kind or a new key needs.
-#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
-#[serde(tag = "kind", rename_all = "lowercase")]
-pub enum ProtocolGrid {
-    Ramp(RampGrid),
-    Oscillate(OscillateGrid),
-    Quasistatic(QuasistaticGrid),
+/// The protocol kinds by their names in the file, each a line `"name" => Variant(Grid)`: its variant of the
+/// enum (tagged by `kind`, as the schema says), its name ([`ProtocolGrid::kind`], [`ProtocolGrid::KINDS`]),
+/// what every block has ([`ProtocolGrid::block`]), how a block of it is read and which keys it takes.
+macro_rules! protocol_grid {
+    ($(#[$meta:meta])* pub enum $Enum:ident { $( $name:literal => $Variant:ident($Grid:ident), )* }) => {
+        $(#[$meta])*
+        #[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+        #[serde(tag = "kind")]
+        pub enum $Enum {
+            $( #[serde(rename = $name)] $Variant($Grid), )*
+        }
+
+        impl $Enum {
+            /// The kinds by their names in the file.
+            pub const KINDS: &'static [&'static str] = &[$($name),*];
+
+            /// The block's `kind`.
+            pub fn kind(&self) -> &'static str {
+                match self {
+                    $( $Enum::$Variant(_) => $name, )*
+                }
+            }
+
+            /// What the block has whatever its kind (its `packings`, `pair` and the axes of its lists).
+            pub fn block(&self) -> &dyn ProtocolBlock {
+                match self {
+                    $( $Enum::$Variant(block) => block, )*
+                }
+            }
+
+            /// A block of `kind` from its keys (all but `kind`).
+            fn read<'de, D: Deserializer<'de>>(kind: &str, keys: D) -> Result<Self, D::Error> {
+                match kind {
+                    $( $name => $Grid::deserialize(keys).map($Enum::$Variant), )*
+                    other => Err(de::Error::unknown_variant(other, Self::KINDS)),
+                }
+            }
+
+            /// The keys a block of `kind` takes besides `kind` (from its struct's schema, so they cannot drift).
+            pub fn keys_of(kind: &str) -> Vec<String> {
+                let schema = match kind {
+                    $( $name => schemars::schema_for!($Grid), )*
+                    _ => return Vec::new(),
+                };
+                schema.schema.object.map(|o| o.properties.keys().cloned().collect()).unwrap_or_default()
+            }
+        }
+    };
+}
+
+protocol_grid! {
+    /// A protocol block and its own grid, tagged by `kind`; a block runs from every packing, or from those its
+    /// `packings` chooses. Each kind is one definition in [`crate::kinds`] (its block, its job and the job's
+    /// parameters), whose page says what a new kind or a new key needs.
+    pub enum ProtocolGrid {
+        "ramp" => Ramp(RampGrid),
+        "oscillate" => Oscillate(OscillateGrid),
+        "quasistatic" => Quasistatic(QuasistaticGrid),
+    }
 }
 
 impl ProtocolGrid {
-    /// The kinds by their names in the file.
-    pub const KINDS: [&'static str; 3] = ["ramp", "oscillate", "quasistatic"];
-
-    /// The block's `kind`.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            ProtocolGrid::Ramp(_) => "ramp",
-            ProtocolGrid::Oscillate(_) => "oscillate",
-            ProtocolGrid::Quasistatic(_) => "quasistatic",
-        }
-    }
-
     /// The law grid of this block (its own, or the campaign's); `None` for a kind without a law.
     pub fn law<'a>(&'a self, campaign: &'a CampaignSpec) -> Option<&'a LawGrid> {
         match self {
@@ -300,20 +339,12 @@ impl ProtocolGrid {
 
     /// The packings the block runs from (`None`: every packing).
     pub fn packings(&self) -> Option<&PackingChoice> {
-        match self {
-            ProtocolGrid::Ramp(RampGrid { packings, .. })
-            | ProtocolGrid::Oscillate(OscillateGrid { packings, .. })
-            | ProtocolGrid::Quasistatic(QuasistaticGrid { packings, .. }) => packings.as_ref(),
-        }
+        self.block().packings()
     }
 
     /// The settings the block zips (empty: every setting multiplies).
     pub fn pair(&self) -> &[Setting] {
-        match self {
-            ProtocolGrid::Ramp(RampGrid { pair, .. })
-            | ProtocolGrid::Oscillate(OscillateGrid { pair, .. })
-            | ProtocolGrid::Quasistatic(QuasistaticGrid { pair, .. }) => pair.as_deref().unwrap_or_default(),
-        }
+        self.block().pair()
     }
 
     /// The axes of the block with `law` (its law, [`ProtocolGrid::law`]), in the order of its expansion:
@@ -325,28 +356,13 @@ impl ProtocolGrid {
             axes.extend(law.c_t.as_ref().map(|v| Axis { setting: Setting::CT, values: v.values() }));
             axes.extend(law.k_t.as_ref().map(|v| Axis { setting: Setting::KT, values: v.values() }));
         }
-        axes.extend(match self {
-            ProtocolGrid::Ramp(block) => block.axes_of_keys(),
-            ProtocolGrid::Oscillate(block) => block.axes_of_keys(),
-            ProtocolGrid::Quasistatic(block) => block.axes_of_keys(),
-        });
+        axes.extend(self.block().axes_of_keys());
         axes
     }
 
     /// Every choice of settings of the block with `law` ([`ProtocolGrid::law`]), its `pair` zipped.
     pub fn choices(&self, law: Option<&LawGrid>) -> Result<Vec<Choice>, PairError> {
         combinations(&self.axes(law), self.pair())
-    }
-
-    /// The keys a block of `kind` takes besides `kind` (from its struct's schema, so they cannot drift).
-    pub fn keys_of(kind: &str) -> Vec<String> {
-        let schema = match kind {
-            "ramp" => schemars::schema_for!(RampGrid),
-            "oscillate" => schemars::schema_for!(OscillateGrid),
-            "quasistatic" => schemars::schema_for!(QuasistaticGrid),
-            _ => return Vec::new(),
-        };
-        schema.schema.object.map(|o| o.properties.keys().cloned().collect()).unwrap_or_default()
     }
 }
 
@@ -359,22 +375,17 @@ impl<'de> Deserialize<'de> for ProtocolGrid {
         impl<'de> Visitor<'de> for BlockVisitor {
             type Value = ProtocolGrid;
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a protocol block: a mapping with `kind` (ramp, oscillate or quasistatic) and its keys")
+                write!(f, "a protocol block: a mapping with `kind` ({}) and its keys", kinds_in_words())
             }
             fn visit_map<A: de::MapAccess<'de>>(self, mut map: A) -> Result<ProtocolGrid, A::Error> {
                 let Some(first) = map.next_key::<String>()? else {
-                    return Err(de::Error::custom("a protocol block needs `kind` (ramp, oscillate or quasistatic)"));
+                    return Err(de::Error::custom(format!("a protocol block needs `kind` ({})", kinds_in_words())));
                 };
                 if first == "kind" {
                     let kind: String = map.next_value()?;
                     let rest = KeysOf { kind: &kind, map };
                     let rest = de::value::MapAccessDeserializer::new(rest);
-                    return match kind.as_str() {
-                        "ramp" => RampGrid::deserialize(rest).map(ProtocolGrid::Ramp),
-                        "oscillate" => OscillateGrid::deserialize(rest).map(ProtocolGrid::Oscillate),
-                        "quasistatic" => QuasistaticGrid::deserialize(rest).map(ProtocolGrid::Quasistatic),
-                        other => Err(de::Error::unknown_variant(other, &ProtocolGrid::KINDS)),
-                    };
+                    return ProtocolGrid::read(&kind, rest);
                 }
                 // `kind` later in the block: collect the block, then read it by its kind
                 let mut block = serde_yaml::Mapping::new();
@@ -384,29 +395,33 @@ impl<'de> Deserialize<'de> for ProtocolGrid {
                 }
                 let kind = block.remove("kind").and_then(|k| k.as_str().map(str::to_string));
                 let Some(kind) = kind else {
-                    return Err(de::Error::custom("a protocol block needs `kind` (ramp, oscillate or quasistatic)"));
+                    return Err(de::Error::custom(format!("a protocol block needs `kind` ({})", kinds_in_words())));
                 };
                 if let Some(stray) = block.keys().filter_map(|k| k.as_str()).find(|k| !ProtocolGrid::keys_of(&kind).iter().any(|t| t == k))
                 {
                     return Err(de::Error::custom(stray_key(&kind, stray)));
                 }
-                let block = serde_yaml::Value::Mapping(block);
-                let read = match kind.as_str() {
-                    "ramp" => serde_yaml::from_value(block).map(ProtocolGrid::Ramp),
-                    "oscillate" => serde_yaml::from_value(block).map(ProtocolGrid::Oscillate),
-                    "quasistatic" => serde_yaml::from_value(block).map(ProtocolGrid::Quasistatic),
-                    other => return Err(de::Error::unknown_variant(other, &ProtocolGrid::KINDS)),
-                };
-                read.map_err(de::Error::custom)
+                if !ProtocolGrid::KINDS.contains(&kind.as_str()) {
+                    return Err(de::Error::unknown_variant(&kind, ProtocolGrid::KINDS));
+                }
+                ProtocolGrid::read(&kind, serde_yaml::Value::Mapping(block)).map_err(de::Error::custom)
             }
         }
         d.deserialize_map(BlockVisitor)
     }
 }
 
+/// The kinds as a message lists them: `ramp, oscillate or quasistatic`.
+fn kinds_in_words() -> String {
+    match ProtocolGrid::KINDS.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+        _ => ProtocolGrid::KINDS.join(", "),
+    }
+}
+
 /// `key: is not a key of a ramp block (a key of oscillate); a ramp block takes kind, ...`.
 fn stray_key(kind: &str, key: &str) -> String {
-    let elsewhere: Vec<&str> = ProtocolGrid::KINDS.into_iter().filter(|k| ProtocolGrid::keys_of(k).iter().any(|t| t == key)).collect();
+    let elsewhere: Vec<&str> = ProtocolGrid::KINDS.iter().copied().filter(|k| ProtocolGrid::keys_of(k).iter().any(|t| t == key)).collect();
     let whose = if elsewhere.is_empty() { "a key of no block".to_string() } else { format!("a key of {}", elsewhere.join(" and ")) };
     format!("{key}: is not a key of a {kind} block ({whose}); a {kind} block takes kind, {}", ProtocolGrid::keys_of(kind).join(", "))
 }
