@@ -645,13 +645,13 @@ def fig_crossover_law(campaign) -> Drawn:
     curves = frictional_curves(jobs)
     if curves.empty:
         raise Missing("needs frictional start-ups that reach 6 crossover strains: kind: quasistatic (or ramp), law: {mu: [...]}, final_strain")
-    lacking = [n for n in ["start_mean_normal_force", "tangential_displacement_per_strain"] if not np.isfinite(column(curves, n)).any()]
-    if lacking:
-        raise Missing(f"the {len(curves)} curve(s) with a crossover have no {', '.join(lacking)}: stores written before the results held the start's forces lack them")
+    if not np.isfinite(column(curves, "crossover_strain_scaled")).any():
+        raise Missing(f"the {len(curves)} curve(s) with a crossover have no crossover_strain_scaled: stores written before the results held the start's forces lack it")
     mu = column(curves, "mu")
     gamma_c = column(curves, "crossover_strain")
-    k_t = column(curves, "k_t").fillna(2 / 7)
-    scale = column(curves, "start_mean_normal_force") / (k_t * column(curves, "tangential_displacement_per_strain"))
+    # the store's gamma_c k_t (delta_t/gamma) / (mu <f_n>), so the force scale <f_n>/(k_t delta_t/gamma) is
+    # gamma_c/mu over it, with the law's k_t and the curve's own delta_t/gamma (docs/observables.md)
+    scale = (gamma_c / mu) / column(curves, "crossover_strain_scaled")
     table = pd.DataFrame({
         "id": curves["id"], "packing": curves["packing"], "kind": curves["kind"], "alpha": curves["alpha"], "mu": mu,
         "crossover_per_mu": gamma_c / mu, "force_scale": scale, "plateau_stress": column(curves, "plateau_stress"),

@@ -64,6 +64,7 @@ class Synthetic:
         for k, mu in enumerate([1e-5, 1e-4, 1e-3, 1e-2, 1e-1]):
             rows.append(dict(shared, id=f"mu{k}", kind="ramp", mu=mu, c_t=0.05, strain_rate=1e-7, final_strain=0.1, modulus=g_inf, crossover_strain=0.05 * mu,
                              k_t=2 / 7, start_mean_normal_force=FORCE, tangential_displacement_per_strain=SPRING, plateau_stress=(g_inf - g_0) * 0.05 * mu,
+                             crossover_strain_scaled=0.05 * (2 / 7) * SPRING / FORCE,
                              large_strain_modulus=g_0))
             self.data[f"mu{k}"] = self.ramp(g_inf, g_0, 0.05 * mu, 1e-7)
         rate, amplitude, cycles = 1e-7, 1e-4, 3
