@@ -18,7 +18,7 @@ use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::oscillate::OscillateRun;
-use rodpack_protocols::prepare::{prepare_packing_sharing, prepare_with, MinimisedStart, PrepareResult, SharedStarts};
+use rodpack_protocols::prepare::{prepare_packing_kept, prepare_with, MinimisedStart, PrepareResult, SearchCheckpoint, SearchKeeping};
 use rodpack_protocols::quasistatic::{QuasistaticRun, QuasistaticSpec};
 use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::record::{Progress, ProtocolError};
@@ -224,9 +224,10 @@ impl Executor<'_> {
                         let start = CpuBackend::new(spec.initial_configuration()?, ContactParameters::elastic(), self.options(box_rule))?
                             .export_state();
                         let mut b = self.open(&start, box_rule)?;
-                        let shared = job.shared_start().map(|key| StoreStarts { store: self.store, key });
-                        let shared = shared.as_ref().map(|s| s as &dyn SharedStarts);
-                        (prepare_packing_sharing(&mut *b, &spec, &mut progress, self.stop, shared)?, spec.bench_command())
+                        let keeping =
+                            job.shared_start().map(|key| StoreKeeping { store: self.store, job, key, checkpoint: r.checkpoint.as_deref() });
+                        let keeping = keeping.as_ref().map(|k| k as &dyn SearchKeeping);
+                        (prepare_packing_kept(&mut *b, &spec, &mut progress, self.stop, keeping)?, spec.bench_command())
                     }
                     Some(sha256) => {
                         // FIRE from the file's configuration, at rest, as from a random start
@@ -492,22 +493,34 @@ fn with_final_state(mut rec: JobRecord, b: &dyn Backend) -> Box<JobRecord> {
     Box::new(rec)
 }
 
-/// A campaign's [`SharedStarts`]: `starts/<key>.h5` in its store ([`Store::start_path`]), `key` the
-/// packing's [`Job::shared_start`].
-struct StoreStarts<'s> {
+/// A campaign's [`SearchKeeping`]: the start in `starts/<key>.h5` of its store ([`Store::start_path`],
+/// `key` the packing's [`Job::shared_start`]), the search's checkpoint in the job's own file (as a running
+/// job's), read back from the checkpoint the runner found there.
+struct StoreKeeping<'s> {
     store: &'s Store,
+    job: &'s Job,
     key: String,
+    checkpoint: Option<&'s [u8]>,
 }
 
-impl SharedStarts for StoreStarts<'_> {
-    fn load(&self) -> Option<MinimisedStart> {
+impl SearchKeeping for StoreKeeping<'_> {
+    fn start(&self) -> Option<MinimisedStart> {
         bincode::deserialize(&self.store.read_start(&self.key)?).ok()
     }
 
-    fn save(&self, start: &MinimisedStart) {
+    fn keep_start(&self, start: &MinimisedStart) {
         // a start not kept is computed again by the next search of it; the job's own write reports a full disk
         if let Ok(bytes) = bincode::serialize(start) {
             let _ = self.store.write_start(&self.key, &bytes);
         }
+    }
+
+    fn checkpoint(&self) -> Option<(SystemState, SearchCheckpoint)> {
+        records::resume(self.checkpoint?).ok()
+    }
+
+    fn keep_checkpoint(&self, state: &SystemState, checkpoint: &SearchCheckpoint) {
+        // as for the start: a checkpoint not written costs the minimisations since the last one
+        let _ = self.store.write_job(&self.job.entry(), &records::checkpoint(state, checkpoint, &[], &[]));
     }
 }

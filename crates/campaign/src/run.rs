@@ -368,9 +368,16 @@ impl Runner<'_> {
             Ok(Outcome::Stopped) => {
                 self.count(|s| s.interrupted = true);
                 self.interrupted.store(true, Ordering::Relaxed);
-                // a packing keeps no FIRE state (docs/model-notes.md, "Interrupts")
-                let packing = job.kind() == crate::jobs::JobKind::Packing;
-                self.log.say(job, if packing { "stopped; the packing starts over on the next run" } else { "stopped after a checkpoint" });
+                // a packing keeps no FIRE state (docs/model-notes.md, "Interrupts"), a pressure search its
+                // last converged minimisation
+                let line = match job.kind() {
+                    crate::jobs::JobKind::Packing if matches!(self.store.read(&job.id), Ok((_, Some(_)))) => {
+                        "stopped; the pressure search goes on from its last minimisation on the next run"
+                    }
+                    crate::jobs::JobKind::Packing => "stopped; the packing starts over on the next run",
+                    _ => "stopped after a checkpoint",
+                };
+                self.log.say(job, line);
                 self.report_finished(job);
                 self.index(job, IndexRow { status: Status::Running, ..Default::default() })
             }

@@ -358,7 +358,7 @@ pub fn prepare_packing_with(
     progress: &mut dyn FnMut(&Progress),
     interrupt: Option<&AtomicBool>,
 ) -> Result<PrepareResult, EngineError> {
-    prepare_packing_sharing(backend, spec, progress, interrupt, None)
+    prepare_packing_kept(backend, spec, progress, interrupt, None)
 }
 
 /// A pressure search's start, minimised at the spec's `phi`: the same for every target of one start (its
@@ -369,73 +369,85 @@ pub struct MinimisedStart {
     pub fire: FireReport,
 }
 
-/// Where the searches of one start keep it ([`prepare_packing_sharing`]; a campaign's store, `starts/`).
-pub trait SharedStarts {
-    /// The start, if a search of it has kept one.
-    fn load(&self) -> Option<MinimisedStart>;
-    /// Keep a converged start (a failure to keep it costs only its recomputation).
-    fn save(&self, start: &MinimisedStart);
+/// A pressure search after one of its minimisations, with the packing the backend then holds (kept
+/// beside it): what a search stopped there goes on from, to the same bits as one never stopped.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SearchCheckpoint {
+    /// The points of the minimisations before the last (the last one's is made again on resuming, from
+    /// the packing).
+    pub search: PressureSearch,
+    /// The loosest jammed packing above the target so far, its minimisation and its point.
+    pub above: Option<(SystemState, FireReport, SearchPoint)>,
+    /// The last minimisation, of the packing kept with the checkpoint.
+    pub report: FireReport,
+    /// FIRE iterations of every minimisation so far (the progress counts on from them).
+    pub iterations: u64,
+    pub compression_steps: usize,
 }
 
-/// [`prepare_packing_with`] whose pressure search takes its start's minimisation from `shared` where a
-/// search of the same start has kept it, and keeps its own there otherwise. The packing is the same to the
-/// bit either way: the start minimised here goes through the state a shared one is read back as
-/// ([`Backend::export_state`] then [`Backend::import_state`]), so that nothing the backend built on the
-/// way (a neighbour list's order) can tell the two apart; on the CPU they agree without it too
-/// (`tests/pressure_target.rs` passes either way). Without a target pressure `shared` is unused.
-pub fn prepare_packing_sharing(
+/// What a pressure search keeps as it goes, and finds again (a campaign: its store, [`prepare_packing_kept`]).
+/// A failure to keep costs only the work redone.
+pub trait SearchKeeping {
+    /// The start, if a search of it (for any target) has kept one.
+    fn start(&self) -> Option<MinimisedStart>;
+    /// Keep a converged start for the searches of the other targets.
+    fn keep_start(&self, start: &MinimisedStart);
+    /// This search's own last checkpoint, if it was stopped after one.
+    fn checkpoint(&self) -> Option<(SystemState, SearchCheckpoint)>;
+    /// Keep the search after a converged minimisation, with the packing the backend holds.
+    fn keep_checkpoint(&self, state: &SystemState, checkpoint: &SearchCheckpoint);
+}
+
+/// The state the backend holds, read back into it: every minimisation of a search ends so, so that a
+/// search resumed from a kept packing (or a start taken from another search) goes on exactly as one that
+/// held it all along: nothing the backend built on the way (a neighbour list's order) can tell them apart.
+fn settle(backend: &mut dyn Backend) -> Result<SystemState, EngineError> {
+    let state = backend.export_state();
+    backend.import_state(&state)?;
+    Ok(state)
+}
+
+/// [`prepare_packing_with`] whose pressure search keeps what it does in `keeping` and finds it there
+/// again: it resumes from its own last checkpoint where it has one (stopped after a minimisation), else
+/// takes its start's minimisation where a search of the same start has kept it, else minimises the start
+/// and keeps it; after every converged minimisation it keeps a checkpoint. The packing is the same to the
+/// bit whichever way it came (each minimisation ends with [`settle`]; `tests/pressure_target.rs` of the
+/// protocols and of the campaign). Without a target pressure `keeping` is unused.
+pub fn prepare_packing_kept(
     backend: &mut dyn Backend,
     spec: &PrepareSpec,
     progress: &mut dyn FnMut(&Progress),
     interrupt: Option<&AtomicBool>,
-    shared: Option<&dyn SharedStarts>,
+    keeping: Option<&dyn SearchKeeping>,
 ) -> Result<PrepareResult, EngineError> {
     let mut run = Minimisations::new(&spec.fire, interrupt);
-    if let Some(target) = spec.pressure {
-        target.check(pressure_floor(backend.law().k_n, spec.fire.force_tolerance)).map_err(EngineError::InvalidInput)?;
-    }
-    if let Start::Compress(c) = spec.start {
-        let start = spec.start_configuration()?;
-        let volume: Real = start.shapes.iter().map(Shape::volume).sum();
-        let mut phi = start.volume_fraction();
-        let mut state = backend.export_state();
-        state.configuration = start;
-        backend.import_state(&at_rest(state))?;
-        while phi < spec.phi && !run.interrupted() {
-            // the last step lands on the final phi (at once past the time limit), and the final box is the
-            // random start's to the bit
-            let next = phi * (1.0 + c.phi_step);
-            phi = if next >= spec.phi || run.past_time_limit() { spec.phi } else { next };
-            scale_box(backend, (volume / phi).cbrt())?;
-            run.compression_steps += 1;
-            if phi < spec.phi {
-                run.minimise(backend, &FireOptions { force_tolerance: c.step_tolerance, ..spec.fire }, progress)?;
-            }
+    let Some(target) = spec.pressure else {
+        compress(backend, spec, &mut run, progress)?;
+        return minimise_packing(backend, &spec.fire, run, progress);
+    };
+    target.check(pressure_floor(backend.law().k_n, spec.fire.force_tolerance)).map_err(EngineError::InvalidInput)?;
+    let fresh = PressureSearch { target: target.pressure, relative_tolerance: target.relative_tolerance, ..Default::default() };
+    let (mut search, mut above, mut report) = if let Some((state, c)) = keeping.and_then(SearchKeeping::checkpoint) {
+        backend.import_state(&state)?;
+        run.iterations_before = c.iterations;
+        run.compression_steps = c.compression_steps;
+        (c.search, c.above, c.report)
+    } else if let Some(start) = keeping.and_then(SearchKeeping::start) {
+        backend.import_state(&start.state)?;
+        run.iterations_before = start.fire.iterations;
+        (PressureSearch { shared_start: true, ..fresh }, None, start.fire)
+    } else {
+        compress(backend, spec, &mut run, progress)?;
+        let fire = run.minimise(backend, &spec.fire, progress)?;
+        let start = MinimisedStart { state: settle(backend)?, fire };
+        if let Some(k) = keeping.filter(|_| start.fire.converged) {
+            k.keep_start(&start);
         }
-    }
-    let Some(target) = spec.pressure else { return minimise_packing(backend, &spec.fire, run, progress) };
-    let mut search = PressureSearch { target: target.pressure, relative_tolerance: target.relative_tolerance, ..Default::default() };
-    let mut report = match shared.and_then(SharedStarts::load) {
-        Some(start) => {
-            backend.import_state(&start.state)?;
-            run.iterations_before += start.fire.iterations;
-            search.shared_start = true;
-            start.fire
-        }
-        None => {
-            let report = run.minimise(backend, &spec.fire, progress)?;
-            let start = MinimisedStart { state: backend.export_state(), fire: report.clone() };
-            backend.import_state(&start.state)?;
-            if let Some(shared) = shared.filter(|_| report.converged) {
-                shared.save(&start);
-            }
-            report
-        }
+        (fresh, None, start.fire)
     };
     // the loosest jammed packing above the target: every decompression starts from it, and it is the
     // packing when the target is not reached (a packing that unjammed on the way down would jam again at
     // another phi on the way up, a jump the secant cannot follow: docs/model-notes.md)
-    let mut above: Option<(SystemState, FireReport, SearchPoint)> = None;
     while !report.interrupted() {
         let point = search_point(backend, &spec.fire, report.iterations);
         search.points.push(point);
@@ -472,6 +484,17 @@ pub fn prepare_packing_sharing(
         }
         scale_box(backend, edge)?;
         report = run.minimise(backend, &spec.fire, progress)?;
+        let state = settle(backend)?;
+        if let Some(k) = keeping.filter(|_| report.converged) {
+            let c = SearchCheckpoint {
+                search: search.clone(),
+                above: above.clone(),
+                report: report.clone(),
+                iterations: run.iterations_before,
+                compression_steps: run.compression_steps,
+            };
+            k.keep_checkpoint(&state, &c);
+        }
     }
     // a target not reached: the jammed packing nearest it in log p, the loosest above it unless the last
     // packing is jammed and nearer
@@ -486,6 +509,35 @@ pub fn prepare_packing_sharing(
     let mut result = packing_result(backend, &spec.fire, run, report, progress);
     result.pressure_search = Some(search);
     Ok(result)
+}
+
+/// A compression start's steps up to the spec's `phi`, each minimised to the compression's looser
+/// tolerance (nothing for the random start, which is made at `phi`).
+fn compress(
+    backend: &mut dyn Backend,
+    spec: &PrepareSpec,
+    run: &mut Minimisations<'_>,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<(), EngineError> {
+    let Start::Compress(c) = spec.start else { return Ok(()) };
+    let start = spec.start_configuration()?;
+    let volume: Real = start.shapes.iter().map(Shape::volume).sum();
+    let mut phi = start.volume_fraction();
+    let mut state = backend.export_state();
+    state.configuration = start;
+    backend.import_state(&at_rest(state))?;
+    while phi < spec.phi && !run.interrupted() {
+        // the last step lands on the final phi (at once past the time limit), and the final box is the
+        // random start's to the bit
+        let next = phi * (1.0 + c.phi_step);
+        phi = if next >= spec.phi || run.past_time_limit() { spec.phi } else { next };
+        scale_box(backend, (volume / phi).cbrt())?;
+        run.compression_steps += 1;
+        if phi < spec.phi {
+            run.minimise(backend, &FireOptions { force_tolerance: c.step_tolerance, ..spec.fire }, progress)?;
+        }
+    }
+    Ok(())
 }
 
 /// The packing the backend holds, minimised (in `fire_iterations`), as a point of a pressure search.

@@ -149,8 +149,9 @@ pub struct PressureSearch {
     /// jammed packing to it: that packing's point (`None` otherwise; the packing is then the last point).
     #[serde(default)]
     pub kept: Option<SearchPoint>,
-    /// The start's minimisation was another search's, of the same start ([`crate::prepare::SharedStarts`]):
-    /// its iterations count in the first point, its wall time is that search's.
+    /// The start's minimisation was taken from where a search of the same start kept it
+    /// ([`crate::prepare::SearchKeeping::start`]): its iterations count in the first point, its wall time
+    /// is that search's.
     #[serde(default)]
     pub shared_start: bool,
 }

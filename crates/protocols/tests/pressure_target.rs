@@ -4,8 +4,12 @@
 
 use rodpack_engine::boundary::BoxRule;
 use rodpack_engine::prelude::*;
-use rodpack_protocols::prepare::{prepare_packing, PrepareResult, PrepareSpec, UNPHYSICAL_OVERLAP_RATIO};
+use rodpack_protocols::prepare::{
+    prepare_packing, prepare_packing_kept, MinimisedStart, PrepareResult, PrepareSpec, SearchCheckpoint, SearchKeeping,
+    UNPHYSICAL_OVERLAP_RATIO,
+};
 use rodpack_protocols::pressure_search::PressureTarget;
+use std::sync::Mutex;
 
 /// The small case of `tests/prepare_starts.rs`: 150 rods at alpha 2, whose jamming point is about 0.68.
 const N: usize = 150;
@@ -124,5 +128,82 @@ fn a_search_near_jamming_decompresses_jammed_packings_and_keeps_one() {
     } else {
         let nearest = s.points.iter().filter(|q| q.carries_load).map(|q| (q.pressure / target).ln().abs()).fold(f64::INFINITY, f64::min);
         assert!(((r.pressure / target).ln().abs() - nearest).abs() < 1e-9, "kept the nearest jammed packing: {}", describe(&r));
+    }
+}
+
+/// A [`SearchKeeping`] in memory: what a search kept, and a checkpoint to resume from.
+#[derive(Default)]
+struct Kept {
+    start: Mutex<Option<MinimisedStart>>,
+    checkpoints: Mutex<Vec<(SystemState, SearchCheckpoint)>>,
+    resume_from: Option<(SystemState, SearchCheckpoint)>,
+}
+
+impl SearchKeeping for Kept {
+    fn start(&self) -> Option<MinimisedStart> {
+        self.start.lock().unwrap().clone()
+    }
+    fn keep_start(&self, start: &MinimisedStart) {
+        *self.start.lock().unwrap() = Some(start.clone());
+    }
+    fn checkpoint(&self) -> Option<(SystemState, SearchCheckpoint)> {
+        self.resume_from.clone()
+    }
+    fn keep_checkpoint(&self, state: &SystemState, checkpoint: &SearchCheckpoint) {
+        self.checkpoints.lock().unwrap().push((state.clone(), checkpoint.clone()));
+    }
+}
+
+/// A search stopped after one of its minimisations (its first rescale, its last) and resumed from the
+/// checkpoint it kept there, on a new backend, ends at the packing of a search never stopped, to the bit; so does one that takes the
+/// start another search kept.
+#[test]
+fn a_search_resumed_from_its_first_or_last_checkpoint_or_a_kept_start_ends_at_the_packing_of_one_never_stopped() {
+    let s = PrepareSpec::new(N, ALPHA, 0.74, 1);
+    let spec = PrepareSpec { fire: FireOptions { force_tolerance: 1e-7, ..s.fire }, pressure: Some(PressureTarget::new(1e-4)), ..s };
+    let run = |keeping: &Kept| {
+        let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+        let r = prepare_packing_kept(&mut b, &spec, &mut |_| {}, None, Some(keeping)).unwrap();
+        (r, b.export_state())
+    };
+    let first = Kept::default();
+    let (whole, state) = run(&first);
+    let checkpoints = first.checkpoints.into_inner().unwrap();
+    let search = whole.pressure_search.as_ref().unwrap();
+    assert!(search.converged && checkpoints.len() >= 2, "{} checkpoints: {}", checkpoints.len(), describe(&whole));
+    assert!(!search.shared_start);
+    // each checkpoint holds the points before its minimisation: one more per rescale
+    for (k, (_, c)) in checkpoints.iter().enumerate() {
+        assert_eq!(c.search.points.len(), k + 1);
+        assert_eq!(c.search.points[..], search.points[..k + 1]);
+    }
+    let start = first.start.into_inner().unwrap();
+    assert!(start.as_ref().is_some_and(|s| s.fire.converged), "a converged start is kept");
+    // the first checkpoint and the last (the first: the most left to do; the last: the restart from the
+    // loosest jammed packing above the target, where there was one, already behind it)
+    let ends = [checkpoints.first().cloned(), checkpoints.last().cloned()];
+    for resume_from in ends.into_iter().chain([None]) {
+        let resumed = Kept { start: Mutex::new(start.clone()), resume_from, ..Default::default() };
+        let from_checkpoint = resumed.resume_from.is_some();
+        let (r, s) = run(&resumed);
+        // the same rods, at rest, with the same contacts (the list of pairs out of contact is the neighbour
+        // list's, which the backend builds where it stands, and NaN reference overlaps never compare equal)
+        let touching = |s: &SystemState| {
+            let mut c: Vec<_> = s.contacts.iter().filter(|c| c.in_contact).map(|c| (c.i, c.j, c.force, c.torque_i, c.torque_j)).collect();
+            c.sort_by_key(|c| (c.0, c.1));
+            c
+        };
+        assert_eq!(s.configuration, state.configuration, "resumed from a checkpoint: {from_checkpoint}");
+        assert_eq!(
+            (&s.velocities, &s.angular_momenta, s.energy.clone()),
+            (&state.velocities, &state.angular_momenta, state.energy.clone())
+        );
+        assert_eq!(touching(&s), touching(&state), "resumed from a checkpoint: {from_checkpoint}");
+        let rs = r.pressure_search.as_ref().unwrap();
+        assert_eq!(
+            (rs.points.clone(), r.energy.to_bits(), r.pressure.to_bits()),
+            (search.points.clone(), whole.energy.to_bits(), whole.pressure.to_bits())
+        );
+        assert_eq!(rs.shared_start, !from_checkpoint, "a search that took the kept start says so");
     }
 }
