@@ -5,7 +5,7 @@
 //! is then rescaled affinely and minimised again until its pressure is the target's
 //! ([`crate::pressure_search`]): `phi` is the search's start.
 
-use crate::pressure_search::{next_phi, PressureSearch, PressureTarget, SearchPoint, SearchStopped};
+use crate::pressure_search::{jump, next_phi, PressureSearch, PressureTarget, SearchPoint, SearchStopped};
 use crate::record::{Cost, ErrorIndicators, Meter, Progress};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::{check_box, BoxRule, LeesEdwardsBox};
@@ -464,7 +464,7 @@ pub fn prepare_packing_kept(
         } else if search.rescales() >= target.max_rescales {
             Some(SearchStopped::MaxRescales { rescales: target.max_rescales })
         } else {
-            None
+            jump(target.pressure, &search.points).map(|(below, above)| SearchStopped::Jump { below, above })
         };
         if stop.is_some() {
             search.stop = stop;

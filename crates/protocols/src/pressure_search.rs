@@ -31,6 +31,11 @@ pub const FIRST_COMPRESSION: Real = 0.02;
 /// A secant step closer than this fraction of the bracket to one of its ends is moved to it, so that the
 /// bracket shrinks.
 const BRACKET_MARGIN: Real = 0.01;
+/// A bracket narrower than this, relative in `phi`, is a jump of the pressure (a rearrangement), not a
+/// slope to follow: on a branch of slope `dp/dphi` about 0.15 (alpha 10 near jamming) it spans `6e-8` in
+/// pressure, under 1 % of the lowest targets; the crossover study's search at 1e-4 closed in on such a jump
+/// from 4.8e-5 to 1.37e-4 for 20 rescales before this stop.
+pub const JUMP_WIDTH: Real = 1e-6;
 
 /// The jamming points `(alpha, phi_J)` measured in this project, the starts of a search that is given no
 /// `phi` ([`default_start_phi`]): bidisperse spheres (O'Hern et al. 2003), alpha 1 (docs/model-notes.md,
@@ -167,6 +172,9 @@ pub enum SearchStopped {
     MaxRescales { rescales: usize },
     /// The next `phi` needs a box of `n` rods that breaks the box rule (the rule's own words in `reason`).
     BoxRule { phi: Real, n: usize, reason: String },
+    /// The target lies in a jump of the pressure: the packings below and above it are less than
+    /// [`JUMP_WIDTH`] apart in `phi` ([`jump`]).
+    Jump { below: SearchPoint, above: SearchPoint },
 }
 
 impl std::fmt::Display for SearchStopped {
@@ -183,6 +191,15 @@ impl std::fmt::Display for SearchStopped {
             SearchStopped::BoxRule { phi, n, reason } => {
                 write!(f, "the target needs phi {phi:.4} or more, where the box of {n} rods breaks the box rule ({reason}): give more rods")
             }
+            SearchStopped::Jump { below, above } => write!(
+                f,
+                "the target lies in a jump of the pressure from {:.3e} at phi {:.7} to {:.3e} at phi {:.7} (a rearrangement): another seed, or \
+                 more rods, or a wider pressure_tolerance",
+                below.load(),
+                below.phi,
+                above.pressure,
+                above.phi
+            ),
         }
     }
 }
@@ -194,12 +211,27 @@ impl PressureSearch {
     }
 }
 
-/// The volume fraction to try next for `target` (in `k_n / d`), from the packings minimised so far (at
-/// least one); see the module page for the rule.
-pub fn next_phi(target: Real, points: &[SearchPoint]) -> Real {
+/// The packings nearest the target in `phi` below it and above it, of those minimised so far.
+fn bracket(target: Real, points: &[SearchPoint]) -> (Option<&SearchPoint>, Option<&SearchPoint>) {
     let by_phi = |a: &&SearchPoint, b: &&SearchPoint| a.phi.total_cmp(&b.phi);
     let lo = points.iter().filter(|q| q.load() < target).max_by(by_phi);
     let hi = points.iter().filter(|q| q.load() > target).min_by(by_phi);
+    (lo, hi)
+}
+
+/// The packings below and above the target when they are less than [`JUMP_WIDTH`] apart in `phi`: the
+/// target lies in a jump of the pressure, which no rescale between them resolves.
+pub fn jump(target: Real, points: &[SearchPoint]) -> Option<(SearchPoint, SearchPoint)> {
+    match bracket(target, points) {
+        (Some(lo), Some(hi)) if hi.phi - lo.phi < JUMP_WIDTH * hi.phi => Some((*lo, *hi)),
+        _ => None,
+    }
+}
+
+/// The volume fraction to try next for `target` (in `k_n / d`), from the packings minimised so far (at
+/// least one); see the module page for the rule.
+pub fn next_phi(target: Real, points: &[SearchPoint]) -> Real {
+    let (lo, hi) = bracket(target, points);
     let estimate = secant(target, lo, hi, points);
     match (lo, hi) {
         (Some(lo), Some(hi)) => {
@@ -284,6 +316,12 @@ mod tests {
             "FIRE did not converge at phi 0.740000: not converged"
         );
         assert_eq!(words(SearchStopped::MaxRescales { rescales: 30 }), "30 rescales, the most allowed");
+        let at = |phi, pressure| SearchPoint { phi, pressure, carries_load: true, mean_overlap_ratio: 0.0, fire_iterations: 0 };
+        assert_eq!(
+            words(SearchStopped::Jump { below: at(0.4181061, 4.803e-5), above: at(0.4181064, 1.3638e-4) }),
+            "the target lies in a jump of the pressure from 4.803e-5 at phi 0.4181061 to 1.364e-4 at phi 0.4181064 (a rearrangement): \
+             another seed, or more rods, or a wider pressure_tolerance"
+        );
         assert_eq!(
             words(SearchStopped::BoxRule { phi: 0.81234, n: 150, reason: "too small".into() }),
             "the target needs phi 0.8123 or more, where the box of 150 rods breaks the box rule (too small): give more rods"
@@ -365,5 +403,21 @@ mod tests {
         assert!(low.contains("below 1e-6"), "{low}");
         assert!(PressureTarget { relative_tolerance: 0.0, ..PressureTarget::new(1e-4) }.check(1e-6).is_err());
         assert!(PressureTarget::new(1e-4).check(1e-6).is_ok());
+    }
+
+    /// The crossover study's search at 1e-4 (seed 2, alpha 10): a bracket from 4.8e-5 to 1.37e-4 in
+    /// pressure, closing on 0.418106 in phi, is a jump once under `JUMP_WIDTH` wide, not before; a wide
+    /// bracket or a one-sided search is none.
+    #[test]
+    fn a_bracket_narrower_than_the_jump_width_is_a_jump() {
+        let at = |phi, pressure| SearchPoint { phi, pressure, carries_load: true, mean_overlap_ratio: 0.0, fire_iterations: 0 };
+        let start = [at(0.422, 4.97e-4), at(0.418093, 7.47e-5)];
+        let with = |above: Real| [&start[..], &[at(0.418106, 4.803e-5), at(above, 1.3638e-4)]].concat();
+        assert_eq!(jump(1e-4, &with(0.418118)), None, "3e-5 apart: a slope to follow");
+        let (below, above) = jump(1e-4, &with(0.4181063)).expect("3e-7 apart: a jump");
+        assert_eq!((below.phi, above.phi), (0.418106, 0.4181063));
+        assert_eq!(jump(1e-4, &start[..1]), None, "nothing below the target yet");
+        // the same bracket for a target outside it: the bracket of that target is another
+        assert_eq!(jump(1e-3, &with(0.4181063)), None);
     }
 }
