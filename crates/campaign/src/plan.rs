@@ -1,7 +1,8 @@
 //! The plan: every job with the parameters that vary, its dependency, and an estimate of its cost.
 //!
 //! Step counts follow from the parameters (strain over rate and the law's default step; FIRE iterations
-//! are not known in advance and are assumed, [`ASSUMED_FIRE_ITERATIONS`], [`ASSUMED_PRESSURE_RESCALES`]). Seconds come from a short
+//! are not known in advance and are assumed, [`ASSUMED_FIRE_ITERATIONS`], [`ASSUMED_PRESSURE_RESCALES`],
+//! [`ASSUMED_SEARCH_START_ITERATIONS`] once per shared start). Seconds come from a short
 //! calibration of the CPU backend on this machine (particle-steps per second of a small frictional
 //! packing under shear), so they are estimates to within a factor of a few, not promises.
 
@@ -24,10 +25,17 @@ pub const ASSUMED_FIRE_ITERATIONS_PER_STEP: u64 = 5_000;
 /// ... and with friction (tangential springs hold the packing near its last state): 108 to 218 an increment
 /// measured on the same packings, `mu` from `1e-3` to 10, increments from `1e-8` to `1e-3`.
 pub const ASSUMED_FRICTIONAL_FIRE_ITERATIONS_PER_STEP: u64 = 250;
-/// Rescales assumed for a packing at a target pressure, each a minimisation of [`ASSUMED_FIRE_ITERATIONS`]
-/// (3 to 7 measured on small packings, whose rescales near jamming took more iterations than the start's:
-/// docs/model-notes.md, "prepare: a target pressure").
+/// Rescales assumed for a packing at a target pressure, each a minimisation of
+/// [`ASSUMED_RESCALE_ITERATIONS`] (3 to 7 measured on small packings: docs/model-notes.md, "prepare: a
+/// target pressure"; 2, 2, 4, 6, 7 and 30, median 5, on the crossover study's alpha-10 packings).
 pub const ASSUMED_PRESSURE_RESCALES: u64 = 5;
+/// FIRE iterations assumed for the start of a pressure search, minimised at its `phi` near jamming:
+/// 89142 and 195221 measured on the crossover study's alpha-10 starts (N 918, phi 0.422, to `1e-8`). It
+/// is counted once for the packings of one start ([`Job::shared_start`]), which share it.
+pub const ASSUMED_SEARCH_START_ITERATIONS: u64 = 140_000;
+/// FIRE iterations assumed for one rescale of a pressure search: the mean of the 51 of the crossover
+/// study's alpha-10 packings is 53682 (median 23397; from 1 to 2.1e5).
+pub const ASSUMED_RESCALE_ITERATIONS: u64 = 50_000;
 
 /// Bytes a job is taken to hold per rod: a round, generous figure (not measured; the state's vectors, forces,
 /// neighbour list, contact history and a checkpoint's copy come to well under it), enough to refuse a job
@@ -100,7 +108,8 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
         rule.map_or(default, |r| r.step(default, stability_limit(law, &shapes), stiffest_two_body_period(law, &shapes)))
     };
     match spec {
-        JobSpec::Packing(p) if p.pressure.is_some() => ASSUMED_FIRE_ITERATIONS * (1 + ASSUMED_PRESSURE_RESCALES),
+        // the start's share is added by the plan, once per start
+        JobSpec::Packing(p) if p.pressure.is_some() => ASSUMED_PRESSURE_RESCALES * ASSUMED_RESCALE_ITERATIONS,
         JobSpec::Packing(_) => ASSUMED_FIRE_ITERATIONS,
         JobSpec::Ramp(r) => (r.final_strain / (r.strain_rate * dt(&r.law, r.time_step))).ceil() as u64,
         JobSpec::Oscillate(s) => {
@@ -163,12 +172,15 @@ pub fn time_step_refused(jobs: &[Job], only: &[String]) -> Option<String> {
 pub fn plan(expansion: &Expansion, rate: f64, statuses: &BTreeMap<String, (Status, String)>) -> Plan {
     let jobs = &expansion.jobs;
     let by_id: BTreeMap<&str, &Job> = jobs.iter().map(|j| (j.id.as_str(), j)).collect();
+    // the starts of pressure searches already counted: the first packing of a start pays for it
+    let mut started = BTreeSet::new();
     let planned: Vec<PlannedJob> = jobs
         .iter()
         .map(|job| {
             let packing = job.depends_on.as_deref().and_then(|id| by_id.get(id).copied()).unwrap_or(job);
+            let start = job.shared_start().filter(|key| started.insert(key.clone())).map_or(0, |_| ASSUMED_SEARCH_START_ITERATIONS);
             let (particles, steps) = match &packing.spec {
-                JobSpec::Packing(p) => (p.n as u64, estimated_steps(&job.spec, p.alpha)),
+                JobSpec::Packing(p) => (p.n as u64, start + estimated_steps(&job.spec, p.alpha)),
                 // a shear job whose packing is not among the jobs: nothing to estimate
                 _ => (0, 0),
             };

@@ -54,11 +54,17 @@ fn a_pressure_grid_makes_one_packing_per_target_with_the_target_in_its_identity(
     let auto =
         |extra: &str| packings(&format!("name: t\npacking: {{ n: auto, alpha: 5.0, phi: 0.58, seed: 1{extra} }}\n"))[0].real("n").unwrap();
     assert!(auto(", pressure: 1e-4") > auto(""), "{} rods against {}", auto(", pressure: 1e-4"), auto(""));
-    // the plan assumes the search's minimisations beside the start's
-    let text = "name: t\npacking:\n  - { n: 150, alpha: 2.0, phi: 0.74, seed: 1, pressure: 1e-4 }\n  - { n: 150, alpha: 2.0, phi: 0.74, seed: 1 }\n";
+    // the plan assumes the search's start and rescales, the start once for the targets that share it
+    use rodpack_campaign::plan::{
+        ASSUMED_FIRE_ITERATIONS, ASSUMED_PRESSURE_RESCALES, ASSUMED_RESCALE_ITERATIONS, ASSUMED_SEARCH_START_ITERATIONS,
+    };
+    let text = "name: t\npacking:\n  - { n: 150, alpha: 2.0, phi: 0.74, seed: 1, pressure: [1e-4, 1e-3] }\n  - { n: 150, alpha: 2.0, phi: 0.74, seed: 1 }\n  \
+                - { n: 150, alpha: 2.0, phi: 0.74, seed: 2, pressure: 1e-4 }\n";
     let plan = rodpack_campaign::plan::plan(&rodpack_campaign::jobs::expansion(&parse("t.yaml", text).unwrap()), 1e6, &Default::default());
     let steps: Vec<u64> = plan.jobs.iter().map(|j| j.estimated_steps).collect();
-    assert_eq!(steps[0], steps[1] * (1 + rodpack_campaign::plan::ASSUMED_PRESSURE_RESCALES), "{steps:?}");
+    let rescales = ASSUMED_PRESSURE_RESCALES * ASSUMED_RESCALE_ITERATIONS;
+    let first = ASSUMED_SEARCH_START_ITERATIONS + rescales;
+    assert_eq!(steps, [first, rescales, ASSUMED_FIRE_ITERATIONS, first], "seed 1's two targets share a start, seed 2 has its own");
 }
 
 /// Every wrong request is refused when the file is read, at its key, with what to do.
