@@ -224,8 +224,13 @@ impl Executor<'_> {
                         let start = CpuBackend::new(spec.initial_configuration()?, ContactParameters::elastic(), self.options(box_rule))?
                             .export_state();
                         let mut b = self.open(&start, box_rule)?;
-                        let keeping =
-                            job.shared_start().map(|key| StoreKeeping { store: self.store, job, key, checkpoint: r.checkpoint.as_deref() });
+                        let keeping = job.shared_start().map(|key| StoreKeeping {
+                            store: self.store,
+                            job,
+                            key,
+                            checkpoint: r.checkpoint.as_deref(),
+                            say: self.say,
+                        });
                         let keeping = keeping.as_ref().map(|k| k as &dyn SearchKeeping);
                         (prepare_packing_kept(&mut *b, &spec, &mut progress, self.stop, keeping)?, spec.bench_command())
                     }
@@ -501,6 +506,8 @@ struct StoreKeeping<'s> {
     job: &'s Job,
     key: String,
     checkpoint: Option<&'s [u8]>,
+    /// The job's log, which hears of every rescale kept (a search near jamming is hours of them).
+    say: &'s (dyn Fn(&Job, &str) + Sync),
 }
 
 impl SearchKeeping for StoreKeeping<'_> {
@@ -521,6 +528,18 @@ impl SearchKeeping for StoreKeeping<'_> {
 
     fn keep_checkpoint(&self, state: &SystemState, checkpoint: &SearchCheckpoint) {
         // as for the start: a checkpoint not written costs the minimisations since the last one
-        let _ = self.store.write_job(&self.job.entry(), &records::checkpoint(state, checkpoint, &[], &[]));
+        let kept = self.store.write_job(&self.job.entry(), &records::checkpoint(state, checkpoint, &[], &[]));
+        (self.say)(
+            self.job,
+            &format!(
+                "pressure search for {:e}: rescale {} minimised at phi {:.6} in {} FIRE iterations ({} in all){}",
+                checkpoint.search.target,
+                checkpoint.search.points.len(),
+                state.configuration.volume_fraction(),
+                checkpoint.report.iterations,
+                checkpoint.iterations,
+                if kept.is_ok() { ", kept as its checkpoint" } else { "; its checkpoint could not be written" }
+            ),
+        );
     }
 }

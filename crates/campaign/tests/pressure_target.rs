@@ -151,3 +151,47 @@ fn the_targets_of_one_start_share_its_minimisation_and_make_the_packings_a_searc
     assert_eq!(without_flag(&both[1]), without_flag(&alone[0]), "{:?}\n{:?}", both[1], alone[0]);
     assert!(both[1]["pressure_rescales"] >= 1.0 && both[1]["energy"] > 0.0, "{:?}", both[1]);
 }
+
+/// A search stopped after its first rescale keeps it as its checkpoint (its file running, the stop line
+/// says so), the next run goes on from it ("starting from its checkpoint") and ends at the packing of a
+/// search never stopped, every result to the bit. The stop is asked for from the log line of the kept
+/// rescale, on the runner's thread, so the search stops before its next minimisation whatever the speed.
+#[test]
+fn a_search_stopped_after_a_rescale_resumes_from_it_and_ends_at_the_packing_of_one_never_stopped() {
+    use rodpack_campaign::run::RunOptions;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let text = "name: resumed\nstore: store\npacking: { n: 150, alpha: 2.0, phi: 0.74, seed: 1, fire_tolerance: 1.0e-7, pressure: 1e-4 }\n";
+    let stopped = campaign_file("search-resumed", text);
+    let c = load(&stopped).unwrap();
+    let id = expand(&c.spec)[0].id.clone();
+    let stop = Arc::new(AtomicBool::new(false));
+    let lines = Mutex::new(Vec::new());
+    let log = |_: rodpack_campaign::run::Level, line: &str| {
+        if line.contains("rescale 1 minimised") && line.contains("kept as its checkpoint") {
+            stop.store(true, Ordering::Relaxed);
+        }
+        lines.lock().unwrap().push(line.to_string());
+    };
+    let first = run(&c, &RunOptions { stop: Some(stop.clone()), ..on_cpu() }, &log).unwrap();
+    let store = Store::open(&c.store()).unwrap();
+    let (status, checkpoint) = store.read(&id).unwrap();
+    let said = lines.lock().unwrap().clone();
+    assert!(first.interrupted && first.done.is_empty(), "{first:?}\n{said:#?}");
+    assert!(status == Status::Running && checkpoint.is_some(), "{status:?}\n{said:#?}");
+    assert!(said.iter().any(|l| l.contains("stopped; the pressure search goes on from its last minimisation")), "{said:#?}");
+    lines.lock().unwrap().clear();
+    let second = run(&c, &on_cpu(), &log).unwrap();
+    let said = lines.into_inner().unwrap();
+    assert_eq!(second.done, [id.clone()], "{said:#?}");
+    assert!(said.iter().any(|l| l.contains("starting from its checkpoint")), "{said:#?}");
+    assert!(!said.iter().any(|l| l.contains("rescale 1 minimised")), "rescale 1 is not made again: {said:#?}");
+    let resumed = store.read_job_data(&id).unwrap().2.results;
+    let whole = campaign_file("search-whole", text);
+    let c = load(&whole).unwrap();
+    assert_eq!(run(&c, &on_cpu(), &|_, _| {}).unwrap().done.len(), 1);
+    let never_stopped = Store::open(&c.store()).unwrap().read_job_data(&id).unwrap().2.results;
+    let bits = |r: &std::collections::BTreeMap<String, f64>| r.iter().map(|(k, v)| (k.clone(), v.to_bits())).collect::<Vec<_>>();
+    assert_eq!(bits(&resumed), bits(&never_stopped), "{resumed:?}\n{never_stopped:?}");
+    assert!(resumed["pressure_rescales"] >= 2.0, "{resumed:?}");
+}
