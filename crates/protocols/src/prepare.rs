@@ -376,13 +376,26 @@ pub struct SearchCheckpoint {
     /// The points of the minimisations before the last (the last one's is made again on resuming, from
     /// the packing).
     pub search: PressureSearch,
-    /// The loosest jammed packing above the target so far, its minimisation and its point.
-    pub above: Option<(SystemState, FireReport, SearchPoint)>,
+    /// The loosest jammed packing above the target so far.
+    pub above: Option<Above>,
     /// The last minimisation, of the packing kept with the checkpoint.
     pub report: FireReport,
     /// FIRE iterations of every minimisation so far (the progress counts on from them).
     pub iterations: u64,
     pub compression_steps: usize,
+}
+
+/// The loosest jammed packing above a search's target so far: every decompression starts from it, and it is
+/// the packing when the target is not reached (a packing that unjammed on the way down would jam again at
+/// another `phi` on the way up, a jump the secant cannot follow: docs/model-notes.md).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Above {
+    pub state: SystemState,
+    /// Its minimisation.
+    pub report: FireReport,
+    /// Its point, the `index`-th of the search's.
+    pub point: SearchPoint,
+    pub index: usize,
 }
 
 /// What a pressure search keeps as it goes, and finds again (a campaign: its store, [`prepare_packing_kept`]).
@@ -445,9 +458,6 @@ pub fn prepare_packing_kept(
         }
         (fresh, None, start.fire)
     };
-    // the loosest jammed packing above the target: every decompression starts from it, and it is the
-    // packing when the target is not reached (a packing that unjammed on the way down would jam again at
-    // another phi on the way up, a jump the secant cannot follow: docs/model-notes.md)
     while !report.interrupted() {
         let point = search_point(backend, &spec.fire, report.iterations);
         search.points.push(point);
@@ -455,9 +465,13 @@ pub fn prepare_packing_kept(
             search.converged = true;
             break;
         }
-        if report.converged && point.carries_load && point.pressure > target.pressure && above.as_ref().is_none_or(|a| point.phi < a.2.phi)
+        let index = search.points.len() - 1;
+        if report.converged
+            && point.carries_load
+            && point.pressure > target.pressure
+            && above.as_ref().is_none_or(|a| point.phi < a.point.phi)
         {
-            above = Some((backend.export_state(), report.clone(), point));
+            above = Some(Above { state: backend.export_state(), report: report.clone(), point, index });
         }
         let stop = if !report.converged {
             Some(SearchStopped::FireNotConverged { phi: point.phi, stop: report.stop.clone() })
@@ -471,9 +485,10 @@ pub fn prepare_packing_kept(
             break;
         }
         let phi = next_phi(target.pressure, &search.points);
-        if let Some((state, _, from)) = above.as_ref().filter(|a| phi < a.2.phi && a.2.phi != point.phi) {
-            backend.import_state(state)?;
-            search.restarts_from.push(from.phi);
+        // a decompression from the loosest jammed packing above the target, unless it is the one just minimised
+        if let Some(a) = above.as_ref().filter(|a| phi < a.point.phi && a.index != index) {
+            backend.import_state(&a.state)?;
+            search.restarts_from.push(a.point.phi);
         }
         let state = backend.export_state();
         let volume: Real = state.configuration.shapes.iter().map(Shape::volume).sum();
@@ -498,7 +513,7 @@ pub fn prepare_packing_kept(
     }
     // a target not reached: the jammed packing nearest it in log p, the loosest above it unless the last
     // packing is jammed and nearer
-    if let (false, Some((state, kept, point))) = (search.converged || report.interrupted(), above) {
+    if let (false, Some(Above { state, report: kept, point, .. })) = (search.converged || report.interrupted(), above) {
         let off = |q: &SearchPoint| (q.pressure / target.pressure).ln().abs();
         if search.points.last().is_some_and(|l| !l.carries_load || off(l) > off(&point)) {
             backend.import_state(&state)?;
