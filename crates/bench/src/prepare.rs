@@ -11,6 +11,7 @@ use rodpack_engine::packing::smallest_admitted_even_n;
 use rodpack_engine::prelude::*;
 use rodpack_engine::select::backend_from_state;
 use rodpack_protocols::prepare::{prepare_packing, PrepareResult, PrepareSpec, Start};
+use rodpack_protocols::pressure_search::PressureTarget;
 use std::time::Instant;
 
 #[derive(Args, Debug, Clone)]
@@ -51,6 +52,10 @@ pub struct PrepareArgs {
     /// Report FIRE's progress (at most one line every this many seconds; 0: never).
     #[arg(long, default_value_t = 0.0)]
     pub trace_seconds: f64,
+    /// Target pressures in `k_n/d` (each a separate preparation: a pressure search from the case's `phi`,
+    /// as a campaign's `packing: { pressure: ... }`; default: the packing at the case's `phi`).
+    #[arg(long, value_delimiter = ',')]
+    pub pressure: Vec<f64>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -169,10 +174,20 @@ pub fn run(a: &PrepareArgs, emit: Emit<PrepareLine>) -> Result<()> {
         for &seed in &a.seed {
             for &start in &a.start {
                 for &tolerance in &a.tolerance {
-                    let fire = FireOptions { force_tolerance: tolerance, max_seconds: Some(a.time_limit), ..fire_base };
-                    let spec = PrepareSpec { fire, start: start.start(), box_rule: a.box_rule, ..PrepareSpec::new(n, alpha, phi, seed) };
-                    let row = prepare_one(a, &spec, start, cpu, emit)?;
-                    emit(PrepareLine::Row(row))?;
+                    let targets: Vec<Option<PressureTarget>> =
+                        if a.pressure.is_empty() { vec![None] } else { a.pressure.iter().map(|&p| Some(PressureTarget::new(p))).collect() };
+                    for pressure in targets {
+                        let fire = FireOptions { force_tolerance: tolerance, max_seconds: Some(a.time_limit), ..fire_base };
+                        let spec = PrepareSpec {
+                            fire,
+                            start: start.start(),
+                            box_rule: a.box_rule,
+                            pressure,
+                            ..PrepareSpec::new(n, alpha, phi, seed)
+                        };
+                        let row = prepare_one(a, &spec, start, cpu, emit)?;
+                        emit(PrepareLine::Row(row))?;
+                    }
                 }
             }
         }
@@ -213,4 +228,49 @@ fn prepare_one(a: &PrepareArgs, spec: &PrepareSpec, start: StartChoice, cpu: Cpu
         neighbour_builds: b.counters().neighbour_builds - builds0,
         result,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `--pressure` makes one pressure search a target from the case's `phi`, each a row whose packing
+    /// meets its target; without it the row is the packing at `phi`.
+    #[test]
+    fn each_target_pressure_is_a_search_of_its_own() {
+        let args = |pressure: Vec<f64>| PrepareArgs {
+            case: vec!["2:0.74".into()],
+            n: 150,
+            box_rule: BoxRule::LongestRods,
+            tolerance: vec![1e-7],
+            start: vec![StartChoice::Random],
+            seed: vec![1],
+            time_limit: 600.0,
+            threads: 1,
+            backend: BackendChoice::Cpu,
+            fire: vec![],
+            trace_seconds: 0.0,
+            pressure,
+        };
+        let rows = |a: &PrepareArgs| {
+            let mut rows = Vec::new();
+            run(a, &mut |line| {
+                if let PrepareLine::Row(r) = line {
+                    rows.push(r);
+                }
+                Ok(())
+            })
+            .unwrap();
+            rows
+        };
+        let searched = rows(&args(vec![1e-3, 3e-4]));
+        assert_eq!(searched.len(), 2);
+        for (row, target) in searched.iter().zip([1e-3, 3e-4]) {
+            let s = row.result.pressure_search.as_ref().expect("a search");
+            assert!(s.converged && (s.target, row.phi) == (target, 0.74), "{s:?}");
+            assert!((row.result.pressure / target - 1.0).abs() <= s.relative_tolerance, "{} against {target}", row.result.pressure);
+        }
+        let plain = rows(&args(vec![]));
+        assert!(plain.len() == 1 && plain[0].result.pressure_search.is_none() && (plain[0].result.volume_fraction() - 0.74).abs() < 1e-12);
+    }
 }

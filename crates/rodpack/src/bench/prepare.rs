@@ -36,6 +36,9 @@ fn print_legend(a: &PrepareArgs, threads: usize, skin: f64) {
     }
     println!("  z: contacts per rod; z_nr: without rattlers; rattlers: fraction of rods with fewer than 6 contacts");
     println!("  iterations: FIRE iterations of all minimisations; final: of the last one (at the final phi)");
+    if !a.pressure.is_empty() {
+        println!("  --pressure: a search from the case's phi to each target (phi: the start's; the result names the phi reached)");
+    }
     println!("  seconds: wall; cpu: CPU seconds of this process; other: cores kept busy by other processes");
     println!();
     println!(
@@ -67,8 +70,16 @@ fn print_row(row: &PrepareRow) {
     } else {
         format!("not converged after {seconds:.0} s ({})", r.fire.stop_reason().as_deref().unwrap_or("?"))
     };
+    let search = r.pressure_search.as_ref().map_or_else(String::new, |s| {
+        let how = match (&s.stop, s.converged) {
+            (_, true) => "reached".to_string(),
+            (Some(why), false) => format!("not reached ({why})"),
+            (None, false) => "not reached".to_string(),
+        };
+        format!("; pressure target {:e} {how} after {} rescales, at phi {:.6}", s.target, s.rescales(), r.volume_fraction())
+    });
     println!(
-        "{:>5} {:>6} {:>6} {:>5.2} {:>8} {:>4} {:>8.0e} {seconds:>8.1} {:>10} {:>6} {:>7} {:>10.2e} {:>6.3} {:>6.3} {:>10.3e} {:>8.4} {:>6}  {result}{}",
+        "{:>5} {:>6} {:>6} {:>5.2} {:>8} {:>4} {:>8.0e} {seconds:>8.1} {:>10} {:>6} {:>7} {:>10.2e} {:>6.3} {:>6.3} {:>10.3e} {:>8.4} {:>6}  {result}{search}{}",
         row.alpha,
         fmt_phi(row.phi),
         row.n,
