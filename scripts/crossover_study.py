@@ -2,8 +2,8 @@
 """What campaigns/paper/crossover.yaml's store holds so far (docs/paper.md, "The crossover law"): its
 packings with the paper's isostatic count at jamming `z_c = 8 + 2f` beside their contact number, and every
 finished frictional start-up with its crossover, the slip estimate and the scaled crossover. Prints both
-tables and writes docs/crossover-packings.csv and docs/crossover-curves.csv (the rows a figure needs; a
-later run of the study appends its rows by running this again).
+tables and writes docs/crossover-packings.csv and docs/crossover-curves.csv (the rows a figure needs),
+rewriting both from the store: run it again as the study goes on.
 
     cd python && python3 ../scripts/crossover_study.py [STORE]      # default ../runs/paper-crossover
 """
@@ -43,9 +43,9 @@ curve_columns = [
     "crossover_estimate", "crossover_strain_scaled", "large_strain_modulus", "plateau_stress",
 ]
 curves = done[done.kind.isin(["quasistatic", "ramp"])].reindex(columns=curve_columns)
+curves["crossover_over_mu"] = curves["crossover_strain"] / curves["mu"]
 if not curves.empty:
     curves = curves.sort_values(["alpha", "pressure_target", "seed", "kind", "mu"]).copy()
-    curves["crossover_over_mu"] = curves["crossover_strain"] / curves["mu"]
     print("\nstart-ups:")
     print(curves.drop(columns=["id", "packing"]).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
 curves.to_csv(ROOT / "docs" / "crossover-curves.csv", index=False, float_format="%.6g")

@@ -512,7 +512,13 @@ struct StoreKeeping<'s> {
 
 impl SearchKeeping for StoreKeeping<'_> {
     fn start(&self) -> Option<MinimisedStart> {
-        bincode::deserialize(&self.store.read_start(&self.key)?).ok()
+        let bytes = self.store.read_start(&self.key)?;
+        bincode::deserialize(&bytes)
+            .inspect_err(|e| {
+                let path = self.store.start_path(&self.key);
+                (self.say)(self.job, &format!("warning: the start kept in {} does not read ({e}): it is made again", path.display()))
+            })
+            .ok()
     }
 
     fn keep_start(&self, start: &MinimisedStart) {
@@ -523,7 +529,12 @@ impl SearchKeeping for StoreKeeping<'_> {
     }
 
     fn checkpoint(&self) -> Option<(SystemState, SearchCheckpoint)> {
-        records::resume(self.checkpoint?).ok()
+        records::resume(self.checkpoint?)
+            .inspect_err(|e| {
+                // a checkpoint of another build's layout: the search starts again (from the kept start, if any)
+                (self.say)(self.job, &format!("warning: the pressure search's checkpoint does not read ({e}): it starts again"))
+            })
+            .ok()
     }
 
     fn keep_checkpoint(&self, state: &SystemState, checkpoint: &SearchCheckpoint) {

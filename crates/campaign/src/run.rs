@@ -117,12 +117,15 @@ pub struct JobNote {
     pub reason: String,
 }
 
-/// The shard (from 0) of every job: packings are dealt round-robin in plan order, and every shear job
-/// goes with its packing.
+/// The shard (from 0) of every job: packings are dealt round-robin in plan order, those that share a start
+/// ([`Job::shared_start`]) together, so that the start is made once; every shear job goes with its packing.
 pub fn shards(jobs: &[Job], n: usize) -> Vec<usize> {
+    let mut of_start = HashMap::new();
     let mut of_packing = HashMap::new();
     for j in jobs.iter().filter(|j| j.kind() == JobKind::Packing) {
-        let k = of_packing.len() % n.max(1);
+        let start = j.shared_start().unwrap_or_else(|| j.id.clone());
+        let dealt = of_start.len();
+        let k = *of_start.entry(start).or_insert(dealt % n.max(1));
         of_packing.insert(j.id.clone(), k);
     }
     jobs.iter().map(|j| of_packing[j.depends_on.as_ref().unwrap_or(&j.id)]).collect()

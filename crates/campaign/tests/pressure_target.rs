@@ -195,3 +195,14 @@ fn a_search_stopped_after_a_rescale_resumes_from_it_and_ends_at_the_packing_of_o
     assert_eq!(bits(&resumed), bits(&never_stopped), "{resumed:?}\n{never_stopped:?}");
     assert!(resumed["pressure_rescales"] >= 2.0, "{resumed:?}");
 }
+
+/// The shards of a Slurm array keep the targets of one start together (the start is made once), and deal
+/// the starts round-robin.
+#[test]
+fn the_targets_of_one_start_share_a_shard() {
+    let jobs =
+        expand(&parse("t.yaml", "name: t\npacking: { n: 150, alpha: 2.0, phi: 0.74, seed: [1, 2], pressure: [1e-4, 1e-3] }\n").unwrap());
+    let shard = rodpack_campaign::run::shards(&jobs, 2);
+    let of = |seed: f64| -> Vec<usize> { jobs.iter().zip(&shard).filter(|(j, _)| j.real("seed") == Some(seed)).map(|(_, &k)| k).collect() };
+    assert_eq!((of(1.0), of(2.0)), (vec![0, 0], vec![1, 1]), "{shard:?}");
+}

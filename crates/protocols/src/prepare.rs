@@ -478,7 +478,7 @@ pub fn prepare_packing_kept(
         } else if search.rescales() >= target.max_rescales {
             Some(SearchStopped::MaxRescales { rescales: target.max_rescales })
         } else {
-            jump(target.pressure, &search.points).map(|(below, above)| SearchStopped::Jump { below, above })
+            jump(target.pressure, target.relative_tolerance, &search.points).map(|(below, above)| SearchStopped::Jump { below, above })
         };
         if stop.is_some() {
             search.stop = stop;

@@ -32,9 +32,10 @@ pub const FIRST_COMPRESSION: Real = 0.02;
 /// bracket shrinks.
 const BRACKET_MARGIN: Real = 0.01;
 /// A bracket narrower than this, relative in `phi`, is a jump of the pressure (a rearrangement), not a
-/// slope to follow: on a branch of slope `dp/dphi` about 0.15 (alpha 10 near jamming) it spans `6e-8` in
-/// pressure, under 1 % of the lowest targets; the crossover study's search at 1e-4 closed in on such a jump
-/// from 4.8e-5 to 1.37e-4 for 20 rescales before this stop.
+/// slope to follow: on a branch of slope `dp/dphi` about 0.07 (alpha 10 near jamming: the crossover
+/// study's packings from 1e-5 to 1e-4) it spans `3e-8` in pressure, under 1 % of the lowest targets; that
+/// study's search at 1e-4 closed in on such a jump from 4.8e-5 to 1.37e-4 for 20 rescales before this
+/// stop. [`jump`] also asks the jump to be wider in pressure than the target's tolerance band.
 pub const JUMP_WIDTH: Real = 1e-6;
 
 /// The jamming points `(alpha, phi_J)` measured in this project, the starts of a search that is given no
@@ -219,11 +220,18 @@ fn bracket(target: Real, points: &[SearchPoint]) -> (Option<&SearchPoint>, Optio
     (lo, hi)
 }
 
-/// The packings below and above the target when they are less than [`JUMP_WIDTH`] apart in `phi`: the
-/// target lies in a jump of the pressure, which no rescale between them resolves.
-pub fn jump(target: Real, points: &[SearchPoint]) -> Option<(SearchPoint, SearchPoint)> {
+/// The packings below and above the target when the one above lies less than [`JUMP_WIDTH`] above the
+/// one below in `phi` and their pressures differ by more than the target's band (`relative_tolerance` on
+/// either side): the target lies in a jump of the pressure, which no rescale between them resolves. A
+/// bracket the wrong way round (the packing above the target at the lower `phi`: two branches of a
+/// path-dependent `p(phi)`) is none: the search bisects it.
+pub fn jump(target: Real, relative_tolerance: Real, points: &[SearchPoint]) -> Option<(SearchPoint, SearchPoint)> {
     match bracket(target, points) {
-        (Some(lo), Some(hi)) if hi.phi - lo.phi < JUMP_WIDTH * hi.phi => Some((*lo, *hi)),
+        (Some(lo), Some(hi))
+            if hi.phi >= lo.phi && hi.phi - lo.phi < JUMP_WIDTH * hi.phi && hi.pressure - lo.load() > 2.0 * relative_tolerance * target =>
+        {
+            Some((*lo, *hi))
+        }
         _ => None,
     }
 }
@@ -413,11 +421,16 @@ mod tests {
         let at = |phi, pressure| SearchPoint { phi, pressure, carries_load: true, mean_overlap_ratio: 0.0, fire_iterations: 0 };
         let start = [at(0.422, 4.97e-4), at(0.418093, 7.47e-5)];
         let with = |above: Real| [&start[..], &[at(0.418106, 4.803e-5), at(above, 1.3638e-4)]].concat();
-        assert_eq!(jump(1e-4, &with(0.418118)), None, "3e-5 apart: a slope to follow");
-        let (below, above) = jump(1e-4, &with(0.4181063)).expect("3e-7 apart: a jump");
+        assert_eq!(jump(1e-4, 0.05, &with(0.418118)), None, "3e-5 apart: a slope to follow");
+        let (below, above) = jump(1e-4, 0.05, &with(0.4181063)).expect("3e-7 apart: a jump");
         assert_eq!((below.phi, above.phi), (0.418106, 0.4181063));
-        assert_eq!(jump(1e-4, &start[..1]), None, "nothing below the target yet");
+        assert_eq!(jump(1e-4, 0.05, &start[..1]), None, "nothing below the target yet");
         // the same bracket for a target outside it: the bracket of that target is another
-        assert_eq!(jump(1e-3, &with(0.4181063)), None);
+        assert_eq!(jump(1e-3, 0.05, &with(0.4181063)), None);
+        // a bracket the wrong way round (7.47e-5 at 0.418093 below 4.80e-5 at 0.418106 in phi) is bisected
+        assert_eq!(jump(6e-5, 0.05, &with(0.4181063)), None);
+        // a step within the target's band is a slope, however narrow
+        let band = [&start[..], &[at(0.418106, 0.99e-4), at(0.4181061, 1.01e-4)]].concat();
+        assert_eq!(jump(1e-4, 0.05, &band), None);
     }
 }

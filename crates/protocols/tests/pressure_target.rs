@@ -172,6 +172,8 @@ fn a_search_resumed_from_its_first_or_last_checkpoint_or_a_kept_start_ends_at_th
     let search = whole.pressure_search.as_ref().unwrap();
     assert!(search.converged && checkpoints.len() >= 2, "{} checkpoints: {}", checkpoints.len(), describe(&whole));
     assert!(!search.shared_start);
+    // the start is above the target, so every checkpoint carries the loosest jammed packing above it
+    assert!(checkpoints.iter().all(|(_, c)| c.above.is_some()), "{}", describe(&whole));
     // each checkpoint holds the points before its minimisation: one more per rescale
     for (k, (_, c)) in checkpoints.iter().enumerate() {
         assert_eq!(c.search.points.len(), k + 1);

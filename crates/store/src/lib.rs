@@ -254,14 +254,22 @@ impl Store {
 
     /// `starts/<key>.h5`: a pressure search's start, minimised at the packing's `phi` (bytes the campaign
     /// makes; opaque here), which the searches for the other targets from the same start take instead of
-    /// minimising it again. A cache: a store without it computes the start again, to the same bits.
+    /// minimising it again. A cache: a store without it computes the start again, to the same bits on the
+    /// same backend (a start is not told apart by the backend that made it, as job ids are not).
     pub fn start_path(&self, key: &str) -> PathBuf {
         self.root.join("starts").join(format!("{key}.h5"))
     }
 
-    /// Keep a minimised start under `key` (written atomically, so a reader sees all of it or nothing).
+    /// Keep a minimised start under `key` (written atomically, so a reader sees all of it or nothing); a
+    /// start already kept stays (every search of a start makes the same bits). The workers of one process
+    /// write one at a time: their temporary name is the process's.
     pub fn write_start(&self, key: &str, bytes: &[u8]) -> Result<()> {
+        static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
         let path = self.start_path(key);
+        if path.exists() {
+            return Ok(());
+        }
         if let Some(dir) = path.parent() {
             io(dir, std::fs::create_dir_all(dir))?;
         }
