@@ -654,6 +654,33 @@ mod tests {
         assert!(queue.next().is_none());
     }
 
+    /// A packing of seed `seed` at a target pressure: its shared start is its seed's.
+    fn target(id: &str, seed: u64, pressure: f64) -> Job {
+        use crate::job_spec::*;
+        let mut j = job(id, JobKind::Packing, None);
+        if let JobSpec::Packing(p) = &mut j.spec {
+            p.origin = PackingOrigin::Seeded { seed, start: Default::default() };
+            p.pressure = Some(PackingPressure { pressure, relative_tolerance: 0.05 });
+        }
+        j
+    }
+
+    /// A packing whose start another running packing is making goes after the packings of other starts
+    /// (it would make the start again beside the other), and is taken when nothing else is left; once the
+    /// packing making it has ended, its start is free.
+    #[test]
+    fn a_packing_whose_start_is_being_made_goes_after_those_of_other_starts() {
+        let (a1, a2, a3, b1) = (target("a1", 1, 1e-5), target("a2", 1, 1e-4), target("a3", 1, 1e-3), target("b1", 2, 1e-5));
+        assert!(a1.shared_start().is_some() && a1.shared_start() == a3.shared_start() && a1.shared_start() != b1.shared_start());
+        let queue = WorkQueue::new(vec![vec![&a1], vec![&a2], vec![&a3], vec![&b1]], vec![]);
+        assert_eq!(ids(&queue.next().unwrap()), ["a1"]);
+        assert_eq!(ids(&queue.next().unwrap()), ["b1"], "a2's start is being made by a1");
+        queue.finished(&[&a1], None);
+        assert_eq!(ids(&queue.next().unwrap()), ["a2"], "a1 has ended: its start is kept");
+        assert_eq!(ids(&queue.next().unwrap()), ["a3"], "only packings of a2's start are left");
+        assert!(queue.next().is_none());
+    }
+
     /// A store error ends the run: the workers take nothing more, and the run returns the first error.
     #[test]
     fn a_store_error_stops_the_queue() {
