@@ -25,6 +25,7 @@ use rodpack_protocols::record::{Progress, ProtocolError};
 use rodpack_protocols::sampled::SampledRun;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
+use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -32,8 +33,13 @@ use std::time::Instant;
 /// How a job's run ended (a failure is an `Err` with its diagnosis).
 pub enum Outcome {
     Done(Box<JobRecord>),
-    /// Stopped at a sample after writing a checkpoint (Ctrl-C, or the sample budget of a test).
-    Stopped,
+    /// Stopped (Ctrl-C, or the sample budget of a test): at a sample after writing a checkpoint, or (a
+    /// packing) where FIRE was. `checkpoint_kept`: the job's file holds a checkpoint the next run goes on
+    /// from (a shear job's last sample, a pressure search's last converged minimisation); without one the
+    /// job starts over.
+    Stopped {
+        checkpoint_kept: bool,
+    },
 }
 
 /// What running a job needs from the runner; shared by its workers.
@@ -190,7 +196,10 @@ impl Executor<'_> {
             match self.member(r) {
                 Ok(Some(m)) => members.push(m),
                 // a stop asked for while earlier jobs of the group ran: this one starts on the next run
-                Ok(None) => ended(r.job, if self.stopping() { Ok(Outcome::Stopped) } else { self.alone(r) })?,
+                Ok(None) => {
+                    let stopped = Outcome::Stopped { checkpoint_kept: r.checkpoint.is_some() };
+                    ended(r.job, if self.stopping() { Ok(stopped) } else { self.alone(r) })?
+                }
                 Err(e) => ended(r.job, Err(e))?,
             }
         }
@@ -218,6 +227,8 @@ impl Executor<'_> {
             JobSpec::Packing(packing) => {
                 let spec = packing.prepare_spec();
                 let mut progress = |p: &Progress| (self.progress)(job, p);
+                // a pressure search's checkpoint in the job's file, read or written by this run
+                let mut checkpoint_kept = false;
                 let (packing, reproduce) = match packing.source_sha256() {
                     None => {
                         // the start is made on the CPU, then handed to the chosen backend
@@ -230,9 +241,12 @@ impl Executor<'_> {
                             key,
                             checkpoint: r.checkpoint.as_deref(),
                             say: self.say,
+                            checkpoint_kept: Cell::new(false),
                         });
-                        let keeping = keeping.as_ref().map(|k| k as &dyn SearchKeeping);
-                        (prepare_packing_kept(&mut *b, &spec, &mut progress, self.stop, keeping)?, spec.bench_command())
+                        let as_dyn = keeping.as_ref().map(|k| k as &dyn SearchKeeping);
+                        let packing = prepare_packing_kept(&mut *b, &spec, &mut progress, self.stop, as_dyn)?;
+                        checkpoint_kept = keeping.is_some_and(|k| k.checkpoint_kept.get());
+                        (packing, spec.bench_command())
                     }
                     Some(sha256) => {
                         // FIRE from the file's configuration, at rest, as from a random start
@@ -244,29 +258,20 @@ impl Executor<'_> {
                     }
                 };
                 if let Some(search) = &packing.pressure_search {
-                    let phis: Vec<String> = search.points.iter().map(|q| format!("{:.6}", q.phi)).collect();
                     let line = if packing.fire.interrupted() {
-                        // not a result: no pressure to report, the packing starts over
+                        // not a result: no pressure to report
                         format!(
                             "pressure search for {:e} interrupted after {} rescales (phi {})",
                             search.target,
                             search.rescales(),
-                            phis.join(" -> ")
+                            search.path()
                         )
                     } else {
-                        let reached = if search.converged { "reached" } else { "not reached" };
-                        format!(
-                            "pressure target {:e} {reached}: pressure {:.4e} at phi {:.6} after {} rescales (phi {})",
-                            search.target,
-                            packing.pressure,
-                            packing.volume_fraction(),
-                            search.rescales(),
-                            phis.join(" -> ")
-                        )
+                        format!("{} (phi {})", search.summary(packing.pressure, packing.volume_fraction()), search.path())
                     };
                     (self.say)(job, &line);
                 }
-                packing_outcome(&packing, reproduce)
+                packing_outcome(&packing, reproduce, checkpoint_kept)
             }
             JobSpec::Quasistatic(q) => self.quasistatic(r, q.quasistatic_spec()),
             JobSpec::Ramp(_) | JobSpec::Oscillate(_) => unreachable!("ramps and oscillations run in batches"),
@@ -293,17 +298,19 @@ impl Executor<'_> {
             self.store.write_job(&job.entry(), &records::checkpoint(&b.export_state(), run, &run.samples, &[]))
         };
         let mut last_checkpoint = Instant::now();
+        let mut checkpoint_kept = r.checkpoint.is_some();
         while !run.is_done() {
             if !run.advance(&mut *b, self.stop)? {
-                return Ok(Outcome::Stopped);
+                return Ok(Outcome::Stopped { checkpoint_kept });
             }
             (self.progress)(job, &run.progress());
             if (self.spend_a_sample() || self.stopping()) && !run.is_done() {
                 checkpoint(&run, &*b)?;
-                return Ok(Outcome::Stopped);
+                return Ok(Outcome::Stopped { checkpoint_kept: true });
             }
             if last_checkpoint.elapsed().as_secs_f64() >= self.checkpoint_seconds && !run.is_done() {
                 checkpoint(&run, &*b)?;
+                checkpoint_kept = true;
                 last_checkpoint = Instant::now();
             }
         }
@@ -423,7 +430,7 @@ impl Executor<'_> {
             if stop {
                 for m in &live {
                     self.store.write_job(&m.job.entry(), &m.run.checkpoint(&batch.system(m.k).export_state()))?;
-                    ended(m.job, Ok(Outcome::Stopped))?;
+                    ended(m.job, Ok(Outcome::Stopped { checkpoint_kept: true }))?;
                 }
                 return Ok(false);
             }
@@ -480,11 +487,12 @@ impl Executor<'_> {
 }
 
 /// What a preparation's end makes of its job: stopped when interrupted (FIRE's state is not kept: the
-/// packing starts over on the next run, see docs/model-notes.md), failed with the diagnosis and the
-/// command that reproduces it when FIRE stalled, done otherwise (converged or not).
-fn packing_outcome(packing: &PrepareResult, reproduce: String) -> Result<Outcome, JobError> {
+/// packing starts over on the next run, or a pressure search from its checkpoint where it has one, see
+/// docs/model-notes.md), failed with the diagnosis and the command that reproduces it when FIRE stalled,
+/// done otherwise (converged or not).
+fn packing_outcome(packing: &PrepareResult, reproduce: String, checkpoint_kept: bool) -> Result<Outcome, JobError> {
     if packing.fire.interrupted() {
-        return Ok(Outcome::Stopped);
+        return Ok(Outcome::Stopped { checkpoint_kept });
     }
     if let Some(stall) = packing.fire.stalled() {
         return Err(JobError::FireStalled { stall: *stall, reproduce });
@@ -508,6 +516,8 @@ struct StoreKeeping<'s> {
     checkpoint: Option<&'s [u8]>,
     /// The job's log, which hears of every rescale kept (a search near jamming is hours of them).
     say: &'s (dyn Fn(&Job, &str) + Sync),
+    /// The job's file holds a checkpoint of this search: the one it resumed from, or one it wrote.
+    checkpoint_kept: Cell<bool>,
 }
 
 impl SearchKeeping for StoreKeeping<'_> {
@@ -522,14 +532,22 @@ impl SearchKeeping for StoreKeeping<'_> {
     }
 
     fn keep_start(&self, start: &MinimisedStart) {
-        // a start not kept is computed again by the next search of it; the job's own write reports a full disk
-        if let Ok(bytes) = bincode::serialize(start) {
-            let _ = self.store.write_start(&self.key, &bytes);
+        // a start not kept is computed again by the next search of it: said, not fatal
+        let kept = bincode::serialize(start)
+            .map_err(|e| e.to_string())
+            .and_then(|bytes| self.store.write_start(&self.key, &bytes).map_err(|e| e.to_string()));
+        if let Err(e) = kept {
+            let path = self.store.start_path(&self.key);
+            (self.say)(
+                self.job,
+                &format!("warning: the start could not be kept in {} ({e}): the other targets' searches make it again", path.display()),
+            );
         }
     }
 
     fn checkpoint(&self) -> Option<(SystemState, SearchCheckpoint)> {
         records::resume(self.checkpoint?)
+            .inspect(|_| self.checkpoint_kept.set(true))
             .inspect_err(|e| {
                 // a checkpoint of another build's layout: the search starts again (from the kept start, if any)
                 (self.say)(self.job, &format!("warning: the pressure search's checkpoint does not read ({e}): it starts again"))
@@ -540,6 +558,7 @@ impl SearchKeeping for StoreKeeping<'_> {
     fn keep_checkpoint(&self, state: &SystemState, checkpoint: &SearchCheckpoint) {
         // as for the start: a checkpoint not written costs the minimisations since the last one
         let kept = self.store.write_job(&self.job.entry(), &records::checkpoint(state, checkpoint, &[], &[]));
+        self.checkpoint_kept.set(self.checkpoint_kept.get() || kept.is_ok());
         (self.say)(
             self.job,
             &format!(

@@ -368,17 +368,18 @@ impl Runner<'_> {
                 self.report_finished(job);
                 self.index(job, IndexRow { status: Status::Done, results: rec.results, warnings: rec.warnings.join("\n") })
             }
-            Ok(Outcome::Stopped) => {
+            Ok(Outcome::Stopped { checkpoint_kept }) => {
                 self.count(|s| s.interrupted = true);
                 self.interrupted.store(true, Ordering::Relaxed);
                 // a packing keeps no FIRE state (docs/model-notes.md, "Interrupts"), a pressure search its
                 // last converged minimisation
-                let line = match job.kind() {
-                    crate::jobs::JobKind::Packing if matches!(self.store.read(&job.id), Ok((_, Some(_)))) => {
+                let line = match (job.kind(), checkpoint_kept) {
+                    (crate::jobs::JobKind::Packing, true) => {
                         "stopped; the pressure search goes on from its last minimisation on the next run"
                     }
-                    crate::jobs::JobKind::Packing => "stopped; the packing starts over on the next run",
-                    _ => "stopped after a checkpoint",
+                    (crate::jobs::JobKind::Packing, false) => "stopped; the packing starts over on the next run",
+                    (_, true) => "stopped after a checkpoint",
+                    (_, false) => "stopped before its first checkpoint; the job starts over on the next run",
                 };
                 self.log.say(job, line);
                 self.report_finished(job);
@@ -422,12 +423,14 @@ pub fn groups<'j>(jobs: &[&'j Job], batch: BatchSize, backend: BackendChoice) ->
 
 /// The groups the workers take: packings first, and a group of shear jobs only once none of its packings
 /// is still queued or running in this run (a packing made elsewhere, or already done, does not hold it).
-/// A packing whose start ([`Job::shared_start`]) another running packing is making waits behind the
-/// packings of other starts, so that it finds the start kept instead of making it again beside the other.
-/// The first store error ends the run: the workers stop taking groups.
+/// A packing whose start ([`Job::shared_start`]) another running packing is making, and which is not
+/// kept yet, waits behind the packings of other starts, so that it finds the start kept instead of making
+/// it again beside the other. The first store error ends the run: the workers stop taking groups.
 struct WorkQueue<'j> {
     state: Mutex<QueueState<'j>>,
     changed: Condvar,
+    /// Whether a start is kept (in the store: [`Store::start_path`]); a kept start is being made by no one.
+    start_kept: &'j (dyn Fn(&str) -> bool + Sync),
 }
 
 struct QueueState<'j> {
@@ -442,12 +445,12 @@ struct QueueState<'j> {
 }
 
 impl<'j> WorkQueue<'j> {
-    fn new(packings: Vec<Vec<&'j Job>>, shear: Vec<Vec<&'j Job>>) -> Self {
+    fn new(packings: Vec<Vec<&'j Job>>, shear: Vec<Vec<&'j Job>>, start_kept: &'j (dyn Fn(&str) -> bool + Sync)) -> Self {
         let unmade = packings.iter().flatten().map(|j| j.id.as_str()).collect();
         let starts = packings.iter().flatten().filter_map(|j| Some((j.id.as_str(), j.shared_start()?))).collect();
         let groups = packings.into_iter().chain(shear).collect();
         let state = QueueState { groups, unmade, starts, starting: HashSet::new(), error: None };
-        WorkQueue { state: Mutex::new(state), changed: Condvar::new() }
+        WorkQueue { state: Mutex::new(state), changed: Condvar::new(), start_kept }
     }
 
     /// The next group whose packings are made, waiting while only held ones are left (`None`: nothing left,
@@ -459,7 +462,7 @@ impl<'j> WorkQueue<'j> {
                 return None;
             }
             let held = |j: &&Job| j.depends_on.as_deref().is_some_and(|p| s.unmade.contains(p));
-            let being_started = |j: &&Job| s.starts.get(j.id.as_str()).is_some_and(|k| s.starting.contains(k));
+            let being_started = |j: &&Job| s.starts.get(j.id.as_str()).is_some_and(|k| s.starting.contains(k) && !(self.start_kept)(k));
             let ready = |g: &&Vec<&Job>| !g.iter().any(held);
             let first = s.groups.iter().position(|g| ready(&g) && !g.iter().any(being_started));
             if let Some(k) = first.or_else(|| s.groups.iter().position(|g| ready(&g))) {
@@ -573,7 +576,12 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: RunnerLog) -> Result<Run
         .map(|(j, _)| j)
         .collect();
     let (packings, shear): (Vec<&Job>, Vec<&Job>) = mine.into_iter().partition(|j| j.kind() == JobKind::Packing);
-    let queue = WorkQueue::new(groups(&packings, opts.batch, runner.executor.backend), groups(&shear, opts.batch, runner.executor.backend));
+    let start_kept = |key: &str| store.start_path(key).exists();
+    let queue = WorkQueue::new(
+        groups(&packings, opts.batch, runner.executor.backend),
+        groups(&shear, opts.batch, runner.executor.backend),
+        &start_kept,
+    );
     std::thread::scope(|scope| {
         for _ in 0..workers {
             scope.spawn(|| {
@@ -637,7 +645,7 @@ mod tests {
         let (p1, p2) = (job("p1", JobKind::Packing, None), job("p2", JobKind::Packing, None));
         let (s2, s1, s0) =
             (job("s2", JobKind::Ramp, Some("p2")), job("s1", JobKind::Ramp, Some("p1")), job("s0", JobKind::Ramp, Some("made")));
-        let queue = WorkQueue::new(vec![vec![&p1], vec![&p2]], vec![vec![&s2], vec![&s1], vec![&s0]]);
+        let queue = WorkQueue::new(vec![vec![&p1], vec![&p2]], vec![vec![&s2], vec![&s1], vec![&s0]], &|_| false);
         assert_eq!(ids(&queue.next().unwrap()), ["p1"]);
         assert_eq!(ids(&queue.next().unwrap()), ["p2"]);
         // both packings are being made: only the job on the packing made before is free
@@ -672,7 +680,7 @@ mod tests {
     fn a_packing_whose_start_is_being_made_goes_after_those_of_other_starts() {
         let (a1, a2, a3, b1) = (target("a1", 1, 1e-5), target("a2", 1, 1e-4), target("a3", 1, 1e-3), target("b1", 2, 1e-5));
         assert!(a1.shared_start().is_some() && a1.shared_start() == a3.shared_start() && a1.shared_start() != b1.shared_start());
-        let queue = WorkQueue::new(vec![vec![&a1], vec![&a2], vec![&a3], vec![&b1]], vec![]);
+        let queue = WorkQueue::new(vec![vec![&a1], vec![&a2], vec![&a3], vec![&b1]], vec![], &|_| false);
         assert_eq!(ids(&queue.next().unwrap()), ["a1"]);
         assert_eq!(ids(&queue.next().unwrap()), ["b1"], "a2's start is being made by a1");
         queue.finished(&[&a1], None);
@@ -681,11 +689,25 @@ mod tests {
         assert!(queue.next().is_none());
     }
 
+    /// Once the start is kept (a1 has made it and goes on with its rescales), the packings of that start
+    /// are taken in plan order again: they read the start instead of making it.
+    #[test]
+    fn a_kept_start_is_being_made_by_no_one() {
+        let (a1, a2, b1) = (target("a1", 1, 1e-5), target("a2", 1, 1e-4), target("b1", 2, 1e-5));
+        let kept = std::sync::atomic::AtomicBool::new(false);
+        let start_kept = |_: &str| kept.load(std::sync::atomic::Ordering::Relaxed);
+        let queue = WorkQueue::new(vec![vec![&a1], vec![&a2], vec![&b1]], vec![], &start_kept);
+        assert_eq!(ids(&queue.next().unwrap()), ["a1"]);
+        kept.store(true, std::sync::atomic::Ordering::Relaxed);
+        assert_eq!(ids(&queue.next().unwrap()), ["a2"], "a1's start is kept: a2 reads it");
+        assert_eq!(ids(&queue.next().unwrap()), ["b1"]);
+    }
+
     /// A store error ends the run: the workers take nothing more, and the run returns the first error.
     #[test]
     fn a_store_error_stops_the_queue() {
         let (p1, s1) = (job("p1", JobKind::Packing, None), job("s1", JobKind::Ramp, Some("p1")));
-        let queue = WorkQueue::new(vec![vec![&p1]], vec![vec![&s1]]);
+        let queue = WorkQueue::new(vec![vec![&p1]], vec![vec![&s1]], &|_| false);
         let p = queue.next().unwrap();
         queue.finished(&p, Some(StoreError::Io { path: "jobs".into(), source: std::io::Error::other("disk") }));
         assert!(queue.next().is_none());

@@ -279,15 +279,7 @@ impl PrepareResult {
             ));
         }
         if let Some(search) = self.pressure_search.as_ref().filter(|s| !s.converged) {
-            out.push(format!(
-                "pressure target {:e} not reached: pressure {:.4e} at phi {:.6} after {} rescales ({}){}",
-                search.target,
-                self.pressure,
-                self.volume_fraction(),
-                search.rescales(),
-                search.stop.as_ref().map_or_else(|| "no reason given".to_string(), SearchStopped::to_string),
-                if search.kept.is_some() { "; the packing is the loosest jammed one above the target, not the last minimised" } else { "" }
-            ));
+            out.push(search.summary(self.pressure, self.volume_fraction()));
         }
         out
     }

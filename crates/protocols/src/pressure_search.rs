@@ -210,6 +210,31 @@ impl PressureSearch {
     pub fn rescales(&self) -> usize {
         self.points.len().saturating_sub(1)
     }
+
+    /// The search's end in words, for the packing it left at `phi` with this `pressure`: reached or not,
+    /// and why not (the job's log line and the packing's warning both say it so).
+    pub fn summary(&self, pressure: Real, phi: Real) -> String {
+        let head = format!(
+            "pressure target {:e} {}: pressure {pressure:.4e} at phi {phi:.6} after {} rescales",
+            self.target,
+            if self.converged { "reached" } else { "not reached" },
+            self.rescales()
+        );
+        if self.converged {
+            return head;
+        }
+        format!(
+            "{head} ({}){}",
+            self.stop.as_ref().map_or_else(|| "no reason given".to_string(), SearchStopped::to_string),
+            if self.kept.is_some() { "; the packing is the loosest jammed one above the target, not the last minimised" } else { "" }
+        )
+    }
+
+    /// The `phi` of every packing minimised, in order (`0.231000 -> 0.232100 -> ...`).
+    pub fn path(&self) -> String {
+        let phis: Vec<String> = self.points.iter().map(|q| format!("{:.6}", q.phi)).collect();
+        phis.join(" -> ")
+    }
 }
 
 /// The packings nearest the target in `phi` below it and above it, of those minimised so far.
