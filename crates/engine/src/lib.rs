@@ -19,6 +19,7 @@
 //! | stability limit and default time step | [`time_step`] |
 //! | the stiffest modes of a packing's contact network, measured, and the limit they set | [`network_modes`] |
 //! | the imposed strain (rest, steady, oscillatory) | [`drive`] |
+//! | an isotropic affine strain of a state (box, centres, the springs it loads) | [`isotropic_strain`] |
 //! | FIRE 2.0 control, its options, report and progress | [`fire`] |
 //! | stress, contact statistics, energy budget | [`observables`] |
 //! | the contact network of a state: pairs, contact points, normal and tangential forces | [`contact_network`] |
@@ -76,6 +77,7 @@ pub mod geometry;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod history;
+pub mod isotropic_strain;
 pub mod neighbour;
 pub mod network_modes;
 pub mod numerics;

@@ -6,6 +6,7 @@
 //! | protocol | what it does | home |
 //! |---|---|---|
 //! | prepare | random centres and axes (or random sequential addition compressed in steps), FIRE with the elastic law, optionally rescaled to a target pressure; energy, pressure, z, rattlers, jammed or not | [`prepare`], [`pressure_search`] |
+//! | frictional preparation | compression with MD under the frictional law (springs carried), relaxation with the springs kept, the balance and the contacts at the Coulomb cap | [`frictional_prepare`] |
 //! | ramp | friction on, constant strain rate; log + linear samples; the paper's `g`, `g_s`, crossover, plateau, displacements per strain | [`ramp`] |
 //! | oscillate | `gamma_0 sin(omega t)`; per cycle G', G'', loop work against dissipation | [`oscillate`] |
 //! | quasistatic | affine strain steps + FIRE; the `mu = 0` quasistatic line and `g_0` | [`quasistatic`] |
@@ -38,6 +39,7 @@
 
 pub mod analysis;
 pub mod curve;
+pub mod frictional_prepare;
 pub mod modulus_window;
 pub mod oscillate;
 pub mod prepare;

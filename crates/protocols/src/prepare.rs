@@ -13,6 +13,7 @@ use rodpack_engine::contact_forces::{contact_forces, ContactForces};
 use rodpack_engine::contact_network::contact_network;
 use rodpack_engine::error::EngineError;
 use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress, FireReport, FireStopped};
+use rodpack_engine::isotropic_strain::scale_to_cubic_box;
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::{random_configuration_under, random_sequential_addition};
 use rodpack_engine::particle::Shape;
@@ -575,14 +576,19 @@ fn search_point(backend: &dyn Backend, fire: &FireOptions, fire_iterations: u64)
 
 /// Which rods are rattlers: fewer contacts than their degrees of freedom plus one (6 for rods, 4 for spheres).
 fn rattlers(state: &SystemState) -> Vec<bool> {
+    let needed = |shape: &Shape| if shape.length > 0.0 { 6 } else { 4 };
+    rods_with_fewer_contacts(state, needed)
+}
+
+/// Which rods of `state` touch fewer rods than `needed` says for their shape (at its last evaluation).
+pub(crate) fn rods_with_fewer_contacts(state: &SystemState, needed: impl Fn(&Shape) -> usize) -> Vec<bool> {
     let n = state.configuration.len();
     let mut per_particle = vec![0usize; n];
     for c in state.contacts.iter().filter(|c| c.in_contact) {
         per_particle[c.i as usize] += 1;
         per_particle[c.j as usize] += 1;
     }
-    let needed = |i: usize| if state.configuration.shapes[i].length > 0.0 { 6 } else { 4 };
-    (0..n).map(|i| per_particle[i] < needed(i)).collect()
+    (0..n).map(|i| per_particle[i] < needed(&state.configuration.shapes[i])).collect()
 }
 
 /// A state at rest, before a minimisation: velocities, contacts and image counts dropped.
@@ -596,12 +602,7 @@ fn at_rest(mut state: SystemState) -> SystemState {
 /// Scale the centres and the box affinely to a cubic box of edge `edge`, at rest.
 fn scale_box(backend: &mut dyn Backend, edge: Real) -> Result<(), EngineError> {
     let mut state = at_rest(backend.export_state());
-    let c = &mut state.configuration;
-    let ratio = edge / c.bx.lengths.x;
-    c.bx = LeesEdwardsBox::cubic(edge);
-    for p in &mut c.positions {
-        *p = *p * ratio;
-    }
+    scale_to_cubic_box(&mut state, edge);
     backend.import_state(&state)
 }
 
