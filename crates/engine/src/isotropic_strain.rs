@@ -45,3 +45,52 @@ pub fn scale_to_cubic_box(state: &mut SystemState, edge: Real) {
         *p = *p * ratio;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backend::Backend;
+    use crate::contact::ContactParameters;
+    use crate::cpu::{CpuBackend, CpuOptions};
+    use crate::particle::Shape;
+    use crate::state::Configuration;
+
+    /// Two crossed rods (i along x above j along y), the centres off the crossing so that `D` has a
+    /// tangential part: `D = (0.5, -0.3, 0.95)`, `e = z`.
+    fn crossed() -> SystemState {
+        let shape = Shape::with_aspect_ratio(1.0, 4.0);
+        let configuration = Configuration {
+            bx: LeesEdwardsBox::cubic(20.0),
+            shapes: vec![shape, shape],
+            positions: vec![Vec3::new(10.5, 10.0, 10.95), Vec3::new(10.0, 10.3, 10.0)],
+            axes: vec![Vec3::X, Vec3::Y],
+        };
+        CpuBackend::new(configuration, ContactParameters::standard(0.5), CpuOptions::default()).unwrap().export_state()
+    }
+
+    #[test]
+    fn a_compression_loads_the_spring_of_crossed_rods_by_the_tangential_part_of_the_affine_displacement() {
+        let mut state = crossed();
+        assert_eq!(state.contacts.iter().filter(|e| e.in_contact).count(), 1);
+        let before = state.contacts[0].spring;
+        scale_to_cubic_box(&mut state, 19.8);
+        // ratio 0.99: the centres close by 0.01 D, whose tangential part (0.5, -0.3, 0) loads the spring
+        let expected = before + Vec3::new(0.5, -0.3, 0.0) * (0.99 - 1.0);
+        assert!((state.contacts[0].spring - expected).max_abs() < 1e-14, "{:?} against {expected:?}", state.contacts[0].spring);
+        assert_eq!(state.configuration.bx, LeesEdwardsBox::cubic(19.8));
+        assert!((state.configuration.positions[0] - Vec3::new(10.5, 10.0, 10.95) * 0.99).max_abs() < 1e-14);
+    }
+
+    #[test]
+    fn without_springs_it_only_scales_the_box_and_the_centres() {
+        let mut state = crossed();
+        state.has_springs = false;
+        let mut plain = state.clone();
+        scale_to_cubic_box(&mut state, 19.8);
+        for p in &mut plain.configuration.positions {
+            *p = *p * (19.8 / 20.0);
+        }
+        plain.configuration.bx = LeesEdwardsBox::cubic(19.8);
+        assert_eq!(format!("{state:?}"), format!("{plain:?}"));
+    }
+}
