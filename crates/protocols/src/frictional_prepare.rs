@@ -3,9 +3,9 @@
 //!
 //! From the packing the backend holds (a random dilute start, [`dilute_start`], or any given state) the
 //! box is compressed isotropically with MD under the spec's law, dashpots on, the contact history carried:
-//! every [`FrictionalPrepareSpec::steps_per_rescale`] steps the box edge shrinks by
-//! `exp(-rate steps dt)` (an affine step that loads the springs by the relative displacement it makes,
-//! [`scale_to_cubic_box`]), until the target is reached (the volume fraction exactly; a pressure when the
+//! every `M` steps the box edge shrinks by `exp(-rate M dt)`, `M` the most steps whose strain stays within
+//! [`FrictionalPrepareSpec::rescale_strain`] (an affine step that loads the springs by the relative
+//! displacement it makes, [`scale_to_cubic_box`]), until the target is reached (the volume fraction exactly; a pressure when the
 //! contact pressure of the dynamics reaches it). Then the packing is relaxed with the springs kept: FIRE
 //! with the history carried along the path and the Coulomb cap on, the dashpots off (the frictional
 //! `quasistatic`'s relaxation, [`FireOptions::friction`]). A relaxed packing whose pressure falls below a
@@ -74,8 +74,10 @@ pub struct FrictionalPrepareSpec {
     pub target: JammingTarget,
     /// The linear compression rate `-(1/3) d ln V / dt`, in `1 / sqrt(m / k_n)`.
     pub compression_rate: Real,
-    /// MD steps between two affine rescales of the box.
-    pub steps_per_rescale: u64,
+    /// The largest linear strain of one affine rescale of the box: the rescales are `M` MD steps apart,
+    /// `M = max(1, floor(rescale_strain / (rate dt)))`. It must stay well below the overlaps of the target
+    /// (`delta / d ~ p / k_n`), or each rescale is a jump in pressure that the dynamics then relaxes.
+    pub rescale_strain: Real,
     /// The relaxation (its `friction` is set from the law) and the force tolerance of the stability check.
     pub fire: FireOptions,
     /// Relaxations at most (only a pressure target asks for more than one).
@@ -87,8 +89,8 @@ pub struct FrictionalPrepareSpec {
 
 /// The default compression rate (docs/model-notes.md, "Frictional preparation").
 pub const DEFAULT_COMPRESSION_RATE: Real = 1e-4;
-/// The default MD steps between rescales.
-pub const DEFAULT_STEPS_PER_RESCALE: u64 = 10;
+/// The default largest strain of one rescale (docs/model-notes.md, "Frictional preparation").
+pub const DEFAULT_RESCALE_STRAIN: Real = 1e-5;
 
 impl FrictionalPrepareSpec {
     /// `law` to `target` at the default rate, relaxed by `fire` (at most 20 relaxations).
@@ -97,11 +99,16 @@ impl FrictionalPrepareSpec {
             law,
             target,
             compression_rate: DEFAULT_COMPRESSION_RATE,
-            steps_per_rescale: DEFAULT_STEPS_PER_RESCALE,
+            rescale_strain: DEFAULT_RESCALE_STRAIN,
             fire,
             max_relaxations: 20,
             box_rule: BoxRule::default(),
         }
+    }
+
+    /// MD steps between two rescales at the time step `dt`.
+    pub fn steps_per_rescale(&self, dt: Real) -> u64 {
+        ((self.rescale_strain / (self.compression_rate * dt)).floor() as u64).max(1)
     }
 
     /// The relaxation: the spec's FIRE, with the springs carried under a spring law.
@@ -115,8 +122,8 @@ impl FrictionalPrepareSpec {
         if !(self.compression_rate > 0.0 && self.compression_rate.is_finite()) {
             return bad(format!("compression_rate = {} must be positive", self.compression_rate));
         }
-        if self.steps_per_rescale == 0 || self.max_relaxations == 0 {
-            return bad("steps_per_rescale and max_relaxations must be at least 1".into());
+        if !(self.rescale_strain > 0.0 && self.rescale_strain.is_finite()) || self.max_relaxations == 0 {
+            return bad(format!("rescale_strain = {} must be positive, max_relaxations at least 1", self.rescale_strain));
         }
         match self.target {
             JammingTarget::VolumeFraction(phi) if !(phi > 0.0 && phi < 1.0) => bad(format!("target phi = {phi} must lie in (0, 1)")),
@@ -291,7 +298,8 @@ impl FrictionalPreparation {
         let c = &state.configuration;
         let volume: Real = c.shapes.iter().map(Shape::volume).sum();
         let edge = c.bx.lengths.x;
-        let mut next = edge * (-self.spec.compression_rate * self.spec.steps_per_rescale as Real * backend.time_step()).exp();
+        let steps = self.spec.steps_per_rescale(backend.time_step());
+        let mut next = edge * (-self.spec.compression_rate * steps as Real * backend.time_step()).exp();
         let mut reached = false;
         if let JammingTarget::VolumeFraction(phi) = self.spec.target {
             let last = (volume / phi).cbrt();
@@ -310,9 +318,9 @@ impl FrictionalPreparation {
         backend.import_state(&state)?;
         // the forces at the strained geometry, the springs as the strain loaded them (capped)
         backend.set_law(self.spec.law)?;
-        backend.advance(self.spec.steps_per_rescale)?;
+        backend.advance(steps)?;
         self.rescales += 1;
-        self.md_steps += self.spec.steps_per_rescale;
+        self.md_steps += steps;
         if let JammingTarget::Pressure { pressure, .. } = self.spec.target {
             reached = backend.observe().pressure >= pressure;
         }

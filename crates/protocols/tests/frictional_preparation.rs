@@ -93,8 +93,10 @@ fn a_zigzag_chain_under_too_little_friction_slides_open_and_carries_no_load() {
 fn random_spec(rate: Real, phi: Real, mu: Real) -> (Configuration, FrictionalPrepareSpec) {
     let prepare = PrepareSpec::new(80, 1.0, phi, 3);
     let start = dilute_start(&prepare, 0.3 / phi).unwrap();
+    // rescales of up to 1e-4 (ten steps apart at 1e-3): coarse, and fast, for a packing at a pressure of 1e-2
     let spec = FrictionalPrepareSpec {
         compression_rate: rate,
+        rescale_strain: 1e-4,
         ..FrictionalPrepareSpec::new(ContactParameters::standard(mu), JammingTarget::VolumeFraction(phi), fire())
     };
     (start, spec)
@@ -153,4 +155,42 @@ fn a_preparation_resumed_from_a_checkpoint_gives_the_packing_of_an_uninterrupted
     let resumed = run.finish(&mut b).unwrap();
     assert_eq!(format!("{:?}", resumed.state), format!("{:?}", uninterrupted.state));
     assert_eq!((resumed.rescales, resumed.md_steps), (uninterrupted.rescales, uninterrupted.md_steps));
+}
+
+/// The convergence check of the compression rate (docs/model-notes.md, "Frictional preparation"): 80 rods
+/// of aspect ratio 1 from phi 0.3 to the pressure `1e-3` at several rates and `mu`, `phi`, `z` and the
+/// fraction at the cap printed. A measurement, not a check: run it with
+/// `cargo test --release -p rodpack-protocols --test frictional_preparation -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn measure_how_phi_and_z_move_with_the_compression_rate() {
+    for mu in [0.1, 1.0] {
+        for rate in [3e-3, 1e-3, 3e-4, 1e-4] {
+            for seed in [3, 4] {
+                let prepare = PrepareSpec::new(80, 1.0, 0.75, seed);
+                let start = dilute_start(&prepare, 0.3 / 0.75).unwrap();
+                let target = JammingTarget::Pressure { pressure: 1e-3, relative_tolerance: 0.1 };
+                let spec = FrictionalPrepareSpec {
+                    compression_rate: rate,
+                    ..FrictionalPrepareSpec::new(ContactParameters::standard(mu), target, fire())
+                };
+                let mut b = CpuBackend::new(start, spec.law, CpuOptions::default()).unwrap();
+                let r = prepare_with_friction(&mut b, spec).unwrap();
+                eprintln!(
+                    "mu {mu:<5} rate {rate:.0e} seed {seed}: phi {:.4} p {:.3e} z {:.3} z_nr {:.3} rattlers {:>2} at cap {:.3} relaxations {} md steps {:>7} stable {} jammed {} {:.1} s",
+                    r.phi,
+                    r.pressure,
+                    r.contact_number,
+                    r.contact_number_without_rattlers,
+                    r.rattlers,
+                    r.at_cap_fraction,
+                    r.relaxations.len(),
+                    r.md_steps,
+                    r.stable,
+                    r.jammed,
+                    r.cost.wall_seconds
+                );
+            }
+        }
+    }
 }
