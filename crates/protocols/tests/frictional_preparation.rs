@@ -15,6 +15,8 @@ use rodpack_protocols::frictional_prepare::{
     FrictionalStop, JammingTarget, FRICTIONAL_ISOSTATIC_CONTACT_NUMBER,
 };
 use rodpack_protocols::prepare::PrepareSpec;
+use rodpack_protocols::quasistatic::{QuasistaticRun, QuasistaticSpec};
+use rodpack_protocols::ramp::{RampRun, RampSpec};
 
 const RODS: usize = 10;
 const THETA: Real = std::f64::consts::PI / 6.0;
@@ -192,5 +194,32 @@ fn measure_how_phi_and_z_move_with_the_compression_rate() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn shear_from_a_frictional_packing_starts_from_its_springs_and_its_stress() {
+    let (start, spec) = random_spec(1e-2, 0.68, 1.0);
+    let mut b = CpuBackend::new(start, spec.law, CpuOptions::default()).unwrap();
+    let packing = prepare_with_friction(&mut b, spec).unwrap();
+    assert!(packing.jammed && packing.tangential_energy > 0.0);
+    let stress = |o: &Observables| (o.pressure, o.shear_stress, o.energies.tangential);
+    let at_rest = b.observe();
+    // the ramp at the preparation law and at mu = 10, the quasistatic run at mu = 10: the packing's springs,
+    // its stress and its tangential energy are the start (the reference is the packing's stress, not zero)
+    for mu in [1.0, 10.0] {
+        let mut b = CpuBackend::from_state(&packing.state, CpuOptions::default()).unwrap();
+        let ramp = RampRun::start(&mut b, RampSpec::new(ContactParameters::standard(mu), 1e-4, 1e-4)).unwrap();
+        assert_eq!(stress(&ramp.initial), stress(&at_rest), "ramp at mu = {mu}");
+        let mut b = CpuBackend::from_state(&packing.state, CpuOptions::default()).unwrap();
+        let fire = FireOptions { force_tolerance: 1e-11, ..Default::default() };
+        let spec = QuasistaticSpec { law: Some(ContactParameters::standard(mu)), ..QuasistaticSpec::new(1e-5, 1e-5, fire) };
+        let qs = QuasistaticRun::start(&mut b, spec).unwrap();
+        let (p, s, e_t) = stress(&qs.initial);
+        // the relaxation under its own law starts balanced: nothing moves beyond the tolerance
+        assert!(
+            (p / at_rest.pressure - 1.0).abs() < 1e-6 && (e_t / at_rest.energies.tangential - 1.0).abs() < 1e-6,
+            "quasistatic at mu = {mu}: {p:e} {s:e} {e_t:e}"
+        );
     }
 }
