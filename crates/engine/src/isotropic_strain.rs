@@ -42,7 +42,7 @@ pub fn scale_to_cubic_box(state: &mut SystemState, edge: Real) {
     let c = &mut state.configuration;
     c.bx = LeesEdwardsBox { strain: c.bx.strain, ..LeesEdwardsBox::cubic(edge) };
     for p in &mut c.positions {
-        *p = *p * ratio;
+        *p *= ratio;
     }
 }
 
@@ -88,7 +88,7 @@ mod tests {
         let mut plain = state.clone();
         scale_to_cubic_box(&mut state, 19.8);
         for p in &mut plain.configuration.positions {
-            *p = *p * (19.8 / 20.0);
+            *p *= 19.8 / 20.0;
         }
         plain.configuration.bx = LeesEdwardsBox::cubic(19.8);
         assert_eq!(format!("{state:?}"), format!("{plain:?}"));
