@@ -223,3 +223,22 @@ fn shear_from_a_frictional_packing_starts_from_its_springs_and_its_stress() {
         );
     }
 }
+
+#[test]
+fn a_pressure_target_is_met_by_compressing_until_the_dynamics_reaches_it_then_relaxing() {
+    let prepare = PrepareSpec::new(80, 1.0, 0.75, 3);
+    let start = dilute_start(&prepare, 0.3 / 0.75).unwrap();
+    let target = JammingTarget::Pressure { pressure: 1e-2, relative_tolerance: 0.2 };
+    let spec = FrictionalPrepareSpec {
+        compression_rate: 1e-3,
+        rescale_strain: 1e-4,
+        ..FrictionalPrepareSpec::new(ContactParameters::standard(1.0), target, fire())
+    };
+    let mut b = CpuBackend::new(start, spec.law, CpuOptions::default()).unwrap();
+    let r = prepare_with_friction(&mut b, spec).unwrap();
+    eprintln!("phi {:.4} p {:.4e} z {:.3} relaxations {}", r.phi, r.pressure, r.contact_number, r.relaxations.len());
+    assert_eq!(r.stop, FrictionalStop::Reached);
+    assert!(r.stable && r.jammed);
+    assert!(r.pressure >= 0.8e-2, "relaxed pressure {:e} under the target's band", r.pressure);
+    assert!(r.relaxations.iter().all(|f| f.converged));
+}
