@@ -6,7 +6,7 @@
 
 pub use crate::error::JobError;
 use crate::import;
-use crate::job_spec::JobSpec;
+use crate::job_spec::{JobSpec, PackingJob};
 use crate::jobs::Job;
 use crate::records;
 use crate::store::{JobRecord, Snapshot, Store, StoreError};
@@ -17,6 +17,7 @@ use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::cpu::{CpuBackend, CpuOptions};
 use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
+use rodpack_protocols::frictional_prepare::{dilute_start, FrictionalPreparation};
 use rodpack_protocols::oscillate::OscillateRun;
 use rodpack_protocols::prepare::{prepare_packing_kept, prepare_with, MinimisedStart, PrepareResult, SearchCheckpoint, SearchKeeping};
 use rodpack_protocols::quasistatic::{QuasistaticRun, QuasistaticSpec};
@@ -215,6 +216,7 @@ impl Executor<'_> {
     fn alone(&self, r: &Ready) -> Result<Outcome, JobError> {
         let (job, box_rule) = (r.job, r.box_rule);
         match &job.spec {
+            JobSpec::Packing(packing) if packing.friction.is_some() => self.frictional_packing(r, packing),
             JobSpec::Packing(packing) => {
                 let spec = packing.prepare_spec();
                 let mut progress = |p: &Progress| (self.progress)(job, p);
@@ -271,6 +273,64 @@ impl Executor<'_> {
             JobSpec::Quasistatic(q) => self.quasistatic(r, q.quasistatic_spec()),
             JobSpec::Ramp(_) | JobSpec::Oscillate(_) => unreachable!("ramps and oscillations run in batches"),
         }
+    }
+
+    /// A packing jammed with friction, from random sequential addition at [`FRICTIONAL_START_FRACTION`] of
+    /// its `phi` (made on the CPU, then handed to the chosen backend). A stop asked for ends it `Stopped`
+    /// between two stints; it then starts over on the next run (no checkpoint is written yet).
+    fn frictional_packing(&self, r: &Ready, packing: &PackingJob) -> Result<Outcome, JobError> {
+        let job = r.job;
+        let spec = packing.frictional_spec().expect("a packing with a law");
+        let start = dilute_start(&packing.prepare_spec(), FRICTIONAL_START_FRACTION)?;
+        let start = CpuBackend::new(start, spec.law, self.options(r.box_rule))?.export_state();
+        let mut b = self.open(&start, r.box_rule)?;
+        let mut run = FrictionalPreparation::start(&mut *b, spec)?;
+        let started = Instant::now();
+        let mut last = started;
+        while !run.is_done() {
+            if self.stopping() {
+                return Ok(Outcome::Stopped);
+            }
+            run.advance(&mut *b)?;
+            if last.elapsed().as_secs_f64() >= rodpack_protocols::prepare::PROGRESS_SECONDS {
+                last = Instant::now();
+                let seconds = started.elapsed().as_secs_f64();
+                (self.progress)(
+                    job,
+                    &Progress {
+                        protocol: "prepare",
+                        samples_done: run.rescales as usize,
+                        samples_total: 0,
+                        strain: 0.0,
+                        steps_per_second: run.md_steps as f64 / seconds.max(1e-9),
+                        minimisation: None,
+                    },
+                );
+            }
+        }
+        let result = run.finish(&mut *b)?;
+        (self.say)(
+            job,
+            &format!(
+                "jammed with friction (mu {}): phi {:.6}, pressure {:.4e}, z {:.3} (isostatic {}), {:.3} of the contacts at the Coulomb cap, \
+                 stable {}, after {} rescales, {} MD steps and {} relaxations",
+                result.law.mu,
+                result.phi,
+                result.pressure,
+                result.contact_number,
+                result.isostatic_contact_number,
+                result.at_cap_fraction,
+                result.stable,
+                result.rescales,
+                result.md_steps,
+                result.relaxations.len()
+            ),
+        );
+        let mut outcome = packing_outcome(&result.packing(), format!("rodpack campaign run <the campaign file> --jobs {}", job.id))?;
+        if let Outcome::Done(rec) = &mut outcome {
+            rec.results.extend(result.frictional_results().into_iter().map(|(k, v)| (k.to_string(), v)));
+        }
+        Ok(outcome)
     }
 
     /// A quasistatic run alone, from its checkpoint or its packing: a checkpoint after an increment every
@@ -491,6 +551,10 @@ fn packing_outcome(packing: &PrepareResult, reproduce: String) -> Result<Outcome
     }
     Ok(Outcome::Done(Box::new(records::packing(packing))))
 }
+
+/// Where a frictional packing's compression starts: random sequential addition at this fraction of its
+/// `phi` (the frictionless compression start's, `prepare::Compression::default`).
+pub const FRICTIONAL_START_FRACTION: f64 = 0.25;
 
 /// A finished shear job keeps its final state (as a packing keeps its own) for `rodpack export`.
 fn with_final_state(mut rec: JobRecord, b: &dyn Backend) -> Box<JobRecord> {

@@ -3,6 +3,7 @@
 //! law grid, the packings a protocol block chooses and the settings it zips. The file itself is
 //! [`crate::spec`], the protocol blocks [`crate::kinds`]; both are made of these.
 
+use crate::axes::Axis;
 use schemars::JsonSchema;
 use serde::de::{self, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -447,6 +448,16 @@ pub struct LawGrid {
     /// Normal damping (default 0.5).
     #[serde(default)]
     pub c_n: Option<f64>,
+}
+
+impl LawGrid {
+    /// The law's axes in the order of its expansion: `mu`, then `c_t` and `k_t` where given.
+    pub fn axes(&self) -> Vec<Axis> {
+        let mut axes = vec![Axis { setting: Setting::Mu, values: self.mu.values().into_iter().map(|mu| mu.0).collect() }];
+        axes.extend(self.c_t.as_ref().map(|v| Axis { setting: Setting::CT, values: v.values() }));
+        axes.extend(self.k_t.as_ref().map(|v| Axis { setting: Setting::KT, values: v.values() }));
+        axes
+    }
 }
 
 /// Log + linear sampling of a ramp.

@@ -251,6 +251,12 @@ pub fn refused_keys(g: &PackingGrid) -> Option<(String, String)> {
              at a target pressure is prepared from a seed: n, alpha, seed and pressure)",
         );
     }
+    if g.law.is_some() || g.compression_rate.is_some() {
+        return refuse(
+            if g.law.is_some() { "law" } else { "compression_rate" },
+            "a packing made elsewhere is relaxed as it is, and one jammed with friction is compressed from a seed: leave law out (or from)",
+        );
+    }
     if g.pressure_tolerance.is_some() {
         return refuse("pressure_tolerance", "applies to target pressures, which an imported packing has none of: leave it out");
     }

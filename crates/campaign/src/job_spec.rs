@@ -10,7 +10,9 @@
 use crate::kind::Parameters;
 use crate::spec::{PackingStart, Precision};
 use rodpack_engine::boundary::BoxRule;
+use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::fire::FireOptions;
+use rodpack_protocols::frictional_prepare::{FrictionalPrepareSpec, JammingTarget};
 use rodpack_protocols::prepare::{PrepareSpec, Start};
 use rodpack_protocols::pressure_search::PressureTarget;
 pub use rodpack_protocols::time_step_rule::TimeStepRule;
@@ -76,6 +78,17 @@ pub struct PackingJob {
     /// A target pressure (`phi` is then the search's start); `None`: the packing at `phi`, and no
     /// parameters for it, so the ids of packings without one stand.
     pub pressure: Option<PackingPressure>,
+    /// Jammed with friction under this law at this compression rate
+    /// (`rodpack_protocols::frictional_prepare`); `None`: the frictionless preparation, and no parameters
+    /// for it, so the ids of the frictionless packings stand.
+    pub friction: Option<PackingFriction>,
+}
+
+/// A frictional preparation's law and compression rate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PackingFriction {
+    pub law: ContactParameters,
+    pub compression_rate: f64,
 }
 
 /// A packing's target pressure, in `k_n/d`, and its relative tolerance.
@@ -109,6 +122,16 @@ impl JobSpec {
                     // not `pressure`: that is the packing's result, and a parameter of the same name would
                     // rename the result's column (`result_pressure`) in the analysts' table
                     p.real("pressure_target", t.pressure).real("pressure_tolerance", t.relative_tolerance);
+                }
+                if let Some(f) = j.friction {
+                    // not `mu`: a shear job's own law is `mu` in the analysts' table joined with its packing's
+                    let l = f.law;
+                    p.real("preparation_mu", l.mu)
+                        .real("preparation_k_n", l.k_n)
+                        .real("preparation_k_t", l.k_t)
+                        .real("preparation_c_n", l.c_n)
+                        .real("preparation_c_t", l.c_t)
+                        .real("compression_rate", f.compression_rate);
                 }
                 match &j.origin {
                     PackingOrigin::Seeded { seed, start } => {
@@ -154,6 +177,23 @@ impl PackingJob {
             pressure: self.pressure.map(|t| PressureTarget { relative_tolerance: t.relative_tolerance, ..PressureTarget::new(t.pressure) }),
             ..PrepareSpec::new(self.n, self.alpha, self.phi, seed)
         }
+    }
+
+    /// The frictional preparation this job runs, where it has a law: to `phi`, or to its target pressure,
+    /// relaxed to its FIRE tolerance with the rods' own inertia (the frictional `quasistatic`'s relaxation:
+    /// the inertia shapes the path the springs are stretched along).
+    pub fn frictional_spec(&self) -> Option<FrictionalPrepareSpec> {
+        let f = self.friction?;
+        let target = match self.pressure {
+            Some(t) => JammingTarget::Pressure { pressure: t.pressure, relative_tolerance: t.relative_tolerance },
+            None => JammingTarget::VolumeFraction(self.phi),
+        };
+        let fire = FireOptions { force_tolerance: self.fire_tolerance, ..Default::default() };
+        Some(FrictionalPrepareSpec {
+            compression_rate: f.compression_rate,
+            box_rule: self.box_rule,
+            ..FrictionalPrepareSpec::new(f.law, target, fire)
+        })
     }
 
     /// The SHA-256 of an imported packing's file (`None`: made from a seed).
@@ -243,6 +283,7 @@ mod tests {
             box_rule: BoxRule::default(),
             precision: Precision::F64,
             pressure: None,
+            friction: None,
         });
         assert_eq!(job.parameters()["seed"], Value::Int(seed));
         assert_eq!(Job::new(job).canonical.lines().find(|l| l.starts_with("seed=")), Some("seed=9007199254740993"));

@@ -9,14 +9,16 @@
 //! the jobs of existing stores keep their ids. An imported packing (`packing: { from: FILE }`) has no
 //! seed; the SHA-256 of its file (`source_sha256`) stands in its identity for where FIRE starts.
 
-use crate::axes::Choice;
+use crate::axes::{combinations, Choice};
 use crate::job_spec::{
-    JobSpec, OscillateJob, PackingJob, PackingOrigin, PackingPressure, QuasistaticJob, RampJob, TimeStepRule, SOURCE_SHA256,
+    JobSpec, OscillateJob, PackingFriction, PackingJob, PackingOrigin, PackingPressure, QuasistaticJob, RampJob, TimeStepRule,
+    SOURCE_SHA256,
 };
 use crate::spec::{CampaignSpec, Candidate, LawGrid, PackingGrid, Precision, ProtocolGrid, RodCount, Setting};
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::smallest_admitted_even_n;
+use rodpack_protocols::frictional_prepare::DEFAULT_COMPRESSION_RATE;
 use rodpack_protocols::pressure_search::DEFAULT_PRESSURE_TOLERANCE;
 use rodpack_protocols::sampling::StrainSampling;
 use rodpack_store::JobEntry;
@@ -77,6 +79,10 @@ impl Job {
     pub fn shared_start(&self) -> Option<String> {
         let JobSpec::Packing(p) = &self.spec else { return None };
         p.pressure?;
+        if p.friction.is_some() {
+            // a frictional packing compresses to its target: no frictionless start to share
+            return None;
+        }
         Some(Job::new(JobSpec::Packing(PackingJob { pressure: None, ..p.clone() })).id)
     }
 
@@ -265,6 +271,21 @@ fn packing_jobs(grid: &PackingGrid, precision: Precision) -> Vec<PackingJob> {
             pressure,
             relative_tolerance: grid.pressure_tolerance.unwrap_or(DEFAULT_PRESSURE_TOLERANCE),
         }),
+        friction: None,
+    };
+    // without `law`, the frictionless preparation; with it, one packing per choice of its settings
+    let frictions: Vec<Option<PackingFriction>> = match &grid.law {
+        None => vec![None],
+        Some(law) => combinations(&law.axes(), &[])
+            .expect("no pairs")
+            .iter()
+            .map(|choice| {
+                Some(PackingFriction {
+                    law: law_at(law, choice),
+                    compression_rate: grid.compression_rate.unwrap_or(DEFAULT_COMPRESSION_RATE),
+                })
+            })
+            .collect(),
     };
     // without `pressure`, one packing at `phi`; with it, one per target
     let pressures: Vec<Option<f64>> = match &grid.pressure {
@@ -298,7 +319,12 @@ fn packing_jobs(grid: &PackingGrid, precision: Precision) -> Vec<PackingJob> {
                 for &seed in &grid.seeds() {
                     for &tol in &tolerances {
                         for &pressure in &pressures {
-                            out.push(job(n, alpha, phi, PackingOrigin::Seeded { seed, start }, tol, pressure));
+                            for &friction in &frictions {
+                                out.push(PackingJob {
+                                    friction,
+                                    ..job(n, alpha, phi, PackingOrigin::Seeded { seed, start }, tol, pressure)
+                                });
+                            }
                         }
                     }
                 }

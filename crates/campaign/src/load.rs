@@ -403,6 +403,24 @@ impl Checker<'_> {
                 return Err(self.fail(&key("fire_tolerance"), format!("{t} must be positive")));
             }
         }
+        if g.law.is_some() && g.start.is_some() {
+            return Err(self.fail(
+                &key("start"),
+                "a packing jammed with friction starts from random sequential addition at a quarter of phi: leave start out",
+            ));
+        }
+        if g.compression_rate.is_some() && g.law.is_none() {
+            return Err(self.fail(
+                &key("compression_rate"),
+                "applies to packings jammed with friction: give law (e.g. { mu: 0.1 }), or leave compression_rate out",
+            ));
+        }
+        if let Some(law) = &g.law {
+            self.law(&key("law"), law)?;
+        }
+        if let Some(rate) = g.compression_rate.filter(|r| !positive(*r)) {
+            return Err(self.fail(&key("compression_rate"), format!("{rate} must be positive (a rate in 1/sqrt(m/k_n), e.g. 1e-4)")));
+        }
         if g.from.is_some() {
             // checked against its file by `imports`
             return Ok(());

@@ -608,6 +608,7 @@ mod tests {
             box_rule: Default::default(),
             precision: Default::default(),
             pressure: None,
+            friction: None,
         };
         let spec = match kind {
             JobKind::Packing => JobSpec::Packing(packing_job),

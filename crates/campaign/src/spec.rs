@@ -185,6 +185,18 @@ pub struct PackingGrid {
     /// Where FIRE starts (default `random`).
     #[serde(default)]
     pub start: Option<PackingStart>,
+    /// Jam with friction (issue 25): the law of the preparation, as a protocol block's `law` (`mu`, and
+    /// `c_t`, `k_t`, `k_n`, `c_n` where given; one packing per choice). The packing is compressed with MD
+    /// under it from random sequential addition at a quarter of `phi`, the springs carried, to `phi` (or
+    /// to each target `pressure`), and relaxed with its springs kept; the shear jobs on it start from its
+    /// springs (docs/model-notes.md, "Frictional preparation"). Left out: the frictionless preparation, and
+    /// the ids of packings without it stand. Not with `from` or `start`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<LawGrid>,
+    /// With `law`: the linear compression rate `-(1/3) d ln V/dt`, in `1/sqrt(m/k_n)` (default `1e-4`);
+    /// part of the packing's identity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compression_rate: Option<f64>,
 }
 
 impl PackingGrid {
@@ -350,12 +362,7 @@ impl ProtocolGrid {
     /// The axes of the block with `law` (its law, [`ProtocolGrid::law`]), in the order of its expansion:
     /// the law's (`mu`, then `c_t` and `k_t` where given), then the block's, in the order of its keys.
     pub fn axes(&self, law: Option<&LawGrid>) -> Vec<Axis> {
-        let mut axes = Vec::new();
-        if let Some(law) = law {
-            axes.push(Axis { setting: Setting::Mu, values: law.mu.values().into_iter().map(|mu| mu.0).collect() });
-            axes.extend(law.c_t.as_ref().map(|v| Axis { setting: Setting::CT, values: v.values() }));
-            axes.extend(law.k_t.as_ref().map(|v| Axis { setting: Setting::KT, values: v.values() }));
-        }
+        let mut axes = law.map(LawGrid::axes).unwrap_or_default();
         axes.extend(self.block().axes_of_keys());
         axes
     }

@@ -21,8 +21,8 @@
 //! relaxation; the run and the backend's exported state between two calls are a checkpoint, and a run
 //! resumed from one gives the packing of an uninterrupted run to the bit (on the same backend).
 
-use crate::prepare::{carries_load, rods_with_fewer_contacts, Compression, PrepareSpec, Start};
-use crate::record::{Cost, Meter};
+use crate::prepare::{carries_load, rods_with_fewer_contacts, Compression, PrepareResult, PrepareSpec, Start};
+use crate::record::{Cost, ErrorIndicators, Meter};
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::{check_box, BoxRule};
 use rodpack_engine::contact::ContactParameters;
@@ -373,6 +373,9 @@ impl FrictionalPreparation {
             rattlers: n - kept,
             isostatic_contact_number: FRICTIONAL_ISOSTATIC_CONTACT_NUMBER,
             end_contact_fraction: o.end_contact_fraction,
+            end_contact_rod_fraction: o.end_contact_rod_fraction,
+            max_overlap_ratio: o.max_overlap_ratio,
+            momentum_per_particle: o.momentum.norm() / n.max(1) as Real,
             at_cap_fraction: balance.at_cap_fraction(),
             stable: balance.stable(),
             jammed: balance.stable() && carries_load(o.pressure, state.law.k_n, tolerance, n - kept, n),
@@ -407,6 +410,11 @@ pub struct FrictionalPrepareResult {
     /// [`FRICTIONAL_ISOSTATIC_CONTACT_NUMBER`], the count it is compared with.
     pub isostatic_contact_number: Real,
     pub end_contact_fraction: Real,
+    /// Fraction of the rods with at least one end contact.
+    pub end_contact_rod_fraction: Real,
+    /// The largest `delta / d_ij`.
+    pub max_overlap_ratio: Real,
+    pub momentum_per_particle: Real,
     /// The fraction of contacts at the Coulomb cap ([`FrictionalBalance::at_cap_fraction`]).
     pub at_cap_fraction: Real,
     /// Balanced with its springs and none over the cap ([`FrictionalBalance::stable`]).
@@ -423,6 +431,62 @@ pub struct FrictionalPrepareResult {
     pub relaxations: Vec<FireReport>,
     pub stop: FrictionalStop,
     pub cost: Cost,
+}
+
+impl FrictionalPrepareResult {
+    /// The packing in the frictionless preparation's terms, what a campaign stores of every packing
+    /// (energy `E_n + E_t`; rattlers, `jammed` and `z` without rattlers the frictional ones; `fire` the
+    /// last relaxation, with the iterations of all of them; `compression_steps` the rescales); the
+    /// frictional results beside it are [`FrictionalPrepareResult::frictional_results`].
+    pub fn packing(&self) -> PrepareResult {
+        let n = self.state.configuration.len();
+        let energy = self.normal_energy + self.tangential_energy;
+        let mut fire = self.relaxations.last().cloned().unwrap_or_default();
+        fire.iterations = self.relaxations.iter().map(|r| r.iterations).sum();
+        fire.converged = self.relaxations.last().is_some_and(|r| r.converged);
+        PrepareResult {
+            state: self.state.clone(),
+            energy,
+            energy_per_particle: energy / n.max(1) as Real,
+            pressure: self.pressure,
+            contact_number: self.contact_number,
+            end_contact_fraction: self.end_contact_fraction,
+            end_contact_rod_fraction: self.end_contact_rod_fraction,
+            forces: self.forces.clone(),
+            rattlers: self.rattlers,
+            contact_number_without_rattlers: self.contact_number_without_rattlers,
+            jammed: self.jammed,
+            fire,
+            compression_steps: self.rescales as usize,
+            pressure_search: None,
+            fire_tolerance: self.balance.tolerance,
+            cost: self.cost.clone(),
+            indicators: ErrorIndicators {
+                energy_balance_relative: Real::NAN,
+                energy_budget: None,
+                max_overlap_ratio: self.max_overlap_ratio,
+                time_step_over_network_limit: Real::NAN,
+                fire_residual: Some(self.balance.max_force.max(self.balance.max_torque_over_half_length)),
+                momentum_per_particle: self.momentum_per_particle,
+            },
+        }
+    }
+
+    /// The results a frictional packing has beside [`FrictionalPrepareResult::packing`]'s, by name.
+    pub fn frictional_results(&self) -> Vec<(&'static str, Real)> {
+        let flag = |b: bool| if b { 1.0 } else { 0.0 };
+        vec![
+            ("at_cap_fraction", self.at_cap_fraction),
+            ("isostatic_contact_number", self.isostatic_contact_number),
+            ("tangential_energy", self.tangential_energy),
+            ("stable", flag(self.stable)),
+            ("balance_max_force", self.balance.max_force),
+            ("balance_max_torque_over_half_length", self.balance.max_torque_over_half_length),
+            ("md_steps", self.md_steps as Real),
+            ("relaxations", self.relaxations.len() as Real),
+            ("pressure_target_reached", flag(self.stop == FrictionalStop::Reached)),
+        ]
+    }
 }
 
 /// Run `spec` to its end on `backend` (which holds the start): [`FrictionalPreparation`] from start to finish.

@@ -45,6 +45,15 @@ pub fn of(name: &str) -> &'static str {
         "jammed" | "fire_converged" | "all_converged" | "overlap_unphysical" | "pressure_converged" | "pressure_start_shared" => {
             "1 (0 or 1)"
         }
+        // a packing jammed with friction: its preparation law and rate, and what it has beside a packing's
+        "preparation_mu" => "1",
+        "preparation_k_n" | "preparation_k_t" => "k_n",
+        "preparation_c_n" | "preparation_c_t" => "sqrt(m k_n)",
+        "compression_rate" => "1/sqrt(m/k_n)",
+        "at_cap_fraction" | "isostatic_contact_number" | "md_steps" | "relaxations" => "1",
+        "tangential_energy" => "k_n d^2",
+        "balance_max_force" | "balance_max_torque_over_half_length" => "k_n d",
+        "stable" | "pressure_target_reached" => "1 (0 or 1)",
         _ => "",
     }
 }

@@ -1,0 +1,86 @@
+//! Packings jammed with friction (`packing: { law: { mu: ... } }`, issue 25): their identity (the ids of
+//! packings without a law stand), the errors that name the key, and a run that stores the frictional
+//! results and the springs, which the shear job on the packing starts from.
+
+use rodpack_campaign::jobs::{expand, Job, JobKind};
+use rodpack_campaign::load::{load, parse};
+use rodpack_campaign::run::run;
+use rodpack_campaign::store::{Status, Store};
+use rodpack_engine::state::SystemState;
+use rodpack_testkit::{campaign_file, on_cpu};
+
+fn packings(text: &str) -> Vec<Job> {
+    expand(&parse("t.yaml", text).unwrap()).into_iter().filter(|j| j.kind() == JobKind::Packing).collect()
+}
+
+fn refused(text: &str) -> String {
+    parse("t.yaml", text).unwrap_err().to_string()
+}
+
+#[test]
+fn a_law_makes_one_packing_per_choice_with_the_law_in_its_identity_and_leaves_the_others_ids() {
+    let frictionless = "{ n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }";
+    let both = packings(&format!(
+        "name: t\npacking:\n  - {frictionless}\n  - {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8, law: {{ mu: [0.1, 1.0] }} }}\n"
+    ));
+    assert_eq!(both.len(), 3);
+    // the id of `a_phi_only_packing_keeps_its_canonical_text_and_id` (tests/pressure_target.rs)
+    assert_eq!(both[0].id, "89ae1364f4802bcd");
+    for (job, mu) in both[1..].iter().zip(["0.1", "1.0"]) {
+        assert!(job.canonical.contains(&format!("\npreparation_mu={mu}\n")), "{}", job.canonical);
+        assert!(job.canonical.contains("\ncompression_rate=0.0001\n") && job.canonical.contains("\npreparation_k_t="), "{}", job.canonical);
+        assert!(!job.canonical.contains("\nmu="), "the law is not named as a shear job's");
+        assert_ne!(job.id, both[0].id);
+    }
+    let faster = packings("name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, law: { mu: 0.1 }, compression_rate: 1e-3 }\n");
+    let default = packings("name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, law: { mu: 0.1 } }\n");
+    assert_ne!(faster[0].id, default[0].id, "the rate is part of the identity");
+    // a frictional packing with a target pressure shares no frictionless start
+    let target = packings("name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, pressure: 1e-3, law: { mu: 0.1 } }\n");
+    assert!(target[0].canonical.contains("\npressure_target=0.001\n") && target[0].shared_start().is_none());
+}
+
+#[test]
+fn a_law_where_it_cannot_apply_is_refused_at_its_key() {
+    let e = refused("name: t\npacking: { from: elsewhere.xyz, law: { mu: 0.1 } }\n");
+    assert!(e.contains("packing.law: a packing made elsewhere"), "{e}");
+    let e = refused("name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, start: compress, law: { mu: 0.1 } }\n");
+    assert!(e.contains("packing.start: a packing jammed with friction"), "{e}");
+    let e = refused("name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, compression_rate: 1e-3 }\n");
+    assert!(e.contains("packing.compression_rate: applies to packings jammed with friction"), "{e}");
+    let e = refused("name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, law: { mu: 0.1 }, compression_rate: -1 }\n");
+    assert!(e.contains("packing.compression_rate: -1 must be positive"), "{e}");
+    let e = refused("name: t\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, law: { mu: -1 } }\n");
+    assert!(e.contains("packing.law"), "{e}");
+}
+
+#[test]
+fn a_run_stores_the_frictional_packing_with_its_springs_and_shears_it() {
+    let file = campaign_file(
+        "frictional-run",
+        "name: frictional\nstore: store\npacking: { n: 80, alpha: 1.0, phi: 0.66, seed: 3, fire_tolerance: 1.0e-11, law: { mu: 1.0 }, \
+         compression_rate: 1e-2 }\nprotocols:\n  - kind: ramp\n    law: { mu: 1.0 }\n    strain_rate: 1.0e-4\n    final_strain: 1.0e-4\n    \
+         sampling: { smallest_strain: 1.0e-5, per_decade: 2, linear: 2 }\n",
+    );
+    let c = load(&file).unwrap();
+    let lines = std::sync::Mutex::new(Vec::new());
+    let summary = run(&c, &on_cpu(), &|_, line| lines.lock().unwrap().push(line.to_string())).unwrap();
+    let lines = lines.into_inner().unwrap();
+    assert_eq!(summary.done.len(), 2, "{lines:#?}");
+    let store = Store::open(&c.store()).unwrap();
+    let jobs = expand(&c.spec);
+    let packing = jobs.iter().find(|j| j.kind() == JobKind::Packing).unwrap();
+    let (status, _, data) = store.read_job_data(&packing.id).unwrap();
+    assert_eq!(status, Status::Done);
+    let r = &data.results;
+    assert_eq!((r["stable"], r["jammed"], r["isostatic_contact_number"]), (1.0, 1.0, 4.0), "{r:?}");
+    assert!(r["tangential_energy"] > 0.0 && r["energy"] > r["tangential_energy"], "{r:?}");
+    assert!((0.0..=1.0).contains(&r["at_cap_fraction"]) && r["contact_number"] < 8.0, "{r:?}");
+    assert!(lines.iter().any(|l| l.contains("jammed with friction (mu 1)")), "{lines:#?}");
+    // the packing the shear job reads keeps its springs
+    let (_, bytes) = store.read(&packing.id).unwrap();
+    let (state, ()): (SystemState, ()) = bincode::deserialize(&bytes.unwrap()).unwrap();
+    assert!(state.has_springs && state.contacts.iter().any(|e| e.in_contact && e.spring.norm() > 0.0));
+    let ramp = jobs.iter().find(|j| j.kind() == JobKind::Ramp).unwrap();
+    assert_eq!(store.read_job_data(&ramp.id).unwrap().0, Status::Done);
+}
