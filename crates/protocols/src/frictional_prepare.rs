@@ -452,7 +452,7 @@ impl FrictionalPrepareResult {
             contact_number: self.contact_number,
             end_contact_fraction: self.end_contact_fraction,
             end_contact_rod_fraction: self.end_contact_rod_fraction,
-            forces: self.forces.clone(),
+            forces: self.forces,
             rattlers: self.rattlers,
             contact_number_without_rattlers: self.contact_number_without_rattlers,
             jammed: self.jammed,
