@@ -294,7 +294,7 @@ impl Executor<'_> {
         let mut last = started;
         while !run.is_done() {
             if self.stopping() {
-                return Ok(Outcome::Stopped);
+                return Ok(Outcome::Stopped { checkpoint_kept: false });
             }
             run.advance(&mut *b)?;
             if last.elapsed().as_secs_f64() >= rodpack_protocols::prepare::PROGRESS_SECONDS {
@@ -331,7 +331,7 @@ impl Executor<'_> {
                 result.relaxations.len()
             ),
         );
-        let mut outcome = packing_outcome(&result.packing(), format!("rodpack campaign run <the campaign file> --jobs {}", job.id))?;
+        let mut outcome = packing_outcome(&result.packing(), format!("rodpack campaign run <the campaign file> --jobs {}", job.id), false)?;
         if let Outcome::Done(rec) = &mut outcome {
             rec.results.extend(result.frictional_results().into_iter().map(|(k, v)| (k.to_string(), v)));
         }
