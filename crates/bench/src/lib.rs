@@ -39,11 +39,53 @@
 pub mod modes;
 pub mod neighbour;
 pub mod other_load;
+pub mod pairs;
 pub mod prepare;
 pub mod step;
 
+use rodpack_engine::prelude::{SystemState, Vec3};
+
 /// Where a benchmark's lines go, in the order they come; an error from it ends the benchmark.
 pub type Emit<'a, L> = &'a mut dyn FnMut(L) -> anyhow::Result<()>;
+
+/// A 64-bit FNV-1a hash of the bits of a state's dynamics: positions, axes, velocities, angular momenta,
+/// image counts, time and step, every contact's pair, spring, reference overlap, forces and torques, and
+/// the energy accumulators. Two runs that print the same hash computed the same bits (up to a collision).
+pub fn state_hash(s: &SystemState) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut word = |w: u64| {
+        for b in w.to_le_bytes() {
+            h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
+        }
+    };
+    let vec = |v: &Vec3, word: &mut dyn FnMut(u64)| {
+        word(v.x.to_bits());
+        word(v.y.to_bits());
+        word(v.z.to_bits());
+    };
+    let c = &s.configuration;
+    for v in c.positions.iter().chain(&c.axes).chain(&s.velocities).chain(&s.angular_momenta) {
+        vec(v, &mut word);
+    }
+    for &k in &s.y_images {
+        word(k as u64);
+    }
+    word(s.time.to_bits());
+    word(s.step);
+    for e in &s.contacts {
+        word(((e.i as u64) << 32) | e.j as u64);
+        for v in [&e.spring, &e.force, &e.tangential_force, &e.torque_i, &e.torque_j] {
+            vec(v, &mut word);
+        }
+        word(e.reference_overlap.to_bits());
+        word(e.sliding as u64 | (e.in_contact as u64) << 1);
+    }
+    let en = &s.energy;
+    for x in [en.work, en.viscous_dissipation, en.coulomb_dissipation, en.reference_potential, en.reference_kinetic] {
+        word(x.to_bits());
+    }
+    h
+}
 
 /// The median of `v` (the mean of the middle two for an even count).
 pub fn median(mut v: Vec<f64>) -> f64 {

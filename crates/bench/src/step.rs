@@ -3,7 +3,7 @@
 //! what a study's cost per unit strain goes with) at the default step or at a step per stiffest period.
 
 use crate::other_load::OtherLoad;
-use crate::Emit;
+use crate::{state_hash, Emit};
 use anyhow::{bail, Result};
 use clap::Args;
 use rodpack_engine::network_modes::{network_modes_of_state, NetworkModes};
@@ -99,6 +99,8 @@ pub struct Relaxation {
     pub report: FireReport,
     pub neighbour_builds: u64,
     pub seconds: f64,
+    /// [`state_hash`] of the relaxed state.
+    pub state_hash: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -132,6 +134,9 @@ pub struct StepRow {
     pub other_load: Option<f64>,
     /// Against the case's first row (`None` on that row).
     pub against_first: Option<AgainstFirst>,
+    /// [`state_hash`] of the end state (of system 0 in a batch): two binaries or thread counts that
+    /// compute the same bits print the same hash.
+    pub end_hash: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -189,7 +194,7 @@ pub fn run(a: &StepArgs, emit: Emit<StepLine>) -> Result<()> {
     let law = ContactParameters::standard(0.5);
     let rate = 1e-5;
     emit(StepLine::Start)?;
-    let cases = cases(a, skin)?;
+    let cases = cases(&a.alpha, &a.n, a.seed, skin)?;
     emit(StepLine::Conditions { skin, seed: a.seed, law, rate, warmup: a.warmup, steps: a.steps })?;
     for case in cases {
         run_case(a, case, (law, rate, skin), emit)?;
@@ -201,7 +206,7 @@ pub fn run(a: &StepArgs, emit: Emit<StepLine>) -> Result<()> {
 fn run_case(a: &StepArgs, case: StepCase, (law, rate, skin): (ContactParameters, f64, f64), emit: Emit<StepLine>) -> Result<()> {
     let configuration = random_configuration(case.n, case.alpha, case.phi, a.seed, skin)?;
     emit(StepLine::Case { box_edge: configuration.bx.lengths.x, case: case.clone() })?;
-    let (state, relaxation) = relaxed_packing(a, &case, configuration, skin)?;
+    let (state, relaxation) = relaxed_packing(a.max_iterations, &case, configuration, skin)?;
     emit(StepLine::Relaxed(relaxation))?;
     let step = timed_step(a, &state, &law);
     emit(StepLine::Timing(step))?;
@@ -211,14 +216,14 @@ fn run_case(a: &StepArgs, case: StepCase, (law, rate, skin): (ContactParameters,
 
 /// The cases of `--alpha` and `--n`: alpha 10 at phi 0.40, alpha 40 at phi 0.10 (at the smallest N the box
 /// admits where the one asked for is too small).
-fn cases(a: &StepArgs, skin: f64) -> Result<Vec<StepCase>> {
+pub(crate) fn cases(alphas: &[f64], ns: &[usize], seed: u64, skin: f64) -> Result<Vec<StepCase>> {
     let mut cases = Vec::new();
-    for &alpha in &a.alpha {
-        for &n in &a.n {
+    for &alpha in alphas {
+        for &n in ns {
             if alpha == 10.0 {
                 cases.push(StepCase { alpha, phi: 0.40, n, note: None });
             } else if alpha == 40.0 {
-                let (fitting, refusal) = smallest_fitting_n(alpha, 0.10, a.seed, skin, n)?;
+                let (fitting, refusal) = smallest_fitting_n(alpha, 0.10, seed, skin, n)?;
                 let note = match refusal {
                     Some(e) => format!("N = {n} refused ({e}); using the smallest multiple of 64 that fits: N = {fitting}"),
                     None => format!("N = {fitting} fits"),
@@ -233,16 +238,29 @@ fn cases(a: &StepArgs, skin: f64) -> Result<Vec<StepCase>> {
 }
 
 /// The case's configuration relaxed by FIRE (to 1e-6 or the iteration limit) on the CPU, and how.
-fn relaxed_packing(a: &StepArgs, case: &StepCase, configuration: Configuration, skin: f64) -> Result<(SystemState, Relaxation)> {
-    let fire = FireOptions { force_tolerance: 1e-6, max_iterations: a.max_iterations, ..Default::default() };
+pub(crate) fn relaxed_packing(
+    max_iterations: u64,
+    case: &StepCase,
+    configuration: Configuration,
+    skin: f64,
+) -> Result<(SystemState, Relaxation)> {
+    let fire = FireOptions { force_tolerance: 1e-6, max_iterations, ..Default::default() };
     let prep_options = CpuOptions { threads: 0, numerics: NumericsOptions { skin, ..Default::default() } };
     let mut prep = CpuBackend::new(configuration, ContactParameters::elastic(), prep_options)?;
     tracing::info!(alpha = case.alpha, n = case.n, threads = prep.threads(), "FIRE preparation");
     let t0 = Instant::now();
     let report = prep.minimise(&fire)?;
     let seconds = t0.elapsed().as_secs_f64();
-    let relaxation = Relaxation { fire, threads: prep.threads(), report, neighbour_builds: prep.counters().neighbour_builds, seconds };
-    Ok((prep.export_state(), relaxation))
+    let state = prep.export_state();
+    let relaxation = Relaxation {
+        fire,
+        threads: prep.threads(),
+        report,
+        neighbour_builds: prep.counters().neighbour_builds,
+        seconds,
+        state_hash: state_hash(&state),
+    };
+    Ok((state, relaxation))
 }
 
 /// The step the rows are timed at: the law's default, or `--time-step-per-period` on the packing's network.
@@ -342,6 +360,7 @@ fn time_alone(
         host_us_per_step: backend.host_seconds().map(|h| (h - host_before.unwrap_or(0.0)) / a.steps as f64 * 1e6),
         other_load: load.as_ref().and_then(OtherLoad::cores),
         against_first: None,
+        end_hash: state_hash(&backend.export_state()),
     };
     Ok((row, backend, obs))
 }
@@ -413,6 +432,7 @@ mod batched {
             host_us_per_step: Some((systems[0].host_seconds().unwrap_or(0.0) - host_before) / a.steps as f64 * 1e6),
             other_load: load.as_ref().and_then(OtherLoad::cores),
             against_first: None,
+            end_hash: crate::state_hash(&systems[0].export_state()),
         };
         // two samples alike to the bit
         let same_as_alone = format!("{first:?}") == format!("{alone:?}");

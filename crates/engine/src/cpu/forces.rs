@@ -9,11 +9,20 @@
 
 use super::{CpuBackend, RowSums};
 use crate::boundary::LeesEdwardsBox;
-use crate::contact::{evaluate_pair, Body, ContactLaw, ContactParameters, PairResult};
+use crate::contact::{
+    evaluate_pair, Body, CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential,
+};
 use crate::neighbour::NeighbourList;
 use crate::vec3::{Real, Vec3};
 use rayon::iter::Either;
 use rayon::prelude::*;
+
+/// Listed pairs, and those in contact (`CpuBackend::pair_counts`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PairCounts {
+    pub listed: u64,
+    pub in_contact: u64,
+}
 
 /// Read-only inputs of a pair pass.
 struct PairPass<'a> {
@@ -115,6 +124,30 @@ impl CpuBackend {
         self.pair_pass_at::<L, true>(1.0, d_gamma);
         self.gather();
         self.energy.coulomb_dissipation += self.totals.coulomb_loss;
+    }
+
+    /// The pair pass alone, `times` times over, at the current state and law, with the springs not
+    /// stretched (`spring_dt = 0`) and the forces not gathered: what `rodpack bench pairs` times, per
+    /// listed pair. Returns the listed pairs and those found in contact by the last pass.
+    pub fn repeat_pair_pass(&mut self, times: u64) -> PairCounts {
+        let shear = !self.drive.is_rest();
+        dispatch_law!(self.kind, L => {
+            self.fill_bodies::<L>();
+            for _ in 0..times {
+                if shear { self.pair_pass::<L, true>(0.0) } else { self.pair_pass::<L, false>(0.0) }
+            }
+        });
+        self.pair_counts()
+    }
+
+    /// The listed pairs, and those in contact at the last force evaluation.
+    pub fn pair_counts(&self) -> PairCounts {
+        let list = &self.list;
+        let listed = list.count.iter().map(|&c| c as u64).sum();
+        let in_contact = (0..self.rods.len())
+            .map(|i| (0..list.count[i] as usize).filter(|&k| self.results[list.slot(i, k)].in_contact).count() as u64)
+            .sum();
+        PairCounts { listed, in_contact }
     }
 
     /// The pair pass on the packed rods (see the module page): slots, row sums and each row's own forces.

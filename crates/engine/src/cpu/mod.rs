@@ -43,6 +43,7 @@ mod forces;
 mod minimise;
 mod observe;
 mod state_io;
+pub use forces::PairCounts;
 
 use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
 use crate::boundary::LeesEdwardsBox;

@@ -5,6 +5,7 @@
 
 mod modes;
 mod neighbour;
+mod pairs;
 mod prepare;
 mod step;
 
@@ -17,6 +18,8 @@ pub enum Bench {
     Neighbour(rodpack_bench::neighbour::NeighbourArgs),
     /// Particle-steps per second of a relaxed packing under steady frictional shear.
     Step(rodpack_bench::step::StepArgs),
+    /// The CPU pair pass alone: nanoseconds per listed pair, and how many listed pairs are in contact.
+    Pairs(rodpack_bench::pairs::PairsArgs),
     /// Wall time, iterations and neighbour builds to a converged frictionless packing, and its z, pressure
     /// and rattlers.
     Prepare(rodpack_bench::prepare::PrepareArgs),
@@ -28,6 +31,7 @@ pub fn run(bench: &Bench) -> Result<()> {
     match bench {
         Bench::Neighbour(a) => rodpack_bench::neighbour::run(a, &mut |line| neighbour::print(a, line)),
         Bench::Step(a) => rodpack_bench::step::run(a, &mut |line| step::print(a, line)),
+        Bench::Pairs(a) => rodpack_bench::pairs::run(a, &mut |line| pairs::print(a, line)),
         Bench::Prepare(a) => rodpack_bench::prepare::run(a, &mut |line| prepare::print(a, line)),
         Bench::Modes(a) => modes::run(a),
     }

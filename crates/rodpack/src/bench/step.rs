@@ -84,6 +84,7 @@ fn print_relaxation(r: &Relaxation) {
             format!("partially relaxed (not converged: {})", f.stop_reason().as_deref().unwrap_or("iteration limit"))
         }
     );
+    println!("  relaxed state hash {:016x}", r.state_hash);
 }
 
 fn print_timed_step(t: &TimedStep) {
@@ -100,7 +101,7 @@ fn print_timed_step(t: &TimedStep) {
 
 fn print_header() {
     println!(
-        "  {:>7} {:>7} {:>5} {:>12} {:>16} {:>12} {:>15} {:>13} {:>13} {:>14}",
+        "  {:>7} {:>7} {:>5} {:>12} {:>16} {:>12} {:>15} {:>13} {:>13} {:>14} {:>10} {:>16}",
         "backend",
         "threads",
         "batch",
@@ -110,14 +111,16 @@ fn print_header() {
         "builds(timed)",
         "contacts/rod",
         "shear_stress",
-        "host us/step"
+        "host us/step",
+        "other_load",
+        "end hash"
     );
 }
 
 fn print_row(r: &StepRow) {
     let host = r.host_us_per_step.map(|h| format!("{h:.1}")).unwrap_or_else(|| "-".into());
     println!(
-        "  {:>7} {:>7} {:>5} {:>12.3} {:>16.4e} {:>12.4e} {:>15} {:>13.3} {:>13.5e} {host:>14} {:>10}",
+        "  {:>7} {:>7} {:>5} {:>12.3} {:>16.4e} {:>12.4e} {:>15} {:>13.3} {:>13.5e} {host:>14} {:>10} {:>16x}",
         r.backend,
         r.threads,
         r.batch,
@@ -127,6 +130,7 @@ fn print_row(r: &StepRow) {
         r.builds,
         r.contacts_per_rod,
         r.shear_stress,
-        fmt_other_load(r.other_load)
+        fmt_other_load(r.other_load),
+        r.end_hash
     );
 }
