@@ -106,7 +106,8 @@ pub fn run(a: &PairsArgs, emit: Emit<PairsLine>) -> Result<()> {
         for (scene, skin) in [(Scene::Step, DEFAULT_SKIN), (Scene::Fire, fire_skin)] {
             for &threads in &a.threads {
                 let options = CpuOptions { threads, numerics: NumericsOptions { skin, ..Default::default() } };
-                let mut b = CpuBackend::from_state(&state, options)?;
+                // a backend lists pairs at its state's skin
+                let mut b = CpuBackend::from_state(&SystemState { skin, ..state.clone() }, options)?;
                 if scene == Scene::Step {
                     b.set_law(ContactParameters::standard(0.5))?;
                     b.set_drive(Drive::Steady { rate: 1e-5 });
