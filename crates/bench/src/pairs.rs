@@ -67,6 +67,9 @@ pub struct PairsRow {
     pub n: usize,
     /// Wall nanoseconds per listed pair and pass.
     pub ns_per_pair: f64,
+    /// CPU nanoseconds of the process (all its threads) per listed pair and pass: on a shared machine
+    /// less disturbed than the wall time by the time other processes hold the cores (`None`: no `/proc`).
+    pub cpu_ns_per_pair: Option<f64>,
     pub seconds: f64,
     pub other_load: Option<f64>,
     /// [`state_hash`] of the state after the passes (the slots' forces and springs included).
@@ -119,13 +122,15 @@ pub fn run(a: &PairsArgs, emit: Emit<PairsLine>) -> Result<()> {
                 let t0 = Instant::now();
                 let counts = b.repeat_pair_pass(a.repeats);
                 let seconds = t0.elapsed().as_secs_f64();
+                let per_pair = 1e9 / (a.repeats as f64 * counts.listed as f64);
                 emit(PairsLine::Row(PairsRow {
                     scene,
                     skin,
                     threads,
                     counts,
                     n: case.n,
-                    ns_per_pair: seconds * 1e9 / (a.repeats as f64 * counts.listed as f64),
+                    ns_per_pair: seconds * per_pair,
+                    cpu_ns_per_pair: load.as_ref().and_then(OtherLoad::own_seconds).map(|c| c * per_pair),
                     seconds,
                     other_load: load.as_ref().and_then(OtherLoad::cores),
                     slots_hash: state_hash(&b.export_state()),

@@ -19,8 +19,18 @@ pub fn print(a: &PairsArgs, line: PairsLine) -> Result<()> {
             println!("case alpha {} phi {} N {}", case.alpha, fmt_phi(case.phi), case.n);
             println!("  FIRE: {fire_iterations} iterations, energy {fire_energy:.6e}, relaxed state hash {relaxed_hash:016x}");
             println!(
-                "  {:>5} {:>5} {:>7} {:>12} {:>10} {:>10} {:>8} {:>8} {:>10} {:>16}",
-                "scene", "skin", "threads", "listed/rod", "z", "apart", "ns/pair", "seconds", "other_load", "slots hash"
+                "  {:>5} {:>5} {:>7} {:>12} {:>10} {:>10} {:>8} {:>12} {:>8} {:>10} {:>16}",
+                "scene",
+                "skin",
+                "threads",
+                "listed/rod",
+                "z",
+                "apart",
+                "ns/pair",
+                "cpu ns/pair",
+                "seconds",
+                "other_load",
+                "slots hash"
             );
         }
         PairsLine::Row(r) => {
@@ -29,13 +39,14 @@ pub fn print(a: &PairsArgs, line: PairsLine) -> Result<()> {
                 Scene::Fire => "fire",
             };
             println!(
-                "  {scene:>5} {:>5} {:>7} {:>12.3} {:>10.3} {:>10.3} {:>8.2} {:>8.3} {:>10} {:>16x}",
+                "  {scene:>5} {:>5} {:>7} {:>12.3} {:>10.3} {:>10.3} {:>8.2} {:>12} {:>8.3} {:>10} {:>16x}",
                 r.skin,
                 r.threads,
                 r.listed_per_rod(),
                 r.z(),
                 r.apart(),
                 r.ns_per_pair,
+                r.cpu_ns_per_pair.map(|c| format!("{c:.2}")).unwrap_or_else(|| "n/a".into()),
                 r.seconds,
                 fmt_other_load(r.other_load),
                 r.slots_hash
