@@ -20,17 +20,7 @@ pub fn print(a: &PairsArgs, line: PairsLine) -> Result<()> {
             println!("  FIRE: {fire_iterations} iterations, energy {fire_energy:.6e}, relaxed state hash {relaxed_hash:016x}");
             println!(
                 "  {:>5} {:>5} {:>7} {:>12} {:>10} {:>10} {:>8} {:>12} {:>8} {:>10} {:>16}",
-                "scene",
-                "skin",
-                "threads",
-                "listed/rod",
-                "z",
-                "apart",
-                "ns/pair",
-                "cpu ns/pair",
-                "seconds",
-                "other_load",
-                "slots hash"
+                "scene", "skin", "threads", "listed/rod", "z", "apart", "ns/pair", "cpu ns/pair", "seconds", "other_load", "slots hash"
             );
         }
         PairsLine::Row(r) => {
