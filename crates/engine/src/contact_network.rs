@@ -4,7 +4,7 @@
 //! ([`contact_geometry`]), so a network and the stress of the same state agree.
 
 use crate::contact::{contact_geometry, Body, ContactGeometry};
-use crate::state::{ContactEntry, SystemState};
+use crate::state::{Configuration, ContactEntry, SystemState};
 use crate::vec3::{Real, Vec3};
 
 /// One touching pair `i < j`.
@@ -51,16 +51,20 @@ pub fn contact_network(state: &SystemState) -> Vec<ContactRecord> {
 pub(crate) fn touching(state: &SystemState) -> impl Iterator<Item = (&ContactEntry, ContactGeometry)> {
     let c = &state.configuration;
     let offset = c.bx.lees_edwards_offset();
-    let body = move |q: usize| Body {
+    state.contacts.iter().filter(|e| e.in_contact).filter_map(move |e| {
+        let g = contact_geometry(&c.bx, offset, &body_at_rest(c, e.i as usize), &body_at_rest(c, e.j as usize))?;
+        Some((e, g))
+    })
+}
+
+/// Rod `q` of `c` as the pair geometry reads it, at rest (what the geometry of a state's contacts needs).
+pub(crate) fn body_at_rest(c: &Configuration, q: usize) -> Body {
+    Body {
         position: c.positions[q],
         axis: c.axes[q],
         half_length: 0.5 * c.shapes[q].length,
         diameter: c.shapes[q].diameter,
         velocity: Vec3::ZERO,
         angular_velocity: Vec3::ZERO,
-    };
-    state.contacts.iter().filter(|e| e.in_contact).filter_map(move |e| {
-        let g = contact_geometry(&c.bx, offset, &body(e.i as usize), &body(e.j as usize))?;
-        Some((e, g))
-    })
+    }
 }

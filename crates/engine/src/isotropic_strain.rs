@@ -13,9 +13,10 @@
 //! preparation's affine compression step (`rodpack_protocols::prepare`), to the bit.
 
 use crate::boundary::LeesEdwardsBox;
-use crate::contact::{contact_geometry, Body};
+use crate::contact::contact_geometry;
+use crate::contact_network::body_at_rest;
 use crate::state::SystemState;
-use crate::vec3::{Real, Vec3};
+use crate::vec3::Real;
 
 /// Scale `state`'s box to a cubic box of edge `edge` (its strain kept) and its centres by `edge / Lx`,
 /// advancing the springs of its contacts by the tangential part of their affine relative displacement.
@@ -24,16 +25,8 @@ pub fn scale_to_cubic_box(state: &mut SystemState, edge: Real) {
     if state.has_springs {
         let c = &state.configuration;
         let offset = c.bx.lees_edwards_offset();
-        let body = |q: usize| Body {
-            position: c.positions[q],
-            axis: c.axes[q],
-            half_length: 0.5 * c.shapes[q].length,
-            diameter: c.shapes[q].diameter,
-            velocity: Vec3::ZERO,
-            angular_velocity: Vec3::ZERO,
-        };
         for e in state.contacts.iter_mut().filter(|e| e.in_contact) {
-            if let Some(g) = contact_geometry(&c.bx, offset, &body(e.i as usize), &body(e.j as usize)) {
+            if let Some(g) = contact_geometry(&c.bx, offset, &body_at_rest(c, e.i as usize), &body_at_rest(c, e.j as usize)) {
                 let d = g.separation * (ratio - 1.0);
                 e.spring += d - g.normal * d.dot(g.normal);
             }
@@ -54,6 +47,7 @@ mod tests {
     use crate::cpu::{CpuBackend, CpuOptions};
     use crate::particle::Shape;
     use crate::state::Configuration;
+    use crate::vec3::Vec3;
 
     /// Two crossed rods (i along x above j along y), the centres off the crossing so that `D` has a
     /// tangential part: `D = (0.5, -0.3, 0.95)`, `e = z`.
