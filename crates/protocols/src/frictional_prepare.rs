@@ -32,7 +32,7 @@ use rodpack_engine::error::EngineError;
 use rodpack_engine::fire::{FireOptions, FireReport};
 use rodpack_engine::isotropic_strain::scale_to_cubic_box;
 use rodpack_engine::particle::Shape;
-use rodpack_engine::state::{Configuration, SystemState};
+use rodpack_engine::state::{Configuration, ContactEntry, SystemState};
 use rodpack_engine::vec3::{Real, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -189,13 +189,14 @@ impl FrictionalBalance {
 pub fn frictional_balance(backend: &mut dyn Backend, tolerance: Real) -> Result<FrictionalBalance, EngineError> {
     let law = backend.law();
     let mut state = backend.export_state();
-    let over_cap = state
-        .contacts
-        .iter()
-        .filter(|e| e.in_contact && law.k_t * e.spring.norm() > law.mu * (e.force - e.tangential_force).norm() * (1.0 + AT_CAP_SLACK))
-        .count();
     // a law without a spring has no cap either
-    let over_cap = if state.has_springs && law.mu > 0.0 { over_cap } else { 0 };
+    let frictional = state.has_springs && law.mu > 0.0;
+    let normal = |e: &ContactEntry| (e.force - e.tangential_force).norm();
+    let over_cap = if frictional {
+        state.contacts.iter().filter(|e| e.in_contact && law.k_t * e.spring.norm() > law.mu * normal(e) * (1.0 + AT_CAP_SLACK)).count()
+    } else {
+        0
+    };
     state.velocities.iter_mut().chain(state.angular_momenta.iter_mut()).for_each(|v| *v = Vec3::ZERO);
     backend.import_state(&state)?;
     backend.set_law(law)?;
@@ -210,14 +211,11 @@ pub fn frictional_balance(backend: &mut dyn Backend, tolerance: Real) -> Result<
         .map(|(t, s)| t.norm() / (0.5 * s.length))
         .fold(0.0, Real::max);
     let touching: Vec<_> = state.contacts.iter().filter(|e| e.in_contact).collect();
-    let at_cap = touching
-        .iter()
-        .filter(|e| {
-            law.mu > 0.0
-                && state.has_springs
-                && e.tangential_force.norm() >= law.mu * (e.force - e.tangential_force).norm() * (1.0 - AT_CAP_SLACK)
-        })
-        .count();
+    let at_cap = if frictional {
+        touching.iter().filter(|e| e.tangential_force.norm() >= law.mu * normal(e) * (1.0 - AT_CAP_SLACK)).count()
+    } else {
+        0
+    };
     Ok(FrictionalBalance { max_force, max_torque_over_half_length, tolerance, contacts: touching.len(), at_cap, over_cap })
 }
 
