@@ -19,11 +19,13 @@ use rodpack_engine::select::{backend_from_state, BackendChoice};
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::frictional_prepare::{dilute_start, FrictionalPreparation};
 use rodpack_protocols::oscillate::OscillateRun;
+use rodpack_protocols::prepare::PROGRESS_SECONDS;
 use rodpack_protocols::prepare::{prepare_packing_kept, prepare_with, MinimisedStart, PrepareResult, SearchCheckpoint, SearchKeeping};
 use rodpack_protocols::quasistatic::{QuasistaticRun, QuasistaticSpec};
 use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::record::{Progress, ProtocolError};
 use rodpack_protocols::sampled::SampledRun;
+use rodpack_protocols::stints::StintRun;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::cell::Cell;
@@ -106,6 +108,12 @@ impl std::str::FromStr for BatchSize {
             _ => Err(format!("`{s}` is not a batch size: give auto or a whole number of jobs, 1 or more (1: every job alone)")),
         }
     }
+}
+
+/// How a run of stints ([`Executor::stints`]) ended: finished, on its backend, or stopped.
+enum Ran<R> {
+    Finished(Box<dyn Backend>, R),
+    Stopped(Outcome),
 }
 
 /// A job the runner has claimed: its packing's box rule (its own, for a packing) and its checkpoint.
@@ -281,38 +289,21 @@ impl Executor<'_> {
     }
 
     /// A packing jammed with friction, from random sequential addition at [`FRICTIONAL_START_FRACTION`] of
-    /// its `phi` (made on the CPU, then handed to the chosen backend). A stop asked for ends it `Stopped`
-    /// between two stints; it then starts over on the next run (no checkpoint is written yet).
+    /// its `phi` (made on the CPU, then handed to the chosen backend), or from its checkpoint.
     fn frictional_packing(&self, r: &Ready, packing: &PackingJob) -> Result<Outcome, JobError> {
         let job = r.job;
-        let spec = packing.frictional_spec().expect("a packing with a law");
-        let start = dilute_start(&packing.prepare_spec(), FRICTIONAL_START_FRACTION)?;
-        let start = CpuBackend::new(start, spec.law, self.options(r.box_rule))?.export_state();
-        let mut b = self.open(&start, r.box_rule)?;
-        let mut run = FrictionalPreparation::start(&mut *b, spec)?;
-        let started = Instant::now();
-        let mut last = started;
-        while !run.is_done() {
-            if self.stopping() {
-                return Ok(Outcome::Stopped { checkpoint_kept: false });
-            }
-            run.advance(&mut *b)?;
-            if last.elapsed().as_secs_f64() >= rodpack_protocols::prepare::PROGRESS_SECONDS {
-                last = Instant::now();
-                let seconds = started.elapsed().as_secs_f64();
-                (self.progress)(
-                    job,
-                    &Progress {
-                        protocol: "prepare",
-                        samples_done: run.rescales as usize,
-                        samples_total: 0,
-                        strain: 0.0,
-                        steps_per_second: run.md_steps as f64 / seconds.max(1e-9),
-                        minimisation: None,
-                    },
-                );
-            }
-        }
+        let start = || -> Result<_, JobError> {
+            let spec = packing.frictional_spec().expect("a packing with a law");
+            let start = dilute_start(&packing.prepare_spec(), FRICTIONAL_START_FRACTION)?;
+            let start = CpuBackend::new(start, spec.law, self.options(r.box_rule))?.export_state();
+            let mut b = self.open(&start, r.box_rule)?;
+            let run = FrictionalPreparation::start(&mut *b, spec)?;
+            Ok((b, run))
+        };
+        let (mut b, run) = match self.stints(r, start)? {
+            Ran::Finished(b, run) => (b, run),
+            Ran::Stopped(outcome) => return Ok(outcome),
+        };
         let result = run.finish(&mut *b)?;
         (self.say)(
             job,
@@ -338,35 +329,54 @@ impl Executor<'_> {
         Ok(outcome)
     }
 
-    /// A quasistatic run alone, from its checkpoint or its packing: a checkpoint after an increment every
-    /// `checkpoint_seconds`, and when a stop is asked for (also in the middle of a relaxation, which then
-    /// stops at once: the increments since the last checkpoint are made again on the next run, exactly).
+    /// A quasistatic run alone, from its checkpoint or its packing.
     fn quasistatic(&self, r: &Ready, spec: QuasistaticSpec) -> Result<Outcome, JobError> {
+        let start = || -> Result<_, JobError> {
+            let mut b = self.open(&self.packing_of(r.job)?, r.box_rule)?;
+            let run = QuasistaticRun::start(&mut *b, spec)?;
+            Ok((b, run))
+        };
+        Ok(match self.stints(r, start)? {
+            Ran::Finished(b, run) => Outcome::Done(with_final_state(records::quasistatic(&run.finish(&*b)), &*b)),
+            Ran::Stopped(outcome) => outcome,
+        })
+    }
+
+    /// A run of stints ([`StintRun`]) alone, from the job's checkpoint or by `start`, to its end or to a
+    /// stop: a checkpoint after a stint every `checkpoint_seconds`, and when a stop is asked for (also in
+    /// the middle of a relaxation, which then stops at once: the stints since the last checkpoint are made
+    /// again on the next run, exactly). Each stint counts as a sample against the run's sample budget;
+    /// progress is reported after the first stint, then at most every [`PROGRESS_SECONDS`], and from
+    /// inside a long stint's minimisation.
+    fn stints<R: StintRun + Serialize + DeserializeOwned>(
+        &self,
+        r: &Ready,
+        start: impl FnOnce() -> Result<(Box<dyn Backend>, R), JobError>,
+    ) -> Result<Ran<R>, JobError> {
         let job = r.job;
         let (mut b, mut run) = match &r.checkpoint {
             Some(bytes) => {
-                let (state, run) = records::resume::<QuasistaticRun>(bytes)?;
+                let (state, run) = records::resume::<R>(bytes)?;
                 (self.open(&state, r.box_rule)?, run)
             }
-            None => {
-                let mut b = self.open(&self.packing_of(job)?, r.box_rule)?;
-                let run = QuasistaticRun::start(&mut *b, spec)?;
-                (b, run)
-            }
+            None => start()?,
         };
-        let checkpoint = |run: &QuasistaticRun, b: &dyn Backend| {
-            self.store.write_job(&job.entry(), &records::checkpoint(&b.export_state(), run, &run.samples, &[]))
-        };
+        let checkpoint =
+            |run: &R, b: &dyn Backend| self.store.write_job(&job.entry(), &records::checkpoint(&b.export_state(), run, run.samples(), &[]));
         let mut last_checkpoint = Instant::now();
+        let mut last_progress: Option<Instant> = None;
         let mut checkpoint_kept = r.checkpoint.is_some();
         while !run.is_done() {
-            if !run.advance(&mut *b, self.stop)? {
-                return Ok(Outcome::Stopped { checkpoint_kept });
+            if !run.advance(&mut *b, self.stop, &mut |p| (self.progress)(job, p))? {
+                return Ok(Ran::Stopped(Outcome::Stopped { checkpoint_kept }));
             }
-            (self.progress)(job, &run.progress());
+            if last_progress.is_none_or(|t| t.elapsed().as_secs_f64() >= PROGRESS_SECONDS) {
+                last_progress = Some(Instant::now());
+                (self.progress)(job, &run.progress());
+            }
             if (self.spend_a_sample() || self.stopping()) && !run.is_done() {
                 checkpoint(&run, &*b)?;
-                return Ok(Outcome::Stopped { checkpoint_kept: true });
+                return Ok(Ran::Stopped(Outcome::Stopped { checkpoint_kept: true }));
             }
             if last_checkpoint.elapsed().as_secs_f64() >= self.checkpoint_seconds && !run.is_done() {
                 checkpoint(&run, &*b)?;
@@ -374,7 +384,7 @@ impl Executor<'_> {
                 last_checkpoint = Instant::now();
             }
         }
-        Ok(Outcome::Done(with_final_state(records::quasistatic(&run.finish(&*b)), &*b)))
+        Ok(Ran::Finished(b, run))
     }
 
     /// A ramp or an oscillation as a member of a batch (`None`: another kind, which runs alone).

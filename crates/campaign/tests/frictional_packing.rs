@@ -4,7 +4,8 @@
 
 use rodpack_campaign::jobs::{expand, Job, JobKind};
 use rodpack_campaign::load::{load, parse};
-use rodpack_campaign::run::run;
+use rodpack_campaign::run::{run, RunOptions};
+use rodpack_campaign::status::status;
 use rodpack_campaign::store::{Status, Store};
 use rodpack_engine::state::SystemState;
 use rodpack_testkit::{campaign_file, on_cpu};
@@ -83,4 +84,44 @@ fn a_run_stores_the_frictional_packing_with_its_springs_and_shears_it() {
     assert!(state.has_springs && state.contacts.iter().any(|e| e.in_contact && e.spring.norm() > 0.0));
     let ramp = jobs.iter().find(|j| j.kind() == JobKind::Ramp).unwrap();
     assert_eq!(store.read_job_data(&ramp.id).unwrap().0, Status::Done);
+}
+
+/// A frictional packing is a run of stints in the executor's one loop: stopped part way through its
+/// compression, then at the end of it (the relaxation still to come), and resumed twice, it stores the
+/// packing of an uninterrupted run to the bit, and each stop leaves a checkpoint that the next run takes up.
+#[test]
+fn a_frictional_packing_stopped_in_its_compression_and_before_its_relaxation_resumes_to_the_same_bits() {
+    let text =
+        "name: frictional\nstore: store\npacking: { n: 70, alpha: 1.0, phi: 0.64, seed: 5, fire_tolerance: 1.0e-10, law: { mu: 0.5 }, \
+                compression_rate: 2e-2 }\n";
+    let whole = load(&campaign_file("frictional-whole", text)).unwrap();
+    run(&whole, &on_cpu(), &|_, _| {}).unwrap();
+    let packing = expand(&whole.spec).remove(0);
+    let store = Store::open(&whole.store()).unwrap();
+    let (status_whole, _, data) = store.read_job_data(&packing.id).unwrap();
+    assert_eq!(status_whole, Status::Done);
+    let rescales = data.results["rescales"] as usize;
+    assert!(rescales > 40 && data.results["relaxations"] == 1.0, "{:?}", data.results);
+
+    let parts = load(&campaign_file("frictional-parts", text)).unwrap();
+    for budget in [20, rescales - 20] {
+        let stopped =
+            run(&parts, &RunOptions { stop_after_samples: Some(budget), checkpoint_seconds: 1e9, ..on_cpu() }, &|_, _| {}).unwrap();
+        assert!(stopped.interrupted, "stopped after {budget} stints");
+        let held: Vec<_> = status(&parts).unwrap().into_iter().filter(|(_, s, _)| *s == Status::Running).collect();
+        assert_eq!(held.len(), 1, "the packing holds a checkpoint after {budget} stints");
+    }
+    let resumed = run(&parts, &on_cpu(), &|_, _| {}).unwrap();
+    assert!(!resumed.interrupted && resumed.failed.is_empty(), "{resumed:?}");
+    let parts_store = Store::open(&parts.store()).unwrap();
+    let (_, _, resumed_data) = parts_store.read_job_data(&packing.id).unwrap();
+    let state = |s: &Store| {
+        let (_, bytes) = s.read(&packing.id).unwrap();
+        let (state, ()): (SystemState, ()) = bincode::deserialize(&bytes.unwrap()).unwrap();
+        format!("{state:?}")
+    };
+    assert!(state(&store) == state(&parts_store), "the packing differs after two resumes");
+    for key in ["phi_reached", "pressure", "contact_number", "at_cap_fraction", "tangential_energy", "md_steps", "rescales"] {
+        assert_eq!(data.results[key].to_bits(), resumed_data.results[key].to_bits(), "{key}");
+    }
 }

@@ -17,24 +17,27 @@
 //! it is compared with is [`FRICTIONAL_ISOSTATIC_CONTACT_NUMBER`] (docs/model-notes.md, "Frictional
 //! preparation", for its derivation and for the choice of the rate).
 //!
-//! A run is a sequence of [`FrictionalPreparation::advance`] calls, each one compression stint or one
-//! relaxation; the run and the backend's exported state between two calls are a checkpoint, and a run
+//! A run is a sequence of [`StintRun::advance`] calls, each one compression stint or one
+//! relaxation (which an interrupt stops at once); the run and the backend's exported state between two calls are a checkpoint, and a run
 //! resumed from one gives the packing of an uninterrupted run to the bit (on the same backend).
 
 use crate::prepare::{carries_load, rods_with_fewer_contacts, Compression, PrepareResult, PrepareSpec, Start};
-use crate::record::{Cost, ErrorIndicators, Meter};
+use crate::record::{Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use crate::stints::StintRun;
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::{check_box, BoxRule};
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::contact_forces::{contact_forces, ContactForces};
 use rodpack_engine::drive::Drive;
 use rodpack_engine::error::EngineError;
-use rodpack_engine::fire::{FireOptions, FireReport};
+use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress, FireReport};
 use rodpack_engine::isotropic_strain::scale_to_cubic_box;
+use rodpack_engine::observables::Observables;
 use rodpack_engine::particle::Shape;
 use rodpack_engine::state::{Configuration, ContactEntry, SystemState};
 use rodpack_engine::vec3::{Real, Vec3};
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::AtomicBool;
 
 /// The frictional isostatic contact number of rods, `z_iso = 4`: a frictional contact carries three
 /// unknown force components and a rod has six equations of balance (three of force, three of torque: the
@@ -240,7 +243,7 @@ enum Stage {
 }
 
 /// A frictional preparation in progress (see the module page). With the backend's exported state between
-/// two [`FrictionalPreparation::advance`] calls it is a checkpoint.
+/// two [`StintRun::advance`] calls it is a checkpoint.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FrictionalPreparation {
     pub spec: FrictionalPrepareSpec,
@@ -253,6 +256,41 @@ pub struct FrictionalPreparation {
     pub relaxations: Vec<FireReport>,
     pub stop: Option<FrictionalStop>,
     pub meter: Meter,
+}
+
+impl StintRun for FrictionalPreparation {
+    fn is_done(&self) -> bool {
+        self.stage == Stage::Done
+    }
+
+    /// One compression stint (a rescale and its MD steps, which no interrupt stops: they are a few steps)
+    /// or one relaxation, which `interrupt` stops at once (`false`: nothing recorded).
+    fn advance(
+        &mut self,
+        backend: &mut dyn Backend,
+        interrupt: Option<&AtomicBool>,
+        progress: &mut dyn FnMut(&Progress),
+    ) -> Result<bool, ProtocolError> {
+        let mut meter = std::mem::take(&mut self.meter);
+        let out = meter.run(backend, |b| match self.stage {
+            Stage::Compressing => self.compress(b).map(|()| true),
+            Stage::Relaxing => self.relax(b, interrupt, progress),
+            Stage::Done => Ok(true),
+        });
+        self.meter = meter;
+        Ok(out?)
+    }
+
+    /// The rescales done in `samples_done` (no total: a pressure target's is not known ahead), the MD
+    /// steps and FIRE iterations per second.
+    fn progress(&self) -> Progress {
+        self.stint_progress()
+    }
+
+    /// None: the preparation's path is in its counts and reports.
+    fn samples(&self) -> &[Observables] {
+        &[]
+    }
 }
 
 impl FrictionalPreparation {
@@ -273,22 +311,6 @@ impl FrictionalPreparation {
             stop: None,
             meter: Meter::default(),
         })
-    }
-
-    pub fn is_done(&self) -> bool {
-        self.stage == Stage::Done
-    }
-
-    /// One compression stint (a rescale and its MD steps) or one relaxation.
-    pub fn advance(&mut self, backend: &mut dyn Backend) -> Result<(), EngineError> {
-        let mut meter = std::mem::take(&mut self.meter);
-        let out = meter.run(backend, |b| match self.stage {
-            Stage::Compressing => self.compress(b),
-            Stage::Relaxing => self.relax(b),
-            Stage::Done => Ok(()),
-        });
-        self.meter = meter;
-        out
     }
 
     fn compress(&mut self, backend: &mut dyn Backend) -> Result<(), EngineError> {
@@ -328,12 +350,23 @@ impl FrictionalPreparation {
         Ok(())
     }
 
-    fn relax(&mut self, backend: &mut dyn Backend) -> Result<(), EngineError> {
-        let report = backend.minimise(&self.spec.relaxation())?;
+    /// The relaxation; `false` (nothing recorded, the stage unchanged) once `interrupt` stops it.
+    fn relax(
+        &mut self,
+        backend: &mut dyn Backend,
+        interrupt: Option<&AtomicBool>,
+        progress: &mut dyn FnMut(&Progress),
+    ) -> Result<bool, EngineError> {
+        let base = self.stint_progress();
+        let mut report_fire = |p: &FireProgress| progress(&Progress { minimisation: Some(*p), ..base.clone() });
+        let report = backend.minimise_with(&self.spec.relaxation(), FireHooks::new(&mut report_fire, interrupt))?;
+        if report.interrupted() {
+            return Ok(false);
+        }
         self.relaxations.push(report);
         self.stage = Stage::Done;
         if self.stop.is_some() {
-            return Ok(());
+            return Ok(true);
         }
         self.stop = Some(match self.spec.target {
             JammingTarget::Pressure { pressure, relative_tolerance }
@@ -343,12 +376,23 @@ impl FrictionalPreparation {
                     FrictionalStop::MaxRelaxations { relaxations: self.spec.max_relaxations }
                 } else {
                     self.stage = Stage::Compressing;
-                    return Ok(());
+                    return Ok(true);
                 }
             }
             _ => FrictionalStop::Reached,
         });
-        Ok(())
+        Ok(true)
+    }
+
+    fn stint_progress(&self) -> Progress {
+        Progress {
+            protocol: "frictional preparation",
+            samples_done: self.rescales as usize,
+            samples_total: 0,
+            strain: 0.0,
+            steps_per_second: self.meter.steps_per_second(),
+            minimisation: None,
+        }
     }
 
     /// The packing: its balance checked, its contacts counted.
@@ -480,6 +524,7 @@ impl FrictionalPrepareResult {
             ("stable", flag(self.stable)),
             ("balance_max_force", self.balance.max_force),
             ("balance_max_torque_over_half_length", self.balance.max_torque_over_half_length),
+            ("rescales", self.rescales as Real),
             ("md_steps", self.md_steps as Real),
             ("relaxations", self.relaxations.len() as Real),
             ("pressure_target_reached", flag(self.stop == FrictionalStop::Reached)),
@@ -488,10 +533,10 @@ impl FrictionalPrepareResult {
 }
 
 /// Run `spec` to its end on `backend` (which holds the start): [`FrictionalPreparation`] from start to finish.
-pub fn prepare_with_friction(backend: &mut dyn Backend, spec: FrictionalPrepareSpec) -> Result<FrictionalPrepareResult, EngineError> {
+pub fn prepare_with_friction(backend: &mut dyn Backend, spec: FrictionalPrepareSpec) -> Result<FrictionalPrepareResult, ProtocolError> {
     let mut run = FrictionalPreparation::start(backend, spec)?;
     while !run.is_done() {
-        run.advance(backend)?;
+        run.advance(backend, None, &mut |_| {})?;
     }
-    run.finish(backend)
+    Ok(run.finish(backend)?)
 }

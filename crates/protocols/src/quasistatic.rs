@@ -23,6 +23,7 @@ use crate::modulus_window::WindowInputs;
 use crate::oscillate::CycleResult;
 use crate::record::{invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
 use crate::sampling::{strain_schedule, StrainSampling};
+use crate::stints::StintRun;
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::contact_forces::{contact_forces, ContactForces};
@@ -158,7 +159,7 @@ pub fn quasistatic(
 ) -> Result<QuasistaticResult, ProtocolError> {
     let mut run = QuasistaticRun::start(backend, spec)?;
     while !run.is_done() {
-        run.advance(backend, None)?;
+        run.advance(backend, None, &mut |_| {})?;
         progress(&run.progress());
     }
     Ok(run.finish(backend))
@@ -178,6 +179,51 @@ pub struct QuasistaticRun {
     all_converged: bool,
     /// The largest force or torque residual any relaxation stopped at.
     residual: Real,
+}
+
+impl StintRun for QuasistaticRun {
+    fn is_done(&self) -> bool {
+        self.samples.len() == self.increments.len()
+    }
+
+    /// The next increment: the affine shift, then the relaxation, then its sample. Once `interrupt` is set
+    /// the relaxation stops where it is and this returns `false` with nothing recorded: the backend is then
+    /// mid-increment, and the run continues from its last checkpoint, not from here. (The relaxations of
+    /// one increment are short: `progress` hears nothing from inside them.)
+    fn advance(
+        &mut self,
+        backend: &mut dyn Backend,
+        interrupt: Option<&AtomicBool>,
+        _progress: &mut dyn FnMut(&Progress),
+    ) -> Result<bool, ProtocolError> {
+        let (increment, fire) = (self.increments[self.samples.len()], self.spec.relaxation());
+        let report = self.meter.run(backend, |b| {
+            b.apply_affine_strain(increment);
+            b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt))
+        })?;
+        if report.interrupted() {
+            return Ok(false);
+        }
+        self.all_converged &= report.converged;
+        self.residual = self.residual.max(report.max_force.max(report.max_torque_over_half_length));
+        self.samples.push(backend.observe());
+        Ok(true)
+    }
+
+    fn progress(&self) -> Progress {
+        Progress {
+            protocol: "quasistatic",
+            samples_done: self.samples.len(),
+            samples_total: self.increments.len(),
+            strain: self.samples.last().map(|o| o.strain - self.initial.strain).unwrap_or(0.0),
+            steps_per_second: self.meter.steps_per_second(),
+            minimisation: None,
+        }
+    }
+
+    fn samples(&self) -> &[Observables] {
+        &self.samples
+    }
 }
 
 impl QuasistaticRun {
@@ -209,39 +255,6 @@ impl QuasistaticRun {
         let increments: Vec<Real> = spec.legs().into_iter().flatten().collect();
         let samples = Vec::with_capacity(increments.len());
         Ok(QuasistaticRun { spec, increments, initial, start_forces, samples, meter, all_converged: first.converged, residual: 0.0 })
-    }
-
-    pub fn is_done(&self) -> bool {
-        self.samples.len() == self.increments.len()
-    }
-
-    /// The next increment: the affine shift, then the relaxation, then its sample. Once `interrupt` is set
-    /// the relaxation stops where it is and this returns `false` with nothing recorded: the backend is then
-    /// mid-increment, and the run continues from its last checkpoint, not from here.
-    pub fn advance(&mut self, backend: &mut dyn Backend, interrupt: Option<&AtomicBool>) -> Result<bool, ProtocolError> {
-        let (increment, fire) = (self.increments[self.samples.len()], self.spec.relaxation());
-        let report = self.meter.run(backend, |b| {
-            b.apply_affine_strain(increment);
-            b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt))
-        })?;
-        if report.interrupted() {
-            return Ok(false);
-        }
-        self.all_converged &= report.converged;
-        self.residual = self.residual.max(report.max_force.max(report.max_torque_over_half_length));
-        self.samples.push(backend.observe());
-        Ok(true)
-    }
-
-    pub fn progress(&self) -> Progress {
-        Progress {
-            protocol: "quasistatic",
-            samples_done: self.samples.len(),
-            samples_total: self.increments.len(),
-            strain: self.samples.last().map(|o| o.strain - self.initial.strain).unwrap_or(0.0),
-            steps_per_second: self.meter.steps_per_second(),
-            minimisation: None,
-        }
     }
 
     /// The result: the start-up's curve, each cycle's loop, the indicators and the cost.

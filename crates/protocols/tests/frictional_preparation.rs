@@ -17,6 +17,7 @@ use rodpack_protocols::frictional_prepare::{
 use rodpack_protocols::prepare::PrepareSpec;
 use rodpack_protocols::quasistatic::{QuasistaticRun, QuasistaticSpec};
 use rodpack_protocols::ramp::{RampRun, RampSpec};
+use rodpack_protocols::stints::StintRun;
 
 const RODS: usize = 10;
 const THETA: Real = std::f64::consts::PI / 6.0;
@@ -145,18 +146,44 @@ fn a_preparation_resumed_from_a_checkpoint_gives_the_packing_of_an_uninterrupted
     let mut b = CpuBackend::new(start, spec.law, CpuOptions::default()).unwrap();
     let mut run = FrictionalPreparation::start(&mut b, spec).unwrap();
     for _ in 0..7 {
-        run.advance(&mut b).unwrap();
+        run.advance(&mut b, None, &mut |_| {}).unwrap();
     }
     let (checkpoint, state) = (run.clone(), b.export_state());
     drop((run, b));
     let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     let mut run = checkpoint;
     while !run.is_done() {
-        run.advance(&mut b).unwrap();
+        run.advance(&mut b, None, &mut |_| {}).unwrap();
     }
     let resumed = run.finish(&mut b).unwrap();
     assert_eq!(format!("{:?}", resumed.state), format!("{:?}", uninterrupted.state));
     assert_eq!((resumed.rescales, resumed.md_steps), (uninterrupted.rescales, uninterrupted.md_steps));
+}
+
+/// An interrupt leaves the compression's few steps alone and stops the relaxation at once, with nothing
+/// recorded; the run taken up again from where the compression ended gives the uninterrupted packing.
+#[test]
+fn an_interrupt_stops_the_relaxation_and_records_nothing() {
+    let (start, spec) = random_spec(1e-2, 0.66, 0.5);
+    let mut whole = CpuBackend::new(start.clone(), spec.law, CpuOptions::default()).unwrap();
+    let uninterrupted = prepare_with_friction(&mut whole, spec).unwrap();
+
+    let mut b = CpuBackend::new(start, spec.law, CpuOptions::default()).unwrap();
+    let mut run = FrictionalPreparation::start(&mut b, spec).unwrap();
+    let stop = std::sync::atomic::AtomicBool::new(true);
+    let mut at_end_of_compression = (run.clone(), b.export_state());
+    while run.advance(&mut b, Some(&stop), &mut |_| {}).unwrap() {
+        at_end_of_compression = (run.clone(), b.export_state());
+    }
+    assert!(!run.is_done() && run.relaxations.is_empty(), "the interrupted relaxation is not recorded");
+    assert_eq!(run.rescales, uninterrupted.rescales, "the compression ran to its end under the interrupt");
+    let (mut run, state) = at_end_of_compression;
+    let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    while !run.is_done() {
+        assert!(run.advance(&mut b, None, &mut |_| {}).unwrap());
+    }
+    let resumed = run.finish(&mut b).unwrap();
+    assert_eq!(format!("{:?}", resumed.state), format!("{:?}", uninterrupted.state));
 }
 
 /// The convergence check of the compression rate (docs/model-notes.md, "Frictional preparation"): 80 rods

@@ -18,6 +18,7 @@ use rodpack_protocols::prepare::{prepare, prepare_with_progress, PrepareSpec};
 use rodpack_protocols::quasistatic::{quasistatic, QuasistaticRun, QuasistaticSpec};
 use rodpack_protocols::ramp::{RampRun, RampSpec};
 use rodpack_protocols::sampling::StrainSampling;
+use rodpack_protocols::stints::StintRun;
 
 const TOLERANCE: Real = 1e-9;
 
@@ -217,7 +218,7 @@ fn the_frictional_quasistatic_agrees() {
     let (mut springs, mut largest, mut at_cap): (Real, Real, usize) = (0.0, 0.0, 0);
     while !a.is_done() {
         let steps = (cpu.counters().steps, gpu.counters().steps);
-        assert!(a.advance(&mut cpu, None).unwrap() && b.advance(&mut gpu, None).unwrap());
+        assert!(a.advance(&mut cpu, None, &mut |_| {}).unwrap() && b.advance(&mut gpu, None, &mut |_| {}).unwrap());
         let iterations = (cpu.counters().steps - steps.0, gpu.counters().steps - steps.1);
         let (sa, sb) = (cpu.export_state(), gpu.export_state());
         let pairs = |s: &SystemState| s.contacts.iter().map(|c| (c.i, c.j, c.in_contact)).collect::<Vec<_>>();
