@@ -6,6 +6,7 @@
 //! calibration of the CPU backend on this machine (particle-steps per second of a small frictional
 //! packing under shear), so they are estimates to within a factor of a few, not promises.
 
+use crate::execute::FRICTIONAL_START_FRACTION;
 use crate::job_spec::{JobSpec, TimeStepRule, SOURCE_SHA256};
 use crate::jobs::{Expansion, Job, JobKind, Value};
 use crate::store::Status;
@@ -108,6 +109,14 @@ fn estimated_steps(spec: &JobSpec, alpha: f64) -> u64 {
         rule.map_or(default, |r| r.step(default, stability_limit(law, &shapes), stiffest_two_body_period(law, &shapes)))
     };
     match spec {
+        // the compression from random sequential addition to phi (a pressure target: to the grid's phi, its
+        // first guess), at the rate and the law's default step, then its relaxations
+        JobSpec::Packing(p) if p.friction.is_some() => {
+            let spec = p.frictional_spec().expect("a packing with a law");
+            let strain = (1.0 / FRICTIONAL_START_FRACTION).ln() / 3.0;
+            let relaxations = if p.pressure.is_some() { ASSUMED_PRESSURE_RESCALES } else { 1 };
+            (strain / (spec.compression_rate * dt(&spec.law, None))).ceil() as u64 + relaxations * ASSUMED_FIRE_ITERATIONS
+        }
         // the start's share is added by the plan, once per start
         JobSpec::Packing(p) if p.pressure.is_some() => ASSUMED_PRESSURE_RESCALES * ASSUMED_RESCALE_ITERATIONS,
         JobSpec::Packing(_) => ASSUMED_FIRE_ITERATIONS,

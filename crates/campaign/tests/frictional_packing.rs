@@ -125,3 +125,20 @@ fn a_frictional_packing_stopped_in_its_compression_and_before_its_relaxation_res
         assert_eq!(data.results[key].to_bits(), resumed_data.results[key].to_bits(), "{key}");
     }
 }
+
+/// The plan costs a frictional packing as its compression (from the dilute start to its `phi`, at its
+/// rate and the law's default step) and its relaxation, not as a frictionless packing's FIRE alone.
+#[test]
+fn the_plan_costs_a_frictional_packing_by_its_compression_rate() {
+    let steps = |extra: &str| {
+        let text = format!("name: t\npacking: {{ n: 150, alpha: 1.0, phi: 0.66, seed: 1{extra} }}\n");
+        let expansion = rodpack_campaign::jobs::expansion(&parse("t.yaml", &text).unwrap());
+        rodpack_campaign::plan::plan(&expansion, 1e6, &Default::default()).jobs[0].estimated_steps
+    };
+    let fire = rodpack_campaign::plan::ASSUMED_FIRE_ITERATIONS;
+    assert_eq!(steps(""), fire);
+    let (slow, fast) =
+        (steps(", law: { mu: 0.1 }, compression_rate: 1e-4") - fire, steps(", law: { mu: 0.1 }, compression_rate: 1e-3") - fire);
+    // ln(4)/3 of linear strain at 1e-4 and the default step of the law (about 0.05 for alpha 1): thousands of steps
+    assert!(slow > 10_000 && slow.abs_diff(10 * fast) <= 10, "{slow} and {fast}");
+}

@@ -11,32 +11,51 @@
 //! re-evaluates them ([`crate::backend::Backend::set_law`] with the same law), which projects and caps
 //! the springs as every evaluation does. Without contacts (a state at rest, cleared) this is the
 //! preparation's affine compression step (`rodpack_protocols::prepare`), to the bit.
+//!
+//! A backend does the same to the state it holds with [`crate::backend::Backend::scale_box`]: the CPU
+//! backend in place (the spring increment of each contact is [`affine_spring_increment`], here and there),
+//! without the rebuild of the neighbour table an import makes; the others by export, this, and import.
 
 use crate::boundary::LeesEdwardsBox;
-use crate::contact::contact_geometry;
+use crate::contact::{contact_geometry, Body};
 use crate::contact_network::body_at_rest;
 use crate::state::SystemState;
-use crate::vec3::Real;
+use crate::vec3::{Real, Vec3};
+
+/// What an isotropic strain by `ratio` adds to the spring of the contact of `i` and `j` (at rest, in
+/// `bx` with the Lees-Edwards `offset`): the tangential part of `(ratio - 1) D`; `None` when they do not
+/// touch.
+pub(crate) fn affine_spring_increment(bx: &LeesEdwardsBox, offset: Real, i: &Body, j: &Body, ratio: Real) -> Option<Vec3> {
+    contact_geometry(bx, offset, i, j).map(|g| {
+        let d = g.separation * (ratio - 1.0);
+        d - g.normal * d.dot(g.normal)
+    })
+}
 
 /// Scale `state`'s box to a cubic box of edge `edge` (its strain kept) and its centres by `edge / Lx`,
 /// advancing the springs of its contacts by the tangential part of their affine relative displacement.
 pub fn scale_to_cubic_box(state: &mut SystemState, edge: Real) {
+    let bx = scaled_cubic_box(&state.configuration.bx, edge);
     let ratio = edge / state.configuration.bx.lengths.x;
     if state.has_springs {
         let c = &state.configuration;
         let offset = c.bx.lees_edwards_offset();
         for e in state.contacts.iter_mut().filter(|e| e.in_contact) {
-            if let Some(g) = contact_geometry(&c.bx, offset, &body_at_rest(c, e.i as usize), &body_at_rest(c, e.j as usize)) {
-                let d = g.separation * (ratio - 1.0);
-                e.spring += d - g.normal * d.dot(g.normal);
+            if let Some(d) = affine_spring_increment(&c.bx, offset, &body_at_rest(c, e.i as usize), &body_at_rest(c, e.j as usize), ratio) {
+                e.spring += d;
             }
         }
     }
     let c = &mut state.configuration;
-    c.bx = LeesEdwardsBox { strain: c.bx.strain, ..LeesEdwardsBox::cubic(edge) };
+    c.bx = bx;
     for p in &mut c.positions {
         *p *= ratio;
     }
+}
+
+/// The cubic box of edge `edge` with `bx`'s shear strain.
+pub fn scaled_cubic_box(bx: &LeesEdwardsBox, edge: Real) -> LeesEdwardsBox {
+    LeesEdwardsBox { strain: bx.strain, ..LeesEdwardsBox::cubic(edge) }
 }
 
 #[cfg(test)]
@@ -47,7 +66,6 @@ mod tests {
     use crate::cpu::{CpuBackend, CpuOptions};
     use crate::particle::Shape;
     use crate::state::Configuration;
-    use crate::vec3::Vec3;
 
     /// Two crossed rods (i along x above j along y), the centres off the crossing so that `D` has a
     /// tangential part: `D = (0.5, -0.3, 0.95)`, `e = z`.

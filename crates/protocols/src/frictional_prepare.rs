@@ -5,7 +5,7 @@
 //! box is compressed isotropically with MD under the spec's law, dashpots on, the contact history carried:
 //! every `M` steps the box edge shrinks by `exp(-rate M dt)`, `M` the most steps whose strain stays within
 //! [`FrictionalPrepareSpec::rescale_strain`] (an affine step that loads the springs by the relative
-//! displacement it makes, [`scale_to_cubic_box`]), until the target is reached (the volume fraction exactly; a pressure when the
+//! displacement it makes, [`Backend::scale_box`]), until the target is reached (the volume fraction exactly; a pressure when the
 //! contact pressure of the dynamics reaches it). Then the packing is relaxed with the springs kept: FIRE
 //! with the history carried along the path and the Coulomb cap on, the dashpots off (the frictional
 //! `quasistatic`'s relaxation, [`FireOptions::friction`]). A relaxed packing whose pressure falls below a
@@ -31,7 +31,6 @@ use rodpack_engine::contact_forces::{contact_forces, ContactForces};
 use rodpack_engine::drive::Drive;
 use rodpack_engine::error::EngineError;
 use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress, FireReport};
-use rodpack_engine::isotropic_strain::scale_to_cubic_box;
 use rodpack_engine::observables::Observables;
 use rodpack_engine::particle::Shape;
 use rodpack_engine::state::{Configuration, ContactEntry, SystemState};
@@ -252,6 +251,8 @@ pub struct FrictionalPreparation {
     pub rescales: u64,
     /// MD steps of the compression.
     pub md_steps: u64,
+    /// The linear strain of the compression so far, `ln(L_start / L)`.
+    pub compression_strain: Real,
     /// Every relaxation's report, in order.
     pub relaxations: Vec<FireReport>,
     pub stop: Option<FrictionalStop>,
@@ -307,6 +308,7 @@ impl FrictionalPreparation {
             stage: Stage::Compressing,
             rescales: 0,
             md_steps: 0,
+            compression_strain: 0.0,
             relaxations: Vec::new(),
             stop: None,
             meter: Meter::default(),
@@ -314,7 +316,7 @@ impl FrictionalPreparation {
     }
 
     fn compress(&mut self, backend: &mut dyn Backend) -> Result<(), EngineError> {
-        let mut state = backend.export_state();
+        let state = backend.export_state();
         let c = &state.configuration;
         let volume: Real = c.shapes.iter().map(Shape::volume).sum();
         let edge = c.bx.lengths.x;
@@ -334,11 +336,10 @@ impl FrictionalPreparation {
             self.stage = Stage::Relaxing;
             return Ok(());
         }
-        scale_to_cubic_box(&mut state, next);
-        backend.import_state(&state)?;
-        // the forces at the strained geometry, the springs as the strain loaded them (capped)
-        backend.set_law(self.spec.law)?;
+        // the springs loaded by the strain, the forces at the strained geometry (springs capped)
+        backend.scale_box(next)?;
         backend.advance(steps)?;
+        self.compression_strain += (edge / next).ln();
         self.rescales += 1;
         self.md_steps += steps;
         if let JammingTarget::Pressure { pressure, .. } = self.spec.target {
@@ -389,7 +390,7 @@ impl FrictionalPreparation {
             protocol: "frictional preparation",
             samples_done: self.rescales as usize,
             samples_total: 0,
-            strain: 0.0,
+            strain: self.compression_strain,
             steps_per_second: self.meter.steps_per_second(),
             minimisation: None,
         }

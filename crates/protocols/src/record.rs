@@ -100,9 +100,11 @@ pub fn momentum_per_particle(samples: &[rodpack_engine::observables::Observables
 #[derive(Clone, Debug, PartialEq)]
 pub struct Progress {
     pub protocol: &'static str,
-    /// Samples of a shear protocol; for prepare, FIRE iterations out of the most allowed.
+    /// Samples of a shear protocol; for prepare, FIRE iterations out of the most allowed; for the
+    /// frictional preparation, the rescales of its box (their total 0: not known ahead).
     pub samples_done: usize,
     pub samples_total: usize,
+    /// The shear strain; for the frictional preparation, the linear strain of its compression so far.
     pub strain: Real,
     /// Dynamics steps or FIRE iterations per wall second.
     pub steps_per_second: Real,

@@ -50,7 +50,9 @@ pub fn sink(total_jobs: usize) -> ProgressSink {
             let due = last.get(&job.id).is_none_or(|t| t.elapsed().as_secs_f64() >= 30.0) || p.samples_done == p.samples_total;
             if due {
                 last.insert(job.id.clone(), Instant::now());
-                tracing::info!("{} {}: {} {}/{}, {}", job.kind, job.id, unit(p), p.samples_done, p.samples_total, state(p));
+                // a total of 0: not known ahead (a frictional preparation's rescales)
+                let total = if p.samples_total > 0 { format!("/{}", p.samples_total) } else { String::new() };
+                tracing::info!("{} {}: {} {}{total}, {}", job.kind, job.id, unit(p), p.samples_done, state(p));
             }
         })
     }

@@ -46,12 +46,13 @@ mod state_io;
 pub use forces::PairCounts;
 
 use crate::backend::{Backend, BackendInfo, ForceSnapshot, WorkCounters};
-use crate::boundary::LeesEdwardsBox;
+use crate::boundary::{check_box, LeesEdwardsBox};
 use crate::contact::{Body, CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential};
 use crate::drive::Drive;
 use crate::error::{EngineError, LikelyCause};
 use crate::fire::{FireHooks, FireOptions, FireReport};
 use crate::history::ContactHistory;
+use crate::isotropic_strain::{affine_spring_increment, scaled_cubic_box};
 use crate::neighbour::{max_listed_centre_distance, NeighbourList, Segment};
 use crate::network_modes::{network_modes_of_state, NetworkModes};
 use crate::numerics::{NumericsOptions, MAX_STEP_MOTION};
@@ -147,6 +148,8 @@ pub struct CpuBackend {
     /// Totals of the last force evaluation.
     totals: RowSums,
     strain_at_build: Real,
+    /// The ratio the box edge was scaled by since the build ([`Backend::scale_box`]).
+    scale_since_build: Real,
     /// Bound on `|D_y|` of a listed pair, for the strain part of the rebuild rule.
     listed_reach: Real,
     energy: EnergyAccumulators,
@@ -190,6 +193,7 @@ impl CpuBackend {
             row_sums: Vec::new(),
             totals: RowSums::default(),
             strain_at_build: 0.0,
+            scale_since_build: 1.0,
             listed_reach: 0.0,
             energy: EnergyAccumulators::default(),
             reference_y: Vec::new(),
@@ -247,13 +251,16 @@ impl CpuBackend {
             r.axis_at_build = r.axis;
         }
         self.strain_at_build = self.bx.strain;
+        self.scale_since_build = 1.0;
         self.listed_reach = max_listed_centre_distance(&segments, self.options.numerics.skin);
         self.counters.neighbour_builds += 1;
         self.counters.table_grows = self.list.grow_count;
     }
 
     /// Rebuild when some listed pair may have come closer than `skin` beyond the list's cut-off:
-    /// `2 max_i (|drift_i| + (l_i/2)|n_i - n_i(build)|) + |dgamma| (reach + skin) >= skin`.
+    /// `2 max_i (|drift_i| + (l_i/2)|n_i - n_i(build)|) + (|dgamma| + |1 - s|) (reach + skin) >= skin`, `s`
+    /// the ratio the box was scaled by since the build (a pair at `reach + skin` comes `(1 - s)(reach +
+    /// skin)` closer; the drifts, measured before and after the scaling, shrink or grow with it by less).
     fn rebuild_if_needed(&mut self) {
         let moved = if self.options.numerics.rebuild_every_step {
             Real::INFINITY
@@ -269,7 +276,7 @@ impl CpuBackend {
     fn rebuild_if_moved(&mut self, moved: Real) {
         let moved = if self.options.numerics.rebuild_every_step { Real::INFINITY } else { moved };
         let skin = self.options.numerics.skin;
-        let strained = (self.bx.strain - self.strain_at_build).abs() * (self.listed_reach + skin);
+        let strained = ((self.bx.strain - self.strain_at_build).abs() + (1.0 - self.scale_since_build).abs()) * (self.listed_reach + skin);
         if 2.0 * moved + strained >= skin {
             self.rebuild();
         }
@@ -513,6 +520,47 @@ impl Backend for CpuBackend {
             _ => self.refresh_forces(),
         }
         self.energy.work -= 0.5 * (virial_before + self.totals.virial_xy) * d_gamma;
+    }
+
+    /// In place: the springs of the contacts in the table advanced ([`affine_spring_increment`], as
+    /// [`crate::isotropic_strain::scale_to_cubic_box`] does to an exported state), the centres and the box scaled, the table kept
+    /// until the rebuild rule asks for a new one ([`Self::rebuild_if_needed`]), the forces evaluated.
+    fn scale_box(&mut self, edge: Real) -> Result<(), EngineError> {
+        let bx = scaled_cubic_box(&self.bx, edge);
+        check_box(&bx, &self.shapes(), self.options.numerics.skin, self.options.numerics.box_rule)?;
+        let ratio = edge / self.bx.lengths.x;
+        if self.history.has_springs() {
+            let offset = self.bx.lees_edwards_offset();
+            let body = |q: usize| {
+                let (r, p) = (&self.rods[q], &self.props[q]);
+                Body {
+                    position: r.position,
+                    axis: r.axis,
+                    half_length: p.half_length,
+                    diameter: p.shape.diameter,
+                    velocity: Vec3::ZERO,
+                    angular_velocity: Vec3::ZERO,
+                }
+            };
+            for i in 0..self.rods.len() {
+                for (k, &j) in self.list.row(i).iter().enumerate() {
+                    let slot = self.list.slot(i, k);
+                    if self.results[slot].in_contact {
+                        if let Some(d) = affine_spring_increment(&self.bx, offset, &body(i), &body(j as usize), ratio) {
+                            self.history.springs[slot] += d;
+                        }
+                    }
+                }
+            }
+        }
+        for r in &mut self.rods {
+            r.position *= ratio;
+        }
+        self.bx = bx;
+        self.scale_since_build *= ratio;
+        self.rebuild_if_needed();
+        self.refresh_forces();
+        Ok(())
     }
 
     fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> Result<FireReport, EngineError> {
