@@ -289,18 +289,21 @@ impl Executor<'_> {
     }
 
     /// A packing jammed with friction, from random sequential addition at [`FRICTIONAL_START_FRACTION`] of
-    /// its `phi` (made on the CPU, then handed to the chosen backend), or from its checkpoint.
+    /// its `phi`, or from its checkpoint; always on the CPU backend, whose box can shrink (the GPU backend
+    /// keeps its box: `Backend::scale_box`). The shear jobs on it run on the chosen backend.
     fn frictional_packing(&self, r: &Ready, packing: &PackingJob) -> Result<Outcome, JobError> {
         let job = r.job;
+        if self.backend != BackendChoice::Cpu && r.checkpoint.is_none() {
+            (self.say)(job, "prepared on the CPU backend: the GPU backend keeps its box, and a compression changes it");
+        }
         let start = || -> Result<_, JobError> {
             let spec = packing.frictional_spec().expect("a packing with a law");
             let start = dilute_start(&packing.prepare_spec(), FRICTIONAL_START_FRACTION)?;
-            let start = CpuBackend::new(start, spec.law, self.options(r.box_rule))?.export_state();
-            let mut b = self.open(&start, r.box_rule)?;
+            let mut b: Box<dyn Backend> = Box::new(CpuBackend::new(start, spec.law, self.options(r.box_rule))?);
             let run = FrictionalPreparation::start(&mut *b, spec)?;
             Ok((b, run))
         };
-        let (mut b, run) = match self.stints(r, start)? {
+        let (mut b, run) = match self.stints(r, BackendChoice::Cpu, start)? {
             Ran::Finished(b, run) => (b, run),
             Ran::Stopped(outcome) => return Ok(outcome),
         };
@@ -336,13 +339,13 @@ impl Executor<'_> {
             let run = QuasistaticRun::start(&mut *b, spec)?;
             Ok((b, run))
         };
-        Ok(match self.stints(r, start)? {
+        Ok(match self.stints(r, self.backend, start)? {
             Ran::Finished(b, run) => Outcome::Done(with_final_state(records::quasistatic(&run.finish(&*b)), &*b)),
             Ran::Stopped(outcome) => outcome,
         })
     }
 
-    /// A run of stints ([`StintRun`]) alone, from the job's checkpoint or by `start`, to its end or to a
+    /// A run of stints ([`StintRun`]) alone on backend `on`, from the job's checkpoint or by `start`, to its end or to a
     /// stop: a checkpoint after a stint every `checkpoint_seconds`, and when a stop is asked for (also in
     /// the middle of a relaxation, which then stops at once: the stints since the last checkpoint are made
     /// again on the next run, exactly). Each stint counts as a sample against the run's sample budget;
@@ -351,13 +354,14 @@ impl Executor<'_> {
     fn stints<R: StintRun + Serialize + DeserializeOwned>(
         &self,
         r: &Ready,
+        on: BackendChoice,
         start: impl FnOnce() -> Result<(Box<dyn Backend>, R), JobError>,
     ) -> Result<Ran<R>, JobError> {
         let job = r.job;
         let (mut b, mut run) = match &r.checkpoint {
             Some(bytes) => {
                 let (state, run) = records::resume::<R>(bytes)?;
-                (self.open(&state, r.box_rule)?, run)
+                (backend_from_state(on, &state, self.options(r.box_rule))?, run)
             }
             None => start()?,
         };

@@ -9,7 +9,6 @@ use crate::contact::ContactParameters;
 use crate::drive::Drive;
 use crate::error::EngineError;
 use crate::fire::{FireHooks, FireOptions, FireProgress, FireReport};
-use crate::isotropic_strain::scale_to_cubic_box;
 use crate::network_modes::NetworkModes;
 use crate::observables::Observables;
 use crate::state::SystemState;
@@ -76,16 +75,11 @@ pub trait Backend {
     fn apply_affine_strain(&mut self, d_gamma: Real);
     /// Scale the (cubic) box to the edge `edge` and every centre with it, the axes and velocities kept, the
     /// springs of the contacts advanced by the tangential part of the relative displacement the strain
-    /// makes, and evaluate the forces there (which projects and caps the springs); the box rule is checked
-    /// first. The work of the box is not booked: a compression has no energy budget. The default is
-    /// [`scale_to_cubic_box`] on the exported state, imported again (a full rebuild of the neighbour
-    /// table); the CPU backend does it in place and rebuilds only when its skin is used up.
-    fn scale_box(&mut self, edge: Real) -> Result<(), EngineError> {
-        let mut state = self.export_state();
-        scale_to_cubic_box(&mut state, edge);
-        self.import_state(&state)?;
-        self.set_law(self.law())
-    }
+    /// makes ([`crate::isotropic_strain`]), and evaluate the forces there (which projects and caps the
+    /// springs); the box rule is checked first. The work of the box is not booked: a compression has no
+    /// energy budget. The CPU backend does it in place; the GPU backend refuses
+    /// ([`EngineError::NotOnThisBackend`]): its cell grid, and a batch's systems, share one box.
+    fn scale_box(&mut self, edge: Real) -> Result<(), EngineError>;
     /// FIRE 2.0 with the elastic law; ends with zero velocities and forces of the current law. Not
     /// converging is a report (why, in [`FireReport::stop`]); an error is what kept FIRE from running (the
     /// device's, or a request this backend refuses).

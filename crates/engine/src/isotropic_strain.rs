@@ -12,9 +12,9 @@
 //! the springs as every evaluation does. Without contacts (a state at rest, cleared) this is the
 //! preparation's affine compression step (`rodpack_protocols::prepare`), to the bit.
 //!
-//! A backend does the same to the state it holds with [`crate::backend::Backend::scale_box`]: the CPU
-//! backend in place (the spring increment of each contact is [`affine_spring_increment`], here and there),
-//! without the rebuild of the neighbour table an import makes; the others by export, this, and import.
+//! The CPU backend does the same to the state it holds with [`crate::backend::Backend::scale_box`], in
+//! place (the spring increment of each contact is [`affine_spring_increment`], here and there), without the
+//! rebuild of the neighbour table an import makes. (The GPU backend refuses a change of its box.)
 
 use crate::boundary::LeesEdwardsBox;
 use crate::contact::{contact_geometry, Body};

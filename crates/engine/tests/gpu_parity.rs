@@ -504,35 +504,17 @@ fn a_row_overflow_in_a_frictional_minimisation_changes_nothing() {
     assert!(same_bits(&ra, &rb) && same_bits(&roomy, &tight));
 }
 
-/// The frictional preparation's compression on the device (`Backend::scale_box`, there by export, scaling
-/// and import) follows the CPU's in-place scaling: springs, forces and positions through scalings and
-/// dynamics.
-fn a_compression_of_a_frictional_packing_follows_the_cpu() {
+/// The device keeps its box: `scale_box` is refused with the reason, and the system is left as it was.
+fn the_device_refuses_to_scale_its_box_and_says_why() {
     let s = dense(ContactParameters::standard(0.5));
-    let mut cpu = CpuBackend::from_state(&s, CpuOptions::default()).unwrap();
     let mut gpu = GpuBackend::from_state(&s, GpuOptions::default()).unwrap();
-    let mut edge = s.configuration.bx.lengths.x;
-    for _ in 0..20 {
-        edge *= 1.0 - 1e-3;
-        for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
-            b.scale_box(edge).unwrap();
-            b.advance(5).unwrap();
-        }
-    }
-    let (sa, sb) = (cpu.export_state(), gpu.export_state());
-    let (fa, fb) = (cpu.forces(), gpu.forces());
-    let df = worst_difference(&fa.forces, &fb.forces) / largest(&fa.forces);
-    let dx = worst_difference(&sa.configuration.positions, &sb.configuration.positions);
-    assert_eq!(sa.configuration.bx, sb.configuration.bx);
-    assert_eq!(sa.contacts.len(), sb.contacts.len());
-    let springs = sa.contacts.iter().zip(&sb.contacts).map(|(x, y)| (x.spring - y.spring).max_abs()).fold(0.0, Real::max);
-    let loaded = sa.contacts.iter().map(|x| x.spring.max_abs()).fold(0.0, Real::max);
-    eprintln!("compression: forces {df:.1e} of the largest, positions {dx:.1e}, springs {springs:.1e} (largest {loaded:.1e})");
-    assert!(loaded > 0.0 && df < 1e-10 && dx < 1e-12 && springs < 1e-12);
+    let e = gpu.scale_box(s.configuration.bx.lengths.x * 0.99).unwrap_err().to_string();
+    assert!(e.contains("GPU backend keeps its box") && e.contains("CPU backend"), "{e}");
+    assert_eq!(gpu.export_state().configuration.bx, s.configuration.bx);
 }
 
 fn main() {
     harness::run(
-        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, the_device_build_lists_the_cpus_rows_at_any_aspect_ratio, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device, every_observable_of_a_sample_is_the_cpus, a_batch_advances_each_system_as_it_runs_alone, a_frictional_minimisation_follows_the_cpu, a_row_overflow_in_a_frictional_minimisation_changes_nothing, a_compression_of_a_frictional_packing_follows_the_cpu),
+        cases!(test: a_request_for_an_adapter_that_does_not_exist_is_refused_with_the_list; gpu_test: every_law_variant_gives_the_cpu_forces_under_shear, a_row_overflow_grows_the_table_and_changes_nothing, the_device_neighbour_build_misses_no_pair_across_sheared_faces, the_device_build_lists_the_cpus_rows_at_any_aspect_ratio, an_unstable_step_is_caught_on_the_device, two_rods_collide_elastically_on_the_device, every_observable_of_a_sample_is_the_cpus, a_batch_advances_each_system_as_it_runs_alone, a_frictional_minimisation_follows_the_cpu, a_row_overflow_in_a_frictional_minimisation_changes_nothing, the_device_refuses_to_scale_its_box_and_says_why),
     );
 }

@@ -541,6 +541,12 @@ impl Backend for GpuBackend {
         self.with(|s, k| s.apply_affine_strain(k, d_gamma)).expect("an affine step on the device")
     }
 
+    fn scale_box(&mut self, _edge: Real) -> Result<(), EngineError> {
+        Err(EngineError::NotOnThisBackend(
+            "the GPU backend keeps its box (its cell grid, and a batch's systems, share it): an isotropic compression runs on the CPU backend",
+        ))
+    }
+
     fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> Result<FireReport, EngineError> {
         self.with(|s, k| s.minimise(k, options, hooks))
     }
