@@ -1,0 +1,42 @@
+# Packings jammed with friction, below z = 8: the paper's open question (issue 25). The paper fits
+# g_inf ~ (z - z_0) on frictionless packings (z > 8) and extrapolates z_0 (6 to 6.5); packings jammed with
+# the frictional law on reach lower z, and put measured points where the paper has only its line.
+#   rodpack campaign plan   campaigns/paper/frictional-packings.yaml
+#   rodpack campaign run    campaigns/paper/frictional-packings.yaml --workers 2
+#   cd python && python3 ../scripts/frictional_packings.py         # docs/frictional-packings.csv
+#
+# Packings: alpha 10 and 20, preparation mu 1e-3 ... 1 (mu = 0 is the crossover study's frictionless
+# preparation, campaigns/paper/crossover.yaml, at the same n, box rule and pressures), two seeds, compressed
+# from random sequential addition at a quarter of phi by MD with the law on (docs/model-notes.md,
+# "Frictional preparation") to a target pressure, then relaxed with the springs kept. phi is only the box
+# rule's volume fraction here (n: auto at it; above the largest phi a packing reaches, the crossover study's
+# 0.431 at alpha 10 and 0.257 at alpha 20 at 1e-3): the compression stops at the pressure.
+#   The rate follows the pressure: the compression's dynamic stress (dashpot forces c_n eps_dot |D| with
+#   |D| up to a rod length) must stay well below the contact forces of the target (f_n ~ p l / (z phi)):
+#   at alpha 10 and eps_dot = 1e-4 the dashpot force is about 5e-4, a tenth of f_n at p = 1e-3 and about
+#   f_n at 1e-4. So 1e-3 at the default 1e-4 and 1e-4 at 1e-5 (ten times the cost: the second grids).
+#
+# On every packing g_inf, the paper's question: the frictional quasistatic at mu = 10 (the springs of the
+# preparation its start; sliding rare), as in the crossover study. g at the preparation mu and g_0 (the
+# springs dropped: the packing is not in balance without them, and the frictionless relaxation at the
+# start of the quasistatic run says what it becomes) are left for a second pass.
+#
+# Cost, plan (calibrated, one core): see `campaign plan`; measured on the shared 2-core VM: docs/paper.md,
+# "Below z = 8".
+name: paper-frictional-packings
+store: ../../runs/paper-frictional-packings
+backend: cpu
+precision: f64
+packing:
+  - { name: alpha10, n: auto, n_min: 300, alpha: 10.0, phi: 0.44, pressure: 1.0e-3, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [1.0e-3, 1.0e-2, 0.1, 1.0] } }
+  - { name: alpha20, n: auto, n_min: 300, alpha: 20.0, phi: 0.26, pressure: 1.0e-3, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [1.0e-3, 1.0e-2, 0.1, 1.0] } }
+  - { name: alpha10-slow, n: auto, n_min: 300, alpha: 10.0, phi: 0.44, pressure: 1.0e-4, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [1.0e-3, 1.0e-2, 0.1, 1.0] }, compression_rate: 1.0e-5 }
+  - { name: alpha20-slow, n: auto, n_min: 300, alpha: 20.0, phi: 0.26, pressure: 1.0e-4, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [1.0e-3, 1.0e-2, 0.1, 1.0] }, compression_rate: 1.0e-5 }
+protocols:
+  # g_inf, delta_t/gamma, g_s at zero rate
+  - kind: quasistatic
+    law: { mu: 10 }
+    first_strain: 1.0e-7
+    strain_steps_per_decade: 5
+    strain_step: 1.0e-4
+    final_strain: 1.0e-3
