@@ -1,0 +1,59 @@
+#!/usr/bin/env python3
+"""What campaigns/paper/frictional-packings.yaml's store holds so far (docs/paper.md, "Below z = 8"): its
+packings jammed with friction (z and phi against the preparation mu, the fraction of contacts at the
+Coulomb cap, stability) and g_inf (the frictional quasistatic at mu = 10) on each, with the frictionless
+packings of the crossover study beside them (preparation mu 0, from docs/crossover-packings.csv and
+docs/crossover-curves.csv). Prints the table and writes docs/frictional-packings.csv (one row per packing,
+its g_inf where done), rewriting it from the store: run it again as the study goes on.
+
+    cd python && python3 ../scripts/frictional_packings.py [STORE]   # default ../runs/paper-frictional-packings
+"""
+import pathlib
+import sys
+
+import pandas as pd
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "python"))
+import rodpack  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+G_INF_MU = 10.0
+store = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "runs" / "paper-frictional-packings")
+jobs = rodpack.open(store).jobs
+done = jobs[jobs.status == "done"]
+pd.set_option("display.width", 250)
+pd.set_option("display.max_columns", 40)
+
+columns = [
+    "id", "alpha", "n", "seed", "preparation_mu", "compression_rate", "pressure_target", "pressure",
+    "phi_reached", "contact_number", "contact_number_without_rattlers", "rattlers", "at_cap_fraction",
+    "stable", "jammed", "pressure_target_reached", "relaxations", "rescales", "md_steps", "max_overlap_ratio",
+    "cost_wall_seconds",
+]
+packings = done[done.kind == "packing"].reindex(columns=columns).copy()
+packings["preparation"] = "frictional"
+
+
+def g_inf_of(curves: pd.DataFrame) -> pd.DataFrame:
+    """The mu = 10 quasistatic curve of each packing: its modulus (g_inf) by packing id."""
+    curves = curves.reindex(columns=["kind", "mu", "packing", "modulus"])
+    inf = curves[(curves.kind == "quasistatic") & (curves.mu == G_INF_MU)]
+    return inf[["packing", "modulus"]].rename(columns={"packing": "id", "modulus": "g_inf"})
+
+
+packings = packings.merge(g_inf_of(done), on="id", how="left")
+
+# the frictionless preparation of the crossover study, at the same n, box rule and pressures
+crossover = ROOT / "docs" / "crossover-packings.csv"
+if crossover.exists():
+    frictionless = pd.read_csv(crossover).reindex(columns=[c for c in columns if c != "cost_wall_seconds"])
+    frictionless["preparation_mu"] = 0.0
+    frictionless["preparation"] = "frictionless (crossover study)"
+    curves = pd.read_csv(ROOT / "docs" / "crossover-curves.csv")
+    frictionless = frictionless.merge(g_inf_of(curves), on="id", how="left")
+    packings = pd.concat([packings, frictionless], ignore_index=True)
+
+packings = packings.sort_values(["alpha", "pressure_target", "preparation_mu", "seed"])
+print(packings.drop(columns=["id"]).to_string(index=False, float_format=lambda v: f"{v:.5g}"))
+packings.to_csv(ROOT / "docs" / "frictional-packings.csv", index=False, float_format="%.6g")
+print(f"\n{len(done)} of {len(jobs)} jobs of the study done; wrote docs/frictional-packings.csv")
