@@ -235,6 +235,7 @@ pub fn snapshot(state: &SystemState, requested_strain: f64) -> Snapshot {
     arrays.insert("contacts/overlaps".into(), real(network.iter().map(|e| e.overlap).collect(), vec![m], "d"));
     arrays.insert("contacts/normal_forces".into(), real(vectors(|e| e.normal_force), vec![m, 3], "k_n d"));
     arrays.insert("contacts/tangential_forces".into(), real(vectors(|e| e.tangential_force), vec![m, 3], "k_n d"));
+    arrays.insert("contacts/springs".into(), real(vectors(|e| e.spring), vec![m, 3], "d"));
     arrays.insert("contacts/sliding".into(), whole(network.iter().map(|e| e.sliding as i64).collect(), vec![m]));
     arrays.insert("contacts/is_end".into(), whole(network.iter().map(|e| e.is_end as i64).collect(), vec![m]));
     let attributes = BTreeMap::from([

@@ -25,6 +25,9 @@ pub struct ContactRecord {
     pub sliding: bool,
     /// A hemispherical cap is involved.
     pub is_end: bool,
+    /// The tangential spring `xi` of the contact's history (length; zero under a law without springs):
+    /// what a frictional packing's stress and stability rest on besides its geometry.
+    pub spring: Vec3,
 }
 
 /// The pairs of `state` in contact at its last force evaluation, in the state's (canonical) order.
@@ -42,6 +45,7 @@ pub fn contact_network(state: &SystemState) -> Vec<ContactRecord> {
             tangential_force: e.tangential_force,
             sliding: e.sliding,
             is_end: g.is_end,
+            spring: e.spring,
         })
         .collect()
 }

@@ -44,6 +44,10 @@ fn contact_forces_of_a_sheared_frictional_packing_add_up_to_each_rods_force() {
     assert!(network.iter().any(|c| c.tangential_force.norm() > 0.0), "friction carries load after shearing");
     let mut total = vec![Vec3::ZERO; state.configuration.len()];
     let mut along = 0;
+    // each record carries its contact's spring, as the state holds it
+    let springs: std::collections::HashMap<_, _> = state.contacts.iter().filter(|e| e.in_contact).map(|e| ((e.i, e.j), e.spring)).collect();
+    assert!(network.iter().any(|c| c.spring.norm() > 0.0));
+    assert!(network.iter().all(|c| c.spring == springs[&(c.i, c.j)]));
     for c in &network {
         let f = c.normal_force + c.tangential_force;
         total[c.i as usize] += f;

@@ -7,7 +7,8 @@
 //! draws. The cell is `configuration/box = [Lx, Ly, Lz, xy, xz, yz]` with `xy = tilt / Ly` (see [`Frame`]).
 //! The contact network is the bonds (`bonds/group`: the pairs `i, j`, one bond type `contact`), with
 //! per-contact values under `log/bonds/`: `contact_point`, `normal`, `overlap`, `normal_force`,
-//! `tangential_force`, `sliding`, `end` (OVITO shows them as bond properties). Run values: `log/strain`,
+//! `tangential_force`, `sliding`, `end`, `spring` (the tangential spring of the contact history, zero
+//! without one; OVITO shows them as bond properties). Run values: `log/strain`,
 //! `log/time`. The schema's standard chunks are `float32` as HOOMD writes them; the `log/` values are
 //! `float64`. Layout of the file layer (gsd's `gsd.h`): a 256-byte header, the chunks' data, the index
 //! (32-byte entries sorted by frame, then name id), and the list of names (NUL-terminated).
@@ -149,6 +150,7 @@ fn chunks(frame: &Frame) -> Vec<Chunk> {
             ),
             flags("log/bonds/sliding", c.iter().map(|c| c.sliding)),
             flags("log/bonds/end", c.iter().map(|c| c.is_end)),
+            f64s("log/bonds/spring", 3, c.iter().flat_map(|c| [c.spring.x, c.spring.y, c.spring.z])),
         ]);
     }
     out
@@ -308,7 +310,7 @@ pub fn read_frame(b: &[u8]) -> Result<Frame> {
         let log = |name: &str| c.get(&format!("log/bonds/{name}")).map(|v| v.0.clone()).unwrap_or_default();
         let (point, normal, overlap) = (triples(&log("contact_point")), triples(&log("normal")), log("overlap"));
         let (fn_, ft) = (triples(&log("normal_force")), triples(&log("tangential_force")));
-        let (sliding, end) = (log("sliding"), log("end"));
+        let (sliding, end, spring) = (log("sliding"), log("end"), triples(&log("spring")));
         for (k, pair) in group.chunks(2).enumerate() {
             let or_zero = |v: &Vec<Vec3>| v.get(k).copied().unwrap_or(Vec3::ZERO);
             contacts.push(ContactRecord {
@@ -321,6 +323,7 @@ pub fn read_frame(b: &[u8]) -> Result<Frame> {
                 tangential_force: or_zero(&ft),
                 sliding: sliding.get(k).is_some_and(|&s| s != 0.0),
                 is_end: end.get(k).is_some_and(|&s| s != 0.0),
+                spring: or_zero(&spring),
             });
         }
     }

@@ -9,7 +9,9 @@
 //!
 //! Contacts (`<name>.contacts.xyz`): one line per touching pair, `pos` being the contact point: `i`, `j`
 //! (0-based rods, `i < j`), `normal` (unit, from j towards i), `overlap`, `normal_force` and
-//! `tangential_force` (on i; j feels minus their sum), `sliding` and `end` (`T`/`F`).
+//! `tangential_force` (on i; j feels minus their sum), `sliding` and `end` (`T`/`F`). The tangential
+//! springs of a frictional state's contact history are not written: where the state has any, the comment
+//! line says `springs=dropped` ([`SPRINGS_DROPPED`]), and GSD ([`crate::gsd`]) is the format that keeps them.
 //!
 //! Numbers are written in the shortest form that reads back to the same `f64`.
 
@@ -80,10 +82,18 @@ pub fn write_rods(w: &mut impl Write, frame: &Frame, extra: &str) -> std::io::Re
     Ok(())
 }
 
-/// The contact network of `frame`.
+/// The comment-line pair of a contacts file whose state had tangential springs, which this format drops.
+pub const SPRINGS_DROPPED: &str = "springs=dropped";
+
+/// The contact network of `frame` (its springs dropped: [`SPRINGS_DROPPED`]).
 pub fn write_contacts(w: &mut impl Write, frame: &Frame, extra: &str) -> std::io::Result<()> {
     writeln!(w, "{}", frame.contacts.len())?;
-    writeln!(w, "{}", header(frame, CONTACT_PROPERTIES, extra))?;
+    let extra = if frame.contacts.iter().any(|c| c.spring != Vec3::ZERO) {
+        [extra, SPRINGS_DROPPED].iter().filter(|s| !s.is_empty()).copied().collect::<Vec<_>>().join(" ")
+    } else {
+        extra.to_string()
+    };
+    writeln!(w, "{}", header(frame, CONTACT_PROPERTIES, &extra))?;
     for c in &frame.contacts {
         writeln!(
             w,
@@ -299,6 +309,7 @@ pub fn read_contacts(text: &str) -> Result<Vec<ContactRecord>> {
             tangential_force: ft[k],
             sliding: sliding[k],
             is_end: end[k],
+            spring: Vec3::ZERO,
         })
         .collect())
 }

@@ -30,12 +30,17 @@ fn extended_xyz_reads_back_bit_for_bit() {
     assert!(frame.contacts.len() > 10 && frame.contacts.iter().any(|c| c.tangential_force.norm() > 0.0));
     assert!(frame.tilt != 0.0);
     let rods = xyz::read_rods(&text(|w| xyz::write_rods(w, &frame, "job=abc"))).unwrap();
-    let contacts = xyz::read_contacts(&text(|w| xyz::write_contacts(w, &frame, ""))).unwrap();
+    let written = text(|w| xyz::write_contacts(w, &frame, ""));
+    let contacts = xyz::read_contacts(&written).unwrap();
     assert_eq!(rods.positions, frame.positions);
     assert_eq!(rods.axes, frame.axes);
     assert_eq!((rods.edges, rods.tilt, rods.strain, rods.time, rods.step), (frame.edges, frame.tilt, frame.strain, frame.time, frame.step));
     assert_eq!((&rods.types, &rods.type_ids, &rods.masses), (&frame.types, &frame.type_ids, &frame.masses));
-    assert_eq!(contacts, frame.contacts);
+    // everything but the springs, which this format drops and says so
+    assert!(written.lines().nth(1).unwrap().ends_with(xyz::SPRINGS_DROPPED), "{}", written.lines().nth(1).unwrap());
+    let without_springs: Vec<_> =
+        frame.contacts.iter().map(|c| rodpack_engine::contact_network::ContactRecord { spring: Vec3::ZERO, ..*c }).collect();
+    assert_eq!(contacts, without_springs);
 }
 
 #[test]
@@ -103,6 +108,8 @@ fn gsd_reads_back_to_single_precision_and_keeps_the_contacts_exactly() {
         assert!((*p - *q).max_abs() < 1e-6);
     }
     assert_eq!((&back.types, &back.type_ids), (&frame.types, &frame.type_ids));
+    // the contacts, the springs of the contact history with them
+    assert!(frame.contacts.iter().any(|c| c.spring.norm() > 0.0));
     assert_eq!(back.contacts, frame.contacts);
     // the chunks a HOOMD reader expects, with their shapes
     let chunks = gsd::read_chunks(&bytes).unwrap();
