@@ -17,12 +17,16 @@
 #   f_n at 1e-4. So 1e-3 at the default 1e-4 and 1e-4 at 1e-5 (ten times the cost: the second grids).
 #
 # On every packing g_inf, the paper's question: the frictional quasistatic at mu = 10 (the springs of the
-# preparation its start; sliding rare), as in the crossover study. g at the preparation mu and g_0 (the
-# springs dropped: the packing is not in balance without them, and the frictionless relaxation at the
-# start of the quasistatic run says what it becomes) are left for a second pass.
+# preparation its start; sliding rare), as in the crossover study. On seed 1, g_0: the frictionless
+# quasistatic, whose start drops the springs and relaxes the packing without them (it is not in balance
+# without them; whether it stays jammed, and at what z and pressure, is in the run's start and first
+# samples). g at the preparation mu is left for a second pass.
 #
-# Cost, plan (calibrated, one core): see `campaign plan`; measured on the shared 2-core VM: docs/paper.md,
-# "Below z = 8".
+# The plan: 80 jobs (32 packings), about 27 h of one core at 8.7e5 particle-steps/s: the 1e-3 grids 3 h
+# (alpha 10: 57 min, alpha 20: 2.1 h), the slow 1e-4 grids 24 h, the shear jobs 30 min (FIRE assumed:
+# plan.rs). The plan's compression is measured right (docs/model-notes.md, "Frictional preparation": 29396
+# MD steps of 918 rods in 21-27 s of CPU); the relaxations and the shear jobs are its assumptions.
+# Measured on the shared 2-core VM: docs/paper.md, "Below z = 8".
 name: paper-frictional-packings
 store: ../../runs/paper-frictional-packings
 backend: cpu
@@ -40,3 +44,8 @@ protocols:
     strain_steps_per_decade: 5
     strain_step: 1.0e-4
     final_strain: 1.0e-3
+  # g_0 on seed 1: the springs dropped
+  - kind: quasistatic
+    strain_step: 1.0e-4
+    final_strain: 1.0e-3
+    packings: [{ seed: 1 }]

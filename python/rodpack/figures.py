@@ -5,8 +5,10 @@ as CSV (`figN_<name>.{png,pdf,csv}`; fits as `figN_<name>_fit.csv`). A figure wh
 skipped with one line naming the campaign keys that would make it. The numbers the paper quotes
 (`z_0`, `gamma_c / mu`, `eps`) are printed.
 
-1. `g_inf` (`mu >= 10`) against `z`, per `alpha`, with the frictionless `g_0` (quasistatic, and ramps at
-   `mu = 0`) and the fit `g = a (z - z_0)` per alpha
+1. `g_inf` (`mu >= 10`: the zero-rate quasistatic start-up where there is one, else the ramp) against
+   `z`, per `alpha`, the packings jammed with friction (`preparation_mu > 0`) apart, with the
+   frictionless `g_0` (quasistatic, and ramps at `mu = 0`), the paper's `z_0` band (6 to 6.5) and the fit
+   `g = a (z - z_0)` per alpha over the frictionless packings (the paper's) and over both preparations
 2. `(delta_t/gamma)^2` against `z`, raw and over `l^2`; `(delta_n/gamma)^2` against `z`
 3. the side-contact modulus `g_s` against `z`, with the full `g_inf` of the longest rods
 4. `(delta_y/gamma)^2` against `z`, raw and over `l^2`
@@ -18,7 +20,7 @@ skipped with one line naming the campaign keys that would make it. The numbers t
    its packing at its amplitude and `mu` (or alone), the zero-rate loop of a quasistatic cycle
 7. viscous dissipation at `mu = 0`: stress against strain for every `c_t/c_n` with the quasistatic line;
    `sigma/(gammadot c_t)` against `t/c_t` with the early-time power law `x^eps` and the elastic line
-8. the estimate of `phi_J alpha` and the packings' `z` against `alpha`
+8. the estimate of `phi_J alpha` and the packings' `z` against `alpha` (the frictionless preparation's)
 
 Conventions: `z` is the packing's contact number (`packing_contact_number`: every rod counted); `l` is
 the length of the small rods, `alpha` in units of the small diameter; stresses are changes from the start
@@ -143,6 +145,24 @@ def infinite_friction_ramps(jobs: pd.DataFrame) -> pd.DataFrame:
     return pick_most_accurate(ramps, ["packing"])
 
 
+def infinite_friction_moduli(jobs: pd.DataFrame) -> pd.DataFrame:
+    """`g_inf` per packing: the zero-rate one (a frictional quasistatic start-up at `mu >= 10`) where the
+    store has it, else the most accurate ramp's at `mu >= 10`. The rows are the jobs', with `source`
+    (`quasistatic` or `ramp`) and `modulus` finite."""
+    qs = done(jobs, "quasistatic")
+    qs = qs[(column(qs, "mu") >= INFINITE_FRICTION) & np.isfinite(column(qs, "modulus"))]
+    qs = qs.assign(_step=column(qs, "strain_step")).sort_values("_step", kind="stable").drop(columns="_step").drop_duplicates("packing")
+    ramps = infinite_friction_ramps(jobs)
+    ramps = ramps[np.isfinite(column(ramps, "modulus")) & ~ramps["packing"].isin(qs["packing"])]
+    return pd.concat([qs.assign(source="quasistatic"), ramps.assign(source="ramp")])
+
+
+def preparation_mu(rows: pd.DataFrame) -> pd.Series:
+    """The friction each row's packing was jammed with (its parameter `preparation_mu`, which a shear
+    row carries under its own name; 0: the frictionless preparation, also where the store predates it)."""
+    return column(rows, "preparation_mu").fillna(0.0)
+
+
 def frictionless_moduli(jobs: pd.DataFrame) -> pd.DataFrame:
     """`g_0` per packing where the store has one: the quasistatic modulus, else the modulus of a ramp at
     `mu = 0`. Columns `packing`, `alpha`, `phi`, `z`, `g_0`, `source`."""
@@ -254,27 +274,45 @@ def needs_results(ramps: pd.DataFrame, names: List[str], what: str) -> None:
 
 def fig_g_inf(campaign) -> Drawn:
     jobs = campaign.jobs
-    ramps = infinite_friction_ramps(jobs)
-    needs_results(ramps, ["modulus"], "the modulus g_inf")
-    ramps = ramps[np.isfinite(column(ramps, "modulus"))]
+    ramps = infinite_friction_moduli(jobs)
+    if ramps.empty:
+        needs_results(infinite_friction_ramps(jobs), ["modulus"], "the modulus g_inf")
+    prepared = preparation_mu(ramps)
     g0 = frictionless_moduli(jobs)
     colours = alpha_colours(list(ramps["alpha"]) + list(g0["alpha"]))
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.5))
-    rows = [dict(r, quantity="g_inf") for r in scatter_by_alpha(ax, ramps, column(ramps, "modulus"), colours, label="g_inf, alpha {alpha}")]
+    # the paper's z_0 (6 to 6.5), an extrapolation from its frictionless packings
+    ax.axvspan(6.0, 6.5, color="0.9", lw=0, label="paper's z_0")
+    frictionless, frictional = ramps[prepared == 0], ramps[prepared > 0]
+    rows = [dict(r, quantity="g_inf") for r in scatter_by_alpha(ax, frictionless, column(frictionless, "modulus"), colours, label="g_inf, alpha {alpha}")]
+    prepared_with = dict(zip(ramps["packing"], prepared))
+    rows += [
+        dict(r, quantity="g_inf (jammed with friction)", preparation_mu=prepared_with[r["packing"]])
+        for r in scatter_by_alpha(ax, frictional, column(frictional, "modulus"), colours, "D", False, "g_inf, alpha {alpha}, jammed with friction")
+    ]
     scatter_by_alpha(bx, ramps, column(ramps, "modulus"), colours, label="g_inf, alpha {alpha}")
     for source, marker in (("quasistatic", "s"), ("ramp mu = 0", "^")):
         part = g0[g0["source"] == source].rename(columns={"z": Z})
         rows += [dict(r, quantity=f"g_0 ({source})") for r in scatter_by_alpha(bx, part, part["g_0"], colours, marker, False, f"g_0 {source}, alpha {{alpha}}")]
     fits, lines = [], []
     for alpha, group in ramps.groupby("alpha", sort=True):
-        fit = analysis.zero_crossing_fit(column(group, Z), column(group, "modulus"))
-        fits.append({"alpha": alpha, "z_0": fit.z0, "slope": fit.slope, "packings": fit.points})
-        if fit.z0 == fit.z0:
-            z = np.linspace(min(fit.z0, column(group, Z).min()), column(group, Z).max(), 50)
-            ax.plot(z, fit.slope * (z - fit.z0), "-", color=colours[alpha], lw=0.8)
-            lines.append(f"alpha {alpha:g}: z_0 = {fit.z0:.3f} (g = {fit.slope:.4g} (z - z_0), {fit.points} packings; paper: 6 to 6.5)")
-        else:
-            lines.append(f"alpha {alpha:g}: no z_0 fit ({fit.points} packing(s): needs two of different z, i.e. several phi)")
+        mine = prepared.loc[group.index]
+        # the paper's fit, over the frictionless packings; and over every packing measured, both preparations
+        for over, chosen, style in (("frictionless", group[mine == 0], "-"), ("both preparations", group, "--")):
+            if over == "both preparations" and (mine == 0).all():
+                continue
+            fit = analysis.zero_crossing_fit(column(chosen, Z), column(chosen, "modulus"))
+            fits.append({"alpha": alpha, "over": over, "z_0": fit.z0, "slope": fit.slope, "packings": fit.points})
+            label = "" if over == "frictionless" else ", both preparations"
+            if fit.z0 == fit.z0:
+                z = np.linspace(min(fit.z0, column(chosen, Z).min()), column(chosen, Z).max(), 50)
+                ax.plot(z, fit.slope * (z - fit.z0), style, color=colours[alpha], lw=0.8)
+                lines.append(f"alpha {alpha:g}{label}: z_0 = {fit.z0:.3f} (g = {fit.slope:.4g} (z - z_0), {fit.points} packings; paper: 6 to 6.5)")
+            else:
+                lines.append(f"alpha {alpha:g}{label}: no z_0 fit ({fit.points} packing(s): needs two of different z, i.e. several phi)")
+        if (mine > 0).any():
+            z = column(group[mine > 0], Z)
+            lines.append(f"alpha {alpha:g}: jammed with friction (mu {', '.join(f'{m:g}' for m in sorted(set(mine[mine > 0])))}): z {z.min():.3f} to {z.max():.3f}")
     ax.axhline(0, color="0.7", lw=0.5)
     ax.set_title("g_inf (mu = 10), fit g = a (z - z_0) per alpha")
     bx.set_yscale("log")
@@ -577,8 +615,10 @@ def fig_viscous(campaign) -> Drawn:
 # -- figure 8: the packings ------------------------------------------------------------------------------
 def fig_packings(campaign) -> Drawn:
     packings = done(campaign.jobs, "packing")
+    # the paper's jamming point and z_c = 8 + 2f are the frictionless preparation's
+    packings = packings[preparation_mu(packings) == 0]
     if packings.empty:
-        raise Missing("needs packings: packing: {n: ..., alpha: [...], phi: [...], seed: ...}")
+        raise Missing("needs packings of the frictionless preparation: packing: {n: ..., alpha: [...], phi: [...], seed: ...}")
     jam = analysis.jamming_estimate(packings)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.2))
     est = jam[np.isfinite(jam["phi_J"])]

@@ -164,6 +164,35 @@ def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
     np.testing.assert_allclose(ratios.loc["p1", "g_inf_over_g_0"], 0.01 * (7.0 - 6.2) / G0[5])
 
 
+def test_figure_1_sets_the_packings_jammed_with_friction_apart_and_fits_both_preparations(tmp_path):
+    """Two alpha-10 packings jammed with friction at z 5 and 6, their g_inf from zero-rate quasistatic
+    start-ups at mu = 10 (and a ramp's on one, left out for it): the paper's fit stays the frictionless
+    packings' (z_0 6.4), the fit over both preparations is the least squares of all four."""
+    campaign = Synthetic()
+    frictional = {5.0: (1.0, 0.002), 6.0: (0.1, 0.006)}  # z: (preparation mu, g_inf)
+    rows = []
+    for k, (z, (mu_p, g)) in enumerate(frictional.items()):
+        shared = {"packing": f"f{k}", "alpha": 10, "phi": 0.3, "n": 100, "seed": 1, "packing_contact_number": z, "preparation_mu": mu_p}
+        rows.append({"id": f"f{k}", "kind": "packing", "status": "done", "alpha": 10, "phi": 0.3, "n": 100, "seed": 1, "contact_number": z, "jammed": True,
+                     "preparation_mu": mu_p})
+        rows.append(dict(shared, id=f"fq{k}", kind="quasistatic", status="done", mu=10.0, strain_step=1e-4, modulus=g))
+    rows.append(dict(rows[-1], id="fr", kind="ramp", strain_rate=1e-7, c_t=0.05, final_strain=1e-3, modulus=1.0))
+    campaign.jobs = pd.concat([campaign.jobs, pd.DataFrame(rows)], ignore_index=True)
+    written, lines = draw(campaign, tmp_path, only=[1])
+    assert list(written) == [1], lines
+    assert number_after(lines, r"alpha 10: z_0 = ([\d.]+)") == [pytest.approx(6.4, abs=1e-3)]
+    z = np.array([7.5, 9.5, 5.0, 6.0])
+    g = np.array([0.01 * (7.5 - 6.4), 0.01 * (9.5 - 6.4), 0.002, 0.006])
+    slope, intercept = np.polyfit(z, g, 1)
+    assert number_after(lines, r"alpha 10, both preparations: z_0 = ([\d.]+)") == [pytest.approx(-intercept / slope, abs=1e-3)]
+    assert any("alpha 10: jammed with friction (mu 0.1, 1): z 5.000 to 6.000" in line for line in lines), lines
+    fig1 = pd.read_csv(tmp_path / "fig1_g_inf_vs_z.csv")
+    apart = fig1[fig1["quantity"] == "g_inf (jammed with friction)"].sort_values("z")
+    assert list(apart["value"]) == [0.002, 0.006] and list(apart["preparation_mu"]) == [1.0, 0.1]
+    fits = pd.read_csv(tmp_path / "fig1_g_inf_vs_z_fit.csv")
+    assert set(fits.loc[fits["alpha"] == 10, "over"]) == {"frictionless", "both preparations"}
+
+
 def test_an_oscillation_without_its_omega_skips_the_cycle_naming_it(tmp_path):
     c = Synthetic()
     c.jobs = c.jobs.drop(columns=["omega"])
