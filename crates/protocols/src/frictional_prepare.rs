@@ -358,9 +358,18 @@ impl FrictionalPreparation {
         interrupt: Option<&AtomicBool>,
         progress: &mut dyn FnMut(&Progress),
     ) -> Result<bool, EngineError> {
-        let base = self.stint_progress();
-        let mut report_fire = |p: &FireProgress| progress(&Progress { minimisation: Some(*p), ..base.clone() });
-        let report = backend.minimise_with(&self.spec.relaxation(), FireHooks::new(&mut report_fire, interrupt))?;
+        // as a packing's FIRE reports: its iterations out of the most allowed
+        let (base, fire) = (self.stint_progress(), self.spec.relaxation());
+        let mut report_fire = |p: &FireProgress| {
+            let at = Progress {
+                samples_done: p.iteration as usize,
+                samples_total: fire.max_iterations as usize,
+                minimisation: Some(*p),
+                ..base.clone()
+            };
+            progress(&at)
+        };
+        let report = backend.minimise_with(&fire, FireHooks::new(&mut report_fire, interrupt))?;
         if report.interrupted() {
             return Ok(false);
         }

@@ -179,9 +179,12 @@ fn an_interrupt_stops_the_relaxation_and_records_nothing() {
     assert_eq!(run.rescales, uninterrupted.rescales, "the compression ran to its end under the interrupt");
     let (mut run, state) = at_end_of_compression;
     let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    let mut heard = Vec::new();
     while !run.is_done() {
-        assert!(run.advance(&mut b, None, &mut |_| {}).unwrap());
+        assert!(run.advance(&mut b, None, &mut |p| heard.push(p.clone())).unwrap());
     }
+    // the relaxation reports as a packing's FIRE does: its iteration in samples_done
+    assert!(!heard.is_empty() && heard.iter().all(|p| p.minimisation.is_some_and(|m| m.iteration as usize == p.samples_done)));
     let resumed = run.finish(&mut b).unwrap();
     assert_eq!(format!("{:?}", resumed.state), format!("{:?}", uninterrupted.state));
 }
