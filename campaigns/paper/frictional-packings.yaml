@@ -5,12 +5,17 @@
 #   rodpack campaign run    campaigns/paper/frictional-packings.yaml --workers 2
 #   cd python && python3 ../scripts/frictional_packings.py         # docs/frictional-packings.csv
 #
-# Packings: alpha 10 and 20, preparation mu 1e-3 ... 1 (mu = 0 is the crossover study's frictionless
-# preparation, campaigns/paper/crossover.yaml, at the same n, box rule and pressures), two seeds, compressed
+# Packings: alpha 10 and 20, preparation mu 0 and 1e-3 ... 1, two seeds, compressed
 # from random sequential addition at a quarter of phi by MD with the law on (docs/model-notes.md,
 # "Frictional preparation") to a target pressure, then relaxed with the springs kept. phi is only the box
 # rule's volume fraction here (n: auto at it; above the largest phi a packing reaches, the crossover study's
 # 0.431 at alpha 10 and 0.257 at alpha 20 at 1e-3): the compression stops at the pressure.
+#   mu = 0 is this protocol's own frictionless limit (the same MD compression, dashpots on, no spring),
+#   beside the crossover study's frictionless packings (FIRE from random centres, phi rescaled to the
+#   pressure: campaigns/paper/crossover.yaml, the same n, box rule and pressures). The two differ as
+#   protocols do: the first packing here (mu = 1e-3, alpha 10, 1e-3) reached phi 0.4416 where the crossover
+#   study's FIRE packings reached 0.431 at the same pressure, so the friction's effect is read against mu = 0
+#   of the same protocol, and the protocol's against the crossover study.
 #   The rate follows the pressure: the compression's dynamic stress (dashpot forces c_n eps_dot |D| with
 #   |D| up to a rod length) must stay well below the contact forces of the target (f_n ~ p l / (z phi)):
 #   at alpha 10 and eps_dot = 1e-4 the dashpot force is about 5e-4, a tenth of f_n at p = 1e-3 and about
@@ -22,8 +27,8 @@
 # without them; whether it stays jammed, and at what z and pressure, is in the run's start and first
 # samples). g at the preparation mu is left for a second pass.
 #
-# The plan: 80 jobs (32 packings), about 27 h of one core at 8.7e5 particle-steps/s: the 1e-3 grids 3 h
-# (alpha 10: 57 min, alpha 20: 2.1 h), the slow 1e-4 grids 24 h, the shear jobs 30 min (FIRE assumed:
+# The plan: 100 jobs (40 packings), about 34 h of one core at 8.7e5 particle-steps/s: the 1e-3 grids 3.8 h
+# (alpha 10: 72 min, alpha 20: 2.6 h), the slow 1e-4 grids 30 h, the shear jobs 37 min (FIRE assumed:
 # plan.rs). The plan's compression is measured right (docs/model-notes.md, "Frictional preparation": 29396
 # MD steps of 918 rods in 21-27 s of CPU); the relaxations and the shear jobs are its assumptions.
 # Measured on the shared 2-core VM: docs/paper.md, "Below z = 8".
@@ -32,10 +37,10 @@ store: ../../runs/paper-frictional-packings
 backend: cpu
 precision: f64
 packing:
-  - { name: alpha10, n: auto, n_min: 300, alpha: 10.0, phi: 0.44, pressure: 1.0e-3, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [1.0e-3, 1.0e-2, 0.1, 1.0] } }
-  - { name: alpha20, n: auto, n_min: 300, alpha: 20.0, phi: 0.26, pressure: 1.0e-3, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [1.0e-3, 1.0e-2, 0.1, 1.0] } }
-  - { name: alpha10-slow, n: auto, n_min: 300, alpha: 10.0, phi: 0.44, pressure: 1.0e-4, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [1.0e-3, 1.0e-2, 0.1, 1.0] }, compression_rate: 1.0e-5 }
-  - { name: alpha20-slow, n: auto, n_min: 300, alpha: 20.0, phi: 0.26, pressure: 1.0e-4, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [1.0e-3, 1.0e-2, 0.1, 1.0] }, compression_rate: 1.0e-5 }
+  - { name: alpha10, n: auto, n_min: 300, alpha: 10.0, phi: 0.44, pressure: 1.0e-3, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [0.0, 1.0e-3, 1.0e-2, 0.1, 1.0] } }
+  - { name: alpha20, n: auto, n_min: 300, alpha: 20.0, phi: 0.26, pressure: 1.0e-3, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [0.0, 1.0e-3, 1.0e-2, 0.1, 1.0] } }
+  - { name: alpha10-slow, n: auto, n_min: 300, alpha: 10.0, phi: 0.44, pressure: 1.0e-4, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [0.0, 1.0e-3, 1.0e-2, 0.1, 1.0] }, compression_rate: 1.0e-5 }
+  - { name: alpha20-slow, n: auto, n_min: 300, alpha: 20.0, phi: 0.26, pressure: 1.0e-4, seed: [1, 2], fire_tolerance: 1.0e-8, box_rule: small_rods, law: { mu: [0.0, 1.0e-3, 1.0e-2, 0.1, 1.0] }, compression_rate: 1.0e-5 }
 protocols:
   # g_inf, delta_t/gamma, g_s at zero rate
   - kind: quasistatic

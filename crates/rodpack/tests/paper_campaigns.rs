@@ -79,16 +79,16 @@ fn the_full_campaigns_sweeps_run_from_one_packing_per_alpha() {
     assert_eq!(swept, [(5.0, 0.57, 1), (10.0, 0.42, 1), (20.0, 0.23, 1), (40.0, 0.11, 1)]);
 }
 
-/// frictional-packings.yaml (issue 25): 32 packings jammed with friction, mu 1e-3 ... 1 at two pressures,
-/// alpha 10 and 20; g_inf at mu = 10 on every one, g_0 on the 16 of seed 1.
+/// frictional-packings.yaml (issue 25): 40 packings of the frictional preparation, mu 0 and 1e-3 ... 1 at
+/// two pressures, alpha 10 and 20; g_inf at mu = 10 on every one, g_0 on the 20 of seed 1.
 #[test]
-fn the_frictional_packings_campaign_jams_with_four_mu_and_shears_every_packing_at_mu_10() {
+fn the_frictional_packings_campaign_jams_with_five_mu_and_shears_every_packing_at_mu_10() {
     let p = plan("frictional-packings");
     let jobs: Vec<u64> = p["blocks"].as_array().unwrap().iter().map(|b| b["jobs"].as_u64().unwrap()).collect();
-    assert_eq!(jobs, [8, 8, 8, 8, 32, 16]);
-    assert_eq!(values(&p, "packing", "preparation_mu"), [1e-3, 1e-2, 0.1, 1.0]);
+    assert_eq!(jobs, [10, 10, 10, 10, 40, 20]);
+    assert_eq!(values(&p, "packing", "preparation_mu"), [0.0, 1e-3, 1e-2, 0.1, 1.0]);
     assert_eq!(values(&p, "packing", "pressure_target"), [1e-4, 1e-3]);
     let g_inf = p["jobs"].as_array().unwrap().iter().filter(|j| j["kind"] == "quasistatic" && j["parameters"]["mu"].as_f64() == Some(10.0));
-    assert_eq!(g_inf.count(), 32);
+    assert_eq!(g_inf.count(), 40);
     assert!(p["total_seconds"].as_f64().unwrap() > 0.0);
 }
