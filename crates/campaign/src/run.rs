@@ -372,8 +372,12 @@ impl Runner<'_> {
                 self.count(|s| s.interrupted = true);
                 self.interrupted.store(true, Ordering::Relaxed);
                 // a packing keeps no FIRE state (docs/model-notes.md, "Interrupts"), a pressure search its
-                // last converged minimisation
+                // last converged minimisation, a frictional preparation its last stint
+                let frictional = job.spec.packing().is_some_and(|p| p.friction.is_some());
                 let line = match (job.kind(), checkpoint_kept) {
+                    (crate::jobs::JobKind::Packing, true) if frictional => {
+                        "stopped; the preparation goes on from its checkpoint on the next run"
+                    }
                     (crate::jobs::JobKind::Packing, true) => {
                         "stopped; the pressure search goes on from its last minimisation on the next run"
                     }

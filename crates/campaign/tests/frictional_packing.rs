@@ -105,9 +105,12 @@ fn a_frictional_packing_stopped_in_its_compression_and_before_its_relaxation_res
 
     let parts = load(&campaign_file("frictional-parts", text)).unwrap();
     for budget in [20, rescales - 20] {
-        let stopped =
-            run(&parts, &RunOptions { stop_after_samples: Some(budget), checkpoint_seconds: 1e9, ..on_cpu() }, &|_, _| {}).unwrap();
+        let said = std::sync::Mutex::new(Vec::new());
+        let options = RunOptions { stop_after_samples: Some(budget), checkpoint_seconds: 1e9, ..on_cpu() };
+        let stopped = run(&parts, &options, &|_, line| said.lock().unwrap().push(line.to_string())).unwrap();
         assert!(stopped.interrupted, "stopped after {budget} stints");
+        let said = said.into_inner().unwrap();
+        assert!(said.iter().any(|l| l.contains("stopped; the preparation goes on from its checkpoint")), "{said:#?}");
         let held: Vec<_> = status(&parts).unwrap().into_iter().filter(|(_, s, _)| *s == Status::Running).collect();
         assert_eq!(held.len(), 1, "the packing holds a checkpoint after {budget} stints");
     }
