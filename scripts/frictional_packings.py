@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """What campaigns/paper/frictional-packings.yaml's store holds so far (docs/paper.md, "Below z = 8"): its
-packings jammed with friction (z and phi against the preparation mu, the fraction of contacts at the
-Coulomb cap, stability) and g_inf (the frictional quasistatic at mu = 10) on each, with the frictionless
-packings of the crossover study beside them (preparation mu 0, from docs/crossover-packings.csv and
+packings of the MD compression (z and phi against the preparation mu, 0 included, the fraction of contacts at
+the Coulomb cap, stability) and g_inf (the frictional quasistatic at mu = 10) on each, with the FIRE-prepared
+frictionless packings of the crossover study beside them (from docs/crossover-packings.csv and
 docs/crossover-curves.csv). Prints the table and writes docs/frictional-packings.csv (one row per packing,
 its g_inf where done), rewriting it from the store: run it again as the study goes on.
 
@@ -31,13 +31,13 @@ columns = [
     "cost_wall_seconds",
 ]
 packings = done[done.kind == "packing"].reindex(columns=columns).copy()
-packings["preparation"] = "frictional"
+packings["preparation"] = "MD compression"  # mu 0 included: the protocol's own frictionless limit
 
 
 def g_inf_of(curves: pd.DataFrame) -> pd.DataFrame:
     """The mu = 10 quasistatic curve of each packing: its modulus (g_inf) by packing id."""
     curves = curves.reindex(columns=["kind", "mu", "packing", "modulus"])
-    inf = curves[(curves.kind == "quasistatic") & (curves.mu == G_INF_MU)]
+    inf = curves[(curves.kind == "quasistatic") & (curves.mu == G_INF_MU)].drop_duplicates("packing")
     return inf[["packing", "modulus"]].rename(columns={"packing": "id", "modulus": "g_inf"})
 
 
@@ -48,7 +48,7 @@ crossover = ROOT / "docs" / "crossover-packings.csv"
 if crossover.exists():
     frictionless = pd.read_csv(crossover).reindex(columns=[c for c in columns if c != "cost_wall_seconds"])
     frictionless["preparation_mu"] = 0.0
-    frictionless["preparation"] = "frictionless (crossover study)"
+    frictionless["preparation"] = "FIRE (crossover study)"
     curves = pd.read_csv(ROOT / "docs" / "crossover-curves.csv")
     frictionless = frictionless.merge(g_inf_of(curves), on="id", how="left")
     packings = pd.concat([packings, frictionless], ignore_index=True)

@@ -6,9 +6,10 @@ skipped with one line naming the campaign keys that would make it. The numbers t
 (`z_0`, `gamma_c / mu`, `eps`) are printed.
 
 1. `g_inf` (`mu >= 10`: the zero-rate quasistatic start-up where there is one, else the ramp) against
-   `z`, per `alpha`, the packings jammed with friction (`preparation_mu > 0`) apart, with the
-   frictionless `g_0` (quasistatic, and ramps at `mu = 0`), the paper's `z_0` band (6 to 6.5) and the fit
-   `g = a (z - z_0)` per alpha over the frictionless packings (the paper's) and over both preparations
+   `z`, per `alpha`, the packings of the frictional preparation's MD compression (a `compression_rate`;
+   every `preparation_mu`, 0 included) apart from the paper's FIRE-prepared ones, with the latter's `g_0`
+   (quasistatic, and ramps at `mu = 0`), the paper's `z_0` band (6 to 6.5) and the fit `g = a (z - z_0)`
+   per alpha over the FIRE-prepared packings (the paper's) and over both preparations
 2. `(delta_t/gamma)^2` against `z`, raw and over `l^2`; `(delta_n/gamma)^2` against `z`
 3. the side-contact modulus `g_s` against `z`, with the full `g_inf` of the longest rods
 4. `(delta_y/gamma)^2` against `z`, raw and over `l^2`
@@ -20,7 +21,7 @@ skipped with one line naming the campaign keys that would make it. The numbers t
    its packing at its amplitude and `mu` (or alone), the zero-rate loop of a quasistatic cycle
 7. viscous dissipation at `mu = 0`: stress against strain for every `c_t/c_n` with the quasistatic line;
    `sigma/(gammadot c_t)` against `t/c_t` with the early-time power law `x^eps` and the elastic line
-8. the estimate of `phi_J alpha` and the packings' `z` against `alpha` (the frictionless preparation's)
+8. the estimate of `phi_J alpha` and the packings' `z` against `alpha` (the FIRE-prepared packings')
 
 Conventions: `z` is the packing's contact number (`packing_contact_number`: every rod counted); `l` is
 the length of the small rods, `alpha` in units of the small diameter; stresses are changes from the start
@@ -159,8 +160,15 @@ def infinite_friction_moduli(jobs: pd.DataFrame) -> pd.DataFrame:
 
 def preparation_mu(rows: pd.DataFrame) -> pd.Series:
     """The friction each row's packing was jammed with (its parameter `preparation_mu`, which a shear
-    row carries under its own name; 0: the frictionless preparation, also where the store predates it)."""
+    row carries under its own name; 0 where there is none)."""
     return column(rows, "preparation_mu").fillna(0.0)
+
+
+def compressed(rows: pd.DataFrame) -> pd.Series:
+    """Whether each row's packing was made by the frictional preparation's MD compression (it has a
+    `compression_rate`; at `preparation_mu = 0` too, the protocol's own frictionless limit), not by the
+    paper's frictionless preparation (FIRE from random centres)."""
+    return np.isfinite(column(rows, "compression_rate"))
 
 
 def frictionless_moduli(jobs: pd.DataFrame) -> pd.DataFrame:
@@ -277,18 +285,20 @@ def fig_g_inf(campaign) -> Drawn:
     ramps = infinite_friction_moduli(jobs)
     if ramps.empty:
         needs_results(infinite_friction_ramps(jobs), ["modulus"], "the modulus g_inf")
-    prepared = preparation_mu(ramps)
+    prepared, by_md = preparation_mu(ramps), compressed(ramps)
     g0 = frictionless_moduli(jobs)
+    # g_0 at the z of the paper's packings only: a compressed packing relaxed without its springs is another one
+    g0 = g0[g0["packing"].isin(jobs.loc[(jobs["kind"] == "packing") & ~compressed(jobs), "id"])]
     colours = alpha_colours(list(ramps["alpha"]) + list(g0["alpha"]))
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.5))
     # the paper's z_0 (6 to 6.5), an extrapolation from its frictionless packings
     ax.axvspan(6.0, 6.5, color="0.9", lw=0, label="paper's z_0")
-    frictionless, frictional = ramps[prepared == 0], ramps[prepared > 0]
+    frictionless, frictional = ramps[~by_md], ramps[by_md]
     rows = [dict(r, quantity="g_inf") for r in scatter_by_alpha(ax, frictionless, column(frictionless, "modulus"), colours, label="g_inf, alpha {alpha}")]
     prepared_with = dict(zip(ramps["packing"], prepared))
     rows += [
-        dict(r, quantity="g_inf (jammed with friction)", preparation_mu=prepared_with[r["packing"]])
-        for r in scatter_by_alpha(ax, frictional, column(frictional, "modulus"), colours, "D", False, "g_inf, alpha {alpha}, jammed with friction")
+        dict(r, quantity="g_inf (MD compression)", preparation_mu=prepared_with[r["packing"]])
+        for r in scatter_by_alpha(ax, frictional, column(frictional, "modulus"), colours, "D", False, "g_inf, alpha {alpha}, MD compression (mu_prep >= 0)")
     ]
     scatter_by_alpha(bx, ramps, column(ramps, "modulus"), colours, label="g_inf, alpha {alpha}")
     for source, marker in (("quasistatic", "s"), ("ramp mu = 0", "^")):
@@ -296,10 +306,10 @@ def fig_g_inf(campaign) -> Drawn:
         rows += [dict(r, quantity=f"g_0 ({source})") for r in scatter_by_alpha(bx, part, part["g_0"], colours, marker, False, f"g_0 {source}, alpha {{alpha}}")]
     fits, lines = [], []
     for alpha, group in ramps.groupby("alpha", sort=True):
-        mine = prepared.loc[group.index]
-        # the paper's fit, over the frictionless packings; and over every packing measured, both preparations
-        for over, chosen, style in (("frictionless", group[mine == 0], "-"), ("both preparations", group, "--")):
-            if over == "both preparations" and (mine == 0).all():
+        mine, md = prepared.loc[group.index], by_md.loc[group.index]
+        # the paper's fit, over its frictionless preparation; and over every packing measured, both preparations
+        for over, chosen, style in (("frictionless", group[~md], "-"), ("both preparations", group, "--")):
+            if over == "both preparations" and not md.any():
                 continue
             fit = analysis.zero_crossing_fit(column(chosen, Z), column(chosen, "modulus"))
             fits.append({"alpha": alpha, "over": over, "z_0": fit.z0, "slope": fit.slope, "packings": fit.points})
@@ -310,9 +320,9 @@ def fig_g_inf(campaign) -> Drawn:
                 lines.append(f"alpha {alpha:g}{label}: z_0 = {fit.z0:.3f} (g = {fit.slope:.4g} (z - z_0), {fit.points} packings; paper: 6 to 6.5)")
             else:
                 lines.append(f"alpha {alpha:g}{label}: no z_0 fit ({fit.points} packing(s): needs two of different z, i.e. several phi)")
-        if (mine > 0).any():
-            z = column(group[mine > 0], Z)
-            lines.append(f"alpha {alpha:g}: jammed with friction (mu {', '.join(f'{m:g}' for m in sorted(set(mine[mine > 0])))}): z {z.min():.3f} to {z.max():.3f}")
+        for mu_prep in sorted(set(mine[md])):
+            z = column(group[md & (mine == mu_prep)], Z)
+            lines.append(f"alpha {alpha:g}: MD compression at mu {mu_prep:g}: z {z.min():.3f} to {z.max():.3f} ({len(z)} packing(s))")
     ax.axhline(0, color="0.7", lw=0.5)
     ax.set_title("g_inf (mu = 10), fit g = a (z - z_0) per alpha")
     bx.set_yscale("log")
@@ -615,8 +625,8 @@ def fig_viscous(campaign) -> Drawn:
 # -- figure 8: the packings ------------------------------------------------------------------------------
 def fig_packings(campaign) -> Drawn:
     packings = done(campaign.jobs, "packing")
-    # the paper's jamming point and z_c = 8 + 2f are the frictionless preparation's
-    packings = packings[preparation_mu(packings) == 0]
+    # the paper's jamming point and z_c = 8 + 2f are its frictionless preparation's
+    packings = packings[~compressed(packings)]
     if packings.empty:
         raise Missing("needs packings of the frictionless preparation: packing: {n: ..., alpha: [...], phi: [...], seed: ...}")
     jam = analysis.jamming_estimate(packings)

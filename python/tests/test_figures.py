@@ -165,30 +165,37 @@ def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
 
 
 def test_figure_1_sets_the_packings_jammed_with_friction_apart_and_fits_both_preparations(tmp_path):
-    """Two alpha-10 packings jammed with friction at z 5 and 6, their g_inf from zero-rate quasistatic
-    start-ups at mu = 10 (and a ramp's on one, left out for it): the paper's fit stays the frictionless
-    packings' (z_0 6.4), the fit over both preparations is the least squares of all four."""
+    """Three alpha-10 packings of the MD compression, at preparation mu 1, 0.1 and 0 (z 5, 6, 7), their
+    g_inf from zero-rate quasistatic start-ups at mu = 10 (and a ramp's on one, left out for it): the
+    paper's fit stays its FIRE-prepared packings' (z_0 6.4), the fit over both preparations is the least
+    squares of all five, and the g_0 of a compressed packing is not drawn at its z."""
     campaign = Synthetic()
-    frictional = {5.0: (1.0, 0.002), 6.0: (0.1, 0.006)}  # z: (preparation mu, g_inf)
+    # z: (preparation mu, g_inf); mu 0 is the MD compression's own frictionless limit, not the paper's preparation
+    frictional = {5.0: (1.0, 0.002), 6.0: (0.1, 0.006), 7.0: (0.0, 0.008)}
     rows = []
     for k, (z, (mu_p, g)) in enumerate(frictional.items()):
-        shared = {"packing": f"f{k}", "alpha": 10, "phi": 0.3, "n": 100, "seed": 1, "packing_contact_number": z, "preparation_mu": mu_p}
-        rows.append({"id": f"f{k}", "kind": "packing", "status": "done", "alpha": 10, "phi": 0.3, "n": 100, "seed": 1, "contact_number": z, "jammed": True,
-                     "preparation_mu": mu_p})
+        params = {"alpha": 10, "phi": 0.3, "n": 100, "seed": 1, "preparation_mu": mu_p, "compression_rate": 1e-4}
+        shared = dict(params, packing=f"f{k}", packing_contact_number=z)
+        rows.append(dict(params, id=f"f{k}", kind="packing", status="done", contact_number=z, jammed=True))
         rows.append(dict(shared, id=f"fq{k}", kind="quasistatic", status="done", mu=10.0, strain_step=1e-4, modulus=g))
-    rows.append(dict(rows[-1], id="fr", kind="ramp", strain_rate=1e-7, c_t=0.05, final_strain=1e-3, modulus=1.0))
+        # g_0 on it (the springs dropped): not the paper's g_0 at this z
+        rows.append(dict(shared, id=f"fg{k}", kind="quasistatic", status="done", strain_step=1e-4, modulus=1e-9))
+    rows.append(dict(rows[-2], id="fr", kind="ramp", strain_rate=1e-7, c_t=0.05, final_strain=1e-3, modulus=1.0))
     campaign.jobs = pd.concat([campaign.jobs, pd.DataFrame(rows)], ignore_index=True)
     written, lines = draw(campaign, tmp_path, only=[1])
     assert list(written) == [1], lines
     assert number_after(lines, r"alpha 10: z_0 = ([\d.]+)") == [pytest.approx(6.4, abs=1e-3)]
-    z = np.array([7.5, 9.5, 5.0, 6.0])
-    g = np.array([0.01 * (7.5 - 6.4), 0.01 * (9.5 - 6.4), 0.002, 0.006])
+    z = np.array([7.5, 9.5, 5.0, 6.0, 7.0])
+    g = np.array([0.01 * (7.5 - 6.4), 0.01 * (9.5 - 6.4), 0.002, 0.006, 0.008])
     slope, intercept = np.polyfit(z, g, 1)
     assert number_after(lines, r"alpha 10, both preparations: z_0 = ([\d.]+)") == [pytest.approx(-intercept / slope, abs=1e-3)]
-    assert any("alpha 10: jammed with friction (mu 0.1, 1): z 5.000 to 6.000" in line for line in lines), lines
+    assert any("alpha 10: MD compression at mu 0: z 7.000 to 7.000 (1 packing(s))" in line for line in lines), lines
+    assert any("alpha 10: MD compression at mu 1: z 5.000 to 5.000" in line for line in lines), lines
     fig1 = pd.read_csv(tmp_path / "fig1_g_inf_vs_z.csv")
-    apart = fig1[fig1["quantity"] == "g_inf (jammed with friction)"].sort_values("z")
-    assert list(apart["value"]) == [0.002, 0.006] and list(apart["preparation_mu"]) == [1.0, 0.1]
+    apart = fig1[fig1["quantity"] == "g_inf (MD compression)"].sort_values("z")
+    assert list(apart["value"]) == [0.002, 0.006, 0.008] and list(apart["preparation_mu"]) == [1.0, 0.1, 0.0]
+    # g_0 of the paper's packings only (5 of them), not of the compressed ones
+    assert (fig1["quantity"] == "g_0 (quasistatic)").sum() == 5
     fits = pd.read_csv(tmp_path / "fig1_g_inf_vs_z_fit.csv")
     assert set(fits.loc[fits["alpha"] == 10, "over"]) == {"frictionless", "both preparations"}
 

@@ -345,12 +345,13 @@ impl Executor<'_> {
         })
     }
 
-    /// A run of stints ([`StintRun`]) alone on backend `on`, from the job's checkpoint or by `start`, to its end or to a
-    /// stop: a checkpoint after a stint every `checkpoint_seconds`, and when a stop is asked for (also in
-    /// the middle of a relaxation, which then stops at once: the stints since the last checkpoint are made
-    /// again on the next run, exactly). Each stint counts as a sample against the run's sample budget;
-    /// progress is reported after the first stint, then at most every [`PROGRESS_SECONDS`], and from
-    /// inside a long stint's minimisation.
+    /// A run of stints ([`StintRun`]) alone on backend `on`, from the job's checkpoint or by `start`, to
+    /// its end or to a stop: a checkpoint after a stint every `checkpoint_seconds`, before a long stint
+    /// ([`StintRun::checkpoint_before_next`]), and when a stop is asked for between stints. A stop during a
+    /// stint's relaxation ends the run at once without a checkpoint: the stints since the last one are made
+    /// again on the next run, exactly. Each stint counts as a sample against the run's sample budget;
+    /// progress is reported after the first stint, then at most every [`PROGRESS_SECONDS`] and after the
+    /// last, and from inside a long stint's minimisation.
     fn stints<R: StintRun + Serialize + DeserializeOwned>(
         &self,
         r: &Ready,
@@ -371,10 +372,15 @@ impl Executor<'_> {
         let mut last_progress: Option<Instant> = None;
         let mut checkpoint_kept = r.checkpoint.is_some();
         while !run.is_done() {
+            if run.checkpoint_before_next() {
+                checkpoint(&run, &*b)?;
+                checkpoint_kept = true;
+                last_checkpoint = Instant::now();
+            }
             if !run.advance(&mut *b, self.stop, &mut |p| (self.progress)(job, p))? {
                 return Ok(Ran::Stopped(Outcome::Stopped { checkpoint_kept }));
             }
-            if last_progress.is_none_or(|t| t.elapsed().as_secs_f64() >= PROGRESS_SECONDS) {
+            if run.is_done() || last_progress.is_none_or(|t| t.elapsed().as_secs_f64() >= PROGRESS_SECONDS) {
                 last_progress = Some(Instant::now());
                 (self.progress)(job, &run.progress());
             }

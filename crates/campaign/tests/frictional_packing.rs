@@ -86,11 +86,12 @@ fn a_run_stores_the_frictional_packing_with_its_springs_and_shears_it() {
     assert_eq!(store.read_job_data(&ramp.id).unwrap().0, Status::Done);
 }
 
-/// A frictional packing is a run of stints in the executor's one loop: stopped part way through its
-/// compression, then at the end of it (the relaxation still to come), and resumed twice, it stores the
-/// packing of an uninterrupted run to the bit, and each stop leaves a checkpoint that the next run takes up.
+/// A frictional packing is a run of stints in the executor's one loop: stopped twice in its compression,
+/// then in the middle of its relaxation (whose checkpoint, written before it, is the compression's end),
+/// and resumed, it stores the packing of an uninterrupted run to the bit, and each stop leaves a
+/// checkpoint that the next run takes up.
 #[test]
-fn a_frictional_packing_stopped_in_its_compression_and_before_its_relaxation_resumes_to_the_same_bits() {
+fn a_frictional_packing_stopped_in_its_compression_and_in_its_relaxation_resumes_to_the_same_bits() {
     let text =
         "name: frictional\nstore: store\npacking: { n: 70, alpha: 1.0, phi: 0.64, seed: 5, fire_tolerance: 1.0e-10, law: { mu: 0.5 }, \
                 compression_rate: 2e-2 }\n";
@@ -104,7 +105,8 @@ fn a_frictional_packing_stopped_in_its_compression_and_before_its_relaxation_res
     assert!(rescales > 40 && data.results["relaxations"] == 1.0, "{:?}", data.results);
 
     let parts = load(&campaign_file("frictional-parts", text)).unwrap();
-    for budget in [20, rescales - 20] {
+    // the second stop 20 stints before the compression's end
+    for budget in [20, rescales - 40] {
         let said = std::sync::Mutex::new(Vec::new());
         let options = RunOptions { stop_after_samples: Some(budget), checkpoint_seconds: 1e9, ..on_cpu() };
         let stopped = run(&parts, &options, &|_, line| said.lock().unwrap().push(line.to_string())).unwrap();
@@ -114,6 +116,24 @@ fn a_frictional_packing_stopped_in_its_compression_and_before_its_relaxation_res
         let held: Vec<_> = status(&parts).unwrap().into_iter().filter(|(_, s, _)| *s == Status::Running).collect();
         assert_eq!(held.len(), 1, "the packing holds a checkpoint after {budget} stints");
     }
+    // a stop asked for in the middle of the relaxation (at FIRE's first report) keeps the checkpoint
+    // written before it
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = stop.clone();
+    let sink: rodpack_campaign::run::ProgressSink = std::sync::Arc::new(move |p| {
+        if p.now.as_ref().is_some_and(|now| now.minimisation.is_some()) {
+            flag.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    });
+    let said = std::sync::Mutex::new(Vec::new());
+    let options = RunOptions { stop: Some(stop), progress: Some(sink), checkpoint_seconds: 1e9, ..on_cpu() };
+    let stopped = run(&parts, &options, &|_, line| said.lock().unwrap().push(line.to_string())).unwrap();
+    let said = said.into_inner().unwrap();
+    assert!(stopped.interrupted && said.iter().any(|l| l.contains("stopped; the preparation goes on from its checkpoint")), "{said:#?}");
+    let (_, bytes) = Store::open(&parts.store()).unwrap().read(&packing.id).unwrap();
+    let (_, kept): (SystemState, rodpack_protocols::frictional_prepare::FrictionalPreparation) =
+        bincode::deserialize(&bytes.unwrap()).unwrap();
+    assert_eq!((kept.rescales as usize, kept.relaxations.len()), (rescales, 0), "the checkpoint is the compression's end");
     let resumed = run(&parts, &on_cpu(), &|_, _| {}).unwrap();
     assert!(!resumed.interrupted && resumed.failed.is_empty(), "{resumed:?}");
     let parts_store = Store::open(&parts.store()).unwrap();

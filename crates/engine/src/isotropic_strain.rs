@@ -19,6 +19,7 @@
 use crate::boundary::LeesEdwardsBox;
 use crate::contact::{contact_geometry, Body};
 use crate::contact_network::body_at_rest;
+use crate::error::EngineError;
 use crate::state::SystemState;
 use crate::vec3::{Real, Vec3};
 
@@ -34,8 +35,8 @@ pub(crate) fn affine_spring_increment(bx: &LeesEdwardsBox, offset: Real, i: &Bod
 
 /// Scale `state`'s box to a cubic box of edge `edge` (its strain kept) and its centres by `edge / Lx`,
 /// advancing the springs of its contacts by the tangential part of their affine relative displacement.
-pub fn scale_to_cubic_box(state: &mut SystemState, edge: Real) {
-    let bx = scaled_cubic_box(&state.configuration.bx, edge);
+pub fn scale_to_cubic_box(state: &mut SystemState, edge: Real) -> Result<(), EngineError> {
+    let bx = scaled_cubic_box(&state.configuration.bx, edge)?;
     let ratio = edge / state.configuration.bx.lengths.x;
     if state.has_springs {
         let c = &state.configuration;
@@ -51,11 +52,20 @@ pub fn scale_to_cubic_box(state: &mut SystemState, edge: Real) {
     for p in &mut c.positions {
         *p *= ratio;
     }
+    Ok(())
 }
 
-/// The cubic box of edge `edge` with `bx`'s shear strain.
-pub fn scaled_cubic_box(bx: &LeesEdwardsBox, edge: Real) -> LeesEdwardsBox {
-    LeesEdwardsBox { strain: bx.strain, ..LeesEdwardsBox::cubic(edge) }
+/// The cubic box of edge `edge` with `bx`'s shear strain; `bx` must be cubic (the ratio of the scaling is
+/// read off one edge).
+pub fn scaled_cubic_box(bx: &LeesEdwardsBox, edge: Real) -> Result<LeesEdwardsBox, EngineError> {
+    let l = bx.lengths;
+    if !(l.x == l.y && l.y == l.z) || !(edge > 0.0 && edge.is_finite()) {
+        return Err(EngineError::InvalidInput(format!(
+            "an isotropic scaling takes a cubic box to a positive edge: box {} x {} x {}, edge {edge}",
+            l.x, l.y, l.z
+        )));
+    }
+    Ok(LeesEdwardsBox { strain: bx.strain, ..LeesEdwardsBox::cubic(edge) })
 }
 
 #[cfg(test)]
@@ -85,7 +95,7 @@ mod tests {
         let mut state = crossed();
         assert_eq!(state.contacts.iter().filter(|e| e.in_contact).count(), 1);
         let before = state.contacts[0].spring;
-        scale_to_cubic_box(&mut state, 19.8);
+        scale_to_cubic_box(&mut state, 19.8).unwrap();
         // ratio 0.99: the centres close by 0.01 D, whose tangential part (0.5, -0.3, 0) loads the spring
         let expected = before + Vec3::new(0.5, -0.3, 0.0) * (0.99 - 1.0);
         assert!((state.contacts[0].spring - expected).max_abs() < 1e-14, "{:?} against {expected:?}", state.contacts[0].spring);
@@ -98,7 +108,7 @@ mod tests {
         let mut state = crossed();
         state.has_springs = false;
         let mut plain = state.clone();
-        scale_to_cubic_box(&mut state, 19.8);
+        scale_to_cubic_box(&mut state, 19.8).unwrap();
         for p in &mut plain.configuration.positions {
             *p *= 19.8 / 20.0;
         }

@@ -45,7 +45,7 @@ fn scaling_in_place_gives_the_springs_and_forces_of_scaling_the_exported_state()
         edge *= 1.0 - 2e-3;
         in_place.scale_box(edge).unwrap();
         let mut s = by_import.export_state();
-        scale_to_cubic_box(&mut s, edge);
+        scale_to_cubic_box(&mut s, edge).unwrap();
         by_import.import_state(&s).unwrap();
         by_import.set_law(by_import.law()).unwrap();
         // a few steps of dynamics between the scalings, as the preparation makes
@@ -75,7 +75,10 @@ fn a_table_kept_across_a_large_compression_finds_every_contact_a_new_table_finds
     }
     assert!(b.counters().neighbour_builds > builds, "the scaling used up the skin");
     let kept = b.export_state();
-    let fresh = CpuBackend::from_state(&kept, CpuOptions::default()).unwrap().export_state();
+    // a new table, and the law evaluated on it (an import restores the saved contacts as they were)
+    let mut fresh = CpuBackend::from_state(&kept, CpuOptions::default()).unwrap();
+    fresh.set_law(fresh.law()).unwrap();
+    let fresh = fresh.export_state();
     assert!(contacts(&kept).len() > contacts(&start).len(), "the compression made contacts");
     agree(&kept, &fresh, "against a new table");
 }

@@ -292,6 +292,11 @@ impl StintRun for FrictionalPreparation {
     fn samples(&self) -> &[Observables] {
         &[]
     }
+
+    /// Before each relaxation: the compression before it is hundreds of thousands of steps.
+    fn checkpoint_before_next(&self) -> bool {
+        self.stage == Stage::Relaxing
+    }
 }
 
 impl FrictionalPreparation {

@@ -490,7 +490,7 @@ pub fn prepare_packing_kept(
             search.stop = Some(SearchStopped::BoxRule { phi, n: state.configuration.len(), reason: e.to_string() });
             break;
         }
-        scale_box(backend, edge)?;
+        rescale_at_rest(backend, edge)?;
         report = run.minimise(backend, &spec.fire, progress)?;
         let state = settle(backend)?;
         if let Some(k) = keeping.filter(|_| report.converged) {
@@ -539,7 +539,7 @@ fn compress(
         // random start's to the bit
         let next = phi * (1.0 + c.phi_step);
         phi = if next >= spec.phi || run.past_time_limit() { spec.phi } else { next };
-        scale_box(backend, (volume / phi).cbrt())?;
+        rescale_at_rest(backend, (volume / phi).cbrt())?;
         run.compression_steps += 1;
         if phi < spec.phi {
             run.minimise(backend, &FireOptions { force_tolerance: c.step_tolerance, ..spec.fire }, progress)?;
@@ -592,9 +592,9 @@ fn at_rest(mut state: SystemState) -> SystemState {
 }
 
 /// Scale the centres and the box affinely to a cubic box of edge `edge`, at rest.
-fn scale_box(backend: &mut dyn Backend, edge: Real) -> Result<(), EngineError> {
+fn rescale_at_rest(backend: &mut dyn Backend, edge: Real) -> Result<(), EngineError> {
     let mut state = at_rest(backend.export_state());
-    scale_to_cubic_box(&mut state, edge);
+    scale_to_cubic_box(&mut state, edge)?;
     backend.import_state(&state)
 }
 

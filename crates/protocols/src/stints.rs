@@ -5,7 +5,8 @@
 //! exported state between two stints is a checkpoint that continues exactly.
 //!
 //! A runner drives every such run with one loop (`rodpack_campaign`'s executor): a stint, its progress,
-//! a checkpoint every so often and when a stop is asked for, until [`StintRun::is_done`].
+//! a checkpoint every so often, before a long stint ([`StintRun::checkpoint_before_next`]) and when a
+//! stop is asked for between stints, until [`StintRun::is_done`].
 
 use crate::record::{Progress, ProtocolError};
 use rodpack_engine::backend::Backend;
@@ -26,4 +27,9 @@ pub trait StintRun {
     fn progress(&self) -> Progress;
     /// The samples recorded so far (a checkpoint keeps them as the job's series).
     fn samples(&self) -> &[Observables];
+    /// Whether the next stint is long (a relaxation of a whole packing, not one of many short stints): a
+    /// runner writes a checkpoint before it, so that a stop during it loses none of the stints before.
+    fn checkpoint_before_next(&self) -> bool {
+        false
+    }
 }

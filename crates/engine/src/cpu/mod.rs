@@ -259,8 +259,10 @@ impl CpuBackend {
 
     /// Rebuild when some listed pair may have come closer than `skin` beyond the list's cut-off:
     /// `2 max_i (|drift_i| + (l_i/2)|n_i - n_i(build)|) + (|dgamma| + |1 - s|) (reach + skin) >= skin`, `s`
-    /// the ratio the box was scaled by since the build (a pair at `reach + skin` comes `(1 - s)(reach +
-    /// skin)` closer; the drifts, measured before and after the scaling, shrink or grow with it by less).
+    /// the ratio the box was scaled by since the build. A pair left out of the table was farther than the
+    /// cut-off at the build; one that touches now is within `reach`, so the scaling alone brought it
+    /// closer by `(1 - s) D / s` with `D < reach`: under `skin` while `(1 - s)(reach + skin) < skin`, the
+    /// margin covering the drifts too (shrunk by later scalings, grown by `s` under an expansion).
     fn rebuild_if_needed(&mut self) {
         let moved = if self.options.numerics.rebuild_every_step {
             Real::INFINITY
@@ -526,35 +528,29 @@ impl Backend for CpuBackend {
     /// [`crate::isotropic_strain::scale_to_cubic_box`] does to an exported state), the centres and the box scaled, the table kept
     /// until the rebuild rule asks for a new one ([`Self::rebuild_if_needed`]), the forces evaluated.
     fn scale_box(&mut self, edge: Real) -> Result<(), EngineError> {
-        let bx = scaled_cubic_box(&self.bx, edge);
+        let bx = scaled_cubic_box(&self.bx, edge)?;
         check_box(&bx, &self.shapes(), self.options.numerics.skin, self.options.numerics.box_rule)?;
         let ratio = edge / self.bx.lengths.x;
         if self.history.has_springs() {
             let offset = self.bx.lees_edwards_offset();
-            let body = |q: usize| {
-                let (r, p) = (&self.rods[q], &self.props[q]);
-                Body {
-                    position: r.position,
-                    axis: r.axis,
-                    half_length: p.half_length,
-                    diameter: p.shape.diameter,
-                    velocity: Vec3::ZERO,
-                    angular_velocity: Vec3::ZERO,
-                }
-            };
             for i in 0..self.rods.len() {
                 for (k, &j) in self.list.row(i).iter().enumerate() {
                     let slot = self.list.slot(i, k);
                     if self.results[slot].in_contact {
-                        if let Some(d) = affine_spring_increment(&self.bx, offset, &body(i), &body(j as usize), ratio) {
+                        if let Some(d) =
+                            affine_spring_increment(&self.bx, offset, &self.body_at_rest(i), &self.body_at_rest(j as usize), ratio)
+                        {
                             self.history.springs[slot] += d;
                         }
                     }
                 }
             }
         }
+        // a centre that rounds onto the far face is wrapped, its image count kept, as a shear step does
         for r in &mut self.rods {
-            r.position *= ratio;
+            let w = bx.wrap(r.position * ratio);
+            r.position = w.position;
+            r.y_images += w.y_images;
         }
         self.bx = bx;
         self.scale_since_build *= ratio;

@@ -15,6 +15,20 @@ use crate::time_step::check_imported_step;
 use crate::vec3::{Real, Vec3};
 
 impl CpuBackend {
+    /// Rod `q` as the pair geometry reads it, at rest (the geometry of a contact of the state, not of a
+    /// step of the dynamics).
+    pub(super) fn body_at_rest(&self, q: usize) -> Body {
+        let (r, p) = (&self.rods[q], &self.props[q]);
+        Body {
+            position: r.position,
+            axis: r.axis,
+            half_length: p.half_length,
+            diameter: p.shape.diameter,
+            velocity: Vec3::ZERO,
+            angular_velocity: Vec3::ZERO,
+        }
+    }
+
     pub(super) fn state(&self) -> SystemState {
         let mut contacts = Vec::new();
         for i in 0..self.rods.len() {
@@ -126,15 +140,7 @@ impl CpuBackend {
             if self.history.has_reference() {
                 self.history.reference_overlap[slot] = e.reference_overlap;
             }
-            let body = |q: usize| Body {
-                position: self.rods[q].position,
-                axis: self.rods[q].axis,
-                half_length: self.props[q].half_length,
-                diameter: self.props[q].shape.diameter,
-                velocity: Vec3::ZERO,
-                angular_velocity: Vec3::ZERO,
-            };
-            if let (true, Some(g)) = (e.in_contact, contact_geometry(&bx, offset, &body(i), &body(j))) {
+            if let (true, Some(g)) = (e.in_contact, contact_geometry(&bx, offset, &self.body_at_rest(i), &self.body_at_rest(j))) {
                 {
                     self.results[slot] = PairResult {
                         force: e.force,
