@@ -21,7 +21,8 @@
 # paper's 1e-5; and at alpha 10 and 40 the MD ramps at mu = 10 and 0.01 (rate 1e-6) beside the quasistatic
 # curves, the check of the zero-rate route (docs/accuracy.md, "Frictional quasistatic at alpha 10").
 #
-# The plan: 170 jobs (20 packings), about 5.9 h of one core at 8.3e5 particle-steps/s, a third of it the four
+# The plan: 182 jobs (20 packings; 170 before the small-mu sweep from 1e-10 at 1e-5 was added on 2026-12-24,
+# 12 jobs, 9 min), about 5.9 h of one core at 8.3e5 particle-steps/s when it had 170, a third of it the four
 # MD ramps; the quasistatic blocks at the FIRE iterations per increment measured at alpha 5 and 10 (plan.rs:
 # 250 with friction, 5000 without), the packings at 6 minimisations of 20000 iterations each. Measured on the
 # shared 2-core VM, loaded: the alpha-10 packings took 8 to 47 minutes each (FIRE near jamming: 5e5
@@ -54,6 +55,17 @@ protocols:
     strain_step: [3.75e-6, 3.75e-5, 3.75e-4, 3.75e-3, 7.5e-3]
     final_strain: [1.5e-4, 1.5e-3, 1.5e-2, 0.15, 0.3]
     pair: [mu, strain_step, final_strain]
+  # the small-mu sweep nearest jamming from 1e-10: at 1e-5 the crossover of mu = 1e-4 and 1e-3 lies at
+  # 1.6e-8 and 1.6e-7 (the estimate from the packing's forces, 1.6e-4 mu at alpha 10), at or below the
+  # block above's first sample, so neither curve gave a modulus or a crossover (docs/paper.md)
+  - kind: quasistatic
+    law: { mu: [1.0e-4, 1.0e-3] }
+    first_strain: 1.0e-10
+    strain_steps_per_decade: 5
+    strain_step: [3.75e-6, 3.75e-5]
+    final_strain: [1.5e-4, 1.5e-3]
+    pair: [mu, strain_step, final_strain]
+    packings: [{ pressure: 1.0e-5 }]
   # the strain cycle, one packing per alpha
   - kind: quasistatic
     law: { mu: [1.0e-4, 1.0e-5] }
