@@ -23,6 +23,8 @@ pub fn sink(total_jobs: usize) -> ProgressSink {
         let style = ProgressStyle::with_template("{prefix:28} [{bar:30}] {pos}/{len} {msg} ETA {eta}")
             .expect("a valid template")
             .progress_chars("=> ");
+        // a count without a known end (a frictional preparation's rescales): no bar, no ETA
+        let open = ProgressStyle::with_template("{prefix:28} {spinner} {pos} {msg}").expect("a valid template");
         Arc::new(move |job| {
             let mut bars = bars.lock().unwrap();
             let Some(p) = &job.now else {
@@ -38,6 +40,7 @@ pub fn sink(total_jobs: usize) -> ProgressSink {
                 bar.set_prefix(format!("{} {}", job.kind, job.id));
                 bar
             });
+            bar.set_style(if p.samples_total > 0 { style.clone() } else { open.clone() });
             bar.set_length(p.samples_total as u64);
             bar.set_position(p.samples_done as u64);
             bar.set_message(format!("{}s, {}", unit(p), state(p)));
