@@ -41,6 +41,7 @@
 pub mod analysis;
 pub mod curve;
 pub mod frictional_prepare;
+pub mod linear_response;
 pub mod modulus_window;
 pub mod oscillate;
 pub mod prepare;

@@ -4,6 +4,7 @@
 //! benchmark; a new one is a variant of [`Bench`], a module of `rodpack-bench` and its printer here.
 
 mod modes;
+mod modulus;
 mod neighbour;
 mod pairs;
 mod prepare;
@@ -25,6 +26,8 @@ pub enum Bench {
     Prepare(rodpack_bench::prepare::PrepareArgs),
     /// The stiffest modes of the packings in a store, and the stability limit against the default step.
     Modes(modes::ModesArgs),
+    /// The frictionless shear modulus g_0 of the packings in a store by linear response (no strain step).
+    Modulus(modulus::ModulusArgs),
 }
 
 pub fn run(bench: &Bench) -> Result<()> {
@@ -34,6 +37,7 @@ pub fn run(bench: &Bench) -> Result<()> {
         Bench::Pairs(a) => rodpack_bench::pairs::run(a, &mut |line| pairs::print(a, line)),
         Bench::Prepare(a) => rodpack_bench::prepare::run(a, &mut |line| prepare::print(a, line)),
         Bench::Modes(a) => modes::run(a),
+        Bench::Modulus(a) => modulus::run(a),
     }
 }
 
