@@ -212,3 +212,26 @@ fn a_sigterm_during_a_packing_s_fire_ends_the_run_within_seconds() {
     let states = state_counts(&rodpack(&["campaign", "status", file.to_str().unwrap(), "--json"]).stdout);
     assert!(!states.contains_key("done") && !states.contains_key("failed"), "{states:?}");
 }
+
+/// `bench modulus` on a store: a row for its packing with the linear-response g_0 below the affine
+/// modulus, converged, and the frictional packing beside it skipped with the reason.
+#[test]
+fn bench_modulus_measures_the_frictionless_packings_of_a_store() {
+    let file = rodpack_testkit::campaign_file(
+        "cli-modulus",
+        "name: m\nstore: store\nbackend: cpu\npacking:\n  - { n: 150, alpha: 1.0, phi: 0.78, seed: 4, fire_tolerance: 1.0e-10 }\n  \
+         - { n: 80, alpha: 1.0, phi: 0.66, seed: 3, fire_tolerance: 1.0e-10, law: { mu: 1.0 }, compression_rate: 1.0e-2 }\n",
+    );
+    assert!(rodpack(&["campaign", "run", file.to_str().unwrap()]).status.success());
+    let store = file.parent().unwrap().join("store");
+    let out = rodpack(&["bench", "modulus", store.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    let rows: Vec<&str> = text.lines().skip(2).collect();
+    assert_eq!(rows.len(), 2, "{text}");
+    let skipped = rows.iter().filter(|r| r.contains("skipped: jammed with friction")).count();
+    assert_eq!(skipped, 1, "{text}");
+    let row: Vec<&str> = rows.iter().find(|r| !r.contains("skipped")).unwrap().split_whitespace().collect();
+    let (affine, g0): (f64, f64) = (row[7].parse().unwrap(), row[8].parse().unwrap());
+    assert!(g0 > 0.0 && g0 < affine && !text.contains("not converged"), "{text}");
+}
