@@ -63,9 +63,9 @@ pub fn run(a: &ModulusArgs) -> Result<()> {
             let started = std::time::Instant::now();
             let r = linear_response_modulus(&mut b, &options)?;
             let c = &state.configuration;
-            // in units of the small diameter, as the campaigns give it
-            let alpha =
-                c.shapes.iter().map(|s| s.length).fold(0.0, f64::max) / c.shapes.iter().map(|s| s.diameter).fold(f64::INFINITY, f64::min);
+            // the small rods' l/d, as the campaigns give it
+            let small = c.shapes.iter().min_by(|a, b| a.diameter.total_cmp(&b.diameter)).expect("a packing has rods");
+            let alpha = small.length / small.diameter;
             println!(
                 "{id:<16} {:>5} {:>7} {:>6} {:>10.4e} {:>6.3} {:>10.3e} {:>11.5e} {:>11.5e} {:>6} {:>9.1e} {:>7.1}{}",
                 format!("{alpha:.0}"),
