@@ -282,10 +282,17 @@ impl StintRun for FrictionalPreparation {
         Ok(out?)
     }
 
-    /// The rescales done in `samples_done` (no total: a pressure target's is not known ahead), the MD
-    /// steps and FIRE iterations per second.
+    /// The rescales done in `samples_done` (no total: a pressure target's is not known ahead), the linear
+    /// compression strain, the MD steps and FIRE iterations per second.
     fn progress(&self) -> Progress {
-        self.stint_progress()
+        Progress {
+            protocol: "frictional preparation",
+            samples_done: self.rescales as usize,
+            samples_total: 0,
+            strain: self.compression_strain,
+            steps_per_second: self.meter.steps_per_second(),
+            minimisation: None,
+        }
     }
 
     /// None: the preparation's path is in its counts and reports.
@@ -364,7 +371,7 @@ impl FrictionalPreparation {
         progress: &mut dyn FnMut(&Progress),
     ) -> Result<bool, EngineError> {
         // as a packing's FIRE reports: its iterations out of the most allowed
-        let (base, fire) = (self.stint_progress(), self.spec.relaxation());
+        let (base, fire) = (self.progress(), self.spec.relaxation());
         let mut report_fire = |p: &FireProgress| {
             let at = Progress {
                 samples_done: p.iteration as usize,
@@ -397,17 +404,6 @@ impl FrictionalPreparation {
             _ => FrictionalStop::Reached,
         });
         Ok(true)
-    }
-
-    fn stint_progress(&self) -> Progress {
-        Progress {
-            protocol: "frictional preparation",
-            samples_done: self.rescales as usize,
-            samples_total: 0,
-            strain: self.compression_strain,
-            steps_per_second: self.meter.steps_per_second(),
-            minimisation: None,
-        }
     }
 
     /// The packing: its balance checked, its contacts counted.
