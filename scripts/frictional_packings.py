@@ -11,6 +11,7 @@ its g_inf where done), rewriting it from the store: run it again as the study go
 import pathlib
 import sys
 
+import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "python"))
@@ -54,6 +55,17 @@ if crossover.exists():
     packings = pd.concat([packings, frictionless], ignore_index=True)
 
 packings = packings.sort_values(["alpha", "pressure_target", "preparation_mu", "seed"])
+
+# the line g_inf = a (z - z_0) through every packing with a g_inf, per alpha and pressure where the MD
+# compression has one, both preparations
+# (the paper's fit is over its FIRE packings alone: figure 1 of python -m rodpack.figures)
+for (alpha, pressure), group in packings[packings["g_inf"].notna()].groupby(["alpha", "pressure_target"]):
+    z, g = group["contact_number"].to_numpy(float), group["g_inf"].to_numpy(float)
+    if not (group["preparation"] == "MD compression").any() or len(set(z)) < 2:
+        continue  # the FIRE seeds alone span no range of z
+    slope, intercept = np.polyfit(z, g, 1)
+    print(f"alpha {alpha:g}, pressure {pressure:g}: g_inf = {slope:.4g} (z - {-intercept / slope:.3f}) over {len(z)} packings, z {z.min():.2f} to {z.max():.2f}")
+
 print(packings.drop(columns=["id"]).to_string(index=False, float_format=lambda v: f"{v:.5g}"))
 packings.to_csv(ROOT / "docs" / "frictional-packings.csv", index=False, float_format="%.6g")
 print(f"\n{len(done)} of {len(jobs)} jobs of the study done; wrote docs/frictional-packings.csv")
