@@ -21,7 +21,7 @@ fn main() {
     let store = Store::to_read(std::path::Path::new(root));
     for id in ids {
         let (_, bytes) = store.read(id).expect("a readable job file");
-        let (state, ()): (SystemState, ()) = bincode::deserialize(&bytes.expect("a packing's state")).expect("a packing's state");
+        let (state, ()): (SystemState, ()) = rodpack_campaign::kept::decode(&bytes.expect("a packing's state")).expect("a packing's state");
         let f = contact_forces(&state);
         let estimate = SlidingScale::of(&f, ContactParameters::standard(0.0).k_t).map_or(f64::NAN, |s| s.crossover_per_mu());
         println!(

@@ -2,6 +2,7 @@
 //! executor itself finds, carried to the runner, which writes the formatted diagnosis into the job's file.
 
 use crate::import::ImportError;
+use crate::kept::KeptError;
 use rodpack_engine::error::EngineError;
 use rodpack_engine::fire::FireStall;
 use rodpack_protocols::record::ProtocolError;
@@ -28,9 +29,19 @@ pub enum JobError {
     /// `Display` is the diagnosis), and the command that reproduces it.
     #[error("FIRE {stall}; to reproduce: {reproduce}")]
     FireStalled { stall: FireStall, reproduce: String },
-    /// A checkpoint, snapshot or packing state the job's file holds but that cannot be decoded.
-    #[error("{what}: unreadable: {reason}")]
-    Unreadable { what: String, reason: String },
+    /// A checkpoint, snapshot or packing state the job's file holds but that cannot be read: of another
+    /// build's format, or damaged.
+    #[error("{what}: {error}")]
+    Kept { what: String, error: KeptError },
+}
+
+impl JobError {
+    /// A checkpoint of another build's format: the job is left as its file holds it (not marked failed,
+    /// which would drop the checkpoint), for the build that wrote it to finish or for
+    /// `--restart-unreadable` to start again.
+    pub fn is_left(&self) -> bool {
+        matches!(self, JobError::Kept { error: KeptError::OtherFormat { .. }, .. })
+    }
 }
 
 #[cfg(test)]

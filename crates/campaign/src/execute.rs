@@ -8,6 +8,7 @@ pub use crate::error::JobError;
 use crate::import;
 use crate::job_spec::{JobSpec, PackingJob};
 use crate::jobs::Job;
+use crate::kept::{Kept, KeptError};
 use crate::records;
 use crate::store::{JobRecord, Snapshot, Store, StoreError};
 use rodpack_engine::backend::Backend;
@@ -26,8 +27,6 @@ use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::record::{Progress, ProtocolError};
 use rodpack_protocols::sampled::SampledRun;
 use rodpack_protocols::stints::StintRun;
-use serde::de::DeserializeOwned;
-use serde::Serialize;
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
@@ -61,6 +60,8 @@ pub struct Executor<'a> {
     /// A line about a job, to the runner's log and the job's log file.
     pub say: &'a (dyn Fn(&Job, &str) + Sync),
     pub progress: &'a (dyn Fn(&Job, &Progress) + Sync),
+    /// A checkpoint of another build's format: the job starts again (`false`: it is left, an error).
+    pub restart_unreadable: bool,
 }
 
 /// How many shear jobs of one packing run together as one batch of systems (`campaign run --batch`).
@@ -146,7 +147,7 @@ struct Typed<R> {
     kept: Vec<Snapshot>,
 }
 
-impl<R: SampledRun + Serialize> Shear for Typed<R> {
+impl<R: SampledRun + Kept> Shear for Typed<R> {
     fn run(&mut self) -> &mut dyn SampledRun {
         &mut self.run
     }
@@ -352,18 +353,15 @@ impl Executor<'_> {
     /// again on the next run, exactly. Each stint counts as a sample against the run's sample budget;
     /// progress is reported after the first stint, then at most every [`PROGRESS_SECONDS`] and after the
     /// last, and from inside a long stint's minimisation.
-    fn stints<R: StintRun + Serialize + DeserializeOwned>(
+    fn stints<R: StintRun + Kept>(
         &self,
         r: &Ready,
         on: BackendChoice,
         start: impl FnOnce() -> Result<(Box<dyn Backend>, R), JobError>,
     ) -> Result<Ran<R>, JobError> {
         let job = r.job;
-        let (mut b, mut run) = match &r.checkpoint {
-            Some(bytes) => {
-                let (state, run) = records::resume::<R>(bytes)?;
-                (backend_from_state(on, &state, self.options(r.box_rule))?, run)
-            }
+        let (mut b, mut run) = match self.resumable::<R>(r)? {
+            Some((state, run)) => (backend_from_state(on, &state, self.options(r.box_rule))?, run),
             None => start()?,
         };
         let checkpoint =
@@ -424,16 +422,15 @@ impl Executor<'_> {
 
     /// A member continuing from the job's checkpoint (with the snapshots its file keeps), or starting by
     /// `start` from its packing; it keeps a snapshot at each sample `due` names.
-    fn shear<'j, R: SampledRun + Serialize + DeserializeOwned + 'static>(
+    fn shear<'j, R: SampledRun + Kept + 'static>(
         &self,
         r: &Ready<'j>,
         start: impl FnOnce(&mut dyn Backend) -> Result<R, JobError> + 'static,
         record: fn(R, &dyn Backend) -> JobRecord,
         due: Due<R>,
     ) -> Result<Member<'j>, JobError> {
-        let (state, run) = match &r.checkpoint {
-            Some(bytes) => {
-                let (state, run) = records::resume::<R>(bytes)?;
+        let (state, run) = match self.resumable::<R>(r)? {
+            Some((state, run)) => {
                 let kept = records::kept_snapshots(self.store, &r.job.id)?;
                 (state, Ok(Box::new(Typed { run, record, due, kept }) as Box<dyn Shear>))
             }
@@ -444,6 +441,20 @@ impl Executor<'_> {
             }
         };
         Ok(Member { job: r.job, box_rule: r.box_rule, state, run })
+    }
+
+    /// The job's checkpoint, read (`None`: it has none, and starts). One of another build's format is an
+    /// error that leaves the job's file as it is ([`JobError::is_left`]), or with `restart_unreadable` is
+    /// set aside, said, and the job starts again.
+    fn resumable<R: Kept>(&self, r: &Ready) -> Result<Option<(SystemState, R)>, JobError> {
+        let Some(bytes) = &r.checkpoint else { return Ok(None) };
+        match records::resume::<R>(bytes) {
+            Err(JobError::Kept { error: e @ KeptError::OtherFormat { .. }, .. }) if self.restart_unreadable => {
+                (self.say)(r.job, &format!("warning: its checkpoint is not read ({e}); it starts again, as --restart-unreadable asks"));
+                Ok(None)
+            }
+            other => other.map(Some),
+        }
     }
 
     /// The state a shear job starts from: its packing's.
@@ -586,7 +597,7 @@ pub const FRICTIONAL_START_FRACTION: f64 = 0.25;
 
 /// A finished shear job keeps its final state (as a packing keeps its own) for `rodpack export`.
 fn with_final_state(mut rec: JobRecord, b: &dyn Backend) -> Box<JobRecord> {
-    rec.checkpoint = Some(bincode::serialize(&(b.export_state(), ())).expect("a state serialises"));
+    rec.checkpoint = Some(crate::kept::encode(&b.export_state(), &()));
     Box::new(rec)
 }
 
@@ -607,7 +618,7 @@ struct StoreKeeping<'s> {
 impl SearchKeeping for StoreKeeping<'_> {
     fn start(&self) -> Option<MinimisedStart> {
         let bytes = self.store.read_start(&self.key)?;
-        bincode::deserialize(&bytes)
+        crate::kept::decode_start(&bytes)
             .inspect_err(|e| {
                 let path = self.store.start_path(&self.key);
                 (self.say)(self.job, &format!("warning: the start kept in {} does not read ({e}): it is made again", path.display()))
@@ -617,9 +628,7 @@ impl SearchKeeping for StoreKeeping<'_> {
 
     fn keep_start(&self, start: &MinimisedStart) {
         // a start not kept is computed again by the next search of it: said, not fatal
-        let kept = bincode::serialize(start)
-            .map_err(|e| e.to_string())
-            .and_then(|bytes| self.store.write_start(&self.key, &bytes).map_err(|e| e.to_string()));
+        let kept = self.store.write_start(&self.key, &crate::kept::encode_start(start)).map_err(|e| e.to_string());
         if let Err(e) = kept {
             let path = self.store.start_path(&self.key);
             (self.say)(

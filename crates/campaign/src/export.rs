@@ -42,7 +42,7 @@ pub fn job_state(store: &Store, id: &str) -> Result<SystemState, String> {
         ),
     })?;
     // every checkpoint begins with the engine state (the protocol's own state follows it)
-    bincode::deserialize::<SystemState>(&bytes).map_err(|e| format!("{}: unreadable state ({e})", path.display()))
+    crate::kept::state_of(&bytes).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// The job files of a store folder, or the one job file `path` names: `(store, id)` pairs.
@@ -112,7 +112,7 @@ pub fn state_at_strain(store: &Store, id: &str, strain: f64) -> Result<(SystemSt
             let (gamma, _, state) = kept.swap_remove(k);
             let state = match state {
                 Kept::Snapshot(bytes) => {
-                    bincode::deserialize(&bytes).map_err(|e| format!("{}: unreadable snapshot ({e})", store.job_path(id).display()))?
+                    crate::kept::state_of(&bytes).map_err(|e| format!("{}: snapshot: {e}", store.job_path(id).display()))?
                 }
                 Kept::Last(state) => *state,
             };

@@ -70,7 +70,7 @@ pub enum ImportError {
     NoState { path: PathBuf },
     /// A packing job's state that does not decode.
     #[error("{}: unreadable state ({error})", path.display())]
-    UnreadableState { path: PathBuf, error: bincode::Error },
+    UnreadableState { path: PathBuf, error: crate::kept::KeptError },
     /// A GSD or XYZ file that does not read as a frame of rods.
     #[error("{}: {error}", path.display())]
     Frame { path: PathBuf, error: ExportError },
@@ -164,7 +164,8 @@ fn job_state(path: &Path) -> Result<Source, ImportError> {
         return Err(ImportError::PackingNotDone { path: path.into(), status });
     }
     let bytes = bytes.ok_or_else(|| ImportError::NoState { path: path.into() })?;
-    let state: SystemState = bincode::deserialize(&bytes).map_err(|error| ImportError::UnreadableState { path: path.into(), error })?;
+    let state =
+        crate::kept::decode::<()>(&bytes).map(|s| s.0).map_err(|error| ImportError::UnreadableState { path: path.into(), error })?;
     Ok(Source::Job(Box::new(state)))
 }
 

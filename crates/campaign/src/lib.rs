@@ -39,6 +39,7 @@ pub mod ids;
 pub mod import;
 pub mod job_spec;
 pub mod jobs;
+pub mod kept;
 pub mod kind;
 pub mod kinds;
 pub mod load;

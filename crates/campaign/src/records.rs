@@ -3,6 +3,7 @@
 //! saved in a packing or a checkpoint, read back when a shear job starts or resumes.
 
 use crate::error::JobError;
+use crate::kept::{Kept, KeptError};
 use crate::store::indicators::TIME_STEP_OVER_NETWORK_LIMIT;
 use crate::store::{Array, ArrayValues, JobRecord, Series, Snapshot, Status, Store};
 use rodpack_engine::contact_forces::ContactForces;
@@ -17,8 +18,6 @@ use rodpack_protocols::pressure_search::SearchPoint;
 use rodpack_protocols::quasistatic::QuasistaticResult;
 use rodpack_protocols::ramp::RampResult;
 use rodpack_protocols::record::{Cost, ErrorIndicators};
-use serde::de::DeserializeOwned;
-use serde::Serialize;
 use std::collections::BTreeMap;
 
 /// A finished job's record: `results` and `series`, with the cost and the indicators of the run.
@@ -60,11 +59,13 @@ pub fn failed(diagnosis: String) -> JobRecord {
     JobRecord { status: Some(Status::Failed), diagnosis, ..Default::default() }
 }
 
-/// Name the runner that wrote a job's end in its record's cost: `runner_host` and `runner_pid`, and in a
+/// Name the runner that wrote a job's end in its record's cost: `runner_host`, `runner_build` (the build,
+/// [`crate::kept::BUILD`], so a store says which commit wrote which job) and `runner_pid`, and in a
 /// Slurm task its ids (`slurm_job`, `slurm_array_job`, `slurm_array_task`, `slurm_restarts`), from the
 /// environment Slurm gives it (schemas/results.md): which task ran a job, for its user and for tests.
 pub fn stamp_runner(rec: &mut JobRecord) {
     rec.cost_text.insert("runner_host".into(), rodpack_store::host::host_name());
+    rec.cost_text.insert("runner_build".into(), crate::kept::BUILD.into());
     rec.cost.insert("runner_pid".into(), std::process::id() as f64);
     if let Some(task) = crate::slurm_task::SlurmTask::from_env() {
         let ids = [("slurm_job", Some(task.job)), ("slurm_array_job", task.array_job), ("slurm_array_task", task.array_task)];
@@ -171,7 +172,7 @@ pub fn packing(r: &PrepareResult) -> JobRecord {
             rec.arrays.insert(name.to_string(), (values, array.shape));
         }
     }
-    rec.checkpoint = Some(bincode::serialize(&(&r.state, ())).expect("a state serialises"));
+    rec.checkpoint = Some(crate::kept::encode(&r.state, &()));
     rec
 }
 
@@ -245,7 +246,7 @@ pub fn snapshot(state: &SystemState, requested_strain: f64) -> Snapshot {
         ("time".to_string(), state.time),
         ("step".to_string(), state.step as f64),
     ]);
-    Snapshot { attributes, arrays, state: bincode::serialize(state).expect("a state serialises") }
+    Snapshot { attributes, arrays, state: crate::kept::encode(state, &()) }
 }
 
 /// A ramp: its headline results (the paper's observables, `NaN` where not measured, with the window of
@@ -332,11 +333,11 @@ pub fn quasistatic(r: &QuasistaticResult) -> JobRecord {
 
 /// A sampled run stopped between samples: its series and snapshots so far and what it needs to continue
 /// exactly.
-pub fn checkpoint<R: Serialize>(state: &SystemState, run: &R, samples: &[Observables], snapshots: &[Snapshot]) -> JobRecord {
+pub fn checkpoint<R: Kept>(state: &SystemState, run: &R, samples: &[Observables], snapshots: &[Snapshot]) -> JobRecord {
     JobRecord {
         status: Some(Status::Running),
         series: series(samples),
-        checkpoint: Some(bincode::serialize(&(state, run)).expect("a run state serialises")),
+        checkpoint: Some(crate::kept::encode(state, run)),
         snapshots: snapshots.to_vec(),
         ..Default::default()
     }
@@ -348,16 +349,15 @@ pub fn kept_snapshots(store: &Store, id: &str) -> Result<Vec<Snapshot>, JobError
     let kept = store.read_snapshots(id)?;
     kept.into_iter()
         .map(|k| {
-            let state: SystemState = bincode::deserialize(&k.state)
-                .map_err(|e| JobError::Unreadable { what: format!("job {id}: snapshot state"), reason: e.to_string() })?;
+            let state = crate::kept::state_of(&k.state).map_err(|e| JobError::Kept { what: format!("job {id}: snapshot"), error: e })?;
             Ok(snapshot(&state, k.requested_strain))
         })
         .collect()
 }
 
 /// The engine state and the run a checkpoint holds.
-pub fn resume<R: DeserializeOwned>(bytes: &[u8]) -> Result<(SystemState, R), JobError> {
-    bincode::deserialize(bytes).map_err(|e| JobError::Unreadable { what: "checkpoint".into(), reason: e.to_string() })
+pub fn resume<R: Kept>(bytes: &[u8]) -> Result<(SystemState, R), JobError> {
+    crate::kept::decode(bytes).map_err(|error| JobError::Kept { what: "its checkpoint".into(), error })
 }
 
 /// The state packing `id` left, to start a shear job from.
@@ -366,7 +366,10 @@ pub fn packing_state(store: &Store, id: &str) -> Result<SystemState, JobError> {
     if status != Status::Done {
         return Err(JobError::PackingNotDone { id: id.to_string(), status });
     }
-    let unreadable = |reason: String| JobError::Unreadable { what: format!("packing {id}: state"), reason };
-    let bytes = bytes.ok_or_else(|| unreadable("the file holds none".into()))?;
-    bincode::deserialize::<(SystemState, ())>(&bytes).map(|s| s.0).map_err(|e| unreadable(e.to_string()))
+    let what = format!("packing {id}");
+    let bytes = bytes.ok_or_else(|| JobError::Kept {
+        what: what.clone(),
+        error: KeptError::Damaged { what: "state".into(), reason: "the file holds none".into() },
+    })?;
+    crate::kept::decode::<()>(&bytes).map(|s| s.0).map_err(|error| JobError::Kept { what, error })
 }

@@ -72,6 +72,9 @@ pub struct RunOptions {
     /// Ramps and oscillations of one packing run as one batch of systems on the GPU, this many at most
     /// (`Fixed(1)`, the default: every job alone; the CPU runs every job alone whatever this says).
     pub batch: BatchSize,
+    /// Start again the jobs whose checkpoint is of another build's format (`false`: leave them, failed
+    /// in the summary, their files as they are: `crate::kept`).
+    pub restart_unreadable: bool,
 }
 
 impl Default for RunOptions {
@@ -88,6 +91,7 @@ impl Default for RunOptions {
             backend: BackendChoice::Auto,
             unchecked_time_step: false,
             batch: BatchSize::default(),
+            restart_unreadable: false,
         }
     }
 }
@@ -389,6 +393,14 @@ impl Runner<'_> {
                 self.report_finished(job);
                 self.index(job, IndexRow { status: Status::Running, ..Default::default() })
             }
+            Err(error) if error.is_left() => {
+                // counted as failed (the run's exit says so) but its file, checkpoint and all, is kept
+                let diagnosis = error.to_string();
+                self.count(|s| s.failed.push(JobNote { id: job.id.clone(), reason: diagnosis.clone() }));
+                self.log.say_at(Level::ERROR, job, &format!("left as it is: {diagnosis}"));
+                self.report_finished(job);
+                Ok(())
+            }
             Err(error) => {
                 // the job's diagnosis, as its file and the index keep it
                 self.fail(job, error.to_string())?;
@@ -560,6 +572,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: RunnerLog) -> Result<Run
             batch: opts.batch,
             say: &|job, what| job_log.say(job, what),
             progress: &progress,
+            restart_unreadable: opts.restart_unreadable,
         },
         progress: opts.progress.as_ref(),
         index: Mutex::new(IndexTable::read(&store, &jobs.iter().map(Job::entry).collect::<Vec<_>>())),

@@ -80,7 +80,7 @@ fn a_run_stores_the_frictional_packing_with_its_springs_and_shears_it() {
     assert!(lines.iter().any(|l| l.contains("jammed with friction (mu 1)")), "{lines:#?}");
     // the packing the shear job reads keeps its springs
     let (_, bytes) = store.read(&packing.id).unwrap();
-    let (state, ()): (SystemState, ()) = bincode::deserialize(&bytes.unwrap()).unwrap();
+    let (state, ()): (SystemState, ()) = rodpack_campaign::kept::decode(&bytes.unwrap()).unwrap();
     assert!(state.has_springs && state.contacts.iter().any(|e| e.in_contact && e.spring.norm() > 0.0));
     let ramp = jobs.iter().find(|j| j.kind() == JobKind::Ramp).unwrap();
     assert_eq!(store.read_job_data(&ramp.id).unwrap().0, Status::Done);
@@ -132,7 +132,7 @@ fn a_frictional_packing_stopped_in_its_compression_and_in_its_relaxation_resumes
     assert!(stopped.interrupted && said.iter().any(|l| l.contains("stopped; the preparation goes on from its checkpoint")), "{said:#?}");
     let (_, bytes) = Store::open(&parts.store()).unwrap().read(&packing.id).unwrap();
     let (_, kept): (SystemState, rodpack_protocols::frictional_prepare::FrictionalPreparation) =
-        bincode::deserialize(&bytes.unwrap()).unwrap();
+        rodpack_campaign::kept::decode(&bytes.unwrap()).unwrap();
     assert_eq!((kept.rescales as usize, kept.relaxations.len()), (rescales, 0), "the checkpoint is the compression's end");
     let resumed = run(&parts, &on_cpu(), &|_, _| {}).unwrap();
     assert!(!resumed.interrupted && resumed.failed.is_empty(), "{resumed:?}");
@@ -140,7 +140,7 @@ fn a_frictional_packing_stopped_in_its_compression_and_in_its_relaxation_resumes
     let (_, _, resumed_data) = parts_store.read_job_data(&packing.id).unwrap();
     let state = |s: &Store| {
         let (_, bytes) = s.read(&packing.id).unwrap();
-        let (state, ()): (SystemState, ()) = bincode::deserialize(&bytes.unwrap()).unwrap();
+        let (state, ()): (SystemState, ()) = rodpack_campaign::kept::decode(&bytes.unwrap()).unwrap();
         format!("{state:?}")
     };
     assert!(state(&store) == state(&parts_store), "the packing differs after two resumes");

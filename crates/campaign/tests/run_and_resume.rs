@@ -117,6 +117,45 @@ fn an_interrupted_ramp_resumes_to_the_same_series() {
     }
 }
 
+/// A checkpoint another build wrote in another format (its header's run format changed in place, as a
+/// build with another layout of the ramp would write it) is never read as this build's: the job is left
+/// as its file holds it, counted failed, and `restart_unreadable` starts it again to the same series.
+#[test]
+fn a_checkpoint_of_another_format_is_left_or_started_again() {
+    let whole = load(&campaign_in("format-whole")).unwrap();
+    run(&whole, &on_cpu(), &|_, _| {}).unwrap();
+    let parts = load(&campaign_in("format-parts")).unwrap();
+    run(&parts, &RunOptions { stop_after_samples: Some(4), checkpoint_seconds: 1e9, ..on_cpu() }, &|_, _| {}).unwrap();
+    let running: Vec<_> = status(&parts).unwrap().into_iter().filter(|(_, s, _)| *s == Status::Running).collect();
+    let id = running[0].0.id.clone();
+    let path = parts.store().join("jobs").join(format!("{id}.h5"));
+    // the header: magic (8), `what` (u64 length and its bytes), then the state's format and the run's (u32)
+    let patched = {
+        let f = hdf5::File::open_rw(&path).unwrap();
+        let d = f.dataset("checkpoint/state").unwrap();
+        let mut bytes = d.read_raw::<u8>().unwrap();
+        assert_eq!(&bytes[..7], b"rodpack", "a headed checkpoint");
+        let what = u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize;
+        assert_eq!(&bytes[16..16 + what], b"ramp checkpoint");
+        let at = 16 + what + 4;
+        bytes[at..at + 4].copy_from_slice(&7u32.to_le_bytes());
+        d.write_raw(&bytes).unwrap();
+        bytes
+    };
+    let said = std::sync::Mutex::new(Vec::new());
+    let left = run(&parts, &on_cpu(), &|_, line| said.lock().unwrap().push(line.to_string())).unwrap();
+    assert_eq!(left.failed.len(), 1, "{left:?}");
+    let reason = &left.failed[0].reason;
+    assert!(reason.contains("format 1 of the state and 7 of the run") && reason.contains("--restart-unreadable"), "{reason}");
+    let kept = hdf5::File::open(&path).unwrap().dataset("checkpoint/state").unwrap().read_raw::<u8>().unwrap();
+    assert_eq!(kept, patched, "the job's file, its checkpoint with it, is left as it was");
+    assert!(said.lock().unwrap().iter().any(|l| l.contains("left as it is")));
+    let again = run(&parts, &RunOptions { restart_unreadable: true, ..on_cpu() }, &|_, _| {}).unwrap();
+    assert!(again.failed.is_empty() && again.done.contains(&id), "{again:?}");
+    let (a, b) = (series(&whole.store(), &id, "shear_stress"), series(&parts.store(), &id, "shear_stress"));
+    assert!(identical(&a, &b), "the ramp started again ends as an uninterrupted one");
+}
+
 #[test]
 fn shards_keep_a_packing_with_its_jobs_and_cover_every_job_once() {
     let text = "name: s\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: [1, 2, 3] }\nlaw: { mu: [0.1, inf] }\nprotocols:\n  - { kind: ramp, strain_rate: 1e-3, final_strain: 0.01 }\n";

@@ -233,9 +233,9 @@ pub enum FrictionalStop {
     BoxRule { phi: Real, reason: String },
 }
 
-/// What the run is doing next.
+/// What the run is doing next (public for the layout of its checkpoint: `rodpack_campaign::kept`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-enum Stage {
+pub enum Stage {
     Compressing,
     Relaxing,
     Done,

@@ -170,6 +170,10 @@ pub struct RunArgs {
     /// backend runs every job alone (as K = 1), saying so in the log.
     #[arg(long, default_value = "1", value_name = "K|auto")]
     batch: rodpack_campaign::run::BatchSize,
+    /// Start again the jobs whose checkpoint another build wrote in a format this one does not read
+    /// (without it they are left as their files hold them, counted as failed, for that build to finish).
+    #[arg(long)]
+    restart_unreadable: bool,
     /// At the end, what the run did as JSON on stdout, for scripts (instead of the line of counts): the ids
     /// done, already done, failed (with why), skipped (with why) and left to other runners, whether it
     /// was interrupted and by which signal, and the store.
@@ -246,6 +250,7 @@ fn run_jobs(a: RunArgs) -> Result<()> {
         backend: choice,
         unchecked_time_step: a.debug_unchecked_time_step,
         batch: a.batch,
+        restart_unreadable: a.restart_unreadable,
     };
     let s = rodpack_campaign::run::run(&campaign, &opts, &log_at_level)?;
     let signal = caught.load(Ordering::Relaxed);

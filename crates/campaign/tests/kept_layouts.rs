@@ -1,0 +1,74 @@
+//! The layouts of the states a store keeps (`rodpack_campaign::kept`), traced from their types and pinned
+//! beside the format numbers they belong to: a layout that changes without its number fails here, so no
+//! build reads another's checkpoint as its own.
+
+use rodpack_campaign::kept::{Kept, STATE_FORMAT};
+use rodpack_engine::state::SystemState;
+use rodpack_protocols::frictional_prepare::FrictionalPreparation;
+use rodpack_protocols::oscillate::OscillateRun;
+use rodpack_protocols::prepare::{MinimisedStart, SearchCheckpoint};
+use rodpack_protocols::quasistatic::QuasistaticRun;
+use rodpack_protocols::ramp::RampRun;
+use serde_reflection::{Samples, Tracer, TracerConfig};
+use sha2::{Digest, Sha256};
+
+/// Every enum inside the kept states: traced first, so that each of their variants is in the layout (a
+/// new enum inside one fails the trace with its name: add it here).
+fn enums(tracer: &mut Tracer) {
+    use rodpack_engine::{boundary::BoxRule, drive::Drive, fire::FireStopped, state::TimeStepChoice};
+    use rodpack_protocols::frictional_prepare::{FrictionalStop, JammingTarget, Stage};
+    use rodpack_protocols::pressure_search::SearchStopped;
+    tracer.trace_simple_type::<Drive>().unwrap();
+    tracer.trace_simple_type::<TimeStepChoice>().unwrap();
+    tracer.trace_simple_type::<BoxRule>().unwrap();
+    tracer.trace_simple_type::<FireStopped>().unwrap();
+    tracer.trace_simple_type::<SearchStopped>().unwrap();
+    tracer.trace_simple_type::<JammingTarget>().unwrap();
+    tracer.trace_simple_type::<FrictionalStop>().unwrap();
+    tracer.trace_simple_type::<Stage>().unwrap();
+}
+
+/// The layout of `T` as a digest of its traced formats (every container it holds, by name). A field's
+/// serde alias shows as one more name with no format (`RampRun`'s old indicator name): the trace reads it
+/// so, always the same, and bincode never sees names.
+fn layout<T: serde::de::DeserializeOwned>() -> String {
+    let mut tracer = Tracer::new(TracerConfig::default());
+    enums(&mut tracer);
+    let samples = Samples::new();
+    let (top, _) = tracer.trace_type_once::<T>(&samples).unwrap();
+    let registry = tracer.registry_unchecked();
+    let text = format!("{top:?}\n{registry:?}");
+    let digest = Sha256::digest(text.as_bytes());
+    digest.iter().take(8).map(|b| format!("{b:02x}")).collect()
+}
+
+fn check<R: Kept>(name: &str, pinned: &str, failures: &mut Vec<String>) {
+    let found = layout::<(SystemState, R)>();
+    if found != pinned {
+        failures.push(format!(
+            "{name} ({}): the layout is now {found}, pinned {pinned} for state format {STATE_FORMAT} and run format {}: \
+             bump `STATE_FORMAT` (a change inside SystemState: every row changes) or that kind's `Kept::FORMAT` in \
+             crates/campaign/src/kept.rs, then pin the new layout here",
+            R::WHAT,
+            R::FORMAT
+        ));
+    }
+}
+
+#[test]
+fn kept_layouts_are_those_of_their_format_numbers() {
+    // (kind, state format, run format, layout): renew a row only with its format number bumped
+    assert_eq!(STATE_FORMAT, 1, "a new state format: renew every row below");
+    let mut failures = Vec::new();
+    check::<()>("packing or final state", "6889cc7a5fdfc2c0", &mut failures);
+    check::<RampRun>("ramp", "936b2a3d3d74ffe1", &mut failures);
+    check::<OscillateRun>("oscillation", "77ff67e4cdfe7487", &mut failures);
+    check::<QuasistaticRun>("quasistatic", "4d3a068abe950d00", &mut failures);
+    check::<FrictionalPreparation>("frictional preparation", "3573b03cbc7ae951", &mut failures);
+    check::<SearchCheckpoint>("pressure search", "010caba70a42f2ee", &mut failures);
+    let start = layout::<MinimisedStart>();
+    if start != "6838ee1a452e1c29" {
+        failures.push(format!("kept start: the layout is now {start}: bump MinimisedStart's Kept::FORMAT and pin it"));
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
