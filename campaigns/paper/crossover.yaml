@@ -57,9 +57,13 @@ protocols:
     pair: [mu, strain_step, final_strain]
   # the small-mu sweep nearest jamming from 1e-10: at 1e-5 the crossover of mu = 1e-4 and 1e-3 lies at
   # 1.6e-8 and 1.6e-7 (the estimate from the packing's forces, 1.6e-4 mu at alpha 10), at or below the
-  # block above's first sample, so neither curve gave a modulus or a crossover (docs/paper.md)
+  # block above's first sample, so neither curve gave a modulus or a crossover (docs/paper.md). Below a
+  # strain of about 1e-9 an increment loads the contacts by less than FIRE's 1e-8, so each increment is
+  # relaxed to a hundredth of its own load (relative_tolerance, docs/model-notes.md); the block's first
+  # four curves, run without it, were affine there (their ids are in the store, not in this file)
   - kind: quasistatic
     law: { mu: [1.0e-4, 1.0e-3] }
+    relative_tolerance: 0.01
     first_strain: 1.0e-10
     strain_steps_per_decade: 5
     strain_step: [3.75e-6, 3.75e-5]

@@ -58,7 +58,8 @@ impl Kept for OscillateRun {
 }
 impl Kept for QuasistaticRun {
     const WHAT: &'static str = "quasistatic checkpoint";
-    const FORMAT: u32 = 1;
+    /// 2: `relative_tolerance` in its spec, `reach` in the run.
+    const FORMAT: u32 = 2;
 }
 impl Kept for FrictionalPreparation {
     const WHAT: &'static str = "frictional preparation checkpoint";

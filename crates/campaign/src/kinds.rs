@@ -175,6 +175,12 @@ protocol_kind! {
         /// Strain cycles between `+final_strain` and `-final_strain` after the start-up, each leg from a
         /// reversal on the start-up's schedule (so its reloading is resolved as the start-up is).
         cycles: optional(u32),
+        /// Each increment relaxed to at most this fraction (0 to 1, e.g. 0.01) of the largest force its
+        /// affine shift adds to a contact, `k_n |dgamma| (l + d)`, where that is below `fire_tolerance`;
+        /// the start to the smallest increment's. Needed where increments load contacts by less than
+        /// about 100 `fire_tolerance` (a `first_strain` below about `1e-8` at the default tolerance):
+        /// without it those relaxations stop at once and the curve there is the affine one.
+        relative_tolerance: optional(f64),
     }
     parameters(job, p) {
         if let Some(law) = &job.law {
@@ -291,6 +297,7 @@ impl QuasistaticJob {
                 .zip(self.strain_steps_per_decade)
                 .map(|(first_strain, per_decade)| LogSteps { first_strain, per_decade }),
             cycles: self.cycles,
+            relative_tolerance: self.relative_tolerance,
         }
     }
 }

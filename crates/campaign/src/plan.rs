@@ -176,6 +176,49 @@ pub fn time_step_refused(jobs: &[Job], only: &[String]) -> Option<String> {
     })
 }
 
+/// Below this many FIRE tolerances of load, an increment's stress is uncertain by more than 2 % (the
+/// plan's note).
+pub const AFFINE_LOAD_PER_TOLERANCE: f64 = 50.0;
+
+/// One note per quasistatic block whose smallest increment loads a contact (`k_n |dgamma| (l + d)`, the
+/// scale `relative_tolerance` is a fraction of: `QuasistaticSpec::tolerance_of`) by less than
+/// [`AFFINE_LOAD_PER_TOLERANCE`] times the FIRE tolerance, without `relative_tolerance`: its relaxations stop
+/// almost at once and the curve there is close to the affine one.
+fn affine_increment_notes(expansion: &Expansion) -> Vec<String> {
+    let by_id: BTreeMap<&str, &Job> = expansion.jobs.iter().map(|j| (j.id.as_str(), j)).collect();
+    let mut notes = Vec::new();
+    for place in &expansion.places {
+        // (the smallest load over its tolerance, with its increment, load and tolerance), and how many
+        let (mut worst, mut count): (Option<(f64, f64, f64, f64)>, usize) = (None, 0);
+        for job in place.jobs.iter().filter_map(|id| by_id.get(id.as_str())) {
+            let JobSpec::Quasistatic(q) = &job.spec else { continue };
+            let spec = q.quasistatic_spec();
+            let Some(JobSpec::Packing(p)) = job.depends_on.as_deref().and_then(|id| by_id.get(id)).map(|j| &j.spec) else { continue };
+            let reach = shapes_of(p.alpha).iter().map(|s| s.length + s.diameter).fold(0.0, f64::max);
+            let smallest = spec.legs().iter().flatten().map(|d| d.abs()).fold(f64::INFINITY, f64::min);
+            let load = spec.law().k_n * smallest * reach;
+            let ratio = load / q.fire_tolerance;
+            if spec.relative_tolerance.is_none() && ratio < AFFINE_LOAD_PER_TOLERANCE {
+                count += 1;
+                if worst.is_none_or(|w| ratio < w.0) {
+                    worst = Some((ratio, smallest, load, q.fire_tolerance));
+                }
+            }
+        }
+        if let Some((_, increment, load, tolerance)) = worst {
+            notes.push(format!(
+                "{}: {count} quasistatic job(s) with increments down to {increment:.1e}, which load a contact by about \
+                 {load:.1e} (k_n |dgamma| (l + d)) against fire_tolerance {tolerance:.0e}: each relaxation may stop with a \
+                 residual of up to {:.2} of its load, so the stress of those increments is uncertain by about that fraction \
+                 (above 1: the curve there is the affine one); set `relative_tolerance: 0.01` in the block",
+                place.place,
+                tolerance / load
+            ));
+        }
+    }
+    notes
+}
+
 /// The plan of a campaign's jobs, with `rate` particle-steps per second and each job's status in the store
 /// with its reason (`pending` for those not in `statuses`).
 pub fn plan(expansion: &Expansion, rate: f64, statuses: &BTreeMap<String, (Status, String)>) -> Plan {
@@ -241,7 +284,7 @@ pub fn plan(expansion: &Expansion, rate: f64, statuses: &BTreeMap<String, (Statu
         total_seconds: planned.iter().map(|j| j.estimated_seconds).sum(),
         blocks,
         jobs: planned,
-        notes: expansion.notes.clone(),
+        notes: expansion.notes.iter().cloned().chain(affine_increment_notes(expansion)).collect(),
         varying,
         calibration_particle_steps_per_second: rate,
     }

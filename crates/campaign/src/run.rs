@@ -647,6 +647,7 @@ mod tests {
                 first_strain: None,
                 strain_steps_per_decade: None,
                 cycles: None,
+                relative_tolerance: None,
             }),
         };
         Job { id: id.into(), ..Job::new(spec) }

@@ -5,7 +5,9 @@
 //! 992 that remain since its sweeps were attached to one packing per alpha (`packings:`), in the same
 //! order and with the same ids. `campaigns/quickstart.yaml`'s four quasistatic runs were added after its
 //! ten jobs, which kept their ids; `campaigns/paper/crossover.yaml`'s 12 jobs from `first_strain: 1e-10`
-//! were added after its friction sweep (2026-12-24), the 170 before them keeping theirs.
+//! were added after its friction sweep (2026-12-24), the 170 before them keeping theirs, and renamed the
+//! same day when they gained `relative_tolerance` (a new numerical rule: new jobs, the four run without
+//! it stay in the store under their old ids).
 
 use rodpack_campaign::jobs::expand;
 use rodpack_campaign::load::load;

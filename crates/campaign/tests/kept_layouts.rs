@@ -42,33 +42,40 @@ fn layout<T: serde::de::DeserializeOwned>() -> String {
     digest.iter().take(8).map(|b| format!("{b:02x}")).collect()
 }
 
-fn check<R: Kept>(name: &str, pinned: &str, failures: &mut Vec<String>) {
+/// Row `(format, layout)` of kind `R`: the layout traced now against the one pinned for its format.
+fn check<R: Kept>(name: &str, (format, pinned): (u32, &str), failures: &mut Vec<String>) {
     let found = layout::<(SystemState, R)>();
-    if found != pinned {
-        failures.push(format!(
-            "{name} ({}): the layout is now {found}, pinned {pinned} for state format {STATE_FORMAT} and run format {}: \
-             bump `STATE_FORMAT` (a change inside SystemState: every row changes) or that kind's `Kept::FORMAT` in \
-             crates/campaign/src/kept.rs, then pin the new layout here",
+    match (R::FORMAT == format, found == pinned) {
+        (true, true) => {}
+        (true, false) => failures.push(format!(
+            "{name} ({}): the layout changed ({pinned} is now {found}) but not its format number {format}: bump that \
+             kind's `Kept::FORMAT` in crates/campaign/src/kept.rs (or `STATE_FORMAT`, for a change inside SystemState: \
+             every row changes), then pin ({{new format}}, \"{found}\") here",
+            R::WHAT
+        )),
+        (false, _) => failures.push(format!(
+            "{name} ({}): format {} has no pinned layout (the row is for {format}): pin ({}, \"{found}\") here",
             R::WHAT,
+            R::FORMAT,
             R::FORMAT
-        ));
+        )),
     }
 }
 
 #[test]
 fn kept_layouts_are_those_of_their_format_numbers() {
-    // (kind, state format, run format, layout): renew a row only with its format number bumped
+    // each kind's (run format, layout) at state format 1: renew a row only with its format number bumped
     assert_eq!(STATE_FORMAT, 1, "a new state format: renew every row below");
     let mut failures = Vec::new();
-    check::<()>("packing or final state", "6889cc7a5fdfc2c0", &mut failures);
-    check::<RampRun>("ramp", "936b2a3d3d74ffe1", &mut failures);
-    check::<OscillateRun>("oscillation", "77ff67e4cdfe7487", &mut failures);
-    check::<QuasistaticRun>("quasistatic", "4d3a068abe950d00", &mut failures);
-    check::<FrictionalPreparation>("frictional preparation", "3573b03cbc7ae951", &mut failures);
-    check::<SearchCheckpoint>("pressure search", "010caba70a42f2ee", &mut failures);
+    check::<()>("packing or final state", (1, "6889cc7a5fdfc2c0"), &mut failures);
+    check::<RampRun>("ramp", (1, "936b2a3d3d74ffe1"), &mut failures);
+    check::<OscillateRun>("oscillation", (1, "77ff67e4cdfe7487"), &mut failures);
+    check::<QuasistaticRun>("quasistatic", (2, "3d34502f611c736d"), &mut failures);
+    check::<FrictionalPreparation>("frictional preparation", (1, "3573b03cbc7ae951"), &mut failures);
+    check::<SearchCheckpoint>("pressure search", (1, "010caba70a42f2ee"), &mut failures);
     let start = layout::<MinimisedStart>();
-    if start != "6838ee1a452e1c29" {
-        failures.push(format!("kept start: the layout is now {start}: bump MinimisedStart's Kept::FORMAT and pin it"));
+    if (MinimisedStart::FORMAT, start.as_str()) != (1, "6838ee1a452e1c29") {
+        failures.push(format!("kept start: format {} has layout {start}: bump its Kept::FORMAT and pin it", MinimisedStart::FORMAT));
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

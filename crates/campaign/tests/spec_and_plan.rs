@@ -456,3 +456,26 @@ fn logarithmic_increments_and_cycles_of_a_quasistatic_block_are_keys_of_the_job_
     assert_eq!((p["first_strain"].to_string(), p["strain_steps_per_decade"].to_string()), ("1e-6".to_string(), "5".to_string()), "{p:?}");
     assert!(log[0].id != log[1].id && log.iter().all(|j| j.id != equal[0].id));
 }
+
+/// Increments that load the contacts by little more than FIRE's tolerance are noted in the plan, with the
+/// key that resolves them; with `relative_tolerance` they are not, and one outside 0 to 1 is refused.
+#[test]
+fn increments_below_the_fire_tolerance_are_noted_with_the_key_that_resolves_them() {
+    let text = |extra: &str| {
+        format!(
+            "name: q\npacking: {{ n: 150, alpha: 1.0, phi: 0.76, seed: 1 }}\nprotocols:\n  - {{ kind: quasistatic, strain_step: \
+             1.0e-4, final_strain: 1.0e-3, first_strain: FIRST, strain_steps_per_decade: 5{extra} }}\n"
+        )
+    };
+    let notes = |text: &str, first: &str| {
+        let expansion = rodpack_campaign::jobs::expansion(&parse("q.yaml", &text.replace("FIRST", first)).unwrap());
+        rodpack_campaign::plan::plan(&expansion, 1e6, &Default::default()).notes.join("\n")
+    };
+    let noted = notes(&text(""), "1.0e-10");
+    assert!(noted.contains("protocols[0]: 1 quasistatic job(s) with increments down to 5.8e-11"), "{noted}");
+    assert!(noted.contains("relative_tolerance: 0.01") && noted.contains("above 1: the curve there is the affine one"), "{noted}");
+    assert_eq!(notes(&text(""), "1.0e-6"), "", "increments of 1e-6 load contacts far above the tolerance");
+    assert_eq!(notes(&text(", relative_tolerance: 0.01"), "1.0e-10"), "");
+    let err = parse("q.yaml", &text(", relative_tolerance: 2.0").replace("FIRST", "1.0e-10")).unwrap_err().to_string();
+    assert!(err.contains("protocols[0].relative_tolerance") && err.contains("between 0 and 1"), "{err}");
+}

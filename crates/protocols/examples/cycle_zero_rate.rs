@@ -31,6 +31,7 @@ fn main() {
                 law: Some(law),
                 log_steps: Some(LogSteps { first_strain: first, per_decade: 5 }),
                 cycles: Some(1),
+                relative_tolerance: None,
             };
             let t = std::time::Instant::now();
             let r = quasistatic(&mut q, spec, &mut |_| {}).unwrap();

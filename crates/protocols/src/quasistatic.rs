@@ -48,6 +48,11 @@ pub struct QuasistaticSpec {
     /// Strain cycles of amplitude `final_strain` after the start-up (`None`: the start-up only).
     #[serde(default)]
     pub cycles: Option<u32>,
+    /// Each increment's relaxation stops no later than at this fraction of the force its affine shift can
+    /// add to a contact ([`QuasistaticSpec::tolerance_of`]), where that is below `fire`'s tolerance; the
+    /// start is relaxed to the smallest increment's. `None`: `fire`'s tolerance alone, whatever the step.
+    #[serde(default)]
+    pub relative_tolerance: Option<Real>,
 }
 
 /// Strain targets `first_strain * 10^(k / per_decade)` up to the final strain and every `strain_step` to
@@ -63,7 +68,16 @@ impl QuasistaticSpec {
     /// Equal increments of `strain_step` to `final_strain`, relaxed by `fire`, frictionless, the default
     /// window; the other keys as struct update (`..QuasistaticSpec::new(..)`).
     pub fn new(strain_step: Real, final_strain: Real, fire: FireOptions) -> Self {
-        QuasistaticSpec { strain_step, final_strain, fire, modulus_window: None, law: None, log_steps: None, cycles: None }
+        QuasistaticSpec {
+            strain_step,
+            final_strain,
+            fire,
+            modulus_window: None,
+            law: None,
+            log_steps: None,
+            cycles: None,
+            relative_tolerance: None,
+        }
     }
 
     /// The law the run shears with: its own, or the elastic law of the frictionless reference.
@@ -74,6 +88,20 @@ impl QuasistaticSpec {
     /// The relaxation of every increment: the spec's FIRE, with the springs carried under a spring law.
     pub fn relaxation(&self) -> FireOptions {
         FireOptions { friction: self.law().kind().is_ok_and(|k| k.has_spring()), ..self.fire }
+    }
+
+    /// The force and torque tolerance of an increment of `increment` on rods whose touching centres lie at
+    /// most `reach` apart (the longest `l + d`): `fire`'s, or with `relative_tolerance` `r` at most
+    /// `r k_n |increment| reach`, the largest force the affine shift of the increment adds to one contact
+    /// (its centres' relative shift is `|increment|` times their separation across the flow). Without it, an
+    /// increment whose shift loads the contacts by less than the tolerance is not relaxed at all: FIRE stops
+    /// at its first iteration and the stress follows the affine modulus (docs/model-notes.md).
+    pub fn tolerance_of(&self, increment: Real, reach: Real) -> Real {
+        let fixed = self.fire.force_tolerance;
+        match self.relative_tolerance {
+            Some(r) => fixed.min(r * self.law().k_n * increment.abs() * reach),
+            None => fixed,
+        }
     }
 
     /// The strain increments of the start-up, in order.
@@ -179,6 +207,8 @@ pub struct QuasistaticRun {
     all_converged: bool,
     /// The largest force or torque residual any relaxation stopped at.
     residual: Real,
+    /// The longest `l + d` of the rods: the increments' tolerances scale with it ([`QuasistaticSpec::tolerance_of`]).
+    reach: Real,
 }
 
 impl StintRun for QuasistaticRun {
@@ -196,7 +226,8 @@ impl StintRun for QuasistaticRun {
         interrupt: Option<&AtomicBool>,
         _progress: &mut dyn FnMut(&Progress),
     ) -> Result<bool, ProtocolError> {
-        let (increment, fire) = (self.increments[self.samples.len()], self.spec.relaxation());
+        let increment = self.increments[self.samples.len()];
+        let fire = FireOptions { force_tolerance: self.spec.tolerance_of(increment, self.reach), ..self.spec.relaxation() };
         let report = self.meter.run(backend, |b| {
             b.apply_affine_strain(increment);
             b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt))
@@ -245,16 +276,22 @@ impl QuasistaticRun {
         if spec.cycles == Some(0) {
             return Err(invalid("quasistatic", "cycles: needs at least 1 cycle (leave it out for the start-up alone)"));
         }
-        let fire = spec.relaxation();
+        if let Some(r) = spec.relative_tolerance.filter(|r| !(*r > 0.0 && *r < 1.0)) {
+            return Err(invalid("quasistatic", format!("relative_tolerance: needs a fraction between 0 and 1 (got {r:e}), e.g. 0.01")));
+        }
+        let increments: Vec<Real> = spec.legs().into_iter().flatten().collect();
+        let reach = backend.export_state().configuration.shapes.iter().map(|s| s.length + s.diameter).fold(0.0, Real::max);
+        // the start as tight as the smallest increment's relaxation: the reference its stresses are read against
+        let smallest = increments.iter().map(|d| d.abs()).fold(Real::INFINITY, Real::min);
+        let fire = FireOptions { force_tolerance: spec.tolerance_of(smallest, reach), ..spec.relaxation() };
         backend.set_law(spec.law())?;
         let mut meter = Meter::default();
         let first = meter.run(backend, |b| b.minimise(&fire))?;
         backend.mark_reference();
         let initial = backend.observe();
         let start_forces = contact_forces(&backend.export_state());
-        let increments: Vec<Real> = spec.legs().into_iter().flatten().collect();
         let samples = Vec::with_capacity(increments.len());
-        Ok(QuasistaticRun { spec, increments, initial, start_forces, samples, meter, all_converged: first.converged, residual: 0.0 })
+        Ok(QuasistaticRun { spec, increments, initial, start_forces, samples, meter, all_converged: first.converged, residual: 0.0, reach })
     }
 
     /// The result: the start-up's curve, each cycle's loop, the indicators and the cost.

@@ -228,6 +228,7 @@ fn strain_cycles_are_elastic_at_infinite_friction_and_open_a_loop_where_contacts
             law: Some(ContactParameters::standard(mu)),
             log_steps: Some(LogSteps { first_strain: 1e-6, per_decade: 5 }),
             cycles: Some(1),
+            relative_tolerance: None,
         };
         let r = quasistatic(&mut b, spec, &mut |_| {}).unwrap();
         assert!(r.all_converged, "mu {mu}");
@@ -267,4 +268,39 @@ fn strain_cycles_are_elastic_at_infinite_friction_and_open_a_loop_where_contacts
         c.stored,
         c.dissipated
     );
+}
+
+/// Increments whose affine shift loads the contacts by less than FIRE's tolerance are not relaxed at all:
+/// their curve is the affine one, stiffer than `g_0`. With `relative_tolerance` each relaxation goes to a
+/// fraction of its own load, and the start to the smallest increment's, so strains of `1e-11` give the
+/// `g_0` that increments of `1e-5` give.
+#[test]
+fn a_relative_tolerance_resolves_increments_below_the_fire_tolerance() {
+    let state = packing(0.76, 5);
+    let g_0 = run(&state, None, 1e-5, 5e-5).curve.modulus.unwrap().modulus;
+    let tiny = |relative_tolerance: Option<Real>| {
+        let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+        let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
+        let spec = QuasistaticSpec { modulus_window: Some((1e-11, 5e-11)), relative_tolerance, ..QuasistaticSpec::new(1e-11, 5e-11, fire) };
+        let r = quasistatic(&mut b, spec, &mut |_| {}).unwrap();
+        assert!(r.all_converged);
+        (r.curve.modulus.unwrap().modulus, r.indicators.fire_residual.unwrap())
+    };
+    let (plain, plain_residual) = tiny(None);
+    let (relative, residual) = tiny(Some(0.01));
+    println!("g_0 {g_0:.5e}; at increments of 1e-11: {plain:.5e} (residual {plain_residual:.1e}), relative 0.01: {relative:.5e} (residual {residual:.1e})");
+    assert!(plain > 1.2 * g_0, "without it the curve is stiffer (affine): {plain:e} against g_0 {g_0:e}");
+    assert!((relative - g_0).abs() < 0.05 * g_0, "{relative:e} against g_0 {g_0:e}");
+    // each relaxation stopped at a hundredth of the load of an increment, k_n |dgamma| (l + d), the longest rods'
+    let reach = state.configuration.shapes.iter().map(|s| s.length + s.diameter).fold(0.0, Real::max);
+    assert!(residual <= 0.01 * 1e-11 * reach && plain_residual > 100.0 * residual, "{residual:e} {plain_residual:e} (reach {reach})");
+}
+
+#[test]
+fn a_relative_tolerance_outside_0_to_1_is_refused_with_the_key() {
+    let state = packing(0.76, 5);
+    let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    let spec = QuasistaticSpec { relative_tolerance: Some(2.0), ..QuasistaticSpec::new(1e-4, 1e-3, FireOptions::default()) };
+    let e = quasistatic(&mut b, spec, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("relative_tolerance") && e.contains("between 0 and 1"), "{e}");
 }
