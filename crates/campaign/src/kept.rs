@@ -10,13 +10,14 @@
 //! run state. Change the layout of one (a field added, removed, reordered or retyped, anywhere inside) and
 //! bump its number: the test `kept_layouts` traces every layout and fails, naming the number to bump,
 //! until the pinned trace is renewed. Bytes from before the headers (`rodpack` up to `7e201a3`) read as
-//! format 1 of each.
+//! format 1 of each. Where a kind keeps the type of an earlier format (`quasistatic::format_1`), its
+//! checkpoints of that format are read and carried on ([`Kept::upgrade`]) instead of refused.
 
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::frictional_prepare::FrictionalPreparation;
 use rodpack_protocols::oscillate::OscillateRun;
 use rodpack_protocols::prepare::{MinimisedStart, SearchCheckpoint};
-use rodpack_protocols::quasistatic::QuasistaticRun;
+use rodpack_protocols::quasistatic::{self, QuasistaticRun};
 use rodpack_protocols::ramp::RampRun;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -42,6 +43,12 @@ pub trait Kept: Serialize + DeserializeOwned {
     const WHAT: &'static str;
     /// The layout of this run state: bump it when the layout changes (`kept_layouts` says so).
     const FORMAT: u32;
+    /// The engine state and run state of `body` in an earlier run format `format`, carried into this one,
+    /// where this build still reads that layout (`None`: it does not).
+    fn upgrade(format: u32, body: &[u8]) -> Option<bincode::Result<(SystemState, Self)>> {
+        let _ = (format, body);
+        None
+    }
 }
 
 impl Kept for () {
@@ -60,6 +67,14 @@ impl Kept for QuasistaticRun {
     const WHAT: &'static str = "quasistatic checkpoint";
     /// 2: `relative_tolerance` in its spec, `reach` in the run.
     const FORMAT: u32 = 2;
+    fn upgrade(format: u32, body: &[u8]) -> Option<bincode::Result<(SystemState, Self)>> {
+        (format == 1).then(|| {
+            bincode::deserialize::<(SystemState, quasistatic::format_1::Run)>(body).map(|(state, old)| {
+                let run = old.upgrade(&state.configuration);
+                (state, run)
+            })
+        })
+    }
 }
 impl Kept for FrictionalPreparation {
     const WHAT: &'static str = "frictional preparation checkpoint";
@@ -150,7 +165,13 @@ fn split(bytes: &[u8]) -> Result<(Header, &[u8]), KeptError> {
 pub fn decode<R: Kept>(bytes: &[u8]) -> Result<(SystemState, R), KeptError> {
     let (header, body) = split(bytes)?;
     let what = if header.what.is_empty() { R::WHAT.to_string() } else { header.what.clone() };
-    if header.state_format != STATE_FORMAT || header.run_format != R::FORMAT || (!header.what.is_empty() && header.what != R::WHAT) {
+    let same_kind = header.what.is_empty() || header.what == R::WHAT;
+    if same_kind && header.state_format == STATE_FORMAT && header.run_format != R::FORMAT {
+        if let Some(upgraded) = R::upgrade(header.run_format, body) {
+            return upgraded.map_err(|e| KeptError::Damaged { what, reason: e.to_string() });
+        }
+    }
+    if header.state_format != STATE_FORMAT || header.run_format != R::FORMAT || !same_kind {
         return Err(KeptError::OtherFormat {
             found: format!("{} ({what})", formats(header.state_format, Some(header.run_format))),
             reads: format!("{} ({})", formats(STATE_FORMAT, Some(R::FORMAT)), R::WHAT),

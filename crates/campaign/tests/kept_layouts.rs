@@ -73,6 +73,11 @@ fn kept_layouts_are_those_of_their_format_numbers() {
     check::<QuasistaticRun>("quasistatic", (2, "3d34502f611c736d"), &mut failures);
     check::<FrictionalPreparation>("frictional preparation", (1, "3573b03cbc7ae951"), &mut failures);
     check::<SearchCheckpoint>("pressure search", (1, "010caba70a42f2ee"), &mut failures);
+    // the earlier formats a kind still reads: their types must trace as the layouts they were pinned with
+    let quasistatic_1 = layout::<(SystemState, rodpack_protocols::quasistatic::format_1::Run)>();
+    if quasistatic_1 != "4d3a068abe950d00" {
+        failures.push(format!("quasistatic format 1 (quasistatic::format_1::Run) traces as {quasistatic_1}, not as format 1 did"));
+    }
     let start = layout::<MinimisedStart>();
     if (MinimisedStart::FORMAT, start.as_str()) != (1, "6838ee1a452e1c29") {
         failures.push(format!("kept start: format {} has layout {start}: bump its Kept::FORMAT and pin it", MinimisedStart::FORMAT));

@@ -257,6 +257,11 @@ impl StintRun for QuasistaticRun {
     }
 }
 
+/// The longest `l + d` of the rods: the farthest two touching centres can be apart.
+fn reach(configuration: &rodpack_engine::state::Configuration) -> Real {
+    configuration.shapes.iter().map(|s| s.length + s.diameter).fold(0.0, Real::max)
+}
+
 impl QuasistaticRun {
     /// Check the spec, switch on the law and relax the packing under it (the reference of the energies
     /// and of the displacement observables is that relaxed start, as a ramp's start is).
@@ -280,7 +285,7 @@ impl QuasistaticRun {
             return Err(invalid("quasistatic", format!("relative_tolerance: needs a fraction between 0 and 1 (got {r:e}), e.g. 0.01")));
         }
         let increments: Vec<Real> = spec.legs().into_iter().flatten().collect();
-        let reach = backend.export_state().configuration.shapes.iter().map(|s| s.length + s.diameter).fold(0.0, Real::max);
+        let reach = reach(&backend.export_state().configuration);
         // the start as tight as the smallest increment's relaxation: the reference its stresses are read against
         let smallest = increments.iter().map(|d| d.abs()).fold(Real::INFINITY, Real::min);
         let fire = FireOptions { force_tolerance: spec.tolerance_of(smallest, reach), ..spec.relaxation() };
@@ -331,6 +336,103 @@ impl QuasistaticRun {
             start_forces,
             samples,
             all_converged,
+        }
+    }
+}
+
+/// The layouts of earlier checkpoint formats, read to carry a run on (`rodpack_campaign::kept`): format 1,
+/// before `relative_tolerance` and `reach`. Each type is the old one field for field, under the old name.
+pub mod format_1 {
+    use super::*;
+
+    #[derive(Clone, Debug, Serialize, Deserialize)]
+    #[serde(rename = "QuasistaticSpec")]
+    pub struct Spec {
+        strain_step: Real,
+        final_strain: Real,
+        fire: FireOptions,
+        modulus_window: Option<(Real, Real)>,
+        #[serde(default)]
+        law: Option<ContactParameters>,
+        #[serde(default)]
+        log_steps: Option<LogSteps>,
+        #[serde(default)]
+        cycles: Option<u32>,
+    }
+
+    #[derive(Clone, Debug, Serialize, Deserialize)]
+    #[serde(rename = "QuasistaticRun")]
+    pub struct Run {
+        spec: Spec,
+        increments: Vec<Real>,
+        initial: Observables,
+        start_forces: ContactForces,
+        samples: Vec<Observables>,
+        meter: Meter,
+        all_converged: bool,
+        residual: Real,
+    }
+
+    impl Run {
+        /// The run as this build keeps it: no `relative_tolerance` (format 1 had none, so its increments
+        /// go on as they began), `reach` from the rods of `configuration`.
+        pub fn upgrade(self, configuration: &rodpack_engine::state::Configuration) -> QuasistaticRun {
+            let Spec { strain_step, final_strain, fire, modulus_window, law, log_steps, cycles } = self.spec;
+            QuasistaticRun {
+                spec: QuasistaticSpec { strain_step, final_strain, fire, modulus_window, law, log_steps, cycles, relative_tolerance: None },
+                increments: self.increments,
+                initial: self.initial,
+                start_forces: self.start_forces,
+                samples: self.samples,
+                meter: self.meter,
+                all_converged: self.all_converged,
+                residual: self.residual,
+                reach: super::reach(configuration),
+            }
+        }
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+        use crate::prepare::{prepare, PrepareSpec};
+        use rodpack_engine::cpu::{CpuBackend, CpuOptions};
+
+        /// A format-1 run (the run as that build kept it: the same fields less the new ones) carries on as
+        /// the run it was, with no relative tolerance and the reach of its rods.
+        #[test]
+        fn a_format_1_run_upgrades_to_the_run_it_was() {
+            let spec = PrepareSpec::new(100, 1.0, 0.76, 2);
+            let mut b =
+                CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+            prepare(&mut b, &FireOptions { force_tolerance: 1e-8, ..Default::default() }).unwrap();
+            let mut run = QuasistaticRun::start(&mut b, QuasistaticSpec::new(1e-4, 3e-4, FireOptions::default())).unwrap();
+            run.advance(&mut b, None, &mut |_| {}).unwrap();
+            let q = run.clone();
+            let s = q.spec;
+            let old = Run {
+                spec: Spec {
+                    strain_step: s.strain_step,
+                    final_strain: s.final_strain,
+                    fire: s.fire,
+                    modulus_window: s.modulus_window,
+                    law: s.law,
+                    log_steps: s.log_steps,
+                    cycles: s.cycles,
+                },
+                increments: q.increments,
+                initial: q.initial,
+                start_forces: q.start_forces,
+                samples: q.samples,
+                meter: q.meter,
+                all_converged: q.all_converged,
+                residual: q.residual,
+            };
+            let state = b.export_state();
+            let bytes = bincode::serialize(&(&state, &old)).unwrap();
+            let (back_state, back): (rodpack_engine::state::SystemState, Run) = bincode::deserialize(&bytes).unwrap();
+            assert!(back.upgrade(&back_state.configuration) == run, "the upgraded run differs from the run");
+            assert!(run.reach > 2.0 && run.reach < 3.0, "bidisperse rods of aspect ratio 1: {}", run.reach);
         }
     }
 }
