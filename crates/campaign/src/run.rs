@@ -1,4 +1,5 @@
-//! Running a campaign: every job that is not done, packings first, shared out between workers, on the
+//! Running a campaign: every job that is not done, packings first (while one is being made, free workers
+//! take the shear jobs of made ones: [`WorkQueue`]), shared out between workers, on the
 //! chosen backend. For each job the scheduler here decides whether it runs (done already, waiting for its
 //! packing, claimed by another runner), runs it ([`crate::execute`]), writes what it left and updates the
 //! index. On the GPU, with `batch` above 1, the ramps and oscillations of one packing are taken in groups
@@ -439,6 +440,10 @@ pub fn groups<'j>(jobs: &[&'j Job], batch: BatchSize, backend: BackendChoice) ->
 
 /// The groups the workers take: packings first, and a group of shear jobs only once none of its packings
 /// is still queued or running in this run (a packing made elsewhere, or already done, does not hold it).
+/// While a packing is being made, a free worker takes the shear jobs of made packings before another
+/// packing: one worker (at least) keeps the packings going, and the others turn finished packings into
+/// results, instead of every worker spending a day on packings near jamming before the first curve. A
+/// lone worker is never on a packing when it chooses, so it takes packings first, as before.
 /// A packing whose start ([`Job::shared_start`]) another running packing is making, and which is not
 /// kept yet, waits behind the packings of other starts, so that it finds the start kept instead of making
 /// it again beside the other. The first store error ends the run: the workers stop taking groups.
@@ -457,6 +462,8 @@ struct QueueState<'j> {
     starts: HashMap<&'j str, String>,
     /// The shared starts of the packings running now.
     starting: HashSet<String>,
+    /// Packings taken and not ended.
+    packings_running: usize,
     error: Option<StoreError>,
 }
 
@@ -465,7 +472,7 @@ impl<'j> WorkQueue<'j> {
         let unmade = packings.iter().flatten().map(|j| j.id.as_str()).collect();
         let starts = packings.iter().flatten().filter_map(|j| Some((j.id.as_str(), j.shared_start()?))).collect();
         let groups = packings.into_iter().chain(shear).collect();
-        let state = QueueState { groups, unmade, starts, starting: HashSet::new(), error: None };
+        let state = QueueState { groups, unmade, starts, starting: HashSet::new(), packings_running: 0, error: None };
         WorkQueue { state: Mutex::new(state), changed: Condvar::new(), start_kept }
     }
 
@@ -480,11 +487,15 @@ impl<'j> WorkQueue<'j> {
             let held = |j: &&Job| j.depends_on.as_deref().is_some_and(|p| s.unmade.contains(p));
             let being_started = |j: &&Job| s.starts.get(j.id.as_str()).is_some_and(|k| s.starting.contains(k) && !(self.start_kept)(k));
             let ready = |g: &&Vec<&Job>| !g.iter().any(held);
+            let is_packing = |j: &&Job| j.kind() == JobKind::Packing;
+            // a packing is being made: the shear jobs of made ones before the next packing
+            let shear = (s.packings_running > 0).then(|| s.groups.iter().position(|g| ready(&g) && !g.iter().any(is_packing))).flatten();
             let first = s.groups.iter().position(|g| ready(&g) && !g.iter().any(being_started));
-            if let Some(k) = first.or_else(|| s.groups.iter().position(|g| ready(&g))) {
+            if let Some(k) = shear.or(first).or_else(|| s.groups.iter().position(|g| ready(&g))) {
                 let group = s.groups.remove(k);
                 let keys: Vec<String> = group.iter().filter_map(|j| s.starts.get(j.id.as_str()).cloned()).collect();
                 s.starting.extend(keys);
+                s.packings_running += group.iter().filter(|j| j.kind() == JobKind::Packing).count();
                 return Some(group);
             }
             s = self.changed.wait(s).unwrap();
@@ -494,6 +505,7 @@ impl<'j> WorkQueue<'j> {
     /// A group has ended (with the store error that ends the run, if any): its packings are no longer awaited.
     fn finished(&self, group: &[&'j Job], error: Option<StoreError>) {
         let mut s = self.state.lock().unwrap();
+        s.packings_running -= group.iter().filter(|j| j.kind() == JobKind::Packing).count();
         for j in group {
             s.unmade.remove(j.id.as_str());
             if let Some(k) = s.starts.get(j.id.as_str()).cloned() {
@@ -584,7 +596,8 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: RunnerLog) -> Result<Run
         log(Level::INFO, "--batch: the CPU backend runs every job alone (a batch of systems is a GPU dispatch)");
     }
     // one queue, packings first: a worker takes the first group none of whose packings is still to be made
-    // in this run, so the shear jobs of finished packings go on while the last packings are relaxed
+    // in this run, and while a packing is being made the shear jobs of made ones before another packing
+    // (`WorkQueue`), so finished packings give results while the others are relaxed
     let wanted = with_their_packings(&opts.only, &jobs);
     let mine: Vec<&Job> = jobs
         .iter()
@@ -666,9 +679,10 @@ mod tests {
             (job("s2", JobKind::Ramp, Some("p2")), job("s1", JobKind::Ramp, Some("p1")), job("s0", JobKind::Ramp, Some("made")));
         let queue = WorkQueue::new(vec![vec![&p1], vec![&p2]], vec![vec![&s2], vec![&s1], vec![&s0]], &|_| false);
         assert_eq!(ids(&queue.next().unwrap()), ["p1"]);
-        assert_eq!(ids(&queue.next().unwrap()), ["p2"]);
-        // both packings are being made: only the job on the packing made before is free
+        // p1 is being made: the job on the packing made before goes before p2
         assert_eq!(ids(&queue.next().unwrap()), ["s0"]);
+        // nothing else is free: the next packing
+        assert_eq!(ids(&queue.next().unwrap()), ["p2"]);
         std::thread::scope(|scope| {
             let waiting = scope.spawn(|| queue.next().map(|g| ids(&g)));
             std::thread::sleep(std::time::Duration::from_millis(50));
@@ -678,6 +692,27 @@ mod tests {
         });
         queue.finished(&[&p2], None);
         assert_eq!(ids(&queue.next().unwrap()), ["s2"]);
+        assert!(queue.next().is_none());
+    }
+
+    /// Free workers turn made packings into results while one packing is being made, and go back to the
+    /// packings once no packing is: a lone worker (nothing running when it chooses) takes packings first.
+    #[test]
+    fn a_free_worker_takes_the_jobs_of_made_packings_before_another_packing() {
+        let (p1, p2, p3) = (job("p1", JobKind::Packing, None), job("p2", JobKind::Packing, None), job("p3", JobKind::Packing, None));
+        let (a, b) = (job("a", JobKind::Quasistatic, Some("p1")), job("b", JobKind::Quasistatic, Some("p1")));
+        let queue = WorkQueue::new(vec![vec![&p1], vec![&p2], vec![&p3]], vec![vec![&a], vec![&b]], &|_| false);
+        // one worker alone: nothing is running when it chooses, so packing after packing
+        let first = queue.next().unwrap();
+        queue.finished(&first, None);
+        assert_eq!(ids(&first), ["p1"]);
+        let second = queue.next().unwrap();
+        assert_eq!(ids(&second), ["p2"], "no packing is being made: the packings first");
+        // a second worker, while p2 is being made: p1's jobs before p3
+        assert_eq!(ids(&queue.next().unwrap()), ["a"]);
+        assert_eq!(ids(&queue.next().unwrap()), ["b"]);
+        assert_eq!(ids(&queue.next().unwrap()), ["p3"], "no shear job left: the next packing");
+        queue.finished(&second, None);
         assert!(queue.next().is_none());
     }
 

@@ -26,7 +26,8 @@ pub enum CampaignCommand {
         #[arg(long)]
         debug_unchecked_time_step: bool,
     },
-    /// Run every job that is not done (packings first) on the chosen backend; resumes interrupted ramps.
+    /// Run every job that is not done (packings first; with --workers above 1, free workers take the shear
+    /// jobs of made packings while a packing is being made) on the chosen backend; resumes interrupted runs.
     Run(RunArgs),
     /// Write STORE/slurm.sh, an sbatch array script whose tasks each run one shard of the campaign, checked
     /// against what the cluster's partition can give (where `sinfo` answers) and the plan's estimates;
