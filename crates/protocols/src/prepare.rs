@@ -633,14 +633,15 @@ impl<'i> Minimisations<'i> {
         self.max_seconds.is_some_and(|s| self.started.elapsed().as_secs_f64() >= s)
     }
 
-    /// Report `p`, whose iterations count from `base`.
+    /// Report `p`, whose iterations count from `base` (the total: at most `max_iterations` more, those
+    /// the minimisation under way may take, so a search's count never reads as past its limit).
     fn report(&self, base: u64, p: &FireProgress, progress: &mut dyn FnMut(&Progress)) {
         let seconds = self.started.elapsed().as_secs_f64();
         let iteration = base + p.iteration;
         progress(&Progress {
             protocol: "prepare",
             samples_done: iteration as usize,
-            samples_total: self.max_iterations as usize,
+            samples_total: (base + self.max_iterations) as usize,
             strain: 0.0,
             steps_per_second: if seconds > 0.0 { iteration as Real / seconds } else { 0.0 },
             minimisation: Some(FireProgress { iteration, ..*p }),

@@ -209,3 +209,20 @@ fn a_search_resumed_from_its_first_or_last_checkpoint_or_a_kept_start_ends_at_th
         assert_eq!(rs.shared_start, !from_checkpoint, "a search that took the kept start says so");
     }
 }
+
+/// The progress of a search counts the FIRE iterations of all its minimisations, and its total is what the
+/// minimisation under way may still take on top of them: never a count past its total (as "1129595 of
+/// 1000000" read, the most of one minimisation against the iterations of all).
+#[test]
+fn a_search_never_reports_more_iterations_than_its_total() {
+    let s = PrepareSpec::new(N, ALPHA, 0.74, 1);
+    let fire = FireOptions { force_tolerance: TOLERANCE, max_iterations: 20_000, progress_every: 50, ..s.fire };
+    let spec = PrepareSpec { fire, pressure: Some(PressureTarget::new(1e-4)), ..s };
+    let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+    let mut heard = Vec::new();
+    let r = prepare_packing(&mut b, &spec, &mut |p| heard.push((p.samples_done, p.samples_total))).unwrap();
+    let all: u64 = r.pressure_search.as_ref().unwrap().points.iter().map(|q| q.fire_iterations).sum();
+    assert!(all > fire.max_iterations / 4, "a search of several minimisations: {all} iterations");
+    assert!(heard.iter().all(|&(done, total)| done <= total && total - done <= fire.max_iterations as usize), "{heard:?}");
+    assert!(heard.iter().any(|&(_, total)| total > fire.max_iterations as usize), "the later minimisations count on");
+}

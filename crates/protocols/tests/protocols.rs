@@ -112,7 +112,9 @@ fn prepare_reports_where_fire_stands() {
     let fire = FireOptions { force_tolerance: 1e-10, progress_every: 10, ..Default::default() };
     let mut seen: Vec<FireProgress> = Vec::new();
     let r = prepare_with_progress(&mut b, &fire, &mut |p| {
-        assert_eq!((p.protocol, p.samples_total), ("prepare", fire.max_iterations as usize));
+        // the total: what the minimisation under way may still take, on top of the count
+        assert_eq!(p.protocol, "prepare");
+        assert!(p.samples_total >= p.samples_done && p.samples_total - p.samples_done <= fire.max_iterations as usize, "{p:?}");
         seen.push(p.minimisation.unwrap());
     })
     .unwrap();
