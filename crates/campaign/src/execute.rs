@@ -302,7 +302,7 @@ impl Executor<'_> {
             let start = dilute_start(&packing.prepare_spec(), FRICTIONAL_START_FRACTION)?;
             let mut b: Box<dyn Backend> = Box::new(CpuBackend::new(start, spec.law, self.options(r.box_rule))?);
             let run = FrictionalPreparation::start(&mut *b, spec)?;
-            Ok((b, run))
+            Ok(Some((b, run)))
         };
         let (mut b, run) = match self.stints(r, BackendChoice::Cpu, start)? {
             Ran::Finished(b, run) => (b, run),
@@ -337,8 +337,7 @@ impl Executor<'_> {
     fn quasistatic(&self, r: &Ready, spec: QuasistaticSpec) -> Result<Outcome, JobError> {
         let start = || -> Result<_, JobError> {
             let mut b = self.open(&self.packing_of(r.job)?, r.box_rule)?;
-            let run = QuasistaticRun::start(&mut *b, spec)?;
-            Ok((b, run))
+            Ok(QuasistaticRun::start_unless(&mut *b, spec, self.stop)?.map(|run| (b, run)))
         };
         Ok(match self.stints(r, self.backend, start)? {
             Ran::Finished(b, run) => Outcome::Done(with_final_state(records::quasistatic(&run.finish(&*b)), &*b)),
@@ -346,8 +345,8 @@ impl Executor<'_> {
         })
     }
 
-    /// A run of stints ([`StintRun`]) alone on backend `on`, from the job's checkpoint or by `start`, to
-    /// its end or to a stop: a checkpoint after a stint every `checkpoint_seconds`, before a long stint
+    /// A run of stints ([`StintRun`]) alone on backend `on`, from the job's checkpoint or by `start` (`None`:
+    /// stopped in the start itself, which keeps nothing), to its end or to a stop: a checkpoint after a stint every `checkpoint_seconds`, before a long stint
     /// ([`StintRun::checkpoint_before_next`]), and when a stop is asked for between stints. A stop during a
     /// stint's relaxation ends the run at once without a checkpoint: the stints since the last one are made
     /// again on the next run, exactly. Each stint counts as a sample against the run's sample budget;
@@ -357,12 +356,16 @@ impl Executor<'_> {
         &self,
         r: &Ready,
         on: BackendChoice,
-        start: impl FnOnce() -> Result<(Box<dyn Backend>, R), JobError>,
+        start: impl FnOnce() -> Result<Option<(Box<dyn Backend>, R)>, JobError>,
     ) -> Result<Ran<R>, JobError> {
         let job = r.job;
         let (mut b, mut run) = match self.resumable::<R>(r)? {
             Some((state, run)) => (backend_from_state(on, &state, self.options(r.box_rule))?, run),
-            None => start()?,
+            None => match start()? {
+                Some(started) => started,
+                // stopped in the start's own relaxation: nothing to keep, the next run starts it again
+                None => return Ok(Ran::Stopped(Outcome::Stopped { checkpoint_kept: false })),
+            },
         };
         let checkpoint =
             |run: &R, b: &dyn Backend| self.store.write_job(&job.entry(), &records::checkpoint(&b.export_state(), run, run.samples(), &[]));

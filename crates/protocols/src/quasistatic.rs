@@ -266,6 +266,16 @@ impl QuasistaticRun {
     /// Check the spec, switch on the law and relax the packing under it (the reference of the energies
     /// and of the displacement observables is that relaxed start, as a ramp's start is).
     pub fn start(backend: &mut dyn Backend, spec: QuasistaticSpec) -> Result<Self, ProtocolError> {
+        Ok(Self::start_unless(backend, spec, None)?.expect("no interrupt"))
+    }
+
+    /// [`QuasistaticRun::start`], whose relaxation stops once `interrupt` is set (`None`: stopped before
+    /// the run began; a start relaxed near jamming, or to a `relative_tolerance`, can take minutes).
+    pub fn start_unless(
+        backend: &mut dyn Backend,
+        spec: QuasistaticSpec,
+        interrupt: Option<&AtomicBool>,
+    ) -> Result<Option<Self>, ProtocolError> {
         if !(spec.strain_step > 0.0 && spec.final_strain >= spec.strain_step) {
             return Err(invalid("quasistatic", "needs 0 < strain_step <= final_strain"));
         }
@@ -291,12 +301,25 @@ impl QuasistaticRun {
         let fire = FireOptions { force_tolerance: spec.tolerance_of(smallest, reach), ..spec.relaxation() };
         backend.set_law(spec.law())?;
         let mut meter = Meter::default();
-        let first = meter.run(backend, |b| b.minimise(&fire))?;
+        let first = meter.run(backend, |b| b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt)))?;
+        if first.interrupted() {
+            return Ok(None);
+        }
         backend.mark_reference();
         let initial = backend.observe();
         let start_forces = contact_forces(&backend.export_state());
         let samples = Vec::with_capacity(increments.len());
-        Ok(QuasistaticRun { spec, increments, initial, start_forces, samples, meter, all_converged: first.converged, residual: 0.0, reach })
+        Ok(Some(QuasistaticRun {
+            spec,
+            increments,
+            initial,
+            start_forces,
+            samples,
+            meter,
+            all_converged: first.converged,
+            residual: 0.0,
+            reach,
+        }))
     }
 
     /// The result: the start-up's curve, each cycle's loop, the indicators and the cost.

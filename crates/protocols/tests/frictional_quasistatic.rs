@@ -304,3 +304,21 @@ fn a_relative_tolerance_outside_0_to_1_is_refused_with_the_key() {
     let e = quasistatic(&mut b, spec, &mut |_| {}).unwrap_err().to_string();
     assert!(e.contains("relative_tolerance") && e.contains("between 0 and 1"), "{e}");
 }
+
+/// A stop during the start's relaxation ends it at once (a start near jamming, or relaxed to a
+/// `relative_tolerance`, can take minutes): no run, and the packing's state is not the reference of any.
+#[test]
+fn a_stop_during_the_start_relaxation_ends_it_at_once() {
+    use rodpack_protocols::quasistatic::QuasistaticRun;
+    let state = packing(0.76, 5);
+    let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    let spec = QuasistaticSpec { relative_tolerance: Some(0.01), ..QuasistaticSpec::new(1e-11, 5e-11, FireOptions::default()) };
+    let stop = std::sync::atomic::AtomicBool::new(true);
+    let before = b.counters().steps;
+    assert!(QuasistaticRun::start_unless(&mut b, spec, Some(&stop)).unwrap().is_none());
+    assert!(b.counters().steps - before <= 1, "FIRE went on after the stop");
+    stop.store(false, std::sync::atomic::Ordering::Relaxed);
+    let mut c = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    assert!(QuasistaticRun::start_unless(&mut c, spec, Some(&stop)).unwrap().is_some());
+    assert!(c.counters().steps > 1, "the start is relaxed to the increments' tolerance");
+}
