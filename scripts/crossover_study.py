@@ -38,7 +38,7 @@ print(packings.drop(columns=["id"]).to_string(index=False, float_format=lambda v
 packings.to_csv(ROOT / "docs" / "crossover-packings.csv", index=False, float_format="%.6g")
 
 curve_columns = [
-    "id", "kind", "alpha", "seed", "pressure_target", "mu", "strain_rate", "final_strain", "packing",
+    "id", "kind", "alpha", "seed", "pressure_target", "mu", "strain_rate", "first_strain", "relative_tolerance", "final_strain", "packing",
     "packing_pressure", "packing_mean_normal_force", "start_mean_normal_force", "modulus", "crossover_strain",
     "crossover_estimate", "crossover_strain_scaled", "large_strain_modulus", "plateau_stress",
 ]
