@@ -147,15 +147,17 @@ def infinite_friction_ramps(jobs: pd.DataFrame) -> pd.DataFrame:
 
 
 def infinite_friction_moduli(jobs: pd.DataFrame) -> pd.DataFrame:
-    """`g_inf` per packing: the zero-rate one (a frictional quasistatic start-up at `mu >= 10`) where the
-    store has it, else the most accurate ramp's at `mu >= 10`. The rows are the jobs', with `source`
-    (`quasistatic` or `ramp`) and `modulus` finite."""
+    """`g_inf` per packing: the zero-rate one (the most accurate frictional quasistatic start-up at
+    `mu >= 10`) where the store has it, else the most accurate ramp's at `mu >= 10`. The rows are the
+    jobs', with `source` (`quasistatic` or `ramp`) and `modulus` finite (figures 1 and 9)."""
     qs = done(jobs, "quasistatic")
     qs = qs[(column(qs, "mu") >= INFINITE_FRICTION) & np.isfinite(column(qs, "modulus"))]
-    qs = qs.assign(_step=column(qs, "strain_step")).sort_values("_step", kind="stable").drop(columns="_step").drop_duplicates("packing")
+    qs = pick_most_accurate(qs, ["packing"]).assign(source="quasistatic")
     ramps = infinite_friction_ramps(jobs)
-    ramps = ramps[np.isfinite(column(ramps, "modulus")) & ~ramps["packing"].isin(qs["packing"])]
-    return pd.concat([qs.assign(source="quasistatic"), ramps.assign(source="ramp")])
+    if not qs.empty and not ramps.empty:
+        ramps = ramps[~ramps["packing"].isin(qs["packing"])]
+    ramps = ramps[np.isfinite(column(ramps, "modulus"))].assign(source="ramp")
+    return pd.concat([qs, ramps])
 
 
 def preparation_mu(rows: pd.DataFrame) -> pd.Series:
@@ -669,15 +671,6 @@ def frictional_curves(jobs: pd.DataFrame) -> pd.DataFrame:
     rows = pd.concat([done(jobs, "ramp"), done(jobs, "quasistatic")])
     mu = column(rows, "mu")
     return rows[(mu > 0) & (mu < INFINITE_FRICTION) & np.isfinite(column(rows, "crossover_strain"))]
-
-
-def infinite_friction_moduli(jobs: pd.DataFrame) -> pd.DataFrame:
-    """`g_inf` per packing: the quasistatic modulus at `mu >= 10` where there is one (the zero-rate limit),
-    else the most accurate ramp's."""
-    qs = done(jobs, "quasistatic")
-    qs = qs[(column(qs, "mu") >= INFINITE_FRICTION) & np.isfinite(column(qs, "modulus"))]
-    rows = pd.concat([pick_most_accurate(qs, ["packing"]), infinite_friction_ramps(jobs)])
-    return rows.drop_duplicates("packing", keep="first")
 
 
 def log_where_positive(ax, x, y) -> None:
