@@ -51,18 +51,26 @@ pub trait Kept: Serialize + DeserializeOwned {
     }
 }
 
-impl Kept for () {
-    const WHAT: &'static str = "state";
-    const FORMAT: u32 = 1;
+/// `Kept` for run states read in their own format only: `type: what, format`.
+macro_rules! kept {
+    ($($t:ty: $what:literal, $format:literal;)*) => {
+        $(impl Kept for $t {
+            const WHAT: &'static str = $what;
+            const FORMAT: u32 = $format;
+        })*
+    };
 }
-impl Kept for RampRun {
-    const WHAT: &'static str = "ramp checkpoint";
-    const FORMAT: u32 = 1;
+
+kept! {
+    (): "state", 1;
+    RampRun: "ramp checkpoint", 1;
+    OscillateRun: "oscillation checkpoint", 1;
+    FrictionalPreparation: "frictional preparation checkpoint", 1;
+    SearchCheckpoint: "pressure search checkpoint", 1;
+    // a pressure search's kept start (`starts/<key>.h5`): a state of its own, not headed by a SystemState
+    MinimisedStart: "kept start", 1;
 }
-impl Kept for OscillateRun {
-    const WHAT: &'static str = "oscillation checkpoint";
-    const FORMAT: u32 = 1;
-}
+
 impl Kept for QuasistaticRun {
     const WHAT: &'static str = "quasistatic checkpoint";
     /// 2: `relative_tolerance` in its spec, `reach` in the run.
@@ -75,20 +83,6 @@ impl Kept for QuasistaticRun {
             })
         })
     }
-}
-impl Kept for FrictionalPreparation {
-    const WHAT: &'static str = "frictional preparation checkpoint";
-    const FORMAT: u32 = 1;
-}
-impl Kept for SearchCheckpoint {
-    const WHAT: &'static str = "pressure search checkpoint";
-    const FORMAT: u32 = 1;
-}
-
-/// A pressure search's kept start (`starts/<key>.h5`): a state of its own, not headed by a `SystemState`.
-impl Kept for MinimisedStart {
-    const WHAT: &'static str = "kept start";
-    const FORMAT: u32 = 1;
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
