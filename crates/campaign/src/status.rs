@@ -9,6 +9,7 @@
 use crate::claim::Holder;
 use crate::job_spec::JobSpec;
 use crate::jobs::{expand, Job, JobKind, Value};
+use crate::kept::{self, KeptError};
 use crate::load::Campaign;
 use crate::store::{Status, Store, StoreError};
 use rodpack_protocols::oscillate::OscillateRun;
@@ -86,6 +87,21 @@ fn progress(store: &Store, job: &Job, checkpoint: &[u8], since: Option<u64>) -> 
     })
 }
 
+/// Why this build would not carry on `job`'s checkpoint: another build wrote it in a format this one does
+/// not read (`None`: it reads it, or upgrades it; a damaged one is the runner's to report).
+fn other_format(job: &Job, checkpoint: &[u8]) -> Option<KeptError> {
+    use rodpack_protocols::{frictional_prepare::FrictionalPreparation, prepare::SearchCheckpoint, quasistatic::QuasistaticRun};
+    let frictional = job.spec.packing().is_some_and(|p| p.friction.is_some());
+    let error = match job.kind() {
+        JobKind::Ramp => kept::decode::<RampRun>(checkpoint).err(),
+        JobKind::Oscillate => kept::decode::<OscillateRun>(checkpoint).err(),
+        JobKind::Quasistatic => kept::decode::<QuasistaticRun>(checkpoint).err(),
+        JobKind::Packing if frictional => kept::decode::<FrictionalPreparation>(checkpoint).err(),
+        JobKind::Packing => kept::decode::<SearchCheckpoint>(checkpoint).err(),
+    };
+    error.filter(|e| matches!(e, KeptError::OtherFormat { .. }))
+}
+
 /// `claimed by host pid 123 since 2026-...Z`, with the Slurm job and array task of a runner in one.
 fn holder_text(h: &Holder) -> String {
     format!("claimed by {h} since {}", iso_time(h.since))
@@ -135,6 +151,9 @@ pub fn job_status(store: &Store, job: &Job, packing: Option<&Job>, varying: &[St
     if matches!(out.state, Status::Running | Status::Interrupted) {
         if let Ok((_, Some(bytes))) = store.read(&job.id) {
             out.progress = progress(store, job, &bytes, live.map(|h| h.since));
+            if let Some(e) = other_format(job, &bytes) {
+                out.note = if out.note.is_empty() { e.to_string() } else { format!("{}; {e}", out.note) };
+            }
         }
     }
     match out.state {

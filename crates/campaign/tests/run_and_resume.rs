@@ -150,6 +150,9 @@ fn a_checkpoint_of_another_format_is_left_or_started_again() {
     let kept = hdf5::File::open(&path).unwrap().dataset("checkpoint/state").unwrap().read_raw::<u8>().unwrap();
     assert_eq!(kept, patched, "the job's file, its checkpoint with it, is left as it was");
     assert!(said.lock().unwrap().iter().any(|l| l.contains("left as it is")));
+    // and `campaign status` says why it stands still
+    let note = statuses(&parts).unwrap().into_iter().find(|s| s.id == id).unwrap().note;
+    assert!(note.contains("7 of the run") && note.contains("--restart-unreadable"), "{note}");
     let again = run(&parts, &RunOptions { restart_unreadable: true, ..on_cpu() }, &|_, _| {}).unwrap();
     assert!(again.failed.is_empty() && again.done.contains(&id), "{again:?}");
     let (a, b) = (series(&whole.store(), &id, "shear_stress"), series(&parts.store(), &id, "shear_stress"));
