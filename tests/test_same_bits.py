@@ -45,3 +45,31 @@ def test_a_job_missing_from_either_store_differs(tmp_path):
     (tmp_path / "b" / "jobs").mkdir(parents=True)
     assert same_bits.compare(a, tmp_path / "b") == 1
     assert same_bits.compare(tmp_path / "b", a) == 1
+
+
+def headed(state: bytes, written_by: bytes, run_format: int = 1) -> bytes:
+    """A kept state as rodpack_campaign::kept writes it."""
+    what = b"state"
+    return (same_bits.MAGIC + len(what).to_bytes(8, "little") + what + (1).to_bytes(4, "little")
+            + run_format.to_bytes(4, "little") + len(written_by).to_bytes(8, "little") + written_by + state)
+
+
+def with_state(root, state: bytes):
+    (root / "jobs").mkdir(parents=True)
+    with h5py.File(root / "jobs" / "0123456789abcdef.h5", "w") as f:
+        f.attrs["kind"] = "packing"
+        f["checkpoint/state"] = np.frombuffer(state, dtype=np.uint8)
+    return root
+
+
+def test_kept_states_compare_without_the_build_that_wrote_them(tmp_path, capsys):
+    raw = bytes(range(40))
+    old, new = with_state(tmp_path / "a", raw), with_state(tmp_path / "b", headed(raw, b"rodpack 0.1.0 (commit abc1234)"))
+    assert same_bits.compare(old, new) == 0, "a headerless state and the same state headed"
+    other = with_state(tmp_path / "c", headed(raw, b"rodpack 0.1.0 (commit 9999999)"))
+    assert same_bits.compare(new, other) == 0, "two builds, the same state"
+    changed = bytearray(raw)
+    changed[7] ^= 1
+    assert same_bits.compare(new, with_state(tmp_path / "d", headed(bytes(changed), b"x"))) == 1
+    assert same_bits.compare(new, with_state(tmp_path / "e", headed(raw, b"x", run_format=2))) == 1
+    assert "checkpoint/state#formats" in capsys.readouterr().out

@@ -29,18 +29,23 @@ pub enum JobError {
     /// `Display` is the diagnosis), and the command that reproduces it.
     #[error("FIRE {stall}; to reproduce: {reproduce}")]
     FireStalled { stall: FireStall, reproduce: String },
-    /// A checkpoint, snapshot or packing state the job's file holds but that cannot be read: of another
-    /// build's format, or damaged.
+    /// A snapshot or packing state that cannot be read: of another build's format, or damaged.
     #[error("{what}: {error}")]
     Kept { what: String, error: KeptError },
+    /// The job's own checkpoint is of a format another build wrote and this one does not read: the job is
+    /// left as its file holds it (not marked failed, which would drop the checkpoint), for that build to
+    /// finish, or for `--restart-unreadable` to start again.
+    #[error(
+        "its checkpoint: {error}; finish the job with the build that wrote it, or start it again with \
+         `rodpack campaign run --restart-unreadable`"
+    )]
+    OtherBuild { error: KeptError },
 }
 
 impl JobError {
-    /// A checkpoint of another build's format: the job is left as its file holds it (not marked failed,
-    /// which would drop the checkpoint), for the build that wrote it to finish or for
-    /// `--restart-unreadable` to start again.
+    /// Whether the job is left as its file holds it ([`JobError::OtherBuild`]) instead of marked failed.
     pub fn is_left(&self) -> bool {
-        matches!(self, JobError::Kept { error: KeptError::OtherFormat { .. }, .. })
+        matches!(self, JobError::OtherBuild { .. })
     }
 }
 

@@ -8,7 +8,7 @@ pub use crate::error::JobError;
 use crate::import;
 use crate::job_spec::{JobSpec, PackingJob};
 use crate::jobs::Job;
-use crate::kept::{Kept, KeptError};
+use crate::kept::Kept;
 use crate::records;
 use crate::store::{JobRecord, Snapshot, Store, StoreError};
 use rodpack_engine::backend::Backend;
@@ -246,11 +246,13 @@ impl Executor<'_> {
                         let start = CpuBackend::new(spec.initial_configuration()?, ContactParameters::elastic(), self.options(box_rule))?
                             .export_state();
                         let mut b = self.open(&start, box_rule)?;
+                        // a checkpoint of another build's format leaves the job, as a shear job's does
+                        let readable = self.resumable::<SearchCheckpoint>(r)?.is_some();
                         let keeping = job.shared_start().map(|key| StoreKeeping {
                             store: self.store,
                             job,
                             key,
-                            checkpoint: r.checkpoint.as_deref(),
+                            checkpoint: r.checkpoint.as_deref().filter(|_| readable),
                             say: self.say,
                             checkpoint_kept: Cell::new(false),
                         });
@@ -447,13 +449,14 @@ impl Executor<'_> {
     }
 
     /// The job's checkpoint, read (`None`: it has none, and starts). One of another build's format is an
-    /// error that leaves the job's file as it is ([`JobError::is_left`]), or with `restart_unreadable` is
-    /// set aside, said, and the job starts again.
+    /// error that leaves the job's file as it is ([`JobError::OtherBuild`]), or with `restart_unreadable` is
+    /// set aside, said, and the job starts again (until its first checkpoint replaces it, a stop leaves
+    /// it in the file, and the next run needs the flag again).
     fn resumable<R: Kept>(&self, r: &Ready) -> Result<Option<(SystemState, R)>, JobError> {
         let Some(bytes) = &r.checkpoint else { return Ok(None) };
         match records::resume::<R>(bytes) {
-            Err(JobError::Kept { error: e @ KeptError::OtherFormat { .. }, .. }) if self.restart_unreadable => {
-                (self.say)(r.job, &format!("warning: its checkpoint is not read ({e}); it starts again, as --restart-unreadable asks"));
+            Err(JobError::OtherBuild { error }) if self.restart_unreadable => {
+                (self.say)(r.job, &format!("warning: its checkpoint is not read ({error}); it starts again, as --restart-unreadable asks"));
                 Ok(None)
             }
             other => other.map(Some),

@@ -10,8 +10,10 @@
 //! run state. Change the layout of one (a field added, removed, reordered or retyped, anywhere inside) and
 //! bump its number: the test `kept_layouts` traces every layout and fails, naming the number to bump,
 //! until the pinned trace is renewed. Bytes from before the headers (`rodpack` up to `7e201a3`) read as
-//! format 1 of each. Where a kind keeps the type of an earlier format (`quasistatic::format_1`), its
-//! checkpoints of that format are read and carried on ([`Kept::upgrade`]) instead of refused.
+//! format 1 of each where they decode so, and are another format where they do not (older layouts).
+//! Where a kind keeps the type of an earlier format (`quasistatic::format_1`), its checkpoints of that
+//! format are read and carried on ([`Kept::upgrade`]) instead of refused. The header's byte layout is in
+//! schemas/results.md (`checkpoint/state`).
 
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::frictional_prepare::FrictionalPreparation;
@@ -39,7 +41,7 @@ const MAGIC: &[u8; 8] = b"rodpack\x00";
 /// What a kept state holds after its engine state: a protocol's run state, or nothing (`()`: a packing's
 /// or a finished job's state, a snapshot's).
 pub trait Kept: Serialize + DeserializeOwned {
-    /// What it is, in the reader's words.
+    /// What it is: written into every header and compared on reading, so never reworded.
     const WHAT: &'static str;
     /// The layout of this run state: bump it when the layout changes (`kept_layouts` says so).
     const FORMAT: u32;
@@ -96,14 +98,11 @@ struct Header {
 /// Why kept bytes were not read.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum KeptError {
-    /// Written in another format: read them with the build that wrote them, or start the job again.
-    #[error(
-        "a {what} of format {found} (written by {written_by}), which this build ({BUILD}) does not read: it reads \
-         format {reads}; finish the job with the build that wrote it, or start the job again (remove its file, \
-         `jobs/<id>.h5`, or `rodpack campaign run --restart-unreadable`)"
-    )]
+    /// Written in another format (or, headerless, in a layout from before 7e201a3): this build does not
+    /// read them as what they are. What to do is the reader's to say (a job's checkpoint: `JobError`).
+    #[error("a {what} of format {found} (written by {written_by}), which this build ({BUILD}) does not read: it reads format {reads}")]
     OtherFormat { what: String, found: String, reads: String, written_by: String },
-    /// Bytes of this format that do not decode: a damaged file.
+    /// Bytes that do not decode as what their header says, or that hold another kind: a damaged file.
     #[error("an unreadable {what} ({reason})")]
     Damaged { what: String, reason: String },
 }
@@ -116,93 +115,127 @@ fn formats(state: u32, run: Option<u32>) -> String {
     }
 }
 
+/// The words for the build of headerless bytes.
+const BEFORE_HEADERS: &str = "a build before the format headers (7e201a3 or earlier)";
+
 /// `state` and `run`, headed, as the store keeps them.
 pub fn encode<R: Kept>(state: &SystemState, run: &R) -> Vec<u8> {
-    headed::<R>(STATE_FORMAT, &(state, run))
+    headed::<R>(&(state, run))
 }
 
 /// A kept start, headed.
 pub fn encode_start(start: &MinimisedStart) -> Vec<u8> {
-    headed::<MinimisedStart>(0, start)
+    headed::<MinimisedStart>(start)
 }
 
-fn headed<R: Kept>(state_format: u32, body: &impl Serialize) -> Vec<u8> {
-    let header = Header { what: R::WHAT.into(), state_format, run_format: R::FORMAT, written_by: BUILD.into() };
+fn headed<R: Kept>(body: &impl Serialize) -> Vec<u8> {
+    let header = Header { what: R::WHAT.into(), state_format: STATE_FORMAT, run_format: R::FORMAT, written_by: BUILD.into() };
     let mut bytes = MAGIC.to_vec();
     bincode::serialize_into(&mut bytes, &header).expect("a header serialises");
     bincode::serialize_into(&mut bytes, body).expect("a kept state serialises");
     bytes
 }
 
-/// The header and the body after it; headerless bytes as format 1 by an unknown build.
-fn split(bytes: &[u8]) -> Result<(Header, &[u8]), KeptError> {
-    match bytes.strip_prefix(MAGIC.as_slice()) {
-        None => Ok((
-            Header {
-                what: String::new(),
-                state_format: HEADERLESS_FORMAT,
-                run_format: HEADERLESS_FORMAT,
-                written_by: "a build before the format headers (up to 7e201a3)".into(),
-            },
-            bytes,
-        )),
-        Some(rest) => {
-            let mut reader = rest;
-            let header: Header = bincode::deserialize_from(&mut reader)
-                .map_err(|e| KeptError::Damaged { what: "kept state's header".into(), reason: e.to_string() })?;
-            Ok((header, reader))
-        }
-    }
+/// The header and the body after it (`None`: headerless bytes, of format 1).
+fn split(bytes: &[u8]) -> Result<(Option<Header>, &[u8]), KeptError> {
+    use bincode::Options;
+    let Some(rest) = bytes.strip_prefix(MAGIC.as_slice()) else { return Ok((None, bytes)) };
+    // bincode 1's defaults, with a bound, so that a damaged length cannot ask for any memory
+    let options = bincode::DefaultOptions::new().with_fixint_encoding().allow_trailing_bytes().with_limit(4096);
+    let mut reader = rest;
+    let header: Header = options
+        .deserialize_from(&mut reader)
+        .map_err(|e| KeptError::Damaged { what: "kept state's header".into(), reason: e.to_string() })?;
+    Ok((Some(header), reader))
 }
 
-/// The engine state and the run state of `bytes`, where both are of this build's formats.
+/// Decode `body`, which a header (or none) says holds a `what`; headerless bytes that do not decode are of
+/// a layout from before the headers, not this one's.
+fn body_of<T: DeserializeOwned>(body: &[u8], headed: bool, what: &str, reads: impl FnOnce() -> String) -> Result<T, KeptError> {
+    bincode::deserialize(body).map_err(|e| match headed {
+        true => KeptError::Damaged { what: what.into(), reason: e.to_string() },
+        false => KeptError::OtherFormat {
+            what: what.into(),
+            found: format!("before the headers, in a layout this build does not read ({e})"),
+            reads: reads(),
+            written_by: BEFORE_HEADERS.into(),
+        },
+    })
+}
+
+/// The engine state and the run state of `bytes`, where both are of this build's formats (or of an
+/// earlier run format this build carries on, [`Kept::upgrade`]).
 pub fn decode<R: Kept>(bytes: &[u8]) -> Result<(SystemState, R), KeptError> {
+    let reads = || format!("{} ({})", formats(STATE_FORMAT, Some(R::FORMAT)), R::WHAT);
     let (header, body) = split(bytes)?;
-    let what = if header.what.is_empty() { R::WHAT.to_string() } else { header.what.clone() };
-    let same_kind = header.what.is_empty() || header.what == R::WHAT;
-    if same_kind && header.state_format == STATE_FORMAT && header.run_format != R::FORMAT {
+    let Some(header) = header else {
+        return match R::upgrade(HEADERLESS_FORMAT, body).filter(|_| R::FORMAT != HEADERLESS_FORMAT) {
+            Some(upgraded) => upgraded.map_err(|e| KeptError::OtherFormat {
+                what: R::WHAT.into(),
+                found: format!("before the headers, in a layout this build does not read ({e})"),
+                reads: reads(),
+                written_by: BEFORE_HEADERS.into(),
+            }),
+            None if R::FORMAT == HEADERLESS_FORMAT && STATE_FORMAT == HEADERLESS_FORMAT => body_of(body, false, R::WHAT, reads),
+            None => Err(KeptError::OtherFormat {
+                what: R::WHAT.into(),
+                found: format!("{} (before the headers)", formats(HEADERLESS_FORMAT, Some(HEADERLESS_FORMAT))),
+                reads: reads(),
+                written_by: BEFORE_HEADERS.into(),
+            }),
+        };
+    };
+    if header.what != R::WHAT {
+        return Err(KeptError::Damaged { what: R::WHAT.into(), reason: format!("it holds a {}, not a {}", header.what, R::WHAT) });
+    }
+    if header.state_format == STATE_FORMAT && header.run_format != R::FORMAT {
         if let Some(upgraded) = R::upgrade(header.run_format, body) {
-            return upgraded.map_err(|e| KeptError::Damaged { what, reason: e.to_string() });
+            return upgraded.map_err(|e| KeptError::Damaged { what: R::WHAT.into(), reason: e.to_string() });
         }
     }
-    if header.state_format != STATE_FORMAT || header.run_format != R::FORMAT || !same_kind {
+    if header.state_format != STATE_FORMAT || header.run_format != R::FORMAT {
         return Err(KeptError::OtherFormat {
-            found: format!("{} ({what})", formats(header.state_format, Some(header.run_format))),
-            reads: format!("{} ({})", formats(STATE_FORMAT, Some(R::FORMAT)), R::WHAT),
-            what,
+            what: R::WHAT.into(),
+            found: format!("{} ({})", formats(header.state_format, Some(header.run_format)), header.what),
+            reads: reads(),
             written_by: header.written_by,
         });
     }
-    bincode::deserialize(body).map_err(|e| KeptError::Damaged { what, reason: e.to_string() })
+    body_of(body, true, R::WHAT, reads)
 }
 
 /// The engine state alone, whatever run state follows it (an export reads any job's state so).
 pub fn state_of(bytes: &[u8]) -> Result<SystemState, KeptError> {
+    let reads = || formats(STATE_FORMAT, None);
     let (header, body) = split(bytes)?;
-    let what = if header.what.is_empty() { "state".to_string() } else { header.what.clone() };
+    let Some(header) = header else { return body_of(body, false, "state", reads) };
     if header.state_format != STATE_FORMAT {
         return Err(KeptError::OtherFormat {
             found: formats(header.state_format, None),
-            reads: formats(STATE_FORMAT, None),
-            what,
+            reads: reads(),
+            what: header.what,
             written_by: header.written_by,
         });
     }
-    bincode::deserialize(body).map_err(|e| KeptError::Damaged { what, reason: e.to_string() })
+    body_of(body, true, &header.what, reads)
 }
 
-/// A kept start, where it is of this build's format.
+/// A kept start, where it is of this build's format (a pressure search that cannot read it makes it
+/// again).
 pub fn decode_start(bytes: &[u8]) -> Result<MinimisedStart, KeptError> {
+    let what = MinimisedStart::WHAT;
+    let reads = || formats(STATE_FORMAT, Some(MinimisedStart::FORMAT));
     let (header, body) = split(bytes)?;
-    if header.run_format != MinimisedStart::FORMAT {
+    let Some(header) = header else { return body_of(body, false, what, reads) };
+    if header.what != what || header.state_format != STATE_FORMAT || header.run_format != MinimisedStart::FORMAT {
         return Err(KeptError::OtherFormat {
-            what: MinimisedStart::WHAT.into(),
-            found: header.run_format.to_string(),
-            reads: MinimisedStart::FORMAT.to_string(),
+            what: header.what.clone(),
+            found: formats(header.state_format, Some(header.run_format)),
+            reads: reads(),
             written_by: header.written_by,
         });
     }
-    bincode::deserialize(body).map_err(|e| KeptError::Damaged { what: MinimisedStart::WHAT.into(), reason: e.to_string() })
+    body_of(body, true, what, reads)
 }
 
 #[cfg(test)]
@@ -223,7 +256,7 @@ mod tests {
         let (back, ()) = decode::<()>(&bytes).unwrap();
         assert_eq!(back, s);
         assert_eq!(state_of(&bytes).unwrap(), s);
-        let (header, _) = split(&bytes).unwrap();
+        let header = split(&bytes).unwrap().0.unwrap();
         assert_eq!(header.written_by, BUILD);
         assert_eq!((header.state_format, header.run_format, header.what.as_str()), (STATE_FORMAT, 1, "state"));
     }
@@ -249,10 +282,65 @@ mod tests {
         let e = decode::<()>(&bytes).unwrap_err();
         assert!(matches!(e, KeptError::OtherFormat { .. }), "{e}");
         let text = e.to_string();
-        assert!(text.contains("rodpack 9.9 (commit abc)") && text.contains("--restart-unreadable"), "{text}");
+        assert!(text.contains("rodpack 9.9 (commit abc)") && text.contains("reads format 1 of the state"), "{text}");
         assert!(matches!(state_of(&bytes), Err(KeptError::OtherFormat { .. })));
         // a run state of another kind is refused too, though the numbers agree
         let as_ramp = decode::<RampRun>(&encode(&s, &())).unwrap_err();
         assert!(as_ramp.to_string().contains("ramp checkpoint"), "{as_ramp}");
+    }
+
+    fn quasistatic_run() -> (SystemState, QuasistaticRun) {
+        use rodpack_engine::backend::Backend;
+        use rodpack_engine::cpu::{CpuBackend, CpuOptions};
+        use rodpack_engine::fire::FireOptions;
+        use rodpack_protocols::quasistatic::QuasistaticSpec;
+        use rodpack_protocols::stints::StintRun;
+        let mut b = CpuBackend::from_state(&state(), CpuOptions::default()).unwrap();
+        let mut run = QuasistaticRun::start(&mut b, QuasistaticSpec::new(1e-4, 2e-4, FireOptions::default())).unwrap();
+        run.advance(&mut b, None, &mut |_| {}).unwrap();
+        (b.export_state(), run)
+    }
+
+    /// A quasistatic checkpoint of format 1, headerless (every running study's) or headed, is carried on
+    /// as the run it was; one of a format this build has no reader for is refused.
+    #[test]
+    fn a_format_1_quasistatic_checkpoint_is_carried_on() {
+        let (s, run) = quasistatic_run();
+        let old = quasistatic::format_1::Run::of(&run);
+        let headerless = bincode::serialize(&(&s, &old)).unwrap();
+        assert!(decode::<QuasistaticRun>(&headerless).unwrap().1 == run);
+        let header = Header { what: QuasistaticRun::WHAT.into(), state_format: 1, run_format: 1, written_by: "b".into() };
+        let mut headed = MAGIC.to_vec();
+        bincode::serialize_into(&mut headed, &header).unwrap();
+        bincode::serialize_into(&mut headed, &(&s, &old)).unwrap();
+        assert!(decode::<QuasistaticRun>(&headed).unwrap().1 == run);
+        let later = Header { run_format: 9, ..header };
+        let mut bytes = MAGIC.to_vec();
+        bincode::serialize_into(&mut bytes, &later).unwrap();
+        bincode::serialize_into(&mut bytes, &(&s, &run)).unwrap();
+        assert!(matches!(decode::<QuasistaticRun>(&bytes), Err(KeptError::OtherFormat { .. })));
+    }
+
+    /// Headerless bytes that do not decode are of an older layout: refused as another format (the job is
+    /// left), not taken for damage; a header of another kind is damage.
+    #[test]
+    fn headerless_bytes_of_another_layout_and_headers_of_another_kind() {
+        let (s, run) = quasistatic_run();
+        let mut short = bincode::serialize(&(&s, &run)).unwrap();
+        short.truncate(short.len() / 2);
+        assert!(matches!(decode::<RampRun>(&short), Err(KeptError::OtherFormat { .. })));
+        let e = decode::<RampRun>(&encode(&s, &run)).unwrap_err();
+        assert!(matches!(&e, KeptError::Damaged { reason, .. } if reason.contains("quasistatic checkpoint")), "{e}");
+    }
+
+    /// A kept start reads back, headed or headerless; a damaged header's lengths ask for no memory.
+    #[test]
+    fn a_kept_start_reads_back_and_a_damaged_header_is_refused() {
+        let start = MinimisedStart { state: state(), fire: Default::default() };
+        assert_eq!(decode_start(&encode_start(&start)).unwrap().state, start.state);
+        assert_eq!(decode_start(&bincode::serialize(&start).unwrap()).unwrap().state, start.state);
+        let mut bytes = encode_start(&start);
+        bytes[8..16].copy_from_slice(&u64::MAX.to_le_bytes());
+        assert!(matches!(decode_start(&bytes), Err(KeptError::Damaged { .. })));
     }
 }

@@ -176,10 +176,12 @@ protocol_kind! {
         /// reversal on the start-up's schedule (so its reloading is resolved as the start-up is).
         cycles: optional(u32),
         /// Each increment relaxed to at most this fraction (0 to 1, e.g. 0.01) of the largest force its
-        /// affine shift adds to a contact, `k_n |dgamma| (l + d)`, where that is below `fire_tolerance`;
-        /// the start to the smallest increment's. Needed where increments load contacts by less than
-        /// about 100 `fire_tolerance` (a `first_strain` below about `1e-8` at the default tolerance):
-        /// without it those relaxations stop at once and the curve there is the affine one.
+        /// affine shift adds to a contact, `k_n |dgamma| (l + d)` (or the next increment's, where tighter),
+        /// where that is below `fire_tolerance`; the start to the first increment's. Wanted where
+        /// increments load contacts by less than 50 `fire_tolerance` (`campaign plan` notes each such
+        /// block; at alpha 10 and `fire_tolerance: 1e-8`, increments below about `4e-8`): without it their
+        /// residual is up to `fire_tolerance` over that load, and where the load is below the tolerance
+        /// the curve is the affine one. A new rule: the jobs it is added to get new ids.
         relative_tolerance: optional(f64),
     }
     parameters(job, p) {

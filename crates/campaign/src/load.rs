@@ -724,11 +724,8 @@ impl Checker<'_> {
                 if q.cycles == Some(0) {
                     return Err(self.fail(&key("cycles"), "needs at least 1 cycle (leave it out for the start-up alone)"));
                 }
-                if let Some(r) = q.relative_tolerance.filter(|r| !(*r > 0.0 && *r < 1.0)) {
-                    return Err(self.fail(
-                        &key("relative_tolerance"),
-                        format!("{r} is not a fraction between 0 and 1 of an increment's load (e.g. 0.01)"),
-                    ));
+                if let Some(why) = q.relative_tolerance.and_then(rodpack_protocols::quasistatic::relative_tolerance_refused) {
+                    return Err(self.fail(&key("relative_tolerance"), why));
                 }
             }
         }

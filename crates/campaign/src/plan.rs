@@ -194,7 +194,7 @@ fn affine_increment_notes(expansion: &Expansion) -> Vec<String> {
             let JobSpec::Quasistatic(q) = &job.spec else { continue };
             let spec = q.quasistatic_spec();
             let Some(JobSpec::Packing(p)) = job.depends_on.as_deref().and_then(|id| by_id.get(id)).map(|j| &j.spec) else { continue };
-            let reach = shapes_of(p.alpha).iter().map(|s| s.length + s.diameter).fold(0.0, f64::max);
+            let reach = Shape::longest_reach(&shapes_of(p.alpha));
             let smallest = spec.legs().iter().flatten().map(|d| d.abs()).fold(f64::INFINITY, f64::min);
             let load = spec.law().k_n * smallest * reach;
             let ratio = load / q.fire_tolerance;
@@ -210,7 +210,8 @@ fn affine_increment_notes(expansion: &Expansion) -> Vec<String> {
                 "{}: {count} quasistatic job(s) with increments down to {increment:.1e}, which load a contact by about \
                  {load:.1e} (k_n |dgamma| (l + d)) against fire_tolerance {tolerance:.0e}: each relaxation may stop with a \
                  residual of up to {:.2} of its load, so the stress of those increments is uncertain by about that fraction \
-                 (above 1: the curve there is the affine one); set `relative_tolerance: 0.01` in the block",
+                 (above 1: the curve there is the affine one); set `relative_tolerance: 0.01` in the block (new ids: the \
+                 jobs done without it stay in the store)",
                 place.place,
                 tolerance / load
             ));

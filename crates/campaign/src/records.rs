@@ -357,7 +357,10 @@ pub fn kept_snapshots(store: &Store, id: &str) -> Result<Vec<Snapshot>, JobError
 
 /// The engine state and the run a checkpoint holds.
 pub fn resume<R: Kept>(bytes: &[u8]) -> Result<(SystemState, R), JobError> {
-    crate::kept::decode(bytes).map_err(|error| JobError::Kept { what: "its checkpoint".into(), error })
+    crate::kept::decode(bytes).map_err(|error| match error {
+        KeptError::OtherFormat { .. } => JobError::OtherBuild { error },
+        KeptError::Damaged { .. } => JobError::Kept { what: "its checkpoint".into(), error },
+    })
 }
 
 /// The state packing `id` left, to start a shear job from.

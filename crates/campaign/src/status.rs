@@ -151,7 +151,9 @@ pub fn job_status(store: &Store, job: &Job, packing: Option<&Job>, varying: &[St
     if matches!(out.state, Status::Running | Status::Interrupted) {
         if let Ok((_, Some(bytes))) = store.read(&job.id) {
             out.progress = progress(store, job, &bytes, live.map(|h| h.since));
-            if let Some(e) = other_format(job, &bytes) {
+            if let Some(error) = other_format(job, &bytes) {
+                // in the runner's words for it
+                let e = crate::error::JobError::OtherBuild { error };
                 out.note = if out.note.is_empty() { e.to_string() } else { format!("{}; {e}", out.note) };
             }
         }

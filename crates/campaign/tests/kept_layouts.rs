@@ -48,9 +48,11 @@ fn check<R: Kept>(name: &str, (format, pinned): (u32, &str), failures: &mut Vec<
     match (R::FORMAT == format, found == pinned) {
         (true, true) => {}
         (true, false) => failures.push(format!(
-            "{name} ({}): the layout changed ({pinned} is now {found}) but not its format number {format}: bump that \
-             kind's `Kept::FORMAT` in crates/campaign/src/kept.rs (or `STATE_FORMAT`, for a change inside SystemState: \
-             every row changes), then pin ({{new format}}, \"{found}\") here",
+            "{name} ({}): the layout changed ({pinned} is now {found}) but not its format number {format}: if a type \
+             it holds changed, bump that kind's `Kept::FORMAT` in crates/campaign/src/kept.rs (or `STATE_FORMAT`, for a \
+             change inside SystemState: every row changes), give kept.rs a reader of the old format where running \
+             studies hold it, then pin ({{new format}}, \"{found}\") here; if no type changed (serde-reflection \
+             updated: every row changes), pin the new traces without bumping",
             R::WHAT
         )),
         (false, _) => failures.push(format!(

@@ -101,7 +101,7 @@ pub fn random_sequential_addition(random: &Configuration, phi: Real, seed: u64) 
     let volume: Real = shapes.iter().map(Shape::volume).sum();
     let edge = (volume / phi).cbrt();
     let bx = LeesEdwardsBox::cubic(edge);
-    let reach = shapes.iter().map(|s| s.length + s.diameter).fold(0.0, Real::max);
+    let reach = Shape::longest_reach(&shapes);
     let grid = CellGrid::new(edge, reach);
     let mut cells: Vec<Vec<u32>> = vec![Vec::new(); grid.cells()];
     let mut positions: Vec<Vec3> = Vec::with_capacity(n);

@@ -30,6 +30,16 @@ impl Shape {
         Shape { diameter, length: alpha * diameter, mass: 1.0 }
     }
 
+    /// `l + d`: the farthest apart the centres of two such rods can be and touch.
+    pub fn reach(&self) -> Real {
+        self.length + self.diameter
+    }
+
+    /// The longest [`Shape::reach`] of `shapes` (0 for none).
+    pub fn longest_reach(shapes: &[Shape]) -> Real {
+        shapes.iter().map(Shape::reach).fold(0.0, Real::max)
+    }
+
     /// Volume `pi a^2 l + 4/3 pi a^3`, `a = d/2`.
     pub fn volume(&self) -> Real {
         let a = 0.5 * self.diameter;

@@ -49,8 +49,9 @@ pub struct QuasistaticSpec {
     #[serde(default)]
     pub cycles: Option<u32>,
     /// Each increment's relaxation stops no later than at this fraction of the force its affine shift can
-    /// add to a contact ([`QuasistaticSpec::tolerance_of`]), where that is below `fire`'s tolerance; the
-    /// start is relaxed to the smallest increment's. `None`: `fire`'s tolerance alone, whatever the step.
+    /// add to a contact ([`QuasistaticSpec::tolerance_of`]), or the next increment's where that is tighter,
+    /// where that is below `fire`'s tolerance; the start is relaxed to the first increment's. `None`:
+    /// `fire`'s tolerance alone, whatever the step.
     #[serde(default)]
     pub relative_tolerance: Option<Real>,
 }
@@ -226,8 +227,9 @@ impl StintRun for QuasistaticRun {
         interrupt: Option<&AtomicBool>,
         _progress: &mut dyn FnMut(&Progress),
     ) -> Result<bool, ProtocolError> {
-        let increment = self.increments[self.samples.len()];
-        let fire = FireOptions { force_tolerance: self.spec.tolerance_of(increment, self.reach), ..self.spec.relaxation() };
+        let k = self.samples.len();
+        let fire = FireOptions { force_tolerance: self.tolerance_at(k), ..self.spec.relaxation() };
+        let increment = self.increments[k];
         let report = self.meter.run(backend, |b| {
             b.apply_affine_strain(increment);
             b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt))
@@ -257,9 +259,26 @@ impl StintRun for QuasistaticRun {
     }
 }
 
+/// Why `r` is no `relative_tolerance` (`None`: it is one, a fraction between 0 and 1).
+pub fn relative_tolerance_refused(r: Real) -> Option<String> {
+    (!(r > 0.0 && r < 1.0)).then(|| format!("{r} is not a fraction between 0 and 1 of an increment's load (e.g. 0.01)"))
+}
+
+impl QuasistaticRun {
+    /// The tolerance increment `k` is relaxed to: its own ([`QuasistaticSpec::tolerance_of`]), or the next
+    /// one's where that is tighter, since the residual an increment leaves relaxes into the next one's
+    /// stress (after a reversal, or where the log and linear targets meet, a small increment follows a
+    /// large one).
+    fn tolerance_at(&self, k: usize) -> Real {
+        let of = |d: Real| self.spec.tolerance_of(d, self.reach);
+        let own = of(self.increments[k]);
+        self.increments.get(k + 1).map_or(own, |&next| own.min(of(next)))
+    }
+}
+
 /// The longest `l + d` of the rods: the farthest two touching centres can be apart.
 fn reach(configuration: &rodpack_engine::state::Configuration) -> Real {
-    configuration.shapes.iter().map(|s| s.length + s.diameter).fold(0.0, Real::max)
+    rodpack_engine::particle::Shape::longest_reach(&configuration.shapes)
 }
 
 impl QuasistaticRun {
@@ -291,14 +310,13 @@ impl QuasistaticRun {
         if spec.cycles == Some(0) {
             return Err(invalid("quasistatic", "cycles: needs at least 1 cycle (leave it out for the start-up alone)"));
         }
-        if let Some(r) = spec.relative_tolerance.filter(|r| !(*r > 0.0 && *r < 1.0)) {
-            return Err(invalid("quasistatic", format!("relative_tolerance: needs a fraction between 0 and 1 (got {r:e}), e.g. 0.01")));
+        if let Some(why) = spec.relative_tolerance.and_then(relative_tolerance_refused) {
+            return Err(invalid("quasistatic", format!("relative_tolerance: {why}")));
         }
         let increments: Vec<Real> = spec.legs().into_iter().flatten().collect();
         let reach = reach(&backend.export_state().configuration);
-        // the start as tight as the smallest increment's relaxation: the reference its stresses are read against
-        let smallest = increments.iter().map(|d| d.abs()).fold(Real::INFINITY, Real::min);
-        let fire = FireOptions { force_tolerance: spec.tolerance_of(smallest, reach), ..spec.relaxation() };
+        // the start, the reference its stresses are read against, as tight as its first increment needs
+        let fire = FireOptions { force_tolerance: spec.tolerance_of(increments[0], reach), ..spec.relaxation() };
         backend.set_law(spec.law())?;
         let mut meter = Meter::default();
         let first = meter.run(backend, |b| b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt)))?;
@@ -397,6 +415,32 @@ pub mod format_1 {
     }
 
     impl Run {
+        /// `run` as format 1 kept it (the same fields less the new ones): what the readers of old
+        /// checkpoints are tested on.
+        #[doc(hidden)]
+        pub fn of(run: &QuasistaticRun) -> Self {
+            let q = run.clone();
+            let s = q.spec;
+            Run {
+                spec: Spec {
+                    strain_step: s.strain_step,
+                    final_strain: s.final_strain,
+                    fire: s.fire,
+                    modulus_window: s.modulus_window,
+                    law: s.law,
+                    log_steps: s.log_steps,
+                    cycles: s.cycles,
+                },
+                increments: q.increments,
+                initial: q.initial,
+                start_forces: q.start_forces,
+                samples: q.samples,
+                meter: q.meter,
+                all_converged: q.all_converged,
+                residual: q.residual,
+            }
+        }
+
         /// The run as this build keeps it: no `relative_tolerance` (format 1 had none, so its increments
         /// go on as they began), `reach` from the rods of `configuration`.
         pub fn upgrade(self, configuration: &rodpack_engine::state::Configuration) -> QuasistaticRun {
@@ -431,26 +475,7 @@ pub mod format_1 {
             prepare(&mut b, &FireOptions { force_tolerance: 1e-8, ..Default::default() }).unwrap();
             let mut run = QuasistaticRun::start(&mut b, QuasistaticSpec::new(1e-4, 3e-4, FireOptions::default())).unwrap();
             run.advance(&mut b, None, &mut |_| {}).unwrap();
-            let q = run.clone();
-            let s = q.spec;
-            let old = Run {
-                spec: Spec {
-                    strain_step: s.strain_step,
-                    final_strain: s.final_strain,
-                    fire: s.fire,
-                    modulus_window: s.modulus_window,
-                    law: s.law,
-                    log_steps: s.log_steps,
-                    cycles: s.cycles,
-                },
-                increments: q.increments,
-                initial: q.initial,
-                start_forces: q.start_forces,
-                samples: q.samples,
-                meter: q.meter,
-                all_converged: q.all_converged,
-                residual: q.residual,
-            };
+            let old = Run::of(&run);
             let state = b.export_state();
             let bytes = bincode::serialize(&(&state, &old)).unwrap();
             let (back_state, back): (rodpack_engine::state::SystemState, Run) = bincode::deserialize(&bytes).unwrap();

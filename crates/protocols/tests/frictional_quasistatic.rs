@@ -272,7 +272,7 @@ fn strain_cycles_are_elastic_at_infinite_friction_and_open_a_loop_where_contacts
 
 /// Increments whose affine shift loads the contacts by less than FIRE's tolerance are not relaxed at all:
 /// their curve is the affine one, stiffer than `g_0`. With `relative_tolerance` each relaxation goes to a
-/// fraction of its own load, and the start to the smallest increment's, so strains of `1e-11` give the
+/// fraction of its own load, and the start to the first increment's, so strains of `1e-11` give the
 /// `g_0` that increments of `1e-5` give.
 #[test]
 fn a_relative_tolerance_resolves_increments_below_the_fire_tolerance() {
@@ -292,8 +292,8 @@ fn a_relative_tolerance_resolves_increments_below_the_fire_tolerance() {
     assert!(plain > 1.2 * g_0, "without it the curve is stiffer (affine): {plain:e} against g_0 {g_0:e}");
     assert!((relative - g_0).abs() < 0.05 * g_0, "{relative:e} against g_0 {g_0:e}");
     // each relaxation stopped at a hundredth of the load of an increment, k_n |dgamma| (l + d), the longest rods'
-    let reach = state.configuration.shapes.iter().map(|s| s.length + s.diameter).fold(0.0, Real::max);
-    assert!(residual <= 0.01 * 1e-11 * reach && plain_residual > 100.0 * residual, "{residual:e} {plain_residual:e} (reach {reach})");
+    let (reach, k_n) = (Shape::longest_reach(&state.configuration.shapes), ContactParameters::elastic().k_n);
+    assert!(residual <= 0.01 * k_n * 1e-11 * reach && plain_residual > 100.0 * residual, "{residual:e} {plain_residual:e} (reach {reach})");
 }
 
 #[test]
@@ -302,7 +302,7 @@ fn a_relative_tolerance_outside_0_to_1_is_refused_with_the_key() {
     let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     let spec = QuasistaticSpec { relative_tolerance: Some(2.0), ..QuasistaticSpec::new(1e-4, 1e-3, FireOptions::default()) };
     let e = quasistatic(&mut b, spec, &mut |_| {}).unwrap_err().to_string();
-    assert!(e.contains("relative_tolerance") && e.contains("between 0 and 1"), "{e}");
+    assert!(e.contains("relative_tolerance: 2 is not a fraction between 0 and 1"), "{e}");
 }
 
 /// A stop during the start's relaxation ends it at once (a start near jamming, or relaxed to a
@@ -321,4 +321,32 @@ fn a_stop_during_the_start_relaxation_ends_it_at_once() {
     let mut c = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
     assert!(QuasistaticRun::start_unless(&mut c, spec, Some(&stop)).unwrap().is_some());
     assert!(c.counters().steps > 1, "the start is relaxed to the increments' tolerance");
+}
+
+/// After a reversal the increments start again from the first strain: the state at the reversal, reached
+/// by large increments, is relaxed to what the small one after it needs, so the first increments of the
+/// way back show the elastic modulus as the start-up's do (frictionless, so the path is elastic there).
+#[test]
+fn the_increments_after_a_reversal_are_as_well_resolved_as_the_start_ups() {
+    let state = packing(0.76, 5);
+    let g_0 = run(&state, None, 1e-5, 5e-5).curve.modulus.unwrap().modulus;
+    let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    let fire = FireOptions { force_tolerance: 1e-10, ..Default::default() };
+    let spec = QuasistaticSpec {
+        log_steps: Some(LogSteps { first_strain: 1e-11, per_decade: 1 }),
+        cycles: Some(1),
+        relative_tolerance: Some(0.01),
+        ..QuasistaticSpec::new(1e-6, 3e-6, fire)
+    };
+    let r = quasistatic(&mut b, spec, &mut |_| {}).unwrap();
+    assert!(r.all_converged);
+    let up = spec.legs()[0].len();
+    let local = |k: usize| {
+        let (a, b) = if k == 0 { (&r.initial, &r.samples[0]) } else { (&r.samples[k - 1], &r.samples[k]) };
+        (b.shear_stress - a.shear_stress) / (b.strain - a.strain)
+    };
+    let (first_up, first_back) = (local(0), local(up));
+    println!("g_0 {g_0:.5e}; first increment of 1e-11 up {first_up:.5e}, back {first_back:.5e}");
+    assert!((first_up - g_0).abs() < 0.05 * g_0, "{first_up:e} against {g_0:e}");
+    assert!((first_back - g_0).abs() < 0.05 * g_0, "after the reversal: {first_back:e} against {g_0:e}");
 }

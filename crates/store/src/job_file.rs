@@ -272,7 +272,11 @@ impl Store {
             if let Some(bytes) = &record.checkpoint {
                 let g = f.create_group("checkpoint")?;
                 let d = g.new_dataset_builder().with_data(bytes.as_slice()).create("state")?;
-                put_str(&d, "format", "bincode 1 of (rodpack_engine::state::SystemState, protocol run state)")?;
+                put_str(
+                    &d,
+                    "format",
+                    "rodpack_campaign::kept header, then bincode 1 of (rodpack_engine::state::SystemState, protocol run state)",
+                )?;
             }
             Ok(())
         })
@@ -304,7 +308,7 @@ fn write_snapshot(g: &hdf5::Group, snapshot: &Snapshot) -> hdf5::Result<()> {
         put_str(&d, "units", array.units)?;
     }
     let d = g.new_dataset_builder().with_data(snapshot.state.as_slice()).create("state")?;
-    put_str(&d, "format", "bincode 1 of rodpack_engine::state::SystemState")
+    put_str(&d, "format", "rodpack_campaign::kept header, then bincode 1 of (rodpack_engine::state::SystemState, ())")
 }
 
 /// A job file anywhere (another store's `jobs/<id>.h5`, to import its packing): its kind, status and

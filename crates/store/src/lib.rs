@@ -275,7 +275,7 @@ impl Store {
         }
         write_atomically(&path, |f| {
             let d = f.new_dataset_builder().with_data(bytes).create("start")?;
-            put_str(&d, "format", "bincode 1, the campaign's (rodpack_protocols::prepare::MinimisedStart)")
+            put_str(&d, "format", "rodpack_campaign::kept header, then bincode 1 of rodpack_protocols::prepare::MinimisedStart")
         })
     }
 

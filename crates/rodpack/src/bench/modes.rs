@@ -23,7 +23,14 @@ pub fn run(a: &ModesArgs) -> Result<()> {
     for path in &a.stores {
         let (store, ids) = jobs_at(path).map_err(|e| anyhow!(e))?;
         for id in ids {
-            let Ok(state) = job_state(&store, &id) else { continue };
+            let state = match job_state(&store, &id) {
+                Ok(state) => state,
+                // said, not dropped: a state of another build's format among them
+                Err(e) => {
+                    println!("{id:<16} skipped: {e}");
+                    continue;
+                }
+            };
             for r in rodpack_bench::modes::of_packing(&state).unwrap_or_default() {
                 let limit = r.modes.stability_limit();
                 println!(

@@ -50,7 +50,14 @@ pub fn run(a: &ModulusArgs) -> Result<()> {
             if !results.contains_key("phi_reached") {
                 continue;
             }
-            let Ok(state) = job_state(&store, &id) else { continue };
+            let state = match job_state(&store, &id) {
+                Ok(state) => state,
+                // said, not dropped: a state of another build's format among them
+                Err(e) => {
+                    println!("{id:<16} skipped: {e}");
+                    continue;
+                }
+            };
             if state.has_springs {
                 println!("{id:<16} skipped: jammed with friction, not at balance without its springs");
                 continue;
