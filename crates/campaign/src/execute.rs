@@ -339,7 +339,8 @@ impl Executor<'_> {
     fn quasistatic(&self, r: &Ready, spec: QuasistaticSpec) -> Result<Outcome, JobError> {
         let start = || -> Result<_, JobError> {
             let mut b = self.open(&self.packing_of(r.job)?, r.box_rule)?;
-            Ok(QuasistaticRun::start_unless(&mut *b, spec, self.stop)?.map(|run| (b, run)))
+            let mut progress = |p: &Progress| (self.progress)(r.job, p);
+            Ok(QuasistaticRun::start_unless(&mut *b, spec, self.stop, &mut progress)?.map(|run| (b, run)))
         };
         Ok(match self.stints(r, self.backend, start)? {
             Ran::Finished(b, run) => Outcome::Done(with_final_state(records::quasistatic(&run.finish(&*b)), &*b)),

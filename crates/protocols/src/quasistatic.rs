@@ -27,7 +27,7 @@ use crate::stints::StintRun;
 use rodpack_engine::backend::Backend;
 use rodpack_engine::contact::ContactParameters;
 use rodpack_engine::contact_forces::{contact_forces, ContactForces};
-use rodpack_engine::fire::{FireHooks, FireOptions};
+use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress};
 use rodpack_engine::observables::{EnergyBudget, Observables};
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
@@ -225,14 +225,16 @@ impl StintRun for QuasistaticRun {
         &mut self,
         backend: &mut dyn Backend,
         interrupt: Option<&AtomicBool>,
-        _progress: &mut dyn FnMut(&Progress),
+        progress: &mut dyn FnMut(&Progress),
     ) -> Result<bool, ProtocolError> {
         let k = self.samples.len();
         let fire = FireOptions { force_tolerance: self.tolerance_at(k), ..self.spec.relaxation() };
         let increment = self.increments[k];
+        let base = self.progress();
+        let mut report_fire = |p: &FireProgress| progress(&relaxing(&base, &fire, p));
         let report = self.meter.run(backend, |b| {
             b.apply_affine_strain(increment);
-            b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt))
+            b.minimise_with(&fire, FireHooks::new(&mut report_fire, interrupt))
         })?;
         if report.interrupted() {
             return Ok(false);
@@ -257,6 +259,12 @@ impl StintRun for QuasistaticRun {
     fn samples(&self) -> &[Observables] {
         &self.samples
     }
+}
+
+/// A relaxation's FIRE progress as the run's: its iterations out of the most allowed (as a packing's
+/// FIRE reports), beside where the run stands (`base`).
+fn relaxing(base: &Progress, fire: &FireOptions, p: &FireProgress) -> Progress {
+    Progress { samples_done: p.iteration as usize, samples_total: fire.max_iterations as usize, minimisation: Some(*p), ..base.clone() }
 }
 
 /// Why `r` is no `relative_tolerance` (`None`: it is one, a fraction between 0 and 1).
@@ -285,15 +293,17 @@ impl QuasistaticRun {
     /// Check the spec, switch on the law and relax the packing under it (the reference of the energies
     /// and of the displacement observables is that relaxed start, as a ramp's start is).
     pub fn start(backend: &mut dyn Backend, spec: QuasistaticSpec) -> Result<Self, ProtocolError> {
-        Ok(Self::start_unless(backend, spec, None)?.expect("no interrupt"))
+        Ok(Self::start_unless(backend, spec, None, &mut |_| {})?.expect("no interrupt"))
     }
 
-    /// [`QuasistaticRun::start`], whose relaxation stops once `interrupt` is set (`None`: stopped before
-    /// the run began; a start relaxed near jamming, or to a `relative_tolerance`, can take minutes).
+    /// [`QuasistaticRun::start`], whose relaxation reports to `progress` and stops once `interrupt` is set
+    /// (`None`: stopped before the run began; a start relaxed near jamming, or to a
+    /// `relative_tolerance`, can take minutes).
     pub fn start_unless(
         backend: &mut dyn Backend,
         spec: QuasistaticSpec,
         interrupt: Option<&AtomicBool>,
+        progress: &mut dyn FnMut(&Progress),
     ) -> Result<Option<Self>, ProtocolError> {
         if !(spec.strain_step > 0.0 && spec.final_strain >= spec.strain_step) {
             return Err(invalid("quasistatic", "needs 0 < strain_step <= final_strain"));
@@ -319,7 +329,16 @@ impl QuasistaticRun {
         let fire = FireOptions { force_tolerance: spec.tolerance_of(increments[0], reach), ..spec.relaxation() };
         backend.set_law(spec.law())?;
         let mut meter = Meter::default();
-        let first = meter.run(backend, |b| b.minimise_with(&fire, FireHooks::new(&mut |_| {}, interrupt)))?;
+        let base = Progress {
+            protocol: "quasistatic",
+            samples_done: 0,
+            samples_total: increments.len(),
+            strain: 0.0,
+            steps_per_second: 0.0,
+            minimisation: None,
+        };
+        let mut report_fire = |p: &FireProgress| progress(&relaxing(&base, &fire, p));
+        let first = meter.run(backend, |b| b.minimise_with(&fire, FireHooks::new(&mut report_fire, interrupt)))?;
         if first.interrupted() {
             return Ok(None);
         }

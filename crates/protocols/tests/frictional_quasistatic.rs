@@ -307,20 +307,24 @@ fn a_relative_tolerance_outside_0_to_1_is_refused_with_the_key() {
 
 /// A stop during the start's relaxation ends it at once (a start near jamming, or relaxed to a
 /// `relative_tolerance`, can take minutes): no run, and the packing's state is not the reference of any.
+/// Without a stop the start reports its FIRE as it goes, as a packing's does.
 #[test]
-fn a_stop_during_the_start_relaxation_ends_it_at_once() {
+fn a_stop_during_the_start_relaxation_ends_it_at_once_and_the_start_says_how_it_goes() {
     use rodpack_protocols::quasistatic::QuasistaticRun;
     let state = packing(0.76, 5);
     let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
-    let spec = QuasistaticSpec { relative_tolerance: Some(0.01), ..QuasistaticSpec::new(1e-11, 5e-11, FireOptions::default()) };
+    let fire = FireOptions { progress_every: 10, ..FireOptions::default() };
+    let spec = QuasistaticSpec { relative_tolerance: Some(0.01), ..QuasistaticSpec::new(1e-11, 5e-11, fire) };
     let stop = std::sync::atomic::AtomicBool::new(true);
     let before = b.counters().steps;
-    assert!(QuasistaticRun::start_unless(&mut b, spec, Some(&stop)).unwrap().is_none());
+    assert!(QuasistaticRun::start_unless(&mut b, spec, Some(&stop), &mut |_| {}).unwrap().is_none());
     assert!(b.counters().steps - before <= 1, "FIRE went on after the stop");
     stop.store(false, std::sync::atomic::Ordering::Relaxed);
     let mut c = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
-    assert!(QuasistaticRun::start_unless(&mut c, spec, Some(&stop)).unwrap().is_some());
-    assert!(c.counters().steps > 1, "the start is relaxed to the increments' tolerance");
+    let mut heard = Vec::new();
+    assert!(QuasistaticRun::start_unless(&mut c, spec, Some(&stop), &mut |p| heard.push(p.clone())).unwrap().is_some());
+    assert!(c.counters().steps > 10, "the start is relaxed to the increments' tolerance");
+    assert!(!heard.is_empty() && heard.iter().all(|p| p.protocol == "quasistatic" && p.minimisation.is_some()), "{heard:?}");
 }
 
 /// After a reversal the increments start again from the first strain: the state at the reversal, reached
