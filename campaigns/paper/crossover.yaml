@@ -21,8 +21,8 @@
 # paper's 1e-5; and at alpha 10 and 40 the MD ramps at mu = 10 and 0.01 (rate 1e-6) beside the quasistatic
 # curves, the check of the zero-rate route (docs/accuracy.md, "Frictional quasistatic at alpha 10").
 #
-# The plan: 182 jobs (20 packings; 170 before the small-mu sweep from 1e-10 at 1e-5 was added on 2026-12-24,
-# 12 jobs, 9 min), about 5.9 h of one core at 8.3e5 particle-steps/s when it had 170, a third of it the four
+# The plan: 194 jobs (20 packings; 170 before the small-mu sweep from 1e-10 at 1e-5 was added on 2026-12-24,
+# 12 jobs, 9 min, and 182 before the frictionless g_0 from 1e-10 at 1e-5 and 1e-4, 12 jobs, 99 min planned), about 5.9 h of one core at 8.3e5 particle-steps/s when it had 170, a third of it the four
 # MD ramps; the quasistatic blocks at the FIRE iterations per increment measured at alpha 5 and 10 (plan.rs:
 # 250 with friction, 5000 without), the packings at 6 minimisations of 20000 iterations each. Measured on the
 # shared 2-core VM, loaded: the alpha-10 packings took 8 to 47 minutes each (FIRE near jamming: 5e5
@@ -89,3 +89,14 @@ protocols:
     packings:
       - { grid: alpha10, pressure: 1.0e-4, seed: 1 }
       - { grid: alpha40, pressure: 3.0e-4, seed: 1 }
+  # g_0 nearest jamming by its linear response (added 2026-12-24): frictionless, logarithmic increments
+  # from 1e-10, each relaxed to a hundredth of its load. The g_0 block's increments of 1e-4 rearrange the
+  # packings at 1e-5 and 1e-4 in their first increment, and the linear response by conjugate gradients
+  # did not settle at 1e-5 (docs/paper.md)
+  - kind: quasistatic
+    relative_tolerance: 0.01
+    first_strain: 1.0e-10
+    strain_steps_per_decade: 5
+    strain_step: 1.0e-7
+    final_strain: 1.0e-6
+    packings: [{ pressure: 1.0e-5 }, { pressure: 1.0e-4 }]

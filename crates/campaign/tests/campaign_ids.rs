@@ -7,7 +7,8 @@
 //! ten jobs, which kept their ids; `campaigns/paper/crossover.yaml`'s 12 jobs from `first_strain: 1e-10`
 //! were added after its friction sweep (2026-12-24), the 170 before them keeping theirs, and renamed the
 //! same day when they gained `relative_tolerance` (a new numerical rule: new jobs, the four run without
-//! it stay in the store under their old ids).
+//! it stay in the store under their old ids); its 12 frictionless jobs from `1e-10` came last (the 182
+//! before them keeping theirs).
 
 use rodpack_campaign::jobs::expand;
 use rodpack_campaign::load::load;
