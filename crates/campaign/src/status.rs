@@ -65,10 +65,13 @@ fn epoch(t: SystemTime) -> u64 {
 
 /// Progress of a running or interrupted job from its checkpoint; `since` is when its runner claimed it.
 fn progress(store: &Store, job: &Job, checkpoint: &[u8], since: Option<u64>) -> Option<CheckpointProgress> {
+    use rodpack_protocols::{quasistatic::QuasistaticRun, stints::StintRun};
     let p = match job.kind() {
         JobKind::Ramp => crate::records::resume::<RampRun>(checkpoint).ok()?.1.progress(),
         JobKind::Oscillate => crate::records::resume::<OscillateRun>(checkpoint).ok()?.1.progress(),
-        _ => return None,
+        JobKind::Quasistatic => StintRun::progress(&crate::records::resume::<QuasistaticRun>(checkpoint).ok()?.1),
+        // a packing's FIRE and a frictional preparation's rescales have no total known ahead
+        JobKind::Packing => return None,
     };
     let fraction = match &job.spec {
         JobSpec::Ramp(r) if r.final_strain > 0.0 => p.strain / r.final_strain,

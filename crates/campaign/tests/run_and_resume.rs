@@ -117,6 +117,19 @@ fn an_interrupted_ramp_resumes_to_the_same_series() {
     }
 }
 
+/// `campaign status` reads where a stopped quasistatic run stands from its checkpoint, as a ramp's.
+#[test]
+fn the_status_of_a_stopped_quasistatic_run_gives_its_increments() {
+    let text = "name: q\nstore: store\npacking: { n: 150, alpha: 1.0, phi: 0.76, seed: 1, fire_tolerance: 1.0e-8 }\nprotocols:\n  - { kind: quasistatic, strain_step: 1.0e-4, final_strain: 5.0e-4 }\n";
+    let c = load(&campaign_file("status-quasistatic", text)).unwrap();
+    let stopped = run(&c, &RunOptions { stop_after_samples: Some(2), checkpoint_seconds: 1e9, ..on_cpu() }, &|_, _| {}).unwrap();
+    assert!(stopped.interrupted);
+    let row = statuses(&c).unwrap().into_iter().find(|s| s.kind == "quasistatic").unwrap();
+    let p = row.progress.expect("the progress of its checkpoint");
+    assert_eq!((p.samples_done, p.samples_total), (2, 5));
+    assert!((p.fraction - 0.4).abs() < 1e-12 && (p.strain - 2e-4).abs() < 1e-12, "{p:?}");
+}
+
 /// A checkpoint another build wrote in another format (its header's run format changed in place, as a
 /// build with another layout of the ramp would write it) is never read as this build's: the job is left
 /// as its file holds it, counted failed, and `restart_unreadable` starts it again to the same series.
