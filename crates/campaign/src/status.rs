@@ -90,6 +90,28 @@ fn progress(store: &Store, job: &Job, checkpoint: &[u8], since: Option<u64>) -> 
     })
 }
 
+/// Where a pressure search stands at its checkpoint, in words: the rescale it holds (minimised, its
+/// pressure not yet measured), the packing before it against the target, and the FIRE iterations so far
+/// (a search near jamming is hours of them).
+fn search_line(job: &Job, checkpoint: &[u8]) -> Option<String> {
+    let frictional = job.spec.packing().is_some_and(|p| p.friction.is_some());
+    if job.kind() != JobKind::Packing || frictional {
+        return None;
+    }
+    let (state, c) = crate::records::resume::<rodpack_protocols::prepare::SearchCheckpoint>(checkpoint).ok()?;
+    let before = c.search.points.last()?;
+    Some(format!(
+        "pressure search for {:e}: rescale {} minimised at phi {:.6}, the one before at phi {:.6} with pressure {:.3e}; \
+         {} FIRE iterations so far",
+        c.search.target,
+        c.search.points.len(),
+        state.configuration.volume_fraction(),
+        before.phi,
+        before.pressure,
+        c.iterations
+    ))
+}
+
 /// Why this build would not carry on `job`'s checkpoint: another build wrote it in a format this one does
 /// not read (`None`: it reads it, or upgrades it; a damaged one is the runner's to report).
 fn other_format(job: &Job, checkpoint: &[u8]) -> Option<KeptError> {
@@ -154,6 +176,9 @@ pub fn job_status(store: &Store, job: &Job, packing: Option<&Job>, varying: &[St
     if matches!(out.state, Status::Running | Status::Interrupted) {
         if let Ok((_, Some(bytes))) = store.read(&job.id) {
             out.progress = progress(store, job, &bytes, live.map(|h| h.since));
+            if let Some(line) = search_line(job, &bytes) {
+                out.note = if out.note.is_empty() { line } else { format!("{}; {line}", out.note) };
+            }
             if let Some(error) = other_format(job, &bytes) {
                 // in the runner's words for it
                 let e = crate::error::JobError::OtherBuild { error };

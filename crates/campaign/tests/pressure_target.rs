@@ -180,6 +180,12 @@ fn a_search_stopped_after_a_rescale_resumes_from_it_and_ends_at_the_packing_of_o
     assert!(first.interrupted && first.done.is_empty(), "{first:?}\n{said:#?}");
     assert!(status == Status::Running && checkpoint.is_some(), "{status:?}\n{said:#?}");
     assert!(said.iter().any(|l| l.contains("stopped; the pressure search goes on from its last minimisation")), "{said:#?}");
+    // `campaign status` says where the search stands
+    let note = rodpack_campaign::status::statuses(&c).unwrap().remove(0).note;
+    assert!(
+        note.starts_with("pressure search for 1e-4: rescale 1 minimised at phi 0.") && note.contains("FIRE iterations so far"),
+        "{note}"
+    );
     lines.lock().unwrap().clear();
     let second = run(&c, &on_cpu(), &log).unwrap();
     let said = lines.into_inner().unwrap();
