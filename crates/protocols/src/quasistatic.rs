@@ -324,9 +324,16 @@ impl QuasistaticRun {
             return Err(invalid("quasistatic", format!("relative_tolerance: {why}")));
         }
         let increments: Vec<Real> = spec.legs().into_iter().flatten().collect();
-        let reach = reach(&backend.export_state().configuration);
-        // the start, the reference its stresses are read against, as tight as its first increment needs
-        let fire = FireOptions { force_tolerance: spec.tolerance_of(increments[0], reach), ..spec.relaxation() };
+        let packing = backend.export_state();
+        let reach = reach(&packing.configuration);
+        // the start, the reference its stresses are read against, as tight as its first increment needs;
+        // a frictionless packing tightened to a relative tolerance is tightened without springs: carried
+        // along that relaxation they would load to their caps before any strain where `mu f_n` is small
+        // (alpha 10 at 1e-5, mu 1e-4: 226 contacts sliding at the first sample), and the shear is to start
+        // from zero springs at balance, as from the packing
+        let tightened = spec.relative_tolerance.is_some() && !packing.has_springs;
+        let relaxation = FireOptions { friction: spec.relaxation().friction && !tightened, ..spec.relaxation() };
+        let fire = FireOptions { force_tolerance: spec.tolerance_of(increments[0], reach), ..relaxation };
         backend.set_law(spec.law())?;
         let mut meter = Meter::default();
         let base = Progress {

@@ -354,3 +354,22 @@ fn the_increments_after_a_reversal_are_as_well_resolved_as_the_start_ups() {
     assert!((first_up - g_0).abs() < 0.05 * g_0, "{first_up:e} against {g_0:e}");
     assert!((first_back - g_0).abs() < 0.05 * g_0, "after the reversal: {first_back:e} against {g_0:e}");
 }
+
+/// A frictionless packing tightened to a relative tolerance is tightened without springs: the frictional
+/// shear starts from zero springs at balance, as from the packing, however small `mu f_n` (carried along
+/// the tightening the springs loaded to their caps before any strain).
+#[test]
+fn a_frictionless_packing_is_tightened_without_springs() {
+    let state = packing(0.76, 5);
+    assert!(!state.has_springs);
+    let mut b = CpuBackend::from_state(&state, CpuOptions::default()).unwrap();
+    let fire = FireOptions { force_tolerance: 1e-8, ..Default::default() };
+    let spec = QuasistaticSpec {
+        law: Some(ContactParameters::standard(1e-6)),
+        relative_tolerance: Some(0.01),
+        ..QuasistaticSpec::new(1e-11, 3e-11, fire)
+    };
+    let r = quasistatic(&mut b, spec, &mut |_| {}).unwrap();
+    assert_eq!((r.initial.spring_mean_square, r.initial.sliding_contacts), (0.0, 0), "{:?}", r.initial);
+    assert!(r.samples[0].sliding_contacts <= r.samples.last().unwrap().sliding_contacts);
+}
