@@ -21,8 +21,9 @@
 # paper's 1e-5; and at alpha 10 and 40 the MD ramps at mu = 10 and 0.01 (rate 1e-6) beside the quasistatic
 # curves, the check of the zero-rate route (docs/accuracy.md, "Frictional quasistatic at alpha 10").
 #
-# The plan: 194 jobs (20 packings; 170 before the small-mu sweep from 1e-10 at 1e-5 was added on 2026-12-24,
-# 12 jobs, 9 min, and 182 before the frictionless g_0 from 1e-10 at 1e-5 and 1e-4, 12 jobs, 99 min planned), about 5.9 h of one core at 8.3e5 particle-steps/s when it had 170, a third of it the four
+# The plan: 212 jobs (20 packings; 170 before the small-mu sweep from 1e-10 at 1e-5 was added on 2026-12-24,
+# 12 jobs, 9 min; 182 before the frictionless g_0 from 1e-10 at 1e-5 and 1e-4, 12 jobs, 99 min planned; 194
+# before the rest of the 1e-5 sweep from 1e-10, 18 jobs), about 5.9 h of one core at 8.3e5 particle-steps/s when it had 170, a third of it the four
 # MD ramps; the quasistatic blocks at the FIRE iterations per increment measured at alpha 5 and 10 (plan.rs:
 # 250 with friction, 5000 without), the packings at 6 minimisations of 20000 iterations each. Measured on the
 # shared 2-core VM, loaded: the alpha-10 packings took 8 to 47 minutes each (FIRE near jamming: 5e5
@@ -60,14 +61,16 @@ protocols:
   # block above's first sample, so neither curve gave a modulus or a crossover (docs/paper.md). Below a
   # strain of about 1e-9 an increment loads the contacts by less than FIRE's 1e-8, so each increment is
   # relaxed to a hundredth of its own load (relative_tolerance, docs/model-notes.md); the block's first
-  # four curves, run without it, were affine there (their ids are in the store, not in this file)
+  # four curves, run without it, were affine there (their ids are in the store, not in this file). The
+  # larger mu were added the same day: the sweep above gives moduli above g_inf at 1e-5 for mu 0.01 and
+  # 0.1 (its first increments' residual relaxing through the soft modes), so 1e-5 has its whole sweep here
   - kind: quasistatic
-    law: { mu: [1.0e-4, 1.0e-3] }
+    law: { mu: [1.0e-4, 1.0e-3, 1.0e-2, 0.1, 1.0] }
     relative_tolerance: 0.01
     first_strain: 1.0e-10
     strain_steps_per_decade: 5
-    strain_step: [3.75e-6, 3.75e-5]
-    final_strain: [1.5e-4, 1.5e-3]
+    strain_step: [3.75e-6, 3.75e-5, 3.75e-4, 3.75e-3, 7.5e-3]
+    final_strain: [1.5e-4, 1.5e-3, 1.5e-2, 0.15, 0.3]
     pair: [mu, strain_step, final_strain]
     packings: [{ pressure: 1.0e-5 }]
   # the strain cycle, one packing per alpha
