@@ -136,106 +136,107 @@ fn headed<R: Kept>(body: &impl Serialize) -> Vec<u8> {
     bytes
 }
 
-/// The header and the body after it (`None`: headerless bytes, of format 1).
-fn split(bytes: &[u8]) -> Result<(Option<Header>, &[u8]), KeptError> {
+/// A kept state's header and the body after it; headerless bytes (`headed` false) as format 1 of any
+/// kind, by a build before the headers.
+struct Split<'b> {
+    header: Header,
+    headed: bool,
+    body: &'b [u8],
+}
+
+fn split(bytes: &[u8]) -> Result<Split<'_>, KeptError> {
     use bincode::Options;
-    let Some(rest) = bytes.strip_prefix(MAGIC.as_slice()) else { return Ok((None, bytes)) };
+    let Some(rest) = bytes.strip_prefix(MAGIC.as_slice()) else {
+        let header = Header {
+            what: String::new(),
+            state_format: HEADERLESS_FORMAT,
+            run_format: HEADERLESS_FORMAT,
+            written_by: BEFORE_HEADERS.into(),
+        };
+        return Ok(Split { header, headed: false, body: bytes });
+    };
     // bincode 1's defaults, with a bound, so that a damaged length cannot ask for any memory
     let options = bincode::DefaultOptions::new().with_fixint_encoding().allow_trailing_bytes().with_limit(4096);
     let mut reader = rest;
     let header: Header = options
         .deserialize_from(&mut reader)
         .map_err(|e| KeptError::Damaged { what: "kept state's header".into(), reason: e.to_string() })?;
-    Ok((Some(header), reader))
+    Ok(Split { header, headed: true, body: reader })
 }
 
-/// Decode `body`, which a header (or none) says holds a `what`; headerless bytes that do not decode are of
-/// a layout from before the headers, not this one's.
-fn body_of<T: DeserializeOwned>(body: &[u8], headed: bool, what: &str, reads: impl FnOnce() -> String) -> Result<T, KeptError> {
-    bincode::deserialize(body).map_err(|e| match headed {
-        true => KeptError::Damaged { what: what.into(), reason: e.to_string() },
-        false => KeptError::OtherFormat {
+impl Split<'_> {
+    /// Why the body did not decode: damage where a header says what it is; headerless, a layout from
+    /// before the headers that this build does not read.
+    fn failed(&self, what: &str, reads: &str, e: bincode::Error) -> KeptError {
+        match self.headed {
+            true => KeptError::Damaged { what: what.into(), reason: e.to_string() },
+            false => KeptError::OtherFormat {
+                what: what.into(),
+                found: format!("before the headers, in a layout this build does not read ({e})"),
+                reads: reads.into(),
+                written_by: BEFORE_HEADERS.into(),
+            },
+        }
+    }
+}
+
+/// `bytes` as a `T` that is a `what` of run format `run_format` (and of this build's state format), or
+/// carried on from an earlier run format by `upgrade`.
+fn read_as<T: DeserializeOwned>(
+    bytes: &[u8],
+    what: &str,
+    run_format: u32,
+    upgrade: impl FnOnce(u32, &[u8]) -> Option<bincode::Result<T>>,
+) -> Result<T, KeptError> {
+    let reads = format!("{} ({what})", formats(STATE_FORMAT, Some(run_format)));
+    let s = split(bytes)?;
+    let h = &s.header;
+    if s.headed && h.what != what {
+        return Err(KeptError::Damaged { what: what.into(), reason: format!("it holds a {}, not a {what}", h.what) });
+    }
+    if h.state_format == STATE_FORMAT && h.run_format != run_format {
+        if let Some(upgraded) = upgrade(h.run_format, s.body) {
+            return upgraded.map_err(|e| s.failed(what, &reads, e));
+        }
+    }
+    if h.state_format != STATE_FORMAT || h.run_format != run_format {
+        let kind = if s.headed { h.what.as_str() } else { "before the headers" };
+        return Err(KeptError::OtherFormat {
             what: what.into(),
-            found: format!("before the headers, in a layout this build does not read ({e})"),
-            reads: reads(),
-            written_by: BEFORE_HEADERS.into(),
-        },
-    })
+            found: format!("{} ({kind})", formats(h.state_format, Some(h.run_format))),
+            reads,
+            written_by: h.written_by.clone(),
+        });
+    }
+    bincode::deserialize(s.body).map_err(|e| s.failed(what, &reads, e))
 }
 
 /// The engine state and the run state of `bytes`, where both are of this build's formats (or of an
 /// earlier run format this build carries on, [`Kept::upgrade`]).
 pub fn decode<R: Kept>(bytes: &[u8]) -> Result<(SystemState, R), KeptError> {
-    let reads = || format!("{} ({})", formats(STATE_FORMAT, Some(R::FORMAT)), R::WHAT);
-    let (header, body) = split(bytes)?;
-    let Some(header) = header else {
-        return match R::upgrade(HEADERLESS_FORMAT, body).filter(|_| R::FORMAT != HEADERLESS_FORMAT) {
-            Some(upgraded) => upgraded.map_err(|e| KeptError::OtherFormat {
-                what: R::WHAT.into(),
-                found: format!("before the headers, in a layout this build does not read ({e})"),
-                reads: reads(),
-                written_by: BEFORE_HEADERS.into(),
-            }),
-            None if R::FORMAT == HEADERLESS_FORMAT && STATE_FORMAT == HEADERLESS_FORMAT => body_of(body, false, R::WHAT, reads),
-            None => Err(KeptError::OtherFormat {
-                what: R::WHAT.into(),
-                found: format!("{} (before the headers)", formats(HEADERLESS_FORMAT, Some(HEADERLESS_FORMAT))),
-                reads: reads(),
-                written_by: BEFORE_HEADERS.into(),
-            }),
-        };
-    };
-    if header.what != R::WHAT {
-        return Err(KeptError::Damaged { what: R::WHAT.into(), reason: format!("it holds a {}, not a {}", header.what, R::WHAT) });
-    }
-    if header.state_format == STATE_FORMAT && header.run_format != R::FORMAT {
-        if let Some(upgraded) = R::upgrade(header.run_format, body) {
-            return upgraded.map_err(|e| KeptError::Damaged { what: R::WHAT.into(), reason: e.to_string() });
-        }
-    }
-    if header.state_format != STATE_FORMAT || header.run_format != R::FORMAT {
-        return Err(KeptError::OtherFormat {
-            what: R::WHAT.into(),
-            found: format!("{} ({})", formats(header.state_format, Some(header.run_format)), header.what),
-            reads: reads(),
-            written_by: header.written_by,
-        });
-    }
-    body_of(body, true, R::WHAT, reads)
+    read_as(bytes, R::WHAT, R::FORMAT, R::upgrade)
 }
 
 /// The engine state alone, whatever run state follows it (an export reads any job's state so).
 pub fn state_of(bytes: &[u8]) -> Result<SystemState, KeptError> {
-    let reads = || formats(STATE_FORMAT, None);
-    let (header, body) = split(bytes)?;
-    let Some(header) = header else { return body_of(body, false, "state", reads) };
-    if header.state_format != STATE_FORMAT {
+    let reads = formats(STATE_FORMAT, None);
+    let s = split(bytes)?;
+    let what = if s.headed { s.header.what.as_str() } else { "state" };
+    if s.header.state_format != STATE_FORMAT {
         return Err(KeptError::OtherFormat {
-            found: formats(header.state_format, None),
-            reads: reads(),
-            what: header.what,
-            written_by: header.written_by,
+            found: formats(s.header.state_format, None),
+            reads,
+            what: what.into(),
+            written_by: s.header.written_by.clone(),
         });
     }
-    body_of(body, true, &header.what, reads)
+    bincode::deserialize(s.body).map_err(|e| s.failed(what, &reads, e))
 }
 
 /// A kept start, where it is of this build's format (a pressure search that cannot read it makes it
 /// again).
 pub fn decode_start(bytes: &[u8]) -> Result<MinimisedStart, KeptError> {
-    let what = MinimisedStart::WHAT;
-    let reads = || formats(STATE_FORMAT, Some(MinimisedStart::FORMAT));
-    let (header, body) = split(bytes)?;
-    let Some(header) = header else { return body_of(body, false, what, reads) };
-    if header.what != what || header.state_format != STATE_FORMAT || header.run_format != MinimisedStart::FORMAT {
-        return Err(KeptError::OtherFormat {
-            what: header.what.clone(),
-            found: formats(header.state_format, Some(header.run_format)),
-            reads: reads(),
-            written_by: header.written_by,
-        });
-    }
-    body_of(body, true, what, reads)
+    read_as(bytes, MinimisedStart::WHAT, MinimisedStart::FORMAT, |_, _| None)
 }
 
 #[cfg(test)]
@@ -256,7 +257,7 @@ mod tests {
         let (back, ()) = decode::<()>(&bytes).unwrap();
         assert_eq!(back, s);
         assert_eq!(state_of(&bytes).unwrap(), s);
-        let header = split(&bytes).unwrap().0.unwrap();
+        let header = split(&bytes).unwrap().header;
         assert_eq!(header.written_by, BUILD);
         assert_eq!((header.state_format, header.run_format, header.what.as_str()), (STATE_FORMAT, 1, "state"));
     }
