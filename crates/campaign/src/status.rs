@@ -7,14 +7,22 @@
 //! `corrupt` (its file cannot be read: the note says which file and what to do; the other jobs go on).
 
 use crate::claim::Holder;
+use crate::error::JobError;
 use crate::job_spec::JobSpec;
 use crate::jobs::{expand, Job, JobKind, Value};
-use crate::kept::{self, KeptError};
+use crate::kept::Kept;
 use crate::load::Campaign;
 use crate::store::{Status, Store, StoreError};
+use rodpack_engine::state::SystemState;
+use rodpack_protocols::frictional_prepare::FrictionalPreparation;
 use rodpack_protocols::oscillate::OscillateRun;
+use rodpack_protocols::prepare::SearchCheckpoint;
+use rodpack_protocols::pressure_search::SearchPoint;
+use rodpack_protocols::quasistatic::QuasistaticRun;
 use rodpack_protocols::ramp::RampRun;
+use rodpack_protocols::record::Progress;
 use rodpack_protocols::sampled::SampledRun;
+use rodpack_protocols::stints::StintRun;
 use rodpack_store::host::iso_time;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -63,16 +71,44 @@ fn epoch(t: SystemTime) -> u64 {
     t.duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0)
 }
 
-/// Progress of a running or interrupted job from its checkpoint; `since` is when its runner claimed it.
-fn progress(store: &Store, job: &Job, checkpoint: &[u8], since: Option<u64>) -> Option<CheckpointProgress> {
-    use rodpack_protocols::{quasistatic::QuasistaticRun, stints::StintRun};
-    let p = match job.kind() {
-        JobKind::Ramp => crate::records::resume::<RampRun>(checkpoint).ok()?.1.progress(),
-        JobKind::Oscillate => crate::records::resume::<OscillateRun>(checkpoint).ok()?.1.progress(),
-        JobKind::Quasistatic => StintRun::progress(&crate::records::resume::<QuasistaticRun>(checkpoint).ok()?.1),
-        // a packing's FIRE and a frictional preparation's rescales have no total known ahead
-        JobKind::Packing => return None,
-    };
+/// What a checkpoint tells of its job, read once: the run's progress, and a line for the note (where a
+/// pressure search stands, or why this build does not read the checkpoint).
+#[derive(Default)]
+struct CheckpointSays {
+    progress: Option<Progress>,
+    note: Option<String>,
+}
+
+/// Decode `checkpoint` as `R` and let `tell` read it; one of another build's format says so in the
+/// runner's words (a damaged one is the runner's to report).
+fn read_checkpoint<R: Kept>(checkpoint: &[u8], tell: impl FnOnce(&SystemState, &R) -> CheckpointSays) -> CheckpointSays {
+    match crate::records::resume::<R>(checkpoint) {
+        Ok((state, run)) => tell(&state, &run),
+        Err(e @ JobError::OtherBuild { .. }) => CheckpointSays { progress: None, note: Some(e.to_string()) },
+        Err(_) => CheckpointSays::default(),
+    }
+}
+
+fn checkpoint_says(job: &Job, checkpoint: &[u8]) -> CheckpointSays {
+    let shown = |p: Progress| CheckpointSays { progress: Some(p), note: None };
+    match job.kind() {
+        JobKind::Ramp => read_checkpoint(checkpoint, |_, r: &RampRun| shown(r.progress())),
+        JobKind::Oscillate => read_checkpoint(checkpoint, |_, r: &OscillateRun| shown(r.progress())),
+        JobKind::Quasistatic => read_checkpoint(checkpoint, |_, r: &QuasistaticRun| shown(StintRun::progress(r))),
+        // a frictional preparation's rescales have no total known ahead
+        JobKind::Packing if job.spec.packing().is_some_and(|p| p.friction.is_some()) => {
+            read_checkpoint(checkpoint, |_, _: &FrictionalPreparation| CheckpointSays::default())
+        }
+        JobKind::Packing => read_checkpoint(checkpoint, |state, c: &SearchCheckpoint| CheckpointSays {
+            progress: None,
+            note: c.search.points.last().map(|before| search_line(state, c, before)),
+        }),
+    }
+}
+
+/// Progress of a running or interrupted job from its checkpoint's run (`p`); `since` is when its runner
+/// claimed it.
+fn progress(store: &Store, job: &Job, p: Progress, since: Option<u64>) -> Option<CheckpointProgress> {
     let fraction = match &job.spec {
         JobSpec::Ramp(r) if r.final_strain > 0.0 => p.strain / r.final_strain,
         _ => p.samples_done as f64 / p.samples_total.max(1) as f64,
@@ -90,17 +126,11 @@ fn progress(store: &Store, job: &Job, checkpoint: &[u8], since: Option<u64>) -> 
     })
 }
 
-/// Where a pressure search stands at its checkpoint, in words: the rescale it holds (minimised, its
-/// pressure not yet measured), the packing before it against the target, and the FIRE iterations so far
-/// (a search near jamming is hours of them).
-fn search_line(job: &Job, checkpoint: &[u8]) -> Option<String> {
-    let frictional = job.spec.packing().is_some_and(|p| p.friction.is_some());
-    if job.kind() != JobKind::Packing || frictional {
-        return None;
-    }
-    let (state, c) = crate::records::resume::<rodpack_protocols::prepare::SearchCheckpoint>(checkpoint).ok()?;
-    let before = c.search.points.last()?;
-    Some(format!(
+/// Where a pressure search stands at its checkpoint (`state`, `c`), in words: the rescale it holds
+/// (minimised, its pressure not yet measured), the packing `before` it against the target, and the FIRE
+/// iterations so far (a search near jamming is hours of them).
+fn search_line(state: &SystemState, c: &SearchCheckpoint, before: &SearchPoint) -> String {
+    format!(
         "pressure search for {:e}: rescale {} minimised at phi {:.6}, the one before at phi {:.6} with pressure {:.3e}; \
          {} FIRE iterations so far",
         c.search.target,
@@ -109,22 +139,7 @@ fn search_line(job: &Job, checkpoint: &[u8]) -> Option<String> {
         before.phi,
         before.pressure,
         c.iterations
-    ))
-}
-
-/// Why this build would not carry on `job`'s checkpoint: another build wrote it in a format this one does
-/// not read (`None`: it reads it, or upgrades it; a damaged one is the runner's to report).
-fn other_format(job: &Job, checkpoint: &[u8]) -> Option<KeptError> {
-    use rodpack_protocols::{frictional_prepare::FrictionalPreparation, prepare::SearchCheckpoint, quasistatic::QuasistaticRun};
-    let frictional = job.spec.packing().is_some_and(|p| p.friction.is_some());
-    let error = match job.kind() {
-        JobKind::Ramp => kept::decode::<RampRun>(checkpoint).err(),
-        JobKind::Oscillate => kept::decode::<OscillateRun>(checkpoint).err(),
-        JobKind::Quasistatic => kept::decode::<QuasistaticRun>(checkpoint).err(),
-        JobKind::Packing if frictional => kept::decode::<FrictionalPreparation>(checkpoint).err(),
-        JobKind::Packing => kept::decode::<SearchCheckpoint>(checkpoint).err(),
-    };
-    error.filter(|e| matches!(e, KeptError::OtherFormat { .. }))
+    )
 }
 
 /// `claimed by host pid 123 since 2026-...Z`, with the Slurm job and array task of a runner in one.
@@ -175,14 +190,10 @@ pub fn job_status(store: &Store, job: &Job, packing: Option<&Job>, varying: &[St
     }
     if matches!(out.state, Status::Running | Status::Interrupted) {
         if let Ok((_, Some(bytes))) = store.read(&job.id) {
-            out.progress = progress(store, job, &bytes, live.map(|h| h.since));
-            if let Some(line) = search_line(job, &bytes) {
+            let says = checkpoint_says(job, &bytes);
+            out.progress = says.progress.and_then(|p| progress(store, job, p, live.map(|h| h.since)));
+            if let Some(line) = says.note {
                 out.note = if out.note.is_empty() { line } else { format!("{}; {line}", out.note) };
-            }
-            if let Some(error) = other_format(job, &bytes) {
-                // in the runner's words for it
-                let e = crate::error::JobError::OtherBuild { error };
-                out.note = if out.note.is_empty() { e.to_string() } else { format!("{}; {e}", out.note) };
             }
         }
     }
