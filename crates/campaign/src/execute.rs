@@ -27,7 +27,7 @@ use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::record::{Progress, ProtocolError};
 use rodpack_protocols::sampled::SampledRun;
 use rodpack_protocols::stints::StintRun;
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -246,13 +246,20 @@ impl Executor<'_> {
                         let start = CpuBackend::new(spec.initial_configuration()?, ContactParameters::elastic(), self.options(box_rule))?
                             .export_state();
                         let mut b = self.open(&start, box_rule)?;
-                        // a checkpoint of another build's format leaves the job, as a shear job's does
-                        let readable = self.resumable::<SearchCheckpoint>(r)?.is_some();
+                        // the search's checkpoint, read once: one of another build's format leaves the job (as a
+                        // shear job's does), a damaged one is said and the search starts again
+                        let checkpoint = match self.resumable::<SearchCheckpoint>(r) {
+                            Err(e) if !e.is_left() => {
+                                (self.say)(job, &format!("warning: the pressure search's checkpoint does not read ({e}): it starts again"));
+                                None
+                            }
+                            read => read?,
+                        };
                         let keeping = job.shared_start().map(|key| StoreKeeping {
                             store: self.store,
                             job,
                             key,
-                            checkpoint: r.checkpoint.as_deref().filter(|_| readable),
+                            checkpoint: RefCell::new(checkpoint),
                             say: self.say,
                             checkpoint_kept: Cell::new(false),
                         });
@@ -615,7 +622,8 @@ struct StoreKeeping<'s> {
     store: &'s Store,
     job: &'s Job,
     key: String,
-    checkpoint: Option<&'s [u8]>,
+    /// The search's checkpoint the job's file held, read (taken by the search when it starts).
+    checkpoint: RefCell<Option<(SystemState, SearchCheckpoint)>>,
     /// The job's log, which hears of every rescale kept (a search near jamming is hours of them).
     say: &'s (dyn Fn(&Job, &str) + Sync),
     /// The job's file holds a checkpoint of this search: the one it resumed from, or one it wrote.
@@ -646,13 +654,7 @@ impl SearchKeeping for StoreKeeping<'_> {
     }
 
     fn checkpoint(&self) -> Option<(SystemState, SearchCheckpoint)> {
-        records::resume(self.checkpoint?)
-            .inspect(|_| self.checkpoint_kept.set(true))
-            .inspect_err(|e| {
-                // a checkpoint of another build's layout: the search starts again (from the kept start, if any)
-                (self.say)(self.job, &format!("warning: the pressure search's checkpoint does not read ({e}): it starts again"))
-            })
-            .ok()
+        self.checkpoint.take().inspect(|_| self.checkpoint_kept.set(true))
     }
 
     fn keep_checkpoint(&self, state: &SystemState, checkpoint: &SearchCheckpoint) {
