@@ -181,7 +181,7 @@ pub fn time_step_refused(jobs: &[Job], only: &[String]) -> Option<String> {
 pub const AFFINE_LOAD_PER_TOLERANCE: f64 = 50.0;
 
 /// One note per quasistatic block whose smallest increment loads a contact (`k_n |dgamma| (l + d)`, the
-/// scale `relative_tolerance` is a fraction of: `QuasistaticSpec::tolerance_of`) by less than
+/// scale `relative_tolerance` is a fraction of: `QuasistaticSpec::load_of`) by less than
 /// [`AFFINE_LOAD_PER_TOLERANCE`] times the FIRE tolerance, without `relative_tolerance`: its relaxations stop
 /// almost at once and the curve there is close to the affine one.
 fn affine_increment_notes(expansion: &Expansion) -> Vec<String> {
@@ -196,7 +196,7 @@ fn affine_increment_notes(expansion: &Expansion) -> Vec<String> {
             let Some(JobSpec::Packing(p)) = job.depends_on.as_deref().and_then(|id| by_id.get(id)).map(|j| &j.spec) else { continue };
             let reach = Shape::longest_reach(&shapes_of(p.alpha));
             let smallest = spec.legs().iter().flatten().map(|d| d.abs()).fold(f64::INFINITY, f64::min);
-            let load = spec.law().k_n * smallest * reach;
+            let load = spec.load_of(smallest, reach);
             let ratio = load / q.fire_tolerance;
             if spec.relative_tolerance.is_none() && ratio < AFFINE_LOAD_PER_TOLERANCE {
                 count += 1;

@@ -372,15 +372,7 @@ impl FrictionalPreparation {
     ) -> Result<bool, EngineError> {
         // as a packing's FIRE reports: its iterations out of the most allowed
         let (base, fire) = (self.progress(), self.spec.relaxation());
-        let mut report_fire = |p: &FireProgress| {
-            let at = Progress {
-                samples_done: p.iteration as usize,
-                samples_total: fire.max_iterations as usize,
-                minimisation: Some(*p),
-                ..base.clone()
-            };
-            progress(&at)
-        };
+        let mut report_fire = |p: &FireProgress| progress(&base.relaxing(fire.max_iterations, p));
         let report = backend.minimise_with(&fire, FireHooks::new(&mut report_fire, interrupt))?;
         if report.interrupted() {
             return Ok(false);

@@ -91,16 +91,21 @@ impl QuasistaticSpec {
         FireOptions { friction: self.law().kind().is_ok_and(|k| k.has_spring()), ..self.fire }
     }
 
-    /// The force and torque tolerance of an increment of `increment` on rods whose touching centres lie at
-    /// most `reach` apart (the longest `l + d`): `fire`'s, or with `relative_tolerance` `r` at most
-    /// `r k_n |increment| reach`, the largest force the affine shift of the increment adds to one contact
-    /// (its centres' relative shift is `|increment|` times their separation across the flow). Without it, an
-    /// increment whose shift loads the contacts by less than the tolerance is not relaxed at all: FIRE stops
-    /// at its first iteration and the stress follows the affine modulus (docs/model-notes.md).
+    /// The largest force the affine shift of an increment of `increment` adds to one contact of rods whose
+    /// touching centres lie at most `reach` apart (the longest `l + d`): `k_n |increment| reach` (its
+    /// centres' relative shift is `|increment|` times their separation across the flow).
+    pub fn load_of(&self, increment: Real, reach: Real) -> Real {
+        self.law().k_n * increment.abs() * reach
+    }
+
+    /// The force and torque tolerance of an increment of `increment`: `fire`'s, or with
+    /// `relative_tolerance` `r` at most `r` of its [`QuasistaticSpec::load_of`]. Without it, an increment
+    /// whose shift loads the contacts by less than the tolerance is not relaxed at all: FIRE stops at its
+    /// first iteration and the stress follows the affine modulus (docs/model-notes.md).
     pub fn tolerance_of(&self, increment: Real, reach: Real) -> Real {
         let fixed = self.fire.force_tolerance;
         match self.relative_tolerance {
-            Some(r) => fixed.min(r * self.law().k_n * increment.abs() * reach),
+            Some(r) => fixed.min(r * self.load_of(increment, reach)),
             None => fixed,
         }
     }
@@ -231,7 +236,7 @@ impl StintRun for QuasistaticRun {
         let fire = FireOptions { force_tolerance: self.tolerance_at(k), ..self.spec.relaxation() };
         let increment = self.increments[k];
         let base = self.progress();
-        let mut report_fire = |p: &FireProgress| progress(&relaxing(&base, &fire, p));
+        let mut report_fire = |p: &FireProgress| progress(&base.relaxing(fire.max_iterations, p));
         let report = self.meter.run(backend, |b| {
             b.apply_affine_strain(increment);
             b.minimise_with(&fire, FireHooks::new(&mut report_fire, interrupt))
@@ -259,12 +264,6 @@ impl StintRun for QuasistaticRun {
     fn samples(&self) -> &[Observables] {
         &self.samples
     }
-}
-
-/// A relaxation's FIRE progress as the run's: its iterations out of the most allowed (as a packing's
-/// FIRE reports), beside where the run stands (`base`).
-fn relaxing(base: &Progress, fire: &FireOptions, p: &FireProgress) -> Progress {
-    Progress { samples_done: p.iteration as usize, samples_total: fire.max_iterations as usize, minimisation: Some(*p), ..base.clone() }
 }
 
 /// Why `r` is no `relative_tolerance` (`None`: it is one, a fraction between 0 and 1).
@@ -344,7 +343,7 @@ impl QuasistaticRun {
             steps_per_second: 0.0,
             minimisation: None,
         };
-        let mut report_fire = |p: &FireProgress| progress(&relaxing(&base, &fire, p));
+        let mut report_fire = |p: &FireProgress| progress(&base.relaxing(fire.max_iterations, p));
         let first = meter.run(backend, |b| b.minimise_with(&fire, FireHooks::new(&mut report_fire, interrupt)))?;
         if first.interrupted() {
             return Ok(None);

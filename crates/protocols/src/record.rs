@@ -112,6 +112,14 @@ pub struct Progress {
     pub minimisation: Option<FireProgress>,
 }
 
+impl Progress {
+    /// A relaxation inside a run that stands at `self`, as a packing's FIRE reports: its iterations out of
+    /// the `max_iterations` allowed, and where it stands (`p`).
+    pub fn relaxing(&self, max_iterations: u64, p: &FireProgress) -> Progress {
+        Progress { samples_done: p.iteration as usize, samples_total: max_iterations as usize, minimisation: Some(*p), ..self.clone() }
+    }
+}
+
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ProtocolError {
     #[error(transparent)]
