@@ -394,17 +394,16 @@ impl Runner<'_> {
                 self.report_finished(job);
                 self.index(job, IndexRow { status: Status::Running, ..Default::default() })
             }
-            Err(error) if error.is_left() => {
-                // counted as failed (the run's exit says so) but its file, checkpoint and all, is kept
-                let diagnosis = error.to_string();
-                self.count(|s| s.failed.push(JobNote { id: job.id.clone(), reason: diagnosis.clone() }));
-                self.log.say_at(Level::ERROR, job, &format!("left as it is: {diagnosis}"));
-                self.report_finished(job);
-                Ok(())
-            }
             Err(error) => {
-                // the job's diagnosis, as its file and the index keep it
-                self.fail(job, error.to_string())?;
+                let diagnosis = error.to_string();
+                if error.is_left() {
+                    // counted as failed (the run's exit says so) but its file, checkpoint and all, is kept
+                    self.count(|s| s.failed.push(JobNote { id: job.id.clone(), reason: diagnosis.clone() }));
+                    self.log.say_at(Level::ERROR, job, &format!("left as it is: {diagnosis}"));
+                } else {
+                    // the job's diagnosis, as its file and the index keep it
+                    self.fail(job, diagnosis)?;
+                }
                 self.report_finished(job);
                 Ok(())
             }
