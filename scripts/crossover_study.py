@@ -14,6 +14,7 @@ import pandas as pd
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "python"))
 import rodpack  # noqa: E402
+from rodpack import analysis  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 store = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "runs" / "paper-crossover")
@@ -44,9 +45,42 @@ curve_columns = [
 ]
 curves = done[done.kind.isin(["quasistatic", "ramp"])].reindex(columns=curve_columns)
 curves["crossover_over_mu"] = curves["crossover_strain"] / curves["mu"]
+# every curve's small-strain modulus and where it stops being linear (analysis.linear_range), from its
+# series: near jamming the default window of the mu = 10 curves, [1e-4, 1e-3], lies past that strain
+store_campaign = rodpack.open(store)
+ranges = [analysis.linear_range(*store_campaign.series(i)[["strain", "shear_stress"]].to_numpy().T) for i in curves["id"]]
+curves["linear_modulus"] = [r.modulus for r in ranges]
+curves["linear_limit"] = [r.limit for r in ranges]
+# a frictional crossover against the strain where the same packing's mu = 10 curve stops being linear: a
+# crossover near or past it is the network's softening, not (only) the contacts' sliding
+infinite = curves[curves["mu"] >= analysis.INFINITE_FRICTION].drop_duplicates("packing").set_index("packing")
+curves["crossover_over_infinite_limit"] = curves["crossover_strain"] / curves["packing"].map(infinite["linear_limit"])
+# the onset of sliding (where a frictional curve stops being linear) against the slip estimate, on the
+# curves that resolve it: their small-strain modulus is the packing's g_inf (within 10 %: a curve that starts
+# below it began to slide before its counted samples, one above it has relaxations that stopped short, as
+# the 1e-10 curves without relative_tolerance), and the onset lies below a third of the strain where
+# the mu = 10 curve itself softens (past it the network's softening, not the sliding, bends the curve)
+frictional = (curves["mu"] > 0) & (curves["mu"] < analysis.INFINITE_FRICTION)
+resolved = (curves["linear_modulus"] / curves["packing"].map(infinite["linear_modulus"]) - 1).abs() <= 0.1
+below_network = ~(curves["linear_limit"] > curves["packing"].map(infinite["linear_limit"]) / 3)
+curves["onset_over_estimate"] = (curves["linear_limit"] / curves["crossover_estimate"]).where(frictional & resolved & below_network)
 if not curves.empty:
     curves = curves.sort_values(["alpha", "pressure_target", "seed", "kind", "mu"]).copy()
     print("\nstart-ups:")
     print(curves.drop(columns=["id", "packing"]).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
 curves.to_csv(ROOT / "docs" / "crossover-curves.csv", index=False, float_format="%.6g")
+if not infinite.empty:
+    table = infinite.reset_index()[["alpha", "seed", "pressure_target", "packing_pressure", "modulus", "linear_modulus", "linear_limit"]]
+    table = table.rename(columns={"modulus": "g_inf_window", "linear_modulus": "g_inf_linear"})
+    table["window_over_linear"] = table["g_inf_window"] / table["g_inf_linear"]
+    table["limit_over_pressure"] = table["linear_limit"] / table["packing_pressure"]
+    print(f"\nmu = 10: the modulus over the default window against the small-strain one, and where the curve stops being linear (secant {analysis.LINEAR_DROP:.0%} below):")
+    print(table.sort_values(["alpha", "pressure_target", "seed"]).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+onsets = curves[curves["onset_over_estimate"].notna()]
+if not onsets.empty:
+    print("\nthe onset of sliding over the slip estimate mu <f_n>/(k_t delta_t/gamma), beside the crossover (the lines' meeting) over it:")
+    print(onsets.assign(crossover_over_estimate=onsets["crossover_strain"] / onsets["crossover_estimate"])[
+        ["alpha", "seed", "pressure_target", "mu", "linear_limit", "crossover_strain", "crossover_estimate", "onset_over_estimate", "crossover_over_estimate"]
+    ].to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+    print(onsets.groupby(["alpha", "pressure_target"])["onset_over_estimate"].describe()[["count", "min", "50%", "max"]].to_string(float_format=lambda v: f"{v:.3g}"))
 print(f"\n{len(done)} of {len(jobs)} jobs done; wrote docs/crossover-packings.csv, docs/crossover-curves.csv")

@@ -136,6 +136,61 @@ def collapse_model(strain_over_mu, g_inf: float, g_0: float, per_mu: float = PAP
     return np.where(x < per_mu, g_inf, g_0 + g_inf * per_mu / np.where(x > 0, x, np.inf))
 
 
+# A start-up's linear range ends where its secant has fallen this far below its small-strain value ...
+LINEAR_DROP = 0.05
+# ... the secants counted from this multiple of the first positive strain of its series: a relaxation's
+# residual (a fixed FIRE tolerance) is a share of the first increments' load that falls as they grow, 15 %
+# at the study's first increments from 1e-8 at tolerance 1e-8 and 1.5 % a decade later (campaign plan's note)
+LINEAR_RESOLVED_AFTER = 10.0
+
+
+@dataclasses.dataclass
+class LinearRange:
+    """A start-up's small-strain modulus and the strain where its linear range ends (`linear_range`)."""
+
+    modulus: float
+    # the strain past the modulus' sample from which the secant stays below (1 - drop) modulus (between
+    # samples, interpolated in log strain); NaN where it never falls that far (linear to its end)
+    limit: float
+    points: int
+
+
+def linear_range(strain, stress, drop: float = LINEAR_DROP, resolved_after: float = LINEAR_RESOLVED_AFTER) -> LinearRange:
+    """The modulus of a start-up at its smallest strains and where it stops being linear, from the secant
+    `(sigma_k - sigma_0) / (gamma_k - gamma_0)` over the first sample (a quasistatic run's series begins at
+    its first increment, a ramp's at zero strain; both are read the same). The modulus is the secant's
+    largest value from `resolved_after` times the first positive strain on (the first increments carry a
+    relaxation's residual): a curve that only softens has it there, and one whose secants are pulled down by
+    an unbalanced start rises to it. The limit is the strain after it from which the secant stays below
+    `(1 - drop)` times it. `points`: the secants counted.
+
+    Near jamming this is not the modulus over a fixed window: a frictionless or frictional packing a little
+    above jamming stays linear only up to a strain that shrinks with its pressure (docs/paper.md, "The
+    crossover law"), and a window past that strain reads a softened curve."""
+    g, s = np.asarray(strain, dtype=float), np.asarray(stress, dtype=float)
+    ok = np.isfinite(g) & np.isfinite(s)
+    g, s = g[ok], s[ok]
+    positive = g[g > 0]
+    counted = g[1:] >= resolved_after * (positive[0] if len(positive) else 0.0)
+    secant = ((s[1:] - s[0]) / (g[1:] - g[0]))[counted]
+    g = np.concatenate([[g[0]], g[1:][counted]])
+    if len(secant) < 2:
+        return LinearRange(math.nan, math.nan, len(secant))
+    top = int(np.argmax(secant))
+    modulus = float(secant[top])
+    if not modulus > 0:
+        return LinearRange(math.nan, math.nan, len(secant))
+    floor = (1.0 - drop) * modulus
+    last = top + int(np.nonzero(secant[top:] >= floor)[0][-1])
+    if last + 1 == len(secant):
+        return LinearRange(modulus, math.nan, len(secant))
+    # between the last sample above the floor and the next, in log strain where both strains are positive
+    (g0, g1), (s0, s1) = g[1:][last : last + 2], secant[last : last + 2]
+    t = (s0 - floor) / (s0 - s1)
+    limit = g0 * (g1 / g0) ** t if g0 > 0 else g0 + t * (g1 - g0)
+    return LinearRange(modulus, float(limit), len(secant))
+
+
 def last_cycle(time, period: float, cycles: int) -> np.ndarray:
     """The samples of an oscillation (`gamma_0 sin(omega t)`, `cycles` periods from `t = 0`) in its last
     period, `t >= (cycles - 1) period`: the sample at the start of the cycle is included, so the loop

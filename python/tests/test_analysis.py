@@ -109,3 +109,44 @@ def test_the_start_of_a_run():
     gamma = np.array([1e-4, 2e-4, 3e-4, 4e-4])
     assert analysis.extrapolated_start(gamma, 7e-5 + 0.02 * gamma) == pytest.approx(7e-5, rel=1e-9)
     assert analysis.extrapolated_start(gamma, 7e-5 + 0.02 * gamma + 1e3 * (gamma > 3.5e-4)) == pytest.approx(7e-5, rel=1e-9)
+
+
+def test_the_linear_range_of_a_curve_that_softens():
+    # sigma = G gamma / (1 + gamma / gamma_s): its secant from gamma_0 (0 or the first sample), G gamma_s^2 /
+    # ((gamma_s + gamma) (gamma_s + gamma_0)), is largest at the first strain counted, gamma_c (ten times the
+    # first positive one), and 5 % below that at gamma_s / 19 + gamma_c / 0.95
+    g, gamma_s = 0.1, 1e-5
+    strain = np.geomspace(1e-9, 1e-3, 121)
+    gamma_c = strain[strain >= 10 * strain[0]][0]
+    stress = 2e-6 + g * strain / (1 + strain / gamma_s)
+    got = analysis.linear_range(np.concatenate([[0.0], strain]), np.concatenate([[2e-6], stress]))
+    assert got.modulus == pytest.approx(g, rel=2e-3)
+    assert got.limit == pytest.approx(gamma_s / 19 + gamma_c / 0.95, rel=3e-3)
+    # a series that begins at its first increment (a quasistatic run's) reads the same
+    later = analysis.linear_range(strain, stress)
+    assert later.modulus == pytest.approx(g, rel=2e-3) and later.limit == pytest.approx(gamma_s / 19 + gamma_c / 0.95, rel=3e-3)
+    # the limit scales with gamma_s
+    assert analysis.linear_range(strain, g * strain / (1 + strain / 1e-6)).limit == pytest.approx(1e-6 / 19 + gamma_c / 0.95, rel=3e-3)
+    # and it does not come from the first decade, where a relaxation's residual is a large share of the load
+    noisy = stress.copy()
+    noisy[1:20] += 0.2 * g * strain[1:20] * np.where(np.arange(1, 20) % 2, 1, -1)
+    assert analysis.linear_range(strain, noisy).limit == pytest.approx(later.limit, rel=1e-12)
+
+
+def test_the_linear_range_of_a_start_pulled_down_by_its_residual_and_of_a_straight_line():
+    strain = np.geomspace(1e-8, 1e-3, 51)
+    # the first sample's stress is too high by a relaxation's residual e: the secants, G / (1 + gamma /
+    # gamma_s) - e / gamma nearly, rise to their largest value p, a little below G, then soften, falling
+    # 5 % below p at gamma_s (G / (0.95 p) - 1)
+    g, gamma_s, residual = 0.1, 1e-4, 0.1 * 0.3 * strain[0]
+    stress = g * strain / (1 + strain / gamma_s)
+    stress[0] += residual
+    got = analysis.linear_range(strain, stress)
+    peak = max(g / (1 + x / gamma_s) - residual / x for x in np.geomspace(1e-7, 1e-3, 100001))
+    assert got.modulus == pytest.approx(peak, rel=1e-3) and peak == pytest.approx(g, rel=0.02)
+    assert got.limit == pytest.approx(gamma_s * (g / (0.95 * peak) - 1), rel=0.02)
+    assert (stress[1] - stress[0]) / (strain[1] - strain[0]) < 0.09  # and the first secant is well below it
+    straight = analysis.linear_range(strain, 0.05 * strain)
+    assert straight.modulus == pytest.approx(0.05, rel=1e-9) and math.isnan(straight.limit)
+    assert math.isnan(analysis.linear_range(strain, -0.05 * strain).modulus)  # a falling curve has none
+    assert math.isnan(analysis.linear_range([1e-8, 2e-8, 2e-7], [0.0, 1e-9, 1e-8]).modulus)  # too few samples past the first decade
