@@ -55,19 +55,15 @@ curves["linear_limit"] = [r.limit for r in ranges]
 # crossover near or past it is the network's softening, not (only) the contacts' sliding
 infinite = curves[curves["mu"] >= analysis.INFINITE_FRICTION].drop_duplicates("packing").set_index("packing")
 curves["crossover_over_infinite_limit"] = curves["crossover_strain"] / curves["packing"].map(infinite["linear_limit"])
-# the onset of sliding (where a frictional curve stops being linear) against the slip estimate, on the
-# curves that resolve it: their small-strain modulus is the packing's g_inf (within 10 %: a curve that starts
-# below it began to slide before its counted samples, one above it has relaxations that stopped short, as
-# the 1e-10 curves without relative_tolerance), and the onset lies below a third of the strain where
-# the mu = 10 curve itself softens (past it the network's softening, not the sliding, bends the curve)
+# the onset of sliding (where a frictional curve stops being linear, analysis.sliding_onset) against the
+# slip estimate, on the curves that resolve it
+infinite_range = {p: analysis.LinearRange(r.linear_modulus, r.linear_limit, 0) for p, r in infinite.iterrows()}
 frictional = (curves["mu"] > 0) & (curves["mu"] < analysis.INFINITE_FRICTION)
-resolved = (curves["linear_modulus"] / curves["packing"].map(infinite["linear_modulus"]) - 1).abs() <= 0.1
-below_network = ~(curves["linear_limit"] > curves["packing"].map(infinite["linear_limit"]) / 3)
-curves["onset_over_estimate"] = (curves["linear_limit"] / curves["crossover_estimate"]).where(frictional & resolved & below_network)
-if not curves.empty:
-    curves = curves.sort_values(["alpha", "pressure_target", "seed", "kind", "mu"]).copy()
-    print("\nstart-ups:")
-    print(curves.drop(columns=["id", "packing"]).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+curves["sliding_onset"] = [
+    analysis.sliding_onset(r, infinite_range[p]) if f and p in infinite_range else float("nan")
+    for r, p, f in zip(ranges, curves["packing"], frictional)
+]
+curves["onset_over_estimate"] = curves["sliding_onset"] / curves["crossover_estimate"]
 curves.to_csv(ROOT / "docs" / "crossover-curves.csv", index=False, float_format="%.6g")
 if not infinite.empty:
     table = infinite.reset_index()[["alpha", "seed", "pressure_target", "packing_pressure", "modulus", "linear_modulus", "linear_limit"]]
@@ -80,7 +76,7 @@ onsets = curves[curves["onset_over_estimate"].notna()]
 if not onsets.empty:
     print("\nthe onset of sliding over the slip estimate mu <f_n>/(k_t delta_t/gamma), beside the crossover (the lines' meeting) over it:")
     print(onsets.assign(crossover_over_estimate=onsets["crossover_strain"] / onsets["crossover_estimate"])[
-        ["alpha", "seed", "pressure_target", "mu", "linear_limit", "crossover_strain", "crossover_estimate", "onset_over_estimate", "crossover_over_estimate"]
+        ["alpha", "seed", "pressure_target", "mu", "sliding_onset", "crossover_strain", "crossover_estimate", "onset_over_estimate", "crossover_over_estimate"]
     ].to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     print(onsets.groupby(["alpha", "pressure_target"])["onset_over_estimate"].describe()[["count", "min", "50%", "max"]].to_string(float_format=lambda v: f"{v:.3g}"))
 print(f"\n{len(done)} of {len(jobs)} jobs done; wrote docs/crossover-packings.csv, docs/crossover-curves.csv")

@@ -191,6 +191,27 @@ def linear_range(strain, stress, drop: float = LINEAR_DROP, resolved_after: floa
     return LinearRange(modulus, float(limit), len(secant))
 
 
+# A frictional curve resolves its onset of sliding where its small-strain modulus is within this share of
+# its packing's infinite-friction one (below: it slid before its counted samples; above: its relaxations
+# stopped short, as increments below FIRE's tolerance do) ...
+ONSET_MODULUS_MATCH = 0.1
+# ... and the onset lies below this share of the strain where the infinite-friction curve itself softens
+# (past it the network's own softening bends the curve, not the sliding)
+ONSET_BELOW_NETWORK = 1.0 / 3.0
+
+
+def sliding_onset(curve: LinearRange, infinite: LinearRange) -> float:
+    """The strain where a frictional start-up begins to slide: where it stops being linear (`curve`), read
+    against the same packing's infinite-friction start-up (`infinite`); NaN where the curve does not resolve
+    it (`ONSET_MODULUS_MATCH`, `ONSET_BELOW_NETWORK`). An infinite-friction curve linear to its end (no
+    limit) bounds nothing."""
+    if not (infinite.modulus > 0 and abs(curve.modulus / infinite.modulus - 1.0) <= ONSET_MODULUS_MATCH):
+        return math.nan
+    if infinite.limit == infinite.limit and not curve.limit < ONSET_BELOW_NETWORK * infinite.limit:
+        return math.nan
+    return curve.limit
+
+
 def last_cycle(time, period: float, cycles: int) -> np.ndarray:
     """The samples of an oscillation (`gamma_0 sin(omega t)`, `cycles` periods from `t = 0`) in its last
     period, `t >= (cycles - 1) period`: the sample at the start of the cycle is included, so the loop

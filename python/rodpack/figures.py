@@ -22,6 +22,9 @@ skipped with one line naming the campaign keys that would make it. The numbers t
 7. viscous dissipation at `mu = 0`: stress against strain for every `c_t/c_n` with the quasistatic line;
    `sigma/(gammadot c_t)` against `t/c_t` with the early-time power law `x^eps` and the elastic line
 8. the estimate of `phi_J alpha` and the packings' `z` against `alpha` (the FIRE-prepared packings')
+9. the crossover against the slip estimate `mu <f_n>/(k_t delta_t/gamma)` and what follows from it (plateau,
+   large-strain slope, the cycle's `G''`, `g_inf/g_0` against pressure), and the onset of sliding (where a
+   start-up stops being linear, read off its series) over the same estimate
 
 Conventions: `z` is the packing's contact number (`packing_contact_number`: every rod counted); `l` is
 the length of the small rods, `alpha` in units of the small diameter; stresses are changes from the start
@@ -683,7 +686,8 @@ def log_where_positive(ax, x, y) -> None:
 def fig_crossover_law(campaign) -> Drawn:
     """gamma_c/mu against <f_n>/(k_t delta_t/gamma) (the estimate: a contact slides when k_t delta_t reaches
     mu <f_n>), sigma_y against g gamma_c, g_0 of the large-strain line against the frictionless g_0, the
-    cycle's G'' against the Coulomb estimate, g_inf/g_0 against the pressure."""
+    cycle's G'' against the Coulomb estimate, g_inf/g_0 against the pressure, and the onset of sliding
+    (where a start-up stops being linear) over the estimate against mu."""
     jobs = campaign.jobs
     curves = frictional_curves(jobs)
     if curves.empty:
@@ -704,7 +708,8 @@ def fig_crossover_law(campaign) -> Drawn:
     g0 = frictionless_moduli(jobs).drop_duplicates("packing").set_index("packing")["g_0"]
     table["g_0"] = table["packing"].map(g0).astype(float)
     fig, axes = plt.subplots(2, 3, figsize=(14, 8))
-    colours = alpha_colours(sorted(table["alpha"].unique()))
+    # every alpha of the store's packings, so that a panel's alpha without frictional curves has its colour
+    colours = alpha_colours(sorted(set(table["alpha"]) | set(column(done(jobs, "packing"), "alpha").dropna())))
     ok = np.isfinite(table["crossover_per_mu"]) & np.isfinite(table["force_scale"]) & (table["force_scale"] > 0)
     ratio = (table["crossover_per_mu"] / table["force_scale"])[ok]
     lines = []
@@ -775,9 +780,48 @@ def fig_crossover_law(campaign) -> Drawn:
         ax.scatter(rows["pressure"], rows["g_inf_over_g_0"], color=colours.get(alpha, "k"), label=f"alpha {alpha:g}")
     log_where_positive(ax, ratios["pressure"], ratios["g_inf_over_g_0"])
     ax.set(xlabel="packing pressure", ylabel="g_inf / g_0", title="g_inf / g_0 against pressure")
-    axes[1, 2].axis("off")
+    onsets = sliding_onsets(campaign)
+    ax = axes[1, 2]
+    for alpha, rows in onsets.groupby("alpha"):
+        ax.scatter(rows["mu"], rows["onset_over_estimate"], color=colours.get(alpha, "k"), label=f"alpha {alpha:g}")
+    log_where_positive(ax, onsets["mu"], onsets["onset_over_estimate"])
+    ax.set(xlabel="mu", ylabel="onset of sliding / (mu <f_n> / (k_t delta_t/gamma))", title="where the start-up begins to slide")
+    # per alpha and packing pressure target (a packing made at a phi: its own pressure)
+    onsets["pressure_group"] = column(onsets, "pressure_target").fillna(onsets["packing_pressure"])
+    for (alpha, pressure), rows in onsets.groupby(["alpha", "pressure_group"], dropna=False):
+        r = rows["onset_over_estimate"]
+        lines.append(f"onset of sliding over the slip estimate, alpha {alpha:g}, pressure {pressure:.3g}: median {r.median():.3g} ({r.min():.3g} to {r.max():.3g}, {len(r)} curve(s))")
     fig.tight_layout()
-    return Drawn(fig, {"": table, "cycles": cycle_table, "ratios": ratios}, lines)
+    return Drawn(fig, {"": table, "cycles": cycle_table, "ratios": ratios, "onsets": onsets}, lines)
+
+
+def sliding_onsets(campaign) -> pd.DataFrame:
+    """Every frictional start-up that resolves its onset of sliding (`analysis.sliding_onset`, against its
+    packing's infinite-friction start-up, both read off their series by `analysis.linear_range`), with the
+    onset over the slip estimate `mu <f_n>/(k_t delta_t/gamma)` (the stored `crossover_estimate`)."""
+    jobs = campaign.jobs
+    starts = pd.concat([done(jobs, "ramp"), done(jobs, "quasistatic")])
+    starts = starts[~(column(starts, "cycles") > 0)]  # start-ups, not cycles
+    mu = column(starts, "mu")
+    columns = ["id", "packing", "kind", "alpha", "mu", "pressure_target", "packing_pressure", "sliding_onset", "crossover_estimate", "onset_over_estimate"]
+
+    def linear(ident):
+        series = campaign.series(ident)
+        return analysis.linear_range(series["strain"], series["shear_stress"])
+
+    infinite = {r["packing"]: linear(r["id"]) for _, r in infinite_friction_moduli(jobs).iterrows()}
+    rows = []
+    for (_, r), m, estimate, target, pressure in zip(
+        starts.iterrows(), mu, column(starts, "crossover_estimate"), column(starts, "pressure_target"), column(starts, "packing_pressure")
+    ):
+        if not (0 < m < INFINITE_FRICTION and estimate > 0 and r["packing"] in infinite):
+            continue
+        onset = analysis.sliding_onset(linear(r["id"]), infinite[r["packing"]])
+        if onset == onset:
+            rows.append({"id": r["id"], "packing": r["packing"], "kind": r["kind"], "alpha": r["alpha"], "mu": m,
+                         "pressure_target": target, "packing_pressure": pressure, "sliding_onset": onset,
+                         "crossover_estimate": estimate, "onset_over_estimate": onset / estimate})
+    return pd.DataFrame(rows, columns=columns)
 
 
 FIGURES = [

@@ -150,3 +150,23 @@ def test_the_linear_range_of_a_start_pulled_down_by_its_residual_and_of_a_straig
     assert straight.modulus == pytest.approx(0.05, rel=1e-9) and math.isnan(straight.limit)
     assert math.isnan(analysis.linear_range(strain, -0.05 * strain).modulus)  # a falling curve has none
     assert math.isnan(analysis.linear_range([1e-8, 2e-8, 2e-7], [0.0, 1e-9, 1e-8]).modulus)  # too few samples past the first decade
+
+
+def test_the_onset_of_sliding_is_read_where_the_curve_resolves_it():
+    strain = np.geomspace(1e-9, 1e-3, 121)
+    gamma_c = strain[strain >= 10 * strain[0]][0]
+
+    def softening(g, gamma_s):
+        return analysis.linear_range(strain, g * strain / (1 + strain / gamma_s))
+
+    infinite = softening(0.1, 1e-4)
+    # sliding from 1e-6 on a packing whose network softens from 1e-4: the onset is the curve's limit
+    onset = analysis.sliding_onset(softening(0.1, 1e-6), infinite)
+    assert onset == pytest.approx(1e-6 / 19 + gamma_c / 0.95, rel=3e-3)
+    # a curve that starts below g_inf slid before its counted samples; one above it was not relaxed
+    assert math.isnan(analysis.sliding_onset(softening(0.08, 1e-6), infinite))
+    assert math.isnan(analysis.sliding_onset(softening(0.12, 1e-6), infinite))
+    # a curve that bends where the network bends: the network's softening, not the onset
+    assert math.isnan(analysis.sliding_onset(softening(0.1, 5e-5), infinite))
+    # an infinite-friction curve linear to its end bounds nothing
+    assert analysis.sliding_onset(softening(0.1, 5e-5), analysis.linear_range(strain, 0.1 * strain)) == pytest.approx(5e-5 / 19 + gamma_c / 0.95, rel=3e-3)

@@ -64,7 +64,7 @@ class Synthetic:
         for k, mu in enumerate([1e-5, 1e-4, 1e-3, 1e-2, 1e-1]):
             rows.append(dict(shared, id=f"mu{k}", kind="ramp", mu=mu, c_t=0.05, strain_rate=1e-7, final_strain=0.1, modulus=g_inf, crossover_strain=0.05 * mu,
                              k_t=2 / 7, start_mean_normal_force=FORCE, tangential_displacement_per_strain=SPRING, plateau_stress=(g_inf - g_0) * 0.05 * mu,
-                             crossover_strain_scaled=0.05 * (2 / 7) * SPRING / FORCE,
+                             crossover_strain_scaled=0.05 * (2 / 7) * SPRING / FORCE, crossover_estimate=mu * FORCE / ((2 / 7) * SPRING),
                              large_strain_modulus=g_0))
             self.data[f"mu{k}"] = self.ramp(g_inf, g_0, 0.05 * mu, 1e-7)
         rate, amplitude, cycles = 1e-7, 1e-4, 3
@@ -160,6 +160,16 @@ def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
     cycles9 = pd.read_csv(tmp_path / "fig9_crossover_law_cycles.csv").set_index("id")
     g_inf5, gc, a = 0.01 * (9.5 - 6.4), 0.05 * 1e-5, 1e-4
     assert cycles9.loc["qs-cycle", "coulomb_estimate"] == pytest.approx(4 * (g_inf5 - G0[10]) * gc * (a - gc) / (math.pi * a * a), rel=1e-9)
+    # the onset of sliding: where the piecewise-linear ramp's secant from its first sample (1e-7) falls 5 %
+    # below g_inf, (g_inf gamma_c + g_0 (gamma - gamma_c) - g_inf 1e-7) / (gamma - 1e-7) = 0.95 g_inf, at
+    # mu 1e-4 to 0.1; at mu 1e-5 (gamma_c 5e-7) it slid before the counted samples (from 1e-6)
+    onsets = pd.read_csv(tmp_path / "fig9_crossover_law_onsets.csv").set_index("id").sort_values("mu")
+    assert list(onsets.index) == ["mu1", "mu2", "mu3", "mu4"]
+    g_inf5, g_05 = 0.01 * (9.5 - 6.4), G0[10]
+    for ident, mu in zip(onsets.index, [1e-4, 1e-3, 1e-2, 1e-1]):
+        gc = 0.05 * mu
+        gamma = (g_inf5 * gc - g_05 * gc - g_inf5 * 1e-7 + 0.95 * g_inf5 * 1e-7) / (0.95 * g_inf5 - g_05)
+        assert onsets.loc[ident, "onset_over_estimate"] == pytest.approx(gamma / (0.035 * mu), rel=0.01)
     ratios = pd.read_csv(tmp_path / "fig9_crossover_law_ratios.csv").set_index("packing")
     np.testing.assert_allclose(ratios.loc["p1", "g_inf_over_g_0"], 0.01 * (7.0 - 6.2) / G0[5])
 
