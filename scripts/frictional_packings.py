@@ -16,6 +16,7 @@ import pandas as pd
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "python"))
 import rodpack  # noqa: E402
+from rodpack import analysis  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 G_INF_MU = 10.0
@@ -36,13 +37,20 @@ packings["preparation"] = "MD compression"  # mu 0 included: the protocol's own 
 
 
 def g_inf_of(curves: pd.DataFrame) -> pd.DataFrame:
-    """The mu = 10 quasistatic curve of each packing: its modulus (g_inf) by packing id."""
-    curves = curves.reindex(columns=["kind", "mu", "packing", "modulus"])
+    """The mu = 10 quasistatic curve of each packing: its modulus over the default window (g_inf) and at
+    small strain (g_inf_linear, rodpack.analysis.linear_range) by packing id."""
+    curves = curves.reindex(columns=["kind", "mu", "packing", "modulus", "linear_modulus", "linear_limit"])
     inf = curves[(curves.kind == "quasistatic") & (curves.mu == G_INF_MU)].drop_duplicates("packing")
-    return inf[["packing", "modulus"]].rename(columns={"packing": "id", "modulus": "g_inf"})
+    return inf[["packing", "modulus", "linear_modulus", "linear_limit"]].rename(
+        columns={"packing": "id", "modulus": "g_inf", "linear_modulus": "g_inf_linear", "linear_limit": "g_inf_linear_to"}
+    )
 
 
-packings = packings.merge(g_inf_of(done), on="id", how="left")
+campaign = rodpack.open(store)
+mine = done[done.kind.isin(["quasistatic", "ramp"])].copy()
+ranges = [analysis.linear_range(*campaign.series(i)[["strain", "shear_stress"]].to_numpy().T) for i in mine["id"]]
+mine["linear_modulus"], mine["linear_limit"] = [r.modulus for r in ranges], [r.limit for r in ranges]
+packings = packings.merge(g_inf_of(mine), on="id", how="left")
 
 # the frictionless preparation of the crossover study, at the same n, box rule and pressures
 crossover = ROOT / "docs" / "crossover-packings.csv"
@@ -59,12 +67,26 @@ packings = packings.sort_values(["alpha", "pressure_target", "preparation_mu", "
 # the line g_inf = a (z - z_0) through every packing with a g_inf, per alpha and pressure where the MD
 # compression has one, both preparations
 # (the paper's fit is over its FIRE packings alone: figure 1 of python -m rodpack.figures)
-for (alpha, pressure), group in packings[packings["g_inf"].notna()].groupby(["alpha", "pressure_target"]):
-    z, g = group["contact_number"].to_numpy(float), group["g_inf"].to_numpy(float)
-    if not (group["preparation"] == "MD compression").any() or len(set(z)) < 2:
-        continue  # the FIRE seeds alone span no range of z
-    slope, intercept = np.polyfit(z, g, 1)
-    print(f"alpha {alpha:g}, pressure {pressure:g}: g_inf = {slope:.4g} (z - {-intercept / slope:.3f}) over {len(z)} packings, z {z.min():.2f} to {z.max():.2f}")
+# both with g_inf over the default window and at small strain (near jamming the window lies past the
+# linear range: docs/paper.md, "The crossover law")
+for name in ("g_inf", "g_inf_linear"):
+    for (alpha, pressure), group in packings[packings[name].notna()].groupby(["alpha", "pressure_target"]):
+        z, g = group["contact_number"].to_numpy(float), group[name].to_numpy(float)
+        if not (group["preparation"] == "MD compression").any() or len(set(z)) < 2:
+            continue  # the FIRE seeds alone span no range of z
+        slope, intercept = np.polyfit(z, g, 1)
+        print(f"alpha {alpha:g}, pressure {pressure:g}: {name} = {slope:.4g} (z - {-intercept / slope:.3f}) over {len(z)} packings, z {z.min():.2f} to {z.max():.2f}")
+    # and over every pressure of an alpha, with the scatter about the line
+    for alpha, group in packings[packings[name].notna()].groupby("alpha"):
+        z, g = group["contact_number"].to_numpy(float), group[name].to_numpy(float)
+        if len(set(z)) < 2:
+            continue
+        slope, intercept = np.polyfit(z, g, 1)
+        rms = float(np.sqrt(np.mean((g - (slope * z + intercept)) ** 2)))
+        print(
+            f"alpha {alpha:g}, every pressure ({', '.join(f'{p:g}' for p in sorted(group['pressure_target'].unique()))}): {name} = {slope:.4g} (z - {-intercept / slope:.3f}) "
+            f"over {len(z)} packings, z {z.min():.2f} to {z.max():.2f}, rms off the line {rms:.3g}"
+        )
 
 print(packings.drop(columns=["id"]).to_string(index=False, float_format=lambda v: f"{v:.5g}"))
 packings.to_csv(ROOT / "docs" / "frictional-packings.csv", index=False, float_format="%.6g")
