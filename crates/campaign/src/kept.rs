@@ -11,8 +11,9 @@
 //! bump its number: the test `kept_layouts` traces every layout and fails, naming the number to bump,
 //! until the pinned trace is renewed. Bytes from before the headers (`rodpack` up to `7e201a3`) read as
 //! format 1 of each where they decode so, and are another format where they do not (older layouts).
-//! Where a kind keeps the type of an earlier format (`quasistatic::format_1`), its checkpoints of that
-//! format are read and carried on ([`Kept::upgrade`]) instead of refused. The header's byte layout is in
+//! Where a kind keeps the type of an earlier format (`quasistatic::format_1`, or the run over samples
+//! without their contact forces, `RampRun<Sample<()>>`), its checkpoints of that format are read and
+//! carried on ([`Kept::upgrade`]) instead of refused. The header's byte layout is in
 //! schemas/results.md (`checkpoint/state`).
 
 use rodpack_engine::state::SystemState;
@@ -21,6 +22,7 @@ use rodpack_protocols::oscillate::OscillateRun;
 use rodpack_protocols::prepare::{MinimisedStart, SearchCheckpoint};
 use rodpack_protocols::quasistatic::{self, QuasistaticRun};
 use rodpack_protocols::ramp::RampRun;
+use rodpack_protocols::sample::Sample;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
@@ -65,25 +67,49 @@ macro_rules! kept {
 
 kept! {
     (): "state", 1;
-    RampRun: "ramp checkpoint", 1;
-    OscillateRun: "oscillation checkpoint", 1;
     FrictionalPreparation: "frictional preparation checkpoint", 1;
     SearchCheckpoint: "pressure search checkpoint", 1;
     // a pressure search's kept start (`starts/<key>.h5`): a state of its own, not headed by a SystemState
     MinimisedStart: "kept start", 1;
 }
 
-impl Kept for QuasistaticRun {
-    const WHAT: &'static str = "quasistatic checkpoint";
-    /// 2: `relative_tolerance` in its spec, `reach` in the run.
+/// The engine state and the run of `body` in the layout `Old`, carried into this build's run by `carry`.
+fn carried<Old: DeserializeOwned, New>(body: &[u8], carry: impl FnOnce(&SystemState, Old) -> New) -> bincode::Result<(SystemState, New)> {
+    bincode::deserialize::<(SystemState, Old)>(body).map(|(state, old)| {
+        let run = carry(&state, old);
+        (state, run)
+    })
+}
+
+impl Kept for RampRun {
+    const WHAT: &'static str = "ramp checkpoint";
+    /// 2: every sample holds its contact forces ([`Sample`]).
     const FORMAT: u32 = 2;
     fn upgrade(format: u32, body: &[u8]) -> Option<bincode::Result<(SystemState, Self)>> {
-        (format == 1).then(|| {
-            bincode::deserialize::<(SystemState, quasistatic::format_1::Run)>(body).map(|(state, old)| {
-                let run = old.upgrade(&state.configuration);
-                (state, run)
-            })
-        })
+        (format == 1).then(|| carried(body, |_, old: RampRun<Sample<()>>| old.before_forces()))
+    }
+}
+
+impl Kept for OscillateRun {
+    const WHAT: &'static str = "oscillation checkpoint";
+    /// 2: every sample holds its contact forces ([`Sample`]).
+    const FORMAT: u32 = 2;
+    fn upgrade(format: u32, body: &[u8]) -> Option<bincode::Result<(SystemState, Self)>> {
+        (format == 1).then(|| carried(body, |_, old: OscillateRun<Sample<()>>| old.before_forces()))
+    }
+}
+
+impl Kept for QuasistaticRun {
+    const WHAT: &'static str = "quasistatic checkpoint";
+    /// 2: `relative_tolerance` in its spec, `reach` in the run; 3: every sample holds its contact forces
+    /// ([`Sample`]).
+    const FORMAT: u32 = 3;
+    fn upgrade(format: u32, body: &[u8]) -> Option<bincode::Result<(SystemState, Self)>> {
+        match format {
+            1 => Some(carried(body, |state, old: quasistatic::format_1::Run| old.upgrade(&state.configuration))),
+            2 => Some(carried(body, |_, old: QuasistaticRun<Sample<()>>| old.before_forces())),
+            _ => None,
+        }
     }
 }
 
@@ -302,24 +328,75 @@ mod tests {
         (b.export_state(), run)
     }
 
-    /// A quasistatic checkpoint of format 1, headerless (every running study's) or headed, is carried on
-    /// as the run it was; one of a format this build has no reader for is refused.
+    /// `old` headed as `format` of kind `R` by another build.
+    fn headed_as<R: Kept>(format: u32, body: &impl Serialize) -> Vec<u8> {
+        let header = Header { what: R::WHAT.into(), state_format: 1, run_format: format, written_by: "b".into() };
+        let mut bytes = MAGIC.to_vec();
+        bincode::serialize_into(&mut bytes, &header).unwrap();
+        bincode::serialize_into(&mut bytes, body).unwrap();
+        bytes
+    }
+
+    /// The bytes of a run (its samples' forces NaN after an upgrade: compared by bytes, not `==`).
+    fn bytes_of(run: &impl Serialize) -> Vec<u8> {
+        bincode::serialize(run).unwrap()
+    }
+
+    /// A quasistatic checkpoint of format 1, headerless (every running study's) or headed, and one of
+    /// format 2 (samples without their forces) are carried on as the run they were, the samples' forces
+    /// unknown; one of a format this build has no reader for is refused.
     #[test]
-    fn a_format_1_quasistatic_checkpoint_is_carried_on() {
+    fn a_format_1_or_2_quasistatic_checkpoint_is_carried_on() {
         let (s, run) = quasistatic_run();
+        let unknown = bytes_of(&run.clone().map_samples(|x| Sample::without_forces(x.observed)));
         let old = quasistatic::format_1::Run::of(&run);
         let headerless = bincode::serialize(&(&s, &old)).unwrap();
-        assert!(decode::<QuasistaticRun>(&headerless).unwrap().1 == run);
+        assert_eq!(bytes_of(&decode::<QuasistaticRun>(&headerless).unwrap().1), unknown);
+        assert_eq!(bytes_of(&decode::<QuasistaticRun>(&headed_as::<QuasistaticRun>(1, &(&s, &old))).unwrap().1), unknown);
+        let format_2 = run.clone().map_samples(|x| Sample { observed: x.observed, forces: () });
+        assert_eq!(bytes_of(&decode::<QuasistaticRun>(&headed_as::<QuasistaticRun>(2, &(&s, &format_2))).unwrap().1), unknown);
         let header = Header { what: QuasistaticRun::WHAT.into(), state_format: 1, run_format: 1, written_by: "b".into() };
-        let mut headed = MAGIC.to_vec();
-        bincode::serialize_into(&mut headed, &header).unwrap();
-        bincode::serialize_into(&mut headed, &(&s, &old)).unwrap();
-        assert!(decode::<QuasistaticRun>(&headed).unwrap().1 == run);
         let later = Header { run_format: 9, ..header };
         let mut bytes = MAGIC.to_vec();
         bincode::serialize_into(&mut bytes, &later).unwrap();
         bincode::serialize_into(&mut bytes, &(&s, &run)).unwrap();
         assert!(matches!(decode::<QuasistaticRun>(&bytes), Err(KeptError::OtherFormat { .. })));
+    }
+
+    /// A ramp or oscillation checkpoint of format 1 (samples without their forces), headerless or headed,
+    /// is carried on as the run it was, its samples' forces unknown; this build's reads back as it is.
+    #[test]
+    fn a_format_1_ramp_or_oscillation_checkpoint_is_carried_on() {
+        use rodpack_engine::backend::Backend;
+        use rodpack_engine::cpu::{CpuBackend, CpuOptions};
+        use rodpack_protocols::oscillate::OscillateSpec;
+        use rodpack_protocols::ramp::RampSpec;
+        use rodpack_protocols::sampled::SampledRun;
+        let mut b = CpuBackend::from_state(&state(), CpuOptions::default()).unwrap();
+        let mut ramp = RampRun::start(&mut b, RampSpec::new(ContactParameters::standard(0.5), 1e-3, 1e-3)).unwrap();
+        ramp.advance(&mut b).unwrap();
+        let s = b.export_state();
+        let unknown = bytes_of(&ramp.clone().map_samples(|x| Sample::without_forces(x.observed)));
+        let old = ramp.clone().map_samples(|x| Sample { observed: x.observed, forces: () });
+        assert_eq!(bytes_of(&decode::<RampRun>(&bincode::serialize(&(&s, &old)).unwrap()).unwrap().1), unknown);
+        assert_eq!(bytes_of(&decode::<RampRun>(&headed_as::<RampRun>(1, &(&s, &old))).unwrap().1), unknown);
+        assert!(decode::<RampRun>(&encode(&s, &ramp)).unwrap().1 == ramp);
+        let spec = OscillateSpec {
+            law: ContactParameters::standard(0.5),
+            amplitude: 1e-3,
+            strain_rate: 1e-3,
+            omega: None,
+            cycles: 1,
+            samples_per_cycle: 4,
+            time_step: None,
+        };
+        let mut osc = OscillateRun::start(&mut b, spec).unwrap();
+        osc.advance(&mut b).unwrap();
+        let s = b.export_state();
+        let unknown = bytes_of(&osc.clone().map_samples(|x| Sample::without_forces(x.observed)));
+        let old = osc.clone().map_samples(|x| Sample { observed: x.observed, forces: () });
+        assert_eq!(bytes_of(&decode::<OscillateRun>(&headed_as::<OscillateRun>(1, &(&s, &old))).unwrap().1), unknown);
+        assert!(osc.samples[0].forces.contacts == osc.samples[0].contacts, "a new sample holds its forces");
     }
 
     /// Headerless bytes that do not decode are of an older layout: refused as another format (the job is

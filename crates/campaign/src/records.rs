@@ -18,6 +18,7 @@ use rodpack_protocols::pressure_search::SearchPoint;
 use rodpack_protocols::quasistatic::QuasistaticResult;
 use rodpack_protocols::ramp::RampResult;
 use rodpack_protocols::record::{Cost, ErrorIndicators};
+use rodpack_protocols::sample::Sample;
 use std::collections::BTreeMap;
 
 /// A finished job's record: `results` and `series`, with the cost and the indicators of the run.
@@ -90,11 +91,15 @@ fn flag(b: bool) -> f64 {
     }
 }
 
-/// The observables of MODEL.md as one series each.
-pub fn series(samples: &[Observables]) -> BTreeMap<String, Series> {
+/// The observables of MODEL.md as one series each, and the contact forces of every sample ([`FORCES`]
+/// but their mean, which the observables hold; NaN in samples kept before the forces were recorded).
+pub fn series(samples: &[Sample]) -> BTreeMap<String, Series> {
     let mut out = BTreeMap::new();
+    for &(name, units, description, f) in FORCES.iter().filter(|q| q.0 != "mean_normal_force") {
+        out.insert(name.to_string(), Series { values: samples.iter().map(|s| f(&s.forces)).collect(), units, description });
+    }
     let mut add = |name: &str, units: &'static str, description: &'static str, f: &dyn Fn(&Observables) -> f64| {
-        out.insert(name.to_string(), Series { values: samples.iter().map(f).collect(), units, description });
+        out.insert(name.to_string(), Series { values: samples.iter().map(|s| f(s)).collect(), units, description });
     };
     add("time", "sqrt(m/k_n)", "time since the start of the run", &|o| o.time);
     add("strain", "1", "shear strain gamma", &|o| o.strain);
@@ -176,24 +181,29 @@ pub fn packing(r: &PrepareResult) -> JobRecord {
     rec
 }
 
-/// A state's normal forces and cap contacts as results, each name after `prefix` (`start_` for the start
-/// of a shear job): `mean_normal_force`, `median_normal_force`, `mean_branch_length`,
-/// `pressure_from_mean_force` and its check `virial_ratio` (the pressure over it), the affine tangential
-/// displacement per strain, and the paper's `f` as `one_cap_rod_fraction` and `both_caps_rod_fraction`.
+/// A state's normal forces and cap contacts by name, units and meaning: a packing's results, a shear job's
+/// start (`start_*`), and a series over its samples. `virial_ratio` is the pressure over
+/// `pressure_from_mean_force`; `one_cap_rod_fraction` is the paper's `f`.
+type ForceQuantity = (&'static str, &'static str, &'static str, fn(&ContactForces) -> f64);
+const FORCES: [ForceQuantity; 8] = [
+    ("mean_normal_force", "k_n d", "<|F_n|> over contacts", |f| f.mean_normal_force),
+    ("median_normal_force", "k_n d", "the median of |F_n| over contacts", |f| f.median_normal_force),
+    ("mean_branch_length", "d", "<|D.e|> over contacts: the centre-to-centre branch along the normal", |f| f.mean_branch_length),
+    ("pressure_from_mean_force", "k_n/d", "N_c <|F_n|> <|D.e|> / (3V): the pressure of uncorrelated normal forces", |f| {
+        f.pressure_from_mean_force
+    }),
+    ("virial_ratio", "1", "the contact pressure over pressure_from_mean_force", |f| f.pressure / f.pressure_from_mean_force),
+    ("affine_tangential_per_strain", "d", "how fast a spring grows per strain if the rods followed the strain affinely", |f| {
+        f.affine_tangential_per_strain
+    }),
+    ("one_cap_rod_fraction", "1", "rods with at least one of their own caps in a contact (the paper's f)", |f| f.one_cap_rod_fraction),
+    ("both_caps_rod_fraction", "1", "rods with both caps in contacts", |f| f.both_caps_rod_fraction),
+];
+
+/// A state's normal forces and cap contacts as results ([`FORCES`]), each name after `prefix` (`start_`
+/// for the start of a shear job).
 fn force_results(prefix: &str, f: &ContactForces) -> Vec<(String, f64)> {
-    [
-        ("mean_normal_force", f.mean_normal_force),
-        ("median_normal_force", f.median_normal_force),
-        ("mean_branch_length", f.mean_branch_length),
-        ("pressure_from_mean_force", f.pressure_from_mean_force),
-        ("virial_ratio", f.pressure / f.pressure_from_mean_force),
-        ("affine_tangential_per_strain", f.affine_tangential_per_strain),
-        ("one_cap_rod_fraction", f.one_cap_rod_fraction),
-        ("both_caps_rod_fraction", f.both_caps_rod_fraction),
-    ]
-    .into_iter()
-    .map(|(k, v)| (format!("{prefix}{k}"), v))
-    .collect()
+    FORCES.iter().map(|&(name, _, _, value)| (format!("{prefix}{name}"), value(f))).collect()
 }
 
 fn flat(v: &[Vec3]) -> Vec<f64> {
@@ -260,7 +270,7 @@ pub fn ramp(r: &RampResult) -> JobRecord {
 fn start_up(
     curve: &Curve,
     start_forces: &ContactForces,
-    samples: &[Observables],
+    samples: &[Sample],
     cost: &Cost,
     indicators: &ErrorIndicators,
     extra: BTreeMap<String, f64>,
@@ -333,7 +343,7 @@ pub fn quasistatic(r: &QuasistaticResult) -> JobRecord {
 
 /// A sampled run stopped between samples: its series and snapshots so far and what it needs to continue
 /// exactly.
-pub fn checkpoint<R: Kept>(state: &SystemState, run: &R, samples: &[Observables], snapshots: &[Snapshot]) -> JobRecord {
+pub fn checkpoint<R: Kept>(state: &SystemState, run: &R, samples: &[Sample], snapshots: &[Snapshot]) -> JobRecord {
     JobRecord {
         status: Some(Status::Running),
         series: series(samples),

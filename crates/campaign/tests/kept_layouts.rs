@@ -9,6 +9,7 @@ use rodpack_protocols::oscillate::OscillateRun;
 use rodpack_protocols::prepare::{MinimisedStart, SearchCheckpoint};
 use rodpack_protocols::quasistatic::QuasistaticRun;
 use rodpack_protocols::ramp::RampRun;
+use rodpack_protocols::sample::Sample;
 use serde_reflection::{Samples, Tracer, TracerConfig};
 use sha2::{Digest, Sha256};
 
@@ -70,15 +71,30 @@ fn kept_layouts_are_those_of_their_format_numbers() {
     assert_eq!(STATE_FORMAT, 1, "a new state format: renew every row below");
     let mut failures = Vec::new();
     check::<()>("packing or final state", (1, "6889cc7a5fdfc2c0"), &mut failures);
-    check::<RampRun>("ramp", (1, "936b2a3d3d74ffe1"), &mut failures);
-    check::<OscillateRun>("oscillation", (1, "77ff67e4cdfe7487"), &mut failures);
-    check::<QuasistaticRun>("quasistatic", (2, "3d34502f611c736d"), &mut failures);
+    check::<RampRun>("ramp", (2, "76f3e64612853a6b"), &mut failures);
+    check::<OscillateRun>("oscillation", (2, "3123619833ac6f71"), &mut failures);
+    check::<QuasistaticRun>("quasistatic", (3, "c13a5bf37b43f548"), &mut failures);
     check::<FrictionalPreparation>("frictional preparation", (1, "3573b03cbc7ae951"), &mut failures);
     check::<SearchCheckpoint>("pressure search", (1, "010caba70a42f2ee"), &mut failures);
-    // the earlier formats a kind still reads: their types must trace as the layouts they were pinned with
-    let quasistatic_1 = layout::<(SystemState, rodpack_protocols::quasistatic::format_1::Run)>();
-    if quasistatic_1 != "4d3a068abe950d00" {
-        failures.push(format!("quasistatic format 1 (quasistatic::format_1::Run) traces as {quasistatic_1}, not as format 1 did"));
+    // the earlier formats a kind still reads: their types must trace as the layouts they were pinned with.
+    // Format 1 of the ramp and the oscillation and 2 of the quasistatic run are the runs over `Sample<()>`,
+    // whose bytes are those of the bare `Observables` they held (`sample.rs`'s test): their traces name
+    // the wrapper, so they are pinned here as traced when the wrapper came (the old rows were 936b2a3d3d74ffe1,
+    // 77ff67e4cdfe7487 and 3d34502f611c736d)
+    let earlier = [
+        (
+            "quasistatic format 1 (quasistatic::format_1::Run)",
+            layout::<(SystemState, rodpack_protocols::quasistatic::format_1::Run)>(),
+            "4d3a068abe950d00",
+        ),
+        ("ramp format 1 (RampRun<Sample<()>>)", layout::<(SystemState, RampRun<Sample<()>>)>(), "7775fe5e156d2e06"),
+        ("oscillation format 1 (OscillateRun<Sample<()>>)", layout::<(SystemState, OscillateRun<Sample<()>>)>(), "c2820c1d672e930f"),
+        ("quasistatic format 2 (QuasistaticRun<Sample<()>>)", layout::<(SystemState, QuasistaticRun<Sample<()>>)>(), "b6b67f897f9b5906"),
+    ];
+    for (what, found, pinned) in earlier {
+        if found != pinned {
+            failures.push(format!("{what} traces as {found}, not as it was pinned ({pinned})"));
+        }
     }
     let start = layout::<MinimisedStart>();
     if (MinimisedStart::FORMAT, start.as_str()) != (1, "6838ee1a452e1c29") {

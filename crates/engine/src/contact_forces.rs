@@ -34,6 +34,24 @@ pub struct ContactForces {
     pub both_caps_rod_fraction: Real,
 }
 
+impl ContactForces {
+    /// Forces not known (a sample kept before they were recorded): every number NaN, no contacts counted.
+    pub fn unknown() -> Self {
+        let nan = Real::NAN;
+        ContactForces {
+            contacts: 0,
+            mean_normal_force: nan,
+            median_normal_force: nan,
+            mean_branch_length: nan,
+            pressure: nan,
+            pressure_from_mean_force: nan,
+            affine_tangential_per_strain: nan,
+            one_cap_rod_fraction: nan,
+            both_caps_rod_fraction: nan,
+        }
+    }
+}
+
 /// The normal forces and cap contacts of `state`'s last force evaluation.
 pub fn contact_forces(state: &SystemState) -> ContactForces {
     let c = &state.configuration;

@@ -11,6 +11,7 @@ use crate::modulus_window::{default_modulus_window, ModulusWindow, WindowInputs,
 use rodpack_engine::observables::Observables;
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
+use std::ops::Deref;
 
 /// A start-up curve and what is read from it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -52,7 +53,13 @@ pub struct Curve {
 impl Curve {
     /// The analysis of `samples` from `initial` under friction `mu`; `given` is the caller's window (widened
     /// by half a step at each end: [`ModulusWindow::given`]), `None` the default one derived from `inputs`.
-    pub fn analyse(initial: &Observables, samples: &[Observables], mu: Real, given: Option<(Real, Real)>, inputs: &WindowInputs) -> Self {
+    pub fn analyse<S: Deref<Target = Observables>>(
+        initial: &Observables,
+        samples: &[S],
+        mu: Real,
+        given: Option<(Real, Real)>,
+        inputs: &WindowInputs,
+    ) -> Self {
         let strain: Vec<Real> = samples.iter().map(|o| o.strain - initial.strain).collect();
         let change = |f: fn(&Observables) -> Real| -> Vec<Real> { samples.iter().map(|o| f(o) - f(initial)).collect() };
         let stress_change = change(|o| o.shear_stress);
@@ -80,7 +87,7 @@ impl Curve {
             modulus.clone().and_then(|g| crossover(&strain, &stress_change, &g, inputs.crossover_estimate()))
         };
         let over_window = |f: fn(&Observables) -> Real| {
-            let values: Vec<Real> = samples.iter().map(f).collect();
+            let values: Vec<Real> = samples.iter().map(|o| f(o)).collect();
             window.clone().and_then(|w| growth_per_strain(&strain, &values, w))
         };
         let side_change = change(|o| o.shear_stress_side);

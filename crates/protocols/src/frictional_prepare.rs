@@ -23,6 +23,7 @@
 
 use crate::prepare::{carries_load, rods_with_fewer_contacts, Compression, PrepareResult, PrepareSpec, Start};
 use crate::record::{Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use crate::sample::Sample;
 use crate::stints::StintRun;
 use rodpack_engine::backend::Backend;
 use rodpack_engine::boundary::{check_box, BoxRule};
@@ -31,7 +32,6 @@ use rodpack_engine::contact_forces::{contact_forces, ContactForces};
 use rodpack_engine::drive::Drive;
 use rodpack_engine::error::EngineError;
 use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress, FireReport};
-use rodpack_engine::observables::Observables;
 use rodpack_engine::particle::Shape;
 use rodpack_engine::state::{Configuration, ContactEntry, SystemState};
 use rodpack_engine::vec3::{Real, Vec3};
@@ -296,7 +296,7 @@ impl StintRun for FrictionalPreparation {
     }
 
     /// None: the preparation's path is in its counts and reports.
-    fn samples(&self) -> &[Observables] {
+    fn samples(&self) -> &[Sample] {
         &[]
     }
 

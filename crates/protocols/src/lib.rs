@@ -11,7 +11,7 @@
 //! | oscillate | `gamma_0 sin(omega t)`; per cycle G', G'', loop work against dissipation | [`oscillate`] |
 //! | quasistatic | affine strain steps + FIRE; the `mu = 0` quasistatic line and `g_0` | [`quasistatic`] |
 //!
-//! Shared pieces: the sample-by-sample runs that ramps and oscillations are ([`sampled`]), the
+//! Shared pieces: what a run records at a sample ([`sample`]), the sample-by-sample runs that ramps and oscillations are ([`sampled`]), the
 //! stint-by-stint runs that quasistatic runs and the frictional preparation are ([`stints`]), sample
 //! schedules ([`sampling`]), the time step a run asks for and its resolution when it starts ([`time_step_rule`]), the analysis of stress-strain data ([`analysis`]) and the default window of
 //! its small-strain fits ([`modulus_window`]), and
@@ -49,6 +49,7 @@ pub mod pressure_search;
 pub mod quasistatic;
 pub mod ramp;
 pub mod record;
+pub mod sample;
 pub mod sampled;
 pub mod sampling;
 pub mod stability;

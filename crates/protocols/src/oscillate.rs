@@ -3,6 +3,7 @@
 
 use crate::analysis::{first_harmonic, loop_area};
 use crate::record::{check_energy_budget, invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use crate::sample::Sample;
 use crate::sampled::SampledRun;
 use crate::time_step_rule::{choose_time_step, ChosenStep};
 use rodpack_engine::backend::Backend;
@@ -52,22 +53,45 @@ pub struct OscillateResult {
     pub spec: OscillateSpec,
     pub omega: Real,
     pub initial: Observables,
-    pub samples: Vec<Observables>,
+    pub samples: Vec<Sample>,
     pub cycles: Vec<CycleResult>,
     pub cost: Cost,
     pub indicators: ErrorIndicators,
 }
 
 /// An oscillation in progress; with the backend's exported state it continues exactly (like `RampRun`).
+/// `OscillateRun<Sample<()>>` is the run as its checkpoints of format 1 kept it ([`OscillateRun::before_forces`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct OscillateRun {
+pub struct OscillateRun<S = Sample> {
     pub spec: OscillateSpec,
     pub omega: Real,
     pub steps_per_sample: u64,
     pub total: usize,
     pub initial: Observables,
-    pub samples: Vec<Observables>,
+    pub samples: Vec<S>,
     pub meter: Meter,
+}
+
+impl<S> OscillateRun<S> {
+    /// The run with each sample carried by `f` (between the formats of its samples).
+    pub fn map_samples<T>(self, f: impl FnMut(S) -> T) -> OscillateRun<T> {
+        OscillateRun {
+            spec: self.spec,
+            omega: self.omega,
+            steps_per_sample: self.steps_per_sample,
+            total: self.total,
+            initial: self.initial,
+            samples: self.samples.into_iter().map(f).collect(),
+            meter: self.meter,
+        }
+    }
+}
+
+impl OscillateRun<Sample<()>> {
+    /// A run kept before its samples held their contact forces (format 1), carried on with them unknown.
+    pub fn before_forces(self) -> OscillateRun {
+        self.map_samples(Sample::before_forces)
+    }
 }
 
 impl OscillateRun {
@@ -104,12 +128,13 @@ impl OscillateRun {
         let cycles = (0..spec.cycles as usize)
             .map(|c| {
                 // phases 0 .. 2pi (1 - 1/n): the sample that starts the cycle and the n - 1 after it
-                let start = if c == 0 { &initial } else { &samples[c * spc - 1] };
-                let cycle: Vec<&Observables> = std::iter::once(start).chain(samples[c * spc..(c + 1) * spc - 1].iter()).collect();
+                let start = if c == 0 { &initial } else { &samples[c * spc - 1].observed };
+                let cycle: Vec<&Observables> =
+                    std::iter::once(start).chain(samples[c * spc..(c + 1) * spc - 1].iter().map(|s| &s.observed)).collect();
                 let strain: Vec<Real> = cycle.iter().map(|o| o.strain - initial.strain).collect();
                 let stress: Vec<Real> = cycle.iter().map(|o| o.shear_stress).collect();
                 let (storage_modulus, loss_modulus) = first_harmonic(&stress, spec.amplitude);
-                let end = &samples[(c + 1) * spc - 1];
+                let end = &samples[(c + 1) * spc - 1].observed;
                 let e = |o: &Observables| o.energies.viscous_dissipation + o.energies.coulomb_dissipation;
                 let stored = |o: &Observables| o.energies.potential() + o.energies.kinetic();
                 CycleResult {
@@ -154,10 +179,10 @@ impl SampledRun for OscillateRun {
         Ok(self.steps_per_sample)
     }
 
-    fn record_sample(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
-        let o = backend.observe();
-        check_energy_budget(backend, &o, self.initial.energies.potential() + self.initial.energies.kinetic())?;
-        self.samples.push(o);
+    fn record_sample(&mut self, backend: &mut dyn Backend) -> Result<&Sample, ProtocolError> {
+        let sample = Sample::of(backend);
+        check_energy_budget(backend, &sample, self.initial.energies.potential() + self.initial.energies.kinetic())?;
+        self.samples.push(sample);
         Ok(self.samples.last().unwrap())
     }
 
@@ -176,7 +201,7 @@ impl SampledRun for OscillateRun {
         }
     }
 
-    fn samples(&self) -> &[Observables] {
+    fn samples(&self) -> &[Sample] {
         &self.samples
     }
 }

@@ -22,6 +22,7 @@ use crate::curve::Curve;
 use crate::modulus_window::WindowInputs;
 use crate::oscillate::CycleResult;
 use crate::record::{invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use crate::sample::Sample;
 use crate::sampling::{strain_schedule, StrainSampling};
 use crate::stints::StintRun;
 use rodpack_engine::backend::Backend;
@@ -31,6 +32,7 @@ use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress};
 use rodpack_engine::observables::{EnergyBudget, Observables};
 use rodpack_engine::vec3::Real;
 use serde::{Deserialize, Serialize};
+use std::ops::Deref;
 use std::sync::atomic::AtomicBool;
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -149,7 +151,7 @@ impl QuasistaticSpec {
 /// `pi gamma_0^2 V`; for an elliptic (linear viscoelastic) loop these are the first-harmonic `G'` and `G''`.
 /// `dissipated` is the Coulomb loss the engine booked over the loop and `stored` the change of potential
 /// energy; what FIRE's damping removed is the rest of the work. `at_minus` is the sample at `-gamma_0`.
-pub fn cycle_of_loop(samples: &[Observables], at_minus: usize, amplitude: Real, volume: Real) -> CycleResult {
+pub fn cycle_of_loop<S: Deref<Target = Observables>>(samples: &[S], at_minus: usize, amplitude: Real, volume: Real) -> CycleResult {
     let (first, last) = (&samples[0], &samples[samples.len() - 1]);
     let strain: Vec<Real> = samples[..samples.len() - 1].iter().map(|o| o.strain).collect();
     let stress: Vec<Real> = samples[..samples.len() - 1].iter().map(|o| o.shear_stress).collect();
@@ -170,7 +172,7 @@ pub struct QuasistaticResult {
     pub initial: Observables,
     /// The start's normal forces (the crossover's scale: [`crate::modulus_window::SlidingScale`]).
     pub start_forces: ContactForces,
-    pub samples: Vec<Observables>,
+    pub samples: Vec<Sample>,
     /// The curve and what is read from it, as a ramp's ([`Curve`]): `g_0` without friction, `g_inf` at
     /// large `mu`, the crossover and the large-strain line at finite `mu`. The default window is a ramp's
     /// for the law's `mu` without a transient (from the first increment).
@@ -201,14 +203,16 @@ pub fn quasistatic(
 
 /// A quasistatic run in progress: the increments done, their samples and the cost so far. With the
 /// backend's exported state after an increment it is all a run needs to continue exactly (a checkpoint).
+/// `QuasistaticRun<Sample<()>>` is the run as its checkpoints of format 2 kept it, before the samples held
+/// their contact forces ([`QuasistaticRun::before_forces`]; format 1: [`format_1`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct QuasistaticRun {
+pub struct QuasistaticRun<S = Sample> {
     pub spec: QuasistaticSpec,
     /// Every leg's increments, flattened ([`QuasistaticSpec::legs`]).
     increments: Vec<Real>,
     pub initial: Observables,
     pub start_forces: ContactForces,
-    pub samples: Vec<Observables>,
+    pub samples: Vec<S>,
     pub meter: Meter,
     all_converged: bool,
     /// The largest force or torque residual any relaxation stopped at.
@@ -246,7 +250,7 @@ impl StintRun for QuasistaticRun {
         }
         self.all_converged &= report.converged;
         self.residual = self.residual.max(report.max_force.max(report.max_torque_over_half_length));
-        self.samples.push(backend.observe());
+        self.samples.push(Sample::of(backend));
         Ok(true)
     }
 
@@ -261,8 +265,32 @@ impl StintRun for QuasistaticRun {
         }
     }
 
-    fn samples(&self) -> &[Observables] {
+    fn samples(&self) -> &[Sample] {
         &self.samples
+    }
+}
+
+impl<S> QuasistaticRun<S> {
+    /// The run with each sample carried by `f` (between the formats of its samples).
+    pub fn map_samples<T>(self, f: impl FnMut(S) -> T) -> QuasistaticRun<T> {
+        QuasistaticRun {
+            spec: self.spec,
+            increments: self.increments,
+            initial: self.initial,
+            start_forces: self.start_forces,
+            samples: self.samples.into_iter().map(f).collect(),
+            meter: self.meter,
+            all_converged: self.all_converged,
+            residual: self.residual,
+            reach: self.reach,
+        }
+    }
+}
+
+impl QuasistaticRun<Sample<()>> {
+    /// A run kept before its samples held their contact forces (format 2), carried on with them unknown.
+    pub fn before_forces(self) -> QuasistaticRun {
+        self.map_samples(Sample::before_forces)
     }
 }
 
@@ -459,7 +487,7 @@ pub mod format_1 {
                 increments: q.increments,
                 initial: q.initial,
                 start_forces: q.start_forces,
-                samples: q.samples,
+                samples: q.samples.into_iter().map(|s| s.observed).collect(),
                 meter: q.meter,
                 all_converged: q.all_converged,
                 residual: q.residual,
@@ -467,7 +495,8 @@ pub mod format_1 {
         }
 
         /// The run as this build keeps it: no `relative_tolerance` (format 1 had none, so its increments
-        /// go on as they began), `reach` from the rods of `configuration`.
+        /// go on as they began), `reach` from the rods of `configuration`, the samples' contact forces
+        /// unknown.
         pub fn upgrade(self, configuration: &rodpack_engine::state::Configuration) -> QuasistaticRun {
             let Spec { strain_step, final_strain, fire, modulus_window, law, log_steps, cycles } = self.spec;
             QuasistaticRun {
@@ -475,7 +504,7 @@ pub mod format_1 {
                 increments: self.increments,
                 initial: self.initial,
                 start_forces: self.start_forces,
-                samples: self.samples,
+                samples: self.samples.into_iter().map(Sample::without_forces).collect(),
                 meter: self.meter,
                 all_converged: self.all_converged,
                 residual: self.residual,
@@ -504,7 +533,13 @@ pub mod format_1 {
             let state = b.export_state();
             let bytes = bincode::serialize(&(&state, &old)).unwrap();
             let (back_state, back): (rodpack_engine::state::SystemState, Run) = bincode::deserialize(&bytes).unwrap();
-            assert!(back.upgrade(&back_state.configuration) == run, "the upgraded run differs from the run");
+            // the run with its samples' forces unknown (NaN, so compared by their bytes)
+            let unknown = run.clone().map_samples(|s| Sample::without_forces(s.observed));
+            let upgraded = back.upgrade(&back_state.configuration);
+            assert!(
+                bincode::serialize(&upgraded).unwrap() == bincode::serialize(&unknown).unwrap(),
+                "the upgraded run differs from the run"
+            );
             assert!(run.reach > 2.0 && run.reach < 3.0, "bidisperse rods of aspect ratio 1: {}", run.reach);
         }
     }

@@ -8,6 +8,7 @@ use crate::modulus_window::WindowInputs;
 #[cfg(test)]
 use crate::modulus_window::CROSSOVER_PER_MU;
 use crate::record::{check_energy_budget, invalid, momentum_per_particle, Cost, ErrorIndicators, Meter, Progress, ProtocolError};
+use crate::sample::Sample;
 use crate::sampled::SampledRun;
 use crate::sampling::{sample_steps, strain_schedule, StrainSampling};
 use crate::time_step_rule::{choose_time_step, TimeStepRule};
@@ -39,13 +40,15 @@ impl RampSpec {
     }
 }
 
-/// A ramp in progress: the schedule, the samples so far and the cost so far.
+/// A ramp in progress: the schedule, the samples so far and the cost so far. `S` is [`Sample`];
+/// `RampRun<Sample<()>>` is the run as its checkpoints of format 1 kept it, before the samples held their
+/// contact forces ([`RampRun::before_forces`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RampRun {
+pub struct RampRun<S = Sample> {
     pub spec: RampSpec,
     /// Sample steps, counted from the start of the ramp.
     pub sample_steps: Vec<u64>,
-    pub samples: Vec<Observables>,
+    pub samples: Vec<S>,
     /// Strain and stress at the start.
     pub initial: Observables,
     /// The start's normal forces (the crossover's scale).
@@ -62,7 +65,7 @@ pub struct RampResult {
     pub initial: Observables,
     /// The start's normal forces (the crossover's scale: [`crate::modulus_window::SlidingScale`]).
     pub start_forces: ContactForces,
-    pub samples: Vec<Observables>,
+    pub samples: Vec<Sample>,
     /// The curve and what is read from it (one analysis for ramps and quasistatic runs); its window is
     /// `spec.modulus_window`, or derived from `mu`, the rate and the box.
     pub curve: Curve,
@@ -76,7 +79,7 @@ impl RampResult {
         spec: RampSpec,
         initial: Observables,
         start_forces: ContactForces,
-        samples: Vec<Observables>,
+        samples: Vec<Sample>,
         cost: Cost,
         indicators: ErrorIndicators,
         inputs: &WindowInputs,
@@ -171,6 +174,28 @@ impl RampRun {
     }
 }
 
+impl<S> RampRun<S> {
+    /// The run with each sample carried by `f` (between the formats of its samples).
+    pub fn map_samples<T>(self, f: impl FnMut(S) -> T) -> RampRun<T> {
+        RampRun {
+            spec: self.spec,
+            sample_steps: self.sample_steps,
+            samples: self.samples.into_iter().map(f).collect(),
+            initial: self.initial,
+            start_forces: self.start_forces,
+            meter: self.meter,
+            time_step_over_network_limit: self.time_step_over_network_limit,
+        }
+    }
+}
+
+impl RampRun<Sample<()>> {
+    /// A run kept before its samples held their contact forces (format 1), carried on with them unknown.
+    pub fn before_forces(self) -> RampRun {
+        self.map_samples(Sample::before_forces)
+    }
+}
+
 impl RampRun {
     /// Steps since the start at the last sample (0 before the first).
     pub fn steps_done(&self) -> u64 {
@@ -194,11 +219,11 @@ impl SampledRun for RampRun {
         })
     }
 
-    fn record_sample(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
-        let o = backend.observe();
+    fn record_sample(&mut self, backend: &mut dyn Backend) -> Result<&Sample, ProtocolError> {
+        let sample = Sample::of(backend);
         let e0 = &self.initial.energies;
-        check_energy_budget(backend, &o, e0.potential() + e0.kinetic())?;
-        self.samples.push(o);
+        check_energy_budget(backend, &sample, e0.potential() + e0.kinetic())?;
+        self.samples.push(sample);
         Ok(self.samples.last().unwrap())
     }
 
@@ -206,7 +231,7 @@ impl SampledRun for RampRun {
         &mut self.meter
     }
 
-    fn samples(&self) -> &[Observables] {
+    fn samples(&self) -> &[Sample] {
         &self.samples
     }
 
@@ -236,14 +261,16 @@ mod tests {
         let initial = Observables { shear_stress: 2.5e-5, shear_stress_side: 2e-5, ..Default::default() };
         let samples = strains
             .iter()
-            .map(|&g| Observables {
-                strain: g,
-                shear_stress: initial.shear_stress + sigma(g),
-                shear_stress_side: initial.shear_stress_side + 0.8 * sigma(g),
-                spring_mean_square: (0.3 * g).powi(2),
-                reference_overlap_change_mean_square: (0.02 * g).powi(2),
-                nonaffine_y_mean_square: (0.1 * g + 1e-7).powi(2),
-                ..Default::default()
+            .map(|&g| {
+                Sample::without_forces(Observables {
+                    strain: g,
+                    shear_stress: initial.shear_stress + sigma(g),
+                    shear_stress_side: initial.shear_stress_side + 0.8 * sigma(g),
+                    spring_mean_square: (0.3 * g).powi(2),
+                    reference_overlap_change_mean_square: (0.02 * g).powi(2),
+                    nonaffine_y_mean_square: (0.1 * g + 1e-7).powi(2),
+                    ..Default::default()
+                })
             })
             .collect();
         RampResult::analyse(spec, initial, ContactForces::default(), samples, Cost::default(), ErrorIndicators::default(), inputs)

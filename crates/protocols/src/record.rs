@@ -91,7 +91,7 @@ impl ErrorIndicators {
 }
 
 /// Largest `|sum m u| / N` over these samples.
-pub fn momentum_per_particle(samples: &[rodpack_engine::observables::Observables], n: usize) -> Real {
+pub fn momentum_per_particle<S: std::ops::Deref<Target = rodpack_engine::observables::Observables>>(samples: &[S], n: usize) -> Real {
     samples.iter().map(|o| o.momentum.norm() / n.max(1) as Real).fold(0.0, Real::max)
 }
 

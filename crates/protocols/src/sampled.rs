@@ -7,8 +7,8 @@
 //! steps of each, advances them together, and records each.
 
 use crate::record::{Meter, Progress, ProtocolError};
+use crate::sample::Sample;
 use rodpack_engine::backend::Backend;
-use rodpack_engine::observables::Observables;
 
 pub trait SampledRun {
     fn is_done(&self) -> bool;
@@ -16,14 +16,14 @@ pub trait SampledRun {
     fn steps_to_next_sample(&self) -> Result<u64, ProtocolError>;
     /// Record the sample the backend has reached, `steps_to_next_sample` steps on. The backend must be the
     /// one the run started on, or one restored from its exported state at the last sample.
-    fn record_sample(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError>;
+    fn record_sample(&mut self, backend: &mut dyn Backend) -> Result<&Sample, ProtocolError>;
     /// The run's wall time and steps, which whoever advances it adds to.
     fn meter(&mut self) -> &mut Meter;
-    fn samples(&self) -> &[Observables];
+    fn samples(&self) -> &[Sample];
     fn progress(&self) -> Progress;
 
     /// Advance to the next sample and record it.
-    fn advance(&mut self, backend: &mut dyn Backend) -> Result<&Observables, ProtocolError> {
+    fn advance(&mut self, backend: &mut dyn Backend) -> Result<&Sample, ProtocolError> {
         let steps = self.steps_to_next_sample()?;
         self.meter().run(backend, |b| b.advance(steps))?;
         self.record_sample(backend)

@@ -9,8 +9,8 @@
 //! stop is asked for between stints, until [`StintRun::is_done`].
 
 use crate::record::{Progress, ProtocolError};
+use crate::sample::Sample;
 use rodpack_engine::backend::Backend;
-use rodpack_engine::observables::Observables;
 use std::sync::atomic::AtomicBool;
 
 pub trait StintRun {
@@ -26,7 +26,7 @@ pub trait StintRun {
     /// Where the run stands after its last stint.
     fn progress(&self) -> Progress;
     /// The samples recorded so far (a checkpoint keeps them as the job's series).
-    fn samples(&self) -> &[Observables];
+    fn samples(&self) -> &[Sample];
     /// Whether the next stint is long (a relaxation of a whole packing, not one of many short stints): a
     /// runner writes a checkpoint before it, so that a stop during it loses none of the stints before.
     fn checkpoint_before_next(&self) -> bool {

@@ -346,7 +346,7 @@ fn the_increments_after_a_reversal_are_as_well_resolved_as_the_start_ups() {
     assert!(r.all_converged);
     let up = spec.legs()[0].len();
     let local = |k: usize| {
-        let (a, b) = if k == 0 { (&r.initial, &r.samples[0]) } else { (&r.samples[k - 1], &r.samples[k]) };
+        let (a, b) = if k == 0 { (&r.initial, &r.samples[0].observed) } else { (&r.samples[k - 1].observed, &r.samples[k].observed) };
         (b.shear_stress - a.shear_stress) / (b.strain - a.strain)
     };
     let (first_up, first_back) = (local(0), local(up));

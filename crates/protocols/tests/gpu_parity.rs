@@ -17,6 +17,7 @@ use rodpack_protocols::oscillate::{oscillate, OscillateSpec};
 use rodpack_protocols::prepare::{prepare, prepare_with_progress, PrepareSpec};
 use rodpack_protocols::quasistatic::{quasistatic, QuasistaticRun, QuasistaticSpec};
 use rodpack_protocols::ramp::{RampRun, RampSpec};
+use rodpack_protocols::sample::Sample;
 use rodpack_protocols::sampling::StrainSampling;
 use rodpack_protocols::stints::StintRun;
 
@@ -40,13 +41,14 @@ fn rel(a: Real, b: Real, scale: Real) -> Real {
     (a - b).abs() / scale.max(1e-300)
 }
 
-/// Samples of the two backends agree: contacts exactly, stresses and energies to `TOLERANCE` of their scale.
-fn compare(what: &str, a: &[Observables], b: &[Observables]) {
+/// Samples of the two backends agree: contacts exactly, stresses, energies and the contact forces (median,
+/// branch, cap fractions) to `TOLERANCE` of their scale.
+fn compare(what: &str, a: &[Sample], b: &[Sample]) {
     compare_samples(what, a, b, true)
 }
 
 /// [`compare`], the sliding contacts compared only when `sliding`.
-fn compare_samples(what: &str, a: &[Observables], b: &[Observables], sliding: bool) {
+fn compare_samples(what: &str, a: &[Sample], b: &[Sample], sliding: bool) {
     assert_eq!(a.len(), b.len(), "{what}: sample counts");
     let stress = a.iter().map(|o| o.shear_stress.abs().max(o.pressure.abs())).fold(0.0, Real::max);
     let energy = a.iter().map(|o| o.energies.potential() + o.energies.kinetic() + o.energies.work.abs()).fold(0.0, Real::max);
@@ -60,6 +62,18 @@ fn compare_samples(what: &str, a: &[Observables], b: &[Observables], sliding: bo
         let (k, l) = (x.kinetic_shear_stress(), y.kinetic_shear_stress());
         assert!(rel(k, l, x.kinetic_pressure()) < TOLERANCE, "{what}: kinetic shear stress {k} vs {l} at strain {}", x.strain);
         worst.0 = worst.0.max(rel(x.shear_stress, y.shear_stress, stress)).max(rel(x.pressure, y.pressure, stress));
+        let (f, g) = (&x.forces, &y.forces);
+        assert_eq!(f.contacts, x.contacts, "{what}: the forces' contacts are the sample's at strain {}", x.strain);
+        assert_eq!(
+            (f.contacts, f.one_cap_rod_fraction, f.both_caps_rod_fraction),
+            (g.contacts, g.one_cap_rod_fraction, g.both_caps_rod_fraction),
+            "{what}"
+        );
+        for (p, q) in [(f.median_normal_force, g.median_normal_force), (f.mean_normal_force, g.mean_normal_force), (f.pressure, g.pressure)]
+        {
+            worst.0 = worst.0.max(rel(p, q, f.mean_normal_force.max(f.pressure.abs())));
+        }
+        assert!(rel(f.mean_branch_length, g.mean_branch_length, f.mean_branch_length) < TOLERANCE, "{what}: branch at strain {}", x.strain);
         for (p, q) in [
             (x.energies.potential(), y.energies.potential()),
             (x.energies.kinetic(), y.energies.kinetic()),
