@@ -5,11 +5,12 @@ as CSV (`figN_<name>.{png,pdf,csv}`; fits as `figN_<name>_fit.csv`). A figure wh
 skipped with one line naming the campaign keys that would make it. The numbers the paper quotes
 (`z_0`, `gamma_c / mu`, `eps`) are printed.
 
-1. `g_inf` (`mu >= 10`: the zero-rate quasistatic start-up where there is one, else the ramp) against
-   `z`, per `alpha`, the packings of the frictional preparation's MD compression (a `compression_rate`;
+1. `g_inf` (`mu >= 10`: the zero-rate quasistatic start-up where there is one, else the ramp; over its
+   window, and hollow at small strain, read off its series by `analysis.linear_range`) against `z`, per `alpha`, the packings of the frictional preparation's MD compression (a `compression_rate`;
    every `preparation_mu`, 0 included) apart from the paper's FIRE-prepared ones, with the latter's `g_0`
    (quasistatic, and ramps at `mu = 0`), the paper's `z_0` band (6 to 6.5) and the fit `g = a (z - z_0)`
-   per alpha over the FIRE-prepared packings (the paper's) and over both preparations
+   per alpha over the FIRE-prepared packings (the paper's) and over both preparations, each with the
+   window's moduli and with the small-strain ones
 2. `(delta_t/gamma)^2` against `z`, raw and over `l^2`; `(delta_n/gamma)^2` against `z`
 3. the side-contact modulus `g_s` against `z`, with the full `g_inf` of the longest rods
 4. `(delta_y/gamma)^2` against `z`, raw and over `l^2`
@@ -47,6 +48,7 @@ import numpy as np
 import pandas as pd
 
 from . import analysis
+from .store import StoreError
 from .analysis import INFINITE_FRICTION, PAPER_CROSSOVER_PER_MU
 
 # the contact number of a shear job's packing (the store's `z`)
@@ -309,16 +311,29 @@ def fig_g_inf(campaign) -> Drawn:
     for source, marker in (("quasistatic", "s"), ("ramp mu = 0", "^")):
         part = g0[g0["source"] == source].rename(columns={"z": Z})
         rows += [dict(r, quantity=f"g_0 ({source})") for r in scatter_by_alpha(bx, part, part["g_0"], colours, marker, False, f"g_0 {source}, alpha {{alpha}}")]
+    # g_inf at small strain, read off each curve's series (analysis.linear_range): near jamming the default
+    # window lies past the linear range (docs/paper.md, "The crossover law"); hollow, beside the window's
+    small = small_strain_moduli(campaign, ramps)
+    rows += [dict(r, quantity="g_inf (small strain)") for r in scatter_by_alpha(ax, ramps, small, colours, "o", False, "g_inf at small strain, alpha {alpha}")]
     fits, lines = [], []
     for alpha, group in ramps.groupby("alpha", sort=True):
         mine, md = prepared.loc[group.index], by_md.loc[group.index]
-        # the paper's fit, over its frictionless preparation; and over every packing measured, both preparations
-        for over, chosen, style in (("frictionless", group[~md], "-"), ("both preparations", group, "--")):
-            if over == "both preparations" and not md.any():
+        # the paper's fit, over its frictionless preparation; and over every packing measured, both
+        # preparations; each with the window's modulus and with the small-strain one
+        for over, chosen, values, style in (
+            ("frictionless", group[~md], column(group, "modulus"), "-"),
+            ("both preparations", group, column(group, "modulus"), "--"),
+            ("frictionless, small strain", group[~md], small.loc[group.index], ":"),
+            ("both preparations, small strain", group, small.loc[group.index], "-."),
+        ):
+            measured = np.isfinite(values.loc[chosen.index])
+            if over.startswith("both") and not (md & np.isfinite(values)).any():
                 continue
-            fit = analysis.zero_crossing_fit(column(chosen, Z), column(chosen, "modulus"))
+            if over.endswith("small strain") and not measured.any():
+                continue
+            fit = analysis.zero_crossing_fit(column(chosen, Z), values.loc[chosen.index])
             fits.append({"alpha": alpha, "over": over, "z_0": fit.z0, "slope": fit.slope, "packings": fit.points})
-            label = "" if over == "frictionless" else ", both preparations"
+            label = "" if over == "frictionless" else f", {over.removeprefix('frictionless, ')}"
             if fit.z0 == fit.z0:
                 z = np.linspace(min(fit.z0, column(chosen, Z).min()), column(chosen, Z).max(), 50)
                 ax.plot(z, fit.slope * (z - fit.z0), style, color=colours[alpha], lw=0.8)
@@ -338,6 +353,19 @@ def fig_g_inf(campaign) -> Drawn:
         a.legend(fontsize=7)
     fig.tight_layout()
     return Drawn(fig, {"": pd.DataFrame(rows), "fit": pd.DataFrame(fits)}, lines)
+
+
+def small_strain_moduli(campaign, rows: pd.DataFrame) -> pd.Series:
+    """Each row's modulus at small strain (`analysis.linear_range` of its stored series; NaN where the
+    store holds no series for it)."""
+    def modulus(ident):
+        try:
+            series = campaign.series(ident)
+        except (KeyError, StoreError):  # a synthetic campaign's, or a job file not there
+            return math.nan
+        return analysis.linear_range(series["strain"], series["shear_stress"]).modulus
+
+    return pd.Series([modulus(i) for i in rows["id"]], index=rows.index, dtype=float)
 
 
 def per_strain_squared(ramps: pd.DataFrame, name: str) -> pd.Series:

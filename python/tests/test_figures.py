@@ -183,11 +183,14 @@ def test_figure_1_sets_the_packings_jammed_with_friction_apart_and_fits_both_pre
     # z: (preparation mu, g_inf); mu 0 is the MD compression's own frictionless limit, not the paper's preparation
     frictional = {5.0: (1.0, 0.002), 6.0: (0.1, 0.006), 7.0: (0.0, 0.008)}
     rows = []
+    # their curves soften from a small-strain modulus twice the stored one (the window's), as near jamming
+    strain = np.geomspace(1e-7, 1e-3, 41)
     for k, (z, (mu_p, g)) in enumerate(frictional.items()):
         params = {"alpha": 10, "phi": 0.3, "n": 100, "seed": 1, "preparation_mu": mu_p, "compression_rate": 1e-4}
         shared = dict(params, packing=f"f{k}", packing_contact_number=z)
         rows.append(dict(params, id=f"f{k}", kind="packing", status="done", contact_number=z, jammed=True))
         rows.append(dict(shared, id=f"fq{k}", kind="quasistatic", status="done", mu=10.0, strain_step=1e-4, modulus=g))
+        campaign.data[f"fq{k}"] = pd.DataFrame({"strain": strain, "shear_stress": 2 * g * strain / (1 + strain / 1e-5)})
         # g_0 on it (the springs dropped): not the paper's g_0 at this z
         rows.append(dict(shared, id=f"fg{k}", kind="quasistatic", status="done", strain_step=1e-4, modulus=1e-9))
     rows.append(dict(rows[-2], id="fr", kind="ramp", strain_rate=1e-7, c_t=0.05, final_strain=1e-3, modulus=1.0))
@@ -207,7 +210,16 @@ def test_figure_1_sets_the_packings_jammed_with_friction_apart_and_fits_both_pre
     # g_0 of the paper's packings only (5 of them), not of the compressed ones
     assert (fig1["quantity"] == "g_0 (quasistatic)").sum() == 5
     fits = pd.read_csv(tmp_path / "fig1_g_inf_vs_z_fit.csv")
-    assert set(fits.loc[fits["alpha"] == 10, "over"]) == {"frictionless", "both preparations"}
+    assert set(fits.loc[fits["alpha"] == 10, "over"]) == {"frictionless", "both preparations", "frictionless, small strain", "both preparations, small strain"}
+    # at small strain: the FIRE packings' linear ramps give their g_inf, the compressed packings' curves
+    # twice their stored modulus (the largest secant from 1e-6 on: 2 g gamma_s^2 / ((gamma_s + 1e-6)(gamma_s + 1e-7)))
+    first = strain[strain >= 10 * strain[0]][0]
+    small = 2 * g[2:] * 1e-10 / ((1e-5 + first) * (1e-5 + 1e-7))
+    slope, intercept = np.polyfit(z, np.concatenate([g[:2], small]), 1)
+    assert number_after(lines, r"alpha 10, both preparations, small strain: z_0 = ([\d.]+)") == [pytest.approx(-intercept / slope, abs=2e-3)]
+    assert number_after(lines, r"alpha 10, small strain: z_0 = ([\d.]+)") == [pytest.approx(6.4, abs=1e-3)]
+    drawn = fig1[fig1["quantity"] == "g_inf (small strain)"].set_index("packing")["value"]
+    np.testing.assert_allclose(drawn[["f0", "f1", "f2"]], small, rtol=1e-9)
 
 
 def test_an_oscillation_without_its_omega_skips_the_cycle_naming_it(tmp_path):
