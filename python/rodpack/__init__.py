@@ -6,11 +6,12 @@
     s = c.series(ramps.iloc[0])                      # time, strain, shear_stress, ...; units in s.attrs
     p = c.packing(ramps.iloc[0])                     # the packing the ramp started from: positions, axes, ...
 
-`python -m rodpack.figures STORE --out DIR` draws the paper's figures from whatever the store holds.
+`python -m rodpack.figures STORE [STORE ...] --out DIR` draws the paper's figures from whatever the stores
+hold (several: read as one, `rodpack.together`).
 Modules: `rodpack.store` (reading; the column names of `.jobs`), `rodpack.analysis` (the fits behind
 the figures), `rodpack.figures` (the figures). See python/README.md.
 """
-from .store import FLAG_FIELDS, INTEGER_FIELDS, Campaign, Packing, StoreError, open
+from .store import FLAG_FIELDS, INTEGER_FIELDS, Campaign, Packing, StoreError, Together, open, together
 
 __version__ = "0.1.0"
-__all__ = ["open", "Campaign", "Packing", "StoreError", "INTEGER_FIELDS", "FLAG_FIELDS"]
+__all__ = ["open", "together", "Campaign", "Together", "Packing", "StoreError", "INTEGER_FIELDS", "FLAG_FIELDS"]

@@ -1,4 +1,5 @@
-"""The paper's figures from whatever a store holds: `python -m rodpack.figures STORE --out DIR`.
+"""The paper's figures from whatever a store holds: `python -m rodpack.figures STORE [STORE ...] --out DIR`
+(several stores are read as one: `rodpack.together`).
 
 Each figure is drawn from the finished jobs it needs, as PNG and PDF, with the plotted data beside it
 as CSV (`figN_<name>.{png,pdf,csv}`; fits as `figN_<name>_fit.csv`). A figure whose jobs are missing is
@@ -894,17 +895,17 @@ def draw_all(campaign, out: pathlib.Path, only: Optional[List[int]] = None, say=
 
 
 def main(argv=None) -> int:
-    from .store import StoreError, open as open_store
+    from .store import StoreError, open as open_store, together
 
     p = argparse.ArgumentParser(prog="python -m rodpack.figures", description=__doc__.split("\n\n")[0])
-    p.add_argument("store", help="the store folder (with campaign.h5) or its campaign.h5")
-    p.add_argument("--out", help="folder for the figures (default STORE/figures)")
+    p.add_argument("store", nargs="+", help="the store folder (with campaign.h5) or its campaign.h5; several are read as one")
+    p.add_argument("--out", help="folder for the figures (default STORE/figures, the first store's)")
     p.add_argument("--only", help="figure numbers, e.g. 1,5")
     p.add_argument("--campaign", help="draw only the jobs this campaign file asked for (its spec hash or name; default: every job of the store)")
     a = p.parse_args(argv)
     matplotlib.use("Agg")  # files only; a library user keeps their own backend
     try:
-        campaign = open_store(a.store, campaign=a.campaign)
+        campaign = open_store(a.store[0], campaign=a.campaign) if len(a.store) == 1 else together(*a.store, campaign=a.campaign)
     except (StoreError, ValueError) as e:
         print(f"rodpack.figures: {e}", file=sys.stderr)
         return 2

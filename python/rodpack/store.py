@@ -414,6 +414,49 @@ class Campaign:
         return f"<rodpack campaign {self.name!r} at {self.root}: {parts}>"
 
 
+class Together:
+    """Several stores read as one, for figures over studies kept apart (`python -m rodpack.figures A B`:
+    the frictional packings beside the crossover study's). `.jobs` is their rows, a `store` column naming
+    whose; `series`, `cycles` and `packing` read the job from the store that holds it. A job id is the hash
+    of the job's parameters, so a job held by two stores is the same job, and the first store's is read."""
+
+    def __init__(self, parts):
+        self.parts = list(parts)
+        if not self.parts:
+            raise ValueError("together: no stores")
+        self.name = " + ".join(c.name for c in self.parts)
+        self.root = self.parts[0].root
+        frames = [c.jobs.assign(store=str(c.root)) for c in self.parts]
+        self.jobs = pd.concat(frames, ignore_index=True).drop_duplicates("id").reset_index(drop=True)
+        self._holder = {}
+        for c in self.parts:
+            for ident in c.jobs["id"]:
+                self._holder.setdefault(ident, c)
+
+    def _of(self, job: JobRef):
+        ident = _job_ref(job)
+        if ident not in self._holder:
+            raise StoreError(f"no job {ident} in the stores {', '.join(str(c.root) for c in self.parts)}")
+        return self._holder[ident]
+
+    def series(self, job: JobRef) -> pd.DataFrame:
+        return self._of(job).series(job)
+
+    def cycles(self, job: JobRef) -> pd.DataFrame:
+        return self._of(job).cycles(job)
+
+    def packing(self, job: JobRef) -> Packing:
+        return self._of(job).packing(job)
+
+    def __repr__(self) -> str:
+        return f"<rodpack stores {self.name!r}: {len(self.jobs)} jobs>"
+
+
+def together(*stores: Union[str, "pathlib.Path"], campaign: Optional[str] = None) -> Together:
+    """The stores (folders or their `campaign.h5`, as `open` takes them) read as one ([`Together`])."""
+    return Together([open(s, campaign) for s in stores])
+
+
 def open(store: Union[str, "pathlib.Path"], campaign: Optional[str] = None) -> Campaign:  # noqa: A001 (rodpack.open, as the brief names it)
     """The campaign in `store`: its folder (the one with `campaign.h5` and `jobs/`) or its `campaign.h5`.
 

@@ -3,6 +3,7 @@ nothing but packings (every other figure skipped with the keys to add), on the r
 `rodpack campaign figures` on the quickstart's campaign."""
 import math
 import os
+import pathlib
 import re
 import subprocess
 import sys
@@ -13,6 +14,7 @@ import pytest
 from conftest import RODPACK, ROOT, STORE_CAMPAIGN, make_store
 
 from rodpack import figures
+from rodpack.store import StoreError, Together
 
 G0 = {5: 4e-4, 10: 1e-4}  # the frictionless modulus of every packing of that alpha
 Z0 = {5: 6.2, 10: 6.4}  # g_inf = 0.01 (z - z_0)
@@ -174,11 +176,8 @@ def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
     np.testing.assert_allclose(ratios.loc["p1", "g_inf_over_g_0"], 0.01 * (7.0 - 6.2) / G0[5])
 
 
-def test_figure_1_sets_the_packings_jammed_with_friction_apart_and_fits_both_preparations(tmp_path):
-    """Three alpha-10 packings of the MD compression, at preparation mu 1, 0.1 and 0 (z 5, 6, 7), their
-    g_inf from zero-rate quasistatic start-ups at mu = 10 (and a ramp's on one, left out for it): the
-    paper's fit stays its FIRE-prepared packings' (z_0 6.4), the fit over both preparations is the least
-    squares of all five, and the g_0 of a compressed packing is not drawn at its z."""
+def figure_1_campaign():
+    """The synthetic campaign with three alpha-10 packings of the MD compression beside the FIRE ones."""
     campaign = Synthetic()
     # z: (preparation mu, g_inf); mu 0 is the MD compression's own frictionless limit, not the paper's preparation
     frictional = {5.0: (1.0, 0.002), 6.0: (0.1, 0.006), 7.0: (0.0, 0.008)}
@@ -195,7 +194,17 @@ def test_figure_1_sets_the_packings_jammed_with_friction_apart_and_fits_both_pre
         rows.append(dict(shared, id=f"fg{k}", kind="quasistatic", status="done", strain_step=1e-4, modulus=1e-9))
     rows.append(dict(rows[-2], id="fr", kind="ramp", strain_rate=1e-7, c_t=0.05, final_strain=1e-3, modulus=1.0))
     campaign.jobs = pd.concat([campaign.jobs, pd.DataFrame(rows)], ignore_index=True)
+    return campaign
+
+
+def test_figure_1_sets_the_packings_jammed_with_friction_apart_and_fits_both_preparations(tmp_path):
+    """Three alpha-10 packings of the MD compression, at preparation mu 1, 0.1 and 0 (z 5, 6, 7), their
+    g_inf from zero-rate quasistatic start-ups at mu = 10 (and a ramp's on one, left out for it): the
+    paper's fit stays its FIRE-prepared packings' (z_0 6.4), the fit over both preparations is the least
+    squares of all five, and the g_0 of a compressed packing is not drawn at its z."""
+    campaign = figure_1_campaign()
     written, lines = draw(campaign, tmp_path, only=[1])
+    strain = np.geomspace(1e-7, 1e-3, 41)
     assert list(written) == [1], lines
     assert number_after(lines, r"alpha 10: z_0 = ([\d.]+)") == [pytest.approx(6.4, abs=1e-3)]
     z = np.array([7.5, 9.5, 5.0, 6.0, 7.0])
@@ -220,6 +229,36 @@ def test_figure_1_sets_the_packings_jammed_with_friction_apart_and_fits_both_pre
     assert number_after(lines, r"alpha 10, small strain: z_0 = ([\d.]+)") == [pytest.approx(6.4, abs=1e-3)]
     drawn = fig1[fig1["quantity"] == "g_inf (small strain)"].set_index("packing")["value"]
     np.testing.assert_allclose(drawn[["f0", "f1", "f2"]], small, rtol=1e-9)
+
+
+class Part:
+    """One store's share of a synthetic campaign, as `rodpack.together` takes a store."""
+
+    def __init__(self, campaign, ids, name):
+        self.jobs = campaign.jobs[campaign.jobs["id"].isin(ids)].reset_index(drop=True)
+        self.data, self.name, self.root = campaign.data, name, pathlib.Path(name)
+
+    def series(self, ident):
+        ident = ident if isinstance(ident, str) else ident["id"]
+        if ident not in set(self.jobs["id"]):
+            raise StoreError(f"no job {ident} here")
+        return self.data[ident]
+
+
+def test_two_stores_read_together_draw_what_one_store_with_both_draws(tmp_path):
+    """Figure 1 over the crossover study's FIRE packings and the frictional study's, kept in two stores
+    (`python -m rodpack.figures A B`), prints the fits of the same jobs in one store, and each job's series
+    comes from the store that holds it."""
+    one = figure_1_campaign()
+    _, lines = draw(one, tmp_path / "one", only=[1])
+    frictional = [i for i in one.jobs["id"] if str(i).startswith("f")]
+    fire = [i for i in one.jobs["id"] if i not in frictional]
+    both = Together([Part(one, fire, "crossover"), Part(one, frictional, "frictional")])
+    assert len(both.jobs) == len(one.jobs) and set(both.jobs["store"]) == {"crossover", "frictional"}
+    _, together_lines = draw(both, tmp_path / "two", only=[1])
+    assert together_lines[1:] == lines[1:] and any("both preparations, small strain" in line for line in lines)
+    with pytest.raises(StoreError):
+        both.series("no-such-job")
 
 
 def test_an_oscillation_without_its_omega_skips_the_cycle_naming_it(tmp_path):
