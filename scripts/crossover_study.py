@@ -14,7 +14,7 @@ import pandas as pd
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "python"))
 import rodpack  # noqa: E402
-from rodpack import analysis  # noqa: E402
+from rodpack import analysis, figures  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 store = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "runs" / "paper-crossover")
@@ -45,25 +45,24 @@ curve_columns = [
 ]
 curves = done[done.kind.isin(["quasistatic", "ramp"])].reindex(columns=curve_columns)
 curves["crossover_over_mu"] = curves["crossover_strain"] / curves["mu"]
-# every curve's small-strain modulus and where it stops being linear (analysis.linear_range), from its
-# series: near jamming the default window of the mu = 10 curves, [1e-4, 1e-3], lies past that strain
-store_campaign = rodpack.open(store)
-ranges = [analysis.linear_range(*store_campaign.series(i)[["strain", "shear_stress"]].to_numpy().T) for i in curves["id"]]
+# every zero-rate curve's small-strain modulus and where it stops being linear (figures.linear_range_of),
+# from its series: near jamming the default window of the mu = 10 curves, [1e-4, 1e-3], lies past that strain
+campaign = rodpack.open(store)
+ranges = [figures.linear_range_of(campaign, row) for _, row in curves.iterrows()]
 curves["linear_modulus"] = [r.modulus for r in ranges]
 curves["linear_limit"] = [r.limit for r in ranges]
-# a frictional crossover against the strain where the same packing's mu = 10 curve stops being linear: a
-# crossover near or past it is the network's softening, not (only) the contacts' sliding
-infinite = curves[curves["mu"] >= analysis.INFINITE_FRICTION].drop_duplicates("packing").set_index("packing")
+# a frictional crossover against the strain where the same packing's mu = 10 curve (the figures' choice of
+# it) stops being linear: a crossover near or past it is the network's softening, not (only) the sliding
+infinite = curves[curves["id"].isin(figures.infinite_friction_moduli(jobs)["id"])].set_index("packing")
 curves["crossover_over_infinite_limit"] = curves["crossover_strain"] / curves["packing"].map(infinite["linear_limit"])
-# the onset of sliding (where a frictional curve stops being linear, analysis.sliding_onset) against the
-# slip estimate, on the curves that resolve it
-infinite_range = {p: analysis.LinearRange(r.linear_modulus, r.linear_limit, 0) for p, r in infinite.iterrows()}
-frictional = (curves["mu"] > 0) & (curves["mu"] < analysis.INFINITE_FRICTION)
-curves["sliding_onset"] = [
-    analysis.sliding_onset(r, infinite_range[p]) if f and p in infinite_range else float("nan")
-    for r, p, f in zip(ranges, curves["packing"], frictional)
-]
-curves["onset_over_estimate"] = curves["sliding_onset"] / curves["crossover_estimate"]
+# the onset of sliding over the slip estimate, on the curves that resolve it (figure 9's)
+onset = figures.sliding_onsets(campaign).set_index("id")
+curves["sliding_onset"] = curves["id"].map(onset["sliding_onset"])
+curves["onset_over_estimate"] = curves["id"].map(onset["onset_over_estimate"])
+if not curves.empty:
+    curves = curves.sort_values(["alpha", "pressure_target", "seed", "kind", "mu"]).copy()
+    print("\nstart-ups:")
+    print(curves.drop(columns=["id", "packing"]).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
 curves.to_csv(ROOT / "docs" / "crossover-curves.csv", index=False, float_format="%.6g")
 if not infinite.empty:
     table = infinite.reset_index()[["alpha", "seed", "pressure_target", "packing_pressure", "modulus", "linear_modulus", "linear_limit"]]

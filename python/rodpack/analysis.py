@@ -142,6 +142,9 @@ LINEAR_DROP = 0.05
 # residual (a fixed FIRE tolerance) is a share of the first increments' load that falls as they grow, 15 %
 # at the study's first increments from 1e-8 at tolerance 1e-8 and 1.5 % a decade later (campaign plan's note)
 LINEAR_RESOLVED_AFTER = 10.0
+# ... and read through a running median over this many secants either side (fewer at the ends), so that
+# one noisy sample (a rearrangement inside an increment) sets neither the modulus nor the limit
+LINEAR_SMOOTHING = 2
 
 
 @dataclasses.dataclass
@@ -150,64 +153,84 @@ class LinearRange:
 
     modulus: float
     # the strain past the modulus' sample from which the secant stays below (1 - drop) modulus (between
-    # samples, interpolated in log strain); NaN where it never falls that far (linear to its end)
+    # samples, interpolated in log strain); NaN where the curve is linear to its end (below)
     limit: float
+    # the first strain counted: a limit within a few times it is set by where the counting began
+    resolved_from: float
     points: int
 
 
-def linear_range(strain, stress, drop: float = LINEAR_DROP, resolved_after: float = LINEAR_RESOLVED_AFTER) -> LinearRange:
-    """The modulus of a start-up at its smallest strains and where it stops being linear, from the secant
-    `(sigma_k - sigma_0) / (gamma_k - gamma_0)` over the first sample (a quasistatic run's series begins at
-    its first increment, a ramp's at zero strain; both are read the same). The modulus is the secant's
-    largest value from `resolved_after` times the first positive strain on (the first increments carry a
-    relaxation's residual): a curve that only softens has it there, and one whose secants are pulled down by
-    an unbalanced start rises to it. The limit is the strain after it from which the secant stays below
-    `(1 - drop)` times it. `points`: the secants counted.
+def _running_median(x: np.ndarray, half: int) -> np.ndarray:
+    """The median over `half` values either side of each, fewer at the ends (symmetric: a monotone sequence
+    is left as it is)."""
+    n = len(x)
+    return np.array([np.median(x[k - h : k + h + 1]) for k in range(n) for h in [min(half, k, n - 1 - k)]])
 
-    Near jamming this is not the modulus over a fixed window: a frictionless or frictional packing a little
-    above jamming stays linear only up to a strain that shrinks with its pressure (docs/paper.md, "The
-    crossover law"), and a window past that strain reads a softened curve."""
+
+def linear_range(strain, stress, drop: float = LINEAR_DROP, resolved_after: float = LINEAR_RESOLVED_AFTER) -> LinearRange:
+    """The modulus of a zero-rate start-up at its smallest strains and where it stops being linear, from
+    the secant `(sigma_k - sigma_0) / (gamma_k - gamma_0)` over the first sample (a quasistatic run's series
+    begins at its first increment), counted from `resolved_after` times the first positive strain on (the
+    first increments carry a relaxation's residual) and smoothed by a running median
+    (`LINEAR_SMOOTHING`). The modulus is the smoothed secant's largest value: a curve that only softens has
+    it at its first counted sample, and one whose secants are pulled down by an unbalanced start rises to
+    it. The limit is the strain after it from which the secant stays below `(1 - drop)` times it. A curve
+    whose last secant is still within `2 drop` of the modulus has not softened past its noise: NaN (linear
+    to its end). `points`: the secants counted. A ramp's first samples hold its start-up transient (the
+    viscous stress as the rate sets in), which this does not take out: read ramps by their window instead.
+
+    Near jamming this is not the modulus over a fixed window: a packing a little above jamming stays
+    linear only up to a strain that shrinks with its pressure (docs/paper.md, "The crossover law"), and a
+    window past that strain reads a softened curve."""
     g, s = np.asarray(strain, dtype=float), np.asarray(stress, dtype=float)
     ok = np.isfinite(g) & np.isfinite(s)
     g, s = g[ok], s[ok]
+    nothing = LinearRange(math.nan, math.nan, math.nan, 0)
+    if len(g) < 2:
+        return nothing
     positive = g[g > 0]
-    counted = g[1:] >= resolved_after * (positive[0] if len(positive) else 0.0)
-    secant = ((s[1:] - s[0]) / (g[1:] - g[0]))[counted]
-    g = np.concatenate([[g[0]], g[1:][counted]])
-    if len(secant) < 2:
-        return LinearRange(math.nan, math.nan, len(secant))
+    counted = g[1:] >= resolved_after * (positive[0] if len(positive) else math.inf)
+    at = g[1:][counted]
+    secant = _running_median(((s[1:] - s[0]) / (g[1:] - g[0]))[counted], LINEAR_SMOOTHING)
+    if len(secant) < 3:
+        return dataclasses.replace(nothing, points=len(secant))
     top = int(np.argmax(secant))
     modulus = float(secant[top])
     if not modulus > 0:
-        return LinearRange(math.nan, math.nan, len(secant))
+        return LinearRange(math.nan, math.nan, float(at[0]), len(secant))
     floor = (1.0 - drop) * modulus
     last = top + int(np.nonzero(secant[top:] >= floor)[0][-1])
-    if last + 1 == len(secant):
-        return LinearRange(modulus, math.nan, len(secant))
-    # between the last sample above the floor and the next, in log strain where both strains are positive
-    (g0, g1), (s0, s1) = g[1:][last : last + 2], secant[last : last + 2]
+    if last + 1 == len(secant) or secant[-1] > (1.0 - 2.0 * drop) * modulus:
+        return LinearRange(modulus, math.nan, float(at[0]), len(secant))
+    # between the last sample above the floor and the next, in log strain (both strains are positive)
+    (g0, g1), (s0, s1) = at[last : last + 2], secant[last : last + 2]
     t = (s0 - floor) / (s0 - s1)
-    limit = g0 * (g1 / g0) ** t if g0 > 0 else g0 + t * (g1 - g0)
-    return LinearRange(modulus, float(limit), len(secant))
+    return LinearRange(modulus, float(g0 * (g1 / g0) ** t), float(at[0]), len(secant))
 
 
 # A frictional curve resolves its onset of sliding where its small-strain modulus is within this share of
 # its packing's infinite-friction one (below: it slid before its counted samples; above: its relaxations
 # stopped short, as increments below FIRE's tolerance do) ...
 ONSET_MODULUS_MATCH = 0.1
-# ... and the onset lies below this share of the strain where the infinite-friction curve itself softens
-# (past it the network's own softening bends the curve, not the sliding)
+# ... the onset lies below this share of the strain where the infinite-friction curve itself softens
+# (past it the network's own softening bends the curve, not the sliding) ...
 ONSET_BELOW_NETWORK = 1.0 / 3.0
+# ... and at least this many times its first counted strain: a curve that softens from its first counted
+# samples on has a limit near `resolved_from / (1 - LINEAR_DROP)` whatever its onset, and at five times it
+# the counting's start moves the limit by a fifth at most
+ONSET_RESOLVED = 5.0
 
 
 def sliding_onset(curve: LinearRange, infinite: LinearRange) -> float:
     """The strain where a frictional start-up begins to slide: where it stops being linear (`curve`), read
     against the same packing's infinite-friction start-up (`infinite`); NaN where the curve does not resolve
-    it (`ONSET_MODULUS_MATCH`, `ONSET_BELOW_NETWORK`). An infinite-friction curve linear to its end (no
-    limit) bounds nothing."""
+    it (`ONSET_MODULUS_MATCH`, `ONSET_BELOW_NETWORK`, `ONSET_RESOLVED`). An infinite-friction curve linear
+    to its end (no limit) bounds nothing."""
     if not (infinite.modulus > 0 and abs(curve.modulus / infinite.modulus - 1.0) <= ONSET_MODULUS_MATCH):
         return math.nan
     if infinite.limit == infinite.limit and not curve.limit < ONSET_BELOW_NETWORK * infinite.limit:
+        return math.nan
+    if not curve.limit >= ONSET_RESOLVED * curve.resolved_from:
         return math.nan
     return curve.limit
 

@@ -7,7 +7,8 @@ skipped with one line naming the campaign keys that would make it. The numbers t
 (`z_0`, `gamma_c / mu`, `eps`) are printed.
 
 1. `g_inf` (`mu >= 10`: the zero-rate quasistatic start-up where there is one, else the ramp; over its
-   window, and hollow at small strain, read off its series by `analysis.linear_range`) against `z`, per `alpha`, the packings of the frictional preparation's MD compression (a `compression_rate`;
+   window, and hollow at small strain, read off a zero-rate curve's series by `analysis.linear_range`)
+   against `z`, per `alpha`, the packings of the frictional preparation's MD compression (a `compression_rate`;
    every `preparation_mu`, 0 included) apart from the paper's FIRE-prepared ones, with the latter's `g_0`
    (quasistatic, and ramps at `mu = 0`), the paper's `z_0` band (6 to 6.5) and the fit `g = a (z - z_0)`
    per alpha over the FIRE-prepared packings (the paper's) and over both preparations, each with the
@@ -356,17 +357,22 @@ def fig_g_inf(campaign) -> Drawn:
     return Drawn(fig, {"": pd.DataFrame(rows), "fit": pd.DataFrame(fits)}, lines)
 
 
-def small_strain_moduli(campaign, rows: pd.DataFrame) -> pd.Series:
-    """Each row's modulus at small strain (`analysis.linear_range` of its stored series; NaN where the
-    store holds no series for it)."""
-    def modulus(ident):
-        try:
-            series = campaign.series(ident)
-        except (KeyError, StoreError):  # a synthetic campaign's, or a job file not there
-            return math.nan
-        return analysis.linear_range(series["strain"], series["shear_stress"]).modulus
+def linear_range_of(campaign, row) -> analysis.LinearRange:
+    """`analysis.linear_range` of a zero-rate start-up's stored series; NaN for a ramp (its first samples
+    hold the start-up transient, which the secant from the first sample does not take out: a ramp is read
+    over its window) and where the store holds no series for it."""
+    if row["kind"] != "quasistatic":
+        return analysis.LinearRange(math.nan, math.nan, math.nan, 0)
+    try:
+        series = campaign.series(row["id"])
+    except (KeyError, StoreError):  # a synthetic campaign's, or a job file not there
+        return analysis.LinearRange(math.nan, math.nan, math.nan, 0)
+    return analysis.linear_range(series["strain"], series["shear_stress"])
 
-    return pd.Series([modulus(i) for i in rows["id"]], index=rows.index, dtype=float)
+
+def small_strain_moduli(campaign, rows: pd.DataFrame) -> pd.Series:
+    """Each zero-rate row's modulus at small strain ([`linear_range_of`]; NaN for ramps)."""
+    return pd.Series([linear_range_of(campaign, r).modulus for _, r in rows.iterrows()], index=rows.index, dtype=float)
 
 
 def per_strain_squared(ramps: pd.DataFrame, name: str) -> pd.Series:
@@ -825,27 +831,22 @@ def fig_crossover_law(campaign) -> Drawn:
 
 
 def sliding_onsets(campaign) -> pd.DataFrame:
-    """Every frictional start-up that resolves its onset of sliding (`analysis.sliding_onset`, against its
-    packing's infinite-friction start-up, both read off their series by `analysis.linear_range`), with the
-    onset over the slip estimate `mu <f_n>/(k_t delta_t/gamma)` (the stored `crossover_estimate`)."""
+    """Every zero-rate frictional start-up that resolves its onset of sliding (`analysis.sliding_onset`,
+    against its packing's infinite-friction start-up, both read off their series by [`linear_range_of`]),
+    with the onset over the slip estimate `mu <f_n>/(k_t delta_t/gamma)` (the stored `crossover_estimate`)."""
     jobs = campaign.jobs
-    starts = pd.concat([done(jobs, "ramp"), done(jobs, "quasistatic")])
+    starts = done(jobs, "quasistatic")
     starts = starts[~(column(starts, "cycles") > 0)]  # start-ups, not cycles
     mu = column(starts, "mu")
     columns = ["id", "packing", "kind", "alpha", "mu", "pressure_target", "packing_pressure", "sliding_onset", "crossover_estimate", "onset_over_estimate"]
-
-    def linear(ident):
-        series = campaign.series(ident)
-        return analysis.linear_range(series["strain"], series["shear_stress"])
-
-    infinite = {r["packing"]: linear(r["id"]) for _, r in infinite_friction_moduli(jobs).iterrows()}
+    infinite = {r["packing"]: linear_range_of(campaign, r) for _, r in infinite_friction_moduli(jobs).iterrows()}
     rows = []
     for (_, r), m, estimate, target, pressure in zip(
         starts.iterrows(), mu, column(starts, "crossover_estimate"), column(starts, "pressure_target"), column(starts, "packing_pressure")
     ):
         if not (0 < m < INFINITE_FRICTION and estimate > 0 and r["packing"] in infinite):
             continue
-        onset = analysis.sliding_onset(linear(r["id"]), infinite[r["packing"]])
+        onset = analysis.sliding_onset(linear_range_of(campaign, r), infinite[r["packing"]])
         if onset == onset:
             rows.append({"id": r["id"], "packing": r["packing"], "kind": r["kind"], "alpha": r["alpha"], "mu": m,
                          "pressure_target": target, "packing_pressure": pressure, "sliding_onset": onset,

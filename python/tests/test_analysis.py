@@ -168,5 +168,29 @@ def test_the_onset_of_sliding_is_read_where_the_curve_resolves_it():
     assert math.isnan(analysis.sliding_onset(softening(0.12, 1e-6), infinite))
     # a curve that bends where the network bends: the network's softening, not the onset
     assert math.isnan(analysis.sliding_onset(softening(0.1, 5e-5), infinite))
+    # a curve that softens from its first counted samples on: its limit is where the counting began
+    reference = analysis.LinearRange(0.1, 1e-4, 1e-8, 40)
+    assert math.isnan(analysis.sliding_onset(analysis.LinearRange(0.1, 3e-8, 1e-8, 40), reference))
+    assert analysis.sliding_onset(analysis.LinearRange(0.1, 6e-8, 1e-8, 40), reference) == 6e-8
     # an infinite-friction curve linear to its end bounds nothing
     assert analysis.sliding_onset(softening(0.1, 5e-5), analysis.linear_range(strain, 0.1 * strain)) == pytest.approx(5e-5 / 19 + gamma_c / 0.95, rel=3e-3)
+
+
+def test_the_linear_range_through_noise():
+    strain = np.geomspace(1e-8, 1e-3, 51)
+    rng = np.random.default_rng(7)
+    # a straight line with 2 % noise in every sample has not softened: no limit
+    for _ in range(20):
+        assert math.isnan(analysis.linear_range(strain, 0.05 * strain * (1 + 0.02 * rng.standard_normal(len(strain)))).limit)
+    # a softening curve with noise of 0.3 % of the load at the first counted strain (1e-7): nine in ten
+    # limits within 0.8 to 1.1 of the noise-free one (the limit is as precise as the secants are smooth)
+    clean = 0.1 * strain / (1 + strain / 1e-4)
+    exact = analysis.linear_range(strain, clean).limit
+    limits = [analysis.linear_range(strain, clean + 0.003 * 0.1 * 1e-7 * rng.standard_normal(len(strain))).limit / exact for _ in range(100)]
+    low, high = np.percentile(limits, [5, 95])
+    assert 0.8 < low and high < 1.1, (low, high)
+    # one outlier sample does not set the modulus (the running median)
+    spiked = clean.copy()
+    spiked[20] *= 1.5
+    assert analysis.linear_range(strain, spiked).modulus == pytest.approx(analysis.linear_range(strain, clean).modulus, rel=1e-3)
+    assert math.isnan(analysis.linear_range([], []).modulus) and math.isnan(analysis.linear_range([1e-8, math.nan], [0.0, 1.0]).modulus)

@@ -77,8 +77,12 @@ class Synthetic:
         self.data["osc"] = pd.DataFrame({"time": t, "strain": gamma, "shear_stress": SIGMA0 + g_0 * gamma + 1e-6 * np.cos(omega * t)})
         # the zero-rate limit: a frictional quasistatic start-up with the ramps' crossover, and a cycle at the
         # oscillation's amplitude and mu (a parallelogram: elastic g_inf, then sliding at +-sigma_y)
-        rows.append(dict(shared, id="qs-mu", kind="quasistatic", mu=1e-2, strain_step=1e-3, final_strain=0.1, modulus=g_inf, crossover_strain=0.05 * 1e-2))
+        rows.append(dict(shared, id="qs-mu", kind="quasistatic", mu=1e-2, strain_step=1e-3, final_strain=0.1, modulus=g_inf, crossover_strain=0.05 * 1e-2,
+                         crossover_estimate=1e-2 * FORCE / ((2 / 7) * SPRING)))
         self.data["qs-mu"] = self.ramp(g_inf, g_0, 0.05 * 1e-2, 1e-7).assign(time=np.nan)
+        # its infinite-friction start-up at zero rate, linear to its end: the onset's reference
+        rows.append(dict(shared, id="qs-inf", kind="quasistatic", mu=10.0, strain_step=1e-4, final_strain=1e-3, modulus=g_inf))
+        self.data["qs-inf"] = self.ramp(g_inf, g_0, math.inf, 1e-7).assign(time=np.nan)
         up = np.linspace(0, amplitude, 11)[1:]
         legs = np.concatenate([up, amplitude - 2 * up, -amplitude + 2 * up])
         sigma_y, loop = g_inf * 0.3 * amplitude, []
@@ -133,9 +137,9 @@ def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
     fig5 = pd.read_csv(tmp_path / "fig5_stress_strain.csv")
     small = fig5[(fig5["mu"] == 1e-1) & (fig5["strain"] < 1e-3)]
     np.testing.assert_allclose(small["shear_stress_change"] / small["strain"], 0.01 * (9.5 - 6.4), rtol=1e-6)
-    # figure 5 draws the zero-rate start-ups beside the ramps (61 samples, and the cycle's 10 up to its
-    # first reversal), and the one with a crossover enters the collapse (six curves)
-    assert set(fig5["protocol"]) == {"ramp", "quasistatic"} and (fig5["protocol"] == "quasistatic").sum() == 61 + 10
+    # figure 5 draws the zero-rate start-ups beside the ramps (61 samples each, at mu = 1e-2 and 10, and the
+    # cycle's 10 up to its first reversal), and the one with a crossover enters the collapse (six curves)
+    assert set(fig5["protocol"]) == {"ramp", "quasistatic"} and (fig5["protocol"] == "quasistatic").sum() == 61 + 61 + 10
     assert any("over 6 ramp(s) and zero-rate curve(s)" in line for line in lines), lines
     # figure 6: the last of three cycles, closed; and the quasistatic cycle's loop (one cycle: 21 samples from +A)
     fig6 = pd.read_csv(tmp_path / "fig6_cycle.csv")
@@ -162,16 +166,14 @@ def test_the_synthetic_campaign_gives_back_its_numbers(tmp_path):
     cycles9 = pd.read_csv(tmp_path / "fig9_crossover_law_cycles.csv").set_index("id")
     g_inf5, gc, a = 0.01 * (9.5 - 6.4), 0.05 * 1e-5, 1e-4
     assert cycles9.loc["qs-cycle", "coulomb_estimate"] == pytest.approx(4 * (g_inf5 - G0[10]) * gc * (a - gc) / (math.pi * a * a), rel=1e-9)
-    # the onset of sliding: where the piecewise-linear ramp's secant from its first sample (1e-7) falls 5 %
-    # below g_inf, (g_inf gamma_c + g_0 (gamma - gamma_c) - g_inf 1e-7) / (gamma - 1e-7) = 0.95 g_inf, at
-    # mu 1e-4 to 0.1; at mu 1e-5 (gamma_c 5e-7) it slid before the counted samples (from 1e-6)
-    onsets = pd.read_csv(tmp_path / "fig9_crossover_law_onsets.csv").set_index("id").sort_values("mu")
-    assert list(onsets.index) == ["mu1", "mu2", "mu3", "mu4"]
-    g_inf5, g_05 = 0.01 * (9.5 - 6.4), G0[10]
-    for ident, mu in zip(onsets.index, [1e-4, 1e-3, 1e-2, 1e-1]):
-        gc = 0.05 * mu
-        gamma = (g_inf5 * gc - g_05 * gc - g_inf5 * 1e-7 + 0.95 * g_inf5 * 1e-7) / (0.95 * g_inf5 - g_05)
-        assert onsets.loc[ident, "onset_over_estimate"] == pytest.approx(gamma / (0.035 * mu), rel=0.01)
+    # the onset of sliding, on the zero-rate start-up (ramps are read over their windows): where the
+    # piecewise-linear curve's secant from its first sample (1e-7) falls 5 % below g_inf,
+    # (g_inf gamma_c + g_0 (gamma - gamma_c) - g_inf 1e-7) / (gamma - 1e-7) = 0.95 g_inf, at gamma_c = 0.05 mu
+    onsets = pd.read_csv(tmp_path / "fig9_crossover_law_onsets.csv").set_index("id")
+    assert list(onsets.index) == ["qs-mu"]
+    g_inf5, g_05, gc = 0.01 * (9.5 - 6.4), G0[10], 0.05 * 1e-2
+    gamma = (g_inf5 * gc - g_05 * gc - g_inf5 * 1e-7 + 0.95 * g_inf5 * 1e-7) / (0.95 * g_inf5 - g_05)
+    assert onsets.loc["qs-mu", "onset_over_estimate"] == pytest.approx(gamma / (0.035 * 1e-2), rel=0.01)
     ratios = pd.read_csv(tmp_path / "fig9_crossover_law_ratios.csv").set_index("packing")
     np.testing.assert_allclose(ratios.loc["p1", "g_inf_over_g_0"], 0.01 * (7.0 - 6.2) / G0[5])
 
@@ -220,13 +222,15 @@ def test_figure_1_sets_the_packings_jammed_with_friction_apart_and_fits_both_pre
     assert (fig1["quantity"] == "g_0 (quasistatic)").sum() == 5
     fits = pd.read_csv(tmp_path / "fig1_g_inf_vs_z_fit.csv")
     assert set(fits.loc[fits["alpha"] == 10, "over"]) == {"frictionless", "both preparations", "frictionless, small strain", "both preparations, small strain"}
-    # at small strain: the FIRE packings' linear ramps give their g_inf, the compressed packings' curves
-    # twice their stored modulus (the largest secant from 1e-6 on: 2 g gamma_s^2 / ((gamma_s + 1e-6)(gamma_s + 1e-7)))
+    # at small strain, zero-rate curves only (a ramp's first samples hold its transient): of the FIRE
+    # packings the one with a quasistatic start-up at mu = 10 (z 9.5, linear: its g_inf), and the
+    # compressed packings' curves at twice their stored modulus (the largest secant from 1e-6 on:
+    # 2 g gamma_s^2 / ((gamma_s + 1e-6)(gamma_s + 1e-7)))
     first = strain[strain >= 10 * strain[0]][0]
     small = 2 * g[2:] * 1e-10 / ((1e-5 + first) * (1e-5 + 1e-7))
-    slope, intercept = np.polyfit(z, np.concatenate([g[:2], small]), 1)
+    slope, intercept = np.polyfit(np.concatenate([[9.5], z[2:]]), np.concatenate([[g[1]], small]), 1)
     assert number_after(lines, r"alpha 10, both preparations, small strain: z_0 = ([\d.]+)") == [pytest.approx(-intercept / slope, abs=2e-3)]
-    assert number_after(lines, r"alpha 10, small strain: z_0 = ([\d.]+)") == [pytest.approx(6.4, abs=1e-3)]
+    assert any("alpha 10, small strain: no z_0 fit (1 packing(s)" in line for line in lines), lines
     drawn = fig1[fig1["quantity"] == "g_inf (small strain)"].set_index("packing")["value"]
     np.testing.assert_allclose(drawn[["f0", "f1", "f2"]], small, rtol=1e-9)
 

@@ -10,7 +10,7 @@ use rodpack_protocols::prepare::{MinimisedStart, SearchCheckpoint};
 use rodpack_protocols::quasistatic::QuasistaticRun;
 use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::sample::Sample;
-use serde_reflection::{Samples, Tracer, TracerConfig};
+use serde_reflection::{ContainerFormat, Format, Registry, Samples, Tracer, TracerConfig};
 use sha2::{Digest, Sha256};
 
 /// Every enum inside the kept states: traced first, so that each of their variants is in the layout (a
@@ -33,14 +33,39 @@ fn enums(tracer: &mut Tracer) {
 /// serde alias shows as one more name with no format (`RampRun`'s old indicator name): the trace reads it
 /// so, always the same, and bincode never sees names.
 fn layout<T: serde::de::DeserializeOwned>() -> String {
+    traced::<T>(|_| {}, None)
+}
+
+/// [`layout`] of `T` with the registry edited by `edit`, and one name's references renamed in the text
+/// (`(from, to)`), before it is digested.
+fn traced<T: serde::de::DeserializeOwned>(edit: impl FnOnce(&mut Registry), rename: Option<(&str, &str)>) -> String {
     let mut tracer = Tracer::new(TracerConfig::default());
     enums(&mut tracer);
     let samples = Samples::new();
     let (top, _) = tracer.trace_type_once::<T>(&samples).unwrap();
-    let registry = tracer.registry_unchecked();
-    let text = format!("{top:?}\n{registry:?}");
+    let mut registry = tracer.registry_unchecked();
+    edit(&mut registry);
+    let mut text = format!("{top:?}\n{registry:?}");
+    if let Some((from, to)) = rename {
+        text = text.replace(&format!("TypeName({from:?})"), &format!("TypeName({to:?})"));
+    }
     let digest = Sha256::digest(text.as_bytes());
     digest.iter().take(8).map(|b| format!("{b:02x}")).collect()
+}
+
+/// The layout of `(SystemState, R)` with `Sample<()>` traced as the `Observables` it wraps: the container
+/// `Sample` dropped and every reference to it made one to `Observables`.
+fn without_sample<R: serde::de::DeserializeOwned>() -> String {
+    traced::<(SystemState, R)>(
+        |registry| {
+            let wrapper = registry.remove("Sample");
+            assert!(
+                matches!(&wrapper, Some(ContainerFormat::Struct(f)) if f.len() == 2 && f[0].value == Format::TypeName("Observables".into()) && f[1].value == Format::Unit),
+                "Sample<()> is no (Observables, ()): {wrapper:?}"
+            );
+        },
+        Some(("Sample", "Observables")),
+    )
 }
 
 /// Row `(format, layout)` of kind `R`: the layout traced now against the one pinned for its format.
@@ -77,23 +102,21 @@ fn kept_layouts_are_those_of_their_format_numbers() {
     check::<FrictionalPreparation>("frictional preparation", (1, "3573b03cbc7ae951"), &mut failures);
     check::<SearchCheckpoint>("pressure search", (1, "010caba70a42f2ee"), &mut failures);
     // the earlier formats a kind still reads: their types must trace as the layouts they were pinned with.
-    // Format 1 of the ramp and the oscillation and 2 of the quasistatic run are the runs over `Sample<()>`,
-    // whose bytes are those of the bare `Observables` they held (`sample.rs`'s test): their traces name
-    // the wrapper, so they are pinned here as traced when the wrapper came (the old rows were 936b2a3d3d74ffe1,
-    // 77ff67e4cdfe7487 and 3d34502f611c736d)
-    let earlier = [
-        (
-            "quasistatic format 1 (quasistatic::format_1::Run)",
-            layout::<(SystemState, rodpack_protocols::quasistatic::format_1::Run)>(),
-            "4d3a068abe950d00",
-        ),
-        ("ramp format 1 (RampRun<Sample<()>>)", layout::<(SystemState, RampRun<Sample<()>>)>(), "7775fe5e156d2e06"),
-        ("oscillation format 1 (OscillateRun<Sample<()>>)", layout::<(SystemState, OscillateRun<Sample<()>>)>(), "c2820c1d672e930f"),
-        ("quasistatic format 2 (QuasistaticRun<Sample<()>>)", layout::<(SystemState, QuasistaticRun<Sample<()>>)>(), "b6b67f897f9b5906"),
+    // Format 1 of the ramp and the oscillation and 2 of the quasistatic run are the runs over `Sample<()>`:
+    // with the wrapper taken out of the trace (`Sample<()>` holds the bare `Observables` and a unit, which
+    // bincode writes as nothing) each must trace as the run did when its samples were `Observables`
+    let quasistatic_1 = layout::<(SystemState, rodpack_protocols::quasistatic::format_1::Run)>();
+    if quasistatic_1 != "4d3a068abe950d00" {
+        failures.push(format!("quasistatic format 1 (quasistatic::format_1::Run) traces as {quasistatic_1}, not as format 1 did"));
+    }
+    let before_forces = [
+        ("ramp format 1 (RampRun<Sample<()>>)", without_sample::<RampRun<Sample<()>>>(), "936b2a3d3d74ffe1"),
+        ("oscillation format 1 (OscillateRun<Sample<()>>)", without_sample::<OscillateRun<Sample<()>>>(), "77ff67e4cdfe7487"),
+        ("quasistatic format 2 (QuasistaticRun<Sample<()>>)", without_sample::<QuasistaticRun<Sample<()>>>(), "3d34502f611c736d"),
     ];
-    for (what, found, pinned) in earlier {
+    for (what, found, pinned) in before_forces {
         if found != pinned {
-            failures.push(format!("{what} traces as {found}, not as it was pinned ({pinned})"));
+            failures.push(format!("{what} traces, without its Sample wrapper, as {found}, not as that format did ({pinned})"));
         }
     }
     let start = layout::<MinimisedStart>();
