@@ -338,6 +338,7 @@ impl Executor<'_> {
         let mut outcome = packing_outcome(&result.packing(), format!("rodpack campaign run <the campaign file> --jobs {}", job.id), false)?;
         if let Outcome::Done(rec) = &mut outcome {
             rec.results.extend(result.frictional_results().into_iter().map(|(k, v)| (k.to_string(), v)));
+            rec.warnings.extend(result.stop.warning(result.pressure, result.phi));
         }
         Ok(outcome)
     }

@@ -86,6 +86,27 @@ fn a_run_stores_the_frictional_packing_with_its_springs_and_shears_it() {
     assert_eq!(store.read_job_data(&ramp.id).unwrap().0, Status::Done);
 }
 
+/// A frictional packing whose target pressure lies past what its box can reach stops at the box rule, and
+/// says so: a warning that names the pressure reached and the fix, beside `pressure_target_reached` 0.
+#[test]
+fn a_frictional_packing_that_stops_short_of_its_target_says_why() {
+    let file = campaign_file(
+        "frictional-short",
+        "name: frictional\nstore: store\npacking: { n: 80, alpha: 1.0, phi: 0.66, seed: 3, pressure: 0.5, fire_tolerance: 1.0e-9, \
+         law: { mu: 1.0 }, compression_rate: 1e-2 }\n",
+    );
+    let c = load(&file).unwrap();
+    let summary = run(&c, &on_cpu(), &|_, _| {}).unwrap();
+    assert_eq!(summary.done.len(), 1);
+    let store = Store::open(&c.store()).unwrap();
+    let packing = expand(&c.spec).into_iter().find(|j| j.kind() == JobKind::Packing).unwrap();
+    let (_, _, data) = store.read_job_data(&packing.id).unwrap();
+    assert_eq!(data.results["pressure_target_reached"], 0.0, "{:?}", data.results);
+    let said = data.warnings.lines().find(|w| w.contains("target not reached")).unwrap_or_else(|| panic!("{:?}", data.warnings));
+    assert!(said.contains("breaks the box rule") && said.contains("give more rods"), "{said}");
+    assert!(said.contains(&format!("{:.4e}", data.results["pressure"])), "the pressure reached: {said}");
+}
+
 /// A frictional packing is a run of stints in the executor's one loop: stopped twice in its compression,
 /// then in the middle of its relaxation (whose checkpoint, written before it, is the compression's end),
 /// and resumed, it stores the packing of an uninterrupted run to the bit, and each stop leaves a

@@ -233,6 +233,25 @@ pub enum FrictionalStop {
     BoxRule { phi: Real, reason: String },
 }
 
+impl FrictionalStop {
+    /// Why a packing that stopped here is not the one its target asked for, in words that name the fix
+    /// (`None` where the target was met); `pressure` is the packing's, `phi` its volume fraction.
+    pub fn warning(&self, pressure: Real, phi: Real) -> Option<String> {
+        match self {
+            FrictionalStop::Reached => None,
+            FrictionalStop::MaxRelaxations { relaxations } => Some(format!(
+                "target not reached: the relaxed pressure is {pressure:.4e} at phi {phi:.6} after {relaxations} relaxations, \
+                 the most allowed: each relaxation lost the pressure its compression had reached; a wider pressure_tolerance, \
+                 or a slower compression_rate"
+            )),
+            FrictionalStop::BoxRule { phi: next, reason } => Some(format!(
+                "target not reached: pressure {pressure:.4e} at phi {phi:.6}; the next compression, to phi {next:.4}, breaks the \
+                 box rule ({reason}): give more rods"
+            )),
+        }
+    }
+}
+
 /// What the run is doing next (public for the layout of its checkpoint: `rodpack_campaign::kept`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Stage {
