@@ -46,7 +46,7 @@ curve_columns = [
 curves = done[done.kind.isin(["quasistatic", "ramp"])].reindex(columns=curve_columns)
 curves["crossover_over_mu"] = curves["crossover_strain"] / curves["mu"]
 # every zero-rate curve's small-strain modulus and where it stops being linear (figures.linear_range_of),
-# from its series: near jamming the default window of the mu = 10 curves, [1e-4, 1e-3], lies past that strain
+# from its series: near jamming the default window of the mu = 10 curves (to 1e-3, its line set by its largest strains) lies past that strain
 campaign = rodpack.open(store)
 ranges = [figures.linear_range_of(campaign, row) for _, row in curves.iterrows()]
 curves["linear_modulus"] = [r.modulus for r in ranges]
