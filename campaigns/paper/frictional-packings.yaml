@@ -25,11 +25,16 @@
 # preparation its start; sliding rare), as in the crossover study. On seed 1, g_0: the frictionless
 # quasistatic, whose start drops the springs and relaxes the packing without them (it is not in balance
 # without them; whether it stays jammed, and at what z and pressure, is in the run's start and first
-# samples). g at the preparation mu is left for a second pass.
+# samples). Then g at each packing's own preparation mu (the issue's "the other"): the frictional
+# quasistatic start-up with the law the packing was jammed with, from its springs, over 1.5 mu (past six
+# crossovers at these pressures), the crossover study's schedule for that mu; one block per mu, chosen by
+# `packings: { preparation_mu: ... }` (mu = 0's is the g_0 block's frictionless run on seed 1).
 #
 # The plan: 100 jobs (40 packings), about 34 h of one core at 8.7e5 particle-steps/s: the 1e-3 grids 3.8 h
 # (alpha 10: 72 min, alpha 20: 2.6 h), the slow 1e-4 grids 30 h, the shear jobs 37 min (FIRE assumed:
-# plan.rs). The plan's compression is measured right (docs/model-notes.md, "Frictional preparation": 29396
+# plan.rs). The 32 jobs at the preparation's own mu (added 2026-12-25, after the first 100) plan at 20 min
+# more (27.6 h in all at the 1.09e6 particle-steps/s calibrated then); their relaxations to a relative
+# tolerance will cost more than the plan's assumed FIRE iterations. The plan's compression is measured right (docs/model-notes.md, "Frictional preparation": 29396
 # MD steps of 918 rods in 21-27 s of CPU); the relaxations and the shear jobs are its assumptions.
 # Measured on the shared 2-core VM: docs/paper.md, "Below z = 8".
 name: paper-frictional-packings
@@ -54,3 +59,37 @@ protocols:
     strain_step: 1.0e-4
     final_strain: 1.0e-3
     packings: [{ seed: 1 }]
+  # g at the preparation's own friction (each block on the packings jammed with its mu); the first
+  # increments relaxed to a hundredth of their load (the plan's note without it: up to 0.11 of it left)
+  - kind: quasistatic
+    law: { mu: 1.0e-3 }
+    packings: { preparation_mu: 1.0e-3 }
+    first_strain: 1.0e-8
+    relative_tolerance: 0.01
+    strain_steps_per_decade: 5
+    strain_step: 3.75e-5
+    final_strain: 1.5e-3
+  - kind: quasistatic
+    law: { mu: 1.0e-2 }
+    packings: { preparation_mu: 1.0e-2 }
+    first_strain: 1.0e-8
+    relative_tolerance: 0.01
+    strain_steps_per_decade: 5
+    strain_step: 3.75e-4
+    final_strain: 1.5e-2
+  - kind: quasistatic
+    law: { mu: 0.1 }
+    packings: { preparation_mu: 0.1 }
+    first_strain: 1.0e-8
+    relative_tolerance: 0.01
+    strain_steps_per_decade: 5
+    strain_step: 3.75e-3
+    final_strain: 0.15
+  - kind: quasistatic
+    law: { mu: 1.0 }
+    packings: { preparation_mu: 1.0 }
+    first_strain: 1.0e-8
+    relative_tolerance: 0.01
+    strain_steps_per_decade: 5
+    strain_step: 7.5e-3
+    final_strain: 1.5

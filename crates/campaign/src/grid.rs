@@ -322,8 +322,8 @@ pub enum PackingChoice {
 impl<'de> Deserialize<'de> for PackingChoice {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let read = MappingOrList::<PackingSelector> {
-            expecting: "a selector of packings (grid, alpha, phi, seed, pressure) or a list of selectors",
-            empty: "an empty list of selectors chooses no packing; give a selector (grid, alpha, phi, seed, pressure), or leave \
+            expecting: "a selector of packings (grid, alpha, phi, seed, pressure, preparation_mu) or a list of selectors",
+            empty: "an empty list of selectors chooses no packing; give a selector (grid, alpha, phi, seed, pressure, preparation_mu), or leave \
                     `packings` out to run from every packing",
             value: PhantomData,
         };
@@ -350,8 +350,9 @@ impl PackingChoice {
 }
 
 /// One selector of `packings:`: the packings of the named grids (`grid`, each a grid's `name`) whose
-/// `alpha`, `phi`, `seed` and target `pressure` are each among the values listed, for the keys it gives
-/// (a packing without a target pressure has none, so `pressure` chooses only packings that have one). Numbers compare
+/// `alpha`, `phi`, `seed`, target `pressure` and `preparation_mu` are each among the values listed, for the
+/// keys it gives (a packing without a target pressure or a preparation law has none, so `pressure` and
+/// `preparation_mu` choose only packings that have one). Numbers compare
 /// exactly: both sides are read from the file by the same parser, so `0.11` chooses the packings of
 /// `phi: [0.10, 0.11]` and `0.110` is the same value, while `0.1100001` is another.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -370,6 +371,10 @@ pub struct PackingSelector {
     /// Target pressures (`pressure:` of the packing grid).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pressure: Option<OneOrMany<f64>>,
+    /// The friction a packing was jammed with (`law: { mu: ... }` of the packing grid; 0 for the frictional
+    /// preparation's own frictionless limit). A packing of the frictionless FIRE preparation has none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preparation_mu: Option<OneOrMany<f64>>,
 }
 
 impl PackingSelector {
@@ -383,11 +388,13 @@ impl PackingSelector {
             && among(&self.phi, Some(packing.phi))
             && among(&self.seed, packing.seed)
             && among(&self.pressure, packing.pressure)
+            && among(&self.preparation_mu, packing.preparation_mu)
     }
 }
 
 /// What a selector sees of a packing from one grid that gives it: the grid's name and the packing's
-/// `alpha`, `phi`, `seed` (none for an imported packing) and target pressure (none without one).
+/// `alpha`, `phi`, `seed` (none for an imported packing), target pressure (none without one) and the
+/// friction it is jammed with (none for the frictionless FIRE preparation).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Candidate<'a> {
     pub grid: Option<&'a str>,
@@ -395,6 +402,7 @@ pub struct Candidate<'a> {
     pub phi: f64,
     pub seed: Option<u64>,
     pub pressure: Option<f64>,
+    pub preparation_mu: Option<f64>,
 }
 
 /// A setting of a protocol block that takes a list of values, an axis of the block's grid, by its key:

@@ -185,7 +185,8 @@ fn packings<'s>(spec: &'s CampaignSpec, merged: &mut Merged) -> Vec<(Job, Vec<Ca
                 PackingOrigin::Imported { .. } => None,
             };
             let pressure = packing.pressure.map(|t| t.pressure);
-            let view = Candidate { grid: grid.name.as_deref(), alpha: packing.alpha, phi: packing.phi, seed, pressure };
+            let preparation_mu = packing.friction.map(|f| f.law.mu);
+            let view = Candidate { grid: grid.name.as_deref(), alpha: packing.alpha, phi: packing.phi, seed, pressure, preparation_mu };
             let mut job = Job::new(JobSpec::Packing(packing));
             seen.entry(job.id.clone()).or_default().push(view);
             if let Some(imported) = grid.imported.as_ref().filter(|_| !merged.first.contains_key(&job.id)) {

@@ -329,7 +329,8 @@ impl Checker<'_> {
                 }
             }
             // the packings of the named grids (of all, without `grid`), against which each key is held
-            let by_grid = PackingSelector { grid: selector.grid.clone(), alpha: None, phi: None, seed: None, pressure: None };
+            let by_grid =
+                PackingSelector { grid: selector.grid.clone(), alpha: None, phi: None, seed: None, pressure: None, preparation_mu: None };
             let of_grids: Vec<&Candidate> = views.iter().flatten().filter(|c| by_grid.chooses(c)).collect();
             let within = match &grids {
                 Some(g) => format!(" of grid {}", g.join(", ")),
@@ -339,6 +340,7 @@ impl Checker<'_> {
             self.listed(&key("phi"), &selector.phi, of_grids.iter().map(|c| Some(c.phi)), &within)?;
             self.listed(&key("seed"), &selector.seed, of_grids.iter().map(|c| c.seed), &within)?;
             self.listed(&key("pressure"), &selector.pressure, of_grids.iter().map(|c| c.pressure), &within)?;
+            self.listed(&key("preparation_mu"), &selector.preparation_mu, of_grids.iter().map(|c| c.preparation_mu), &within)?;
             if !views.iter().flatten().any(|c| selector.chooses(c)) {
                 return Err(self.fail(
                     &path,

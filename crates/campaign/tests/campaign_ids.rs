@@ -9,6 +9,8 @@
 //! same day when they gained `relative_tolerance` (a new numerical rule: new jobs, the four run without
 //! it stay in the store under their old ids); its 12 frictionless jobs from `1e-10` came last (the 182
 //! before them keeping theirs), then the 18 of `mu` 1e-2 to 1 in the `1e-10` block (the 194 keeping theirs).
+//! `campaigns/paper/frictional-packings.yaml`'s 32 jobs at each packing's own preparation `mu` came after
+//! its 100 (2026-12-25), which kept theirs.
 
 use rodpack_campaign::jobs::expand;
 use rodpack_campaign::load::load;

@@ -210,6 +210,32 @@ protocols:
     assert!(err.contains("packings.pressure") && err.contains("0.0001") && err.contains("0.001"), "{err}");
 }
 
+/// Packings jammed with friction are chosen by the friction they were jammed with: a block at each
+/// packing's own `mu` (issue 25: `g` at the preparation's friction beside the paper's `mu = 10`) pairs a
+/// selector with a law; the FIRE-prepared packing has no preparation friction, and a value no packing has
+/// is refused with the ones there are.
+#[test]
+fn a_selector_chooses_packings_by_the_friction_they_were_jammed_with() {
+    let text = "name: f
+packing:
+  - { n: 150, alpha: 1.0, phi: 0.74, seed: 1 }
+  - { n: 150, alpha: 1.0, phi: 0.74, seed: 1, law: { mu: [0.0, 0.1, 1.0] } }
+protocols:
+  - { kind: quasistatic, law: { mu: 10 }, strain_step: 1.0e-4, final_strain: 1.0e-3 }
+  - { kind: quasistatic, law: { mu: 0.1 }, strain_step: 1.0e-3, final_strain: 1.0e-2, packings: { preparation_mu: MU } }
+";
+    let jobs = expand(&parse("f.yaml", &text.replace("MU", "0.1")).unwrap_or_else(|e| panic!("{e}")));
+    let jammed_with = |id: &str| jobs.iter().find(|j| j.id == id).and_then(|p| p.real("preparation_mu"));
+    let own: Vec<Option<f64>> =
+        jobs.iter().filter(|j| j.real("mu") == Some(0.1)).map(|j| jammed_with(j.depends_on.as_deref().unwrap())).collect();
+    assert_eq!(own, vec![Some(0.1)], "one packing jammed at mu 0.1");
+    assert_eq!(jobs.iter().filter(|j| j.real("mu") == Some(10.0)).count(), 4, "every packing, the FIRE one included");
+    let zero = expand(&parse("f.yaml", &text.replace("MU", "0.0")).unwrap());
+    assert_eq!(zero.iter().filter(|j| j.real("mu") == Some(0.1)).count(), 1, "mu 0 is the MD compression's, not FIRE's");
+    let err = parse("f.yaml", &text.replace("MU", "0.01")).unwrap_err().to_string();
+    assert!(err.contains("packings.preparation_mu") && err.contains("0, 0.1, 1"), "{err}");
+}
+
 /// A quasistatic run's increment is checked against its own final strain and first increment: paired, a
 /// step larger than another run's final strain is fine; a run whose own step exceeds its final strain is not.
 #[test]

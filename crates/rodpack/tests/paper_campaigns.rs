@@ -80,12 +80,23 @@ fn the_full_campaigns_sweeps_run_from_one_packing_per_alpha() {
 }
 
 /// frictional-packings.yaml (issue 25): 40 packings of the frictional preparation, mu 0 and 1e-3 ... 1 at
-/// two pressures, alpha 10 and 20; g_inf at mu = 10 on every one, g_0 on the 20 of seed 1.
+/// two pressures, alpha 10 and 20; g_inf at mu = 10 on every one, g_0 on the 20 of seed 1, and each packing
+/// jammed with friction sheared at its own preparation mu (8 a mu).
 #[test]
 fn the_frictional_packings_campaign_jams_with_five_mu_and_shears_every_packing_at_mu_10() {
     let p = plan("frictional-packings");
     let jobs: Vec<u64> = p["blocks"].as_array().unwrap().iter().map(|b| b["jobs"].as_u64().unwrap()).collect();
-    assert_eq!(jobs, [10, 10, 10, 10, 40, 20]);
+    assert_eq!(jobs, [10, 10, 10, 10, 40, 20, 8, 8, 8, 8]);
+    let by_id: std::collections::HashMap<&str, &serde_json::Value> =
+        p["jobs"].as_array().unwrap().iter().map(|j| (j["id"].as_str().unwrap(), j)).collect();
+    let own = p["jobs"].as_array().unwrap().iter().filter(|j| {
+        let mu = j["parameters"]["mu"].as_f64();
+        j["kind"] == "quasistatic" && mu.is_some_and(|m| m < 10.0)
+    });
+    for j in own {
+        let packing = by_id[j["depends_on"].as_str().unwrap()];
+        assert_eq!(j["parameters"]["mu"], packing["parameters"]["preparation_mu"], "sheared at its own friction");
+    }
     assert_eq!(values(&p, "packing", "preparation_mu"), [0.0, 1e-3, 1e-2, 0.1, 1.0]);
     assert_eq!(values(&p, "packing", "pressure_target"), [1e-4, 1e-3]);
     let g_inf = p["jobs"].as_array().unwrap().iter().filter(|j| j["kind"] == "quasistatic" && j["parameters"]["mu"].as_f64() == Some(10.0));
