@@ -17,7 +17,7 @@ use std::ops::Deref;
 /// One sample. `F` is [`ContactForces`]; `Sample<()>` is a sample as runs kept it before the forces were
 /// recorded (their checkpoints' format 1: the same bytes as the bare `Observables`), read back by
 /// [`Sample::before_forces`].
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample<F = ContactForces> {
     pub observed: Observables,
     pub forces: F,
@@ -32,6 +32,13 @@ impl Sample {
     /// A sample with these observables and no contact forces known (NaN; the count zero).
     pub fn without_forces(observed: Observables) -> Self {
         Sample { observed, forces: ContactForces::unknown() }
+    }
+}
+
+/// Zero observables with their forces unknown (the last sample of a run that has none).
+impl Default for Sample {
+    fn default() -> Self {
+        Sample::without_forces(Observables::default())
     }
 }
 
