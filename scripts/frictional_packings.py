@@ -16,7 +16,7 @@ import pandas as pd
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "python"))
 import rodpack  # noqa: E402
-from rodpack import analysis  # noqa: E402
+from rodpack import figures  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 G_INF_MU = 10.0
@@ -48,7 +48,7 @@ def g_inf_of(curves: pd.DataFrame) -> pd.DataFrame:
 
 campaign = rodpack.open(store)
 mine = done[done.kind.isin(["quasistatic", "ramp"])].copy()
-ranges = [analysis.linear_range(*campaign.series(i)[["strain", "shear_stress"]].to_numpy().T) for i in mine["id"]]
+ranges = [figures.linear_range_of(campaign, row) for _, row in mine.iterrows()]
 mine["linear_modulus"], mine["linear_limit"] = [r.modulus for r in ranges], [r.limit for r in ranges]
 packings = packings.merge(g_inf_of(mine), on="id", how="left")
 
@@ -90,4 +90,20 @@ for name in ("g_inf", "g_inf_linear"):
 
 print(packings.drop(columns=["id"]).to_string(index=False, float_format=lambda v: f"{v:.5g}"))
 packings.to_csv(ROOT / "docs" / "frictional-packings.csv", index=False, float_format="%.6g")
-print(f"\n{len(done)} of {len(jobs)} jobs of the study done; wrote docs/frictional-packings.csv")
+
+# each packing sheared at the friction it was jammed with (the blocks with `packings: { preparation_mu }`),
+# beside its g_inf: the contacts at the Coulomb cap slide at once under the same friction
+own = mine[(mine["kind"] == "quasistatic") & (mine["mu"] > 0) & (mine["mu"] < G_INF_MU)].copy()
+if not own.empty:
+    of_packing = packings.set_index("id")
+    own["preparation_mu"] = own["packing"].map(of_packing["preparation_mu"])
+    own = own[own["mu"] == own["preparation_mu"]]
+    for name in ("alpha", "seed", "pressure_target", "contact_number", "at_cap_fraction", "g_inf", "g_inf_linear"):
+        own[name] = own["packing"].map(of_packing[name])
+    own["linear_over_g_inf"] = own["linear_modulus"] / own["g_inf_linear"]
+    columns = ["alpha", "seed", "pressure_target", "mu", "contact_number", "at_cap_fraction", "modulus", "linear_modulus", "g_inf_linear",
+               "linear_over_g_inf", "linear_limit", "crossover_strain", "crossover_estimate", "plateau_stress", "large_strain_modulus"]
+    print("\nsheared at the preparation's own mu (small-strain modulus against the same packing's g_inf at small strain):")
+    print(own.sort_values(["alpha", "pressure_target", "mu", "seed"])[columns].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    own[["id", "packing"] + columns].to_csv(ROOT / "docs" / "frictional-own-mu.csv", index=False, float_format="%.6g")
+print(f"\n{len(done)} of {len(jobs)} jobs of the study done; wrote docs/frictional-packings.csv (and docs/frictional-own-mu.csv)")
