@@ -155,7 +155,7 @@ impl OscillateRun {
                 max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
                 time_step_over_network_limit: backend.time_step() / backend.stability_limit(),
                 fire_residual: None,
-                momentum_per_particle: momentum_per_particle(&samples, backend.particle_count()),
+                momentum_per_particle: momentum_per_particle(samples.iter().map(|s| &s.observed), backend.particle_count()),
             },
             cost: self.meter.cost(backend),
             spec,

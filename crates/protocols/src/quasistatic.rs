@@ -422,7 +422,7 @@ impl QuasistaticRun {
                 max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
                 time_step_over_network_limit: Real::NAN,
                 fire_residual: Some(residual),
-                momentum_per_particle: momentum_per_particle(&samples, backend.particle_count()),
+                momentum_per_particle: momentum_per_particle(samples.iter().map(|s| &s.observed), backend.particle_count()),
             },
             cost: meter.cost(backend),
             spec,

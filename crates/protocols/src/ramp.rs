@@ -159,7 +159,7 @@ impl RampRun {
             max_overlap_ratio: self.samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
             time_step_over_network_limit: self.time_step_over_network_limit,
             fire_residual: None,
-            momentum_per_particle: momentum_per_particle(&self.samples, backend.particle_count()),
+            momentum_per_particle: momentum_per_particle(self.samples.iter().map(|s| &s.observed), backend.particle_count()),
         };
         let law = self.spec.law;
         let inputs = WindowInputs::of(

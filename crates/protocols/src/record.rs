@@ -91,8 +91,8 @@ impl ErrorIndicators {
 }
 
 /// Largest `|sum m u| / N` over these samples.
-pub fn momentum_per_particle<S: std::ops::Deref<Target = rodpack_engine::observables::Observables>>(samples: &[S], n: usize) -> Real {
-    samples.iter().map(|o| o.momentum.norm() / n.max(1) as Real).fold(0.0, Real::max)
+pub fn momentum_per_particle<'a>(samples: impl IntoIterator<Item = &'a rodpack_engine::observables::Observables>, n: usize) -> Real {
+    samples.into_iter().map(|o| o.momentum.norm() / n.max(1) as Real).fold(0.0, Real::max)
 }
 
 /// Reported to the caller's callback after every sample, and during a minimisation (the protocols print

@@ -139,7 +139,7 @@ pub fn run_case(case: &Case, scale: usize, make: &dyn Fn(Configuration) -> Resul
         steps: s.steps,
         budget_residual: e.balance_residual.abs() / e.work.abs().max(e0),
         max_overlap_ratio: samples.iter().map(|o| o.max_overlap_ratio).fold(0.0, Real::max),
-        momentum_per_particle: momentum_per_particle(&samples.iter().collect::<Vec<_>>(), b.particle_count()),
+        momentum_per_particle: momentum_per_particle(&samples, b.particle_count()),
         time_step_over_network_limit: b.time_step() / b.stability_limit(),
         final_strain: last.strain,
         contacts: last.contacts,

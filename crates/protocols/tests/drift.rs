@@ -32,7 +32,7 @@ fn a_million_steps_of_shear_keep_the_budget_the_momentum_and_the_contact_number(
     let last = samples.last().unwrap();
     let e = &last.energies;
     let budget = e.balance_residual.abs() / e.work.abs();
-    let momentum = momentum_per_particle(&samples.iter().collect::<Vec<_>>(), n);
+    let momentum = momentum_per_particle(&samples, n);
     let mean_z = |a: usize, b: usize| samples[a..b].iter().map(|o| o.contact_number).sum::<f64>() / (b - a) as f64;
     let (z2, z4) = (mean_z(chunks as usize / 4, chunks as usize / 2), mean_z(3 * chunks as usize / 4, chunks as usize));
     println!(
