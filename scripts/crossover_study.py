@@ -10,6 +10,7 @@ rewriting both from the store: run it again as the study goes on.
 import pathlib
 import sys
 
+import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "python"))
@@ -78,4 +79,37 @@ if not onsets.empty:
         ["alpha", "seed", "pressure_target", "mu", "sliding_onset", "crossover_strain", "crossover_estimate", "onset_over_estimate", "crossover_over_estimate"]
     ].to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     print(onsets.groupby(["alpha", "pressure_target"])["onset_over_estimate"].describe()[["count", "min", "50%", "max"]].to_string(float_format=lambda v: f"{v:.3g}"))
+# the mu = 10 curves' contacts over the start-up: the softening past the linear range is contacts opening
+if not infinite.empty:
+    rows = []
+    for packing, r in infinite.iterrows():
+        s = campaign.series(r["id"])
+        rows.append({"alpha": r["alpha"], "seed": r["seed"], "pressure_target": r["pressure_target"], "z_first": s["contact_number"].iloc[0],
+                     "z_last": s["contact_number"].iloc[-1], "most_sliding": int(s["sliding_contacts"].max())})
+    print("\nmu = 10: z at the first and last sample, and the most contacts sliding at any sample:")
+    print(pd.DataFrame(rows).sort_values(["alpha", "pressure_target", "seed"]).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+
+
+def line_slope(series, lo, hi):
+    """The least-squares slope of the stress over the samples in [lo, hi]."""
+    inside = series[(series["strain"] >= lo * (1 - 1e-9)) & (series["strain"] <= hi * (1 + 1e-9))]
+    return float(np.polyfit(inside["strain"], inside["shear_stress"], 1)[0]) if len(inside) > 1 else float("nan")
+
+
+# the MD check: every ramp beside the zero-rate start-up on its packing at its mu, fitted over the same
+# windows, and the stress change from the first sample at common strains (docs/paper.md, "The MD check")
+ramps = done[done.kind == "ramp"]
+for _, ramp in ramps.iterrows():
+    zero = done[(done.kind == "quasistatic") & (done.packing == ramp["packing"]) & (done["mu"] == ramp["mu"]) & (done["cycles"].fillna(0) == 0)]
+    if zero.empty:
+        continue
+    a, b = campaign.series(ramp["id"]), campaign.series(zero.iloc[0]["id"])
+    print(f"\nMD check: ramp {ramp['id']} (rate {ramp['strain_rate']:g}) against zero rate {zero.iloc[0]['id']}, alpha {ramp['alpha']:g}, "
+          f"pressure {ramp['pressure_target']:g}, mu {ramp['mu']:g}")
+    for lo, hi in [(1e-4, 1e-3), (5.5e-5, 2e-4)]:
+        x, y = line_slope(a, lo, hi), line_slope(b, lo, hi)
+        print(f"  slope over [{lo:g}, {hi:g}]: ramp {x:.4g}, zero rate {y:.4g}, ratio {x / y:.3f}")
+    change = lambda s, g: float(np.interp(g, s["strain"], s["shear_stress"] - s["shear_stress"].iloc[0]))
+    print("  stress change, ramp over zero rate: " + ", ".join(f"{g:g}: {change(a, g) / change(b, g):.3f}" for g in (1e-5, 1e-4, 1e-3, 5e-3, 1e-2) if g <= a["strain"].max()))
+
 print(f"\n{len(done)} of {len(jobs)} jobs done; wrote docs/crossover-packings.csv, docs/crossover-curves.csv")
