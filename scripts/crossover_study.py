@@ -84,9 +84,14 @@ if not infinite.empty:
     rows = []
     for packing, r in infinite.iterrows():
         s = campaign.series(r["id"])
-        rows.append({"alpha": r["alpha"], "seed": r["seed"], "pressure_target": r["pressure_target"], "z_first": s["contact_number"].iloc[0],
-                     "z_last": s["contact_number"].iloc[-1], "most_sliding": int(s["sliding_contacts"].max())})
-    print("\nmu = 10: z at the first and last sample, and the most contacts sliding at any sample:")
+        row = {"alpha": r["alpha"], "seed": r["seed"], "pressure_target": r["pressure_target"], "z_first": s["contact_number"].iloc[0],
+               "z_last": s["contact_number"].iloc[-1], "most_sliding": int(s["sliding_contacts"].max())}
+        # the samples' own forces, where the run recorded them (NaN before the build that did)
+        for name in ("median_normal_force", "one_cap_rod_fraction"):
+            values = s[name] if name in s else pd.Series([float("nan")])
+            row[f"{name}_first"], row[f"{name}_last"] = values.iloc[0], values.iloc[-1]
+        rows.append(row)
+    print("\nmu = 10: z, the median normal force and the cap fraction at the first and last sample, and the most contacts sliding at any sample:")
     print(pd.DataFrame(rows).sort_values(["alpha", "pressure_target", "seed"]).to_string(index=False, float_format=lambda v: f"{v:.4g}"))
 
 
