@@ -98,7 +98,7 @@ if not infinite.empty:
 def line_slope(series, lo, hi):
     """The least-squares slope of the stress over the samples in [lo, hi]."""
     inside = series[(series["strain"] >= lo * (1 - 1e-9)) & (series["strain"] <= hi * (1 + 1e-9))]
-    return float(np.polyfit(inside["strain"], inside["shear_stress"], 1)[0]) if len(inside) > 1 else float("nan")
+    return analysis.line_fit(inside["strain"], inside["shear_stress"]).slope
 
 
 # the MD check: every ramp beside the zero-rate start-up on its packing at its mu, fitted over the same
