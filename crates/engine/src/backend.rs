@@ -100,6 +100,13 @@ pub trait Backend {
     /// `hooks.interrupt` is set: at the next iteration on the host, after the submit in flight on a
     /// device (a second or less). The state is then where FIRE stood, at rest.
     fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> Result<FireReport, EngineError>;
+    /// Whether [`Backend::minimise_with`] keeps a minimisation under way and goes on with a kept one
+    /// ([`FireHooks::keep`], [`FireHooks::resume`]), without friction: the CPU backend does; a device
+    /// backend, whose FIRE control lives on the device, neither keeps nor resumes (a caller then starts a
+    /// minimisation afresh from the kept state).
+    fn resumes_minimisations(&self) -> bool {
+        false
+    }
 
     /// Observables of the current state.
     fn observe(&self) -> Observables;

@@ -8,6 +8,7 @@
 //! moved back by half a step and the velocities are zeroed. Convergence: the largest force and the largest
 //! torque over half length both fall under the tolerance.
 
+use crate::state::SystemState;
 use crate::vec3::Real;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -142,11 +143,31 @@ pub struct FireHooks<'a> {
     /// Once set (by a signal handler, say), the minimisation stops at its next iteration (on a device,
     /// after the submit in flight) and its report says [`FireStopped::Interrupted`].
     pub interrupt: Option<&'a AtomicBool>,
+    /// Keeps the minimisation under way where it asks to, and where it is interrupted, so that it can be
+    /// resumed ([`FireHooks::resume`]); only where the backend resumes minimisations
+    /// ([`crate::backend::Backend::resumes_minimisations`]) and without friction: elsewhere it is never
+    /// called.
+    pub keep: Option<&'a mut dyn FireKeeping>,
+    /// Go on with this minimisation instead of starting one: the backend holds the state it was kept with
+    /// (imported, velocities included), and the run goes on from there to the same bits as one never
+    /// stopped. With the options it was started with; those of the call matter only for the time limit
+    /// and the progress reports. Refused where the backend does not resume minimisations, and with friction.
+    pub resume: Option<FireRun>,
 }
 
 impl<'a> FireHooks<'a> {
     pub fn new(progress: &'a mut dyn FnMut(&FireProgress), interrupt: Option<&'a AtomicBool>) -> Self {
-        FireHooks { progress, interrupt }
+        FireHooks { progress, interrupt, keep: None, resume: None }
+    }
+
+    /// These hooks, keeping the minimisation in `keep`.
+    pub fn keeping(self, keep: Option<&'a mut dyn FireKeeping>) -> Self {
+        FireHooks { keep, ..self }
+    }
+
+    /// These hooks, going on with `run` (see [`FireHooks::resume`]).
+    pub fn resuming(self, resume: Option<FireRun>) -> Self {
+        FireHooks { resume, ..self }
     }
 
     /// Whether the caller asked the minimisation to stop.
@@ -155,9 +176,29 @@ impl<'a> FireHooks<'a> {
     }
 }
 
+/// Where a minimisation is kept from ([`FireHooks::keep`]): a campaign's job file, say.
+pub trait FireKeeping {
+    /// Whether to keep the minimisation now: asked every [`FireOptions::progress_every`] iterations.
+    fn due(&mut self) -> bool;
+    /// Keep it: the backend's state at this iteration (velocities included; its own skin, not FIRE's) and
+    /// the run. Called where [`FireKeeping::due`] said so, and once more where the minimisation is
+    /// interrupted.
+    fn keep(&mut self, state: SystemState, run: FireRun);
+}
+
+/// A minimisation under way, as it is kept: FIRE's control, its stall watch, and the report so far (its
+/// `iterations` the iteration it stands at). With the backend's state at that iteration, it is all a
+/// minimisation needs to go on ([`FireHooks::resume`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FireRun {
+    pub control: FireControl,
+    pub stall: StallWatch,
+    pub report: FireReport,
+}
+
 /// The test of [`FireOptions::stall_iterations`]: the best energy and residual, and the iteration of the
 /// last progress on either. The device runs the same rule (`shaders/minimise.wgsl`, `fire_check`).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StallWatch {
     best_energy: Real,
     best_residual: Real,
@@ -355,7 +396,7 @@ pub enum FireAction {
 }
 
 /// The scalar state of FIRE 2.0. `dt` is in absolute time units.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FireControl {
     pub dt: Real,
     pub alpha: Real,

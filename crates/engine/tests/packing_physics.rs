@@ -9,7 +9,7 @@
 
 mod common;
 use common::*;
-use rodpack_engine::fire::FireStopped;
+use rodpack_engine::fire::{FireControl, FireKeeping, FireRun, FireStopped, StallWatch};
 use rodpack_engine::prelude::*;
 
 /// A dense random packing, not relaxed: many overlaps of every kind.
@@ -322,6 +322,67 @@ fn an_interrupted_minimisation_stops_at_once_and_says_so(make: Factory) {
     assert!(b.observe().energies.kinetic() == 0.0, "ends at rest");
 }
 
+/// Keeps what a minimisation's [`FireKeeping`] is given: the first time it is due, and where it is
+/// interrupted (the keeper sets the interrupt on its first keep).
+struct Keeper<'a> {
+    due_at_call: usize,
+    calls: usize,
+    kept: Vec<(SystemState, FireRun)>,
+    interrupt: &'a std::sync::atomic::AtomicBool,
+}
+
+impl FireKeeping for Keeper<'_> {
+    fn due(&mut self) -> bool {
+        self.calls += 1;
+        self.calls == self.due_at_call
+    }
+    fn keep(&mut self, state: SystemState, run: FireRun) {
+        self.kept.push((state, run));
+        self.interrupt.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+/// A minimisation kept mid-way, and kept again where it is then interrupted, goes on from either (in a new
+/// backend that imports the kept state) to the same bits as one never stopped: the packing, every entry of
+/// its report and trace. A backend that does not resume minimisations never keeps one, and refuses to go on
+/// with one.
+fn a_kept_minimisation_goes_on_to_the_bits_of_one_never_stopped(make: Factory) {
+    let c = random_configuration(150, 2.0, 0.62, 5, SKIN).unwrap();
+    let start = at_rest(c, ContactParameters::elastic());
+    let o = FireOptions { force_tolerance: 1e-10, progress_every: 100, trace_every: 50, ..Default::default() };
+    let mut whole = make(&start, false);
+    let whole_report = whole.minimise(&o).unwrap();
+    assert!(whole_report.converged && whole_report.iterations > 400, "{} iterations", whole_report.iterations);
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let mut keeper = Keeper { due_at_call: 2, calls: 0, kept: vec![], interrupt: &stop };
+    let mut b = make(&start, false);
+    let stopped = b.minimise_with(&o, FireHooks::new(&mut |_| {}, Some(&stop)).keeping(Some(&mut keeper))).unwrap();
+    if !b.resumes_minimisations() {
+        assert!(keeper.kept.is_empty() && stopped.converged, "kept by a backend that does not resume: {stopped:?}");
+        let run = FireRun { control: FireControl::new(&o, 1.0), stall: StallWatch::new(&o), report: FireReport::default() };
+        let refused = b.minimise_with(&o, FireHooks::new(&mut |_| {}, None).resuming(Some(run)));
+        assert!(matches!(refused, Err(EngineError::NotOnThisBackend(_))), "{refused:?}");
+        return;
+    }
+    assert!(stopped.interrupted(), "{stopped:?}");
+    let at: Vec<u64> = keeper.kept.iter().map(|(_, run)| run.report.iterations).collect();
+    assert_eq!(at, [200, 201], "kept when due (the second report), then where interrupted");
+    assert!(keeper.kept[0].0.velocities.iter().any(|v| v.norm() > 0.0), "kept in motion");
+    let whole_state = whole.export_state();
+    // the pairs listed apart depend on when the list was built; those in contact do not (in words: their
+    // reference overlap is NaN, and Debug writes every number so that it reads back to its bits)
+    let touching = |s: &SystemState| format!("{:?}", s.contacts.iter().filter(|c| c.in_contact).collect::<Vec<_>>());
+    for (state, run) in keeper.kept {
+        let mut resumed = make(&state, false);
+        let report = resumed.minimise_with(&o, FireHooks::new(&mut |_| {}, None).resuming(Some(run))).unwrap();
+        assert_eq!(report, whole_report, "the report of the resumed minimisation");
+        let end = resumed.export_state();
+        assert_eq!(end.configuration, whole_state.configuration, "the packing");
+        assert_eq!(end.skin, whole_state.skin, "the backend's own skin, not FIRE's");
+        assert_eq!(touching(&end), touching(&whole_state), "the contacts");
+    }
+}
+
 fn a_time_step_above_the_stability_limit_is_refused_with_the_limit() {
     let mut b = dense_random(200, 2.0, 0.4, 1, ContactParameters::standard(0.5));
     let limit = b.stability_limit();
@@ -387,6 +448,7 @@ fn main() {
         the_minimisation_does_not_depend_on_the_neighbour_skin,
         fire_that_cannot_improve_stops_as_stalled_with_the_diagnosis,
         an_interrupted_minimisation_stops_at_once_and_says_so,
+        a_kept_minimisation_goes_on_to_the_bits_of_one_never_stopped,
     );
     cases.extend(cases!(test: relabelling_the_particles_changes_no_force, virial_shear_stress_is_the_strain_derivative_of_the_elastic_energy, one_and_two_threads_give_bit_identical_results, a_frictionless_scene_allocates_no_contact_history, a_time_step_above_the_stability_limit_is_refused_with_the_limit, a_box_smaller_than_three_rod_lengths_is_refused_with_the_rods_needed));
     harness::run(cases);

@@ -3,26 +3,31 @@
 
 use super::{rotate_axis, CpuBackend};
 use crate::contact::{CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, UncappedSpring};
-use crate::fire::{FireAction, FireControl, FireHooks, FireOptions, FireProgress, FireReport, FireStopped, StallWatch};
+use crate::error::EngineError;
+use crate::fire::{FireAction, FireControl, FireHooks, FireOptions, FireProgress, FireReport, FireRun, FireStopped, StallWatch};
 use crate::time_step::fire_stability_limit;
 use crate::vec3::{Real, Vec3};
 use rayon::prelude::*;
 
 impl CpuBackend {
-    pub(super) fn fire(&mut self, o: &FireOptions, hooks: FireHooks) -> FireReport {
+    pub(super) fn fire(&mut self, o: &FireOptions, hooks: FireHooks) -> Result<FireReport, EngineError> {
+        let with_springs = o.friction && matches!(self.kind, LawKind::CappedSpring | LawKind::UncappedSpring);
+        if with_springs && hooks.resume.is_some() {
+            return Err(EngineError::NotOnThisBackend("resuming a minimisation with friction (its springs are not kept mid-way)"));
+        }
         let skin = self.options.numerics.skin;
         self.options.numerics.skin = o.skin_for(skin);
         self.rebuild();
         let report = match self.kind {
-            LawKind::CappedSpring if o.friction => self.without_dashpots(|b| b.fire_with_current_skin::<CappedSpring>(o, hooks)),
-            LawKind::UncappedSpring if o.friction => self.without_dashpots(|b| b.fire_with_current_skin::<UncappedSpring>(o, hooks)),
-            _ => self.fire_with_current_skin::<Elastic>(o, hooks),
+            LawKind::CappedSpring if o.friction => self.without_dashpots(|b| b.fire_with_current_skin::<CappedSpring>(o, hooks, skin)),
+            LawKind::UncappedSpring if o.friction => self.without_dashpots(|b| b.fire_with_current_skin::<UncappedSpring>(o, hooks, skin)),
+            _ => self.fire_with_current_skin::<Elastic>(o, hooks, skin),
         };
         self.options.numerics.skin = skin;
         self.rebuild();
         // forces of the current law (they do not depend on the list)
         self.refresh_forces();
-        report
+        Ok(report)
     }
 
     /// `f` under the current law with its dashpots off (the law's variant unchanged).
@@ -36,19 +41,42 @@ impl CpuBackend {
 
     /// FIRE with law `L`: `Elastic` (springs untouched), or a spring law without dashpots whose springs are
     /// stretched by each iteration's displacement (`spring_dt` = FIRE's step and the velocities it moved by).
-    fn fire_with_current_skin<L: ContactLaw>(&mut self, o: &FireOptions, hooks: FireHooks) -> FireReport {
+    /// `own_skin`: the backend's skin outside the minimisation (a kept state's). A minimisation is kept
+    /// (`hooks.keep`) at the top of an iteration, before anything of it is recorded, so that one resumed
+    /// there (`hooks.resume`, the state imported) runs that iteration as the one kept would have.
+    fn fire_with_current_skin<L: ContactLaw>(&mut self, o: &FireOptions, mut hooks: FireHooks, own_skin: Real) -> FireReport {
         let dt_unit = fire_stability_limit(&self.shapes(), o.rotational_inertia);
-        let mut control = FireControl::new(o, dt_unit);
-        let mut stall = StallWatch::new(o);
-        for r in &mut self.rods {
-            r.velocity = Vec3::ZERO;
-            r.angular_momentum = Vec3::ZERO;
-        }
+        let (mut control, mut stall, mut report) = match hooks.resume.take() {
+            // the velocities are the imported state's
+            Some(FireRun { control, stall, report }) => (control, stall, report),
+            None => {
+                for r in &mut self.rods {
+                    r.velocity = Vec3::ZERO;
+                    r.angular_momentum = Vec3::ZERO;
+                }
+                (FireControl::new(o, dt_unit), StallWatch::new(o), FireReport::default())
+            }
+        };
+        // a minimisation with springs cannot be kept (nor resumed: `fire`)
+        let mut keep = hooks.keep.take().filter(|_| !L::SPRING);
         self.evaluate_forces::<L, false>(0.0);
-        let mut report = FireReport::default();
-        let mut iteration = 0u64;
+        let mut iteration = report.iterations;
+        let resumed_at = iteration;
         let started = std::time::Instant::now();
         loop {
+            let interrupted = hooks.interrupted();
+            if let Some(k) = keep.as_deref_mut() {
+                let due = o.progress_every > 0 && iteration.is_multiple_of(o.progress_every) && iteration > resumed_at;
+                if interrupted || (due && k.due()) {
+                    let mut state = self.state();
+                    state.skin = own_skin;
+                    k.keep(state, FireRun { control, stall, report: FireReport { iterations: iteration, ..report.clone() } });
+                }
+            }
+            if interrupted {
+                report.stop = Some(FireStopped::Interrupted);
+                break;
+            }
             let (max_force, max_torque) = self.residuals();
             let energy = self.totals.elastic_energy;
             if o.trace_every > 0 && iteration.is_multiple_of(o.trace_every) {
@@ -77,10 +105,6 @@ impl CpuBackend {
             }
             if stall.stalled(iteration, energy, max_force.max(max_torque)) {
                 report.stop = Some(FireStopped::Stalled(stall.stall(iteration, energy, max_force.max(max_torque), report.uphill_steps)));
-                break;
-            }
-            if hooks.interrupted() {
-                report.stop = Some(FireStopped::Interrupted);
                 break;
             }
             if o.past_time_limit(started) {

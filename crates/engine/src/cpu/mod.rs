@@ -560,7 +560,11 @@ impl Backend for CpuBackend {
     }
 
     fn minimise_with(&mut self, options: &FireOptions, hooks: FireHooks) -> Result<FireReport, EngineError> {
-        Ok(self.fire(options, hooks))
+        self.fire(options, hooks)
+    }
+
+    fn resumes_minimisations(&self) -> bool {
+        true
     }
 
     fn observe(&self) -> Observables {

@@ -60,6 +60,11 @@ impl Systems {
     /// FIRE on system `k`; `hooks.progress` is called at the end of the first chunk past each multiple of
     /// `o.progress_every`, and `hooks.interrupt` is read after each chunk.
     pub(super) fn minimise(&mut self, k: usize, o: &FireOptions, mut hooks: FireHooks) -> Result<FireReport, EngineError> {
+        // its control lives on the device: a minimisation is neither kept (`hooks.keep` is never called) nor
+        // resumed here (`Backend::resumes_minimisations`)
+        if hooks.resume.is_some() {
+            return Err(EngineError::NotOnThisBackend("resuming a kept minimisation (FIRE's control lives on the device)"));
+        }
         let run = Run {
             k,
             o,
