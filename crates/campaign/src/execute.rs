@@ -262,6 +262,8 @@ impl Executor<'_> {
                             checkpoint: RefCell::new(checkpoint),
                             say: self.say,
                             checkpoint_kept: Cell::new(false),
+                            every: self.checkpoint_seconds,
+                            last_kept: Cell::new(Instant::now()),
                         });
                         let as_dyn = keeping.as_ref().map(|k| k as &dyn SearchKeeping);
                         let packing = prepare_packing_kept(&mut *b, &spec, &mut progress, self.stop, as_dyn)?;
@@ -629,6 +631,10 @@ struct StoreKeeping<'s> {
     say: &'s (dyn Fn(&Job, &str) + Sync),
     /// The job's file holds a checkpoint of this search: the one it resumed from, or one it wrote.
     checkpoint_kept: Cell<bool>,
+    /// A minimisation under way is kept every this many seconds (the runner's `checkpoint_seconds`)...
+    every: f64,
+    /// ...counted from the last checkpoint kept.
+    last_kept: Cell<Instant>,
 }
 
 impl SearchKeeping for StoreKeeping<'_> {
@@ -659,20 +665,40 @@ impl SearchKeeping for StoreKeeping<'_> {
     }
 
     fn keep_checkpoint(&self, state: &SystemState, checkpoint: &SearchCheckpoint) {
-        // as for the start: a checkpoint not written costs the minimisations since the last one
+        // as for the start: a checkpoint not written costs the FIRE iterations since the last one
         let kept = self.store.write_job(&self.job.entry(), &records::checkpoint(state, checkpoint, &[], &[]));
         self.checkpoint_kept.set(self.checkpoint_kept.get() || kept.is_ok());
-        (self.say)(
-            self.job,
-            &format!(
-                "pressure search for {:e}: rescale {} minimised at phi {:.6} in {} FIRE iterations ({} in all){}",
-                checkpoint.search.target,
+        self.last_kept.set(Instant::now());
+        let kept_words = if kept.is_ok() { ", kept as its checkpoint" } else { "; its checkpoint could not be written" };
+        let target = checkpoint.search.target;
+        let line = match &checkpoint.minimising {
+            None => format!(
+                "pressure search for {target:e}: rescale {} minimised at phi {:.6} in {} FIRE iterations ({} in all){kept_words}",
                 checkpoint.search.points.len(),
                 state.configuration.volume_fraction(),
                 checkpoint.report.iterations,
                 checkpoint.iterations,
-                if kept.is_ok() { ", kept as its checkpoint" } else { "; its checkpoint could not be written" }
             ),
-        );
+            Some(run) => format!(
+                "pressure search for {target:e}: {} at FIRE iteration {} ({} in all){kept_words}",
+                minimising_what(checkpoint, state),
+                run.report.iterations,
+                checkpoint.iterations + run.report.iterations
+            ),
+        };
+        (self.say)(self.job, &line);
+    }
+
+    fn minimisation_due(&self) -> bool {
+        self.last_kept.get().elapsed().as_secs_f64() >= self.every
+    }
+}
+
+/// The minimisation a search's checkpoint was kept in the middle of, in words: its start's, or the
+/// rescale's after its last point.
+pub(crate) fn minimising_what(c: &SearchCheckpoint, state: &SystemState) -> String {
+    match c.search.points.len() {
+        0 => "the start's minimisation".to_string(),
+        n => format!("rescale {n} minimising at phi {:.6}", state.configuration.volume_fraction()),
     }
 }

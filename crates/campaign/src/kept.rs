@@ -19,7 +19,7 @@
 use rodpack_engine::state::SystemState;
 use rodpack_protocols::frictional_prepare::FrictionalPreparation;
 use rodpack_protocols::oscillate::OscillateRun;
-use rodpack_protocols::prepare::{MinimisedStart, SearchCheckpoint};
+use rodpack_protocols::prepare::{search_format_1, MinimisedStart, SearchCheckpoint};
 use rodpack_protocols::quasistatic::{self, QuasistaticRun};
 use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::sample::Sample;
@@ -68,7 +68,6 @@ macro_rules! kept {
 kept! {
     (): "state", 1;
     FrictionalPreparation: "frictional preparation checkpoint", 1;
-    SearchCheckpoint: "pressure search checkpoint", 1;
     // a pressure search's kept start (`starts/<key>.h5`): a state of its own, not headed by a SystemState
     MinimisedStart: "kept start", 1;
 }
@@ -79,6 +78,15 @@ fn carried<Old: DeserializeOwned, New>(body: &[u8], carry: impl FnOnce(&SystemSt
         let run = carry(&state, old);
         (state, run)
     })
+}
+
+impl Kept for SearchCheckpoint {
+    const WHAT: &'static str = "pressure search checkpoint";
+    /// 2: a search can be kept in the middle of a minimisation ([`SearchCheckpoint::minimising`]).
+    const FORMAT: u32 = 2;
+    fn upgrade(format: u32, body: &[u8]) -> Option<bincode::Result<(SystemState, Self)>> {
+        (format == 1).then(|| carried(body, |_, old: search_format_1::SearchCheckpoint| old.upgrade()))
+    }
 }
 
 impl Kept for RampRun {
@@ -361,6 +369,34 @@ mod tests {
         bincode::serialize_into(&mut bytes, &later).unwrap();
         bincode::serialize_into(&mut bytes, &(&s, &run)).unwrap();
         assert!(matches!(decode::<QuasistaticRun>(&bytes), Err(KeptError::OtherFormat { .. })));
+    }
+
+    /// A pressure search's checkpoint of format 1 (kept after a minimisation only), headerless or headed, is
+    /// carried on as kept after its last minimisation; one of format 2 kept mid-way reads back with its run.
+    #[test]
+    fn a_format_1_search_checkpoint_is_carried_on_as_kept_after_its_minimisation() {
+        use rodpack_engine::fire::{FireControl, FireOptions, FireReport, FireRun, StallWatch};
+        use rodpack_protocols::pressure_search::PressureSearch;
+        let s = state();
+        let search = PressureSearch { target: 1e-4, relative_tolerance: 0.1, ..Default::default() };
+        let report = FireReport { converged: true, iterations: 77, energy: 0.5, ..Default::default() };
+        let old = search_format_1::SearchCheckpoint {
+            search: search.clone(),
+            above: None,
+            report: report.clone(),
+            iterations: 99,
+            compression_steps: 3,
+        };
+        for bytes in [bincode::serialize(&(&s, &old)).unwrap(), headed_as::<SearchCheckpoint>(1, &(&s, &old))] {
+            let (back, c) = decode::<SearchCheckpoint>(&bytes).unwrap();
+            assert_eq!(back, s);
+            assert_eq!((c.search, c.report, c.iterations, c.compression_steps), (search.clone(), report.clone(), 99, 3));
+            assert!(c.above.is_none() && c.minimising.is_none());
+        }
+        let o = FireOptions::default();
+        let run = FireRun { control: FireControl::new(&o, 0.25), stall: StallWatch::new(&o), report: report.clone() };
+        let now = SearchCheckpoint { minimising: Some(run.clone()), ..old.upgrade() };
+        assert_eq!(decode::<SearchCheckpoint>(&encode(&s, &now)).unwrap().1.minimising, Some(run));
     }
 
     /// A ramp or oscillation checkpoint of format 1 (samples without their forces), headerless or headed,

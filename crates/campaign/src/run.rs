@@ -376,16 +376,15 @@ impl Runner<'_> {
             Ok(Outcome::Stopped { checkpoint_kept }) => {
                 self.count(|s| s.interrupted = true);
                 self.interrupted.store(true, Ordering::Relaxed);
-                // a packing keeps no FIRE state (docs/model-notes.md, "Interrupts"), a pressure search its
-                // last converged minimisation, a frictional preparation its last stint
+                // a packing at a volume fraction keeps nothing (docs/model-notes.md, "Interrupts"), a pressure
+                // search where its minimisation stood (on the CPU; on a device its last converged minimisation),
+                // a frictional preparation its last stint
                 let frictional = job.spec.packing().is_some_and(|p| p.friction.is_some());
                 let line = match (job.kind(), checkpoint_kept) {
                     (crate::jobs::JobKind::Packing, true) if frictional => {
                         "stopped; the preparation goes on from its checkpoint on the next run"
                     }
-                    (crate::jobs::JobKind::Packing, true) => {
-                        "stopped; the pressure search goes on from its last minimisation on the next run"
-                    }
+                    (crate::jobs::JobKind::Packing, true) => "stopped; the pressure search goes on from its checkpoint on the next run",
                     (crate::jobs::JobKind::Packing, false) => "stopped; the packing starts over on the next run",
                     (_, true) => "stopped after a checkpoint",
                     (_, false) => "stopped before its first checkpoint; the job starts over on the next run",

@@ -101,7 +101,11 @@ fn checkpoint_says(job: &Job, checkpoint: &[u8]) -> CheckpointSays {
         }
         JobKind::Packing => read_checkpoint(checkpoint, |state, c: &SearchCheckpoint| CheckpointSays {
             progress: None,
-            note: c.search.points.last().map(|before| search_line(state, c, before)),
+            note: match (&c.minimising, c.search.points.last()) {
+                (Some(run), before) => Some(midway_line(state, c, run.report.iterations, before)),
+                (None, Some(before)) => Some(search_line(state, c, before)),
+                (None, None) => None,
+            },
         }),
     }
 }
@@ -139,6 +143,18 @@ fn search_line(state: &SystemState, c: &SearchCheckpoint, before: &SearchPoint) 
         before.phi,
         before.pressure,
         c.iterations
+    )
+}
+
+/// Where a pressure search kept in the middle of a minimisation stands (`state`, `c`, at FIRE iteration
+/// `at` of it), in words, with the packing `before` it against the target where there is one.
+fn midway_line(state: &SystemState, c: &SearchCheckpoint, at: u64, before: Option<&SearchPoint>) -> String {
+    let before = before.map_or(String::new(), |b| format!(", the one before at phi {:.6} with pressure {:.3e}", b.phi, b.pressure));
+    format!(
+        "pressure search for {:e}: {} at FIRE iteration {at}{before}; {} FIRE iterations so far",
+        c.search.target,
+        crate::execute::minimising_what(c, state),
+        c.iterations + at
     )
 }
 

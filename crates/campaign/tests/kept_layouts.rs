@@ -100,14 +100,19 @@ fn kept_layouts_are_those_of_their_format_numbers() {
     check::<OscillateRun>("oscillation", (2, "3123619833ac6f71"), &mut failures);
     check::<QuasistaticRun>("quasistatic", (3, "c13a5bf37b43f548"), &mut failures);
     check::<FrictionalPreparation>("frictional preparation", (1, "3573b03cbc7ae951"), &mut failures);
-    check::<SearchCheckpoint>("pressure search", (1, "010caba70a42f2ee"), &mut failures);
-    // the earlier formats a kind still reads: their types must trace as the layouts they were pinned with.
+    check::<SearchCheckpoint>("pressure search", (2, "e4ccd518e5a3273f"), &mut failures);
+    // the earlier formats a kind still reads: their types must trace as the layouts they were pinned with
+    // (format 1 of the pressure search: `prepare::search_format_1`).
     // Format 1 of the ramp and the oscillation and 2 of the quasistatic run are the runs over `Sample<()>`:
     // with the wrapper taken out of the trace (`Sample<()>` holds the bare `Observables` and a unit, which
     // bincode writes as nothing) each must trace as the run did when its samples were `Observables`
     let quasistatic_1 = layout::<(SystemState, rodpack_protocols::quasistatic::format_1::Run)>();
     if quasistatic_1 != "4d3a068abe950d00" {
         failures.push(format!("quasistatic format 1 (quasistatic::format_1::Run) traces as {quasistatic_1}, not as format 1 did"));
+    }
+    let search_1 = layout::<(SystemState, rodpack_protocols::prepare::search_format_1::SearchCheckpoint)>();
+    if search_1 != "010caba70a42f2ee" {
+        failures.push(format!("pressure search format 1 (prepare::search_format_1) traces as {search_1}, not as format 1 did"));
     }
     let before_forces = [
         ("ramp format 1 (RampRun<Sample<()>>)", without_sample::<RampRun<Sample<()>>>(), "936b2a3d3d74ffe1"),

@@ -179,7 +179,7 @@ fn a_search_stopped_after_a_rescale_resumes_from_it_and_ends_at_the_packing_of_o
     let said = lines.lock().unwrap().clone();
     assert!(first.interrupted && first.done.is_empty(), "{first:?}\n{said:#?}");
     assert!(status == Status::Running && checkpoint.is_some(), "{status:?}\n{said:#?}");
-    assert!(said.iter().any(|l| l.contains("stopped; the pressure search goes on from its last minimisation")), "{said:#?}");
+    assert!(said.iter().any(|l| l.contains("stopped; the pressure search goes on from its checkpoint")), "{said:#?}");
     // `campaign status` says where the search stands
     let note = rodpack_campaign::status::statuses(&c).unwrap().remove(0).note;
     assert!(
@@ -200,6 +200,62 @@ fn a_search_stopped_after_a_rescale_resumes_from_it_and_ends_at_the_packing_of_o
     let bits = |r: &std::collections::BTreeMap<String, f64>| r.iter().map(|(k, v)| (k.clone(), v.to_bits())).collect::<Vec<_>>();
     assert_eq!(bits(&resumed), bits(&never_stopped), "{resumed:?}\n{never_stopped:?}");
     assert!(resumed["pressure_rescales"] >= 2.0, "{resumed:?}");
+}
+
+/// A search keeps its minimisation under way every `checkpoint_seconds` (here every 1000 FIRE iterations:
+/// 0 s), each a line in its log; stopped in the middle of a rescale's minimisation it keeps where it stood,
+/// `campaign status` says so, and the next run goes on from there and ends at the packing of a search never
+/// stopped, every result to the bit. The stop is asked for from the line of the first checkpoint kept in
+/// rescale 2, on the runner's thread, so the search stops at its next FIRE iteration whatever the speed.
+#[test]
+fn a_search_stopped_in_the_middle_of_a_minimisation_goes_on_from_where_it_stood() {
+    use rodpack_campaign::run::RunOptions;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let text = "name: midway\nstore: store\npacking: { n: 150, alpha: 2.0, phi: 0.74, seed: 1, fire_tolerance: 1.0e-7, pressure: 1e-4 }\n";
+    let stopped = campaign_file("search-midway", text);
+    let c = load(&stopped).unwrap();
+    let id = expand(&c.spec)[0].id.clone();
+    let stop = Arc::new(AtomicBool::new(false));
+    let lines = Mutex::new(Vec::new());
+    let log = |_: rodpack_campaign::run::Level, line: &str| {
+        if line.contains("rescale 2 minimising at phi") && line.contains("kept as its checkpoint") {
+            stop.store(true, Ordering::Relaxed);
+        }
+        lines.lock().unwrap().push(line.to_string());
+    };
+    let every_time = RunOptions { stop: Some(stop.clone()), checkpoint_seconds: 0.0, ..on_cpu() };
+    let first = run(&c, &every_time, &log).unwrap();
+    let said = lines.lock().unwrap().clone();
+    assert!(first.interrupted && first.done.is_empty(), "{first:?}\n{said:#?}");
+    let midway: Vec<&String> = said.iter().filter(|l| l.contains("minimising at phi") || l.contains("the start's minimisation")).collect();
+    assert!(midway.iter().any(|l| l.contains("the start's minimisation at FIRE iteration 1000")), "{said:#?}");
+    let last = midway.last().unwrap();
+    assert!(last.contains("rescale 2 minimising at phi") && last.contains("at FIRE iteration 1001 "), "kept where it stopped: {said:#?}");
+    assert!(said.iter().any(|l| l.contains("stopped; the pressure search goes on from its checkpoint")), "{said:#?}");
+    let note = rodpack_campaign::status::statuses(&c).unwrap().remove(0).note;
+    assert!(
+        note.starts_with("pressure search for 1e-4: rescale 2 minimising at phi 0.")
+            && note.contains("at FIRE iteration 1001, the one before"),
+        "{note}"
+    );
+    lines.lock().unwrap().clear();
+    let second = run(&c, &on_cpu(), &log).unwrap();
+    let said = lines.into_inner().unwrap();
+    assert_eq!(second.done, [id.clone()], "{said:#?}");
+    assert!(said.iter().any(|l| l.contains("starting from its checkpoint")), "{said:#?}");
+    assert!(!said.iter().any(|l| l.contains("rescale 1 minimised")), "rescale 1 is not made again: {said:#?}");
+    let store = Store::open(&c.store()).unwrap();
+    let resumed = store.read_job_data(&id).unwrap().2.results;
+    let whole = campaign_file("search-midway-whole", text);
+    let c = load(&whole).unwrap();
+    assert_eq!(run(&c, &on_cpu(), &|_, _| {}).unwrap().done.len(), 1);
+    let never_stopped = Store::open(&c.store()).unwrap().read_job_data(&id).unwrap().2.results;
+    // the cost is each run's own
+    let bits = |r: &std::collections::BTreeMap<String, f64>| {
+        r.iter().filter(|(k, _)| !k.starts_with("cost_")).map(|(k, v)| (k.clone(), v.to_bits())).collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&resumed), bits(&never_stopped), "{resumed:?}\n{never_stopped:?}");
 }
 
 /// The shards of a Slurm array keep the targets of one start together (the start is made once), and deal

@@ -12,7 +12,7 @@ use rodpack_engine::boundary::{check_box, BoxRule, LeesEdwardsBox};
 use rodpack_engine::contact_forces::{contact_forces, ContactForces};
 use rodpack_engine::contact_network::contact_network;
 use rodpack_engine::error::EngineError;
-use rodpack_engine::fire::{FireHooks, FireOptions, FireProgress, FireReport, FireStopped};
+use rodpack_engine::fire::{FireHooks, FireKeeping, FireOptions, FireProgress, FireReport, FireRun, FireStopped};
 use rodpack_engine::isotropic_strain::scale_to_cubic_box;
 use rodpack_engine::neighbour::DEFAULT_SKIN;
 use rodpack_engine::packing::{random_configuration_under, random_sequential_addition};
@@ -363,7 +363,8 @@ pub struct MinimisedStart {
 }
 
 /// A pressure search after one of its minimisations, with the packing the backend then holds (kept
-/// beside it): what a search stopped there goes on from, to the same bits as one never stopped.
+/// beside it), or in the middle of one ([`SearchCheckpoint::minimising`]): what a search stopped there goes
+/// on from, to the same bits as one never stopped.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SearchCheckpoint {
     /// The points of the minimisations before the last (the last one's is made again on resuming, from
@@ -376,6 +377,33 @@ pub struct SearchCheckpoint {
     /// FIRE iterations of every minimisation so far (the progress counts on from them).
     pub iterations: u64,
     pub compression_steps: usize,
+    /// Kept in the middle of a minimisation, this one: the state kept beside it is that minimisation's, in
+    /// motion, and `iterations` counts those before it. The start's minimisation where the search has no
+    /// point yet, else the one after its last point (its rescale made). `None`: kept after a minimisation,
+    /// `report`'s.
+    pub minimising: Option<FireRun>,
+}
+
+/// [`SearchCheckpoint`] of format 1, before a search could be kept in the middle of a minimisation: read
+/// and carried on (as kept after its last minimisation).
+pub mod search_format_1 {
+    use super::*;
+
+    #[derive(Clone, Debug, Serialize, Deserialize)]
+    pub struct SearchCheckpoint {
+        pub search: PressureSearch,
+        pub above: Option<Above>,
+        pub report: FireReport,
+        pub iterations: u64,
+        pub compression_steps: usize,
+    }
+
+    impl SearchCheckpoint {
+        pub fn upgrade(self) -> super::SearchCheckpoint {
+            let SearchCheckpoint { search, above, report, iterations, compression_steps } = self;
+            super::SearchCheckpoint { search, above, report, iterations, compression_steps, minimising: None }
+        }
+    }
 }
 
 /// The loosest jammed packing above a search's target so far: every decompression starts from it, and it is
@@ -400,8 +428,42 @@ pub trait SearchKeeping {
     fn keep_start(&self, start: &MinimisedStart);
     /// This search's own last checkpoint, if it was stopped after one.
     fn checkpoint(&self) -> Option<(SystemState, SearchCheckpoint)>;
-    /// Keep the search after a converged minimisation, with the packing the backend holds.
+    /// Keep the search after a converged minimisation, with the packing the backend holds, or in the
+    /// middle of one ([`SearchCheckpoint::minimising`]), with the state it is in.
     fn keep_checkpoint(&self, state: &SystemState, checkpoint: &SearchCheckpoint);
+    /// Whether to keep the minimisation under way now, asked every [`FireOptions::progress_every`] FIRE
+    /// iterations where the backend can resume one ([`Backend::resumes_minimisations`]); it is also kept
+    /// where it is interrupted. `false` (the default): a minimisation is kept only when interrupted.
+    fn minimisation_due(&self) -> bool {
+        false
+    }
+}
+
+/// A search's minimisation as its [`SearchKeeping`] keeps it: the search so far, with the run.
+struct KeptMidway<'k> {
+    keeping: &'k dyn SearchKeeping,
+    search: &'k PressureSearch,
+    above: &'k Option<Above>,
+    iterations: u64,
+    compression_steps: usize,
+}
+
+impl FireKeeping for KeptMidway<'_> {
+    fn due(&mut self) -> bool {
+        self.keeping.minimisation_due()
+    }
+
+    fn keep(&mut self, state: SystemState, run: FireRun) {
+        let c = SearchCheckpoint {
+            search: self.search.clone(),
+            above: self.above.clone(),
+            report: run.report.clone(),
+            iterations: self.iterations,
+            compression_steps: self.compression_steps,
+            minimising: Some(run),
+        };
+        self.keeping.keep_checkpoint(&state, &c);
+    }
 }
 
 /// The state the backend holds, read back into it: every minimisation of a search ends so, so that a
@@ -437,19 +499,20 @@ pub fn prepare_packing_kept(
         backend.import_state(&state)?;
         run.iterations_before = c.iterations;
         run.compression_steps = c.compression_steps;
-        (c.search, c.above, c.report)
+        let report = match c.minimising {
+            None => c.report,
+            // the minimisation it was kept in goes on, and is kept as it would have been
+            Some(fire) => minimise_kept(backend, spec, &mut run, progress, keeping, (&c.search, &c.above), Some(fire))?,
+        };
+        (c.search, c.above, report)
     } else if let Some(start) = keeping.and_then(SearchKeeping::start) {
         backend.import_state(&start.state)?;
         run.iterations_before = start.fire.iterations;
         (PressureSearch { shared_start: true, ..fresh }, None, start.fire)
     } else {
         compress(backend, spec, &mut run, progress)?;
-        let fire = run.minimise(backend, &spec.fire, progress)?;
-        let start = MinimisedStart { state: settle(backend)?, fire };
-        if let Some(k) = keeping.filter(|_| start.fire.converged) {
-            k.keep_start(&start);
-        }
-        (fresh, None, start.fire)
+        let report = minimise_kept(backend, spec, &mut run, progress, keeping, (&fresh, &None), None)?;
+        (fresh, None, report)
     };
     while !report.interrupted() {
         let point = search_point(backend, &spec.fire, report.iterations);
@@ -491,18 +554,7 @@ pub fn prepare_packing_kept(
             break;
         }
         rescale_at_rest(backend, edge)?;
-        report = run.minimise(backend, &spec.fire, progress)?;
-        let state = settle(backend)?;
-        if let Some(k) = keeping.filter(|_| report.converged) {
-            let c = SearchCheckpoint {
-                search: search.clone(),
-                above: above.clone(),
-                report: report.clone(),
-                iterations: run.iterations_before,
-                compression_steps: run.compression_steps,
-            };
-            k.keep_checkpoint(&state, &c);
-        }
+        report = minimise_kept(backend, spec, &mut run, progress, keeping, (&search, &above), None)?;
     }
     // a target not reached: the jammed packing nearest it in log p, the loosest above it unless the last
     // packing is jammed and nearer
@@ -517,6 +569,46 @@ pub fn prepare_packing_kept(
     let mut result = packing_result(backend, &spec.fire, run, report, progress);
     result.pressure_search = Some(search);
     Ok(result)
+}
+
+/// One minimisation of a pressure search (of its start where `search` has no point yet, else the one after
+/// its last point), kept in `keeping` as it goes and where it is interrupted, or gone on with from `resume`;
+/// then settled ([`settle`]) and, converged, kept: as the start (unless the search took a kept one) or as
+/// the search's checkpoint.
+fn minimise_kept(
+    backend: &mut dyn Backend,
+    spec: &PrepareSpec,
+    run: &mut Minimisations<'_>,
+    progress: &mut dyn FnMut(&Progress),
+    keeping: Option<&dyn SearchKeeping>,
+    (search, above): (&PressureSearch, &Option<Above>),
+    resume: Option<FireRun>,
+) -> Result<FireReport, EngineError> {
+    let mut midway = keeping.map(|keeping| KeptMidway {
+        keeping,
+        search,
+        above,
+        iterations: run.iterations_before,
+        compression_steps: run.compression_steps,
+    });
+    let report = run.minimise_with(backend, &spec.fire, progress, midway.as_mut().map(|m| m as &mut dyn FireKeeping), resume)?;
+    let state = settle(backend)?;
+    if let Some(k) = keeping.filter(|_| report.converged) {
+        if search.points.is_empty() {
+            k.keep_start(&MinimisedStart { state, fire: report.clone() });
+        } else {
+            let c = SearchCheckpoint {
+                search: search.clone(),
+                above: above.clone(),
+                report: report.clone(),
+                iterations: run.iterations_before,
+                compression_steps: run.compression_steps,
+                minimising: None,
+            };
+            k.keep_checkpoint(&state, &c);
+        }
+    }
+    Ok(report)
 }
 
 /// A compression start's steps up to the spec's `phi`, each minimised to the compression's looser
@@ -655,6 +747,25 @@ impl<'i> Minimisations<'i> {
         fire: &FireOptions,
         progress: &mut dyn FnMut(&Progress),
     ) -> Result<FireReport, EngineError> {
+        self.minimise_with(backend, fire, progress, None, None)
+    }
+
+    /// [`Minimisations::minimise`], kept in `keep` as it goes, or going on with `resume` (the backend then
+    /// holds the state it was kept with). A backend that does not resume minimisations starts one afresh
+    /// from that state, at rest (the same minimum is sought; not the same bits).
+    fn minimise_with(
+        &mut self,
+        backend: &mut dyn Backend,
+        fire: &FireOptions,
+        progress: &mut dyn FnMut(&Progress),
+        keep: Option<&mut dyn FireKeeping>,
+        mut resume: Option<FireRun>,
+    ) -> Result<FireReport, EngineError> {
+        if resume.is_some() && !backend.resumes_minimisations() {
+            let kept = resume.take().map_or(0, |r| r.report.iterations);
+            self.iterations_before += kept;
+            backend.import_state(&at_rest(backend.export_state()))?;
+        }
         if self.interrupted() {
             // not even started (a compression stopped between its steps, short of the final phi)
             return Ok(FireReport { stop: Some(FireStopped::Interrupted), ..Default::default() });
@@ -671,7 +782,8 @@ impl<'i> Minimisations<'i> {
                     self.report(base, p, progress)
                 }
             };
-            b.minimise_with(&o, FireHooks::new(&mut report_progress, interrupt))
+            let keep = keep.map(|k| k as &mut dyn FireKeeping);
+            b.minimise_with(&o, FireHooks::new(&mut report_progress, interrupt).keeping(keep).resuming(resume))
         });
         self.meter = meter;
         let mut report = report?;

@@ -9,6 +9,7 @@ use rodpack_protocols::prepare::{
     UNPHYSICAL_OVERLAP_RATIO,
 };
 use rodpack_protocols::pressure_search::PressureTarget;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
 /// The small case of `tests/prepare_starts.rs`: 150 rods at alpha 2, whose jamming point is about 0.68.
@@ -131,12 +132,17 @@ fn a_search_near_jamming_decompresses_jammed_packings_and_keeps_one() {
     }
 }
 
-/// A [`SearchKeeping`] in memory: what a search kept, and a checkpoint to resume from.
+/// A [`SearchKeeping`] in memory: what a search kept, and a checkpoint to resume from; with `midway`, a
+/// minimisation under way is kept whenever it asks, and the `interrupt` is set once `interrupt_after`
+/// checkpoints were kept in the middle of a minimisation.
 #[derive(Default)]
 struct Kept {
     start: Mutex<Option<MinimisedStart>>,
     checkpoints: Mutex<Vec<(SystemState, SearchCheckpoint)>>,
     resume_from: Option<(SystemState, SearchCheckpoint)>,
+    midway: bool,
+    interrupt_after: Option<usize>,
+    interrupt: AtomicBool,
 }
 
 impl SearchKeeping for Kept {
@@ -150,7 +156,15 @@ impl SearchKeeping for Kept {
         self.resume_from.clone()
     }
     fn keep_checkpoint(&self, state: &SystemState, checkpoint: &SearchCheckpoint) {
-        self.checkpoints.lock().unwrap().push((state.clone(), checkpoint.clone()));
+        let mut kept = self.checkpoints.lock().unwrap();
+        kept.push((state.clone(), checkpoint.clone()));
+        let midway = kept.iter().filter(|(_, c)| c.minimising.is_some()).count();
+        if self.interrupt_after.is_some_and(|n| midway >= n) {
+            self.interrupt.store(true, Ordering::Relaxed);
+        }
+    }
+    fn minimisation_due(&self) -> bool {
+        self.midway
     }
 }
 
@@ -207,6 +221,64 @@ fn a_search_resumed_from_its_first_or_last_checkpoint_or_a_kept_start_ends_at_th
             (search.points.clone(), whole.energy.to_bits(), whole.pressure.to_bits())
         );
         assert_eq!(rs.shared_start, !from_checkpoint, "a search that took the kept start says so");
+    }
+}
+
+/// A search kept in the middle of its minimisations (every 100 FIRE iterations: its start's and every
+/// rescale's) and resumed from such a checkpoint on a new backend, ends at the packing of a search never
+/// stopped, to the bit: from the middle of its start, of its first rescale and of its last; and so does one
+/// interrupted in a rescale, from the checkpoint it kept where it was interrupted. Keeping changes nothing:
+/// the search that kept them all is the one never stopped.
+#[test]
+fn a_search_resumed_from_the_middle_of_a_minimisation_ends_at_the_packing_of_one_never_stopped() {
+    let s = PrepareSpec::new(N, ALPHA, 0.74, 1);
+    let fire = FireOptions { force_tolerance: 1e-7, progress_every: 100, ..s.fire };
+    let spec = PrepareSpec { fire, pressure: Some(PressureTarget::new(1e-4)), ..s };
+    let run = |keeping: &Kept| {
+        let mut b = CpuBackend::new(spec.initial_configuration().unwrap(), ContactParameters::elastic(), CpuOptions::default()).unwrap();
+        let r = prepare_packing_kept(&mut b, &spec, &mut |_| {}, Some(&keeping.interrupt), Some(keeping)).unwrap();
+        (r, b.export_state())
+    };
+    let never = Kept::default();
+    let (whole, state) = run(&never);
+    let all = Kept { midway: true, ..Default::default() };
+    let (kept_all, kept_state) = run(&all);
+    assert_eq!((kept_state.configuration, kept_all.energy.to_bits()), (state.configuration.clone(), whole.energy.to_bits()));
+    let checkpoints = all.checkpoints.into_inner().unwrap();
+    let midway: Vec<_> = checkpoints.iter().filter(|(_, c)| c.minimising.is_some()).cloned().collect();
+    let rescales = whole.pressure_search.as_ref().unwrap().points.len() - 1;
+    let in_start = midway.iter().find(|(_, c)| c.search.points.is_empty()).cloned();
+    let in_first = midway.iter().find(|(_, c)| c.search.points.len() == 1).cloned();
+    let in_last = midway.iter().rev().find(|(_, c)| c.search.points.len() == rescales).cloned();
+    assert!(
+        rescales >= 2 && in_start.is_some() && in_first.is_some() && in_last.is_some(),
+        "{} kept midway: {}",
+        midway.len(),
+        describe(&whole)
+    );
+    // interrupted in its first rescale, after two checkpoints there: it keeps one more where it stops
+    let stopped = Kept {
+        midway: true,
+        interrupt_after: Some(midway.iter().filter(|(_, c)| c.search.points.is_empty()).count() + 2),
+        ..Default::default()
+    };
+    let (r, _) = run(&stopped);
+    assert!(r.fire.interrupted(), "{}", describe(&r));
+    let at_stop = stopped.checkpoints.into_inner().unwrap().pop();
+    assert!(at_stop.as_ref().is_some_and(|(_, c)| c.minimising.is_some() && c.search.points.len() == 1));
+    for (what, resume_from) in [("start", in_start), ("first rescale", in_first), ("last rescale", in_last), ("interrupt", at_stop)] {
+        let at = resume_from.as_ref().map(|(_, c)| c.iterations + c.minimising.as_ref().unwrap().report.iterations);
+        let resumed = Kept { resume_from, ..Default::default() };
+        let (r, s) = run(&resumed);
+        assert_eq!(s.configuration, state.configuration, "resumed from the middle of the {what} (FIRE iteration {at:?})");
+        let rs = r.pressure_search.as_ref().unwrap();
+        // (its cost is this run's: the steps before the checkpoint are the stopped run's)
+        assert_eq!(
+            (rs.points.clone(), r.energy.to_bits(), r.pressure.to_bits(), r.fire.clone()),
+            (whole.pressure_search.as_ref().unwrap().points.clone(), whole.energy.to_bits(), whole.pressure.to_bits(), whole.fire.clone()),
+            "resumed from the middle of the {what}"
+        );
+        assert!(r.cost.steps < whole.cost.steps, "resumed from the middle of the {what}: {} steps", r.cost.steps);
     }
 }
 
