@@ -246,7 +246,6 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> (Vec<Vec
         fill[b] += 1;
     }
     let offset = bx.lees_edwards_offset();
-    let rc2 = g.cutoff * g.cutoff;
 
     // Rods are searched in the Morton order of their centres' cells, so that consecutive searches read the
     // same buckets and partners (cache hits: the build stays O(N) in time, not only in work); each rod's
@@ -255,64 +254,86 @@ fn candidate_rows(bx: &LeesEdwardsBox, rods: &[Segment], skin: Real) -> (Vec<Vec
         let w = bx.wrap(r.centre).position;
         [cell_coord(w.x, g.width[0], nx), cell_coord(w.y, g.width[1], ny), cell_coord(w.z, g.width[2], nz)]
     }));
+    // A sub-segment centre of j can belong to a listed pair only within `reach` of i's backbone: the closest
+    // point of j's backbone to i's lies within `h_sub` of one of j's centres, and the pair's distance is below
+    // `target`. Every such centre lies within the cut-off of one of i's own centres (the closest point of i's
+    // backbone to it lies within `h_sub` of one), so in the cells around them: those cells are gathered
+    // first, each bucket once (a bucket is marked with the rod that read it last: no sort, no clearing), so
+    // that a long rod reads every candidate once instead of once per piece of its own whose cells hold it
+    // (the cells of neighbouring pieces overlap).
+    let h_sub = 0.5 * (g.cutoff - g.target);
+    let reach = g.target + h_sub;
+    let reach2 = reach * reach * (1.0 + 1e-9);
+    let span = |n: usize| if n >= 3 { -1isize..=1 } else { 0..=0 };
     let found: Vec<Vec<u32>> = order
         .par_iter()
-        .map(|&i| {
-            let i = i as usize;
-            let ri = &rods[i];
-            let mut cand: Vec<u32> = Vec::new();
-            for c in sub_segments(ri, &g) {
-                let (_, w) = cell_of(c);
-                let cy = cell_coord(w.y, g.width[1], ny) as isize;
-                let cz = cell_coord(w.z, g.width[2], nz) as isize;
-                let span = |n: usize| if n >= 3 { -1isize..=1 } else { 0..=0 };
-                for dz in span(nz) {
-                    let z = (cz + dz).rem_euclid(nz as isize) as usize;
-                    for dy in span(ny) {
-                        let yy = cy + dy;
-                        // rows across a y face hold images displaced by +-Delta along x
-                        let k_img = if yy < 0 {
-                            -1.0
-                        } else if yy >= ny as isize {
-                            1.0
-                        } else {
-                            0.0
-                        };
-                        let y = yy.rem_euclid(ny as isize) as usize;
-                        // at most three cells, distinct since nx >= 3 and the width is at least the cut-off
-                        let (lo, hi) = if nx >= 3 {
-                            let xq = w.x - k_img * offset;
-                            let lo = ((xq - g.cutoff) / g.width[0]).floor() as isize;
-                            (lo, ((xq + g.cutoff) / g.width[0]).floor() as isize)
-                        } else {
-                            (0, 0)
-                        };
-                        for x in (lo..=hi).map(|x| x.rem_euclid(nx as isize) as usize) {
-                            let b = buckets.of((z * ny + y) * nx + x);
-                            for &(j, cj) in &binned[start[b] as usize..start[b + 1] as usize] {
-                                if (j as usize) <= i {
-                                    continue;
-                                }
-                                let mut d = w - cj;
-                                bx.minimum_image_with_offset(&mut d, offset);
-                                if d.norm2() < rc2 {
-                                    cand.push(j);
+        .with_min_len(64)
+        .map_init(
+            || (vec![u32::MAX; buckets.len()], Vec::new()),
+            |(read_by, near), &i| {
+                let i = i as usize;
+                let ri = &rods[i];
+                near.clear();
+                for c in sub_segments(ri, &g) {
+                    let (_, w) = cell_of(c);
+                    let cy = cell_coord(w.y, g.width[1], ny) as isize;
+                    let cz = cell_coord(w.z, g.width[2], nz) as isize;
+                    for dz in span(nz) {
+                        let z = (cz + dz).rem_euclid(nz as isize) as usize;
+                        for dy in span(ny) {
+                            let yy = cy + dy;
+                            // rows across a y face hold images displaced by +-Delta along x
+                            let k_img = if yy < 0 {
+                                -1.0
+                            } else if yy >= ny as isize {
+                                1.0
+                            } else {
+                                0.0
+                            };
+                            let y = yy.rem_euclid(ny as isize) as usize;
+                            // at most three cells, distinct since nx >= 3 and the width is at least the cut-off
+                            let (lo, hi) = if nx >= 3 {
+                                let xq = w.x - k_img * offset;
+                                let lo = ((xq - g.cutoff) / g.width[0]).floor() as isize;
+                                (lo, ((xq + g.cutoff) / g.width[0]).floor() as isize)
+                            } else {
+                                (0, 0)
+                            };
+                            for x in (lo..=hi).map(|x| x.rem_euclid(nx as isize) as usize) {
+                                let b = buckets.of((z * ny + y) * nx + x);
+                                if read_by[b] != i as u32 {
+                                    read_by[b] = i as u32;
+                                    near.push(b as u32);
                                 }
                             }
                         }
                     }
                 }
-            }
-            cand.sort_unstable();
-            cand.dedup();
-            cand.retain(|&j| {
-                let rj = &rods[j as usize];
-                let d = bx.minimum_image(ri.centre - rj.centre);
-                let cp = closest_points_segment_segment(d, ri.axis, ri.half_length, rj.axis, rj.half_length);
-                cp.distance < 0.5 * (ri.diameter + rj.diameter) + skin
-            });
-            cand
-        })
+                let mut cand: Vec<u32> = Vec::new();
+                for &b in near.iter() {
+                    for &(j, cj) in &binned[start[b as usize] as usize..start[b as usize + 1] as usize] {
+                        if (j as usize) <= i {
+                            continue;
+                        }
+                        let mut d = cj - ri.centre;
+                        bx.minimum_image_with_offset(&mut d, offset);
+                        let along = d.dot(ri.axis).clamp(-ri.half_length, ri.half_length);
+                        if (d - ri.axis * along).norm2() < reach2 {
+                            cand.push(j);
+                        }
+                    }
+                }
+                cand.sort_unstable();
+                cand.dedup();
+                cand.retain(|&j| {
+                    let rj = &rods[j as usize];
+                    let d = bx.minimum_image(ri.centre - rj.centre);
+                    let cp = closest_points_segment_segment(d, ri.axis, ri.half_length, rj.axis, rj.half_length);
+                    cp.distance < 0.5 * (ri.diameter + rj.diameter) + skin
+                });
+                cand
+            },
+        )
         .collect();
     let mut rows = vec![Vec::new(); rods.len()];
     for (&i, row) in order.iter().zip(found) {
@@ -416,10 +437,19 @@ mod tests {
 
     #[test]
     fn cell_build_finds_exactly_the_brute_force_pairs_under_lees_edwards() {
-        // the last two are dilute: their cells are hashed into buckets
-        for (alpha, edge, strain) in
-            [(4.0, 20.0, 0.0), (10.0, 45.0, 0.37), (10.0, 45.0, 7.81), (1.0, 9.0, 0.5), (4.0, 80.0, 0.7), (1.0, 60.0, 3.3)]
-        {
+        // the last two are dilute: their cells are hashed into buckets; alpha 40 and a dense alpha 10: long
+        // rods whose pieces' cells overlap most
+        for (alpha, edge, strain) in [
+            (4.0, 20.0, 0.0),
+            (10.0, 45.0, 0.37),
+            (10.0, 45.0, 7.81),
+            (10.0, 30.0, 2.2),
+            (40.0, 125.0, 0.4),
+            (40.0, 60.0, 0.13),
+            (1.0, 9.0, 0.5),
+            (4.0, 80.0, 0.7),
+            (1.0, 60.0, 3.3),
+        ] {
             let rods = random_rods(300, edge, alpha, 7);
             let bx = LeesEdwardsBox { lengths: Vec3::new(edge, edge, edge), strain };
             let mut nl = NeighbourList::default();
