@@ -152,110 +152,113 @@ fn the_targets_of_one_start_share_its_minimisation_and_make_the_packings_a_searc
     assert!(both[1]["pressure_rescales"] >= 1.0 && both[1]["energy"] > 0.0, "{:?}", both[1]);
 }
 
-/// A search stopped after its first rescale keeps it as its checkpoint (its file running, the stop line
-/// says so), the next run goes on from it ("starting from its checkpoint") and ends at the packing of a
-/// search never stopped, every result to the bit. The stop is asked for from the log line of the kept
-/// rescale, on the runner's thread, so the search stops before its next minimisation whatever the speed.
-#[test]
-fn a_search_stopped_after_a_rescale_resumes_from_it_and_ends_at_the_packing_of_one_never_stopped() {
+/// What a search said and kept when it was stopped, and when it was run again to its end; and the results
+/// of the same search never stopped. The stop is asked for from the first log line `stop_at` accepts, on the
+/// runner's thread, so the search stops at the same point whatever the speed.
+struct StoppedAndResumed {
+    /// The stopped run's lines, the job's state and whether its file held a checkpoint, and what `campaign
+    /// status` said of it then.
+    first: Vec<String>,
+    stored: (Status, bool),
+    note: String,
+    /// The lines of the run that finished it, its results, and those of a search never stopped.
+    second: Vec<String>,
+    resumed: Results,
+    never_stopped: Results,
+}
+
+type Results = std::collections::BTreeMap<String, f64>;
+
+fn stopped_and_resumed(name: &str, stop_at: impl Fn(&str) -> bool + Sync, options: rodpack_campaign::run::RunOptions) -> StoppedAndResumed {
     use rodpack_campaign::run::RunOptions;
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::sync::Arc;
-    let text = "name: resumed\nstore: store\npacking: { n: 150, alpha: 2.0, phi: 0.74, seed: 1, fire_tolerance: 1.0e-7, pressure: 1e-4 }\n";
-    let stopped = campaign_file("search-resumed", text);
-    let c = load(&stopped).unwrap();
+    let text = format!(
+        "name: {name}\nstore: store\npacking: {{ n: 150, alpha: 2.0, phi: 0.74, seed: 1, fire_tolerance: 1.0e-7, pressure: 1e-4 }}\n"
+    );
+    let c = load(&campaign_file(&format!("search-{name}"), &text)).unwrap();
     let id = expand(&c.spec)[0].id.clone();
     let stop = Arc::new(AtomicBool::new(false));
     let lines = Mutex::new(Vec::new());
     let log = |_: rodpack_campaign::run::Level, line: &str| {
-        if line.contains("rescale 1 minimised") && line.contains("kept as its checkpoint") {
+        if stop_at(line) {
             stop.store(true, Ordering::Relaxed);
         }
         lines.lock().unwrap().push(line.to_string());
     };
-    let first = run(&c, &RunOptions { stop: Some(stop.clone()), ..on_cpu() }, &log).unwrap();
+    let summary = run(&c, &RunOptions { stop: Some(stop.clone()), ..options }, &log).unwrap();
     let store = Store::open(&c.store()).unwrap();
     let (status, checkpoint) = store.read(&id).unwrap();
-    let said = lines.lock().unwrap().clone();
-    assert!(first.interrupted && first.done.is_empty(), "{first:?}\n{said:#?}");
-    assert!(status == Status::Running && checkpoint.is_some(), "{status:?}\n{said:#?}");
-    assert!(said.iter().any(|l| l.contains("stopped; the pressure search goes on from its checkpoint")), "{said:#?}");
-    // `campaign status` says where the search stands
+    let first = std::mem::take(&mut *lines.lock().unwrap());
+    assert!(summary.interrupted && summary.done.is_empty(), "{summary:?}\n{first:#?}");
     let note = rodpack_campaign::status::statuses(&c).unwrap().remove(0).note;
-    assert!(
-        note.starts_with("pressure search for 1e-4: rescale 1 minimised at phi 0.") && note.contains("FIRE iterations so far"),
-        "{note}"
-    );
-    lines.lock().unwrap().clear();
-    let second = run(&c, &on_cpu(), &log).unwrap();
-    let said = lines.into_inner().unwrap();
-    assert_eq!(second.done, [id.clone()], "{said:#?}");
-    assert!(said.iter().any(|l| l.contains("starting from its checkpoint")), "{said:#?}");
-    assert!(!said.iter().any(|l| l.contains("rescale 1 minimised")), "rescale 1 is not made again: {said:#?}");
+    let summary = run(&c, &on_cpu(), &log).unwrap();
+    let second = lines.into_inner().unwrap();
+    assert_eq!(summary.done, [id.clone()], "{second:#?}");
     let resumed = store.read_job_data(&id).unwrap().2.results;
-    let whole = campaign_file("search-whole", text);
-    let c = load(&whole).unwrap();
+    let c = load(&campaign_file(&format!("search-{name}-whole"), &text)).unwrap();
     assert_eq!(run(&c, &on_cpu(), &|_, _| {}).unwrap().done.len(), 1);
     let never_stopped = Store::open(&c.store()).unwrap().read_job_data(&id).unwrap().2.results;
-    let bits = |r: &std::collections::BTreeMap<String, f64>| r.iter().map(|(k, v)| (k.clone(), v.to_bits())).collect::<Vec<_>>();
-    assert_eq!(bits(&resumed), bits(&never_stopped), "{resumed:?}\n{never_stopped:?}");
-    assert!(resumed["pressure_rescales"] >= 2.0, "{resumed:?}");
+    StoppedAndResumed { first, stored: (status, checkpoint.is_some()), note, second, resumed, never_stopped }
+}
+
+impl StoppedAndResumed {
+    /// The resumed search's results are the uninterrupted one's, to the bit (a packing's cost is not among
+    /// its results).
+    fn ends_as_never_stopped(&self) {
+        let bits = |r: &Results| r.iter().map(|(k, v)| (k.clone(), v.to_bits())).collect::<Vec<_>>();
+        assert_eq!(bits(&self.resumed), bits(&self.never_stopped), "{:?}\n{:?}", self.resumed, self.never_stopped);
+    }
+}
+
+/// A search stopped after its first rescale keeps it as its checkpoint (its file running, the stop line
+/// says so), the next run goes on from it ("starting from its checkpoint") and ends at the packing of a
+/// search never stopped, every result to the bit. Stopped from the log line of the kept rescale, the search
+/// stops before its next minimisation.
+#[test]
+fn a_search_stopped_after_a_rescale_resumes_from_it_and_ends_at_the_packing_of_one_never_stopped() {
+    let r = stopped_and_resumed("resumed", |l| l.contains("rescale 1 minimised") && l.contains("kept as its checkpoint"), on_cpu());
+    let (first, second) = (&r.first, &r.second);
+    assert_eq!(r.stored, (Status::Running, true), "{first:#?}");
+    assert!(first.iter().any(|l| l.contains("stopped; the pressure search goes on from its checkpoint")), "{first:#?}");
+    // `campaign status` says where the search stands
+    assert!(
+        r.note.starts_with("pressure search for 1e-4: rescale 1 minimised at phi 0.") && r.note.contains("FIRE iterations so far"),
+        "{}",
+        r.note
+    );
+    assert!(second.iter().any(|l| l.contains("starting from its checkpoint")), "{second:#?}");
+    assert!(!second.iter().any(|l| l.contains("rescale 1 minimised")), "rescale 1 is not made again: {second:#?}");
+    r.ends_as_never_stopped();
+    assert!(r.resumed["pressure_rescales"] >= 2.0, "{:?}", r.resumed);
 }
 
 /// A search keeps its minimisation under way every `checkpoint_seconds` (here every 1000 FIRE iterations:
 /// 0 s), each a line in its log; stopped in the middle of a rescale's minimisation it keeps where it stood,
 /// `campaign status` says so, and the next run goes on from there and ends at the packing of a search never
-/// stopped, every result to the bit. The stop is asked for from the line of the first checkpoint kept in
-/// rescale 2, on the runner's thread, so the search stops at its next FIRE iteration whatever the speed.
+/// stopped, every result to the bit. Stopped from the line of the first checkpoint kept in rescale 2, the
+/// search stops at its next FIRE iteration.
 #[test]
 fn a_search_stopped_in_the_middle_of_a_minimisation_goes_on_from_where_it_stood() {
-    use rodpack_campaign::run::RunOptions;
-    use std::sync::atomic::{AtomicBool, Ordering};
-    use std::sync::Arc;
-    let text = "name: midway\nstore: store\npacking: { n: 150, alpha: 2.0, phi: 0.74, seed: 1, fire_tolerance: 1.0e-7, pressure: 1e-4 }\n";
-    let stopped = campaign_file("search-midway", text);
-    let c = load(&stopped).unwrap();
-    let id = expand(&c.spec)[0].id.clone();
-    let stop = Arc::new(AtomicBool::new(false));
-    let lines = Mutex::new(Vec::new());
-    let log = |_: rodpack_campaign::run::Level, line: &str| {
-        if line.contains("rescale 2 minimising at phi") && line.contains("kept as its checkpoint") {
-            stop.store(true, Ordering::Relaxed);
-        }
-        lines.lock().unwrap().push(line.to_string());
-    };
-    let every_time = RunOptions { stop: Some(stop.clone()), checkpoint_seconds: 0.0, ..on_cpu() };
-    let first = run(&c, &every_time, &log).unwrap();
-    let said = lines.lock().unwrap().clone();
-    assert!(first.interrupted && first.done.is_empty(), "{first:?}\n{said:#?}");
-    let midway: Vec<&String> = said.iter().filter(|l| l.contains("minimising at phi") || l.contains("the start's minimisation")).collect();
-    assert!(midway.iter().any(|l| l.contains("the start's minimisation at FIRE iteration 1000")), "{said:#?}");
+    let every_time = rodpack_campaign::run::RunOptions { checkpoint_seconds: 0.0, ..on_cpu() };
+    let r =
+        stopped_and_resumed("midway", |l| l.contains("rescale 2 minimising at phi") && l.contains("kept as its checkpoint"), every_time);
+    let (first, second) = (&r.first, &r.second);
+    assert_eq!(r.stored, (Status::Running, true), "{first:#?}");
+    let midway: Vec<&String> = first.iter().filter(|l| l.contains("minimising at phi") || l.contains("the start's minimisation")).collect();
+    assert!(midway.iter().any(|l| l.contains("the start's minimisation at FIRE iteration 1000")), "{first:#?}");
     let last = midway.last().unwrap();
-    assert!(last.contains("rescale 2 minimising at phi") && last.contains("at FIRE iteration 1001 "), "kept where it stopped: {said:#?}");
-    assert!(said.iter().any(|l| l.contains("stopped; the pressure search goes on from its checkpoint")), "{said:#?}");
-    let note = rodpack_campaign::status::statuses(&c).unwrap().remove(0).note;
+    assert!(last.contains("rescale 2 minimising at phi") && last.contains("at FIRE iteration 1001 "), "kept where it stopped: {first:#?}");
+    assert!(first.iter().any(|l| l.contains("stopped; the pressure search goes on from its checkpoint")), "{first:#?}");
     assert!(
-        note.starts_with("pressure search for 1e-4: rescale 2 minimising at phi 0.")
-            && note.contains("at FIRE iteration 1001, the one before"),
-        "{note}"
+        r.note.starts_with("pressure search for 1e-4: rescale 2 minimising at phi 0.")
+            && r.note.contains("at FIRE iteration 1001, the one before"),
+        "{}",
+        r.note
     );
-    lines.lock().unwrap().clear();
-    let second = run(&c, &on_cpu(), &log).unwrap();
-    let said = lines.into_inner().unwrap();
-    assert_eq!(second.done, [id.clone()], "{said:#?}");
-    assert!(said.iter().any(|l| l.contains("starting from its checkpoint")), "{said:#?}");
-    assert!(!said.iter().any(|l| l.contains("rescale 1 minimised")), "rescale 1 is not made again: {said:#?}");
-    let store = Store::open(&c.store()).unwrap();
-    let resumed = store.read_job_data(&id).unwrap().2.results;
-    let whole = campaign_file("search-midway-whole", text);
-    let c = load(&whole).unwrap();
-    assert_eq!(run(&c, &on_cpu(), &|_, _| {}).unwrap().done.len(), 1);
-    let never_stopped = Store::open(&c.store()).unwrap().read_job_data(&id).unwrap().2.results;
-    // the cost is each run's own
-    let bits = |r: &std::collections::BTreeMap<String, f64>| {
-        r.iter().filter(|(k, _)| !k.starts_with("cost_")).map(|(k, v)| (k.clone(), v.to_bits())).collect::<Vec<_>>()
-    };
-    assert_eq!(bits(&resumed), bits(&never_stopped), "{resumed:?}\n{never_stopped:?}");
+    assert!(second.iter().any(|l| l.contains("starting from its checkpoint")), "{second:#?}");
+    assert!(!second.iter().any(|l| l.contains("rescale 1 minimised")), "rescale 1 is not made again: {second:#?}");
+    r.ends_as_never_stopped();
 }
 
 /// The shards of a Slurm array keep the targets of one start together (the start is made once), and deal
