@@ -4,8 +4,10 @@
 //! would make cells sized by whole rods hold most of the box, so each rod is cut into sub-segments no
 //! longer than about `d_max + skin`; their centres are binned in cells of edge
 //! `rc = d_max + skin + 2 h_sub` (any two backbones closer than `d_ij + skin` have two sub-segment centres
-//! closer than `rc`). The candidate partners found through the 27 neighbour cells (the cells across a
-//! y face are found through the Lees-Edwards offset) are then checked on the exact backbone distance.
+//! closer than `rc`). A rod's candidates are the sub-segments in the union of the 27 neighbour cells of its
+//! own sub-segments (the cells across a y face are found through the Lees-Edwards offset), each read once
+//! and kept within `d_max + skin + h_sub` of its backbone; the partners they belong to are then checked on
+//! the exact backbone distance.
 //!
 //! The list is a fixed-capacity table: row `i` holds the partners `j > i` in ascending order in slots
 //! `rank[i] * capacity ..`, where the rows are laid out in the Morton order of the rods' cells (refreshed
