@@ -272,7 +272,7 @@ fn run_jobs(a: RunArgs) -> Result<()> {
         );
         if let Some(name) = stopped_by {
             println!(
-                "stopped by {name}: a running shear job or frictional packing kept its checkpoint, a packing starts over (a pressure search from its last minimisation); run again (or resubmit) to finish"
+                "stopped by {name}: a running shear job or frictional packing kept its checkpoint, a packing starts over (a pressure search goes on from its checkpoint); run again (or resubmit) to finish"
             );
         }
     }

@@ -205,7 +205,9 @@ fn a_sigterm_during_a_packing_s_fire_ends_the_run_within_seconds() {
     assert!(took < 10.0, "the run took {took:.1} s to end after SIGTERM: {log}");
     // 128 + SIGTERM: stopped, not finished
     assert_eq!(status.code(), Some(143), "{log}");
-    assert!(log.contains("stopped; the packing starts over on the next run"), "{log}");
+    // the search keeps where its minimisation stood (on the CPU), and says so
+    assert!(log.contains("the start's minimisation at FIRE iteration") && log.contains("kept as its checkpoint"), "{log}");
+    assert!(log.contains("stopped; the pressure search goes on from its checkpoint on the next run"), "{log}");
     // an interrupted search says so, not that its target was missed at a pressure of a packing that is none
     assert!(log.contains("pressure search for 1e-3 interrupted after 0 rescales"), "{log}");
     assert!(!log.contains("not reached"), "{log}");
