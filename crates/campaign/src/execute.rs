@@ -671,19 +671,19 @@ impl SearchKeeping for StoreKeeping<'_> {
         self.last_kept.set(Instant::now());
         let kept_words = if kept.is_ok() { ", kept as its checkpoint" } else { "; its checkpoint could not be written" };
         let target = checkpoint.search.target;
-        let line = match &checkpoint.minimising {
-            None => format!(
-                "pressure search for {target:e}: rescale {} minimised at phi {:.6} in {} FIRE iterations ({} in all){kept_words}",
-                checkpoint.search.points.len(),
-                state.configuration.volume_fraction(),
-                checkpoint.report.iterations,
-                checkpoint.iterations,
-            ),
-            Some(run) => format!(
-                "pressure search for {target:e}: {} at FIRE iteration {} ({} in all){kept_words}",
-                minimising_what(checkpoint, state),
+        let phi = state.configuration.volume_fraction();
+        let line = match (&checkpoint.minimising, checkpoint.minimisation(phi)) {
+            (Some(run), Some(what)) => format!(
+                "pressure search for {target:e}: {what} at FIRE iteration {} ({} in all){kept_words}",
                 run.report.iterations,
                 checkpoint.iterations + run.report.iterations
+            ),
+            _ => format!(
+                "pressure search for {target:e}: rescale {} minimised at phi {:.6} in {} FIRE iterations ({} in all){kept_words}",
+                checkpoint.search.points.len(),
+                phi,
+                checkpoint.report.iterations,
+                checkpoint.iterations,
             ),
         };
         (self.say)(self.job, &line);
@@ -691,14 +691,5 @@ impl SearchKeeping for StoreKeeping<'_> {
 
     fn minimisation_due(&self) -> bool {
         self.last_kept.get().elapsed().as_secs_f64() >= self.every
-    }
-}
-
-/// The minimisation a search's checkpoint was kept in the middle of, in words: its start's, or the
-/// rescale's after its last point.
-pub(crate) fn minimising_what(c: &SearchCheckpoint, state: &SystemState) -> String {
-    match c.search.points.len() {
-        0 => "the start's minimisation".to_string(),
-        n => format!("rescale {n} minimising at phi {:.6}", state.configuration.volume_fraction()),
     }
 }

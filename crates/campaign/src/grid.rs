@@ -319,12 +319,22 @@ pub enum PackingChoice {
     Any(Vec<PackingSelector>),
 }
 
+/// The keys of a [`PackingSelector`], as the messages name them.
+macro_rules! selector_keys {
+    () => {
+        "grid, alpha, phi, seed, pressure, preparation_mu"
+    };
+}
+
 impl<'de> Deserialize<'de> for PackingChoice {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let read = MappingOrList::<PackingSelector> {
-            expecting: "a selector of packings (grid, alpha, phi, seed, pressure, preparation_mu) or a list of selectors",
-            empty: "an empty list of selectors chooses no packing; give a selector (grid, alpha, phi, seed, pressure, preparation_mu), or leave \
-                    `packings` out to run from every packing",
+            expecting: concat!("a selector of packings (", selector_keys!(), ") or a list of selectors"),
+            empty: concat!(
+                "an empty list of selectors chooses no packing; give a selector (",
+                selector_keys!(),
+                "), or leave `packings` out to run from every packing"
+            ),
             value: PhantomData,
         };
         Ok(match d.deserialize_any(read)? {
@@ -355,7 +365,7 @@ impl PackingChoice {
 /// `preparation_mu` choose only packings that have one). Numbers compare
 /// exactly: both sides are read from the file by the same parser, so `0.11` chooses the packings of
 /// `phi: [0.10, 0.11]` and `0.110` is the same value, while `0.1100001` is another.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PackingSelector {
     /// Names of packing grids (`name:` in `packing:`).

@@ -329,8 +329,7 @@ impl Checker<'_> {
                 }
             }
             // the packings of the named grids (of all, without `grid`), against which each key is held
-            let by_grid =
-                PackingSelector { grid: selector.grid.clone(), alpha: None, phi: None, seed: None, pressure: None, preparation_mu: None };
+            let by_grid = PackingSelector { grid: selector.grid.clone(), ..Default::default() };
             let of_grids: Vec<&Candidate> = views.iter().flatten().filter(|c| by_grid.chooses(c)).collect();
             let within = match &grids {
                 Some(g) => format!(" of grid {}", g.join(", ")),

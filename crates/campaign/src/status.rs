@@ -17,7 +17,6 @@ use rodpack_engine::state::SystemState;
 use rodpack_protocols::frictional_prepare::FrictionalPreparation;
 use rodpack_protocols::oscillate::OscillateRun;
 use rodpack_protocols::prepare::SearchCheckpoint;
-use rodpack_protocols::pressure_search::SearchPoint;
 use rodpack_protocols::quasistatic::QuasistaticRun;
 use rodpack_protocols::ramp::RampRun;
 use rodpack_protocols::record::Progress;
@@ -99,14 +98,9 @@ fn checkpoint_says(job: &Job, checkpoint: &[u8]) -> CheckpointSays {
         JobKind::Packing if job.spec.packing().is_some_and(|p| p.friction.is_some()) => {
             read_checkpoint(checkpoint, |_, _: &FrictionalPreparation| CheckpointSays::default())
         }
-        JobKind::Packing => read_checkpoint(checkpoint, |state, c: &SearchCheckpoint| CheckpointSays {
-            progress: None,
-            note: match (&c.minimising, c.search.points.last()) {
-                (Some(run), before) => Some(midway_line(state, c, run.report.iterations, before)),
-                (None, Some(before)) => Some(search_line(state, c, before)),
-                (None, None) => None,
-            },
-        }),
+        JobKind::Packing => {
+            read_checkpoint(checkpoint, |state, c: &SearchCheckpoint| CheckpointSays { progress: None, note: search_line(state, c) })
+        }
     }
 }
 
@@ -131,31 +125,22 @@ fn progress(store: &Store, job: &Job, p: Progress, since: Option<u64>) -> Option
 }
 
 /// Where a pressure search stands at its checkpoint (`state`, `c`), in words: the rescale it holds
-/// (minimised, its pressure not yet measured), the packing `before` it against the target, and the FIRE
-/// iterations so far (a search near jamming is hours of them).
-fn search_line(state: &SystemState, c: &SearchCheckpoint, before: &SearchPoint) -> String {
-    format!(
-        "pressure search for {:e}: rescale {} minimised at phi {:.6}, the one before at phi {:.6} with pressure {:.3e}; \
-         {} FIRE iterations so far",
-        c.search.target,
-        c.search.points.len(),
-        state.configuration.volume_fraction(),
-        before.phi,
-        before.pressure,
-        c.iterations
-    )
-}
-
-/// Where a pressure search kept in the middle of a minimisation stands (`state`, `c`, at FIRE iteration
-/// `at` of it), in words, with the packing `before` it against the target where there is one.
-fn midway_line(state: &SystemState, c: &SearchCheckpoint, at: u64, before: Option<&SearchPoint>) -> String {
+/// (minimised, its pressure not yet measured) or the minimisation it was kept in the middle of, the packing
+/// before it against the target where there is one, and the FIRE iterations so far (a search near jamming
+/// is hours of them). `None`: a checkpoint of neither (none is kept so).
+fn search_line(state: &SystemState, c: &SearchCheckpoint) -> Option<String> {
+    let phi = state.configuration.volume_fraction();
+    let before = c.search.points.last();
+    let (what, at) = match (&c.minimising, c.minimisation(phi)) {
+        (Some(run), Some(what)) => (format!("{what} at FIRE iteration {}", run.report.iterations), run.report.iterations),
+        // kept after a minimisation: there is a point before it
+        _ => {
+            before?;
+            (format!("rescale {} minimised at phi {phi:.6}", c.search.points.len()), 0)
+        }
+    };
     let before = before.map_or(String::new(), |b| format!(", the one before at phi {:.6} with pressure {:.3e}", b.phi, b.pressure));
-    format!(
-        "pressure search for {:e}: {} at FIRE iteration {at}{before}; {} FIRE iterations so far",
-        c.search.target,
-        crate::execute::minimising_what(c, state),
-        c.iterations + at
-    )
+    Some(format!("pressure search for {:e}: {what}{before}; {} FIRE iterations so far", c.search.target, c.iterations + at))
 }
 
 /// `claimed by host pid 123 since 2026-...Z`, with the Slurm job and array task of a runner in one.

@@ -384,6 +384,17 @@ pub struct SearchCheckpoint {
     pub minimising: Option<FireRun>,
 }
 
+impl SearchCheckpoint {
+    /// The minimisation it was kept in the middle of, in words, the search's packing at `phi`: its start's,
+    /// or the rescale's after its last point (`None`: kept after a minimisation).
+    pub fn minimisation(&self, phi: Real) -> Option<String> {
+        self.minimising.as_ref().map(|_| match self.search.points.len() {
+            0 => "the start's minimisation".to_string(),
+            n => format!("rescale {n} minimising at phi {phi:.6}"),
+        })
+    }
+}
+
 /// [`SearchCheckpoint`] of format 1, before a search could be kept in the middle of a minimisation: read
 /// and carried on (as kept after its last minimisation).
 pub mod search_format_1 {
