@@ -11,8 +11,7 @@ use rayon::prelude::*;
 
 impl CpuBackend {
     pub(super) fn fire(&mut self, o: &FireOptions, hooks: FireHooks) -> Result<FireReport, EngineError> {
-        let with_springs = o.friction && matches!(self.kind, LawKind::CappedSpring | LawKind::UncappedSpring);
-        if with_springs && hooks.resume.is_some() {
+        if o.friction && self.kind.has_spring() && hooks.resume.is_some() {
             return Err(EngineError::NotOnThisBackend("resuming a minimisation with friction (its springs are not kept mid-way)"));
         }
         let skin = self.options.numerics.skin;
