@@ -45,6 +45,23 @@ pub mod step;
 
 use rodpack_engine::prelude::{SystemState, Vec3};
 
+/// The CPU pair pass's kernel, as a flag (`--kernel`): the lanes (the default) or the scalar reference.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum KernelChoice {
+    #[default]
+    Lanes,
+    Scalar,
+}
+
+impl From<KernelChoice> for rodpack_engine::cpu::PairKernel {
+    fn from(k: KernelChoice) -> Self {
+        match k {
+            KernelChoice::Lanes => Self::Lanes,
+            KernelChoice::Scalar => Self::Scalar,
+        }
+    }
+}
+
 /// Where a benchmark's lines go, in the order they come; an error from it ends the benchmark.
 pub type Emit<'a, L> = &'a mut dyn FnMut(L) -> anyhow::Result<()>;
 

@@ -136,7 +136,7 @@ pub fn run(a: &NeighbourArgs, emit: Emit<NeighbourLine>) -> Result<()> {
 
 /// The median of `repeats` builds on the CPU backend, and the pairs they list.
 fn cpu_builds(configuration: &Configuration, a: &NeighbourArgs, skin: f64) -> Result<Builds> {
-    let options = CpuOptions { threads: a.threads, numerics: NumericsOptions { skin, ..Default::default() } };
+    let options = CpuOptions { threads: a.threads, numerics: NumericsOptions { skin, ..Default::default() }, ..Default::default() };
     let mut b = CpuBackend::new(configuration.clone(), ContactParameters::elastic(), options)?;
     let times = timed(a.repeats, || {
         b.rebuild_neighbour_list();

@@ -39,6 +39,9 @@ pub struct PairsArgs {
     pub max_iterations: u64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Kernels of the pair pass to time, alternated row by row: lanes, scalar (the same bits).
+    #[arg(long, value_delimiter = ',', default_value = "lanes,scalar")]
+    pub kernel: Vec<crate::KernelChoice>,
 }
 
 /// What the pair benchmark finds, in order.
@@ -63,6 +66,7 @@ pub struct PairsRow {
     pub scene: Scene,
     pub skin: f64,
     pub threads: usize,
+    pub kernel: crate::KernelChoice,
     pub counts: PairCounts,
     pub n: usize,
     /// Wall nanoseconds per listed pair and pass.
@@ -92,8 +96,8 @@ impl PairsRow {
 }
 
 pub fn run(a: &PairsArgs, emit: Emit<PairsLine>) -> Result<()> {
-    if a.threads.is_empty() || a.threads.contains(&0) || a.repeats == 0 {
-        bail!("--threads needs positive thread counts and --repeats a positive number");
+    if a.threads.is_empty() || a.threads.contains(&0) || a.repeats == 0 || a.kernel.is_empty() {
+        bail!("--threads needs positive thread counts, --repeats a positive number and --kernel a kernel");
     }
     emit(PairsLine::Start)?;
     for case in cases(&a.alpha, &a.n, a.seed, DEFAULT_SKIN)? {
@@ -107,8 +111,8 @@ pub fn run(a: &PairsArgs, emit: Emit<PairsLine>) -> Result<()> {
         })?;
         let fire_skin = FireOptions::default().skin_for(DEFAULT_SKIN);
         for (scene, skin) in [(Scene::Step, DEFAULT_SKIN), (Scene::Fire, fire_skin)] {
-            for &threads in &a.threads {
-                let options = CpuOptions { threads, numerics: NumericsOptions { skin, ..Default::default() } };
+            for (&threads, &kernel) in a.threads.iter().flat_map(|t| a.kernel.iter().map(move |k| (t, k))) {
+                let options = CpuOptions { threads, numerics: NumericsOptions { skin, ..Default::default() }, pair_kernel: kernel.into() };
                 // a backend lists pairs at its state's skin
                 let mut b = CpuBackend::from_state(&SystemState { skin, ..state.clone() }, options)?;
                 if scene == Scene::Step {
@@ -127,6 +131,7 @@ pub fn run(a: &PairsArgs, emit: Emit<PairsLine>) -> Result<()> {
                     scene,
                     skin,
                     threads,
+                    kernel,
                     counts,
                     n: case.n,
                     ns_per_pair: seconds * per_pair,

@@ -45,6 +45,9 @@ pub struct PrepareArgs {
     /// Backend: cpu or gpu.
     #[arg(long, default_value = "cpu")]
     pub backend: BackendChoice,
+    /// The CPU pair pass's kernel: lanes or scalar (the same bits; to time one against the other).
+    #[arg(long, default_value = "lanes")]
+    pub kernel: crate::KernelChoice,
     /// FIRE settings other than the defaults, as KEY=VALUE (dt_start, dt_max, n_delay, f_inc, f_dec,
     /// alpha_start, f_alpha, skin, max_iterations, rotational_inertia, stall_iterations), to compare them.
     #[arg(long, value_delimiter = ',')]
@@ -167,7 +170,11 @@ pub fn run(a: &PrepareArgs, emit: Emit<PrepareLine>) -> Result<()> {
     let skin = DEFAULT_SKIN;
     let fire_base = fire_options(&a.fire)?;
     emit(PrepareLine::Start { threads: crate::cpu_threads(a.threads), skin })?;
-    let cpu = CpuOptions { threads: a.threads, numerics: NumericsOptions { skin, box_rule: a.box_rule, ..Default::default() } };
+    let cpu = CpuOptions {
+        threads: a.threads,
+        numerics: NumericsOptions { skin, box_rule: a.box_rule, ..Default::default() },
+        pair_kernel: a.kernel.into(),
+    };
     for case in &a.case {
         let (alpha, phi) = parse_case(case)?;
         let n = smallest_admitted_even_n(alpha, phi, skin, a.box_rule, a.n)?;
@@ -248,6 +255,7 @@ mod tests {
             time_limit: 600.0,
             threads: 1,
             backend: BackendChoice::Cpu,
+            kernel: crate::KernelChoice::Lanes,
             fire: vec![],
             trace_seconds: 0.0,
             pressure,

@@ -47,6 +47,9 @@ pub struct StepArgs {
     /// `time_step_per_period`) instead of the law's default step.
     #[arg(long)]
     pub time_step_per_period: Option<f64>,
+    /// The CPU pair pass's kernel: lanes or scalar (the same bits; to time one against the other).
+    #[arg(long, default_value = "lanes")]
+    pub kernel: crate::KernelChoice,
 }
 
 /// What the step benchmark finds, in order: the start; per case, the case, its relaxation, the step it is
@@ -245,7 +248,7 @@ pub(crate) fn relaxed_packing(
     skin: f64,
 ) -> Result<(SystemState, Relaxation)> {
     let fire = FireOptions { force_tolerance: 1e-6, max_iterations, ..Default::default() };
-    let prep_options = CpuOptions { threads: 0, numerics: NumericsOptions { skin, ..Default::default() } };
+    let prep_options = CpuOptions { threads: 0, numerics: NumericsOptions { skin, ..Default::default() }, ..Default::default() };
     let mut prep = CpuBackend::new(configuration, ContactParameters::elastic(), prep_options)?;
     tracing::info!(alpha = case.alpha, n = case.n, threads = prep.threads(), "FIRE preparation");
     let t0 = Instant::now();
@@ -332,7 +335,7 @@ fn time_alone(
     kind: BackendChoice,
     threads: usize,
 ) -> Result<(StepRow, Box<dyn Backend>, Observables)> {
-    let options = CpuOptions { threads, numerics: NumericsOptions { skin: t.skin, ..Default::default() } };
+    let options = CpuOptions { threads, numerics: NumericsOptions { skin: t.skin, ..Default::default() }, pair_kernel: a.kernel.into() };
     let mut backend = backend_from_state(kind, state, options)?;
     backend.set_law(t.law)?;
     if a.time_step_per_period.is_some() {

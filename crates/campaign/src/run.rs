@@ -549,6 +549,7 @@ pub fn run(campaign: &Campaign, opts: &RunOptions, log: RunnerLog) -> Result<Run
     let cpu = CpuOptions {
         threads: (threads / workers).max(1),
         numerics: NumericsOptions { unchecked_time_step: opts.unchecked_time_step, ..Default::default() },
+        ..Default::default()
     };
     let samples_left = Mutex::new(opts.stop_after_samples);
     let job_log = JobLog { runner: log, store: &store };

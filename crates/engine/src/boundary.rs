@@ -102,7 +102,7 @@ fn floor_inside(q: Real) -> Real {
 /// The number of edges `l` to take off a separation component `x`: `round(x / l)`, a zero with the sign of
 /// `x` (as `round` gives) without division or library call when `|x| < l/2`.
 #[inline(always)]
-fn image_shift(x: Real, l: Real) -> Real {
+pub(crate) fn image_shift(x: Real, l: Real) -> Real {
     if x.abs() < 0.5 * l {
         (0.0 as Real).copysign(x)
     } else {

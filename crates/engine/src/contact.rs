@@ -240,6 +240,19 @@ pub fn contact_geometry(bx: &LeesEdwardsBox, offset: Real, i: &Body, j: &Body) -
     })
 }
 
+/// The result of a pair found apart: the spring ends with the contact, and the energy it held is lost
+/// (counted with the Coulomb losses so that the energy budget closes: with `mu = inf` a spring can open
+/// loaded).
+#[inline]
+pub fn pair_apart<L: ContactLaw>(p: &ContactParameters, spring: &mut Vec3) -> PairResult {
+    let mut r = PairResult::default();
+    if L::SPRING {
+        r.coulomb_loss = 0.5 * p.k_t * spring.norm2();
+        *spring = Vec3::ZERO;
+    }
+    r
+}
+
 /// Evaluate the law for pair `(i, j)`. `spring` is the pair's tangential spring `xi`, updated in place
 /// (ignored by variants without one); it is reset to zero when the contact has ended.
 /// `shear_rate` enters through the streaming term `gammadot D_y x`.
@@ -256,14 +269,7 @@ pub fn evaluate_pair<L: ContactLaw, const SHEAR: bool>(
     spring: &mut Vec3,
 ) -> PairResult {
     let Some(g) = contact_geometry(bx, offset, i, j) else {
-        // the spring ends with the contact; the energy it held is lost (counted with the Coulomb losses so that
-        // the energy budget closes: with mu = inf a spring can open loaded)
-        let mut r = PairResult::default();
-        if L::SPRING {
-            r.coulomb_loss = 0.5 * p.k_t * spring.norm2();
-            *spring = Vec3::ZERO;
-        }
-        return r;
+        return pair_apart::<L>(p, spring);
     };
     let e = g.normal;
     let elastic = p.k_n * g.overlap;

@@ -400,6 +400,7 @@ mod tests {
         let small_rods = crate::cpu::CpuOptions {
             threads: 1,
             numerics: crate::numerics::NumericsOptions { box_rule: BoxRule::SmallRods, ..Default::default() },
+            ..Default::default()
         };
         assert!(crate::cpu::CpuBackend::new(paper, law, small_rods).is_ok());
         // at least `at_least`, even

@@ -7,7 +7,7 @@
 //! and the row sums are kept in that order; the sums themselves are those of the module page of `cpu`, in
 //! the same order, whatever the layout.
 
-use super::{CpuBackend, RowSums};
+use super::{CpuBackend, PairKernel, RowSums};
 use crate::boundary::LeesEdwardsBox;
 use crate::contact::{
     evaluate_pair, Body, CappedSpring, ContactLaw, ContactParameters, Elastic, LawKind, PairResult, UncappedSpring, ViscousTangential,
@@ -25,31 +25,72 @@ pub struct PairCounts {
 }
 
 /// Read-only inputs of a pair pass.
-struct PairPass<'a> {
-    law: &'a ContactParameters,
-    bx: &'a LeesEdwardsBox,
-    offset: Real,
-    rate: Real,
-    spring_dt: Real,
-    list: &'a NeighbourList,
-    bodies: &'a [Body],
+pub(super) struct PairPass<'a> {
+    pub(super) law: &'a ContactParameters,
+    pub(super) bx: &'a LeesEdwardsBox,
+    pub(super) offset: Real,
+    pub(super) rate: Real,
+    pub(super) spring_dt: Real,
+    pub(super) list: &'a NeighbourList,
+    pub(super) bodies: &'a [Body],
+    kernel: Kernel,
+}
+
+/// How the pass evaluates a row's pairs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kernel {
+    /// One at a time, by [`evaluate_pair`].
+    Scalar,
+    /// In lanes (`pair_lanes`), compiled for the SIMD the machine has.
+    Lanes,
+    #[cfg(target_arch = "x86_64")]
+    LanesAvx2,
+}
+
+impl Kernel {
+    fn of(kernel: PairKernel) -> Kernel {
+        match kernel {
+            PairKernel::Scalar => Kernel::Scalar,
+            #[cfg(target_arch = "x86_64")]
+            PairKernel::Lanes if std::arch::is_x86_feature_detected!("avx2") => Kernel::LanesAvx2,
+            PairKernel::Lanes => Kernel::Lanes,
+        }
+    }
 }
 
 /// What one row of the pair pass writes.
-struct RowOut<'a> {
-    results: &'a mut [PairResult],
+pub(super) struct RowOut<'a> {
+    pub(super) results: &'a mut [PairResult],
     /// The row's springs (empty without a spring law).
-    springs: &'a mut [Vec3],
+    pub(super) springs: &'a mut [Vec3],
     /// The row's reference overlaps (empty unless a reference is kept).
     reference: &'a mut [Real],
     /// The row's sums, its own forces and torques on i included.
-    sums: &'a mut RowSums,
+    pub(super) sums: &'a mut RowSums,
 }
 
 impl PairPass<'_> {
     /// Row i, the p-th in memory: its partners j > i in ascending order.
     #[inline]
     fn row<L: ContactLaw, const SHEAR: bool>(&self, p: usize, i: usize, out: RowOut<'_>) {
+        match self.kernel {
+            Kernel::Scalar => self.row_scalar::<L, SHEAR>(p, i, out),
+            Kernel::Lanes => self.row_in_lanes::<L, SHEAR>(p, i, out),
+            // SAFETY: `Kernel::of` chose this kernel only where the CPU has AVX2
+            #[cfg(target_arch = "x86_64")]
+            Kernel::LanesAvx2 => unsafe { self.row_in_lanes_avx2::<L, SHEAR>(p, i, out) },
+        }
+    }
+
+    /// [`Self::row_in_lanes`] compiled for AVX2 (four doubles per register).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn row_in_lanes_avx2<L: ContactLaw, const SHEAR: bool>(&self, p: usize, i: usize, out: RowOut<'_>) {
+        self.row_in_lanes::<L, SHEAR>(p, i, out)
+    }
+
+    /// Row i one pair at a time, by [`evaluate_pair`]: the reference the lanes are checked against.
+    fn row_scalar<L: ContactLaw, const SHEAR: bool>(&self, p: usize, i: usize, mut out: RowOut<'_>) {
         let bi = &self.bodies[p];
         let mut sums = RowSums::default();
         let mut no_spring = Vec3::ZERO;
@@ -57,20 +98,26 @@ impl PairPass<'_> {
             let bj = &self.bodies[self.list.rank[j as usize] as usize];
             let spring = if L::SPRING { &mut out.springs[k] } else { &mut no_spring };
             let r = evaluate_pair::<L, SHEAR>(self.law, self.bx, self.offset, bi, bj, self.rate, self.spring_dt, spring);
-            if r.in_contact {
-                sums.add(&r, self.law.k_n, 0.5 * (bi.diameter + bj.diameter));
-                out.results[k] = r;
-            } else {
-                // a spring dropped with its contact
-                sums.coulomb_loss += r.coulomb_loss;
-                out.results[k].in_contact = false;
-                if let Some(d0) = out.reference.get_mut(k) {
-                    // a reference contact that has ended no longer counts, even if it forms again
-                    *d0 = Real::NAN;
-                }
-            }
+            self.record(r, bi, bj, k, &mut out, &mut sums);
         }
         *out.sums = sums;
+    }
+
+    /// Write the result of the row's k-th pair into its slot and add it to the row's sums.
+    #[inline(always)]
+    pub(super) fn record(&self, r: PairResult, bi: &Body, bj: &Body, k: usize, out: &mut RowOut<'_>, sums: &mut RowSums) {
+        if r.in_contact {
+            sums.add(&r, self.law.k_n, 0.5 * (bi.diameter + bj.diameter));
+            out.results[k] = r;
+        } else {
+            // a spring dropped with its contact
+            sums.coulomb_loss += r.coulomb_loss;
+            out.results[k].in_contact = false;
+            if let Some(d0) = out.reference.get_mut(k) {
+                // a reference contact that has ended no longer counts, even if it forms again
+                *d0 = Real::NAN;
+            }
+        }
     }
 }
 
@@ -170,6 +217,7 @@ impl CpuBackend {
             spring_dt,
             list: &self.list,
             bodies: &self.bodies,
+            kernel: Kernel::of(self.options.pair_kernel),
         };
         let springs = if L::SPRING { &mut self.history.springs[..] } else { &mut [][..] };
         let (results, row_sums, order) = (&mut self.results, &mut self.row_sums, &self.list.order);

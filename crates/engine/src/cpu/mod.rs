@@ -40,8 +40,10 @@ macro_rules! dispatch_law {
 }
 
 mod forces;
+mod lanes;
 mod minimise;
 mod observe;
+mod pair_lanes;
 mod state_io;
 pub use forces::PairCounts;
 
@@ -72,6 +74,19 @@ pub struct CpuOptions {
     pub threads: usize,
     /// The skin, the rebuild policy, the time-step check and the box rule ([`NumericsOptions`]).
     pub numerics: NumericsOptions,
+    /// How the pair pass evaluates its pairs (the same bits either way).
+    pub pair_kernel: PairKernel,
+}
+
+/// How the CPU pair pass evaluates a row's pairs. Both give the same bits; the scalar one is the reference
+/// the lanes are tested and timed against (`rodpack bench pairs --kernel`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum PairKernel {
+    /// Several pairs at once, in SIMD lanes (AVX2 where the CPU has it).
+    #[default]
+    Lanes,
+    /// One pair at a time.
+    Scalar,
 }
 
 /// Fixed properties of one rod.
@@ -109,17 +124,45 @@ struct RowSums {
     torque: Vec3,
 }
 
+/// What [`RowSums`] reads of one contact.
+#[derive(Clone, Copy)]
+struct ContactParts {
+    force: Vec3,
+    torque_i: Vec3,
+    separation_y: Real,
+    overlap: Real,
+    viscous_power: Real,
+    coulomb_loss: Real,
+}
+
 impl RowSums {
     /// Add one contact (in the order of its row).
     #[inline]
     fn add(&mut self, r: &PairResult, k_n: Real, d_ij: Real) {
-        self.virial_xy += r.force.x * r.separation.y;
-        self.viscous_power += r.viscous_power;
-        self.coulomb_loss += r.coulomb_loss;
-        self.elastic_energy += 0.5 * k_n * r.overlap * r.overlap;
-        self.max_overlap_ratio = self.max_overlap_ratio.max(r.overlap / d_ij);
-        self.force += r.force;
-        self.torque += r.torque_i;
+        self.add_parts(
+            ContactParts {
+                force: r.force,
+                torque_i: r.torque_i,
+                separation_y: r.separation.y,
+                overlap: r.overlap,
+                viscous_power: r.viscous_power,
+                coulomb_loss: r.coulomb_loss,
+            },
+            k_n,
+            d_ij,
+        )
+    }
+
+    /// [`Self::add`] from the parts of a contact the sums read.
+    #[inline(always)]
+    fn add_parts(&mut self, c: ContactParts, k_n: Real, d_ij: Real) {
+        self.virial_xy += c.force.x * c.separation_y;
+        self.viscous_power += c.viscous_power;
+        self.coulomb_loss += c.coulomb_loss;
+        self.elastic_energy += 0.5 * k_n * c.overlap * c.overlap;
+        self.max_overlap_ratio = self.max_overlap_ratio.max(c.overlap / d_ij);
+        self.force += c.force;
+        self.torque += c.torque_i;
     }
 }
 

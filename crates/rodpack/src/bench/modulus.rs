@@ -65,7 +65,7 @@ pub fn run(a: &ModulusArgs) -> Result<()> {
             // the box was checked by the rule the packing was made under; the least strict one here (the
             // minimum-image bound stays)
             let numerics = NumericsOptions { box_rule: BoxRule::SmallRods, ..Default::default() };
-            let mut b = CpuBackend::from_state(&state, CpuOptions { threads: a.threads, numerics })?;
+            let mut b = CpuBackend::from_state(&state, CpuOptions { threads: a.threads, numerics, ..Default::default() })?;
             let o = b.observe();
             let started = std::time::Instant::now();
             let r = linear_response_modulus(&mut b, &options)?;

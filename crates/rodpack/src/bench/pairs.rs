@@ -4,6 +4,7 @@
 use super::{fmt_other_load, fmt_phi, print_machine_and_adapter};
 use anyhow::Result;
 use rodpack_bench::pairs::{PairsArgs, PairsLine, Scene};
+use rodpack_bench::KernelChoice;
 
 pub fn print(a: &PairsArgs, line: PairsLine) -> Result<()> {
     match line {
@@ -19,8 +20,19 @@ pub fn print(a: &PairsArgs, line: PairsLine) -> Result<()> {
             println!("case alpha {} phi {} N {}", case.alpha, fmt_phi(case.phi), case.n);
             println!("  FIRE: {fire_iterations} iterations, energy {fire_energy:.6e}, relaxed state hash {relaxed_hash:016x}");
             println!(
-                "  {:>5} {:>5} {:>7} {:>12} {:>10} {:>10} {:>8} {:>12} {:>8} {:>10} {:>16}",
-                "scene", "skin", "threads", "listed/rod", "z", "apart", "ns/pair", "cpu ns/pair", "seconds", "other_load", "slots hash"
+                "  {:>5} {:>5} {:>7} {:>6} {:>12} {:>10} {:>10} {:>8} {:>12} {:>8} {:>10} {:>16}",
+                "scene",
+                "skin",
+                "threads",
+                "kernel",
+                "listed/rod",
+                "z",
+                "apart",
+                "ns/pair",
+                "cpu ns/pair",
+                "seconds",
+                "other_load",
+                "slots hash"
             );
         }
         PairsLine::Row(r) => {
@@ -28,8 +40,12 @@ pub fn print(a: &PairsArgs, line: PairsLine) -> Result<()> {
                 Scene::Step => "step",
                 Scene::Fire => "fire",
             };
+            let kernel = match r.kernel {
+                KernelChoice::Lanes => "lanes",
+                KernelChoice::Scalar => "scalar",
+            };
             println!(
-                "  {scene:>5} {:>5} {:>7} {:>12.3} {:>10.3} {:>10.3} {:>8.2} {:>12} {:>8.3} {:>10} {:>16x}",
+                "  {scene:>5} {:>5} {:>7} {kernel:>6} {:>12.3} {:>10.3} {:>10.3} {:>8.2} {:>12} {:>8.3} {:>10} {:>16x}",
                 r.skin,
                 r.threads,
                 r.listed_per_rod(),
