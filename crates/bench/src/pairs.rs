@@ -100,7 +100,7 @@ pub fn run(a: &PairsArgs, emit: Emit<PairsLine>) -> Result<()> {
         bail!("--threads needs positive thread counts, --repeats a positive number and --kernel a kernel");
     }
     emit(PairsLine::Start)?;
-    for case in cases(&a.alpha, &a.n, a.seed, DEFAULT_SKIN)? {
+    for case in cases(&a.alpha, &[], &a.n, a.seed, DEFAULT_SKIN)? {
         let configuration = random_configuration(case.n, case.alpha, case.phi, a.seed, DEFAULT_SKIN)?;
         let (state, relaxation) = relaxed_packing(a.max_iterations, &case, configuration, DEFAULT_SKIN)?;
         emit(PairsLine::Case {

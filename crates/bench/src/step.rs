@@ -19,6 +19,10 @@ pub struct StepArgs {
     /// Cases to run, by aspect ratio: 10 (N = 2048 at phi 0.40) and 40 (phi 0.10, the smallest N the box admits).
     #[arg(long, value_delimiter = ',', default_value = "10,40")]
     pub alpha: Vec<f64>,
+    /// Volume fractions, one per `--alpha` in its order, in place of the cases' own (0.40 at alpha 10,
+    /// 0.10 at alpha 40): denser packings have more contacts per rod (`z` is printed with every row).
+    #[arg(long, value_delimiter = ',')]
+    pub phi: Vec<f64>,
     /// Thread counts to time (CPU backend).
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     pub threads: Vec<usize>,
@@ -197,7 +201,7 @@ pub fn run(a: &StepArgs, emit: Emit<StepLine>) -> Result<()> {
     let law = ContactParameters::standard(0.5);
     let rate = 1e-5;
     emit(StepLine::Start)?;
-    let cases = cases(&a.alpha, &a.n, a.seed, skin)?;
+    let cases = cases(&a.alpha, &a.phi, &a.n, a.seed, skin)?;
     emit(StepLine::Conditions { skin, seed: a.seed, law, rate, warmup: a.warmup, steps: a.steps })?;
     for case in cases {
         run_case(a, case, (law, rate, skin), emit)?;
@@ -217,23 +221,32 @@ fn run_case(a: &StepArgs, case: StepCase, (law, rate, skin): (ContactParameters,
     emit(StepLine::CaseEnd { cpu_bit_identical })
 }
 
-/// The cases of `--alpha` and `--n`: alpha 10 at phi 0.40, alpha 40 at phi 0.10 (at the smallest N the box
+/// The cases of `--alpha`, `--phi` and `--n`: alpha 10 at phi 0.40, alpha 40 at phi 0.10 unless `--phi` says otherwise (at the smallest N the box
 /// admits where the one asked for is too small).
-pub(crate) fn cases(alphas: &[f64], ns: &[usize], seed: u64, skin: f64) -> Result<Vec<StepCase>> {
+pub(crate) fn cases(alphas: &[f64], phis: &[f64], ns: &[usize], seed: u64, skin: f64) -> Result<Vec<StepCase>> {
+    if !phis.is_empty() && phis.len() != alphas.len() {
+        bail!("--phi needs one volume fraction per --alpha ({} given for {} aspect ratios)", phis.len(), alphas.len());
+    }
     let mut cases = Vec::new();
-    for &alpha in alphas {
+    for (k, &alpha) in alphas.iter().enumerate() {
+        let own = if alpha == 10.0 {
+            0.40
+        } else if alpha == 40.0 {
+            0.10
+        } else {
+            bail!("bench step has cases for alpha 10 and 40, not {alpha}");
+        };
+        let phi = phis.get(k).copied().unwrap_or(own);
         for &n in ns {
             if alpha == 10.0 {
-                cases.push(StepCase { alpha, phi: 0.40, n, note: None });
-            } else if alpha == 40.0 {
-                let (fitting, refusal) = smallest_fitting_n(alpha, 0.10, seed, skin, n)?;
+                cases.push(StepCase { alpha, phi, n, note: None });
+            } else {
+                let (fitting, refusal) = smallest_fitting_n(alpha, phi, seed, skin, n)?;
                 let note = match refusal {
                     Some(e) => format!("N = {n} refused ({e}); using the smallest multiple of 64 that fits: N = {fitting}"),
                     None => format!("N = {fitting} fits"),
                 };
-                cases.push(StepCase { alpha, phi: 0.10, n: fitting, note: Some(note) });
-            } else {
-                bail!("bench step has cases for alpha 10 and 40, not {alpha}");
+                cases.push(StepCase { alpha, phi, n: fitting, note: Some(note) });
             }
         }
     }
