@@ -53,6 +53,16 @@ pub enum KernelChoice {
     Scalar,
 }
 
+impl KernelChoice {
+    /// The flag's spelling (`lanes`, `scalar`), for tables.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            KernelChoice::Lanes => "lanes",
+            KernelChoice::Scalar => "scalar",
+        }
+    }
+}
+
 impl From<KernelChoice> for rodpack_engine::cpu::PairKernel {
     fn from(k: KernelChoice) -> Self {
         match k {

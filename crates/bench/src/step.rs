@@ -54,6 +54,11 @@ pub struct StepArgs {
     /// The CPU pair pass's kernel: lanes or scalar (the same bits; to time one against the other).
     #[arg(long, default_value = "lanes")]
     pub kernel: crate::KernelChoice,
+    /// Also append every row to this tab-separated file (a header where the file is new): one row per
+    /// backend and thread count, with the case, the step and `z`, for tables beside other codes
+    /// (`scripts/side-by-side`).
+    #[arg(long)]
+    pub tsv: Option<std::path::PathBuf>,
 }
 
 /// What the step benchmark finds, in order: the start; per case, the case, its relaxation, the step it is

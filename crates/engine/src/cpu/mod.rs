@@ -14,6 +14,11 @@
 //!
 //! Velocity Verlet: half kick (`u`, `L`), drift (centres; axes rotated about `w` by `|w| dt`, renormalised),
 //! neighbour check, forces (dashpots and spring increments with these half-step velocities), half kick.
+//!
+//! The pair pass (`forces`) evaluates a row's partners four at a time in SIMD lanes (`lanes`,
+//! `pair_lanes`; AVX2 where the CPU has it), operation for operation the scalar `evaluate_pair`, so the
+//! bits are those of the scalar pass ([`PairKernel`] picks either; `rodpack bench pairs --kernel` times
+//! them). A pair off the common path (nearly parallel, crossing) is evaluated alone.
 
 /// Run `$body` with the type `$L` bound to the compile-time law of `$kind`.
 macro_rules! dispatch_law {

@@ -14,7 +14,8 @@
 //! These are rare (well below one pair in a hundred in the study's packings), so the lanes decide them
 //! with a mask and branch only when one occurs. The results, springs and row sums are written and added
 //! in the row's slot order, as the scalar pass does, so nothing in a state depends on which pass ran;
-//! the test `cpu::forces::tests` compares the two passes to the bit.
+//! `tests/pair_kernels.rs` compares the two passes to the bit (every law, at rest and sheared, on
+//! isotropic, aligned and crossing packings).
 
 use super::forces::{PairPass, RowOut};
 use super::lanes::{F, LANES, M, V};

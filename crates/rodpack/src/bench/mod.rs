@@ -33,7 +33,15 @@ pub enum Bench {
 pub fn run(bench: &Bench) -> Result<()> {
     match bench {
         Bench::Neighbour(a) => rodpack_bench::neighbour::run(a, &mut |line| neighbour::print(a, line)),
-        Bench::Step(a) => rodpack_bench::step::run(a, &mut |line| step::print(a, line)),
+        Bench::Step(a) => {
+            let mut tsv = a.tsv.as_deref().map(step::Tsv::open).transpose()?;
+            rodpack_bench::step::run(a, &mut |line| {
+                if let Some(t) = tsv.as_mut() {
+                    t.see(a, &line)?;
+                }
+                step::print(a, line)
+            })
+        }
         Bench::Pairs(a) => rodpack_bench::pairs::run(a, &mut |line| pairs::print(a, line)),
         Bench::Prepare(a) => rodpack_bench::prepare::run(a, &mut |line| prepare::print(a, line)),
         Bench::Modes(a) => modes::run(a),

@@ -4,7 +4,6 @@
 use super::{fmt_other_load, fmt_phi, print_machine_and_adapter};
 use anyhow::Result;
 use rodpack_bench::pairs::{PairsArgs, PairsLine, Scene};
-use rodpack_bench::KernelChoice;
 
 pub fn print(a: &PairsArgs, line: PairsLine) -> Result<()> {
     match line {
@@ -40,10 +39,7 @@ pub fn print(a: &PairsArgs, line: PairsLine) -> Result<()> {
                 Scene::Step => "step",
                 Scene::Fire => "fire",
             };
-            let kernel = match r.kernel {
-                KernelChoice::Lanes => "lanes",
-                KernelChoice::Scalar => "scalar",
-            };
+            let kernel = r.kernel.as_str();
             println!(
                 "  {scene:>5} {:>5} {:>7} {kernel:>6} {:>12.3} {:>10.3} {:>10.3} {:>8.2} {:>12} {:>8.3} {:>10} {:>16x}",
                 r.skin,

@@ -2,9 +2,73 @@
 //! step it is timed at, and a row per backend, thread count and batch.
 
 use super::{fmt_other_load, fmt_phi, print_machine_and_adapter};
-use anyhow::Result;
-use rodpack_bench::step::{Relaxation, StepArgs, StepLine, StepRow, TimedStep};
+use anyhow::{Context, Result};
+use rodpack_bench::step::{Relaxation, StepArgs, StepCase, StepLine, StepRow, TimedStep};
 use rodpack_engine::select::BackendChoice;
+use std::io::Write;
+use std::path::Path;
+
+/// `--tsv`: every row appended to a tab-separated file, with its case and step, as the row is timed.
+pub struct Tsv {
+    file: std::fs::File,
+    case: Option<StepCase>,
+    dt: f64,
+}
+
+impl Tsv {
+    /// The columns, in order: `time_per_s` is simulated time per wall second, `rod_time_per_s` that times
+    /// the number of rods (the figure to compare between codes at different `n`), `z` contacts per rod.
+    pub const HEADER: &'static str = "code\tn\talpha\tphi\tbackend\tthreads\tkernel\tdt\tsteps\tseconds\tsteps_per_s\ttime_per_s\trod_time_per_s\tz\tother_load\tend_hash";
+
+    pub fn open(path: &Path) -> Result<Self> {
+        let new = std::fs::metadata(path).map(|m| m.len() == 0).unwrap_or(true);
+        let mut file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .with_context(|| format!("--tsv {}: cannot open it for appending", path.display()))?;
+        if new {
+            writeln!(file, "{}", Self::HEADER)?;
+        }
+        Ok(Self { file, case: None, dt: f64::NAN })
+    }
+
+    pub fn see(&mut self, a: &StepArgs, line: &StepLine) -> Result<()> {
+        match line {
+            StepLine::Case { case, .. } => self.case = Some(case.clone()),
+            StepLine::Timing(t) => self.dt = t.dt,
+            StepLine::Row(r) => self.row(a, r)?,
+            StepLine::BatchRow(b) => self.row(a, &b.row)?,
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn row(&mut self, a: &StepArgs, r: &StepRow) -> Result<()> {
+        let case = self.case.as_ref().context("bench step: a row before its case")?;
+        let steps = r.particle_steps_per_second * r.seconds / (case.n * r.batch) as f64;
+        writeln!(
+            self.file,
+            "rodpack\t{}\t{}\t{}\t{}\t{}\t{}\t{:.6}\t{}\t{:.4}\t{:.2}\t{:.4}\t{:.5e}\t{:.3}\t{}\t{:x}",
+            case.n,
+            case.alpha,
+            case.phi,
+            r.backend,
+            r.threads,
+            if r.backend == BackendChoice::Cpu { a.kernel.as_str() } else { "-" },
+            self.dt,
+            steps.round(),
+            r.seconds,
+            steps / r.seconds,
+            r.time_per_second,
+            r.time_per_second * case.n as f64,
+            r.contacts_per_rod,
+            r.other_load.map(|l| format!("{l:.2}")).unwrap_or_else(|| "-".into()),
+            r.end_hash
+        )?;
+        Ok(())
+    }
+}
 
 pub fn print(a: &StepArgs, line: StepLine) -> Result<()> {
     match line {
