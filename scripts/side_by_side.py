@@ -17,36 +17,40 @@ PAIRING = {1: "serial", 2: "mpi2"}
 PARALLEL = {"serial": 1, "mpi2": 2, "omp2": 2}
 
 
+def _one_code(code: str, df: pd.DataFrame, n: str, z: str, **own) -> pd.DataFrame:
+    """One code's rows in the table's columns: its own names for `n` and `z`, and the columns it has alone."""
+    columns = {"n": df[n].astype(int), "alpha": df["alpha"].astype(float), "phi": df["phi"].astype(float)}
+    columns |= {"z": df[z].astype(float), "steps_per_s": df["steps_per_s"].astype(float)}
+    return pd.DataFrame({"code": code, **columns, **own})
+
+
 def rows(lammps: pd.DataFrame, rodpack: pd.DataFrame) -> pd.DataFrame:
-    lam = pd.DataFrame(
-        {
-            "code": "lammps",
-            "alpha": lammps["alpha"].astype(float),
-            "n": lammps["N"].astype(int),
-            "phi": lammps["phi"].astype(float),
-            "z": lammps["z_rod"].astype(float),
-            "parallel": lammps["mode"].map(PARALLEL),
-            "mode": lammps["mode"],
-            "dt": LAMMPS_DT,
-            "steps_per_s": lammps["steps_per_s"].astype(float),
-            "quiet": lammps["cpu_pct"].astype(str),
-        }
+    threads = rodpack["threads"].astype(int)
+    out = pd.concat(
+        [
+            _one_code(
+                "lammps",
+                lammps,
+                "N",
+                "z_rod",
+                parallel=lammps["mode"].map(PARALLEL),
+                mode=lammps["mode"],
+                dt=LAMMPS_DT,
+                quiet=lammps["cpu_pct"].astype(str),
+            ),
+            _one_code(
+                "rodpack",
+                rodpack,
+                "n",
+                "z",
+                parallel=threads,
+                mode=threads.map(lambda t: f"{t} thread" + ("s" if t > 1 else "")),
+                dt=rodpack["dt"].astype(float),
+                quiet="other " + rodpack["other_load"].astype(str),
+            ),
+        ],
+        ignore_index=True,
     )
-    rod = pd.DataFrame(
-        {
-            "code": "rodpack",
-            "alpha": rodpack["alpha"].astype(float),
-            "n": rodpack["n"].astype(int),
-            "phi": rodpack["phi"].astype(float),
-            "z": rodpack["z"].astype(float),
-            "parallel": rodpack["threads"].astype(int),
-            "mode": rodpack["threads"].astype(int).map(lambda t: f"{t} thread" + ("s" if t > 1 else "")),
-            "dt": rodpack["dt"].astype(float),
-            "steps_per_s": rodpack["steps_per_s"].astype(float),
-            "quiet": "other " + rodpack["other_load"].astype(str),
-        }
-    )
-    out = pd.concat([lam, rod], ignore_index=True)
     out["time_per_s"] = out["steps_per_s"] * out["dt"]
     out["rod_time_per_s"] = out["time_per_s"] * out["n"]
     return out
