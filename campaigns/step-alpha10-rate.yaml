@@ -1,0 +1,26 @@
+# What a decade of rate moves the stress curve at alpha 10 (issue 26's accuracy front: a step's error must
+# stay below a tenth of it), on the packing of campaigns/step-alpha10.yaml, which is the one of
+# campaigns/accuracy-alpha10.yaml imported from its store (run that file's packing job first): mu = 10 and
+# mu = 0.1 at rates 1e-5 (the step study's) and 1e-6, default step, to strain 2e-3. `campaign report` reads
+# the 1e-5 ramps against the 1e-6 ones.
+#   rodpack campaign run    campaigns/step-alpha10-rate.yaml --workers 2
+#   rodpack campaign report campaigns/step-alpha10-rate.yaml
+# Results: docs/accuracy.md, "Longer steps".
+name: step-alpha10-rate
+store: ../runs/step-alpha10-rate
+backend: cpu
+precision: f64
+packing: { from: ../runs/accuracy-alpha10/jobs/9ece29b660fcc77b.h5, fire_tolerance: 1.0e-8, box_rule: small_rods }
+law: { mu: [10, 0.1] }
+protocols:
+  - kind: ramp
+    strain_rate: [1.0e-5, 1.0e-6]
+    final_strain: 2.0e-3
+    sampling: { smallest_strain: 1.0e-6, per_decade: 10, linear: 20 }
+  # the step's error at the slower rate: against half the default step at 1e-6, the group's reference (the
+  # default step's ramp at 1e-6 is the protocol above's)
+  - kind: ramp
+    strain_rate: 1.0e-6
+    time_step_over_default: [0.5, 2.0, 4.0]
+    final_strain: 2.0e-3
+    sampling: { smallest_strain: 1.0e-6, per_decade: 10, linear: 20 }
