@@ -5,7 +5,7 @@
 # the 1e-5 ramps against the 1e-6 ones.
 #   rodpack campaign run    campaigns/step-alpha10-rate.yaml --workers 2
 #   rodpack campaign report campaigns/step-alpha10-rate.yaml
-# Results: docs/accuracy.md, "Longer steps".
+# Results: docs/accuracy.md, "The step's accuracy front at alpha 10 and 40".
 name: step-alpha10-rate
 store: ../runs/step-alpha10-rate
 backend: cpu

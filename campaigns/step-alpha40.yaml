@@ -8,7 +8,7 @@
 # packing, what a decade of rate moves the curve at this rate. Run this file first:
 #   rodpack campaign run    campaigns/step-alpha40.yaml --workers 2
 #   rodpack campaign report campaigns/step-alpha40.yaml
-# Results: docs/accuracy.md, "Longer steps at alpha 40".
+# Results: docs/accuracy.md, "The step's accuracy front at alpha 10 and 40".
 name: step-alpha40
 store: ../runs/step-alpha40
 backend: cpu
