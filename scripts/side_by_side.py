@@ -24,6 +24,14 @@ def _one_code(code: str, df: pd.DataFrame, n: str, z: str, **own) -> pd.DataFram
     return pd.DataFrame({"code": code, **columns, **own})
 
 
+def comparable(lammps: pd.DataFrame, rodpack: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The rows the table compares: the peer's `pair gran/hooke/history` runs (its README's numbers), and
+    rodpack's CPU backend alone (no GPU rows, no batches)."""
+    lammps = lammps[lammps["pair"] == "hh"]
+    rodpack = rodpack[(rodpack["backend"] == "cpu") & (rodpack["batch"] == 1)]
+    return lammps, rodpack
+
+
 def rows(lammps: pd.DataFrame, rodpack: pd.DataFrame) -> pd.DataFrame:
     threads = rodpack["threads"].astype(int)
     out = pd.concat(
@@ -57,17 +65,18 @@ def rows(lammps: pd.DataFrame, rodpack: pd.DataFrame) -> pd.DataFrame:
 
 
 def ratios(table: pd.DataFrame) -> pd.DataFrame:
-    """rodpack's median rod-time per second over LAMMPS's, per alpha, pairing and rodpack packing (phi)."""
+    """rodpack's median rod-time per second over LAMMPS's, per alpha, pairing and rodpack packing (n, phi)."""
     found = []
     for (alpha, parallel), group in table.groupby(["alpha", "parallel"]):
         lam = group[(group["code"] == "lammps") & (group["mode"] == PAIRING.get(parallel))]
         if lam.empty:
             continue
-        for phi, rod in group[group["code"] == "rodpack"].groupby("phi"):
+        for (n, phi), rod in group[group["code"] == "rodpack"].groupby(["n", "phi"]):
             found.append(
                 {
                     "alpha": alpha,
                     "parallel": parallel,
+                    "rodpack n": n,
                     "rodpack phi": phi,
                     "z rodpack / lammps": f"{rod['z'].median():.2f} / {lam['z'].median():.2f}",
                     "time per s": rod["time_per_s"].median() / lam["time_per_s"].median(),
@@ -89,7 +98,7 @@ def main(argv: list[str]) -> int:
     if len(argv) != 3:
         print(__doc__, file=sys.stderr)
         return 2
-    table = rows(pd.read_csv(argv[1], sep="\t"), pd.read_csv(argv[2], sep="\t"))
+    table = rows(*comparable(pd.read_csv(argv[1], sep="\t"), pd.read_csv(argv[2], sep="\t")))
     table = table.sort_values(["alpha", "parallel", "code"], kind="stable")
     print(markdown(table[["alpha", "code", "n", "phi", "z", "mode", "dt", "steps_per_s", "time_per_s", "rod_time_per_s", "quiet"]]))
     print()

@@ -38,7 +38,7 @@ def test_ratios_are_per_rod_medians_of_simulated_time_per_second():
         ]
     )
     table = side_by_side.rows(lam, rod)
-    r = side_by_side.ratios(table).set_index(["alpha", "rodpack phi"])
+    r = side_by_side.ratios(table).set_index(["alpha", "rodpack phi"]).drop(columns="rodpack n")
     assert r.loc[(10, 0.41), "time per s"] == pytest.approx(2.0)
     assert r.loc[(10, 0.41), "per rod"] == pytest.approx(2.0)
     assert r.loc[(10, 0.42), "per rod"] == pytest.approx(1.0)
@@ -52,3 +52,12 @@ def test_a_case_without_its_peer_row_has_no_ratio():
     lam = lammps([(2048, 10, 0.436, "hh", "mpi2", 100.0, 8.8, "190%")])
     rod = rodpack([(2048, 10, 0.41, 1, 0.02, 1000.0, 8.9, "0.00")])
     assert side_by_side.ratios(side_by_side.rows(lam, rod)).empty
+
+
+def test_only_the_peers_hh_runs_and_rodpacks_cpu_rows_alone_are_compared():
+    lam = lammps([(2048, 10, 0.436, "hh", "serial", 100.0, 8.8, "99%"), (2048, 10, 0.436, "gr", "serial", 1.0, 8.8, "99%")])
+    rod = rodpack([(2048, 10, 0.41, 1, 0.02, 500.0, 8.9, "0.00")] * 3)
+    rod = rod.assign(backend=["cpu", "gpu", "cpu"], batch=[1, 1, 4])
+    rod.loc[1, "steps_per_s"] = rod.loc[2, "steps_per_s"] = 1e9  # would move any median they entered
+    r = side_by_side.ratios(side_by_side.rows(*side_by_side.comparable(lam, rod)))
+    assert len(r) == 1 and r.loc[0, "per rod"] == pytest.approx(500.0 * 0.02 / (100.0 * 0.05))

@@ -16,9 +16,10 @@ pub struct Tsv {
 }
 
 impl Tsv {
-    /// The columns, in order: `time_per_s` is simulated time per wall second, `rod_time_per_s` that times
-    /// the number of rods (the figure to compare between codes at different `n`), `z` contacts per rod.
-    pub const HEADER: &'static str = "code\tn\talpha\tphi\tbackend\tthreads\tkernel\tdt\tsteps\tseconds\tsteps_per_s\ttime_per_s\trod_time_per_s\tz\tother_load\tend_hash";
+    /// The columns, in order: `batch` systems advanced together (1: the backend alone), `time_per_s`
+    /// simulated time per wall second, `rod_time_per_s` that times the rods of all systems (the figure to
+    /// compare between codes at different `n`), `z` contacts per rod (of system 0).
+    pub const HEADER: &'static str = "code\tn\talpha\tphi\tbackend\tthreads\tbatch\tkernel\tdt\tsteps\tseconds\tsteps_per_s\ttime_per_s\trod_time_per_s\tz\tother_load\tend_hash";
 
     pub fn open(path: &Path) -> Result<Self> {
         let new = std::fs::metadata(path).map(|m| m.len() == 0).unwrap_or(true);
@@ -49,19 +50,20 @@ impl Tsv {
         let steps = r.particle_steps_per_second * r.seconds / (case.n * r.batch) as f64;
         writeln!(
             self.file,
-            "rodpack\t{}\t{}\t{}\t{}\t{}\t{}\t{:.6}\t{}\t{:.4}\t{:.2}\t{:.4}\t{:.5e}\t{:.3}\t{}\t{:x}",
+            "rodpack\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.6}\t{}\t{:.4}\t{:.2}\t{:.4}\t{:.5e}\t{:.3}\t{}\t{:x}",
             case.n,
             case.alpha,
             case.phi,
             r.backend,
             r.threads,
+            r.batch,
             if r.backend == BackendChoice::Cpu { a.kernel.as_str() } else { "-" },
             self.dt,
             steps.round(),
             r.seconds,
             steps / r.seconds,
             r.time_per_second,
-            r.time_per_second * case.n as f64,
+            r.time_per_second * (case.n * r.batch) as f64,
             r.contacts_per_rod,
             r.other_load.map(|l| format!("{l:.2}")).unwrap_or_else(|| "-".into()),
             r.end_hash
