@@ -47,7 +47,6 @@ impl Tsv {
 
     fn row(&mut self, a: &StepArgs, r: &StepRow) -> Result<()> {
         let case = self.case.as_ref().context("bench step: a row before its case")?;
-        let steps = r.particle_steps_per_second * r.seconds / (case.n * r.batch) as f64;
         writeln!(
             self.file,
             "rodpack\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.6}\t{}\t{:.4}\t{:.2}\t{:.4}\t{:.5e}\t{:.3}\t{}\t{:x}",
@@ -59,13 +58,13 @@ impl Tsv {
             r.batch,
             if r.backend == BackendChoice::Cpu { a.kernel.as_str() } else { "-" },
             self.dt,
-            steps.round(),
+            a.steps,
             r.seconds,
-            steps / r.seconds,
+            a.steps as f64 / r.seconds,
             r.time_per_second,
             r.time_per_second * (case.n * r.batch) as f64,
             r.contacts_per_rod,
-            r.other_load.map(|l| format!("{l:.2}")).unwrap_or_else(|| "-".into()),
+            fmt_other_load(r.other_load),
             r.end_hash
         )?;
         Ok(())
